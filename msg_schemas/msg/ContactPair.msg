@@ -1,0 +1,7 @@
+# One contact between a robot surface and a world surface.
+
+string robot_surface  # e.g. "left_pad.tip", "left_finger.body"
+string world_surface  # e.g. "floor", "object.top"
+
+# Unit contact normal in the world frame, pointing from the world surface towards the robot.
+geometry_msgs/Vector3 normal

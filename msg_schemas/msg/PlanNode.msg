@@ -1,0 +1,20 @@
+# One node of a reactive plan tree.
+
+uint32 id
+int32 parent  # id of the parent node, -1 for the root
+
+PlanAction action  # the action leading into this node (unused for the root)
+
+# Belief summary at this node.
+Configuration2D mean
+float64[9] covariance  # row-major 3x3 of (x, y, theta) [m^2, rad^2]
+uint32 particle_count
+
+ContactState contact_state
+ContactSignature expected_signature  # what the executor should sense on arrival
+
+uint32[] children  # ids of the child nodes
+
+bool is_branch_point  # its children are siblings told apart by their contact signatures
+bool is_sibling       # one of several outcomes of the same action from the parent
+bool is_goal          # the belief at this node satisfies the goal region

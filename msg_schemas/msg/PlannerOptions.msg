@@ -1,0 +1,10 @@
+# Options of one planner run. The zero value of every field means "the node's default", so
+# that an all-zero PlannerOptions (as in an empty request "{}") plans with the node's defaults.
+
+int64 SEED_DEFAULT=0  # seed value that selects the node's default seed
+
+string planner         # "cerrt" | "rcerrt"; empty = the node's default
+float64 time_budget    # [s]; 0 = the node's default
+int64 seed             # random seed; SEED_DEFAULT (0) = the node's default
+float64 gamma          # uncertainty weight and action probability, in (0, 1]; 0 = the node's default
+uint32 particle_count  # 0 = the node's default

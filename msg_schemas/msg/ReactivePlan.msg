@@ -1,0 +1,12 @@
+# A reactive plan: a tree of motion primitives whose branches are chosen at run time from
+# sensed contact events.
+
+std_msgs/Header header
+
+string planner   # "cerrt" | "rcerrt"
+string scenario  # name of the scenario the plan was made for
+
+PlanNode[] nodes  # indexed by PlanNode.id
+uint32 root       # id of the root node
+
+PlanStatistics statistics
