@@ -1,0 +1,52 @@
+"""Typed exceptions of rcerrt_ros.
+
+Every error the library raises on purpose derives from :class:`RcerrtError`, so callers (the CLI,
+the nodes) can turn them into exit codes or service error codes without catching unrelated bugs.
+"""
+
+
+class RcerrtError(Exception):
+    """Base class of all errors raised on purpose by rcerrt_ros."""
+
+
+class ScenarioError(RcerrtError):
+    """A scenario file or mapping is invalid.
+
+    Attributes:
+        source: The file (or ``<mapping>``) the scenario came from.
+        key: Dotted path of the offending key, e.g. ``world.bodies[2].box.size``.
+        reason: What is wrong with it.
+    """
+
+    def __init__(self, source: str, key: str, reason: str) -> None:
+        self.source = source
+        self.key = key
+        self.reason = reason
+        super().__init__(f'{source}: {key}: {reason}')
+
+
+class GeometryError(RcerrtError):
+    """A polygon is malformed (open, degenerate, self-intersecting or not convex)."""
+
+
+class ProblemError(RcerrtError):
+    """A planning problem is invalid (bad start belief, goal or options).
+
+    Attributes:
+        field: Name of the offending field, e.g. ``start.std.theta``.
+        code: A short machine-readable reason, one of the :class:`ProblemErrorCode` names
+            (``INVALID_REQUEST``, ``INVALID_START``, ``INVALID_GOAL``, ``UNKNOWN_PLANNER``).
+    """
+
+    def __init__(self, field: str, message: str, code: str = 'INVALID_REQUEST') -> None:
+        self.field = field
+        self.code = code
+        super().__init__(f'{field}: {message}')
+
+
+class PlanFormatError(RcerrtError):
+    """A serialised plan (JSON) does not follow the documented schema."""
+
+
+class ExecutionError(RcerrtError):
+    """Executing a plan failed (no matching branch, stale sensors, ...)."""

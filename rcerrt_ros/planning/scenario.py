@@ -1,0 +1,511 @@
+"""Scenarios as data: world polygons, the gripper, start belief, motion noise, goal and planner defaults.
+
+A scenario is a YAML mapping (schema in ``docs/scenarios.md``). :func:`load_scenario` validates it
+completely and raises :class:`~rcerrt_ros.exceptions.ScenarioError` naming the file, the dotted key
+and the reason on the first problem found.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import yaml
+
+from rcerrt_ros.exceptions import GeometryError, ScenarioError
+from rcerrt_ros.planning.geometry import BOX_EDGE_NAMES, Polygon
+
+#: Sensing faces a fingertip pad may declare.
+SENSOR_SIDES = ('inner', 'outer', 'tip')
+#: Roles a gripper part may have.
+PART_ROLES = ('palm', 'finger')
+
+
+@dataclass(frozen=True)
+class GripperPart:
+    """A rigid, non-sensing part of the gripper (palm or finger body), in the gripper frame."""
+
+    polygon: Polygon
+    role: str
+
+    @property
+    def name(self) -> str:
+        """The part's name."""
+        return self.polygon.name
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """A fingertip force-torque sensor pad.
+
+    Attributes:
+        polygon: The pad, in the gripper frame; its centre is the sensor frame origin and the sensor
+            frame axes are those of the gripper frame.
+        attached_to: Name of the finger the pad is mounted on.
+        sides: Outward unit normal (gripper frame) of each sensing face, keyed by side name.
+    """
+
+    polygon: Polygon
+    attached_to: str
+    sides: dict[str, np.ndarray]
+
+    @property
+    def name(self) -> str:
+        """The sensor's name, e.g. ``left_fingertip``."""
+        return self.polygon.name
+
+    @property
+    def origin(self) -> np.ndarray:
+        """Sensor frame origin in the gripper frame (the pad's centroid)."""
+        return self.polygon.vertices.mean(axis=0)
+
+
+@dataclass(frozen=True)
+class Gripper:
+    """The planar gripper: silent parts plus sensor pads, all in the gripper frame."""
+
+    parts: tuple[GripperPart, ...]
+    sensors: tuple[Sensor, ...]
+    max_force: float
+    max_torque: float
+
+    @property
+    def shapes(self) -> tuple[Polygon, ...]:
+        """All robot polygons: parts first, then sensors."""
+        return tuple(p.polygon for p in self.parts) + tuple(s.polygon for s in self.sensors)
+
+    def sensor(self, name: str) -> Sensor:
+        """The sensor called ``name``."""
+        for sensor in self.sensors:
+            if sensor.name == name:
+                return sensor
+        raise KeyError(name)
+
+
+@dataclass(frozen=True)
+class World:
+    """Static world polygons with named surfaces (one per edge)."""
+
+    bodies: tuple[Polygon, ...]
+    bounds_min: np.ndarray
+    bounds_max: np.ndarray
+
+    @property
+    def surfaces(self) -> tuple[str, ...]:
+        """Every surface name, in body and edge order (duplicates kept once)."""
+        names: list[str] = []
+        for body in self.bodies:
+            for name in body.edge_names:
+                if name not in names:
+                    names.append(name)
+        return tuple(names)
+
+
+@dataclass(frozen=True)
+class BeliefSpec:
+    """How to sample the start belief: truncated Gaussian, collision-free particles only."""
+
+    mean: np.ndarray
+    std: np.ndarray
+    particles: int
+    truncation: float = 2.0
+
+
+@dataclass(frozen=True)
+class GoalRegion:
+    """Axis-aligned box in configuration space and the fraction of particles that must be inside."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    fraction: float = 1.0
+
+    @property
+    def center(self) -> np.ndarray:
+        """Centre of the box."""
+        return (self.lower + self.upper) / 2.0
+
+    def contains(self, configs: np.ndarray) -> np.ndarray:
+        """Whether each configuration ``(P, 3)`` is in the region (theta compared after wrapping)."""
+        delta = configs - self.center
+        delta[:, 2] = (delta[:, 2] + np.pi) % (2.0 * np.pi) - np.pi
+        half = (self.upper - self.lower) / 2.0
+        return np.all(np.abs(delta) <= half + 1e-12, axis=1)
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Planner defaults of a scenario (every one may be overridden per request).
+
+    Attributes:
+        gamma: Weight of uncertainty versus distance in node choice, and the probability of a
+            contact action (guarded from free space, slide from contact) over connect.
+        goal_bias: Probability of sampling the goal instead of a uniform configuration.
+        nearest: How many nearest nodes compete in node choice.
+        max_failures: Failed extensions after which a node is no longer extended.
+        connect_length: Longest connect motion [m, C-space metric].
+        guarded_length: Longest guarded motion before it ends with no contact [m].
+        slide_length: Longest slide motion [m].
+        min_motion: An extension that moves the belief mean less than this is rejected [m].
+        rotation_radius: Metres one radian counts as in the C-space metric [m/rad].
+        time_budget: Default planning time [s].
+        seed: Default random seed.
+        merge_attempts: Actions tried per secondary sibling when merging.
+        allow_silent_contacts: Accept end states in which palm or finger bodies touch the world.
+        contingent_branches: Let a sibling branch reach the goal on its own instead of merging.
+        proprioception: Add the travelled distance to the observable signature.
+        travel_resolution: Bin width of the travelled distance in the signature [m].
+    """
+
+    gamma: float = 0.7
+    goal_bias: float = 0.1
+    nearest: int = 10
+    max_failures: int = 10
+    connect_length: float = 0.6
+    guarded_length: float = 2.0
+    slide_length: float = 0.8
+    min_motion: float = 0.01
+    rotation_radius: float = 0.5
+    time_budget: float = 60.0
+    seed: int = 0
+    merge_attempts: int = 8
+    allow_silent_contacts: bool = False
+    contingent_branches: bool = False
+    proprioception: bool = False
+    travel_resolution: float = 0.1
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete planning scenario."""
+
+    name: str
+    source: str
+    description: str
+    world: World
+    gripper: Gripper
+    start: BeliefSpec
+    motion_noise: np.ndarray
+    goal: GoalRegion
+    planner: PlannerSettings = field(default_factory=PlannerSettings)
+
+    def with_start(self, start: BeliefSpec) -> 'Scenario':
+        """A copy with another start belief."""
+        return replace(self, start=start)
+
+    def with_goal(self, goal: GoalRegion) -> 'Scenario':
+        """A copy with another goal region."""
+        return replace(self, goal=goal)
+
+    def with_planner(self, **settings: Any) -> 'Scenario':
+        """A copy with some planner settings replaced."""
+        return replace(self, planner=replace(self.planner, **settings))
+
+
+class _Reader:
+    """Walks a YAML mapping, remembering the dotted path for error messages."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, key: str, reason: str) -> ScenarioError:
+        return ScenarioError(self.source, key, reason)
+
+    def mapping(self, value: Any, key: str, allowed: tuple[str, ...], required: tuple[str, ...] = ()) -> dict:
+        if not isinstance(value, Mapping):
+            raise self.fail(key, f'expected a mapping, got {type(value).__name__} {value!r}')
+        for name in value:
+            if name not in allowed:
+                raise self.fail(f'{key}.{name}' if key else str(name),
+                                f'unknown key (allowed: {", ".join(allowed)})')
+        for name in required:
+            if name not in value:
+                raise self.fail(f'{key}.{name}' if key else name, 'missing required key')
+        return dict(value)
+
+    def number(self, value: Any, key: str, minimum: float | None = None, exclusive: bool = False,
+               maximum: float | None = None) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(key, f'expected a number, got {type(value).__name__} {value!r}')
+        number = float(value)
+        if not math.isfinite(number):
+            raise self.fail(key, f'must be finite, got {value!r}')
+        if minimum is not None and (number < minimum or (exclusive and number == minimum)):
+            relation = '>' if exclusive else '>='
+            raise self.fail(key, f'must be {relation} {minimum}, got {value!r}')
+        if maximum is not None and number > maximum:
+            raise self.fail(key, f'must be <= {maximum}, got {value!r}')
+        return number
+
+    def integer(self, value: Any, key: str, minimum: int, maximum: int | None = None) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(key, f'expected an integer, got {type(value).__name__} {value!r}')
+        if value < minimum or (maximum is not None and value > maximum):
+            bound = f'between {minimum} and {maximum}' if maximum is not None else f'>= {minimum}'
+            raise self.fail(key, f'must be {bound}, got {value!r}')
+        return int(value)
+
+    def boolean(self, value: Any, key: str) -> bool:
+        if not isinstance(value, bool):
+            raise self.fail(key, f'expected true or false, got {value!r}')
+        return value
+
+    def string(self, value: Any, key: str) -> str:
+        if not isinstance(value, str) or not value:
+            raise self.fail(key, f'expected a non-empty string, got {value!r}')
+        return value
+
+    def vector(self, value: Any, key: str, length: int, minimum: float | None = None,
+               exclusive: bool = False) -> np.ndarray:
+        if not isinstance(value, (list, tuple)) or len(value) != length:
+            raise self.fail(key, f'expected a list of {length} numbers, got {value!r}')
+        return np.array([self.number(v, f'{key}[{i}]', minimum, exclusive) for i, v in enumerate(value)])
+
+    def polygon(self, value: Mapping, key: str, name: str) -> Polygon:
+        """A ``box`` or ``polygon`` entry with optional ``surfaces`` (edge names)."""
+        has_box, has_polygon = 'box' in value, 'polygon' in value
+        if has_box == has_polygon:
+            raise self.fail(key, 'give exactly one of box or polygon')
+        surfaces = value.get('surfaces')
+        try:
+            if has_box:
+                box = self.mapping(value['box'], f'{key}.box', ('center', 'size', 'angle'), ('center', 'size'))
+                center = self.vector(box['center'], f'{key}.box.center', 2)
+                size = self.vector(box['size'], f'{key}.box.size', 2, 0.0, exclusive=True)
+                angle = self.number(box.get('angle', 0.0), f'{key}.box.angle')
+                names = self._box_surface_names(surfaces, f'{key}.surfaces', name)
+                return Polygon.box(name, tuple(center), tuple(size), angle, names)
+            points = value['polygon']
+            if not isinstance(points, list) or not points:
+                raise self.fail(f'{key}.polygon', f'expected a list of [x, y] vertices, got {points!r}')
+            vertices = np.array([self.vector(p, f'{key}.polygon[{i}]', 2) for i, p in enumerate(points)])
+            names = self._polygon_surface_names(surfaces, f'{key}.surfaces', name, len(vertices))
+            return Polygon(name, vertices, names)
+        except GeometryError as error:
+            raise self.fail(f'{key}.{"box" if has_box else "polygon"}', str(error)) from error
+
+    def _box_surface_names(self, surfaces: Any, key: str, name: str) -> tuple[str, ...]:
+        renames: dict[str, str] = {}
+        if surfaces is not None:
+            renames = self.mapping(surfaces, key, BOX_EDGE_NAMES)
+            for edge, surface in renames.items():
+                self.string(surface, f'{key}.{edge}')
+        return tuple(renames.get(edge, f'{name}.{edge}') for edge in BOX_EDGE_NAMES)
+
+    def _polygon_surface_names(self, surfaces: Any, key: str, name: str, count: int) -> tuple[str, ...]:
+        if surfaces is None:
+            return tuple(f'{name}.edge{i}' for i in range(count))
+        if not isinstance(surfaces, list) or len(surfaces) != count:
+            raise self.fail(key, f'expected a list of {count} surface names (one per edge), got {surfaces!r}')
+        return tuple(self.string(s, f'{key}[{i}]') for i, s in enumerate(surfaces))
+
+
+def _read_world(reader: _Reader, raw: Any) -> World:
+    world = reader.mapping(raw, 'world', ('bounds', 'bodies'), ('bodies',))
+    bodies_raw = world['bodies']
+    if not isinstance(bodies_raw, list) or not bodies_raw:
+        raise reader.fail('world.bodies', 'expected a non-empty list of bodies')
+    bodies = []
+    names: set[str] = set()
+    for i, body_raw in enumerate(bodies_raw):
+        key = f'world.bodies[{i}]'
+        body = reader.mapping(body_raw, key, ('name', 'box', 'polygon', 'surfaces'), ('name',))
+        name = reader.string(body['name'], f'{key}.name')
+        if name in names:
+            raise reader.fail(f'{key}.name', f'duplicate body name {name!r}')
+        names.add(name)
+        bodies.append(reader.polygon(body, key, name))
+    lows = np.min([b.bounds()[0] for b in bodies], axis=0)
+    highs = np.max([b.bounds()[1] for b in bodies], axis=0)
+    if 'bounds' in world:
+        bounds = reader.mapping(world['bounds'], 'world.bounds', ('min', 'max'), ('min', 'max'))
+        lower = reader.vector(bounds['min'], 'world.bounds.min', 2)
+        upper = reader.vector(bounds['max'], 'world.bounds.max', 2)
+        if np.any(upper <= lower):
+            raise reader.fail('world.bounds', f'max {upper.tolist()} must exceed min {lower.tolist()}')
+    else:
+        lower, upper = lows, highs
+    return World(tuple(bodies), lower, upper)
+
+
+def _read_gripper(reader: _Reader, raw: Any) -> Gripper:
+    gripper = reader.mapping(raw, 'gripper', ('parts', 'sensors', 'max_force', 'max_torque'), ('parts', 'sensors'))
+    parts_raw, sensors_raw = gripper['parts'], gripper['sensors']
+    if not isinstance(parts_raw, list) or not parts_raw:
+        raise reader.fail('gripper.parts', 'expected a non-empty list of parts')
+    if not isinstance(sensors_raw, list) or not sensors_raw:
+        raise reader.fail('gripper.sensors', 'expected a non-empty list of sensor pads')
+    parts: list[GripperPart] = []
+    names: set[str] = set()
+    for i, part_raw in enumerate(parts_raw):
+        key = f'gripper.parts[{i}]'
+        part = reader.mapping(part_raw, key, ('name', 'role', 'box', 'polygon'), ('name', 'role'))
+        name = reader.string(part['name'], f'{key}.name')
+        role = reader.string(part['role'], f'{key}.role')
+        if role not in PART_ROLES:
+            raise reader.fail(f'{key}.role', f'must be one of {", ".join(PART_ROLES)}, got {role!r}')
+        if name in names:
+            raise reader.fail(f'{key}.name', f'duplicate part name {name!r}')
+        names.add(name)
+        part_fields = {k: v for k, v in part.items() if k in ('box', 'polygon')}
+        parts.append(GripperPart(reader.polygon(part_fields, key, name), role))
+    fingers = {p.name: p for p in parts if p.role == 'finger'}
+    sensors: list[Sensor] = []
+    for i, sensor_raw in enumerate(sensors_raw):
+        key = f'gripper.sensors[{i}]'
+        sensor = reader.mapping(sensor_raw, key, ('name', 'attached_to', 'box', 'polygon', 'sides'),
+                                ('name', 'attached_to', 'sides'))
+        name = reader.string(sensor['name'], f'{key}.name')
+        if name in names:
+            raise reader.fail(f'{key}.name', f'duplicate name {name!r}')
+        names.add(name)
+        attached = reader.string(sensor['attached_to'], f'{key}.attached_to')
+        if attached not in fingers:
+            raise reader.fail(f'{key}.attached_to', f'{attached!r} is not a finger (fingers: '
+                              f'{", ".join(sorted(fingers)) or "none"})')
+        polygon = reader.polygon({k: v for k, v in sensor.items() if k in ('box', 'polygon')}, key, name)
+        finger = fingers[attached].polygon
+        if not _polygons_overlap(polygon, finger):
+            raise reader.fail(f'{key}.attached_to', f'pad {name!r} does not touch finger {attached!r}')
+        sides_raw = reader.mapping(sensor['sides'], f'{key}.sides', SENSOR_SIDES)
+        if not sides_raw:
+            raise reader.fail(f'{key}.sides', 'a sensor needs at least one sensing side')
+        sides = {}
+        for side, normal in sides_raw.items():
+            vector = reader.vector(normal, f'{key}.sides.{side}', 2)
+            norm = float(np.linalg.norm(vector))
+            if norm < 1e-9:
+                raise reader.fail(f'{key}.sides.{side}', 'normal must not be zero')
+            sides[side] = vector / norm
+        sensors.append(Sensor(polygon, attached, sides))
+    max_force = reader.number(gripper.get('max_force', 20.0), 'gripper.max_force', 0.0, exclusive=True)
+    max_torque = reader.number(gripper.get('max_torque', 2.0), 'gripper.max_torque', 0.0, exclusive=True)
+    return Gripper(tuple(parts), tuple(sensors), max_force, max_torque)
+
+
+def _polygons_overlap(a: Polygon, b: Polygon) -> bool:
+    """Separating-axis test for two convex polygons (touching counts as overlapping)."""
+    for polygon, other in ((a, b), (b, a)):
+        for start, normal in zip(polygon.edge_starts, polygon.normals):
+            if np.all((other.vertices - start) @ normal > 1e-9):
+                return False
+    return True
+
+
+def _read_start(reader: _Reader, raw: Any, world: World) -> BeliefSpec:
+    start = reader.mapping(raw, 'start', ('mean', 'std', 'particles', 'truncation'), ('mean', 'std'))
+    mean = reader.vector(start['mean'], 'start.mean', 3)
+    std = reader.vector(start['std'], 'start.std', 3, 0.0)
+    if np.any(mean[:2] < world.bounds_min) or np.any(mean[:2] > world.bounds_max):
+        raise reader.fail('start.mean', f'{mean[:2].tolist()} lies outside the world bounds '
+                          f'{world.bounds_min.tolist()}..{world.bounds_max.tolist()}')
+    particles = reader.integer(start.get('particles', 20), 'start.particles', 1, MAX_PARTICLES)
+    truncation = reader.number(start.get('truncation', 2.0), 'start.truncation', 0.0, exclusive=True)
+    return BeliefSpec(mean, std, particles, truncation)
+
+
+#: Largest particle count a scenario or request may ask for.
+MAX_PARTICLES = 2000
+
+
+def _read_goal(reader: _Reader, raw: Any, world: World) -> GoalRegion:
+    goal = reader.mapping(raw, 'goal', ('min', 'max', 'fraction'), ('min', 'max'))
+    lower = reader.vector(goal['min'], 'goal.min', 3)
+    upper = reader.vector(goal['max'], 'goal.max', 3)
+    if np.any(upper < lower):
+        raise reader.fail('goal', f'max {upper.tolist()} is below min {lower.tolist()}')
+    if np.any(upper[:2] < world.bounds_min) or np.any(lower[:2] > world.bounds_max):
+        raise reader.fail('goal', 'goal region lies outside the world bounds')
+    fraction = reader.number(goal.get('fraction', 1.0), 'goal.fraction', 0.0, exclusive=True, maximum=1.0)
+    return GoalRegion(lower, upper, fraction)
+
+
+def _read_planner(reader: _Reader, raw: Any) -> PlannerSettings:
+    defaults = PlannerSettings()
+    names = tuple(PlannerSettings.__dataclass_fields__)
+    planner = reader.mapping(raw or {}, 'planner', names)
+    values: dict[str, Any] = {}
+    for name, value in planner.items():
+        key = f'planner.{name}'
+        default = getattr(defaults, name)
+        if isinstance(default, bool):
+            values[name] = reader.boolean(value, key)
+        elif isinstance(default, int):
+            values[name] = reader.integer(value, key, 0 if name == 'seed' else 1)
+        elif name in ('gamma', 'goal_bias'):
+            values[name] = reader.number(value, key, 0.0, maximum=1.0)
+        else:
+            values[name] = reader.number(value, key, 0.0, exclusive=True)
+    return replace(defaults, **values)
+
+
+def scenario_from_mapping(raw: Any, source: str = '<mapping>') -> Scenario:
+    """Build and validate a scenario from a parsed YAML mapping.
+
+    Raises:
+        ScenarioError: naming ``source``, the key and the reason.
+    """
+    reader = _Reader(source)
+    top = reader.mapping(raw, '', ('name', 'description', 'world', 'gripper', 'start', 'motion_noise',
+                                   'goal', 'planner'), ('name', 'world', 'gripper', 'start', 'goal'))
+    name = reader.string(top['name'], 'name')
+    description = str(top.get('description', ''))
+    world = _read_world(reader, top['world'])
+    gripper = _read_gripper(reader, top['gripper'])
+    start = _read_start(reader, top['start'], world)
+    noise_raw = reader.mapping(top.get('motion_noise', {'std': [0.0, 0.0, 0.0]}), 'motion_noise', ('std',), ('std',))
+    motion_noise = reader.vector(noise_raw['std'], 'motion_noise.std', 3, 0.0)
+    goal = _read_goal(reader, top['goal'], world)
+    planner = _read_planner(reader, top.get('planner'))
+    return Scenario(name, source, description, world, gripper, start, motion_noise, goal, planner)
+
+
+def load_scenario(path: str | os.PathLike) -> Scenario:
+    """Load and validate a scenario YAML file.
+
+    Raises:
+        ScenarioError: when the file is missing, not YAML, or invalid.
+    """
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding='utf-8')
+    except OSError as error:
+        raise ScenarioError(source, '<file>', f'cannot read: {error.strerror}') from error
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise ScenarioError(source, '<file>', f'not valid YAML: {error}') from error
+    return scenario_from_mapping(raw, source)
+
+
+def default_scenario_dir() -> Path:
+    """Folder holding the shipped scenario files (the package share dir when installed)."""
+    try:
+        from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
+        try:
+            return Path(get_package_share_directory('rcerrt_ros')) / 'config'
+        except (PackageNotFoundError, ValueError, LookupError):
+            pass
+    except ImportError:
+        pass
+    return Path(__file__).resolve().parents[2] / 'config'
+
+
+def resolve_scenario_path(name_or_path: str) -> Path:
+    """Turn a scenario name (``grasp``) or a path into a path to a YAML file.
+
+    Raises:
+        ScenarioError: when no such file exists.
+    """
+    candidate = Path(name_or_path)
+    if candidate.suffix in ('.yaml', '.yml') and candidate.exists():
+        return candidate
+    for folder in (default_scenario_dir(), Path(__file__).resolve().parents[2] / 'config'):
+        for suffix in ('', '.yaml', '.yml'):
+            path = folder / f'{name_or_path}{suffix}'
+            if path.is_file():
+                return path
+    raise ScenarioError(name_or_path, '<file>', 'no such scenario file or shipped scenario name')
