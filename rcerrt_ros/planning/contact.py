@@ -1,0 +1,222 @@
+"""Contact geometry between the gripper and the world, vectorised over particles.
+
+Contacts are vertex-edge pairs of convex polygons, of two kinds:
+
+* ``A``: a gripper vertex against a world edge;
+* ``B``: a world vertex against a gripper edge.
+
+A pair *touches* when the vertex lies within ``tolerance`` of the edge's line and within its extent.
+Each touching pair names a contact: the robot surface (a silent part such as ``left_finger``, or a
+sensing side such as ``left_fingertip.tip``), the world surface (``floor``, ``object.top``) and the
+contact normal, pointing from the world into the robot. The side of a sensor is decided from the
+normal in the gripper frame (:func:`classify_side`), the same rule the executor applies to the
+measured force, so the planner predicts exactly what the executor will report.
+
+The contact state of a particle is stored as a boolean matrix over (robot surface, world surface);
+the observable signature is the set of sensing sides in it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rcerrt_ros.planning.geometry import inverse_transform_points, rotate_vectors, transform_points
+from rcerrt_ros.planning.scenario import Scenario, Sensor
+
+
+def classify_side(sensor: Sensor, normal_gripper: np.ndarray) -> np.ndarray:
+    """Which sensing side a contact normal belongs to.
+
+    Args:
+        sensor: The pad.
+        normal_gripper: ``(..., 2)`` unit contact normals (world into robot) in the gripper frame;
+            this is also the direction of the force the world applies to the pad.
+
+    Returns:
+        Integer indices into ``list(sensor.sides)`` of shape ``(...)``: the side whose inward normal
+        is closest to the given normal.
+    """
+    inward = -np.stack(list(sensor.sides.values()))
+    return np.argmax(normal_gripper @ inward.T, axis=-1)
+
+
+@dataclass(frozen=True)
+class ContactSummary:
+    """Per-particle contact information at one configuration.
+
+    Attributes:
+        bits: ``(P, NR, NW)`` booleans, the contact state.
+        normals: ``(P, NR, 2)`` summed gripper-frame normals per robot surface (normalise to use).
+        penetration: ``(P,)`` deepest penetration [m] (0 when none).
+    """
+
+    bits: np.ndarray
+    normals: np.ndarray
+    penetration: np.ndarray
+
+
+class ContactModel:
+    """Precomputed polygon arrays of one scenario, with vectorised contact queries.
+
+    Args:
+        scenario: The scenario whose world and gripper are modelled.
+        tolerance: Distance [m] under which a vertex touches an edge.
+        depth_limit: Depth [m] beneath an edge to which a vertex is still taken as touching it.
+    """
+
+    def __init__(self, scenario: Scenario, tolerance: float = 1e-3, depth_limit: float = 0.01) -> None:
+        self.scenario = scenario
+        self.tolerance = tolerance
+        self.depth_limit = depth_limit
+        gripper = scenario.gripper
+        robot_surfaces: list[str] = [part.name for part in gripper.parts]
+        self.sensor_surface_ids: list[np.ndarray] = []
+        for sensor in gripper.sensors:
+            ids = []
+            for side in sensor.sides:
+                ids.append(len(robot_surfaces))
+                robot_surfaces.append(f'{sensor.name}.{side}')
+            self.sensor_surface_ids.append(np.array(ids))
+        self.robot_surfaces = tuple(robot_surfaces)
+        self.is_sensor_surface = np.array([i >= len(gripper.parts) for i in range(len(robot_surfaces))])
+        self.world_surfaces = scenario.world.surfaces
+
+        shapes = gripper.shapes
+        n_parts = len(gripper.parts)
+        # Robot vertices and edges, flattened; shape index -1..: parts then sensors.
+        self.robot_vertices = np.concatenate([s.vertices for s in shapes])
+        self.robot_vertex_shape = np.concatenate([np.full(len(s.vertices), i) for i, s in enumerate(shapes)])
+        self.robot_edge_start = np.concatenate([s.edge_starts for s in shapes])
+        vectors = np.concatenate([s.edge_vectors for s in shapes])
+        self.robot_edge_length = np.linalg.norm(vectors, axis=1)
+        self.robot_edge_tangent = vectors / self.robot_edge_length[:, None]
+        self.robot_edge_normal = np.concatenate([s.normals for s in shapes])
+        self.robot_edge_shape = np.concatenate([np.full(len(s.vertices), i) for i, s in enumerate(shapes)])
+        self.robot_shape_ranges = _ranges([len(s.vertices) for s in shapes])
+        # Robot surface of a contact on a silent shape; sensors are decided by the normal.
+        self.shape_surface = np.array([i if i < n_parts else -1 for i in range(len(shapes))])
+        self.shape_sensor = np.array([i - n_parts if i >= n_parts else -1 for i in range(len(shapes))])
+        self._sensor_inward = [-np.stack(list(s.sides.values())) for s in gripper.sensors]
+
+        bodies = scenario.world.bodies
+        self.world_vertices = np.concatenate([b.vertices for b in bodies])
+        self.world_edge_start = np.concatenate([b.edge_starts for b in bodies])
+        vectors = np.concatenate([b.edge_vectors for b in bodies])
+        self.world_edge_length = np.linalg.norm(vectors, axis=1)
+        self.world_edge_tangent = vectors / self.world_edge_length[:, None]
+        self.world_edge_normal = np.concatenate([b.normals for b in bodies])
+        surface_index = {name: i for i, name in enumerate(self.world_surfaces)}
+        self.world_edge_surface = np.array([surface_index[n] for b in bodies for n in b.edge_names])
+        self.world_body_ranges = _ranges([len(b.vertices) for b in bodies])
+        # For a world vertex, its two adjacent edges (the one ending and the one starting there).
+        adjacent = []
+        for start, count in self.world_body_ranges:
+            for k in range(count):
+                adjacent.append((start + (k - 1) % count, start + k))
+        self.world_vertex_edges = np.array(adjacent)
+        self._world_starts = np.array([start for start, _ in self.world_body_ranges])
+        self._robot_starts = np.array([start for start, _ in self.robot_shape_ranges])
+        # Edge offsets along normal and tangent, so that distances are one matrix product.
+        self._world_offset_normal = np.sum(self.world_edge_start * self.world_edge_normal, axis=1)
+        self._world_offset_tangent = np.sum(self.world_edge_start * self.world_edge_tangent, axis=1)
+        self._robot_offset_normal = np.sum(self.robot_edge_start * self.robot_edge_normal, axis=1)
+        self._robot_offset_tangent = np.sum(self.robot_edge_start * self.robot_edge_tangent, axis=1)
+
+    # ------------------------------------------------------------------ pair geometry
+    def pair_distances(self, configs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Signed distances and along-edge coordinates of every vertex-edge pair.
+
+        Args:
+            configs: ``(P, 3)`` configurations.
+
+        Returns:
+            ``(dist_a, along_a, dist_b, along_b)``: ``(P, Vr, Ew)`` for gripper vertices against
+            world edges and ``(P, Vw, Er)`` for world vertices against gripper edges.
+        """
+        robot_points = transform_points(configs, self.robot_vertices)
+        dist_a = robot_points @ self.world_edge_normal.T - self._world_offset_normal
+        along_a = robot_points @ self.world_edge_tangent.T - self._world_offset_tangent
+        world_points = inverse_transform_points(configs, self.world_vertices)
+        dist_b = world_points @ self.robot_edge_normal.T - self._robot_offset_normal
+        along_b = world_points @ self.robot_edge_tangent.T - self._robot_offset_tangent
+        return dist_a, along_a, dist_b, along_b
+
+    def touching(self, dist: np.ndarray, along: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+        """Pairs whose vertex lies on the edge within the tolerance, or slightly beneath it.
+
+        A vertex up to ``depth_limit`` beneath an edge still counts as touching it, so that the
+        small penetrations left by linearised rotation steps are pushed out again by the solver.
+        """
+        tol = self.tolerance
+        return (dist <= tol) & (dist >= -self.depth_limit) & (along >= -tol) & (along <= lengths + tol)
+
+    def penetration(self, dist_a: np.ndarray, dist_b: np.ndarray) -> np.ndarray:
+        """Deepest penetration per particle [m] of a vertex inside a convex polygon."""
+        inside_world = np.maximum.reduceat(dist_a, self._world_starts, axis=2)
+        inside_robot = np.maximum.reduceat(dist_b, self._robot_starts, axis=2)
+        depth = np.maximum(np.max(-inside_world, axis=(1, 2)), np.max(-inside_robot, axis=(1, 2)))
+        return np.maximum(depth, 0.0)
+
+    def in_collision(self, configs: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """Whether each configuration penetrates the world by more than ``margin``."""
+        dist_a, _, dist_b, _ = self.pair_distances(configs)
+        return self.penetration(dist_a, dist_b) > margin
+
+    # ------------------------------------------------------------------ contact state
+    def summarize(self, configs: np.ndarray, pairs: tuple[np.ndarray, ...] | None = None) -> ContactSummary:
+        """Contact state bits, per-surface normals and penetration of each configuration."""
+        dist_a, along_a, dist_b, along_b = pairs if pairs is not None else self.pair_distances(configs)
+        count = configs.shape[0]
+        bits = np.zeros((count, len(self.robot_surfaces), len(self.world_surfaces)), dtype=bool)
+        normals = np.zeros((count, len(self.robot_surfaces), 2))
+        touch_a = self.touching(dist_a, along_a, self.world_edge_length)
+        p, v, e = np.nonzero(touch_a)
+        if p.size:
+            normal_world = self.world_edge_normal[e]
+            normal_gripper = rotate_vectors(-configs[p, 2], normal_world)
+            robot = self._robot_surface(self.robot_vertex_shape[v], normal_gripper)
+            bits[p, robot, self.world_edge_surface[e]] = True
+            np.add.at(normals, (p, robot), normal_gripper)
+        touch_b = self.touching(dist_b, along_b, self.robot_edge_length)
+        p, w, e = np.nonzero(touch_b)
+        if p.size:
+            normal_gripper = -self.robot_edge_normal[e]
+            normal_world = rotate_vectors(configs[p, 2], normal_gripper)
+            candidates = self.world_vertex_edges[w]
+            scores = np.einsum('nck,nk->nc', self.world_edge_normal[candidates], normal_world)
+            world_edge = candidates[np.arange(len(w)), np.argmax(scores, axis=1)]
+            robot = self._robot_surface(self.robot_edge_shape[e], normal_gripper)
+            bits[p, robot, self.world_edge_surface[world_edge]] = True
+            np.add.at(normals, (p, robot), normal_gripper)
+        return ContactSummary(bits, normals, self.penetration(dist_a, dist_b))
+
+    def _robot_surface(self, shapes: np.ndarray, normal_gripper: np.ndarray) -> np.ndarray:
+        """Robot surface ids of contacts on the given shapes with the given gripper-frame normals."""
+        surface = self.shape_surface[shapes].copy()
+        sensors = self.shape_sensor[shapes]
+        for index, inward in enumerate(self._sensor_inward):
+            mask = sensors == index
+            if np.any(mask):
+                side = np.argmax(normal_gripper[mask] @ inward.T, axis=1)
+                surface[mask] = self.sensor_surface_ids[index][side]
+        return surface
+
+    def signature_bits(self, bits: np.ndarray) -> np.ndarray:
+        """``(P, NR)`` booleans: which sensing sides are in contact (silent parts masked out)."""
+        return np.any(bits, axis=2) & self.is_sensor_surface
+
+    def has_silent_contact(self, bits: np.ndarray) -> np.ndarray:
+        """Whether a palm or finger body touches the world, per particle."""
+        return np.any(np.any(bits, axis=2) & ~self.is_sensor_surface, axis=1)
+
+    def describe_pairs(self, bits: np.ndarray) -> list[tuple[str, str]]:
+        """The (robot surface, world surface) names set in one particle's bit matrix."""
+        return [(self.robot_surfaces[r], self.world_surfaces[w]) for r, w in zip(*np.nonzero(bits))]
+
+
+def _ranges(counts: list[int]) -> list[tuple[int, int]]:
+    """(start, count) of consecutive blocks of the given sizes."""
+    starts = np.cumsum([0] + counts[:-1])
+    return [(int(s), int(c)) for s, c in zip(starts, counts)]

@@ -1,0 +1,303 @@
+"""Forward simulation of connect, guarded and slide actions for all particles at once.
+
+The model is compliant, quasi-static motion (a generalised damper): at every sub-step the commanded
+C-space displacement is projected onto the set allowed by the touching contacts,
+
+    minimise (d - u)^T W (d - u)   subject to   J_i d >= -g_i   (may leave a contact, never penetrate)
+
+with ``W = diag(1, 1, rho^2)`` (``rho`` = rotation radius), ``J_i = [n, r x n]`` for a contact with
+normal ``n`` (world into robot) at lever arm ``r`` from the gripper origin and ``g_i`` its gap. The
+projection rotates the gripper when it pushes against an off-centre contact, so a fingertip pressed
+on a flat surface pivots until the other side lands. A slide keeps its contact the way the executor
+does, by commanding a motion that presses into it; it ends when the contact state changes. The projected step is then swept against every
+vertex-edge pair that is not yet touching; the earliest crossing ends the sub-step exactly at the new
+contact (within half the contact tolerance, well under 1 mm).
+
+Everything is vectorised over particles; the Python loop runs over sub-steps (one for a straight
+translation in free space, more while rotating) and over the few constraint slots of the solver.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+from rcerrt_ros.planning.contact import ContactModel
+
+
+class ActionType(IntEnum):
+    """Action types, numbered as in ``rcerrt_msgs/PlanAction``."""
+
+    CONNECT = 1
+    GUARDED = 2
+    SLIDE = 3
+
+
+class StopReason(IntEnum):
+    """Why the simulation of one particle ended."""
+
+    LENGTH_REACHED = 0
+    SENSED_CONTACT = 1
+    CONTACT_CHANGED = 2
+    STEP_LIMIT = 3
+
+
+@dataclass(frozen=True)
+class Action:
+    """A commanded motion.
+
+    Attributes:
+        type: connect, guarded or slide.
+        motion: ``(3,)`` commanded C-space displacement in the world frame [m, m, rad]. For guarded
+            and slide actions it is the direction scaled by the maximum length: the motion ends
+            earlier on a sensed contact (guarded) or a contact change (slide).
+    """
+
+    type: ActionType
+    motion: np.ndarray
+
+    def to_dict(self) -> dict:
+        """JSON-friendly form."""
+        return {'type': self.type.name.lower(), 'motion': [float(v) for v in self.motion]}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> 'Action':
+        """Inverse of :meth:`to_dict`."""
+        return cls(ActionType[str(data['type']).upper()], np.asarray(data['motion'], dtype=float))
+
+
+@dataclass
+class Outcome:
+    """Result of simulating one action for every particle.
+
+    Attributes:
+        configs: ``(P, 3)`` end configurations.
+        bits: ``(P, NR, NW)`` contact state at the end.
+        normals: ``(P, NR, 2)`` summed gripper-frame contact normals per robot surface.
+        sensed: ``(P, NR)`` sensing sides in contact at the end (the observable signature).
+        travel: ``(P,)`` distance actually moved, translation plus ``rho`` times rotation [m].
+        reason: ``(P,)`` :class:`StopReason` values.
+        penetration: ``(P,)`` deepest penetration at the end [m].
+    """
+
+    configs: np.ndarray
+    bits: np.ndarray
+    normals: np.ndarray
+    sensed: np.ndarray
+    travel: np.ndarray
+    reason: np.ndarray
+    penetration: np.ndarray
+
+
+class ForwardSimulator:
+    """Simulates actions on particle sets with the compliant contact model.
+
+    Args:
+        model: Contact geometry of the scenario.
+        rotation_radius: ``rho`` of the C-space metric [m/rad].
+        max_rotation_step: Largest rotation per sub-step [rad]; keeps the linearised sweep of
+            rotating vertices within a fraction of a millimetre.
+        solver_iterations: Projected Gauss-Seidel sweeps of the contact projection.
+        max_constraints: Most touching pairs used per particle (deepest first).
+        max_substeps: Safety bound on sub-steps per action.
+    """
+
+    def __init__(self, model: ContactModel, rotation_radius: float = 0.5, max_rotation_step: float = 0.03,
+                 solver_iterations: int = 12, max_constraints: int = 8, max_substeps: int = 400) -> None:
+        self.model = model
+        self.rotation_radius = rotation_radius
+        self.max_rotation_step = max_rotation_step
+        self.solver_iterations = solver_iterations
+        self.max_constraints = max_constraints
+        self.max_substeps = max_substeps
+        self._weight_inverse = np.array([1.0, 1.0, 1.0 / rotation_radius ** 2])
+        self._metric = np.array([1.0, 1.0, rotation_radius])
+
+    def simulate(self, particles: np.ndarray, action: Action, noise: np.ndarray | None = None) -> Outcome:
+        """Simulate ``action`` from every particle.
+
+        Args:
+            particles: ``(P, 3)`` start configurations.
+            action: The commanded motion.
+            noise: ``(P, 3)`` relative motion errors; particle ``i`` is commanded
+                ``motion * (1 + noise[i])`` (CERRT's model). ``None`` for none.
+
+        Returns:
+            The :class:`Outcome` for every particle.
+        """
+        model = self.model
+        count = len(particles)
+        command = np.broadcast_to(action.motion, (count, 3)).astype(float)
+        if noise is not None:
+            command = command * (1.0 + noise)
+        configs = np.array(particles, dtype=float)
+        remaining = np.ones(count)
+        travel = np.zeros(count)
+        reason = np.full(count, StopReason.LENGTH_REACHED, dtype=int)
+        running = np.linalg.norm(command * self._metric, axis=1) > 1e-12
+
+        pairs = model.pair_distances(configs)
+        summary = model.summarize(configs, pairs)
+        start_bits = summary.bits
+        start_sensed = model.signature_bits(start_bits)
+
+        for _ in range(self.max_substeps):
+            index = np.nonzero(running)[0]
+            if index.size == 0:
+                break
+            sub_pairs = tuple(p[index] for p in pairs)
+            sub_configs = configs[index]
+            fraction = self._rotation_limited(command[index, 2], remaining[index])
+            desired = command[index] * fraction[:, None]
+            step, touch = self._project(sub_configs, sub_pairs, desired)
+            rotation = np.abs(step[:, 2])
+            scale = np.where(rotation > self.max_rotation_step,
+                             self.max_rotation_step / np.maximum(rotation, 1e-12), 1.0)
+            step *= scale[:, None]
+            fraction *= scale
+            end_pairs = model.pair_distances(sub_configs + step)
+            hit = self._first_hit(sub_pairs, end_pairs, touch)
+            moved = step * hit[:, None]
+            new_configs = sub_configs + moved
+            if np.any(hit < 1.0):
+                end_pairs = model.pair_distances(new_configs)
+            configs[index] = new_configs
+            for full, part in zip(pairs, end_pairs):
+                full[index] = part
+            remaining[index] = np.maximum(remaining[index] - fraction * hit, 0.0)
+            travel[index] += np.linalg.norm(moved * self._metric, axis=1)
+
+            summary = model.summarize(new_configs, end_pairs)
+            done = remaining[index] <= 1e-9
+            if action.type == ActionType.GUARDED:
+                new_sensed = np.any(model.signature_bits(summary.bits) & ~start_sensed[index], axis=1)
+                reason[index[new_sensed]] = StopReason.SENSED_CONTACT
+                done |= new_sensed
+            elif action.type == ActionType.SLIDE:
+                changed = np.any(summary.bits != start_bits[index], axis=(1, 2))
+                reason[index[changed]] = StopReason.CONTACT_CHANGED
+                done |= changed
+            running[index[done]] = False
+        else:
+            reason[running] = StopReason.STEP_LIMIT
+
+        final = model.summarize(configs, pairs)
+        return Outcome(configs, final.bits, final.normals, model.signature_bits(final.bits), travel, reason,
+                       final.penetration)
+
+    def _rotation_limited(self, command_rotation: np.ndarray, remaining: np.ndarray) -> np.ndarray:
+        """Fraction of the command to take this sub-step so the commanded rotation stays small."""
+        rotation = np.abs(command_rotation) * remaining
+        return np.where(rotation > self.max_rotation_step,
+                        self.max_rotation_step / np.maximum(np.abs(command_rotation), 1e-12), remaining)
+
+    def _project(self, configs: np.ndarray, pairs: tuple[np.ndarray, ...],
+                 desired: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
+        """Project desired steps onto the contact constraints (projected Gauss-Seidel on the dual).
+
+        Returns:
+            The projected steps and the touching masks ``(touch_a, touch_b)`` used.
+        """
+        model = self.model
+        dist_a, along_a, dist_b, along_b = pairs
+        touch_a = model.touching(dist_a, along_a, model.world_edge_length)
+        touch_b = model.touching(dist_b, along_b, model.robot_edge_length)
+        p_a, v_a, e_a = np.nonzero(touch_a)
+        p_b, w_b, e_b = np.nonzero(touch_b)
+        if p_a.size + p_b.size == 0:
+            return desired.copy(), (touch_a, touch_b)
+
+        # Contact A: gripper vertex on a world edge; contact B: world vertex on a gripper edge.
+        theta = configs[:, 2]
+        local = self.model.robot_vertices[v_a]
+        c, s = np.cos(theta[p_a]), np.sin(theta[p_a])
+        lever_a = np.stack([c * local[:, 0] - s * local[:, 1], s * local[:, 0] + c * local[:, 1]], axis=1)
+        normal_a = model.world_edge_normal[e_a]
+        edge_normal = model.robot_edge_normal[e_b]
+        c, s = np.cos(theta[p_b]), np.sin(theta[p_b])
+        normal_b = -np.stack([c * edge_normal[:, 0] - s * edge_normal[:, 1],
+                              s * edge_normal[:, 0] + c * edge_normal[:, 1]], axis=1)
+        lever_b = model.world_vertices[w_b] - configs[p_b, :2]
+
+        particle = np.concatenate([p_a, p_b])
+        lever = np.concatenate([lever_a, lever_b])
+        normal = np.concatenate([normal_a, normal_b])
+        gap = np.concatenate([dist_a[p_a, v_a, e_a], dist_b[p_b, w_b, e_b]])
+        jacobian = np.column_stack([normal, lever[:, 0] * normal[:, 1] - lever[:, 1] * normal[:, 0]])
+
+        # Pack into (P, K) slots, deepest contacts first.
+        order = np.lexsort((gap, particle))
+        particle, jacobian, gap = particle[order], jacobian[order], gap[order]
+        counts = np.bincount(particle, minlength=len(configs))
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        slot = np.arange(particle.size) - starts[particle]
+        keep = slot < self.max_constraints
+        particle, slot = particle[keep], slot[keep]
+        slots = int(slot.max()) + 1
+        jac = np.zeros((len(configs), slots, 3))
+        gaps = np.zeros((len(configs), slots))
+        active = np.zeros((len(configs), slots), dtype=bool)
+        jac[particle, slot] = jacobian[keep]
+        gaps[particle, slot] = gap[keep]
+        active[particle, slot] = True
+
+        return self._solve(desired, jac, gaps, active), (touch_a, touch_b)
+
+    def _solve(self, desired: np.ndarray, jac: np.ndarray, gaps: np.ndarray, active: np.ndarray) -> np.ndarray:
+        """Projected Gauss-Seidel on the dual of the projection QP, vectorised over particles.
+
+        Args:
+            desired: ``(P, 3)`` commanded steps.
+            jac: ``(P, K, 3)`` constraint rows; ``gaps`` ``(P, K)`` current gaps.
+            active: ``(P, K)`` which slots hold a constraint.
+
+        Returns:
+            ``(P, 3)`` steps with ``jac . step + gap >= 0`` for every active row.
+        """
+        scaled = jac * self._weight_inverse
+        mass = np.where(active, np.sum(jac * scaled, axis=2), 1.0)
+        inverse_mass = np.where(active, 1.0 / np.maximum(mass, 1e-12), 0.0)
+        rows = [(jac[:, k, 0], jac[:, k, 1], jac[:, k, 2], gaps[:, k], inverse_mass[:, k],
+                 scaled[:, k, 0], scaled[:, k, 1], scaled[:, k, 2]) for k in range(jac.shape[1])]
+        impulse = np.zeros(gaps.shape)
+        step_x, step_y, step_t = desired[:, 0].copy(), desired[:, 1].copy(), desired[:, 2].copy()
+        iterations = 1 if jac.shape[1] == 1 else self.solver_iterations
+        for _ in range(iterations):
+            largest = 0.0
+            for k, (jx, jy, jt, gap, inv_mass, sx, sy, st) in enumerate(rows):
+                residual = jx * step_x + jy * step_y + jt * step_t + gap
+                updated = np.maximum(impulse[:, k] - residual * inv_mass, 0.0)
+                change = updated - impulse[:, k]
+                step_x += sx * change
+                step_y += sy * change
+                step_t += st * change
+                impulse[:, k] = updated
+                largest = max(largest, float(np.max(np.abs(change))))
+            if largest < 1e-10:
+                break
+        return np.stack([step_x, step_y, step_t], axis=1)
+
+        return step, (touch_a, touch_b)
+
+    def _first_hit(self, start: tuple[np.ndarray, ...], end: tuple[np.ndarray, ...],
+                   touch: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """Fraction of the step at which the first not-yet-touching pair reaches contact."""
+        model = self.model
+        level = model.tolerance / 2.0
+        hit = np.ones(start[0].shape[0])
+        for (dist0, along0, dist1, along1, touching, lengths) in (
+                (start[0], start[1], end[0], end[1], touch[0], model.world_edge_length),
+                (start[2], start[3], end[2], end[3], touch[1], model.robot_edge_length)):
+            crossing = (~touching) & (dist0 > level) & (dist1 < level)
+            if not np.any(crossing):
+                continue
+            with np.errstate(divide='ignore', invalid='ignore'):
+                fraction = (dist0 - level) / (dist0 - dist1)
+            along = along0 + fraction * (along1 - along0)
+            tol = model.tolerance
+            crossing &= (along >= -tol) & (along <= lengths + tol)
+            candidate = np.where(crossing, fraction, np.inf).min(axis=(1, 2))
+            hit = np.minimum(hit, np.clip(candidate, 0.0, 1.0))
+        return hit
