@@ -1,0 +1,511 @@
+"""CERRT and Reactive CERRT over particle beliefs.
+
+Both planners grow an RRT whose nodes are beliefs: a particle set in one consistent contact state.
+An extension simulates one action (connect, guarded or slide) for every particle.
+
+* :class:`CerrtPlanner` rejects an extension whose particles end in different contact states.
+* :class:`ReactiveCerrtPlanner` splits such an outcome into *sibling states*, one per observable
+  signature (the sensing sides in contact), provided each sibling is consistent in its full contact
+  state; siblings the sensors cannot tell apart are rejected. The siblings are then merged back, either
+  into one of them (the primary) with one guarded, slide or connect action per secondary, or all into
+  a new state with one common action. Only the merged primary enters the tree, with the siblings and
+  their merge actions recorded; the extracted plan has a branch per sibling, keyed by its signature.
+
+Usage, as in OMPL::
+
+    problem = Problem(load_scenario('config/grasp.yaml'), seed=3)
+    planner = ReactiveCerrtPlanner(problem)
+    status = planner.solve(Termination(time_budget=60.0))
+    if status:
+        plan = planner.plan()
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rcerrt_ros.exceptions import ProblemError, RcerrtError
+from rcerrt_ros.planning.belief import belief_covariance, belief_mean
+from rcerrt_ros.planning.geometry import rotate_vectors, wrap_angle
+from rcerrt_ros.planning.problem import PlannerStatistics, PlannerStatus, Problem, Termination
+from rcerrt_ros.planning.scenario import PlannerSettings
+from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator, Outcome, StopReason
+
+LOGGER = logging.getLogger(__name__)
+
+#: Penetration [m] beyond which a simulated outcome is treated as a failed simulation.
+MAX_PENETRATION = 0.003
+
+
+@dataclass
+class BeliefState:
+    """A particle set in one contact state.
+
+    Attributes:
+        particles: ``(N, 3)`` configurations.
+        bits: ``(NR, NW)`` contact state shared by every particle.
+        sensed: ``(NR,)`` sensing sides in contact (the observable signature).
+        normals: ``(NR, 2)`` mean unit contact normal per robot surface, gripper frame (0 if none).
+        travel: Mean distance moved by the action that produced this state [m].
+        travel_bin: Bin of the travelled distance when the signature uses proprioception, else -1.
+    """
+
+    particles: np.ndarray
+    bits: np.ndarray
+    sensed: np.ndarray
+    normals: np.ndarray
+    travel: float = 0.0
+    travel_bin: int = -1
+
+    @property
+    def mean(self) -> np.ndarray:
+        """Mean configuration."""
+        return belief_mean(self.particles)
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """3x3 covariance."""
+        return belief_covariance(self.particles)
+
+    @property
+    def in_contact(self) -> bool:
+        """Whether any part of the gripper touches the world."""
+        return bool(self.bits.any())
+
+
+@dataclass
+class SiblingBranch:
+    """One sibling state of a split and how it rejoins the primary.
+
+    Attributes:
+        state: The sibling right after the splitting action.
+        merge_action: The action that merges it (None for the primary of an into-existing merge).
+        merged: The sibling's particles after the merge action (None when ``merge_action`` is None).
+        reaches_goal: True for a contingent branch that reaches the goal instead of merging.
+    """
+
+    state: BeliefState
+    merge_action: Action | None = None
+    merged: BeliefState | None = None
+    reaches_goal: bool = False
+
+
+@dataclass
+class TreeNode:
+    """A node of the search tree.
+
+    Attributes:
+        id: Index in the tree.
+        parent: Parent id, -1 for the root.
+        action: Action from the parent (None for the root).
+        state: The belief (for a merged node: the union of all merged siblings).
+        siblings: Sibling branches when the action split the belief (primary first).
+        strategy: ``existing`` or ``new`` for a merged node, empty otherwise.
+        failures: Failed extensions from this node.
+        is_goal: Whether the belief satisfies the goal.
+    """
+
+    id: int
+    parent: int
+    action: Action | None
+    state: BeliefState
+    siblings: list[SiblingBranch] = field(default_factory=list)
+    strategy: str = ''
+    failures: int = 0
+    is_goal: bool = False
+
+
+class CerrtPlanner:
+    """Contact-Exploiting RRT (the non-reactive baseline).
+
+    Args:
+        problem: Scenario, start belief and goal.
+        settings: Planner settings; the scenario's defaults when None.
+        seed: Random seed; ``settings.seed`` when None.
+    """
+
+    name = 'cerrt'
+    reactive = False
+
+    def __init__(self, problem: Problem, settings: PlannerSettings | None = None, seed: int | None = None) -> None:
+        self.problem = problem
+        self.settings = settings if settings is not None else problem.scenario.planner
+        self.seed = self.settings.seed if seed is None else seed
+        self.rng = np.random.default_rng(self.seed)
+        self.model = problem.model
+        self.simulator = ForwardSimulator(self.model, self.settings.rotation_radius)
+        self.metric = np.array([1.0, 1.0, self.settings.rotation_radius])
+        self.motion_noise = problem.scenario.motion_noise
+        self.nodes: list[TreeNode] = []
+        self.statistics = PlannerStatistics()
+        self.solution: int | None = None
+        self.error: ProblemError | None = None
+
+    # ------------------------------------------------------------------ public API
+    def solve(self, termination: Termination) -> PlannerStatus:
+        """Grow the tree until the goal is reached or ``termination`` says stop.
+
+        Returns:
+            ``EXACT_SOLUTION``, ``TIMEOUT``, ``CANCELED``, ``INVALID_START`` or ``INVALID_GOAL``
+            (the reason is kept in :attr:`error`).
+        """
+        termination.start()
+        self.statistics = PlannerStatistics()
+        try:
+            self.problem.check()
+            root_state = self._start_state()
+        except ProblemError as error:
+            self.error = error
+            return PlannerStatus.INVALID_GOAL if error.code == 'INVALID_GOAL' else PlannerStatus.INVALID_START
+        self.nodes = [TreeNode(0, -1, None, root_state, is_goal=self._in_goal(root_state))]
+        self.solution = 0 if self.nodes[0].is_goal else None
+        status = PlannerStatus.EXACT_SOLUTION
+        while self.solution is None:
+            stop = termination.reached(self.statistics.iterations)
+            if stop is not None:
+                status = stop
+                break
+            self.statistics.iterations += 1
+            self._iterate()
+            if termination.progress is not None and self.statistics.iterations % 10 == 0:
+                termination.progress(self.statistics.iterations, len(self.nodes), termination.elapsed)
+        self.statistics.tree_nodes = len(self.nodes)
+        self.statistics.planning_time = termination.elapsed
+        if self.solution is not None:
+            self.statistics.branch_points = sum(1 for n in self.solution_path() if n.siblings)
+        return status
+
+    def solution_path(self) -> list[TreeNode]:
+        """Tree nodes from the root to the goal node.
+
+        Raises:
+            RcerrtError: when there is no solution.
+        """
+        if self.solution is None:
+            raise RcerrtError('no solution: solve() did not reach the goal')
+        path = []
+        index = self.solution
+        while index >= 0:
+            path.append(self.nodes[index])
+            index = self.nodes[index].parent
+        return path[::-1]
+
+    def plan(self):
+        """The solution as a :class:`~rcerrt_ros.planning.plan.Plan`."""
+        from rcerrt_ros.planning.plan import Plan
+        return Plan.from_planner(self)
+
+    # ------------------------------------------------------------------ one iteration
+    def _iterate(self) -> None:
+        target = self._sample()
+        node = self._select(target)
+        action = self._choose_action(node.state, target)
+        new = self._extend(node, action)
+        if new is None:
+            node.failures += 1
+            return
+        if new.is_goal:
+            self.solution = new.id
+            return
+        goal_action = self._connect_action(new.state, self.problem.goal.center, limit=False)
+        reached = self._extend(new, goal_action)
+        if reached is not None and reached.is_goal:
+            self.solution = reached.id
+
+    def _sample(self) -> np.ndarray:
+        goal = self.problem.goal
+        if self.rng.random() < self.settings.goal_bias:
+            return self.rng.uniform(goal.lower, goal.upper)
+        world = self.problem.scenario.world
+        low = np.array([world.bounds_min[0], world.bounds_min[1], -np.pi])
+        high = np.array([world.bounds_max[0], world.bounds_max[1], np.pi])
+        return self.rng.uniform(low, high)
+
+    def _distance(self, means: np.ndarray, target: np.ndarray) -> np.ndarray:
+        delta = means - target
+        delta[:, 2] = wrap_angle(delta[:, 2])
+        return np.linalg.norm(delta * self.metric, axis=1)
+
+    def _select(self, target: np.ndarray) -> TreeNode:
+        """Among the nearest non-exhausted nodes, the one minimising the gamma-weighted cost."""
+        candidates = [n for n in self.nodes if n.failures < self.settings.max_failures]
+        if not candidates:
+            for node in self.nodes:
+                node.failures = 0
+            candidates = self.nodes
+        means = np.array([n.state.mean for n in candidates])
+        distance = self._distance(means, target)
+        nearest = np.argsort(distance, kind='stable')[:self.settings.nearest]
+        uncertainty = np.array([np.sqrt(np.trace(candidates[i].state.covariance * np.outer(self.metric, self.metric)))
+                                for i in nearest])
+        gamma = self.settings.gamma
+        cost = (gamma * uncertainty / max(float(uncertainty.max()), 1e-9)
+                + (1.0 - gamma) * distance[nearest] / max(float(distance[nearest].max()), 1e-9))
+        return candidates[int(nearest[int(np.argmin(cost))])]
+
+    # ------------------------------------------------------------------ actions
+    def _direction(self, state: BeliefState, target: np.ndarray) -> tuple[np.ndarray, float]:
+        delta = target - state.mean
+        delta[2] = float(wrap_angle(delta[2]))
+        length = float(np.linalg.norm(delta * self.metric))
+        return delta, length
+
+    def _connect_action(self, state: BeliefState, target: np.ndarray, limit: bool = True) -> Action:
+        delta, length = self._direction(state, target)
+        if limit and length > self.settings.connect_length:
+            delta = delta * (self.settings.connect_length / length)
+        return Action(ActionType.CONNECT, delta)
+
+    def _guarded_action(self, state: BeliefState, target: np.ndarray) -> Action:
+        delta, length = self._direction(state, target)
+        return Action(ActionType.GUARDED, delta / max(length, 1e-9) * self.settings.guarded_length)
+
+    def _slide_action(self, state: BeliefState, target: np.ndarray, press: float) -> Action:
+        """Move towards the target while pressing into the current contacts."""
+        delta, length = self._direction(state, target)
+        direction = delta / max(length, 1e-9)
+        normal = self._world_normal(state)
+        direction = direction + np.array([-normal[0], -normal[1], 0.0]) * press
+        norm = float(np.linalg.norm(direction * self.metric))
+        return Action(ActionType.SLIDE, direction / max(norm, 1e-9) * self.settings.slide_length)
+
+    def _world_normal(self, state: BeliefState) -> np.ndarray:
+        """Mean contact normal of a state in the world frame (zero in free space)."""
+        present = np.any(state.bits, axis=1)
+        if not np.any(present):
+            return np.zeros(2)
+        normal = rotate_vectors(state.mean[2], state.normals[present].sum(axis=0))
+        norm = float(np.linalg.norm(normal))
+        return normal / norm if norm > 1e-9 else np.zeros(2)
+
+    def _choose_action(self, state: BeliefState, target: np.ndarray) -> Action:
+        """Slide (in contact) or guarded (in free space) with probability gamma, else connect."""
+        if self.rng.random() < self.settings.gamma:
+            if state.in_contact:
+                return self._slide_action(state, target, press=float(self.rng.uniform(0.2, 1.5)))
+            return self._guarded_action(state, target)
+        return self._connect_action(state, target)
+
+    # ------------------------------------------------------------------ extension
+    def _simulate(self, particles: np.ndarray, action: Action) -> Outcome:
+        noise = None
+        if np.any(self.motion_noise > 0.0):
+            noise = self.rng.normal(0.0, 1.0, particles.shape) * self.motion_noise
+        return self.simulator.simulate(particles, action, noise)
+
+    def _valid_outcome(self, outcome: Outcome) -> bool:
+        return bool(np.all(outcome.penetration <= MAX_PENETRATION)
+                    and not np.any(outcome.reason == StopReason.STEP_LIMIT))
+
+    def _state(self, outcome: Outcome, members: np.ndarray, travel_bin: int = -1) -> BeliefState:
+        normals = outcome.normals[members].sum(axis=0)
+        norms = np.linalg.norm(normals, axis=1, keepdims=True)
+        normals = np.where(norms > 1e-9, normals / np.maximum(norms, 1e-9), 0.0)
+        return BeliefState(outcome.configs[members].copy(), outcome.bits[members[0]].copy(),
+                           outcome.sensed[members[0]].copy(), normals, float(outcome.travel[members].mean()),
+                           travel_bin)
+
+    def _start_state(self) -> BeliefState:
+        particles = self.problem.start
+        summary = self.model.summarize(particles)
+        keys = summary.bits.reshape(len(particles), -1)
+        if np.any(keys != keys[0]):
+            raise ProblemError('start', 'start particles are in different contact states', 'INVALID_START')
+        outcome = Outcome(particles.copy(), summary.bits, summary.normals, self.model.signature_bits(summary.bits),
+                          np.zeros(len(particles)), np.zeros(len(particles), dtype=int), summary.penetration)
+        return self._state(outcome, np.arange(len(particles)))
+
+    def _acceptable(self, state: BeliefState) -> bool:
+        """Whether a consistent end state may enter the tree (no silent contacts unless allowed)."""
+        if self.settings.allow_silent_contacts:
+            return True
+        return not bool(np.any(np.any(state.bits, axis=1) & ~self.model.is_sensor_surface))
+
+    def _groups(self, outcome: Outcome) -> list[np.ndarray]:
+        """Particle indices grouped by full contact state."""
+        keys = outcome.bits.reshape(len(outcome.configs), -1)
+        _, inverse = np.unique(keys, axis=0, return_inverse=True)
+        return [np.nonzero(inverse.ravel() == g)[0] for g in range(int(inverse.max()) + 1)]
+
+    def _add(self, parent: TreeNode, action: Action, state: BeliefState, siblings: list[SiblingBranch] | None = None,
+             strategy: str = '') -> TreeNode:
+        node = TreeNode(len(self.nodes), parent.id, action, state, siblings or [], strategy,
+                        is_goal=self._in_goal(state))
+        self.nodes.append(node)
+        return node
+
+    def _in_goal(self, state: BeliefState) -> bool:
+        inside = self.problem.goal.contains(state.particles)
+        return bool(inside.mean() >= self.problem.goal.fraction - 1e-12)
+
+    def _extend(self, node: TreeNode, action: Action) -> TreeNode | None:
+        """Simulate ``action`` from ``node``; add the resulting node, or return None when rejected."""
+        outcome = self._simulate(node.state.particles, action)
+        if not self._valid_outcome(outcome) or outcome.travel.mean() < self.settings.min_motion:
+            self.statistics.rejected_other += 1
+            return None
+        groups = self._groups(outcome)
+        if len(groups) == 1:
+            state = self._state(outcome, groups[0])
+            if not self._acceptable(state):
+                self.statistics.rejected_other += 1
+                return None
+            return self._add(node, action, state)
+        return self._extend_inconsistent(node, action, outcome, groups)
+
+    def _extend_inconsistent(self, node: TreeNode, action: Action, outcome: Outcome,
+                             groups: list[np.ndarray]) -> TreeNode | None:
+        """CERRT rejects outcomes in several contact states."""
+        self.statistics.rejected_inconsistent += 1
+        return None
+
+
+class ReactiveCerrtPlanner(CerrtPlanner):
+    """Reactive CERRT: splits inconsistent outcomes into sibling states and merges them back."""
+
+    name = 'rcerrt'
+    reactive = True
+
+    def _signature_keys(self, outcome: Outcome) -> np.ndarray:
+        """One row per particle: sensed sides, plus the travel bin with proprioception."""
+        keys = outcome.sensed.astype(np.int64)
+        if self.settings.proprioception:
+            bins = np.floor(outcome.travel / self.settings.travel_resolution).astype(np.int64)
+            keys = np.column_stack([keys, bins])
+        return keys
+
+    def _extend_inconsistent(self, node: TreeNode, action: Action, outcome: Outcome,
+                             groups: list[np.ndarray]) -> TreeNode | None:
+        keys = self._signature_keys(outcome)
+        _, inverse = np.unique(keys, axis=0, return_inverse=True)
+        inverse = inverse.ravel()
+        siblings: list[BeliefState] = []
+        for signature in range(int(inverse.max()) + 1):
+            members = np.nonzero(inverse == signature)[0]
+            states = outcome.bits[members].reshape(len(members), -1)
+            if np.any(states != states[0]):
+                self.statistics.rejected_indistinguishable += 1
+                return None
+            travel_bin = int(keys[members[0], -1]) if self.settings.proprioception else -1
+            state = self._state(outcome, members, travel_bin)
+            if not self._acceptable(state):
+                self.statistics.rejected_other += 1
+                return None
+            siblings.append(state)
+        if len(siblings) == 1:
+            # Same signature, same state: the grouping by state differed only in silent bits.
+            return self._add(node, action, siblings[0])
+        self.statistics.splits += 1
+        siblings.sort(key=lambda s: -len(s.particles))
+        merged = self._merge_into_existing(siblings)
+        if merged is None:
+            merged = self._merge_into_new(siblings)
+        if merged is None:
+            self.statistics.failed_merges += 1
+            return None
+        state, branches, strategy = merged
+        self.statistics.merges += sum(1 for b in branches if b.merge_action is not None)
+        return self._add(node, action, state, branches, strategy)
+
+    # ------------------------------------------------------------------ merging
+    def _merge_actions(self, source: BeliefState, target: BeliefState) -> list[Action]:
+        """Candidate actions taking ``source`` to ``target``: guarded, slide, connect and variants."""
+        goal = target.mean
+        actions = [self._guarded_action(source, goal)]
+        if source.in_contact:
+            actions.append(self._slide_action(source, goal, press=0.5))
+        actions.append(self._connect_action(source, goal, limit=False))
+        while len(actions) < self.settings.merge_attempts:
+            jitter = goal + self.rng.normal(0.0, 1.0, 3) * np.array([0.1, 0.1, 0.2])
+            kind = self.rng.random()
+            if source.in_contact and kind < 0.5:
+                actions.append(self._slide_action(source, jitter, press=float(self.rng.uniform(0.2, 1.5))))
+            elif kind < 0.8:
+                actions.append(self._guarded_action(source, jitter))
+            else:
+                actions.append(self._connect_action(source, jitter, limit=False))
+        return actions[:self.settings.merge_attempts]
+
+    def _consistent_result(self, particles: np.ndarray, action: Action) -> BeliefState | None:
+        """Simulate and return the end state if every particle ends in one acceptable state."""
+        outcome = self._simulate(particles, action)
+        if not self._valid_outcome(outcome):
+            return None
+        keys = outcome.bits.reshape(len(particles), -1)
+        if np.any(keys != keys[0]):
+            return None
+        state = self._state(outcome, np.arange(len(particles)))
+        return state if self._acceptable(state) else None
+
+    def _merge_into_existing(self, siblings: list[BeliefState]) -> tuple[BeliefState, list[SiblingBranch], str] | None:
+        """Merge every secondary into a primary sibling (tried with the two largest as primary)."""
+        for primary_index in range(min(2, len(siblings))):
+            primary = siblings[primary_index]
+            branches = [SiblingBranch(primary)]
+            for index, secondary in enumerate(siblings):
+                if index == primary_index:
+                    continue
+                branch = None
+                for action in self._merge_actions(secondary, primary):
+                    result = self._consistent_result(secondary.particles, action)
+                    if result is not None and np.array_equal(result.bits, primary.bits):
+                        branch = SiblingBranch(secondary, action, result)
+                        break
+                if branch is None:
+                    break
+                branches.append(branch)
+            if len(branches) == len(siblings):
+                particles = np.concatenate([primary.particles] + [b.merged.particles for b in branches[1:]])
+                merged = BeliefState(particles, primary.bits.copy(), primary.sensed.copy(), primary.normals.copy(),
+                                     primary.travel)
+                return merged, branches, 'existing'
+        return None
+
+    def _merge_into_new(self, siblings: list[BeliefState]) -> tuple[BeliefState, list[SiblingBranch], str] | None:
+        """Apply one common action to every sibling so that all end in one new contact state."""
+        everything = np.concatenate([s.particles for s in siblings])
+        union = BeliefState(everything, siblings[0].bits, siblings[0].sensed, siblings[0].normals)
+        for _ in range(self.settings.merge_attempts):
+            target = union.mean + self.rng.normal(0.0, 1.0, 3) * np.array([0.5, 0.5, 0.3])
+            if self.rng.random() < 0.5:
+                action = self._guarded_action(union, target)
+            else:
+                # A press along the mean sibling normal, rotated into the world.
+                reference = max(siblings, key=lambda s: s.in_contact)
+                action = self._slide_action(reference, target, press=float(self.rng.uniform(0.2, 1.5)))
+            results = []
+            for sibling in siblings:
+                result = self._consistent_result(sibling.particles, action)
+                if result is None or (results and not np.array_equal(result.bits, results[0].bits)):
+                    results = []
+                    break
+                results.append(result)
+            if results:
+                particles = np.concatenate([r.particles for r in results])
+                first = results[0]
+                merged = BeliefState(particles, first.bits.copy(), first.sensed.copy(), first.normals.copy(),
+                                     first.travel)
+                branches = [SiblingBranch(s, action, r) for s, r in zip(siblings, results)]
+                return merged, branches, 'new'
+        return None
+
+
+PLANNERS: dict[str, type[CerrtPlanner]] = {'cerrt': CerrtPlanner, 'rcerrt': ReactiveCerrtPlanner}
+
+
+def make_planner(name: str, problem: Problem, settings: PlannerSettings | None = None,
+                 seed: int | None = None) -> CerrtPlanner:
+    """Create a planner by name (``cerrt`` or ``rcerrt``).
+
+    Raises:
+        ProblemError: (``UNKNOWN_PLANNER``) for any other name.
+    """
+    try:
+        cls = PLANNERS[name]
+    except KeyError:
+        raise ProblemError('options.planner', f'unknown planner {name!r} (known: {", ".join(PLANNERS)})',
+                           'UNKNOWN_PLANNER') from None
+    return cls(problem, settings, seed)

@@ -1,0 +1,155 @@
+"""The planning problem, termination conditions and solve status (shaped like OMPL's)."""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Callable
+
+import numpy as np
+
+from rcerrt_ros.exceptions import ProblemError
+from rcerrt_ros.planning.belief import sample_start_particles, validate_particles
+from rcerrt_ros.planning.contact import ContactModel
+from rcerrt_ros.planning.scenario import GoalRegion, Scenario
+
+
+class PlannerStatus(Enum):
+    """Outcome of :meth:`Planner.solve`."""
+
+    EXACT_SOLUTION = 'exact_solution'
+    TIMEOUT = 'timeout'
+    INVALID_START = 'invalid_start'
+    INVALID_GOAL = 'invalid_goal'
+    CANCELED = 'canceled'
+
+    def __bool__(self) -> bool:
+        return self is PlannerStatus.EXACT_SOLUTION
+
+
+class Problem:
+    """A planning problem: scenario, start belief particles and goal region, apart from any planner.
+
+    Args:
+        scenario: World, gripper, noise and planner defaults.
+        start: ``(N, 3)`` explicit start particles; None samples ``scenario.start`` with ``seed``.
+        goal: Goal region; None uses ``scenario.goal``.
+        seed: Seed for sampling the start particles.
+        particle_count: Number of particles to sample (``scenario.start.particles`` when None).
+
+    The constructor never raises for a bad start or goal: :meth:`check` does, and planners report
+    it as ``INVALID_START`` / ``INVALID_GOAL`` from ``solve``.
+    """
+
+    def __init__(self, scenario: Scenario, start: np.ndarray | None = None, goal: GoalRegion | None = None,
+                 seed: int = 0, particle_count: int | None = None) -> None:
+        self.scenario = scenario
+        self.model = ContactModel(scenario)
+        self.goal = goal if goal is not None else scenario.goal
+        self.seed = seed
+        self._explicit_start = None if start is None else np.asarray(start, dtype=float)
+        self._particle_count = particle_count
+        self._start: np.ndarray | None = None
+
+    @property
+    def start(self) -> np.ndarray:
+        """``(N, 3)`` start particles (sampled on first use).
+
+        Raises:
+            ProblemError: when the start belief is invalid.
+        """
+        if self._start is None:
+            if self._explicit_start is not None:
+                validate_particles(self.model, self.scenario.world, self._explicit_start)
+                self._start = self._explicit_start.copy()
+            else:
+                rng = np.random.default_rng(self.seed)
+                self._start = sample_start_particles(self.model, self.scenario.start, rng, self._particle_count)
+        return self._start
+
+    def check(self) -> None:
+        """Validate start and goal.
+
+        Raises:
+            ProblemError: with code ``INVALID_START`` or ``INVALID_GOAL`` naming the field.
+        """
+        _ = self.start
+        goal = self.goal
+        world = self.scenario.world
+        if not (np.all(np.isfinite(goal.lower)) and np.all(np.isfinite(goal.upper))):
+            raise ProblemError('goal', 'bounds must be finite', 'INVALID_GOAL')
+        if np.any(goal.upper < goal.lower):
+            raise ProblemError('goal.max', f'{goal.upper.tolist()} is below goal.min {goal.lower.tolist()}',
+                               'INVALID_GOAL')
+        if np.any(goal.upper[:2] - goal.lower[:2] <= 0.0):
+            raise ProblemError('goal', 'the goal region has no extent in x or y (empty region)', 'INVALID_GOAL')
+        if np.any(goal.upper[:2] < world.bounds_min) or np.any(goal.lower[:2] > world.bounds_max):
+            raise ProblemError('goal', f'region {goal.lower.tolist()}..{goal.upper.tolist()} lies outside the '
+                               f'world bounds {world.bounds_min.tolist()}..{world.bounds_max.tolist()}',
+                               'INVALID_GOAL')
+        if not 0.0 < goal.fraction <= 1.0:
+            raise ProblemError('goal.fraction', f'must be in (0, 1], got {goal.fraction}', 'INVALID_GOAL')
+        grid = np.stack(np.meshgrid(*[np.linspace(lo, hi, 7) for lo, hi in zip(goal.lower, goal.upper)]),
+                        axis=-1).reshape(-1, 3)
+        if np.all(self.model.in_collision(grid, margin=self.model.tolerance)):
+            raise ProblemError('goal', 'every configuration of the goal region is in collision (unreachable)',
+                               'INVALID_GOAL')
+
+
+@dataclass
+class Termination:
+    """When ``solve`` must stop: a time budget, an iteration budget, a cancel flag — whichever first.
+
+    Attributes:
+        time_budget: Seconds of wall-clock time; None for no limit.
+        max_iterations: Extension attempts; None for no limit.
+        cancel: Set it (from any thread) to stop the planner promptly with status ``CANCELED``.
+        progress: Called now and then with (iterations, tree nodes, elapsed seconds).
+    """
+
+    time_budget: float | None = None
+    max_iterations: int | None = None
+    cancel: threading.Event = field(default_factory=threading.Event)
+    progress: Callable[[int, int, float], None] | None = None
+    _started: float = field(default=0.0, init=False, repr=False)
+
+    def start(self) -> None:
+        """Start the clock."""
+        self._started = time.monotonic()
+
+    @property
+    def elapsed(self) -> float:
+        """Seconds since :meth:`start`."""
+        return time.monotonic() - self._started
+
+    def reached(self, iterations: int) -> PlannerStatus | None:
+        """The status to stop with, or None to go on."""
+        if self.cancel.is_set():
+            return PlannerStatus.CANCELED
+        if self.time_budget is not None and self.elapsed >= self.time_budget:
+            return PlannerStatus.TIMEOUT
+        if self.max_iterations is not None and iterations >= self.max_iterations:
+            return PlannerStatus.TIMEOUT
+        return None
+
+
+@dataclass
+class PlannerStatistics:
+    """Counters of one ``solve`` call."""
+
+    iterations: int = 0
+    tree_nodes: int = 0
+    splits: int = 0
+    merges: int = 0
+    branch_points: int = 0
+    planning_time: float = 0.0
+    rejected_inconsistent: int = 0
+    rejected_indistinguishable: int = 0
+    rejected_other: int = 0
+    failed_merges: int = 0
+
+    def to_dict(self) -> dict:
+        """JSON-friendly form."""
+        return dict(self.__dict__)
