@@ -1,0 +1,700 @@
+"""Run ROS 2 node executables as subprocesses in tests, and talk to them over DDS.
+
+The pieces, used by ``test/conftest.py`` (fixtures ``start_node``, ``ros_context``,
+``ros_node``) and usable on their own:
+
+- :func:`pick_free_domain_id`: a DDS domain id in 1..101 that no local participant uses.
+- :func:`ros_env`: the environment of an isolated run (domain id, localhost-only discovery,
+  the ament prefix path).
+- :class:`NodeProcess`: a subprocess in its own process group with its output in a file;
+  :meth:`NodeProcess.stop` reaps the whole group (SIGINT, then SIGTERM, then SIGKILL), and
+  the context manager does so even when the test fails.
+- :func:`wait_for_service`, :func:`wait_for_action_server`, :func:`wait_for_topic`,
+  :func:`wait_for_message`, :func:`call_service`, :func:`spin_until`: bounded waits that
+  poll a condition (never a fixed sleep) and fail fast, with the node's output, when the
+  process under test has died.
+
+Run as a script, ``python test/ros_harness.py pick-domain-id`` prints a free domain id
+(the Makefile uses it for ``make test``).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from rclpy.action import ActionClient
+    from rclpy.client import Client
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile
+
+#: Domain ids that are safe on Linux (their ports stay below the ephemeral port range).
+DOMAIN_ID_RANGE = range(1, 102)
+
+# RTPS well-known ports (DDSI-RTPS 2.x, section 9.6.1.1): every port of domain d lies in
+# [PORT_BASE + DOMAIN_GAIN * d, PORT_BASE + DOMAIN_GAIN * (d + 1)).
+_PORT_BASE = 7400
+_DOMAIN_GAIN = 250
+
+#: Default package whose executables :func:`find_executable` looks for.
+DEFAULT_PACKAGE = 'rcerrt_ros'
+
+_POLL_S = 0.05
+
+
+class NodeProcessError(RuntimeError):
+    """A process under test died or misbehaved; the message carries its output."""
+
+
+def _udp_ports_in_use() -> set[int]:
+    """Return the local UDP ports bound on this machine, read from /proc/net/udp{,6}.
+
+    Returns:
+        The set of bound local port numbers (empty where /proc is not available).
+    """
+    ports: set[int] = set()
+    for table in ('/proc/net/udp', '/proc/net/udp6'):
+        try:
+            lines = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            fields = line.split()
+            if len(fields) > 1 and ':' in fields[1]:
+                ports.add(int(fields[1].rsplit(':', 1)[1], 16))
+    return ports
+
+
+def _live_group_members(pgid: int) -> list[int]:
+    """Return the live (non-zombie) processes of process group ``pgid``, read from /proc.
+
+    Zombies are left out: they are dead, and a container's init may never reap them.
+
+    Args:
+        pgid: Process group id.
+
+    Returns:
+        Process ids.
+    """
+    members: list[int] = []
+    for entry in os.scandir('/proc'):
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = Path(entry.path, 'stat').read_text()
+        except OSError:
+            continue
+        fields = stat[stat.rfind(')') + 2:].split()  # state ppid pgrp ...
+        if len(fields) > 2 and int(fields[2]) == pgid and fields[0] not in ('Z', 'X'):
+            members.append(int(entry.name))
+    return members
+
+
+def domain_in_use(domain_id: int, ports_in_use: set[int] | None = None) -> bool:
+    """Tell whether any local DDS participant has bound a port of ``domain_id``.
+
+    Args:
+        domain_id: The DDS domain id.
+        ports_in_use: Bound UDP ports; read from /proc when None.
+
+    Returns:
+        True if a UDP port of the domain's port block is bound.
+    """
+    ports = _udp_ports_in_use() if ports_in_use is None else ports_in_use
+    low = _PORT_BASE + _DOMAIN_GAIN * domain_id
+    return any(low <= port < low + _DOMAIN_GAIN for port in ports)
+
+
+def pick_free_domain_id(start: int | None = None) -> int:
+    """Pick a DDS domain id in 1..101 that no local participant uses.
+
+    The search starts at an offset derived from ``start`` (default: this process id), so
+    that runs started at the same moment are unlikely to pick the same id.
+
+    Args:
+        start: Seed of the first id tried.
+
+    Returns:
+        A free domain id.
+
+    Raises:
+        RuntimeError: If every id in the range is in use.
+    """
+    ports = _udp_ports_in_use()
+    ids = list(DOMAIN_ID_RANGE)
+    offset = (os.getpid() if start is None else start) % len(ids)
+    for domain_id in ids[offset:] + ids[:offset]:
+        if not domain_in_use(domain_id, ports):
+            return domain_id
+    raise RuntimeError(f'all DDS domain ids {ids[0]}..{ids[-1]} are in use on this machine')
+
+
+def ament_prefix_path() -> str:
+    """Return the ament prefix path for processes under test.
+
+    Returns:
+        ``AMENT_PREFIX_PATH`` if set, else the prefix of this interpreter (the venv).
+    """
+    return os.environ.get('AMENT_PREFIX_PATH') or sys.prefix
+
+
+def ros_env(
+    domain_id: int | None = None, extra: Mapping[str, str] | None = None
+) -> dict[str, str]:
+    """Build the environment of an isolated ROS 2 process.
+
+    Args:
+        domain_id: DDS domain id; default: ``ROS_DOMAIN_ID`` of this process, or a free one.
+        extra: Variables to add or override.
+
+    Returns:
+        A copy of this process's environment with ``ROS_DOMAIN_ID``,
+        ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, ``AMENT_PREFIX_PATH`` and unbuffered,
+        uncoloured output set.
+    """
+    env = dict(os.environ)
+    if domain_id is None:
+        domain_id = int(env.get('ROS_DOMAIN_ID') or pick_free_domain_id())
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env.pop('ROS_LOCALHOST_ONLY', None)  # deprecated; conflicts with the discovery range
+    env.pop('ROS_STATIC_PEERS', None)
+    env['AMENT_PREFIX_PATH'] = ament_prefix_path()
+    env['PYTHONUNBUFFERED'] = '1'
+    env['RCUTILS_COLORIZED_OUTPUT'] = '0'
+    env['RCUTILS_LOGGING_BUFFERED_STREAM'] = '0'
+    if extra:
+        env.update(extra)
+    return env
+
+
+def find_executable(name: str, package: str = DEFAULT_PACKAGE) -> Path:
+    """Find an installed console script of a package.
+
+    Looks in this interpreter's ``bin`` (the venv route, ``pip install .``), then in
+    ``<prefix>/lib/<package>/`` of every ``AMENT_PREFIX_PATH`` entry (the colcon route,
+    where ``ros2 run`` looks).
+
+    Args:
+        name: Executable name, e.g. ``planner``.
+        package: Package that installs it.
+
+    Returns:
+        The path of the executable.
+
+    Raises:
+        FileNotFoundError: If it is not installed in any of those places.
+    """
+    candidates = [Path(sys.prefix) / 'bin' / name]
+    for prefix in ament_prefix_path().split(os.pathsep):
+        if prefix:
+            candidates.append(Path(prefix) / 'lib' / package / name)
+    for candidate in candidates:
+        if candidate.is_file() and os.access(candidate, os.X_OK):
+            return candidate
+    searched = ', '.join(str(c) for c in candidates)
+    raise FileNotFoundError(f'executable {name!r} of {package} not installed; searched {searched}')
+
+
+class NodeProcess:
+    """A process under test, in its own process group, with its output captured to a file.
+
+    Use as a context manager, or call :meth:`start` and :meth:`stop`; :meth:`stop` is
+    idempotent and always reaps the whole process group.
+
+    Attributes:
+        command: The command line.
+        name: A short name for messages and the log file.
+        log_path: File that receives the process's stdout and stderr.
+        returncode: Exit status once stopped (negative: killed by that signal), else None.
+        stopped_by: How it ended: 'exited' (before stop), 'SIGINT', 'SIGTERM' or 'SIGKILL'.
+    """
+
+    def __init__(
+        self,
+        command: Sequence[str],
+        log_path: Path | str,
+        *,
+        name: str | None = None,
+        env: Mapping[str, str] | None = None,
+        cwd: Path | str | None = None,
+    ) -> None:
+        """Prepare (not start) a process.
+
+        Args:
+            command: Program and arguments.
+            log_path: File for its output (created, parent folders too).
+            name: Short name; default: the program's file name.
+            env: Full environment; default: :func:`ros_env`.
+            cwd: Working directory; default: this process's.
+        """
+        self.command = [str(part) for part in command]
+        self.name = name or Path(self.command[0]).name
+        self.log_path = Path(log_path)
+        self.env = dict(env) if env is not None else ros_env()
+        self.cwd = cwd
+        self.returncode: int | None = None
+        self.stopped_by: str | None = None
+        self._popen: subprocess.Popen[bytes] | None = None
+        self._pgid: int | None = None
+
+    @classmethod
+    def for_executable(
+        cls,
+        executable: str,
+        args: Sequence[str] = (),
+        *,
+        log_dir: Path | str,
+        package: str = DEFAULT_PACKAGE,
+        ros_args: Sequence[str] = (),
+        name: str | None = None,
+        env: Mapping[str, str] | None = None,
+    ) -> NodeProcess:
+        """Prepare an installed console script, e.g. ``planner``.
+
+        Args:
+            executable: Console script name.
+            args: Arguments before ``--ros-args``.
+            log_dir: Folder for the log file ``<name>.log``.
+            package: Package that installs the executable.
+            ros_args: Arguments after ``--ros-args`` (e.g. ``['-p', 'seed:=3']``).
+            name: Short name; default: the executable name.
+            env: Full environment; default: :func:`ros_env`.
+
+        Returns:
+            The prepared (not started) process.
+        """
+        command = [str(find_executable(executable, package)), *args]
+        if ros_args:
+            command += ['--ros-args', *ros_args]
+        name = name or executable
+        return cls(command, Path(log_dir) / f'{name}.log', name=name, env=env)
+
+    @property
+    def pid(self) -> int:
+        """Process id of the started process (also its process group id)."""
+        if self._popen is None:
+            raise NodeProcessError(f'{self.name} was not started')
+        return self._popen.pid
+
+    def start(self) -> NodeProcess:
+        """Start the process in a new session (so a new process group).
+
+        Returns:
+            self.
+        """
+        if self._popen is not None:
+            raise NodeProcessError(f'{self.name} was already started')
+        self.log_path.parent.mkdir(parents=True, exist_ok=True)
+        with open(self.log_path, 'ab') as log:
+            self._popen = subprocess.Popen(
+                self.command,
+                stdin=subprocess.DEVNULL,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                env=self.env,
+                cwd=self.cwd,
+                start_new_session=True,
+            )
+        self._pgid = self._popen.pid
+        return self
+
+    def is_running(self) -> bool:
+        """Tell whether the main process is still running."""
+        return self._popen is not None and self._popen.poll() is None
+
+    def group_members(self) -> list[int]:
+        """Return the ids of the live (non-zombie) processes of the process group.
+
+        Returns:
+            Process ids, the main process included while it runs.
+        """
+        if self._pgid is None:
+            return []
+        return _live_group_members(self._pgid)
+
+    def group_alive(self) -> bool:
+        """Tell whether any live process of the process group is left."""
+        return bool(self.group_members())
+
+    def output(self) -> str:
+        """Return everything the process has written so far."""
+        try:
+            return self.log_path.read_text(errors='replace')
+        except FileNotFoundError:
+            return ''
+
+    def tail(self, lines: int = 40) -> str:
+        """Return the last ``lines`` lines of the output."""
+        return '\n'.join(self.output().splitlines()[-lines:])
+
+    def describe(self) -> str:
+        """Return a one-line state plus the tail of the output, for failure messages."""
+        if self._popen is None:
+            state = 'not started'
+        elif self.is_running():
+            state = f'running (pid {self.pid})'
+        else:
+            state = f'exited with {self._popen.returncode}'
+        return f'{self.name}: {state}; log {self.log_path}:\n{self.tail()}'
+
+    def check_running(self) -> None:
+        """Raise if the process is not running.
+
+        Raises:
+            NodeProcessError: With the output, if it has exited or was never started.
+        """
+        if not self.is_running():
+            raise NodeProcessError(f'process died: {self.describe()}')
+
+    def wait_for_output(self, pattern: str | re.Pattern[str], timeout: float = 10.0) -> re.Match[str]:
+        """Wait until the output matches a regular expression.
+
+        Args:
+            pattern: Regular expression searched in the whole output.
+            timeout: Seconds to wait at most.
+
+        Returns:
+            The match.
+
+        Raises:
+            TimeoutError: If it does not match in time.
+            NodeProcessError: If the process exits first without having matched.
+        """
+        regex = re.compile(pattern) if isinstance(pattern, str) else pattern
+        deadline = time.monotonic() + timeout
+        while True:
+            match = regex.search(self.output())
+            if match:
+                return match
+            if not self.is_running():
+                raise NodeProcessError(f'exited before printing {regex.pattern!r}: {self.describe()}')
+            if time.monotonic() >= deadline:
+                raise TimeoutError(f'no {regex.pattern!r} within {timeout} s: {self.describe()}')
+            time.sleep(_POLL_S)
+
+    def _wait_group(self, timeout: float) -> bool:
+        """Reap the main process and wait until the whole group is gone, or the timeout."""
+        assert self._popen is not None
+        deadline = time.monotonic() + timeout
+        while True:
+            self._popen.poll()  # reaps the main process once it exits
+            if self._popen.returncode is not None and not self.group_alive():
+                return True
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(_POLL_S)
+
+    def _signal_group(self, sig: signal.Signals) -> None:
+        assert self._pgid is not None
+        try:
+            os.killpg(self._pgid, sig)
+        except ProcessLookupError:
+            pass
+
+    def stop(self, sigint_timeout: float = 10.0, sigterm_timeout: float = 5.0) -> int | None:
+        """Stop and reap the process and every process left in its group.
+
+        Sends SIGINT to the group (a ROS node shuts down cleanly), then SIGTERM, then
+        SIGKILL, each only if the group outlives the previous one's timeout. Idempotent.
+
+        Args:
+            sigint_timeout: Seconds to wait after SIGINT.
+            sigterm_timeout: Seconds to wait after SIGTERM.
+
+        Returns:
+            The exit status of the main process (negative: the signal that killed it), or
+            None if it was never started.
+
+        Raises:
+            NodeProcessError: If processes of the group survive even SIGKILL.
+        """
+        if self._popen is None:
+            return None
+        if self._popen.poll() is not None and self.stopped_by is None:
+            self.stopped_by = 'exited'
+        steps = (
+            (signal.SIGINT, sigint_timeout),
+            (signal.SIGTERM, sigterm_timeout),
+            (signal.SIGKILL, 10.0),
+        )
+        for sig, timeout in steps:
+            if self._wait_group(0.0):
+                break
+            main_was_running = self._popen.poll() is None
+            self._signal_group(sig)
+            done = self._wait_group(timeout)
+            if main_was_running and self._popen.returncode is not None and self.stopped_by is None:
+                self.stopped_by = sig.name
+            if done:
+                break
+        self.returncode = self._popen.wait()
+        if self.group_alive():
+            raise NodeProcessError(
+                f'{self.name}: processes {self.group_members()} survived SIGKILL')
+        return self.returncode
+
+    def __enter__(self) -> NodeProcess:
+        """Start the process."""
+        return self.start()
+
+    def __exit__(self, *exc_info: object) -> None:
+        """Stop and reap it, whatever happened in the block."""
+        self.stop()
+
+
+def _deadline_loop(
+    condition: Callable[[], Any],
+    timeout: float,
+    what: str,
+    process: NodeProcess | None,
+    step: Callable[[float], None] | None = None,
+) -> Any:
+    """Evaluate ``condition`` until it is truthy, the timeout passes, or ``process`` dies.
+
+    Args:
+        condition: Returns a truthy value when done.
+        timeout: Seconds to wait at most.
+        what: Description for the error message.
+        process: Process under test, checked for liveness between tries.
+        step: Waits at most the given seconds between tries (e.g. spins a node); default
+            sleeps briefly.
+
+    Returns:
+        The first truthy value of ``condition``.
+
+    Raises:
+        TimeoutError: If the condition does not hold in time.
+        NodeProcessError: If the process dies first.
+    """
+    deadline = time.monotonic() + timeout
+    while True:
+        result = condition()
+        if result:
+            return result
+        if process is not None:
+            process.check_running()
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            detail = f'\n{process.describe()}' if process is not None else ''
+            raise TimeoutError(f'{what} not within {timeout} s{detail}')
+        if step is None:
+            time.sleep(min(_POLL_S, remaining))
+        else:
+            step(min(0.1, remaining))
+
+
+def wait_for_service(
+    node: Node, client: Client, timeout: float = 20.0, process: NodeProcess | None = None
+) -> None:
+    """Wait until a service server for ``client`` is discovered.
+
+    Args:
+        node: The node that owns the client (for the message only).
+        client: An rclpy service client.
+        timeout: Seconds to wait at most.
+        process: Process expected to offer the service; failing fast if it dies.
+
+    Raises:
+        TimeoutError: If no server appears in time.
+        NodeProcessError: If ``process`` dies first.
+    """
+    _deadline_loop(
+        client.service_is_ready,
+        timeout,
+        f'service {client.srv_name} (seen from {node.get_fully_qualified_name()})',
+        process,
+    )
+
+
+def wait_for_action_server(
+    node: Node, client: ActionClient, timeout: float = 20.0, process: NodeProcess | None = None
+) -> None:
+    """Wait until an action server for ``client`` is discovered.
+
+    Args:
+        node: The node that owns the client (for the message only).
+        client: An rclpy action client.
+        timeout: Seconds to wait at most.
+        process: Process expected to offer the action; failing fast if it dies.
+
+    Raises:
+        TimeoutError: If no server appears in time.
+        NodeProcessError: If ``process`` dies first.
+    """
+    _deadline_loop(
+        client.server_is_ready,
+        timeout,
+        f'action server {client._action_name} (seen from {node.get_fully_qualified_name()})',
+        process,
+    )
+
+
+def wait_for_topic(
+    node: Node,
+    topic: str,
+    timeout: float = 20.0,
+    process: NodeProcess | None = None,
+    min_publishers: int = 1,
+) -> list[str]:
+    """Wait until ``topic`` has at least ``min_publishers`` publishers in the ROS graph.
+
+    Args:
+        node: A node whose graph view is used.
+        topic: Fully qualified topic name, e.g. ``/rcerrt/plan``.
+        timeout: Seconds to wait at most.
+        process: Process expected to publish; failing fast if it dies.
+        min_publishers: Publishers needed.
+
+    Returns:
+        The message type names of the topic.
+
+    Raises:
+        TimeoutError: If the publishers do not appear in time.
+        NodeProcessError: If ``process`` dies first.
+    """
+    def ready() -> list[str] | None:
+        if node.count_publishers(topic) < min_publishers:
+            return None
+        types = dict(node.get_topic_names_and_types()).get(topic)
+        return list(types) if types else None
+
+    return _deadline_loop(ready, timeout, f'{min_publishers} publisher(s) on {topic}', process)
+
+
+def spin_until(
+    node: Node,
+    condition: Callable[[], Any],
+    timeout: float = 20.0,
+    process: NodeProcess | None = None,
+    what: str = 'condition',
+) -> Any:
+    """Spin ``node`` (in its own context) until ``condition`` is truthy.
+
+    Args:
+        node: Node to spin; its callbacks run on this thread.
+        condition: Returns a truthy value when done.
+        timeout: Seconds to wait at most.
+        process: Process under test; failing fast if it dies.
+        what: Description for the error message.
+
+    Returns:
+        The first truthy value of ``condition``.
+
+    Raises:
+        TimeoutError: If the condition does not hold in time.
+        NodeProcessError: If ``process`` dies first.
+    """
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        return _deadline_loop(
+            condition, timeout, what, process, step=lambda s: executor.spin_once(timeout_sec=s)
+        )
+    finally:
+        executor.remove_node(node)
+        executor.shutdown(timeout_sec=1.0)
+
+
+def call_service(
+    node: Node,
+    client: Client,
+    request: Any,
+    timeout: float = 30.0,
+    process: NodeProcess | None = None,
+) -> Any:
+    """Call a service and wait for the response, spinning ``node``.
+
+    Args:
+        node: The node that owns the client.
+        client: An rclpy service client whose server is ready.
+        request: The request message.
+        timeout: Seconds to wait for the response at most.
+        process: Process serving the call; failing fast if it dies.
+
+    Returns:
+        The response message.
+
+    Raises:
+        TimeoutError: If no response arrives in time.
+        NodeProcessError: If ``process`` dies first.
+    """
+    future = client.call_async(request)
+    try:
+        spin_until(node, future.done, timeout, process, what=f'response of {client.srv_name}')
+    except BaseException:
+        client.remove_pending_request(future)
+        raise
+    return future.result()
+
+
+def wait_for_message(
+    node: Node,
+    msg_type: type,
+    topic: str,
+    timeout: float = 20.0,
+    process: NodeProcess | None = None,
+    qos: QoSProfile | int = 10,
+    predicate: Callable[[Any], bool] | None = None,
+) -> Any:
+    """Subscribe to ``topic`` and wait for a message (that satisfies ``predicate``).
+
+    Args:
+        node: Node to subscribe with and spin.
+        msg_type: Message class, e.g. ``std_msgs.msg.String``.
+        topic: Topic name.
+        timeout: Seconds to wait at most.
+        process: Process expected to publish; failing fast if it dies.
+        qos: QoS profile or history depth (match the publisher, e.g. latched topics need
+            transient local durability).
+        predicate: Accepts a message; default: any message.
+
+    Returns:
+        The first message received that satisfies ``predicate``.
+
+    Raises:
+        TimeoutError: If none arrives in time.
+        NodeProcessError: If ``process`` dies first.
+    """
+    received: list[Any] = []
+
+    def on_message(msg: Any) -> None:
+        if not received and (predicate is None or predicate(msg)):
+            received.append(msg)
+
+    subscription = node.create_subscription(msg_type, topic, on_message, qos)
+    try:
+        spin_until(node, lambda: received, timeout, process, what=f'message on {topic}')
+    finally:
+        node.destroy_subscription(subscription)
+    return received[0]
+
+
+def main(argv: Sequence[str]) -> int:
+    """Command line: ``pick-domain-id`` prints a free DDS domain id.
+
+    Args:
+        argv: Arguments after the program name.
+
+    Returns:
+        The exit status.
+    """
+    if list(argv) == ['pick-domain-id']:
+        sys.stdout.write(f'{pick_free_domain_id()}\n')
+        return 0
+    sys.stderr.write('usage: ros_harness.py pick-domain-id\n')
+    return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main(sys.argv[1:]))

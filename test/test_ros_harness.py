@@ -1,0 +1,165 @@
+"""Self-tests of test/ros_harness.py with tiny rclpy programs instead of our nodes.
+
+A subprocess offering std_srvs/Trigger is started under the harness, called over DDS in this
+run's domain, and must be gone (its whole process group) afterwards; the SIGINT -> SIGTERM
+-> SIGKILL escalation, the reaping on a failing test body, and the domain id picker are
+checked too.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+import ros_harness
+
+TRIGGER_SERVER = textwrap.dedent('''
+    import sys
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from std_srvs.srv import Trigger
+
+    def answer(request, response):
+        response.success = True
+        response.message = 'pong from domain %s' % sys.argv[1]
+        return response
+
+    rclpy.init()
+    node = rclpy.create_node('harness_trigger_server')
+    node.create_service(Trigger, '/harness/trigger', answer)
+    print('serving', flush=True)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    print('shut down cleanly', flush=True)
+    rclpy.try_shutdown()
+''')
+
+# Ignores SIGINT and SIGTERM, and leaves a grandchild in its process group.
+STUBBORN = textwrap.dedent('''
+    import signal, subprocess, sys, time
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(120)'])
+    print('child', child.pid, flush=True)
+    while True:
+        time.sleep(0.1)
+''')
+
+
+def _pid_alive(pid: int) -> bool:
+    """Tell whether ``pid`` is a live (not zombie) process."""
+    try:
+        stat = Path(f'/proc/{pid}/stat').read_text()
+    except FileNotFoundError:
+        return False
+    return stat[stat.rfind(')') + 2] not in 'ZX'
+
+
+def test_trigger_service_over_dds(start_node, ros_node, ros_domain_id: int) -> None:
+    from std_srvs.srv import Trigger
+
+    server = start_node(
+        'trigger_server', name='trigger_server',
+        command=[sys.executable, '-c', TRIGGER_SERVER, str(ros_domain_id)])
+    assert server.env['ROS_DOMAIN_ID'] == str(ros_domain_id)
+    assert server.env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+
+    client = ros_node.create_client(Trigger, '/harness/trigger')
+    ros_harness.wait_for_service(ros_node, client, timeout=30.0, process=server)
+    response = ros_harness.call_service(ros_node, client, Trigger.Request(), process=server)
+    assert response.success
+    assert response.message == f'pong from domain {ros_domain_id}'
+
+    pid = server.pid
+    assert server.stop() == 0
+    assert server.stopped_by == 'SIGINT'
+    assert 'shut down cleanly' in server.output()
+    assert not _pid_alive(pid)
+    assert not server.group_alive()
+    assert server.stop() == 0  # idempotent
+
+
+def test_escalates_to_sigkill_and_reaps_the_group(tmp_path: Path) -> None:
+    process = ros_harness.NodeProcess([sys.executable, '-c', STUBBORN], tmp_path / 'stubborn.log')
+    with process:
+        match = process.wait_for_output(r'child (\d+)', timeout=20.0)
+        grandchild = int(match.group(1))
+        assert _pid_alive(grandchild)
+        assert set(process.group_members()) == {process.pid, grandchild}
+        started = time.monotonic()
+        assert process.stop(sigint_timeout=0.5, sigterm_timeout=0.5) == -9
+        assert time.monotonic() - started < 10.0
+    assert process.stopped_by == 'SIGKILL'
+    assert not _pid_alive(grandchild)
+    assert not process.group_alive()
+
+
+def test_context_manager_reaps_on_failure(tmp_path: Path) -> None:
+    process = ros_harness.NodeProcess(
+        [sys.executable, '-c', 'import time; time.sleep(120)'], tmp_path / 'sleeper.log')
+    with pytest.raises(RuntimeError, match='test body failed'):
+        with process:
+            pid = process.pid
+            assert _pid_alive(pid)
+            raise RuntimeError('test body failed')
+    assert not _pid_alive(pid)
+    assert process.stopped_by == 'SIGINT' and process.returncode not in (None, 0)
+
+
+def test_wait_fails_fast_when_the_process_dies(start_node, ros_node) -> None:
+    from std_srvs.srv import Trigger
+
+    crasher = start_node(
+        'crasher', command=[sys.executable, '-c', 'print("boom"); raise SystemExit(3)'])
+    client = ros_node.create_client(Trigger, '/harness/nobody_serves_this')
+    started = time.monotonic()
+    with pytest.raises(ros_harness.NodeProcessError, match='exited with 3') as error:
+        ros_harness.wait_for_service(ros_node, client, timeout=30.0, process=crasher)
+    assert time.monotonic() - started < 10.0
+    assert 'boom' in str(error.value)
+    assert crasher.stop() == 3 and crasher.stopped_by == 'exited'
+
+
+def test_wait_for_service_times_out(ros_node) -> None:
+    from std_srvs.srv import Trigger
+
+    client = ros_node.create_client(Trigger, '/harness/nobody_serves_this')
+    started = time.monotonic()
+    with pytest.raises(TimeoutError, match='/harness/nobody_serves_this'):
+        ros_harness.wait_for_service(ros_node, client, timeout=0.5)
+    assert 0.5 <= time.monotonic() - started < 5.0
+
+
+def test_find_executable_reports_where_it_looked() -> None:
+    with pytest.raises(FileNotFoundError, match=r'lib/rcerrt_ros/no_such_node'):
+        ros_harness.find_executable('no_such_node')
+
+
+def test_picks_a_domain_nobody_uses() -> None:
+    # Occupy the port block of the domain the picker would try first.
+    first = ros_harness.DOMAIN_ID_RANGE[12345 % len(ros_harness.DOMAIN_ID_RANGE)]
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        try:
+            sock.bind(('127.0.0.1', 7400 + 250 * first + 123))
+        except OSError:
+            pass  # taken already: then it is in use all the same
+        assert ros_harness.domain_in_use(first)
+        picked = ros_harness.pick_free_domain_id(start=12345)
+    assert picked != first
+    assert picked in ros_harness.DOMAIN_ID_RANGE
+    assert not ros_harness.domain_in_use(picked)
+
+
+def test_this_run_is_isolated(ros_domain_id: int) -> None:
+    assert ros_domain_id in ros_harness.DOMAIN_ID_RANGE
+    assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    env = ros_harness.ros_env(extra={'EXTRA': '1'})
+    assert env['ROS_DOMAIN_ID'] == str(ros_domain_id) and env['EXTRA'] == '1'
+    assert 'ROS_LOCALHOST_ONLY' not in env
