@@ -203,9 +203,34 @@ class ContactModel:
                 surface[mask] = self.sensor_surface_ids[index][side]
         return surface
 
-    def signature_bits(self, bits: np.ndarray) -> np.ndarray:
-        """``(P, NR)`` booleans: which sensing sides are in contact (silent parts masked out)."""
-        return np.any(bits, axis=2) & self.is_sensor_surface
+    def sensed_sides(self, bits: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        """The observable signature: per sensor in contact, the one side its net force points at.
+
+        A pad measures one net force, so however many of its faces touch, the executor reports one
+        side: the side of the summed contact normals (:func:`classify_side`), as modelled here.
+
+        Args:
+            bits: ``(P, NR, NW)`` contact states.
+            normals: ``(P, NR, 2)`` summed gripper-frame normals per robot surface.
+
+        Returns:
+            ``(P, NR)`` booleans, at most one side set per sensor.
+        """
+        sensed = np.zeros(bits.shape[:2], dtype=bool)
+        for ids, inward in zip(self.sensor_surface_ids, self._sensor_inward):
+            touching = np.any(bits[:, ids, :], axis=(1, 2))
+            if not np.any(touching):
+                continue
+            total = normals[touching][:, ids].sum(axis=1)
+            side = np.argmax(total @ inward.T, axis=1)
+            sensed[np.nonzero(touching)[0], ids[side]] = True
+        return sensed
+
+    def sensor_normal(self, sensor_index: int, normals: np.ndarray) -> np.ndarray:
+        """Unit net contact normal (gripper frame) of one sensor from per-surface normals ``(..., NR, 2)``."""
+        total = normals[..., self.sensor_surface_ids[sensor_index], :].sum(axis=-2)
+        norm = np.linalg.norm(total, axis=-1, keepdims=True)
+        return np.where(norm > 1e-12, total / np.maximum(norm, 1e-12), 0.0)
 
     def has_silent_contact(self, bits: np.ndarray) -> np.ndarray:
         """Whether a palm or finger body touches the world, per particle."""

@@ -314,7 +314,8 @@ class CerrtPlanner:
         keys = summary.bits.reshape(len(particles), -1)
         if np.any(keys != keys[0]):
             raise ProblemError('start', 'start particles are in different contact states', 'INVALID_START')
-        outcome = Outcome(particles.copy(), summary.bits, summary.normals, self.model.signature_bits(summary.bits),
+        outcome = Outcome(particles.copy(), summary.bits, summary.normals,
+                          self.model.sensed_sides(summary.bits, summary.normals),
                           np.zeros(len(particles)), np.zeros(len(particles), dtype=int), summary.penetration)
         return self._state(outcome, np.arange(len(particles)))
 

@@ -487,7 +487,7 @@ def default_scenario_dir() -> Path:
         from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
         try:
             return Path(get_package_share_directory('rcerrt_ros')) / 'config'
-        except (PackageNotFoundError, ValueError, LookupError):
+        except (PackageNotFoundError, ValueError, LookupError, OSError):
             pass
     except ImportError:
         pass

@@ -97,8 +97,9 @@ class ForwardSimulator:
     Args:
         model: Contact geometry of the scenario.
         rotation_radius: ``rho`` of the C-space metric [m/rad].
-        max_rotation_step: Largest rotation per sub-step [rad]; keeps the linearised sweep of
-            rotating vertices within a fraction of a millimetre.
+        max_rotation_step: Largest rotation per sub-step [rad] near and in contact; keeps the
+            linearised sweep of rotating vertices within a fraction of a millimetre. Far from
+            obstacles the step grows with the clearance, up to 0.5 rad.
         solver_iterations: Projected Gauss-Seidel sweeps of the contact projection.
         max_constraints: Most touching pairs used per particle (deepest first).
         max_substeps: Safety bound on sub-steps per action.
@@ -112,6 +113,8 @@ class ForwardSimulator:
         self.solver_iterations = solver_iterations
         self.max_constraints = max_constraints
         self.max_substeps = max_substeps
+        self.max_free_rotation_step = 0.5
+        self._robot_radius = float(np.max(np.linalg.norm(model.robot_vertices, axis=1)))
         self._weight_inverse = np.array([1.0, 1.0, 1.0 / rotation_radius ** 2])
         self._metric = np.array([1.0, 1.0, rotation_radius])
 
@@ -141,7 +144,7 @@ class ForwardSimulator:
         pairs = model.pair_distances(configs)
         summary = model.summarize(configs, pairs)
         start_bits = summary.bits
-        start_sensed = model.signature_bits(start_bits)
+        start_sensed = model.sensed_sides(start_bits, summary.normals)
 
         for _ in range(self.max_substeps):
             index = np.nonzero(running)[0]
@@ -149,12 +152,12 @@ class ForwardSimulator:
                 break
             sub_pairs = tuple(p[index] for p in pairs)
             sub_configs = configs[index]
-            fraction = self._rotation_limited(command[index, 2], remaining[index])
+            allowance = self._rotation_allowance(sub_pairs)
+            fraction = self._rotation_limited(command[index, 2], remaining[index], allowance)
             desired = command[index] * fraction[:, None]
             step, touch = self._project(sub_configs, sub_pairs, desired)
             rotation = np.abs(step[:, 2])
-            scale = np.where(rotation > self.max_rotation_step,
-                             self.max_rotation_step / np.maximum(rotation, 1e-12), 1.0)
+            scale = np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12), 1.0)
             step *= scale[:, None]
             fraction *= scale
             end_pairs = model.pair_distances(sub_configs + step)
@@ -163,35 +166,75 @@ class ForwardSimulator:
             new_configs = sub_configs + moved
             if np.any(hit < 1.0):
                 end_pairs = model.pair_distances(new_configs)
+            if np.any(np.abs(step[:, 2]) > self.max_rotation_step):
+                moved, new_configs, end_pairs = self._backtrack(sub_configs, moved, end_pairs)
             configs[index] = new_configs
             for full, part in zip(pairs, end_pairs):
                 full[index] = part
             remaining[index] = np.maximum(remaining[index] - fraction * hit, 0.0)
             travel[index] += np.linalg.norm(moved * self._metric, axis=1)
 
-            summary = model.summarize(new_configs, end_pairs)
             done = remaining[index] <= 1e-9
-            if action.type == ActionType.GUARDED:
-                new_sensed = np.any(model.signature_bits(summary.bits) & ~start_sensed[index], axis=1)
-                reason[index[new_sensed]] = StopReason.SENSED_CONTACT
-                done |= new_sensed
-            elif action.type == ActionType.SLIDE:
-                changed = np.any(summary.bits != start_bits[index], axis=(1, 2))
-                reason[index[changed]] = StopReason.CONTACT_CHANGED
+            if action.type != ActionType.CONNECT:
+                summary = model.summarize(new_configs, end_pairs)
+                if action.type == ActionType.GUARDED:
+                    sensed = model.sensed_sides(summary.bits, summary.normals)
+                    changed = np.any(sensed & ~start_sensed[index], axis=1)
+                    reason[index[changed]] = StopReason.SENSED_CONTACT
+                else:
+                    changed = np.any(summary.bits != start_bits[index], axis=(1, 2))
+                    reason[index[changed]] = StopReason.CONTACT_CHANGED
                 done |= changed
             running[index[done]] = False
         else:
             reason[running] = StopReason.STEP_LIMIT
 
         final = model.summarize(configs, pairs)
-        return Outcome(configs, final.bits, final.normals, model.signature_bits(final.bits), travel, reason,
+        return Outcome(configs, final.bits, final.normals, model.sensed_sides(final.bits, final.normals), travel, reason,
                        final.penetration)
 
-    def _rotation_limited(self, command_rotation: np.ndarray, remaining: np.ndarray) -> np.ndarray:
-        """Fraction of the command to take this sub-step so the commanded rotation stays small."""
+    def _backtrack(self, configs: np.ndarray, moved: np.ndarray,
+                   pairs: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
+        """Halve large rotating steps that ended in penetration (the chord sweep missed an arc).
+
+        Returns:
+            The corrected steps, end configurations and pair distances.
+        """
+        model = self.model
+        pairs = tuple(p.copy() for p in pairs)
+        moved = moved.copy()
+        for _ in range(8):
+            bad = np.nonzero(model.penetration(pairs[0], pairs[2]) > model.tolerance)[0]
+            if bad.size == 0:
+                break
+            moved[bad] *= 0.5
+            for full, part in zip(pairs, model.pair_distances(configs[bad] + moved[bad])):
+                full[bad] = part
+        return moved, configs + moved, pairs
+
+    def _rotation_allowance(self, pairs: tuple[np.ndarray, ...]) -> np.ndarray:
+        """Largest rotation per sub-step [rad] for each particle, from its clearance.
+
+        The sweep treats vertex paths as straight chords; an arc of radius ``r`` turned by ``a``
+        bulges ``r a^2 / 8`` beyond its chord. Allowing at most half the clearance keeps the sweep
+        conservative far from obstacles, where large rotation steps are then safe, and falls back to
+        ``max_rotation_step`` near and in contact.
+        """
+        model = self.model
+        dist_a, along_a, dist_b, along_b = pairs
+        depth = -model.depth_limit
+        within_a = (dist_a > depth) & (along_a >= 0.0) & (along_a <= model.world_edge_length)
+        within_b = (dist_b > depth) & (along_b >= 0.0) & (along_b <= model.robot_edge_length)
+        clearance = np.minimum(np.where(within_a, dist_a, np.inf).min(axis=(1, 2)),
+                               np.where(within_b, dist_b, np.inf).min(axis=(1, 2)))
+        allowed = np.sqrt(4.0 * np.clip(clearance, 0.0, 1.0) / self._robot_radius)
+        return np.clip(allowed, self.max_rotation_step, self.max_free_rotation_step)
+
+    @staticmethod
+    def _rotation_limited(command_rotation: np.ndarray, remaining: np.ndarray, allowance: np.ndarray) -> np.ndarray:
+        """Fraction of the command to take this sub-step so the commanded rotation stays within allowance."""
         rotation = np.abs(command_rotation) * remaining
-        return np.where(rotation > self.max_rotation_step,
-                        self.max_rotation_step / np.maximum(np.abs(command_rotation), 1e-12), remaining)
+        return np.where(rotation > allowance, allowance / np.maximum(np.abs(command_rotation), 1e-12), remaining)
 
     def _project(self, configs: np.ndarray, pairs: tuple[np.ndarray, ...],
                  desired: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
@@ -294,7 +337,7 @@ class ForwardSimulator:
             if not np.any(crossing):
                 continue
             with np.errstate(divide='ignore', invalid='ignore'):
-                fraction = (dist0 - level) / (dist0 - dist1)
+                fraction = np.where(crossing, (dist0 - level) / (dist0 - dist1), 0.0)
             along = along0 + fraction * (along1 - along0)
             tol = model.tolerance
             crossing &= (along >= -tol) & (along <= lengths + tol)

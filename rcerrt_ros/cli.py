@@ -1,0 +1,167 @@
+"""The ROS-free command line: ``python -m rcerrt_ros <subcommand>``.
+
+Subcommands register themselves in :data:`SUBCOMMANDS` (``plan`` here; others in their modules).
+Exit codes: 0 success, 1 the job ran but failed (no plan found, execution failed), 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from typing import Callable
+
+import numpy as np
+
+from rcerrt_ros.exceptions import ProblemError, RcerrtError
+from rcerrt_ros.planning.plan import planner_data, planner_data_graphml
+from rcerrt_ros.planning.planner import PLANNERS, make_planner
+from rcerrt_ros.planning.problem import Problem, Termination
+from rcerrt_ros.planning.scenario import BeliefSpec, GoalRegion, Scenario, load_scenario, resolve_scenario_path
+
+LOGGER = logging.getLogger('rcerrt_ros')
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    if not np.isfinite(value) or value <= 0.0:
+        raise argparse.ArgumentTypeError(f'must be a positive number, got {text}')
+    return value
+
+
+def non_negative_float(text: str) -> float:
+    """argparse type: a finite number >= 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    if not np.isfinite(value) or value < 0.0:
+        raise argparse.ArgumentTypeError(f'must be a non-negative number, got {text}')
+    return value
+
+
+def add_problem_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options shared by every subcommand that builds a planning problem."""
+    parser.add_argument('--scenario', default='grasp', help='scenario YAML file or shipped name (default: grasp)')
+    parser.add_argument('--planner', default='rcerrt', choices=sorted(PLANNERS), help='planner (default: rcerrt)')
+    parser.add_argument('--delta', type=non_negative_float, default=None,
+                        help='orientation std of the start belief [rad] (default: the scenario\'s)')
+    parser.add_argument('--start', type=float, nargs=3, metavar=('X', 'Y', 'THETA'), default=None,
+                        help='mean of the start belief (default: the scenario\'s)')
+    parser.add_argument('--goal', type=float, nargs=6, metavar=('XMIN', 'YMIN', 'TMIN', 'XMAX', 'YMAX', 'TMAX'),
+                        default=None, help='goal region (default: the scenario\'s)')
+    parser.add_argument('--particles', type=int, default=None, help='particle count (default: the scenario\'s)')
+    parser.add_argument('--seed', type=int, default=None, help='random seed (default: the scenario\'s)')
+    parser.add_argument('--time-budget', type=positive_float, default=None, help='planning time [s]')
+    parser.add_argument('--gamma', type=float, default=None, help='CERRT gamma in [0, 1]')
+    parser.add_argument('--proprioception', action='store_true', help='signatures also carry the travelled distance')
+
+
+def scenario_from_arguments(args: argparse.Namespace) -> Scenario:
+    """Load the scenario and apply the command-line overrides.
+
+    Raises:
+        RcerrtError: on a bad scenario or override.
+    """
+    scenario = load_scenario(resolve_scenario_path(args.scenario))
+    start = scenario.start
+    mean = start.mean if args.start is None else np.array(args.start, dtype=float)
+    std = start.std.copy()
+    if args.delta is not None:
+        std[2] = args.delta
+    if args.particles is not None and not 1 <= args.particles <= 2000:
+        raise ProblemError('--particles', f'must be between 1 and 2000, got {args.particles}')
+    scenario = scenario.with_start(BeliefSpec(mean, std, args.particles or start.particles, start.truncation))
+    if args.goal is not None:
+        values = np.array(args.goal, dtype=float)
+        scenario = scenario.with_goal(GoalRegion(values[:3], values[3:], scenario.goal.fraction))
+    overrides = {}
+    if args.gamma is not None:
+        if not 0.0 <= args.gamma <= 1.0:
+            raise ProblemError('--gamma', f'must be in [0, 1], got {args.gamma}')
+        overrides['gamma'] = args.gamma
+    if args.seed is not None:
+        overrides['seed'] = args.seed
+    if args.time_budget is not None:
+        overrides['time_budget'] = args.time_budget
+    if args.proprioception:
+        overrides['proprioception'] = True
+    return scenario.with_planner(**overrides) if overrides else scenario
+
+
+def run_plan(args: argparse.Namespace) -> int:
+    """``plan``: plan once, print status, statistics and the plan; optionally write JSON."""
+    scenario = scenario_from_arguments(args)
+    settings = scenario.planner
+    problem = Problem(scenario, seed=settings.seed)
+    planner = make_planner(args.planner, problem)
+    status = planner.solve(Termination(time_budget=settings.time_budget))
+    print(f'status: {status.name}')
+    if planner.error is not None:
+        print(f'error: {planner.error}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print('statistics: ' + ', '.join(f'{k}={v:.3f}' if isinstance(v, float) else f'{k}={v}'
+                                     for k, v in planner.statistics.to_dict().items()))
+    if args.tree:
+        data = planner_data(planner)
+        text = planner_data_graphml(data) if args.tree.endswith('.graphml') else json.dumps(data)
+        with open(args.tree, 'w', encoding='utf-8') as stream:
+            stream.write(text)
+        print(f'search tree written to {args.tree}')
+    if not status:
+        return EXIT_FAILED
+    plan = planner.plan()
+    print(plan.summary())
+    if args.out:
+        plan.save(args.out)
+        print(f'plan written to {args.out}')
+    return EXIT_OK
+
+
+def configure_plan_parser(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``plan``."""
+    add_problem_arguments(parser)
+    parser.add_argument('--out', default=None, help='write the plan as JSON to this file')
+    parser.add_argument('--tree', default=None, help='write the whole search tree (.json or .graphml)')
+
+
+#: name -> (help, configure parser, run)
+SUBCOMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]] = {
+    'plan': ('plan once and print the branching plan', configure_plan_parser, run_plan),
+}
+
+
+def register_optional_subcommands() -> None:
+    """Add the subcommands whose modules exist (kept apart so ``plan`` needs nothing else)."""
+    import importlib
+    for module_name in ('rcerrt_ros.demo', 'rcerrt_ros.bench', 'rcerrt_ros.render'):
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as error:
+            if error.name != module_name:
+                raise
+            continue
+        SUBCOMMANDS.update(module.SUBCOMMANDS)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``python -m rcerrt_ros``."""
+    logging.basicConfig(level=logging.WARNING, format='%(levelname)s %(name)s: %(message)s')
+    register_optional_subcommands()
+    parser = argparse.ArgumentParser(prog='python -m rcerrt_ros', description=__doc__.splitlines()[0])
+    commands = parser.add_subparsers(dest='command', required=True)
+    for name, (help_text, configure, _) in SUBCOMMANDS.items():
+        configure(commands.add_parser(name, help=help_text))
+    args = parser.parse_args(argv)
+    try:
+        return SUBCOMMANDS[args.command][2](args)
+    except RcerrtError as error:
+        print(f'error: {error}', file=sys.stderr)
+        return EXIT_BAD_INPUT
