@@ -1,0 +1,284 @@
+"""From fingertip force readings to contact events (pure Python and numpy, no ROS).
+
+Per sensor, :class:`ContactEventDetector` runs a two-threshold (hysteresis) detector with
+debouncing on the force magnitude ``|f|`` in the sensor frame:
+
+* free -> contact when ``|f| > on_threshold`` for ``debounce`` consecutive samples;
+* contact -> free when ``|f| < off_threshold`` for ``debounce`` consecutive samples;
+* while in contact, a side change when ``debounce`` consecutive samples above ``off_threshold``
+  all point to the same other side.
+
+The side comes from the force direction with
+:func:`rcerrt_ros.planning.contact.classify_side`, the rule the planner uses for its predicted
+contact normals (world into robot, i.e. the direction of the force the world applies to the pad;
+the sensor frame axes are the gripper frame axes). The normal of an event is the normalised mean
+force over the debounced window.
+
+A pad has one force sensor, so it reports one side at a time: two simultaneous contacts on one pad
+(e.g. tip on the floor and inner face on the object) read as the side of their resultant force.
+
+Default thresholds, from the levels of :class:`rcerrt_ros.sim.gripper_world.GripperWorld` on the
+grasp scenario: pushing a pad against a surface at 0.05 to 0.2 m/s gives 3 to 20 N (about 2.3 N at
+the least, when the torque bound of 2 N m at a lever arm of up to 0.87 m is what holds the
+gripper), while a free pad reads only the sensor noise (at a typical 0.05 N std per component,
+``|f| > 0.5 N`` has a probability of about 2e-22 per sample). ``on = 1.0 N`` sits
+well inside that gap, ``off = 0.5 N`` gives 0.5 N of hysteresis against a grazing contact
+flickering around the threshold, and ``debounce = 3`` samples (3 ms at 1 kHz, 30 ms at 100 Hz)
+ignores single-sample spikes such as the impact impulse of a touch that immediately bounces away.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import deque
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rcerrt_ros.exceptions import ExecutionError, ProblemError
+from rcerrt_ros.planning.contact import classify_side
+from rcerrt_ros.planning.scenario import Sensor
+
+_LOG = logging.getLogger(__name__)
+
+#: Default thresholds (see the module docstring for why).
+DEFAULT_ON_THRESHOLD = 1.0
+DEFAULT_OFF_THRESHOLD = 0.5
+DEFAULT_DEBOUNCE = 3
+
+
+@dataclass(frozen=True, eq=False)
+class ContactEvent:
+    """A change of the sensed contact of one fingertip sensor.
+
+    Compared by identity (it holds an array); compare fields (``np.allclose`` for the normal).
+
+    Attributes:
+        sensor: Sensor name, e.g. ``left_fingertip``.
+        side: Sensing side, e.g. ``tip`` (for a lost contact: the side that was in contact).
+        normal: Unit contact normal in the gripper frame: the direction of the force the world
+            applies to the pad (for a lost contact: the last normal of that contact).
+        force: Magnitude [N] of the mean force over the debounced window.
+        in_contact: True when contact was made or changed side, False when it was lost.
+        stamp: Time [s] of the sample that completed the debounce.
+    """
+
+    sensor: str
+    side: str
+    normal: np.ndarray
+    force: float
+    in_contact: bool
+    stamp: float
+
+
+@dataclass(frozen=True, eq=False)
+class SensedContacts:
+    """The sensed contact state of all sensors at one moment.
+
+    Attributes:
+        contacts: The (sensor, side) pairs in contact.
+        normals: Unit normal (gripper frame) per sensor in contact: the normalised mean force of
+            its last ``debounce`` samples.
+        stamp: Time [s] of the latest sample, or ``nan`` before any.
+    """
+
+    contacts: frozenset[tuple[str, str]]
+    normals: dict[str, np.ndarray]
+    stamp: float
+
+    @property
+    def sides(self) -> frozenset[str]:
+        """The ``sensor.side`` names in contact (the planner's surface naming)."""
+        return frozenset(f'{sensor}.{side}' for sensor, side in self.contacts)
+
+
+@dataclass
+class _SensorState:
+    """Detector state of one sensor.
+
+    Attributes:
+        window: Samples counting towards making contact or towards a side change.
+        recent: The last in-contact samples (for the normals of :meth:`ContactEventDetector.current`).
+        low: Samples counting towards losing contact.
+        pending_side: The side the samples in ``window`` point to during a side change.
+    """
+
+    sensor: Sensor
+    side_names: tuple[str, ...]
+    window: deque
+    in_contact: bool = False
+    side: str = ''
+    normal: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    pending_side: str = ''
+    recent: deque = field(default_factory=deque)
+    low: deque = field(default_factory=deque)
+
+
+class ContactEventDetector:
+    """Turns streams of fingertip force readings into contact events.
+
+    Args:
+        sensors: The scenario's sensors (``scenario.gripper.sensors``).
+        on_threshold: Force magnitude [N] above which a sample counts towards making contact.
+        off_threshold: Force magnitude [N] below which a sample counts towards losing contact.
+        debounce: Consecutive samples needed for any change.
+
+    Raises:
+        ProblemError: when the thresholds are not ``0 < off <= on`` or debounce is below 1.
+    """
+
+    def __init__(self, sensors: Iterable[Sensor], on_threshold: float = DEFAULT_ON_THRESHOLD,
+                 off_threshold: float = DEFAULT_OFF_THRESHOLD, debounce: int = DEFAULT_DEBOUNCE) -> None:
+        on, off = float(on_threshold), float(off_threshold)
+        if not (math.isfinite(on) and math.isfinite(off)) or off <= 0.0 or on < off:
+            raise ProblemError('off_threshold', 'need 0 < off_threshold <= on_threshold, got '
+                               f'off={off_threshold!r} on={on_threshold!r}')
+        if isinstance(debounce, bool) or int(debounce) != debounce or debounce < 1:
+            raise ProblemError('debounce', f'must be an integer >= 1, got {debounce!r}')
+        self.on_threshold = on
+        self.off_threshold = off
+        self.debounce = int(debounce)
+        self._states: dict[str, _SensorState] = {}
+        for sensor in sensors:
+            self._states[sensor.name] = _SensorState(
+                sensor=sensor, side_names=tuple(sensor.sides), window=deque(maxlen=self.debounce),
+                recent=deque(maxlen=self.debounce), low=deque(maxlen=self.debounce))
+        if not self._states:
+            raise ProblemError('sensors', 'need at least one sensor')
+        self._stamp = math.nan
+
+    @property
+    def sensor_names(self) -> tuple[str, ...]:
+        """Names of the sensors this detector watches."""
+        return tuple(self._states)
+
+    def reset(self) -> None:
+        """Forget all contacts and partial debounce counts (e.g. at the start of a trial)."""
+        for state in self._states.values():
+            state.window.clear()
+            state.recent.clear()
+            state.in_contact = False
+            state.side = ''
+            state.low.clear()
+            state.normal = np.zeros(2)
+            state.pending_side = ''
+        self._stamp = math.nan
+
+    def classify(self, sensor: str, force_xy: Sequence[float]) -> str:
+        """The side a force direction (sensor frame) belongs to, by the planner's rule."""
+        state = self._state(sensor)
+        index = int(classify_side(state.sensor, np.asarray(force_xy, dtype=float)))
+        return state.side_names[index]
+
+    def update(self, sensor: str, force_xy: Sequence[float], torque: float,
+               stamp: float) -> list[ContactEvent]:
+        """Feed one reading of one sensor.
+
+        Args:
+            sensor: Sensor name.
+            force_xy: ``(fx, fy)`` [N] in the sensor frame (force of the world on the pad).
+            torque: ``tz`` [N m] about the sensor origin. The side and normal follow from the
+                force direction alone (the planner's rule), so the torque is not used to decide.
+            stamp: Time of the reading [s].
+
+        Returns:
+            The events this reading completes: none, or one (made, lost or side change).
+
+        Raises:
+            ExecutionError: for an unknown sensor or a non-finite reading.
+        """
+        state = self._state(sensor)
+        force = np.asarray(force_xy, dtype=float).reshape(-1)
+        if force.size != 2 or not np.all(np.isfinite(force)) or not math.isfinite(float(torque)):
+            raise ExecutionError(f'{sensor}: invalid wrench reading force={force_xy!r} torque={torque!r}')
+        stamp = float(stamp)
+        self._stamp = stamp
+        magnitude = float(np.hypot(force[0], force[1]))
+        if not state.in_contact:
+            return self._update_free(state, force, magnitude, stamp)
+        return self._update_contact(state, force, magnitude, stamp)
+
+    def _update_free(self, state: _SensorState, force: np.ndarray, magnitude: float,
+                     stamp: float) -> list[ContactEvent]:
+        if magnitude <= self.on_threshold:
+            state.window.clear()
+            return []
+        state.window.append(force)
+        if len(state.window) < self.debounce:
+            return []
+        mean = np.mean(state.window, axis=0)
+        normal = _unit(mean)
+        state.in_contact = True
+        state.normal = normal
+        state.side = self.classify(state.sensor.name, normal)
+        state.recent.clear()
+        state.recent.extend(state.window)
+        state.window.clear()
+        state.low.clear()
+        state.pending_side = ''
+        return [self._event(state, float(np.linalg.norm(mean)), True, stamp)]
+
+    def _update_contact(self, state: _SensorState, force: np.ndarray, magnitude: float,
+                        stamp: float) -> list[ContactEvent]:
+        if magnitude < self.off_threshold:
+            state.window.clear()
+            state.pending_side = ''
+            state.low.append(force)
+            if len(state.low) < self.debounce:
+                return []
+            mean = np.mean(state.low, axis=0)
+            state.in_contact = False
+            state.low.clear()
+            state.recent.clear()
+            return [self._event(state, float(np.linalg.norm(mean)), False, stamp)]
+        state.low.clear()
+        state.recent.append(force)
+        side = self.classify(state.sensor.name, force)
+        if side == state.side:
+            state.window.clear()
+            state.pending_side = ''
+            return []
+        if side != state.pending_side:
+            state.window.clear()
+            state.pending_side = side
+        state.window.append(force)
+        if len(state.window) < self.debounce:
+            return []
+        mean = np.mean(state.window, axis=0)
+        normal = _unit(mean)
+        new_side = self.classify(state.sensor.name, normal)
+        state.window.clear()
+        state.pending_side = ''
+        if new_side == state.side:
+            return []
+        state.side = new_side
+        state.normal = normal
+        return [self._event(state, float(np.linalg.norm(mean)), True, stamp)]
+
+    def _event(self, state: _SensorState, force: float, in_contact: bool, stamp: float) -> ContactEvent:
+        event = ContactEvent(sensor=state.sensor.name, side=state.side, normal=state.normal.copy(),
+                             force=force, in_contact=in_contact, stamp=stamp)
+        _LOG.debug('contact event %s.%s %s normal=%s |f|=%.3f at %.4f', event.sensor, event.side,
+                   'made' if in_contact else 'lost', np.round(event.normal, 3).tolist(), force, stamp)
+        return event
+
+    def current(self) -> SensedContacts:
+        """The contacts sensed now, with each contact's mean normal over its last samples."""
+        contacts = frozenset((name, state.side) for name, state in self._states.items() if state.in_contact)
+        normals = {name: _unit(np.mean(state.recent, axis=0)) if state.recent else state.normal.copy()
+                   for name, state in self._states.items() if state.in_contact}
+        return SensedContacts(contacts=contacts, normals=normals, stamp=self._stamp)
+
+    def _state(self, sensor: str) -> _SensorState:
+        try:
+            return self._states[sensor]
+        except KeyError:
+            raise ExecutionError(f'unknown sensor {sensor!r} (sensors: {", ".join(self._states)})') from None
+
+
+def _unit(vector: np.ndarray) -> np.ndarray:
+    """``vector`` normalised (a zero vector stays zero)."""
+    norm = float(np.linalg.norm(vector))
+    return np.asarray(vector, dtype=float) / norm if norm > 0.0 else np.zeros(2)

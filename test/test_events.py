@@ -1,0 +1,189 @@
+"""Tests of the wrench-to-contact-event mapping (no ROS needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rcerrt_ros.exceptions import ExecutionError, ProblemError
+from rcerrt_ros.execution.events import ContactEvent, ContactEventDetector
+from rcerrt_ros.planning.contact import classify_side
+from rcerrt_ros.planning.scenario import Scenario, load_scenario
+from rcerrt_ros.sim.gripper_world import GripperWorld
+
+CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'grasp.yaml'
+LEFT, RIGHT = 'left_fingertip', 'right_fingertip'
+
+
+@pytest.fixture(scope='module')
+def scenario() -> Scenario:
+    return load_scenario(str(CONFIG))
+
+
+@pytest.fixture
+def detector(scenario: Scenario) -> ContactEventDetector:
+    return ContactEventDetector(scenario.gripper.sensors, on_threshold=1.0, off_threshold=0.5, debounce=3)
+
+
+class _Feed:
+    """Feeds one sensor's readings at 1 kHz and collects the events."""
+
+    def __init__(self, detector: ContactEventDetector, sensor: str = LEFT) -> None:
+        self.detector = detector
+        self.sensor = sensor
+        self.stamp = 0.0
+        self.events: list[ContactEvent] = []
+
+    def __call__(self, *forces: tuple[float, float]) -> list[ContactEvent]:
+        new = []
+        for force in forces:
+            self.stamp += 1e-3
+            new += self.detector.update(self.sensor, force, 0.0, self.stamp)
+        self.events += new
+        return new
+
+
+def test_contact_needs_on_threshold_for_debounce_samples(detector: ContactEventDetector) -> None:
+    feed = _Feed(detector)
+    assert feed(*[(0.0, 0.95)] * 20) == []                    # below on: never contact
+    assert feed((0.0, 1.2), (0.0, 1.2)) == []                  # two samples: not yet
+    (event,) = feed((0.0, 1.2))
+    assert (event.sensor, event.side, event.in_contact) == (LEFT, 'tip', True)
+    assert event.stamp == pytest.approx(feed.stamp)
+    assert event.force == pytest.approx(1.2)
+    assert np.allclose(event.normal, (0.0, 1.0))
+    assert detector.current().contacts == frozenset({(LEFT, 'tip')})
+    assert feed(*[(0.0, 5.0)] * 10) == []                      # staying in contact: no event
+
+
+def test_hysteresis_between_off_and_on_does_not_chatter(detector: ContactEventDetector) -> None:
+    feed = _Feed(detector)
+    feed(*[(0.0, 2.0)] * 3)
+    hovering = [(0.0, 0.6), (0.0, 0.95), (0.0, 1.05), (0.0, 0.55)] * 25
+    assert feed(*hovering) == []                                # stays in contact
+    (lost,) = feed((0.0, 0.3), (0.0, 0.2), (0.0, 0.1))
+    assert (lost.side, lost.in_contact) == ('tip', False)
+    assert lost.force == pytest.approx(0.2)
+    assert np.allclose(lost.normal, (0.0, 1.0))
+    assert feed(*hovering[:2]) == []                            # free again: below on stays free
+    assert detector.current().contacts == frozenset()
+
+
+def test_flicker_around_on_threshold_makes_no_event(detector: ContactEventDetector) -> None:
+    feed = _Feed(detector)
+    assert feed(*[(0.0, 1.1), (0.0, 1.1), (0.0, 0.9)] * 30) == []
+
+
+def test_single_sample_spikes_are_debounced(detector: ContactEventDetector) -> None:
+    feed = _Feed(detector)
+    assert feed((0.0, 80.0), (0.0, 0.0), (0.0, 0.0), (0.0, 80.0), (0.0, 80.0), (0.0, 0.0)) == []
+    feed(*[(0.0, 3.0)] * 3)
+    assert feed((0.0, 0.0), (0.0, 3.0), (0.0, 0.0), (0.0, 0.0), (0.0, 3.0)) == []   # dips: still in contact
+    assert detector.current().contacts == frozenset({(LEFT, 'tip')})
+
+
+@pytest.mark.parametrize('sensor, force, side', [
+    (LEFT, (0.0, 3.0), 'tip'),
+    (LEFT, (3.0, 0.0), 'outer'),         # world pushes the left pad to +x: its outer (-x) face
+    (LEFT, (-3.0, 0.0), 'inner'),
+    (RIGHT, (0.0, 3.0), 'tip'),
+    (RIGHT, (-3.0, 0.0), 'outer'),
+    (RIGHT, (3.0, 0.0), 'inner'),
+    (LEFT, (1.0, 3.0), 'tip'),           # tilted tip contact (theta = 0.32 rad)
+    (LEFT, (3.0, 1.0), 'outer'),
+])
+def test_side_from_force_direction(detector: ContactEventDetector, sensor: str, force: tuple[float, float],
+                                   side: str) -> None:
+    feed = _Feed(detector, sensor)
+    (event,) = feed(*[force] * 3)
+    assert (event.sensor, event.side) == (sensor, side)
+    assert np.allclose(event.normal, np.array(force) / np.linalg.norm(force))
+
+
+def test_normal_is_the_mean_over_the_window(detector: ContactEventDetector) -> None:
+    feed = _Feed(detector)
+    (event,) = feed((0.1, 2.0), (0.4, 2.2), (0.1, 1.8))
+    mean = np.array([0.2, 2.0])
+    assert np.allclose(event.normal, mean / np.linalg.norm(mean))
+    assert event.force == pytest.approx(np.linalg.norm(mean))
+    assert np.linalg.norm(event.normal) == pytest.approx(1.0)
+
+
+def test_classification_is_the_planner_rule(scenario: Scenario, detector: ContactEventDetector) -> None:
+    rng = np.random.default_rng(0)
+    angles = rng.uniform(-np.pi, np.pi, 500)
+    normals = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    for sensor in scenario.gripper.sensors:
+        expected = classify_side(sensor, normals)
+        names = list(sensor.sides)
+        assert [detector.classify(sensor.name, n) for n in normals] == [names[i] for i in expected]
+
+
+def test_side_change_while_in_contact(detector: ContactEventDetector) -> None:
+    feed = _Feed(detector)
+    feed(*[(0.0, 3.0)] * 3)
+    assert feed((3.0, 0.5), (0.0, 3.0), (3.0, 0.5), (3.0, 0.5)) == []   # interrupted: no change
+    (change,) = feed((3.0, 0.5))
+    assert (change.side, change.in_contact) == ('outer', True)
+    assert np.allclose(change.normal, np.array([3.0, 0.5]) / np.linalg.norm([3.0, 0.5]))
+    assert detector.current().contacts == frozenset({(LEFT, 'outer')})
+    (lost,) = feed(*[(0.0, 0.0)] * 3)
+    assert (lost.side, lost.in_contact) == ('outer', False)
+
+
+def test_sensors_are_independent_and_current_reports_normals(detector: ContactEventDetector) -> None:
+    left, right = _Feed(detector, LEFT), _Feed(detector, RIGHT)
+    left(*[(0.5, 4.0)] * 3)
+    assert right(*[(0.0, 0.0)] * 5) == []
+    right(*[(-2.0, 0.0)] * 3)
+    state = detector.current()
+    assert state.contacts == frozenset({(LEFT, 'tip'), (RIGHT, 'outer')})
+    assert state.sides == frozenset({'left_fingertip.tip', 'right_fingertip.outer'})
+    assert np.allclose(state.normals[LEFT], np.array([0.5, 4.0]) / np.linalg.norm([0.5, 4.0]))
+    assert np.allclose(state.normals[RIGHT], (-1.0, 0.0))
+    assert state.stamp == pytest.approx(right.stamp)
+    left((0.0, 4.0), (0.0, 4.0), (0.0, 4.0))                   # normals follow the latest samples
+    assert np.allclose(detector.current().normals[LEFT], (0.0, 1.0))
+    detector.reset()
+    assert detector.current().contacts == frozenset()
+
+
+def test_invalid_inputs(scenario: Scenario, detector: ContactEventDetector) -> None:
+    with pytest.raises(ExecutionError):
+        detector.update('thumb', (0.0, 1.0), 0.0, 0.0)
+    with pytest.raises(ExecutionError):
+        detector.update(LEFT, (float('nan'), 1.0), 0.0, 0.0)
+    with pytest.raises(ExecutionError):
+        detector.update(LEFT, (1.0, 1.0, 1.0), 0.0, 0.0)
+    for kwargs in ({'on_threshold': 0.4, 'off_threshold': 0.5}, {'off_threshold': 0.0}, {'debounce': 0},
+                   {'debounce': 1.5}):
+        with pytest.raises(ProblemError):
+            ContactEventDetector(scenario.gripper.sensors, **kwargs)
+    with pytest.raises(ProblemError):
+        ContactEventDetector([])
+
+
+def test_default_thresholds_on_simulated_noisy_descent(scenario: Scenario) -> None:
+    """Defaults against the simulator: one tip event per pad, none from noise or the impact."""
+    world = GripperWorld(scenario, noise_std=(0.05, 0.05, 0.005), seed=2)
+    detector = ContactEventDetector(scenario.gripper.sensors)
+    world.reset((0.0, -1.6, 0.0))
+    world.set_command(0.0, -0.1, 0.0)
+    events: list[ContactEvent] = []
+    for _ in range(2500):
+        world.step()
+        for name, wrench in world.wrenches().items():
+            events += detector.update(name, wrench.force, wrench.torque, world.time)
+    assert [(e.sensor, e.side, e.in_contact) for e in events] == [(LEFT, 'tip', True), (RIGHT, 'tip', True)]
+    assert events[0].normal[1] > 0.95
+    world.set_command(0.0, 0.1, 0.0)                            # lift off: both contacts are lost
+    lost: list[ContactEvent] = []
+    for _ in range(500):
+        world.step()
+        for name, wrench in world.wrenches().items():
+            lost += detector.update(name, wrench.force, wrench.torque, world.time)
+    assert sorted((e.sensor, e.side, e.in_contact) for e in lost) == [(LEFT, 'tip', False),
+                                                                      (RIGHT, 'tip', False)]
+    assert detector.current().contacts == frozenset()
