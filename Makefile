@@ -12,7 +12,8 @@ SHELL := bash
 .SHELLFLAGS := -eu -o pipefail -c
 .DEFAULT_GOAL := help
 
-PYTHON ?= python3
+# The ROS wheels on PyPI are built for CPython 3.11.
+PYTHON ?= $(shell command -v python3.11 2>/dev/null || echo python3)
 VENV := $(CURDIR)/.venv
 VPY := $(VENV)/bin/python
 PIP := $(VPY) -m pip
@@ -51,7 +52,11 @@ help:
 venv: $(VENV_STAMP)
 
 $(VENV_STAMP): requirements.txt constraints.txt
-	@test -x $(VPY) || { echo '>>> creating $(VENV)'; $(PYTHON) -m venv $(VENV); }
+	@test -x $(VPY) || { \
+		$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' || { \
+			echo 'error: the ROS 2 wheels need Python 3.11; run e.g. make PYTHON=/path/to/python3.11'; \
+			exit 1; }; \
+		echo '>>> creating $(VENV)'; $(PYTHON) -m venv $(VENV); }
 	@echo '>>> installing pinned requirements into $(VENV)'
 	$(PIP) install -q -r requirements.txt -c constraints.txt 2>&1 | { grep -v 'is ignored' || true; }
 	@rm -f $(STAMPS)/venv-*

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import signal
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -47,6 +48,14 @@ def pytest_configure(config: pytest.Config) -> None:
     # in Jazzy); read when a message module is imported, and inherited by started nodes.
     os.environ.setdefault('ROS_PYTHON_CHECK_FIELDS', '1')
     config.addinivalue_line('markers', 'slow: takes long (e.g. a colcon build); -m "not slow" skips it')
+    # A SIGTERM (e.g. a CI timeout) interrupts the run like Ctrl-C, so that fixtures tear
+    # down and started nodes are reaped instead of being left behind.
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _interrupt)
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt(f'signal {signum}')
 
 
 def pytest_report_header(config: pytest.Config) -> list[str]:
@@ -80,16 +89,17 @@ def start_node(
 ) -> Iterator[Callable[..., ros_harness.NodeProcess]]:
     """Start processes under test; all of them are reaped at teardown, pass or fail.
 
-    Yields a function ``start_node(executable, *args, ros_args=(), package='rcerrt_ros',
+    Yields a function ``start_node(executable=None, *args, ros_args=(), package='rcerrt_ros',
     name=None, command=None, env=None)``: with ``command`` it runs that command line,
-    otherwise the installed console script ``executable`` of ``package``. It returns the
-    started :class:`ros_harness.NodeProcess`; the output goes to ``<tmp_path>/<name>.log``.
+    otherwise the installed console script ``executable`` of ``package`` with ``args`` and
+    ``--ros-args ros_args``. It returns the started :class:`ros_harness.NodeProcess`, whose
+    output goes to ``<tmp_path>/<name>.log``; ``env`` replaces :func:`ros_harness.ros_env`.
     """
     processes: list[ros_harness.NodeProcess] = []
     request.node._rcerrt_processes = processes
 
     def start(
-        executable: str,
+        executable: str | None = None,
         *args: str,
         ros_args: Sequence[str] = (),
         package: str = ros_harness.DEFAULT_PACKAGE,
@@ -97,7 +107,9 @@ def start_node(
         command: Sequence[str] | None = None,
         env: dict[str, str] | None = None,
     ) -> ros_harness.NodeProcess:
-        name = name or f'{executable}-{len(processes)}'
+        if command is None and executable is None:
+            raise TypeError('start_node needs an executable name or a command')
+        name = name or f'{executable or Path(command[0]).name}-{len(processes)}'
         if command is not None:
             process = ros_harness.NodeProcess(command, tmp_path / f'{name}.log', name=name, env=env)
         else:

@@ -20,12 +20,14 @@ Run as a script, ``python test/ros_harness.py pick-domain-id`` prints a free dom
 
 from __future__ import annotations
 
+import atexit
 import os
 import re
 import signal
 import subprocess
 import sys
 import time
+import weakref
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -48,6 +50,10 @@ _DOMAIN_GAIN = 250
 DEFAULT_PACKAGE = 'rcerrt_ros'
 
 _POLL_S = 0.05
+
+# Every started NodeProcess, so that those still running when the interpreter exits (an
+# interrupted test run) are reaped too.
+_started: weakref.WeakSet[NodeProcess] = weakref.WeakSet()
 
 
 class NodeProcessError(RuntimeError):
@@ -305,6 +311,7 @@ class NodeProcess:
                 start_new_session=True,
             )
         self._pgid = self._popen.pid
+        _started.add(self)
         return self
 
     def is_running(self) -> bool:
@@ -451,6 +458,31 @@ class NodeProcess:
         self.stop()
 
 
+@atexit.register
+def _reap_leftovers() -> None:
+    """Stop every process that is still running when the interpreter exits."""
+    for process in list(_started):
+        try:
+            process.stop(sigint_timeout=2.0, sigterm_timeout=1.0)
+        except NodeProcessError:
+            pass
+
+
+def package_share(relative: str = '', package: str = DEFAULT_PACKAGE) -> Path:
+    """Return a path in the installed share folder of a package.
+
+    Args:
+        relative: Path inside the share folder, e.g. ``config/grasp.yaml``.
+        package: Package name.
+
+    Returns:
+        ``<share>/<package>/<relative>`` as the ament index finds it.
+    """
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory(package)) / relative
+
+
 def _deadline_loop(
     condition: Callable[[], Any],
     timeout: float,
@@ -533,7 +565,8 @@ def wait_for_action_server(
     _deadline_loop(
         client.server_is_ready,
         timeout,
-        f'action server {client._action_name} (seen from {node.get_fully_qualified_name()})',
+        f"action server {getattr(client, '_action_name', '?')} "
+        f'(seen from {node.get_fully_qualified_name()})',
         process,
     )
 

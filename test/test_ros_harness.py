@@ -9,7 +9,10 @@ checked too.
 from __future__ import annotations
 
 import os
+import re
+import signal
 import socket
+import subprocess
 import sys
 import textwrap
 import time
@@ -163,3 +166,44 @@ def test_this_run_is_isolated(ros_domain_id: int) -> None:
     env = ros_harness.ros_env(extra={'EXTRA': '1'})
     assert env['ROS_DOMAIN_ID'] == str(ros_domain_id) and env['EXTRA'] == '1'
     assert 'ROS_LOCALHOST_ONLY' not in env
+
+
+def test_start_node_fixture_takes_a_bare_command(start_node) -> None:
+    process = start_node(
+        command=[sys.executable, '-c', 'import time; print("ready", flush=True); time.sleep(120)'])
+    assert process.name == f'{Path(sys.executable).name}-0'
+    process.wait_for_output('ready', timeout=20.0)
+    assert process.is_running()
+
+
+def test_interrupted_run_reaps_its_nodes(tmp_path: Path) -> None:
+    """A pytest run killed with SIGTERM still stops the nodes it started."""
+    (tmp_path / 'conftest.py').write_text(
+        f'import sys; sys.path.insert(0, {str(Path(__file__).parent)!r})\n'
+        f'exec(open({str(Path(__file__).parent / "conftest.py")!r}).read())\n')
+    (tmp_path / 'test_sleepy.py').write_text(textwrap.dedent('''
+        import sys, time
+        def test_sleepy(start_node):
+            node = start_node(command=[sys.executable, '-c', 'import time; time.sleep(120)'])
+            print('node pid', node.pid, flush=True)
+            time.sleep(120)
+    '''))
+    log = tmp_path / 'pytest.log'
+    with open(log, 'wb') as out:
+        runner = subprocess.Popen(
+            [sys.executable, '-m', 'pytest', '-s', '-p', 'no:cacheprovider', str(tmp_path)],
+            cwd=tmp_path, stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60.0
+        while not re.search(r'node pid (\d+)', log.read_text()):
+            assert runner.poll() is None and time.monotonic() < deadline, log.read_text()
+            time.sleep(0.05)
+        node_pid = int(re.search(r'node pid (\d+)', log.read_text()).group(1))
+        assert _pid_alive(node_pid)
+        runner.send_signal(signal.SIGTERM)
+        runner.wait(timeout=60.0)
+        assert not _pid_alive(node_pid), log.read_text()
+    finally:
+        if runner.poll() is None:
+            os.killpg(runner.pid, signal.SIGKILL)
+            runner.wait()
