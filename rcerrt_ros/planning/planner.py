@@ -261,7 +261,7 @@ class CerrtPlanner:
 
     def _guarded_action(self, state: BeliefState, target: np.ndarray) -> Action:
         delta, length = self._direction(state, target)
-        return Action(ActionType.GUARDED, delta / max(length, 1e-9) * self.settings.guarded_length)
+        return Action(ActionType.GUARDED, self._cap_rotation(delta / max(length, 1e-9) * self.settings.guarded_length))
 
     def _slide_action(self, state: BeliefState, target: np.ndarray, press: float) -> Action:
         """Move towards the target while pressing into the current contacts."""
@@ -270,7 +270,15 @@ class CerrtPlanner:
         normal = self._world_normal(state)
         direction = direction + np.array([-normal[0], -normal[1], 0.0]) * press
         norm = float(np.linalg.norm(direction * self.metric))
-        return Action(ActionType.SLIDE, direction / max(norm, 1e-9) * self.settings.slide_length)
+        return Action(ActionType.SLIDE, self._cap_rotation(direction / max(norm, 1e-9) * self.settings.slide_length))
+
+    def _cap_rotation(self, motion: np.ndarray) -> np.ndarray:
+        """Limit the commanded rotation of a guarded or slide motion to ``max_action_rotation``."""
+        cap = self.settings.max_action_rotation
+        if abs(motion[2]) > cap:
+            motion = motion.copy()
+            motion[2] = np.sign(motion[2]) * cap
+        return motion
 
     def _world_normal(self, state: BeliefState) -> np.ndarray:
         """Mean contact normal of a state in the world frame (zero in free space)."""

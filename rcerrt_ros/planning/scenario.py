@@ -149,6 +149,7 @@ class PlannerSettings:
         connect_length: Longest connect motion [m, C-space metric].
         guarded_length: Longest guarded motion before it ends with no contact [m].
         slide_length: Longest slide motion [m].
+        max_action_rotation: Largest commanded rotation of a guarded or slide action [rad].
         min_motion: An extension that moves the belief mean less than this is rejected [m].
         rotation_radius: Metres one radian counts as in the C-space metric [m/rad].
         time_budget: Default planning time [s].
@@ -167,6 +168,7 @@ class PlannerSettings:
     connect_length: float = 0.6
     guarded_length: float = 2.0
     slide_length: float = 0.8
+    max_action_rotation: float = 0.8
     min_motion: float = 0.01
     rotation_radius: float = 0.5
     time_budget: float = 60.0

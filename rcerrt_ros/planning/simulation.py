@@ -153,7 +153,7 @@ class ForwardSimulator:
             sub_pairs = tuple(p[index] for p in pairs)
             sub_configs = configs[index]
             allowance = self._rotation_allowance(sub_pairs)
-            fraction = self._rotation_limited(command[index, 2], remaining[index], allowance)
+            fraction = remaining[index].copy()
             desired = command[index] * fraction[:, None]
             step, touch = self._project(sub_configs, sub_pairs, desired)
             rotation = np.abs(step[:, 2])
@@ -229,12 +229,6 @@ class ForwardSimulator:
                                np.where(within_b, dist_b, np.inf).min(axis=(1, 2)))
         allowed = np.sqrt(4.0 * np.clip(clearance, 0.0, 1.0) / self._robot_radius)
         return np.clip(allowed, self.max_rotation_step, self.max_free_rotation_step)
-
-    @staticmethod
-    def _rotation_limited(command_rotation: np.ndarray, remaining: np.ndarray, allowance: np.ndarray) -> np.ndarray:
-        """Fraction of the command to take this sub-step so the commanded rotation stays within allowance."""
-        rotation = np.abs(command_rotation) * remaining
-        return np.where(rotation > allowance, allowance / np.maximum(np.abs(command_rotation), 1e-12), remaining)
 
     def _project(self, configs: np.ndarray, pairs: tuple[np.ndarray, ...],
                  desired: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
@@ -326,21 +320,33 @@ class ForwardSimulator:
 
     def _first_hit(self, start: tuple[np.ndarray, ...], end: tuple[np.ndarray, ...],
                    touch: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-        """Fraction of the step at which the first not-yet-touching pair reaches contact."""
+        """Fraction of the step at which the contact set first changes.
+
+        A pair that is not touching changes when its vertex crosses the edge within its extent (the
+        step ends with the vertex half a tolerance short of the edge); a touching pair changes when its
+        vertex slides past an end of the edge or lifts off (the step ends just beyond).
+        """
         model = self.model
-        level = model.tolerance / 2.0
+        tol = model.tolerance
+        level = tol / 2.0
         hit = np.ones(start[0].shape[0])
         for (dist0, along0, dist1, along1, touching, lengths) in (
                 (start[0], start[1], end[0], end[1], touch[0], model.world_edge_length),
                 (start[2], start[3], end[2], end[3], touch[1], model.robot_edge_length)):
-            crossing = (~touching) & (dist0 > level) & (dist1 < level)
-            if not np.any(crossing):
-                continue
             with np.errstate(divide='ignore', invalid='ignore'):
-                fraction = np.where(crossing, (dist0 - level) / (dist0 - dist1), 0.0)
-            along = along0 + fraction * (along1 - along0)
-            tol = model.tolerance
-            crossing &= (along >= -tol) & (along <= lengths + tol)
-            candidate = np.where(crossing, fraction, np.inf).min(axis=(1, 2))
-            hit = np.minimum(hit, np.clip(candidate, 0.0, 1.0))
+                crossing = (~touching) & (dist0 > level) & (dist1 < level)
+                if np.any(crossing):
+                    fraction = np.where(crossing, (dist0 - level) / (dist0 - dist1), 0.0)
+                    along = along0 + fraction * (along1 - along0)
+                    crossing &= (along >= -tol) & (along <= lengths + tol)
+                    hit = np.minimum(hit, np.clip(np.where(crossing, fraction, np.inf).min(axis=(1, 2)), 0.0, 1.0))
+                if not np.any(touching):
+                    continue
+                beyond = lengths + 1.5 * tol
+                leaving = [(touching & (along1 < -tol), (-1.5 * tol - along0) / (along1 - along0)),
+                           (touching & (along1 > lengths + tol), (beyond - along0) / (along1 - along0)),
+                           (touching & (dist1 > tol), (1.5 * tol - dist0) / (dist1 - dist0))]
+            for mask, fraction in leaving:
+                if np.any(mask):
+                    hit = np.minimum(hit, np.clip(np.where(mask, fraction, np.inf).min(axis=(1, 2)), 0.0, 1.0))
         return hit
