@@ -100,8 +100,14 @@ test: install
 test-fast: PYTEST_ARGS += -m 'not slow'
 test-fast: test
 
+# Until the demo subcommand exists (it comes with the nodes), plan the default scenario.
 demo: install
-	$(VPY) -m rcerrt_ros demo $(ARGS)
+	@if $(VPY) -m rcerrt_ros --help | grep -qE '^\s+demo\b'; then \
+		echo '>>> $(VPY) -m rcerrt_ros demo $(ARGS)'; $(VPY) -m rcerrt_ros demo $(ARGS); \
+	else \
+		echo '>>> no demo subcommand yet: planning the default scenario instead'; \
+		echo '>>> $(VPY) -m rcerrt_ros plan $(ARGS)'; $(VPY) -m rcerrt_ros plan $(ARGS); \
+	fi
 
 bench: install
 	$(VPY) -m rcerrt_ros bench $(ARGS)
