@@ -81,10 +81,12 @@ $(MSG_STAMP): $(VENV_STAMP)
 	@touch $@
 
 # A non-editable install, so that tests run the installed package and console scripts.
-# setuptools never deletes stale files from its build/lib, hence the rm first.
+# setuptools never deletes stale files from its build/lib, hence the rm first; the lock keeps
+# two runs in one work tree from building at once.
+FLOCK := $(if $(shell command -v flock),flock $(STAMPS)/install.lock,)
 install: $(MSG_STAMP)
-	@rm -rf $(BUILD)/lib $(BUILD)/bdist.*
-	$(PIP) install -q --no-deps --no-build-isolation . 2>&1 | { grep -v 'is ignored' || true; }
+	$(FLOCK) bash -o pipefail -c "rm -rf $(BUILD)/lib $(BUILD)/bdist.* && \
+		$(PIP) install -q --no-deps --no-build-isolation . 2>&1 | { grep -v 'is ignored' || true; }"
 
 # A per-run DDS domain (a free one in 1..101, see test/ros_harness.py; TEST_DOMAIN_ID=N
 # forces one) and localhost-only discovery, so concurrent runs on one machine do not talk to
