@@ -251,6 +251,7 @@ class NodeProcess:
         self.stopped_by: str | None = None
         self._popen: subprocess.Popen[bytes] | None = None
         self._pgid: int | None = None
+        self._reaped = False  # the whole group is gone: never signal its id again
 
     @classmethod
     def for_executable(
@@ -324,7 +325,7 @@ class NodeProcess:
         Returns:
             Process ids, the main process included while it runs.
         """
-        if self._pgid is None:
+        if self._pgid is None or self._reaped:
             return []
         return _live_group_members(self._pgid)
 
@@ -395,6 +396,7 @@ class NodeProcess:
         while True:
             self._popen.poll()  # reaps the main process once it exits
             if self._popen.returncode is not None and not self.group_alive():
+                self._reaped = True
                 return True
             if time.monotonic() >= deadline:
                 return False
@@ -402,6 +404,8 @@ class NodeProcess:
 
     def _signal_group(self, sig: signal.Signals) -> None:
         assert self._pgid is not None
+        if self._reaped:
+            return
         try:
             os.killpg(self._pgid, sig)
         except ProcessLookupError:
@@ -426,6 +430,8 @@ class NodeProcess:
         """
         if self._popen is None:
             return None
+        if self._reaped:
+            return self.returncode
         if self._popen.poll() is not None and self.stopped_by is None:
             self.stopped_by = 'exited'
         steps = (
