@@ -158,8 +158,12 @@ class ForwardSimulator:
             step, touch = self._project(sub_configs, sub_pairs, desired)
             rotation = np.abs(step[:, 2])
             scale = np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12), 1.0)
-            step *= scale[:, None]
-            fraction *= scale
+            if np.any(scale < 1.0):
+                # Project the shorter command again, so that the step still closes the contact gaps.
+                fraction *= scale
+                step, touch = self._project(sub_configs, sub_pairs, command[index] * fraction[:, None])
+                rotation = np.abs(step[:, 2])
+                step *= np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12), 1.0)[:, None]
             end_pairs = model.pair_distances(sub_configs + step)
             hit = self._first_hit(sub_pairs, end_pairs, touch)
             moved = step * hit[:, None]
@@ -227,8 +231,11 @@ class ForwardSimulator:
         within_b = (dist_b > depth) & (along_b >= 0.0) & (along_b <= model.robot_edge_length)
         clearance = np.minimum(np.where(within_a, dist_a, np.inf).min(axis=(1, 2)),
                                np.where(within_b, dist_b, np.inf).min(axis=(1, 2)))
-        allowed = np.sqrt(4.0 * np.clip(clearance, 0.0, 1.0) / self._robot_radius)
-        return np.clip(allowed, self.max_rotation_step, self.max_free_rotation_step)
+        allowed = np.clip(np.sqrt(4.0 * np.clip(clearance, 0.0, 1.0) / self._robot_radius),
+                          self.max_rotation_step, self.max_free_rotation_step)
+        # A touching vertex drifts by r a^2 / 2 off its edge when rotated by a about a point r away:
+        # keep that well within the contact tolerance.
+        return np.where(clearance <= 2.0 * model.tolerance, self.max_rotation_step, allowed)
 
     def _project(self, configs: np.ndarray, pairs: tuple[np.ndarray, ...],
                  desired: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
