@@ -44,10 +44,12 @@ def sample_start_particles(model: ContactModel, spec: BeliefSpec, rng: np.random
         if drawn >= attempts_per_particle * wanted:
             have = sum(len(a) for a in accepted)
             raise ProblemError('start', f'only {have} of {drawn} samples around {spec.mean.tolist()} are '
-                               'collision-free; the start belief lies (mostly) in collision', 'INVALID_START')
+                               'collision-free and inside the world; the start belief lies (mostly) in collision or outside', 'INVALID_START')
         batch = sample_truncated_gaussian(spec, max(wanted, 16), rng)
         drawn += len(batch)
-        accepted.append(batch[~model.in_collision(batch)])
+        inside = np.all((batch[:, :2] >= model.scenario.world.bounds_min)
+                        & (batch[:, :2] <= model.scenario.world.bounds_max), axis=1)
+        accepted.append(batch[inside & ~model.in_collision(batch)])
     particles = np.concatenate(accepted)[:wanted]
     particles[:, 2] = wrap_angle(particles[:, 2])
     return particles

@@ -159,10 +159,24 @@ class ContactModel:
         depth = np.maximum(np.max(-inside_world, axis=(1, 2)), np.max(-inside_robot, axis=(1, 2)))
         return np.maximum(depth, 0.0)
 
-    def in_collision(self, configs: np.ndarray, margin: float = 0.0) -> np.ndarray:
-        """Whether each configuration penetrates the world by more than ``margin``."""
+    def separation(self, configs: np.ndarray) -> np.ndarray:
+        """Separating-axis distance of every (gripper shape, world body) pair.
+
+        Returns:
+            ``(P, S, B)``: the largest gap along any edge normal of either polygon; negative when
+            the two convex polygons overlap (then its magnitude bounds the overlap depth).
+        """
         dist_a, _, dist_b, _ = self.pair_distances(configs)
-        return self.penetration(dist_a, dist_b) > margin
+        # Gap of a gripper shape beyond a world edge: its closest vertex's distance to that edge.
+        gap_a = np.minimum.reduceat(dist_a, self._robot_starts, axis=1)           # (P, S, Ew)
+        gap_a = np.maximum.reduceat(gap_a, self._world_starts, axis=2)            # (P, S, B)
+        gap_b = np.minimum.reduceat(dist_b, self._world_starts, axis=1)           # (P, B, Er)
+        gap_b = np.maximum.reduceat(gap_b, self._robot_starts, axis=2)            # (P, B, S)
+        return np.maximum(gap_a, np.swapaxes(gap_b, 1, 2))
+
+    def in_collision(self, configs: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """Whether any gripper shape overlaps a world body by more than ``margin`` (exact for convex polygons)."""
+        return np.any(self.separation(configs) < -margin, axis=(1, 2))
 
     # ------------------------------------------------------------------ contact state
     def summarize(self, configs: np.ndarray, pairs: tuple[np.ndarray, ...] | None = None) -> ContactSummary:

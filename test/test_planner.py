@@ -1,0 +1,190 @@
+"""CERRT and Reactive CERRT: splitting, merging, rejection, determinism, plans and their JSON."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from rcerrt_ros.exceptions import PlanFormatError, ProblemError
+from rcerrt_ros.planning.plan import Plan, planner_data, planner_data_graphml
+from rcerrt_ros.planning.planner import CerrtPlanner, ReactiveCerrtPlanner, make_planner
+from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
+from rcerrt_ros.planning.scenario import BeliefSpec, GoalRegion, load_scenario, resolve_scenario_path
+from rcerrt_ros.planning.simulation import Action, ActionType
+
+GRASP = load_scenario(resolve_scenario_path('grasp'))
+
+
+def with_delta(delta: float, particles: int = 30):
+    return GRASP.with_start(BeliefSpec(GRASP.start.mean, np.array([0.01, 0.01, delta]), particles))
+
+
+def root_of(planner):
+    planner.nodes = []
+    status = planner.solve(Termination(max_iterations=0))
+    assert status is PlannerStatus.TIMEOUT
+    return planner.nodes[0]
+
+
+def test_low_uncertainty_is_solved_by_both_planners():
+    for name in ('cerrt', 'rcerrt'):
+        planner = make_planner(name, Problem(with_delta(0.01), seed=0), seed=0)
+        assert planner.solve(Termination(time_budget=30.0)) is PlannerStatus.EXACT_SOLUTION
+        plan = planner.plan()
+        plan.validate()
+        assert plan.goal_nodes and GRASP.goal.contains(plan.goal_nodes[0].particles).all()
+
+
+def test_split_by_signature_and_merge_into_existing():
+    """A guarded move down splits left-first from right-first landings; each sibling is merged."""
+    # Tilted beliefs over the open floor right of the object: tilted counter-clockwise they land on
+    # the left pad, clockwise on the right pad.
+    start = np.array([[0.8, -0.9, a] for a in (-0.15, -0.12, -0.1, 0.1, 0.12, 0.15)])
+    problem = Problem(GRASP, start=start)
+    planner = ReactiveCerrtPlanner(problem, seed=1)
+    root = root_of(planner)
+    node = planner._extend(root, Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0])))
+    assert node is not None and len(node.siblings) == 2
+    assert planner.statistics.splits == 1 and planner.statistics.merges >= 1
+    signatures = {tuple(np.nonzero(b.state.sensed)[0]) for b in node.siblings}
+    assert len(signatures) == 2
+    if node.strategy == 'existing':
+        primary = node.siblings[0]
+        assert primary.merge_action is None
+        for branch in node.siblings[1:]:
+            assert np.array_equal(branch.merged.bits, primary.state.bits)
+    assert len(node.state.particles) == len(start)
+
+
+def test_cerrt_rejects_what_rcerrt_splits():
+    start = np.array([[0.8, -0.9, a] for a in (-0.15, -0.1, 0.1, 0.15)])
+    planner = CerrtPlanner(Problem(GRASP, start=start), seed=1)
+    root = root_of(planner)
+    assert planner._extend(root, Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0]))) is None
+    assert planner.statistics.rejected_inconsistent == 1
+
+
+def test_merge_into_new_state():
+    start = np.array([[0.8, -0.9, a] for a in (-0.15, -0.1, 0.1, 0.15)])
+    planner = ReactiveCerrtPlanner(Problem(GRASP, start=start), seed=2)
+    root = root_of(planner)
+    outcome = planner._simulate(root.state.particles, Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0])))
+    groups = planner._groups(outcome)
+    siblings = [planner._state(outcome, g) for g in groups]
+    merged = None
+    for _ in range(20):
+        merged = planner._merge_into_new(siblings)
+        if merged is not None:
+            break
+    assert merged is not None
+    state, branches, strategy = merged
+    assert strategy == 'new' and len(branches) == 2
+    assert all(b.merge_action is branches[0].merge_action for b in branches)
+    assert all(np.array_equal(b.merged.bits, state.bits) for b in branches)
+
+
+def test_indistinguishable_siblings_are_rejected():
+    """Left pad on the object's top and left pad on the floor feel the same: no split allowed."""
+    # At x = 0.7 the left pad lands on the object's top when tilted clockwise, on the floor when
+    # tilted counter-clockwise.
+    start = np.array([[0.7, -0.9, a] for a in (-0.3, -0.25, -0.2, 0.2, 0.25, 0.3)])
+    planner = ReactiveCerrtPlanner(Problem(GRASP, start=start), seed=0)
+    root = root_of(planner)
+    assert planner._extend(root, Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0]))) is None
+    assert planner.statistics.rejected_indistinguishable == 1
+    # With proprioception the travelled distance tells them apart.
+    settings = GRASP.with_planner(proprioception=True).planner
+    planner = ReactiveCerrtPlanner(Problem(GRASP, start=start), settings, seed=0)
+    root = root_of(planner)
+    planner._extend(root, Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0])))
+    assert planner.statistics.rejected_indistinguishable == 0
+
+
+def test_same_seed_same_tree_and_plan():
+    results = []
+    for _ in range(2):
+        planner = make_planner('rcerrt', Problem(with_delta(0.01, 20), seed=5), seed=5)
+        status = planner.solve(Termination(max_iterations=200))
+        plan = planner.plan().to_dict() if status else None
+        if plan is not None:
+            plan['statistics'].pop('planning_time')
+        results.append((status, planner_data(planner)['nodes'], plan))
+    assert results[0] == results[1]
+    planner = make_planner('rcerrt', Problem(with_delta(0.7, 20), seed=5), seed=5)
+    planner.solve(Termination(max_iterations=40))
+    other = make_planner('rcerrt', Problem(with_delta(0.7, 20), seed=5), seed=5)
+    other.solve(Termination(max_iterations=40))
+    assert planner_data(planner)['nodes'] == planner_data(other)['nodes']
+
+
+def test_reactive_plan_branches_at_delta_07_and_round_trips(tmp_path):
+    planner = make_planner('rcerrt', Problem(with_delta(0.7), seed=1), seed=1)
+    status = planner.solve(Termination(time_budget=90.0))
+    assert status is PlannerStatus.EXACT_SOLUTION, planner.statistics
+    plan = planner.plan()
+    assert plan.branch_points, 'expected at least one branch point at delta 0.7'
+    for node in plan.branch_points:
+        children = [plan.nodes[c] for c in node.children]
+        assert len({c.expected_signature.keys for c in children}) == len(children)
+        assert len({(c.action.type, tuple(c.action.motion)) for c in children}) == 1
+    path = tmp_path / 'plan.json'
+    plan.save(path)
+    loaded = Plan.load(path)
+    assert loaded.to_dict() == plan.to_dict()
+    assert 'branch on the sensed event' in plan.summary()
+    data = planner_data(planner)
+    assert len(data['nodes']) == planner.statistics.tree_nodes
+    assert planner_data_graphml(data).count('<node ') == len(data['nodes'])
+
+
+def test_invalid_start_and_goal_are_reported():
+    inside_wall = np.array([[1.5, -1.0, 0.0]])
+    planner = make_planner('rcerrt', Problem(GRASP, start=inside_wall))
+    assert planner.solve(Termination(max_iterations=5)) is PlannerStatus.INVALID_START
+    assert 'start.particles[0]' in str(planner.error)
+    outside = GoalRegion(np.array([5.0, 5.0, 0.0]), np.array([6.0, 6.0, 0.1]))
+    planner = make_planner('cerrt', Problem(GRASP, goal=outside))
+    assert planner.solve(Termination(max_iterations=5)) is PlannerStatus.INVALID_GOAL
+    with pytest.raises(ProblemError, match='unknown planner'):
+        make_planner('rrt*', Problem(GRASP))
+
+
+def test_cancel_stops_promptly():
+    termination = Termination(time_budget=60.0)
+    termination.cancel.set()
+    planner = make_planner('rcerrt', Problem(with_delta(0.7)))
+    assert planner.solve(termination) is PlannerStatus.CANCELED
+
+
+def test_bad_plan_json_is_rejected(tmp_path):
+    path = tmp_path / 'bad.json'
+    path.write_text(json.dumps({'format': 'rcerrt_plan', 'version': 1, 'nodes': []}))
+    with pytest.raises(PlanFormatError):
+        Plan.load(path)
+    path.write_text('{not json')
+    with pytest.raises(PlanFormatError):
+        Plan.load(path)
+
+
+@pytest.mark.parametrize('arguments, message', [
+    (['--scenario', 'nowhere'], 'no such scenario'),
+    (['--start', '1.5', '-1.0', '0.0'], 'collision'),
+    (['--goal', '5', '5', '0', '6', '6', '0.1'], 'outside the world'),
+    (['--time-budget', '0'], 'must be a positive number'),
+])
+def test_cli_bad_input_exits_2_with_a_clear_message(arguments, message):
+    result = subprocess.run([sys.executable, '-m', 'rcerrt_ros', 'plan', *arguments], capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 2
+    assert message in result.stderr
+
+
+def test_cli_plans_and_writes_json(tmp_path):
+    out = tmp_path / 'plan.json'
+    result = subprocess.run([sys.executable, '-m', 'rcerrt_ros', 'plan', '--delta', '0.01', '--seed', '0',
+                             '--time-budget', '30', '--out', str(out)], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert 'status: EXACT_SOLUTION' in result.stdout
+    assert Plan.load(out).goal_nodes
