@@ -5,8 +5,9 @@
 #   2. mean + covariance (any non-zero entry): sample particle_count particles.
 #   3. mean + std (covariance all zero): sample particle_count particles with a diagonal
 #      covariance diag(std.x^2, std.y^2, std.theta^2).
-# A Belief with particle_count == 0 and no particles is "unset": in a ComputePlan request it
-# means "use the scenario's start belief".
+# An all-zero Belief (no particles, particle_count 0, zero mean, std and covariance) is "unset":
+# in a ComputePlan request it means "use the scenario's start belief". A Belief that gives a mean,
+# std or covariance needs particle_count >= 1.
 
 std_msgs/Header header
 

@@ -10,3 +10,7 @@ PlanNode[] nodes  # indexed by PlanNode.id
 uint32 root       # id of the root node
 
 PlanStatistics statistics
+
+# Signatures also carry the travelled distance before the event (see ContactSignature.travel_bin).
+bool proprioception
+float64 travel_resolution  # [m] bin width of the travelled distance
