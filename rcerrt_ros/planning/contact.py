@@ -179,8 +179,9 @@ class ContactModel:
         return np.any(self.separation(configs) < -margin, axis=(1, 2))
 
     # ------------------------------------------------------------------ contact state
-    def summarize(self, configs: np.ndarray, pairs: tuple[np.ndarray, ...] | None = None) -> ContactSummary:
-        """Contact state bits, per-surface normals and penetration of each configuration."""
+    def summarize(self, configs: np.ndarray, pairs: tuple[np.ndarray, ...] | None = None,
+                  with_penetration: bool = True) -> ContactSummary:
+        """Contact state bits, per-surface normals and (optionally, else zeros) penetration of each configuration."""
         dist_a, along_a, dist_b, along_b = pairs if pairs is not None else self.pair_distances(configs)
         count = configs.shape[0]
         bits = np.zeros((count, len(self.robot_surfaces), len(self.world_surfaces)), dtype=bool)
@@ -204,7 +205,8 @@ class ContactModel:
             robot = self._robot_surface(self.robot_edge_shape[e], normal_gripper)
             bits[p, robot, self.world_edge_surface[world_edge]] = True
             np.add.at(normals, (p, robot), normal_gripper)
-        return ContactSummary(bits, normals, self.penetration(dist_a, dist_b))
+        depth = self.penetration(dist_a, dist_b) if with_penetration else np.zeros(count)
+        return ContactSummary(bits, normals, depth)
 
     def _robot_surface(self, shapes: np.ndarray, normal_gripper: np.ndarray) -> np.ndarray:
         """Robot surface ids of contacts on the given shapes with the given gripper-frame normals."""

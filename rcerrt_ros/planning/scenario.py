@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
@@ -483,17 +484,24 @@ def load_scenario(path: str | os.PathLike) -> Scenario:
     return scenario_from_mapping(raw, source)
 
 
-def default_scenario_dir() -> Path:
-    """Folder holding the shipped scenario files (the package share dir when installed)."""
+def scenario_dirs() -> list[Path]:
+    """Folders searched for shipped scenarios, in order.
+
+    The package's ament share folder (``share/rcerrt_ros/config``, found through the ament index
+    or below ``sys.prefix`` for a pip install), then the source tree's ``config/``.
+    """
+    folders: list[Path] = []
     try:
-        from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
         try:
-            return Path(get_package_share_directory('rcerrt_ros')) / 'config'
+            folders.append(Path(get_package_share_directory('rcerrt_ros')) / 'config')
         except (PackageNotFoundError, ValueError, LookupError, OSError):
             pass
     except ImportError:
         pass
-    return Path(__file__).resolve().parents[2] / 'config'
+    folders.append(Path(sys.prefix) / 'share' / 'rcerrt_ros' / 'config')
+    folders.append(Path(__file__).resolve().parents[2] / 'config')
+    return [f for f in folders if f.is_dir()]
 
 
 def resolve_scenario_path(name_or_path: str) -> Path:
@@ -503,9 +511,9 @@ def resolve_scenario_path(name_or_path: str) -> Path:
         ScenarioError: when no such file exists.
     """
     candidate = Path(name_or_path)
-    if candidate.suffix in ('.yaml', '.yml') and candidate.exists():
+    if candidate.suffix in ('.yaml', '.yml') and candidate.is_file():
         return candidate
-    for folder in (default_scenario_dir(), Path(__file__).resolve().parents[2] / 'config'):
+    for folder in scenario_dirs():
         for suffix in ('', '.yaml', '.yml'):
             path = folder / f'{name_or_path}{suffix}'
             if path.is_file():

@@ -142,9 +142,10 @@ class ForwardSimulator:
         running = np.linalg.norm(command * self._metric, axis=1) > 1e-12
 
         pairs = model.pair_distances(configs)
-        summary = model.summarize(configs, pairs)
+        summary = model.summarize(configs, pairs, with_penetration=False)
         start_bits = summary.bits
         start_sensed = model.sensed_sides(start_bits, summary.normals)
+        end_bits, end_normals = start_bits.copy(), summary.normals.copy()
 
         for _ in range(self.max_substeps):
             index = np.nonzero(running)[0]
@@ -169,7 +170,12 @@ class ForwardSimulator:
             moved = step * hit[:, None]
             new_configs = sub_configs + moved
             if np.any(hit < 1.0):
-                end_pairs = model.pair_distances(new_configs)
+                if np.any(step[:, 2] != 0.0):
+                    end_pairs = model.pair_distances(new_configs)
+                else:
+                    # Distances are linear in a translation: interpolate instead of recomputing.
+                    weight = hit[:, None, None]
+                    end_pairs = tuple(p0 + weight * (p1 - p0) for p0, p1 in zip(sub_pairs, end_pairs))
             if np.any(np.abs(step[:, 2]) > self.max_rotation_step):
                 moved, new_configs, end_pairs = self._backtrack(sub_configs, moved, end_pairs)
             configs[index] = new_configs
@@ -180,7 +186,9 @@ class ForwardSimulator:
 
             done = remaining[index] <= 1e-9
             if action.type != ActionType.CONNECT:
-                summary = model.summarize(new_configs, end_pairs)
+                summary = model.summarize(new_configs, end_pairs, with_penetration=False)
+                end_bits[index] = summary.bits
+                end_normals[index] = summary.normals
                 if action.type == ActionType.GUARDED:
                     sensed = model.sensed_sides(summary.bits, summary.normals)
                     changed = np.any(sensed & ~start_sensed[index], axis=1)
@@ -193,9 +201,12 @@ class ForwardSimulator:
         else:
             reason[running] = StopReason.STEP_LIMIT
 
-        final = model.summarize(configs, pairs)
-        return Outcome(configs, final.bits, final.normals, model.sensed_sides(final.bits, final.normals), travel, reason,
-                       final.penetration)
+        penetration = model.penetration(pairs[0], pairs[2])
+        if action.type == ActionType.CONNECT:
+            final = model.summarize(configs, pairs, with_penetration=False)
+            end_bits, end_normals = final.bits, final.normals
+        return Outcome(configs, end_bits, end_normals, model.sensed_sides(end_bits, end_normals), travel, reason,
+                       penetration)
 
     def _backtrack(self, configs: np.ndarray, moved: np.ndarray,
                    pairs: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
