@@ -62,6 +62,8 @@ def add_problem_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--time-budget', type=positive_float, default=None, help='planning time [s]')
     parser.add_argument('--gamma', type=float, default=None, help='CERRT gamma in [0, 1]')
     parser.add_argument('--proprioception', action='store_true', help='signatures also carry the travelled distance')
+    parser.add_argument('--contingent', action='store_true',
+                        help='siblings that cannot merge may reach the goal on their own (contingent plan)')
 
 
 def scenario_from_arguments(args: argparse.Namespace) -> Scenario:
@@ -93,6 +95,8 @@ def scenario_from_arguments(args: argparse.Namespace) -> Scenario:
         overrides['time_budget'] = args.time_budget
     if args.proprioception:
         overrides['proprioception'] = True
+    if args.contingent:
+        overrides['contingent_branches'] = True
     return scenario.with_planner(**overrides) if overrides else scenario
 
 

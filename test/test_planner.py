@@ -188,3 +188,16 @@ def test_cli_plans_and_writes_json(tmp_path):
     assert result.returncode == 0, result.stderr
     assert 'status: EXACT_SOLUTION' in result.stdout
     assert Plan.load(out).goal_nodes
+
+
+def test_contingent_branch_reaches_the_goal_without_merging():
+    """Beyond the paper: a sibling that cannot merge may go to the goal on its own."""
+    settings = GRASP.with_planner(contingent_branches=True).planner
+    # A sibling in free space straight above the object: one connect reaches the goal.
+    start = np.array([[0.0, -1.2, a] for a in (-0.02, 0.0, 0.02)])
+    planner = ReactiveCerrtPlanner(Problem(GRASP, start=start), settings, seed=0)
+    sibling = root_of(planner).state
+    branch = planner._contingent_branch(sibling)
+    assert branch is not None and branch.reaches_goal
+    assert GRASP.goal.contains(branch.merged.particles).all()
+    assert planner.statistics.contingent_branches == 1

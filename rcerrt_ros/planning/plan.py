@@ -214,7 +214,10 @@ class Plan:
                 primary = add(current, tree_node.action, tree_node.state, sibling=True, goal=tree_node.is_goal)
                 for branch in branches[1:]:
                     sibling = add(current, tree_node.action, branch.state, sibling=True)
-                    add(sibling, branch.merge_action, branch.merged, join=primary)
+                    if branch.reaches_goal:
+                        add(sibling, branch.merge_action, branch.merged, goal=True)
+                    else:
+                        add(sibling, branch.merge_action, branch.merged, join=primary)
             else:
                 first = add(current, tree_node.action, branches[0].state, sibling=True)
                 primary = add(first, branches[0].merge_action, tree_node.state, goal=tree_node.is_goal)

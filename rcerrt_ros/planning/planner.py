@@ -416,7 +416,7 @@ class ReactiveCerrtPlanner(CerrtPlanner):
             self.statistics.failed_merges += 1
             return None
         state, branches, strategy = merged
-        self.statistics.merges += sum(1 for b in branches if b.merge_action is not None)
+        self.statistics.merges += sum(1 for b in branches if b.merge_action is not None and not b.reaches_goal)
         return self._add(node, action, state, branches, strategy)
 
     # ------------------------------------------------------------------ merging
@@ -463,14 +463,28 @@ class ReactiveCerrtPlanner(CerrtPlanner):
                     if result is not None and np.array_equal(result.bits, primary.bits):
                         branch = SiblingBranch(secondary, action, result)
                         break
+                if branch is None and self.settings.contingent_branches:
+                    branch = self._contingent_branch(secondary)
                 if branch is None:
                     break
                 branches.append(branch)
             if len(branches) == len(siblings):
-                particles = np.concatenate([primary.particles] + [b.merged.particles for b in branches[1:]])
+                merged_parts = [b.merged.particles for b in branches[1:] if not b.reaches_goal]
+                particles = np.concatenate([primary.particles] + merged_parts)
                 merged = BeliefState(particles, primary.bits.copy(), primary.sensed.copy(), primary.normals.copy(),
                                      primary.travel)
                 return merged, branches, 'existing'
+        return None
+
+    def _contingent_branch(self, sibling: BeliefState) -> SiblingBranch | None:
+        """A branch that reaches the goal on its own (beyond the paper, behind ``contingent_branches``)."""
+        goal = self.problem.goal.center
+        candidates = [self._connect_action(sibling, goal, limit=False), self._guarded_action(sibling, goal)]
+        for action in candidates:
+            result = self._consistent_result(sibling.particles, action)
+            if result is not None and self._in_goal(result):
+                self.statistics.contingent_branches += 1
+                return SiblingBranch(sibling, action, result, reaches_goal=True)
         return None
 
     def _merge_into_new(self, siblings: list[BeliefState]) -> tuple[BeliefState, list[SiblingBranch], str] | None:

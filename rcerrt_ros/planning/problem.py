@@ -149,6 +149,7 @@ class PlannerStatistics:
     rejected_indistinguishable: int = 0
     rejected_other: int = 0
     failed_merges: int = 0
+    contingent_branches: int = 0
 
     def to_dict(self) -> dict:
         """JSON-friendly form."""

@@ -157,7 +157,8 @@ class PlannerSettings:
         seed: Default random seed.
         merge_attempts: Actions tried per secondary sibling when merging.
         allow_silent_contacts: Accept end states in which palm or finger bodies touch the world.
-        contingent_branches: Let a sibling branch reach the goal on its own instead of merging.
+        contingent_branches: Let a secondary sibling that cannot be merged reach the goal on its own
+            (a contingent plan, beyond the paper).
         proprioception: Add the travelled distance to the observable signature.
         travel_resolution: Bin width of the travelled distance in the signature [m].
     """
