@@ -1,0 +1,19 @@
+# Parameters of the gripper_sim node (rcerrt_ros/nodes/gripper_sim_node.py; README: Parameters).
+#   ros2 run rcerrt_ros gripper_sim --ros-args --params-file config/gripper_sim.yaml
+gripper_sim:
+  ros__parameters:
+    scenario: grasp            # shipped name (grasp, corner, slot) or a scenario YAML path
+    seed: 0                    # start draws (successive resets: successive draws) and sensor noise
+    start_pose: []             # [x, y, theta] in world (floats); empty = draw from the scenario belief
+    real_time_factor: 1.0      # simulated s per wall-clock s; > 1 runs faster than real time
+    command_timeout: 0.5       # [s, simulated] zero the command when no twist arrives for this long
+    wrench_rate: 200.0         # [Hz, simulated] fingertip wrenches, averaged over the 1 ms physics steps
+    ground_truth_rate: 50.0    # [Hz, simulated] /gripper/ground_truth
+    publish_clock: false       # true: publish /clock (simulated time) and stamp with it; then run the
+                               # other nodes with use_sim_time:=true
+    clock_rate: 1000.0         # [Hz, simulated] /clock, when published
+    tick_period: 0.005         # [s, wall clock] period of the physics pacing timer
+    noise_std: [0.0, 0.0, 0.0] # sensor noise std (fx [N], fy [N], tz [N m])
+    bias: [0.0, 0.0, 0.0]      # sensor bias (fx [N], fy [N], tz [N m]), both sensors
+    tracking: damper           # damper (the planner's contact model) or joints
+    damping: 80.0              # [N s/m] translational damping of the damper tracking

@@ -1,0 +1,401 @@
+"""The simulated gripper node: a pymunk world of a scenario with fingertip force-torque sensors.
+
+A thin translator around :class:`rcerrt_ros.sim.gripper_world.GripperWorld`: twists in, wrenches,
+ground truth and (optionally) the simulated clock out. All physics lives in the ROS-free core.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Sequence
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time as TimeMsg
+from geometry_msgs.msg import PoseStamped, Twist, WrenchStamped
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_srvs.srv import Trigger
+
+from rcerrt_ros.exceptions import ProblemError, RcerrtError
+from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
+from rcerrt_ros.sim.gripper_world import TRACKING_MODES, GripperWorld, Wrench
+
+#: The fixed physics step [s] (1 kHz).
+PHYSICS_DT = 1e-3
+#: The one fixed frame of poses.
+WORLD_FRAME = 'world'
+#: Longest backlog of physics steps the pacing catches up on [s of wall time]; beyond it the
+#: simulation slows down (and says so) instead of bursting.
+MAX_BACKLOG_WALL = 0.25
+
+
+def _steps_per_period(rate: float) -> int:
+    """Whole physics steps between two publications at ``rate`` [Hz] of simulated time."""
+    return max(1, int(round(1.0 / (rate * PHYSICS_DT))))
+
+
+def _time_msg(seconds: float) -> TimeMsg:
+    """Seconds to ``builtin_interfaces/Time``."""
+    nanoseconds = int(round(seconds * 1e9))
+    return TimeMsg(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def _range(low: float, high: float) -> list[FloatingPointRange]:
+    return [FloatingPointRange(from_value=low, to_value=high)]
+
+
+class GripperSimNode(Node):
+    """Simulates the planar gripper of a scenario in pymunk and publishes its fingertip wrenches.
+
+    Physics runs at a fixed 1 kHz step, paced against the wall clock (a steady-clock timer on its
+    own callback group) at ``real_time_factor`` times real time: each timer tick takes the physics
+    steps owed since the last one (several per tick when faster than real time). A backlog longer
+    than 0.25 s of wall time is dropped with a warning (the simulation then runs slower than asked
+    instead of bursting).
+
+    Interfaces:
+        * subscribes ``/gripper/cmd_vel`` (geometry_msgs/Twist): world-frame ``linear.x``,
+          ``linear.y`` [m/s] and ``angular.z`` [rad/s] of the gripper frame; other components
+          are ignored; a non-finite twist is rejected with an error and stops the gripper.
+        * publishes ``/gripper/<sensor>/wrench`` (geometry_msgs/WrenchStamped, sensor-data QoS)
+          per fingertip sensor (``left_fingertip``, ``right_fingertip``), frame id = the sensor
+          name, force (x, y) [N] and torque z [N m] in the sensor frame, averaged over the physics
+          steps since the previous message, with the configured noise and bias.
+        * publishes ``/gripper/ground_truth`` (geometry_msgs/PoseStamped, frame ``world``): the
+          true gripper pose, for monitoring and evaluation only.
+        * publishes ``/clock`` (rosgraph_msgs/Clock) when ``publish_clock`` is true.
+        * service ``/gripper/reset`` (std_srvs/Trigger): starts a new trial: teleports the
+          gripper to ``start_pose`` if set, else to the next draw from the scenario's start
+          belief (the draws come from one generator seeded with ``seed``, so successive resets
+          give successive, reproducible draws); zero velocity and command. The response message
+          names the pose.
+
+    Time: message stamps come from the node clock (ROS time, or ``/clock`` of another source
+    under ``use_sim_time``). With ``publish_clock`` the node is itself the time source: it
+    publishes the simulated time (0 at start, continuing across resets) on ``/clock`` and stamps
+    every message with it; run the other nodes with ``use_sim_time:=true`` then, and not this one.
+    Without it, ``real_time_factor`` other than 1 makes wall-clock consumers see scaled motion.
+
+    Parameters:
+        scenario (str): shipped scenario name (``grasp``, ``corner``, ``slot``) or a YAML path;
+            read-only.
+        seed (int): seed of the start draws and (through a spawned stream) of the sensor noise;
+            read-only.
+        start_pose (double[]): explicit start ``[x, y, theta]`` [m, m, rad] in ``world``; empty =
+            draw from the belief. Setting it at run time validates it (finite, collision-free) and
+            teleports the gripper there at once.
+        real_time_factor (float): simulated seconds per wall-clock second, in [0.01, 50];
+            settable at run time.
+        command_timeout (float): the command is zeroed when no twist arrived for longer than
+            this [s, simulated time]; settable at run time.
+        wrench_rate (float): wrench publication rate [Hz, simulated time], in [100, 1000],
+            rounded to whole physics steps; read-only.
+        ground_truth_rate (float): ground-truth publication rate [Hz, simulated time]; read-only.
+        publish_clock (bool): publish ``/clock`` and stamp with the simulated time; read-only.
+        clock_rate (float): ``/clock`` publication rate [Hz, simulated time]; read-only.
+        tick_period (float): wall-clock period of the pacing timer [s]; read-only.
+        noise_std (double[3]): sensor noise std of ``(fx [N], fy [N], tz [N m])``; read-only.
+        bias (double[3]): sensor bias ``(fx, fy, tz)``, the same on every sensor; read-only.
+        tracking (str): ``damper`` (the planner's contact model) or ``joints``; read-only.
+        damping (float): translational damping of the ``damper`` tracking [N s/m]; read-only.
+    """
+
+    def __init__(self) -> None:
+        super().__init__('gripper_sim')
+        read_only = {'read_only': True}
+        self.declare_parameter('scenario', 'grasp', ParameterDescriptor(
+            description='shipped scenario name (grasp, corner, slot) or a YAML path', **read_only))
+        self.declare_parameter('seed', 0, ParameterDescriptor(
+            description='seed of the start draws and of the sensor noise', **read_only))
+        self.declare_parameter('start_pose', Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
+            description='explicit start [x, y, theta] in world [m, m, rad]; empty = draw from the '
+                        'scenario belief; setting it teleports the gripper there'))
+        self.declare_parameter('real_time_factor', 1.0, ParameterDescriptor(
+            description='simulated seconds per wall-clock second', floating_point_range=_range(0.01, 50.0)))
+        self.declare_parameter('command_timeout', 0.5, ParameterDescriptor(
+            description='zero the command after this long without a twist [s, simulated]',
+            floating_point_range=_range(0.001, 60.0)))
+        self.declare_parameter('wrench_rate', 200.0, ParameterDescriptor(
+            description='wrench publication rate [Hz, simulated], rounded to whole 1 ms steps',
+            floating_point_range=_range(100.0, 1000.0), **read_only))
+        self.declare_parameter('ground_truth_rate', 50.0, ParameterDescriptor(
+            description='ground-truth publication rate [Hz, simulated]',
+            floating_point_range=_range(1.0, 1000.0), **read_only))
+        self.declare_parameter('publish_clock', False, ParameterDescriptor(
+            description='publish /clock with the simulated time and stamp messages with it', **read_only))
+        self.declare_parameter('clock_rate', 1000.0, ParameterDescriptor(
+            description='/clock publication rate [Hz, simulated]', floating_point_range=_range(10.0, 1000.0),
+            **read_only))
+        self.declare_parameter('tick_period', 0.005, ParameterDescriptor(
+            description='wall-clock period of the physics pacing timer [s]',
+            floating_point_range=_range(0.0005, 0.05), **read_only))
+        self.declare_parameter('noise_std', [0.0, 0.0, 0.0], ParameterDescriptor(
+            description='sensor noise std of (fx [N], fy [N], tz [N m])', **read_only))
+        self.declare_parameter('bias', [0.0, 0.0, 0.0], ParameterDescriptor(
+            description='sensor bias (fx [N], fy [N], tz [N m]) on every sensor', **read_only))
+        self.declare_parameter('tracking', 'damper', ParameterDescriptor(
+            description=f'twist tracking mode: {" or ".join(TRACKING_MODES)}', **read_only))
+        self.declare_parameter('damping', 80.0, ParameterDescriptor(
+            description='translational damping of the damper tracking [N s/m]',
+            floating_point_range=_range(1.0, 10000.0), **read_only))
+
+        scenario_name = self.get_parameter('scenario').value
+        scenario = load_scenario(resolve_scenario_path(scenario_name))
+        seeds = np.random.SeedSequence(int(self.get_parameter('seed').value)).spawn(2)
+        self._rng = np.random.default_rng(seeds[0])
+        self._world = GripperWorld(
+            scenario, dt=PHYSICS_DT, tracking=self.get_parameter('tracking').value,
+            damping=self.get_parameter('damping').value, noise_std=self.get_parameter('noise_std').value,
+            bias=self.get_parameter('bias').value, seed=int(seeds[1].generate_state(1)[0]))
+        self._lock = threading.Lock()  # guards the world, the command and the pacing state
+        self._activity = threading.Lock()  # held by callbacks that publish; destroy_node waits for it
+        self._closing = False
+        self._publish_clock = bool(self.get_parameter('publish_clock').value)
+        self._real_time_factor = float(self.get_parameter('real_time_factor').value)
+        self._command_timeout = float(self.get_parameter('command_timeout').value)
+        self._wrench_every = _steps_per_period(self.get_parameter('wrench_rate').value)
+        self._truth_every = _steps_per_period(self.get_parameter('ground_truth_rate').value)
+        self._clock_every = _steps_per_period(self.get_parameter('clock_rate').value)
+        self._steps = 0  # physics steps since start
+        self._last_command_time = -math.inf  # simulated time of the last accepted twist
+        self._command_active = False
+        self._pace_origin: float | None = None  # wall time the pacing counts from; set at the first tick
+        self._pace_steps = 0  # steps taken since the pacing origin
+        self._sensor_names = self._world.sensor_names
+        self._sensor_frames = dict(zip(self._sensor_names, self._sensor_names))
+
+        pose = self._reset(self._start_pose())
+
+        physics = MutuallyExclusiveCallbackGroup()
+        io = MutuallyExclusiveCallbackGroup()
+        self._wrench_publishers = {
+            name: self.create_publisher(WrenchStamped, f'/gripper/{name}/wrench', qos_profile_sensor_data)
+            for name in self._sensor_names}
+        self._truth_publisher = self.create_publisher(PoseStamped, '/gripper/ground_truth', 10)
+        self._clock_publisher = (self.create_publisher(ClockMsg, '/clock', 10) if self._publish_clock else None)
+        self.create_subscription(Twist, '/gripper/cmd_vel', self._on_twist, 10, callback_group=io)
+        self.create_service(Trigger, '/gripper/reset', self._on_reset, callback_group=io)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._timer = self.create_timer(self.get_parameter('tick_period').value, self._on_tick,
+                                        callback_group=physics, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        if self._publish_clock and self.get_parameter('use_sim_time').value:
+            self.get_logger().warning('publish_clock and use_sim_time are both true: this node would follow '
+                                      'its own /clock; run only the other nodes with use_sim_time')
+        if not self._publish_clock and self._real_time_factor != 1.0:
+            self.get_logger().warning(f'real_time_factor {self._real_time_factor} without publish_clock: '
+                                      'nodes timing in wall-clock time see scaled motion')
+        self._publish_ground_truth(self._stamp())
+        self.get_logger().info(
+            f'gripper_sim ready: scenario {scenario.name!r}, start {self._format_pose(pose)}, '
+            f'real_time_factor {self._real_time_factor}, wrenches every {self._wrench_every} ms'
+            f'{", publishing /clock" if self._publish_clock else ""}')
+
+    # ------------------------------------------------------------------ helpers
+    @staticmethod
+    def _format_pose(pose: Sequence[float]) -> str:
+        return f'[{pose[0]:.4f}, {pose[1]:.4f}, {pose[2]:.4f}]'
+
+    def _start_pose(self) -> list[float] | None:
+        """The ``start_pose`` parameter, or None when it is empty or unset (draw from the belief)."""
+        try:
+            value = self.get_parameter('start_pose').value
+        except ParameterUninitializedException:
+            return None
+        return list(value) if value else None
+
+    def _sim_seconds(self) -> float:
+        return self._steps * PHYSICS_DT
+
+    def _stamp(self) -> TimeMsg:
+        """Stamp of a message published now: the simulated time with ``publish_clock``, else the node clock."""
+        if self._publish_clock:
+            return _time_msg(self._sim_seconds())
+        return self.get_clock().now().to_msg()
+
+    def _reset(self, pose: Sequence[float] | None) -> np.ndarray:
+        """Start a trial at ``pose``, or at the next belief draw when None (call with the lock held or before spinning).
+
+        Raises:
+            ProblemError: when the pose is malformed or in collision, or no start can be drawn.
+        """
+        if pose is None:
+            result = self._world.sample_start(self._rng)
+        else:
+            if len(pose) != 3:
+                raise ProblemError('start_pose', f'expected [x, y, theta], got {list(pose)}', 'INVALID_START')
+            self._world.reset(pose)
+            result = self._world.pose()
+        self._command_active = False
+        self._last_command_time = -math.inf
+        return np.asarray(result, dtype=float)
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_twist(self, message: Twist) -> None:
+        command = (message.linear.x, message.linear.y, message.angular.z)
+        with self._lock:
+            if not all(math.isfinite(v) for v in command):
+                self._world.set_command(0.0, 0.0, 0.0)
+                self._command_active = False
+                self.get_logger().error(f'rejected non-finite twist {command}: gripper stopped',
+                                        throttle_duration_sec=1.0)
+                return
+            self._world.set_command(*command)
+            self._command_active = any(v != 0.0 for v in command)
+            self._last_command_time = self._sim_seconds()
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        with self._activity:
+            if self._closing:
+                response.success = False
+                response.message = 'shutting down'
+                return response
+            return self._reset_trial(response)
+
+    def _reset_trial(self, response: Trigger.Response) -> Trigger.Response:
+        start = self._start_pose()
+        with self._lock:
+            try:
+                pose = self._reset(start)
+            except RcerrtError as error:
+                response.success = False
+                response.message = f'reset failed: {error}'
+                self.get_logger().error(response.message)
+                return response
+            stamp = self._stamp()
+        self._publish_ground_truth(stamp)
+        how = 'start_pose' if start is not None else 'drawn from the belief'
+        response.success = True
+        response.message = f'reset to {self._format_pose(pose)} ({how})'
+        self.get_logger().info(response.message)
+        return response
+
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        for parameter in parameters:
+            if parameter.name == 'start_pose' and parameter.value:
+                values = list(parameter.value)
+                if len(values) != 3 or not all(math.isfinite(v) for v in values):
+                    return SetParametersResult(successful=False,
+                                               reason=f'start_pose: expected 3 finite numbers, got {values}')
+                with self._lock:
+                    if self._world.collides(values):
+                        return SetParametersResult(successful=False,
+                                                   reason=f'start_pose: {values} is in collision with the world')
+                    self._reset(values)
+                self.get_logger().info(f'teleported to start_pose {self._format_pose(values)}')
+            elif parameter.name == 'real_time_factor':
+                with self._lock:
+                    self._real_time_factor = float(parameter.value)
+                    self._pace_origin = None
+            elif parameter.name == 'command_timeout':
+                with self._lock:
+                    self._command_timeout = float(parameter.value)
+        return SetParametersResult(successful=True)
+
+    def _on_tick(self) -> None:
+        """Take the physics steps owed to the wall clock, publishing at their simulated rates."""
+        with self._activity:
+            if not self._closing:
+                self._advance()
+
+    def _advance(self) -> None:
+        with self._lock:
+            if self._pace_origin is None:
+                self._pace_origin = time.monotonic()
+                self._pace_steps = 0
+            owed = int((time.monotonic() - self._pace_origin) * self._real_time_factor / PHYSICS_DT) - self._pace_steps
+            limit = max(1, int(MAX_BACKLOG_WALL * self._real_time_factor / PHYSICS_DT))
+            if owed > limit:
+                self._pace_steps += owed - limit
+                owed = limit
+                self.get_logger().warning(f'falling behind real time x{self._real_time_factor}: dropped '
+                                          'backlog, simulation runs slower', throttle_duration_sec=5.0)
+        for _ in range(max(owed, 0)):
+            self._step()
+
+    def _step(self) -> None:
+        """One physics step, then the publications due after it."""
+        wrenches: dict[str, Wrench] | None = None
+        with self._lock:
+            if self._command_active and self._sim_seconds() - self._last_command_time > self._command_timeout:
+                self._world.set_command(0.0, 0.0, 0.0)
+                self._command_active = False
+                self.get_logger().warning(f'no twist for {self._command_timeout} s: command zeroed',
+                                          throttle_duration_sec=5.0)
+            self._world.step()
+            self._steps += 1
+            self._pace_steps += 1
+            if self._steps % self._wrench_every == 0:
+                wrenches = self._world.average_wrenches()
+            steps = self._steps
+            stamp = self._stamp()
+        if self._clock_publisher is not None and steps % self._clock_every == 0:
+            self._clock_publisher.publish(ClockMsg(clock=stamp))
+        if wrenches is not None:
+            for name, wrench in wrenches.items():
+                message = WrenchStamped()
+                message.header.stamp = stamp
+                message.header.frame_id = self._sensor_frames[name]
+                message.wrench.force.x = float(wrench.force[0])
+                message.wrench.force.y = float(wrench.force[1])
+                message.wrench.torque.z = float(wrench.torque)
+                self._wrench_publishers[name].publish(message)
+        if steps % self._truth_every == 0:
+            self._publish_ground_truth(stamp)
+
+    def destroy_node(self) -> None:
+        """Stop stepping, wait for a running tick to finish, then destroy the node."""
+        with self._activity:
+            self._closing = True
+            self._timer.cancel()
+        super().destroy_node()
+
+    def _publish_ground_truth(self, stamp: TimeMsg) -> None:
+        with self._lock:
+            x, y, theta = (float(v) for v in self._world.pose())
+        message = PoseStamped()
+        message.header.stamp = stamp
+        message.header.frame_id = WORLD_FRAME
+        message.pose.position.x = x
+        message.pose.position.y = y
+        message.pose.orientation.z = math.sin(theta / 2.0)
+        message.pose.orientation.w = math.cos(theta / 2.0)
+        self._truth_publisher.publish(message)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the gripper simulator node."""
+    rclpy.init(args=args)
+    try:
+        node = GripperSimNode()
+    except RcerrtError as error:
+        rclpy.logging.get_logger('gripper_sim').fatal(f'cannot start: {error}')
+        rclpy.try_shutdown()
+        raise SystemExit(1) from error
+    executor = MultiThreadedExecutor(num_threads=2)
+    try:
+        rclpy.spin(node, executor=executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        # rclpy's SIGINT handler may shut the context down while the executor builds its wait
+        # set (an RCLError): that is a shutdown, not a failure. Anything else is re-raised.
+        if rclpy.ok():
+            raise
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
