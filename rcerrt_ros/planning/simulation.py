@@ -91,21 +91,35 @@ class Outcome:
     penetration: np.ndarray
 
 
+@dataclass
+class _Constraints:
+    """Touching pairs packed as solver rows: ``(P, K)`` slots plus the flat list of used slots."""
+
+    jac: np.ndarray
+    gaps: np.ndarray
+    active: np.ndarray
+    particle: np.ndarray
+    slot: np.ndarray
+    kind_b: np.ndarray
+    vertex: np.ndarray
+    edge: np.ndarray
+
+
 class ForwardSimulator:
     """Simulates actions on particle sets with the compliant contact model.
 
     Args:
         model: Contact geometry of the scenario.
         rotation_radius: ``rho`` of the C-space metric [m/rad].
-        max_rotation_step: Largest rotation per sub-step [rad] near and in contact; keeps the
-            linearised sweep of rotating vertices within a fraction of a millimetre. Far from
-            obstacles the step grows with the clearance, up to 0.5 rad.
+        max_rotation_step: Largest rotation per sub-step [rad] near and in contact. Far from
+            obstacles the step grows with the clearance, up to 0.5 rad; steps that turn out to
+            penetrate are halved.
         solver_iterations: Projected Gauss-Seidel sweeps of the contact projection.
         max_constraints: Most touching pairs used per particle (deepest first).
         max_substeps: Safety bound on sub-steps per action.
     """
 
-    def __init__(self, model: ContactModel, rotation_radius: float = 0.5, max_rotation_step: float = 0.03,
+    def __init__(self, model: ContactModel, rotation_radius: float = 0.5, max_rotation_step: float = 0.1,
                  solver_iterations: int = 12, max_constraints: int = 8, max_substeps: int = 400) -> None:
         self.model = model
         self.rotation_radius = rotation_radius
@@ -155,14 +169,14 @@ class ForwardSimulator:
             sub_configs = configs[index]
             allowance = self._rotation_allowance(sub_pairs)
             fraction = remaining[index].copy()
-            desired = command[index] * fraction[:, None]
-            step, touch = self._project(sub_configs, sub_pairs, desired)
+            touch, rows = self._constraints(sub_configs, sub_pairs)
+            step = self._project(sub_configs, command[index] * fraction[:, None], rows)
             rotation = np.abs(step[:, 2])
             scale = np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12), 1.0)
             if np.any(scale < 1.0):
                 # Project the shorter command again, so that the step still closes the contact gaps.
                 fraction *= scale
-                step, touch = self._project(sub_configs, sub_pairs, command[index] * fraction[:, None])
+                step = self._project(sub_configs, command[index] * fraction[:, None], rows)
                 rotation = np.abs(step[:, 2])
                 step *= np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12), 1.0)[:, None]
             end_pairs = model.pair_distances(sub_configs + step)
@@ -244,16 +258,16 @@ class ForwardSimulator:
                                np.where(within_b, dist_b, np.inf).min(axis=(1, 2)))
         allowed = np.clip(np.sqrt(4.0 * np.clip(clearance, 0.0, 1.0) / self._robot_radius),
                           self.max_rotation_step, self.max_free_rotation_step)
-        # A touching vertex drifts by r a^2 / 2 off its edge when rotated by a about a point r away:
-        # keep that well within the contact tolerance.
+        # Near and in contact the step is bounded; the second-order projection keeps touching
+        # contacts on their edges over such steps.
         return np.where(clearance <= 2.0 * model.tolerance, self.max_rotation_step, allowed)
 
-    def _project(self, configs: np.ndarray, pairs: tuple[np.ndarray, ...],
-                 desired: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
-        """Project desired steps onto the contact constraints (projected Gauss-Seidel on the dual).
+    def _constraints(self, configs: np.ndarray,
+                     pairs: tuple[np.ndarray, ...]) -> tuple[tuple[np.ndarray, np.ndarray], '_Constraints | None']:
+        """The touching pairs of each particle as solver rows (None when nothing touches).
 
         Returns:
-            The projected steps and the touching masks ``(touch_a, touch_b)`` used.
+            The touching masks ``(touch_a, touch_b)`` and the packed constraints.
         """
         model = self.model
         dist_a, along_a, dist_b, along_b = pairs
@@ -262,7 +276,7 @@ class ForwardSimulator:
         p_a, v_a, e_a = np.nonzero(touch_a)
         p_b, w_b, e_b = np.nonzero(touch_b)
         if p_a.size + p_b.size == 0:
-            return desired.copy(), (touch_a, touch_b)
+            return (touch_a, touch_b), None
 
         # Contact A: gripper vertex on a world edge; contact B: world vertex on a gripper edge.
         theta = configs[:, 2]
@@ -280,25 +294,71 @@ class ForwardSimulator:
         lever = np.concatenate([lever_a, lever_b])
         normal = np.concatenate([normal_a, normal_b])
         gap = np.concatenate([dist_a[p_a, v_a, e_a], dist_b[p_b, w_b, e_b]])
+        kind_b = np.concatenate([np.zeros(p_a.size, dtype=bool), np.ones(p_b.size, dtype=bool)])
+        vertex = np.concatenate([v_a, w_b])
+        edge = np.concatenate([e_a, e_b])
         jacobian = np.column_stack([normal, lever[:, 0] * normal[:, 1] - lever[:, 1] * normal[:, 0]])
 
         # Pack into (P, K) slots, deepest contacts first.
         order = np.lexsort((gap, particle))
-        particle, jacobian, gap = particle[order], jacobian[order], gap[order]
         counts = np.bincount(particle, minlength=len(configs))
         starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        slot = np.arange(particle.size) - starts[particle]
-        keep = slot < self.max_constraints
-        particle, slot = particle[keep], slot[keep]
+        slot = np.arange(particle.size) - starts[particle[order]]
+        keep = order[slot < self.max_constraints]
+        slot = slot[slot < self.max_constraints]
         slots = int(slot.max()) + 1
         jac = np.zeros((len(configs), slots, 3))
         gaps = np.zeros((len(configs), slots))
         active = np.zeros((len(configs), slots), dtype=bool)
-        jac[particle, slot] = jacobian[keep]
-        gaps[particle, slot] = gap[keep]
-        active[particle, slot] = True
+        jac[particle[keep], slot] = jacobian[keep]
+        gaps[particle[keep], slot] = gap[keep]
+        active[particle[keep], slot] = True
+        rows = _Constraints(jac, gaps, active, particle[keep], slot, kind_b[keep], vertex[keep], edge[keep])
+        return (touch_a, touch_b), rows
 
-        return self._solve(desired, jac, gaps, active), (touch_a, touch_b)
+    def _project(self, configs: np.ndarray, desired: np.ndarray, rows: '_Constraints | None') -> np.ndarray:
+        """Project desired steps onto the contact constraints, to second order in the rotation.
+
+        The first solve uses the linearised gaps. Their exact values at the predicted step differ
+        by the curvature of the rotating contacts; the second solve adds that difference, so that
+        touching contacts stay touching (and do not sink in) over rotation steps of 0.1 rad.
+        """
+        if rows is None:
+            return desired.copy()
+        step = self._solve(desired, rows.jac, rows.gaps, rows.active)
+        if not np.any(step[:, 2] != 0.0):
+            return step
+        predicted = configs + step
+        exact = self._exact_gaps(predicted, rows)
+        linear = rows.gaps[rows.particle, rows.slot] + np.sum(rows.jac[rows.particle, rows.slot]
+                                                              * step[rows.particle], axis=1)
+        corrected = rows.gaps.copy()
+        corrected[rows.particle, rows.slot] += exact - linear
+        return self._solve(desired, rows.jac, corrected, rows.active)
+
+    def _exact_gaps(self, configs: np.ndarray, rows: '_Constraints') -> np.ndarray:
+        """Exact gap of every constraint row at ``configs`` (one per particle)."""
+        model = self.model
+        theta = configs[rows.particle, 2]
+        c, s = np.cos(theta), np.sin(theta)
+        gaps = np.empty(rows.particle.size)
+        a = ~rows.kind_b
+        if np.any(a):
+            local = model.robot_vertices[rows.vertex[a]]
+            px = configs[rows.particle[a], 0] + c[a] * local[:, 0] - s[a] * local[:, 1]
+            py = configs[rows.particle[a], 1] + s[a] * local[:, 0] + c[a] * local[:, 1]
+            e = rows.edge[a]
+            gaps[a] = (px * model.world_edge_normal[e, 0] + py * model.world_edge_normal[e, 1]
+                       - model._world_offset_normal[e])
+        b = rows.kind_b
+        if np.any(b):
+            world = model.world_vertices[rows.vertex[b]]
+            dx = world[:, 0] - configs[rows.particle[b], 0]
+            dy = world[:, 1] - configs[rows.particle[b], 1]
+            lx, ly = c[b] * dx + s[b] * dy, -s[b] * dx + c[b] * dy
+            e = rows.edge[b]
+            gaps[b] = lx * model.robot_edge_normal[e, 0] + ly * model.robot_edge_normal[e, 1] - model._robot_offset_normal[e]
+        return gaps
 
     def _solve(self, desired: np.ndarray, jac: np.ndarray, gaps: np.ndarray, active: np.ndarray) -> np.ndarray:
         """Projected Gauss-Seidel on the dual of the projection QP, vectorised over particles.
