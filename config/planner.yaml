@@ -1,0 +1,12 @@
+# Parameters of the planner node:
+#   ros2 run rcerrt_ros planner --ros-args --params-file config/planner.yaml
+planner:
+  ros__parameters:
+    scenario: grasp            # shipped scenario name (grasp, corner, slot) or a YAML path
+    planner: rcerrt            # default planner: rcerrt or cerrt
+    time_budget: 60.0          # [s] default planning time
+    seed: 1                    # default random seed (a request's options.seed = 0 selects it)
+    particle_count: 0          # default particle count; 0 = the scenario's
+    max_time_budget: 600.0     # [s] largest time budget a request may ask for
+    execute_action: /executor/execute_plan
+    frame_id: world
