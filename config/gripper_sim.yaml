@@ -11,7 +11,7 @@ gripper_sim:
     ground_truth_rate: 50.0    # [Hz, simulated] /gripper/ground_truth
     publish_clock: false       # true: publish /clock (simulated time) and stamp with it; then run the
                                # other nodes with use_sim_time:=true
-    clock_rate: 1000.0         # [Hz, simulated] /clock, when published
+    clock_rate: 200.0          # [Hz, simulated] /clock, when published (executor timers tick on it)
     tick_period: 0.005         # [s, wall clock] period of the physics pacing timer
     noise_std: [0.0, 0.0, 0.0] # sensor noise std (fx [N], fy [N], tz [N m])
     bias: [0.0, 0.0, 0.0]      # sensor bias (fx [N], fy [N], tz [N m]), both sensors

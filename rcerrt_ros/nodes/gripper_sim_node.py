@@ -133,7 +133,7 @@ class GripperSimNode(Node):
             floating_point_range=_range(1.0, 1000.0), **read_only))
         self.declare_parameter('publish_clock', False, ParameterDescriptor(
             description='publish /clock with the simulated time and stamp messages with it', **read_only))
-        self.declare_parameter('clock_rate', 1000.0, ParameterDescriptor(
+        self.declare_parameter('clock_rate', 200.0, ParameterDescriptor(
             description='/clock publication rate [Hz, simulated]', floating_point_range=_range(10.0, 1000.0),
             **read_only))
         self.declare_parameter('tick_period', 0.005, ParameterDescriptor(
