@@ -1,0 +1,55 @@
+"""Start the planner, the simulated gripper and the executor with their parameter files.
+
+    ros2 launch rcerrt_ros sim.launch.py
+    ros2 launch rcerrt_ros sim.launch.py scenario:=corner real_time_factor:=5.0 sim_time:=true
+
+Arguments:
+    scenario: scenario of all three nodes (shipped name or YAML path); default ``grasp``.
+    seed: gripper_sim's seed of the true start draws; default ``0``.
+    real_time_factor: gripper_sim's simulated seconds per wall-clock second; default ``1.0``.
+    sim_time: ``true`` makes gripper_sim publish ``/clock`` and the planner and executor run on it
+        (``use_sim_time``); needed for a real_time_factor other than 1. Default ``false``.
+
+Parameters come from ``config/{planner,gripper_sim,executor}.yaml`` of the installed package; the
+arguments override theirs. Importing this file has no side effects.
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
+from launch_ros.substitutions import FindPackageShare
+
+PACKAGE = 'rcerrt_ros'
+
+
+def generate_launch_description() -> LaunchDescription:
+    """The three nodes of rcerrt_ros, each with its parameter file and the launch arguments."""
+    config = PathJoinSubstitution([FindPackageShare(PACKAGE), 'config'])
+    scenario = ParameterValue(LaunchConfiguration('scenario'), value_type=str)
+    sim_time = ParameterValue(LaunchConfiguration('sim_time'), value_type=bool)
+    seed = ParameterValue(LaunchConfiguration('seed'), value_type=int)
+    real_time_factor = ParameterValue(LaunchConfiguration('real_time_factor'), value_type=float)
+    arguments = [
+        DeclareLaunchArgument('scenario', default_value='grasp',
+                              description='scenario of all nodes: shipped name or YAML path'),
+        DeclareLaunchArgument('seed', default_value='0', description="gripper_sim's seed of the start draws"),
+        DeclareLaunchArgument('real_time_factor', default_value='1.0',
+                              description='simulated seconds per wall-clock second'),
+        DeclareLaunchArgument('sim_time', default_value='false', choices=['true', 'false'],
+                              description='gripper_sim publishes /clock and the other nodes use it'),
+    ]
+    nodes = [
+        Node(package=PACKAGE, executable='planner', name='planner', output='screen',
+             parameters=[PathJoinSubstitution([config, 'planner.yaml']),
+                         {'scenario': scenario, 'use_sim_time': sim_time}]),
+        Node(package=PACKAGE, executable='gripper_sim', name='gripper_sim', output='screen',
+             parameters=[PathJoinSubstitution([config, 'gripper_sim.yaml']),
+                         {'scenario': scenario, 'seed': seed, 'real_time_factor': real_time_factor,
+                          'publish_clock': sim_time}]),
+        Node(package=PACKAGE, executable='executor', name='executor', output='screen',
+             parameters=[PathJoinSubstitution([config, 'executor.yaml']),
+                         {'scenario': scenario, 'use_sim_time': sim_time}]),
+    ]
+    return LaunchDescription(arguments + nodes)
