@@ -149,8 +149,7 @@ class GripperSimNode(Node):
             description='translational damping of the damper tracking [N s/m]',
             floating_point_range=_range(1.0, 10000.0), **read_only))
 
-        scenario_name = self.get_parameter('scenario').value
-        scenario = load_scenario(resolve_scenario_path(scenario_name))
+        scenario = load_scenario(resolve_scenario_path(self.get_parameter('scenario').value))
         seeds = np.random.SeedSequence(int(self.get_parameter('seed').value)).spawn(2)
         self._rng = np.random.default_rng(seeds[0])
         self._world = GripperWorld(
@@ -171,8 +170,7 @@ class GripperSimNode(Node):
         self._command_active = False
         self._pace_origin: float | None = None  # wall time the pacing counts from; set at the first tick
         self._pace_steps = 0  # steps taken since the pacing origin
-        self._sensor_names = self._world.sensor_names
-        self._sensor_frames = dict(zip(self._sensor_names, self._sensor_names))
+        self._sensor_names = self._world.sensor_names  # also the sensor frame ids
 
         pose = self._reset(self._start_pose())
 
@@ -344,7 +342,7 @@ class GripperSimNode(Node):
             for name, wrench in wrenches.items():
                 message = WrenchStamped()
                 message.header.stamp = stamp
-                message.header.frame_id = self._sensor_frames[name]
+                message.header.frame_id = name
                 message.wrench.force.x = float(wrench.force[0])
                 message.wrench.force.y = float(wrench.force[1])
                 message.wrench.torque.z = float(wrench.torque)
