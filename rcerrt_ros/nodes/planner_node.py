@@ -13,12 +13,16 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from visualization_msgs.msg import MarkerArray
+
 from rcerrt_msgs.action import ComputePlan as ComputePlanAction, ExecutePlan
 from rcerrt_msgs.msg import ReactivePlan
 from rcerrt_msgs.srv import ComputePlan
 
 from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.nodes.conversions import plan_to_message, request_to_problem, statistics_to_message
+from rcerrt_ros.nodes.markers import marker_array
+from rcerrt_ros.planning.plan import planner_data
 from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
 from rcerrt_ros.planning.scenario import Scenario
@@ -44,6 +48,8 @@ class PlannerNode(Node):
         * action ``/rcerrt/compute_plan`` (rcerrt_msgs/action/ComputePlan): feedback while planning,
           cancellable
         * publishes ``/rcerrt/plan`` (rcerrt_msgs/msg/ReactivePlan, latched)
+        * publishes ``/rcerrt/markers`` (visualization_msgs/MarkerArray, latched): the world, the
+          goal and the latest plan (see :mod:`rcerrt_ros.nodes.markers`)
         * action client of the executor's ExecutePlan (when a request sets ``execute``)
 
     One request is planned at a time; a request that arrives while another is planning is refused
@@ -57,7 +63,8 @@ class PlannerNode(Node):
         particle_count (int): default particle count; 0 = the scenario's.
         max_time_budget (float): largest time budget a request may ask for [s].
         execute_action (str): name of the executor's ExecutePlan action.
-        frame_id (str): frame of published plans.
+        frame_id (str): frame of published plans and markers.
+        publish_tree (bool): also draw the whole search tree in the markers.
     """
 
     def __init__(self) -> None:
@@ -77,12 +84,15 @@ class PlannerNode(Node):
         self.declare_parameter('execute_action', '/executor/execute_plan', ParameterDescriptor(
             description='ExecutePlan action of the executor'))
         self.declare_parameter('frame_id', 'world', ParameterDescriptor(description='frame of published plans'))
+        self.declare_parameter('publish_tree', False, ParameterDescriptor(
+            description='also draw the whole search tree in /rcerrt/markers'))
 
         self._scenarios: dict[str, Scenario] = {}
         self._busy = threading.Lock()
         planning = MutuallyExclusiveCallbackGroup()
         self._fast = ReentrantCallbackGroup()
         self._plan_publisher = self.create_publisher(ReactivePlan, '/rcerrt/plan', LATCHED)
+        self._marker_publisher = self.create_publisher(MarkerArray, '/rcerrt/markers', LATCHED)
         self._service = self.create_service(ComputePlan, '/rcerrt/compute_plan', self._on_service,
                                             callback_group=planning)
         self._action = ActionServer(self, ComputePlanAction, '/rcerrt/compute_plan', execute_callback=self._on_goal,
@@ -124,9 +134,13 @@ class PlannerNode(Node):
         elif status is PlannerStatus.CANCELED:
             response.error_msg = 'planning was canceled'
         if status:
-            response.plan = plan_to_message(planner.plan(), self.get_clock().now().to_msg(),
-                                            self.get_parameter('frame_id').value)
+            plan = planner.plan()
+            stamp = self.get_clock().now().to_msg()
+            frame_id = self.get_parameter('frame_id').value
+            response.plan = plan_to_message(plan, stamp, frame_id)
             self._plan_publisher.publish(response.plan)
+            tree = planner_data(planner) if self.get_parameter('publish_tree').value else None
+            self._marker_publisher.publish(marker_array(parsed.scenario, plan, tree, frame_id, stamp))
             self.get_logger().info(f'plan found in {response.planning_time:.2f} s: {len(response.plan.nodes)} nodes, '
                                    f'{planner.statistics.branch_points} branch points')
             if request.execute:
