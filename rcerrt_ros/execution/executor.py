@@ -1,0 +1,787 @@
+"""The ROS-free plan executor: a state machine that runs a branching plan from sensed contacts.
+
+:class:`PlanExecutor` is driven by a timer loop: the caller (the in-process simulation of
+:mod:`rcerrt_ros.execution.run`, or the ROS executor node) calls :meth:`PlanExecutor.update` with the
+current time and the sensed contacts of :meth:`ContactEventDetector.current
+<rcerrt_ros.execution.events.ContactEventDetector.current>`, and sends the returned :class:`Twist`
+(world frame) to the gripper. The executor never reads ground truth: it only knows the twists it
+commanded (dead-reckoned commanded displacement) and the sensed contacts.
+
+Primitives (one :class:`PrimitiveController` each; also used by
+:mod:`rcerrt_ros.execution.agreement`):
+
+* **connect**: move the commanded displacement at :attr:`ExecutorConfig.speed` and stop.
+* **guarded**: move along the direction until a *new* sensed contact (a ``sensor.side`` that is not
+  in the signature at the primitive's start) or until the maximum length has been commanded.
+* **slide**: move along the direction (which already presses into the contact) until the sensed
+  contact set differs from the one at the start, or the length has been commanded.
+
+A guarded or slide motion that senses its terminating event keeps its twist for
+:attr:`ExecutorConfig.hold_time` (30 ms) before it stops: the impact of a new contact briefly
+unloads the pads already touching, and the hold lets the forces return to the quasi-static ones the
+planner's model has (see :mod:`rcerrt_ros.execution.agreement`).
+
+The speed is measured in the planner's C-space metric ``sqrt(dx^2 + dy^2 + (rho dtheta)^2)`` with
+``rho`` = the scenario's ``planner.rotation_radius``; the twist is constant during a primitive, so
+the gripper follows the same straight C-space line as the planner's model. A twist is integrated
+over the time until the next update (the dead-reckoned displacement); the last update of a motion
+scales the twist so that the commanded length is met exactly when updates come at a steady rate.
+
+When the motion ends the executor commands zero twist and waits :attr:`ExecutorConfig.settle_time`
+(longer than the detector's debounce) before it reads the *signature*. The signature is the set of
+sensed contacts **when the motion stopped**, plus contacts whose debounce completed during the
+settle. Contacts that are lost during the settle are not removed: once the command is zero nothing
+presses the pads any more (a velocity-tracking gripper holds no preload; in the pymunk simulator the
+force drops to zero within a step), so a loss there is the pad unloading, not a contact event. For
+the same reason the contact set a primitive starts from is the signature the executor *believes*
+(the expected signature of the current plan node, which matched the previous reading), not the
+detector's unloaded state; and a slide ignores contact losses during its first
+:attr:`ExecutorConfig.engage_time` seconds while its press reloads the contact.
+
+At a branch point the child whose expected signature has the sensed keys is chosen; with
+proprioception (``plan.proprioception``), the nearest travel bin among them, where the travel is the
+dead-reckoned commanded motion until the event. The planner's travel is the distance actually moved
+(translation plus ``rho`` times rotation); the executor cannot measure that without ground truth, but
+a guarded move only moves while commanded, so the commanded-until-event distance differs from it by
+the compliant deviation in contact (the part of the command a silent contact blocks) and by the
+detection latency and the hold (debounce, one update period and the hold: about 4 mm at 0.1 m/s,
+well under a travel bin). Remaining ties are
+broken by the nearest normals. At a node that is not a branch point the sensed keys must equal the
+expected ones. When nothing matches, the executor commands zero twist and fails with
+:attr:`ExecutionErrorCode.NO_MATCHING_BRANCH` and a message naming the sensed event and the expected
+ones. ``join`` links are followed; reaching a goal node succeeds.
+
+Every step is logged with :mod:`logging` and recorded in :attr:`PlanExecutor.events`
+(:class:`ExecutorEvent`), a structured log a demo can print with :meth:`PlanExecutor.describe_events`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field, replace
+from enum import Enum, IntEnum
+from typing import Any
+
+import numpy as np
+
+from rcerrt_ros.exceptions import PlanFormatError, ProblemError
+from rcerrt_ros.execution.events import SensedContacts
+from rcerrt_ros.planning.plan import Plan, PlanNode, Signature
+from rcerrt_ros.planning.scenario import Scenario
+from rcerrt_ros.planning.simulation import Action, ActionType, StopReason
+
+_LOG = logging.getLogger(__name__)
+
+
+class ExecutionErrorCode(IntEnum):
+    """Result codes, numbered as in ``rcerrt_msgs/action/ExecutePlan``."""
+
+    NONE = 0
+    INVALID_PLAN = 1
+    NO_MATCHING_BRANCH = 2
+    STALE_SENSORS = 3
+    CANCELED = 4
+    PREEMPTED = 5
+    TIMEOUT = 6
+    GOAL_NOT_REACHED = 7
+    REPLAN_FAILED = 8
+
+
+class ExecutionState(str, Enum):
+    """Executor states, spelled as the constants of ``rcerrt_msgs/msg/ExecutorStatus``."""
+
+    IDLE = 'IDLE'
+    EXECUTING = 'EXECUTING'
+    SUCCEEDED = 'SUCCEEDED'
+    FAILED = 'FAILED'
+    CANCELED = 'CANCELED'
+
+    @property
+    def terminal(self) -> bool:
+        """Whether execution has ended."""
+        return self in (ExecutionState.SUCCEEDED, ExecutionState.FAILED, ExecutionState.CANCELED)
+
+
+@dataclass(frozen=True)
+class Twist:
+    """A commanded twist of the gripper frame, world frame.
+
+    Attributes:
+        vx: Velocity of the palm centre along world x [m/s].
+        vy: Velocity along world y [m/s].
+        omega: Angular velocity [rad/s].
+    """
+
+    vx: float = 0.0
+    vy: float = 0.0
+    omega: float = 0.0
+
+    @classmethod
+    def from_array(cls, values: np.ndarray) -> 'Twist':
+        """From ``(vx, vy, omega)``."""
+        return cls(float(values[0]), float(values[1]), float(values[2]))
+
+    def as_array(self) -> np.ndarray:
+        """``(vx, vy, omega)`` as an array."""
+        return np.array([self.vx, self.vy, self.omega])
+
+    @property
+    def is_zero(self) -> bool:
+        """Whether every component is zero."""
+        return self.vx == 0.0 and self.vy == 0.0 and self.omega == 0.0
+
+
+#: The zero twist (stop).
+ZERO_TWIST = Twist()
+
+
+@dataclass(frozen=True)
+class ExecutorConfig:
+    """Parameters of :class:`PlanExecutor` and :class:`PrimitiveController`.
+
+    Attributes:
+        speed: Commanded speed in the C-space metric [m/s]. With the pymunk ``'damper'`` tracking
+            the contact force of a blocked motion is about ``damping * speed`` times the normal
+            share of the command (8 N at 0.1 m/s straight into a surface): too slow and glancing
+            contacts stay below the detector's threshold, too fast and the force and torque
+            bounds saturate (the damper then no longer follows the planner's metric).
+        rotation_radius: ``rho`` of the C-space metric [m/rad] (the scenario's planner setting).
+        settle_time: Wait after a motion stops before the signature is read [s]; must exceed the
+            detector's debounce (3 samples at 1 kHz) plus the gripper's velocity lag.
+        engage_time: During this time after a slide starts, contact losses do not end it [s]
+            (its press reloads the contact the settle unloaded).
+        hold_time: When a guarded or slide motion senses its terminating contact change, it keeps
+            the twist this long before it stops [s]. The impact of a new contact briefly unloads
+            the pads already in contact (the gripper's momentum; the damper needs about
+            ``mass / damping`` = 12.5 ms to press them again), which the quasi-static planner model
+            does not have; after the hold the forces are the quasi-static ones of the command.
+            At 0.1 m/s the hold adds 3 mm of commanded motion, most of it blocked by the contact.
+        timeout_factor: A primitive times out after ``timeout_factor`` times its nominal
+            duration (length / speed + settle) plus ``timeout_margin``.
+        timeout_margin: See ``timeout_factor`` [s].
+        sensor_timeout: Sensed contacts older than this fail with ``STALE_SENSORS`` [s]; also
+            the grace period after :meth:`PlanExecutor.start` for the first reading.
+        normal_tolerance: Informational: a chosen branch whose expected normals deviate more
+            than this [rad] from the sensed ones is logged as a warning.
+        accept_unloaded: Also accept a non-empty signature that lacks expected contacts of pads
+            which sense nothing at all (exact matches are preferred). The planner's model counts a pad that
+            touches as sensed even when the command does not press it, while the force sensor reads
+            nothing then (see :mod:`rcerrt_ros.execution.agreement`); off by default (strict).
+    """
+
+    speed: float = 0.1
+    rotation_radius: float = 0.5
+    settle_time: float = 0.05
+    engage_time: float = 0.05
+    hold_time: float = 0.03
+    timeout_factor: float = 2.0
+    timeout_margin: float = 2.0
+    sensor_timeout: float = 0.5
+    normal_tolerance: float = 0.6
+    accept_unloaded: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ('speed', 'rotation_radius', 'settle_time', 'timeout_factor', 'sensor_timeout',
+                     'normal_tolerance'):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value <= 0.0:
+                raise ProblemError(f'executor.{name}', f'must be a finite number > 0, got {value!r}')
+        for name in ('engage_time', 'hold_time', 'timeout_margin'):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value < 0.0:
+                raise ProblemError(f'executor.{name}', f'must be a finite number >= 0, got {value!r}')
+        if self.timeout_factor < 1.0:
+            raise ProblemError('executor.timeout_factor', f'must be >= 1, got {self.timeout_factor!r}')
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, **overrides: Any) -> 'ExecutorConfig':
+        """The defaults with the scenario's rotation radius, then ``overrides``.
+
+        Raises:
+            ProblemError: for an out-of-range value.
+        """
+        return replace(cls(rotation_radius=float(scenario.planner.rotation_radius)), **overrides)
+
+    @property
+    def metric(self) -> np.ndarray:
+        """Per-axis weights of the C-space metric ``(1, 1, rho)``."""
+        return np.array([1.0, 1.0, self.rotation_radius])
+
+    def length(self, motion: np.ndarray) -> float:
+        """Length of a C-space displacement in the metric [m]."""
+        return float(np.linalg.norm(np.asarray(motion, dtype=float) * self.metric))
+
+
+# ---------------------------------------------------------------------------------------------- primitives
+
+@dataclass(frozen=True)
+class PrimitiveResult:
+    """What one primitive ended with.
+
+    Attributes:
+        keys: The signature's ``sensor.side`` keys (see the module docstring for how it is read).
+        normals: Unit normal per sensor in contact, gripper frame.
+        travel: Dead-reckoned commanded motion until the motion stopped [m, C-space metric].
+        displacement: Dead-reckoned commanded displacement ``(dx, dy, dtheta)``.
+        reason: Why the motion stopped (``LENGTH_REACHED``, ``SENSED_CONTACT``, ``CONTACT_CHANGED``).
+        started: Time the primitive started [s].
+        stopped: Time the motion stopped [s].
+        finished: Time the signature was read [s].
+    """
+
+    keys: frozenset[str]
+    normals: dict[str, np.ndarray]
+    travel: float
+    displacement: np.ndarray
+    reason: StopReason
+    started: float
+    stopped: float
+    finished: float
+
+
+class PrimitivePhase(str, Enum):
+    """Phase of a :class:`PrimitiveController`."""
+
+    MOVING = 'moving'
+    SETTLING = 'settling'
+    DONE = 'done'
+
+
+class PrimitiveController:
+    """Runs one motion primitive with the executor's termination rules.
+
+    Args:
+        action: The primitive.
+        start_keys: The ``sensor.side`` keys believed in contact at the start (the signature of the
+            current plan node); a guarded move ends on a key not among them, a slide on any change.
+        config: Speed, settle and engage times.
+        now: Start time [s].
+    """
+
+    def __init__(self, action: Action, start_keys: frozenset[str], config: ExecutorConfig, now: float) -> None:
+        self.action = action
+        self.start_keys = frozenset(start_keys)
+        self.config = config
+        self.started = float(now)
+        self.length = config.length(action.motion)
+        self._twist = (np.asarray(action.motion, dtype=float) * (config.speed / self.length)
+                       if self.length > 1e-12 else np.zeros(3))
+        self.nominal_duration = self.length / config.speed + config.settle_time
+        self.phase = PrimitivePhase.MOVING if self.length > 1e-12 else PrimitivePhase.SETTLING
+        self.travel = 0.0
+        self.displacement = np.zeros(3)
+        self.reason = StopReason.LENGTH_REACHED
+        self.stopped = self.started if self.phase is PrimitivePhase.SETTLING else math.nan
+        self.result: PrimitiveResult | None = None
+        self._last_time = self.started
+        self._last_dt = 0.0
+        self._speed_now = 0.0
+        self._latched_keys: frozenset[str] = frozenset()
+        self._latched_normals: dict[str, np.ndarray] = {}
+        self._hold_until: float | None = None
+
+    @property
+    def done(self) -> bool:
+        """Whether the signature has been read."""
+        return self.phase is PrimitivePhase.DONE
+
+    def update(self, now: float, sensed: SensedContacts) -> Twist:
+        """Advance the primitive.
+
+        Args:
+            now: Current time [s] (non-decreasing).
+            sensed: The sensed contacts now.
+
+        Returns:
+            The twist to command until the next update.
+        """
+        now = float(now)
+        dt = max(now - self._last_time, 0.0)
+        self._last_time = now
+        if self.phase is PrimitivePhase.MOVING:
+            self.travel += self._speed_now * dt
+            self.displacement = self.displacement + self._twist * (self._speed_now / self.config.speed) * dt
+            if dt > 0.0:
+                self._last_dt = dt
+            reason = self._stop_reason(now, sensed)
+            if reason is not None:
+                self._stop(now, sensed, reason)
+            else:
+                remaining = self.length - self.travel
+                speed = self.config.speed
+                if 0.0 < self._last_dt and remaining < speed * self._last_dt:
+                    speed = remaining / self._last_dt
+                self._speed_now = speed
+                return Twist.from_array(self._twist * (speed / self.config.speed))
+        if self.phase is PrimitivePhase.SETTLING:
+            self._absorb_settling(sensed)
+            if now - self.stopped >= self.config.settle_time - 1e-9:
+                self.phase = PrimitivePhase.DONE
+                self.result = PrimitiveResult(self._latched_keys, dict(self._latched_normals), self.travel,
+                                              self.displacement.copy(), self.reason, self.started, self.stopped,
+                                              now)
+        self._speed_now = 0.0
+        return ZERO_TWIST
+
+    def _stop_reason(self, now: float, sensed: SensedContacts) -> StopReason | None:
+        """Why the motion stops now, or None; a terminating event first starts the hold."""
+        if self.travel >= self.length - 1e-9:
+            return self.reason
+        if self._hold_until is None:
+            event = self._event(now, sensed)
+            if event is None:
+                return None
+            self.reason = event
+            self._hold_until = now + self.config.hold_time
+        return self.reason if now >= self._hold_until - 1e-9 else None
+
+    def _event(self, now: float, sensed: SensedContacts) -> StopReason | None:
+        """The terminating contact event of a guarded or slide motion, if it happened."""
+        keys = sensed.sides
+        if self.action.type == ActionType.GUARDED and keys - self.start_keys:
+            return StopReason.SENSED_CONTACT
+        if self.action.type == ActionType.SLIDE:
+            if keys - self.start_keys:
+                return StopReason.CONTACT_CHANGED
+            if self.start_keys - keys and now - self.started >= self.config.engage_time:
+                return StopReason.CONTACT_CHANGED
+        return None
+
+    def _stop(self, now: float, sensed: SensedContacts, reason: StopReason) -> None:
+        self.phase = PrimitivePhase.SETTLING
+        self.stopped = now
+        self.reason = reason
+        self._latched_keys = sensed.sides
+        self._latched_normals = {name: np.asarray(n, dtype=float).copy() for name, n in sensed.normals.items()}
+
+    def _absorb_settling(self, sensed: SensedContacts) -> None:
+        """Add contacts made during the settle on sensors that had none when the motion stopped."""
+        latched_sensors = {key.split('.', 1)[0] for key in self._latched_keys}
+        for sensor, side in sensed.contacts:
+            if sensor not in latched_sensors:
+                self._latched_keys = self._latched_keys | {f'{sensor}.{side}'}
+                self._latched_normals[sensor] = np.asarray(sensed.normals[sensor], dtype=float).copy()
+                latched_sensors.add(sensor)
+
+
+# ---------------------------------------------------------------------------------------------- executor
+
+@dataclass(frozen=True)
+class ExecutorEvent:
+    """One entry of the executor's structured log.
+
+    Attributes:
+        time: When it happened [s].
+        kind: ``start``, ``action``, ``contact``, ``stop``, ``signature``, ``branch``, ``unloaded``
+            (an expected contact accepted unsensed), ``arrive``, ``join``, ``succeeded``,
+            ``failed`` or ``canceled``.
+        node: The plan node concerned (the current node; for ``action`` the node it leaves).
+        message: Readable text.
+        data: JSON-friendly details (e.g. ``{'child': 7, 'keys': [...]}``).
+    """
+
+    time: float
+    kind: str
+    node: int
+    message: str
+    data: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """JSON-friendly form."""
+        return {'time': self.time, 'kind': self.kind, 'node': self.node, 'message': self.message,
+                'data': dict(self.data)}
+
+
+def describe_sensed(keys: frozenset[str], normals: dict[str, np.ndarray], travel_bin: int = -1) -> str:
+    """Readable sensed signature, e.g. ``left_fingertip.tip (0.00, 1.00)`` or ``{no contact}``."""
+    if not keys:
+        text = '{no contact}'
+    else:
+        parts = []
+        for key in sorted(keys):
+            normal = normals.get(key.split('.', 1)[0])
+            parts.append(key if normal is None else f'{key} ({normal[0]:.2f}, {normal[1]:.2f})')
+        text = ', '.join(parts)
+    return text if travel_bin < 0 else f'{text} travel bin {travel_bin}'
+
+
+class PlanExecutor:
+    """Executes a :class:`~rcerrt_ros.planning.plan.Plan` from sensed contacts (no ROS, no ground truth).
+
+    Args:
+        plan: The plan.
+        config: Executor parameters (use :meth:`ExecutorConfig.from_scenario`).
+
+    Usage::
+
+        executor = PlanExecutor(plan, ExecutorConfig.from_scenario(scenario))
+        executor.start(now)
+        while not executor.state.terminal:
+            twist = executor.update(now, detector.current())
+            send(twist)
+    """
+
+    def __init__(self, plan: Plan, config: ExecutorConfig | None = None) -> None:
+        self.plan = plan
+        self.config = config if config is not None else ExecutorConfig()
+        self._state = ExecutionState.IDLE
+        self._error_code = ExecutionErrorCode.NONE
+        self._error_msg = ''
+        self._current = plan.root if plan.nodes else -1
+        self._target: list[int] = []
+        self._primitive: PrimitiveController | None = None
+        self._believed_keys: frozenset[str] = frozenset()
+        self._last_sensed: frozenset[str] = frozenset()
+        self._started = math.nan
+        self._primitive_deadline = math.inf
+        self._root_checked = False
+        self._last_now = math.nan
+        self.visited_nodes: list[int] = []
+        self.branches_taken: list[str] = []
+        self.events: list[ExecutorEvent] = []
+        self.primitive_results: list[PrimitiveResult] = []
+        self.primitive_count = 0
+        self.last_twist = ZERO_TWIST
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def state(self) -> ExecutionState:
+        """IDLE, EXECUTING, SUCCEEDED, FAILED or CANCELED."""
+        return self._state
+
+    @property
+    def current_node(self) -> int:
+        """The plan node execution has reached last (the one the running primitive leaves)."""
+        return self._current
+
+    @property
+    def target_nodes(self) -> list[int]:
+        """The nodes the running primitive may arrive at (several at a branch point)."""
+        return list(self._target)
+
+    @property
+    def error_code(self) -> ExecutionErrorCode:
+        """``NONE`` unless execution failed or was canceled."""
+        return self._error_code
+
+    @property
+    def error_msg(self) -> str:
+        """Readable reason of the failure, empty otherwise."""
+        return self._error_msg
+
+    @property
+    def primitive(self) -> PrimitiveController | None:
+        """The primitive being executed, if any."""
+        return self._primitive
+
+    @property
+    def status_text(self) -> str:
+        """One line of progress, e.g. for ``/executor/status``."""
+        if self._state is ExecutionState.EXECUTING and self._primitive is not None:
+            action = self._primitive.action
+            return (f'node {self._current} -> {self._describe_targets()}: {action.type.name.lower()} '
+                    f'{self._primitive.phase.value} ({self._primitive.travel:.3f} of {self._primitive.length:.3f} m)')
+        if self.events:
+            return self.events[-1].message
+        return self._state.value
+
+    # ------------------------------------------------------------------ control
+    def start(self, now: float) -> ExecutionState:
+        """Validate the plan and begin at its root.
+
+        Returns:
+            ``EXECUTING``, or ``FAILED`` (``INVALID_PLAN``) / ``SUCCEEDED`` (the root is a goal).
+        """
+        if self._state is not ExecutionState.IDLE:
+            _LOG.warning('start() ignored: the executor is %s', self._state.value)
+            return self._state
+        self._started = float(now)
+        problem = self._plan_problem()
+        if problem:
+            self._finish(now, ExecutionState.FAILED, ExecutionErrorCode.INVALID_PLAN, f'invalid plan: {problem}')
+            return self._state
+        self._state = ExecutionState.EXECUTING
+        root = self.plan.nodes[self.plan.root]
+        self._believed_keys = root.expected_signature.keys
+        self._log(now, 'start', root.id, f'start at node {root.id} ({len(self.plan.nodes)} nodes, '
+                  f'{len(self.plan.branch_points)} branch points)')
+        self.visited_nodes.append(root.id)
+        self._last_now = float(now)
+        self._advance(now)
+        return self._state
+
+    def cancel(self, now: float | None = None, code: ExecutionErrorCode = ExecutionErrorCode.CANCELED,
+               message: str = 'canceled') -> Twist:
+        """Stop: zero twist, state CANCELED with ``code`` (``CANCELED`` or ``PREEMPTED``).
+
+        Args:
+            now: Time of the cancel [s]; the last update's time when None.
+            code: ``CANCELED`` or ``PREEMPTED``.
+            message: Readable reason.
+
+        Returns:
+            The zero twist.
+        """
+        if not self._state.terminal:
+            self._finish(self._last_now if now is None else float(now), ExecutionState.CANCELED, code, message)
+        return ZERO_TWIST
+
+    def abort(self, now: float, code: ExecutionErrorCode, message: str) -> Twist:
+        """Fail from outside (e.g. the node found the sensors stale, or replanning failed).
+
+        Returns:
+            The zero twist.
+        """
+        if not self._state.terminal:
+            self._finish(now, ExecutionState.FAILED, code, message)
+        return ZERO_TWIST
+
+    def update(self, now: float, sensed: SensedContacts) -> Twist:
+        """Advance execution.
+
+        Args:
+            now: Current time [s], non-decreasing, on the clock of ``sensed.stamp``.
+            sensed: The sensed contacts now (``ContactEventDetector.current()``).
+
+        Returns:
+            The twist (world frame) to command until the next update; zero unless executing.
+        """
+        if self._state is not ExecutionState.EXECUTING:
+            self.last_twist = ZERO_TWIST
+            return ZERO_TWIST
+        now = float(now)
+        self._last_now = now
+        stale = self._stale(now, sensed)
+        if stale:
+            return self._fail(now, ExecutionErrorCode.STALE_SENSORS, stale)
+        self._log_contact_changes(now, sensed)
+        if not self._root_checked:
+            self._root_checked = True
+            unexpected = sensed.sides - self._believed_keys
+            if unexpected:
+                text = describe_sensed(sensed.sides, sensed.normals)
+                expected = self.plan.nodes[self._current].expected_signature.describe()
+                return self._fail(now, ExecutionErrorCode.NO_MATCHING_BRANCH,
+                                  f'at the start (node {self._current}) sensed {text}, expected {expected}')
+        primitive = self._primitive
+        if primitive is None:
+            self.last_twist = ZERO_TWIST
+            return ZERO_TWIST
+        was_moving = primitive.phase is PrimitivePhase.MOVING
+        twist = primitive.update(now, sensed)
+        if was_moving and primitive.phase is not PrimitivePhase.MOVING:
+            self._log(now, 'stop', self._current,
+                      f'{primitive.action.type.name.lower()} stopped ({primitive.reason.name.lower()}) after '
+                      f'{primitive.travel:.3f} m', {'reason': primitive.reason.name, 'travel': primitive.travel})
+        if primitive.done:
+            self._arrive(now, primitive.result)
+            twist = ZERO_TWIST if self._state is not ExecutionState.EXECUTING else self._kick(now, sensed)
+        elif now - primitive.started > self._primitive_deadline:
+            return self._fail(now, ExecutionErrorCode.TIMEOUT,
+                              f'{primitive.action.type.name.lower()} from node {self._current} did not finish within '
+                              f'{self._primitive_deadline:.2f} s')
+        self.last_twist = twist
+        return twist
+
+    # ------------------------------------------------------------------ internals
+    def _plan_problem(self) -> str:
+        """Why the plan cannot be executed, or an empty string."""
+        plan = self.plan
+        try:
+            plan.validate()
+        except PlanFormatError as error:
+            return str(error)
+        for node in plan.nodes:
+            if node.action is not None:
+                motion = np.asarray(node.action.motion, dtype=float)
+                if motion.shape != (3,) or not np.all(np.isfinite(motion)):
+                    return f'nodes[{node.id}].action.motion is not 3 finite numbers'
+            if node.is_branch_point:
+                actions = {(self.plan.nodes[c].action.type, tuple(self.plan.nodes[c].action.motion))
+                           for c in node.children}
+                if len(actions) != 1:
+                    return f'nodes[{node.id}] is a branch point whose children have different actions'
+            elif len(node.children) > 1:
+                return f'nodes[{node.id}] has {len(node.children)} children but is not a branch point'
+        return ''
+
+    def _stale(self, now: float, sensed: SensedContacts) -> str:
+        stamp = sensed.stamp
+        limit = self.config.sensor_timeout
+        if math.isnan(stamp):
+            if now - self._started > limit:
+                return f'no force-torque reading within {limit:.2f} s of the start'
+            return ''
+        if now - stamp > limit:
+            return f'the latest force-torque reading is {now - stamp:.2f} s old (limit {limit:.2f} s)'
+        return ''
+
+    def _advance(self, now: float) -> None:
+        """From the current node: succeed, follow a join, or start the next primitive."""
+        while True:
+            node = self.plan.nodes[self._current]
+            if node.is_goal:
+                self._finish(now, ExecutionState.SUCCEEDED, ExecutionErrorCode.NONE, '')
+                return
+            if node.join >= 0:
+                target = self.plan.nodes[node.join]
+                self._log(now, 'join', node.id, f'node {node.id}: continue at node {target.id}', {'join': target.id})
+                self._current = target.id
+                self.visited_nodes.append(target.id)
+                continue
+            break
+        if not node.children:
+            self._fail(now, ExecutionErrorCode.GOAL_NOT_REACHED,
+                       f'node {node.id} has no successor and is not a goal node')
+            return
+        action = self.plan.nodes[node.children[0]].action
+        self._target = list(node.children)
+        self._primitive = PrimitiveController(action, self._believed_keys, self.config, now)
+        self._primitive_deadline = (self._primitive.nominal_duration * self.config.timeout_factor
+                                    + self.config.timeout_margin)
+        self.primitive_count += 1
+        motion = np.asarray(action.motion, dtype=float)
+        self._log(now, 'action', node.id,
+                  f'node {node.id} -> {self._describe_targets()}: {action.type.name.lower()} '
+                  f'({motion[0]:+.3f}, {motion[1]:+.3f}, {motion[2]:+.3f}) over {self._primitive.length:.3f} m',
+                  {'type': action.type.name.lower(), 'motion': [float(v) for v in motion],
+                   'targets': list(self._target), 'start_keys': sorted(self._believed_keys)})
+
+    def _kick(self, now: float, sensed: SensedContacts) -> Twist:
+        """The first twist of the primitive just started (so that no update period is lost)."""
+        if self._primitive is None:
+            return ZERO_TWIST
+        return self._primitive.update(now, sensed)
+
+    def _describe_targets(self) -> str:
+        if len(self._target) == 1:
+            return f'node {self._target[0]}'
+        return 'nodes ' + '|'.join(str(t) for t in self._target)
+
+    def _arrive(self, now: float, result: PrimitiveResult | None) -> None:
+        """Read the signature at the end of a primitive and move to the matching node."""
+        assert result is not None
+        self.primitive_results.append(result)
+        self._primitive = None
+        node = self.plan.nodes[self._current]
+        travel_bin = (int(math.floor(result.travel / self.plan.travel_resolution))
+                      if self.plan.proprioception else -1)
+        sensed_text = describe_sensed(result.keys, result.normals, travel_bin)
+        self._log(now, 'signature', node.id, f'sensed {sensed_text}',
+                  {'keys': sorted(result.keys),
+                   'normals': {k: [float(v) for v in n] for k, n in result.normals.items()}, 'travel': result.travel, 'travel_bin': travel_bin, 'reason': result.reason.name})
+        children = [self.plan.nodes[c] for c in node.children]
+        if node.is_branch_point:
+            chosen = self._choose(children, result, travel_bin)
+            if chosen is None:
+                expected = '; '.join(f'node {c.id}: {c.expected_signature.describe()}' for c in children)
+                self._fail(now, ExecutionErrorCode.NO_MATCHING_BRANCH,
+                           f'after node {node.id}: sensed {sensed_text} matches no branch (expected one of {expected})')
+                return
+            self.branches_taken.append(f'node {node.id} -> {chosen.id} on {sensed_text}')
+            self._log(now, 'branch', node.id, self.branches_taken[-1],
+                      {'child': chosen.id, 'keys': sorted(result.keys), 'travel_bin': travel_bin})
+            self._check_normals(now, chosen, result)
+        else:
+            chosen = children[0]
+            expected = chosen.expected_signature.keys
+            if expected != result.keys and not (self.config.accept_unloaded and _unloaded_match(expected, result.keys)):
+                self._fail(now, ExecutionErrorCode.NO_MATCHING_BRANCH,
+                           f'after node {node.id}: sensed {sensed_text}, expected '
+                           f'{chosen.expected_signature.describe()} at node {chosen.id}')
+                return
+        missing = chosen.expected_signature.keys - result.keys
+        if missing:
+            self._log(now, 'unloaded', chosen.id, f'node {chosen.id}: accepted without sensing '
+                      f'{", ".join(sorted(missing))} (taken as touching without load)', {'missing': sorted(missing)},
+                      logging.WARNING)
+        self._current = chosen.id
+        self._believed_keys = chosen.expected_signature.keys
+        self.visited_nodes.append(chosen.id)
+        self._log(now, 'arrive', chosen.id, f'at node {chosen.id}', {'node': chosen.id})
+        self._advance(now)
+
+    def _choose(self, children: list[PlanNode], result: PrimitiveResult, travel_bin: int) -> PlanNode | None:
+        """The child matching the sensed keys (nearest travel bin, then nearest normals)."""
+        candidates = [c for c in children if c.expected_signature.keys == result.keys]
+        if not candidates and self.config.accept_unloaded:
+            candidates = [c for c in children if _unloaded_match(c.expected_signature.keys, result.keys)]
+        if not candidates:
+            return None
+
+        def cost(child: PlanNode) -> tuple[int, float, float]:
+            signature = child.expected_signature
+            bin_distance = abs(signature.travel_bin - travel_bin) if self.plan.proprioception else 0
+            return len(signature.keys - result.keys), float(bin_distance), _normal_distance(signature, result.normals)
+
+        return min(candidates, key=cost)
+
+    def _check_normals(self, now: float, child: PlanNode, result: PrimitiveResult) -> None:
+        for contact in child.expected_signature.contacts:
+            sensed = result.normals.get(contact.sensor)
+            if sensed is None:
+                continue
+            angle = math.acos(max(-1.0, min(1.0, float(np.dot(sensed, contact.normal)))))
+            if angle > self.config.normal_tolerance:
+                _LOG.warning('node %d: %s sensed normal (%.2f, %.2f) is %.2f rad from the expected (%.2f, %.2f)',
+                             child.id, contact.key, sensed[0], sensed[1], angle, contact.normal[0], contact.normal[1])
+
+    def _log_contact_changes(self, now: float, sensed: SensedContacts) -> None:
+        keys = sensed.sides
+        if keys == self._last_sensed:
+            return
+        made, lost = sorted(keys - self._last_sensed), sorted(self._last_sensed - keys)
+        self._last_sensed = keys
+        text = ', '.join([f'+{k}' for k in made] + [f'-{k}' for k in lost])
+        self._log(now, 'contact', self._current, f'sensed contacts {text}', {'made': made, 'lost': lost})
+
+    def _fail(self, now: float, code: ExecutionErrorCode, message: str) -> Twist:
+        self._finish(now, ExecutionState.FAILED, code, message)
+        self.last_twist = ZERO_TWIST
+        return ZERO_TWIST
+
+    def _finish(self, now: float, state: ExecutionState, code: ExecutionErrorCode, message: str) -> None:
+        self._state = state
+        self._error_code = code
+        self._error_msg = message
+        self._primitive = None
+        self._target = []
+        self.last_twist = ZERO_TWIST
+        if state is ExecutionState.SUCCEEDED:
+            self._log(now, 'succeeded', self._current, f'goal node {self._current} reached')
+        elif state is ExecutionState.CANCELED:
+            self._log(now, 'canceled', self._current, f'{code.name}: {message}', {'code': int(code)})
+        else:
+            self._log(now, 'failed', self._current, f'{code.name}: {message}', {'code': int(code)}, logging.WARNING)
+
+    def _log(self, now: float, kind: str, node: int, message: str, data: dict | None = None,
+             level: int = logging.INFO) -> None:
+        self.events.append(ExecutorEvent(float(now), kind, int(node), message, dict(data or {})))
+        _LOG.log(level if kind != 'contact' else logging.DEBUG, '[%.3f s] %s', now, message)
+
+    def describe_events(self, kinds: tuple[str, ...] | None = None) -> str:
+        """The structured log as readable lines, e.g. for a demo (all kinds when None)."""
+        return '\n'.join(f'[{e.time:8.3f} s] {e.kind:9s} {e.message}' for e in self.events
+                         if kinds is None or e.kind in kinds)
+
+
+def _unloaded_match(expected: frozenset[str], sensed: frozenset[str]) -> bool:
+    """Whether ``sensed`` is ``expected`` less the contacts of pads that sense nothing at all.
+
+    At least one expected contact must be sensed: an empty reading says nothing about the pads.
+    """
+    if not sensed or not sensed < expected:
+        return False
+    sensed_pads = {key.split('.', 1)[0] for key in sensed}
+    return all(key.split('.', 1)[0] not in sensed_pads for key in expected - sensed)
+
+
+def _normal_distance(signature: Signature, normals: dict[str, np.ndarray]) -> float:
+    """Sum over the signature's contacts of ``1 - cos`` between expected and sensed normals."""
+    total = 0.0
+    for contact in signature.contacts:
+        sensed = normals.get(contact.sensor)
+        if sensed is not None:
+            total += 1.0 - float(np.dot(sensed, contact.normal))
+    return total

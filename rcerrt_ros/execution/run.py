@@ -1,0 +1,446 @@
+"""Execute a plan in-process: pymunk gripper + contact event detector + :class:`PlanExecutor`, no ROS.
+
+:func:`execute_in_simulation` runs the three pieces the ROS nodes run, in one loop and as fast as
+possible: :class:`~rcerrt_ros.sim.gripper_world.GripperWorld` (``'damper'`` tracking by default,
+1 kHz), a :class:`~rcerrt_ros.execution.events.ContactEventDetector` fed with the wrenches of every
+physics step, and the executor updated at ``control_rate`` (200 Hz by default). The executor only
+sees the sensed contacts; ground truth (the true pose) goes into the
+:class:`~rcerrt_ros.execution.trace.ExecutionTrace` and the evaluation of the result only.
+
+Motion noise: the scenario's ``motion_noise.std`` is CERRT's relative model, drawn once per
+primitive: every twist of primitive ``k`` is sent as ``twist * (1 + n_k)`` with
+``n_k ~ N(0, diag(std^2))`` (seeded by the trial's seed). The executor's dead reckoning does not
+know ``n_k``. With the default scenario the noise is zero, as in the paper's experiment.
+
+Model agreement over the executed actions (``check_agreement=True``): for every primitive, the
+planner's :class:`~rcerrt_ros.planning.simulation.ForwardSimulator` is run afterwards from the true
+pose at the primitive's start with the same action and noise, and its predicted signature is
+compared with what the executor sensed (:attr:`ExecutionResult.agreement`).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from rcerrt_ros.exceptions import ProblemError
+from rcerrt_ros.execution.events import ContactEvent, ContactEventDetector, SensedContacts
+from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig, PlanExecutor,
+                                           PrimitiveController, PrimitivePhase, PrimitiveResult)
+from rcerrt_ros.execution.trace import ExecutionTrace
+from rcerrt_ros.planning.belief import sample_start_particles
+from rcerrt_ros.planning.contact import ContactModel
+from rcerrt_ros.planning.geometry import wrap_angle
+from rcerrt_ros.planning.plan import Plan
+from rcerrt_ros.planning.scenario import Scenario
+from rcerrt_ros.planning.simulation import Action, ForwardSimulator
+from rcerrt_ros.sim.gripper_world import GripperWorld
+
+_LOG = logging.getLogger(__name__)
+
+
+def sample_true_start(scenario: Scenario, rng: np.random.Generator, model: ContactModel | None = None) -> np.ndarray:
+    """Draw a true start from the scenario's start belief (not from a planner's particles).
+
+    The distribution of the planner's particles: a Gaussian truncated at ``start.truncation``
+    standard deviations per axis, collision-free samples only (the planner's contact geometry).
+
+    Args:
+        scenario: The scenario.
+        rng: Random generator (seed it for a reproducible start).
+        model: The scenario's contact model, to avoid rebuilding it.
+
+    Returns:
+        ``(x, y, theta)``, theta wrapped to ``[-pi, pi)``.
+
+    Raises:
+        ProblemError: (``INVALID_START``) when the belief lies (mostly) in collision.
+    """
+    model = model if model is not None else ContactModel(scenario)
+    return sample_start_particles(model, scenario.start, rng, count=1)[0].copy()
+
+
+class SimulatedGripper:
+    """The simulated gripper and the contact detector fed from its wrenches, stepped together.
+
+    Args:
+        scenario: The scenario.
+        dt: Physics step [s].
+        tracking: ``'damper'`` (default; the planner's model) or ``'joints'``.
+        friction: Gripper friction (None: the tracking mode's default, 0 for ``'damper'``).
+        sensor_noise: Sensor noise std ``(fx, fy, tz)``.
+        seed: Seed of the sensor noise.
+        detector_options: Keyword arguments of :class:`ContactEventDetector` (thresholds, debounce).
+        world_options: Further keyword arguments of :class:`GripperWorld` (e.g. ``damping``).
+    """
+
+    def __init__(self, scenario: Scenario, dt: float = 1e-3, tracking: str = 'damper',
+                 friction: float | None = None, sensor_noise: Sequence[float] = (0.0, 0.0, 0.0), seed: int = 0,
+                 detector_options: dict[str, Any] | None = None, world_options: dict[str, Any] | None = None) -> None:
+        self.world = GripperWorld(scenario, dt=dt, friction=friction, tracking=tracking, noise_std=sensor_noise,
+                                  seed=seed, **(world_options or {}))
+        self.detector = ContactEventDetector(scenario.gripper.sensors, **(detector_options or {}))
+        # Noise- and bias-free readings are the true wrenches (cheaper to read).
+        self._noisy = bool(np.any(self.world.noise_std > 0.0)) or 'bias' in (world_options or {})
+        self._steps = 0
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return self.world.time
+
+    def reset(self, pose: Sequence[float]) -> None:
+        """Put the gripper at ``pose`` (no collision check: a contact pose is allowed) and clear the detector."""
+        self.world.reset(pose, check_collision=False)
+        self.detector.reset()
+
+    def sensed(self) -> SensedContacts:
+        """The detector's current contacts."""
+        return self.detector.current()
+
+    def advance(self, twist: np.ndarray, steps: int, poses: list[list[float]] | None = None,
+                sample_every: int = 0) -> list[tuple[ContactEvent, np.ndarray]]:
+        """Command ``twist`` and step ``steps`` times, feeding every step's wrenches to the detector.
+
+        Args:
+            twist: ``(vx, vy, omega)`` world frame.
+            steps: Physics steps.
+            poses: When given, ``[t, x, y, theta]`` rows are appended every ``sample_every`` steps
+                (counted over the gripper's lifetime).
+            sample_every: Sampling interval in steps (0: never).
+
+        Returns:
+            The contact events, each with the true pose at the step that completed it.
+        """
+        world, detector = self.world, self.detector
+        world.set_command(float(twist[0]), float(twist[1]), float(twist[2]))
+        read = world.wrenches if self._noisy else world.true_wrenches
+        events: list[tuple[ContactEvent, np.ndarray]] = []
+        for _ in range(steps):
+            world.step()
+            self._steps += 1
+            stamp = world.time
+            for name, wrench in read().items():
+                for event in detector.update(name, wrench.force, wrench.torque, stamp):
+                    events.append((event, world.pose()))
+            if poses is not None and sample_every and self._steps % sample_every == 0:
+                pose = world.pose()
+                poses.append([stamp, float(pose[0]), float(pose[1]), float(pose[2])])
+        return events
+
+    def execute_primitive(self, action: Action, start_keys: frozenset[str], config: ExecutorConfig,
+                          control_rate: float = 200.0) -> SimulatedPrimitive:
+        """Run one primitive from the current pose with the executor's termination rules.
+
+        Args:
+            action: The primitive.
+            start_keys: Keys believed in contact at the start.
+            config: Executor parameters.
+            control_rate: Controller update rate [Hz].
+
+        Returns:
+            The :class:`SimulatedPrimitive`.
+        """
+        steps = max(1, int(round(1.0 / (control_rate * self.world.dt))))
+        controller = PrimitiveController(action, start_keys, config, self.time)
+        deadline = self.time + controller.nominal_duration * config.timeout_factor + config.timeout_margin
+        stop_pose = None
+        touching: frozenset[str] = frozenset()
+        pads = set(self.world.sensor_names)
+        while not controller.done and self.time <= deadline:
+            twist = controller.update(self.time, self.sensed())
+            if stop_pose is None and controller.phase is not PrimitivePhase.MOVING:
+                stop_pose = self.world.pose()
+                touching = frozenset(shape for shape, _ in self.world.true_contacts() if shape in pads)
+            if controller.done:
+                break
+            self.advance(twist.as_array(), steps)
+        self.world.set_command(0.0, 0.0, 0.0)
+        end = self.world.pose()
+        return SimulatedPrimitive(controller.result, end if stop_pose is None else stop_pose, end, touching,
+                                  not controller.done)
+
+
+@dataclass(frozen=True)
+class SimulatedPrimitive:
+    """One primitive run in the simulator by :meth:`SimulatedGripper.execute_primitive`.
+
+    Attributes:
+        result: What the controller read (keys, normals, travel, stop reason).
+        stop_pose: True pose when the motion stopped.
+        end_pose: True pose when the signature was read.
+        touching: Ground truth: the sensor pads that touched the world in the step the motion stopped.
+        timed_out: The primitive did not finish within its timeout.
+    """
+
+    result: PrimitiveResult | None
+    stop_pose: np.ndarray
+    end_pose: np.ndarray
+    touching: frozenset[str]
+    timed_out: bool
+
+
+@dataclass(frozen=True)
+class ExecutedPrimitive:
+    """One primitive of an execution, with the planner's prediction from the true start pose.
+
+    Attributes:
+        node: Plan node it left.
+        action: The primitive.
+        noise: Relative motion noise applied to its twists.
+        start_pose: True pose at its start.
+        end_pose: True pose when its signature was read.
+        start_keys: Keys the executor believed in contact at its start.
+        sensed: Keys the executor read at its end.
+        predicted: Keys the planner's model predicts from ``start_pose`` (empty until computed).
+        predicted_end: The model's end configuration.
+    """
+
+    node: int
+    action: Action
+    noise: np.ndarray
+    start_pose: np.ndarray
+    end_pose: np.ndarray
+    start_keys: frozenset[str]
+    sensed: frozenset[str]
+    predicted: frozenset[str] = frozenset()
+    predicted_end: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
+
+    @property
+    def agrees(self) -> bool:
+        """Whether the sensed and the predicted keys are equal."""
+        return self.sensed == self.predicted
+
+
+@dataclass
+class ExecutionResult:
+    """The outcome of :func:`execute_in_simulation`.
+
+    Attributes:
+        success: The executor succeeded and the true final pose is in the scenario's goal.
+        in_goal: The true final pose is in the goal region (evaluation only).
+        state: Final executor state.
+        error_code: Executor error code.
+        error_msg: Executor error message.
+        true_start: The true start pose.
+        final_pose: The true final pose.
+        pose_error: ``final_pose - goal centre`` (theta wrapped).
+        position_error: Norm of the x, y part of ``pose_error`` [m].
+        branches_taken: The executor's branch decisions, readable.
+        visited_nodes: Plan nodes reached, in order.
+        trace: Ground-truth record.
+        wall_time: Wall-clock seconds of the run.
+        sim_time: Simulated seconds.
+        events_text: The executor's structured log as readable lines.
+        primitives: Every primitive executed (with the model's prediction when checked).
+    """
+
+    success: bool
+    in_goal: bool
+    state: ExecutionState
+    error_code: ExecutionErrorCode
+    error_msg: str
+    true_start: np.ndarray
+    final_pose: np.ndarray
+    pose_error: np.ndarray
+    position_error: float
+    branches_taken: list[str]
+    visited_nodes: list[int]
+    trace: ExecutionTrace
+    wall_time: float
+    sim_time: float
+    events_text: str
+    primitives: list[ExecutedPrimitive]
+
+    @property
+    def agreement(self) -> float:
+        """Fraction of executed primitives whose sensed signature equals the model's (nan if none)."""
+        checked = [p for p in self.primitives if not np.isnan(p.predicted_end[0])]
+        if not checked:
+            return math.nan
+        return sum(p.agrees for p in checked) / len(checked)
+
+
+def _default_sim_time(plan: Plan, config: ExecutorConfig) -> float:
+    """An upper bound on the simulated time of any path through the plan."""
+    total = 0.0
+    for node in plan.nodes:
+        if node.action is not None:
+            total += (config.length(node.action.motion) / config.speed + config.settle_time) * config.timeout_factor
+            total += config.timeout_margin
+    return total + 10.0
+
+
+def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[float], seed: int, *,
+                          config: ExecutorConfig | None = None, control_rate: float = 200.0, dt: float = 1e-3,
+                          trace_rate: float = 50.0, tracking: str = 'damper', friction: float | None = None,
+                          sensor_noise: Sequence[float] = (0.0, 0.0, 0.0),
+                          motion_noise: Sequence[float] | None = None,
+                          detector_options: dict[str, Any] | None = None,
+                          world_options: dict[str, Any] | None = None,
+                          max_sim_time: float | None = None, check_agreement: bool = False) -> ExecutionResult:
+    """Execute ``plan`` from ``true_start`` in the pymunk simulator with the ROS-free executor.
+
+    Args:
+        plan: The plan.
+        scenario: The scenario the plan was made for (world, gripper, goal, motion noise).
+        true_start: The true start pose (e.g. from :func:`sample_true_start`).
+        seed: Seed of the trial's motion noise and sensor noise.
+        config: Executor parameters (default: :meth:`ExecutorConfig.from_scenario`).
+        control_rate: Executor update rate [Hz]; a whole number of physics steps per update.
+        dt: Physics step [s].
+        trace_rate: Rate of the true poses in the trace [Hz].
+        tracking: GripperWorld tracking mode.
+        friction: Gripper friction (None: the mode's default).
+        sensor_noise: Force-torque sensor noise std ``(fx, fy, tz)``.
+        motion_noise: Relative motion noise std per axis (None: the scenario's).
+        detector_options: Keyword arguments of :class:`ContactEventDetector`.
+        world_options: Further keyword arguments of :class:`GripperWorld`.
+        max_sim_time: Simulated-time limit [s] (None: a bound derived from the plan); reaching it
+            fails the execution with ``TIMEOUT``.
+        check_agreement: Also predict each executed primitive's signature with the planner's model.
+
+    Returns:
+        The :class:`ExecutionResult`.
+
+    Raises:
+        ProblemError: for a bad rate or start pose.
+    """
+    wall_start = time.perf_counter()
+    config = config if config is not None else ExecutorConfig.from_scenario(scenario)
+    if not math.isfinite(control_rate) or control_rate <= 0.0:
+        raise ProblemError('control_rate', f'must be a finite number > 0, got {control_rate!r}')
+    steps_per_update = max(1, int(round(1.0 / (control_rate * dt))))
+    steps_per_sample = max(1, int(round(1.0 / (trace_rate * dt))))
+    start = np.asarray(true_start, dtype=float).reshape(-1)
+    if start.size != 3 or not np.all(np.isfinite(start)):
+        raise ProblemError('true_start', f'expected 3 finite numbers, got {true_start!r}', 'INVALID_START')
+    if plan.scenario != scenario.name:
+        _LOG.warning('plan was made for scenario %r, executing in %r', plan.scenario, scenario.name)
+    noise_std = np.asarray(scenario.motion_noise if motion_noise is None else motion_noise, dtype=float)
+    rng = np.random.default_rng(seed)
+    limit = _default_sim_time(plan, config) if max_sim_time is None else float(max_sim_time)
+
+    gripper = SimulatedGripper(scenario, dt=dt, tracking=tracking, friction=friction, sensor_noise=sensor_noise,
+                               seed=seed, detector_options=detector_options, world_options=world_options)
+    gripper.reset(start)
+    world = gripper.world
+    trace = ExecutionTrace(scenario=scenario.name, planner=plan.planner, seed=int(seed),
+                           true_start=[float(v) for v in start],
+                           goal={'min': [float(v) for v in scenario.goal.lower],
+                                 'max': [float(v) for v in scenario.goal.upper]},
+                           sample_rate=1.0 / (steps_per_sample * dt))
+    executor = PlanExecutor(plan, config)
+    executor.start(world.time)
+
+    primitives: list[dict[str, Any]] = []
+    factor = np.ones(3)
+    seen_events = 0
+    last_twist: tuple[float, ...] | None = None
+    last_applied: tuple[float, ...] | None = None
+    trace.poses.append([world.time, *[float(v) for v in world.pose()]])
+    while executor.state is ExecutionState.EXECUTING:
+        if world.time >= limit:
+            executor.abort(world.time, ExecutionErrorCode.TIMEOUT,
+                           f'execution exceeded {limit:.1f} s of simulated time')
+            break
+        twist = executor.update(world.time, gripper.sensed())
+        seen_events = _absorb_executor_events(executor, seen_events, world, trace, primitives, rng, noise_std)
+        factor = primitives[-1]['factor'] if primitives else factor
+        command = twist.as_array()
+        applied = command * factor
+        key = tuple(command)
+        if key != last_twist:
+            trace.twists.append([world.time, *[float(v) for v in command]])
+            last_twist = key
+        if tuple(applied) != last_applied:
+            trace.applied_twists.append([world.time, *[float(v) for v in applied]])
+            last_applied = tuple(applied)
+        if executor.state is not ExecutionState.EXECUTING:
+            break
+        for event, pose in gripper.advance(applied, steps_per_update, trace.poses, steps_per_sample):
+            trace.contact_events.append({'t': event.stamp, 'sensor': event.sensor, 'side': event.side,
+                                         'normal': [float(v) for v in event.normal], 'force': event.force,
+                                         'in_contact': event.in_contact, 'pose': [float(v) for v in pose]})
+    world.set_command(0.0, 0.0, 0.0)
+    if trace.twists and any(trace.twists[-1][1:]):
+        trace.twists.append([world.time, 0.0, 0.0, 0.0])
+    if trace.applied_twists and any(trace.applied_twists[-1][1:]):
+        trace.applied_twists.append([world.time, 0.0, 0.0, 0.0])
+    final = world.pose()
+    if trace.poses[-1][0] != world.time:
+        trace.poses.append([world.time, *[float(v) for v in final]])
+
+    executed = _executed_primitives(executor, primitives, scenario, config, check_agreement)
+    goal = scenario.goal
+    in_goal = bool(goal.contains(final[None, :])[0])
+    error = final - goal.center
+    error[2] = float(wrap_angle(error[2]))
+    success = in_goal and executor.state is ExecutionState.SUCCEEDED
+    wall = time.perf_counter() - wall_start
+    trace.executor_log = [e.to_dict() for e in executor.events]
+    trace.outcome = {'success': success, 'in_goal': in_goal, 'state': executor.state.value,
+                     'error_code': int(executor.error_code), 'error_name': executor.error_code.name,
+                     'error_msg': executor.error_msg, 'final_pose': [float(v) for v in final],
+                     'pose_error': [float(v) for v in error], 'visited_nodes': list(executor.visited_nodes),
+                     'branches_taken': list(executor.branches_taken), 'sim_time': world.time, 'wall_time': wall}
+    _LOG.info('execution from %s: %s (%s) in %.1f s simulated, %.2f s wall; final pose error %s',
+              np.round(start, 3).tolist(), 'success' if success else 'failure', executor.state.value, world.time,
+              wall, np.round(error, 3).tolist())
+    return ExecutionResult(success=success, in_goal=in_goal, state=executor.state, error_code=executor.error_code,
+                           error_msg=executor.error_msg, true_start=start, final_pose=final, pose_error=error,
+                           position_error=float(np.linalg.norm(error[:2])),
+                           branches_taken=list(executor.branches_taken), visited_nodes=list(executor.visited_nodes),
+                           trace=trace, wall_time=wall, sim_time=world.time, events_text=executor.describe_events(),
+                           primitives=executed)
+
+
+def _absorb_executor_events(executor: PlanExecutor, seen: int, world: GripperWorld, trace: ExecutionTrace,
+                            primitives: list[dict[str, Any]], rng: np.random.Generator,
+                            noise_std: np.ndarray) -> int:
+    """Copy the executor's new actions and branch choices into the trace (with the true pose)."""
+    pose = [float(v) for v in world.pose()]
+    for event in executor.events[seen:]:
+        if event.kind == 'action':
+            noise = rng.standard_normal(3) * noise_std if np.any(noise_std > 0.0) else np.zeros(3)
+            trace.actions.append({'t': event.time, 'node': event.node, 'targets': list(event.data['targets']),
+                                  'type': event.data['type'], 'motion': list(event.data['motion']), 'pose': pose})
+            primitives.append({'node': event.node, 'start_pose': np.array(pose), 'factor': 1.0 + noise,
+                               'noise': noise, 'start_keys': frozenset(event.data['start_keys'])})
+        elif event.kind == 'signature' and primitives:
+            primitives[-1]['end_pose'] = np.array(pose)
+            primitives[-1]['sensed'] = frozenset(event.data['keys'])
+        elif event.kind == 'branch':
+            trace.branch_decisions.append({'t': event.time, 'node': event.node, 'child': event.data['child'],
+                                           'keys': list(event.data['keys']), 'text': event.message, 'pose': pose})
+    return len(executor.events)
+
+
+def _executed_primitives(executor: PlanExecutor, records: list[dict[str, Any]], scenario: Scenario,
+                         config: ExecutorConfig, check: bool) -> list[ExecutedPrimitive]:
+    """Finished primitives, with the planner's predicted signature from the true start pose when ``check``."""
+    model = ContactModel(scenario) if check else None
+    simulator = ForwardSimulator(model, config.rotation_radius) if model is not None else None
+    result = []
+    for record, done in zip(records, executor.primitive_results):
+        node = executor.plan.nodes[record['node']]
+        action = executor.plan.nodes[node.children[0]].action
+        predicted: frozenset[str] = frozenset()
+        predicted_end = np.full(3, np.nan)
+        if simulator is not None:
+            noise = record['noise'][None, :] if np.any(record['noise'] != 0.0) else None
+            outcome = simulator.simulate(record['start_pose'][None, :], action, noise)
+            predicted = frozenset(model.robot_surfaces[i] for i in np.nonzero(outcome.sensed[0])[0])
+            predicted_end = outcome.configs[0].copy()
+        result.append(ExecutedPrimitive(node=node.id, action=action, noise=record['noise'],
+                                        start_pose=record['start_pose'],
+                                        end_pose=record.get('end_pose', record['start_pose']),
+                                        start_keys=record['start_keys'], sensed=done.keys, predicted=predicted,
+                                        predicted_end=predicted_end))
+    return result

@@ -1,0 +1,406 @@
+"""Tests of the ROS-free plan executor (synthetic sensed contacts) and in-process execution in pymunk."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rcerrt_ros.execution.events import SensedContacts
+from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig, PlanExecutor,
+                                           PrimitiveController, Twist)
+from rcerrt_ros.execution.run import execute_in_simulation, sample_true_start
+from rcerrt_ros.execution.trace import ExecutionTrace, TraceFormatError
+from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
+from rcerrt_ros.planning.planner import make_planner
+from rcerrt_ros.planning.problem import Problem, Termination
+from rcerrt_ros.planning.scenario import BeliefSpec, Scenario, load_scenario
+from rcerrt_ros.planning.simulation import Action, ActionType, StopReason
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / 'config' / 'grasp.yaml'
+#: A branching plan at delta 0.7 (3 branch points), made by ``python -m rcerrt_ros plan --delta 0.7 --seed 1
+#: --time-budget 60 --out test/data/plan_grasp_d07_s1.json`` with the planner of commit a689380 (22 s).
+BRANCHING_PLAN = ROOT / 'test' / 'data' / 'plan_grasp_d07_s1.json'
+DT = 0.005
+CONFIG_FAST = ExecutorConfig(speed=0.1, rotation_radius=0.5, settle_time=0.05, engage_time=0.05, hold_time=0.0)
+#: One update's worth of commanded motion at CONFIG_FAST's speed.
+STEP = 0.1 * DT
+LEFT_TIP = SensedContact('left_fingertip', 'tip', (0.0, 1.0))
+LEFT_TIP_TILTED = SensedContact('left_fingertip', 'tip', (0.6, 0.8))
+RIGHT_TIP = SensedContact('right_fingertip', 'tip', (0.0, 1.0))
+LEFT_OUTER = SensedContact('left_fingertip', 'outer', (1.0, 0.0))
+
+
+@pytest.fixture(scope='module')
+def scenario() -> Scenario:
+    return load_scenario(str(CONFIG))
+
+
+def _sensed(*contacts: SensedContact, stamp: float) -> SensedContacts:
+    return SensedContacts(contacts=frozenset((c.sensor, c.side) for c in contacts),
+                          normals={c.sensor: np.array(c.normal) for c in contacts}, stamp=stamp)
+
+
+def _node(index: int, parent: int, action: Action | None, *contacts: SensedContact, goal: bool = False,
+          join: int = -1, branch: bool = False, travel_bin: int = -1) -> PlanNode:
+    return PlanNode(index, parent, action, np.zeros((1, 3)), (), Signature(tuple(sorted(contacts, key=lambda c: c.key)),
+                                                                          travel_bin),
+                    is_goal=goal, join=join, is_branch_point=branch)
+
+
+def _plan(nodes: list[PlanNode], proprioception: bool = False) -> Plan:
+    for node in nodes:
+        if node.parent >= 0:
+            nodes[node.parent].children.append(node.id)
+    return Plan('rcerrt', 'grasp', nodes, proprioception=proprioception, travel_resolution=0.1)
+
+
+GUARDED_DOWN = Action(ActionType.GUARDED, np.array([0.0, -1.0, 0.0]))
+CONNECT_RIGHT = Action(ActionType.CONNECT, np.array([0.1, 0.0, 0.05]))
+SLIDE_LEFT = Action(ActionType.SLIDE, np.array([-0.3, -0.1, 0.0]))
+
+
+def branching_plan() -> Plan:
+    """0 --guarded--> {1: left tip (0,1) | 2: right tip | 3: left tip tilted | 4: no contact};
+    1 --connect--> 5 goal; 2 --slide--> 6 {left tip} joins 1; 3 dead end; 4 --connect--> 7 goal."""
+    return _plan([
+        _node(0, -1, None, branch=True),
+        _node(1, 0, GUARDED_DOWN, LEFT_TIP),
+        _node(2, 0, GUARDED_DOWN, RIGHT_TIP),
+        _node(3, 0, GUARDED_DOWN, LEFT_TIP_TILTED),
+        _node(4, 0, GUARDED_DOWN),
+        _node(5, 1, CONNECT_RIGHT, goal=True),
+        _node(6, 2, SLIDE_LEFT, LEFT_TIP, join=1),
+        _node(7, 4, CONNECT_RIGHT, goal=True),
+    ])
+
+
+class _Driver:
+    """Drives an executor at 200 Hz with a scripted sensed-contact function of (time, travel)."""
+
+    def __init__(self, executor: PlanExecutor, t0: float = 0.0) -> None:
+        self.executor = executor
+        self.time = t0
+        self.twists: list[Twist] = []
+        executor.start(t0)
+
+    def run(self, contacts, until: float = 60.0) -> list[Twist]:
+        """``contacts(driver)`` returns the sensed contacts at the current time."""
+        while not self.executor.state.terminal and self.time < until:
+            twist = self.executor.update(self.time, _sensed(*contacts(self), stamp=self.time))
+            self.twists.append(twist)
+            self.time += DT
+        return self.twists
+
+    @property
+    def travel(self) -> float:
+        primitive = self.executor.primitive
+        return primitive.travel if primitive is not None else math.nan
+
+
+def test_guarded_move_stops_on_new_contact_and_branch_is_chosen_by_signature() -> None:
+    executor = PlanExecutor(branching_plan(), CONFIG_FAST)
+    driver = _Driver(executor)
+    contact_at = 0.3
+    twists = driver.run(lambda d: (LEFT_TIP,) if executor.current_node == 0 and d.travel >= contact_at else ())
+    assert executor.state is ExecutionState.SUCCEEDED
+    assert executor.error_code is ExecutionErrorCode.NONE
+    assert np.allclose(twists[0].as_array(), (0.0, -0.1, 0.0))
+    assert executor.branches_taken == ['node 0 -> 1 on left_fingertip.tip (0.00, 1.00)']
+    assert executor.visited_nodes == [0, 1, 5]
+    guarded, connect = executor.primitive_results
+    assert guarded.reason is StopReason.SENSED_CONTACT
+    assert contact_at < guarded.travel <= contact_at + 2 * STEP + 1e-9
+    assert guarded.keys == frozenset({'left_fingertip.tip'})
+    assert connect.reason is StopReason.LENGTH_REACHED
+    kinds = [e.kind for e in executor.events]
+    assert kinds.count('action') == 2 and 'branch' in kinds and kinds[-1] == 'succeeded'
+
+
+def test_branch_tie_broken_by_nearest_normal() -> None:
+    executor = PlanExecutor(branching_plan(), CONFIG_FAST)
+    tilted = SensedContact('left_fingertip', 'tip', (0.5, 0.866))
+    driver = _Driver(executor)
+    driver.run(lambda d: (tilted,) if d.time > 0.2 else ())
+    assert executor.branches_taken[0].startswith('node 0 -> 3 on left_fingertip.tip (0.50, 0.87)')
+
+
+def test_dead_end_branch_fails_with_goal_not_reached() -> None:
+    executor = PlanExecutor(branching_plan(), CONFIG_FAST)
+    driver = _Driver(executor)
+    twists = driver.run(lambda d: (LEFT_TIP_TILTED,) if d.time > 0.2 else ())
+    assert executor.state is ExecutionState.FAILED
+    assert executor.error_code is ExecutionErrorCode.GOAL_NOT_REACHED
+    assert twists[-1].is_zero
+
+
+def test_unmatched_signature_stops_with_zero_twist_and_names_the_event() -> None:
+    executor = PlanExecutor(branching_plan(), CONFIG_FAST)
+    driver = _Driver(executor)
+    twists = driver.run(lambda d: (LEFT_OUTER,) if d.time > 0.2 else ())
+    assert executor.state is ExecutionState.FAILED
+    assert executor.error_code is ExecutionErrorCode.NO_MATCHING_BRANCH
+    assert 'left_fingertip.outer (1.00, 0.00)' in executor.error_msg
+    assert 'left_fingertip.tip (0.00, 1.00)' in executor.error_msg and 'node 2' in executor.error_msg
+    assert twists[-1].is_zero
+    assert executor.update(driver.time, _sensed(stamp=driver.time)).is_zero
+
+
+def test_mismatch_at_a_non_branch_node_fails() -> None:
+    executor = PlanExecutor(branching_plan(), CONFIG_FAST)
+    driver = _Driver(executor)
+    # Left tip first (branch 1), then the connect ends with the right tip instead of the left one.
+    driver.run(lambda d: (LEFT_TIP,) if executor.current_node == 0 and d.time > 0.2
+               else ((RIGHT_TIP,) if executor.current_node == 1 else ()))
+    assert executor.error_code is ExecutionErrorCode.NO_MATCHING_BRANCH
+    assert 'right_fingertip.tip' in executor.error_msg and 'expected {no contact} at node 5' in executor.error_msg
+    assert executor.current_node == 1
+
+
+def test_join_is_followed_after_the_merge_branch() -> None:
+    executor = PlanExecutor(branching_plan(), CONFIG_FAST)
+    driver = _Driver(executor)
+
+    def contacts(d: _Driver) -> tuple[SensedContact, ...]:
+        if executor.current_node == 0:
+            return (RIGHT_TIP,) if d.time > 0.2 else ()
+        if executor.current_node == 2:
+            # The slide keeps the right tip for 0.2 m, then the left one lands instead.
+            return (RIGHT_TIP,) if d.travel < 0.2 else (LEFT_TIP,)
+        return ()
+
+    driver.run(contacts)
+    assert executor.state is ExecutionState.SUCCEEDED
+    assert executor.visited_nodes == [0, 2, 6, 1, 5]
+    slide = executor.primitive_results[1]
+    assert slide.reason is StopReason.CONTACT_CHANGED
+    assert 0.2 < slide.travel <= 0.2 + 2 * STEP + 1e-9
+    assert any(e.kind == 'join' and e.data['join'] == 1 for e in executor.events)
+
+
+def test_hold_keeps_pressing_after_the_event_and_reads_the_signature_after_it() -> None:
+    config = replace(CONFIG_FAST, hold_time=0.03)
+    action = Action(ActionType.GUARDED, np.array([0.5, 0.0, 0.0]))
+    controller = PrimitiveController(action, frozenset({'left_fingertip.tip'}), config, 0.0)
+    now, event_at, twists = 0.0, None, []
+    while not controller.done:
+        travel = controller.travel
+        if travel < 0.2:
+            contacts = (LEFT_TIP,)
+        else:
+            event_at = event_at if event_at is not None else now
+            # The right tip lands; its impact unloads the left tip for 10 ms.
+            contacts = (RIGHT_TIP,) if now - event_at < 0.01 else (LEFT_TIP, RIGHT_TIP)
+        twists.append(controller.update(now, _sensed(*contacts, stamp=now)))
+        now += DT
+    result = controller.result
+    assert result.reason is StopReason.SENSED_CONTACT
+    assert result.keys == frozenset({'left_fingertip.tip', 'right_fingertip.tip'})
+    assert 0.2 + 0.03 * 0.1 <= result.travel <= 0.2 + 0.03 * 0.1 + 3 * STEP
+    assert result.stopped - event_at == pytest.approx(0.03, abs=1.5 * DT)
+
+
+def test_connect_commands_exactly_its_displacement(scenario: Scenario) -> None:
+    config = ExecutorConfig.from_scenario(scenario)
+    controller = PrimitiveController(CONNECT_RIGHT, frozenset(), config, 0.0)
+    now, displacement = 0.0, np.zeros(3)
+    while not controller.done:
+        twist = controller.update(now, _sensed(stamp=now))
+        displacement += twist.as_array() * DT
+        now += DT
+    length = config.length(CONNECT_RIGHT.motion)
+    assert np.allclose(displacement, CONNECT_RIGHT.motion, atol=1e-12)
+    assert np.allclose(controller.result.displacement, CONNECT_RIGHT.motion, atol=1e-12)
+    assert controller.result.stopped == pytest.approx(length / config.speed, abs=DT)
+    assert controller.result.finished - controller.result.stopped == pytest.approx(config.settle_time, abs=DT)
+
+
+def test_guarded_without_contact_ends_at_its_maximum_length() -> None:
+    executor = PlanExecutor(branching_plan(), CONFIG_FAST)
+    driver = _Driver(executor)
+    driver.run(lambda d: ())
+    assert executor.state is ExecutionState.SUCCEEDED
+    guarded = executor.primitive_results[0]
+    assert guarded.reason is StopReason.LENGTH_REACHED
+    assert guarded.travel == pytest.approx(1.0)
+    assert executor.branches_taken == ['node 0 -> 4 on {no contact}']
+
+
+def test_guarded_ignores_contacts_it_started_with() -> None:
+    action = Action(ActionType.GUARDED, np.array([0.2, 0.0, 0.0]))
+    controller = PrimitiveController(action, frozenset({'left_fingertip.tip'}), CONFIG_FAST, 0.0)
+    now = 0.0
+    while not controller.done:
+        controller.update(now, _sensed(LEFT_TIP, stamp=now))
+        now += DT
+    assert controller.result.reason is StopReason.LENGTH_REACHED
+    assert controller.result.keys == frozenset({'left_fingertip.tip'})
+
+
+def test_slide_ignores_unloading_during_engage_then_ends_on_loss() -> None:
+    controller = PrimitiveController(SLIDE_LEFT, frozenset({'left_fingertip.tip'}), CONFIG_FAST, 0.0)
+    now = 0.0
+    # No force for the first 30 ms (the settle unloaded the pad), contact for 0.5 s, then lost.
+    while not controller.done:
+        loaded = 0.03 <= now < 0.5
+        controller.update(now, _sensed(*((LEFT_TIP,) if loaded else ()), stamp=now))
+        now += DT
+    assert controller.result.reason is StopReason.CONTACT_CHANGED
+    assert controller.result.stopped == pytest.approx(0.5, abs=1.5 * DT)
+    assert controller.result.keys == frozenset()
+
+
+def test_signature_keeps_contacts_unloaded_during_the_settle_and_adds_late_ones() -> None:
+    action = Action(ActionType.CONNECT, np.array([0.05, 0.0, 0.0]))
+    controller = PrimitiveController(action, frozenset(), CONFIG_FAST, 0.0)
+    now = 0.0
+    while not controller.done:
+        moving = controller.phase.value == 'moving'
+        contacts = (LEFT_TIP,) if moving and now > 0.3 else ((RIGHT_TIP,) if not moving else ())
+        controller.update(now, _sensed(*contacts, stamp=now))
+        now += DT
+    assert controller.result.keys == frozenset({'left_fingertip.tip', 'right_fingertip.tip'})
+
+
+def test_cancel_stops_with_zero_twist() -> None:
+    executor = PlanExecutor(branching_plan(), CONFIG_FAST)
+    driver = _Driver(executor)
+    driver.run(lambda d: (), until=0.5)
+    assert not driver.twists[-1].is_zero
+    assert executor.cancel().is_zero
+    assert executor.state is ExecutionState.CANCELED
+    assert executor.error_code is ExecutionErrorCode.CANCELED
+    assert executor.update(driver.time, _sensed(stamp=driver.time)).is_zero
+    preempted = PlanExecutor(branching_plan(), CONFIG_FAST)
+    preempted.start(0.0)
+    preempted.cancel(0.1, ExecutionErrorCode.PREEMPTED, 'a newer goal')
+    assert preempted.error_code is ExecutionErrorCode.PREEMPTED and preempted.error_msg == 'a newer goal'
+
+
+def test_stale_sensors_fail() -> None:
+    executor = PlanExecutor(branching_plan(), CONFIG_FAST)
+    executor.start(0.0)
+    assert not executor.update(0.0, _sensed(stamp=0.0)).is_zero
+    assert executor.update(1.0, _sensed(stamp=0.2)).is_zero
+    assert executor.error_code is ExecutionErrorCode.STALE_SENSORS
+    never = PlanExecutor(branching_plan(), CONFIG_FAST)
+    never.start(0.0)
+    never.update(0.1, SensedContacts(frozenset(), {}, math.nan))
+    assert never.state is ExecutionState.EXECUTING
+    never.update(1.0, SensedContacts(frozenset(), {}, math.nan))
+    assert never.error_code is ExecutionErrorCode.STALE_SENSORS
+
+
+def test_primitive_timeout() -> None:
+    executor = PlanExecutor(branching_plan(), CONFIG_FAST)
+    executor.start(0.0)
+    executor.update(0.0, _sensed(stamp=0.0))
+    executor.update(100.0, _sensed(stamp=100.0))
+    assert executor.error_code is ExecutionErrorCode.TIMEOUT
+    assert executor.last_twist.is_zero
+
+
+def test_invalid_plan_and_unexpected_start_contact() -> None:
+    no_goal = _plan([_node(0, -1, None), _node(1, 0, CONNECT_RIGHT)])
+    executor = PlanExecutor(no_goal, CONFIG_FAST)
+    assert executor.start(0.0) is ExecutionState.FAILED
+    assert executor.error_code is ExecutionErrorCode.INVALID_PLAN
+    executor = PlanExecutor(branching_plan(), CONFIG_FAST)
+    executor.start(0.0)
+    assert executor.update(0.0, _sensed(LEFT_TIP, stamp=0.0)).is_zero
+    assert executor.error_code is ExecutionErrorCode.NO_MATCHING_BRANCH
+    assert 'at the start' in executor.error_msg
+
+
+def test_proprioception_picks_the_nearest_travel_bin() -> None:
+    plan = _plan([_node(0, -1, None, branch=True),
+                  _node(1, 0, GUARDED_DOWN, LEFT_TIP, travel_bin=2),
+                  _node(2, 0, GUARDED_DOWN, LEFT_TIP, travel_bin=7),
+                  _node(3, 1, CONNECT_RIGHT, LEFT_TIP, goal=True),
+                  _node(4, 2, CONNECT_RIGHT, LEFT_TIP, goal=True)], proprioception=True)
+    for contact_at, child in ((0.25, 1), (0.62, 2), (0.48, 1)):
+        executor = PlanExecutor(plan, CONFIG_FAST)
+        _Driver(executor).run(lambda d: (LEFT_TIP,) if executor.current_node != 0 or d.travel >= contact_at else ())
+        assert executor.visited_nodes[1] == child, contact_at
+        assert f'travel bin {int(contact_at / 0.1)}' in executor.branches_taken[0]
+
+
+def test_accept_unloaded_tolerates_missing_contacts_of_silent_pads() -> None:
+    both = (LEFT_TIP, RIGHT_TIP)
+    plan = _plan([_node(0, -1, None), _node(1, 0, GUARDED_DOWN, *both), _node(2, 1, CONNECT_RIGHT, goal=True)])
+    for accept, sensed, state in ((False, (RIGHT_TIP,), ExecutionState.FAILED),
+                                  (True, (RIGHT_TIP,), ExecutionState.SUCCEEDED),
+                                  (True, (RIGHT_TIP, LEFT_OUTER), ExecutionState.FAILED)):
+        executor = PlanExecutor(plan, replace(CONFIG_FAST, accept_unloaded=accept))
+        _Driver(executor).run(lambda d: sensed if executor.current_node == 0 and d.time > 0.2 else ())
+        assert executor.state is state, (accept, sensed, executor.error_msg)
+        if state is ExecutionState.SUCCEEDED:
+            assert any(e.kind == 'unloaded' and e.data['missing'] == ['left_fingertip.tip'] for e in executor.events)
+
+
+def test_trace_json_round_trip_is_lossless(tmp_path: Path) -> None:
+    trace = ExecutionTrace('grasp', 'rcerrt', 3, [0.1, -0.55, 1 / 3], {'min': [0.0, 0.0, 0.0], 'max': [1.0, 1.0, 1.0]},
+                           50.0, poses=[[0.0, 0.1, -0.55, 1 / 3], [0.02, 0.1 + 1e-17, -0.55, math.pi]],
+                           twists=[[0.0, 0.1, 0.0, 0.0]], applied_twists=[[0.0, 0.1, 0.0, 0.0]],
+                           contact_events=[{'t': 0.5, 'sensor': 'left_fingertip', 'side': 'tip', 'normal': [0.0, 1.0],
+                                            'force': 8.123456789012345, 'in_contact': True, 'pose': [0.1, -1.0, 0.2]}],
+                           actions=[{'t': 0.0, 'node': 0, 'targets': [1, 2], 'type': 'guarded', 'motion': [0, -1, 0],
+                                     'pose': [0.1, -0.55, 0.0]}],
+                           branch_decisions=[{'t': 0.6, 'node': 0, 'child': 1, 'keys': ['left_fingertip.tip'],
+                                              'text': 'node 0 -> 1 on ...', 'pose': [0.1, -1.0, 0.2]}],
+                           outcome={'success': True, 'error_code': 0})
+    path = tmp_path / 'trace.json'
+    trace.save(path)
+    assert ExecutionTrace.load(path) == trace
+    with pytest.raises(TraceFormatError):
+        ExecutionTrace.from_json('{"format": "other"}')
+
+
+# ---------------------------------------------------------------------------------------------- end to end
+
+def test_plan_at_small_delta_executes_to_the_goal(scenario: Scenario) -> None:
+    spec = scenario.start
+    low_delta = scenario.with_start(BeliefSpec(spec.mean, np.array([0.01, 0.01, 0.01]), spec.particles,
+                                               spec.truncation))
+    planner = make_planner('rcerrt', Problem(low_delta, seed=0))
+    assert planner.solve(Termination(time_budget=20.0))
+    plan = planner.plan()
+    start = sample_true_start(low_delta, np.random.default_rng(5))
+    result = execute_in_simulation(plan, low_delta, start, seed=5, check_agreement=True)
+    assert result.success, result.events_text
+    assert result.state is ExecutionState.SUCCEEDED and result.in_goal
+    assert result.position_error < 0.05
+    assert result.visited_nodes[0] == 0 and plan.nodes[result.visited_nodes[-1]].is_goal
+    assert result.agreement == 1.0
+    trace = result.trace
+    assert trace.poses[0][1:] == pytest.approx(list(start))
+    assert trace.outcome['success'] and trace.actions
+    assert ExecutionTrace.from_json(trace.to_json()) == trace
+
+
+#: True starts (delta 0.7, ``sample_true_start`` with seeds 1003 and 1004) for the stored branching plan;
+#: the first takes the left-tip branch at node 4, both take branches at nodes 12 and 13.
+BRANCHING_STARTS = [(-0.010217323059579484, -0.5512056376369172, -0.9973379531948137),
+                    (0.00013640195228050166, -0.5506271425885371, 0.17441023665843414)]
+
+
+def test_branching_plan_executes_and_reports_the_branch_taken(scenario: Scenario) -> None:
+    plan = Plan.load(BRANCHING_PLAN)
+    assert plan.branch_points
+    successes = []
+    for index, start in enumerate(BRANCHING_STARTS):
+        result = execute_in_simulation(plan, scenario, np.array(start), seed=index)
+        assert result.branches_taken, result.events_text
+        assert len(result.trace.branch_decisions) == len(result.branches_taken)
+        if result.success:
+            successes.append(result)
+    assert successes, 'no start reached the goal'
+    result = successes[0]
+    branch_children = {c for n in plan.branch_points for c in n.children}
+    taken = [n for n in result.visited_nodes if n in branch_children]
+    assert taken and any(text.startswith(f'node {plan.nodes[taken[0]].parent} -> {taken[0]} on ')
+                         for text in result.branches_taken)
