@@ -1,0 +1,21 @@
+# Parameters of the executor node (rcerrt_ros/nodes/executor_node.py; README: Parameters).
+#   ros2 run rcerrt_ros executor --ros-args --params-file config/executor.yaml
+# With gripper_sim publishing /clock (publish_clock: true, e.g. real_time_factor > 1) add
+#   -p use_sim_time:=true
+executor:
+  ros__parameters:
+    scenario: grasp             # gripper (sensors, rotation radius): shipped name or YAML path
+    control_rate: 100.0         # [Hz] executor updates (twists on /gripper/cmd_vel)
+    on_threshold: 1.0           # [N] a sample above counts towards making contact
+    off_threshold: 0.5          # [N] a sample below counts towards losing contact
+    debounce: 3                 # consecutive wrench samples for any contact change
+    speed: 0.1                  # [m/s] commanded speed in the C-space metric
+    settle_time: 0.05           # [s] wait after a motion stops before the signature is read
+    engage_time: 0.05           # [s] a slide ignores contact losses this long after it starts
+    hold_time: 0.03             # [s] a guarded/slide motion keeps its twist this long after its event
+    timeout_factor: 2.0         # a primitive times out after factor x its nominal duration + margin
+    timeout_margin: 2.0         # [s]
+    sensor_timeout: 0.5         # [s] a sensor silent this long fails the run with STALE_SENSORS
+    normal_tolerance: 0.6       # [rad] chosen branches whose normals differ more are logged as warnings
+    accept_unloaded: false      # true: accept signatures lacking expected contacts of pads sensing nothing
+    execute_latest_plan: false  # true: execute every plan received on /rcerrt/plan as it arrives

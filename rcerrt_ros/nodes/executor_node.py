@@ -1,0 +1,551 @@
+"""The executor node: fingertip wrenches to contact events, and plans executed on the gripper.
+
+A thin translator around the ROS-free core: :class:`~rcerrt_ros.execution.events.ContactEventDetector`
+turns the wrench streams into contact events, :class:`~rcerrt_ros.execution.executor.PlanExecutor`
+turns plans and sensed contacts into twists. The node never reads ground truth.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from dataclasses import dataclass, field, replace
+
+import rclpy
+from geometry_msgs.msg import Twist, WrenchStamped
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action.server import ServerGoalHandle
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.rcutils_logger import RcutilsLogger
+from rclpy.node import Node
+from rclpy.task import Future
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from std_srvs.srv import Trigger
+
+from rcerrt_msgs.action import ExecutePlan
+from rcerrt_msgs.msg import ContactEvent as ContactEventMsg, ExecutorStatus, ReactivePlan
+
+from rcerrt_ros.exceptions import ExecutionError, RcerrtError
+from rcerrt_ros.execution.events import (DEFAULT_DEBOUNCE, DEFAULT_OFF_THRESHOLD, DEFAULT_ON_THRESHOLD,
+                                         ContactEvent, ContactEventDetector)
+from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig, PlanExecutor,
+                                           Twist as CoreTwist, ZERO_TWIST)
+from rcerrt_ros.nodes.conversions import plan_from_message
+from rcerrt_ros.planning.scenario import Scenario, load_scenario, resolve_scenario_path
+
+#: A latched topic: late subscribers get the last message.
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE,
+                     history=HistoryPolicy.KEEP_LAST)
+#: The one fixed frame of the status.
+WORLD_FRAME = 'world'
+#: Period of the wall-clock stale-sensor check [s].
+_WATCH_PERIOD = 0.05
+#: Executor log kinds that are not published on /executor/status (they come at the sensor rate).
+_QUIET_KINDS = ('contact',)
+#: The state published with an executor log entry; every other kind is EXECUTING.
+_EVENT_STATES = {'succeeded': ExecutionState.SUCCEEDED, 'failed': ExecutionState.FAILED,
+                 'canceled': ExecutionState.CANCELED}
+
+
+def _range(low: float, high: float) -> list[FloatingPointRange]:
+    return [FloatingPointRange(from_value=low, to_value=high)]
+
+
+class _RosLogHandler(logging.Handler):
+    """Forwards the core's Python log records (``rcerrt_ros.*``) to a node's ROS logger."""
+
+    def __init__(self, logger: RcutilsLogger) -> None:
+        super().__init__(logging.INFO)
+        self._logger = logger
+
+    def emit(self, record: logging.LogRecord) -> None:
+        # rclpy requires one severity per call site, hence one call per level.
+        text = self.format(record)
+        if record.levelno >= logging.ERROR:
+            self._logger.error(text)
+        elif record.levelno >= logging.WARNING:
+            self._logger.warning(text)
+        else:
+            self._logger.info(text)
+
+
+class InvalidPlan(RcerrtError):
+    """A plan that cannot be executed (the ``INVALID_PLAN`` result)."""
+
+
+@dataclass
+class _Run:
+    """One plan being executed: an action goal or the latest ``/rcerrt/plan``.
+
+    Attributes:
+        executor: The ROS-free state machine.
+        label: Name in log lines, e.g. ``goal 3f2a9c01`` or ``latest plan``.
+        started: Node-clock time of the start [s].
+        started_wall: Steady-clock time of the start [s].
+        goal_handle: The action goal, None for a latest-plan run.
+        finished: Done once the run has ended (the zero twist is out); the execute callback awaits it.
+        events_seen: Executor log entries already reported.
+        last_feedback: Node-clock time of the last feedback [s].
+        feedback_key: (current node, events seen) at the last feedback.
+    """
+
+    executor: PlanExecutor
+    label: str
+    started: float
+    started_wall: float
+    goal_handle: ServerGoalHandle | None = None
+    finished: Future = field(default_factory=Future)
+    events_seen: int = 0
+    last_feedback: float = -math.inf
+    feedback_key: tuple[int, int] = (-1, -1)
+
+
+class ExecutorNode(Node):
+    """Detects contact events from fingertip wrenches and executes reactive plans on the gripper.
+
+    Interfaces:
+        * subscribes ``/gripper/<sensor>/wrench`` (geometry_msgs/WrenchStamped, sensor-data QoS) for
+          every sensor of the scenario (``left_fingertip``, ``right_fingertip``); the frame id must
+          be the sensor's, force and torque in the sensor frame. Malformed readings are rejected
+          with an error (and do not count as fresh).
+        * publishes ``/executor/contact_events`` (rcerrt_msgs/ContactEvent) on every change the
+          detector reports: stamp of the wrench that completed it, frame id the sensor frame.
+        * action ``/executor/execute_plan`` (rcerrt_msgs/action/ExecutePlan): executes the plan at
+          ``control_rate``, publishing the twist on ``/gripper/cmd_vel`` (geometry_msgs/Twist,
+          world frame) and feedback (current node, last contact event, status text); the result
+          carries success, error code and message, visited nodes and branches taken. A plan that
+          cannot be executed gets ``INVALID_PLAN`` at once and leaves a running goal alone. A new
+          valid goal pre-empts the running one: that one ends with ``PREEMPTED`` (aborted) after a
+          zero twist. Cancel: zero twist, ``CANCELED``. The ``replan_on_unexpected`` option is not
+          implemented yet (logged; the goal runs as without it).
+        * publishes ``/executor/status`` (rcerrt_msgs/ExecutorStatus, latched): state, current
+          node and each step of the executor's log (action started, signature sensed, branch
+          chosen ``node 4 -> 7 on left_fingertip.tip (0.00, 1.00)``, outcome).
+        * subscribes ``/rcerrt/plan`` (rcerrt_msgs/ReactivePlan, latched) and keeps the latest;
+          service ``/executor/execute_latest`` (std_srvs/Trigger) executes it (pre-empting as a
+          goal does; the outcome goes to the log and ``/executor/status``); with the parameter
+          ``execute_latest_plan`` true every plan received is executed as it arrives.
+
+    Stale sensors: a run fails with ``STALE_SENSORS`` (after a zero twist) when a sensor sent no
+    valid wrench for longer than ``sensor_timeout``, measured on the node clock in the control
+    loop (under ``use_sim_time``: simulated time) and, independently, on the wall clock, so that a
+    stopped ``/clock`` is noticed too. At the start of a run the timeout counts from the start.
+
+    Time: the control loop runs on the node clock; run it with ``use_sim_time:=true`` when
+    gripper_sim publishes ``/clock`` (required with a real-time factor other than 1: the executor
+    dead-reckons commanded motion in its own time).
+
+    Threading: every callback is short, and the execute callback is a coroutine that awaits the
+    end of its run (a cancel request stops the run in the cancel callback), so :func:`main` spins a
+    SingleThreadedExecutor: rclpy's MultiThreadedExecutor costs about twice the CPU per message
+    (two 200 Hz wrench streams: 40 % instead of 20 % of a core). The callback groups and the lock
+    still separate sensing, control and requests.
+
+    Parameters:
+        scenario (str): scenario whose gripper (sensors, rotation radius) is executed: a shipped
+            name or a YAML path; a plan made for another scenario name is refused; read-only.
+        control_rate (float): executor update rate [Hz]; read-only.
+        on_threshold (float): force [N] above which a sample counts towards contact; read-only.
+        off_threshold (float): force [N] below which a sample counts towards losing it; read-only.
+        debounce (int): consecutive wrench samples for any contact change; read-only.
+        speed (float): commanded speed in the C-space metric [m/s]; read-only.
+        settle_time (float): wait after a motion before the signature is read [s]; read-only.
+        engage_time (float): a slide ignores contact losses this long after it starts [s]; read-only.
+        hold_time (float): a guarded or slide motion keeps its twist this long after its
+            terminating contact event before it stops [s]; read-only.
+        timeout_factor (float): a primitive times out after this times its nominal duration plus
+            ``timeout_margin``; read-only.
+        timeout_margin (float): see ``timeout_factor`` [s]; read-only.
+        sensor_timeout (float): a sensor silent this long fails the run [s]; read-only.
+        normal_tolerance (float): a chosen branch whose normals differ more [rad] is logged as a
+            warning; read-only.
+        accept_unloaded (bool): also accept a signature lacking expected contacts of pads that sense
+            nothing at all (exact matches are preferred); read-only.
+        execute_latest_plan (bool): execute every plan received on ``/rcerrt/plan``; settable.
+    """
+
+    def __init__(self) -> None:
+        super().__init__('executor')
+        read_only = {'read_only': True}
+        defaults = ExecutorConfig()
+        self.declare_parameter('scenario', 'grasp', ParameterDescriptor(
+            description='scenario whose gripper is executed: shipped name or YAML path', **read_only))
+        self.declare_parameter('control_rate', 100.0, ParameterDescriptor(
+            description='executor update rate [Hz]', floating_point_range=_range(10.0, 1000.0), **read_only))
+        self.declare_parameter('on_threshold', DEFAULT_ON_THRESHOLD, ParameterDescriptor(
+            description='force [N] above which a sample counts towards making contact',
+            floating_point_range=_range(0.001, 1000.0), **read_only))
+        self.declare_parameter('off_threshold', DEFAULT_OFF_THRESHOLD, ParameterDescriptor(
+            description='force [N] below which a sample counts towards losing contact (<= on_threshold)',
+            floating_point_range=_range(0.001, 1000.0), **read_only))
+        self.declare_parameter('debounce', DEFAULT_DEBOUNCE, ParameterDescriptor(
+            description='consecutive wrench samples needed for any contact change',
+            integer_range=[IntegerRange(from_value=1, to_value=100)], **read_only))
+        self.declare_parameter('speed', defaults.speed, ParameterDescriptor(
+            description='commanded speed in the C-space metric [m/s]', floating_point_range=_range(0.001, 1.0),
+            **read_only))
+        self.declare_parameter('settle_time', defaults.settle_time, ParameterDescriptor(
+            description='wait after a motion stops before the signature is read [s]',
+            floating_point_range=_range(0.001, 5.0), **read_only))
+        self.declare_parameter('engage_time', defaults.engage_time, ParameterDescriptor(
+            description='a slide ignores contact losses this long after it starts [s]',
+            floating_point_range=_range(0.0, 5.0), **read_only))
+        self.declare_parameter('hold_time', defaults.hold_time, ParameterDescriptor(
+            description='a guarded or slide motion keeps its twist this long after its terminating event [s]',
+            floating_point_range=_range(0.0, 1.0), **read_only))
+        self.declare_parameter('timeout_factor', defaults.timeout_factor, ParameterDescriptor(
+            description='a primitive times out after this times its nominal duration (plus the margin)',
+            floating_point_range=_range(1.0, 100.0), **read_only))
+        self.declare_parameter('timeout_margin', defaults.timeout_margin, ParameterDescriptor(
+            description='added to the primitive timeout [s]', floating_point_range=_range(0.0, 600.0), **read_only))
+        self.declare_parameter('sensor_timeout', defaults.sensor_timeout, ParameterDescriptor(
+            description='a sensor silent this long fails the run with STALE_SENSORS [s]',
+            floating_point_range=_range(0.01, 60.0), **read_only))
+        self.declare_parameter('normal_tolerance', defaults.normal_tolerance, ParameterDescriptor(
+            description='chosen branches whose normals differ more are logged as warnings [rad]',
+            floating_point_range=_range(0.01, math.pi), **read_only))
+        self.declare_parameter('accept_unloaded', defaults.accept_unloaded, ParameterDescriptor(
+            description='also accept a signature lacking expected contacts of pads that sense nothing '
+                        '(exact matches preferred)', **read_only))
+        self.declare_parameter('execute_latest_plan', False, ParameterDescriptor(
+            description='execute every plan received on /rcerrt/plan as it arrives'))
+
+        self._log_handler = _RosLogHandler(self.get_logger().get_child('core'))
+        core_logger = logging.getLogger('rcerrt_ros')
+        core_logger.setLevel(logging.INFO)
+        core_logger.addHandler(self._log_handler)
+        self._scenario: Scenario = load_scenario(resolve_scenario_path(self.get_parameter('scenario').value))
+        self._detector = ContactEventDetector(
+            self._scenario.gripper.sensors, on_threshold=self.get_parameter('on_threshold').value,
+            off_threshold=self.get_parameter('off_threshold').value, debounce=self.get_parameter('debounce').value)
+        self._config = ExecutorConfig.from_scenario(
+            self._scenario, accept_unloaded=bool(self.get_parameter('accept_unloaded').value), **{
+                name: float(self.get_parameter(name).value)
+                for name in ('speed', 'settle_time', 'engage_time', 'hold_time', 'timeout_factor', 'timeout_margin',
+                             'sensor_timeout', 'normal_tolerance')})
+        self._sensor_timeout = self._config.sensor_timeout
+        self._lock = threading.RLock()  # guards the detector, the run and the receipt times
+        self._run: _Run | None = None
+        self._last_event: ContactEventMsg = ContactEventMsg()
+        self._latest_plan: ReactivePlan | None = None
+        sensors = self._detector.sensor_names
+        self._received: dict[str, float] = {name: math.nan for name in sensors}  # node clock [s]
+        self._received_wall: dict[str, float] = {name: math.nan for name in sensors}  # steady clock [s]
+
+        sensing = MutuallyExclusiveCallbackGroup()
+        control = MutuallyExclusiveCallbackGroup()
+        requests = ReentrantCallbackGroup()
+        self._twist_publisher = self.create_publisher(Twist, '/gripper/cmd_vel', 10)
+        self._event_publisher = self.create_publisher(ContactEventMsg, '/executor/contact_events', 10)
+        self._status_publisher = self.create_publisher(ExecutorStatus, '/executor/status', LATCHED)
+        for name in sensors:
+            self.create_subscription(WrenchStamped, f'/gripper/{name}/wrench',
+                                     lambda message, sensor=name: self._on_wrench(sensor, message),
+                                     qos_profile_sensor_data, callback_group=sensing)
+        self.create_subscription(ReactivePlan, '/rcerrt/plan', self._on_plan, LATCHED, callback_group=requests)
+        self.create_service(Trigger, '/executor/execute_latest', self._on_execute_latest, callback_group=requests)
+        self._action = ActionServer(self, ExecutePlan, '/executor/execute_plan', execute_callback=self._on_execute,
+                                    goal_callback=lambda _goal: GoalResponse.ACCEPT,
+                                    cancel_callback=self._on_cancel, callback_group=requests)
+        # Both timers run only while a plan is executed.
+        self._timer = self.create_timer(1.0 / self.get_parameter('control_rate').value, self._on_control,
+                                        callback_group=control, autostart=False)
+        self._watchdog = self.create_timer(_WATCH_PERIOD, self._on_watchdog, callback_group=control,
+                                           clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
+        self._publish_status(ExecutionState.IDLE, 0, 'ready')
+        self.get_logger().info(f'executor ready: scenario {self._scenario.name!r}, sensors {", ".join(sensors)}, '
+                               f'control at {self.get_parameter("control_rate").value:g} Hz')
+
+    # ------------------------------------------------------------------ time
+    def _now(self) -> float:
+        """Node-clock time [s] (simulated under ``use_sim_time``)."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    # ------------------------------------------------------------------ sensing
+    def _on_wrench(self, sensor: str, message: WrenchStamped) -> None:
+        if message.header.frame_id != sensor:
+            self.get_logger().error(f'/gripper/{sensor}/wrench: frame_id {message.header.frame_id!r}, expected '
+                                    f'{sensor!r}: reading rejected', throttle_duration_sec=2.0)
+            return
+        force = (message.wrench.force.x, message.wrench.force.y)
+        torque = message.wrench.torque.z
+        now = self._now()
+        with self._lock:
+            try:
+                events = self._detector.update(sensor, force, torque, now)
+            except ExecutionError as error:
+                self.get_logger().error(f'/gripper/{sensor}/wrench: {error}: reading rejected',
+                                        throttle_duration_sec=2.0)
+                return
+            self._received[sensor] = now
+            self._received_wall[sensor] = time.monotonic()
+            for event in events:
+                self._last_event = self._event_message(event, message)
+                self._event_publisher.publish(self._last_event)
+
+    @staticmethod
+    def _event_message(event: ContactEvent, wrench: WrenchStamped) -> ContactEventMsg:
+        message = ContactEventMsg(sensor=event.sensor, side=event.side, force=float(event.force),
+                                  in_contact=bool(event.in_contact))
+        message.header.stamp = wrench.header.stamp
+        message.header.frame_id = event.sensor
+        message.normal.x = float(event.normal[0])
+        message.normal.y = float(event.normal[1])
+        return message
+
+    def _stale_sensor(self, received: dict[str, float], now: float, since: float, clock: str) -> str:
+        """Why the sensors are stale on one clock, or an empty string."""
+        for sensor, stamp in received.items():
+            seen_since_start = not math.isnan(stamp) and stamp >= since
+            age = now - (stamp if seen_since_start else since)
+            if age > self._sensor_timeout:
+                what = (f'the last wrench on /gripper/{sensor}/wrench is {age:.2f} s old' if seen_since_start
+                        else f'no wrench on /gripper/{sensor}/wrench in the {age:.2f} s since the start')
+                return f'{what} ({clock} time; sensor_timeout {self._sensor_timeout:.2f} s)'
+        return ''
+
+    # ------------------------------------------------------------------ runs
+    def _make_run(self, message: ReactivePlan, label: str, goal_handle: ServerGoalHandle | None) -> _Run:
+        """Translate and start a plan (the robot does not move before the next control update).
+
+        Raises:
+            InvalidPlan: naming what is wrong with the plan.
+        """
+        if message.scenario and message.scenario != self._scenario.name:
+            raise InvalidPlan(f'the plan is for scenario {message.scenario!r}, this executor runs '
+                              f'{self._scenario.name!r}')
+        try:
+            plan = plan_from_message(message)
+        except (RcerrtError, ValueError, TypeError, IndexError) as error:
+            raise InvalidPlan(f'invalid plan: {error}') from error
+        run = _Run(PlanExecutor(plan, self._config), label, self._now(), time.monotonic(), goal_handle)
+        self.get_logger().info(f'{label}: a plan of {len(plan.nodes)} nodes ({len(plan.branch_points)} branch points)')
+        run.executor.start(run.started)
+        if run.executor.state is ExecutionState.FAILED:
+            raise InvalidPlan(run.executor.error_msg)
+        return run
+
+    def _begin(self, run: _Run) -> None:
+        """Make ``run`` the current run, pre-empting the one before (zero twist in between)."""
+        with self._lock:
+            previous = self._run
+            if previous is not None:
+                self._stop(previous, ExecutionErrorCode.PREEMPTED, f'pre-empted by {run.label}')
+            self._report(run)
+            if run.executor.state.terminal:
+                self._end(run)
+            else:
+                self._run = run
+                self._timer.reset()
+                self._watchdog.reset()
+
+    def _stop(self, run: _Run, code: ExecutionErrorCode, message: str) -> None:
+        """End ``run`` from outside the control loop (cancel, pre-emption, wall-clock stale sensors)."""
+        with self._lock:
+            if run.finished.done():
+                return
+            now = self._now()
+            if code in (ExecutionErrorCode.CANCELED, ExecutionErrorCode.PREEMPTED):
+                run.executor.cancel(now, code, message)
+            else:
+                run.executor.abort(now, code, message)
+            self._end(run)
+
+    def _end(self, run: _Run) -> None:
+        """Zero twist, final status, release the waiting execute callback (lock held)."""
+        self._publish_twist(ZERO_TWIST)
+        self._report(run)
+        executor = run.executor
+        if executor.state is ExecutionState.SUCCEEDED:
+            self.get_logger().info(f'{run.label}: SUCCEEDED (visited {executor.visited_nodes})')
+        else:
+            self.get_logger().warning(f'{run.label}: {executor.state.value} ({executor.error_code.name}: '
+                                      f'{executor.error_msg}; visited {executor.visited_nodes})')
+        if self._run is run:
+            self._run = None
+            self._timer.cancel()
+            self._watchdog.cancel()
+        run.finished.set_result(True)
+
+    def _on_control(self) -> None:
+        with self._lock:
+            run = self._run
+            if run is None:
+                return
+            now = self._now()
+            stale = self._stale_sensor(self._received, now, run.started, 'node clock')
+            if stale:
+                run.executor.abort(now, ExecutionErrorCode.STALE_SENSORS, stale)
+                twist = ZERO_TWIST
+            else:
+                received = list(self._received.values())
+                oldest = math.nan if any(math.isnan(v) for v in received) else min(received)
+                twist = run.executor.update(now, replace(self._detector.current(), stamp=oldest))
+            if run.executor.state.terminal:
+                self._end(run)
+                return
+            self._publish_twist(twist)
+            self._report(run)
+            self._feedback(run, now)
+
+    def _on_watchdog(self) -> None:
+        """The wall-clock stale-sensor check (it also runs when a stopped /clock halts the control loop)."""
+        with self._lock:
+            run = self._run
+            if run is None:
+                return
+            stale = self._stale_sensor(self._received_wall, time.monotonic(), run.started_wall, 'wall-clock')
+            if stale:
+                self._stop(run, ExecutionErrorCode.STALE_SENSORS, stale)
+
+    def _publish_twist(self, twist: CoreTwist) -> None:
+        message = Twist()
+        message.linear.x = float(twist.vx)
+        message.linear.y = float(twist.vy)
+        message.angular.z = float(twist.omega)
+        self._twist_publisher.publish(message)
+
+    def _report(self, run: _Run) -> None:
+        """Publish the executor's new log entries on /executor/status (the core logs them itself)."""
+        events = run.executor.events
+        for event in events[run.events_seen:]:
+            if event.kind in _QUIET_KINDS:
+                continue
+            self._publish_status(_EVENT_STATES.get(event.kind, ExecutionState.EXECUTING), event.node, event.message)
+        run.events_seen = len(events)
+
+    def _publish_status(self, state: ExecutionState, node: int, text: str) -> None:
+        message = ExecutorStatus(state=state.value, current_node=max(int(node), 0), message=text)
+        message.header.stamp = self.get_clock().now().to_msg()
+        message.header.frame_id = WORLD_FRAME
+        self._status_publisher.publish(message)
+
+    def _feedback(self, run: _Run, now: float) -> None:
+        """Action feedback on a change of node or log, else at 10 Hz."""
+        if run.goal_handle is None:
+            return
+        key = (run.executor.current_node, run.events_seen)
+        if key == run.feedback_key and now - run.last_feedback < 0.1:
+            return
+        run.feedback_key, run.last_feedback = key, now
+        run.goal_handle.publish_feedback(ExecutePlan.Feedback(
+            current_node=max(run.executor.current_node, 0), last_event=self._last_event,
+            status=run.executor.status_text))
+
+    # ------------------------------------------------------------------ requests
+    async def _on_execute(self, goal_handle: ServerGoalHandle) -> ExecutePlan.Result:
+        goal = goal_handle.request
+        label = f'goal {bytes(goal_handle.goal_id.uuid).hex()[:8]}'
+        result = ExecutePlan.Result()
+        if goal.replan_on_unexpected:
+            self.get_logger().warning(f'{label}: replan_on_unexpected is not implemented yet; a contact event '
+                                      'that matches no branch ends the goal with NO_MATCHING_BRANCH')
+        try:
+            with self._lock:
+                run = self._make_run(goal.plan, label, goal_handle)
+                self._begin(run)
+        except InvalidPlan as error:
+            result.error_code = ExecutePlan.Result.INVALID_PLAN
+            result.error_msg = str(error)
+            self.get_logger().error(f'{label}: rejected: {error}')
+            goal_handle.abort()
+            return result
+        await run.finished
+        executor = run.executor
+        result.success = executor.state is ExecutionState.SUCCEEDED
+        result.error_code = int(executor.error_code)
+        result.error_msg = executor.error_msg
+        result.visited_nodes = [int(n) for n in executor.visited_nodes]
+        result.branches_taken = list(executor.branches_taken)
+        if result.success:
+            goal_handle.succeed()
+        elif executor.error_code is ExecutionErrorCode.CANCELED and goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        else:
+            goal_handle.abort()
+        return result
+
+    def _on_cancel(self, goal_handle: ServerGoalHandle) -> CancelResponse:
+        """Stop the goal's run at once (zero twist); the execute callback then reports CANCELED."""
+        with self._lock:
+            run = self._run
+            if run is not None and run.goal_handle is goal_handle:
+                self._stop(run, ExecutionErrorCode.CANCELED, 'canceled by the client')
+        return CancelResponse.ACCEPT
+
+    def _on_plan(self, message: ReactivePlan) -> None:
+        with self._lock:
+            self._latest_plan = message
+        self.get_logger().info(f'received a plan of {len(message.nodes)} nodes on /rcerrt/plan')
+        if self.get_parameter('execute_latest_plan').value:
+            self._execute_latest()
+
+    def _on_execute_latest(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        response.success, response.message = self._execute_latest()
+        return response
+
+    def _execute_latest(self) -> tuple[bool, str]:
+        """Start executing the latest /rcerrt/plan; return (started, message)."""
+        with self._lock:
+            message = self._latest_plan
+            if message is None:
+                return False, 'no plan received on /rcerrt/plan yet'
+            try:
+                run = self._make_run(message, 'latest plan', None)
+            except InvalidPlan as error:
+                self.get_logger().error(f'latest plan: rejected: {error}')
+                return False, f'INVALID_PLAN: {error}'
+            self._begin(run)
+        return True, f'executing the latest plan ({len(message.nodes)} nodes); outcome on /executor/status'
+
+    def destroy_node(self) -> None:
+        """Stop a running plan (zero twist, while the context still allows it), then destroy the node."""
+        with self._lock:
+            self._timer.cancel()
+            self._watchdog.cancel()
+            run = self._run
+            if run is not None:
+                try:
+                    self._stop(run, ExecutionErrorCode.CANCELED, 'the executor node is shutting down')
+                except Exception:
+                    # After a SIGINT the context is gone and nothing can be published any more;
+                    # gripper_sim's command timeout stops the gripper then.
+                    if self.context.ok():
+                        raise
+        self._action.destroy()
+        logging.getLogger('rcerrt_ros').removeHandler(self._log_handler)
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the executor node."""
+    rclpy.init(args=args)
+    try:
+        node = ExecutorNode()
+    except RcerrtError as error:
+        rclpy.logging.get_logger('executor').fatal(f'cannot start: {error}')
+        rclpy.try_shutdown()
+        raise SystemExit(1) from error
+    executor = SingleThreadedExecutor()
+    try:
+        rclpy.spin(node, executor=executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        # rclpy's SIGINT handler may shut the context down while the executor builds its wait
+        # set (an RCLError): that is a shutdown, not a failure. Anything else is re-raised.
+        if rclpy.ok():
+            raise
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
