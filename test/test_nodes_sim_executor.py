@@ -84,9 +84,14 @@ def test_gripper_sim_publishes_both_wrenches_at_least_at_100_hz(start_node, ros_
 
 def test_gripper_sim_moves_on_cmd_vel_and_stops_after_the_command_timeout(start_node, ros_node) -> None:
     from geometry_msgs.msg import PoseStamped, Twist
+    from rosgraph_msgs.msg import Clock
 
-    sim = start_node('gripper_sim', ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'command_timeout:=0.2'])
+    # 4x faster than real time: the command timeout and the motion are in simulated time.
+    sim = start_node('gripper_sim', ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'command_timeout:=0.2',
+                                              '-p', 'real_time_factor:=4.0', '-p', 'publish_clock:=true'])
     truth = _Latest(keep=lambda message: message.pose.position.x)
+    clock = _Latest()
+    ros_node.create_subscription(Clock, '/clock', clock, 10)
     ros_node.create_subscription(PoseStamped, '/gripper/ground_truth', truth, 10)
     publisher = ros_node.create_publisher(Twist, '/gripper/cmd_vel', 10)
     start = ros_harness.spin_until(ros_node, lambda: truth.message, timeout=20, process=sim, what='ground truth')
@@ -105,9 +110,20 @@ def test_gripper_sim_moves_on_cmd_vel_and_stops_after_the_command_timeout(start_
         return len(recent) == 5 and max(recent) - min(recent) < 1e-6
 
     ros_harness.spin_until(ros_node, stopped, timeout=10, process=sim, what='the gripper stopping')
+    nan = Twist()
+    nan.linear.y = math.nan
+
+    def rejected() -> bool:
+        publisher.publish(nan)  # rejected with an error; the gripper stays stopped, the node runs
+        return 'rejected non-finite twist' in sim.output()
+
+    ros_harness.spin_until(ros_node, rejected, timeout=10, process=sim, what='the NaN twist rejected')
     moved = truth.message.pose.position.x - NEAR_FLOOR[0]
     assert 0.01 < moved < 0.05  # 0.2 s at 0.1 m/s, plus the tracking lag: about 2 cm
     assert truth.message.pose.position.y == pytest.approx(NEAR_FLOOR[1], abs=1e-3)
+    # Stamps are the simulated time published on /clock (which starts at 0).
+    stamp = truth.message.header.stamp.sec + truth.message.header.stamp.nanosec * 1e-9
+    assert clock.count > 0 and 0.0 < stamp < 1000.0
 
 
 def test_gripper_sim_reset_draws_successive_starts_and_start_pose_teleports(start_node, ros_node) -> None:
@@ -151,3 +167,293 @@ def test_gripper_sim_reset_draws_successive_starts_and_start_pose_teleports(star
                            timeout=10, process=sim, what='ground truth at start_pose')
     response = ros_harness.call_service(ros_node, reset, Trigger.Request(), process=sim)
     assert response.success and '(start_pose)' in response.message, response.message
+
+
+# ---------------------------------------------------------------------------------------------- executor
+
+#: The left pad's tip on the floor, as the executor should sense it (gripper frame normal).
+LEFT_TIP_ON_FLOOR = ('left_fingertip', 'tip', (0.0, 1.0))
+
+
+Expected = tuple[str, str, tuple[float, float]]
+
+
+def _plan_message(action_type: int, motion: tuple[float, float, float], *expected: Expected | None,
+                  start: tuple[float, float, float] = NEAR_FLOOR, scenario: str = 'grasp',
+                  at_start: Expected | None = None) -> Any:
+    """A hand-made plan: the root at ``start`` and one action to goal nodes, one per outcome.
+
+    Args:
+        action_type: ``PlanAction.CONNECT``, ``GUARDED`` or ``SLIDE``.
+        motion: Commanded displacement (world frame) [m, m, rad].
+        expected: Per goal node, the (sensor, side, normal) sensed there, or None for no contact;
+            several make the root a branch point with sibling children ``1, 2, ...``.
+        start: The root's (single-particle) belief.
+        scenario: The plan's scenario name.
+        at_start: The contact sensed at the root, None for none.
+    """
+    from geometry_msgs.msg import Vector3
+    from rcerrt_msgs.msg import Configuration2D, PlanAction, PlanNode, ReactivePlan, SensedContact
+
+    def node(node_id: int, parent: int, pose: tuple[float, float, float], sensed: Expected | None) -> PlanNode:
+        config = Configuration2D(x=pose[0], y=pose[1], theta=pose[2])
+        item = PlanNode(id=node_id, parent=parent, mean=config, particle_count=1, particles=[config])
+        item.expected_signature.travel = math.nan
+        if sensed is not None:
+            sensor, side, normal = sensed
+            item.expected_signature.contacts = [SensedContact(sensor=sensor, side=side,
+                                                              normal=Vector3(x=normal[0], y=normal[1], z=0.0))]
+        return item
+
+    root = node(0, -1, start, at_start)
+    root.children = list(range(1, len(expected) + 1))
+    root.is_branch_point = len(expected) > 1
+    nodes = [root]
+    for node_id, outcome in enumerate(expected, start=1):
+        goal = node(node_id, 0, tuple(s + m for s, m in zip(start, motion)), outcome)
+        goal.is_goal = True
+        goal.is_sibling = root.is_branch_point
+        goal.action = PlanAction(type=action_type, motion=Configuration2D(x=motion[0], y=motion[1], theta=motion[2]),
+                                 max_length=math.hypot(motion[0], motion[1]) + abs(motion[2]), speed=0.1)
+        nodes.append(goal)
+    return ReactivePlan(planner='rcerrt', scenario=scenario, nodes=nodes, root=0)
+
+
+def _start_sim_and_executor(start_node, *, sim_args: tuple[str, ...] = (), executor_args: tuple[str, ...] = ()):
+    """gripper_sim at NEAR_FLOOR publishing /clock, and the executor on it (use_sim_time).
+
+    The executor's sensor_timeout is 2 s (default 0.5 s) unless ``executor_args`` set it: on a
+    loaded machine the simulator can be starved of the CPU for half a second, which the
+    wall-clock check rightly reports as stale sensors.
+    """
+    sim = start_node('gripper_sim', ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'publish_clock:=true',
+                                              *sim_args])
+    executor = start_node('executor', ros_args=['-p', 'use_sim_time:=true', '-p', 'sensor_timeout:=2.0',
+                                                *executor_args])
+    return sim, executor
+
+
+class _GoalRunner:
+    """Sends ExecutePlan goals from the test node and waits for their outcome.
+
+    On creation it waits for the action server and then warms the action's services up: with
+    Fast DDS a server may see a request before its response writer has matched the client, and
+    that first response is lost ("failed to send response (timeout)"). An invalid plan (answered
+    at once, harmless) is sent, its result fetched and a cancel asked for, each retried a bounded
+    number of times, until every service of the action has answered once.
+    """
+
+    def __init__(self, node: Any, processes: tuple[Any, ...]) -> None:
+        from rclpy.action import ActionClient
+        from rcerrt_msgs.action import ExecutePlan
+
+        self.node = node
+        self.process = processes[-1]
+        self.client = ActionClient(node, ExecutePlan, '/executor/execute_plan')
+        self.feedback: list[Any] = []
+        ros_harness.wait_for_action_server(node, self.client, timeout=30, process=self.process)
+        handle = self._retry(lambda: self.client.send_goal_async(ExecutePlan.Goal()), 'warm-up goal response')
+        self._retry(handle.get_result_async, 'warm-up goal result')
+        self._retry(handle.cancel_goal_async, 'warm-up cancel response')
+        self.feedback.clear()
+
+    def _retry(self, call: Callable[[], Any], what: str, attempts: int = 4, timeout: float = 5.0) -> Any:
+        for attempt in range(attempts):
+            future = call()
+            try:
+                ros_harness.spin_until(self.node, future.done, timeout=timeout, process=self.process,
+                                       what=f'{what} (attempt {attempt + 1})')
+            except TimeoutError:
+                if attempt == attempts - 1:
+                    raise
+                continue
+            return future.result()
+        raise AssertionError('unreachable')
+
+    def send(self, plan: Any, timeout: float = 20.0) -> Any:
+        """Send a goal and return its accepted goal handle."""
+        from rcerrt_msgs.action import ExecutePlan
+
+        future = self.client.send_goal_async(ExecutePlan.Goal(plan=plan), feedback_callback=self.feedback.append)
+        ros_harness.spin_until(self.node, future.done, timeout=timeout, process=self.process, what='goal response')
+        handle = future.result()
+        assert handle.accepted
+        return handle
+
+    def result(self, handle: Any, timeout: float = 30.0) -> Any:
+        """Wait for a goal's result (status and result message)."""
+        future = handle.get_result_async()
+        ros_harness.spin_until(self.node, future.done, timeout=timeout, process=self.process, what='goal result')
+        return future.result()
+
+    def cancel(self, handle: Any, timeout: float = 20.0) -> Any:
+        """Ask to cancel a goal and return the cancel response."""
+        future = handle.cancel_goal_async()
+        ros_harness.spin_until(self.node, future.done, timeout=timeout, process=self.process,
+                               what='cancel response')
+        return future.result()
+
+
+def test_executor_refuses_bad_input_then_branches_on_the_contact_of_a_guarded_move(start_node, ros_node) -> None:
+    from action_msgs.msg import GoalStatus
+    from geometry_msgs.msg import WrenchStamped
+    from rcerrt_msgs.action import ExecutePlan
+    from rcerrt_msgs.msg import ContactEvent, ExecutorStatus, PlanAction, ReactivePlan
+
+    sim, executor = _start_sim_and_executor(start_node)
+    events = _Latest(keep=lambda message: message)
+    ros_node.create_subscription(ContactEvent, '/executor/contact_events', events, 10)
+    statuses = _Latest(keep=lambda message: message)
+    ros_node.create_subscription(ExecutorStatus, '/executor/status', statuses, _latched(depth=50))
+    runner = _GoalRunner(ros_node, (sim, executor))
+
+    # Malformed wrench readings are rejected with an error, the node goes on.
+    wrench = ros_node.create_publisher(WrenchStamped, '/gripper/left_fingertip/wrench', 10)
+    ros_harness.spin_until(ros_node, lambda: wrench.get_subscription_count() > 0, timeout=20, process=executor,
+                           what='the executor subscribed to the wrench')
+    bad = WrenchStamped()
+    bad.header.frame_id = 'left_fingertip'
+    bad.wrench.force.x = math.nan
+
+    def rejected() -> bool:
+        wrench.publish(bad)  # again until it is seen: the subscription is best effort
+        return 'left_fingertip/wrench' in executor.output() and 'reading rejected' in executor.output()
+
+    ros_harness.spin_until(ros_node, rejected, timeout=10, process=executor, what='the NaN wrench rejected')
+
+    empty = runner.result(runner.send(ReactivePlan()))
+    assert empty.status == GoalStatus.STATUS_ABORTED
+    assert empty.result.error_code == ExecutePlan.Result.INVALID_PLAN and 'no nodes' in empty.result.error_msg
+    broken = _plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0), LEFT_TIP_ON_FLOOR)
+    broken.nodes[1].parent = 5
+    outcome = runner.result(runner.send(broken))
+    assert outcome.result.error_code == ExecutePlan.Result.INVALID_PLAN and 'parent' in outcome.result.error_msg
+    other = runner.result(runner.send(_plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0), LEFT_TIP_ON_FLOOR,
+                                                    scenario='slot')))
+    assert other.result.error_code == ExecutePlan.Result.INVALID_PLAN and "'slot'" in other.result.error_msg
+
+    # A branch point: the guarded move down ends on the left tip (node 1) or the right tip
+    # (node 2). From NEAR_FLOOR the left pad is 2.3 cm lower, so the executor must take node 1.
+    right_tip = ('right_fingertip', 'tip', (0.0, 1.0))
+    plan = _plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0), LEFT_TIP_ON_FLOOR, right_tip)
+    guarded = runner.result(runner.send(plan))
+    assert guarded.status == GoalStatus.STATUS_SUCCEEDED, guarded.result.error_msg
+    assert guarded.result.success and guarded.result.error_code == ExecutePlan.Result.NONE
+    assert list(guarded.result.visited_nodes) == [0, 1]
+    assert len(guarded.result.branches_taken) == 1
+    branch = guarded.result.branches_taken[0]
+    assert branch.startswith('node 0 -> 1 on left_fingertip.tip'), branch
+    made = [e for e in events.history if e.in_contact]
+    assert made, 'no contact event published'
+    first = made[0]
+    assert (first.sensor, first.side, first.header.frame_id) == ('left_fingertip', 'tip', 'left_fingertip')
+    assert (first.normal.x, first.normal.y) == pytest.approx((0.0, 1.0), abs=0.1)
+    assert first.force > 1.0
+    assert runner.feedback and runner.feedback[-1].feedback.current_node in (0, 1)
+    ros_harness.spin_until(ros_node, lambda: statuses.history and statuses.history[-1].state == 'SUCCEEDED',
+                           timeout=10, process=executor, what='status SUCCEEDED')
+    assert any(m.message == branch for m in statuses.history), [m.message for m in statuses.history]
+    assert statuses.history[-1].current_node == 1
+
+
+def _latched(depth: int = 1) -> Any:
+    """QoS of a subscription to (or publisher of) a latched topic."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
+    return QoSProfile(depth=depth, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, ros_node) -> None:
+    from action_msgs.msg import GoalStatus
+    from geometry_msgs.msg import Twist
+    from rcerrt_msgs.action import ExecutePlan
+    from rcerrt_msgs.msg import PlanAction
+
+    sim, executor = _start_sim_and_executor(start_node)
+    twists = _Latest(keep=lambda message: (message.linear.x, message.linear.y, message.angular.z))
+    ros_node.create_subscription(Twist, '/gripper/cmd_vel', twists, 100)
+    runner = _GoalRunner(ros_node, (sim, executor))
+    up = _plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None)  # 5 s at 0.1 m/s, free space
+
+    first = runner.send(up)
+    ros_harness.spin_until(ros_node, lambda: any(t[1] > 0.0 for t in twists.history), timeout=10,
+                           process=executor, what='the first goal moving the gripper up')
+    second = runner.send(_plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0), LEFT_TIP_ON_FLOOR))
+    preempted = runner.result(first)
+    assert preempted.status == GoalStatus.STATUS_ABORTED
+    assert preempted.result.error_code == ExecutePlan.Result.PREEMPTED, preempted.result.error_msg
+    assert not preempted.result.success
+    done = runner.result(second)
+    assert done.result.success, done.result.error_msg
+    # The gripper was stopped between the two goals: a zero twist after the last upward one and
+    # before the first downward one.
+    history = twists.history
+    last_up = max(i for i, t in enumerate(history) if t[1] > 0.0)
+    first_down = min(i for i, t in enumerate(history) if t[1] < 0.0)
+    assert last_up < first_down and (0.0, 0.0, 0.0) in history[last_up + 1:first_down]
+
+    # Now the left pad rests on the floor: the plan starts there.
+    third = runner.send(_plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None, at_start=LEFT_TIP_ON_FLOOR))
+    count = len(twists.history)
+    ros_harness.spin_until(ros_node, lambda: any(t[1] > 0.0 for t in twists.history[count:]), timeout=10,
+                           process=executor, what='the third goal moving the gripper up')
+    assert runner.cancel(third).return_code == 0  # ERROR_NONE: accepted
+    canceled = runner.result(third)
+    assert canceled.status == GoalStatus.STATUS_CANCELED
+    assert canceled.result.error_code == ExecutePlan.Result.CANCELED
+    ros_harness.spin_until(ros_node, lambda: twists.history[-1] == (0.0, 0.0, 0.0), timeout=10,
+                           process=executor, what='a zero twist after the cancel')
+
+
+def test_executor_fails_with_stale_sensors_when_the_simulator_stops(start_node, ros_node) -> None:
+    from action_msgs.msg import GoalStatus
+    from rcerrt_msgs.action import ExecutePlan
+    from rcerrt_msgs.msg import PlanAction
+
+    sim, executor = _start_sim_and_executor(start_node, executor_args=('-p', 'sensor_timeout:=1.0'))
+    runner = _GoalRunner(ros_node, (sim, executor))
+    handle = runner.send(_plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None))
+    ros_harness.spin_until(ros_node, lambda: runner.feedback, timeout=10, process=executor, what='feedback')
+    sim.stop()  # no more wrenches, and /clock stops: the wall-clock check has to notice
+    outcome = runner.result(handle, timeout=10)
+    assert outcome.status == GoalStatus.STATUS_ABORTED
+    assert outcome.result.error_code == ExecutePlan.Result.STALE_SENSORS, outcome.result.error_msg
+    assert '/gripper/' in outcome.result.error_msg and 'wrench' in outcome.result.error_msg
+
+
+def test_executor_executes_the_latest_plan_on_request(start_node, ros_node) -> None:
+    from rcerrt_msgs.msg import ExecutorStatus, PlanAction, ReactivePlan
+    from std_srvs.srv import Trigger
+
+    sim, executor = _start_sim_and_executor(start_node)
+    trigger = ros_node.create_client(Trigger, '/executor/execute_latest')
+    ros_harness.wait_for_service(ros_node, trigger, timeout=30, process=executor)
+    response = ros_harness.call_service(ros_node, trigger, Trigger.Request(), process=executor)
+    assert not response.success and 'no plan' in response.message
+    statuses = _Latest(keep=lambda message: message)
+    ros_node.create_subscription(ExecutorStatus, '/executor/status', statuses, _latched(depth=50))
+    publisher = ros_node.create_publisher(ReactivePlan, '/rcerrt/plan', _latched())
+    publisher.publish(_plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0), LEFT_TIP_ON_FLOOR))
+
+    executor.wait_for_output(r'received a plan of 2 nodes', timeout=20)
+    response = ros_harness.call_service(ros_node, trigger, Trigger.Request(), process=executor)
+    assert response.success, response.message
+    ros_harness.spin_until(ros_node, lambda: any(m.state == ExecutorStatus.SUCCEEDED for m in statuses.history),
+                           timeout=20, process=executor, what='the latest plan succeeding')
+    assert any('guarded' in m.message for m in statuses.history)
+
+
+def test_launch_file_compiles_and_starts_the_three_nodes_with_their_parameter_files() -> None:
+    import ast
+
+    path = ros_harness.package_share('launch/sim.launch.py')
+    source = path.read_text()
+    tree = ast.parse(compile(source, str(path), 'exec', flags=ast.PyCF_ONLY_AST))
+    functions = [n.name for n in tree.body if isinstance(n, ast.FunctionDef)]
+    assert 'generate_launch_description' in functions
+    # No statement at module level besides the docstring, imports, constants and functions.
+    assert all(isinstance(n, (ast.Expr, ast.Import, ast.ImportFrom, ast.Assign, ast.FunctionDef)) for n in tree.body)
+    strings = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)}
+    for name in ('planner', 'gripper_sim', 'executor'):
+        assert name in strings and f'{name}.yaml' in strings
+        assert ros_harness.package_share(f'config/{name}.yaml').is_file()
