@@ -382,6 +382,24 @@ def test_plan_at_small_delta_executes_to_the_goal(scenario: Scenario) -> None:
     assert ExecutionTrace.from_json(trace.to_json()) == trace
 
 
+def test_motion_noise_scales_the_applied_twists_per_primitive(scenario: Scenario) -> None:
+    move = Action(ActionType.CONNECT, np.array([0.1, -0.05, 0.05]))
+    plan = _plan([_node(0, -1, None), _node(1, 0, move), _node(2, 1, move, goal=True)])
+    result = execute_in_simulation(plan, scenario, np.array([0.0, -0.55, 0.0]), seed=4,
+                                   motion_noise=(0.1, 0.1, 0.1))
+    assert result.state is ExecutionState.SUCCEEDED
+    commanded = {row[0]: np.array(row[1:]) for row in result.trace.twists if any(row[1:])}
+    factors = [(row[0], np.array(row[1:]) / commanded[row[0]]) for row in result.trace.applied_twists
+               if row[0] in commanded]
+    second = result.trace.actions[1]['t']
+    first_factors = [f for t, f in factors if t < second]
+    second_factors = [f for t, f in factors if t >= second]
+    assert first_factors and second_factors
+    assert all(np.allclose(f, first_factors[0]) for f in first_factors)
+    assert not np.allclose(first_factors[0], 1.0) and not np.allclose(first_factors[0], second_factors[0])
+    assert not np.allclose(result.final_pose - np.array([0.0, -0.55, 0.0]), 2 * move.motion, atol=1e-3)
+
+
 #: True starts (delta 0.7, ``sample_true_start`` with seeds 1003 and 1004) for the stored branching plan;
 #: the first takes the left-tip branch at node 4, both take branches at nodes 12 and 13.
 BRANCHING_STARTS = [(-0.010217323059579484, -0.5512056376369172, -0.9973379531948137),

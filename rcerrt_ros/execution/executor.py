@@ -45,9 +45,10 @@ dead-reckoned commanded motion until the event. The planner's travel is the dist
 a guarded move only moves while commanded, so the commanded-until-event distance differs from it by
 the compliant deviation in contact (the part of the command a silent contact blocks) and by the
 detection latency and the hold (debounce, one update period and the hold: about 4 mm at 0.1 m/s,
-well under a travel bin). Remaining ties are
-broken by the nearest normals. At a node that is not a branch point the sensed keys must equal the
-expected ones. When nothing matches, the executor commands zero twist and fails with
+well under a travel bin). Remaining ties are broken by the nearest normals. At a node that is not a
+branch point the sensed keys must equal the expected ones (:attr:`ExecutorConfig.accept_unloaded`
+relaxes both checks for pads that sense nothing). When nothing matches, the executor commands zero
+twist and fails with
 :attr:`ExecutionErrorCode.NO_MATCHING_BRANCH` and a message naming the sensed event and the expected
 ones. ``join`` links are followed; reaching a goal node succeeds.
 
@@ -574,7 +575,7 @@ class PlanExecutor:
             self._log(now, 'stop', self._current,
                       f'{primitive.action.type.name.lower()} stopped ({primitive.reason.name.lower()}) after '
                       f'{primitive.travel:.3f} m', {'reason': primitive.reason.name, 'travel': primitive.travel})
-        if primitive.done:
+        if primitive.result is not None:
             self._arrive(now, primitive.result)
             twist = ZERO_TWIST if self._state is not ExecutionState.EXECUTING else self._kick(now, sensed)
         elif now - primitive.started > self._primitive_deadline:
@@ -659,9 +660,8 @@ class PlanExecutor:
             return f'node {self._target[0]}'
         return 'nodes ' + '|'.join(str(t) for t in self._target)
 
-    def _arrive(self, now: float, result: PrimitiveResult | None) -> None:
+    def _arrive(self, now: float, result: PrimitiveResult) -> None:
         """Read the signature at the end of a primitive and move to the matching node."""
-        assert result is not None
         self.primitive_results.append(result)
         self._primitive = None
         node = self.plan.nodes[self._current]
