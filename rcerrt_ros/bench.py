@@ -1,0 +1,181 @@
+"""``python -m rcerrt_ros bench``: CERRT versus Reactive CERRT over deltas and seeds, with executions in pymunk.
+
+Usage::
+
+    python -m rcerrt_ros bench [--scenario grasp] [--planners cerrt,rcerrt] [--deltas 0.01,0.7,1.5]
+        [--seeds 10] [--time-budget 60] [--executions 50] [--jobs 2] [--out results.csv] [--resume]
+    python -m rcerrt_ros bench --plot [--out results.csv] [--plot-dir DIR]
+
+Every trial plans once (planner, delta, seed, time budget) and executes a found plan K times in
+pymunk from true starts drawn from the start belief; one CSV row per trial is written as it
+finishes (columns: :data:`rcerrt_ros.evaluation.results.COLUMNS`), a progress bar with an ETA goes
+to stderr, and a summary table per planner and delta to stdout at the end. ``--plot`` draws the
+figures from an existing CSV instead of running trials (into ``--plot-dir``, by default the CSV's
+folder). The harness itself lives in :mod:`rcerrt_ros.evaluation`.
+
+Exit codes: 0 the harness ran (whether or not trials found plans), 2 bad input (an option, the
+scenario, an existing ``--out`` without ``--resume`` or ``--overwrite``, an unreadable CSV),
+130 interrupted (the rows written so far stay; ``--resume`` continues).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import sys
+from pathlib import Path
+from typing import Callable
+
+from rcerrt_ros.evaluation.harness import PAPER_DELTAS, BenchmarkConfig, run_benchmark
+from rcerrt_ros.evaluation.results import latest_rows, read_results
+from rcerrt_ros.evaluation.statistics import format_summary, summarize
+from rcerrt_ros.planning.planner import PLANNERS
+
+EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 2, 130
+#: Default results file (relative to the working directory).
+DEFAULT_OUT = Path('benchmarks') / 'results' / 'results.csv'
+
+
+def _int_at_least(minimum: int) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f'must be >= {minimum}, got {value}')
+        return value
+
+    parse.__name__ = f'integer >= {minimum}'
+    return parse
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    if not math.isfinite(value) or value <= 0.0:
+        raise argparse.ArgumentTypeError(f'must be a positive number, got {text}')
+    return value
+
+
+def planner_list(text: str) -> tuple[str, ...]:
+    """argparse type: comma-separated planner names, each known, none twice."""
+    names = tuple(name.strip() for name in text.split(',') if name.strip())
+    if not names:
+        raise argparse.ArgumentTypeError('no planner given')
+    unknown = [name for name in names if name not in PLANNERS]
+    if unknown:
+        raise argparse.ArgumentTypeError(f'unknown planner {unknown[0]!r} (known: {", ".join(PLANNERS)})')
+    if len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f'a planner is listed twice in {text!r}')
+    return names
+
+
+def delta_list(text: str) -> tuple[float, ...]:
+    """argparse type: comma-separated orientation stds, finite and >= 0, none twice."""
+    values = []
+    for item in (part.strip() for part in text.split(',')):
+        if not item:
+            continue
+        try:
+            value = float(item)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'{item!r} is not a number') from None
+        if not math.isfinite(value) or value < 0.0:
+            raise argparse.ArgumentTypeError(f'deltas must be finite and >= 0, got {item}')
+        values.append(value)
+    if not values:
+        raise argparse.ArgumentTypeError('no delta given')
+    if len(set(values)) != len(values):
+        raise argparse.ArgumentTypeError(f'a delta is listed twice in {text!r}')
+    return tuple(values)
+
+
+def configure_bench_parser(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``bench``."""
+    defaults = BenchmarkConfig()
+    parser.add_argument('--scenario', default=defaults.scenario,
+                        help='scenario YAML file or shipped name (default: %(default)s)')
+    parser.add_argument('--planners', type=planner_list, default=defaults.planners, metavar='LIST',
+                        help='comma-separated planners (default: cerrt,rcerrt)')
+    parser.add_argument('--deltas', type=delta_list, default=defaults.deltas, metavar='LIST',
+                        help='comma-separated orientation stds of the start belief [rad] (default: '
+                             + ','.join(f'{d:g}' for d in PAPER_DELTAS) + ')')
+    parser.add_argument('--seeds', type=_int_at_least(1), default=defaults.seeds, metavar='N',
+                        help='seeds per planner and delta (default: %(default)s)')
+    parser.add_argument('--first-seed', type=_int_at_least(0), default=defaults.first_seed, metavar='S',
+                        help='first seed; seeds are S..S+N-1 (default: %(default)s)')
+    parser.add_argument('--time-budget', type=_positive_float, default=defaults.time_budget, metavar='SECONDS',
+                        help='planning time budget per trial [s, wall clock] (default: %(default)s)')
+    parser.add_argument('--executions', type=_int_at_least(0), default=defaults.executions, metavar='K',
+                        help='pymunk executions of every plan found (default: %(default)s)')
+    parser.add_argument('--jobs', type=_int_at_least(1), default=defaults.jobs, metavar='J',
+                        help='trials run in parallel processes (default: %(default)s)')
+    parser.add_argument('--particles', type=_int_at_least(1), default=None,
+                        help='start belief particles (default: the scenario\'s)')
+    parser.add_argument('--proprioception', action='store_true',
+                        help='signatures also carry the travelled distance (beyond the paper; recorded per row)')
+    parser.add_argument('--contingent', action='store_true',
+                        help='allow contingent branches (beyond the paper; recorded per row)')
+    parser.add_argument('--out', type=Path, default=DEFAULT_OUT, help='results CSV (default: %(default)s)')
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument('--resume', action='store_true', help='keep --out and skip the trials it already has')
+    mode.add_argument('--overwrite', action='store_true', help='start --out afresh when it exists')
+    mode.add_argument('--plot', action='store_true', help='only draw the figures (and the summary) from --out')
+    parser.add_argument('--plot-dir', type=Path, default=None,
+                        help='folder of the figures (default: the folder of --out)')
+    parser.add_argument('-v', '--verbose', action='count', default=0,
+                        help='log more inside the trials (-v warnings, e.g. failed executions; -vv info)')
+
+
+def _config(args: argparse.Namespace) -> BenchmarkConfig:
+    levels = {0: logging.ERROR, 1: logging.WARNING}
+    return BenchmarkConfig(scenario=args.scenario, planners=tuple(args.planners), deltas=tuple(args.deltas),
+                           seeds=args.seeds, first_seed=args.first_seed, time_budget=args.time_budget,
+                           executions=args.executions, jobs=args.jobs, particles=args.particles,
+                           proprioception=args.proprioception, contingent=args.contingent,
+                           log_level=levels.get(args.verbose, logging.INFO))
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from rcerrt_ros.evaluation.plots import plot_results
+
+    rows = latest_rows(read_results(args.out).rows)
+    print(format_summary(summarize(rows)))
+    for path in plot_results(rows, args.plot_dir if args.plot_dir is not None else args.out.parent):
+        print(f'figure written to {path}')
+    return EXIT_OK
+
+
+def run_bench(args: argparse.Namespace) -> int:
+    """``bench``: run the grid (or ``--plot`` it); print the summary table."""
+    if args.plot:
+        return _plot(args)
+    config = _config(args)
+    seeds = f'{config.first_seed}..{config.first_seed + config.seeds - 1}'
+    print(f'bench: {",".join(config.planners)} x delta {",".join(f"{d:g}" for d in config.deltas)} x seeds {seeds} '
+          f'on {config.scenario}; budget {config.time_budget:g} s, {config.executions} executions per plan, '
+          f'{config.jobs} job(s)' + ''.join((', proprioception' if config.proprioception else '',
+                                             ', contingent' if config.contingent else '')), flush=True)
+    try:
+        run = run_benchmark(config, args.out, resume=args.resume, overwrite=args.overwrite)
+    except KeyboardInterrupt:
+        print(f'\ninterrupted: finished trials are in {args.out}; continue with --resume', file=sys.stderr)
+        return EXIT_INTERRUPTED
+    errors = sum(1 for row in run.new_rows if row['status'] == 'error')
+    print(f'{len(run.specs)} trials: {run.skipped} already in {args.out}, {len(run.new_rows)} run in '
+          f'{run.wall_time / 60:.1f} min' + (f', {errors} crashed (see the error column)' if errors else ''))
+    if run.rows:
+        print(format_summary(summarize(run.rows)))
+    print(f'results: {args.out}')
+    return EXIT_OK
+
+
+#: name -> (help, configure parser, run)
+SUBCOMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]] = {
+    'bench': ('CERRT vs R-CERRT over deltas and seeds: planning success, pymunk execution success, model '
+              'agreement (CSV, summary, --plot figures)', configure_bench_parser, run_bench),
+}

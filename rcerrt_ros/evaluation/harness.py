@@ -1,0 +1,306 @@
+"""The benchmark grid (planners x deltas x seeds), run in parallel processes, one CSV row per finished trial.
+
+Every trial runs in a fresh process of the ``spawn`` start method (no state shared with the
+parent or other trials; numpy and pymunk are initialised in the child), at most ``jobs`` at a time.
+The parent alone writes the CSV: a row is appended and flushed as soon as its trial finishes, so an
+interrupted run loses only the trials in flight and ``resume`` continues it. A trial whose process
+dies without a row (a crash, a kill) gets an ``error`` row, which a resumed run retries.
+
+Trials are ordered seed by seed (every delta and planner of seed 0, then seed 1, ...), so that a
+partial run covers the whole grid with fewer seeds and the ETA sees every kind of trial early.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import multiprocessing
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection, wait
+from pathlib import Path
+from typing import Any, TextIO
+
+from rcerrt_ros.evaluation import BenchmarkError
+from rcerrt_ros.evaluation.progress import ProgressBar
+from rcerrt_ros.evaluation.results import ResultsWriter, finished_keys, latest_rows, read_results, trial_key
+from rcerrt_ros.evaluation.trial import TrialSpec, error_row, trial_process, trial_scenario
+from rcerrt_ros.exceptions import ProblemError
+from rcerrt_ros.planning.planner import PLANNERS
+from rcerrt_ros.planning.problem import Problem
+from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
+
+_LOG = logging.getLogger(__name__)
+
+#: The paper's deltas (orientation std of the start belief) [rad].
+PAPER_DELTAS = (0.01, 0.7, 1.5)
+#: Seconds a finished trial's process may take to exit before it is terminated.
+EXIT_GRACE = 30.0
+
+
+@dataclass(frozen=True)
+class BenchmarkConfig:
+    """The trial grid and how to run it.
+
+    Attributes:
+        scenario: Scenario YAML path or shipped name.
+        planners: Planner names.
+        deltas: Orientation stds of the start belief [rad].
+        seeds: Seeds per (planner, delta).
+        first_seed: The first seed (seeds are ``first_seed .. first_seed + seeds - 1``).
+        time_budget: Planning time budget per trial [s].
+        executions: Executions per found plan.
+        jobs: Trials run at once.
+        particles: Start belief particles (None: the scenario's).
+        proprioception: Signatures also carry the travelled distance (beyond the paper).
+        contingent: Contingent branches allowed (beyond the paper).
+        log_level: Logging level inside the trial processes.
+    """
+
+    scenario: str = 'grasp'
+    planners: tuple[str, ...] = ('cerrt', 'rcerrt')
+    deltas: tuple[float, ...] = PAPER_DELTAS
+    seeds: int = 10
+    first_seed: int = 0
+    time_budget: float = 60.0
+    executions: int = 50
+    jobs: int = 1
+    particles: int | None = None
+    proprioception: bool = False
+    contingent: bool = False
+    log_level: int = logging.ERROR
+
+
+def check_config(config: BenchmarkConfig) -> None:
+    """Validate the options that do not need the scenario.
+
+    Raises:
+        ProblemError: naming the offending option.
+    """
+    if not config.planners:
+        raise ProblemError('--planners', 'no planner given')
+    for name in config.planners:
+        if name not in PLANNERS:
+            raise ProblemError('--planners', f'unknown planner {name!r} (known: {", ".join(PLANNERS)})',
+                               'UNKNOWN_PLANNER')
+    if len(set(config.planners)) != len(config.planners):
+        raise ProblemError('--planners', f'a planner is listed twice: {",".join(config.planners)}')
+    if not config.deltas:
+        raise ProblemError('--deltas', 'no delta given')
+    for delta in config.deltas:
+        if not math.isfinite(delta) or delta < 0.0:
+            raise ProblemError('--deltas', f'must be finite numbers >= 0, got {delta}')
+    if len(set(config.deltas)) != len(config.deltas):
+        raise ProblemError('--deltas', 'a delta is listed twice')
+    checks = (('--seeds', config.seeds >= 1, 'must be >= 1'), ('--first-seed', config.first_seed >= 0, 'must be >= 0'),
+              ('--time-budget', math.isfinite(config.time_budget) and config.time_budget > 0.0, 'must be > 0'),
+              ('--executions', config.executions >= 0, 'must be >= 0'), ('--jobs', config.jobs >= 1, 'must be >= 1'),
+              ('--particles', config.particles is None or 1 <= config.particles <= 2000, 'must be in 1..2000'))
+    for option, valid, reason in checks:
+        if not valid:
+            raise ProblemError(option, reason)
+
+
+def trial_specs(config: BenchmarkConfig) -> list[TrialSpec]:
+    """Every trial of the grid, seed by seed, after checking the options, the scenario and each start belief.
+
+    Raises:
+        ProblemError: for a bad option or a start belief that cannot be sampled at some delta.
+        rcerrt_ros.exceptions.ScenarioError: for a missing or invalid scenario.
+    """
+    check_config(config)
+    path = resolve_scenario_path(config.scenario).resolve()
+    base = load_scenario(path)
+    particles = config.particles if config.particles is not None else base.start.particles
+    for delta in config.deltas:
+        scenario = trial_scenario(base, delta, particles, config.first_seed, config.time_budget,
+                                  config.proprioception, config.contingent)
+        try:
+            Problem(scenario, seed=config.first_seed).check()
+        except ProblemError as error:
+            raise ProblemError(f'--deltas {delta:g}: {error.field}', str(error).split(': ', 1)[-1],
+                               error.code) from None
+    return [TrialSpec(scenario_path=str(path), scenario_name=base.name, planner=planner, delta=float(delta),
+                      seed=seed, time_budget=float(config.time_budget), executions=config.executions,
+                      particles=particles, proprioception=config.proprioception, contingent=config.contingent,
+                      log_level=config.log_level)
+            for seed in range(config.first_seed, config.first_seed + config.seeds)
+            for delta in config.deltas for planner in config.planners]
+
+
+@dataclass
+class _Running:
+    spec: TrialSpec
+    process: multiprocessing.process.BaseProcess
+    reader: Connection
+    started: float
+
+
+def run_trials(specs: Sequence[TrialSpec], jobs: int, on_row: Callable[[TrialSpec, dict[str, Any]], None],
+               on_start: Callable[[TrialSpec], None] | None = None, tick: Callable[[], None] | None = None,
+               tick_interval: float = 1.0) -> None:
+    """Run trials in fresh ``spawn`` processes, at most ``jobs`` at a time.
+
+    Args:
+        specs: The trials, in order of start.
+        jobs: Processes at once.
+        on_row: Called in the parent with each finished trial and its row, in order of finishing.
+        on_start: Called when a trial's process has started.
+        tick: Called about every ``tick_interval`` seconds while trials run (progress redraw).
+        tick_interval: Seconds between ticks.
+
+    On any exception in the parent (e.g. KeyboardInterrupt) the running trial processes are
+    terminated and the exception propagates.
+    """
+    context = multiprocessing.get_context('spawn')
+    pending = list(reversed(specs))
+    running: list[_Running] = []
+    try:
+        while pending or running:
+            while pending and len(running) < jobs:
+                spec = pending.pop()
+                reader, writer = context.Pipe(duplex=False)
+                process = context.Process(target=trial_process, args=(spec, writer), name=spec.label, daemon=True)
+                process.start()
+                writer.close()
+                running.append(_Running(spec, process, reader, time.monotonic()))
+                if on_start is not None:
+                    on_start(spec)
+            handles = [item.reader for item in running] + [item.process.sentinel for item in running]
+            ready = set(wait(handles, timeout=tick_interval))
+            for item in list(running):
+                if item.reader not in ready and item.process.sentinel not in ready:
+                    continue
+                row = _receive(item)
+                running.remove(item)
+                on_row(item.spec, row)
+            if tick is not None:
+                tick()
+    except BaseException:
+        for item in running:
+            _stop(item.process)
+        raise
+
+
+def _receive(item: _Running) -> dict[str, Any]:
+    """The row a finished trial sent, or an ``error`` row when its process died without one."""
+    row = None
+    try:
+        if item.reader.poll(EXIT_GRACE if item.process.is_alive() else 0.0):
+            row = item.reader.recv()
+    except (EOFError, OSError):
+        row = None
+    finally:
+        item.reader.close()
+    item.process.join(EXIT_GRACE)
+    if item.process.is_alive():
+        _stop(item.process)
+    if row is None:
+        message = f'trial process exited with code {item.process.exitcode} without a result'
+        _LOG.error('%s: %s', item.spec.label, message)
+        row = error_row(item.spec, message, time.monotonic() - item.started)
+    return row
+
+
+def _stop(process: multiprocessing.process.BaseProcess) -> None:
+    process.terminate()
+    process.join(5.0)
+    if process.is_alive():
+        process.kill()
+        process.join()
+
+
+def describe_row(spec: TrialSpec, row: dict[str, Any]) -> str:
+    """One line on how a trial ended, for the progress output."""
+    if row['status'] == 'error':
+        return f'{spec.label}: ERROR {row.get("error", "")}'
+    text = f'{spec.label}: {row["status"]} in {row["planning_time_s"]:.1f} s ({row["iterations"]} iterations)'
+    if row['solved'] and row['executions']:
+        text += (f', {row["execution_successes"]}/{row["executions"]} executions succeeded, '
+                 f'agreement {row["primitives_agreeing"]}/{row["primitives_checked"]}')
+    return text
+
+
+@dataclass
+class BenchmarkRun:
+    """What :func:`run_benchmark` did.
+
+    Attributes:
+        specs: Every trial of the grid.
+        skipped: Trials skipped because the CSV already had them (``resume``).
+        new_rows: Rows of the trials run now, in order of finishing.
+        rows: The grid's rows in the CSV after the run (resumed and new; the latest per trial).
+        wall_time: Seconds the run took.
+    """
+
+    specs: list[TrialSpec]
+    skipped: int
+    new_rows: list[dict[str, Any]] = field(default_factory=list)
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    wall_time: float = 0.0
+
+
+def run_benchmark(config: BenchmarkConfig, out: str | Path, resume: bool = False, overwrite: bool = False,
+                  progress_stream: TextIO | None = None, interactive: bool | None = None,
+                  on_trial: Callable[[TrialSpec, dict[str, Any]], None] | None = None) -> BenchmarkRun:
+    """Run the grid, appending a row per finished trial to ``out``.
+
+    Args:
+        config: The grid.
+        out: The results CSV.
+        resume: Keep ``out`` and skip its finished trials (same key; see
+            :mod:`rcerrt_ros.evaluation.results`).
+        overwrite: Start ``out`` afresh when it exists.
+        progress_stream: Where the progress bar goes (stderr by default).
+        interactive: Redraw the bar in place (None: when the stream is a terminal).
+        on_trial: Called with each trial and its row once the row is written.
+
+    Returns:
+        The :class:`BenchmarkRun`.
+
+    Raises:
+        BenchmarkError: when ``out`` exists and neither ``resume`` nor ``overwrite`` is set, or it cannot be
+            read or written.
+        ProblemError: for a bad option (see :func:`trial_specs`).
+        rcerrt_ros.exceptions.ScenarioError: for a bad scenario.
+    """
+    started = time.monotonic()
+    specs = trial_specs(config)
+    out = Path(out)
+    existing: list[dict[str, Any]] = []
+    rewrite = False
+    if out.exists() and out.stat().st_size > 0:
+        if resume:
+            content = read_results(out, strict=True)
+            existing = content.rows
+            rewrite = bool(content.malformed) or not content.ends_with_newline
+        elif overwrite:
+            rewrite = True
+        else:
+            raise BenchmarkError(f'{out} exists: pass --resume to continue it or --overwrite to start afresh')
+    done = finished_keys(existing)
+    todo = [spec for spec in specs if trial_key(spec.key_fields()) not in done]
+    run = BenchmarkRun(specs=specs, skipped=len(specs) - len(todo))
+    _LOG.info('%d trials, %d already in %s, %d to run', len(specs), run.skipped, out, len(todo))
+    progress = ProgressBar(len(todo), progress_stream, interactive)
+    with ResultsWriter(out, existing, rewrite) as writer:
+
+        def finished(spec: TrialSpec, row: dict[str, Any]) -> None:
+            writer.write(row)
+            run.new_rows.append(row)
+            progress.finish_trial(describe_row(spec, row))
+            if on_trial is not None:
+                on_trial(spec, row)
+
+        try:
+            if todo:
+                run_trials(todo, config.jobs, finished, on_start=lambda _: progress.start_trial(),
+                           tick=progress.refresh)
+        finally:
+            progress.close()
+    keys = {trial_key(spec.key_fields()) for spec in specs}
+    run.rows = [row for row in latest_rows(existing + run.new_rows) if trial_key(row) in keys]
+    run.wall_time = time.monotonic() - started
+    return run
+

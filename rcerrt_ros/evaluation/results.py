@@ -1,0 +1,282 @@
+"""The benchmark's CSV: one row per trial, its columns, and reading, appending and resuming it.
+
+A trial is identified by its *key*: scenario name, planner, delta, seed, time budget, particle
+count and the two beyond-paper options (proprioception, contingent branches). ``--resume`` skips
+every trial whose key already has a finished row; rows with status ``error`` (the trial's process
+crashed) are run again, and when a key has several rows the last one counts. The number of
+executions is not part of the key: resuming with another ``--executions`` keeps the finished
+trials as they are.
+
+Values: booleans are ``true``/``false``, a missing number (no plan, nothing executed) is an empty
+cell, ``branches_taken`` and ``execution_failures`` are compact JSON objects.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import logging
+import math
+import os
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from rcerrt_ros.evaluation import BenchmarkError
+
+_LOG = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Column:
+    """One CSV column.
+
+    Attributes:
+        name: Header name.
+        kind: ``str``, ``int``, ``float``, ``bool`` or ``json``.
+        description: What it holds (documented in ``benchmarks/results/README.md``).
+    """
+
+    name: str
+    kind: str
+    description: str
+
+
+#: Every column, in file order.
+COLUMNS: tuple[Column, ...] = (
+    Column('scenario', 'str', 'scenario name (from its YAML)'),
+    Column('planner', 'str', 'cerrt or rcerrt'),
+    Column('delta', 'float', 'orientation std of the start belief [rad]'),
+    Column('seed', 'int', 'trial seed (planner, start particles, executions)'),
+    Column('time_budget_s', 'float', 'planning time budget [s, wall clock]'),
+    Column('particles', 'int', 'start belief particles'),
+    Column('proprioception', 'bool', 'signatures also carry the travelled distance (beyond the paper)'),
+    Column('contingent', 'bool', 'contingent branches allowed (beyond the paper)'),
+    Column('solved', 'bool', 'a plan was found within the budget'),
+    Column('status', 'str', 'planner status (exact_solution, timeout, invalid_start, ...) or error'),
+    Column('planning_time_s', 'float', 'wall-clock planning time [s]'),
+    Column('planning_cpu_s', 'float', 'CPU time of the planning process during planning [s]'),
+    Column('iterations', 'int', 'extension attempts'),
+    Column('tree_nodes', 'int', 'nodes of the search tree'),
+    Column('splits', 'int', 'inconsistent outcomes split into sibling states (R-CERRT)'),
+    Column('merges', 'int', 'sibling merge actions found (R-CERRT)'),
+    Column('failed_merges', 'int', 'splits whose siblings could not be merged'),
+    Column('branch_points', 'int', 'branch points on the solution path'),
+    Column('contingent_branches', 'int', 'contingent branches found'),
+    Column('rejected_inconsistent', 'int', 'extensions rejected for inconsistent contact states (CERRT)'),
+    Column('rejected_indistinguishable', 'int', 'splits rejected: siblings the sensors cannot tell apart'),
+    Column('plan_nodes', 'int', 'nodes of the extracted plan'),
+    Column('executions', 'int', 'executions of the plan in pymunk (0 without a plan)'),
+    Column('execution_successes', 'int', 'executions ending with the object between the fingers'),
+    Column('execution_success_rate', 'float', 'execution_successes / executions'),
+    Column('model_agreement', 'float', 'primitives_agreeing / primitives_checked'),
+    Column('primitives_checked', 'int', 'executed primitives compared with the planner model'),
+    Column('primitives_agreeing', 'int', 'executed primitives whose predicted signature equals the sensed one'),
+    Column('branches_taken', 'json', 'branch point node -> {child node: executions that took it}'),
+    Column('execution_failures', 'json', 'failure reason (executor error code or NOT_IN_GOAL) -> count'),
+    Column('execution_wall_s', 'float', 'wall-clock time of all executions [s]'),
+    Column('trial_wall_s', 'float', 'wall-clock time of the whole trial [s]'),
+    Column('error', 'str', 'the exception of a crashed trial'),
+)
+COLUMN_NAMES: tuple[str, ...] = tuple(column.name for column in COLUMNS)
+_KINDS = {column.name: column.kind for column in COLUMNS}
+#: The columns that identify a trial.
+KEY_COLUMNS: tuple[str, ...] = ('scenario', 'planner', 'delta', 'seed', 'time_budget_s', 'particles',
+                                'proprioception', 'contingent')
+#: The columns the plots and the summary need.
+REQUIRED_COLUMNS: tuple[str, ...] = KEY_COLUMNS + ('solved', 'status', 'planning_time_s', 'executions',
+                                                   'execution_successes', 'primitives_checked',
+                                                   'primitives_agreeing')
+
+TrialKey = tuple[str, str, float, int, float, int, bool, bool]
+
+
+def trial_key(row: dict[str, Any]) -> TrialKey:
+    """The key of a parsed row (or of a trial's planned row)."""
+    return (str(row['scenario']), str(row['planner']), float(row['delta']), int(row['seed']),
+            float(row['time_budget_s']), int(row['particles']), bool(row['proprioception']),
+            bool(row['contingent']))
+
+
+def series_label(row: dict[str, Any]) -> str:
+    """The planner with its beyond-paper options, e.g. ``rcerrt+proprioception+contingent``."""
+    label = str(row['planner'])
+    if row.get('proprioception'):
+        label += '+proprioception'
+    if row.get('contingent'):
+        label += '+contingent'
+    return label
+
+
+def format_value(kind: str, value: Any) -> str:
+    """One cell's text."""
+    if value is None:
+        return ''
+    if kind == 'bool':
+        return 'true' if value else 'false'
+    if kind == 'float':
+        number = float(value)
+        return '' if math.isnan(number) else repr(number)
+    if kind == 'int':
+        return str(int(value))
+    if kind == 'json':
+        return json.dumps(value, separators=(',', ':'), sort_keys=True)
+    return str(value)
+
+
+def parse_value(kind: str, text: str) -> Any:
+    """One cell's value.
+
+    Raises:
+        ValueError: when the text does not fit the kind.
+    """
+    if kind == 'bool':
+        if text.lower() not in ('true', 'false'):
+            raise ValueError(f'expected true or false, got {text!r}')
+        return text.lower() == 'true'
+    if kind == 'float':
+        return math.nan if text == '' else float(text)
+    if kind == 'int':
+        return 0 if text == '' else int(text)
+    if kind == 'json':
+        return {} if text == '' else json.loads(text)
+    return text
+
+
+def format_row(row: dict[str, Any]) -> dict[str, str]:
+    """A result row as CSV cells (missing columns empty)."""
+    return {name: format_value(_KINDS[name], row.get(name)) for name in COLUMN_NAMES}
+
+
+@dataclass
+class ResultsFile:
+    """The parsed content of a results CSV.
+
+    Attributes:
+        header: The header as found.
+        rows: Well-formed rows, parsed, in file order.
+        malformed: Line numbers of rows that could not be parsed (e.g. cut by an interruption).
+        ends_with_newline: Whether the file ends with a line break.
+    """
+
+    header: list[str]
+    rows: list[dict[str, Any]]
+    malformed: list[int]
+    ends_with_newline: bool
+
+
+def read_results(path: str | os.PathLike, strict: bool = False) -> ResultsFile:
+    """Read a results CSV.
+
+    Args:
+        path: The file.
+        strict: Require exactly the current columns (to append to it); otherwise only
+            :data:`REQUIRED_COLUMNS` (to plot or summarise it).
+
+    Returns:
+        The :class:`ResultsFile`.
+
+    Raises:
+        BenchmarkError: when the file cannot be read or its header does not fit.
+    """
+    try:
+        text = Path(path).read_text(encoding='utf-8')
+    except (OSError, UnicodeDecodeError) as error:
+        raise BenchmarkError(f'cannot read results file {path}: {error}') from None
+    reader = csv.reader(io.StringIO(text))
+    header = next(reader, None)
+    if header is None:
+        raise BenchmarkError(f'{path}: empty results file (no header)')
+    if strict and tuple(header) != COLUMN_NAMES:
+        raise BenchmarkError(f'{path}: its columns differ from this harness\'s ({len(header)} vs '
+                             f'{len(COLUMN_NAMES)}; first difference at '
+                             f'{_first_difference(header, COLUMN_NAMES)!r}); write to another --out')
+    missing = [name for name in REQUIRED_COLUMNS if name not in header]
+    if missing:
+        raise BenchmarkError(f'{path}: not a benchmark results file (missing columns: {", ".join(missing)})')
+    rows, malformed = [], []
+    for cells in reader:
+        line = reader.line_num
+        if not cells:
+            continue
+        if len(cells) != len(header):
+            malformed.append(line)
+            continue
+        try:
+            rows.append({name: parse_value(_KINDS.get(name, 'str'), cell) for name, cell in zip(header, cells)})
+        except ValueError as error:
+            _LOG.debug('%s:%d: %s', path, line, error)
+            malformed.append(line)
+    if malformed:
+        _LOG.warning('%s: %d malformed row(s) ignored (lines %s)', path, len(malformed),
+                     ', '.join(str(n) for n in malformed[:10]))
+    return ResultsFile(header, rows, malformed, text.endswith('\n'))
+
+
+def _first_difference(found: Sequence[str], expected: Sequence[str]) -> str:
+    for a, b in zip(found, expected):
+        if a != b:
+            return a
+    return found[len(expected)] if len(found) > len(expected) else expected[len(found)]
+
+
+def latest_rows(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row per trial key, the last one written, in order of first appearance."""
+    latest: dict[TrialKey, dict[str, Any]] = {}
+    for row in rows:
+        latest[trial_key(row)] = row
+    return list(latest.values())
+
+
+def finished_keys(rows: Iterable[dict[str, Any]]) -> set[TrialKey]:
+    """Keys whose last row is a finished trial (not a crash)."""
+    return {trial_key(row) for row in latest_rows(rows) if row['status'] != 'error'}
+
+
+class ResultsWriter:
+    """Appends result rows to a CSV, one flushed (and fsynced) line per row.
+
+    Args:
+        path: The CSV file; created with a header when it does not exist or is empty.
+        rows: With ``rewrite``, the well-formed rows to keep.
+        rewrite: Rewrite the file first with the header and ``rows`` (drops malformed lines,
+            or starts a fresh file when ``rows`` is empty).
+
+    Raises:
+        BenchmarkError: when the file cannot be written.
+    """
+
+    def __init__(self, path: str | os.PathLike, rows: Sequence[dict[str, Any]] = (), rewrite: bool = False) -> None:
+        self.path = Path(path)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            if rewrite or not self.path.exists() or self.path.stat().st_size == 0:
+                temporary = self.path.with_name(self.path.name + '.tmp')
+                with temporary.open('w', encoding='utf-8', newline='') as stream:
+                    writer = csv.DictWriter(stream, fieldnames=COLUMN_NAMES, lineterminator='\n')
+                    writer.writeheader()
+                    for row in rows:
+                        writer.writerow(format_row(row))
+                os.replace(temporary, self.path)
+            self._stream = self.path.open('a', encoding='utf-8', newline='')
+        except OSError as error:
+            raise BenchmarkError(f'cannot write results file {self.path}: {error}') from None
+        self._writer = csv.DictWriter(self._stream, fieldnames=COLUMN_NAMES, lineterminator='\n')
+
+    def write(self, row: dict[str, Any]) -> None:
+        """Append one row and push it to the disk."""
+        self._writer.writerow(format_row(row))
+        self._stream.flush()
+        os.fsync(self._stream.fileno())
+
+    def close(self) -> None:
+        """Close the file."""
+        self._stream.close()
+
+    def __enter__(self) -> 'ResultsWriter':
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

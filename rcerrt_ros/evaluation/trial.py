@@ -1,0 +1,249 @@
+"""One benchmark trial: plan once with a planner, seed and delta, then execute the plan K times in pymunk.
+
+Planning: the scenario's start belief with orientation std ``delta`` (and the trial's particle
+count), planner seed and start-particle seed both the trial seed, a wall-clock time budget.
+
+Executions (only when a plan was found): execution ``i`` draws its true start from the scenario's
+start belief (the truncated Gaussian, not the planner's particles) and runs
+:func:`~rcerrt_ros.execution.run.execute_in_simulation` with the scenario's motion noise and
+``check_agreement=True``. Its random streams come from ``SeedSequence([salt, trial seed, i])``:
+one child seeds the true start, the other the execution (motion and sensor noise), so that they
+are independent, reproducible, and the same for both planners at one seed and delta.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+import traceback
+from collections import Counter
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection
+from typing import Any
+
+import numpy as np
+
+from rcerrt_ros.planning.plan import Plan
+from rcerrt_ros.planning.planner import make_planner
+from rcerrt_ros.planning.problem import Problem, Termination
+from rcerrt_ros.planning.scenario import BeliefSpec, Scenario, load_scenario
+
+_LOG = logging.getLogger(__name__)
+
+#: Mixed into every execution seed so that execution streams differ from the planner's (seeded by the trial seed).
+EXECUTION_SALT = 0x5EC5
+#: Failure reason of an execution whose executor succeeded but whose true final pose is outside the goal.
+NOT_IN_GOAL = 'NOT_IN_GOAL'
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """What one trial runs.
+
+    Attributes:
+        scenario_path: The scenario YAML (absolute path; trials run in fresh processes).
+        scenario_name: The scenario's name (recorded in the CSV).
+        planner: ``cerrt`` or ``rcerrt``.
+        delta: Orientation std of the start belief [rad].
+        seed: Trial seed (>= 0).
+        time_budget: Planning time budget [s].
+        executions: Executions of a found plan.
+        particles: Start belief particles.
+        proprioception: Signatures also carry the travelled distance.
+        contingent: Contingent branches allowed.
+        log_level: Logging level inside the trial's process.
+    """
+
+    scenario_path: str
+    scenario_name: str
+    planner: str
+    delta: float
+    seed: int
+    time_budget: float
+    executions: int
+    particles: int
+    proprioception: bool = False
+    contingent: bool = False
+    log_level: int = logging.ERROR
+
+    @property
+    def label(self) -> str:
+        """Short readable name, e.g. ``rcerrt δ=0.7 seed=3``."""
+        options = ''.join(('+proprioception' if self.proprioception else '', '+contingent' if self.contingent else ''))
+        return f'{self.planner}{options} δ={self.delta:g} seed={self.seed}'
+
+    def key_fields(self) -> dict[str, Any]:
+        """The CSV key columns of this trial."""
+        return {'scenario': self.scenario_name, 'planner': self.planner, 'delta': self.delta, 'seed': self.seed,
+                'time_budget_s': self.time_budget, 'particles': self.particles,
+                'proprioception': self.proprioception, 'contingent': self.contingent}
+
+
+def trial_scenario(base: Scenario, delta: float, particles: int, seed: int, time_budget: float,
+                   proprioception: bool = False, contingent: bool = False) -> Scenario:
+    """The scenario of a trial: ``base`` with orientation std ``delta`` and the trial's planner settings."""
+    start = base.start
+    std = start.std.copy()
+    std[2] = delta
+    scenario = base.with_start(BeliefSpec(start.mean, std, particles, start.truncation))
+    return scenario.with_planner(seed=seed, time_budget=time_budget, proprioception=proprioception,
+                                 contingent_branches=contingent)
+
+
+def execution_streams(trial_seed: int, index: int) -> tuple[np.random.Generator, int]:
+    """The random streams of execution ``index`` of a trial.
+
+    Args:
+        trial_seed: The trial seed (>= 0).
+        index: Execution index (>= 0).
+
+    Returns:
+        ``(rng, seed)``: the generator that draws the true start, and the seed of
+        :func:`~rcerrt_ros.execution.run.execute_in_simulation` (motion and sensor noise).
+    """
+    start_sequence, noise_sequence = np.random.SeedSequence([EXECUTION_SALT, trial_seed, index]).spawn(2)
+    return np.random.default_rng(start_sequence), int(noise_sequence.generate_state(1, np.uint32)[0])
+
+
+@dataclass
+class ExecutionSummary:
+    """The K executions of one plan.
+
+    Attributes:
+        executions: Executions run.
+        successes: Executions that ended with the object between the fingers.
+        checked: Executed primitives compared with the planner model.
+        agreeing: Those whose predicted signature equals the sensed one.
+        branches: Branch point node -> child node -> executions that took it (JSON keys).
+        failures: Failure reason -> count.
+        wall_time: Wall-clock seconds of all executions.
+    """
+
+    executions: int = 0
+    successes: int = 0
+    checked: int = 0
+    agreeing: int = 0
+    branches: dict[str, dict[str, int]] = field(default_factory=dict)
+    failures: dict[str, int] = field(default_factory=dict)
+    wall_time: float = 0.0
+
+    @property
+    def success_rate(self) -> float:
+        """``successes / executions`` (nan for none)."""
+        return self.successes / self.executions if self.executions else math.nan
+
+    @property
+    def agreement(self) -> float:
+        """``agreeing / checked`` (nan for none)."""
+        return self.agreeing / self.checked if self.checked else math.nan
+
+
+def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int) -> ExecutionSummary:
+    """Execute ``plan`` ``count`` times in pymunk from true starts drawn from the scenario's start belief.
+
+    Args:
+        plan: The plan.
+        scenario: The trial's scenario (start belief, motion noise, goal).
+        trial_seed: The trial seed (see :func:`execution_streams`).
+        count: Executions.
+
+    Returns:
+        The :class:`ExecutionSummary`.
+    """
+    from rcerrt_ros.execution.run import execute_in_simulation, sample_true_start
+    from rcerrt_ros.planning.contact import ContactModel
+
+    model = ContactModel(scenario)
+    summary = ExecutionSummary()
+    branches: dict[int, Counter] = {}
+    failures: Counter = Counter()
+    started = time.perf_counter()
+    for index in range(count):
+        rng, seed = execution_streams(trial_seed, index)
+        true_start = sample_true_start(scenario, rng, model)
+        result = execute_in_simulation(plan, scenario, true_start, seed, check_agreement=True)
+        summary.executions += 1
+        summary.successes += int(result.success)
+        if not result.success:
+            failures[result.error_code.name if result.error_code.value else NOT_IN_GOAL] += 1
+        checked = [p for p in result.primitives if not np.isnan(p.predicted_end[0])]
+        summary.checked += len(checked)
+        summary.agreeing += sum(1 for p in checked if p.agrees)
+        for decision in result.trace.branch_decisions:
+            branches.setdefault(int(decision['node']), Counter())[int(decision['child'])] += 1
+    summary.wall_time = time.perf_counter() - started
+    summary.branches = {str(node): {str(child): n for child, n in sorted(counts.items())}
+                        for node, counts in sorted(branches.items())}
+    summary.failures = dict(sorted(failures.items()))
+    return summary
+
+
+def run_trial(spec: TrialSpec) -> dict[str, Any]:
+    """Plan once and execute the plan; the trial's CSV row (see :data:`~rcerrt_ros.evaluation.results.COLUMNS`).
+
+    Raises:
+        rcerrt_ros.exceptions.RcerrtError: for a bad scenario or planner (the harness checks both before
+            starting trials).
+    """
+    started = time.perf_counter()
+    scenario = trial_scenario(load_scenario(spec.scenario_path), spec.delta, spec.particles, spec.seed,
+                              spec.time_budget, spec.proprioception, spec.contingent)
+    planner = make_planner(spec.planner, Problem(scenario, seed=spec.seed), seed=spec.seed)
+    cpu_started = time.process_time()
+    status = planner.solve(Termination(time_budget=spec.time_budget))
+    cpu = time.process_time() - cpu_started
+    statistics = planner.statistics
+    row: dict[str, Any] = spec.key_fields()
+    row.update(solved=bool(status), status=status.value, planning_time_s=statistics.planning_time,
+               planning_cpu_s=cpu, iterations=statistics.iterations, tree_nodes=statistics.tree_nodes,
+               splits=statistics.splits, merges=statistics.merges, failed_merges=statistics.failed_merges,
+               branch_points=statistics.branch_points, contingent_branches=statistics.contingent_branches,
+               rejected_inconsistent=statistics.rejected_inconsistent,
+               rejected_indistinguishable=statistics.rejected_indistinguishable, executions=0, execution_successes=0,
+               primitives_checked=0, primitives_agreeing=0, branches_taken={}, execution_failures={},
+               execution_wall_s=0.0)
+    if planner.error is not None:
+        row['error'] = str(planner.error)
+    _LOG.info('%s: %s in %.2f s (%d iterations, %d nodes)', spec.label, status.value, statistics.planning_time,
+              statistics.iterations, statistics.tree_nodes)
+    if status:
+        plan = planner.plan()
+        row['plan_nodes'] = len(plan.nodes)
+        if spec.executions > 0:
+            summary = execute_plan(plan, scenario, spec.seed, spec.executions)
+            row.update(executions=summary.executions, execution_successes=summary.successes,
+                       execution_success_rate=summary.success_rate, model_agreement=summary.agreement,
+                       primitives_checked=summary.checked, primitives_agreeing=summary.agreeing,
+                       branches_taken=summary.branches, execution_failures=summary.failures,
+                       execution_wall_s=summary.wall_time)
+            _LOG.info('%s: %d/%d executions succeeded, agreement %d/%d', spec.label, summary.successes,
+                      summary.executions, summary.agreeing, summary.checked)
+    row['trial_wall_s'] = time.perf_counter() - started
+    return row
+
+
+def error_row(spec: TrialSpec, message: str, wall_time: float = math.nan) -> dict[str, Any]:
+    """The row of a trial that crashed (status ``error``; resumed runs retry it)."""
+    row = spec.key_fields()
+    row.update(solved=False, status='error', planning_time_s=math.nan, executions=0, execution_successes=0,
+               primitives_checked=0, primitives_agreeing=0, trial_wall_s=wall_time, error=message)
+    return row
+
+
+def trial_process(spec: TrialSpec, connection: Connection) -> None:
+    """Entry point of a trial's process: run the trial and send its row through ``connection``.
+
+    Any exception becomes an ``error`` row (with the exception's text); the traceback is logged.
+    """
+    logging.basicConfig(level=spec.log_level, format=f'%(levelname)s %(name)s [{spec.label}]: %(message)s')
+    started = time.perf_counter()
+    try:
+        row = run_trial(spec)
+    except Exception as error:  # a crashed trial is data, not the end of the benchmark
+        _LOG.error('trial %s failed:\n%s', spec.label, traceback.format_exc())
+        row = error_row(spec, f'{type(error).__name__}: {error}', time.perf_counter() - started)
+    try:
+        connection.send(row)
+    finally:
+        connection.close()
