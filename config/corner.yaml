@@ -40,6 +40,7 @@ gripper:
       sides: {tip: [0, -1], outer: [1, 0], inner: [-1, 0]}
   max_force: 20.0    # [N] bound of the force tracking the commanded twist (simulator)
   max_torque: 2.0    # [N m] bound of the torque
+  damping: 80.0      # [N s/m] gain of the twist tracking (rotation: times 0.5^2); sets the contact forces
 
 start:
   mean: [0.1, -0.55, 0.0]

@@ -376,7 +376,11 @@ def signature_of(model: 'ContactModel', state: 'BeliefState') -> Signature:
     for robot in np.nonzero(state.sensed)[0]:
         sensor, side = model.robot_surfaces[robot].split('.', 1)
         index = next(i for i, ids in enumerate(model.sensor_surface_ids) if robot in ids)
-        normal = model.sensor_normal(index, state.normals)
+        force = None if state.forces is None else state.forces[index]
+        if force is not None and np.linalg.norm(force) > 1e-9:
+            normal = force / np.linalg.norm(force)
+        else:
+            normal = model.sensor_normal(index, state.normals)
         contacts.append(SensedContact(sensor, side, (float(normal[0]), float(normal[1]))))
     contacts.sort(key=lambda c: c.key)
     return Signature(tuple(contacts), state.travel_bin)

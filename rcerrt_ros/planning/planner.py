@@ -51,6 +51,7 @@ class BeliefState:
         normals: ``(NR, 2)`` mean unit contact normal per robot surface, gripper frame (0 if none).
         travel: Mean distance moved by the action that produced this state [m].
         travel_bin: Bin of the travelled distance when the signature uses proprioception, else -1.
+        forces: ``(S, 2)`` mean quasi-static force on each sensor pad on arrival, gripper frame [N].
     """
 
     particles: np.ndarray
@@ -59,6 +60,7 @@ class BeliefState:
     normals: np.ndarray
     travel: float = 0.0
     travel_bin: int = -1
+    forces: np.ndarray | None = None
 
     @property
     def mean(self) -> np.ndarray:
@@ -136,7 +138,10 @@ class CerrtPlanner:
         self.seed = self.settings.seed if seed is None else seed
         self.rng = np.random.default_rng(self.seed)
         self.model = problem.model
-        self.simulator = ForwardSimulator(self.model, self.settings.rotation_radius)
+        self.simulator = ForwardSimulator(self.model, self.settings.rotation_radius,
+                                          damping=problem.scenario.gripper.damping,
+                                          speed=self.settings.execution_speed,
+                                          force_threshold=self.settings.contact_force_threshold)
         self.metric = np.array([1.0, 1.0, self.settings.rotation_radius])
         self.motion_noise = problem.scenario.motion_noise
         self.nodes: list[TreeNode] = []
@@ -298,11 +303,11 @@ class CerrtPlanner:
         return self._connect_action(state, target)
 
     # ------------------------------------------------------------------ extension
-    def _simulate(self, particles: np.ndarray, action: Action) -> Outcome:
+    def _simulate(self, particles: np.ndarray, action: Action, start_sensed: np.ndarray | None = None) -> Outcome:
         noise = None
         if np.any(self.motion_noise > 0.0):
             noise = self.rng.normal(0.0, 1.0, particles.shape) * self.motion_noise
-        return self.simulator.simulate(particles, action, noise)
+        return self.simulator.simulate(particles, action, noise, start_sensed)
 
     def _valid_outcome(self, outcome: Outcome) -> bool:
         return bool(np.all(outcome.penetration <= MAX_PENETRATION)
@@ -314,7 +319,7 @@ class CerrtPlanner:
         normals = np.where(norms > 1e-9, normals / np.maximum(norms, 1e-9), 0.0)
         return BeliefState(outcome.configs[members].copy(), outcome.bits[members[0]].copy(),
                            outcome.sensed[members[0]].copy(), normals, float(outcome.travel[members].mean()),
-                           travel_bin)
+                           travel_bin, outcome.forces[members].mean(axis=0))
 
     def _start_state(self) -> BeliefState:
         particles = self.problem.start
@@ -322,9 +327,9 @@ class CerrtPlanner:
         keys = summary.bits.reshape(len(particles), -1)
         if np.any(keys != keys[0]):
             raise ProblemError('start', 'start particles are in different contact states', 'INVALID_START')
-        outcome = Outcome(particles.copy(), summary.bits, summary.normals,
-                          self.model.sensed_sides(summary.bits, summary.normals),
-                          np.zeros(len(particles)), np.zeros(len(particles), dtype=int), summary.penetration)
+        forces = np.zeros((len(particles), len(self.model.sensor_surface_ids), 2))
+        outcome = Outcome(particles.copy(), summary.bits, summary.normals, self.simulator.sensed_from_forces(forces),
+                          np.zeros(len(particles)), np.zeros(len(particles), dtype=int), summary.penetration, forces)
         return self._state(outcome, np.arange(len(particles)))
 
     def _acceptable(self, state: BeliefState) -> bool:
@@ -339,6 +344,14 @@ class CerrtPlanner:
         _, inverse = np.unique(keys, axis=0, return_inverse=True)
         return [np.nonzero(inverse.ravel() == g)[0] for g in range(int(inverse.max()) + 1)]
 
+    def _signature_keys(self, outcome: Outcome) -> np.ndarray:
+        """One row per particle: sensed sides, plus the travel bin with proprioception."""
+        keys = outcome.sensed.astype(np.int64)
+        if self.settings.proprioception:
+            bins = np.floor(outcome.travel / self.settings.travel_resolution).astype(np.int64)
+            keys = np.column_stack([keys, bins])
+        return keys
+
     def _add(self, parent: TreeNode, action: Action, state: BeliefState, siblings: list[SiblingBranch] | None = None,
              strategy: str = '') -> TreeNode:
         node = TreeNode(len(self.nodes), parent.id, action, state, siblings or [], strategy,
@@ -352,12 +365,13 @@ class CerrtPlanner:
 
     def _extend(self, node: TreeNode, action: Action) -> TreeNode | None:
         """Simulate ``action`` from ``node``; add the resulting node, or return None when rejected."""
-        outcome = self._simulate(node.state.particles, action)
+        outcome = self._simulate(node.state.particles, action, node.state.sensed)
         if not self._valid_outcome(outcome) or outcome.travel.mean() < self.settings.min_motion:
             self.statistics.rejected_other += 1
             return None
         groups = self._groups(outcome)
-        if len(groups) == 1:
+        keys = self._signature_keys(outcome)
+        if len(groups) == 1 and not np.any(keys != keys[0]):
             state = self._state(outcome, groups[0])
             if not self._acceptable(state):
                 self.statistics.rejected_other += 1
@@ -367,7 +381,7 @@ class CerrtPlanner:
 
     def _extend_inconsistent(self, node: TreeNode, action: Action, outcome: Outcome,
                              groups: list[np.ndarray]) -> TreeNode | None:
-        """CERRT rejects outcomes in several contact states."""
+        """CERRT rejects outcomes in several contact states or with several signatures."""
         self.statistics.rejected_inconsistent += 1
         return None
 
@@ -377,14 +391,6 @@ class ReactiveCerrtPlanner(CerrtPlanner):
 
     name = 'rcerrt'
     reactive = True
-
-    def _signature_keys(self, outcome: Outcome) -> np.ndarray:
-        """One row per particle: sensed sides, plus the travel bin with proprioception."""
-        keys = outcome.sensed.astype(np.int64)
-        if self.settings.proprioception:
-            bins = np.floor(outcome.travel / self.settings.travel_resolution).astype(np.int64)
-            keys = np.column_stack([keys, bins])
-        return keys
 
     def _extend_inconsistent(self, node: TreeNode, action: Action, outcome: Outcome,
                              groups: list[np.ndarray]) -> TreeNode | None:
@@ -438,13 +444,17 @@ class ReactiveCerrtPlanner(CerrtPlanner):
                 actions.append(self._connect_action(source, jitter, limit=False))
         return actions[:self.settings.merge_attempts]
 
-    def _consistent_result(self, particles: np.ndarray, action: Action) -> BeliefState | None:
-        """Simulate and return the end state if every particle ends in one acceptable state."""
-        outcome = self._simulate(particles, action)
+    def _consistent_result(self, source: BeliefState, action: Action) -> BeliefState | None:
+        """Simulate from ``source`` and return the end state if every particle ends in one acceptable state.
+
+        Besides one contact state, every particle must sense the same (the executor checks it).
+        """
+        particles = source.particles
+        outcome = self._simulate(particles, action, source.sensed)
         if not self._valid_outcome(outcome):
             return None
         keys = outcome.bits.reshape(len(particles), -1)
-        if np.any(keys != keys[0]):
+        if np.any(keys != keys[0]) or np.any(self._signature_keys(outcome) != self._signature_keys(outcome)[0]):
             return None
         state = self._state(outcome, np.arange(len(particles)))
         return state if self._acceptable(state) else None
@@ -459,7 +469,7 @@ class ReactiveCerrtPlanner(CerrtPlanner):
                     continue
                 branch = None
                 for action in self._merge_actions(secondary, primary):
-                    result = self._consistent_result(secondary.particles, action)
+                    result = self._consistent_result(secondary, action)
                     if result is not None and np.array_equal(result.bits, primary.bits):
                         branch = SiblingBranch(secondary, action, result)
                         break
@@ -472,7 +482,7 @@ class ReactiveCerrtPlanner(CerrtPlanner):
                 merged_parts = [b.merged.particles for b in branches[1:] if not b.reaches_goal]
                 particles = np.concatenate([primary.particles] + merged_parts)
                 merged = BeliefState(particles, primary.bits.copy(), primary.sensed.copy(), primary.normals.copy(),
-                                     primary.travel)
+                                     primary.travel, forces=primary.forces)
                 return merged, branches, 'existing'
         return None
 
@@ -481,7 +491,7 @@ class ReactiveCerrtPlanner(CerrtPlanner):
         goal = self.problem.goal.center
         candidates = [self._connect_action(sibling, goal, limit=False), self._guarded_action(sibling, goal)]
         for action in candidates:
-            result = self._consistent_result(sibling.particles, action)
+            result = self._consistent_result(sibling, action)
             if result is not None and self._in_goal(result):
                 self.statistics.contingent_branches += 1
                 return SiblingBranch(sibling, action, result, reaches_goal=True)
@@ -490,7 +500,8 @@ class ReactiveCerrtPlanner(CerrtPlanner):
     def _merge_into_new(self, siblings: list[BeliefState]) -> tuple[BeliefState, list[SiblingBranch], str] | None:
         """Apply one common action to every sibling so that all end in one new contact state."""
         everything = np.concatenate([s.particles for s in siblings])
-        union = BeliefState(everything, siblings[0].bits, siblings[0].sensed, siblings[0].normals)
+        union = BeliefState(everything, siblings[0].bits, siblings[0].sensed, siblings[0].normals,
+                            forces=siblings[0].forces)
         for _ in range(self.settings.merge_attempts):
             target = union.mean + self.rng.normal(0.0, 1.0, 3) * np.array([0.5, 0.5, 0.3])
             if self.rng.random() < 0.5:
@@ -501,7 +512,7 @@ class ReactiveCerrtPlanner(CerrtPlanner):
                 action = self._slide_action(reference, target, press=float(self.rng.uniform(0.2, 1.5)))
             results = []
             for sibling in siblings:
-                result = self._consistent_result(sibling.particles, action)
+                result = self._consistent_result(sibling, action)
                 if result is None or (results and not np.array_equal(result.bits, results[0].bits)):
                     results = []
                     break
@@ -510,7 +521,7 @@ class ReactiveCerrtPlanner(CerrtPlanner):
                 particles = np.concatenate([r.particles for r in results])
                 first = results[0]
                 merged = BeliefState(particles, first.bits.copy(), first.sensed.copy(), first.normals.copy(),
-                                     first.travel)
+                                     first.travel, forces=first.forces)
                 branches = [SiblingBranch(s, action, r) for s, r in zip(siblings, results)]
                 return merged, branches, 'new'
         return None

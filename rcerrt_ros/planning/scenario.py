@@ -73,6 +73,7 @@ class Gripper:
     sensors: tuple[Sensor, ...]
     max_force: float
     max_torque: float
+    damping: float = 80.0
 
     @property
     def shapes(self) -> tuple[Polygon, ...]:
@@ -161,6 +162,10 @@ class PlannerSettings:
             (a contingent plan, beyond the paper).
         proprioception: Add the travelled distance to the observable signature.
         travel_resolution: Bin width of the travelled distance in the signature [m].
+        execution_speed: Speed the executor commands [m/s, C-space metric]; with the gripper's
+            damping it sets the contact forces the model predicts (keep equal to the executor's).
+        contact_force_threshold: Force [N] at which the executor's detector reports a contact
+            (keep equal to the executor's ``on_threshold``).
     """
 
     gamma: float = 0.7
@@ -180,6 +185,8 @@ class PlannerSettings:
     contingent_branches: bool = False
     proprioception: bool = False
     travel_resolution: float = 0.1
+    execution_speed: float = 0.1
+    contact_force_threshold: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -336,7 +343,8 @@ def _read_world(reader: _Reader, raw: Any) -> World:
 
 
 def _read_gripper(reader: _Reader, raw: Any) -> Gripper:
-    gripper = reader.mapping(raw, 'gripper', ('parts', 'sensors', 'max_force', 'max_torque'), ('parts', 'sensors'))
+    gripper = reader.mapping(raw, 'gripper', ('parts', 'sensors', 'max_force', 'max_torque', 'damping'),
+                             ('parts', 'sensors'))
     parts_raw, sensors_raw = gripper['parts'], gripper['sensors']
     if not isinstance(parts_raw, list) or not parts_raw:
         raise reader.fail('gripper.parts', 'expected a non-empty list of parts')
@@ -387,7 +395,8 @@ def _read_gripper(reader: _Reader, raw: Any) -> Gripper:
         sensors.append(Sensor(polygon, attached, sides))
     max_force = reader.number(gripper.get('max_force', 20.0), 'gripper.max_force', 0.0, exclusive=True)
     max_torque = reader.number(gripper.get('max_torque', 2.0), 'gripper.max_torque', 0.0, exclusive=True)
-    return Gripper(tuple(parts), tuple(sensors), max_force, max_torque)
+    damping = reader.number(gripper.get('damping', 80.0), 'gripper.damping', 0.0, exclusive=True)
+    return Gripper(tuple(parts), tuple(sensors), max_force, max_torque, damping)
 
 
 def _polygons_overlap(a: Polygon, b: Polygon) -> bool:

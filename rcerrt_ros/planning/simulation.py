@@ -24,7 +24,8 @@ from enum import IntEnum
 
 import numpy as np
 
-from rcerrt_ros.planning.contact import ContactModel
+from rcerrt_ros.planning.contact import ContactModel, classify_side
+from rcerrt_ros.planning.geometry import rotate_vectors
 
 
 class ActionType(IntEnum):
@@ -76,10 +77,12 @@ class Outcome:
         configs: ``(P, 3)`` end configurations.
         bits: ``(P, NR, NW)`` contact state at the end.
         normals: ``(P, NR, 2)`` summed gripper-frame contact normals per robot surface.
-        sensed: ``(P, NR)`` sensing sides in contact at the end (the observable signature).
+        sensed: ``(P, NR)`` sensed sides at the end (the observable signature): pads loaded by the
+            command beyond the force threshold.
         travel: ``(P,)`` distance actually moved, translation plus ``rho`` times rotation [m].
         reason: ``(P,)`` :class:`StopReason` values.
         penetration: ``(P,)`` deepest penetration at the end [m].
+        forces: ``(P, S, 2)`` quasi-static force on each sensor pad at the end, gripper frame [N].
     """
 
     configs: np.ndarray
@@ -89,6 +92,7 @@ class Outcome:
     travel: np.ndarray
     reason: np.ndarray
     penetration: np.ndarray
+    forces: np.ndarray
 
 
 @dataclass
@@ -103,6 +107,7 @@ class _Constraints:
     kind_b: np.ndarray
     vertex: np.ndarray
     edge: np.ndarray
+    shape: np.ndarray
 
 
 class ForwardSimulator:
@@ -117,29 +122,44 @@ class ForwardSimulator:
         solver_iterations: Projected Gauss-Seidel sweeps of the contact projection.
         max_constraints: Most touching pairs used per particle (deepest first).
         max_substeps: Safety bound on sub-steps per action.
+        damping: Damping of the executed twist tracking [N s/m] (the simulator's damper gain).
+        speed: Commanded speed of the executor [m/s, C-space metric].
+        force_threshold: Force [N] at which the executor's detector reports a contact.
     """
 
     def __init__(self, model: ContactModel, rotation_radius: float = 0.5, max_rotation_step: float = 0.1,
-                 solver_iterations: int = 12, max_constraints: int = 8, max_substeps: int = 400) -> None:
+                 solver_iterations: int = 12, max_constraints: int = 8, max_substeps: int = 400,
+                 damping: float = 80.0, speed: float = 0.1, force_threshold: float = 1.0) -> None:
         self.model = model
         self.rotation_radius = rotation_radius
         self.max_rotation_step = max_rotation_step
         self.solver_iterations = solver_iterations
         self.max_constraints = max_constraints
         self.max_substeps = max_substeps
+        self.damping = damping
+        self.speed = speed
+        self.force_threshold = force_threshold
         self.max_free_rotation_step = 0.5
         self._robot_radius = float(np.max(np.linalg.norm(model.robot_vertices, axis=1)))
         self._weight_inverse = np.array([1.0, 1.0, 1.0 / rotation_radius ** 2])
         self._metric = np.array([1.0, 1.0, rotation_radius])
 
-    def simulate(self, particles: np.ndarray, action: Action, noise: np.ndarray | None = None) -> Outcome:
+    def simulate(self, particles: np.ndarray, action: Action, noise: np.ndarray | None = None,
+                 start_sensed: np.ndarray | None = None) -> Outcome:
         """Simulate ``action`` from every particle.
+
+        What is *sensed* is what the executor's detector reports: the pads whose quasi-static
+        force (:meth:`pad_forces`) reaches the force threshold while the command pushes, on the
+        side the net force points at. A guarded move ends when a side is sensed that was not
+        sensed at its start; a slide ends when the sensed set changes.
 
         Args:
             particles: ``(P, 3)`` start configurations.
             action: The commanded motion.
             noise: ``(P, 3)`` relative motion errors; particle ``i`` is commanded
                 ``motion * (1 + noise[i])`` (CERRT's model). ``None`` for none.
+            start_sensed: ``(P, NR)`` or ``(NR,)`` sides sensed at the start (the signature the
+                executor expects there); None to take the pads loaded by this command.
 
         Returns:
             The :class:`Outcome` for every particle.
@@ -157,9 +177,12 @@ class ForwardSimulator:
 
         pairs = model.pair_distances(configs)
         summary = model.summarize(configs, pairs, with_penetration=False)
-        start_bits = summary.bits
-        start_sensed = model.sensed_sides(start_bits, summary.normals)
-        end_bits, end_normals = start_bits.copy(), summary.normals.copy()
+        end_bits, end_normals = summary.bits.copy(), summary.normals.copy()
+        end_forces = self.pad_forces(configs, pairs, command)
+        if start_sensed is None:
+            start_sensed = self.sensed_from_forces(end_forces)
+        start_sensed = np.broadcast_to(start_sensed, (count, len(model.robot_surfaces)))
+        end_sensed = start_sensed.copy()
 
         for _ in range(self.max_substeps):
             index = np.nonzero(running)[0]
@@ -191,7 +214,11 @@ class ForwardSimulator:
                     weight = hit[:, None, None]
                     end_pairs = tuple(p0 + weight * (p1 - p0) for p0, p1 in zip(sub_pairs, end_pairs))
             if np.any(np.abs(step[:, 2]) > self.max_rotation_step):
+                planned = np.linalg.norm(moved * self._metric, axis=1)
                 moved, new_configs, end_pairs = self._backtrack(sub_configs, moved, end_pairs)
+                # A halved step consumed only its share of the command.
+                hit = hit * np.where(planned > 1e-12, np.linalg.norm(moved * self._metric, axis=1)
+                                     / np.maximum(planned, 1e-12), 1.0)
             configs[index] = new_configs
             for full, part in zip(pairs, end_pairs):
                 full[index] = part
@@ -200,15 +227,15 @@ class ForwardSimulator:
 
             done = remaining[index] <= 1e-9
             if action.type != ActionType.CONNECT:
-                summary = model.summarize(new_configs, end_pairs, with_penetration=False)
-                end_bits[index] = summary.bits
-                end_normals[index] = summary.normals
+                forces = self.pad_forces(new_configs, end_pairs, command[index])
+                sensed = self.sensed_from_forces(forces)
+                end_forces[index] = forces
+                end_sensed[index] = sensed
                 if action.type == ActionType.GUARDED:
-                    sensed = model.sensed_sides(summary.bits, summary.normals)
                     changed = np.any(sensed & ~start_sensed[index], axis=1)
                     reason[index[changed]] = StopReason.SENSED_CONTACT
                 else:
-                    changed = np.any(summary.bits != start_bits[index], axis=(1, 2))
+                    changed = np.any(sensed != start_sensed[index], axis=1)
                     reason[index[changed]] = StopReason.CONTACT_CHANGED
                 done |= changed
             running[index[done]] = False
@@ -216,11 +243,50 @@ class ForwardSimulator:
             reason[running] = StopReason.STEP_LIMIT
 
         penetration = model.penetration(pairs[0], pairs[2])
+        final = model.summarize(configs, pairs, with_penetration=False)
         if action.type == ActionType.CONNECT:
-            final = model.summarize(configs, pairs, with_penetration=False)
-            end_bits, end_normals = final.bits, final.normals
-        return Outcome(configs, end_bits, end_normals, model.sensed_sides(end_bits, end_normals), travel, reason,
-                       penetration)
+            end_forces = self.pad_forces(configs, pairs, command)
+            end_sensed = self.sensed_from_forces(end_forces)
+        return Outcome(configs, final.bits, final.normals, end_sensed, travel, reason, penetration, end_forces)
+
+    def pad_forces(self, configs: np.ndarray, pairs: tuple[np.ndarray, ...], command: np.ndarray) -> np.ndarray:
+        """Quasi-static force [N] on every sensor pad while pushing along ``command``.
+
+        The damper tracking the commanded twist at ``speed`` pushes with ``damping`` times the part
+        of the commanded velocity the contacts take away; a contact's share is its impulse in the
+        velocity-level projection (gaps ignored).
+
+        Returns:
+            ``(P, S, 2)`` net force per sensor, gripper frame.
+        """
+        forces = np.zeros((len(configs), len(self.model.sensor_surface_ids), 2))
+        length = np.linalg.norm(command * self._metric, axis=1)
+        _, rows = self._constraints(configs, pairs)
+        if rows is None or not np.any(length > 1e-12):
+            return forces
+        unit = command / np.maximum(length, 1e-12)[:, None]
+        _, impulse = self._solve(unit, rows.jac, np.zeros_like(rows.gaps), rows.active, with_impulse=True)
+        sensor = self.model.shape_sensor[rows.shape]
+        on_pad = sensor >= 0
+        if not np.any(on_pad):
+            return forces
+        particle, slot = rows.particle[on_pad], rows.slot[on_pad]
+        push = (impulse[particle, slot] * self.damping * self.speed)[:, None] * rows.jac[particle, slot, :2]
+        np.add.at(forces, (particle, sensor[on_pad]), push)
+        theta = configs[:, 2][:, None]
+        return rotate_vectors(-theta, forces)
+
+    def sensed_from_forces(self, forces: np.ndarray) -> np.ndarray:
+        """``(P, NR)`` sensed sides: pads whose force reaches the threshold, on the side the force points at."""
+        model = self.model
+        sensed = np.zeros((forces.shape[0], len(model.robot_surfaces)), dtype=bool)
+        magnitude = np.linalg.norm(forces, axis=2)
+        for index, ids in enumerate(model.sensor_surface_ids):
+            loaded = np.nonzero(magnitude[:, index] >= self.force_threshold)[0]
+            if loaded.size:
+                direction = forces[loaded, index] / magnitude[loaded, index][:, None]
+                sensed[loaded, ids[classify_side(model.scenario.gripper.sensors[index], direction)]] = True
+        return sensed
 
     def _backtrack(self, configs: np.ndarray, moved: np.ndarray,
                    pairs: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
@@ -313,7 +379,9 @@ class ForwardSimulator:
         jac[particle[keep], slot] = jacobian[keep]
         gaps[particle[keep], slot] = gap[keep]
         active[particle[keep], slot] = True
-        rows = _Constraints(jac, gaps, active, particle[keep], slot, kind_b[keep], vertex[keep], edge[keep])
+        shape = np.concatenate([model.robot_vertex_shape[v_a], model.robot_edge_shape[e_b]])
+        rows = _Constraints(jac, gaps, active, particle[keep], slot, kind_b[keep], vertex[keep], edge[keep],
+                            shape[keep])
         return (touch_a, touch_b), rows
 
     def _project(self, configs: np.ndarray, desired: np.ndarray, rows: '_Constraints | None') -> np.ndarray:
@@ -360,7 +428,8 @@ class ForwardSimulator:
             gaps[b] = lx * model.robot_edge_normal[e, 0] + ly * model.robot_edge_normal[e, 1] - model._robot_offset_normal[e]
         return gaps
 
-    def _solve(self, desired: np.ndarray, jac: np.ndarray, gaps: np.ndarray, active: np.ndarray) -> np.ndarray:
+    def _solve(self, desired: np.ndarray, jac: np.ndarray, gaps: np.ndarray, active: np.ndarray,
+               with_impulse: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """Projected Gauss-Seidel on the dual of the projection QP, vectorised over particles.
 
         Args:
@@ -369,7 +438,8 @@ class ForwardSimulator:
             active: ``(P, K)`` which slots hold a constraint.
 
         Returns:
-            ``(P, 3)`` steps with ``jac . step + gap >= 0`` for every active row.
+            ``(P, 3)`` steps with ``jac . step + gap >= 0`` for every active row; with
+            ``with_impulse`` also the ``(P, K)`` impulses (step corrections along each row).
         """
         scaled = jac * self._weight_inverse
         mass = np.where(active, np.sum(jac * scaled, axis=2), 1.0)
@@ -392,7 +462,8 @@ class ForwardSimulator:
                 largest = max(largest, float(np.max(np.abs(change))))
             if largest < 1e-10:
                 break
-        return np.stack([step_x, step_y, step_t], axis=1)
+        step = np.stack([step_x, step_y, step_t], axis=1)
+        return (step, impulse) if with_impulse else step
 
         return step, (touch_a, touch_b)
 
