@@ -15,7 +15,8 @@ executor:
     hold_time: 0.03             # [s] a guarded/slide motion keeps its twist this long after its event
     timeout_factor: 2.0         # a primitive times out after factor x its nominal duration + margin
     timeout_margin: 2.0         # [s]
-    sensor_timeout: 0.5         # [s] a sensor silent this long fails the run with STALE_SENSORS
+    sensor_timeout: 0.5         # [s, node clock] a sensor silent this long fails the run: STALE_SENSORS
+    wall_sensor_timeout: 2.0    # [s, wall clock] the same on the wall clock (catches a stopped /clock)
     normal_tolerance: 0.6       # [rad] chosen branches whose normals differ more are logged as warnings
     accept_unloaded: false      # true: accept signatures lacking expected contacts of pads sensing nothing
     execute_latest_plan: false  # true: execute every plan received on /rcerrt/plan as it arrives

@@ -132,9 +132,10 @@ class ExecutorNode(Node):
           ``execute_latest_plan`` true every plan received is executed as it arrives.
 
     Stale sensors: a run fails with ``STALE_SENSORS`` (after a zero twist) when a sensor sent no
-    valid wrench for longer than ``sensor_timeout``, measured on the node clock in the control
-    loop (under ``use_sim_time``: simulated time) and, independently, on the wall clock, so that a
-    stopped ``/clock`` is noticed too. At the start of a run the timeout counts from the start.
+    valid wrench for longer than ``sensor_timeout`` on the node clock (checked in the control loop;
+    under ``use_sim_time`` simulated time, which pauses with the simulator), or for longer than
+    ``wall_sensor_timeout`` on the wall clock (a steady timer that also runs when a stopped
+    ``/clock`` halts the control loop). At the start of a run the timeouts count from the start.
 
     Time: the control loop runs on the node clock; run it with ``use_sim_time:=true`` when
     gripper_sim publishes ``/clock`` (required with a real-time factor other than 1: the executor
@@ -161,7 +162,10 @@ class ExecutorNode(Node):
         timeout_factor (float): a primitive times out after this times its nominal duration plus
             ``timeout_margin``; read-only.
         timeout_margin (float): see ``timeout_factor`` [s]; read-only.
-        sensor_timeout (float): a sensor silent this long fails the run [s]; read-only.
+        sensor_timeout (float): a sensor silent this long on the node clock fails the run [s];
+            read-only.
+        wall_sensor_timeout (float): a sensor silent this long on the wall clock fails the run [s]
+            (at least ``sensor_timeout``); read-only.
         normal_tolerance (float): a chosen branch whose normals differ more [rad] is logged as a
             warning; read-only.
         accept_unloaded (bool): also accept a signature lacking expected contacts of pads that sense
@@ -206,6 +210,10 @@ class ExecutorNode(Node):
         self.declare_parameter('sensor_timeout', defaults.sensor_timeout, ParameterDescriptor(
             description='a sensor silent this long fails the run with STALE_SENSORS [s]',
             floating_point_range=_range(0.01, 60.0), **read_only))
+        self.declare_parameter('wall_sensor_timeout', 2.0, ParameterDescriptor(
+            description='a sensor silent this long on the wall clock fails the run with STALE_SENSORS [s] '
+                        '(at least sensor_timeout; catches a stopped /clock)',
+            floating_point_range=_range(0.01, 60.0), **read_only))
         self.declare_parameter('normal_tolerance', defaults.normal_tolerance, ParameterDescriptor(
             description='chosen branches whose normals differ more are logged as warnings [rad]',
             floating_point_range=_range(0.01, math.pi), **read_only))
@@ -229,6 +237,7 @@ class ExecutorNode(Node):
                 for name in ('speed', 'settle_time', 'engage_time', 'hold_time', 'timeout_factor', 'timeout_margin',
                              'sensor_timeout', 'normal_tolerance')})
         self._sensor_timeout = self._config.sensor_timeout
+        self._wall_sensor_timeout = max(float(self.get_parameter('wall_sensor_timeout').value), self._sensor_timeout)
         self._lock = threading.RLock()  # guards the detector, the run and the receipt times
         self._run: _Run | None = None
         self._last_event: ContactEventMsg = ContactEventMsg()
@@ -298,15 +307,24 @@ class ExecutorNode(Node):
         message.normal.y = float(event.normal[1])
         return message
 
-    def _stale_sensor(self, received: dict[str, float], now: float, since: float, clock: str) -> str:
-        """Why the sensors are stale on one clock, or an empty string."""
+    @staticmethod
+    def _stale_sensor(received: dict[str, float], now: float, since: float, timeout: float, limit: str) -> str:
+        """Why the sensors are stale on one clock, or an empty string.
+
+        Args:
+            received: Time of the last valid wrench per sensor on that clock (NaN: none yet).
+            now: The time now on that clock.
+            since: Start of the run on that clock.
+            timeout: Largest age allowed [s].
+            limit: Name of the parameter, for the message.
+        """
         for sensor, stamp in received.items():
             seen_since_start = not math.isnan(stamp) and stamp >= since
             age = now - (stamp if seen_since_start else since)
-            if age > self._sensor_timeout:
+            if age > timeout:
                 what = (f'the last wrench on /gripper/{sensor}/wrench is {age:.2f} s old' if seen_since_start
                         else f'no wrench on /gripper/{sensor}/wrench in the {age:.2f} s since the start')
-                return f'{what} ({clock} time; sensor_timeout {self._sensor_timeout:.2f} s)'
+                return f'{what} ({limit} {timeout:.2f} s)'
         return ''
 
     # ------------------------------------------------------------------ runs
@@ -378,7 +396,7 @@ class ExecutorNode(Node):
             if run is None:
                 return
             now = self._now()
-            stale = self._stale_sensor(self._received, now, run.started, 'node clock')
+            stale = self._stale_sensor(self._received, now, run.started, self._sensor_timeout, 'sensor_timeout')
             if stale:
                 run.executor.abort(now, ExecutionErrorCode.STALE_SENSORS, stale)
                 twist = ZERO_TWIST
@@ -399,7 +417,8 @@ class ExecutorNode(Node):
             run = self._run
             if run is None:
                 return
-            stale = self._stale_sensor(self._received_wall, time.monotonic(), run.started_wall, 'wall-clock')
+            stale = self._stale_sensor(self._received_wall, time.monotonic(), run.started_wall,
+                                       self._wall_sensor_timeout, 'wall_sensor_timeout, wall clock')
             if stale:
                 self._stop(run, ExecutionErrorCode.STALE_SENSORS, stale)
 
