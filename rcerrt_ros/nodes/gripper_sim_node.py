@@ -302,8 +302,15 @@ class GripperSimNode(Node):
     def _on_tick(self) -> None:
         """Take the physics steps owed to the wall clock, publishing at their simulated rates."""
         with self._activity:
-            if not self._closing:
+            if self._closing:
+                return
+            try:
                 self._advance()
+            except Exception:
+                # A SIGINT shuts the context down under a running tick (its publishers then fail):
+                # part of shutting down. Anything else is a bug and is raised.
+                if self.context.ok():
+                    raise
 
     def _advance(self) -> None:
         with self._lock:
