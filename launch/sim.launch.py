@@ -1,14 +1,15 @@
 """Start the planner, the simulated gripper and the executor with their parameter files.
 
     ros2 launch rcerrt_ros sim.launch.py
-    ros2 launch rcerrt_ros sim.launch.py scenario:=corner real_time_factor:=5.0 sim_time:=true
+    ros2 launch rcerrt_ros sim.launch.py scenario:=corner real_time_factor:=2.0
 
 Arguments:
     scenario: scenario of all three nodes (shipped name or YAML path); default ``grasp``.
     seed: gripper_sim's seed of the true start draws; default ``0``.
     real_time_factor: gripper_sim's simulated seconds per wall-clock second; default ``1.0``.
-    sim_time: ``true`` makes gripper_sim publish ``/clock`` and the planner and executor run on it
-        (``use_sim_time``); needed for a real_time_factor other than 1. Default ``false``.
+    sim_time: ``true`` (the default) makes gripper_sim publish ``/clock`` and the planner and
+        executor run on it (``use_sim_time``): needed for a real_time_factor other than 1, and
+        it keeps the executor's timing exact when the simulator is starved of the CPU.
 
 Parameters come from ``config/{planner,gripper_sim,executor}.yaml`` of the installed package; the
 arguments override theirs. Importing this file has no side effects.
@@ -37,7 +38,7 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument('seed', default_value='0', description="gripper_sim's seed of the start draws"),
         DeclareLaunchArgument('real_time_factor', default_value='1.0',
                               description='simulated seconds per wall-clock second'),
-        DeclareLaunchArgument('sim_time', default_value='false', choices=['true', 'false'],
+        DeclareLaunchArgument('sim_time', default_value='true', choices=['true', 'false'],
                               description='gripper_sim publishes /clock and the other nodes use it'),
     ]
     nodes = [
