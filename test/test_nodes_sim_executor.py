@@ -222,14 +222,12 @@ def _plan_message(action_type: int, motion: tuple[float, float, float], *expecte
 def _start_sim_and_executor(start_node, *, sim_args: tuple[str, ...] = (), executor_args: tuple[str, ...] = ()):
     """gripper_sim at NEAR_FLOOR publishing /clock, and the executor on it (use_sim_time).
 
-    The executor's sensor_timeout is 2 s (default 0.5 s) unless ``executor_args`` set it: on a
-    loaded machine the simulator can be starved of the CPU for half a second, which the
-    wall-clock check rightly reports as stale sensors.
+    On simulated time a simulator starved of the CPU (half a second happens on a loaded machine)
+    pauses the executor's clock too, so the default sensor timeouts hold.
     """
     sim = start_node('gripper_sim', ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'publish_clock:=true',
                                               *sim_args])
-    executor = start_node('executor', ros_args=['-p', 'use_sim_time:=true', '-p', 'sensor_timeout:=2.0',
-                                                *executor_args])
+    executor = start_node('executor', ros_args=['-p', 'use_sim_time:=true', *executor_args])
     return sim, executor
 
 
@@ -410,7 +408,7 @@ def test_executor_fails_with_stale_sensors_when_the_simulator_stops(start_node, 
     from rcerrt_msgs.action import ExecutePlan
     from rcerrt_msgs.msg import PlanAction
 
-    sim, executor = _start_sim_and_executor(start_node, executor_args=('-p', 'sensor_timeout:=1.0'))
+    sim, executor = _start_sim_and_executor(start_node, executor_args=('-p', 'wall_sensor_timeout:=1.0'))
     runner = _GoalRunner(ros_node, (sim, executor))
     handle = runner.send(_plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None))
     ros_harness.spin_until(ros_node, lambda: runner.feedback, timeout=10, process=executor, what='feedback')
@@ -418,7 +416,7 @@ def test_executor_fails_with_stale_sensors_when_the_simulator_stops(start_node, 
     outcome = runner.result(handle, timeout=10)
     assert outcome.status == GoalStatus.STATUS_ABORTED
     assert outcome.result.error_code == ExecutePlan.Result.STALE_SENSORS, outcome.result.error_msg
-    assert '/gripper/' in outcome.result.error_msg and 'wrench' in outcome.result.error_msg
+    assert '/gripper/' in outcome.result.error_msg and 'wall_sensor_timeout' in outcome.result.error_msg
 
 
 def test_executor_executes_the_latest_plan_on_request(start_node, ros_node) -> None:
