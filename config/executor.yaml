@@ -6,10 +6,12 @@ executor:
   ros__parameters:
     scenario: grasp             # gripper (sensors, rotation radius): shipped name or YAML path
     control_rate: 100.0         # [Hz] executor updates (twists on /gripper/cmd_vel)
-    on_threshold: 1.0           # [N] a sample above counts towards making contact
+    on_threshold: 0.0           # [N] a sample above counts towards making contact; 0 = the scenario's
+                                # planner.contact_force_threshold (what the planner predicts with)
     off_threshold: 0.5          # [N] a sample below counts towards losing contact
     debounce: 3                 # consecutive wrench samples for any contact change
-    speed: 0.1                  # [m/s] commanded speed in the C-space metric
+    speed: 0.0                  # [m/s] commanded speed in the C-space metric; 0 = the scenario's
+                                # planner.execution_speed (what the planner predicts forces with)
     settle_time: 0.05           # [s] wait after a motion stops before the signature is read
     engage_time: 0.05           # [s] a slide ignores contact losses this long after it starts
     hold_time: 0.03             # [s] a guarded/slide motion keeps its twist this long after its event

@@ -16,4 +16,4 @@ gripper_sim:
     noise_std: [0.0, 0.0, 0.0] # sensor noise std (fx [N], fy [N], tz [N m])
     bias: [0.0, 0.0, 0.0]      # sensor bias (fx [N], fy [N], tz [N m]), both sensors
     tracking: damper           # damper (the planner's contact model) or joints
-    damping: 80.0              # [N s/m] translational damping of the damper tracking
+    damping: 0.0               # [N s/m] damper tracking gain; 0 = the scenario's gripper.damping

@@ -31,8 +31,7 @@ from rcerrt_msgs.action import ExecutePlan
 from rcerrt_msgs.msg import ContactEvent as ContactEventMsg, ExecutorStatus, ReactivePlan
 
 from rcerrt_ros.exceptions import ExecutionError, RcerrtError
-from rcerrt_ros.execution.events import (DEFAULT_DEBOUNCE, DEFAULT_OFF_THRESHOLD, DEFAULT_ON_THRESHOLD,
-                                         ContactEvent, ContactEventDetector)
+from rcerrt_ros.execution.events import DEFAULT_DEBOUNCE, DEFAULT_OFF_THRESHOLD, ContactEvent, ContactEventDetector
 from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig, PlanExecutor,
                                            Twist as CoreTwist, ZERO_TWIST)
 from rcerrt_ros.nodes.conversions import plan_from_message
@@ -151,10 +150,13 @@ class ExecutorNode(Node):
         scenario (str): scenario whose gripper (sensors, rotation radius) is executed: a shipped
             name or a YAML path; a plan made for another scenario name is refused; read-only.
         control_rate (float): executor update rate [Hz]; read-only.
-        on_threshold (float): force [N] above which a sample counts towards contact; read-only.
+        on_threshold (float): force [N] above which a sample counts towards contact; 0 (default) =
+            the scenario's ``planner.contact_force_threshold``, which the planner predicts with;
+            read-only.
         off_threshold (float): force [N] below which a sample counts towards losing it; read-only.
         debounce (int): consecutive wrench samples for any contact change; read-only.
-        speed (float): commanded speed in the C-space metric [m/s]; read-only.
+        speed (float): commanded speed in the C-space metric [m/s]; 0 (default) = the scenario's
+            ``planner.execution_speed``, with which the planner predicts contact forces; read-only.
         settle_time (float): wait after a motion before the signature is read [s]; read-only.
         engage_time (float): a slide ignores contact losses this long after it starts [s]; read-only.
         hold_time (float): a guarded or slide motion keeps its twist this long after its
@@ -181,17 +183,19 @@ class ExecutorNode(Node):
             description='scenario whose gripper is executed: shipped name or YAML path', **read_only))
         self.declare_parameter('control_rate', 100.0, ParameterDescriptor(
             description='executor update rate [Hz]', floating_point_range=_range(10.0, 1000.0), **read_only))
-        self.declare_parameter('on_threshold', DEFAULT_ON_THRESHOLD, ParameterDescriptor(
-            description='force [N] above which a sample counts towards making contact',
-            floating_point_range=_range(0.001, 1000.0), **read_only))
+        self.declare_parameter('on_threshold', 0.0, ParameterDescriptor(
+            description="force [N] above which a sample counts towards making contact; 0 = the scenario's "
+                        'planner.contact_force_threshold (the planner predicts contacts with it)',
+            floating_point_range=_range(0.0, 1000.0), **read_only))
         self.declare_parameter('off_threshold', DEFAULT_OFF_THRESHOLD, ParameterDescriptor(
             description='force [N] below which a sample counts towards losing contact (<= on_threshold)',
             floating_point_range=_range(0.001, 1000.0), **read_only))
         self.declare_parameter('debounce', DEFAULT_DEBOUNCE, ParameterDescriptor(
             description='consecutive wrench samples needed for any contact change',
             integer_range=[IntegerRange(from_value=1, to_value=100)], **read_only))
-        self.declare_parameter('speed', defaults.speed, ParameterDescriptor(
-            description='commanded speed in the C-space metric [m/s]', floating_point_range=_range(0.001, 1.0),
+        self.declare_parameter('speed', 0.0, ParameterDescriptor(
+            description="commanded speed in the C-space metric [m/s]; 0 = the scenario's planner.execution_speed "
+                        '(the planner predicts contact forces with it)', floating_point_range=_range(0.0, 1.0),
             **read_only))
         self.declare_parameter('settle_time', defaults.settle_time, ParameterDescriptor(
             description='wait after a motion stops before the signature is read [s]',
@@ -208,7 +212,7 @@ class ExecutorNode(Node):
         self.declare_parameter('timeout_margin', defaults.timeout_margin, ParameterDescriptor(
             description='added to the primitive timeout [s]', floating_point_range=_range(0.0, 600.0), **read_only))
         self.declare_parameter('sensor_timeout', defaults.sensor_timeout, ParameterDescriptor(
-            description='a sensor silent this long fails the run with STALE_SENSORS [s]',
+            description='a sensor silent this long on the node clock fails the run with STALE_SENSORS [s]',
             floating_point_range=_range(0.01, 60.0), **read_only))
         self.declare_parameter('wall_sensor_timeout', 2.0, ParameterDescriptor(
             description='a sensor silent this long on the wall clock fails the run with STALE_SENSORS [s] '
@@ -228,13 +232,16 @@ class ExecutorNode(Node):
         core_logger.setLevel(logging.INFO)
         core_logger.addHandler(self._log_handler)
         self._scenario: Scenario = load_scenario(resolve_scenario_path(self.get_parameter('scenario').value))
+        settings = self._scenario.planner
         self._detector = ContactEventDetector(
-            self._scenario.gripper.sensors, on_threshold=self.get_parameter('on_threshold').value,
+            self._scenario.gripper.sensors,
+            on_threshold=self.get_parameter('on_threshold').value or settings.contact_force_threshold,
             off_threshold=self.get_parameter('off_threshold').value, debounce=self.get_parameter('debounce').value)
         self._config = ExecutorConfig.from_scenario(
-            self._scenario, accept_unloaded=bool(self.get_parameter('accept_unloaded').value), **{
+            self._scenario, speed=float(self.get_parameter('speed').value or settings.execution_speed),
+            accept_unloaded=bool(self.get_parameter('accept_unloaded').value), **{
                 name: float(self.get_parameter(name).value)
-                for name in ('speed', 'settle_time', 'engage_time', 'hold_time', 'timeout_factor', 'timeout_margin',
+                for name in ('settle_time', 'engage_time', 'hold_time', 'timeout_factor', 'timeout_margin',
                              'sensor_timeout', 'normal_tolerance')})
         self._sensor_timeout = self._config.sensor_timeout
         self._wall_sensor_timeout = max(float(self.get_parameter('wall_sensor_timeout').value), self._sensor_timeout)
@@ -268,7 +275,8 @@ class ExecutorNode(Node):
                                            clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
         self._publish_status(ExecutionState.IDLE, 0, 'ready')
         self.get_logger().info(f'executor ready: scenario {self._scenario.name!r}, sensors {", ".join(sensors)}, '
-                               f'control at {self.get_parameter("control_rate").value:g} Hz')
+                               f'control at {self.get_parameter("control_rate").value:g} Hz, speed '
+                               f'{self._config.speed:g} m/s, contact above {self._detector.on_threshold:g} N')
 
     # ------------------------------------------------------------------ time
     def _now(self) -> float:

@@ -107,7 +107,8 @@ class GripperSimNode(Node):
         noise_std (double[3]): sensor noise std of ``(fx [N], fy [N], tz [N m])``; read-only.
         bias (double[3]): sensor bias ``(fx, fy, tz)``, the same on every sensor; read-only.
         tracking (str): ``damper`` (the planner's contact model) or ``joints``; read-only.
-        damping (float): translational damping of the ``damper`` tracking [N s/m]; read-only.
+        damping (float): translational damping of the ``damper`` tracking [N s/m]; 0 (default) = the
+            scenario's ``gripper.damping`` (the planner's model uses it); read-only.
     """
 
     def __init__(self) -> None:
@@ -145,16 +146,16 @@ class GripperSimNode(Node):
             description='sensor bias (fx [N], fy [N], tz [N m]) on every sensor', **read_only))
         self.declare_parameter('tracking', 'damper', ParameterDescriptor(
             description=f'twist tracking mode: {" or ".join(TRACKING_MODES)}', **read_only))
-        self.declare_parameter('damping', 80.0, ParameterDescriptor(
-            description='translational damping of the damper tracking [N s/m]',
-            floating_point_range=_range(1.0, 10000.0), **read_only))
+        self.declare_parameter('damping', 0.0, ParameterDescriptor(
+            description="translational damping of the damper tracking [N s/m]; 0 = the scenario's gripper.damping",
+            floating_point_range=_range(0.0, 10000.0), **read_only))
 
         scenario = load_scenario(resolve_scenario_path(self.get_parameter('scenario').value))
         seeds = np.random.SeedSequence(int(self.get_parameter('seed').value)).spawn(2)
         self._rng = np.random.default_rng(seeds[0])
         self._world = GripperWorld(
             scenario, dt=PHYSICS_DT, tracking=self.get_parameter('tracking').value,
-            damping=self.get_parameter('damping').value, noise_std=self.get_parameter('noise_std').value,
+            damping=self.get_parameter('damping').value or scenario.gripper.damping, noise_std=self.get_parameter('noise_std').value,
             bias=self.get_parameter('bias').value, seed=int(seeds[1].generate_state(1)[0]))
         self._lock = threading.Lock()  # guards the world, the command and the pacing state
         self._activity = threading.Lock()  # held by callbacks that publish; destroy_node waits for it
