@@ -36,7 +36,7 @@ _LOG = logging.getLogger(__name__)
 SERIES_COLOURS = {'cerrt': '#f28e2b', 'rcerrt': '#4e79a7'}
 EXTRA_COLOURS = ('#59a14f', '#b07aa1', '#76b7b2', '#edc948', '#e15759', '#9c755f')
 #: Figure size [in] and resolution [dpi].
-FIGURE_SIZE, DPI = (7.5, 4.5), 120
+FIGURE_SIZE, DPI = (8.5, 4.5), 120
 #: Names of the figures.
 FIGURE_NAMES = ('planning_success', 'execution_success', 'planning_time')
 
@@ -88,6 +88,11 @@ def _save(figure: Figure, path: Path) -> Path:
     return path
 
 
+def _legend(axes: Axes) -> None:
+    """The legend right of the axes, clear of the bars and dots."""
+    axes.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+
+
 def _title(summaries: Sequence[GroupSummary], what: str) -> str:
     first = summaries[0]
     trials = sorted({s.trials for s in summaries})
@@ -114,7 +119,7 @@ def plot_planning_success(summaries: Sequence[GroupSummary], path: Path) -> Path
     axes.set_ylim(0, 115)
     axes.set_ylabel('planning success [%]')
     axes.set_title(_title(summaries, 'Planning success'), fontsize=10)
-    axes.legend(loc='lower left', fontsize=8)
+    _legend(axes)
     return _save(figure, path)
 
 
@@ -137,18 +142,18 @@ def plot_execution_success(summaries: Sequence[GroupSummary], rows: Sequence[dic
                      if series_label(r) == series and r['delta'] == s.delta and r['solved'] and r['executions']]
             jitter = rng.uniform(-0.25, 0.25, len(rates)) * layout.bar
             axes.scatter(x + jitter, rates, s=10, color='#222222', alpha=0.6, zorder=3, linewidths=0)
-            axes.text(x, 103, f'{s.executed_trials} plan{"s" if s.executed_trials != 1 else ""}', ha='center',
+            axes.text(x, 105, f'{s.executed_trials} plan{"s" if s.executed_trials != 1 else ""}', ha='center',
                       va='bottom', fontsize=8)
     layout.decorate(axes)
     axes.axhline(95, color='#999999', lw=0.8, ls='--', zorder=1)
-    axes.set_ylim(0, 115)
+    axes.set_ylim(-3, 118)
     executions = sorted({r['executions'] for r in rows if r['solved'] and r['executions']})
     per_plan = '' if not executions else (f', {executions[0]}' if len(executions) == 1
                                           else f', {executions[0]}–{executions[-1]}') + ' executions per plan'
     axes.set_ylabel('execution success [%]')
     axes.set_title(_title(summaries, 'Execution success in pymunk') + per_plan, fontsize=9)
     if any(s.executed_trials for s in summaries):
-        axes.legend(loc='lower left', fontsize=8)
+        _legend(axes)
     return _save(figure, path)
 
 
@@ -186,7 +191,7 @@ def plot_planning_time(summaries: Sequence[GroupSummary], rows: Sequence[dict[st
     axes.set_ylim(max(floor / 3, 1e-3), budget * 3)
     axes.set_ylabel('planning time [s]')
     axes.set_title(_title(summaries, 'Planning time'), fontsize=10)
-    axes.legend(loc='lower right', fontsize=7)
+    _legend(axes)
     return _save(figure, path)
 
 
