@@ -54,6 +54,21 @@ class _Latest:
             self.history.append(self._keep(message))
 
 
+def _call(node: Any, client: Any, request: Any, process: Any, attempts: int = 4, timeout: float = 5.0) -> Any:
+    """Call a service, asking again when no response comes (for calls that are safe to repeat).
+
+    With Fast DDS the first response of a service can be lost when the server sees the request
+    before its response writer has matched the client ("failed to send response (timeout)").
+    """
+    for attempt in range(attempts):
+        try:
+            return ros_harness.call_service(node, client, request, timeout=timeout, process=process)
+        except TimeoutError:
+            if attempt == attempts - 1:
+                raise
+    raise AssertionError('unreachable')
+
+
 # ---------------------------------------------------------------------------------------------- gripper_sim
 
 def test_gripper_sim_publishes_both_wrenches_at_least_at_100_hz(start_node, ros_node, record_property) -> None:
@@ -139,7 +154,7 @@ def test_gripper_sim_reset_draws_successive_starts_and_start_pose_teleports(star
     ros_harness.wait_for_service(ros_node, reset, timeout=20, process=sim)
     poses = [_pose(ros_harness.spin_until(ros_node, lambda: truth.message, timeout=20, process=sim))]
     for _ in range(2):
-        response = ros_harness.call_service(ros_node, reset, Trigger.Request(), process=sim)
+        response = _call(ros_node, reset, Trigger.Request(), sim)  # a repeat is one more draw
         assert response.success, response.message
         assert 'drawn from the belief' in response.message
         count = truth.count
@@ -156,7 +171,7 @@ def test_gripper_sim_reset_draws_successive_starts_and_start_pose_teleports(star
     def set_start(pose: tuple[float, float, float]) -> Any:
         value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=list(pose))
         request = SetParameters.Request(parameters=[Parameter(name='start_pose', value=value)])
-        return ros_harness.call_service(ros_node, set_parameters, request, process=sim).results[0]
+        return _call(ros_node, set_parameters, request, sim).results[0]
 
     in_floor = (0.9, -2.3, 0.0)
     result = set_start(in_floor)
@@ -165,7 +180,7 @@ def test_gripper_sim_reset_draws_successive_starts_and_start_pose_teleports(star
     assert result.successful, result.reason
     ros_harness.spin_until(ros_node, lambda: _pose(truth.message) == pytest.approx(NEAR_FLOOR, abs=1e-9),
                            timeout=10, process=sim, what='ground truth at start_pose')
-    response = ros_harness.call_service(ros_node, reset, Trigger.Request(), process=sim)
+    response = _call(ros_node, reset, Trigger.Request(), sim)
     assert response.success and '(start_pose)' in response.message, response.message
 
 
@@ -426,7 +441,7 @@ def test_executor_executes_the_latest_plan_on_request(start_node, ros_node) -> N
     sim, executor = _start_sim_and_executor(start_node)
     trigger = ros_node.create_client(Trigger, '/executor/execute_latest')
     ros_harness.wait_for_service(ros_node, trigger, timeout=30, process=executor)
-    response = ros_harness.call_service(ros_node, trigger, Trigger.Request(), process=executor)
+    response = _call(ros_node, trigger, Trigger.Request(), executor)  # safe to repeat without a plan
     assert not response.success and 'no plan' in response.message
     statuses = _Latest(keep=lambda message: message)
     ros_node.create_subscription(ExecutorStatus, '/executor/status', statuses, _latched(depth=50))
