@@ -107,3 +107,15 @@ def test_motion_noise_scales_each_particle_command(simulator):
     noise = np.array([[0.1, 0.0, 0.0], [-0.1, 0.0, 0.0]])
     outcome = simulator.simulate(particles, Action(ActionType.CONNECT, np.array([0.5, 0.0, 0.0])), noise)
     np.testing.assert_allclose(outcome.configs[:, 0], [0.55, 0.45], atol=1e-9)
+
+
+def test_pads_are_sensed_by_force_not_by_touch(model, simulator):
+    """A pad pressed into the floor is sensed; the same pad merely touching under a sideways push is not."""
+    down = simulator.simulate(np.array([[0.9, -1.2, 0.0]]), DOWN)
+    assert down.reason[0] == StopReason.SENSED_CONTACT
+    force = down.forces[0, 0]
+    assert np.linalg.norm(force) > simulator.force_threshold and force[1] > 0.0   # pushes up on the left pad
+    lift = simulator.simulate(down.configs, Action(ActionType.CONNECT, np.array([0.0, 0.0005, 0.0])))
+    assert not lift.sensed.any()
+    assert down.ambiguous(1.0, 1.0).tolist() == [False]
+    assert down.ambiguous(np.linalg.norm(force), 1.5).tolist() == [True]

@@ -310,8 +310,12 @@ class CerrtPlanner:
         return self.simulator.simulate(particles, action, noise, start_sensed)
 
     def _valid_outcome(self, outcome: Outcome) -> bool:
+        """No failed simulation, and no pad force so close to the detector threshold that the
+        executor may or may not report it."""
         return bool(np.all(outcome.penetration <= MAX_PENETRATION)
-                    and not np.any(outcome.reason == StopReason.STEP_LIMIT))
+                    and not np.any(outcome.reason == StopReason.STEP_LIMIT)
+                    and not np.any(outcome.ambiguous(self.settings.contact_force_threshold,
+                                                     self.settings.force_margin)))
 
     def _state(self, outcome: Outcome, members: np.ndarray, travel_bin: int = -1) -> BeliefState:
         normals = outcome.normals[members].sum(axis=0)

@@ -166,6 +166,8 @@ class PlannerSettings:
             damping it sets the contact forces the model predicts (keep equal to the executor's).
         contact_force_threshold: Force [N] at which the executor's detector reports a contact
             (keep equal to the executor's ``on_threshold``).
+        force_margin: Outcomes with a pad force within this factor of the threshold (either
+            side) are rejected: the executor may or may not report such a contact.
     """
 
     gamma: float = 0.7
@@ -187,6 +189,7 @@ class PlannerSettings:
     travel_resolution: float = 0.1
     execution_speed: float = 0.1
     contact_force_threshold: float = 1.0
+    force_margin: float = 1.0
 
 
 @dataclass(frozen=True)

@@ -85,6 +85,14 @@ class Outcome:
         forces: ``(P, S, 2)`` quasi-static force on each sensor pad at the end, gripper frame [N].
     """
 
+    def ambiguous(self, threshold: float, margin: float) -> np.ndarray:
+        """Particles with a pad force within a factor ``margin`` of ``threshold`` (either side).
+
+        Such a contact may or may not be reported at run time: a plan must not rely on it.
+        """
+        magnitude = np.linalg.norm(self.forces, axis=2)
+        return np.any((magnitude > threshold / margin) & (magnitude < threshold * margin), axis=1)
+
     configs: np.ndarray
     bits: np.ndarray
     normals: np.ndarray
