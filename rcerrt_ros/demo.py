@@ -1,0 +1,306 @@
+"""``python -m rcerrt_ros demo``: the three nodes as processes, one plan, one execution, a readable log.
+
+It does what a ROS user does by hand (``ros2 run`` the three nodes, call ``/rcerrt/compute_plan``,
+echo ``/executor/contact_events``), from one command: start ``gripper_sim``, ``executor`` and
+``planner``, ask for a plan of the scenario, execute it with the ExecutePlan action from the true
+start the simulator drew from the start belief, and print the actions, contact events, branch
+choices and the outcome (object between the fingers or not, final pose error). Pictures of the
+plan and of the execution are written next to the plan JSON. Exit code 0 on success.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from rcerrt_ros.exceptions import RcerrtError
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class NodeProcesses:
+    """Starts node executables in their own process groups and always stops them.
+
+    Args:
+        log_dir: Folder of the per-node log files.
+        env: Environment of the processes.
+    """
+
+    def __init__(self, log_dir: Path, env: dict[str, str]) -> None:
+        self.log_dir = log_dir
+        self.env = env
+        self.processes: list[tuple[str, subprocess.Popen, object]] = []
+
+    @staticmethod
+    def executable(name: str) -> str:
+        """Path of an installed node executable (venv ``bin/`` or the ament ``lib/rcerrt_ros``).
+
+        Raises:
+            RcerrtError: when it is not installed.
+        """
+        candidates = [Path(sys.prefix) / 'bin' / name]
+        for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+            if prefix:
+                candidates.append(Path(prefix) / 'lib' / 'rcerrt_ros' / name)
+        for candidate in candidates:
+            if candidate.is_file() and os.access(candidate, os.X_OK):
+                return str(candidate)
+        found = shutil.which(name)
+        if found:
+            return found
+        raise RcerrtError(f'node executable {name!r} is not installed (run make install or colcon build)')
+
+    def start(self, name: str, parameters: dict[str, object], params_file: Path | None) -> None:
+        """Start ``name`` with ``--ros-args`` parameters."""
+        command = [self.executable(name), '--ros-args']
+        if params_file is not None and params_file.is_file():
+            command += ['--params-file', str(params_file)]
+        for key, value in parameters.items():
+            command += ['-p', f'{key}:={value}']
+        log = open(self.log_dir / f'{name}.log', 'w', encoding='utf-8')
+        process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=self.env,
+                                   start_new_session=True)
+        self.processes.append((name, process, log))
+
+    def check_alive(self) -> None:
+        """Raise when a node died.
+
+        Raises:
+            RcerrtError: naming the node and its log file.
+        """
+        for name, process, _ in self.processes:
+            if process.poll() is not None:
+                raise RcerrtError(f'node {name} exited with code {process.returncode}; see {self.log_dir / name}.log')
+
+    def stop(self) -> None:
+        """SIGINT, then SIGTERM, then SIGKILL to every process group."""
+        for sig, wait in ((signal.SIGINT, 5.0), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            alive = [(n, p) for n, p, _ in self.processes if p.poll() is None]
+            for _, process in alive:
+                try:
+                    os.killpg(process.pid, sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + wait
+            for _, process in alive:
+                try:
+                    process.wait(timeout=max(0.0, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    pass
+        for _, _, log in self.processes:
+            log.close()
+
+
+def _share_config() -> Path | None:
+    from rcerrt_ros.planning.scenario import scenario_dirs
+    folders = scenario_dirs()
+    return folders[0] if folders else None
+
+
+def _yaw(orientation) -> float:
+    return 2.0 * math.atan2(orientation.z, orientation.w)
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    """Run the demo; see the module docstring."""
+    import rclpy
+    from rclpy.action import ActionClient
+    from rclpy.executors import SingleThreadedExecutor
+
+    from geometry_msgs.msg import PoseStamped
+    from rcerrt_msgs.action import ExecutePlan
+    from rcerrt_msgs.msg import Belief, Configuration2D, ContactEvent, ExecutorStatus
+    from rcerrt_msgs.srv import ComputePlan
+
+    from rcerrt_ros.nodes.conversions import plan_from_message
+    from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
+
+    scenario = load_scenario(resolve_scenario_path(args.scenario))
+    out_dir = Path(args.out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    log_dir = Path(tempfile.mkdtemp(prefix='rcerrt_demo_logs_'))
+    env = dict(os.environ)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', env['ROS_AUTOMATIC_DISCOVERY_RANGE'])
+    config = _share_config()
+    nodes = NodeProcesses(log_dir, env)
+    print(f'[demo] scenario {scenario.name!r}; node logs in {log_dir}')
+    started = time.monotonic()
+    try:
+        nodes.start('gripper_sim', {'scenario': str(resolve_scenario_path(args.scenario)), 'seed': args.trial_seed,
+                                    'real_time_factor': args.real_time_factor, 'publish_clock': True},
+                    config / 'gripper_sim.yaml' if config else None)
+        nodes.start('executor', {'scenario': str(resolve_scenario_path(args.scenario)), 'use_sim_time': True},
+                    config / 'executor.yaml' if config else None)
+        nodes.start('planner', {'scenario': str(resolve_scenario_path(args.scenario))},
+                    config / 'planner.yaml' if config else None)
+        rclpy.init()
+        node = rclpy.create_node('rcerrt_demo')
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        spin_lock = threading.Lock()
+
+        def spin_until(condition, timeout: float, what: str):
+            deadline = time.monotonic() + timeout
+            while time.monotonic() < deadline:
+                nodes.check_alive()
+                value = condition()
+                if value:
+                    return value
+                with spin_lock:
+                    executor.spin_once(timeout_sec=0.05)
+            raise RcerrtError(f'{what} did not happen within {timeout:.0f} s; node logs in {log_dir}')
+
+        poses: list[list[float]] = []
+        events: list[dict] = []
+        t0 = [None]
+
+        def on_pose(message: PoseStamped) -> None:
+            stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+            poses.append([stamp, message.pose.position.x, message.pose.position.y, _yaw(message.pose.orientation)])
+
+        def on_event(message: ContactEvent) -> None:
+            stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+            pose = poses[-1][1:] if poses else [float('nan')] * 3
+            verb = 'made' if message.in_contact else 'lost'
+            print(f'[event] {message.sensor}.{message.side} contact {verb}: force {message.force:.1f} N, '
+                  f'normal ({message.normal.x:+.2f}, {message.normal.y:+.2f})')
+            events.append({'t': stamp, 'sensor': message.sensor, 'side': message.side,
+                           'normal': [message.normal.x, message.normal.y], 'force': message.force,
+                           'in_contact': message.in_contact, 'pose': pose})
+
+        last_status = ['']
+
+        def on_status(message: ExecutorStatus) -> None:
+            if message.message and message.message != last_status[0]:
+                last_status[0] = message.message
+                print(f'[executor] {message.state}: {message.message}')
+
+        node.create_subscription(PoseStamped, '/gripper/ground_truth', on_pose, 10)
+        node.create_subscription(ContactEvent, '/executor/contact_events', on_event, 50)
+        from rcerrt_ros.nodes.planner_node import LATCHED
+        node.create_subscription(ExecutorStatus, '/executor/status', on_status, LATCHED)
+        plan_client = node.create_client(ComputePlan, '/rcerrt/compute_plan')
+        execute_client = ActionClient(node, ExecutePlan, '/executor/execute_plan')
+        spin_until(plan_client.service_is_ready, 60.0, 'the planner service')
+        spin_until(execute_client.server_is_ready, 60.0, 'the executor action')
+        spin_until(lambda: poses, 60.0, 'the first ground-truth pose')
+        true_start = poses[-1][1:]
+        print(f'[demo] true start (drawn by the simulator from the belief, seed {args.trial_seed}): '
+              f'({true_start[0]:.3f}, {true_start[1]:.3f}, {true_start[2]:.3f})')
+
+        request = ComputePlan.Request()
+        request.options.seed = args.seed
+        request.options.time_budget = args.time_budget
+        request.options.planner = args.planner
+        if args.delta is not None:
+            mean, std = scenario.start.mean, scenario.start.std.copy()
+            std[2] = args.delta
+            request.start = Belief(mean=Configuration2D(x=mean[0], y=mean[1], theta=mean[2]),
+                                   std=Configuration2D(x=std[0], y=std[1], theta=std[2]),
+                                   particle_count=scenario.start.particles)
+        print(f'[demo] planning with {args.planner} (budget {args.time_budget:.0f} s, seed {args.seed}) ...')
+        future = plan_client.call_async(request)
+        spin_until(future.done, args.time_budget + 60.0, 'the planning response')
+        response = future.result()
+        if response.error_code != ComputePlan.Response.NONE:
+            print(f'[demo] planning failed (error {response.error_code}): {response.error_msg}')
+            return EXIT_FAILED
+        plan = plan_from_message(response.plan)
+        plan_path = out_dir / 'plan.json'
+        plan.save(plan_path)
+        print(f'[demo] plan found in {response.planning_time:.2f} s, written to {plan_path}')
+        print(plan.summary())
+
+        feedback_node = [-1]
+
+        def on_feedback(message) -> None:
+            if message.feedback.current_node != feedback_node[0]:
+                feedback_node[0] = message.feedback.current_node
+                print(f'[action] towards node {message.feedback.current_node}: {message.feedback.status}')
+
+        goal_future = execute_client.send_goal_async(ExecutePlan.Goal(plan=response.plan), feedback_callback=on_feedback)
+        spin_until(goal_future.done, 30.0, 'the executor accepting the plan')
+        handle = goal_future.result()
+        if not handle.accepted:
+            print('[demo] the executor rejected the plan')
+            return EXIT_FAILED
+        result_future = handle.get_result_async()
+        spin_until(result_future.done, args.execution_timeout, 'the end of the execution')
+        result = result_future.result().result
+        spin_until(lambda: poses, 5.0, 'a final pose')
+        final = np.array(poses[-1][1:])
+        in_goal = bool(scenario.goal.contains(final[None])[0])
+        error = final - scenario.goal.center
+        error[2] = (error[2] + math.pi) % (2 * math.pi) - math.pi
+        for text in result.branches_taken:
+            print(f'[branch] {text}')
+        success = bool(result.success) and in_goal
+        print(f'[demo] executor: {"succeeded" if result.success else "failed"} '
+              f'({result.error_msg or "no error"}); visited nodes {list(result.visited_nodes)}')
+        print(f'[demo] final true pose ({final[0]:.3f}, {final[1]:.3f}, {final[2]:.3f}); error to the goal centre '
+              f'({error[0]:+.3f} m, {error[1]:+.3f} m, {error[2]:+.3f} rad)')
+        print(f'[demo] outcome: {"the object is between the fingers" if in_goal else "the object is NOT between the fingers"}'
+              f' -> {"SUCCESS" if success else "FAILURE"} (wall time {time.monotonic() - started:.1f} s)')
+        if not args.no_pictures:
+            _pictures(plan, scenario, out_dir, poses, events, result, true_start, success, in_goal, final, error, args)
+        node.destroy_node()
+        return EXIT_OK if success else EXIT_FAILED
+    finally:
+        try:
+            rclpy.try_shutdown()
+        except Exception:  # noqa: BLE001 - shutting down after an error must not hide it
+            pass
+        nodes.stop()
+
+
+def _pictures(plan, scenario, out_dir: Path, poses, events, result, true_start, success, in_goal, final, error,
+              args) -> None:
+    """Write plan.png, run.json and run.png (matplotlib) and print their paths."""
+    from rcerrt_ros.execution.trace import ExecutionTrace
+    from rcerrt_ros.rendering import render_plan, render_trace
+
+    start_time = poses[0][0] if poses else 0.0
+    trace = ExecutionTrace(scenario.name, plan.planner, args.trial_seed, list(true_start),
+                           {'min': scenario.goal.lower.tolist(), 'max': scenario.goal.upper.tolist()}, 50.0)
+    trace.poses = [[p[0] - start_time, p[1], p[2], p[3]] for p in poses]
+    trace.contact_events = [dict(e, t=e['t'] - start_time) for e in events]
+    trace.outcome = {'success': success, 'in_goal': in_goal, 'state': 'SUCCEEDED' if result.success else 'FAILED',
+                     'error_code': int(result.error_code), 'error_name': '', 'error_msg': result.error_msg,
+                     'final_pose': final.tolist(), 'pose_error': error.tolist(),
+                     'visited_nodes': list(result.visited_nodes), 'branches_taken': list(result.branches_taken),
+                     'sim_time': trace.poses[-1][0] if trace.poses else 0.0, 'wall_time': 0.0}
+    trace_path = out_dir / 'run.json'
+    trace.save(trace_path)
+    plan_png = render_plan(plan, scenario, out_dir / 'plan.png')
+    run_png = render_trace(trace, scenario, out_dir / 'run.png')
+    print(f'[demo] pictures: {plan_png} (plan), {run_png} (execution); trace {trace_path}')
+
+
+def configure_demo_parser(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``demo``."""
+    parser.add_argument('--scenario', default='grasp', help='scenario (default: grasp)')
+    parser.add_argument('--planner', default='rcerrt', choices=('rcerrt', 'cerrt'))
+    parser.add_argument('--delta', type=float, default=None, help='orientation std of the start belief [rad]')
+    parser.add_argument('--seed', type=int, default=1, help='planner seed (default 1)')
+    parser.add_argument('--trial-seed', type=int, default=3, help='seed of the true start drawn by the simulator')
+    parser.add_argument('--time-budget', type=float, default=60.0, help='planning time [s]')
+    parser.add_argument('--real-time-factor', type=float, default=4.0, help='simulation speed-up (default 4)')
+    parser.add_argument('--execution-timeout', type=float, default=300.0, help='wall-clock limit of the execution [s]')
+    parser.add_argument('--out-dir', default='demo_output', help='folder for plan.json, run.json and pictures')
+    parser.add_argument('--no-pictures', action='store_true', help='do not render plan.png and run.png')
+
+
+SUBCOMMANDS = {'demo': ('run the three nodes, plan and execute the scenario once', configure_demo_parser, run_demo)}
