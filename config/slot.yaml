@@ -43,7 +43,7 @@ gripper:
       box: {center: [0.371, -0.688], size: [0.133, 0.092]}
       sides: {tip: [0, -1], outer: [1, 0], inner: [-1, 0]}
   max_force: 20.0    # [N] bound of the force tracking the commanded twist (simulator)
-  max_torque: 5.0    # [N m] bound of the torque; above the 4 N m a blocked 0.2 rad/s turn asks for
+  max_torque: 2.0    # [N m] bound of the torque
   damping: 80.0      # [N s/m] gain of the twist tracking (rotation: times 0.5^2); sets the contact forces
 
 start:
