@@ -1,0 +1,79 @@
+"""End to end over DDS: the three executables, ComputePlan, then ExecutePlan on the simulated gripper.
+
+Sim time: gripper_sim publishes /clock and the executor runs on it, so the execution does not depend
+on how fast this machine steps the physics.
+"""
+
+import math
+
+import numpy as np
+
+import pytest
+from geometry_msgs.msg import PoseStamped
+from rclpy.action import ActionClient
+
+from rcerrt_msgs.action import ExecutePlan
+from rcerrt_msgs.msg import Belief, Configuration2D
+from rcerrt_msgs.srv import ComputePlan
+
+from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
+from ros_harness import call_service, spin_until, wait_for_action_server, wait_for_message, wait_for_service
+
+GOAL = load_scenario(resolve_scenario_path('grasp')).goal
+
+
+def start_system(start_node, trial_seed: int, start_pose: list[float] | None = None):
+    sim_args = ['-p', f'seed:={trial_seed}', '-p', 'publish_clock:=true', '-p', 'real_time_factor:=3.0']
+    if start_pose is not None:
+        sim_args += ['-p', 'start_pose:=[' + ','.join(str(v) for v in start_pose) + ']']
+    processes = [start_node('gripper_sim', ros_args=sim_args),
+                 start_node('executor', ros_args=['-p', 'use_sim_time:=true']),
+                 start_node('planner')]
+    return processes
+
+
+def plan_and_execute(ros_node, processes, request: ComputePlan.Request, timeout: float = 400.0):
+    planner = processes[2]
+    plan_client = ros_node.create_client(ComputePlan, '/rcerrt/compute_plan')
+    wait_for_service(ros_node, plan_client, timeout=60.0, process=planner)
+    response = call_service(ros_node, plan_client, request, timeout=request.options.time_budget + 60.0,
+                            process=planner)
+    assert response.error_code == ComputePlan.Response.NONE, response.error_msg
+    client = ActionClient(ros_node, ExecutePlan, '/executor/execute_plan')
+    wait_for_action_server(ros_node, client, timeout=60.0, process=processes[1])
+    goal_future = client.send_goal_async(ExecutePlan.Goal(plan=response.plan))
+    spin_until(ros_node, goal_future.done, timeout=30.0, process=processes[1])
+    handle = goal_future.result()
+    assert handle.accepted
+    result_future = handle.get_result_async()
+    spin_until(ros_node, result_future.done, timeout=timeout, process=processes[1], what='execution result')
+    result = result_future.result().result
+    pose = wait_for_message(ros_node, PoseStamped, '/gripper/ground_truth', timeout=10.0, process=processes[0])
+    theta = 2.0 * math.atan2(pose.pose.orientation.z, pose.pose.orientation.w)
+    final = [pose.pose.position.x, pose.pose.position.y, theta]
+    return response, result, final
+
+
+def test_low_uncertainty_plan_executes(start_node, ros_node):
+    processes = start_system(start_node, trial_seed=0, start_pose=[0.004, -0.553, 0.008])
+    request = ComputePlan.Request()
+    request.start = Belief(mean=Configuration2D(x=0.0, y=-0.55, theta=0.0),
+                           std=Configuration2D(x=0.01, y=0.01, theta=0.01), particle_count=20)
+    request.options.time_budget = 30.0
+    response, result, final = plan_and_execute(ros_node, processes, request)
+    assert result.success, result.error_msg
+    assert GOAL.contains(np.array([final]))[0], final
+
+
+@pytest.mark.slow
+def test_branching_plan_at_delta_07_picks_a_branch_from_a_sensed_event(start_node, ros_node):
+    # The scenario's default belief (delta 0.7); planner seed 1; the simulator's first draw with seed 3.
+    processes = start_system(start_node, trial_seed=3)
+    request = ComputePlan.Request()
+    request.options.seed = 1
+    request.options.time_budget = 90.0
+    response, result, final = plan_and_execute(ros_node, processes, request)
+    assert any(node.is_branch_point for node in response.plan.nodes)
+    assert any('fingertip' in text for text in result.branches_taken), list(result.branches_taken)
+    assert result.success, result.error_msg
+    assert GOAL.contains(np.array([final]))[0], final
