@@ -47,8 +47,12 @@ def main() -> None:
     cases = {
         # free space, then the pads land on the floor (0.74 m down); length 1 m
         'guarded 1 m down onto the floor, delta 0.01': (above, Action(ActionType.GUARDED, np.array([0.0, -1.0, 0.0]))),
-        # along the floor until the right finger meets the east wall (about 0.5 m of the 1 m)
-        'slide 1 m along the floor, delta 0.01': (on_floor, Action(ActionType.SLIDE, np.array([1.0, -0.05, 0.0]))),
+        # along the floor towards the object until the left pad's outer face meets it (a sensed
+        # change, after about 0.3 m of the 1 m)
+        'slide 1 m along the floor, delta 0.01': (on_floor, Action(ActionType.SLIDE, np.array([-1.0, -0.05, 0.0]))),
+        # along the floor into the east wall, which only the finger body touches: no sensed change,
+        # so the slide goes on jammed for its whole length
+        'slide 1 m into a wall (silent, jams)': (on_floor, Action(ActionType.SLIDE, np.array([1.0, -0.05, 0.0]))),
         # tilted particles land on one pad; those touching early keep pivoting until the event
         'guarded 1 m down, delta 0.15 (pivots)': (tilted, Action(ActionType.GUARDED, np.array([0.0, -1.0, 0.0]))),
     }

@@ -457,18 +457,18 @@ class ForwardSimulator:
         impulse = np.zeros(gaps.shape)
         step_x, step_y, step_t = desired[:, 0].copy(), desired[:, 1].copy(), desired[:, 2].copy()
         iterations = 1 if jac.shape[1] == 1 else self.solver_iterations
+        columns = [impulse[:, k] for k in range(jac.shape[1])]
         for _ in range(iterations):
-            largest = 0.0
-            for k, (jx, jy, jt, gap, inv_mass, sx, sy, st) in enumerate(rows):
+            previous = impulse.copy()
+            for column, (jx, jy, jt, gap, inv_mass, sx, sy, st) in zip(columns, rows):
                 residual = jx * step_x + jy * step_y + jt * step_t + gap
-                updated = np.maximum(impulse[:, k] - residual * inv_mass, 0.0)
-                change = updated - impulse[:, k]
+                updated = np.maximum(column - residual * inv_mass, 0.0)
+                change = updated - column
                 step_x += sx * change
                 step_y += sy * change
                 step_t += st * change
-                impulse[:, k] = updated
-                largest = max(largest, float(np.max(np.abs(change))))
-            if largest < 1e-10:
+                column[:] = updated
+            if np.max(np.abs(impulse - previous)) < 1e-9:
                 break
         step = np.stack([step_x, step_y, step_t], axis=1)
         return (step, impulse) if with_impulse else step
