@@ -11,7 +11,6 @@ import argparse
 import multiprocessing
 import statistics
 
-import numpy as np
 
 from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import Problem, Termination

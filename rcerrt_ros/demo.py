@@ -165,7 +165,6 @@ def run_demo(args: argparse.Namespace) -> int:
 
         poses: list[list[float]] = []
         events: list[dict] = []
-        t0 = [None]
 
         def on_pose(message: PoseStamped) -> None:
             stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9

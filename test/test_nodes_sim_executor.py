@@ -156,8 +156,10 @@ def test_gripper_sim_reset_draws_successive_starts_and_start_pose_teleports(star
         response = _call(ros_node, reset, Trigger.Request(), sim)  # a repeat is one more draw
         assert response.success, response.message
         assert 'drawn from the belief' in response.message
-        count = truth.count
-        ros_harness.spin_until(ros_node, lambda: truth.count > count, timeout=10, process=sim)
+        # Periodic ground truth keeps coming: wait for the teleported pose, not merely a new message.
+        previous = poses[-1]
+        ros_harness.spin_until(ros_node, lambda: _pose(truth.message) != pytest.approx(previous, abs=1e-9),
+                               timeout=10, process=sim, what='ground truth at the new draw')
         poses.append(_pose(truth.message))
     # Grasp belief: mean (0, -0.55, 0), std (0.01, 0.01, 0.7), truncated at 2 std.
     for x, y, theta in poses:

@@ -3,7 +3,6 @@
 import math
 
 import pytest
-import rclpy
 from rclpy.action import ActionClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 

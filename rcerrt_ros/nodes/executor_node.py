@@ -13,14 +13,13 @@ import threading
 import time
 from dataclasses import dataclass, field, replace
 
-import rclpy
 from geometry_msgs.msg import Twist, WrenchStamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
 from rclpy.task import Future
@@ -31,6 +30,7 @@ from rcerrt_msgs.action import ExecutePlan
 from rcerrt_msgs.msg import ContactEvent as ContactEventMsg, ExecutorStatus, ReactivePlan
 
 from rcerrt_ros.exceptions import ExecutionError, RcerrtError
+from rcerrt_ros.nodes import spin_node
 from rcerrt_ros.execution.events import DEFAULT_DEBOUNCE, DEFAULT_OFF_THRESHOLD, ContactEvent, ContactEventDetector
 from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig, PlanExecutor,
                                            Twist as CoreTwist, ZERO_TWIST)
@@ -551,27 +551,7 @@ class ExecutorNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Run the executor node."""
-    rclpy.init(args=args)
-    try:
-        node = ExecutorNode()
-    except RcerrtError as error:
-        rclpy.logging.get_logger('executor').fatal(f'cannot start: {error}')
-        rclpy.try_shutdown()
-        raise SystemExit(1) from error
-    executor = SingleThreadedExecutor()
-    try:
-        rclpy.spin(node, executor=executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        # rclpy's SIGINT handler may shut the context down while the executor builds its wait
-        # set (an RCLError): that is a shutdown, not a failure. Anything else is re-raised.
-        if rclpy.ok():
-            raise
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(ExecutorNode, SingleThreadedExecutor, 'executor', args)
 
 
 if __name__ == '__main__':

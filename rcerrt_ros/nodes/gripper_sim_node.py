@@ -12,14 +12,13 @@ import time
 from collections.abc import Sequence
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import PoseStamped, Twist, WrenchStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterUninitializedException
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
@@ -27,6 +26,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Trigger
 
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
+from rcerrt_ros.nodes import spin_node
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 from rcerrt_ros.sim.gripper_world import TRACKING_MODES, GripperWorld, Wrench
 
@@ -380,27 +380,7 @@ class GripperSimNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Run the gripper simulator node."""
-    rclpy.init(args=args)
-    try:
-        node = GripperSimNode()
-    except RcerrtError as error:
-        rclpy.logging.get_logger('gripper_sim').fatal(f'cannot start: {error}')
-        rclpy.try_shutdown()
-        raise SystemExit(1) from error
-    executor = MultiThreadedExecutor(num_threads=2)
-    try:
-        rclpy.spin(node, executor=executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        # rclpy's SIGINT handler may shut the context down while the executor builds its wait
-        # set (an RCLError): that is a shutdown, not a failure. Anything else is re-raised.
-        if rclpy.ok():
-            raise
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(GripperSimNode, lambda: MultiThreadedExecutor(num_threads=2), 'gripper_sim', args)
 
 
 if __name__ == '__main__':

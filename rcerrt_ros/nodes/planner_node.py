@@ -5,11 +5,10 @@ from __future__ import annotations
 import threading
 import time
 
-import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.action import ActionClient, ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -19,6 +18,7 @@ from rcerrt_msgs.action import ComputePlan as ComputePlanAction, ExecutePlan
 from rcerrt_msgs.msg import ReactivePlan
 from rcerrt_msgs.srv import ComputePlan
 
+from rcerrt_ros.nodes import spin_node
 from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.nodes.conversions import plan_to_message, request_to_problem, statistics_to_message
 from rcerrt_ros.nodes.markers import marker_array
@@ -227,17 +227,7 @@ class PlannerNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Run the planner node."""
-    rclpy.init(args=args)
-    node = PlannerNode()
-    executor = MultiThreadedExecutor(num_threads=4)
-    try:
-        rclpy.spin(node, executor=executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(PlannerNode, lambda: MultiThreadedExecutor(num_threads=4), 'planner', args)
 
 
 if __name__ == '__main__':

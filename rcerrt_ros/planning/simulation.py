@@ -184,8 +184,6 @@ class ForwardSimulator:
         running = np.linalg.norm(command * self._metric, axis=1) > 1e-12
 
         pairs = model.pair_distances(configs)
-        summary = model.summarize(configs, pairs, with_penetration=False)
-        end_bits, end_normals = summary.bits.copy(), summary.normals.copy()
         end_forces = self.pad_forces(configs, pairs, command)
         if start_sensed is None:
             start_sensed = self.sensed_from_forces(end_forces)
@@ -472,8 +470,6 @@ class ForwardSimulator:
                 break
         step = np.stack([step_x, step_y, step_t], axis=1)
         return (step, impulse) if with_impulse else step
-
-        return step, (touch_a, touch_b)
 
     def _first_hit(self, start: tuple[np.ndarray, ...], end: tuple[np.ndarray, ...],
                    touch: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
