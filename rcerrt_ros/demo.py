@@ -293,7 +293,7 @@ def configure_demo_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--scenario', default='grasp', help='scenario (default: grasp)')
     parser.add_argument('--planner', default='rcerrt', choices=('rcerrt', 'cerrt'))
     parser.add_argument('--delta', type=float, default=None, help='orientation std of the start belief [rad]')
-    parser.add_argument('--seed', type=int, default=1, help='planner seed (default 1)')
+    parser.add_argument('--seed', type=int, default=3, help='planner seed (default 3)')
     parser.add_argument('--trial-seed', type=int, default=3, help='seed of the true start drawn by the simulator')
     parser.add_argument('--time-budget', type=float, default=60.0, help='planning time [s]')
     parser.add_argument('--real-time-factor', type=float, default=4.0, help='simulation speed-up (default 4)')

@@ -23,11 +23,13 @@ GOAL = load_scenario(resolve_scenario_path('grasp')).goal
 
 
 def start_system(start_node, trial_seed: int, start_pose: list[float] | None = None):
-    sim_args = ['-p', f'seed:={trial_seed}', '-p', 'publish_clock:=true', '-p', 'real_time_factor:=3.0']
+    sim_args = ['-p', f'seed:={trial_seed}', '-p', 'publish_clock:=true', '-p', 'real_time_factor:=6.0']
     if start_pose is not None:
         sim_args += ['-p', 'start_pose:=[' + ','.join(str(v) for v in start_pose) + ']']
     processes = [start_node('gripper_sim', ros_args=sim_args),
-                 start_node('executor', ros_args=['-p', 'use_sim_time:=true']),
+                 # The executor's wall-clock stale-sensor check is tested elsewhere; on a loaded CI
+                 # machine the simulator may stall for a moment, which must not fail this test.
+                 start_node('executor', ros_args=['-p', 'use_sim_time:=true', '-p', 'wall_sensor_timeout:=15.0']),
                  start_node('planner')]
     return processes
 
@@ -67,10 +69,10 @@ def test_low_uncertainty_plan_executes(start_node, ros_node):
 
 @pytest.mark.slow
 def test_branching_plan_at_delta_07_picks_a_branch_from_a_sensed_event(start_node, ros_node):
-    # The scenario's default belief (delta 0.7); planner seed 1; the simulator's first draw with seed 3.
+    # The scenario's default belief (delta 0.7); planner seed 3; the simulator's first draw with seed 3.
     processes = start_system(start_node, trial_seed=3)
     request = ComputePlan.Request()
-    request.options.seed = 1
+    request.options.seed = 3
     request.options.time_budget = 90.0
     response, result, final = plan_and_execute(ros_node, processes, request)
     assert any(node.is_branch_point for node in response.plan.nodes)

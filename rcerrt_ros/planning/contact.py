@@ -110,6 +110,9 @@ class ContactModel:
         surface_index = {name: i for i, name in enumerate(self.world_surfaces)}
         self.world_edge_surface = np.array([surface_index[n] for b in bodies for n in b.edge_names])
         self.world_body_ranges = _ranges([len(b.vertices) for b in bodies])
+        # The body of each world surface (a surface name shared by bodies maps to the first one).
+        self.world_surface_body = np.array([next(i for i, b in enumerate(bodies) if name in b.edge_names)
+                                            for name in self.world_surfaces])
         # For a world vertex, its two adjacent edges (the one ending and the one starting there).
         adjacent = []
         for start, count in self.world_body_ranges:
@@ -247,6 +250,14 @@ class ContactModel:
         total = normals[..., self.sensor_surface_ids[sensor_index], :].sum(axis=-2)
         norm = np.linalg.norm(total, axis=-1, keepdims=True)
         return np.where(norm > 1e-12, total / np.maximum(norm, 1e-12), 0.0)
+
+    def wedged_pads(self, bits: np.ndarray) -> bool:
+        """Whether a sensor pad touches two surfaces of one world body (it sits on a corner)."""
+        for ids in self.sensor_surface_ids:
+            bodies = self.world_surface_body[np.nonzero(np.any(bits[ids, :], axis=0))[0]]
+            if len(bodies) != len(set(bodies.tolist())):
+                return True
+        return False
 
     def has_silent_contact(self, bits: np.ndarray) -> np.ndarray:
         """Whether a palm or finger body touches the world, per particle."""

@@ -337,7 +337,14 @@ class CerrtPlanner:
         return self._state(outcome, np.arange(len(particles)))
 
     def _acceptable(self, state: BeliefState) -> bool:
-        """Whether a consistent end state may enter the tree (no silent contacts unless allowed)."""
+        """Whether a consistent end state may enter the tree.
+
+        Rejected: silent contacts (unless allowed), and pads wedged on a corner (touching two
+        surfaces of one body), where the frictionless model cannot tell whether the pad hooks or
+        slips off, so the executor's signature cannot be predicted.
+        """
+        if self.model.wedged_pads(state.bits):
+            return False
         if self.settings.allow_silent_contacts:
             return True
         return not bool(np.any(np.any(state.bits, axis=1) & ~self.model.is_sensor_surface))
