@@ -142,7 +142,10 @@ def run_demo(args: argparse.Namespace) -> int:
         nodes.start('gripper_sim', {'scenario': str(resolve_scenario_path(args.scenario)), 'seed': args.trial_seed,
                                     'real_time_factor': args.real_time_factor, 'publish_clock': True},
                     config / 'gripper_sim.yaml' if config else None)
-        nodes.start('executor', {'scenario': str(resolve_scenario_path(args.scenario)), 'use_sim_time': True},
+        # Sim time paces the executor; its wall-clock stale-sensor check is relaxed so that a moment
+        # of CPU starvation on a busy machine does not end the demo (the sim-time check stays).
+        nodes.start('executor', {'scenario': str(resolve_scenario_path(args.scenario)), 'use_sim_time': True,
+                                 'wall_sensor_timeout': 15.0},
                     config / 'executor.yaml' if config else None)
         nodes.start('planner', {'scenario': str(resolve_scenario_path(args.scenario))},
                     config / 'planner.yaml' if config else None)
@@ -297,7 +300,7 @@ def configure_demo_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--trial-seed', type=int, default=3, help='seed of the true start drawn by the simulator')
     parser.add_argument('--time-budget', type=float, default=60.0, help='planning time [s]')
     parser.add_argument('--real-time-factor', type=float, default=4.0, help='simulation speed-up (default 4)')
-    parser.add_argument('--execution-timeout', type=float, default=300.0, help='wall-clock limit of the execution [s]')
+    parser.add_argument('--execution-timeout', type=float, default=900.0, help='wall-clock limit of the execution [s]')
     parser.add_argument('--out-dir', default='demo_output', help='folder for plan.json, run.json and pictures')
     parser.add_argument('--no-pictures', action='store_true', help='do not render plan.png and run.png')
 

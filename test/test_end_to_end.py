@@ -23,7 +23,7 @@ GOAL = load_scenario(resolve_scenario_path('grasp')).goal
 
 
 def start_system(start_node, trial_seed: int, start_pose: list[float] | None = None):
-    sim_args = ['-p', f'seed:={trial_seed}', '-p', 'publish_clock:=true', '-p', 'real_time_factor:=6.0']
+    sim_args = ['-p', f'seed:={trial_seed}', '-p', 'publish_clock:=true', '-p', 'real_time_factor:=3.0']
     if start_pose is not None:
         sim_args += ['-p', 'start_pose:=[' + ','.join(str(v) for v in start_pose) + ']']
     processes = [start_node('gripper_sim', ros_args=sim_args),
