@@ -27,6 +27,7 @@ import sys
 from pathlib import Path
 from typing import Callable
 
+from rcerrt_ros.cli import int_at_least, positive_float
 from rcerrt_ros.evaluation.harness import PAPER_DELTAS, BenchmarkConfig, run_benchmark
 from rcerrt_ros.evaluation.results import latest_rows, read_results
 from rcerrt_ros.evaluation.statistics import format_summary, summarize
@@ -35,30 +36,6 @@ from rcerrt_ros.planning.planner import PLANNERS
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 2, 130
 #: Default results file (relative to the working directory).
 DEFAULT_OUT = Path('benchmarks') / 'results' / 'results.csv'
-
-
-def _int_at_least(minimum: int) -> Callable[[str], int]:
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f'must be >= {minimum}, got {value}')
-        return value
-
-    parse.__name__ = f'integer >= {minimum}'
-    return parse
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
-    if not math.isfinite(value) or value <= 0.0:
-        raise argparse.ArgumentTypeError(f'must be a positive number, got {text}')
-    return value
 
 
 def planner_list(text: str) -> tuple[str, ...]:
@@ -104,17 +81,17 @@ def configure_bench_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--deltas', type=delta_list, default=defaults.deltas, metavar='LIST',
                         help='comma-separated orientation stds of the start belief [rad] (default: '
                              + ','.join(f'{d:g}' for d in PAPER_DELTAS) + ')')
-    parser.add_argument('--seeds', type=_int_at_least(1), default=defaults.seeds, metavar='N',
+    parser.add_argument('--seeds', type=int_at_least(1), default=defaults.seeds, metavar='N',
                         help='seeds per planner and delta (default: %(default)s)')
-    parser.add_argument('--first-seed', type=_int_at_least(0), default=defaults.first_seed, metavar='S',
+    parser.add_argument('--first-seed', type=int_at_least(0), default=defaults.first_seed, metavar='S',
                         help='first seed; seeds are S..S+N-1 (default: %(default)s)')
-    parser.add_argument('--time-budget', type=_positive_float, default=defaults.time_budget, metavar='SECONDS',
+    parser.add_argument('--time-budget', type=positive_float, default=defaults.time_budget, metavar='SECONDS',
                         help='planning time budget per trial [s, wall clock] (default: %(default)s)')
-    parser.add_argument('--executions', type=_int_at_least(0), default=defaults.executions, metavar='K',
+    parser.add_argument('--executions', type=int_at_least(0), default=defaults.executions, metavar='K',
                         help='pymunk executions of every plan found (default: %(default)s)')
-    parser.add_argument('--jobs', type=_int_at_least(1), default=defaults.jobs, metavar='J',
+    parser.add_argument('--jobs', type=int_at_least(1), default=defaults.jobs, metavar='J',
                         help='trials run in parallel processes (default: %(default)s)')
-    parser.add_argument('--particles', type=_int_at_least(1), default=None,
+    parser.add_argument('--particles', type=int_at_least(1), default=None,
                         help='start belief particles (default: the scenario\'s)')
     parser.add_argument('--proprioception', action='store_true',
                         help='signatures also carry the travelled distance (beyond the paper; recorded per row)')

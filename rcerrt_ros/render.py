@@ -20,6 +20,7 @@ import argparse
 from pathlib import Path
 from typing import Callable
 
+from rcerrt_ros.cli import int_at_least, positive_float
 from rcerrt_ros.exceptions import PlanFormatError, RcerrtError
 from rcerrt_ros.planning.scenario import Scenario, load_scenario, resolve_scenario_path
 
@@ -30,28 +31,6 @@ class RenderUsageError(RcerrtError):
     """The ``render`` options do not fit together (exit code 2)."""
 
 
-def _positive_int(text: str) -> int:
-    """argparse type: an integer > 0."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f'must be a positive integer, got {text}')
-    return value
-
-
-def _positive_float(text: str) -> float:
-    """argparse type: a number > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
-    if not value > 0.0:
-        raise argparse.ArgumentTypeError(f'must be a positive number, got {text}')
-    return value
-
-
 def configure_render_parser(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``render``."""
     parser.add_argument('plan', nargs='?', default=None, help='plan JSON file (from "plan --out")')
@@ -60,16 +39,16 @@ def configure_render_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--gif', default=None, help='with --trace: also write an animated GIF here')
     parser.add_argument('--scenario', default=None,
                         help='scenario YAML file or shipped name (default: the one named in the input)')
-    parser.add_argument('--width', type=_positive_int, default=1200, help='picture width [px] (default 1200)')
-    parser.add_argument('--height', type=_positive_int, default=1000, help='picture height [px] (default 1000)')
+    parser.add_argument('--width', type=int_at_least(1), default=1200, help='picture width [px] (default 1200)')
+    parser.add_argument('--height', type=int_at_least(1), default=1000, help='picture height [px] (default 1000)')
     parser.add_argument('--tree', default=None, help='with a plan: search tree JSON (from "plan --tree") underneath')
-    parser.add_argument('--max-outlines', type=_positive_int, default=8,
+    parser.add_argument('--max-outlines', type=int_at_least(1), default=8,
                         help='with a plan: gripper outlines per node at most (default 8)')
     parser.add_argument('--ids', action='store_true', help='with a plan: write the node ids')
-    parser.add_argument('--outline-every', type=_positive_int, default=None,
+    parser.add_argument('--outline-every', type=int_at_least(1), default=None,
                         help='with --trace: gripper outline every N samples (default: about 36 by distance)')
-    parser.add_argument('--gif-frames', type=_positive_int, default=60, help='frames of the GIF (default 60)')
-    parser.add_argument('--gif-fps', type=_positive_float, default=12.0, help='GIF frames per second (default 12)')
+    parser.add_argument('--gif-frames', type=int_at_least(1), default=60, help='frames of the GIF (default 60)')
+    parser.add_argument('--gif-fps', type=positive_float, default=12.0, help='GIF frames per second (default 12)')
     parser.add_argument('--compact', action='store_true',
                         help='write a 256-colour PNG (about a quarter of the size, e.g. for the README)')
 
