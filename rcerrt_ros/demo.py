@@ -298,7 +298,7 @@ def configure_demo_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--delta', type=float, default=None, help='orientation std of the start belief [rad]')
     parser.add_argument('--seed', type=int, default=3, help='planner seed (default 3)')
     parser.add_argument('--trial-seed', type=int, default=3, help='seed of the true start drawn by the simulator')
-    parser.add_argument('--time-budget', type=float, default=60.0, help='planning time [s]')
+    parser.add_argument('--time-budget', type=float, default=180.0, help='planning time [s] (default 180)')
     parser.add_argument('--real-time-factor', type=float, default=4.0, help='simulation speed-up (default 4)')
     parser.add_argument('--execution-timeout', type=float, default=900.0, help='wall-clock limit of the execution [s]')
     parser.add_argument('--out-dir', default='demo_output', help='folder for plan.json, run.json and pictures')

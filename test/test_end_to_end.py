@@ -73,7 +73,7 @@ def test_branching_plan_at_delta_07_picks_a_branch_from_a_sensed_event(start_nod
     processes = start_system(start_node, trial_seed=3)
     request = ComputePlan.Request()
     request.options.seed = 3
-    request.options.time_budget = 90.0
+    request.options.time_budget = 300.0  # planning stops when solved (about 40 s here); a slow CI must not time out
     response, result, final = plan_and_execute(ros_node, processes, request)
     assert any(node.is_branch_point for node in response.plan.nodes)
     assert any('fingertip' in text for text in result.branches_taken), list(result.branches_taken)
