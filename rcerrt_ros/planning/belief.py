@@ -96,3 +96,19 @@ def belief_covariance(particles: np.ndarray) -> np.ndarray:
     if len(particles) < 2:
         return np.zeros((3, 3))
     return centred.T @ centred / (len(particles) - 1)
+
+
+class ParticleStatistics:
+    """Mixin: ``mean`` and ``covariance`` of an object's ``particles`` (``(N, 3)``)."""
+
+    particles: np.ndarray
+
+    @property
+    def mean(self) -> np.ndarray:
+        """Mean configuration."""
+        return belief_mean(self.particles)
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """3x3 covariance."""
+        return belief_covariance(self.particles)

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rcerrt_ros.exceptions import PlanFormatError
-from rcerrt_ros.planning.belief import belief_covariance, belief_mean
+from rcerrt_ros.planning.belief import ParticleStatistics
 from rcerrt_ros.planning.geometry import rotate_vectors
 from rcerrt_ros.planning.simulation import Action
 
@@ -93,7 +93,7 @@ class ContactPairInfo:
 
 
 @dataclass
-class PlanNode:
+class PlanNode(ParticleStatistics):
     """A node of the branching plan.
 
     Attributes:
@@ -121,16 +121,6 @@ class PlanNode:
     is_sibling: bool = False
     is_goal: bool = False
     join: int = -1
-
-    @property
-    def mean(self) -> np.ndarray:
-        """Mean configuration."""
-        return belief_mean(self.particles)
-
-    @property
-    def covariance(self) -> np.ndarray:
-        """3x3 covariance."""
-        return belief_covariance(self.particles)
 
     def to_dict(self) -> dict:
         """JSON-friendly form."""

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
-from rcerrt_ros.planning.belief import belief_covariance, belief_mean
+from rcerrt_ros.planning.belief import ParticleStatistics
 from rcerrt_ros.planning.geometry import rotate_vectors, wrap_angle
 from rcerrt_ros.planning.problem import PlannerStatistics, PlannerStatus, Problem, Termination
 from rcerrt_ros.planning.scenario import PlannerSettings
@@ -41,7 +41,7 @@ MAX_PENETRATION = 0.003
 
 
 @dataclass
-class BeliefState:
+class BeliefState(ParticleStatistics):
     """A particle set in one contact state.
 
     Attributes:
@@ -61,16 +61,6 @@ class BeliefState:
     travel: float = 0.0
     travel_bin: int = -1
     forces: np.ndarray | None = None
-
-    @property
-    def mean(self) -> np.ndarray:
-        """Mean configuration."""
-        return belief_mean(self.particles)
-
-    @property
-    def covariance(self) -> np.ndarray:
-        """3x3 covariance."""
-        return belief_covariance(self.particles)
 
     @property
     def in_contact(self) -> bool:
