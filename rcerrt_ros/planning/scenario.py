@@ -18,7 +18,7 @@ import numpy as np
 import yaml
 
 from rcerrt_ros.exceptions import GeometryError, ScenarioError
-from rcerrt_ros.planning.geometry import BOX_EDGE_NAMES, Polygon
+from rcerrt_ros.planning.geometry import BOX_EDGE_NAMES, Polygon, transform_points
 
 #: Sensing faces a fingertip pad may declare.
 SENSOR_SIDES = ('inner', 'outer', 'tip')
@@ -79,6 +79,21 @@ class Gripper:
     def shapes(self) -> tuple[Polygon, ...]:
         """All robot polygons: parts first, then sensors."""
         return tuple(p.polygon for p in self.parts) + tuple(s.polygon for s in self.sensors)
+
+    def world_polygons(self, configs: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """World polygons of the gripper at many configurations (for pictures and RViz markers).
+
+        Args:
+            configs: ``(P, 3)`` configurations (one ``(3,)`` pose is taken as ``P = 1``).
+
+        Returns:
+            ``(parts, pads)``: lists of ``(V, 2)`` vertex arrays; parts in :attr:`parts` order and
+            pads in :attr:`sensors` order, each repeated for the configurations in turn.
+        """
+        configs = np.asarray(configs, dtype=float).reshape(-1, 3)
+        parts = [points for part in self.parts for points in transform_points(configs, part.polygon.vertices)]
+        pads = [points for sensor in self.sensors for points in transform_points(configs, sensor.polygon.vertices)]
+        return parts, pads
 
     def sensor(self, name: str) -> Sensor:
         """The sensor called ``name``."""

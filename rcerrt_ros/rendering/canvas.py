@@ -25,7 +25,6 @@ from matplotlib.transforms import Bbox
 from PIL import Image
 
 from rcerrt_ros.exceptions import RcerrtError
-from rcerrt_ros.planning.geometry import transform_points
 from rcerrt_ros.planning.scenario import Scenario
 
 #: The size the layout is designed for [px]; other sizes scale it.
@@ -188,24 +187,6 @@ def draw_bodies(axes: Axes, scenario: Scenario) -> None:
                                     linewidth=1.0, alpha=0.9 if is_object else 1.0))
 
 
-def gripper_outlines(scenario: Scenario, configs: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
-    """World polygons of the gripper at many configurations.
-
-    Args:
-        scenario: Provides the gripper parts and sensor pads (gripper frame).
-        configs: ``(P, 3)`` configurations.
-
-    Returns:
-        ``(parts, pads)``: lists of ``(V, 2)`` vertex arrays, palm and fingers first, then pads.
-    """
-    configs = np.asarray(configs, dtype=float).reshape(-1, 3)
-    parts = [points for part in scenario.gripper.parts
-             for points in transform_points(configs, part.polygon.vertices)]
-    pads = [points for sensor in scenario.gripper.sensors
-            for points in transform_points(configs, sensor.polygon.vertices)]
-    return parts, pads
-
-
 def draw_grippers(axes: Axes, scenario: Scenario, configs: np.ndarray, colour: str, alpha: float,
                   linewidth: float = 0.6, zorder: float = 3.0, linestyle: str = 'solid',
                   pad_alpha: float | None = None) -> list[PolyCollection]:
@@ -214,7 +195,7 @@ def draw_grippers(axes: Axes, scenario: Scenario, configs: np.ndarray, colour: s
     Returns:
         The two collections added (parts, pads).
     """
-    parts, pads = gripper_outlines(scenario, configs)
+    parts, pads = scenario.gripper.world_polygons(configs)
     outline = PolyCollection(parts, closed=True, facecolors='none', edgecolors=colour, linewidths=linewidth,
                              linestyles=linestyle, alpha=alpha, zorder=zorder)
     pad_fill = PolyCollection(pads, closed=True, facecolors=PAD_COLOUR, edgecolors='none',

@@ -39,7 +39,7 @@ from rcerrt_ros.planning.scenario import Scenario
 from rcerrt_ros.planning.simulation import ActionType
 from rcerrt_ros.rendering.canvas import (GOAL_COLOUR, OBJECT_EDGE, OBJECT_FACE, PAD_COLOUR, WALL_EDGE, WALL_FACE,
                                          LabelLine, LabelPlacer, RenderError, draw_bodies, draw_goal,
-                                         draw_grippers, fade, gripper_outlines, layout_world_axes, new_figure,
+                                         draw_grippers, fade, layout_world_axes, new_figure,
                                          save_figure, setup_world_axes, signature_label)
 from rcerrt_ros.rendering.plan_view import ACTION_COLOURS, BRANCH_COLOURS, BRANCH_POINT_COLOUR, BRANCH_TAG_COLOUR
 
@@ -400,7 +400,7 @@ def animate_trace(trace: ExecutionTrace, scenario: Scenario, path: str | os.Path
     axes.patch.set_alpha(0.0)
     colours = _action_colours(trace, poses[:, 0])
     path_so_far = axes.add_collection(_path_collection(poses[:1], colours[:1]))
-    parts, pads = gripper_outlines(scenario, poses[0, 1:][None, :])
+    parts, pads = scenario.gripper.world_polygons(poses[0, 1:])
     body = axes.add_collection(PolyCollection(parts, closed=True, facecolors='none', edgecolors=OUTLINE_COLOUR,
                                               linewidths=1.4, zorder=8))
     pad_fill = axes.add_collection(PolyCollection(pads, closed=True, facecolors=PAD_COLOUR, edgecolors='none',
@@ -429,7 +429,7 @@ def animate_trace(trace: ExecutionTrace, scenario: Scenario, path: str | os.Path
         path_so_far.set_segments(np.stack([poses[:index, 1:3], poses[1:index + 1, 1:3]], axis=1)
                                  if index > 0 else np.zeros((0, 2, 2)))
         path_so_far.set_colors(colours[1:index + 1] or ['none'])
-        parts_now, pads_now = gripper_outlines(scenario, poses[index, 1:][None, :])
+        parts_now, pads_now = scenario.gripper.world_polygons(poses[index, 1:])
         body.set_verts(parts_now)
         pad_fill.set_verts(pads_now)
         body.set_edgecolor(_end_colour(trace) if index == last else OUTLINE_COLOUR)
