@@ -9,4 +9,5 @@ planner:
     particle_count: 0          # default particle count; 0 = the scenario's
     max_time_budget: 600.0     # [s] largest time budget a request may ask for
     execute_action: /executor/execute_plan
-    frame_id: world
+    frame_id: world            # frame of /rcerrt/plan and /rcerrt/markers (the one fixed frame of all nodes)
+    publish_tree: false        # true: /rcerrt/markers also draws the whole search tree

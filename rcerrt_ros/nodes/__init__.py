@@ -10,6 +10,9 @@ from rclpy.node import Node
 
 from rcerrt_ros.exceptions import RcerrtError
 
+#: The one fixed frame of every pose, twist, plan and RViz marker the nodes publish.
+WORLD_FRAME = 'world'
+
 
 def spin_node(make_node: Callable[[], Node], make_executor: Callable[[], Executor], name: str,
               args: list[str] | None = None) -> None:

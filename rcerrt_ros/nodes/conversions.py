@@ -16,6 +16,7 @@ from rcerrt_msgs.msg import (Belief, Configuration2D, ContactPair, ContactSignat
                              SensedContactMsg)
 
 from rcerrt_ros.exceptions import ProblemError, ScenarioError
+from rcerrt_ros.nodes import WORLD_FRAME
 from rcerrt_ros.planning.belief import sample_truncated_gaussian
 from rcerrt_ros.planning.plan import ContactPairInfo, Plan, PlanNode, SensedContact, Signature
 from rcerrt_ros.planning.planner import PLANNERS
@@ -205,7 +206,7 @@ def signature_from_message(message: ContactSignature) -> Signature:
     return Signature(contacts, int(message.travel_bin) - 1)
 
 
-def plan_to_message(plan: Plan, stamp=None, frame_id: str = 'world') -> ReactivePlan:
+def plan_to_message(plan: Plan, stamp=None, frame_id: str = WORLD_FRAME) -> ReactivePlan:
     """Core plan to ``ReactivePlan`` (lossless: particles included)."""
     message = ReactivePlan(planner=plan.planner, scenario=plan.scenario, root=plan.root,
                            proprioception=plan.proprioception, travel_resolution=float(plan.travel_resolution))

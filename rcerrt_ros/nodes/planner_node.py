@@ -18,7 +18,7 @@ from rcerrt_msgs.action import ComputePlan as ComputePlanAction, ExecutePlan
 from rcerrt_msgs.msg import ReactivePlan
 from rcerrt_msgs.srv import ComputePlan
 
-from rcerrt_ros.nodes import spin_node
+from rcerrt_ros.nodes import WORLD_FRAME, spin_node
 from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.nodes.conversions import plan_to_message, request_to_problem, statistics_to_message
 from rcerrt_ros.nodes.markers import marker_array
@@ -63,7 +63,8 @@ class PlannerNode(Node):
         particle_count (int): default particle count; 0 = the scenario's.
         max_time_budget (float): largest time budget a request may ask for [s].
         execute_action (str): name of the executor's ExecutePlan action.
-        frame_id (str): frame of published plans and markers.
+        frame_id (str): frame of published plans and markers, default ``world`` (the fixed frame of
+            gripper_sim and of the executor's markers, which draw a plan in its header's frame).
         publish_tree (bool): also draw the whole search tree in the markers.
     """
 
@@ -83,7 +84,8 @@ class PlannerNode(Node):
             description='largest time budget a request may ask for [s]'))
         self.declare_parameter('execute_action', '/executor/execute_plan', ParameterDescriptor(
             description='ExecutePlan action of the executor'))
-        self.declare_parameter('frame_id', 'world', ParameterDescriptor(description='frame of published plans'))
+        self.declare_parameter('frame_id', WORLD_FRAME, ParameterDescriptor(
+            description='frame of published plans and markers (all nodes publish in world)'))
         self.declare_parameter('publish_tree', False, ParameterDescriptor(
             description='also draw the whole search tree in /rcerrt/markers'))
 
