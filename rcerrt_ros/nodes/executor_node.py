@@ -25,23 +25,23 @@ from rclpy.node import Node
 from rclpy.task import Future
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
 
 from rcerrt_msgs.action import ExecutePlan
 from rcerrt_msgs.msg import ContactEvent as ContactEventMsg, ExecutorStatus, ReactivePlan
 
 from rcerrt_ros.exceptions import ExecutionError, RcerrtError
-from rcerrt_ros.nodes import spin_node
+from rcerrt_ros.nodes import WORLD_FRAME, spin_node
 from rcerrt_ros.execution.events import DEFAULT_DEBOUNCE, DEFAULT_OFF_THRESHOLD, ContactEvent, ContactEventDetector
 from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig, PlanExecutor,
                                            Twist as CoreTwist, ZERO_TWIST)
 from rcerrt_ros.nodes.conversions import plan_from_message
+from rcerrt_ros.nodes.markers import active_node_markers, clear_markers
 from rcerrt_ros.planning.scenario import Scenario, load_scenario, resolve_scenario_path
 
 #: A latched topic: late subscribers get the last message.
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE,
                      history=HistoryPolicy.KEEP_LAST)
-#: The one fixed frame of the status.
-WORLD_FRAME = 'world'
 #: Period of the wall-clock stale-sensor check [s].
 _WATCH_PERIOD = 0.05
 #: Executor log kinds that are not published on /executor/status (they come at the sensor rate).
@@ -91,6 +91,7 @@ class _Run:
         events_seen: Executor log entries already reported.
         last_feedback: Node-clock time of the last feedback [s].
         feedback_key: (current node, events seen) at the last feedback.
+        frame_id: Frame of the plan (its header's, ``world`` when empty), of its markers.
     """
 
     executor: PlanExecutor
@@ -102,6 +103,7 @@ class _Run:
     events_seen: int = 0
     last_feedback: float = -math.inf
     feedback_key: tuple[int, int] = (-1, -1)
+    frame_id: str = WORLD_FRAME
 
 
 class ExecutorNode(Node):
@@ -129,6 +131,10 @@ class ExecutorNode(Node):
           service ``/executor/execute_latest`` (std_srvs/Trigger) executes it (pre-empting as a
           goal does; the outcome goes to the log and ``/executor/status``); with the parameter
           ``execute_latest_plan`` true every plan received is executed as it arrives.
+        * publishes ``/executor/markers`` (visualization_msgs/MarkerArray, latched, frame of the
+          plan): the node execution has reached, at its belief mean with its particles and
+          covariance ellipse, labelled with its id, the running action and the contact event each
+          target node expects; a DELETEALL when no execution runs (see :mod:`rcerrt_ros.nodes.markers`).
 
     Stale sensors: a run fails with ``STALE_SENSORS`` (after a zero twist) when a sensor sent no
     valid wrench for longer than ``sensor_timeout`` on the node clock (checked in the control loop;
@@ -259,6 +265,9 @@ class ExecutorNode(Node):
         self._twist_publisher = self.create_publisher(Twist, '/gripper/cmd_vel', 10)
         self._event_publisher = self.create_publisher(ContactEventMsg, '/executor/contact_events', 10)
         self._status_publisher = self.create_publisher(ExecutorStatus, '/executor/status', LATCHED)
+        self._marker_publisher = self.create_publisher(MarkerArray, '/executor/markers', LATCHED)
+        self._marked: tuple[int, tuple[int, ...]] | None = None  # (node, targets) drawn, None: cleared
+        self._marker_publisher.publish(clear_markers())
         for name in sensors:
             self.create_subscription(WrenchStamped, f'/gripper/{name}/wrench',
                                      lambda message, sensor=name: self._on_wrench(sensor, message),
@@ -349,7 +358,8 @@ class ExecutorNode(Node):
             plan = plan_from_message(message)
         except (RcerrtError, ValueError, TypeError, IndexError) as error:
             raise InvalidPlan(f'invalid plan: {error}') from error
-        run = _Run(PlanExecutor(plan, self._config), label, self._now(), time.monotonic(), goal_handle)
+        run = _Run(PlanExecutor(plan, self._config), label, self._now(), time.monotonic(), goal_handle,
+                   frame_id=message.header.frame_id or WORLD_FRAME)
         self.get_logger().info(f'{label}: a plan of {len(plan.nodes)} nodes ({len(plan.branch_points)} branch points)')
         run.executor.start(run.started)
         if run.executor.state is ExecutionState.FAILED:
@@ -445,6 +455,22 @@ class ExecutorNode(Node):
                 continue
             self._publish_status(_EVENT_STATES.get(event.kind, ExecutionState.EXECUTING), event.node, event.message)
         run.events_seen = len(events)
+        self._publish_active_node(run)
+
+    def _publish_active_node(self, run: _Run) -> None:
+        """Draw the node ``run`` has reached on /executor/markers when it changed; clear it once the run ends."""
+        executor = run.executor
+        key = None if executor.state.terminal else (executor.current_node, tuple(executor.target_nodes))
+        if key == self._marked:
+            return
+        self._marked = key
+        if key is None:
+            self._marker_publisher.publish(clear_markers(run.frame_id))
+            return
+        primitive = executor.primitive
+        self._marker_publisher.publish(active_node_markers(
+            executor.plan, key[0], key[1], None if primitive is None else primitive.action.type, run.frame_id,
+            self.get_clock().now().to_msg()))
 
     def _publish_status(self, state: ExecutionState, node: int, text: str) -> None:
         message = ExecutorStatus(state=state.value, current_node=max(int(node), 0), message=text)
