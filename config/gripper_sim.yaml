@@ -9,6 +9,8 @@ gripper_sim:
     command_timeout: 0.5       # [s, simulated] zero the command when no twist arrives for this long
     wrench_rate: 200.0         # [Hz, simulated] fingertip wrenches, averaged over the 1 ms physics steps
     ground_truth_rate: 50.0    # [Hz, simulated] /gripper/ground_truth
+    marker_rate: 10.0          # [Hz, simulated] /gripper/markers (RViz: gripper outline, pads by force); 0 = none
+    pad_force_full_scale: 10.0 # [N] pad force drawn red; grey = unloaded, yellow = half of it
     publish_clock: false       # true: publish /clock (simulated time) and stamp with it; then run the
                                # other nodes with use_sim_time:=true
     clock_rate: 200.0          # [Hz, simulated] /clock, when published (executor timers tick on it)

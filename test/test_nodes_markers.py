@@ -1,4 +1,4 @@
-"""Over DDS: the RViz markers of the executor.
+"""Over DDS: the RViz markers of gripper_sim and the executor.
 
 Reuses the plan builder, node start-up and goal runner of ``test_nodes_sim_executor.py``; waits are
 bounded polls of a condition, never fixed sleeps.
@@ -60,3 +60,36 @@ def test_executor_draws_the_active_node_during_an_execution_and_clears_it_after(
     assert label.startswith('node 0 -> 1|2 (guarded)'), label
     assert '1: expects {left_fingertip.tip (0.00, 1.00)}' in label and '2: expects {right_fingertip.tip' in label
 
+
+def test_gripper_sim_draws_the_gripper_in_world_and_colours_a_pressed_pad(start_node, ros_node) -> None:
+    from geometry_msgs.msg import Twist
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    sim = start_node('gripper_sim', ros_args=['-p', 'start_pose:=[' + ', '.join(map(str, NEAR_FLOOR)) + ']'])
+    arrays = _Latest()
+    ros_node.create_subscription(MarkerArray, '/gripper/markers', arrays, 10)
+    publisher = ros_node.create_publisher(Twist, '/gripper/cmd_vel', 10)
+    first = ros_harness.spin_until(ros_node, lambda: arrays.message, timeout=20, process=sim,
+                                   what='/gripper/markers')
+    by_ns = _namespaces(first)
+    assert len(by_ns['gripper']) == 5 and len(by_ns['gripper_pads']) == 2  # palm, 2 fingers, 2 pads
+    assert all(m.header.frame_id == 'world' and m.action == Marker.ADD for m in first.markers)
+    unloaded = [(m.color.r, m.color.g, m.color.b) for m in by_ns['gripper_pads']]
+    assert unloaded[0] == unloaded[1]  # free in the air: both pads neutral
+    palm = by_ns['gripper'][0].points[:-1]
+    assert sum(p.y for p in palm) / len(palm) == pytest.approx(NEAR_FLOOR[1], abs=1e-6)
+
+    ros_harness.spin_until(ros_node, lambda: publisher.get_subscription_count() > 0, timeout=20, process=sim,
+                           what='gripper_sim subscribed to /gripper/cmd_vel')
+    down = Twist()
+    down.linear.y = -0.1  # the left pad is 5 cm above the floor
+
+    def left_pad_pressed() -> bool:
+        publisher.publish(down)
+        left = _namespaces(arrays.message)['gripper_pads'][0]
+        return (left.color.r, left.color.g, left.color.b) != pytest.approx(unloaded[0], abs=0.05)
+
+    ros_harness.spin_until(ros_node, left_pad_pressed, timeout=20, process=sim, what='the left pad coloured')
+    publisher.publish(Twist())
+    pressed = _namespaces(arrays.message)
+    assert sum(p.y for p in pressed['gripper'][0].points[:-1]) / 4 < NEAR_FLOOR[1] - 0.04  # it moved down

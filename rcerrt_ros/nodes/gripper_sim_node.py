@@ -24,23 +24,25 @@ from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
 
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
-from rcerrt_ros.nodes import spin_node
+from rcerrt_ros.nodes import WORLD_FRAME, spin_node
+from rcerrt_ros.nodes.markers import gripper_markers
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 from rcerrt_ros.sim.gripper_world import TRACKING_MODES, GripperWorld, Wrench
 
 #: The fixed physics step [s] (1 kHz).
 PHYSICS_DT = 1e-3
-#: The one fixed frame of poses.
-WORLD_FRAME = 'world'
 #: Longest backlog of physics steps the pacing catches up on [s of wall time]; beyond it the
 #: simulation slows down (and says so) instead of bursting.
 MAX_BACKLOG_WALL = 0.25
 
 
 def _steps_per_period(rate: float) -> int:
-    """Whole physics steps between two publications at ``rate`` [Hz] of simulated time."""
+    """Whole physics steps between two publications at ``rate`` [Hz] of simulated time; 0 Hz: never."""
+    if rate <= 0.0:
+        return 0
     return max(1, int(round(1.0 / (rate * PHYSICS_DT))))
 
 
@@ -73,6 +75,11 @@ class GripperSimNode(Node):
           steps since the previous message, with the configured noise and bias.
         * publishes ``/gripper/ground_truth`` (geometry_msgs/PoseStamped, frame ``world``): the
           true gripper pose, for monitoring and evaluation only.
+        * publishes ``/gripper/markers`` (visualization_msgs/MarkerArray, frame ``world``) at
+          ``marker_rate``: the outline of every gripper polygon (palm, fingers, pads) at the true
+          pose, and each sensor pad filled with the colour of its measured force (the magnitude of
+          the force of its latest wrench message): grey unloaded, yellow at half
+          ``pad_force_full_scale``, red at it and above (see :mod:`rcerrt_ros.nodes.markers`).
         * publishes ``/clock`` (rosgraph_msgs/Clock) when ``publish_clock`` is true.
         * service ``/gripper/reset`` (std_srvs/Trigger): starts a new trial: teleports the
           gripper to ``start_pose`` if set, else to the next draw from the scenario's start
@@ -101,6 +108,9 @@ class GripperSimNode(Node):
         wrench_rate (float): wrench publication rate [Hz, simulated time], in [100, 1000],
             rounded to whole physics steps; read-only.
         ground_truth_rate (float): ground-truth publication rate [Hz, simulated time]; read-only.
+        marker_rate (float): ``/gripper/markers`` publication rate [Hz, simulated time]; 0 = none;
+            read-only.
+        pad_force_full_scale (float): pad force drawn red in the markers [N]; read-only.
         publish_clock (bool): publish ``/clock`` and stamp with the simulated time; read-only.
         clock_rate (float): ``/clock`` publication rate [Hz, simulated time]; read-only.
         tick_period (float): wall-clock period of the pacing timer [s]; read-only.
@@ -132,6 +142,12 @@ class GripperSimNode(Node):
         self.declare_parameter('ground_truth_rate', 50.0, ParameterDescriptor(
             description='ground-truth publication rate [Hz, simulated]',
             floating_point_range=_range(1.0, 1000.0), **read_only))
+        self.declare_parameter('marker_rate', 10.0, ParameterDescriptor(
+            description='/gripper/markers publication rate [Hz, simulated]; 0 = none',
+            floating_point_range=_range(0.0, 100.0), **read_only))
+        self.declare_parameter('pad_force_full_scale', 10.0, ParameterDescriptor(
+            description='pad force drawn red in /gripper/markers [N] (grey = unloaded, yellow = half of it)',
+            floating_point_range=_range(0.01, 1000.0), **read_only))
         self.declare_parameter('publish_clock', False, ParameterDescriptor(
             description='publish /clock with the simulated time and stamp messages with it', **read_only))
         self.declare_parameter('clock_rate', 200.0, ParameterDescriptor(
@@ -166,6 +182,10 @@ class GripperSimNode(Node):
         self._wrench_every = _steps_per_period(self.get_parameter('wrench_rate').value)
         self._truth_every = _steps_per_period(self.get_parameter('ground_truth_rate').value)
         self._clock_every = _steps_per_period(self.get_parameter('clock_rate').value)
+        self._marker_every = _steps_per_period(self.get_parameter('marker_rate').value)
+        self._pad_force_full_scale = float(self.get_parameter('pad_force_full_scale').value)
+        self._pad_forces = {name: 0.0 for name in self._world.sensor_names}  # latest measured [N]
+        self._scenario = scenario
         self._steps = 0  # physics steps since start
         self._last_command_time = -math.inf  # simulated time of the last accepted twist
         self._command_active = False
@@ -181,6 +201,7 @@ class GripperSimNode(Node):
             name: self.create_publisher(WrenchStamped, f'/gripper/{name}/wrench', qos_profile_sensor_data)
             for name in self._sensor_names}
         self._truth_publisher = self.create_publisher(PoseStamped, '/gripper/ground_truth', 10)
+        self._marker_publisher = self.create_publisher(MarkerArray, '/gripper/markers', 1)
         self._clock_publisher = (self.create_publisher(ClockMsg, '/clock', 10) if self._publish_clock else None)
         self.create_subscription(Twist, '/gripper/cmd_vel', self._on_twist, 10, callback_group=io)
         self.create_service(Trigger, '/gripper/reset', self._on_reset, callback_group=io)
@@ -342,8 +363,11 @@ class GripperSimNode(Node):
             self._pace_steps += 1
             if self._steps % self._wrench_every == 0:
                 wrenches = self._world.average_wrenches()
+                self._pad_forces = {name: float(np.hypot(*w.force)) for name, w in wrenches.items()}
             steps = self._steps
             stamp = self._stamp()
+            markers_due = self._marker_every > 0 and steps % self._marker_every == 0
+            pose, pad_forces = (self._world.pose(), self._pad_forces) if markers_due else (None, None)
         if self._clock_publisher is not None and steps % self._clock_every == 0:
             self._clock_publisher.publish(ClockMsg(clock=stamp))
         if wrenches is not None:
@@ -357,6 +381,9 @@ class GripperSimNode(Node):
                 self._wrench_publishers[name].publish(message)
         if steps % self._truth_every == 0:
             self._publish_ground_truth(stamp)
+        if markers_due:
+            self._marker_publisher.publish(gripper_markers(self._scenario, pose, pad_forces, self._pad_force_full_scale,
+                                                           WORLD_FRAME, stamp))
 
     def destroy_node(self) -> None:
         """Stop stepping, wait for a running tick to finish, then destroy the node."""
