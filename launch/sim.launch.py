@@ -2,6 +2,7 @@
 
     ros2 launch rcerrt_ros sim.launch.py
     ros2 launch rcerrt_ros sim.launch.py scenario:=corner real_time_factor:=2.0
+    ros2 launch rcerrt_ros sim.launch.py rviz:=true
 
 Arguments:
     scenario: scenario of all three nodes (shipped name or YAML path); default ``grasp``.
@@ -10,6 +11,9 @@ Arguments:
     sim_time: ``true`` (the default) makes gripper_sim publish ``/clock`` and the planner and
         executor run on it (``use_sim_time``): needed for a real_time_factor other than 1, and
         it keeps the executor's timing exact when the simulator is starved of the CPU.
+    rviz: ``true`` also starts rviz2 with ``config/rcerrt.rviz`` (world, plan, gripper and active
+        node markers in the fixed frame ``world``); default ``false``. Needs rviz2 installed
+        (``ros-jazzy-rviz2``, part of ``ros-jazzy-desktop``).
 
 Parameters come from ``config/{planner,gripper_sim,executor}.yaml`` of the installed package; the
 arguments override theirs. Importing this file has no side effects.
@@ -17,6 +21,7 @@ arguments override theirs. Importing this file has no side effects.
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
@@ -26,7 +31,7 @@ PACKAGE = 'rcerrt_ros'
 
 
 def generate_launch_description() -> LaunchDescription:
-    """The three nodes of rcerrt_ros, each with its parameter file and the launch arguments."""
+    """The three nodes of rcerrt_ros, each with its parameter file and the launch arguments; rviz2 on request."""
     config = PathJoinSubstitution([FindPackageShare(PACKAGE), 'config'])
     scenario = ParameterValue(LaunchConfiguration('scenario'), value_type=str)
     sim_time = ParameterValue(LaunchConfiguration('sim_time'), value_type=bool)
@@ -40,6 +45,8 @@ def generate_launch_description() -> LaunchDescription:
                               description='simulated seconds per wall-clock second'),
         DeclareLaunchArgument('sim_time', default_value='true', choices=['true', 'false'],
                               description='gripper_sim publishes /clock and the other nodes use it'),
+        DeclareLaunchArgument('rviz', default_value='false', choices=['true', 'false'],
+                              description='also start rviz2 with config/rcerrt.rviz'),
     ]
     nodes = [
         Node(package=PACKAGE, executable='planner', name='planner', output='screen',
@@ -52,5 +59,8 @@ def generate_launch_description() -> LaunchDescription:
         Node(package=PACKAGE, executable='executor', name='executor', output='screen',
              parameters=[PathJoinSubstitution([config, 'executor.yaml']),
                          {'scenario': scenario, 'use_sim_time': sim_time}]),
+        Node(package='rviz2', executable='rviz2', name='rviz2', output='screen',
+             arguments=['-d', PathJoinSubstitution([config, 'rcerrt.rviz'])],
+             parameters=[{'use_sim_time': sim_time}], condition=IfCondition(LaunchConfiguration('rviz'))),
     ]
     return LaunchDescription(arguments + nodes)
