@@ -227,7 +227,7 @@ def force_colour(force: float, full_scale: float) -> RGB:
     """Colour of a pad loaded with ``force`` [N] on :data:`PAD_FORCE_RAMP`.
 
     Grey at 0 N (unloaded), yellow at half ``full_scale``, red at ``full_scale`` and above; linear
-    in between.
+    in between. The sign is ignored; a non-finite force is drawn red (as out of range).
 
     Raises:
         ValueError: when ``full_scale`` is not a positive number.
