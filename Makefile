@@ -34,7 +34,8 @@ MSG_HASH := $(shell { find msg_schemas -type f -print0 | sort -z | xargs -0 sha2
 VENV_STAMP := $(STAMPS)/venv-$(REQ_HASH)
 MSG_STAMP := $(STAMPS)/interfaces-$(MSG_HASH)
 
-# pytest options, e.g. make test PYTEST_ARGS='-k interfaces -x'
+# pytest options, e.g. make test PYTEST_ARGS='-k interfaces -x' or PYTEST_ARGS='test/test_plan.py'
+# (without them pytest runs setup.cfg's testpaths, the whole test/ folder)
 PYTEST_ARGS ?=
 # arguments of the python -m rcerrt_ros subcommands, e.g. make demo ARGS='--seed 3'
 ARGS ?=
@@ -97,7 +98,7 @@ test: install
 	domain=$${TEST_DOMAIN_ID:-$$($(VPY) test/ros_harness.py pick-domain-id)}; \
 	echo ">>> pytest in ROS_DOMAIN_ID=$$domain"; \
 	ROS_DOMAIN_ID=$$domain ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
-	$(VPY) -P -m pytest test $(PYTEST_ARGS)
+	$(VPY) -P -m pytest $(PYTEST_ARGS)
 
 test-fast: PYTEST_ARGS += -m 'not slow'
 test-fast: test
