@@ -19,6 +19,8 @@ translation in free space, more while rotating) and over the few constraint slot
 
 from __future__ import annotations
 
+import functools
+import itertools
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -136,7 +138,7 @@ class ForwardSimulator:
     """
 
     def __init__(self, model: ContactModel, rotation_radius: float = 0.5, max_rotation_step: float = 0.1,
-                 solver_iterations: int = 12, max_constraints: int = 8, max_substeps: int = 400,
+                 solver_iterations: int = 12, max_constraints: int = 8, max_substeps: int = 150,
                  damping: float = 80.0, speed: float = 0.1, force_threshold: float = 1.0) -> None:
         self.model = model
         self.rotation_radius = rotation_radius
@@ -219,9 +221,10 @@ class ForwardSimulator:
                     # Distances are linear in a translation: interpolate instead of recomputing.
                     weight = hit[:, None, None]
                     end_pairs = tuple(p0 + weight * (p1 - p0) for p0, p1 in zip(sub_pairs, end_pairs))
-            if np.any(np.abs(step[:, 2]) > self.max_rotation_step):
+            if np.any(step[:, 2] != 0.0):
                 planned = np.linalg.norm(moved * self._metric, axis=1)
-                moved, new_configs, end_pairs = self._backtrack(sub_configs, moved, end_pairs)
+                start_depth = model.penetration(sub_pairs[0], sub_pairs[2])
+                moved, new_configs, end_pairs = self._backtrack(sub_configs, moved, end_pairs, start_depth)
                 # A halved step consumed only its share of the command.
                 hit = hit * np.where(planned > 1e-12, np.linalg.norm(moved * self._metric, axis=1)
                                      / np.maximum(planned, 1e-12), 1.0)
@@ -271,7 +274,7 @@ class ForwardSimulator:
         if rows is None or not np.any(length > 1e-12):
             return forces
         unit = command / np.maximum(length, 1e-12)[:, None]
-        _, impulse = self._solve(unit, rows.jac, np.zeros_like(rows.gaps), rows.active, with_impulse=True)
+        _, impulse = self._solve_exact(unit, rows.jac, np.zeros_like(rows.gaps), rows.active, with_impulse=True)
         sensor = self.model.shape_sensor[rows.shape]
         on_pad = sensor >= 0
         if not np.any(on_pad):
@@ -294,9 +297,12 @@ class ForwardSimulator:
                 sensed[loaded, ids[classify_side(model.scenario.gripper.sensors[index], direction)]] = True
         return sensed
 
-    def _backtrack(self, configs: np.ndarray, moved: np.ndarray,
-                   pairs: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
-        """Halve large rotating steps that ended in penetration (the chord sweep missed an arc).
+    def _backtrack(self, configs: np.ndarray, moved: np.ndarray, pairs: tuple[np.ndarray, ...],
+                   start_depth: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
+        """Halve large rotating steps that ended deeper than they started (the chord sweep missed an arc).
+
+        Every rotating step is checked. A particle that started slightly beneath an edge (within
+        the model's depth limit) is halved only if the step took it deeper.
 
         Returns:
             The corrected steps, end configurations and pair distances.
@@ -304,13 +310,16 @@ class ForwardSimulator:
         model = self.model
         pairs = tuple(p.copy() for p in pairs)
         moved = moved.copy()
+        limit = np.maximum(start_depth, 0.0) + model.tolerance
+        candidates = np.nonzero(moved[:, 2] != 0.0)[0]
         for _ in range(8):
-            bad = np.nonzero(model.penetration(pairs[0], pairs[2]) > model.tolerance)[0]
-            if bad.size == 0:
+            if candidates.size == 0:
                 break
-            moved[bad] *= 0.5
-            for full, part in zip(pairs, model.pair_distances(configs[bad] + moved[bad])):
-                full[bad] = part
+            depth = model.penetration(pairs[0][candidates], pairs[2][candidates])
+            candidates = candidates[depth > limit[candidates]]
+            moved[candidates] *= 0.5
+            for full, part in zip(pairs, model.pair_distances(configs[candidates] + moved[candidates])):
+                full[candidates] = part
         return moved, configs + moved, pairs
 
     def _rotation_allowance(self, pairs: tuple[np.ndarray, ...]) -> np.ndarray:
@@ -399,7 +408,7 @@ class ForwardSimulator:
         """
         if rows is None:
             return desired.copy()
-        step = self._solve(desired, rows.jac, rows.gaps, rows.active)
+        step = self._solve_exact(desired, rows.jac, rows.gaps, rows.active)
         if not np.any(step[:, 2] != 0.0):
             return step
         predicted = configs + step
@@ -408,7 +417,7 @@ class ForwardSimulator:
                                                               * step[rows.particle], axis=1)
         corrected = rows.gaps.copy()
         corrected[rows.particle, rows.slot] += exact - linear
-        return self._solve(desired, rows.jac, corrected, rows.active)
+        return self._solve_exact(desired, rows.jac, corrected, rows.active)
 
     def _exact_gaps(self, configs: np.ndarray, rows: '_Constraints') -> np.ndarray:
         """Exact gap of every constraint row at ``configs`` (one per particle)."""
@@ -433,6 +442,62 @@ class ForwardSimulator:
             e = rows.edge[b]
             gaps[b] = lx * model.robot_edge_normal[e, 0] + ly * model.robot_edge_normal[e, 1] - model._robot_offset_normal[e]
         return gaps
+
+    def _solve_exact(self, desired: np.ndarray, jac: np.ndarray, gaps: np.ndarray, active: np.ndarray,
+                     with_impulse: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+        """The projection QP solved exactly by enumerating active sets, vectorised over particles.
+
+        The QP is strictly convex, so the step satisfying the KKT conditions is unique; with three
+        degrees of freedom its multipliers can always be carried by at most three linearly
+        independent constraints (Caratheodory). Every set of up to three slots is therefore tried at
+        once: solve for its multipliers with the set held at zero gap, keep it when the multipliers
+        are non-negative and every other row is satisfied. Particles whose every candidate is
+        numerically degenerate fall back to :meth:`_solve`.
+
+        Args and returns as :meth:`_solve`. Where contacts are redundant (say two vertices of one
+        edge on the floor), the impulses are carried by the first such set found, in slot order
+        (deepest contact first).
+        """
+        tolerance = 1e-10
+        slots = jac.shape[1]
+        scaled = jac * self._weight_inverse
+        residual = np.einsum('pki,pi->pk', jac, desired) + gaps
+        if slots == 1:
+            # One constraint: push out along it when violated, else leave the step alone.
+            multiplier = np.where(active[:, 0], np.maximum(-residual[:, 0], 0.0)
+                                  / np.maximum(np.sum(jac[:, 0] * scaled[:, 0], axis=1), 1e-12), 0.0)
+            step = desired + multiplier[:, None] * scaled[:, 0]
+            return (step, multiplier[:, None]) if with_impulse else step
+        gram = np.einsum('pki,pli->pkl', jac, scaled)
+        count = len(desired)
+        candidates = [desired[:, None, :]]
+        valid = [np.all((residual >= -tolerance) | ~active, axis=1)[:, None]]
+        impulses = [np.zeros((count, 1, slots))]
+        for subsets in _active_sets(slots):
+            matrix = gram[:, subsets[:, :, None], subsets[:, None, :]]                       # (P, M, n, n)
+            multipliers, regular = _solve_small(matrix, -residual[:, subsets])               # (P, M, n)
+            candidate = desired[:, None, :] + np.einsum('pmn,pmni->pmi', multipliers, scaled[:, subsets])
+            rows = np.einsum('pki,pmi->pmk', jac, candidate) + gaps[:, None, :]              # (P, M, K)
+            valid.append(np.all(active[:, subsets], axis=2) & regular & np.all(multipliers >= -tolerance, axis=2)
+                         & np.all((rows >= -tolerance) | ~active[:, None, :], axis=2))
+            candidates.append(candidate)
+            if with_impulse:
+                spread = np.zeros(multipliers.shape[:2] + (slots,))
+                np.put_along_axis(spread, np.broadcast_to(subsets, multipliers.shape), multipliers, axis=2)
+                impulses.append(spread)
+        valid = np.concatenate(valid, axis=1)
+        found = np.any(valid, axis=1)
+        choice = np.argmax(valid, axis=1)
+        step = np.concatenate(candidates, axis=1)[np.arange(count), choice]
+        impulse = np.concatenate(impulses, axis=1)[np.arange(count), choice] if with_impulse else None
+        if not np.all(found):
+            rest = np.nonzero(~found)[0]
+            if with_impulse:
+                step[rest], impulse[rest] = self._solve(desired[rest], jac[rest], gaps[rest], active[rest],
+                                                        with_impulse=True)
+            else:
+                step[rest] = self._solve(desired[rest], jac[rest], gaps[rest], active[rest])
+        return (step, impulse) if with_impulse else step
 
     def _solve(self, desired: np.ndarray, jac: np.ndarray, gaps: np.ndarray, active: np.ndarray,
                with_impulse: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
@@ -503,3 +568,39 @@ class ForwardSimulator:
                 if np.any(mask):
                     hit = np.minimum(hit, np.clip(np.where(mask, fraction, np.inf).min(axis=(1, 2)), 0.0, 1.0))
         return hit
+
+
+@functools.lru_cache(maxsize=None)
+def _active_sets(slots: int) -> tuple[np.ndarray, ...]:
+    """Index arrays ``(M, n)`` of every set of ``n`` = 1, 2, 3 slots out of ``slots``."""
+    return tuple(np.array(list(itertools.combinations(range(slots), size)), dtype=int).reshape(-1, size)
+                 for size in range(1, min(3, slots) + 1))
+
+
+def _solve_small(matrix: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Solve batches of symmetric 1x1, 2x2 or 3x3 systems in closed form.
+
+    Args:
+        matrix: ``(..., n, n)`` symmetric positive semi-definite matrices.
+        rhs: ``(..., n)`` right-hand sides.
+
+    Returns:
+        The solutions ``(..., n)`` (zero where singular) and a mask of the regular systems.
+    """
+    size = matrix.shape[-1]
+    diagonal = np.prod(np.diagonal(matrix, axis1=-2, axis2=-1), axis=-1)
+    if size == 1:
+        det = matrix[..., 0, 0]
+        inverse_columns = np.ones(matrix.shape[:-2] + (1, 1))
+    elif size == 2:
+        det = matrix[..., 0, 0] * matrix[..., 1, 1] - matrix[..., 0, 1] * matrix[..., 1, 0]
+        inverse_columns = np.stack([np.stack([matrix[..., 1, 1], -matrix[..., 1, 0]], axis=-1),
+                                    np.stack([-matrix[..., 0, 1], matrix[..., 0, 0]], axis=-1)], axis=-1)
+    else:
+        a0, a1, a2 = matrix[..., 0, :], matrix[..., 1, :], matrix[..., 2, :]
+        det = np.sum(a0 * np.cross(a1, a2), axis=-1)
+        inverse_columns = np.stack([np.cross(a1, a2), np.cross(a2, a0), np.cross(a0, a1)], axis=-1)
+    regular = np.abs(det) > 1e-9 * np.maximum(diagonal, 1e-300)
+    safe = np.where(regular, det, 1.0)
+    solution = np.einsum('...ij,...j->...i', inverse_columns, rhs) / safe[..., None]
+    return np.where(regular[..., None], solution, 0.0), regular
