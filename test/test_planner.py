@@ -12,7 +12,7 @@ from rcerrt_ros.planning.plan import Plan, planner_data, planner_data_graphml
 from rcerrt_ros.planning.planner import CerrtPlanner, ReactiveCerrtPlanner, make_planner
 from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
 from rcerrt_ros.planning.scenario import BeliefSpec, GoalRegion, load_scenario, resolve_scenario_path
-from rcerrt_ros.planning.simulation import Action, ActionType
+from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator
 
 GRASP = load_scenario(resolve_scenario_path('grasp'))
 
@@ -201,3 +201,20 @@ def test_contingent_branch_reaches_the_goal_without_merging():
     assert branch is not None and branch.reaches_goal
     assert GRASP.goal.contains(branch.merged.particles).all()
     assert planner.statistics.contingent_branches == 1
+
+
+@pytest.mark.parametrize('name', ['rcerrt', 'cerrt'])
+def test_stopping_doomed_simulations_early_changes_no_result(name, monkeypatch):
+    """The planner stops simulating an extension once finished particles prove it will be
+    rejected; the tree must be exactly the one grown with every simulation run to its end."""
+    def grow():
+        planner = make_planner(name, Problem(with_delta(0.7, 20), seed=2), seed=2)
+        planner.solve(Termination(max_iterations=60))
+        return planner_data(planner)['nodes']
+
+    early = grow()
+    simulate = ForwardSimulator.simulate
+    monkeypatch.setattr(ForwardSimulator, 'simulate',
+                        lambda self, particles, action, noise=None, start_sensed=None, stop_early=None:
+                        simulate(self, particles, action, noise, start_sensed))
+    assert grow() == early and len(early) > 5

@@ -119,3 +119,69 @@ def test_pads_are_sensed_by_force_not_by_touch(model, simulator):
     assert not lift.sensed.any()
     assert down.ambiguous(1.0, 1.0).tolist() == [False]
     assert down.ambiguous(np.linalg.norm(force), 1.5).tolist() == [True]
+
+
+def test_exact_projection_satisfies_the_kkt_conditions(simulator):
+    """Random projection problems of up to six rows: the step is feasible, its multipliers are
+    non-negative and complementary, and no feasible step is closer to the command."""
+    rng = np.random.default_rng(11)
+    count, slots = 400, 6
+    normals = rng.normal(size=(count, slots, 2))
+    normals /= np.linalg.norm(normals, axis=2, keepdims=True)
+    levers = rng.uniform(-0.8, 0.8, (count, slots, 2))
+    jac = np.concatenate([normals, (levers[..., 0] * normals[..., 1] - levers[..., 1] * normals[..., 0])[..., None]],
+                         axis=2)
+    # Feasible by construction (some step satisfies every row), like real contacts; some rows start
+    # violated (a vertex slightly beneath its edge), as after a linearised rotation step.
+    feasible = rng.normal(0.0, 0.01, (count, 3))
+    gaps = -np.einsum('pki,pi->pk', jac, feasible) + rng.uniform(0.0, 0.01, (count, slots))
+    active = rng.random((count, slots)) < 0.8
+    desired = rng.normal(0.0, 0.05, (count, 3))
+    step, impulse = simulator._solve_exact(desired, jac, gaps, active, with_impulse=True)
+    rows = np.einsum('pki,pi->pk', jac, step) + gaps
+    weight = np.array([1.0, 1.0, simulator.rotation_radius ** 2])
+    assert np.all((rows >= -1e-8) | ~active)
+    assert np.all(impulse >= -1e-9) and np.all(np.abs(impulse * rows) < 1e-8)
+    # Stationarity: W (step - desired) = J^T impulse.
+    np.testing.assert_allclose(weight * (step - desired), np.einsum('pki,pk->pi', jac, impulse), atol=1e-8)
+    # Projected Gauss-Seidel converges to the same steps where it converges at all.
+    simulator_pgs = ForwardSimulator(simulator.model, simulator.rotation_radius, solver_iterations=3000)
+    reference = simulator_pgs._solve(desired, jac, gaps, active)
+    converged = np.all((np.einsum('pki,pi->pk', jac, reference) + gaps >= -1e-9) | ~active, axis=1)
+    assert converged.mean() > 0.5
+    np.testing.assert_allclose(step[converged], reference[converged], atol=1e-6)
+
+
+def test_each_particle_moves_as_if_it_were_alone(model, simulator):
+    """Vectorising over particles must not couple them: a batch gives every particle the outcome
+    it has on its own (the planner's merges and early stops rely on it)."""
+    rng = np.random.default_rng(5)
+    particles = rng.normal([0.0, -0.9, 0.0], [0.3, 0.2, 0.7], (200, 3))
+    particles = particles[~model.in_collision(particles)][:12]
+    for motion in ([-0.3, -2.0, 0.4], [1.5, -1.0, -0.6]):
+        action = Action(ActionType.GUARDED, np.array(motion))
+        batch = simulator.simulate(particles, action)
+        for index in range(len(particles)):
+            alone = simulator.simulate(particles[index:index + 1], action)
+            np.testing.assert_allclose(alone.configs[0], batch.configs[index], atol=1e-9)
+            assert alone.reason[0] == batch.reason[index]
+            assert np.array_equal(alone.sensed[0], batch.sensed[index])
+
+
+def test_stop_early_ends_the_simulation_when_the_caller_says_so(model, simulator):
+    # The first lands on the floor in one sub-step; the tilted ones land on a finger body and
+    # pivot for several sub-steps before (or without) sensing.
+    particles = np.array([[0.9, -1.2, 0.0], [0.0, -0.55, 1.2], [0.0, -0.55, -1.2]])
+    calls = []
+
+    def stop_after_first(bits, sensed, travel):
+        calls.append(len(bits))
+        return True
+
+    outcome = simulator.simulate(particles, DOWN, stop_early=stop_after_first)
+    assert calls == [1]
+    assert outcome.reason[0] == StopReason.SENSED_CONTACT
+    assert list(outcome.reason[1:]) == [StopReason.STOPPED_EARLY] * 2
+    full = simulator.simulate(particles, DOWN, stop_early=lambda *_: False)
+    assert StopReason.STOPPED_EARLY not in full.reason
+    np.testing.assert_allclose(full.configs[0], outcome.configs[0])

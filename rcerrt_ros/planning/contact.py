@@ -80,6 +80,7 @@ class ContactModel:
                 robot_surfaces.append(f'{sensor.name}.{side}')
             self.sensor_surface_ids.append(np.array(ids))
         self.robot_surfaces = tuple(robot_surfaces)
+        self.bits_shape = (len(self.robot_surfaces), len(scenario.world.surfaces))
         self.is_sensor_surface = np.array([i >= len(gripper.parts) for i in range(len(robot_surfaces))])
         self.world_surfaces = scenario.world.surfaces
 
@@ -113,6 +114,7 @@ class ContactModel:
         # The body of each world surface (a surface name shared by bodies maps to the first one).
         self.world_surface_body = np.array([next(i for i, b in enumerate(bodies) if name in b.edge_names)
                                             for name in self.world_surfaces])
+        self._surface_body_onehot = np.eye(len(bodies), dtype=int)[self.world_surface_body]
         # For a world vertex, its two adjacent edges (the one ending and the one starting there).
         adjacent = []
         for start, count in self.world_body_ranges:
@@ -251,13 +253,22 @@ class ContactModel:
         norm = np.linalg.norm(total, axis=-1, keepdims=True)
         return np.where(norm > 1e-12, total / np.maximum(norm, 1e-12), 0.0)
 
-    def wedged_pads(self, bits: np.ndarray) -> bool:
-        """Whether a sensor pad touches two surfaces of one world body (it sits on a corner)."""
+    def wedged_pads(self, bits: np.ndarray) -> np.ndarray:
+        """Whether a sensor pad touches two surfaces of one world body (it sits on a corner).
+
+        Args:
+            bits: ``(NR, NW)`` one contact state, or ``(P, NR, NW)`` one per particle.
+
+        Returns:
+            A boolean, or ``(P,)`` booleans.
+        """
+        bits = np.asarray(bits)
+        states = bits.reshape((-1,) + bits.shape[-2:])
+        wedged = np.zeros(len(states), dtype=bool)
         for ids in self.sensor_surface_ids:
-            bodies = self.world_surface_body[np.nonzero(np.any(bits[ids, :], axis=0))[0]]
-            if len(bodies) != len(set(bodies.tolist())):
-                return True
-        return False
+            touched = np.any(states[:, ids, :], axis=1).astype(int)               # (P, NW)
+            wedged |= np.any(touched @ self._surface_body_onehot > 1, axis=1)
+        return wedged.reshape(bits.shape[:-2]) if bits.ndim > 2 else bool(wedged[0])
 
     def has_silent_contact(self, bits: np.ndarray) -> np.ndarray:
         """Whether a palm or finger body touches the world, per particle."""

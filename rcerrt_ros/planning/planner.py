@@ -138,6 +138,7 @@ class CerrtPlanner:
         self.statistics = PlannerStatistics()
         self.solution: int | None = None
         self.error: ProblemError | None = None
+        self._early_stop_reason = ''
 
     # ------------------------------------------------------------------ public API
     def solve(self, termination: Termination) -> PlannerStatus:
@@ -293,11 +294,39 @@ class CerrtPlanner:
         return self._connect_action(state, target)
 
     # ------------------------------------------------------------------ extension
-    def _simulate(self, particles: np.ndarray, action: Action, start_sensed: np.ndarray | None = None) -> Outcome:
+    def _simulate(self, particles: np.ndarray, action: Action, start_sensed: np.ndarray | None = None,
+                  split: bool = False, target_bits: np.ndarray | None = None) -> Outcome:
+        """Forward-simulate ``action``, stopping as soon as the outcome is certain to be rejected.
+
+        Args:
+            split: True when particles may end in several states told apart by their signature
+                (an R-CERRT extension); False when every particle must end in one state with one
+                signature (a CERRT extension, a merge).
+            target_bits: The contact state every particle must end in (a merge into a sibling).
+        """
         noise = None
         if np.any(self.motion_noise > 0.0):
             noise = self.rng.normal(0.0, 1.0, particles.shape) * self.motion_noise
-        return self.simulator.simulate(particles, action, noise, start_sensed)
+        self._early_stop_reason = ''
+
+        def stop_early(bits: np.ndarray, sensed: np.ndarray, travel: np.ndarray) -> bool:
+            keys = self._keys(sensed, travel)
+            states = bits.reshape(len(bits), -1)
+            if split:
+                conflict = (len(np.unique(np.column_stack([keys, states]), axis=0))
+                            > len(np.unique(keys, axis=0)))
+            else:
+                conflict = bool(np.any(keys != keys[0]) or np.any(states != states[0]))
+            if conflict:
+                self._early_stop_reason = 'inconsistent'
+                return True
+            if not np.all(self._acceptable_states(bits)) or (
+                    target_bits is not None and np.any(bits != target_bits)):
+                self._early_stop_reason = 'unacceptable'
+                return True
+            return False
+
+        return self.simulator.simulate(particles, action, noise, start_sensed, stop_early)
 
     def _valid_outcome(self, outcome: Outcome) -> bool:
         """No failed simulation, and no pad force so close to the detector threshold that the
@@ -327,17 +356,20 @@ class CerrtPlanner:
         return self._state(outcome, np.arange(len(particles)))
 
     def _acceptable(self, state: BeliefState) -> bool:
-        """Whether a consistent end state may enter the tree.
+        """Whether a consistent end state may enter the tree (see :meth:`_acceptable_states`)."""
+        return bool(self._acceptable_states(state.bits[None])[0])
+
+    def _acceptable_states(self, bits: np.ndarray) -> np.ndarray:
+        """Which of the contact states ``(P, NR, NW)`` may end an extension.
 
         Rejected: silent contacts (unless allowed), and pads wedged on a corner (touching two
         surfaces of one body), where the frictionless model cannot tell whether the pad hooks or
         slips off, so the executor's signature cannot be predicted.
         """
-        if self.model.wedged_pads(state.bits):
-            return False
-        if self.settings.allow_silent_contacts:
-            return True
-        return not bool(np.any(np.any(state.bits, axis=1) & ~self.model.is_sensor_surface))
+        acceptable = ~self.model.wedged_pads(bits)
+        if not self.settings.allow_silent_contacts:
+            acceptable &= ~self.model.has_silent_contact(bits)
+        return acceptable
 
     def _groups(self, outcome: Outcome) -> list[np.ndarray]:
         """Particle indices grouped by full contact state."""
@@ -347,9 +379,12 @@ class CerrtPlanner:
 
     def _signature_keys(self, outcome: Outcome) -> np.ndarray:
         """One row per particle: sensed sides, plus the travel bin with proprioception."""
-        keys = outcome.sensed.astype(np.int64)
+        return self._keys(outcome.sensed, outcome.travel)
+
+    def _keys(self, sensed: np.ndarray, travel: np.ndarray) -> np.ndarray:
+        keys = sensed.astype(np.int64)
         if self.settings.proprioception:
-            bins = np.floor(outcome.travel / self.settings.travel_resolution).astype(np.int64)
+            bins = np.floor(travel / self.settings.travel_resolution).astype(np.int64)
             keys = np.column_stack([keys, bins])
         return keys
 
@@ -366,7 +401,15 @@ class CerrtPlanner:
 
     def _extend(self, node: TreeNode, action: Action) -> TreeNode | None:
         """Simulate ``action`` from ``node``; add the resulting node, or return None when rejected."""
-        outcome = self._simulate(node.state.particles, action, node.state.sensed)
+        outcome = self._simulate(node.state.particles, action, node.state.sensed, split=self.reactive)
+        if np.any(outcome.reason == StopReason.STOPPED_EARLY):
+            if self._early_stop_reason == 'unacceptable':
+                self.statistics.rejected_other += 1
+            elif self.reactive:
+                self.statistics.rejected_indistinguishable += 1
+            else:
+                self.statistics.rejected_inconsistent += 1
+            return None
         if not self._valid_outcome(outcome) or outcome.travel.mean() < self.settings.min_motion:
             self.statistics.rejected_other += 1
             return None
@@ -445,14 +488,16 @@ class ReactiveCerrtPlanner(CerrtPlanner):
                 actions.append(self._connect_action(source, jitter, limit=False))
         return actions[:self.settings.merge_attempts]
 
-    def _consistent_result(self, source: BeliefState, action: Action) -> BeliefState | None:
+    def _consistent_result(self, source: BeliefState, action: Action,
+                           target_bits: np.ndarray | None = None) -> BeliefState | None:
         """Simulate from ``source`` and return the end state if every particle ends in one acceptable state.
 
         Besides one contact state, every particle must sense the same (the executor checks it).
+        With ``target_bits``, that state must be this one.
         """
         particles = source.particles
-        outcome = self._simulate(particles, action, source.sensed)
-        if not self._valid_outcome(outcome):
+        outcome = self._simulate(particles, action, source.sensed, target_bits=target_bits)
+        if np.any(outcome.reason == StopReason.STOPPED_EARLY) or not self._valid_outcome(outcome):
             return None
         keys = outcome.bits.reshape(len(particles), -1)
         if np.any(keys != keys[0]) or np.any(self._signature_keys(outcome) != self._signature_keys(outcome)[0]):
@@ -470,7 +515,7 @@ class ReactiveCerrtPlanner(CerrtPlanner):
                     continue
                 branch = None
                 for action in self._merge_actions(secondary, primary):
-                    result = self._consistent_result(secondary, action)
+                    result = self._consistent_result(secondary, action, primary.bits)
                     if result is not None and np.array_equal(result.bits, primary.bits):
                         branch = SiblingBranch(secondary, action, result)
                         break

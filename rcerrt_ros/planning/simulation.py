@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -45,6 +46,8 @@ class StopReason(IntEnum):
     SENSED_CONTACT = 1
     CONTACT_CHANGED = 2
     STEP_LIMIT = 3
+    #: Still moving when the caller's ``stop_early`` check ended the simulation.
+    STOPPED_EARLY = 4
 
 
 @dataclass(frozen=True)
@@ -155,7 +158,8 @@ class ForwardSimulator:
         self._metric = np.array([1.0, 1.0, rotation_radius])
 
     def simulate(self, particles: np.ndarray, action: Action, noise: np.ndarray | None = None,
-                 start_sensed: np.ndarray | None = None) -> Outcome:
+                 start_sensed: np.ndarray | None = None,
+                 stop_early: Callable[[np.ndarray, np.ndarray, np.ndarray], bool] | None = None) -> Outcome:
         """Simulate ``action`` from every particle.
 
         What is *sensed* is what the executor's detector reports: the pads whose quasi-static
@@ -170,6 +174,11 @@ class ForwardSimulator:
                 ``motion * (1 + noise[i])`` (CERRT's model). ``None`` for none.
             start_sensed: ``(P, NR)`` or ``(NR,)`` sides sensed at the start (the signature the
                 executor expects there); None to take the pads loaded by this command.
+            stop_early: Called whenever particles have finished, with the final contact state
+                ``(F, NR, NW)``, sensed sides ``(F, NR)`` and travel ``(F,)`` of every finished
+                particle so far (a finished particle's end state is final). Returning True ends
+                the simulation at once: the particles still moving get reason ``STOPPED_EARLY``.
+                The planner uses it to stop simulating an outcome it will reject anyway.
 
         Returns:
             The :class:`Outcome` for every particle.
@@ -191,6 +200,7 @@ class ForwardSimulator:
             start_sensed = self.sensed_from_forces(end_forces)
         start_sensed = np.broadcast_to(start_sensed, (count, len(model.robot_surfaces)))
         end_sensed = start_sensed.copy()
+        finished_bits = np.zeros((count,) + model.bits_shape, dtype=bool) if stop_early is not None else None
 
         for _ in range(self.max_substeps):
             index = np.nonzero(running)[0]
@@ -248,6 +258,18 @@ class ForwardSimulator:
                     reason[index[changed]] = StopReason.CONTACT_CHANGED
                 done |= changed
             running[index[done]] = False
+            if stop_early is not None and np.any(done):
+                ended = index[done]
+                ended_pairs = tuple(p[done] for p in end_pairs)
+                finished_bits[ended] = model.summarize(configs[ended], ended_pairs, with_penetration=False).bits
+                if action.type == ActionType.CONNECT:
+                    forces = self.pad_forces(configs[ended], ended_pairs, command[ended])
+                    end_forces[ended] = forces
+                    end_sensed[ended] = self.sensed_from_forces(forces)
+                finished = ~running
+                if stop_early(finished_bits[finished], end_sensed[finished], travel[finished]):
+                    reason[running] = StopReason.STOPPED_EARLY
+                    break
         else:
             reason[running] = StopReason.STEP_LIMIT
 
