@@ -313,8 +313,9 @@ class CerrtPlanner:
             keys = self._keys(sensed, travel)
             states = bits.reshape(len(bits), -1)
             if split:
-                conflict = (len(np.unique(np.column_stack([keys, states]), axis=0))
-                            > len(np.unique(keys, axis=0)))
+                state_of: dict[bytes, bytes] = {}
+                conflict = any(state_of.setdefault(key.tobytes(), state.tobytes()) != state.tobytes()
+                               for key, state in zip(keys, np.packbits(states, axis=1)))
             else:
                 conflict = bool(np.any(keys != keys[0]) or np.any(states != states[0]))
             if conflict:

@@ -233,8 +233,7 @@ class ForwardSimulator:
                     end_pairs = tuple(p0 + weight * (p1 - p0) for p0, p1 in zip(sub_pairs, end_pairs))
             if np.any(step[:, 2] != 0.0):
                 planned = np.linalg.norm(moved * self._metric, axis=1)
-                start_depth = model.penetration(sub_pairs[0], sub_pairs[2])
-                moved, new_configs, end_pairs = self._backtrack(sub_configs, moved, end_pairs, start_depth)
+                moved, new_configs, end_pairs = self._backtrack(sub_configs, moved, sub_pairs, end_pairs)
                 # A halved step consumed only its share of the command.
                 hit = hit * np.where(planned > 1e-12, np.linalg.norm(moved * self._metric, axis=1)
                                      / np.maximum(planned, 1e-12), 1.0)
@@ -319,8 +318,8 @@ class ForwardSimulator:
                 sensed[loaded, ids[classify_side(model.scenario.gripper.sensors[index], direction)]] = True
         return sensed
 
-    def _backtrack(self, configs: np.ndarray, moved: np.ndarray, pairs: tuple[np.ndarray, ...],
-                   start_depth: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
+    def _backtrack(self, configs: np.ndarray, moved: np.ndarray, start_pairs: tuple[np.ndarray, ...],
+                   pairs: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
         """Halve large rotating steps that ended deeper than they started (the chord sweep missed an arc).
 
         Every rotating step is checked. A particle that started slightly beneath an edge (within
@@ -332,8 +331,10 @@ class ForwardSimulator:
         model = self.model
         pairs = tuple(p.copy() for p in pairs)
         moved = moved.copy()
-        limit = np.maximum(start_depth, 0.0) + model.tolerance
         candidates = np.nonzero(moved[:, 2] != 0.0)[0]
+        limit = np.zeros(len(configs))
+        limit[candidates] = model.penetration(start_pairs[0][candidates], start_pairs[2][candidates])
+        limit = np.maximum(limit, 0.0) + model.tolerance
         for _ in range(8):
             if candidates.size == 0:
                 break
