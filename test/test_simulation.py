@@ -5,7 +5,7 @@ import pytest
 
 from rcerrt_ros.planning.contact import ContactModel, classify_side
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
-from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator, StopReason
+from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator, Outcome, StopReason
 
 DOWN = Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0]))
 
@@ -185,3 +185,17 @@ def test_stop_early_ends_the_simulation_when_the_caller_says_so(model, simulator
     full = simulator.simulate(particles, DOWN, stop_early=lambda *_: False)
     assert StopReason.STOPPED_EARLY not in full.reason
     np.testing.assert_allclose(full.configs[0], outcome.configs[0])
+
+
+def test_outcomes_of_particle_subsets_combine_in_the_original_order(model, simulator):
+    particles = np.array([[0.9, -1.2, 0.0], [0.0, -0.55, 1.2], [-0.9, -1.0, 0.1], [0.5, -0.6, -0.3]])
+    whole = simulator.simulate(particles, DOWN)
+    odd, even = np.array([1, 3]), np.array([0, 2])
+    parts = Outcome.combine([(odd, simulator.simulate(particles[odd], DOWN)),
+                             (even, simulator.simulate(particles[even], DOWN))])
+    for name in ('configs', 'bits', 'sensed', 'travel', 'reason', 'forces'):
+        np.testing.assert_allclose(getattr(parts, name), getattr(whole, name), atol=1e-12)
+    skipped = Outcome.combine([(odd, Outcome.not_simulated(particles[odd], whole)),
+                               (even, simulator.simulate(particles[even], DOWN))])
+    assert list(skipped.reason[odd]) == [StopReason.STOPPED_EARLY] * 2
+    np.testing.assert_allclose(skipped.configs[odd], particles[odd])

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
-from rcerrt_ros.planning.belief import ParticleStatistics
+from rcerrt_ros.planning.belief import ParticleStatistics, belief_mean
 from rcerrt_ros.planning.geometry import rotate_vectors, wrap_angle
 from rcerrt_ros.planning.problem import PlannerStatistics, PlannerStatus, Problem, Termination
 from rcerrt_ros.planning.scenario import PlannerSettings
@@ -327,7 +327,38 @@ class CerrtPlanner:
                 return True
             return False
 
-        return self.simulator.simulate(particles, action, noise, start_sensed, stop_early)
+        probe = self._probe(particles)
+        if probe is None:
+            return self.simulator.simulate(particles, action, noise, start_sensed, stop_early)
+        # The particles at the ends of the belief decide most rejections: simulate them first
+        # (each particle's outcome does not depend on the others simulated with it).
+        rest = np.setdiff1d(np.arange(len(particles)), probe)
+
+        def subset(index: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
+            sensed = start_sensed if start_sensed is None or np.ndim(start_sensed) == 1 else start_sensed[index]
+            return (None if noise is None else noise[index]), sensed
+
+        first = self.simulator.simulate(particles[probe], action, *subset(probe), stop_early)
+        if np.any(first.reason == StopReason.STOPPED_EARLY) or not self._valid_outcome(first):
+            self._early_stop_reason = self._early_stop_reason or 'invalid'
+            return Outcome.combine([(probe, first), (rest, Outcome.not_simulated(particles[rest], first))])
+
+        def stop_with_probe(bits: np.ndarray, sensed: np.ndarray, travel: np.ndarray) -> bool:
+            return stop_early(np.concatenate([first.bits, bits]), np.concatenate([first.sensed, sensed]),
+                              np.concatenate([first.travel, travel]))
+
+        second = self.simulator.simulate(particles[rest], action, *subset(rest), stop_with_probe)
+        return Outcome.combine([(probe, first), (rest, second)])
+
+    def _probe(self, particles: np.ndarray) -> np.ndarray | None:
+        """Indices of the particles simulated first: the extremes in orientation and the one nearest
+        the mean (None for small beliefs, simulated in one go)."""
+        if len(particles) < 8:
+            return None
+        mean = belief_mean(particles)
+        theta = wrap_angle(particles[:, 2] - mean[2])
+        nearest = int(np.argmin(self._distance(particles, mean)))
+        return np.unique([int(np.argmin(theta)), int(np.argmax(theta)), nearest])
 
     def _valid_outcome(self, outcome: Outcome) -> bool:
         """No failed simulation, and no pad force so close to the detector threshold that the

@@ -107,6 +107,25 @@ class Outcome:
     penetration: np.ndarray
     forces: np.ndarray
 
+    @classmethod
+    def not_simulated(cls, configs: np.ndarray, like: 'Outcome') -> 'Outcome':
+        """Placeholders for particles whose simulation was skipped: at their start, ``STOPPED_EARLY``."""
+        count = len(configs)
+        return cls(np.array(configs, dtype=float), np.zeros((count,) + like.bits.shape[1:], dtype=bool),
+                   np.zeros((count,) + like.normals.shape[1:]), np.zeros((count,) + like.sensed.shape[1:], dtype=bool),
+                   np.zeros(count), np.full(count, StopReason.STOPPED_EARLY, dtype=int), np.zeros(count),
+                   np.zeros((count,) + like.forces.shape[1:]))
+
+    @classmethod
+    def combine(cls, parts: list[tuple[np.ndarray, 'Outcome']]) -> 'Outcome':
+        """One outcome from outcomes of disjoint particle subsets, given with their indices."""
+        index = np.concatenate([i for i, _ in parts])
+        order = np.argsort(index, kind='stable')
+        fields = {}
+        for name in ('configs', 'bits', 'normals', 'sensed', 'travel', 'reason', 'penetration', 'forces'):
+            fields[name] = np.concatenate([getattr(o, name) for _, o in parts])[order]
+        return cls(**fields)
+
 
 @dataclass
 class _Constraints:
