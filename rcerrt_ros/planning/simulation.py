@@ -512,28 +512,30 @@ class ForwardSimulator:
             return (step, multiplier[:, None]) if with_impulse else step
         gram = np.einsum('pki,pli->pkl', jac, scaled)
         count = len(desired)
-        candidates = [desired[:, None, :]]
-        valid = [np.all((residual >= -tolerance) | ~active, axis=1)[:, None]]
-        impulses = [np.zeros((count, 1, slots))]
+        step = desired.copy()
+        impulse = np.zeros((count, slots))
+        solved = np.all((residual >= -tolerance) | ~active, axis=1)
         for subsets in _active_sets(slots):
-            matrix = gram[:, subsets[:, :, None], subsets[:, None, :]]                       # (P, M, n, n)
-            multipliers, regular = _solve_small(matrix, -residual[:, subsets])               # (P, M, n)
-            candidate = desired[:, None, :] + np.einsum('pmn,pmni->pmi', multipliers, scaled[:, subsets])
-            rows = np.einsum('pki,pmi->pmk', jac, candidate) + gaps[:, None, :]              # (P, M, K)
-            valid.append(np.all(active[:, subsets], axis=2) & regular & np.all(multipliers >= -tolerance, axis=2)
-                         & np.all((rows >= -tolerance) | ~active[:, None, :], axis=2))
-            candidates.append(candidate)
-            if with_impulse:
-                spread = np.zeros(multipliers.shape[:2] + (slots,))
-                np.put_along_axis(spread, np.broadcast_to(subsets, multipliers.shape), multipliers, axis=2)
-                impulses.append(spread)
-        valid = np.concatenate(valid, axis=1)
-        found = np.any(valid, axis=1)
-        choice = np.argmax(valid, axis=1)
-        step = np.concatenate(candidates, axis=1)[np.arange(count), choice]
-        impulse = np.concatenate(impulses, axis=1)[np.arange(count), choice] if with_impulse else None
-        if not np.all(found):
-            rest = np.nonzero(~found)[0]
+            pending = np.nonzero(~solved)[0]
+            if pending.size == 0:
+                break
+            matrix = gram[pending][:, subsets[:, :, None], subsets[:, None, :]]             # (Q, M, n, n)
+            multipliers, regular = _solve_small(matrix, -residual[pending][:, subsets])     # (Q, M, n)
+            candidate = desired[pending][:, None, :] + (
+                multipliers[:, :, None, :] @ scaled[pending][:, subsets])[:, :, 0]          # (Q, M, 3)
+            rows = candidate @ jac[pending].transpose(0, 2, 1) + gaps[pending][:, None, :]  # (Q, M, K)
+            valid = (np.all(active[pending][:, subsets], axis=2) & regular
+                     & np.all(multipliers >= -tolerance, axis=2)
+                     & np.all((rows >= -tolerance) | ~active[pending][:, None, :], axis=2))
+            found = np.nonzero(np.any(valid, axis=1))[0]
+            if found.size:
+                choice = np.argmax(valid[found], axis=1)
+                step[pending[found]] = candidate[found, choice]
+                if with_impulse:
+                    impulse[pending[found][:, None], subsets[choice]] = multipliers[found, choice]
+                solved[pending[found]] = True
+        if not np.all(solved):
+            rest = np.nonzero(~solved)[0]
             if with_impulse:
                 step[rest], impulse[rest] = self._solve(desired[rest], jac[rest], gaps[rest], active[rest],
                                                         with_impulse=True)
@@ -640,9 +642,17 @@ def _solve_small(matrix: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.nd
                                     np.stack([-matrix[..., 0, 1], matrix[..., 0, 0]], axis=-1)], axis=-1)
     else:
         a0, a1, a2 = matrix[..., 0, :], matrix[..., 1, :], matrix[..., 2, :]
-        det = np.sum(a0 * np.cross(a1, a2), axis=-1)
-        inverse_columns = np.stack([np.cross(a1, a2), np.cross(a2, a0), np.cross(a0, a1)], axis=-1)
+        c0, c1, c2 = _cross(a1, a2), _cross(a2, a0), _cross(a0, a1)
+        det = np.sum(a0 * c0, axis=-1)
+        inverse_columns = np.stack([c0, c1, c2], axis=-1)
     regular = np.abs(det) > 1e-9 * np.maximum(diagonal, 1e-300)
     safe = np.where(regular, det, 1.0)
-    solution = np.einsum('...ij,...j->...i', inverse_columns, rhs) / safe[..., None]
+    solution = (inverse_columns @ rhs[..., None])[..., 0] / safe[..., None]
     return np.where(regular[..., None], solution, 0.0), regular
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross products of 3-vectors along the last axis (np.cross is slow on small batches)."""
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
