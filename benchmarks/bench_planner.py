@@ -1,7 +1,8 @@
 """Planning time and success of CERRT and R-CERRT on a scenario, over seeds and deltas.
 
 Run: ``.venv/bin/python benchmarks/bench_planner.py --deltas 0.7 --seeds 10 --time-budget 60 [--jobs 2]``
-Prints one line per run and a summary per (planner, delta): success rate, median and max time.
+Prints one line per run (wall and CPU time of the planning) and a summary per (planner, delta):
+success rate, median and max time. The budget is wall clock: on a shared machine compare the CPU times.
 The full evaluation with executions is ``python -m rcerrt_ros bench``.
 """
 
@@ -10,6 +11,7 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import statistics
+import time
 
 
 from rcerrt_ros.planning.planner import make_planner
@@ -27,8 +29,11 @@ def run(job: tuple) -> tuple[str, float, int, bool, float, dict]:
                                               scenario.start.truncation))
     scenario = scenario.with_planner(**options)
     planner = make_planner(planner_name, Problem(scenario, seed=seed), seed=seed)
+    cpu = time.process_time()
     status = planner.solve(Termination(time_budget=budget))
-    return planner_name, delta, seed, bool(status), planner.statistics.planning_time, planner.statistics.to_dict()
+    statistics_ = planner.statistics.to_dict()
+    statistics_['cpu'] = time.process_time() - cpu
+    return planner_name, delta, seed, bool(status), planner.statistics.planning_time, statistics_
 
 
 def main() -> None:
@@ -51,7 +56,7 @@ def main() -> None:
         for result in pool.imap_unordered(run, jobs):
             planner, delta, seed, solved, seconds, stats = result
             print(f'{planner:7s} delta={delta:<5} seed={seed:<3} solved={solved!s:5s} time={seconds:7.2f} s '
-                  f'iterations={stats["iterations"]} nodes={stats["tree_nodes"]} splits={stats["splits"]} '
+                  f'cpu={stats["cpu"]:7.2f} s iterations={stats["iterations"]} nodes={stats["tree_nodes"]} splits={stats["splits"]} '
                   f'merges={stats["merges"]} branch_points={stats["branch_points"]}', flush=True)
             results.append(result)
     print(f'\nsummary ({args.scenario}, budget {args.time_budget} s, {args.jobs} jobs, options {options}):')
