@@ -22,13 +22,14 @@ Usage, as in OMPL::
 
 from __future__ import annotations
 
+import functools
 import logging
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
-from rcerrt_ros.planning.belief import ParticleStatistics, belief_mean
+from rcerrt_ros.planning.belief import ParticleStatistics, belief_covariance, belief_mean
 from rcerrt_ros.planning.geometry import rotate_vectors, wrap_angle
 from rcerrt_ros.planning.problem import PlannerStatistics, PlannerStatus, Problem, Termination
 from rcerrt_ros.planning.scenario import PlannerSettings
@@ -66,6 +67,16 @@ class BeliefState(ParticleStatistics):
     def in_contact(self) -> bool:
         """Whether any part of the gripper touches the world."""
         return bool(self.bits.any())
+
+    @functools.cached_property
+    def mean(self) -> np.ndarray:
+        """Mean configuration (computed once: a state's particles never change)."""
+        return belief_mean(self.particles)
+
+    @functools.cached_property
+    def covariance(self) -> np.ndarray:
+        """3x3 covariance (computed once)."""
+        return belief_covariance(self.particles)
 
 
 @dataclass
