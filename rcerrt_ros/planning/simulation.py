@@ -31,6 +31,12 @@ from rcerrt_ros.planning.contact import ContactModel, classify_side
 from rcerrt_ros.planning.geometry import rotate_vectors
 
 
+#: Rotation [rad] of a sub-step below which it is treated as a translation: distances are then
+#: interpolated and the projection is not corrected to second order. The gripper's farthest point
+#: is 0.87 m from its origin, so the error is below r a^2 / 2 = 0.5 um.
+LINEAR_ROTATION = 1e-3
+
+
 class ActionType(IntEnum):
     """Action types, numbered as in ``rcerrt_msgs/PlanAction``."""
 
@@ -244,13 +250,13 @@ class ForwardSimulator:
             moved = step * hit[:, None]
             new_configs = sub_configs + moved
             if np.any(hit < 1.0):
-                if np.any(step[:, 2] != 0.0):
+                if np.any(np.abs(step[:, 2]) > LINEAR_ROTATION):
                     end_pairs = model.pair_distances(new_configs)
                 else:
                     # Distances are linear in a translation: interpolate instead of recomputing.
                     weight = hit[:, None, None]
                     end_pairs = tuple(p0 + weight * (p1 - p0) for p0, p1 in zip(sub_pairs, end_pairs))
-            if np.any(step[:, 2] != 0.0):
+            if np.any(np.abs(step[:, 2]) > LINEAR_ROTATION):
                 planned = np.linalg.norm(moved * self._metric, axis=1)
                 moved, new_configs, end_pairs = self._backtrack(sub_configs, moved, sub_pairs, end_pairs)
                 # A halved step consumed only its share of the command.
@@ -341,8 +347,9 @@ class ForwardSimulator:
                    pairs: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
         """Halve large rotating steps that ended deeper than they started (the chord sweep missed an arc).
 
-        Every rotating step is checked. A particle that started slightly beneath an edge (within
-        the model's depth limit) is halved only if the step took it deeper.
+        Every step rotating by more than ``LINEAR_ROTATION`` is checked. A particle that started
+        slightly beneath an edge (within the model's depth limit) is halved only if the step took
+        it deeper.
 
         Returns:
             The corrected steps, end configurations and pair distances.
@@ -350,7 +357,7 @@ class ForwardSimulator:
         model = self.model
         pairs = tuple(p.copy() for p in pairs)
         moved = moved.copy()
-        candidates = np.nonzero(moved[:, 2] != 0.0)[0]
+        candidates = np.nonzero(np.abs(moved[:, 2]) > LINEAR_ROTATION)[0]
         limit = np.zeros(len(configs))
         limit[candidates] = model.penetration(start_pairs[0][candidates], start_pairs[2][candidates])
         limit = np.maximum(limit, 0.0) + model.tolerance
@@ -451,7 +458,7 @@ class ForwardSimulator:
         if rows is None:
             return desired.copy()
         step = self._solve_exact(desired, rows.jac, rows.gaps, rows.active)
-        if not np.any(step[:, 2] != 0.0):
+        if not np.any(np.abs(step[:, 2]) > LINEAR_ROTATION):
             return step
         predicted = configs + step
         exact = self._exact_gaps(predicted, rows)
