@@ -102,13 +102,24 @@ def test_side_from_force_direction(detector: ContactEventDetector, sensor: str, 
     assert np.allclose(event.normal, np.array(force) / np.linalg.norm(force))
 
 
-def test_normal_is_the_mean_over_the_window(detector: ContactEventDetector) -> None:
+def test_normal_is_the_componentwise_median_over_the_window(detector: ContactEventDetector) -> None:
     feed = _Feed(detector)
-    (event,) = feed((0.1, 2.0), (0.4, 2.2), (0.1, 1.8))
-    mean = np.array([0.2, 2.0])
-    assert np.allclose(event.normal, mean / np.linalg.norm(mean))
-    assert event.force == pytest.approx(np.linalg.norm(mean))
+    (event,) = feed((0.1, 2.0), (0.4, 2.2), (0.2, 1.8))
+    median = np.array([0.2, 2.0])
+    assert np.allclose(event.normal, median / np.linalg.norm(median))
+    assert event.force == pytest.approx(np.linalg.norm(median))
     assert np.linalg.norm(event.normal) == pytest.approx(1.0)
+
+
+def test_one_spike_in_the_window_tilts_neither_the_side_nor_the_normal(detector: ContactEventDetector) -> None:
+    feed = _Feed(detector)
+    # A 20 N sideways spike among three samples of a 3 N press on the tip: its mean would read
+    # as the outer side (6.7 N sideways against 3 N up), the median stays on the tip.
+    (event,) = feed((0.0, 3.0), (20.0, 3.0), (0.0, 3.0))
+    assert event.side == 'tip' and np.allclose(event.normal, (0.0, 1.0))
+    feed(*[(0.0, 3.0)] * 5, (-20.0, -5.0), (0.0, 3.0))
+    assert np.allclose(detector.current().normals[LEFT], (0.0, 1.0))
+    assert feed.events == [event]
 
 
 def test_classification_is_the_planner_rule(scenario: Scenario, detector: ContactEventDetector) -> None:

@@ -11,8 +11,11 @@ debouncing on the force magnitude ``|f|`` in the sensor frame:
 The side comes from the force direction with
 :func:`rcerrt_ros.planning.contact.classify_side`, the rule the planner uses for its predicted
 contact normals (world into robot, i.e. the direction of the force the world applies to the pad;
-the sensor frame axes are the gripper frame axes). The normal of an event is the normalised mean
-force over the debounced window.
+the sensor frame axes are the gripper frame axes). The normal of an event is the normalised
+component-wise median force over the debounced window, and so is the normal :meth:`current` reports
+(over the last ``debounce`` samples in contact): unlike the mean, the median of three samples is
+not moved by one spike, so a single-sample spike tilts neither a normal nor the side it is
+classified to (``benchmarks/bench_event_mapping.py`` measures it).
 
 A pad has one force sensor, so it reports one side at a time: two simultaneous contacts on one pad
 (e.g. tip on the floor and inner face on the object) read as the side of their resultant force.
@@ -60,7 +63,7 @@ class ContactEvent:
         side: Sensing side, e.g. ``tip`` (for a lost contact: the side that was in contact).
         normal: Unit contact normal in the gripper frame: the direction of the force the world
             applies to the pad (for a lost contact: the last normal of that contact).
-        force: Magnitude [N] of the mean force over the debounced window.
+        force: Magnitude [N] of the (component-wise) median force over the debounced window.
         in_contact: True when contact was made or changed side, False when it was lost.
         stamp: Time [s] of the sample that completed the debounce.
     """
@@ -79,7 +82,7 @@ class SensedContacts:
 
     Attributes:
         contacts: The (sensor, side) pairs in contact.
-        normals: Unit normal (gripper frame) per sensor in contact: the normalised mean force of
+        normals: Unit normal (gripper frame) per sensor in contact: the normalised median force of
             its last ``debounce`` samples.
         stamp: Time [s] of the latest sample, or ``nan`` before any.
     """
@@ -208,8 +211,8 @@ class ContactEventDetector:
         state.window.append(force)
         if len(state.window) < self.debounce:
             return []
-        mean = np.mean(state.window, axis=0)
-        normal = _unit(mean)
+        median = _median(state.window)
+        normal = _unit(median)
         state.in_contact = True
         state.normal = normal
         state.side = self.classify(state.sensor.name, normal)
@@ -218,7 +221,7 @@ class ContactEventDetector:
         state.window.clear()
         state.low.clear()
         state.pending_side = ''
-        return [self._event(state, float(np.linalg.norm(mean)), True, stamp)]
+        return [self._event(state, float(np.linalg.norm(median)), True, stamp)]
 
     def _update_contact(self, state: _SensorState, force: np.ndarray, magnitude: float,
                         stamp: float) -> list[ContactEvent]:
@@ -228,11 +231,11 @@ class ContactEventDetector:
             state.low.append(force)
             if len(state.low) < self.debounce:
                 return []
-            mean = np.mean(state.low, axis=0)
+            median = _median(state.low)
             state.in_contact = False
             state.low.clear()
             state.recent.clear()
-            return [self._event(state, float(np.linalg.norm(mean)), False, stamp)]
+            return [self._event(state, float(np.linalg.norm(median)), False, stamp)]
         state.low.clear()
         state.recent.append(force)
         side = self.classify(state.sensor.name, force)
@@ -246,8 +249,8 @@ class ContactEventDetector:
         state.window.append(force)
         if len(state.window) < self.debounce:
             return []
-        mean = np.mean(state.window, axis=0)
-        normal = _unit(mean)
+        median = _median(state.window)
+        normal = _unit(median)
         new_side = self.classify(state.sensor.name, normal)
         state.window.clear()
         state.pending_side = ''
@@ -255,7 +258,7 @@ class ContactEventDetector:
             return []
         state.side = new_side
         state.normal = normal
-        return [self._event(state, float(np.linalg.norm(mean)), True, stamp)]
+        return [self._event(state, float(np.linalg.norm(median)), True, stamp)]
 
     def _event(self, state: _SensorState, force: float, in_contact: bool, stamp: float) -> ContactEvent:
         event = ContactEvent(sensor=state.sensor.name, side=state.side, normal=state.normal.copy(),
@@ -265,9 +268,9 @@ class ContactEventDetector:
         return event
 
     def current(self) -> SensedContacts:
-        """The contacts sensed now, with each contact's mean normal over its last samples."""
+        """The contacts sensed now, with each contact's median normal over its last samples."""
         contacts = frozenset((name, state.side) for name, state in self._states.items() if state.in_contact)
-        normals = {name: _unit(np.mean(state.recent, axis=0)) if state.recent else state.normal.copy()
+        normals = {name: _unit(_median(state.recent)) if state.recent else state.normal.copy()
                    for name, state in self._states.items() if state.in_contact}
         return SensedContacts(contacts=contacts, normals=normals, stamp=self._stamp)
 
@@ -276,6 +279,11 @@ class ContactEventDetector:
             return self._states[sensor]
         except KeyError:
             raise ExecutionError(f'unknown sensor {sensor!r} (sensors: {", ".join(self._states)})') from None
+
+
+def _median(samples: Iterable[np.ndarray]) -> np.ndarray:
+    """Component-wise median force of a window of samples: one spike in the window does not move it."""
+    return np.median(np.asarray(list(samples), dtype=float), axis=0)
 
 
 def _unit(vector: np.ndarray) -> np.ndarray:
