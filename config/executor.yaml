@@ -22,3 +22,4 @@ executor:
     normal_tolerance: 0.6       # [rad] chosen branches whose normals differ more are logged as warnings
     accept_unloaded: false      # true: accept signatures lacking expected contacts of pads sensing nothing
     execute_latest_plan: false  # true: execute every plan received on /rcerrt/plan as it arrives
+    planner_service: /rcerrt/compute_plan  # availability reported on /executor/status; '' = not watched

@@ -419,7 +419,11 @@ def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, 
                            process=executor, what='a zero twist after the cancel')
 
 
-def test_executor_fails_with_stale_sensors_when_the_simulator_stops(start_node, ros_node) -> None:
+def test_executor_fails_with_stale_sensors_when_the_simulator_hangs(start_node, ros_node) -> None:
+    import os
+    import re
+    import signal
+
     from action_msgs.msg import GoalStatus
     from rcerrt_msgs.action import ExecutePlan
     from rcerrt_msgs.msg import PlanAction
@@ -428,11 +432,17 @@ def test_executor_fails_with_stale_sensors_when_the_simulator_stops(start_node, 
     runner = _GoalRunner(ros_node, (sim, executor))
     handle = runner.send(_plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None))
     ros_harness.spin_until(ros_node, lambda: runner.feedback, timeout=10, process=executor, what='feedback')
-    sim.stop()  # no more wrenches, and /clock stops: the wall-clock check has to notice
-    outcome = runner.result(handle, timeout=10)
+    # Hung, not gone: its publishers stay in the graph, but no more wrenches, and /clock stops:
+    # the wall-clock check has to notice.
+    os.killpg(sim.pid, signal.SIGSTOP)
+    try:
+        outcome = runner.result(handle, timeout=10)
+    finally:
+        os.killpg(sim.pid, signal.SIGCONT)
     assert outcome.status == GoalStatus.STATUS_ABORTED
     assert outcome.result.error_code == ExecutePlan.Result.STALE_SENSORS, outcome.result.error_msg
-    assert '/gripper/' in outcome.result.error_msg and 'wall_sensor_timeout' in outcome.result.error_msg
+    assert re.search(r'the last wrench on /gripper/(left|right)_fingertip/wrench is \d+\.\d+ s old '
+                     r'\(wall_sensor_timeout, wall clock 1\.00 s\)', outcome.result.error_msg), outcome.result.error_msg
 
 
 def test_executor_executes_the_latest_plan_on_request(start_node, ros_node) -> None:

@@ -87,6 +87,8 @@ class ExecutionErrorCode(IntEnum):
     TIMEOUT = 6
     GOAL_NOT_REACHED = 7
     REPLAN_FAILED = 8
+    SENSORS_LOST = 9
+    SENSORS_RESTARTED = 10
 
 
 class ExecutionState(str, Enum):

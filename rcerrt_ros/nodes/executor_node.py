@@ -18,7 +18,8 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
+from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
@@ -34,6 +35,7 @@ from rcerrt_ros.nodes import spin_node
 from rcerrt_ros.execution.events import DEFAULT_DEBOUNCE, DEFAULT_OFF_THRESHOLD, ContactEvent, ContactEventDetector
 from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig, PlanExecutor,
                                            Twist as CoreTwist, ZERO_TWIST)
+from rcerrt_ros.execution.sources import Publisher, SourceChange, SourceMonitor
 from rcerrt_ros.nodes.conversions import plan_from_message
 from rcerrt_ros.planning.scenario import Scenario, load_scenario, resolve_scenario_path
 
@@ -44,6 +46,10 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, relia
 WORLD_FRAME = 'world'
 #: Period of the wall-clock stale-sensor check [s].
 _WATCH_PERIOD = 0.05
+#: Period of the look at the graph for lost or restarted sensor publishers and the planner [s, wall clock].
+_GRAPH_PERIOD = 0.1
+#: A clock jump back larger than this is a restarted /clock source [s].
+_CLOCK_JUMP_BACK = 1e-3
 #: Executor log kinds that are not published on /executor/status (they come at the sensor rate).
 _QUIET_KINDS = ('contact',)
 #: The state published with an executor log entry; every other kind is EXECUTING.
@@ -136,6 +142,15 @@ class ExecutorNode(Node):
     ``wall_sensor_timeout`` on the wall clock (a steady timer that also runs when a stopped
     ``/clock`` halts the control loop). At the start of a run the timeouts count from the start.
 
+    Lost and restarted sources: every ``0.1 s`` (wall clock) the node looks at the publishers of the
+    wrench topics in the graph, and it watches its clock for jumps back (see
+    :mod:`rcerrt_ros.execution.sources`). During a run, a wrench topic losing its last publisher
+    fails the run with ``SENSORS_LOST``, a new publisher on a wrench topic or the clock jumping
+    back (a restarted gripper_sim publishes ``/clock`` from 0) with ``SENSORS_RESTARTED``, both
+    after a zero twist. Every change of availability, also between runs and including the
+    planner's ``planner_service``, is published on ``/executor/status`` and logged. A new run
+    starts from the sources there are, so execution works again once the simulator is back.
+
     Time: the control loop runs on the node clock; run it with ``use_sim_time:=true`` when
     gripper_sim publishes ``/clock`` (required with a real-time factor other than 1: the executor
     dead-reckons commanded motion in its own time).
@@ -173,6 +188,8 @@ class ExecutorNode(Node):
         accept_unloaded (bool): also accept a signature lacking expected contacts of pads that sense
             nothing at all (exact matches are preferred); read-only.
         execute_latest_plan (bool): execute every plan received on ``/rcerrt/plan``; settable.
+        planner_service (str): the planner's ComputePlan service whose availability is reported on
+            ``/executor/status``; empty: not watched; read-only.
     """
 
     def __init__(self) -> None:
@@ -226,6 +243,9 @@ class ExecutorNode(Node):
                         '(exact matches preferred)', **read_only))
         self.declare_parameter('execute_latest_plan', False, ParameterDescriptor(
             description='execute every plan received on /rcerrt/plan as it arrives'))
+        self.declare_parameter('planner_service', '/rcerrt/compute_plan', ParameterDescriptor(
+            description='planner service whose availability is reported on /executor/status; empty: not watched',
+            **read_only))
 
         self._log_handler = _RosLogHandler(self.get_logger().get_child('core'))
         core_logger = logging.getLogger('rcerrt_ros')
@@ -273,6 +293,7 @@ class ExecutorNode(Node):
                                         callback_group=control, autostart=False)
         self._watchdog = self.create_timer(_WATCH_PERIOD, self._on_watchdog, callback_group=control,
                                            clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
+        self._watch_sources(sensors, control)
         self._publish_status(ExecutionState.IDLE, 0, 'ready')
         self.get_logger().info(f'executor ready: scenario {self._scenario.name!r}, sensors {", ".join(sensors)}, '
                                f'control at {self.get_parameter("control_rate").value:g} Hz, speed '
@@ -367,6 +388,7 @@ class ExecutorNode(Node):
                 self._end(run)
             else:
                 self._run = run
+                self._sources.begin_run()
                 self._timer.reset()
                 self._watchdog.reset()
 
@@ -394,6 +416,7 @@ class ExecutorNode(Node):
                                       f'{executor.error_msg}; visited {executor.visited_nodes})')
         if self._run is run:
             self._run = None
+            self._sources.end_run()
             self._timer.cancel()
             self._watchdog.cancel()
         run.finished.set_result(True)
@@ -429,6 +452,52 @@ class ExecutorNode(Node):
                                        self._wall_sensor_timeout, 'wall_sensor_timeout, wall clock')
             if stale:
                 self._stop(run, ExecutionErrorCode.STALE_SENSORS, stale)
+
+    # ------------------------------------------------------------------ sources
+    def _watch_sources(self, sensors: tuple[str, ...], group: MutuallyExclusiveCallbackGroup) -> None:
+        """Start watching the wrench publishers, the planner service and the clock (see the class docstring)."""
+        self._planner_service = str(self.get_parameter('planner_service').value)
+        self._wrench_topics = {name: f'/gripper/{name}/wrench' for name in sensors}
+        self._sources = SourceMonitor(self._wrench_topics, self._planner_service)
+        self._graph_timer = self.create_timer(_GRAPH_PERIOD, self._on_graph, callback_group=group,
+                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+        threshold = JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-int(_CLOCK_JUMP_BACK * 1e9)),
+                                  on_clock_change=False)
+        self._clock_jump = self.get_clock().create_jump_callback(threshold, post_callback=self._on_clock_jump)
+
+    @property
+    def planner_available(self) -> bool | None:
+        """Whether ``planner_service`` was offered at the last look at the graph (None: not yet, or not watched)."""
+        return self._sources.planner_available
+
+    def _on_graph(self) -> None:
+        publishers = {sensor: [Publisher(bytes(info.endpoint_gid),
+                                         f'{info.node_namespace.rstrip("/")}/{info.node_name}')
+                               for info in self.get_publishers_info_by_topic(topic)]
+                      for sensor, topic in self._wrench_topics.items()}
+        planner = self.count_services(self._planner_service) > 0 if self._planner_service else None
+        with self._lock:
+            self._apply_source_change(self._sources.observe(publishers, planner))
+
+    def _on_clock_jump(self, jump: TimeJump) -> None:
+        after = self._now()
+        with self._lock:
+            self._apply_source_change(self._sources.clock_jumped(after - jump.delta.nanoseconds * 1e-9, after))
+
+    def _apply_source_change(self, change: SourceChange) -> None:
+        """Report availability changes; stop the run on a fault (lock held)."""
+        run = self._run
+        for report in change.reports:
+            if report.problem:
+                self.get_logger().warning(report.text)
+            else:
+                self.get_logger().info(report.text)
+            if run is None:
+                self._publish_status(ExecutionState.IDLE, 0, report.text)
+            else:
+                self._publish_status(ExecutionState.EXECUTING, run.executor.current_node, report.text)
+        if run is not None and change.fault is not None:
+            self._stop(run, change.fault.code, change.fault.message)
 
     def _publish_twist(self, twist: CoreTwist) -> None:
         message = Twist()
@@ -544,6 +613,7 @@ class ExecutorNode(Node):
                     # gripper_sim's command timeout stops the gripper then.
                     if self.context.ok():
                         raise
+        self._clock_jump.unregister()
         self._action.destroy()
         logging.getLogger('rcerrt_ros').removeHandler(self._log_handler)
         super().destroy_node()

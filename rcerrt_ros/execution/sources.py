@@ -1,0 +1,194 @@
+"""Watching the processes an execution depends on: sensor publishers, the clock, the planner (no ROS).
+
+The executor node feeds :class:`SourceMonitor` with what it sees of the ROS graph (the publishers
+of every wrench topic, by GID and node, and whether the planner's service is offered) and with
+jumps of its clock; the monitor turns these into readable *reports* of availability changes (for
+``/executor/status``) and, while a run is active, into a :class:`SourceFault` that ends the run:
+
+* a wrench topic whose last publisher left the graph: ``SENSORS_LOST`` (the simulator or driver
+  stopped; a process that is killed without shutting down stays in the graph until DDS notices
+  its lease ran out, which is why the stale-sensor timeouts remain the first line of defence);
+* a new publisher on a wrench topic that already had one (the replacement of a restarted process,
+  seen in one observation; or a restart after a kill, while the dead one is still listed):
+  ``SENSORS_RESTARTED``;
+* the clock jumping back (a restarted simulator publishes ``/clock`` from 0 again):
+  ``SENSORS_RESTARTED``.
+
+A publisher that leaves while others remain on the topic is reported but is no fault (the stale
+check still guards the readings). A topic that had no publisher at all and gets one is the sensor
+coming up, no fault either. Between runs every change is only reported: the next run starts
+from the sources that are there. The first observation is the baseline: it reports what is
+available, and a source missing there is reported once it appears (at start-up the graph is still
+being discovered).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+
+from rcerrt_ros.execution.executor import ExecutionErrorCode
+
+
+#: What the graph lists as the node of an endpoint whose participant is not fully discovered yet.
+UNKNOWN_NODE = '_NODE_NAMESPACE_UNKNOWN_/_NODE_NAME_UNKNOWN_'
+
+
+@dataclass(frozen=True)
+class Publisher:
+    """One publisher of a topic as the ROS graph lists it; publishers are the same when their GIDs are.
+
+    Attributes:
+        gid: The endpoint's global id (unique per process run: a restarted node gets a new one).
+        node: Fully qualified name of its node, e.g. ``/gripper_sim`` (early in discovery the graph
+            may not know it yet: :data:`UNKNOWN_NODE`); not compared.
+    """
+
+    gid: bytes
+    node: str = field(compare=False)
+
+
+@dataclass(frozen=True)
+class SourceFault:
+    """Why a run has to stop because a source went away or restarted.
+
+    Attributes:
+        code: ``SENSORS_LOST`` or ``SENSORS_RESTARTED``.
+        message: Readable reason naming the topic, the node and what changed.
+    """
+
+    code: ExecutionErrorCode
+    message: str
+
+
+@dataclass(frozen=True)
+class SourceReport:
+    """One availability change.
+
+    Attributes:
+        text: Readable line, e.g. ``sensors lost: /gripper/left_fingertip/wrench lost its last publisher ...``.
+        problem: True when something went away or restarted, False when it became available.
+    """
+
+    text: str
+    problem: bool = True
+
+
+@dataclass(frozen=True)
+class SourceChange:
+    """The outcome of one observation.
+
+    Attributes:
+        reports: The availability changes (empty when nothing changed).
+        fault: The fault for the active run, or None.
+    """
+
+    reports: tuple[SourceReport, ...] = ()
+    fault: SourceFault | None = None
+
+
+def _nodes(publishers: Iterable[Publisher]) -> str:
+    """The node names of ``publishers`` for a message, e.g. ``/gripper_sim``."""
+    names = sorted({p.node if p.node != UNKNOWN_NODE else 'a node not discovered yet' for p in publishers})
+    return ', '.join(names) if names else 'no node'
+
+
+class SourceMonitor:
+    """Turns observations of the sensor publishers, the clock and the planner into reports and faults.
+
+    Args:
+        topics: Wrench topic per sensor name, e.g. ``{'left_fingertip': '/gripper/left_fingertip/wrench'}``.
+        planner: Name of the planner's service for the reports, or empty when it is not watched.
+    """
+
+    def __init__(self, topics: Mapping[str, str], planner: str = '') -> None:
+        self.topics = dict(topics)
+        self.planner = planner
+        self._publishers: dict[str, frozenset[Publisher]] | None = None
+        self._planner_available: bool | None = None
+        self._run_active = False
+
+    @property
+    def planner_available(self) -> bool | None:
+        """Whether the planner's service was offered at the last observation (None: not observed)."""
+        return self._planner_available
+
+    @property
+    def sensors_available(self) -> bool | None:
+        """Whether every wrench topic had a publisher at the last observation (None: not observed)."""
+        if self._publishers is None:
+            return None
+        return all(self._publishers.values())
+
+    def begin_run(self) -> None:
+        """A run starts: from now on lost and new sensor publishers are faults."""
+        self._run_active = True
+
+    def end_run(self) -> None:
+        """The run ended: changes are only reported again."""
+        self._run_active = False
+
+    def observe(self, publishers: Mapping[str, Iterable[Publisher]],
+                planner_available: bool | None = None) -> SourceChange:
+        """One look at the graph.
+
+        Args:
+            publishers: The publishers per sensor name (every sensor of ``topics``).
+            planner_available: Whether the planner's service is offered; None when not watched.
+
+        Returns:
+            The reports and, while a run is active, the first fault this observation shows.
+        """
+        current = {sensor: frozenset(publishers.get(sensor, ())) for sensor in self.topics}
+        # The first observation is compared with nothing: it reports what is there, and no fault.
+        previous = self._publishers or {sensor: frozenset() for sensor in self.topics}
+        self._publishers = current
+        lost, restarted, reports = self._compare(previous, current)
+        fault: SourceFault | None = None
+        if self._run_active and lost:
+            fault = SourceFault(ExecutionErrorCode.SENSORS_LOST, lost[0])
+        elif self._run_active and restarted:
+            fault = SourceFault(ExecutionErrorCode.SENSORS_RESTARTED, restarted[0])
+        if planner_available is not None and self.planner:
+            if planner_available != bool(self._planner_available):
+                reports.append(SourceReport(f'planner service {self.planner} is available', False)
+                               if planner_available else SourceReport(f'planner service {self.planner} went away'))
+            self._planner_available = planner_available
+        return SourceChange(tuple(reports), fault)
+
+    def _compare(self, previous: dict[str, frozenset[Publisher]],
+                 current: dict[str, frozenset[Publisher]]) -> tuple[list[str], list[str], list[SourceReport]]:
+        """(lost messages, restart messages, reports) between two observations."""
+        lost: list[str] = []
+        restarted: list[str] = []
+        left: list[SourceReport] = []
+        appeared: list[str] = []
+        for sensor, topic in self.topics.items():
+            before, now = previous[sensor], current[sensor]
+            gone, new = before - now, now - before
+            if before and not now:
+                lost.append(f'{topic} lost its last publisher ({_nodes(gone)} left the graph: the sensor '
+                            'source stopped)')
+            elif before and new:
+                replaced = f', replacing one of {_nodes(gone)}' if gone else ''
+                restarted.append(f'new publisher on {topic} ({_nodes(new)}{replaced}): the sensor source restarted')
+            elif not before and now:
+                appeared.append(f'{topic} ({_nodes(now)})')
+            elif gone:
+                left.append(SourceReport(f'a publisher of {topic} left ({_nodes(gone)}); {_nodes(now)} remains'))
+        reports = ([SourceReport(f'sensors lost: {m}') for m in lost]
+                   + [SourceReport(f'sensors restarted: {m}') for m in restarted] + left)
+        if appeared:
+            reports.append(SourceReport(f'sensors available: {", ".join(appeared)}', False))
+        return lost, restarted, reports
+
+    def clock_jumped(self, before: float, after: float) -> SourceChange:
+        """The node clock jumped back from ``before`` to ``after`` [s].
+
+        Returns:
+            A report and, while a run is active, a ``SENSORS_RESTARTED`` fault.
+        """
+        message = (f'the clock jumped back by {before - after:.2f} s (from {before:.2f} s to {after:.2f} s): '
+                   'the /clock source (simulator) restarted')
+        fault = SourceFault(ExecutionErrorCode.SENSORS_RESTARTED, message) if self._run_active else None
+        return SourceChange((SourceReport(message),), fault)

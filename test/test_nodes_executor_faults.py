@@ -1,0 +1,351 @@
+"""Over DDS: the executor under sensor and process faults (issue 7).
+
+Some tests run the real gripper_sim and stop, kill and restart it. The others replace gripper_sim
+by :class:`_ScriptedGripper` on the test node: it publishes ``/clock`` and both wrench streams
+itself, so that the test decides what the sensors read (a silent sensor, injected noise and spikes,
+a clock jump, a second publisher). Every node runs as a subprocess under the harness; waits are
+bounded polls of a condition, never fixed sleeps.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+from typing import Any
+
+import numpy as np
+
+import ros_harness
+from test_nodes_sim_executor import (LEFT_TIP_ON_FLOOR, NEAR_FLOOR, _GoalRunner, _Latest, _latched, _plan_message,
+                                     _pose_args, _start_sim_and_executor)
+
+from rcerrt_ros.execution.fault_injection import DisturbedForces, SensorDisturbance
+
+SENSORS = ('left_fingertip', 'right_fingertip')
+RIGHT_TIP_ON_FLOOR = ('right_fingertip', 'tip', (0.0, 1.0))
+ZERO = (0.0, 0.0, 0.0)
+#: The scripted gripper's wrench period [s of its simulated time] (gripper_sim's 200 Hz).
+PERIOD = 0.005
+#: Executor on the scripted gripper's /clock; a generous wall-clock limit, so that only a fault
+#: the test injects (not a slow test process) ends a run.
+SCRIPTED_EXECUTOR = ('-p', 'use_sim_time:=true', '-p', 'wall_sensor_timeout:=20.0')
+
+
+class _ScriptedGripper:
+    """Stands in for gripper_sim on the test node: ``/clock`` and both wrenches at 200 Hz of its own time.
+
+    Every tick of a wall-clock timer advances the simulated time by one wrench period, so a slow
+    test process slows the executor's clock too. The commanded twist (``/gripper/cmd_vel``) is
+    integrated into a descent; a pad is pressed with ``load`` on its tip once the descent reaches
+    its touch depth, and stays pressed. The readings get ``disturbance`` (independent per sensor).
+
+    Args:
+        node: The test node.
+        disturbance: Noise and spikes injected into both sensors.
+        touch: Descent [m] at which each pad touches (missing: never).
+        load: Force on a touching pad [N].
+        seed: Seed of the disturbances.
+    """
+
+    def __init__(self, node: Any, disturbance: SensorDisturbance = SensorDisturbance(),
+                 touch: dict[str, float] | None = None, load: float = 3.0, seed: int = 0) -> None:
+        from geometry_msgs.msg import Twist, WrenchStamped
+        from rclpy.qos import qos_profile_sensor_data
+        from rosgraph_msgs.msg import Clock
+
+        self.node = node
+        self.time = 0.0
+        self.descent = 0.0
+        self.silent: set[str] = set()
+        self.touch = dict(touch or {})
+        self.load = load
+        rng = np.random.default_rng(seed)
+        self._streams = {name: DisturbedForces(disturbance, 1.0 / PERIOD, rng) for name in SENSORS}
+        self._wrench_type = WrenchStamped
+        self._clock_type = Clock
+        self._clock = node.create_publisher(Clock, '/clock', 10)
+        self._wrenches = {name: node.create_publisher(WrenchStamped, f'/gripper/{name}/wrench', qos_profile_sensor_data)
+                          for name in SENSORS}
+        self.twists = _Latest(keep=lambda message: (message.linear.x, message.linear.y, message.angular.z))
+        node.create_subscription(Twist, '/gripper/cmd_vel', self.twists, 100)
+        self._timer = node.create_timer(PERIOD, self._tick)
+
+    def jump_clock_back(self) -> None:
+        """Continue from time 0, as a restarted gripper_sim does."""
+        self.time = 0.0
+
+    def _stamp(self) -> Any:
+        from builtin_interfaces.msg import Time
+
+        nanoseconds = int(round(self.time * 1e9))
+        return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+    def _tick(self) -> None:
+        vy = self.twists.message.linear.y if self.twists.message is not None else 0.0
+        self.time += PERIOD
+        self.descent -= vy * PERIOD
+        stamp = self._stamp()
+        self._clock.publish(self._clock_type(clock=stamp))
+        for name, publisher in self._wrenches.items():
+            if name in self.silent:
+                continue
+            pressed = self.descent >= self.touch.get(name, np.inf)
+            force = self._streams[name].apply(np.array([[0.0, self.load if pressed else 0.0]]))[0]
+            message = self._wrench_type()
+            message.header.stamp = stamp
+            message.header.frame_id = name
+            message.wrench.force.x, message.wrench.force.y = float(force[0]), float(force[1])
+            publisher.publish(message)
+
+
+def _statuses(ros_node: Any) -> _Latest:
+    from rcerrt_msgs.msg import ExecutorStatus
+
+    statuses = _Latest(keep=lambda message: message)
+    ros_node.create_subscription(ExecutorStatus, '/executor/status', statuses, _latched(depth=100))
+    return statuses
+
+
+def _wait_status(ros_node: Any, statuses: _Latest, pattern: str, process: Any, since: int = 0,
+                 timeout: float = 20.0) -> Any:
+    """The first status after ``statuses.history[since]`` whose message matches ``pattern``."""
+    regex = re.compile(pattern)
+
+    def found() -> Any:
+        return next((m for m in statuses.history[since:] if regex.search(m.message)), None)
+
+    return ros_harness.spin_until(ros_node, found, timeout=timeout, process=process, what=f'status {pattern!r}')
+
+
+def _wait_moving_up(ros_node: Any, twists: _Latest, process: Any) -> None:
+    ros_harness.spin_until(ros_node, lambda: any(t[1] > 0.0 for t in twists.history), timeout=20, process=process,
+                           what='the goal moving the gripper up')
+
+
+def _wait_zero_twist(ros_node: Any, twists: _Latest, process: Any) -> None:
+    ros_harness.spin_until(ros_node, lambda: twists.history and twists.history[-1] == ZERO, timeout=10,
+                           process=process, what='a zero twist on /gripper/cmd_vel')
+
+
+def _up_plan() -> Any:
+    from rcerrt_msgs.msg import PlanAction
+
+    return _plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None)  # 5 s at 0.1 m/s, free space
+
+
+def _touch_down_plan() -> Any:
+    from rcerrt_msgs.msg import PlanAction
+
+    return _plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0), LEFT_TIP_ON_FLOOR, RIGHT_TIP_ON_FLOOR)
+
+
+# ---------------------------------------------------------------------------------------------- scripted sensors
+
+def test_a_silent_sensor_on_sim_time_fails_the_run_naming_the_sensor_and_its_age(start_node, ros_node) -> None:
+    from action_msgs.msg import GoalStatus
+    from rcerrt_msgs.action import ExecutePlan
+
+    gripper = _ScriptedGripper(ros_node)
+    executor = start_node('executor', ros_args=list(SCRIPTED_EXECUTOR))
+    statuses = _statuses(ros_node)
+    runner = _GoalRunner(ros_node, (executor,))
+    handle = runner.send(_up_plan())
+    _wait_moving_up(ros_node, gripper.twists, executor)
+    gripper.silent.add('right_fingertip')  # /clock and the left sensor go on
+    silenced = gripper.time
+    outcome = runner.result(handle, timeout=20)
+    assert outcome.status == GoalStatus.STATUS_ABORTED
+    assert outcome.result.error_code == ExecutePlan.Result.STALE_SENSORS, outcome.result.error_msg
+    message = outcome.result.error_msg
+    age = float(re.search(r'the last wrench on /gripper/right_fingertip/wrench is (\d+\.\d+) s old', message)[1])
+    assert 0.5 <= age < 0.7 and '(sensor_timeout 0.50 s)' in message, message  # simulated time, not wall
+    assert gripper.time - silenced < 5.0  # stopped long before the 5 s move would have ended
+    _wait_zero_twist(ros_node, gripper.twists, executor)
+    failed = _wait_status(ros_node, statuses, 'STALE_SENSORS', executor)
+    assert failed.state == 'FAILED' and 'right_fingertip' in failed.message
+
+
+def test_the_true_branch_is_taken_under_injected_noise_and_spikes(start_node, ros_node) -> None:
+    from action_msgs.msg import GoalStatus
+    from rcerrt_msgs.msg import ContactEvent
+
+    # 0.3 N of noise per component and 5 single-sample spikes of 20 N per second on each pad: the
+    # levels benchmarks/bench_event_mapping.py finds survived (README, Figures).
+    disturbance = SensorDisturbance(noise_std=0.3, spike_rate=5.0, spike_magnitude=20.0, spike_width=1)
+    gripper = _ScriptedGripper(ros_node, disturbance, touch={'left_fingertip': 0.05, 'right_fingertip': 0.08}, seed=7)
+    events = _Latest(keep=lambda message: message)
+    ros_node.create_subscription(ContactEvent, '/executor/contact_events', events, 50)
+    executor = start_node('executor', ros_args=list(SCRIPTED_EXECUTOR))
+    runner = _GoalRunner(ros_node, (executor,))
+    free_time = gripper.time
+    outcome = runner.result(runner.send(_touch_down_plan()), timeout=30)
+    assert outcome.status == GoalStatus.STATUS_SUCCEEDED, outcome.result.error_msg
+    assert list(outcome.result.visited_nodes) == [0, 1]
+    (branch,) = outcome.result.branches_taken
+    assert branch.startswith('node 0 -> 1 on left_fingertip.tip'), branch
+    # One contact event in all that time: the left tip touching the floor; no spike made one.
+    assert gripper.time - free_time > 0.5  # the pads were read free for at least the descent
+    assert [(e.sensor, e.side, e.in_contact) for e in events.history] == [('left_fingertip', 'tip', True)]
+    normal = events.history[0].normal
+    assert abs(normal.x) < 0.3 and normal.y > 0.95
+
+
+def test_a_new_wrench_publisher_or_a_clock_jump_back_stops_the_run_as_a_restart(start_node, ros_node) -> None:
+    from action_msgs.msg import GoalStatus
+    from geometry_msgs.msg import WrenchStamped
+    from rcerrt_msgs.action import ExecutePlan
+    from rclpy.qos import qos_profile_sensor_data
+
+    gripper = _ScriptedGripper(ros_node)
+    executor = start_node('executor', ros_args=list(SCRIPTED_EXECUTOR))
+    statuses = _statuses(ros_node)
+    runner = _GoalRunner(ros_node, (executor,))
+    _wait_status(ros_node, statuses, r'^sensors available: .*right_fingertip', executor)
+
+    handle = runner.send(_up_plan())
+    _wait_moving_up(ros_node, gripper.twists, executor)
+    second = ros_node.create_publisher(WrenchStamped, '/gripper/left_fingertip/wrench', qos_profile_sensor_data)
+    outcome = runner.result(handle, timeout=20)
+    assert outcome.status == GoalStatus.STATUS_ABORTED
+    assert outcome.result.error_code == ExecutePlan.Result.SENSORS_RESTARTED, outcome.result.error_msg
+    assert outcome.result.error_msg.startswith('new publisher on /gripper/left_fingertip/wrench (/rcerrt_test_')
+    _wait_zero_twist(ros_node, gripper.twists, executor)
+    ros_node.destroy_publisher(second)
+
+    count = len(statuses.history)
+    handle = runner.send(_up_plan())
+    gripper.twists.history.clear()
+    _wait_moving_up(ros_node, gripper.twists, executor)
+    gripper.jump_clock_back()
+    outcome = runner.result(handle, timeout=20)
+    assert outcome.result.error_code == ExecutePlan.Result.SENSORS_RESTARTED, outcome.result.error_msg
+    assert re.match(r'the clock jumped back by \d+\.\d+ s \(from \d+\.\d+ s to 0\.0\d s\)', outcome.result.error_msg)
+    _wait_zero_twist(ros_node, gripper.twists, executor)
+    failed = _wait_status(ros_node, statuses, '^SENSORS_RESTARTED: the clock jumped back', executor, since=count)
+    assert failed.state == 'FAILED'
+
+
+# ---------------------------------------------------------------------------------------------- gripper_sim faults
+
+def _ground_truth(ros_node: Any) -> _Latest:
+    from geometry_msgs.msg import PoseStamped
+
+    truth = _Latest(keep=lambda message: message.pose.position.y)
+    ros_node.create_subscription(PoseStamped, '/gripper/ground_truth', truth, 10)
+    return truth
+
+
+#: The simulated time the first gripper_sim reaches before it is stopped [s].
+FIRST_SIM_TIME = 4.0
+
+
+def _wait_sim_time(ros_node: Any, process: Any) -> None:
+    """Wait until gripper_sim's /clock passes :data:`FIRST_SIM_TIME`."""
+    from rosgraph_msgs.msg import Clock
+
+    clock = _Latest()
+    subscription = ros_node.create_subscription(Clock, '/clock', clock, 10)
+    ros_harness.spin_until(ros_node, lambda: clock.message and clock.message.clock.sec >= FIRST_SIM_TIME,
+                           timeout=30, process=process, what=f'/clock at {FIRST_SIM_TIME} s')
+    ros_node.destroy_subscription(subscription)
+
+
+def _restart_sim(start_node: Any) -> Any:
+    """A new gripper_sim at a quarter of real time.
+
+    Its /clock starts at 0 again and stays below :data:`FIRST_SIM_TIME` for 16 s of wall time, so
+    the executor surely sees its clock jump back. The new graph entries can reach the executor
+    before the new /clock does; a goal sent in between would fail with SENSORS_RESTARTED on the
+    jump, so the tests wait for the jump's report first.
+    """
+    return start_node('gripper_sim', ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'publish_clock:=true',
+                                               '-p', 'real_time_factor:=0.25'])
+
+
+def _touch_down_succeeds(runner: _GoalRunner) -> None:
+    from action_msgs.msg import GoalStatus
+
+    outcome = runner.result(runner.send(_touch_down_plan()), timeout=30)
+    assert outcome.status == GoalStatus.STATUS_SUCCEEDED, outcome.result.error_msg
+    assert outcome.result.branches_taken[0].startswith('node 0 -> 1 on left_fingertip.tip')
+
+
+def test_gripper_sim_stopping_fails_the_run_with_sensors_lost_and_a_restart_works_again(start_node, ros_node) -> None:
+    from action_msgs.msg import GoalStatus
+    from geometry_msgs.msg import Twist
+    from rcerrt_msgs.action import ExecutePlan
+
+    # A wall-clock limit far beyond the test: the loss is noticed in the graph, not as silence.
+    sim, executor = _start_sim_and_executor(start_node, executor_args=('-p', 'wall_sensor_timeout:=30.0'))
+    statuses = _statuses(ros_node)
+    twists = _Latest(keep=lambda message: (message.linear.x, message.linear.y, message.angular.z))
+    ros_node.create_subscription(Twist, '/gripper/cmd_vel', twists, 100)
+    runner = _GoalRunner(ros_node, (sim, executor))
+    _wait_sim_time(ros_node, sim)
+    handle = runner.send(_up_plan())
+    _wait_moving_up(ros_node, twists, executor)
+    sim.stop()  # SIGINT: gripper_sim shuts down and leaves the graph
+    outcome = runner.result(handle, timeout=15)
+    assert outcome.status == GoalStatus.STATUS_ABORTED
+    assert outcome.result.error_code == ExecutePlan.Result.SENSORS_LOST, outcome.result.error_msg
+    assert re.match(r'/gripper/(left|right)_fingertip/wrench lost its last publisher \(/gripper_sim left the graph',
+                    outcome.result.error_msg), outcome.result.error_msg
+    _wait_zero_twist(ros_node, twists, executor)
+    failed = _wait_status(ros_node, statuses, '^SENSORS_LOST: ', executor)
+    assert failed.state == 'FAILED'
+    _wait_status(ros_node, statuses, '^sensors lost: ', executor)
+
+    count = len(statuses.history)
+    restarted = _restart_sim(start_node)
+    back = _wait_status(ros_node, statuses, r'^sensors available: .*\(/gripper_sim\)', executor, since=count,
+                        timeout=30)
+    assert back.state == 'IDLE'
+    _wait_status(ros_node, statuses, r'^the clock jumped back by', executor, since=count)
+    runner.process = restarted
+    truth = _ground_truth(ros_node)
+    _touch_down_succeeds(runner)
+    assert truth.history and min(truth.history) < NEAR_FLOOR[1] - 0.02  # the new simulator moved down
+
+
+def test_gripper_sim_killed_and_restarted_mid_run_fails_the_run_and_a_new_run_works(start_node, ros_node) -> None:
+    from action_msgs.msg import GoalStatus
+    from geometry_msgs.msg import Twist
+    from rcerrt_msgs.action import ExecutePlan
+
+    sim, executor = _start_sim_and_executor(start_node, executor_args=('-p', 'wall_sensor_timeout:=30.0'))
+    statuses = _statuses(ros_node)
+    twists = _Latest(keep=lambda message: (message.linear.x, message.linear.y, message.angular.z))
+    ros_node.create_subscription(Twist, '/gripper/cmd_vel', twists, 100)
+    runner = _GoalRunner(ros_node, (sim, executor))
+    _wait_sim_time(ros_node, sim)
+    handle = runner.send(_up_plan())
+    _wait_moving_up(ros_node, twists, executor)
+    count = len(statuses.history)
+    os.killpg(sim.pid, signal.SIGKILL)  # no shutdown: its publishers may stay listed until their lease ends
+    sim.stop()
+    # /clock stopped with it, so the executor's simulated time stands still: no stale-sensor timeout.
+    restarted = _restart_sim(start_node)
+    outcome = runner.result(handle, timeout=40)
+    assert outcome.status == GoalStatus.STATUS_ABORTED
+    assert outcome.result.error_code in (ExecutePlan.Result.SENSORS_LOST, ExecutePlan.Result.SENSORS_RESTARTED), \
+        outcome.result.error_msg
+    assert re.search(r'lost its last publisher|new publisher on /gripper/|clock jumped back', outcome.result.error_msg)
+    _wait_zero_twist(ros_node, twists, executor)
+    _wait_status(ros_node, statuses, r'^the clock jumped back by', executor, since=count)
+    runner.process = restarted
+    _touch_down_succeeds(runner)
+
+
+# ---------------------------------------------------------------------------------------------- planner
+
+def test_planner_coming_and_going_is_reported_on_the_status(start_node, ros_node) -> None:
+    executor = start_node('executor')
+    statuses = _statuses(ros_node)
+    ros_harness.spin_until(ros_node, lambda: statuses.history, timeout=20, process=executor, what='a status')
+    planner = start_node('planner')
+    up = _wait_status(ros_node, statuses, r'^planner service /rcerrt/compute_plan is available$', executor, timeout=30)
+    assert up.state == 'IDLE'
+    count = len(statuses.history)
+    planner.stop()
+    _wait_status(ros_node, statuses, r'^planner service /rcerrt/compute_plan went away$', executor, since=count)
