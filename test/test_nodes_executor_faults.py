@@ -226,6 +226,35 @@ def test_a_new_wrench_publisher_or_a_clock_jump_back_stops_the_run_as_a_restart(
     assert failed.state == 'FAILED'
 
 
+def test_the_latest_plan_executed_on_request_pre_empts_a_running_goal(start_node, ros_node) -> None:
+    from action_msgs.msg import GoalStatus
+    from rcerrt_msgs.action import ExecutePlan
+    from rcerrt_msgs.msg import ReactivePlan
+    from std_srvs.srv import Trigger
+
+    gripper = _ScriptedGripper(ros_node, touch={'left_fingertip': 0.05})
+    executor = start_node('executor', ros_args=list(SCRIPTED_EXECUTOR))
+    statuses = _statuses(ros_node)
+    runner = _GoalRunner(ros_node, (executor,))
+    trigger = ros_node.create_client(Trigger, '/executor/execute_latest')
+    ros_harness.wait_for_service(ros_node, trigger, timeout=30, process=executor)
+    publisher = ros_node.create_publisher(ReactivePlan, '/rcerrt/plan', _latched())
+    publisher.publish(_touch_down_plan())
+    executor.wait_for_output(r'received a plan of 3 nodes', timeout=20)
+    handle = runner.send(_up_plan())
+    _wait_moving_up(ros_node, gripper.twists, executor)
+    response = ros_harness.call_service(ros_node, trigger, Trigger.Request(), process=executor)
+    assert response.success, response.message
+    outcome = runner.result(handle, timeout=20)
+    assert outcome.status == GoalStatus.STATUS_ABORTED
+    assert outcome.result.error_code == ExecutePlan.Result.PREEMPTED
+    assert outcome.result.error_msg == 'pre-empted by latest plan'
+    # The latest plan goes down from where the goal left the pads: the raise plus the 5 cm.
+    done = _wait_status(ros_node, statuses, r'^goal node 1 reached$', executor)
+    assert done.state == 'SUCCEEDED'
+    assert gripper.descent >= 0.05
+
+
 # ---------------------------------------------------------------------------------------------- gripper_sim faults
 
 def _ground_truth(ros_node: Any) -> _Latest:

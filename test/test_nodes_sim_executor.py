@@ -378,25 +378,33 @@ def _latched(depth: int = 1) -> Any:
 
 
 def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, ros_node) -> None:
+    import re
+
     from action_msgs.msg import GoalStatus
-    from geometry_msgs.msg import Twist
+    from geometry_msgs.msg import PoseStamped, Twist
     from rcerrt_msgs.action import ExecutePlan
-    from rcerrt_msgs.msg import PlanAction
+    from rcerrt_msgs.msg import ExecutorStatus, PlanAction
 
     sim, executor = _start_sim_and_executor(start_node)
     twists = _Latest(keep=lambda message: (message.linear.x, message.linear.y, message.angular.z))
     ros_node.create_subscription(Twist, '/gripper/cmd_vel', twists, 100)
+    truth = _Latest(keep=lambda message: message.pose.position.y)
+    ros_node.create_subscription(PoseStamped, '/gripper/ground_truth', truth, 10)
+    statuses = _Latest(keep=lambda message: message)
+    ros_node.create_subscription(ExecutorStatus, '/executor/status', statuses, _latched(depth=100))
     runner = _GoalRunner(ros_node, (sim, executor))
     up = _plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None)  # 5 s at 0.1 m/s, free space
 
     first = runner.send(up)
-    ros_harness.spin_until(ros_node, lambda: any(t[1] > 0.0 for t in twists.history), timeout=10,
-                           process=executor, what='the first goal moving the gripper up')
+    ros_harness.spin_until(ros_node, lambda: truth.message and truth.message.pose.position.y > NEAR_FLOOR[1] + 0.03,
+                           timeout=20, process=executor, what='the first goal raising the gripper by 3 cm')
     second = runner.send(_plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0), LEFT_TIP_ON_FLOOR))
     preempted = runner.result(first)
     assert preempted.status == GoalStatus.STATUS_ABORTED
     assert preempted.result.error_code == ExecutePlan.Result.PREEMPTED, preempted.result.error_msg
+    assert re.fullmatch(r'pre-empted by goal [0-9a-f]{8}', preempted.result.error_msg), preempted.result.error_msg
     assert not preempted.result.success
+    raised = truth.message.pose.position.y - NEAR_FLOOR[1]
     done = runner.result(second)
     assert done.result.success, done.result.error_msg
     # The gripper was stopped between the two goals: a zero twist after the last upward one and
@@ -405,6 +413,13 @@ def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, 
     last_up = max(i for i, t in enumerate(history) if t[1] > 0.0)
     first_down = min(i for i, t in enumerate(history) if t[1] < 0.0)
     assert last_up < first_down and (0.0, 0.0, 0.0) in history[last_up + 1:first_down]
+    # The new plan ran from where the old one left the gripper: its guarded move went down the
+    # raised height plus the 5 cm from the start to the floor, plus the debounce and the hold
+    # (about 5 mm at 0.1 m/s).
+    travel = next(float(m[1]) for m in (re.search(r'guarded stopped \(sensed_contact\) after (\d+\.\d+) m', s.message)
+                                        for s in statuses.history) if m)
+    assert raised > 0.03 and abs(travel - (raised + 0.055)) < 0.015, (raised, travel)
+    assert any(s.state == 'CANCELED' and 'PREEMPTED: pre-empted by goal' in s.message for s in statuses.history)
 
     # Now the left pad rests on the floor: the plan starts there.
     third = runner.send(_plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None, at_start=LEFT_TIP_ON_FLOOR))
@@ -415,8 +430,20 @@ def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, 
     canceled = runner.result(third)
     assert canceled.status == GoalStatus.STATUS_CANCELED
     assert canceled.result.error_code == ExecutePlan.Result.CANCELED
+    assert canceled.result.error_msg == 'canceled by the client'
     ros_harness.spin_until(ros_node, lambda: twists.history[-1] == (0.0, 0.0, 0.0), timeout=10,
                            process=executor, what='a zero twist after the cancel')
+    # The simulated gripper stops (ground truth at 50 Hz: 10 samples within 0.1 mm), well before
+    # the 5 s move would have ended, and the status says CANCELED.
+    count = len(truth.history)
+
+    def stopped() -> bool:
+        recent = truth.history[count:][-10:]
+        return len(recent) == 10 and max(recent) - min(recent) < 1e-4
+
+    ros_harness.spin_until(ros_node, stopped, timeout=10, process=sim, what='the gripper standing still')
+    assert truth.message.pose.position.y < NEAR_FLOOR[1] + 0.3  # the whole move would end 0.45 m higher
+    assert any(s.state == 'CANCELED' and s.message == 'CANCELED: canceled by the client' for s in statuses.history)
 
 
 def test_executor_fails_with_stale_sensors_when_the_simulator_hangs(start_node, ros_node) -> None:
