@@ -119,4 +119,4 @@ def test_touch_down_under_noise_beyond_the_hysteresis_gap_goes_wrong(scenario: S
     results = [execute_touch_down(scenario.gripper.sensors, SensorDisturbance(noise_std=0.7), config, seed=seed,
                                   detector_options=DETECTOR) for seed in range(5)]
     assert not any(r.correct for r in results)
-    assert {r.outcome for r in results} <= {'wrong branch', 'NO_MATCHING_BRANCH'}
+    assert {r.outcome for r in results} <= {'wrong branch', 'early stop', 'NO_MATCHING_BRANCH'}

@@ -15,8 +15,8 @@ part) in the DDS test that publishes the wrenches itself:
 * :func:`execute_touch_down`: the executor core runs :func:`touch_down_plan` (a guarded move down
   whose branch point has a child for the left tip and one for the right tip) against a scripted
   floor: the dead-reckoned commanded descent decides when each pad touches and is loaded.
-  Any outcome other than the left-tip branch is a false branch choice (or a failure) caused by the
-  disturbance.
+  Any outcome other than the left-tip branch taken on the floor is caused by the disturbance: a
+  false branch choice, a false contact taken for the floor, or a stop (no branch matched).
 """
 
 from __future__ import annotations
@@ -177,11 +177,13 @@ class TouchDownResult:
 
     Attributes:
         executor: The executor after the run (state, error, branches taken, log).
+        touch_depth: Descent [m] at which the first pad truly touches.
         events: Every contact event of the run.
         expected_child: The node the true contact selects (1: left tip first).
     """
 
     executor: PlanExecutor
+    touch_depth: float
     events: list[ContactEvent] = field(default_factory=list)
     expected_child: int = 1
 
@@ -192,11 +194,18 @@ class TouchDownResult:
 
     @property
     def outcome(self) -> str:
-        """``correct``, ``wrong branch`` (succeeded through another child) or the error code's name."""
+        """How the run ended.
+
+        ``correct``; ``wrong branch`` (succeeded through another child); ``early stop`` (succeeded
+        through the expected child, but on a false contact above the floor: the guarded move
+        stopped before the pad could touch); or the error code's name.
+        """
         executor = self.executor
-        if executor.state is ExecutionState.SUCCEEDED:
-            return 'correct' if executor.visited_nodes[-1:] == [self.expected_child] else 'wrong branch'
-        return executor.error_code.name
+        if executor.state is not ExecutionState.SUCCEEDED:
+            return executor.error_code.name
+        if executor.visited_nodes[-1:] != [self.expected_child]:
+            return 'wrong branch'
+        return 'correct' if executor.primitive_results[-1].travel >= self.touch_depth else 'early stop'
 
 
 def execute_touch_down(sensors: Sequence[Sensor], disturbance: SensorDisturbance, config: ExecutorConfig, *,
@@ -230,7 +239,7 @@ def execute_touch_down(sensors: Sequence[Sensor], disturbance: SensorDisturbance
     streams = {sensor.name: DisturbedForces(disturbance, rate, rng) for sensor in sensors}
     touch = {'left_fingertip': left_touch, 'right_fingertip': right_touch}
     executor = PlanExecutor(touch_down_plan(), config)
-    result = TouchDownResult(executor)
+    result = TouchDownResult(executor, min(left_touch, right_touch))
     executor.start(0.0)
     sample_period, control_period = 1.0 / rate, 1.0 / control_rate
     descent, now, next_control = 0.0, 0.0, 0.0
