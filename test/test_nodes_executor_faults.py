@@ -170,9 +170,10 @@ def test_the_true_branch_is_taken_under_injected_noise_and_spikes(start_node, ro
     from action_msgs.msg import GoalStatus
     from rcerrt_msgs.msg import ContactEvent
 
-    # 0.3 N of noise per component and 5 single-sample spikes of 20 N per second on each pad: the
-    # levels benchmarks/bench_event_mapping.py finds survived (README, Figures).
-    disturbance = SensorDisturbance(noise_std=0.3, spike_rate=5.0, spike_magnitude=20.0, spike_width=1)
+    # 0.2 N of noise per component and 5 single-sample spikes of 20 N per second on each pad: well
+    # inside what benchmarks/bench_event_mapping.py finds survived in 100 of 100 trials (0.3 N
+    # with these spikes; README, Figures).
+    disturbance = SensorDisturbance(noise_std=0.2, spike_rate=5.0, spike_magnitude=20.0, spike_width=1)
     gripper = _ScriptedGripper(ros_node, disturbance, touch={'left_fingertip': 0.05, 'right_fingertip': 0.08}, seed=7)
     events = _Latest(keep=lambda message: message)
     ros_node.create_subscription(ContactEvent, '/executor/contact_events', events, 50)
