@@ -426,6 +426,7 @@ def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, 
     count = len(twists.history)
     ros_harness.spin_until(ros_node, lambda: any(t[1] > 0.0 for t in twists.history[count:]), timeout=10,
                            process=executor, what='the third goal moving the gripper up')
+    asked = time.monotonic()
     assert runner.cancel(third).return_code == 0  # ERROR_NONE: accepted
     canceled = runner.result(third)
     assert canceled.status == GoalStatus.STATUS_CANCELED
@@ -433,6 +434,8 @@ def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, 
     assert canceled.result.error_msg == 'canceled by the client'
     ros_harness.spin_until(ros_node, lambda: twists.history[-1] == (0.0, 0.0, 0.0), timeout=10,
                            process=executor, what='a zero twist after the cancel')
+    # A loose sanity bound only (measured: tens of milliseconds, benchmarks/bench_cancel.py).
+    assert time.monotonic() - asked < 5.0
     # The simulated gripper stops (ground truth at 50 Hz: 10 samples within 0.1 mm), well before
     # the 5 s move would have ended, and the status says CANCELED.
     count = len(truth.history)
