@@ -328,8 +328,9 @@ def test_gripper_sim_stopping_fails_the_run_with_sensors_lost_and_a_restart_work
 
     count = len(statuses.history)
     restarted = _restart_sim(start_node)
-    back = _wait_status(ros_node, statuses, r'^sensors available: .*\(/gripper_sim\)', executor, since=count,
-                        timeout=30)
+    # The node's name follows the graph: '(/gripper_sim)', or '(a node not discovered yet)' that early.
+    back = _wait_status(ros_node, statuses, r'^sensors available: /gripper/left_fingertip/wrench \(', executor,
+                        since=count, timeout=30)
     assert back.state == 'IDLE'
     _wait_status(ros_node, statuses, r'^the clock jumped back by', executor, since=count)
     runner.process = restarted
