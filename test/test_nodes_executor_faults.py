@@ -134,10 +134,10 @@ def _up_plan() -> Any:
     return _plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None)  # 5 s at 0.1 m/s, free space
 
 
-def _touch_down_plan() -> Any:
+def _touch_down_plan(descent: float = 0.3) -> Any:
     from rcerrt_msgs.msg import PlanAction
 
-    return _plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0), LEFT_TIP_ON_FLOOR, RIGHT_TIP_ON_FLOOR)
+    return _plan_message(PlanAction.GUARDED, (0.0, -descent, 0.0), LEFT_TIP_ON_FLOOR, RIGHT_TIP_ON_FLOOR)
 
 
 # ---------------------------------------------------------------------------------------------- scripted sensors
@@ -240,7 +240,7 @@ def test_the_latest_plan_executed_on_request_pre_empts_a_running_goal(start_node
     trigger = ros_node.create_client(Trigger, '/executor/execute_latest')
     ros_harness.wait_for_service(ros_node, trigger, timeout=30, process=executor)
     publisher = ros_node.create_publisher(ReactivePlan, '/rcerrt/plan', _latched())
-    publisher.publish(_touch_down_plan())
+    publisher.publish(_touch_down_plan(0.6))  # reaches the floor from wherever the goal (at most 0.5 m up) is
     executor.wait_for_output(r'received a plan of 3 nodes', timeout=20)
     handle = runner.send(_up_plan())
     _wait_moving_up(ros_node, gripper.twists, executor)

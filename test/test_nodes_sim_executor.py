@@ -398,13 +398,13 @@ def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, 
     first = runner.send(up)
     ros_harness.spin_until(ros_node, lambda: truth.message and truth.message.pose.position.y > NEAR_FLOOR[1] + 0.03,
                            timeout=20, process=executor, what='the first goal raising the gripper by 3 cm')
-    second = runner.send(_plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0), LEFT_TIP_ON_FLOOR))
+    # Down until the floor, from wherever the first goal has taken the gripper (at most 0.5 m up).
+    second = runner.send(_plan_message(PlanAction.GUARDED, (0.0, -0.6, 0.0), LEFT_TIP_ON_FLOOR))
     preempted = runner.result(first)
     assert preempted.status == GoalStatus.STATUS_ABORTED
     assert preempted.result.error_code == ExecutePlan.Result.PREEMPTED, preempted.result.error_msg
     assert re.fullmatch(r'pre-empted by goal [0-9a-f]{8}', preempted.result.error_msg), preempted.result.error_msg
     assert not preempted.result.success
-    raised = truth.message.pose.position.y - NEAR_FLOOR[1]
     done = runner.result(second)
     assert done.result.success, done.result.error_msg
     # The gripper was stopped between the two goals: a zero twist after the last upward one and
@@ -415,7 +415,8 @@ def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, 
     assert last_up < first_down and (0.0, 0.0, 0.0) in history[last_up + 1:first_down]
     # The new plan ran from where the old one left the gripper: its guarded move went down the
     # raised height plus the 5 cm from the start to the floor, plus the debounce and the hold
-    # (about 5 mm at 0.1 m/s).
+    # (about 5 mm at 0.1 m/s). The old goal left the gripper at the top of its path.
+    raised = max(truth.history) - NEAR_FLOOR[1]
     travel = next(float(m[1]) for m in (re.search(r'guarded stopped \(sensed_contact\) after (\d+\.\d+) m', s.message)
                                         for s in statuses.history) if m)
     assert raised > 0.03 and abs(travel - (raised + 0.055)) < 0.015, (raised, travel)
