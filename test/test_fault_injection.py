@@ -60,6 +60,14 @@ def test_a_spike_started_at_the_end_of_a_block_goes_on_in_the_next() -> None:
     assert len(spiked) > 0 and len(spiked) % 3 == 0  # whole spikes of three samples across the calls
 
 
+def test_regular_spikes_come_exactly_at_the_rate_across_blocks() -> None:
+    disturbance = SensorDisturbance(spike_rate=5.0, spike_magnitude=20.0, regular_spikes=True)
+    stream = DisturbedForces(disturbance, RATE, np.random.default_rng(3))
+    readings = np.vstack([stream.apply(np.zeros((7, 2))) for _ in range(400)])  # 14 s in blocks of 7
+    starts = np.flatnonzero(np.hypot(readings[:, 0], readings[:, 1]) > 10.0)
+    assert len(starts) == 70 and set(np.diff(starts)) == {40}
+
+
 @pytest.mark.parametrize('noise', [0.0, 0.1, 0.2, 0.3])
 def test_noise_up_to_0_3_n_makes_no_false_event_in_a_minute_free_or_pressed(scenario: Scenario, noise: float) -> None:
     sensor = scenario.gripper.sensors[0]

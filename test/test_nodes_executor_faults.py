@@ -170,10 +170,13 @@ def test_the_true_branch_is_taken_under_injected_noise_and_spikes(start_node, ro
     from action_msgs.msg import GoalStatus
     from rcerrt_msgs.msg import ContactEvent
 
-    # 0.2 N of noise per component and 5 single-sample spikes of 20 N per second on each pad: well
+    # 0.2 N of noise per component and a single-sample spike of 20 N every 0.2 s on each pad: well
     # inside what benchmarks/bench_event_mapping.py finds survived in 100 of 100 trials (0.3 N
-    # with these spikes; README, Figures).
-    disturbance = SensorDisturbance(noise_std=0.2, spike_rate=5.0, spike_magnitude=20.0, spike_width=1)
+    # with 5 random spikes per second; README, Figures). Regular spikes, so that the test is
+    # deterministic: random ones now and then come three in a row, which the debounce (rightly)
+    # takes for a contact (about once in two minutes at this rate).
+    disturbance = SensorDisturbance(noise_std=0.2, spike_rate=5.0, spike_magnitude=20.0, spike_width=1,
+                                    regular_spikes=True)
     gripper = _ScriptedGripper(ros_node, disturbance, touch={'left_fingertip': 0.05, 'right_fingertip': 0.08}, seed=7)
     events = _Latest(keep=lambda message: message)
     ros_node.create_subscription(ContactEvent, '/executor/contact_events', events, 50)

@@ -49,6 +49,8 @@ class SensorDisturbance:
         spike_rate: Mean number of spikes per second (their starts are independent per sample).
         spike_magnitude: Force added by a spike [N], in a uniformly random direction per spike.
         spike_width: Consecutive samples a spike lasts.
+        regular_spikes: Spikes start exactly every ``1 / spike_rate`` seconds (rounded to whole
+            samples, from a random phase) instead of at random samples, so two never overlap.
 
     Raises:
         ProblemError: naming the field that is negative, non-finite or (width) not an integer >= 1.
@@ -58,6 +60,7 @@ class SensorDisturbance:
     spike_rate: float = 0.0
     spike_magnitude: float = 0.0
     spike_width: int = 1
+    regular_spikes: bool = False
 
     def __post_init__(self) -> None:
         for name in ('noise_std', 'spike_rate', 'spike_magnitude'):
@@ -71,8 +74,8 @@ class SensorDisturbance:
         """E.g. ``noise 0.20 N, spikes 2.0/s of 20.0 N x 1 sample``."""
         text = f'noise {self.noise_std:.2f} N'
         if self.spike_rate > 0.0 and self.spike_magnitude > 0.0:
-            text += (f', spikes {self.spike_rate:g}/s of {self.spike_magnitude:g} N x {self.spike_width} '
-                     f'sample{"s" if self.spike_width > 1 else ""}')
+            text += (f', {"regular " if self.regular_spikes else ""}spikes {self.spike_rate:g}/s of '
+                     f'{self.spike_magnitude:g} N x {self.spike_width} sample{"s" if self.spike_width > 1 else ""}')
         return text
 
 
@@ -94,6 +97,9 @@ class DisturbedForces:
         self.rate = float(rate)
         self._rng = rng
         self._spike_probability = min(1.0, disturbance.spike_rate / self.rate)
+        self._spike_period = max(1, int(round(self.rate / disturbance.spike_rate))) if disturbance.spike_rate else 0
+        self._phase = int(rng.integers(self._spike_period)) if disturbance.regular_spikes and self._spike_period else 0
+        self._samples = 0  # samples so far (for regular spikes)
         self._since_spike = disturbance.spike_width  # samples since the last spike started (none active)
         self._spike = np.zeros(2)
 
@@ -104,10 +110,15 @@ class DisturbedForces:
         disturbance = self.disturbance
         readings = forces + self._rng.normal(0.0, disturbance.noise_std, forces.shape) \
             if disturbance.noise_std > 0.0 else forces.copy()
+        first = self._samples
+        self._samples += count
         if self._spike_probability <= 0.0 or disturbance.spike_magnitude <= 0.0 or count == 0:
             return readings
         index = np.arange(count)
-        starts = self._rng.random(count) < self._spike_probability
+        if disturbance.regular_spikes:
+            starts = (first + index) % self._spike_period == self._phase
+        else:
+            starts = self._rng.random(count) < self._spike_probability
         angles = self._rng.uniform(0.0, 2.0 * math.pi, count)
         vectors = disturbance.spike_magnitude * np.column_stack((np.cos(angles), np.sin(angles)))
         # Index of the latest spike start at or before each sample; the carried one sits at -since.
