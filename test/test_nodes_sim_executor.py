@@ -378,24 +378,32 @@ def _latched(depth: int = 1) -> Any:
 
 
 def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, ros_node) -> None:
+    import re
+
     from action_msgs.msg import GoalStatus
-    from geometry_msgs.msg import Twist
+    from geometry_msgs.msg import PoseStamped, Twist
     from rcerrt_msgs.action import ExecutePlan
-    from rcerrt_msgs.msg import PlanAction
+    from rcerrt_msgs.msg import ExecutorStatus, PlanAction
 
     sim, executor = _start_sim_and_executor(start_node)
     twists = _Latest(keep=lambda message: (message.linear.x, message.linear.y, message.angular.z))
     ros_node.create_subscription(Twist, '/gripper/cmd_vel', twists, 100)
+    truth = _Latest(keep=lambda message: message.pose.position.y)
+    ros_node.create_subscription(PoseStamped, '/gripper/ground_truth', truth, 10)
+    statuses = _Latest(keep=lambda message: message)
+    ros_node.create_subscription(ExecutorStatus, '/executor/status', statuses, _latched(depth=100))
     runner = _GoalRunner(ros_node, (sim, executor))
     up = _plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None)  # 5 s at 0.1 m/s, free space
 
     first = runner.send(up)
-    ros_harness.spin_until(ros_node, lambda: any(t[1] > 0.0 for t in twists.history), timeout=10,
-                           process=executor, what='the first goal moving the gripper up')
-    second = runner.send(_plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0), LEFT_TIP_ON_FLOOR))
+    ros_harness.spin_until(ros_node, lambda: truth.message and truth.message.pose.position.y > NEAR_FLOOR[1] + 0.03,
+                           timeout=20, process=executor, what='the first goal raising the gripper by 3 cm')
+    # Down until the floor, from wherever the first goal has taken the gripper (at most 0.5 m up).
+    second = runner.send(_plan_message(PlanAction.GUARDED, (0.0, -0.6, 0.0), LEFT_TIP_ON_FLOOR))
     preempted = runner.result(first)
     assert preempted.status == GoalStatus.STATUS_ABORTED
     assert preempted.result.error_code == ExecutePlan.Result.PREEMPTED, preempted.result.error_msg
+    assert re.fullmatch(r'pre-empted by goal [0-9a-f]{8}', preempted.result.error_msg), preempted.result.error_msg
     assert not preempted.result.success
     done = runner.result(second)
     assert done.result.success, done.result.error_msg
@@ -405,21 +413,48 @@ def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, 
     last_up = max(i for i, t in enumerate(history) if t[1] > 0.0)
     first_down = min(i for i, t in enumerate(history) if t[1] < 0.0)
     assert last_up < first_down and (0.0, 0.0, 0.0) in history[last_up + 1:first_down]
+    # The new plan ran from where the old one left the gripper: its guarded move went down the
+    # raised height plus the 5 cm from the start to the floor, plus the debounce and the hold
+    # (about 5 mm at 0.1 m/s). The old goal left the gripper at the top of its path.
+    raised = max(truth.history) - NEAR_FLOOR[1]
+    travel = next(float(m[1]) for m in (re.search(r'guarded stopped \(sensed_contact\) after (\d+\.\d+) m', s.message)
+                                        for s in statuses.history) if m)
+    assert raised > 0.03 and abs(travel - (raised + 0.055)) < 0.015, (raised, travel)
+    assert any(s.state == 'CANCELED' and 'PREEMPTED: pre-empted by goal' in s.message for s in statuses.history)
 
     # Now the left pad rests on the floor: the plan starts there.
     third = runner.send(_plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None, at_start=LEFT_TIP_ON_FLOOR))
     count = len(twists.history)
     ros_harness.spin_until(ros_node, lambda: any(t[1] > 0.0 for t in twists.history[count:]), timeout=10,
                            process=executor, what='the third goal moving the gripper up')
+    asked = time.monotonic()
     assert runner.cancel(third).return_code == 0  # ERROR_NONE: accepted
     canceled = runner.result(third)
     assert canceled.status == GoalStatus.STATUS_CANCELED
     assert canceled.result.error_code == ExecutePlan.Result.CANCELED
+    assert canceled.result.error_msg == 'canceled by the client'
     ros_harness.spin_until(ros_node, lambda: twists.history[-1] == (0.0, 0.0, 0.0), timeout=10,
                            process=executor, what='a zero twist after the cancel')
+    # A loose sanity bound only (measured: tens of milliseconds, benchmarks/bench_cancel.py).
+    assert time.monotonic() - asked < 5.0
+    # The simulated gripper stops (ground truth at 50 Hz: 10 samples within 0.1 mm), well before
+    # the 5 s move would have ended, and the status says CANCELED.
+    count = len(truth.history)
+
+    def stopped() -> bool:
+        recent = truth.history[count:][-10:]
+        return len(recent) == 10 and max(recent) - min(recent) < 1e-4
+
+    ros_harness.spin_until(ros_node, stopped, timeout=10, process=sim, what='the gripper standing still')
+    assert truth.message.pose.position.y < NEAR_FLOOR[1] + 0.3  # the whole move would end 0.45 m higher
+    assert any(s.state == 'CANCELED' and s.message == 'CANCELED: canceled by the client' for s in statuses.history)
 
 
-def test_executor_fails_with_stale_sensors_when_the_simulator_stops(start_node, ros_node) -> None:
+def test_executor_fails_with_stale_sensors_when_the_simulator_hangs(start_node, ros_node) -> None:
+    import os
+    import re
+    import signal
+
     from action_msgs.msg import GoalStatus
     from rcerrt_msgs.action import ExecutePlan
     from rcerrt_msgs.msg import PlanAction
@@ -428,11 +463,17 @@ def test_executor_fails_with_stale_sensors_when_the_simulator_stops(start_node, 
     runner = _GoalRunner(ros_node, (sim, executor))
     handle = runner.send(_plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None))
     ros_harness.spin_until(ros_node, lambda: runner.feedback, timeout=10, process=executor, what='feedback')
-    sim.stop()  # no more wrenches, and /clock stops: the wall-clock check has to notice
-    outcome = runner.result(handle, timeout=10)
+    # Hung, not gone: its publishers stay in the graph, but no more wrenches, and /clock stops:
+    # the wall-clock check has to notice.
+    os.killpg(sim.pid, signal.SIGSTOP)
+    try:
+        outcome = runner.result(handle, timeout=10)
+    finally:
+        os.killpg(sim.pid, signal.SIGCONT)
     assert outcome.status == GoalStatus.STATUS_ABORTED
     assert outcome.result.error_code == ExecutePlan.Result.STALE_SENSORS, outcome.result.error_msg
-    assert '/gripper/' in outcome.result.error_msg and 'wall_sensor_timeout' in outcome.result.error_msg
+    assert re.search(r'the last wrench on /gripper/(left|right)_fingertip/wrench is \d+\.\d+ s old '
+                     r'\(wall_sensor_timeout, wall clock 1\.00 s\)', outcome.result.error_msg), outcome.result.error_msg
 
 
 def test_executor_executes_the_latest_plan_on_request(start_node, ros_node) -> None:
