@@ -34,12 +34,14 @@ class ProblemError(RcerrtError):
 
     Attributes:
         field: Name of the offending field, e.g. ``start.std.theta``.
-        code: A short machine-readable reason, one of the :class:`ProblemErrorCode` names
-            (``INVALID_REQUEST``, ``INVALID_START``, ``INVALID_GOAL``, ``UNKNOWN_PLANNER``).
+        reason: What is wrong with it.
+        code: The name of the ComputePlan error constant it maps to (``INVALID_REQUEST``,
+            ``INVALID_START``, ``INVALID_GOAL``, ``UNKNOWN_PLANNER``, ``UNKNOWN_SCENARIO``).
     """
 
     def __init__(self, field: str, message: str, code: str = 'INVALID_REQUEST') -> None:
         self.field = field
+        self.reason = message
         self.code = code
         super().__init__(f'{field}: {message}')
 

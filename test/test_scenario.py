@@ -40,26 +40,96 @@ def test_shipped_scenarios_load(name):
     assert scenario.name == name
 
 
-@pytest.mark.parametrize('mutate, key, reason', [
-    (lambda r: r.update(colour='red'), 'colour', 'unknown key'),
+BOW_TIE = [[0, 0], [1, 1], [1, 0], [0, 1]]
+
+
+def _add_body(raw: dict, **body) -> None:
+    raw['world']['bodies'].append({'name': 'extra', **body})
+
+
+def _palm_polygon(raw: dict, vertices: list) -> None:
+    palm = raw['gripper']['parts'][0]
+    del palm['box']
+    palm['polygon'] = vertices
+
+
+MISSING_KEYS = [
     (lambda r: r.pop('goal'), 'goal', 'missing required key'),
-    (lambda r: r['start'].update(std=[0.01, -1.0, 0.1]), 'start.std[1]', 'must be >= 0'),
-    (lambda r: r['start'].update(particles=0), 'start.particles', 'between 1 and 2000'),
-    (lambda r: r['start'].update(mean=[5.0, 0.0, 0.0]), 'start.mean', 'outside the world bounds'),
+    (lambda r: r.pop('gripper'), 'gripper', 'missing required key'),
+    (lambda r: r['world']['bodies'][0].pop('name'), 'world.bodies[0].name', 'missing required key'),
+    (lambda r: r['gripper']['sensors'][0].pop('sides'), 'gripper.sensors[0].sides', 'missing required key'),
+    (lambda r: r['gripper']['sensors'][1].pop('attached_to'), 'gripper.sensors[1].attached_to',
+     'missing required key'),
+    (lambda r: r['start'].pop('mean'), 'start.mean', 'missing required key'),
+    (lambda r: r['goal'].pop('max'), 'goal.max', 'missing required key'),
+    (lambda r: r['world']['bodies'][4]['box'].pop('size'), 'world.bodies[4].box.size', 'missing required key'),
+    (lambda r: r['world']['bodies'][4].pop('box'), 'world.bodies[4]', 'give exactly one of box or polygon'),
+]
+UNKNOWN_KEYS = [
+    (lambda r: r.update(colour='red'), 'colour', 'unknown key'),
+    (lambda r: r['start'].update(sigma=[0.1, 0.1, 0.1]), 'start.sigma', 'unknown key'),
+    (lambda r: r['gripper']['sensors'][0]['sides'].update(top=[0, 1]), 'gripper.sensors[0].sides.top', 'unknown key'),
+]
+WRONG_TYPES = [
+    (lambda r: r.update(name=5), 'name', 'expected a non-empty string'),
+    (lambda r: r.update(description=['a', 'list']), 'description', 'expected a string'),
+    (lambda r: r.update(world=[1, 2]), 'world', 'expected a mapping'),
+    (lambda r: r['gripper'].update(parts={}), 'gripper.parts', 'expected a non-empty list'),
     (lambda r: r['world']['bodies'][4]['box'].update(size=[0.3, 'tall']), 'world.bodies[4].box.size[1]',
      'expected a number'),
-    (lambda r: r['world']['bodies'].append({'name': 'tri', 'polygon': [[0, 0], [1, 0]]}), 'world.bodies[5].polygon',
-     'open polygon'),
-    (lambda r: r['world']['bodies'].append({'name': 'bow', 'polygon': [[0, 0], [1, 1], [1, 0], [0, 1]]}),
-     'world.bodies[5].polygon', 'self-intersecting'),
-    (lambda r: r['gripper']['sensors'][0].update(attached_to='palm'), 'gripper.sensors[0].attached_to',
-     'is not a finger'),
-    (lambda r: r['gripper']['sensors'][1]['box'].update(center=[0.9, 0.5]), 'gripper.sensors[1].attached_to',
-     'does not touch finger'),
+    (lambda r: r['start'].update(mean='0 -0.55 0'), 'start.mean', 'expected a list of 3 numbers'),
+    (lambda r: r['start'].update(mean=[0.0, -0.55]), 'start.mean', 'expected a list of 3 numbers'),
+    (lambda r: r['start'].update(particles=30.0), 'start.particles', 'expected an integer'),
+    (lambda r: r['goal'].update(fraction=True), 'goal.fraction', 'expected a number'),
+    (lambda r: r['planner'].update(nearest=2.5), 'planner.nearest', 'expected an integer'),
+    (lambda r: r['planner'].update(proprioception='yes'), 'planner.proprioception', 'expected true or false'),
+    (lambda r: r['gripper']['sensors'][0]['sides'].update(tip=[0, 0]), 'gripper.sensors[0].sides.tip',
+     'normal must not be zero'),
+]
+BAD_NUMBERS = [
+    (lambda r: r['start'].update(std=[0.01, -1.0, 0.1]), 'start.std[1]', 'must be >= 0'),
+    (lambda r: r['start'].update(std=[0.01, float('nan'), 0.1]), 'start.std[1]', 'must be finite'),
+    (lambda r: r['start'].update(particles=0), 'start.particles', 'between 1 and 2000'),
+    (lambda r: r['start'].update(mean=[5.0, 0.0, 0.0]), 'start.mean', 'outside the world bounds'),
     (lambda r: r['planner'].update(gamma=1.5), 'planner.gamma', 'must be <= 1.0'),
     (lambda r: r['planner'].update(time_budget=0), 'planner.time_budget', 'must be > 0'),
-    (lambda r: r['goal'].update(max=[-1.0, -2.0, 0.0]), 'goal', 'below min'),
-])
+    (lambda r: r['gripper'].update(max_force=-20.0), 'gripper.max_force', 'must be > 0'),
+]
+POLYGONS = [
+    (lambda r: _add_body(r, polygon=[[0, 0], [1, 0]]), 'world.bodies[5].polygon', 'open polygon'),
+    (lambda r: _add_body(r, polygon=[[0, 0], [1, 0], [1, 1], [0, 0]]), 'world.bodies[5].polygon',
+     'do not close the polygon by repeating the first vertex'),
+    (lambda r: _add_body(r, polygon=BOW_TIE), 'world.bodies[5].polygon', 'self-intersecting'),
+    (lambda r: _add_body(r, polygon=[[0, 0], [0, 1], [1, 1], [1, 0]]), 'world.bodies[5].polygon', 'clockwise'),
+    (lambda r: _add_body(r, polygon=[[0, 0], [1, 0], [2, 0]]), 'world.bodies[5].polygon', 'degenerate'),
+    (lambda r: _add_body(r, polygon=[[0, 0], [2, 0], [1, 0.2], [2, 2], [0, 2]]), 'world.bodies[5].polygon',
+     'not convex'),
+    (lambda r: _add_body(r, polygon=[[0, 0], [1, 0], [1, 1]], surfaces=['a', 'b']), 'world.bodies[5].surfaces',
+     'expected a list of 3 surface names'),
+    (lambda r: _palm_polygon(r, BOW_TIE), 'gripper.parts[0].polygon', 'self-intersecting'),
+    (lambda r: r['world']['bodies'][4]['box'].update(size=[0.0, 0.39]), 'world.bodies[4].box.size[0]', 'must be > 0'),
+]
+SENSORS = [
+    (lambda r: r['gripper']['sensors'][0].update(attached_to='palm'), 'gripper.sensors[0].attached_to',
+     "'palm' is not a finger (fingers: left_finger, right_finger)"),
+    (lambda r: r['gripper']['sensors'][0].update(attached_to='thumb'), 'gripper.sensors[0].attached_to',
+     "'thumb' is not a finger"),
+    (lambda r: r['gripper']['sensors'][1]['box'].update(center=[0.9, 0.5]), 'gripper.sensors[1].attached_to',
+     'does not touch finger'),
+    (lambda r: r['gripper']['sensors'][1].update(attached_to='left_finger'), 'gripper.sensors[1].attached_to',
+     "pad 'right_fingertip' does not touch finger 'left_finger'"),
+    (lambda r: r['gripper']['parts'][1].update(role='thumb'), 'gripper.parts[1].role', 'must be one of palm, finger'),
+    (lambda r: r['gripper']['sensors'][0].update(sides={}), 'gripper.sensors[0].sides', 'at least one sensing side'),
+]
+GOALS = [
+    (lambda r: r['goal'].update(max=[-1.0, -2.0, 0.0]), 'goal.max[0]', 'is below goal.min[0]'),
+    (lambda r: r['goal'].update(max=[0.07, -1.484, -0.1]), 'goal.max[2]', 'zero volume'),
+    (lambda r: r['goal'].update(min=[2.0, -1.7, -0.1], max=[2.5, -1.5, 0.1]), 'goal.min[0]', 'outside the world'),
+]
+
+
+@pytest.mark.parametrize('mutate, key, reason', MISSING_KEYS + UNKNOWN_KEYS + WRONG_TYPES + BAD_NUMBERS + POLYGONS
+                         + SENSORS + GOALS)
 def test_bad_scenarios_name_the_key_and_reason(raw, mutate, key, reason):
     broken = copy.deepcopy(raw)
     mutate(broken)
@@ -67,7 +137,23 @@ def test_bad_scenarios_name_the_key_and_reason(raw, mutate, key, reason):
         scenario_from_mapping(broken, 'broken.yaml')
     assert info.value.key == key
     assert reason in info.value.reason
-    assert str(info.value).startswith('broken.yaml: ')
+    assert str(info.value) == f'broken.yaml: {key}: {info.value.reason}'
+
+
+def test_a_bad_file_fails_with_the_file_key_and_reason(tmp_path, raw):
+    broken = copy.deepcopy(raw)
+    broken['gripper']['sensors'][0]['attached_to'] = 'palm'
+    path = tmp_path / 'broken.yaml'
+    path.write_text(yaml.safe_dump(broken), encoding='utf-8')
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert (info.value.source, info.value.key) == (str(path), 'gripper.sensors[0].attached_to')
+    assert str(info.value).startswith(f'{path}: gripper.sensors[0].attached_to: ')
+    empty = tmp_path / 'empty.yaml'
+    empty.write_text('# nothing\n', encoding='utf-8')
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(empty)
+    assert (info.value.key, info.value.reason) == ('<top level>', 'expected a mapping, got NoneType None')
 
 
 def test_unreadable_files_are_scenario_errors(tmp_path):

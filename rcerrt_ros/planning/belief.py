@@ -13,14 +13,18 @@ from rcerrt_ros.planning.scenario import BeliefSpec, World
 def sample_truncated_gaussian(spec: BeliefSpec, count: int, rng: np.random.Generator) -> np.ndarray:
     """Draw ``count`` configurations from ``N(mean, diag(std^2))`` truncated at ``truncation`` sigma.
 
-    Components beyond the truncation are redrawn (not clipped), as in CERRT.
+    Components beyond the truncation are redrawn (not clipped), as in CERRT. With ``spec.axes``
+    the standard deviations are along those principal axes (a full covariance).
     """
     samples = rng.standard_normal((count, 3))
     outside = np.abs(samples) > spec.truncation
     while np.any(outside):
         samples[outside] = rng.standard_normal(int(outside.sum()))
         outside = np.abs(samples) > spec.truncation
-    return spec.mean + samples * spec.std
+    offsets = samples * spec.std
+    if spec.axes is not None:
+        offsets = offsets @ spec.axes.T
+    return spec.mean + offsets
 
 
 def sample_start_particles(model: ContactModel, spec: BeliefSpec, rng: np.random.Generator,

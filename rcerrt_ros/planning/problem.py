@@ -13,7 +13,7 @@ import numpy as np
 from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.planning.belief import sample_start_particles, validate_particles
 from rcerrt_ros.planning.contact import ContactModel
-from rcerrt_ros.planning.scenario import GoalRegion, Scenario
+from rcerrt_ros.planning.scenario import GoalRegion, Scenario, check_goal_region
 
 
 class PlannerStatus(Enum):
@@ -72,25 +72,17 @@ class Problem:
     def check(self) -> None:
         """Validate start and goal.
 
+        The start: explicit particles finite, inside the world and collision-free; a sampled belief
+        with enough collision-free samples inside the world. The goal: as
+        :func:`~rcerrt_ros.planning.scenario.check_goal_region`, and not entirely in collision
+        (a 7 x 7 x 7 grid over the region, all colliding).
+
         Raises:
             ProblemError: with code ``INVALID_START`` or ``INVALID_GOAL`` naming the field.
         """
         _ = self.start
         goal = self.goal
-        world = self.scenario.world
-        if not (np.all(np.isfinite(goal.lower)) and np.all(np.isfinite(goal.upper))):
-            raise ProblemError('goal', 'bounds must be finite', 'INVALID_GOAL')
-        if np.any(goal.upper < goal.lower):
-            raise ProblemError('goal.max', f'{goal.upper.tolist()} is below goal.min {goal.lower.tolist()}',
-                               'INVALID_GOAL')
-        if np.any(goal.upper[:2] - goal.lower[:2] <= 0.0):
-            raise ProblemError('goal', 'the goal region has no extent in x or y (empty region)', 'INVALID_GOAL')
-        if np.any(goal.upper[:2] < world.bounds_min) or np.any(goal.lower[:2] > world.bounds_max):
-            raise ProblemError('goal', f'region {goal.lower.tolist()}..{goal.upper.tolist()} lies outside the '
-                               f'world bounds {world.bounds_min.tolist()}..{world.bounds_max.tolist()}',
-                               'INVALID_GOAL')
-        if not 0.0 < goal.fraction <= 1.0:
-            raise ProblemError('goal.fraction', f'must be in (0, 1], got {goal.fraction}', 'INVALID_GOAL')
+        check_goal_region(goal, self.scenario.world)
         grid = np.stack(np.meshgrid(*[np.linspace(lo, hi, 7) for lo, hi in zip(goal.lower, goal.upper)]),
                         axis=-1).reshape(-1, 3)
         if np.all(self.model.in_collision(grid, margin=self.model.tolerance)):

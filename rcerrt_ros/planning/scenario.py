@@ -17,7 +17,7 @@ from typing import Any, Mapping
 import numpy as np
 import yaml
 
-from rcerrt_ros.exceptions import GeometryError, ScenarioError
+from rcerrt_ros.exceptions import GeometryError, ProblemError, ScenarioError
 from rcerrt_ros.planning.geometry import BOX_EDGE_NAMES, Polygon
 
 #: Sensing faces a fingertip pad may declare.
@@ -109,12 +109,22 @@ class World:
 
 @dataclass(frozen=True)
 class BeliefSpec:
-    """How to sample the start belief: truncated Gaussian, collision-free particles only."""
+    """How to sample the start belief: truncated Gaussian, collision-free particles only.
+
+    Attributes:
+        mean: Mean configuration ``(3,)``.
+        std: Standard deviation along each of the principal axes ``(3,)``.
+        particles: Number of particles.
+        truncation: Samples beyond this many standard deviations (per axis) are redrawn.
+        axes: ``(3, 3)`` orthonormal matrix whose columns are the principal axes (a full
+            covariance ``axes @ diag(std**2) @ axes.T``); None for the coordinate axes.
+    """
 
     mean: np.ndarray
     std: np.ndarray
     particles: int
     truncation: float = 2.0
+    axes: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -230,7 +240,7 @@ class _Reader:
 
     def mapping(self, value: Any, key: str, allowed: tuple[str, ...], required: tuple[str, ...] = ()) -> dict:
         if not isinstance(value, Mapping):
-            raise self.fail(key, f'expected a mapping, got {type(value).__name__} {value!r}')
+            raise self.fail(key or '<top level>', f'expected a mapping, got {type(value).__name__} {value!r}')
         for name in value:
             if name not in allowed:
                 raise self.fail(f'{key}.{name}' if key else str(name),
@@ -431,12 +441,59 @@ def _read_goal(reader: _Reader, raw: Any, world: World) -> GoalRegion:
     goal = reader.mapping(raw, 'goal', ('min', 'max', 'fraction'), ('min', 'max'))
     lower = reader.vector(goal['min'], 'goal.min', 3)
     upper = reader.vector(goal['max'], 'goal.max', 3)
-    if np.any(upper < lower):
-        raise reader.fail('goal', f'max {upper.tolist()} is below min {lower.tolist()}')
-    if np.any(upper[:2] < world.bounds_min) or np.any(lower[:2] > world.bounds_max):
-        raise reader.fail('goal', 'goal region lies outside the world bounds')
     fraction = reader.number(goal.get('fraction', 1.0), 'goal.fraction', 0.0, exclusive=True, maximum=1.0)
-    return GoalRegion(lower, upper, fraction)
+    region = GoalRegion(lower, upper, fraction)
+    try:
+        check_goal_region(region, world, 'goal', INDEX_AXIS_NAMES)
+    except ProblemError as error:
+        raise reader.fail(error.field, error.reason) from error
+    return region
+
+
+#: How :func:`check_goal_region` names the axes of a request (``goal.min.x``) ...
+FIELD_AXIS_NAMES = ('.x', '.y', '.theta')
+#: ... and of a scenario file (``goal.min[0]``).
+INDEX_AXIS_NAMES = ('[0]', '[1]', '[2]')
+
+
+def check_goal_region(goal: GoalRegion, world: World, field: str = 'goal',
+                      axis_names: tuple[str, str, str] = FIELD_AXIS_NAMES) -> None:
+    """Check that a goal region can contain particles: what needs no contact model.
+
+    Every bound finite; ``min <= max`` on every axis (else the region is empty) and ``min < max``
+    (else it has zero volume, and no particle of a spread belief ends exactly on it); the x-y box
+    overlapping the world bounds; the fraction in (0, 1]. A region entirely in collision is found by
+    :meth:`rcerrt_ros.planning.problem.Problem.check`.
+
+    Args:
+        goal: The region.
+        world: The world whose bounds it must overlap.
+        field: Name of the region in error messages.
+        axis_names: Suffixes naming the axes after ``<field>.min`` / ``<field>.max``.
+
+    Raises:
+        ProblemError: (``INVALID_GOAL``) naming the bad bound, e.g. ``goal.max.theta``.
+    """
+    for index, axis in enumerate(axis_names):
+        low, high = float(goal.lower[index]), float(goal.upper[index])
+        low_name, high_name = f'{field}.min{axis}', f'{field}.max{axis}'
+        for name, value in ((low_name, low), (high_name, high)):
+            if not math.isfinite(value):
+                raise ProblemError(name, f'must be a finite number, got {value}', 'INVALID_GOAL')
+        if high < low:
+            raise ProblemError(high_name, f'{high} is below {low_name} {low}: the region is empty', 'INVALID_GOAL')
+        if high == low:
+            raise ProblemError(high_name, f'equals {low_name} ({low}): the region has zero volume', 'INVALID_GOAL')
+    for index, axis in enumerate(axis_names[:2]):
+        low, high = float(goal.lower[index]), float(goal.upper[index])
+        world_low, world_high = float(world.bounds_min[index]), float(world.bounds_max[index])
+        extent = f'the world spans {world_low}..{world_high} on this axis: the region lies outside the world'
+        if high < world_low:
+            raise ProblemError(f'{field}.max{axis}', f'{high} is below {extent}', 'INVALID_GOAL')
+        if low > world_high:
+            raise ProblemError(f'{field}.min{axis}', f'{low} is above {extent}', 'INVALID_GOAL')
+    if not 0.0 < goal.fraction <= 1.0:
+        raise ProblemError(f'{field}.fraction', f'must be in (0, 1], got {goal.fraction}', 'INVALID_GOAL')
 
 
 def _read_planner(reader: _Reader, raw: Any) -> PlannerSettings:
@@ -468,7 +525,9 @@ def scenario_from_mapping(raw: Any, source: str = '<mapping>') -> Scenario:
     top = reader.mapping(raw, '', ('name', 'description', 'world', 'gripper', 'start', 'motion_noise',
                                    'goal', 'planner'), ('name', 'world', 'gripper', 'start', 'goal'))
     name = reader.string(top['name'], 'name')
-    description = str(top.get('description', ''))
+    description = top.get('description', '')
+    if not isinstance(description, str):
+        raise reader.fail('description', f'expected a string, got {type(description).__name__} {description!r}')
     world = _read_world(reader, top['world'])
     gripper = _read_gripper(reader, top['gripper'])
     start = _read_start(reader, top['start'], world)
@@ -515,6 +574,27 @@ def scenario_dirs() -> list[Path]:
     folders.append(Path(sys.prefix) / 'share' / 'rcerrt_ros' / 'config')
     folders.append(Path(__file__).resolve().parents[2] / 'config')
     return [f for f in folders if f.is_dir()]
+
+
+def shipped_scenario_paths() -> dict[str, Path]:
+    """The shipped scenario files by name (``grasp``, ...), first folder of :func:`scenario_dirs` first.
+
+    Every YAML file in those folders that is not a ROS parameter file (whose top-level keys hold
+    ``ros__parameters``) counts; it is not loaded here.
+    """
+    found: dict[str, Path] = {}
+    for folder in scenario_dirs():
+        for path in sorted(folder.glob('*.yaml')):
+            if path.stem in found:
+                continue
+            try:
+                raw = yaml.safe_load(path.read_text(encoding='utf-8'))
+            except (OSError, yaml.YAMLError):
+                continue
+            if isinstance(raw, Mapping) and not any(isinstance(v, Mapping) and 'ros__parameters' in v
+                                                    for v in raw.values()):
+                found[path.stem] = path
+    return found
 
 
 def resolve_scenario_path(name_or_path: str) -> Path:
