@@ -13,6 +13,19 @@ The pieces, used by ``test/conftest.py`` (fixtures ``start_node``, ``ros_context
   :func:`wait_for_message`, :func:`call_service`, :func:`spin_until`: bounded waits that
   poll a condition (never a fixed sleep) and fail fast, with the node's output, when the
   process under test has died.
+- :func:`spin_until_answered`: a request that is safe to repeat, asked again when its answer
+  does not come (``call_service(attempts=...)`` and the ``warm_up`` arguments of the two
+  ``wait_for_*`` use it).
+
+Lost first responses (Fast DDS): a server can take a request from a client whose response
+reader it has not matched yet. Discovery runs on each side on its own: ``wait_for_service``
+and ``wait_for_action_server`` tell that the *client* has matched the server's endpoints, not
+that the server has matched the client's. The server's ``rmw_send_response`` waits its writer's
+``max_blocking_time`` (100 ms) for the match and then drops the response ("failed to send
+response (timeout): client will not receive response"; an action server logs "Failed to send
+goal response"). Once one response has reached a client, the server has matched it and later
+responses arrive, so a client is warmed up with one request that is safe to repeat (the
+``warm_up`` arguments), or each such request is retried (``attempts``).
 
 Run as a script, ``python test/ros_harness.py pick-domain-id`` prints a free domain id
 (the Makefile uses it for ``make test``).
@@ -531,18 +544,31 @@ def _deadline_loop(
 
 
 def wait_for_service(
-    node: Node, client: Client, timeout: float = 20.0, process: NodeProcess | None = None
-) -> None:
-    """Wait until a service server for ``client`` is discovered.
+    node: Node,
+    client: Client,
+    timeout: float = 20.0,
+    process: NodeProcess | None = None,
+    warm_up: Any = None,
+    attempts: int = 5,
+    attempt_timeout: float = 5.0,
+) -> Any:
+    """Wait until a service server for ``client`` is discovered (and, optionally, answers).
 
     Args:
-        node: The node that owns the client (for the message only).
+        node: The node that owns the client (spun for the warm-up).
         client: An rclpy service client.
-        timeout: Seconds to wait at most.
+        timeout: Seconds to wait at most for the server.
         process: Process expected to offer the service; failing fast if it dies.
+        warm_up: A request that is safe to repeat (e.g. a cheap invalid one): called until it
+            is answered, so that the server has matched this client (see the module notes).
+        attempts: Warm-up calls at most.
+        attempt_timeout: Seconds to wait for the answer to each warm-up call.
+
+    Returns:
+        The warm-up response, or None without ``warm_up``.
 
     Raises:
-        TimeoutError: If no server appears in time.
+        TimeoutError: If no server appears, or no warm-up answer comes, in time.
         NodeProcessError: If ``process`` dies first.
     """
     _deadline_loop(
@@ -551,30 +577,57 @@ def wait_for_service(
         f'service {client.srv_name} (seen from {node.get_fully_qualified_name()})',
         process,
     )
+    if warm_up is None:
+        return None
+    return call_service(node, client, warm_up, attempt_timeout, process, attempts=attempts)
 
 
 def wait_for_action_server(
-    node: Node, client: ActionClient, timeout: float = 20.0, process: NodeProcess | None = None
-) -> None:
-    """Wait until an action server for ``client`` is discovered.
+    node: Node,
+    client: ActionClient,
+    timeout: float = 20.0,
+    process: NodeProcess | None = None,
+    warm_up: Any = None,
+    attempts: int = 5,
+    attempt_timeout: float = 5.0,
+) -> Any:
+    """Wait until an action server for ``client`` is discovered (and, optionally, answers).
 
     Args:
-        node: The node that owns the client (for the message only).
+        node: The node that owns the client (spun for the warm-up).
         client: An rclpy action client.
-        timeout: Seconds to wait at most.
+        timeout: Seconds to wait at most for the server.
         process: Process expected to offer the action; failing fast if it dies.
+        warm_up: A goal the server finishes at once and that is harmless if it runs more than
+            once (e.g. an invalid one): sent until answered, then its result and a cancel
+            request are asked for until answered, so that the server has matched all three
+            of this client's response readers (see the module notes).
+        attempts: Calls at most per step of the warm-up.
+        attempt_timeout: Seconds to wait for the answer to each of those calls.
+
+    Returns:
+        The warm-up goal's result response (``status`` and ``result``), or None without ``warm_up``.
 
     Raises:
-        TimeoutError: If no server appears in time.
+        TimeoutError: If no server appears, or a warm-up answer does not come, in time.
         NodeProcessError: If ``process`` dies first.
     """
+    name = getattr(client, '_action_name', '?')
     _deadline_loop(
         client.server_is_ready,
         timeout,
-        f"action server {getattr(client, '_action_name', '?')} "
-        f'(seen from {node.get_fully_qualified_name()})',
+        f'action server {name} (seen from {node.get_fully_qualified_name()})',
         process,
     )
+    if warm_up is None:
+        return None
+    handle = spin_until_answered(node, lambda: client.send_goal_async(warm_up), attempt_timeout, process, attempts,
+                                 f'goal response of {name}')
+    result = spin_until_answered(node, handle.get_result_async, attempt_timeout, process, attempts,
+                                 f'result response of {name}')
+    spin_until_answered(node, handle.cancel_goal_async, attempt_timeout, process, attempts,
+                        f'cancel response of {name}')
+    return result
 
 
 def wait_for_topic(
@@ -645,12 +698,60 @@ def spin_until(
         executor.shutdown(timeout_sec=1.0)
 
 
+def spin_until_answered(
+    node: Node,
+    ask: Callable[[], Any],
+    timeout: float,
+    process: NodeProcess | None = None,
+    attempts: int = 1,
+    what: str = 'answer',
+    forget: Callable[[Any], None] | None = None,
+) -> Any:
+    """Ask (``ask()`` returns a future) and spin ``node`` until answered, asking again on a timeout.
+
+    Only for requests that are safe to repeat: a request whose answer went missing may still
+    have been carried out (see the module notes).
+
+    Args:
+        node: The node that owns the client.
+        ask: Sends the request and returns its future.
+        timeout: Seconds to wait per attempt.
+        process: Process serving the request; failing fast if it dies.
+        attempts: Requests to send at most.
+        what: Description for the error message.
+        forget: Called with an unanswered future before asking again or giving up (e.g. a
+            service client's ``remove_pending_request``); default: the future is cancelled.
+
+    Returns:
+        The result of the first future that is done.
+
+    Raises:
+        TimeoutError: If no attempt is answered in time.
+        NodeProcessError: If ``process`` dies first.
+    """
+    for attempt in range(1, attempts + 1):
+        future = ask()
+        try:
+            spin_until(node, future.done, timeout, process, what=f'{what} (attempt {attempt} of {attempts})')
+        except TimeoutError:
+            (forget or (lambda unanswered: unanswered.cancel()))(future)
+            if attempt == attempts:
+                raise
+            continue
+        except BaseException:
+            (forget or (lambda unanswered: unanswered.cancel()))(future)
+            raise
+        return future.result()
+    raise ValueError(f'attempts must be >= 1, got {attempts}')
+
+
 def call_service(
     node: Node,
     client: Client,
     request: Any,
     timeout: float = 30.0,
     process: NodeProcess | None = None,
+    attempts: int = 1,
 ) -> Any:
     """Call a service and wait for the response, spinning ``node``.
 
@@ -658,8 +759,10 @@ def call_service(
         node: The node that owns the client.
         client: An rclpy service client whose server is ready.
         request: The request message.
-        timeout: Seconds to wait for the response at most.
+        timeout: Seconds to wait for the response at most (per attempt).
         process: Process serving the call; failing fast if it dies.
+        attempts: Calls at most: more than 1 only for requests that are safe to repeat (the
+            first responses to a new client can be lost, see the module notes).
 
     Returns:
         The response message.
@@ -668,13 +771,8 @@ def call_service(
         TimeoutError: If no response arrives in time.
         NodeProcessError: If ``process`` dies first.
     """
-    future = client.call_async(request)
-    try:
-        spin_until(node, future.done, timeout, process, what=f'response of {client.srv_name}')
-    except BaseException:
-        client.remove_pending_request(future)
-        raise
-    return future.result()
+    return spin_until_answered(node, lambda: client.call_async(request), timeout, process, attempts,
+                               f'response of {client.srv_name}', forget=client.remove_pending_request)
 
 
 def wait_for_message(

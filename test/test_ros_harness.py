@@ -207,3 +207,46 @@ def test_interrupted_run_reaps_its_nodes(tmp_path: Path) -> None:
         if runner.poll() is None:
             os.killpg(runner.pid, signal.SIGKILL)
             runner.wait()
+
+
+# Answers with the number of the request; the first answer comes 3 s late, as a lost one would never.
+LATE_FIRST_ANSWER = textwrap.dedent('''
+    import time
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from std_srvs.srv import Trigger
+
+    count = [0]
+
+    def answer(request, response):
+        count[0] += 1
+        if count[0] == 1:
+            time.sleep(3.0)
+        response.success = True
+        response.message = str(count[0])
+        return response
+
+    rclpy.init()
+    node = rclpy.create_node('harness_late_server')
+    node.create_service(Trigger, '/harness/late', answer)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    rclpy.try_shutdown()
+''')
+
+
+def test_a_request_safe_to_repeat_is_asked_again_when_its_answer_does_not_come(start_node, ros_node) -> None:
+    from std_srvs.srv import Trigger
+
+    server = start_node('late_server', command=[sys.executable, '-c', LATE_FIRST_ANSWER])
+    client = ros_node.create_client(Trigger, '/harness/late')
+    # The warm-up's first attempt times out after 2 s; the second is answered once the late one is.
+    response = ros_harness.wait_for_service(ros_node, client, timeout=30.0, process=server,
+                                            warm_up=Trigger.Request(), attempts=2, attempt_timeout=2.0)
+    assert response.success and response.message == '2'
+    answered = ros_harness.call_service(ros_node, client, Trigger.Request(), timeout=10.0, process=server)
+    assert answered.message == '3'
+    with pytest.raises(ValueError, match='attempts'):
+        ros_harness.call_service(ros_node, client, Trigger.Request(), attempts=0)
