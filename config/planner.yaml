@@ -7,6 +7,8 @@ planner:
     time_budget: 60.0          # [s] default planning time
     seed: 1                    # default random seed (a request's options.seed = 0 selects it)
     particle_count: 0          # default particle count; 0 = the scenario's
-    max_time_budget: 600.0     # [s] largest time budget a request may ask for
+    max_time_budget: 600.0     # [s] largest time budget a request may ask for (larger: INVALID_REQUEST)
+    max_particles: 2000        # largest particle count a request may ask for, sampled or explicit
     execute_action: /executor/execute_plan
+    execute_timeout: 5.0       # [s] wait for the executor, and for its answer to each goal request
     frame_id: world

@@ -1,18 +1,36 @@
-"""The planner node over DDS: planning, bad requests, busy refusal, latched plan, the action."""
+"""The planner node over DDS: planning, bad requests, two clients at once, cancel, execute.
+
+One planner process serves the whole module (started once, reaped at the end of the module);
+each bullet of bad input has its own test, through the service (and the action for a sample).
+Every client is warmed up with a request that is safe to repeat (see ``ros_harness``).
+"""
+
+from __future__ import annotations
 
 import math
+import re
+import time
 
 import pytest
-from rclpy.action import ActionClient
+import rclpy
+from rclpy.action import ActionClient, ActionServer, GoalResponse
+from rclpy.context import Context
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
-from rcerrt_msgs.action import ComputePlan as ComputePlanAction
-from rcerrt_msgs.msg import Belief, Configuration2D, ReactivePlan
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rcerrt_msgs.action import ComputePlan as ComputePlanAction, ExecutePlan
+from rcerrt_msgs.msg import Belief, Configuration2D, GoalRegion, ReactivePlan
 from rcerrt_msgs.srv import ComputePlan
 
+import ros_harness
 from ros_harness import call_service, spin_until, wait_for_action_server, wait_for_service
 
 Response = ComputePlan.Response
+MAX_PARTICLES = 500       # the planner's max_particles in this module
+EXECUTE_TIMEOUT = 1.0     # [s] its execute_timeout
+COLLIDING = Configuration2D(x=1.4, y=-1.0, theta=0.0)   # the palm overlaps the east wall
 
 
 def quick_request(**options) -> ComputePlan.Request:
@@ -26,75 +44,358 @@ def quick_request(**options) -> ComputePlan.Request:
     return request
 
 
-@pytest.fixture()
-def planner(start_node):
-    return start_node('planner')
+def long_goal(time_budget: float = 60.0) -> ComputePlanAction.Goal:
+    """A goal that keeps planning until its budget ends: CERRT at the default delta 0.7."""
+    goal = ComputePlanAction.Goal()
+    goal.options.time_budget = time_budget
+    goal.options.planner = 'cerrt'
+    return goal
 
 
-def test_plans_publishes_latched_and_rejects_bad_requests(planner, ros_node):
-    client = ros_node.create_client(ComputePlan, '/rcerrt/compute_plan')
-    wait_for_service(ros_node, client, timeout=30.0, process=planner)
+def long_request(time_budget: float) -> ComputePlan.Request:
+    """The service request of :func:`long_goal`."""
+    request = ComputePlan.Request()
+    request.options = long_goal(time_budget).options
+    return request
 
-    good = call_service(ros_node, client, quick_request(), timeout=60.0)
+
+def invalid_request() -> ComputePlan.Request:
+    """Answered at once, safe to repeat: the warm-up."""
+    return quick_request(planner='warm-up')
+
+
+@pytest.fixture(scope='module')
+def planner(tmp_path_factory):
+    process = ros_harness.NodeProcess.for_executable(
+        'planner', log_dir=tmp_path_factory.mktemp('planner'),
+        ros_args=['-p', f'max_particles:={MAX_PARTICLES}', '-p', f'execute_timeout:={EXECUTE_TIMEOUT}'])
+    with process:
+        yield process
+
+
+@pytest.fixture(autouse=True)
+def _show_planner_output_on_failure(request, planner):
+    request.node._rcerrt_processes = [planner]
+
+
+@pytest.fixture(scope='module')
+def node():
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    test_node = rclpy.create_node('planner_node_test', context=context)
+    try:
+        yield test_node
+    finally:
+        test_node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def make_service_client(node, planner):
+    client = node.create_client(ComputePlan, '/rcerrt/compute_plan')
+    wait_for_service(node, client, timeout=30.0, process=planner, warm_up=invalid_request())
+    return client
+
+
+def make_action_client(node, planner):
+    client = ActionClient(node, ComputePlanAction, '/rcerrt/compute_plan')
+    warm_up = ComputePlanAction.Goal()
+    warm_up.options.planner = 'warm-up'
+    wait_for_action_server(node, client, timeout=30.0, process=planner, warm_up=warm_up)
+    return client
+
+
+@pytest.fixture(scope='module')
+def service(node, planner):
+    return make_service_client(node, planner)
+
+
+@pytest.fixture(scope='module')
+def action(node, planner):
+    return make_action_client(node, planner)
+
+
+def ask(node, service, planner, request, timeout: float = 60.0):
+    return call_service(node, service, request, timeout=timeout, process=planner)
+
+
+def send_goal(node, action, planner, goal, feedback=None):
+    future = action.send_goal_async(goal, feedback_callback=feedback)
+    spin_until(node, future.done, timeout=15.0, process=planner, what='goal response')
+    handle = future.result()
+    assert handle.accepted
+    return handle
+
+
+def goal_result(node, handle, planner, timeout: float = 60.0):
+    future = handle.get_result_async()
+    spin_until(node, future.done, timeout=timeout, process=planner, what='goal result')
+    return future.result()
+
+
+def assert_rejected(node, service, planner, request, code: int, field: str, reason: str = '') -> None:
+    response = ask(node, service, planner, request)
+    assert response.error_code == code, (field, response.error_code, response.error_msg)
+    assert response.error_msg.startswith(f'{field}: '), response.error_msg
+    assert reason in response.error_msg
+    assert not response.plan.nodes
+
+
+def changed(**fields) -> ComputePlan.Request:
+    """The quick request with dotted fields set, e.g. ``{'start.std.theta': 0.0}``."""
+    request = quick_request()
+    for dotted, value in fields.items():
+        *path, name = dotted.split('.')
+        target = request
+        for part in path:
+            target = getattr(target, part)
+        setattr(target, name, value)
+    return request
+
+
+def goal_region(lower, upper) -> GoalRegion:
+    return GoalRegion(min=Configuration2D(x=lower[0], y=lower[1], theta=lower[2]),
+                      max=Configuration2D(x=upper[0], y=upper[1], theta=upper[2]))
+
+
+# ---------------------------------------------------------------------------------------------- planning
+
+def test_plans_and_publishes_the_plan_latched(node, service, planner):
+    good = ask(node, service, planner, quick_request())
     assert good.error_code == Response.NONE, good.error_msg
     assert good.plan.nodes and any(n.is_goal for n in good.plan.nodes)
     assert good.planning_time > 0.0 and good.statistics.iterations >= 1
-
-    latched = []
     qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
-    ros_node.create_subscription(ReactivePlan, '/rcerrt/plan', latched.append, qos)
-    spin_until(ros_node, lambda: latched, timeout=15.0)
-    assert len(latched[0].nodes) == len(good.plan.nodes)
-
-    cases = []
-    nan = quick_request()
-    nan.start.mean.x = math.nan
-    cases.append((nan, Response.INVALID_REQUEST, 'start.mean.x'))
-    negative = quick_request()
-    negative.start.std.theta = -0.1
-    cases.append((negative, Response.INVALID_REQUEST, 'start.std.theta'))
-    zero = quick_request()
-    zero.start.particle_count = 0
-    cases.append((zero, Response.INVALID_REQUEST, 'start.particle_count'))
-    cases.append((quick_request(planner='rrt'), Response.UNKNOWN_PLANNER, 'options.planner'))
-    collision = quick_request()
-    collision.start.mean = Configuration2D(x=1.4, y=-1.0, theta=0.0)
-    cases.append((collision, Response.INVALID_START, 'start'))
-    unknown = quick_request()
-    unknown.scenario = 'no_such_scenario'
-    cases.append((unknown, Response.UNKNOWN_SCENARIO, 'scenario'))
-    huge = quick_request(time_budget=1e9)
-    cases.append((huge, Response.INVALID_REQUEST, 'options.time_budget'))
-    goal = quick_request()
-    goal.goal.min = Configuration2D(x=0.5, y=-1.0, theta=0.0)
-    goal.goal.max = Configuration2D(x=0.4, y=-0.9, theta=0.1)
-    cases.append((goal, Response.INVALID_GOAL, 'goal.max.x'))
-    for request, code, field in cases:
-        response = call_service(ros_node, client, request, timeout=30.0)
-        assert response.error_code == code, (field, response.error_msg)
-        assert field in response.error_msg
-        assert not response.plan.nodes
-
-    again = call_service(ros_node, client, quick_request(), timeout=60.0)
-    assert again.error_code == Response.NONE, again.error_msg
+    latched = ros_harness.wait_for_message(node, ReactivePlan, '/rcerrt/plan', timeout=15.0, process=planner, qos=qos)
+    assert len(latched.nodes) == len(good.plan.nodes)
 
 
-def test_action_gives_feedback_and_can_be_canceled(planner, ros_node):
-    client = ActionClient(ros_node, ComputePlanAction, '/rcerrt/compute_plan')
-    wait_for_action_server(ros_node, client, timeout=30.0, process=planner)
-    goal = ComputePlanAction.Goal()
-    goal.options.time_budget = 60.0
-    goal.options.planner = 'cerrt'  # CERRT at the default delta 0.7 keeps searching: cancel it
+# ---------------------------------------------------------------------------------------------- bad input
+
+@pytest.mark.parametrize('field, value', [
+    ('start.mean.x', math.nan), ('start.std.theta', math.inf), ('goal.max.y', -math.inf),
+    ('goal.fraction', math.nan), ('options.time_budget', math.inf), ('options.gamma', math.nan),
+])
+def test_nan_or_infinite_numbers_are_invalid_requests(node, service, planner, field, value):
+    assert_rejected(node, service, planner, changed(**{field: value}), Response.INVALID_REQUEST, field, 'finite')
+
+
+def test_nan_in_a_covariance_or_a_particle_is_named_by_index(node, service, planner):
+    covariance = changed()
+    covariance.start.covariance[5] = math.nan
+    assert_rejected(node, service, planner, covariance, Response.INVALID_REQUEST, 'start.covariance[5]', 'finite')
+    particles = changed()
+    particles.start.particles = [Configuration2D(x=0.0, y=-0.55, theta=0.0), Configuration2D(x=0.0, y=-0.55,
+                                                                                              theta=math.inf)]
+    assert_rejected(node, service, planner, particles, Response.INVALID_REQUEST, 'start.particles[1].theta', 'finite')
+
+
+@pytest.mark.parametrize('field, value', [('start.std.theta', -0.1), ('start.std.theta', 0.0), ('start.std.x', 0.0)])
+def test_negative_or_zero_std_is_an_invalid_request(node, service, planner, field, value):
+    assert_rejected(node, service, planner, changed(**{field: value}), Response.INVALID_REQUEST, field,
+                    f'must be > 0, got {value}')
+
+
+@pytest.mark.parametrize('field, value, reason', [
+    ('start.particle_count', 0, 'at least 1'),
+    ('start.particle_count', MAX_PARTICLES + 1, f'at most {MAX_PARTICLES}'),
+    ('options.particle_count', 4_000_000_000, f'at most {MAX_PARTICLES}'),
+])
+def test_zero_or_absurd_particle_counts_are_invalid_requests(node, service, planner, field, value, reason):
+    assert_rejected(node, service, planner, changed(**{field: value}), Response.INVALID_REQUEST, field, reason)
+
+
+def test_too_many_explicit_particles_are_an_invalid_request(node, service, planner):
+    request = changed()
+    request.start.particles = [Configuration2D(x=0.0, y=-0.55, theta=0.0)] * (MAX_PARTICLES + 1)
+    assert_rejected(node, service, planner, request, Response.INVALID_REQUEST, 'start.particles',
+                    f'at most {MAX_PARTICLES}')
+
+
+@pytest.mark.parametrize('start, field, reason', [
+    ('mean in collision', 'start', 'collision'),
+    ('mean outside', 'start.mean.x', 'outside the world'),
+    ('particle in collision', 'start.particles[1]', 'in collision'),
+    ('particle outside', 'start.particles[0]', 'outside the world'),
+])
+def test_a_start_in_collision_or_outside_the_world_is_an_invalid_start(node, service, planner, start, field, reason):
+    request = changed()
+    free = Configuration2D(x=0.0, y=-0.55, theta=0.0)
+    if start == 'mean in collision':
+        request.start.mean = COLLIDING
+    elif start == 'mean outside':
+        request.start.mean = Configuration2D(x=5.0, y=-0.55, theta=0.0)
+    elif start == 'particle in collision':
+        request.start.particles = [free, COLLIDING]
+    else:
+        request.start.particles = [Configuration2D(x=0.0, y=1.0, theta=0.0), free]
+    assert_rejected(node, service, planner, request, Response.INVALID_START, field, reason)
+
+
+@pytest.mark.parametrize('lower, upper, field, reason', [
+    ((0.07, -1.7, -0.1), (-0.06, -1.5, 0.1), 'goal.max.x', 'the region is empty'),
+    ((-0.06, -1.7, 0.1), (0.07, -1.5, 0.1), 'goal.max.theta', 'zero volume'),
+    ((2.0, -1.7, -0.1), (2.5, -1.5, 0.1), 'goal.min.x', 'outside the world'),
+    ((-0.05, -2.35, -0.1), (0.05, -2.30, 0.1), 'goal', 'in collision'),   # the palm inside the object
+])
+def test_an_empty_or_unreachable_goal_is_an_invalid_goal(node, service, planner, lower, upper, field, reason):
+    request = changed()
+    request.goal = goal_region(lower, upper)
+    assert_rejected(node, service, planner, request, Response.INVALID_GOAL, field, reason)
+
+
+@pytest.mark.parametrize('field, value, code, reason', [
+    ('options.planner', 'rrt', Response.UNKNOWN_PLANNER, "unknown planner 'rrt' (known: cerrt, rcerrt)"),
+    ('scenario', 'no_such_scenario', Response.UNKNOWN_SCENARIO, '(known: corner, grasp, slot)'),
+    ('scenario', '/etc/hostname', Response.UNKNOWN_SCENARIO, 'unknown scenario'),
+])
+def test_an_unknown_planner_or_scenario_is_named(node, service, planner, field, value, code, reason):
+    assert_rejected(node, service, planner, changed(**{field: value}), code, field, reason)
+
+
+@pytest.mark.parametrize('value', [-1.0, -1e-9, 600.5, 1e9])
+def test_a_negative_or_huge_time_budget_is_an_invalid_request(node, service, planner, value):
+    assert_rejected(node, service, planner, changed(**{'options.time_budget': value}), Response.INVALID_REQUEST,
+                    'options.time_budget', 'must be in (0, 600.0] s')
+
+
+def test_the_action_refuses_bad_goals_with_the_same_codes(node, action, planner):
+    for field, value, code in (('start.std.y', -1.0, Response.INVALID_REQUEST),
+                               ('options.planner', 'rrt', Response.UNKNOWN_PLANNER)):
+        goal = ComputePlanAction.Goal()
+        request = changed(**{field: value})
+        goal.start, goal.options = request.start, request.options
+        response = goal_result(node, send_goal(node, action, planner, goal), planner)
+        assert response.status == 6, field  # action_msgs/GoalStatus.STATUS_ABORTED
+        assert response.result.error_code == code and response.result.error_msg.startswith(f'{field}: ')
+
+
+def test_the_node_still_plans_after_bad_requests(node, service, planner):
+    response = ask(node, service, planner, quick_request())
+    assert response.error_code == Response.NONE, response.error_msg
+    assert planner.is_running()
+
+
+def test_parameters_are_checked_when_set(node, planner):
+    client = node.create_client(SetParameters, '/planner/set_parameters')
+    wait_for_service(node, client, timeout=30.0, process=planner)
+
+    def set_parameter(name: str, value: ParameterValue):
+        request = SetParameters.Request(parameters=[Parameter(name=name, value=value)])
+        return call_service(node, client, request, timeout=10.0, process=planner, attempts=4).results[0]
+
+    refused = set_parameter('scenario', ParameterValue(type=ParameterType.PARAMETER_STRING, string_value='nowhere'))
+    assert not refused.successful and 'nowhere' in refused.reason
+    refused = set_parameter('particle_count', ParameterValue(type=ParameterType.PARAMETER_INTEGER,
+                                                             integer_value=MAX_PARTICLES + 1))
+    assert not refused.successful and 'particle_count' in refused.reason
+    accepted = set_parameter('time_budget', ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=60.0))
+    assert accepted.successful, accepted.reason
+
+
+# ---------------------------------------------------------------------------------------------- two clients
+
+def _planning_started(planner, before: int) -> bool:
+    return len(re.findall(r'planning with', planner.output())) > before
+
+
+def test_two_service_clients_at_once_one_plans_the_other_is_refused_busy(node, service, planner):
+    second = make_service_client(node, planner)
+    before = len(re.findall(r'planning with', planner.output()))
+    first = service.call_async(long_request(time_budget=5.0))
+    spin_until(node, lambda: _planning_started(planner, before), timeout=15.0, process=planner,
+               what='the first request planning')
+    refused = ask(node, second, planner, quick_request(), timeout=10.0)
+    assert refused.error_code == Response.BUSY and 'retry' in refused.error_msg
+    spin_until(node, first.done, timeout=30.0, process=planner, what='the first response')
+    assert first.result().error_code == Response.TIMEOUT, first.result().error_msg
+    assert ask(node, second, planner, quick_request()).error_code == Response.NONE
+
+
+def test_an_action_goal_and_a_service_request_at_once(node, service, action, planner):
     feedback = []
-    future = client.send_goal_async(goal, feedback_callback=lambda msg: feedback.append(msg.feedback))
-    spin_until(ros_node, future.done, timeout=15.0)
-    handle = future.result()
-    assert handle.accepted
-    spin_until(ros_node, lambda: feedback, timeout=30.0)
-    assert feedback[-1].elapsed > 0.0
+    running = send_goal(node, action, planner, long_goal(time_budget=4.0), feedback.append)
+    spin_until(node, lambda: feedback, timeout=20.0, process=planner, what='feedback of the running goal')
+    refused = ask(node, service, planner, quick_request(), timeout=10.0)
+    assert refused.error_code == Response.BUSY
+    second_goal = goal_result(node, send_goal(node, action, planner, ComputePlanAction.Goal()), planner, timeout=10.0)
+    assert second_goal.status == 6 and second_goal.result.error_code == Response.BUSY  # aborted
+    first = goal_result(node, running, planner, timeout=30.0)
+    assert first.result.error_code == Response.TIMEOUT, first.result.error_msg
+    assert ask(node, service, planner, quick_request()).error_code == Response.NONE
+
+
+# ---------------------------------------------------------------------------------------------- cancel
+
+def test_canceling_a_goal_stops_planning_promptly_and_the_next_request_is_served(node, service, action, planner,
+                                                                                 record_property):
+    feedback = []
+    handle = send_goal(node, action, planner, long_goal(time_budget=120.0), feedback.append)
+    spin_until(node, lambda: len(feedback) >= 2, timeout=30.0, process=planner, what='feedback while planning')
+    asked = time.monotonic()
     cancel = handle.cancel_goal_async()
-    spin_until(ros_node, cancel.done, timeout=10.0)
     result_future = handle.get_result_async()
-    spin_until(ros_node, result_future.done, timeout=10.0)
-    result = result_future.result().result
-    assert result.error_code == Response.CANCELED
+    spin_until(node, result_future.done, timeout=20.0, process=planner, what='the canceled result')
+    spin_until(node, cancel.done, timeout=10.0, process=planner, what='the cancel response')
+    latency = time.monotonic() - asked
+    record_property('cancel_to_result_s', round(latency, 3))
+    result = result_future.result()
+    assert result.status == 5, result.result.error_msg   # action_msgs/GoalStatus.STATUS_CANCELED
+    assert result.result.error_code == Response.CANCELED and result.result.error_msg
+    assert cancel.done() and len(cancel.result().goals_canceling) == 1
+    assert latency < 10.0  # a loose sanity bound; the measured figures are in the README
+    assert ask(node, service, planner, quick_request()).error_code == Response.NONE
+
+
+# ---------------------------------------------------------------------------------------------- execute
+
+def test_execute_without_an_executor_reports_execution_failed_with_the_plan(node, service, planner):
+    request = quick_request()
+    request.execute = True
+    response = ask(node, service, planner, request)
+    assert response.error_code == Response.EXECUTION_FAILED
+    assert 'not available' in response.error_msg and '/executor/execute_plan' in response.error_msg
+    assert response.plan.nodes  # the plan was found: the caller can still execute it
+
+
+class _SlowExecutor:
+    """A stand-in ExecutePlan server whose first goal response comes after the planner stopped waiting.
+
+    To the planner that is a lost response: it must not report a failure, nor run the goal twice.
+    """
+
+    def __init__(self, node, delay: float) -> None:
+        self.goals: list[bytes] = []
+        self.executed: list[bytes] = []
+        self._delay = delay
+        self.server = ActionServer(node, ExecutePlan, '/executor/execute_plan', execute_callback=self._execute,
+                                   goal_callback=self._on_goal)
+
+    def _on_goal(self, goal) -> GoalResponse:
+        self.goals.append(goal)
+        if len(self.goals) == 1:
+            started = time.monotonic()
+            while time.monotonic() - started < self._delay:   # blocks this test's executor on purpose
+                time.sleep(0.01)
+        return GoalResponse.ACCEPT
+
+    def _execute(self, goal_handle) -> ExecutePlan.Result:
+        self.executed.append(bytes(goal_handle.goal_id.uuid))
+        goal_handle.succeed()
+        return ExecutePlan.Result(success=True)
+
+
+def test_execute_confirms_a_goal_whose_response_is_late_without_sending_it_twice(node, service, planner):
+    fake = _SlowExecutor(node, delay=EXECUTE_TIMEOUT * 1.3)
+    try:
+        request = quick_request()
+        request.execute = True
+        future = service.call_async(request)
+        spin_until(node, future.done, timeout=60.0, process=planner, what='the planning response')
+        response = future.result()
+        assert response.error_code == Response.NONE, response.error_msg
+        spin_until(node, lambda: fake.executed, timeout=10.0, process=planner, what='the execution')
+        assert len(fake.executed) == 1 and len(fake.goals) == 1  # the resent goal was recognised, not re-run
+        planner.wait_for_output(r'plan sent to the executor: accepted \(seen on the status topic[^)]*\) after [23] goal',
+                                timeout=10.0)
+    finally:
+        fake.server.destroy()

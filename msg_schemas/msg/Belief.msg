@@ -7,7 +7,8 @@
 #      covariance diag(std.x^2, std.y^2, std.theta^2).
 # An all-zero Belief (no particles, particle_count 0, zero mean, std and covariance) is "unset":
 # in a ComputePlan request it means "use the scenario's start belief". A Belief that gives a mean,
-# std or covariance needs particle_count >= 1.
+# std or covariance needs particle_count >= 1; ComputePlan also refuses a std <= 0 on any axis
+# and a covariance that is not symmetric positive definite (INVALID_REQUEST).
 
 std_msgs/Header header
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import threading
 import time
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.action import ActionClient, ActionServer, CancelResponse, GoalResponse
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -19,17 +19,22 @@ from rcerrt_msgs.msg import ReactivePlan
 from rcerrt_msgs.srv import ComputePlan
 
 from rcerrt_ros.nodes import spin_node
-from rcerrt_ros.exceptions import ProblemError
-from rcerrt_ros.nodes.conversions import plan_to_message, request_to_problem, statistics_to_message
+from rcerrt_ros.exceptions import ProblemError, RcerrtError
+from rcerrt_ros.nodes.conversions import plan_to_message, request_from_message, statistics_to_message
+from rcerrt_ros.nodes.goal_sender import GoalSender
 from rcerrt_ros.nodes.markers import marker_array
 from rcerrt_ros.planning.plan import planner_data
 from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
-from rcerrt_ros.planning.scenario import Scenario
+from rcerrt_ros.planning.request import RequestDefaults, ScenarioCatalog, resolve_request
+from rcerrt_ros.planning.scenario import MAX_PARTICLES
 
 #: A latched topic: late subscribers get the last plan.
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE,
                      history=HistoryPolicy.KEEP_LAST)
+
+#: Largest value of the ``max_particles`` parameter.
+PARTICLE_LIMIT = 10 * MAX_PARTICLES
 
 _STATUS_CODES = {
     PlannerStatus.EXACT_SOLUTION: ComputePlan.Response.NONE,
@@ -38,6 +43,8 @@ _STATUS_CODES = {
     PlannerStatus.INVALID_GOAL: ComputePlan.Response.INVALID_GOAL,
     PlannerStatus.CANCELED: ComputePlan.Response.CANCELED,
 }
+
+_BUSY_MESSAGE = 'another planning request is running; nothing was queued: retry when it has finished'
 
 
 class PlannerNode(Node):
@@ -52,17 +59,23 @@ class PlannerNode(Node):
           goal and the latest plan (see :mod:`rcerrt_ros.nodes.markers`)
         * action client of the executor's ExecutePlan (when a request sets ``execute``)
 
-    One request is planned at a time; a request that arrives while another is planning is refused
-    with ``BUSY``. Planning runs on its own callback group, so the node keeps answering.
+    One request is planned at a time. A service request or action goal that arrives while another
+    is planning is answered at once with ``BUSY`` (an action goal is accepted and aborted with that
+    result) and is not queued. Requests are checked (:func:`~rcerrt_ros.planning.request.resolve_request`)
+    before planning; a bad one gets its error code and a message naming the field. Every callback
+    runs on a reentrant group of a multi-threaded executor, so the node keeps answering while it plans.
 
-    Parameters:
+    Parameters (all settable at run time; a value that fails the checks is refused with the reason):
         scenario (str): default scenario (shipped name or YAML path), default ``grasp``.
         planner (str): default planner, ``rcerrt`` or ``cerrt``.
         time_budget (float): default planning time [s].
         seed (int): default random seed.
         particle_count (int): default particle count; 0 = the scenario's.
         max_time_budget (float): largest time budget a request may ask for [s].
-        execute_action (str): name of the executor's ExecutePlan action.
+        max_particles (int): largest particle count (sampled or explicit) a request may ask for.
+        execute_action (str): name of the executor's ExecutePlan action (read at start-up).
+        execute_timeout (float): [s] wait for the executor's action server, and for its answer to
+            each of up to three goal requests, when a request sets ``execute``.
         frame_id (str): frame of published plans and markers.
         publish_tree (bool): also draw the whole search tree in the markers.
     """
@@ -75,54 +88,83 @@ class PlannerNode(Node):
         self.declare_parameter('time_budget', 60.0, ParameterDescriptor(
             description='default planning time [s]',
             floating_point_range=[FloatingPointRange(from_value=0.01, to_value=3600.0)]))
-        self.declare_parameter('seed', 1, ParameterDescriptor(description='default random seed'))
+        self.declare_parameter('seed', 1, ParameterDescriptor(
+            description='default random seed', integer_range=[IntegerRange(from_value=0, to_value=2 ** 62)]))
         self.declare_parameter('particle_count', 0, ParameterDescriptor(
             description='default particle count; 0 = the scenario\'s',
-            integer_range=[IntegerRange(from_value=0, to_value=2000)]))
+            integer_range=[IntegerRange(from_value=0, to_value=PARTICLE_LIMIT)]))
         self.declare_parameter('max_time_budget', 600.0, ParameterDescriptor(
-            description='largest time budget a request may ask for [s]'))
+            description='largest time budget a request may ask for [s]',
+            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=86400.0)]))
+        self.declare_parameter('max_particles', MAX_PARTICLES, ParameterDescriptor(
+            description='largest particle count (sampled or explicit) a request may ask for',
+            integer_range=[IntegerRange(from_value=1, to_value=PARTICLE_LIMIT)]))
         self.declare_parameter('execute_action', '/executor/execute_plan', ParameterDescriptor(
-            description='ExecutePlan action of the executor'))
+            description='ExecutePlan action of the executor', read_only=True))
+        self.declare_parameter('execute_timeout', 5.0, ParameterDescriptor(
+            description='[s] wait for the executor action server, and for its answer to each goal request',
+            floating_point_range=[FloatingPointRange(from_value=0.1, to_value=120.0)]))
         self.declare_parameter('frame_id', 'world', ParameterDescriptor(description='frame of published plans'))
         self.declare_parameter('publish_tree', False, ParameterDescriptor(
             description='also draw the whole search tree in /rcerrt/markers'))
 
-        self._scenarios: dict[str, Scenario] = {}
+        self._defaults = self._read_defaults({})
+        self._defaults.check()
+        self._catalog = ScenarioCatalog(self.get_parameter('scenario').value)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self._busy = threading.Lock()
-        planning = MutuallyExclusiveCallbackGroup()
-        self._fast = ReentrantCallbackGroup()
+        self._cancels: dict[bytes, threading.Event] = {}
+        callbacks = ReentrantCallbackGroup()
         self._plan_publisher = self.create_publisher(ReactivePlan, '/rcerrt/plan', LATCHED)
         self._marker_publisher = self.create_publisher(MarkerArray, '/rcerrt/markers', LATCHED)
         self._service = self.create_service(ComputePlan, '/rcerrt/compute_plan', self._on_service,
-                                            callback_group=planning)
+                                            callback_group=callbacks)
         self._action = ActionServer(self, ComputePlanAction, '/rcerrt/compute_plan', execute_callback=self._on_goal,
-                                    goal_callback=self._on_goal_request, cancel_callback=lambda _: CancelResponse.ACCEPT,
-                                    callback_group=ReentrantCallbackGroup())
-        self._executor_client = ActionClient(self, ExecutePlan, self.get_parameter('execute_action').value,
-                                             callback_group=self._fast)
+                                    goal_callback=lambda _goal: GoalResponse.ACCEPT,
+                                    cancel_callback=self._on_cancel, callback_group=callbacks)
+        self._execute_goals = GoalSender(self, ExecutePlan, self.get_parameter('execute_action').value,
+                                    ReentrantCallbackGroup())
         self.get_logger().info(f'planner ready (default scenario {self.get_parameter("scenario").value!r}, '
-                               f'planner {self.get_parameter("planner").value!r})')
+                               f'planner {self._defaults.planner!r})')
+
+    # ------------------------------------------------------------------ parameters
+    def _read_defaults(self, changes: dict) -> RequestDefaults:
+        """The request defaults from the parameters, with ``changes`` (name -> value) applied."""
+        def value(name: str):
+            return changes[name] if name in changes else self.get_parameter(name).value
+
+        return RequestDefaults(planner=value('planner'), time_budget=float(value('time_budget')),
+                               seed=int(value('seed')), particle_count=int(value('particle_count')),
+                               max_time_budget=float(value('max_time_budget')),
+                               max_particles=int(value('max_particles')))
+
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        changes = {parameter.name: parameter.value for parameter in parameters}
+        try:
+            defaults = self._read_defaults(changes)
+            defaults.check()
+            catalog = ScenarioCatalog(changes['scenario']) if 'scenario' in changes else self._catalog
+        except RcerrtError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        self._defaults, self._catalog = defaults, catalog
+        return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ planning
     def _plan(self, request, response, termination: Termination):
-        """Validate, plan, publish; fill ``response`` (a service response or action result)."""
+        """Check, plan, publish; fill ``response`` (a service response or action result)."""
         started = time.monotonic()
         try:
-            parsed = request_to_problem(
-                request, self.get_parameter('scenario').value, self.get_parameter('planner').value,
-                self.get_parameter('time_budget').value, self.get_parameter('seed').value,
-                self.get_parameter('particle_count').value, self.get_parameter('max_time_budget').value,
-                self._scenarios)
+            resolved = resolve_request(request_from_message(request), self._defaults, self._catalog)
         except ProblemError as error:
             response.error_code = getattr(ComputePlan.Response, error.code, ComputePlan.Response.INVALID_REQUEST)
             response.error_msg = str(error)
             self.get_logger().warning(f'rejected request: {error}')
             return response
-        termination.time_budget = parsed.time_budget
-        problem = Problem(parsed.scenario, start=parsed.start, seed=parsed.seed)
-        planner = make_planner(parsed.planner, problem, seed=parsed.seed)
-        self.get_logger().info(f'planning with {parsed.planner} in {parsed.scenario.name!r} '
-                               f'(budget {parsed.time_budget:.1f} s, seed {parsed.seed})')
+        termination.time_budget = resolved.time_budget
+        problem = Problem(resolved.scenario, start=resolved.start, seed=resolved.seed)
+        planner = make_planner(resolved.planner, problem, seed=resolved.seed)
+        self.get_logger().info(f'planning with {resolved.planner} in {resolved.scenario.name!r} '
+                               f'(budget {resolved.time_budget:.1f} s, seed {resolved.seed})')
         status = planner.solve(termination)
         response.planning_time = time.monotonic() - started
         response.statistics = statistics_to_message(planner.statistics)
@@ -130,7 +172,7 @@ class PlannerNode(Node):
         if planner.error is not None:
             response.error_msg = str(planner.error)
         elif status is PlannerStatus.TIMEOUT:
-            response.error_msg = f'no plan within {parsed.time_budget:.1f} s ({planner.statistics.iterations} iterations)'
+            response.error_msg = f'no plan within {resolved.time_budget:.1f} s ({planner.statistics.iterations} iterations)'
         elif status is PlannerStatus.CANCELED:
             response.error_msg = 'planning was canceled'
         if status:
@@ -140,7 +182,7 @@ class PlannerNode(Node):
             response.plan = plan_to_message(plan, stamp, frame_id)
             self._plan_publisher.publish(response.plan)
             tree = planner_data(planner) if self.get_parameter('publish_tree').value else None
-            self._marker_publisher.publish(marker_array(parsed.scenario, plan, tree, frame_id, stamp))
+            self._marker_publisher.publish(marker_array(resolved.scenario, plan, tree, frame_id, stamp))
             self.get_logger().info(f'plan found in {response.planning_time:.2f} s: {len(response.plan.nodes)} nodes, '
                                    f'{planner.statistics.branch_points} branch points')
             if request.execute:
@@ -150,71 +192,56 @@ class PlannerNode(Node):
         return response
 
     def _send_to_executor(self, response) -> None:
-        """Send the plan to the executor's ExecutePlan action; record failures in the response."""
-        if not self._executor_client.wait_for_server(timeout_sec=5.0):
+        """Send the plan to the executor's ExecutePlan action; record a failure in the response."""
+        outcome = self._execute_goals.send(ExecutePlan.Goal(plan=response.plan),
+                                      timeout=self.get_parameter('execute_timeout').value)
+        if not outcome.accepted:
             response.error_code = ComputePlan.Response.EXECUTION_FAILED
-            response.error_msg = f'executor action {self._executor_client._action_name} is not available'
+            response.error_msg = f'the plan was found but not executed: {outcome.detail}'
+            self.get_logger().warning(response.error_msg)
             return
-        accepted = threading.Event()
-        outcome: dict = {}
-
-        def on_response(future) -> None:
-            outcome['handle'] = future.result()
-            accepted.set()
-
-        self._executor_client.send_goal_async(ExecutePlan.Goal(plan=response.plan)).add_done_callback(on_response)
-        if not accepted.wait(timeout=5.0) or not outcome['handle'].accepted:
-            response.error_code = ComputePlan.Response.EXECUTION_FAILED
-            response.error_msg = 'the executor did not accept the plan'
-            return
-        self.get_logger().info('plan sent to the executor')
+        self.get_logger().info(f'plan sent to the executor: {outcome.detail} after {outcome.attempts} goal request(s)')
 
     def _on_service(self, request: ComputePlan.Request, response: ComputePlan.Response) -> ComputePlan.Response:
         if not self._busy.acquire(blocking=False):
             response.error_code = ComputePlan.Response.BUSY
-            response.error_msg = 'another planning request is running; try again when it has finished'
+            response.error_msg = _BUSY_MESSAGE
             return response
         try:
             return self._plan(request, response, Termination())
         finally:
             self._busy.release()
 
-    def _on_goal_request(self, _goal) -> GoalResponse:
-        return GoalResponse.ACCEPT
+    def _on_cancel(self, goal_handle) -> CancelResponse:
+        """Accept every cancel request and stop that goal's planning at its next iteration."""
+        cancel = self._cancels.get(bytes(goal_handle.goal_id.uuid))
+        if cancel is not None:
+            cancel.set()
+        return CancelResponse.ACCEPT
 
     def _on_goal(self, goal_handle) -> ComputePlanAction.Result:
         result = ComputePlanAction.Result()
         if not self._busy.acquire(blocking=False):
             result.error_code = ComputePlan.Response.BUSY
-            result.error_msg = 'another planning request is running; try again when it has finished'
+            result.error_msg = _BUSY_MESSAGE
             goal_handle.abort()
             return result
+        key = bytes(goal_handle.goal_id.uuid)
         try:
             termination = Termination()
+            self._cancels[key] = termination.cancel
+            if goal_handle.is_cancel_requested:  # canceled before it started
+                termination.cancel.set()
 
             def progress(iterations: int, tree_nodes: int, elapsed: float) -> None:
-                if goal_handle.is_cancel_requested:
-                    termination.cancel.set()
                 goal_handle.publish_feedback(ComputePlanAction.Feedback(iterations=iterations, tree_nodes=tree_nodes,
                                                                         elapsed=elapsed))
 
             termination.progress = progress
-            watcher_done = threading.Event()
-
-            def watch_cancel() -> None:
-                while not watcher_done.wait(0.05):
-                    if goal_handle.is_cancel_requested:
-                        termination.cancel.set()
-                        return
-
-            watcher = threading.Thread(target=watch_cancel, daemon=True)
-            watcher.start()
             self._plan(goal_handle.request, result, termination)
-            watcher_done.set()
-            watcher.join()
-            if termination.cancel.is_set() and goal_handle.is_cancel_requested:
-                result.error_code = ComputePlan.Response.CANCELED
-                result.error_msg = 'planning was canceled'
+            if result.error_code == ComputePlan.Response.CANCELED:
+                self._wait_for_canceling(goal_handle)
+            if result.error_code == ComputePlan.Response.CANCELED and goal_handle.is_cancel_requested:
                 goal_handle.canceled()
             elif result.error_code == ComputePlan.Response.NONE:
                 goal_handle.succeed()
@@ -222,7 +249,15 @@ class PlannerNode(Node):
                 goal_handle.abort()
             return result
         finally:
+            self._cancels.pop(key, None)
             self._busy.release()
+
+    @staticmethod
+    def _wait_for_canceling(goal_handle, timeout: float = 1.0) -> None:
+        """Wait until the goal is in CANCELING: rclpy moves it there just after the cancel callback returns."""
+        deadline = time.monotonic() + timeout
+        while not goal_handle.is_cancel_requested and time.monotonic() < deadline:
+            time.sleep(0.001)
 
 
 def main(args: list[str] | None = None) -> None:

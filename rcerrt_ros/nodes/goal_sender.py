@@ -1,0 +1,119 @@
+"""Sending an action goal so that a lost goal response is not taken for a refusal.
+
+Why: with Fast DDS a server can take a request before its response writer has matched the
+client's response reader. Discovery runs on each side on its own, and ``wait_for_server`` /
+``server_is_ready`` only tell that the *client* has matched the server's endpoints. The server's
+``rmw_send_response`` then waits the writer's ``max_blocking_time`` (100 ms) for the match and
+drops the response ("failed to send response (timeout): client will not receive response";
+rclpy's action server logs "Failed to send goal response"), although it took the goal and runs
+it. The client waits in vain and would report a failure while the goal executes.
+
+How: the goal carries a UUID chosen here. Its acceptance shows either in the goal response or on
+the action's status topic (``<action>/_action/status``, reliable and transient local: a reader
+that matches late still gets the latest status list, which holds every goal the server keeps).
+Without either within the attempt timeout, the same goal is sent again with the same UUID.
+rclpy's action server answers a UUID it already holds with ``accepted = False`` and does not run
+the goal twice, so resending is idempotent; the status topic then tells that answer apart from a
+real refusal.
+"""
+
+from __future__ import annotations
+
+import threading
+import uuid
+from dataclasses import dataclass
+from typing import Any
+
+from action_msgs.msg import GoalStatusArray
+from rclpy.action import ActionClient
+from rclpy.callback_groups import CallbackGroup
+from rclpy.node import Node
+from rclpy.qos import qos_profile_action_status_default
+from unique_identifier_msgs.msg import UUID
+
+
+@dataclass(frozen=True)
+class SendOutcome:
+    """What became of a goal.
+
+    Attributes:
+        accepted: The server took the goal.
+        detail: How that is known, or why not: for logs and error messages.
+        attempts: Goal requests sent (1 unless responses went missing).
+    """
+
+    accepted: bool
+    detail: str
+    attempts: int
+
+
+class GoalSender:
+    """An action client that confirms a goal's acceptance through the status topic when needed.
+
+    Args:
+        node: The node that owns the client.
+        action_type: The action type, e.g. ``rcerrt_msgs.action.ExecutePlan``.
+        name: The action name, e.g. ``/executor/execute_plan``.
+        callback_group: Group of the client and of the status subscription; :meth:`send` blocks,
+            so call it from a callback of another group (or another thread) of a multi-threaded
+            executor.
+    """
+
+    def __init__(self, node: Node, action_type: Any, name: str, callback_group: CallbackGroup) -> None:
+        self.name = name
+        self.client = ActionClient(node, action_type, name, callback_group=callback_group)
+        self._known: set[bytes] = set()
+        self._changed = threading.Condition()
+        self._status = node.create_subscription(GoalStatusArray, f'{name}/_action/status', self._on_status,
+                                                qos_profile_action_status_default, callback_group=callback_group)
+
+    def _on_status(self, message: GoalStatusArray) -> None:
+        with self._changed:
+            self._known.update(bytes(status.goal_info.goal_id.uuid) for status in message.status_list)
+            self._changed.notify_all()
+
+    def _notify(self, _future: Any = None) -> None:
+        with self._changed:
+            self._changed.notify_all()
+
+    def _wait(self, condition, timeout: float) -> bool:
+        with self._changed:
+            return self._changed.wait_for(condition, timeout)
+
+    def send(self, goal: Any, timeout: float, attempts: int = 3) -> SendOutcome:
+        """Send ``goal`` and wait until it is known to be accepted or refused (blocking).
+
+        Args:
+            goal: The goal message.
+            timeout: Seconds to wait for the server at first, and for an answer per attempt.
+            attempts: Goal requests to send at most (the same UUID each time).
+
+        Returns:
+            The outcome; ``accepted`` False also when the server is missing or never answers.
+        """
+        if not self.client.wait_for_server(timeout_sec=timeout):
+            return SendOutcome(False, f'action server {self.name} is not available', 0)
+        goal_id = UUID(uuid=list(uuid.uuid4().bytes))
+        key = bytes(goal_id.uuid)
+        for attempt in range(1, attempts + 1):
+            future = self.client.send_goal_async(goal, goal_uuid=goal_id)
+            future.add_done_callback(self._notify)
+            self._wait(lambda: key in self._known or future.done(), timeout)
+            if key in self._known:
+                if not future.done():
+                    future.cancel()  # forget the request whose response went missing
+                return SendOutcome(True, 'accepted (seen on the status topic)', attempt)
+            if not future.done():
+                future.cancel()
+                continue
+            if future.result().accepted:
+                return SendOutcome(True, 'accepted', attempt)
+            if attempt == 1:
+                return SendOutcome(False, f'{self.name} refused the goal', attempt)
+            # A resent UUID that the server may hold already: its status decides.
+            if self._wait(lambda: key in self._known, timeout):
+                return SendOutcome(True, 'accepted (seen on the status topic after a resend)', attempt)
+            return SendOutcome(False, f'{self.name} refused the goal', attempt)
+        return SendOutcome(False, f'{self.name} did not answer {attempts} goal requests within {timeout:.1f} s each',
+                           attempts)
+
