@@ -158,6 +158,26 @@ def test_cancel_stops_promptly():
     assert planner.solve(termination) is PlannerStatus.CANCELED
 
 
+def test_a_cancel_stops_an_iteration_before_its_next_simulation():
+    """A merging iteration simulates dozens of actions: a cancel must not wait for all of them."""
+    termination = Termination(time_budget=60.0)
+    planner = make_planner('rcerrt', Problem(with_delta(0.7), seed=3), seed=3)
+    simulate = planner.simulator.simulate
+    calls: list[int] = []
+
+    def counting(*args, **kwargs):
+        calls.append(planner.statistics.iterations)
+        if planner.statistics.splits and not termination.cancel.is_set():
+            termination.cancel.set()  # in the middle of the first iteration that splits (and merges)
+            calls.append(-1)
+        return simulate(*args, **kwargs)
+
+    planner.simulator.simulate = counting
+    assert planner.solve(termination) is PlannerStatus.CANCELED
+    assert calls[-1] == -1  # the simulation running when the flag was set was the last one
+    assert all(node.parent < node.id for node in planner.nodes[1:])
+
+
 def test_bad_plan_json_is_rejected(tmp_path):
     path = tmp_path / 'bad.json'
     path.write_text(json.dumps({'format': 'rcerrt_plan', 'version': 1, 'nodes': []}))

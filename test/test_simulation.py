@@ -119,3 +119,17 @@ def test_pads_are_sensed_by_force_not_by_touch(model, simulator):
     assert not lift.sensed.any()
     assert down.ambiguous(1.0, 1.0).tolist() == [False]
     assert down.ambiguous(np.linalg.norm(force), 1.5).tolist() == [True]
+
+
+def test_a_set_interrupt_stops_a_simulation_before_its_next_substep(simulator):
+    import threading
+
+    from rcerrt_ros.planning.simulation import SimulationInterrupted
+
+    start = np.array([[0.0, -0.55, 0.0], [0.0, -0.55, 0.3]])
+    simulator.interrupt = threading.Event()
+    assert simulator.simulate(start, DOWN).reason.tolist() == [StopReason.SENSED_CONTACT] * 2
+    simulator.interrupt.set()
+    with pytest.raises(SimulationInterrupted):
+        simulator.simulate(start, DOWN)
+    simulator.interrupt = None

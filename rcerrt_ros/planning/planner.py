@@ -32,7 +32,8 @@ from rcerrt_ros.planning.belief import ParticleStatistics
 from rcerrt_ros.planning.geometry import rotate_vectors, wrap_angle
 from rcerrt_ros.planning.problem import PlannerStatistics, PlannerStatus, Problem, Termination
 from rcerrt_ros.planning.scenario import PlannerSettings
-from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator, Outcome, StopReason
+from rcerrt_ros.planning.simulation import (Action, ActionType, ForwardSimulator, Outcome, SimulationInterrupted,
+                                            StopReason)
 
 LOGGER = logging.getLogger(__name__)
 
@@ -158,15 +159,24 @@ class CerrtPlanner:
         self.nodes = [TreeNode(0, -1, None, root_state, is_goal=self._in_goal(root_state))]
         self.solution = 0 if self.nodes[0].is_goal else None
         status = PlannerStatus.EXACT_SOLUTION
-        while self.solution is None:
-            stop = termination.reached(self.statistics.iterations)
-            if stop is not None:
-                status = stop
-                break
-            self.statistics.iterations += 1
-            self._iterate()
-            if termination.progress is not None and self.statistics.iterations % 10 == 0:
-                termination.progress(self.statistics.iterations, len(self.nodes), termination.elapsed)
+        # One iteration can simulate dozens of actions (merging), one action hundreds of sub-steps:
+        # a cancel also stops the iteration at the simulator's next sub-step. Nodes enter the tree
+        # only after their simulations, so the tree stays as before the unfinished step.
+        self.simulator.interrupt = termination.cancel
+        try:
+            while self.solution is None:
+                stop = termination.reached(self.statistics.iterations)
+                if stop is not None:
+                    status = stop
+                    break
+                self.statistics.iterations += 1
+                self._iterate()
+                if termination.progress is not None and self.statistics.iterations % 10 == 0:
+                    termination.progress(self.statistics.iterations, len(self.nodes), termination.elapsed)
+        except SimulationInterrupted:
+            status = PlannerStatus.CANCELED
+        finally:
+            self.simulator.interrupt = None
         self.statistics.tree_nodes = len(self.nodes)
         self.statistics.planning_time = termination.elapsed
         if self.solution is not None:

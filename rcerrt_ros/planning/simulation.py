@@ -19,6 +19,7 @@ translation in free space, more while rotating) and over the few constraint slot
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -118,8 +119,17 @@ class _Constraints:
     shape: np.ndarray
 
 
+class SimulationInterrupted(Exception):
+    """:attr:`ForwardSimulator.interrupt` was set during :meth:`ForwardSimulator.simulate`."""
+
+
 class ForwardSimulator:
     """Simulates actions on particle sets with the compliant contact model.
+
+    Attributes:
+        interrupt: When set (from any thread), :meth:`simulate` stops before its next sub-step and
+            raises :class:`SimulationInterrupted`; None (the default) for never. A planner points it
+            at its cancel flag: one action can take hundreds of sub-steps.
 
     Args:
         model: Contact geometry of the scenario.
@@ -151,6 +161,7 @@ class ForwardSimulator:
         self._robot_radius = float(np.max(np.linalg.norm(model.robot_vertices, axis=1)))
         self._weight_inverse = np.array([1.0, 1.0, 1.0 / rotation_radius ** 2])
         self._metric = np.array([1.0, 1.0, rotation_radius])
+        self.interrupt: threading.Event | None = None
 
     def simulate(self, particles: np.ndarray, action: Action, noise: np.ndarray | None = None,
                  start_sensed: np.ndarray | None = None) -> Outcome:
@@ -171,6 +182,9 @@ class ForwardSimulator:
 
         Returns:
             The :class:`Outcome` for every particle.
+
+        Raises:
+            SimulationInterrupted: when :attr:`interrupt` is set before a sub-step.
         """
         model = self.model
         count = len(particles)
@@ -194,6 +208,8 @@ class ForwardSimulator:
             index = np.nonzero(running)[0]
             if index.size == 0:
                 break
+            if self.interrupt is not None and self.interrupt.is_set():
+                raise SimulationInterrupted
             sub_pairs = tuple(p[index] for p in pairs)
             sub_configs = configs[index]
             allowance = self._rotation_allowance(sub_pairs)
