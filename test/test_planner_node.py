@@ -292,6 +292,20 @@ def test_parameters_are_checked_when_set(node, planner):
     assert accepted.successful, accepted.reason
 
 
+@pytest.mark.parametrize('parameter, reason', [
+    ('scenario:=/nowhere/missing.yaml', '/nowhere/missing.yaml: <file>: no such scenario file'),
+    ('planner:=rrt', "planner: unknown planner 'rrt'"),
+])
+def test_a_bad_parameter_at_start_up_ends_the_node_with_the_reason(start_node, parameter, reason):
+    bad = start_node('planner', ros_args=['-p', parameter], name='bad_planner')
+    bad.wait_for_output('cannot start', timeout=30.0)
+    deadline = time.monotonic() + 30.0
+    while bad.is_running() and time.monotonic() < deadline:  # it exits on its own right after the message
+        time.sleep(0.05)
+    assert bad.stop() == 1 and bad.stopped_by == 'exited'
+    assert reason in bad.output()
+
+
 # ---------------------------------------------------------------------------------------------- two clients
 
 def _planning_started(planner, before: int) -> bool:

@@ -213,7 +213,7 @@ class PlannerNode(Node):
             self._busy.release()
 
     def _on_cancel(self, goal_handle) -> CancelResponse:
-        """Accept every cancel request and stop that goal's planning at its next iteration."""
+        """Accept every cancel request; that goal's planning stops before its next simulation sub-step."""
         cancel = self._cancels.get(bytes(goal_handle.goal_id.uuid))
         if cancel is not None:
             cancel.set()
