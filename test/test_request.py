@@ -8,7 +8,7 @@ import pytest
 from rcerrt_ros.exceptions import ProblemError, ScenarioError
 from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
-from rcerrt_ros.planning.request import (BeliefFields, GoalFields, OptionFields, PlanningRequest, RequestDefaults,
+from rcerrt_ros.planning.request import (BeliefFields, OptionFields, PlanningRequest, RequestDefaults,
                                          ScenarioCatalog, resolve_request)
 
 DEFAULTS = RequestDefaults(max_particles=100, max_time_budget=600.0)
