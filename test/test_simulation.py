@@ -199,3 +199,17 @@ def test_outcomes_of_particle_subsets_combine_in_the_original_order(model, simul
                                (even, simulator.simulate(particles[even], DOWN))])
     assert list(skipped.reason[odd]) == [StopReason.STOPPED_EARLY] * 2
     np.testing.assert_allclose(skipped.configs[odd], particles[odd])
+
+
+def test_a_set_interrupt_stops_a_simulation_before_its_next_substep(simulator):
+    import threading
+
+    from rcerrt_ros.planning.simulation import SimulationInterrupted
+
+    start = np.array([[0.0, -0.55, 0.0], [0.0, -0.55, 0.3]])
+    simulator.interrupt = threading.Event()
+    assert simulator.simulate(start, DOWN).reason.tolist() == [StopReason.SENSED_CONTACT] * 2
+    simulator.interrupt.set()
+    with pytest.raises(SimulationInterrupted):
+        simulator.simulate(start, DOWN)
+    simulator.interrupt = None
