@@ -234,7 +234,10 @@ class ForwardSimulator:
         running = np.linalg.norm(command * self._metric, axis=1) > 1e-12
 
         pairs = model.pair_distances(configs)
-        end_forces = self.pad_forces(configs, pairs, command)
+        # The touching pairs at the end of one sub-step are those at the start of the next one:
+        # packed once, for the pad forces there and the projection here (while no particle stops).
+        packed_for, packed = np.nonzero(running)[0], self._constraints(configs, pairs)
+        end_forces = self._pad_forces(configs, packed[1], command)
         if start_sensed is None:
             start_sensed = self.sensed_from_forces(end_forces)
         start_sensed = np.broadcast_to(start_sensed, (count, len(model.robot_surfaces)))
@@ -251,7 +254,9 @@ class ForwardSimulator:
             sub_configs = configs[index]
             allowance = self._rotation_allowance(sub_pairs)
             fraction = remaining[index].copy()
-            touch, rows = self._constraints(sub_configs, sub_pairs)
+            touch, rows = (packed if np.array_equal(packed_for, index)
+                           else self._constraints(sub_configs, sub_pairs))
+            packed_for = None
             step = self._project(sub_configs, command[index] * fraction[:, None], rows)
             rotation = np.abs(step[:, 2])
             scale = np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12), 1.0)
@@ -286,7 +291,8 @@ class ForwardSimulator:
 
             done = remaining[index] <= 1e-9
             if action.type != ActionType.CONNECT:
-                forces = self.pad_forces(new_configs, end_pairs, command[index])
+                packed_for, packed = index, self._constraints(new_configs, end_pairs)
+                forces = self._pad_forces(new_configs, packed[1], command[index])
                 sensed = self.sensed_from_forces(forces)
                 end_forces[index] = forces
                 end_sensed[index] = sensed
@@ -330,9 +336,12 @@ class ForwardSimulator:
         Returns:
             ``(P, S, 2)`` net force per sensor, gripper frame.
         """
+        return self._pad_forces(configs, self._constraints(configs, pairs)[1], command)
+
+    def _pad_forces(self, configs: np.ndarray, rows: '_Constraints | None', command: np.ndarray) -> np.ndarray:
+        """:meth:`pad_forces` from the touching pairs already packed by :meth:`_constraints`."""
         forces = np.zeros((len(configs), len(self.model.sensor_surface_ids), 2))
         length = np.linalg.norm(command * self._metric, axis=1)
-        _, rows = self._constraints(configs, pairs)
         if rows is None or not np.any(length > 1e-12):
             return forces
         unit = command / np.maximum(length, 1e-12)[:, None]
@@ -533,30 +542,37 @@ class ForwardSimulator:
                                   / np.maximum(np.sum(jac[:, 0] * scaled[:, 0], axis=1), 1e-12), 0.0)
             step = desired + multiplier[:, None] * scaled[:, 0]
             return (step, multiplier[:, None]) if with_impulse else step
-        gram = np.einsum('pki,pli->pkl', jac, scaled)
         count = len(desired)
         step = desired.copy()
         impulse = np.zeros((count, slots))
         solved = np.all((residual >= -tolerance) | ~active, axis=1)
-        for subsets in _active_sets(slots):
-            pending = np.nonzero(~solved)[0]
-            if pending.size == 0:
-                break
-            matrix = gram[pending][:, subsets[:, :, None], subsets[:, None, :]]             # (Q, M, n, n)
-            multipliers, regular = _solve_small(matrix, -residual[pending][:, subsets])     # (Q, M, n)
-            candidate = desired[pending][:, None, :] + (
-                multipliers[:, :, None, :] @ scaled[pending][:, subsets])[:, :, 0]          # (Q, M, 3)
-            rows = candidate @ jac[pending].transpose(0, 2, 1) + gaps[pending][:, None, :]  # (Q, M, K)
-            valid = (np.all(active[pending][:, subsets], axis=2) & regular
-                     & np.all(multipliers >= -tolerance, axis=2)
-                     & np.all((rows >= -tolerance) | ~active[pending][:, None, :], axis=2))
-            found = np.nonzero(np.any(valid, axis=1))[0]
-            if found.size:
-                choice = np.argmax(valid[found], axis=1)
-                step[pending[found]] = candidate[found, choice]
-                if with_impulse:
-                    impulse[pending[found][:, None], subsets[choice]] = multipliers[found, choice]
-                solved[pending[found]] = True
+        violated = np.nonzero(~solved)[0]
+        if violated.size:
+            # Work on the particles whose command violates a row only (the others keep it).
+            jac_v, scaled_v, gaps_v, active_v = jac[violated], scaled[violated], gaps[violated], active[violated]
+            residual_v, desired_v = residual[violated], desired[violated]
+            gram = jac_v @ scaled_v.transpose(0, 2, 1)                                       # (V, K, K)
+            left = np.arange(violated.size)
+            for subsets in _active_sets(slots):
+                if left.size == 0:
+                    break
+                matrix = gram[left][:, subsets[:, :, None], subsets[:, None, :]]            # (Q, M, n, n)
+                multipliers, regular = _solve_small(matrix, -residual_v[left][:, subsets])  # (Q, M, n)
+                candidate = desired_v[left][:, None, :] + (
+                    multipliers[:, :, None, :] @ scaled_v[left][:, subsets])[:, :, 0]       # (Q, M, 3)
+                rows = candidate @ jac_v[left].transpose(0, 2, 1) + gaps_v[left][:, None, :]  # (Q, M, K)
+                valid = (np.all(active_v[left][:, subsets], axis=2) & regular
+                         & np.all(multipliers >= -tolerance, axis=2)
+                         & np.all((rows >= -tolerance) | ~active_v[left][:, None, :], axis=2))
+                found = np.any(valid, axis=1)
+                if np.any(found):
+                    choice = np.argmax(valid[found], axis=1)
+                    particles = violated[left[found]]
+                    step[particles] = candidate[np.nonzero(found)[0], choice]
+                    if with_impulse:
+                        impulse[particles[:, None], subsets[choice]] = multipliers[np.nonzero(found)[0], choice]
+                    solved[particles] = True
+                    left = left[~found]
         if not np.all(solved):
             rest = np.nonzero(~solved)[0]
             if with_impulse:
