@@ -322,7 +322,11 @@ class CerrtPlanner:
         if np.any(keys != keys[0]):
             raise ProblemError('start', 'start particles are in different contact states', 'INVALID_START')
         forces = np.zeros((len(particles), len(self.model.sensor_surface_ids), 2))
-        outcome = Outcome(particles.copy(), summary.bits, summary.normals, self.simulator.sensed_from_forces(forces),
+        # A start in contact (e.g. a replanning belief) senses the sides it touches, as the executor
+        # believes the root's signature: guarded and slide moves from it end on a change of that
+        # contact, as from any other node in contact. A free start senses nothing.
+        sensed = self.model.sensed_sides(summary.bits, summary.normals)
+        outcome = Outcome(particles.copy(), summary.bits, summary.normals, sensed,
                           np.zeros(len(particles)), np.zeros(len(particles), dtype=int), summary.penetration, forces)
         return self._state(outcome, np.arange(len(particles)))
 
