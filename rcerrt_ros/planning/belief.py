@@ -23,6 +23,27 @@ def sample_truncated_gaussian(spec: BeliefSpec, count: int, rng: np.random.Gener
     return spec.mean + samples * spec.std
 
 
+def sample_gaussian(mean: np.ndarray, covariance: np.ndarray, count: int, truncation: float,
+                    rng: np.random.Generator) -> np.ndarray:
+    """Draw ``count`` configurations from ``N(mean, covariance)`` truncated at ``truncation`` sigma.
+
+    The truncation applies per axis of the covariance's eigenbasis (components beyond it are
+    redrawn, as in :func:`sample_truncated_gaussian`); theta is wrapped to ``[-pi, pi)``.
+
+    Args:
+        mean: ``(3,)`` mean configuration.
+        covariance: ``(3, 3)`` symmetric positive semi-definite covariance.
+        count: Number of samples.
+        truncation: Truncation [standard deviations].
+        rng: Random generator.
+    """
+    eigenvalues, vectors = np.linalg.eigh(np.asarray(covariance, dtype=float))
+    spec = BeliefSpec(np.zeros(3), np.sqrt(np.maximum(eigenvalues, 0.0)), count, truncation)
+    samples = np.asarray(mean, dtype=float) + sample_truncated_gaussian(spec, count, rng) @ vectors.T
+    samples[:, 2] = wrap_angle(samples[:, 2])
+    return samples
+
+
 def sample_start_particles(model: ContactModel, spec: BeliefSpec, rng: np.random.Generator,
                            count: int | None = None, attempts_per_particle: int = 50) -> np.ndarray:
     """Sample collision-free start particles.

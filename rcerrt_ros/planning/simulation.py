@@ -152,6 +152,16 @@ class ForwardSimulator:
         self._weight_inverse = np.array([1.0, 1.0, 1.0 / rotation_radius ** 2])
         self._metric = np.array([1.0, 1.0, rotation_radius])
 
+    @classmethod
+    def for_scenario(cls, model: ContactModel) -> 'ForwardSimulator':
+        """The planner's simulator for ``model``'s scenario: its rotation radius, the gripper's damping,
+        the executor's speed and force threshold (``planner.execution_speed``,
+        ``planner.contact_force_threshold``)."""
+        scenario = model.scenario
+        settings = scenario.planner
+        return cls(model, settings.rotation_radius, damping=scenario.gripper.damping,
+                   speed=settings.execution_speed, force_threshold=settings.contact_force_threshold)
+
     def simulate(self, particles: np.ndarray, action: Action, noise: np.ndarray | None = None,
                  start_sensed: np.ndarray | None = None) -> Outcome:
         """Simulate ``action`` from every particle.

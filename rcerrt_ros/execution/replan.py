@@ -1,0 +1,421 @@
+"""Replanning after a contact event that matches no branch (ROS-free).
+
+When the executor senses a signature that none of the plan's children expects, it stops
+(``NO_MATCHING_BRANCH``). What it knows then is an :class:`Observation`: the plan node the primitive
+left, the action, the contacts believed at its start, the sensed signature and the dead-reckoned
+commanded travel. :func:`observed_belief` turns that into a start belief consistent with it:
+
+1. The node's particles are forward-simulated through the action with the planner's model
+   (:class:`~rcerrt_ros.planning.simulation.ForwardSimulator`, the scenario's motion noise); the
+   particles whose predicted signature equals the sensed one *explain* the event (with
+   proprioception also their travel, within one travel bin of the dead-reckoned one).
+2. Re-sampling: configurations are drawn *before the action* around the explaining particles
+   (their mean and covariance, the spread inflated by :attr:`ReplanSettings.inflation` plus a
+   floor :attr:`ReplanSettings.min_std`, truncated at :attr:`ReplanSettings.truncation` sigma,
+   collision-free), simulated through the same action, and kept when they explain the event too.
+   The belief is made of the end configurations, so every particle is where the action ends (in
+   contact when a contact was sensed: touching, not penetrating), not a Gaussian blur around it.
+3. Fallback: when no node particle explains the event (the true pose lies outside the particles'
+   support, or the model disagrees with the world there), the same re-sampling runs around the
+   whole node belief with its spread inflated by each of :attr:`ReplanSettings.fallback_inflations`
+   in turn; the result says so (:attr:`ObservedBelief.fallback`). When nothing explains it either,
+   :class:`ReplanError` is raised.
+4. The kept end configurations are grouped by contact state and the largest group is the belief
+   (the planner needs one contact state at its root), at most the scenario's particle count, with
+   no particle overlapping the world by more than the contact tolerance.
+
+A planner started from such a belief treats the root's contacts as sensed (see
+``CerrtPlanner._start_state``), as the executor does with the new plan's root signature.
+
+:func:`replan_in_process` then plans from the belief with the same planner in-process (the
+in-process simulation and the benchmark); the executor node sends the belief to the planner's
+``/rcerrt/compute_plan`` service instead.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rcerrt_ros.exceptions import ExecutionError, ProblemError
+from rcerrt_ros.execution.executor import ExecutionErrorCode, ExecutionState, PlanExecutor
+from rcerrt_ros.planning.belief import belief_covariance, belief_mean, sample_gaussian
+from rcerrt_ros.planning.contact import ContactModel
+from rcerrt_ros.planning.plan import Plan
+from rcerrt_ros.planning.planner import make_planner
+from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
+from rcerrt_ros.planning.scenario import Scenario
+from rcerrt_ros.planning.simulation import Action, ForwardSimulator, StopReason
+
+_LOG = logging.getLogger(__name__)
+
+
+class ReplanError(ExecutionError):
+    """No start belief consistent with the observation could be built, or replanning failed."""
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the executor knows when a sensed signature matched no child.
+
+    Attributes:
+        node: The plan node the primitive left.
+        action: The primitive executed from it.
+        start_keys: The ``sensor.side`` keys believed in contact at its start.
+        keys: The sensed signature's keys at its end.
+        travel: Dead-reckoned commanded travel until the motion stopped [m, C-space metric].
+        time: When the signature was read [s, executor clock].
+    """
+
+    node: int
+    action: Action
+    start_keys: frozenset[str]
+    keys: frozenset[str]
+    travel: float
+    time: float
+
+    def describe(self) -> str:
+        """Readable form, e.g. ``after node 4 (guarded, 0.231 m): sensed {left_fingertip.tip}``."""
+        sensed = '{' + ', '.join(sorted(self.keys)) + '}' if self.keys else '{no contact}'
+        return f'after node {self.node} ({self.action.type.name.lower()}, {self.travel:.3f} m): sensed {sensed}'
+
+
+def observation_from_executor(executor: PlanExecutor) -> Observation | None:
+    """The observation of an executor that stopped on a signature after a primitive, else None.
+
+    None when the executor did not fail with ``NO_MATCHING_BRANCH``, or failed so before any
+    primitive of the current plan ended (an unexpected contact at the start, where no action
+    tells where the gripper is).
+    """
+    if executor.state is not ExecutionState.FAILED or executor.error_code is not ExecutionErrorCode.NO_MATCHING_BRANCH:
+        return None
+    if not executor.primitive_results:
+        return None
+    node = executor.plan.nodes[executor.current_node]
+    if not node.children:
+        return None
+    result = executor.primitive_results[-1]
+    return Observation(node=node.id, action=executor.plan.nodes[node.children[0]].action,
+                       start_keys=node.expected_signature.keys, keys=result.keys, travel=result.travel,
+                       time=result.finished)
+
+
+@dataclass(frozen=True)
+class ReplanSettings:
+    """How :func:`observed_belief` re-samples and how replanning is bounded.
+
+    Attributes:
+        inflation: Spread of the proposal around the explaining particles, times their std.
+        fallback_inflations: Spreads tried in turn around the whole node belief when no node
+            particle explains the observation.
+        min_std: Floor of the proposal's std per axis ``(x, y, theta)`` [m, m, rad] (a single
+            explaining particle has no spread of its own).
+        truncation: Proposal truncation [standard deviations].
+        candidates: Proposals simulated per round.
+        rounds: Rounds per spread before giving up on it (or stopping with fewer particles).
+        particles: Particles of the belief (None: the scenario's ``start.particles``).
+    """
+
+    inflation: float = 1.5
+    fallback_inflations: tuple[float, ...] = (3.0, 6.0)
+    min_std: tuple[float, float, float] = (0.005, 0.005, 0.02)
+    truncation: float = 2.0
+    candidates: int = 120
+    rounds: int = 5
+    particles: int | None = None
+
+    def __post_init__(self) -> None:
+        checks = (('inflation', self.inflation > 0.0), ('truncation', self.truncation > 0.0))
+        for name, valid in checks:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and valid):
+                raise ProblemError(f'replan.{name}', f'must be a finite number > 0, got {value!r}')
+        if any(not math.isfinite(v) or v <= 0.0 for v in self.fallback_inflations):
+            raise ProblemError('replan.fallback_inflations', f'must be finite numbers > 0, got {self.fallback_inflations!r}')
+        if len(self.min_std) != 3 or any(not math.isfinite(v) or v < 0.0 for v in self.min_std):
+            raise ProblemError('replan.min_std', f'must be 3 finite numbers >= 0, got {self.min_std!r}')
+        for name in ('candidates', 'rounds'):
+            if getattr(self, name) < 1:
+                raise ProblemError(f'replan.{name}', f'must be >= 1, got {getattr(self, name)!r}')
+        if self.particles is not None and self.particles < 1:
+            raise ProblemError('replan.particles', f'must be >= 1, got {self.particles!r}')
+
+
+@dataclass(frozen=True)
+class ObservedBelief:
+    """A start belief consistent with an observation (:func:`observed_belief`).
+
+    Attributes:
+        particles: ``(N, 3)`` configurations after the action, one contact state.
+        contact_state: Its ``(robot surface, world surface)`` pairs.
+        explained: Node particles whose prediction explains the observation.
+        node_particles: Particles of the node.
+        fallback: No node particle explained it: re-sampled around the whole node belief.
+        inflation: The proposal spread that produced the belief (times the std).
+        simulated: Proposals simulated.
+        consistent: Proposals (and node particles) that explained the observation.
+    """
+
+    particles: np.ndarray
+    contact_state: tuple[tuple[str, str], ...]
+    explained: int
+    node_particles: int
+    fallback: bool
+    inflation: float
+    simulated: int
+    consistent: int
+
+    @property
+    def mean(self) -> np.ndarray:
+        """Mean configuration."""
+        return belief_mean(self.particles)
+
+    @property
+    def std(self) -> np.ndarray:
+        """Per-axis standard deviation."""
+        return np.sqrt(np.maximum(np.diag(belief_covariance(self.particles)), 0.0))
+
+    def describe(self) -> str:
+        """One readable line on where the belief comes from."""
+        mean, std = self.mean, self.std
+        contacts = ', '.join(f'{r}/{w}' for r, w in self.contact_state) or 'free'
+        if self.fallback:
+            source = (f'no node particle explains it: re-sampled around the node belief with its spread x'
+                      f'{self.inflation:g}')
+        else:
+            source = (f'{self.explained} of {self.node_particles} node particles explain it, re-sampled around '
+                      f'them with their spread x{self.inflation:g}')
+        return (f'{len(self.particles)} particles in contact {contacts} at ({mean[0]:.3f}, {mean[1]:.3f}, '
+                f'{mean[2]:.3f}) std ({std[0]:.3f}, {std[1]:.3f}, {std[2]:.3f}); {source} '
+                f'({self.consistent} of {self.simulated} proposals consistent)')
+
+
+def keys_mask(model: ContactModel, keys: frozenset[str], field_name: str = 'keys') -> np.ndarray:
+    """``(NR,)`` booleans over the model's robot surfaces for ``sensor.side`` keys.
+
+    Raises:
+        ReplanError: for a key that is not a sensing side of the scenario's gripper.
+    """
+    unknown = sorted(set(keys) - set(model.robot_surfaces))
+    if unknown:
+        raise ReplanError(f'{field_name}: {unknown[0]!r} is not a sensing side of the gripper')
+    return np.array([name in keys for name in model.robot_surfaces])
+
+
+class _Explainer:
+    """Simulates configurations through the observed action and tells which explain the observation."""
+
+    def __init__(self, scenario: Scenario, observation: Observation, travel_tolerance: float | None,
+                 rng: np.random.Generator) -> None:
+        self.model = ContactModel(scenario)
+        self.scenario = scenario
+        self.simulator = ForwardSimulator.for_scenario(self.model)
+        self.observation = observation
+        self.start_sensed = keys_mask(self.model, observation.start_keys, 'start_keys')
+        self.sensed = keys_mask(self.model, observation.keys)
+        self.travel_tolerance = travel_tolerance
+        self.rng = rng
+        self.noise_std = np.asarray(scenario.motion_noise, dtype=float)
+
+    def explain(self, configs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """End configurations, their contact bits and which of them explain the observation."""
+        noise = None
+        if np.any(self.noise_std > 0.0):
+            noise = self.rng.standard_normal(configs.shape) * self.noise_std
+        outcome = self.simulator.simulate(configs, self.observation.action, noise, self.start_sensed)
+        model = self.model
+        ok = np.all(outcome.sensed == self.sensed, axis=1)
+        ok &= outcome.reason != StopReason.STEP_LIMIT
+        ok &= ~model.in_collision(outcome.configs, margin=model.tolerance)
+        world = self.scenario.world
+        ok &= np.all((outcome.configs[:, :2] >= world.bounds_min) & (outcome.configs[:, :2] <= world.bounds_max),
+                     axis=1)
+        if self.travel_tolerance is not None:
+            ok &= np.abs(outcome.travel - self.observation.travel) <= self.travel_tolerance
+        return outcome.configs, outcome.bits, ok
+
+    def proposals(self, centre: np.ndarray, inflation: float, settings: ReplanSettings) -> np.ndarray:
+        """Collision-free configurations drawn around ``centre`` (before the action)."""
+        covariance = belief_covariance(centre) * inflation ** 2 + np.diag(np.square(settings.min_std) * inflation ** 2)
+        samples = sample_gaussian(belief_mean(centre), covariance, settings.candidates, settings.truncation, self.rng)
+        world = self.scenario.world
+        inside = np.all((samples[:, :2] >= world.bounds_min) & (samples[:, :2] <= world.bounds_max), axis=1)
+        return samples[inside & ~self.model.in_collision(samples)]
+
+
+def observed_belief(scenario: Scenario, node_particles: np.ndarray, observation: Observation,
+                    rng: np.random.Generator, settings: ReplanSettings | None = None,
+                    proprioception: bool = False, travel_resolution: float = 0.1) -> ObservedBelief:
+    """A start belief consistent with ``observation`` (see the module docstring).
+
+    Args:
+        scenario: The scenario (world, gripper, motion noise, planner model settings).
+        node_particles: ``(N, 3)`` particles of the plan node the primitive left.
+        observation: What was sensed.
+        rng: Random generator of the re-sampling (and of the model's motion noise).
+        settings: Re-sampling settings.
+        proprioception: The plan's signatures carry the travel: keep only particles whose
+            predicted travel is within ``travel_resolution`` of the dead-reckoned one.
+        travel_resolution: The plan's travel bin width [m].
+
+    Returns:
+        The :class:`ObservedBelief`.
+
+    Raises:
+        ReplanError: when no configuration explains the observation, or a key is unknown.
+    """
+    settings = settings if settings is not None else ReplanSettings()
+    wanted = settings.particles if settings.particles is not None else scenario.start.particles
+    particles = np.asarray(node_particles, dtype=float).reshape(-1, 3)
+    if len(particles) == 0 or not np.all(np.isfinite(particles)):
+        raise ReplanError('node particles: expected a non-empty array of finite (x, y, theta)')
+    explainer = _Explainer(scenario, observation, travel_resolution if proprioception else None, rng)
+    ends, bits, ok = explainer.explain(particles)
+    explained = int(ok.sum())
+    pool_configs, pool_bits = [ends[ok]], [bits[ok]]
+    if explained:
+        stages, centre, fallback = (settings.inflation,), particles[ok], False
+    else:
+        stages, centre, fallback = settings.fallback_inflations, particles, True
+    simulated, consistent, inflation = 0, explained, stages[0]
+    for inflation in stages:
+        for _ in range(settings.rounds):
+            candidates = explainer.proposals(centre, inflation, settings)
+            if len(candidates) == 0:
+                continue
+            ends, bits, ok = explainer.explain(candidates)
+            simulated += len(candidates)
+            consistent += int(ok.sum())
+            pool_configs.append(ends[ok])
+            pool_bits.append(bits[ok])
+            if _largest_group(np.concatenate(pool_bits)).size >= wanted:
+                break
+        if consistent:
+            break
+    configs, all_bits = np.concatenate(pool_configs), np.concatenate(pool_bits)
+    if len(configs) == 0:
+        spreads = ', '.join(f'x{v:g}' for v in stages)
+        raise ReplanError(f'no configuration explains the observation {observation.describe()}: none of the node\'s '
+                          f'{len(particles)} particles, nor {simulated} proposals around the node belief (spread '
+                          f'{spreads})')
+    members = _largest_group(all_bits)
+    if len(members) > wanted:
+        members = np.sort(rng.choice(members, size=wanted, replace=False))
+    model = explainer.model
+    belief = ObservedBelief(particles=configs[members].copy(),
+                            contact_state=tuple(model.describe_pairs(all_bits[members[0]])),
+                            explained=explained, node_particles=len(particles), fallback=fallback,
+                            inflation=inflation, simulated=simulated, consistent=consistent)
+    _LOG.info('replanning belief %s: %s', observation.describe(), belief.describe())
+    return belief
+
+
+def _largest_group(bits: np.ndarray) -> np.ndarray:
+    """Indices of the most common contact state among ``(P, NR, NW)`` bits (first found on a tie)."""
+    if len(bits) == 0:
+        return np.zeros(0, dtype=int)
+    keys = bits.reshape(len(bits), -1)
+    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.ravel()
+    best = max(range(len(counts)), key=lambda g: (counts[g], -int(np.argmax(inverse == g))))
+    return np.nonzero(inverse == best)[0]
+
+
+@dataclass
+class ReplanRecord:
+    """One replan of an execution.
+
+    Attributes:
+        time: When the observation was made [s].
+        plan_index: Index of the plan that failed (0: the original plan).
+        observation: What was sensed.
+        belief: The belief planned from (None when it could not be built).
+        status: Planner status value (``exact_solution``, ``timeout``, ...) or ``no_belief``.
+        planning_time: Wall-clock planning time [s].
+        plan_nodes: Nodes of the new plan (0 without one).
+        message: Readable outcome.
+    """
+
+    time: float
+    plan_index: int
+    observation: Observation
+    belief: ObservedBelief | None
+    status: str
+    planning_time: float
+    plan_nodes: int
+    message: str
+
+    @property
+    def succeeded(self) -> bool:
+        """Whether a new plan was found."""
+        return self.status == PlannerStatus.EXACT_SOLUTION.value
+
+    def to_dict(self) -> dict:
+        """JSON-friendly form (for the execution trace)."""
+        belief = self.belief
+        return {'t': self.time, 'plan_index': self.plan_index, 'node': self.observation.node,
+                'sensed': sorted(self.observation.keys), 'travel': self.observation.travel,
+                'status': self.status, 'planning_time': self.planning_time, 'plan_nodes': self.plan_nodes,
+                'message': self.message,
+                'belief': None if belief is None else {
+                    'mean': [float(v) for v in belief.mean], 'std': [float(v) for v in belief.std],
+                    'particles': len(belief.particles), 'explained': belief.explained,
+                    'fallback': belief.fallback, 'contact_state': [list(p) for p in belief.contact_state]}}
+
+
+@dataclass
+class ReplanOutcome:
+    """The result of :func:`replan_in_process`.
+
+    Attributes:
+        record: What happened (for the trace).
+        plan: The new plan, None when replanning failed.
+    """
+
+    record: ReplanRecord
+    plan: Plan | None = field(default=None)
+
+
+def replan_in_process(plan: Plan, scenario: Scenario, observation: Observation, seed: int, time_budget: float,
+                      settings: ReplanSettings | None = None, plan_index: int = 0) -> ReplanOutcome:
+    """Build the observed belief and plan from it with ``plan``'s planner, in this process.
+
+    Args:
+        plan: The plan that failed (its planner name, proprioception and node particles are used).
+        scenario: The scenario (goal, planner settings).
+        observation: What was sensed.
+        seed: Seed of the re-sampling and of the planner.
+        time_budget: Planning time budget [s, wall clock].
+        settings: Re-sampling settings.
+        plan_index: Index of ``plan`` among the execution's plans (recorded).
+
+    Returns:
+        The :class:`ReplanOutcome` (never raises for a belief or planning failure: the record says why).
+    """
+    settings = settings if settings is not None else ReplanSettings()
+    rng = np.random.default_rng(seed)
+    try:
+        belief = observed_belief(scenario, plan.nodes[observation.node].particles, observation, rng, settings,
+                                 plan.proprioception, plan.travel_resolution)
+    except ReplanError as error:
+        return ReplanOutcome(ReplanRecord(observation.time, plan_index, observation, None, 'no_belief', 0.0, 0,
+                                          str(error)))
+    planner = make_planner(plan.planner, Problem(scenario, start=belief.particles, seed=seed), seed=seed)
+    started = time.perf_counter()
+    status = planner.solve(Termination(time_budget=time_budget))
+    elapsed = time.perf_counter() - started
+    if not status:
+        reason = str(planner.error) if planner.error is not None else (
+            f'no plan within {time_budget:g} s ({planner.statistics.iterations} iterations)')
+        message = f'replanning {observation.describe()} from {belief.describe()} failed ({status.value}): {reason}'
+        return ReplanOutcome(ReplanRecord(observation.time, plan_index, observation, belief, status.value, elapsed, 0,
+                                          message))
+    new_plan = planner.plan()
+    message = (f'replanned {observation.describe()} from {belief.describe()}: a plan of {len(new_plan.nodes)} '
+               f'nodes in {elapsed:.2f} s')
+    return ReplanOutcome(ReplanRecord(observation.time, plan_index, observation, belief, status.value, elapsed,
+                                      len(new_plan.nodes), message), new_plan)
