@@ -16,6 +16,11 @@ Model agreement over the executed actions (``check_agreement=True``): for every 
 planner's :class:`~rcerrt_ros.planning.simulation.ForwardSimulator` is run afterwards from the true
 pose at the primitive's start with the same action and noise, and its predicted signature is
 compared with what the executor sensed (:attr:`ExecutionResult.agreement`).
+
+Replanning (``max_replans > 0``): when a signature after a primitive matches no branch, the gripper
+stops and :mod:`rcerrt_ros.execution.replan` builds a belief consistent with the sensed event and
+plans from it with the plan's planner, in-process (the simulated time stands still meanwhile); the
+new plan is executed from where the gripper is. The trace records every replan.
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.execution.events import ContactEvent, ContactEventDetector, SensedContacts
 from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig, PlanExecutor,
                                            PrimitiveController, PrimitivePhase, PrimitiveResult)
+from rcerrt_ros.execution.replan import ReplanRecord, ReplanSettings, observation_from_executor, replan_in_process
 from rcerrt_ros.execution.trace import ExecutionTrace
 from rcerrt_ros.planning.belief import sample_start_particles
 from rcerrt_ros.planning.contact import ContactModel
@@ -43,6 +49,9 @@ from rcerrt_ros.planning.simulation import Action, ForwardSimulator
 from rcerrt_ros.sim.gripper_world import GripperWorld
 
 _LOG = logging.getLogger(__name__)
+
+#: Mixed into the seeds of an execution's replans (their streams differ from the motion noise's).
+REPLAN_SALT = 0x7E91
 
 
 def sample_true_start(scenario: Scenario, rng: np.random.Generator, model: ContactModel | None = None) -> np.ndarray:
@@ -237,8 +246,11 @@ class ExecutionResult:
         trace: Ground-truth record.
         wall_time: Wall-clock seconds of the run.
         sim_time: Simulated seconds.
-        events_text: The executor's structured log as readable lines.
+        events_text: The executor's structured log as readable lines (every plan's, with the replans).
         primitives: Every primitive executed (with the model's prediction when checked).
+        replans: Every replan, successful or not.
+        plans: The plans executed: the original, then one per successful replan (``visited_nodes``
+            and ``branches_taken`` run through them in order).
     """
 
     success: bool
@@ -257,6 +269,8 @@ class ExecutionResult:
     sim_time: float
     events_text: str
     primitives: list[ExecutedPrimitive]
+    replans: list[ReplanRecord] = field(default_factory=list)
+    plans: list[Plan] = field(default_factory=list)
 
     @property
     def agreement(self) -> float:
@@ -284,7 +298,9 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
                           motion_noise: Sequence[float] | None = None,
                           detector_options: dict[str, Any] | None = None,
                           world_options: dict[str, Any] | None = None,
-                          max_sim_time: float | None = None, check_agreement: bool = False) -> ExecutionResult:
+                          max_sim_time: float | None = None, check_agreement: bool = False,
+                          max_replans: int = 0, replan_time_budget: float = 20.0,
+                          replan_settings: ReplanSettings | None = None) -> ExecutionResult:
     """Execute ``plan`` from ``true_start`` in the pymunk simulator with the ROS-free executor.
 
     Args:
@@ -302,20 +318,32 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
         motion_noise: Relative motion noise std per axis (None: the scenario's).
         detector_options: Keyword arguments of :class:`ContactEventDetector`.
         world_options: Further keyword arguments of :class:`GripperWorld`.
-        max_sim_time: Simulated-time limit [s] (None: a bound derived from the plan); reaching it
-            fails the execution with ``TIMEOUT``.
+        max_sim_time: Simulated-time limit [s] of the whole execution (None: a bound derived from
+            each plan, counted from its start); reaching it fails the execution with ``TIMEOUT``.
         check_agreement: Also predict each executed primitive's signature with the planner's model.
+        max_replans: Replans allowed (0: none, the executor's ``NO_MATCHING_BRANCH`` ends the
+            execution). On a signature after a primitive that matches no branch, the gripper stops,
+            :func:`~rcerrt_ros.execution.replan.replan_in_process` builds a belief consistent with
+            it and plans from there with the plan's planner (no simulated time passes), and the new
+            plan is executed from where the gripper stands. A failed replan ends the execution with
+            ``REPLAN_FAILED``. Until the first replan the execution is the same as without.
+        replan_time_budget: Planning time of one replan [s, wall clock].
+        replan_settings: How the replanning belief is re-sampled (None: the defaults).
 
     Returns:
         The :class:`ExecutionResult`.
 
     Raises:
-        ProblemError: for a bad rate or start pose.
+        ProblemError: for a bad rate, start pose or replanning option.
     """
     wall_start = time.perf_counter()
     config = config if config is not None else ExecutorConfig.from_scenario(scenario)
     if not math.isfinite(control_rate) or control_rate <= 0.0:
         raise ProblemError('control_rate', f'must be a finite number > 0, got {control_rate!r}')
+    if max_replans < 0:
+        raise ProblemError('max_replans', f'must be >= 0, got {max_replans!r}')
+    if max_replans and not (math.isfinite(replan_time_budget) and replan_time_budget > 0.0):
+        raise ProblemError('replan_time_budget', f'must be a finite number > 0, got {replan_time_budget!r}')
     steps_per_update = max(1, int(round(1.0 / (control_rate * dt))))
     steps_per_sample = max(1, int(round(1.0 / (trace_rate * dt))))
     start = np.asarray(true_start, dtype=float).reshape(-1)
@@ -338,36 +366,61 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
                            sample_rate=1.0 / (steps_per_sample * dt))
     executor = PlanExecutor(plan, config)
     executor.start(world.time)
+    segments = [_Segment(executor)]
+    replans: list[ReplanRecord] = []
+    final_code, final_msg = ExecutionErrorCode.NONE, ''
 
-    primitives: list[dict[str, Any]] = []
     factor = np.ones(3)
-    seen_events = 0
     last_twist: tuple[float, ...] | None = None
     last_applied: tuple[float, ...] | None = None
     trace.poses.append([world.time, *[float(v) for v in world.pose()]])
-    while executor.state is ExecutionState.EXECUTING:
-        if world.time >= limit:
-            executor.abort(world.time, ExecutionErrorCode.TIMEOUT,
-                           f'execution exceeded {limit:.1f} s of simulated time')
+    while True:
+        segment = segments[-1]
+        executor = segment.executor
+        while executor.state is ExecutionState.EXECUTING:
+            if world.time >= limit:
+                executor.abort(world.time, ExecutionErrorCode.TIMEOUT,
+                               f'execution exceeded {limit:.1f} s of simulated time')
+                break
+            twist = executor.update(world.time, gripper.sensed())
+            _absorb_executor_events(segment, len(segments) - 1, world, trace, rng, noise_std)
+            factor = segment.records[-1]['factor'] if segment.records else factor
+            command = twist.as_array()
+            applied = command * factor
+            key = tuple(command)
+            if key != last_twist:
+                trace.twists.append([world.time, *[float(v) for v in command]])
+                last_twist = key
+            if tuple(applied) != last_applied:
+                trace.applied_twists.append([world.time, *[float(v) for v in applied]])
+                last_applied = tuple(applied)
+            if executor.state is not ExecutionState.EXECUTING:
+                break
+            for event, pose in gripper.advance(applied, steps_per_update, trace.poses, steps_per_sample):
+                trace.contact_events.append({'t': event.stamp, 'sensor': event.sensor, 'side': event.side,
+                                             'normal': [float(v) for v in event.normal], 'force': event.force,
+                                             'in_contact': event.in_contact, 'pose': [float(v) for v in pose]})
+        _absorb_executor_events(segment, len(segments) - 1, world, trace, rng, noise_std)
+        final_code, final_msg = executor.error_code, executor.error_msg
+        observation = observation_from_executor(executor) if len(replans) < max_replans else None
+        if observation is None:
             break
-        twist = executor.update(world.time, gripper.sensed())
-        seen_events = _absorb_executor_events(executor, seen_events, world, trace, primitives, rng, noise_std)
-        factor = primitives[-1]['factor'] if primitives else factor
-        command = twist.as_array()
-        applied = command * factor
-        key = tuple(command)
-        if key != last_twist:
-            trace.twists.append([world.time, *[float(v) for v in command]])
-            last_twist = key
-        if tuple(applied) != last_applied:
-            trace.applied_twists.append([world.time, *[float(v) for v in applied]])
-            last_applied = tuple(applied)
-        if executor.state is not ExecutionState.EXECUTING:
+        # The gripper stands still (zero twist) while the planner runs; it takes no simulated time.
+        world.set_command(0.0, 0.0, 0.0)
+        outcome = replan_in_process(executor.plan, scenario, observation, _replan_seed(seed, len(replans)),
+                                    replan_time_budget, replan_settings, plan_index=len(segments) - 1)
+        replans.append(outcome.record)
+        trace.replans.append(outcome.record.to_dict())
+        _LOG.log(logging.INFO if outcome.plan is not None else logging.WARNING, '[%.3f s] %s', world.time,
+                 outcome.record.message)
+        if outcome.plan is None:
+            final_code = ExecutionErrorCode.REPLAN_FAILED
+            final_msg = f'{outcome.record.message} (the plan had stopped: {executor.error_msg})'
             break
-        for event, pose in gripper.advance(applied, steps_per_update, trace.poses, steps_per_sample):
-            trace.contact_events.append({'t': event.stamp, 'sensor': event.sensor, 'side': event.side,
-                                         'normal': [float(v) for v in event.normal], 'force': event.force,
-                                         'in_contact': event.in_contact, 'pose': [float(v) for v in pose]})
+        segments.append(_Segment(PlanExecutor(outcome.plan, config)))
+        segments[-1].executor.start(world.time)
+        if max_sim_time is None:
+            limit = world.time + _default_sim_time(outcome.plan, config)
     world.set_command(0.0, 0.0, 0.0)
     if trace.twists and any(trace.twists[-1][1:]):
         trace.twists.append([world.time, 0.0, 0.0, 0.0])
@@ -377,40 +430,72 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
     if trace.poses[-1][0] != world.time:
         trace.poses.append([world.time, *[float(v) for v in final]])
 
-    executed = _executed_primitives(executor, primitives, scenario, config, check_agreement)
+    executed = [primitive for segment in segments
+                for primitive in _executed_primitives(segment, scenario, config, check_agreement)]
     goal = scenario.goal
     in_goal = bool(goal.contains(final[None, :])[0])
     error = final - goal.center
     error[2] = float(wrap_angle(error[2]))
-    success = in_goal and executor.state is ExecutionState.SUCCEEDED
+    state = executor.state if final_code is not ExecutionErrorCode.REPLAN_FAILED else ExecutionState.FAILED
+    success = in_goal and state is ExecutionState.SUCCEEDED
     wall = time.perf_counter() - wall_start
-    trace.executor_log = [e.to_dict() for e in executor.events]
-    trace.outcome = {'success': success, 'in_goal': in_goal, 'state': executor.state.value,
-                     'error_code': int(executor.error_code), 'error_name': executor.error_code.name,
-                     'error_msg': executor.error_msg, 'final_pose': [float(v) for v in final],
-                     'pose_error': [float(v) for v in error], 'visited_nodes': list(executor.visited_nodes),
-                     'branches_taken': list(executor.branches_taken), 'sim_time': world.time, 'wall_time': wall}
-    _LOG.info('execution from %s: %s (%s) in %.1f s simulated, %.2f s wall; final pose error %s',
-              np.round(start, 3).tolist(), 'success' if success else 'failure', executor.state.value, world.time,
-              wall, np.round(error, 3).tolist())
-    return ExecutionResult(success=success, in_goal=in_goal, state=executor.state, error_code=executor.error_code,
-                           error_msg=executor.error_msg, true_start=start, final_pose=final, pose_error=error,
-                           position_error=float(np.linalg.norm(error[:2])),
-                           branches_taken=list(executor.branches_taken), visited_nodes=list(executor.visited_nodes),
-                           trace=trace, wall_time=wall, sim_time=world.time, events_text=executor.describe_events(),
-                           primitives=executed)
+    log = _combined_log(segments, replans)
+    visited = [node for segment in segments for node in segment.executor.visited_nodes]
+    branches = [text for segment in segments for text in segment.executor.branches_taken]
+    trace.executor_log = [dict(entry) for entry in log]
+    trace.outcome = {'success': success, 'in_goal': in_goal, 'state': state.value,
+                     'error_code': int(final_code), 'error_name': final_code.name,
+                     'error_msg': final_msg, 'final_pose': [float(v) for v in final],
+                     'pose_error': [float(v) for v in error], 'visited_nodes': visited,
+                     'branches_taken': branches, 'replans': len(replans), 'sim_time': world.time, 'wall_time': wall}
+    _LOG.info('execution from %s: %s (%s) in %.1f s simulated, %.2f s wall, %d replan(s); final pose error %s',
+              np.round(start, 3).tolist(), 'success' if success else 'failure', state.value, world.time,
+              wall, len(replans), np.round(error, 3).tolist())
+    return ExecutionResult(success=success, in_goal=in_goal, state=state, error_code=final_code,
+                           error_msg=final_msg, true_start=start, final_pose=final, pose_error=error,
+                           position_error=float(np.linalg.norm(error[:2])), branches_taken=branches,
+                           visited_nodes=visited, trace=trace, wall_time=wall, sim_time=world.time,
+                           events_text='\n'.join(f'[{e["time"]:8.3f} s] {e["kind"]:9s} {e["message"]}' for e in log),
+                           primitives=executed, replans=replans, plans=[s.executor.plan for s in segments])
 
 
-def _absorb_executor_events(executor: PlanExecutor, seen: int, world: GripperWorld, trace: ExecutionTrace,
-                            primitives: list[dict[str, Any]], rng: np.random.Generator,
-                            noise_std: np.ndarray) -> int:
+@dataclass
+class _Segment:
+    """One plan of an execution (the original, then one per successful replan) and its primitive records."""
+
+    executor: PlanExecutor
+    records: list[dict[str, Any]] = field(default_factory=list)
+    seen: int = 0
+
+
+def _replan_seed(seed: int, index: int) -> int:
+    """Seed of replan ``index`` of the execution seeded ``seed`` (independent of the motion noise stream)."""
+    return int(np.random.SeedSequence([REPLAN_SALT, int(seed), index]).generate_state(1, np.uint32)[0])
+
+
+def _combined_log(segments: list[_Segment], replans: list[ReplanRecord]) -> list[dict[str, Any]]:
+    """Every plan's executor log in order, with a ``replan`` entry (``node`` -1 after a failure) between plans."""
+    log: list[dict[str, Any]] = []
+    for index, segment in enumerate(segments):
+        log.extend(dict(event.to_dict(), plan=index) for event in segment.executor.events)
+        if index < len(replans):
+            record = replans[index]
+            log.append({'time': record.time, 'kind': 'replan', 'node': record.observation.node,
+                        'message': record.message, 'data': record.to_dict(), 'plan': index})
+    return log
+
+
+def _absorb_executor_events(segment: _Segment, plan_index: int, world: GripperWorld, trace: ExecutionTrace,
+                            rng: np.random.Generator, noise_std: np.ndarray) -> None:
     """Copy the executor's new actions and branch choices into the trace (with the true pose)."""
     pose = [float(v) for v in world.pose()]
-    for event in executor.events[seen:]:
+    executor, primitives = segment.executor, segment.records
+    for event in executor.events[segment.seen:]:
         if event.kind == 'action':
             noise = rng.standard_normal(3) * noise_std if np.any(noise_std > 0.0) else np.zeros(3)
             trace.actions.append({'t': event.time, 'node': event.node, 'targets': list(event.data['targets']),
-                                  'type': event.data['type'], 'motion': list(event.data['motion']), 'pose': pose})
+                                  'type': event.data['type'], 'motion': list(event.data['motion']), 'pose': pose,
+                                  'plan': plan_index})
             primitives.append({'node': event.node, 'start_pose': np.array(pose), 'factor': 1.0 + noise,
                                'noise': noise, 'start_keys': frozenset(event.data['start_keys'])})
         elif event.kind == 'signature' and primitives:
@@ -418,13 +503,15 @@ def _absorb_executor_events(executor: PlanExecutor, seen: int, world: GripperWor
             primitives[-1]['sensed'] = frozenset(event.data['keys'])
         elif event.kind == 'branch':
             trace.branch_decisions.append({'t': event.time, 'node': event.node, 'child': event.data['child'],
-                                           'keys': list(event.data['keys']), 'text': event.message, 'pose': pose})
-    return len(executor.events)
+                                           'keys': list(event.data['keys']), 'text': event.message, 'pose': pose,
+                                           'plan': plan_index})
+    segment.seen = len(executor.events)
 
 
-def _executed_primitives(executor: PlanExecutor, records: list[dict[str, Any]], scenario: Scenario,
-                         config: ExecutorConfig, check: bool) -> list[ExecutedPrimitive]:
+def _executed_primitives(segment: _Segment, scenario: Scenario, config: ExecutorConfig,
+                         check: bool) -> list[ExecutedPrimitive]:
     """Finished primitives, with the planner's predicted signature from the true start pose when ``check``."""
+    executor, records = segment.executor, segment.records
     model = ContactModel(scenario) if check else None
     simulator = ForwardSimulator(model, config.rotation_radius) if model is not None else None
     result = []

@@ -24,12 +24,19 @@ since the trial started)::
          "force": f, "in_contact": true, "pose": [x, y, theta]}, ...],
       "actions": [                         # every primitive the executor started
         {"t": t, "node": 4, "targets": [5, 6, 8], "type": "connect",
-         "motion": [dx, dy, dtheta], "pose": [x, y, theta]}, ...],
+         "motion": [dx, dy, dtheta], "pose": [x, y, theta], "plan": 0}, ...],
       "branch_decisions": [                # every branch point passed
         {"t": t, "node": 4, "child": 6, "keys": ["left_fingertip.tip"],
-         "text": "node 4 -> 6 on left_fingertip.tip (0.58, 0.82)", "pose": [x, y, theta]}, ...],
-      "executor_log": [                    # the executor's structured log (ExecutorEvent)
-        {"time": t, "kind": "branch", "node": 4, "message": "...", "data": {...}}, ...],
+         "text": "node 4 -> 6 on left_fingertip.tip (0.58, 0.82)", "pose": [x, y, theta],
+         "plan": 0}, ...],
+      "replans": [                         # every replan (optional; empty without replanning)
+        {"t": t, "plan_index": 0, "node": 4, "sensed": ["left_fingertip.outer"], "travel": m,
+         "status": "exact_solution", "planning_time": s, "plan_nodes": 9, "message": "...",
+         "belief": {"mean": [x, y, theta], "std": [...], "particles": 30, "explained": 3,
+                    "fallback": false, "contact_state": [["left_fingertip.outer", "object"]]}}, ...],
+      "executor_log": [                    # the executor's structured log (ExecutorEvent), every
+                                           # plan's in turn with a "replan" entry between them
+        {"time": t, "kind": "branch", "node": 4, "message": "...", "data": {...}, "plan": 0}, ...],
       "outcome": {
         "success": true,                   # executor succeeded and the true pose is in the goal
         "in_goal": true, "state": "SUCCEEDED",
@@ -37,8 +44,12 @@ since the trial started)::
         "final_pose": [x, y, theta],
         "pose_error": [dx, dy, dtheta],    # final pose minus the goal centre (dtheta wrapped)
         "visited_nodes": [0, 1, ...], "branches_taken": ["node 4 -> 6 on ..."],
+        "replans": 0,                      # replans made (optional)
         "sim_time": s, "wall_time": s}
     }
+
+``plan`` is the index of the plan executed: 0 for the original, ``k`` after the ``k``-th successful
+replan (node ids are that plan's; older traces have no ``plan`` and no ``replans``).
 
 The normals are gripper-frame unit vectors. A renderer needs only ``poses`` (the path),
 ``contact_events`` (where contacts were made: ``pose``), ``branch_decisions`` and ``outcome``.
@@ -79,6 +90,7 @@ class ExecutionTrace:
         contact_events: Detector events with the true pose.
         actions: Primitives started, with the true pose.
         branch_decisions: Branch choices, with the true pose.
+        replans: Replans (see :meth:`rcerrt_ros.execution.replan.ReplanRecord.to_dict`).
         executor_log: The executor's structured log.
         outcome: Final result.
     """
@@ -95,6 +107,7 @@ class ExecutionTrace:
     contact_events: list[dict[str, Any]] = field(default_factory=list)
     actions: list[dict[str, Any]] = field(default_factory=list)
     branch_decisions: list[dict[str, Any]] = field(default_factory=list)
+    replans: list[dict[str, Any]] = field(default_factory=list)
     executor_log: list[dict[str, Any]] = field(default_factory=list)
     outcome: dict[str, Any] = field(default_factory=dict)
 
@@ -108,6 +121,7 @@ class ExecutionTrace:
                 'contact_events': [dict(e) for e in self.contact_events],
                 'actions': [dict(a) for a in self.actions],
                 'branch_decisions': [dict(b) for b in self.branch_decisions],
+                'replans': [dict(r) for r in self.replans],
                 'executor_log': [dict(e) for e in self.executor_log], 'outcome': dict(self.outcome)}
 
     @classmethod
@@ -130,7 +144,7 @@ class ExecutionTrace:
                        twists=[[float(x) for x in t] for t in data['twists']],
                        applied_twists=[[float(x) for x in t] for t in data['applied_twists']],
                        contact_events=list(data['contact_events']), actions=list(data['actions']),
-                       branch_decisions=list(data['branch_decisions']),
+                       branch_decisions=list(data['branch_decisions']), replans=list(data.get('replans', [])),
                        executor_log=list(data['executor_log']), outcome=dict(data['outcome']))
         except (KeyError, TypeError, ValueError, AttributeError) as error:
             raise TraceFormatError(f'malformed execution trace: {error!r}') from error

@@ -1,0 +1,207 @@
+"""Tests of replanning after a contact event that matches no branch (ROS-free).
+
+Hand-made cases near the floor of the grasp scenario: from ``NEAR_FLOOR`` (theta 0) the left pad
+is 5 cm above the floor and 2.3 cm lower than the right one, so a guarded move straight down senses
+the left tip first, after about 0.05 m.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rcerrt_ros.execution.executor import ExecutionErrorCode, ExecutionState, PlanExecutor
+from rcerrt_ros.execution.replan import (Observation, ReplanError, ReplanSettings, keys_mask, observation_from_executor,
+                                         observed_belief, replan_in_process)
+from rcerrt_ros.execution.run import execute_in_simulation
+from rcerrt_ros.execution.trace import ExecutionTrace
+from rcerrt_ros.planning.contact import ContactModel
+from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
+from rcerrt_ros.planning.planner import make_planner
+from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
+from rcerrt_ros.planning.scenario import Scenario, load_scenario
+from rcerrt_ros.planning.simulation import Action, ActionType
+
+CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'grasp.yaml'
+NEAR_FLOOR = np.array([-0.9, -1.693, 0.0])
+#: The palm centre's height when the left pad's tip rests on the floor (top at -2.50, pad bottom at -0.757).
+LEFT_ON_FLOOR_Y = -2.50 + 0.757
+GUARDED_DOWN = Action(ActionType.GUARDED, np.array([0.0, -0.3, 0.0]))
+LEFT_TIP = frozenset({'left_fingertip.tip'})
+RIGHT_TIP = frozenset({'right_fingertip.tip'})
+
+
+@pytest.fixture(scope='module')
+def scenario() -> Scenario:
+    return load_scenario(str(CONFIG))
+
+
+@pytest.fixture(scope='module')
+def model(scenario: Scenario) -> ContactModel:
+    return ContactModel(scenario)
+
+
+def _down(keys: frozenset[str], travel: float = 0.05) -> Observation:
+    return Observation(node=0, action=GUARDED_DOWN, start_keys=frozenset(), keys=keys, travel=travel, time=1.0)
+
+
+def _node_particles(count: int = 5) -> np.ndarray:
+    offsets = np.random.default_rng(0).normal(0.0, 1.0, (count, 3)) * np.array([0.003, 0.003, 0.005])
+    return NEAR_FLOOR + offsets
+
+
+# ---------------------------------------------------------------------------------------------- the belief
+
+def test_particles_explaining_the_event_are_resampled_in_contact_without_penetrating(
+        scenario: Scenario, model: ContactModel) -> None:
+    belief = observed_belief(scenario, _node_particles(), _down(LEFT_TIP), np.random.default_rng(1))
+    assert not belief.fallback and belief.explained == 5 and belief.node_particles == 5
+    assert len(belief.particles) == scenario.start.particles
+    assert belief.contact_state == (('left_fingertip.tip', 'floor'),)
+    summary = model.summarize(belief.particles)
+    assert np.all(summary.bits == summary.bits[0])
+    assert np.all(model.sensed_sides(summary.bits, summary.normals) == keys_mask(model, LEFT_TIP))
+    assert not np.any(model.in_collision(belief.particles, margin=model.tolerance))
+    assert np.all(summary.penetration <= model.tolerance)
+    # Re-sampled, not copies of the five node particles: spread around them, on the floor.
+    assert len(np.unique(np.round(belief.particles, 9), axis=0)) == len(belief.particles)
+    assert belief.particles[:, 0] == pytest.approx(NEAR_FLOOR[0], abs=0.03)
+    assert np.all(np.abs(belief.particles[:, 1] - LEFT_ON_FLOOR_Y) < 0.02)
+    assert 'explain it' in belief.describe() and 'left_fingertip.tip/floor' in belief.describe()
+
+
+def test_an_event_no_particle_predicts_falls_back_to_a_wider_spread_and_says_so(scenario: Scenario) -> None:
+    # The right tip can only land first when the gripper is turned clockwise by more than ~0.03 rad.
+    belief = observed_belief(scenario, _node_particles(), _down(RIGHT_TIP), np.random.default_rng(2))
+    assert belief.fallback and belief.explained == 0 and belief.inflation == ReplanSettings().fallback_inflations[0]
+    assert belief.contact_state == (('right_fingertip.tip', 'floor'),)
+    assert np.all(belief.particles[:, 2] < -0.025)
+    assert 'no node particle explains it' in belief.describe()
+
+
+def test_an_event_nothing_explains_raises_naming_it(scenario: Scenario) -> None:
+    # Nothing beside the pad: its outer face cannot be touched by a move straight down.
+    with pytest.raises(ReplanError, match=r'left_fingertip\.outer.*none of the node'):
+        observed_belief(scenario, _node_particles(), _down(frozenset({'left_fingertip.outer'})),
+                        np.random.default_rng(3))
+    with pytest.raises(ReplanError, match="'left_fingertip.side' is not a sensing side"):
+        observed_belief(scenario, _node_particles(), _down(frozenset({'left_fingertip.side'})),
+                        np.random.default_rng(3))
+
+
+def test_with_proprioception_the_travel_must_match_too(scenario: Scenario) -> None:
+    near = observed_belief(scenario, _node_particles(), _down(LEFT_TIP, travel=0.06), np.random.default_rng(4),
+                           proprioception=True, travel_resolution=0.1)
+    assert not near.fallback and near.explained == 5
+    with pytest.raises(ReplanError):
+        observed_belief(scenario, _node_particles(), _down(LEFT_TIP, travel=0.3), np.random.default_rng(4),
+                        proprioception=True, travel_resolution=0.1)
+
+
+def test_settings_are_validated() -> None:
+    with pytest.raises(Exception, match='replan.inflation'):
+        ReplanSettings(inflation=0.0)
+    with pytest.raises(Exception, match='replan.min_std'):
+        ReplanSettings(min_std=(0.1, -1.0, 0.0))
+
+
+# ---------------------------------------------------------------------------------------------- the planner from contact
+
+def test_planner_accepts_a_start_in_contact_and_senses_it_at_the_root(scenario: Scenario, model: ContactModel) -> None:
+    belief = observed_belief(scenario, _node_particles(), _down(LEFT_TIP), np.random.default_rng(1))
+    problem = Problem(scenario, start=belief.particles, seed=1)
+    problem.check()  # touching is not penetrating
+    planner = make_planner('rcerrt', problem, seed=1)
+    status = planner.solve(Termination(time_budget=60.0, max_iterations=300))
+    assert status is PlannerStatus.EXACT_SOLUTION, planner.error
+    root = planner.nodes[0].state
+    assert np.array_equal(root.sensed, keys_mask(model, LEFT_TIP))
+    plan = planner.plan()
+    assert plan.nodes[plan.root].expected_signature.keys == LEFT_TIP
+    # A free start still senses nothing.
+    free = make_planner('rcerrt', Problem(scenario, seed=1), seed=1)
+    free.solve(Termination(max_iterations=0))
+    assert not free.nodes[0].state.sensed.any()
+
+
+# ---------------------------------------------------------------------------------------------- in-process execution
+
+def _wrong_branch_plan(expected: frozenset[str] = RIGHT_TIP) -> Plan:
+    """From NEAR_FLOOR (one particle) a guarded move down to a goal node expecting ``expected``."""
+    sensor, side = next(iter(expected)).split('.')
+    signature = Signature((SensedContact(sensor, side, (0.0, 1.0)),))
+    root = PlanNode(0, -1, None, NEAR_FLOOR[None, :].copy(), (), Signature(), children=[1])
+    end = NEAR_FLOOR + np.array([0.0, LEFT_ON_FLOOR_Y - NEAR_FLOOR[1], 0.0])
+    goal = PlanNode(1, 0, GUARDED_DOWN, end[None, :], (), signature, is_goal=True)
+    return Plan('rcerrt', 'grasp', [root, goal])
+
+
+def test_observation_is_taken_from_an_executor_that_matched_no_branch(scenario: Scenario) -> None:
+    result = execute_in_simulation(_wrong_branch_plan(), scenario, NEAR_FLOOR, seed=0)
+    assert result.error_code is ExecutionErrorCode.NO_MATCHING_BRANCH and not result.replans
+    executor = PlanExecutor(_wrong_branch_plan())
+    assert observation_from_executor(executor) is None  # not failed
+    assert 'left_fingertip.tip' in result.error_msg
+
+
+#: Seed of the rescue below. The replanned plan depends on it; with seeds 0..7 seven of eight reach the
+#: goal (seed 0's plan runs to its end 13 cm beside the goal: a slide on the floor that the model
+#: carries 17 cm further than pymunk does).
+RESCUE_SEED = 5
+
+
+def test_replanning_rescues_an_execution_whose_event_matches_no_branch(scenario: Scenario) -> None:
+    plan = _wrong_branch_plan()
+    without = execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=RESCUE_SEED)
+    assert without.error_code is ExecutionErrorCode.NO_MATCHING_BRANCH
+    result = execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=RESCUE_SEED, max_replans=2,
+                                   replan_time_budget=60.0)
+    assert result.success, result.events_text
+    assert result.state is ExecutionState.SUCCEEDED and result.error_code is ExecutionErrorCode.NONE
+    assert len(result.replans) == 1 and len(result.plans) == 2
+    record = result.replans[0]
+    assert record.succeeded and record.observation.keys == LEFT_TIP and record.observation.node == 0
+    assert record.belief is not None and record.belief.contact_state == (('left_fingertip.tip', 'floor'),)
+    new_plan = result.plans[1]
+    assert new_plan.nodes[new_plan.root].expected_signature.keys == LEFT_TIP
+    assert result.visited_nodes[:1] == [0] and new_plan.nodes[result.visited_nodes[-1]].is_goal
+    # The trace records the replan between the two plans' logs, and survives JSON.
+    trace = result.trace
+    assert len(trace.replans) == 1 and trace.replans[0]['status'] == 'exact_solution'
+    assert trace.outcome['replans'] == 1
+    kinds = [(entry['plan'], entry['kind']) for entry in trace.executor_log]
+    assert kinds.index((0, 'replan')) < kinds.index((1, 'start'))
+    assert {action['plan'] for action in trace.actions} == {0, 1}
+    assert ExecutionTrace.from_json(trace.to_json()) == trace
+    # Until the replan it is the same execution as without replanning.
+    before = [pose for pose in result.trace.poses if pose[0] <= without.sim_time]
+    assert before == without.trace.poses[:len(before)]
+
+
+def test_a_replan_that_finds_no_plan_fails_with_replan_failed(scenario: Scenario) -> None:
+    result = execute_in_simulation(_wrong_branch_plan(), scenario, NEAR_FLOOR, seed=0, max_replans=1,
+                                   replan_time_budget=1e-6)
+    assert not result.success and result.state is ExecutionState.FAILED
+    assert result.error_code is ExecutionErrorCode.REPLAN_FAILED
+    assert 'timeout' in result.error_msg and 'matches no branch' not in result.error_msg
+    assert 'left_fingertip.tip' in result.error_msg
+    assert len(result.replans) == 1 and not result.replans[0].succeeded and len(result.plans) == 1
+
+
+def test_replanning_changes_nothing_when_every_event_matches(scenario: Scenario) -> None:
+    plan = _wrong_branch_plan(expected=LEFT_TIP)
+    plain = execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=0)
+    replanning = execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=0, max_replans=2)
+    assert plain.state is ExecutionState.SUCCEEDED and replanning.state is ExecutionState.SUCCEEDED
+    assert not replanning.replans and replanning.trace.poses == plain.trace.poses
+    with pytest.raises(Exception, match='max_replans'):
+        execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=0, max_replans=-1)
+
+
+def test_replan_in_process_reports_an_unexplainable_event_without_raising(scenario: Scenario) -> None:
+    plan = _wrong_branch_plan()
+    outcome = replan_in_process(plan, scenario, _down(frozenset({'left_fingertip.outer'})), seed=1, time_budget=5.0)
+    assert outcome.plan is None and outcome.record.status == 'no_belief' and outcome.record.belief is None
+    assert 'no configuration explains' in outcome.record.message
