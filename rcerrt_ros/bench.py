@@ -4,6 +4,7 @@ Usage::
 
     python -m rcerrt_ros bench [--scenario grasp] [--planners cerrt,rcerrt] [--deltas 0.01,0.7,1.5]
         [--seeds 10] [--time-budget 60] [--executions 50] [--jobs 2] [--out results.csv] [--resume]
+        [--replan [--max-replans 2] [--replan-budget 20]]
     python -m rcerrt_ros bench --plot [--out results.csv] [--plot-dir DIR]
 
 Every trial plans once (planner, delta, seed, time budget) and executes a found plan K times in
@@ -11,7 +12,9 @@ pymunk from true starts drawn from the start belief; one CSV row per trial is wr
 finishes (columns: :data:`rcerrt_ros.evaluation.results.COLUMNS`), a progress bar with an ETA goes
 to stderr, and a summary table per planner and delta to stdout at the end. ``--plot`` draws the
 figures from an existing CSV instead of running trials (into ``--plot-dir``, by default the CSV's
-folder). The harness itself lives in :mod:`rcerrt_ros.evaluation`.
+folder). With ``--replan`` every execution replans (up to ``--max-replans`` times) on a contact
+event that matches no branch; its rows carry both the execution success with replanning and the
+success the same executions have without it. The harness itself lives in :mod:`rcerrt_ros.evaluation`.
 
 Exit codes: 0 the harness ran (whether or not trials found plans), 2 bad input (an option, the
 scenario, an existing ``--out`` without ``--resume`` or ``--overwrite``, an unreadable CSV),
@@ -97,6 +100,13 @@ def configure_bench_parser(parser: argparse.ArgumentParser) -> None:
                         help='signatures also carry the travelled distance (beyond the paper; recorded per row)')
     parser.add_argument('--contingent', action='store_true',
                         help='allow contingent branches (beyond the paper; recorded per row)')
+    parser.add_argument('--replan', action='store_true',
+                        help='executions replan on a contact event that matches no branch (recorded per row, '
+                             'with the success the same executions have without replanning)')
+    parser.add_argument('--max-replans', type=int_at_least(1), default=2, metavar='N',
+                        help='with --replan: replans per execution (default: %(default)s)')
+    parser.add_argument('--replan-budget', type=positive_float, default=defaults.replan_time_budget,
+                        metavar='SECONDS', help='with --replan: planning time of one replan [s] (default: %(default)s)')
     parser.add_argument('--out', type=Path, default=DEFAULT_OUT, help='results CSV (default: %(default)s)')
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument('--resume', action='store_true', help='keep --out and skip the trials it already has')
@@ -114,6 +124,7 @@ def _config(args: argparse.Namespace) -> BenchmarkConfig:
                            seeds=args.seeds, first_seed=args.first_seed, time_budget=args.time_budget,
                            executions=args.executions, jobs=args.jobs, particles=args.particles,
                            proprioception=args.proprioception, contingent=args.contingent,
+                           max_replans=args.max_replans if args.replan else 0, replan_time_budget=args.replan_budget,
                            log_level=levels.get(args.verbose, logging.INFO))
 
 
@@ -136,7 +147,9 @@ def run_bench(args: argparse.Namespace) -> int:
     print(f'bench: {",".join(config.planners)} x delta {",".join(f"{d:g}" for d in config.deltas)} x seeds {seeds} '
           f'on {config.scenario}; budget {config.time_budget:g} s, {config.executions} executions per plan, '
           f'{config.jobs} job(s)' + ''.join((', proprioception' if config.proprioception else '',
-                                             ', contingent' if config.contingent else '')), flush=True)
+                                             ', contingent' if config.contingent else '',
+                                             f', up to {config.max_replans} replans of {config.replan_time_budget:g} s'
+                                             if config.max_replans else '')), flush=True)
     try:
         run = run_benchmark(config, args.out, resume=args.resume, overwrite=args.overwrite)
     except KeyboardInterrupt:

@@ -304,8 +304,66 @@ def test_summarize_groups_and_averages() -> None:
 def test_series_label_and_trial_key() -> None:
     row = _row('rcerrt', 1.5, 3, True, 1.0, proprioception=True, contingent=True)
     assert series_label(row) == 'rcerrt+proprioception+contingent'
-    assert trial_key(row) == ('grasp', 'rcerrt', 1.5, 3, 60.0, 30, True, True)
+    assert trial_key(row) == ('grasp', 'rcerrt', 1.5, 3, 60.0, 30, True, True, False)
     assert trial_key(row) != trial_key({**row, 'contingent': False})
+    # A row written before the replan column keys as not replanning; a replanning row is another trial.
+    assert trial_key({**row, 'replan': False}) == trial_key(row)
+    assert trial_key({**row, 'replan': True}) != trial_key(row)
+    assert series_label({**row, 'replan': True}) == 'rcerrt+proprioception+contingent+replan'
+
+
+def test_summary_of_replanning_rows_gives_the_success_without_and_the_rescued_executions(tmp_path: Path) -> None:
+    replanning = [{**_row('rcerrt', 0.7, 0, True, 5.0, 10, 8, 20, 19), 'replan': True,
+                   'execution_successes_without_replan': 5, 'replanned_executions': 4, 'replans': 5,
+                   'replans_succeeded': 4},
+                  {**_row('rcerrt', 0.7, 1, True, 5.0, 10, 10, 20, 20), 'replan': True,
+                   'execution_successes_without_replan': 10}]
+    rows = replanning + [_row('rcerrt', 0.7, 0, True, 5.0, 10, 5, 20, 19)]
+    summaries = {s.series: s for s in summarize(rows)}
+    gain = summaries['rcerrt+replan']
+    assert gain.replan and not summaries['rcerrt'].replan
+    assert gain.execution_success == pytest.approx(0.9) and gain.execution_success_without_replan == pytest.approx(0.75)
+    assert (gain.rescued, gain.replanned_executions, gain.replans, gain.replans_succeeded) == (3, 4, 5, 4)
+    assert summaries['rcerrt'].execution_success_without_replan == pytest.approx(0.5)
+    table = format_summary(list(summaries.values()))
+    assert 'without replanning' in table and '75.0 %' in table and '3/20 (4/5)' in table
+    path = tmp_path / 'gain.png'
+    from rcerrt_ros.evaluation.plots import plot_replanning_gain
+    assert plot_replanning_gain(list(summaries.values()), path) == path
+    assert path.read_bytes().startswith(b'\x89PNG') and path.stat().st_size > 5000
+
+
+def test_replanning_executions_count_the_rescues(tmp_path: Path) -> None:
+    """The hand-made plan whose guarded move down expects the wrong pad (see test_replan.py), executed
+    from starts drawn around NEAR_FLOOR: every execution needs a replan."""
+    from test_replan import NEAR_FLOOR, _wrong_branch_plan
+    from rcerrt_ros.evaluation.trial import execute_plan
+    from rcerrt_ros.planning.scenario import BeliefSpec
+    base = load_scenario(resolve_scenario_path('grasp'))
+    scenario = base.with_start(BeliefSpec(NEAR_FLOOR, np.array([0.002, 0.002, 0.002]), 30, 2.0))
+    plain = execute_plan(_wrong_branch_plan(), scenario, trial_seed=0, count=2)
+    assert plain.successes == 0 and plain.replans == 0 and plain.failures == {'NO_MATCHING_BRANCH': 2}
+    summary = execute_plan(_wrong_branch_plan(), scenario, trial_seed=0, count=2, max_replans=1,
+                           replan_time_budget=60.0)
+    assert summary.successes_without_replan == 0 and summary.replanned_executions == 2
+    assert summary.replans == 2 and summary.replans_succeeded == 2 and summary.replan_planning_time > 0.0
+    assert summary.successes >= 1, summary.failures
+    assert summary.branches == {}  # the original plan has no branch point; the new plans' are not counted
+
+
+def test_the_replan_option_is_recorded_per_row(tiny_csv: Path, tmp_path: Path) -> None:
+    out = tmp_path / 'replan.csv'
+    out.write_bytes(tiny_csv.read_bytes())
+    assert run_cli('--planners', 'rcerrt', '--deltas', '0.01', '--seeds', '1', '--time-budget', '2',
+                   '--executions', '1', '--replan', '--replan-budget', '5', '--out', str(out), '--resume') == 0
+    rows = read_results(out, strict=True).rows
+    assert len(rows) == 5 and [r['replan'] for r in rows] == [False] * 4 + [True]
+    row = rows[-1]
+    assert row['max_replans'] == 2 and row['replan_time_budget_s'] == 5.0
+    assert row['execution_successes_without_replan'] <= row['execution_successes']
+    if row['replans'] == 0:
+        assert row['execution_successes_without_replan'] == row['execution_successes']
+    assert rows[0]['max_replans'] == 0 and rows[0]['execution_successes_without_replan'] == rows[0]['execution_successes']
 
 
 # ---------------------------------------------------------------------------------------------- results file

@@ -55,6 +55,8 @@ class BenchmarkConfig:
         particles: Start belief particles (None: the scenario's).
         proprioception: Signatures also carry the travelled distance (beyond the paper).
         contingent: Contingent branches allowed (beyond the paper).
+        max_replans: Replans per execution on an event that matches no branch (0: no replanning).
+        replan_time_budget: Planning time of one replan [s, wall clock].
         log_level: Logging level inside the trial processes.
     """
 
@@ -69,6 +71,8 @@ class BenchmarkConfig:
     particles: int | None = None
     proprioception: bool = False
     contingent: bool = False
+    max_replans: int = 0
+    replan_time_budget: float = 20.0
     log_level: int = logging.ERROR
 
 
@@ -96,7 +100,10 @@ def check_config(config: BenchmarkConfig) -> None:
     checks = (('--seeds', config.seeds >= 1, 'must be >= 1'), ('--first-seed', config.first_seed >= 0, 'must be >= 0'),
               ('--time-budget', math.isfinite(config.time_budget) and config.time_budget > 0.0, 'must be > 0'),
               ('--executions', config.executions >= 0, 'must be >= 0'), ('--jobs', config.jobs >= 1, 'must be >= 1'),
-              ('--particles', config.particles is None or 1 <= config.particles <= 2000, 'must be in 1..2000'))
+              ('--particles', config.particles is None or 1 <= config.particles <= 2000, 'must be in 1..2000'),
+              ('--max-replans', config.max_replans >= 0, 'must be >= 0'),
+              ('--replan-budget', math.isfinite(config.replan_time_budget) and config.replan_time_budget > 0.0,
+               'must be > 0'))
     for option, valid, reason in checks:
         if not valid:
             raise ProblemError(option, reason)
@@ -124,6 +131,7 @@ def trial_specs(config: BenchmarkConfig) -> list[TrialSpec]:
     return [TrialSpec(scenario_path=str(path), scenario_name=base.name, planner=planner, delta=float(delta),
                       seed=seed, time_budget=float(config.time_budget), executions=config.executions,
                       particles=particles, proprioception=config.proprioception, contingent=config.contingent,
+                      max_replans=config.max_replans, replan_time_budget=float(config.replan_time_budget),
                       log_level=config.log_level)
             for seed in range(config.first_seed, config.first_seed + config.seeds)
             for delta in config.deltas for planner in config.planners]
@@ -217,8 +225,11 @@ def describe_row(spec: TrialSpec, row: dict[str, Any]) -> str:
         return f'{spec.label}: ERROR {row.get("error", "")}'
     text = f'{spec.label}: {row["status"]} in {row["planning_time_s"]:.1f} s ({row["iterations"]} iterations)'
     if row['solved'] and row['executions']:
-        text += (f', {row["execution_successes"]}/{row["executions"]} executions succeeded, '
-                 f'agreement {row["primitives_agreeing"]}/{row["primitives_checked"]}')
+        text += f', {row["execution_successes"]}/{row["executions"]} executions succeeded'
+        if row.get('max_replans'):
+            text += (f' ({row["execution_successes_without_replan"]} without replanning, {row["replans"]} '
+                     f'replans)')
+        text += f', agreement {row["primitives_agreeing"]}/{row["primitives_checked"]}'
     return text
 
 

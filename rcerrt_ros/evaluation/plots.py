@@ -7,7 +7,10 @@ Three PNG files per (scenario, time budget) found in the rows:
 * ``execution_success.png``: execution success of the found plans per delta: the mean over the
   trials with a plan as a bar, every trial's success fraction as a dot, the plan count on top;
 * ``planning_time.png``: planning time per delta and planner on a log axis: a box over the solved
-  trials, every solved trial as a dot, the unsolved ones as crosses at the budget with their count.
+  trials, every solved trial as a dot, the unsolved ones as crosses at the budget with their count;
+* ``replanning_gain.png`` (only when some rows replanned, ``bench --replan``): per delta and
+  replanning series, the execution success of the same executions without replanning (light) and
+  with it (dark), with the executions rescued by replanning on top.
 
 With several (scenario, budget) combinations in one CSV the file names get a
 ``_<scenario>_<budget>s`` suffix.
@@ -37,8 +40,8 @@ SERIES_COLOURS = {'cerrt': '#f28e2b', 'rcerrt': '#4e79a7'}
 EXTRA_COLOURS = ('#59a14f', '#b07aa1', '#76b7b2', '#edc948', '#e15759', '#9c755f')
 #: Figure size [in] and resolution [dpi].
 FIGURE_SIZE, DPI = (8.5, 4.5), 120
-#: Names of the figures.
-FIGURE_NAMES = ('planning_success', 'execution_success', 'planning_time')
+#: Names of the figures (``replanning_gain`` only for rows that replanned).
+FIGURE_NAMES = ('planning_success', 'execution_success', 'planning_time', 'replanning_gain')
 
 
 def _colours(series: Sequence[str]) -> dict[str, str]:
@@ -195,6 +198,39 @@ def plot_planning_time(summaries: Sequence[GroupSummary], rows: Sequence[dict[st
     return _save(figure, path)
 
 
+def plot_replanning_gain(summaries: Sequence[GroupSummary], path: Path) -> Path:
+    """Execution success without and with replanning, per delta and replanning series."""
+    replanning = [s for s in summaries if s.replan]
+    layout = _Layout(sorted({s.delta for s in replanning}), _series_order(s.series for s in replanning))
+    colours = _colours(layout.series)
+    figure, axes = _figure()
+    for series in layout.series:
+        members = [s for s in replanning if s.series == series]
+        labelled = False
+        for s in members:
+            x = layout.x(s.delta, series)
+            if not s.executed_trials:
+                axes.text(x, 2, 'no plan', ha='center', va='bottom', fontsize=7, rotation=90, color='#555555')
+                continue
+            half = layout.bar * 0.46
+            axes.bar(x - half / 2, 100 * s.execution_success_without_replan, half, color=colours[series], alpha=0.35,
+                     zorder=2, label=None if labelled else f'{series.removesuffix("+replan")} without replanning')
+            axes.bar(x + half / 2, 100 * s.execution_success, half, color=colours[series], zorder=2,
+                     label=None if labelled else f'{series.removesuffix("+replan")} with replanning')
+            labelled = True
+            axes.text(x, max(100 * s.execution_success, 100 * s.execution_success_without_replan) + 2,
+                      f'+{s.rescued} of {s.executions}\n({s.executed_trials} plan{"s" if s.executed_trials != 1 else ""})',
+                      ha='center', va='bottom', fontsize=7)
+    layout.decorate(axes)
+    axes.set_ylim(0, 125)
+    axes.set_ylabel('execution success [%]')
+    axes.set_title(_title(replanning, 'Execution success gained by replanning') + '; on top: executions rescued',
+                   fontsize=9)
+    if any(s.executed_trials for s in replanning):
+        _legend(axes)
+    return _save(figure, path)
+
+
 def plot_results(rows: Sequence[dict[str, Any]], out_dir: str | Path) -> list[Path]:
     """Draw every figure for the rows (see the module docstring).
 
@@ -225,5 +261,7 @@ def plot_results(rows: Sequence[dict[str, Any]], out_dir: str | Path) -> list[Pa
         written.append(plot_planning_success(group, out / f'planning_success{suffix}.png'))
         written.append(plot_execution_success(group, members, out / f'execution_success{suffix}.png'))
         written.append(plot_planning_time(group, members, out / f'planning_time{suffix}.png'))
+        if any(s.replan for s in group):
+            written.append(plot_replanning_gain(group, out / f'replanning_gain{suffix}.png'))
     _LOG.info('figures written: %s', ', '.join(str(p) for p in written))
     return written

@@ -1,7 +1,8 @@
 """The benchmark's CSV: one row per trial, its columns, and reading, appending and resuming it.
 
 A trial is identified by its *key*: scenario name, planner, delta, seed, time budget, particle
-count and the two beyond-paper options (proprioception, contingent branches). ``--resume`` skips
+count, the two beyond-paper options (proprioception, contingent branches) and whether executions
+replan (older files without the ``replan`` column read as ``false``). ``--resume`` skips
 every trial whose key already has a finished row; rows with status ``error`` (the trial's process
 crashed) are run again, and when a key has several rows the last one counts. The number of
 executions is not part of the key: resuming with another ``--executions`` keeps the finished
@@ -54,6 +55,7 @@ COLUMNS: tuple[Column, ...] = (
     Column('particles', 'int', 'start belief particles'),
     Column('proprioception', 'bool', 'signatures also carry the travelled distance (beyond the paper)'),
     Column('contingent', 'bool', 'contingent branches allowed (beyond the paper)'),
+    Column('replan', 'bool', 'executions replan on an event that matches no branch (--replan)'),
     Column('solved', 'bool', 'a plan was found within the budget'),
     Column('status', 'str', 'planner status (exact_solution, timeout, invalid_start, ...) or error'),
     Column('planning_time_s', 'float', 'wall-clock planning time [s]'),
@@ -77,6 +79,16 @@ COLUMNS: tuple[Column, ...] = (
     Column('branches_taken', 'json', 'branch point node -> {child node: executions that took it}'),
     Column('execution_failures', 'json', 'failure reason (executor error code or NOT_IN_GOAL) -> count'),
     Column('execution_wall_s', 'float', 'wall-clock time of all executions [s]'),
+    Column('max_replans', 'int', 'replans allowed per execution (0 without --replan)'),
+    Column('replan_time_budget_s', 'float', 'planning time budget of one replan [s, wall clock]'),
+    Column('execution_successes_without_replan', 'int',
+           'executions that succeeded without replanning (= the execution_successes of the same executions '
+           'without --replan)'),
+    Column('execution_success_rate_without_replan', 'float', 'execution_successes_without_replan / executions'),
+    Column('replanned_executions', 'int', 'executions that replanned at least once'),
+    Column('replans', 'int', 'replans made over all executions'),
+    Column('replans_succeeded', 'int', 'replans that found a plan'),
+    Column('replan_planning_s', 'float', 'wall-clock time spent replanning over all executions [s]'),
     Column('trial_wall_s', 'float', 'wall-clock time of the whole trial [s]'),
     Column('error', 'str', 'the exception of a crashed trial'),
 )
@@ -84,29 +96,31 @@ COLUMN_NAMES: tuple[str, ...] = tuple(column.name for column in COLUMNS)
 _KINDS = {column.name: column.kind for column in COLUMNS}
 #: The columns that identify a trial.
 KEY_COLUMNS: tuple[str, ...] = ('scenario', 'planner', 'delta', 'seed', 'time_budget_s', 'particles',
-                                'proprioception', 'contingent')
-#: The columns the plots and the summary need.
-REQUIRED_COLUMNS: tuple[str, ...] = KEY_COLUMNS + ('solved', 'status', 'planning_time_s', 'executions',
-                                                   'execution_successes', 'primitives_checked',
-                                                   'primitives_agreeing')
+                                'proprioception', 'contingent', 'replan')
+#: The columns the plots and the summary need (``replan`` may be missing: files written before it).
+REQUIRED_COLUMNS: tuple[str, ...] = KEY_COLUMNS[:-1] + ('solved', 'status', 'planning_time_s', 'executions',
+                                                        'execution_successes', 'primitives_checked',
+                                                        'primitives_agreeing')
 
-TrialKey = tuple[str, str, float, int, float, int, bool, bool]
+TrialKey = tuple[str, str, float, int, float, int, bool, bool, bool]
 
 
 def trial_key(row: dict[str, Any]) -> TrialKey:
     """The key of a parsed row (or of a trial's planned row)."""
     return (str(row['scenario']), str(row['planner']), float(row['delta']), int(row['seed']),
             float(row['time_budget_s']), int(row['particles']), bool(row['proprioception']),
-            bool(row['contingent']))
+            bool(row['contingent']), bool(row.get('replan', False)))
 
 
 def series_label(row: dict[str, Any]) -> str:
-    """The planner with its beyond-paper options, e.g. ``rcerrt+proprioception+contingent``."""
+    """The planner with its options, e.g. ``rcerrt+proprioception+contingent+replan``."""
     label = str(row['planner'])
     if row.get('proprioception'):
         label += '+proprioception'
     if row.get('contingent'):
         label += '+contingent'
+    if row.get('replan'):
+        label += '+replan'
     return label
 
 

@@ -9,7 +9,10 @@ The summary groups trials by scenario, time budget, series (the planner with its
 * execution success: the per-trial success fraction of the K executions, averaged over the trials
   that found a plan and executed it (trials without a plan have nothing to execute and are left out);
 * model agreement: executed primitives whose planner-predicted signature equals pymunk's, pooled
-  over every execution of the group.
+  over every execution of the group;
+* with replanning (a ``+replan`` series): the execution success the same executions have without
+  replanning (averaged like the execution success), the executions rescued by replanning (succeeded
+  after a replan) and the replans made.
 """
 
 from __future__ import annotations
@@ -119,6 +122,13 @@ class GroupSummary:
         model_agreement: Agreeing / checked executed primitives, pooled.
         primitives_checked: Executed primitives compared with the model.
         errors: Trials that crashed (status ``error``).
+        replan: The executions replanned on events that matched no branch.
+        execution_success_without_replan: ``execution_success`` of the same executions without
+            replanning (equal to it for a series without replanning).
+        execution_successes_without_replan: Successful executions of the group without replanning.
+        replanned_executions: Executions that replanned at least once.
+        replans: Replans made.
+        replans_succeeded: Replans that found a plan.
     """
 
     scenario: str
@@ -139,6 +149,17 @@ class GroupSummary:
     model_agreement: float
     primitives_checked: int
     errors: int
+    replan: bool = False
+    execution_success_without_replan: float = math.nan
+    execution_successes_without_replan: int = 0
+    replanned_executions: int = 0
+    replans: int = 0
+    replans_succeeded: int = 0
+
+    @property
+    def rescued(self) -> int:
+        """Executions that succeeded only thanks to replanning."""
+        return self.execution_successes - self.execution_successes_without_replan
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly form."""
@@ -165,6 +186,8 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[GroupSummary]:
         solved = [bool(r['solved']) for r in members]
         executed = [r for r in members if r['solved'] and r['executions'] > 0]
         rates = [r['execution_successes'] / r['executions'] for r in executed]
+        replan = any(r.get('replan') for r in members)
+        plain = [_successes_without_replan(r) for r in executed]
         solved_times = [r['planning_time_s'] for r in members if r['solved']]
         result.append(GroupSummary(
             scenario=scenario, time_budget=budget, series=series, delta=delta, trials=len(members),
@@ -179,8 +202,18 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[GroupSummary]:
             model_agreement=pooled_fraction((r['primitives_agreeing'] for r in executed),
                                             (r['primitives_checked'] for r in executed)),
             primitives_checked=sum(r['primitives_checked'] for r in executed),
-            errors=sum(1 for r in members if r['status'] == 'error')))
+            errors=sum(1 for r in members if r['status'] == 'error'), replan=replan,
+            execution_success_without_replan=mean_or_nan(n / r['executions'] for n, r in zip(plain, executed)),
+            execution_successes_without_replan=sum(plain),
+            replanned_executions=sum(int(r.get('replanned_executions', 0)) for r in executed),
+            replans=sum(int(r.get('replans', 0)) for r in executed),
+            replans_succeeded=sum(int(r.get('replans_succeeded', 0)) for r in executed)))
     return result
+
+
+def _successes_without_replan(row: dict[str, Any]) -> int:
+    """A row's successful executions without replanning (all of them for a row that did not replan)."""
+    return int(row['execution_successes_without_replan']) if row.get('replan') else int(row['execution_successes'])
 
 
 def _group_order(key: tuple[str, float, str, float]) -> tuple:
@@ -206,12 +239,16 @@ def format_summary(summaries: Sequence[GroupSummary]) -> str:
 
     Columns: scenario (only when several), planner, delta, planning success with its Wilson 95 %
     interval, median planning time with failures (and of the solved trials), execution success
-    averaged over the trials with a plan (their count and the worst trial), model agreement.
+    averaged over the trials with a plan (their count and the worst trial), model agreement; when a
+    series replanned also the execution success of the same executions without replanning and the
+    rescued executions (of the executions, with the replans made and found).
     """
     several = len({(s.scenario, s.time_budget) for s in summaries}) > 1
+    replanning = any(s.replan for s in summaries)
     header = (['scenario', 'budget'] if several else []) + [
         'planner', 'δ', 'planning success', '95 % CI', 'median planning time (solved only)',
-        'execution success (plans, worst)', 'model agreement (primitives)']
+        'execution success (plans, worst)', 'model agreement (primitives)'] + (
+        ['without replanning', 'rescued by replanning (replans found/made)'] if replanning else [])
     lines = []
     for s in summaries:
         low, high = s.planning_ci
@@ -225,7 +262,7 @@ def format_summary(summaries: Sequence[GroupSummary]) -> str:
         lines.append(([s.scenario, f'{s.time_budget:g} s'] if several else []) + [
             s.series, f'{s.delta:g}', solved, ci,
             f'{_seconds(s.median_time, s.time_budget)} ({_seconds(s.median_solved_time, s.time_budget)})',
-            execution, agreement])
+            execution, agreement] + (_replan_cells(s) if replanning else []))
     widths = [max(len(header[i]), *(len(line[i]) for line in lines)) if lines else len(header[i])
               for i in range(len(header))]
 
@@ -235,3 +272,11 @@ def format_summary(summaries: Sequence[GroupSummary]) -> str:
     table = [render(header), '|' + '|'.join('-' * (width + 2) for width in widths) + '|']
     table.extend(render(line) for line in lines)
     return '\n'.join(table)
+
+
+def _replan_cells(summary: GroupSummary) -> list[str]:
+    """The two replanning cells of a summary line."""
+    if not summary.replan or not summary.executed_trials:
+        return ['–', '–']
+    return [f'{100 * summary.execution_success_without_replan:.1f} %',
+            f'{summary.rescued}/{summary.executions} ({summary.replans_succeeded}/{summary.replans})']

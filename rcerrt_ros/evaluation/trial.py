@@ -9,6 +9,13 @@ start belief (the truncated Gaussian, not the planner's particles) and runs
 ``check_agreement=True``. Its random streams come from ``SeedSequence([salt, trial seed, i])``:
 one child seeds the true start, the other the execution (motion and sensor noise), so that they
 are independent, reproducible, and the same for both planners at one seed and delta.
+
+Replanning (``max_replans > 0``): every execution replans on a signature that matches no branch
+(:func:`~rcerrt_ros.execution.run.execute_in_simulation` with ``max_replans``). An execution is the
+same as without replanning until its first replan (the simulation is deterministic and the replans
+draw from streams of their own), so one run gives both figures: the executions that succeeded
+without replanning are those that succeeded and never replanned; the others that succeeded were
+*rescued* by replanning.
 """
 
 from __future__ import annotations
@@ -52,6 +59,8 @@ class TrialSpec:
         particles: Start belief particles.
         proprioception: Signatures also carry the travelled distance.
         contingent: Contingent branches allowed.
+        max_replans: Replans per execution on an event that matches no branch (0: none).
+        replan_time_budget: Planning time of one replan [s, wall clock].
         log_level: Logging level inside the trial's process.
     """
 
@@ -65,19 +74,27 @@ class TrialSpec:
     particles: int
     proprioception: bool = False
     contingent: bool = False
+    max_replans: int = 0
+    replan_time_budget: float = 20.0
     log_level: int = logging.ERROR
+
+    @property
+    def replan(self) -> bool:
+        """Whether executions replan."""
+        return self.max_replans > 0
 
     @property
     def label(self) -> str:
         """Short readable name, e.g. ``rcerrt δ=0.7 seed=3``."""
-        options = ''.join(('+proprioception' if self.proprioception else '', '+contingent' if self.contingent else ''))
+        options = ''.join(('+proprioception' if self.proprioception else '', '+contingent' if self.contingent else '',
+                           '+replan' if self.replan else ''))
         return f'{self.planner}{options} δ={self.delta:g} seed={self.seed}'
 
     def key_fields(self) -> dict[str, Any]:
         """The CSV key columns of this trial."""
         return {'scenario': self.scenario_name, 'planner': self.planner, 'delta': self.delta, 'seed': self.seed,
                 'time_budget_s': self.time_budget, 'particles': self.particles,
-                'proprioception': self.proprioception, 'contingent': self.contingent}
+                'proprioception': self.proprioception, 'contingent': self.contingent, 'replan': self.replan}
 
 
 def trial_scenario(base: Scenario, delta: float, particles: int, seed: int, time_budget: float,
@@ -115,9 +132,15 @@ class ExecutionSummary:
         successes: Executions that ended with the object between the fingers.
         checked: Executed primitives compared with the planner model.
         agreeing: Those whose predicted signature equals the sensed one.
-        branches: Branch point node -> child node -> executions that took it (JSON keys).
-        failures: Failure reason -> count.
+        branches: Branch point node -> child node -> executions that took it (JSON keys); the
+            original plan's branch points only.
+        failures: Failure reason -> count (the final one, after any replans).
         wall_time: Wall-clock seconds of all executions.
+        successes_without_replan: Executions that succeeded without replanning.
+        replans: Replans made.
+        replans_succeeded: Replans that found a plan.
+        replanned_executions: Executions that replanned at least once.
+        replan_planning_time: Wall-clock seconds spent replanning.
     """
 
     executions: int = 0
@@ -127,6 +150,11 @@ class ExecutionSummary:
     branches: dict[str, dict[str, int]] = field(default_factory=dict)
     failures: dict[str, int] = field(default_factory=dict)
     wall_time: float = 0.0
+    successes_without_replan: int = 0
+    replans: int = 0
+    replans_succeeded: int = 0
+    replanned_executions: int = 0
+    replan_planning_time: float = 0.0
 
     @property
     def success_rate(self) -> float:
@@ -138,8 +166,14 @@ class ExecutionSummary:
         """``agreeing / checked`` (nan for none)."""
         return self.agreeing / self.checked if self.checked else math.nan
 
+    @property
+    def success_rate_without_replan(self) -> float:
+        """``successes_without_replan / executions`` (nan for none)."""
+        return self.successes_without_replan / self.executions if self.executions else math.nan
 
-def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int) -> ExecutionSummary:
+
+def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int, max_replans: int = 0,
+                 replan_time_budget: float = 20.0) -> ExecutionSummary:
     """Execute ``plan`` ``count`` times in pymunk from true starts drawn from the scenario's start belief.
 
     Args:
@@ -147,6 +181,8 @@ def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int) ->
         scenario: The trial's scenario (start belief, motion noise, goal).
         trial_seed: The trial seed (see :func:`execution_streams`).
         count: Executions.
+        max_replans: Replans per execution (0: none).
+        replan_time_budget: Planning time of one replan [s].
 
     Returns:
         The :class:`ExecutionSummary`.
@@ -162,15 +198,21 @@ def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int) ->
     for index in range(count):
         rng, seed = execution_streams(trial_seed, index)
         true_start = sample_true_start(scenario, rng, model)
-        result = execute_in_simulation(plan, scenario, true_start, seed, check_agreement=True)
+        result = execute_in_simulation(plan, scenario, true_start, seed, check_agreement=True,
+                                       max_replans=max_replans, replan_time_budget=replan_time_budget)
         summary.executions += 1
         summary.successes += int(result.success)
+        summary.successes_without_replan += int(result.success and not result.replans)
+        summary.replans += len(result.replans)
+        summary.replans_succeeded += sum(1 for record in result.replans if record.succeeded)
+        summary.replanned_executions += int(bool(result.replans))
+        summary.replan_planning_time += sum(record.planning_time for record in result.replans)
         if not result.success:
             failures[result.error_code.name if result.error_code.value else NOT_IN_GOAL] += 1
         checked = [p for p in result.primitives if not np.isnan(p.predicted_end[0])]
         summary.checked += len(checked)
         summary.agreeing += sum(1 for p in checked if p.agrees)
-        for decision in result.trace.branch_decisions:
+        for decision in (d for d in result.trace.branch_decisions if d.get('plan', 0) == 0):
             branches.setdefault(int(decision['node']), Counter())[int(decision['child'])] += 1
     summary.wall_time = time.perf_counter() - started
     summary.branches = {str(node): {str(child): n for child, n in sorted(counts.items())}
@@ -202,7 +244,8 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
                rejected_inconsistent=statistics.rejected_inconsistent,
                rejected_indistinguishable=statistics.rejected_indistinguishable, executions=0, execution_successes=0,
                primitives_checked=0, primitives_agreeing=0, branches_taken={}, execution_failures={},
-               execution_wall_s=0.0)
+               execution_wall_s=0.0, max_replans=spec.max_replans,
+               replan_time_budget_s=spec.replan_time_budget if spec.replan else None)
     if planner.error is not None:
         row['error'] = str(planner.error)
     _LOG.info('%s: %s in %.2f s (%d iterations, %d nodes)', spec.label, status.value, statistics.planning_time,
@@ -211,14 +254,21 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
         plan = planner.plan()
         row['plan_nodes'] = len(plan.nodes)
         if spec.executions > 0:
-            summary = execute_plan(plan, scenario, spec.seed, spec.executions)
+            summary = execute_plan(plan, scenario, spec.seed, spec.executions, spec.max_replans,
+                                   spec.replan_time_budget)
             row.update(executions=summary.executions, execution_successes=summary.successes,
                        execution_success_rate=summary.success_rate, model_agreement=summary.agreement,
                        primitives_checked=summary.checked, primitives_agreeing=summary.agreeing,
                        branches_taken=summary.branches, execution_failures=summary.failures,
-                       execution_wall_s=summary.wall_time)
-            _LOG.info('%s: %d/%d executions succeeded, agreement %d/%d', spec.label, summary.successes,
-                      summary.executions, summary.agreeing, summary.checked)
+                       execution_wall_s=summary.wall_time,
+                       execution_successes_without_replan=summary.successes_without_replan,
+                       execution_success_rate_without_replan=summary.success_rate_without_replan,
+                       replans=summary.replans, replans_succeeded=summary.replans_succeeded,
+                       replanned_executions=summary.replanned_executions,
+                       replan_planning_s=summary.replan_planning_time)
+            _LOG.info('%s: %d/%d executions succeeded (%d without replanning), agreement %d/%d', spec.label,
+                      summary.successes, summary.executions, summary.successes_without_replan, summary.agreeing,
+                      summary.checked)
     row['trial_wall_s'] = time.perf_counter() - started
     return row
 
@@ -227,7 +277,8 @@ def error_row(spec: TrialSpec, message: str, wall_time: float = math.nan) -> dic
     """The row of a trial that crashed (status ``error``; resumed runs retry it)."""
     row = spec.key_fields()
     row.update(solved=False, status='error', planning_time_s=math.nan, executions=0, execution_successes=0,
-               primitives_checked=0, primitives_agreeing=0, trial_wall_s=wall_time, error=message)
+               primitives_checked=0, primitives_agreeing=0, trial_wall_s=wall_time, max_replans=spec.max_replans,
+               error=message)
     return row
 
 
