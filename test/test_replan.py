@@ -12,9 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rcerrt_ros.execution.events import SensedContacts
 from rcerrt_ros.execution.executor import ExecutionErrorCode, ExecutionState, PlanExecutor
-from rcerrt_ros.execution.replan import (Observation, ReplanError, ReplanSettings, keys_mask, observation_from_executor,
-                                         observed_belief, replan_in_process)
+from rcerrt_ros.execution.replan import (Observation, ReplanError, ReplanSettings, ReplanningExecutor, keys_mask,
+                                         observation_from_executor, observed_belief)
 from rcerrt_ros.execution.run import execute_in_simulation
 from rcerrt_ros.execution.trace import ExecutionTrace
 from rcerrt_ros.planning.contact import ContactModel
@@ -146,9 +147,9 @@ def test_observation_is_taken_from_an_executor_that_matched_no_branch(scenario: 
     assert 'left_fingertip.tip' in result.error_msg
 
 
-#: Seed of the rescue below. The replanned plan depends on it; with seeds 0..7 seven of eight reach the
-#: goal (seed 0's plan runs to its end 13 cm beside the goal: a slide on the floor that the model
-#: carries 17 cm further than pymunk does).
+#: Seed of the rescue below. The replanned plan depends on it; when this test was written seeds 0..7
+#: all reached the goal, but a slide on the floor that the model carries further than pymunk can
+#: leave a replanned plan beside the goal (seen with an earlier seeding).
 RESCUE_SEED = 5
 
 
@@ -172,7 +173,7 @@ def test_replanning_rescues_an_execution_whose_event_matches_no_branch(scenario:
     assert len(trace.replans) == 1 and trace.replans[0]['status'] == 'exact_solution'
     assert trace.outcome['replans'] == 1
     kinds = [(entry['plan'], entry['kind']) for entry in trace.executor_log]
-    assert kinds.index((0, 'replan')) < kinds.index((1, 'start'))
+    assert kinds.index((0, 'replan')) < kinds.index((1, 'replanned')) < kinds.index((1, 'start'))
     assert {action['plan'] for action in trace.actions} == {0, 1}
     assert ExecutionTrace.from_json(trace.to_json()) == trace
     # Until the replan it is the same execution as without replanning.
@@ -200,8 +201,89 @@ def test_replanning_changes_nothing_when_every_event_matches(scenario: Scenario)
         execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=0, max_replans=-1)
 
 
-def test_replan_in_process_reports_an_unexplainable_event_without_raising(scenario: Scenario) -> None:
-    plan = _wrong_branch_plan()
-    outcome = replan_in_process(plan, scenario, _down(frozenset({'left_fingertip.outer'})), seed=1, time_budget=5.0)
-    assert outcome.plan is None and outcome.record.status == 'no_belief' and outcome.record.belief is None
-    assert 'no configuration explains' in outcome.record.message
+# ---------------------------------------------------------------------------------------------- the replanning executor
+
+DT = 0.005
+
+
+def _drive(executor: ReplanningExecutor, sensed_keys: frozenset[str], until: float = 20.0,
+           t0: float = 0.0) -> tuple[float, list]:
+    """Update ``executor`` every DT with ``sensed_keys`` (tip normals) once a guarded move has gone 5 cm,
+    until it wants a plan or ends; returns the time and the twists."""
+    now, twists = t0, []
+    while executor.state is ExecutionState.EXECUTING and executor.request is None and now < until:
+        primitive = executor.current.primitive
+        contacts = sensed_keys if primitive is not None and primitive.travel >= 0.05 else frozenset()
+        sensed = SensedContacts(contacts=frozenset(tuple(k.split('.')) for k in contacts),
+                                normals={k.split('.')[0]: np.array([0.0, 1.0]) for k in contacts}, stamp=now)
+        twists.append(executor.update(now, sensed))
+        now += DT
+    return now, twists
+
+
+def test_replanning_executor_waits_with_zero_twist_and_goes_on_with_the_plan_it_is_given(scenario: Scenario) -> None:
+    executor = ReplanningExecutor(_wrong_branch_plan(), None, scenario, max_replans=1, seed=3)
+    executor.start(0.0)
+    now, twists = _drive(executor, LEFT_TIP)
+    request = executor.request
+    assert request is not None and executor.state is ExecutionState.EXECUTING
+    assert request.observation.keys == LEFT_TIP and request.plan_index == 0
+    assert request.belief.contact_state == (('left_fingertip.tip', 'floor'),)
+    assert not twists[-1].as_array().any()
+    assert executor.update(now, SensedContacts(frozenset(), {}, now)).is_zero
+    assert 'replanning after node 0' in executor.status_text
+    assert [e.kind for e in executor.events][-2:] == ['failed', 'replan']
+    events_before = len(executor.events)
+    # The answer: a plan whose guarded move expects the left tip (it succeeds at once here).
+    executor.provide_plan(_wrong_branch_plan(expected=LEFT_TIP), now, planning_time=0.5)
+    assert executor.request is None and len(executor.executors) == 2 and executor.records[0].succeeded
+    assert executor.events[events_before].kind == 'replanned'
+    now, _ = _drive(executor, LEFT_TIP, t0=now)
+    assert executor.state is ExecutionState.SUCCEEDED, executor.describe_events()
+    assert executor.visited_nodes == [0, 0, 1]
+    kinds = [e.kind for e in executor.events]
+    assert kinds.count('start') == 2 and kinds[-1] == 'succeeded'
+
+
+def test_replanning_executor_fails_with_the_planners_reason_or_when_no_replan_is_left(scenario: Scenario) -> None:
+    executor = ReplanningExecutor(_wrong_branch_plan(), None, scenario, max_replans=1, seed=3)
+    executor.start(0.0)
+    now, _ = _drive(executor, LEFT_TIP)
+    executor.fail_replan(now, 'timeout', 'TIMEOUT: no plan within 1 s')
+    assert executor.state is ExecutionState.FAILED and executor.error_code is ExecutionErrorCode.REPLAN_FAILED
+    assert 'TIMEOUT: no plan within 1 s' in executor.error_msg and 'left_fingertip.tip' in executor.error_msg
+    assert executor.events[-1].kind == 'failed'
+    # One replan allowed: the new plan's own mismatch ends it with NO_MATCHING_BRANCH.
+    executor = ReplanningExecutor(_wrong_branch_plan(), None, scenario, max_replans=1, seed=3)
+    executor.start(0.0)
+    now, _ = _drive(executor, LEFT_TIP)
+    executor.provide_plan(_wrong_branch_plan(), now)
+    _drive(executor, LEFT_TIP, t0=now)
+    assert executor.error_code is ExecutionErrorCode.NO_MATCHING_BRANCH
+    assert 'no replan left: 1 of max_replans 1' in executor.error_msg
+
+
+def test_replanning_executor_fails_at_once_on_an_event_nothing_explains(scenario: Scenario) -> None:
+    executor = ReplanningExecutor(_wrong_branch_plan(), None, scenario, max_replans=2, seed=3)
+    executor.start(0.0)
+    _drive(executor, frozenset({'left_fingertip.outer'}))
+    assert executor.request is None and executor.error_code is ExecutionErrorCode.REPLAN_FAILED
+    assert 'no configuration explains' in executor.error_msg
+    assert executor.records[0].status == 'no_belief' and executor.records[0].belief is None
+
+
+def test_replanning_executor_can_be_canceled_while_it_waits(scenario: Scenario) -> None:
+    executor = ReplanningExecutor(_wrong_branch_plan(), None, scenario, max_replans=1, seed=3)
+    executor.start(0.0)
+    now, _ = _drive(executor, LEFT_TIP)
+    assert executor.cancel(now, ExecutionErrorCode.PREEMPTED, 'pre-empted').is_zero
+    assert executor.state is ExecutionState.CANCELED and executor.error_code is ExecutionErrorCode.PREEMPTED
+    assert executor.request is None and executor.events[-1].kind == 'canceled'
+    with pytest.raises(ReplanError):
+        executor.provide_plan(_wrong_branch_plan(), now)
+    # Without replans it is the plain executor.
+    plain = ReplanningExecutor(_wrong_branch_plan(), None, scenario, max_replans=0)
+    plain.start(0.0)
+    _drive(plain, LEFT_TIP)
+    assert plain.error_code is ExecutionErrorCode.NO_MATCHING_BRANCH and plain.request is None
+    assert 'no replan left' not in plain.error_msg

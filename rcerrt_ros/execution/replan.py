@@ -27,9 +27,10 @@ commanded travel. :func:`observed_belief` turns that into a start belief consist
 A planner started from such a belief treats the root's contacts as sensed (see
 ``CerrtPlanner._start_state``), as the executor does with the new plan's root signature.
 
-:func:`replan_in_process` then plans from the belief with the same planner in-process (the
-in-process simulation and the benchmark); the executor node sends the belief to the planner's
-``/rcerrt/compute_plan`` service instead.
+:class:`ReplanningExecutor` wraps the plan executor with it: on such a stop it offers a
+:class:`ReplanRequest` and goes on with the plan it is given. :func:`answer_in_process` plans for
+it with the same planner in this process (the in-process simulation and the benchmark); the
+executor node sends the belief to the planner's ``/rcerrt/compute_plan`` service instead.
 """
 
 from __future__ import annotations
@@ -42,7 +43,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rcerrt_ros.exceptions import ExecutionError, ProblemError
-from rcerrt_ros.execution.executor import ExecutionErrorCode, ExecutionState, PlanExecutor
+from rcerrt_ros.execution.events import SensedContacts
+from rcerrt_ros.execution.executor import (ZERO_TWIST, ExecutionErrorCode, ExecutionState, ExecutorConfig,
+                                           ExecutorEvent, PlanExecutor, Twist)
 from rcerrt_ros.planning.belief import belief_covariance, belief_mean, sample_gaussian
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.plan import Plan
@@ -367,55 +370,295 @@ class ReplanRecord:
                     'fallback': belief.fallback, 'contact_state': [list(p) for p in belief.contact_state]}}
 
 
-@dataclass
-class ReplanOutcome:
-    """The result of :func:`replan_in_process`.
+# ---------------------------------------------------------------------------------------------- executor
+
+@dataclass(frozen=True)
+class ReplanRequest:
+    """A plan wanted by a :class:`ReplanningExecutor`: plan from ``belief`` and hand the result back.
 
     Attributes:
-        record: What happened (for the trace).
-        plan: The new plan, None when replanning failed.
+        observation: What was sensed.
+        belief: The start belief to plan from.
+        plan_index: Index of the plan that failed (0: the original).
+        seed: Seed for the planner (reproducible replans).
+        time: When it was asked for [s, executor clock].
     """
 
-    record: ReplanRecord
-    plan: Plan | None = field(default=None)
+    observation: Observation
+    belief: ObservedBelief
+    plan_index: int
+    seed: int
+    time: float
 
 
-def replan_in_process(plan: Plan, scenario: Scenario, observation: Observation, seed: int, time_budget: float,
-                      settings: ReplanSettings | None = None, plan_index: int = 0) -> ReplanOutcome:
-    """Build the observed belief and plan from it with ``plan``'s planner, in this process.
+#: Mixed into the seeds of replans, so that their streams differ from every other one.
+REPLAN_SALT = 0x7E91
+
+
+class ReplanningExecutor:
+    """A :class:`~rcerrt_ros.execution.executor.PlanExecutor` that replans when no branch matches.
+
+    It runs the plan with a ``PlanExecutor``. When that one stops with ``NO_MATCHING_BRANCH`` after
+    a primitive and fewer than ``max_replans`` replans were made, it builds the belief consistent
+    with the sensed signature (:func:`observed_belief`), stays ``EXECUTING`` with a zero twist and
+    offers a :class:`ReplanRequest` (:attr:`request`); the caller plans (in-process, or through
+    the planner's service) and hands back the new plan with :meth:`provide_plan`, which is then
+    executed from where the gripper stands, or the reason with :meth:`fail_replan`
+    (``REPLAN_FAILED``). Cancel and abort work while it waits. With ``max_replans`` 0 it behaves
+    exactly as the ``PlanExecutor``.
+
+    The log (:attr:`events`) is every plan's log in turn with ``replan`` entries (the request, with
+    the belief) and ``replanned`` entries (the new plan) between them; :attr:`visited_nodes` and
+    :attr:`branches_taken` run through the plans in order (node ids of each plan).
 
     Args:
-        plan: The plan that failed (its planner name, proprioception and node particles are used).
-        scenario: The scenario (goal, planner settings).
-        observation: What was sensed.
-        seed: Seed of the re-sampling and of the planner.
-        time_budget: Planning time budget [s, wall clock].
+        plan: The plan.
+        config: Executor parameters.
+        scenario: The scenario (the replanning belief's world, gripper, model and particle count).
+        max_replans: Replans allowed (>= 0).
+        seed: Seed of the re-sampling and of the replans' planner seeds.
         settings: Re-sampling settings.
-        plan_index: Index of ``plan`` among the execution's plans (recorded).
+    """
+
+    def __init__(self, plan: Plan, config: ExecutorConfig | None, scenario: Scenario, max_replans: int,
+                 seed: int = 0, settings: ReplanSettings | None = None) -> None:
+        if max_replans < 0:
+            raise ProblemError('max_replans', f'must be >= 0, got {max_replans!r}')
+        self.config = config
+        self.scenario = scenario
+        self.max_replans = int(max_replans)
+        self.settings = settings if settings is not None else ReplanSettings()
+        self.seed = int(seed)
+        self.executors: list[PlanExecutor] = [PlanExecutor(plan, config)]
+        self.records: list[ReplanRecord] = []
+        self._request: ReplanRequest | None = None
+        self._final: tuple[ExecutionState, ExecutionErrorCode, str] | None = None
+        self._done_events: list[ExecutorEvent] = []
+        self._live: PlanExecutor | None = self.executors[0]
+        self._last_now = math.nan
+
+    # ------------------------------------------------------------------ the PlanExecutor interface
+    @property
+    def current(self) -> PlanExecutor:
+        """The executor of the current plan."""
+        return self.executors[-1]
+
+    @property
+    def plan(self) -> Plan:
+        """The current plan."""
+        return self.current.plan
+
+    @property
+    def request(self) -> ReplanRequest | None:
+        """The plan wanted now, or None."""
+        return self._request
+
+    @property
+    def state(self) -> ExecutionState:
+        """As :attr:`PlanExecutor.state`; ``EXECUTING`` while a plan is wanted."""
+        if self._final is not None:
+            return self._final[0]
+        if self._request is not None:
+            return ExecutionState.EXECUTING
+        return self.current.state
+
+    @property
+    def error_code(self) -> ExecutionErrorCode:
+        """``NONE`` unless execution failed or was canceled."""
+        return self._final[1] if self._final is not None else self.current.error_code
+
+    @property
+    def error_msg(self) -> str:
+        """Readable reason of the failure, empty otherwise."""
+        return self._final[2] if self._final is not None else self.current.error_msg
+
+    @property
+    def current_node(self) -> int:
+        """The node of the current plan execution has reached last."""
+        return self.current.current_node
+
+    @property
+    def events(self) -> list[ExecutorEvent]:
+        """The log of every plan with the replans between them (append-only)."""
+        return self._done_events + (self._live.events if self._live is not None else [])
+
+    @property
+    def visited_nodes(self) -> list[int]:
+        """Nodes reached, through every plan in turn."""
+        return [node for executor in self.executors for node in executor.visited_nodes]
+
+    @property
+    def branches_taken(self) -> list[str]:
+        """Branch decisions, through every plan in turn."""
+        return [text for executor in self.executors for text in executor.branches_taken]
+
+    @property
+    def status_text(self) -> str:
+        """One line of progress."""
+        if self._request is not None:
+            return (f'replanning {self._request.observation.describe()} (plan {self._request.plan_index + 1}, '
+                    f'replan {len(self.records) + 1} of {self.max_replans})')
+        return self.current.status_text
+
+    def start(self, now: float) -> ExecutionState:
+        """Validate the plan and begin (see :meth:`PlanExecutor.start`)."""
+        self._last_now = float(now)
+        return self.current.start(now)
+
+    def update(self, now: float, sensed: SensedContacts) -> Twist:
+        """Advance execution (see :meth:`PlanExecutor.update`); zero twist while a plan is wanted."""
+        self._last_now = float(now)
+        if self._final is not None or self._request is not None:
+            return ZERO_TWIST
+        twist = self.current.update(now, sensed)
+        if self.current.state is ExecutionState.FAILED:
+            self._on_failure(float(now))
+            return ZERO_TWIST
+        return twist
+
+    def cancel(self, now: float | None = None, code: ExecutionErrorCode = ExecutionErrorCode.CANCELED,
+               message: str = 'canceled') -> Twist:
+        """Stop (see :meth:`PlanExecutor.cancel`), also while a plan is wanted."""
+        if self._request is not None:
+            self._end_waiting(self._last_now if now is None else float(now), ExecutionState.CANCELED, code, message)
+            return ZERO_TWIST
+        return self.current.cancel(now, code, message)
+
+    def abort(self, now: float, code: ExecutionErrorCode, message: str) -> Twist:
+        """Fail from outside (see :meth:`PlanExecutor.abort`), also while a plan is wanted."""
+        if self._request is not None:
+            self._end_waiting(float(now), ExecutionState.FAILED, code, message)
+            return ZERO_TWIST
+        return self.current.abort(now, code, message)
+
+    def describe_events(self) -> str:
+        """The log as readable lines."""
+        return '\n'.join(f'[{e.time:8.3f} s] {e.kind:9s} {e.message}' for e in self.events)
+
+    # ------------------------------------------------------------------ replanning
+    def provide_plan(self, plan: Plan, now: float, planning_time: float = math.nan) -> ExecutionState:
+        """Go on with ``plan``, the answer to :attr:`request`, from the gripper's pose now.
+
+        Returns:
+            The state after starting it (``FAILED`` with ``REPLAN_FAILED`` for a plan that cannot
+            be executed).
+        """
+        request = self._require_request()
+        executor = PlanExecutor(plan, self.config)
+        record = ReplanRecord(request.time, request.plan_index, request.observation, request.belief,
+                              PlannerStatus.EXACT_SOLUTION.value, planning_time, len(plan.nodes),
+                              f'replanned {request.observation.describe()}: a plan of {len(plan.nodes)} nodes '
+                              f'({len(plan.branch_points)} branch points)'
+                              + ('' if math.isnan(planning_time) else f' in {planning_time:.2f} s'))
+        self.records.append(record)
+        self._request = None
+        self._done_events.append(ExecutorEvent(float(now), 'replanned', request.observation.node, record.message,
+                                               {'plan': len(self.executors), 'nodes': len(plan.nodes)}))
+        self.executors.append(executor)
+        self._live = executor
+        state = executor.start(now)
+        if state is ExecutionState.FAILED:
+            self._finish(float(now), ExecutionErrorCode.REPLAN_FAILED, f'the new plan cannot be executed: '
+                         f'{executor.error_msg}')
+        return self.state
+
+    def fail_replan(self, now: float, status: str, message: str, planning_time: float = math.nan) -> None:
+        """No plan came for :attr:`request`: fail with ``REPLAN_FAILED`` and ``message`` (the planner's error)."""
+        request = self._require_request()
+        self.records.append(ReplanRecord(request.time, request.plan_index, request.observation, request.belief,
+                                         status, planning_time, 0, message))
+        self._request = None
+        failed = self.current.error_msg
+        self._finish(float(now), ExecutionErrorCode.REPLAN_FAILED,
+                     f'replanning {request.observation.describe()} failed: {message} (the plan had stopped: {failed})')
+
+    def _require_request(self) -> ReplanRequest:
+        if self._request is None:
+            raise ReplanError('no plan was asked for')
+        return self._request
+
+    def _on_failure(self, now: float) -> None:
+        """The current plan failed: ask for a new one when it is an unmatched signature and replans remain."""
+        executor = self.current
+        if executor.error_code is not ExecutionErrorCode.NO_MATCHING_BRANCH or self.max_replans == 0:
+            return
+        observation = observation_from_executor(executor)
+        if observation is None:
+            return
+        if len(self.records) >= self.max_replans:
+            self._final = (ExecutionState.FAILED, ExecutionErrorCode.NO_MATCHING_BRANCH,
+                           f'{executor.error_msg} (no replan left: {len(self.records)} of max_replans '
+                           f'{self.max_replans} made)')
+            return
+        index = len(self.records)
+        rng = np.random.default_rng(np.random.SeedSequence([REPLAN_SALT, self.seed, index, 0]))
+        plan = executor.plan
+        self._done_events.extend(executor.events)
+        self._live = None
+        try:
+            belief = observed_belief(self.scenario, plan.nodes[observation.node].particles, observation, rng,
+                                     self.settings, plan.proprioception, plan.travel_resolution)
+        except ReplanError as error:
+            self.records.append(ReplanRecord(now, len(self.executors) - 1, observation, None, 'no_belief', 0.0, 0,
+                                             str(error)))
+            self._finish(now, ExecutionErrorCode.REPLAN_FAILED, f'{error} (the plan had stopped: {executor.error_msg})')
+            return
+        seed = int(np.random.SeedSequence([REPLAN_SALT, self.seed, index, 1]).generate_state(1, np.uint32)[0]) or 1
+        self._request = ReplanRequest(observation, belief, len(self.executors) - 1, seed, now)
+        message = f'replanning {observation.describe()} from {belief.describe()}'
+        self._done_events.append(ExecutorEvent(now, 'replan', observation.node, message,
+                                               {'plan': len(self.executors) - 1, 'sensed': sorted(observation.keys),
+                                                'travel': observation.travel, 'fallback': belief.fallback,
+                                                'explained': belief.explained}))
+        _LOG.info('[%.3f s] %s', now, message)
+
+    def _end_waiting(self, now: float, state: ExecutionState, code: ExecutionErrorCode, message: str) -> None:
+        """Cancel or abort while a plan is wanted."""
+        request = self._require_request()
+        self.records.append(ReplanRecord(request.time, request.plan_index, request.observation, request.belief,
+                                         'canceled', math.nan, 0, f'{code.name}: {message}'))
+        self._request = None
+        self._final = (state, code, message)
+        kind = 'canceled' if state is ExecutionState.CANCELED else 'failed'
+        self._done_events.append(ExecutorEvent(now, kind, self.current.current_node, f'{code.name}: {message}',
+                                               {'code': int(code)}))
+
+    def _finish(self, now: float, code: ExecutionErrorCode, message: str) -> None:
+        self._final = (ExecutionState.FAILED, code, message)
+        if self._live is not None:
+            self._done_events.extend(self._live.events)
+            self._live = None
+        self._done_events.append(ExecutorEvent(now, 'failed', self.current.current_node, f'{code.name}: {message}',
+                                               {'code': int(code)}))
+        _LOG.warning('[%.3f s] %s: %s', now, code.name, message)
+
+
+def answer_in_process(executor: ReplanningExecutor, time_budget: float, now: float) -> ReplanRecord:
+    """Plan for ``executor``'s request with the current plan's planner, in this process, and hand the answer over.
+
+    Args:
+        executor: An executor with a :attr:`~ReplanningExecutor.request`.
+        time_budget: Planning time budget [s, wall clock].
+        now: The executor's time [s] (the new plan starts then).
 
     Returns:
-        The :class:`ReplanOutcome` (never raises for a belief or planning failure: the record says why).
+        The record of the replan (:attr:`ReplanRecord.succeeded` tells whether a plan came).
+
+    Raises:
+        ReplanError: when the executor wants no plan.
     """
-    settings = settings if settings is not None else ReplanSettings()
-    rng = np.random.default_rng(seed)
-    try:
-        belief = observed_belief(scenario, plan.nodes[observation.node].particles, observation, rng, settings,
-                                 plan.proprioception, plan.travel_resolution)
-    except ReplanError as error:
-        return ReplanOutcome(ReplanRecord(observation.time, plan_index, observation, None, 'no_belief', 0.0, 0,
-                                          str(error)))
-    planner = make_planner(plan.planner, Problem(scenario, start=belief.particles, seed=seed), seed=seed)
+    request = executor.request
+    if request is None:
+        raise ReplanError('the executor wants no plan')
+    planner = make_planner(executor.plan.planner, Problem(executor.scenario, start=request.belief.particles,
+                                                          seed=request.seed), seed=request.seed)
     started = time.perf_counter()
     status = planner.solve(Termination(time_budget=time_budget))
     elapsed = time.perf_counter() - started
-    if not status:
+    if status:
+        executor.provide_plan(planner.plan(), now, elapsed)
+    else:
         reason = str(planner.error) if planner.error is not None else (
             f'no plan within {time_budget:g} s ({planner.statistics.iterations} iterations)')
-        message = f'replanning {observation.describe()} from {belief.describe()} failed ({status.value}): {reason}'
-        return ReplanOutcome(ReplanRecord(observation.time, plan_index, observation, belief, status.value, elapsed, 0,
-                                          message))
-    new_plan = planner.plan()
-    message = (f'replanned {observation.describe()} from {belief.describe()}: a plan of {len(new_plan.nodes)} '
-               f'nodes in {elapsed:.2f} s')
-    return ReplanOutcome(ReplanRecord(observation.time, plan_index, observation, belief, status.value, elapsed,
-                                      len(new_plan.nodes), message), new_plan)
+        executor.fail_replan(now, status.value, f'{status.value}: {reason}', elapsed)
+    return executor.records[-1]

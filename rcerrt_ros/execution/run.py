@@ -38,7 +38,7 @@ from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.execution.events import ContactEvent, ContactEventDetector, SensedContacts
 from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig, PlanExecutor,
                                            PrimitiveController, PrimitivePhase, PrimitiveResult)
-from rcerrt_ros.execution.replan import ReplanRecord, ReplanSettings, observation_from_executor, replan_in_process
+from rcerrt_ros.execution.replan import ReplanRecord, ReplanSettings, ReplanningExecutor, answer_in_process
 from rcerrt_ros.execution.trace import ExecutionTrace
 from rcerrt_ros.planning.belief import sample_start_particles
 from rcerrt_ros.planning.contact import ContactModel
@@ -49,9 +49,6 @@ from rcerrt_ros.planning.simulation import Action, ForwardSimulator
 from rcerrt_ros.sim.gripper_world import GripperWorld
 
 _LOG = logging.getLogger(__name__)
-
-#: Mixed into the seeds of an execution's replans (their streams differ from the motion noise's).
-REPLAN_SALT = 0x7E91
 
 
 def sample_true_start(scenario: Scenario, rng: np.random.Generator, model: ContactModel | None = None) -> np.ndarray:
@@ -364,63 +361,46 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
                            goal={'min': [float(v) for v in scenario.goal.lower],
                                  'max': [float(v) for v in scenario.goal.upper]},
                            sample_rate=1.0 / (steps_per_sample * dt))
-    executor = PlanExecutor(plan, config)
+    executor = ReplanningExecutor(plan, config, scenario, max_replans, seed=seed, settings=replan_settings)
     executor.start(world.time)
-    segments = [_Segment(executor)]
-    replans: list[ReplanRecord] = []
-    final_code, final_msg = ExecutionErrorCode.NONE, ''
+    segments: list[_Segment] = []
 
     factor = np.ones(3)
     last_twist: tuple[float, ...] | None = None
     last_applied: tuple[float, ...] | None = None
     trace.poses.append([world.time, *[float(v) for v in world.pose()]])
-    while True:
-        segment = segments[-1]
-        executor = segment.executor
-        while executor.state is ExecutionState.EXECUTING:
-            if world.time >= limit:
-                executor.abort(world.time, ExecutionErrorCode.TIMEOUT,
-                               f'execution exceeded {limit:.1f} s of simulated time')
-                break
-            twist = executor.update(world.time, gripper.sensed())
-            _absorb_executor_events(segment, len(segments) - 1, world, trace, rng, noise_std)
-            factor = segment.records[-1]['factor'] if segment.records else factor
-            command = twist.as_array()
-            applied = command * factor
-            key = tuple(command)
-            if key != last_twist:
-                trace.twists.append([world.time, *[float(v) for v in command]])
-                last_twist = key
-            if tuple(applied) != last_applied:
-                trace.applied_twists.append([world.time, *[float(v) for v in applied]])
-                last_applied = tuple(applied)
-            if executor.state is not ExecutionState.EXECUTING:
-                break
-            for event, pose in gripper.advance(applied, steps_per_update, trace.poses, steps_per_sample):
-                trace.contact_events.append({'t': event.stamp, 'sensor': event.sensor, 'side': event.side,
-                                             'normal': [float(v) for v in event.normal], 'force': event.force,
-                                             'in_contact': event.in_contact, 'pose': [float(v) for v in pose]})
-        _absorb_executor_events(segment, len(segments) - 1, world, trace, rng, noise_std)
-        final_code, final_msg = executor.error_code, executor.error_msg
-        observation = observation_from_executor(executor) if len(replans) < max_replans else None
-        if observation is None:
+    while executor.state is ExecutionState.EXECUTING:
+        if world.time >= limit:
+            executor.abort(world.time, ExecutionErrorCode.TIMEOUT,
+                           f'execution exceeded {limit:.1f} s of simulated time')
             break
-        # The gripper stands still (zero twist) while the planner runs; it takes no simulated time.
-        world.set_command(0.0, 0.0, 0.0)
-        outcome = replan_in_process(executor.plan, scenario, observation, _replan_seed(seed, len(replans)),
-                                    replan_time_budget, replan_settings, plan_index=len(segments) - 1)
-        replans.append(outcome.record)
-        trace.replans.append(outcome.record.to_dict())
-        _LOG.log(logging.INFO if outcome.plan is not None else logging.WARNING, '[%.3f s] %s', world.time,
-                 outcome.record.message)
-        if outcome.plan is None:
-            final_code = ExecutionErrorCode.REPLAN_FAILED
-            final_msg = f'{outcome.record.message} (the plan had stopped: {executor.error_msg})'
+        twist = executor.update(world.time, gripper.sensed())
+        _absorb_executor_events(executor, segments, world, trace, rng, noise_std)
+        if executor.request is not None:
+            # The gripper stands still (zero twist) while the planner runs; it takes no simulated time,
+            # and the new plan starts at once.
+            world.set_command(0.0, 0.0, 0.0)
+            record = answer_in_process(executor, replan_time_budget, world.time)
+            trace.replans.append(record.to_dict())
+            if max_sim_time is None:
+                limit = world.time + _default_sim_time(executor.plan, config)
+            continue
+        factor = segments[-1].records[-1]['factor'] if segments[-1].records else factor
+        command = twist.as_array()
+        applied = command * factor
+        key = tuple(command)
+        if key != last_twist:
+            trace.twists.append([world.time, *[float(v) for v in command]])
+            last_twist = key
+        if tuple(applied) != last_applied:
+            trace.applied_twists.append([world.time, *[float(v) for v in applied]])
+            last_applied = tuple(applied)
+        if executor.state is not ExecutionState.EXECUTING:
             break
-        segments.append(_Segment(PlanExecutor(outcome.plan, config)))
-        segments[-1].executor.start(world.time)
-        if max_sim_time is None:
-            limit = world.time + _default_sim_time(outcome.plan, config)
+        for event, pose in gripper.advance(applied, steps_per_update, trace.poses, steps_per_sample):
+            trace.contact_events.append({'t': event.stamp, 'sensor': event.sensor, 'side': event.side,
+                                         'normal': [float(v) for v in event.normal], 'force': event.force,
+                                         'in_contact': event.in_contact, 'pose': [float(v) for v in pose]})
     world.set_command(0.0, 0.0, 0.0)
     if trace.twists and any(trace.twists[-1][1:]):
         trace.twists.append([world.time, 0.0, 0.0, 0.0])
@@ -436,76 +416,71 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
     in_goal = bool(goal.contains(final[None, :])[0])
     error = final - goal.center
     error[2] = float(wrap_angle(error[2]))
-    state = executor.state if final_code is not ExecutionErrorCode.REPLAN_FAILED else ExecutionState.FAILED
-    success = in_goal and state is ExecutionState.SUCCEEDED
+    success = in_goal and executor.state is ExecutionState.SUCCEEDED
     wall = time.perf_counter() - wall_start
-    log = _combined_log(segments, replans)
-    visited = [node for segment in segments for node in segment.executor.visited_nodes]
-    branches = [text for segment in segments for text in segment.executor.branches_taken]
-    trace.executor_log = [dict(entry) for entry in log]
-    trace.outcome = {'success': success, 'in_goal': in_goal, 'state': state.value,
-                     'error_code': int(final_code), 'error_name': final_code.name,
-                     'error_msg': final_msg, 'final_pose': [float(v) for v in final],
-                     'pose_error': [float(v) for v in error], 'visited_nodes': visited,
-                     'branches_taken': branches, 'replans': len(replans), 'sim_time': world.time, 'wall_time': wall}
+    trace.executor_log = _tagged_log(executor)
+    trace.outcome = {'success': success, 'in_goal': in_goal, 'state': executor.state.value,
+                     'error_code': int(executor.error_code), 'error_name': executor.error_code.name,
+                     'error_msg': executor.error_msg, 'final_pose': [float(v) for v in final],
+                     'pose_error': [float(v) for v in error], 'visited_nodes': executor.visited_nodes,
+                     'branches_taken': executor.branches_taken, 'replans': len(executor.records),
+                     'sim_time': world.time, 'wall_time': wall}
     _LOG.info('execution from %s: %s (%s) in %.1f s simulated, %.2f s wall, %d replan(s); final pose error %s',
-              np.round(start, 3).tolist(), 'success' if success else 'failure', state.value, world.time,
-              wall, len(replans), np.round(error, 3).tolist())
-    return ExecutionResult(success=success, in_goal=in_goal, state=state, error_code=final_code,
-                           error_msg=final_msg, true_start=start, final_pose=final, pose_error=error,
-                           position_error=float(np.linalg.norm(error[:2])), branches_taken=branches,
-                           visited_nodes=visited, trace=trace, wall_time=wall, sim_time=world.time,
-                           events_text='\n'.join(f'[{e["time"]:8.3f} s] {e["kind"]:9s} {e["message"]}' for e in log),
-                           primitives=executed, replans=replans, plans=[s.executor.plan for s in segments])
+              np.round(start, 3).tolist(), 'success' if success else 'failure', executor.state.value, world.time,
+              wall, len(executor.records), np.round(error, 3).tolist())
+    return ExecutionResult(success=success, in_goal=in_goal, state=executor.state, error_code=executor.error_code,
+                           error_msg=executor.error_msg, true_start=start, final_pose=final, pose_error=error,
+                           position_error=float(np.linalg.norm(error[:2])),
+                           branches_taken=executor.branches_taken, visited_nodes=executor.visited_nodes,
+                           trace=trace, wall_time=wall, sim_time=world.time, events_text=executor.describe_events(),
+                           primitives=executed, replans=list(executor.records),
+                           plans=[e.plan for e in executor.executors])
 
 
 @dataclass
 class _Segment:
-    """One plan of an execution (the original, then one per successful replan) and its primitive records."""
+    """One plan's executor in an execution (the original, then one per replan) and its primitive records."""
 
     executor: PlanExecutor
     records: list[dict[str, Any]] = field(default_factory=list)
     seen: int = 0
 
 
-def _replan_seed(seed: int, index: int) -> int:
-    """Seed of replan ``index`` of the execution seeded ``seed`` (independent of the motion noise stream)."""
-    return int(np.random.SeedSequence([REPLAN_SALT, int(seed), index]).generate_state(1, np.uint32)[0])
-
-
-def _combined_log(segments: list[_Segment], replans: list[ReplanRecord]) -> list[dict[str, Any]]:
-    """Every plan's executor log in order, with a ``replan`` entry (``node`` -1 after a failure) between plans."""
-    log: list[dict[str, Any]] = []
-    for index, segment in enumerate(segments):
-        log.extend(dict(event.to_dict(), plan=index) for event in segment.executor.events)
-        if index < len(replans):
-            record = replans[index]
-            log.append({'time': record.time, 'kind': 'replan', 'node': record.observation.node,
-                        'message': record.message, 'data': record.to_dict(), 'plan': index})
+def _tagged_log(executor: ReplanningExecutor) -> list[dict[str, Any]]:
+    """The executor's log as dicts, each with the index of the plan it belongs to (``plan``)."""
+    log, plan = [], 0
+    for event in executor.events:
+        if event.kind == 'replanned':
+            plan += 1
+        log.append(dict(event.to_dict(), plan=plan))
     return log
 
 
-def _absorb_executor_events(segment: _Segment, plan_index: int, world: GripperWorld, trace: ExecutionTrace,
-                            rng: np.random.Generator, noise_std: np.ndarray) -> None:
-    """Copy the executor's new actions and branch choices into the trace (with the true pose)."""
+def _absorb_executor_events(executor: ReplanningExecutor, segments: list[_Segment], world: GripperWorld,
+                            trace: ExecutionTrace, rng: np.random.Generator, noise_std: np.ndarray) -> None:
+    """Copy the new actions and branch choices of every plan's executor into the trace (with the true pose)."""
     pose = [float(v) for v in world.pose()]
-    executor, primitives = segment.executor, segment.records
-    for event in executor.events[segment.seen:]:
-        if event.kind == 'action':
-            noise = rng.standard_normal(3) * noise_std if np.any(noise_std > 0.0) else np.zeros(3)
-            trace.actions.append({'t': event.time, 'node': event.node, 'targets': list(event.data['targets']),
-                                  'type': event.data['type'], 'motion': list(event.data['motion']), 'pose': pose,
-                                  'plan': plan_index})
-            primitives.append({'node': event.node, 'start_pose': np.array(pose), 'factor': 1.0 + noise,
-                               'noise': noise, 'start_keys': frozenset(event.data['start_keys'])})
-        elif event.kind == 'signature' and primitives:
-            primitives[-1]['end_pose'] = np.array(pose)
-            primitives[-1]['sensed'] = frozenset(event.data['keys'])
-        elif event.kind == 'branch':
-            trace.branch_decisions.append({'t': event.time, 'node': event.node, 'child': event.data['child'],
-                                           'keys': list(event.data['keys']), 'text': event.message, 'pose': pose,
-                                           'plan': plan_index})
-    segment.seen = len(executor.events)
+    for plan_index, plan_executor in enumerate(executor.executors):
+        if plan_index == len(segments):
+            segments.append(_Segment(plan_executor))
+        segment = segments[plan_index]
+        primitives = segment.records
+        for event in plan_executor.events[segment.seen:]:
+            if event.kind == 'action':
+                noise = rng.standard_normal(3) * noise_std if np.any(noise_std > 0.0) else np.zeros(3)
+                trace.actions.append({'t': event.time, 'node': event.node, 'targets': list(event.data['targets']),
+                                      'type': event.data['type'], 'motion': list(event.data['motion']),
+                                      'pose': pose, 'plan': plan_index})
+                primitives.append({'node': event.node, 'start_pose': np.array(pose), 'factor': 1.0 + noise,
+                                   'noise': noise, 'start_keys': frozenset(event.data['start_keys'])})
+            elif event.kind == 'signature' and primitives:
+                primitives[-1]['end_pose'] = np.array(pose)
+                primitives[-1]['sensed'] = frozenset(event.data['keys'])
+            elif event.kind == 'branch':
+                trace.branch_decisions.append({'t': event.time, 'node': event.node, 'child': event.data['child'],
+                                               'keys': list(event.data['keys']), 'text': event.message,
+                                               'pose': pose, 'plan': plan_index})
+        segment.seen = len(plan_executor.events)
 
 
 def _executed_primitives(segment: _Segment, scenario: Scenario, config: ExecutorConfig,
