@@ -363,7 +363,8 @@ def test_the_replan_option_is_recorded_per_row(tiny_csv: Path, tmp_path: Path) -
     assert row['execution_successes_without_replan'] <= row['execution_successes']
     if row['replans'] == 0:
         assert row['execution_successes_without_replan'] == row['execution_successes']
-    assert rows[0]['max_replans'] == 0 and rows[0]['execution_successes_without_replan'] == rows[0]['execution_successes']
+    first = rows[0]
+    assert first['max_replans'] == 0 and first['execution_successes_without_replan'] == first['execution_successes']
 
 
 # ---------------------------------------------------------------------------------------------- results file

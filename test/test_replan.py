@@ -108,7 +108,7 @@ def test_settings_are_validated() -> None:
         ReplanSettings(min_std=(0.1, -1.0, 0.0))
 
 
-# ---------------------------------------------------------------------------------------------- the planner from contact
+# ------------------------------------------------------------------------------------------- the planner from contact
 
 def test_planner_accepts_a_start_in_contact_and_senses_it_at_the_root(scenario: Scenario, model: ContactModel) -> None:
     belief = observed_belief(scenario, _node_particles(), _down(LEFT_TIP), np.random.default_rng(1))

@@ -219,7 +219,8 @@ def plot_replanning_gain(summaries: Sequence[GroupSummary], path: Path) -> Path:
                      label=None if labelled else f'{series.removesuffix("+replan")} with replanning')
             labelled = True
             axes.text(x, max(100 * s.execution_success, 100 * s.execution_success_without_replan) + 2,
-                      f'+{s.rescued} of {s.executions}\n({s.executed_trials} plan{"s" if s.executed_trials != 1 else ""})',
+                      f'+{s.rescued} of {s.executions}\n'
+                      f'({s.executed_trials} plan{"s" if s.executed_trials != 1 else ""})',
                       ha='center', va='bottom', fontsize=7)
     layout.decorate(axes)
     axes.set_ylim(0, 125)

@@ -8,8 +8,9 @@ crashed) are run again, and when a key has several rows the last one counts. The
 executions is not part of the key: resuming with another ``--executions`` keeps the finished
 trials as they are.
 
-Values: booleans are ``true``/``false``, a missing number (no plan, nothing executed) is an empty
-cell, ``branches_taken`` and ``execution_failures`` are compact JSON objects.
+Values: booleans are ``true``/``false`` (a missing one ``false``), a missing number (no plan,
+nothing executed) is an empty cell, ``branches_taken`` and ``execution_failures`` are compact JSON
+objects.
 """
 
 from __future__ import annotations
@@ -126,10 +127,10 @@ def series_label(row: dict[str, Any]) -> str:
 
 def format_value(kind: str, value: Any) -> str:
     """One cell's text."""
-    if value is None:
-        return ''
     if kind == 'bool':
         return 'true' if value else 'false'
+    if value is None:
+        return ''
     if kind == 'float':
         number = float(value)
         return '' if math.isnan(number) else repr(number)

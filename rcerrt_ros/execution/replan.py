@@ -45,7 +45,7 @@ import numpy as np
 from rcerrt_ros.exceptions import ExecutionError, ProblemError
 from rcerrt_ros.execution.events import SensedContacts
 from rcerrt_ros.execution.executor import (ZERO_TWIST, ExecutionErrorCode, ExecutionState, ExecutorConfig,
-                                           ExecutorEvent, PlanExecutor, Twist)
+                                           ExecutorEvent, PlanExecutor, PrimitiveController, PrimitiveResult, Twist)
 from rcerrt_ros.planning.belief import belief_covariance, belief_mean, sample_gaussian
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.plan import Plan
@@ -138,7 +138,8 @@ class ReplanSettings:
             if not (math.isfinite(value) and valid):
                 raise ProblemError(f'replan.{name}', f'must be a finite number > 0, got {value!r}')
         if any(not math.isfinite(v) or v <= 0.0 for v in self.fallback_inflations):
-            raise ProblemError('replan.fallback_inflations', f'must be finite numbers > 0, got {self.fallback_inflations!r}')
+            raise ProblemError('replan.fallback_inflations',
+                               f'must be finite numbers > 0, got {self.fallback_inflations!r}')
         if len(self.min_std) != 3 or any(not math.isfinite(v) or v < 0.0 for v in self.min_std):
             raise ProblemError('replan.min_std', f'must be 3 finite numbers >= 0, got {self.min_std!r}')
         for name in ('candidates', 'rounds'):
@@ -161,6 +162,8 @@ class ObservedBelief:
         inflation: The proposal spread that produced the belief (times the std).
         simulated: Proposals simulated.
         consistent: Proposals (and node particles) that explained the observation.
+        refined: With the fallback: how many proposals of the wide spread explained it, around
+            which it re-sampled again with :attr:`ReplanSettings.inflation` (0: not needed).
     """
 
     particles: np.ndarray
@@ -171,6 +174,7 @@ class ObservedBelief:
     inflation: float
     simulated: int
     consistent: int
+    refined: int = 0
 
     @property
     def mean(self) -> np.ndarray:
@@ -189,6 +193,8 @@ class ObservedBelief:
         if self.fallback:
             source = (f'no node particle explains it: re-sampled around the node belief with its spread x'
                       f'{self.inflation:g}')
+            if self.refined:
+                source += f', then around the {self.refined} found'
         else:
             source = (f'{self.explained} of {self.node_particles} node particles explain it, re-sampled around '
                       f'them with their spread x{self.inflation:g}')
@@ -277,44 +283,91 @@ def observed_belief(scenario: Scenario, node_particles: np.ndarray, observation:
     if len(particles) == 0 or not np.all(np.isfinite(particles)):
         raise ReplanError('node particles: expected a non-empty array of finite (x, y, theta)')
     explainer = _Explainer(scenario, observation, travel_resolution if proprioception else None, rng)
-    ends, bits, ok = explainer.explain(particles)
-    explained = int(ok.sum())
-    pool_configs, pool_bits = [ends[ok]], [bits[ok]]
+    pool = _Pool()
+    pool.add(particles, *explainer.explain(particles))
+    explained = pool.consistent
     if explained:
-        stages, centre, fallback = (settings.inflation,), particles[ok], False
+        stages, centre, fallback = (settings.inflation,), pool.starts(), False
     else:
         stages, centre, fallback = settings.fallback_inflations, particles, True
-    simulated, consistent, inflation = 0, explained, stages[0]
-    for inflation in stages:
+    inflation = _resample(explainer, pool, centre, stages, settings, wanted)
+    if pool.consistent == 0:
+        spreads = ', '.join(f'x{v:g}' for v in stages)
+        raise ReplanError(f'no configuration explains the observation {observation.describe()}: none of the node\'s '
+                          f'{len(particles)} particles, nor {pool.simulated} proposals around the node belief (spread '
+                          f'{spreads})')
+    refined = 0
+    if fallback and pool.largest().size < wanted:
+        # Few proposals of the wide spread explain it: re-sample around those, as around explaining particles.
+        refined = pool.consistent
+        _resample(explainer, pool, pool.starts(), (settings.inflation,), settings, wanted)
+    members = pool.largest()
+    if len(members) > wanted:
+        members = np.sort(rng.choice(members, size=wanted, replace=False))
+    belief = ObservedBelief(particles=pool.ends()[members].copy(),
+                            contact_state=tuple(explainer.model.describe_pairs(pool.bits()[members[0]])),
+                            explained=explained, node_particles=len(particles), fallback=fallback,
+                            inflation=inflation, simulated=pool.simulated, consistent=pool.consistent,
+                            refined=refined)
+    _LOG.info('replanning belief %s: %s', observation.describe(), belief.describe())
+    return belief
+
+
+class _Pool:
+    """Configurations that explain the observation: where they started (before the action) and ended."""
+
+    def __init__(self) -> None:
+        self._starts: list[np.ndarray] = []
+        self._ends: list[np.ndarray] = []
+        self._bits: list[np.ndarray] = []
+        self.simulated = 0
+        self.consistent = 0
+
+    def add(self, starts: np.ndarray, ends: np.ndarray, bits: np.ndarray, ok: np.ndarray) -> None:
+        """Keep the configurations (before and after the action) flagged ``ok``."""
+        self._starts.append(starts[ok])
+        self._ends.append(ends[ok])
+        self._bits.append(bits[ok])
+        self.consistent += int(ok.sum())
+
+    def starts(self) -> np.ndarray:
+        """``(K, 3)`` configurations before the action."""
+        return np.concatenate(self._starts)
+
+    def ends(self) -> np.ndarray:
+        """``(K, 3)`` configurations after it."""
+        return np.concatenate(self._ends)
+
+    def bits(self) -> np.ndarray:
+        """``(K, NR, NW)`` contact states after it."""
+        return np.concatenate(self._bits)
+
+    def largest(self) -> np.ndarray:
+        """Indices of the members in the most common contact state."""
+        return _largest_group(self.bits())
+
+
+def _resample(explainer: _Explainer, pool: _Pool, centre: np.ndarray, inflations: tuple[float, ...],
+              settings: ReplanSettings, wanted: int) -> float:
+    """Propose around ``centre`` with each spread in turn, until the pool's largest contact state has
+    ``wanted`` members or the rounds run out; the next spread only while nothing explained it.
+
+    Returns:
+        The last spread used.
+    """
+    inflation = inflations[0]
+    for inflation in inflations:
         for _ in range(settings.rounds):
             candidates = explainer.proposals(centre, inflation, settings)
             if len(candidates) == 0:
                 continue
-            ends, bits, ok = explainer.explain(candidates)
-            simulated += len(candidates)
-            consistent += int(ok.sum())
-            pool_configs.append(ends[ok])
-            pool_bits.append(bits[ok])
-            if _largest_group(np.concatenate(pool_bits)).size >= wanted:
-                break
-        if consistent:
-            break
-    configs, all_bits = np.concatenate(pool_configs), np.concatenate(pool_bits)
-    if len(configs) == 0:
-        spreads = ', '.join(f'x{v:g}' for v in stages)
-        raise ReplanError(f'no configuration explains the observation {observation.describe()}: none of the node\'s '
-                          f'{len(particles)} particles, nor {simulated} proposals around the node belief (spread '
-                          f'{spreads})')
-    members = _largest_group(all_bits)
-    if len(members) > wanted:
-        members = np.sort(rng.choice(members, size=wanted, replace=False))
-    model = explainer.model
-    belief = ObservedBelief(particles=configs[members].copy(),
-                            contact_state=tuple(model.describe_pairs(all_bits[members[0]])),
-                            explained=explained, node_particles=len(particles), fallback=fallback,
-                            inflation=inflation, simulated=simulated, consistent=consistent)
-    _LOG.info('replanning belief %s: %s', observation.describe(), belief.describe())
-    return belief
+            pool.simulated += len(candidates)
+            pool.add(candidates, *explainer.explain(candidates))
+            if pool.largest().size >= wanted:
+                return inflation
+        if pool.consistent:
+            return inflation
+    return inflation
 
 
 def _largest_group(bits: np.ndarray) -> np.ndarray:
@@ -476,6 +529,26 @@ class ReplanningExecutor:
     def current_node(self) -> int:
         """The node of the current plan execution has reached last."""
         return self.current.current_node
+
+    @property
+    def target_nodes(self) -> list[int]:
+        """The nodes of the current plan the running primitive may arrive at (none while a plan is wanted)."""
+        return [] if self._request is not None else self.current.target_nodes
+
+    @property
+    def primitive(self) -> PrimitiveController | None:
+        """The primitive being executed, if any (see :attr:`PlanExecutor.primitive`)."""
+        return None if self._request is not None or self._final is not None else self.current.primitive
+
+    @property
+    def last_twist(self) -> Twist:
+        """The twist returned by the last update."""
+        return ZERO_TWIST if self._request is not None or self._final is not None else self.current.last_twist
+
+    @property
+    def primitive_results(self) -> list[PrimitiveResult]:
+        """What every primitive ended with, through every plan in turn."""
+        return [result for executor in self.executors for result in executor.primitive_results]
 
     @property
     def events(self) -> list[ExecutorEvent]:
