@@ -22,3 +22,9 @@ executor:
     normal_tolerance: 0.6       # [rad] chosen branches whose normals differ more are logged as warnings
     accept_unloaded: false      # true: accept signatures lacking expected contacts of pads sensing nothing
     execute_latest_plan: false  # true: execute every plan received on /rcerrt/plan as it arrives
+    replan_on_unexpected: false # true: every run replans on an event no branch matches (goals may ask too)
+    max_replans: 3              # replans allowed in one run
+    replan_time_budget: 20.0    # [s] planning time of one replan
+    replan_timeout: 10.0        # [s, wall clock] wait for the planner service, and for its answer beyond the budget
+    replan_seed: 1              # seed of the replanning beliefs and of the planner seeds asked for
+    planner_service: /rcerrt/compute_plan  # the planner's ComputePlan service

@@ -32,9 +32,11 @@ from rcerrt_msgs.msg import ContactEvent as ContactEventMsg, ExecutorStatus, Rea
 from rcerrt_ros.exceptions import ExecutionError, RcerrtError
 from rcerrt_ros.nodes import spin_node
 from rcerrt_ros.execution.events import DEFAULT_DEBOUNCE, DEFAULT_OFF_THRESHOLD, ContactEvent, ContactEventDetector
-from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig, PlanExecutor,
+from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig,
                                            Twist as CoreTwist, ZERO_TWIST)
+from rcerrt_ros.execution.replan import ReplanningExecutor
 from rcerrt_ros.nodes.conversions import plan_from_message
+from rcerrt_ros.nodes.replanning import ServiceReplanner
 from rcerrt_ros.planning.scenario import Scenario, load_scenario, resolve_scenario_path
 
 #: A latched topic: late subscribers get the last message.
@@ -82,7 +84,7 @@ class _Run:
     """One plan being executed: an action goal or the latest ``/rcerrt/plan``.
 
     Attributes:
-        executor: The ROS-free state machine.
+        executor: The ROS-free state machine (replanning when asked to).
         label: Name in log lines, e.g. ``goal 3f2a9c01`` or ``latest plan``.
         started: Node-clock time of the start [s].
         started_wall: Steady-clock time of the start [s].
@@ -93,7 +95,7 @@ class _Run:
         feedback_key: (current node, events seen) at the last feedback.
     """
 
-    executor: PlanExecutor
+    executor: ReplanningExecutor
     label: str
     started: float
     started_wall: float
@@ -120,8 +122,14 @@ class ExecutorNode(Node):
           carries success, error code and message, visited nodes and branches taken. A plan that
           cannot be executed gets ``INVALID_PLAN`` at once and leaves a running goal alone. A new
           valid goal pre-empts the running one: that one ends with ``PREEMPTED`` (aborted) after a
-          zero twist. Cancel: zero twist, ``CANCELED``. The ``replan_on_unexpected`` option is not
-          implemented yet (logged; the goal runs as without it).
+          zero twist. Cancel: zero twist, ``CANCELED``. Replanning: a goal with
+          ``replan_on_unexpected`` (or any run with the parameter ``replan_on_unexpected``) does not
+          end when a signature after a primitive matches no branch: the gripper stops (zero twist),
+          a belief consistent with the sensed event is built, the planner's ``planner_service`` is
+          asked for a plan from it (bounded by ``replan_time_budget`` + ``replan_timeout``), and the
+          new plan is executed from where the gripper stands, up to ``max_replans`` times; when
+          no plan comes the goal fails with ``REPLAN_FAILED`` and the planner's error in
+          ``error_msg``. Feedback and status say that it replans.
         * publishes ``/executor/status`` (rcerrt_msgs/ExecutorStatus, latched): state, current
           node and each step of the executor's log (action started, signature sensed, branch
           chosen ``node 4 -> 7 on left_fingertip.tip (0.00, 1.00)``, outcome).
@@ -172,7 +180,17 @@ class ExecutorNode(Node):
             warning; read-only.
         accept_unloaded (bool): also accept a signature lacking expected contacts of pads that sense
             nothing at all (exact matches are preferred); read-only.
-        execute_latest_plan (bool): execute every plan received on ``/rcerrt/plan``; settable.
+        execute_latest_plan (bool): execute every plan received on ``/rcerrt/plan``; settable (a
+            plan the planner published as the answer to a replan is not executed as a new run).
+        replan_on_unexpected (bool): replan in every run (latest-plan runs too), not only in goals
+            that ask for it; settable, read when a run starts.
+        max_replans (int): replans allowed in one run; read-only.
+        replan_time_budget (float): planning time of one replan [s]; read-only.
+        replan_timeout (float): [s, wall clock] how long to wait for the planner service to appear,
+            and for its answer beyond ``replan_time_budget``; read-only.
+        replan_seed (int): seed of the replanning beliefs and of the planner seeds asked for
+            (reproducible replans); read-only.
+        planner_service (str): the planner's ComputePlan service; read-only.
     """
 
     def __init__(self) -> None:
@@ -226,6 +244,7 @@ class ExecutorNode(Node):
                         '(exact matches preferred)', **read_only))
         self.declare_parameter('execute_latest_plan', False, ParameterDescriptor(
             description='execute every plan received on /rcerrt/plan as it arrives'))
+        self._declare_replan_parameters(read_only)
 
         self._log_handler = _RosLogHandler(self.get_logger().get_child('core'))
         core_logger = logging.getLogger('rcerrt_ros')
@@ -256,6 +275,10 @@ class ExecutorNode(Node):
         sensing = MutuallyExclusiveCallbackGroup()
         control = MutuallyExclusiveCallbackGroup()
         requests = ReentrantCallbackGroup()
+        self._replanner = ServiceReplanner(
+            self, self.get_parameter('planner_service').value, self.get_parameter('scenario').value,
+            self.get_parameter('replan_time_budget').value, self.get_parameter('replan_timeout').value,
+            MutuallyExclusiveCallbackGroup())
         self._twist_publisher = self.create_publisher(Twist, '/gripper/cmd_vel', 10)
         self._event_publisher = self.create_publisher(ContactEventMsg, '/executor/contact_events', 10)
         self._status_publisher = self.create_publisher(ExecutorStatus, '/executor/status', LATCHED)
@@ -277,6 +300,23 @@ class ExecutorNode(Node):
         self.get_logger().info(f'executor ready: scenario {self._scenario.name!r}, sensors {", ".join(sensors)}, '
                                f'control at {self.get_parameter("control_rate").value:g} Hz, speed '
                                f'{self._config.speed:g} m/s, contact above {self._detector.on_threshold:g} N')
+
+    def _declare_replan_parameters(self, read_only: dict) -> None:
+        """The replanning parameters (see the class docstring)."""
+        self.declare_parameter('replan_on_unexpected', False, ParameterDescriptor(
+            description='replan in every run on a contact event that matches no branch (goals may also ask)'))
+        self.declare_parameter('max_replans', 3, ParameterDescriptor(
+            description='replans allowed in one run', integer_range=[IntegerRange(from_value=1, to_value=100)],
+            **read_only))
+        self.declare_parameter('replan_time_budget', 20.0, ParameterDescriptor(
+            description='planning time of one replan [s]', floating_point_range=_range(0.01, 600.0), **read_only))
+        self.declare_parameter('replan_timeout', 10.0, ParameterDescriptor(
+            description='[s, wall clock] wait for the planner service to appear, and for its answer beyond '
+                        'replan_time_budget', floating_point_range=_range(0.1, 600.0), **read_only))
+        self.declare_parameter('replan_seed', 1, ParameterDescriptor(
+            description='seed of the replanning beliefs and of the planner seeds asked for', **read_only))
+        self.declare_parameter('planner_service', '/rcerrt/compute_plan', ParameterDescriptor(
+            description="the planner's ComputePlan service", **read_only))
 
     # ------------------------------------------------------------------ time
     def _now(self) -> float:
@@ -336,8 +376,12 @@ class ExecutorNode(Node):
         return ''
 
     # ------------------------------------------------------------------ runs
-    def _make_run(self, message: ReactivePlan, label: str, goal_handle: ServerGoalHandle | None) -> _Run:
+    def _make_run(self, message: ReactivePlan, label: str, goal_handle: ServerGoalHandle | None,
+                  replan: bool = False) -> _Run:
         """Translate and start a plan (the robot does not move before the next control update).
+
+        With ``replan`` (or the parameter ``replan_on_unexpected``) the run replans on a signature
+        that matches no branch.
 
         Raises:
             InvalidPlan: naming what is wrong with the plan.
@@ -349,8 +393,13 @@ class ExecutorNode(Node):
             plan = plan_from_message(message)
         except (RcerrtError, ValueError, TypeError, IndexError) as error:
             raise InvalidPlan(f'invalid plan: {error}') from error
-        run = _Run(PlanExecutor(plan, self._config), label, self._now(), time.monotonic(), goal_handle)
-        self.get_logger().info(f'{label}: a plan of {len(plan.nodes)} nodes ({len(plan.branch_points)} branch points)')
+        replan = replan or bool(self.get_parameter('replan_on_unexpected').value)
+        max_replans = int(self.get_parameter('max_replans').value) if replan else 0
+        executor = ReplanningExecutor(plan, self._config, self._scenario, max_replans,
+                                      seed=int(self.get_parameter('replan_seed').value))
+        run = _Run(executor, label, self._now(), time.monotonic(), goal_handle)
+        self.get_logger().info(f'{label}: a plan of {len(plan.nodes)} nodes ({len(plan.branch_points)} branch points)'
+                               + (f', replanning up to {max_replans} times' if replan else ''))
         run.executor.start(run.started)
         if run.executor.state is ExecutionState.FAILED:
             raise InvalidPlan(run.executor.error_msg)
@@ -396,6 +445,7 @@ class ExecutorNode(Node):
             self._run = None
             self._timer.cancel()
             self._watchdog.cancel()
+            self._replanner.drop()
         run.finished.set_result(True)
 
     def _on_control(self) -> None:
@@ -412,6 +462,8 @@ class ExecutorNode(Node):
                 received = list(self._received.values())
                 oldest = math.nan if any(math.isnan(v) for v in received) else min(received)
                 twist = run.executor.update(now, replace(self._detector.current(), stamp=oldest))
+                if run.executor.request is not None:
+                    self._replanner.poll(run.executor, now)
             if run.executor.state.terminal:
                 self._end(run)
                 return
@@ -469,12 +521,9 @@ class ExecutorNode(Node):
         goal = goal_handle.request
         label = f'goal {bytes(goal_handle.goal_id.uuid).hex()[:8]}'
         result = ExecutePlan.Result()
-        if goal.replan_on_unexpected:
-            self.get_logger().warning(f'{label}: replan_on_unexpected is not implemented yet; a contact event '
-                                      'that matches no branch ends the goal with NO_MATCHING_BRANCH')
         try:
             with self._lock:
-                run = self._make_run(goal.plan, label, goal_handle)
+                run = self._make_run(goal.plan, label, goal_handle, replan=bool(goal.replan_on_unexpected))
                 self._begin(run)
         except InvalidPlan as error:
             result.error_code = ExecutePlan.Result.INVALID_PLAN
@@ -510,6 +559,11 @@ class ExecutorNode(Node):
             self._latest_plan = message
         self.get_logger().info(f'received a plan of {len(message.nodes)} nodes on /rcerrt/plan')
         if self.get_parameter('execute_latest_plan').value:
+            with self._lock:
+                answer = self._replanner.is_answer(message.header.stamp)
+            if answer:
+                self.get_logger().info('not executed as a new run: it is the planner\'s answer to a replan')
+                return
             self._execute_latest()
 
     def _on_execute_latest(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:

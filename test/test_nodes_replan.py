@@ -1,0 +1,109 @@
+"""Over DDS: the executor replans through the planner's service when a sensed event matches no branch.
+
+The hand-made plan's guarded move down from ``NEAR_FLOOR`` expects the right pad, but the left pad
+(2.3 cm lower) lands first: without replanning the goal ends with ``NO_MATCHING_BRANCH``. Sim time
+(gripper_sim publishes /clock), a fixed start and fixed replanning seeds keep it deterministic up
+to DDS timing (the belief and the planner's answer do not depend on it).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+import ros_harness
+from test_nodes_sim_executor import NEAR_FLOOR, _GoalRunner, _Latest, _latched, _plan_message, _pose_args
+
+from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
+
+GOAL = load_scenario(resolve_scenario_path('grasp')).goal
+RIGHT_TIP_ON_FLOOR = ('right_fingertip', 'tip', (0.0, 1.0))
+GUARDED_DOWN = (0.0, -0.3, 0.0)
+
+
+def _wrong_branch_plan() -> Any:
+    from rcerrt_msgs.msg import PlanAction
+    return _plan_message(PlanAction.GUARDED, GUARDED_DOWN, RIGHT_TIP_ON_FLOOR)
+
+
+def _send(runner: _GoalRunner, plan: Any, replan: bool) -> Any:
+    """Send an ExecutePlan goal with ``replan_on_unexpected`` and return its accepted handle."""
+    from rcerrt_msgs.action import ExecutePlan
+
+    future = runner.client.send_goal_async(ExecutePlan.Goal(plan=plan, replan_on_unexpected=replan),
+                                           feedback_callback=runner.feedback.append)
+    ros_harness.spin_until(runner.node, future.done, timeout=20.0, process=runner.process, what='goal response')
+    handle = future.result()
+    assert handle.accepted
+    return handle
+
+
+def _start(start_node, executor_args: tuple[str, ...] = ()) -> tuple[Any, Any]:
+    sim = start_node('gripper_sim', ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'publish_clock:=true',
+                                              '-p', 'real_time_factor:=3.0'])
+    # The wall-clock stale-sensor check is tested elsewhere; the planner's CPU use may stall the simulator.
+    executor = start_node('executor', ros_args=['-p', 'use_sim_time:=true', '-p', 'wall_sensor_timeout:=15.0',
+                                                *executor_args])
+    return sim, executor
+
+
+def test_executor_replans_through_the_planner_and_reaches_the_goal(start_node, ros_node) -> None:
+    from action_msgs.msg import GoalStatus
+    from geometry_msgs.msg import PoseStamped
+    from rcerrt_msgs.msg import ExecutorStatus
+    from rcerrt_msgs.srv import ComputePlan
+
+    sim, executor = _start(start_node)
+    planner = start_node('planner')
+    statuses = _Latest(keep=lambda message: message)
+    ros_node.create_subscription(ExecutorStatus, '/executor/status', statuses, _latched(depth=200))
+    poses = _Latest()
+    ros_node.create_subscription(PoseStamped, '/gripper/ground_truth', poses, 10)
+    ros_harness.wait_for_service(ros_node, ros_node.create_client(ComputePlan, '/rcerrt/compute_plan'), timeout=60,
+                                 process=planner)
+    runner = _GoalRunner(ros_node, (sim, executor))
+
+    outcome = runner.result(_send(runner, _wrong_branch_plan(), replan=True), timeout=300.0)
+    assert outcome.status == GoalStatus.STATUS_SUCCEEDED, outcome.result.error_msg
+    assert outcome.result.success and outcome.result.error_code == 0
+    visited = list(outcome.result.visited_nodes)
+    assert visited[:2] == [0, 0] and len(visited) >= 3, visited  # the old root, then the new plan's nodes
+    messages = [m.message for m in statuses.history]
+    replanning = [m for m in messages if m.startswith('replanning after node 0 (guarded')]
+    assert replanning and 'left_fingertip.tip' in replanning[0] and 'left_fingertip.tip/floor' in replanning[0]
+    assert any(m.startswith('replanned after node 0') for m in messages), messages
+    assert any(f.feedback.status.startswith('replanning after node 0') for f in runner.feedback)
+    assert 'replanning: asked /rcerrt/compute_plan' in executor.output()
+    ros_harness.spin_until(ros_node, lambda: poses.message is not None, timeout=10, process=sim, what='a pose')
+    pose = poses.message.pose
+    final = np.array([pose.position.x, pose.position.y, 2.0 * math.atan2(pose.orientation.z, pose.orientation.w)])
+    slack = np.array([0.03, 0.03, 0.05])
+    assert np.all(final >= GOAL.lower - slack) and np.all(final <= GOAL.upper + slack), final
+
+
+def test_executor_reports_replan_failed_when_the_planner_is_absent(start_node, ros_node) -> None:
+    from action_msgs.msg import GoalStatus
+    from geometry_msgs.msg import Twist
+    from rcerrt_msgs.action import ExecutePlan
+
+    sim, executor = _start(start_node, executor_args=('-p', 'replan_timeout:=1.0'))
+    twists = _Latest()
+    ros_node.create_subscription(Twist, '/gripper/cmd_vel', twists, 10)
+    runner = _GoalRunner(ros_node, (sim, executor))
+
+    plain = runner.result(runner.send(_wrong_branch_plan()))
+    assert plain.status == GoalStatus.STATUS_ABORTED
+    assert plain.result.error_code == ExecutePlan.Result.NO_MATCHING_BRANCH
+    assert 'left_fingertip.tip' in plain.result.error_msg
+
+    failed = runner.result(_send(runner, _wrong_branch_plan(), replan=True), timeout=60.0)
+    assert failed.status == GoalStatus.STATUS_ABORTED
+    assert failed.result.error_code == ExecutePlan.Result.REPLAN_FAILED, failed.result.error_msg
+    assert 'the planner service /rcerrt/compute_plan is not available' in failed.result.error_msg
+    assert 'replan_timeout 1' in failed.result.error_msg
+    ros_harness.spin_until(ros_node, lambda: twists.message is not None, timeout=10, process=executor,
+                           what='a twist')
+    last = twists.message
+    assert (last.linear.x, last.linear.y, last.angular.z) == (0.0, 0.0, 0.0)
