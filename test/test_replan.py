@@ -24,6 +24,7 @@ from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
 from rcerrt_ros.planning.scenario import Scenario, load_scenario
 from rcerrt_ros.planning.simulation import Action, ActionType
+from rcerrt_ros.rendering.trace_view import trace_figure
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'grasp.yaml'
 NEAR_FLOOR = np.array([-0.9, -1.693, 0.0])
@@ -176,6 +177,8 @@ def test_replanning_rescues_an_execution_whose_event_matches_no_branch(scenario:
     assert kinds.index((0, 'replan')) < kinds.index((1, 'replanned')) < kinds.index((1, 'start'))
     assert {action['plan'] for action in trace.actions} == {0, 1}
     assert ExecutionTrace.from_json(trace.to_json()) == trace
+    _, drawing = trace_figure(trace, scenario)
+    assert drawing.replans == ['replan 1: new plan: left_fingertip.tip']
     # Until the replan it is the same execution as without replanning.
     before = [pose for pose in result.trace.poses if pose[0] <= without.sim_time]
     assert before == without.trace.poses[:len(before)]

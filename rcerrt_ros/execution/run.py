@@ -381,7 +381,7 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
             # and the new plan starts at once.
             world.set_command(0.0, 0.0, 0.0)
             record = answer_in_process(executor, replan_time_budget, world.time)
-            trace.replans.append(record.to_dict())
+            trace.replans.append(dict(record.to_dict(), pose=[float(v) for v in world.pose()]))
             if max_sim_time is None:
                 limit = world.time + _default_sim_time(executor.plan, config)
             continue

@@ -31,6 +31,7 @@ since the trial started)::
          "plan": 0}, ...],
       "replans": [                         # every replan (optional; empty without replanning)
         {"t": t, "plan_index": 0, "node": 4, "sensed": ["left_fingertip.outer"], "travel": m,
+         "pose": [x, y, theta],            # true pose when it replanned
          "status": "exact_solution", "planning_time": s, "plan_nodes": 9, "message": "...",
          "belief": {"mean": [x, y, theta], "std": [...], "particles": 30, "explained": 3,
                     "fallback": false, "contact_state": [["left_fingertip.outer", "object"]]}}, ...],

@@ -9,7 +9,8 @@ picture); the gripper outline every few samples, faded from the start to the end
 outline at the start and a bold one at the end (green on success, red on failure); every contact
 event where it happened, on the face of the sensor pad that sensed it (filled: contact made, with
 an arrow along the sensed normal; hollow: contact lost); and every branch decision as a label
-(branch point, chosen child and the event that chose it) at the pose where it was taken.
+(branch point, chosen child and the event that chose it) at the pose where it was taken; every
+replan (an event no branch matched, then a new plan) as a diamond with the event that caused it.
 
 The animation replays the same execution: the gripper at its true pose, the path so far, the
 events so far, and the decisions taken so far in a box in the corner.
@@ -48,6 +49,7 @@ IDLE_COLOUR = '#9e9e9e'
 OUTLINE_COLOUR = '#37474f'
 EVENT_COLOUR = '#d81b60'
 FAILURE_COLOUR = '#c62828'
+REPLAN_COLOUR = '#6a1b9a'
 #: Outlines drawn along the path when no spacing is given.
 DEFAULT_OUTLINES = 36
 #: Length of the drawn normal arrow of a contact event [m].
@@ -63,12 +65,14 @@ class TraceDrawing:
         events_made: Contact events with contact made drawn.
         events_lost: Contact events with contact lost drawn.
         decisions: One label per branch decision, e.g. ``node 4 -> 6: left_fingertip.tip``.
+        replans: One label per replan, e.g. ``replan 1: new plan: left_fingertip.outer``.
     """
 
     outlines: int = 0
     events_made: int = 0
     events_lost: int = 0
     decisions: list[str] = field(default_factory=list)
+    replans: list[str] = field(default_factory=list)
 
 
 def as_trace(trace: ExecutionTrace | dict) -> ExecutionTrace:
@@ -188,7 +192,13 @@ def _title(trace: ExecutionTrace) -> str:
     return title
 
 
-def _legend_handles() -> list:
+def replan_label(replan: dict[str, Any], number: int) -> tuple[str, str]:
+    """Header and event text of a replan, e.g. ``('replan 1: new plan', 'left_fingertip.outer')``."""
+    outcome = 'new plan' if replan.get('status') == 'exact_solution' else 'failed'
+    return f'replan {number}: {outcome}', signature_label(replan.get('sensed') or [])
+
+
+def _legend_handles(replans: bool = False) -> list:
     handles: list = [Line2D([], [], color=ACTION_COLOURS[t], linewidth=2.0, label=f'path: {t.name.lower()}')
                      for t in (ActionType.CONNECT, ActionType.GUARDED, ActionType.SLIDE)]
     handles += [
@@ -203,6 +213,11 @@ def _legend_handles() -> list:
                linestyle='none', label='contact lost'),
         Line2D([], [], color='none', marker='o', markersize=12, markeredgecolor=BRANCH_POINT_COLOUR,
                markeredgewidth=2.5, linestyle='none', label='branch decision'),
+    ]
+    if replans:
+        handles.append(Line2D([], [], color='none', marker='D', markersize=10, markeredgecolor=REPLAN_COLOUR,
+                              markeredgewidth=2.5, linestyle='none', label='replan'))
+    handles += [
         Patch(facecolor=GOAL_COLOUR, alpha=0.3, edgecolor=GOAL_COLOUR, linestyle='--', label='goal region'),
         Patch(facecolor=PAD_COLOUR, edgecolor='none', label='sensor pad'),
         Patch(facecolor=WALL_FACE, edgecolor=WALL_EDGE, label='wall'),
@@ -289,14 +304,26 @@ def draw_trace(axes: Axes, trace: ExecutionTrace, scenario: Scenario, outline_ev
         axes.plot(float(pose[0]), float(pose[1]), marker='o', markersize=15, color='none',
                   markeredgecolor=BRANCH_POINT_COLOUR, markeredgewidth=2.8, zorder=9.2)
         decision_poses.append((decision, (float(pose[0]), float(pose[1]))))
-    layout_world_axes(axes, scenario, _legend_handles(), _title(trace))
-    obstacles = np.concatenate([poses[[0, -1], 1:3], np.array([p for _, p in decision_poses]).reshape(-1, 2)])
+    replan_poses = []
+    for number, replan in enumerate(trace.replans, start=1):
+        pose = replan.get('pose')
+        if pose is None or len(pose) < 2:
+            continue
+        axes.plot(float(pose[0]), float(pose[1]), marker='D', markersize=13, color='none',
+                  markeredgecolor=REPLAN_COLOUR, markeredgewidth=2.8, zorder=9.3)
+        replan_poses.append((replan_label(replan, number), (float(pose[0]), float(pose[1]))))
+    layout_world_axes(axes, scenario, _legend_handles(bool(trace.replans)), _title(trace))
+    points = [p for _, p in decision_poses] + [p for _, p in replan_poses]
+    obstacles = np.concatenate([poses[[0, -1], 1:3], np.array(points).reshape(-1, 2)])
     placer = LabelPlacer(axes, obstacles)
     for number, (decision, point) in enumerate(decision_poses):
         header, event = decision_label(decision)
         colour = BRANCH_COLOURS[number % len(BRANCH_COLOURS)]
         placer.place(point, [LabelLine(header, BRANCH_TAG_COLOUR, header=True), LabelLine(event, colour, point)])
         drawing.decisions.append(f'{header}: {event}')
+    for (header, event), point in replan_poses:
+        placer.place(point, [LabelLine(header, REPLAN_COLOUR, header=True), LabelLine(event, REPLAN_COLOUR, point)])
+        drawing.replans.append(f'{header}: {event}')
     return drawing
 
 
