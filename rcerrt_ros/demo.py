@@ -6,6 +6,10 @@ echo ``/executor/contact_events``), from one command: start ``gripper_sim``, ``e
 start the simulator drew from the start belief, and print the actions, contact events, branch
 choices and the outcome (object between the fingers or not, final pose error). Pictures of the
 plan and of the execution are written next to the plan JSON. Exit code 0 on success.
+
+Replanning is on (the goal's ``replan_on_unexpected``): a contact event that matches no branch
+stops the gripper, the executor asks the planner for a plan from a belief consistent with what it
+sensed, and goes on with it (``--no-replan`` turns it off: such an event ends the execution).
 """
 
 from __future__ import annotations
@@ -145,7 +149,7 @@ def run_demo(args: argparse.Namespace) -> int:
         # Sim time paces the executor; its wall-clock stale-sensor check is relaxed so that a moment
         # of CPU starvation on a busy machine does not end the demo (the sim-time check stays).
         nodes.start('executor', {'scenario': str(resolve_scenario_path(args.scenario)), 'use_sim_time': True,
-                                 'wall_sensor_timeout': 15.0},
+                                 'wall_sensor_timeout': 15.0, 'replan_time_budget': args.replan_budget},
                     config / 'executor.yaml' if config else None)
         nodes.start('planner', {'scenario': str(resolve_scenario_path(args.scenario))},
                     config / 'planner.yaml' if config else None)
@@ -184,11 +188,14 @@ def run_demo(args: argparse.Namespace) -> int:
                            'in_contact': message.in_contact, 'pose': pose})
 
         last_status = ['']
+        replans: list[str] = []
 
         def on_status(message: ExecutorStatus) -> None:
             if message.message and message.message != last_status[0]:
                 last_status[0] = message.message
                 print(f'[executor] {message.state}: {message.message}')
+                if message.message.startswith('replanned '):
+                    replans.append(message.message)
 
         node.create_subscription(PoseStamped, '/gripper/ground_truth', on_pose, 10)
         node.create_subscription(ContactEvent, '/executor/contact_events', on_event, 50)
@@ -233,7 +240,10 @@ def run_demo(args: argparse.Namespace) -> int:
                 feedback_node[0] = message.feedback.current_node
                 print(f'[action] towards node {message.feedback.current_node}: {message.feedback.status}')
 
-        goal_future = execute_client.send_goal_async(ExecutePlan.Goal(plan=response.plan), feedback_callback=on_feedback)
+        replan = not args.no_replan
+        print(f'[demo] executing{" (replanning on events that match no branch)" if replan else " (no replanning)"} ...')
+        goal_future = execute_client.send_goal_async(ExecutePlan.Goal(plan=response.plan, replan_on_unexpected=replan),
+                                                     feedback_callback=on_feedback)
         spin_until(goal_future.done, 30.0, 'the executor accepting the plan')
         handle = goal_future.result()
         if not handle.accepted:
@@ -249,9 +259,12 @@ def run_demo(args: argparse.Namespace) -> int:
         error[2] = (error[2] + math.pi) % (2 * math.pi) - math.pi
         for text in result.branches_taken:
             print(f'[branch] {text}')
+        for text in replans:
+            print(f'[replan] {text}')
         success = bool(result.success) and in_goal
         print(f'[demo] executor: {"succeeded" if result.success else "failed"} '
-              f'({result.error_msg or "no error"}); visited nodes {list(result.visited_nodes)}')
+              f'({result.error_msg or "no error"}); visited nodes {list(result.visited_nodes)}'
+              + (f' (through {len(replans) + 1} plans: {len(replans)} replanned)' if replans else ''))
         print(f'[demo] final true pose ({final[0]:.3f}, {final[1]:.3f}, {final[2]:.3f}); error to the goal centre '
               f'({error[0]:+.3f} m, {error[1]:+.3f} m, {error[2]:+.3f} rad)')
         print(f'[demo] outcome: {"the object is between the fingers" if in_goal else "the object is NOT between the fingers"}'
@@ -303,6 +316,10 @@ def configure_demo_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--execution-timeout', type=float, default=900.0, help='wall-clock limit of the execution [s]')
     parser.add_argument('--out-dir', default='demo_output', help='folder for plan.json, run.json and pictures')
     parser.add_argument('--no-pictures', action='store_true', help='do not render plan.png and run.png')
+    parser.add_argument('--no-replan', action='store_true',
+                        help='do not replan when a contact event matches no branch (the execution then fails)')
+    parser.add_argument('--replan-budget', type=float, default=30.0,
+                        help='planning time of one replan [s] (default 30)')
 
 
 SUBCOMMANDS = {'demo': ('run the three nodes, plan and execute the scenario once', configure_demo_parser, run_demo)}
