@@ -1,9 +1,13 @@
 """Over DDS: the executor replans through the planner's service when a sensed event matches no branch.
 
-The hand-made plan's guarded move down from ``NEAR_FLOOR`` expects the right pad, but the left pad
-(2.3 cm lower) lands first: without replanning the goal ends with ``NO_MATCHING_BRANCH``. Sim time
+Hand-made plans from ``NEAR_FLOOR``: a connect up and to the right that expects the left tip on
+the floor (it senses nothing), and a guarded move down that expects the right pad (the left pad,
+2.3 cm lower, lands first). Without replanning both end with ``NO_MATCHING_BRANCH``. Sim time
 (gripper_sim publishes /clock), a fixed start and fixed replanning seeds keep it deterministic up
-to DDS timing (the belief and the planner's answer do not depend on it).
+to DDS timing. The rescue uses the connect: its belief (free space, where the connect ends) and
+the planner's answer do not depend on DDS timing. After the guarded move the gripper has pressed
+on for the detection latency, which over DDS at 3x real time is 2 to 3 cm beyond where the
+planner's model stops (the belief's place), and the replanned plan may need further replans.
 """
 
 from __future__ import annotations
@@ -20,12 +24,21 @@ from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 
 GOAL = load_scenario(resolve_scenario_path('grasp')).goal
 RIGHT_TIP_ON_FLOOR = ('right_fingertip', 'tip', (0.0, 1.0))
+LEFT_TIP_ON_FLOOR = ('left_fingertip', 'tip', (0.0, 1.0))
 GUARDED_DOWN = (0.0, -0.3, 0.0)
+UP_RIGHT = (0.3, 0.5, 0.0)
 
 
 def _wrong_branch_plan() -> Any:
+    """A guarded move down expecting the right pad (the left one lands first)."""
     from rcerrt_msgs.msg import PlanAction
     return _plan_message(PlanAction.GUARDED, GUARDED_DOWN, RIGHT_TIP_ON_FLOOR)
+
+
+def _unexpected_free_plan() -> Any:
+    """A connect into free space expecting the left pad on the floor (nothing is sensed)."""
+    from rcerrt_msgs.msg import PlanAction
+    return _plan_message(PlanAction.CONNECT, UP_RIGHT, LEFT_TIP_ON_FLOOR)
 
 
 def _send(runner: _GoalRunner, plan: Any, replan: bool) -> Any:
@@ -65,14 +78,14 @@ def test_executor_replans_through_the_planner_and_reaches_the_goal(start_node, r
                                  process=planner)
     runner = _GoalRunner(ros_node, (sim, executor))
 
-    outcome = runner.result(_send(runner, _wrong_branch_plan(), replan=True), timeout=300.0)
+    outcome = runner.result(_send(runner, _unexpected_free_plan(), replan=True), timeout=300.0)
     assert outcome.status == GoalStatus.STATUS_SUCCEEDED, outcome.result.error_msg
     assert outcome.result.success and outcome.result.error_code == 0
     visited = list(outcome.result.visited_nodes)
     assert visited[:2] == [0, 0] and len(visited) >= 3, visited  # the old root, then the new plan's nodes
     messages = [m.message for m in statuses.history]
-    replanning = [m for m in messages if m.startswith('replanning after node 0 (guarded')]
-    assert replanning and 'left_fingertip.tip' in replanning[0] and 'left_fingertip.tip/floor' in replanning[0]
+    replanning = [m for m in messages if m.startswith('replanning after node 0 (connect')]
+    assert replanning and 'sensed {no contact}' in replanning[0] and 'in contact free' in replanning[0]
     assert any(m.startswith('replanned after node 0') for m in messages), messages
     assert any(f.feedback.status.startswith('replanning after node 0') for f in runner.feedback)
     assert 'replanning: asked /rcerrt/compute_plan' in executor.output()
@@ -93,17 +106,19 @@ def test_executor_reports_replan_failed_when_the_planner_is_absent(start_node, r
     ros_node.create_subscription(Twist, '/gripper/cmd_vel', twists, 10)
     runner = _GoalRunner(ros_node, (sim, executor))
 
-    plain = runner.result(runner.send(_wrong_branch_plan()))
-    assert plain.status == GoalStatus.STATUS_ABORTED
-    assert plain.result.error_code == ExecutePlan.Result.NO_MATCHING_BRANCH
-    assert 'left_fingertip.tip' in plain.result.error_msg
-
     failed = runner.result(_send(runner, _wrong_branch_plan(), replan=True), timeout=60.0)
     assert failed.status == GoalStatus.STATUS_ABORTED
     assert failed.result.error_code == ExecutePlan.Result.REPLAN_FAILED, failed.result.error_msg
     assert 'the planner service /rcerrt/compute_plan is not available' in failed.result.error_msg
-    assert 'replan_timeout 1' in failed.result.error_msg
+    assert 'replan_timeout 1' in failed.result.error_msg and 'left_fingertip.tip' in failed.result.error_msg
     ros_harness.spin_until(ros_node, lambda: twists.message is not None, timeout=10, process=executor,
                            what='a twist')
     last = twists.message
     assert (last.linear.x, last.linear.y, last.angular.z) == (0.0, 0.0, 0.0)
+
+    # Without replan_on_unexpected the same mismatch ends the goal (the gripper now rests on the floor,
+    # so the left pad may be sensed already at the start, which no action explains: no replan either way).
+    plain = runner.result(runner.send(_wrong_branch_plan()))
+    assert plain.status == GoalStatus.STATUS_ABORTED
+    assert plain.result.error_code == ExecutePlan.Result.NO_MATCHING_BRANCH
+    assert 'left_fingertip.tip' in plain.result.error_msg
