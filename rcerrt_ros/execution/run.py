@@ -16,6 +16,11 @@ Model agreement over the executed actions (``check_agreement=True``): for every 
 planner's :class:`~rcerrt_ros.planning.simulation.ForwardSimulator` is run afterwards from the true
 pose at the primitive's start with the same action and noise, and its predicted signature is
 compared with what the executor sensed (:attr:`ExecutionResult.agreement`).
+
+Replanning (``max_replans > 0``): when a signature after a primitive matches no branch, the gripper
+stops and :mod:`rcerrt_ros.execution.replan` builds a belief consistent with the sensed event and
+plans from it with the plan's planner, in-process (the simulated time stands still meanwhile); the
+new plan is executed from where the gripper is. The trace records every replan.
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.execution.events import ContactEvent, ContactEventDetector, SensedContacts
 from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig, PlanExecutor,
                                            PrimitiveController, PrimitivePhase, PrimitiveResult)
+from rcerrt_ros.execution.replan import ReplanRecord, ReplanSettings, ReplanningExecutor, answer_in_process
 from rcerrt_ros.execution.trace import ExecutionTrace
 from rcerrt_ros.planning.belief import sample_start_particles
 from rcerrt_ros.planning.contact import ContactModel
@@ -237,8 +243,11 @@ class ExecutionResult:
         trace: Ground-truth record.
         wall_time: Wall-clock seconds of the run.
         sim_time: Simulated seconds.
-        events_text: The executor's structured log as readable lines.
+        events_text: The executor's structured log as readable lines (every plan's, with the replans).
         primitives: Every primitive executed (with the model's prediction when checked).
+        replans: Every replan, successful or not.
+        plans: The plans executed: the original, then one per successful replan (``visited_nodes``
+            and ``branches_taken`` run through them in order).
     """
 
     success: bool
@@ -257,6 +266,8 @@ class ExecutionResult:
     sim_time: float
     events_text: str
     primitives: list[ExecutedPrimitive]
+    replans: list[ReplanRecord] = field(default_factory=list)
+    plans: list[Plan] = field(default_factory=list)
 
     @property
     def agreement(self) -> float:
@@ -284,7 +295,9 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
                           motion_noise: Sequence[float] | None = None,
                           detector_options: dict[str, Any] | None = None,
                           world_options: dict[str, Any] | None = None,
-                          max_sim_time: float | None = None, check_agreement: bool = False) -> ExecutionResult:
+                          max_sim_time: float | None = None, check_agreement: bool = False,
+                          max_replans: int = 0, replan_time_budget: float = 20.0,
+                          replan_settings: ReplanSettings | None = None) -> ExecutionResult:
     """Execute ``plan`` from ``true_start`` in the pymunk simulator with the ROS-free executor.
 
     Args:
@@ -302,20 +315,32 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
         motion_noise: Relative motion noise std per axis (None: the scenario's).
         detector_options: Keyword arguments of :class:`ContactEventDetector`.
         world_options: Further keyword arguments of :class:`GripperWorld`.
-        max_sim_time: Simulated-time limit [s] (None: a bound derived from the plan); reaching it
-            fails the execution with ``TIMEOUT``.
+        max_sim_time: Simulated-time limit [s] of the whole execution (None: a bound derived from
+            each plan, counted from its start); reaching it fails the execution with ``TIMEOUT``.
         check_agreement: Also predict each executed primitive's signature with the planner's model.
+        max_replans: Replans allowed (0: none, the executor's ``NO_MATCHING_BRANCH`` ends the
+            execution). On a signature after a primitive that matches no branch, the gripper stops,
+            :func:`~rcerrt_ros.execution.replan.replan_in_process` builds a belief consistent with
+            it and plans from there with the plan's planner (no simulated time passes), and the new
+            plan is executed from where the gripper stands. A failed replan ends the execution with
+            ``REPLAN_FAILED``. Until the first replan the execution is the same as without.
+        replan_time_budget: Planning time of one replan [s, wall clock].
+        replan_settings: How the replanning belief is re-sampled (None: the defaults).
 
     Returns:
         The :class:`ExecutionResult`.
 
     Raises:
-        ProblemError: for a bad rate or start pose.
+        ProblemError: for a bad rate, start pose or replanning option.
     """
     wall_start = time.perf_counter()
     config = config if config is not None else ExecutorConfig.from_scenario(scenario)
     if not math.isfinite(control_rate) or control_rate <= 0.0:
         raise ProblemError('control_rate', f'must be a finite number > 0, got {control_rate!r}')
+    if max_replans < 0:
+        raise ProblemError('max_replans', f'must be >= 0, got {max_replans!r}')
+    if max_replans and not (math.isfinite(replan_time_budget) and replan_time_budget > 0.0):
+        raise ProblemError('replan_time_budget', f'must be a finite number > 0, got {replan_time_budget!r}')
     steps_per_update = max(1, int(round(1.0 / (control_rate * dt))))
     steps_per_sample = max(1, int(round(1.0 / (trace_rate * dt))))
     start = np.asarray(true_start, dtype=float).reshape(-1)
@@ -336,12 +361,11 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
                            goal={'min': [float(v) for v in scenario.goal.lower],
                                  'max': [float(v) for v in scenario.goal.upper]},
                            sample_rate=1.0 / (steps_per_sample * dt))
-    executor = PlanExecutor(plan, config)
+    executor = ReplanningExecutor(plan, config, scenario, max_replans, seed=seed, settings=replan_settings)
     executor.start(world.time)
+    segments: list[_Segment] = []
 
-    primitives: list[dict[str, Any]] = []
     factor = np.ones(3)
-    seen_events = 0
     last_twist: tuple[float, ...] | None = None
     last_applied: tuple[float, ...] | None = None
     trace.poses.append([world.time, *[float(v) for v in world.pose()]])
@@ -351,8 +375,17 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
                            f'execution exceeded {limit:.1f} s of simulated time')
             break
         twist = executor.update(world.time, gripper.sensed())
-        seen_events = _absorb_executor_events(executor, seen_events, world, trace, primitives, rng, noise_std)
-        factor = primitives[-1]['factor'] if primitives else factor
+        _absorb_executor_events(executor, segments, world, trace, rng, noise_std)
+        if executor.request is not None:
+            # The gripper stands still (zero twist) while the planner runs; it takes no simulated time,
+            # and the new plan starts at once.
+            world.set_command(0.0, 0.0, 0.0)
+            record = answer_in_process(executor, replan_time_budget, world.time)
+            trace.replans.append(dict(record.to_dict(), pose=[float(v) for v in world.pose()]))
+            if max_sim_time is None:
+                limit = world.time + _default_sim_time(executor.plan, config)
+            continue
+        factor = segments[-1].records[-1]['factor'] if segments[-1].records else factor
         command = twist.as_array()
         applied = command * factor
         key = tuple(command)
@@ -377,54 +410,83 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
     if trace.poses[-1][0] != world.time:
         trace.poses.append([world.time, *[float(v) for v in final]])
 
-    executed = _executed_primitives(executor, primitives, scenario, config, check_agreement)
+    executed = [primitive for segment in segments
+                for primitive in _executed_primitives(segment, scenario, config, check_agreement)]
     goal = scenario.goal
     in_goal = bool(goal.contains(final[None, :])[0])
     error = final - goal.center
     error[2] = float(wrap_angle(error[2]))
     success = in_goal and executor.state is ExecutionState.SUCCEEDED
     wall = time.perf_counter() - wall_start
-    trace.executor_log = [e.to_dict() for e in executor.events]
+    trace.executor_log = _tagged_log(executor)
     trace.outcome = {'success': success, 'in_goal': in_goal, 'state': executor.state.value,
                      'error_code': int(executor.error_code), 'error_name': executor.error_code.name,
                      'error_msg': executor.error_msg, 'final_pose': [float(v) for v in final],
-                     'pose_error': [float(v) for v in error], 'visited_nodes': list(executor.visited_nodes),
-                     'branches_taken': list(executor.branches_taken), 'sim_time': world.time, 'wall_time': wall}
-    _LOG.info('execution from %s: %s (%s) in %.1f s simulated, %.2f s wall; final pose error %s',
+                     'pose_error': [float(v) for v in error], 'visited_nodes': executor.visited_nodes,
+                     'branches_taken': executor.branches_taken, 'replans': len(executor.records),
+                     'sim_time': world.time, 'wall_time': wall}
+    _LOG.info('execution from %s: %s (%s) in %.1f s simulated, %.2f s wall, %d replan(s); final pose error %s',
               np.round(start, 3).tolist(), 'success' if success else 'failure', executor.state.value, world.time,
-              wall, np.round(error, 3).tolist())
+              wall, len(executor.records), np.round(error, 3).tolist())
     return ExecutionResult(success=success, in_goal=in_goal, state=executor.state, error_code=executor.error_code,
                            error_msg=executor.error_msg, true_start=start, final_pose=final, pose_error=error,
                            position_error=float(np.linalg.norm(error[:2])),
-                           branches_taken=list(executor.branches_taken), visited_nodes=list(executor.visited_nodes),
+                           branches_taken=executor.branches_taken, visited_nodes=executor.visited_nodes,
                            trace=trace, wall_time=wall, sim_time=world.time, events_text=executor.describe_events(),
-                           primitives=executed)
+                           primitives=executed, replans=list(executor.records),
+                           plans=[e.plan for e in executor.executors])
 
 
-def _absorb_executor_events(executor: PlanExecutor, seen: int, world: GripperWorld, trace: ExecutionTrace,
-                            primitives: list[dict[str, Any]], rng: np.random.Generator,
-                            noise_std: np.ndarray) -> int:
-    """Copy the executor's new actions and branch choices into the trace (with the true pose)."""
+@dataclass
+class _Segment:
+    """One plan's executor in an execution (the original, then one per replan) and its primitive records."""
+
+    executor: PlanExecutor
+    records: list[dict[str, Any]] = field(default_factory=list)
+    seen: int = 0
+
+
+def _tagged_log(executor: ReplanningExecutor) -> list[dict[str, Any]]:
+    """The executor's log as dicts, each with the index of the plan it belongs to (``plan``)."""
+    log, plan = [], 0
+    for event in executor.events:
+        if event.kind == 'replanned':
+            plan += 1
+        log.append(dict(event.to_dict(), plan=plan))
+    return log
+
+
+def _absorb_executor_events(executor: ReplanningExecutor, segments: list[_Segment], world: GripperWorld,
+                            trace: ExecutionTrace, rng: np.random.Generator, noise_std: np.ndarray) -> None:
+    """Copy the new actions and branch choices of every plan's executor into the trace (with the true pose)."""
     pose = [float(v) for v in world.pose()]
-    for event in executor.events[seen:]:
-        if event.kind == 'action':
-            noise = rng.standard_normal(3) * noise_std if np.any(noise_std > 0.0) else np.zeros(3)
-            trace.actions.append({'t': event.time, 'node': event.node, 'targets': list(event.data['targets']),
-                                  'type': event.data['type'], 'motion': list(event.data['motion']), 'pose': pose})
-            primitives.append({'node': event.node, 'start_pose': np.array(pose), 'factor': 1.0 + noise,
-                               'noise': noise, 'start_keys': frozenset(event.data['start_keys'])})
-        elif event.kind == 'signature' and primitives:
-            primitives[-1]['end_pose'] = np.array(pose)
-            primitives[-1]['sensed'] = frozenset(event.data['keys'])
-        elif event.kind == 'branch':
-            trace.branch_decisions.append({'t': event.time, 'node': event.node, 'child': event.data['child'],
-                                           'keys': list(event.data['keys']), 'text': event.message, 'pose': pose})
-    return len(executor.events)
+    for plan_index, plan_executor in enumerate(executor.executors):
+        if plan_index == len(segments):
+            segments.append(_Segment(plan_executor))
+        segment = segments[plan_index]
+        primitives = segment.records
+        for event in plan_executor.events[segment.seen:]:
+            if event.kind == 'action':
+                noise = rng.standard_normal(3) * noise_std if np.any(noise_std > 0.0) else np.zeros(3)
+                trace.actions.append({'t': event.time, 'node': event.node, 'targets': list(event.data['targets']),
+                                      'type': event.data['type'], 'motion': list(event.data['motion']),
+                                      'pose': pose, 'plan': plan_index})
+                primitives.append({'node': event.node, 'start_pose': np.array(pose), 'factor': 1.0 + noise,
+                                   'noise': noise, 'start_keys': frozenset(event.data['start_keys'])})
+            elif event.kind == 'signature' and primitives:
+                primitives[-1]['end_pose'] = np.array(pose)
+                primitives[-1]['sensed'] = frozenset(event.data['keys'])
+            elif event.kind == 'branch':
+                trace.branch_decisions.append({'t': event.time, 'node': event.node, 'child': event.data['child'],
+                                               'keys': list(event.data['keys']), 'text': event.message,
+                                               'pose': pose, 'plan': plan_index})
+        segment.seen = len(plan_executor.events)
 
 
-def _executed_primitives(executor: PlanExecutor, records: list[dict[str, Any]], scenario: Scenario,
-                         config: ExecutorConfig, check: bool) -> list[ExecutedPrimitive]:
+def _executed_primitives(segment: _Segment, scenario: Scenario, config: ExecutorConfig,
+                         check: bool) -> list[ExecutedPrimitive]:
     """Finished primitives, with the planner's predicted signature from the true start pose when ``check``."""
+    executor, records = segment.executor, segment.records
     model = ContactModel(scenario) if check else None
     simulator = ForwardSimulator(model, config.rotation_radius) if model is not None else None
     result = []

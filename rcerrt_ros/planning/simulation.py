@@ -193,6 +193,16 @@ class ForwardSimulator:
         self._metric = np.array([1.0, 1.0, rotation_radius])
         self.interrupt: threading.Event | None = None
 
+    @classmethod
+    def for_scenario(cls, model: ContactModel) -> 'ForwardSimulator':
+        """The planner's simulator for ``model``'s scenario: its rotation radius, the gripper's damping,
+        the executor's speed and force threshold (``planner.execution_speed``,
+        ``planner.contact_force_threshold``)."""
+        scenario = model.scenario
+        settings = scenario.planner
+        return cls(model, settings.rotation_radius, damping=scenario.gripper.damping,
+                   speed=settings.execution_speed, force_threshold=settings.contact_force_threshold)
+
     def simulate(self, particles: np.ndarray, action: Action, noise: np.ndarray | None = None,
                  start_sensed: np.ndarray | None = None,
                  stop_early: Callable[[np.ndarray, np.ndarray, np.ndarray], bool] | None = None) -> Outcome:
