@@ -51,7 +51,8 @@ def plan_and_execute(ros_node, processes, request: ComputePlan.Request, timeout:
     spin_until(ros_node, result_future.done, timeout=timeout, process=processes[1], what='execution result')
     result = result_future.result().result
     pose = wait_for_message(ros_node, PoseStamped, '/gripper/ground_truth', timeout=10.0, process=processes[0])
-    theta = 2.0 * math.atan2(pose.pose.orientation.z, pose.pose.orientation.w)
+    # The simulator's angle is continuous (it may have turned by a full turn): wrap it.
+    theta = math.remainder(2.0 * math.atan2(pose.pose.orientation.z, pose.pose.orientation.w), 2.0 * math.pi)
     final = np.array([pose.pose.position.x, pose.pose.position.y, theta])
     return response, result, final
 

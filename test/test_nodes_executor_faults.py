@@ -367,8 +367,20 @@ def test_gripper_sim_killed_and_restarted_mid_run_fails_the_run_and_a_new_run_wo
     assert re.search(r'lost its last publisher|new publisher on /gripper/|clock jumped back', outcome.result.error_msg)
     _wait_zero_twist(ros_node, twists, executor)
     _wait_status(ros_node, statuses, r'^the clock jumped back by', executor, since=count)
+    # The killed simulator's publishers stay listed until their DDS lease runs out, and the new
+    # one's can be discovered topic by topic: wait until each wrench topic has just the new one.
+    topics = ('/gripper/left_fingertip/wrench', '/gripper/right_fingertip/wrench')
+    ros_harness.spin_until(ros_node, lambda: all(len(ros_node.get_publishers_info_by_topic(t)) == 1 for t in topics),
+                           timeout=60, process=executor, what='one publisher per wrench topic')
     runner.process = restarted
-    _touch_down_succeeds(runner)
+    # The executor watches the graph on its own; should it see the last change only now, that run
+    # fails as a restart, and the next one must work.
+    for attempt in range(3):
+        outcome = runner.result(runner.send(_touch_down_plan()), timeout=30)
+        if outcome.result.error_code not in (ExecutePlan.Result.SENSORS_LOST, ExecutePlan.Result.SENSORS_RESTARTED):
+            break
+    assert outcome.status == GoalStatus.STATUS_SUCCEEDED, outcome.result.error_msg
+    assert outcome.result.branches_taken[0].startswith('node 0 -> 1 on left_fingertip.tip')
 
 
 # ---------------------------------------------------------------------------------------------- planner

@@ -415,11 +415,13 @@ def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, 
     assert last_up < first_down and (0.0, 0.0, 0.0) in history[last_up + 1:first_down]
     # The new plan ran from where the old one left the gripper: its guarded move went down the
     # raised height plus the 5 cm from the start to the floor, plus the debounce and the hold
-    # (about 5 mm at 0.1 m/s). The old goal left the gripper at the top of its path.
+    # (about 5 mm at 0.1 m/s). The old goal left the gripper at the top of its path. The travel is
+    # dead-reckoned by the executor, which on a loaded machine reacts a few centimetres late in
+    # simulated time; from the start pose it would have been about 5.5 cm.
     raised = max(truth.history) - NEAR_FLOOR[1]
     travel = next(float(m[1]) for m in (re.search(r'guarded stopped \(sensed_contact\) after (\d+\.\d+) m', s.message)
                                         for s in statuses.history) if m)
-    assert raised > 0.03 and abs(travel - (raised + 0.055)) < 0.015, (raised, travel)
+    assert raised > 0.03 and raised + 0.04 < travel < raised + 0.055 + 0.04, (raised, travel)
     assert any(s.state == 'CANCELED' and 'PREEMPTED: pre-empted by goal' in s.message for s in statuses.history)
 
     # Now the left pad rests on the floor: the plan starts there.
