@@ -194,7 +194,7 @@ def run_demo(args: argparse.Namespace) -> int:
             if message.message and message.message != last_status[0]:
                 last_status[0] = message.message
                 print(f'[executor] {message.state}: {message.message}')
-                if message.message.startswith('replanned '):
+                if message.message.startswith('replanning '):
                     replans.append(message.message)
 
         node.create_subscription(PoseStamped, '/gripper/ground_truth', on_pose, 10)
@@ -264,7 +264,7 @@ def run_demo(args: argparse.Namespace) -> int:
         success = bool(result.success) and in_goal
         print(f'[demo] executor: {"succeeded" if result.success else "failed"} '
               f'({result.error_msg or "no error"}); visited nodes {list(result.visited_nodes)}'
-              + (f' (through {len(replans) + 1} plans: {len(replans)} replanned)' if replans else ''))
+              + (f' (through the plans of {len(replans)} replan(s))' if replans else ''))
         print(f'[demo] final true pose ({final[0]:.3f}, {final[1]:.3f}, {final[2]:.3f}); error to the goal centre '
               f'({error[0]:+.3f} m, {error[1]:+.3f} m, {error[2]:+.3f} rad)')
         print(f'[demo] outcome: {"the object is between the fingers" if in_goal else "the object is NOT between the fingers"}'

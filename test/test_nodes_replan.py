@@ -83,12 +83,15 @@ def test_executor_replans_through_the_planner_and_reaches_the_goal(start_node, r
     assert outcome.result.success and outcome.result.error_code == 0
     visited = list(outcome.result.visited_nodes)
     assert visited[:2] == [0, 0] and len(visited) >= 3, visited  # the old root, then the new plan's nodes
-    messages = [m.message for m in statuses.history]
-    replanning = [m for m in messages if m.startswith('replanning after node 0 (connect')]
-    assert replanning and 'sensed {no contact}' in replanning[0] and 'in contact free' in replanning[0]
-    assert any(m.startswith('replanned after node 0') for m in messages), messages
-    assert any(f.feedback.status.startswith('replanning after node 0') for f in runner.feedback)
-    assert 'replanning: asked /rcerrt/compute_plan' in executor.output()
+    assert any(f.feedback.status.startswith('replanning after node 0 (connect') for f in runner.feedback)
+    # The status topic keeps only its latest message (depth 1), and the planner answers this request
+    # within a fraction of a second: a burst of entries may reach a subscriber as its last one only.
+    ros_harness.spin_until(ros_node, lambda: statuses.history and statuses.history[-1].state == 'SUCCEEDED',
+                           timeout=10, process=executor, what='status SUCCEEDED')
+    log = executor.output()
+    assert 'replanning after node 0 (connect, ' in log
+    assert 'm): sensed {no contact} from 30 particles in contact free' in log
+    assert 'replanning: asked /rcerrt/compute_plan' in log and 'replanned after node 0 (connect' in log
     ros_harness.spin_until(ros_node, lambda: poses.message is not None, timeout=10, process=sim, what='a pose')
     pose = poses.message.pose
     final = np.array([pose.position.x, pose.position.y, 2.0 * math.atan2(pose.orientation.z, pose.orientation.w)])

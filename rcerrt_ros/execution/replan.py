@@ -627,6 +627,7 @@ class ReplanningExecutor:
         self._request = None
         self._done_events.append(ExecutorEvent(float(now), 'replanned', request.observation.node, record.message,
                                                {'plan': len(self.executors), 'nodes': len(plan.nodes)}))
+        _LOG.info('[%.3f s] %s', now, record.message)
         self.executors.append(executor)
         self._live = executor
         state = executor.start(now)
