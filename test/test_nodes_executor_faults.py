@@ -296,6 +296,29 @@ def _restart_sim(start_node: Any) -> Any:
                                                '-p', 'real_time_factor:=0.25'])
 
 
+def _run_moving_up(start_node: Any, ros_node: Any) -> tuple:
+    """gripper_sim and an executor running a goal that raises the gripper, seen moving up.
+
+    The executor's wall-clock limit is far beyond the tests: a lost or restarted simulator is
+    noticed in the graph, not as silence.
+
+    Returns:
+        The simulator and executor processes, the status and twist recorders, the goal runner and
+        the running goal's handle.
+    """
+    from geometry_msgs.msg import Twist
+
+    sim, executor = _start_sim_and_executor(start_node, executor_args=('-p', 'wall_sensor_timeout:=30.0'))
+    statuses = _statuses(ros_node)
+    twists = _Latest(keep=lambda message: (message.linear.x, message.linear.y, message.angular.z))
+    ros_node.create_subscription(Twist, '/gripper/cmd_vel', twists, 100)
+    runner = _GoalRunner(ros_node, (sim, executor))
+    _wait_sim_time(ros_node, sim)
+    handle = runner.send(_up_plan())
+    _wait_moving_up(ros_node, twists, executor)
+    return sim, executor, statuses, twists, runner, handle
+
+
 def _touch_down_succeeds(runner: _GoalRunner) -> None:
     from action_msgs.msg import GoalStatus
 
@@ -306,18 +329,9 @@ def _touch_down_succeeds(runner: _GoalRunner) -> None:
 
 def test_gripper_sim_stopping_fails_the_run_with_sensors_lost_and_a_restart_works_again(start_node, ros_node) -> None:
     from action_msgs.msg import GoalStatus
-    from geometry_msgs.msg import Twist
     from rcerrt_msgs.action import ExecutePlan
 
-    # A wall-clock limit far beyond the test: the loss is noticed in the graph, not as silence.
-    sim, executor = _start_sim_and_executor(start_node, executor_args=('-p', 'wall_sensor_timeout:=30.0'))
-    statuses = _statuses(ros_node)
-    twists = _Latest(keep=lambda message: (message.linear.x, message.linear.y, message.angular.z))
-    ros_node.create_subscription(Twist, '/gripper/cmd_vel', twists, 100)
-    runner = _GoalRunner(ros_node, (sim, executor))
-    _wait_sim_time(ros_node, sim)
-    handle = runner.send(_up_plan())
-    _wait_moving_up(ros_node, twists, executor)
+    sim, executor, statuses, twists, runner, handle = _run_moving_up(start_node, ros_node)
     sim.stop()  # SIGINT: gripper_sim shuts down and leaves the graph
     outcome = runner.result(handle, timeout=15)
     assert outcome.status == GoalStatus.STATUS_ABORTED
@@ -344,17 +358,9 @@ def test_gripper_sim_stopping_fails_the_run_with_sensors_lost_and_a_restart_work
 
 def test_gripper_sim_killed_and_restarted_mid_run_fails_the_run_and_a_new_run_works(start_node, ros_node) -> None:
     from action_msgs.msg import GoalStatus
-    from geometry_msgs.msg import Twist
     from rcerrt_msgs.action import ExecutePlan
 
-    sim, executor = _start_sim_and_executor(start_node, executor_args=('-p', 'wall_sensor_timeout:=30.0'))
-    statuses = _statuses(ros_node)
-    twists = _Latest(keep=lambda message: (message.linear.x, message.linear.y, message.angular.z))
-    ros_node.create_subscription(Twist, '/gripper/cmd_vel', twists, 100)
-    runner = _GoalRunner(ros_node, (sim, executor))
-    _wait_sim_time(ros_node, sim)
-    handle = runner.send(_up_plan())
-    _wait_moving_up(ros_node, twists, executor)
+    sim, executor, statuses, twists, runner, handle = _run_moving_up(start_node, ros_node)
     count = len(statuses.history)
     os.killpg(sim.pid, signal.SIGKILL)  # no shutdown: its publishers may stay listed until their lease ends
     sim.stop()
