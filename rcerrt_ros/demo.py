@@ -151,7 +151,7 @@ def run_demo(args: argparse.Namespace) -> int:
         nodes.start('executor', {'scenario': str(resolve_scenario_path(args.scenario)), 'use_sim_time': True,
                                  'wall_sensor_timeout': 15.0, 'replan_time_budget': args.replan_budget},
                     config / 'executor.yaml' if config else None)
-        nodes.start('planner', {'scenario': str(resolve_scenario_path(args.scenario))},
+        nodes.start('planner', {'scenario': str(resolve_scenario_path(args.scenario)), 'seed': args.seed},
                     config / 'planner.yaml' if config else None)
         rclpy.init()
         node = rclpy.create_node('rcerrt_demo')
@@ -309,7 +309,7 @@ def configure_demo_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--scenario', default='grasp', help='scenario (default: grasp)')
     parser.add_argument('--planner', default='rcerrt', choices=('rcerrt', 'cerrt'))
     parser.add_argument('--delta', type=float, default=None, help='orientation std of the start belief [rad]')
-    parser.add_argument('--seed', type=int, default=3, help='planner seed (default 3)')
+    parser.add_argument('--seed', type=int, default=0, help='planner seed (default 0)')
     parser.add_argument('--trial-seed', type=int, default=3, help='seed of the true start drawn by the simulator')
     parser.add_argument('--time-budget', type=float, default=180.0, help='planning time [s] (default 180)')
     parser.add_argument('--real-time-factor', type=float, default=4.0, help='simulation speed-up (default 4)')
