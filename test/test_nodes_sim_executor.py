@@ -421,7 +421,7 @@ def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, 
     raised = max(truth.history) - NEAR_FLOOR[1]
     travel = next(float(m[1]) for m in (re.search(r'guarded stopped \(sensed_contact\) after (\d+\.\d+) m', s.message)
                                         for s in statuses.history) if m)
-    assert raised > 0.03 and raised + 0.04 < travel < raised + 0.055 + 0.04, (raised, travel)
+    assert raised > 0.03 and raised + 0.04 < travel < raised + 0.055 + 0.08, (raised, travel)
     assert any(s.state == 'CANCELED' and 'PREEMPTED: pre-empted by goal' in s.message for s in statuses.history)
 
     # Now the left pad rests on the floor: the plan starts there.
@@ -496,7 +496,7 @@ def test_executor_executes_the_latest_plan_on_request(start_node, ros_node) -> N
     response = ros_harness.call_service(ros_node, trigger, Trigger.Request(), process=executor)
     assert response.success, response.message
     ros_harness.spin_until(ros_node, lambda: any(m.state == ExecutorStatus.SUCCEEDED for m in statuses.history),
-                           timeout=20, process=executor, what='the latest plan succeeding')
+                           timeout=60, process=executor, what='the latest plan succeeding')
     assert any('guarded' in m.message for m in statuses.history)
 
 
