@@ -18,7 +18,7 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParam
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterUninitializedException
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
@@ -59,11 +59,14 @@ def _range(low: float, high: float) -> list[FloatingPointRange]:
 class GripperSimNode(Node):
     """Simulates the planar gripper of a scenario in pymunk and publishes its fingertip wrenches.
 
-    Physics runs at a fixed 1 kHz step, paced against the wall clock (a steady-clock timer on its
-    own callback group) at ``real_time_factor`` times real time: each timer tick takes the physics
-    steps owed since the last one (several per tick when faster than real time). A backlog longer
-    than 0.25 s of wall time is dropped with a warning (the simulation then runs slower than asked
-    instead of bursting).
+    Physics runs at a fixed 1 kHz step, paced against the wall clock (a steady-clock timer) at
+    ``real_time_factor`` times real time: each timer tick takes the physics steps owed since the
+    last one (several per tick when faster than real time). A backlog longer than 0.25 s of wall
+    time is dropped with a warning (the simulation then runs slower than asked instead of
+    bursting). :func:`main` spins a SingleThreadedExecutor: twists and resets are handled between
+    ticks. With rclpy's MultiThreadedExecutor the twist subscription starved the physics timer, and
+    at x3 with the executor's 300 twists/s the simulation ran at x0.36
+    (``benchmarks/bench_sim_rate.py``).
 
     Interfaces:
         * subscribes ``/gripper/cmd_vel`` (geometry_msgs/Twist): world-frame ``linear.x``,
@@ -407,7 +410,7 @@ class GripperSimNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Run the gripper simulator node."""
-    spin_node(GripperSimNode, lambda: MultiThreadedExecutor(num_threads=2), 'gripper_sim', args)
+    spin_node(GripperSimNode, SingleThreadedExecutor, 'gripper_sim', args)
 
 
 if __name__ == '__main__':
