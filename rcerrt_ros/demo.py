@@ -112,10 +112,6 @@ def _share_config() -> Path | None:
     return folders[0] if folders else None
 
 
-def _yaw(orientation) -> float:
-    return 2.0 * math.atan2(orientation.z, orientation.w)
-
-
 def run_demo(args: argparse.Namespace) -> int:
     """Run the demo; see the module docstring."""
     import rclpy
@@ -127,7 +123,7 @@ def run_demo(args: argparse.Namespace) -> int:
     from rcerrt_msgs.msg import Belief, Configuration2D, ContactEvent, ExecutorStatus
     from rcerrt_msgs.srv import ComputePlan
 
-    from rcerrt_ros.nodes.conversions import plan_from_message
+    from rcerrt_ros.nodes.conversions import planar_yaw, plan_from_message
     from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 
     scenario = load_scenario(resolve_scenario_path(args.scenario))
@@ -175,7 +171,7 @@ def run_demo(args: argparse.Namespace) -> int:
 
         def on_pose(message: PoseStamped) -> None:
             stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
-            poses.append([stamp, message.pose.position.x, message.pose.position.y, _yaw(message.pose.orientation)])
+            poses.append([stamp, message.pose.position.x, message.pose.position.y, planar_yaw(message.pose.orientation)])
 
         def on_event(message: ContactEvent) -> None:
             stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9

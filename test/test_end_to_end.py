@@ -4,8 +4,6 @@ Sim time: gripper_sim publishes /clock and the executor runs on it, so the execu
 on how fast this machine steps the physics.
 """
 
-import math
-
 import numpy as np
 
 import pytest
@@ -16,6 +14,7 @@ from rcerrt_msgs.action import ExecutePlan
 from rcerrt_msgs.msg import Belief, Configuration2D
 from rcerrt_msgs.srv import ComputePlan
 
+from rcerrt_ros.nodes.conversions import planar_yaw
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 from ros_harness import call_service, spin_until, wait_for_action_server, wait_for_message, wait_for_service
 
@@ -53,8 +52,7 @@ def plan_and_execute(ros_node, processes, request: ComputePlan.Request, timeout:
     result = result_future.result().result
     pose = wait_for_message(ros_node, PoseStamped, '/gripper/ground_truth', timeout=10.0, process=processes[0])
     # The simulator's angle is continuous (it may have turned by a full turn): wrap it.
-    theta = math.remainder(2.0 * math.atan2(pose.pose.orientation.z, pose.pose.orientation.w), 2.0 * math.pi)
-    final = np.array([pose.pose.position.x, pose.pose.position.y, theta])
+    final = np.array([pose.pose.position.x, pose.pose.position.y, planar_yaw(pose.pose.orientation)])
     return response, result, final
 
 

@@ -12,7 +12,6 @@ planner's model stops (the belief's place), and the replanned plan may need furt
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -94,7 +93,9 @@ def test_executor_replans_through_the_planner_and_reaches_the_goal(start_node, r
     assert 'replanning: asked /rcerrt/compute_plan' in log and 'replanned after node 0 (connect' in log
     ros_harness.spin_until(ros_node, lambda: poses.message is not None, timeout=10, process=sim, what='a pose')
     pose = poses.message.pose
-    final = np.array([pose.position.x, pose.position.y, 2.0 * math.atan2(pose.orientation.z, pose.orientation.w)])
+    # The simulator's angle is continuous (6.268 rad, a turn off -0.015, was seen here): wrap it.
+    from rcerrt_ros.nodes.conversions import planar_yaw
+    final = np.array([pose.position.x, pose.position.y, planar_yaw(pose.orientation)])
     slack = np.array([0.03, 0.03, 0.05])
     assert np.all(final >= GOAL.lower - slack) and np.all(final <= GOAL.upper + slack), final
 

@@ -25,8 +25,8 @@ def _pose_args(pose: tuple[float, float, float]) -> str:
 
 
 def _yaw(message: Any) -> float:
-    q = message.pose.orientation
-    return 2.0 * math.atan2(q.z, q.w)
+    from rcerrt_ros.nodes.conversions import planar_yaw
+    return planar_yaw(message.pose.orientation)
 
 
 def _pose(message: Any) -> tuple[float, float, float]:
@@ -416,12 +416,13 @@ def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, 
     # The new plan ran from where the old one left the gripper: its guarded move went down the
     # raised height plus the 5 cm from the start to the floor, plus the debounce and the hold
     # (about 5 mm at 0.1 m/s). The old goal left the gripper at the top of its path. The travel is
-    # dead-reckoned by the executor, which on a loaded machine reacts a few centimetres late in
-    # simulated time; from the start pose it would have been about 5.5 cm.
+    # dead-reckoned by the executor, which on a loaded machine reacts a little late in simulated
+    # time; from the start pose it would have been about 5.5 cm. (0.164 m against raised + 0.095 m
+    # was seen when gripper_sim ran on a MultiThreadedExecutor at a third of its real-time factor.)
     raised = max(truth.history) - NEAR_FLOOR[1]
     travel = next(float(m[1]) for m in (re.search(r'guarded stopped \(sensed_contact\) after (\d+\.\d+) m', s.message)
                                         for s in statuses.history) if m)
-    assert raised > 0.03 and raised + 0.04 < travel < raised + 0.055 + 0.08, (raised, travel)
+    assert raised > 0.03 and raised + 0.04 < travel < raised + 0.055 + 0.04, (raised, travel)
     assert any(s.state == 'CANCELED' and 'PREEMPTED: pre-empted by goal' in s.message for s in statuses.history)
 
     # Now the left pad rests on the floor: the plan starts there.

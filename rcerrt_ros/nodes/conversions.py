@@ -7,6 +7,8 @@ A ComputePlan request (service request or action goal) becomes a
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from geometry_msgs.msg import Vector3
 from rcerrt_msgs.msg import (Configuration2D, ContactPair, ContactSignature, PlanAction, PlanNode as PlanNodeMsg,
@@ -16,6 +18,15 @@ from rcerrt_ros.nodes import WORLD_FRAME
 from rcerrt_ros.planning.plan import ContactPairInfo, Plan, PlanNode, SensedContact, Signature
 from rcerrt_ros.planning.request import BeliefFields, GoalFields, OptionFields, PlanningRequest
 from rcerrt_ros.planning.simulation import Action, ActionType
+
+
+def planar_yaw(orientation) -> float:
+    """Yaw of a quaternion about z (geometry_msgs/Quaternion) in (-pi, pi].
+
+    gripper_sim's angle is continuous (it may have turned by a full turn); ``2 atan2(z, w)`` alone
+    lies in (-2 pi, 2 pi], so a pose one turn off the goal's angle would miss it.
+    """
+    return math.remainder(2.0 * math.atan2(orientation.z, orientation.w), 2.0 * math.pi)
 
 
 def configuration_values(message: Configuration2D) -> list[float]:
