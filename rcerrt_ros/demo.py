@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -112,11 +113,45 @@ def _share_config() -> Path | None:
     return folders[0] if folders else None
 
 
+_ACTION_STATUS = re.compile(r'node (\d+) -> nodes? ([\d|]+): (connect|guarded|slide) '
+                            r'\(([-+\d.]+), ([-+\d.]+), ([-+\d.]+)\) over')
+_BRANCH_STATUS = re.compile(r'node (\d+) -> (\d+) on (.+)')
+_SENSED_KEY = re.compile(r'[A-Za-z_]\w*\.[A-Za-z_]\w*')
+
+
+def trace_entry_from_status(text: str) -> tuple[str, dict] | None:
+    """An action start or a branch decision read from an ``/executor/status`` message, or None.
+
+    The executor publishes every entry of its log as a status message (the texts of
+    :class:`~rcerrt_ros.execution.executor.PlanExecutor`); the demo records the actions and branch
+    decisions of the run from them, for the execution picture (the path coloured by action, the
+    branch points marked). Other messages (arrivals, signatures, replans) give None.
+
+    Args:
+        text: The status message, e.g. ``node 4 -> nodes 5|6: guarded (+0.000, -0.300, +0.000) over 0.300 m``
+            or ``node 4 -> 6 on left_fingertip.tip (0.58, 0.82)``.
+
+    Returns:
+        ``('action', {'node', 'targets', 'type', 'motion'})`` or ``('branch', {'node', 'child', 'keys',
+        'text'})`` in the trace's field names, or None.
+    """
+    match = _ACTION_STATUS.fullmatch(text.split(' over ', 1)[0] + ' over')
+    if match:
+        return 'action', {'node': int(match[1]), 'targets': [int(t) for t in match[2].split('|')],
+                          'type': match[3], 'motion': [float(match[4]), float(match[5]), float(match[6])]}
+    match = _BRANCH_STATUS.fullmatch(text)
+    if match:
+        return 'branch', {'node': int(match[1]), 'child': int(match[2]),
+                          'keys': sorted(_SENSED_KEY.findall(match[3])), 'text': text}
+    return None
+
+
 def run_demo(args: argparse.Namespace) -> int:
     """Run the demo; see the module docstring."""
     import rclpy
     from rclpy.action import ActionClient
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
     from geometry_msgs.msg import PoseStamped
     from rcerrt_msgs.action import ExecutePlan
@@ -185,6 +220,9 @@ def run_demo(args: argparse.Namespace) -> int:
 
         last_status = ['']
         replans: list[str] = []
+        actions: list[dict] = []
+        decisions: list[dict] = []
+        plan_index = [0]
 
         def on_status(message: ExecutorStatus) -> None:
             if message.message and message.message != last_status[0]:
@@ -192,11 +230,22 @@ def run_demo(args: argparse.Namespace) -> int:
                 print(f'[executor] {message.state}: {message.message}')
                 if message.message.startswith('replanning '):
                     replans.append(message.message)
+                elif message.message.startswith('replanned after '):
+                    plan_index[0] += 1
+                entry = trace_entry_from_status(message.message)
+                if entry is not None and message.state == ExecutorStatus.EXECUTING:
+                    stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+                    pose = poses[-1][1:] if poses else None
+                    (actions if entry[0] == 'action' else decisions).append(
+                        dict(entry[1], t=stamp, pose=pose, plan=plan_index[0]))
 
         node.create_subscription(PoseStamped, '/gripper/ground_truth', on_pose, 10)
         node.create_subscription(ContactEvent, '/executor/contact_events', on_event, 50)
-        from rcerrt_ros.nodes.planner_node import LATCHED
-        node.create_subscription(ExecutorStatus, '/executor/status', on_status, LATCHED)
+        # Every status message of the run (the executor publishes several in one control update):
+        # a deep reader history, transient local to be compatible with the latched publisher.
+        status_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        node.create_subscription(ExecutorStatus, '/executor/status', on_status, status_qos)
         plan_client = node.create_client(ComputePlan, '/rcerrt/compute_plan')
         execute_client = ActionClient(node, ExecutePlan, '/executor/execute_plan')
         spin_until(plan_client.service_is_ready, 60.0, 'the planner service')
@@ -266,7 +315,8 @@ def run_demo(args: argparse.Namespace) -> int:
         print(f'[demo] outcome: {"the object is between the fingers" if in_goal else "the object is NOT between the fingers"}'
               f' -> {"SUCCESS" if success else "FAILURE"} (wall time {time.monotonic() - started:.1f} s)')
         if not args.no_pictures:
-            _pictures(plan, scenario, out_dir, poses, events, result, true_start, success, in_goal, final, error, args)
+            _pictures(plan, scenario, out_dir, poses, events, actions, decisions, result, true_start, success,
+                      in_goal, final, error, args)
         node.destroy_node()
         return EXIT_OK if success else EXIT_FAILED
     finally:
@@ -277,9 +327,13 @@ def run_demo(args: argparse.Namespace) -> int:
         nodes.stop()
 
 
-def _pictures(plan, scenario, out_dir: Path, poses, events, result, true_start, success, in_goal, final, error,
-              args) -> None:
-    """Write plan.png, run.json and run.png (matplotlib) and print their paths."""
+def _pictures(plan, scenario, out_dir: Path, poses, events, actions, decisions, result, true_start, success,
+              in_goal, final, error, args) -> None:
+    """Write plan.png, run.json and run.png (matplotlib) and print their paths.
+
+    The trace's actions and branch decisions are those read from ``/executor/status``
+    (:func:`trace_entry_from_status`), timed by the status stamps (the executor's simulated time).
+    """
     from rcerrt_ros.execution.trace import ExecutionTrace
     from rcerrt_ros.rendering import render_plan, render_trace
 
@@ -288,6 +342,8 @@ def _pictures(plan, scenario, out_dir: Path, poses, events, result, true_start, 
                            {'min': scenario.goal.lower.tolist(), 'max': scenario.goal.upper.tolist()}, 50.0)
     trace.poses = [[p[0] - start_time, p[1], p[2], p[3]] for p in poses]
     trace.contact_events = [dict(e, t=e['t'] - start_time) for e in events]
+    trace.actions = [dict(a, t=a['t'] - start_time) for a in actions]
+    trace.branch_decisions = [dict(d, t=d['t'] - start_time) for d in decisions]
     trace.outcome = {'success': success, 'in_goal': in_goal, 'state': 'SUCCEEDED' if result.success else 'FAILED',
                      'error_code': int(result.error_code), 'error_name': '', 'error_msg': result.error_msg,
                      'final_pose': final.tolist(), 'pose_error': error.tolist(),

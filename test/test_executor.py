@@ -422,3 +422,27 @@ def test_branching_plan_executes_and_reports_the_branch_taken(scenario: Scenario
     taken = [n for n in result.visited_nodes if n in branch_children]
     assert taken and any(text.startswith(f'node {plan.nodes[taken[0]].parent} -> {taken[0]} on ')
                          for text in result.branches_taken)
+
+
+def test_the_demo_reads_actions_and_branch_decisions_from_the_executor_messages(scenario: Scenario) -> None:
+    # The demo sees the executor's log only as /executor/status texts; from them it must recover
+    # what the in-process trace records directly (the execution picture colours the path by them).
+    from rcerrt_ros.demo import trace_entry_from_status
+
+    plan = Plan.load(BRANCHING_PLAN)
+    result = execute_in_simulation(plan, scenario, np.array(BRANCHING_STARTS[0]), seed=0)
+    parsed = [trace_entry_from_status(entry['message']) for entry in result.trace.executor_log]
+    actions = [fields for kind, fields in filter(None, parsed) if kind == 'action']
+    decisions = [fields for kind, fields in filter(None, parsed) if kind == 'branch']
+    assert len(actions) == len(result.trace.actions) > 3
+    for read, recorded in zip(actions, result.trace.actions):
+        assert (read['node'], read['targets'], read['type']) == (
+            recorded['node'], recorded['targets'], recorded['type'])
+        assert read['motion'] == pytest.approx(recorded['motion'], abs=5e-4)
+    assert decisions and len(decisions) == len(result.trace.branch_decisions)
+    for read, recorded in zip(decisions, result.trace.branch_decisions):
+        assert (read['node'], read['child'], read['keys']) == (recorded['node'], recorded['child'], recorded['keys'])
+    assert trace_entry_from_status('at node 4') is None
+    assert trace_entry_from_status('sensed left_fingertip.tip (0.58, 0.82)') is None
+    assert trace_entry_from_status('node 4 -> 6 on {no contact}') == (
+        'branch', {'node': 4, 'child': 6, 'keys': [], 'text': 'node 4 -> 6 on {no contact}'})
