@@ -132,8 +132,47 @@ class ContactModel:
         self._world_offset_tangent = np.sum(self.world_edge_start * self.world_edge_tangent, axis=1)
         self._robot_offset_normal = np.sum(self.robot_edge_start * self.robot_edge_normal, axis=1)
         self._robot_offset_tangent = np.sum(self.robot_edge_start * self.robot_edge_tangent, axis=1)
+        self._pair_basis, self._pair_slices = self._pair_distance_basis()
 
     # ------------------------------------------------------------------ pair geometry
+    def _pair_distance_basis(self) -> tuple[np.ndarray, list[tuple[slice, tuple[int, int]]]]:
+        """Every pair quantity as a linear form in ``(x, y, c, s, c x, s y, s x, c y, 1)`` of a configuration.
+
+        A gripper vertex ``r`` is at ``t + R r`` in the world, so its distance along a world edge
+        direction ``n`` (offset ``o``) is ``x n_x + y n_y + c (r . n) + s (r x n) - o``. A world
+        vertex ``w`` is at ``R^T (w - t)`` in the gripper frame: its distance along a gripper
+        edge direction ``m`` is ``c (w . m) + s (w x m) - c x m_x - s y m_x + s x m_y - c y m_y - o``.
+        The four arrays of :meth:`pair_distances` are then one ``(P, 9) @ (9, N)`` product.
+        """
+        blocks, slices, offset = [], [], 0
+
+        def add(block: np.ndarray) -> None:
+            nonlocal offset
+            rows, cols = block.shape[1:]
+            blocks.append(block.reshape(9, -1))
+            slices.append((slice(offset, offset + rows * cols), (rows, cols)))
+            offset += rows * cols
+
+        r = self.robot_vertices[:, None, :]
+        for direction, off in ((self.world_edge_normal, self._world_offset_normal),
+                               (self.world_edge_tangent, self._world_offset_tangent)):
+            d = np.broadcast_to(direction[None, :, :], (len(self.robot_vertices),) + direction.shape)
+            zero = np.zeros(d.shape[:2])
+            add(np.stack([d[..., 0], d[..., 1],
+                          r[..., 0] * d[..., 0] + r[..., 1] * d[..., 1],
+                          r[..., 0] * d[..., 1] - r[..., 1] * d[..., 0],
+                          zero, zero, zero, zero, zero - off[None, :]]))
+        w = self.world_vertices[:, None, :]
+        for direction, off in ((self.robot_edge_normal, self._robot_offset_normal),
+                               (self.robot_edge_tangent, self._robot_offset_tangent)):
+            d = np.broadcast_to(direction[None, :, :], (len(self.world_vertices),) + direction.shape)
+            zero = np.zeros(d.shape[:2])
+            add(np.stack([zero, zero,
+                          w[..., 0] * d[..., 0] + w[..., 1] * d[..., 1],
+                          w[..., 1] * d[..., 0] - w[..., 0] * d[..., 1],
+                          -d[..., 0], -d[..., 0], d[..., 1], -d[..., 1], zero - off[None, :]]))
+        return np.ascontiguousarray(np.concatenate(blocks, axis=1)), slices
+
     def pair_distances(self, configs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Signed distances and along-edge coordinates of every vertex-edge pair.
 
@@ -142,15 +181,15 @@ class ContactModel:
 
         Returns:
             ``(dist_a, along_a, dist_b, along_b)``: ``(P, Vr, Ew)`` for gripper vertices against
-            world edges and ``(P, Vw, Er)`` for world vertices against gripper edges.
+            world edges and ``(P, Vw, Er)`` for world vertices against gripper edges (views of
+            one array).
         """
-        robot_points = transform_points(configs, self.robot_vertices)
-        dist_a = robot_points @ self.world_edge_normal.T - self._world_offset_normal
-        along_a = robot_points @ self.world_edge_tangent.T - self._world_offset_tangent
-        world_points = inverse_transform_points(configs, self.world_vertices)
-        dist_b = world_points @ self.robot_edge_normal.T - self._robot_offset_normal
-        along_b = world_points @ self.robot_edge_tangent.T - self._robot_offset_tangent
-        return dist_a, along_a, dist_b, along_b
+        configs = np.asarray(configs, dtype=float)
+        x, y = configs[:, 0], configs[:, 1]
+        c, s = np.cos(configs[:, 2]), np.sin(configs[:, 2])
+        values = np.stack([x, y, c, s, c * x, s * y, s * x, c * y, np.ones_like(x)], axis=1) @ self._pair_basis
+        count = len(configs)
+        return tuple(values[:, part].reshape((count,) + shape) for part, shape in self._pair_slices)
 
     def touching(self, dist: np.ndarray, along: np.ndarray, lengths: np.ndarray) -> np.ndarray:
         """Pairs whose vertex lies on the edge within the tolerance, or slightly beneath it.
