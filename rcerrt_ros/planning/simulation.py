@@ -653,13 +653,14 @@ class ForwardSimulator:
                     hit = np.minimum(hit, np.clip(np.where(crossing, fraction, np.inf).min(axis=(1, 2)), 0.0, 1.0))
                 if not np.any(touching):
                     continue
-                beyond = lengths + 1.5 * tol
-                leaving = [(touching & (along1 < -tol), (-1.5 * tol - along0) / (along1 - along0)),
-                           (touching & (along1 > lengths + tol), (beyond - along0) / (along1 - along0)),
-                           (touching & (dist1 > tol), (1.5 * tol - dist0) / (dist1 - dist0))]
-            for mask, fraction in leaving:
-                if np.any(mask):
-                    hit = np.minimum(hit, np.clip(np.where(mask, fraction, np.inf).min(axis=(1, 2)), 0.0, 1.0))
+                # Each fraction is computed only when some pair leaves that way (most sub-steps: none).
+                leaving = ((touching & (along1 < -tol), lambda: (-1.5 * tol - along0) / (along1 - along0)),
+                           (touching & (along1 > lengths + tol),
+                            lambda: (lengths + 1.5 * tol - along0) / (along1 - along0)),
+                           (touching & (dist1 > tol), lambda: (1.5 * tol - dist0) / (dist1 - dist0)))
+                for mask, fraction in leaving:
+                    if mask.any():
+                        hit = np.minimum(hit, np.clip(np.where(mask, fraction(), np.inf).min(axis=(1, 2)), 0.0, 1.0))
         return hit
 
 
