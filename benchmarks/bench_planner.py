@@ -1,6 +1,6 @@
 """Planning time and success of CERRT and R-CERRT on a scenario, over seeds and deltas.
 
-Run: ``.venv/bin/python benchmarks/bench_planner.py --deltas 0.7 --seeds 10 --time-budget 60 [--jobs 2]``
+Run: ``.venv/bin/python benchmarks/bench_planner.py --deltas 0.7 --seeds 10 --time-budget 60 [--jobs 2 | --workers 2]``
 Prints one line per run (wall and CPU time of the planning) and a summary per (planner, delta):
 success rate, median and max time. The budget is wall clock: on a shared machine compare the CPU times.
 The full evaluation with executions is ``python -m rcerrt_ros bench``.
@@ -10,30 +10,49 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
+import resource
 import statistics
 import time
 
 
-from rcerrt_ros.planning.planner import make_planner
+from rcerrt_ros.planning.parallel import make_parallel_planner
 from rcerrt_ros.planning.problem import Problem, Termination
 from rcerrt_ros.planning.scenario import BeliefSpec, load_scenario, resolve_scenario_path
 
 
 def run(job: tuple) -> tuple[str, float, int, bool, float, dict]:
     """Plan once; return (planner, delta, seed, solved, time, statistics)."""
-    scenario_name, planner_name, delta, seed, budget, particles, options = job
+    scenario_name, planner_name, delta, seed, budget, particles, options, workers = job
     scenario = load_scenario(resolve_scenario_path(scenario_name))
     std = scenario.start.std.copy()
     std[2] = delta
     scenario = scenario.with_start(BeliefSpec(scenario.start.mean, std, particles or scenario.start.particles,
                                               scenario.start.truncation))
     scenario = scenario.with_planner(**options)
-    planner = make_planner(planner_name, Problem(scenario, seed=seed), seed=seed)
+    planner = make_parallel_planner(planner_name, Problem(scenario, seed=seed), seed=seed, workers=workers)
     cpu = time.process_time()
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
     status = planner.solve(Termination(time_budget=budget))
     statistics_ = planner.statistics.to_dict()
-    statistics_['cpu'] = time.process_time() - cpu
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    # With racing workers, their CPU (reaped child processes) counts too.
+    statistics_['cpu'] = (time.process_time() - cpu + after.ru_utime - children.ru_utime
+                          + after.ru_stime - children.ru_stime)
     return planner_name, delta, seed, bool(status), planner.statistics.planning_time, statistics_
+
+
+class _InProcess:
+    """``imap_unordered`` in this process (the racing planner's workers cannot run in a pool's daemons)."""
+
+    def __enter__(self) -> '_InProcess':
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        return None
+
+    @staticmethod
+    def imap_unordered(function, items):
+        return map(function, items)
 
 
 def main() -> None:
@@ -44,22 +63,27 @@ def main() -> None:
     parser.add_argument('--seeds', type=int, default=10)
     parser.add_argument('--time-budget', type=float, default=60.0)
     parser.add_argument('--particles', type=int, default=None)
-    parser.add_argument('--jobs', type=int, default=1)
+    parser.add_argument('--jobs', type=int, default=1, help='runs at a time (one when --workers > 1)')
+    parser.add_argument('--workers', type=int, default=1,
+                        help='racing planner instances per run (rcerrt_ros.planning.parallel)')
     parser.add_argument('--proprioception', action='store_true', help='signatures carry the travelled distance')
     parser.add_argument('--contingent', action='store_true', help='allow contingent branches')
     args = parser.parse_args()
     options = {'proprioception': args.proprioception, 'contingent_branches': args.contingent}
-    jobs = [(args.scenario, p, float(d), s, args.time_budget, args.particles, options)
+    jobs = [(args.scenario, p, float(d), s, args.time_budget, args.particles, options, args.workers)
             for p in args.planners.split(',') for d in args.deltas.split(',') for s in range(args.seeds)]
+    if args.workers > 1 and args.jobs > 1:
+        parser.error('--workers > 1 needs --jobs 1 (the racing instances already use the cores)')
     results = []
-    with multiprocessing.Pool(args.jobs) as pool:
+    with multiprocessing.Pool(args.jobs) if args.jobs > 1 else _InProcess() as pool:
         for result in pool.imap_unordered(run, jobs):
             planner, delta, seed, solved, seconds, stats = result
             print(f'{planner:7s} delta={delta:<5} seed={seed:<3} solved={solved!s:5s} time={seconds:7.2f} s '
                   f'cpu={stats["cpu"]:7.2f} s iterations={stats["iterations"]} nodes={stats["tree_nodes"]} splits={stats["splits"]} '
                   f'merges={stats["merges"]} branch_points={stats["branch_points"]}', flush=True)
             results.append(result)
-    print(f'\nsummary ({args.scenario}, budget {args.time_budget} s, {args.jobs} jobs, options {options}):')
+    print(f'\nsummary ({args.scenario}, budget {args.time_budget} s, {args.jobs} jobs, {args.workers} workers, '
+          f'options {options}):')
     for planner in args.planners.split(','):
         for delta in (float(d) for d in args.deltas.split(',')):
             rows = [r for r in results if r[0] == planner and r[1] == delta]

@@ -13,3 +13,4 @@ planner:
     execute_timeout: 5.0       # [s] wait for the executor, and for its answer to each goal request
     frame_id: world            # frame of /rcerrt/plan and /rcerrt/markers (the one fixed frame of all nodes)
     publish_tree: false        # true: /rcerrt/markers also draws the whole search tree
+    workers: 1                 # racing planner instances (processes); the fewest iterations wins. 2 on a 2-core machine

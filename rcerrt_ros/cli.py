@@ -16,7 +16,8 @@ import numpy as np
 
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
 from rcerrt_ros.planning.plan import planner_data, planner_data_graphml
-from rcerrt_ros.planning.planner import PLANNERS, make_planner
+from rcerrt_ros.planning.parallel import MAX_WORKERS, make_parallel_planner
+from rcerrt_ros.planning.planner import PLANNERS
 from rcerrt_ros.planning.problem import Problem, Termination
 from rcerrt_ros.planning.scenario import BeliefSpec, GoalRegion, Scenario, load_scenario, resolve_scenario_path
 
@@ -59,6 +60,17 @@ def non_negative_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
     if not np.isfinite(value) or value < 0.0:
         raise argparse.ArgumentTypeError(f'must be a non-negative number, got {text}')
+    return value
+
+
+def worker_count(text: str) -> int:
+    """argparse type: a number of racing planner instances."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
+    if not 1 <= value <= MAX_WORKERS:
+        raise argparse.ArgumentTypeError(f'must be in [1, {MAX_WORKERS}], got {text}')
     return value
 
 
@@ -120,7 +132,7 @@ def run_plan(args: argparse.Namespace) -> int:
     scenario = scenario_from_arguments(args)
     settings = scenario.planner
     problem = Problem(scenario, seed=settings.seed)
-    planner = make_planner(args.planner, problem)
+    planner = make_parallel_planner(args.planner, problem, workers=args.workers)
     status = planner.solve(Termination(time_budget=settings.time_budget))
     print(f'status: {status.name}')
     if planner.error is not None:
@@ -149,6 +161,9 @@ def configure_plan_parser(parser: argparse.ArgumentParser) -> None:
     add_problem_arguments(parser)
     parser.add_argument('--out', default=None, help='write the plan as JSON to this file')
     parser.add_argument('--tree', default=None, help='write the whole search tree (.json or .graphml)')
+    parser.add_argument('--workers', type=worker_count, default=1,
+                        help='racing planner instances in separate processes; the fewest iterations wins '
+                             f'(1 to {MAX_WORKERS}, default 1)')
 
 
 #: name -> (help, configure parser, run)

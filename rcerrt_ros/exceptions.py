@@ -45,6 +45,10 @@ class ProblemError(RcerrtError):
         self.code = code
         super().__init__(f'{field}: {message}')
 
+    def __reduce__(self) -> tuple:
+        """Pickle by the constructor's arguments (a planner that failed in a worker process carries one)."""
+        return type(self), (self.field, self.reason, self.code)
+
 
 class PlanFormatError(RcerrtError):
     """A serialised plan (JSON) does not follow the documented schema."""

@@ -193,6 +193,7 @@ def test_bad_plan_json_is_rejected(tmp_path):
     (['--start', '1.5', '-1.0', '0.0'], 'collision'),
     (['--goal', '5', '5', '0', '6', '6', '0.1'], 'outside the world'),
     (['--time-budget', '0'], 'must be a positive number'),
+    (['--workers', '0'], 'argument --workers: must be in [1, 16]'),
 ])
 def test_cli_bad_input_exits_2_with_a_clear_message(arguments, message):
     result = subprocess.run([sys.executable, '-m', 'rcerrt_ros', 'plan', *arguments], capture_output=True, text=True,
@@ -205,6 +206,16 @@ def test_cli_plans_and_writes_json(tmp_path):
     out = tmp_path / 'plan.json'
     result = subprocess.run([sys.executable, '-m', 'rcerrt_ros', 'plan', '--delta', '0.01', '--seed', '0',
                              '--time-budget', '30', '--out', str(out)], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert 'status: EXACT_SOLUTION' in result.stdout
+    assert Plan.load(out).goal_nodes
+
+
+def test_cli_plans_with_racing_workers(tmp_path):
+    out = tmp_path / 'plan.json'
+    arguments = ['--delta', '0.3', '--seed', '5', '--time-budget', '60', '--workers', '2', '--out', str(out)]
+    result = subprocess.run([sys.executable, '-m', 'rcerrt_ros', 'plan', *arguments], capture_output=True, text=True,
+                            timeout=180)
     assert result.returncode == 0, result.stderr
     assert 'status: EXACT_SOLUTION' in result.stdout
     assert Plan.load(out).goal_nodes

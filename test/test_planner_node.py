@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import re
 import time
+from pathlib import Path
 
 import pytest
 import rclpy
@@ -358,6 +359,58 @@ def test_canceling_a_goal_stops_planning_promptly_and_the_next_request_is_served
     assert cancel.done() and len(cancel.result().goals_canceling) == 1
     assert latency < 10.0  # a loose sanity bound; the measured figures are in the README
     assert ask(node, service, planner, quick_request()).error_code == Response.NONE
+
+
+def _racing_processes(planner) -> list[int]:
+    """Racing planner instances of the planner node: children of its multiprocessing fork server.
+
+    The fork server (``multiprocessing.forkserver``) stays up once started; the instances are
+    forked from it and share its command line.
+    """
+    servers, parents = set(), {}
+    for pid in planner.group_members():
+        try:
+            command = Path(f'/proc/{pid}/cmdline').read_bytes()
+            status = Path(f'/proc/{pid}/status').read_text()
+        except OSError:
+            continue
+        if b'forkserver' in command:
+            servers.add(pid)
+            parents[pid] = int(next(line.split()[1] for line in status.splitlines() if line.startswith('PPid:')))
+    return [pid for pid, parent in parents.items() if parent in servers]
+
+
+def test_racing_workers_plan_report_progress_and_stop_on_cancel(node, service, action, planner):
+    client = node.create_client(SetParameters, '/planner/set_parameters')
+    wait_for_service(node, client, timeout=30.0, process=planner)
+
+    def set_workers(count: int) -> None:
+        value = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=count)
+        request = SetParameters.Request(parameters=[Parameter(name='workers', value=value)])
+        result = call_service(node, client, request, timeout=10.0, process=planner, attempts=4).results[0]
+        assert result.successful, result.reason
+
+    refused = SetParameters.Request(parameters=[Parameter(name='workers', value=ParameterValue(
+        type=ParameterType.PARAMETER_INTEGER, integer_value=17))])
+    assert not call_service(node, client, refused, timeout=10.0, process=planner, attempts=4).results[0].successful
+    set_workers(2)
+    try:
+        good = ask(node, service, planner, quick_request())
+        assert good.error_code == Response.NONE, good.error_msg
+        assert any(n.is_goal for n in good.plan.nodes)
+        assert '2 racing instances' in planner.output()
+        feedback = []
+        handle = send_goal(node, action, planner, long_goal(time_budget=120.0), feedback.append)
+        spin_until(node, lambda: feedback and _racing_processes(planner), timeout=30.0, process=planner,
+                   what='feedback from the racing instances')
+        cancel = handle.cancel_goal_async()
+        result = goal_result(node, handle, planner, timeout=30.0)
+        spin_until(node, cancel.done, timeout=10.0, process=planner, what='the cancel response')
+        assert result.result.error_code == Response.CANCELED, result.result.error_msg
+        spin_until(node, lambda: not _racing_processes(planner), timeout=15.0, process=planner,
+                   what='the racing instances to exit')
+    finally:
+        set_workers(1)
 
 
 # ---------------------------------------------------------------------------------------------- execute

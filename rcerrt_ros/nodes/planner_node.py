@@ -24,7 +24,7 @@ from rcerrt_ros.nodes.conversions import plan_to_message, request_from_message, 
 from rcerrt_ros.nodes.goal_sender import GoalSender
 from rcerrt_ros.nodes.markers import marker_array
 from rcerrt_ros.planning.plan import planner_data
-from rcerrt_ros.planning.planner import make_planner
+from rcerrt_ros.planning.parallel import MAX_WORKERS, make_parallel_planner
 from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
 from rcerrt_ros.planning.request import RequestDefaults, ScenarioCatalog, resolve_request
 from rcerrt_ros.planning.scenario import MAX_PARTICLES
@@ -79,6 +79,9 @@ class PlannerNode(Node):
         frame_id (str): frame of published plans and markers, default ``world`` (the fixed frame of
             gripper_sim and of the executor's markers, which draw a plan in its header's frame).
         publish_tree (bool): also draw the whole search tree in the markers.
+        workers (int): racing planner instances in separate processes, 1 to 16 (default 1); the
+            one solving in the fewest iterations wins, so a seed still gives one plan
+            (:mod:`rcerrt_ros.planning.parallel`). 2 uses both cores of a 2-core machine.
     """
 
     def __init__(self) -> None:
@@ -107,6 +110,9 @@ class PlannerNode(Node):
             floating_point_range=[FloatingPointRange(from_value=0.1, to_value=120.0)]))
         self.declare_parameter('frame_id', WORLD_FRAME, ParameterDescriptor(
             description='frame of published plans and markers (all nodes publish in world)'))
+        self.declare_parameter('workers', 1, ParameterDescriptor(
+            description='racing planner instances in separate processes (the fewest iterations wins)',
+            integer_range=[IntegerRange(from_value=1, to_value=MAX_WORKERS)]))
         self.declare_parameter('publish_tree', False, ParameterDescriptor(
             description='also draw the whole search tree in /rcerrt/markers'))
 
@@ -164,9 +170,11 @@ class PlannerNode(Node):
             return response
         termination.time_budget = resolved.time_budget
         problem = Problem(resolved.scenario, start=resolved.start, seed=resolved.seed)
-        planner = make_planner(resolved.planner, problem, seed=resolved.seed)
+        workers = int(self.get_parameter('workers').value)
+        planner = make_parallel_planner(resolved.planner, problem, seed=resolved.seed, workers=workers)
         self.get_logger().info(f'planning with {resolved.planner} in {resolved.scenario.name!r} '
-                               f'(budget {resolved.time_budget:.1f} s, seed {resolved.seed})')
+                               f'(budget {resolved.time_budget:.1f} s, seed {resolved.seed}'
+                               f'{f", {workers} racing instances" if workers > 1 else ""})')
         status = planner.solve(termination)
         response.planning_time = time.monotonic() - started
         response.statistics = statistics_to_message(planner.statistics)
