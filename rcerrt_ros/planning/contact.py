@@ -202,8 +202,9 @@ class ContactModel:
 
     def penetration(self, dist_a: np.ndarray, dist_b: np.ndarray) -> np.ndarray:
         """Deepest penetration per particle [m] of a vertex inside a convex polygon."""
-        inside_world = dist_a[:, :, self._world_edge_rows].max(axis=3)
-        inside_robot = dist_b[:, :, self._robot_edge_rows].max(axis=3)
+        # Each polygon's edges are contiguous: a maximum over each range, without gathering copies.
+        inside_world = np.maximum.reduceat(dist_a, self._world_starts, axis=2)
+        inside_robot = np.maximum.reduceat(dist_b, self._robot_starts, axis=2)
         depth = np.maximum(np.max(-inside_world, axis=(1, 2)), np.max(-inside_robot, axis=(1, 2)))
         return np.maximum(depth, 0.0)
 

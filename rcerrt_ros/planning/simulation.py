@@ -390,17 +390,21 @@ class ForwardSimulator:
             The corrected steps, end configurations and pair distances.
         """
         model = self.model
-        pairs = tuple(p.copy() for p in pairs)
-        moved = moved.copy()
         candidates = np.nonzero(np.abs(moved[:, 2]) > LINEAR_ROTATION)[0]
         limit = np.zeros(len(configs))
         limit[candidates] = model.penetration(start_pairs[0][candidates], start_pairs[2][candidates])
         limit = np.maximum(limit, 0.0) + model.tolerance
+        copied = False
         for _ in range(8):
             if candidates.size == 0:
                 break
             depth = model.penetration(pairs[0][candidates], pairs[2][candidates])
             candidates = candidates[depth > limit[candidates]]
+            if candidates.size == 0:
+                break
+            if not copied:
+                # Copies only when some step is halved (most sub-steps keep every step).
+                pairs, moved, copied = tuple(p.copy() for p in pairs), moved.copy(), True
             moved[candidates] *= 0.5
             for full, part in zip(pairs, model.pair_distances(configs[candidates] + moved[candidates])):
                 full[candidates] = part
