@@ -336,8 +336,11 @@ def test_gripper_sim_stopping_fails_the_run_with_sensors_lost_and_a_restart_work
     outcome = runner.result(handle, timeout=15)
     assert outcome.status == GoalStatus.STATUS_ABORTED
     assert outcome.result.error_code == ExecutePlan.Result.SENSORS_LOST, outcome.result.error_msg
-    assert re.match(r'/gripper/(left|right)_fingertip/wrench lost its last publisher \(/gripper_sim left the graph',
-                    outcome.result.error_msg), outcome.result.error_msg
+    # On a loaded machine the graph may still list the publisher without its node's name (seen once
+    # in a fresh-clone run beside other jobs): the message then says so.
+    assert re.match(r'/gripper/(left|right)_fingertip/wrench lost its last publisher '
+                    r'\((/gripper_sim|a node not discovered yet) left the graph', outcome.result.error_msg), \
+        outcome.result.error_msg
     _wait_zero_twist(ros_node, twists, executor)
     failed = _wait_status(ros_node, statuses, '^SENSORS_LOST: ', executor)
     assert failed.state == 'FAILED'

@@ -54,7 +54,7 @@ def test_publishers_are_told_apart_by_gid_not_by_the_node_name_discovery_fills_i
     assert monitor.observe(_both((SIM[0],), (SIM[1],))) == SourceChange()
 
 
-def test_a_replaced_or_added_publisher_during_a_run_is_a_restart() -> None:
+def test_a_replaced_publisher_or_a_second_instance_during_a_run_is_a_restart() -> None:
     monitor = _monitor()
     monitor.begin_run()
     change = monitor.observe(_both((RESTARTED[0],), (RESTARTED[1],)))  # both replaced in one look
@@ -106,3 +106,31 @@ def test_planner_availability_changes_are_reported_and_never_faults() -> None:
     first = SourceMonitor(TOPICS, '/rcerrt/compute_plan')
     assert [r.text for r in first.observe(_both((), ()), planner_available=True).reports] == [
         'planner service /rcerrt/compute_plan is available']
+
+
+def test_a_publisher_of_another_node_joining_during_a_run_is_no_fault() -> None:
+    # On a loaded machine discovery may list the simulator's publisher only after a run started,
+    # next to a test node's; and a tool may publish there too.
+    monitor = SourceMonitor(TOPICS)
+    monitor.observe(_both((TEST,), (SIM[1],)))
+    monitor.begin_run()
+    change = monitor.observe(_both((TEST, SIM[0]), (SIM[1],)))
+    assert change.fault is None
+    assert [(r.text, r.problem) for r in change.reports] == [
+        ('a publisher of /gripper/left_fingertip/wrench joined (/gripper_sim); /test_node still publishes', False)]
+
+
+def test_a_second_instance_of_a_node_is_a_restart_once_discovery_names_it() -> None:
+    monitor = _monitor()
+    monitor.begin_run()
+    unnamed = Publisher(RESTARTED[0].gid, UNKNOWN_NODE)
+    change = monitor.observe(_both((SIM[0], unnamed), (SIM[1],)))
+    assert change.fault is None  # not known yet whose it is
+    change = monitor.observe(_both((SIM[0], RESTARTED[0]), (SIM[1],)))
+    assert change.fault.code is ExecutionErrorCode.SENSORS_RESTARTED
+    assert '(/gripper_sim, which already published there)' in change.fault.message
+    # Named as another node: no fault.
+    other = _monitor()
+    other.begin_run()
+    other.observe(_both((SIM[0], Publisher(TEST.gid, UNKNOWN_NODE)), (SIM[1],)))
+    assert other.observe(_both((SIM[0], TEST), (SIM[1],))).fault is None

@@ -8,15 +8,17 @@ jumps of its clock; the monitor turns these into readable *reports* of availabil
 * a wrench topic whose last publisher left the graph: ``SENSORS_LOST`` (the simulator or driver
   stopped; a process that is killed without shutting down stays in the graph until DDS notices
   its lease ran out, which is why the stale-sensor timeouts remain the first line of defence);
-* a new publisher on a wrench topic that already had one (the replacement of a restarted process,
-  seen in one observation; or a restart after a kill, while the dead one is still listed):
-  ``SENSORS_RESTARTED``;
+* a restarted source on a wrench topic that already had a publisher: ``SENSORS_RESTARTED``. That is
+  a new publisher replacing one that left in the same observation, or a new publisher of a node
+  that already publishes there (a restart after a kill, while the dead one is still listed; a
+  publisher first listed without its node name is judged once discovery names it);
 * the clock jumping back (a restarted simulator publishes ``/clock`` from 0 again):
   ``SENSORS_RESTARTED``.
 
 A publisher that leaves while others remain on the topic is reported but is no fault (the stale
-check still guards the readings). A topic that had no publisher at all and gets one is the sensor
-coming up, no fault either. Between runs every change is only reported: the next run starts
+check still guards the readings); so is one of another node joining (a test or a tool publishing
+there, or a publisher that discovery lists late on a loaded machine, after a run has started). A
+topic that had no publisher at all and gets one is the sensor coming up, no fault either. Between runs every change is only reported: the next run starts
 from the sources that are there. The first observation is the baseline: it reports what is
 available, and a source missing there is reported once it appears (at start-up the graph is still
 being discovered).
@@ -93,6 +95,17 @@ def _nodes(publishers: Iterable[Publisher]) -> str:
     return ', '.join(names) if names else 'no node'
 
 
+def _second_instances(candidates: Iterable[Publisher], publishers: frozenset[Publisher]) -> frozenset[Publisher]:
+    """The ``candidates`` whose (known) node has another publisher among ``publishers``: a restarted process."""
+    twins = set()
+    for candidate in candidates:
+        if candidate.node == UNKNOWN_NODE:
+            continue
+        if any(other.gid != candidate.gid and other.node == candidate.node for other in publishers):
+            twins.add(candidate)
+    return frozenset(twins)
+
+
 class SourceMonitor:
     """Turns observations of the sensor publishers, the clock and the planner into reports and faults.
 
@@ -161,23 +174,34 @@ class SourceMonitor:
         """(lost messages, restart messages, reports) between two observations."""
         lost: list[str] = []
         restarted: list[str] = []
-        left: list[SourceReport] = []
+        others: list[SourceReport] = []
         appeared: list[str] = []
         for sensor, topic in self.topics.items():
             before, now = previous[sensor], current[sensor]
             gone, new = before - now, now - before
+            # Publishers listed before without a node name that discovery has named since.
+            unnamed = {p.gid for p in before if p.node == UNKNOWN_NODE}
+            named = {p for p in now - new if p.gid in unnamed and p.node != UNKNOWN_NODE}
             if before and not now:
                 lost.append(f'{topic} lost its last publisher ({_nodes(gone)} left the graph: the sensor '
                             'source stopped)')
-            elif before and new:
-                replaced = f', replacing one of {_nodes(gone)}' if gone else ''
-                restarted.append(f'new publisher on {topic} ({_nodes(new)}{replaced}): the sensor source restarted')
+            elif before and new and gone:
+                restarted.append(f'new publisher on {topic} ({_nodes(new)}, replacing one of {_nodes(gone)}): '
+                                 'the sensor source restarted')
+            elif before and (new or named):
+                twins = _second_instances(new | named, now)
+                if twins:
+                    restarted.append(f'new publisher on {topic} ({_nodes(twins)}, which already published '
+                                     'there): the sensor source restarted')
+                elif new:
+                    others.append(SourceReport(f'a publisher of {topic} joined ({_nodes(new)}); '
+                                             f'{_nodes(now - new)} still publishes', False))
             elif not before and now:
                 appeared.append(f'{topic} ({_nodes(now)})')
             elif gone:
-                left.append(SourceReport(f'a publisher of {topic} left ({_nodes(gone)}); {_nodes(now)} remains'))
+                others.append(SourceReport(f'a publisher of {topic} left ({_nodes(gone)}); {_nodes(now)} remains'))
         reports = ([SourceReport(f'sensors lost: {m}') for m in lost]
-                   + [SourceReport(f'sensors restarted: {m}') for m in restarted] + left)
+                   + [SourceReport(f'sensors restarted: {m}') for m in restarted] + others)
         if appeared:
             reports.append(SourceReport(f'sensors available: {", ".join(appeared)}', False))
         return lost, restarted, reports
