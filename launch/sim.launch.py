@@ -55,7 +55,7 @@ def generate_launch_description() -> LaunchDescription:
         Node(package=PACKAGE, executable='gripper_sim', name='gripper_sim', output='screen',
              parameters=[PathJoinSubstitution([config, 'gripper_sim.yaml']),
                          {'scenario': scenario, 'seed': seed, 'real_time_factor': real_time_factor,
-                          'publish_clock': sim_time}]),
+                          'publish_clock': sim_time, 'lockstep': sim_time}]),
         Node(package=PACKAGE, executable='executor', name='executor', output='screen',
              parameters=[PathJoinSubstitution([config, 'executor.yaml']),
                          {'scenario': scenario, 'use_sim_time': sim_time}]),

@@ -175,7 +175,8 @@ def run_demo(args: argparse.Namespace) -> int:
     started = time.monotonic()
     try:
         nodes.start('gripper_sim', {'scenario': str(resolve_scenario_path(args.scenario)), 'seed': args.trial_seed,
-                                    'real_time_factor': args.real_time_factor, 'publish_clock': True},
+                                    'real_time_factor': args.real_time_factor, 'publish_clock': True,
+                                    'lockstep': True},
                     config / 'gripper_sim.yaml' if config else None)
         # Sim time paces the executor; its wall-clock stale-sensor check is relaxed so that a moment
         # of CPU starvation on a busy machine does not end the demo (the sim-time check stays).

@@ -22,7 +22,9 @@ GOAL = load_scenario(resolve_scenario_path('grasp')).goal
 
 
 def start_system(start_node, trial_seed: int, start_pose: list[float] | None = None, planner_seed: int = 1):
-    sim_args = ['-p', f'seed:={trial_seed}', '-p', 'publish_clock:=true', '-p', 'real_time_factor:=3.0']
+    # Lockstep: the executor's reaction times in simulated time do not depend on the machine's load.
+    sim_args = ['-p', f'seed:={trial_seed}', '-p', 'publish_clock:=true', '-p', 'real_time_factor:=3.0',
+                '-p', 'lockstep:=true']
     if start_pose is not None:
         sim_args += ['-p', 'start_pose:=[' + ','.join(str(v) for v in start_pose) + ']']
     processes = [start_node('gripper_sim', ros_args=sim_args),

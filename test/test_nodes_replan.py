@@ -54,7 +54,7 @@ def _send(runner: _GoalRunner, plan: Any, replan: bool) -> Any:
 
 def _start(start_node, executor_args: tuple[str, ...] = ()) -> tuple[Any, Any]:
     sim = start_node('gripper_sim', ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'publish_clock:=true',
-                                              '-p', 'real_time_factor:=3.0'])
+                                              '-p', 'real_time_factor:=3.0', '-p', 'lockstep:=true'])
     # The wall-clock stale-sensor check is tested elsewhere; the planner's CPU use may stall the simulator.
     executor = start_node('executor', ros_args=['-p', 'use_sim_time:=true', '-p', 'wall_sensor_timeout:=15.0',
                                                 *executor_args])

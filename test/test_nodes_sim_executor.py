@@ -53,6 +53,13 @@ class _Latest:
             self.history.append(self._keep(message))
 
 
+def _spin_for(node: Any, seconds: float, process: Any) -> None:
+    """Spin ``node`` for a measured interval of wall time (not a wait for discovery)."""
+    end = time.monotonic() + seconds
+    ros_harness.spin_until(node, lambda: time.monotonic() >= end, timeout=seconds + 5.0, process=process,
+                           what='the end of the interval')
+
+
 def _call(node: Any, client: Any, request: Any, process: Any, attempts: int = 4, timeout: float = 5.0) -> Any:
     """Call a service, asking again when no response comes (for calls that are safe to repeat).
 
@@ -138,6 +145,36 @@ def test_gripper_sim_moves_on_cmd_vel_and_stops_after_the_command_timeout(start_
     # Stamps are the simulated time published on /clock (which starts at 0).
     stamp = truth.message.header.stamp.sec + truth.message.header.stamp.nanosec * 1e-9
     assert clock.count > 0 and 0.0 < stamp < 1000.0
+
+
+def test_gripper_sim_in_lockstep_waits_for_the_next_twist_while_moving(start_node, ros_node) -> None:
+    from geometry_msgs.msg import Twist
+    from rosgraph_msgs.msg import Clock
+
+    # 3x real time, but twists only every 0.2 s of wall time: in lockstep simulated time may run
+    # at most lockstep_lead (0.02 s) past each twist while the command is nonzero.
+    sim = start_node('gripper_sim', ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'real_time_factor:=3.0',
+                                              '-p', 'publish_clock:=true', '-p', 'lockstep:=true',
+                                              '-p', 'lockstep_timeout:=5.0'])
+    clock = _Latest(keep=lambda message: message.clock.sec + message.clock.nanosec * 1e-9)
+    ros_node.create_subscription(Clock, '/clock', clock, 100)
+    publisher = ros_node.create_publisher(Twist, '/gripper/cmd_vel', 10)
+    ros_harness.spin_until(ros_node, lambda: publisher.get_subscription_count() > 0 and clock.history,
+                           timeout=20, process=sim, what='gripper_sim subscribed to /gripper/cmd_vel')
+    twist = Twist()
+    twist.linear.y = 0.05
+    publisher.publish(twist)
+    _spin_for(ros_node, 0.5, sim)  # the first twist arrives; the simulation waits for the next
+    begin = clock.history[-1]
+    for _ in range(10):
+        publisher.publish(twist)
+        _spin_for(ros_node, 0.2, sim)
+    moving = clock.history[-1] - begin
+    # 2 s of wall time: 6 s of simulated time free running, about 10 x 0.02 s in lockstep.
+    assert 0.05 < moving < 0.6, moving
+    publisher.publish(Twist())  # zero: nothing to wait for, the simulation runs free again
+    _spin_for(ros_node, 1.0, sim)
+    assert clock.history[-1] - begin - moving > 1.5, clock.history[-1] - begin - moving
 
 
 def test_gripper_sim_reset_draws_successive_starts_and_start_pose_teleports(start_node, ros_node) -> None:
@@ -242,7 +279,7 @@ def _start_sim_and_executor(start_node, *, sim_args: tuple[str, ...] = (), execu
     pauses the executor's clock too, so the default sensor timeouts hold.
     """
     sim = start_node('gripper_sim', ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'publish_clock:=true',
-                                              *sim_args])
+                                              '-p', 'lockstep:=true', *sim_args])
     executor = start_node('executor', ros_args=['-p', 'use_sim_time:=true', *executor_args])
     return sim, executor
 

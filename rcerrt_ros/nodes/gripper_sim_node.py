@@ -117,6 +117,14 @@ class GripperSimNode(Node):
         publish_clock (bool): publish ``/clock`` and stamp with the simulated time; read-only.
         clock_rate (float): ``/clock`` publication rate [Hz, simulated time]; read-only.
         tick_period (float): wall-clock period of the pacing timer [s]; read-only.
+        lockstep (bool): with ``publish_clock``, while a nonzero twist is commanded, simulated time
+            runs at most ``lockstep_lead`` beyond the arrival of the latest twist: the commanding
+            node's reaction time in simulated time stays bounded however loaded the machine is
+            (the simulation then runs slower than ``real_time_factor``). After ``lockstep_timeout``
+            wall seconds without a twist it goes on (and ``command_timeout`` applies); read-only.
+        lockstep_lead (float): [s, simulated] see ``lockstep``; more than the commanding node's
+            control period (the executor's: 0.01 s); read-only.
+        lockstep_timeout (float): [s, wall clock] see ``lockstep``; read-only.
         noise_std (double[3]): sensor noise std of ``(fx [N], fy [N], tz [N m])``; read-only.
         bias (double[3]): sensor bias ``(fx, fy, tz)``, the same on every sensor; read-only.
         tracking (str): ``damper`` (the planner's contact model) or ``joints``; read-only.
@@ -159,6 +167,15 @@ class GripperSimNode(Node):
         self.declare_parameter('tick_period', 0.005, ParameterDescriptor(
             description='wall-clock period of the physics pacing timer [s]',
             floating_point_range=_range(0.0005, 0.05), **read_only))
+        self.declare_parameter('lockstep', False, ParameterDescriptor(
+            description='with publish_clock: while a twist is commanded, run at most lockstep_lead ahead of '
+                        'the latest twist', **read_only))
+        self.declare_parameter('lockstep_lead', 0.02, ParameterDescriptor(
+            description='[s, simulated] how far simulated time runs beyond the latest twist in lockstep',
+            floating_point_range=_range(0.002, 1.0), **read_only))
+        self.declare_parameter('lockstep_timeout', 1.0, ParameterDescriptor(
+            description='[s, wall clock] lockstep waits this long for a twist, then runs on',
+            floating_point_range=_range(0.01, 60.0), **read_only))
         self.declare_parameter('noise_std', [0.0, 0.0, 0.0], ParameterDescriptor(
             description='sensor noise std of (fx [N], fy [N], tz [N m])', **read_only))
         self.declare_parameter('bias', [0.0, 0.0, 0.0], ParameterDescriptor(
@@ -182,6 +199,10 @@ class GripperSimNode(Node):
         self._publish_clock = bool(self.get_parameter('publish_clock').value)
         self._real_time_factor = float(self.get_parameter('real_time_factor').value)
         self._command_timeout = float(self.get_parameter('command_timeout').value)
+        self._lockstep = bool(self.get_parameter('lockstep').value)
+        self._lockstep_lead = float(self.get_parameter('lockstep_lead').value)
+        self._lockstep_timeout = float(self.get_parameter('lockstep_timeout').value)
+        self._last_command_wall = -math.inf  # monotonic wall time of the last accepted twist
         self._wrench_every = _steps_per_period(self.get_parameter('wrench_rate').value)
         self._truth_every = _steps_per_period(self.get_parameter('ground_truth_rate').value)
         self._clock_every = _steps_per_period(self.get_parameter('clock_rate').value)
@@ -275,6 +296,7 @@ class GripperSimNode(Node):
             self._world.set_command(*command)
             self._command_active = any(v != 0.0 for v in command)
             self._last_command_time = self._sim_seconds()
+            self._last_command_wall = time.monotonic()
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         with self._activity:
@@ -349,8 +371,25 @@ class GripperSimNode(Node):
                 owed = limit
                 self.get_logger().warning(f'falling behind real time x{self._real_time_factor}: dropped '
                                           'backlog, simulation runs slower', throttle_duration_sec=5.0)
+            owed = self._lockstep_steps(owed)
         for _ in range(max(owed, 0)):
             self._step()
+
+    def _lockstep_steps(self, owed: int) -> int:
+        """The steps to take of ``owed`` under ``lockstep`` (call with the lock held); the rest are dropped."""
+        if not (self._lockstep and self._publish_clock and self._command_active) or owed <= 0:
+            return owed
+        allowed = int(math.floor((self._last_command_time + self._lockstep_lead - self._sim_seconds())
+                                 / PHYSICS_DT + 1e-9))
+        if allowed >= owed:
+            return owed
+        if time.monotonic() - self._last_command_wall > self._lockstep_timeout:
+            self.get_logger().warning(f'lockstep: no twist for {self._lockstep_timeout} s of wall time: '
+                                      'running on', throttle_duration_sec=5.0)
+            return owed
+        steps = max(allowed, 0)
+        self._pace_steps += owed - steps  # waiting for the commanding node: simulated time runs slower
+        return steps
 
     def _step(self) -> None:
         """One physics step, then the publications due after it."""
