@@ -295,12 +295,16 @@ class AgreementChecker:
         self.config = config if config is not None else ExecutorConfig.from_scenario(scenario)
         self.control_rate = control_rate
         self.model = ContactModel(scenario)
-        self.simulator = ForwardSimulator(self.model, float(scenario.planner.rotation_radius))
+        self.simulator = ForwardSimulator.for_scenario(self.model)
         self.gripper = SimulatedGripper(scenario, **(sim_options or {}))
 
     def keys(self, sensed_row: np.ndarray) -> frozenset[str]:
         """The ``sensor.side`` keys of one row of ``Outcome.sensed``."""
         return frozenset(self.model.robot_surfaces[i] for i in np.nonzero(sensed_row)[0])
+
+    def mask(self, keys: frozenset[str]) -> np.ndarray:
+        """``(NR,)`` sensed-sides row of ``keys``, the inverse of :meth:`keys`."""
+        return np.array([surface in keys for surface in self.model.robot_surfaces])
 
     def signature_at(self, config: np.ndarray) -> frozenset[str]:
         """The model's signature keys at one configuration."""
@@ -326,7 +330,9 @@ class AgreementChecker:
         if case.seat is not None:
             self.gripper.execute_primitive(Action(ActionType.GUARDED, case.seat), frozenset(), self.config,
                                            self.control_rate)
-        outcome = self.simulator.simulate(start, case.action)
+        # The model starts from the signature the executor believes, as the planner simulates an
+        # action from its node's signature.
+        outcome = self.simulator.simulate(start, case.action, start_sensed=self.mask(case.start_keys))
         run = self.gripper.execute_primitive(case.action, case.start_keys, self.config, self.control_rate)
         result = run.result
         motion = np.asarray(case.action.motion, dtype=float)
@@ -543,7 +549,7 @@ def sample_actions(scenario: Scenario, samples: int, seed: int,
     """
     rng = np.random.default_rng(seed)
     model = ContactModel(scenario)
-    simulator = ForwardSimulator(model, float(scenario.planner.rotation_radius))
+    simulator = ForwardSimulator.for_scenario(model)
     sampler = ActionSampler(scenario, rng)
     probabilities = np.asarray(weights, dtype=float) / float(np.sum(weights))
     cases: list[AgreementCase] = []

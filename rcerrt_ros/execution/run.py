@@ -488,7 +488,7 @@ def _executed_primitives(segment: _Segment, scenario: Scenario, config: Executor
     """Finished primitives, with the planner's predicted signature from the true start pose when ``check``."""
     executor, records = segment.executor, segment.records
     model = ContactModel(scenario) if check else None
-    simulator = ForwardSimulator(model, config.rotation_radius) if model is not None else None
+    simulator = ForwardSimulator.for_scenario(model) if model is not None else None
     result = []
     for record, done in zip(records, executor.primitive_results):
         node = executor.plan.nodes[record['node']]
@@ -497,7 +497,8 @@ def _executed_primitives(segment: _Segment, scenario: Scenario, config: Executor
         predicted_end = np.full(3, np.nan)
         if simulator is not None:
             noise = record['noise'][None, :] if np.any(record['noise'] != 0.0) else None
-            outcome = simulator.simulate(record['start_pose'][None, :], action, noise)
+            start_sensed = np.array([surface in record['start_keys'] for surface in model.robot_surfaces])
+            outcome = simulator.simulate(record['start_pose'][None, :], action, noise, start_sensed)
             predicted = frozenset(model.robot_surfaces[i] for i in np.nonzero(outcome.sensed[0])[0])
             predicted_end = outcome.configs[0].copy()
         result.append(ExecutedPrimitive(node=node.id, action=action, noise=record['noise'],
