@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
-import resource
 import statistics
 import time
 
@@ -31,13 +30,10 @@ def run(job: tuple) -> tuple[str, float, int, bool, float, dict]:
     scenario = scenario.with_planner(**options)
     planner = make_parallel_planner(planner_name, Problem(scenario, seed=seed), seed=seed, workers=workers)
     cpu = time.process_time()
-    children = resource.getrusage(resource.RUSAGE_CHILDREN)
     status = planner.solve(Termination(time_budget=budget))
     statistics_ = planner.statistics.to_dict()
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    # With racing workers, their CPU (reaped child processes) counts too.
-    statistics_['cpu'] = (time.process_time() - cpu + after.ru_utime - children.ru_utime
-                          + after.ru_stime - children.ru_stime)
+    # With racing workers, their CPU (in the workers' processes) counts too.
+    statistics_['cpu'] = time.process_time() - cpu + getattr(planner, 'cpu_time', 0.0)
     return planner_name, delta, seed, bool(status), planner.statistics.planning_time, statistics_
 
 

@@ -58,6 +58,7 @@ def test_the_winner_is_the_instance_solving_in_the_fewest_iterations(delta, seed
     assert racing.winner_index == expected
     assert plan_content(racing.plan()) == plan_content(alone[expected].plan())
     assert racing.statistics.iterations == alone[expected].statistics.iterations
+    assert racing.cpu_time > 0.0 and all(result.cpu_time > 0.0 for result in racing.race)
     # The other instance stopped at the winner's iteration count at the latest, or solved later.
     loser = racing.race[1 - expected]
     assert loser.iterations >= racing.statistics.iterations or loser.status is PlannerStatus.TIMEOUT

@@ -30,6 +30,7 @@ import logging
 import multiprocessing
 import pickle
 import queue
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -83,8 +84,10 @@ def _race_worker(index: int, name: str, problem: Problem, settings: PlannerSetti
 
         termination = _RaceTermination(time_budget=time_budget, max_iterations=max_iterations, cancel=cancel,
                                        progress=progress, cap=cap)
+        started = time.process_time()
         status = planner.solve(termination)
-        messages.put(('done', index, status.value, planner.statistics.iterations, pickle.dumps(planner)))
+        messages.put(('done', index, status.value, planner.statistics.iterations, time.process_time() - started,
+                      pickle.dumps(planner)))
     except BaseException as error:  # noqa: BLE001 - reported to the parent, which raises it
         messages.put(('error', index, f'{type(error).__name__}: {error}'))
 
@@ -98,12 +101,14 @@ class RaceResult:
         seed: Its seed.
         status: Its status.
         iterations: Iterations it completed.
+        cpu_time: CPU seconds its solve took in its process.
     """
 
     index: int
     seed: int
     status: PlannerStatus
     iterations: int
+    cpu_time: float = 0.0
 
 
 @dataclass
@@ -172,6 +177,11 @@ class ParallelPlanner:
         return self.winner.error
 
     @property
+    def cpu_time(self) -> float:
+        """CPU seconds of every instance's solve in the last race (the workers' processes)."""
+        return float(sum(result.cpu_time for result in self.race))
+
+    @property
     def winner_index(self) -> int:
         """Index of the instance whose tree and plan this planner reports (0 before :meth:`solve`)."""
         return self._winner_index
@@ -231,8 +241,7 @@ class ParallelPlanner:
         if race.errors:
             index = min(race.errors)
             raise RuntimeError(f'planner instance {index} failed: {race.errors[index]}')
-        self.race = [RaceResult(i, self.seeds[i], race.results[i][0], race.results[i][1])
-                     for i in sorted(race.results)]
+        self.race = [RaceResult(i, self.seeds[i], *race.results[i]) for i in sorted(race.results)]
         solved = [r for r in self.race if r.status is PlannerStatus.EXACT_SOLUTION]
         if solved:
             best = min(solved, key=lambda r: (r.iterations, r.index))
@@ -270,8 +279,8 @@ class ParallelPlanner:
                     progress_seen = iterations
                     termination.progress(iterations, nodes, termination.elapsed)
             elif kind == 'done':
-                status, iterations, blob = PlannerStatus(message[2]), message[3], message[4]
-                race.results[index] = (status, iterations)
+                status, iterations, cpu_time, blob = PlannerStatus(message[2]), message[3], message[4], message[5]
+                race.results[index] = (status, iterations, cpu_time)
                 race.blobs[index] = blob
                 if status is PlannerStatus.EXACT_SOLUTION:
                     with cap.get_lock():
