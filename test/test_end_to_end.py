@@ -39,7 +39,11 @@ def plan_and_execute(ros_node, processes, request: ComputePlan.Request, timeout:
                      replan: bool = False):
     planner = processes[2]
     plan_client = ros_node.create_client(ComputePlan, '/rcerrt/compute_plan')
-    wait_for_service(ros_node, plan_client, timeout=60.0, process=planner)
+    # Warmed up with a request refused at once (safe to repeat): the first response to a new
+    # client can be lost with Fast DDS, and the real request is not asked twice.
+    warm_up = ComputePlan.Request()
+    warm_up.options.planner = 'warm-up'
+    wait_for_service(ros_node, plan_client, timeout=60.0, process=planner, warm_up=warm_up)
     response = call_service(ros_node, plan_client, request, timeout=request.options.time_budget + 60.0,
                             process=planner)
     assert response.error_code == ComputePlan.Response.NONE, response.error_msg

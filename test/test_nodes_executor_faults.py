@@ -241,7 +241,10 @@ def test_the_latest_plan_executed_on_request_pre_empts_a_running_goal(start_node
     statuses = _statuses(ros_node)
     runner = _GoalRunner(ros_node, (executor,))
     trigger = ros_node.create_client(Trigger, '/executor/execute_latest')
-    ros_harness.wait_for_service(ros_node, trigger, timeout=30, process=executor)
+    # Warmed up while no plan is there (then the call is safe to repeat and answers 'no plan'):
+    # the first response to a new client can be lost with Fast DDS.
+    ros_harness.wait_for_service(ros_node, trigger, timeout=30, process=executor, warm_up=Trigger.Request(),
+                                 attempts=4, attempt_timeout=5.0)
     publisher = ros_node.create_publisher(ReactivePlan, '/rcerrt/plan', _latched())
     publisher.publish(_touch_down_plan(0.6))  # reaches the floor from wherever the goal (at most 0.5 m up) is
     executor.wait_for_output(r'received a plan of 3 nodes', timeout=20)

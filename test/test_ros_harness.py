@@ -76,7 +76,10 @@ def test_trigger_service_over_dds(start_node, ros_node, ros_domain_id: int) -> N
 
     client = ros_node.create_client(Trigger, '/harness/trigger')
     ros_harness.wait_for_service(ros_node, client, timeout=30.0, process=server)
-    response = ros_harness.call_service(ros_node, client, Trigger.Request(), process=server)
+    # The first response to a new client can be lost with Fast DDS (seen here once: "failed to
+    # send response (timeout)"); the ping is safe to repeat.
+    response = ros_harness.call_service(ros_node, client, Trigger.Request(), timeout=10.0, process=server,
+                                        attempts=3)
     assert response.success
     assert response.message == f'pong from domain {ros_domain_id}'
 
