@@ -9,6 +9,7 @@ The full evaluation with executions is ``python -m rcerrt_ros bench``.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import multiprocessing
 import statistics
 import time
@@ -37,20 +38,6 @@ def run(job: tuple) -> tuple[str, float, int, bool, float, dict]:
     return planner_name, delta, seed, bool(status), planner.statistics.planning_time, statistics_
 
 
-class _InProcess:
-    """``imap_unordered`` in this process (the racing planner's workers cannot run in a pool's daemons)."""
-
-    def __enter__(self) -> '_InProcess':
-        return self
-
-    def __exit__(self, *exc_info) -> None:
-        return None
-
-    @staticmethod
-    def imap_unordered(function, items):
-        return map(function, items)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--scenario', default='grasp')
@@ -71,8 +58,9 @@ def main() -> None:
     if args.workers > 1 and args.jobs > 1:
         parser.error('--workers > 1 needs --jobs 1 (the racing instances already use the cores)')
     results = []
-    with multiprocessing.Pool(args.jobs) if args.jobs > 1 else _InProcess() as pool:
-        for result in pool.imap_unordered(run, jobs):
+    # One job runs in this process: the racing planner's workers cannot start from a pool's daemons.
+    with multiprocessing.Pool(args.jobs) if args.jobs > 1 else contextlib.nullcontext() as pool:
+        for result in (pool.imap_unordered(run, jobs) if pool is not None else map(run, jobs)):
             planner, delta, seed, solved, seconds, stats = result
             print(f'{planner:7s} delta={delta:<5} seed={seed:<3} solved={solved!s:5s} time={seconds:7.2f} s '
                   f'cpu={stats["cpu"]:7.2f} s iterations={stats["iterations"]} nodes={stats["tree_nodes"]} splits={stats["splits"]} '

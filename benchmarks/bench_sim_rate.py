@@ -17,11 +17,11 @@ from __future__ import annotations
 import argparse
 import os
 import random
-import signal
-import subprocess
-import sys
+import tempfile
 import time
 from pathlib import Path
+
+from rcerrt_ros.demo import NodeProcesses
 
 
 def _cpu_seconds(pid: int) -> float:
@@ -42,10 +42,10 @@ def main() -> None:
     from geometry_msgs.msg import Twist
     from rosgraph_msgs.msg import Clock
 
-    executable = Path(sys.prefix) / 'bin' / 'gripper_sim'
-    process = subprocess.Popen([str(executable), '--ros-args', '-p', 'publish_clock:=true',
-                                '-p', f'real_time_factor:={args.factor}'],
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    log_dir = Path(tempfile.mkdtemp(prefix='bench_sim_rate_'))
+    nodes = NodeProcesses(log_dir, dict(os.environ))
+    nodes.start('gripper_sim', {'publish_clock': 'true', 'real_time_factor': args.factor}, None)
+    process = nodes.processes[0][1]
     rclpy.init()
     node = rclpy.create_node('sim_rate_bench')
     publisher = node.create_publisher(Twist, '/gripper/cmd_vel', 10)
@@ -56,7 +56,7 @@ def main() -> None:
         deadline = time.monotonic() + 30.0
         while not clocks or node.count_subscribers('/gripper/cmd_vel') == 0:
             if time.monotonic() > deadline or process.poll() is not None:
-                raise SystemExit('gripper_sim did not come up')
+                raise SystemExit(f'gripper_sim did not come up; log in {log_dir}')
             rclpy.spin_once(node, timeout_sec=0.1)
         period = 1.0 / (100.0 * args.factor)
         start = time.monotonic()
@@ -81,12 +81,7 @@ def main() -> None:
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-        os.killpg(process.pid, signal.SIGINT)
-        try:
-            process.wait(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait()
+        nodes.stop()
 
 
 if __name__ == '__main__':

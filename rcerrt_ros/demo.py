@@ -135,7 +135,7 @@ def trace_entry_from_status(text: str) -> tuple[str, dict] | None:
         ``('action', {'node', 'targets', 'type', 'motion'})`` or ``('branch', {'node', 'child', 'keys',
         'text'})`` in the trace's field names, or None.
     """
-    match = _ACTION_STATUS.fullmatch(text.split(' over ', 1)[0] + ' over')
+    match = _ACTION_STATUS.match(text)
     if match:
         return 'action', {'node': int(match[1]), 'targets': [int(t) for t in match[2].split('|')],
                           'type': match[3], 'motion': [float(match[4]), float(match[5]), float(match[6])]}

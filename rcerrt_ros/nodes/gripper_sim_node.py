@@ -15,7 +15,6 @@ import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import PoseStamped, Twist, WrenchStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import SingleThreadedExecutor
@@ -219,19 +218,17 @@ class GripperSimNode(Node):
 
         pose = self._reset(self._start_pose())
 
-        physics = MutuallyExclusiveCallbackGroup()
-        io = MutuallyExclusiveCallbackGroup()
         self._wrench_publishers = {
             name: self.create_publisher(WrenchStamped, f'/gripper/{name}/wrench', qos_profile_sensor_data)
             for name in self._sensor_names}
         self._truth_publisher = self.create_publisher(PoseStamped, '/gripper/ground_truth', 10)
         self._marker_publisher = self.create_publisher(MarkerArray, '/gripper/markers', 1)
         self._clock_publisher = (self.create_publisher(ClockMsg, '/clock', 10) if self._publish_clock else None)
-        self.create_subscription(Twist, '/gripper/cmd_vel', self._on_twist, 10, callback_group=io)
-        self.create_service(Trigger, '/gripper/reset', self._on_reset, callback_group=io)
+        self.create_subscription(Twist, '/gripper/cmd_vel', self._on_twist, 10)
+        self.create_service(Trigger, '/gripper/reset', self._on_reset)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._timer = self.create_timer(self.get_parameter('tick_period').value, self._on_tick,
-                                        callback_group=physics, clock=Clock(clock_type=ClockType.STEADY_TIME))
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
         if self._publish_clock and self.get_parameter('use_sim_time').value:
             self.get_logger().warning('publish_clock and use_sim_time are both true: this node would follow '
                                       'its own /clock; run only the other nodes with use_sim_time')

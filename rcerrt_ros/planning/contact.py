@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rcerrt_ros.planning.geometry import inverse_transform_points, rotate_vectors, transform_points
+from rcerrt_ros.planning.geometry import rotate_vectors
 from rcerrt_ros.planning.scenario import Scenario, Sensor
 
 
