@@ -162,3 +162,17 @@ def ros_node(ros_context: Context) -> Iterator[Node]:
 def pytest_collection_modifyitems(config: pytest.Config, items: list[Any]) -> None:
     """Run the slow tests last, so quick failures show first."""
     items.sort(key=lambda item: item.get_closest_marker('slow') is not None)
+
+
+@pytest.fixture(scope='module')
+def scenario() -> Any:
+    """The default scenario, ``config/grasp.yaml`` (one per test module)."""
+    from rcerrt_ros.planning.scenario import load_scenario
+    return load_scenario(str(Path(__file__).resolve().parents[1] / 'config' / 'grasp.yaml'))
+
+
+@pytest.fixture(scope='module')
+def model(scenario: Any) -> Any:
+    """The contact model of :func:`scenario` (one per test module)."""
+    from rcerrt_ros.planning.contact import ContactModel
+    return ContactModel(scenario)

@@ -12,25 +12,14 @@ from rcerrt_ros.execution.agreement import (AgreementCase, AgreementReport, Agre
                                             measure_agreement, plan_samples, quasi_static_forces, sample_actions)
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.plan import Plan
-from rcerrt_ros.planning.scenario import Scenario, load_scenario
+from rcerrt_ros.planning.scenario import Scenario
 from rcerrt_ros.planning.simulation import Action, ActionType, StopReason
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIG = ROOT / 'config' / 'grasp.yaml'
 BRANCHING_PLAN = ROOT / 'test' / 'data' / 'plan_grasp_d07_s1.json'
 #: Left pad's bottom on the floor: pad bottom at -0.757 in the gripper frame, floor top at -2.50.
 LEFT_PAD_ON_FLOOR = np.array([0.0, -2.50 + 0.757, 0.0])
 DAMPING, RHO, THRESHOLD = 80.0, 0.5, 1.0
-
-
-@pytest.fixture(scope='module')
-def scenario() -> Scenario:
-    return load_scenario(str(CONFIG))
-
-
-@pytest.fixture(scope='module')
-def model(scenario: Scenario) -> ContactModel:
-    return ContactModel(scenario)
 
 
 def test_quasi_static_force_of_a_pressed_pad(model: ContactModel) -> None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,16 +9,10 @@ import pytest
 from rcerrt_ros.exceptions import ExecutionError, ProblemError
 from rcerrt_ros.execution.events import ContactEvent, ContactEventDetector
 from rcerrt_ros.planning.contact import classify_side
-from rcerrt_ros.planning.scenario import Scenario, load_scenario
+from rcerrt_ros.planning.scenario import Scenario
 from rcerrt_ros.sim.gripper_world import GripperWorld
 
-CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'grasp.yaml'
 LEFT, RIGHT = 'left_fingertip', 'right_fingertip'
-
-
-@pytest.fixture(scope='module')
-def scenario() -> Scenario:
-    return load_scenario(str(CONFIG))
 
 
 @pytest.fixture

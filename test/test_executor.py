@@ -17,11 +17,10 @@ from rcerrt_ros.execution.trace import ExecutionTrace, TraceFormatError
 from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
 from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import Problem, Termination
-from rcerrt_ros.planning.scenario import BeliefSpec, Scenario, load_scenario
+from rcerrt_ros.planning.scenario import BeliefSpec, Scenario
 from rcerrt_ros.planning.simulation import Action, ActionType, StopReason
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIG = ROOT / 'config' / 'grasp.yaml'
 #: A branching plan at delta 0.7 (3 branch points), made by ``python -m rcerrt_ros plan --delta 0.7 --seed 1
 #: --time-budget 60 --out test/data/plan_grasp_d07_s1.json`` with the planner of commit a689380 (22 s).
 BRANCHING_PLAN = ROOT / 'test' / 'data' / 'plan_grasp_d07_s1.json'
@@ -33,11 +32,6 @@ LEFT_TIP = SensedContact('left_fingertip', 'tip', (0.0, 1.0))
 LEFT_TIP_TILTED = SensedContact('left_fingertip', 'tip', (0.6, 0.8))
 RIGHT_TIP = SensedContact('right_fingertip', 'tip', (0.0, 1.0))
 LEFT_OUTER = SensedContact('left_fingertip', 'outer', (1.0, 0.0))
-
-
-@pytest.fixture(scope='module')
-def scenario() -> Scenario:
-    return load_scenario(str(CONFIG))
 
 
 def _sensed(*contacts: SensedContact, stamp: float) -> SensedContacts:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,17 +10,11 @@ from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.execution.executor import ExecutorConfig
 from rcerrt_ros.execution.fault_injection import (DisturbedForces, SensorDisturbance, count_false_events,
                                                   execute_touch_down)
-from rcerrt_ros.planning.scenario import Scenario, load_scenario
+from rcerrt_ros.planning.scenario import Scenario
 
-CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'grasp.yaml'
 #: The executor's defaults: on = the scenario's contact threshold (1 N), off 0.5 N, debounce 3.
 DETECTOR = {'on_threshold': 1.0, 'off_threshold': 0.5, 'debounce': 3}
 RATE = 200.0
-
-
-@pytest.fixture(scope='module')
-def scenario() -> Scenario:
-    return load_scenario(str(CONFIG))
 
 
 def test_disturbance_fields_are_checked() -> None:

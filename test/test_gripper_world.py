@@ -2,28 +2,21 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.planning.contact import classify_side
-from rcerrt_ros.planning.scenario import Scenario, load_scenario
+from rcerrt_ros.planning.scenario import Scenario
 from rcerrt_ros.sim.gripper_world import GripperWorld, Wrench
 
-CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'grasp.yaml'
 FLOOR_TOP = -2.50
 #: Tilted start above the floor, clear of the object and the walls.
 TILTED = (0.75, -1.5, 0.3)
 #: Both pads on the floor after pivoting down from a tilt: the left pad's inner bottom corner
 #: (-0.3035, -0.757) and the right pad's outer bottom corner (0.4375, -0.734) level.
 BOTH_PADS_THETA = -np.arctan2(0.757 - 0.734, 0.4375 + 0.3035)
-
-
-@pytest.fixture(scope='module')
-def scenario() -> Scenario:
-    return load_scenario(str(CONFIG))
 
 
 def _pad_world_corners(world: GripperWorld, name: str) -> np.ndarray:

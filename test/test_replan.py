@@ -7,7 +7,6 @@ the left tip first, after about 0.05 m.
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,27 +21,16 @@ from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
 from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
-from rcerrt_ros.planning.scenario import Scenario, load_scenario
+from rcerrt_ros.planning.scenario import Scenario
 from rcerrt_ros.planning.simulation import Action, ActionType
 from rcerrt_ros.rendering.trace_view import trace_figure
 
-CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'grasp.yaml'
 NEAR_FLOOR = np.array([-0.9, -1.693, 0.0])
 #: The palm centre's height when the left pad's tip rests on the floor (top at -2.50, pad bottom at -0.757).
 LEFT_ON_FLOOR_Y = -2.50 + 0.757
 GUARDED_DOWN = Action(ActionType.GUARDED, np.array([0.0, -0.3, 0.0]))
 LEFT_TIP = frozenset({'left_fingertip.tip'})
 RIGHT_TIP = frozenset({'right_fingertip.tip'})
-
-
-@pytest.fixture(scope='module')
-def scenario() -> Scenario:
-    return load_scenario(str(CONFIG))
-
-
-@pytest.fixture(scope='module')
-def model(scenario: Scenario) -> ContactModel:
-    return ContactModel(scenario)
 
 
 def _down(keys: frozenset[str], travel: float = 0.05) -> Observation:
