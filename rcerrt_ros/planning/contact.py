@@ -225,7 +225,7 @@ class ContactModel:
 
     def in_collision(self, configs: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """Whether any gripper shape overlaps a world body by more than ``margin`` (exact for convex polygons)."""
-        return np.any(self.separation(configs) < -margin, axis=(1, 2))
+        return (self.separation(configs) < -margin).any(axis=(1, 2))
 
     # ------------------------------------------------------------------ contact state
     def summarize(self, configs: np.ndarray, pairs: tuple[np.ndarray, ...] | None = None,
@@ -236,7 +236,7 @@ class ContactModel:
         bits = np.zeros((count, len(self.robot_surfaces), len(self.world_surfaces)), dtype=bool)
         normals = np.zeros((count, len(self.robot_surfaces), 2))
         touch_a = self.touching(dist_a, along_a, self.world_edge_length)
-        p, v, e = np.nonzero(touch_a)
+        p, v, e = nonzero_3d(touch_a)
         if p.size:
             normal_world = self.world_edge_normal[e]
             normal_gripper = rotate_vectors(-configs[p, 2], normal_world)
@@ -244,7 +244,7 @@ class ContactModel:
             bits[p, robot, self.world_edge_surface[e]] = True
             np.add.at(normals, (p, robot), normal_gripper)
         touch_b = self.touching(dist_b, along_b, self.robot_edge_length)
-        p, w, e = np.nonzero(touch_b)
+        p, w, e = nonzero_3d(touch_b)
         if p.size:
             normal_gripper = -self.robot_edge_normal[e]
             normal_world = rotate_vectors(configs[p, 2], normal_gripper)
@@ -263,7 +263,7 @@ class ContactModel:
         sensors = self.shape_sensor[shapes]
         for index, inward in enumerate(self._sensor_inward):
             mask = sensors == index
-            if np.any(mask):
+            if mask.any():
                 side = np.argmax(normal_gripper[mask] @ inward.T, axis=1)
                 surface[mask] = self.sensor_surface_ids[index][side]
         return surface
@@ -283,12 +283,12 @@ class ContactModel:
         """
         sensed = np.zeros(bits.shape[:2], dtype=bool)
         for ids, inward in zip(self.sensor_surface_ids, self._sensor_inward):
-            touching = np.any(bits[:, ids, :], axis=(1, 2))
-            if not np.any(touching):
+            touching = bits[:, ids, :].any(axis=(1, 2))
+            if not touching.any():
                 continue
             total = normals[touching][:, ids].sum(axis=1)
             side = np.argmax(total @ inward.T, axis=1)
-            sensed[np.nonzero(touching)[0], ids[side]] = True
+            sensed[touching.nonzero()[0], ids[side]] = True
         return sensed
 
     def sensor_normal(self, sensor_index: int, normals: np.ndarray) -> np.ndarray:
@@ -310,17 +310,25 @@ class ContactModel:
         states = bits.reshape((-1,) + bits.shape[-2:])
         wedged = np.zeros(len(states), dtype=bool)
         for ids in self.sensor_surface_ids:
-            touched = np.any(states[:, ids, :], axis=1).astype(int)               # (P, NW)
-            wedged |= np.any(touched @ self._surface_body_onehot > 1, axis=1)
+            touched = states[:, ids, :].any(axis=1).astype(int)               # (P, NW)
+            wedged |= (touched @ self._surface_body_onehot > 1).any(axis=1)
         return wedged.reshape(bits.shape[:-2]) if bits.ndim > 2 else bool(wedged[0])
 
     def has_silent_contact(self, bits: np.ndarray) -> np.ndarray:
         """Whether a palm or finger body touches the world, per particle."""
-        return np.any(np.any(bits, axis=2) & ~self.is_sensor_surface, axis=1)
+        return (np.any(bits, axis=2) & ~self.is_sensor_surface).any(axis=1)
 
     def describe_pairs(self, bits: np.ndarray) -> list[tuple[str, str]]:
         """The (robot surface, world surface) names set in one particle's bit matrix."""
-        return [(self.robot_surfaces[r], self.world_surfaces[w]) for r, w in zip(*np.nonzero(bits))]
+        return [(self.robot_surfaces[r], self.world_surfaces[w]) for r, w in zip(*bits.nonzero())]
+
+
+def nonzero_3d(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``np.nonzero`` of a 3-D boolean array, in the same order, several times faster on small arrays."""
+    flat = np.flatnonzero(mask)
+    first, rest = np.divmod(flat, mask.shape[1] * mask.shape[2])
+    second, third = np.divmod(rest, mask.shape[2])
+    return first, second, third
 
 
 def _ranges(counts: list[int]) -> list[tuple[int, int]]:

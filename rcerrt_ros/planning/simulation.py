@@ -28,7 +28,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from rcerrt_ros.planning.contact import ContactModel, classify_side
+from rcerrt_ros.planning.contact import ContactModel, classify_side, nonzero_3d
 from rcerrt_ros.planning.geometry import rotate_vectors
 
 
@@ -103,7 +103,7 @@ class Outcome:
         Such a contact may or may not be reported at run time: a plan must not rely on it.
         """
         magnitude = np.linalg.norm(self.forces, axis=2)
-        return np.any((magnitude > threshold / margin) & (magnitude < threshold * margin), axis=1)
+        return ((magnitude > threshold / margin) & (magnitude < threshold * margin)).any(axis=1)
 
     configs: np.ndarray
     bits: np.ndarray
@@ -246,7 +246,7 @@ class ForwardSimulator:
         pairs = model.pair_distances(configs)
         # The touching pairs at the end of one sub-step are those at the start of the next one:
         # packed once, for the pad forces there and the projection here (while no particle stops).
-        packed_for, packed = np.nonzero(running)[0], self._constraints(configs, pairs)
+        packed_for, packed = running.nonzero()[0], self._constraints(configs, pairs)
         end_forces = self._pad_forces(configs, packed[1], command)
         if start_sensed is None:
             start_sensed = self.sensed_from_forces(end_forces)
@@ -255,7 +255,7 @@ class ForwardSimulator:
         finished_bits = np.zeros((count,) + model.bits_shape, dtype=bool) if stop_early is not None else None
 
         for _ in range(self.max_substeps):
-            index = np.nonzero(running)[0]
+            index = running.nonzero()[0]
             if index.size == 0:
                 break
             if self.interrupt is not None and self.interrupt.is_set():
@@ -270,7 +270,7 @@ class ForwardSimulator:
             step = self._project(sub_configs, command[index] * fraction[:, None], rows)
             rotation = np.abs(step[:, 2])
             scale = np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12), 1.0)
-            if np.any(scale < 1.0):
+            if (scale < 1.0).any():
                 # Project the shorter command again, so that the step still closes the contact gaps.
                 fraction *= scale
                 step = self._project(sub_configs, command[index] * fraction[:, None], rows)
@@ -280,14 +280,14 @@ class ForwardSimulator:
             hit = self._first_hit(sub_pairs, end_pairs, touch)
             moved = step * hit[:, None]
             new_configs = sub_configs + moved
-            if np.any(hit < 1.0):
-                if np.any(np.abs(step[:, 2]) > LINEAR_ROTATION):
+            if (hit < 1.0).any():
+                if (np.abs(step[:, 2]) > LINEAR_ROTATION).any():
                     end_pairs = model.pair_distances(new_configs)
                 else:
                     # Distances are linear in a translation: interpolate instead of recomputing.
                     weight = hit[:, None, None]
                     end_pairs = tuple(p0 + weight * (p1 - p0) for p0, p1 in zip(sub_pairs, end_pairs))
-            if np.any(np.abs(step[:, 2]) > LINEAR_ROTATION):
+            if (np.abs(step[:, 2]) > LINEAR_ROTATION).any():
                 planned = np.linalg.norm(moved * self._metric, axis=1)
                 moved, new_configs, end_pairs = self._backtrack(sub_configs, moved, sub_pairs, end_pairs)
                 # A halved step consumed only its share of the command.
@@ -307,14 +307,14 @@ class ForwardSimulator:
                 end_forces[index] = forces
                 end_sensed[index] = sensed
                 if action.type == ActionType.GUARDED:
-                    changed = np.any(sensed & ~start_sensed[index], axis=1)
+                    changed = (sensed & ~start_sensed[index]).any(axis=1)
                     reason[index[changed]] = StopReason.SENSED_CONTACT
                 else:
-                    changed = np.any(sensed != start_sensed[index], axis=1)
+                    changed = (sensed != start_sensed[index]).any(axis=1)
                     reason[index[changed]] = StopReason.CONTACT_CHANGED
                 done |= changed
             running[index[done]] = False
-            if stop_early is not None and np.any(done):
+            if stop_early is not None and done.any():
                 ended = index[done]
                 ended_pairs = tuple(p[done] for p in end_pairs)
                 finished_bits[ended] = model.summarize(configs[ended], ended_pairs, with_penetration=False).bits
@@ -352,13 +352,13 @@ class ForwardSimulator:
         """:meth:`pad_forces` from the touching pairs already packed by :meth:`_constraints`."""
         forces = np.zeros((len(configs), len(self.model.sensor_surface_ids), 2))
         length = np.linalg.norm(command * self._metric, axis=1)
-        if rows is None or not np.any(length > 1e-12):
+        if rows is None or not (length > 1e-12).any():
             return forces
         unit = command / np.maximum(length, 1e-12)[:, None]
         _, impulse = self._solve_exact(unit, rows.jac, np.zeros_like(rows.gaps), rows.active, with_impulse=True)
         sensor = self.model.shape_sensor[rows.shape]
         on_pad = sensor >= 0
-        if not np.any(on_pad):
+        if not on_pad.any():
             return forces
         particle, slot = rows.particle[on_pad], rows.slot[on_pad]
         push = (impulse[particle, slot] * self.damping * self.speed)[:, None] * rows.jac[particle, slot, :2]
@@ -372,7 +372,7 @@ class ForwardSimulator:
         sensed = np.zeros((forces.shape[0], len(model.robot_surfaces)), dtype=bool)
         magnitude = np.linalg.norm(forces, axis=2)
         for index, ids in enumerate(model.sensor_surface_ids):
-            loaded = np.nonzero(magnitude[:, index] >= self.force_threshold)[0]
+            loaded = (magnitude[:, index] >= self.force_threshold).nonzero()[0]
             if loaded.size:
                 direction = forces[loaded, index] / magnitude[loaded, index][:, None]
                 sensed[loaded, ids[classify_side(model.scenario.gripper.sensors[index], direction)]] = True
@@ -390,7 +390,7 @@ class ForwardSimulator:
             The corrected steps, end configurations and pair distances.
         """
         model = self.model
-        candidates = np.nonzero(np.abs(moved[:, 2]) > LINEAR_ROTATION)[0]
+        candidates = (np.abs(moved[:, 2]) > LINEAR_ROTATION).nonzero()[0]
         limit = np.zeros(len(configs))
         limit[candidates] = model.penetration(start_pairs[0][candidates], start_pairs[2][candidates])
         limit = np.maximum(limit, 0.0) + model.tolerance
@@ -442,8 +442,8 @@ class ForwardSimulator:
         dist_a, along_a, dist_b, along_b = pairs
         touch_a = model.touching(dist_a, along_a, model.world_edge_length)
         touch_b = model.touching(dist_b, along_b, model.robot_edge_length)
-        p_a, v_a, e_a = np.nonzero(touch_a)
-        p_b, w_b, e_b = np.nonzero(touch_b)
+        p_a, v_a, e_a = nonzero_3d(touch_a)
+        p_b, w_b, e_b = nonzero_3d(touch_b)
         if p_a.size + p_b.size == 0:
             return (touch_a, touch_b), None
 
@@ -497,7 +497,7 @@ class ForwardSimulator:
         if rows is None:
             return desired.copy()
         step = self._solve_exact(desired, rows.jac, rows.gaps, rows.active)
-        if not np.any(np.abs(step[:, 2]) > LINEAR_ROTATION):
+        if not (np.abs(step[:, 2]) > LINEAR_ROTATION).any():
             return step
         predicted = configs + step
         exact = self._exact_gaps(predicted, rows)
@@ -514,7 +514,7 @@ class ForwardSimulator:
         c, s = np.cos(theta), np.sin(theta)
         gaps = np.empty(rows.particle.size)
         a = ~rows.kind_b
-        if np.any(a):
+        if a.any():
             local = model.robot_vertices[rows.vertex[a]]
             px = configs[rows.particle[a], 0] + c[a] * local[:, 0] - s[a] * local[:, 1]
             py = configs[rows.particle[a], 1] + s[a] * local[:, 0] + c[a] * local[:, 1]
@@ -522,7 +522,7 @@ class ForwardSimulator:
             gaps[a] = (px * model.world_edge_normal[e, 0] + py * model.world_edge_normal[e, 1]
                        - model._world_offset_normal[e])
         b = rows.kind_b
-        if np.any(b):
+        if b.any():
             world = model.world_vertices[rows.vertex[b]]
             dx = world[:, 0] - configs[rows.particle[b], 0]
             dy = world[:, 1] - configs[rows.particle[b], 1]
@@ -559,8 +559,8 @@ class ForwardSimulator:
         count = len(desired)
         step = desired.copy()
         impulse = np.zeros((count, slots))
-        solved = np.all((residual >= -tolerance) | ~active, axis=1)
-        violated = np.nonzero(~solved)[0]
+        solved = ((residual >= -tolerance) | ~active).all(axis=1)
+        violated = (~solved).nonzero()[0]
         if violated.size:
             # Work on the particles whose command violates a row only (the others keep it).
             jac_v, scaled_v, gaps_v, active_v = jac[violated], scaled[violated], gaps[violated], active[violated]
@@ -575,20 +575,20 @@ class ForwardSimulator:
                 candidate = desired_v[left][:, None, :] + (
                     multipliers[:, :, None, :] @ scaled_v[left][:, subsets])[:, :, 0]       # (Q, M, 3)
                 rows = candidate @ jac_v[left].transpose(0, 2, 1) + gaps_v[left][:, None, :]  # (Q, M, K)
-                valid = (np.all(active_v[left][:, subsets], axis=2) & regular
-                         & np.all(multipliers >= -tolerance, axis=2)
-                         & np.all((rows >= -tolerance) | ~active_v[left][:, None, :], axis=2))
-                found = np.any(valid, axis=1)
-                if np.any(found):
+                valid = (active_v[left][:, subsets].all(axis=2) & regular
+                         & (multipliers >= -tolerance).all(axis=2)
+                         & ((rows >= -tolerance) | ~active_v[left][:, None, :]).all(axis=2))
+                found = valid.any(axis=1)
+                if found.any():
                     choice = np.argmax(valid[found], axis=1)
                     particles = violated[left[found]]
-                    step[particles] = candidate[np.nonzero(found)[0], choice]
+                    step[particles] = candidate[found.nonzero()[0], choice]
                     if with_impulse:
-                        impulse[particles[:, None], subsets[choice]] = multipliers[np.nonzero(found)[0], choice]
+                        impulse[particles[:, None], subsets[choice]] = multipliers[found.nonzero()[0], choice]
                     solved[particles] = True
                     left = left[~found]
-        if not np.all(solved):
-            rest = np.nonzero(~solved)[0]
+        if not solved.all():
+            rest = (~solved).nonzero()[0]
             if with_impulse:
                 step[rest], impulse[rest] = self._solve(desired[rest], jac[rest], gaps[rest], active[rest],
                                                         with_impulse=True)
@@ -650,12 +650,12 @@ class ForwardSimulator:
                 (start[2], start[3], end[2], end[3], touch[1], model.robot_edge_length)):
             with np.errstate(divide='ignore', invalid='ignore'):
                 crossing = (~touching) & (dist0 > level) & (dist1 < level)
-                if np.any(crossing):
+                if crossing.any():
                     fraction = np.where(crossing, (dist0 - level) / (dist0 - dist1), 0.0)
                     along = along0 + fraction * (along1 - along0)
                     crossing &= (along >= -tol) & (along <= lengths + tol)
                     hit = np.minimum(hit, np.clip(np.where(crossing, fraction, np.inf).min(axis=(1, 2)), 0.0, 1.0))
-                if not np.any(touching):
+                if not touching.any():
                     continue
                 # Each fraction is computed only when some pair leaves that way (most sub-steps: none).
                 leaving = ((touching & (along1 < -tol), lambda: (-1.5 * tol - along0) / (along1 - along0)),
