@@ -558,35 +558,43 @@ class ForwardSimulator:
             return (step, multiplier[:, None]) if with_impulse else step
         count = len(desired)
         step = desired.copy()
-        impulse = np.zeros((count, slots))
+        impulse = np.zeros((count, slots + 2))
         solved = ((residual >= -tolerance) | ~active).all(axis=1)
         violated = (~solved).nonzero()[0]
         if violated.size:
-            # Work on the particles whose command violates a row only (the others keep it).
-            jac_v, scaled_v, gaps_v, active_v = jac[violated], scaled[violated], gaps[violated], active[violated]
-            residual_v, desired_v = residual[violated], desired[violated]
-            gram = jac_v @ scaled_v.transpose(0, 2, 1)                                       # (V, K, K)
-            left = np.arange(violated.size)
-            for subsets in _active_sets(slots):
-                if left.size == 0:
-                    break
-                matrix = gram[left][:, subsets[:, :, None], subsets[:, None, :]]            # (Q, M, n, n)
-                multipliers, regular = _solve_small(matrix, -residual_v[left][:, subsets])  # (Q, M, n)
-                candidate = desired_v[left][:, None, :] + (
-                    multipliers[:, :, None, :] @ scaled_v[left][:, subsets])[:, :, 0]       # (Q, M, 3)
-                rows = candidate @ jac_v[left].transpose(0, 2, 1) + gaps_v[left][:, None, :]  # (Q, M, K)
-                valid = (active_v[left][:, subsets].all(axis=2) & regular
-                         & (multipliers >= -tolerance).all(axis=2)
-                         & ((rows >= -tolerance) | ~active_v[left][:, None, :]).all(axis=2))
-                found = valid.any(axis=1)
-                if found.any():
-                    choice = np.argmax(valid[found], axis=1)
-                    particles = violated[left[found]]
-                    step[particles] = candidate[found.nonzero()[0], choice]
-                    if with_impulse:
-                        impulse[particles[:, None], subsets[choice]] = multipliers[found.nonzero()[0], choice]
-                    solved[particles] = True
-                    left = left[~found]
+            # Work on the particles whose command violates a row only (the others keep it). Every
+            # candidate set is padded to three slots with two dummy slots (an identity block, zero
+            # right-hand side and zero rows), so that all sets of every size are solved at once.
+            subsets = _active_sets(slots)                                                   # (M, 3)
+            jac_v, active_v = jac[violated], active[violated]
+            padded_scaled = np.zeros((violated.size, slots + 2, 3))
+            padded_scaled[:, :slots] = scaled[violated]
+            gram = np.zeros((violated.size, slots + 2, slots + 2))
+            gram[:, :slots, :slots] = jac_v @ padded_scaled[:, :slots].transpose(0, 2, 1)
+            gram[:, slots, slots] = gram[:, slots + 1, slots + 1] = 1.0
+            rhs = np.zeros((violated.size, slots + 2))
+            rhs[:, :slots] = -residual[violated]
+            padded_active = np.ones((violated.size, slots + 2), dtype=bool)
+            padded_active[:, :slots] = active_v
+            matrix = gram[:, subsets[:, :, None], subsets[:, None, :]]                     # (V, M, 3, 3)
+            multipliers, regular = _solve_small(matrix, rhs[:, subsets])                    # (V, M, 3)
+            candidate = desired[violated][:, None, :] + (
+                multipliers[:, :, None, :] @ padded_scaled[:, subsets])[:, :, 0]            # (V, M, 3)
+            rows = candidate @ jac_v.transpose(0, 2, 1) + gaps[violated][:, None, :]       # (V, M, K)
+            valid = (padded_active[:, subsets].all(axis=2) & regular
+                     & (multipliers >= -tolerance).all(axis=2)
+                     & ((rows >= -tolerance) | ~active_v[:, None, :]).all(axis=2))
+            found = valid.any(axis=1)
+            if found.any():
+                # The first valid set: the smallest, then the first in slot order.
+                choice = valid[found].argmax(axis=1)
+                which = found.nonzero()[0]
+                particles = violated[which]
+                step[particles] = candidate[which, choice]
+                if with_impulse:
+                    impulse[particles[:, None], subsets[choice]] = multipliers[which, choice]
+                solved[particles] = True
+        impulse = impulse[:, :slots]
         if not solved.all():
             rest = (~solved).nonzero()[0]
             if with_impulse:
@@ -669,10 +677,12 @@ class ForwardSimulator:
 
 
 @functools.lru_cache(maxsize=None)
-def _active_sets(slots: int) -> tuple[np.ndarray, ...]:
-    """Index arrays ``(M, n)`` of every set of ``n`` = 1, 2, 3 slots out of ``slots``."""
-    return tuple(np.array(list(itertools.combinations(range(slots), size)), dtype=int).reshape(-1, size)
-                 for size in range(1, min(3, slots) + 1))
+def _active_sets(slots: int) -> np.ndarray:
+    """Index array ``(M, 3)`` of every set of 1, 2 or 3 slots out of ``slots``, smallest sets first,
+    each padded to three with the dummy slots ``slots`` and ``slots + 1``."""
+    sets = [list(subset) + [slots, slots + 1][:3 - size]
+            for size in range(1, min(3, slots) + 1) for subset in itertools.combinations(range(slots), size)]
+    return np.array(sets, dtype=int)
 
 
 def _solve_small(matrix: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
