@@ -686,37 +686,25 @@ def _active_sets(slots: int) -> np.ndarray:
 
 
 def _solve_small(matrix: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Solve batches of symmetric 1x1, 2x2 or 3x3 systems in closed form.
+    """Solve batches of 3x3 systems in closed form (Cramer's rule with the adjugate).
 
     Args:
-        matrix: ``(..., n, n)`` symmetric positive semi-definite matrices.
-        rhs: ``(..., n)`` right-hand sides.
+        matrix: ``(..., 3, 3)`` positive semi-definite matrices.
+        rhs: ``(..., 3)`` right-hand sides.
 
     Returns:
-        The solutions ``(..., n)`` (zero where singular) and a mask of the regular systems.
+        The solutions ``(..., 3)`` (zero where singular) and a mask of the regular systems.
     """
-    size = matrix.shape[-1]
-    diagonal = np.prod(np.diagonal(matrix, axis1=-2, axis2=-1), axis=-1)
-    if size == 1:
-        det = matrix[..., 0, 0]
-        inverse_columns = np.ones(matrix.shape[:-2] + (1, 1))
-    elif size == 2:
-        det = matrix[..., 0, 0] * matrix[..., 1, 1] - matrix[..., 0, 1] * matrix[..., 1, 0]
-        inverse_columns = np.stack([np.stack([matrix[..., 1, 1], -matrix[..., 1, 0]], axis=-1),
-                                    np.stack([-matrix[..., 0, 1], matrix[..., 0, 0]], axis=-1)], axis=-1)
-    else:
-        a0, a1, a2 = matrix[..., 0, :], matrix[..., 1, :], matrix[..., 2, :]
-        c0, c1, c2 = _cross(a1, a2), _cross(a2, a0), _cross(a0, a1)
-        det = np.sum(a0 * c0, axis=-1)
-        inverse_columns = np.stack([c0, c1, c2], axis=-1)
-    regular = np.abs(det) > 1e-9 * np.maximum(diagonal, 1e-300)
+    m00, m01, m02 = matrix[..., 0, 0], matrix[..., 0, 1], matrix[..., 0, 2]
+    m10, m11, m12 = matrix[..., 1, 0], matrix[..., 1, 1], matrix[..., 1, 2]
+    m20, m21, m22 = matrix[..., 2, 0], matrix[..., 2, 1], matrix[..., 2, 2]
+    # Columns of the adjugate: the cross products of the rows (row 1 x row 2, row 2 x row 0, row 0 x row 1).
+    c00, c01, c02 = m11 * m22 - m12 * m21, m12 * m20 - m10 * m22, m10 * m21 - m11 * m20
+    c10, c11, c12 = m21 * m02 - m22 * m01, m22 * m00 - m20 * m02, m20 * m01 - m21 * m00
+    c20, c21, c22 = m01 * m12 - m02 * m11, m02 * m10 - m00 * m12, m00 * m11 - m01 * m10
+    det = m00 * c00 + m01 * c01 + m02 * c02
+    regular = np.abs(det) > 1e-9 * np.maximum(m00 * m11 * m22, 1e-300)
     safe = np.where(regular, det, 1.0)
-    solution = (inverse_columns @ rhs[..., None])[..., 0] / safe[..., None]
+    adjugate = np.stack([c00, c10, c20, c01, c11, c21, c02, c12, c22], axis=-1).reshape(matrix.shape)
+    solution = (adjugate @ rhs[..., None])[..., 0] / safe[..., None]
     return np.where(regular[..., None], solution, 0.0), regular
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross products of 3-vectors along the last axis (np.cross is slow on small batches)."""
-    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
