@@ -253,6 +253,8 @@ class ForwardSimulator:
         start_sensed = np.broadcast_to(start_sensed, (count, len(model.robot_surfaces)))
         end_sensed = start_sensed.copy()
         finished_bits = np.zeros((count,) + model.bits_shape, dtype=bool) if stop_early is not None else None
+        # Deepest penetration at the current configuration where known (NaN: not computed since it moved).
+        depth = np.full(count, np.nan)
 
         for _ in range(self.max_substeps):
             index = running.nonzero()[0]
@@ -264,8 +266,8 @@ class ForwardSimulator:
             sub_configs = configs[index]
             allowance = self._rotation_allowance(sub_pairs)
             fraction = remaining[index].copy()
-            touch, rows = (packed if np.array_equal(packed_for, index)
-                           else self._constraints(sub_configs, sub_pairs))
+            touch, rows = (self._constraints(sub_configs, sub_pairs) if packed_for is None
+                           else self._packed_subset(packed_for, packed, index))
             packed_for = None
             step = self._project(sub_configs, command[index] * fraction[:, None], rows)
             rotation = np.abs(step[:, 2])
@@ -289,10 +291,13 @@ class ForwardSimulator:
                     end_pairs = tuple(p0 + weight * (p1 - p0) for p0, p1 in zip(sub_pairs, end_pairs))
             if (np.abs(step[:, 2]) > LINEAR_ROTATION).any():
                 planned = np.linalg.norm(moved * self._metric, axis=1)
-                moved, new_configs, end_pairs = self._backtrack(sub_configs, moved, sub_pairs, end_pairs)
+                moved, new_configs, end_pairs, depth[index] = self._backtrack(sub_configs, moved, sub_pairs,
+                                                                              end_pairs, depth[index])
                 # A halved step consumed only its share of the command.
                 hit = hit * np.where(planned > 1e-12, np.linalg.norm(moved * self._metric, axis=1)
                                      / np.maximum(planned, 1e-12), 1.0)
+            else:
+                depth[index] = np.nan
             configs[index] = new_configs
             for full, part in zip(pairs, end_pairs):
                 full[index] = part
@@ -329,7 +334,10 @@ class ForwardSimulator:
         else:
             reason[running] = StopReason.STEP_LIMIT
 
-        penetration = model.penetration(pairs[0], pairs[2])
+        unknown = np.isnan(depth).nonzero()[0]
+        if unknown.size:
+            depth[unknown] = model.penetration(pairs[0][unknown], pairs[2][unknown])
+        penetration = depth
         final = model.summarize(configs, pairs, with_penetration=False)
         if action.type == ActionType.CONNECT:
             end_forces = self.pad_forces(configs, pairs, command)
@@ -379,27 +387,40 @@ class ForwardSimulator:
         return sensed
 
     def _backtrack(self, configs: np.ndarray, moved: np.ndarray, start_pairs: tuple[np.ndarray, ...],
-                   pairs: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
+                   pairs: tuple[np.ndarray, ...], start_depth: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...], np.ndarray]:
         """Halve large rotating steps that ended deeper than they started (the chord sweep missed an arc).
 
         Every step rotating by more than ``LINEAR_ROTATION`` is checked. A particle that started
         slightly beneath an edge (within the model's depth limit) is halved only if the step took
         it deeper.
 
+        Args:
+            configs: ``(P, 3)`` start configurations; ``moved`` ``(P, 3)`` the steps.
+            start_pairs: Pair distances at ``configs``; ``pairs`` at ``configs + moved``.
+            start_depth: ``(P,)`` penetration at ``configs`` where known, NaN where not.
+
         Returns:
-            The corrected steps, end configurations and pair distances.
+            The corrected steps, end configurations, pair distances and penetration at the end (NaN
+            for the steps that were not checked).
         """
         model = self.model
         candidates = (np.abs(moved[:, 2]) > LINEAR_ROTATION).nonzero()[0]
-        limit = np.zeros(len(configs))
-        limit[candidates] = model.penetration(start_pairs[0][candidates], start_pairs[2][candidates])
+        end_depth = np.full(len(configs), np.nan)
+        limit = start_depth[candidates]
+        unknown = np.isnan(limit)
+        if unknown.any():
+            rows = candidates[unknown]
+            limit[unknown] = model.penetration(start_pairs[0][rows], start_pairs[2][rows])
         limit = np.maximum(limit, 0.0) + model.tolerance
         copied = False
         for _ in range(8):
             if candidates.size == 0:
                 break
             depth = model.penetration(pairs[0][candidates], pairs[2][candidates])
-            candidates = candidates[depth > limit[candidates]]
+            end_depth[candidates] = depth
+            deeper = depth > limit
+            candidates, limit = candidates[deeper], limit[deeper]
             if candidates.size == 0:
                 break
             if not copied:
@@ -408,7 +429,33 @@ class ForwardSimulator:
             moved[candidates] *= 0.5
             for full, part in zip(pairs, model.pair_distances(configs[candidates] + moved[candidates])):
                 full[candidates] = part
-        return moved, configs + moved, pairs
+        else:
+            end_depth[candidates] = np.nan
+        return moved, configs + moved, pairs, end_depth
+
+    @staticmethod
+    def _packed_subset(packed_for: np.ndarray, packed: tuple[tuple[np.ndarray, np.ndarray], '_Constraints | None'],
+                       index: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray], '_Constraints | None']:
+        """The packed touching pairs of the particles ``index`` (a subset of ``packed_for``): the rows
+        :meth:`_constraints` would pack for them, in the same order."""
+        if np.array_equal(packed_for, index):
+            return packed
+        (touch_a, touch_b), rows = packed
+        positions = np.searchsorted(packed_for, index)
+        touch = (touch_a[positions], touch_b[positions])
+        if rows is None:
+            return touch, None
+        renumber = np.full(len(packed_for), -1)
+        renumber[positions] = np.arange(len(index))
+        particle = renumber[rows.particle]
+        keep = (particle >= 0).nonzero()[0]
+        if keep.size == 0:
+            return touch, None
+        slot = rows.slot[keep]
+        slots = int(slot.max()) + 1
+        return touch, _Constraints(rows.jac[positions, :slots], rows.gaps[positions, :slots],
+                                   rows.active[positions, :slots], particle[keep], slot, rows.kind_b[keep],
+                                   rows.vertex[keep], rows.edge[keep], rows.shape[keep])
 
     def _rotation_allowance(self, pairs: tuple[np.ndarray, ...]) -> np.ndarray:
         """Largest rotation per sub-step [rad] for each particle, from its clearance.
@@ -647,7 +694,8 @@ class ForwardSimulator:
 
         A pair that is not touching changes when its vertex crosses the edge within its extent (the
         step ends with the vertex half a tolerance short of the edge); a touching pair changes when its
-        vertex slides past an end of the edge or lifts off (the step ends just beyond).
+        vertex slides past an end of the edge or lifts off (the step ends just beyond). Only the
+        pairs that cross the edge's line and the touching pairs are gathered: a few of thousands.
         """
         model = self.model
         tol = model.tolerance
@@ -656,23 +704,24 @@ class ForwardSimulator:
         for (dist0, along0, dist1, along1, touching, lengths) in (
                 (start[0], start[1], end[0], end[1], touch[0], model.world_edge_length),
                 (start[2], start[3], end[2], end[3], touch[1], model.robot_edge_length)):
-            with np.errstate(divide='ignore', invalid='ignore'):
-                crossing = (~touching) & (dist0 > level) & (dist1 < level)
-                if crossing.any():
-                    fraction = np.where(crossing, (dist0 - level) / (dist0 - dist1), 0.0)
-                    along = along0 + fraction * (along1 - along0)
-                    crossing &= (along >= -tol) & (along <= lengths + tol)
-                    hit = np.minimum(hit, np.clip(np.where(crossing, fraction, np.inf).min(axis=(1, 2)), 0.0, 1.0))
-                if not touching.any():
-                    continue
-                # Each fraction is computed only when some pair leaves that way (most sub-steps: none).
-                leaving = ((touching & (along1 < -tol), lambda: (-1.5 * tol - along0) / (along1 - along0)),
-                           (touching & (along1 > lengths + tol),
-                            lambda: (lengths + 1.5 * tol - along0) / (along1 - along0)),
-                           (touching & (dist1 > tol), lambda: (1.5 * tol - dist0) / (dist1 - dist0)))
-                for mask, fraction in leaving:
-                    if mask.any():
-                        hit = np.minimum(hit, np.clip(np.where(mask, fraction(), np.inf).min(axis=(1, 2)), 0.0, 1.0))
+            pair = nonzero_3d((dist1 < level) & (dist0 > level) & ~touching)
+            if pair[0].size:
+                d0 = dist0[pair]
+                fraction = (d0 - level) / (d0 - dist1[pair])
+                a0 = along0[pair]
+                along = a0 + fraction * (along1[pair] - a0)
+                within = (along >= -tol) & (along <= lengths[pair[2]] + tol)
+                np.minimum.at(hit, pair[0][within], np.clip(fraction[within], 0.0, 1.0))
+            pair = nonzero_3d(touching)
+            if pair[0].size == 0:
+                continue
+            a0, a1, d0, d1 = along0[pair], along1[pair], dist0[pair], dist1[pair]
+            length = lengths[pair[2]]
+            for mask, fraction in ((a1 < -tol, lambda m: (-1.5 * tol - a0[m]) / (a1[m] - a0[m])),
+                                   (a1 > length + tol, lambda m: (length[m] + 1.5 * tol - a0[m]) / (a1[m] - a0[m])),
+                                   (d1 > tol, lambda m: (1.5 * tol - d0[m]) / (d1[m] - d0[m]))):
+                if mask.any():
+                    np.minimum.at(hit, pair[0][mask], np.clip(fraction(mask), 0.0, 1.0))
         return hit
 
 
