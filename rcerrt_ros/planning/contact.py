@@ -200,6 +200,18 @@ class ContactModel:
         tol = self.tolerance
         return (dist <= tol) & (dist >= -self.depth_limit) & (along >= -tol) & (along <= lengths + tol)
 
+    def touching_pairs(self, dist: np.ndarray, along: np.ndarray,
+                       lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The indices of :meth:`touching` pairs, as ``np.nonzero`` gives them, found without the full mask.
+
+        Only pairs close to an edge's line are gathered and checked along the edge (a few of thousands).
+        """
+        tol = self.tolerance
+        pair = nonzero_3d((dist <= tol) & (dist >= -self.depth_limit))
+        along = along[pair]
+        within = ((along >= -tol) & (along <= lengths[pair[2]] + tol)).nonzero()[0]
+        return pair[0][within], pair[1][within], pair[2][within]
+
     def penetration(self, dist_a: np.ndarray, dist_b: np.ndarray) -> np.ndarray:
         """Deepest penetration per particle [m] of a vertex inside a convex polygon."""
         # Each polygon's edges are contiguous: a maximum over each range, without gathering copies.
@@ -229,22 +241,32 @@ class ContactModel:
 
     # ------------------------------------------------------------------ contact state
     def summarize(self, configs: np.ndarray, pairs: tuple[np.ndarray, ...] | None = None,
-                  with_penetration: bool = True) -> ContactSummary:
-        """Contact state bits, per-surface normals and (optionally, else zeros) penetration of each configuration."""
+                  with_penetration: bool = True, contacts: tuple[tuple[np.ndarray, ...], ...] | None = None
+                  ) -> ContactSummary:
+        """Contact state bits, per-surface normals and (optionally, else zeros) penetration of each configuration.
+
+        Args:
+            configs: ``(P, 3)`` configurations.
+            pairs: Their :meth:`pair_distances`, when already known.
+            with_penetration: Also compute the deepest penetration (else zeros).
+            contacts: The :meth:`touching_pairs` of both kinds (gripper vertex on world edge, world
+                vertex on gripper edge), when already known.
+        """
         dist_a, along_a, dist_b, along_b = pairs if pairs is not None else self.pair_distances(configs)
         count = configs.shape[0]
         bits = np.zeros((count, len(self.robot_surfaces), len(self.world_surfaces)), dtype=bool)
         normals = np.zeros((count, len(self.robot_surfaces), 2))
-        touch_a = self.touching(dist_a, along_a, self.world_edge_length)
-        p, v, e = nonzero_3d(touch_a)
+        if contacts is None:
+            contacts = (self.touching_pairs(dist_a, along_a, self.world_edge_length),
+                        self.touching_pairs(dist_b, along_b, self.robot_edge_length))
+        p, v, e = contacts[0]
         if p.size:
             normal_world = self.world_edge_normal[e]
             normal_gripper = rotate_vectors(-configs[p, 2], normal_world)
             robot = self._robot_surface(self.robot_vertex_shape[v], normal_gripper)
             bits[p, robot, self.world_edge_surface[e]] = True
             np.add.at(normals, (p, robot), normal_gripper)
-        touch_b = self.touching(dist_b, along_b, self.robot_edge_length)
-        p, w, e = nonzero_3d(touch_b)
+        p, w, e = contacts[1]
         if p.size:
             normal_gripper = -self.robot_edge_normal[e]
             normal_world = rotate_vectors(configs[p, 2], normal_gripper)

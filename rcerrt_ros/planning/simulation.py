@@ -440,13 +440,18 @@ class ForwardSimulator:
         :meth:`_constraints` would pack for them, in the same order."""
         if np.array_equal(packed_for, index):
             return packed
-        (touch_a, touch_b), rows = packed
+        contacts, rows = packed
         positions = np.searchsorted(packed_for, index)
-        touch = (touch_a[positions], touch_b[positions])
-        if rows is None:
-            return touch, None
         renumber = np.full(len(packed_for), -1)
         renumber[positions] = np.arange(len(index))
+        touch = []
+        for particle, vertex, edge in contacts:
+            particle = renumber[particle]
+            kept = (particle >= 0).nonzero()[0]
+            touch.append((particle[kept], vertex[kept], edge[kept]))
+        touch = tuple(touch)
+        if rows is None:
+            return touch, None
         particle = renumber[rows.particle]
         keep = (particle >= 0).nonzero()[0]
         if keep.size == 0:
@@ -466,12 +471,16 @@ class ForwardSimulator:
         ``max_rotation_step`` near and in contact.
         """
         model = self.model
-        dist_a, along_a, dist_b, along_b = pairs
-        depth = -model.depth_limit
-        within_a = (dist_a > depth) & (along_a >= 0.0) & (along_a <= model.world_edge_length)
-        within_b = (dist_b > depth) & (along_b >= 0.0) & (along_b <= model.robot_edge_length)
-        clearance = np.minimum(np.where(within_a, dist_a, np.inf).min(axis=(1, 2)),
-                               np.where(within_b, dist_b, np.inf).min(axis=(1, 2)))
+        # Clearances beyond ``far`` all allow the largest step: only pairs closer than that are gathered.
+        far = self._robot_radius * self.max_free_rotation_step ** 2 / 4.0 * (1.0 + 1e-9)
+        clearance = np.full(pairs[0].shape[0], far)
+        for dist, along, lengths in ((pairs[0], pairs[1], model.world_edge_length),
+                                     (pairs[2], pairs[3], model.robot_edge_length)):
+            pair = nonzero_3d((dist < far) & (dist > -model.depth_limit))
+            if pair[0].size:
+                gathered = along[pair]
+                within = (gathered >= 0.0) & (gathered <= lengths[pair[2]])
+                np.minimum.at(clearance, pair[0][within], dist[pair][within])
         allowed = np.clip(np.sqrt(4.0 * np.clip(clearance, 0.0, 1.0) / self._robot_radius),
                           self.max_rotation_step, self.max_free_rotation_step)
         # Near and in contact the step is bounded; the second-order projection keeps touching
@@ -483,16 +492,16 @@ class ForwardSimulator:
         """The touching pairs of each particle as solver rows (None when nothing touches).
 
         Returns:
-            The touching masks ``(touch_a, touch_b)`` and the packed constraints.
+            The touching pairs of both kinds (:meth:`ContactModel.touching_pairs`: gripper vertex
+            on a world edge, world vertex on a gripper edge) and the packed constraints.
         """
         model = self.model
         dist_a, along_a, dist_b, along_b = pairs
-        touch_a = model.touching(dist_a, along_a, model.world_edge_length)
-        touch_b = model.touching(dist_b, along_b, model.robot_edge_length)
-        p_a, v_a, e_a = nonzero_3d(touch_a)
-        p_b, w_b, e_b = nonzero_3d(touch_b)
+        contacts = (model.touching_pairs(dist_a, along_a, model.world_edge_length),
+                    model.touching_pairs(dist_b, along_b, model.robot_edge_length))
+        (p_a, v_a, e_a), (p_b, w_b, e_b) = contacts
         if p_a.size + p_b.size == 0:
-            return (touch_a, touch_b), None
+            return contacts, None
 
         # Contact A: gripper vertex on a world edge; contact B: world vertex on a gripper edge.
         theta = configs[:, 2]
@@ -532,7 +541,7 @@ class ForwardSimulator:
         shape = np.concatenate([model.robot_vertex_shape[v_a], model.robot_edge_shape[e_b]])
         rows = _Constraints(jac, gaps, active, particle[keep], slot, kind_b[keep], vertex[keep], edge[keep],
                             shape[keep])
-        return (touch_a, touch_b), rows
+        return contacts, rows
 
     def _project(self, configs: np.ndarray, desired: np.ndarray, rows: '_Constraints | None') -> np.ndarray:
         """Project desired steps onto the contact constraints, to second order in the rotation.
@@ -689,32 +698,35 @@ class ForwardSimulator:
         return (step, impulse) if with_impulse else step
 
     def _first_hit(self, start: tuple[np.ndarray, ...], end: tuple[np.ndarray, ...],
-                   touch: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+                   contacts: tuple[tuple[np.ndarray, ...], ...]) -> np.ndarray:
         """Fraction of the step at which the contact set first changes.
 
         A pair that is not touching changes when its vertex crosses the edge within its extent (the
         step ends with the vertex half a tolerance short of the edge); a touching pair changes when its
         vertex slides past an end of the edge or lifts off (the step ends just beyond). Only the
-        pairs that cross the edge's line and the touching pairs are gathered: a few of thousands.
+        pairs that cross the edge's line and the touching pairs (``contacts``, as
+        :meth:`ContactModel.touching_pairs` gives them at the start) are gathered: a few of thousands.
         """
         model = self.model
         tol = model.tolerance
         level = tol / 2.0
         hit = np.ones(start[0].shape[0])
         for (dist0, along0, dist1, along1, touching, lengths) in (
-                (start[0], start[1], end[0], end[1], touch[0], model.world_edge_length),
-                (start[2], start[3], end[2], end[3], touch[1], model.robot_edge_length)):
-            pair = nonzero_3d((dist1 < level) & (dist0 > level) & ~touching)
+                (start[0], start[1], end[0], end[1], contacts[0], model.world_edge_length),
+                (start[2], start[3], end[2], end[3], contacts[1], model.robot_edge_length)):
+            pair = nonzero_3d((dist1 < level) & (dist0 > level))
             if pair[0].size:
-                d0 = dist0[pair]
+                d0, a0 = dist0[pair], along0[pair]
+                length = lengths[pair[2]]
                 fraction = (d0 - level) / (d0 - dist1[pair])
-                a0 = along0[pair]
                 along = a0 + fraction * (along1[pair] - a0)
-                within = (along >= -tol) & (along <= lengths[pair[2]] + tol)
+                # A pair touching at the start (see ContactModel.touching) does not cross.
+                touched = (d0 <= tol) & (d0 >= -model.depth_limit) & (a0 >= -tol) & (a0 <= length + tol)
+                within = (along >= -tol) & (along <= length + tol) & ~touched
                 np.minimum.at(hit, pair[0][within], np.clip(fraction[within], 0.0, 1.0))
-            pair = nonzero_3d(touching)
-            if pair[0].size == 0:
+            if touching[0].size == 0:
                 continue
+            pair = touching
             a0, a1, d0, d1 = along0[pair], along1[pair], dist0[pair], dist1[pair]
             length = lengths[pair[2]]
             for mask, fraction in ((a1 < -tol, lambda m: (-1.5 * tol - a0[m]) / (a1[m] - a0[m])),
