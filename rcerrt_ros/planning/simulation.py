@@ -756,16 +756,12 @@ def _solve_small(matrix: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.nd
     Returns:
         The solutions ``(..., 3)`` (zero where singular) and a mask of the regular systems.
     """
-    m00, m01, m02 = matrix[..., 0, 0], matrix[..., 0, 1], matrix[..., 0, 2]
-    m10, m11, m12 = matrix[..., 1, 0], matrix[..., 1, 1], matrix[..., 1, 2]
-    m20, m21, m22 = matrix[..., 2, 0], matrix[..., 2, 1], matrix[..., 2, 2]
-    # Columns of the adjugate: the cross products of the rows (row 1 x row 2, row 2 x row 0, row 0 x row 1).
-    c00, c01, c02 = m11 * m22 - m12 * m21, m12 * m20 - m10 * m22, m10 * m21 - m11 * m20
-    c10, c11, c12 = m21 * m02 - m22 * m01, m22 * m00 - m20 * m02, m20 * m01 - m21 * m00
-    c20, c21, c22 = m01 * m12 - m02 * m11, m02 * m10 - m00 * m12, m00 * m11 - m01 * m10
-    det = m00 * c00 + m01 * c01 + m02 * c02
-    regular = np.abs(det) > 1e-9 * np.maximum(m00 * m11 * m22, 1e-300)
+    # Row j of ``cofactors`` is the cross product of rows j + 1 and j + 2: the adjugate's column j.
+    following, after = matrix[..., [1, 2, 0], :], matrix[..., [2, 0, 1], :]
+    cofactors = (following[..., [1, 2, 0]] * after[..., [2, 0, 1]]
+                 - following[..., [2, 0, 1]] * after[..., [1, 2, 0]])
+    det = np.sum(matrix[..., 0, :] * cofactors[..., 0, :], axis=-1)
+    regular = np.abs(det) > 1e-9 * np.maximum(matrix[..., 0, 0] * matrix[..., 1, 1] * matrix[..., 2, 2], 1e-300)
     safe = np.where(regular, det, 1.0)
-    adjugate = np.stack([c00, c10, c20, c01, c11, c21, c02, c12, c22], axis=-1).reshape(matrix.shape)
-    solution = (adjugate @ rhs[..., None])[..., 0] / safe[..., None]
+    solution = (np.ascontiguousarray(cofactors.swapaxes(-1, -2)) @ rhs[..., None])[..., 0] / safe[..., None]
     return np.where(regular[..., None], solution, 0.0), regular
