@@ -247,7 +247,15 @@ class ForwardSimulator:
         # The touching pairs at the end of one sub-step are those at the start of the next one:
         # packed once, for the pad forces there and the projection here (while no particle stops).
         packed_for, packed = running.nonzero()[0], self._constraints(configs, pairs)
-        end_forces = self._pad_forces(configs, packed[1], command)
+        if start_sensed is None:
+            end_forces = self._pad_forces(configs, packed[1], command)
+        else:
+            # Only particles that do not move keep their start forces: the others' are replaced
+            # after their first sub-step (or at the end of a connect).
+            end_forces = np.zeros((count, len(model.sensor_surface_ids), 2))
+            still = (~running).nonzero()[0]
+            if still.size:
+                end_forces[still] = self.pad_forces(configs[still], tuple(p[still] for p in pairs), command[still])
         if start_sensed is None:
             start_sensed = self.sensed_from_forces(end_forces)
         start_sensed = np.broadcast_to(start_sensed, (count, len(model.robot_surfaces)))
