@@ -213,3 +213,77 @@ def test_a_set_interrupt_stops_a_simulation_before_its_next_substep(simulator):
     with pytest.raises(SimulationInterrupted):
         simulator.simulate(start, DOWN)
     simulator.interrupt = None
+
+
+def _configs_near_contact(model, count=60, seed=3):
+    """Collision-free configurations, many of them touching the floor or the object (after a guarded move)."""
+    rng = np.random.default_rng(seed)
+    free = rng.normal([0.0, -1.2, 0.0], [0.8, 0.4, 0.6], (800, 3))
+    free = free[~model.in_collision(free)][:count]
+    landed = ForwardSimulator(model).simulate(free[: count // 2], Action(ActionType.GUARDED, np.array([0.2, -2.0, 0.3])))
+    return np.concatenate([free[count // 2:], landed.configs])
+
+
+def test_sparse_pair_queries_equal_their_dense_forms(model):
+    from rcerrt_ros.planning.contact import nonzero_3d
+
+    configs = _configs_near_contact(model)
+    dist_a, along_a, dist_b, along_b = model.pair_distances(configs)
+    for dist, along, lengths in ((dist_a, along_a, model.world_edge_length), (dist_b, along_b, model.robot_edge_length)):
+        dense = model.touching(dist, along, lengths)
+        assert dense.any()
+        for got, expected in zip(nonzero_3d(dense), np.nonzero(dense)):
+            np.testing.assert_array_equal(got, expected)
+        for got, expected in zip(model.touching_pairs(dist, along, lengths), np.nonzero(dense)):
+            np.testing.assert_array_equal(got, expected)
+
+
+def test_closed_form_three_by_three_solves_match_numpy():
+    from rcerrt_ros.planning.simulation import _solve_small
+
+    rng = np.random.default_rng(2)
+    factors = rng.normal(size=(50, 4, 3, 3))
+    matrix = factors @ factors.transpose(0, 1, 3, 2) + 1e-3 * np.eye(3)
+    matrix[:, 3] = [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]]          # singular
+    rhs = rng.normal(size=(50, 4, 3))
+    solution, regular = _solve_small(matrix, rhs)
+    assert regular[:, :3].all() and not regular[:, 3].any()
+    np.testing.assert_allclose(solution[:, :3], np.linalg.solve(matrix[:, :3], rhs[:, :3, :, None])[..., 0],
+                               rtol=1e-7, atol=1e-9)
+    assert np.all(solution[:, 3] == 0.0)
+
+
+def test_packed_contacts_of_a_subset_equal_a_fresh_packing(model, simulator):
+    configs = _configs_near_contact(model)
+    pairs = model.pair_distances(configs)
+    everyone = np.arange(len(configs))
+    packed = simulator._constraints(configs, pairs)
+    for subset in (everyone[::2], everyone[-5:], everyone[[3]], everyone):
+        got_contacts, got = simulator._packed_subset(everyone, packed, subset)
+        expected_contacts, expected = simulator._constraints(configs[subset], tuple(p[subset] for p in pairs))
+        for got_kind, expected_kind in zip(got_contacts, expected_contacts):
+            for a, b in zip(got_kind, expected_kind):
+                np.testing.assert_array_equal(a, b)
+        assert (got is None) == (expected is None)
+        if expected is not None:
+            for name in ('jac', 'gaps', 'active', 'particle', 'slot', 'kind_b', 'vertex', 'edge', 'shape'):
+                np.testing.assert_array_equal(getattr(got, name), getattr(expected, name), err_msg=name)
+
+
+def test_rotation_allowance_follows_the_clearance_of_the_closest_pair(model, simulator):
+    """The allowance gathers only close pairs; it must equal the rule over every pair in its extent."""
+    configs = np.concatenate([_configs_near_contact(model), [[0.0, -0.55, 0.0], [0.0, -1.70, 0.05]]])
+    pairs = model.pair_distances(configs)
+    dist_a, along_a, dist_b, along_b = pairs
+    within_a = (dist_a > -model.depth_limit) & (along_a >= 0.0) & (along_a <= model.world_edge_length)
+    within_b = (dist_b > -model.depth_limit) & (along_b >= 0.0) & (along_b <= model.robot_edge_length)
+    clearance = np.minimum(np.where(within_a, dist_a, np.inf).min(axis=(1, 2)),
+                           np.where(within_b, dist_b, np.inf).min(axis=(1, 2)))
+    radius = np.max(np.linalg.norm(model.robot_vertices, axis=1))
+    expected = np.clip(np.sqrt(4.0 * np.clip(clearance, 0.0, 1.0) / radius),
+                       simulator.max_rotation_step, simulator.max_free_rotation_step)
+    expected = np.where(clearance <= 2.0 * model.tolerance, simulator.max_rotation_step, expected)
+    allowance = simulator._rotation_allowance(pairs)
+    np.testing.assert_array_equal(allowance, expected)
+    assert (allowance == simulator.max_rotation_step).any() and (allowance == simulator.max_free_rotation_step).any()
+    assert ((allowance > simulator.max_rotation_step) & (allowance < simulator.max_free_rotation_step)).any()
