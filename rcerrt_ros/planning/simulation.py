@@ -246,9 +246,11 @@ class ForwardSimulator:
         pairs = model.pair_distances(configs)
         # The touching pairs at the end of one sub-step are those at the start of the next one:
         # packed once, for the pad forces there and the projection here (while no particle stops).
-        packed_for, packed = running.nonzero()[0], self._constraints(configs, pairs)
+        packed_for, packed = np.arange(count), self._constraints(configs, pairs)
+        # The first projection of a sub-step is solved with the pad forces before it, in one batch.
+        speculative = None
         if start_sensed is None:
-            end_forces = self._pad_forces(configs, packed[1], command)
+            end_forces, speculative = self._pad_forces(configs, packed[1], command, project=remaining)
         else:
             # Only particles that do not move keep their start forces: the others' are replaced
             # after their first sub-step (or at the end of a connect).
@@ -276,8 +278,9 @@ class ForwardSimulator:
             fraction = remaining[index].copy()
             touch, rows = (self._constraints(sub_configs, sub_pairs) if packed_for is None
                            else self._packed_subset(packed_for, packed, index))
-            packed_for = None
-            step = self._project(sub_configs, command[index] * fraction[:, None], rows)
+            first = self._speculative_step(speculative, packed_for, index, rows)
+            packed_for = speculative = None
+            step = self._project(sub_configs, command[index] * fraction[:, None], rows, first)
             rotation = np.abs(step[:, 2])
             scale = np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12), 1.0)
             if (scale < 1.0).any():
@@ -315,7 +318,8 @@ class ForwardSimulator:
             done = remaining[index] <= 1e-9
             if action.type != ActionType.CONNECT:
                 packed_for, packed = index, self._constraints(new_configs, end_pairs)
-                forces = self._pad_forces(new_configs, packed[1], command[index])
+                forces, speculative = self._pad_forces(new_configs, packed[1], command[index],
+                                                       project=remaining[index])
                 sensed = self.sensed_from_forces(forces)
                 end_forces[index] = forces
                 end_sensed[index] = sensed
@@ -362,25 +366,61 @@ class ForwardSimulator:
         Returns:
             ``(P, S, 2)`` net force per sensor, gripper frame.
         """
-        return self._pad_forces(configs, self._constraints(configs, pairs)[1], command)
+        return self._pad_forces(configs, self._constraints(configs, pairs)[1], command)[0]
 
-    def _pad_forces(self, configs: np.ndarray, rows: '_Constraints | None', command: np.ndarray) -> np.ndarray:
-        """:meth:`pad_forces` from the touching pairs already packed by :meth:`_constraints`."""
+    def _pad_forces(self, configs: np.ndarray, rows: '_Constraints | None', command: np.ndarray,
+                    project: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, int] | None]:
+        """:meth:`pad_forces` from the touching pairs already packed by :meth:`_constraints`.
+
+        Args:
+            project: ``(P,)`` fractions of ``command`` the next sub-step starts from: its first
+                projection (:meth:`_project`) is then solved in the same batch as the forces.
+
+        Returns:
+            The forces, and with ``project`` (and any touching pair) the first projection's steps,
+            a mask of the particles whose solve fell back to projected Gauss-Seidel, and the slot count.
+        """
         forces = np.zeros((len(configs), len(self.model.sensor_surface_ids), 2))
         length = np.linalg.norm(command * self._metric, axis=1)
         if rows is None or not (length > 1e-12).any():
-            return forces
+            return forces, None
         unit = command / np.maximum(length, 1e-12)[:, None]
-        _, impulse = self._solve_exact(unit, rows.jac, np.zeros_like(rows.gaps), rows.active, with_impulse=True)
+        speculative = None
+        if project is None:
+            _, impulse = self._solve_exact(unit, rows.jac, np.zeros_like(rows.gaps), rows.active, with_impulse=True)
+        else:
+            count = len(configs)
+            fell_back = np.zeros(2 * count, dtype=bool)
+            steps, impulse = self._solve_exact(
+                np.concatenate([unit, command * project[:, None]]), np.concatenate([rows.jac, rows.jac]),
+                np.concatenate([np.zeros_like(rows.gaps), rows.gaps]), np.concatenate([rows.active, rows.active]),
+                with_impulse=True, split=count, fell_back=fell_back)
+            impulse = impulse[:count]
+            speculative = (steps[count:], fell_back[count:], rows.jac.shape[1])
         sensor = self.model.shape_sensor[rows.shape]
         on_pad = sensor >= 0
         if not on_pad.any():
-            return forces
+            return forces, speculative
         particle, slot = rows.particle[on_pad], rows.slot[on_pad]
         push = (impulse[particle, slot] * self.damping * self.speed)[:, None] * rows.jac[particle, slot, :2]
         np.add.at(forces, (particle, sensor[on_pad]), push)
         theta = configs[:, 2][:, None]
-        return rotate_vectors(-theta, forces)
+        return rotate_vectors(-theta, forces), speculative
+
+    @staticmethod
+    def _speculative_step(speculative: tuple[np.ndarray, np.ndarray, int] | None, solved_for: np.ndarray | None,
+                          index: np.ndarray, rows: '_Constraints | None') -> np.ndarray | None:
+        """The first projection steps of the particles ``index`` solved ahead with the pad forces, when
+        exactly what :meth:`_project` would compute: no particle on the fallback (whose result
+        depends on its batch), and one slot in both or in neither (one slot has a solver of its own)."""
+        if speculative is None or rows is None or solved_for is None:
+            return None
+        steps, fell_back, slots = speculative
+        positions = np.searchsorted(solved_for, index)
+        if fell_back[positions].any() or (slots == 1) != (rows.jac.shape[1] == 1):
+            return None
+        return steps[positions]
 
     def sensed_from_forces(self, forces: np.ndarray) -> np.ndarray:
         """``(P, NR)`` sensed sides: pads whose force reaches the threshold, on the side the force points at."""
@@ -551,16 +591,18 @@ class ForwardSimulator:
                             shape[keep])
         return contacts, rows
 
-    def _project(self, configs: np.ndarray, desired: np.ndarray, rows: '_Constraints | None') -> np.ndarray:
+    def _project(self, configs: np.ndarray, desired: np.ndarray, rows: '_Constraints | None',
+                 first: np.ndarray | None = None) -> np.ndarray:
         """Project desired steps onto the contact constraints, to second order in the rotation.
 
-        The first solve uses the linearised gaps. Their exact values at the predicted step differ
-        by the curvature of the rotating contacts; the second solve adds that difference, so that
-        touching contacts stay touching (and do not sink in) over rotation steps of 0.1 rad.
+        The first solve uses the linearised gaps (``first``: its result, when already known). Their
+        exact values at the predicted step differ by the curvature of the rotating contacts; the
+        second solve adds that difference, so that touching contacts stay touching (and do not sink
+        in) over rotation steps of 0.1 rad.
         """
         if rows is None:
             return desired.copy()
-        step = self._solve_exact(desired, rows.jac, rows.gaps, rows.active)
+        step = self._solve_exact(desired, rows.jac, rows.gaps, rows.active) if first is None else first
         if not (np.abs(step[:, 2]) > LINEAR_ROTATION).any():
             return step
         predicted = configs + step
@@ -596,7 +638,8 @@ class ForwardSimulator:
         return gaps
 
     def _solve_exact(self, desired: np.ndarray, jac: np.ndarray, gaps: np.ndarray, active: np.ndarray,
-                     with_impulse: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+                     with_impulse: bool = False, split: int | None = None,
+                     fell_back: np.ndarray | None = None) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """The projection QP solved exactly by enumerating active sets, vectorised over particles.
 
         The QP is strictly convex, so the step satisfying the KKT conditions is unique; with three
@@ -606,7 +649,9 @@ class ForwardSimulator:
         are non-negative and every other row is satisfied. Particles whose every candidate is
         numerically degenerate fall back to :meth:`_solve`.
 
-        Args and returns as :meth:`_solve`. Where contacts are redundant (say two vertices of one
+        Args and returns as :meth:`_solve`, and: ``split``: rows ``[0, split)`` and ``[split, P)``
+        are two independent batches (the fallback runs on each alone, as if they had been solved
+        apart); ``fell_back``: ``(P,)`` booleans set where the fallback ran. Where contacts are redundant (say two vertices of one
         edge on the floor), the impulses are carried by the first such set found, in slot order
         (deepest contact first).
         """
@@ -661,11 +706,16 @@ class ForwardSimulator:
         impulse = impulse[:, :slots]
         if not solved.all():
             rest = (~solved).nonzero()[0]
-            if with_impulse:
-                step[rest], impulse[rest] = self._solve(desired[rest], jac[rest], gaps[rest], active[rest],
-                                                        with_impulse=True)
-            else:
-                step[rest] = self._solve(desired[rest], jac[rest], gaps[rest], active[rest])
+            if fell_back is not None:
+                fell_back[rest] = True
+            for part in ((rest,) if split is None else (rest[rest < split], rest[rest >= split])):
+                if part.size == 0:
+                    continue
+                if with_impulse:
+                    step[part], impulse[part] = self._solve(desired[part], jac[part], gaps[part], active[part],
+                                                            with_impulse=True)
+                else:
+                    step[part] = self._solve(desired[part], jac[part], gaps[part], active[part])
         return (step, impulse) if with_impulse else step
 
     def _solve(self, desired: np.ndarray, jac: np.ndarray, gaps: np.ndarray, active: np.ndarray,
