@@ -272,8 +272,9 @@ class ForwardSimulator:
                 break
             if self.interrupt is not None and self.interrupt.is_set():
                 raise SimulationInterrupted
-            sub_pairs = tuple(p[index] for p in pairs)
-            sub_configs = configs[index]
+            everyone = index.size == count
+            sub_pairs = pairs if everyone else tuple(p[index] for p in pairs)
+            sub_configs = configs if everyone else configs[index]
             allowance = self._rotation_allowance(sub_pairs)
             fraction = remaining[index].copy()
             touch, rows = (self._constraints(sub_configs, sub_pairs) if packed_for is None
@@ -309,9 +310,12 @@ class ForwardSimulator:
                                      / np.maximum(planned, 1e-12), 1.0)
             else:
                 depth[index] = np.nan
-            configs[index] = new_configs
-            for full, part in zip(pairs, end_pairs):
-                full[index] = part
+            if everyone:
+                configs, pairs = new_configs, end_pairs
+            else:
+                configs[index] = new_configs
+                for full, part in zip(pairs, end_pairs):
+                    full[index] = part
             remaining[index] = np.maximum(remaining[index] - fraction * hit, 0.0)
             travel[index] += np.linalg.norm(moved * self._metric, axis=1)
 
@@ -431,7 +435,8 @@ class ForwardSimulator:
             loaded = (magnitude[:, index] >= self.force_threshold).nonzero()[0]
             if loaded.size:
                 direction = forces[loaded, index] / magnitude[loaded, index][:, None]
-                sensed[loaded, ids[classify_side(model.scenario.gripper.sensors[index], direction)]] = True
+                # classify_side with the model's inward normals of the pad's sides.
+                sensed[loaded, ids[np.argmax(direction @ model._sensor_inward[index].T, axis=-1)]] = True
         return sensed
 
     def _backtrack(self, configs: np.ndarray, moved: np.ndarray, start_pairs: tuple[np.ndarray, ...],
@@ -552,25 +557,28 @@ class ForwardSimulator:
             return contacts, None
 
         # Contact A: gripper vertex on a world edge; contact B: world vertex on a gripper edge.
+        # Rows [normal_x, normal_y, lever x normal] are written in place, A rows first.
+        count_a = p_a.size
         theta = configs[:, 2]
-        local = self.model.robot_vertices[v_a]
+        lever = np.empty((count_a + p_b.size, 2))
+        jacobian = np.empty((count_a + p_b.size, 3))
+        local = model.robot_vertices[v_a]
         c, s = np.cos(theta[p_a]), np.sin(theta[p_a])
-        lever_a = np.stack([c * local[:, 0] - s * local[:, 1], s * local[:, 0] + c * local[:, 1]], axis=1)
-        normal_a = model.world_edge_normal[e_a]
+        lever[:count_a, 0] = c * local[:, 0] - s * local[:, 1]
+        lever[:count_a, 1] = s * local[:, 0] + c * local[:, 1]
+        jacobian[:count_a, :2] = model.world_edge_normal[e_a]
         edge_normal = model.robot_edge_normal[e_b]
         c, s = np.cos(theta[p_b]), np.sin(theta[p_b])
-        normal_b = -np.stack([c * edge_normal[:, 0] - s * edge_normal[:, 1],
-                              s * edge_normal[:, 0] + c * edge_normal[:, 1]], axis=1)
-        lever_b = model.world_vertices[w_b] - configs[p_b, :2]
+        jacobian[count_a:, 0] = -(c * edge_normal[:, 0] - s * edge_normal[:, 1])
+        jacobian[count_a:, 1] = -(s * edge_normal[:, 0] + c * edge_normal[:, 1])
+        lever[count_a:] = model.world_vertices[w_b] - configs[p_b, :2]
+        jacobian[:, 2] = lever[:, 0] * jacobian[:, 1] - lever[:, 1] * jacobian[:, 0]
 
         particle = np.concatenate([p_a, p_b])
-        lever = np.concatenate([lever_a, lever_b])
-        normal = np.concatenate([normal_a, normal_b])
         gap = np.concatenate([dist_a[p_a, v_a, e_a], dist_b[p_b, w_b, e_b]])
-        kind_b = np.concatenate([np.zeros(p_a.size, dtype=bool), np.ones(p_b.size, dtype=bool)])
+        kind_b = np.arange(particle.size) >= count_a
         vertex = np.concatenate([v_a, w_b])
         edge = np.concatenate([e_a, e_b])
-        jacobian = np.column_stack([normal, lever[:, 0] * normal[:, 1] - lever[:, 1] * normal[:, 0]])
 
         # Pack into (P, K) slots, deepest contacts first.
         order = np.lexsort((gap, particle))
