@@ -287,3 +287,21 @@ def test_rotation_allowance_follows_the_clearance_of_the_closest_pair(model, sim
     np.testing.assert_array_equal(allowance, expected)
     assert (allowance == simulator.max_rotation_step).any() and (allowance == simulator.max_free_rotation_step).any()
     assert ((allowance > simulator.max_rotation_step) & (allowance < simulator.max_free_rotation_step)).any()
+
+
+def test_polygon_maximum_equals_reduceat_for_equal_and_mixed_edge_counts():
+    from rcerrt_ros.planning.contact import _polygon_maximum, _ranges
+
+    dist = np.random.default_rng(4).normal(size=(6, 7, 20))
+    for counts in ([4] * 5, [3, 5, 4, 8]):
+        ranges = _ranges(counts)
+        starts = np.array([start for start, _ in ranges])
+        np.testing.assert_array_equal(_polygon_maximum(dist, ranges, starts),
+                                      np.maximum.reduceat(dist, starts, axis=-1))
+
+
+def test_penetration_is_the_deepest_vertex_inside_a_polygon(model):
+    # The left pad's bottom 2 mm below the floor's top: its two bottom corners are 2 mm inside.
+    configs = np.array([[0.0, -1.745, 0.0], [0.0, -1.743, 0.0], [0.0, -0.55, 0.0]])
+    depth = model.penetration(*model.pair_distances(configs)[::2])
+    np.testing.assert_allclose(depth, [0.002, 0.0, 0.0], atol=1e-9)

@@ -123,10 +123,6 @@ class ContactModel:
         self.world_vertex_edges = np.array(adjacent)
         self._world_starts = np.array([start for start, _ in self.world_body_ranges])
         self._robot_starts = np.array([start for start, _ in self.robot_shape_ranges])
-        # The edges of each polygon as rows of equal length (a short row repeats its last edge),
-        # so that a maximum over each polygon's edges is one indexed reduction.
-        self._world_edge_rows = _padded_rows(self.world_body_ranges)
-        self._robot_edge_rows = _padded_rows(self.robot_shape_ranges)
         # Edge offsets along normal and tangent, so that distances are one matrix product.
         self._world_offset_normal = np.sum(self.world_edge_start * self.world_edge_normal, axis=1)
         self._world_offset_tangent = np.sum(self.world_edge_start * self.world_edge_tangent, axis=1)
@@ -214,10 +210,9 @@ class ContactModel:
 
     def penetration(self, dist_a: np.ndarray, dist_b: np.ndarray) -> np.ndarray:
         """Deepest penetration per particle [m] of a vertex inside a convex polygon."""
-        # Each polygon's edges are contiguous: a maximum over each range, without gathering copies.
-        inside_world = np.maximum.reduceat(dist_a, self._world_starts, axis=2)
-        inside_robot = np.maximum.reduceat(dist_b, self._robot_starts, axis=2)
-        depth = np.maximum(np.max(-inside_world, axis=(1, 2)), np.max(-inside_robot, axis=(1, 2)))
+        inside_world = _polygon_maximum(dist_a, self.world_body_ranges, self._world_starts)
+        inside_robot = _polygon_maximum(dist_b, self.robot_shape_ranges, self._robot_starts)
+        depth = -np.minimum(inside_world.min(axis=(1, 2)), inside_robot.min(axis=(1, 2)))
         return np.maximum(depth, 0.0)
 
     def separation(self, configs: np.ndarray) -> np.ndarray:
@@ -353,13 +348,23 @@ def nonzero_3d(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return first, second, third
 
 
+def _polygon_maximum(dist: np.ndarray, ranges: list[tuple[int, int]], starts: np.ndarray) -> np.ndarray:
+    """Maximum of ``dist`` ``(..., E)`` over each polygon's edges (contiguous ranges): ``(..., polygons)``.
+
+    When every polygon has as many edges (boxes), the maximum is taken over strided views, without
+    the slower ``np.maximum.reduceat``.
+    """
+    counts = {count for _, count in ranges}
+    if len(counts) == 1:
+        count = counts.pop()
+        result = dist[..., 0::count]
+        for offset in range(1, count):
+            result = np.maximum(result, dist[..., offset::count])
+        return result
+    return np.maximum.reduceat(dist, starts, axis=-1)
+
+
 def _ranges(counts: list[int]) -> list[tuple[int, int]]:
     """(start, count) of consecutive blocks of the given sizes."""
     starts = np.cumsum([0] + counts[:-1])
     return [(int(s), int(c)) for s, c in zip(starts, counts)]
-
-
-def _padded_rows(ranges: list[tuple[int, int]]) -> np.ndarray:
-    """``(len(ranges), longest)`` indices of each block, short blocks padded with their last index."""
-    longest = max(count for _, count in ranges)
-    return np.array([[start + min(k, count - 1) for k in range(longest)] for start, count in ranges])
