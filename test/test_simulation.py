@@ -1,11 +1,15 @@
 """Contact detection and the forward simulation of actions."""
 
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from rcerrt_ros.planning.contact import ContactModel, classify_side
+from rcerrt_ros.planning.contact import ContactModel, _polygon_maximum, _ranges, classify_side, nonzero_3d
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
-from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator, Outcome, StopReason
+from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator, Outcome, StopReason, _solve_small
 
 DOWN = Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0]))
 
@@ -225,8 +229,6 @@ def _configs_near_contact(model, count=60, seed=3):
 
 
 def test_sparse_pair_queries_equal_their_dense_forms(model):
-    from rcerrt_ros.planning.contact import nonzero_3d
-
     configs = _configs_near_contact(model)
     dist_a, along_a, dist_b, along_b = model.pair_distances(configs)
     for dist, along, lengths in ((dist_a, along_a, model.world_edge_length), (dist_b, along_b, model.robot_edge_length)):
@@ -239,8 +241,6 @@ def test_sparse_pair_queries_equal_their_dense_forms(model):
 
 
 def test_closed_form_three_by_three_solves_match_numpy():
-    from rcerrt_ros.planning.simulation import _solve_small
-
     rng = np.random.default_rng(2)
     factors = rng.normal(size=(50, 4, 3, 3))
     matrix = factors @ factors.transpose(0, 1, 3, 2) + 1e-3 * np.eye(3)
@@ -290,8 +290,6 @@ def test_rotation_allowance_follows_the_clearance_of_the_closest_pair(model, sim
 
 
 def test_polygon_maximum_equals_reduceat_for_equal_and_mixed_edge_counts():
-    from rcerrt_ros.planning.contact import _polygon_maximum, _ranges
-
     dist = np.random.default_rng(4).normal(size=(6, 7, 20))
     for counts in ([4] * 5, [3, 5, 4, 8]):
         ranges = _ranges(counts)
@@ -305,3 +303,17 @@ def test_penetration_is_the_deepest_vertex_inside_a_polygon(model):
     configs = np.array([[0.0, -1.745, 0.0], [0.0, -1.743, 0.0], [0.0, -0.55, 0.0]])
     depth = model.penetration(*model.pair_distances(configs)[::2])
     np.testing.assert_allclose(depth, [0.002, 0.0, 0.0], atol=1e-9)
+
+
+def test_replayed_simulations_of_a_planning_run_are_bitwise_the_same(tmp_path):
+    """The replay check of benchmarks/replay_simulation.py: the simulator is a pure function of its inputs."""
+    script = Path(__file__).resolve().parents[1] / 'benchmarks' / 'replay_simulation.py'
+    if not script.exists():
+        pytest.skip('benchmarks/ is not next to this test (installed tests)')
+    recorded = tmp_path / 'simulations.pkl'
+    run = subprocess.run([sys.executable, str(script), 'record', str(recorded), '--seeds', '0', '--iterations', '30'],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    replayed = subprocess.run([sys.executable, str(script), 'replay', str(recorded)],
+                              capture_output=True, text=True, timeout=300)
+    assert replayed.returncode == 0 and ': 0 differ' in replayed.stdout, replayed.stdout + replayed.stderr
