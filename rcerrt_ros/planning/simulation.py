@@ -147,6 +147,40 @@ class _Constraints:
     vertex: np.ndarray
     edge: np.ndarray
     shape: np.ndarray
+    #: The enumeration's parts that depend on the rows only, once computed (:meth:`ForwardSimulator._rows_factor`).
+    factor: '_Factor | None' = None
+
+
+@dataclass
+class _Factor:
+    """What the active-set enumeration of :meth:`ForwardSimulator._solve_exact` needs from the rows
+    alone (not from the command or the gaps), for every particle and candidate set.
+
+    Attributes:
+        subsets: ``(M, 3)`` slot indices of the candidate sets, padded with the two dummy slots.
+        scaled: ``(P, M, 3, 3)`` the sets' rows scaled by the inverse metric (dummy rows zero).
+        adjugate: ``(P, M, 3, 3)`` adjugates of the sets' Gram matrices (identity-padded).
+        safe: ``(P, M)`` their determinants, 1 where singular.
+        regular: ``(P, M)`` whether they are regular.
+        set_active: ``(P, M)`` whether every slot of the set holds a constraint.
+    """
+
+    subsets: np.ndarray
+    scaled: np.ndarray
+    adjugate: np.ndarray
+    safe: np.ndarray
+    regular: np.ndarray
+    set_active: np.ndarray
+
+    def take(self, index: np.ndarray) -> '_Factor':
+        """The factor of the particles ``index``."""
+        return _Factor(self.subsets, self.scaled[index], self.adjugate[index], self.safe[index],
+                       self.regular[index], self.set_active[index])
+
+    def twice(self) -> '_Factor':
+        """The factor of the same particles stacked twice (two problems on the same rows)."""
+        return _Factor(self.subsets, *(np.concatenate([a, a]) for a in (self.scaled, self.adjugate, self.safe,
+                                                                          self.regular, self.set_active)))
 
 
 class SimulationInterrupted(Exception):
@@ -391,15 +425,17 @@ class ForwardSimulator:
             return forces, None
         unit = command / np.maximum(length, 1e-12)[:, None]
         speculative = None
+        factor = self._rows_factor(rows)
         if project is None:
-            _, impulse = self._solve_exact(unit, rows.jac, np.zeros_like(rows.gaps), rows.active, with_impulse=True)
+            _, impulse = self._solve_exact(unit, rows.jac, np.zeros_like(rows.gaps), rows.active, with_impulse=True,
+                                           factor=factor)
         else:
             count = len(configs)
             fell_back = np.zeros(2 * count, dtype=bool)
             steps, impulse = self._solve_exact(
                 np.concatenate([unit, command * project[:, None]]), np.concatenate([rows.jac, rows.jac]),
                 np.concatenate([np.zeros_like(rows.gaps), rows.gaps]), np.concatenate([rows.active, rows.active]),
-                with_impulse=True, split=count, fell_back=fell_back)
+                with_impulse=True, split=count, fell_back=fell_back, factor=None if factor is None else factor.twice())
             impulse = impulse[:count]
             speculative = (steps[count:], fell_back[count:], rows.jac.shape[1])
         sensor = self.model.shape_sensor[rows.shape]
@@ -511,9 +547,10 @@ class ForwardSimulator:
             return touch, None
         slot = rows.slot[keep]
         slots = int(slot.max()) + 1
+        factor = rows.factor.take(positions) if rows.factor is not None and slots == rows.jac.shape[1] else None
         return touch, _Constraints(rows.jac[positions, :slots], rows.gaps[positions, :slots],
                                    rows.active[positions, :slots], particle[keep], slot, rows.kind_b[keep],
-                                   rows.vertex[keep], rows.edge[keep], rows.shape[keep])
+                                   rows.vertex[keep], rows.edge[keep], rows.shape[keep], factor)
 
     def _rotation_allowance(self, pairs: tuple[np.ndarray, ...]) -> np.ndarray:
         """Largest rotation per sub-step [rad] for each particle, from its clearance.
@@ -610,7 +647,8 @@ class ForwardSimulator:
         """
         if rows is None:
             return desired.copy()
-        step = self._solve_exact(desired, rows.jac, rows.gaps, rows.active) if first is None else first
+        factor = self._rows_factor(rows)
+        step = self._solve_exact(desired, rows.jac, rows.gaps, rows.active, factor=factor) if first is None else first
         if not (np.abs(step[:, 2]) > LINEAR_ROTATION).any():
             return step
         predicted = configs + step
@@ -619,7 +657,7 @@ class ForwardSimulator:
                                                               * step[rows.particle], axis=1)
         corrected = rows.gaps.copy()
         corrected[rows.particle, rows.slot] += exact - linear
-        return self._solve_exact(desired, rows.jac, corrected, rows.active)
+        return self._solve_exact(desired, rows.jac, corrected, rows.active, factor=factor)
 
     def _exact_gaps(self, configs: np.ndarray, rows: '_Constraints') -> np.ndarray:
         """Exact gap of every constraint row at ``configs`` (one per particle)."""
@@ -645,9 +683,34 @@ class ForwardSimulator:
             gaps[b] = lx * model.robot_edge_normal[e, 0] + ly * model.robot_edge_normal[e, 1] - model._robot_offset_normal[e]
         return gaps
 
+    def _rows_factor(self, rows: '_Constraints') -> '_Factor | None':
+        """The :meth:`_factor` of packed rows, computed once per packing (None for a single slot)."""
+        if rows.factor is None and rows.jac.shape[1] > 1:
+            rows.factor = self._factor(rows.jac, rows.active)
+        return rows.factor
+
+    def _factor(self, jac: np.ndarray, active: np.ndarray) -> '_Factor':
+        """The parts of the active-set enumeration that depend on the rows only (see :class:`_Factor`).
+
+        Every candidate set is padded to three slots with two dummy slots (an identity block, zero
+        right-hand side and zero rows), so that all sets of every size are solved at once.
+        """
+        count, slots = active.shape
+        subsets = _active_sets(slots)                                                       # (M, 3)
+        padded_scaled = np.zeros((count, slots + 2, 3))
+        padded_scaled[:, :slots] = jac * self._weight_inverse
+        gram = np.zeros((count, slots + 2, slots + 2))
+        gram[:, :slots, :slots] = jac @ padded_scaled[:, :slots].transpose(0, 2, 1)
+        gram[:, slots, slots] = gram[:, slots + 1, slots + 1] = 1.0
+        padded_active = np.ones((count, slots + 2), dtype=bool)
+        padded_active[:, :slots] = active
+        adjugate, safe, regular = _adjugates(gram[:, subsets[:, :, None], subsets[:, None, :]])
+        return _Factor(subsets, padded_scaled[:, subsets], adjugate, safe, regular,
+                       padded_active[:, subsets].all(axis=2))
+
     def _solve_exact(self, desired: np.ndarray, jac: np.ndarray, gaps: np.ndarray, active: np.ndarray,
-                     with_impulse: bool = False, split: int | None = None,
-                     fell_back: np.ndarray | None = None) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+                     with_impulse: bool = False, split: int | None = None, fell_back: np.ndarray | None = None,
+                     factor: '_Factor | None' = None) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """The projection QP solved exactly by enumerating active sets, vectorised over particles.
 
         The QP is strictly convex, so the step satisfying the KKT conditions is unique; with three
@@ -659,15 +722,16 @@ class ForwardSimulator:
 
         Args and returns as :meth:`_solve`, and: ``split``: rows ``[0, split)`` and ``[split, P)``
         are two independent batches (the fallback runs on each alone, as if they had been solved
-        apart); ``fell_back``: ``(P,)`` booleans set where the fallback ran. Where contacts are redundant (say two vertices of one
-        edge on the floor), the impulses are carried by the first such set found, in slot order
-        (deepest contact first).
+        apart); ``fell_back``: ``(P,)`` booleans set where the fallback ran; ``factor``: the
+        :meth:`_factor` of ``jac`` and ``active`` when already known. Where contacts are redundant
+        (say two vertices of one edge on the floor), the impulses are carried by the first such set
+        found, in slot order (deepest contact first).
         """
         tolerance = 1e-10
         slots = jac.shape[1]
-        scaled = jac * self._weight_inverse
         residual = np.einsum('pki,pi->pk', jac, desired) + gaps
         if slots == 1:
+            scaled = jac * self._weight_inverse
             # One constraint: push out along it when violated, else leave the step alone.
             multiplier = np.where(active[:, 0], np.maximum(-residual[:, 0], 0.0)
                                   / np.maximum(np.sum(jac[:, 0] * scaled[:, 0], axis=1), 1e-12), 0.0)
@@ -679,26 +743,21 @@ class ForwardSimulator:
         solved = ((residual >= -tolerance) | ~active).all(axis=1)
         violated = (~solved).nonzero()[0]
         if violated.size:
-            # Work on the particles whose command violates a row only (the others keep it). Every
-            # candidate set is padded to three slots with two dummy slots (an identity block, zero
-            # right-hand side and zero rows), so that all sets of every size are solved at once.
-            subsets = _active_sets(slots)                                                   # (M, 3)
+            # Work on the particles whose command violates a row only (the others keep it).
             jac_v, active_v = jac[violated], active[violated]
-            padded_scaled = np.zeros((violated.size, slots + 2, 3))
-            padded_scaled[:, :slots] = scaled[violated]
-            gram = np.zeros((violated.size, slots + 2, slots + 2))
-            gram[:, :slots, :slots] = jac_v @ padded_scaled[:, :slots].transpose(0, 2, 1)
-            gram[:, slots, slots] = gram[:, slots + 1, slots + 1] = 1.0
+            if factor is None:
+                factor = self._factor(jac_v, active_v)
+            elif violated.size < count:
+                factor = factor.take(violated)
+            subsets = factor.subsets
             rhs = np.zeros((violated.size, slots + 2))
             rhs[:, :slots] = -residual[violated]
-            padded_active = np.ones((violated.size, slots + 2), dtype=bool)
-            padded_active[:, :slots] = active_v
-            matrix = gram[:, subsets[:, :, None], subsets[:, None, :]]                     # (V, M, 3, 3)
-            multipliers, regular = _solve_small(matrix, rhs[:, subsets])                    # (V, M, 3)
-            candidate = desired[violated][:, None, :] + (
-                multipliers[:, :, None, :] @ padded_scaled[:, subsets])[:, :, 0]            # (V, M, 3)
+            multipliers = np.where(factor.regular[..., None],
+                                   (factor.adjugate @ rhs[:, subsets][..., None])[..., 0] / factor.safe[..., None],
+                                   0.0)                                                     # (V, M, 3)
+            candidate = desired[violated][:, None, :] + (multipliers[:, :, None, :] @ factor.scaled)[:, :, 0]
             rows = candidate @ jac_v.transpose(0, 2, 1) + gaps[violated][:, None, :]       # (V, M, K)
-            valid = (padded_active[:, subsets].all(axis=2) & regular
+            valid = (factor.set_active & factor.regular
                      & (multipliers >= -tolerance).all(axis=2)
                      & ((rows >= -tolerance) | ~active_v[:, None, :]).all(axis=2))
             found = valid.any(axis=1)
@@ -812,6 +871,22 @@ def _active_sets(slots: int) -> np.ndarray:
     return np.array(sets, dtype=int)
 
 
+def _adjugates(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Adjugates and determinants of batches of 3x3 matrices, for Cramer's rule.
+
+    Returns:
+        The adjugates ``(..., 3, 3)`` (contiguous), the determinants with 1 where singular, and a
+        mask of the regular matrices (determinant above ``1e-9`` times the diagonal's product).
+    """
+    # Row j of ``cofactors`` is the cross product of rows j + 1 and j + 2: the adjugate's column j.
+    following, after = matrix[..., [1, 2, 0], :], matrix[..., [2, 0, 1], :]
+    cofactors = (following[..., [1, 2, 0]] * after[..., [2, 0, 1]]
+                 - following[..., [2, 0, 1]] * after[..., [1, 2, 0]])
+    det = np.sum(matrix[..., 0, :] * cofactors[..., 0, :], axis=-1)
+    regular = np.abs(det) > 1e-9 * np.maximum(matrix[..., 0, 0] * matrix[..., 1, 1] * matrix[..., 2, 2], 1e-300)
+    return np.ascontiguousarray(cofactors.swapaxes(-1, -2)), np.where(regular, det, 1.0), regular
+
+
 def _solve_small(matrix: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Solve batches of 3x3 systems in closed form (Cramer's rule with the adjugate).
 
@@ -822,12 +897,6 @@ def _solve_small(matrix: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.nd
     Returns:
         The solutions ``(..., 3)`` (zero where singular) and a mask of the regular systems.
     """
-    # Row j of ``cofactors`` is the cross product of rows j + 1 and j + 2: the adjugate's column j.
-    following, after = matrix[..., [1, 2, 0], :], matrix[..., [2, 0, 1], :]
-    cofactors = (following[..., [1, 2, 0]] * after[..., [2, 0, 1]]
-                 - following[..., [2, 0, 1]] * after[..., [1, 2, 0]])
-    det = np.sum(matrix[..., 0, :] * cofactors[..., 0, :], axis=-1)
-    regular = np.abs(det) > 1e-9 * np.maximum(matrix[..., 0, 0] * matrix[..., 1, 1] * matrix[..., 2, 2], 1e-300)
-    safe = np.where(regular, det, 1.0)
-    solution = (np.ascontiguousarray(cofactors.swapaxes(-1, -2)) @ rhs[..., None])[..., 0] / safe[..., None]
+    adjugate, safe, regular = _adjugates(matrix)
+    solution = (adjugate @ rhs[..., None])[..., 0] / safe[..., None]
     return np.where(regular[..., None], solution, 0.0), regular
