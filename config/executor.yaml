@@ -13,7 +13,8 @@ executor:
     speed: 0.0                  # [m/s] commanded speed in the C-space metric; 0 = the scenario's
                                 # planner.execution_speed (what the planner predicts forces with)
     settle_time: 0.05           # [s] wait after a motion stops before the signature is read
-    engage_time: 0.05           # [s] a slide ignores contact losses this long after it starts
+    engage_time: 0.1            # [s] a slide ignores contact losses this long after it starts (twice
+                                # the in-process executor's: the reload comes through DDS and the debounce)
     hold_time: 0.03             # [s] a guarded/slide motion keeps its twist this long after its event
     timeout_factor: 2.0         # a primitive times out after factor x its nominal duration + margin
     timeout_margin: 2.0         # [s]

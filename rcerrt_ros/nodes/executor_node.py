@@ -46,6 +46,9 @@ from rcerrt_ros.planning.scenario import Scenario, load_scenario, resolve_scenar
 #: A latched topic: late subscribers get the last message.
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE,
                      history=HistoryPolicy.KEEP_LAST)
+#: Default ``engage_time`` of the node [s]: twice the in-process executor's (ExecutorConfig), since the
+#: reload of a pad at a slide's start reaches the node only through DDS, the debounce and a control period.
+NODE_ENGAGE_TIME = 0.1
 #: Period of the wall-clock stale-sensor check [s].
 _WATCH_PERIOD = 0.05
 #: Period of the look at the graph for lost or restarted sensor publishers and the planner [s, wall clock].
@@ -187,7 +190,10 @@ class ExecutorNode(Node):
         speed (float): commanded speed in the C-space metric [m/s]; 0 (default) = the scenario's
             ``planner.execution_speed``, with which the planner predicts contact forces; read-only.
         settle_time (float): wait after a motion before the signature is read [s]; read-only.
-        engage_time (float): a slide ignores contact losses this long after it starts [s]; read-only.
+        engage_time (float): a slide ignores contact losses this long after it starts [s]; default
+            0.1, twice the in-process executor's: the reload of the pad is seen here only after the
+            twist and the wrench stream have crossed DDS, the debounce and a control period (with
+            0.05 s the demo's plan lost a slide at its start in 2 of 5 runs); read-only.
         hold_time (float): a guarded or slide motion keeps its twist this long after its
             terminating contact event before it stops [s]; read-only.
         timeout_factor (float): a primitive times out after this times its nominal duration plus
@@ -240,8 +246,10 @@ class ExecutorNode(Node):
         self.declare_parameter('settle_time', defaults.settle_time, ParameterDescriptor(
             description='wait after a motion stops before the signature is read [s]',
             floating_point_range=_range(0.001, 5.0), **read_only))
-        self.declare_parameter('engage_time', defaults.engage_time, ParameterDescriptor(
-            description='a slide ignores contact losses this long after it starts [s]',
+        self.declare_parameter('engage_time', NODE_ENGAGE_TIME, ParameterDescriptor(
+            description='a slide ignores contact losses this long after it starts [s]; more than in-process '
+                        'executions (0.05 s): the press reloads the pad only after the twist and the wrenches '
+                        'have crossed the middleware, the debounce and a control period',
             floating_point_range=_range(0.0, 5.0), **read_only))
         self.declare_parameter('hold_time', defaults.hold_time, ParameterDescriptor(
             description='a guarded or slide motion keeps its twist this long after its terminating event [s]',
