@@ -108,11 +108,15 @@ def test_escalates_to_sigkill_and_reaps_the_group(tmp_path: Path) -> None:
 
 
 def test_context_manager_reaps_on_failure(tmp_path: Path) -> None:
+    # The sleeper says when it runs. In one fresh-clone CI run, signalled while its interpreter was
+    # still starting, it did not stop on SIGINT and SIGTERM stopped it: the harness's escalation is
+    # for that, but this test is about the first, polite signal, so it signals a running process.
     process = ros_harness.NodeProcess(
-        [sys.executable, '-c', 'import time; time.sleep(120)'], tmp_path / 'sleeper.log')
+        [sys.executable, '-u', '-c', 'import time; print("sleeping"); time.sleep(120)'], tmp_path / 'sleeper.log')
     with pytest.raises(RuntimeError, match='test body failed'):
         with process:
             pid = process.pid
+            process.wait_for_output('sleeping', timeout=20.0)
             assert _pid_alive(pid)
             raise RuntimeError('test body failed')
     assert not _pid_alive(pid)
