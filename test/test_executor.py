@@ -9,16 +9,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.execution.events import SensedContacts
 from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig, PlanExecutor,
                                            PrimitiveController, Twist)
-from rcerrt_ros.execution.run import execute_in_simulation, sample_true_start
+from rcerrt_ros.execution.run import SimulatedGripper, execute_in_simulation, sample_true_start
 from rcerrt_ros.execution.trace import ExecutionTrace, TraceFormatError
+from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
 from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import Problem, Termination
 from rcerrt_ros.planning.scenario import BeliefSpec, Scenario
-from rcerrt_ros.planning.simulation import Action, ActionType, StopReason
+from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator, StopReason
 
 ROOT = Path(__file__).resolve().parents[1]
 #: A branching plan at delta 0.7 (3 branch points), made by ``python -m rcerrt_ros plan --delta 0.7 --seed 1
@@ -440,3 +442,41 @@ def test_the_demo_reads_actions_and_branch_decisions_from_the_executor_messages(
     assert trace_entry_from_status('sensed left_fingertip.tip (0.58, 0.82)') is None
     assert trace_entry_from_status('node 4 -> 6 on {no contact}') == (
         'branch', {'node': 4, 'child': 6, 'keys': [], 'text': 'node 4 -> 6 on {no contact}'})
+
+
+def test_a_slide_through_a_middleware_needs_an_engage_time_that_covers_the_latency(scenario: Scenario) -> None:
+    """The executor node's engage time (0.1 s) against the in-process one (0.05 s).
+
+    The left pad rests on the floor, unloaded, and a slide along the floor presses it again. In
+    process the detector sees every 1 ms step, so the reload is seen within the engage time. With
+    the node's stream (200 Hz wrenches, each the average of its period) and 20 ms each way for
+    wrenches and twists, the reload is seen after about 60 ms: 0.05 s reads the unloaded pad as a
+    loss, and the slide stops after a few millimetres with the tip sensed again (what ``make demo``
+    showed at node 19 in 2 of 5 runs). With 0.1 s the slide runs as in process.
+    """
+    model = ContactModel(scenario)
+    landed = ForwardSimulator.for_scenario(model).simulate(
+        np.array([[0.9, -1.0, 0.0]]), Action(ActionType.GUARDED, np.array([0.0, -1.0, 0.0]))).configs[0]
+    slide = Action(ActionType.SLIDE, np.array([-0.3, -0.15, 0.0]))
+    start_keys = frozenset({'left_fingertip.tip'})
+
+    def slide_once(engage_time: float, **link: float):
+        gripper = SimulatedGripper(scenario, **link)
+        gripper.reset(landed)
+        config = replace(ExecutorConfig.from_scenario(scenario), engage_time=engage_time)
+        return gripper.execute_primitive(slide, start_keys, config, control_rate=100.0).result
+
+    direct = slide_once(0.05)
+    assert direct.reason is StopReason.CONTACT_CHANGED and direct.travel > 0.05
+    assert direct.keys == {'left_fingertip.tip', 'right_fingertip.tip'}     # the right pad landed
+    late = slide_once(0.05, sensor_period=0.005, latency=0.02)
+    assert late.reason is StopReason.CONTACT_CHANGED and late.travel < 0.02 and late.keys == start_keys
+    covered = slide_once(0.1, sensor_period=0.005, latency=0.02)
+    assert covered.reason is StopReason.CONTACT_CHANGED and covered.keys == direct.keys
+    assert abs(covered.travel - direct.travel) < 0.01
+
+
+@pytest.mark.parametrize('link', [{'latency': -0.01}, {'sensor_period': -0.005}])
+def test_a_negative_sensor_period_or_latency_is_refused(scenario: Scenario, link: dict) -> None:
+    with pytest.raises(ProblemError, match=f'{next(iter(link))}: must be >= 0'):
+        SimulatedGripper(scenario, **link)

@@ -28,6 +28,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -84,17 +85,34 @@ class SimulatedGripper:
         seed: Seed of the sensor noise.
         detector_options: Keyword arguments of :class:`ContactEventDetector` (thresholds, debounce).
         world_options: Further keyword arguments of :class:`GripperWorld` (e.g. ``damping``).
+        sensor_period: Period [s] of the wrench samples the detector gets (each the average over its
+            period); 0 for every physics step. The ROS gripper_sim publishes at 200 Hz (0.005 s).
+        latency: One-way transport delay [s] of the wrench samples to the detector and of the twists to
+            the gripper, as through a middleware; 0 for none. With ``sensor_period`` it lets the
+            node setting (stream rate, debounce, DDS) be reproduced in-process.
+
+    Raises:
+        ProblemError: when ``sensor_period`` or ``latency`` is negative.
     """
 
     def __init__(self, scenario: Scenario, dt: float = 1e-3, tracking: str = 'damper',
                  friction: float | None = None, sensor_noise: Sequence[float] = (0.0, 0.0, 0.0), seed: int = 0,
-                 detector_options: dict[str, Any] | None = None, world_options: dict[str, Any] | None = None) -> None:
+                 detector_options: dict[str, Any] | None = None, world_options: dict[str, Any] | None = None,
+                 sensor_period: float = 0.0, latency: float = 0.0) -> None:
+        for name, value in (('sensor_period', sensor_period), ('latency', latency)):
+            if not value >= 0.0:
+                raise ProblemError(name, f'must be >= 0, got {value}')
         self.world = GripperWorld(scenario, dt=dt, friction=friction, tracking=tracking, noise_std=sensor_noise,
                                   seed=seed, **(world_options or {}))
         self.detector = ContactEventDetector(scenario.gripper.sensors, **(detector_options or {}))
         # Noise- and bias-free readings are the true wrenches (cheaper to read).
         self._noisy = bool(np.any(self.world.noise_std > 0.0)) or 'bias' in (world_options or {})
         self._steps = 0
+        self._sample_every = max(1, int(round(sensor_period / dt))) if sensor_period > 0.0 else 1
+        self.latency = float(latency)
+        # Samples and twists on their way: (delivery time, payload).
+        self._samples: deque[tuple[float, float, dict]] = deque()
+        self._twists: deque[tuple[float, tuple[float, float, float]]] = deque()
 
     @property
     def time(self) -> float:
@@ -105,6 +123,8 @@ class SimulatedGripper:
         """Put the gripper at ``pose`` (no collision check: a contact pose is allowed) and clear the detector."""
         self.world.reset(pose, check_collision=False)
         self.detector.reset()
+        self._samples.clear()
+        self._twists.clear()
 
     def sensed(self) -> SensedContacts:
         """The detector's current contacts."""
@@ -125,16 +145,34 @@ class SimulatedGripper:
             The contact events, each with the true pose at the step that completed it.
         """
         world, detector = self.world, self.detector
-        world.set_command(float(twist[0]), float(twist[1]), float(twist[2]))
-        read = world.wrenches if self._noisy else world.true_wrenches
+        command = (float(twist[0]), float(twist[1]), float(twist[2]))
+        if self.latency > 0.0:
+            self._twists.append((world.time + self.latency, command))
+        else:
+            world.set_command(*command)
+        if self._sample_every > 1:
+            read = world.average_wrenches      # a slower sensor reports its period's average
+        else:
+            read = world.wrenches if self._noisy else world.true_wrenches
         events: list[tuple[ContactEvent, np.ndarray]] = []
         for _ in range(steps):
+            while self._twists and self._twists[0][0] <= world.time + 1e-12:
+                world.set_command(*self._twists.popleft()[1])
             world.step()
             self._steps += 1
             stamp = world.time
-            for name, wrench in read().items():
-                for event in detector.update(name, wrench.force, wrench.torque, stamp):
-                    events.append((event, world.pose()))
+            if self._steps % self._sample_every == 0:
+                if self.latency > 0.0:
+                    self._samples.append((stamp + self.latency, stamp, read()))
+                else:
+                    for name, wrench in read().items():
+                        for event in detector.update(name, wrench.force, wrench.torque, stamp):
+                            events.append((event, world.pose()))
+            while self._samples and self._samples[0][0] <= stamp + 1e-12:
+                _, measured, readings = self._samples.popleft()
+                for name, wrench in readings.items():
+                    for event in detector.update(name, wrench.force, wrench.torque, measured):
+                        events.append((event, world.pose()))
             if poses is not None and sample_every and self._steps % sample_every == 0:
                 pose = world.pose()
                 poses.append([stamp, float(pose[0]), float(pose[1]), float(pose[2])])
@@ -168,6 +206,7 @@ class SimulatedGripper:
                 break
             self.advance(twist.as_array(), steps)
         self.world.set_command(0.0, 0.0, 0.0)
+        self._twists.clear()
         end = self.world.pose()
         return SimulatedPrimitive(controller.result, end if stop_pose is None else stop_pose, end, touching,
                                   not controller.done)
@@ -296,6 +335,7 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
                           detector_options: dict[str, Any] | None = None,
                           world_options: dict[str, Any] | None = None,
                           max_sim_time: float | None = None, check_agreement: bool = False,
+                          sensor_period: float = 0.0, latency: float = 0.0,
                           max_replans: int = 0, replan_time_budget: float = 20.0,
                           replan_settings: ReplanSettings | None = None) -> ExecutionResult:
     """Execute ``plan`` from ``true_start`` in the pymunk simulator with the ROS-free executor.
@@ -315,6 +355,9 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
         motion_noise: Relative motion noise std per axis (None: the scenario's).
         detector_options: Keyword arguments of :class:`ContactEventDetector`.
         world_options: Further keyword arguments of :class:`GripperWorld`.
+        sensor_period: Wrench sample period [s] of the detector (0: every physics step); see
+            :class:`SimulatedGripper`.
+        latency: One-way delay [s] of wrenches and twists, as through a middleware (0: none).
         max_sim_time: Simulated-time limit [s] of the whole execution (None: a bound derived from
             each plan, counted from its start); reaching it fails the execution with ``TIMEOUT``.
         check_agreement: Also predict each executed primitive's signature with the planner's model.
@@ -353,7 +396,8 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
     limit = _default_sim_time(plan, config) if max_sim_time is None else float(max_sim_time)
 
     gripper = SimulatedGripper(scenario, dt=dt, tracking=tracking, friction=friction, sensor_noise=sensor_noise,
-                               seed=seed, detector_options=detector_options, world_options=world_options)
+                               seed=seed, detector_options=detector_options, world_options=world_options,
+                               sensor_period=sensor_period, latency=latency)
     gripper.reset(start)
     world = gripper.world
     trace = ExecutionTrace(scenario=scenario.name, planner=plan.planner, seed=int(seed),
