@@ -149,7 +149,7 @@ def test_a_silent_sensor_on_sim_time_fails_the_run_naming_the_sensor_and_its_age
     gripper = _ScriptedGripper(ros_node)
     executor = start_node('executor', ros_args=list(SCRIPTED_EXECUTOR))
     statuses = _statuses(ros_node)
-    runner = _GoalRunner(ros_node, (executor,))
+    runner = _GoalRunner(ros_node, (executor,), wait_for_sensors=False)
     handle = runner.send(_up_plan())
     _wait_moving_up(ros_node, gripper.twists, executor)
     gripper.silent.add('right_fingertip')  # /clock and the left sensor go on
@@ -181,7 +181,7 @@ def test_the_true_branch_is_taken_under_injected_noise_and_spikes(start_node, ro
     events = _Latest(keep=lambda message: message)
     ros_node.create_subscription(ContactEvent, '/executor/contact_events', events, 50)
     executor = start_node('executor', ros_args=list(SCRIPTED_EXECUTOR))
-    runner = _GoalRunner(ros_node, (executor,))
+    runner = _GoalRunner(ros_node, (executor,), wait_for_sensors=False)
     free_time = gripper.time
     outcome = runner.result(runner.send(_touch_down_plan()), timeout=30)
     assert outcome.status == GoalStatus.STATUS_SUCCEEDED, outcome.result.error_msg
@@ -204,7 +204,7 @@ def test_a_new_wrench_publisher_or_a_clock_jump_back_stops_the_run_as_a_restart(
     gripper = _ScriptedGripper(ros_node)
     executor = start_node('executor', ros_args=list(SCRIPTED_EXECUTOR))
     statuses = _statuses(ros_node)
-    runner = _GoalRunner(ros_node, (executor,))
+    runner = _GoalRunner(ros_node, (executor,), wait_for_sensors=False)
     _wait_status(ros_node, statuses, r'^sensors available: .*right_fingertip', executor)
 
     handle = runner.send(_up_plan())
@@ -239,7 +239,7 @@ def test_the_latest_plan_executed_on_request_pre_empts_a_running_goal(start_node
     gripper = _ScriptedGripper(ros_node, touch={'left_fingertip': 0.05})
     executor = start_node('executor', ros_args=list(SCRIPTED_EXECUTOR))
     statuses = _statuses(ros_node)
-    runner = _GoalRunner(ros_node, (executor,))
+    runner = _GoalRunner(ros_node, (executor,), wait_for_sensors=False)
     trigger = ros_node.create_client(Trigger, '/executor/execute_latest')
     # Warmed up while no plan is there (then the call is safe to repeat and answers 'no plan'):
     # the first response to a new client can be lost with Fast DDS.

@@ -292,14 +292,22 @@ class _GoalRunner:
     that first response is lost ("failed to send response (timeout)"). An invalid plan (answered
     at once, harmless) is sent, its result fetched and a cancel asked for, each retried a bounded
     number of times, until every service of the action has answered once.
+
+    With ``wait_for_sensors`` (the default) it first waits until the executor (the last of
+    ``processes``) has logged both pads' wrench topics as available: a goal sent before that can
+    fail with ``STALE_SENSORS`` when discovery is slow (seen in a fresh-clone CI run at 3x real
+    time, where the 0.5 s simulated sensor timeout is 0.17 s of wall time).
     """
 
-    def __init__(self, node: Any, processes: tuple[Any, ...]) -> None:
+    def __init__(self, node: Any, processes: tuple[Any, ...], wait_for_sensors: bool = True) -> None:
         from rclpy.action import ActionClient
         from rcerrt_msgs.action import ExecutePlan
 
         self.node = node
         self.process = processes[-1]
+        if wait_for_sensors:
+            for pad in ('left_fingertip', 'right_fingertip'):
+                self.process.wait_for_output(rf'sensors available: [^\n]*/gripper/{pad}/wrench', timeout=30.0)
         self.client = ActionClient(node, ExecutePlan, '/executor/execute_plan')
         self.feedback: list[Any] = []
         ros_harness.wait_for_action_server(node, self.client, timeout=30, process=self.process)
