@@ -108,11 +108,12 @@ def test_escalates_to_sigkill_and_reaps_the_group(tmp_path: Path) -> None:
 
 
 def test_context_manager_reaps_on_failure(tmp_path: Path) -> None:
-    # The sleeper says when it runs. In one fresh-clone CI run, signalled while its interpreter was
-    # still starting, it did not stop on SIGINT and SIGTERM stopped it: the harness's escalation is
-    # for that, but this test is about the first, polite signal, so it signals a running process.
-    process = ros_harness.NodeProcess(
-        [sys.executable, '-u', '-c', 'import time; print("sleeping"); time.sleep(120)'], tmp_path / 'sleeper.log')
+    # The sleeper installs a SIGINT handler as rclpy does for a node: a shell that starts the tests in
+    # the background (no job control) makes them ignore SIGINT, and a plain Python child inherits
+    # that (twice here, SIGTERM stopped it instead). It says when it runs, and is signalled after that.
+    sleeper = ('import signal, time; signal.signal(signal.SIGINT, signal.default_int_handler); '
+               'print("sleeping"); time.sleep(120)')
+    process = ros_harness.NodeProcess([sys.executable, '-u', '-c', sleeper], tmp_path / 'sleeper.log')
     with pytest.raises(RuntimeError, match='test body failed'):
         with process:
             pid = process.pid
