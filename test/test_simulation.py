@@ -7,9 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rcerrt_ros.planning.contact import ContactModel, _polygon_maximum, _ranges, classify_side, nonzero_3d
+from rcerrt_ros.planning.contact import (ContactModel, _common_count, _polygon_maximum, _ranges, classify_side,
+                                         nonzero_3d)
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
-from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator, Outcome, StopReason, _solve_small
+from rcerrt_ros.planning.simulation import (Action, ActionType, ForwardSimulator, Outcome, StopReason, _adjugates,
+                                            _cramer)
 
 DOWN = Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0]))
 
@@ -246,7 +248,8 @@ def test_closed_form_three_by_three_solves_match_numpy():
     matrix = factors @ factors.transpose(0, 1, 3, 2) + 1e-3 * np.eye(3)
     matrix[:, 3] = [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]]          # singular
     rhs = rng.normal(size=(50, 4, 3))
-    solution, regular = _solve_small(matrix, rhs)
+    adjugate, safe, regular = _adjugates(matrix)
+    solution = _cramer(adjugate, safe, regular, rhs)
     assert regular[:, :3].all() and not regular[:, 3].any()
     np.testing.assert_allclose(solution[:, :3], np.linalg.solve(matrix[:, :3], rhs[:, :3, :, None])[..., 0],
                                rtol=1e-7, atol=1e-9)
@@ -291,10 +294,11 @@ def test_rotation_allowance_follows_the_clearance_of_the_closest_pair(model, sim
 
 def test_polygon_maximum_equals_reduceat_for_equal_and_mixed_edge_counts():
     dist = np.random.default_rng(4).normal(size=(6, 7, 20))
-    for counts in ([4] * 5, [3, 5, 4, 8]):
+    for counts, stride in (([4] * 5, 4), ([3, 5, 4, 8], None)):
         ranges = _ranges(counts)
+        assert _common_count(ranges) == stride
         starts = np.array([start for start, _ in ranges])
-        np.testing.assert_array_equal(_polygon_maximum(dist, ranges, starts),
+        np.testing.assert_array_equal(_polygon_maximum(dist, stride, starts),
                                       np.maximum.reduceat(dist, starts, axis=-1))
 
 

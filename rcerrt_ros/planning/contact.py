@@ -123,6 +123,8 @@ class ContactModel:
         self.world_vertex_edges = np.array(adjacent)
         self._world_starts = np.array([start for start, _ in self.world_body_ranges])
         self._robot_starts = np.array([start for start, _ in self.robot_shape_ranges])
+        self._world_stride = _common_count(self.world_body_ranges)
+        self._robot_stride = _common_count(self.robot_shape_ranges)
         # Edge offsets along normal and tangent, so that distances are one matrix product.
         self._world_offset_normal = np.sum(self.world_edge_start * self.world_edge_normal, axis=1)
         self._world_offset_tangent = np.sum(self.world_edge_start * self.world_edge_tangent, axis=1)
@@ -202,16 +204,14 @@ class ContactModel:
 
         Only pairs close to an edge's line are gathered and checked along the edge (a few of thousands).
         """
-        tol = self.tolerance
-        pair = nonzero_3d((dist <= tol) & (dist >= -self.depth_limit))
-        along = along[pair]
-        within = ((along >= -tol) & (along <= lengths[pair[2]] + tol)).nonzero()[0]
+        pair = nonzero_3d((dist <= self.tolerance) & (dist >= -self.depth_limit))
+        within = self.touching(dist[pair], along[pair], lengths[pair[2]]).nonzero()[0]
         return pair[0][within], pair[1][within], pair[2][within]
 
     def penetration(self, dist_a: np.ndarray, dist_b: np.ndarray) -> np.ndarray:
         """Deepest penetration per particle [m] of a vertex inside a convex polygon."""
-        inside_world = _polygon_maximum(dist_a, self.world_body_ranges, self._world_starts)
-        inside_robot = _polygon_maximum(dist_b, self.robot_shape_ranges, self._robot_starts)
+        inside_world = _polygon_maximum(dist_a, self._world_stride, self._world_starts)
+        inside_robot = _polygon_maximum(dist_b, self._robot_stride, self._robot_starts)
         depth = -np.minimum(inside_world.min(axis=(1, 2)), inside_robot.min(axis=(1, 2)))
         return np.maximum(depth, 0.0)
 
@@ -236,32 +236,26 @@ class ContactModel:
 
     # ------------------------------------------------------------------ contact state
     def summarize(self, configs: np.ndarray, pairs: tuple[np.ndarray, ...] | None = None,
-                  with_penetration: bool = True, contacts: tuple[tuple[np.ndarray, ...], ...] | None = None
-                  ) -> ContactSummary:
+                  with_penetration: bool = True) -> ContactSummary:
         """Contact state bits, per-surface normals and (optionally, else zeros) penetration of each configuration.
 
         Args:
             configs: ``(P, 3)`` configurations.
             pairs: Their :meth:`pair_distances`, when already known.
             with_penetration: Also compute the deepest penetration (else zeros).
-            contacts: The :meth:`touching_pairs` of both kinds (gripper vertex on world edge, world
-                vertex on gripper edge), when already known.
         """
         dist_a, along_a, dist_b, along_b = pairs if pairs is not None else self.pair_distances(configs)
         count = configs.shape[0]
         bits = np.zeros((count, len(self.robot_surfaces), len(self.world_surfaces)), dtype=bool)
         normals = np.zeros((count, len(self.robot_surfaces), 2))
-        if contacts is None:
-            contacts = (self.touching_pairs(dist_a, along_a, self.world_edge_length),
-                        self.touching_pairs(dist_b, along_b, self.robot_edge_length))
-        p, v, e = contacts[0]
+        p, v, e = self.touching_pairs(dist_a, along_a, self.world_edge_length)
         if p.size:
             normal_world = self.world_edge_normal[e]
             normal_gripper = rotate_vectors(-configs[p, 2], normal_world)
             robot = self._robot_surface(self.robot_vertex_shape[v], normal_gripper)
             bits[p, robot, self.world_edge_surface[e]] = True
             np.add.at(normals, (p, robot), normal_gripper)
-        p, w, e = contacts[1]
+        p, w, e = self.touching_pairs(dist_b, along_b, self.robot_edge_length)
         if p.size:
             normal_gripper = -self.robot_edge_normal[e]
             normal_world = rotate_vectors(configs[p, 2], normal_gripper)
@@ -274,15 +268,20 @@ class ContactModel:
         depth = self.penetration(dist_a, dist_b) if with_penetration else np.zeros(count)
         return ContactSummary(bits, normals, depth)
 
+    def side_surfaces(self, sensor_index: int, normal_gripper: np.ndarray) -> np.ndarray:
+        """Robot surface ids of the sides of one pad that gripper-frame normals ``(N, 2)`` point at
+        (:func:`classify_side` with the model's inward normals)."""
+        return self.sensor_surface_ids[sensor_index][np.argmax(normal_gripper @ self._sensor_inward[sensor_index].T,
+                                                               axis=1)]
+
     def _robot_surface(self, shapes: np.ndarray, normal_gripper: np.ndarray) -> np.ndarray:
         """Robot surface ids of contacts on the given shapes with the given gripper-frame normals."""
         surface = self.shape_surface[shapes].copy()
         sensors = self.shape_sensor[shapes]
-        for index, inward in enumerate(self._sensor_inward):
+        for index in range(len(self._sensor_inward)):
             mask = sensors == index
             if mask.any():
-                side = np.argmax(normal_gripper[mask] @ inward.T, axis=1)
-                surface[mask] = self.sensor_surface_ids[index][side]
+                surface[mask] = self.side_surfaces(index, normal_gripper[mask])
         return surface
 
     def sensed_sides(self, bits: np.ndarray, normals: np.ndarray) -> np.ndarray:
@@ -299,13 +298,11 @@ class ContactModel:
             ``(P, NR)`` booleans, at most one side set per sensor.
         """
         sensed = np.zeros(bits.shape[:2], dtype=bool)
-        for ids, inward in zip(self.sensor_surface_ids, self._sensor_inward):
+        for index, ids in enumerate(self.sensor_surface_ids):
             touching = bits[:, ids, :].any(axis=(1, 2))
             if not touching.any():
                 continue
-            total = normals[touching][:, ids].sum(axis=1)
-            side = np.argmax(total @ inward.T, axis=1)
-            sensed[touching.nonzero()[0], ids[side]] = True
+            sensed[touching.nonzero()[0], self.side_surfaces(index, normals[touching][:, ids].sum(axis=1))] = True
         return sensed
 
     def sensor_normal(self, sensor_index: int, normals: np.ndarray) -> np.ndarray:
@@ -348,20 +345,25 @@ def nonzero_3d(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return first, second, third
 
 
-def _polygon_maximum(dist: np.ndarray, ranges: list[tuple[int, int]], starts: np.ndarray) -> np.ndarray:
-    """Maximum of ``dist`` ``(..., E)`` over each polygon's edges (contiguous ranges): ``(..., polygons)``.
-
-    When every polygon has as many edges (boxes), the maximum is taken over strided views, without
-    the slower ``np.maximum.reduceat``.
-    """
+def _common_count(ranges: list[tuple[int, int]]) -> int | None:
+    """The edge count every polygon of ``ranges`` has, or None when they differ."""
     counts = {count for _, count in ranges}
-    if len(counts) == 1:
-        count = counts.pop()
-        result = dist[..., 0::count]
-        for offset in range(1, count):
-            result = np.maximum(result, dist[..., offset::count])
-        return result
-    return np.maximum.reduceat(dist, starts, axis=-1)
+    return counts.pop() if len(counts) == 1 else None
+
+
+def _polygon_maximum(dist: np.ndarray, stride: int | None, starts: np.ndarray) -> np.ndarray:
+    """Maximum of ``dist`` ``(..., E)`` over each polygon's edges (contiguous ranges starting at
+    ``starts``): ``(..., polygons)``.
+
+    When every polygon has ``stride`` edges (boxes: 4), the maximum is taken over strided views,
+    without the slower ``np.maximum.reduceat``.
+    """
+    if stride is None:
+        return np.maximum.reduceat(dist, starts, axis=-1)
+    result = dist[..., 0::stride]
+    for offset in range(1, stride):
+        result = np.maximum(result, dist[..., offset::stride])
+    return result
 
 
 def _ranges(counts: list[int]) -> list[tuple[int, int]]:

@@ -28,7 +28,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from rcerrt_ros.planning.contact import ContactModel, classify_side, nonzero_3d
+from rcerrt_ros.planning.contact import ContactModel, nonzero_3d
 from rcerrt_ros.planning.geometry import rotate_vectors
 
 
@@ -285,6 +285,7 @@ class ForwardSimulator:
         speculative = None
         if start_sensed is None:
             end_forces, speculative = self._pad_forces(configs, packed[1], command, project=remaining)
+            start_sensed = self.sensed_from_forces(end_forces)
         else:
             # Only particles that do not move keep their start forces: the others' are replaced
             # after their first sub-step (or at the end of a connect).
@@ -292,8 +293,6 @@ class ForwardSimulator:
             still = (~running).nonzero()[0]
             if still.size:
                 end_forces[still] = self.pad_forces(configs[still], tuple(p[still] for p in pairs), command[still])
-        if start_sensed is None:
-            start_sensed = self.sensed_from_forces(end_forces)
         start_sensed = np.broadcast_to(start_sensed, (count, len(model.robot_surfaces)))
         end_sensed = start_sensed.copy()
         finished_bits = np.zeros((count,) + model.bits_shape, dtype=bool) if stop_early is not None else None
@@ -471,8 +470,7 @@ class ForwardSimulator:
             loaded = (magnitude[:, index] >= self.force_threshold).nonzero()[0]
             if loaded.size:
                 direction = forces[loaded, index] / magnitude[loaded, index][:, None]
-                # classify_side with the model's inward normals of the pad's sides.
-                sensed[loaded, ids[np.argmax(direction @ model._sensor_inward[index].T, axis=-1)]] = True
+                sensed[loaded, model.side_surfaces(index, direction)] = True
         return sensed
 
     def _backtrack(self, configs: np.ndarray, moved: np.ndarray, start_pairs: tuple[np.ndarray, ...],
@@ -752,9 +750,7 @@ class ForwardSimulator:
             subsets = factor.subsets
             rhs = np.zeros((violated.size, slots + 2))
             rhs[:, :slots] = -residual[violated]
-            multipliers = np.where(factor.regular[..., None],
-                                   (factor.adjugate @ rhs[:, subsets][..., None])[..., 0] / factor.safe[..., None],
-                                   0.0)                                                     # (V, M, 3)
+            multipliers = _cramer(factor.adjugate, factor.safe, factor.regular, rhs[:, subsets])  # (V, M, 3)
             candidate = desired[violated][:, None, :] + (multipliers[:, :, None, :] @ factor.scaled)[:, :, 0]
             rows = candidate @ jac_v.transpose(0, 2, 1) + gaps[violated][:, None, :]       # (V, M, K)
             valid = (factor.set_active & factor.regular
@@ -845,9 +841,8 @@ class ForwardSimulator:
                 length = lengths[pair[2]]
                 fraction = (d0 - level) / (d0 - dist1[pair])
                 along = a0 + fraction * (along1[pair] - a0)
-                # A pair touching at the start (see ContactModel.touching) does not cross.
-                touched = (d0 <= tol) & (d0 >= -model.depth_limit) & (a0 >= -tol) & (a0 <= length + tol)
-                within = (along >= -tol) & (along <= length + tol) & ~touched
+                # A pair touching at the start does not cross.
+                within = (along >= -tol) & (along <= length + tol) & ~model.touching(d0, a0, length)
                 np.minimum.at(hit, pair[0][within], np.clip(fraction[within], 0.0, 1.0))
             if touching[0].size == 0:
                 continue
@@ -887,16 +882,6 @@ def _adjugates(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.ascontiguousarray(cofactors.swapaxes(-1, -2)), np.where(regular, det, 1.0), regular
 
 
-def _solve_small(matrix: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Solve batches of 3x3 systems in closed form (Cramer's rule with the adjugate).
-
-    Args:
-        matrix: ``(..., 3, 3)`` positive semi-definite matrices.
-        rhs: ``(..., 3)`` right-hand sides.
-
-    Returns:
-        The solutions ``(..., 3)`` (zero where singular) and a mask of the regular systems.
-    """
-    adjugate, safe, regular = _adjugates(matrix)
-    solution = (adjugate @ rhs[..., None])[..., 0] / safe[..., None]
-    return np.where(regular[..., None], solution, 0.0), regular
+def _cramer(adjugate: np.ndarray, safe: np.ndarray, regular: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Solutions ``(..., 3)`` of 3x3 systems from their :func:`_adjugates` (zero where singular)."""
+    return np.where(regular[..., None], (adjugate @ rhs[..., None])[..., 0] / safe[..., None], 0.0)
