@@ -15,6 +15,8 @@ executor:
     settle_time: 0.05           # [s] wait after a motion stops before the signature is read
     engage_time: 0.1            # [s] a slide ignores contact losses this long after it starts (twice
                                 # the in-process executor's: the reload comes through DDS and the debounce)
+    engage_limit: 0.3           # [s] after engage_time, a start contact not yet sensed again is waited for
+                                # this long after the slide's start before its loss counts
     hold_time: 0.03             # [s] a guarded/slide motion keeps its twist this long after its event
     timeout_factor: 2.0         # a primitive times out after factor x its nominal duration + margin
     timeout_margin: 2.0         # [s]

@@ -250,6 +250,30 @@ def test_slide_ignores_unloading_during_engage_then_ends_on_loss() -> None:
     assert controller.result.keys == frozenset()
 
 
+@pytest.mark.parametrize('reload_at, lost_at, engage_limit, stopped_at', [
+    (0.12, 0.5, 0.3, 0.5),     # reloaded after engage_time, before the limit: the later loss ends it
+    (None, None, 0.3, 0.3),    # never reloaded: the loss counts at the limit
+    (None, None, 0.0, 0.05),   # no limit (the in-process default): the loss counts at engage_time
+    (0.02, 0.04, 0.3, 0.05),   # reloaded and lost within engage_time: counts at engage_time, as before
+])
+def test_slide_waits_for_a_late_reload_up_to_the_engage_limit(reload_at, lost_at, engage_limit, stopped_at) -> None:
+    config = replace(CONFIG_FAST, engage_limit=engage_limit)
+    controller = PrimitiveController(SLIDE_LEFT, frozenset({'left_fingertip.tip'}), config, 0.0)
+    now = 0.0
+    while not controller.done:
+        loaded = reload_at is not None and reload_at <= now < lost_at
+        controller.update(now, _sensed(*((LEFT_TIP,) if loaded else ()), stamp=now))
+        now += DT
+    assert controller.result.reason is StopReason.CONTACT_CHANGED
+    assert controller.result.stopped == pytest.approx(stopped_at, abs=1.5 * DT)
+    assert controller.result.keys == frozenset()
+
+
+def test_a_negative_engage_limit_is_refused() -> None:
+    with pytest.raises(ProblemError, match='executor.engage_limit: must be a finite number >= 0'):
+        ExecutorConfig(engage_limit=-0.1)
+
+
 def test_signature_keeps_contacts_unloaded_during_the_settle_and_adds_late_ones() -> None:
     action = Action(ActionType.CONNECT, np.array([0.05, 0.0, 0.0]))
     controller = PrimitiveController(action, frozenset(), CONFIG_FAST, 0.0)
@@ -445,14 +469,16 @@ def test_the_demo_reads_actions_and_branch_decisions_from_the_executor_messages(
 
 
 def test_a_slide_through_a_middleware_needs_an_engage_time_that_covers_the_latency(scenario: Scenario) -> None:
-    """The executor node's engage time (0.1 s) against the in-process one (0.05 s).
+    """The executor node's engage time (0.1 s) and limit (0.3 s) against the in-process ones (0.05 s, none).
 
     The left pad rests on the floor, unloaded, and a slide along the floor presses it again. In
     process the detector sees every 1 ms step, so the reload is seen within the engage time. With
     the node's stream (200 Hz wrenches, each the average of its period) and 20 ms each way for
     wrenches and twists, the reload is seen after about 60 ms: 0.05 s reads the unloaded pad as a
     loss, and the slide stops after a few millimetres with the tip sensed again (what ``make demo``
-    showed at node 19 in 2 of 5 runs). With 0.1 s the slide runs as in process.
+    showed at node 19 in 2 of 5 runs). With 0.1 s the slide runs as in process. At 50 ms each way
+    (a loaded machine) 0.1 s fails the same way, and the engage limit, which waits for the tip to be
+    sensed again, covers it.
     """
     model = ContactModel(scenario)
     landed = ForwardSimulator.for_scenario(model).simulate(
@@ -460,10 +486,10 @@ def test_a_slide_through_a_middleware_needs_an_engage_time_that_covers_the_laten
     slide = Action(ActionType.SLIDE, np.array([-0.3, -0.15, 0.0]))
     start_keys = frozenset({'left_fingertip.tip'})
 
-    def slide_once(engage_time: float, **link: float):
+    def slide_once(engage_time: float, engage_limit: float = 0.0, **link: float):
         gripper = SimulatedGripper(scenario, **link)
         gripper.reset(landed)
-        config = replace(ExecutorConfig.from_scenario(scenario), engage_time=engage_time)
+        config = replace(ExecutorConfig.from_scenario(scenario), engage_time=engage_time, engage_limit=engage_limit)
         return gripper.execute_primitive(slide, start_keys, config, control_rate=100.0).result
 
     direct = slide_once(0.05)
@@ -474,6 +500,13 @@ def test_a_slide_through_a_middleware_needs_an_engage_time_that_covers_the_laten
     covered = slide_once(0.1, sensor_period=0.005, latency=0.02)
     assert covered.reason is StopReason.CONTACT_CHANGED and covered.keys == direct.keys
     assert abs(covered.travel - direct.travel) < 0.01
+    # A loaded machine doubles the delay: 0.1 s no longer covers it, the node's engage_limit does.
+    slower = slide_once(0.1, sensor_period=0.005, latency=0.05)
+    assert slower.reason is StopReason.CONTACT_CHANGED and slower.travel < 0.02 and slower.keys == start_keys
+    waited = slide_once(0.1, engage_limit=0.3, sensor_period=0.005, latency=0.05)
+    assert waited.reason is StopReason.CONTACT_CHANGED and waited.keys == direct.keys
+    # The landing of the right pad, which ends the slide, is seen a round trip (0.1 s: 10 mm) later too.
+    assert abs(waited.travel - direct.travel) < 0.01 + 2 * 0.05 * 0.1
 
 
 @pytest.mark.parametrize('link', [{'latency': -0.01}, {'sensor_period': -0.005}])

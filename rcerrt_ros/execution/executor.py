@@ -36,7 +36,9 @@ force drops to zero within a step), so a loss there is the pad unloading, not a 
 the same reason the contact set a primitive starts from is the signature the executor *believes*
 (the expected signature of the current plan node, which matched the previous reading), not the
 detector's unloaded state; and a slide ignores contact losses during its first
-:attr:`ExecutorConfig.engage_time` seconds while its press reloads the contact.
+:attr:`ExecutorConfig.engage_time` seconds while its press reloads the contact. A start contact that
+has not been sensed again by then (the reload reached the detector late, as over a middleware) is
+waited for up to :attr:`ExecutorConfig.engage_limit`: its loss counts once it has been sensed again.
 
 At a branch point the child whose expected signature has the sensed keys is chosen; with
 proprioception (``plan.proprioception``), the nearest travel bin among them, where the travel is the
@@ -154,6 +156,11 @@ class ExecutorConfig:
             detector's debounce (3 samples at 1 kHz) plus the gripper's velocity lag.
         engage_time: During this time after a slide starts, contact losses do not end it [s]
             (its press reloads the contact the settle unloaded).
+        engage_limit: After ``engage_time``, the loss of a start contact that has not been sensed
+            again since the slide started is still ignored until this time after the start [s];
+            a start contact sensed again counts from then on. At most ``engage_time`` (the
+            default, 0) it adds nothing. For links whose delay can exceed ``engage_time``: the
+            executor node's reload is seen after the twist's and the wrench's trips.
         hold_time: When a guarded or slide motion senses its terminating contact change, it keeps
             the twist this long before it stops [s]. The impact of a new contact briefly unloads
             the pads already in contact (the gripper's momentum; the damper needs about
@@ -177,6 +184,7 @@ class ExecutorConfig:
     rotation_radius: float = 0.5
     settle_time: float = 0.05
     engage_time: float = 0.05
+    engage_limit: float = 0.0
     hold_time: float = 0.03
     timeout_factor: float = 2.0
     timeout_margin: float = 2.0
@@ -190,7 +198,7 @@ class ExecutorConfig:
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
                 raise ProblemError(f'executor.{name}', f'must be a finite number > 0, got {value!r}')
-        for name in ('engage_time', 'hold_time', 'timeout_margin'):
+        for name in ('engage_time', 'engage_limit', 'hold_time', 'timeout_margin'):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
                 raise ProblemError(f'executor.{name}', f'must be a finite number >= 0, got {value!r}')
@@ -283,6 +291,8 @@ class PrimitiveController:
         self._latched_keys: frozenset[str] = frozenset()
         self._latched_normals: dict[str, np.ndarray] = {}
         self._hold_until: float | None = None
+        #: Start contacts sensed again since the slide started (their loss is a contact change).
+        self._engaged_keys: frozenset[str] = frozenset()
 
     @property
     def done(self) -> bool:
@@ -347,7 +357,11 @@ class PrimitiveController:
         if self.action.type == ActionType.SLIDE:
             if keys - self.start_keys:
                 return StopReason.CONTACT_CHANGED
-            if self.start_keys - keys and now - self.started >= self.config.engage_time:
+            self._engaged_keys |= self.start_keys & keys
+            lost = self.start_keys - keys
+            elapsed = now - self.started
+            if lost and elapsed >= self.config.engage_time and (
+                    lost & self._engaged_keys or elapsed >= self.config.engage_limit):
                 return StopReason.CONTACT_CHANGED
         return None
 

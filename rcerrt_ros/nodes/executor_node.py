@@ -49,6 +49,9 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, relia
 #: Default ``engage_time`` of the node [s]: twice the in-process executor's (ExecutorConfig), since the
 #: reload of a pad at a slide's start reaches the node only through DDS, the debounce and a control period.
 NODE_ENGAGE_TIME = 0.1
+#: Default ``engage_limit`` of the node [s]: a start contact not yet sensed again after ``engage_time``
+#: (a loaded machine delays the link further) is waited for up to this long before its loss counts.
+NODE_ENGAGE_LIMIT = 0.3
 #: Period of the wall-clock stale-sensor check [s].
 _WATCH_PERIOD = 0.05
 #: Period of the look at the graph for lost or restarted sensor publishers and the planner [s, wall clock].
@@ -194,6 +197,10 @@ class ExecutorNode(Node):
             0.1, twice the in-process executor's: the reload of the pad is seen here only after the
             twist and the wrench stream have crossed DDS, the debounce and a control period (with
             0.05 s the demo's plan lost a slide at its start in 2 of 5 runs); read-only.
+        engage_limit (float): after ``engage_time``, the loss of a start contact that has not been
+            sensed again since the slide started still does not end it until this long after the
+            start [s]; default 0.3 (a loaded machine delays the reload beyond ``engage_time``);
+            read-only.
         hold_time (float): a guarded or slide motion keeps its twist this long after its
             terminating contact event before it stops [s]; read-only.
         timeout_factor (float): a primitive times out after this times its nominal duration plus
@@ -251,6 +258,10 @@ class ExecutorNode(Node):
                         'executions (0.05 s): the press reloads the pad only after the twist and the wrenches '
                         'have crossed the middleware, the debounce and a control period',
             floating_point_range=_range(0.0, 5.0), **read_only))
+        self.declare_parameter('engage_limit', NODE_ENGAGE_LIMIT, ParameterDescriptor(
+            description='after engage_time, the loss of a start contact not yet sensed again does not end a slide '
+                        'until this long after its start [s] (the reload may come later on a loaded machine)',
+            floating_point_range=_range(0.0, 5.0), **read_only))
         self.declare_parameter('hold_time', defaults.hold_time, ParameterDescriptor(
             description='a guarded or slide motion keeps its twist this long after its terminating event [s]',
             floating_point_range=_range(0.0, 1.0), **read_only))
@@ -290,8 +301,8 @@ class ExecutorNode(Node):
             self._scenario, speed=float(self.get_parameter('speed').value or settings.execution_speed),
             accept_unloaded=bool(self.get_parameter('accept_unloaded').value), **{
                 name: float(self.get_parameter(name).value)
-                for name in ('settle_time', 'engage_time', 'hold_time', 'timeout_factor', 'timeout_margin',
-                             'sensor_timeout', 'normal_tolerance')})
+                for name in ('settle_time', 'engage_time', 'engage_limit', 'hold_time', 'timeout_factor',
+                             'timeout_margin', 'sensor_timeout', 'normal_tolerance')})
         self._sensor_timeout = self._config.sensor_timeout
         self._wall_sensor_timeout = max(float(self.get_parameter('wall_sensor_timeout').value), self._sensor_timeout)
         self._lock = threading.RLock()  # guards the detector, the run and the receipt times
