@@ -294,9 +294,11 @@ class _GoalRunner:
     number of times, until every service of the action has answered once.
 
     With ``wait_for_sensors`` (the default) it first waits until the executor (the last of
-    ``processes``) has logged both pads' wrench topics as available: a goal sent before that can
+    ``processes``) has logged that it receives both pads' wrenches: a goal sent before that can
     fail with ``STALE_SENSORS`` when discovery is slow (seen in a fresh-clone CI run at 3x real
-    time, where the 0.5 s simulated sensor timeout is 0.17 s of wall time).
+    time, where the 0.5 s simulated sensor timeout is 0.17 s of wall time). The topics' being
+    listed as available is not enough: discovery names a publisher before its samples flow (a
+    goal sent then failed the same way, 1.3 s of simulated time without a wrench).
     """
 
     def __init__(self, node: Any, processes: tuple[Any, ...], wait_for_sensors: bool = True) -> None:
@@ -307,7 +309,7 @@ class _GoalRunner:
         self.process = processes[-1]
         if wait_for_sensors:
             for pad in ('left_fingertip', 'right_fingertip'):
-                self.process.wait_for_output(rf'sensors available: [^\n]*/gripper/{pad}/wrench', timeout=30.0)
+                self.process.wait_for_output(rf'receiving wrenches on /gripper/{pad}/wrench', timeout=30.0)
         self.client = ActionClient(node, ExecutePlan, '/executor/execute_plan')
         self.feedback: list[Any] = []
         ros_harness.wait_for_action_server(node, self.client, timeout=30, process=self.process)

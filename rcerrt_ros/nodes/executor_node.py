@@ -385,8 +385,12 @@ class ExecutorNode(Node):
                 self.get_logger().error(f'/gripper/{sensor}/wrench: {error}: reading rejected',
                                         throttle_duration_sec=2.0)
                 return
+            first = math.isnan(self._received_wall[sensor])
             self._received[sensor] = now
             self._received_wall[sensor] = time.monotonic()
+            if first:
+                # Discovery lists a publisher before its samples arrive: this is when the data flows.
+                self.get_logger().info(f'receiving wrenches on /gripper/{sensor}/wrench')
             for event in events:
                 self._last_event = self._event_message(event, message)
                 self._event_publisher.publish(self._last_event)
