@@ -15,8 +15,9 @@ gripper_sim:
                                # other nodes with use_sim_time:=true
     clock_rate: 200.0          # [Hz, simulated] /clock, when published (executor timers tick on it)
     tick_period: 0.005         # [s, wall clock] period of the physics pacing timer
-    lockstep: false            # true (with publish_clock): while a twist is commanded, simulated time runs at
-                               # most lockstep_lead past the latest twist (load-independent reaction times)
+    lockstep: false            # true (with publish_clock): while twists keep coming (zero ones too), simulated
+                               # time runs at most lockstep_lead past the latest twist (load-independent
+                               # reaction times)
     lockstep_lead: 0.02        # [s, simulated] more than the executor's control period (0.01 s)
     lockstep_timeout: 1.0      # [s, wall clock] without a twist for this long, lockstep runs on
     noise_std: [0.0, 0.0, 0.0] # sensor noise std (fx [N], fy [N], tz [N m])

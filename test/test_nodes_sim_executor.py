@@ -147,15 +147,15 @@ def test_gripper_sim_moves_on_cmd_vel_and_stops_after_the_command_timeout(start_
     assert clock.count > 0 and 0.0 < stamp < 1000.0
 
 
-def test_gripper_sim_in_lockstep_waits_for_the_next_twist_while_moving(start_node, ros_node) -> None:
+def test_gripper_sim_in_lockstep_waits_for_the_next_twist_while_twists_come(start_node, ros_node) -> None:
     from geometry_msgs.msg import Twist
     from rosgraph_msgs.msg import Clock
 
     # 3x real time, but twists only every 0.2 s of wall time: in lockstep simulated time may run
-    # at most lockstep_lead (0.02 s) past each twist while the command is nonzero.
+    # at most lockstep_lead (0.02 s) past each twist, moving or not, until none comes for lockstep_timeout.
     sim = start_node('gripper_sim', ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'real_time_factor:=3.0',
                                               '-p', 'publish_clock:=true', '-p', 'lockstep:=true',
-                                              '-p', 'lockstep_timeout:=5.0'])
+                                              '-p', 'lockstep_timeout:=1.0'])
     clock = _Latest(keep=lambda message: message.clock.sec + message.clock.nanosec * 1e-9)
     ros_node.create_subscription(Clock, '/clock', clock, 100)
     publisher = ros_node.create_publisher(Twist, '/gripper/cmd_vel', 10)
@@ -172,9 +172,15 @@ def test_gripper_sim_in_lockstep_waits_for_the_next_twist_while_moving(start_nod
     moving = clock.history[-1] - begin
     # 2 s of wall time: 6 s of simulated time free running, about 10 x 0.02 s in lockstep.
     assert 0.05 < moving < 0.6, moving
-    publisher.publish(Twist())  # zero: nothing to wait for, the simulation runs free again
-    _spin_for(ros_node, 1.0, sim)
-    assert clock.history[-1] - begin - moving > 1.5, clock.history[-1] - begin - moving
+    for _ in range(10):
+        publisher.publish(Twist())  # zero twists (an executor settling or replanning) hold it as well
+        _spin_for(ros_node, 0.2, sim)
+    still = clock.history[-1] - begin - moving
+    assert 0.05 < still < 0.6, still
+    # No twist for lockstep_timeout (an idle executor publishes none): it runs free after 1 s.
+    _spin_for(ros_node, 2.5, sim)
+    free = clock.history[-1] - begin - moving - still
+    assert free > 1.5, free
 
 
 def test_gripper_sim_reset_draws_successive_starts_and_start_pose_teleports(start_node, ros_node) -> None:

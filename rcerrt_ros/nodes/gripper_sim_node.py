@@ -116,11 +116,14 @@ class GripperSimNode(Node):
         publish_clock (bool): publish ``/clock`` and stamp with the simulated time; read-only.
         clock_rate (float): ``/clock`` publication rate [Hz, simulated time]; read-only.
         tick_period (float): wall-clock period of the pacing timer [s]; read-only.
-        lockstep (bool): with ``publish_clock``, while a nonzero twist is commanded, simulated time
-            runs at most ``lockstep_lead`` beyond the arrival of the latest twist: the commanding
-            node's reaction time in simulated time stays bounded however loaded the machine is
-            (the simulation then runs slower than ``real_time_factor``). After ``lockstep_timeout``
-            wall seconds without a twist it goes on (and ``command_timeout`` applies); read-only.
+        lockstep (bool): with ``publish_clock``, while twists keep coming (zero ones too),
+            simulated time runs at most ``lockstep_lead`` beyond the arrival of the latest twist:
+            the commanding node's clock and reaction time in simulated time stay bounded however
+            loaded the machine is (the simulation then runs slower than ``real_time_factor``). The
+            executor publishes a twist every control period while it runs a goal, zero while it
+            settles or replans. After ``lockstep_timeout`` wall seconds without a twist the
+            simulation runs on (with a warning if the last twist was nonzero, and
+            ``command_timeout`` applies); read-only.
         lockstep_lead (float): [s, simulated] see ``lockstep``; more than the commanding node's
             control period (the executor's: 0.01 s); read-only.
         lockstep_timeout (float): [s, wall clock] see ``lockstep``; read-only.
@@ -167,8 +170,8 @@ class GripperSimNode(Node):
             description='wall-clock period of the physics pacing timer [s]',
             floating_point_range=_range(0.0005, 0.05), **read_only))
         self.declare_parameter('lockstep', False, ParameterDescriptor(
-            description='with publish_clock: while a twist is commanded, run at most lockstep_lead ahead of '
-                        'the latest twist', **read_only))
+            description='with publish_clock: while twists keep coming (zero ones too), run at most '
+                        'lockstep_lead ahead of the latest twist', **read_only))
         self.declare_parameter('lockstep_lead', 0.02, ParameterDescriptor(
             description='[s, simulated] how far simulated time runs beyond the latest twist in lockstep',
             floating_point_range=_range(0.002, 1.0), **read_only))
@@ -278,6 +281,7 @@ class GripperSimNode(Node):
             result = self._world.pose()
         self._command_active = False
         self._last_command_time = -math.inf
+        self._last_command_wall = -math.inf
         return np.asarray(result, dtype=float)
 
     # ------------------------------------------------------------------ callbacks
@@ -374,15 +378,17 @@ class GripperSimNode(Node):
 
     def _lockstep_steps(self, owed: int) -> int:
         """The steps to take of ``owed`` under ``lockstep`` (call with the lock held); the rest are dropped."""
-        if not (self._lockstep and self._publish_clock and self._command_active) or owed <= 0:
+        if not (self._lockstep and self._publish_clock) or owed <= 0:
+            return owed
+        if time.monotonic() - self._last_command_wall > self._lockstep_timeout:
+            # Nobody commands (an idle executor publishes nothing): run free. A stalled motion is worth a warning.
+            if self._command_active:
+                self.get_logger().warning(f'lockstep: no twist for {self._lockstep_timeout} s of wall time while '
+                                          'moving: running on', throttle_duration_sec=5.0)
             return owed
         allowed = int(math.floor((self._last_command_time + self._lockstep_lead - self._sim_seconds())
                                  / PHYSICS_DT + 1e-9))
         if allowed >= owed:
-            return owed
-        if time.monotonic() - self._last_command_wall > self._lockstep_timeout:
-            self.get_logger().warning(f'lockstep: no twist for {self._lockstep_timeout} s of wall time: '
-                                      'running on', throttle_duration_sec=5.0)
             return owed
         steps = max(allowed, 0)
         self._pace_steps += owed - steps  # waiting for the commanding node: simulated time runs slower
