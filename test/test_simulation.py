@@ -10,8 +10,8 @@ import pytest
 from rcerrt_ros.planning.contact import (ContactModel, _common_count, _polygon_maximum, _ranges, classify_side,
                                          nonzero_3d)
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
-from rcerrt_ros.planning.simulation import (Action, ActionType, ForwardSimulator, Outcome, StopReason, _adjugates,
-                                            _cramer)
+from rcerrt_ros.planning.simulation import (Action, ActionType, ForwardSimulator, Outcome, StopReason, _active_sets,
+                                            _adjugates, _cramer, _principal_entries)
 
 DOWN = Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0]))
 
@@ -248,12 +248,33 @@ def test_closed_form_three_by_three_solves_match_numpy():
     matrix = factors @ factors.transpose(0, 1, 3, 2) + 1e-3 * np.eye(3)
     matrix[:, 3] = [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]]          # singular
     rhs = rng.normal(size=(50, 4, 3))
-    adjugate, safe, regular = _adjugates(matrix)
+    adjugate, safe, regular = (part[:, :, 0] for part in _adjugates(matrix.reshape(50, 4, 9),
+                                                                     _principal_entries(3, np.array([[0, 1, 2]]))))
     solution = _cramer(adjugate, safe, regular, rhs)
     assert regular[:, :3].all() and not regular[:, 3].any()
     np.testing.assert_allclose(solution[:, :3], np.linalg.solve(matrix[:, :3], rhs[:, :3, :, None])[..., 0],
                                rtol=1e-7, atol=1e-9)
     assert np.all(solution[:, 3] == 0.0)
+
+
+def test_adjugates_of_principal_submatrices_equal_those_of_the_gathered_submatrices():
+    """The flat gathers of the candidate sets' Gram submatrices give the same adjugates, bit for bit,
+    as the adjugates of each gathered 3x3 submatrix (cofactors as cross products of its rows)."""
+    rng = np.random.default_rng(5)
+    for slots in (2, 3, 5, 8):
+        rows = rng.normal(size=(7, slots + 2, 3))
+        gram = rows @ rows.transpose(0, 2, 1)
+        gram[0, :, -1] = gram[0, -1, :] = 0.0                                        # singular sets
+        subsets = _active_sets(slots)
+        adjugate, safe, regular = _adjugates(gram.reshape(7, -1), _principal_entries(slots + 2, subsets))
+        matrix = gram[:, subsets[:, :, None], subsets[:, None, :]]
+        expected = np.stack([np.cross(matrix[..., (j + 1) % 3, :], matrix[..., (j + 2) % 3, :]) for j in range(3)],
+                            axis=-1)
+        np.testing.assert_array_equal(adjugate, expected)
+        assert adjugate.flags['C_CONTIGUOUS']
+        np.testing.assert_allclose(np.where(regular, safe, 0.0), np.where(regular, np.linalg.det(matrix), 0.0),
+                                   rtol=1e-9, atol=1e-12)
+        assert regular.any() and not regular.all()
 
 
 def test_packed_contacts_of_a_subset_equal_a_fresh_packing(model, simulator):

@@ -702,7 +702,7 @@ class ForwardSimulator:
         gram[:, slots, slots] = gram[:, slots + 1, slots + 1] = 1.0
         padded_active = np.ones((count, slots + 2), dtype=bool)
         padded_active[:, :slots] = active
-        adjugate, safe, regular = _adjugates(gram[:, subsets[:, :, None], subsets[:, None, :]])
+        adjugate, safe, regular = _adjugates(gram.reshape(count, -1), _set_entries(slots))
         return _Factor(subsets, padded_scaled[:, subsets], adjugate, safe, regular,
                        padded_active[:, subsets].all(axis=2))
 
@@ -866,20 +866,57 @@ def _active_sets(slots: int) -> np.ndarray:
     return np.array(sets, dtype=int)
 
 
-def _adjugates(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Adjugates and determinants of batches of 3x3 matrices, for Cramer's rule.
+def _principal_entries(size: int, subsets: np.ndarray) -> np.ndarray:
+    """Flat indices into a ``(size, size)`` matrix of what :func:`_adjugates` reads of the 3x3
+    principal submatrices ``matrix[s][:, s]`` of the sets ``s`` of ``subsets`` ``(M, 3)``.
+
+    Entry ``(k, j)`` of a submatrix's adjugate is the cofactor ``a_{j+1,k+1} a_{j+2,k+2} -
+    a_{j+1,k+2} a_{j+2,k+1}`` (indices mod 3). The result concatenates the four factors of every
+    adjugate entry (``4 x M x 3 x 3``, in the adjugate's layout), the first rows ``(M, 3)`` and the
+    diagonals ``(3, M)``.
+    """
+    j = np.arange(3)[None, :]
+    k = np.arange(3)[:, None]
+
+    def entry(row: np.ndarray, column: np.ndarray) -> np.ndarray:
+        return subsets[:, row % 3] * size + subsets[:, column % 3]                      # (M, 3, 3)
+
+    factors = [entry(j + 1, k + 1), entry(j + 2, k + 2), entry(j + 1, k + 2), entry(j + 2, k + 1)]
+    first_row = subsets[:, :1] * size + subsets                                          # (M, 3)
+    diagonal = (subsets * (size + 1)).T                                                  # (3, M)
+    return np.concatenate([f.ravel() for f in factors] + [first_row.ravel(), diagonal.ravel()])
+
+
+@functools.lru_cache(maxsize=None)
+def _set_entries(slots: int) -> np.ndarray:
+    """:func:`_principal_entries` of the padded Gram matrix for the candidate sets :func:`_active_sets`."""
+    return _principal_entries(slots + 2, _active_sets(slots))
+
+
+def _adjugates(matrix: np.ndarray, entries: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Adjugates and determinants of batches of 3x3 principal submatrices, for Cramer's rule.
+
+    Args:
+        matrix: ``(..., N * N)`` flattened square matrices.
+        entries: Their :func:`_principal_entries` for ``M`` sets.
 
     Returns:
-        The adjugates ``(..., 3, 3)`` (contiguous), the determinants with 1 where singular, and a
-        mask of the regular matrices (determinant above ``1e-9`` times the diagonal's product).
+        The adjugates ``(..., M, 3, 3)`` (contiguous), the determinants with 1 where singular, and a
+        mask of the regular submatrices (determinant above ``1e-9`` times the diagonal's product).
     """
-    # Row j of ``cofactors`` is the cross product of rows j + 1 and j + 2: the adjugate's column j.
-    following, after = matrix[..., [1, 2, 0], :], matrix[..., [2, 0, 1], :]
-    cofactors = (following[..., [1, 2, 0]] * after[..., [2, 0, 1]]
-                 - following[..., [2, 0, 1]] * after[..., [1, 2, 0]])
-    det = np.sum(matrix[..., 0, :] * cofactors[..., 0, :], axis=-1)
-    regular = np.abs(det) > 1e-9 * np.maximum(matrix[..., 0, 0] * matrix[..., 1, 1] * matrix[..., 2, 2], 1e-300)
-    return np.ascontiguousarray(cofactors.swapaxes(-1, -2)), np.where(regular, det, 1.0), regular
+    sets = len(entries) // 42
+    gathered = matrix[..., entries]
+    lead = gathered.shape[:-1]
+    factors = 9 * sets
+    first, second, third, fourth = (gathered[..., i * factors:(i + 1) * factors] for i in range(4))
+    # Products written into C-ordered arrays: the matrix products and sums that follow depend on the layout.
+    adjugate = np.multiply(first, second, out=np.empty(lead + (factors,)))
+    adjugate = np.subtract(adjugate, third * fourth, out=adjugate).reshape(lead + (sets, 3, 3))
+    first_row = gathered[..., 4 * factors:4 * factors + 3 * sets].reshape(lead + (sets, 3))
+    diagonal = gathered[..., 4 * factors + 3 * sets:].reshape(lead + (3, sets))
+    det = np.multiply(first_row, adjugate[..., :, 0], out=np.empty(lead + (sets, 3))).sum(axis=-1)
+    regular = np.abs(det) > 1e-9 * np.maximum(diagonal[..., 0, :] * diagonal[..., 1, :] * diagonal[..., 2, :], 1e-300)
+    return adjugate, np.where(regular, det, 1.0), regular
 
 
 def _cramer(adjugate: np.ndarray, safe: np.ndarray, regular: np.ndarray, rhs: np.ndarray) -> np.ndarray:
