@@ -7,8 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rcerrt_ros.planning.contact import (ContactModel, _common_count, _polygon_maximum, _ranges, classify_side,
-                                         nonzero_3d)
+from rcerrt_ros.planning.contact import ContactModel, _common_count, _polygon_maximum, _ranges, classify_side
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 from rcerrt_ros.planning.simulation import (Action, ActionType, ForwardSimulator, Outcome, StopReason, _active_sets,
                                             _adjugates, _cramer, _principal_entries)
@@ -234,12 +233,18 @@ def test_sparse_pair_queries_equal_their_dense_forms(model):
     configs = _configs_near_contact(model)
     dist_a, along_a, dist_b, along_b = model.pair_distances(configs)
     for dist, along, lengths in ((dist_a, along_a, model.world_edge_length), (dist_b, along_b, model.robot_edge_length)):
-        dense = model.touching(dist, along, lengths)
-        assert dense.any()
-        for got, expected in zip(nonzero_3d(dense), np.nonzero(dense)):
-            np.testing.assert_array_equal(got, expected)
-        for got, expected in zip(model.touching_pairs(dist, along, lengths), np.nonzero(dense)):
-            np.testing.assert_array_equal(got, expected)
+        assert model.touching(dist, along, lengths).any()
+    values = model.pair_values(configs)
+    dense = model.touching(values[:, :model.pair_count], values[:, model.pair_count:], model.pair_edge_length)
+    for got, expected in zip(model.touching_pairs(values), np.nonzero(dense)):
+        np.testing.assert_array_equal(got, expected)
+    for got, expected in zip(model.split_kinds(*model.touching_pairs(values)),
+                             (np.nonzero(model.touching(dist_a, along_a, model.world_edge_length)),
+                              np.nonzero(model.touching(dist_b, along_b, model.robot_edge_length)))):
+        for got_index, expected_index in zip(got, expected):
+            np.testing.assert_array_equal(got_index, expected_index)
+    for got, expected in zip(model.split_pairs(values), (dist_a, along_a, dist_b, along_b)):
+        np.testing.assert_array_equal(got, expected)
 
 
 def test_closed_form_three_by_three_solves_match_numpy():
@@ -279,15 +284,14 @@ def test_adjugates_of_principal_submatrices_equal_those_of_the_gathered_submatri
 
 def test_packed_contacts_of_a_subset_equal_a_fresh_packing(model, simulator):
     configs = _configs_near_contact(model)
-    pairs = model.pair_distances(configs)
+    values = model.pair_values(configs)
     everyone = np.arange(len(configs))
-    packed = simulator._constraints(configs, pairs)
+    packed = simulator._constraints(configs, values)
     for subset in (everyone[::2], everyone[-5:], everyone[[3]], everyone):
         got_contacts, got = simulator._packed_subset(everyone, packed, subset)
-        expected_contacts, expected = simulator._constraints(configs[subset], tuple(p[subset] for p in pairs))
-        for got_kind, expected_kind in zip(got_contacts, expected_contacts):
-            for a, b in zip(got_kind, expected_kind):
-                np.testing.assert_array_equal(a, b)
+        expected_contacts, expected = simulator._constraints(configs[subset], values[subset])
+        for a, b in zip(got_contacts, expected_contacts):
+            np.testing.assert_array_equal(a, b)
         assert (got is None) == (expected is None)
         if expected is not None:
             for name in ('jac', 'gaps', 'active', 'particle', 'slot', 'kind_b', 'vertex', 'edge', 'shape'):
@@ -307,7 +311,7 @@ def test_rotation_allowance_follows_the_clearance_of_the_closest_pair(model, sim
     expected = np.clip(np.sqrt(4.0 * np.clip(clearance, 0.0, 1.0) / radius),
                        simulator.max_rotation_step, simulator.max_free_rotation_step)
     expected = np.where(clearance <= 2.0 * model.tolerance, simulator.max_rotation_step, expected)
-    allowance = simulator._rotation_allowance(pairs)
+    allowance = simulator._rotation_allowance(model.pair_values(configs))
     np.testing.assert_array_equal(allowance, expected)
     assert (allowance == simulator.max_rotation_step).any() and (allowance == simulator.max_free_rotation_step).any()
     assert ((allowance > simulator.max_rotation_step) & (allowance < simulator.max_free_rotation_step)).any()

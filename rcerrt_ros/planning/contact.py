@@ -130,46 +130,73 @@ class ContactModel:
         self._world_offset_tangent = np.sum(self.world_edge_start * self.world_edge_tangent, axis=1)
         self._robot_offset_normal = np.sum(self.robot_edge_start * self.robot_edge_normal, axis=1)
         self._robot_offset_tangent = np.sum(self.robot_edge_start * self.robot_edge_tangent, axis=1)
-        self._pair_basis, self._pair_slices = self._pair_distance_basis()
+        #: Pairs of both kinds, in one flat numbering: pair ``j < Vr * Ew`` is gripper vertex
+        #: ``j // Ew`` against world edge ``j % Ew``, the others world vertex ``(j - Vr * Ew) // Er``
+        #: against gripper edge ``(j - Vr * Ew) % Er`` (see :meth:`pair_values`).
+        self.pair_count_a = len(self.robot_vertices) * len(self.world_edge_start)
+        self.pair_count = self.pair_count_a + len(self.world_vertices) * len(self.robot_edge_start)
+        #: ``(pair_count,)`` the length of each pair's edge.
+        self.pair_edge_length = np.concatenate([np.tile(self.world_edge_length, len(self.robot_vertices)),
+                                                np.tile(self.robot_edge_length, len(self.world_vertices))])
+        self._pair_basis = self._pair_distance_basis()
 
     # ------------------------------------------------------------------ pair geometry
-    def _pair_distance_basis(self) -> tuple[np.ndarray, list[tuple[slice, tuple[int, int]]]]:
+    def _pair_distance_basis(self) -> np.ndarray:
         """Every pair quantity as a linear form in ``(x, y, c, s, c x, s y, s x, c y, 1)`` of a configuration.
 
         A gripper vertex ``r`` is at ``t + R r`` in the world, so its distance along a world edge
         direction ``n`` (offset ``o``) is ``x n_x + y n_y + c (r . n) + s (r x n) - o``. A world
         vertex ``w`` is at ``R^T (w - t)`` in the gripper frame: its distance along a gripper
         edge direction ``m`` is ``c (w . m) + s (w x m) - c x m_x - s y m_x + s x m_y - c y m_y - o``.
-        The four arrays of :meth:`pair_distances` are then one ``(P, 9) @ (9, N)`` product.
+        The columns of :meth:`pair_values` are then one ``(P, 9) @ (9, 2 N)`` product: the distances
+        of both kinds (along the edge normals), then their along-edge coordinates (along the tangents).
         """
-        blocks, slices, offset = [], [], 0
-
-        def add(block: np.ndarray) -> None:
-            nonlocal offset
-            rows, cols = block.shape[1:]
-            blocks.append(block.reshape(9, -1))
-            slices.append((slice(offset, offset + rows * cols), (rows, cols)))
-            offset += rows * cols
-
         r = self.robot_vertices[:, None, :]
+        gripper_vertex = []
         for direction, off in ((self.world_edge_normal, self._world_offset_normal),
                                (self.world_edge_tangent, self._world_offset_tangent)):
             d = np.broadcast_to(direction[None, :, :], (len(self.robot_vertices),) + direction.shape)
             zero = np.zeros(d.shape[:2])
-            add(np.stack([d[..., 0], d[..., 1],
-                          r[..., 0] * d[..., 0] + r[..., 1] * d[..., 1],
-                          r[..., 0] * d[..., 1] - r[..., 1] * d[..., 0],
-                          zero, zero, zero, zero, zero - off[None, :]]))
+            gripper_vertex.append(np.stack([d[..., 0], d[..., 1],
+                                            r[..., 0] * d[..., 0] + r[..., 1] * d[..., 1],
+                                            r[..., 0] * d[..., 1] - r[..., 1] * d[..., 0],
+                                            zero, zero, zero, zero, zero - off[None, :]]).reshape(9, -1))
         w = self.world_vertices[:, None, :]
+        world_vertex = []
         for direction, off in ((self.robot_edge_normal, self._robot_offset_normal),
                                (self.robot_edge_tangent, self._robot_offset_tangent)):
             d = np.broadcast_to(direction[None, :, :], (len(self.world_vertices),) + direction.shape)
             zero = np.zeros(d.shape[:2])
-            add(np.stack([zero, zero,
-                          w[..., 0] * d[..., 0] + w[..., 1] * d[..., 1],
-                          w[..., 1] * d[..., 0] - w[..., 0] * d[..., 1],
-                          -d[..., 0], -d[..., 0], d[..., 1], -d[..., 1], zero - off[None, :]]))
-        return np.ascontiguousarray(np.concatenate(blocks, axis=1)), slices
+            world_vertex.append(np.stack([zero, zero,
+                                          w[..., 0] * d[..., 0] + w[..., 1] * d[..., 1],
+                                          w[..., 1] * d[..., 0] - w[..., 0] * d[..., 1],
+                                          -d[..., 0], -d[..., 0], d[..., 1], -d[..., 1],
+                                          zero - off[None, :]]).reshape(9, -1))
+        blocks = [gripper_vertex[0], world_vertex[0], gripper_vertex[1], world_vertex[1]]
+        return np.ascontiguousarray(np.concatenate(blocks, axis=1))
+
+    def pair_values(self, configs: np.ndarray) -> np.ndarray:
+        """Signed distances and along-edge coordinates of every vertex-edge pair, as one array.
+
+        Args:
+            configs: ``(P, 3)`` configurations.
+
+        Returns:
+            ``(P, 2 N)`` (``N`` = :attr:`pair_count`): column ``j < N`` is the signed distance of pair
+            ``j`` from its edge's line, column ``N + j`` the vertex's coordinate along the edge.
+        """
+        configs = np.asarray(configs, dtype=float)
+        x, y = configs[:, 0], configs[:, 1]
+        c, s = np.cos(configs[:, 2]), np.sin(configs[:, 2])
+        return np.stack([x, y, c, s, c * x, s * y, s * x, c * y, np.ones_like(x)], axis=1) @ self._pair_basis
+
+    def split_pairs(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`pair_values` ``(P, 2 N)`` as the views ``(dist_a, along_a, dist_b, along_b)`` of :meth:`pair_distances`."""
+        count, total, split = len(values), self.pair_count, self.pair_count_a
+        shape_a = (count, len(self.robot_vertices), len(self.world_edge_start))
+        shape_b = (count, len(self.world_vertices), len(self.robot_edge_start))
+        return (values[:, :split].reshape(shape_a), values[:, total:total + split].reshape(shape_a),
+                values[:, split:total].reshape(shape_b), values[:, total + split:].reshape(shape_b))
 
     def pair_distances(self, configs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Signed distances and along-edge coordinates of every vertex-edge pair.
@@ -180,14 +207,9 @@ class ContactModel:
         Returns:
             ``(dist_a, along_a, dist_b, along_b)``: ``(P, Vr, Ew)`` for gripper vertices against
             world edges and ``(P, Vw, Er)`` for world vertices against gripper edges (views of
-            one array).
+            one :meth:`pair_values` array).
         """
-        configs = np.asarray(configs, dtype=float)
-        x, y = configs[:, 0], configs[:, 1]
-        c, s = np.cos(configs[:, 2]), np.sin(configs[:, 2])
-        values = np.stack([x, y, c, s, c * x, s * y, s * x, c * y, np.ones_like(x)], axis=1) @ self._pair_basis
-        count = len(configs)
-        return tuple(values[:, part].reshape((count,) + shape) for part, shape in self._pair_slices)
+        return self.split_pairs(self.pair_values(configs))
 
     def touching(self, dist: np.ndarray, along: np.ndarray, lengths: np.ndarray) -> np.ndarray:
         """Pairs whose vertex lies on the edge within the tolerance, or slightly beneath it.
@@ -198,22 +220,46 @@ class ContactModel:
         tol = self.tolerance
         return (dist <= tol) & (dist >= -self.depth_limit) & (along >= -tol) & (along <= lengths + tol)
 
-    def touching_pairs(self, dist: np.ndarray, along: np.ndarray,
-                       lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The indices of :meth:`touching` pairs, as ``np.nonzero`` gives them, found without the full mask.
+    def touching_pairs(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The :meth:`touching` pairs of both kinds, found without the full mask.
 
         Only pairs close to an edge's line are gathered and checked along the edge (a few of thousands).
+
+        Args:
+            values: ``(P, 2 N)`` :meth:`pair_values`.
+
+        Returns:
+            The particles and flat pair numbers (see :attr:`pair_count`) of the touching pairs, ordered
+            by particle, then pair (as ``np.nonzero`` of the ``(P, N)`` mask gives them).
         """
-        pair = nonzero_3d((dist <= self.tolerance) & (dist >= -self.depth_limit))
-        within = self.touching(dist[pair], along[pair], lengths[pair[2]]).nonzero()[0]
-        return pair[0][within], pair[1][within], pair[2][within]
+        total = self.pair_count
+        dist = values[:, :total]
+        particle, pair = np.divmod(np.flatnonzero((dist <= self.tolerance) & (dist >= -self.depth_limit)), total)
+        within = self.touching(values[particle, pair], values[particle, pair + total],
+                               self.pair_edge_length[pair]).nonzero()[0]
+        return particle[within], pair[within]
+
+    def split_kinds(self, particle: np.ndarray, pair: np.ndarray
+                    ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Flat pairs as ``(particle, gripper vertex, world edge)`` and ``(particle, world vertex, gripper edge)``
+        index lists, each in the order given."""
+        kind_b = pair >= self.pair_count_a
+        kind_a = ~kind_b
+        vertex_a, edge_a = np.divmod(pair[kind_a], len(self.world_edge_start))
+        vertex_b, edge_b = np.divmod(pair[kind_b] - self.pair_count_a, len(self.robot_edge_start))
+        return (particle[kind_a], vertex_a, edge_a), (particle[kind_b], vertex_b, edge_b)
 
     def penetration(self, dist_a: np.ndarray, dist_b: np.ndarray) -> np.ndarray:
-        """Deepest penetration per particle [m] of a vertex inside a convex polygon."""
+        """Deepest penetration per particle [m] of a vertex inside a convex polygon (see :meth:`values_penetration`)."""
         inside_world = _polygon_maximum(dist_a, self._world_stride, self._world_starts)
         inside_robot = _polygon_maximum(dist_b, self._robot_stride, self._robot_starts)
         depth = -np.minimum(inside_world.min(axis=(1, 2)), inside_robot.min(axis=(1, 2)))
         return np.maximum(depth, 0.0)
+
+    def values_penetration(self, values: np.ndarray) -> np.ndarray:
+        """:meth:`penetration` from :meth:`pair_values` ``(P, 2 N)``."""
+        dist_a, _, dist_b, _ = self.split_pairs(values)
+        return self.penetration(dist_a, dist_b)
 
     def separation(self, configs: np.ndarray) -> np.ndarray:
         """Separating-axis distance of every (gripper shape, world body) pair.
@@ -235,27 +281,29 @@ class ContactModel:
         return (self.separation(configs) < -margin).any(axis=(1, 2))
 
     # ------------------------------------------------------------------ contact state
-    def summarize(self, configs: np.ndarray, pairs: tuple[np.ndarray, ...] | None = None,
+    def summarize(self, configs: np.ndarray, values: np.ndarray | None = None,
                   with_penetration: bool = True) -> ContactSummary:
         """Contact state bits, per-surface normals and (optionally, else zeros) penetration of each configuration.
 
         Args:
             configs: ``(P, 3)`` configurations.
-            pairs: Their :meth:`pair_distances`, when already known.
+            values: Their :meth:`pair_values`, when already known.
             with_penetration: Also compute the deepest penetration (else zeros).
         """
-        dist_a, along_a, dist_b, along_b = pairs if pairs is not None else self.pair_distances(configs)
+        if values is None:
+            values = self.pair_values(configs)
         count = configs.shape[0]
         bits = np.zeros((count, len(self.robot_surfaces), len(self.world_surfaces)), dtype=bool)
         normals = np.zeros((count, len(self.robot_surfaces), 2))
-        p, v, e = self.touching_pairs(dist_a, along_a, self.world_edge_length)
+        gripper_vertex, world_vertex = self.split_kinds(*self.touching_pairs(values))
+        p, v, e = gripper_vertex
         if p.size:
             normal_world = self.world_edge_normal[e]
             normal_gripper = rotate_vectors(-configs[p, 2], normal_world)
             robot = self._robot_surface(self.robot_vertex_shape[v], normal_gripper)
             bits[p, robot, self.world_edge_surface[e]] = True
             np.add.at(normals, (p, robot), normal_gripper)
-        p, w, e = self.touching_pairs(dist_b, along_b, self.robot_edge_length)
+        p, w, e = world_vertex
         if p.size:
             normal_gripper = -self.robot_edge_normal[e]
             normal_world = rotate_vectors(configs[p, 2], normal_gripper)
@@ -265,7 +313,7 @@ class ContactModel:
             robot = self._robot_surface(self.robot_edge_shape[e], normal_gripper)
             bits[p, robot, self.world_edge_surface[world_edge]] = True
             np.add.at(normals, (p, robot), normal_gripper)
-        depth = self.penetration(dist_a, dist_b) if with_penetration else np.zeros(count)
+        depth = self.values_penetration(values) if with_penetration else np.zeros(count)
         return ContactSummary(bits, normals, depth)
 
     def side_surfaces(self, sensor_index: int, normal_gripper: np.ndarray) -> np.ndarray:
@@ -335,14 +383,6 @@ class ContactModel:
     def describe_pairs(self, bits: np.ndarray) -> list[tuple[str, str]]:
         """The (robot surface, world surface) names set in one particle's bit matrix."""
         return [(self.robot_surfaces[r], self.world_surfaces[w]) for r, w in zip(*bits.nonzero())]
-
-
-def nonzero_3d(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``np.nonzero`` of a 3-D boolean array, in the same order, several times faster on small arrays."""
-    flat = np.flatnonzero(mask)
-    first, rest = np.divmod(flat, mask.shape[1] * mask.shape[2])
-    second, third = np.divmod(rest, mask.shape[2])
-    return first, second, third
 
 
 def _common_count(ranges: list[tuple[int, int]]) -> int | None:

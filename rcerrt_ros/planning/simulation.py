@@ -28,7 +28,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from rcerrt_ros.planning.contact import ContactModel, nonzero_3d
+from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.geometry import rotate_vectors
 
 
@@ -277,10 +277,10 @@ class ForwardSimulator:
         reason = np.full(count, StopReason.LENGTH_REACHED, dtype=int)
         running = np.linalg.norm(command * self._metric, axis=1) > 1e-12
 
-        pairs = model.pair_distances(configs)
+        values = model.pair_values(configs)
         # The touching pairs at the end of one sub-step are those at the start of the next one:
         # packed once, for the pad forces there and the projection here (while no particle stops).
-        packed_for, packed = np.arange(count), self._constraints(configs, pairs)
+        packed_for, packed = np.arange(count), self._constraints(configs, values)
         # The first projection of a sub-step is solved with the pad forces before it, in one batch.
         speculative = None
         if start_sensed is None:
@@ -292,7 +292,7 @@ class ForwardSimulator:
             end_forces = np.zeros((count, len(model.sensor_surface_ids), 2))
             still = (~running).nonzero()[0]
             if still.size:
-                end_forces[still] = self.pad_forces(configs[still], tuple(p[still] for p in pairs), command[still])
+                end_forces[still] = self.pad_forces(configs[still], values[still], command[still])
         start_sensed = np.broadcast_to(start_sensed, (count, len(model.robot_surfaces)))
         end_sensed = start_sensed.copy()
         finished_bits = np.zeros((count,) + model.bits_shape, dtype=bool) if stop_early is not None else None
@@ -306,11 +306,11 @@ class ForwardSimulator:
             if self.interrupt is not None and self.interrupt.is_set():
                 raise SimulationInterrupted
             everyone = index.size == count
-            sub_pairs = pairs if everyone else tuple(p[index] for p in pairs)
+            sub_values = values if everyone else values[index]
             sub_configs = configs if everyone else configs[index]
-            allowance = self._rotation_allowance(sub_pairs)
+            allowance = self._rotation_allowance(sub_values)
             fraction = remaining[index].copy()
-            touch, rows = (self._constraints(sub_configs, sub_pairs) if packed_for is None
+            touch, rows = (self._constraints(sub_configs, sub_values) if packed_for is None
                            else self._packed_subset(packed_for, packed, index))
             first = self._speculative_step(speculative, packed_for, index, rows)
             packed_for = speculative = None
@@ -323,38 +323,36 @@ class ForwardSimulator:
                 step = self._project(sub_configs, command[index] * fraction[:, None], rows)
                 rotation = np.abs(step[:, 2])
                 step *= np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12), 1.0)[:, None]
-            end_pairs = model.pair_distances(sub_configs + step)
-            hit = self._first_hit(sub_pairs, end_pairs, touch)
+            end_values = model.pair_values(sub_configs + step)
+            hit = self._first_hit(sub_values, end_values, touch)
             moved = step * hit[:, None]
             new_configs = sub_configs + moved
             if (hit < 1.0).any():
                 if (np.abs(step[:, 2]) > LINEAR_ROTATION).any():
-                    end_pairs = model.pair_distances(new_configs)
+                    end_values = model.pair_values(new_configs)
                 else:
                     # Distances are linear in a translation: interpolate instead of recomputing.
-                    weight = hit[:, None, None]
-                    end_pairs = tuple(p0 + weight * (p1 - p0) for p0, p1 in zip(sub_pairs, end_pairs))
+                    end_values = sub_values + hit[:, None] * (end_values - sub_values)
             if (np.abs(step[:, 2]) > LINEAR_ROTATION).any():
                 planned = np.linalg.norm(moved * self._metric, axis=1)
-                moved, new_configs, end_pairs, depth[index] = self._backtrack(sub_configs, moved, sub_pairs,
-                                                                              end_pairs, depth[index])
+                moved, new_configs, end_values, depth[index] = self._backtrack(sub_configs, moved, sub_values,
+                                                                               end_values, depth[index])
                 # A halved step consumed only its share of the command.
                 hit = hit * np.where(planned > 1e-12, np.linalg.norm(moved * self._metric, axis=1)
                                      / np.maximum(planned, 1e-12), 1.0)
             else:
                 depth[index] = np.nan
             if everyone:
-                configs, pairs = new_configs, end_pairs
+                configs, values = new_configs, end_values
             else:
                 configs[index] = new_configs
-                for full, part in zip(pairs, end_pairs):
-                    full[index] = part
+                values[index] = end_values
             remaining[index] = np.maximum(remaining[index] - fraction * hit, 0.0)
             travel[index] += np.linalg.norm(moved * self._metric, axis=1)
 
             done = remaining[index] <= 1e-9
             if action.type != ActionType.CONNECT:
-                packed_for, packed = index, self._constraints(new_configs, end_pairs)
+                packed_for, packed = index, self._constraints(new_configs, end_values)
                 forces, speculative = self._pad_forces(new_configs, packed[1], command[index],
                                                        project=remaining[index])
                 sensed = self.sensed_from_forces(forces)
@@ -370,10 +368,10 @@ class ForwardSimulator:
             running[index[done]] = False
             if stop_early is not None and done.any():
                 ended = index[done]
-                ended_pairs = tuple(p[done] for p in end_pairs)
-                finished_bits[ended] = model.summarize(configs[ended], ended_pairs, with_penetration=False).bits
+                ended_values = end_values[done]
+                finished_bits[ended] = model.summarize(configs[ended], ended_values, with_penetration=False).bits
                 if action.type == ActionType.CONNECT:
-                    forces = self.pad_forces(configs[ended], ended_pairs, command[ended])
+                    forces = self.pad_forces(configs[ended], ended_values, command[ended])
                     end_forces[ended] = forces
                     end_sensed[ended] = self.sensed_from_forces(forces)
                 finished = ~running
@@ -385,25 +383,30 @@ class ForwardSimulator:
 
         unknown = np.isnan(depth).nonzero()[0]
         if unknown.size:
-            depth[unknown] = model.penetration(pairs[0][unknown], pairs[2][unknown])
+            depth[unknown] = model.values_penetration(values[unknown])
         penetration = depth
-        final = model.summarize(configs, pairs, with_penetration=False)
+        final = model.summarize(configs, values, with_penetration=False)
         if action.type == ActionType.CONNECT:
-            end_forces = self.pad_forces(configs, pairs, command)
+            end_forces = self.pad_forces(configs, values, command)
             end_sensed = self.sensed_from_forces(end_forces)
         return Outcome(configs, final.bits, final.normals, end_sensed, travel, reason, penetration, end_forces)
 
-    def pad_forces(self, configs: np.ndarray, pairs: tuple[np.ndarray, ...], command: np.ndarray) -> np.ndarray:
+    def pad_forces(self, configs: np.ndarray, values: np.ndarray, command: np.ndarray) -> np.ndarray:
         """Quasi-static force [N] on every sensor pad while pushing along ``command``.
 
         The damper tracking the commanded twist at ``speed`` pushes with ``damping`` times the part
         of the commanded velocity the contacts take away; a contact's share is its impulse in the
         velocity-level projection (gaps ignored).
 
+        Args:
+            configs: ``(P, 3)`` configurations.
+            values: Their :meth:`ContactModel.pair_values`.
+            command: ``(P, 3)`` commanded motions.
+
         Returns:
             ``(P, S, 2)`` net force per sensor, gripper frame.
         """
-        return self._pad_forces(configs, self._constraints(configs, pairs)[1], command)[0]
+        return self._pad_forces(configs, self._constraints(configs, values)[1], command)[0]
 
     def _pad_forces(self, configs: np.ndarray, rows: '_Constraints | None', command: np.ndarray,
                     project: np.ndarray | None = None
@@ -473,9 +476,8 @@ class ForwardSimulator:
                 sensed[loaded, model.side_surfaces(index, direction)] = True
         return sensed
 
-    def _backtrack(self, configs: np.ndarray, moved: np.ndarray, start_pairs: tuple[np.ndarray, ...],
-                   pairs: tuple[np.ndarray, ...], start_depth: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...], np.ndarray]:
+    def _backtrack(self, configs: np.ndarray, moved: np.ndarray, start_values: np.ndarray, values: np.ndarray,
+                   start_depth: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Halve large rotating steps that ended deeper than they started (the chord sweep missed an arc).
 
         Every step rotating by more than ``LINEAR_ROTATION`` is checked. A particle that started
@@ -484,11 +486,11 @@ class ForwardSimulator:
 
         Args:
             configs: ``(P, 3)`` start configurations; ``moved`` ``(P, 3)`` the steps.
-            start_pairs: Pair distances at ``configs``; ``pairs`` at ``configs + moved``.
+            start_values: :meth:`ContactModel.pair_values` at ``configs``; ``values`` at ``configs + moved``.
             start_depth: ``(P,)`` penetration at ``configs`` where known, NaN where not.
 
         Returns:
-            The corrected steps, end configurations, pair distances and penetration at the end (NaN
+            The corrected steps, end configurations, pair values and penetration at the end (NaN
             for the steps that were not checked).
         """
         model = self.model
@@ -498,13 +500,13 @@ class ForwardSimulator:
         unknown = np.isnan(limit)
         if unknown.any():
             rows = candidates[unknown]
-            limit[unknown] = model.penetration(start_pairs[0][rows], start_pairs[2][rows])
+            limit[unknown] = model.values_penetration(start_values[rows])
         limit = np.maximum(limit, 0.0) + model.tolerance
         copied = False
         for _ in range(8):
             if candidates.size == 0:
                 break
-            depth = model.penetration(pairs[0][candidates], pairs[2][candidates])
+            depth = model.values_penetration(values[candidates])
             end_depth[candidates] = depth
             deeper = depth > limit
             candidates, limit = candidates[deeper], limit[deeper]
@@ -512,13 +514,12 @@ class ForwardSimulator:
                 break
             if not copied:
                 # Copies only when some step is halved (most sub-steps keep every step).
-                pairs, moved, copied = tuple(p.copy() for p in pairs), moved.copy(), True
+                values, moved, copied = values.copy(), moved.copy(), True
             moved[candidates] *= 0.5
-            for full, part in zip(pairs, model.pair_distances(configs[candidates] + moved[candidates])):
-                full[candidates] = part
+            values[candidates] = model.pair_values(configs[candidates] + moved[candidates])
         else:
             end_depth[candidates] = np.nan
-        return moved, configs + moved, pairs, end_depth
+        return moved, configs + moved, values, end_depth
 
     @staticmethod
     def _packed_subset(packed_for: np.ndarray, packed: tuple[tuple[np.ndarray, np.ndarray], '_Constraints | None'],
@@ -531,12 +532,9 @@ class ForwardSimulator:
         positions = np.searchsorted(packed_for, index)
         renumber = np.full(len(packed_for), -1)
         renumber[positions] = np.arange(len(index))
-        touch = []
-        for particle, vertex, edge in contacts:
-            particle = renumber[particle]
-            kept = (particle >= 0).nonzero()[0]
-            touch.append((particle[kept], vertex[kept], edge[kept]))
-        touch = tuple(touch)
+        particle = renumber[contacts[0]]
+        kept = (particle >= 0).nonzero()[0]
+        touch = (particle[kept], contacts[1][kept])
         if rows is None:
             return touch, None
         particle = renumber[rows.particle]
@@ -550,25 +548,28 @@ class ForwardSimulator:
                                    rows.active[positions, :slots], particle[keep], slot, rows.kind_b[keep],
                                    rows.vertex[keep], rows.edge[keep], rows.shape[keep], factor)
 
-    def _rotation_allowance(self, pairs: tuple[np.ndarray, ...]) -> np.ndarray:
+    def _rotation_allowance(self, values: np.ndarray) -> np.ndarray:
         """Largest rotation per sub-step [rad] for each particle, from its clearance.
 
         The sweep treats vertex paths as straight chords; an arc of radius ``r`` turned by ``a``
         bulges ``r a^2 / 8`` beyond its chord. Allowing at most half the clearance keeps the sweep
         conservative far from obstacles, where large rotation steps are then safe, and falls back to
         ``max_rotation_step`` near and in contact.
+
+        Args:
+            values: ``(P, 2 N)`` :meth:`ContactModel.pair_values`.
         """
         model = self.model
         # Clearances beyond ``far`` all allow the largest step: only pairs closer than that are gathered.
         far = self._robot_radius * self.max_free_rotation_step ** 2 / 4.0 * (1.0 + 1e-9)
-        clearance = np.full(pairs[0].shape[0], far)
-        for dist, along, lengths in ((pairs[0], pairs[1], model.world_edge_length),
-                                     (pairs[2], pairs[3], model.robot_edge_length)):
-            pair = nonzero_3d((dist < far) & (dist > -model.depth_limit))
-            if pair[0].size:
-                gathered = along[pair]
-                within = (gathered >= 0.0) & (gathered <= lengths[pair[2]])
-                np.minimum.at(clearance, pair[0][within], dist[pair][within])
+        clearance = np.full(len(values), far)
+        total = model.pair_count
+        dist = values[:, :total]
+        particle, pair = np.divmod(np.flatnonzero((dist < far) & (dist > -model.depth_limit)), total)
+        if particle.size:
+            gathered = values[particle, pair + total]
+            within = ((gathered >= 0.0) & (gathered <= model.pair_edge_length[pair])).nonzero()[0]
+            np.minimum.at(clearance, particle[within], values[particle[within], pair[within]])
         allowed = np.clip(np.sqrt(4.0 * np.clip(clearance, 0.0, 1.0) / self._robot_radius),
                           self.max_rotation_step, self.max_free_rotation_step)
         # Near and in contact the step is bounded; the second-order projection keeps touching
@@ -576,20 +577,23 @@ class ForwardSimulator:
         return np.where(clearance <= 2.0 * model.tolerance, self.max_rotation_step, allowed)
 
     def _constraints(self, configs: np.ndarray,
-                     pairs: tuple[np.ndarray, ...]) -> tuple[tuple[np.ndarray, np.ndarray], '_Constraints | None']:
+                     values: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray], '_Constraints | None']:
         """The touching pairs of each particle as solver rows (None when nothing touches).
 
+        Args:
+            configs: ``(P, 3)`` configurations.
+            values: Their :meth:`ContactModel.pair_values`.
+
         Returns:
-            The touching pairs of both kinds (:meth:`ContactModel.touching_pairs`: gripper vertex
-            on a world edge, world vertex on a gripper edge) and the packed constraints.
+            The touching pairs (:meth:`ContactModel.touching_pairs`: particles and flat pair numbers)
+            and the packed constraints.
         """
         model = self.model
-        dist_a, along_a, dist_b, along_b = pairs
-        contacts = (model.touching_pairs(dist_a, along_a, model.world_edge_length),
-                    model.touching_pairs(dist_b, along_b, model.robot_edge_length))
-        (p_a, v_a, e_a), (p_b, w_b, e_b) = contacts
-        if p_a.size + p_b.size == 0:
+        contacts = model.touching_pairs(values)
+        if contacts[0].size == 0:
             return contacts, None
+        (p_a, v_a, e_a), (p_b, w_b, e_b) = model.split_kinds(*contacts)
+        dist_a, _, dist_b, _ = model.split_pairs(values)
 
         # Contact A: gripper vertex on a world edge; contact B: world vertex on a gripper edge.
         # Rows [normal_x, normal_y, lever x normal] are written in place, A rows first.
@@ -818,8 +822,7 @@ class ForwardSimulator:
         step = np.stack([step_x, step_y, step_t], axis=1)
         return (step, impulse) if with_impulse else step
 
-    def _first_hit(self, start: tuple[np.ndarray, ...], end: tuple[np.ndarray, ...],
-                   contacts: tuple[tuple[np.ndarray, ...], ...]) -> np.ndarray:
+    def _first_hit(self, start: np.ndarray, end: np.ndarray, contacts: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
         """Fraction of the step at which the contact set first changes.
 
         A pair that is not touching changes when its vertex crosses the edge within its extent (the
@@ -827,33 +830,36 @@ class ForwardSimulator:
         vertex slides past an end of the edge or lifts off (the step ends just beyond). Only the
         pairs that cross the edge's line and the touching pairs (``contacts``, as
         :meth:`ContactModel.touching_pairs` gives them at the start) are gathered: a few of thousands.
+
+        Args:
+            start: ``(P, 2 N)`` :meth:`ContactModel.pair_values` at the start of the step; ``end`` at its end.
+            contacts: The touching pairs at the start.
         """
         model = self.model
         tol = model.tolerance
         level = tol / 2.0
-        hit = np.ones(start[0].shape[0])
-        for (dist0, along0, dist1, along1, touching, lengths) in (
-                (start[0], start[1], end[0], end[1], contacts[0], model.world_edge_length),
-                (start[2], start[3], end[2], end[3], contacts[1], model.robot_edge_length)):
-            pair = nonzero_3d((dist1 < level) & (dist0 > level))
-            if pair[0].size:
-                d0, a0 = dist0[pair], along0[pair]
-                length = lengths[pair[2]]
-                fraction = (d0 - level) / (d0 - dist1[pair])
-                along = a0 + fraction * (along1[pair] - a0)
-                # A pair touching at the start does not cross.
-                within = (along >= -tol) & (along <= length + tol) & ~model.touching(d0, a0, length)
-                np.minimum.at(hit, pair[0][within], np.clip(fraction[within], 0.0, 1.0))
-            if touching[0].size == 0:
-                continue
-            pair = touching
-            a0, a1, d0, d1 = along0[pair], along1[pair], dist0[pair], dist1[pair]
-            length = lengths[pair[2]]
-            for mask, fraction in ((a1 < -tol, lambda m: (-1.5 * tol - a0[m]) / (a1[m] - a0[m])),
-                                   (a1 > length + tol, lambda m: (length[m] + 1.5 * tol - a0[m]) / (a1[m] - a0[m])),
-                                   (d1 > tol, lambda m: (1.5 * tol - d0[m]) / (d1[m] - d0[m]))):
-                if mask.any():
-                    np.minimum.at(hit, pair[0][mask], np.clip(fraction(mask), 0.0, 1.0))
+        total = model.pair_count
+        hit = np.ones(len(start))
+        particle, pair = np.divmod(np.flatnonzero((end[:, :total] < level) & (start[:, :total] > level)), total)
+        if particle.size:
+            d0, a0 = start[particle, pair], start[particle, pair + total]
+            length = model.pair_edge_length[pair]
+            fraction = (d0 - level) / (d0 - end[particle, pair])
+            along = a0 + fraction * (end[particle, pair + total] - a0)
+            # A pair touching at the start does not cross.
+            within = (along >= -tol) & (along <= length + tol) & ~model.touching(d0, a0, length)
+            np.minimum.at(hit, particle[within], np.clip(fraction[within], 0.0, 1.0))
+        particle, pair = contacts
+        if particle.size == 0:
+            return hit
+        a0, a1 = start[particle, pair + total], end[particle, pair + total]
+        d0, d1 = start[particle, pair], end[particle, pair]
+        length = model.pair_edge_length[pair]
+        for mask, fraction in ((a1 < -tol, lambda m: (-1.5 * tol - a0[m]) / (a1[m] - a0[m])),
+                               (a1 > length + tol, lambda m: (length[m] + 1.5 * tol - a0[m]) / (a1[m] - a0[m])),
+                               (d1 > tol, lambda m: (1.5 * tol - d0[m]) / (d1[m] - d0[m]))):
+            if mask.any():
+                np.minimum.at(hit, particle[mask], np.clip(fraction(mask), 0.0, 1.0))
         return hit
 
 
