@@ -138,6 +138,13 @@ class ContactModel:
         #: ``(pair_count,)`` the length of each pair's edge.
         self.pair_edge_length = np.concatenate([np.tile(self.world_edge_length, len(self.robot_vertices)),
                                                 np.tile(self.robot_edge_length, len(self.world_vertices))])
+        #: ``(pair_count,)`` the vertex and the edge of each pair, numbered within its kind, and the
+        #: gripper shape it involves (the vertex's for gripper vertices, the edge's for world vertices).
+        vertex_a, edge_a = np.divmod(np.arange(self.pair_count_a), len(self.world_edge_start))
+        vertex_b, edge_b = np.divmod(np.arange(self.pair_count - self.pair_count_a), len(self.robot_edge_start))
+        self.pair_vertex = np.concatenate([vertex_a, vertex_b])
+        self.pair_edge = np.concatenate([edge_a, edge_b])
+        self.pair_shape = np.concatenate([self.robot_vertex_shape[vertex_a], self.robot_edge_shape[edge_b]])
         self._pair_basis = self._pair_distance_basis()
 
     # ------------------------------------------------------------------ pair geometry

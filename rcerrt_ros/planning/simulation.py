@@ -592,15 +592,19 @@ class ForwardSimulator:
         contacts = model.touching_pairs(values)
         if contacts[0].size == 0:
             return contacts, None
-        (p_a, v_a, e_a), (p_b, w_b, e_b) = model.split_kinds(*contacts)
-        dist_a, _, dist_b, _ = model.split_pairs(values)
-
         # Contact A: gripper vertex on a world edge; contact B: world vertex on a gripper edge.
-        # Rows [normal_x, normal_y, lever x normal] are written in place, A rows first.
-        count_a = p_a.size
+        # Rows [normal_x, normal_y, lever x normal] are written in place, A rows first (each kind in
+        # the order of the touching pairs).
+        kind_b = contacts[1] >= model.pair_count_a
+        by_kind = np.argsort(kind_b, kind='stable')
+        particle, pair, kind_b = contacts[0][by_kind], contacts[1][by_kind], kind_b[by_kind]
+        count_a = particle.size - int(np.count_nonzero(kind_b))
+        vertex, edge = model.pair_vertex[pair], model.pair_edge[pair]
+        p_a, v_a, e_a = particle[:count_a], vertex[:count_a], edge[:count_a]
+        p_b, w_b, e_b = particle[count_a:], vertex[count_a:], edge[count_a:]
         theta = configs[:, 2]
-        lever = np.empty((count_a + p_b.size, 2))
-        jacobian = np.empty((count_a + p_b.size, 3))
+        lever = np.empty((particle.size, 2))
+        jacobian = np.empty((particle.size, 3))
         local = model.robot_vertices[v_a]
         c, s = np.cos(theta[p_a]), np.sin(theta[p_a])
         lever[:count_a, 0] = c * local[:, 0] - s * local[:, 1]
@@ -613,19 +617,14 @@ class ForwardSimulator:
         lever[count_a:] = model.world_vertices[w_b] - configs[p_b, :2]
         jacobian[:, 2] = lever[:, 0] * jacobian[:, 1] - lever[:, 1] * jacobian[:, 0]
 
-        particle = np.concatenate([p_a, p_b])
-        gap = np.concatenate([dist_a[p_a, v_a, e_a], dist_b[p_b, w_b, e_b]])
-        kind_b = np.arange(particle.size) >= count_a
-        vertex = np.concatenate([v_a, w_b])
-        edge = np.concatenate([e_a, e_b])
+        gap = values[particle, pair]
 
         # Pack into (P, K) slots, deepest contacts first.
         order = np.lexsort((gap, particle))
         counts = np.bincount(particle, minlength=len(configs))
-        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        slot = np.arange(particle.size) - starts[particle[order]]
-        keep = order[slot < self.max_constraints]
-        slot = slot[slot < self.max_constraints]
+        slot = np.arange(particle.size) - (np.cumsum(counts) - counts)[particle[order]]
+        used = slot < self.max_constraints
+        keep, slot = order[used], slot[used]
         slots = int(slot.max()) + 1
         jac = np.zeros((len(configs), slots, 3))
         gaps = np.zeros((len(configs), slots))
@@ -633,9 +632,8 @@ class ForwardSimulator:
         jac[particle[keep], slot] = jacobian[keep]
         gaps[particle[keep], slot] = gap[keep]
         active[particle[keep], slot] = True
-        shape = np.concatenate([model.robot_vertex_shape[v_a], model.robot_edge_shape[e_b]])
         rows = _Constraints(jac, gaps, active, particle[keep], slot, kind_b[keep], vertex[keep], edge[keep],
-                            shape[keep])
+                            model.pair_shape[pair[keep]])
         return contacts, rows
 
     def _project(self, configs: np.ndarray, desired: np.ndarray, rows: '_Constraints | None',
