@@ -283,11 +283,19 @@ def test_adjugates_of_principal_submatrices_equal_those_of_the_gathered_submatri
 
 
 def test_packed_contacts_of_a_subset_equal_a_fresh_packing(model, simulator):
-    configs = _configs_near_contact(model)
+    # Also particles jammed against the east wall on the floor: four touching pairs each.
+    above = np.random.default_rng(0).normal([0.9, -1.0, 0.0], [0.01, 0.01, 0.01], (5, 3))
+    on_floor = simulator.simulate(above, Action(ActionType.GUARDED, np.array([0.0, -1.0, 0.0]))).configs
+    jammed = simulator.simulate(on_floor, Action(ActionType.SLIDE, np.array([1.0, -0.05, 0.0]))).configs
+    configs = np.concatenate([_configs_near_contact(model), jammed])
     values = model.pair_values(configs)
     everyone = np.arange(len(configs))
     packed = simulator._constraints(configs, values)
-    for subset in (everyone[::2], everyone[-5:], everyone[[3]], everyone):
+    simulator._rows_factor(packed[1])
+    fewer_slots = 0
+    rows_per_particle = np.bincount(packed[1].particle, minlength=len(configs))
+    few_rows = everyone[(rows_per_particle >= 2) & (rows_per_particle < rows_per_particle.max())]
+    for subset in (everyone[::2], everyone[-5:], everyone[[3]], few_rows, everyone):
         got_contacts, got = simulator._packed_subset(everyone, packed, subset)
         expected_contacts, expected = simulator._constraints(configs[subset], values[subset])
         for a, b in zip(got_contacts, expected_contacts):
@@ -296,6 +304,14 @@ def test_packed_contacts_of_a_subset_equal_a_fresh_packing(model, simulator):
         if expected is not None:
             for name in ('jac', 'gaps', 'active', 'particle', 'slot', 'kind_b', 'vertex', 'edge', 'shape'):
                 np.testing.assert_array_equal(getattr(got, name), getattr(expected, name), err_msg=name)
+            if expected.jac.shape[1] > 1:
+                # The subset's factor is gathered from the packing's, also when it has fewer slots.
+                fewer_slots += expected.jac.shape[1] < packed[1].jac.shape[1]
+                got_factor, expected_factor = got.factor, simulator._rows_factor(expected)
+                assert got_factor is not None and got_factor.slots == expected_factor.slots
+                for name in ('subsets', 'scaled', 'adjugate', 'safe', 'regular', 'set_active'):
+                    assert getattr(got_factor, name).tobytes() == getattr(expected_factor, name).tobytes(), name
+    assert fewer_slots
 
 
 def test_rotation_allowance_follows_the_clearance_of_the_closest_pair(model, simulator):

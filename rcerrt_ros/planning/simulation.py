@@ -157,6 +157,7 @@ class _Factor:
     alone (not from the command or the gaps), for every particle and candidate set.
 
     Attributes:
+        slots: The number of constraint slots.
         subsets: ``(M, 3)`` slot indices of the candidate sets, padded with the two dummy slots.
         scaled: ``(P, M, 3, 3)`` the sets' rows scaled by the inverse metric (dummy rows zero).
         adjugate: ``(P, M, 3, 3)`` adjugates of the sets' Gram matrices (identity-padded).
@@ -165,6 +166,7 @@ class _Factor:
         set_active: ``(P, M)`` whether every slot of the set holds a constraint.
     """
 
+    slots: int
     subsets: np.ndarray
     scaled: np.ndarray
     adjugate: np.ndarray
@@ -172,15 +174,25 @@ class _Factor:
     regular: np.ndarray
     set_active: np.ndarray
 
-    def take(self, index: np.ndarray) -> '_Factor':
-        """The factor of the particles ``index``."""
-        return _Factor(self.subsets, self.scaled[index], self.adjugate[index], self.safe[index],
-                       self.regular[index], self.set_active[index])
+    def take(self, index: np.ndarray, slots: int | None = None) -> '_Factor':
+        """The factor of the particles ``index``; with ``slots`` (at least 2), of their rows cut to that
+        many slots (every row beyond them inactive for these particles).
+
+        The candidate sets of fewer slots are among those of more, with the dummy slots renumbered,
+        and their Gram submatrices are the same: their parts are gathered, not computed again.
+        """
+        if slots is None or slots == self.slots:
+            return _Factor(self.slots, self.subsets, self.scaled[index], self.adjugate[index], self.safe[index],
+                           self.regular[index], self.set_active[index])
+        sets = _set_positions(self.slots, slots)
+        index = index[:, None]
+        return _Factor(slots, _active_sets(slots), self.scaled[index, sets], self.adjugate[index, sets],
+                       self.safe[index, sets], self.regular[index, sets], self.set_active[index, sets])
 
     def twice(self) -> '_Factor':
         """The factor of the same particles stacked twice (two problems on the same rows)."""
-        return _Factor(self.subsets, *(np.concatenate([a, a]) for a in (self.scaled, self.adjugate, self.safe,
-                                                                          self.regular, self.set_active)))
+        return _Factor(self.slots, self.subsets, *(np.concatenate([a, a]) for a in (
+            self.scaled, self.adjugate, self.safe, self.regular, self.set_active)))
 
 
 class SimulationInterrupted(Exception):
@@ -543,7 +555,7 @@ class ForwardSimulator:
             return touch, None
         slot = rows.slot[keep]
         slots = int(slot.max()) + 1
-        factor = rows.factor.take(positions) if rows.factor is not None and slots == rows.jac.shape[1] else None
+        factor = rows.factor.take(positions, slots) if rows.factor is not None and slots > 1 else None
         return touch, _Constraints(rows.jac[positions, :slots], rows.gaps[positions, :slots],
                                    rows.active[positions, :slots], particle[keep], slot, rows.kind_b[keep],
                                    rows.vertex[keep], rows.edge[keep], rows.shape[keep], factor)
@@ -705,7 +717,7 @@ class ForwardSimulator:
         padded_active = np.ones((count, slots + 2), dtype=bool)
         padded_active[:, :slots] = active
         adjugate, safe, regular = _adjugates(gram.reshape(count, -1), _set_entries(slots))
-        return _Factor(subsets, padded_scaled[:, subsets], adjugate, safe, regular,
+        return _Factor(slots, subsets, padded_scaled[:, subsets], adjugate, safe, regular,
                        padded_active[:, subsets].all(axis=2))
 
     def _solve_exact(self, desired: np.ndarray, jac: np.ndarray, gaps: np.ndarray, active: np.ndarray,
@@ -889,6 +901,15 @@ def _principal_entries(size: int, subsets: np.ndarray) -> np.ndarray:
     first_row = subsets[:, :1] * size + subsets                                          # (M, 3)
     diagonal = (subsets * (size + 1)).T                                                  # (3, M)
     return np.concatenate([f.ravel() for f in factors] + [first_row.ravel(), diagonal.ravel()])
+
+
+@functools.lru_cache(maxsize=None)
+def _set_positions(slots: int, fewer: int) -> np.ndarray:
+    """Positions in :func:`_active_sets` of ``slots`` of the candidate sets of ``fewer`` slots (those of
+    the slots below ``fewer``, with the dummy slots ``fewer`` and ``fewer + 1`` renumbered)."""
+    position = {tuple(subset): i for i, subset in enumerate(_active_sets(slots).tolist())}
+    return np.array([position[tuple(v if v < fewer else v - fewer + slots for v in subset)]
+                     for subset in _active_sets(fewer).tolist()])
 
 
 @functools.lru_cache(maxsize=None)
