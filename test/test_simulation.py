@@ -309,7 +309,7 @@ def test_packed_contacts_of_a_subset_equal_a_fresh_packing(model, simulator):
                 fewer_slots += expected.jac.shape[1] < packed[1].jac.shape[1]
                 got_factor, expected_factor = got.factor, simulator._rows_factor(expected)
                 assert got_factor is not None and got_factor.slots == expected_factor.slots
-                for name in ('subsets', 'scaled', 'adjugate', 'safe', 'regular', 'set_active'):
+                for name in ('subsets', 'scaled', 'adjugate', 'safe', 'regular', 'usable'):
                     assert getattr(got_factor, name).tobytes() == getattr(expected_factor, name).tobytes(), name
     assert fewer_slots
 

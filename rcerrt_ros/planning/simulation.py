@@ -163,7 +163,7 @@ class _Factor:
         adjugate: ``(P, M, 3, 3)`` adjugates of the sets' Gram matrices (identity-padded).
         safe: ``(P, M)`` their determinants, 1 where singular.
         regular: ``(P, M)`` whether they are regular.
-        set_active: ``(P, M)`` whether every slot of the set holds a constraint.
+        usable: ``(P, M)`` whether they are regular and every slot of the set holds a constraint.
     """
 
     slots: int
@@ -172,7 +172,7 @@ class _Factor:
     adjugate: np.ndarray
     safe: np.ndarray
     regular: np.ndarray
-    set_active: np.ndarray
+    usable: np.ndarray
 
     def take(self, index: np.ndarray, slots: int | None = None) -> '_Factor':
         """The factor of the particles ``index``; with ``slots`` (at least 2), of their rows cut to that
@@ -183,16 +183,11 @@ class _Factor:
         """
         if slots is None or slots == self.slots:
             return _Factor(self.slots, self.subsets, self.scaled[index], self.adjugate[index], self.safe[index],
-                           self.regular[index], self.set_active[index])
+                           self.regular[index], self.usable[index])
         sets = _set_positions(self.slots, slots)
         index = index[:, None]
         return _Factor(slots, _active_sets(slots), self.scaled[index, sets], self.adjugate[index, sets],
-                       self.safe[index, sets], self.regular[index, sets], self.set_active[index, sets])
-
-    def twice(self) -> '_Factor':
-        """The factor of the same particles stacked twice (two problems on the same rows)."""
-        return _Factor(self.slots, self.subsets, *(np.concatenate([a, a]) for a in (
-            self.scaled, self.adjugate, self.safe, self.regular, self.set_active)))
+                       self.safe[index, sets], self.regular[index, sets], self.usable[index, sets])
 
 
 class SimulationInterrupted(Exception):
@@ -287,7 +282,8 @@ class ForwardSimulator:
         remaining = np.ones(count)
         travel = np.zeros(count)
         reason = np.full(count, StopReason.LENGTH_REACHED, dtype=int)
-        running = np.linalg.norm(command * self._metric, axis=1) > 1e-12
+        length = np.linalg.norm(command * self._metric, axis=1)
+        running = length > 1e-12
 
         values = model.pair_values(configs)
         # The touching pairs at the end of one sub-step are those at the start of the next one:
@@ -296,7 +292,7 @@ class ForwardSimulator:
         # The first projection of a sub-step is solved with the pad forces before it, in one batch.
         speculative = None
         if start_sensed is None:
-            end_forces, speculative = self._pad_forces(configs, packed[1], command, project=remaining)
+            end_forces, speculative = self._pad_forces(configs, packed[1], command, project=remaining, length=length)
             start_sensed = self.sensed_from_forces(end_forces)
         else:
             # Only particles that do not move keep their start forces: the others' are replaced
@@ -366,7 +362,7 @@ class ForwardSimulator:
             if action.type != ActionType.CONNECT:
                 packed_for, packed = index, self._constraints(new_configs, end_values)
                 forces, speculative = self._pad_forces(new_configs, packed[1], command[index],
-                                                       project=remaining[index])
+                                                       project=remaining[index], length=length[index])
                 sensed = self.sensed_from_forces(forces)
                 end_forces[index] = forces
                 end_sensed[index] = sensed
@@ -421,20 +417,22 @@ class ForwardSimulator:
         return self._pad_forces(configs, self._constraints(configs, values)[1], command)[0]
 
     def _pad_forces(self, configs: np.ndarray, rows: '_Constraints | None', command: np.ndarray,
-                    project: np.ndarray | None = None
+                    project: np.ndarray | None = None, length: np.ndarray | None = None
                     ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, int] | None]:
         """:meth:`pad_forces` from the touching pairs already packed by :meth:`_constraints`.
 
         Args:
             project: ``(P,)`` fractions of ``command`` the next sub-step starts from: its first
                 projection (:meth:`_project`) is then solved in the same batch as the forces.
+            length: ``(P,)`` the commands' lengths in the C-space metric, when already known.
 
         Returns:
             The forces, and with ``project`` (and any touching pair) the first projection's steps,
             a mask of the particles whose solve fell back to projected Gauss-Seidel, and the slot count.
         """
         forces = np.zeros((len(configs), len(self.model.sensor_surface_ids), 2))
-        length = np.linalg.norm(command * self._metric, axis=1)
+        if length is None:
+            length = np.linalg.norm(command * self._metric, axis=1)
         if rows is None or not (length > 1e-12).any():
             return forces, None
         unit = command / np.maximum(length, 1e-12)[:, None]
@@ -449,7 +447,7 @@ class ForwardSimulator:
             steps, impulse = self._solve_exact(
                 np.concatenate([unit, command * project[:, None]]), np.concatenate([rows.jac, rows.jac]),
                 np.concatenate([np.zeros_like(rows.gaps), rows.gaps]), np.concatenate([rows.active, rows.active]),
-                with_impulse=True, split=count, fell_back=fell_back, factor=None if factor is None else factor.twice())
+                with_impulse=True, split=count, fell_back=fell_back, factor=factor)
             impulse = impulse[:count]
             speculative = (steps[count:], fell_back[count:], rows.jac.shape[1])
         sensor = self.model.shape_sensor[rows.shape]
@@ -718,7 +716,7 @@ class ForwardSimulator:
         padded_active[:, :slots] = active
         adjugate, safe, regular = _adjugates(gram.reshape(count, -1), _set_entries(slots))
         return _Factor(slots, subsets, padded_scaled[:, subsets], adjugate, safe, regular,
-                       padded_active[:, subsets].all(axis=2))
+                       padded_active[:, subsets].all(axis=2) & regular)
 
     def _solve_exact(self, desired: np.ndarray, jac: np.ndarray, gaps: np.ndarray, active: np.ndarray,
                      with_impulse: bool = False, split: int | None = None, fell_back: np.ndarray | None = None,
@@ -735,7 +733,9 @@ class ForwardSimulator:
         Args and returns as :meth:`_solve`, and: ``split``: rows ``[0, split)`` and ``[split, P)``
         are two independent batches (the fallback runs on each alone, as if they had been solved
         apart); ``fell_back``: ``(P,)`` booleans set where the fallback ran; ``factor``: the
-        :meth:`_factor` of ``jac`` and ``active`` when already known. Where contacts are redundant
+        :meth:`_factor` of ``jac`` and ``active`` when already known (or of their first rows only,
+        when they repeat the same rows: problem ``i`` then uses the factor's row ``i`` modulo its
+        length). Where contacts are redundant
         (say two vertices of one edge on the floor), the impulses are carried by the first such set
         found, in slot order (deepest contact first).
         """
@@ -759,6 +759,8 @@ class ForwardSimulator:
             jac_v, active_v = jac[violated], active[violated]
             if factor is None:
                 factor = self._factor(jac_v, active_v)
+            elif len(factor.safe) < count:
+                factor = factor.take(violated % len(factor.safe))
             elif violated.size < count:
                 factor = factor.take(violated)
             subsets = factor.subsets
@@ -767,7 +769,7 @@ class ForwardSimulator:
             multipliers = _cramer(factor.adjugate, factor.safe, factor.regular, rhs[:, subsets])  # (V, M, 3)
             candidate = desired[violated][:, None, :] + (multipliers[:, :, None, :] @ factor.scaled)[:, :, 0]
             rows = candidate @ jac_v.transpose(0, 2, 1) + gaps[violated][:, None, :]       # (V, M, K)
-            valid = (factor.set_active & factor.regular
+            valid = (factor.usable
                      & (multipliers >= -tolerance).all(axis=2)
                      & ((rows >= -tolerance) | ~active_v[:, None, :]).all(axis=2))
             found = valid.any(axis=1)
