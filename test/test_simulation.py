@@ -235,7 +235,8 @@ def test_sparse_pair_queries_equal_their_dense_forms(model):
     for dist, along, lengths in ((dist_a, along_a, model.world_edge_length), (dist_b, along_b, model.robot_edge_length)):
         assert model.touching(dist, along, lengths).any()
     values = model.pair_values(configs)
-    dense = model.touching(values[:, :model.pair_count], values[:, model.pair_count:], model.pair_edge_length)
+    assert values.shape == (2, len(configs), model.pair_count)
+    dense = model.touching(values[0], values[1], model.pair_edge_length)
     for got, expected in zip(model.touching_pairs(values), np.nonzero(dense)):
         np.testing.assert_array_equal(got, expected)
     for got, expected in zip(model.split_kinds(*model.touching_pairs(values)),
@@ -297,7 +298,7 @@ def test_packed_contacts_of_a_subset_equal_a_fresh_packing(model, simulator):
     few_rows = everyone[(rows_per_particle >= 2) & (rows_per_particle < rows_per_particle.max())]
     for subset in (everyone[::2], everyone[-5:], everyone[[3]], few_rows, everyone):
         got_contacts, got = simulator._packed_subset(everyone, packed, subset)
-        expected_contacts, expected = simulator._constraints(configs[subset], values[subset])
+        expected_contacts, expected = simulator._constraints(configs[subset], values[:, subset])
         for a, b in zip(got_contacts, expected_contacts):
             np.testing.assert_array_equal(a, b)
         assert (got is None) == (expected is None)

@@ -155,8 +155,8 @@ class ContactModel:
         direction ``n`` (offset ``o``) is ``x n_x + y n_y + c (r . n) + s (r x n) - o``. A world
         vertex ``w`` is at ``R^T (w - t)`` in the gripper frame: its distance along a gripper
         edge direction ``m`` is ``c (w . m) + s (w x m) - c x m_x - s y m_x + s x m_y - c y m_y - o``.
-        The columns of :meth:`pair_values` are then one ``(P, 9) @ (9, 2 N)`` product: the distances
-        of both kinds (along the edge normals), then their along-edge coordinates (along the tangents).
+        :meth:`pair_values` is then one ``(P, 9) @ (2, 9, N)`` product: the distances of both kinds
+        (along the edge normals), and their along-edge coordinates (along the tangents).
         """
         r = self.robot_vertices[:, None, :]
         gripper_vertex = []
@@ -179,8 +179,8 @@ class ContactModel:
                                           w[..., 1] * d[..., 0] - w[..., 0] * d[..., 1],
                                           -d[..., 0], -d[..., 0], d[..., 1], -d[..., 1],
                                           zero - off[None, :]]).reshape(9, -1))
-        blocks = [gripper_vertex[0], world_vertex[0], gripper_vertex[1], world_vertex[1]]
-        return np.ascontiguousarray(np.concatenate(blocks, axis=1))
+        return np.ascontiguousarray(np.stack([np.concatenate([gripper_vertex[0], world_vertex[0]], axis=1),
+                                              np.concatenate([gripper_vertex[1], world_vertex[1]], axis=1)]))
 
     def pair_values(self, configs: np.ndarray) -> np.ndarray:
         """Signed distances and along-edge coordinates of every vertex-edge pair, as one array.
@@ -189,8 +189,9 @@ class ContactModel:
             configs: ``(P, 3)`` configurations.
 
         Returns:
-            ``(P, 2 N)`` (``N`` = :attr:`pair_count`): column ``j < N`` is the signed distance of pair
-            ``j`` from its edge's line, column ``N + j`` the vertex's coordinate along the edge.
+            ``(2, P, N)`` (``N`` = :attr:`pair_count`): ``[0, :, j]`` the signed distance of pair ``j``
+            from its edge's line, ``[1, :, j]`` the vertex's coordinate along the edge (each block
+            contiguous).
         """
         configs = np.asarray(configs, dtype=float)
         x, y = configs[:, 0], configs[:, 1]
@@ -198,12 +199,13 @@ class ContactModel:
         return np.stack([x, y, c, s, c * x, s * y, s * x, c * y, np.ones_like(x)], axis=1) @ self._pair_basis
 
     def split_pairs(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`pair_values` ``(P, 2 N)`` as the views ``(dist_a, along_a, dist_b, along_b)`` of :meth:`pair_distances`."""
-        count, total, split = len(values), self.pair_count, self.pair_count_a
-        shape_a = (count, len(self.robot_vertices), len(self.world_edge_start))
-        shape_b = (count, len(self.world_vertices), len(self.robot_edge_start))
-        return (values[:, :split].reshape(shape_a), values[:, total:total + split].reshape(shape_a),
-                values[:, split:total].reshape(shape_b), values[:, total + split:].reshape(shape_b))
+        """:meth:`pair_values` ``(2, P, N)`` as the views ``(dist_a, along_a, dist_b, along_b)`` of :meth:`pair_distances`."""
+        dist, along = values
+        split = self.pair_count_a
+        shape_a = (values.shape[1], len(self.robot_vertices), len(self.world_edge_start))
+        shape_b = (values.shape[1], len(self.world_vertices), len(self.robot_edge_start))
+        return (dist[:, :split].reshape(shape_a), along[:, :split].reshape(shape_a),
+                dist[:, split:].reshape(shape_b), along[:, split:].reshape(shape_b))
 
     def pair_distances(self, configs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Signed distances and along-edge coordinates of every vertex-edge pair.
@@ -233,17 +235,16 @@ class ContactModel:
         Only pairs close to an edge's line are gathered and checked along the edge (a few of thousands).
 
         Args:
-            values: ``(P, 2 N)`` :meth:`pair_values`.
+            values: ``(2, P, N)`` :meth:`pair_values`.
 
         Returns:
             The particles and flat pair numbers (see :attr:`pair_count`) of the touching pairs, ordered
             by particle, then pair (as ``np.nonzero`` of the ``(P, N)`` mask gives them).
         """
-        total = self.pair_count
-        dist = values[:, :total]
-        particle, pair = np.divmod(np.flatnonzero((dist <= self.tolerance) & (dist >= -self.depth_limit)), total)
-        within = self.touching(values[particle, pair], values[particle, pair + total],
-                               self.pair_edge_length[pair]).nonzero()[0]
+        dist, along = values
+        flat = np.flatnonzero((dist <= self.tolerance) & (dist >= -self.depth_limit))
+        particle, pair = np.divmod(flat, self.pair_count)
+        within = self.touching(dist.take(flat), along.take(flat), self.pair_edge_length[pair]).nonzero()[0]
         return particle[within], pair[within]
 
     def split_kinds(self, particle: np.ndarray, pair: np.ndarray
@@ -264,7 +265,7 @@ class ContactModel:
         return np.maximum(depth, 0.0)
 
     def values_penetration(self, values: np.ndarray) -> np.ndarray:
-        """:meth:`penetration` from :meth:`pair_values` ``(P, 2 N)``."""
+        """:meth:`penetration` from :meth:`pair_values` ``(2, P, N)``."""
         dist_a, _, dist_b, _ = self.split_pairs(values)
         return self.penetration(dist_a, dist_b)
 

@@ -300,7 +300,7 @@ class ForwardSimulator:
             end_forces = np.zeros((count, len(model.sensor_surface_ids), 2))
             still = (~running).nonzero()[0]
             if still.size:
-                end_forces[still] = self.pad_forces(configs[still], values[still], command[still])
+                end_forces[still] = self.pad_forces(configs[still], values.take(still, axis=1), command[still])
         start_sensed = np.broadcast_to(start_sensed, (count, len(model.robot_surfaces)))
         end_sensed = start_sensed.copy()
         finished_bits = np.zeros((count,) + model.bits_shape, dtype=bool) if stop_early is not None else None
@@ -314,7 +314,8 @@ class ForwardSimulator:
             if self.interrupt is not None and self.interrupt.is_set():
                 raise SimulationInterrupted
             everyone = index.size == count
-            sub_values = values if everyone else values[index]
+            # Gathered with take: a C-ordered copy, so that its distance and along-edge blocks are contiguous.
+            sub_values = values if everyone else values.take(index, axis=1)
             sub_configs = configs if everyone else configs[index]
             allowance = self._rotation_allowance(sub_values)
             fraction = remaining[index].copy()
@@ -340,7 +341,7 @@ class ForwardSimulator:
                     end_values = model.pair_values(new_configs)
                 else:
                     # Distances are linear in a translation: interpolate instead of recomputing.
-                    end_values = sub_values + hit[:, None] * (end_values - sub_values)
+                    end_values = sub_values + hit[None, :, None] * (end_values - sub_values)
             if (np.abs(step[:, 2]) > LINEAR_ROTATION).any():
                 planned = np.linalg.norm(moved * self._metric, axis=1)
                 moved, new_configs, end_values, depth[index] = self._backtrack(sub_configs, moved, sub_values,
@@ -354,7 +355,7 @@ class ForwardSimulator:
                 configs, values = new_configs, end_values
             else:
                 configs[index] = new_configs
-                values[index] = end_values
+                values[:, index] = end_values
             remaining[index] = np.maximum(remaining[index] - fraction * hit, 0.0)
             travel[index] += np.linalg.norm(moved * self._metric, axis=1)
 
@@ -376,7 +377,7 @@ class ForwardSimulator:
             running[index[done]] = False
             if stop_early is not None and done.any():
                 ended = index[done]
-                ended_values = end_values[done]
+                ended_values = end_values.take(done.nonzero()[0], axis=1)
                 finished_bits[ended] = model.summarize(configs[ended], ended_values, with_penetration=False).bits
                 if action.type == ActionType.CONNECT:
                     forces = self.pad_forces(configs[ended], ended_values, command[ended])
@@ -391,7 +392,7 @@ class ForwardSimulator:
 
         unknown = np.isnan(depth).nonzero()[0]
         if unknown.size:
-            depth[unknown] = model.values_penetration(values[unknown])
+            depth[unknown] = model.values_penetration(values.take(unknown, axis=1))
         penetration = depth
         final = model.summarize(configs, values, with_penetration=False)
         if action.type == ActionType.CONNECT:
@@ -510,13 +511,13 @@ class ForwardSimulator:
         unknown = np.isnan(limit)
         if unknown.any():
             rows = candidates[unknown]
-            limit[unknown] = model.values_penetration(start_values[rows])
+            limit[unknown] = model.values_penetration(start_values.take(rows, axis=1))
         limit = np.maximum(limit, 0.0) + model.tolerance
         copied = False
         for _ in range(8):
             if candidates.size == 0:
                 break
-            depth = model.values_penetration(values[candidates])
+            depth = model.values_penetration(values.take(candidates, axis=1))
             end_depth[candidates] = depth
             deeper = depth > limit
             candidates, limit = candidates[deeper], limit[deeper]
@@ -526,7 +527,7 @@ class ForwardSimulator:
                 # Copies only when some step is halved (most sub-steps keep every step).
                 values, moved, copied = values.copy(), moved.copy(), True
             moved[candidates] *= 0.5
-            values[candidates] = model.pair_values(configs[candidates] + moved[candidates])
+            values[:, candidates] = model.pair_values(configs[candidates] + moved[candidates])
         else:
             end_depth[candidates] = np.nan
         return moved, configs + moved, values, end_depth
@@ -567,19 +568,19 @@ class ForwardSimulator:
         ``max_rotation_step`` near and in contact.
 
         Args:
-            values: ``(P, 2 N)`` :meth:`ContactModel.pair_values`.
+            values: ``(2, P, N)`` :meth:`ContactModel.pair_values`.
         """
         model = self.model
         # Clearances beyond ``far`` all allow the largest step: only pairs closer than that are gathered.
         far = self._robot_radius * self.max_free_rotation_step ** 2 / 4.0 * (1.0 + 1e-9)
-        clearance = np.full(len(values), far)
-        total = model.pair_count
-        dist = values[:, :total]
-        particle, pair = np.divmod(np.flatnonzero((dist < far) & (dist > -model.depth_limit)), total)
-        if particle.size:
-            gathered = values[particle, pair + total]
+        dist, along = values
+        clearance = np.full(len(dist), far)
+        flat = np.flatnonzero((dist < far) & (dist > -model.depth_limit))
+        if flat.size:
+            particle, pair = np.divmod(flat, model.pair_count)
+            gathered = along.take(flat)
             within = ((gathered >= 0.0) & (gathered <= model.pair_edge_length[pair])).nonzero()[0]
-            np.minimum.at(clearance, particle[within], values[particle[within], pair[within]])
+            np.minimum.at(clearance, particle[within], dist.take(flat[within]))
         allowed = np.clip(np.sqrt(4.0 * np.clip(clearance, 0.0, 1.0) / self._robot_radius),
                           self.max_rotation_step, self.max_free_rotation_step)
         # Near and in contact the step is bounded; the second-order projection keeps touching
@@ -627,7 +628,7 @@ class ForwardSimulator:
         lever[count_a:] = model.world_vertices[w_b] - configs[p_b, :2]
         jacobian[:, 2] = lever[:, 0] * jacobian[:, 1] - lever[:, 1] * jacobian[:, 0]
 
-        gap = values[particle, pair]
+        gap = values[0][particle, pair]
 
         # Pack into (P, K) slots, deepest contacts first.
         order = np.lexsort((gap, particle))
@@ -844,28 +845,29 @@ class ForwardSimulator:
         :meth:`ContactModel.touching_pairs` gives them at the start) are gathered: a few of thousands.
 
         Args:
-            start: ``(P, 2 N)`` :meth:`ContactModel.pair_values` at the start of the step; ``end`` at its end.
+            start: ``(2, P, N)`` :meth:`ContactModel.pair_values` at the start of the step; ``end`` at its end.
             contacts: The touching pairs at the start.
         """
         model = self.model
         tol = model.tolerance
         level = tol / 2.0
-        total = model.pair_count
-        hit = np.ones(len(start))
-        particle, pair = np.divmod(np.flatnonzero((end[:, :total] < level) & (start[:, :total] > level)), total)
-        if particle.size:
-            d0, a0 = start[particle, pair], start[particle, pair + total]
+        (dist0, along0), (dist1, along1) = start, end
+        hit = np.ones(len(dist0))
+        flat = np.flatnonzero((dist1 < level) & (dist0 > level))
+        if flat.size:
+            particle, pair = np.divmod(flat, model.pair_count)
+            d0, a0 = dist0.take(flat), along0.take(flat)
             length = model.pair_edge_length[pair]
-            fraction = (d0 - level) / (d0 - end[particle, pair])
-            along = a0 + fraction * (end[particle, pair + total] - a0)
+            fraction = (d0 - level) / (d0 - dist1.take(flat))
+            along = a0 + fraction * (along1.take(flat) - a0)
             # A pair touching at the start does not cross.
             within = (along >= -tol) & (along <= length + tol) & ~model.touching(d0, a0, length)
             np.minimum.at(hit, particle[within], np.clip(fraction[within], 0.0, 1.0))
         particle, pair = contacts
         if particle.size == 0:
             return hit
-        a0, a1 = start[particle, pair + total], end[particle, pair + total]
-        d0, d1 = start[particle, pair], end[particle, pair]
+        flat = particle * model.pair_count + pair
+        a0, a1, d0, d1 = along0.take(flat), along1.take(flat), dist0.take(flat), dist1.take(flat)
         length = model.pair_edge_length[pair]
         for mask, fraction in ((a1 < -tol, lambda m: (-1.5 * tol - a0[m]) / (a1[m] - a0[m])),
                                (a1 > length + tol, lambda m: (length[m] + 1.5 * tol - a0[m]) / (a1[m] - a0[m])),
