@@ -275,14 +275,15 @@ class ForwardSimulator:
         """
         model = self.model
         count = len(particles)
+        # (An F-ordered array: the solver's products sum differently on another layout, so keep it.)
         command = np.broadcast_to(action.motion, (count, 3)).astype(float)
         if noise is not None:
             command = command * (1.0 + noise)
         configs = np.array(particles, dtype=float)
         remaining = np.ones(count)
         travel = np.zeros(count)
-        reason = np.full(count, StopReason.LENGTH_REACHED, dtype=int)
-        length = np.linalg.norm(command * self._metric, axis=1)
+        reason = np.full(count, int(StopReason.LENGTH_REACHED))
+        length = _norms(command * self._metric)
         running = length > 1e-12
 
         values = model.pair_values(configs)
@@ -301,7 +302,9 @@ class ForwardSimulator:
             still = (~running).nonzero()[0]
             if still.size:
                 end_forces[still] = self.pad_forces(configs[still], values.take(still, axis=1), command[still])
-        start_sensed = np.broadcast_to(start_sensed, (count, len(model.robot_surfaces)))
+        start_sensed = np.asarray(start_sensed)
+        if start_sensed.shape != (count, len(model.robot_surfaces)):
+            start_sensed = np.broadcast_to(start_sensed, (count, len(model.robot_surfaces)))
         end_sensed = start_sensed.copy()
         finished_bits = np.zeros((count,) + model.bits_shape, dtype=bool) if stop_early is not None else None
         # Deepest penetration at the current configuration where known (NaN: not computed since it moved).
@@ -343,11 +346,11 @@ class ForwardSimulator:
                     # Distances are linear in a translation: interpolate instead of recomputing.
                     end_values = sub_values + hit[None, :, None] * (end_values - sub_values)
             if (np.abs(step[:, 2]) > LINEAR_ROTATION).any():
-                planned = np.linalg.norm(moved * self._metric, axis=1)
+                planned = _norms(moved * self._metric)
                 moved, new_configs, end_values, depth[index] = self._backtrack(sub_configs, moved, sub_values,
                                                                                end_values, depth[index])
                 # A halved step consumed only its share of the command.
-                hit = hit * np.where(planned > 1e-12, np.linalg.norm(moved * self._metric, axis=1)
+                hit = hit * np.where(planned > 1e-12, _norms(moved * self._metric)
                                      / np.maximum(planned, 1e-12), 1.0)
             else:
                 depth[index] = np.nan
@@ -357,7 +360,7 @@ class ForwardSimulator:
                 configs[index] = new_configs
                 values[:, index] = end_values
             remaining[index] = np.maximum(remaining[index] - fraction * hit, 0.0)
-            travel[index] += np.linalg.norm(moved * self._metric, axis=1)
+            travel[index] += _norms(moved * self._metric)
 
             done = remaining[index] <= 1e-9
             if action.type != ActionType.CONNECT:
@@ -433,7 +436,7 @@ class ForwardSimulator:
         """
         forces = np.zeros((len(configs), len(self.model.sensor_surface_ids), 2))
         if length is None:
-            length = np.linalg.norm(command * self._metric, axis=1)
+            length = _norms(command * self._metric)
         if rows is None or not (length > 1e-12).any():
             return forces, None
         unit = command / np.maximum(length, 1e-12)[:, None]
@@ -464,22 +467,25 @@ class ForwardSimulator:
     @staticmethod
     def _speculative_step(speculative: tuple[np.ndarray, np.ndarray, int] | None, solved_for: np.ndarray | None,
                           index: np.ndarray, rows: '_Constraints | None') -> np.ndarray | None:
-        """The first projection steps of the particles ``index`` solved ahead with the pad forces, when
-        exactly what :meth:`_project` would compute: no particle on the fallback (whose result
-        depends on its batch), and one slot in both or in neither (one slot has a solver of its own)."""
+        """The first projection steps of the particles ``index`` (a subset of ``solved_for``) solved ahead
+        with the pad forces, when exactly what :meth:`_project` would compute: no particle on the
+        fallback (whose result depends on its batch), and one slot in both or in neither (one slot
+        has a solver of its own)."""
         if speculative is None or rows is None or solved_for is None:
             return None
         steps, fell_back, slots = speculative
-        positions = np.searchsorted(solved_for, index)
-        if fell_back[positions].any() or (slots == 1) != (rows.jac.shape[1] == 1):
+        if len(index) < len(solved_for):
+            positions = np.searchsorted(solved_for, index)
+            steps, fell_back = steps[positions], fell_back[positions]
+        if fell_back.any() or (slots == 1) != (rows.jac.shape[1] == 1):
             return None
-        return steps[positions]
+        return steps
 
     def sensed_from_forces(self, forces: np.ndarray) -> np.ndarray:
         """``(P, NR)`` sensed sides: pads whose force reaches the threshold, on the side the force points at."""
         model = self.model
         sensed = np.zeros((forces.shape[0], len(model.robot_surfaces)), dtype=bool)
-        magnitude = np.linalg.norm(forces, axis=2)
+        magnitude = _norms(forces)
         for index, ids in enumerate(model.sensor_surface_ids):
             loaded = (magnitude[:, index] >= self.force_threshold).nonzero()[0]
             if loaded.size:
@@ -537,7 +543,7 @@ class ForwardSimulator:
                        index: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray], '_Constraints | None']:
         """The packed touching pairs of the particles ``index`` (a subset of ``packed_for``): the rows
         :meth:`_constraints` would pack for them, in the same order."""
-        if np.array_equal(packed_for, index):
+        if len(index) == len(packed_for):
             return packed
         contacts, rows = packed
         positions = np.searchsorted(packed_for, index)
@@ -752,27 +758,29 @@ class ForwardSimulator:
             return (step, multiplier[:, None]) if with_impulse else step
         count = len(desired)
         step = desired.copy()
-        impulse = np.zeros((count, slots + 2))
-        solved = ((residual >= -tolerance) | ~active).all(axis=1)
+        impulse = np.zeros((count, slots + 2)) if with_impulse else None
+        inactive = ~active
+        solved = ((residual >= -tolerance) | inactive).all(axis=1)
         violated = (~solved).nonzero()[0]
         if violated.size:
             # Work on the particles whose command violates a row only (the others keep it).
-            jac_v, active_v = jac[violated], active[violated]
+            jac_v = jac[violated]
             if factor is None:
-                factor = self._factor(jac_v, active_v)
+                factor = self._factor(jac_v, active[violated])
             elif len(factor.safe) < count:
                 factor = factor.take(violated % len(factor.safe))
             elif violated.size < count:
                 factor = factor.take(violated)
             subsets = factor.subsets
-            rhs = np.zeros((violated.size, slots + 2))
-            rhs[:, :slots] = -residual[violated]
-            multipliers = _cramer(factor.adjugate, factor.safe, factor.regular, rhs[:, subsets])  # (V, M, 3)
+            rhs = np.zeros((count, slots + 2))
+            np.negative(residual, out=rhs[:, :slots])
+            multipliers = _cramer(factor.adjugate, factor.safe, factor.regular,
+                                  rhs[violated[:, None, None], subsets])                            # (V, M, 3)
             candidate = desired[violated][:, None, :] + (multipliers[:, :, None, :] @ factor.scaled)[:, :, 0]
             rows = candidate @ jac_v.transpose(0, 2, 1) + gaps[violated][:, None, :]       # (V, M, K)
             valid = (factor.usable
                      & (multipliers >= -tolerance).all(axis=2)
-                     & ((rows >= -tolerance) | ~active_v[:, None, :]).all(axis=2))
+                     & ((rows >= -tolerance) | inactive[violated][:, None, :]).all(axis=2))
             found = valid.any(axis=1)
             if found.any():
                 # The first valid set: the smallest, then the first in slot order.
@@ -783,7 +791,8 @@ class ForwardSimulator:
                 if with_impulse:
                     impulse[particles[:, None], subsets[choice]] = multipliers[which, choice]
                 solved[particles] = True
-        impulse = impulse[:, :slots]
+        if with_impulse:
+            impulse = impulse[:, :slots]
         if not solved.all():
             rest = (~solved).nonzero()[0]
             if fell_back is not None:
@@ -946,6 +955,12 @@ def _adjugates(matrix: np.ndarray, entries: np.ndarray) -> tuple[np.ndarray, np.
     det = np.multiply(first_row, adjugate[..., :, 0], out=np.empty(lead + (sets, 3))).sum(axis=-1)
     regular = np.abs(det) > 1e-9 * np.maximum(diagonal[..., 0, :] * diagonal[..., 1, :] * diagonal[..., 2, :], 1e-300)
     return adjugate, np.where(regular, det, 1.0), regular
+
+
+def _norms(vectors: np.ndarray) -> np.ndarray:
+    """Euclidean norms over the last axis, computed as ``np.linalg.norm(vectors, axis=-1)`` does
+    (the same bits) without its argument handling."""
+    return np.sqrt(np.add.reduce(vectors * vectors, axis=-1))
 
 
 def _cramer(adjugate: np.ndarray, safe: np.ndarray, regular: np.ndarray, rhs: np.ndarray) -> np.ndarray:
