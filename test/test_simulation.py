@@ -10,7 +10,8 @@ import pytest
 from rcerrt_ros.planning.contact import ContactModel, _common_count, _polygon_maximum, _ranges, classify_side
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 from rcerrt_ros.planning.simulation import (Action, ActionType, ForwardSimulator, Outcome, StopReason, _active_sets,
-                                            _adjugates, _cramer, _principal_entries)
+                                            _adjugates, _contacts_subset, _cramer, _merged_contacts,
+                                            _principal_entries)
 
 DOWN = Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0]))
 
@@ -313,6 +314,24 @@ def test_packed_contacts_of_a_subset_equal_a_fresh_packing(model, simulator):
                 for name in ('subsets', 'scaled', 'adjugate', 'safe', 'regular', 'usable'):
                     assert getattr(got_factor, name).tobytes() == getattr(expected_factor, name).tobytes(), name
     assert fewer_slots
+
+
+def test_touching_pairs_of_subsets_and_merges_equal_fresh_ones(model, simulator):
+    """The simulator keeps every particle's touching pairs by replacing those of the particles that
+    moved: the same pairs, in the same order, as found again at the new configurations."""
+    configs = _configs_near_contact(model)
+    moved = configs[::-1].copy()
+    values, moved_values = model.pair_values(configs), model.pair_values(moved)
+    index = np.arange(0, len(configs), 3)
+    subset = _contacts_subset(model.touching_pairs(moved_values), len(configs), index)
+    for got, expected in zip(subset, model.touching_pairs(moved_values[:, index])):
+        np.testing.assert_array_equal(got, expected)
+    merged_values = values.copy()
+    merged_values[:, index] = moved_values[:, index]
+    merged = _merged_contacts(model.touching_pairs(values), len(configs), index, subset)
+    for got, expected in zip(merged, model.touching_pairs(merged_values)):
+        np.testing.assert_array_equal(got, expected)
+    assert merged[0].size
 
 
 def test_rotation_allowance_follows_the_clearance_of_the_closest_pair(model, simulator):

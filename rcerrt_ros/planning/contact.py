@@ -258,15 +258,20 @@ class ContactModel:
         return (particle[kind_a], vertex_a, edge_a), (particle[kind_b], vertex_b, edge_b)
 
     def penetration(self, dist_a: np.ndarray, dist_b: np.ndarray) -> np.ndarray:
-        """Deepest penetration per particle [m] of a vertex inside a convex polygon (see :meth:`values_penetration`)."""
+        """Deepest penetration per particle [m] of a vertex inside a convex polygon (see :meth:`distance_penetration`)."""
         inside_world = _polygon_maximum(dist_a, self._world_stride, self._world_starts)
         inside_robot = _polygon_maximum(dist_b, self._robot_stride, self._robot_starts)
         depth = -np.minimum(inside_world.min(axis=(1, 2)), inside_robot.min(axis=(1, 2)))
         return np.maximum(depth, 0.0)
 
-    def values_penetration(self, values: np.ndarray) -> np.ndarray:
-        """:meth:`penetration` from :meth:`pair_values` ``(2, P, N)``."""
-        dist_a, _, dist_b, _ = self.split_pairs(values)
+    def distance_penetration(self, dist: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`penetration` from the distances ``(P, N)`` of :meth:`pair_values` (its block 0), of
+        every particle or of the particles ``rows``."""
+        if rows is not None and len(rows) < len(dist):
+            dist = dist.take(rows, axis=0)
+        split = self.pair_count_a
+        dist_a = dist[:, :split].reshape(len(dist), len(self.robot_vertices), len(self.world_edge_start))
+        dist_b = dist[:, split:].reshape(len(dist), len(self.world_vertices), len(self.robot_edge_start))
         return self.penetration(dist_a, dist_b)
 
     def separation(self, configs: np.ndarray) -> np.ndarray:
@@ -289,21 +294,24 @@ class ContactModel:
         return (self.separation(configs) < -margin).any(axis=(1, 2))
 
     # ------------------------------------------------------------------ contact state
-    def summarize(self, configs: np.ndarray, values: np.ndarray | None = None,
-                  with_penetration: bool = True) -> ContactSummary:
+    def summarize(self, configs: np.ndarray, values: np.ndarray | None = None, with_penetration: bool = True,
+                  contacts: tuple[np.ndarray, np.ndarray] | None = None) -> ContactSummary:
         """Contact state bits, per-surface normals and (optionally, else zeros) penetration of each configuration.
 
         Args:
             configs: ``(P, 3)`` configurations.
             values: Their :meth:`pair_values`, when already known.
             with_penetration: Also compute the deepest penetration (else zeros).
+            contacts: Their :meth:`touching_pairs`, when already known.
         """
         if values is None:
             values = self.pair_values(configs)
         count = configs.shape[0]
         bits = np.zeros((count, len(self.robot_surfaces), len(self.world_surfaces)), dtype=bool)
         normals = np.zeros((count, len(self.robot_surfaces), 2))
-        gripper_vertex, world_vertex = self.split_kinds(*self.touching_pairs(values))
+        if contacts is None:
+            contacts = self.touching_pairs(values)
+        gripper_vertex, world_vertex = self.split_kinds(*contacts)
         p, v, e = gripper_vertex
         if p.size:
             normal_world = self.world_edge_normal[e]
@@ -321,7 +329,7 @@ class ContactModel:
             robot = self._robot_surface(self.robot_edge_shape[e], normal_gripper)
             bits[p, robot, self.world_edge_surface[world_edge]] = True
             np.add.at(normals, (p, robot), normal_gripper)
-        depth = self.values_penetration(values) if with_penetration else np.zeros(count)
+        depth = self.distance_penetration(values[0]) if with_penetration else np.zeros(count)
         return ContactSummary(bits, normals, depth)
 
     def side_surfaces(self, sensor_index: int, normal_gripper: np.ndarray) -> np.ndarray:

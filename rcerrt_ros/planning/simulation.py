@@ -290,6 +290,9 @@ class ForwardSimulator:
         # The touching pairs at the end of one sub-step are those at the start of the next one:
         # packed once, for the pad forces there and the projection here (while no particle stops).
         packed_for, packed = np.arange(count), self._constraints(configs, values)
+        # Every particle's touching pairs at its current configuration: its latest packing's (connect
+        # actions do not pack after a sub-step).
+        final_contacts = packed[0] if action.type != ActionType.CONNECT else None
         # The first projection of a sub-step is solved with the pad forces before it, in one batch.
         speculative = None
         if start_sensed is None:
@@ -365,6 +368,7 @@ class ForwardSimulator:
             done = remaining[index] <= 1e-9
             if action.type != ActionType.CONNECT:
                 packed_for, packed = index, self._constraints(new_configs, end_values)
+                final_contacts = packed[0] if everyone else _merged_contacts(final_contacts, count, index, packed[0])
                 forces, speculative = self._pad_forces(new_configs, packed[1], command[index],
                                                        project=remaining[index], length=length[index])
                 sensed = self.sensed_from_forces(forces)
@@ -381,7 +385,10 @@ class ForwardSimulator:
             if stop_early is not None and done.any():
                 ended = index[done]
                 ended_values = end_values.take(done.nonzero()[0], axis=1)
-                finished_bits[ended] = model.summarize(configs[ended], ended_values, with_penetration=False).bits
+                ended_contacts = (None if action.type == ActionType.CONNECT
+                                  else _contacts_subset(packed[0], index.size, done.nonzero()[0]))
+                finished_bits[ended] = model.summarize(configs[ended], ended_values, with_penetration=False,
+                                                       contacts=ended_contacts).bits
                 if action.type == ActionType.CONNECT:
                     forces = self.pad_forces(configs[ended], ended_values, command[ended])
                     end_forces[ended] = forces
@@ -395,9 +402,9 @@ class ForwardSimulator:
 
         unknown = np.isnan(depth).nonzero()[0]
         if unknown.size:
-            depth[unknown] = model.values_penetration(values.take(unknown, axis=1))
+            depth[unknown] = model.distance_penetration(values[0], unknown)
         penetration = depth
-        final = model.summarize(configs, values, with_penetration=False)
+        final = model.summarize(configs, values, with_penetration=False, contacts=final_contacts)
         if action.type == ActionType.CONNECT:
             end_forces = self.pad_forces(configs, values, command)
             end_sensed = self.sensed_from_forces(end_forces)
@@ -517,13 +524,13 @@ class ForwardSimulator:
         unknown = np.isnan(limit)
         if unknown.any():
             rows = candidates[unknown]
-            limit[unknown] = model.values_penetration(start_values.take(rows, axis=1))
+            limit[unknown] = model.distance_penetration(start_values[0], rows)
         limit = np.maximum(limit, 0.0) + model.tolerance
         copied = False
         for _ in range(8):
             if candidates.size == 0:
                 break
-            depth = model.values_penetration(values.take(candidates, axis=1))
+            depth = model.distance_penetration(values[0], candidates)
             end_depth[candidates] = depth
             deeper = depth > limit
             candidates, limit = candidates[deeper], limit[deeper]
@@ -549,9 +556,7 @@ class ForwardSimulator:
         positions = np.searchsorted(packed_for, index)
         renumber = np.full(len(packed_for), -1)
         renumber[positions] = np.arange(len(index))
-        particle = renumber[contacts[0]]
-        kept = (particle >= 0).nonzero()[0]
-        touch = (particle[kept], contacts[1][kept])
+        touch = _contacts_subset(contacts, len(packed_for), positions, renumber)
         if rows is None:
             return touch, None
         particle = renumber[rows.particle]
@@ -955,6 +960,33 @@ def _adjugates(matrix: np.ndarray, entries: np.ndarray) -> tuple[np.ndarray, np.
     det = np.multiply(first_row, adjugate[..., :, 0], out=np.empty(lead + (sets, 3))).sum(axis=-1)
     regular = np.abs(det) > 1e-9 * np.maximum(diagonal[..., 0, :] * diagonal[..., 1, :] * diagonal[..., 2, :], 1e-300)
     return adjugate, np.where(regular, det, 1.0), regular
+
+
+def _contacts_subset(contacts: tuple[np.ndarray, np.ndarray], count: int, positions: np.ndarray,
+                     renumber: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The touching pairs (:meth:`ContactModel.touching_pairs`) of ``count`` particles restricted to
+    the particles ``positions`` (increasing), numbered by their place in it (``renumber``: that
+    numbering of every particle, -1 for the others, when already built)."""
+    if renumber is None:
+        renumber = np.full(count, -1)
+        renumber[positions] = np.arange(len(positions))
+    particle = renumber[contacts[0]]
+    kept = (particle >= 0).nonzero()[0]
+    return particle[kept], contacts[1][kept]
+
+
+def _merged_contacts(contacts: tuple[np.ndarray, np.ndarray], count: int, index: np.ndarray,
+                     replacement: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Touching pairs of ``count`` particles with those of the particles ``index`` replaced
+    (``replacement`` numbers them by their place in ``index``), in :meth:`ContactModel.touching_pairs` order."""
+    replaced = np.zeros(count, dtype=bool)
+    replaced[index] = True
+    kept = (~replaced[contacts[0]]).nonzero()[0]
+    particle = np.concatenate([contacts[0][kept], index[replacement[0]]])
+    pair = np.concatenate([contacts[1][kept], replacement[1]])
+    # A stable sort by particle keeps each particle's pairs (all from one of the two lists) in order.
+    order = np.argsort(particle, kind='stable')
+    return particle[order], pair[order]
 
 
 def _norms(vectors: np.ndarray) -> np.ndarray:
