@@ -257,11 +257,11 @@ def test_closed_form_three_by_three_solves_match_numpy():
     rhs = rng.normal(size=(50, 4, 3))
     adjugate, safe, regular = (part[:, :, 0] for part in _adjugates(matrix.reshape(50, 4, 9),
                                                                      _principal_entries(3, np.array([[0, 1, 2]]))))
-    solution = _cramer(adjugate, safe, regular, rhs)
+    solution = _cramer(adjugate, safe, rhs)
     assert regular[:, :3].all() and not regular[:, 3].any()
     np.testing.assert_allclose(solution[:, :3], np.linalg.solve(matrix[:, :3], rhs[:, :3, :, None])[..., 0],
                                rtol=1e-7, atol=1e-9)
-    assert np.all(solution[:, 3] == 0.0)
+    assert np.isfinite(solution[:, 3]).all()
 
 
 def test_adjugates_of_principal_submatrices_equal_those_of_the_gathered_submatrices():
@@ -311,7 +311,7 @@ def test_packed_contacts_of_a_subset_equal_a_fresh_packing(model, simulator):
                 fewer_slots += expected.jac.shape[1] < packed[1].jac.shape[1]
                 got_factor, expected_factor = got.factor, simulator._rows_factor(expected)
                 assert got_factor is not None and got_factor.slots == expected_factor.slots
-                for name in ('subsets', 'scaled', 'adjugate', 'safe', 'regular', 'usable'):
+                for name in ('subsets', 'scaled', 'adjugate', 'safe', 'usable'):
                     assert getattr(got_factor, name).tobytes() == getattr(expected_factor, name).tobytes(), name
     assert fewer_slots
 

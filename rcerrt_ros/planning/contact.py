@@ -26,6 +26,11 @@ from rcerrt_ros.planning.geometry import rotate_vectors
 from rcerrt_ros.planning.scenario import Scenario, Sensor
 
 
+#: Columns of the products ``c x, s y, s x, c y`` in :meth:`ContactModel.pair_values`'s design matrix.
+_TRIG_COLUMNS = np.array([2, 3, 3, 2])
+_POSITION_COLUMNS = np.array([0, 1, 0, 1])
+
+
 def classify_side(sensor: Sensor, normal_gripper: np.ndarray) -> np.ndarray:
     """Which sensing side a contact normal belongs to.
 
@@ -194,9 +199,14 @@ class ContactModel:
             contiguous).
         """
         configs = np.asarray(configs, dtype=float)
-        x, y = configs[:, 0], configs[:, 1]
-        c, s = np.cos(configs[:, 2]), np.sin(configs[:, 2])
-        return np.stack([x, y, c, s, c * x, s * y, s * x, c * y, np.ones_like(x)], axis=1) @ self._pair_basis
+        # Columns (x, y, c, s, c x, s y, s x, c y, 1), written in place.
+        design = np.empty((len(configs), 9))
+        design[:, :2] = configs[:, :2]
+        design[:, 2] = np.cos(configs[:, 2])
+        design[:, 3] = np.sin(configs[:, 2])
+        np.multiply(design[:, _TRIG_COLUMNS], design[:, _POSITION_COLUMNS], out=design[:, 4:8])
+        design[:, 8] = 1.0
+        return design @ self._pair_basis
 
     def split_pairs(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`pair_values` ``(2, P, N)`` as the views ``(dist_a, along_a, dist_b, along_b)`` of :meth:`pair_distances`."""

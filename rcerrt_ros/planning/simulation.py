@@ -162,7 +162,6 @@ class _Factor:
         scaled: ``(P, M, 3, 3)`` the sets' rows scaled by the inverse metric (dummy rows zero).
         adjugate: ``(P, M, 3, 3)`` adjugates of the sets' Gram matrices (identity-padded).
         safe: ``(P, M)`` their determinants, 1 where singular.
-        regular: ``(P, M)`` whether they are regular.
         usable: ``(P, M)`` whether they are regular and every slot of the set holds a constraint.
     """
 
@@ -171,7 +170,6 @@ class _Factor:
     scaled: np.ndarray
     adjugate: np.ndarray
     safe: np.ndarray
-    regular: np.ndarray
     usable: np.ndarray
 
     def take(self, index: np.ndarray, slots: int | None = None) -> '_Factor':
@@ -183,11 +181,11 @@ class _Factor:
         """
         if slots is None or slots == self.slots:
             return _Factor(self.slots, self.subsets, self.scaled[index], self.adjugate[index], self.safe[index],
-                           self.regular[index], self.usable[index])
+                           self.usable[index])
         sets = _set_positions(self.slots, slots)
         index = index[:, None]
         return _Factor(slots, _active_sets(slots), self.scaled[index, sets], self.adjugate[index, sets],
-                       self.safe[index, sets], self.regular[index, sets], self.usable[index, sets])
+                       self.safe[index, sets], self.usable[index, sets])
 
 
 class SimulationInterrupted(Exception):
@@ -592,8 +590,8 @@ class ForwardSimulator:
             gathered = along.take(flat)
             within = ((gathered >= 0.0) & (gathered <= model.pair_edge_length[pair])).nonzero()[0]
             np.minimum.at(clearance, particle[within], dist.take(flat[within]))
-        allowed = np.clip(np.sqrt(4.0 * np.clip(clearance, 0.0, 1.0) / self._robot_radius),
-                          self.max_rotation_step, self.max_free_rotation_step)
+        allowed = np.sqrt(4.0 * clearance.clip(0.0, 1.0) / self._robot_radius).clip(self.max_rotation_step,
+                                                                                   self.max_free_rotation_step)
         # Near and in contact the step is bounded; the second-order projection keeps touching
         # contacts on their edges over such steps.
         return np.where(clearance <= 2.0 * model.tolerance, self.max_rotation_step, allowed)
@@ -727,7 +725,7 @@ class ForwardSimulator:
         padded_active = np.ones((count, slots + 2), dtype=bool)
         padded_active[:, :slots] = active
         adjugate, safe, regular = _adjugates(gram.reshape(count, -1), _set_entries(slots))
-        return _Factor(slots, subsets, padded_scaled[:, subsets], adjugate, safe, regular,
+        return _Factor(slots, subsets, padded_scaled[:, subsets], adjugate, safe,
                        padded_active[:, subsets].all(axis=2) & regular)
 
     def _solve_exact(self, desired: np.ndarray, jac: np.ndarray, gaps: np.ndarray, active: np.ndarray,
@@ -779,8 +777,8 @@ class ForwardSimulator:
             subsets = factor.subsets
             rhs = np.zeros((count, slots + 2))
             np.negative(residual, out=rhs[:, :slots])
-            multipliers = _cramer(factor.adjugate, factor.safe, factor.regular,
-                                  rhs[violated[:, None, None], subsets])                            # (V, M, 3)
+            # Sets that are not usable (singular ones among them) are never chosen.
+            multipliers = _cramer(factor.adjugate, factor.safe, rhs[violated[:, None, None], subsets])  # (V, M, 3)
             candidate = desired[violated][:, None, :] + (multipliers[:, :, None, :] @ factor.scaled)[:, :, 0]
             rows = candidate @ jac_v.transpose(0, 2, 1) + gaps[violated][:, None, :]       # (V, M, K)
             valid = (factor.usable
@@ -876,7 +874,7 @@ class ForwardSimulator:
             along = a0 + fraction * (along1.take(flat) - a0)
             # A pair touching at the start does not cross.
             within = (along >= -tol) & (along <= length + tol) & ~model.touching(d0, a0, length)
-            np.minimum.at(hit, particle[within], np.clip(fraction[within], 0.0, 1.0))
+            np.minimum.at(hit, particle[within], fraction[within].clip(0.0, 1.0))
         particle, pair = contacts
         if particle.size == 0:
             return hit
@@ -887,7 +885,7 @@ class ForwardSimulator:
                                (a1 > length + tol, lambda m: (length[m] + 1.5 * tol - a0[m]) / (a1[m] - a0[m])),
                                (d1 > tol, lambda m: (1.5 * tol - d0[m]) / (d1[m] - d0[m]))):
             if mask.any():
-                np.minimum.at(hit, particle[mask], np.clip(fraction(mask), 0.0, 1.0))
+                np.minimum.at(hit, particle[mask], fraction(mask).clip(0.0, 1.0))
         return hit
 
 
@@ -995,6 +993,7 @@ def _norms(vectors: np.ndarray) -> np.ndarray:
     return np.sqrt(np.add.reduce(vectors * vectors, axis=-1))
 
 
-def _cramer(adjugate: np.ndarray, safe: np.ndarray, regular: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """Solutions ``(..., 3)`` of 3x3 systems from their :func:`_adjugates` (zero where singular)."""
-    return np.where(regular[..., None], (adjugate @ rhs[..., None])[..., 0] / safe[..., None], 0.0)
+def _cramer(adjugate: np.ndarray, safe: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Solutions ``(..., 3)`` of 3x3 systems from their :func:`_adjugates` (finite but meaningless
+    where singular: callers mask those with the regular mask)."""
+    return (adjugate @ rhs[..., None])[..., 0] / safe[..., None]
