@@ -368,6 +368,13 @@ def test_penetration_is_the_deepest_vertex_inside_a_polygon(model):
     configs = np.array([[0.0, -1.745, 0.0], [0.0, -1.743, 0.0], [0.0, -0.55, 0.0]])
     depth = model.penetration(*model.pair_distances(configs)[::2])
     np.testing.assert_allclose(depth, [0.002, 0.0, 0.0], atol=1e-9)
+    # From the distance block, over both kinds at once: the same values.
+    near = np.concatenate([configs, _configs_near_contact(model)])
+    dist_a, _, dist_b, _ = model.pair_distances(near)
+    np.testing.assert_array_equal(model.distance_penetration(model.pair_values(near)[0]),
+                                  model.penetration(dist_a, dist_b))
+    np.testing.assert_array_equal(model.distance_penetration(model.pair_values(near)[0], np.array([0, 4, 7])),
+                                  model.penetration(dist_a, dist_b)[[0, 4, 7]])
 
 
 def test_replayed_simulations_of_a_planning_run_are_bitwise_the_same(tmp_path):

@@ -130,6 +130,10 @@ class ContactModel:
         self._robot_starts = np.array([start for start, _ in self.robot_shape_ranges])
         self._world_stride = _common_count(self.world_body_ranges)
         self._robot_stride = _common_count(self.robot_shape_ranges)
+        # When world bodies and gripper shapes all have as many edges, and as many edges in all, the
+        # distances of both kinds form one (P, Vr + Vw, E) array of the same polygon layout.
+        self._one_layout = (self._world_stride is not None and self._world_stride == self._robot_stride
+                            and len(self.world_edge_start) == len(self.robot_edge_start))
         # Edge offsets along normal and tangent, so that distances are one matrix product.
         self._world_offset_normal = np.sum(self.world_edge_start * self.world_edge_normal, axis=1)
         self._world_offset_tangent = np.sum(self.world_edge_start * self.world_edge_tangent, axis=1)
@@ -279,6 +283,11 @@ class ContactModel:
         every particle or of the particles ``rows``."""
         if rows is not None and len(rows) < len(dist):
             dist = dist.take(rows, axis=0)
+        if self._one_layout:
+            # The same maxima and minima as penetration's, over both kinds at once.
+            inside = _polygon_maximum(dist.reshape(len(dist), -1, len(self.world_edge_start)), self._world_stride,
+                                      self._world_starts)
+            return np.maximum(-inside.min(axis=(1, 2)), 0.0)
         split = self.pair_count_a
         dist_a = dist[:, :split].reshape(len(dist), len(self.robot_vertices), len(self.world_edge_start))
         dist_b = dist[:, split:].reshape(len(dist), len(self.world_vertices), len(self.robot_edge_start))

@@ -336,17 +336,18 @@ class ForwardSimulator:
                 step = self._project(sub_configs, command[index] * fraction[:, None], rows)
                 rotation = np.abs(step[:, 2])
                 step *= np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12), 1.0)[:, None]
+            rotating = (np.abs(step[:, 2]) > LINEAR_ROTATION).any()
             end_values = model.pair_values(sub_configs + step)
             hit = self._first_hit(sub_values, end_values, touch)
             moved = step * hit[:, None]
             new_configs = sub_configs + moved
             if (hit < 1.0).any():
-                if (np.abs(step[:, 2]) > LINEAR_ROTATION).any():
+                if rotating:
                     end_values = model.pair_values(new_configs)
                 else:
                     # Distances are linear in a translation: interpolate instead of recomputing.
                     end_values = sub_values + hit[None, :, None] * (end_values - sub_values)
-            if (np.abs(step[:, 2]) > LINEAR_ROTATION).any():
+            if rotating:
                 planned = _norms(moved * self._metric)
                 moved, new_configs, end_values, depth[index] = self._backtrack(sub_configs, moved, sub_values,
                                                                                end_values, depth[index])
