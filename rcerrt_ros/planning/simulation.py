@@ -689,19 +689,24 @@ class ForwardSimulator:
         a = ~rows.kind_b
         if a.any():
             local = model.robot_vertices[rows.vertex[a]]
-            px = configs[rows.particle[a], 0] + c[a] * local[:, 0] - s[a] * local[:, 1]
-            py = configs[rows.particle[a], 1] + s[a] * local[:, 0] + c[a] * local[:, 1]
+            position = configs[rows.particle[a]]
+            ca, sa = c[a], s[a]
+            px = position[:, 0] + ca * local[:, 0] - sa * local[:, 1]
+            py = position[:, 1] + sa * local[:, 0] + ca * local[:, 1]
             e = rows.edge[a]
-            gaps[a] = (px * model.world_edge_normal[e, 0] + py * model.world_edge_normal[e, 1]
-                       - model._world_offset_normal[e])
+            normal = model.world_edge_normal[e]
+            gaps[a] = px * normal[:, 0] + py * normal[:, 1] - model._world_offset_normal[e]
         b = rows.kind_b
         if b.any():
             world = model.world_vertices[rows.vertex[b]]
-            dx = world[:, 0] - configs[rows.particle[b], 0]
-            dy = world[:, 1] - configs[rows.particle[b], 1]
-            lx, ly = c[b] * dx + s[b] * dy, -s[b] * dx + c[b] * dy
+            position = configs[rows.particle[b]]
+            cb, sb = c[b], s[b]
+            dx = world[:, 0] - position[:, 0]
+            dy = world[:, 1] - position[:, 1]
+            lx, ly = cb * dx + sb * dy, -sb * dx + cb * dy
             e = rows.edge[b]
-            gaps[b] = lx * model.robot_edge_normal[e, 0] + ly * model.robot_edge_normal[e, 1] - model._robot_offset_normal[e]
+            normal = model.robot_edge_normal[e]
+            gaps[b] = lx * normal[:, 0] + ly * normal[:, 1] - model._robot_offset_normal[e]
         return gaps
 
     def _rows_factor(self, rows: '_Constraints') -> '_Factor | None':
