@@ -213,7 +213,8 @@ class ContactModel:
         return design @ self._pair_basis
 
     def split_pairs(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`pair_values` ``(2, P, N)`` as the views ``(dist_a, along_a, dist_b, along_b)`` of :meth:`pair_distances`."""
+        """:meth:`pair_values` ``(2, P, N)`` as the views ``(dist_a, along_a, dist_b, along_b)`` of
+        :meth:`pair_distances`."""
         dist, along = values
         split = self.pair_count_a
         shape_a = (values.shape[1], len(self.robot_vertices), len(self.world_edge_start))
@@ -272,7 +273,8 @@ class ContactModel:
         return (particle[kind_a], vertex_a, edge_a), (particle[kind_b], vertex_b, edge_b)
 
     def penetration(self, dist_a: np.ndarray, dist_b: np.ndarray) -> np.ndarray:
-        """Deepest penetration per particle [m] of a vertex inside a convex polygon (see :meth:`distance_penetration`)."""
+        """Deepest penetration per particle [m] of a vertex inside a convex polygon (see
+        :meth:`distance_penetration`)."""
         inside_world = _polygon_maximum(dist_a, self._world_stride, self._world_starts)
         inside_robot = _polygon_maximum(dist_b, self._robot_stride, self._robot_starts)
         depth = -np.minimum(inside_world.min(axis=(1, 2)), inside_robot.min(axis=(1, 2)))
