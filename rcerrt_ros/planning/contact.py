@@ -267,10 +267,9 @@ class ContactModel:
         """Flat pairs as ``(particle, gripper vertex, world edge)`` and ``(particle, world vertex, gripper edge)``
         index lists, each in the order given."""
         kind_b = pair >= self.pair_count_a
-        kind_a = ~kind_b
-        vertex_a, edge_a = np.divmod(pair[kind_a], len(self.world_edge_start))
-        vertex_b, edge_b = np.divmod(pair[kind_b] - self.pair_count_a, len(self.robot_edge_start))
-        return (particle[kind_a], vertex_a, edge_a), (particle[kind_b], vertex_b, edge_b)
+        pair_a, pair_b = pair[~kind_b], pair[kind_b]
+        return ((particle[~kind_b], self.pair_vertex[pair_a], self.pair_edge[pair_a]),
+                (particle[kind_b], self.pair_vertex[pair_b], self.pair_edge[pair_b]))
 
     def penetration(self, dist_a: np.ndarray, dist_b: np.ndarray) -> np.ndarray:
         """Deepest penetration per particle [m] of a vertex inside a convex polygon (see

@@ -382,10 +382,11 @@ class ForwardSimulator:
                 done |= changed
             running[index[done]] = False
             if stop_early is not None and done.any():
-                ended = index[done]
-                ended_values = end_values.take(done.nonzero()[0], axis=1)
+                done_positions = done.nonzero()[0]
+                ended = index[done_positions]
+                ended_values = end_values.take(done_positions, axis=1)
                 ended_contacts = (None if action.type == ActionType.CONNECT
-                                  else _contacts_subset(packed[0], index.size, done.nonzero()[0]))
+                                  else _contacts_subset(packed[0], index.size, done_positions))
                 finished_bits[ended] = model.summarize(configs[ended], ended_values, with_penetration=False,
                                                        contacts=ended_contacts).bits
                 if action.type == ActionType.CONNECT:
@@ -951,7 +952,8 @@ def _adjugates(matrix: np.ndarray, entries: np.ndarray) -> tuple[np.ndarray, np.
         The adjugates ``(..., M, 3, 3)`` (contiguous), the determinants with 1 where singular, and a
         mask of the regular submatrices (determinant above ``1e-9`` times the diagonal's product).
     """
-    sets = len(entries) // 42
+    # Per set: four factors of each of the nine adjugate entries, the first row (3) and the diagonal (3).
+    sets = len(entries) // (4 * 9 + 3 + 3)
     gathered = matrix[..., entries]
     lead = gathered.shape[:-1]
     factors = 9 * sets
