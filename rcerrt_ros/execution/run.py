@@ -162,12 +162,8 @@ class SimulatedGripper:
             self._steps += 1
             stamp = world.time
             if self._steps % self._sample_every == 0:
-                if self.latency > 0.0:
-                    self._samples.append((stamp + self.latency, stamp, read()))
-                else:
-                    for name, wrench in read().items():
-                        for event in detector.update(name, wrench.force, wrench.torque, stamp):
-                            events.append((event, world.pose()))
+                # Without latency a sample is delivered at once, by the loop below.
+                self._samples.append((stamp + self.latency, stamp, read()))
             while self._samples and self._samples[0][0] <= stamp + 1e-12:
                 _, measured, readings = self._samples.popleft()
                 for name, wrench in readings.items():
