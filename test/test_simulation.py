@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rcerrt_ros.planning.contact import ContactModel, _common_count, _polygon_maximum, _ranges, classify_side
+from rcerrt_ros.planning.contact import CORNER_REACH, FLAT_ANGLE, ContactModel, _common_count, _polygon_maximum, _ranges, classify_side
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 from rcerrt_ros.planning.simulation import (Action, ActionType, ForwardSimulator, Outcome, StopReason, _active_sets,
                                             _adjugates, _contacts_subset, _cramer, _merged_contacts,
@@ -230,23 +230,100 @@ def _configs_near_contact(model, count=60, seed=3):
     return np.concatenate([free[count // 2:], landed.configs])
 
 
+# Right fingertip near the object's top-left corner (x -0.1685, y -2.126), from a sampled slide: its
+# outer-bottom corner 2 mm onto the object's top and 0.4 mm into it; then corner on corner.
+NEAR_CORNER = np.array([-0.3175, -1.2854, -0.3597])
+ON_CORNER = np.array([-0.3770, -1.2972, -0.2912])
+# Right fingertip over the object's top-right corner: each corner 1 to 1.5 mm inside the other polygon.
+CORNERS_OVERLAPPING = np.array([-0.0820, -1.3197, -0.2344])
+
+
+def _dense_contacts(model, dist, along, kind_a):
+    """The contact rule of :meth:`ContactModel.touching_pairs` on the full ``(P, Vertices, Edges)``
+    arrays of one kind (``kind_a``: gripper vertices on world edges): touching, then inside the
+    polygon its nearest edge, outside within the tolerance and, near the edge's ends, a separating one."""
+    edge_ranges = model.world_body_ranges if kind_a else model.robot_shape_ranges
+    vertex_ranges = model.robot_shape_ranges if kind_a else model.world_body_ranges
+    lengths = model.world_edge_length if kind_a else model.robot_edge_length
+    deepest = np.empty_like(dist)
+    for start, count in edge_ranges:
+        deepest[:, :, start:start + count] = dist[:, :, start:start + count].max(axis=2, keepdims=True)
+    previous, following = np.empty_like(dist), np.empty_like(dist)
+    for start, count in vertex_ranges:
+        block = dist[:, start:start + count]
+        previous[:, start:start + count] = np.roll(block, 1, axis=1)
+        following[:, start:start + count] = np.roll(block, -1, axis=1)
+    tol = model.tolerance
+    # The edges from each vertex to its previous and following neighbour (edge i starts at vertex i).
+    vertex_lengths = model.robot_edge_length if kind_a else model.world_edge_length
+    before = np.concatenate([np.roll(vertex_lengths[start:start + count], 1) for start, count in vertex_ranges])
+    slack = tol + np.sin(FLAT_ANGLE) * np.stack([before, vertex_lengths])[:, :, None]
+    interior = (along >= CORNER_REACH) & (along <= lengths - CORNER_REACH)
+    separating = ((previous >= dist - slack[0]) & (following >= dist - slack[1]) | interior) & (dist >= -tol)
+    return model.touching(dist, along, lengths) & np.where(deepest < 0.0, dist >= deepest, separating)
+
+
 def test_sparse_pair_queries_equal_their_dense_forms(model):
-    configs = _configs_near_contact(model)
+    configs = np.concatenate([_configs_near_contact(model), [NEAR_CORNER, ON_CORNER, CORNERS_OVERLAPPING]])
     dist_a, along_a, dist_b, along_b = model.pair_distances(configs)
-    for dist, along, lengths in ((dist_a, along_a, model.world_edge_length), (dist_b, along_b, model.robot_edge_length)):
-        assert model.touching(dist, along, lengths).any()
+    dense_a, dense_b = _dense_contacts(model, dist_a, along_a, True), _dense_contacts(model, dist_b, along_b, False)
+    for dense, touching in ((dense_a, model.touching(dist_a, along_a, model.world_edge_length)),
+                            (dense_b, model.touching(dist_b, along_b, model.robot_edge_length))):
+        # Both kinds have contacts, and pairs the rule drops.
+        assert dense.any() and (touching & ~dense).any()
     values = model.pair_values(configs)
     assert values.shape == (2, len(configs), model.pair_count)
-    dense = model.touching(values[0], values[1], model.pair_edge_length)
+    dense = np.concatenate([dense_a.reshape(len(configs), -1), dense_b.reshape(len(configs), -1)], axis=1)
     for got, expected in zip(model.touching_pairs(values), np.nonzero(dense)):
         np.testing.assert_array_equal(got, expected)
     for got, expected in zip(model.split_kinds(*model.touching_pairs(values)),
-                             (np.nonzero(model.touching(dist_a, along_a, model.world_edge_length)),
-                              np.nonzero(model.touching(dist_b, along_b, model.robot_edge_length)))):
+                             (np.nonzero(dense_a), np.nonzero(dense_b))):
         for got_index, expected_index in zip(got, expected):
             np.testing.assert_array_equal(got_index, expected_index)
     for got, expected in zip(model.split_pairs(values), (dist_a, along_a, dist_b, along_b)):
         np.testing.assert_array_equal(got, expected)
+
+
+def test_a_corner_touches_only_along_the_edges_that_separate(model):
+    """Near a corner, the lines of the edges that end there do not all bound the polygons."""
+    # 2 mm from the corner the pad's corner is on the top only, though 2 mm beneath the line of the
+    # object's left side (and the object's corner beneath the pad's outer side's line).
+    assert pairs(model, model.summarize(NEAR_CORNER[None]).bits[0]) == {('right_fingertip.tip', 'object.top')}
+    # Corner on corner: the object's top and the pad's outer side bound both corners; the object's
+    # left side and the pad's tip cut through the other polygon there.
+    contacts = model.touching_pairs(model.pair_values(ON_CORNER[None]))[1]
+    (_, robot_vertex, world_edge), (_, world_vertex, robot_edge) = model.split_kinds(np.zeros_like(contacts), contacts)
+    assert [model.world_surfaces[model.world_edge_surface[e]] for e in world_edge] == ['object.top']
+    outer = model.scenario.gripper.sensor('right_fingertip').sides['outer']
+    assert len(robot_edge) == 1 and np.allclose(model.robot_edge_normal[robot_edge[0]], outer)
+    assert model.robot_edge_end[robot_edge[0]] == robot_vertex[0] or robot_edge[0] == robot_vertex[0]
+
+
+def test_a_slide_off_a_corner_leaves_it_and_a_press_past_it_meets_the_side(model, simulator):
+    """At a corner the free motions are the union of the two half-planes: the command picks one.
+
+    Pressed down and to the left, the pad's corner slips off the object's top-left corner (and loses
+    contact) instead of being held there; pressed down and to the right past the corner, the left
+    pad's inner side meets the object's corner and is sensed (what pymunk does in both cases).
+    """
+    slide_left = Action(ActionType.SLIDE, np.array([-0.111, -0.760, -0.451]))
+    start = np.array([[-0.2871, -1.2853, -0.3610]])
+    outcome = simulator.simulate(start, slide_left, start_sensed=_keys(model, {'right_fingertip.tip'}))
+    assert outcome.reason[0] == StopReason.CONTACT_CHANGED and not outcome.sensed[0].any()
+    assert outcome.travel[0] < 0.05 and abs(outcome.configs[0, 0] - start[0, 0]) < 0.04
+    slide_right = Action(ActionType.SLIDE, np.array([0.540, -0.590, 0.018]))
+    start = np.array([[-0.3059, -1.2979, 0.6132]])
+    outcome = simulator.simulate(start, slide_right, start_sensed=_keys(model, {'left_fingertip.tip'}))
+    assert outcome.reason[0] == StopReason.CONTACT_CHANGED
+    assert _sensed_names(model, outcome.sensed[0]) == {'left_fingertip.inner'}
+
+
+def _keys(model, names):
+    return np.array([surface in names for surface in model.robot_surfaces])
+
+
+def _sensed_names(model, row):
+    return {model.robot_surfaces[i] for i in np.nonzero(row)[0]}
 
 
 def test_closed_form_three_by_three_solves_match_numpy():

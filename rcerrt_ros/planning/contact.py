@@ -18,6 +18,7 @@ the observable signature is the set of sensing sides in it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,6 +26,15 @@ import numpy as np
 from rcerrt_ros.planning.geometry import rotate_vectors
 from rcerrt_ros.planning.scenario import Scenario, Sensor
 
+
+#: Edges of the gripper and the world within this angle [rad] of each other touch all along where
+#: they lie on each other (two contact points); at a larger angle, where two corners meet, only along
+#: one of them at a time (see :meth:`ContactModel.touching_pairs`).
+FLAT_ANGLE = 0.05
+
+#: Distance [m] from an edge's end within which a vertex on the edge's line may be at the other
+#: polygon's corner, where the line need not bound the polygon (see :meth:`ContactModel.touching_pairs`).
+CORNER_REACH = 0.02
 
 #: Columns of the products ``c x, s y, s x, c y`` in :meth:`ContactModel.pair_values`'s design matrix.
 _TRIG_COLUMNS = np.array([2, 3, 3, 2])
@@ -154,9 +164,54 @@ class ContactModel:
         self.pair_vertex = np.concatenate([vertex_a, vertex_b])
         self.pair_edge = np.concatenate([edge_a, edge_b])
         self.pair_shape = np.concatenate([self.robot_vertex_shape[vertex_a], self.robot_edge_shape[edge_b]])
+        #: ``(Er,)`` and ``(Ew,)`` the vertex each gripper and world edge ends at (edge ``i`` starts at vertex ``i``).
+        self.robot_edge_end = np.array([start + (k + 1) % count for start, count in self.robot_shape_ranges
+                                        for k in range(count)])
+        self.world_edge_end = np.array([start + (k + 1) % count for start, count in self.world_body_ranges
+                                        for k in range(count)])
+        self._pair_polygon, self._pair_neighbours, neighbour_lengths = self._pair_feature_tables(
+            vertex_a, edge_a, vertex_b, edge_b)
+        # How far beneath an edge's line a neighbour of a touching vertex may reach with the line
+        # still separating: the tolerance, and an edge of the neighbour's length tilted by
+        # ``FLAT_ANGLE`` (edges lying on each other within that angle touch all along).
+        self._neighbour_slack = tolerance + math.sin(FLAT_ANGLE) * neighbour_lengths
         self._pair_basis = self._pair_distance_basis()
 
     # ------------------------------------------------------------------ pair geometry
+    def _pair_feature_tables(self, vertex_a: np.ndarray, edge_a: np.ndarray, vertex_b: np.ndarray,
+                             edge_b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For every flat pair, the pairs that decide whether it is a contact (see :meth:`touching_pairs`).
+
+        Returns:
+            ``(N, M)`` the pairs of its vertex with every edge of its edge's polygon (``M`` = the most
+            edges of a polygon; shorter polygons repeat their last edge), ``(N, 2)`` the pairs of the
+            two vertices next to its vertex (on the vertex's own polygon) with its edge, and ``(N, 2)``
+            the lengths of the edges from its vertex to them.
+        """
+        def neighbours(ranges: list[tuple[int, int]]) -> np.ndarray:
+            return np.array([[start + (k - 1) % count, start + (k + 1) % count]
+                             for start, count in ranges for k in range(count)])
+
+        def polygon_edges(ranges: list[tuple[int, int]], most: int) -> np.ndarray:
+            return np.array([[start + min(k, count - 1) for k in range(most)]
+                             for start, count in ranges for _ in range(count)])
+
+        most = max(count for _, count in self.robot_shape_ranges + self.world_body_ranges)
+        world_edges, robot_edges = len(self.world_edge_start), len(self.robot_edge_start)
+        # Kind A: gripper vertex v against world edge e is pair v * Ew + e; kind B: world vertex w
+        # against gripper edge r is pair_count_a + w * Er + r.
+        polygon_a = vertex_a[:, None] * world_edges + polygon_edges(self.world_body_ranges, most)[edge_a]
+        polygon_b = (self.pair_count_a + vertex_b[:, None] * robot_edges
+                     + polygon_edges(self.robot_shape_ranges, most)[edge_b])
+        robot_near, world_near = neighbours(self.robot_shape_ranges), neighbours(self.world_body_ranges)
+        near_a = robot_near[vertex_a] * world_edges + edge_a[:, None]
+        near_b = self.pair_count_a + world_near[vertex_b] * robot_edges + edge_b[:, None]
+        # The edge before a vertex ends at it, the one after starts there (edge i starts at vertex i).
+        lengths_a = self.robot_edge_length[np.stack([robot_near[vertex_a, 0], vertex_a], axis=1)]
+        lengths_b = self.world_edge_length[np.stack([world_near[vertex_b, 0], vertex_b], axis=1)]
+        return (np.concatenate([polygon_a, polygon_b]), np.concatenate([near_a, near_b]),
+                np.concatenate([lengths_a, lengths_b]))
+
     def _pair_distance_basis(self) -> np.ndarray:
         """Every pair quantity as a linear form in ``(x, y, c, s, c x, s y, s x, c y, 1)`` of a configuration.
 
@@ -244,23 +299,65 @@ class ContactModel:
         tol = self.tolerance
         return (dist <= tol) & (dist >= -self.depth_limit) & (along >= -tol) & (along <= lengths + tol)
 
-    def touching_pairs(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The :meth:`touching` pairs of both kinds, found without the full mask.
+    def touching_pairs(self, values: np.ndarray, at_ends: bool = False
+                       ) -> tuple[np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The contacts: the :meth:`touching` pairs of both kinds where the polygons touch along the edge.
+
+        An edge's line does not bound its polygon beyond the edge's ends, so a vertex near a corner
+        can be within the tolerance of (or a little beneath) the line of an edge it does not touch.
+        A touching pair is therefore a contact only
+
+        * when its vertex is inside the edge's polygon: if the edge is the vertex's nearest (the one
+          a penetration is pushed out along);
+        * else, if it is within the tolerance of the line and, within :data:`CORNER_REACH` of the
+          edge's ends, the line separates the polygons there: neither neighbour of the vertex on its
+          own polygon reaches beneath the line (by more than the tolerance, or than an edge tilted by
+          :data:`FLAT_ANGLE`, so that edges lying on each other touch at both ends).
+
+        Where two corners meet, this keeps the two edges that bound them (which one holds is the
+        simulator's choice, see :meth:`ForwardSimulator._corner_rows
+        <rcerrt_ros.planning.simulation.ForwardSimulator._corner_rows>`) and drops the two whose
+        lines cut through the other polygon.
 
         Only pairs close to an edge's line are gathered and checked along the edge (a few of thousands).
 
         Args:
             values: ``(2, P, N)`` :meth:`pair_values`.
+            at_ends: Also return which contacts lie within :data:`CORNER_REACH` of an end of their edge.
 
         Returns:
             The particles and flat pair numbers (see :attr:`pair_count`) of the touching pairs, ordered
-            by particle, then pair (as ``np.nonzero`` of the ``(P, N)`` mask gives them).
+            by particle, then pair (as ``np.nonzero`` of the ``(P, N)`` mask gives them); with
+            ``at_ends``, also the mask.
         """
         dist, along = values
-        flat = np.flatnonzero((dist <= self.tolerance) & (dist >= -self.depth_limit))
+        tol = self.tolerance
+        flat = np.flatnonzero((dist <= tol) & (dist >= -self.depth_limit))
         particle, pair = np.divmod(flat, self.pair_count)
-        within = self.touching(dist.take(flat), along.take(flat), self.pair_edge_length[pair]).nonzero()[0]
-        return particle[within], pair[within]
+        gap, position = dist.take(flat), along.take(flat)
+        length = self.pair_edge_length[pair]
+        within = self.touching(gap, position, length).nonzero()[0]
+        particle, pair, gap, position, length = (particle[within], pair[within], gap[within], position[within],
+                                                 length[within])
+        # Away from the edge's ends and within the tolerance of its line, a vertex touches the edge.
+        near_end = (position < CORNER_REACH) | (position > length - CORNER_REACH)
+        check = (near_end | (gap < -tol)).nonzero()[0]
+        if check.size == 0:
+            return (particle, pair, near_end) if at_ends else (particle, pair)
+        gap, checked = gap[check], pair[check]
+        base = (flat[within[check]] - checked)[:, None]
+        # Inside the polygon (beneath every edge's line): the nearest edge only.
+        deepest = dist.take(base + self._pair_polygon[checked]).max(axis=1)
+        # Outside it: within the tolerance of a line that separates (a vertex past a corner, beneath
+        # the line of an edge it is not on, touches nothing there).
+        separating = (dist.take(base + self._pair_neighbours[checked])
+                      >= gap[:, None] - self._neighbour_slack[checked]).all(axis=1)
+        dropped = check[~np.where(deepest < 0.0, gap >= deepest, (gap >= -tol) & separating)]
+        if dropped.size:
+            kept = np.ones(particle.size, dtype=bool)
+            kept[dropped] = False
+            particle, pair, near_end = particle[kept], pair[kept], near_end[kept]
+        return (particle, pair, near_end) if at_ends else (particle, pair)
 
     def split_kinds(self, particle: np.ndarray, pair: np.ndarray
                     ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]:

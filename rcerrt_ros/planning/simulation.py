@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+import math
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -28,7 +29,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from rcerrt_ros.planning.contact import ContactModel
+from rcerrt_ros.planning.contact import FLAT_ANGLE, ContactModel
 from rcerrt_ros.planning.geometry import rotate_vectors
 
 
@@ -287,7 +288,7 @@ class ForwardSimulator:
         values = model.pair_values(configs)
         # The touching pairs at the end of one sub-step are those at the start of the next one:
         # packed once, for the pad forces there and the projection here (while no particle stops).
-        packed_for, packed = np.arange(count), self._constraints(configs, values)
+        packed_for, packed = np.arange(count), self._constraints(configs, values, command)
         # Every particle's touching pairs at its current configuration: its latest packing's (connect
         # actions do not pack after a sub-step).
         final_contacts = packed[0] if action.type != ActionType.CONNECT else None
@@ -323,7 +324,7 @@ class ForwardSimulator:
             sub_configs = configs if everyone else configs[index]
             allowance = self._rotation_allowance(sub_values)
             fraction = remaining[index].copy()
-            touch, rows = (self._constraints(sub_configs, sub_values) if packed_for is None
+            touch, rows = (self._constraints(sub_configs, sub_values, command[index]) if packed_for is None
                            else self._packed_subset(packed_for, packed, index))
             first = self._speculative_step(speculative, packed_for, index, rows)
             packed_for = speculative = None
@@ -366,7 +367,7 @@ class ForwardSimulator:
 
             done = remaining[index] <= 1e-9
             if action.type != ActionType.CONNECT:
-                packed_for, packed = index, self._constraints(new_configs, end_values)
+                packed_for, packed = index, self._constraints(new_configs, end_values, command[index])
                 final_contacts = packed[0] if everyone else _merged_contacts(final_contacts, count, index, packed[0])
                 forces, speculative = self._pad_forces(new_configs, packed[1], command[index],
                                                        project=remaining[index], length=length[index])
@@ -425,7 +426,7 @@ class ForwardSimulator:
         Returns:
             ``(P, S, 2)`` net force per sensor, gripper frame.
         """
-        return self._pad_forces(configs, self._constraints(configs, values)[1], command)[0]
+        return self._pad_forces(configs, self._constraints(configs, values, command)[1], command)[0]
 
     def _pad_forces(self, configs: np.ndarray, rows: '_Constraints | None', command: np.ndarray,
                     project: np.ndarray | None = None, length: np.ndarray | None = None
@@ -598,20 +599,23 @@ class ForwardSimulator:
         # contacts on their edges over such steps.
         return np.where(clearance <= 2.0 * model.tolerance, self.max_rotation_step, allowed)
 
-    def _constraints(self, configs: np.ndarray,
-                     values: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray], '_Constraints | None']:
+    def _constraints(self, configs: np.ndarray, values: np.ndarray, command: np.ndarray | None = None
+                     ) -> tuple[tuple[np.ndarray, np.ndarray], '_Constraints | None']:
         """The touching pairs of each particle as solver rows (None when nothing touches).
 
         Args:
             configs: ``(P, 3)`` configurations.
             values: Their :meth:`ContactModel.pair_values`.
+            command: ``(P, 3)`` the commanded motions, which pick the row of each corner contact
+                (:meth:`_corner_rows`); None to keep every row.
 
         Returns:
             The touching pairs (:meth:`ContactModel.touching_pairs`: particles and flat pair numbers)
             and the packed constraints.
         """
         model = self.model
-        contacts = model.touching_pairs(values)
+        *contacts, at_ends = model.touching_pairs(values, at_ends=True)
+        contacts = tuple(contacts)
         if contacts[0].size == 0:
             return contacts, None
         # Contact A: gripper vertex on a world edge; contact B: world vertex on a gripper edge.
@@ -619,7 +623,7 @@ class ForwardSimulator:
         # the order of the touching pairs).
         kind_b = contacts[1] >= model.pair_count_a
         by_kind = np.argsort(kind_b, kind='stable')
-        particle, pair, kind_b = contacts[0][by_kind], contacts[1][by_kind], kind_b[by_kind]
+        particle, pair, kind_b, at_ends = contacts[0][by_kind], contacts[1][by_kind], kind_b[by_kind], at_ends[by_kind]
         count_a = particle.size - int(np.count_nonzero(kind_b))
         vertex, edge = model.pair_vertex[pair], model.pair_edge[pair]
         p_a, v_a, e_a = particle[:count_a], vertex[:count_a], edge[:count_a]
@@ -640,6 +644,17 @@ class ForwardSimulator:
         jacobian[:, 2] = lever[:, 0] * jacobian[:, 1] - lever[:, 1] * jacobian[:, 0]
 
         gap = values[0][particle, pair]
+        # Corners meet only at the ends of edges.
+        corners = at_ends.nonzero()[0] if command is not None else ()
+        if len(corners) > 1:
+            kept = self._corner_rows(particle[corners], kind_b[corners], vertex[corners], edge[corners],
+                                     jacobian[corners], command)
+            if kept is not None and not kept.all():
+                kept_rows = np.ones(particle.size, dtype=bool)
+                kept_rows[corners[~kept]] = False
+                particle, pair, kind_b, vertex, edge = (particle[kept_rows], pair[kept_rows], kind_b[kept_rows],
+                                                        vertex[kept_rows], edge[kept_rows])
+                jacobian, gap = jacobian[kept_rows], gap[kept_rows]
 
         # Pack into (P, K) slots, deepest contacts first.
         order = np.lexsort((gap, particle))
@@ -657,6 +672,75 @@ class ForwardSimulator:
         rows = _Constraints(jac, gaps, active, particle[keep], slot, kind_b[keep], vertex[keep], edge[keep],
                             model.pair_shape[pair[keep]])
         return contacts, rows
+
+    def _corner_rows(self, particle: np.ndarray, kind_b: np.ndarray, vertex: np.ndarray, edge: np.ndarray,
+                     jacobian: np.ndarray, command: np.ndarray) -> np.ndarray | None:
+        """Which touching pairs to keep as rows where a gripper corner meets a world corner.
+
+        Two pairs meet at a corner when each one's vertex is an end of the other's edge, or when one
+        vertex touches both edges of the other polygon's corner. Unless their lines coincide (edges
+        lying on each other), the polygons stay apart there if the vertex stays outside *either*
+        line: the free motions are the union of the half-planes, not their intersection, which would
+        hold the corner fast (or, where the corners overlap, push it out both ways at once). The
+        command picks the half-plane: the row it violates least in the metric the projection uses,
+        or every row it does not violate at all.
+
+        Args:
+            particle, kind_b, vertex, edge: The touching pairs, as :meth:`_constraints` splits them.
+            jacobian: ``(C, 3)`` their rows.
+            command: ``(P, 3)`` the commanded motions.
+
+        Returns:
+            A mask of the pairs to keep, or None to keep all.
+        """
+        if particle.size < 2:
+            return None
+        model = self.model
+        # A corner needs one gripper vertex on two world edges (the pairs of each kind come ordered by
+        # particle, then vertex), or one world vertex on two gripper edges, or a gripper vertex that
+        # is an end of a gripper edge a world vertex touches.
+        robot_key = particle * len(model.robot_vertices) + vertex
+        robot_key[kind_b] = -1 - np.arange(np.count_nonzero(kind_b))
+        if not (robot_key[1:] == robot_key[:-1]).any():
+            if not kind_b.any():
+                return None
+            b = kind_b.nonzero()[0]
+            world_key = particle[b] * len(model.world_vertices) + vertex[b]
+            edge_ends = (particle[b, None] * len(model.robot_vertices)
+                         + np.stack([edge[b], model.robot_edge_end[edge[b]]], axis=1))
+            if not ((world_key[1:] == world_key[:-1]).any() or np.isin(edge_ends, robot_key).any()):
+                return None
+        # Each pair's two corners: its vertex with either end of its edge (edge i starts at vertex i).
+        ends = np.stack([edge, np.where(kind_b, model.robot_edge_end[edge], model.world_edge_end[edge])], axis=1)
+        own = np.broadcast_to(vertex[:, None], ends.shape)
+        robot_vertex = np.where(kind_b[:, None], ends, own)
+        world_vertex = np.where(kind_b[:, None], own, ends)
+        key = ((particle[:, None] * len(model.robot_vertices) + robot_vertex) * len(model.world_vertices)
+               + world_vertex).ravel()
+        _, group, counts = np.unique(key, return_inverse=True, return_counts=True)
+        shared = (counts[group] > 1).nonzero()[0]
+        if shared.size == 0:
+            return None
+        rows, group = shared // 2, group[shared]
+        normal = jacobian[rows, :2]
+        # Rows whose lines (nearly) coincide are one contact along both edges: they are kept together.
+        member = np.zeros(counts.size, dtype=int)
+        np.maximum.at(member, group, rows)
+        reference = jacobian[member[group], :2]
+        turn = np.zeros(counts.size)
+        np.maximum.at(turn, group, np.abs(normal[:, 0] * reference[:, 1] - normal[:, 1] * reference[:, 0]))
+        corner = (turn[group] > math.sin(FLAT_ANGLE)).nonzero()[0]
+        if corner.size == 0:
+            return None
+        rows, group = rows[corner], group[corner]
+        row = jacobian[rows]
+        violation = (np.maximum(-np.sum(row * command[particle[rows]], axis=1), 0.0)
+                     / np.sqrt(np.sum(row * row * self._weight_inverse, axis=1)))
+        least = np.full(counts.size, np.inf)
+        np.minimum.at(least, group, violation)
+        kept = np.ones(particle.size, dtype=bool)
+        kept[rows[violation > least[group]]] = False
+        return kept
 
     def _project(self, configs: np.ndarray, desired: np.ndarray, rows: '_Constraints | None',
                  first: np.ndarray | None = None) -> np.ndarray:
