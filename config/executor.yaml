@@ -17,7 +17,8 @@ executor:
                                 # the in-process executor's: the reload comes through DDS and the debounce)
     engage_limit: 0.3           # [s] after engage_time, a start contact not yet sensed again is waited for
                                 # this long after the slide's start before its loss counts
-    hold_time: 0.03             # [s] a guarded/slide motion keeps its twist this long after its event
+    hold_time: 0.03             # [s] a guarded/slide motion keeps its twist this long after its event,
+                                # and stops only if the event still holds then
     timeout_factor: 2.0         # a primitive times out after factor x its nominal duration + margin
     timeout_margin: 2.0         # [s]
     sensor_timeout: 0.5         # [s, node clock] a sensor silent this long fails the run: STALE_SENSORS

@@ -200,6 +200,41 @@ def test_hold_keeps_pressing_after_the_event_and_reads_the_signature_after_it() 
     assert result.stopped - event_at == pytest.approx(0.03, abs=1.5 * DT)
 
 
+def test_an_event_gone_by_the_end_of_the_hold_does_not_stop_the_motion() -> None:
+    """A pad chattering over a corner: the slide's contact is lost, back within the hold, then lost for good."""
+    config = replace(CONFIG_FAST, hold_time=0.03)
+    action = Action(ActionType.SLIDE, np.array([0.5, 0.0, 0.0]))
+    controller = PrimitiveController(action, frozenset({'left_fingertip.tip'}), config, 0.0)
+    now = 0.0
+    while not controller.done:
+        travel = controller.travel
+        # Lost at 0.1 m for 2 mm (20 ms, shorter than the hold), lost for good at 0.2 m.
+        contacts = () if 0.1 <= travel < 0.102 or travel >= 0.2 else (LEFT_TIP,)
+        controller.update(now, _sensed(*contacts, stamp=now))
+        now += DT
+    result = controller.result
+    assert result.reason is StopReason.CONTACT_CHANGED
+    assert result.keys == frozenset()
+    assert 0.2 + 0.03 * 0.1 <= result.travel <= 0.2 + 0.03 * 0.1 + 3 * STEP
+
+
+def test_a_guarded_move_goes_on_after_a_bounce() -> None:
+    """A new contact that is gone again when the hold ends (a bounce) does not end a guarded move."""
+    config = replace(CONFIG_FAST, hold_time=0.03)
+    action = Action(ActionType.GUARDED, np.array([0.5, 0.0, 0.0]))
+    controller = PrimitiveController(action, frozenset(), config, 0.0)
+    now = 0.0
+    while not controller.done:
+        travel = controller.travel
+        contacts = (RIGHT_TIP,) if 0.1 <= travel < 0.101 or travel >= 0.3 else ()
+        controller.update(now, _sensed(*contacts, stamp=now))
+        now += DT
+    result = controller.result
+    assert result.reason is StopReason.SENSED_CONTACT
+    assert result.keys == frozenset({'right_fingertip.tip'})
+    assert 0.3 < result.travel <= 0.3 + 0.03 * 0.1 + 3 * STEP
+
+
 def test_connect_commands_exactly_its_displacement(scenario: Scenario) -> None:
     config = ExecutorConfig.from_scenario(scenario)
     controller = PrimitiveController(CONNECT_RIGHT, frozenset(), config, 0.0)
@@ -475,10 +510,10 @@ def test_a_slide_through_a_middleware_needs_an_engage_time_that_covers_the_laten
     process the detector sees every 1 ms step, so the reload is seen within the engage time. With
     the node's stream (200 Hz wrenches, each the average of its period) and 20 ms each way for
     wrenches and twists, the reload is seen after about 60 ms: 0.05 s reads the unloaded pad as a
-    loss, and the slide stops after a few millimetres with the tip sensed again (what ``make demo``
-    showed at node 19 in 2 of 5 runs). With 0.1 s the slide runs as in process. At 50 ms each way
-    (a loaded machine) 0.1 s fails the same way, and the engage limit, which waits for the tip to be
-    sensed again, covers it.
+    loss, but the tip is sensed again before the 30 ms hold ends, so the slide goes on as in process
+    (without an engage time it stops after 3 mm, as ``make demo`` showed at node 19 in 2 of 5 runs
+    before the hold was checked). At 50 ms each way (a loaded machine) neither 0.1 s nor the hold
+    covers the round trip, and the engage limit, which waits for the tip to be sensed again, does.
     """
     model = ContactModel(scenario)
     landed = ForwardSimulator.for_scenario(model).simulate(
@@ -495,14 +530,16 @@ def test_a_slide_through_a_middleware_needs_an_engage_time_that_covers_the_laten
     direct = slide_once(0.05)
     assert direct.reason is StopReason.CONTACT_CHANGED and direct.travel > 0.05
     assert direct.keys == {'left_fingertip.tip', 'right_fingertip.tip'}     # the right pad landed
-    late = slide_once(0.05, sensor_period=0.005, latency=0.02)
-    assert late.reason is StopReason.CONTACT_CHANGED and late.travel < 0.02 and late.keys == start_keys
-    covered = slide_once(0.1, sensor_period=0.005, latency=0.02)
+    unengaged = slide_once(0.0, sensor_period=0.005, latency=0.02)
+    assert unengaged.reason is StopReason.CONTACT_CHANGED and unengaged.travel < 0.02
+    assert 'right_fingertip.tip' not in unengaged.keys
+    covered = slide_once(0.05, sensor_period=0.005, latency=0.02)
     assert covered.reason is StopReason.CONTACT_CHANGED and covered.keys == direct.keys
     assert abs(covered.travel - direct.travel) < 0.01
-    # A loaded machine doubles the delay: 0.1 s no longer covers it, the node's engage_limit does.
+    # A loaded machine more than doubles the delay: 0.1 s no longer covers it, the node's engage_limit does.
     slower = slide_once(0.1, sensor_period=0.005, latency=0.05)
-    assert slower.reason is StopReason.CONTACT_CHANGED and slower.travel < 0.02 and slower.keys == start_keys
+    assert slower.reason is StopReason.CONTACT_CHANGED and slower.travel < 0.02
+    assert 'right_fingertip.tip' not in slower.keys
     waited = slide_once(0.1, engage_limit=0.3, sensor_period=0.005, latency=0.05)
     assert waited.reason is StopReason.CONTACT_CHANGED and waited.keys == direct.keys
     # The landing of the right pad, which ends the slide, is seen a round trip (0.1 s: 10 mm) later too.

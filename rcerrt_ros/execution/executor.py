@@ -19,7 +19,10 @@ Primitives (one :class:`PrimitiveController` each; also used by
 A guarded or slide motion that senses its terminating event keeps its twist for
 :attr:`ExecutorConfig.hold_time` (30 ms) before it stops: the impact of a new contact briefly
 unloads the pads already touching, and the hold lets the forces return to the quasi-static ones the
-planner's model has (see :mod:`rcerrt_ros.execution.agreement`).
+planner's model has (see :mod:`rcerrt_ros.execution.agreement`). It stops only if the event still
+holds at the end of the hold: a pad riding over a corner chatters (contact lost, back for a few
+milliseconds, lost again), and a stop on the contact that came back would read the start
+signature after a "change", which the quasi-static model never predicts.
 
 The speed is measured in the planner's C-space metric ``sqrt(dx^2 + dy^2 + (rho dtheta)^2)`` with
 ``rho`` = the scenario's ``planner.rotation_radius``; the twist is constant during a primitive, so
@@ -167,6 +170,8 @@ class ExecutorConfig:
             ``mass / damping`` = 12.5 ms to press them again), which the quasi-static planner model
             does not have; after the hold the forces are the quasi-static ones of the command.
             At 0.1 m/s the hold adds 3 mm of commanded motion, most of it blocked by the contact.
+            The motion stops only if its event still holds when the hold ends; else (the contacts
+            are back to those it started from: a pad chattering over a corner, a bounce) it goes on.
         timeout_factor: A primitive times out after ``timeout_factor`` times its nominal
             duration (length / speed + settle) plus ``timeout_margin``.
         timeout_margin: See ``timeout_factor`` [s].
@@ -338,7 +343,8 @@ class PrimitiveController:
         return ZERO_TWIST
 
     def _stop_reason(self, now: float, sensed: SensedContacts) -> StopReason | None:
-        """Why the motion stops now, or None; a terminating event first starts the hold."""
+        """Why the motion stops now, or None; a terminating event first starts the hold, and the motion
+        stops at its end only if the event still holds then (else the motion goes on)."""
         if self.travel >= self.length - 1e-9:
             return self.reason
         if self._hold_until is None:
@@ -347,7 +353,15 @@ class PrimitiveController:
                 return None
             self.reason = event
             self._hold_until = now + self.config.hold_time
-        return self.reason if now >= self._hold_until - 1e-9 else None
+        if now < self._hold_until - 1e-9:
+            return None
+        if self._event(now, sensed) is None:
+            # A transient: the contacts are back to what the motion started from (e.g. a pad that
+            # chattered over a corner), so nothing has changed that a branch could be chosen on.
+            self._hold_until = None
+            self.reason = StopReason.LENGTH_REACHED
+            return None
+        return self.reason
 
     def _event(self, now: float, sensed: SensedContacts) -> StopReason | None:
         """The terminating contact event of a guarded or slide motion, if it happened."""

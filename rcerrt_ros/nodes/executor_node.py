@@ -202,7 +202,7 @@ class ExecutorNode(Node):
             start [s]; default 0.3 (a loaded machine delays the reload beyond ``engage_time``);
             read-only.
         hold_time (float): a guarded or slide motion keeps its twist this long after its
-            terminating contact event before it stops [s]; read-only.
+            terminating contact event, and stops only if the event still holds then [s]; read-only.
         timeout_factor (float): a primitive times out after this times its nominal duration plus
             ``timeout_margin``; read-only.
         timeout_margin (float): see ``timeout_factor`` [s]; read-only.
