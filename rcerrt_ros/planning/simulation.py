@@ -686,7 +686,9 @@ class ForwardSimulator:
         or every row it does not violate at all.
 
         Args:
-            particle, kind_b, vertex, edge: The touching pairs, as :meth:`_constraints` splits them.
+            particle, kind_b, vertex, edge: The touching pairs near an end of their edges, as and in
+                the order :meth:`_constraints` splits them (gripper vertices first, each kind by
+                particle, then vertex).
             jacobian: ``(C, 3)`` their rows.
             command: ``(P, 3)`` the commanded motions.
 
