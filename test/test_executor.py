@@ -235,6 +235,20 @@ def test_a_guarded_move_goes_on_after_a_bounce() -> None:
     assert 0.3 < result.travel <= 0.3 + 0.03 * 0.1 + 3 * STEP
 
 
+def test_a_motion_whose_length_runs_out_in_the_hold_of_a_transient_ends_at_its_length() -> None:
+    config = replace(CONFIG_FAST, hold_time=0.03)
+    controller = PrimitiveController(Action(ActionType.GUARDED, np.array([0.1, 0.0, 0.0])), frozenset(), config, 0.0)
+    now = 0.0
+    while not controller.done:
+        # A bounce 1 mm before the end, gone within the hold, which outlasts the length.
+        contacts = (RIGHT_TIP,) if 0.099 <= controller.travel < 0.0995 else ()
+        controller.update(now, _sensed(*contacts, stamp=now))
+        now += DT
+    assert controller.result.reason is StopReason.LENGTH_REACHED
+    assert controller.result.keys == frozenset()
+    assert controller.result.travel == pytest.approx(0.1)
+
+
 def test_connect_commands_exactly_its_displacement(scenario: Scenario) -> None:
     config = ExecutorConfig.from_scenario(scenario)
     controller = PrimitiveController(CONNECT_RIGHT, frozenset(), config, 0.0)

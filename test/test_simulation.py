@@ -318,6 +318,19 @@ def test_a_slide_off_a_corner_leaves_it_and_a_press_past_it_meets_the_side(model
     assert _sensed_names(model, outcome.sensed[0]) == {'left_fingertip.inner'}
 
 
+def test_corner_contacts_in_a_world_with_more_edges_than_the_gripper():
+    """In ``slot`` the world has 24 edges and the gripper 20: each kind's edge ends come from its own table.
+
+    The right fingertip's corner lands on the corner of the slot's right block (edges 20 to 23).
+    """
+    model = ContactModel(load_scenario(resolve_scenario_path('slot')))
+    assert len(model.world_edge_start) > len(model.robot_edge_start)
+    outcome = ForwardSimulator.for_scenario(model).simulate(np.array([[0.0825, -1.40, 0.0]]),
+                                                            Action(ActionType.GUARDED, np.array([0.0, -0.2, 0.0])))
+    assert outcome.reason[0] == StopReason.SENSED_CONTACT
+    assert outcome.sensed[0].any() and outcome.penetration[0] < 2e-3
+
+
 def _keys(model, names):
     return np.array([surface in names for surface in model.robot_surfaces])
 

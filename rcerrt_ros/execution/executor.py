@@ -170,8 +170,9 @@ class ExecutorConfig:
             ``mass / damping`` = 12.5 ms to press them again), which the quasi-static planner model
             does not have; after the hold the forces are the quasi-static ones of the command.
             At 0.1 m/s the hold adds 3 mm of commanded motion, most of it blocked by the contact.
-            The motion stops only if its event still holds when the hold ends; else (the contacts
-            are back to those it started from: a pad chattering over a corner, a bounce) it goes on.
+            The motion stops only if its event still holds when the hold ends; else (no new
+            contact is sensed any more and no start contact is lost that counts: a pad chattering
+            over a corner, a bounce) it goes on.
         timeout_factor: A primitive times out after ``timeout_factor`` times its nominal
             duration (length / speed + settle) plus ``timeout_margin``.
         timeout_margin: See ``timeout_factor`` [s].
@@ -346,6 +347,8 @@ class PrimitiveController:
         """Why the motion stops now, or None; a terminating event first starts the hold, and the motion
         stops at its end only if the event still holds then (else the motion goes on)."""
         if self.travel >= self.length - 1e-9:
+            if self._hold_until is not None and self._event(now, sensed) is None:
+                self.reason = StopReason.LENGTH_REACHED      # the length ran out in the hold of a transient
             return self.reason
         if self._hold_until is None:
             event = self._event(now, sensed)
@@ -356,8 +359,8 @@ class PrimitiveController:
         if now < self._hold_until - 1e-9:
             return None
         if self._event(now, sensed) is None:
-            # A transient: the contacts are back to what the motion started from (e.g. a pad that
-            # chattered over a corner), so nothing has changed that a branch could be chosen on.
+            # A transient (e.g. a pad that chattered over a corner): no new contact is sensed any
+            # more and no start contact is lost that counts, so there is no event to branch on.
             self._hold_until = None
             self.reason = StopReason.LENGTH_REACHED
             return None

@@ -311,8 +311,9 @@ class ContactModel:
           a penetration is pushed out along);
         * else, if it is within the tolerance of the line and, within :data:`CORNER_REACH` of the
           edge's ends, the line separates the polygons there: neither neighbour of the vertex on its
-          own polygon reaches beneath the line (by more than the tolerance, or than an edge tilted by
-          :data:`FLAT_ANGLE`, so that edges lying on each other touch at both ends).
+          own polygon lies further beneath the line than the vertex itself, by more than the
+          tolerance plus the drop of an edge tilted by :data:`FLAT_ANGLE` (so that edges lying on
+          each other touch at both ends).
 
         Where two corners meet, this keeps the two edges that bound them (which one holds is the
         simulator's choice, see :meth:`ForwardSimulator._corner_rows

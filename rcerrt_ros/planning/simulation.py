@@ -712,8 +712,12 @@ class ForwardSimulator:
                          + np.stack([edge[b], model.robot_edge_end[edge[b]]], axis=1))
             if not ((world_key[1:] == world_key[:-1]).any() or np.isin(edge_ends, robot_key).any()):
                 return None
-        # Each pair's two corners: its vertex with either end of its edge (edge i starts at vertex i).
-        ends = np.stack([edge, np.where(kind_b, model.robot_edge_end[edge], model.world_edge_end[edge])], axis=1)
+        # Each pair's two corners: its vertex with either end of its edge (edge i starts at vertex i;
+        # each kind's edges are numbered on their own, so each is looked up in its own table).
+        end = np.empty_like(edge)
+        end[~kind_b] = model.world_edge_end[edge[~kind_b]]
+        end[kind_b] = model.robot_edge_end[edge[kind_b]]
+        ends = np.stack([edge, end], axis=1)
         own = np.broadcast_to(vertex[:, None], ends.shape)
         robot_vertex = np.where(kind_b[:, None], ends, own)
         world_vertex = np.where(kind_b[:, None], own, ends)
