@@ -188,10 +188,6 @@ class ContactModel:
             two vertices next to its vertex (on the vertex's own polygon) with its edge, and ``(N, 2)``
             the lengths of the edges from its vertex to them.
         """
-        def neighbours(ranges: list[tuple[int, int]]) -> np.ndarray:
-            return np.array([[start + (k - 1) % count, start + (k + 1) % count]
-                             for start, count in ranges for k in range(count)])
-
         def polygon_edges(ranges: list[tuple[int, int]], most: int) -> np.ndarray:
             return np.array([[start + min(k, count - 1) for k in range(most)]
                              for start, count in ranges for _ in range(count)])
@@ -203,7 +199,10 @@ class ContactModel:
         polygon_a = vertex_a[:, None] * world_edges + polygon_edges(self.world_body_ranges, most)[edge_a]
         polygon_b = (self.pair_count_a + vertex_b[:, None] * robot_edges
                      + polygon_edges(self.robot_shape_ranges, most)[edge_b])
-        robot_near, world_near = neighbours(self.robot_shape_ranges), neighbours(self.world_body_ranges)
+        # A vertex's previous neighbour starts the edge ending at it, its next one ends the edge starting
+        # there (edge i starts at vertex i): the edge-end table and its inverse.
+        robot_near = np.stack([np.argsort(self.robot_edge_end), self.robot_edge_end], axis=1)
+        world_near = np.stack([self.world_vertex_edges[:, 0], self.world_edge_end], axis=1)
         near_a = robot_near[vertex_a] * world_edges + edge_a[:, None]
         near_b = self.pair_count_a + world_near[vertex_b] * robot_edges + edge_b[:, None]
         # The edge before a vertex ends at it, the one after starts there (edge i starts at vertex i).
