@@ -346,24 +346,23 @@ class PrimitiveController:
     def _stop_reason(self, now: float, sensed: SensedContacts) -> StopReason | None:
         """Why the motion stops now, or None; a terminating event first starts the hold, and the motion
         stops at its end only if the event still holds then (else the motion goes on)."""
-        if self.travel >= self.length - 1e-9:
-            if self._hold_until is not None and self._event(now, sensed) is None:
-                self.reason = StopReason.LENGTH_REACHED      # the length ran out in the hold of a transient
-            return self.reason
+        length_out = self.travel >= self.length - 1e-9
         if self._hold_until is None:
+            if length_out:
+                return self.reason
             event = self._event(now, sensed)
             if event is None:
                 return None
             self.reason = event
             self._hold_until = now + self.config.hold_time
-        if now < self._hold_until - 1e-9:
+        if not length_out and now < self._hold_until - 1e-9:
             return None
         if self._event(now, sensed) is None:
             # A transient (e.g. a pad that chattered over a corner): no new contact is sensed any
             # more and no start contact is lost that counts, so there is no event to branch on.
             self._hold_until = None
             self.reason = StopReason.LENGTH_REACHED
-            return None
+            return self.reason if length_out else None
         return self.reason
 
     def _event(self, now: float, sensed: SensedContacts) -> StopReason | None:
