@@ -614,9 +614,9 @@ class ForwardSimulator:
             and the packed constraints.
         """
         model = self.model
-        *contacts, at_ends = model.touching_pairs(values, at_ends=True)
-        contacts = tuple(contacts)
-        if contacts[0].size == 0:
+        touching_particle, touching_pair, at_ends = model.touching_pairs(values, at_ends=True)
+        contacts = (touching_particle, touching_pair)
+        if touching_particle.size == 0:
             return contacts, None
         # Contact A: gripper vertex on a world edge; contact B: world vertex on a gripper edge.
         # Rows [normal_x, normal_y, lever x normal] are written in place, A rows first (each kind in
