@@ -686,9 +686,8 @@ class ForwardSimulator:
         or every row it does not violate at all.
 
         Args:
-            particle, kind_b, vertex, edge: The touching pairs near an end of their edges, as and in
-                the order :meth:`_constraints` splits them (gripper vertices first, each kind by
-                particle, then vertex).
+            particle, kind_b, vertex, edge: The touching pairs near an end of their edges, as
+                :meth:`_constraints` splits them.
             jacobian: ``(C, 3)`` their rows.
             command: ``(P, 3)`` the commanded motions.
 
@@ -698,20 +697,6 @@ class ForwardSimulator:
         if particle.size < 2:
             return None
         model = self.model
-        # A corner needs one gripper vertex on two world edges (the pairs of each kind come ordered by
-        # particle, then vertex), or one world vertex on two gripper edges, or a gripper vertex that
-        # is an end of a gripper edge a world vertex touches.
-        robot_key = particle * len(model.robot_vertices) + vertex
-        robot_key[kind_b] = -1 - np.arange(np.count_nonzero(kind_b))
-        if not (robot_key[1:] == robot_key[:-1]).any():
-            if not kind_b.any():
-                return None
-            b = kind_b.nonzero()[0]
-            world_key = particle[b] * len(model.world_vertices) + vertex[b]
-            edge_ends = (particle[b, None] * len(model.robot_vertices)
-                         + np.stack([edge[b], model.robot_edge_end[edge[b]]], axis=1))
-            if not ((world_key[1:] == world_key[:-1]).any() or np.isin(edge_ends, robot_key).any()):
-                return None
         # Each pair's two corners: its vertex with either end of its edge (edge i starts at vertex i;
         # each kind's edges are numbered on their own, so each is looked up in its own table).
         end = np.empty_like(edge)
