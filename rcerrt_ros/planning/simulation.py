@@ -694,8 +694,6 @@ class ForwardSimulator:
         Returns:
             A mask of the pairs to keep, or None to keep all.
         """
-        if particle.size < 2:
-            return None
         model = self.model
         # Each pair's two corners: its vertex with either end of its edge (edge i starts at vertex i;
         # each kind's edges are numbered on their own, so each is looked up in its own table).
