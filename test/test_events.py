@@ -8,7 +8,7 @@ import pytest
 
 from rcerrt_ros.exceptions import ExecutionError, ProblemError
 from rcerrt_ros.execution.events import ContactEvent, ContactEventDetector
-from rcerrt_ros.planning.contact import classify_side
+from rcerrt_ros.planning.observation import ObservationModel
 from rcerrt_ros.planning.scenario import Scenario
 from rcerrt_ros.sim.gripper_world import GripperWorld
 
@@ -27,13 +27,14 @@ class _Feed:
         self.detector = detector
         self.sensor = sensor
         self.stamp = 0.0
+        self.torque = 0.0
         self.events: list[ContactEvent] = []
 
     def __call__(self, *forces: tuple[float, float]) -> list[ContactEvent]:
         new = []
         for force in forces:
             self.stamp += 1e-3
-            new += self.detector.update(self.sensor, force, 0.0, self.stamp)
+            new += self.detector.update(self.sensor, force, self.torque, self.stamp)
         self.events += new
         return new
 
@@ -118,11 +119,25 @@ def test_one_spike_in_the_window_tilts_neither_the_side_nor_the_normal(detector:
 def test_classification_is_the_planner_rule(scenario: Scenario, detector: ContactEventDetector) -> None:
     rng = np.random.default_rng(0)
     angles = rng.uniform(-np.pi, np.pi, 500)
-    normals = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    forces = 3.0 * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    torques = rng.uniform(-0.3, 0.3, 500)
+    rule = ObservationModel.from_settings(scenario.planner)
     for sensor in scenario.gripper.sensors:
-        expected = classify_side(sensor, normals)
+        expected = rule.sides(sensor, forces, torques)
         names = list(sensor.sides)
-        assert [detector.classify(sensor.name, n) for n in normals] == [names[i] for i in expected]
+        assert [detector.classify(sensor.name, f, t) for f, t in zip(forces, torques)] == [names[i] for i in expected]
+
+
+def test_a_friction_tilted_touch_on_the_tip_face_reads_tip(detector: ContactEventDetector) -> None:
+    # 2 cm from the left pad's outer corner on its tip face, the force tilted 50 degrees by
+    # friction: by direction alone it would read 'inner', its line of action enters the tip face.
+    point = np.array([-0.045, -0.046])
+    force = 3.0 * np.array([-np.sin(0.87), np.cos(0.87)])
+    torque = float(point[0] * force[1] - point[1] * force[0])
+    feed = _Feed(detector)
+    feed.torque = torque
+    (event,) = feed(*[tuple(force)] * 3)
+    assert event.side == 'tip'
 
 
 def test_side_change_while_in_contact(detector: ContactEventDetector) -> None:

@@ -6,19 +6,21 @@ debouncing on the force magnitude ``|f|`` in the sensor frame:
 * free -> contact when ``|f| > on_threshold`` for ``debounce`` consecutive samples;
 * contact -> free when ``|f| < off_threshold`` for ``debounce`` consecutive samples;
 * while in contact, a side change when ``debounce`` consecutive samples above ``off_threshold``
-  all point to the same other side.
+  all read another side, the same one.
 
-The side comes from the force direction with
-:func:`rcerrt_ros.planning.contact.classify_side`, the rule the planner uses for its predicted
-contact normals (world into robot, i.e. the direction of the force the world applies to the pad;
-the sensor frame axes are the gripper frame axes). The normal of an event is the normalised
-component-wise median force over the debounced window, and so is the normal :meth:`current` reports
-(over the last ``debounce`` samples in contact): unlike the mean, the median of three samples is
-not moved by one spike, so a single-sample spike tilts neither a normal nor the side it is
-classified to (``benchmarks/bench_event_mapping.py`` measures it).
+The side is read from the whole wrench with :meth:`rcerrt_ros.planning.observation.ObservationModel.sides`,
+the rule the planner applies to the wrenches it predicts: the face on which the force's line of
+action enters the pad holds the contact (friction turns the force, not that line); within the
+corner band of a pad corner the force direction decides between the corner's two faces. The sensor
+frame has its origin at the pad centroid and the gripper frame's axes. The normal of an event is the
+normalised component-wise median force over the debounced window, and so is the normal
+:meth:`current` reports (over the last ``debounce`` samples in contact); the side of a window is
+read from its median wrench. Unlike the mean, the median of three samples is not moved by one spike,
+so a single-sample spike tilts neither a normal nor the side it is read as
+(``benchmarks/bench_event_mapping.py`` measures it).
 
 A pad has one force sensor, so it reports one side at a time: two simultaneous contacts on one pad
-(e.g. tip on the floor and inner face on the object) read as the side of their resultant force.
+(e.g. tip on the floor and inner face on the object) read as the side of their resultant wrench.
 
 Default thresholds, from the levels of :class:`rcerrt_ros.sim.gripper_world.GripperWorld` on the
 grasp scenario: pushing a pad against a surface at 0.05 to 0.2 m/s gives 3 to 20 N (about 2.3 N at
@@ -41,7 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rcerrt_ros.exceptions import ExecutionError, ProblemError
-from rcerrt_ros.planning.contact import classify_side
+from rcerrt_ros.planning.observation import ObservationModel
 from rcerrt_ros.planning.scenario import Sensor
 
 _LOG = logging.getLogger(__name__)
@@ -85,11 +87,14 @@ class SensedContacts:
         normals: Unit normal (gripper frame) per sensor in contact: the normalised median force of
             its last ``debounce`` samples.
         stamp: Time [s] of the latest sample, or ``nan`` before any.
+        alternatives: Per sensor in contact, the sides its last samples may be read as within the
+            observation margins (:meth:`ObservationModel.candidates`), its own side included.
     """
 
     contacts: frozenset[tuple[str, str]]
     normals: dict[str, np.ndarray]
     stamp: float
+    alternatives: dict[str, frozenset[str]] = field(default_factory=dict)
 
     @property
     def sides(self) -> frozenset[str]:
@@ -127,13 +132,17 @@ class ContactEventDetector:
         on_threshold: Force magnitude [N] above which a sample counts towards making contact.
         off_threshold: Force magnitude [N] below which a sample counts towards losing contact.
         debounce: Consecutive samples needed for any change.
+        observation: The rule reading a side from a wrench (the planner's, from the scenario's
+            planner settings: ``ObservationModel.from_settings(scenario.planner)``); default rule
+            when None.
 
     Raises:
         ProblemError: when the thresholds are not ``0 < off <= on`` or debounce is below 1.
     """
 
     def __init__(self, sensors: Iterable[Sensor], on_threshold: float = DEFAULT_ON_THRESHOLD,
-                 off_threshold: float = DEFAULT_OFF_THRESHOLD, debounce: int = DEFAULT_DEBOUNCE) -> None:
+                 off_threshold: float = DEFAULT_OFF_THRESHOLD, debounce: int = DEFAULT_DEBOUNCE,
+                 observation: ObservationModel | None = None) -> None:
         on, off = float(on_threshold), float(off_threshold)
         if not (math.isfinite(on) and math.isfinite(off)) or off <= 0.0 or on < off:
             raise ProblemError('off_threshold', 'need 0 < off_threshold <= on_threshold, got '
@@ -143,6 +152,7 @@ class ContactEventDetector:
         self.on_threshold = on
         self.off_threshold = off
         self.debounce = int(debounce)
+        self.observation = observation or ObservationModel()
         self._states: dict[str, _SensorState] = {}
         for sensor in sensors:
             self._states[sensor.name] = _SensorState(
@@ -169,10 +179,11 @@ class ContactEventDetector:
             state.pending_side = ''
         self._stamp = math.nan
 
-    def classify(self, sensor: str, force_xy: Sequence[float]) -> str:
-        """The side a force direction (sensor frame) belongs to, by the planner's rule."""
+    def classify(self, sensor: str, force_xy: Sequence[float], torque: float) -> str:
+        """The side a wrench (sensor frame, torque about the sensor origin) is read as, by the
+        planner's rule."""
         state = self._state(sensor)
-        index = int(classify_side(state.sensor, np.asarray(force_xy, dtype=float)))
+        index = int(self.observation.sides(state.sensor, np.asarray(force_xy, dtype=float), [float(torque)])[0])
         return state.side_names[index]
 
     def update(self, sensor: str, force_xy: Sequence[float], torque: float,
@@ -182,8 +193,8 @@ class ContactEventDetector:
         Args:
             sensor: Sensor name.
             force_xy: ``(fx, fy)`` [N] in the sensor frame (force of the world on the pad).
-            torque: ``tz`` [N m] about the sensor origin. The side and normal follow from the
-                force direction alone (the planner's rule), so the torque is not used to decide.
+            torque: ``tz`` [N m] about the sensor origin; with the force it locates the contact,
+                which decides the side.
             stamp: Time of the reading [s].
 
         Returns:
@@ -199,46 +210,47 @@ class ContactEventDetector:
         stamp = float(stamp)
         self._stamp = stamp
         magnitude = float(np.hypot(force[0], force[1]))
+        wrench = np.array([force[0], force[1], float(torque)])
         if not state.in_contact:
-            return self._update_free(state, force, magnitude, stamp)
-        return self._update_contact(state, force, magnitude, stamp)
+            return self._update_free(state, wrench, magnitude, stamp)
+        return self._update_contact(state, wrench, magnitude, stamp)
 
-    def _update_free(self, state: _SensorState, force: np.ndarray, magnitude: float,
+    def _update_free(self, state: _SensorState, wrench: np.ndarray, magnitude: float,
                      stamp: float) -> list[ContactEvent]:
         if magnitude <= self.on_threshold:
             state.window.clear()
             return []
-        state.window.append(force)
+        state.window.append(wrench)
         if len(state.window) < self.debounce:
             return []
         median = _median(state.window)
-        normal = _unit(median)
+        normal = _unit(median[:2])
         state.in_contact = True
         state.normal = normal
-        state.side = self.classify(state.sensor.name, normal)
+        state.side = self.classify(state.sensor.name, median[:2], median[2])
         state.recent.clear()
         state.recent.extend(state.window)
         state.window.clear()
         state.low.clear()
         state.pending_side = ''
-        return [self._event(state, float(np.linalg.norm(median)), True, stamp)]
+        return [self._event(state, float(np.linalg.norm(median[:2])), True, stamp)]
 
-    def _update_contact(self, state: _SensorState, force: np.ndarray, magnitude: float,
+    def _update_contact(self, state: _SensorState, wrench: np.ndarray, magnitude: float,
                         stamp: float) -> list[ContactEvent]:
         if magnitude < self.off_threshold:
             state.window.clear()
             state.pending_side = ''
-            state.low.append(force)
+            state.low.append(wrench)
             if len(state.low) < self.debounce:
                 return []
             median = _median(state.low)
             state.in_contact = False
             state.low.clear()
             state.recent.clear()
-            return [self._event(state, float(np.linalg.norm(median)), False, stamp)]
+            return [self._event(state, float(np.linalg.norm(median[:2])), False, stamp)]
         state.low.clear()
-        state.recent.append(force)
-        side = self.classify(state.sensor.name, force)
+        state.recent.append(wrench)
+        side = self.classify(state.sensor.name, wrench[:2], wrench[2])
         if side == state.side:
             state.window.clear()
             state.pending_side = ''
@@ -246,19 +258,19 @@ class ContactEventDetector:
         if side != state.pending_side:
             state.window.clear()
             state.pending_side = side
-        state.window.append(force)
+        state.window.append(wrench)
         if len(state.window) < self.debounce:
             return []
         median = _median(state.window)
-        normal = _unit(median)
-        new_side = self.classify(state.sensor.name, normal)
+        normal = _unit(median[:2])
+        new_side = self.classify(state.sensor.name, median[:2], median[2])
         state.window.clear()
         state.pending_side = ''
         if new_side == state.side:
             return []
         state.side = new_side
         state.normal = normal
-        return [self._event(state, float(np.linalg.norm(median)), True, stamp)]
+        return [self._event(state, float(np.linalg.norm(median[:2])), True, stamp)]
 
     def _event(self, state: _SensorState, force: float, in_contact: bool, stamp: float) -> ContactEvent:
         event = ContactEvent(sensor=state.sensor.name, side=state.side, normal=state.normal.copy(),
@@ -270,9 +282,18 @@ class ContactEventDetector:
     def current(self) -> SensedContacts:
         """The contacts sensed now, with each contact's median normal over its last samples."""
         contacts = frozenset((name, state.side) for name, state in self._states.items() if state.in_contact)
-        normals = {name: _unit(_median(state.recent)) if state.recent else state.normal.copy()
+        normals = {name: _unit(_median(state.recent)[:2]) if state.recent else state.normal.copy()
                    for name, state in self._states.items() if state.in_contact}
-        return SensedContacts(contacts=contacts, normals=normals, stamp=self._stamp)
+        alternatives = {name: self._alternatives(state) for name, state in self._states.items() if state.in_contact}
+        return SensedContacts(contacts=contacts, normals=normals, stamp=self._stamp, alternatives=alternatives)
+
+    def _alternatives(self, state: _SensorState) -> frozenset[str]:
+        """The sides the median of a contact's last samples may be read as within the margins."""
+        if not state.recent:
+            return frozenset({state.side})
+        median = _median(state.recent)
+        possible = self.observation.candidates(state.sensor, median[None, :2], median[2:3])[0]
+        return frozenset({state.side} | {name for name, ok in zip(state.side_names, possible) if ok})
 
     def _state(self, sensor: str) -> _SensorState:
         try:
@@ -282,7 +303,7 @@ class ContactEventDetector:
 
 
 def _median(samples: Iterable[np.ndarray]) -> np.ndarray:
-    """Component-wise median force of a window of samples: one spike in the window does not move it."""
+    """Component-wise median wrench of a window of samples: one spike in the window does not move it."""
     return np.median(np.asarray(list(samples), dtype=float), axis=0)
 
 

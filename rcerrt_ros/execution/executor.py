@@ -245,6 +245,8 @@ class PrimitiveResult:
         started: Time the primitive started [s].
         stopped: Time the motion stopped [s].
         finished: Time the signature was read [s].
+        alternatives: Per sensor in contact, the sides its reading may be read as within the
+            observation margins (its own included; see :class:`SensedContacts`).
     """
 
     keys: frozenset[str]
@@ -255,6 +257,19 @@ class PrimitiveResult:
     started: float
     stopped: float
     finished: float
+    alternatives: dict[str, frozenset[str]] = field(default_factory=dict)
+
+    def matches_within_margin(self, expected: frozenset[str]) -> bool:
+        """Whether the reading is ``expected`` within the observation margins: the same sensors in
+        contact, each on a side its reading may be read as."""
+        sensed = {key.split('.', 1)[0] for key in self.keys}
+        if {key.split('.', 1)[0] for key in expected} != sensed or len(expected) != len(sensed):
+            return False
+        for key in expected:
+            sensor, side = key.split('.', 1)
+            if key not in self.keys and side not in self.alternatives.get(sensor, frozenset()):
+                return False
+        return True
 
 
 class PrimitivePhase(str, Enum):
@@ -296,6 +311,7 @@ class PrimitiveController:
         self._speed_now = 0.0
         self._latched_keys: frozenset[str] = frozenset()
         self._latched_normals: dict[str, np.ndarray] = {}
+        self._latched_alternatives: dict[str, frozenset[str]] = {}
         self._hold_until: float | None = None
         #: Start contacts sensed again since the slide started (their loss is a contact change).
         self._engaged_keys: frozenset[str] = frozenset()
@@ -339,7 +355,7 @@ class PrimitiveController:
                 self.phase = PrimitivePhase.DONE
                 self.result = PrimitiveResult(self._latched_keys, dict(self._latched_normals), self.travel,
                                               self.displacement.copy(), self.reason, self.started, self.stopped,
-                                              now)
+                                              now, dict(self._latched_alternatives))
         self._speed_now = 0.0
         return ZERO_TWIST
 
@@ -387,6 +403,7 @@ class PrimitiveController:
         self.reason = reason
         self._latched_keys = sensed.sides
         self._latched_normals = {name: np.asarray(n, dtype=float).copy() for name, n in sensed.normals.items()}
+        self._latched_alternatives = dict(sensed.alternatives)
 
     def _absorb_settling(self, sensed: SensedContacts) -> None:
         """Add contacts made during the settle on sensors that had none when the motion stopped."""
@@ -395,6 +412,8 @@ class PrimitiveController:
             if sensor not in latched_sensors:
                 self._latched_keys = self._latched_keys | {f'{sensor}.{side}'}
                 self._latched_normals[sensor] = np.asarray(sensed.normals[sensor], dtype=float).copy()
+                if sensor in sensed.alternatives:
+                    self._latched_alternatives[sensor] = sensed.alternatives[sensor]
                 latched_sensors.add(sensor)
 
 
@@ -407,7 +426,8 @@ class ExecutorEvent:
     Attributes:
         time: When it happened [s].
         kind: ``start``, ``action``, ``contact``, ``stop``, ``signature``, ``branch``, ``unloaded``
-            (an expected contact accepted unsensed), ``arrive``, ``join``, ``succeeded``,
+            (an expected contact accepted unsensed), ``margin`` (a reading taken as the expected
+            side within the observation margins), ``arrive``, ``join``, ``succeeded``,
             ``failed`` or ``canceled``.
         node: The plan node concerned (the current node; for ``action`` the node it leaves).
         message: Readable text.
@@ -719,10 +739,14 @@ class PlanExecutor:
             chosen = children[0]
             expected = chosen.expected_signature.keys
             if expected != result.keys and not (self.config.accept_unloaded and _unloaded_match(expected, result.keys)):
-                self._fail(now, ExecutionErrorCode.NO_MATCHING_BRANCH,
-                           f'after node {node.id}: sensed {sensed_text}, expected '
-                           f'{chosen.expected_signature.describe()} at node {chosen.id}')
-                return
+                if not result.matches_within_margin(expected):
+                    self._fail(now, ExecutionErrorCode.NO_MATCHING_BRANCH,
+                               f'after node {node.id}: sensed {sensed_text}, expected '
+                               f'{chosen.expected_signature.describe()} at node {chosen.id}')
+                    return
+                self._log(now, 'margin', chosen.id, f'node {chosen.id}: sensed {sensed_text} taken as '
+                          f'{chosen.expected_signature.describe()} (within the observation margins)',
+                          {'keys': sorted(result.keys), 'expected': sorted(expected)}, logging.INFO)
         missing = chosen.expected_signature.keys - result.keys
         if missing:
             self._log(now, 'unloaded', chosen.id, f'node {chosen.id}: accepted without sensing '
@@ -739,6 +763,10 @@ class PlanExecutor:
         candidates = [c for c in children if c.expected_signature.keys == result.keys]
         if not candidates and self.config.accept_unloaded:
             candidates = [c for c in children if _unloaded_match(c.expected_signature.keys, result.keys)]
+        if not candidates:
+            # The planner splits only siblings a reading within the margins cannot confuse.
+            within = [c for c in children if result.matches_within_margin(c.expected_signature.keys)]
+            candidates = within if len(within) == 1 else []
         if not candidates:
             return None
 

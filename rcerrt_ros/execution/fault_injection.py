@@ -159,7 +159,7 @@ def count_false_events(sensor: Sensor, force: Sequence[float], disturbance: Sens
     for step, reading in enumerate(readings):
         events += detector.update(sensor.name, reading, 0.0, step / rate)
     loaded = float(np.hypot(*true[0])) > detector.on_threshold
-    expected_side = detector.classify(sensor.name, true[0]) if loaded else ''
+    expected_side = detector.classify(sensor.name, true[0], 0.0) if loaded else ''
     first_expected = bool(events) and events[0].in_contact and events[0].side == expected_side
     return len(events) - int(loaded and first_expected), events
 

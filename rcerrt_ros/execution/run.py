@@ -44,6 +44,7 @@ from rcerrt_ros.execution.trace import ExecutionTrace
 from rcerrt_ros.planning.belief import sample_start_particles
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.geometry import wrap_angle
+from rcerrt_ros.planning.observation import ObservationModel
 from rcerrt_ros.planning.plan import Plan
 from rcerrt_ros.planning.scenario import Scenario
 from rcerrt_ros.planning.simulation import Action, ForwardSimulator
@@ -104,7 +105,8 @@ class SimulatedGripper:
                 raise ProblemError(name, f'must be >= 0, got {value}')
         self.world = GripperWorld(scenario, dt=dt, friction=friction, tracking=tracking, noise_std=sensor_noise,
                                   seed=seed, **(world_options or {}))
-        self.detector = ContactEventDetector(scenario.gripper.sensors, **(detector_options or {}))
+        options = {'observation': ObservationModel.from_settings(scenario.planner), **(detector_options or {})}
+        self.detector = ContactEventDetector(scenario.gripper.sensors, **options)
         # Noise- and bias-free readings are the true wrenches (cheaper to read).
         self._noisy = bool(np.any(self.world.noise_std > 0.0)) or 'bias' in (world_options or {})
         self._steps = 0

@@ -41,6 +41,7 @@ from rcerrt_ros.execution.sources import Publisher, SourceChange, SourceMonitor
 from rcerrt_ros.nodes.conversions import plan_from_message
 from rcerrt_ros.nodes.markers import active_node_markers, clear_markers
 from rcerrt_ros.nodes.replanning import ServiceReplanner
+from rcerrt_ros.planning.observation import ObservationModel
 from rcerrt_ros.planning.scenario import Scenario, load_scenario, resolve_scenario_path
 
 #: A latched topic: late subscribers get the last message.
@@ -296,7 +297,8 @@ class ExecutorNode(Node):
         self._detector = ContactEventDetector(
             self._scenario.gripper.sensors,
             on_threshold=self.get_parameter('on_threshold').value or settings.contact_force_threshold,
-            off_threshold=self.get_parameter('off_threshold').value, debounce=self.get_parameter('debounce').value)
+            off_threshold=self.get_parameter('off_threshold').value, debounce=self.get_parameter('debounce').value,
+            observation=ObservationModel.from_settings(settings))
         self._config = ExecutorConfig.from_scenario(
             self._scenario, speed=float(self.get_parameter('speed').value or settings.execution_speed),
             accept_unloaded=bool(self.get_parameter('accept_unloaded').value), **{

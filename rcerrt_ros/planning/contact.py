@@ -115,6 +115,8 @@ class ContactModel:
         self.shape_surface = np.array([i if i < n_parts else -1 for i in range(len(shapes))])
         self.shape_sensor = np.array([i - n_parts if i >= n_parts else -1 for i in range(len(shapes))])
         self._sensor_inward = [-np.stack(list(s.sides.values())) for s in gripper.sensors]
+        #: ``(S, 2)`` sensor frame origins (pad centroids) in the gripper frame.
+        self.sensor_origins = np.array([sensor.origin for sensor in gripper.sensors])
 
         bodies = scenario.world.bodies
         self.world_vertices = np.concatenate([b.vertices for b in bodies])

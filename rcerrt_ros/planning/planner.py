@@ -31,6 +31,7 @@ import numpy as np
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
 from rcerrt_ros.planning.belief import ParticleStatistics, belief_covariance, belief_mean
 from rcerrt_ros.planning.geometry import rotate_vectors, wrap_angle
+from rcerrt_ros.planning.observation import ObservationModel
 from rcerrt_ros.planning.problem import PlannerStatistics, PlannerStatus, Problem, Termination
 from rcerrt_ros.planning.scenario import PlannerSettings
 from rcerrt_ros.planning.simulation import (Action, ActionType, ForwardSimulator, Outcome, SimulationInterrupted,
@@ -143,7 +144,8 @@ class CerrtPlanner:
         self.simulator = ForwardSimulator(self.model, self.settings.rotation_radius,
                                           damping=problem.scenario.gripper.damping,
                                           speed=self.settings.execution_speed,
-                                          force_threshold=self.settings.contact_force_threshold)
+                                          force_threshold=self.settings.contact_force_threshold,
+                                          observation=ObservationModel.from_settings(self.settings))
         self.metric = np.array([1.0, 1.0, self.settings.rotation_radius])
         self.motion_noise = problem.scenario.motion_noise
         self.nodes: list[TreeNode] = []
@@ -382,12 +384,46 @@ class CerrtPlanner:
         return np.unique([int(np.argmin(theta)), int(np.argmax(theta)), nearest])
 
     def _valid_outcome(self, outcome: Outcome) -> bool:
-        """No failed simulation, and no pad force so close to the detector threshold that the
-        executor may or may not report it."""
+        """No failed simulation, no pad force so close to the detector threshold that the executor
+        may or may not report it, and no sensed side that a located contact off by the margin, or
+        a force turned by it, would read as another side."""
         return bool(np.all(outcome.penetration <= MAX_PENETRATION)
                     and not np.any(outcome.reason == StopReason.STEP_LIMIT)
                     and not np.any(outcome.ambiguous(self.settings.contact_force_threshold,
                                                      self.settings.force_margin)))
+
+    def _candidate_sides(self, outcome: Outcome, members: np.ndarray) -> np.ndarray:
+        """``(M, NR)`` the sides each member particle's predicted reading may be read as at run
+        time (:meth:`ObservationModel.candidates`); its sensed sides included."""
+        observation = self.simulator.observation
+        possible = outcome.sensed[members].copy()
+        magnitude = np.linalg.norm(outcome.forces[members], axis=2)
+        for index, sensor in enumerate(self.problem.scenario.gripper.sensors):
+            loaded = (magnitude[:, index] >= self.settings.contact_force_threshold).nonzero()[0]
+            if loaded.size:
+                ids = self.model.sensor_surface_ids[index]
+                rows = members[loaded]
+                possible[loaded[:, None], ids[None, :]] |= observation.candidates(
+                    sensor, outcome.forces[rows, index], outcome.torques[rows, index])
+        return possible
+
+    def _confusable(self, outcome: Outcome, groups: list[np.ndarray], keys: np.ndarray) -> bool:
+        """Whether a reading of one group's particle, within the observation margins, may be read as
+        another group's signature (``keys``: one row per particle, as :meth:`_signature_keys`)."""
+        sensed_columns = outcome.sensed.shape[1]
+        for members in groups:
+            possible = self._candidate_sides(outcome, members)
+            own = keys[members[0]]
+            for other in groups:
+                key = keys[other[0]]
+                if other is members or np.any(key[sensed_columns:] != own[sensed_columns:]):
+                    continue
+                target = key[:sensed_columns].astype(bool)
+                same_pads = all(outcome.sensed[members][:, ids].any(axis=1).all() == target[ids].any()
+                                for ids in self.model.sensor_surface_ids)
+                if same_pads and np.any(np.all(possible[:, target], axis=1)):
+                    return True
+        return False
 
     def _state(self, outcome: Outcome, members: np.ndarray, travel_bin: int = -1) -> BeliefState:
         normals = outcome.normals[members].sum(axis=0)
@@ -404,12 +440,13 @@ class CerrtPlanner:
         if np.any(keys != keys[0]):
             raise ProblemError('start', 'start particles are in different contact states', 'INVALID_START')
         forces = np.zeros((len(particles), len(self.model.sensor_surface_ids), 2))
+        torques = np.zeros(forces.shape[:2])
         # A start in contact (e.g. a replanning belief) senses the sides it touches, as the executor
         # believes the root's signature: guarded and slide moves from it end on a change of that
         # contact, as from any other node in contact. A free start senses nothing.
         sensed = self.model.sensed_sides(summary.bits, summary.normals)
         outcome = Outcome(particles.copy(), summary.bits, summary.normals, sensed,
-                          np.zeros(len(particles)), np.zeros(len(particles), dtype=int), summary.penetration, forces)
+                          np.zeros(len(particles)), np.zeros(len(particles), dtype=int), summary.penetration, forces, torques)
         return self._state(outcome, np.arange(len(particles)))
 
     def _acceptable(self, state: BeliefState) -> bool:
@@ -514,6 +551,10 @@ class ReactiveCerrtPlanner(CerrtPlanner):
         if len(siblings) == 1:
             # Same signature, same state: the grouping by state differed only in silent bits.
             return self._add(node, action, siblings[0])
+        members_of = [np.nonzero(inverse == signature)[0] for signature in range(int(inverse.max()) + 1)]
+        if self._confusable(outcome, members_of, keys):
+            self.statistics.rejected_fragile_side += 1
+            return None
         self.statistics.splits += 1
         siblings.sort(key=lambda s: -len(s.particles))
         merged = self._merge_into_existing(siblings)

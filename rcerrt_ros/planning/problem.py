@@ -140,6 +140,7 @@ class PlannerStatistics:
     rejected_inconsistent: int = 0
     rejected_indistinguishable: int = 0
     rejected_other: int = 0
+    rejected_fragile_side: int = 0
     failed_merges: int = 0
     contingent_branches: int = 0
 

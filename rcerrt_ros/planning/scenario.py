@@ -193,6 +193,14 @@ class PlannerSettings:
             (keep equal to the executor's ``on_threshold``).
         force_margin: Outcomes with a pad force within this factor of the threshold (either
             side) are rejected: the executor may or may not report such a contact.
+        corner_band: Within this distance [m] of a pad corner between two sensing faces, the
+            sensed side is decided by the force direction (the location cannot tell the faces
+            apart there); elsewhere by the face the wrench locates the contact on (keep equal to
+            the executor's).
+        location_margin: How far [m] a located contact may be off at run time: a predicted
+            reading whose side changes within it is rejected (with ``angle_margin``).
+        angle_margin: How far [rad] the measured force may turn from the model's (friction turns
+            it by up to ``atan(mu)``): a predicted reading whose side changes within it is rejected.
     """
 
     gamma: float = 0.7
@@ -215,6 +223,9 @@ class PlannerSettings:
     execution_speed: float = 0.1
     contact_force_threshold: float = 1.0
     force_margin: float = 1.0
+    corner_band: float = 0.012
+    location_margin: float = 0.006
+    angle_margin: float = 0.35
 
 
 @dataclass(frozen=True)
@@ -525,6 +536,8 @@ def _read_planner(reader: _Reader, raw: Any) -> PlannerSettings:
             values[name] = reader.integer(value, key, 0 if name == 'seed' else 1)
         elif name in ('gamma', 'goal_bias'):
             values[name] = reader.number(value, key, 0.0, maximum=1.0)
+        elif name in ('location_margin', 'angle_margin'):
+            values[name] = reader.number(value, key, 0.0)
         else:
             values[name] = reader.number(value, key, 0.0, exclusive=True)
     return replace(defaults, **values)

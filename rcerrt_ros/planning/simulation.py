@@ -31,6 +31,7 @@ import numpy as np
 
 from rcerrt_ros.planning.contact import FLAT_ANGLE, ContactModel
 from rcerrt_ros.planning.geometry import rotate_vectors
+from rcerrt_ros.planning.observation import ObservationModel
 
 
 #: Rotation [rad] of a sub-step below which it is treated as a translation: distances are then
@@ -96,6 +97,7 @@ class Outcome:
         reason: ``(P,)`` :class:`StopReason` values.
         penetration: ``(P,)`` deepest penetration at the end [m].
         forces: ``(P, S, 2)`` quasi-static force on each sensor pad at the end, gripper frame [N].
+        torques: ``(P, S)`` quasi-static torque on each sensor pad about its sensor origin [N m].
     """
 
     def ambiguous(self, threshold: float, margin: float) -> np.ndarray:
@@ -114,6 +116,7 @@ class Outcome:
     reason: np.ndarray
     penetration: np.ndarray
     forces: np.ndarray
+    torques: np.ndarray
 
     @classmethod
     def not_simulated(cls, configs: np.ndarray, like: 'Outcome') -> 'Outcome':
@@ -122,7 +125,7 @@ class Outcome:
         return cls(np.array(configs, dtype=float), np.zeros((count,) + like.bits.shape[1:], dtype=bool),
                    np.zeros((count,) + like.normals.shape[1:]), np.zeros((count,) + like.sensed.shape[1:], dtype=bool),
                    np.zeros(count), np.full(count, StopReason.STOPPED_EARLY, dtype=int), np.zeros(count),
-                   np.zeros((count,) + like.forces.shape[1:]))
+                   np.zeros((count,) + like.forces.shape[1:]), np.zeros((count,) + like.torques.shape[1:]))
 
     @classmethod
     def combine(cls, parts: list[tuple[np.ndarray, 'Outcome']]) -> 'Outcome':
@@ -130,7 +133,7 @@ class Outcome:
         index = np.concatenate([i for i, _ in parts])
         order = np.argsort(index, kind='stable')
         fields = {}
-        for name in ('configs', 'bits', 'normals', 'sensed', 'travel', 'reason', 'penetration', 'forces'):
+        for name in ('configs', 'bits', 'normals', 'sensed', 'travel', 'reason', 'penetration', 'forces', 'torques'):
             fields[name] = np.concatenate([getattr(o, name) for _, o in parts])[order]
         return cls(**fields)
 
@@ -217,8 +220,10 @@ class ForwardSimulator:
 
     def __init__(self, model: ContactModel, rotation_radius: float = 0.5, max_rotation_step: float = 0.1,
                  solver_iterations: int = 12, max_constraints: int = 8, max_substeps: int = 150,
-                 damping: float = 80.0, speed: float = 0.1, force_threshold: float = 1.0) -> None:
+                 damping: float = 80.0, speed: float = 0.1, force_threshold: float = 1.0,
+                 observation: ObservationModel | None = None) -> None:
         self.model = model
+        self.observation = observation or ObservationModel()
         self.rotation_radius = rotation_radius
         self.max_rotation_step = max_rotation_step
         self.solver_iterations = solver_iterations
@@ -241,7 +246,8 @@ class ForwardSimulator:
         scenario = model.scenario
         settings = scenario.planner
         return cls(model, settings.rotation_radius, damping=scenario.gripper.damping,
-                   speed=settings.execution_speed, force_threshold=settings.contact_force_threshold)
+                   speed=settings.execution_speed, force_threshold=settings.contact_force_threshold,
+                   observation=ObservationModel.from_settings(settings))
 
     def simulate(self, particles: np.ndarray, action: Action, noise: np.ndarray | None = None,
                  start_sensed: np.ndarray | None = None,
@@ -300,7 +306,7 @@ class ForwardSimulator:
         else:
             # Only particles that do not move keep their start forces: the others' are replaced
             # after their first sub-step (or at the end of a connect).
-            end_forces = np.zeros((count, len(model.sensor_surface_ids), 2))
+            end_forces = np.zeros((count, len(model.sensor_surface_ids), 3))
             still = (~running).nonzero()[0]
             if still.size:
                 end_forces[still] = self.pad_forces(configs[still], values.take(still, axis=1), command[still])
@@ -409,7 +415,8 @@ class ForwardSimulator:
         if action.type == ActionType.CONNECT:
             end_forces = self.pad_forces(configs, values, command)
             end_sensed = self.sensed_from_forces(end_forces)
-        return Outcome(configs, final.bits, final.normals, end_sensed, travel, reason, penetration, end_forces)
+        return Outcome(configs, final.bits, final.normals, end_sensed, travel, reason, penetration,
+                       end_forces[..., :2].copy(), end_forces[..., 2].copy())
 
     def pad_forces(self, configs: np.ndarray, values: np.ndarray, command: np.ndarray) -> np.ndarray:
         """Quasi-static force [N] on every sensor pad while pushing along ``command``.
@@ -424,7 +431,8 @@ class ForwardSimulator:
             command: ``(P, 3)`` commanded motions.
 
         Returns:
-            ``(P, S, 2)`` net force per sensor, gripper frame.
+            ``(P, S, 3)`` net wrench per sensor: force ``(fx, fy)`` in the gripper frame and torque
+            ``tz`` about the sensor origin (the pad centroid), as the pad's sensor measures it.
         """
         return self._pad_forces(configs, self._constraints(configs, values, command)[1], command)[0]
 
@@ -442,7 +450,7 @@ class ForwardSimulator:
             The forces, and with ``project`` (and any touching pair) the first projection's steps,
             a mask of the particles whose solve fell back to projected Gauss-Seidel, and the slot count.
         """
-        forces = np.zeros((len(configs), len(self.model.sensor_surface_ids), 2))
+        forces = np.zeros((len(configs), len(self.model.sensor_surface_ids), 3))
         if length is None:
             length = _norms(command * self._metric)
         if rows is None or not (length > 1e-12).any():
@@ -467,10 +475,16 @@ class ForwardSimulator:
         if not on_pad.any():
             return forces, speculative
         particle, slot = rows.particle[on_pad], rows.slot[on_pad]
-        push = (impulse[particle, slot] * self.damping * self.speed)[:, None] * rows.jac[particle, slot, :2]
+        # A row's force is its impulse times [n, r x n]: the torque about the gripper origin comes
+        # with it; the pad's sensor measures it about the pad centroid.
+        push = (impulse[particle, slot] * self.damping * self.speed)[:, None] * rows.jac[particle, slot]
         np.add.at(forces, (particle, sensor[on_pad]), push)
         theta = configs[:, 2][:, None]
-        return rotate_vectors(-theta, forces), speculative
+        force = forces[..., :2]
+        origin = rotate_vectors(theta, self.model.sensor_origins[None, :, :])
+        forces[..., 2] -= origin[..., 0] * force[..., 1] - origin[..., 1] * force[..., 0]
+        forces[..., :2] = rotate_vectors(-theta, force)
+        return forces, speculative
 
     @staticmethod
     def _speculative_step(speculative: tuple[np.ndarray, np.ndarray, int] | None, solved_for: np.ndarray | None,
@@ -489,16 +503,18 @@ class ForwardSimulator:
             return None
         return steps
 
-    def sensed_from_forces(self, forces: np.ndarray) -> np.ndarray:
-        """``(P, NR)`` sensed sides: pads whose force reaches the threshold, on the side the force points at."""
+    def sensed_from_forces(self, wrenches: np.ndarray) -> np.ndarray:
+        """``(P, NR)`` sensed sides: pads whose force reaches the threshold, on the side their wrench
+        locates the contact at (:meth:`ObservationModel.sides`, the executor's rule)."""
         model = self.model
-        sensed = np.zeros((forces.shape[0], len(model.robot_surfaces)), dtype=bool)
-        magnitude = _norms(forces)
+        sensed = np.zeros((wrenches.shape[0], len(model.robot_surfaces)), dtype=bool)
+        magnitude = _norms(wrenches[..., :2])
         for index, ids in enumerate(model.sensor_surface_ids):
             loaded = (magnitude[:, index] >= self.force_threshold).nonzero()[0]
             if loaded.size:
-                direction = forces[loaded, index] / magnitude[loaded, index][:, None]
-                sensed[loaded, model.side_surfaces(index, direction)] = True
+                sensor = model.scenario.gripper.sensors[index]
+                sides = self.observation.sides(sensor, wrenches[loaded, index, :2], wrenches[loaded, index, 2])
+                sensed[loaded, ids[sides]] = True
         return sensed
 
     def _backtrack(self, configs: np.ndarray, moved: np.ndarray, start_values: np.ndarray, values: np.ndarray,
