@@ -32,6 +32,7 @@ from typing import Callable
 
 from rcerrt_ros.cli import int_at_least, positive_float
 from rcerrt_ros.evaluation.harness import PAPER_DELTAS, BenchmarkConfig, run_benchmark
+from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, PRESETS
 from rcerrt_ros.evaluation.results import latest_rows, read_results
 from rcerrt_ros.evaluation.statistics import format_summary, summarize
 from rcerrt_ros.planning.planner import PLANNERS
@@ -107,6 +108,10 @@ def configure_bench_parser(parser: argparse.ArgumentParser) -> None:
                         help='with --replan: replans per execution (default: %(default)s)')
     parser.add_argument('--replan-budget', type=positive_float, default=defaults.replan_time_budget,
                         metavar='SECONDS', help='with --replan: planning time of one replan [s] (default: %(default)s)')
+    parser.add_argument('--physics', action='append', default=None, metavar='NAME|key=value,...',
+                        help='physics the plans are executed in: a preset (' + ', '.join(PRESETS) + ') with '
+                             'optional overrides, e.g. rough,friction=0.4; repeat for several (default: '
+                             f'{DEFAULT_PHYSICS})')
     parser.add_argument('--out', type=Path, default=DEFAULT_OUT, help='results CSV (default: %(default)s)')
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument('--resume', action='store_true', help='keep --out and skip the trials it already has')
@@ -125,7 +130,7 @@ def _config(args: argparse.Namespace) -> BenchmarkConfig:
                            executions=args.executions, jobs=args.jobs, particles=args.particles,
                            proprioception=args.proprioception, contingent=args.contingent,
                            max_replans=args.max_replans if args.replan else 0, replan_time_budget=args.replan_budget,
-                           log_level=levels.get(args.verbose, logging.INFO))
+                           physics=tuple(args.physics or (DEFAULT_PHYSICS,)), log_level=levels.get(args.verbose, logging.INFO))
 
 
 def _plot(args: argparse.Namespace) -> int:
@@ -146,7 +151,7 @@ def run_bench(args: argparse.Namespace) -> int:
     seeds = f'{config.first_seed}..{config.first_seed + config.seeds - 1}'
     print(f'bench: {",".join(config.planners)} x delta {",".join(f"{d:g}" for d in config.deltas)} x seeds {seeds} '
           f'on {config.scenario}; budget {config.time_budget:g} s, {config.executions} executions per plan, '
-          f'{config.jobs} job(s)' + ''.join((', proprioception' if config.proprioception else '',
+          f'{config.jobs} job(s), physics {"; ".join(config.physics)}' + ''.join((', proprioception' if config.proprioception else '',
                                              ', contingent' if config.contingent else '',
                                              f', up to {config.max_replans} replans of {config.replan_time_budget:g} s'
                                              if config.max_replans else '')), flush=True)

@@ -30,6 +30,7 @@ from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.planning.planner import PLANNERS
 from rcerrt_ros.planning.problem import Problem
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
+from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, parse_physics
 
 _LOG = logging.getLogger(__name__)
 
@@ -57,6 +58,8 @@ class BenchmarkConfig:
         contingent: Contingent branches allowed (beyond the paper).
         max_replans: Replans per execution on an event that matches no branch (0: no replanning).
         replan_time_budget: Planning time of one replan [s, wall clock].
+        physics: The physics settings the plans are executed in (:func:`~rcerrt_ros.sim.physics.parse_physics`
+            texts); each is a trial of its own (the same seed plans the same way).
         log_level: Logging level inside the trial processes.
     """
 
@@ -73,6 +76,7 @@ class BenchmarkConfig:
     contingent: bool = False
     max_replans: int = 0
     replan_time_budget: float = 20.0
+    physics: tuple[str, ...] = (DEFAULT_PHYSICS,)
     log_level: int = logging.ERROR
 
 
@@ -107,6 +111,11 @@ def check_config(config: BenchmarkConfig) -> None:
     for option, valid, reason in checks:
         if not valid:
             raise ProblemError(option, reason)
+    if not config.physics:
+        raise ProblemError('--physics', 'no physics given')
+    specs = [parse_physics(text, '--physics').spec for text in config.physics]
+    if len(set(specs)) != len(specs):
+        raise ProblemError('--physics', f'a setting is listed twice: {"; ".join(specs)}')
 
 
 def trial_specs(config: BenchmarkConfig) -> list[TrialSpec]:
@@ -132,9 +141,9 @@ def trial_specs(config: BenchmarkConfig) -> list[TrialSpec]:
                       seed=seed, time_budget=float(config.time_budget), executions=config.executions,
                       particles=particles, proprioception=config.proprioception, contingent=config.contingent,
                       max_replans=config.max_replans, replan_time_budget=float(config.replan_time_budget),
-                      log_level=config.log_level)
+                      physics=parse_physics(physics).spec, log_level=config.log_level)
             for seed in range(config.first_seed, config.first_seed + config.seeds)
-            for delta in config.deltas for planner in config.planners]
+            for delta in config.deltas for planner in config.planners for physics in config.physics]
 
 
 @dataclass

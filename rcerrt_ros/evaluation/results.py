@@ -57,6 +57,7 @@ COLUMNS: tuple[Column, ...] = (
     Column('proprioception', 'bool', 'signatures also carry the travelled distance (beyond the paper)'),
     Column('contingent', 'bool', 'contingent branches allowed (beyond the paper)'),
     Column('replan', 'bool', 'executions replan on an event that matches no branch (--replan)'),
+    Column('physics', 'str', 'physics the plan was executed in (a preset, with its overrides; --physics)'),
     Column('solved', 'bool', 'a plan was found within the budget'),
     Column('status', 'str', 'planner status (exact_solution, timeout, invalid_start, ...) or error'),
     Column('planning_time_s', 'float', 'wall-clock planning time [s]'),
@@ -89,6 +90,8 @@ COLUMNS: tuple[Column, ...] = (
     Column('replanned_executions', 'int', 'executions that replanned at least once'),
     Column('replans', 'int', 'replans made over all executions'),
     Column('replans_succeeded', 'int', 'replans that found a plan'),
+    Column('silent_failures', 'int',
+           'executions the executor reported as succeeded with the true end pose outside the goal'),
     Column('replan_planning_s', 'float', 'wall-clock time spent replanning over all executions [s]'),
     Column('trial_wall_s', 'float', 'wall-clock time of the whole trial [s]'),
     Column('error', 'str', 'the exception of a crashed trial'),
@@ -97,20 +100,24 @@ COLUMN_NAMES: tuple[str, ...] = tuple(column.name for column in COLUMNS)
 _KINDS = {column.name: column.kind for column in COLUMNS}
 #: The columns that identify a trial.
 KEY_COLUMNS: tuple[str, ...] = ('scenario', 'planner', 'delta', 'seed', 'time_budget_s', 'particles',
-                                'proprioception', 'contingent', 'replan')
-#: The columns the plots and the summary need (``replan`` may be missing: files written before it).
-REQUIRED_COLUMNS: tuple[str, ...] = KEY_COLUMNS[:-1] + ('solved', 'status', 'planning_time_s', 'executions',
+                                'proprioception', 'contingent', 'replan', 'physics')
+#: Physics of the rows of files without the ``physics`` column: their executions ran in the
+#: frictionless damper, the ``model`` preset.
+LEGACY_PHYSICS = 'model'
+#: The columns the plots and the summary need (``replan`` and ``physics`` may be missing: files
+#: written before them).
+REQUIRED_COLUMNS: tuple[str, ...] = KEY_COLUMNS[:-2] + ('solved', 'status', 'planning_time_s', 'executions',
                                                         'execution_successes', 'primitives_checked',
                                                         'primitives_agreeing')
 
-TrialKey = tuple[str, str, float, int, float, int, bool, bool, bool]
+TrialKey = tuple[str, str, float, int, float, int, bool, bool, bool, str]
 
 
 def trial_key(row: dict[str, Any]) -> TrialKey:
     """The key of a parsed row (or of a trial's planned row)."""
     return (str(row['scenario']), str(row['planner']), float(row['delta']), int(row['seed']),
             float(row['time_budget_s']), int(row['particles']), bool(row['proprioception']),
-            bool(row['contingent']), bool(row.get('replan', False)))
+            bool(row['contingent']), bool(row.get('replan', False)), str(row.get('physics') or LEGACY_PHYSICS))
 
 
 def series_label(row: dict[str, Any]) -> str:
@@ -123,6 +130,11 @@ def series_label(row: dict[str, Any]) -> str:
     if row.get('replan'):
         label += '+replan'
     return label
+
+
+def row_physics(row: dict[str, Any]) -> str:
+    """The physics a row's executions ran in."""
+    return str(row.get('physics') or LEGACY_PHYSICS)
 
 
 def format_value(kind: str, value: Any) -> str:

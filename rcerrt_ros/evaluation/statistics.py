@@ -23,7 +23,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from rcerrt_ros.evaluation.results import series_label
+from rcerrt_ros.evaluation.results import LEGACY_PHYSICS, row_physics, series_label
 
 
 def success_rate(flags: Iterable[bool]) -> float:
@@ -101,7 +101,7 @@ def pooled_fraction(numerators: Iterable[int], denominators: Iterable[int]) -> f
 
 @dataclass(frozen=True)
 class GroupSummary:
-    """The statistics of the trials of one (scenario, time budget, series, delta).
+    """The statistics of the trials of one (scenario, time budget, series, physics, delta).
 
     Attributes:
         scenario: Scenario name.
@@ -129,6 +129,9 @@ class GroupSummary:
         replanned_executions: Executions that replanned at least once.
         replans: Replans made.
         replans_succeeded: Replans that found a plan.
+        physics: The physics the plans were executed in.
+        silent_failures: Executions reported as succeeded by the executor with the true end pose
+            outside the goal.
     """
 
     scenario: str
@@ -155,6 +158,8 @@ class GroupSummary:
     replanned_executions: int = 0
     replans: int = 0
     replans_succeeded: int = 0
+    physics: str = LEGACY_PHYSICS
+    silent_failures: int = 0
 
     @property
     def rescued(self) -> int:
@@ -177,12 +182,13 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[GroupSummary]:
     Returns:
         One :class:`GroupSummary` per group, sorted by scenario, budget, series and delta.
     """
-    groups: dict[tuple[str, float, str, float], list[dict[str, Any]]] = {}
+    groups: dict[tuple[str, float, str, str, float], list[dict[str, Any]]] = {}
     for row in rows:
-        key = (row['scenario'], row['time_budget_s'], series_label(row), row['delta'])
+        key = (row['scenario'], row['time_budget_s'], series_label(row), row_physics(row), row['delta'])
         groups.setdefault(key, []).append(row)
     result = []
-    for (scenario, budget, series, delta), members in sorted(groups.items(), key=lambda item: _group_order(item[0])):
+    for (scenario, budget, series, physics, delta), members in sorted(groups.items(),
+                                                                       key=lambda item: _group_order(item[0])):
         solved = [bool(r['solved']) for r in members]
         executed = [r for r in members if r['solved'] and r['executions'] > 0]
         rates = [r['execution_successes'] / r['executions'] for r in executed]
@@ -207,7 +213,8 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[GroupSummary]:
             execution_successes_without_replan=sum(plain),
             replanned_executions=sum(int(r.get('replanned_executions', 0)) for r in executed),
             replans=sum(int(r.get('replans', 0)) for r in executed),
-            replans_succeeded=sum(int(r.get('replans_succeeded', 0)) for r in executed)))
+            replans_succeeded=sum(int(r.get('replans_succeeded', 0)) for r in executed), physics=physics,
+            silent_failures=sum(int(r.get('silent_failures') or 0) for r in executed)))
     return result
 
 
@@ -216,10 +223,10 @@ def _successes_without_replan(row: dict[str, Any]) -> int:
     return int(row['execution_successes_without_replan']) if row.get('replan') else int(row['execution_successes'])
 
 
-def _group_order(key: tuple[str, float, str, float]) -> tuple:
-    scenario, budget, series, delta = key
+def _group_order(key: tuple[str, float, str, str, float]) -> tuple:
+    scenario, budget, series, physics, delta = key
     planner, _, options = series.partition('+')
-    return scenario, budget, delta, planner != 'cerrt', planner, options
+    return scenario, budget, delta, planner != 'cerrt', planner, options, physics
 
 
 def _percent(value: float) -> str:
@@ -237,18 +244,22 @@ def _seconds(value: float, budget: float) -> str:
 def format_summary(summaries: Sequence[GroupSummary]) -> str:
     """The summary as a Markdown table (readable as plain text too).
 
-    Columns: scenario (only when several), planner, delta, planning success with its Wilson 95 %
-    interval, median planning time with failures (and of the solved trials), execution success
-    averaged over the trials with a plan (their count and the worst trial), model agreement; when a
-    series replanned also the execution success of the same executions without replanning and the
-    rescued executions (of the executions, with the replans made and found).
+    Columns: scenario (only when several), planner, physics (only when several), delta, planning
+    success with its Wilson 95 % interval, median planning time with failures (and of the solved
+    trials), execution success averaged over the trials with a plan (their count and the worst
+    trial), model agreement; when a series replanned also the execution success of the same
+    executions without replanning and the rescued executions (of the executions, with the replans
+    made and found); when any, the silent failures (executor success, true pose outside the goal).
     """
     several = len({(s.scenario, s.time_budget) for s in summaries}) > 1
     replanning = any(s.replan for s in summaries)
+    physics = len({s.physics for s in summaries}) > 1
+    silent = any(s.silent_failures for s in summaries)
     header = (['scenario', 'budget'] if several else []) + [
-        'planner', 'δ', 'planning success', '95 % CI', 'median planning time (solved only)',
+        'planner'] + (['physics'] if physics else []) + ['δ', 'planning success', '95 % CI', 'median planning time (solved only)',
         'execution success (plans, worst)', 'model agreement (primitives)'] + (
-        ['without replanning', 'rescued by replanning (replans found/made)'] if replanning else [])
+        ['without replanning', 'rescued by replanning (replans found/made)'] if replanning else []) + (
+        ['silent failures'] if silent else [])
     lines = []
     for s in summaries:
         low, high = s.planning_ci
@@ -260,9 +271,10 @@ def format_summary(summaries: Sequence[GroupSummary]) -> str:
         if s.errors:
             solved += f' ({s.errors} crashed)'
         lines.append(([s.scenario, f'{s.time_budget:g} s'] if several else []) + [
-            s.series, f'{s.delta:g}', solved, ci,
+            s.series] + ([s.physics] if physics else []) + [f'{s.delta:g}', solved, ci,
             f'{_seconds(s.median_time, s.time_budget)} ({_seconds(s.median_solved_time, s.time_budget)})',
-            execution, agreement] + (_replan_cells(s) if replanning else []))
+            execution, agreement] + (_replan_cells(s) if replanning else []) + (
+            [f'{s.silent_failures}/{s.executions}'] if silent else []))
     widths = [max(len(header[i]), *(len(line[i]) for line in lines)) if lines else len(header[i])
               for i in range(len(header))]
 

@@ -35,6 +35,7 @@ from rcerrt_ros.planning.plan import Plan
 from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import Problem, Termination
 from rcerrt_ros.planning.scenario import BeliefSpec, Scenario, load_scenario
+from rcerrt_ros.sim.physics import DEFAULT_PHYSICS
 
 _LOG = logging.getLogger(__name__)
 
@@ -61,6 +62,7 @@ class TrialSpec:
         contingent: Contingent branches allowed.
         max_replans: Replans per execution on an event that matches no branch (0: none).
         replan_time_budget: Planning time of one replan [s, wall clock].
+        physics: The physics the plan is executed in (a :func:`~rcerrt_ros.sim.physics.parse_physics` text).
         log_level: Logging level inside the trial's process.
     """
 
@@ -76,6 +78,7 @@ class TrialSpec:
     contingent: bool = False
     max_replans: int = 0
     replan_time_budget: float = 20.0
+    physics: str = DEFAULT_PHYSICS
     log_level: int = logging.ERROR
 
     @property
@@ -88,13 +91,14 @@ class TrialSpec:
         """Short readable name, e.g. ``rcerrt δ=0.7 seed=3``."""
         options = ''.join(('+proprioception' if self.proprioception else '', '+contingent' if self.contingent else '',
                            '+replan' if self.replan else ''))
-        return f'{self.planner}{options} δ={self.delta:g} seed={self.seed}'
+        return f'{self.planner}{options} δ={self.delta:g} seed={self.seed} physics={self.physics}'
 
     def key_fields(self) -> dict[str, Any]:
         """The CSV key columns of this trial."""
         return {'scenario': self.scenario_name, 'planner': self.planner, 'delta': self.delta, 'seed': self.seed,
                 'time_budget_s': self.time_budget, 'particles': self.particles,
-                'proprioception': self.proprioception, 'contingent': self.contingent, 'replan': self.replan}
+                'proprioception': self.proprioception, 'contingent': self.contingent, 'replan': self.replan,
+                'physics': self.physics}
 
 
 def trial_scenario(base: Scenario, delta: float, particles: int, seed: int, time_budget: float,
@@ -138,6 +142,8 @@ class ExecutionSummary:
         wall_time: Wall-clock seconds of all executions.
         successes_without_replan: Executions that succeeded without replanning.
         replans: Replans made.
+        silent_failures: Executions the executor reported as succeeded whose true end pose is
+            outside the goal (also counted under ``NOT_IN_GOAL`` in ``failures``).
         replans_succeeded: Replans that found a plan.
         replanned_executions: Executions that replanned at least once.
         replan_planning_time: Wall-clock seconds spent replanning.
@@ -152,6 +158,7 @@ class ExecutionSummary:
     wall_time: float = 0.0
     successes_without_replan: int = 0
     replans: int = 0
+    silent_failures: int = 0
     replans_succeeded: int = 0
     replanned_executions: int = 0
     replan_planning_time: float = 0.0
@@ -173,7 +180,7 @@ class ExecutionSummary:
 
 
 def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int, max_replans: int = 0,
-                 replan_time_budget: float = 20.0) -> ExecutionSummary:
+                 replan_time_budget: float = 20.0, physics: str = DEFAULT_PHYSICS) -> ExecutionSummary:
     """Execute ``plan`` ``count`` times in pymunk from true starts drawn from the scenario's start belief.
 
     Args:
@@ -183,6 +190,7 @@ def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int, ma
         count: Executions.
         max_replans: Replans per execution (0: none).
         replan_time_budget: Planning time of one replan [s].
+        physics: The physics of the executions.
 
     Returns:
         The :class:`ExecutionSummary`.
@@ -198,7 +206,7 @@ def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int, ma
     for index in range(count):
         rng, seed = execution_streams(trial_seed, index)
         true_start = sample_true_start(scenario, rng, model)
-        result = execute_in_simulation(plan, scenario, true_start, seed, check_agreement=True,
+        result = execute_in_simulation(plan, scenario, true_start, seed, check_agreement=True, physics=physics,
                                        max_replans=max_replans, replan_time_budget=replan_time_budget)
         summary.executions += 1
         summary.successes += int(result.success)
@@ -209,6 +217,7 @@ def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int, ma
         summary.replan_planning_time += sum(record.planning_time for record in result.replans)
         if not result.success:
             failures[result.error_code.name if result.error_code.value else NOT_IN_GOAL] += 1
+            summary.silent_failures += int(not result.error_code.value)
         checked = [p for p in result.primitives if not np.isnan(p.predicted_end[0])]
         summary.checked += len(checked)
         summary.agreeing += sum(1 for p in checked if p.agrees)
@@ -255,7 +264,7 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
         row['plan_nodes'] = len(plan.nodes)
         if spec.executions > 0:
             summary = execute_plan(plan, scenario, spec.seed, spec.executions, spec.max_replans,
-                                   spec.replan_time_budget)
+                                   spec.replan_time_budget, spec.physics)
             row.update(executions=summary.executions, execution_successes=summary.successes,
                        execution_success_rate=summary.success_rate, model_agreement=summary.agreement,
                        primitives_checked=summary.checked, primitives_agreeing=summary.agreeing,
@@ -264,6 +273,7 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
                        execution_successes_without_replan=summary.successes_without_replan,
                        execution_success_rate_without_replan=summary.success_rate_without_replan,
                        replans=summary.replans, replans_succeeded=summary.replans_succeeded,
+                       silent_failures=summary.silent_failures,
                        replanned_executions=summary.replanned_executions,
                        replan_planning_s=summary.replan_planning_time)
             _LOG.info('%s: %d/%d executions succeeded (%d without replanning), agreement %d/%d', spec.label,

@@ -49,6 +49,7 @@ from rcerrt_ros.planning.plan import Plan
 from rcerrt_ros.planning.scenario import Scenario
 from rcerrt_ros.planning.simulation import Action, ForwardSimulator
 from rcerrt_ros.sim.gripper_world import GripperWorld
+from rcerrt_ros.sim.physics import PhysicsSettings, parse_physics
 
 _LOG = logging.getLogger(__name__)
 
@@ -327,8 +328,7 @@ def _default_sim_time(plan: Plan, config: ExecutorConfig) -> float:
 
 def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[float], seed: int, *,
                           config: ExecutorConfig | None = None, control_rate: float = 200.0, dt: float = 1e-3,
-                          trace_rate: float = 50.0, tracking: str = 'damper', friction: float | None = None,
-                          sensor_noise: Sequence[float] = (0.0, 0.0, 0.0),
+                          trace_rate: float = 50.0, physics: PhysicsSettings | str | None = None,
                           motion_noise: Sequence[float] | None = None,
                           detector_options: dict[str, Any] | None = None,
                           world_options: dict[str, Any] | None = None,
@@ -347,9 +347,9 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
         control_rate: Executor update rate [Hz]; a whole number of physics steps per update.
         dt: Physics step [s].
         trace_rate: Rate of the true poses in the trace [Hz].
-        tracking: GripperWorld tracking mode.
-        friction: Gripper friction (None: the mode's default).
-        sensor_noise: Force-torque sensor noise std ``(fx, fy, tz)``.
+        physics: How the simulator behaves: a :class:`~rcerrt_ros.sim.physics.PhysicsSettings` or its
+            text (``rough``, ``realistic,friction=0.5``); None for the default, ``realistic``
+            (friction, noise: not the planner's model; ``model`` reproduces that).
         motion_noise: Relative motion noise std per axis (None: the scenario's).
         detector_options: Keyword arguments of :class:`ContactEventDetector`.
         world_options: Further keyword arguments of :class:`GripperWorld`.
@@ -393,8 +393,9 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
     rng = np.random.default_rng(seed)
     limit = _default_sim_time(plan, config) if max_sim_time is None else float(max_sim_time)
 
-    gripper = SimulatedGripper(scenario, dt=dt, tracking=tracking, friction=friction, sensor_noise=sensor_noise,
-                               seed=seed, detector_options=detector_options, world_options=world_options,
+    physics = parse_physics(physics)
+    gripper = SimulatedGripper(scenario, dt=dt, tracking=physics.tracking, friction=physics.friction,
+                               sensor_noise=physics.noise_std, seed=seed, detector_options=detector_options, world_options=world_options,
                                sensor_period=sensor_period, latency=latency)
     gripper.reset(start)
     world = gripper.world
@@ -466,7 +467,7 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
                      'error_msg': executor.error_msg, 'final_pose': [float(v) for v in final],
                      'pose_error': [float(v) for v in error], 'visited_nodes': executor.visited_nodes,
                      'branches_taken': executor.branches_taken, 'replans': len(executor.records),
-                     'sim_time': world.time, 'wall_time': wall}
+                     'sim_time': world.time, 'wall_time': wall, 'physics': physics.spec}
     _LOG.info('execution from %s: %s (%s) in %.1f s simulated, %.2f s wall, %d replan(s); final pose error %s',
               np.round(start, 3).tolist(), 'success' if success else 'failure', executor.state.value, world.time,
               wall, len(executor.records), np.round(error, 3).tolist())
