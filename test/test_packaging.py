@@ -1,7 +1,7 @@
 """Packaging: the colcon route (a ROS workspace) and the venv route (``make install``).
 
 The colcon test builds this repository with the venv's colcon-common-extensions into a
-temporary build and install base, exactly as the README says:
+temporary build and install base, as docs/install.md says:
 
     colcon build --base-paths <repo> <repo>/msg_schemas --build-base <tmp>/build
         --install-base <tmp>/install --cmake-args -DPython3_EXECUTABLE=<venv>/bin/python
