@@ -1,0 +1,372 @@
+"""The documentation stays true: the README's commands and example, the links of every page.
+
+README.md is a user's document, so every command in it must work. Its Python example and its
+``python -m rcerrt_ros plan``/``render`` commands run for real; ``make`` targets and the other
+``python -m rcerrt_ros`` commands are checked against the Makefile and the real argument parser
+without running them (``make demo`` and ``make test`` are what the demo and this suite are).
+The ``ros2`` and ``colcon`` commands need a ROS install, so they are checked for the names they
+use: launch files and their arguments, executables, services, actions and topics with their
+types (read from the node code), and the request fields (set on the real message). A command of
+a kind this file does not know fails the test, so a new command gets a check. Every relative
+link (and anchor) in README.md and the other Markdown pages points to something that exists,
+and docs/ros-interface.md names every parameter, topic, service and action of the nodes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import importlib
+import re
+import shlex
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+README = REPO / 'README.md'
+INTERFACE_DOC = REPO / 'docs' / 'ros-interface.md'
+NODE_SOURCES = {
+    'planner': 'planner_node.py',
+    'gripper_sim': 'gripper_sim_node.py',
+    'executor': 'executor_node.py',
+}
+#: Markdown pages whose links are checked.
+PAGES = [
+    README, *sorted((REPO / 'docs').glob('*.md')), REPO / 'benchmarks' / 'results' / 'README.md',
+    REPO / 'test' / 'README.md', REPO / 'launch' / 'README.md',
+]
+#: The README's limits: a short page a newcomer reads, with lines a terminal shows whole.
+MAX_README_BYTES = 12 * 1024
+MAX_LINE = 100
+#: A token that looks like an abbreviated or full commit hash (hex with a letter and a digit).
+COMMIT_HASH = re.compile(r'\b(?=[0-9a-f]*[a-f])(?=[0-9a-f]*[0-9])[0-9a-f]{7,40}\b')
+#: Workspace commands of the colcon route that need no check beyond their form.
+PLAIN_SHELL = {
+    ('source', '/opt/ros/jazzy/setup.bash'), ('source', 'install/setup.bash'), ('cd', '~/ws'),
+}
+#: Inline commands in the README's prose (`...` spans) that are checked like block commands.
+INLINE_COMMAND = re.compile(r'`((?:ros2|make|python -m rcerrt_ros) [^`]+)`')
+#: The ``python -m rcerrt_ros`` subcommands of the README that the tests run (quick ones).
+RUN_FOR_REAL = ('plan', 'render')
+#: Node entity constructors: call name -> (kind, index of the type argument).
+ENTITY_CALLS = {
+    'create_service': ('service', 0), 'create_publisher': ('publisher', 0),
+    'create_subscription': ('subscription', 0), 'ActionServer': ('action', 1),
+}
+
+if not README.exists():
+    pytest.skip('README.md is not next to this test (installed tests)', allow_module_level=True)
+
+
+# ---------------------------------------------------------------------------------- reading
+
+def without_code(text: str) -> str:
+    """Markdown text without its fenced code blocks."""
+    return re.sub(r'^```.*?^```', '', text, flags=re.M | re.S)
+
+
+def code_blocks(path: Path) -> list[tuple[str, str]]:
+    """(language, text) of every fenced code block of a Markdown file."""
+    text = path.read_text(encoding='utf-8')
+    blocks = re.finditer(r'^```(\w*)\n(.*?)^```', text, re.M | re.S)
+    return [(m.group(1), m.group(2)) for m in blocks]
+
+
+def shell_lines(block: str) -> Iterator[str]:
+    """The command lines of a shell block, continuation lines joined."""
+    pending = ''
+    for line in block.splitlines():
+        if line.rstrip().endswith('\\'):
+            pending += line.rstrip()[:-1] + ' '
+            continue
+        line = pending + line
+        pending = ''
+        if line.strip() and not line.lstrip().startswith('#'):
+            yield line
+
+
+def readme_commands() -> list[str]:
+    """Every command line of the README's bash blocks, in order, then its inline commands."""
+    lines = [line for language, block in code_blocks(README) if language == 'bash'
+             for line in shell_lines(block)]
+    return lines + INLINE_COMMAND.findall(without_code(README.read_text(encoding='utf-8')))
+
+
+def anchors(path: Path) -> set[str]:
+    """GitHub's heading anchors of a Markdown file (code blocks skipped, duplicates numbered)."""
+    text = without_code(path.read_text(encoding='utf-8'))
+    seen: dict[str, int] = {}
+    result = set()
+    for heading in re.findall(r'^#{1,6} +(.+?) *$', text, re.M):
+        slug = re.sub(r'[^\w\- ]', '', heading.strip().lower()).replace(' ', '-')
+        count = seen.get(slug, 0)
+        seen[slug] = count + 1
+        result.add(slug if count == 0 else f'{slug}-{count}')
+    return result
+
+
+def _name_pattern(node: ast.expr) -> str | None:
+    """A regex for a ROS name given as a string or an f-string (a placeholder: one token)."""
+    if isinstance(node, ast.Constant) and isinstance(node.value, str):
+        return re.escape(node.value)
+    if isinstance(node, ast.JoinedStr):
+        return ''.join(re.escape(part.value) if isinstance(part, ast.Constant) else '[^/]+'
+                       for part in node.values)
+    return None
+
+
+def _imported_types(tree: ast.Module) -> dict[str, str]:
+    """Local name -> interface name (``pkg/msg/Name``) of a module's ``from pkg.msg import``."""
+    types = {}
+    for statement in ast.walk(tree):
+        if isinstance(statement, ast.ImportFrom) and (statement.module or '').count('.') == 1:
+            for alias in statement.names:
+                package = statement.module.replace('.', '/')
+                types[alias.asname or alias.name] = f'{package}/{alias.name}'
+    return types
+
+
+def node_interfaces() -> dict[str, dict[str, list]]:
+    """Per node: its parameters and its (kind, name pattern, type) entities, from its source."""
+    result = {}
+    for node_name, filename in NODE_SOURCES.items():
+        tree = ast.parse((REPO / 'rcerrt_ros' / 'nodes' / filename).read_text(encoding='utf-8'))
+        types = _imported_types(tree)
+        parameters, entities = [], []
+        for call in (n for n in ast.walk(tree) if isinstance(n, ast.Call)):
+            func = call.func
+            name = func.attr if isinstance(func, ast.Attribute) else getattr(func, 'id', '')
+            if name == 'declare_parameter' and isinstance(call.args[0], ast.Constant):
+                parameters.append(call.args[0].value)
+            elif name in ENTITY_CALLS:
+                kind, index = ENTITY_CALLS[name]
+                type_node, pattern = call.args[index], _name_pattern(call.args[index + 1])
+                if isinstance(type_node, ast.Name) and pattern is not None:
+                    entities.append((kind, pattern, types.get(type_node.id, type_node.id)))
+        result[node_name] = {'parameters': parameters, 'entities': entities}
+    return result
+
+
+def offered(kind: str, name: str, type_name: str | None = None) -> bool:
+    """Whether some node offers ``kind`` ``name`` (of ``type_name`` when given)."""
+    return any(k == kind and re.fullmatch(pattern, name) and type_name in (None, t)
+               for node in node_interfaces().values() for k, pattern, t in node['entities'])
+
+
+def cli_parser() -> argparse.ArgumentParser:
+    """The parser of ``python -m rcerrt_ros``, built as :func:`rcerrt_ros.cli.main` builds it."""
+    from rcerrt_ros import cli
+    cli.register_optional_subcommands()
+    parser = argparse.ArgumentParser(prog='python -m rcerrt_ros')
+    commands = parser.add_subparsers(dest='command', required=True)
+    for name, (help_text, configure, _) in cli.SUBCOMMANDS.items():
+        configure(commands.add_parser(name, help=help_text))
+    return parser
+
+
+def check_cli_arguments(arguments: list[str]) -> None:
+    """Fail unless ``python -m rcerrt_ros <arguments>`` parses (``--help`` exits 0)."""
+    try:
+        cli_parser().parse_args(arguments)
+    except SystemExit as error:
+        if error.code != 0:
+            pytest.fail(f'python -m rcerrt_ros {shlex.join(arguments)} does not parse '
+                        f'(exit {error.code})')
+
+
+def check_fields(message: Any, values: dict, path: str = '') -> None:
+    """Set every field of ``values`` on ``message`` (recursively); fails on an unknown field."""
+    fields = message.get_fields_and_field_types()
+    for key, value in values.items():
+        assert key in fields, f'{path}{key}: no field of {type(message).__name__} ({list(fields)})'
+        if isinstance(value, dict):
+            check_fields(getattr(message, key), value, f'{path}{key}.')
+        else:
+            setattr(message, key, value)
+
+
+def interface(type_name: str) -> Any:
+    """The class of an interface named like ``rcerrt_msgs/srv/ComputePlan``."""
+    package, kind, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+def launch_arguments(path: Path) -> dict[str, list[str] | None]:
+    """The declared arguments of a launch file and their choices (None: any value)."""
+    arguments = {}
+    for call in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
+        if isinstance(call, ast.Call) and getattr(call.func, 'id', '') == 'DeclareLaunchArgument':
+            choices = [ast.literal_eval(k.value) for k in call.keywords if k.arg == 'choices']
+            arguments[call.args[0].value] = choices[0] if choices else None
+    return arguments
+
+
+# ---------------------------------------------------------------------------------- checks
+
+def check_ros2(line: str, words: list[str]) -> None:
+    """Check the names a ``ros2`` command uses against the package."""
+    verb = words[1]
+    if verb == 'launch':
+        assert words[2] == 'rcerrt_ros', line
+        path = REPO / 'launch' / words[3]
+        assert path.is_file(), f'{line}: no launch/{words[3]}'
+        declared = launch_arguments(path)
+        for name, value in re.findall(r'(\w+):=(\S+)', line):  # also those in a comment
+            assert name in declared, f'{line}: {words[3]} declares no argument {name!r}'
+            assert declared[name] is None or value in declared[name], f'{line}: {name}'
+    elif verb == 'run':
+        assert words[2] == 'rcerrt_ros', line
+        setup = (REPO / 'setup.py').read_text(encoding='utf-8')
+        assert f"'{words[3]} = rcerrt_ros." in setup, f'{line}: setup.py installs no {words[3]!r}'
+    elif verb in ('service', 'action'):
+        assert words[2] == {'service': 'call', 'action': 'send_goal'}[verb], line
+        name, type_name, request = [w for w in words[3:] if not w.startswith('-')]
+        assert offered(verb, name, type_name), f'{line}: no node offers {verb} {name} {type_name}'
+        message_class = interface(type_name)
+        message = message_class.Request() if verb == 'service' else message_class.Goal()
+        check_fields(message, yaml.safe_load(request))
+    elif verb == 'topic':
+        assert words[2] == 'echo', line
+        assert offered('publisher', words[3]), f'{line}: no node publishes {words[3]}'
+    else:
+        pytest.fail(f'{line}: test_readme.py has no check for ros2 {verb}')
+
+
+def check_make(line: str, words: list[str]) -> None:
+    """The targets exist in the Makefile; ARGS and PYTEST_ARGS name real options and files."""
+    makefile = (REPO / 'Makefile').read_text(encoding='utf-8')
+    phony = re.search(r'^\.PHONY:(.*)$', makefile, re.M).group(1).split()
+    targets = [w for w in words[1:] if '=' not in w]
+    for target in targets:
+        assert target in phony and re.search(rf'^{target}:', makefile, re.M), f'{line}: {target}'
+    for word in (w for w in words[1:] if '=' in w):
+        variable, value = word.split('=', 1)
+        if variable == 'ARGS':
+            assert targets in (['demo'], ['bench']), f'{line}: ARGS goes to demo or bench'
+            check_cli_arguments([targets[0], *shlex.split(value)])
+        elif variable == 'PYTEST_ARGS':
+            for path in (w for w in shlex.split(value) if w.startswith('test/')):
+                assert (REPO / path.split('::')[0]).is_file(), f'{line}: no {path}'
+        else:
+            pytest.fail(f'{line}: the Makefile takes no variable {variable}')
+
+
+def check_colcon(line: str, words: list[str]) -> None:
+    """``colcon build --base-paths`` names this repository's two package folders in ``src/``."""
+    assert words[1:3] == ['build', '--base-paths'], line
+    for path in words[3:]:
+        assert path.startswith('src/rcerrt_ros'), f'{line}: {path} is not this repository'
+        folder = REPO / path.removeprefix('src/rcerrt_ros').lstrip('/')
+        assert (folder / 'package.xml').is_file(), f'{line}: no package in {path}'
+
+
+def check_pip(line: str, words: list[str]) -> None:
+    """A ``pip install name==version`` pins what constraints.txt pins."""
+    assert words[1] == 'install', line
+    pins = (REPO / 'constraints.txt').read_text(encoding='utf-8').split()
+    for requirement in words[2:]:
+        assert requirement in pins, f'{line}: {requirement} is not the pin of constraints.txt'
+
+
+def check_python(line: str, words: list[str]) -> None:
+    """``python -m rcerrt_ros ...`` parses with the real command line."""
+    assert words[1:3] == ['-m', 'rcerrt_ros'], f'{line}: only python -m rcerrt_ros is checked'
+    check_cli_arguments(words[3:])
+
+
+CHECKS = {'ros2': check_ros2, 'make': check_make, 'colcon': check_colcon, 'pip': check_pip,
+          'python': check_python, '.venv/bin/python': check_python}
+
+
+# ---------------------------------------------------------------------------------- tests
+
+def test_the_readme_is_short_with_short_lines_and_no_commit_hashes() -> None:
+    text = README.read_text(encoding='utf-8')
+    assert len(text.encode('utf-8')) <= MAX_README_BYTES
+    long_lines = [n for n, line in enumerate(text.splitlines(), 1) if len(line) > MAX_LINE]
+    assert long_lines == [], f'README.md lines longer than {MAX_LINE} characters'
+    assert COMMIT_HASH.findall(text) == []
+
+
+def test_every_readme_command_is_of_a_known_kind_and_names_what_exists() -> None:
+    commands = readme_commands()
+    assert len(commands) >= 10
+    for line in commands:
+        words = shlex.split(line, comments=True)
+        if words[0] in CHECKS:
+            CHECKS[words[0]](line, words)
+        else:
+            assert tuple(words) in PLAIN_SHELL, f'{line}: test_readme.py has no check for it'
+
+
+def test_the_readme_ros2_commands_cover_launch_run_service_action_and_topic() -> None:
+    verbs = {shlex.split(line)[1] for line in readme_commands() if line.startswith('ros2 ')}
+    assert {'launch', 'run', 'service', 'action', 'topic'} <= verbs
+
+
+def test_the_readme_python_example_plans_and_saves_a_plan(tmp_path: Path) -> None:
+    blocks = [block for language, block in code_blocks(README) if language == 'python']
+    assert len(blocks) == 1
+    result = subprocess.run([sys.executable, '-P', '-c', blocks[0]], cwd=tmp_path,
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert result.stdout.splitlines()[0] == 'EXACT_SOLUTION', result.stdout
+    assert 'branch points' in result.stdout
+    assert (tmp_path / 'plan.json').is_file()
+
+
+def test_the_readme_plan_and_render_commands_run(tmp_path: Path) -> None:
+    ran = []
+    for line in readme_commands():
+        words = shlex.split(line, comments=True)
+        if words[:3] == ['.venv/bin/python', '-m', 'rcerrt_ros'] and words[3] in RUN_FOR_REAL:
+            command = [sys.executable, '-P', '-m', 'rcerrt_ros', *words[3:]]
+            result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True,
+                                    timeout=300)
+            assert result.returncode == 0, f'{line}\n{result.stdout}{result.stderr}'
+            ran.append(words[3])
+    assert ran == ['plan', 'render']
+    assert (tmp_path / 'plan.json').is_file() and (tmp_path / 'plan.png').stat().st_size > 0
+
+
+@pytest.mark.parametrize('page', PAGES, ids=lambda p: str(p.relative_to(REPO)))
+def test_every_relative_link_points_to_an_existing_file_and_heading(page: Path) -> None:
+    text = without_code(page.read_text(encoding='utf-8'))
+    broken = []
+    for target in re.findall(r'!?\[[^\]]*\]\(([^)\s]+)\)', text):
+        if re.match(r'[a-z]+:', target):
+            continue
+        path, _, anchor = target.partition('#')
+        resolved = (page.parent / path).resolve() if path else page
+        if not resolved.exists():
+            broken.append(f'{target}: no such file')
+        elif anchor and resolved.suffix == '.md' and anchor not in anchors(resolved):
+            broken.append(f'{target}: no heading with that anchor')
+    assert broken == []
+
+
+def test_the_ros_interface_page_names_every_parameter_topic_service_and_action() -> None:
+    text = INTERFACE_DOC.read_text(encoding='utf-8')
+    sections = dict(re.findall(r'^### (\w+)\n(.*?)(?=^##)', text, re.M | re.S))
+    names = set(re.findall(r'`(/[\w/]+)`', text))
+    for node_name, node in node_interfaces().items():
+        assert node['parameters'], node_name
+        section = sections.get(node_name, '')
+        undocumented = [p for p in node['parameters'] if f'| `{p}` |' not in section]
+        assert undocumented == [], f'{node_name} parameters missing in docs/ros-interface.md'
+        for kind, pattern, type_name in node['entities']:
+            assert any(re.fullmatch(pattern, name) for name in names), f'{kind} {pattern}'
+            assert kind == 'subscription' or f'`{type_name}`' in text, f'{type_name} of {pattern}'
+
+
+def test_each_node_declares_exactly_the_parameters_of_its_config_file() -> None:
+    for node_name, node in node_interfaces().items():
+        config_file = REPO / 'config' / f'{node_name}.yaml'
+        config = yaml.safe_load(config_file.read_text(encoding='utf-8'))
+        assert sorted(config[node_name]['ros__parameters']) == sorted(node['parameters'])
