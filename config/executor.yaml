@@ -1,4 +1,4 @@
-# Parameters of the executor node (rcerrt_ros/nodes/executor_node.py; README: Parameters).
+# Parameters of the executor node (rcerrt_ros/nodes/executor_node.py; docs/ros-interface.md).
 #   ros2 run rcerrt_ros executor --ros-args --params-file config/executor.yaml
 # With gripper_sim publishing /clock (publish_clock: true, e.g. real_time_factor > 1) add
 #   -p use_sim_time:=true

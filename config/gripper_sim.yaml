@@ -1,4 +1,4 @@
-# Parameters of the gripper_sim node (rcerrt_ros/nodes/gripper_sim_node.py; README: Parameters).
+# Parameters of the gripper_sim node (rcerrt_ros/nodes/gripper_sim_node.py; docs/ros-interface.md).
 #   ros2 run rcerrt_ros gripper_sim --ros-args --params-file config/gripper_sim.yaml
 gripper_sim:
   ros__parameters:

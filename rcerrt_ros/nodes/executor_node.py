@@ -195,8 +195,7 @@ class ExecutorNode(Node):
         settle_time (float): wait after a motion before the signature is read [s]; read-only.
         engage_time (float): a slide ignores contact losses this long after it starts [s]; default
             0.1, twice the in-process executor's: the reload of the pad is seen here only after the
-            twist and the wrench stream have crossed DDS, the debounce and a control period (with
-            0.05 s the demo's plan lost a slide at its start in 2 of 5 runs); read-only.
+            twist and the wrench stream have crossed DDS, the debounce and a control period; read-only.
         engage_limit (float): after ``engage_time``, the loss of a start contact that has not been
             sensed again since the slide started still does not end it until this long after the
             start [s]; default 0.3 (a loaded machine delays the reload beyond ``engage_time``);

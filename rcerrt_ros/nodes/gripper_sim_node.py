@@ -63,9 +63,8 @@ class GripperSimNode(Node):
     last one (several per tick when faster than real time). A backlog longer than 0.25 s of wall
     time is dropped with a warning (the simulation then runs slower than asked instead of
     bursting). :func:`main` spins a SingleThreadedExecutor: twists and resets are handled between
-    ticks. With rclpy's MultiThreadedExecutor the twist subscription starved the physics timer, and
-    at x3 with the executor's 300 twists/s the simulation ran at x0.36
-    (``benchmarks/bench_sim_rate.py``).
+    ticks, because rclpy's MultiThreadedExecutor lets the twist subscription starve the physics
+    timer (``benchmarks/bench_sim_rate.py`` measures the rate reached).
 
     Interfaces:
         * subscribes ``/gripper/cmd_vel`` (geometry_msgs/Twist): world-frame ``linear.x``,
