@@ -370,3 +370,13 @@ def test_each_node_declares_exactly_the_parameters_of_its_config_file() -> None:
         config_file = REPO / 'config' / f'{node_name}.yaml'
         config = yaml.safe_load(config_file.read_text(encoding='utf-8'))
         assert sorted(config[node_name]['ros__parameters']) == sorted(node['parameters'])
+
+
+@pytest.mark.parametrize('definition', ['srv/ComputePlan.srv', 'action/ComputePlan.action',
+                                        'action/ExecutePlan.action'])
+def test_the_ros_interface_page_lists_every_result_code(definition: str) -> None:
+    source = (REPO / 'msg_schemas' / definition).read_text(encoding='utf-8')
+    codes = re.findall(r'^uint16 (\w+)=(\d+)', source, re.M)
+    assert codes, definition
+    text = INTERFACE_DOC.read_text(encoding='utf-8')
+    assert [f'{name}={value}' for name, value in codes if f'| `{name}` ({value}) |' not in text] == []
