@@ -20,7 +20,7 @@ gripper_sim:
                                # reaction times)
     lockstep_lead: 0.02        # [s, simulated] more than the executor's control period (0.01 s)
     lockstep_timeout: 1.0      # [s, wall clock] without a twist for this long, lockstep runs on
-    noise_std: [0.0, 0.0, 0.0] # sensor noise std (fx [N], fy [N], tz [N m])
+    physics: realistic         # preset (realistic, model, friction, stiff, rough) with optional
+                               # ,key=value overrides (tracking, friction, noise [N], torque_noise [N m])
     bias: [0.0, 0.0, 0.0]      # sensor bias (fx [N], fy [N], tz [N m]), both sensors
-    tracking: damper           # damper (the planner's contact model) or joints
     damping: 0.0               # [N s/m] damper tracking gain; 0 = the scenario's gripper.damping

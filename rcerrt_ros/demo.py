@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from rcerrt_ros.exceptions import RcerrtError
+from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, PRESETS, parse_physics
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -171,12 +172,12 @@ def run_demo(args: argparse.Namespace) -> int:
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', env['ROS_AUTOMATIC_DISCOVERY_RANGE'])
     config = _share_config()
     nodes = NodeProcesses(log_dir, env)
-    print(f'[demo] scenario {scenario.name!r}; node logs in {log_dir}')
+    print(f'[demo] scenario {scenario.name!r}, physics {args.physics}; node logs in {log_dir}')
     started = time.monotonic()
     try:
         nodes.start('gripper_sim', {'scenario': str(resolve_scenario_path(args.scenario)), 'seed': args.trial_seed,
                                     'real_time_factor': args.real_time_factor, 'publish_clock': True,
-                                    'lockstep': True},
+                                    'lockstep': True, 'physics': args.physics},
                     config / 'gripper_sim.yaml' if config else None)
         # Sim time paces the executor; its wall-clock stale-sensor check is relaxed so that a moment
         # of CPU starvation on a busy machine does not end the demo (the sim-time check stays).
@@ -349,12 +350,21 @@ def _pictures(plan, scenario, out_dir: Path, poses, events, actions, decisions, 
                      'error_code': int(result.error_code), 'error_name': '', 'error_msg': result.error_msg,
                      'final_pose': final.tolist(), 'pose_error': error.tolist(),
                      'visited_nodes': list(result.visited_nodes), 'branches_taken': list(result.branches_taken),
-                     'sim_time': trace.poses[-1][0] if trace.poses else 0.0, 'wall_time': 0.0}
+                     'sim_time': trace.poses[-1][0] if trace.poses else 0.0, 'wall_time': 0.0,
+                     'physics': args.physics}
     trace_path = out_dir / 'run.json'
     trace.save(trace_path)
     plan_png = render_plan(plan, scenario, out_dir / 'plan.png')
     run_png = render_trace(trace, scenario, out_dir / 'run.png')
     print(f'[demo] pictures: {plan_png} (plan), {run_png} (execution); trace {trace_path}')
+
+
+def _physics_text(text: str) -> str:
+    """A ``--physics`` value, checked and in its canonical form."""
+    try:
+        return parse_physics(text, '--physics').spec
+    except RcerrtError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
 def configure_demo_parser(parser: argparse.ArgumentParser) -> None:
@@ -364,6 +374,9 @@ def configure_demo_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--delta', type=float, default=None, help='orientation std of the start belief [rad]')
     parser.add_argument('--seed', type=int, default=0, help='planner seed (default 0)')
     parser.add_argument('--trial-seed', type=int, default=3, help='seed of the true start drawn by the simulator')
+    parser.add_argument('--physics', type=_physics_text, default=DEFAULT_PHYSICS, metavar='NAME|key=value,...',
+                        help='physics of the simulator: a preset (' + ', '.join(PRESETS) + ') with optional '
+                             'overrides, e.g. rough,friction=0.4 (default: %(default)s)')
     parser.add_argument('--time-budget', type=float, default=180.0, help='planning time [s] (default 180)')
     parser.add_argument('--real-time-factor', type=float, default=4.0, help='simulation speed-up (default 4)')
     parser.add_argument('--execution-timeout', type=float, default=900.0, help='wall-clock limit of the execution [s]')

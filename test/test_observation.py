@@ -145,3 +145,17 @@ def test_gripper_sim_torque_locates_pymunk_contact(scenario: Scenario, friction:
     assert np.allclose(located.point[0], _pymunk_contact(world, sensor.name), atol=3e-3)
     side = list(sensor.sides)[int(rule.sides(sensor, reading.force[None], np.array([reading.torque]))[0])]
     assert side == expected_side
+
+
+def test_the_one_reading_form_is_the_batch_rule(scenario: Scenario) -> None:
+    rule = ObservationModel()
+    rng = np.random.default_rng(4)
+    forces = rng.normal(0.0, 3.0, (600, 2))
+    torques = rng.normal(0.0, 0.2, 600)
+    for sensor in scenario.gripper.sensors:
+        batch = rule.sides(sensor, forces, torques)
+        possible = rule.candidates(sensor, forces, torques)
+        for k in range(len(forces)):
+            fx, fy, tz = float(forces[k, 0]), float(forces[k, 1]), float(torques[k])
+            assert rule.side_of(sensor, fx, fy, tz) == batch[k]
+            assert rule.candidates_of(sensor, fx, fy, tz) == set(np.nonzero(possible[k])[0].tolist())

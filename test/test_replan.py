@@ -143,11 +143,13 @@ RESCUE_SEED = 5
 
 
 def test_replanning_rescues_an_execution_whose_event_matches_no_branch(scenario: Scenario) -> None:
+    # The mechanism under test is the replan; the planner's own physics keeps the replanned plan's
+    # outcome independent of how robust that plan is to friction.
     plan = _wrong_branch_plan()
-    without = execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=RESCUE_SEED)
+    without = execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=RESCUE_SEED, physics='model')
     assert without.error_code is ExecutionErrorCode.NO_MATCHING_BRANCH
     result = execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=RESCUE_SEED, max_replans=2,
-                                   replan_time_budget=60.0)
+                                   replan_time_budget=60.0, physics='model')
     assert result.success, result.events_text
     assert result.state is ExecutionState.SUCCEEDED and result.error_code is ExecutionErrorCode.NONE
     assert len(result.replans) == 1 and len(result.plans) == 2

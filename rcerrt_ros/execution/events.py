@@ -183,8 +183,8 @@ class ContactEventDetector:
         """The side a wrench (sensor frame, torque about the sensor origin) is read as, by the
         planner's rule."""
         state = self._state(sensor)
-        index = int(self.observation.sides(state.sensor, np.asarray(force_xy, dtype=float), [float(torque)])[0])
-        return state.side_names[index]
+        return state.side_names[self.observation.side_of(state.sensor, float(force_xy[0]), float(force_xy[1]),
+                                                         float(torque))]
 
     def update(self, sensor: str, force_xy: Sequence[float], torque: float,
                stamp: float) -> list[ContactEvent]:
@@ -204,13 +204,17 @@ class ContactEventDetector:
             ExecutionError: for an unknown sensor or a non-finite reading.
         """
         state = self._state(sensor)
-        force = np.asarray(force_xy, dtype=float).reshape(-1)
-        if force.size != 2 or not np.all(np.isfinite(force)) or not math.isfinite(float(torque)):
+        try:
+            fx, fy = (float(value) for value in force_xy)
+            tz = float(torque)
+        except (TypeError, ValueError):
+            raise ExecutionError(f'{sensor}: invalid wrench reading force={force_xy!r} torque={torque!r}') from None
+        if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(tz)):
             raise ExecutionError(f'{sensor}: invalid wrench reading force={force_xy!r} torque={torque!r}')
         stamp = float(stamp)
         self._stamp = stamp
-        magnitude = float(np.hypot(force[0], force[1]))
-        wrench = np.array([force[0], force[1], float(torque)])
+        magnitude = math.hypot(fx, fy)
+        wrench = np.array([fx, fy, tz])
         if not state.in_contact:
             return self._update_free(state, wrench, magnitude, stamp)
         return self._update_contact(state, wrench, magnitude, stamp)
@@ -292,8 +296,8 @@ class ContactEventDetector:
         if not state.recent:
             return frozenset({state.side})
         median = _median(state.recent)
-        possible = self.observation.candidates(state.sensor, median[None, :2], median[2:3])[0]
-        return frozenset({state.side} | {name for name, ok in zip(state.side_names, possible) if ok})
+        possible = self.observation.candidates_of(state.sensor, float(median[0]), float(median[1]), float(median[2]))
+        return frozenset({state.side} | {state.side_names[index] for index in possible})
 
     def _state(self, sensor: str) -> _SensorState:
         try:

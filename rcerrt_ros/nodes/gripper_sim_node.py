@@ -29,7 +29,8 @@ from rcerrt_ros.exceptions import ProblemError, RcerrtError
 from rcerrt_ros.nodes import WORLD_FRAME, spin_node
 from rcerrt_ros.nodes.markers import gripper_markers
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
-from rcerrt_ros.sim.gripper_world import TRACKING_MODES, GripperWorld, Wrench
+from rcerrt_ros.sim.gripper_world import GripperWorld, Wrench
+from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, PRESETS, parse_physics
 
 #: The fixed physics step [s] (1 kHz).
 PHYSICS_DT = 1e-3
@@ -126,9 +127,11 @@ class GripperSimNode(Node):
         lockstep_lead (float): [s, simulated] see ``lockstep``; more than the commanding node's
             control period (the executor's: 0.01 s); read-only.
         lockstep_timeout (float): [s, wall clock] see ``lockstep``; read-only.
-        noise_std (double[3]): sensor noise std of ``(fx [N], fy [N], tz [N m])``; read-only.
+        physics (str): how the simulator behaves: a preset (``realistic``, ``model``, ``friction``,
+            ``stiff``, ``rough``) with optional ``,key=value`` overrides of ``tracking``,
+            ``friction``, ``noise`` [N] and ``torque_noise`` [N m] (:mod:`rcerrt_ros.sim.physics`);
+            default ``realistic``: friction 0.3, sensor noise, not the planner's model; read-only.
         bias (double[3]): sensor bias ``(fx, fy, tz)``, the same on every sensor; read-only.
-        tracking (str): ``damper`` (the planner's contact model) or ``joints``; read-only.
         damping (float): translational damping of the ``damper`` tracking [N s/m]; 0 (default) = the
             scenario's ``gripper.damping`` (the planner's model uses it); read-only.
     """
@@ -177,12 +180,11 @@ class GripperSimNode(Node):
         self.declare_parameter('lockstep_timeout', 1.0, ParameterDescriptor(
             description='[s, wall clock] lockstep waits this long for a twist, then runs on',
             floating_point_range=_range(0.01, 60.0), **read_only))
-        self.declare_parameter('noise_std', [0.0, 0.0, 0.0], ParameterDescriptor(
-            description='sensor noise std of (fx [N], fy [N], tz [N m])', **read_only))
+        self.declare_parameter('physics', DEFAULT_PHYSICS, ParameterDescriptor(
+            description=f'physics preset ({", ".join(PRESETS)}) with optional ,key=value overrides of '
+                        'tracking, friction, noise [N], torque_noise [N m]', **read_only))
         self.declare_parameter('bias', [0.0, 0.0, 0.0], ParameterDescriptor(
             description='sensor bias (fx [N], fy [N], tz [N m]) on every sensor', **read_only))
-        self.declare_parameter('tracking', 'damper', ParameterDescriptor(
-            description=f'twist tracking mode: {" or ".join(TRACKING_MODES)}', **read_only))
         self.declare_parameter('damping', 0.0, ParameterDescriptor(
             description="translational damping of the damper tracking [N s/m]; 0 = the scenario's gripper.damping",
             floating_point_range=_range(0.0, 10000.0), **read_only))
@@ -190,9 +192,10 @@ class GripperSimNode(Node):
         scenario = load_scenario(resolve_scenario_path(self.get_parameter('scenario').value))
         seeds = np.random.SeedSequence(int(self.get_parameter('seed').value)).spawn(2)
         self._rng = np.random.default_rng(seeds[0])
+        physics = parse_physics(self.get_parameter('physics').value)
         self._world = GripperWorld(
-            scenario, dt=PHYSICS_DT, tracking=self.get_parameter('tracking').value,
-            damping=self.get_parameter('damping').value or scenario.gripper.damping, noise_std=self.get_parameter('noise_std').value,
+            scenario, dt=PHYSICS_DT, tracking=physics.tracking, friction=physics.friction,
+            damping=self.get_parameter('damping').value or scenario.gripper.damping, noise_std=physics.noise_std,
             bias=self.get_parameter('bias').value, seed=int(seeds[1].generate_state(1)[0]))
         self._lock = threading.Lock()  # guards the world, the command and the pacing state
         self._activity = threading.Lock()  # held by callbacks that publish; destroy_node waits for it
@@ -240,7 +243,8 @@ class GripperSimNode(Node):
         self._publish_ground_truth(self._stamp())
         self.get_logger().info(
             f'gripper_sim ready: scenario {scenario.name!r}, start {self._format_pose(pose)}, '
-            f'real_time_factor {self._real_time_factor}, wrenches every {self._wrench_every} ms'
+            f'physics {physics.spec}, real_time_factor {self._real_time_factor}, '
+            f'wrenches every {self._wrench_every} ms'
             f'{", publishing /clock" if self._publish_clock else ""}')
 
     # ------------------------------------------------------------------ helpers

@@ -29,6 +29,8 @@ candidates hold the side that child expects.
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -71,6 +73,32 @@ class PadOutline:
         edge_side = np.where(scores.max(axis=1) > _SAME_DIRECTION, scores.argmax(axis=1), -1)
         lengths = np.linalg.norm(np.roll(vertices, -1, axis=0) - vertices, axis=1)
         return cls(vertices, normals, np.sum(normals * vertices, axis=1), lengths, edge_side, -outward)
+
+    @functools.cached_property
+    def normals_list(self) -> list[tuple[float, float]]:
+        """:attr:`normals` as plain floats."""
+        return [(float(x), float(y)) for x, y in self.normals]
+
+    @functools.cached_property
+    def offsets_list(self) -> list[float]:
+        """:attr:`offsets` as plain floats."""
+        return [float(v) for v in self.offsets]
+
+    @functools.cached_property
+    def vertices_list(self) -> list[tuple[float, float]]:
+        """:attr:`vertices` as plain floats."""
+        return [(float(x), float(y)) for x, y in self.vertices]
+
+    @functools.cached_property
+    def lengths_list(self) -> list[float]:
+        """:attr:`lengths` as plain floats."""
+        return [float(v) for v in self.lengths]
+
+    @functools.cached_property
+    def tangents_list(self) -> list[tuple[float, float]]:
+        """Unit edge directions as plain floats."""
+        ends = np.roll(self.vertices, -1, axis=0)
+        return [(float(x), float(y)) for x, y in (ends - self.vertices) / self.lengths[:, None]]
 
 
 @dataclass(frozen=True)
@@ -181,6 +209,45 @@ class ObservationModel:
         """Whether each reading is read as one side only within the margins (:meth:`candidates`)."""
         return self.candidates(sensor, forces, torques).sum(axis=1) == 1
 
+    def side_of(self, sensor: Sensor, fx: float, fy: float, torque: float) -> int:
+        """The side of one reading, as :meth:`sides` reads it (plain floats: the detector calls it at
+        the sensor rate, where numpy's per-call cost would dominate)."""
+        outline = self.outline(sensor)
+        edge, along, on_pad = _locate_one(outline, fx, fy, torque)
+        return self._classify_one(outline, edge, along, on_pad, fx, fy)
+
+    def candidates_of(self, sensor: Sensor, fx: float, fy: float, torque: float) -> frozenset[int]:
+        """The sides one reading may be read as within the margins, as :meth:`candidates` gives them."""
+        outline = self.outline(sensor)
+        edge, along, on_pad = _locate_one(outline, fx, fy, torque)
+        possible = set()
+        for shift in (0.0, -self.location_margin, self.location_margin):
+            moved_edge, moved_along = _moved_one(outline, edge, along, shift)
+            for turn in (-self.angle_margin, 0.0, self.angle_margin):
+                c, s = math.cos(turn), math.sin(turn)
+                possible.add(self._classify_one(outline, moved_edge, moved_along, on_pad,
+                                                c * fx - s * fy, s * fx + c * fy))
+        return frozenset(possible)
+
+    def _classify_one(self, outline: PadOutline, edge: int, along: float, on_pad: bool, fx: float,
+                      fy: float) -> int:
+        """:meth:`_classify` of one located reading."""
+        inward = outline.side_inward
+        side = int(outline.edge_side[edge])
+        if not on_pad or side < 0:
+            return max(range(len(inward)), key=lambda k: fx * inward[k, 0] + fy * inward[k, 1])
+        count = len(outline.vertices)
+        neighbour = -1
+        if along < self.corner_band:
+            neighbour = int(outline.edge_side[(edge - 1) % count])
+        elif along > outline.lengths[edge] - self.corner_band:
+            neighbour = int(outline.edge_side[(edge + 1) % count])
+        if neighbour < 0 or neighbour == side:
+            return side
+        own = fx * inward[side, 0] + fy * inward[side, 1]
+        other = fx * inward[neighbour, 0] + fy * inward[neighbour, 1]
+        return side if own >= other else neighbour
+
     def _classify(self, outline: PadOutline, location: ContactLocation, forces: np.ndarray) -> np.ndarray:
         by_direction = np.argmax(forces @ outline.side_inward.T, axis=1)
         side = outline.edge_side[location.edge]
@@ -198,6 +265,44 @@ class ObservationModel:
             side = side.copy()
             side[at_corner] = pair[np.arange(len(pair)), pick]
         return np.where(location.on_pad & (side >= 0), side, by_direction)
+
+
+def _locate_one(outline: PadOutline, fx: float, fy: float, torque: float) -> tuple[int, float, bool]:
+    """:func:`locate_contact` of one reading: ``(edge, along, on_pad)``."""
+    magnitude_sq = max(fx * fx + fy * fy, 1e-300)
+    norm = math.sqrt(magnitude_sq)
+    dx, dy = fx / norm, fy / norm
+    px, py = torque * fy / magnitude_sq, -torque * fx / magnitude_sq
+    enter, exit_, edge, inside = -math.inf, math.inf, 0, True
+    for k, (nx, ny) in enumerate(outline.normals_list):
+        rate = dx * nx + dy * ny
+        gap = outline.offsets_list[k] - (px * nx + py * ny)
+        if rate < -1e-12:
+            if gap / rate > enter:
+                enter, edge = gap / rate, k
+        elif rate > 1e-12:
+            exit_ = min(exit_, gap / rate)
+        elif gap < 0.0:
+            inside = False
+    on_pad = inside and enter <= exit_ + 1e-9
+    sx, sy = outline.vertices_list[edge]
+    tx, ty = outline.tangents_list[edge]
+    length = outline.lengths_list[edge]
+    along = (px + enter * dx - sx) * tx + (py + enter * dy - sy) * ty
+    return edge, min(max(along, 0.0), length), on_pad
+
+
+def _moved_one(outline: PadOutline, edge: int, along: float, shift: float) -> tuple[int, float]:
+    """:func:`_moved_along` of one located point: ``(edge, along)``."""
+    count = len(outline.vertices)
+    along += shift
+    if along > outline.lengths_list[edge]:
+        along -= outline.lengths_list[edge]
+        edge = (edge + 1) % count
+    if along < 0.0:
+        edge = (edge - 1) % count
+        along += outline.lengths_list[edge]
+    return edge, min(max(along, 0.0), outline.lengths_list[edge])
 
 
 def _moved_along(outline: PadOutline, location: ContactLocation, shift: float) -> ContactLocation:

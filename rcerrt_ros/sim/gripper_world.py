@@ -167,6 +167,7 @@ class GripperWorld:
         self.noise_std = _finite_vector(noise_std, 3, 'noise_std')
         if np.any(self.noise_std < 0.0):
             raise ProblemError('noise_std', f'must be >= 0, got {self.noise_std.tolist()}')
+        self._noisy = bool(np.any(self.noise_std > 0.0))
         gripper = scenario.gripper
         self.sensor_names: tuple[str, ...] = tuple(sensor.name for sensor in gripper.sensors)
         self._bias = self._read_bias(bias)
@@ -443,7 +444,7 @@ class GripperWorld:
     # ------------------------------------------------------------------ sensing
     def _reading(self, name: str, true: np.ndarray) -> Wrench:
         value = true + self._bias[name]
-        if np.any(self.noise_std > 0.0):
+        if self._noisy:
             value = value + self.noise_std * self._rng.standard_normal(3)
         return Wrench(force=value[:2].copy(), torque=float(value[2]))
 
