@@ -24,16 +24,18 @@ from __future__ import annotations
 
 import functools
 import logging
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
-from rcerrt_ros.planning.belief import ParticleStatistics, belief_covariance, belief_mean
+from rcerrt_ros.planning.belief import ParticleStatistics, belief_covariance, belief_mean, sample_start_particles
 from rcerrt_ros.planning.geometry import rotate_vectors, wrap_angle
 from rcerrt_ros.planning.observation import ObservationModel
 from rcerrt_ros.planning.problem import PlannerStatistics, PlannerStatus, Problem, Termination
 from rcerrt_ros.planning.scenario import PlannerSettings
+from rcerrt_ros.planning.validation import PlanValidation, possible_sides, validate_plan
 from rcerrt_ros.planning.simulation import (Action, ActionType, ForwardSimulator, Outcome, SimulationInterrupted,
                                             StopReason)
 
@@ -41,6 +43,10 @@ LOGGER = logging.getLogger(__name__)
 
 #: Penetration [m] beyond which a simulated outcome is treated as a failed simulation.
 MAX_PENETRATION = 0.003
+#: Failing start particles one repair adds to the planner's start belief.
+_REPAIR_BATCH = 10
+#: Mixed into the seed of the validation particles, so that they differ from the planner's.
+_VALIDATION_SALT = 0x7A11
 
 
 @dataclass
@@ -147,11 +153,14 @@ class CerrtPlanner:
                                           force_threshold=self.settings.contact_force_threshold,
                                           observation=ObservationModel.from_settings(self.settings))
         self.metric = np.array([1.0, 1.0, self.settings.rotation_radius])
-        self.motion_noise = problem.scenario.motion_noise
+        # The model-error margin widens the true motion noise (root sum of squares per axis).
+        self.motion_noise = np.hypot(problem.scenario.motion_noise, self.settings.model_error)
         self.nodes: list[TreeNode] = []
         self.statistics = PlannerStatistics()
         self.solution: int | None = None
         self.error: ProblemError | None = None
+        #: The found plan's run in the model from fresh start particles (None before one is found).
+        self.validation: PlanValidation | None = None
         self._early_stop_reason = ''
 
     # ------------------------------------------------------------------ public API
@@ -164,12 +173,24 @@ class CerrtPlanner:
         """
         termination.start()
         self.statistics = PlannerStatistics()
+        self.validation = None
         try:
             self.problem.check()
             root_state = self._start_state()
         except ProblemError as error:
             self.error = error
             return PlannerStatus.INVALID_GOAL if error.code == 'INVALID_GOAL' else PlannerStatus.INVALID_START
+        status = self._grow(termination, root_state)
+        if status and self.settings.validation_particles > 0:
+            self._validate_and_repair(termination)
+        self.statistics.tree_nodes = len(self.nodes)
+        self.statistics.planning_time = termination.elapsed
+        if self.solution is not None:
+            self.statistics.branch_points = sum(1 for n in self.solution_path() if n.siblings)
+        return status
+
+    def _grow(self, termination: Termination, root_state: BeliefState) -> PlannerStatus:
+        """Grow a tree from ``root_state`` until the goal is reached or ``termination`` says stop."""
         self.nodes = [TreeNode(0, -1, None, root_state, is_goal=self._in_goal(root_state))]
         self.solution = 0 if self.nodes[0].is_goal else None
         status = PlannerStatus.EXACT_SOLUTION
@@ -191,11 +212,53 @@ class CerrtPlanner:
             status = PlannerStatus.CANCELED
         finally:
             self.simulator.interrupt = None
-        self.statistics.tree_nodes = len(self.nodes)
-        self.statistics.planning_time = termination.elapsed
-        if self.solution is not None:
-            self.statistics.branch_points = sum(1 for n in self.solution_path() if n.siblings)
         return status
+
+    def _validate_and_repair(self, termination: Termination) -> None:
+        """Predict the found plan's success from fresh start particles; below ``min_success``, plan
+        again with the failing particles added to the start belief while the budget lasts, and keep
+        the plan predicted best.
+
+        Each round is judged on particles drawn afresh, so that the particles a repair adds do not
+        flatter its own figure. A given (not sampled) start belief is validated on its own particles
+        and not repaired.
+        """
+        rng = np.random.default_rng([self.seed, _VALIDATION_SALT])
+        best = self._validated(rng)
+        while best[0].predicted_success < self.settings.min_success and self.problem.start_is_sampled:
+            if termination.reached(self.statistics.iterations) is not None:
+                break
+            failing = best[0].failing_particles
+            added = failing[rng.choice(len(failing), min(len(failing), _REPAIR_BATCH), replace=False)]
+            self.problem = self.problem.with_start(np.concatenate([best[2].start, added]))
+            self.statistics.repairs += 1
+            try:
+                status = self._grow(termination, self._start_state())
+            except (ProblemError, SimulationInterrupted):
+                break
+            if not status:
+                break
+            candidate = self._validated(rng)
+            if candidate[0].predicted_success > best[0].predicted_success:
+                best = candidate
+        validation, (self.nodes, self.solution), self.problem = best
+        self.validation = validation
+        self.statistics.predicted_success = validation.predicted_success
+
+    def _validated(self, rng: np.random.Generator) -> tuple[PlanValidation, tuple[list['TreeNode'], int | None],
+                                                              Problem]:
+        """The validation of the current solution, with what restores it."""
+        started = time.perf_counter()
+        if self.problem.start_is_sampled:
+            particles = sample_start_particles(self.model, self.problem.scenario.start, rng,
+                                               self.settings.validation_particles)
+        else:
+            particles = self.problem.start
+        validation = validate_plan(self.plan(), self.model, self.simulator, self.problem.goal, particles, rng,
+                                   self.motion_noise)
+        self.statistics.validation_time += time.perf_counter() - started
+        LOGGER.info('plan of %d tree nodes: %s', len(self.nodes), validation.describe())
+        return validation, (self.nodes, self.solution), self.problem
 
     def solution_path(self) -> list[TreeNode]:
         """Tree nodes from the root to the goal node.
@@ -390,29 +453,30 @@ class CerrtPlanner:
         return bool(np.all(outcome.penetration <= MAX_PENETRATION)
                     and not np.any(outcome.reason == StopReason.STEP_LIMIT)
                     and not np.any(outcome.ambiguous(self.settings.contact_force_threshold,
-                                                     self.settings.force_margin)))
+                                                     self.settings.force_margin))
+                    and self._clear_of_unsensed_contacts(outcome))
 
-    def _candidate_sides(self, outcome: Outcome, members: np.ndarray) -> np.ndarray:
-        """``(M, NR)`` the sides each member particle's predicted reading may be read as at run
-        time (:meth:`ObservationModel.candidates`); its sensed sides included."""
-        observation = self.simulator.observation
-        possible = outcome.sensed[members].copy()
-        magnitude = np.linalg.norm(outcome.forces[members], axis=2)
-        for index, sensor in enumerate(self.problem.scenario.gripper.sensors):
-            loaded = (magnitude[:, index] >= self.settings.contact_force_threshold).nonzero()[0]
-            if loaded.size:
-                ids = self.model.sensor_surface_ids[index]
-                rows = members[loaded]
-                possible[loaded[:, None], ids[None, :]] |= observation.candidates(
-                    sensor, outcome.forces[rows, index], outcome.torques[rows, index])
-        return possible
+    def _clear_of_unsensed_contacts(self, outcome: Outcome) -> bool:
+        """Whether every pad that senses nothing keeps ``clearance_margin`` from the world."""
+        margin = self.settings.clearance_margin
+        if margin <= 0.0:
+            return True
+        pads = [outcome.sensed[:, ids].any(axis=1) for ids in self.model.sensor_surface_ids]
+        if all(pad.all() for pad in pads):
+            return True
+        gaps = self.model.separation(outcome.configs)[:, len(self.problem.scenario.gripper.parts):, :].min(axis=2)
+        close = np.stack([~pad for pad in pads], axis=1) & (gaps < margin)
+        if close.any():
+            self.statistics.rejected_close_pad += 1
+            return False
+        return True
 
     def _confusable(self, outcome: Outcome, groups: list[np.ndarray], keys: np.ndarray) -> bool:
         """Whether a reading of one group's particle, within the observation margins, may be read as
         another group's signature (``keys``: one row per particle, as :meth:`_signature_keys`)."""
         sensed_columns = outcome.sensed.shape[1]
         for members in groups:
-            possible = self._candidate_sides(outcome, members)
+            possible = possible_sides(self.model, self.simulator.observation, outcome, members)
             own = keys[members[0]]
             for other in groups:
                 key = keys[other[0]]
@@ -551,6 +615,9 @@ class ReactiveCerrtPlanner(CerrtPlanner):
         if len(siblings) == 1:
             # Same signature, same state: the grouping by state differed only in silent bits.
             return self._add(node, action, siblings[0])
+        if min(len(s.particles) for s in siblings) < self.settings.min_sibling_particles:
+            self.statistics.rejected_thin_sibling += 1
+            return None
         members_of = [np.nonzero(inverse == signature)[0] for signature in range(int(inverse.max()) + 1)]
         if self._confusable(outcome, members_of, keys):
             self.statistics.rejected_fragile_side += 1

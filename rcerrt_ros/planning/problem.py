@@ -54,6 +54,15 @@ class Problem:
         self._start: np.ndarray | None = None
 
     @property
+    def start_is_sampled(self) -> bool:
+        """Whether the start particles are drawn from the scenario's start belief (not given)."""
+        return self._explicit_start is None
+
+    def with_start(self, start: np.ndarray) -> 'Problem':
+        """The same problem with explicit start particles."""
+        return Problem(self.scenario, start=start, goal=self.goal, seed=self.seed)
+
+    @property
     def start(self) -> np.ndarray:
         """``(N, 3)`` start particles (sampled on first use).
 
@@ -141,6 +150,11 @@ class PlannerStatistics:
     rejected_indistinguishable: int = 0
     rejected_other: int = 0
     rejected_fragile_side: int = 0
+    rejected_thin_sibling: int = 0
+    rejected_close_pad: int = 0
+    repairs: int = 0
+    predicted_success: float = float('nan')
+    validation_time: float = 0.0
     failed_merges: int = 0
     contingent_branches: int = 0
 

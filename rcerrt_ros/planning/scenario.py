@@ -201,6 +201,20 @@ class PlannerSettings:
             reading whose side changes within it is rejected (with ``angle_margin``).
         angle_margin: How far [rad] the measured force may turn from the model's (friction turns
             it by up to ``atan(mu)``): a predicted reading whose side changes within it is rejected.
+        clearance_margin: An outcome with a pad that senses nothing within this distance [m] of
+            the world is rejected: the executor stops a motion only after its event has held, the
+            tracking lags, and friction pivots the gripper about a touching pad, so such a pad may
+            well touch at run time.
+        model_error: Relative motion noise std [per unit of commanded motion] the planner adds to
+            the scenario's motion noise (root sum of squares) in its simulations and validation: a
+            margin for the model's own error (friction, tracking), kept apart from the true
+            motion noise; it also keeps particles from collapsing to a point.
+        min_sibling_particles: A split whose smallest sibling has fewer particles is rejected: a
+            sibling of one or two particles says nothing about the starts that reach it.
+        validation_particles: Fresh start particles the found plan is run for in the model to
+            predict its success (0: no validation).
+        min_success: Predicted success below which the planner repairs the plan while its budget
+            lasts (plans again with the failing start particles added to its belief).
     """
 
     gamma: float = 0.7
@@ -226,6 +240,11 @@ class PlannerSettings:
     corner_band: float = 0.012
     location_margin: float = 0.006
     angle_margin: float = 0.35
+    clearance_margin: float = 0.005
+    model_error: float = 0.0
+    min_sibling_particles: int = 1
+    validation_particles: int = 200
+    min_success: float = 0.95
 
 
 @dataclass(frozen=True)
@@ -533,10 +552,10 @@ def _read_planner(reader: _Reader, raw: Any) -> PlannerSettings:
         if isinstance(default, bool):
             values[name] = reader.boolean(value, key)
         elif isinstance(default, int):
-            values[name] = reader.integer(value, key, 0 if name == 'seed' else 1)
-        elif name in ('gamma', 'goal_bias'):
+            values[name] = reader.integer(value, key, 0 if name in ('seed', 'validation_particles') else 1)
+        elif name in ('gamma', 'goal_bias', 'min_success'):
             values[name] = reader.number(value, key, 0.0, maximum=1.0)
-        elif name in ('location_margin', 'angle_margin'):
+        elif name in ('location_margin', 'angle_margin', 'clearance_margin', 'model_error'):
             values[name] = reader.number(value, key, 0.0)
         else:
             values[name] = reader.number(value, key, 0.0, exclusive=True)
