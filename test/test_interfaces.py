@@ -172,7 +172,7 @@ def test_other_constants() -> None:
     assert _constants(PlanAction) == {'CONNECT': 1, 'GUARDED': 2, 'SLIDE': 3}
     assert _constants(PlannerOptions) == {'SEED_DEFAULT': 0}
     assert _constants(ExecutorStatus) == {
-        name: name for name in ('IDLE', 'EXECUTING', 'SUCCEEDED', 'FAILED', 'CANCELED')
+        name: name for name in ('IDLE', 'EXECUTING', 'REPLANNING', 'SUCCEEDED', 'FAILED', 'CANCELED')
     }
 
 

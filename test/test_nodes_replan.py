@@ -87,6 +87,12 @@ def test_executor_replans_through_the_planner_and_reaches_the_goal(start_node, r
     # within a fraction of a second: a burst of entries may reach a subscriber as its last one only.
     ros_harness.spin_until(ros_node, lambda: statuses.history and statuses.history[-1].state == 'SUCCEEDED',
                            timeout=10, process=executor, what='status SUCCEEDED')
+    # A terminal state is terminal: the unmatched event before the replan is REPLANNING, not FAILED.
+    states = [status.state for status in statuses.history]
+    assert [s for s in states if s in ('SUCCEEDED', 'FAILED', 'CANCELED')] == ['SUCCEEDED'], states
+    replanning = [status for status in statuses.history if status.state == ExecutorStatus.REPLANNING]
+    assert any(s.message.startswith('NO_MATCHING_BRANCH') for s in replanning), states
+    assert any(s.message.startswith('replanning after node 0') for s in replanning), states
     log = executor.output()
     assert 'replanning after node 0 (connect, ' in log
     assert 'm): sensed {no contact} from 30 particles in contact free' in log
@@ -98,6 +104,19 @@ def test_executor_replans_through_the_planner_and_reaches_the_goal(start_node, r
     final = np.array([pose.position.x, pose.position.y, planar_yaw(pose.orientation)])
     slack = np.array([0.03, 0.03, 0.05])
     assert np.all(final >= GOAL.lower - slack) and np.all(final <= GOAL.upper + slack), final
+
+
+def test_entry_states_publish_one_terminal_state_at_the_end() -> None:
+    from rcerrt_ros.execution.executor import ExecutionState as S
+    from rcerrt_ros.nodes.executor_node import entry_states
+
+    replan = ['action', 'failed', 'replan']
+    assert entry_states(replan, run_ended=False) == [S.EXECUTING, S.REPLANNING, S.REPLANNING]
+    assert entry_states(['replanned', 'action', 'succeeded'], run_ended=True) == [S.EXECUTING, S.EXECUTING,
+                                                                                   S.SUCCEEDED]
+    assert entry_states([*replan, 'failed'], run_ended=True) == [S.EXECUTING, S.REPLANNING, S.REPLANNING, S.FAILED]
+    assert entry_states(['failed'], run_ended=True) == [S.FAILED]
+    assert entry_states(['canceled'], run_ended=True) == [S.CANCELED]
 
 
 def test_executor_reports_replan_failed_when_the_planner_is_absent(start_node, ros_node) -> None:

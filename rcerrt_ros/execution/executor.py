@@ -101,6 +101,7 @@ class ExecutionState(str, Enum):
 
     IDLE = 'IDLE'
     EXECUTING = 'EXECUTING'
+    REPLANNING = 'REPLANNING'
     SUCCEEDED = 'SUCCEEDED'
     FAILED = 'FAILED'
     CANCELED = 'CANCELED'

@@ -60,9 +60,38 @@ _GRAPH_PERIOD = 0.1
 _CLOCK_JUMP_BACK = 1e-3
 #: Executor log kinds that are not published on /executor/status (they come at the sensor rate).
 _QUIET_KINDS = ('contact',)
-#: The state published with an executor log entry; every other kind is EXECUTING.
+#: The terminal state of an executor log entry that ends a run.
 _EVENT_STATES = {'succeeded': ExecutionState.SUCCEEDED, 'failed': ExecutionState.FAILED,
                  'canceled': ExecutionState.CANCELED}
+
+
+def entry_states(kinds: list[str], run_ended: bool) -> list[ExecutionState]:
+    """The ``/executor/status`` state of each new log entry of a run, in order.
+
+    A terminal state is terminal: only the run's last ending entry (``succeeded``, ``failed``,
+    ``canceled``), and only once the run has ended, is published with it. An ending entry before it
+    is a plan of a replanning run that stopped on an event no branch matched, after which the run
+    asked for a new plan: it is ``REPLANNING``, as is the ``replan`` entry; the rest are
+    ``EXECUTING``.
+
+    Args:
+        kinds: Kinds of the new entries (``ExecutorEvent.kind``), oldest first.
+        run_ended: Whether the run is in a terminal state now.
+
+    Returns:
+        One state per entry.
+    """
+    ending = [index for index, kind in enumerate(kinds) if kind in _EVENT_STATES]
+    final = ending[-1] if ending and run_ended else None
+    states = []
+    for index, kind in enumerate(kinds):
+        if index == final:
+            states.append(_EVENT_STATES[kind])
+        elif kind in _EVENT_STATES or kind == 'replan':
+            states.append(ExecutionState.REPLANNING)
+        else:
+            states.append(ExecutionState.EXECUTING)
+    return states
 
 
 def _range(low: float, high: float) -> list[FloatingPointRange]:
@@ -146,7 +175,10 @@ class ExecutorNode(Node):
           ``error_msg``. Feedback and status say that it replans.
         * publishes ``/executor/status`` (rcerrt_msgs/ExecutorStatus, latched): state, current
           node and each step of the executor's log (action started, signature sensed, branch
-          chosen ``node 4 -> 7 on left_fingertip.tip (0.00, 1.00)``, outcome).
+          chosen ``node 4 -> 7 on left_fingertip.tip (0.00, 1.00)``, outcome). A run publishes
+          ``EXECUTING`` and, while it waits for a replan, ``REPLANNING`` (the unmatched event that
+          stopped its plan comes with that state), and ends with exactly one terminal state
+          (``SUCCEEDED``, ``FAILED``, ``CANCELED``); the node's next status is ``IDLE`` or a new run's.
         * subscribes ``/rcerrt/plan`` (rcerrt_msgs/ReactivePlan, latched) and keeps the latest;
           service ``/executor/execute_latest`` (std_srvs/Trigger) executes it (pre-empting as a
           goal does; the outcome goes to the log and ``/executor/status``); with the parameter
@@ -577,7 +609,7 @@ class ExecutorNode(Node):
             if run is None:
                 self._publish_status(ExecutionState.IDLE, 0, report.text)
             else:
-                self._publish_status(ExecutionState.EXECUTING, run.executor.current_node, report.text)
+                self._publish_status(self._run_state(run), run.executor.current_node, report.text)
         if run is not None and change.fault is not None:
             self._stop(run, change.fault.code, change.fault.message)
 
@@ -590,13 +622,18 @@ class ExecutorNode(Node):
 
     def _report(self, run: _Run) -> None:
         """Publish the executor's new log entries on /executor/status (the core logs them itself)."""
-        events = run.executor.events
-        for event in events[run.events_seen:]:
-            if event.kind in _QUIET_KINDS:
-                continue
-            self._publish_status(_EVENT_STATES.get(event.kind, ExecutionState.EXECUTING), event.node, event.message)
-        run.events_seen = len(events)
+        executor = run.executor
+        events = [event for event in executor.events[run.events_seen:] if event.kind not in _QUIET_KINDS]
+        states = entry_states([event.kind for event in events], executor.state.terminal)
+        for event, state in zip(events, states):
+            self._publish_status(state, event.node, event.message)
+        run.events_seen = len(executor.events)
         self._publish_active_node(run)
+
+    @staticmethod
+    def _run_state(run: _Run) -> ExecutionState:
+        """The published state of a running run: ``REPLANNING`` while it waits for a plan."""
+        return ExecutionState.REPLANNING if run.executor.request is not None else ExecutionState.EXECUTING
 
     def _publish_active_node(self, run: _Run) -> None:
         """Draw the node ``run`` has reached on /executor/markers when it changed; clear it once the run ends."""
