@@ -84,6 +84,27 @@ def test_negative_or_zero_std_is_an_invalid_request(std, field, value):
     assert f'must be > 0, got {value}' in error.reason
 
 
+def test_a_negative_std_is_named_before_the_missing_particle_count():
+    # ros2 service call ... "{start: {std: {theta: -0.5}}}": mean and the other stds zero, no count.
+    only_theta = PlanningRequest(start=BeliefFields(std=np.array([0.0, 0.0, -0.5])))
+    error = rejected(only_theta)
+    assert (error.code, error.field) == ('INVALID_REQUEST', 'start.std.theta') and 'got -0.5' in error.reason
+    only_theta.start.std = np.array([0.0, 0.0, 0.5])
+    assert rejected(only_theta).field == 'start.std.x'
+    only_theta.start.std = np.array([0.01, 0.01, 0.5])
+    assert rejected(only_theta).field == 'start.particle_count'
+
+
+def test_fields_are_checked_in_the_order_of_the_message():
+    both = request(**{'start.std': [0.01, 0.01, -0.5], 'options.planner': 'rrt', 'options.gamma': 2.0})
+    assert rejected(both).field == 'start.std.theta'
+    both.start.std = np.array([0.01, 0.01, 0.01])
+    both.goal.lower, both.goal.upper = np.array([0.1, -1.7, -0.1]), np.array([-0.1, -1.5, 0.1])
+    assert rejected(both).field == 'goal.max.x'
+    both.goal.lower, both.goal.upper = np.zeros(3), np.zeros(3)
+    assert rejected(both).field == 'options.planner'
+
+
 def test_a_covariance_must_be_symmetric_positive_definite():
     asymmetric = np.diag([1e-4, 1e-4, 1e-2]).ravel()
     asymmetric[1] = 1e-5

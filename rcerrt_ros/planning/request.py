@@ -241,16 +241,16 @@ def _check_count(count: int, name: str, maximum: int) -> None:
 
 
 def _resolve_start(start: BeliefFields, scenario: Scenario, maximum: int) -> tuple[np.ndarray | None, Scenario]:
-    """The explicit start particles (or None to sample) and the scenario with the request's belief."""
+    """The explicit start particles (or None to sample) and the scenario with the request's belief.
+
+    The fields are checked in the order of ``rcerrt_msgs/Belief`` (mean, covariance, std,
+    particle_count), so that the first bad field a user reads is the one named.
+    """
     if start.is_unset():
         return None, scenario
     if len(start.particles):
         _check_count(len(start.particles), 'start.particles', maximum)
         return np.array(start.particles, dtype=float).reshape(-1, 3), scenario
-    if start.particle_count == 0:
-        raise ProblemError('start.particle_count', 'must be at least 1 when the start belief gives a mean, std or '
-                           'covariance (0 particles and all-zero fields select the scenario\'s belief)')
-    _check_count(start.particle_count, 'start.particle_count', maximum)
     world = scenario.world
     mean = np.asarray(start.mean, dtype=float)
     for index, axis in enumerate(AXES[:2]):
@@ -258,21 +258,44 @@ def _resolve_start(start: BeliefFields, scenario: Scenario, maximum: int) -> tup
             raise ProblemError(f'start.mean.{axis}', f'{mean[index]} lies outside the world, which spans '
                                f'{world.bounds_min[index]}..{world.bounds_max[index]} on this axis', 'INVALID_START')
     covariance = np.asarray(start.covariance, dtype=float)
-    if np.any(covariance != 0.0):
-        matrix = covariance.reshape(3, 3)
-        if not np.allclose(matrix, matrix.T, rtol=0.0, atol=1e-12):
-            raise ProblemError('start.covariance', f'must be symmetric, got {matrix.tolist()}')
-        eigenvalues, axes = np.linalg.eigh(matrix)
-        if np.any(eigenvalues <= 0.0):
-            raise ProblemError('start.covariance', f'must be positive definite, has eigenvalues {eigenvalues.tolist()}')
-        spec = BeliefSpec(mean, np.sqrt(eigenvalues), int(start.particle_count), scenario.start.truncation, axes)
-        return None, scenario.with_start(spec)
-    std = np.asarray(start.std, dtype=float)
-    for index, axis in enumerate(AXES):
-        if std[index] <= 0.0:
-            raise ProblemError(f'start.std.{axis}', f'must be > 0, got {std[index]} (for an exactly known pose '
-                               'give start.particles)')
-    return None, scenario.with_start(BeliefSpec(mean, std, int(start.particle_count), scenario.start.truncation))
+    spread = _covariance_axes(covariance) if np.any(covariance != 0.0) else None
+    if spread is None:
+        _check_std(np.asarray(start.std, dtype=float))
+    if start.particle_count == 0:
+        raise ProblemError('start.particle_count', 'must be at least 1 when the start belief gives a mean, std or '
+                           'covariance (0 particles and all-zero fields select the scenario\'s belief)')
+    _check_count(start.particle_count, 'start.particle_count', maximum)
+    count, truncation = int(start.particle_count), scenario.start.truncation
+    if spread is not None:
+        return None, scenario.with_start(BeliefSpec(mean, spread[0], count, truncation, spread[1]))
+    return None, scenario.with_start(BeliefSpec(mean, np.asarray(start.std, dtype=float), count, truncation))
+
+
+def _covariance_axes(covariance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The standard deviations along the principal axes of a start covariance, and the axes.
+
+    Raises:
+        ProblemError: (``INVALID_REQUEST``) for a covariance not symmetric positive definite.
+    """
+    matrix = covariance.reshape(3, 3)
+    if not np.allclose(matrix, matrix.T, rtol=0.0, atol=1e-12):
+        raise ProblemError('start.covariance', f'must be symmetric, got {matrix.tolist()}')
+    eigenvalues, axes = np.linalg.eigh(matrix)
+    if np.any(eigenvalues <= 0.0):
+        raise ProblemError('start.covariance', f'must be positive definite, has eigenvalues {eigenvalues.tolist()}')
+    return np.sqrt(eigenvalues), axes
+
+
+def _check_std(std: np.ndarray) -> None:
+    """Every start std > 0; a negative one (a value given wrong) is named before one left at zero.
+
+    Raises:
+        ProblemError: (``INVALID_REQUEST``) naming the axis.
+    """
+    for bad in (std < 0.0, std == 0.0):
+        for index in np.flatnonzero(bad):
+            raise ProblemError(f'start.std.{AXES[index]}', f'must be > 0, got {std[index]} (every axis needs a '
+                               'std; for an exactly known pose give start.particles)')
 
 
 def _resolve_goal(goal: GoalFields, scenario: Scenario) -> Scenario:
@@ -295,6 +318,9 @@ def resolve_request(request: PlanningRequest, defaults: RequestDefaults, catalog
         defaults: What zero fields select, and the maxima.
         catalog: The scenarios the request may name.
 
+    The fields are checked in the order of the message (scenario, start, goal, options), each
+    message's fields in their order too: the error names the first bad field a user reads.
+
     Returns:
         The resolved request; the start and goal are checked against the contact model when
         planning starts (:meth:`~rcerrt_ros.planning.problem.Problem.check`).
@@ -304,6 +330,8 @@ def resolve_request(request: PlanningRequest, defaults: RequestDefaults, catalog
     """
     check_finite(request)
     scenario = catalog.get(request.scenario)
+    start, scenario = _resolve_start(request.start, scenario, defaults.max_particles)
+    scenario = _resolve_goal(request.goal, scenario)
     options = request.options
     planner = options.planner or defaults.planner
     if planner not in PLANNERS:
@@ -319,8 +347,6 @@ def resolve_request(request: PlanningRequest, defaults: RequestDefaults, catalog
     _check_count(options.particle_count, 'options.particle_count', defaults.max_particles)
     if options.gamma > 0.0:
         scenario = scenario.with_planner(gamma=float(options.gamma))
-    start, scenario = _resolve_start(request.start, scenario, defaults.max_particles)
-    scenario = _resolve_goal(request.goal, scenario)
     sampled_here = start is None and not request.start.is_unset()
     count = options.particle_count or defaults.particle_count
     if start is None and not sampled_here and count:
