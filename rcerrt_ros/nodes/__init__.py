@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Callable
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 
@@ -19,8 +20,11 @@ def spin_node(make_node: Callable[[], Node], make_executor: Callable[[], Executo
     """The ``main()`` of every node: init, create, spin until Ctrl-C or shutdown, clean up.
 
     Args:
-        make_node: Creates the node (after ``rclpy.init``); an :class:`RcerrtError` it raises
-            (a bad parameter, an unknown scenario) ends the process with a fatal log and exit 1.
+        make_node: Creates the node (after ``rclpy.init``). A bad start-up value ends the process
+            with a one-line fatal log and exit 1, no traceback: an :class:`RcerrtError` (a value
+            the node's own checks refuse, an unknown scenario) or an rclpy
+            :class:`~rclpy.exceptions.ParameterException` (an override outside its descriptor's
+            range or of the wrong type, e.g. ``-p workers:=0``).
         make_executor: Creates the executor to spin on.
         name: Logger name for start-up errors.
         args: Command-line arguments for ``rclpy.init``.
@@ -28,8 +32,9 @@ def spin_node(make_node: Callable[[], Node], make_executor: Callable[[], Executo
     rclpy.init(args=args)
     try:
         node = make_node()
-    except RcerrtError as error:
-        rclpy.logging.get_logger(name).fatal(f'cannot start: {error}')
+    except (RcerrtError, ParameterException) as error:
+        reason = ' '.join(str(error).split())
+        rclpy.logging.get_logger(name).fatal(f'cannot start: {reason}')
         rclpy.try_shutdown()
         raise SystemExit(1) from error
     executor = make_executor()
