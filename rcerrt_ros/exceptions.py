@@ -25,6 +25,24 @@ class ScenarioError(RcerrtError):
         super().__init__(f'{source}: {key}: {reason}')
 
 
+class UnknownScenarioError(ScenarioError):
+    """A scenario given by a name that is neither a YAML file nor a shipped scenario.
+
+    Its message is :func:`~rcerrt_ros.planning.scenario.unknown_scenario_message`, the same text
+    a ComputePlan request with an unknown scenario gets.
+
+    Attributes:
+        name: The name (or path) given.
+    """
+
+    def __init__(self, name: str, message: str) -> None:
+        self.name = name
+        self.source = name
+        self.key = 'scenario'
+        self.reason = message
+        RcerrtError.__init__(self, f'scenario: {message}')
+
+
 class GeometryError(RcerrtError):
     """A polygon is malformed (open, degenerate, self-intersecting or not convex)."""
 

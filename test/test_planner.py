@@ -189,7 +189,7 @@ def test_bad_plan_json_is_rejected(tmp_path):
 
 
 @pytest.mark.parametrize('arguments, message', [
-    (['--scenario', 'nowhere'], 'no such scenario'),
+    (['--scenario', 'nowhere'], "scenario: unknown scenario 'nowhere' (known: corner, grasp, slot)"),
     (['--start', '1.5', '-1.0', '0.0'], 'collision'),
     (['--goal', '5', '5', '0', '6', '6', '0.1'], 'outside the world'),
     (['--time-budget', '0'], 'must be a positive number'),

@@ -294,7 +294,7 @@ def test_parameters_are_checked_when_set(node, planner):
 
 
 @pytest.mark.parametrize('parameter, reason', [
-    ('scenario:=/nowhere/missing.yaml', '/nowhere/missing.yaml: <file>: no such scenario file'),
+    ('scenario:=/nowhere/missing.yaml', "scenario: unknown scenario '/nowhere/missing.yaml' (known: corner, grasp, slot)"),
     ('planner:=rrt', "planner: unknown planner 'rrt'"),
 ])
 def test_a_bad_parameter_at_start_up_ends_the_node_with_the_reason(start_node, parameter, reason):

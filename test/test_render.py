@@ -284,7 +284,7 @@ def test_cli_renders_a_trace_with_gif(tmp_path: Path, trace_file: Path, trace_vi
     (['--out', '{out}'], 'exactly one'),
     (['{plan}', '--gif', '{out}.gif', '--out', '{out}'], '--gif needs --trace'),
     (['{plan}', '--out', '{out}', '--width', '20'], 'width must be an integer'),
-    (['{plan}', '--out', '{out}', '--scenario', 'no_such_scenario'], 'no such scenario'),
+    (['{plan}', '--out', '{out}', '--scenario', 'no_such_scenario'], "unknown scenario 'no_such_scenario' (known: "),
     (['{plan}', '--out', '{out}', '--tree', '{not_plan}'], 'not a search tree'),
 ])
 def test_cli_bad_input_exits_2_with_a_clear_error(tmp_path: Path, plan_file: Path, arguments: list[str], message: str,

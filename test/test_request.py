@@ -230,3 +230,15 @@ def test_bad_node_defaults_name_the_parameter(defaults, parameter):
     with pytest.raises(ProblemError) as info:
         defaults.check()
     assert info.value.field == parameter
+
+
+def test_an_unknown_scenario_has_one_message_in_requests_and_at_start_up():
+    from rcerrt_ros.exceptions import UnknownScenarioError
+    from rcerrt_ros.planning.scenario import resolve_scenario_path
+
+    in_request = rejected(request(scenario='nope'))
+    with pytest.raises(UnknownScenarioError) as at_start_up:
+        resolve_scenario_path('nope')
+    assert in_request.code == 'UNKNOWN_SCENARIO'
+    assert str(in_request) == str(at_start_up.value) == "scenario: unknown scenario 'nope' (known: corner, grasp, slot)"
+    assert isinstance(at_start_up.value, ScenarioError)

@@ -37,7 +37,8 @@ import numpy as np
 from rcerrt_ros.exceptions import ProblemError, ScenarioError
 from rcerrt_ros.planning.planner import PLANNERS
 from rcerrt_ros.planning.scenario import (MAX_PARTICLES, BeliefSpec, GoalRegion, Scenario, check_goal_region,
-                                          load_scenario, resolve_scenario_path, shipped_scenario_paths)
+                                          load_scenario, resolve_scenario_path, shipped_scenario_paths,
+                                          unknown_scenario_message)
 
 #: Names of the three configuration axes in request fields.
 AXES = ('x', 'y', 'theta')
@@ -191,9 +192,9 @@ class ScenarioCatalog:
             return self._loaded[name]
         if name == self._loaded[self.default].name:
             return self._loaded[self.default]
-        known = ', '.join(self.names())
+        known = self.names()
         if name not in (self._shipped or {}):
-            raise ProblemError(field_name, f'unknown scenario {name!r} (known: {known})', 'UNKNOWN_SCENARIO')
+            raise ProblemError(field_name, unknown_scenario_message(name, known), 'UNKNOWN_SCENARIO')
         try:
             scenario = load_scenario(self._shipped[name])
         except ScenarioError as error:

@@ -12,12 +12,12 @@ import os
 import sys
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 import numpy as np
 import yaml
 
-from rcerrt_ros.exceptions import GeometryError, ProblemError, ScenarioError
+from rcerrt_ros.exceptions import GeometryError, ProblemError, ScenarioError, UnknownScenarioError
 from rcerrt_ros.planning.geometry import BOX_EDGE_NAMES, Polygon, transform_points
 
 #: Sensing faces a fingertip pad may declare.
@@ -612,11 +612,21 @@ def shipped_scenario_paths() -> dict[str, Path]:
     return found
 
 
+def unknown_scenario_message(name: str, known: Iterable[str]) -> str:
+    """The one message of an unknown scenario, at start-up, on the command line and in requests.
+
+    Args:
+        name: The name (or path) given.
+        known: The names that would have been accepted.
+    """
+    return f'unknown scenario {name!r} (known: {", ".join(sorted(known))})'
+
+
 def resolve_scenario_path(name_or_path: str) -> Path:
     """Turn a scenario name (``grasp``) or a path into a path to a YAML file.
 
     Raises:
-        ScenarioError: when no such file exists.
+        UnknownScenarioError: when no such file exists (the message lists the shipped names).
     """
     candidate = Path(name_or_path)
     if candidate.suffix in ('.yaml', '.yml') and candidate.is_file():
@@ -626,4 +636,4 @@ def resolve_scenario_path(name_or_path: str) -> Path:
             path = folder / f'{name_or_path}{suffix}'
             if path.is_file():
                 return path
-    raise ScenarioError(name_or_path, '<file>', 'no such scenario file or shipped scenario name')
+    raise UnknownScenarioError(name_or_path, unknown_scenario_message(name_or_path, shipped_scenario_paths()))
