@@ -20,7 +20,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
+from rcl_interfaces.srv import DescribeParameters, SetParameters
 from rcerrt_msgs.action import ComputePlan as ComputePlanAction, ExecutePlan
 from rcerrt_msgs.msg import Belief, Configuration2D, GoalRegion, ReactivePlan
 from rcerrt_msgs.srv import ComputePlan
@@ -291,6 +291,18 @@ def test_parameters_are_checked_when_set(node, planner):
     assert not refused.successful and 'particle_count' in refused.reason
     accepted = set_parameter('time_budget', ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=60.0))
     assert accepted.successful, accepted.reason
+    # Within the descriptor's range but above max_time_budget (600 s): refused, naming both.
+    refused = set_parameter('time_budget', ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=700.0))
+    assert not refused.successful and 'time_budget' in refused.reason and 'max_time_budget' in refused.reason
+
+
+def test_both_time_budget_parameters_have_one_range(node, planner):
+    client = node.create_client(DescribeParameters, '/planner/describe_parameters')
+    wait_for_service(node, client, timeout=30.0, process=planner)
+    request = DescribeParameters.Request(names=['time_budget', 'max_time_budget'])
+    default, maximum = call_service(node, client, request, timeout=10.0, process=planner, attempts=4).descriptors
+    ranges = [(d.floating_point_range[0].from_value, d.floating_point_range[0].to_value) for d in (default, maximum)]
+    assert ranges[0] == ranges[1] and ranges[0][1] >= 600.0, ranges
 
 
 @pytest.mark.parametrize('parameter, reason', [

@@ -35,6 +35,10 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, relia
 
 #: Largest value of the ``max_particles`` parameter.
 PARTICLE_LIMIT = 10 * MAX_PARTICLES
+#: The one range [s] of both time-budget parameters, ``time_budget`` (the default) and
+#: ``max_time_budget`` (the largest a request may ask for): a default the descriptor allows is then
+#: refused only by the check that it does not exceed ``max_time_budget``, which names both.
+TIME_BUDGET_RANGE = FloatingPointRange(from_value=0.01, to_value=3600.0)
 
 _STATUS_CODES = {
     PlannerStatus.EXACT_SOLUTION: ComputePlan.Response.NONE,
@@ -68,10 +72,11 @@ class PlannerNode(Node):
     Parameters (all settable at run time; a value that fails the checks is refused with the reason):
         scenario (str): default scenario (shipped name or YAML path), default ``grasp``.
         planner (str): default planner, ``rcerrt`` or ``cerrt``.
-        time_budget (float): default planning time [s].
+        time_budget (float): default planning time [s], in [0.01, 3600] and at most ``max_time_budget``.
         seed (int): default random seed.
         particle_count (int): default particle count; 0 = the scenario's.
-        max_time_budget (float): largest time budget a request may ask for [s].
+        max_time_budget (float): largest time budget a request may ask for [s], in [0.01, 3600]
+            (:data:`TIME_BUDGET_RANGE`, the range of ``time_budget`` too).
         max_particles (int): largest particle count (sampled or explicit) a request may ask for.
         execute_action (str): name of the executor's ExecutePlan action (read at start-up).
         execute_timeout (float): [s] wait for the executor's action server, and for its answer to
@@ -90,16 +95,15 @@ class PlannerNode(Node):
             description='default scenario: a shipped name (grasp, corner, slot) or a YAML path'))
         self.declare_parameter('planner', 'rcerrt', ParameterDescriptor(description='default planner: rcerrt or cerrt'))
         self.declare_parameter('time_budget', 60.0, ParameterDescriptor(
-            description='default planning time [s]',
-            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=3600.0)]))
+            description='default planning time [s], at most max_time_budget',
+            floating_point_range=[TIME_BUDGET_RANGE]))
         self.declare_parameter('seed', 1, ParameterDescriptor(
             description='default random seed', integer_range=[IntegerRange(from_value=0, to_value=2 ** 62)]))
         self.declare_parameter('particle_count', 0, ParameterDescriptor(
             description='default particle count; 0 = the scenario\'s',
             integer_range=[IntegerRange(from_value=0, to_value=PARTICLE_LIMIT)]))
         self.declare_parameter('max_time_budget', 600.0, ParameterDescriptor(
-            description='largest time budget a request may ask for [s]',
-            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=86400.0)]))
+            description='largest time budget a request may ask for [s]', floating_point_range=[TIME_BUDGET_RANGE]))
         self.declare_parameter('max_particles', MAX_PARTICLES, ParameterDescriptor(
             description='largest particle count (sampled or explicit) a request may ask for',
             integer_range=[IntegerRange(from_value=1, to_value=PARTICLE_LIMIT)]))
