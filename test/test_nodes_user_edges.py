@@ -1,17 +1,19 @@
 """What a ROS user meets at the edges of the three node executables, driven as subprocesses.
 
-A bad start-up override ends a node with one FATAL line and exit code 1 (no traceback), and
-SIGINT (Ctrl-C on a launch) ends it with exit code 0 and nothing on stderr that looks like a
-traceback, idle and while planning.
+A bad start-up override ends a node with one FATAL line and exit code 1 (no traceback).
+gripper_sim refuses a start pose outside the world or in collision, and a reset or teleport
+while an execution commands the gripper.
 """
 
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import pytest
 
 import ros_harness
+from test_nodes_sim_executor import NEAR_FLOOR, _call
 
 #: What a Python traceback or an unretrieved asyncio error leaves in a node's output.
 _TRACEBACK_MARKS = ('Traceback (most recent call last)', 'never retrieved', 'Exception ignored')
@@ -29,6 +31,8 @@ def _wait_exit(process: ros_harness.NodeProcess, timeout: float = 30.0) -> None:
     ('planner', 'seed:=abc', 'seed'),
     ('executor', 'control_rate:=1.0', 'control_rate'),
     ('gripper_sim', 'real_time_factor:=100.0', 'real_time_factor'),
+    ('gripper_sim', 'start_pose:=[5.0,5.0,0.0]', 'outside the world'),
+    ('gripper_sim', 'start_pose:=[1.4,-1.0,0.0]', 'in collision'),
 ])
 def test_a_bad_start_up_override_ends_the_node_with_one_fatal_line(start_node, executable, override, reason):
     bad = start_node(executable, ros_args=['-p', override], name=f'bad_{executable}')
@@ -39,3 +43,59 @@ def test_a_bad_start_up_override_ends_the_node_with_one_fatal_line(start_node, e
     fatal = [line for line in output.splitlines() if 'cannot start' in line]
     assert len(fatal) == 1 and 'FATAL' in fatal[0] and reason in fatal[0], output
     assert not any(mark in output for mark in _TRACEBACK_MARKS), output
+
+
+def test_start_pose_problems_are_named() -> None:
+    from rcerrt_ros.nodes.gripper_sim_node import start_pose_problem
+
+    def check(pose):
+        return start_pose_problem(pose, (-1.45, -2.5), (1.45, 0.34), lambda p: p[0] > 1.0)
+
+    assert check([0.0, -0.55, 0.0]) == ''
+    assert 'x = 5.0 is not in -1.45..1.45' in check([5.0, 5.0, 0.0])
+    assert 'y = 0.5 is not in -2.5..0.34' in check([0.0, 0.5, 0.0])
+    assert 'in collision' in check([1.2, -1.0, 0.0])
+    assert '3 finite numbers' in check([0.0, float('nan'), 0.0]) and '3 finite numbers' in check([0.0, 0.0])
+
+
+def test_gripper_sim_refuses_bad_start_poses_and_teleports_while_commanded(start_node, ros_node) -> None:
+    from geometry_msgs.msg import Twist
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from std_srvs.srv import Trigger
+
+    sim = start_node('gripper_sim')
+    reset = ros_node.create_client(Trigger, '/gripper/reset')
+    set_parameters = ros_node.create_client(SetParameters, '/gripper_sim/set_parameters')
+    ros_harness.wait_for_service(ros_node, reset, timeout=20, process=sim)
+    ros_harness.wait_for_service(ros_node, set_parameters, timeout=20, process=sim)
+
+    def set_start(pose: tuple[float, float, float]) -> Any:
+        value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=list(pose))
+        request = SetParameters.Request(parameters=[Parameter(name='start_pose', value=value)])
+        return _call(ros_node, set_parameters, request, sim).results[0]
+
+    outside = set_start((5.0, 5.0, 0.0))  # ros2 param set /gripper_sim start_pose [5.0,5.0,0.0]
+    assert not outside.successful and 'outside the world' in outside.reason and 'x = 5.0' in outside.reason
+    colliding = set_start((1.4, -1.0, 0.0))
+    assert not colliding.successful and 'in collision' in colliding.reason
+
+    # An executor's control loop: zero twists at 100 Hz (it sends them while it settles, too).
+    publisher = ros_node.create_publisher(Twist, '/gripper/cmd_vel', 10)
+    timer = ros_node.create_timer(0.01, lambda: publisher.publish(Twist()))
+    refused = ros_harness.spin_until(
+        ros_node, lambda: (lambda r: r if not r.success else None)(_call(ros_node, reset, Trigger.Request(), sim)),
+        timeout=20, process=sim, what='a reset refused while twists come')
+    assert refused.message.startswith('reset refused: a twist came on /gripper/cmd_vel'), refused.message
+    assert 'cancel it' in refused.message
+    teleport = set_start(NEAR_FLOOR)
+    assert not teleport.successful and 'an execution is commanding the gripper' in teleport.reason
+
+    # Once the twists stop (the execution has ended), both work again.
+    timer.cancel()
+    ros_node.destroy_timer(timer)
+    accepted = ros_harness.spin_until(
+        ros_node, lambda: (lambda r: r if r.success else None)(_call(ros_node, reset, Trigger.Request(), sim)),
+        timeout=20, process=sim, what='a reset accepted after the twists stopped')
+    assert 'drawn from the belief' in accepted.message
+    assert set_start(NEAR_FLOOR).successful

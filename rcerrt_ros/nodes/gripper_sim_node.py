@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
@@ -55,6 +55,31 @@ def _range(low: float, high: float) -> list[FloatingPointRange]:
     return [FloatingPointRange(from_value=low, to_value=high)]
 
 
+def start_pose_problem(pose: Sequence[float], bounds_min: Sequence[float], bounds_max: Sequence[float],
+                       collides: Callable[[Sequence[float]], bool]) -> str:
+    """Why ``pose`` cannot be a start pose of the gripper, or an empty string when it can.
+
+    The rules of a ComputePlan start: three finite numbers, the gripper frame's position inside the
+    world's bounds, and no penetration of the world.
+
+    Args:
+        pose: ``[x, y, theta]`` [m, m, rad].
+        bounds_min: Lower ``(x, y)`` corner of the world.
+        bounds_max: Upper ``(x, y)`` corner of the world.
+        collides: Whether the gripper at a pose penetrates the world.
+    """
+    values = list(pose)
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        return f'expected 3 finite numbers [x, y, theta], got {values}'
+    for index, axis in enumerate('xy'):
+        if not bounds_min[index] <= values[index] <= bounds_max[index]:
+            return (f'{values} lies outside the world: {axis} = {values[index]} is not in '
+                    f'{bounds_min[index]}..{bounds_max[index]}')
+    if collides(values):
+        return f'{values} is in collision with the world'
+    return ''
+
+
 class GripperSimNode(Node):
     """Simulates the planar gripper of a scenario in pymunk and publishes its fingertip wrenches.
 
@@ -87,7 +112,11 @@ class GripperSimNode(Node):
           gripper to ``start_pose`` if set, else to the next draw from the scenario's start
           belief (the draws come from one generator seeded with ``seed``, so successive resets
           give successive, reproducible draws); zero velocity and command. The response message
-          names the pose.
+          names the pose. Refused (``success`` false, the reason in ``message``) while an
+          execution runs, that is while twists arrive on ``/gripper/cmd_vel``: within
+          ``command_timeout`` [s, simulated] of the latest one. The simulator refuses rather than
+          the executor aborting because only the simulator sees the teleport, and a refusal
+          leaves the running goal and the gripper alone.
 
     Time: message stamps come from the node clock (ROS time, or ``/clock`` of another source
     under ``use_sim_time``). With ``publish_clock`` the node is itself the time source: it
@@ -101,8 +130,10 @@ class GripperSimNode(Node):
         seed (int): seed of the start draws and (through a spawned stream) of the sensor noise;
             read-only.
         start_pose (double[]): explicit start ``[x, y, theta]`` [m, m, rad] in ``world``; empty =
-            draw from the belief. Setting it at run time validates it (finite, collision-free) and
-            teleports the gripper there at once.
+            draw from the belief. Checked at start-up and when set (:func:`start_pose_problem`:
+            finite, the position inside the world's bounds, collision-free; a bad value at
+            start-up ends the node with the reason). Setting it at run time teleports the
+            gripper there at once; refused, like ``/gripper/reset``, while an execution runs.
         real_time_factor (float): simulated seconds per wall-clock second, in [0.01, 50];
             settable at run time.
         command_timeout (float): the command is zeroed when no twist arrived for longer than
@@ -275,14 +306,32 @@ class GripperSimNode(Node):
         if pose is None:
             result = self._world.sample_start(self._rng)
         else:
-            if len(pose) != 3:
-                raise ProblemError('start_pose', f'expected [x, y, theta], got {list(pose)}', 'INVALID_START')
+            problem = self._start_pose_problem(pose)
+            if problem:
+                raise ProblemError('start_pose', problem, 'INVALID_START')
             self._world.reset(pose)
             result = self._world.pose()
         self._command_active = False
         self._last_command_time = -math.inf
         self._last_command_wall = -math.inf
         return np.asarray(result, dtype=float)
+
+    def _start_pose_problem(self, pose: Sequence[float]) -> str:
+        """Why ``pose`` cannot be a start in this scenario (see :func:`start_pose_problem`), or ''."""
+        world = self._scenario.world
+        return start_pose_problem(pose, world.bounds_min, world.bounds_max, self._world.collides)
+
+    def _commanded(self) -> str:
+        """Why the gripper must not be teleported now, or '' (call with the lock held).
+
+        A twist (zero ones too: an executor sends them while it settles or waits for a replan)
+        arrived within the last ``command_timeout`` of simulated time: an execution is running.
+        """
+        since = self._sim_seconds() - self._last_command_time
+        if since > self._command_timeout:
+            return ''
+        return (f'a twist came on /gripper/cmd_vel {since:.3f} s ago (command_timeout {self._command_timeout:g} s): '
+                'an execution is commanding the gripper; cancel it, or wait until it has ended')
 
     # ------------------------------------------------------------------ callbacks
     def _on_twist(self, message: Twist) -> None:
@@ -310,6 +359,12 @@ class GripperSimNode(Node):
     def _reset_trial(self, response: Trigger.Response) -> Trigger.Response:
         start = self._start_pose()
         with self._lock:
+            busy = self._commanded()
+            if busy:
+                response.success = False
+                response.message = f'reset refused: {busy}'
+                self.get_logger().warning(response.message)
+                return response
             try:
                 pose = self._reset(start)
             except RcerrtError as error:
@@ -329,13 +384,10 @@ class GripperSimNode(Node):
         for parameter in parameters:
             if parameter.name == 'start_pose' and parameter.value:
                 values = list(parameter.value)
-                if len(values) != 3 or not all(math.isfinite(v) for v in values):
-                    return SetParametersResult(successful=False,
-                                               reason=f'start_pose: expected 3 finite numbers, got {values}')
                 with self._lock:
-                    if self._world.collides(values):
-                        return SetParametersResult(successful=False,
-                                                   reason=f'start_pose: {values} is in collision with the world')
+                    problem = self._start_pose_problem(values) or self._commanded()
+                    if problem:
+                        return SetParametersResult(successful=False, reason=f'start_pose: {problem}')
                     self._reset(values)
                 self.get_logger().info(f'teleported to start_pose {self._format_pose(values)}')
             elif parameter.name == 'real_time_factor':
