@@ -31,4 +31,4 @@ executor:
     replan_time_budget: 20.0    # [s] planning time of one replan
     replan_timeout: 10.0        # [s, wall clock] wait for the planner service, and for its answer beyond the budget
     replan_seed: 1              # seed of the replanning beliefs and of the planner seeds asked for
-    planner_service: /rcerrt/compute_plan  # the planner's ComputePlan service (replans; availability on /executor/status)
+    planner_service: /rcerrt/make_plan  # the planner's ComputePlan service (replans; availability on /executor/status)

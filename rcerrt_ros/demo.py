@@ -1,6 +1,6 @@
 """``python -m rcerrt_ros demo``: the three nodes as processes, one plan, one execution, a readable log.
 
-It does what a ROS user does by hand (``ros2 run`` the three nodes, call ``/rcerrt/compute_plan``,
+It does what a ROS user does by hand (``ros2 run`` the three nodes, call ``/rcerrt/make_plan``,
 echo ``/executor/contact_events``), from one command: start ``gripper_sim``, ``executor`` and
 ``planner``, ask for a plan of the scenario, execute it with the ExecutePlan action from the true
 start the simulator drew from the start belief, and print the actions, contact events, branch
@@ -247,7 +247,7 @@ def run_demo(args: argparse.Namespace) -> int:
         status_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
         node.create_subscription(ExecutorStatus, '/executor/status', on_status, status_qos)
-        plan_client = node.create_client(ComputePlan, '/rcerrt/compute_plan')
+        plan_client = node.create_client(ComputePlan, '/rcerrt/make_plan')
         execute_client = ActionClient(node, ExecutePlan, '/executor/execute_plan')
         spin_until(plan_client.service_is_ready, 60.0, 'the planner service')
         spin_until(execute_client.server_is_ready, 60.0, 'the executor action')

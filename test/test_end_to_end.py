@@ -38,7 +38,7 @@ def start_system(start_node, trial_seed: int, start_pose: list[float] | None = N
 def plan_and_execute(ros_node, processes, request: ComputePlan.Request, timeout: float = 400.0,
                      replan: bool = False):
     planner = processes[2]
-    plan_client = ros_node.create_client(ComputePlan, '/rcerrt/compute_plan')
+    plan_client = ros_node.create_client(ComputePlan, '/rcerrt/make_plan')
     # Warmed up with a request refused at once (safe to repeat): the first response to a new
     # client can be lost with Fast DDS, and the real request is not asked twice.
     warm_up = ComputePlan.Request()

@@ -402,8 +402,8 @@ def test_planner_coming_and_going_is_reported_on_the_status(start_node, ros_node
     statuses = _statuses(ros_node)
     ros_harness.spin_until(ros_node, lambda: statuses.history, timeout=20, process=executor, what='a status')
     planner = start_node('planner')
-    up = _wait_status(ros_node, statuses, r'^planner service /rcerrt/compute_plan is available$', executor, timeout=30)
+    up = _wait_status(ros_node, statuses, r'^planner service /rcerrt/make_plan is available$', executor, timeout=30)
     assert up.state == 'IDLE'
     count = len(statuses.history)
     planner.stop()
-    _wait_status(ros_node, statuses, r'^planner service /rcerrt/compute_plan went away$', executor, since=count)
+    _wait_status(ros_node, statuses, r'^planner service /rcerrt/make_plan went away$', executor, since=count)

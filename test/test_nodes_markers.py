@@ -36,7 +36,7 @@ def test_planner_markers_draw_the_plan_and_with_publish_tree_the_search_tree(sta
     from visualization_msgs.msg import MarkerArray
 
     planner = start_node('planner', ros_args=['-p', 'publish_tree:=true'])
-    client = ros_node.create_client(ComputePlan, '/rcerrt/compute_plan')
+    client = ros_node.create_client(ComputePlan, '/rcerrt/make_plan')
     ros_harness.wait_for_service(ros_node, client, timeout=30, process=planner)
     arrays = _Latest(keep=lambda message: message)
     ros_node.create_subscription(MarkerArray, '/rcerrt/markers', arrays, _latched(depth=5))

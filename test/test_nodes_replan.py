@@ -73,7 +73,7 @@ def test_executor_replans_through_the_planner_and_reaches_the_goal(start_node, r
     ros_node.create_subscription(ExecutorStatus, '/executor/status', statuses, _latched(depth=200))
     poses = _Latest()
     ros_node.create_subscription(PoseStamped, '/gripper/ground_truth', poses, 10)
-    ros_harness.wait_for_service(ros_node, ros_node.create_client(ComputePlan, '/rcerrt/compute_plan'), timeout=60,
+    ros_harness.wait_for_service(ros_node, ros_node.create_client(ComputePlan, '/rcerrt/make_plan'), timeout=60,
                                  process=planner)
     runner = _GoalRunner(ros_node, (sim, executor))
 
@@ -96,7 +96,7 @@ def test_executor_replans_through_the_planner_and_reaches_the_goal(start_node, r
     log = executor.output()
     assert 'replanning after node 0 (connect, ' in log
     assert 'm): sensed {no contact} from 30 particles in contact free' in log
-    assert 'replanning: asked /rcerrt/compute_plan' in log and 'replanned after node 0 (connect' in log
+    assert 'replanning: asked /rcerrt/make_plan' in log and 'replanned after node 0 (connect' in log
     ros_harness.spin_until(ros_node, lambda: poses.message is not None, timeout=10, process=sim, what='a pose')
     pose = poses.message.pose
     # The simulator's angle is continuous (6.268 rad, a turn off -0.015, was seen here): wrap it.
@@ -132,7 +132,7 @@ def test_executor_reports_replan_failed_when_the_planner_is_absent(start_node, r
     failed = runner.result(_send(runner, _wrong_branch_plan(), replan=True), timeout=60.0)
     assert failed.status == GoalStatus.STATUS_ABORTED
     assert failed.result.error_code == ExecutePlan.Result.REPLAN_FAILED, failed.result.error_msg
-    assert 'the planner service /rcerrt/compute_plan is not available' in failed.result.error_msg
+    assert 'the planner service /rcerrt/make_plan is not available' in failed.result.error_msg
     assert 'replan_timeout 1' in failed.result.error_msg and 'left_fingertip.tip' in failed.result.error_msg
     ros_harness.spin_until(ros_node, lambda: twists.message is not None, timeout=10, process=executor,
                            what='a twist')

@@ -172,7 +172,7 @@ def check_response(request: ComputePlan.Request, response: ComputePlan.Response)
 
 def test_random_requests_all_get_a_valid_answer_and_the_node_still_plans(start_node, ros_node, record_property):
     planner = start_node('planner', ros_args=['-p', 'max_particles:=200', '-p', 'execute_timeout:=0.1'])
-    client = ros_node.create_client(ComputePlan, '/rcerrt/compute_plan')
+    client = ros_node.create_client(ComputePlan, '/rcerrt/make_plan')
     warm_up = ComputePlan.Request()
     warm_up.options.planner = 'warm-up'
     wait_for_service(ros_node, client, timeout=30.0, process=planner, warm_up=warm_up)

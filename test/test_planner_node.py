@@ -92,7 +92,7 @@ def node():
 
 
 def make_service_client(node, planner):
-    client = node.create_client(ComputePlan, '/rcerrt/compute_plan')
+    client = node.create_client(ComputePlan, '/rcerrt/make_plan')
     wait_for_service(node, client, timeout=30.0, process=planner, warm_up=invalid_request())
     return client
 

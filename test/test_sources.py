@@ -16,7 +16,7 @@ def _both(left: tuple[Publisher, ...], right: tuple[Publisher, ...]) -> dict[str
 
 
 def _monitor() -> SourceMonitor:
-    monitor = SourceMonitor(TOPICS, '/rcerrt/compute_plan')
+    monitor = SourceMonitor(TOPICS, '/rcerrt/make_plan')
     assert monitor.sensors_available is None and monitor.planner_available is None
     change = monitor.observe(_both((SIM[0],), (SIM[1],)), planner_available=False)
     # The first observation is the baseline: it reports what is there (the planner is not).
@@ -95,17 +95,17 @@ def test_planner_availability_changes_are_reported_and_never_faults() -> None:
     monitor.begin_run()
     same = _both((SIM[0],), (SIM[1],))
     up = monitor.observe(same, planner_available=True)
-    assert [(r.text, r.problem) for r in up.reports] == [('planner service /rcerrt/compute_plan is available', False)]
+    assert [(r.text, r.problem) for r in up.reports] == [('planner service /rcerrt/make_plan is available', False)]
     assert monitor.observe(same, planner_available=True).reports == ()
     down = monitor.observe(same, planner_available=False)
-    assert down.fault is None and down.reports[0].text == 'planner service /rcerrt/compute_plan went away'
+    assert down.fault is None and down.reports[0].text == 'planner service /rcerrt/make_plan went away'
     assert monitor.planner_available is False
     unwatched = SourceMonitor(TOPICS)
     assert len(unwatched.observe(same, planner_available=True).reports) == 1  # only the sensors
     assert unwatched.observe(same, planner_available=False).reports == ()
-    first = SourceMonitor(TOPICS, '/rcerrt/compute_plan')
+    first = SourceMonitor(TOPICS, '/rcerrt/make_plan')
     assert [r.text for r in first.observe(_both((), ()), planner_available=True).reports] == [
-        'planner service /rcerrt/compute_plan is available']
+        'planner service /rcerrt/make_plan is available']
 
 
 def test_a_publisher_of_another_node_joining_during_a_run_is_no_fault() -> None:

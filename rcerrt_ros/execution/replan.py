@@ -30,7 +30,7 @@ A planner started from such a belief treats the root's contacts as sensed (see
 :class:`ReplanningExecutor` wraps the plan executor with it: on such a stop it offers a
 :class:`ReplanRequest` and goes on with the plan it is given. :func:`answer_in_process` plans for
 it with the same planner in this process (the in-process simulation and the benchmark); the
-executor node sends the belief to the planner's ``/rcerrt/compute_plan`` service instead.
+executor node sends the belief to the planner's ``/rcerrt/make_plan`` service instead.
 """
 
 from __future__ import annotations

@@ -392,7 +392,7 @@ class ExecutorNode(Node):
                         'replan_time_budget', floating_point_range=_range(0.1, 600.0), **read_only))
         self.declare_parameter('replan_seed', 1, ParameterDescriptor(
             description='seed of the replanning beliefs and of the planner seeds asked for', **read_only))
-        self.declare_parameter('planner_service', '/rcerrt/compute_plan', ParameterDescriptor(
+        self.declare_parameter('planner_service', '/rcerrt/make_plan', ParameterDescriptor(
             description="the planner's ComputePlan service, asked for replans (availability on /executor/status)",
             **read_only))
 

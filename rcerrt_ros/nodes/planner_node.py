@@ -48,6 +48,14 @@ _STATUS_CODES = {
     PlannerStatus.CANCELED: ComputePlan.Response.CANCELED,
 }
 
+#: The planner's action: what nav2's planner server offers as ``compute_path_to_pose``, a long
+#: request with feedback and cancel, and with ``execute`` the execution's outcome too.
+PLAN_ACTION = '/rcerrt/compute_plan'
+#: The planner's service, for a plan in one call (``ros2 service call``, the executor's replans);
+#: named as ROS 1 move_base's ``make_plan``, which also plans without executing. Another name than
+#: the action's, so that ``ros2 service list`` and ``ros2 action list`` show two things, not one.
+PLAN_SERVICE = '/rcerrt/make_plan'
+
 _BUSY_MESSAGE = 'another planning request is running; nothing was queued: retry when it has finished'
 
 
@@ -55,7 +63,7 @@ class PlannerNode(Node):
     """Plans reactive (or CERRT) plans on request.
 
     Interfaces:
-        * service ``/rcerrt/compute_plan`` (rcerrt_msgs/srv/ComputePlan)
+        * service ``/rcerrt/make_plan`` (rcerrt_msgs/srv/ComputePlan)
         * action ``/rcerrt/compute_plan`` (rcerrt_msgs/action/ComputePlan): feedback while planning,
           cancellable
         * publishes ``/rcerrt/plan`` (rcerrt_msgs/msg/ReactivePlan, latched)
@@ -129,9 +137,9 @@ class PlannerNode(Node):
         callbacks = ReentrantCallbackGroup()
         self._plan_publisher = self.create_publisher(ReactivePlan, '/rcerrt/plan', LATCHED)
         self._marker_publisher = self.create_publisher(MarkerArray, '/rcerrt/markers', LATCHED)
-        self._service = self.create_service(ComputePlan, '/rcerrt/compute_plan', self._on_service,
+        self._service = self.create_service(ComputePlan, PLAN_SERVICE, self._on_service,
                                             callback_group=callbacks)
-        self._action = ActionServer(self, ComputePlanAction, '/rcerrt/compute_plan', execute_callback=self._on_goal,
+        self._action = ActionServer(self, ComputePlanAction, PLAN_ACTION, execute_callback=self._on_goal,
                                     goal_callback=lambda _goal: GoalResponse.ACCEPT,
                                     cancel_callback=self._on_cancel, callback_group=callbacks)
         self._execute_goals = GoalSender(self, ExecutePlan, self.get_parameter('execute_action').value,

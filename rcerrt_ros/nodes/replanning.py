@@ -3,7 +3,7 @@
 :class:`ServiceReplanner` belongs to the executor node (it is not a node of its own). The node's
 control loop calls :meth:`ServiceReplanner.poll` while its run's
 :class:`~rcerrt_ros.execution.replan.ReplanningExecutor` wants a plan: it waits (bounded) for
-``/rcerrt/compute_plan``, sends the belief consistent with the sensed event as the request's
+``/rcerrt/make_plan``, sends the belief consistent with the sensed event as the request's
 explicit start particles (the scenario's goal, the failed plan's planner, the replanning time
 budget and the request's seed), and hands the answer to the executor: the new plan, or the
 planner's error code and message (``REPLAN_FAILED``). The service client has a callback group of
