@@ -1,7 +1,8 @@
 """What a ROS user meets at the edges of the three node executables, driven as subprocesses.
 
-A bad start-up override ends a node with one FATAL line and exit code 1 (no traceback).
-gripper_sim refuses a start pose outside the world or in collision, and a reset or teleport
+A bad start-up override ends a node with one FATAL line and exit code 1 (no traceback), and
+SIGINT (Ctrl-C on a launch) ends it with exit code 0 and no traceback or "never retrieved"
+message, idle and while planning. gripper_sim refuses a start pose outside the world or in collision, and a reset or teleport
 while an execution commands the gripper.
 """
 
@@ -99,3 +100,74 @@ def test_gripper_sim_refuses_bad_start_poses_and_teleports_while_commanded(start
         timeout=20, process=sim, what='a reset accepted after the twists stopped')
     assert 'drawn from the belief' in accepted.message
     assert set_start(NEAR_FLOOR).successful
+
+
+def _assert_clean_sigint(process: ros_harness.NodeProcess) -> None:
+    assert process.stop() == 0 and process.stopped_by == 'SIGINT', process.describe()
+    output = process.output()
+    assert not any(mark in output for mark in _TRACEBACK_MARKS), output
+
+
+@pytest.mark.parametrize('executable', ['planner', 'executor', 'gripper_sim'])
+def test_sigint_ends_an_idle_node_cleanly_on_sim_time(start_node, ros_node, executable) -> None:
+    from rosgraph_msgs.msg import Clock
+
+    # The launch's setting: /clock from gripper_sim, the others on it, the planner beside the executor
+    # (whose action status it watches): their callbacks run until the end. The planner's message came
+    # in about one Ctrl-C of twenty, so it is stopped three times.
+    sim = start_node('gripper_sim', ros_args=['-p', 'publish_clock:=true', '-p', 'lockstep:=true'])
+    assert ros_harness.wait_for_message(ros_node, Clock, '/clock', timeout=20, process=sim) is not None
+    if executable == 'gripper_sim':
+        _assert_clean_sigint(sim)
+        return
+    if executable == 'planner':
+        start_node('executor', ros_args=['-p', 'use_sim_time:=true'])
+    for attempt in range(3 if executable == 'planner' else 1):
+        node = start_node(executable, ros_args=['-p', 'use_sim_time:=true'], name=f'{executable}-{attempt}')
+        node.wait_for_output(f'{executable} ready', timeout=30)
+        ros_harness.spin_until(ros_node, lambda: executable in ros_node.get_node_names(), timeout=20,
+                               process=node, what=f'{executable} in the graph')
+        _assert_clean_sigint(node)
+
+
+def test_finish_callbacks_waits_for_a_callback_running_on_a_thread() -> None:
+    import rclpy
+    from rclpy.executors import MultiThreadedExecutor
+
+    from rcerrt_ros.nodes import finish_callbacks
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = rclpy.create_node('finish_callbacks_test', context=context)
+        ended = []
+        timer = node.create_timer(0.01, lambda: (time.sleep(0.3), ended.append(True)))
+        executor = MultiThreadedExecutor(num_threads=2, context=context)
+        executor.add_node(node)
+        executor.spin_once(timeout_sec=2.0)  # hands the timer's callback to a thread and returns
+        timer.cancel()
+        assert not ended
+        finish_callbacks(executor, timeout=5.0)
+        assert ended
+        executor.shutdown()
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def test_sigint_ends_the_planner_cleanly_while_it_plans(start_node, ros_node) -> None:
+    from rcerrt_msgs.action import ComputePlan as ComputePlanAction
+    from rclpy.action import ActionClient
+
+    planner = start_node('planner')
+    client = ActionClient(ros_node, ComputePlanAction, '/rcerrt/compute_plan')
+    ros_harness.wait_for_action_server(ros_node, client, timeout=30, process=planner)
+    goal = ComputePlanAction.Goal()
+    goal.options.planner, goal.options.time_budget = 'cerrt', 60.0  # plans until its budget ends
+    feedback = []
+    client.send_goal_async(goal, feedback_callback=feedback.append)
+    ros_harness.spin_until(ros_node, lambda: feedback, timeout=30, process=planner, what='planning feedback')
+    started = time.monotonic()
+    _assert_clean_sigint(planner)
+    assert time.monotonic() - started < 10.0  # planning stopped at once, not at the end of its budget
+

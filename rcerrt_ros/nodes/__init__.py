@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import signal
+import threading
+import time
 from typing import Callable
 
 import rclpy
@@ -13,6 +16,31 @@ from rcerrt_ros.exceptions import RcerrtError
 
 #: The one fixed frame of every pose, twist, plan and RViz marker the nodes publish.
 WORLD_FRAME = 'world'
+#: How long a shutdown waits for callbacks still running on an executor's threads [s].
+SHUTDOWN_GRACE = 5.0
+
+
+def finish_callbacks(executor: Executor, timeout: float = SHUTDOWN_GRACE) -> None:
+    """Wait until the callbacks still running on a multi-threaded executor's threads have ended.
+
+    Why: after Ctrl-C the spin loop stops checking the callbacks it handed to its threads, and
+    rclpy's ``Executor.shutdown`` does not wait for them. A callback that then meets the node
+    being destroyed fails with "cannot use Destroyable because destruction was requested", and
+    rclpy prints "The following exception was never retrieved" when its task is collected. So
+    the node is destroyed only after they have ended, and their outcome is taken here: a callback
+    cut short by the shutdown is part of shutting down, not a failure. A single-threaded executor
+    runs its callbacks on the spinning thread and has none left.
+
+    Args:
+        executor: The executor that was spun.
+        timeout: Seconds to wait at most for all of them.
+    """
+    deadline = time.monotonic() + timeout
+    for task in list(getattr(executor, '_futures', ())):  # MultiThreadedExecutor's handed-out callbacks
+        while not task.done() and time.monotonic() < deadline:
+            time.sleep(0.005)
+        if task.done():
+            task.exception()
 
 
 def spin_node(make_node: Callable[[], Node], make_executor: Callable[[], Executor], name: str,
@@ -28,7 +56,17 @@ def spin_node(make_node: Callable[[], Node], make_executor: Callable[[], Executo
         make_executor: Creates the executor to spin on.
         name: Logger name for start-up errors.
         args: Command-line arguments for ``rclpy.init``.
+
+    Ctrl-C: rclpy's signal handler shuts the context down, which ends ``rclpy.spin`` after its
+    current wait; Python's own SIGINT handler is replaced by one that does nothing, so that no
+    ``KeyboardInterrupt`` breaks into the executor between handing a callback to a thread and
+    recording it (a callback that nobody checks then fails unseen against the node being
+    destroyed: "The following exception was never retrieved: cannot use Destroyable"). A node
+    with a ``cancel_work()`` method has it called when spinning ends, so that long callbacks
+    (planning) end; the node is destroyed once the executor's callbacks have ended
+    (:func:`finish_callbacks`).
     """
+    previous = _quiet_sigint()
     rclpy.init(args=args)
     try:
         node = make_node()
@@ -48,6 +86,22 @@ def spin_node(make_node: Callable[[], Node], make_executor: Callable[[], Executo
         if rclpy.ok():
             raise
     finally:
+        cancel_work = getattr(node, 'cancel_work', None)
+        if cancel_work is not None:
+            cancel_work()
+        finish_callbacks(executor)
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+
+
+def _quiet_sigint():
+    """Make Python's SIGINT handler a no-op (before ``rclpy.init``, which chains to it); return the old one.
+
+    Returns None (and changes nothing) off the main thread, where Python cannot set handlers.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGINT, lambda _signum, _frame: None)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
+import uuid
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -134,6 +135,7 @@ class PlannerNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._busy = threading.Lock()
         self._cancels: dict[bytes, threading.Event] = {}
+        self._shutting_down = threading.Event()
         callbacks = ReentrantCallbackGroup()
         self._plan_publisher = self.create_publisher(ReactivePlan, '/rcerrt/plan', LATCHED)
         self._marker_publisher = self.create_publisher(MarkerArray, '/rcerrt/markers', LATCHED)
@@ -229,10 +231,20 @@ class PlannerNode(Node):
             response.error_code = ComputePlan.Response.BUSY
             response.error_msg = _BUSY_MESSAGE
             return response
+        key = uuid.uuid4().bytes
         try:
-            return self._plan(request, response, Termination())
+            return self._plan(request, response, self._termination(key))
         finally:
+            self._cancels.pop(key, None)
             self._busy.release()
+
+    def _termination(self, key: bytes) -> Termination:
+        """The termination of a new request, canceled by ``_cancels[key]`` (and at once when shutting down)."""
+        termination = Termination()
+        self._cancels[key] = termination.cancel
+        if self._shutting_down.is_set():
+            termination.cancel.set()
+        return termination
 
     def _on_cancel(self, goal_handle) -> CancelResponse:
         """Accept every cancel request; that goal's planning stops before its next simulation sub-step."""
@@ -250,17 +262,21 @@ class PlannerNode(Node):
             return result
         key = bytes(goal_handle.goal_id.uuid)
         try:
-            termination = Termination()
-            self._cancels[key] = termination.cancel
+            termination = self._termination(key)
             if goal_handle.is_cancel_requested:  # canceled before it started
                 termination.cancel.set()
 
             def progress(iterations: int, tree_nodes: int, elapsed: float) -> None:
+                if self._shutting_down.is_set():
+                    return
                 goal_handle.publish_feedback(ComputePlanAction.Feedback(iterations=iterations, tree_nodes=tree_nodes,
                                                                         elapsed=elapsed))
 
             termination.progress = progress
             self._plan(goal_handle.request, result, termination)
+            if self._shutting_down.is_set():
+                self._end_at_shutdown(goal_handle)
+                return result
             if result.error_code == ComputePlan.Response.CANCELED:
                 self._wait_for_canceling(goal_handle)
             if result.error_code == ComputePlan.Response.CANCELED and goal_handle.is_cancel_requested:
@@ -273,6 +289,20 @@ class PlannerNode(Node):
         finally:
             self._cancels.pop(key, None)
             self._busy.release()
+
+    def _end_at_shutdown(self, goal_handle) -> None:
+        """Abort a goal whose planning the shutdown stopped; after a SIGINT nothing can be sent any more."""
+        try:
+            goal_handle.abort()
+        except Exception:  # noqa: BLE001 - the context is gone: the client learns from the server vanishing
+            if self.context.ok():
+                raise
+
+    def cancel_work(self) -> None:
+        """Stop every planning request at its next simulation sub-step (the node is shutting down)."""
+        for cancel in list(self._cancels.values()):
+            cancel.set()
+        self._shutting_down.set()
 
     @staticmethod
     def _wait_for_canceling(goal_handle, timeout: float = 1.0) -> None:
