@@ -1,9 +1,10 @@
 # Parameters of the executor node (rcerrt_ros/nodes/executor_node.py; README: Parameters).
 #   ros2 run rcerrt_ros executor --ros-args --params-file config/executor.yaml
-# With gripper_sim publishing /clock (publish_clock: true, e.g. real_time_factor > 1) add
-#   -p use_sim_time:=true
+# use_sim_time: gripper_sim publishes /clock (config/gripper_sim.yaml: publish_clock, real_time_factor
+# 4); against a simulator or robot on the wall clock set it false.
 executor:
   ros__parameters:
+    use_sim_time: true          # run on gripper_sim's /clock (needed at a real_time_factor other than 1)
     scenario: grasp             # gripper (sensors, rotation radius): shipped name or YAML path
     control_rate: 100.0         # [Hz] executor updates (twists on /gripper/cmd_vel)
     on_threshold: 0.0           # [N] a sample above counts towards making contact; 0 = the scenario's

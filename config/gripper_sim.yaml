@@ -5,17 +5,17 @@ gripper_sim:
     scenario: grasp            # shipped name (grasp, corner, slot) or a scenario YAML path
     seed: 0                    # start draws (successive resets: successive draws) and sensor noise
     start_pose: []             # [x, y, theta] in world (floats); empty = draw from the scenario belief
-    real_time_factor: 1.0      # simulated s per wall-clock s; > 1 runs faster than real time
+    real_time_factor: 4.0      # simulated s per wall-clock s: an execution (2.5 to 3.5 min simulated) in < 1 min
     command_timeout: 0.5       # [s, simulated] zero the command when no twist arrives for this long
     wrench_rate: 200.0         # [Hz, simulated] fingertip wrenches, averaged over the 1 ms physics steps
     ground_truth_rate: 50.0    # [Hz, simulated] /gripper/ground_truth
     marker_rate: 10.0          # [Hz, simulated] /gripper/markers (RViz: gripper outline, pads by force); 0 = none
     pad_force_full_scale: 10.0 # [N] pad force drawn red; grey = unloaded, yellow = half of it
-    publish_clock: false       # true: publish /clock (simulated time) and stamp with it; then run the
-                               # other nodes with use_sim_time:=true
+    publish_clock: true        # publish /clock (simulated time) and stamp with it; the other nodes run
+                               # on it with use_sim_time: true (config/executor.yaml)
     clock_rate: 200.0          # [Hz, simulated] /clock, when published (executor timers tick on it)
     tick_period: 0.005         # [s, wall clock] period of the physics pacing timer
-    lockstep: false            # true (with publish_clock): while twists keep coming (zero ones too), simulated
+    lockstep: true             # with publish_clock: while twists keep coming (zero ones too), simulated
                                # time runs at most lockstep_lead past the latest twist (load-independent
                                # reaction times)
     lockstep_lead: 0.02        # [s, simulated] more than the executor's control period (0.01 s)

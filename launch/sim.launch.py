@@ -1,13 +1,17 @@
 """Start the planner, the simulated gripper and the executor with their parameter files.
 
     ros2 launch rcerrt_ros sim.launch.py
-    ros2 launch rcerrt_ros sim.launch.py scenario:=corner real_time_factor:=2.0
+    ros2 launch rcerrt_ros sim.launch.py scenario:=corner real_time_factor:=1.0
     ros2 launch rcerrt_ros sim.launch.py rviz:=true
 
 Arguments:
     scenario: scenario of all three nodes (shipped name or YAML path); default ``grasp``.
     seed: gripper_sim's seed of the true start draws; default ``0``.
-    real_time_factor: gripper_sim's simulated seconds per wall-clock second; default ``1.0``.
+    real_time_factor: gripper_sim's simulated seconds per wall-clock second; default ``4.0`` (as
+        ``config/gripper_sim.yaml`` and the demo): one execution of a plan takes 2.5 to 3.5
+        minutes of simulated time, so a user sees it end within about a minute. ``lockstep``
+        (on with ``sim_time``) holds simulated time to the executor's twists, so its reaction
+        times in simulated time do not depend on the factor or the machine's load.
     sim_time: ``true`` (the default) makes gripper_sim publish ``/clock`` and the planner and
         executor run on it (``use_sim_time``): needed for a real_time_factor other than 1, and
         it keeps the executor's timing exact when the simulator is starved of the CPU.
@@ -41,7 +45,7 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument('scenario', default_value='grasp',
                               description='scenario of all nodes: shipped name or YAML path'),
         DeclareLaunchArgument('seed', default_value='0', description="gripper_sim's seed of the start draws"),
-        DeclareLaunchArgument('real_time_factor', default_value='1.0',
+        DeclareLaunchArgument('real_time_factor', default_value='4.0',
                               description='simulated seconds per wall-clock second'),
         DeclareLaunchArgument('sim_time', default_value='true', choices=['true', 'false'],
                               description='gripper_sim publishes /clock and the other nodes use it'),

@@ -171,3 +171,26 @@ def test_sigint_ends_the_planner_cleanly_while_it_plans(start_node, ros_node) ->
     _assert_clean_sigint(planner)
     assert time.monotonic() - started < 10.0  # planning stopped at once, not at the end of its budget
 
+
+#: [s, simulated] the longest execution of a shipped plan at the launch defaults (2.5 to 3.5 min).
+LONGEST_EXECUTION = 210.0
+
+
+def test_launch_and_config_defaults_show_a_whole_execution_within_about_a_minute() -> None:
+    import ast
+
+    import yaml
+
+    tree = ast.parse(ros_harness.package_share('launch/sim.launch.py').read_text())
+    defaults = {call.args[0].value: next(k.value.value for k in call.keywords if k.arg == 'default_value')
+                for call in ast.walk(tree) if isinstance(call, ast.Call)
+                and getattr(call.func, 'id', '') == 'DeclareLaunchArgument'}
+
+    def parameters(name: str) -> dict:
+        return yaml.safe_load(ros_harness.package_share(f'config/{name}.yaml').read_text())[name]['ros__parameters']
+
+    sim, executor = parameters('gripper_sim'), parameters('executor')
+    factor = float(defaults['real_time_factor'])
+    assert factor == sim['real_time_factor'] and LONGEST_EXECUTION / factor <= 60.0, factor
+    # Faster than real time needs /clock with lockstep, and the executor on it; the launch does the same.
+    assert defaults['sim_time'] == 'true' and sim['publish_clock'] and sim['lockstep'] and executor['use_sim_time']
