@@ -194,3 +194,23 @@ def test_launch_and_config_defaults_show_a_whole_execution_within_about_a_minute
     assert factor == sim['real_time_factor'] and LONGEST_EXECUTION / factor <= 60.0, factor
     # Faster than real time needs /clock with lockstep, and the executor on it; the launch does the same.
     assert defaults['sim_time'] == 'true' and sim['publish_clock'] and sim['lockstep'] and executor['use_sim_time']
+
+
+def test_gripper_sim_publishes_tf_where_tf2_msgs_is_installed_and_says_so_where_not(start_node, ros_node) -> None:
+    sim = start_node('gripper_sim', ros_args=['-p', 'publish_clock:=true'])
+    sim.wait_for_output('gripper_sim ready', timeout=30)
+    try:
+        from tf2_msgs.msg import TFMessage
+    except ImportError:
+        notes = [line for line in sim.output().splitlines() if 'tf2_msgs is not installed' in line]
+        assert len(notes) == 1 and '[INFO]' in notes[0], sim.output()
+        assert sim.is_running()
+        return
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+    static = ros_harness.wait_for_message(ros_node, TFMessage, '/tf_static', timeout=20, process=sim, qos=latched)
+    assert {(t.header.frame_id, t.child_frame_id) for t in static.transforms} == {
+        ('gripper', 'left_fingertip'), ('gripper', 'right_fingertip')}
+    moving = ros_harness.wait_for_message(ros_node, TFMessage, '/tf', timeout=20, process=sim)
+    assert [(t.header.frame_id, t.child_frame_id) for t in moving.transforms] == [('world', 'gripper')]

@@ -20,16 +20,28 @@ from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
 from rcerrt_ros.nodes import WORLD_FRAME, spin_node
+from rcerrt_ros.nodes.frames import gripper_transform, sensor_transforms, transform_message
 from rcerrt_ros.nodes.markers import gripper_markers
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 from rcerrt_ros.sim.gripper_world import TRACKING_MODES, GripperWorld, Wrench
+
+try:  # part of every ROS install; absent where only the PyPI wheels are installed
+    from tf2_msgs.msg import TFMessage
+except ImportError:
+    TFMessage = None
+
+#: QoS of ``/tf_static``: latched (transient local, depth 1), as tf2_ros's static broadcaster.
+TF_STATIC_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                           reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: QoS of ``/tf``: reliable, depth 100, as tf2_ros's broadcaster.
+TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 
 #: The fixed physics step [s] (1 kHz).
 PHYSICS_DT = 1e-3
@@ -108,6 +120,12 @@ class GripperSimNode(Node):
           the force of its latest wrench message): grey unloaded, yellow at half
           ``pad_force_full_scale``, red at it and above (see :mod:`rcerrt_ros.nodes.markers`).
         * publishes ``/clock`` (rosgraph_msgs/Clock) when ``publish_clock`` is true.
+        * publishes ``/tf`` (``world -> gripper``, the true pose, with every ground-truth message)
+          and ``/tf_static`` (``gripper -> <sensor>``, the pad centroids, latched), so that RViz
+          places the wrenches and contact events stamped in the sensor frames
+          (:mod:`rcerrt_ros.nodes.frames`). Only where ``tf2_msgs`` is installed (any ROS
+          install; the PyPI-wheel route lacks it): without it the node says so once at start-up
+          (info) and publishes neither.
         * service ``/gripper/reset`` (std_srvs/Trigger): starts a new trial: teleports the
           gripper to ``start_pose`` if set, else to the next draw from the scenario's start
           belief (the draws come from one generator seeded with ``seed``, so successive resets
@@ -269,11 +287,24 @@ class GripperSimNode(Node):
         if not self._publish_clock and self._real_time_factor != 1.0:
             self.get_logger().warning(f'real_time_factor {self._real_time_factor} without publish_clock: '
                                       'nodes timing in wall-clock time see scaled motion')
+        self._tf_publisher = self._start_tf()
         self._publish_ground_truth(self._stamp())
         self.get_logger().info(
             f'gripper_sim ready: scenario {scenario.name!r}, start {self._format_pose(pose)}, '
             f'real_time_factor {self._real_time_factor}, wrenches every {self._wrench_every} ms'
             f'{", publishing /clock" if self._publish_clock else ""}')
+
+    def _start_tf(self):
+        """Publish the sensor frames on /tf_static and return the /tf publisher (None without tf2_msgs)."""
+        if TFMessage is None:
+            self.get_logger().info('tf2_msgs is not installed: /tf and /tf_static are not published (any ROS '
+                                   'install has it)')
+            return None
+        self._tf_static_publisher = self.create_publisher(TFMessage, '/tf_static', TF_STATIC_QOS)
+        stamp = self._stamp()
+        self._tf_static_publisher.publish(TFMessage(transforms=[
+            transform_message(transform, stamp) for transform in sensor_transforms(self._scenario.gripper)]))
+        return self.create_publisher(TFMessage, '/tf', TF_QOS)
 
     # ------------------------------------------------------------------ helpers
     @staticmethod
@@ -500,6 +531,9 @@ class GripperSimNode(Node):
         message.pose.orientation.z = math.sin(theta / 2.0)
         message.pose.orientation.w = math.cos(theta / 2.0)
         self._truth_publisher.publish(message)
+        if self._tf_publisher is not None:
+            self._tf_publisher.publish(TFMessage(transforms=[
+                transform_message(gripper_transform((x, y, theta), WORLD_FRAME), stamp)]))
 
 
 def main(args: list[str] | None = None) -> None:
