@@ -14,6 +14,7 @@ set(rcerrt_msgs_interfaces
   "msg/ContactPair.msg"
   "msg/ContactSignature.msg"
   "msg/ContactState.msg"
+  "msg/ExecutionResult.msg"
   "msg/ExecutorStatus.msg"
   "msg/GoalRegion.msg"
   "msg/PlanAction.msg"

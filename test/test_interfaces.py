@@ -23,8 +23,8 @@ MSG_SCHEMAS = Path(__file__).resolve().parent.parent / 'msg_schemas'
 
 MESSAGES = [
     'Belief', 'Configuration2D', 'ContactEvent', 'ContactPair', 'ContactSignature',
-    'ContactState', 'ExecutorStatus', 'GoalRegion', 'PlanAction', 'PlanNode', 'PlanStatistics',
-    'PlannerOptions', 'ReactivePlan', 'SensedContact',
+    'ContactState', 'ExecutionResult', 'ExecutorStatus', 'GoalRegion', 'PlanAction', 'PlanNode',
+    'PlanStatistics', 'PlannerOptions', 'ReactivePlan', 'SensedContact',
 ]
 SERVICES = ['ComputePlan']
 ACTIONS = ['ComputePlan', 'ExecutePlan']
@@ -182,10 +182,20 @@ def test_action_compute_plan_mirrors_the_service() -> None:
 
     assert ComputePlanAction.Goal.get_fields_and_field_types() == (
         ComputePlan.Request.get_fields_and_field_types())
-    assert ComputePlanAction.Result.get_fields_and_field_types() == (
-        ComputePlan.Response.get_fields_and_field_types())
+    # The result: the response's fields, then the execution's result (with execute).
+    assert ComputePlanAction.Result.get_fields_and_field_types() == {
+        **ComputePlan.Response.get_fields_and_field_types(), 'execution': 'rcerrt_msgs/ExecutionResult'}
     assert ComputePlanAction.Feedback.get_fields_and_field_types() == {
-        'iterations': 'uint32', 'tree_nodes': 'uint32', 'elapsed': 'double'}
+        'phase': 'string', 'iterations': 'uint32', 'tree_nodes': 'uint32', 'elapsed': 'double',
+        'current_node': 'uint32', 'status': 'string'}
+    assert (ComputePlanAction.Feedback.PLANNING, ComputePlanAction.Feedback.EXECUTING) == ('planning', 'executing')
+
+
+def test_the_execution_result_mirrors_the_execute_plan_result() -> None:
+    from rcerrt_msgs.action import ExecutePlan
+    from rcerrt_msgs.msg import ExecutionResult
+
+    assert ExecutionResult.get_fields_and_field_types() == ExecutePlan.Result.get_fields_and_field_types()
 
 
 def test_empty_request_means_scenario_defaults() -> None:

@@ -478,3 +478,120 @@ def test_execute_confirms_a_goal_whose_response_is_late_without_sending_it_twice
                                 timeout=10.0)
     finally:
         fake.server.destroy()
+
+
+class _FakeExecutor:
+    """A stand-in ExecutePlan server: sends one feedback, then ends as told once released (or canceled).
+
+    It spins its own node on a thread of its own (in the test node's context), so that its execute
+    callback can block until :meth:`release` while the test spins the test node.
+
+    Args:
+        node: The test node (its context is used).
+        outcome: The result it ends with (unless the goal was canceled).
+    """
+
+    def __init__(self, node, outcome: ExecutePlan.Result) -> None:
+        import threading
+
+        from rclpy.callback_groups import ReentrantCallbackGroup
+        from rclpy.executors import MultiThreadedExecutor
+
+        self.outcome = outcome
+        self.released = threading.Event()
+        self.node = rclpy.create_node('fake_executor', context=node.context)
+        self.server = ActionServer(self.node, ExecutePlan, '/executor/execute_plan', execute_callback=self._execute,
+                                   cancel_callback=self._on_cancel, callback_group=ReentrantCallbackGroup())
+        self.executor = MultiThreadedExecutor(num_threads=3, context=node.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def release(self) -> None:
+        self.released.set()
+
+    def close(self) -> None:
+        self.released.set()
+        self.executor.shutdown(timeout_sec=5.0)
+        self.thread.join(timeout=10.0)
+        self.server.destroy()
+        self.node.destroy_node()
+
+    def _on_cancel(self, _goal_handle):
+        from rclpy.action import CancelResponse
+
+        self.released.set()
+        return CancelResponse.ACCEPT
+
+    def _execute(self, goal_handle) -> ExecutePlan.Result:
+        goal_handle.publish_feedback(ExecutePlan.Feedback(current_node=3, status='guarded towards node 3'))
+        self.released.wait(timeout=60.0)
+        if goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+            return ExecutePlan.Result(error_code=ExecutePlan.Result.CANCELED, error_msg='canceled by the client')
+        if self.outcome.success:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        return self.outcome
+
+
+def _executing(feedback: list) -> bool:
+    return any(f.feedback.phase == 'executing' for f in feedback)
+
+
+@pytest.mark.parametrize('outcome', [
+    ExecutePlan.Result(success=True, visited_nodes=[0, 3], branches_taken=['node 0 -> 3 on left_fingertip.tip']),
+    ExecutePlan.Result(error_code=ExecutePlan.Result.NO_MATCHING_BRANCH, error_msg='sensed {no contact}',
+                       visited_nodes=[0]),
+], ids=['succeeded', 'failed'])
+def test_an_executing_goal_ends_with_the_execution_and_carries_its_result(node, action, planner, outcome):
+    fake = _FakeExecutor(node, outcome)
+    try:
+        goal = ComputePlanAction.Goal()
+        request = quick_request()
+        goal.start, goal.options, goal.execute = request.start, request.options, True
+        feedback = []
+        handle = send_goal(node, action, planner, goal, feedback=feedback.append)
+        spin_until(node, lambda: _executing(feedback), timeout=60.0, process=planner, what='execution feedback')
+        executing = next(f.feedback for f in feedback if f.feedback.phase == 'executing')
+        assert (executing.current_node, executing.status) == (3, 'guarded towards node 3')
+        assert executing.iterations > 0 and executing.elapsed > 0.0
+        result_future = handle.get_result_async()
+        end = time.monotonic() + 1.0  # a measured interval: the goal must still wait for the execution
+        spin_until(node, lambda: result_future.done() or time.monotonic() >= end, timeout=10.0, process=planner)
+        assert not result_future.done()
+        fake.release()
+        spin_until(node, result_future.done, timeout=30.0, process=planner, what='the goal result')
+        response = result_future.result()
+        execution = response.result.execution
+        assert (execution.success, execution.error_code, list(execution.visited_nodes)) == (
+            outcome.success, outcome.error_code, list(outcome.visited_nodes))
+        assert response.result.plan.nodes
+        if outcome.success:
+            assert response.status == 4 and response.result.error_code == Response.NONE  # STATUS_SUCCEEDED
+            assert list(execution.branches_taken) == list(outcome.branches_taken)
+        else:
+            assert response.status == 6 and response.result.error_code == Response.EXECUTION_FAILED  # ABORTED
+            assert 'NO_MATCHING_BRANCH: sensed {no contact}' in response.result.error_msg
+    finally:
+        fake.close()
+
+
+def test_canceling_an_executing_goal_cancels_the_execution(node, action, planner):
+    fake = _FakeExecutor(node, ExecutePlan.Result(success=True))
+    try:
+        goal = ComputePlanAction.Goal()
+        request = quick_request()
+        goal.start, goal.options, goal.execute = request.start, request.options, True
+        feedback = []
+        handle = send_goal(node, action, planner, goal, feedback=feedback.append)
+        spin_until(node, lambda: _executing(feedback), timeout=60.0, process=planner, what='execution feedback')
+        cancel = handle.cancel_goal_async()
+        spin_until(node, cancel.done, timeout=10.0, process=planner, what='the cancel response')
+        response = goal_result(node, handle, planner, timeout=30.0)
+        assert fake.released.is_set()  # the executor was asked to cancel
+        assert response.status == 5 and response.result.error_code == Response.CANCELED  # STATUS_CANCELED
+        assert response.result.execution.error_code == ExecutePlan.Result.CANCELED
+    finally:
+        fake.close()

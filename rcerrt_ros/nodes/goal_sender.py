@@ -15,17 +15,23 @@ Without either within the attempt timeout, the same goal is sent again with the 
 rclpy's action server answers a UUID it already holds with ``accepted = False`` and does not run
 the goal twice, so resending is idempotent; the status topic then tells that answer apart from a
 real refusal.
+
+The result (:meth:`GoalSender.wait_result`) is asked for the same way: a result request is safe
+to repeat, so it is asked again when the status topic shows the goal ended but no answer came.
 """
 
 from __future__ import annotations
 
 import threading
+import time
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from action_msgs.msg import GoalStatusArray
+from action_msgs.msg import GoalStatus, GoalStatusArray
 from rclpy.action import ActionClient
+from rclpy.action.client import ClientGoalHandle
 from rclpy.callback_groups import CallbackGroup
 from rclpy.node import Node
 from rclpy.qos import qos_profile_action_status_default
@@ -40,11 +46,18 @@ class SendOutcome:
         accepted: The server took the goal.
         detail: How that is known, or why not: for logs and error messages.
         attempts: Goal requests sent (1 unless responses went missing).
+        handle: The goal's handle when accepted (built from its UUID when only the status topic
+            told), for :meth:`GoalSender.wait_result`.
     """
 
     accepted: bool
     detail: str
     attempts: int
+    handle: ClientGoalHandle | None = None
+
+
+#: Goal states after which a goal changes no more.
+_TERMINAL = (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_ABORTED, GoalStatus.STATUS_CANCELED)
 
 
 class GoalSender:
@@ -61,15 +74,20 @@ class GoalSender:
 
     def __init__(self, node: Node, action_type: Any, name: str, callback_group: CallbackGroup) -> None:
         self.name = name
+        self._action_type = action_type
         self.client = ActionClient(node, action_type, name, callback_group=callback_group)
         self._known: set[bytes] = set()
+        self._states: dict[bytes, int] = {}  # goal UUID -> its latest status
         self._changed = threading.Condition()
         self._status = node.create_subscription(GoalStatusArray, f'{name}/_action/status', self._on_status,
                                                 qos_profile_action_status_default, callback_group=callback_group)
 
     def _on_status(self, message: GoalStatusArray) -> None:
         with self._changed:
-            self._known.update(bytes(status.goal_info.goal_id.uuid) for status in message.status_list)
+            for status in message.status_list:
+                key = bytes(status.goal_info.goal_id.uuid)
+                self._known.add(key)
+                self._states[key] = status.status
             self._changed.notify_all()
 
     def _notify(self, _future: Any = None) -> None:
@@ -80,13 +98,15 @@ class GoalSender:
         with self._changed:
             return self._changed.wait_for(condition, timeout)
 
-    def send(self, goal: Any, timeout: float, attempts: int = 3) -> SendOutcome:
+    def send(self, goal: Any, timeout: float, attempts: int = 3,
+             feedback_callback: Callable[[Any], None] | None = None) -> SendOutcome:
         """Send ``goal`` and wait until it is known to be accepted or refused (blocking).
 
         Args:
             goal: The goal message.
             timeout: Seconds to wait for the server at first, and for an answer per attempt.
             attempts: Goal requests to send at most (the same UUID each time).
+            feedback_callback: Called with each feedback message of the goal.
 
         Returns:
             The outcome; ``accepted`` False also when the server is missing or never answers.
@@ -96,24 +116,67 @@ class GoalSender:
         goal_id = UUID(uuid=list(uuid.uuid4().bytes))
         key = bytes(goal_id.uuid)
         for attempt in range(1, attempts + 1):
-            future = self.client.send_goal_async(goal, goal_uuid=goal_id)
+            future = self.client.send_goal_async(goal, feedback_callback=feedback_callback, goal_uuid=goal_id)
             future.add_done_callback(self._notify)
             self._wait(lambda: key in self._known or future.done(), timeout)
+            if future.done() and future.result() is not None and future.result().accepted:
+                return SendOutcome(True, 'accepted', attempt, future.result())
             if key in self._known:
                 if not future.done():
                     future.cancel()  # forget the request whose response went missing
-                return SendOutcome(True, 'accepted (seen on the status topic)', attempt)
+                return SendOutcome(True, 'accepted (seen on the status topic)', attempt, self._handle(goal_id))
             if not future.done():
                 future.cancel()
                 continue
-            if future.result().accepted:
-                return SendOutcome(True, 'accepted', attempt)
             if attempt == 1:
                 return SendOutcome(False, f'{self.name} refused the goal', attempt)
             # A resent UUID that the server may hold already: its status decides.
             if self._wait(lambda: key in self._known, timeout):
-                return SendOutcome(True, 'accepted (seen on the status topic after a resend)', attempt)
+                return SendOutcome(True, 'accepted (seen on the status topic after a resend)', attempt,
+                                   self._handle(goal_id))
             return SendOutcome(False, f'{self.name} refused the goal', attempt)
         return SendOutcome(False, f'{self.name} did not answer {attempts} goal requests within {timeout:.1f} s each',
                            attempts)
 
+
+    def _handle(self, goal_id: UUID) -> ClientGoalHandle:
+        """A handle of an accepted goal whose goal response went missing (for its result and cancel)."""
+        response = self._action_type.Impl.SendGoalService.Response(accepted=True)
+        return ClientGoalHandle(self.client, goal_id, response)
+
+    def wait_result(self, handle: ClientGoalHandle, timeout: float, cancel: Callable[[], bool],
+                    stop: Callable[[], bool]) -> tuple[Any | None, str]:
+        """Wait for the result of an accepted goal (blocking), canceling it once ``cancel()`` says so.
+
+        Args:
+            handle: The goal (:attr:`SendOutcome.handle`).
+            timeout: Seconds the server may be missing from the graph before the wait fails, and
+                seconds after the status topic shows the goal ended before its result is asked again.
+            cancel: Polled; once true, a cancel request is sent for the goal (once).
+            stop: Polled; once true, the wait ends without a result.
+
+        Returns:
+            ``(response, '')`` with the GetResult response (``status`` and ``result``), or
+            ``(None, reason)``.
+        """
+        key = bytes(handle.goal_id.uuid)
+        future = handle.get_result_async()
+        future.add_done_callback(self._notify)
+        canceled, missing_since, ended_since = False, None, None
+        while not future.done():
+            if stop():
+                return None, 'the wait for the result was stopped'
+            if cancel() and not canceled:
+                handle.cancel_goal_async().add_done_callback(self._notify)
+                canceled = True
+            now = time.monotonic()
+            missing_since = None if self.client.server_is_ready() else (missing_since or now)
+            if missing_since is not None and now - missing_since > timeout:
+                return None, f'{self.name} went away before the goal ended'
+            ended_since = (ended_since or now) if self._states.get(key) in _TERMINAL else None
+            if ended_since is not None and now - ended_since > timeout:
+                future = handle.get_result_async()  # the answer went missing: ask again
+                future.add_done_callback(self._notify)
+                ended_since = now
+            self._wait(future.done, 0.1)
+        return future.result(), ''

@@ -8,6 +8,7 @@ import uuid
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action.client import ClientGoalHandle
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
@@ -16,7 +17,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from visualization_msgs.msg import MarkerArray
 
 from rcerrt_msgs.action import ComputePlan as ComputePlanAction, ExecutePlan
-from rcerrt_msgs.msg import ReactivePlan
+from rcerrt_msgs.msg import ExecutionResult, ReactivePlan
 from rcerrt_msgs.srv import ComputePlan
 
 from rcerrt_ros.nodes import WORLD_FRAME, spin_node
@@ -57,6 +58,10 @@ PLAN_ACTION = '/rcerrt/compute_plan'
 #: the action's, so that ``ros2 service list`` and ``ros2 action list`` show two things, not one.
 PLAN_SERVICE = '/rcerrt/make_plan'
 
+#: ExecutePlan result constants by value, for messages.
+_EXECUTION_ERRORS = {getattr(ExecutePlan.Result, name): name for name in dir(ExecutePlan.Result)
+                     if name.isupper() and isinstance(getattr(ExecutePlan.Result, name), int)}
+
 _BUSY_MESSAGE = 'another planning request is running; nothing was queued: retry when it has finished'
 
 
@@ -66,7 +71,13 @@ class PlannerNode(Node):
     Interfaces:
         * service ``/rcerrt/make_plan`` (rcerrt_msgs/srv/ComputePlan)
         * action ``/rcerrt/compute_plan`` (rcerrt_msgs/action/ComputePlan): feedback while planning,
-          cancellable
+          cancellable. With ``execute`` the goal goes on until the execution has ended: its
+          feedback then shows the execution's progress (phase ``executing``, current node, the
+          executor's status), its result carries the executor's result in ``execution``, and it
+          succeeds only when the execution did (else ``EXECUTION_FAILED``); a cancel cancels the
+          execution. The planning lock is released once the executor has the plan, so other
+          requests (the executor's replans too) plan meanwhile. The service answers once the
+          executor has accepted the plan.
         * publishes ``/rcerrt/plan`` (rcerrt_msgs/msg/ReactivePlan, latched)
         * publishes ``/rcerrt/markers`` (visualization_msgs/MarkerArray, latched): the world, the
           goal and the latest plan (see :mod:`rcerrt_ros.nodes.markers`)
@@ -209,22 +220,57 @@ class PlannerNode(Node):
             self._marker_publisher.publish(marker_array(resolved.scenario, plan, tree, frame_id, stamp))
             self.get_logger().info(f'plan found in {response.planning_time:.2f} s: {len(response.plan.nodes)} nodes, '
                                    f'{planner.statistics.branch_points} branch points')
-            if request.execute:
-                self._send_to_executor(response)
         else:
             self.get_logger().warning(f'planning ended with {status.name}: {response.error_msg}')
         return response
 
-    def _send_to_executor(self, response) -> None:
-        """Send the plan to the executor's ExecutePlan action; record a failure in the response."""
+    def _send_to_executor(self, response, feedback_callback=None) -> ClientGoalHandle | None:
+        """Send the plan to the executor's ExecutePlan action; record a failure in the response.
+
+        Returns:
+            The accepted execution goal, or None.
+        """
         outcome = self._execute_goals.send(ExecutePlan.Goal(plan=response.plan),
-                                      timeout=self.get_parameter('execute_timeout').value)
+                                           timeout=self.get_parameter('execute_timeout').value,
+                                           feedback_callback=feedback_callback)
         if not outcome.accepted:
             response.error_code = ComputePlan.Response.EXECUTION_FAILED
             response.error_msg = f'the plan was found but not executed: {outcome.detail}'
             self.get_logger().warning(response.error_msg)
-            return
+            return None
         self.get_logger().info(f'plan sent to the executor: {outcome.detail} after {outcome.attempts} goal request(s)')
+        return outcome.handle
+
+    def _await_execution(self, goal_handle, execution: ClientGoalHandle, result) -> None:
+        """Wait for the execution of an action goal's plan (not holding the planning lock); fill ``result``.
+
+        A cancel of the goal cancels the execution. The execution's result goes to
+        ``result.execution``; one that did not succeed makes ``EXECUTION_FAILED`` (``CANCELED``
+        when the goal's cancel stopped it).
+        """
+        response, reason = self._execute_goals.wait_result(
+            execution, timeout=float(self.get_parameter('execute_timeout').value),
+            cancel=lambda: goal_handle.is_cancel_requested, stop=self._shutting_down.is_set)
+        if response is None:
+            result.error_code = ComputePlan.Response.EXECUTION_FAILED
+            result.error_msg = f'the plan was sent to the executor, but its outcome is unknown: {reason}'
+            self.get_logger().warning(result.error_msg)
+            return
+        outcome = response.result
+        result.execution = ExecutionResult(success=outcome.success, error_code=outcome.error_code,
+                                           error_msg=outcome.error_msg, visited_nodes=outcome.visited_nodes,
+                                           branches_taken=outcome.branches_taken)
+        if outcome.success:
+            self.get_logger().info(f'execution succeeded (visited {list(outcome.visited_nodes)})')
+            return
+        name = _EXECUTION_ERRORS.get(outcome.error_code, str(outcome.error_code))
+        if outcome.error_code == ExecutePlan.Result.CANCELED and goal_handle.is_cancel_requested:
+            result.error_code = ComputePlan.Response.CANCELED
+            result.error_msg = 'the execution was canceled'
+        else:
+            result.error_code = ComputePlan.Response.EXECUTION_FAILED
+            result.error_msg = f'the plan was found, but its execution failed: {name}: {outcome.error_msg}'
+        self.get_logger().warning(result.error_msg)
 
     def _on_service(self, request: ComputePlan.Request, response: ComputePlan.Response) -> ComputePlan.Response:
         if not self._busy.acquire(blocking=False):
@@ -233,7 +279,10 @@ class PlannerNode(Node):
             return response
         key = uuid.uuid4().bytes
         try:
-            return self._plan(request, response, self._termination(key))
+            self._plan(request, response, self._termination(key))
+            if request.execute and response.error_code == ComputePlan.Response.NONE:
+                self._send_to_executor(response)
+            return response
         finally:
             self._cancels.pop(key, None)
             self._busy.release()
@@ -261,34 +310,56 @@ class PlannerNode(Node):
             goal_handle.abort()
             return result
         key = bytes(goal_handle.goal_id.uuid)
+        started = time.monotonic()
+        execution = None
         try:
             termination = self._termination(key)
             if goal_handle.is_cancel_requested:  # canceled before it started
                 termination.cancel.set()
 
             def progress(iterations: int, tree_nodes: int, elapsed: float) -> None:
-                if self._shutting_down.is_set():
-                    return
-                goal_handle.publish_feedback(ComputePlanAction.Feedback(iterations=iterations, tree_nodes=tree_nodes,
-                                                                        elapsed=elapsed))
+                if not self._shutting_down.is_set():
+                    goal_handle.publish_feedback(ComputePlanAction.Feedback(
+                        phase=ComputePlanAction.Feedback.PLANNING, iterations=iterations, tree_nodes=tree_nodes,
+                        elapsed=elapsed))
 
             termination.progress = progress
             self._plan(goal_handle.request, result, termination)
-            if self._shutting_down.is_set():
-                self._end_at_shutdown(goal_handle)
-                return result
-            if result.error_code == ComputePlan.Response.CANCELED:
-                self._wait_for_canceling(goal_handle)
-            if result.error_code == ComputePlan.Response.CANCELED and goal_handle.is_cancel_requested:
-                goal_handle.canceled()
-            elif result.error_code == ComputePlan.Response.NONE:
-                goal_handle.succeed()
-            else:
-                goal_handle.abort()
-            return result
+            if goal_handle.request.execute and result.error_code == ComputePlan.Response.NONE:
+                execution = self._send_to_executor(result, self._execution_feedback(goal_handle, result, started))
         finally:
             self._cancels.pop(key, None)
-            self._busy.release()
+            self._busy.release()  # other requests (the executor's replans too) plan while this one executes
+        if execution is not None:
+            self._await_execution(goal_handle, execution, result)
+        self._end_goal(goal_handle, result)
+        return result
+
+    def _execution_feedback(self, goal_handle, result, started: float):
+        """The ExecutePlan feedback callback that forwards the execution's progress as this goal's feedback."""
+        def forward(message) -> None:
+            if self._shutting_down.is_set() or not goal_handle.is_active:
+                return
+            feedback = message.feedback
+            goal_handle.publish_feedback(ComputePlanAction.Feedback(
+                phase=ComputePlanAction.Feedback.EXECUTING, iterations=result.statistics.iterations,
+                tree_nodes=result.statistics.tree_nodes, elapsed=time.monotonic() - started,
+                current_node=feedback.current_node, status=feedback.status))
+        return forward
+
+    def _end_goal(self, goal_handle, result) -> None:
+        """Put the goal in its terminal state from ``result.error_code``."""
+        if self._shutting_down.is_set():
+            self._end_at_shutdown(goal_handle)
+            return
+        if result.error_code == ComputePlan.Response.CANCELED:
+            self._wait_for_canceling(goal_handle)
+        if result.error_code == ComputePlan.Response.CANCELED and goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        elif result.error_code == ComputePlan.Response.NONE:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
 
     def _end_at_shutdown(self, goal_handle) -> None:
         """Abort a goal whose planning the shutdown stopped; after a SIGINT nothing can be sent any more."""
