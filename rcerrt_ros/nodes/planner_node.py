@@ -100,7 +100,8 @@ class PlannerNode(Node):
         max_particles (int): largest particle count (sampled or explicit) a request may ask for.
         execute_action (str): name of the executor's ExecutePlan action (read at start-up).
         execute_timeout (float): [s] wait for the executor's action server, and for its answer to
-            each of up to three goal requests, when a request sets ``execute``.
+            each of up to three goal requests, when a request sets ``execute``; an executing action
+            goal also fails when the executor is gone from the graph this long.
         frame_id (str): frame of published plans and markers, default ``world`` (the fixed frame of
             gripper_sim and of the executor's markers, which draw a plan in its header's frame).
         publish_tree (bool): also draw the whole search tree in the markers.
@@ -296,7 +297,8 @@ class PlannerNode(Node):
         return termination
 
     def _on_cancel(self, goal_handle) -> CancelResponse:
-        """Accept every cancel request; that goal's planning stops before its next simulation sub-step."""
+        """Accept every cancel request: that goal's planning stops before its next simulation sub-step, and
+        its execution (with ``execute``) is canceled."""
         cancel = self._cancels.get(bytes(goal_handle.goal_id.uuid))
         if cancel is not None:
             cancel.set()
