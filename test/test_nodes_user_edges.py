@@ -2,8 +2,10 @@
 
 A bad start-up override ends a node with one FATAL line and exit code 1 (no traceback), and
 SIGINT (Ctrl-C on a launch) ends it with exit code 0 and no traceback or "never retrieved"
-message, idle and while planning. gripper_sim refuses a start pose outside the world or in collision, and a reset or teleport
-while an execution commands the gripper.
+message, idle and while planning. gripper_sim refuses a start pose outside the world or in
+collision, and a reset or teleport while an execution commands the gripper; it publishes TF
+where tf2_msgs is installed. The launch and config defaults show a whole execution within about
+a minute.
 """
 
 from __future__ import annotations

@@ -306,7 +306,8 @@ def test_both_time_budget_parameters_have_one_range(node, planner):
 
 
 @pytest.mark.parametrize('parameter, reason', [
-    ('scenario:=/nowhere/missing.yaml', "scenario: unknown scenario '/nowhere/missing.yaml' (known: corner, grasp, slot)"),
+    ('scenario:=/nowhere/missing.yaml',
+     "scenario: unknown scenario '/nowhere/missing.yaml' (known: corner, grasp, slot)"),
     ('planner:=rrt', "planner: unknown planner 'rrt'"),
 ])
 def test_a_bad_parameter_at_start_up_ends_the_node_with_the_reason(start_node, parameter, reason):
