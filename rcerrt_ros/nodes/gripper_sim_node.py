@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
@@ -20,17 +20,29 @@ from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
 from rcerrt_ros.nodes import WORLD_FRAME, spin_node
+from rcerrt_ros.nodes.frames import gripper_transform, sensor_transforms, transform_message
 from rcerrt_ros.nodes.markers import gripper_markers
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 from rcerrt_ros.sim.gripper_world import GripperWorld, Wrench
 from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, PRESETS, parse_physics
+
+try:  # part of every ROS install; absent where only the PyPI wheels are installed
+    from tf2_msgs.msg import TFMessage
+except ImportError:
+    TFMessage = None
+
+#: QoS of ``/tf_static``: latched (transient local, depth 1), as tf2_ros's static broadcaster.
+TF_STATIC_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                           reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: QoS of ``/tf``: reliable, depth 100, as tf2_ros's broadcaster.
+TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 
 #: The fixed physics step [s] (1 kHz).
 PHYSICS_DT = 1e-3
@@ -54,6 +66,31 @@ def _time_msg(seconds: float) -> TimeMsg:
 
 def _range(low: float, high: float) -> list[FloatingPointRange]:
     return [FloatingPointRange(from_value=low, to_value=high)]
+
+
+def start_pose_problem(pose: Sequence[float], bounds_min: Sequence[float], bounds_max: Sequence[float],
+                       collides: Callable[[Sequence[float]], bool]) -> str:
+    """Why ``pose`` cannot be a start pose of the gripper, or an empty string when it can.
+
+    The rules of a ComputePlan start: three finite numbers, the gripper frame's position inside the
+    world's bounds, and no penetration of the world.
+
+    Args:
+        pose: ``[x, y, theta]`` [m, m, rad].
+        bounds_min: Lower ``(x, y)`` corner of the world.
+        bounds_max: Upper ``(x, y)`` corner of the world.
+        collides: Whether the gripper at a pose penetrates the world.
+    """
+    values = list(pose)
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        return f'expected 3 finite numbers [x, y, theta], got {values}'
+    for index, axis in enumerate('xy'):
+        if not bounds_min[index] <= values[index] <= bounds_max[index]:
+            return (f'{values} lies outside the world: {axis} = {values[index]} is not in '
+                    f'{bounds_min[index]}..{bounds_max[index]}')
+    if collides(values):
+        return f'{values} is in collision with the world'
+    return ''
 
 
 class GripperSimNode(Node):
@@ -83,11 +120,21 @@ class GripperSimNode(Node):
           the force of its latest wrench message): grey unloaded, yellow at half
           ``pad_force_full_scale``, red at it and above (see :mod:`rcerrt_ros.nodes.markers`).
         * publishes ``/clock`` (rosgraph_msgs/Clock) when ``publish_clock`` is true.
+        * publishes ``/tf`` (``world -> gripper``, the true pose, with every ground-truth message)
+          and ``/tf_static`` (``gripper -> <sensor>``, the pad centroids, latched), so that RViz
+          places the wrenches and contact events stamped in the sensor frames
+          (:mod:`rcerrt_ros.nodes.frames`). Only where ``tf2_msgs`` is installed (any ROS
+          install; the PyPI-wheel route lacks it): without it the node says so once at start-up
+          (info) and publishes neither.
         * service ``/gripper/reset`` (std_srvs/Trigger): starts a new trial: teleports the
           gripper to ``start_pose`` if set, else to the next draw from the scenario's start
           belief (the draws come from one generator seeded with ``seed``, so successive resets
           give successive, reproducible draws); zero velocity and command. The response message
-          names the pose.
+          names the pose. Refused (``success`` false, the reason in ``message``) while an
+          execution runs, that is while twists arrive on ``/gripper/cmd_vel``: within
+          ``command_timeout`` [s, simulated] of the latest one. The simulator refuses rather than
+          the executor aborting because only the simulator sees the teleport, and a refusal
+          leaves the running goal and the gripper alone.
 
     Time: message stamps come from the node clock (ROS time, or ``/clock`` of another source
     under ``use_sim_time``). With ``publish_clock`` the node is itself the time source: it
@@ -101,8 +148,10 @@ class GripperSimNode(Node):
         seed (int): seed of the start draws and (through a spawned stream) of the sensor noise;
             read-only.
         start_pose (double[]): explicit start ``[x, y, theta]`` [m, m, rad] in ``world``; empty =
-            draw from the belief. Setting it at run time validates it (finite, collision-free) and
-            teleports the gripper there at once.
+            draw from the belief. Checked at start-up and when set (:func:`start_pose_problem`:
+            finite, the position inside the world's bounds, collision-free; a bad value at
+            start-up ends the node with the reason). Setting it at run time teleports the
+            gripper there at once; refused, like ``/gripper/reset``, while an execution runs.
         real_time_factor (float): simulated seconds per wall-clock second, in [0.01, 50];
             settable at run time.
         command_timeout (float): the command is zeroed when no twist arrived for longer than
@@ -240,12 +289,25 @@ class GripperSimNode(Node):
         if not self._publish_clock and self._real_time_factor != 1.0:
             self.get_logger().warning(f'real_time_factor {self._real_time_factor} without publish_clock: '
                                       'nodes timing in wall-clock time see scaled motion')
+        self._tf_publisher = self._start_tf()
         self._publish_ground_truth(self._stamp())
         self.get_logger().info(
             f'gripper_sim ready: scenario {scenario.name!r}, start {self._format_pose(pose)}, '
             f'physics {physics.spec}, real_time_factor {self._real_time_factor}, '
             f'wrenches every {self._wrench_every} ms'
             f'{", publishing /clock" if self._publish_clock else ""}')
+
+    def _start_tf(self):
+        """Publish the sensor frames on /tf_static and return the /tf publisher (None without tf2_msgs)."""
+        if TFMessage is None:
+            self.get_logger().info('tf2_msgs is not installed: /tf and /tf_static are not published (any ROS '
+                                   'install has it)')
+            return None
+        self._tf_static_publisher = self.create_publisher(TFMessage, '/tf_static', TF_STATIC_QOS)
+        stamp = self._stamp()
+        self._tf_static_publisher.publish(TFMessage(transforms=[
+            transform_message(transform, stamp) for transform in sensor_transforms(self._scenario.gripper)]))
+        return self.create_publisher(TFMessage, '/tf', TF_QOS)
 
     # ------------------------------------------------------------------ helpers
     @staticmethod
@@ -278,14 +340,32 @@ class GripperSimNode(Node):
         if pose is None:
             result = self._world.sample_start(self._rng)
         else:
-            if len(pose) != 3:
-                raise ProblemError('start_pose', f'expected [x, y, theta], got {list(pose)}', 'INVALID_START')
+            problem = self._start_pose_problem(pose)
+            if problem:
+                raise ProblemError('start_pose', problem, 'INVALID_START')
             self._world.reset(pose)
             result = self._world.pose()
         self._command_active = False
         self._last_command_time = -math.inf
         self._last_command_wall = -math.inf
         return np.asarray(result, dtype=float)
+
+    def _start_pose_problem(self, pose: Sequence[float]) -> str:
+        """Why ``pose`` cannot be a start in this scenario (see :func:`start_pose_problem`), or ''."""
+        world = self._scenario.world
+        return start_pose_problem(pose, world.bounds_min, world.bounds_max, self._world.collides)
+
+    def _commanded(self) -> str:
+        """Why the gripper must not be teleported now, or '' (call with the lock held).
+
+        A twist (zero ones too: an executor sends them while it settles or waits for a replan)
+        arrived within the last ``command_timeout`` of simulated time: an execution is running.
+        """
+        since = self._sim_seconds() - self._last_command_time
+        if since > self._command_timeout:
+            return ''
+        return (f'a twist came on /gripper/cmd_vel {since:.3f} s ago (command_timeout {self._command_timeout:g} s): '
+                'an execution is commanding the gripper; cancel it, or wait until it has ended')
 
     # ------------------------------------------------------------------ callbacks
     def _on_twist(self, message: Twist) -> None:
@@ -313,6 +393,12 @@ class GripperSimNode(Node):
     def _reset_trial(self, response: Trigger.Response) -> Trigger.Response:
         start = self._start_pose()
         with self._lock:
+            busy = self._commanded()
+            if busy:
+                response.success = False
+                response.message = f'reset refused: {busy}'
+                self.get_logger().warning(response.message)
+                return response
             try:
                 pose = self._reset(start)
             except RcerrtError as error:
@@ -332,13 +418,10 @@ class GripperSimNode(Node):
         for parameter in parameters:
             if parameter.name == 'start_pose' and parameter.value:
                 values = list(parameter.value)
-                if len(values) != 3 or not all(math.isfinite(v) for v in values):
-                    return SetParametersResult(successful=False,
-                                               reason=f'start_pose: expected 3 finite numbers, got {values}')
                 with self._lock:
-                    if self._world.collides(values):
-                        return SetParametersResult(successful=False,
-                                                   reason=f'start_pose: {values} is in collision with the world')
+                    problem = self._start_pose_problem(values) or self._commanded()
+                    if problem:
+                        return SetParametersResult(successful=False, reason=f'start_pose: {problem}')
                     self._reset(values)
                 self.get_logger().info(f'teleported to start_pose {self._format_pose(values)}')
             elif parameter.name == 'real_time_factor':
@@ -451,6 +534,9 @@ class GripperSimNode(Node):
         message.pose.orientation.z = math.sin(theta / 2.0)
         message.pose.orientation.w = math.cos(theta / 2.0)
         self._truth_publisher.publish(message)
+        if self._tf_publisher is not None:
+            self._tf_publisher.publish(TFMessage(transforms=[
+                transform_message(gripper_transform((x, y, theta), WORLD_FRAME), stamp)]))
 
 
 def main(args: list[str] | None = None) -> None:

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import threading
 import time
+import uuid
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action.client import ClientGoalHandle
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
@@ -15,7 +17,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from visualization_msgs.msg import MarkerArray
 
 from rcerrt_msgs.action import ComputePlan as ComputePlanAction, ExecutePlan
-from rcerrt_msgs.msg import ReactivePlan
+from rcerrt_msgs.msg import ExecutionResult, ReactivePlan
 from rcerrt_msgs.srv import ComputePlan
 
 from rcerrt_ros.nodes import WORLD_FRAME, spin_node
@@ -35,6 +37,10 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, relia
 
 #: Largest value of the ``max_particles`` parameter.
 PARTICLE_LIMIT = 10 * MAX_PARTICLES
+#: The one range [s] of both time-budget parameters, ``time_budget`` (the default) and
+#: ``max_time_budget`` (the largest a request may ask for): a default the descriptor allows is then
+#: refused only by the check that it does not exceed ``max_time_budget``, which names both.
+TIME_BUDGET_RANGE = FloatingPointRange(from_value=0.01, to_value=3600.0)
 
 _STATUS_CODES = {
     PlannerStatus.EXACT_SOLUTION: ComputePlan.Response.NONE,
@@ -44,6 +50,18 @@ _STATUS_CODES = {
     PlannerStatus.CANCELED: ComputePlan.Response.CANCELED,
 }
 
+#: The planner's action: what nav2's planner server offers as ``compute_path_to_pose``, a long
+#: request with feedback and cancel, and with ``execute`` the execution's outcome too.
+PLAN_ACTION = '/rcerrt/compute_plan'
+#: The planner's service, for a plan in one call (``ros2 service call``, the executor's replans);
+#: named as ROS 1 move_base's ``make_plan``, which also plans without executing. Another name than
+#: the action's, so that ``ros2 service list`` and ``ros2 action list`` show two things, not one.
+PLAN_SERVICE = '/rcerrt/make_plan'
+
+#: ExecutePlan result constants by value, for messages.
+_EXECUTION_ERRORS = {getattr(ExecutePlan.Result, name): name for name in dir(ExecutePlan.Result)
+                     if name.isupper() and isinstance(getattr(ExecutePlan.Result, name), int)}
+
 _BUSY_MESSAGE = 'another planning request is running; nothing was queued: retry when it has finished'
 
 
@@ -51,9 +69,15 @@ class PlannerNode(Node):
     """Plans reactive (or CERRT) plans on request.
 
     Interfaces:
-        * service ``/rcerrt/compute_plan`` (rcerrt_msgs/srv/ComputePlan)
+        * service ``/rcerrt/make_plan`` (rcerrt_msgs/srv/ComputePlan)
         * action ``/rcerrt/compute_plan`` (rcerrt_msgs/action/ComputePlan): feedback while planning,
-          cancellable
+          cancellable. With ``execute`` the goal goes on until the execution has ended: its
+          feedback then shows the execution's progress (phase ``executing``, current node, the
+          executor's status), its result carries the executor's result in ``execution``, and it
+          succeeds only when the execution did (else ``EXECUTION_FAILED``); a cancel cancels the
+          execution. The planning lock is released once the executor has the plan, so other
+          requests (the executor's replans too) plan meanwhile. The service answers once the
+          executor has accepted the plan.
         * publishes ``/rcerrt/plan`` (rcerrt_msgs/msg/ReactivePlan, latched)
         * publishes ``/rcerrt/markers`` (visualization_msgs/MarkerArray, latched): the world, the
           goal and the latest plan (see :mod:`rcerrt_ros.nodes.markers`)
@@ -68,14 +92,16 @@ class PlannerNode(Node):
     Parameters (all settable at run time; a value that fails the checks is refused with the reason):
         scenario (str): default scenario (shipped name or YAML path), default ``grasp``.
         planner (str): default planner, ``rcerrt`` or ``cerrt``.
-        time_budget (float): default planning time [s].
+        time_budget (float): default planning time [s], in [0.01, 3600] and at most ``max_time_budget``.
         seed (int): default random seed.
         particle_count (int): default particle count; 0 = the scenario's.
-        max_time_budget (float): largest time budget a request may ask for [s].
+        max_time_budget (float): largest time budget a request may ask for [s], in [0.01, 3600]
+            (:data:`TIME_BUDGET_RANGE`, the range of ``time_budget`` too).
         max_particles (int): largest particle count (sampled or explicit) a request may ask for.
         execute_action (str): name of the executor's ExecutePlan action (read at start-up).
         execute_timeout (float): [s] wait for the executor's action server, and for its answer to
-            each of up to three goal requests, when a request sets ``execute``.
+            each of up to three goal requests, when a request sets ``execute``; an executing action
+            goal also fails when the executor is gone from the graph this long.
         frame_id (str): frame of published plans and markers, default ``world`` (the fixed frame of
             gripper_sim and of the executor's markers, which draw a plan in its header's frame).
         publish_tree (bool): also draw the whole search tree in the markers.
@@ -90,16 +116,15 @@ class PlannerNode(Node):
             description='default scenario: a shipped name (grasp, corner, slot) or a YAML path'))
         self.declare_parameter('planner', 'rcerrt', ParameterDescriptor(description='default planner: rcerrt or cerrt'))
         self.declare_parameter('time_budget', 60.0, ParameterDescriptor(
-            description='default planning time [s]',
-            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=3600.0)]))
+            description='default planning time [s], at most max_time_budget',
+            floating_point_range=[TIME_BUDGET_RANGE]))
         self.declare_parameter('seed', 1, ParameterDescriptor(
             description='default random seed', integer_range=[IntegerRange(from_value=0, to_value=2 ** 62)]))
         self.declare_parameter('particle_count', 0, ParameterDescriptor(
             description='default particle count; 0 = the scenario\'s',
             integer_range=[IntegerRange(from_value=0, to_value=PARTICLE_LIMIT)]))
         self.declare_parameter('max_time_budget', 600.0, ParameterDescriptor(
-            description='largest time budget a request may ask for [s]',
-            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=86400.0)]))
+            description='largest time budget a request may ask for [s]', floating_point_range=[TIME_BUDGET_RANGE]))
         self.declare_parameter('max_particles', MAX_PARTICLES, ParameterDescriptor(
             description='largest particle count (sampled or explicit) a request may ask for',
             integer_range=[IntegerRange(from_value=1, to_value=PARTICLE_LIMIT)]))
@@ -122,12 +147,13 @@ class PlannerNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._busy = threading.Lock()
         self._cancels: dict[bytes, threading.Event] = {}
+        self._shutting_down = threading.Event()
         callbacks = ReentrantCallbackGroup()
         self._plan_publisher = self.create_publisher(ReactivePlan, '/rcerrt/plan', LATCHED)
         self._marker_publisher = self.create_publisher(MarkerArray, '/rcerrt/markers', LATCHED)
-        self._service = self.create_service(ComputePlan, '/rcerrt/compute_plan', self._on_service,
+        self._service = self.create_service(ComputePlan, PLAN_SERVICE, self._on_service,
                                             callback_group=callbacks)
-        self._action = ActionServer(self, ComputePlanAction, '/rcerrt/compute_plan', execute_callback=self._on_goal,
+        self._action = ActionServer(self, ComputePlanAction, PLAN_ACTION, execute_callback=self._on_goal,
                                     goal_callback=lambda _goal: GoalResponse.ACCEPT,
                                     cancel_callback=self._on_cancel, callback_group=callbacks)
         self._execute_goals = GoalSender(self, ExecutePlan, self.get_parameter('execute_action').value,
@@ -195,35 +221,84 @@ class PlannerNode(Node):
             self._marker_publisher.publish(marker_array(resolved.scenario, plan, tree, frame_id, stamp))
             self.get_logger().info(f'plan found in {response.planning_time:.2f} s: {len(response.plan.nodes)} nodes, '
                                    f'{planner.statistics.branch_points} branch points')
-            if request.execute:
-                self._send_to_executor(response)
         else:
             self.get_logger().warning(f'planning ended with {status.name}: {response.error_msg}')
         return response
 
-    def _send_to_executor(self, response) -> None:
-        """Send the plan to the executor's ExecutePlan action; record a failure in the response."""
+    def _send_to_executor(self, response, feedback_callback=None) -> ClientGoalHandle | None:
+        """Send the plan to the executor's ExecutePlan action; record a failure in the response.
+
+        Returns:
+            The accepted execution goal, or None.
+        """
         outcome = self._execute_goals.send(ExecutePlan.Goal(plan=response.plan),
-                                      timeout=self.get_parameter('execute_timeout').value)
+                                           timeout=self.get_parameter('execute_timeout').value,
+                                           feedback_callback=feedback_callback)
         if not outcome.accepted:
             response.error_code = ComputePlan.Response.EXECUTION_FAILED
             response.error_msg = f'the plan was found but not executed: {outcome.detail}'
             self.get_logger().warning(response.error_msg)
-            return
+            return None
         self.get_logger().info(f'plan sent to the executor: {outcome.detail} after {outcome.attempts} goal request(s)')
+        return outcome.handle
+
+    def _await_execution(self, goal_handle, execution: ClientGoalHandle, result) -> None:
+        """Wait for the execution of an action goal's plan (not holding the planning lock); fill ``result``.
+
+        A cancel of the goal cancels the execution. The execution's result goes to
+        ``result.execution``; one that did not succeed makes ``EXECUTION_FAILED`` (``CANCELED``
+        when the goal's cancel stopped it).
+        """
+        response, reason = self._execute_goals.wait_result(
+            execution, timeout=float(self.get_parameter('execute_timeout').value),
+            cancel=lambda: goal_handle.is_cancel_requested, stop=self._shutting_down.is_set)
+        if response is None:
+            result.error_code = ComputePlan.Response.EXECUTION_FAILED
+            result.error_msg = f'the plan was sent to the executor, but its outcome is unknown: {reason}'
+            self.get_logger().warning(result.error_msg)
+            return
+        outcome = response.result
+        result.execution = ExecutionResult(success=outcome.success, error_code=outcome.error_code,
+                                           error_msg=outcome.error_msg, visited_nodes=outcome.visited_nodes,
+                                           branches_taken=outcome.branches_taken)
+        if outcome.success:
+            self.get_logger().info(f'execution succeeded (visited {list(outcome.visited_nodes)})')
+            return
+        name = _EXECUTION_ERRORS.get(outcome.error_code, str(outcome.error_code))
+        if outcome.error_code == ExecutePlan.Result.CANCELED and goal_handle.is_cancel_requested:
+            result.error_code = ComputePlan.Response.CANCELED
+            result.error_msg = 'the execution was canceled'
+        else:
+            result.error_code = ComputePlan.Response.EXECUTION_FAILED
+            result.error_msg = f'the plan was found, but its execution failed: {name}: {outcome.error_msg}'
+        self.get_logger().warning(result.error_msg)
 
     def _on_service(self, request: ComputePlan.Request, response: ComputePlan.Response) -> ComputePlan.Response:
         if not self._busy.acquire(blocking=False):
             response.error_code = ComputePlan.Response.BUSY
             response.error_msg = _BUSY_MESSAGE
             return response
+        key = uuid.uuid4().bytes
         try:
-            return self._plan(request, response, Termination())
+            self._plan(request, response, self._termination(key))
+            if request.execute and response.error_code == ComputePlan.Response.NONE:
+                self._send_to_executor(response)
+            return response
         finally:
+            self._cancels.pop(key, None)
             self._busy.release()
 
+    def _termination(self, key: bytes) -> Termination:
+        """The termination of a new request, canceled by ``_cancels[key]`` (and at once when shutting down)."""
+        termination = Termination()
+        self._cancels[key] = termination.cancel
+        if self._shutting_down.is_set():
+            termination.cancel.set()
+        return termination
+
     def _on_cancel(self, goal_handle) -> CancelResponse:
-        """Accept every cancel request; that goal's planning stops before its next simulation sub-step."""
+        """Accept every cancel request: that goal's planning stops before its next simulation sub-step, and
+        its execution (with ``execute``) is canceled."""
         cancel = self._cancels.get(bytes(goal_handle.goal_id.uuid))
         if cancel is not None:
             cancel.set()
@@ -237,30 +312,70 @@ class PlannerNode(Node):
             goal_handle.abort()
             return result
         key = bytes(goal_handle.goal_id.uuid)
+        started = time.monotonic()
+        execution = None
         try:
-            termination = Termination()
-            self._cancels[key] = termination.cancel
+            termination = self._termination(key)
             if goal_handle.is_cancel_requested:  # canceled before it started
                 termination.cancel.set()
 
             def progress(iterations: int, tree_nodes: int, elapsed: float) -> None:
-                goal_handle.publish_feedback(ComputePlanAction.Feedback(iterations=iterations, tree_nodes=tree_nodes,
-                                                                        elapsed=elapsed))
+                if not self._shutting_down.is_set():
+                    goal_handle.publish_feedback(ComputePlanAction.Feedback(
+                        phase=ComputePlanAction.Feedback.PLANNING, iterations=iterations, tree_nodes=tree_nodes,
+                        elapsed=elapsed))
 
             termination.progress = progress
             self._plan(goal_handle.request, result, termination)
-            if result.error_code == ComputePlan.Response.CANCELED:
-                self._wait_for_canceling(goal_handle)
-            if result.error_code == ComputePlan.Response.CANCELED and goal_handle.is_cancel_requested:
-                goal_handle.canceled()
-            elif result.error_code == ComputePlan.Response.NONE:
-                goal_handle.succeed()
-            else:
-                goal_handle.abort()
-            return result
+            if goal_handle.request.execute and result.error_code == ComputePlan.Response.NONE:
+                execution = self._send_to_executor(result, self._execution_feedback(goal_handle, result, started))
         finally:
             self._cancels.pop(key, None)
-            self._busy.release()
+            self._busy.release()  # other requests (the executor's replans too) plan while this one executes
+        if execution is not None:
+            self._await_execution(goal_handle, execution, result)
+        self._end_goal(goal_handle, result)
+        return result
+
+    def _execution_feedback(self, goal_handle, result, started: float):
+        """The ExecutePlan feedback callback that forwards the execution's progress as this goal's feedback."""
+        def forward(message) -> None:
+            if self._shutting_down.is_set() or not goal_handle.is_active:
+                return
+            feedback = message.feedback
+            goal_handle.publish_feedback(ComputePlanAction.Feedback(
+                phase=ComputePlanAction.Feedback.EXECUTING, iterations=result.statistics.iterations,
+                tree_nodes=result.statistics.tree_nodes, elapsed=time.monotonic() - started,
+                current_node=feedback.current_node, status=feedback.status))
+        return forward
+
+    def _end_goal(self, goal_handle, result) -> None:
+        """Put the goal in its terminal state from ``result.error_code``."""
+        if self._shutting_down.is_set():
+            self._end_at_shutdown(goal_handle)
+            return
+        if result.error_code == ComputePlan.Response.CANCELED:
+            self._wait_for_canceling(goal_handle)
+        if result.error_code == ComputePlan.Response.CANCELED and goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        elif result.error_code == ComputePlan.Response.NONE:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+
+    def _end_at_shutdown(self, goal_handle) -> None:
+        """Abort a goal whose planning the shutdown stopped; after a SIGINT nothing can be sent any more."""
+        try:
+            goal_handle.abort()
+        except Exception:  # noqa: BLE001 - the context is gone: the client learns from the server vanishing
+            if self.context.ok():
+                raise
+
+    def cancel_work(self) -> None:
+        """Stop every planning request at its next simulation sub-step (the node is shutting down)."""
+        for cancel in list(self._cancels.values()):
+            cancel.set()
+        self._shutting_down.set()
 
     @staticmethod
     def _wait_for_canceling(goal_handle, timeout: float = 1.0) -> None:
