@@ -56,3 +56,7 @@ class PlanFormatError(RcerrtError):
 
 class ExecutionError(RcerrtError):
     """Executing a plan failed (no matching branch, stale sensors, ...)."""
+
+
+class CommanderError(RcerrtError):
+    """A planner or executor server did not appear or did not answer the commander."""

@@ -21,11 +21,13 @@ from __future__ import annotations
 
 import threading
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from action_msgs.msg import GoalStatusArray
 from rclpy.action import ActionClient
+from rclpy.action.client import ClientGoalHandle
 from rclpy.callback_groups import CallbackGroup
 from rclpy.node import Node
 from rclpy.qos import qos_profile_action_status_default
@@ -40,11 +42,16 @@ class SendOutcome:
         accepted: The server took the goal.
         detail: How that is known, or why not: for logs and error messages.
         attempts: Goal requests sent (1 unless responses went missing).
+        handle: The goal's handle when accepted (made here when only the status topic told the
+            acceptance), else None.
+        refused: The server answered and refused the goal (False when it was missing or silent).
     """
 
     accepted: bool
     detail: str
     attempts: int
+    handle: ClientGoalHandle | None = None
+    refused: bool = False
 
 
 class GoalSender:
@@ -56,20 +63,27 @@ class GoalSender:
         name: The action name, e.g. ``/executor/execute_plan``.
         callback_group: Group of the client and of the status subscription; :meth:`send` blocks,
             so call it from a callback of another group (or another thread) of a multi-threaded
-            executor.
+            executor, or pass ``wait``.
+        wait: ``wait(condition, timeout) -> bool`` that makes the node's callbacks run until
+            ``condition()`` holds or the timeout passes (e.g. by spinning the node on the calling
+            thread); default: waits for the callbacks of another thread.
     """
 
-    def __init__(self, node: Node, action_type: Any, name: str, callback_group: CallbackGroup) -> None:
+    def __init__(self, node: Node, action_type: Any, name: str, callback_group: CallbackGroup | None = None,
+                 wait: Callable[[Callable[[], bool], float], bool] | None = None) -> None:
         self.name = name
+        self.action_type = action_type
         self.client = ActionClient(node, action_type, name, callback_group=callback_group)
-        self._known: set[bytes] = set()
+        self.statuses: dict[bytes, int] = {}
         self._changed = threading.Condition()
+        self._spin_wait = wait
         self._status = node.create_subscription(GoalStatusArray, f'{name}/_action/status', self._on_status,
                                                 qos_profile_action_status_default, callback_group=callback_group)
 
     def _on_status(self, message: GoalStatusArray) -> None:
         with self._changed:
-            self._known.update(bytes(status.goal_info.goal_id.uuid) for status in message.status_list)
+            self.statuses.update((bytes(status.goal_info.goal_id.uuid), status.status)
+                                 for status in message.status_list)
             self._changed.notify_all()
 
     def _notify(self, _future: Any = None) -> None:
@@ -77,43 +91,55 @@ class GoalSender:
             self._changed.notify_all()
 
     def _wait(self, condition, timeout: float) -> bool:
+        if self._spin_wait is not None:
+            return bool(self._spin_wait(condition, timeout))
         with self._changed:
             return self._changed.wait_for(condition, timeout)
 
-    def send(self, goal: Any, timeout: float, attempts: int = 3) -> SendOutcome:
+    def _handle(self, goal_id: UUID) -> ClientGoalHandle:
+        """A handle of an accepted goal whose goal response went missing (for its result and cancel)."""
+        response = self.action_type.Impl.SendGoalService.Response(accepted=True)
+        return ClientGoalHandle(self.client, goal_id, response)
+
+    def send(self, goal: Any, timeout: float, attempts: int = 3,
+             feedback_callback: Callable[[Any], None] | None = None) -> SendOutcome:
         """Send ``goal`` and wait until it is known to be accepted or refused (blocking).
 
         Args:
             goal: The goal message.
             timeout: Seconds to wait for the server at first, and for an answer per attempt.
             attempts: Goal requests to send at most (the same UUID each time).
+            feedback_callback: Called with each feedback message of the goal.
 
         Returns:
             The outcome; ``accepted`` False also when the server is missing or never answers.
         """
-        if not self.client.wait_for_server(timeout_sec=timeout):
+        ready = (self._wait(self.client.server_is_ready, timeout) if self._spin_wait is not None
+                 else self.client.wait_for_server(timeout_sec=timeout))
+        if not ready:
             return SendOutcome(False, f'action server {self.name} is not available', 0)
         goal_id = UUID(uuid=list(uuid.uuid4().bytes))
         key = bytes(goal_id.uuid)
         for attempt in range(1, attempts + 1):
-            future = self.client.send_goal_async(goal, goal_uuid=goal_id)
+            future = self.client.send_goal_async(goal, feedback_callback=feedback_callback, goal_uuid=goal_id)
             future.add_done_callback(self._notify)
-            self._wait(lambda: key in self._known or future.done(), timeout)
-            if key in self._known:
+            self._wait(lambda: key in self.statuses or future.done(), timeout)
+            if future.done() and future.result().accepted:
+                return SendOutcome(True, 'accepted', attempt, future.result())
+            if key in self.statuses:
                 if not future.done():
                     future.cancel()  # forget the request whose response went missing
-                return SendOutcome(True, 'accepted (seen on the status topic)', attempt)
+                return SendOutcome(True, 'accepted (seen on the status topic)', attempt, self._handle(goal_id))
             if not future.done():
                 future.cancel()
                 continue
-            if future.result().accepted:
-                return SendOutcome(True, 'accepted', attempt)
             if attempt == 1:
-                return SendOutcome(False, f'{self.name} refused the goal', attempt)
+                return SendOutcome(False, f'{self.name} refused the goal', attempt, refused=True)
             # A resent UUID that the server may hold already: its status decides.
-            if self._wait(lambda: key in self._known, timeout):
-                return SendOutcome(True, 'accepted (seen on the status topic after a resend)', attempt)
-            return SendOutcome(False, f'{self.name} refused the goal', attempt)
+            if self._wait(lambda: key in self.statuses, timeout):
+                return SendOutcome(True, 'accepted (seen on the status topic after a resend)', attempt,
+                                   self._handle(goal_id))
+            return SendOutcome(False, f'{self.name} refused the goal', attempt, refused=True)
         return SendOutcome(False, f'{self.name} did not answer {attempts} goal requests within {timeout:.1f} s each',
                            attempts)
 
