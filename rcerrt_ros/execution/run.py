@@ -131,7 +131,8 @@ class SimulatedGripper:
         return self.detector.current()
 
     def advance(self, twist: np.ndarray, steps: int, poses: list[list[float]] | None = None,
-                sample_every: int = 0) -> list[tuple[ContactEvent, np.ndarray]]:
+                sample_every: int = 0,
+                wrenches: dict[str, list[list[float]]] | None = None) -> list[tuple[ContactEvent, np.ndarray]]:
         """Command ``twist`` and step ``steps`` times, feeding every step's wrenches to the detector.
 
         Args:
@@ -140,6 +141,8 @@ class SimulatedGripper:
             poses: When given, ``[t, x, y, theta]`` rows are appended every ``sample_every`` steps
                 (counted over the gripper's lifetime).
             sample_every: Sampling interval in steps (0: never).
+            wrenches: When given (with ``poses``), ``[t, fx, fy, tz]`` rows of each sensor's true wrench
+                (sensor frame, the last step's) are appended per sensor name with every pose row.
 
         Returns:
             The contact events, each with the true pose at the step that completed it.
@@ -172,6 +175,10 @@ class SimulatedGripper:
             if poses is not None and sample_every and self._steps % sample_every == 0:
                 pose = world.pose()
                 poses.append([stamp, float(pose[0]), float(pose[1]), float(pose[2])])
+                if wrenches is not None:
+                    for name, wrench in world.true_wrenches().items():
+                        wrenches.setdefault(name, []).append(
+                            [stamp, float(wrench.force[0]), float(wrench.force[1]), float(wrench.torque)])
         return events
 
     def execute_primitive(self, action: Action, start_keys: frozenset[str], config: ExecutorConfig,
@@ -437,7 +444,8 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
             last_applied = tuple(applied)
         if executor.state is not ExecutionState.EXECUTING:
             break
-        for event, pose in gripper.advance(applied, steps_per_update, trace.poses, steps_per_sample):
+        for event, pose in gripper.advance(applied, steps_per_update, trace.poses, steps_per_sample,
+                                          trace.wrenches):
             trace.contact_events.append({'t': event.stamp, 'sensor': event.sensor, 'side': event.side,
                                          'normal': [float(v) for v in event.normal], 'force': event.force,
                                          'in_contact': event.in_contact, 'pose': [float(v) for v in pose]})

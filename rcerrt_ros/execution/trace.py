@@ -19,6 +19,8 @@ since the trial started)::
                                            # whenever it changes (piecewise constant)
       "applied_twists": [[t, vx, vy, omega], ...],  # the twist sent to the gripper, i.e. the
                                            # commanded one scaled by the trial's motion noise
+      "wrenches": {"left_fingertip": [[t, fx, fy, tz], ...], ...},  # true fingertip wrenches
+                                           # (sensor frame), sampled with "poses" (optional)
       "contact_events": [                  # every event of the contact detector
         {"t": t, "sensor": "left_fingertip", "side": "tip", "normal": [nx, ny],
          "force": f, "in_contact": true, "pose": [x, y, theta]}, ...],
@@ -88,6 +90,7 @@ class ExecutionTrace:
         poses: ``[t, x, y, theta]`` rows.
         twists: ``[t, vx, vy, omega]`` rows of the executor's command, on change.
         applied_twists: ``[t, vx, vy, omega]`` rows of the noisy twist sent to the gripper, on change.
+        wrenches: Sensor name -> ``[t, fx, fy, tz]`` rows of its true wrench, sampled with :attr:`poses`.
         contact_events: Detector events with the true pose.
         actions: Primitives started, with the true pose.
         branch_decisions: Branch choices, with the true pose.
@@ -105,6 +108,7 @@ class ExecutionTrace:
     poses: list[list[float]] = field(default_factory=list)
     twists: list[list[float]] = field(default_factory=list)
     applied_twists: list[list[float]] = field(default_factory=list)
+    wrenches: dict[str, list[list[float]]] = field(default_factory=dict)
     contact_events: list[dict[str, Any]] = field(default_factory=list)
     actions: list[dict[str, Any]] = field(default_factory=list)
     branch_decisions: list[dict[str, Any]] = field(default_factory=list)
@@ -119,6 +123,7 @@ class ExecutionTrace:
                 'goal': {k: list(v) for k, v in self.goal.items()}, 'sample_rate': self.sample_rate,
                 'poses': [list(p) for p in self.poses], 'twists': [list(t) for t in self.twists],
                 'applied_twists': [list(t) for t in self.applied_twists],
+                'wrenches': {name: [list(row) for row in rows] for name, rows in self.wrenches.items()},
                 'contact_events': [dict(e) for e in self.contact_events],
                 'actions': [dict(a) for a in self.actions],
                 'branch_decisions': [dict(b) for b in self.branch_decisions],
@@ -144,6 +149,8 @@ class ExecutionTrace:
                        poses=[[float(x) for x in p] for p in data['poses']],
                        twists=[[float(x) for x in t] for t in data['twists']],
                        applied_twists=[[float(x) for x in t] for t in data['applied_twists']],
+                       wrenches={str(name): [[float(x) for x in row] for row in rows]
+                                 for name, rows in data.get('wrenches', {}).items()},
                        contact_events=list(data['contact_events']), actions=list(data['actions']),
                        branch_decisions=list(data['branch_decisions']), replans=list(data.get('replans', [])),
                        executor_log=list(data['executor_log']), outcome=dict(data['outcome']))
