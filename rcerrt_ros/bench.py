@@ -6,6 +6,7 @@ Usage::
         [--seeds 10] [--time-budget 60] [--executions 50] [--jobs 2] [--out results.csv] [--resume]
         [--replan [--max-replans 2] [--replan-budget 20]]
     python -m rcerrt_ros bench --plot [--out results.csv] [--plot-dir DIR]
+    python -m rcerrt_ros bench ... --record run.mcap
 
 Every trial plans once (planner, delta, seed, time budget) and executes a found plan K times in
 pymunk from true starts drawn from the start belief; one CSV row per trial is written as it
@@ -15,6 +16,9 @@ figures from an existing CSV instead of running trials (into ``--plot-dir``, by 
 folder). With ``--replan`` every execution replans (up to ``--max-replans`` times) on a contact
 event that matches no branch; its rows carry both the execution success with replanning and the
 success the same executions have without it. The harness itself lives in :mod:`rcerrt_ros.evaluation`.
+``--record FILE`` writes the grid's first execution (first planner, delta and seed, execution 0:
+the same plan and true start, planned and executed again in this process) as MCAP with the topics
+the nodes publish (:mod:`rcerrt_ros.recording.from_trace`, ``docs/recording.md``).
 
 Exit codes: 0 the harness ran (whether or not trials found plans), 2 bad input (an option, the
 scenario, an existing ``--out`` without ``--resume`` or ``--overwrite``, an unreadable CSV),
@@ -114,6 +118,8 @@ def configure_bench_parser(parser: argparse.ArgumentParser) -> None:
     mode.add_argument('--plot', action='store_true', help='only draw the figures (and the summary) from --out')
     parser.add_argument('--plot-dir', type=Path, default=None,
                         help='folder of the figures (default: the folder of --out)')
+    parser.add_argument('--record', type=Path, default=None, metavar='FILE',
+                        help='write the first execution of the grid as MCAP (Foxglove, ros2 bag)')
     parser.add_argument('-v', '--verbose', action='count', default=0,
                         help='log more inside the trials (-v warnings, e.g. failed executions; -vv info)')
 
@@ -161,7 +167,37 @@ def run_bench(args: argparse.Namespace) -> int:
     if run.rows:
         print(format_summary(summarize(run.rows)))
     print(f'results: {args.out}')
+    if args.record is not None:
+        _record_first_execution(config, args.record)
     return EXIT_OK
+
+
+def _record_first_execution(config: BenchmarkConfig, path: Path) -> None:
+    """Plan and execute the grid's first trial's execution 0 again, and record it as MCAP."""
+    from rcerrt_ros.evaluation.harness import trial_specs
+    from rcerrt_ros.evaluation.trial import execution_streams, trial_scenario
+    from rcerrt_ros.execution.run import execute_in_simulation, sample_true_start
+    from rcerrt_ros.planning.contact import ContactModel
+    from rcerrt_ros.planning.planner import make_planner
+    from rcerrt_ros.planning.problem import Problem, Termination
+    from rcerrt_ros.planning.scenario import load_scenario
+    from rcerrt_ros.recording.from_trace import record_trace
+
+    spec = trial_specs(config)[0]
+    scenario = trial_scenario(load_scenario(spec.scenario_path), spec.delta, spec.particles, spec.seed,
+                              spec.time_budget, spec.proprioception, spec.contingent)
+    planner = make_planner(spec.planner, Problem(scenario, seed=spec.seed), seed=spec.seed)
+    if not planner.solve(Termination(time_budget=spec.time_budget)):
+        print(f'record: {spec.label} found no plan; nothing recorded')
+        return
+    plan = planner.plan()
+    rng, seed = execution_streams(spec.seed, 0)
+    true_start = sample_true_start(scenario, rng, ContactModel(scenario))
+    result = execute_in_simulation(plan, scenario, true_start, seed, max_replans=spec.max_replans,
+                                   replan_time_budget=spec.replan_time_budget)
+    counts = record_trace(result.trace, plan, scenario, path)
+    print(f'record: {spec.label}, execution 0 ({"success" if result.success else "failure"}): '
+          f'{sum(counts.values())} messages on {len(counts)} topics in {path}')
 
 
 #: name -> (help, configure parser, run)

@@ -10,6 +10,10 @@ plan and of the execution are written next to the plan JSON. Exit code 0 on succ
 Replanning is on (the goal's ``replan_on_unexpected``): a contact event that matches no branch
 stops the gripper, the executor asks the planner for a plan from a belief consistent with what it
 sensed, and goes on with it (``--no-replan`` turns it off: such an event ends the execution).
+
+The demo talks to the nodes through :class:`~rcerrt_ros.commander.RcerrtCommander`, and records
+every message of the run into ``<out-dir>/demo.mcap`` (``--record FILE`` elsewhere, ``--no-record``
+not at all) for Foxglove and ``ros2 bag`` (``docs/recording.md``).
 """
 
 from __future__ import annotations
@@ -23,7 +27,6 @@ import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -149,15 +152,13 @@ def trace_entry_from_status(text: str) -> tuple[str, dict] | None:
 def run_demo(args: argparse.Namespace) -> int:
     """Run the demo; see the module docstring."""
     import rclpy
-    from rclpy.action import ActionClient
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
     from geometry_msgs.msg import PoseStamped
-    from rcerrt_msgs.action import ExecutePlan
-    from rcerrt_msgs.msg import Belief, Configuration2D, ContactEvent, ExecutorStatus
+    from rcerrt_msgs.msg import Belief, Configuration2D, ContactEvent, ExecutorStatus, PlannerOptions
     from rcerrt_msgs.srv import ComputePlan
 
+    from rcerrt_ros.commander import RcerrtCommander
     from rcerrt_ros.nodes.conversions import planar_yaw, plan_from_message
     from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 
@@ -171,6 +172,7 @@ def run_demo(args: argparse.Namespace) -> int:
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', env['ROS_AUTOMATIC_DISCOVERY_RANGE'])
     config = _share_config()
     nodes = NodeProcesses(log_dir, env)
+    recording = None
     print(f'[demo] scenario {scenario.name!r}; node logs in {log_dir}')
     started = time.monotonic()
     try:
@@ -186,21 +188,14 @@ def run_demo(args: argparse.Namespace) -> int:
         nodes.start('planner', {'scenario': str(resolve_scenario_path(args.scenario)), 'seed': args.seed},
                     config / 'planner.yaml' if config else None)
         rclpy.init()
-        node = rclpy.create_node('rcerrt_demo')
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        spin_lock = threading.Lock()
+        node = RcerrtCommander('rcerrt_demo', check=nodes.check_alive)
+        recording = _start_recording(node, scenario, args)
 
         def spin_until(condition, timeout: float, what: str):
-            deadline = time.monotonic() + timeout
-            while time.monotonic() < deadline:
-                nodes.check_alive()
-                value = condition()
-                if value:
-                    return value
-                with spin_lock:
-                    executor.spin_once(timeout_sec=0.05)
-            raise RcerrtError(f'{what} did not happen within {timeout:.0f} s; node logs in {log_dir}')
+            try:
+                return node.spin_until(condition, timeout, what)
+            except TimeoutError:
+                raise RcerrtError(f'{what} did not happen within {timeout:.0f} s; node logs in {log_dir}') from None
 
         poses: list[list[float]] = []
         events: list[dict] = []
@@ -247,29 +242,26 @@ def run_demo(args: argparse.Namespace) -> int:
         status_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
         node.create_subscription(ExecutorStatus, '/executor/status', on_status, status_qos)
-        plan_client = node.create_client(ComputePlan, '/rcerrt/compute_plan')
-        execute_client = ActionClient(node, ExecutePlan, '/executor/execute_plan')
-        spin_until(plan_client.service_is_ready, 60.0, 'the planner service')
-        spin_until(execute_client.server_is_ready, 60.0, 'the executor action')
+        node.wait_until_ready(60.0)
         spin_until(lambda: poses, 60.0, 'the first ground-truth pose')
         true_start = poses[-1][1:]
         print(f'[demo] true start (drawn by the simulator from the belief, seed {args.trial_seed}): '
               f'({true_start[0]:.3f}, {true_start[1]:.3f}, {true_start[2]:.3f})')
 
-        request = ComputePlan.Request()
-        request.options.seed = args.seed
-        request.options.time_budget = args.time_budget
-        request.options.planner = args.planner
+        options = PlannerOptions(seed=args.seed, time_budget=args.time_budget, planner=args.planner)
+        start = None
         if args.delta is not None:
             mean, std = scenario.start.mean, scenario.start.std.copy()
             std[2] = args.delta
-            request.start = Belief(mean=Configuration2D(x=mean[0], y=mean[1], theta=mean[2]),
+            start = Belief(mean=Configuration2D(x=mean[0], y=mean[1], theta=mean[2]),
                                    std=Configuration2D(x=std[0], y=std[1], theta=std[2]),
                                    particle_count=scenario.start.particles)
         print(f'[demo] planning with {args.planner} (budget {args.time_budget:.0f} s, seed {args.seed}) ...')
-        future = plan_client.call_async(request)
-        spin_until(future.done, args.time_budget + 60.0, 'the planning response')
-        response = future.result()
+        planning = node.compute_plan(start=start, options=options)
+        spin_until(lambda: node.is_task_complete(planning, 0.0), args.time_budget + 60.0, 'the planning response')
+        response = planning.result
+        if response is None:
+            raise RcerrtError(f'the planner ended the goal (status {planning.status}) but sent no result')
         if response.error_code != ComputePlan.Response.NONE:
             print(f'[demo] planning failed (error {response.error_code}): {response.error_msg}')
             return EXIT_FAILED
@@ -281,23 +273,21 @@ def run_demo(args: argparse.Namespace) -> int:
 
         feedback_node = [-1]
 
-        def on_feedback(message) -> None:
-            if message.feedback.current_node != feedback_node[0]:
-                feedback_node[0] = message.feedback.current_node
-                print(f'[action] towards node {message.feedback.current_node}: {message.feedback.status}')
+        def on_feedback(feedback) -> None:
+            if feedback.current_node != feedback_node[0]:
+                feedback_node[0] = feedback.current_node
+                print(f'[action] towards node {feedback.current_node}: {feedback.status}')
 
         replan = not args.no_replan
         print(f'[demo] executing{" (replanning on events that match no branch)" if replan else " (no replanning)"} ...')
-        goal_future = execute_client.send_goal_async(ExecutePlan.Goal(plan=response.plan, replan_on_unexpected=replan),
-                                                     feedback_callback=on_feedback)
-        spin_until(goal_future.done, 30.0, 'the executor accepting the plan')
-        handle = goal_future.result()
-        if not handle.accepted:
+        execution = node.execute_plan(response.plan, replan_on_unexpected=replan, feedback_callback=on_feedback)
+        if not execution.accepted:
             print('[demo] the executor rejected the plan')
             return EXIT_FAILED
-        result_future = handle.get_result_async()
-        spin_until(result_future.done, args.execution_timeout, 'the end of the execution')
-        result = result_future.result().result
+        spin_until(lambda: node.is_task_complete(execution, 0.0), args.execution_timeout, 'the end of the execution')
+        result = execution.result
+        if result is None:
+            raise RcerrtError(f'the executor ended the goal (status {execution.status}) but sent no result')
         spin_until(lambda: poses, 5.0, 'a final pose')
         final = np.array(poses[-1][1:])
         in_goal = bool(scenario.goal.contains(final[None])[0])
@@ -318,14 +308,37 @@ def run_demo(args: argparse.Namespace) -> int:
         if not args.no_pictures:
             _pictures(plan, scenario, out_dir, poses, events, actions, decisions, result, true_start, success,
                       in_goal, final, error, args)
+        _stop_recording(recording)
         node.destroy_node()
         return EXIT_OK if success else EXIT_FAILED
     finally:
+        _stop_recording(recording)
         try:
             rclpy.try_shutdown()
         except Exception:  # noqa: BLE001 - shutting down after an error must not hide it
             pass
         nodes.stop()
+
+
+def _start_recording(node, scenario, args: argparse.Namespace):
+    """Record every topic of the run into ``args.record`` through the demo node (None without)."""
+    if args.no_record:
+        return None
+    from rcerrt_ros.recording.topics import LiveRecorder, recorded_topics
+    from rcerrt_ros.recording.writer import McapRecorder
+
+    path = Path(args.record) if args.record else Path(args.out_dir) / 'demo.mcap'
+    return LiveRecorder(node, McapRecorder(path), recorded_topics([sensor.name for sensor in scenario.gripper.sensors]))
+
+
+def _stop_recording(recording) -> None:
+    """Close the recording (once) and print what it holds."""
+    if recording is None or recording.recorder.closed:
+        return
+    recording.stop()
+    counts = recording.recorder.counts
+    print(f'[demo] recorded {sum(counts.values())} messages on {sum(1 for n in counts.values() if n)} topics '
+          f'to {recording.recorder.path}')
 
 
 def _pictures(plan, scenario, out_dir: Path, poses, events, actions, decisions, result, true_start, success,
@@ -373,6 +386,9 @@ def configure_demo_parser(parser: argparse.ArgumentParser) -> None:
                         help='do not replan when a contact event matches no branch (the execution then fails)')
     parser.add_argument('--replan-budget', type=float, default=30.0,
                         help='planning time of one replan [s] (default 30)')
+    parser.add_argument('--record', metavar='FILE', default=None,
+                        help='MCAP file of every message of the run (default: OUT_DIR/demo.mcap)')
+    parser.add_argument('--no-record', action='store_true', help='do not record the run')
 
 
 SUBCOMMANDS = {'demo': ('run the three nodes, plan and execute the scenario once', configure_demo_parser, run_demo)}
