@@ -356,8 +356,9 @@ class RcerrtCommander(Node):
         """Ask the server to cancel the task, and wait until it answers.
 
         Returns:
-            True when the cancel was accepted (the response says so, or the status topic shows the
-            goal canceling or canceled); False when the server refused it (e.g. the goal had ended).
+            True when the cancel was accepted (the response says so or, when no response comes, the
+            status topic shows the goal canceling or canceled); False when the server refused it
+            (e.g. the goal had ended).
 
         Raises:
             CommanderError: when the server answers none of the cancel requests.
@@ -372,9 +373,8 @@ class RcerrtCommander(Node):
 
         for _ in range(self.attempts):
             future = task.handle.cancel_goal_async()
-            self._spin_wait(lambda: future.done() or canceling(), self.attempt_timeout)
-            if future.done():
-                return future.result().return_code == CancelGoal.Response.ERROR_NONE or canceling()
+            if self._spin_wait(future.done, self.attempt_timeout):
+                return future.result().return_code == CancelGoal.Response.ERROR_NONE
             future.cancel()
             if canceling() or statuses.get(task.goal_key) in _TERMINAL:
                 return canceling()

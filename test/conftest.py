@@ -7,6 +7,8 @@ Fixtures:
         test's report shows each process's output.
     ros_context: An rclpy Context of its own, initialised and shut down around the test.
     ros_node: An rclpy node in that context.
+    commander: A :class:`rcerrt_ros.commander.RcerrtCommander` in that context (a node too: test
+        modules that drive goals use it as their ``ros_node``).
 
 The environment is made safe before any test imports rclpy: unless set already (``make
 test`` sets them), ``ROS_DOMAIN_ID`` is a free domain id and ``ROS_AUTOMATIC_DISCOVERY_RANGE``
@@ -153,6 +155,18 @@ def ros_node(ros_context: Context) -> Iterator[Node]:
     import rclpy
 
     node = rclpy.create_node(f'rcerrt_test_{os.getpid()}_{next(_node_names)}', context=ros_context)
+    try:
+        yield node
+    finally:
+        node.destroy_node()
+
+
+@pytest.fixture
+def commander(ros_context: Context) -> Iterator[Any]:
+    """A RcerrtCommander in :func:`ros_context`, destroyed afterwards."""
+    from rcerrt_ros.commander import RcerrtCommander
+
+    node = RcerrtCommander(f'rcerrt_test_{os.getpid()}_{next(_node_names)}', context=ros_context)
     try:
         yield node
     finally:

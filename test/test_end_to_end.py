@@ -8,15 +8,14 @@ import numpy as np
 
 import pytest
 from geometry_msgs.msg import PoseStamped
-from rclpy.action import ActionClient
 
-from rcerrt_msgs.action import ExecutePlan
 from rcerrt_msgs.msg import Belief, Configuration2D
 from rcerrt_msgs.srv import ComputePlan
 
+from rcerrt_ros.commander import TaskResult
 from rcerrt_ros.nodes.conversions import planar_yaw
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
-from ros_harness import call_service, spin_until, wait_for_action_server, wait_for_message, wait_for_service
+from ros_harness import wait_for_message
 
 GOAL = load_scenario(resolve_scenario_path('grasp')).goal
 
@@ -35,46 +34,44 @@ def start_system(start_node, trial_seed: int, start_pose: list[float] | None = N
     return processes
 
 
-def plan_and_execute(ros_node, processes, request: ComputePlan.Request, timeout: float = 400.0,
+def plan_and_execute(commander, processes, request: ComputePlan.Request, timeout: float = 400.0,
                      replan: bool = False):
-    planner = processes[2]
-    plan_client = ros_node.create_client(ComputePlan, '/rcerrt/compute_plan')
-    # Warmed up with a request refused at once (safe to repeat): the first response to a new
-    # client can be lost with Fast DDS, and the real request is not asked twice.
-    warm_up = ComputePlan.Request()
-    warm_up.options.planner = 'warm-up'
-    wait_for_service(ros_node, plan_client, timeout=60.0, process=planner, warm_up=warm_up)
-    response = call_service(ros_node, plan_client, request, timeout=request.options.time_budget + 60.0,
-                            process=planner)
+    """Plan with the planner's ComputePlan action and execute the plan, both through the commander."""
+    def all_running() -> None:
+        for process in processes:
+            process.check_running()
+
+    commander.check = all_running
+    commander.wait_until_ready(60.0)
+    planning = commander.compute_plan(start=request.start, options=request.options)
+    assert commander.wait_for_task(planning, request.options.time_budget + 60.0) is TaskResult.SUCCEEDED, \
+        planning.result.error_msg
+    response = planning.result
     assert response.error_code == ComputePlan.Response.NONE, response.error_msg
-    client = ActionClient(ros_node, ExecutePlan, '/executor/execute_plan')
-    wait_for_action_server(ros_node, client, timeout=60.0, process=processes[1])
-    goal_future = client.send_goal_async(ExecutePlan.Goal(plan=response.plan, replan_on_unexpected=replan))
-    spin_until(ros_node, goal_future.done, timeout=30.0, process=processes[1])
-    handle = goal_future.result()
-    assert handle.accepted
-    result_future = handle.get_result_async()
-    spin_until(ros_node, result_future.done, timeout=timeout, process=processes[1], what='execution result')
-    result = result_future.result().result
-    pose = wait_for_message(ros_node, PoseStamped, '/gripper/ground_truth', timeout=10.0, process=processes[0])
+    execution = commander.execute_plan(response.plan, replan_on_unexpected=replan)
+    assert execution.accepted
+    commander.wait_for_task(execution, timeout)
+    result = execution.result
+    assert result is not None, f'no execution result (status {execution.status})'
+    pose = wait_for_message(commander, PoseStamped, '/gripper/ground_truth', timeout=10.0, process=processes[0])
     # The simulator's angle is continuous (it may have turned by a full turn): wrap it.
     final = np.array([pose.pose.position.x, pose.pose.position.y, planar_yaw(pose.pose.orientation)])
     return response, result, final
 
 
-def test_low_uncertainty_plan_executes(start_node, ros_node):
+def test_low_uncertainty_plan_executes(start_node, commander):
     processes = start_system(start_node, trial_seed=0, start_pose=[0.004, -0.553, 0.008])
     request = ComputePlan.Request()
     request.start = Belief(mean=Configuration2D(x=0.0, y=-0.55, theta=0.0),
                            std=Configuration2D(x=0.01, y=0.01, theta=0.01), particle_count=20)
     request.options.time_budget = 30.0
-    response, result, final = plan_and_execute(ros_node, processes, request)
+    response, result, final = plan_and_execute(commander, processes, request)
     assert result.success, result.error_msg
     assert GOAL.contains(final[None])[0], final
 
 
 @pytest.mark.slow
-def test_branching_plan_at_delta_07_picks_a_branch_from_a_sensed_event(start_node, ros_node):
+def test_branching_plan_at_delta_07_picks_a_branch_from_a_sensed_event(start_node, commander):
     # The scenario's default belief (delta 0.7); planner seed 0, the node's default seed here (a
     # short plan that executed in-process from this and six other true starts; seed 3's met an
     # unexpected pad contact in two of four DDS runs that replanning could not explain); the
@@ -86,7 +83,7 @@ def test_branching_plan_at_delta_07_picks_a_branch_from_a_sensed_event(start_nod
     # predicts (event timing), and near the object a pad can brush it where the plan expects no
     # contact (seen in one of three runs here, at the last connect into the goal). That is what replanning
     # is for; the plan's own branch choices are checked below all the same.
-    response, result, final = plan_and_execute(ros_node, processes, request, replan=True)
+    response, result, final = plan_and_execute(commander, processes, request, replan=True)
     assert any(node.is_branch_point for node in response.plan.nodes)
     assert any('fingertip' in text for text in result.branches_taken), list(result.branches_taken)
     assert result.success, result.error_msg

@@ -19,6 +19,7 @@ import numpy as np
 import ros_harness
 from test_nodes_sim_executor import (LEFT_TIP_ON_FLOOR, NEAR_FLOOR, _GoalRunner, _Latest, _latched, _plan_message,
                                      _pose_args, _start_sim_and_executor)
+from test_nodes_sim_executor import ros_node  # noqa: F401  (the fixture: the test's node is its commander)
 
 from rcerrt_ros.execution.fault_injection import DisturbedForces, SensorDisturbance
 

@@ -13,6 +13,7 @@ import pytest
 import ros_harness
 from test_nodes_sim_executor import (LEFT_TIP_ON_FLOOR, NEAR_FLOOR, _call, _GoalRunner, _Latest, _latched,
                                      _plan_message, _start_sim_and_executor)
+from test_nodes_sim_executor import ros_node  # noqa: F401  (the fixture: the test's node is its commander)
 from test_planner_node import quick_request
 
 

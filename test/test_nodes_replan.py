@@ -18,6 +18,7 @@ import numpy as np
 
 import ros_harness
 from test_nodes_sim_executor import NEAR_FLOOR, _GoalRunner, _Latest, _latched, _plan_message, _pose_args
+from test_nodes_sim_executor import ros_node  # noqa: F401  (the fixture: the test's node is its commander)
 
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 
@@ -41,15 +42,8 @@ def _unexpected_free_plan() -> Any:
 
 
 def _send(runner: _GoalRunner, plan: Any, replan: bool) -> Any:
-    """Send an ExecutePlan goal with ``replan_on_unexpected`` and return its accepted handle."""
-    from rcerrt_msgs.action import ExecutePlan
-
-    future = runner.client.send_goal_async(ExecutePlan.Goal(plan=plan, replan_on_unexpected=replan),
-                                           feedback_callback=runner.feedback.append)
-    ros_harness.spin_until(runner.node, future.done, timeout=20.0, process=runner.process, what='goal response')
-    handle = future.result()
-    assert handle.accepted
-    return handle
+    """Send an ExecutePlan goal with ``replan_on_unexpected`` and return its accepted task."""
+    return runner.send(plan, replan=replan)
 
 
 def _start(start_node, executor_args: tuple[str, ...] = ()) -> tuple[Any, Any]:
@@ -82,7 +76,7 @@ def test_executor_replans_through_the_planner_and_reaches_the_goal(start_node, r
     assert outcome.result.success and outcome.result.error_code == 0
     visited = list(outcome.result.visited_nodes)
     assert visited[:2] == [0, 0] and len(visited) >= 3, visited  # the old root, then the new plan's nodes
-    assert any(f.feedback.status.startswith('replanning after node 0 (connect') for f in runner.feedback)
+    assert any(f.status.startswith('replanning after node 0 (connect') for f in runner.feedback)
     # The status topic keeps only its latest message (depth 1), and the planner answers this request
     # within a fraction of a second: a burst of entries may reach a subscriber as its last one only.
     ros_harness.spin_until(ros_node, lambda: statuses.history and statuses.history[-1].state == 'SUCCEEDED',

@@ -291,13 +291,13 @@ def _start_sim_and_executor(start_node, *, sim_args: tuple[str, ...] = (), execu
 
 
 class _GoalRunner:
-    """Sends ExecutePlan goals from the test node and waits for their outcome.
+    """Sends ExecutePlan goals through the test's commander and waits for their outcome.
 
-    On creation it waits for the action server and then warms the action's services up: with
-    Fast DDS a server may see a request before its response writer has matched the client, and
-    that first response is lost ("failed to send response (timeout)"). An invalid plan (answered
-    at once, harmless) is sent, its result fetched and a cancel asked for, each retried a bounded
-    number of times, until every service of the action has answered once.
+    The commander (:class:`rcerrt_ros.commander.RcerrtCommander`, the test's ``ros_node``) never
+    takes a lost first response for a refusal: it confirms a goal on the action's status topic
+    and asks again for a result or a cancel whose answer went missing (Fast DDS can drop the
+    first responses of a server to a new client). While it waits it checks that ``process`` is
+    alive.
 
     With ``wait_for_sensors`` (the default) it first waits until the executor (the last of
     ``processes``) has logged that it receives both pads' wrenches: a goal sent before that can
@@ -308,57 +308,30 @@ class _GoalRunner:
     """
 
     def __init__(self, node: Any, processes: tuple[Any, ...], wait_for_sensors: bool = True) -> None:
-        from rclpy.action import ActionClient
-        from rcerrt_msgs.action import ExecutePlan
-
         self.node = node
         self.process = processes[-1]
         if wait_for_sensors:
             for pad in ('left_fingertip', 'right_fingertip'):
                 self.process.wait_for_output(rf'receiving wrenches on /gripper/{pad}/wrench', timeout=30.0)
-        self.client = ActionClient(node, ExecutePlan, '/executor/execute_plan')
         self.feedback: list[Any] = []
-        ros_harness.wait_for_action_server(node, self.client, timeout=30, process=self.process)
-        handle = self._retry(lambda: self.client.send_goal_async(ExecutePlan.Goal()), 'warm-up goal response')
-        self._retry(handle.get_result_async, 'warm-up goal result')
-        self._retry(handle.cancel_goal_async, 'warm-up cancel response')
-        self.feedback.clear()
+        node.check = lambda: self.process.check_running()
+        node.wait_until_ready(30.0, planner=False)
 
-    def _retry(self, call: Callable[[], Any], what: str, attempts: int = 4, timeout: float = 5.0) -> Any:
-        for attempt in range(attempts):
-            future = call()
-            try:
-                ros_harness.spin_until(self.node, future.done, timeout=timeout, process=self.process,
-                                       what=f'{what} (attempt {attempt + 1})')
-            except TimeoutError:
-                if attempt == attempts - 1:
-                    raise
-                continue
-            return future.result()
-        raise AssertionError('unreachable')
+    def send(self, plan: Any, replan: bool = False) -> Any:
+        """Send a goal (``replan_on_unexpected`` = ``replan``) and return its accepted task."""
+        task = self.node.execute_plan(plan, replan_on_unexpected=replan, feedback_callback=self.feedback.append)
+        assert task.accepted
+        return task
 
-    def send(self, plan: Any, timeout: float = 20.0) -> Any:
-        """Send a goal and return its accepted goal handle."""
-        from rcerrt_msgs.action import ExecutePlan
+    def result(self, task: Any, timeout: float = 30.0) -> Any:
+        """Wait for a goal's end; the task then holds its ``status`` and ``result`` message."""
+        self.node.wait_for_task(task, timeout)
+        assert task.result is not None, f'no result message (status {task.status})'
+        return task
 
-        future = self.client.send_goal_async(ExecutePlan.Goal(plan=plan), feedback_callback=self.feedback.append)
-        ros_harness.spin_until(self.node, future.done, timeout=timeout, process=self.process, what='goal response')
-        handle = future.result()
-        assert handle.accepted
-        return handle
-
-    def result(self, handle: Any, timeout: float = 30.0) -> Any:
-        """Wait for a goal's result (status and result message)."""
-        future = handle.get_result_async()
-        ros_harness.spin_until(self.node, future.done, timeout=timeout, process=self.process, what='goal result')
-        return future.result()
-
-    def cancel(self, handle: Any, timeout: float = 20.0) -> Any:
-        """Ask to cancel a goal and return the cancel response."""
-        future = handle.cancel_goal_async()
-        ros_harness.spin_until(self.node, future.done, timeout=timeout, process=self.process,
-                               what='cancel response')
-        return future.result()
+    def cancel(self, task: Any) -> bool:
+        """Ask to cancel a goal; True when the executor accepted."""
+        return self.node.cancel_task(task)
 
 
 def test_executor_refuses_bad_input_then_branches_on_the_contact_of_a_guarded_move(start_node, ros_node) -> None:
@@ -416,11 +389,17 @@ def test_executor_refuses_bad_input_then_branches_on_the_contact_of_a_guarded_mo
     assert (first.sensor, first.side, first.header.frame_id) == ('left_fingertip', 'tip', 'left_fingertip')
     assert (first.normal.x, first.normal.y) == pytest.approx((0.0, 1.0), abs=0.1)
     assert first.force > 1.0
-    assert runner.feedback and runner.feedback[-1].feedback.current_node in (0, 1)
+    assert runner.feedback and runner.feedback[-1].current_node in (0, 1)
     ros_harness.spin_until(ros_node, lambda: statuses.history and statuses.history[-1].state == 'SUCCEEDED',
                            timeout=10, process=executor, what='status SUCCEEDED')
     assert any(m.message == branch for m in statuses.history), [m.message for m in statuses.history]
     assert statuses.history[-1].current_node == 1
+
+
+@pytest.fixture
+def ros_node(commander: Any) -> Any:
+    """The test's node is the commander: its subscriptions run while it waits for a goal."""
+    return commander
 
 
 def _latched(depth: int = 1) -> Any:
@@ -484,7 +463,7 @@ def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, 
     ros_harness.spin_until(ros_node, lambda: any(t[1] > 0.0 for t in twists.history[count:]), timeout=10,
                            process=executor, what='the third goal moving the gripper up')
     asked = time.monotonic()
-    assert runner.cancel(third).return_code == 0  # ERROR_NONE: accepted
+    assert runner.cancel(third)  # ERROR_NONE: accepted
     canceled = runner.result(third)
     assert canceled.status == GoalStatus.STATUS_CANCELED
     assert canceled.result.error_code == ExecutePlan.Result.CANCELED

@@ -34,6 +34,10 @@ from rclpy.qos import qos_profile_action_status_default
 from unique_identifier_msgs.msg import UUID
 
 
+#: [s] wait for a goal response after the status topic has shown the goal.
+STATUS_GRACE = 0.5
+
+
 @dataclass(frozen=True)
 class SendOutcome:
     """What became of a goal.
@@ -124,6 +128,9 @@ class GoalSender:
             future = self.client.send_goal_async(goal, feedback_callback=feedback_callback, goal_uuid=goal_id)
             future.add_done_callback(self._notify)
             self._wait(lambda: key in self.statuses or future.done(), timeout)
+            if key in self.statuses and not future.done():
+                # The status can overtake the goal response: give the response a moment.
+                self._wait(future.done, min(timeout, STATUS_GRACE))
             if future.done() and future.result().accepted:
                 return SendOutcome(True, 'accepted', attempt, future.result())
             if key in self.statuses:
