@@ -84,10 +84,9 @@ def main() -> None:
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     import rclpy
     from geometry_msgs.msg import PoseStamped, Twist
-    from rclpy.action import ActionClient
     from rosgraph_msgs.msg import Clock
 
-    from rcerrt_msgs.action import ExecutePlan
+    from rcerrt_ros.commander import RcerrtCommander
 
     log_dir = Path(tempfile.mkdtemp(prefix='bench_cancel_'))
     pose = '[' + ', '.join(f'{v:.6f}' for v in START) + ']'
@@ -95,7 +94,7 @@ def main() -> None:
         '-p', f'start_pose:={pose}', '-p', 'publish_clock:=true', '-p', 'ground_truth_rate:=500.0'])
     executor = ros_harness.NodeProcess.for_executable('executor', log_dir=log_dir, ros_args=['-p', 'use_sim_time:=true'])
     rclpy.init()
-    node = rclpy.create_node('cancel_bench')
+    node = RcerrtCommander('cancel_bench', check=executor.check_running)
     zero_twists: list[float] = []
     truth: list[tuple[float, float]] = []
 
@@ -112,38 +111,34 @@ def main() -> None:
     node.create_subscription(PoseStamped, '/gripper/ground_truth',
                              lambda m: truth.append((stamp(m.header.stamp), m.pose.position.y)), 100)
     node.create_subscription(Clock, '/clock', lambda m: clock.__setitem__(0, stamp(m.clock)), 10)
-    client = ActionClient(node, ExecutePlan, '/executor/execute_plan')
     rows: dict[str, list[list[float]]] = {'cancel': [], 'pre-empt': []}
     try:
         with sim, executor:
-            ros_harness.wait_for_action_server(node, client, timeout=60, process=executor)
+            node.wait_until_ready(60.0, planner=False)
             ros_harness.spin_until(node, lambda: truth and math.isfinite(clock[0]), timeout=30, process=sim,
                                    what='ground truth and /clock')
 
             def send(direction: float) -> Any:
-                future = client.send_goal_async(ExecutePlan.Goal(plan=_plan(direction)))
-                ros_harness.spin_until(node, future.done, timeout=20, process=executor, what='goal response')
-                return future.result()
+                return node.execute_plan(_plan(direction))
 
-            handle = send(1.0)
+            task = send(1.0)
             for run in range(args.runs):
                 direction = -1.0 if run % 2 == 0 else 1.0
                 started = time.monotonic()
                 ros_harness.spin_until(node, lambda: time.monotonic() - started >= MOVING_BEFORE_STOP, timeout=5,
                                        process=executor, what='motion')
-                result_future = handle.get_result_async()
+                stopped = task
                 zeros_before = len(zero_twists)
                 sent, sent_sim = time.monotonic(), clock[0]
                 if run % 2 == 0:
                     kind = 'cancel'
-                    cancel = handle.cancel_goal_async()
-                    ros_harness.spin_until(node, cancel.done, timeout=10, process=executor, what='cancel response')
+                    node.cancel_task(stopped)
                     responded = time.monotonic()
                 else:
                     kind = 'pre-empt'
-                    handle = send(direction)
+                    task = send(direction)
                     responded = time.monotonic()
-                ros_harness.spin_until(node, result_future.done, timeout=10, process=executor, what='result')
+                node.wait_for_task(stopped, 10.0)
                 finished = time.monotonic()
                 ros_harness.spin_until(node, lambda: len(zero_twists) > zeros_before, timeout=10, process=executor,
                                        what='zero twist')
@@ -153,13 +148,12 @@ def main() -> None:
                     ros_harness.spin_until(node, lambda: time.monotonic() - settle >= 0.5, timeout=5, process=sim,
                                            what='settling')
                     still = _still_after(truth, sent_sim)
-                    handle = send(direction)
+                    task = send(direction)
                 else:
                     still = math.nan
                 rows[kind].append([zero - sent, responded - sent, finished - sent, still])
-            result_future = handle.get_result_async()
-            handle.cancel_goal_async()
-            ros_harness.spin_until(node, result_future.done, timeout=10, process=executor, what='last result')
+            node.cancel_task(task)
+            node.wait_for_task(task, 10.0)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

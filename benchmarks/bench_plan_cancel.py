@@ -71,9 +71,10 @@ def core_latencies(runs: int, rng: random.Random) -> dict[str, list[float]]:
 def node_latencies(runs: int, rng: random.Random) -> list[float]:
     """Cancel-request-to-result times [s] through the planner node's action."""
     import rclpy
-    from rclpy.action import ActionClient
 
     from rcerrt_msgs.action import ComputePlan
+
+    from rcerrt_ros.commander import RcerrtCommander
 
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(ros_harness.pick_free_domain_id()))
@@ -81,29 +82,18 @@ def node_latencies(runs: int, rng: random.Random) -> list[float]:
     with tempfile.TemporaryDirectory() as logs, \
             ros_harness.NodeProcess.for_executable('planner', log_dir=logs) as planner:
         rclpy.init()
-        node = rclpy.create_node('cancel_bench')
+        node = RcerrtCommander('cancel_bench', check=planner.check_running)
         try:
-            client = ActionClient(node, ComputePlan, '/rcerrt/compute_plan')
-            warm_up = ComputePlan.Goal()
-            warm_up.options.planner = 'warm-up'
-            ros_harness.wait_for_action_server(node, client, timeout=60.0, process=planner, warm_up=warm_up)
+            node.wait_until_ready(60.0, executor=False)
             for run in range(runs):
-                goal = ComputePlan.Goal()
-                goal.options.time_budget = 120.0
-                goal.options.planner = ('rcerrt', 'cerrt')[run % 2]
-                goal.options.seed = run + 1
-                feedback: list = []
-                future = client.send_goal_async(goal, feedback_callback=feedback.append)
-                ros_harness.spin_until(node, future.done, 20.0, planner, 'goal response')
-                handle = future.result()
-                ros_harness.spin_until(node, lambda: feedback, 30.0, planner, 'first feedback')
+                task = node.compute_plan(time_budget=120.0, planner=('rcerrt', 'cerrt')[run % 2], seed=run + 1)
+                node.spin_until(lambda: task.feedback, 30.0, 'first feedback')
                 delay_end = time.monotonic() + rng.uniform(0.2, 2.0)
-                ros_harness.spin_until(node, lambda: time.monotonic() >= delay_end, 5.0, planner, 'the delay')
+                node.spin_until(lambda: time.monotonic() >= delay_end, 5.0, 'the delay')
                 asked = time.monotonic()
-                handle.cancel_goal_async()
-                result = handle.get_result_async()
-                ros_harness.spin_until(node, result.done, 30.0, planner, 'canceled result')
-                if result.result().result.error_code == ComputePlan.Result.CANCELED:
+                node.cancel_task(task)
+                node.wait_for_task(task, 30.0)
+                if task.result is not None and task.result.error_code == ComputePlan.Result.CANCELED:
                     latencies.append(time.monotonic() - asked)
         finally:
             node.destroy_node()
