@@ -140,10 +140,10 @@ def record_trace(trace: ExecutionTrace, plan: Plan, scenario: Scenario, path: st
     """
     from rclpy.serialization import serialize_message
 
-    types = {topic.name: topic.type_name for topic in recorded_topics([s.name for s in scenario.gripper.sensors])}
+    topics = {topic.name: topic for topic in recorded_topics([s.name for s in scenario.gripper.sensors])}
     with McapRecorder(path) as recorder:
         for t, topic, message in trace_messages(trace, plan, scenario):
-            recorder.register(topic, types[topic])
+            recorder.register(topic, topics[topic].type_name, topics[topic].metadata())
             nanoseconds = max(0, int(round(t * 1e9)))
             recorder.write(topic, serialize_message(message), nanoseconds)
         return dict(recorder.counts)

@@ -35,7 +35,7 @@ class SchemaError(RcerrtError):
 
 def _prefixes() -> list[Path]:
     prefixes = [Path(p) for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
-    return prefixes + [Path(sys.prefix)]
+    return list(dict.fromkeys(prefixes + [Path(sys.prefix)]))
 
 
 def msg_file(type_name: str) -> Path:
@@ -46,12 +46,12 @@ def msg_file(type_name: str) -> Path:
     """
     package, _, name = _split(type_name)
     candidates = [prefix / 'share' / package / 'msg' / f'{name}.msg' for prefix in _prefixes()]
-    if package == 'rcerrt_msgs':
+    if package == 'rcerrt_msgs' and _SOURCE_SCHEMAS.is_dir():
         candidates.append(_SOURCE_SCHEMAS / f'{name}.msg')
     for candidate in candidates:
         if candidate.is_file():
             return candidate
-    raise SchemaError(f'no definition of {type_name} in {", ".join(str(c.parent) for c in candidates[:3])}')
+    raise SchemaError(f'no definition of {type_name} in {", ".join(str(c.parent) for c in candidates)}')
 
 
 def _split(type_name: str) -> tuple[str, str, str]:

@@ -30,6 +30,24 @@ class RecordedTopic:
     type_name: str
     qos: str
 
+    def metadata(self) -> dict[str, str]:
+        """The MCAP channel metadata of the ``ros2`` profile: the publisher's offered QoS, as rosbag2 writes it."""
+        return {'offered_qos_profiles': offered_qos_yaml(self.qos)}
+
+
+# rmw enum values: history KEEP_LAST 1; reliability RELIABLE 1, BEST_EFFORT 2; durability
+# TRANSIENT_LOCAL 1, VOLATILE 2; liveliness AUTOMATIC 1. Durations 0 are the rmw defaults.
+_OFFERED = {'sensor': (5, 2, 2), 'reliable': (10, 1, 2), 'latched': (1, 1, 1)}
+
+
+def offered_qos_yaml(kind: str) -> str:
+    """The ``offered_qos_profiles`` YAML of one publisher with the QoS ``kind`` (see :class:`RecordedTopic`)."""
+    depth, reliability, durability = _OFFERED[kind]
+    zero = '\n    sec: 0\n    nsec: 0'
+    return (f'- history: 1\n  depth: {depth}\n  reliability: {reliability}\n  durability: {durability}\n'
+            f'  deadline:{zero}\n  lifespan:{zero}\n  liveliness: 1\n  liveliness_lease_duration:{zero}\n'
+            f'  avoid_ros_namespace_conventions: false')
+
 
 def recorded_topics(sensors: Sequence[str] = SENSORS) -> list[RecordedTopic]:
     """Every topic the nodes publish in a run: simulator, executor and planner, plus ``/tf`` where it exists.
@@ -96,7 +114,7 @@ class LiveRecorder:
         self._last_time = 0
         self._subscriptions = []
         for topic in topics if topics is not None else recorded_topics():
-            recorder.register(topic.name, topic.type_name)
+            recorder.register(topic.name, topic.type_name, topic.metadata())
             self._subscriptions.append(node.create_subscription(
                 message_class(topic.type_name), topic.name, self._writer(topic.name), _qos(topic.qos), raw=True))
 
