@@ -38,6 +38,7 @@ from rcerrt_ros.cli import int_at_least, positive_float
 from rcerrt_ros.evaluation.harness import PAPER_DELTAS, BenchmarkConfig, run_benchmark
 from rcerrt_ros.evaluation.results import latest_rows, read_results
 from rcerrt_ros.evaluation.statistics import format_summary, summarize
+from rcerrt_ros.exceptions import RcerrtError
 from rcerrt_ros.planning.planner import PLANNERS
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 2, 130
@@ -149,6 +150,11 @@ def run_bench(args: argparse.Namespace) -> int:
     if args.plot:
         return _plot(args)
     config = _config(args)
+    if args.record is not None:
+        try:
+            import mcap_ros2  # noqa: F401  (checked before the grid runs, not after it)
+        except ModuleNotFoundError as error:
+            raise RcerrtError(f'--record needs {error.name} (pip install -r requirements.txt)') from None
     seeds = f'{config.first_seed}..{config.first_seed + config.seeds - 1}'
     print(f'bench: {",".join(config.planners)} x delta {",".join(f"{d:g}" for d in config.deltas)} x seeds {seeds} '
           f'on {config.scenario}; budget {config.time_budget:g} s, {config.executions} executions per plan, '

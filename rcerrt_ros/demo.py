@@ -324,8 +324,14 @@ def _start_recording(node, scenario, args: argparse.Namespace):
     """Record every topic of the run into ``args.record`` through the demo node (None without)."""
     if args.no_record:
         return None
-    from rcerrt_ros.recording.topics import LiveRecorder, recorded_topics
-    from rcerrt_ros.recording.writer import McapRecorder
+    try:
+        from rcerrt_ros.recording.topics import LiveRecorder, recorded_topics
+        from rcerrt_ros.recording.writer import McapRecorder
+    except ModuleNotFoundError as error:
+        if args.record:
+            raise RcerrtError(f'--record needs {error.name} (pip install -r requirements.txt)') from None
+        print(f'[demo] not recording the run: {error.name} is not installed (pip install -r requirements.txt)')
+        return None
 
     path = Path(args.record) if args.record else Path(args.out_dir) / 'demo.mcap'
     return LiveRecorder(node, McapRecorder(path), recorded_topics([sensor.name for sensor in scenario.gripper.sensors]))

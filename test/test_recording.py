@@ -136,3 +136,27 @@ def test_bench_records_its_first_execution(tmp_path: Path, capsys: pytest.Captur
     check_channels(recording, TYPES)
     assert {'/clock', '/gripper/ground_truth', '/gripper/left_fingertip/wrench', '/executor/status',
             '/rcerrt/plan', '/rcerrt/markers', '/gripper/cmd_vel'} <= set(recording['messages'])
+
+
+def test_the_foxglove_layout_shows_the_markers_both_pads_forces_and_the_contact_events() -> None:
+    import json
+
+    layout = json.loads((Path(__file__).resolve().parents[1] / 'config' / 'foxglove_layout.json').read_text())
+    panels = layout['configById']
+
+    def placed(node: Any) -> list[str]:
+        return [node] if isinstance(node, str) else placed(node['first']) + placed(node['second'])
+
+    assert sorted(placed(layout['layout'])) == sorted(panels)
+    by_kind: dict[str, list[dict]] = {}
+    for panel_id, config in panels.items():
+        by_kind.setdefault(panel_id.split('!')[0], []).append(config)
+    (scene,) = by_kind['3D']
+    markers = {name for name, type_name in TYPES.items() if type_name == 'visualization_msgs/msg/MarkerArray'}
+    assert set(scene['topics']) == markers and scene['followTf'] == 'world'
+    (plot,) = by_kind['Plot']
+    plotted = {path['value'].split('.', 1)[0] for path in plot['paths']}
+    assert plotted == {'/gripper/left_fingertip/wrench', '/gripper/right_fingertip/wrench'}
+    assert all(path['value'].split('.', 1)[1].startswith('wrench.force.') for path in plot['paths'])
+    raw_topics = {config['topicPath'] for config in by_kind['RawMessages']}
+    assert '/executor/contact_events' in raw_topics and raw_topics <= set(TYPES)
