@@ -265,8 +265,6 @@ class RcerrtCommander(Node):
         if outcome.accepted:
             task.accepted, task.handle = True, outcome.handle
             self._request_result(task)
-        else:
-            task.status = GoalStatus.STATUS_ABORTED
         if outcome.attempts > 1:
             self.get_logger().info(f'{sender.name}: {outcome.detail} after {outcome.attempts} goal requests')
         return task
