@@ -96,6 +96,8 @@ class Task:
         status: The latest ``action_msgs/GoalStatus`` code known (from the result or the status topic).
         result: The action's result message once known, else None.
         result_requests: Result requests sent so far.
+        cancel_response: The server's answer to the latest cancel request (``action_msgs/CancelGoal``
+            response), or None.
         ended_at: Monotonic time when the status topic first showed the goal ended, else None.
     """
 
@@ -106,6 +108,7 @@ class Task:
     status: int = GoalStatus.STATUS_UNKNOWN
     result: Any = None
     result_requests: int = 0
+    cancel_response: Any = None
     ended_at: float | None = None
     _result_future: Any = None
 
@@ -136,17 +139,11 @@ class RcerrtCommander(Node):
         self.attempt_timeout = attempt_timeout
         self.attempts = attempts
         self.check = check
-        self._executor = SingleThreadedExecutor(context=self.context)
         self._senders = {name: GoalSender(self, action_type, name, wait=self._spin_wait)
                          for name, action_type in ((planner_action, ComputePlan), (executor_action, ExecutePlan))}
         self._planner = self._senders[planner_action]
         self._execution = self._senders[executor_action]
         self._latest: Task | None = None
-
-    def destroy_node(self) -> None:
-        """Stop this node's executor and destroy the node."""
-        self._executor.shutdown(timeout_sec=1.0)
-        super().destroy_node()
 
     # ------------------------------------------------------------------ spinning
     def spin_until(self, condition: Callable[[], Any], timeout: float, what: str = 'condition') -> Any:
@@ -169,17 +166,28 @@ class RcerrtCommander(Node):
         return value
 
     def _spin_wait(self, condition: Callable[[], Any], timeout: float) -> Any:
-        """Spin until ``condition()`` is truthy or ``timeout`` passes; return its last value."""
-        if self not in self._executor.get_nodes():
-            self._executor.add_node(self)
+        """Spin until ``condition()`` is truthy or ``timeout`` passes; return its last value.
+
+        Each wait spins on an executor of its own, removed afterwards, so that the node can also be
+        spun elsewhere between waits (e.g. by ``rclpy.spin_once`` or a test harness).
+        """
+        value = condition()
+        if value or timeout <= 0.0:
+            return value
+        executor = SingleThreadedExecutor(context=self.context)
+        executor.add_node(self)
         deadline = time.monotonic() + timeout
-        while True:
-            value = condition()
-            if value or time.monotonic() >= deadline:
-                return value
-            if self.check is not None:
-                self.check()
-            self._executor.spin_once(timeout_sec=min(0.05, max(0.0, deadline - time.monotonic())))
+        try:
+            while True:
+                if self.check is not None:
+                    self.check()
+                executor.spin_once(timeout_sec=min(0.05, max(0.0, deadline - time.monotonic())))
+                value = condition()
+                if value or time.monotonic() >= deadline:
+                    return value
+        finally:
+            executor.remove_node(self)
+            executor.shutdown(timeout_sec=0.0)
 
     # ------------------------------------------------------------------ readiness
     def wait_until_ready(self, timeout: float = 60.0, planner: bool = True, executor: bool = True) -> None:
@@ -354,9 +362,9 @@ class RcerrtCommander(Node):
         """Ask the server to cancel the task, and wait until it answers.
 
         Returns:
-            True when the cancel was accepted (the response says so or, when no response comes, the
-            status topic shows the goal canceling or canceled); False when the server refused it
-            (e.g. the goal had ended).
+            True when the cancel was accepted (the response, kept in ``task.cancel_response``, says so
+            or, when no response comes, the status topic shows the goal canceling or canceled);
+            False when the server refused it (e.g. the goal had ended).
 
         Raises:
             CommanderError: when the server answers none of the cancel requests.
@@ -372,7 +380,8 @@ class RcerrtCommander(Node):
         for _ in range(self.attempts):
             future = task.handle.cancel_goal_async()
             if self._spin_wait(future.done, self.attempt_timeout):
-                return future.result().return_code == CancelGoal.Response.ERROR_NONE
+                task.cancel_response = future.result()
+                return task.cancel_response.return_code == CancelGoal.Response.ERROR_NONE
             future.cancel()
             if canceling() or statuses.get(task.goal_key) in _TERMINAL:
                 return canceling()

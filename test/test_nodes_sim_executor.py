@@ -329,9 +329,11 @@ class _GoalRunner:
         assert task.result is not None, f'no result message (status {task.status})'
         return task
 
-    def cancel(self, task: Any) -> bool:
-        """Ask to cancel a goal; True when the executor accepted."""
-        return self.node.cancel_task(task)
+    def cancel(self, task: Any) -> Any:
+        """Ask to cancel a goal and return the cancel response."""
+        self.node.cancel_task(task)
+        assert task.cancel_response is not None, 'no cancel response'
+        return task.cancel_response
 
 
 def test_executor_refuses_bad_input_then_branches_on_the_contact_of_a_guarded_move(start_node, ros_node) -> None:
@@ -463,7 +465,7 @@ def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, 
     ros_harness.spin_until(ros_node, lambda: any(t[1] > 0.0 for t in twists.history[count:]), timeout=10,
                            process=executor, what='the third goal moving the gripper up')
     asked = time.monotonic()
-    assert runner.cancel(third)  # ERROR_NONE: accepted
+    assert runner.cancel(third).return_code == 0  # ERROR_NONE: accepted
     canceled = runner.result(third)
     assert canceled.status == GoalStatus.STATUS_CANCELED
     assert canceled.result.error_code == ExecutePlan.Result.CANCELED

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
-from rclpy.action import ActionClient, ActionServer, GoalResponse
+from rclpy.action import ActionServer, GoalResponse
 from rclpy.context import Context
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -25,8 +25,10 @@ from rcerrt_msgs.action import ComputePlan as ComputePlanAction, ExecutePlan
 from rcerrt_msgs.msg import Belief, Configuration2D, GoalRegion, ReactivePlan
 from rcerrt_msgs.srv import ComputePlan
 
+from rcerrt_ros.commander import RcerrtCommander
+
 import ros_harness
-from ros_harness import call_service, spin_until, wait_for_action_server, wait_for_service
+from ros_harness import call_service, spin_until, wait_for_service
 
 Response = ComputePlan.Response
 MAX_PARTICLES = 500       # the planner's max_particles in this module
@@ -83,7 +85,7 @@ def _show_planner_output_on_failure(request, planner):
 def node():
     context = Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    test_node = rclpy.create_node('planner_node_test', context=context)
+    test_node = RcerrtCommander('planner_node_test', context=context)
     try:
         yield test_node
     finally:
@@ -98,11 +100,10 @@ def make_service_client(node, planner):
 
 
 def make_action_client(node, planner):
-    client = ActionClient(node, ComputePlanAction, '/rcerrt/compute_plan')
-    warm_up = ComputePlanAction.Goal()
-    warm_up.options.planner = 'warm-up'
-    wait_for_action_server(node, client, timeout=30.0, process=planner, warm_up=warm_up)
-    return client
+    """The module's node is a RcerrtCommander: it sends the ComputePlan goals (see docs/commander.md)."""
+    node.check = planner.check_running
+    node.wait_until_ready(30.0, executor=False)
+    return node
 
 
 @pytest.fixture(scope='module')
@@ -120,17 +121,18 @@ def ask(node, service, planner, request, timeout: float = 60.0):
 
 
 def send_goal(node, action, planner, goal, feedback=None):
-    future = action.send_goal_async(goal, feedback_callback=feedback)
-    spin_until(node, future.done, timeout=15.0, process=planner, what='goal response')
-    handle = future.result()
-    assert handle.accepted
-    return handle
+    """Send a ComputePlan goal through the commander ``action`` and return its accepted task."""
+    task = action.compute_plan(scenario=goal.scenario, start=goal.start, goal=goal.goal, options=goal.options,
+                               execute=goal.execute, feedback_callback=feedback)
+    assert task.accepted
+    return task
 
 
-def goal_result(node, handle, planner, timeout: float = 60.0):
-    future = handle.get_result_async()
-    spin_until(node, future.done, timeout=timeout, process=planner, what='goal result')
-    return future.result()
+def goal_result(node, task, planner, timeout: float = 60.0):
+    """Wait for a goal's end; the task then holds its ``status`` and ``result`` message."""
+    node.wait_for_task(task, timeout)
+    assert task.result is not None, f'no result message (status {task.status})'
+    return task
 
 
 def assert_rejected(node, service, planner, request, code: int, field: str, reason: str = '') -> None:
@@ -347,16 +349,13 @@ def test_canceling_a_goal_stops_planning_promptly_and_the_next_request_is_served
     handle = send_goal(node, action, planner, long_goal(time_budget=120.0), feedback.append)
     spin_until(node, lambda: len(feedback) >= 2, timeout=30.0, process=planner, what='feedback while planning')
     asked = time.monotonic()
-    cancel = handle.cancel_goal_async()
-    result_future = handle.get_result_async()
-    spin_until(node, result_future.done, timeout=20.0, process=planner, what='the canceled result')
-    spin_until(node, cancel.done, timeout=10.0, process=planner, what='the cancel response')
+    action.cancel_task(handle)
+    result = goal_result(node, handle, planner, timeout=20.0)
     latency = time.monotonic() - asked
     record_property('cancel_to_result_s', round(latency, 3))
-    result = result_future.result()
     assert result.status == 5, result.result.error_msg   # action_msgs/GoalStatus.STATUS_CANCELED
     assert result.result.error_code == Response.CANCELED and result.result.error_msg
-    assert cancel.done() and len(cancel.result().goals_canceling) == 1
+    assert handle.cancel_response is not None and len(handle.cancel_response.goals_canceling) == 1
     assert latency < 10.0  # a loose sanity bound; the measured figures are in the README
     assert ask(node, service, planner, quick_request()).error_code == Response.NONE
 
@@ -403,9 +402,9 @@ def test_racing_workers_plan_report_progress_and_stop_on_cancel(node, service, a
         handle = send_goal(node, action, planner, long_goal(time_budget=120.0), feedback.append)
         spin_until(node, lambda: feedback and _racing_processes(planner), timeout=30.0, process=planner,
                    what='feedback from the racing instances')
-        cancel = handle.cancel_goal_async()
+        action.cancel_task(handle)
         result = goal_result(node, handle, planner, timeout=30.0)
-        spin_until(node, cancel.done, timeout=10.0, process=planner, what='the cancel response')
+        assert handle.cancel_response is not None, 'no cancel response'
         assert result.result.error_code == Response.CANCELED, result.result.error_msg
         spin_until(node, lambda: not _racing_processes(planner), timeout=15.0, process=planner,
                    what='the racing instances to exit')
