@@ -14,8 +14,11 @@ The pieces, used by ``test/conftest.py`` (fixtures ``start_node``, ``ros_context
   poll a condition (never a fixed sleep) and fail fast, with the node's output, when the
   process under test has died.
 - :func:`spin_until_answered`: a request that is safe to repeat, asked again when its answer
-  does not come (``call_service(attempts=...)`` and the ``warm_up`` arguments of the two
-  ``wait_for_*`` use it).
+  does not come (``call_service(attempts=...)`` and the ``warm_up`` argument of
+  :func:`wait_for_service` use it).
+
+Action goals are sent through :class:`rcerrt_ros.commander.RcerrtCommander` (the ``commander``
+fixture), which handles lost responses of the action's services itself.
 
 Lost first responses (Fast DDS): a server can take a request from a client whose response
 reader it has not matched yet. Discovery runs on each side on its own: ``wait_for_service``
@@ -25,7 +28,7 @@ that the server has matched the client's. The server's ``rmw_send_response`` wai
 response (timeout): client will not receive response"; an action server logs "Failed to send
 goal response"). Once one response has reached a client, the server has matched it and later
 responses arrive, so a client is warmed up with one request that is safe to repeat (the
-``warm_up`` arguments), or each such request is retried (``attempts``).
+``warm_up`` argument), or each such request is retried (``attempts``).
 
 Run as a script, ``python test/ros_harness.py pick-domain-id`` prints a free domain id
 (the Makefile uses it for ``make test``).
@@ -587,29 +590,21 @@ def wait_for_action_server(
     client: ActionClient,
     timeout: float = 20.0,
     process: NodeProcess | None = None,
-    warm_up: Any = None,
-    attempts: int = 5,
-    attempt_timeout: float = 5.0,
-) -> Any:
-    """Wait until an action server for ``client`` is discovered (and, optionally, answers).
+) -> None:
+    """Wait until an action server for ``client`` is discovered.
+
+    Tests that send goals do so through :class:`rcerrt_ros.commander.RcerrtCommander` (the
+    ``commander`` fixture), which confirms a goal on the action's status topic and asks again
+    for a result or a cancel whose response went missing (see the module notes).
 
     Args:
-        node: The node that owns the client (spun for the warm-up).
+        node: The node that owns the client.
         client: An rclpy action client.
         timeout: Seconds to wait at most for the server.
         process: Process expected to offer the action; failing fast if it dies.
-        warm_up: A goal the server finishes at once and that is harmless if it runs more than
-            once (e.g. an invalid one): sent until answered, then its result and a cancel
-            request are asked for until answered, so that the server has matched all three
-            of this client's response readers (see the module notes).
-        attempts: Calls at most per step of the warm-up.
-        attempt_timeout: Seconds to wait for the answer to each of those calls.
-
-    Returns:
-        The warm-up goal's result response (``status`` and ``result``), or None without ``warm_up``.
 
     Raises:
-        TimeoutError: If no server appears, or a warm-up answer does not come, in time.
+        TimeoutError: If no server appears in time.
         NodeProcessError: If ``process`` dies first.
     """
     name = getattr(client, '_action_name', '?')
@@ -619,15 +614,6 @@ def wait_for_action_server(
         f'action server {name} (seen from {node.get_fully_qualified_name()})',
         process,
     )
-    if warm_up is None:
-        return None
-    handle = spin_until_answered(node, lambda: client.send_goal_async(warm_up), attempt_timeout, process, attempts,
-                                 f'goal response of {name}')
-    result = spin_until_answered(node, handle.get_result_async, attempt_timeout, process, attempts,
-                                 f'result response of {name}')
-    spin_until_answered(node, handle.cancel_goal_async, attempt_timeout, process, attempts,
-                        f'cancel response of {name}')
-    return result
 
 
 def wait_for_topic(
