@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rcerrt_ros.exceptions import RcerrtError
+from rcerrt_ros.exceptions import CommanderError, RcerrtError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -242,7 +242,10 @@ def run_demo(args: argparse.Namespace) -> int:
         status_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
         node.create_subscription(ExecutorStatus, '/executor/status', on_status, status_qos)
-        node.wait_until_ready(60.0)
+        try:
+            node.wait_until_ready(60.0)
+        except CommanderError as error:
+            raise RcerrtError(f'{error}; node logs in {log_dir}') from None
         spin_until(lambda: poses, 60.0, 'the first ground-truth pose')
         true_start = poses[-1][1:]
         print(f'[demo] true start (drawn by the simulator from the belief, seed {args.trial_seed}): '
