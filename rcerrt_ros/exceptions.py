@@ -74,3 +74,7 @@ class PlanFormatError(RcerrtError):
 
 class ExecutionError(RcerrtError):
     """Executing a plan failed (no matching branch, stale sensors, ...)."""
+
+
+class CommanderError(RcerrtError):
+    """A planner or executor server did not appear or did not answer the commander."""

@@ -38,6 +38,12 @@ from rclpy.qos import qos_profile_action_status_default
 from unique_identifier_msgs.msg import UUID
 
 
+#: [s] wait for a goal response after the status topic has shown the goal.
+STATUS_GRACE = 0.5
+#: Goal states after which a goal changes no more.
+_TERMINAL = (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_ABORTED, GoalStatus.STATUS_CANCELED)
+
+
 @dataclass(frozen=True)
 class SendOutcome:
     """What became of a goal.
@@ -46,18 +52,16 @@ class SendOutcome:
         accepted: The server took the goal.
         detail: How that is known, or why not: for logs and error messages.
         attempts: Goal requests sent (1 unless responses went missing).
-        handle: The goal's handle when accepted (built from its UUID when only the status topic
-            told), for :meth:`GoalSender.wait_result`.
+        handle: The goal's handle when accepted (made here when only the status topic told the
+            acceptance), else None.
+        refused: The server answered and refused the goal (False when it was missing or silent).
     """
 
     accepted: bool
     detail: str
     attempts: int
     handle: ClientGoalHandle | None = None
-
-
-#: Goal states after which a goal changes no more.
-_TERMINAL = (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_ABORTED, GoalStatus.STATUS_CANCELED)
+    refused: bool = False
 
 
 class GoalSender:
@@ -69,25 +73,27 @@ class GoalSender:
         name: The action name, e.g. ``/executor/execute_plan``.
         callback_group: Group of the client and of the status subscription; :meth:`send` blocks,
             so call it from a callback of another group (or another thread) of a multi-threaded
-            executor.
+            executor, or pass ``wait``.
+        wait: ``wait(condition, timeout) -> bool`` that makes the node's callbacks run until
+            ``condition()`` holds or the timeout passes (e.g. by spinning the node on the calling
+            thread); default: waits for the callbacks of another thread.
     """
 
-    def __init__(self, node: Node, action_type: Any, name: str, callback_group: CallbackGroup) -> None:
+    def __init__(self, node: Node, action_type: Any, name: str, callback_group: CallbackGroup | None = None,
+                 wait: Callable[[Callable[[], bool], float], bool] | None = None) -> None:
         self.name = name
-        self._action_type = action_type
+        self.action_type = action_type
         self.client = ActionClient(node, action_type, name, callback_group=callback_group)
-        self._known: set[bytes] = set()
-        self._states: dict[bytes, int] = {}  # goal UUID -> its latest status
+        self.statuses: dict[bytes, int] = {}
         self._changed = threading.Condition()
+        self._spin_wait = wait
         self._status = node.create_subscription(GoalStatusArray, f'{name}/_action/status', self._on_status,
                                                 qos_profile_action_status_default, callback_group=callback_group)
 
     def _on_status(self, message: GoalStatusArray) -> None:
         with self._changed:
-            for status in message.status_list:
-                key = bytes(status.goal_info.goal_id.uuid)
-                self._known.add(key)
-                self._states[key] = status.status
+            self.statuses.update((bytes(status.goal_info.goal_id.uuid), status.status)
+                                 for status in message.status_list)
             self._changed.notify_all()
 
     def _notify(self, _future: Any = None) -> None:
@@ -95,8 +101,15 @@ class GoalSender:
             self._changed.notify_all()
 
     def _wait(self, condition, timeout: float) -> bool:
+        if self._spin_wait is not None:
+            return bool(self._spin_wait(condition, timeout))
         with self._changed:
             return self._changed.wait_for(condition, timeout)
+
+    def _handle(self, goal_id: UUID) -> ClientGoalHandle:
+        """A handle of an accepted goal whose goal response went missing (for its result and cancel)."""
+        response = self.action_type.Impl.SendGoalService.Response(accepted=True)
+        return ClientGoalHandle(self.client, goal_id, response)
 
     def send(self, goal: Any, timeout: float, attempts: int = 3,
              feedback_callback: Callable[[Any], None] | None = None) -> SendOutcome:
@@ -111,17 +124,22 @@ class GoalSender:
         Returns:
             The outcome; ``accepted`` False also when the server is missing or never answers.
         """
-        if not self.client.wait_for_server(timeout_sec=timeout):
+        ready = (self._wait(self.client.server_is_ready, timeout) if self._spin_wait is not None
+                 else self.client.wait_for_server(timeout_sec=timeout))
+        if not ready:
             return SendOutcome(False, f'action server {self.name} is not available', 0)
         goal_id = UUID(uuid=list(uuid.uuid4().bytes))
         key = bytes(goal_id.uuid)
         for attempt in range(1, attempts + 1):
             future = self.client.send_goal_async(goal, feedback_callback=feedback_callback, goal_uuid=goal_id)
             future.add_done_callback(self._notify)
-            self._wait(lambda: key in self._known or future.done(), timeout)
-            if future.done() and future.result() is not None and future.result().accepted:
+            self._wait(lambda: key in self.statuses or future.done(), timeout)
+            if key in self.statuses and not future.done():
+                # The status can overtake the goal response: give the response a moment.
+                self._wait(future.done, min(timeout, STATUS_GRACE))
+            if future.done() and future.result().accepted:
                 return SendOutcome(True, 'accepted', attempt, future.result())
-            if key in self._known:
+            if key in self.statuses:
                 if not future.done():
                     future.cancel()  # forget the request whose response went missing
                 return SendOutcome(True, 'accepted (seen on the status topic)', attempt, self._handle(goal_id))
@@ -129,20 +147,14 @@ class GoalSender:
                 future.cancel()
                 continue
             if attempt == 1:
-                return SendOutcome(False, f'{self.name} refused the goal', attempt)
+                return SendOutcome(False, f'{self.name} refused the goal', attempt, refused=True)
             # A resent UUID that the server may hold already: its status decides.
-            if self._wait(lambda: key in self._known, timeout):
+            if self._wait(lambda: key in self.statuses, timeout):
                 return SendOutcome(True, 'accepted (seen on the status topic after a resend)', attempt,
                                    self._handle(goal_id))
-            return SendOutcome(False, f'{self.name} refused the goal', attempt)
+            return SendOutcome(False, f'{self.name} refused the goal', attempt, refused=True)
         return SendOutcome(False, f'{self.name} did not answer {attempts} goal requests within {timeout:.1f} s each',
                            attempts)
-
-
-    def _handle(self, goal_id: UUID) -> ClientGoalHandle:
-        """A handle of an accepted goal whose goal response went missing (for its result and cancel)."""
-        response = self._action_type.Impl.SendGoalService.Response(accepted=True)
-        return ClientGoalHandle(self.client, goal_id, response)
 
     def wait_result(self, handle: ClientGoalHandle, timeout: float, cancel: Callable[[], bool],
                     stop: Callable[[], bool]) -> tuple[Any | None, str]:
@@ -173,7 +185,7 @@ class GoalSender:
             missing_since = None if self.client.server_is_ready() else (missing_since or now)
             if missing_since is not None and now - missing_since > timeout:
                 return None, f'{self.name} went away before the goal ended'
-            ended_since = (ended_since or now) if self._states.get(key) in _TERMINAL else None
+            ended_since = (ended_since or now) if self.statuses.get(key) in _TERMINAL else None
             if ended_since is not None and now - ended_since > timeout:
                 future = handle.get_result_async()  # the answer went missing: ask again
                 future.add_done_callback(self._notify)
