@@ -140,6 +140,9 @@ def run_plan(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
     print('statistics: ' + ', '.join(f'{k}={v:.3f}' if isinstance(v, float) else f'{k}={v}'
                                      for k, v in planner.statistics.to_dict().items()))
+    if planner.validation is not None:
+        print(f'validation: {planner.validation.describe()} (planner model, min_success '
+              f'{settings.min_success:g})')
     if args.tree:
         data = planner_data(planner)
         text = planner_data_graphml(data) if args.tree.endswith('.graphml') else json.dumps(data)

@@ -272,7 +272,9 @@ def run_demo(args: argparse.Namespace) -> int:
         plan = plan_from_message(response.plan)
         plan_path = out_dir / 'plan.json'
         plan.save(plan_path)
-        print(f'[demo] plan found in {response.planning_time:.2f} s, written to {plan_path}')
+        print(f'[demo] plan found in {response.planning_time:.2f} s, written to {plan_path}; predicted success '
+              f'{100.0 * response.statistics.predicted_success:.1f} % in the planner model '
+              f'({response.statistics.repairs} repairs)')
         print(plan.summary())
 
         feedback_node = [-1]

@@ -6,3 +6,6 @@ uint32 splits         # extensions whose particles split into sibling contact st
 uint32 merges
 uint32 branch_points  # branch points in the returned plan
 float64 planning_time  # [s] wall-clock time
+float64 predicted_success  # fraction of fresh start particles the plan brings into the goal in the
+                           # planner's model (validation); NaN when not validated
+uint32 repairs             # times the planner planned again because predicted_success was too low

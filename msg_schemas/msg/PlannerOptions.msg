@@ -8,3 +8,5 @@ float64 time_budget    # [s]; 0 = the node's default
 int64 seed             # random seed; SEED_DEFAULT (0) = the node's default
 float64 gamma          # uncertainty weight and action probability, in (0, 1]; 0 = the node's default
 uint32 particle_count  # 0 = the node's default
+float64 min_success    # predicted success in (0, 1] below which the planner repairs the plan while
+                       # its budget lasts; 0 = the scenario's (planner.min_success, 0.95)

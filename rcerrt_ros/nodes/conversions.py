@@ -54,7 +54,7 @@ def request_from_message(request) -> PlanningRequest:
         goal=GoalFields(np.array(configuration_values(goal.min)), np.array(configuration_values(goal.max)),
                         float(goal.fraction)),
         options=OptionFields(options.planner, float(options.time_budget), int(options.seed), float(options.gamma),
-                             int(options.particle_count)))
+                             int(options.particle_count), float(options.min_success)))
 
 
 # ---------------------------------------------------------------------- plans
@@ -84,7 +84,9 @@ def plan_to_message(plan: Plan, stamp=None, frame_id: str = WORLD_FRAME) -> Reac
                                         tree_nodes=int(stats.get('tree_nodes', 0)), splits=int(stats.get('splits', 0)),
                                         merges=int(stats.get('merges', 0)),
                                         branch_points=int(stats.get('branch_points', 0)),
-                                        planning_time=float(stats.get('planning_time', 0.0)))
+                                        planning_time=float(stats.get('planning_time', 0.0)),
+                                        predicted_success=float(stats.get('predicted_success', math.nan)),
+                                        repairs=int(stats.get('repairs', 0)))
     for node in plan.nodes:
         item = PlanNodeMsg(id=node.id, parent=node.parent, mean=array_to_configuration(node.mean),
                            covariance=[float(v) for v in node.covariance.ravel()],
@@ -129,7 +131,8 @@ def plan_from_message(message: ReactivePlan) -> Plan:
     plan = Plan(message.planner, message.scenario, nodes, int(message.root),
                 {'iterations': stats.iterations, 'tree_nodes': stats.tree_nodes, 'splits': stats.splits,
                  'merges': stats.merges, 'branch_points': stats.branch_points,
-                 'planning_time': stats.planning_time},
+                 'planning_time': stats.planning_time, 'predicted_success': stats.predicted_success,
+                 'repairs': stats.repairs},
                 bool(message.proprioception), float(message.travel_resolution) or 0.1)
     plan.validate()
     return plan
@@ -139,4 +142,5 @@ def statistics_to_message(statistics) -> PlanStatistics:
     """Planner statistics to message."""
     return PlanStatistics(iterations=statistics.iterations, tree_nodes=statistics.tree_nodes, splits=statistics.splits,
                           merges=statistics.merges, branch_points=statistics.branch_points,
-                          planning_time=float(statistics.planning_time))
+                          planning_time=float(statistics.planning_time),
+                          predicted_success=float(statistics.predicted_success), repairs=statistics.repairs)

@@ -161,6 +161,8 @@ class CerrtPlanner:
         self.error: ProblemError | None = None
         #: The found plan's run in the model from fresh start particles (None before one is found).
         self.validation: PlanValidation | None = None
+        #: The predicted success of every plan validated by the last solve, in order (repairs after the first).
+        self.validation_rounds: list[float] = []
         self._early_stop_reason = ''
 
     # ------------------------------------------------------------------ public API
@@ -174,6 +176,7 @@ class CerrtPlanner:
         termination.start()
         self.statistics = PlannerStatistics()
         self.validation = None
+        self.validation_rounds = []
         try:
             self.problem.check()
             root_state = self._start_state()
@@ -224,8 +227,9 @@ class CerrtPlanner:
         and not repaired.
         """
         rng = np.random.default_rng([self.seed, _VALIDATION_SALT])
-        best = self._validated(rng)
-        while best[0].predicted_success < self.settings.min_success and self.problem.start_is_sampled:
+        sampled = self.problem.start_is_sampled
+        best = self._validated(rng, sampled)
+        while best[0].predicted_success < self.settings.min_success and sampled:
             if termination.reached(self.statistics.iterations) is not None:
                 break
             failing = best[0].failing_particles
@@ -238,18 +242,19 @@ class CerrtPlanner:
                 break
             if not status:
                 break
-            candidate = self._validated(rng)
+            candidate = self._validated(rng, sampled)
             if candidate[0].predicted_success > best[0].predicted_success:
                 best = candidate
         validation, (self.nodes, self.solution), self.problem = best
         self.validation = validation
         self.statistics.predicted_success = validation.predicted_success
 
-    def _validated(self, rng: np.random.Generator) -> tuple[PlanValidation, tuple[list['TreeNode'], int | None],
-                                                              Problem]:
-        """The validation of the current solution, with what restores it."""
+    def _validated(self, rng: np.random.Generator, sampled: bool
+                   ) -> tuple[PlanValidation, tuple[list['TreeNode'], int | None], Problem]:
+        """The validation of the current solution, with what restores it: on fresh particles of the
+        scenario's start belief when the start was ``sampled`` from it, else on the start particles."""
         started = time.perf_counter()
-        if self.problem.start_is_sampled:
+        if sampled:
             particles = sample_start_particles(self.model, self.problem.scenario.start, rng,
                                                self.settings.validation_particles)
         else:
@@ -257,6 +262,7 @@ class CerrtPlanner:
         validation = validate_plan(self.plan(), self.model, self.simulator, self.problem.goal, particles, rng,
                                    self.motion_noise)
         self.statistics.validation_time += time.perf_counter() - started
+        self.validation_rounds.append(validation.predicted_success)
         LOGGER.info('plan of %d tree nodes: %s', len(self.nodes), validation.describe())
         return validation, (self.nodes, self.solution), self.problem
 

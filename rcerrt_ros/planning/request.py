@@ -82,6 +82,7 @@ class OptionFields:
     seed: int = 0
     gamma: float = 0.0
     particle_count: int = 0
+    min_success: float = 0.0
 
 
 @dataclass
@@ -209,7 +210,7 @@ def _numbers(request: PlanningRequest) -> list[tuple[str, np.ndarray]]:
     return [('start.mean', start.mean), ('start.std', start.std), ('start.covariance', start.covariance),
             ('start.particles', start.particles), ('goal.min', goal.lower), ('goal.max', goal.upper),
             ('goal.fraction', np.asarray(goal.fraction)), ('options.time_budget', np.asarray(options.time_budget)),
-            ('options.gamma', np.asarray(options.gamma))]
+            ('options.gamma', np.asarray(options.gamma)), ('options.min_success', np.asarray(options.min_success))]
 
 
 def _element_name(name: str, values: np.ndarray, index: tuple[int, ...]) -> str:
@@ -346,8 +347,13 @@ def resolve_request(request: PlanningRequest, defaults: RequestDefaults, catalog
     if options.seed < 0:
         raise ProblemError('options.seed', f'must be >= 0 (0 = the default {defaults.seed}), got {options.seed}')
     _check_count(options.particle_count, 'options.particle_count', defaults.max_particles)
+    if not 0.0 <= options.min_success <= 1.0:
+        raise ProblemError('options.min_success',
+                           f'must be in (0, 1] (0 = the scenario\'s), got {options.min_success}')
     if options.gamma > 0.0:
         scenario = scenario.with_planner(gamma=float(options.gamma))
+    if options.min_success > 0.0:
+        scenario = scenario.with_planner(min_success=float(options.min_success))
     sampled_here = start is None and not request.start.is_unset()
     count = options.particle_count or defaults.particle_count
     if start is None and not sampled_here and count:

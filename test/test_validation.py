@@ -1,0 +1,96 @@
+"""Tests of a plan's validation in the planner's model (no ROS needed)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rcerrt_ros.planning.contact import ContactModel
+from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
+from rcerrt_ros.planning.planner import make_planner
+from rcerrt_ros.planning.problem import Problem, Termination
+from rcerrt_ros.planning.scenario import BeliefSpec, GoalRegion, Scenario
+from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator
+from rcerrt_ros.planning.validation import validate_plan
+
+#: Above the floor, beside the object: a guarded move down lands the left pad's tip first.
+NEAR_FLOOR = np.array([-0.9, -1.693, 0.0])
+GUARDED_DOWN = Action(ActionType.GUARDED, np.array([0.0, -0.3, 0.0]))
+
+
+def _touch_down_plan(expected: str) -> Plan:
+    """A guarded move down from near the floor to a goal node expecting ``expected`` (``sensor.side``)."""
+    sensor, side = expected.split('.')
+    root = PlanNode(0, -1, None, NEAR_FLOOR[None, :].copy(), (), Signature(), children=[1])
+    goal = PlanNode(1, 0, GUARDED_DOWN, NEAR_FLOOR[None, :].copy(), (),
+                    Signature((SensedContact(sensor, side, (0.0, 1.0)),)), is_goal=True)
+    return Plan('rcerrt', 'grasp', [root, goal])
+
+
+def _validate(scenario: Scenario, plan: Plan, goal: GoalRegion, count: int = 12):
+    model = ContactModel(scenario)
+    rng = np.random.default_rng(0)
+    particles = NEAR_FLOOR + rng.normal(0.0, 1.0, (count, 3)) * np.array([0.01, 0.0, 0.0])
+    return validate_plan(plan, model, ForwardSimulator.for_scenario(model), goal, particles, rng,
+                         np.zeros(3))
+
+
+def test_a_signature_no_child_expects_fails_there(scenario: Scenario) -> None:
+    validation = _validate(scenario, _touch_down_plan('right_fingertip.tip'), scenario.goal)
+    assert validation.predicted_success == 0.0
+    assert validation.failures == {'no matching branch after node 0': 12}
+    assert validation.end_nodes.tolist() == [0] * 12
+    assert len(validation.failing_particles) == 12
+
+
+def test_a_goal_node_outside_the_goal_region_is_a_silent_failure(scenario: Scenario) -> None:
+    # The executor reports success at the goal node; the true pose lies far from the goal region.
+    validation = _validate(scenario, _touch_down_plan('left_fingertip.tip'), scenario.goal)
+    assert validation.predicted_success == 0.0
+    assert validation.failures == {'silent: outside the goal at node 1': 12}
+    assert validation.end_nodes.tolist() == [1] * 12
+
+
+def test_a_goal_node_inside_the_goal_region_succeeds(scenario: Scenario) -> None:
+    landed = GoalRegion(np.array([-1.0, -1.76, -0.05]), np.array([-0.8, -1.72, 0.05]))
+    validation = _validate(scenario, _touch_down_plan('left_fingertip.tip'), landed)
+    assert validation.predicted_success == 1.0 and not validation.failures
+    assert 'predicted success 100.0 % of 12' == validation.describe()
+
+
+def test_the_planner_reports_the_predicted_success_of_its_plan(scenario: Scenario) -> None:
+    low = scenario.with_start(BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.01]), 20)).with_planner(
+        validation_particles=60, min_success=0.5)
+    planner = make_planner('rcerrt', Problem(low, seed=2), seed=2)
+    assert planner.solve(Termination(time_budget=60.0))
+    validation = planner.validation
+    assert validation is not None and len(validation.succeeded) == 60
+    assert planner.statistics.predicted_success == validation.predicted_success >= 0.5
+    assert planner.plan().statistics['predicted_success'] == pytest.approx(validation.predicted_success)
+    # The fresh particles are not the planner's own.
+    assert not np.isin(validation.particles[:, 0], planner.problem.start[:, 0]).any()
+
+
+def test_without_validation_particles_nothing_is_predicted(scenario: Scenario) -> None:
+    low = scenario.with_start(BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.01]), 20)).with_planner(
+        validation_particles=0)
+    planner = make_planner('rcerrt', Problem(low, seed=2), seed=2)
+    assert planner.solve(Termination(time_budget=60.0))
+    assert planner.validation is None and math.isnan(planner.statistics.predicted_success)
+
+
+def test_a_plan_below_min_success_is_repaired_with_its_failing_particles(scenario: Scenario) -> None:
+    # Delta 0.7 from 12 particles: the plan's first validation falls short of 100 %, so the planner
+    # plans again from a larger belief until the iteration budget ends, and keeps the best plan.
+    wide = scenario.with_start(BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.7]), 12)).with_planner(
+        validation_particles=40, min_success=1.0)
+    planner = make_planner('rcerrt', Problem(wide, seed=2), seed=2)
+    status = planner.solve(Termination(max_iterations=3000))
+    assert status, planner.statistics
+    rounds = planner.validation_rounds
+    assert rounds and planner.statistics.predicted_success == max(rounds)
+    assert planner.statistics.repairs >= len(rounds) - 1
+    if rounds[0] < 1.0:
+        assert planner.statistics.repairs >= 1 and len(planner.problem.start) > 12
