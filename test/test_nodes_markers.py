@@ -112,7 +112,8 @@ def test_gripper_sim_draws_the_gripper_in_world_and_colours_a_pressed_pad(start_
     assert len(by_ns['gripper']) == 5 and len(by_ns['gripper_pads']) == 2  # palm, 2 fingers, 2 pads
     assert all(m.header.frame_id == 'world' and m.action == Marker.ADD for m in first.markers)
     unloaded = [(m.color.r, m.color.g, m.color.b) for m in by_ns['gripper_pads']]
-    assert unloaded[0] == unloaded[1]  # free in the air: both pads neutral
+    # Free in the air: both pads neutral (up to the default physics' sensor noise, 0.05 N of 10 N).
+    assert unloaded[0] == pytest.approx(unloaded[1], abs=0.03)
     palm = by_ns['gripper'][0].points[:-1]
     assert sum(p.y for p in palm) / len(palm) == pytest.approx(NEAR_FLOOR[1], abs=1e-6)
 

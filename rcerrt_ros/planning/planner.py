@@ -25,7 +25,7 @@ from __future__ import annotations
 import functools
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -35,6 +35,7 @@ from rcerrt_ros.planning.geometry import rotate_vectors, wrap_angle
 from rcerrt_ros.planning.observation import ObservationModel
 from rcerrt_ros.planning.problem import PlannerStatistics, PlannerStatus, Problem, Termination
 from rcerrt_ros.planning.scenario import PlannerSettings
+from rcerrt_ros.planning.simplify import PlanLength, shorten_free_chains
 from rcerrt_ros.planning.validation import PlanValidation, possible_sides, validate_plan
 from rcerrt_ros.planning.simulation import (Action, ActionType, ForwardSimulator, Outcome, SimulationInterrupted,
                                             StopReason)
@@ -47,6 +48,8 @@ MAX_PENETRATION = 0.003
 _REPAIR_BATCH = 10
 #: Mixed into the seed of the validation particles, so that they differ from the planner's.
 _VALIDATION_SALT = 0x7A11
+#: Mixed into the seed of the shortcut simulations' motion noise.
+_SIMPLIFY_SALT = 0x5C07
 
 
 @dataclass
@@ -163,6 +166,7 @@ class CerrtPlanner:
         self.validation: PlanValidation | None = None
         #: The predicted success of every plan validated by the last solve, in order (repairs after the first).
         self.validation_rounds: list[float] = []
+        self._shortened = None
         self._early_stop_reason = ''
 
     # ------------------------------------------------------------------ public API
@@ -177,6 +181,7 @@ class CerrtPlanner:
         self.statistics = PlannerStatistics()
         self.validation = None
         self.validation_rounds = []
+        self._shortened = None
         try:
             self.problem.check()
             root_state = self._start_state()
@@ -186,6 +191,8 @@ class CerrtPlanner:
         status = self._grow(termination, root_state)
         if status and self.settings.validation_particles > 0:
             self._validate_and_repair(termination)
+        if status:
+            self._simplify()
         self.statistics.tree_nodes = len(self.nodes)
         self.statistics.planning_time = termination.elapsed
         if self.solution is not None:
@@ -282,9 +289,38 @@ class CerrtPlanner:
         return path[::-1]
 
     def plan(self):
-        """The solution as a :class:`~rcerrt_ros.planning.plan.Plan`."""
+        """The solution as a :class:`~rcerrt_ros.planning.plan.Plan` (shortened where ``simplify`` found
+        shortcuts), with the statistics of the last solve."""
         from rcerrt_ros.planning.plan import Plan
+        if self._shortened is not None:
+            return replace(self._shortened, statistics=self.statistics.to_dict())
         return Plan.from_planner(self)
+
+    def _simplify(self) -> None:
+        """Shorten the found plan's free-space chains; keep the result when it is shorter and, where the
+        plan was validated, predicted to succeed as often on the same particles."""
+        plan = self.plan()
+        before = PlanLength.of(plan, self.settings.rotation_radius)
+        self.statistics.plan_actions_before = self.statistics.plan_actions = before.actions
+        self.statistics.path_length_before = self.statistics.path_length = before.path_length
+        if not self.settings.simplify:
+            return
+        rng = np.random.default_rng([self.seed, _SIMPLIFY_SALT])
+        shortened, shortcuts = shorten_free_chains(plan, self.simulator, self.motion_noise, rng)
+        if not shortcuts:
+            return
+        if self.validation is not None:
+            validation = validate_plan(shortened, self.model, self.simulator, self.problem.goal,
+                                       self.validation.particles, rng, self.motion_noise)
+            if validation.predicted_success < self.validation.predicted_success:
+                LOGGER.info('shortened plan dropped: %s', validation.describe())
+                return
+            self.validation = validation
+            self.statistics.predicted_success = validation.predicted_success
+        after = PlanLength.of(shortened, self.settings.rotation_radius)
+        self._shortened = shortened
+        self.statistics.shortcuts = shortcuts
+        self.statistics.plan_actions, self.statistics.path_length = after.actions, after.path_length
 
     # ------------------------------------------------------------------ one iteration
     def _iterate(self) -> None:

@@ -155,6 +155,11 @@ class PlannerStatistics:
     repairs: int = 0
     predicted_success: float = float('nan')
     validation_time: float = 0.0
+    shortcuts: int = 0
+    plan_actions_before: int = 0
+    plan_actions: int = 0
+    path_length_before: float = 0.0
+    path_length: float = 0.0
     failed_merges: int = 0
     contingent_branches: int = 0
 

@@ -213,6 +213,9 @@ class PlannerSettings:
             sibling of one or two particles says nothing about the starts that reach it.
         validation_particles: Fresh start particles the found plan is run for in the model to
             predict its success (0: no validation).
+        simplify: Merge the found plan's free-space chains of connect actions where the merged
+            motion ends every particle alike (:mod:`rcerrt_ros.planning.simplify`), keeping the
+            shorter plan when its predicted success is not lower.
         min_success: Predicted success below which the planner repairs the plan while its budget
             lasts (plans again with the failing start particles added to its belief).
     """
@@ -245,6 +248,7 @@ class PlannerSettings:
     min_sibling_particles: int = 1
     validation_particles: int = 200
     min_success: float = 0.95
+    simplify: bool = True
 
 
 @dataclass(frozen=True)

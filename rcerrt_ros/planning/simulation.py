@@ -236,6 +236,8 @@ class ForwardSimulator:
         self._robot_radius = float(np.max(np.linalg.norm(model.robot_vertices, axis=1)))
         self._weight_inverse = np.array([1.0, 1.0, 1.0 / rotation_radius ** 2])
         self._metric = np.array([1.0, 1.0, rotation_radius])
+        #: ``(3,)`` the C-space metric's scale per axis (rotations in metres at the rotation radius).
+        self.metric = self._metric
         self.interrupt: threading.Event | None = None
 
     @classmethod
