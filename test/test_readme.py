@@ -1,7 +1,9 @@
 """The documentation stays true: the README's commands and example, the links of every page.
 
-README.md is a user's document, so every command in it must work. Its Python example and its
-``python -m rcerrt_ros plan``/``render`` commands run for real; ``make`` targets and the other
+README.md is a user's document, so every command in it must work. Its ROS-free Python example and
+its ``python -m rcerrt_ros plan``/``render`` commands run for real; its commander example needs
+running nodes, so it is checked for the names it uses (imports, methods and their keyword
+arguments, enum members) against the real classes; ``make`` targets and the other
 ``python -m rcerrt_ros`` commands are checked against the Makefile and the real argument parser
 without running them (``make demo`` and ``make test`` are what the demo and this suite are).
 The ``ros2`` and ``colcon`` commands need a ROS install, so they are checked for the names they
@@ -17,6 +19,7 @@ from __future__ import annotations
 import argparse
 import ast
 import importlib
+import inspect
 import re
 import shlex
 import subprocess
@@ -59,6 +62,12 @@ ENTITY_CALLS = {
     'create_service': ('service', 0), 'create_publisher': ('publisher', 0),
     'create_subscription': ('subscription', 0), 'ActionServer': ('action', 1),
 }
+#: Parameters every node has without declaring them, which a config file may set.
+STANDARD_PARAMETERS = {'use_sim_time'}
+#: The methods of RcerrtCommander the README's commander example must show.
+COMMANDER_CALLS = {'wait_until_ready', 'compute_plan', 'wait_for_task', 'execute_plan'}
+#: Methods whose ``**kwargs`` set fields of a message: method -> interface of those fields.
+KEYWORD_FIELDS = {'compute_plan': 'rcerrt_msgs/msg/PlannerOptions'}
 
 if not README.exists():
     pytest.skip('README.md is not next to this test (installed tests)', allow_module_level=True)
@@ -91,6 +100,12 @@ def shell_lines(block: str) -> Iterator[str]:
             yield line
 
 
+def python_examples(with_nodes: bool) -> list[str]:
+    """The README's Python blocks that need running nodes (they import rclpy), or the others."""
+    blocks = [block for language, block in code_blocks(README) if language == 'python']
+    return [block for block in blocks if bool(re.search(r'^import rclpy$', block, re.M)) is with_nodes]
+
+
 def readme_commands() -> list[str]:
     """Every command line of the README's bash blocks, in order, then its inline commands."""
     lines = [line for language, block in code_blocks(README) if language == 'bash'
@@ -111,14 +126,25 @@ def anchors(path: Path) -> set[str]:
     return result
 
 
-def _name_pattern(node: ast.expr) -> str | None:
-    """A regex for a ROS name given as a string or an f-string (a placeholder: one token)."""
+def _name_pattern(node: ast.expr, constants: dict[str, str]) -> str | None:
+    """A regex for a ROS name given as a string, a module constant or an f-string (a placeholder:
+    one token)."""
+    if isinstance(node, ast.Name) and node.id in constants:
+        return re.escape(constants[node.id])
     if isinstance(node, ast.Constant) and isinstance(node.value, str):
         return re.escape(node.value)
     if isinstance(node, ast.JoinedStr):
         return ''.join(re.escape(part.value) if isinstance(part, ast.Constant) else '[^/]+'
                        for part in node.values)
     return None
+
+
+def _string_constants(tree: ast.Module) -> dict[str, str]:
+    """The module-level ``NAME = 'text'`` assignments of a module."""
+    return {target.id: statement.value.value for statement in tree.body
+            if isinstance(statement, ast.Assign) and isinstance(statement.value, ast.Constant)
+            and isinstance(statement.value.value, str)
+            for target in statement.targets if isinstance(target, ast.Name)}
 
 
 def _imported_types(tree: ast.Module) -> dict[str, str]:
@@ -137,7 +163,7 @@ def node_interfaces() -> dict[str, dict[str, list]]:
     result = {}
     for node_name, filename in NODE_SOURCES.items():
         tree = ast.parse((REPO / 'rcerrt_ros' / 'nodes' / filename).read_text(encoding='utf-8'))
-        types = _imported_types(tree)
+        types, constants = _imported_types(tree), _string_constants(tree)
         parameters, entities = [], []
         for call in (n for n in ast.walk(tree) if isinstance(n, ast.Call)):
             func = call.func
@@ -146,7 +172,7 @@ def node_interfaces() -> dict[str, dict[str, list]]:
                 parameters.append(call.args[0].value)
             elif name in ENTITY_CALLS:
                 kind, index = ENTITY_CALLS[name]
-                type_node, pattern = call.args[index], _name_pattern(call.args[index + 1])
+                type_node, pattern = call.args[index], _name_pattern(call.args[index + 1], constants)
                 if isinstance(type_node, ast.Name) and pattern is not None:
                     entities.append((kind, pattern, types.get(type_node.id, type_node.id)))
         result[node_name] = {'parameters': parameters, 'entities': entities}
@@ -311,7 +337,7 @@ def test_the_readme_ros2_commands_cover_launch_run_service_action_and_topic() ->
 
 
 def test_the_readme_python_example_plans_and_saves_a_plan(tmp_path: Path) -> None:
-    blocks = [block for language, block in code_blocks(README) if language == 'python']
+    blocks = python_examples(with_nodes=False)
     assert len(blocks) == 1
     result = subprocess.run([sys.executable, '-P', '-c', blocks[0]], cwd=tmp_path,
                             capture_output=True, text=True, timeout=300)
@@ -319,6 +345,63 @@ def test_the_readme_python_example_plans_and_saves_a_plan(tmp_path: Path) -> Non
     assert result.stdout.splitlines()[0] == 'EXACT_SOLUTION', result.stdout
     assert 'branch points' in result.stdout
     assert (tmp_path / 'plan.json').is_file()
+
+
+def _imported_names(tree: ast.Module) -> dict[str, Any]:
+    """Local name -> object of every import of an example; fails on a name that does not exist."""
+    names: dict[str, Any] = {}
+    for statement in ast.walk(tree):
+        if isinstance(statement, ast.Import):
+            for alias in statement.names:
+                names[alias.asname or alias.name] = importlib.import_module(alias.name)
+        elif isinstance(statement, ast.ImportFrom):
+            module = importlib.import_module(statement.module)
+            for alias in statement.names:
+                assert hasattr(module, alias.name), f'{statement.module} has no {alias.name}'
+                names[alias.asname or alias.name] = getattr(module, alias.name)
+    return names
+
+
+def _check_method_call(cls: type, call: ast.Call) -> None:
+    """The method exists on ``cls`` and takes the call's arguments (``**kwargs`` fields exist too)."""
+    name = call.func.attr
+    assert hasattr(cls, name), f'{cls.__name__} has no method {name}'
+    signature = inspect.signature(getattr(cls, name))
+    keywords = {k.arg: None for k in call.keywords}
+    try:
+        bound = signature.bind(None, *[None] * len(call.args), **keywords)
+    except TypeError as error:
+        pytest.fail(f'{ast.unparse(call)}: {error}')
+    extra = [arguments for parameter, arguments in bound.arguments.items()
+             if signature.parameters[parameter].kind is inspect.Parameter.VAR_KEYWORD]
+    if extra and name in KEYWORD_FIELDS:
+        fields = interface(KEYWORD_FIELDS[name])().get_fields_and_field_types()
+        assert set(extra[0]) <= set(fields), f'{name}: {sorted(extra[0])} not all in {KEYWORD_FIELDS[name]}'
+
+
+def test_the_readme_commander_example_uses_methods_and_names_that_exist() -> None:
+    blocks = python_examples(with_nodes=True)
+    assert len(blocks) == 1
+    tree = ast.parse(blocks[0])
+    names = _imported_names(tree)
+    instances = {target.id: names[node.value.func.id] for node in ast.walk(tree)
+                 if isinstance(node, ast.Assign) and isinstance(node.value, ast.Call)
+                 and isinstance(node.value.func, ast.Name) and isinstance(names.get(node.value.func.id), type)
+                 for target in node.targets if isinstance(target, ast.Name)}
+    called = set()
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.Attribute) or not isinstance(node.value, ast.Name):
+            continue
+        owner = node.value.id
+        if owner in instances:
+            continue  # checked as calls below
+        if owner in names:
+            assert hasattr(names[owner], node.attr), f'{owner} has no {node.attr}'
+    for call in (n for n in ast.walk(tree) if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)):
+        if isinstance(call.func.value, ast.Name) and call.func.value.id in instances:
+            _check_method_call(instances[call.func.value.id], call)
+            called.add(call.func.attr)
+    assert COMMANDER_CALLS <= called, f'the commander example calls {sorted(called)}'
 
 
 def test_the_readme_plan_and_render_commands_run(tmp_path: Path) -> None:
@@ -369,7 +452,8 @@ def test_each_node_declares_exactly_the_parameters_of_its_config_file() -> None:
     for node_name, node in node_interfaces().items():
         config_file = REPO / 'config' / f'{node_name}.yaml'
         config = yaml.safe_load(config_file.read_text(encoding='utf-8'))
-        assert sorted(config[node_name]['ros__parameters']) == sorted(node['parameters'])
+        own = sorted(set(config[node_name]['ros__parameters']) - STANDARD_PARAMETERS)
+        assert own == sorted(node['parameters'])
 
 
 @pytest.mark.parametrize('definition', ['srv/ComputePlan.srv', 'action/ComputePlan.action',
