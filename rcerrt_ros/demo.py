@@ -1,7 +1,7 @@
 """``python -m rcerrt_ros demo``: the three nodes as processes, one plan, one execution, a readable log.
 
-It does what a ROS user does by hand (``ros2 run`` the three nodes, call ``/rcerrt/make_plan``,
-echo ``/executor/contact_events``), from one command: start ``gripper_sim``, ``executor`` and
+It does what a ROS user does by hand (``ros2 run`` the three nodes, send a goal to the
+``/rcerrt/compute_plan`` action, echo ``/executor/contact_events``), from one command: start ``gripper_sim``, ``executor`` and
 ``planner``, ask for a plan of the scenario, execute it with the ExecutePlan action from the true
 start the simulator drew from the start belief, and print the actions, contact events, branch
 choices and the outcome (object between the fingers or not, final pose error). Pictures of the

@@ -251,7 +251,11 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
                splits=statistics.splits, merges=statistics.merges, failed_merges=statistics.failed_merges,
                branch_points=statistics.branch_points, contingent_branches=statistics.contingent_branches,
                rejected_inconsistent=statistics.rejected_inconsistent,
-               rejected_indistinguishable=statistics.rejected_indistinguishable, executions=0, execution_successes=0,
+               rejected_indistinguishable=statistics.rejected_indistinguishable,
+               predicted_success=statistics.predicted_success, repairs=statistics.repairs,
+               shortcuts=statistics.shortcuts, plan_actions_before=statistics.plan_actions_before,
+               plan_actions=statistics.plan_actions, path_length_before_m=statistics.path_length_before,
+               path_length_m=statistics.path_length, executions=0, execution_successes=0,
                primitives_checked=0, primitives_agreeing=0, branches_taken={}, execution_failures={},
                execution_wall_s=0.0, max_replans=spec.max_replans,
                replan_time_budget_s=spec.replan_time_budget if spec.replan else None)

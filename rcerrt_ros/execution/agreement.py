@@ -434,9 +434,10 @@ def force_signature(model: ContactModel, config: np.ndarray, twist: np.ndarray, 
                     rotation_radius: float, threshold: float) -> frozenset[str]:
     """Keys of the pads whose quasi-static force reaches ``threshold``, sided by the force direction.
 
-    This is what the detector reports while the command presses: a pad that touches without load
-    (the motion leaves or slides along it) is not sensed, and the side is that of the net force
-    (the detector's rule), not of the sum of unit normals.
+    A pad that touches without load (the motion leaves or slides along it) is not sensed, as by the
+    detector. The side is that of the net force's direction: the rule of a force-only sensor, kept
+    as a reference independent of the model's contact points. The detector itself reads the whole
+    wrench (:mod:`rcerrt_ros.planning.observation`), which this reference does not compute.
     """
     keys = set()
     forces = quasi_static_forces(model, config, twist, damping, rotation_radius)

@@ -72,6 +72,11 @@ def signature_from_message(message: ContactSignature) -> Signature:
     return Signature(contacts, int(message.travel_bin) - 1)
 
 
+def _figure(value) -> float:
+    """A statistic as a float: NaN where it was not computed (None)."""
+    return math.nan if value is None else float(value)
+
+
 def plan_to_message(plan: Plan, stamp=None, frame_id: str = WORLD_FRAME) -> ReactivePlan:
     """Core plan to ``ReactivePlan`` (lossless: particles included)."""
     message = ReactivePlan(planner=plan.planner, scenario=plan.scenario, root=plan.root,
@@ -85,7 +90,7 @@ def plan_to_message(plan: Plan, stamp=None, frame_id: str = WORLD_FRAME) -> Reac
                                         merges=int(stats.get('merges', 0)),
                                         branch_points=int(stats.get('branch_points', 0)),
                                         planning_time=float(stats.get('planning_time', 0.0)),
-                                        predicted_success=float(stats.get('predicted_success', math.nan)),
+                                        predicted_success=_figure(stats.get('predicted_success')),
                                         repairs=int(stats.get('repairs', 0)))
     for node in plan.nodes:
         item = PlanNodeMsg(id=node.id, parent=node.parent, mean=array_to_configuration(node.mean),

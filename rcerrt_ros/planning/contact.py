@@ -8,9 +8,10 @@ Contacts are vertex-edge pairs of convex polygons, of two kinds:
 A pair *touches* when the vertex lies within ``tolerance`` of the edge's line and within its extent.
 Each touching pair names a contact: the robot surface (a silent part such as ``left_finger``, or a
 sensing side such as ``left_fingertip.tip``), the world surface (``floor``, ``object.top``) and the
-contact normal, pointing from the world into the robot. The side of a sensor is decided from the
-normal in the gripper frame (:func:`classify_side`), the same rule the executor applies to the
-measured force, so the planner predicts exactly what the executor will report.
+contact normal, pointing from the world into the robot. The side of a sensor surface in the
+contact state is decided from the normal in the gripper frame (:func:`classify_side`); what the
+executor senses (the observable signature) is read from the pad's predicted wrench with the rule it
+applies to measured wrenches (:mod:`rcerrt_ros.planning.observation`).
 
 The contact state of a particle is stored as a boolean matrix over (robot surface, world surface);
 the observable signature is the set of sensing sides in it.

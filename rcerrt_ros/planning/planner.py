@@ -226,8 +226,8 @@ class CerrtPlanner:
 
     def _validate_and_repair(self, termination: Termination) -> None:
         """Predict the found plan's success from fresh start particles; below ``min_success``, plan
-        again with the failing particles added to the start belief while the budget lasts, and keep
-        the plan predicted best.
+        again with the failing particles added to the start belief while the budget lasts (at most
+        ``max_repairs`` times), and keep the plan predicted best.
 
         Each round is judged on particles drawn afresh, so that the particles a repair adds do not
         flatter its own figure. A given (not sampled) start belief is validated on its own particles
@@ -237,7 +237,8 @@ class CerrtPlanner:
         sampled = self.problem.start_is_sampled
         best = self._validated(rng, sampled)
         while best[0].predicted_success < self.settings.min_success and sampled:
-            if termination.reached(self.statistics.iterations) is not None:
+            if (termination.reached(self.statistics.iterations) is not None
+                    or self.statistics.repairs >= self.settings.max_repairs):
                 break
             failing = best[0].failing_particles
             added = failing[rng.choice(len(failing), min(len(failing), _REPAIR_BATCH), replace=False)]

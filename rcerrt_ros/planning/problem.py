@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from dataclasses import dataclass, field
@@ -164,5 +165,6 @@ class PlannerStatistics:
     contingent_branches: int = 0
 
     def to_dict(self) -> dict:
-        """JSON-friendly form."""
-        return dict(self.__dict__)
+        """JSON-friendly form (a figure not computed, NaN, as None)."""
+        return {key: None if isinstance(value, float) and math.isnan(value) else value
+                for key, value in self.__dict__.items()}

@@ -165,7 +165,8 @@ class GoalRegion:
 
 @dataclass(frozen=True)
 class PlannerSettings:
-    """Planner defaults of a scenario (every one may be overridden per request).
+    """Planner settings of a scenario (a ComputePlan request may override gamma, the time budget, the
+    seed and min_success; the core API any of them with :meth:`Scenario.with_planner`).
 
     Attributes:
         gamma: Weight of uncertainty versus distance in node choice, and the probability of a
@@ -213,6 +214,8 @@ class PlannerSettings:
             sibling of one or two particles says nothing about the starts that reach it.
         validation_particles: Fresh start particles the found plan is run for in the model to
             predict its success (0: no validation).
+        max_repairs: Repairs at most per solve: each plans anew from a larger belief, so they bound
+            the planning time to about ``max_repairs + 1`` solves where the budget is generous.
         simplify: Merge the found plan's free-space chains of connect actions where the merged
             motion ends every particle alike (:mod:`rcerrt_ros.planning.simplify`), keeping the
             shorter plan when its predicted success is not lower.
@@ -248,6 +251,7 @@ class PlannerSettings:
     min_sibling_particles: int = 1
     validation_particles: int = 200
     min_success: float = 0.95
+    max_repairs: int = 2
     simplify: bool = True
 
 
@@ -556,7 +560,7 @@ def _read_planner(reader: _Reader, raw: Any) -> PlannerSettings:
         if isinstance(default, bool):
             values[name] = reader.boolean(value, key)
         elif isinstance(default, int):
-            values[name] = reader.integer(value, key, 0 if name in ('seed', 'validation_particles') else 1)
+            values[name] = reader.integer(value, key, 0 if name in ('seed', 'validation_particles', 'max_repairs') else 1)
         elif name in ('gamma', 'goal_bias', 'min_success'):
             values[name] = reader.number(value, key, 0.0, maximum=1.0)
         elif name in ('location_margin', 'angle_margin', 'clearance_margin', 'model_error'):
