@@ -20,10 +20,11 @@ from ros_harness import wait_for_message
 GOAL = load_scenario(resolve_scenario_path('grasp')).goal
 
 
-def start_system(start_node, trial_seed: int, start_pose: list[float] | None = None, planner_seed: int = 1):
+def start_system(start_node, trial_seed: int, start_pose: list[float] | None = None, planner_seed: int = 1,
+                 physics: str = 'realistic'):
     # Lockstep: the executor's reaction times in simulated time do not depend on the machine's load.
     sim_args = ['-p', f'seed:={trial_seed}', '-p', 'publish_clock:=true', '-p', 'real_time_factor:=3.0',
-                '-p', 'lockstep:=true']
+                '-p', 'lockstep:=true', '-p', f'physics:={physics}']
     if start_pose is not None:
         sim_args += ['-p', 'start_pose:=[' + ','.join(str(v) for v in start_pose) + ']']
     processes = [start_node('gripper_sim', ros_args=sim_args),
@@ -76,7 +77,10 @@ def test_branching_plan_at_delta_07_picks_a_branch_from_a_sensed_event(start_nod
     # short plan that executed in-process from this and six other true starts; seed 3's met an
     # unexpected pad contact in two of four DDS runs that replanning could not explain); the
     # simulator's first draw with seed 3.
-    processes = start_system(start_node, trial_seed=3, planner_seed=0)
+    # In the planner's own physics (model): plans at delta 0.7 do not yet succeed reliably under
+    # friction (benchmarks/results/README.md, Robustness); this test checks the ROS pipeline of a
+    # branching plan, which needs an execution that reaches its branch points and the goal.
+    processes = start_system(start_node, trial_seed=3, planner_seed=0, physics='model')
     request = ComputePlan.Request()
     request.options.time_budget = 300.0  # planning stops when solved (about 10 s here); a slow CI must not time out
     # As in the demo, with replanning: over DDS the executor stops a little later than the model

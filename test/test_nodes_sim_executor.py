@@ -99,8 +99,8 @@ def test_gripper_sim_publishes_both_wrenches_at_least_at_100_hz(start_node, ros_
     for side, c in latest.items():
         assert c.message.header.frame_id == f'{side}_fingertip'
         assert c.message.wrench.force.z == 0.0 and c.message.wrench.torque.x == 0.0
-    # Free in the air: no force on the pads (noise and bias default to zero).
-    assert all(abs(c.message.wrench.force.x) + abs(c.message.wrench.force.y) < 1e-9 for c in latest.values())
+    # Free in the air: no force on the pads beyond the default physics' sensor noise (0.05 N std).
+    assert all(abs(c.message.wrench.force.x) + abs(c.message.wrench.force.y) < 0.5 for c in latest.values())
 
 
 def test_gripper_sim_moves_on_cmd_vel_and_stops_after_the_command_timeout(start_node, ros_node) -> None:
@@ -389,7 +389,8 @@ def test_executor_refuses_bad_input_then_branches_on_the_contact_of_a_guarded_mo
     assert made, 'no contact event published'
     first = made[0]
     assert (first.sensor, first.side, first.header.frame_id) == ('left_fingertip', 'tip', 'left_fingertip')
-    assert (first.normal.x, first.normal.y) == pytest.approx((0.0, 1.0), abs=0.1)
+    # Up from the floor, turned at most by the default physics' friction (0.3: 0.29 rad).
+    assert first.normal.y > 0.0 and math.atan2(abs(first.normal.x), first.normal.y) <= math.atan(0.3) + 0.05
     assert first.force > 1.0
     assert runner.feedback and runner.feedback[-1].current_node in (0, 1)
     ros_harness.spin_until(ros_node, lambda: statuses.history and statuses.history[-1].state == 'SUCCEEDED',

@@ -537,7 +537,7 @@ class _FakeExecutor:
 
 
 def _executing(feedback: list) -> bool:
-    return any(f.feedback.phase == 'executing' for f in feedback)
+    return any(f.phase == 'executing' for f in feedback)
 
 
 @pytest.mark.parametrize('outcome', [
@@ -552,18 +552,17 @@ def test_an_executing_goal_ends_with_the_execution_and_carries_its_result(node, 
         request = quick_request()
         goal.start, goal.options, goal.execute = request.start, request.options, True
         feedback = []
-        handle = send_goal(node, action, planner, goal, feedback=feedback.append)
+        task = send_goal(node, action, planner, goal, feedback=feedback.append)
         spin_until(node, lambda: _executing(feedback), timeout=60.0, process=planner, what='execution feedback')
-        executing = next(f.feedback for f in feedback if f.feedback.phase == 'executing')
+        executing = next(f for f in feedback if f.phase == 'executing')
         assert (executing.current_node, executing.status) == (3, 'guarded towards node 3')
         assert executing.iterations > 0 and executing.elapsed > 0.0
-        result_future = handle.get_result_async()
         end = time.monotonic() + 1.0  # a measured interval: the goal must still wait for the execution
-        spin_until(node, lambda: result_future.done() or time.monotonic() >= end, timeout=10.0, process=planner)
-        assert not result_future.done()
+        spin_until(node, lambda: action.is_task_complete(task) or time.monotonic() >= end, timeout=10.0,
+                   process=planner)
+        assert not action.is_task_complete(task)
         fake.release()
-        spin_until(node, result_future.done, timeout=30.0, process=planner, what='the goal result')
-        response = result_future.result()
+        response = goal_result(node, task, planner, timeout=30.0)
         execution = response.result.execution
         assert (execution.success, execution.error_code, list(execution.visited_nodes)) == (
             outcome.success, outcome.error_code, list(outcome.visited_nodes))
@@ -585,11 +584,10 @@ def test_canceling_an_executing_goal_cancels_the_execution(node, action, planner
         request = quick_request()
         goal.start, goal.options, goal.execute = request.start, request.options, True
         feedback = []
-        handle = send_goal(node, action, planner, goal, feedback=feedback.append)
+        task = send_goal(node, action, planner, goal, feedback=feedback.append)
         spin_until(node, lambda: _executing(feedback), timeout=60.0, process=planner, what='execution feedback')
-        cancel = handle.cancel_goal_async()
-        spin_until(node, cancel.done, timeout=10.0, process=planner, what='the cancel response')
-        response = goal_result(node, handle, planner, timeout=30.0)
+        assert action.cancel_task(task)
+        response = goal_result(node, task, planner, timeout=30.0)
         assert fake.released.is_set()  # the executor was asked to cancel
         assert response.status == 5 and response.result.error_code == Response.CANCELED  # STATUS_CANCELED
         assert response.result.execution.error_code == ExecutePlan.Result.CANCELED

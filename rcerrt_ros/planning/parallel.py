@@ -194,6 +194,11 @@ class ParallelPlanner:
         """The winner's solution as a :class:`~rcerrt_ros.planning.plan.Plan`."""
         return self.winner.plan()
 
+    @property
+    def validation(self):
+        """The winner's plan validation (None before a solution)."""
+        return self.winner.validation
+
     # ------------------------------------------------------------------ solve
     def solve(self, termination: Termination) -> PlannerStatus:
         """Race the instances until one solves (and the rule picks the winner) or ``termination`` says stop.
