@@ -9,7 +9,7 @@ import pytest
 
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
-from rcerrt_ros.planning.planner import make_planner
+from rcerrt_ros.planning.planner import BeliefState, make_planner
 from rcerrt_ros.planning.problem import Problem, Termination
 from rcerrt_ros.planning.scenario import BeliefSpec, GoalRegion, Scenario
 from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator
@@ -94,3 +94,17 @@ def test_a_plan_below_min_success_is_repaired_with_its_failing_particles(scenari
     assert planner.statistics.repairs >= len(rounds) - 1
     if rounds[0] < 1.0:
         assert planner.statistics.repairs >= 1 and len(planner.problem.start) > 12
+
+
+def test_the_planner_reaches_the_goal_with_a_margin(scenario: Scenario) -> None:
+    goal = scenario.goal
+    inner = goal.shrunk(np.array([0.01, 0.01, 0.02]))
+    assert np.allclose(inner.lower, goal.lower + [0.01, 0.01, 0.02]) and inner.fraction == goal.fraction
+    assert np.allclose(goal.shrunk(np.full(3, 10.0)).upper - goal.center, (goal.upper - goal.lower) / 8.0)
+    planner = make_planner('rcerrt', Problem(scenario, seed=0), seed=0)
+    near_edge = goal.center.copy()
+    near_edge[0] = goal.upper[0] - 0.005
+    state = BeliefState(near_edge[None, :], np.zeros((1, 1), dtype=bool), np.zeros(1, dtype=bool), np.zeros((1, 2)))
+    assert goal.contains(state.particles)[0] and not planner._in_goal(state)
+    state = BeliefState(goal.center[None, :], np.zeros((1, 1), dtype=bool), np.zeros(1, dtype=bool), np.zeros((1, 2)))
+    assert planner._in_goal(state)

@@ -597,8 +597,12 @@ class CerrtPlanner:
         return node
 
     def _in_goal(self, state: BeliefState) -> bool:
-        inside = self.problem.goal.contains(state.particles)
-        return bool(inside.mean() >= self.problem.goal.fraction - 1e-12)
+        """Whether the belief is in the goal region less ``goal_margin`` (the validation judges the
+        plan in the full region)."""
+        margin = self.settings.goal_margin
+        goal = self.problem.goal.shrunk(np.array([margin, margin, margin / self.settings.rotation_radius]))
+        inside = goal.contains(state.particles)
+        return bool(inside.mean() >= goal.fraction - 1e-12)
 
     def _extend(self, node: TreeNode, action: Action) -> TreeNode | None:
         """Simulate ``action`` from ``node``; add the resulting node, or return None when rejected."""

@@ -162,6 +162,12 @@ class GoalRegion:
         half = (self.upper - self.lower) / 2.0
         return np.all(np.abs(delta) <= half + 1e-12, axis=1)
 
+    def shrunk(self, margin: np.ndarray) -> 'GoalRegion':
+        """The region less ``margin`` ``(3,)`` on every side, keeping at least a quarter of each extent."""
+        half = (self.upper - self.lower) / 2.0
+        inner = np.maximum(half - np.asarray(margin, dtype=float), 0.25 * half)
+        return GoalRegion(self.center - inner, self.center + inner, self.fraction)
+
 
 @dataclass(frozen=True)
 class PlannerSettings:
@@ -202,6 +208,9 @@ class PlannerSettings:
             reading whose side changes within it is rejected (with ``angle_margin``).
         angle_margin: How far [rad] the measured force may turn from the model's (friction turns
             it by up to ``atan(mu)``): a predicted reading whose side changes within it is rejected.
+        goal_margin: The planner's goal test takes the goal region less this much [m] on every
+            side (rotations: this over the rotation radius, in rad), so that a plan reaches the
+            goal with room for the execution's error; success is judged in the full region.
         clearance_margin: An outcome with a pad that senses nothing within this distance [m] of
             the world is rejected: the executor stops a motion only after its event has held, the
             tracking lags, and friction pivots the gripper about a touching pad, so such a pad may
@@ -246,6 +255,7 @@ class PlannerSettings:
     corner_band: float = 0.012
     location_margin: float = 0.006
     angle_margin: float = 0.35
+    goal_margin: float = 0.01
     clearance_margin: float = 0.005
     model_error: float = 0.0
     min_sibling_particles: int = 1
@@ -563,7 +573,7 @@ def _read_planner(reader: _Reader, raw: Any) -> PlannerSettings:
             values[name] = reader.integer(value, key, 0 if name in ('seed', 'validation_particles', 'max_repairs') else 1)
         elif name in ('gamma', 'goal_bias', 'min_success'):
             values[name] = reader.number(value, key, 0.0, maximum=1.0)
-        elif name in ('location_margin', 'angle_margin', 'clearance_margin', 'model_error'):
+        elif name in ('location_margin', 'angle_margin', 'clearance_margin', 'model_error', 'goal_margin'):
             values[name] = reader.number(value, key, 0.0)
         else:
             values[name] = reader.number(value, key, 0.0, exclusive=True)
