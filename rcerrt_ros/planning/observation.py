@@ -75,30 +75,25 @@ class PadOutline:
         return cls(vertices, normals, np.sum(normals * vertices, axis=1), lengths, edge_side, -outward)
 
     @functools.cached_property
-    def normals_list(self) -> list[tuple[float, float]]:
-        """:attr:`normals` as plain floats."""
-        return [(float(x), float(y)) for x, y in self.normals]
-
-    @functools.cached_property
-    def offsets_list(self) -> list[float]:
-        """:attr:`offsets` as plain floats."""
-        return [float(v) for v in self.offsets]
-
-    @functools.cached_property
-    def vertices_list(self) -> list[tuple[float, float]]:
-        """:attr:`vertices` as plain floats."""
-        return [(float(x), float(y)) for x, y in self.vertices]
-
-    @functools.cached_property
-    def lengths_list(self) -> list[float]:
-        """:attr:`lengths` as plain floats."""
-        return [float(v) for v in self.lengths]
-
-    @functools.cached_property
-    def tangents_list(self) -> list[tuple[float, float]]:
-        """Unit edge directions as plain floats."""
+    def plain(self) -> '_PlainOutline':
+        """The outline as plain floats, for the one-reading rule (:meth:`ObservationModel.side_of`)."""
         ends = np.roll(self.vertices, -1, axis=0)
-        return [(float(x), float(y)) for x, y in (ends - self.vertices) / self.lengths[:, None]]
+        tangents = (ends - self.vertices) / self.lengths[:, None]
+        return _PlainOutline([tuple(map(float, n)) for n in self.normals], [float(v) for v in self.offsets],
+                             [tuple(map(float, v)) for v in self.vertices], [float(v) for v in self.lengths],
+                             [tuple(map(float, t)) for t in tangents])
+
+
+@dataclass(frozen=True)
+class _PlainOutline:
+    """:class:`PadOutline`'s edges as lists of floats (normals, offsets, start vertices, lengths and
+    unit directions)."""
+
+    normals: list[tuple[float, float]]
+    offsets: list[float]
+    vertices: list[tuple[float, float]]
+    lengths: list[float]
+    tangents: list[tuple[float, float]]
 
 
 @dataclass(frozen=True)
@@ -274,9 +269,10 @@ def _locate_one(outline: PadOutline, fx: float, fy: float, torque: float) -> tup
     dx, dy = fx / norm, fy / norm
     px, py = torque * fy / magnitude_sq, -torque * fx / magnitude_sq
     enter, exit_, edge, inside = -math.inf, math.inf, 0, True
-    for k, (nx, ny) in enumerate(outline.normals_list):
+    plain = outline.plain
+    for k, (nx, ny) in enumerate(plain.normals):
         rate = dx * nx + dy * ny
-        gap = outline.offsets_list[k] - (px * nx + py * ny)
+        gap = plain.offsets[k] - (px * nx + py * ny)
         if rate < -1e-12:
             if gap / rate > enter:
                 enter, edge = gap / rate, k
@@ -285,9 +281,9 @@ def _locate_one(outline: PadOutline, fx: float, fy: float, torque: float) -> tup
         elif gap < 0.0:
             inside = False
     on_pad = inside and enter <= exit_ + 1e-9
-    sx, sy = outline.vertices_list[edge]
-    tx, ty = outline.tangents_list[edge]
-    length = outline.lengths_list[edge]
+    sx, sy = plain.vertices[edge]
+    tx, ty = plain.tangents[edge]
+    length = plain.lengths[edge]
     along = (px + enter * dx - sx) * tx + (py + enter * dy - sy) * ty
     return edge, min(max(along, 0.0), length), on_pad
 
@@ -295,14 +291,15 @@ def _locate_one(outline: PadOutline, fx: float, fy: float, torque: float) -> tup
 def _moved_one(outline: PadOutline, edge: int, along: float, shift: float) -> tuple[int, float]:
     """:func:`_moved_along` of one located point: ``(edge, along)``."""
     count = len(outline.vertices)
+    lengths = outline.plain.lengths
     along += shift
-    if along > outline.lengths_list[edge]:
-        along -= outline.lengths_list[edge]
+    if along > lengths[edge]:
+        along -= lengths[edge]
         edge = (edge + 1) % count
     if along < 0.0:
         edge = (edge - 1) % count
-        along += outline.lengths_list[edge]
-    return edge, min(max(along, 0.0), outline.lengths_list[edge])
+        along += lengths[edge]
+    return edge, min(max(along, 0.0), lengths[edge])
 
 
 def _moved_along(outline: PadOutline, location: ContactLocation, shift: float) -> ContactLocation:
