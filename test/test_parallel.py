@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import json
 import multiprocessing
 import threading
@@ -47,11 +49,12 @@ def test_the_winner_is_the_instance_solving_in_the_fewest_iterations(delta, seed
     scenario = with_delta(delta)
     racing = ParallelPlanner('rcerrt', Problem(scenario, seed=seed), seed=seed, workers=2)
     assert racing.solve(Termination(time_budget=120.0)) is PlannerStatus.EXACT_SOLUTION
-    # Each instance alone, in this process, with its seed: the one with fewer iterations must win
-    # (the lower index on a tie), with the same plan.
+    # Each instance alone, in this process, with its seed and without repairs as in the race: the
+    # one with fewer iterations must win (the lower index on a tie), with the same plan.
     alone = []
     for instance_seed in racing.seeds:
-        planner = make_planner('rcerrt', Problem(scenario, seed=seed), seed=instance_seed)
+        planner = make_planner('rcerrt', Problem(scenario, seed=seed), replace(scenario.planner, max_repairs=0),
+                               seed=instance_seed)
         assert planner.solve(Termination(time_budget=120.0)) is PlannerStatus.EXACT_SOLUTION
         alone.append(planner)
     expected = min(range(2), key=lambda i: (alone[i].statistics.iterations, i))

@@ -7,6 +7,10 @@ process happens to be scheduled first: it is the instance that solved in the **f
 is told to stop once it has completed ``n`` iterations itself, so waiting for that rule costs only
 the difference in iteration speed. The same seed, scenario and worker count give the same plan.
 
+The instances validate their plans but do not repair them (``max_repairs`` 0): a repair runs
+until the wall clock or its round limit stops it, which would make an instance's iteration count,
+and so the winner, depend on the machine's load.
+
 Instance 0 plans with the given seed itself; instance ``i > 0`` with
 :func:`worker_seed` ``(seed, i)``. So with one worker (:func:`make_parallel_planner` then returns the
 plain planner) the plan is the single-process one.
@@ -31,7 +35,7 @@ import multiprocessing
 import pickle
 import queue
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -146,6 +150,8 @@ class ParallelPlanner:
                  seed: int | None = None, workers: int = 2) -> None:
         if not 2 <= int(workers) <= MAX_WORKERS:
             raise ProblemError('workers', f'must be in [2, {MAX_WORKERS}], got {workers}', 'INVALID_REQUEST')
+        # Without repairs, an instance's iteration count does not depend on the wall clock.
+        settings = replace(settings if settings is not None else problem.scenario.planner, max_repairs=0)
         # The local instance is the fallback when no worker reports, and checks the name at once.
         self._local = make_planner(name, problem, settings, seed)
         self.name = self._local.name

@@ -171,7 +171,10 @@ class CerrtPlanner:
 
     # ------------------------------------------------------------------ public API
     def solve(self, termination: Termination) -> PlannerStatus:
-        """Grow the tree until the goal is reached or ``termination`` says stop.
+        """Grow the tree until the goal is reached or ``termination`` says stop; then validate the plan
+        found, repair it while the termination allows (:meth:`_validate_and_repair`) and shorten it.
+        The validation and shortening of the last plan run even where the budget is spent (about a
+        second for 200 particles).
 
         Returns:
             ``EXACT_SOLUTION``, ``TIMEOUT``, ``CANCELED``, ``INVALID_START`` or ``INVALID_GOAL``
