@@ -540,6 +540,18 @@ def _executing(feedback: list) -> bool:
     return any(f.phase == 'executing' for f in feedback)
 
 
+def _executing_goal(node, action, planner) -> tuple:
+    """A quick ComputePlan goal with ``execute`` set, once its feedback says it executes: its task
+    and the feedback received."""
+    goal = ComputePlanAction.Goal()
+    request = quick_request()
+    goal.start, goal.options, goal.execute = request.start, request.options, True
+    feedback = []
+    task = send_goal(node, action, planner, goal, feedback=feedback.append)
+    spin_until(node, lambda: _executing(feedback), timeout=60.0, process=planner, what='execution feedback')
+    return task, feedback
+
+
 @pytest.mark.parametrize('outcome', [
     ExecutePlan.Result(success=True, visited_nodes=[0, 3], branches_taken=['node 0 -> 3 on left_fingertip.tip']),
     ExecutePlan.Result(error_code=ExecutePlan.Result.NO_MATCHING_BRANCH, error_msg='sensed {no contact}',
@@ -548,12 +560,7 @@ def _executing(feedback: list) -> bool:
 def test_an_executing_goal_ends_with_the_execution_and_carries_its_result(node, action, planner, outcome):
     fake = _FakeExecutor(node, outcome)
     try:
-        goal = ComputePlanAction.Goal()
-        request = quick_request()
-        goal.start, goal.options, goal.execute = request.start, request.options, True
-        feedback = []
-        task = send_goal(node, action, planner, goal, feedback=feedback.append)
-        spin_until(node, lambda: _executing(feedback), timeout=60.0, process=planner, what='execution feedback')
+        task, feedback = _executing_goal(node, action, planner)
         executing = next(f for f in feedback if f.phase == 'executing')
         assert (executing.current_node, executing.status) == (3, 'guarded towards node 3')
         assert executing.iterations > 0 and executing.elapsed > 0.0
@@ -580,12 +587,7 @@ def test_an_executing_goal_ends_with_the_execution_and_carries_its_result(node, 
 def test_canceling_an_executing_goal_cancels_the_execution(node, action, planner):
     fake = _FakeExecutor(node, ExecutePlan.Result(success=True))
     try:
-        goal = ComputePlanAction.Goal()
-        request = quick_request()
-        goal.start, goal.options, goal.execute = request.start, request.options, True
-        feedback = []
-        task = send_goal(node, action, planner, goal, feedback=feedback.append)
-        spin_until(node, lambda: _executing(feedback), timeout=60.0, process=planner, what='execution feedback')
+        task, feedback = _executing_goal(node, action, planner)
         assert action.cancel_task(task)
         response = goal_result(node, task, planner, timeout=30.0)
         assert fake.released.is_set()  # the executor was asked to cancel
