@@ -55,11 +55,15 @@ def test_a_run_over_dds_is_recorded_with_every_topic_as_published(start_node, co
     assert expected <= set(messages), sorted(expected - set(messages))
     log_times = recording['log_times']
     assert all(a <= b for a, b in zip(log_times, log_times[1:]))
-    seconds = (log_times[-1] - log_times[0]) * 1e-9
-    # gripper_sim in real time: wrenches and /clock at 200 Hz, ground truth at 50 Hz, markers at 10 Hz.
+    # gripper_sim stamps in simulated time: wrenches and /clock at 200 Hz, ground truth at 50 Hz,
+    # markers at 10 Hz. Each topic's rate is judged over the span of its own stamps, so the time
+    # discovery took to match a subscription, and a simulator slowed by load, do not count.
     for topic, rate in (('/gripper/left_fingertip/wrench', 200.0), ('/gripper/right_fingertip/wrench', 200.0),
                         ('/clock', 200.0), ('/gripper/ground_truth', 50.0), ('/gripper/markers', 10.0)):
-        assert 0.3 * rate * seconds <= counts[topic] <= 1.2 * rate * seconds + 20, (topic, counts[topic], seconds)
+        stamps = [_stamp_seconds(decoded) for _, decoded, _ in messages[topic]]
+        assert all(a < b for a, b in zip(stamps, stamps[1:])), f'{topic}: stamps not increasing'
+        published = rate * (stamps[-1] - stamps[0]) + 1
+        assert len(stamps) >= 2 and 0.3 * published <= len(stamps) <= published + 1, (topic, len(stamps), published)
     assert counts['/gripper/cmd_vel'] >= 10
     assert counts['/executor/contact_events'] >= 1
     assert counts['/executor/status'] >= 5 and counts['/executor/markers'] >= 1
@@ -71,3 +75,14 @@ def test_a_run_over_dds_is_recorded_with_every_topic_as_published(start_node, co
     for topic, items in messages.items():
         _, decoded, raw = items[-1]
         assert_same_fields(decoded, deserialize_message(raw, message_class(TYPES[topic])), topic)
+
+
+def _stamp_seconds(message) -> float:
+    """The simulated time a gripper_sim message carries [s]: its header's, a marker's, or the clock's."""
+    if hasattr(message, 'clock'):
+        stamp = message.clock
+    elif hasattr(message, 'markers'):
+        stamp = message.markers[0].header.stamp
+    else:
+        stamp = message.header.stamp
+    return stamp.sec + stamp.nanosec * 1e-9
