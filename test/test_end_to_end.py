@@ -73,16 +73,15 @@ def test_low_uncertainty_plan_executes(start_node, commander):
 
 @pytest.mark.slow
 def test_branching_plan_at_delta_07_picks_a_branch_from_a_sensed_event(start_node, commander):
-    # The scenario's default belief (delta 0.7); planner seed 0, the node's default seed here (a
-    # short plan that executed in-process from this and six other true starts; seed 3's met an
-    # unexpected pad contact in two of four DDS runs that replanning could not explain); the
+    # The scenario's default belief (delta 0.7); planner seed 2 (a plan of 31 nodes and 5 branch
+    # points, validated without repair, so that planning and execution stay short); the
     # simulator's first draw with seed 3.
     # In the planner's own physics (model): plans at delta 0.7 do not yet succeed reliably under
     # friction (benchmarks/results/README.md, Robustness); this test checks the ROS pipeline of a
     # branching plan, which needs an execution that reaches its branch points and the goal.
-    processes = start_system(start_node, trial_seed=3, planner_seed=0, physics='model')
+    processes = start_system(start_node, trial_seed=3, planner_seed=2, physics='model')
     request = ComputePlan.Request()
-    request.options.time_budget = 300.0  # planning stops when solved (about 10 s here); a slow CI must not time out
+    request.options.time_budget = 300.0  # planning stops when solved (about 20 s here); a slow CI must not time out
     # As in the demo, with replanning: over DDS the executor stops a little later than the model
     # predicts (event timing), and near the object a pad can brush it where the plan expects no
     # contact (seen in one of three runs here, at the last connect into the goal). That is what replanning
