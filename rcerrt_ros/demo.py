@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rcerrt_ros.dds_domain import pick_free_domain_id
 from rcerrt_ros.exceptions import CommanderError, RcerrtError
 from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, PRESETS, parse_physics
 
@@ -150,6 +151,24 @@ def trace_entry_from_status(text: str) -> tuple[str, dict] | None:
     return None
 
 
+def _isolate_dds() -> str:
+    """Put this process and the nodes it starts on a DDS domain of their own, localhost only.
+
+    The demo's nodes must hear only each other: a planner or simulator of another program on the
+    same domain would answer its requests. ``ROS_DOMAIN_ID`` and ``ROS_AUTOMATIC_DISCOVERY_RANGE``,
+    where set, are kept (the user chose them); otherwise a domain no local participant uses is
+    picked and discovery stays on this machine.
+
+    Returns:
+        The domain, described for the log.
+    """
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if os.environ.get('ROS_DOMAIN_ID'):
+        return f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]} (from the environment)'
+    os.environ['ROS_DOMAIN_ID'] = str(pick_free_domain_id())
+    return f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]} (a free one; set ROS_DOMAIN_ID to choose)'
+
+
 def run_demo(args: argparse.Namespace) -> int:
     """Run the demo; see the module docstring."""
     import rclpy
@@ -167,14 +186,13 @@ def run_demo(args: argparse.Namespace) -> int:
     out_dir = Path(args.out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     log_dir = Path(tempfile.mkdtemp(prefix='rcerrt_demo_logs_'))
+    domain = _isolate_dds()
     env = dict(os.environ)
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', env['ROS_AUTOMATIC_DISCOVERY_RANGE'])
     config = _share_config()
     nodes = NodeProcesses(log_dir, env)
     recording = None
-    print(f'[demo] scenario {scenario.name!r}, physics {args.physics}; node logs in {log_dir}')
+    print(f'[demo] scenario {scenario.name!r}, physics {args.physics}, {domain}; node logs in {log_dir}')
     started = time.monotonic()
     try:
         nodes.start('gripper_sim', {'scenario': str(resolve_scenario_path(args.scenario)), 'seed': args.trial_seed,

@@ -3,7 +3,8 @@
 The pieces, used by ``test/conftest.py`` (fixtures ``start_node``, ``ros_context``,
 ``ros_node``) and usable on their own:
 
-- :func:`pick_free_domain_id`: a DDS domain id in 1..101 that no local participant uses.
+- :func:`pick_free_domain_id` (from :mod:`rcerrt_ros.dds_domain`): a DDS domain id in 1..101
+  that no local participant uses.
 - :func:`ros_env`: the environment of an isolated run (domain id, localhost-only discovery,
   the ament prefix path).
 - :class:`NodeProcess`: a subprocess in its own process group with its output in a file;
@@ -48,19 +49,13 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from rcerrt_ros.dds_domain import pick_free_domain_id
+
 if TYPE_CHECKING:
     from rclpy.action import ActionClient
     from rclpy.client import Client
     from rclpy.node import Node
     from rclpy.qos import QoSProfile
-
-#: Domain ids that are safe on Linux (their ports stay below the ephemeral port range).
-DOMAIN_ID_RANGE = range(1, 102)
-
-# RTPS well-known ports (DDSI-RTPS 2.x, section 9.6.1.1): every port of domain d lies in
-# [PORT_BASE + DOMAIN_GAIN * d, PORT_BASE + DOMAIN_GAIN * (d + 1)).
-_PORT_BASE = 7400
-_DOMAIN_GAIN = 250
 
 #: Default package whose executables :func:`find_executable` looks for.
 DEFAULT_PACKAGE = 'rcerrt_ros'
@@ -74,25 +69,6 @@ _started: weakref.WeakSet[NodeProcess] = weakref.WeakSet()
 
 class NodeProcessError(RuntimeError):
     """A process under test died or misbehaved; the message carries its output."""
-
-
-def _udp_ports_in_use() -> set[int]:
-    """Return the local UDP ports bound on this machine, read from /proc/net/udp{,6}.
-
-    Returns:
-        The set of bound local port numbers (empty where /proc is not available).
-    """
-    ports: set[int] = set()
-    for table in ('/proc/net/udp', '/proc/net/udp6'):
-        try:
-            lines = Path(table).read_text().splitlines()[1:]
-        except OSError:
-            continue
-        for line in lines:
-            fields = line.split()
-            if len(fields) > 1 and ':' in fields[1]:
-                ports.add(int(fields[1].rsplit(':', 1)[1], 16))
-    return ports
 
 
 def _live_group_members(pgid: int) -> list[int]:
@@ -118,45 +94,6 @@ def _live_group_members(pgid: int) -> list[int]:
         if len(fields) > 2 and int(fields[2]) == pgid and fields[0] not in ('Z', 'X'):
             members.append(int(entry.name))
     return members
-
-
-def domain_in_use(domain_id: int, ports_in_use: set[int] | None = None) -> bool:
-    """Tell whether any local DDS participant has bound a port of ``domain_id``.
-
-    Args:
-        domain_id: The DDS domain id.
-        ports_in_use: Bound UDP ports; read from /proc when None.
-
-    Returns:
-        True if a UDP port of the domain's port block is bound.
-    """
-    ports = _udp_ports_in_use() if ports_in_use is None else ports_in_use
-    low = _PORT_BASE + _DOMAIN_GAIN * domain_id
-    return any(low <= port < low + _DOMAIN_GAIN for port in ports)
-
-
-def pick_free_domain_id(start: int | None = None) -> int:
-    """Pick a DDS domain id in 1..101 that no local participant uses.
-
-    The search starts at an offset derived from ``start`` (default: this process id), so
-    that runs started at the same moment are unlikely to pick the same id.
-
-    Args:
-        start: Seed of the first id tried.
-
-    Returns:
-        A free domain id.
-
-    Raises:
-        RuntimeError: If every id in the range is in use.
-    """
-    ports = _udp_ports_in_use()
-    ids = list(DOMAIN_ID_RANGE)
-    offset = (os.getpid() if start is None else start) % len(ids)
-    for domain_id in ids[offset:] + ids[:offset]:
-        if not domain_in_use(domain_id, ports):
-            return domain_id
-    raise RuntimeError(f'all DDS domain ids {ids[0]}..{ids[-1]} are in use on this machine')
 
 
 def ament_prefix_path() -> str:

@@ -21,6 +21,8 @@ from pathlib import Path
 import pytest
 import ros_harness
 
+from rcerrt_ros import dds_domain
+
 TRIGGER_SERVER = textwrap.dedent('''
     import sys
     import rclpy
@@ -155,21 +157,21 @@ def test_find_executable_reports_where_it_looked() -> None:
 
 def test_picks_a_domain_nobody_uses() -> None:
     # Occupy the port block of the domain the picker would try first.
-    first = ros_harness.DOMAIN_ID_RANGE[12345 % len(ros_harness.DOMAIN_ID_RANGE)]
+    first = dds_domain.DOMAIN_ID_RANGE[12345 % len(dds_domain.DOMAIN_ID_RANGE)]
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         try:
             sock.bind(('127.0.0.1', 7400 + 250 * first + 123))
         except OSError:
             pass  # taken already: then it is in use all the same
-        assert ros_harness.domain_in_use(first)
-        picked = ros_harness.pick_free_domain_id(start=12345)
+        assert dds_domain.domain_in_use(first)
+        picked = dds_domain.pick_free_domain_id(start=12345)
     assert picked != first
-    assert picked in ros_harness.DOMAIN_ID_RANGE
-    assert not ros_harness.domain_in_use(picked)
+    assert picked in dds_domain.DOMAIN_ID_RANGE
+    assert not dds_domain.domain_in_use(picked)
 
 
 def test_this_run_is_isolated(ros_domain_id: int) -> None:
-    assert ros_domain_id in ros_harness.DOMAIN_ID_RANGE
+    assert ros_domain_id in dds_domain.DOMAIN_ID_RANGE
     assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
     env = ros_harness.ros_env(extra={'EXTRA': '1'})
     assert env['ROS_DOMAIN_ID'] == str(ros_domain_id) and env['EXTRA'] == '1'
