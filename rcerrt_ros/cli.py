@@ -88,6 +88,9 @@ def add_problem_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--seed', type=int, default=None, help='random seed (default: the scenario\'s)')
     parser.add_argument('--time-budget', type=positive_float, default=None, help='planning time [s]')
     parser.add_argument('--gamma', type=float, default=None, help='CERRT gamma in [0, 1]')
+    parser.add_argument('--min-success', type=float, default=None,
+                        help='predicted success in [0, 1] below which the planner repairs its plan; '
+                             '0 = validate only (default: the scenario\'s)')
     parser.add_argument('--proprioception', action='store_true', help='signatures also carry the travelled distance')
     parser.add_argument('--contingent', action='store_true',
                         help='siblings that cannot merge may reach the goal on their own (contingent plan)')
@@ -116,6 +119,10 @@ def scenario_from_arguments(args: argparse.Namespace) -> Scenario:
         if not 0.0 <= args.gamma <= 1.0:
             raise ProblemError('--gamma', f'must be in [0, 1], got {args.gamma}')
         overrides['gamma'] = args.gamma
+    if args.min_success is not None:
+        if not 0.0 <= args.min_success <= 1.0:
+            raise ProblemError('--min-success', f'must be in [0, 1], got {args.min_success}')
+        overrides['min_success'] = args.min_success
     if args.seed is not None:
         overrides['seed'] = args.seed
     if args.time_budget is not None:

@@ -195,6 +195,7 @@ def test_bad_plan_json_is_rejected(tmp_path):
     (['--goal', '5', '5', '0', '6', '6', '0.1'], 'outside the world'),
     (['--time-budget', '0'], 'must be a positive number'),
     (['--workers', '0'], 'argument --workers: must be in [1, 16]'),
+    (['--min-success', '1.5'], '--min-success: must be in [0, 1], got 1.5'),
 ])
 def test_cli_bad_input_exits_2_with_a_clear_message(arguments, message):
     result = subprocess.run([sys.executable, '-m', 'rcerrt_ros', 'plan', *arguments], capture_output=True, text=True,
@@ -206,9 +207,11 @@ def test_cli_bad_input_exits_2_with_a_clear_message(arguments, message):
 def test_cli_plans_and_writes_json(tmp_path):
     out = tmp_path / 'plan.json'
     result = subprocess.run([sys.executable, '-m', 'rcerrt_ros', 'plan', '--delta', '0.01', '--seed', '0',
-                             '--time-budget', '30', '--out', str(out)], capture_output=True, text=True, timeout=120)
+                             '--time-budget', '30', '--min-success', '0.5', '--out', str(out)],
+                            capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     assert 'status: EXACT_SOLUTION' in result.stdout
+    assert '(planner model, min_success 0.5)' in result.stdout
     assert Plan.load(out).goal_nodes
 
 
@@ -250,3 +253,4 @@ def test_stopping_doomed_simulations_early_changes_no_result(name, monkeypatch):
                         lambda self, particles, action, noise=None, start_sensed=None, stop_early=None:
                         simulate(self, particles, action, noise, start_sensed))
     assert grow() == early and len(early) > 5
+
