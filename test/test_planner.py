@@ -254,3 +254,22 @@ def test_stopping_doomed_simulations_early_changes_no_result(name, monkeypatch):
                         simulate(self, particles, action, noise, start_sensed))
     assert grow() == early and len(early) > 5
 
+
+def test_thin_siblings_are_refilled_with_starts_that_reach_them():
+    """Five particles land on one pad, one on the other; the refill gives each sibling six."""
+    start = np.array([[0.8, -0.9, a] for a in (-0.12, 0.1, 0.12, 0.15, 0.13, 0.11)])
+    action = Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0]))
+    sizes = {}
+    for refill in (0, 6):
+        planner = ReactiveCerrtPlanner(Problem(GRASP, start=start),
+                                       GRASP.with_planner(sibling_refill=refill).planner, seed=0)
+        node = planner._extend(root_of(planner), action)
+        assert node is not None and len(node.siblings) == 2
+        sizes[refill] = sorted(len(branch.state.particles) for branch in node.siblings)
+        for branch in node.siblings:
+            # Every particle of a sibling, refilled or not, is in the sibling's contact state.
+            assert np.all(planner.model.summarize(branch.state.particles).bits == branch.state.bits)
+    assert sizes == {0: [1, 5], 6: [6, 6]}
+    assert planner.statistics.refills == 2 and planner.statistics.refill_candidates > 0
+    thin = min(node.siblings, key=lambda branch: np.ptp(branch.state.particles[:, 2]))
+    assert np.ptp(thin.state.particles[:, 2]) > 0.0  # no longer one point

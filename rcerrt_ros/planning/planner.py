@@ -30,7 +30,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
-from rcerrt_ros.planning.belief import ParticleStatistics, belief_covariance, belief_mean, sample_start_particles
+from rcerrt_ros.planning.belief import (ParticleStatistics, belief_covariance, belief_mean, sample_gaussian,
+                                        sample_start_particles)
 from rcerrt_ros.planning.geometry import rotate_vectors, wrap_angle
 from rcerrt_ros.planning.observation import ObservationModel
 from rcerrt_ros.planning.problem import PlannerStatistics, PlannerStatus, Problem, Termination
@@ -50,6 +51,8 @@ _REPAIR_BATCH = 10
 _VALIDATION_SALT = 0x7A11
 #: Mixed into the seed of the shortcut simulations' motion noise.
 _SIMPLIFY_SALT = 0x5C07
+#: Candidate start configurations drawn per particle a thin sibling lacks.
+_REFILL_CANDIDATES = 4
 
 
 @dataclass
@@ -665,12 +668,14 @@ class ReactiveCerrtPlanner(CerrtPlanner):
         if len(siblings) == 1:
             # Same signature, same state: the grouping by state differed only in silent bits.
             return self._add(node, action, siblings[0])
-        if min(len(s.particles) for s in siblings) < self.settings.min_sibling_particles:
-            self.statistics.rejected_thin_sibling += 1
-            return None
         members_of = [np.nonzero(inverse == signature)[0] for signature in range(int(inverse.max()) + 1)]
         if self._confusable(outcome, members_of, keys):
             self.statistics.rejected_fragile_side += 1
+            return None
+        siblings = [self._refilled(node, action, sibling, node.state.particles[members])
+                    for sibling, members in zip(siblings, members_of)]
+        if min(len(s.particles) for s in siblings) < self.settings.min_sibling_particles:
+            self.statistics.rejected_thin_sibling += 1
             return None
         self.statistics.splits += 1
         siblings.sort(key=lambda s: -len(s.particles))
@@ -683,6 +688,41 @@ class ReactiveCerrtPlanner(CerrtPlanner):
         state, branches, strategy = merged
         self.statistics.merges += sum(1 for b in branches if b.merge_action is not None and not b.reaches_goal)
         return self._add(node, action, state, branches, strategy)
+
+    def _refilled(self, node: TreeNode, action: Action, sibling: BeliefState, starts: np.ndarray) -> BeliefState:
+        """``sibling`` with at least ``sibling_refill`` particles where start configurations reach it.
+
+        A sibling of a few particles says nothing about the starts that reach it, and its later
+        checks would carry no margin. Configurations are drawn before the action around the
+        particles that reached it (their spread, floored at ``refill_std``), simulated through the
+        action, and kept when they end in the sibling's contact state and signature, as the
+        replanner re-samples a belief consistent with an observation. The sibling is returned
+        unchanged when too few candidates reach it or the refilled outcome would be rejected.
+        """
+        wanted = self.settings.sibling_refill
+        if len(sibling.particles) >= wanted:
+            return sibling
+        floor = self.settings.refill_std * np.array([1.0, 1.0, 1.0 / self.settings.rotation_radius])
+        covariance = belief_covariance(starts) + np.diag(np.square(floor))
+        candidates = sample_gaussian(belief_mean(starts), covariance, _REFILL_CANDIDATES * wanted, 2.0, self.rng)
+        candidates = candidates[~self.model.in_collision(candidates)]
+        if len(candidates) == 0:
+            return sibling
+        outcome = self._simulate(candidates, action, node.state.sensed)
+        reaches = np.all(outcome.bits.reshape(len(candidates), -1) == sibling.bits.reshape(1, -1), axis=1)
+        reaches &= np.all(outcome.sensed == sibling.sensed, axis=1)
+        reaches &= outcome.reason != StopReason.STOPPED_EARLY
+        if self.settings.proprioception:
+            bins = np.floor(outcome.travel / self.settings.travel_resolution).astype(np.int64)
+            reaches &= bins == sibling.travel_bin
+        members = np.nonzero(reaches)[0][:wanted - len(sibling.particles)]
+        self.statistics.refill_candidates += len(candidates)
+        if len(members) < wanted - len(sibling.particles) or not self._valid_outcome(outcome.take(members)):
+            self.statistics.failed_refills += 1
+            return sibling
+        self.statistics.refills += 1
+        refill = self._state(outcome, members, sibling.travel_bin)
+        return replace(sibling, particles=np.concatenate([sibling.particles, refill.particles]))
 
     # ------------------------------------------------------------------ merging
     def _merge_actions(self, source: BeliefState, target: BeliefState) -> list[Action]:

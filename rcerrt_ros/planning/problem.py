@@ -153,6 +153,9 @@ class PlannerStatistics:
     rejected_fragile_side: int = 0
     rejected_thin_sibling: int = 0
     rejected_close_pad: int = 0
+    refills: int = 0
+    failed_refills: int = 0
+    refill_candidates: int = 0
     repairs: int = 0
     predicted_success: float = float('nan')
     validation_time: float = 0.0

@@ -219,8 +219,14 @@ class PlannerSettings:
             the scenario's motion noise (root sum of squares) in its simulations and validation: a
             margin for the model's own error (friction, tracking), kept apart from the true
             motion noise; it also keeps particles from collapsing to a point.
-        min_sibling_particles: A split whose smallest sibling has fewer particles is rejected: a
-            sibling of one or two particles says nothing about the starts that reach it.
+        min_sibling_particles: A split whose smallest sibling has fewer particles (after the
+            refill) is rejected: a sibling of one or two particles says nothing about the starts
+            that reach it.
+        sibling_refill: A sibling with fewer particles is refilled to this many with start
+            configurations drawn around those that reached it and simulated through the action
+            (0: no refill); the refilled sibling's later checks then carry a margin.
+        refill_std: Floor of the spread [m] those start configurations are drawn with (rotations:
+            this over the rotation radius, in rad).
         validation_particles: Fresh start particles the found plan is run for in the model to
             predict its success (0: no validation).
         max_repairs: Repairs at most per solve: each plans anew from a larger belief, so they bound
@@ -259,6 +265,8 @@ class PlannerSettings:
     clearance_margin: float = 0.005
     model_error: float = 0.0
     min_sibling_particles: int = 1
+    sibling_refill: int = 0
+    refill_std: float = 0.005
     validation_particles: int = 200
     min_success: float = 0.95
     max_repairs: int = 2
@@ -570,7 +578,7 @@ def _read_planner(reader: _Reader, raw: Any) -> PlannerSettings:
         if isinstance(default, bool):
             values[name] = reader.boolean(value, key)
         elif isinstance(default, int):
-            values[name] = reader.integer(value, key, 0 if name in ('seed', 'validation_particles', 'max_repairs') else 1)
+            values[name] = reader.integer(value, key, 0 if name in ('seed', 'validation_particles', 'max_repairs', 'sibling_refill') else 1)
         elif name in ('gamma', 'goal_bias', 'min_success'):
             values[name] = reader.number(value, key, 0.0, maximum=1.0)
         elif name in ('location_margin', 'angle_margin', 'clearance_margin', 'model_error', 'goal_margin'):

@@ -127,15 +127,22 @@ class Outcome:
                    np.zeros(count), np.full(count, StopReason.STOPPED_EARLY, dtype=int), np.zeros(count),
                    np.zeros((count,) + like.forces.shape[1:]), np.zeros((count,) + like.torques.shape[1:]))
 
+    def take(self, index: np.ndarray) -> 'Outcome':
+        """The outcome of the particles ``index`` only."""
+        return Outcome(**{name: getattr(self, name)[index] for name in _OUTCOME_FIELDS})
+
     @classmethod
     def combine(cls, parts: list[tuple[np.ndarray, 'Outcome']]) -> 'Outcome':
         """One outcome from outcomes of disjoint particle subsets, given with their indices."""
         index = np.concatenate([i for i, _ in parts])
         order = np.argsort(index, kind='stable')
         fields = {}
-        for name in ('configs', 'bits', 'normals', 'sensed', 'travel', 'reason', 'penetration', 'forces', 'torques'):
+        for name in _OUTCOME_FIELDS:
             fields[name] = np.concatenate([getattr(o, name) for _, o in parts])[order]
         return cls(**fields)
+
+
+_OUTCOME_FIELDS = tuple(Outcome.__dataclass_fields__)
 
 
 @dataclass
