@@ -2,7 +2,7 @@
 
 Run from the repository root::
 
-    python benchmarks/bench_agreement.py [--samples 200] [--seed 7] [--speed 0.1]
+    python benchmarks/bench_agreement.py [--samples 200] [--seed 7] [--speed 0.1] [--physics model]
         [--plan test/data/plan_grasp_d07_s1.json ...] [--particles 3] [--executions 5] [--json out.json]
 
 Three figures, each with its disagreements counted by kind and cause
@@ -14,6 +14,10 @@ sensing of its end state (:func:`~rcerrt_ros.execution.agreement.force_signature
 2. *plan actions*: every action of each ``--plan`` from ``--particles`` particles of its parent node;
 3. *executed*: the primitives of ``--executions`` in-process executions of each plan from true
    starts drawn from the belief, with execution success and wall time per execution.
+
+pymunk runs in ``--physics`` (a preset of :mod:`rcerrt_ros.sim.physics` with optional overrides;
+default ``model``, the planner's own frictionless damper): the figures in another preset tell
+which primitives the model mispredicts there.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from rcerrt_ros.execution.run import execute_in_simulation, sample_true_start
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.plan import Plan
 from rcerrt_ros.planning.scenario import BeliefSpec, load_scenario, resolve_scenario_path
+from rcerrt_ros.sim.physics import parse_physics
 
 TARGET = 0.95
 
@@ -55,6 +60,8 @@ def main() -> None:
     parser.add_argument('--executions', type=int, default=5, help='executions per plan')
     parser.add_argument('--json', default=None, help='write every sample to this JSON file')
     parser.add_argument('--details', type=int, default=8, help='disagreements to print per figure')
+    parser.add_argument('--physics', default='model',
+                        help='physics of the pymunk side: a preset with optional overrides (default: model)')
     args = parser.parse_args()
     logging.basicConfig(level=logging.WARNING, format='%(levelname)s %(name)s: %(message)s')
 
@@ -66,17 +73,19 @@ def main() -> None:
         scenario = scenario.with_start(BeliefSpec(spec.mean, std, spec.particles, spec.truncation))
     overrides = {k: v for k, v in (('speed', args.speed), ('hold_time', args.hold_time)) if v is not None}
     config = ExecutorConfig.from_scenario(scenario, **overrides)
-    print(f'scenario {scenario.name}, executor {config}')
+    physics = parse_physics(args.physics)
+    sim_options = {'tracking': physics.tracking, 'friction': physics.friction, 'sensor_noise': physics.noise_std}
+    print(f'scenario {scenario.name}, physics {physics.spec}, executor {config}')
     output: dict = {}
 
     started = time.perf_counter()
-    sampled = measure_agreement(scenario, args.samples, args.seed, config=config)
+    sampled = measure_agreement(scenario, args.samples, args.seed, config=config, sim_options=sim_options)
     print(f'\n[sampled actions] ({time.perf_counter() - started:.0f} s)')
     print(sampled.summary(args.details))
     print(_target_line(sampled.fraction))
     output['sampled'] = sampled.to_dict()
 
-    checker = AgreementChecker(scenario, config)
+    checker = AgreementChecker(scenario, config, sim_options=sim_options)
     model = ContactModel(scenario)
     for path in args.plan:
         plan = Plan.load(path)
@@ -91,7 +100,7 @@ def main() -> None:
         for trial in range(args.executions):
             start = sample_true_start(scenario, rng, model)
             result = execute_in_simulation(plan, scenario, start, seed=args.seed + trial, config=config,
-                                           check_agreement=True)
+                                           check_agreement=True, physics=physics)
             successes += result.success
             walls.append(result.wall_time)
             sims.append(result.sim_time)
