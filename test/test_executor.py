@@ -299,6 +299,34 @@ def test_slide_ignores_unloading_during_engage_then_ends_on_loss() -> None:
     assert controller.result.keys == frozenset()
 
 
+@pytest.mark.parametrize('outer_may_be_tip, reason', [
+    (True, StopReason.LENGTH_REACHED),    # the flip is within the margins: no event
+    (False, StopReason.CONTACT_CHANGED),  # the reading is outer only: the contact changed
+])
+def test_a_slide_ends_on_a_side_change_only_beyond_the_margins(outer_may_be_tip, reason) -> None:
+    # Dragged, the left pad's reading flips from its tip to its outer side after 0.1 s.
+    controller = PrimitiveController(SLIDE_LEFT, frozenset({'left_fingertip.tip'}), CONFIG_FAST, 0.0)
+    alternatives = {'left_fingertip': frozenset({'outer', 'tip'} if outer_may_be_tip else {'outer'})}
+    now = 0.0
+    while not controller.done:
+        sensed = _sensed(LEFT_TIP if now < 0.1 else LEFT_OUTER, stamp=now)
+        if now >= 0.1:
+            sensed = replace(sensed, alternatives=alternatives)
+        controller.update(now, sensed)
+        now += DT
+    assert controller.result.reason is reason
+    assert controller.result.keys == frozenset({'left_fingertip.outer'})
+
+
+def test_a_reading_within_the_margins_is_read_on_the_expected_side() -> None:
+    sensed = replace(_sensed(LEFT_OUTER, RIGHT_TIP, stamp=0.0),
+                     alternatives={'left_fingertip': frozenset({'outer', 'tip'}),
+                                   'right_fingertip': frozenset({'tip'})})
+    assert sensed.read_as(frozenset({'left_fingertip.tip'})) == {'left_fingertip.tip', 'right_fingertip.tip'}
+    assert sensed.read_as(frozenset({'right_fingertip.inner'})) == sensed.sides
+    assert sensed.read_as(frozenset()) == sensed.sides
+
+
 @pytest.mark.parametrize('reload_at, lost_at, engage_limit, stopped_at', [
     (0.12, 0.5, 0.3, 0.5),     # reloaded after engage_time, before the limit: the later loss ends it
     (None, None, 0.3, 0.3),    # never reloaded: the loss counts at the limit

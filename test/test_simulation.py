@@ -305,6 +305,9 @@ def test_a_slide_off_a_corner_leaves_it_and_a_press_past_it_meets_the_side(model
     Pressed down and to the left, the pad's corner slips off the object's top-left corner (and loses
     contact) instead of being held there; pressed down and to the right past the corner, the left
     pad's inner side meets the object's corner and is sensed (what pymunk does in both cases).
+    That reading lies within the observation margins of the tip side the slide started on: with the
+    margins, the model (as the executor) reads it as the tip and slides on until the pad leaves the
+    corner, as pymunk with the executor does too.
     """
     slide_left = Action(ActionType.SLIDE, np.array([-0.111, -0.760, -0.451]))
     start = np.array([[-0.2871, -1.2853, -0.3610]])
@@ -313,9 +316,18 @@ def test_a_slide_off_a_corner_leaves_it_and_a_press_past_it_meets_the_side(model
     assert outcome.travel[0] < 0.05 and abs(outcome.configs[0, 0] - start[0, 0]) < 0.04
     slide_right = Action(ActionType.SLIDE, np.array([0.540, -0.590, 0.018]))
     start = np.array([[-0.3059, -1.2979, 0.6132]])
-    outcome = simulator.simulate(start, slide_right, start_sensed=_keys(model, {'left_fingertip.tip'}))
+    tip = _keys(model, {'left_fingertip.tip'})
+    exact = ForwardSimulator.for_scenario(
+        ContactModel(model.scenario.with_planner(location_margin=0.0, angle_margin=0.0)))
+    outcome = exact.simulate(start, slide_right, start_sensed=tip)
     assert outcome.reason[0] == StopReason.CONTACT_CHANGED
     assert _sensed_names(model, outcome.sensed[0]) == {'left_fingertip.inner'}
+    with_margins = simulator.simulate(start, slide_right, start_sensed=tip)
+    assert with_margins.reason[0] == StopReason.CONTACT_CHANGED and not with_margins.sensed[0].any()
+    assert with_margins.travel[0] > outcome.travel[0]
+    wrenches = np.concatenate([outcome.forces, outcome.torques[..., None]], axis=2)
+    assert np.array_equal(simulator.read_as_start(outcome.sensed, tip[None], wrenches), tip[None])
+    assert np.array_equal(exact.read_as_start(outcome.sensed, tip[None], wrenches), outcome.sensed)
 
 
 def test_corner_contacts_in_a_world_with_more_edges_than_the_gripper():

@@ -101,6 +101,18 @@ class SensedContacts:
         """The ``sensor.side`` names in contact (the planner's surface naming)."""
         return frozenset(f'{sensor}.{side}' for sensor, side in self.contacts)
 
+    def read_as(self, expected: frozenset[str]) -> frozenset[str]:
+        """The ``sensor.side`` names in contact, each sensor read on its side in ``expected`` where
+        its reading may be read so within the observation margins (see :attr:`alternatives`)."""
+        wanted = dict(key.split('.', 1) for key in expected)
+        keys = set()
+        for sensor, side in self.contacts:
+            target = wanted.get(sensor)
+            if target is not None and target in self.alternatives.get(sensor, frozenset()):
+                side = target
+            keys.add(f'{sensor}.{side}')
+        return frozenset(keys)
+
 
 @dataclass
 class _SensorState:

@@ -16,6 +16,12 @@ Primitives (one :class:`PrimitiveController` each; also used by
 * **slide**: move along the direction (which already presses into the contact) until the sensed
   contact set differs from the one at the start, or the length has been commanded.
 
+A sensor whose reading moves to another side that the observation margins cannot tell from its
+start side (:meth:`SensedContacts.read_as <rcerrt_ros.execution.events.SensedContacts.read_as>`)
+counts as on its start side for both: friction turns a dragged pad's force, and a reading near a
+class boundary then flips without any change of contact. The planner's model ends its motions by
+the same rule.
+
 A guarded or slide motion that senses its terminating event keeps its twist for
 :attr:`ExecutorConfig.hold_time` (30 ms) before it stops: the impact of a new contact briefly
 unloads the pads already touching, and the hold lets the forces return to the quasi-static ones the
@@ -383,8 +389,13 @@ class PrimitiveController:
         return self.reason
 
     def _event(self, now: float, sensed: SensedContacts) -> StopReason | None:
-        """The terminating contact event of a guarded or slide motion, if it happened."""
-        keys = sensed.sides
+        """The terminating contact event of a guarded or slide motion, if it happened.
+
+        A sensor that moved to another side within the observation margins of its start side
+        still counts as on its start side (as in the planner's model): friction turns a dragged
+        pad's force, and such a flip is no event the plan can branch on.
+        """
+        keys = sensed.read_as(self.start_keys)
         if self.action.type == ActionType.GUARDED and keys - self.start_keys:
             return StopReason.SENSED_CONTACT
         if self.action.type == ActionType.SLIDE:

@@ -266,7 +266,9 @@ class ForwardSimulator:
         What is *sensed* is what the executor's detector reports: the pads whose quasi-static
         force (:meth:`pad_forces`) reaches the force threshold while the command pushes, on the
         side the net force points at. A guarded move ends when a side is sensed that was not
-        sensed at its start; a slide ends when the sensed set changes.
+        sensed at its start; a slide ends when the sensed set changes. A pad on another side that
+        the observation margins cannot tell from its start side counts as on its start side
+        (:meth:`read_as_start`, the executor's rule).
 
         Args:
             particles: ``(P, 3)`` start configurations.
@@ -389,11 +391,12 @@ class ForwardSimulator:
                 sensed = self.sensed_from_forces(forces)
                 end_forces[index] = forces
                 end_sensed[index] = sensed
+                events = self.read_as_start(sensed, start_sensed[index], forces)
                 if action.type == ActionType.GUARDED:
-                    changed = (sensed & ~start_sensed[index]).any(axis=1)
+                    changed = (events & ~start_sensed[index]).any(axis=1)
                     reason[index[changed]] = StopReason.SENSED_CONTACT
                 else:
-                    changed = (sensed != start_sensed[index]).any(axis=1)
+                    changed = (events != start_sensed[index]).any(axis=1)
                     reason[index[changed]] = StopReason.CONTACT_CHANGED
                 done |= changed
             running[index[done]] = False
@@ -525,6 +528,33 @@ class ForwardSimulator:
                 sides = self.observation.sides(sensor, wrenches[loaded, index, :2], wrenches[loaded, index, 2])
                 sensed[loaded, ids[sides]] = True
         return sensed
+
+    def read_as_start(self, sensed: np.ndarray, start_sensed: np.ndarray, wrenches: np.ndarray) -> np.ndarray:
+        """``sensed`` with each pad that moved to another side read on its start side where its
+        reading may be read so within the observation margins.
+
+        A motion ends on a contact event, and the executor does not take a side change that the
+        margins cannot tell from the start side for one (friction turns a dragged pad's force, so
+        a reading near a class boundary flips): the model ends its motions by the same rule.
+
+        Args:
+            sensed: ``(P, NR)`` sensed sides now.
+            start_sensed: ``(P, NR)`` sides sensed at the motion's start.
+            wrenches: ``(P, S, 3)`` pad wrenches now (force, torque about the sensor origin).
+        """
+        events = sensed
+        for index, ids in enumerate(self.model.sensor_surface_ids):
+            now, before = sensed[:, ids], start_sensed[:, ids]
+            rows = (now.any(axis=1) & before.any(axis=1) & (now != before).any(axis=1)).nonzero()[0]
+            if rows.size == 0:
+                continue
+            sensor = self.model.scenario.gripper.sensors[index]
+            possible = self.observation.candidates(sensor, wrenches[rows, index, :2], wrenches[rows, index, 2])
+            same = rows[(possible & before[rows]).any(axis=1)]
+            if same.size:
+                events = events.copy() if events is sensed else events
+                events[same[:, None], ids[None, :]] = before[same]
+        return events
 
     def _backtrack(self, configs: np.ndarray, moved: np.ndarray, start_values: np.ndarray, values: np.ndarray,
                    start_depth: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
