@@ -1,4 +1,5 @@
-"""Planar geometry: convex polygons with named edges and SE(2) helpers, vectorised with numpy.
+"""
+Planar geometry: convex polygons with named edges and SE(2) helpers, vectorised with numpy.
 
 Conventions: a configuration is ``(x, y, theta)`` in metres and radians; a polygon's vertices are
 counter-clockwise; edge ``i`` runs from vertex ``i`` to vertex ``i + 1``; its outward normal points
@@ -10,15 +11,16 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from rcerrt_ros.exceptions import GeometryError
 
-#: Names given to the four edges of an axis-aligned box, in counter-clockwise order from the bottom.
+#: Names given to the four edges of an axis-aligned box, in counter-clockwise order from the
+#: bottom.
 BOX_EDGE_NAMES = ('bottom', 'right', 'top', 'left')
 
 
 def rotation_matrices(theta: np.ndarray) -> np.ndarray:
-    """Rotation matrices for an array of angles.
+    """
+    Rotation matrices for an array of angles.
 
     Args:
         theta: Angles [rad], any shape ``S``.
@@ -31,7 +33,8 @@ def rotation_matrices(theta: np.ndarray) -> np.ndarray:
 
 
 def transform_points(configs: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Place points given in the gripper frame into the world for many configurations.
+    """
+    Place points given in the gripper frame into the world for many configurations.
 
     Args:
         configs: ``(P, 3)`` configurations.
@@ -48,7 +51,8 @@ def transform_points(configs: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 
 def inverse_transform_points(configs: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Express world points in the gripper frame of many configurations.
+    """
+    Express world points in the gripper frame of many configurations.
 
     Args:
         configs: ``(P, 3)`` configurations.
@@ -77,7 +81,7 @@ def wrap_angle(theta: np.ndarray | float) -> np.ndarray | float:
 
 
 def _segments_cross(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray) -> bool:
-    """True when the open segments p1-p2 and q1-q2 properly intersect."""
+    """Tell whether the open segments p1-p2 and q1-q2 properly intersect."""
     def orient(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
         return float((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
     d1, d2 = orient(q1, q2, p1), orient(q1, q2, p2)
@@ -87,7 +91,8 @@ def _segments_cross(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarr
 
 @dataclass(frozen=True)
 class Polygon:
-    """A convex polygon with one name per edge.
+    """
+    A convex polygon with one name per edge.
 
     Attributes:
         name: Name of the body or gripper part, e.g. ``object`` or ``left_finger``.
@@ -105,7 +110,8 @@ class Polygon:
         object.__setattr__(self, 'vertices', vertices)
         validate_convex_polygon(vertices, self.name)
         if len(self.edge_names) != len(vertices):
-            raise GeometryError(f'{self.name}: {len(vertices)} edges but {len(self.edge_names)} edge names')
+            raise GeometryError(
+                f'{self.name}: {len(vertices)} edges but {len(self.edge_names)} edge names')
         tangents = np.roll(vertices, -1, axis=0) - vertices
         lengths = np.linalg.norm(tangents, axis=1)
         normals = np.stack([tangents[:, 1], -tangents[:, 0]], axis=1) / lengths[:, None]
@@ -114,7 +120,11 @@ class Polygon:
     @classmethod
     def box(cls, name: str, center: tuple[float, float], size: tuple[float, float],
             angle: float = 0.0, edge_names: tuple[str, ...] = BOX_EDGE_NAMES) -> 'Polygon':
-        """An (optionally rotated) rectangle; edges named bottom, right, top, left by default."""
+        """
+        Return an (optionally rotated) rectangle.
+
+        Edges named bottom, right, top, left by default.
+        """
         hx, hy = size[0] / 2.0, size[1] / 2.0
         corners = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
         c, s = np.cos(angle), np.sin(angle)
@@ -148,7 +158,8 @@ class Polygon:
 
 
 def validate_convex_polygon(vertices: np.ndarray, name: str) -> None:
-    """Check that a vertex list forms a closed, simple, counter-clockwise convex polygon.
+    """
+    Check that a vertex list forms a closed, simple, counter-clockwise convex polygon.
 
     Raises:
         GeometryError: naming the polygon and what is wrong.
@@ -157,21 +168,25 @@ def validate_convex_polygon(vertices: np.ndarray, name: str) -> None:
         raise GeometryError(f'{name}: vertices must be a list of [x, y] pairs')
     count = len(vertices)
     if count < 3:
-        raise GeometryError(f'{name}: a polygon needs at least 3 vertices, got {count} (open polygon)')
+        raise GeometryError(
+            f'{name}: a polygon needs at least 3 vertices, got {count} (open polygon)')
     if not np.all(np.isfinite(vertices)):
         raise GeometryError(f'{name}: vertices must be finite numbers')
     edges = np.roll(vertices, -1, axis=0) - vertices
     if np.any(np.linalg.norm(edges, axis=1) < 1e-9):
-        raise GeometryError(f'{name}: repeated vertex (zero-length edge); do not close the polygon by '
-                            'repeating the first vertex')
+        raise GeometryError(f'{name}: repeated vertex (zero-length edge); do not close the '
+                            'polygon by repeating the first vertex')
     for i in range(count):
         for j in range(i + 2, count):
             if i == 0 and j == count - 1:
                 continue
-            if _segments_cross(vertices[i], vertices[(i + 1) % count], vertices[j], vertices[(j + 1) % count]):
+            if _segments_cross(vertices[i], vertices[(i + 1) % count], vertices[j],
+                               vertices[(j + 1) % count]):
                 raise GeometryError(f'{name}: self-intersecting polygon (edges {i} and {j} cross)')
-    cross = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
+    cross = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1,
+                                                                                   axis=0)[:, 0]
     if np.all(cross <= 1e-12):
-        raise GeometryError(f'{name}: vertices are clockwise or degenerate; list them counter-clockwise')
+        raise GeometryError(
+            f'{name}: vertices are clockwise or degenerate; list them counter-clockwise')
     if np.any(cross < -1e-12):
         raise GeometryError(f'{name}: polygon is not convex; split it into convex parts')

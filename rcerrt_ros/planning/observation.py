@@ -1,9 +1,10 @@
-"""Which side of a fingertip pad is touched, from the pad's whole planar wrench (no ROS).
+"""
+Which side of a fingertip pad is touched, from the pad's whole planar wrench (no ROS).
 
 This is intrinsic contact sensing (Bicchi, Salisbury and Brock, IJRR 1993) in the plane. A single
-contact at point ``p`` of the pad (sensor frame: origin at the pad centroid, gripper-frame axes) with
-contact force ``f`` gives the wrench ``(fx, fy, tz)`` with ``tz = px fy - py fx``. From the wrench
-alone ``p`` lies on the force's line of action
+contact at point ``p`` of the pad (sensor frame: origin at the pad centroid, gripper-frame axes)
+with contact force ``f`` gives the wrench ``(fx, fy, tz)`` with ``tz = px fy - py fx``. From the
+wrench alone ``p`` lies on the force's line of action
 
     p(t) = p0 + t f / |f|,   p0 = tz (fy, -fx) / |f|^2,
 
@@ -13,28 +14,28 @@ does not move the line off the contact point, so the face holding the located po
 friction cannot fool, where the force direction alone (the rule :func:`classify_side` implements)
 crosses a 45 degree face boundary at a friction angle from it.
 
-At a pad corner the location cannot tell the two faces apart: within :attr:`ObservationModel.corner_band`
-of a corner between two sensing faces, the force direction decides between those two faces only
-(a tie-break). A reading whose line misses the pad (several contacts on different faces, whose
-resultant's line runs outside, or a noisy reading) is decided by the force direction alone.
+At a pad corner the location cannot tell the two faces apart: within
+:attr:`ObservationModel.corner_band` of a corner between two sensing faces, the force direction
+decides between those two faces only (a tie-break). A reading whose line misses the pad (several
+contacts on different faces, whose resultant's line runs outside, or a noisy reading) is decided by
+the force direction alone.
 
-One function, :meth:`ObservationModel.sides`, serves both users: the executor's detector applies it to
-measured wrenches, the planner to the wrenches its model predicts, so that both read a contact the
-same way. :meth:`ObservationModel.candidates` is the margin both share: the sides a reading may be read as
-when its contact point moves by ``location_margin`` along the outline or its force turns by
-``angle_margin``. The planner does not split a belief into siblings that a reading within the margin
-would confuse, and the executor accepts, where only one child can follow, a reading whose
+One function, :meth:`ObservationModel.sides`, serves both users: the executor's detector applies it
+to measured wrenches, the planner to the wrenches its model predicts, so that both read a contact
+the same way. :meth:`ObservationModel.candidates` is the margin both share: the sides a reading may
+be read as when its contact point moves by ``location_margin`` along the outline or its force turns
+by ``angle_margin``. The planner does not split a belief into siblings that a reading within the
+margin would confuse, and the executor accepts, where only one child can follow, a reading whose
 candidates hold the side that child expects.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import functools
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
-
 from rcerrt_ros.planning.scenario import PlannerSettings, Sensor
 
 _DEFAULTS = PlannerSettings()
@@ -44,12 +45,14 @@ _SAME_DIRECTION = 0.99
 
 @dataclass(frozen=True)
 class PadOutline:
-    """A sensor pad's outline in its sensor frame, with the side of each edge.
+    """
+    A sensor pad's outline in its sensor frame, with the side of each edge.
 
     Attributes:
         vertices: ``(V, 2)`` counter-clockwise vertices, sensor frame.
         normals: ``(V, 2)`` outward unit normal of edge ``i`` (vertex ``i`` to ``i + 1``).
-        offsets: ``(V,)`` ``normals[i] . vertices[i]``: the outline is ``{p : normals p <= offsets}``.
+        offsets: ``(V,)`` ``normals[i] . vertices[i]``: the outline is ``{p : normals p <=
+            offsets}``.
         lengths: ``(V,)`` edge lengths [m].
         edge_side: ``(V,)`` index into the sensor's sides of each edge, -1 for a non-sensing edge.
         side_inward: ``(K, 2)`` inward normals of the sensor's sides (for the direction rule).
@@ -64,7 +67,11 @@ class PadOutline:
 
     @classmethod
     def of(cls, sensor: Sensor) -> 'PadOutline':
-        """The outline of ``sensor``'s pad; each edge takes the side whose outward normal it has."""
+        """
+        Return the outline of ``sensor``'s pad.
+
+        Each edge takes the side whose outward normal it has.
+        """
         vertices = sensor.polygon.vertices - sensor.origin
         normals = sensor.polygon.normals
         outward = np.stack(list(sensor.sides.values()))
@@ -72,22 +79,32 @@ class PadOutline:
         scores = normals @ outward.T
         edge_side = np.where(scores.max(axis=1) > _SAME_DIRECTION, scores.argmax(axis=1), -1)
         lengths = np.linalg.norm(np.roll(vertices, -1, axis=0) - vertices, axis=1)
-        return cls(vertices, normals, np.sum(normals * vertices, axis=1), lengths, edge_side, -outward)
+        return cls(vertices, normals, np.sum(normals * vertices, axis=1), lengths, edge_side,
+                   -outward)
 
     @functools.cached_property
     def plain(self) -> '_PlainOutline':
-        """The outline as plain floats, for the one-reading rule (:meth:`ObservationModel.side_of`)."""
+        """
+        Return the outline as plain floats, for the one-reading rule.
+
+        The rule is :meth:`ObservationModel.side_of`.
+        """
         ends = np.roll(self.vertices, -1, axis=0)
         tangents = (ends - self.vertices) / self.lengths[:, None]
-        return _PlainOutline([tuple(map(float, n)) for n in self.normals], [float(v) for v in self.offsets],
-                             [tuple(map(float, v)) for v in self.vertices], [float(v) for v in self.lengths],
+        return _PlainOutline([tuple(map(float, n)) for n in self.normals],
+                             [float(v) for v in self.offsets],
+                             [tuple(map(float, v)) for v in self.vertices],
+                             [float(v) for v in self.lengths],
                              [tuple(map(float, t)) for t in tangents])
 
 
 @dataclass(frozen=True)
 class _PlainOutline:
-    """:class:`PadOutline`'s edges as lists of floats (normals, offsets, start vertices, lengths and
-    unit directions)."""
+    """
+    :class:`PadOutline`'s edges as lists of floats.
+
+    Normals, offsets, start vertices, lengths and unit directions.
+    """
 
     normals: list[tuple[float, float]]
     offsets: list[float]
@@ -98,10 +115,12 @@ class _PlainOutline:
 
 @dataclass(frozen=True)
 class ContactLocation:
-    """Where readings locate their contacts on one pad.
+    """
+    Where readings locate their contacts on one pad.
 
     Attributes:
-        point: ``(N, 2)`` contact point, sensor frame [m] (where the line of action enters the pad).
+        point: ``(N, 2)`` contact point, sensor frame [m] (where the line of action enters the
+            pad).
         edge: ``(N,)`` outline edge holding the point.
         along: ``(N,)`` distance of the point from the edge's start vertex [m].
         on_pad: ``(N,)`` whether the line of action meets the pad at all.
@@ -113,8 +132,10 @@ class ContactLocation:
     on_pad: np.ndarray
 
 
-def locate_contact(outline: PadOutline, forces: np.ndarray, torques: np.ndarray) -> ContactLocation:
-    """Locate the contact of each reading on the pad from its force and torque.
+def locate_contact(outline: PadOutline, forces: np.ndarray,
+                   torques: np.ndarray) -> ContactLocation:
+    """
+    Locate the contact of each reading on the pad from its force and torque.
 
     Args:
         outline: The pad.
@@ -129,7 +150,8 @@ def locate_contact(outline: PadOutline, forces: np.ndarray, torques: np.ndarray)
     torques = np.asarray(torques, dtype=float).reshape(-1)
     magnitude_sq = np.maximum(np.einsum('ij,ij->i', forces, forces), 1e-300)
     direction = forces / np.sqrt(magnitude_sq)[:, None]
-    foot = torques[:, None] * np.stack([forces[:, 1], -forces[:, 0]], axis=1) / magnitude_sq[:, None]
+    foot = torques[:, None] * np.stack([forces[:, 1], -forces[:, 0]],
+                                       axis=1) / magnitude_sq[:, None]
     rate = direction @ outline.normals.T                                      # (N, V)
     gap = outline.offsets[None, :] - foot @ outline.normals.T                 # (N, V)
     entering = rate < -1e-12
@@ -141,7 +163,8 @@ def locate_contact(outline: PadOutline, forces: np.ndarray, torques: np.ndarray)
     edge = np.argmax(t_enter, axis=1)
     rows = np.arange(len(forces))
     enter = t_enter[rows, edge]
-    on_pad = (enter <= t_exit.min(axis=1) + 1e-9) & np.all(entering | exiting | (gap >= 0.0), axis=1)
+    on_pad = (enter <= t_exit.min(axis=1) + 1e-9) & np.all(entering | exiting | (gap >= 0.0),
+                                                           axis=1)
     point = foot + enter[:, None] * direction
     start = outline.vertices[edge]
     tangent = np.roll(outline.vertices, -1, axis=0)[edge] - start
@@ -153,7 +176,8 @@ def locate_contact(outline: PadOutline, forces: np.ndarray, torques: np.ndarray)
 
 @dataclass(frozen=True)
 class ObservationModel:
-    """The rule that turns a pad wrench into a sensed side, shared by the planner and the executor.
+    """
+    The rule that turns a pad wrench into a sensed side, shared by the planner and the executor.
 
     Attributes:
         corner_band: Within this distance [m] of a corner between two sensing faces, the force
@@ -169,26 +193,35 @@ class ObservationModel:
 
     @classmethod
     def from_settings(cls, settings: PlannerSettings) -> 'ObservationModel':
-        """The rule with a scenario's (or a request's) planner settings."""
+        """Return the rule with a scenario's (or a request's) planner settings."""
         return cls(settings.corner_band, settings.location_margin, settings.angle_margin)
 
     def outline(self, sensor: Sensor) -> PadOutline:
-        """The (cached) outline of a sensor's pad."""
+        """Return the (cached) outline of a sensor's pad."""
         outline = self._outlines.get(sensor.name)
         if outline is None:
             outline = self._outlines[sensor.name] = PadOutline.of(sensor)
         return outline
 
     def sides(self, sensor: Sensor, forces: np.ndarray, torques: np.ndarray) -> np.ndarray:
-        """The sensed side of each reading: index into ``list(sensor.sides)``, shape ``(N,)``."""
+        """
+        Return the sensed side of each reading.
+
+        Index into ``list(sensor.sides)``, shape ``(N,)``.
+        """
         outline = self.outline(sensor)
         location = locate_contact(outline, forces, torques)
         return self._classify(outline, location, np.asarray(forces, dtype=float).reshape(-1, 2))
 
     def candidates(self, sensor: Sensor, forces: np.ndarray, torques: np.ndarray) -> np.ndarray:
-        """The sides each reading may be read as at run time: ``(N, K)`` booleans over
-        ``list(sensor.sides)``, for its contact point moved by up to ``location_margin`` along the
-        outline and its force turned by up to ``angle_margin`` (its own side included)."""
+        """
+        Return the sides each reading may be read as at run time.
+
+        ``(N, K)`` booleans over ``list(sensor.sides)``, for its contact point moved by up to
+        ``location_margin`` along the.
+
+        outline and its force turned by up to ``angle_margin`` (its own side included).
+        """
         outline = self.outline(sensor)
         forces = np.asarray(forces, dtype=float).reshape(-1, 2)
         location = locate_contact(outline, forces, torques)
@@ -201,18 +234,30 @@ class ObservationModel:
         return possible
 
     def robust(self, sensor: Sensor, forces: np.ndarray, torques: np.ndarray) -> np.ndarray:
-        """Whether each reading is read as one side only within the margins (:meth:`candidates`)."""
+        """
+        Whether each reading is read as one side only within the margins.
+
+        :meth:`candidates`.
+        """
         return self.candidates(sensor, forces, torques).sum(axis=1) == 1
 
     def side_of(self, sensor: Sensor, fx: float, fy: float, torque: float) -> int:
-        """The side of one reading, as :meth:`sides` reads it (plain floats: the detector calls it at
-        the sensor rate, where numpy's per-call cost would dominate)."""
+        """
+        Return the side of one reading.
+
+        As :meth:`sides` reads it (plain floats: the detector calls it at the sensor rate, where
+        numpy's per-call cost would dominate).
+        """
         outline = self.outline(sensor)
         edge, along, on_pad = _locate_one(outline, fx, fy, torque)
         return self._classify_one(outline, edge, along, on_pad, fx, fy)
 
     def candidates_of(self, sensor: Sensor, fx: float, fy: float, torque: float) -> frozenset[int]:
-        """The sides one reading may be read as within the margins, as :meth:`candidates` gives them."""
+        """
+        Return the sides one reading may be read as within the margins.
+
+        As :meth:`candidates` gives them.
+        """
         outline = self.outline(sensor)
         edge, along, on_pad = _locate_one(outline, fx, fy, torque)
         possible = set()
@@ -243,7 +288,8 @@ class ObservationModel:
         other = fx * inward[neighbour, 0] + fy * inward[neighbour, 1]
         return side if own >= other else neighbour
 
-    def _classify(self, outline: PadOutline, location: ContactLocation, forces: np.ndarray) -> np.ndarray:
+    def _classify(self, outline: PadOutline, location: ContactLocation,
+                  forces: np.ndarray) -> np.ndarray:
         by_direction = np.argmax(forces @ outline.side_inward.T, axis=1)
         side = outline.edge_side[location.edge]
         count = len(outline.vertices)
@@ -262,7 +308,8 @@ class ObservationModel:
         return np.where(location.on_pad & (side >= 0), side, by_direction)
 
 
-def _locate_one(outline: PadOutline, fx: float, fy: float, torque: float) -> tuple[int, float, bool]:
+def _locate_one(outline: PadOutline, fx: float, fy: float,
+                torque: float) -> tuple[int, float, bool]:
     """:func:`locate_contact` of one reading: ``(edge, along, on_pad)``."""
     magnitude_sq = max(fx * fx + fy * fy, 1e-300)
     norm = math.sqrt(magnitude_sq)
@@ -303,8 +350,11 @@ def _moved_one(outline: PadOutline, edge: int, along: float, shift: float) -> tu
 
 
 def _moved_along(outline: PadOutline, location: ContactLocation, shift: float) -> ContactLocation:
-    """``location`` moved by ``shift`` [m] along the outline (counter-clockwise when positive),
-    onto the next edge where it passes an edge's end."""
+    """
+    ``location`` moved by ``shift`` [m] along the outline (counter-clockwise when positive).
+
+    Onto the next edge where it passes an edge's end.
+    """
     count = len(outline.vertices)
     along = location.along + shift
     edge = location.edge.copy()
@@ -316,19 +366,24 @@ def _moved_along(outline: PadOutline, location: ContactLocation, shift: float) -
     along = np.where(before_start, along + outline.lengths[edge], along)
     along = np.clip(along, 0.0, outline.lengths[edge])
     start = outline.vertices[edge]
-    tangent = (np.roll(outline.vertices, -1, axis=0)[edge] - start) / outline.lengths[edge][:, None]
+    tangent = (np.roll(outline.vertices, -1, axis=0)[edge]
+               - start) / outline.lengths[edge][:, None]
     return ContactLocation(start + along[:, None] * tangent, edge, along, location.on_pad)
 
 
 def _turned(forces: np.ndarray, angle: float) -> np.ndarray:
-    """``forces`` rotated by ``angle`` [rad]."""
+    """Return ``forces`` rotated by ``angle`` [rad]."""
     if angle == 0.0:
         return forces
     c, s = np.cos(angle), np.sin(angle)
-    return np.stack([c * forces[:, 0] - s * forces[:, 1], s * forces[:, 0] + c * forces[:, 1]], axis=1)
+    return np.stack([c * forces[:, 0] - s * forces[:, 1], s * forces[:, 0] + c * forces[:, 1]],
+                    axis=1)
 
 
 def pad_torque(points: np.ndarray, forces: np.ndarray) -> np.ndarray:
-    """Torque [N m] about the sensor origin of forces ``(..., 2)`` applied at points ``(..., 2)``
-    (sensor frame): ``px fy - py fx``."""
+    """
+    Return the torque [N m] about the sensor origin of forces ``(..., 2)``.
+
+    The forces apply at points ``(..., 2)`` (sensor frame): ``px fy - py fx``.
+    """
     return points[..., 0] * forces[..., 1] - points[..., 1] * forces[..., 0]

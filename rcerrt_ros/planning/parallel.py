@@ -1,19 +1,21 @@
-"""Several copies of one planner racing on separate cores, with a deterministic winner.
+"""
+Several copies of one planner racing on separate cores, with a deterministic winner.
 
-As OMPL's ``ParallelPlan``: ``workers`` instances of the same planner, each with its own seed, solve
-the same problem in separate processes. Unlike a plain race, the winner does not depend on which
-process happens to be scheduled first: it is the instance that solved in the **fewest iterations**
-(ties: the lower instance index). When an instance solves after ``n`` iterations, every other one
-is told to stop once it has completed ``n`` iterations itself, so waiting for that rule costs only
-the difference in iteration speed. The same seed, scenario and worker count give the same plan.
+As OMPL's ``ParallelPlan``: ``workers`` instances of the same planner, each with its own seed,
+solve the same problem in separate processes. Unlike a plain race, the winner does not depend on
+which process happens to be scheduled first: it is the instance that solved in the **fewest
+iterations** (ties: the lower instance index). When an instance solves after ``n`` iterations,
+every other one is told to stop once it has completed ``n`` iterations itself, so waiting for that
+rule costs only the difference in iteration speed. The same seed, scenario and worker count give
+the same plan.
 
 The instances validate their plans but do not repair them (``max_repairs`` 0): a repair runs
 until the wall clock or its round limit stops it, which would make an instance's iteration count,
 and so the winner, depend on the machine's load.
 
 Instance 0 plans with the given seed itself; instance ``i > 0`` with
-:func:`worker_seed` ``(seed, i)``. So with one worker (:func:`make_parallel_planner` then returns the
-plain planner) the plan is the single-process one.
+:func:`worker_seed` ``(seed, i)``. So with one worker (:func:`make_parallel_planner` then returns
+the plain planner) the plan is the single-process one.
 
 Usage::
 
@@ -30,16 +32,15 @@ planning time.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field, replace
 import logging
 import multiprocessing
 import pickle
 import queue
 import time
-from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
-
 from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.planning.planner import CerrtPlanner, make_planner
 from rcerrt_ros.planning.problem import PlannerStatistics, PlannerStatus, Problem, Termination
@@ -57,7 +58,11 @@ _NO_CAP = 2 ** 62
 
 
 def worker_seed(seed: int, index: int) -> int:
-    """Seed of racing instance ``index``: ``seed`` itself for instance 0, else one derived from both."""
+    """
+    Seed of racing instance ``index``.
+
+    ``seed`` itself for instance 0, else one derived from both.
+    """
     if index == 0:
         return int(seed)
     return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0])
@@ -76,7 +81,8 @@ class _RaceTermination(Termination):
         return status
 
 
-def _race_worker(index: int, name: str, problem: Problem, settings: PlannerSettings | None, seed: int,
+def _race_worker(index: int, name: str, problem: Problem, settings: PlannerSettings | None,
+                 seed: int,
                  time_budget: float | None, max_iterations: int | None, cancel: Any, cap: Any,
                  messages: Any) -> None:
     """Body of one racing process: solve, then send the status and the pickled planner."""
@@ -86,11 +92,13 @@ def _race_worker(index: int, name: str, problem: Problem, settings: PlannerSetti
         def progress(iterations: int, nodes: int, elapsed: float) -> None:
             messages.put(('progress', index, iterations, nodes, elapsed))
 
-        termination = _RaceTermination(time_budget=time_budget, max_iterations=max_iterations, cancel=cancel,
+        termination = _RaceTermination(time_budget=time_budget, max_iterations=max_iterations,
+                                       cancel=cancel,
                                        progress=progress, cap=cap)
         started = time.process_time()
         status = planner.solve(termination)
-        messages.put(('done', index, status.value, planner.statistics.iterations, time.process_time() - started,
+        messages.put(('done', index, status.value, planner.statistics.iterations,
+                      time.process_time() - started,
                       pickle.dumps(planner)))
     except BaseException as error:  # noqa: BLE001 - reported to the parent, which raises it
         messages.put(('error', index, f'{type(error).__name__}: {error}'))
@@ -98,7 +106,8 @@ def _race_worker(index: int, name: str, problem: Problem, settings: PlannerSetti
 
 @dataclass
 class RaceResult:
-    """How one racing instance ended.
+    """
+    How one racing instance ended.
 
     Attributes:
         index: Instance index.
@@ -127,7 +136,8 @@ class _Race:
 
 
 class ParallelPlanner:
-    """``workers`` instances of one planner racing in separate processes (see the module docstring).
+    """
+    ``workers`` instances of one planner racing in separate processes (see the module docstring).
 
     It offers the planner API the package uses: :meth:`solve`, :meth:`plan`, :meth:`solution_path`
     and the attributes read by :func:`~rcerrt_ros.planning.plan.planner_data` (``nodes``,
@@ -149,9 +159,11 @@ class ParallelPlanner:
     def __init__(self, name: str, problem: Problem, settings: PlannerSettings | None = None,
                  seed: int | None = None, workers: int = 2) -> None:
         if not 2 <= int(workers) <= MAX_WORKERS:
-            raise ProblemError('workers', f'must be in [2, {MAX_WORKERS}], got {workers}', 'INVALID_REQUEST')
+            raise ProblemError('workers', f'must be in [2, {MAX_WORKERS}], got {workers}',
+                               'INVALID_REQUEST')
         # Without repairs, an instance's iteration count does not depend on the wall clock.
-        settings = replace(settings if settings is not None else problem.scenario.planner, max_repairs=0)
+        settings = replace(settings if settings is not None else problem.scenario.planner,
+                           max_repairs=0)
         # The local instance is the fallback when no worker reports, and checks the name at once.
         self._local = make_planner(name, problem, settings, seed)
         self.name = self._local.name
@@ -169,12 +181,12 @@ class ParallelPlanner:
     # ------------------------------------------------------------------ the winner's state
     @property
     def nodes(self) -> list:
-        """The winner's tree nodes."""
+        """Return the winner's tree nodes."""
         return self.winner.nodes
 
     @property
     def solution(self) -> int | None:
-        """The winner's goal node id, or None."""
+        """Return the winner's goal node id, or None."""
         return self.winner.solution
 
     @property
@@ -189,25 +201,30 @@ class ParallelPlanner:
 
     @property
     def winner_index(self) -> int:
-        """Index of the instance whose tree and plan this planner reports (0 before :meth:`solve`)."""
+        """
+        Index of the instance whose tree and plan this planner reports.
+
+        0 before :meth:`solve`.
+        """
         return self._winner_index
 
     def solution_path(self) -> list:
-        """The winner's nodes from the root to the goal."""
+        """Return the winner's nodes from the root to the goal."""
         return self.winner.solution_path()
 
     def plan(self):
-        """The winner's solution as a :class:`~rcerrt_ros.planning.plan.Plan`."""
+        """Return the winner's solution as a :class:`~rcerrt_ros.planning.plan.Plan`."""
         return self.winner.plan()
 
     @property
     def validation(self):
-        """The winner's plan validation (None before a solution)."""
+        """Return the winner's plan validation, None before a solution."""
         return self.winner.validation
 
     # ------------------------------------------------------------------ solve
     def solve(self, termination: Termination) -> PlannerStatus:
-        """Race the instances until one solves (and the rule picks the winner) or ``termination`` says stop.
+        """
+        Race the instances until one solves (the rule picks the winner) or ``termination`` stops.
 
         Returns:
             ``EXACT_SOLUTION`` when an instance solved; else ``CANCELED`` when the cancel flag was
@@ -234,7 +251,8 @@ class ParallelPlanner:
                     termination.time_budget - termination.elapsed, 0.0)
                 process = context.Process(
                     target=_race_worker, name=f'rcerrt-race-{index}', daemon=True,
-                    args=(index, self.name, self.problem, self.settings, seed, budget, termination.max_iterations,
+                    args=(index, self.name, self.problem, self.settings, seed, budget,
+                          termination.max_iterations,
                           cancel, cap, messages))
                 process.start()
                 race.processes.append(process)
@@ -265,7 +283,8 @@ class ParallelPlanner:
         self.statistics = self.winner.statistics
         self.statistics.planning_time = termination.elapsed
         LOGGER.debug('race of %d instances: %s; winner %d', self.workers,
-                     ', '.join(f'{r.index}: {r.status.name} after {r.iterations}' for r in self.race), best.index)
+                     ', '.join(f'{r.index}: {r.status.name} after {r.iterations}'
+                               for r in self.race), best.index)
         return status
 
     def _wait(self, race: _Race, messages: Any, cap: Any, termination: Termination) -> None:
@@ -279,7 +298,8 @@ class ParallelPlanner:
                 message = messages.get(timeout=_POLL)
             except queue.Empty:
                 for index, process in enumerate(race.processes):
-                    if (not process.is_alive() and index not in race.results and index not in race.errors
+                    if (not process.is_alive() and index not in race.results
+                        and index not in race.errors
                             and process.exitcode not in (0, None)):
                         race.errors[index] = f'process exited with code {process.exitcode}'
                 continue
@@ -290,7 +310,8 @@ class ParallelPlanner:
                     progress_seen = iterations
                     termination.progress(iterations, nodes, termination.elapsed)
             elif kind == 'done':
-                status, iterations, cpu_time, blob = PlannerStatus(message[2]), message[3], message[4], message[5]
+                status, iterations, cpu_time, blob = (PlannerStatus(message[2]), message[3],
+                                                      message[4], message[5])
                 race.results[index] = (status, iterations, cpu_time)
                 race.blobs[index] = blob
                 if status is PlannerStatus.EXACT_SOLUTION:
@@ -303,14 +324,20 @@ class ParallelPlanner:
 
 
 def make_parallel_planner(name: str, problem: Problem, settings: PlannerSettings | None = None,
-                          seed: int | None = None, workers: int = 1) -> CerrtPlanner | ParallelPlanner:
-    """The plain planner for one worker, else a :class:`ParallelPlanner` of ``workers`` instances.
+                          seed: int | None = None,
+                          workers: int = 1) -> CerrtPlanner | ParallelPlanner:
+    """
+    Return the plain planner for one worker.
+
+    Else a :class:`ParallelPlanner` of ``workers`` instances.
 
     Raises:
-        ProblemError: for an unknown planner name or a worker count outside [1, :data:`MAX_WORKERS`].
+        ProblemError: for an unknown planner name or a worker count outside [1,
+            :data:`MAX_WORKERS`].
     """
     if int(workers) == 1:
         return make_planner(name, problem, settings, seed)
     if not 1 <= int(workers) <= MAX_WORKERS:
-        raise ProblemError('workers', f'must be in [1, {MAX_WORKERS}], got {workers}', 'INVALID_REQUEST')
+        raise ProblemError('workers', f'must be in [1, {MAX_WORKERS}], got {workers}',
+                           'INVALID_REQUEST')
     return ParallelPlanner(name, problem, settings, seed, workers)

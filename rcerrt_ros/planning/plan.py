@@ -1,4 +1,5 @@
-"""The branching plan: nodes, actions, branch points keyed by observable signatures; JSON and text.
+"""
+The branching plan: nodes, actions, branch points keyed by observable signatures; JSON and text.
 
 A plan is a tree of :class:`PlanNode` (single parent, incoming action), plus *join* links: the end
 node of a secondary sibling's merge action names the node where execution continues (the primary).
@@ -9,15 +10,14 @@ share one incoming action, and the sensed signature at its end picks the child. 
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import json
 import os
-import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any, TYPE_CHECKING
+import xml.etree.ElementTree as ET
 
 import numpy as np
-
 from rcerrt_ros.exceptions import PlanFormatError
 from rcerrt_ros.planning.belief import ParticleStatistics
 from rcerrt_ros.planning.geometry import rotate_vectors
@@ -47,7 +47,8 @@ class SensedContact:
 
 @dataclass(frozen=True)
 class Signature:
-    """What the executor senses at the end of an action.
+    """
+    What the executor senses at the end of an action.
 
     Attributes:
         contacts: Sensing sides in contact (empty: no sensed contact), sorted by key.
@@ -59,7 +60,7 @@ class Signature:
 
     @property
     def keys(self) -> frozenset[str]:
-        """The ``sensor.side`` keys."""
+        """Return the ``sensor.side`` keys."""
         return frozenset(c.key for c in self.contacts)
 
     def describe(self) -> str:
@@ -67,25 +68,32 @@ class Signature:
         if not self.contacts:
             text = '{no contact}'
         else:
-            text = '{' + ', '.join(f'{c.key} ({c.normal[0]:.2f}, {c.normal[1]:.2f})' for c in self.contacts) + '}'
+            text = '{' + ', '.join(f'{c.key} ({c.normal[0]:.2f}, {c.normal[1]:.2f})'
+                                   for c in self.contacts) + '}'
         return text if self.travel_bin < 0 else f'{text} travel bin {self.travel_bin}'
 
     def to_dict(self) -> dict:
         """JSON-friendly form."""
-        return {'contacts': [{'sensor': c.sensor, 'side': c.side, 'normal': list(c.normal)} for c in self.contacts],
+        return {'contacts': [{'sensor': c.sensor, 'side': c.side, 'normal': list(c.normal)}
+                             for c in self.contacts],
                 'travel_bin': self.travel_bin}
 
     @classmethod
     def from_dict(cls, data: dict) -> 'Signature':
         """Inverse of :meth:`to_dict`."""
-        contacts = tuple(SensedContact(str(c['sensor']), str(c['side']), (float(c['normal'][0]), float(c['normal'][1])))
+        contacts = tuple(SensedContact(str(c['sensor']), str(c['side']),
+                                       (float(c['normal'][0]), float(c['normal'][1])))
                          for c in data.get('contacts', []))
         return cls(contacts, int(data.get('travel_bin', -1)))
 
 
 @dataclass(frozen=True)
 class ContactPairInfo:
-    """A (robot surface, world surface, normal) triple of a contact state; normal in the world frame."""
+    """
+    A (robot surface, world surface, normal) triple of a contact state.
+
+    Normal in the world frame.
+    """
 
     robot_surface: str
     world_surface: str
@@ -94,7 +102,8 @@ class ContactPairInfo:
 
 @dataclass
 class PlanNode(ParticleStatistics):
-    """A node of the branching plan.
+    """
+    A node of the branching plan.
 
     Attributes:
         id: Index in :attr:`Plan.nodes`.
@@ -110,7 +119,7 @@ class PlanNode(ParticleStatistics):
         join: After arriving here, continue at this node (-1: none); ends a merge branch.
     """
 
-    id: int
+    id: int  # noqa: A003  (the node id of rcerrt_msgs/PlanNode and the plan file)
     parent: int
     action: Action | None
     particles: np.ndarray
@@ -150,20 +159,23 @@ class PlanNode(ParticleStatistics):
             expected_signature=Signature.from_dict(data.get('expected_signature', {})),
             children=[int(c) for c in data.get('children', [])],
             is_branch_point=bool(data.get('is_branch_point', False)),
-            is_sibling=bool(data.get('is_sibling', False)), is_goal=bool(data.get('is_goal', False)),
+            is_sibling=bool(data.get('is_sibling', False)),
+            is_goal=bool(data.get('is_goal', False)),
             join=int(data.get('join', -1)))
 
 
 @dataclass
 class Plan:
-    """A branching plan.
+    """
+    A branching plan.
 
     Attributes:
         planner: ``cerrt`` or ``rcerrt``.
         scenario: Scenario name.
         nodes: All nodes; ``nodes[i].id == i``.
         root: Id of the start node.
-        statistics: Planner statistics (iterations, tree nodes, splits, merges, branch points, time).
+        statistics: Planner statistics (iterations, tree nodes, splits, merges, branch points,
+            time).
         proprioception: Whether signatures carry the travelled-distance bin.
         travel_resolution: Bin width of the travelled distance [m].
     """
@@ -179,14 +191,20 @@ class Plan:
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_planner(cls, planner: 'CerrtPlanner') -> 'Plan':
-        """Extract the plan from a solved planner: the path, with every sibling and merge branch."""
+        """
+        Extract the plan from a solved planner.
+
+        The path, with every sibling and merge branch.
+        """
         model = planner.model
         nodes: list[PlanNode] = []
 
         def add(parent: int, action: Action | None, state: 'BeliefState', sibling: bool = False,
                 goal: bool = False, join: int = -1) -> int:
-            node = PlanNode(len(nodes), parent, action, state.particles.copy(), contact_pairs(model, state),
-                            signature_of(model, state), is_sibling=sibling, is_goal=goal, join=join)
+            node = PlanNode(len(nodes), parent, action, state.particles.copy(),
+                            contact_pairs(model, state),
+                            signature_of(model, state), is_sibling=sibling, is_goal=goal,
+                            join=join)
             nodes.append(node)
             if parent >= 0:
                 nodes[parent].children.append(node.id)
@@ -201,7 +219,8 @@ class Plan:
             nodes[current].is_branch_point = True
             branches = tree_node.siblings
             if tree_node.strategy == 'existing':
-                primary = add(current, tree_node.action, tree_node.state, sibling=True, goal=tree_node.is_goal)
+                primary = add(current, tree_node.action, tree_node.state, sibling=True,
+                              goal=tree_node.is_goal)
                 for branch in branches[1:]:
                     sibling = add(current, tree_node.action, branch.state, sibling=True)
                     if branch.reaches_goal:
@@ -210,7 +229,8 @@ class Plan:
                         add(sibling, branch.merge_action, branch.merged, join=primary)
             else:
                 first = add(current, tree_node.action, branches[0].state, sibling=True)
-                primary = add(first, branches[0].merge_action, tree_node.state, goal=tree_node.is_goal)
+                primary = add(first, branches[0].merge_action, tree_node.state,
+                              goal=tree_node.is_goal)
                 for branch in branches[1:]:
                     sibling = add(current, tree_node.action, branch.state, sibling=True)
                     add(sibling, branch.merge_action, branch.merged, join=primary)
@@ -231,7 +251,8 @@ class Plan:
         return [n for n in self.nodes if n.is_goal]
 
     def validate(self) -> None:
-        """Check structural consistency.
+        """
+        Check structural consistency.
 
         Raises:
             PlanFormatError: naming the first inconsistency.
@@ -245,31 +266,37 @@ class Plan:
             if node.parent >= count or (node.parent < 0 and index != self.root):
                 raise PlanFormatError(f'nodes[{index}].parent {node.parent} is not a node')
             if node.parent >= 0 and index not in self.nodes[node.parent].children:
-                raise PlanFormatError(f'nodes[{index}] is not among the children of its parent {node.parent}')
+                raise PlanFormatError(
+                    f'nodes[{index}] is not among the children of its parent {node.parent}')
             if index != self.root and node.action is None:
                 raise PlanFormatError(f'nodes[{index}] has no incoming action')
             if node.join >= count:
                 raise PlanFormatError(f'nodes[{index}].join {node.join} is not a node')
             for child in node.children:
                 if not 0 <= child < count or self.nodes[child].parent != index:
-                    raise PlanFormatError(f'nodes[{index}].children names {child}, whose parent is not {index}')
-            if node.is_branch_point and len({self.nodes[c].expected_signature for c in node.children}) \
+                    raise PlanFormatError(
+                        f'nodes[{index}].children names {child}, whose parent is not {index}')
+            if node.is_branch_point and len({self.nodes[c].expected_signature
+                                             for c in node.children}) \
                     != len(node.children):
-                raise PlanFormatError(f'nodes[{index}] is a branch point with two children of one signature')
+                raise PlanFormatError(
+                    f'nodes[{index}] is a branch point with two children of one signature')
         if not self.goal_nodes:
             raise PlanFormatError('plan has no goal node')
 
     # ------------------------------------------------------------------ serialisation
     def to_dict(self) -> dict:
         """Lossless JSON-friendly form (see ``docs/plan-format.md``)."""
-        return {'format': PLAN_FORMAT, 'version': PLAN_VERSION, 'planner': self.planner, 'scenario': self.scenario,
+        return {'format': PLAN_FORMAT, 'version': PLAN_VERSION, 'planner': self.planner,
+                'scenario': self.scenario,
                 'root': self.root, 'proprioception': self.proprioception,
                 'travel_resolution': self.travel_resolution, 'statistics': dict(self.statistics),
                 'nodes': [n.to_dict() for n in self.nodes]}
 
     @classmethod
     def from_dict(cls, data: Any) -> 'Plan':
-        """Inverse of :meth:`to_dict`.
+        """
+        Inverse of :meth:`to_dict`.
 
         Raises:
             PlanFormatError: when the data does not follow the schema.
@@ -277,11 +304,14 @@ class Plan:
         if not isinstance(data, dict) or data.get('format') != PLAN_FORMAT:
             raise PlanFormatError(f'not an {PLAN_FORMAT} document')
         if data.get('version') != PLAN_VERSION:
-            raise PlanFormatError(f'unsupported plan version {data.get("version")!r} (expected {PLAN_VERSION})')
+            raise PlanFormatError(
+                f'unsupported plan version {data.get("version")!r} (expected {PLAN_VERSION})')
         try:
-            plan = cls(str(data['planner']), str(data['scenario']), [PlanNode.from_dict(n) for n in data['nodes']],
+            plan = cls(str(data['planner']), str(data['scenario']),
+                       [PlanNode.from_dict(n) for n in data['nodes']],
                        int(data.get('root', 0)), dict(data.get('statistics', {})),
-                       bool(data.get('proprioception', False)), float(data.get('travel_resolution', 0.1)))
+                       bool(data.get('proprioception', False)),
+                       float(data.get('travel_resolution', 0.1)))
         except (KeyError, TypeError, ValueError) as error:
             raise PlanFormatError(f'malformed plan: {error!r}') from error
         plan.validate()
@@ -297,7 +327,8 @@ class Plan:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> 'Plan':
-        """Read a plan written by :meth:`save`.
+        """
+        Read a plan written by :meth:`save`.
 
         Raises:
             PlanFormatError: when the file is not a valid plan.
@@ -312,29 +343,36 @@ class Plan:
         """Readable, indented text of the whole plan."""
         stats = self.statistics
         lines = [f'Plan ({self.planner}, scenario {self.scenario}): {len(self.nodes)} nodes, '
-                 f'{len(self.branch_points)} branch points, planned in {stats.get("planning_time", 0.0):.2f} s '
-                 f'({stats.get("iterations", 0)} iterations, {stats.get("tree_nodes", 0)} tree nodes, '
-                 f'{stats.get("splits", 0)} splits, {stats.get("merges", 0)} merges)']
+                 f'{len(self.branch_points)} branch points, planned in '
+                 f'{stats.get("planning_time", 0.0):.2f} s ({stats.get("iterations", 0)} '
+                 f'iterations, {stats.get("tree_nodes", 0)} tree nodes, {stats.get("splits", 0)} '
+                 f'splits, {stats.get("merges", 0)} merges)']
 
         def describe(node: PlanNode) -> str:
             mean, std = node.mean, np.sqrt(np.maximum(np.diag(node.covariance), 0.0))
-            contacts = ', '.join(f'{c.robot_surface}/{c.world_surface}' for c in node.contact_state) or 'free'
-            flags = ''.join([' GOAL' if node.is_goal else '', f' -> continue at [{node.join}]' if node.join >= 0 else ''])
-            return (f'[{node.id}] mean ({mean[0]:.3f}, {mean[1]:.3f}, {mean[2]:.3f}) std ({std[0]:.3f}, {std[1]:.3f}, '
-                    f'{std[2]:.3f}) n={len(node.particles)} contact: {contacts}{flags}')
+            contacts = ', '.join(f'{c.robot_surface}/{c.world_surface}'
+                                 for c in node.contact_state) or 'free'
+            flags = ''.join([' GOAL' if node.is_goal else '',
+                             f' -> continue at [{node.join}]' if node.join >= 0 else ''])
+            return (f'[{node.id}] mean ({mean[0]:.3f}, {mean[1]:.3f}, {mean[2]:.3f}) std '
+                    f'({std[0]:.3f}, {std[1]:.3f}, {std[2]:.3f}) n={len(node.particles)} contact: '
+                    f'{contacts}{flags}')
 
         def walk(index: int, depth: int) -> None:
             node = self.nodes[index]
             if node.is_branch_point:
                 action = self.nodes[node.children[0]].action
-                lines.append('  ' * depth + f'{_action_text(action)}, then branch on the sensed event:')
+                lines.append('  ' * depth
+                             + f'{_action_text(action)}, then branch on the sensed event:')
                 for child in node.children:
-                    lines.append('  ' * (depth + 1) + f'if {self.nodes[child].expected_signature.describe()}: '
+                    lines.append('  ' * (depth + 1)
+                                 + f'if {self.nodes[child].expected_signature.describe()}: '
                                  + describe(self.nodes[child]))
                     walk(child, depth + 2)
                 return
             for child in node.children:
-                lines.append('  ' * depth + _action_text(self.nodes[child].action) + ' -> ' + describe(self.nodes[child]))
+                lines.append('  ' * depth + _action_text(self.nodes[child].action) + ' -> '
+                             + describe(self.nodes[child]))
                 walk(child, depth)
 
         lines.append(describe(self.nodes[self.root]))
@@ -350,7 +388,7 @@ def _action_text(action: Action | None) -> str:
 
 
 def contact_pairs(model: 'ContactModel', state: 'BeliefState') -> tuple[ContactPairInfo, ...]:
-    """The contact state of a belief as named pairs with world-frame normals."""
+    """Return the contact state of a belief as named pairs with world-frame normals."""
     theta = float(state.mean[2])
     pairs = []
     for robot, world in zip(*np.nonzero(state.bits)):
@@ -361,7 +399,7 @@ def contact_pairs(model: 'ContactModel', state: 'BeliefState') -> tuple[ContactP
 
 
 def signature_of(model: 'ContactModel', state: 'BeliefState') -> Signature:
-    """The observable signature of a belief."""
+    """Return the observable signature of a belief."""
     contacts = []
     for robot in np.nonzero(state.sensed)[0]:
         sensor, side = model.robot_surfaces[robot].split('.', 1)
@@ -377,7 +415,7 @@ def signature_of(model: 'ContactModel', state: 'BeliefState') -> Signature:
 
 
 def planner_data(planner: 'CerrtPlanner') -> dict:
-    """The whole search tree, for pictures and analysis (JSON-friendly)."""
+    """Return the whole search tree, for pictures and analysis (JSON-friendly)."""
     solution = {n.id for n in planner.solution_path()} if planner.solution is not None else set()
     nodes = []
     for node in planner.nodes:
@@ -387,7 +425,8 @@ def planner_data(planner: 'CerrtPlanner') -> dict:
             'mean': [float(v) for v in node.state.mean],
             'covariance': [[float(v) for v in row] for row in node.state.covariance],
             'particles': [[float(v) for v in p] for p in node.state.particles],
-            'contact_state': [f'{r}/{w}' for r, w in planner.model.describe_pairs(node.state.bits)],
+            'contact_state': [f'{r}/{w}' for r,
+                              w in planner.model.describe_pairs(node.state.bits)],
             'siblings': len(node.siblings), 'strategy': node.strategy, 'is_goal': node.is_goal,
             'on_solution': node.id in solution,
         })
@@ -396,21 +435,31 @@ def planner_data(planner: 'CerrtPlanner') -> dict:
 
 
 def planner_data_graphml(data: dict) -> str:
-    """GraphML text of :func:`planner_data` (nodes with mean and flags, edges with the action type)."""
+    """
+    Return the GraphML text of :func:`planner_data`.
+
+    Nodes with mean and flags, edges with the action type.
+    """
     root = ET.Element('graphml', xmlns='http://graphml.graphdrawing.org/xmlns')
-    for key, target, kind in (('x', 'node', 'double'), ('y', 'node', 'double'), ('theta', 'node', 'double'),
+    for key, target, kind in (('x', 'node', 'double'), ('y', 'node', 'double'),
+                              ('theta', 'node', 'double'),
                               ('contact', 'node', 'string'), ('siblings', 'node', 'int'),
                               ('goal', 'node', 'boolean'), ('solution', 'node', 'boolean'),
                               ('action', 'edge', 'string')):
-        ET.SubElement(root, 'key', id=key, attrib={'for': target, 'attr.name': key, 'attr.type': kind})
+        ET.SubElement(root, 'key', id=key,
+                      attrib={'for': target, 'attr.name': key, 'attr.type': kind})
     graph = ET.SubElement(root, 'graph', id='tree', edgedefault='directed')
     for node in data['nodes']:
         element = ET.SubElement(graph, 'node', id=f'n{node["id"]}')
-        for key, value in (('x', node['mean'][0]), ('y', node['mean'][1]), ('theta', node['mean'][2]),
-                           ('contact', ';'.join(node['contact_state'])), ('siblings', node['siblings']),
-                           ('goal', str(node['is_goal']).lower()), ('solution', str(node['on_solution']).lower())):
+        for key, value in (('x', node['mean'][0]), ('y', node['mean'][1]),
+                           ('theta', node['mean'][2]),
+                           ('contact', ';'.join(node['contact_state'])),
+                           ('siblings', node['siblings']),
+                           ('goal', str(node['is_goal']).lower()),
+                           ('solution', str(node['on_solution']).lower())):
             ET.SubElement(element, 'data', key=key).text = str(value)
         if node['parent'] >= 0:
-            edge = ET.SubElement(graph, 'edge', source=f'n{node["parent"]}', target=f'n{node["id"]}')
+            edge = ET.SubElement(graph, 'edge', source=f'n{node["parent"]}',
+                                 target=f'n{node["id"]}')
             ET.SubElement(edge, 'data', key='action').text = node['action']['type']
     return ET.tostring(root, encoding='unicode')

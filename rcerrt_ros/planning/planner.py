@@ -1,4 +1,5 @@
-"""CERRT and Reactive CERRT over particle beliefs.
+"""
+CERRT and Reactive CERRT over particle beliefs.
 
 Both planners grow an RRT whose nodes are beliefs: a particle set in one consistent contact state.
 An extension simulates one action (connect, guarded or slide) for every particle.
@@ -6,10 +7,11 @@ An extension simulates one action (connect, guarded or slide) for every particle
 * :class:`CerrtPlanner` rejects an extension whose particles end in different contact states.
 * :class:`ReactiveCerrtPlanner` splits such an outcome into *sibling states*, one per observable
   signature (the sensing sides in contact), provided each sibling is consistent in its full contact
-  state; siblings the sensors cannot tell apart are rejected. The siblings are then merged back, either
-  into one of them (the primary) with one guarded, slide or connect action per secondary, or all into
-  a new state with one common action. Only the merged primary enters the tree, with the siblings and
-  their merge actions recorded; the extracted plan has a branch per sibling, keyed by its signature.
+  state; siblings the sensors cannot tell apart are rejected. The siblings are then merged back,
+  either into one of them (the primary) with one guarded, slide or connect action per secondary, or
+  all into a new state with one common action. Only the merged primary enters the tree, with the
+  siblings and their merge actions recorded; the extracted plan has a branch per sibling, keyed by
+  its signature.
 
 Usage, as in OMPL::
 
@@ -22,23 +24,23 @@ Usage, as in OMPL::
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field, replace
 import functools
 import logging
 import time
-from dataclasses import dataclass, field, replace
 
 import numpy as np
-
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
-from rcerrt_ros.planning.belief import ParticleStatistics, belief_covariance, belief_mean, sample_start_particles
+from rcerrt_ros.planning.belief import (belief_covariance, belief_mean, ParticleStatistics,
+                                        sample_start_particles)
 from rcerrt_ros.planning.geometry import rotate_vectors, wrap_angle
 from rcerrt_ros.planning.observation import ObservationModel
 from rcerrt_ros.planning.problem import PlannerStatistics, PlannerStatus, Problem, Termination
 from rcerrt_ros.planning.scenario import PlannerSettings
 from rcerrt_ros.planning.simplify import PlanLength, shorten_free_chains
+from rcerrt_ros.planning.simulation import (Action, ActionType, ForwardSimulator, Outcome,
+                                            SimulationInterrupted, StopReason)
 from rcerrt_ros.planning.validation import PlanValidation, possible_sides, validate_plan
-from rcerrt_ros.planning.simulation import (Action, ActionType, ForwardSimulator, Outcome, SimulationInterrupted,
-                                            StopReason)
 
 LOGGER = logging.getLogger(__name__)
 
@@ -54,7 +56,8 @@ _SIMPLIFY_SALT = 0x5C07
 
 @dataclass
 class BeliefState(ParticleStatistics):
-    """A particle set in one contact state.
+    """
+    A particle set in one contact state.
 
     Attributes:
         particles: ``(N, 3)`` configurations.
@@ -63,7 +66,8 @@ class BeliefState(ParticleStatistics):
         normals: ``(NR, 2)`` mean unit contact normal per robot surface, gripper frame (0 if none).
         travel: Mean distance moved by the action that produced this state [m].
         travel_bin: Bin of the travelled distance when the signature uses proprioception, else -1.
-        forces: ``(S, 2)`` mean quasi-static force on each sensor pad on arrival, gripper frame [N].
+        forces: ``(S, 2)`` mean quasi-static force on each sensor pad on arrival, gripper frame
+            [N].
     """
 
     particles: np.ndarray
@@ -86,18 +90,20 @@ class BeliefState(ParticleStatistics):
 
     @functools.cached_property
     def covariance(self) -> np.ndarray:
-        """3x3 covariance (computed once)."""
+        """Return the 3x3 covariance, computed once."""
         return belief_covariance(self.particles)
 
 
 @dataclass
 class SiblingBranch:
-    """One sibling state of a split and how it rejoins the primary.
+    """
+    One sibling state of a split and how it rejoins the primary.
 
     Attributes:
         state: The sibling right after the splitting action.
         merge_action: The action that merges it (None for the primary of an into-existing merge).
-        merged: The sibling's particles after the merge action (None when ``merge_action`` is None).
+        merged: The sibling's particles after the merge action (None when ``merge_action`` is
+            None).
         reaches_goal: True for a contingent branch that reaches the goal instead of merging.
     """
 
@@ -109,7 +115,8 @@ class SiblingBranch:
 
 @dataclass
 class TreeNode:
-    """A node of the search tree.
+    """
+    A node of the search tree.
 
     Attributes:
         id: Index in the tree.
@@ -122,7 +129,7 @@ class TreeNode:
         is_goal: Whether the belief satisfies the goal.
     """
 
-    id: int
+    id: int  # noqa: A003  (the tree node's id, as in the plan it becomes)
     parent: int
     action: Action | None
     state: BeliefState
@@ -133,7 +140,8 @@ class TreeNode:
 
 
 class CerrtPlanner:
-    """Contact-Exploiting RRT (the non-reactive baseline).
+    """
+    Contact-Exploiting RRT (the non-reactive baseline).
 
     Args:
         problem: Scenario, start belief and goal.
@@ -144,7 +152,8 @@ class CerrtPlanner:
     name = 'cerrt'
     reactive = False
 
-    def __init__(self, problem: Problem, settings: PlannerSettings | None = None, seed: int | None = None) -> None:
+    def __init__(self, problem: Problem, settings: PlannerSettings | None = None,
+                 seed: int | None = None) -> None:
         self.problem = problem
         self.settings = settings if settings is not None else problem.scenario.planner
         self.seed = self.settings.seed if seed is None else seed
@@ -154,7 +163,8 @@ class CerrtPlanner:
                                           damping=problem.scenario.gripper.damping,
                                           speed=self.settings.execution_speed,
                                           force_threshold=self.settings.contact_force_threshold,
-                                          observation=ObservationModel.from_settings(self.settings))
+                                          observation=ObservationModel.from_settings(
+                                              self.settings))
         self.metric = np.array([1.0, 1.0, self.settings.rotation_radius])
         # The model-error margin widens the true motion noise (root sum of squares per axis).
         self.motion_noise = np.hypot(problem.scenario.motion_noise, self.settings.model_error)
@@ -164,17 +174,22 @@ class CerrtPlanner:
         self.error: ProblemError | None = None
         #: The found plan's run in the model from fresh start particles (None before one is found).
         self.validation: PlanValidation | None = None
-        #: The predicted success of every plan validated by the last solve, in order (repairs after the first).
+        #: The predicted success of every plan validated by the last solve, in order (repairs after
+        #: the first).
         self.validation_rounds: list[float] = []
         self._shortened = None
         self._early_stop_reason = ''
 
     # ------------------------------------------------------------------ public API
     def solve(self, termination: Termination) -> PlannerStatus:
-        """Grow the tree until the goal is reached or ``termination`` says stop; then validate the plan
-        found, repair it while the termination allows (:meth:`_validate_and_repair`) and shorten it.
-        The validation and shortening of the last plan run even where the budget is spent (about a
-        second for 200 particles).
+        """
+        Grow the tree until the goal is reached or ``termination`` says stop.
+
+        Then validate the plan found, repair it while the termination allows
+        (:meth:`_validate_and_repair`) and shorten.
+
+        it. The validation and shortening of the last plan run even where the budget is spent
+        (about a second for 200 particles).
 
         Returns:
             ``EXACT_SOLUTION``, ``TIMEOUT``, ``CANCELED``, ``INVALID_START`` or ``INVALID_GOAL``
@@ -190,7 +205,8 @@ class CerrtPlanner:
             root_state = self._start_state()
         except ProblemError as error:
             self.error = error
-            return PlannerStatus.INVALID_GOAL if error.code == 'INVALID_GOAL' else PlannerStatus.INVALID_START
+            return (PlannerStatus.INVALID_GOAL if error.code == 'INVALID_GOAL'
+                    else PlannerStatus.INVALID_START)
         status = self._grow(termination, root_state)
         if status and self.settings.validation_particles > 0:
             self._validate_and_repair(termination)
@@ -203,7 +219,7 @@ class CerrtPlanner:
         return status
 
     def _grow(self, termination: Termination, root_state: BeliefState) -> PlannerStatus:
-        """Grow a tree from ``root_state`` until the goal is reached or ``termination`` says stop."""
+        """Grow a tree from ``root_state`` until the goal is reached or ``termination`` stops."""
         self.nodes = [TreeNode(0, -1, None, root_state, is_goal=self._in_goal(root_state))]
         self.solution = 0 if self.nodes[0].is_goal else None
         status = PlannerStatus.EXACT_SOLUTION
@@ -220,7 +236,8 @@ class CerrtPlanner:
                 self.statistics.iterations += 1
                 self._iterate()
                 if termination.progress is not None and self.statistics.iterations % 10 == 0:
-                    termination.progress(self.statistics.iterations, len(self.nodes), termination.elapsed)
+                    termination.progress(self.statistics.iterations, len(self.nodes),
+                                         termination.elapsed)
         except SimulationInterrupted:
             status = PlannerStatus.CANCELED
         finally:
@@ -228,13 +245,17 @@ class CerrtPlanner:
         return status
 
     def _validate_and_repair(self, termination: Termination) -> None:
-        """Predict the found plan's success from fresh start particles; below ``min_success``, plan
-        again with the failing particles added to the start belief while the budget lasts (at most
+        """
+        Predict the found plan's success from fresh start particles.
+
+        Below ``min_success``, plan again with the failing particles added to the start belief
+        while the budget lasts (at most.
+
         ``max_repairs`` times), and keep the plan predicted best.
 
         Each round is judged on particles drawn afresh, so that the particles a repair adds do not
-        flatter its own figure. A given (not sampled) start belief is validated on its own particles
-        and not repaired.
+        flatter its own figure. A given (not sampled) start belief is validated on its own
+        particles and not repaired.
         """
         rng = np.random.default_rng([self.seed, _VALIDATION_SALT])
         sampled = self.problem.start_is_sampled
@@ -244,7 +265,8 @@ class CerrtPlanner:
                     or self.statistics.repairs >= self.settings.max_repairs):
                 break
             failing = best[0].failing_particles
-            added = failing[rng.choice(len(failing), min(len(failing), _REPAIR_BATCH), replace=False)]
+            added = failing[rng.choice(len(failing), min(len(failing), _REPAIR_BATCH),
+                                       replace=False)]
             self.problem = self.problem.with_start(np.concatenate([best[2].start, added]))
             self.statistics.repairs += 1
             try:
@@ -262,15 +284,20 @@ class CerrtPlanner:
 
     def _validated(self, rng: np.random.Generator, sampled: bool
                    ) -> tuple[PlanValidation, tuple[list['TreeNode'], int | None], Problem]:
-        """The validation of the current solution, with what restores it: on fresh particles of the
-        scenario's start belief when the start was ``sampled`` from it, else on the start particles."""
+        """
+        Return the validation of the current solution, with what restores it.
+
+        It runs on fresh particles of the scenario's start belief when the start was ``sampled``
+        from it, else on the start particles.
+        """
         started = time.perf_counter()
         if sampled:
             particles = sample_start_particles(self.model, self.problem.scenario.start, rng,
                                                self.settings.validation_particles)
         else:
             particles = self.problem.start
-        validation = validate_plan(self.plan(), self.model, self.simulator, self.problem.goal, particles, rng,
+        validation = validate_plan(self.plan(), self.model, self.simulator, self.problem.goal,
+                                   particles, rng,
                                    self.motion_noise)
         self.statistics.validation_time += time.perf_counter() - started
         self.validation_rounds.append(validation.predicted_success)
@@ -278,7 +305,8 @@ class CerrtPlanner:
         return validation, (self.nodes, self.solution), self.problem
 
     def solution_path(self) -> list[TreeNode]:
-        """Tree nodes from the root to the goal node.
+        """
+        Tree nodes from the root to the goal node.
 
         Raises:
             RcerrtError: when there is no solution.
@@ -293,16 +321,24 @@ class CerrtPlanner:
         return path[::-1]
 
     def plan(self):
-        """The solution as a :class:`~rcerrt_ros.planning.plan.Plan` (shortened where ``simplify`` found
-        shortcuts), with the statistics of the last solve."""
+        """
+        Return the solution as a :class:`~rcerrt_ros.planning.plan.Plan`.
+
+        It is shortened where ``simplify`` found shortcuts, and holds the statistics of the last
+        solve.
+        """
         from rcerrt_ros.planning.plan import Plan
         if self._shortened is not None:
             return replace(self._shortened, statistics=self.statistics.to_dict())
         return Plan.from_planner(self)
 
     def _simplify(self) -> None:
-        """Shorten the found plan's free-space chains; keep the result when it is shorter and, where the
-        plan was validated, predicted to succeed as often on the same particles."""
+        """
+        Shorten the found plan's free-space chains.
+
+        Keep the result when it is shorter and, where the plan was validated, predicted to succeed
+        as often on the same particles.
+        """
         plan = self.plan()
         before = PlanLength.of(plan, self.settings.rotation_radius)
         self.statistics.plan_actions_before = self.statistics.plan_actions = before.actions
@@ -324,7 +360,8 @@ class CerrtPlanner:
         after = PlanLength.of(shortened, self.settings.rotation_radius)
         self._shortened = shortened
         self.statistics.shortcuts = shortcuts
-        self.statistics.plan_actions, self.statistics.path_length = after.actions, after.path_length
+        self.statistics.plan_actions, self.statistics.path_length = (after.actions,
+                                                                     after.path_length)
 
     # ------------------------------------------------------------------ one iteration
     def _iterate(self) -> None:
@@ -367,7 +404,8 @@ class CerrtPlanner:
         means = np.array([n.state.mean for n in candidates])
         distance = self._distance(means, target)
         nearest = np.argsort(distance, kind='stable')[:self.settings.nearest]
-        uncertainty = np.array([np.sqrt(np.trace(candidates[i].state.covariance * np.outer(self.metric, self.metric)))
+        uncertainty = np.array([np.sqrt(np.trace(candidates[i].state.covariance
+                                                 * np.outer(self.metric, self.metric)))
                                 for i in nearest])
         gamma = self.settings.gamma
         cost = (gamma * uncertainty / max(float(uncertainty.max()), 1e-9)
@@ -381,7 +419,8 @@ class CerrtPlanner:
         length = float(np.linalg.norm(delta * self.metric))
         return delta, length
 
-    def _connect_action(self, state: BeliefState, target: np.ndarray, limit: bool = True) -> Action:
+    def _connect_action(self, state: BeliefState, target: np.ndarray,
+                        limit: bool = True) -> Action:
         delta, length = self._direction(state, target)
         if limit and length > self.settings.connect_length:
             delta = delta * (self.settings.connect_length / length)
@@ -389,7 +428,8 @@ class CerrtPlanner:
 
     def _guarded_action(self, state: BeliefState, target: np.ndarray) -> Action:
         delta, length = self._direction(state, target)
-        return Action(ActionType.GUARDED, self._cap_rotation(delta / max(length, 1e-9) * self.settings.guarded_length))
+        return Action(ActionType.GUARDED,
+                      self._cap_rotation(delta / max(length, 1e-9) * self.settings.guarded_length))
 
     def _slide_action(self, state: BeliefState, target: np.ndarray, press: float) -> Action:
         """Move towards the target while pressing into the current contacts."""
@@ -398,7 +438,8 @@ class CerrtPlanner:
         normal = self._world_normal(state)
         direction = direction + np.array([-normal[0], -normal[1], 0.0]) * press
         norm = float(np.linalg.norm(direction * self.metric))
-        return Action(ActionType.SLIDE, self._cap_rotation(direction / max(norm, 1e-9) * self.settings.slide_length))
+        return Action(ActionType.SLIDE,
+                      self._cap_rotation(direction / max(norm, 1e-9) * self.settings.slide_length))
 
     def _cap_rotation(self, motion: np.ndarray) -> np.ndarray:
         """Limit the commanded rotation of a guarded or slide motion to ``max_action_rotation``."""
@@ -426,11 +467,17 @@ class CerrtPlanner:
         return self._connect_action(state, target)
 
     # ------------------------------------------------------------------ extension
-    def _simulate(self, particles: np.ndarray, action: Action, start_sensed: np.ndarray | None = None,
+    def _simulate(self, particles: np.ndarray, action: Action,
+                  start_sensed: np.ndarray | None = None,
                   split: bool = False, target_bits: np.ndarray | None = None) -> Outcome:
-        """Forward-simulate ``action``, stopping as soon as the outcome is certain to be rejected.
+        """
+        Forward-simulate ``action``, stopping as soon as the outcome is certain to be rejected.
 
         Args:
+            particles: ``(P, 3)`` start configurations.
+            action: The action to simulate.
+            start_sensed: ``(P, NR)`` or ``(NR,)`` sides sensed at the start, or None (see
+                :meth:`ForwardSimulator.simulate`).
             split: True when particles may end in several states told apart by their signature
                 (an R-CERRT extension); False when every particle must end in one state with one
                 signature (a CERRT extension, a merge).
@@ -446,7 +493,8 @@ class CerrtPlanner:
             states = bits.reshape(len(bits), -1)
             if split:
                 state_of: dict[bytes, bytes] = {}
-                conflict = any(state_of.setdefault(key.tobytes(), state.tobytes()) != state.tobytes()
+                conflict = any(state_of.setdefault(key.tobytes(), state.tobytes())
+                               != state.tobytes()
                                for key, state in zip(keys, np.packbits(states, axis=1)))
             else:
                 conflict = bool(np.any(keys != keys[0]) or np.any(states != states[0]))
@@ -467,24 +515,31 @@ class CerrtPlanner:
         rest = np.setdiff1d(np.arange(len(particles)), probe)
 
         def subset(index: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
-            sensed = start_sensed if start_sensed is None or np.ndim(start_sensed) == 1 else start_sensed[index]
+            sensed = (start_sensed if start_sensed is None or np.ndim(start_sensed) == 1
+                      else start_sensed[index])
             return (None if noise is None else noise[index]), sensed
 
         first = self.simulator.simulate(particles[probe], action, *subset(probe), stop_early)
         if np.any(first.reason == StopReason.STOPPED_EARLY) or not self._valid_outcome(first):
             self._early_stop_reason = self._early_stop_reason or 'invalid'
-            return Outcome.combine([(probe, first), (rest, Outcome.not_simulated(particles[rest], first))])
+            return Outcome.combine([(probe, first),
+                                    (rest, Outcome.not_simulated(particles[rest], first))])
 
         def stop_with_probe(bits: np.ndarray, sensed: np.ndarray, travel: np.ndarray) -> bool:
-            return stop_early(np.concatenate([first.bits, bits]), np.concatenate([first.sensed, sensed]),
+            return stop_early(np.concatenate([first.bits, bits]),
+                              np.concatenate([first.sensed, sensed]),
                               np.concatenate([first.travel, travel]))
 
         second = self.simulator.simulate(particles[rest], action, *subset(rest), stop_with_probe)
         return Outcome.combine([(probe, first), (rest, second)])
 
     def _probe(self, particles: np.ndarray) -> np.ndarray | None:
-        """Indices of the particles simulated first: the extremes in orientation and the one nearest
-        the mean (None for small beliefs, simulated in one go)."""
+        """
+        Return the indices of the particles simulated first.
+
+        The extremes in orientation and the one nearest the mean (None for small beliefs, simulated
+        in one go).
+        """
         if len(particles) < 8:
             return None
         mean = belief_mean(particles)
@@ -493,9 +548,14 @@ class CerrtPlanner:
         return np.unique([int(np.argmin(theta)), int(np.argmax(theta)), nearest])
 
     def _valid_outcome(self, outcome: Outcome) -> bool:
-        """No failed simulation, no pad force so close to the detector threshold that the executor
-        may or may not report it, and no sensed side that a located contact off by the margin, or
-        a force turned by it, would read as another side."""
+        """
+        No failed simulation.
+
+        No pad force so close to the detector threshold that the executor may or may not report it,
+        and no sensed side that a located contact off by the margin, or.
+
+        a force turned by it, would read as another side.
+        """
         return bool(np.all(outcome.penetration <= MAX_PENETRATION)
                     and not np.any(outcome.reason == StopReason.STEP_LIMIT)
                     and not np.any(outcome.ambiguous(self.settings.contact_force_threshold,
@@ -510,7 +570,8 @@ class CerrtPlanner:
         pads = [outcome.sensed[:, ids].any(axis=1) for ids in self.model.sensor_surface_ids]
         if all(pad.all() for pad in pads):
             return True
-        gaps = self.model.separation(outcome.configs)[:, len(self.problem.scenario.gripper.parts):, :].min(axis=2)
+        gaps = self.model.separation(
+            outcome.configs)[:, len(self.problem.scenario.gripper.parts):, :].min(axis=2)
         close = np.stack([~pad for pad in pads], axis=1) & (gaps < margin)
         if close.any():
             self.statistics.rejected_close_pad += 1
@@ -518,8 +579,12 @@ class CerrtPlanner:
         return True
 
     def _confusable(self, outcome: Outcome, groups: list[np.ndarray], keys: np.ndarray) -> bool:
-        """Whether a reading of one group's particle, within the observation margins, may be read as
-        another group's signature (``keys``: one row per particle, as :meth:`_signature_keys`)."""
+        """
+        Whether a reading of one group's particle, within the observation margins.
+
+        May be read as another group's signature (``keys``: one row per particle, as
+        :meth:`_signature_keys`).
+        """
         sensed_columns = outcome.sensed.shape[1]
         for members in groups:
             possible = possible_sides(self.model, self.simulator.observation, outcome, members)
@@ -529,7 +594,8 @@ class CerrtPlanner:
                 if other is members or np.any(key[sensed_columns:] != own[sensed_columns:]):
                     continue
                 target = key[:sensed_columns].astype(bool)
-                same_pads = all(outcome.sensed[members][:, ids].any(axis=1).all() == target[ids].any()
+                same_pads = all(outcome.sensed[members][:, ids].any(axis=1).all()
+                                == target[ids].any()
                                 for ids in self.model.sensor_surface_ids)
                 if same_pads and np.any(np.all(possible[:, target], axis=1)):
                     return True
@@ -540,7 +606,8 @@ class CerrtPlanner:
         norms = np.linalg.norm(normals, axis=1, keepdims=True)
         normals = np.where(norms > 1e-9, normals / np.maximum(norms, 1e-9), 0.0)
         return BeliefState(outcome.configs[members].copy(), outcome.bits[members[0]].copy(),
-                           outcome.sensed[members[0]].copy(), normals, float(outcome.travel[members].mean()),
+                           outcome.sensed[members[0]].copy(), normals,
+                           float(outcome.travel[members].mean()),
                            travel_bin, outcome.forces[members].mean(axis=0))
 
     def _start_state(self) -> BeliefState:
@@ -548,15 +615,17 @@ class CerrtPlanner:
         summary = self.model.summarize(particles)
         keys = summary.bits.reshape(len(particles), -1)
         if np.any(keys != keys[0]):
-            raise ProblemError('start', 'start particles are in different contact states', 'INVALID_START')
+            raise ProblemError('start', 'start particles are in different contact states',
+                               'INVALID_START')
         forces = np.zeros((len(particles), len(self.model.sensor_surface_ids), 2))
         torques = np.zeros(forces.shape[:2])
-        # A start in contact (e.g. a replanning belief) senses the sides it touches, as the executor
-        # believes the root's signature: guarded and slide moves from it end on a change of that
-        # contact, as from any other node in contact. A free start senses nothing.
+        # A start in contact (e.g. a replanning belief) senses the sides it touches, as the
+        # executor believes the root's signature: guarded and slide moves from it end on a change
+        # of that contact, as from any other node in contact. A free start senses nothing.
         sensed = self.model.sensed_sides(summary.bits, summary.normals)
         outcome = Outcome(particles.copy(), summary.bits, summary.normals, sensed,
-                          np.zeros(len(particles)), np.zeros(len(particles), dtype=int), summary.penetration, forces, torques)
+                          np.zeros(len(particles)), np.zeros(len(particles), dtype=int),
+                          summary.penetration, forces, torques)
         return self._state(outcome, np.arange(len(particles)))
 
     def _acceptable(self, state: BeliefState) -> bool:
@@ -564,7 +633,8 @@ class CerrtPlanner:
         return bool(self._acceptable_states(state.bits[None])[0])
 
     def _acceptable_states(self, bits: np.ndarray) -> np.ndarray:
-        """Which of the contact states ``(P, NR, NW)`` may end an extension.
+        """
+        Which of the contact states ``(P, NR, NW)`` may end an extension.
 
         Rejected: silent contacts (unless allowed), and pads wedged on a corner (touching two
         surfaces of one body), where the frictionless model cannot tell whether the pad hooks or
@@ -592,7 +662,8 @@ class CerrtPlanner:
             keys = np.column_stack([keys, bins])
         return keys
 
-    def _add(self, parent: TreeNode, action: Action, state: BeliefState, siblings: list[SiblingBranch] | None = None,
+    def _add(self, parent: TreeNode, action: Action, state: BeliefState,
+             siblings: list[SiblingBranch] | None = None,
              strategy: str = '') -> TreeNode:
         node = TreeNode(len(self.nodes), parent.id, action, state, siblings or [], strategy,
                         is_goal=self._in_goal(state))
@@ -600,16 +671,25 @@ class CerrtPlanner:
         return node
 
     def _in_goal(self, state: BeliefState) -> bool:
-        """Whether the belief is in the goal region less ``goal_margin`` (the validation judges the
-        plan in the full region)."""
+        """
+        Whether the belief is in the goal region less ``goal_margin``.
+
+        The validation judges the plan in the full region.
+        """
         margin = self.settings.goal_margin
-        goal = self.problem.goal.shrunk(np.array([margin, margin, margin / self.settings.rotation_radius]))
+        goal = self.problem.goal.shrunk(np.array([margin, margin,
+                                                  margin / self.settings.rotation_radius]))
         inside = goal.contains(state.particles)
         return bool(inside.mean() >= goal.fraction - 1e-12)
 
     def _extend(self, node: TreeNode, action: Action) -> TreeNode | None:
-        """Simulate ``action`` from ``node``; add the resulting node, or return None when rejected."""
-        outcome = self._simulate(node.state.particles, action, node.state.sensed, split=self.reactive)
+        """
+        Simulate ``action`` from ``node``.
+
+        Add the resulting node, or return None when rejected.
+        """
+        outcome = self._simulate(node.state.particles, action, node.state.sensed,
+                                 split=self.reactive)
         if np.any(outcome.reason == StopReason.STOPPED_EARLY):
             if self._early_stop_reason == 'unacceptable':
                 self.statistics.rejected_other += 1
@@ -668,7 +748,8 @@ class ReactiveCerrtPlanner(CerrtPlanner):
         if min(len(s.particles) for s in siblings) < self.settings.min_sibling_particles:
             self.statistics.rejected_thin_sibling += 1
             return None
-        members_of = [np.nonzero(inverse == signature)[0] for signature in range(int(inverse.max()) + 1)]
+        members_of = [np.nonzero(inverse == signature)[0]
+                      for signature in range(int(inverse.max()) + 1)]
         if self._confusable(outcome, members_of, keys):
             self.statistics.rejected_fragile_side += 1
             return None
@@ -681,12 +762,17 @@ class ReactiveCerrtPlanner(CerrtPlanner):
             self.statistics.failed_merges += 1
             return None
         state, branches, strategy = merged
-        self.statistics.merges += sum(1 for b in branches if b.merge_action is not None and not b.reaches_goal)
+        self.statistics.merges += sum(1 for b in branches if b.merge_action is not None
+                                      and not b.reaches_goal)
         return self._add(node, action, state, branches, strategy)
 
     # ------------------------------------------------------------------ merging
     def _merge_actions(self, source: BeliefState, target: BeliefState) -> list[Action]:
-        """Candidate actions taking ``source`` to ``target``: guarded, slide, connect and variants."""
+        """
+        Candidate actions taking ``source`` to ``target``.
+
+        Guarded, slide, connect and variants.
+        """
         goal = target.mean
         actions = [self._guarded_action(source, goal)]
         if source.in_contact:
@@ -696,7 +782,8 @@ class ReactiveCerrtPlanner(CerrtPlanner):
             jitter = goal + self.rng.normal(0.0, 1.0, 3) * np.array([0.1, 0.1, 0.2])
             kind = self.rng.random()
             if source.in_contact and kind < 0.5:
-                actions.append(self._slide_action(source, jitter, press=float(self.rng.uniform(0.2, 1.5))))
+                actions.append(self._slide_action(source, jitter,
+                                                  press=float(self.rng.uniform(0.2, 1.5))))
             elif kind < 0.8:
                 actions.append(self._guarded_action(source, jitter))
             else:
@@ -705,7 +792,10 @@ class ReactiveCerrtPlanner(CerrtPlanner):
 
     def _consistent_result(self, source: BeliefState, action: Action,
                            target_bits: np.ndarray | None = None) -> BeliefState | None:
-        """Simulate from ``source`` and return the end state if every particle ends in one acceptable state.
+        """
+        Simulate from ``source``; return the end state if every particle ends in one state.
+
+        That state must be acceptable.
 
         Besides one contact state, every particle must sense the same (the executor checks it).
         With ``target_bits``, that state must be this one.
@@ -715,12 +805,15 @@ class ReactiveCerrtPlanner(CerrtPlanner):
         if np.any(outcome.reason == StopReason.STOPPED_EARLY) or not self._valid_outcome(outcome):
             return None
         keys = outcome.bits.reshape(len(particles), -1)
-        if np.any(keys != keys[0]) or np.any(self._signature_keys(outcome) != self._signature_keys(outcome)[0]):
+        if np.any(keys != keys[0]) or np.any(self._signature_keys(outcome)
+                                             != self._signature_keys(outcome)[0]):
             return None
         state = self._state(outcome, np.arange(len(particles)))
         return state if self._acceptable(state) else None
 
-    def _merge_into_existing(self, siblings: list[BeliefState]) -> tuple[BeliefState, list[SiblingBranch], str] | None:
+    def _merge_into_existing(
+            self, siblings: list[BeliefState]
+    ) -> tuple[BeliefState, list[SiblingBranch], str] | None:
         """Merge every secondary into a primary sibling (tried with the two largest as primary)."""
         for primary_index in range(min(2, len(siblings))):
             primary = siblings[primary_index]
@@ -742,15 +835,21 @@ class ReactiveCerrtPlanner(CerrtPlanner):
             if len(branches) == len(siblings):
                 merged_parts = [b.merged.particles for b in branches[1:] if not b.reaches_goal]
                 particles = np.concatenate([primary.particles] + merged_parts)
-                merged = BeliefState(particles, primary.bits.copy(), primary.sensed.copy(), primary.normals.copy(),
+                merged = BeliefState(particles, primary.bits.copy(), primary.sensed.copy(),
+                                     primary.normals.copy(),
                                      primary.travel, forces=primary.forces)
                 return merged, branches, 'existing'
         return None
 
     def _contingent_branch(self, sibling: BeliefState) -> SiblingBranch | None:
-        """A branch that reaches the goal on its own (beyond the paper, behind ``contingent_branches``)."""
+        """
+        Return a branch that reaches the goal on its own.
+
+        Beyond the paper, behind ``contingent_branches``.
+        """
         goal = self.problem.goal.center
-        candidates = [self._connect_action(sibling, goal, limit=False), self._guarded_action(sibling, goal)]
+        candidates = [self._connect_action(sibling, goal, limit=False),
+                      self._guarded_action(sibling, goal)]
         for action in candidates:
             result = self._consistent_result(sibling, action)
             if result is not None and self._in_goal(result):
@@ -758,7 +857,9 @@ class ReactiveCerrtPlanner(CerrtPlanner):
                 return SiblingBranch(sibling, action, result, reaches_goal=True)
         return None
 
-    def _merge_into_new(self, siblings: list[BeliefState]) -> tuple[BeliefState, list[SiblingBranch], str] | None:
+    def _merge_into_new(self,
+                        siblings: list[BeliefState]) -> tuple[BeliefState, list[SiblingBranch],
+                                                              str] | None:
         """Apply one common action to every sibling so that all end in one new contact state."""
         everything = np.concatenate([s.particles for s in siblings])
         union = BeliefState(everything, siblings[0].bits, siblings[0].sensed, siblings[0].normals,
@@ -770,18 +871,21 @@ class ReactiveCerrtPlanner(CerrtPlanner):
             else:
                 # A press along the mean sibling normal, rotated into the world.
                 reference = max(siblings, key=lambda s: s.in_contact)
-                action = self._slide_action(reference, target, press=float(self.rng.uniform(0.2, 1.5)))
+                action = self._slide_action(reference, target,
+                                            press=float(self.rng.uniform(0.2, 1.5)))
             results = []
             for sibling in siblings:
                 result = self._consistent_result(sibling, action)
-                if result is None or (results and not np.array_equal(result.bits, results[0].bits)):
+                if result is None or (results
+                                      and not np.array_equal(result.bits, results[0].bits)):
                     results = []
                     break
                 results.append(result)
             if results:
                 particles = np.concatenate([r.particles for r in results])
                 first = results[0]
-                merged = BeliefState(particles, first.bits.copy(), first.sensed.copy(), first.normals.copy(),
+                merged = BeliefState(particles, first.bits.copy(), first.sensed.copy(),
+                                     first.normals.copy(),
                                      first.travel, forces=first.forces)
                 branches = [SiblingBranch(s, action, r) for s, r in zip(siblings, results)]
                 return merged, branches, 'new'
@@ -793,7 +897,8 @@ PLANNERS: dict[str, type[CerrtPlanner]] = {'cerrt': CerrtPlanner, 'rcerrt': Reac
 
 def make_planner(name: str, problem: Problem, settings: PlannerSettings | None = None,
                  seed: int | None = None) -> CerrtPlanner:
-    """Create a planner by name (``cerrt`` or ``rcerrt``).
+    """
+    Create a planner by name (``cerrt`` or ``rcerrt``).
 
     Raises:
         ProblemError: (``UNKNOWN_PLANNER``) for any other name.
@@ -801,6 +906,7 @@ def make_planner(name: str, problem: Problem, settings: PlannerSettings | None =
     try:
         cls = PLANNERS[name]
     except KeyError:
-        raise ProblemError('options.planner', f'unknown planner {name!r} (known: {", ".join(PLANNERS)})',
+        raise ProblemError('options.planner',
+                           f'unknown planner {name!r} (known: {", ".join(PLANNERS)})',
                            'UNKNOWN_PLANNER') from None
     return cls(problem, settings, seed)

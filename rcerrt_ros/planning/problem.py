@@ -2,19 +2,18 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+from enum import Enum
 import math
 import threading
 import time
-from dataclasses import dataclass, field
-from enum import Enum
 from typing import Callable
 
 import numpy as np
-
 from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.planning.belief import sample_start_particles, validate_particles
 from rcerrt_ros.planning.contact import ContactModel
-from rcerrt_ros.planning.scenario import GoalRegion, Scenario, check_goal_region
+from rcerrt_ros.planning.scenario import check_goal_region, GoalRegion, Scenario
 
 
 class PlannerStatus(Enum):
@@ -31,7 +30,8 @@ class PlannerStatus(Enum):
 
 
 class Problem:
-    """A planning problem: scenario, start belief particles and goal region, apart from any planner.
+    """
+    A planning problem: scenario, start belief particles and goal region, apart from any planner.
 
     Args:
         scenario: World, gripper, noise and planner defaults.
@@ -44,7 +44,8 @@ class Problem:
     it as ``INVALID_START`` / ``INVALID_GOAL`` from ``solve``.
     """
 
-    def __init__(self, scenario: Scenario, start: np.ndarray | None = None, goal: GoalRegion | None = None,
+    def __init__(self, scenario: Scenario, start: np.ndarray | None = None,
+                 goal: GoalRegion | None = None,
                  seed: int = 0, particle_count: int | None = None) -> None:
         self.scenario = scenario
         self.model = ContactModel(scenario)
@@ -60,12 +61,13 @@ class Problem:
         return self._explicit_start is None
 
     def with_start(self, start: np.ndarray) -> 'Problem':
-        """The same problem with explicit start particles."""
+        """Return the same problem with explicit start particles."""
         return Problem(self.scenario, start=start, goal=self.goal, seed=self.seed)
 
     @property
     def start(self) -> np.ndarray:
-        """``(N, 3)`` start particles (sampled on first use).
+        """
+        ``(N, 3)`` start particles (sampled on first use).
 
         Raises:
             ProblemError: when the start belief is invalid.
@@ -76,11 +78,13 @@ class Problem:
                 self._start = self._explicit_start.copy()
             else:
                 rng = np.random.default_rng(self.seed)
-                self._start = sample_start_particles(self.model, self.scenario.start, rng, self._particle_count)
+                self._start = sample_start_particles(self.model, self.scenario.start, rng,
+                                                     self._particle_count)
         return self._start
 
     def check(self) -> None:
-        """Validate start and goal.
+        """
+        Validate start and goal.
 
         The start: explicit particles finite, inside the world and collision-free; a sampled belief
         with enough collision-free samples inside the world. The goal: as
@@ -93,16 +97,20 @@ class Problem:
         _ = self.start
         goal = self.goal
         check_goal_region(goal, self.scenario.world)
-        grid = np.stack(np.meshgrid(*[np.linspace(lo, hi, 7) for lo, hi in zip(goal.lower, goal.upper)]),
+        grid = np.stack(np.meshgrid(*[np.linspace(lo, hi, 7) for lo,
+                                      hi in zip(goal.lower, goal.upper)]),
                         axis=-1).reshape(-1, 3)
         if np.all(self.model.in_collision(grid, margin=self.model.tolerance)):
-            raise ProblemError('goal', 'every configuration of the goal region is in collision (unreachable)',
+            raise ProblemError('goal',
+                               'every configuration of the goal region is in collision '
+                               '(unreachable)',
                                'INVALID_GOAL')
 
 
 @dataclass
 class Termination:
-    """When ``solve`` must stop: a time budget, an iteration budget, a cancel flag — whichever first.
+    """
+    When ``solve`` must stop: a time budget, an iteration budget, a cancel flag — whichever first.
 
     Attributes:
         time_budget: Seconds of wall-clock time; None for no limit.
@@ -127,7 +135,7 @@ class Termination:
         return time.monotonic() - self._started
 
     def reached(self, iterations: int) -> PlannerStatus | None:
-        """The status to stop with, or None to go on."""
+        """Return the status to stop with, or None to go on."""
         if self.cancel.is_set():
             return PlannerStatus.CANCELED
         if self.time_budget is not None and self.elapsed >= self.time_budget:

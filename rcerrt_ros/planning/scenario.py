@@ -1,4 +1,7 @@
-"""Scenarios as data: world polygons, the gripper, start belief, motion noise, goal and planner defaults.
+"""
+Scenarios as data.
+
+World polygons, the gripper, start belief, motion noise, goal and planner defaults.
 
 A scenario is a YAML mapping (schema in ``docs/scenarios.md``). :func:`load_scenario` validates it
 completely and raises :class:`~rcerrt_ros.exceptions.ScenarioError` naming the file, the dotted key
@@ -7,18 +10,17 @@ and the reason on the first problem found.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field, replace
 import math
 import os
-import sys
-from dataclasses import dataclass, field, replace
 from pathlib import Path
+import sys
 from typing import Any, Iterable, Mapping
 
 import numpy as np
-import yaml
-
 from rcerrt_ros.exceptions import GeometryError, ProblemError, ScenarioError, UnknownScenarioError
 from rcerrt_ros.planning.geometry import BOX_EDGE_NAMES, Polygon, transform_points
+import yaml
 
 #: Sensing faces a fingertip pad may declare.
 SENSOR_SIDES = ('inner', 'outer', 'tip')
@@ -35,17 +37,18 @@ class GripperPart:
 
     @property
     def name(self) -> str:
-        """The part's name."""
+        """Return the part's name."""
         return self.polygon.name
 
 
 @dataclass(frozen=True)
 class Sensor:
-    """A fingertip force-torque sensor pad.
+    """
+    A fingertip force-torque sensor pad.
 
     Attributes:
-        polygon: The pad, in the gripper frame; its centre is the sensor frame origin and the sensor
-            frame axes are those of the gripper frame.
+        polygon: The pad, in the gripper frame; its centre is the sensor frame origin and the
+            sensor frame axes are those of the gripper frame.
         attached_to: Name of the finger the pad is mounted on.
         sides: Outward unit normal (gripper frame) of each sensing face, keyed by side name.
     """
@@ -56,7 +59,7 @@ class Sensor:
 
     @property
     def name(self) -> str:
-        """The sensor's name, e.g. ``left_fingertip``."""
+        """Return the sensor's name, e.g. ``left_fingertip``."""
         return self.polygon.name
 
     @property
@@ -81,7 +84,8 @@ class Gripper:
         return tuple(p.polygon for p in self.parts) + tuple(s.polygon for s in self.sensors)
 
     def world_polygons(self, configs: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
-        """World polygons of the gripper at many configurations (for pictures and RViz markers).
+        """
+        World polygons of the gripper at many configurations (for pictures and RViz markers).
 
         Args:
             configs: ``(P, 3)`` configurations (one ``(3,)`` pose is taken as ``P = 1``).
@@ -91,12 +95,14 @@ class Gripper:
             pads in :attr:`sensors` order, each repeated for the configurations in turn.
         """
         configs = np.asarray(configs, dtype=float).reshape(-1, 3)
-        parts = [points for part in self.parts for points in transform_points(configs, part.polygon.vertices)]
-        pads = [points for sensor in self.sensors for points in transform_points(configs, sensor.polygon.vertices)]
+        parts = [points for part in self.parts
+                 for points in transform_points(configs, part.polygon.vertices)]
+        pads = [points for sensor in self.sensors
+                for points in transform_points(configs, sensor.polygon.vertices)]
         return parts, pads
 
     def sensor(self, name: str) -> Sensor:
-        """The sensor called ``name``."""
+        """Return the sensor called ``name``."""
         for sensor in self.sensors:
             if sensor.name == name:
                 return sensor
@@ -124,7 +130,8 @@ class World:
 
 @dataclass(frozen=True)
 class BeliefSpec:
-    """How to sample the start belief: truncated Gaussian, collision-free particles only.
+    """
+    How to sample the start belief: truncated Gaussian, collision-free particles only.
 
     Attributes:
         mean: Mean configuration ``(3,)``.
@@ -144,7 +151,7 @@ class BeliefSpec:
 
 @dataclass(frozen=True)
 class GoalRegion:
-    """Axis-aligned box in configuration space and the fraction of particles that must be inside."""
+    """Axis-aligned box in configuration space and the fraction of particles to bring in."""
 
     lower: np.ndarray
     upper: np.ndarray
@@ -156,14 +163,22 @@ class GoalRegion:
         return (self.lower + self.upper) / 2.0
 
     def contains(self, configs: np.ndarray) -> np.ndarray:
-        """Whether each configuration ``(P, 3)`` is in the region (theta compared after wrapping)."""
+        """
+        Whether each configuration ``(P, 3)`` is in the region.
+
+        Theta compared after wrapping.
+        """
         delta = configs - self.center
         delta[:, 2] = (delta[:, 2] + np.pi) % (2.0 * np.pi) - np.pi
         half = (self.upper - self.lower) / 2.0
         return np.all(np.abs(delta) <= half + 1e-12, axis=1)
 
     def shrunk(self, margin: np.ndarray) -> 'GoalRegion':
-        """The region less ``margin`` ``(3,)`` on every side, keeping at least a quarter of each extent."""
+        """
+        Return the region less ``margin`` ``(3,)`` on every side.
+
+        Keeping at least a quarter of each extent.
+        """
         half = (self.upper - self.lower) / 2.0
         inner = np.maximum(half - np.asarray(margin, dtype=float), 0.25 * half)
         return GoalRegion(self.center - inner, self.center + inner, self.fraction)
@@ -171,8 +186,11 @@ class GoalRegion:
 
 @dataclass(frozen=True)
 class PlannerSettings:
-    """Planner settings of a scenario (a ComputePlan request may override gamma, the time budget, the
-    seed and min_success; the core API any of them with :meth:`Scenario.with_planner`).
+    """
+    Planner settings of a scenario.
+
+    A ComputePlan request may override gamma, the time budget, the seed and min_success; the core
+    API any of them with :meth:`Scenario.with_planner`.
 
     Attributes:
         gamma: Weight of uncertainty versus distance in node choice, and the probability of a
@@ -190,8 +208,8 @@ class PlannerSettings:
         seed: Default random seed.
         merge_attempts: Actions tried per secondary sibling when merging.
         allow_silent_contacts: Accept end states in which palm or finger bodies touch the world.
-        contingent_branches: Let a secondary sibling that cannot be merged reach the goal on its own
-            (a contingent plan, beyond the paper).
+        contingent_branches: Let a secondary sibling that cannot be merged reach the goal on its
+            own (a contingent plan, beyond the paper).
         proprioception: Add the travelled distance to the observable signature.
         travel_resolution: Bin width of the travelled distance in the signature [m].
         execution_speed: Speed the executor commands [m/s, C-space metric]; with the gripper's
@@ -207,7 +225,8 @@ class PlannerSettings:
         location_margin: How far [m] a located contact may be off at run time: a predicted
             reading whose side changes within it is rejected (with ``angle_margin``).
         angle_margin: How far [rad] the measured force may turn from the model's (friction turns
-            it by up to ``atan(mu)``): a predicted reading whose side changes within it is rejected.
+            it by up to ``atan(mu)``): a predicted reading whose side changes within it is
+            rejected.
         goal_margin: The planner's goal test takes the goal region less this much [m] on every
             side (rotations: this over the rotation radius, in rad), so that a plan reaches the
             goal with room for the execution's error; success is judged in the full region.
@@ -280,15 +299,15 @@ class Scenario:
     planner: PlannerSettings = field(default_factory=PlannerSettings)
 
     def with_start(self, start: BeliefSpec) -> 'Scenario':
-        """A copy with another start belief."""
+        """Return a copy with another start belief."""
         return replace(self, start=start)
 
     def with_goal(self, goal: GoalRegion) -> 'Scenario':
-        """A copy with another goal region."""
+        """Return a copy with another goal region."""
         return replace(self, goal=goal)
 
     def with_planner(self, **settings: Any) -> 'Scenario':
-        """A copy with some planner settings replaced."""
+        """Return a copy with some planner settings replaced."""
         return replace(self, planner=replace(self.planner, **settings))
 
 
@@ -301,9 +320,11 @@ class _Reader:
     def fail(self, key: str, reason: str) -> ScenarioError:
         return ScenarioError(self.source, key, reason)
 
-    def mapping(self, value: Any, key: str, allowed: tuple[str, ...], required: tuple[str, ...] = ()) -> dict:
+    def mapping(self, value: Any, key: str, allowed: tuple[str, ...],
+                required: tuple[str, ...] = ()) -> dict:
         if not isinstance(value, Mapping):
-            raise self.fail(key or '<top level>', f'expected a mapping, got {type(value).__name__} {value!r}')
+            raise self.fail(key or '<top level>',
+                            f'expected a mapping, got {type(value).__name__} {value!r}')
         for name in value:
             if name not in allowed:
                 raise self.fail(f'{key}.{name}' if key else str(name),
@@ -349,17 +370,19 @@ class _Reader:
                exclusive: bool = False) -> np.ndarray:
         if not isinstance(value, (list, tuple)) or len(value) != length:
             raise self.fail(key, f'expected a list of {length} numbers, got {value!r}')
-        return np.array([self.number(v, f'{key}[{i}]', minimum, exclusive) for i, v in enumerate(value)])
+        return np.array([self.number(v, f'{key}[{i}]', minimum, exclusive) for i,
+                         v in enumerate(value)])
 
     def polygon(self, value: Mapping, key: str, name: str) -> Polygon:
-        """A ``box`` or ``polygon`` entry with optional ``surfaces`` (edge names)."""
+        """Return a ``box`` or ``polygon`` entry with optional ``surfaces`` (edge names)."""
         has_box, has_polygon = 'box' in value, 'polygon' in value
         if has_box == has_polygon:
             raise self.fail(key, 'give exactly one of box or polygon')
         surfaces = value.get('surfaces')
         try:
             if has_box:
-                box = self.mapping(value['box'], f'{key}.box', ('center', 'size', 'angle'), ('center', 'size'))
+                box = self.mapping(value['box'], f'{key}.box', ('center', 'size', 'angle'),
+                                   ('center', 'size'))
                 center = self.vector(box['center'], f'{key}.box.center', 2)
                 size = self.vector(box['size'], f'{key}.box.size', 2, 0.0, exclusive=True)
                 angle = self.number(box.get('angle', 0.0), f'{key}.box.angle')
@@ -367,8 +390,10 @@ class _Reader:
                 return Polygon.box(name, tuple(center), tuple(size), angle, names)
             points = value['polygon']
             if not isinstance(points, list) or not points:
-                raise self.fail(f'{key}.polygon', f'expected a list of [x, y] vertices, got {points!r}')
-            vertices = np.array([self.vector(p, f'{key}.polygon[{i}]', 2) for i, p in enumerate(points)])
+                raise self.fail(f'{key}.polygon',
+                                f'expected a list of [x, y] vertices, got {points!r}')
+            vertices = np.array([self.vector(p, f'{key}.polygon[{i}]', 2) for i,
+                                 p in enumerate(points)])
             names = self._polygon_surface_names(surfaces, f'{key}.surfaces', name, len(vertices))
             return Polygon(name, vertices, names)
         except GeometryError as error:
@@ -382,11 +407,14 @@ class _Reader:
                 self.string(surface, f'{key}.{edge}')
         return tuple(renames.get(edge, f'{name}.{edge}') for edge in BOX_EDGE_NAMES)
 
-    def _polygon_surface_names(self, surfaces: Any, key: str, name: str, count: int) -> tuple[str, ...]:
+    def _polygon_surface_names(self, surfaces: Any, key: str, name: str,
+                               count: int) -> tuple[str, ...]:
         if surfaces is None:
             return tuple(f'{name}.edge{i}' for i in range(count))
         if not isinstance(surfaces, list) or len(surfaces) != count:
-            raise self.fail(key, f'expected a list of {count} surface names (one per edge), got {surfaces!r}')
+            raise self.fail(key,
+                            f'expected a list of {count} surface names (one per edge), got '
+                            f'{surfaces!r}')
         return tuple(self.string(s, f'{key}[{i}]') for i, s in enumerate(surfaces))
 
 
@@ -412,14 +440,16 @@ def _read_world(reader: _Reader, raw: Any) -> World:
         lower = reader.vector(bounds['min'], 'world.bounds.min', 2)
         upper = reader.vector(bounds['max'], 'world.bounds.max', 2)
         if np.any(upper <= lower):
-            raise reader.fail('world.bounds', f'max {upper.tolist()} must exceed min {lower.tolist()}')
+            raise reader.fail('world.bounds',
+                              f'max {upper.tolist()} must exceed min {lower.tolist()}')
     else:
         lower, upper = lows, highs
     return World(tuple(bodies), lower, upper)
 
 
 def _read_gripper(reader: _Reader, raw: Any) -> Gripper:
-    gripper = reader.mapping(raw, 'gripper', ('parts', 'sensors', 'max_force', 'max_torque', 'damping'),
+    gripper = reader.mapping(raw, 'gripper',
+                             ('parts', 'sensors', 'max_force', 'max_torque', 'damping'),
                              ('parts', 'sensors'))
     parts_raw, sensors_raw = gripper['parts'], gripper['sensors']
     if not isinstance(parts_raw, list) or not parts_raw:
@@ -434,7 +464,8 @@ def _read_gripper(reader: _Reader, raw: Any) -> Gripper:
         name = reader.string(part['name'], f'{key}.name')
         role = reader.string(part['role'], f'{key}.role')
         if role not in PART_ROLES:
-            raise reader.fail(f'{key}.role', f'must be one of {", ".join(PART_ROLES)}, got {role!r}')
+            raise reader.fail(f'{key}.role',
+                              f'must be one of {", ".join(PART_ROLES)}, got {role!r}')
         if name in names:
             raise reader.fail(f'{key}.name', f'duplicate part name {name!r}')
         names.add(name)
@@ -444,7 +475,8 @@ def _read_gripper(reader: _Reader, raw: Any) -> Gripper:
     sensors: list[Sensor] = []
     for i, sensor_raw in enumerate(sensors_raw):
         key = f'gripper.sensors[{i}]'
-        sensor = reader.mapping(sensor_raw, key, ('name', 'attached_to', 'box', 'polygon', 'sides'),
+        sensor = reader.mapping(sensor_raw, key,
+                                ('name', 'attached_to', 'box', 'polygon', 'sides'),
                                 ('name', 'attached_to', 'sides'))
         name = reader.string(sensor['name'], f'{key}.name')
         if name in names:
@@ -454,10 +486,12 @@ def _read_gripper(reader: _Reader, raw: Any) -> Gripper:
         if attached not in fingers:
             raise reader.fail(f'{key}.attached_to', f'{attached!r} is not a finger (fingers: '
                               f'{", ".join(sorted(fingers)) or "none"})')
-        polygon = reader.polygon({k: v for k, v in sensor.items() if k in ('box', 'polygon')}, key, name)
+        polygon = reader.polygon({k: v for k, v in sensor.items() if k in ('box', 'polygon')}, key,
+                                 name)
         finger = fingers[attached].polygon
         if not _polygons_overlap(polygon, finger):
-            raise reader.fail(f'{key}.attached_to', f'pad {name!r} does not touch finger {attached!r}')
+            raise reader.fail(f'{key}.attached_to',
+                              f'pad {name!r} does not touch finger {attached!r}')
         sides_raw = reader.mapping(sensor['sides'], f'{key}.sides', SENSOR_SIDES)
         if not sides_raw:
             raise reader.fail(f'{key}.sides', 'a sensor needs at least one sensing side')
@@ -469,8 +503,10 @@ def _read_gripper(reader: _Reader, raw: Any) -> Gripper:
                 raise reader.fail(f'{key}.sides.{side}', 'normal must not be zero')
             sides[side] = vector / norm
         sensors.append(Sensor(polygon, attached, sides))
-    max_force = reader.number(gripper.get('max_force', 20.0), 'gripper.max_force', 0.0, exclusive=True)
-    max_torque = reader.number(gripper.get('max_torque', 2.0), 'gripper.max_torque', 0.0, exclusive=True)
+    max_force = reader.number(gripper.get('max_force', 20.0), 'gripper.max_force', 0.0,
+                              exclusive=True)
+    max_torque = reader.number(gripper.get('max_torque', 2.0), 'gripper.max_torque', 0.0,
+                               exclusive=True)
     damping = reader.number(gripper.get('damping', 80.0), 'gripper.damping', 0.0, exclusive=True)
     return Gripper(tuple(parts), tuple(sensors), max_force, max_torque, damping)
 
@@ -485,14 +521,16 @@ def _polygons_overlap(a: Polygon, b: Polygon) -> bool:
 
 
 def _read_start(reader: _Reader, raw: Any, world: World) -> BeliefSpec:
-    start = reader.mapping(raw, 'start', ('mean', 'std', 'particles', 'truncation'), ('mean', 'std'))
+    start = reader.mapping(raw, 'start', ('mean', 'std', 'particles', 'truncation'),
+                           ('mean', 'std'))
     mean = reader.vector(start['mean'], 'start.mean', 3)
     std = reader.vector(start['std'], 'start.std', 3, 0.0)
     if np.any(mean[:2] < world.bounds_min) or np.any(mean[:2] > world.bounds_max):
         raise reader.fail('start.mean', f'{mean[:2].tolist()} lies outside the world bounds '
                           f'{world.bounds_min.tolist()}..{world.bounds_max.tolist()}')
     particles = reader.integer(start.get('particles', 20), 'start.particles', 1, MAX_PARTICLES)
-    truncation = reader.number(start.get('truncation', 2.0), 'start.truncation', 0.0, exclusive=True)
+    truncation = reader.number(start.get('truncation', 2.0), 'start.truncation', 0.0,
+                               exclusive=True)
     return BeliefSpec(mean, std, particles, truncation)
 
 
@@ -504,7 +542,8 @@ def _read_goal(reader: _Reader, raw: Any, world: World) -> GoalRegion:
     goal = reader.mapping(raw, 'goal', ('min', 'max', 'fraction'), ('min', 'max'))
     lower = reader.vector(goal['min'], 'goal.min', 3)
     upper = reader.vector(goal['max'], 'goal.max', 3)
-    fraction = reader.number(goal.get('fraction', 1.0), 'goal.fraction', 0.0, exclusive=True, maximum=1.0)
+    fraction = reader.number(goal.get('fraction', 1.0), 'goal.fraction', 0.0, exclusive=True,
+                             maximum=1.0)
     region = GoalRegion(lower, upper, fraction)
     try:
         check_goal_region(region, world, 'goal', INDEX_AXIS_NAMES)
@@ -521,11 +560,13 @@ INDEX_AXIS_NAMES = ('[0]', '[1]', '[2]')
 
 def check_goal_region(goal: GoalRegion, world: World, field: str = 'goal',
                       axis_names: tuple[str, str, str] = FIELD_AXIS_NAMES) -> None:
-    """Check that a goal region can contain particles: what needs no contact model.
+    """
+    Check that a goal region can contain particles: what needs no contact model.
 
     Every bound finite; ``min <= max`` on every axis (else the region is empty) and ``min < max``
     (else it has zero volume, and no particle of a spread belief ends exactly on it); the x-y box
-    overlapping the world bounds; the fraction in (0, 1]. A region entirely in collision is found by
+    overlapping the world bounds; the fraction in (0, 1]. A region entirely in collision is found
+    by
     :meth:`rcerrt_ros.planning.problem.Problem.check`.
 
     Args:
@@ -544,19 +585,24 @@ def check_goal_region(goal: GoalRegion, world: World, field: str = 'goal',
             if not math.isfinite(value):
                 raise ProblemError(name, f'must be a finite number, got {value}', 'INVALID_GOAL')
         if high < low:
-            raise ProblemError(high_name, f'{high} is below {low_name} {low}: the region is empty', 'INVALID_GOAL')
+            raise ProblemError(high_name, f'{high} is below {low_name} {low}: the region is empty',
+                               'INVALID_GOAL')
         if high == low:
-            raise ProblemError(high_name, f'equals {low_name} ({low}): the region has zero volume', 'INVALID_GOAL')
+            raise ProblemError(high_name, f'equals {low_name} ({low}): the region has zero volume',
+                               'INVALID_GOAL')
     for index, axis in enumerate(axis_names[:2]):
         low, high = float(goal.lower[index]), float(goal.upper[index])
         world_low, world_high = float(world.bounds_min[index]), float(world.bounds_max[index])
-        extent = f'the world spans {world_low}..{world_high} on this axis: the region lies outside the world'
+        extent = (
+            f'the world spans {world_low}..{world_high} on this axis: the region lies outside the '
+            'world')
         if high < world_low:
             raise ProblemError(f'{field}.max{axis}', f'{high} is below {extent}', 'INVALID_GOAL')
         if low > world_high:
             raise ProblemError(f'{field}.min{axis}', f'{low} is above {extent}', 'INVALID_GOAL')
     if not 0.0 < goal.fraction <= 1.0:
-        raise ProblemError(f'{field}.fraction', f'must be in (0, 1], got {goal.fraction}', 'INVALID_GOAL')
+        raise ProblemError(f'{field}.fraction', f'must be in (0, 1], got {goal.fraction}',
+                           'INVALID_GOAL')
 
 
 def _read_planner(reader: _Reader, raw: Any) -> PlannerSettings:
@@ -570,10 +616,14 @@ def _read_planner(reader: _Reader, raw: Any) -> PlannerSettings:
         if isinstance(default, bool):
             values[name] = reader.boolean(value, key)
         elif isinstance(default, int):
-            values[name] = reader.integer(value, key, 0 if name in ('seed', 'validation_particles', 'max_repairs') else 1)
+            values[name] = reader.integer(value, key,
+                                          0
+                                          if name in ('seed', 'validation_particles',
+                                                      'max_repairs') else 1)
         elif name in ('gamma', 'goal_bias', 'min_success'):
             values[name] = reader.number(value, key, 0.0, maximum=1.0)
-        elif name in ('location_margin', 'angle_margin', 'clearance_margin', 'model_error', 'goal_margin'):
+        elif name in ('location_margin', 'angle_margin', 'clearance_margin', 'model_error',
+                      'goal_margin'):
             values[name] = reader.number(value, key, 0.0)
         else:
             values[name] = reader.number(value, key, 0.0, exclusive=True)
@@ -581,22 +631,26 @@ def _read_planner(reader: _Reader, raw: Any) -> PlannerSettings:
 
 
 def scenario_from_mapping(raw: Any, source: str = '<mapping>') -> Scenario:
-    """Build and validate a scenario from a parsed YAML mapping.
+    """
+    Build and validate a scenario from a parsed YAML mapping.
 
     Raises:
         ScenarioError: naming ``source``, the key and the reason.
     """
     reader = _Reader(source)
-    top = reader.mapping(raw, '', ('name', 'description', 'world', 'gripper', 'start', 'motion_noise',
-                                   'goal', 'planner'), ('name', 'world', 'gripper', 'start', 'goal'))
+    top = reader.mapping(raw, '',
+                         ('name', 'description', 'world', 'gripper', 'start', 'motion_noise',
+                          'goal', 'planner'), ('name', 'world', 'gripper', 'start', 'goal'))
     name = reader.string(top['name'], 'name')
     description = top.get('description', '')
     if not isinstance(description, str):
-        raise reader.fail('description', f'expected a string, got {type(description).__name__} {description!r}')
+        raise reader.fail('description',
+                          f'expected a string, got {type(description).__name__} {description!r}')
     world = _read_world(reader, top['world'])
     gripper = _read_gripper(reader, top['gripper'])
     start = _read_start(reader, top['start'], world)
-    noise_raw = reader.mapping(top.get('motion_noise', {'std': [0.0, 0.0, 0.0]}), 'motion_noise', ('std',), ('std',))
+    noise_raw = reader.mapping(top.get('motion_noise', {'std': [0.0, 0.0, 0.0]}), 'motion_noise',
+                               ('std',), ('std',))
     motion_noise = reader.vector(noise_raw['std'], 'motion_noise.std', 3, 0.0)
     goal = _read_goal(reader, top['goal'], world)
     planner = _read_planner(reader, top.get('planner'))
@@ -604,7 +658,8 @@ def scenario_from_mapping(raw: Any, source: str = '<mapping>') -> Scenario:
 
 
 def load_scenario(path: str | os.PathLike) -> Scenario:
-    """Load and validate a scenario YAML file.
+    """
+    Load and validate a scenario YAML file.
 
     Raises:
         ScenarioError: when the file is missing, not YAML, or invalid.
@@ -622,14 +677,15 @@ def load_scenario(path: str | os.PathLike) -> Scenario:
 
 
 def scenario_dirs() -> list[Path]:
-    """Folders searched for shipped scenarios, in order.
+    """
+    Folders searched for shipped scenarios, in order.
 
     The package's ament share folder (``share/rcerrt_ros/config``, found through the ament index
     or below ``sys.prefix`` for a pip install), then the source tree's ``config/``.
     """
     folders: list[Path] = []
     try:
-        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
         try:
             folders.append(Path(get_package_share_directory('rcerrt_ros')) / 'config')
         except (PackageNotFoundError, ValueError, LookupError, OSError):
@@ -642,7 +698,10 @@ def scenario_dirs() -> list[Path]:
 
 
 def shipped_scenario_paths() -> dict[str, Path]:
-    """The shipped scenario files by name (``grasp``, ...), first folder of :func:`scenario_dirs` first.
+    """
+    Return the shipped scenario files by name (``grasp``, ...).
+
+    First folder of :func:`scenario_dirs` first.
 
     Every YAML file in those folders that is not a ROS parameter file (whose top-level keys hold
     ``ros__parameters``) counts; it is not loaded here.
@@ -656,14 +715,16 @@ def shipped_scenario_paths() -> dict[str, Path]:
                 raw = yaml.safe_load(path.read_text(encoding='utf-8'))
             except (OSError, yaml.YAMLError):
                 continue
-            if isinstance(raw, Mapping) and not any(isinstance(v, Mapping) and 'ros__parameters' in v
-                                                    for v in raw.values()):
+            if isinstance(raw,
+                          Mapping) and not any(isinstance(v, Mapping) and 'ros__parameters' in v
+                                               for v in raw.values()):
                 found[path.stem] = path
     return found
 
 
 def unknown_scenario_message(name: str, known: Iterable[str]) -> str:
-    """The one message of an unknown scenario, at start-up, on the command line and in requests.
+    """
+    Return the one message of an unknown scenario, at start-up, on the command line or in requests.
 
     Args:
         name: The name (or path) given.
@@ -673,7 +734,8 @@ def unknown_scenario_message(name: str, known: Iterable[str]) -> str:
 
 
 def resolve_scenario_path(name_or_path: str) -> Path:
-    """Turn a scenario name (``grasp``) or a path into a path to a YAML file.
+    """
+    Turn a scenario name (``grasp``) or a path into a path to a YAML file.
 
     Raises:
         UnknownScenarioError: when no such file exists (the message lists the shipped names).
@@ -686,4 +748,5 @@ def resolve_scenario_path(name_or_path: str) -> Path:
             path = folder / f'{name_or_path}{suffix}'
             if path.is_file():
                 return path
-    raise UnknownScenarioError(name_or_path, unknown_scenario_message(name_or_path, shipped_scenario_paths()))
+    raise UnknownScenarioError(name_or_path,
+                               unknown_scenario_message(name_or_path, shipped_scenario_paths()))

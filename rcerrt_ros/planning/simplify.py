@@ -1,5 +1,7 @@
-"""Plans without detours: free-space chains of connect actions merged into one (as OMPL's
-PathSimplifier shortcuts a path).
+"""
+Plans without detours.
+
+Free-space chains of connect actions merged into one (as OMPL's PathSimplifier shortcuts a path).
 
 A tree planner reaches its goal through whatever nodes it happened to grow, so a plan often turns
 the gripper back and forth in free space between two contact actions. Two successive connect
@@ -16,7 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-
 from rcerrt_ros.planning.plan import Plan, PlanNode
 from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator, StopReason
 
@@ -26,7 +27,8 @@ _MAX_PENETRATION = 0.003
 
 @dataclass(frozen=True)
 class PlanLength:
-    """The size of a plan along its primary path and over all branches.
+    """
+    The size of a plan along its primary path and over all branches.
 
     Attributes:
         actions: Actions in the plan (edges).
@@ -38,7 +40,11 @@ class PlanLength:
 
     @classmethod
     def of(cls, plan: Plan, rotation_radius: float) -> 'PlanLength':
-        """The size of ``plan``, rotations counted as ``rotation_radius`` metres per radian."""
+        """
+        Return the size of ``plan``.
+
+        Rotations counted as ``rotation_radius`` metres per radian.
+        """
         metric = np.array([1.0, 1.0, rotation_radius])
         motions = [node.action.motion for node in plan.nodes if node.action is not None]
         return cls(len(motions), float(sum(np.linalg.norm(m * metric) for m in motions)))
@@ -46,7 +52,8 @@ class PlanLength:
 
 def shorten_free_chains(plan: Plan, simulator: ForwardSimulator, motion_noise: np.ndarray,
                         rng: np.random.Generator) -> tuple[Plan, int]:
-    """Merge free-space connect chains of ``plan`` (see the module docstring).
+    """
+    Merge free-space connect chains of ``plan`` (see the module docstring).
 
     Args:
         plan: The plan (not changed).
@@ -67,7 +74,8 @@ def shorten_free_chains(plan: Plan, simulator: ForwardSimulator, motion_noise: n
             if middle is None:
                 continue
             end = nodes[middle.children[0]]
-            merged = Action(ActionType.CONNECT, node_motion(nodes[node.children[0]]) + node_motion(end))
+            merged = Action(ActionType.CONNECT,
+                            node_motion(nodes[node.children[0]]) + node_motion(end))
             particles = _shortcut(simulator, node, end, merged, motion_noise, rng)
             if particles is None:
                 continue
@@ -81,13 +89,17 @@ def shorten_free_chains(plan: Plan, simulator: ForwardSimulator, motion_noise: n
 
 
 def node_motion(node: PlanNode) -> np.ndarray:
-    """The commanded motion of the action into ``node``."""
+    """Return the commanded motion of the action into ``node``."""
     return np.asarray(node.action.motion, dtype=float)
 
 
 def _free_middle(nodes: dict[int, PlanNode], node: PlanNode) -> PlanNode | None:
-    """The child of ``node`` that a shortcut may skip: reached and left by connect actions, sensing
-    nothing, with one child and none of the roles that the executor acts on."""
+    """
+    Return the child of ``node`` that a shortcut may skip.
+
+    Reached and left by connect actions, sensing nothing, with one child and none of the roles that
+    the executor acts on.
+    """
     if len(node.children) != 1 or node.is_branch_point or node.join >= 0 or node.is_goal:
         return None
     middle = nodes[node.children[0]]
@@ -103,15 +115,21 @@ def _free_middle(nodes: dict[int, PlanNode], node: PlanNode) -> PlanNode | None:
 
 def _shortcut(simulator: ForwardSimulator, start: PlanNode, end: PlanNode, action: Action,
               motion_noise: np.ndarray, rng: np.random.Generator) -> np.ndarray | None:
-    """The end particles of ``action`` from ``start``'s belief when every particle ends as ``end``
-    expects and touches nothing on the way, else None."""
+    """
+    Return the end particles of ``action`` from ``start``'s belief, or None.
+
+    None unless every particle ends as ``end`` expects and touches nothing on the way.
+    """
     model = simulator.model
-    noise = rng.normal(0.0, 1.0, start.particles.shape) * motion_noise if np.any(motion_noise > 0.0) else None
+    noise = rng.normal(0.0, 1.0,
+                       start.particles.shape) * motion_noise if np.any(motion_noise
+                                                                       > 0.0) else None
     expected = np.zeros(len(model.robot_surfaces), dtype=bool)
     for key in end.expected_signature.keys:
         expected[model.robot_surfaces.index(key)] = True
     outcome = simulator.simulate(start.particles, action, noise, np.zeros_like(expected))
-    if not np.all(outcome.reason == StopReason.LENGTH_REACHED) or np.any(outcome.penetration > _MAX_PENETRATION):
+    if not np.all(outcome.reason == StopReason.LENGTH_REACHED) or np.any(outcome.penetration
+                                                                         > _MAX_PENETRATION):
         return None
     # A contact on the way would have shortened the motion (the model slides along it).
     commanded = np.linalg.norm(action.motion * simulator.metric)
@@ -136,7 +154,8 @@ def _renumbered(plan: Plan, nodes: dict[int, PlanNode]) -> Plan:
         renumbered.append(replace(node, id=new_id[old], parent=new_id.get(node.parent, -1),
                                   children=[new_id[c] for c in node.children],
                                   join=new_id[node.join] if node.join >= 0 else -1))
-    result = Plan(plan.planner, plan.scenario, renumbered, new_id[plan.root], dict(plan.statistics),
+    result = Plan(plan.planner, plan.scenario, renumbered, new_id[plan.root],
+                  dict(plan.statistics),
                   plan.proprioception, plan.travel_resolution)
     result.validate()
     return result

@@ -1,17 +1,20 @@
-"""Forward simulation of connect, guarded and slide actions for all particles at once.
+"""
+Forward simulation of connect, guarded and slide actions for all particles at once.
 
 The model is compliant, quasi-static motion (a generalised damper): at every sub-step the commanded
 C-space displacement is projected onto the set allowed by the touching contacts,
 
-    minimise (d - u)^T W (d - u)   subject to   J_i d >= -g_i   (may leave a contact, never penetrate)
+    minimise (d - u)^T W (d - u)   subject to   J_i d >= -g_i
+                                   (may leave a contact, never penetrate)
 
 with ``W = diag(1, 1, rho^2)`` (``rho`` = rotation radius), ``J_i = [n, r x n]`` for a contact with
 normal ``n`` (world into robot) at lever arm ``r`` from the gripper origin and ``g_i`` its gap. The
 projection rotates the gripper when it pushes against an off-centre contact, so a fingertip pressed
 on a flat surface pivots until the other side lands. A slide keeps its contact the way the executor
-does, by commanding a motion that presses into it; it ends when the contact state changes. The projected step is then swept against every
-vertex-edge pair that is not yet touching; the earliest crossing ends the sub-step exactly at the new
-contact (within half the contact tolerance, well under 1 mm).
+does, by commanding a motion that presses into it; it ends when the contact state changes. The
+projected step is then swept against every vertex-edge pair that is not yet touching; the earliest
+crossing ends the sub-step exactly at the new contact (within half the contact tolerance, well
+under 1 mm).
 
 Everything is vectorised over particles; the Python loop runs over sub-steps (one for a straight
 translation in free space, more while rotating) and over the few constraint slots of the solver.
@@ -19,20 +22,18 @@ translation in free space, more while rotating) and over the few constraint slot
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+from enum import IntEnum
 import functools
 import itertools
 import math
 import threading
-from collections.abc import Callable
-from dataclasses import dataclass
-from enum import IntEnum
 
 import numpy as np
-
-from rcerrt_ros.planning.contact import FLAT_ANGLE, ContactModel
+from rcerrt_ros.planning.contact import ContactModel, FLAT_ANGLE
 from rcerrt_ros.planning.geometry import rotate_vectors
 from rcerrt_ros.planning.observation import ObservationModel
-
 
 #: Rotation [rad] of a sub-step below which it is treated as a translation: distances are then
 #: interpolated and the projection is not corrected to second order. The gripper's farthest point
@@ -61,7 +62,8 @@ class StopReason(IntEnum):
 
 @dataclass(frozen=True)
 class Action:
-    """A commanded motion.
+    """
+    A commanded motion.
 
     Attributes:
         type: connect, guarded or slide.
@@ -70,7 +72,7 @@ class Action:
             earlier on a sensed contact (guarded) or a contact change (slide).
     """
 
-    type: ActionType
+    type: ActionType  # noqa: A003  (the action type of rcerrt_msgs/PlanAction)
     motion: np.ndarray
 
     def to_dict(self) -> dict:
@@ -85,7 +87,8 @@ class Action:
 
 @dataclass
 class Outcome:
-    """Result of simulating one action for every particle.
+    """
+    Result of simulating one action for every particle.
 
     Attributes:
         configs: ``(P, 3)`` end configurations.
@@ -101,7 +104,8 @@ class Outcome:
     """
 
     def ambiguous(self, threshold: float, margin: float) -> np.ndarray:
-        """Particles with a pad force within a factor ``margin`` of ``threshold`` (either side).
+        """
+        Particles with a pad force within a factor ``margin`` of ``threshold`` (either side).
 
         Such a contact may or may not be reported at run time: a plan must not rely on it.
         """
@@ -120,12 +124,20 @@ class Outcome:
 
     @classmethod
     def not_simulated(cls, configs: np.ndarray, like: 'Outcome') -> 'Outcome':
-        """Placeholders for particles whose simulation was skipped: at their start, ``STOPPED_EARLY``."""
+        """
+        Return placeholders for particles whose simulation was skipped.
+
+        They stay at their start, ``STOPPED_EARLY``.
+        """
         count = len(configs)
-        return cls(np.array(configs, dtype=float), np.zeros((count,) + like.bits.shape[1:], dtype=bool),
-                   np.zeros((count,) + like.normals.shape[1:]), np.zeros((count,) + like.sensed.shape[1:], dtype=bool),
-                   np.zeros(count), np.full(count, StopReason.STOPPED_EARLY, dtype=int), np.zeros(count),
-                   np.zeros((count,) + like.forces.shape[1:]), np.zeros((count,) + like.torques.shape[1:]))
+        return cls(np.array(configs, dtype=float),
+                   np.zeros((count,) + like.bits.shape[1:], dtype=bool),
+                   np.zeros((count,) + like.normals.shape[1:]),
+                   np.zeros((count,) + like.sensed.shape[1:], dtype=bool),
+                   np.zeros(count), np.full(count, StopReason.STOPPED_EARLY, dtype=int),
+                   np.zeros(count),
+                   np.zeros((count,) + like.forces.shape[1:]),
+                   np.zeros((count,) + like.torques.shape[1:]))
 
     @classmethod
     def combine(cls, parts: list[tuple[np.ndarray, 'Outcome']]) -> 'Outcome':
@@ -133,7 +145,8 @@ class Outcome:
         index = np.concatenate([i for i, _ in parts])
         order = np.argsort(index, kind='stable')
         fields = {}
-        for name in ('configs', 'bits', 'normals', 'sensed', 'travel', 'reason', 'penetration', 'forces', 'torques'):
+        for name in ('configs', 'bits', 'normals', 'sensed', 'travel', 'reason', 'penetration',
+                     'forces', 'torques'):
             fields[name] = np.concatenate([getattr(o, name) for _, o in parts])[order]
         return cls(**fields)
 
@@ -151,14 +164,17 @@ class _Constraints:
     vertex: np.ndarray
     edge: np.ndarray
     shape: np.ndarray
-    #: The enumeration's parts that depend on the rows only, once computed (:meth:`ForwardSimulator._rows_factor`).
+    #: The enumeration's parts that depend on the rows only, once computed
+    #: (:meth:`ForwardSimulator._rows_factor`).
     factor: '_Factor | None' = None
 
 
 @dataclass
 class _Factor:
-    """What the active-set enumeration of :meth:`ForwardSimulator._solve_exact` needs from the rows
-    alone (not from the command or the gaps), for every particle and candidate set.
+    """
+    What the active-set enumeration of :meth:`ForwardSimulator._solve_exact` needs of the rows.
+
+    It needs the rows alone (not the command or the gaps), for every particle and candidate set.
 
     Attributes:
         slots: The number of constraint slots.
@@ -177,18 +193,22 @@ class _Factor:
     usable: np.ndarray
 
     def take(self, index: np.ndarray, slots: int | None = None) -> '_Factor':
-        """The factor of the particles ``index``; with ``slots`` (at least 2), of their rows cut to that
-        many slots (every row beyond them inactive for these particles).
+        """
+        Return the factor of the particles ``index`` with ``slots`` (at least 2).
+
+        Their rows are cut to that many slots (every row beyond them inactive for these particles).
 
         The candidate sets of fewer slots are among those of more, with the dummy slots renumbered,
         and their Gram submatrices are the same: their parts are gathered, not computed again.
         """
         if slots is None or slots == self.slots:
-            return _Factor(self.slots, self.subsets, self.scaled[index], self.adjugate[index], self.safe[index],
+            return _Factor(self.slots, self.subsets, self.scaled[index], self.adjugate[index],
+                           self.safe[index],
                            self.usable[index])
         sets = _set_positions(self.slots, slots)
         index = index[:, None]
-        return _Factor(slots, _active_sets(slots), self.scaled[index, sets], self.adjugate[index, sets],
+        return _Factor(slots, _active_sets(slots), self.scaled[index, sets],
+                       self.adjugate[index, sets],
                        self.safe[index, sets], self.usable[index, sets])
 
 
@@ -197,12 +217,13 @@ class SimulationInterrupted(Exception):
 
 
 class ForwardSimulator:
-    """Simulates actions on particle sets with the compliant contact model.
+    """
+    Simulates actions on particle sets with the compliant contact model.
 
     Attributes:
         interrupt: When set (from any thread), :meth:`simulate` stops before its next sub-step and
-            raises :class:`SimulationInterrupted`; None (the default) for never. A planner points it
-            at its cancel flag: one action can take hundreds of sub-steps.
+            raises :class:`SimulationInterrupted`; None (the default) for never. A planner points
+            it at its cancel flag: one action can take hundreds of sub-steps.
 
     Args:
         model: Contact geometry of the scenario.
@@ -218,7 +239,8 @@ class ForwardSimulator:
         force_threshold: Force [N] at which the executor's detector reports a contact.
     """
 
-    def __init__(self, model: ContactModel, rotation_radius: float = 0.5, max_rotation_step: float = 0.1,
+    def __init__(self, model: ContactModel, rotation_radius: float = 0.5,
+                 max_rotation_step: float = 0.1,
                  solver_iterations: int = 12, max_constraints: int = 8, max_substeps: int = 150,
                  damping: float = 80.0, speed: float = 0.1, force_threshold: float = 1.0,
                  observation: ObservationModel | None = None) -> None:
@@ -236,25 +258,34 @@ class ForwardSimulator:
         self._robot_radius = float(np.max(np.linalg.norm(model.robot_vertices, axis=1)))
         self._weight_inverse = np.array([1.0, 1.0, 1.0 / rotation_radius ** 2])
         self._metric = np.array([1.0, 1.0, rotation_radius])
-        #: ``(3,)`` the C-space metric's scale per axis (rotations in metres at the rotation radius).
+        #: ``(3,)`` the C-space metric's scale per axis (rotations in metres at the rotation
+        #: radius).
         self.metric = self._metric
         self.interrupt: threading.Event | None = None
 
     @classmethod
     def for_scenario(cls, model: ContactModel) -> 'ForwardSimulator':
-        """The planner's simulator for ``model``'s scenario: its rotation radius, the gripper's damping,
-        the executor's speed and force threshold (``planner.execution_speed``,
-        ``planner.contact_force_threshold``)."""
+        """
+        Return the planner's simulator for ``model``'s scenario.
+
+        Its rotation radius, the gripper's damping, the executor's speed and force threshold
+        (``planner.execution_speed``,.
+
+        ``planner.contact_force_threshold``).
+        """
         scenario = model.scenario
         settings = scenario.planner
         return cls(model, settings.rotation_radius, damping=scenario.gripper.damping,
-                   speed=settings.execution_speed, force_threshold=settings.contact_force_threshold,
+                   speed=settings.execution_speed,
+                   force_threshold=settings.contact_force_threshold,
                    observation=ObservationModel.from_settings(settings))
 
     def simulate(self, particles: np.ndarray, action: Action, noise: np.ndarray | None = None,
                  start_sensed: np.ndarray | None = None,
-                 stop_early: Callable[[np.ndarray, np.ndarray, np.ndarray], bool] | None = None) -> Outcome:
-        """Simulate ``action`` from every particle.
+                 stop_early: Callable[[np.ndarray, np.ndarray, np.ndarray], bool]
+                 | None = None) -> Outcome:
+        """
+        Simulate ``action`` from every particle.
 
         What is *sensed* is what the executor's detector reports: the pads whose quasi-static
         force (:meth:`pad_forces`) reaches the force threshold while the command pushes, on the
@@ -282,7 +313,8 @@ class ForwardSimulator:
         """
         model = self.model
         count = len(particles)
-        # (An F-ordered array: the solver's products sum differently on another layout, so keep it.)
+        # (An F-ordered array: the solver's products sum differently on another layout, so keep
+        # it.)
         command = np.broadcast_to(action.motion, (count, 3)).astype(float)
         if noise is not None:
             command = command * (1.0 + noise)
@@ -297,13 +329,14 @@ class ForwardSimulator:
         # The touching pairs at the end of one sub-step are those at the start of the next one:
         # packed once, for the pad forces there and the projection here (while no particle stops).
         packed_for, packed = np.arange(count), self._constraints(configs, values, command)
-        # Every particle's touching pairs at its current configuration: its latest packing's (connect
-        # actions do not pack after a sub-step).
+        # Every particle's touching pairs at its current configuration: its latest packing's
+        # (connect actions do not pack after a sub-step).
         final_contacts = packed[0] if action.type != ActionType.CONNECT else None
         # The first projection of a sub-step is solved with the pad forces before it, in one batch.
         speculative = None
         if start_sensed is None:
-            end_forces, speculative = self._pad_forces(configs, packed[1], command, project=remaining, length=length)
+            end_forces, speculative = self._pad_forces(configs, packed[1], command,
+                                                       project=remaining, length=length)
             start_sensed = self.sensed_from_forces(end_forces)
         else:
             # Only particles that do not move keep their start forces: the others' are replaced
@@ -311,13 +344,16 @@ class ForwardSimulator:
             end_forces = np.zeros((count, len(model.sensor_surface_ids), 3))
             still = (~running).nonzero()[0]
             if still.size:
-                end_forces[still] = self.pad_forces(configs[still], values.take(still, axis=1), command[still])
+                end_forces[still] = self.pad_forces(configs[still], values.take(still, axis=1),
+                                                    command[still])
         start_sensed = np.asarray(start_sensed)
         if start_sensed.shape != (count, len(model.robot_surfaces)):
             start_sensed = np.broadcast_to(start_sensed, (count, len(model.robot_surfaces)))
         end_sensed = start_sensed.copy()
-        finished_bits = np.zeros((count,) + model.bits_shape, dtype=bool) if stop_early is not None else None
-        # Deepest penetration at the current configuration where known (NaN: not computed since it moved).
+        finished_bits = np.zeros((count,) + model.bits_shape,
+                                 dtype=bool) if stop_early is not None else None
+        # Deepest penetration at the current configuration where known (NaN: not computed since it
+        # moved).
         depth = np.full(count, np.nan)
 
         for _ in range(self.max_substeps):
@@ -327,12 +363,14 @@ class ForwardSimulator:
             if self.interrupt is not None and self.interrupt.is_set():
                 raise SimulationInterrupted
             everyone = index.size == count
-            # Gathered with take: a C-ordered copy, so that its distance and along-edge blocks are contiguous.
+            # Gathered with take: a C-ordered copy, so that its distance and along-edge blocks are
+            # contiguous.
             sub_values = values if everyone else values.take(index, axis=1)
             sub_configs = configs if everyone else configs[index]
             allowance = self._rotation_allowance(sub_values)
             fraction = remaining[index].copy()
-            touch, rows = (self._constraints(sub_configs, sub_values, command[index]) if packed_for is None
+            touch, rows = (self._constraints(sub_configs, sub_values, command[index])
+                           if packed_for is None
                            else self._packed_subset(packed_for, packed, index))
             first = self._speculative_step(speculative, packed_for, index, rows)
             packed_for = speculative = None
@@ -340,11 +378,13 @@ class ForwardSimulator:
             rotation = np.abs(step[:, 2])
             scale = np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12), 1.0)
             if (scale < 1.0).any():
-                # Project the shorter command again, so that the step still closes the contact gaps.
+                # Project the shorter command again, so that the step still closes the contact
+                # gaps.
                 fraction *= scale
                 step = self._project(sub_configs, command[index] * fraction[:, None], rows)
                 rotation = np.abs(step[:, 2])
-                step *= np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12), 1.0)[:, None]
+                step *= np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12),
+                                 1.0)[:, None]
             rotating = (np.abs(step[:, 2]) > LINEAR_ROTATION).any()
             end_values = model.pair_values(sub_configs + step)
             hit = self._first_hit(sub_values, end_values, touch)
@@ -358,8 +398,10 @@ class ForwardSimulator:
                     end_values = sub_values + hit[None, :, None] * (end_values - sub_values)
             if rotating:
                 planned = _norms(moved * self._metric)
-                moved, new_configs, end_values, depth[index] = self._backtrack(sub_configs, moved, sub_values,
-                                                                               end_values, depth[index])
+                moved, new_configs, end_values, depth[index] = self._backtrack(sub_configs, moved,
+                                                                               sub_values,
+                                                                               end_values,
+                                                                               depth[index])
                 # A halved step consumed only its share of the command.
                 hit = hit * np.where(planned > 1e-12, _norms(moved * self._metric)
                                      / np.maximum(planned, 1e-12), 1.0)
@@ -375,10 +417,13 @@ class ForwardSimulator:
 
             done = remaining[index] <= 1e-9
             if action.type != ActionType.CONNECT:
-                packed_for, packed = index, self._constraints(new_configs, end_values, command[index])
-                final_contacts = packed[0] if everyone else _merged_contacts(final_contacts, count, index, packed[0])
+                packed_for, packed = index, self._constraints(new_configs, end_values,
+                                                              command[index])
+                final_contacts = packed[0] if everyone else _merged_contacts(final_contacts, count,
+                                                                             index, packed[0])
                 forces, speculative = self._pad_forces(new_configs, packed[1], command[index],
-                                                       project=remaining[index], length=length[index])
+                                                       project=remaining[index],
+                                                       length=length[index])
                 sensed = self.sensed_from_forces(forces)
                 end_forces[index] = forces
                 end_sensed[index] = sensed
@@ -396,7 +441,8 @@ class ForwardSimulator:
                 ended_values = end_values.take(done_positions, axis=1)
                 ended_contacts = (None if action.type == ActionType.CONNECT
                                   else _contacts_subset(packed[0], index.size, done_positions))
-                finished_bits[ended] = model.summarize(configs[ended], ended_values, with_penetration=False,
+                finished_bits[ended] = model.summarize(configs[ended], ended_values,
+                                                       with_penetration=False,
                                                        contacts=ended_contacts).bits
                 if action.type == ActionType.CONNECT:
                     forces = self.pad_forces(configs[ended], ended_values, command[ended])
@@ -420,8 +466,10 @@ class ForwardSimulator:
         return Outcome(configs, final.bits, final.normals, end_sensed, travel, reason, penetration,
                        end_forces[..., :2].copy(), end_forces[..., 2].copy())
 
-    def pad_forces(self, configs: np.ndarray, values: np.ndarray, command: np.ndarray) -> np.ndarray:
-        """Quasi-static force [N] on every sensor pad while pushing along ``command``.
+    def pad_forces(self, configs: np.ndarray, values: np.ndarray,
+                   command: np.ndarray) -> np.ndarray:
+        """
+        Quasi-static force [N] on every sensor pad while pushing along ``command``.
 
         The damper tracking the commanded twist at ``speed`` pushes with ``damping`` times the part
         of the commanded velocity the contacts take away; a contact's share is its impulse in the
@@ -436,12 +484,14 @@ class ForwardSimulator:
             ``(P, S, 3)`` net wrench per sensor: force ``(fx, fy)`` in the gripper frame and torque
             ``tz`` about the sensor origin (the pad centroid), as the pad's sensor measures it.
         """
-        return self._pad_forces(configs, self._constraints(configs, values, command)[1], command)[0]
+        return self._pad_forces(configs, self._constraints(configs, values, command)[1],
+                                command)[0]
 
     def _pad_forces(self, configs: np.ndarray, rows: '_Constraints | None', command: np.ndarray,
                     project: np.ndarray | None = None, length: np.ndarray | None = None
                     ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, int] | None]:
-        """:meth:`pad_forces` from the touching pairs already packed by :meth:`_constraints`.
+        """
+        :meth:`pad_forces` from the touching pairs already packed by :meth:`_constraints`.
 
         Args:
             project: ``(P,)`` fractions of ``command`` the next sub-step starts from: its first
@@ -450,7 +500,8 @@ class ForwardSimulator:
 
         Returns:
             The forces, and with ``project`` (and any touching pair) the first projection's steps,
-            a mask of the particles whose solve fell back to projected Gauss-Seidel, and the slot count.
+            a mask of the particles whose solve fell back to projected Gauss-Seidel, and the slot
+            count.
         """
         forces = np.zeros((len(configs), len(self.model.sensor_surface_ids), 3))
         if length is None:
@@ -461,14 +512,17 @@ class ForwardSimulator:
         speculative = None
         factor = self._rows_factor(rows)
         if project is None:
-            _, impulse = self._solve_exact(unit, rows.jac, np.zeros_like(rows.gaps), rows.active, with_impulse=True,
+            _, impulse = self._solve_exact(unit, rows.jac, np.zeros_like(rows.gaps), rows.active,
+                                           with_impulse=True,
                                            factor=factor)
         else:
             count = len(configs)
             fell_back = np.zeros(2 * count, dtype=bool)
             steps, impulse = self._solve_exact(
-                np.concatenate([unit, command * project[:, None]]), np.concatenate([rows.jac, rows.jac]),
-                np.concatenate([np.zeros_like(rows.gaps), rows.gaps]), np.concatenate([rows.active, rows.active]),
+                np.concatenate([unit, command * project[:, None]]),
+                np.concatenate([rows.jac, rows.jac]),
+                np.concatenate([np.zeros_like(rows.gaps), rows.gaps]),
+                np.concatenate([rows.active, rows.active]),
                 with_impulse=True, split=count, fell_back=fell_back, factor=factor)
             impulse = impulse[:count]
             speculative = (steps[count:], fell_back[count:], rows.jac.shape[1])
@@ -479,7 +533,8 @@ class ForwardSimulator:
         particle, slot = rows.particle[on_pad], rows.slot[on_pad]
         # A row's force is its impulse times [n, r x n]: the torque about the gripper origin comes
         # with it; the pad's sensor measures it about the pad centroid.
-        push = (impulse[particle, slot] * self.damping * self.speed)[:, None] * rows.jac[particle, slot]
+        push = (impulse[particle, slot] * self.damping
+                * self.speed)[:, None] * rows.jac[particle, slot]
         np.add.at(forces, (particle, sensor[on_pad]), push)
         theta = configs[:, 2][:, None]
         force = forces[..., :2]
@@ -489,12 +544,16 @@ class ForwardSimulator:
         return forces, speculative
 
     @staticmethod
-    def _speculative_step(speculative: tuple[np.ndarray, np.ndarray, int] | None, solved_for: np.ndarray | None,
+    def _speculative_step(speculative: tuple[np.ndarray, np.ndarray, int] | None,
+                          solved_for: np.ndarray | None,
                           index: np.ndarray, rows: '_Constraints | None') -> np.ndarray | None:
-        """The first projection steps of the particles ``index`` (a subset of ``solved_for``) solved ahead
-        with the pad forces, when exactly what :meth:`_project` would compute: no particle on the
-        fallback (whose result depends on its batch), and one slot in both or in neither (one slot
-        has a solver of its own)."""
+        """
+        Return the first projection steps of the particles ``index``, solved ahead with pad forces.
+
+        ``index`` is a subset of ``solved_for``. The steps are returned when they are exactly what
+        :meth:`_project` would compute: no particle on the fallback (whose result depends on its
+        batch), and one slot in both or in neither (one slot has a solver of its own).
+        """
         if speculative is None or rows is None or solved_for is None:
             return None
         steps, fell_back, slots = speculative
@@ -506,8 +565,12 @@ class ForwardSimulator:
         return steps
 
     def sensed_from_forces(self, wrenches: np.ndarray) -> np.ndarray:
-        """``(P, NR)`` sensed sides: pads whose force reaches the threshold, on the side their wrench
-        locates the contact at (:meth:`ObservationModel.sides`, the executor's rule)."""
+        """
+        ``(P, NR)`` sensed sides.
+
+        Pads whose force reaches the threshold, on the side their wrench locates the contact at
+        (:meth:`ObservationModel.sides`, the executor's rule).
+        """
         model = self.model
         sensed = np.zeros((wrenches.shape[0], len(model.robot_surfaces)), dtype=bool)
         magnitude = _norms(wrenches[..., :2])
@@ -515,13 +578,19 @@ class ForwardSimulator:
             loaded = (magnitude[:, index] >= self.force_threshold).nonzero()[0]
             if loaded.size:
                 sensor = model.scenario.gripper.sensors[index]
-                sides = self.observation.sides(sensor, wrenches[loaded, index, :2], wrenches[loaded, index, 2])
+                sides = self.observation.sides(sensor, wrenches[loaded, index, :2],
+                                               wrenches[loaded, index, 2])
                 sensed[loaded, ids[sides]] = True
         return sensed
 
-    def _backtrack(self, configs: np.ndarray, moved: np.ndarray, start_values: np.ndarray, values: np.ndarray,
-                   start_depth: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Halve large rotating steps that ended deeper than they started (the chord sweep missed an arc).
+    def _backtrack(self, configs: np.ndarray, moved: np.ndarray, start_values: np.ndarray,
+                   values: np.ndarray,
+                   start_depth: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                     np.ndarray]:
+        """
+        Halve large rotating steps that ended deeper than they started.
+
+        The chord sweep missed an arc.
 
         Every step rotating by more than ``LINEAR_ROTATION`` is checked. A particle that started
         slightly beneath an edge (within the model's depth limit) is halved only if the step took
@@ -529,7 +598,8 @@ class ForwardSimulator:
 
         Args:
             configs: ``(P, 3)`` start configurations; ``moved`` ``(P, 3)`` the steps.
-            start_values: :meth:`ContactModel.pair_values` at ``configs``; ``values`` at ``configs + moved``.
+            start_values: :meth:`ContactModel.pair_values` at ``configs``; ``values`` at ``configs
+                + moved``.
             start_depth: ``(P,)`` penetration at ``configs`` where known, NaN where not.
 
         Returns:
@@ -565,10 +635,15 @@ class ForwardSimulator:
         return moved, configs + moved, values, end_depth
 
     @staticmethod
-    def _packed_subset(packed_for: np.ndarray, packed: tuple[tuple[np.ndarray, np.ndarray], '_Constraints | None'],
-                       index: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray], '_Constraints | None']:
-        """The packed touching pairs of the particles ``index`` (a subset of ``packed_for``): the rows
-        :meth:`_constraints` would pack for them, in the same order."""
+    def _packed_subset(packed_for: np.ndarray,
+                       packed: tuple[tuple[np.ndarray, np.ndarray], '_Constraints | None'],
+                       index: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray],
+                                                   '_Constraints | None']:
+        """
+        Return the packed touching pairs of the particles ``index`` (a subset of ``packed_for``).
+
+        The rows :meth:`_constraints` would pack for them, in the same order.
+        """
         if len(index) == len(packed_for):
             return packed
         contacts, rows = packed
@@ -584,24 +659,28 @@ class ForwardSimulator:
             return touch, None
         slot = rows.slot[keep]
         slots = int(slot.max()) + 1
-        factor = rows.factor.take(positions, slots) if rows.factor is not None and slots > 1 else None
+        factor = rows.factor.take(positions,
+                                  slots) if rows.factor is not None and slots > 1 else None
         return touch, _Constraints(rows.jac[positions, :slots], rows.gaps[positions, :slots],
-                                   rows.active[positions, :slots], particle[keep], slot, rows.kind_b[keep],
+                                   rows.active[positions, :slots], particle[keep], slot,
+                                   rows.kind_b[keep],
                                    rows.vertex[keep], rows.edge[keep], rows.shape[keep], factor)
 
     def _rotation_allowance(self, values: np.ndarray) -> np.ndarray:
-        """Largest rotation per sub-step [rad] for each particle, from its clearance.
+        """
+        Largest rotation per sub-step [rad] for each particle, from its clearance.
 
         The sweep treats vertex paths as straight chords; an arc of radius ``r`` turned by ``a``
         bulges ``r a^2 / 8`` beyond its chord. Allowing at most half the clearance keeps the sweep
-        conservative far from obstacles, where large rotation steps are then safe, and falls back to
-        ``max_rotation_step`` near and in contact.
+        conservative far from obstacles, where large rotation steps are then safe, and falls back
+        to ``max_rotation_step`` near and in contact.
 
         Args:
             values: ``(2, P, N)`` :meth:`ContactModel.pair_values`.
         """
         model = self.model
-        # Clearances beyond ``far`` all allow the largest step: only pairs closer than that are gathered.
+        # Clearances beyond ``far`` all allow the largest step: only pairs closer than that are
+        # gathered.
         far = self._robot_radius * self.max_free_rotation_step ** 2 / 4.0 * (1.0 + 1e-9)
         dist, along = values
         clearance = np.full(len(dist), far)
@@ -611,15 +690,18 @@ class ForwardSimulator:
             gathered = along.take(flat)
             within = ((gathered >= 0.0) & (gathered <= model.pair_edge_length[pair])).nonzero()[0]
             np.minimum.at(clearance, particle[within], dist.take(flat[within]))
-        allowed = np.sqrt(4.0 * clearance.clip(0.0, 1.0) / self._robot_radius).clip(self.max_rotation_step,
-                                                                                   self.max_free_rotation_step)
+        allowed = np.sqrt(4.0 * clearance.clip(0.0, 1.0)
+                          / self._robot_radius).clip(self.max_rotation_step,
+                                                     self.max_free_rotation_step)
         # Near and in contact the step is bounded; the second-order projection keeps touching
         # contacts on their edges over such steps.
         return np.where(clearance <= 2.0 * model.tolerance, self.max_rotation_step, allowed)
 
-    def _constraints(self, configs: np.ndarray, values: np.ndarray, command: np.ndarray | None = None
+    def _constraints(self, configs: np.ndarray, values: np.ndarray,
+                     command: np.ndarray | None = None
                      ) -> tuple[tuple[np.ndarray, np.ndarray], '_Constraints | None']:
-        """The touching pairs of each particle as solver rows (None when nothing touches).
+        """
+        Return the touching pairs of each particle as solver rows (None when nothing touches).
 
         Args:
             configs: ``(P, 3)`` configurations.
@@ -628,8 +710,8 @@ class ForwardSimulator:
                 (:meth:`_corner_rows`); None to keep every row.
 
         Returns:
-            The touching pairs (:meth:`ContactModel.touching_pairs`: particles and flat pair numbers)
-            and the packed constraints.
+            The touching pairs (:meth:`ContactModel.touching_pairs`: particles and flat pair
+            numbers) and the packed constraints.
         """
         model = self.model
         touching_particle, touching_pair, at_ends = model.touching_pairs(values, at_ends=True)
@@ -637,11 +719,12 @@ class ForwardSimulator:
         if touching_particle.size == 0:
             return contacts, None
         # Contact A: gripper vertex on a world edge; contact B: world vertex on a gripper edge.
-        # Rows [normal_x, normal_y, lever x normal] are written in place, A rows first (each kind in
-        # the order of the touching pairs).
+        # Rows [normal_x, normal_y, lever x normal] are written in place, A rows first (each kind
+        # in the order of the touching pairs).
         kind_b = contacts[1] >= model.pair_count_a
         by_kind = np.argsort(kind_b, kind='stable')
-        particle, pair, kind_b, at_ends = contacts[0][by_kind], contacts[1][by_kind], kind_b[by_kind], at_ends[by_kind]
+        particle, pair, kind_b, at_ends = (contacts[0][by_kind], contacts[1][by_kind],
+                                           kind_b[by_kind], at_ends[by_kind])
         count_a = particle.size - int(np.count_nonzero(kind_b))
         vertex, edge = model.pair_vertex[pair], model.pair_edge[pair]
         p_a, v_a, e_a = particle[:count_a], vertex[:count_a], edge[:count_a]
@@ -665,12 +748,14 @@ class ForwardSimulator:
         # Corners meet only at the ends of edges.
         corners = at_ends.nonzero()[0] if command is not None else ()
         if len(corners) > 1:
-            kept = self._corner_rows(particle[corners], kind_b[corners], vertex[corners], edge[corners],
+            kept = self._corner_rows(particle[corners], kind_b[corners], vertex[corners],
+                                     edge[corners],
                                      jacobian[corners], command)
             if kept is not None and not kept.all():
                 kept_rows = np.ones(particle.size, dtype=bool)
                 kept_rows[corners[~kept]] = False
-                particle, pair, kind_b, vertex, edge = (particle[kept_rows], pair[kept_rows], kind_b[kept_rows],
+                particle, pair, kind_b, vertex, edge = (particle[kept_rows], pair[kept_rows],
+                                                        kind_b[kept_rows],
                                                         vertex[kept_rows], edge[kept_rows])
                 jacobian, gap = jacobian[kept_rows], gap[kept_rows]
 
@@ -687,21 +772,24 @@ class ForwardSimulator:
         jac[particle[keep], slot] = jacobian[keep]
         gaps[particle[keep], slot] = gap[keep]
         active[particle[keep], slot] = True
-        rows = _Constraints(jac, gaps, active, particle[keep], slot, kind_b[keep], vertex[keep], edge[keep],
+        rows = _Constraints(jac, gaps, active, particle[keep], slot, kind_b[keep], vertex[keep],
+                            edge[keep],
                             model.pair_shape[pair[keep]])
         return contacts, rows
 
-    def _corner_rows(self, particle: np.ndarray, kind_b: np.ndarray, vertex: np.ndarray, edge: np.ndarray,
+    def _corner_rows(self, particle: np.ndarray, kind_b: np.ndarray, vertex: np.ndarray,
+                     edge: np.ndarray,
                      jacobian: np.ndarray, command: np.ndarray) -> np.ndarray | None:
-        """Which touching pairs to keep as rows where a gripper corner meets a world corner.
+        """
+        Which touching pairs to keep as rows where a gripper corner meets a world corner.
 
-        Two pairs meet at a corner when each one's vertex is an end of the other's edge, or when one
-        vertex touches both edges of the other polygon's corner. Unless their lines coincide (edges
-        lying on each other), the polygons stay apart there if the vertex stays outside *either*
-        line: the free motions are the union of the half-planes, not their intersection, which would
-        hold the corner fast (or, where the corners overlap, push it out both ways at once). The
-        command picks the half-plane: the row it violates least in the metric the projection uses,
-        or every row it does not violate at all.
+        Two pairs meet at a corner when each one's vertex is an end of the other's edge, or when
+        one vertex touches both edges of the other polygon's corner. Unless their lines coincide
+        (edges lying on each other), the polygons stay apart there if the vertex stays outside
+        *either* line: the free motions are the union of the half-planes, not their intersection,
+        which would hold the corner fast (or, where the corners overlap, push it out both ways at
+        once). The command picks the half-plane: the row it violates least in the metric the
+        projection uses, or every row it does not violate at all.
 
         Args:
             particle, kind_b, vertex, edge: The touching pairs near an end of their edges, as
@@ -713,8 +801,8 @@ class ForwardSimulator:
             A mask of the pairs to keep, or None to keep all.
         """
         model = self.model
-        # Each pair's two corners: its vertex with either end of its edge (edge i starts at vertex i;
-        # each kind's edges are numbered on their own, so each is looked up in its own table).
+        # Each pair's two corners: its vertex with either end of its edge (edge i starts at vertex
+        # i; each kind's edges are numbered on their own, so each is looked up in its own table).
         end = np.empty_like(edge)
         end[~kind_b] = model.world_edge_end[edge[~kind_b]]
         end[kind_b] = model.robot_edge_end[edge[kind_b]]
@@ -722,7 +810,8 @@ class ForwardSimulator:
         own = np.broadcast_to(vertex[:, None], ends.shape)
         robot_vertex = np.where(kind_b[:, None], ends, own)
         world_vertex = np.where(kind_b[:, None], own, ends)
-        key = ((particle[:, None] * len(model.robot_vertices) + robot_vertex) * len(model.world_vertices)
+        key = ((particle[:, None] * len(model.robot_vertices) + robot_vertex)
+               * len(model.world_vertices)
                + world_vertex).ravel()
         _, group, counts = np.unique(key, return_inverse=True, return_counts=True)
         shared = (counts[group] > 1).nonzero()[0]
@@ -730,12 +819,14 @@ class ForwardSimulator:
             return None
         rows, group = shared // 2, group[shared]
         normal = jacobian[rows, :2]
-        # Rows whose lines (nearly) coincide are one contact along both edges: they are kept together.
+        # Rows whose lines (nearly) coincide are one contact along both edges: they are kept
+        # together.
         member = np.zeros(counts.size, dtype=int)
         np.maximum.at(member, group, rows)
         reference = jacobian[member[group], :2]
         turn = np.zeros(counts.size)
-        np.maximum.at(turn, group, np.abs(normal[:, 0] * reference[:, 1] - normal[:, 1] * reference[:, 0]))
+        np.maximum.at(turn, group,
+                      np.abs(normal[:, 0] * reference[:, 1] - normal[:, 1] * reference[:, 0]))
         corner = (turn[group] > math.sin(FLAT_ANGLE)).nonzero()[0]
         if corner.size == 0:
             return None
@@ -751,7 +842,8 @@ class ForwardSimulator:
 
     def _project(self, configs: np.ndarray, desired: np.ndarray, rows: '_Constraints | None',
                  first: np.ndarray | None = None) -> np.ndarray:
-        """Project desired steps onto the contact constraints, to second order in the rotation.
+        """
+        Project desired steps onto the contact constraints, to second order in the rotation.
 
         The first solve uses the linearised gaps (``first``: its result, when already known). Their
         exact values at the predicted step differ by the curvature of the rotating contacts; the
@@ -761,7 +853,8 @@ class ForwardSimulator:
         if rows is None:
             return desired.copy()
         factor = self._rows_factor(rows)
-        step = self._solve_exact(desired, rows.jac, rows.gaps, rows.active, factor=factor) if first is None else first
+        step = self._solve_exact(desired, rows.jac, rows.gaps, rows.active,
+                                 factor=factor) if first is None else first
         if not (np.abs(step[:, 2]) > LINEAR_ROTATION).any():
             return step
         predicted = configs + step
@@ -802,19 +895,27 @@ class ForwardSimulator:
         return gaps
 
     def _rows_factor(self, rows: '_Constraints') -> '_Factor | None':
-        """The :meth:`_factor` of packed rows, computed once per packing (None for a single slot)."""
+        """
+        Return the :meth:`_factor` of packed rows.
+
+        Computed once per packing (None for a single slot).
+        """
         if rows.factor is None and rows.jac.shape[1] > 1:
             rows.factor = self._factor(rows.jac, rows.active)
         return rows.factor
 
     def _factor(self, jac: np.ndarray, active: np.ndarray) -> '_Factor':
-        """The parts of the active-set enumeration that depend on the rows only (see :class:`_Factor`).
+        """
+        Return the parts of the active-set enumeration that depend on the rows only.
+
+        See :class:`_Factor`.
 
         Every candidate set is padded to three slots with two dummy slots (an identity block, zero
         right-hand side and zero rows), so that all sets of every size are solved at once.
         """
         count, slots = active.shape
-        subsets = _active_sets(slots)                                                       # (M, 3)
+        # (M, 3)
+        subsets = _active_sets(slots)
         padded_scaled = np.zeros((count, slots + 2, 3))
         padded_scaled[:, :slots] = jac * self._weight_inverse
         gram = np.zeros((count, slots + 2, slots + 2))
@@ -826,17 +927,23 @@ class ForwardSimulator:
         return _Factor(slots, subsets, padded_scaled[:, subsets], adjugate, safe,
                        padded_active[:, subsets].all(axis=2) & regular)
 
-    def _solve_exact(self, desired: np.ndarray, jac: np.ndarray, gaps: np.ndarray, active: np.ndarray,
-                     with_impulse: bool = False, split: int | None = None, fell_back: np.ndarray | None = None,
-                     factor: '_Factor | None' = None) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
-        """The projection QP solved exactly by enumerating active sets, vectorised over particles.
+    def _solve_exact(self, desired: np.ndarray, jac: np.ndarray, gaps: np.ndarray,
+                     active: np.ndarray,
+                     with_impulse: bool = False, split: int | None = None,
+                     fell_back: np.ndarray | None = None,
+                     factor: '_Factor | None' = None) -> np.ndarray | tuple[np.ndarray,
+                                                                            np.ndarray]:
+        """
+        Return the projection QP solved exactly by enumerating active sets.
+
+        Vectorised over particles.
 
         The QP is strictly convex, so the step satisfying the KKT conditions is unique; with three
         degrees of freedom its multipliers can always be carried by at most three linearly
-        independent constraints (Caratheodory). Every set of up to three slots is therefore tried at
-        once: solve for its multipliers with the set held at zero gap, keep it when the multipliers
-        are non-negative and every other row is satisfied. Particles whose every candidate is
-        numerically degenerate fall back to :meth:`_solve`.
+        independent constraints (Caratheodory). Every set of up to three slots is therefore tried
+        at once: solve for its multipliers with the set held at zero gap, keep it when the
+        multipliers are non-negative and every other row is satisfied. Particles whose every
+        candidate is numerically degenerate fall back to :meth:`_solve`.
 
         Args and returns as :meth:`_solve`, and: ``split``: rows ``[0, split)`` and ``[split, P)``
         are two independent batches (the fallback runs on each alone, as if they had been solved
@@ -854,7 +961,8 @@ class ForwardSimulator:
             scaled = jac * self._weight_inverse
             # One constraint: push out along it when violated, else leave the step alone.
             multiplier = np.where(active[:, 0], np.maximum(-residual[:, 0], 0.0)
-                                  / np.maximum(np.sum(jac[:, 0] * scaled[:, 0], axis=1), 1e-12), 0.0)
+                                  / np.maximum(np.sum(jac[:, 0] * scaled[:, 0], axis=1), 1e-12),
+                                  0.0)
             step = desired + multiplier[:, None] * scaled[:, 0]
             return (step, multiplier[:, None]) if with_impulse else step
         count = len(desired)
@@ -876,9 +984,12 @@ class ForwardSimulator:
             rhs = np.zeros((count, slots + 2))
             np.negative(residual, out=rhs[:, :slots])
             # Sets that are not usable (singular ones among them) are never chosen.
-            multipliers = _cramer(factor.adjugate, factor.safe, rhs[violated[:, None, None], subsets])  # (V, M, 3)
-            candidate = desired[violated][:, None, :] + (multipliers[:, :, None, :] @ factor.scaled)[:, :, 0]
-            rows = candidate @ jac_v.transpose(0, 2, 1) + gaps[violated][:, None, :]       # (V, M, K)
+            multipliers = _cramer(factor.adjugate, factor.safe,
+                                  rhs[violated[:, None, None], subsets])  # (V, M, 3)
+            candidate = (desired[violated][:, None, :]
+                         + (multipliers[:, :, None, :] @ factor.scaled)[:, :, 0])
+            # (V, M, K)
+            rows = candidate @ jac_v.transpose(0, 2, 1) + gaps[violated][:, None, :]
             valid = (factor.usable
                      & (multipliers >= -tolerance).all(axis=2)
                      & ((rows >= -tolerance) | inactive[violated][:, None, :]).all(axis=2))
@@ -902,7 +1013,8 @@ class ForwardSimulator:
                 if part.size == 0:
                     continue
                 if with_impulse:
-                    step[part], impulse[part] = self._solve(desired[part], jac[part], gaps[part], active[part],
+                    step[part], impulse[part] = self._solve(desired[part], jac[part], gaps[part],
+                                                            active[part],
                                                             with_impulse=True)
                 else:
                     step[part] = self._solve(desired[part], jac[part], gaps[part], active[part])
@@ -910,7 +1022,8 @@ class ForwardSimulator:
 
     def _solve(self, desired: np.ndarray, jac: np.ndarray, gaps: np.ndarray, active: np.ndarray,
                with_impulse: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
-        """Projected Gauss-Seidel on the dual of the projection QP, vectorised over particles.
+        """
+        Projected Gauss-Seidel on the dual of the projection QP, vectorised over particles.
 
         Args:
             desired: ``(P, 3)`` commanded steps.
@@ -945,17 +1058,21 @@ class ForwardSimulator:
         step = np.stack([step_x, step_y, step_t], axis=1)
         return (step, impulse) if with_impulse else step
 
-    def _first_hit(self, start: np.ndarray, end: np.ndarray, contacts: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-        """Fraction of the step at which the contact set first changes.
+    def _first_hit(self, start: np.ndarray, end: np.ndarray,
+                   contacts: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """
+        Fraction of the step at which the contact set first changes.
 
         A pair that is not touching changes when its vertex crosses the edge within its extent (the
-        step ends with the vertex half a tolerance short of the edge); a touching pair changes when its
-        vertex slides past an end of the edge or lifts off (the step ends just beyond). Only the
-        pairs that cross the edge's line and the touching pairs (``contacts``, as
-        :meth:`ContactModel.touching_pairs` gives them at the start) are gathered: a few of thousands.
+        step ends with the vertex half a tolerance short of the edge); a touching pair changes when
+        its vertex slides past an end of the edge or lifts off (the step ends just beyond). Only
+        the pairs that cross the edge's line and the touching pairs (``contacts``, as
+        :meth:`ContactModel.touching_pairs` gives them at the start) are gathered: a few of
+        thousands.
 
         Args:
-            start: ``(2, P, N)`` :meth:`ContactModel.pair_values` at the start of the step; ``end`` at its end.
+            start: ``(2, P, N)`` :meth:`ContactModel.pair_values` at the start of the step.
+            end: The same at its end.
             contacts: The touching pairs at the start.
         """
         model = self.model
@@ -980,7 +1097,8 @@ class ForwardSimulator:
         a0, a1, d0, d1 = along0.take(flat), along1.take(flat), dist0.take(flat), dist1.take(flat)
         length = model.pair_edge_length[pair]
         for mask, fraction in ((a1 < -tol, lambda m: (-1.5 * tol - a0[m]) / (a1[m] - a0[m])),
-                               (a1 > length + tol, lambda m: (length[m] + 1.5 * tol - a0[m]) / (a1[m] - a0[m])),
+                               (a1 > length + tol,
+                                lambda m: (length[m] + 1.5 * tol - a0[m]) / (a1[m] - a0[m])),
                                (d1 > tol, lambda m: (1.5 * tol - d0[m]) / (d1[m] - d0[m]))):
             if mask.any():
                 np.minimum.at(hit, particle[mask], fraction(mask).clip(0.0, 1.0))
@@ -989,16 +1107,23 @@ class ForwardSimulator:
 
 @functools.lru_cache(maxsize=None)
 def _active_sets(slots: int) -> np.ndarray:
-    """Index array ``(M, 3)`` of every set of 1, 2 or 3 slots out of ``slots``, smallest sets first,
-    each padded to three with the dummy slots ``slots`` and ``slots + 1``."""
+    """
+    Index array ``(M, 3)`` of every set of 1, 2 or 3 slots out of ``slots``, smallest sets first.
+
+    Each padded to three with the dummy slots ``slots`` and ``slots + 1``.
+    """
     sets = [list(subset) + [slots, slots + 1][:3 - size]
-            for size in range(1, min(3, slots) + 1) for subset in itertools.combinations(range(slots), size)]
+            for size in range(1, min(3, slots) + 1)
+            for subset in itertools.combinations(range(slots), size)]
     return np.array(sets, dtype=int)
 
 
 def _principal_entries(size: int, subsets: np.ndarray) -> np.ndarray:
-    """Flat indices into a ``(size, size)`` matrix of what :func:`_adjugates` reads of the 3x3
-    principal submatrices ``matrix[s][:, s]`` of the sets ``s`` of ``subsets`` ``(M, 3)``.
+    """
+    Return flat indices into a ``(size, size)`` matrix of what :func:`_adjugates` reads.
+
+    It reads the 3x3 principal submatrices ``matrix[s][:, s]`` of the sets ``s`` of ``subsets``
+    ``(M, 3)``.
 
     Entry ``(k, j)`` of a submatrix's adjugate is the cofactor ``a_{j+1,k+1} a_{j+2,k+2} -
     a_{j+1,k+2} a_{j+2,k+1}`` (indices mod 3). The result concatenates the four factors of every
@@ -1019,8 +1144,12 @@ def _principal_entries(size: int, subsets: np.ndarray) -> np.ndarray:
 
 @functools.lru_cache(maxsize=None)
 def _set_positions(slots: int, fewer: int) -> np.ndarray:
-    """Positions in :func:`_active_sets` of ``slots`` of the candidate sets of ``fewer`` slots (those of
-    the slots below ``fewer``, with the dummy slots ``fewer`` and ``fewer + 1`` renumbered)."""
+    """
+    Positions in :func:`_active_sets` of ``slots`` of the candidate sets of ``fewer`` slots.
+
+    Those of the slots below ``fewer``, with the dummy slots ``fewer`` and ``fewer + 1``
+    renumbered.
+    """
     position = {tuple(subset): i for i, subset in enumerate(_active_sets(slots).tolist())}
     return np.array([position[tuple(v if v < fewer else v - fewer + slots for v in subset)]
                      for subset in _active_sets(fewer).tolist()])
@@ -1028,42 +1157,56 @@ def _set_positions(slots: int, fewer: int) -> np.ndarray:
 
 @functools.lru_cache(maxsize=None)
 def _set_entries(slots: int) -> np.ndarray:
-    """:func:`_principal_entries` of the padded Gram matrix for the candidate sets :func:`_active_sets`."""
+    """
+    Return :func:`_principal_entries` of the padded Gram matrix for the candidate sets.
+
+    The candidate sets are :func:`_active_sets`.
+    """
     return _principal_entries(slots + 2, _active_sets(slots))
 
 
-def _adjugates(matrix: np.ndarray, entries: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Adjugates and determinants of batches of 3x3 principal submatrices, for Cramer's rule.
+def _adjugates(matrix: np.ndarray,
+               entries: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Adjugates and determinants of batches of 3x3 principal submatrices, for Cramer's rule.
 
     Args:
         matrix: ``(..., N * N)`` flattened square matrices.
         entries: Their :func:`_principal_entries` for ``M`` sets.
 
     Returns:
-        The adjugates ``(..., M, 3, 3)`` (contiguous), the determinants with 1 where singular, and a
-        mask of the regular submatrices (determinant above ``1e-9`` times the diagonal's product).
+        The adjugates ``(..., M, 3, 3)`` (contiguous), the determinants with 1 where singular, and
+        a mask of the regular submatrices (determinant above ``1e-9`` times the diagonal's
+        product).
     """
-    # Per set: four factors of each of the nine adjugate entries, the first row (3) and the diagonal (3).
+    # Per set: four factors of each of the nine adjugate entries, the first row (3) and the
+    # diagonal (3).
     sets = len(entries) // (4 * 9 + 3 + 3)
     gathered = matrix[..., entries]
     lead = gathered.shape[:-1]
     factors = 9 * sets
     first, second, third, fourth = (gathered[..., i * factors:(i + 1) * factors] for i in range(4))
-    # Products written into C-ordered arrays: the matrix products and sums that follow depend on the layout.
+    # Products written into C-ordered arrays: the matrix products and sums that follow depend on
+    # the layout.
     adjugate = np.multiply(first, second, out=np.empty(lead + (factors,)))
     adjugate = np.subtract(adjugate, third * fourth, out=adjugate).reshape(lead + (sets, 3, 3))
     first_row = gathered[..., 4 * factors:4 * factors + 3 * sets].reshape(lead + (sets, 3))
     diagonal = gathered[..., 4 * factors + 3 * sets:].reshape(lead + (3, sets))
     det = np.multiply(first_row, adjugate[..., :, 0], out=np.empty(lead + (sets, 3))).sum(axis=-1)
-    regular = np.abs(det) > 1e-9 * np.maximum(diagonal[..., 0, :] * diagonal[..., 1, :] * diagonal[..., 2, :], 1e-300)
+    regular = np.abs(det) > 1e-9 * np.maximum(diagonal[..., 0, :] * diagonal[..., 1, :]
+                                              * diagonal[..., 2, :], 1e-300)
     return adjugate, np.where(regular, det, 1.0), regular
 
 
 def _contacts_subset(contacts: tuple[np.ndarray, np.ndarray], count: int, positions: np.ndarray,
                      renumber: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """The touching pairs (:meth:`ContactModel.touching_pairs`) of ``count`` particles restricted to
-    the particles ``positions`` (increasing), numbered by their place in it (``renumber``: that
-    numbering of every particle, -1 for the others, when already built)."""
+    """
+    Return the touching pairs of ``count`` particles restricted to the particles ``positions``.
+
+    The pairs are those of :meth:`ContactModel.touching_pairs`; ``positions`` is increasing, and
+    the particles are numbered by their place in it (``renumber``: that numbering of every
+    particle, -1 for the others, when already built).
+    """
     if renumber is None:
         renumber = np.full(count, -1)
         renumber[positions] = np.arange(len(positions))
@@ -1074,25 +1217,37 @@ def _contacts_subset(contacts: tuple[np.ndarray, np.ndarray], count: int, positi
 
 def _merged_contacts(contacts: tuple[np.ndarray, np.ndarray], count: int, index: np.ndarray,
                      replacement: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Touching pairs of ``count`` particles with those of the particles ``index`` replaced
-    (``replacement`` numbers them by their place in ``index``), in :meth:`ContactModel.touching_pairs` order."""
+    """
+    Return the touching pairs of ``count`` particles, those of the particles ``index`` replaced.
+
+    ``replacement`` numbers them by their place in ``index``; the pairs are in
+    :meth:`ContactModel.touching_pairs` order.
+    """
     replaced = np.zeros(count, dtype=bool)
     replaced[index] = True
     kept = (~replaced[contacts[0]]).nonzero()[0]
     particle = np.concatenate([contacts[0][kept], index[replacement[0]]])
     pair = np.concatenate([contacts[1][kept], replacement[1]])
-    # A stable sort by particle keeps each particle's pairs (all from one of the two lists) in order.
+    # A stable sort by particle keeps each particle's pairs (all from one of the two lists) in
+    # order.
     order = np.argsort(particle, kind='stable')
     return particle[order], pair[order]
 
 
 def _norms(vectors: np.ndarray) -> np.ndarray:
-    """Euclidean norms over the last axis, computed as ``np.linalg.norm(vectors, axis=-1)`` does
-    (the same bits) without its argument handling."""
+    """
+    Euclidean norms over the last axis.
+
+    Computed as ``np.linalg.norm(vectors, axis=-1)`` does (the same bits) without its argument
+    handling.
+    """
     return np.sqrt(np.add.reduce(vectors * vectors, axis=-1))
 
 
 def _cramer(adjugate: np.ndarray, safe: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """Solutions ``(..., 3)`` of 3x3 systems from their :func:`_adjugates` (finite but meaningless
-    where singular: callers mask those with the regular mask)."""
+    """
+    Solutions ``(..., 3)`` of 3x3 systems from their :func:`_adjugates`.
+
+    Finite but meaningless where singular: callers mask those with the regular mask.
+    """
     return (adjugate @ rhs[..., None])[..., 0] / safe[..., None]

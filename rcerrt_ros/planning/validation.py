@@ -1,7 +1,8 @@
-"""A plan's predicted success: the whole plan run in the planner's model from fresh start particles.
+"""
+A plan's predicted success: the whole plan run in the planner's model from fresh start particles.
 
-The planner builds a plan from a few tens of particles. Before it hands the plan out, it runs the plan
-the way the executor will, for M fresh particles drawn from the start belief (vectorised: one
+The planner builds a plan from a few tens of particles. Before it hands the plan out, it runs the
+plan the way the executor will, for M fresh particles drawn from the start belief (vectorised: one
 forward simulation per plan edge for all the particles that reach it):
 
 * from a node, the particles there are simulated through the action its children share, with the
@@ -22,7 +23,6 @@ from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.observation import ObservationModel
 from rcerrt_ros.planning.plan import Plan, PlanNode
@@ -35,7 +35,8 @@ DEFAULT_VALIDATION_PARTICLES = 200
 
 @dataclass
 class PlanValidation:
-    """What running a plan in the model from fresh particles predicts.
+    """
+    What running a plan in the model from fresh particles predicts.
 
     Attributes:
         particles: ``(M, 3)`` the fresh start particles.
@@ -61,10 +62,16 @@ class PlanValidation:
         return self.particles[~self.succeeded]
 
     def describe(self) -> str:
-        """One line, e.g. ``predicted success 96.5 % of 200 (7 fail: 5 no matching branch after node 12, ...)``."""
+        """
+        Describe the validation in one line.
+
+        For example ``predicted success 96.5 % of 200 (7 fail: 5 no matching branch after node 12,
+        ...)``.
+        """
         text = f'predicted success {100.0 * self.predicted_success:.1f} % of {len(self.succeeded)}'
         if self.failures:
-            reasons = ', '.join(f'{count} {reason}' for reason, count in self.failures.most_common(3))
+            reasons = ', '.join(f'{count} {reason}' for reason,
+                                count in self.failures.most_common(3))
             text += f' ({int((~self.succeeded).sum())} fail: {reasons})'
         return text
 
@@ -72,7 +79,8 @@ class PlanValidation:
 def validate_plan(plan: Plan, model: ContactModel, simulator: ForwardSimulator, goal: GoalRegion,
                   particles: np.ndarray, rng: np.random.Generator, motion_noise: np.ndarray,
                   observation: ObservationModel | None = None) -> PlanValidation:
-    """Run ``plan`` in the model from ``particles`` (see the module docstring).
+    """
+    Run ``plan`` in the model from ``particles`` (see the module docstring).
 
     Args:
         plan: The plan.
@@ -127,7 +135,11 @@ def validate_plan(plan: Plan, model: ContactModel, simulator: ForwardSimulator, 
 
 
 def _settle(plan: Plan, node_id: int) -> PlanNode:
-    """The node the executor goes on from after arriving at ``node_id`` (following joins)."""
+    """
+    Return the node the executor goes on from after arriving at ``node_id``.
+
+    Following joins.
+    """
     node = plan.nodes[node_id]
     while node.join >= 0 and not node.is_goal:
         node = plan.nodes[node.join]
@@ -135,16 +147,22 @@ def _settle(plan: Plan, node_id: int) -> PlanNode:
 
 
 def _sensed_vector(model: ContactModel, keys: frozenset[str]) -> np.ndarray:
-    """The ``(NR,)`` sensed-sides vector of signature keys."""
+    """Return the ``(NR,)`` sensed-sides vector of signature keys."""
     vector = np.zeros(len(model.robot_surfaces), dtype=bool)
     for key in keys:
         vector[model.robot_surfaces.index(key)] = True
     return vector
 
 
-def _route(model: ContactModel, observation: ObservationModel, outcome: Outcome, children: list[PlanNode]) -> np.ndarray:
-    """The child index each particle's signature picks (-1: none), as the executor picks it."""
-    expected = np.stack([_sensed_vector(model, child.expected_signature.keys) for child in children])
+def _route(model: ContactModel, observation: ObservationModel, outcome: Outcome,
+           children: list[PlanNode]) -> np.ndarray:
+    """
+    Return the child index each particle's signature picks (-1: none).
+
+    As the executor picks it.
+    """
+    expected = np.stack([_sensed_vector(model, child.expected_signature.keys)
+                         for child in children])
     exact = np.all(outcome.sensed[:, None, :] == expected[None, :, :], axis=2)          # (P, C)
     chosen = np.where(exact.any(axis=1), np.argmax(exact, axis=1), -1)
     loose = (chosen < 0).nonzero()[0]
@@ -168,7 +186,11 @@ def _pads(model: ContactModel, sensed: np.ndarray) -> np.ndarray:
 
 def possible_sides(model: ContactModel, observation: ObservationModel, outcome: Outcome,
                    rows: np.ndarray) -> np.ndarray:
-    """``(R, NR)`` the sides the readings of particles ``rows`` may be read as within the margins."""
+    """
+    Return the sides ``(R, NR)`` the readings of particles ``rows`` may be read as.
+
+    Within the margins.
+    """
     possible = outcome.sensed[rows].copy()
     for index, sensor in enumerate(model.scenario.gripper.sensors):
         loaded = outcome.sensed[rows][:, model.sensor_surface_ids[index]].any(axis=1).nonzero()[0]
