@@ -1,28 +1,31 @@
-"""How often the planner's contact model predicts the signature that pymunk execution senses.
+"""
+How often the planner's contact model predicts the signature that pymunk execution senses.
 
 For one start configuration and one action, two answers are compared:
 
 * the **model**: :class:`~rcerrt_ros.planning.simulation.ForwardSimulator` (the planner's compliant
   damper model) simulates the action; its predicted signature is the set of ``sensor.side`` keys of
-  :meth:`ContactModel.sensed_sides <rcerrt_ros.planning.contact.ContactModel.sensed_sides>` at the end;
+  :meth:`ContactModel.sensed_sides <rcerrt_ros.planning.contact.ContactModel.sensed_sides>` at the
+  end;
 * **execution**: the pymunk :class:`~rcerrt_ros.sim.gripper_world.GripperWorld` (``'damper'``
   tracking, 1 kHz) starts from the same configuration and runs the same primitive with the
   executor's own :class:`~rcerrt_ros.execution.executor.PrimitiveController` (same termination
-  rules, driven by the :class:`~rcerrt_ros.execution.events.ContactEventDetector`); its signature is
-  what the controller read.
+  rules, driven by the :class:`~rcerrt_ros.execution.events.ContactEventDetector`); its signature
+  is what the controller read.
 
 They agree when the key sets are equal. Every disagreement gets a *kind* (``missed``: the model
 predicts a contact execution did not sense; ``extra``: the reverse; ``wrong_side``: the same pads
 with different sides; ``mixed``) and a *cause*, found from ground truth:
 
 * ``stopped_differently``: the end poses differ and the two stopped for different reasons;
-* ``path_diverged``: the end poses differ (more than ``pose_tolerance``, 1 cm or 0.03 rad), same stop
-  reason;
+* ``path_diverged``: the end poses differ (more than ``pose_tolerance``, 1 cm or 0.03 rad), same
+  stop reason;
 * ``unloaded_contact``: the poses agree and the model's geometry at pymunk's end pose gives the
   model's answer, so the pad touches geometrically but was not sensed: it carried no force (a
   motion that leaves or slides along the contact) or less than the detector's threshold;
 * ``force_without_touch``: the poses agree and execution sensed a contact the model's geometry does
-  not see at that pose (gap above the model's 1 mm tolerance, or a pad face classified differently);
+  not see at that pose (gap above the model's 1 mm tolerance, or a pad face classified
+  differently);
 * ``near_contact``: the poses agree but the model's geometry at pymunk's end pose differs from the
   model's own end (within the tolerance of a touch).
 
@@ -35,17 +38,16 @@ executed primitives of :func:`~rcerrt_ros.execution.run.execute_in_simulation` w
 
 from __future__ import annotations
 
-import logging
-import math
 from collections import Counter
 from dataclasses import dataclass, field
+import logging
+import math
 from typing import Any
 
 import numpy as np
-
 from rcerrt_ros.execution.executor import ExecutorConfig
-from rcerrt_ros.execution.run import SimulatedGripper, sample_true_start
-from rcerrt_ros.planning.contact import ContactModel, classify_side
+from rcerrt_ros.execution.run import sample_true_start, SimulatedGripper
+from rcerrt_ros.planning.contact import classify_side, ContactModel
 from rcerrt_ros.planning.geometry import rotate_vectors, wrap_angle
 from rcerrt_ros.planning.plan import Plan
 from rcerrt_ros.planning.scenario import Scenario
@@ -61,7 +63,8 @@ ACTION_TYPES = (ActionType.GUARDED, ActionType.SLIDE, ActionType.CONNECT)
 
 @dataclass(frozen=True)
 class AgreementCase:
-    """One start and action to compare.
+    """
+    One start and action to compare.
 
     Attributes:
         source: Where it came from (``belief`` or ``plan``).
@@ -88,7 +91,8 @@ class AgreementCase:
 
 @dataclass(frozen=True)
 class AgreementSample:
-    """The comparison of one :class:`AgreementCase`.
+    """
+    The comparison of one :class:`AgreementCase`.
 
     Attributes:
         case: The start and action.
@@ -156,7 +160,7 @@ class AgreementSample:
 
     @property
     def cause(self) -> str:
-        """The likely cause of a disagreement (see the module docstring); ``agree`` otherwise."""
+        """Return the likely cause of a disagreement (see the module docstring), else ``agree``."""
         if self.agrees:
             return 'agree'
         if self.timed_out:
@@ -176,22 +180,26 @@ class AgreementSample:
         """One readable line."""
         position, angle = self.end_error
         motion = self.case.action.motion
-        return (f'{self.case.action.type.name.lower():8s} from ({self.case.start[0]:+.3f}, {self.case.start[1]:+.3f}, '
-                f'{self.case.start[2]:+.3f}) by ({motion[0]:+.3f}, {motion[1]:+.3f}, {motion[2]:+.3f}) '
-                f'start {sorted(self.case.start_keys)}: model {sorted(self.predicted)} '
-                f'({self.predicted_reason.name.lower()}), pymunk {sorted(self.observed)} '
-                f'({self.observed_reason.name.lower()}), end poses {position * 1000:.1f} mm / {angle:.3f} rad apart, '
-                f'geometry at pymunk end {sorted(self.geometric)}, pads touching {sorted(self.touching)} '
-                f'-> {self.kind}/{self.cause}')
+        return (f'{self.case.action.type.name.lower():8s} from ({self.case.start[0]:+.3f}, '
+                f'{self.case.start[1]:+.3f}, {self.case.start[2]:+.3f}) by ({motion[0]:+.3f}, '
+                f'{motion[1]:+.3f}, {motion[2]:+.3f}) start {sorted(self.case.start_keys)}: model '
+                f'{sorted(self.predicted)} ({self.predicted_reason.name.lower()}), pymunk '
+                f'{sorted(self.observed)} ({self.observed_reason.name.lower()}), end poses '
+                f'{position * 1000:.1f} mm / {angle:.3f} rad apart, geometry at pymunk end '
+                f'{sorted(self.geometric)}, pads touching {sorted(self.touching)} -> '
+                f'{self.kind}/{self.cause}')
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly form."""
-        return {'source': self.case.source, 'node': self.case.node, 'start': [float(v) for v in self.case.start],
+        return {'source': self.case.source, 'node': self.case.node,
+                'start': [float(v) for v in self.case.start],
                 'action': self.case.action.to_dict(), 'start_keys': sorted(self.case.start_keys),
                 'predicted': sorted(self.predicted), 'observed': sorted(self.observed),
-                'predicted_reason': self.predicted_reason.name, 'observed_reason': self.observed_reason.name,
+                'predicted_reason': self.predicted_reason.name,
+                'observed_reason': self.observed_reason.name,
                 'predicted_end': [float(v) for v in self.predicted_end],
-                'observed_end': [float(v) for v in self.observed_end], 'geometric': sorted(self.geometric),
+                'observed_end': [float(v) for v in self.observed_end],
+                'geometric': sorted(self.geometric),
                 'touching': sorted(self.touching), 'predicted_travel': self.predicted_travel,
                 'observed_travel': self.observed_travel, 'timed_out': self.timed_out,
                 'force_predicted': sorted(self.force_predicted),
@@ -200,7 +208,8 @@ class AgreementSample:
 
 @dataclass
 class AgreementReport:
-    """Agreement over many samples.
+    """
+    Agreement over many samples.
 
     Attributes:
         samples: Every comparison.
@@ -214,12 +223,12 @@ class AgreementReport:
 
     @property
     def total(self) -> int:
-        """Number of samples."""
+        """Return the number of samples."""
         return len(self.samples)
 
     @property
     def agreeing(self) -> int:
-        """Number of samples whose signatures agree."""
+        """Return the number of samples whose signatures agree."""
         return sum(s.agrees for s in self.samples)
 
     @property
@@ -229,16 +238,20 @@ class AgreementReport:
 
     @property
     def force_fraction(self) -> float:
-        """Fraction that would agree with force-based sensing in the model (nan without samples)."""
+        """
+        Fraction that would agree with force-based sensing in the model.
+
+        Nan without samples.
+        """
         return sum(s.force_agrees for s in self.samples) / self.total if self.samples else math.nan
 
     @property
     def disagreements(self) -> list[AgreementSample]:
-        """The samples that disagree."""
+        """Return the samples that disagree."""
         return [s for s in self.samples if not s.agrees]
 
     def by_action(self) -> dict[str, tuple[int, int]]:
-        """``{action type: (agreeing, total)}``."""
+        """Return ``{action type: (agreeing, total)}``."""
         result: dict[str, list[int]] = {}
         for sample in self.samples:
             entry = result.setdefault(sample.case.action.type.name.lower(), [0, 0])
@@ -252,44 +265,58 @@ class AgreementReport:
 
     def merged(self, other: 'AgreementReport') -> 'AgreementReport':
         """Both reports' samples together."""
-        return AgreementReport(self.samples + other.samples, self.config or other.config, self.skipped + other.skipped)
+        return AgreementReport(self.samples + other.samples, self.config or other.config,
+                               self.skipped + other.skipped)
 
     def summary(self, details: int = 10) -> str:
-        """Readable figures: the fraction, per action type, per cause, and the first disagreements."""
+        """
+        Readable figures.
+
+        The fraction, per action type, per cause, and the first disagreements.
+        """
         if not self.samples:
             return 'model agreement: no samples'
         lines = [f'model agreement: {self.agreeing}/{self.total} = {100.0 * self.fraction:.1f} %'
-                 + (f' ({self.skipped} cases skipped: their approach disagreed)' if self.skipped else '')]
+                 + (f' ({self.skipped} cases skipped: their approach disagreed)' if self.skipped
+                    else '')]
         for name, (good, count) in sorted(self.by_action().items()):
             lines.append(f'  {name:8s} {good}/{count} = {100.0 * good / count:.1f} %')
-        lines.append(f'  with force-based sensing of the model\'s end state: {100.0 * self.force_fraction:.1f} %')
+        lines.append(
+            "  with force-based sensing of the model's end state: "
+            f'{100.0 * self.force_fraction:.1f} %')
         causes = self.by_cause()
         if causes:
-            lines.append('  disagreements by kind/cause: ' + ', '.join(f'{k} {v}' for k, v in causes.items()))
+            lines.append('  disagreements by kind/cause: '
+                         + ', '.join(f'{k} {v}' for k, v in causes.items()))
         for sample in self.disagreements[:details]:
             lines.append('    ' + sample.describe())
         return '\n'.join(lines)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly form."""
-        return {'total': self.total, 'agreeing': self.agreeing, 'fraction': self.fraction, 'skipped': self.skipped,
+        return {'total': self.total, 'agreeing': self.agreeing, 'fraction': self.fraction,
+                'skipped': self.skipped,
                 'force_fraction': self.force_fraction,
-                'by_action': {k: list(v) for k, v in self.by_action().items()}, 'by_cause': self.by_cause(),
+                'by_action': {k: list(v) for k, v in self.by_action().items()},
+                'by_cause': self.by_cause(),
                 'samples': [s.to_dict() for s in self.samples]}
 
 
 class AgreementChecker:
-    """Compares model and pymunk on :class:`AgreementCase` objects.
+    """
+    Compares model and pymunk on :class:`AgreementCase` objects.
 
     Args:
         scenario: The scenario (geometry for both).
         config: Executor parameters of the pymunk side (default: from the scenario).
         control_rate: Controller update rate [Hz].
         sim_options: Keyword arguments of :class:`~rcerrt_ros.execution.run.SimulatedGripper`
-            (``tracking``, ``friction``, ``sensor_noise``, ``detector_options``, ``world_options``).
+            (``tracking``, ``friction``, ``sensor_noise``, ``detector_options``,
+            ``world_options``).
     """
 
-    def __init__(self, scenario: Scenario, config: ExecutorConfig | None = None, control_rate: float = 200.0,
+    def __init__(self, scenario: Scenario, config: ExecutorConfig | None = None,
+                 control_rate: float = 200.0,
                  sim_options: dict[str, Any] | None = None) -> None:
         self.scenario = scenario
         self.config = config if config is not None else ExecutorConfig.from_scenario(scenario)
@@ -299,7 +326,7 @@ class AgreementChecker:
         self.gripper = SimulatedGripper(scenario, **(sim_options or {}))
 
     def keys(self, sensed_row: np.ndarray) -> frozenset[str]:
-        """The ``sensor.side`` keys of one row of ``Outcome.sensed``."""
+        """Return the ``sensor.side`` keys of one row of ``Outcome.sensed``."""
         return frozenset(self.model.robot_surfaces[i] for i in np.nonzero(sensed_row)[0])
 
     def mask(self, keys: frozenset[str]) -> np.ndarray:
@@ -307,12 +334,13 @@ class AgreementChecker:
         return np.array([surface in keys for surface in self.model.robot_surfaces])
 
     def signature_at(self, config: np.ndarray) -> frozenset[str]:
-        """The model's signature keys at one configuration."""
+        """Return the model's signature keys at one configuration."""
         summary = self.model.summarize(np.asarray(config, dtype=float)[None, :])
         return self.keys(self.model.sensed_sides(summary.bits, summary.normals)[0])
 
     def compare(self, case: AgreementCase) -> AgreementSample | None:
-        """Run the model and pymunk on one case.
+        """
+        Run the model and pymunk on one case.
 
         Returns:
             The sample, or None when the case has an approach whose signatures already disagree
@@ -323,17 +351,21 @@ class AgreementChecker:
         if case.approach is not None:
             approach = self.simulator.simulate(start, case.approach)
             start = approach.configs
-            run = self.gripper.execute_primitive(case.approach, frozenset(), self.config, self.control_rate)
+            run = self.gripper.execute_primitive(case.approach, frozenset(), self.config,
+                                                 self.control_rate)
             expected = self.keys(approach.sensed[0])
             if run.result is None or run.result.keys != expected or expected != case.start_keys:
                 return None
         if case.seat is not None:
-            self.gripper.execute_primitive(Action(ActionType.GUARDED, case.seat), frozenset(), self.config,
+            self.gripper.execute_primitive(Action(ActionType.GUARDED, case.seat), frozenset(),
+                                           self.config,
                                            self.control_rate)
         # The model starts from the signature the executor believes, as the planner simulates an
         # action from its node's signature.
-        outcome = self.simulator.simulate(start, case.action, start_sensed=self.mask(case.start_keys))
-        run = self.gripper.execute_primitive(case.action, case.start_keys, self.config, self.control_rate)
+        outcome = self.simulator.simulate(start, case.action,
+                                          start_sensed=self.mask(case.start_keys))
+        run = self.gripper.execute_primitive(case.action, case.start_keys, self.config,
+                                             self.control_rate)
         result = run.result
         motion = np.asarray(case.action.motion, dtype=float)
         twist = motion * (self.config.speed / max(self.config.length(motion), 1e-12))
@@ -347,7 +379,8 @@ class AgreementChecker:
             predicted_end=outcome.configs[0].copy(), observed_end=run.stop_pose.copy(),
             geometric=self.signature_at(run.stop_pose), touching=run.touching,
             predicted_travel=float(outcome.travel[0]),
-            observed_travel=result.travel if result is not None else math.nan, timed_out=run.timed_out,
+            observed_travel=result.travel if result is not None else math.nan,
+            timed_out=run.timed_out,
             force_predicted=forced)
 
     def run(self, cases: list[AgreementCase]) -> AgreementReport:
@@ -364,11 +397,12 @@ class AgreementChecker:
         return report
 
 
-# ---------------------------------------------------------------------------------------------- force-based sensing
+# ----------------------------------------------------------------------------- force-based sensing
 
 def quasi_static_forces(model: ContactModel, config: np.ndarray, twist: np.ndarray, damping: float,
                         rotation_radius: float, iterations: int = 100) -> dict[str, np.ndarray]:
-    """Contact forces on each sensor pad while the damper presses with ``twist`` at ``config``.
+    """
+    Contact forces on each sensor pad while the damper presses with ``twist`` at ``config``.
 
     The damper's generalised force ``b W (v_cmd - v)`` (``W = diag(1, 1, rho^2)``) balances the
     contact forces ``sum_i J_i^T f_i``, so ``v = v_cmd + W^-1 J^T f / b``: the velocity is the
@@ -401,7 +435,8 @@ def quasi_static_forces(model: ContactModel, config: np.ndarray, twist: np.ndarr
                      int(model.robot_vertex_shape[vertex]), normal))
     for vertex, edge in zip(*np.nonzero(touch_b)):
         edge_normal = model.robot_edge_normal[edge]
-        normal = -np.array([c * edge_normal[0] - s * edge_normal[1], s * edge_normal[0] + c * edge_normal[1]])
+        normal = -np.array([c * edge_normal[0] - s * edge_normal[1],
+                            s * edge_normal[0] + c * edge_normal[1]])
         lever = model.world_vertices[vertex] - configs[0, :2]
         rows.append((np.array([normal[0], normal[1], lever[0] * normal[1] - lever[1] * normal[0]]),
                      int(model.robot_edge_shape[edge]), normal))
@@ -432,7 +467,8 @@ def quasi_static_forces(model: ContactModel, config: np.ndarray, twist: np.ndarr
 
 def force_signature(model: ContactModel, config: np.ndarray, twist: np.ndarray, damping: float,
                     rotation_radius: float, threshold: float) -> frozenset[str]:
-    """Keys of the pads whose quasi-static force reaches ``threshold``, sided by the force direction.
+    """
+    Keys of the pads whose quasi-static force reaches ``threshold``, sided by the force direction.
 
     A pad that touches without load (the motion leaves or slides along it) is not sensed, as by the
     detector. The side is that of the net force's direction: the rule of a force-only sensor, kept
@@ -453,9 +489,10 @@ def force_signature(model: ContactModel, config: np.ndarray, twist: np.ndarray, 
     return frozenset(keys)
 
 
-# ---------------------------------------------------------------------------------------------- sampling
+# ---------------------------------------------------------------------------------------- sampling
 
-def _direction(start: np.ndarray, target: np.ndarray, metric: np.ndarray) -> tuple[np.ndarray, float]:
+def _direction(start: np.ndarray, target: np.ndarray,
+               metric: np.ndarray) -> tuple[np.ndarray, float]:
     delta = np.asarray(target, dtype=float) - start
     delta[2] = float(wrap_angle(delta[2]))
     return delta, float(np.linalg.norm(delta * metric))
@@ -483,7 +520,8 @@ def _world_normal(model: ContactModel, config: np.ndarray) -> np.ndarray:
 
 
 class ActionSampler:
-    """Random actions shaped like the planner's generator (CERRT's guarded, slide and connect).
+    """
+    Random actions shaped like the planner's generator (CERRT's guarded, slide and connect).
 
     Args:
         scenario: Planner settings (lengths, rotation cap, rotation radius) and world bounds.
@@ -497,7 +535,11 @@ class ActionSampler:
         self.metric = np.array([1.0, 1.0, self.settings.rotation_radius])
 
     def target(self) -> np.ndarray:
-        """A uniform configuration in the world bounds (the goal region with the goal bias)."""
+        """
+        Return a uniform configuration in the world bounds.
+
+        The goal region with the goal bias.
+        """
         goal = self.scenario.goal
         if self.rng.random() < self.settings.goal_bias:
             return self.rng.uniform(goal.lower, goal.upper)
@@ -508,8 +550,9 @@ class ActionSampler:
     def guarded(self, start: np.ndarray) -> Action:
         """Towards a random target, scaled to the guarded length, rotation capped."""
         delta, length = _direction(start, self.target(), self.metric)
-        return Action(ActionType.GUARDED, _cap_rotation(delta / max(length, 1e-9) * self.settings.guarded_length,
-                                                        self.settings.max_action_rotation))
+        return Action(ActionType.GUARDED,
+                      _cap_rotation(delta / max(length, 1e-9) * self.settings.guarded_length,
+                                    self.settings.max_action_rotation))
 
     def connect(self, start: np.ndarray) -> Action:
         """Towards a random target, at most the connect length."""
@@ -525,14 +568,16 @@ class ActionSampler:
         press = float(self.rng.uniform(0.2, 1.5))
         direction = direction + np.array([-normal[0], -normal[1], 0.0]) * press
         norm = float(np.linalg.norm(direction * self.metric))
-        return Action(ActionType.SLIDE, _cap_rotation(direction / max(norm, 1e-9) * self.settings.slide_length,
-                                                      self.settings.max_action_rotation))
+        return Action(ActionType.SLIDE,
+                      _cap_rotation(direction / max(norm, 1e-9) * self.settings.slide_length,
+                                    self.settings.max_action_rotation))
 
 
 def sample_actions(scenario: Scenario, samples: int, seed: int,
                    weights: tuple[float, float, float] = (0.4, 0.4, 0.2),
                    max_attempts: int = 50) -> list[AgreementCase]:
-    """Cases from true starts drawn from the start belief, with generator-like actions.
+    """
+    Cases from true starts drawn from the start belief, with generator-like actions.
 
     Guarded and connect actions start at the drawn start. A slide starts where a guarded move
     from the drawn start first touches in the model (a sensed contact without silent contacts),
@@ -574,20 +619,23 @@ def _contact_slide_case(model: ContactModel, simulator: ForwardSimulator, sample
         approach = sampler.guarded(start)
         outcome = simulator.simulate(start[None, :], approach)
         sensed = outcome.sensed[0]
-        if outcome.reason[0] != StopReason.SENSED_CONTACT or bool(model.has_silent_contact(outcome.bits)[0]):
+        if (outcome.reason[0] != StopReason.SENSED_CONTACT
+                or bool(model.has_silent_contact(outcome.bits)[0])):
             continue
         if outcome.penetration[0] > model.tolerance:
             continue
         contact = outcome.configs[0].copy()
         keys = frozenset(model.robot_surfaces[i] for i in np.nonzero(sensed)[0])
-        return AgreementCase('belief', start, sampler.slide(contact, _world_normal(model, contact)), keys,
+        return AgreementCase('belief', start,
+                             sampler.slide(contact, _world_normal(model, contact)), keys,
                              approach=approach)
     return None
 
 
 def plan_samples(plan: Plan, scenario: Scenario, particles_per_action: int | None = None,
                  seed: int = 0) -> list[AgreementCase]:
-    """Every action of a plan, from (a subset of) the particles of the node it leaves.
+    """
+    Every action of a plan, from (a subset of) the particles of the node it leaves.
 
     Args:
         plan: The plan.
@@ -612,7 +660,8 @@ def plan_samples(plan: Plan, scenario: Scenario, particles_per_action: int | Non
             normal = _world_normal(model, particle)
             seat = (np.array([-normal[0], -normal[1], 0.0]) * SEAT_LENGTH
                     if node.expected_signature.keys and np.any(normal) else None)
-            cases.append(AgreementCase('plan', particle.copy(), action, node.expected_signature.keys, node.id,
+            cases.append(AgreementCase('plan', particle.copy(), action,
+                                       node.expected_signature.keys, node.id,
                                        seat=seat))
     return cases
 
@@ -621,7 +670,8 @@ def measure_agreement(scenario: Scenario, samples: int, seed: int, *, plan: Plan
                       config: ExecutorConfig | None = None, control_rate: float = 200.0,
                       sim_options: dict[str, Any] | None = None,
                       weights: tuple[float, float, float] = (0.4, 0.4, 0.2)) -> AgreementReport:
-    """Model-versus-pymunk signature agreement on sampled starts and actions.
+    """
+    Model-versus-pymunk signature agreement on sampled starts and actions.
 
     Args:
         scenario: The scenario.

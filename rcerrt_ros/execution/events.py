@@ -1,4 +1,5 @@
-"""From fingertip force readings to contact events (pure Python and numpy, no ROS).
+"""
+From fingertip force readings to contact events (pure Python and numpy, no ROS).
 
 Per sensor, :class:`ContactEventDetector` runs a two-threshold (hysteresis) detector with
 debouncing on the force magnitude ``|f|`` in the sensor frame:
@@ -8,15 +9,16 @@ debouncing on the force magnitude ``|f|`` in the sensor frame:
 * while in contact, a side change when ``debounce`` consecutive samples above ``off_threshold``
   all read another side, the same one.
 
-The side is read from the whole wrench with :meth:`rcerrt_ros.planning.observation.ObservationModel.sides`,
-the rule the planner applies to the wrenches it predicts: the face on which the force's line of
-action enters the pad holds the contact (friction turns the force, not that line); within the
-corner band of a pad corner the force direction decides between the corner's two faces. The sensor
-frame has its origin at the pad centroid and the gripper frame's axes. The normal of an event is the
-normalised component-wise median force over the debounced window, and so is the normal
+The side is read from the whole wrench with
+:meth:`rcerrt_ros.planning.observation.ObservationModel.sides`, the rule the planner applies to the
+wrenches it predicts: the face on which the force's line of action enters the pad holds the contact
+(friction turns the force, not that line); within the corner band of a pad corner the force
+direction decides between the corner's two faces. The sensor frame has its origin at the pad
+centroid and the gripper frame's axes. The normal of an event is the normalised component-wise
+median force over the debounced window, and so is the normal
 :meth:`current` reports (over the last ``debounce`` samples in contact); the side of a window is
-read from its median wrench. Unlike the mean, the median of three samples is not moved by one spike,
-so a single-sample spike tilts neither a normal nor the side it is read as
+read from its median wrench. Unlike the mean, the median of three samples is not moved by one
+spike, so a single-sample spike tilts neither a normal nor the side it is read as
 (``benchmarks/bench_event_mapping.py`` measures it).
 
 A pad has one force sensor, so it reports one side at a time: two simultaneous contacts on one pad
@@ -34,14 +36,13 @@ ignores single-sample spikes such as the impact impulse of a touch that immediat
 
 from __future__ import annotations
 
-import logging
-import math
 from collections import deque
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+import logging
+import math
 
 import numpy as np
-
 from rcerrt_ros.exceptions import ExecutionError, ProblemError
 from rcerrt_ros.planning.observation import ObservationModel
 from rcerrt_ros.planning.scenario import Sensor
@@ -56,7 +57,8 @@ DEFAULT_DEBOUNCE = 3
 
 @dataclass(frozen=True, eq=False)
 class ContactEvent:
-    """A change of the sensed contact of one fingertip sensor.
+    """
+    A change of the sensed contact of one fingertip sensor.
 
     Compared by identity (it holds an array); compare fields (``np.allclose`` for the normal).
 
@@ -80,7 +82,8 @@ class ContactEvent:
 
 @dataclass(frozen=True, eq=False)
 class SensedContacts:
-    """The sensed contact state of all sensors at one moment.
+    """
+    The sensed contact state of all sensors at one moment.
 
     Attributes:
         contacts: The (sensor, side) pairs in contact.
@@ -98,17 +101,19 @@ class SensedContacts:
 
     @property
     def sides(self) -> frozenset[str]:
-        """The ``sensor.side`` names in contact (the planner's surface naming)."""
+        """Return the ``sensor.side`` names in contact (the planner's surface naming)."""
         return frozenset(f'{sensor}.{side}' for sensor, side in self.contacts)
 
 
 @dataclass
 class _SensorState:
-    """Detector state of one sensor.
+    """
+    Detector state of one sensor.
 
     Attributes:
         window: Samples counting towards making contact or towards a side change.
-        recent: The last in-contact samples (for the normals of :meth:`ContactEventDetector.current`).
+        recent: The last in-contact samples (for the normals of
+            :meth:`ContactEventDetector.current`).
         low: Samples counting towards losing contact.
         pending_side: The side the samples in ``window`` point to during a side change.
     """
@@ -125,7 +130,8 @@ class _SensorState:
 
 
 class ContactEventDetector:
-    """Turns streams of fingertip force readings into contact events.
+    """
+    Turns streams of fingertip force readings into contact events.
 
     Args:
         sensors: The scenario's sensors (``scenario.gripper.sensors``).
@@ -180,15 +186,15 @@ class ContactEventDetector:
         self._stamp = math.nan
 
     def classify(self, sensor: str, force_xy: Sequence[float], torque: float) -> str:
-        """The side a wrench (sensor frame, torque about the sensor origin) is read as, by the
-        planner's rule."""
+        """Read a wrench (sensor frame, torque about its origin) as a side, the planner's way."""
         state = self._state(sensor)
-        return state.side_names[self.observation.side_of(state.sensor, float(force_xy[0]), float(force_xy[1]),
-                                                         float(torque))]
+        return state.side_names[self.observation.side_of(
+            state.sensor, float(force_xy[0]), float(force_xy[1]), float(torque))]
 
     def update(self, sensor: str, force_xy: Sequence[float], torque: float,
                stamp: float) -> list[ContactEvent]:
-        """Feed one reading of one sensor.
+        """
+        Feed one reading of one sensor.
 
         Args:
             sensor: Sensor name.
@@ -208,9 +214,11 @@ class ContactEventDetector:
             fx, fy = (float(value) for value in force_xy)
             tz = float(torque)
         except (TypeError, ValueError):
-            raise ExecutionError(f'{sensor}: invalid wrench reading force={force_xy!r} torque={torque!r}') from None
+            raise ExecutionError(
+                f'{sensor}: invalid wrench reading force={force_xy!r} torque={torque!r}') from None
         if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(tz)):
-            raise ExecutionError(f'{sensor}: invalid wrench reading force={force_xy!r} torque={torque!r}')
+            raise ExecutionError(
+                f'{sensor}: invalid wrench reading force={force_xy!r} torque={torque!r}')
         stamp = float(stamp)
         self._stamp = stamp
         magnitude = math.hypot(fx, fy)
@@ -276,38 +284,49 @@ class ContactEventDetector:
         state.normal = normal
         return [self._event(state, float(np.linalg.norm(median[:2])), True, stamp)]
 
-    def _event(self, state: _SensorState, force: float, in_contact: bool, stamp: float) -> ContactEvent:
+    def _event(self, state: _SensorState, force: float, in_contact: bool,
+               stamp: float) -> ContactEvent:
         event = ContactEvent(sensor=state.sensor.name, side=state.side, normal=state.normal.copy(),
                              force=force, in_contact=in_contact, stamp=stamp)
         _LOG.debug('contact event %s.%s %s normal=%s |f|=%.3f at %.4f', event.sensor, event.side,
-                   'made' if in_contact else 'lost', np.round(event.normal, 3).tolist(), force, stamp)
+                   'made' if in_contact else 'lost', np.round(event.normal, 3).tolist(), force,
+                   stamp)
         return event
 
     def current(self) -> SensedContacts:
-        """The contacts sensed now, with each contact's median normal over its last samples."""
-        contacts = frozenset((name, state.side) for name, state in self._states.items() if state.in_contact)
+        """Return the contacts sensed now, each with its median normal over its last samples."""
+        contacts = frozenset((name, state.side) for name,
+                             state in self._states.items() if state.in_contact)
         normals = {name: _unit(_median(state.recent)[:2]) if state.recent else state.normal.copy()
                    for name, state in self._states.items() if state.in_contact}
-        alternatives = {name: self._alternatives(state) for name, state in self._states.items() if state.in_contact}
-        return SensedContacts(contacts=contacts, normals=normals, stamp=self._stamp, alternatives=alternatives)
+        alternatives = {name: self._alternatives(state) for name,
+                        state in self._states.items() if state.in_contact}
+        return SensedContacts(contacts=contacts, normals=normals, stamp=self._stamp,
+                              alternatives=alternatives)
 
     def _alternatives(self, state: _SensorState) -> frozenset[str]:
-        """The sides the median of a contact's last samples may be read as within the margins."""
+        """Return the sides a contact's median sample may be read as within the margins."""
         if not state.recent:
             return frozenset({state.side})
         median = _median(state.recent)
-        possible = self.observation.candidates_of(state.sensor, float(median[0]), float(median[1]), float(median[2]))
+        possible = self.observation.candidates_of(state.sensor, float(median[0]), float(median[1]),
+                                                  float(median[2]))
         return frozenset({state.side} | {state.side_names[index] for index in possible})
 
     def _state(self, sensor: str) -> _SensorState:
         try:
             return self._states[sensor]
         except KeyError:
-            raise ExecutionError(f'unknown sensor {sensor!r} (sensors: {", ".join(self._states)})') from None
+            raise ExecutionError(
+                f'unknown sensor {sensor!r} (sensors: {", ".join(self._states)})') from None
 
 
 def _median(samples: Iterable[np.ndarray]) -> np.ndarray:
-    """Component-wise median wrench of a window of samples: one spike in the window does not move it."""
+    """
+    Component-wise median wrench of a window of samples.
+
+    One spike in the window does not move it.
+    """
     return np.median(np.asarray(list(samples), dtype=float), axis=0)
 
 

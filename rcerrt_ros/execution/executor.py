@@ -1,8 +1,9 @@
-"""The ROS-free plan executor: a state machine that runs a branching plan from sensed contacts.
+"""
+The ROS-free plan executor: a state machine that runs a branching plan from sensed contacts.
 
 :class:`PlanExecutor` is driven by a timer loop: the caller (the in-process simulation of
-:mod:`rcerrt_ros.execution.run`, or the ROS executor node) calls :meth:`PlanExecutor.update` with the
-current time and the sensed contacts of :meth:`ContactEventDetector.current
+:mod:`rcerrt_ros.execution.run`, or the ROS executor node) calls :meth:`PlanExecutor.update` with
+the current time and the sensed contacts of :meth:`ContactEventDetector.current
 <rcerrt_ros.execution.events.ContactEventDetector.current>`, and sends the returned :class:`Twist`
 (world frame) to the gripper. The executor never reads ground truth: it only knows the twists it
 commanded (dead-reckoned commanded displacement) and the sensed contacts.
@@ -34,43 +35,44 @@ When the motion ends the executor commands zero twist and waits :attr:`ExecutorC
 (longer than the detector's debounce) before it reads the *signature*. The signature is the set of
 sensed contacts **when the motion stopped**, plus contacts whose debounce completed during the
 settle. Contacts that are lost during the settle are not removed: once the command is zero nothing
-presses the pads any more (a velocity-tracking gripper holds no preload; in the pymunk simulator the
-force drops to zero within a step), so a loss there is the pad unloading, not a contact event. For
-the same reason the contact set a primitive starts from is the signature the executor *believes*
-(the expected signature of the current plan node, which matched the previous reading), not the
-detector's unloaded state; and a slide ignores contact losses during its first
-:attr:`ExecutorConfig.engage_time` seconds while its press reloads the contact. A start contact that
-has not been sensed again by then (the reload reached the detector late, as over a middleware) is
-waited for up to :attr:`ExecutorConfig.engage_limit`: its loss counts once it has been sensed again.
+presses the pads any more (a velocity-tracking gripper holds no preload; in the pymunk simulator
+the force drops to zero within a step), so a loss there is the pad unloading, not a contact event.
+For the same reason the contact set a primitive starts from is the signature the executor
+*believes* (the expected signature of the current plan node, which matched the previous reading),
+not the detector's unloaded state; and a slide ignores contact losses during its first
+:attr:`ExecutorConfig.engage_time` seconds while its press reloads the contact. A start contact
+that has not been sensed again by then (the reload reached the detector late, as over a middleware)
+is waited for up to :attr:`ExecutorConfig.engage_limit`: its loss counts once it has been sensed
+again.
 
 At a branch point the child whose expected signature has the sensed keys is chosen; with
-proprioception (``plan.proprioception``), the nearest travel bin among them, where the travel is the
-dead-reckoned commanded motion until the event. The planner's travel is the distance actually moved
-(translation plus ``rho`` times rotation); the executor cannot measure that without ground truth, but
-a guarded move only moves while commanded, so the commanded-until-event distance differs from it by
-the compliant deviation in contact (the part of the command a silent contact blocks) and by the
-detection latency and the hold (debounce, one update period and the hold: about 4 mm at 0.1 m/s,
-well under a travel bin). Remaining ties are broken by the nearest normals. At a node that is not a
-branch point the sensed keys must equal the expected ones (:attr:`ExecutorConfig.accept_unloaded`
-relaxes both checks for pads that sense nothing). When nothing matches, the executor commands zero
-twist and fails with
-:attr:`ExecutionErrorCode.NO_MATCHING_BRANCH` and a message naming the sensed event and the expected
-ones. ``join`` links are followed; reaching a goal node succeeds.
+proprioception (``plan.proprioception``), the nearest travel bin among them, where the travel is
+the dead-reckoned commanded motion until the event. The planner's travel is the distance actually
+moved (translation plus ``rho`` times rotation); the executor cannot measure that without ground
+truth, but a guarded move only moves while commanded, so the commanded-until-event distance differs
+from it by the compliant deviation in contact (the part of the command a silent contact blocks) and
+by the detection latency and the hold (debounce, one update period and the hold: about 4 mm at 0.1
+m/s, well under a travel bin). Remaining ties are broken by the nearest normals. At a node that is
+not a branch point the sensed keys must equal the expected ones
+(:attr:`ExecutorConfig.accept_unloaded` relaxes both checks for pads that sense nothing). When
+nothing matches, the executor commands zero twist and fails with
+:attr:`ExecutionErrorCode.NO_MATCHING_BRANCH` and a message naming the sensed event and the
+expected ones. ``join`` links are followed; reaching a goal node succeeds.
 
 Every step is logged with :mod:`logging` and recorded in :attr:`PlanExecutor.events`
-(:class:`ExecutorEvent`), a structured log a demo can print with :meth:`PlanExecutor.describe_events`.
+(:class:`ExecutorEvent`), a structured log a demo can print with
+:meth:`PlanExecutor.describe_events`.
 """
 
 from __future__ import annotations
 
-import logging
-import math
 from dataclasses import dataclass, field, replace
 from enum import Enum, IntEnum
+import logging
+import math
 from typing import Any
 
 import numpy as np
-
 from rcerrt_ros.exceptions import PlanFormatError, ProblemError
 from rcerrt_ros.execution.events import SensedContacts
 from rcerrt_ros.planning.plan import Plan, PlanNode, Signature
@@ -114,7 +116,8 @@ class ExecutionState(str, Enum):
 
 @dataclass(frozen=True)
 class Twist:
-    """A commanded twist of the gripper frame, world frame.
+    """
+    A commanded twist of the gripper frame, world frame.
 
     Attributes:
         vx: Velocity of the palm centre along world x [m/s].
@@ -147,7 +150,8 @@ ZERO_TWIST = Twist()
 
 @dataclass(frozen=True)
 class ExecutorConfig:
-    """Parameters of :class:`PlanExecutor` and :class:`PrimitiveController`.
+    """
+    Parameters of :class:`PlanExecutor` and :class:`PrimitiveController`.
 
     Attributes:
         speed: Commanded speed in the C-space metric [m/s]. With the pymunk ``'damper'`` tracking
@@ -182,9 +186,10 @@ class ExecutorConfig:
         normal_tolerance: Informational: a chosen branch whose expected normals deviate more
             than this [rad] from the sensed ones is logged as a warning.
         accept_unloaded: Also accept a non-empty signature that lacks expected contacts of pads
-            which sense nothing at all (exact matches are preferred). The planner's model counts a pad that
-            touches as sensed even when the command does not press it, while the force sensor reads
-            nothing then (see :mod:`rcerrt_ros.execution.agreement`); off by default (strict).
+            which sense nothing at all (exact matches are preferred). The planner's model counts a
+            pad that touches as sensed even when the command does not press it, while the force
+            sensor reads nothing then (see :mod:`rcerrt_ros.execution.agreement`); off by default
+            (strict).
     """
 
     speed: float = 0.1
@@ -204,17 +209,21 @@ class ExecutorConfig:
                      'normal_tolerance'):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
-                raise ProblemError(f'executor.{name}', f'must be a finite number > 0, got {value!r}')
+                raise ProblemError(f'executor.{name}',
+                                   f'must be a finite number > 0, got {value!r}')
         for name in ('engage_time', 'engage_limit', 'hold_time', 'timeout_margin'):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
-                raise ProblemError(f'executor.{name}', f'must be a finite number >= 0, got {value!r}')
+                raise ProblemError(f'executor.{name}',
+                                   f'must be a finite number >= 0, got {value!r}')
         if self.timeout_factor < 1.0:
-            raise ProblemError('executor.timeout_factor', f'must be >= 1, got {self.timeout_factor!r}')
+            raise ProblemError('executor.timeout_factor',
+                               f'must be >= 1, got {self.timeout_factor!r}')
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, **overrides: Any) -> 'ExecutorConfig':
-        """The defaults with the scenario's rotation radius, then ``overrides``.
+        """
+        Return the defaults with the scenario's rotation radius, then ``overrides``.
 
         Raises:
             ProblemError: for an out-of-range value.
@@ -231,18 +240,20 @@ class ExecutorConfig:
         return float(np.linalg.norm(np.asarray(motion, dtype=float) * self.metric))
 
 
-# ---------------------------------------------------------------------------------------------- primitives
+# -------------------------------------------------------------------------------------- primitives
 
 @dataclass(frozen=True)
 class PrimitiveResult:
-    """What one primitive ended with.
+    """
+    What one primitive ended with.
 
     Attributes:
         keys: The signature's ``sensor.side`` keys (see the module docstring for how it is read).
         normals: Unit normal per sensor in contact, gripper frame.
         travel: Dead-reckoned commanded motion until the motion stopped [m, C-space metric].
         displacement: Dead-reckoned commanded displacement ``(dx, dy, dtheta)``.
-        reason: Why the motion stopped (``LENGTH_REACHED``, ``SENSED_CONTACT``, ``CONTACT_CHANGED``).
+        reason: Why the motion stopped (``LENGTH_REACHED``, ``SENSED_CONTACT``,
+            ``CONTACT_CHANGED``).
         started: Time the primitive started [s].
         stopped: Time the motion stopped [s].
         finished: Time the signature was read [s].
@@ -261,8 +272,11 @@ class PrimitiveResult:
     alternatives: dict[str, frozenset[str]] = field(default_factory=dict)
 
     def matches_within_margin(self, expected: frozenset[str]) -> bool:
-        """Whether the reading is ``expected`` within the observation margins: the same sensors in
-        contact, each on a side its reading may be read as."""
+        """
+        Whether the reading is ``expected`` within the observation margins.
+
+        The same sensors in contact, each on a side its reading may be read as.
+        """
         sensed = {key.split('.', 1)[0] for key in self.keys}
         if {key.split('.', 1)[0] for key in expected} != sensed or len(expected) != len(sensed):
             return False
@@ -282,7 +296,8 @@ class PrimitivePhase(str, Enum):
 
 
 class PrimitiveController:
-    """Runs one motion primitive with the executor's termination rules.
+    """
+    Runs one motion primitive with the executor's termination rules.
 
     Args:
         action: The primitive.
@@ -292,7 +307,8 @@ class PrimitiveController:
         now: Start time [s].
     """
 
-    def __init__(self, action: Action, start_keys: frozenset[str], config: ExecutorConfig, now: float) -> None:
+    def __init__(self, action: Action, start_keys: frozenset[str], config: ExecutorConfig,
+                 now: float) -> None:
         self.action = action
         self.start_keys = frozenset(start_keys)
         self.config = config
@@ -323,7 +339,8 @@ class PrimitiveController:
         return self.phase is PrimitivePhase.DONE
 
     def update(self, now: float, sensed: SensedContacts) -> Twist:
-        """Advance the primitive.
+        """
+        Advance the primitive.
 
         Args:
             now: Current time [s] (non-decreasing).
@@ -337,7 +354,8 @@ class PrimitiveController:
         self._last_time = now
         if self.phase is PrimitivePhase.MOVING:
             self.travel += self._speed_now * dt
-            self.displacement = self.displacement + self._twist * (self._speed_now / self.config.speed) * dt
+            self.displacement = self.displacement + self._twist * (self._speed_now
+                                                                   / self.config.speed) * dt
             if dt > 0.0:
                 self._last_dt = dt
             reason = self._stop_reason(now, sensed)
@@ -354,15 +372,21 @@ class PrimitiveController:
             self._absorb_settling(sensed)
             if now - self.stopped >= self.config.settle_time - 1e-9:
                 self.phase = PrimitivePhase.DONE
-                self.result = PrimitiveResult(self._latched_keys, dict(self._latched_normals), self.travel,
-                                              self.displacement.copy(), self.reason, self.started, self.stopped,
+                self.result = PrimitiveResult(self._latched_keys, dict(self._latched_normals),
+                                              self.travel,
+                                              self.displacement.copy(), self.reason, self.started,
+                                              self.stopped,
                                               now, dict(self._latched_alternatives))
         self._speed_now = 0.0
         return ZERO_TWIST
 
     def _stop_reason(self, now: float, sensed: SensedContacts) -> StopReason | None:
-        """Why the motion stops now, or None; a terminating event first starts the hold, and the motion
-        stops at its end only if the event still holds then (else the motion goes on)."""
+        """
+        Why the motion stops now, or None.
+
+        A terminating event first starts the hold, and the motion stops at its end only if the
+        event still holds then (else the motion goes on).
+        """
         length_out = self.travel >= self.length - 1e-9
         if self._hold_until is None:
             if length_out:
@@ -383,7 +407,7 @@ class PrimitiveController:
         return self.reason
 
     def _event(self, now: float, sensed: SensedContacts) -> StopReason | None:
-        """The terminating contact event of a guarded or slide motion, if it happened."""
+        """Return the terminating contact event of a guarded or slide motion, if it happened."""
         keys = sensed.sides
         if self.action.type == ActionType.GUARDED and keys - self.start_keys:
             return StopReason.SENSED_CONTACT
@@ -403,7 +427,8 @@ class PrimitiveController:
         self.stopped = now
         self.reason = reason
         self._latched_keys = sensed.sides
-        self._latched_normals = {name: np.asarray(n, dtype=float).copy() for name, n in sensed.normals.items()}
+        self._latched_normals = {name: np.asarray(n, dtype=float).copy() for name,
+                                 n in sensed.normals.items()}
         self._latched_alternatives = dict(sensed.alternatives)
 
     def _absorb_settling(self, sensed: SensedContacts) -> None:
@@ -412,17 +437,19 @@ class PrimitiveController:
         for sensor, side in sensed.contacts:
             if sensor not in latched_sensors:
                 self._latched_keys = self._latched_keys | {f'{sensor}.{side}'}
-                self._latched_normals[sensor] = np.asarray(sensed.normals[sensor], dtype=float).copy()
+                self._latched_normals[sensor] = np.asarray(sensed.normals[sensor],
+                                                           dtype=float).copy()
                 if sensor in sensed.alternatives:
                     self._latched_alternatives[sensor] = sensed.alternatives[sensor]
                 latched_sensors.add(sensor)
 
 
-# ---------------------------------------------------------------------------------------------- executor
+# ---------------------------------------------------------------------------------------- executor
 
 @dataclass(frozen=True)
 class ExecutorEvent:
-    """One entry of the executor's structured log.
+    """
+    One entry of the executor's structured log.
 
     Attributes:
         time: When it happened [s].
@@ -447,7 +474,8 @@ class ExecutorEvent:
                 'data': dict(self.data)}
 
 
-def describe_sensed(keys: frozenset[str], normals: dict[str, np.ndarray], travel_bin: int = -1) -> str:
+def describe_sensed(keys: frozenset[str], normals: dict[str, np.ndarray],
+                    travel_bin: int = -1) -> str:
     """Readable sensed signature, e.g. ``left_fingertip.tip (0.00, 1.00)`` or ``{no contact}``."""
     if not keys:
         text = '{no contact}'
@@ -461,7 +489,10 @@ def describe_sensed(keys: frozenset[str], normals: dict[str, np.ndarray], travel
 
 
 class PlanExecutor:
-    """Executes a :class:`~rcerrt_ros.planning.plan.Plan` from sensed contacts (no ROS, no ground truth).
+    """
+    Executes a :class:`~rcerrt_ros.planning.plan.Plan` from sensed contacts.
+
+    No ROS, no ground truth.
 
     Args:
         plan: The plan.
@@ -506,12 +537,12 @@ class PlanExecutor:
 
     @property
     def current_node(self) -> int:
-        """The plan node execution has reached last (the one the running primitive leaves)."""
+        """Return the plan node reached last (the one the running primitive leaves)."""
         return self._current
 
     @property
     def target_nodes(self) -> list[int]:
-        """The nodes the running primitive may arrive at (several at a branch point)."""
+        """Return the nodes the running primitive may arrive at (several at a branch point)."""
         return list(self._target)
 
     @property
@@ -526,7 +557,7 @@ class PlanExecutor:
 
     @property
     def primitive(self) -> PrimitiveController | None:
-        """The primitive being executed, if any."""
+        """Return the primitive being executed, if any."""
         return self._primitive
 
     @property
@@ -534,15 +565,17 @@ class PlanExecutor:
         """One line of progress, e.g. for ``/executor/status``."""
         if self._state is ExecutionState.EXECUTING and self._primitive is not None:
             action = self._primitive.action
-            return (f'node {self._current} -> {self._describe_targets()}: {action.type.name.lower()} '
-                    f'{self._primitive.phase.value} ({self._primitive.travel:.3f} of {self._primitive.length:.3f} m)')
+            return (f'node {self._current} -> {self._describe_targets()}: '
+                    f'{action.type.name.lower()} {self._primitive.phase.value} '
+                    f'({self._primitive.travel:.3f} of {self._primitive.length:.3f} m)')
         if self.events:
             return self.events[-1].message
         return self._state.value
 
     # ------------------------------------------------------------------ control
     def start(self, now: float) -> ExecutionState:
-        """Validate the plan and begin at its root.
+        """
+        Validate the plan and begin at its root.
 
         Returns:
             ``EXECUTING``, or ``FAILED`` (``INVALID_PLAN``) / ``SUCCEEDED`` (the root is a goal).
@@ -553,7 +586,8 @@ class PlanExecutor:
         self._started = float(now)
         problem = self._plan_problem()
         if problem:
-            self._finish(now, ExecutionState.FAILED, ExecutionErrorCode.INVALID_PLAN, f'invalid plan: {problem}')
+            self._finish(now, ExecutionState.FAILED, ExecutionErrorCode.INVALID_PLAN,
+                         f'invalid plan: {problem}')
             return self._state
         self._state = ExecutionState.EXECUTING
         root = self.plan.nodes[self.plan.root]
@@ -565,9 +599,11 @@ class PlanExecutor:
         self._advance(now)
         return self._state
 
-    def cancel(self, now: float | None = None, code: ExecutionErrorCode = ExecutionErrorCode.CANCELED,
+    def cancel(self, now: float | None = None,
+               code: ExecutionErrorCode = ExecutionErrorCode.CANCELED,
                message: str = 'canceled') -> Twist:
-        """Stop: zero twist, state CANCELED with ``code`` (``CANCELED`` or ``PREEMPTED``).
+        """
+        Stop: zero twist, state CANCELED with ``code`` (``CANCELED`` or ``PREEMPTED``).
 
         Args:
             now: Time of the cancel [s]; the last update's time when None.
@@ -578,11 +614,13 @@ class PlanExecutor:
             The zero twist.
         """
         if not self._state.terminal:
-            self._finish(self._last_now if now is None else float(now), ExecutionState.CANCELED, code, message)
+            self._finish(self._last_now if now is None else float(now), ExecutionState.CANCELED,
+                         code, message)
         return ZERO_TWIST
 
     def abort(self, now: float, code: ExecutionErrorCode, message: str) -> Twist:
-        """Fail from outside (e.g. the node found the sensors stale, or replanning failed).
+        """
+        Fail from outside (e.g. the node found the sensors stale, or replanning failed).
 
         Returns:
             The zero twist.
@@ -592,7 +630,8 @@ class PlanExecutor:
         return ZERO_TWIST
 
     def update(self, now: float, sensed: SensedContacts) -> Twist:
-        """Advance execution.
+        """
+        Advance execution.
 
         Args:
             now: Current time [s], non-decreasing, on the clock of ``sensed.stamp``.
@@ -617,7 +656,8 @@ class PlanExecutor:
                 text = describe_sensed(sensed.sides, sensed.normals)
                 expected = self.plan.nodes[self._current].expected_signature.describe()
                 return self._fail(now, ExecutionErrorCode.NO_MATCHING_BRANCH,
-                                  f'at the start (node {self._current}) sensed {text}, expected {expected}')
+                                  f'at the start (node {self._current}) sensed {text}, expected '
+                                  f'{expected}')
         primitive = self._primitive
         if primitive is None:
             self.last_twist = ZERO_TWIST
@@ -626,15 +666,17 @@ class PlanExecutor:
         twist = primitive.update(now, sensed)
         if was_moving and primitive.phase is not PrimitivePhase.MOVING:
             self._log(now, 'stop', self._current,
-                      f'{primitive.action.type.name.lower()} stopped ({primitive.reason.name.lower()}) after '
-                      f'{primitive.travel:.3f} m', {'reason': primitive.reason.name, 'travel': primitive.travel})
+                      f'{primitive.action.type.name.lower()} stopped '
+                      f'({primitive.reason.name.lower()}) after {primitive.travel:.3f} '
+                      'm', {'reason': primitive.reason.name, 'travel': primitive.travel})
         if primitive.result is not None:
             self._arrive(now, primitive.result)
-            twist = ZERO_TWIST if self._state is not ExecutionState.EXECUTING else self._kick(now, sensed)
+            twist = (ZERO_TWIST if self._state is not ExecutionState.EXECUTING
+                     else self._kick(now, sensed))
         elif now - primitive.started > self._primitive_deadline:
             return self._fail(now, ExecutionErrorCode.TIMEOUT,
-                              f'{primitive.action.type.name.lower()} from node {self._current} did not finish within '
-                              f'{self._primitive_deadline:.2f} s')
+                              f'{primitive.action.type.name.lower()} from node {self._current} '
+                              f'did not finish within {self._primitive_deadline:.2f} s')
         self.last_twist = twist
         return twist
 
@@ -652,12 +694,15 @@ class PlanExecutor:
                 if motion.shape != (3,) or not np.all(np.isfinite(motion)):
                     return f'nodes[{node.id}].action.motion is not 3 finite numbers'
             if node.is_branch_point:
-                actions = {(self.plan.nodes[c].action.type, tuple(self.plan.nodes[c].action.motion))
+                actions = {(self.plan.nodes[c].action.type,
+                            tuple(self.plan.nodes[c].action.motion))
                            for c in node.children}
                 if len(actions) != 1:
-                    return f'nodes[{node.id}] is a branch point whose children have different actions'
+                    return (f'nodes[{node.id}] is a branch point whose children have different '
+                            'actions')
             elif len(node.children) > 1:
-                return f'nodes[{node.id}] has {len(node.children)} children but is not a branch point'
+                return (f'nodes[{node.id}] has {len(node.children)} children but is not a branch '
+                        'point')
         return ''
 
     def _stale(self, now: float, sensed: SensedContacts) -> str:
@@ -668,7 +713,8 @@ class PlanExecutor:
                 return f'no force-torque reading within {limit:.2f} s of the start'
             return ''
         if now - stamp > limit:
-            return f'the latest force-torque reading is {now - stamp:.2f} s old (limit {limit:.2f} s)'
+            return (f'the latest force-torque reading is {now - stamp:.2f} s old (limit '
+                    f'{limit:.2f} s)')
         return ''
 
     def _advance(self, now: float) -> None:
@@ -680,7 +726,8 @@ class PlanExecutor:
                 return
             if node.join >= 0:
                 target = self.plan.nodes[node.join]
-                self._log(now, 'join', node.id, f'node {node.id}: continue at node {target.id}', {'join': target.id})
+                self._log(now, 'join', node.id, f'node {node.id}: continue at node {target.id}',
+                          {'join': target.id})
                 self._current = target.id
                 self.visited_nodes.append(target.id)
                 continue
@@ -698,12 +745,17 @@ class PlanExecutor:
         motion = np.asarray(action.motion, dtype=float)
         self._log(now, 'action', node.id,
                   f'node {node.id} -> {self._describe_targets()}: {action.type.name.lower()} '
-                  f'({motion[0]:+.3f}, {motion[1]:+.3f}, {motion[2]:+.3f}) over {self._primitive.length:.3f} m',
+                  f'({motion[0]:+.3f}, {motion[1]:+.3f}, {motion[2]:+.3f}) over '
+                  f'{self._primitive.length:.3f} m',
                   {'type': action.type.name.lower(), 'motion': [float(v) for v in motion],
                    'targets': list(self._target), 'start_keys': sorted(self._believed_keys)})
 
     def _kick(self, now: float, sensed: SensedContacts) -> Twist:
-        """The first twist of the primitive just started (so that no update period is lost)."""
+        """
+        Return the first twist of the primitive just started.
+
+        So that no update period is lost.
+        """
         if self._primitive is None:
             return ZERO_TWIST
         return self._primitive.update(now, sensed)
@@ -723,14 +775,18 @@ class PlanExecutor:
         sensed_text = describe_sensed(result.keys, result.normals, travel_bin)
         self._log(now, 'signature', node.id, f'sensed {sensed_text}',
                   {'keys': sorted(result.keys),
-                   'normals': {k: [float(v) for v in n] for k, n in result.normals.items()}, 'travel': result.travel, 'travel_bin': travel_bin, 'reason': result.reason.name})
+                   'normals': {k: [float(v) for v in n] for k, n in result.normals.items()},
+                   'travel': result.travel, 'travel_bin': travel_bin,
+                   'reason': result.reason.name})
         children = [self.plan.nodes[c] for c in node.children]
         if node.is_branch_point:
             chosen = self._choose(children, result, travel_bin)
             if chosen is None:
-                expected = '; '.join(f'node {c.id}: {c.expected_signature.describe()}' for c in children)
+                expected = '; '.join(f'node {c.id}: {c.expected_signature.describe()}'
+                                     for c in children)
                 self._fail(now, ExecutionErrorCode.NO_MATCHING_BRANCH,
-                           f'after node {node.id}: sensed {sensed_text} matches no branch (expected one of {expected})')
+                           f'after node {node.id}: sensed {sensed_text} matches no branch '
+                           f'(expected one of {expected})')
                 return
             self.branches_taken.append(f'node {node.id} -> {chosen.id} on {sensed_text}')
             self._log(now, 'branch', node.id, self.branches_taken[-1],
@@ -739,19 +795,24 @@ class PlanExecutor:
         else:
             chosen = children[0]
             expected = chosen.expected_signature.keys
-            if expected != result.keys and not (self.config.accept_unloaded and _unloaded_match(expected, result.keys)):
+            if expected != result.keys and not (self.config.accept_unloaded
+                                                and _unloaded_match(expected, result.keys)):
                 if not result.matches_within_margin(expected):
                     self._fail(now, ExecutionErrorCode.NO_MATCHING_BRANCH,
                                f'after node {node.id}: sensed {sensed_text}, expected '
                                f'{chosen.expected_signature.describe()} at node {chosen.id}')
                     return
-                self._log(now, 'margin', chosen.id, f'node {chosen.id}: sensed {sensed_text} taken as '
-                          f'{chosen.expected_signature.describe()} (within the observation margins)',
-                          {'keys': sorted(result.keys), 'expected': sorted(expected)}, logging.INFO)
+                self._log(now, 'margin', chosen.id,
+                          f'node {chosen.id}: sensed {sensed_text} taken as '
+                          f'{chosen.expected_signature.describe()} (within the observation '
+                          'margins)',
+                          {'keys': sorted(result.keys), 'expected': sorted(expected)},
+                          logging.INFO)
         missing = chosen.expected_signature.keys - result.keys
         if missing:
             self._log(now, 'unloaded', chosen.id, f'node {chosen.id}: accepted without sensing '
-                      f'{", ".join(sorted(missing))} (taken as touching without load)', {'missing': sorted(missing)},
+                      f'{", ".join(sorted(missing))} (taken as touching without load)',
+                      {'missing': sorted(missing)},
                       logging.WARNING)
         self._current = chosen.id
         self._believed_keys = chosen.expected_signature.keys
@@ -759,22 +820,28 @@ class PlanExecutor:
         self._log(now, 'arrive', chosen.id, f'at node {chosen.id}', {'node': chosen.id})
         self._advance(now)
 
-    def _choose(self, children: list[PlanNode], result: PrimitiveResult, travel_bin: int) -> PlanNode | None:
-        """The child matching the sensed keys (nearest travel bin, then nearest normals)."""
+    def _choose(self, children: list[PlanNode], result: PrimitiveResult,
+                travel_bin: int) -> PlanNode | None:
+        """Return the child matching the sensed keys (nearest travel bin, then nearest normals)."""
         candidates = [c for c in children if c.expected_signature.keys == result.keys]
         if not candidates and self.config.accept_unloaded:
-            candidates = [c for c in children if _unloaded_match(c.expected_signature.keys, result.keys)]
+            candidates = [c for c in children
+                          if _unloaded_match(c.expected_signature.keys, result.keys)]
         if not candidates:
             # The planner splits only siblings a reading within the margins cannot confuse.
-            within = [c for c in children if result.matches_within_margin(c.expected_signature.keys)]
+            within = [c for c in children
+                      if result.matches_within_margin(c.expected_signature.keys)]
             candidates = within if len(within) == 1 else []
         if not candidates:
             return None
 
         def cost(child: PlanNode) -> tuple[int, float, float]:
             signature = child.expected_signature
-            bin_distance = abs(signature.travel_bin - travel_bin) if self.plan.proprioception else 0
-            return len(signature.keys - result.keys), float(bin_distance), _normal_distance(signature, result.normals)
+            bin_distance = abs(signature.travel_bin
+                               - travel_bin) if self.plan.proprioception else 0
+            return len(signature.keys
+                       - result.keys), float(bin_distance), _normal_distance(signature,
+                                                                             result.normals)
 
         return min(candidates, key=cost)
 
@@ -785,8 +852,11 @@ class PlanExecutor:
                 continue
             angle = math.acos(max(-1.0, min(1.0, float(np.dot(sensed, contact.normal)))))
             if angle > self.config.normal_tolerance:
-                _LOG.warning('node %d: %s sensed normal (%.2f, %.2f) is %.2f rad from the expected (%.2f, %.2f)',
-                             child.id, contact.key, sensed[0], sensed[1], angle, contact.normal[0], contact.normal[1])
+                _LOG.warning(
+                    'node %d: %s sensed normal (%.2f, %.2f) is %.2f rad from the expected (%.2f, '
+                    '%.2f)',
+                    child.id, contact.key, sensed[0], sensed[1], angle, contact.normal[0],
+                    contact.normal[1])
 
     def _log_contact_changes(self, now: float, sensed: SensedContacts) -> None:
         keys = sensed.sides
@@ -795,14 +865,16 @@ class PlanExecutor:
         made, lost = sorted(keys - self._last_sensed), sorted(self._last_sensed - keys)
         self._last_sensed = keys
         text = ', '.join([f'+{k}' for k in made] + [f'-{k}' for k in lost])
-        self._log(now, 'contact', self._current, f'sensed contacts {text}', {'made': made, 'lost': lost})
+        self._log(now, 'contact', self._current, f'sensed contacts {text}',
+                  {'made': made, 'lost': lost})
 
     def _fail(self, now: float, code: ExecutionErrorCode, message: str) -> Twist:
         self._finish(now, ExecutionState.FAILED, code, message)
         self.last_twist = ZERO_TWIST
         return ZERO_TWIST
 
-    def _finish(self, now: float, state: ExecutionState, code: ExecutionErrorCode, message: str) -> None:
+    def _finish(self, now: float, state: ExecutionState, code: ExecutionErrorCode,
+                message: str) -> None:
         self._state = state
         self._error_code = code
         self._error_msg = message
@@ -812,9 +884,11 @@ class PlanExecutor:
         if state is ExecutionState.SUCCEEDED:
             self._log(now, 'succeeded', self._current, f'goal node {self._current} reached')
         elif state is ExecutionState.CANCELED:
-            self._log(now, 'canceled', self._current, f'{code.name}: {message}', {'code': int(code)})
+            self._log(now, 'canceled', self._current, f'{code.name}: {message}',
+                      {'code': int(code)})
         else:
-            self._log(now, 'failed', self._current, f'{code.name}: {message}', {'code': int(code)}, logging.WARNING)
+            self._log(now, 'failed', self._current, f'{code.name}: {message}', {'code': int(code)},
+                      logging.WARNING)
 
     def _log(self, now: float, kind: str, node: int, message: str, data: dict | None = None,
              level: int = logging.INFO) -> None:
@@ -822,13 +896,14 @@ class PlanExecutor:
         _LOG.log(level if kind != 'contact' else logging.DEBUG, '[%.3f s] %s', now, message)
 
     def describe_events(self, kinds: tuple[str, ...] | None = None) -> str:
-        """The structured log as readable lines, e.g. for a demo (all kinds when None)."""
+        """Return the structured log as readable lines, e.g. for a demo (all kinds when None)."""
         return '\n'.join(f'[{e.time:8.3f} s] {e.kind:9s} {e.message}' for e in self.events
                          if kinds is None or e.kind in kinds)
 
 
 def _unloaded_match(expected: frozenset[str], sensed: frozenset[str]) -> bool:
-    """Whether ``sensed`` is ``expected`` less the contacts of pads that sense nothing at all.
+    """
+    Whether ``sensed`` is ``expected`` less the contacts of pads that sense nothing at all.
 
     At least one expected contact must be sensed: an empty reading says nothing about the pads.
     """

@@ -1,4 +1,7 @@
-"""Sensor faults for testing the executor: noisy, spiky wrench streams and a scripted touch-down (no ROS).
+"""
+Sensor faults for testing the executor.
+
+Noisy, spiky wrench streams and a scripted touch-down (no ROS).
 
 :class:`SensorDisturbance` describes what is injected into one fingertip sensor's force readings:
 Gaussian noise of ``noise_std`` per force component, and spikes (an extra force of
@@ -21,12 +24,11 @@ part) in the DDS test that publishes the wrenches itself:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+import math
 
 import numpy as np
-
 from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.execution.events import ContactEvent, ContactEventDetector
 from rcerrt_ros.execution.executor import ExecutionState, ExecutorConfig, PlanExecutor
@@ -42,7 +44,8 @@ TIP_UP = (0.0, 1.0)
 
 @dataclass(frozen=True)
 class SensorDisturbance:
-    """Noise and spikes injected into one sensor's force readings.
+    """
+    Noise and spikes injected into one sensor's force readings.
 
     Attributes:
         noise_std: Gaussian noise std per force component [N].
@@ -67,20 +70,23 @@ class SensorDisturbance:
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
                 raise ProblemError(name, f'must be a finite number >= 0, got {value!r}')
-        if isinstance(self.spike_width, bool) or int(self.spike_width) != self.spike_width or self.spike_width < 1:
+        if isinstance(self.spike_width,
+                      bool) or int(self.spike_width) != self.spike_width or self.spike_width < 1:
             raise ProblemError('spike_width', f'must be an integer >= 1, got {self.spike_width!r}')
 
     def describe(self) -> str:
         """E.g. ``noise 0.20 N, spikes 2.0/s of 20.0 N x 1 sample``."""
         text = f'noise {self.noise_std:.2f} N'
         if self.spike_rate > 0.0 and self.spike_magnitude > 0.0:
-            text += (f', {"regular " if self.regular_spikes else ""}spikes {self.spike_rate:g}/s of '
-                     f'{self.spike_magnitude:g} N x {self.spike_width} sample{"s" if self.spike_width > 1 else ""}')
+            text += (f', {"regular " if self.regular_spikes else ""}spikes {self.spike_rate:g}/s '
+                     f'of {self.spike_magnitude:g} N x {self.spike_width} '
+                     f'sample{"s" if self.spike_width > 1 else ""}')
         return text
 
 
 class DisturbedForces:
-    """Adds a :class:`SensorDisturbance` to one sensor's true forces, block by block.
+    """
+    Adds a :class:`SensorDisturbance` to one sensor's true forces, block by block.
 
     A spike that starts near the end of a block goes on in the next one.
 
@@ -90,21 +96,25 @@ class DisturbedForces:
         rng: Random generator (seed it for a reproducible stream).
     """
 
-    def __init__(self, disturbance: SensorDisturbance, rate: float, rng: np.random.Generator) -> None:
+    def __init__(self, disturbance: SensorDisturbance, rate: float,
+                 rng: np.random.Generator) -> None:
         if not math.isfinite(rate) or rate <= 0.0:
             raise ProblemError('rate', f'must be a finite number > 0, got {rate!r}')
         self.disturbance = disturbance
         self.rate = float(rate)
         self._rng = rng
         self._spike_probability = min(1.0, disturbance.spike_rate / self.rate)
-        self._spike_period = max(1, int(round(self.rate / disturbance.spike_rate))) if disturbance.spike_rate else 0
-        self._phase = int(rng.integers(self._spike_period)) if disturbance.regular_spikes and self._spike_period else 0
+        self._spike_period = (max(1, int(round(self.rate / disturbance.spike_rate)))
+                              if disturbance.spike_rate else 0)
+        self._phase = (int(rng.integers(self._spike_period))
+                       if disturbance.regular_spikes and self._spike_period else 0)
         self._samples = 0  # samples so far (for regular spikes)
-        self._since_spike = disturbance.spike_width  # samples since the last spike started (none active)
+        # samples since the last spike started (none active)
+        self._since_spike = disturbance.spike_width
         self._spike = np.zeros(2)
 
     def apply(self, forces: np.ndarray) -> np.ndarray:
-        """The readings of ``forces`` (``(n, 2)`` true forces [N], one row per sample)."""
+        """Return the readings of ``forces`` (``(n, 2)`` true forces [N], one row per sample)."""
         forces = np.asarray(forces, dtype=float).reshape(-1, 2)
         count = len(forces)
         disturbance = self.disturbance
@@ -133,10 +143,13 @@ class DisturbedForces:
         return readings
 
 
-def count_false_events(sensor: Sensor, force: Sequence[float], disturbance: SensorDisturbance, seconds: float,
+def count_false_events(sensor: Sensor, force: Sequence[float], disturbance: SensorDisturbance,
+                       seconds: float,
                        seed: int = 0, rate: float = DEFAULT_SAMPLE_RATE,
-                       detector_options: Mapping[str, float] | None = None) -> tuple[int, list[ContactEvent]]:
-    """Hold one sensor at a constant true force and count the events the disturbance causes.
+                       detector_options: Mapping[str, float]
+                       | None = None) -> tuple[int, list[ContactEvent]]:
+    """
+    Hold one sensor at a constant true force and count the events the disturbance causes.
 
     Args:
         sensor: The sensor (e.g. ``scenario.gripper.sensors[0]``).
@@ -145,7 +158,8 @@ def count_false_events(sensor: Sensor, force: Sequence[float], disturbance: Sens
         seconds: Length of the stream.
         seed: Seed of the disturbance.
         rate: Sample rate [Hz].
-        detector_options: Keyword arguments of :class:`ContactEventDetector` (thresholds, debounce).
+        detector_options: Keyword arguments of :class:`ContactEventDetector` (thresholds,
+            debounce).
 
     Returns:
         The number of false events, and all events. A loaded pad's first event (the contact being
@@ -165,7 +179,10 @@ def count_false_events(sensor: Sensor, force: Sequence[float], disturbance: Sens
 
 
 def touch_down_plan(descent: float = 0.3, scenario: str = 'grasp') -> Plan:
-    """A guarded move straight down whose branch point expects the left tip (node 1) or the right tip (node 2).
+    """
+    Return a guarded move down whose branch point expects the left or the right tip.
+
+    The left tip leads to node 1, the right tip to node 2.
 
     Both children are goal nodes, so the choice of branch is the whole outcome.
     """
@@ -173,7 +190,8 @@ def touch_down_plan(descent: float = 0.3, scenario: str = 'grasp') -> Plan:
 
     def node(index: int, parent: int, contact: SensedContact | None) -> PlanNode:
         contacts = (contact,) if contact is not None else ()
-        return PlanNode(index, parent, None if parent < 0 else action, np.zeros((1, 3)), (), Signature(contacts),
+        return PlanNode(index, parent, None if parent < 0 else action, np.zeros((1, 3)), (),
+                        Signature(contacts),
                         is_goal=parent >= 0, is_branch_point=parent < 0, is_sibling=parent >= 0)
 
     nodes = [node(0, -1, None), node(1, 0, SensedContact('left_fingertip', 'tip', TIP_UP)),
@@ -184,7 +202,8 @@ def touch_down_plan(descent: float = 0.3, scenario: str = 'grasp') -> Plan:
 
 @dataclass
 class TouchDownResult:
-    """Outcome of one :func:`execute_touch_down`.
+    """
+    Outcome of one :func:`execute_touch_down`.
 
     Attributes:
         executor: The executor after the run (state, error, branches taken, log).
@@ -200,12 +219,13 @@ class TouchDownResult:
 
     @property
     def correct(self) -> bool:
-        """The run succeeded through the expected branch."""
+        """Return the run succeeded through the expected branch."""
         return self.outcome == 'correct'
 
     @property
     def outcome(self) -> str:
-        """How the run ended.
+        """
+        How the run ended.
 
         ``correct``; ``wrong branch`` (succeeded through another child); ``early stop`` (succeeded
         through the expected child, but on a false contact above the floor: the guarded move
@@ -216,14 +236,19 @@ class TouchDownResult:
             return executor.error_code.name
         if executor.visited_nodes[-1:] != [self.expected_child]:
             return 'wrong branch'
-        return 'correct' if executor.primitive_results[-1].travel >= self.touch_depth else 'early stop'
+        return ('correct' if executor.primitive_results[-1].travel >= self.touch_depth
+                else 'early stop')
 
 
-def execute_touch_down(sensors: Sequence[Sensor], disturbance: SensorDisturbance, config: ExecutorConfig, *,
-                       seed: int = 0, left_touch: float = 0.05, right_touch: float = 0.08, load: float = 3.0,
+def execute_touch_down(sensors: Sequence[Sensor], disturbance: SensorDisturbance,
+                       config: ExecutorConfig, *,
+                       seed: int = 0, left_touch: float = 0.05, right_touch: float = 0.08,
+                       load: float = 3.0,
                        rate: float = DEFAULT_SAMPLE_RATE, control_rate: float = 100.0,
-                       detector_options: Mapping[str, float] | None = None, limit: float = 30.0) -> TouchDownResult:
-    """Execute :func:`touch_down_plan` against a scripted floor with disturbed wrench readings.
+                       detector_options: Mapping[str, float] | None = None,
+                       limit: float = 30.0) -> TouchDownResult:
+    """
+    Execute :func:`touch_down_plan` against a scripted floor with disturbed wrench readings.
 
     The floor: a pad is pressed with ``load`` [N] on its tip (force ``(0, load)``) once the
     dead-reckoned commanded descent reaches its touch depth (the gripper stays down after the

@@ -1,9 +1,11 @@
-"""Replanning after a contact event that matches no branch (ROS-free).
+"""
+Replanning after a contact event that matches no branch (ROS-free).
 
 When the executor senses a signature that none of the plan's children expects, it stops
-(``NO_MATCHING_BRANCH``). What it knows then is an :class:`Observation`: the plan node the primitive
-left, the action, the contacts believed at its start, the sensed signature and the dead-reckoned
-commanded travel. :func:`observed_belief` turns that into a start belief consistent with it:
+(``NO_MATCHING_BRANCH``). What it knows then is an :class:`Observation`: the plan node the
+primitive left, the action, the contacts believed at its start, the sensed signature and the
+dead-reckoned commanded travel. :func:`observed_belief` turns that into a start belief consistent
+with it:
 
 1. The node's particles are forward-simulated through the action with the planner's model
    (:class:`~rcerrt_ros.planning.simulation.ForwardSimulator`, the scenario's motion noise); the
@@ -35,17 +37,17 @@ executor node sends the belief to the planner's ``/rcerrt/make_plan`` service in
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import logging
 import math
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
-
 from rcerrt_ros.exceptions import ExecutionError, ProblemError
 from rcerrt_ros.execution.events import SensedContacts
-from rcerrt_ros.execution.executor import (ZERO_TWIST, ExecutionErrorCode, ExecutionState, ExecutorConfig,
-                                           ExecutorEvent, PlanExecutor, PrimitiveController, PrimitiveResult, Twist)
+from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig,
+                                           ExecutorEvent, PlanExecutor, PrimitiveController,
+                                           PrimitiveResult, Twist, ZERO_TWIST)
 from rcerrt_ros.planning.belief import belief_covariance, belief_mean, sample_gaussian
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.plan import Plan
@@ -63,7 +65,8 @@ class ReplanError(ExecutionError):
 
 @dataclass(frozen=True)
 class Observation:
-    """What the executor knows when a sensed signature matched no child.
+    """
+    What the executor knows when a sensed signature matched no child.
 
     Attributes:
         node: The plan node the primitive left.
@@ -84,17 +87,21 @@ class Observation:
     def describe(self) -> str:
         """Readable form, e.g. ``after node 4 (guarded, 0.231 m): sensed {left_fingertip.tip}``."""
         sensed = '{' + ', '.join(sorted(self.keys)) + '}' if self.keys else '{no contact}'
-        return f'after node {self.node} ({self.action.type.name.lower()}, {self.travel:.3f} m): sensed {sensed}'
+        return (
+            f'after node {self.node} ({self.action.type.name.lower()}, {self.travel:.3f} m): '
+            f'sensed {sensed}')
 
 
 def observation_from_executor(executor: PlanExecutor) -> Observation | None:
-    """The observation of an executor that stopped on a signature after a primitive, else None.
+    """
+    Return the observation of an executor that stopped on a signature after a primitive, else None.
 
     None when the executor did not fail with ``NO_MATCHING_BRANCH``, or failed so before any
     primitive of the current plan ended (an unexpected contact at the start, where no action
     tells where the gripper is).
     """
-    if executor.state is not ExecutionState.FAILED or executor.error_code is not ExecutionErrorCode.NO_MATCHING_BRANCH:
+    if (executor.state is not ExecutionState.FAILED
+            or executor.error_code is not ExecutionErrorCode.NO_MATCHING_BRANCH):
         return None
     if not executor.primitive_results:
         return None
@@ -103,13 +110,15 @@ def observation_from_executor(executor: PlanExecutor) -> Observation | None:
         return None
     result = executor.primitive_results[-1]
     return Observation(node=node.id, action=executor.plan.nodes[node.children[0]].action,
-                       start_keys=node.expected_signature.keys, keys=result.keys, travel=result.travel,
+                       start_keys=node.expected_signature.keys, keys=result.keys,
+                       travel=result.travel,
                        time=result.finished)
 
 
 @dataclass(frozen=True)
 class ReplanSettings:
-    """How :func:`observed_belief` re-samples and how replanning is bounded.
+    """
+    How :func:`observed_belief` re-samples and how replanning is bounded.
 
     Attributes:
         inflation: Spread of the proposal around the explaining particles, times their std.
@@ -141,7 +150,8 @@ class ReplanSettings:
             raise ProblemError('replan.fallback_inflations',
                                f'must be finite numbers > 0, got {self.fallback_inflations!r}')
         if len(self.min_std) != 3 or any(not math.isfinite(v) or v < 0.0 for v in self.min_std):
-            raise ProblemError('replan.min_std', f'must be 3 finite numbers >= 0, got {self.min_std!r}')
+            raise ProblemError('replan.min_std',
+                               f'must be 3 finite numbers >= 0, got {self.min_std!r}')
         for name in ('candidates', 'rounds'):
             if getattr(self, name) < 1:
                 raise ProblemError(f'replan.{name}', f'must be >= 1, got {getattr(self, name)!r}')
@@ -151,7 +161,8 @@ class ReplanSettings:
 
 @dataclass(frozen=True)
 class ObservedBelief:
-    """A start belief consistent with an observation (:func:`observed_belief`).
+    """
+    A start belief consistent with an observation (:func:`observed_belief`).
 
     Attributes:
         particles: ``(N, 3)`` configurations after the action, one contact state.
@@ -191,20 +202,21 @@ class ObservedBelief:
         mean, std = self.mean, self.std
         contacts = ', '.join(f'{r}/{w}' for r, w in self.contact_state) or 'free'
         if self.fallback:
-            source = (f'no node particle explains it: re-sampled around the node belief with its spread x'
-                      f'{self.inflation:g}')
+            source = ('no node particle explains it: re-sampled around the node belief with its '
+                      f'spread x{self.inflation:g}')
             if self.refined:
                 source += f', then around the {self.refined} found'
         else:
-            source = (f'{self.explained} of {self.node_particles} node particles explain it, re-sampled around '
-                      f'them with their spread x{self.inflation:g}')
-        return (f'{len(self.particles)} particles in contact {contacts} at ({mean[0]:.3f}, {mean[1]:.3f}, '
-                f'{mean[2]:.3f}) std ({std[0]:.3f}, {std[1]:.3f}, {std[2]:.3f}); {source} '
-                f'({self.consistent} of {self.simulated} proposals consistent)')
+            source = (f'{self.explained} of {self.node_particles} node particles explain it, '
+                      f're-sampled around them with their spread x{self.inflation:g}')
+        return (f'{len(self.particles)} particles in contact {contacts} at ({mean[0]:.3f}, '
+                f'{mean[1]:.3f}, {mean[2]:.3f}) std ({std[0]:.3f}, {std[1]:.3f}, {std[2]:.3f}); '
+                f'{source} ({self.consistent} of {self.simulated} proposals consistent)')
 
 
 def keys_mask(model: ContactModel, keys: frozenset[str], field_name: str = 'keys') -> np.ndarray:
-    """``(NR,)`` booleans over the model's robot surfaces for ``sensor.side`` keys.
+    """
+    ``(NR,)`` booleans over the model's robot surfaces for ``sensor.side`` keys.
 
     Raises:
         ReplanError: for a key that is not a sensing side of the scenario's gripper.
@@ -216,9 +228,10 @@ def keys_mask(model: ContactModel, keys: frozenset[str], field_name: str = 'keys
 
 
 class _Explainer:
-    """Simulates configurations through the observed action and tells which explain the observation."""
+    """Simulates configurations through the observed action; tells which explain it."""
 
-    def __init__(self, scenario: Scenario, observation: Observation, travel_tolerance: float | None,
+    def __init__(self, scenario: Scenario, observation: Observation,
+                 travel_tolerance: float | None,
                  rng: np.random.Generator) -> None:
         self.model = ContactModel(scenario)
         self.scenario = scenario
@@ -235,31 +248,39 @@ class _Explainer:
         noise = None
         if np.any(self.noise_std > 0.0):
             noise = self.rng.standard_normal(configs.shape) * self.noise_std
-        outcome = self.simulator.simulate(configs, self.observation.action, noise, self.start_sensed)
+        outcome = self.simulator.simulate(configs, self.observation.action, noise,
+                                          self.start_sensed)
         model = self.model
         ok = np.all(outcome.sensed == self.sensed, axis=1)
         ok &= outcome.reason != StopReason.STEP_LIMIT
         ok &= ~model.in_collision(outcome.configs, margin=model.tolerance)
         world = self.scenario.world
-        ok &= np.all((outcome.configs[:, :2] >= world.bounds_min) & (outcome.configs[:, :2] <= world.bounds_max),
+        ok &= np.all((outcome.configs[:, :2] >= world.bounds_min)
+                     & (outcome.configs[:, :2] <= world.bounds_max),
                      axis=1)
         if self.travel_tolerance is not None:
             ok &= np.abs(outcome.travel - self.observation.travel) <= self.travel_tolerance
         return outcome.configs, outcome.bits, ok
 
-    def proposals(self, centre: np.ndarray, inflation: float, settings: ReplanSettings) -> np.ndarray:
+    def proposals(self, centre: np.ndarray, inflation: float,
+                  settings: ReplanSettings) -> np.ndarray:
         """Collision-free configurations drawn around ``centre`` (before the action)."""
-        covariance = belief_covariance(centre) * inflation ** 2 + np.diag(np.square(settings.min_std) * inflation ** 2)
-        samples = sample_gaussian(belief_mean(centre), covariance, settings.candidates, settings.truncation, self.rng)
+        covariance = belief_covariance(
+            centre) * inflation ** 2 + np.diag(np.square(settings.min_std) * inflation ** 2)
+        samples = sample_gaussian(belief_mean(centre), covariance, settings.candidates,
+                                  settings.truncation, self.rng)
         world = self.scenario.world
-        inside = np.all((samples[:, :2] >= world.bounds_min) & (samples[:, :2] <= world.bounds_max), axis=1)
+        inside = np.all((samples[:, :2] >= world.bounds_min)
+                        & (samples[:, :2] <= world.bounds_max), axis=1)
         return samples[inside & ~self.model.in_collision(samples)]
 
 
 def observed_belief(scenario: Scenario, node_particles: np.ndarray, observation: Observation,
                     rng: np.random.Generator, settings: ReplanSettings | None = None,
-                    proprioception: bool = False, travel_resolution: float = 0.1) -> ObservedBelief:
-    """A start belief consistent with ``observation`` (see the module docstring).
+                    proprioception: bool = False,
+                    travel_resolution: float = 0.1) -> ObservedBelief:
+    """
+    Return a start belief consistent with ``observation`` (see the module docstring).
 
     Args:
         scenario: The scenario (world, gripper, motion noise, planner model settings).
@@ -282,7 +303,8 @@ def observed_belief(scenario: Scenario, node_particles: np.ndarray, observation:
     particles = np.asarray(node_particles, dtype=float).reshape(-1, 3)
     if len(particles) == 0 or not np.all(np.isfinite(particles)):
         raise ReplanError('node particles: expected a non-empty array of finite (x, y, theta)')
-    explainer = _Explainer(scenario, observation, travel_resolution if proprioception else None, rng)
+    explainer = _Explainer(scenario, observation, travel_resolution if proprioception else None,
+                           rng)
     pool = _Pool()
     pool.add(particles, *explainer.explain(particles))
     explained = pool.consistent
@@ -293,28 +315,35 @@ def observed_belief(scenario: Scenario, node_particles: np.ndarray, observation:
     inflation = _resample(explainer, pool, centre, stages, settings, wanted)
     if pool.consistent == 0:
         spreads = ', '.join(f'x{v:g}' for v in stages)
-        raise ReplanError(f'no configuration explains the observation {observation.describe()}: none of the node\'s '
-                          f'{len(particles)} particles, nor {pool.simulated} proposals around the node belief (spread '
-                          f'{spreads})')
+        raise ReplanError(f'no configuration explains the observation {observation.describe()}: '
+                          f"none of the node's {len(particles)} particles, nor {pool.simulated} "
+                          f'proposals around the node belief (spread {spreads})')
     refined = 0
     if fallback and pool.largest().size < wanted:
-        # Few proposals of the wide spread explain it: re-sample around those, as around explaining particles.
+        # Few proposals of the wide spread explain it: re-sample around those, as around explaining
+        # particles.
         refined = pool.consistent
         _resample(explainer, pool, pool.starts(), (settings.inflation,), settings, wanted)
     members = pool.largest()
     if len(members) > wanted:
         members = np.sort(rng.choice(members, size=wanted, replace=False))
     belief = ObservedBelief(particles=pool.ends()[members].copy(),
-                            contact_state=tuple(explainer.model.describe_pairs(pool.bits()[members[0]])),
+                            contact_state=tuple(
+                                explainer.model.describe_pairs(pool.bits()[members[0]])),
                             explained=explained, node_particles=len(particles), fallback=fallback,
-                            inflation=inflation, simulated=pool.simulated, consistent=pool.consistent,
+                            inflation=inflation, simulated=pool.simulated,
+                            consistent=pool.consistent,
                             refined=refined)
     _LOG.info('replanning belief %s: %s', observation.describe(), belief.describe())
     return belief
 
 
 class _Pool:
-    """Configurations that explain the observation: where they started (before the action) and ended."""
+    """
+    Configurations that explain the observation.
+
+    Where they started (before the action) and ended.
+    """
 
     def __init__(self) -> None:
         self._starts: list[np.ndarray] = []
@@ -343,14 +372,18 @@ class _Pool:
         return np.concatenate(self._bits)
 
     def largest(self) -> np.ndarray:
-        """Indices of the members in the most common contact state."""
+        """Return the indices of the members in the most common contact state."""
         return _largest_group(self.bits())
 
 
-def _resample(explainer: _Explainer, pool: _Pool, centre: np.ndarray, inflations: tuple[float, ...],
+def _resample(explainer: _Explainer, pool: _Pool, centre: np.ndarray,
+              inflations: tuple[float, ...],
               settings: ReplanSettings, wanted: int) -> float:
-    """Propose around ``centre`` with each spread in turn, until the pool's largest contact state has
-    ``wanted`` members or the rounds run out; the next spread only while nothing explained it.
+    """
+    Propose around ``centre`` with each spread in turn.
+
+    Until the pool's largest contact state has ``wanted`` members or the rounds run out; the next
+    spread only while nothing explained it.
 
     Returns:
         The last spread used.
@@ -371,7 +404,11 @@ def _resample(explainer: _Explainer, pool: _Pool, centre: np.ndarray, inflations
 
 
 def _largest_group(bits: np.ndarray) -> np.ndarray:
-    """Indices of the most common contact state among ``(P, NR, NW)`` bits (first found on a tie)."""
+    """
+    Return the indices of the most common contact state among ``(P, NR, NW)`` bits.
+
+    First found on a tie.
+    """
     if len(bits) == 0:
         return np.zeros(0, dtype=int)
     keys = bits.reshape(len(bits), -1)
@@ -383,7 +420,8 @@ def _largest_group(bits: np.ndarray) -> np.ndarray:
 
 @dataclass
 class ReplanRecord:
-    """One replan of an execution.
+    """
+    One replan of an execution.
 
     Attributes:
         time: When the observation was made [s].
@@ -415,19 +453,22 @@ class ReplanRecord:
         belief = self.belief
         return {'t': self.time, 'plan_index': self.plan_index, 'node': self.observation.node,
                 'sensed': sorted(self.observation.keys), 'travel': self.observation.travel,
-                'status': self.status, 'planning_time': self.planning_time, 'plan_nodes': self.plan_nodes,
+                'status': self.status, 'planning_time': self.planning_time,
+                'plan_nodes': self.plan_nodes,
                 'message': self.message,
                 'belief': None if belief is None else {
                     'mean': [float(v) for v in belief.mean], 'std': [float(v) for v in belief.std],
                     'particles': len(belief.particles), 'explained': belief.explained,
-                    'fallback': belief.fallback, 'contact_state': [list(p) for p in belief.contact_state]}}
+                    'fallback': belief.fallback,
+                    'contact_state': [list(p) for p in belief.contact_state]}}
 
 
-# ---------------------------------------------------------------------------------------------- executor
+# ---------------------------------------------------------------------------------------- executor
 
 @dataclass(frozen=True)
 class ReplanRequest:
-    """A plan wanted by a :class:`ReplanningExecutor`: plan from ``belief`` and hand the result back.
+    """
+    A plan wanted by a :class:`ReplanningExecutor`: plan from ``belief`` and hand the result back.
 
     Attributes:
         observation: What was sensed.
@@ -449,7 +490,8 @@ REPLAN_SALT = 0x7E91
 
 
 class ReplanningExecutor:
-    """A :class:`~rcerrt_ros.execution.executor.PlanExecutor` that replans when no branch matches.
+    """
+    A :class:`~rcerrt_ros.execution.executor.PlanExecutor` that replans when no branch matches.
 
     It runs the plan with a ``PlanExecutor``. When that one stops with ``NO_MATCHING_BRANCH`` after
     a primitive and fewer than ``max_replans`` replans were made, it builds the belief consistent
@@ -473,7 +515,8 @@ class ReplanningExecutor:
         settings: Re-sampling settings.
     """
 
-    def __init__(self, plan: Plan, config: ExecutorConfig | None, scenario: Scenario, max_replans: int,
+    def __init__(self, plan: Plan, config: ExecutorConfig | None, scenario: Scenario,
+                 max_replans: int,
                  seed: int = 0, settings: ReplanSettings | None = None) -> None:
         if max_replans < 0:
             raise ProblemError('max_replans', f'must be >= 0, got {max_replans!r}')
@@ -493,17 +536,17 @@ class ReplanningExecutor:
     # ------------------------------------------------------------------ the PlanExecutor interface
     @property
     def current(self) -> PlanExecutor:
-        """The executor of the current plan."""
+        """Return the executor of the current plan."""
         return self.executors[-1]
 
     @property
     def plan(self) -> Plan:
-        """The current plan."""
+        """Return the current plan."""
         return self.current.plan
 
     @property
     def request(self) -> ReplanRequest | None:
-        """The plan wanted now, or None."""
+        """Return the plan wanted now, or None."""
         return self._request
 
     @property
@@ -527,32 +570,38 @@ class ReplanningExecutor:
 
     @property
     def current_node(self) -> int:
-        """The node of the current plan execution has reached last."""
+        """Return the node of the current plan execution has reached last."""
         return self.current.current_node
 
     @property
     def target_nodes(self) -> list[int]:
-        """The nodes of the current plan the running primitive may arrive at (none while a plan is wanted)."""
+        """
+        Return the nodes of the current plan the running primitive may arrive at.
+
+        None while a plan is wanted.
+        """
         return [] if self._request is not None else self.current.target_nodes
 
     @property
     def primitive(self) -> PrimitiveController | None:
-        """The primitive being executed, if any (see :attr:`PlanExecutor.primitive`)."""
-        return None if self._request is not None or self._final is not None else self.current.primitive
+        """Return the primitive being executed, if any (see :attr:`PlanExecutor.primitive`)."""
+        return (None if self._request is not None or self._final is not None
+                else self.current.primitive)
 
     @property
     def last_twist(self) -> Twist:
-        """The twist returned by the last update."""
-        return ZERO_TWIST if self._request is not None or self._final is not None else self.current.last_twist
+        """Return the twist returned by the last update."""
+        return (ZERO_TWIST if self._request is not None or self._final is not None
+                else self.current.last_twist)
 
     @property
     def primitive_results(self) -> list[PrimitiveResult]:
-        """What every primitive ended with, through every plan in turn."""
+        """Return what every primitive ended with, through every plan in turn."""
         return [result for executor in self.executors for result in executor.primitive_results]
 
     @property
     def events(self) -> list[ExecutorEvent]:
-        """The log of every plan with the replans between them (append-only)."""
+        """Return the log of every plan with the replans between them (append-only)."""
         return self._done_events + (self._live.events if self._live is not None else [])
 
     @property
@@ -569,8 +618,9 @@ class ReplanningExecutor:
     def status_text(self) -> str:
         """One line of progress."""
         if self._request is not None:
-            return (f'replanning {self._request.observation.describe()} (plan {self._request.plan_index + 1}, '
-                    f'replan {len(self.records) + 1} of {self.max_replans})')
+            return (f'replanning {self._request.observation.describe()} (plan '
+                    f'{self._request.plan_index + 1}, replan {len(self.records) + 1} of '
+                    f'{self.max_replans})')
         return self.current.status_text
 
     def start(self, now: float) -> ExecutionState:
@@ -579,7 +629,11 @@ class ReplanningExecutor:
         return self.current.start(now)
 
     def update(self, now: float, sensed: SensedContacts) -> Twist:
-        """Advance execution (see :meth:`PlanExecutor.update`); zero twist while a plan is wanted."""
+        """
+        Advance execution (see :meth:`PlanExecutor.update`).
+
+        Zero twist while a plan is wanted.
+        """
         self._last_now = float(now)
         if self._final is not None or self._request is not None:
             return ZERO_TWIST
@@ -589,11 +643,13 @@ class ReplanningExecutor:
             return ZERO_TWIST
         return twist
 
-    def cancel(self, now: float | None = None, code: ExecutionErrorCode = ExecutionErrorCode.CANCELED,
+    def cancel(self, now: float | None = None,
+               code: ExecutionErrorCode = ExecutionErrorCode.CANCELED,
                message: str = 'canceled') -> Twist:
         """Stop (see :meth:`PlanExecutor.cancel`), also while a plan is wanted."""
         if self._request is not None:
-            self._end_waiting(self._last_now if now is None else float(now), ExecutionState.CANCELED, code, message)
+            self._end_waiting(self._last_now if now is None else float(now),
+                              ExecutionState.CANCELED, code, message)
             return ZERO_TWIST
         return self.current.cancel(now, code, message)
 
@@ -605,12 +661,14 @@ class ReplanningExecutor:
         return self.current.abort(now, code, message)
 
     def describe_events(self) -> str:
-        """The log as readable lines."""
+        """Return the log as readable lines."""
         return '\n'.join(f'[{e.time:8.3f} s] {e.kind:9s} {e.message}' for e in self.events)
 
     # ------------------------------------------------------------------ replanning
-    def provide_plan(self, plan: Plan, now: float, planning_time: float = math.nan) -> ExecutionState:
-        """Go on with ``plan``, the answer to :attr:`request`, from the gripper's pose now.
+    def provide_plan(self, plan: Plan, now: float,
+                     planning_time: float = math.nan) -> ExecutionState:
+        """
+        Go on with ``plan``, the answer to :attr:`request`, from the gripper's pose now.
 
         Returns:
             The state after starting it (``FAILED`` with ``REPLAN_FAILED`` for a plan that cannot
@@ -618,33 +676,44 @@ class ReplanningExecutor:
         """
         request = self._require_request()
         executor = PlanExecutor(plan, self.config)
-        record = ReplanRecord(request.time, request.plan_index, request.observation, request.belief,
+        record = ReplanRecord(request.time, request.plan_index, request.observation,
+                              request.belief,
                               PlannerStatus.EXACT_SOLUTION.value, planning_time, len(plan.nodes),
-                              f'replanned {request.observation.describe()}: a plan of {len(plan.nodes)} nodes '
-                              f'({len(plan.branch_points)} branch points)'
-                              + ('' if math.isnan(planning_time) else f' in {planning_time:.2f} s'))
+                              f'replanned {request.observation.describe()}: a plan of '
+                              f'{len(plan.nodes)} nodes ({len(plan.branch_points)} branch points)'
+                              + ('' if math.isnan(planning_time)
+                                 else f' in {planning_time:.2f} s'))
         self.records.append(record)
         self._request = None
-        self._done_events.append(ExecutorEvent(float(now), 'replanned', request.observation.node, record.message,
-                                               {'plan': len(self.executors), 'nodes': len(plan.nodes)}))
+        self._done_events.append(ExecutorEvent(float(now), 'replanned', request.observation.node,
+                                               record.message,
+                                               {'plan': len(self.executors),
+                                                'nodes': len(plan.nodes)}))
         _LOG.info('[%.3f s] %s', now, record.message)
         self.executors.append(executor)
         self._live = executor
         state = executor.start(now)
         if state is ExecutionState.FAILED:
-            self._finish(float(now), ExecutionErrorCode.REPLAN_FAILED, f'the new plan cannot be executed: '
-                         f'{executor.error_msg}')
+            self._finish(float(now), ExecutionErrorCode.REPLAN_FAILED,
+                         f'the new plan cannot be executed: {executor.error_msg}')
         return self.state
 
-    def fail_replan(self, now: float, status: str, message: str, planning_time: float = math.nan) -> None:
-        """No plan came for :attr:`request`: fail with ``REPLAN_FAILED`` and ``message`` (the planner's error)."""
+    def fail_replan(self, now: float, status: str, message: str,
+                    planning_time: float = math.nan) -> None:
+        """
+        No plan came for :attr:`request`.
+
+        Fail with ``REPLAN_FAILED`` and ``message`` (the planner's error).
+        """
         request = self._require_request()
-        self.records.append(ReplanRecord(request.time, request.plan_index, request.observation, request.belief,
+        self.records.append(ReplanRecord(request.time, request.plan_index, request.observation,
+                                         request.belief,
                                          status, planning_time, 0, message))
         self._request = None
         failed = self.current.error_msg
         self._finish(float(now), ExecutionErrorCode.REPLAN_FAILED,
-                     f'replanning {request.observation.describe()} failed: {message} (the plan had stopped: {failed})')
+                     f'replanning {request.observation.describe()} failed: {message} (the plan '
+                     f'had stopped: {failed})')
 
     def _require_request(self) -> ReplanRequest:
         if self._request is None:
@@ -652,17 +721,22 @@ class ReplanningExecutor:
         return self._request
 
     def _on_failure(self, now: float) -> None:
-        """The current plan failed: ask for a new one when it is an unmatched signature and replans remain."""
+        """
+        Handle a failed plan.
+
+        Ask for a new one when it is an unmatched signature and replans remain.
+        """
         executor = self.current
-        if executor.error_code is not ExecutionErrorCode.NO_MATCHING_BRANCH or self.max_replans == 0:
+        if (executor.error_code is not ExecutionErrorCode.NO_MATCHING_BRANCH
+                or self.max_replans == 0):
             return
         observation = observation_from_executor(executor)
         if observation is None:
             return
         if len(self.records) >= self.max_replans:
             self._final = (ExecutionState.FAILED, ExecutionErrorCode.NO_MATCHING_BRANCH,
-                           f'{executor.error_msg} (no replan left: {len(self.records)} of max_replans '
-                           f'{self.max_replans} made)')
+                           f'{executor.error_msg} (no replan left: {len(self.records)} of '
+                           f'max_replans {self.max_replans} made)')
             return
         index = len(self.records)
         rng = np.random.default_rng(np.random.SeedSequence([REPLAN_SALT, self.seed, index, 0]))
@@ -670,31 +744,41 @@ class ReplanningExecutor:
         self._done_events.extend(executor.events)
         self._live = None
         try:
-            belief = observed_belief(self.scenario, plan.nodes[observation.node].particles, observation, rng,
+            belief = observed_belief(self.scenario, plan.nodes[observation.node].particles,
+                                     observation, rng,
                                      self.settings, plan.proprioception, plan.travel_resolution)
         except ReplanError as error:
-            self.records.append(ReplanRecord(now, len(self.executors) - 1, observation, None, 'no_belief', 0.0, 0,
+            self.records.append(ReplanRecord(now, len(self.executors) - 1, observation, None,
+                                             'no_belief', 0.0, 0,
                                              str(error)))
-            self._finish(now, ExecutionErrorCode.REPLAN_FAILED, f'{error} (the plan had stopped: {executor.error_msg})')
+            self._finish(now, ExecutionErrorCode.REPLAN_FAILED,
+                         f'{error} (the plan had stopped: {executor.error_msg})')
             return
-        seed = int(np.random.SeedSequence([REPLAN_SALT, self.seed, index, 1]).generate_state(1, np.uint32)[0]) or 1
+        seed = int(
+            np.random.SeedSequence(
+                [REPLAN_SALT, self.seed, index, 1]).generate_state(1, np.uint32)[0]) or 1
         self._request = ReplanRequest(observation, belief, len(self.executors) - 1, seed, now)
         message = f'replanning {observation.describe()} from {belief.describe()}'
         self._done_events.append(ExecutorEvent(now, 'replan', observation.node, message,
-                                               {'plan': len(self.executors) - 1, 'sensed': sorted(observation.keys),
-                                                'travel': observation.travel, 'fallback': belief.fallback,
+                                               {'plan': len(self.executors) - 1,
+                                                'sensed': sorted(observation.keys),
+                                                'travel': observation.travel,
+                                                'fallback': belief.fallback,
                                                 'explained': belief.explained}))
         _LOG.info('[%.3f s] %s', now, message)
 
-    def _end_waiting(self, now: float, state: ExecutionState, code: ExecutionErrorCode, message: str) -> None:
+    def _end_waiting(self, now: float, state: ExecutionState, code: ExecutionErrorCode,
+                     message: str) -> None:
         """Cancel or abort while a plan is wanted."""
         request = self._require_request()
-        self.records.append(ReplanRecord(request.time, request.plan_index, request.observation, request.belief,
+        self.records.append(ReplanRecord(request.time, request.plan_index, request.observation,
+                                         request.belief,
                                          'canceled', math.nan, 0, f'{code.name}: {message}'))
         self._request = None
         self._final = (state, code, message)
         kind = 'canceled' if state is ExecutionState.CANCELED else 'failed'
-        self._done_events.append(ExecutorEvent(now, kind, self.current.current_node, f'{code.name}: {message}',
+        self._done_events.append(ExecutorEvent(now, kind, self.current.current_node,
+                                               f'{code.name}: {message}',
                                                {'code': int(code)}))
 
     def _finish(self, now: float, code: ExecutionErrorCode, message: str) -> None:
@@ -702,13 +786,18 @@ class ReplanningExecutor:
         if self._live is not None:
             self._done_events.extend(self._live.events)
             self._live = None
-        self._done_events.append(ExecutorEvent(now, 'failed', self.current.current_node, f'{code.name}: {message}',
+        self._done_events.append(ExecutorEvent(now, 'failed', self.current.current_node,
+                                               f'{code.name}: {message}',
                                                {'code': int(code)}))
         _LOG.warning('[%.3f s] %s: %s', now, code.name, message)
 
 
-def answer_in_process(executor: ReplanningExecutor, time_budget: float, now: float) -> ReplanRecord:
-    """Plan for ``executor``'s request with the current plan's planner, in this process, and hand the answer over.
+def answer_in_process(executor: ReplanningExecutor, time_budget: float,
+                      now: float) -> ReplanRecord:
+    """
+    Plan for ``executor``'s request with the current plan's planner and hand the answer over.
+
+    The planning runs in this process.
 
     Args:
         executor: An executor with a :attr:`~ReplanningExecutor.request`.
@@ -724,8 +813,9 @@ def answer_in_process(executor: ReplanningExecutor, time_budget: float, now: flo
     request = executor.request
     if request is None:
         raise ReplanError('the executor wants no plan')
-    planner = make_planner(executor.plan.planner, Problem(executor.scenario, start=request.belief.particles,
-                                                          seed=request.seed), seed=request.seed)
+    planner = make_planner(executor.plan.planner,
+                           Problem(executor.scenario, start=request.belief.particles,
+                                   seed=request.seed), seed=request.seed)
     started = time.perf_counter()
     status = planner.solve(Termination(time_budget=time_budget))
     elapsed = time.perf_counter() - started

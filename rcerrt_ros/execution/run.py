@@ -1,4 +1,5 @@
-"""Execute a plan in-process: pymunk gripper + contact event detector + :class:`PlanExecutor`, no ROS.
+"""
+Execute a plan in-process: pymunk gripper + contact event detector + :class:`PlanExecutor`, no ROS.
 
 :func:`execute_in_simulation` runs the three pieces the ROS nodes run, in one loop and as fast as
 possible: :class:`~rcerrt_ros.sim.gripper_world.GripperWorld` (``'damper'`` tracking by default,
@@ -25,21 +26,22 @@ new plan is executed from where the gripper is. The trace records every replan.
 
 from __future__ import annotations
 
-import logging
-import math
-import time
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+import logging
+import math
+import time
 from typing import Any
 
 import numpy as np
-
 from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.execution.events import ContactEvent, ContactEventDetector, SensedContacts
-from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig, PlanExecutor,
-                                           PrimitiveController, PrimitivePhase, PrimitiveResult)
-from rcerrt_ros.execution.replan import ReplanRecord, ReplanSettings, ReplanningExecutor, answer_in_process
+from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig,
+                                           PlanExecutor, PrimitiveController, PrimitivePhase,
+                                           PrimitiveResult)
+from rcerrt_ros.execution.replan import (answer_in_process, ReplanningExecutor, ReplanRecord,
+                                         ReplanSettings)
 from rcerrt_ros.execution.trace import ExecutionTrace
 from rcerrt_ros.planning.belief import sample_start_particles
 from rcerrt_ros.planning.contact import ContactModel
@@ -49,13 +51,15 @@ from rcerrt_ros.planning.plan import Plan
 from rcerrt_ros.planning.scenario import Scenario
 from rcerrt_ros.planning.simulation import Action, ForwardSimulator
 from rcerrt_ros.sim.gripper_world import GripperWorld
-from rcerrt_ros.sim.physics import PhysicsSettings, parse_physics
+from rcerrt_ros.sim.physics import parse_physics, PhysicsSettings
 
 _LOG = logging.getLogger(__name__)
 
 
-def sample_true_start(scenario: Scenario, rng: np.random.Generator, model: ContactModel | None = None) -> np.ndarray:
-    """Draw a true start from the scenario's start belief (not from a planner's particles).
+def sample_true_start(scenario: Scenario, rng: np.random.Generator,
+                      model: ContactModel | None = None) -> np.ndarray:
+    """
+    Draw a true start from the scenario's start belief (not from a planner's particles).
 
     The distribution of the planner's particles: a Gaussian truncated at ``start.truncation``
     standard deviations per axis, collision-free samples only (the planner's contact geometry).
@@ -76,7 +80,8 @@ def sample_true_start(scenario: Scenario, rng: np.random.Generator, model: Conta
 
 
 class SimulatedGripper:
-    """The simulated gripper and the contact detector fed from its wrenches, stepped together.
+    """
+    The simulated gripper and the contact detector fed from its wrenches, stepped together.
 
     Args:
         scenario: The scenario.
@@ -85,28 +90,34 @@ class SimulatedGripper:
         friction: Gripper friction (None: the tracking mode's default, 0 for ``'damper'``).
         sensor_noise: Sensor noise std ``(fx, fy, tz)``.
         seed: Seed of the sensor noise.
-        detector_options: Keyword arguments of :class:`ContactEventDetector` (thresholds, debounce).
+        detector_options: Keyword arguments of :class:`ContactEventDetector` (thresholds,
+            debounce).
         world_options: Further keyword arguments of :class:`GripperWorld` (e.g. ``damping``).
-        sensor_period: Period [s] of the wrench samples the detector gets (each the average over its
-            period); 0 for every physics step. The ROS gripper_sim publishes at 200 Hz (0.005 s).
-        latency: One-way transport delay [s] of the wrench samples to the detector and of the twists to
-            the gripper, as through a middleware; 0 for none. With ``sensor_period`` it lets the
-            node setting (stream rate, debounce, DDS) be reproduced in-process.
+        sensor_period: Period [s] of the wrench samples the detector gets (each the average over
+            its period); 0 for every physics step. The ROS gripper_sim publishes at 200 Hz (0.005
+            s).
+        latency: One-way transport delay [s] of the wrench samples to the detector and of the
+            twists to the gripper, as through a middleware; 0 for none. With ``sensor_period`` it
+            lets the node setting (stream rate, debounce, DDS) be reproduced in-process.
 
     Raises:
         ProblemError: when ``sensor_period`` or ``latency`` is negative.
     """
 
     def __init__(self, scenario: Scenario, dt: float = 1e-3, tracking: str = 'damper',
-                 friction: float | None = None, sensor_noise: Sequence[float] = (0.0, 0.0, 0.0), seed: int = 0,
-                 detector_options: dict[str, Any] | None = None, world_options: dict[str, Any] | None = None,
+                 friction: float | None = None, sensor_noise: Sequence[float] = (0.0, 0.0, 0.0),
+                 seed: int = 0,
+                 detector_options: dict[str, Any] | None = None,
+                 world_options: dict[str, Any] | None = None,
                  sensor_period: float = 0.0, latency: float = 0.0) -> None:
         for name, value in (('sensor_period', sensor_period), ('latency', latency)):
             if not value >= 0.0:
                 raise ProblemError(name, f'must be >= 0, got {value}')
-        self.world = GripperWorld(scenario, dt=dt, friction=friction, tracking=tracking, noise_std=sensor_noise,
+        self.world = GripperWorld(scenario, dt=dt, friction=friction, tracking=tracking,
+                                  noise_std=sensor_noise,
                                   seed=seed, **(world_options or {}))
-        options = {'observation': ObservationModel.from_settings(scenario.planner), **(detector_options or {})}
+        options = {'observation': ObservationModel.from_settings(scenario.planner),
+                   **(detector_options or {})}
         self.detector = ContactEventDetector(scenario.gripper.sensors, **options)
         # Noise- and bias-free readings are the true wrenches (cheaper to read).
         self._noisy = bool(np.any(self.world.noise_std > 0.0)) or 'bias' in (world_options or {})
@@ -119,24 +130,30 @@ class SimulatedGripper:
 
     @property
     def time(self) -> float:
-        """Simulated time [s]."""
+        """Return the simulated time [s]."""
         return self.world.time
 
     def reset(self, pose: Sequence[float]) -> None:
-        """Put the gripper at ``pose`` (no collision check: a contact pose is allowed) and clear the detector."""
+        """
+        Put the gripper at ``pose`` and clear the detector.
+
+        There is no collision check: a contact pose is allowed.
+        """
         self.world.reset(pose, check_collision=False)
         self.detector.reset()
         self._samples.clear()
         self._twists.clear()
 
     def sensed(self) -> SensedContacts:
-        """The detector's current contacts."""
+        """Return the detector's current contacts."""
         return self.detector.current()
 
     def advance(self, twist: np.ndarray, steps: int, poses: list[list[float]] | None = None,
                 sample_every: int = 0,
-                wrenches: dict[str, list[list[float]]] | None = None) -> list[tuple[ContactEvent, np.ndarray]]:
-        """Command ``twist`` and step ``steps`` times, feeding every step's wrenches to the detector.
+                wrenches: dict[str, list[list[float]]]
+                | None = None) -> list[tuple[ContactEvent, np.ndarray]]:
+        """
+        Command ``twist`` and step ``steps`` times, feeding every step's wrenches to the detector.
 
         Args:
             twist: ``(vx, vy, omega)`` world frame.
@@ -144,8 +161,9 @@ class SimulatedGripper:
             poses: When given, ``[t, x, y, theta]`` rows are appended every ``sample_every`` steps
                 (counted over the gripper's lifetime).
             sample_every: Sampling interval in steps (0: never).
-            wrenches: When given (with ``poses``), ``[t, fx, fy, tz]`` rows of each sensor's true wrench
-                (sensor frame, the last step's) are appended per sensor name with every pose row.
+            wrenches: When given (with ``poses``), ``[t, fx, fy, tz]`` rows of each sensor's true
+                wrench (sensor frame, the last step's) are appended per sensor name with every pose
+                row.
 
         Returns:
             The contact events, each with the true pose at the step that completed it.
@@ -181,12 +199,14 @@ class SimulatedGripper:
                 if wrenches is not None:
                     for name, wrench in world.true_wrenches().items():
                         wrenches.setdefault(name, []).append(
-                            [stamp, float(wrench.force[0]), float(wrench.force[1]), float(wrench.torque)])
+                            [stamp, float(wrench.force[0]), float(wrench.force[1]),
+                             float(wrench.torque)])
         return events
 
     def execute_primitive(self, action: Action, start_keys: frozenset[str], config: ExecutorConfig,
                           control_rate: float = 200.0) -> SimulatedPrimitive:
-        """Run one primitive from the current pose with the executor's termination rules.
+        """
+        Run one primitive from the current pose with the executor's termination rules.
 
         Args:
             action: The primitive.
@@ -199,7 +219,8 @@ class SimulatedGripper:
         """
         steps = max(1, int(round(1.0 / (control_rate * self.world.dt))))
         controller = PrimitiveController(action, start_keys, config, self.time)
-        deadline = self.time + controller.nominal_duration * config.timeout_factor + config.timeout_margin
+        deadline = (self.time + controller.nominal_duration * config.timeout_factor
+                    + config.timeout_margin)
         stop_pose = None
         touching: frozenset[str] = frozenset()
         pads = set(self.world.sensor_names)
@@ -207,26 +228,30 @@ class SimulatedGripper:
             twist = controller.update(self.time, self.sensed())
             if stop_pose is None and controller.phase is not PrimitivePhase.MOVING:
                 stop_pose = self.world.pose()
-                touching = frozenset(shape for shape, _ in self.world.true_contacts() if shape in pads)
+                touching = frozenset(shape for shape,
+                                     _ in self.world.true_contacts() if shape in pads)
             if controller.done:
                 break
             self.advance(twist.as_array(), steps)
         self.world.set_command(0.0, 0.0, 0.0)
         self._twists.clear()
         end = self.world.pose()
-        return SimulatedPrimitive(controller.result, end if stop_pose is None else stop_pose, end, touching,
+        return SimulatedPrimitive(controller.result, end if stop_pose is None else stop_pose, end,
+                                  touching,
                                   not controller.done)
 
 
 @dataclass(frozen=True)
 class SimulatedPrimitive:
-    """One primitive run in the simulator by :meth:`SimulatedGripper.execute_primitive`.
+    """
+    One primitive run in the simulator by :meth:`SimulatedGripper.execute_primitive`.
 
     Attributes:
         result: What the controller read (keys, normals, travel, stop reason).
         stop_pose: True pose when the motion stopped.
         end_pose: True pose when the signature was read.
-        touching: Ground truth: the sensor pads that touched the world in the step the motion stopped.
+        touching: Ground truth: the sensor pads that touched the world in the step the motion
+            stopped.
         timed_out: The primitive did not finish within its timeout.
     """
 
@@ -239,7 +264,8 @@ class SimulatedPrimitive:
 
 @dataclass(frozen=True)
 class ExecutedPrimitive:
-    """One primitive of an execution, with the planner's prediction from the true start pose.
+    """
+    One primitive of an execution, with the planner's prediction from the true start pose.
 
     Attributes:
         node: Plan node it left.
@@ -271,7 +297,8 @@ class ExecutedPrimitive:
 
 @dataclass
 class ExecutionResult:
-    """The outcome of :func:`execute_in_simulation`.
+    """
+    The outcome of :func:`execute_in_simulation`.
 
     Attributes:
         success: The executor succeeded and the true final pose is in the scenario's goal.
@@ -288,7 +315,8 @@ class ExecutionResult:
         trace: Ground-truth record.
         wall_time: Wall-clock seconds of the run.
         sim_time: Simulated seconds.
-        events_text: The executor's structured log as readable lines (every plan's, with the replans).
+        events_text: The executor's structured log as readable lines (every plan's, with the
+            replans).
         primitives: Every primitive executed (with the model's prediction when checked).
         replans: Every replan, successful or not.
         plans: The plans executed: the original, then one per successful replan (``visited_nodes``
@@ -316,7 +344,11 @@ class ExecutionResult:
 
     @property
     def agreement(self) -> float:
-        """Fraction of executed primitives whose sensed signature equals the model's (nan if none)."""
+        """
+        Fraction of executed primitives whose sensed signature equals the model's.
+
+        Nan if none.
+        """
         checked = [p for p in self.primitives if not np.isnan(p.predicted_end[0])]
         if not checked:
             return math.nan
@@ -324,17 +356,20 @@ class ExecutionResult:
 
 
 def _default_sim_time(plan: Plan, config: ExecutorConfig) -> float:
-    """An upper bound on the simulated time of any path through the plan."""
+    """Return an upper bound on the simulated time of any path through the plan."""
     total = 0.0
     for node in plan.nodes:
         if node.action is not None:
-            total += (config.length(node.action.motion) / config.speed + config.settle_time) * config.timeout_factor
+            total += (config.length(node.action.motion) / config.speed
+                      + config.settle_time) * config.timeout_factor
             total += config.timeout_margin
     return total + 10.0
 
 
-def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[float], seed: int, *,
-                          config: ExecutorConfig | None = None, control_rate: float = 200.0, dt: float = 1e-3,
+def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[float], seed: int,
+                          *,
+                          config: ExecutorConfig | None = None, control_rate: float = 200.0,
+                          dt: float = 1e-3,
                           trace_rate: float = 50.0, physics: PhysicsSettings | str | None = None,
                           motion_noise: Sequence[float] | None = None,
                           detector_options: dict[str, Any] | None = None,
@@ -343,7 +378,8 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
                           sensor_period: float = 0.0, latency: float = 0.0,
                           max_replans: int = 0, replan_time_budget: float = 20.0,
                           replan_settings: ReplanSettings | None = None) -> ExecutionResult:
-    """Execute ``plan`` from ``true_start`` in the pymunk simulator with the ROS-free executor.
+    """
+    Execute ``plan`` from ``true_start`` in the pymunk simulator with the ROS-free executor.
 
     Args:
         plan: The plan.
@@ -354,8 +390,8 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
         control_rate: Executor update rate [Hz]; a whole number of physics steps per update.
         dt: Physics step [s].
         trace_rate: Rate of the true poses in the trace [Hz].
-        physics: How the simulator behaves: a :class:`~rcerrt_ros.sim.physics.PhysicsSettings` or its
-            text (``rough``, ``realistic,friction=0.5``); None for the default, ``realistic``
+        physics: How the simulator behaves: a :class:`~rcerrt_ros.sim.physics.PhysicsSettings` or
+            its text (``rough``, ``realistic,friction=0.5``); None for the default, ``realistic``
             (friction, noise: not the planner's model; ``model`` reproduces that).
         motion_noise: Relative motion noise std per axis (None: the scenario's).
         detector_options: Keyword arguments of :class:`ContactEventDetector`.
@@ -388,21 +424,27 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
     if max_replans < 0:
         raise ProblemError('max_replans', f'must be >= 0, got {max_replans!r}')
     if max_replans and not (math.isfinite(replan_time_budget) and replan_time_budget > 0.0):
-        raise ProblemError('replan_time_budget', f'must be a finite number > 0, got {replan_time_budget!r}')
+        raise ProblemError('replan_time_budget',
+                           f'must be a finite number > 0, got {replan_time_budget!r}')
     steps_per_update = max(1, int(round(1.0 / (control_rate * dt))))
     steps_per_sample = max(1, int(round(1.0 / (trace_rate * dt))))
     start = np.asarray(true_start, dtype=float).reshape(-1)
     if start.size != 3 or not np.all(np.isfinite(start)):
-        raise ProblemError('true_start', f'expected 3 finite numbers, got {true_start!r}', 'INVALID_START')
+        raise ProblemError('true_start', f'expected 3 finite numbers, got {true_start!r}',
+                           'INVALID_START')
     if plan.scenario != scenario.name:
-        _LOG.warning('plan was made for scenario %r, executing in %r', plan.scenario, scenario.name)
-    noise_std = np.asarray(scenario.motion_noise if motion_noise is None else motion_noise, dtype=float)
+        _LOG.warning('plan was made for scenario %r, executing in %r', plan.scenario,
+                     scenario.name)
+    noise_std = np.asarray(scenario.motion_noise if motion_noise is None else motion_noise,
+                           dtype=float)
     rng = np.random.default_rng(seed)
     limit = _default_sim_time(plan, config) if max_sim_time is None else float(max_sim_time)
 
     physics = parse_physics(physics)
-    gripper = SimulatedGripper(scenario, dt=dt, tracking=physics.tracking, friction=physics.friction,
-                               sensor_noise=physics.noise_std, seed=seed, detector_options=detector_options, world_options=world_options,
+    gripper = SimulatedGripper(scenario, dt=dt, tracking=physics.tracking,
+                               friction=physics.friction,
+                               sensor_noise=physics.noise_std, seed=seed,
+                               detector_options=detector_options, world_options=world_options,
                                sensor_period=sensor_period, latency=latency)
     gripper.reset(start)
     world = gripper.world
@@ -411,7 +453,8 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
                            goal={'min': [float(v) for v in scenario.goal.lower],
                                  'max': [float(v) for v in scenario.goal.upper]},
                            sample_rate=1.0 / (steps_per_sample * dt))
-    executor = ReplanningExecutor(plan, config, scenario, max_replans, seed=seed, settings=replan_settings)
+    executor = ReplanningExecutor(plan, config, scenario, max_replans, seed=seed,
+                                  settings=replan_settings)
     executor.start(world.time)
     segments: list[_Segment] = []
 
@@ -427,8 +470,8 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
         twist = executor.update(world.time, gripper.sensed())
         _absorb_executor_events(executor, segments, world, trace, rng, noise_std)
         if executor.request is not None:
-            # The gripper stands still (zero twist) while the planner runs; it takes no simulated time,
-            # and the new plan starts at once.
+            # The gripper stands still (zero twist) while the planner runs; it takes no simulated
+            # time, and the new plan starts at once.
             world.set_command(0.0, 0.0, 0.0)
             record = answer_in_process(executor, replan_time_budget, world.time)
             trace.replans.append(dict(record.to_dict(), pose=[float(v) for v in world.pose()]))
@@ -447,11 +490,14 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
             last_applied = tuple(applied)
         if executor.state is not ExecutionState.EXECUTING:
             break
-        for event, pose in gripper.advance(applied, steps_per_update, trace.poses, steps_per_sample,
-                                          trace.wrenches):
-            trace.contact_events.append({'t': event.stamp, 'sensor': event.sensor, 'side': event.side,
-                                         'normal': [float(v) for v in event.normal], 'force': event.force,
-                                         'in_contact': event.in_contact, 'pose': [float(v) for v in pose]})
+        for event, pose in gripper.advance(applied, steps_per_update, trace.poses,
+                                           steps_per_sample, trace.wrenches):
+            trace.contact_events.append({'t': event.stamp, 'sensor': event.sensor,
+                                         'side': event.side,
+                                         'normal': [float(v) for v in event.normal],
+                                         'force': event.force,
+                                         'in_contact': event.in_contact,
+                                         'pose': [float(v) for v in pose]})
     world.set_command(0.0, 0.0, 0.0)
     if trace.twists and any(trace.twists[-1][1:]):
         trace.twists.append([world.time, 0.0, 0.0, 0.0])
@@ -471,26 +517,39 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
     wall = time.perf_counter() - wall_start
     trace.executor_log = _tagged_log(executor)
     trace.outcome = {'success': success, 'in_goal': in_goal, 'state': executor.state.value,
-                     'error_code': int(executor.error_code), 'error_name': executor.error_code.name,
+                     'error_code': int(executor.error_code),
+                     'error_name': executor.error_code.name,
                      'error_msg': executor.error_msg, 'final_pose': [float(v) for v in final],
-                     'pose_error': [float(v) for v in error], 'visited_nodes': executor.visited_nodes,
+                     'pose_error': [float(v) for v in error],
+                     'visited_nodes': executor.visited_nodes,
                      'branches_taken': executor.branches_taken, 'replans': len(executor.records),
                      'sim_time': world.time, 'wall_time': wall, 'physics': physics.spec}
-    _LOG.info('execution from %s: %s (%s) in %.1f s simulated, %.2f s wall, %d replan(s); final pose error %s',
-              np.round(start, 3).tolist(), 'success' if success else 'failure', executor.state.value, world.time,
-              wall, len(executor.records), np.round(error, 3).tolist())
-    return ExecutionResult(success=success, in_goal=in_goal, state=executor.state, error_code=executor.error_code,
-                           error_msg=executor.error_msg, true_start=start, final_pose=final, pose_error=error,
+    _LOG.info(
+        'execution from %s: %s (%s) in %.1f s simulated, %.2f s wall, %d replan(s); final pose '
+        'error %s',
+        np.round(start, 3).tolist(), 'success' if success else 'failure', executor.state.value,
+        world.time,
+        wall, len(executor.records), np.round(error, 3).tolist())
+    return ExecutionResult(success=success, in_goal=in_goal, state=executor.state,
+                           error_code=executor.error_code,
+                           error_msg=executor.error_msg, true_start=start, final_pose=final,
+                           pose_error=error,
                            position_error=float(np.linalg.norm(error[:2])),
-                           branches_taken=executor.branches_taken, visited_nodes=executor.visited_nodes,
-                           trace=trace, wall_time=wall, sim_time=world.time, events_text=executor.describe_events(),
+                           branches_taken=executor.branches_taken,
+                           visited_nodes=executor.visited_nodes,
+                           trace=trace, wall_time=wall, sim_time=world.time,
+                           events_text=executor.describe_events(),
                            primitives=executed, replans=list(executor.records),
                            plans=[e.plan for e in executor.executors])
 
 
 @dataclass
 class _Segment:
-    """One plan's executor in an execution (the original, then one per replan) and its primitive records."""
+    """
+    One plan's executor in an execution and its primitive records.
+
+    The original plan's, then one per replan.
+    """
 
     executor: PlanExecutor
     records: list[dict[str, Any]] = field(default_factory=list)
@@ -498,7 +557,11 @@ class _Segment:
 
 
 def _tagged_log(executor: ReplanningExecutor) -> list[dict[str, Any]]:
-    """The executor's log as dicts, each with the index of the plan it belongs to (``plan``)."""
+    """
+    Return the executor's log as dicts.
+
+    Each with the index of the plan it belongs to (``plan``).
+    """
     log, plan = [], 0
     for event in executor.events:
         if event.kind == 'replanned':
@@ -507,9 +570,11 @@ def _tagged_log(executor: ReplanningExecutor) -> list[dict[str, Any]]:
     return log
 
 
-def _absorb_executor_events(executor: ReplanningExecutor, segments: list[_Segment], world: GripperWorld,
-                            trace: ExecutionTrace, rng: np.random.Generator, noise_std: np.ndarray) -> None:
-    """Copy the new actions and branch choices of every plan's executor into the trace (with the true pose)."""
+def _absorb_executor_events(executor: ReplanningExecutor, segments: list[_Segment],
+                            world: GripperWorld,
+                            trace: ExecutionTrace, rng: np.random.Generator,
+                            noise_std: np.ndarray) -> None:
+    """Copy the new actions and branch choices of every plan's executor, with the true pose."""
     pose = [float(v) for v in world.pose()]
     for plan_index, plan_executor in enumerate(executor.executors):
         if plan_index == len(segments):
@@ -518,25 +583,36 @@ def _absorb_executor_events(executor: ReplanningExecutor, segments: list[_Segmen
         primitives = segment.records
         for event in plan_executor.events[segment.seen:]:
             if event.kind == 'action':
-                noise = rng.standard_normal(3) * noise_std if np.any(noise_std > 0.0) else np.zeros(3)
-                trace.actions.append({'t': event.time, 'node': event.node, 'targets': list(event.data['targets']),
-                                      'type': event.data['type'], 'motion': list(event.data['motion']),
+                noise = rng.standard_normal(3) * noise_std if np.any(noise_std
+                                                                     > 0.0) else np.zeros(3)
+                trace.actions.append({'t': event.time, 'node': event.node,
+                                      'targets': list(event.data['targets']),
+                                      'type': event.data['type'],
+                                      'motion': list(event.data['motion']),
                                       'pose': pose, 'plan': plan_index})
-                primitives.append({'node': event.node, 'start_pose': np.array(pose), 'factor': 1.0 + noise,
-                                   'noise': noise, 'start_keys': frozenset(event.data['start_keys'])})
+                primitives.append({'node': event.node, 'start_pose': np.array(pose),
+                                   'factor': 1.0 + noise,
+                                   'noise': noise,
+                                   'start_keys': frozenset(event.data['start_keys'])})
             elif event.kind == 'signature' and primitives:
                 primitives[-1]['end_pose'] = np.array(pose)
                 primitives[-1]['sensed'] = frozenset(event.data['keys'])
             elif event.kind == 'branch':
-                trace.branch_decisions.append({'t': event.time, 'node': event.node, 'child': event.data['child'],
-                                               'keys': list(event.data['keys']), 'text': event.message,
+                trace.branch_decisions.append({'t': event.time, 'node': event.node,
+                                               'child': event.data['child'],
+                                               'keys': list(event.data['keys']),
+                                               'text': event.message,
                                                'pose': pose, 'plan': plan_index})
         segment.seen = len(plan_executor.events)
 
 
 def _executed_primitives(segment: _Segment, scenario: Scenario, config: ExecutorConfig,
                          check: bool) -> list[ExecutedPrimitive]:
-    """Finished primitives, with the planner's predicted signature from the true start pose when ``check``."""
+    """
+    Return the finished primitives.
+
+    With ``check``, each with the planner's predicted signature from the true start pose.
+    """
     executor, records = segment.executor, segment.records
     model = ContactModel(scenario) if check else None
     simulator = ForwardSimulator.for_scenario(model) if model is not None else None
@@ -548,13 +624,17 @@ def _executed_primitives(segment: _Segment, scenario: Scenario, config: Executor
         predicted_end = np.full(3, np.nan)
         if simulator is not None:
             noise = record['noise'][None, :] if np.any(record['noise'] != 0.0) else None
-            start_sensed = np.array([surface in record['start_keys'] for surface in model.robot_surfaces])
-            outcome = simulator.simulate(record['start_pose'][None, :], action, noise, start_sensed)
-            predicted = frozenset(model.robot_surfaces[i] for i in np.nonzero(outcome.sensed[0])[0])
+            start_sensed = np.array([surface in record['start_keys']
+                                     for surface in model.robot_surfaces])
+            outcome = simulator.simulate(record['start_pose'][None, :], action, noise,
+                                         start_sensed)
+            predicted = frozenset(model.robot_surfaces[i]
+                                  for i in np.nonzero(outcome.sensed[0])[0])
             predicted_end = outcome.configs[0].copy()
         result.append(ExecutedPrimitive(node=node.id, action=action, noise=record['noise'],
                                         start_pose=record['start_pose'],
                                         end_pose=record.get('end_pose', record['start_pose']),
-                                        start_keys=record['start_keys'], sensed=done.keys, predicted=predicted,
+                                        start_keys=record['start_keys'], sensed=done.keys,
+                                        predicted=predicted,
                                         predicted_end=predicted_end))
     return result

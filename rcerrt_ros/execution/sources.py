@@ -1,4 +1,5 @@
-"""Watching the processes an execution depends on: sensor publishers, the clock, the planner (no ROS).
+"""
+Watching the processes an execution depends on: sensor publishers, the clock, the planner (no ROS).
 
 The executor node feeds :class:`SourceMonitor` with what it sees of the ROS graph (the publishers
 of every wrench topic, by GID and node, and whether the planner's service is offered) and with
@@ -18,10 +19,10 @@ jumps of its clock; the monitor turns these into readable *reports* of availabil
 A publisher that leaves while others remain on the topic is reported but is no fault (the stale
 check still guards the readings); so is one of another node joining (a test or a tool publishing
 there, or a publisher that discovery lists late on a loaded machine, after a run has started). A
-topic that had no publisher at all and gets one is the sensor coming up, no fault either. Between runs every change is only reported: the next run starts
-from the sources that are there. The first observation is the baseline: it reports what is
-available, and a source missing there is reported once it appears (at start-up the graph is still
-being discovered).
+topic that had no publisher at all and gets one is the sensor coming up, no fault either. Between
+runs every change is only reported: the next run starts from the sources that are there. The first
+observation is the baseline: it reports what is available, and a source missing there is reported
+once it appears (at start-up the graph is still being discovered).
 """
 
 from __future__ import annotations
@@ -31,14 +32,16 @@ from dataclasses import dataclass, field
 
 from rcerrt_ros.execution.executor import ExecutionErrorCode
 
-
 #: What the graph lists as the node of an endpoint whose participant is not fully discovered yet.
 UNKNOWN_NODE = '_NODE_NAMESPACE_UNKNOWN_/_NODE_NAME_UNKNOWN_'
 
 
 @dataclass(frozen=True)
 class Publisher:
-    """One publisher of a topic as the ROS graph lists it; publishers are the same when their GIDs are.
+    """
+    One publisher of a topic as the ROS graph lists it.
+
+    Publishers are the same when their GIDs are.
 
     Attributes:
         gid: The endpoint's global id (unique per process run: a restarted node gets a new one).
@@ -52,7 +55,8 @@ class Publisher:
 
 @dataclass(frozen=True)
 class SourceFault:
-    """Why a run has to stop because a source went away or restarted.
+    """
+    Why a run has to stop because a source went away or restarted.
 
     Attributes:
         code: ``SENSORS_LOST`` or ``SENSORS_RESTARTED``.
@@ -65,10 +69,12 @@ class SourceFault:
 
 @dataclass(frozen=True)
 class SourceReport:
-    """One availability change.
+    """
+    One availability change.
 
     Attributes:
-        text: Readable line, e.g. ``sensors lost: /gripper/left_fingertip/wrench lost its last publisher ...``.
+        text: Readable line, e.g. ``sensors lost: /gripper/left_fingertip/wrench lost its last
+            publisher ...``.
         problem: True when something went away or restarted, False when it became available.
     """
 
@@ -78,7 +84,8 @@ class SourceReport:
 
 @dataclass(frozen=True)
 class SourceChange:
-    """The outcome of one observation.
+    """
+    The outcome of one observation.
 
     Attributes:
         reports: The availability changes (empty when nothing changed).
@@ -90,27 +97,36 @@ class SourceChange:
 
 
 def _nodes(publishers: Iterable[Publisher]) -> str:
-    """The node names of ``publishers`` for a message, e.g. ``/gripper_sim``."""
-    names = sorted({p.node if p.node != UNKNOWN_NODE else 'a node not discovered yet' for p in publishers})
+    """Return the node names of ``publishers`` for a message, e.g. ``/gripper_sim``."""
+    names = sorted({p.node if p.node != UNKNOWN_NODE else 'a node not discovered yet'
+                    for p in publishers})
     return ', '.join(names) if names else 'no node'
 
 
-def _second_instances(candidates: Iterable[Publisher], publishers: frozenset[Publisher]) -> frozenset[Publisher]:
-    """The ``candidates`` whose (known) node has another publisher among ``publishers``: a restarted process."""
+def _second_instances(candidates: Iterable[Publisher],
+                      publishers: frozenset[Publisher]) -> frozenset[Publisher]:
+    """
+    Return the ``candidates`` whose (known) node has another publisher among ``publishers``.
+
+    A restarted process.
+    """
     twins = set()
     for candidate in candidates:
         if candidate.node == UNKNOWN_NODE:
             continue
-        if any(other.gid != candidate.gid and other.node == candidate.node for other in publishers):
+        if any(other.gid != candidate.gid and other.node == candidate.node
+               for other in publishers):
             twins.add(candidate)
     return frozenset(twins)
 
 
 class SourceMonitor:
-    """Turns observations of the sensor publishers, the clock and the planner into reports and faults.
+    """
+    Turns observations of the sensor publishers, the clock and the planner into reports and faults.
 
     Args:
-        topics: Wrench topic per sensor name, e.g. ``{'left_fingertip': '/gripper/left_fingertip/wrench'}``.
+        topics: Wrench topic per sensor name, e.g. ``{'left_fingertip':
+            '/gripper/left_fingertip/wrench'}``.
         planner: Name of the planner's service for the reports, or empty when it is not watched.
     """
 
@@ -123,27 +139,36 @@ class SourceMonitor:
 
     @property
     def planner_available(self) -> bool | None:
-        """Whether the planner's service was offered at the last observation (None: not observed)."""
+        """
+        Whether the planner's service was offered at the last observation.
+
+        None: not observed.
+        """
         return self._planner_available
 
     @property
     def sensors_available(self) -> bool | None:
-        """Whether every wrench topic had a publisher at the last observation (None: not observed)."""
+        """
+        Whether every wrench topic had a publisher at the last observation.
+
+        None: not observed.
+        """
         if self._publishers is None:
             return None
         return all(self._publishers.values())
 
     def begin_run(self) -> None:
-        """A run starts: from now on lost and new sensor publishers are faults."""
+        """Start a run: from now on lost and new sensor publishers are faults."""
         self._run_active = True
 
     def end_run(self) -> None:
-        """The run ended: changes are only reported again."""
+        """End the run: changes are only reported again."""
         self._run_active = False
 
     def observe(self, publishers: Mapping[str, Iterable[Publisher]],
                 planner_available: bool | None = None) -> SourceChange:
-        """One look at the graph.
+        """
+        One look at the graph.
 
         Args:
             publishers: The publishers per sensor name (every sensor of ``topics``).
@@ -165,12 +190,14 @@ class SourceMonitor:
         if planner_available is not None and self.planner:
             if planner_available != bool(self._planner_available):
                 reports.append(SourceReport(f'planner service {self.planner} is available', False)
-                               if planner_available else SourceReport(f'planner service {self.planner} went away'))
+                               if planner_available
+                               else SourceReport(f'planner service {self.planner} went away'))
             self._planner_available = planner_available
         return SourceChange(tuple(reports), fault)
 
     def _compare(self, previous: dict[str, frozenset[Publisher]],
-                 current: dict[str, frozenset[Publisher]]) -> tuple[list[str], list[str], list[SourceReport]]:
+                 current: dict[str, frozenset[Publisher]]) -> tuple[list[str], list[str],
+                                                                    list[SourceReport]]:
         """(lost messages, restart messages, reports) between two observations."""
         lost: list[str] = []
         restarted: list[str] = []
@@ -183,23 +210,25 @@ class SourceMonitor:
             unnamed = {p.gid for p in before if p.node == UNKNOWN_NODE}
             named = {p for p in now - new if p.gid in unnamed and p.node != UNKNOWN_NODE}
             if before and not now:
-                lost.append(f'{topic} lost its last publisher ({_nodes(gone)} left the graph: the sensor '
-                            'source stopped)')
+                lost.append(f'{topic} lost its last publisher ({_nodes(gone)} left the graph: the '
+                            'sensor source stopped)')
             elif before and new and gone:
-                restarted.append(f'new publisher on {topic} ({_nodes(new)}, replacing one of {_nodes(gone)}): '
-                                 'the sensor source restarted')
+                restarted.append(f'new publisher on {topic} ({_nodes(new)}, replacing one of '
+                                 f'{_nodes(gone)}): the sensor source restarted')
             elif before and (new or named):
                 twins = _second_instances(new | named, now)
                 if twins:
-                    restarted.append(f'new publisher on {topic} ({_nodes(twins)}, which already published '
-                                     'there): the sensor source restarted')
+                    restarted.append(f'new publisher on {topic} ({_nodes(twins)}, which already '
+                                     'published there): the sensor source restarted')
                 elif new:
                     others.append(SourceReport(f'a publisher of {topic} joined ({_nodes(new)}); '
-                                             f'{_nodes(now - new)} still publishes', False))
+                                               f'{_nodes(now - new)} still publishes', False))
             elif not before and now:
                 appeared.append(f'{topic} ({_nodes(now)})')
             elif gone:
-                others.append(SourceReport(f'a publisher of {topic} left ({_nodes(gone)}); {_nodes(now)} remains'))
+                others.append(
+                    SourceReport(
+                        f'a publisher of {topic} left ({_nodes(gone)}); {_nodes(now)} remains'))
         reports = ([SourceReport(f'sensors lost: {m}') for m in lost]
                    + [SourceReport(f'sensors restarted: {m}') for m in restarted] + others)
         if appeared:
@@ -207,12 +236,14 @@ class SourceMonitor:
         return lost, restarted, reports
 
     def clock_jumped(self, before: float, after: float) -> SourceChange:
-        """The node clock jumped back from ``before`` to ``after`` [s].
+        """
+        Return the node clock jumped back from ``before`` to ``after`` [s].
 
         Returns:
             A report and, while a run is active, a ``SENSORS_RESTARTED`` fault.
         """
-        message = (f'the clock jumped back by {before - after:.2f} s (from {before:.2f} s to {after:.2f} s): '
-                   'the /clock source (simulator) restarted')
-        fault = SourceFault(ExecutionErrorCode.SENSORS_RESTARTED, message) if self._run_active else None
+        message = (f'the clock jumped back by {before - after:.2f} s (from {before:.2f} s to '
+                   f'{after:.2f} s): the /clock source (simulator) restarted')
+        fault = SourceFault(ExecutionErrorCode.SENSORS_RESTARTED,
+                            message) if self._run_active else None
         return SourceChange((SourceReport(message),), fault)

@@ -1,4 +1,5 @@
-"""The record of one plan execution in the simulator, with lossless JSON save and load.
+"""
+The record of one plan execution in the simulator, with lossless JSON save and load.
 
 An :class:`ExecutionTrace` holds ground truth (true poses), which the executor never saw: it is for
 evaluation and pictures only. JSON schema (every number a JSON number; poses are ``[x, y, theta]``
@@ -36,7 +37,8 @@ since the trial started)::
          "pose": [x, y, theta],            # true pose when it replanned
          "status": "exact_solution", "planning_time": s, "plan_nodes": 9, "message": "...",
          "belief": {"mean": [x, y, theta], "std": [...], "particles": 30, "explained": 3,
-                    "fallback": false, "contact_state": [["left_fingertip.outer", "object"]]}}, ...],
+                    "fallback": false, "contact_state": [["left_fingertip.outer", "object"]]}},
+                    ...],
       "executor_log": [                    # the executor's structured log (ExecutorEvent), every
                                            # plan's in turn with a "replan" entry between them
         {"time": t, "kind": "branch", "node": 4, "message": "...", "data": {...}, "plan": 0}, ...],
@@ -60,9 +62,9 @@ The normals are gripper-frame unit vectors. A renderer needs only ``poses`` (the
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import json
 import os
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -78,7 +80,8 @@ class TraceFormatError(PlanFormatError):
 
 @dataclass
 class ExecutionTrace:
-    """Ground-truth record of one execution (see the module docstring for the JSON schema).
+    """
+    Ground-truth record of one execution (see the module docstring for the JSON schema).
 
     Attributes:
         scenario: Scenario name.
@@ -89,8 +92,10 @@ class ExecutionTrace:
         sample_rate: Rate of :attr:`poses` [Hz].
         poses: ``[t, x, y, theta]`` rows.
         twists: ``[t, vx, vy, omega]`` rows of the executor's command, on change.
-        applied_twists: ``[t, vx, vy, omega]`` rows of the noisy twist sent to the gripper, on change.
-        wrenches: Sensor name -> ``[t, fx, fy, tz]`` rows of its true wrench, sampled with :attr:`poses`.
+        applied_twists: ``[t, vx, vy, omega]`` rows of the noisy twist sent to the gripper, on
+            change.
+        wrenches: Sensor name -> ``[t, fx, fy, tz]`` rows of its true wrench, sampled with
+            :attr:`poses`.
         contact_events: Detector events with the true pose.
         actions: Primitives started, with the true pose.
         branch_decisions: Branch choices, with the true pose.
@@ -117,22 +122,26 @@ class ExecutionTrace:
     outcome: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON document."""
+        """Return the JSON document."""
         return {'format': TRACE_FORMAT, 'version': TRACE_VERSION, 'scenario': self.scenario,
                 'planner': self.planner, 'seed': self.seed, 'true_start': list(self.true_start),
-                'goal': {k: list(v) for k, v in self.goal.items()}, 'sample_rate': self.sample_rate,
+                'goal': {k: list(v) for k, v in self.goal.items()},
+                'sample_rate': self.sample_rate,
                 'poses': [list(p) for p in self.poses], 'twists': [list(t) for t in self.twists],
                 'applied_twists': [list(t) for t in self.applied_twists],
-                'wrenches': {name: [list(row) for row in rows] for name, rows in self.wrenches.items()},
+                'wrenches': {name: [list(row) for row in rows] for name,
+                             rows in self.wrenches.items()},
                 'contact_events': [dict(e) for e in self.contact_events],
                 'actions': [dict(a) for a in self.actions],
                 'branch_decisions': [dict(b) for b in self.branch_decisions],
                 'replans': [dict(r) for r in self.replans],
-                'executor_log': [dict(e) for e in self.executor_log], 'outcome': dict(self.outcome)}
+                'executor_log': [dict(e) for e in self.executor_log],
+                'outcome': dict(self.outcome)}
 
     @classmethod
     def from_dict(cls, data: Any) -> 'ExecutionTrace':
-        """Inverse of :meth:`to_dict`.
+        """
+        Inverse of :meth:`to_dict`.
 
         Raises:
             TraceFormatError: when the document is not a trace of this version.
@@ -140,9 +149,11 @@ class ExecutionTrace:
         if not isinstance(data, dict) or data.get('format') != TRACE_FORMAT:
             raise TraceFormatError(f'not an {TRACE_FORMAT} document')
         if data.get('version') != TRACE_VERSION:
-            raise TraceFormatError(f'unsupported trace version {data.get("version")!r} (expected {TRACE_VERSION})')
+            raise TraceFormatError(
+                f'unsupported trace version {data.get("version")!r} (expected {TRACE_VERSION})')
         try:
-            return cls(scenario=str(data['scenario']), planner=str(data['planner']), seed=int(data['seed']),
+            return cls(scenario=str(data['scenario']), planner=str(data['planner']),
+                       seed=int(data['seed']),
                        true_start=[float(v) for v in data['true_start']],
                        goal={str(k): [float(x) for x in v] for k, v in data['goal'].items()},
                        sample_rate=float(data['sample_rate']),
@@ -152,7 +163,8 @@ class ExecutionTrace:
                        wrenches={str(name): [[float(x) for x in row] for row in rows]
                                  for name, rows in data.get('wrenches', {}).items()},
                        contact_events=list(data['contact_events']), actions=list(data['actions']),
-                       branch_decisions=list(data['branch_decisions']), replans=list(data.get('replans', [])),
+                       branch_decisions=list(data['branch_decisions']),
+                       replans=list(data.get('replans', [])),
                        executor_log=list(data['executor_log']), outcome=dict(data['outcome']))
         except (KeyError, TypeError, ValueError, AttributeError) as error:
             raise TraceFormatError(f'malformed execution trace: {error!r}') from error
@@ -163,7 +175,8 @@ class ExecutionTrace:
 
     @classmethod
     def from_json(cls, text: str) -> 'ExecutionTrace':
-        """Inverse of :meth:`to_json`.
+        """
+        Inverse of :meth:`to_json`.
 
         Raises:
             TraceFormatError: for text that is not a trace.
@@ -180,7 +193,8 @@ class ExecutionTrace:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> 'ExecutionTrace':
-        """Read a trace written by :meth:`save`.
+        """
+        Read a trace written by :meth:`save`.
 
         Raises:
             TraceFormatError: when the file cannot be read or is not a trace.
