@@ -7,12 +7,11 @@ import threading
 import time
 from typing import Callable
 
+from rcerrt_ros.exceptions import RcerrtError
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
-
-from rcerrt_ros.exceptions import RcerrtError
 
 #: The one fixed frame of every pose, twist, plan and RViz marker the nodes publish.
 WORLD_FRAME = 'world'
@@ -21,7 +20,8 @@ SHUTDOWN_GRACE = 5.0
 
 
 def finish_callbacks(executor: Executor, timeout: float = SHUTDOWN_GRACE) -> None:
-    """Wait until the callbacks still running on a multi-threaded executor's threads have ended.
+    """
+    Wait until the callbacks still running on a multi-threaded executor's threads have ended.
 
     Why: after Ctrl-C the spin loop stops checking the callbacks it handed to its threads, and
     rclpy's ``Executor.shutdown`` does not wait for them. A callback that then meets the node
@@ -36,7 +36,8 @@ def finish_callbacks(executor: Executor, timeout: float = SHUTDOWN_GRACE) -> Non
         timeout: Seconds to wait at most for all of them.
     """
     deadline = time.monotonic() + timeout
-    for task in list(getattr(executor, '_futures', ())):  # MultiThreadedExecutor's handed-out callbacks
+    # MultiThreadedExecutor's handed-out callbacks
+    for task in list(getattr(executor, '_futures', ())):
         while not task.done() and time.monotonic() < deadline:
             time.sleep(0.005)
         if task.done():
@@ -45,7 +46,8 @@ def finish_callbacks(executor: Executor, timeout: float = SHUTDOWN_GRACE) -> Non
 
 def spin_node(make_node: Callable[[], Node], make_executor: Callable[[], Executor], name: str,
               args: list[str] | None = None) -> None:
-    """The ``main()`` of every node: init, create, spin until Ctrl-C or shutdown, clean up.
+    """
+    Run a node as every ``main()`` does: init, create, spin until Ctrl-C or shutdown, clean up.
 
     Args:
         make_node: Creates the node (after ``rclpy.init``). A bad start-up value ends the process
@@ -98,7 +100,10 @@ def spin_node(make_node: Callable[[], Node], make_executor: Callable[[], Executo
 
 
 def _quiet_sigint():
-    """Make Python's SIGINT handler a no-op (before ``rclpy.init``, which chains to it); return the old one.
+    """
+    Make Python's SIGINT handler a no-op (before ``rclpy.init``, which chains to it).
+
+    Return the old one.
 
     Returns None (and changes nothing) off the main thread, where Python cannot set handlers.
     """

@@ -1,4 +1,5 @@
-"""Conversions between rcerrt_msgs messages and the ROS-free core.
+"""
+Conversions between rcerrt_msgs messages and the ROS-free core.
 
 A ComputePlan request (service request or action goal) becomes a
 :class:`~rcerrt_ros.planning.request.PlanningRequest` field by field, with nothing checked here:
@@ -9,11 +10,11 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from geometry_msgs.msg import Vector3
-from rcerrt_msgs.msg import (Configuration2D, ContactPair, ContactSignature, PlanAction, PlanNode as PlanNodeMsg,
-                             PlanStatistics, ReactivePlan, SensedContact as SensedContactMsg)
-
+import numpy as np
+from rcerrt_msgs.msg import (Configuration2D, ContactPair, ContactSignature, PlanAction,
+                             PlanNode as PlanNodeMsg, PlanStatistics, ReactivePlan,
+                             SensedContact as SensedContactMsg)
 from rcerrt_ros.nodes import WORLD_FRAME
 from rcerrt_ros.planning.plan import ContactPairInfo, Plan, PlanNode, SensedContact, Signature
 from rcerrt_ros.planning.request import BeliefFields, GoalFields, OptionFields, PlanningRequest
@@ -21,7 +22,8 @@ from rcerrt_ros.planning.simulation import Action, ActionType
 
 
 def planar_yaw(orientation) -> float:
-    """Yaw of a quaternion about z (geometry_msgs/Quaternion) in (-pi, pi].
+    """
+    Yaw of a quaternion about z (geometry_msgs/Quaternion) in (-pi, pi].
 
     gripper_sim's angle is continuous (it may have turned by a full turn); ``2 atan2(z, w)`` alone
     lies in (-2 pi, 2 pi], so a pose one turn off the goal's angle would miss it.
@@ -44,16 +46,21 @@ def _vector(values) -> Vector3:
 
 
 def request_from_message(request) -> PlanningRequest:
-    """A ``ComputePlan`` service request or action goal in plain values (unchecked)."""
+    """Return a ``ComputePlan`` service request or action goal in plain values (unchecked)."""
     start, goal, options = request.start, request.goal, request.options
-    particles = np.array([configuration_values(p) for p in start.particles], dtype=float).reshape(-1, 3)
+    particles = np.array([configuration_values(p) for p in start.particles],
+                         dtype=float).reshape(-1, 3)
     return PlanningRequest(
         scenario=request.scenario,
-        start=BeliefFields(np.array(configuration_values(start.mean)), np.array(configuration_values(start.std)),
-                           np.array(start.covariance, dtype=float), int(start.particle_count), particles),
-        goal=GoalFields(np.array(configuration_values(goal.min)), np.array(configuration_values(goal.max)),
+        start=BeliefFields(np.array(configuration_values(start.mean)),
+                           np.array(configuration_values(start.std)),
+                           np.array(start.covariance, dtype=float), int(start.particle_count),
+                           particles),
+        goal=GoalFields(np.array(configuration_values(goal.min)),
+                        np.array(configuration_values(goal.max)),
                         float(goal.fraction)),
-        options=OptionFields(options.planner, float(options.time_budget), int(options.seed), float(options.gamma),
+        options=OptionFields(options.planner, float(options.time_budget), int(options.seed),
+                             float(options.gamma),
                              int(options.particle_count), float(options.min_success)))
 
 
@@ -61,32 +68,36 @@ def request_from_message(request) -> PlanningRequest:
 def signature_to_message(signature: Signature) -> ContactSignature:
     """Core signature to message."""
     return ContactSignature(
-        contacts=[SensedContactMsg(sensor=c.sensor, side=c.side, normal=_vector(c.normal)) for c in signature.contacts],
+        contacts=[SensedContactMsg(sensor=c.sensor, side=c.side, normal=_vector(c.normal))
+                  for c in signature.contacts],
         travel=float('nan'), travel_bin=int(signature.travel_bin) + 1)
 
 
 def signature_from_message(message: ContactSignature) -> Signature:
     """Message to core signature."""
-    contacts = tuple(sorted((SensedContact(c.sensor, c.side, (c.normal.x, c.normal.y)) for c in message.contacts),
+    contacts = tuple(sorted((SensedContact(c.sensor, c.side, (c.normal.x, c.normal.y))
+                             for c in message.contacts),
                             key=lambda c: c.key))
     return Signature(contacts, int(message.travel_bin) - 1)
 
 
 def _figure(value) -> float:
-    """A statistic as a float: NaN where it was not computed (None)."""
+    """Return a statistic as a float: NaN where it was not computed (None)."""
     return math.nan if value is None else float(value)
 
 
 def plan_to_message(plan: Plan, stamp=None, frame_id: str = WORLD_FRAME) -> ReactivePlan:
     """Core plan to ``ReactivePlan`` (lossless: particles included)."""
     message = ReactivePlan(planner=plan.planner, scenario=plan.scenario, root=plan.root,
-                           proprioception=plan.proprioception, travel_resolution=float(plan.travel_resolution))
+                           proprioception=plan.proprioception,
+                           travel_resolution=float(plan.travel_resolution))
     message.header.frame_id = frame_id
     if stamp is not None:
         message.header.stamp = stamp
     stats = plan.statistics
     message.statistics = PlanStatistics(iterations=int(stats.get('iterations', 0)),
-                                        tree_nodes=int(stats.get('tree_nodes', 0)), splits=int(stats.get('splits', 0)),
+                                        tree_nodes=int(stats.get('tree_nodes', 0)),
+                                        splits=int(stats.get('splits', 0)),
                                         merges=int(stats.get('merges', 0)),
                                         branch_points=int(stats.get('branch_points', 0)),
                                         planning_time=float(stats.get('planning_time', 0.0)),
@@ -99,19 +110,24 @@ def plan_to_message(plan: Plan, stamp=None, frame_id: str = WORLD_FRAME) -> Reac
                            particles=[array_to_configuration(p) for p in node.particles],
                            expected_signature=signature_to_message(node.expected_signature),
                            children=list(node.children), is_branch_point=node.is_branch_point,
-                           is_sibling=node.is_sibling, is_goal=node.is_goal, join=max(node.join, 0))
+                           is_sibling=node.is_sibling, is_goal=node.is_goal,
+                           join=max(node.join, 0))
         if node.action is not None:
             motion = node.action.motion
-            item.action = PlanAction(type=int(node.action.type), motion=array_to_configuration(motion),
+            item.action = PlanAction(type=int(node.action.type),
+                                     motion=array_to_configuration(motion),
                                      max_length=float(np.linalg.norm(motion[:2]) + abs(motion[2])))
-        item.contact_state.pairs = [ContactPair(robot_surface=c.robot_surface, world_surface=c.world_surface,
-                                                normal=_vector(c.normal)) for c in node.contact_state]
+        item.contact_state.pairs = [ContactPair(robot_surface=c.robot_surface,
+                                                world_surface=c.world_surface,
+                                                normal=_vector(c.normal))
+                                    for c in node.contact_state]
         message.nodes.append(item)
     return message
 
 
 def plan_from_message(message: ReactivePlan) -> Plan:
-    """``ReactivePlan`` to core plan.
+    """
+    ``ReactivePlan`` to core plan.
 
     Raises:
         PlanFormatError: when the message is not a consistent plan.
@@ -120,23 +136,29 @@ def plan_from_message(message: ReactivePlan) -> Plan:
     for item in message.nodes:
         action = None
         if item.parent >= 0:
-            action = Action(ActionType(item.action.type), np.array([item.action.motion.x, item.action.motion.y,
-                                                                    item.action.motion.theta]))
+            action = Action(ActionType(item.action.type),
+                            np.array([item.action.motion.x, item.action.motion.y,
+                                      item.action.motion.theta]))
         particles = np.array([[p.x, p.y, p.theta] for p in item.particles]).reshape(-1, 3)
         if len(particles) == 0:
             particles = np.array([[item.mean.x, item.mean.y, item.mean.theta]])
         nodes.append(PlanNode(
             id=int(item.id), parent=int(item.parent), action=action, particles=particles,
-            contact_state=tuple(ContactPairInfo(c.robot_surface, c.world_surface, (c.normal.x, c.normal.y))
+            contact_state=tuple(ContactPairInfo(c.robot_surface, c.world_surface,
+                                                (c.normal.x, c.normal.y))
                                 for c in item.contact_state.pairs),
-            expected_signature=signature_from_message(item.expected_signature), children=[int(c) for c in item.children],
-            is_branch_point=bool(item.is_branch_point), is_sibling=bool(item.is_sibling), is_goal=bool(item.is_goal),
+            expected_signature=signature_from_message(item.expected_signature),
+            children=[int(c) for c in item.children],
+            is_branch_point=bool(item.is_branch_point), is_sibling=bool(item.is_sibling),
+            is_goal=bool(item.is_goal),
             join=int(item.join) if item.join > 0 else -1))
     stats = message.statistics
     plan = Plan(message.planner, message.scenario, nodes, int(message.root),
-                {'iterations': stats.iterations, 'tree_nodes': stats.tree_nodes, 'splits': stats.splits,
+                {'iterations': stats.iterations, 'tree_nodes': stats.tree_nodes,
+                 'splits': stats.splits,
                  'merges': stats.merges, 'branch_points': stats.branch_points,
-                 'planning_time': stats.planning_time, 'predicted_success': stats.predicted_success,
+                 'planning_time': stats.planning_time,
+                 'predicted_success': stats.predicted_success,
                  'repairs': stats.repairs},
                 bool(message.proprioception), float(message.travel_resolution) or 0.1)
     plan.validate()
@@ -145,7 +167,9 @@ def plan_from_message(message: ReactivePlan) -> Plan:
 
 def statistics_to_message(statistics) -> PlanStatistics:
     """Planner statistics to message."""
-    return PlanStatistics(iterations=statistics.iterations, tree_nodes=statistics.tree_nodes, splits=statistics.splits,
+    return PlanStatistics(iterations=statistics.iterations, tree_nodes=statistics.tree_nodes,
+                          splits=statistics.splits,
                           merges=statistics.merges, branch_points=statistics.branch_points,
                           planning_time=float(statistics.planning_time),
-                          predicted_success=float(statistics.predicted_success), repairs=statistics.repairs)
+                          predicted_success=float(statistics.predicted_success),
+                          repairs=statistics.repairs)

@@ -1,19 +1,36 @@
-"""The executor node: fingertip wrenches to contact events, and plans executed on the gripper.
+"""
+The executor node: fingertip wrenches to contact events, and plans executed on the gripper.
 
-A thin translator around the ROS-free core: :class:`~rcerrt_ros.execution.events.ContactEventDetector`
-turns the wrench streams into contact events, :class:`~rcerrt_ros.execution.executor.PlanExecutor`
-turns plans and sensed contacts into twists. The node never reads ground truth.
+A thin translator around the ROS-free core:
+:class:`~rcerrt_ros.execution.events.ContactEventDetector` turns the wrench streams into contact
+events, :class:`~rcerrt_ros.execution.executor.PlanExecutor` turns plans and sensed contacts into
+twists. The node never reads ground truth.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field, replace
 import logging
 import math
 import threading
 import time
-from dataclasses import dataclass, field, replace
 
 from geometry_msgs.msg import Twist, WrenchStamped
+from rcerrt_msgs.action import ExecutePlan
+from rcerrt_msgs.msg import ContactEvent as ContactEventMsg, ExecutorStatus, ReactivePlan
+from rcerrt_ros.exceptions import ExecutionError, RcerrtError
+from rcerrt_ros.execution.events import (ContactEvent, ContactEventDetector, DEFAULT_DEBOUNCE,
+                                         DEFAULT_OFF_THRESHOLD)
+from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig,
+                                           Twist as CoreTwist, ZERO_TWIST)
+from rcerrt_ros.execution.replan import ReplanningExecutor
+from rcerrt_ros.execution.sources import Publisher, SourceChange, SourceMonitor
+from rcerrt_ros.nodes import spin_node, WORLD_FRAME
+from rcerrt_ros.nodes.conversions import plan_from_message
+from rcerrt_ros.nodes.markers import active_node_markers, clear_markers
+from rcerrt_ros.nodes.replanning import ServiceReplanner
+from rcerrt_ros.planning.observation import ObservationModel
+from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path, Scenario
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
@@ -23,39 +40,28 @@ from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data, QoSProfile,
+                       ReliabilityPolicy)
 from rclpy.task import Future
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
-from rcerrt_msgs.action import ExecutePlan
-from rcerrt_msgs.msg import ContactEvent as ContactEventMsg, ExecutorStatus, ReactivePlan
-
-from rcerrt_ros.exceptions import ExecutionError, RcerrtError
-from rcerrt_ros.nodes import WORLD_FRAME, spin_node
-from rcerrt_ros.execution.events import DEFAULT_DEBOUNCE, DEFAULT_OFF_THRESHOLD, ContactEvent, ContactEventDetector
-from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig,
-                                           Twist as CoreTwist, ZERO_TWIST)
-from rcerrt_ros.execution.replan import ReplanningExecutor
-from rcerrt_ros.execution.sources import Publisher, SourceChange, SourceMonitor
-from rcerrt_ros.nodes.conversions import plan_from_message
-from rcerrt_ros.nodes.markers import active_node_markers, clear_markers
-from rcerrt_ros.nodes.replanning import ServiceReplanner
-from rcerrt_ros.planning.observation import ObservationModel
-from rcerrt_ros.planning.scenario import Scenario, load_scenario, resolve_scenario_path
-
 #: A latched topic: late subscribers get the last message.
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE,
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     reliability=ReliabilityPolicy.RELIABLE,
                      history=HistoryPolicy.KEEP_LAST)
-#: Default ``engage_time`` of the node [s]: twice the in-process executor's (ExecutorConfig), since the
-#: reload of a pad at a slide's start reaches the node only through DDS, the debounce and a control period.
+#: Default ``engage_time`` of the node [s]: twice the in-process executor's (ExecutorConfig), since
+#: the reload of a pad at a slide's start reaches the node only through DDS, the debounce and a
+#: control period.
 NODE_ENGAGE_TIME = 0.1
-#: Default ``engage_limit`` of the node [s]: a start contact not yet sensed again after ``engage_time``
-#: (a loaded machine delays the link further) is waited for up to this long before its loss counts.
+#: Default ``engage_limit`` of the node [s]: a start contact not yet sensed again after
+#: ``engage_time`` (a loaded machine delays the link further) is waited for up to this long before
+#: its loss counts.
 NODE_ENGAGE_LIMIT = 0.3
 #: Period of the wall-clock stale-sensor check [s].
 _WATCH_PERIOD = 0.05
-#: Period of the look at the graph for lost or restarted sensor publishers and the planner [s, wall clock].
+#: Period of the look at the graph for lost or restarted sensor publishers and the planner [s, wall
+#: clock].
 _GRAPH_PERIOD = 0.1
 #: A clock jump back larger than this is a restarted /clock source [s].
 _CLOCK_JUMP_BACK = 1e-3
@@ -67,7 +73,8 @@ _EVENT_STATES = {'succeeded': ExecutionState.SUCCEEDED, 'failed': ExecutionState
 
 
 def entry_states(kinds: list[str], run_ended: bool) -> list[ExecutionState]:
-    """The ``/executor/status`` state of each new log entry of a run, in order.
+    """
+    Return the ``/executor/status`` state of each new log entry of a run, in order.
 
     A terminal state is terminal: only the run's last ending entry (``succeeded``, ``failed``,
     ``canceled``), and only once the run has ended, is published with it. An ending entry before it
@@ -123,7 +130,8 @@ class InvalidPlan(RcerrtError):
 
 @dataclass
 class _Run:
-    """One plan being executed: an action goal or the latest ``/rcerrt/plan``.
+    """
+    One plan being executed: an action goal or the latest ``/rcerrt/plan``.
 
     Attributes:
         executor: The ROS-free state machine (replanning when asked to).
@@ -131,7 +139,8 @@ class _Run:
         started: Node-clock time of the start [s].
         started_wall: Steady-clock time of the start [s].
         goal_handle: The action goal, None for a latest-plan run.
-        finished: Done once the run has ended (the zero twist is out); the execute callback awaits it.
+        finished: Done once the run has ended (the zero twist is out); the execute callback awaits
+            it.
         events_seen: Executor log entries already reported.
         last_feedback: Node-clock time of the last feedback [s].
         feedback_key: (current node, events seen) at the last feedback.
@@ -151,13 +160,14 @@ class _Run:
 
 
 class ExecutorNode(Node):
-    """Detects contact events from fingertip wrenches and executes reactive plans on the gripper.
+    """
+    Detects contact events from fingertip wrenches and executes reactive plans on the gripper.
 
     Interfaces:
-        * subscribes ``/gripper/<sensor>/wrench`` (geometry_msgs/WrenchStamped, sensor-data QoS) for
-          every sensor of the scenario (``left_fingertip``, ``right_fingertip``); the frame id must
-          be the sensor's, force and torque in the sensor frame. Malformed readings are rejected
-          with an error (and do not count as fresh).
+        * subscribes ``/gripper/<sensor>/wrench`` (geometry_msgs/WrenchStamped, sensor-data QoS)
+          for every sensor of the scenario (``left_fingertip``, ``right_fingertip``); the frame id
+          must be the sensor's, force and torque in the sensor frame. Malformed readings are
+          rejected with an error (and do not count as fresh).
         * publishes ``/executor/contact_events`` (rcerrt_msgs/ContactEvent) on every change the
           detector reports: stamp of the wrench that completed it, frame id the sensor frame.
         * action ``/executor/execute_plan`` (rcerrt_msgs/action/ExecutePlan): executes the plan at
@@ -167,19 +177,20 @@ class ExecutorNode(Node):
           cannot be executed gets ``INVALID_PLAN`` at once and leaves a running goal alone. A new
           valid goal pre-empts the running one: that one ends with ``PREEMPTED`` (aborted) after a
           zero twist. Cancel: zero twist, ``CANCELED``. Replanning: a goal with
-          ``replan_on_unexpected`` (or any run with the parameter ``replan_on_unexpected``) does not
-          end when a signature after a primitive matches no branch: the gripper stops (zero twist),
-          a belief consistent with the sensed event is built, the planner's ``planner_service`` is
-          asked for a plan from it (bounded by ``replan_time_budget`` + ``replan_timeout``), and the
-          new plan is executed from where the gripper stands, up to ``max_replans`` times; when
-          no plan comes the goal fails with ``REPLAN_FAILED`` and the planner's error in
-          ``error_msg``. Feedback and status say that it replans.
+          ``replan_on_unexpected`` (or any run with the parameter ``replan_on_unexpected``) does
+          not end when a signature after a primitive matches no branch: the gripper stops (zero
+          twist), a belief consistent with the sensed event is built, the planner's
+          ``planner_service`` is asked for a plan from it (bounded by ``replan_time_budget`` +
+          ``replan_timeout``), and the new plan is executed from where the gripper stands, up to
+          ``max_replans`` times; when no plan comes the goal fails with ``REPLAN_FAILED`` and the
+          planner's error in ``error_msg``. Feedback and status say that it replans.
         * publishes ``/executor/status`` (rcerrt_msgs/ExecutorStatus, latched): state, current
           node and each step of the executor's log (action started, signature sensed, branch
           chosen ``node 4 -> 7 on left_fingertip.tip (0.00, 1.00)``, outcome). A run publishes
           ``EXECUTING`` and, while it waits for a replan, ``REPLANNING`` (the unmatched event that
           stopped its plan comes with that state), and ends with exactly one terminal state
-          (``SUCCEEDED``, ``FAILED``, ``CANCELED``); the node's next status is ``IDLE`` or a new run's.
+          (``SUCCEEDED``, ``FAILED``, ``CANCELED``); the node's next status is ``IDLE`` or a new
+          run's.
         * subscribes ``/rcerrt/plan`` (rcerrt_msgs/ReactivePlan, latched) and keeps the latest;
           service ``/executor/execute_latest`` (std_srvs/Trigger) executes it (pre-empting as a
           goal does; the outcome goes to the log and ``/executor/status``); with the parameter
@@ -187,7 +198,8 @@ class ExecutorNode(Node):
         * publishes ``/executor/markers`` (visualization_msgs/MarkerArray, latched, frame of the
           plan): the node execution has reached, at its belief mean with its particles and
           covariance ellipse, labelled with its id, the running action and the contact event each
-          target node expects; a DELETEALL when no execution runs (see :mod:`rcerrt_ros.nodes.markers`).
+          target node expects; a DELETEALL when no execution runs (see
+          :mod:`rcerrt_ros.nodes.markers`).
 
     Stale sensors: a run fails with ``STALE_SENSORS`` (after a zero twist) when a sensor sent no
     valid wrench for longer than ``sensor_timeout`` on the node clock (checked in the control loop;
@@ -195,8 +207,8 @@ class ExecutorNode(Node):
     ``wall_sensor_timeout`` on the wall clock (a steady timer that also runs when a stopped
     ``/clock`` halts the control loop). At the start of a run the timeouts count from the start.
 
-    Lost and restarted sources: every ``0.1 s`` (wall clock) the node looks at the publishers of the
-    wrench topics in the graph, and it watches its clock for jumps back (see
+    Lost and restarted sources: every ``0.1 s`` (wall clock) the node looks at the publishers of
+    the wrench topics in the graph, and it watches its clock for jumps back (see
     :mod:`rcerrt_ros.execution.sources`). During a run, a wrench topic losing its last publisher
     fails the run with ``SENSORS_LOST``, a new publisher on a wrench topic or the clock jumping
     back (a restarted gripper_sim publishes ``/clock`` from 0) with ``SENSORS_RESTARTED``, both
@@ -228,7 +240,8 @@ class ExecutorNode(Node):
         settle_time (float): wait after a motion before the signature is read [s]; read-only.
         engage_time (float): a slide ignores contact losses this long after it starts [s]; default
             0.1, twice the in-process executor's: the reload of the pad is seen here only after the
-            twist and the wrench stream have crossed DDS, the debounce and a control period; read-only.
+            twist and the wrench stream have crossed DDS, the debounce and a control period;
+            read-only.
         engage_limit (float): after ``engage_time``, the loss of a start contact that has not been
             sensed again since the slide started still does not end it until this long after the
             start [s]; default 0.3 (a loaded machine delays the reload beyond ``engage_time``);
@@ -244,8 +257,8 @@ class ExecutorNode(Node):
             (at least ``sensor_timeout``); read-only.
         normal_tolerance (float): a chosen branch whose normals differ more [rad] is logged as a
             warning; read-only.
-        accept_unloaded (bool): also accept a signature lacking expected contacts of pads that sense
-            nothing at all (exact matches are preferred); read-only.
+        accept_unloaded (bool): also accept a signature lacking expected contacts of pads that
+            sense nothing at all (exact matches are preferred); read-only.
         execute_latest_plan (bool): execute every plan received on ``/rcerrt/plan``; settable (a
             plan the planner published as the answer to a replan is not executed as a new run).
         replan_on_unexpected (bool): replan in every run (latest-plan runs too), not only in goals
@@ -265,56 +278,67 @@ class ExecutorNode(Node):
         read_only = {'read_only': True}
         defaults = ExecutorConfig()
         self.declare_parameter('scenario', 'grasp', ParameterDescriptor(
-            description='scenario whose gripper is executed: shipped name or YAML path', **read_only))
+            description='scenario whose gripper is executed: shipped name or YAML path',
+            **read_only))
         self.declare_parameter('control_rate', 100.0, ParameterDescriptor(
-            description='executor update rate [Hz]', floating_point_range=_range(10.0, 1000.0), **read_only))
+            description='executor update rate [Hz]', floating_point_range=_range(10.0, 1000.0),
+            **read_only))
         self.declare_parameter('on_threshold', 0.0, ParameterDescriptor(
-            description="force [N] above which a sample counts towards making contact; 0 = the scenario's "
-                        'planner.contact_force_threshold (the planner predicts contacts with it)',
+            description='force [N] above which a sample counts towards making contact; 0 = the '
+                        "scenario's planner.contact_force_threshold (the planner predicts "
+                        'contacts with it)',
             floating_point_range=_range(0.0, 1000.0), **read_only))
         self.declare_parameter('off_threshold', DEFAULT_OFF_THRESHOLD, ParameterDescriptor(
-            description='force [N] below which a sample counts towards losing contact (<= on_threshold)',
+            description='force [N] below which a sample counts towards losing contact (<= '
+                        'on_threshold)',
             floating_point_range=_range(0.001, 1000.0), **read_only))
         self.declare_parameter('debounce', DEFAULT_DEBOUNCE, ParameterDescriptor(
             description='consecutive wrench samples needed for any contact change',
             integer_range=[IntegerRange(from_value=1, to_value=100)], **read_only))
         self.declare_parameter('speed', 0.0, ParameterDescriptor(
-            description="commanded speed in the C-space metric [m/s]; 0 = the scenario's planner.execution_speed "
-                        '(the planner predicts contact forces with it)', floating_point_range=_range(0.0, 1.0),
+            description="commanded speed in the C-space metric [m/s]; 0 = the scenario's "
+                        'planner.execution_speed (the planner predicts contact forces with '
+                        'it)', floating_point_range=_range(0.0, 1.0),
             **read_only))
         self.declare_parameter('settle_time', defaults.settle_time, ParameterDescriptor(
             description='wait after a motion stops before the signature is read [s]',
             floating_point_range=_range(0.001, 5.0), **read_only))
         self.declare_parameter('engage_time', NODE_ENGAGE_TIME, ParameterDescriptor(
-            description='a slide ignores contact losses this long after it starts [s]; more than in-process '
-                        'executions (0.05 s): the press reloads the pad only after the twist and the wrenches '
-                        'have crossed the middleware, the debounce and a control period',
+            description='a slide ignores contact losses this long after it starts [s]; more than '
+                        'in-process executions (0.05 s): the press reloads the pad only after the '
+                        'twist and the wrenches have crossed the middleware, the debounce and a '
+                        'control period',
             floating_point_range=_range(0.0, 5.0), **read_only))
         self.declare_parameter('engage_limit', NODE_ENGAGE_LIMIT, ParameterDescriptor(
-            description='after engage_time, the loss of a start contact not yet sensed again does not end a slide '
-                        'until this long after its start [s] (the reload may come later on a loaded machine)',
+            description='after engage_time, the loss of a start contact not yet sensed again does '
+                        'not end a slide until this long after its start [s] (the reload may come '
+                        'later on a loaded machine)',
             floating_point_range=_range(0.0, 5.0), **read_only))
         self.declare_parameter('hold_time', defaults.hold_time, ParameterDescriptor(
-            description='a guarded or slide motion keeps its twist this long after its terminating event [s]',
+            description='a guarded or slide motion keeps its twist this long after its '
+                        'terminating event [s]',
             floating_point_range=_range(0.0, 1.0), **read_only))
         self.declare_parameter('timeout_factor', defaults.timeout_factor, ParameterDescriptor(
-            description='a primitive times out after this times its nominal duration (plus the margin)',
+            description='a primitive times out after this times its nominal duration (plus the '
+                        'margin)',
             floating_point_range=_range(1.0, 100.0), **read_only))
         self.declare_parameter('timeout_margin', defaults.timeout_margin, ParameterDescriptor(
-            description='added to the primitive timeout [s]', floating_point_range=_range(0.0, 600.0), **read_only))
+            description='added to the primitive timeout [s]',
+            floating_point_range=_range(0.0, 600.0), **read_only))
         self.declare_parameter('sensor_timeout', defaults.sensor_timeout, ParameterDescriptor(
-            description='a sensor silent this long on the node clock fails the run with STALE_SENSORS [s]',
+            description='a sensor silent this long on the node clock fails the run with '
+                        'STALE_SENSORS [s]',
             floating_point_range=_range(0.01, 60.0), **read_only))
         self.declare_parameter('wall_sensor_timeout', 2.0, ParameterDescriptor(
-            description='a sensor silent this long on the wall clock fails the run with STALE_SENSORS [s] '
-                        '(at least sensor_timeout; catches a stopped /clock)',
+            description='a sensor silent this long on the wall clock fails the run with '
+                        'STALE_SENSORS [s] (at least sensor_timeout; catches a stopped /clock)',
             floating_point_range=_range(0.01, 60.0), **read_only))
         self.declare_parameter('normal_tolerance', defaults.normal_tolerance, ParameterDescriptor(
             description='chosen branches whose normals differ more are logged as warnings [rad]',
             floating_point_range=_range(0.01, math.pi), **read_only))
         self.declare_parameter('accept_unloaded', defaults.accept_unloaded, ParameterDescriptor(
-            description='also accept a signature lacking expected contacts of pads that sense nothing '
-                        '(exact matches preferred)', **read_only))
+            description='also accept a signature lacking expected contacts of pads that sense '
+                        'nothing (exact matches preferred)', **read_only))
         self.declare_parameter('execute_latest_plan', False, ParameterDescriptor(
             description='execute every plan received on /rcerrt/plan as it arrives'))
         self._declare_replan_parameters(read_only)
@@ -323,78 +347,104 @@ class ExecutorNode(Node):
         core_logger = logging.getLogger('rcerrt_ros')
         core_logger.setLevel(logging.INFO)
         core_logger.addHandler(self._log_handler)
-        self._scenario: Scenario = load_scenario(resolve_scenario_path(self.get_parameter('scenario').value))
+        self._scenario: Scenario = load_scenario(
+            resolve_scenario_path(self.get_parameter('scenario').value))
         settings = self._scenario.planner
         self._detector = ContactEventDetector(
             self._scenario.gripper.sensors,
-            on_threshold=self.get_parameter('on_threshold').value or settings.contact_force_threshold,
-            off_threshold=self.get_parameter('off_threshold').value, debounce=self.get_parameter('debounce').value,
+            on_threshold=(self.get_parameter('on_threshold').value
+                          or settings.contact_force_threshold),
+            off_threshold=self.get_parameter('off_threshold').value,
+            debounce=self.get_parameter('debounce').value,
             observation=ObservationModel.from_settings(settings))
         self._config = ExecutorConfig.from_scenario(
-            self._scenario, speed=float(self.get_parameter('speed').value or settings.execution_speed),
+            self._scenario,
+            speed=float(self.get_parameter('speed').value or settings.execution_speed),
             accept_unloaded=bool(self.get_parameter('accept_unloaded').value), **{
                 name: float(self.get_parameter(name).value)
-                for name in ('settle_time', 'engage_time', 'engage_limit', 'hold_time', 'timeout_factor',
+                for name in ('settle_time', 'engage_time', 'engage_limit', 'hold_time',
+                             'timeout_factor',
                              'timeout_margin', 'sensor_timeout', 'normal_tolerance')})
         self._sensor_timeout = self._config.sensor_timeout
-        self._wall_sensor_timeout = max(float(self.get_parameter('wall_sensor_timeout').value), self._sensor_timeout)
+        self._wall_sensor_timeout = max(float(self.get_parameter('wall_sensor_timeout').value),
+                                        self._sensor_timeout)
         self._lock = threading.RLock()  # guards the detector, the run and the receipt times
         self._run: _Run | None = None
         self._last_event: ContactEventMsg = ContactEventMsg()
         self._latest_plan: ReactivePlan | None = None
         sensors = self._detector.sensor_names
         self._received: dict[str, float] = {name: math.nan for name in sensors}  # node clock [s]
-        self._received_wall: dict[str, float] = {name: math.nan for name in sensors}  # steady clock [s]
+        # steady clock [s]
+        self._received_wall: dict[str, float] = {name: math.nan for name in sensors}
 
         sensing = MutuallyExclusiveCallbackGroup()
         control = MutuallyExclusiveCallbackGroup()
         requests = ReentrantCallbackGroup()
         self._replanner = ServiceReplanner(
-            self, self.get_parameter('planner_service').value, self.get_parameter('scenario').value,
-            self.get_parameter('replan_time_budget').value, self.get_parameter('replan_timeout').value,
+            self, self.get_parameter('planner_service').value,
+            self.get_parameter('scenario').value,
+            self.get_parameter('replan_time_budget').value,
+            self.get_parameter('replan_timeout').value,
             MutuallyExclusiveCallbackGroup())
         self._twist_publisher = self.create_publisher(Twist, '/gripper/cmd_vel', 10)
-        self._event_publisher = self.create_publisher(ContactEventMsg, '/executor/contact_events', 10)
+        self._event_publisher = self.create_publisher(ContactEventMsg, '/executor/contact_events',
+                                                      10)
         self._status_publisher = self.create_publisher(ExecutorStatus, '/executor/status', LATCHED)
         self._marker_publisher = self.create_publisher(MarkerArray, '/executor/markers', LATCHED)
-        self._marked: tuple[int, tuple[int, ...]] | None = None  # (node, targets) drawn, None: cleared
+        # (node, targets) drawn, None: cleared
+        self._marked: tuple[int, tuple[int, ...]] | None = None
         self._marker_publisher.publish(clear_markers())
         for name in sensors:
             self.create_subscription(WrenchStamped, f'/gripper/{name}/wrench',
                                      lambda message, sensor=name: self._on_wrench(sensor, message),
                                      qos_profile_sensor_data, callback_group=sensing)
-        self.create_subscription(ReactivePlan, '/rcerrt/plan', self._on_plan, LATCHED, callback_group=requests)
-        self.create_service(Trigger, '/executor/execute_latest', self._on_execute_latest, callback_group=requests)
-        self._action = ActionServer(self, ExecutePlan, '/executor/execute_plan', execute_callback=self._on_execute,
+        self.create_subscription(ReactivePlan, '/rcerrt/plan', self._on_plan, LATCHED,
+                                 callback_group=requests)
+        self.create_service(Trigger, '/executor/execute_latest', self._on_execute_latest,
+                            callback_group=requests)
+        self._action = ActionServer(self, ExecutePlan, '/executor/execute_plan',
+                                    execute_callback=self._on_execute,
                                     goal_callback=lambda _goal: GoalResponse.ACCEPT,
                                     cancel_callback=self._on_cancel, callback_group=requests)
         # Both timers run only while a plan is executed.
-        self._timer = self.create_timer(1.0 / self.get_parameter('control_rate').value, self._on_control,
+        self._timer = self.create_timer(1.0 / self.get_parameter('control_rate').value,
+                                        self._on_control,
                                         callback_group=control, autostart=False)
-        self._watchdog = self.create_timer(_WATCH_PERIOD, self._on_watchdog, callback_group=control,
-                                           clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
+        self._watchdog = self.create_timer(_WATCH_PERIOD, self._on_watchdog,
+                                           callback_group=control,
+                                           clock=Clock(clock_type=ClockType.STEADY_TIME),
+                                           autostart=False)
         self._watch_sources(sensors, control)
         self._publish_status(ExecutionState.IDLE, 0, 'ready')
-        self.get_logger().info(f'executor ready: scenario {self._scenario.name!r}, sensors {", ".join(sensors)}, '
-                               f'control at {self.get_parameter("control_rate").value:g} Hz, speed '
-                               f'{self._config.speed:g} m/s, contact above {self._detector.on_threshold:g} N')
+        self.get_logger().info(f'executor ready: scenario {self._scenario.name!r}, sensors '
+                               f'{", ".join(sensors)}, control at '
+                               f'{self.get_parameter("control_rate").value:g} Hz, speed '
+                               f'{self._config.speed:g} m/s, contact above '
+                               f'{self._detector.on_threshold:g} N')
 
     def _declare_replan_parameters(self, read_only: dict) -> None:
-        """The replanning parameters (see the class docstring)."""
+        """Declare the replanning parameters (see the class docstring)."""
         self.declare_parameter('replan_on_unexpected', False, ParameterDescriptor(
-            description='replan in every run on a contact event that matches no branch (goals may also ask)'))
+            description='replan in every run on a contact event that matches no branch (goals may '
+                        'also ask)'))
         self.declare_parameter('max_replans', 3, ParameterDescriptor(
-            description='replans allowed in one run', integer_range=[IntegerRange(from_value=1, to_value=100)],
+            description='replans allowed in one run',
+            integer_range=[IntegerRange(from_value=1, to_value=100)],
             **read_only))
         self.declare_parameter('replan_time_budget', 20.0, ParameterDescriptor(
-            description='planning time of one replan [s]', floating_point_range=_range(0.01, 600.0), **read_only))
+            description='planning time of one replan [s]',
+            floating_point_range=_range(0.01, 600.0), **read_only))
         self.declare_parameter('replan_timeout', 10.0, ParameterDescriptor(
-            description='[s, wall clock] wait for the planner service to appear, and for its answer beyond '
-                        'replan_time_budget', floating_point_range=_range(0.1, 600.0), **read_only))
+            description='[s, wall clock] wait for the planner service to appear, and for its '
+                        'answer beyond '
+                        'replan_time_budget', floating_point_range=_range(0.1, 600.0),
+            **read_only))
         self.declare_parameter('replan_seed', 1, ParameterDescriptor(
-            description='seed of the replanning beliefs and of the planner seeds asked for', **read_only))
+            description='seed of the replanning beliefs and of the planner seeds asked for',
+            **read_only))
         self.declare_parameter('planner_service', '/rcerrt/make_plan', ParameterDescriptor(
-            description="the planner's ComputePlan service, asked for replans (availability on /executor/status)",
+            description="the planner's ComputePlan service, asked for replans (availability on "
+                        '/executor/status)',
             **read_only))
 
     # ------------------------------------------------------------------ time
@@ -405,8 +455,9 @@ class ExecutorNode(Node):
     # ------------------------------------------------------------------ sensing
     def _on_wrench(self, sensor: str, message: WrenchStamped) -> None:
         if message.header.frame_id != sensor:
-            self.get_logger().error(f'/gripper/{sensor}/wrench: frame_id {message.header.frame_id!r}, expected '
-                                    f'{sensor!r}: reading rejected', throttle_duration_sec=2.0)
+            self.get_logger().error(f'/gripper/{sensor}/wrench: frame_id '
+                                    f'{message.header.frame_id!r}, expected {sensor!r}: reading '
+                                    'rejected', throttle_duration_sec=2.0)
             return
         force = (message.wrench.force.x, message.wrench.force.y)
         torque = message.wrench.torque.z
@@ -422,7 +473,8 @@ class ExecutorNode(Node):
             self._received[sensor] = now
             self._received_wall[sensor] = time.monotonic()
             if first:
-                # Discovery lists a publisher before its samples arrive: this is when the data flows.
+                # Discovery lists a publisher before its samples arrive: this is when the data
+                # flows.
                 self.get_logger().info(f'receiving wrenches on /gripper/{sensor}/wrench')
             for event in events:
                 self._last_event = self._event_message(event, message)
@@ -439,8 +491,10 @@ class ExecutorNode(Node):
         return message
 
     @staticmethod
-    def _stale_sensor(received: dict[str, float], now: float, since: float, timeout: float, limit: str) -> str:
-        """Why the sensors are stale on one clock, or an empty string.
+    def _stale_sensor(received: dict[str, float], now: float, since: float, timeout: float,
+                      limit: str) -> str:
+        """
+        Why the sensors are stale on one clock, or an empty string.
 
         Args:
             received: Time of the last valid wrench per sensor on that clock (NaN: none yet).
@@ -453,15 +507,18 @@ class ExecutorNode(Node):
             seen_since_start = not math.isnan(stamp) and stamp >= since
             age = now - (stamp if seen_since_start else since)
             if age > timeout:
-                what = (f'the last wrench on /gripper/{sensor}/wrench is {age:.2f} s old' if seen_since_start
-                        else f'no wrench on /gripper/{sensor}/wrench in the {age:.2f} s since the start')
+                what = (f'the last wrench on /gripper/{sensor}/wrench is {age:.2f} s old'
+                        if seen_since_start
+                        else f'no wrench on /gripper/{sensor}/wrench in the {age:.2f} s since the '
+                             'start')
                 return f'{what} ({limit} {timeout:.2f} s)'
         return ''
 
     # ------------------------------------------------------------------ runs
     def _make_run(self, message: ReactivePlan, label: str, goal_handle: ServerGoalHandle | None,
                   replan: bool = False) -> _Run:
-        """Translate and start a plan (the robot does not move before the next control update).
+        """
+        Translate and start a plan (the robot does not move before the next control update).
 
         With ``replan`` (or the parameter ``replan_on_unexpected``) the run replans on a signature
         that matches no branch.
@@ -482,8 +539,9 @@ class ExecutorNode(Node):
                                       seed=int(self.get_parameter('replan_seed').value))
         run = _Run(executor, label, self._now(), time.monotonic(), goal_handle,
                    frame_id=message.header.frame_id or WORLD_FRAME)
-        self.get_logger().info(f'{label}: a plan of {len(plan.nodes)} nodes ({len(plan.branch_points)} branch points)'
-                               + (f', replanning up to {max_replans} times' if replan else ''))
+        self.get_logger().info(
+            f'{label}: a plan of {len(plan.nodes)} nodes ({len(plan.branch_points)} branch points)'
+            + (f', replanning up to {max_replans} times' if replan else ''))
         run.executor.start(run.started)
         if run.executor.state is ExecutionState.FAILED:
             raise InvalidPlan(run.executor.error_msg)
@@ -505,7 +563,11 @@ class ExecutorNode(Node):
                 self._watchdog.reset()
 
     def _stop(self, run: _Run, code: ExecutionErrorCode, message: str) -> None:
-        """End ``run`` from outside the control loop (cancel, pre-emption, wall-clock stale sensors)."""
+        """
+        End ``run`` from outside the control loop.
+
+        Cancel, pre-emption, wall-clock stale sensors.
+        """
         with self._lock:
             if run.finished.done():
                 return
@@ -524,8 +586,9 @@ class ExecutorNode(Node):
         if executor.state is ExecutionState.SUCCEEDED:
             self.get_logger().info(f'{run.label}: SUCCEEDED (visited {executor.visited_nodes})')
         else:
-            self.get_logger().warning(f'{run.label}: {executor.state.value} ({executor.error_code.name}: '
-                                      f'{executor.error_msg}; visited {executor.visited_nodes})')
+            self.get_logger().warning(f'{run.label}: {executor.state.value} '
+                                      f'({executor.error_code.name}: {executor.error_msg}; '
+                                      f'visited {executor.visited_nodes})')
         if self._run is run:
             self._run = None
             self._sources.end_run()
@@ -540,7 +603,8 @@ class ExecutorNode(Node):
             if run is None:
                 return
             now = self._now()
-            stale = self._stale_sensor(self._received, now, run.started, self._sensor_timeout, 'sensor_timeout')
+            stale = self._stale_sensor(self._received, now, run.started, self._sensor_timeout,
+                                       'sensor_timeout')
             if stale:
                 run.executor.abort(now, ExecutionErrorCode.STALE_SENSORS, stale)
                 twist = ZERO_TWIST
@@ -558,31 +622,47 @@ class ExecutorNode(Node):
             self._feedback(run, now)
 
     def _on_watchdog(self) -> None:
-        """The wall-clock stale-sensor check (it also runs when a stopped /clock halts the control loop)."""
+        """
+        Check for stale sensors on the wall clock.
+
+        It also runs when a stopped /clock halts the control loop.
+        """
         with self._lock:
             run = self._run
             if run is None:
                 return
             stale = self._stale_sensor(self._received_wall, time.monotonic(), run.started_wall,
-                                       self._wall_sensor_timeout, 'wall_sensor_timeout, wall clock')
+                                       self._wall_sensor_timeout,
+                                       'wall_sensor_timeout, wall clock')
             if stale:
                 self._stop(run, ExecutionErrorCode.STALE_SENSORS, stale)
 
     # ------------------------------------------------------------------ sources
-    def _watch_sources(self, sensors: tuple[str, ...], group: MutuallyExclusiveCallbackGroup) -> None:
-        """Start watching the wrench publishers, the planner service and the clock (see the class docstring)."""
+    def _watch_sources(self, sensors: tuple[str, ...],
+                       group: MutuallyExclusiveCallbackGroup) -> None:
+        """
+        Start watching the wrench publishers.
+
+        The planner service and the clock (see the class docstring).
+        """
         self._planner_service = str(self.get_parameter('planner_service').value)
         self._wrench_topics = {name: f'/gripper/{name}/wrench' for name in sensors}
         self._sources = SourceMonitor(self._wrench_topics, self._planner_service)
         self._graph_timer = self.create_timer(_GRAPH_PERIOD, self._on_graph, callback_group=group,
                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
-        threshold = JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-int(_CLOCK_JUMP_BACK * 1e9)),
+        threshold = JumpThreshold(min_forward=None,
+                                  min_backward=Duration(nanoseconds=-int(_CLOCK_JUMP_BACK * 1e9)),
                                   on_clock_change=False)
-        self._clock_jump = self.get_clock().create_jump_callback(threshold, post_callback=self._on_clock_jump)
+        self._clock_jump = self.get_clock().create_jump_callback(threshold,
+                                                                 post_callback=self._on_clock_jump)
 
     @property
     def planner_available(self) -> bool | None:
-        """Whether ``planner_service`` was offered at the last look at the graph (None: not yet, or not watched)."""
+        """
+        Whether ``planner_service`` was offered at the last look at the graph.
+
+        None: not yet, or not watched.
+        """
         return self._sources.planner_available
 
     def _on_graph(self) -> None:
@@ -597,7 +677,8 @@ class ExecutorNode(Node):
     def _on_clock_jump(self, jump: TimeJump) -> None:
         after = self._now()
         with self._lock:
-            self._apply_source_change(self._sources.clock_jumped(after - jump.delta.nanoseconds * 1e-9, after))
+            self._apply_source_change(
+                self._sources.clock_jumped(after - jump.delta.nanoseconds * 1e-9, after))
 
     def _apply_source_change(self, change: SourceChange) -> None:
         """Report availability changes; stop the run on a fault (lock held)."""
@@ -622,9 +703,14 @@ class ExecutorNode(Node):
         self._twist_publisher.publish(message)
 
     def _report(self, run: _Run) -> None:
-        """Publish the executor's new log entries on /executor/status (the core logs them itself)."""
+        """
+        Publish the executor's new log entries on /executor/status.
+
+        The core logs them itself.
+        """
         executor = run.executor
-        events = [event for event in executor.events[run.events_seen:] if event.kind not in _QUIET_KINDS]
+        events = [event for event in executor.events[run.events_seen:]
+                  if event.kind not in _QUIET_KINDS]
         states = entry_states([event.kind for event in events], executor.state.terminal)
         for event, state in zip(events, states):
             self._publish_status(state, event.node, event.message)
@@ -633,13 +719,23 @@ class ExecutorNode(Node):
 
     @staticmethod
     def _run_state(run: _Run) -> ExecutionState:
-        """The published state of a running run: ``REPLANNING`` while it waits for a plan."""
-        return ExecutionState.REPLANNING if run.executor.request is not None else ExecutionState.EXECUTING
+        """
+        Return the published state of a running run.
+
+        ``REPLANNING`` while it waits for a plan.
+        """
+        return (ExecutionState.REPLANNING if run.executor.request is not None
+                else ExecutionState.EXECUTING)
 
     def _publish_active_node(self, run: _Run) -> None:
-        """Draw the node ``run`` has reached on /executor/markers when it changed; clear it once the run ends."""
+        """
+        Draw the node ``run`` has reached on /executor/markers when it changed.
+
+        Clear it once the run ends.
+        """
         executor = run.executor
-        key = None if executor.state.terminal else (executor.current_node, tuple(executor.target_nodes))
+        key = None if executor.state.terminal else (executor.current_node,
+                                                    tuple(executor.target_nodes))
         if key == self._marked:
             return
         self._marked = key
@@ -648,7 +744,8 @@ class ExecutorNode(Node):
             return
         primitive = executor.primitive
         self._marker_publisher.publish(active_node_markers(
-            executor.plan, key[0], key[1], None if primitive is None else primitive.action.type, run.frame_id,
+            executor.plan, key[0], key[1], None if primitive is None else primitive.action.type,
+            run.frame_id,
             self.get_clock().now().to_msg()))
 
     def _publish_status(self, state: ExecutionState, node: int, text: str) -> None:
@@ -658,7 +755,7 @@ class ExecutorNode(Node):
         self._status_publisher.publish(message)
 
     def _feedback(self, run: _Run, now: float) -> None:
-        """Action feedback on a change of node or log, else at 10 Hz."""
+        """Send action feedback on a change of node or log, else at 10 Hz."""
         if run.goal_handle is None:
             return
         key = (run.executor.current_node, run.events_seen)
@@ -676,7 +773,8 @@ class ExecutorNode(Node):
         result = ExecutePlan.Result()
         try:
             with self._lock:
-                run = self._make_run(goal.plan, label, goal_handle, replan=bool(goal.replan_on_unexpected))
+                run = self._make_run(goal.plan, label, goal_handle,
+                                     replan=bool(goal.replan_on_unexpected))
                 self._begin(run)
         except InvalidPlan as error:
             result.error_code = ExecutePlan.Result.INVALID_PLAN
@@ -693,7 +791,8 @@ class ExecutorNode(Node):
         result.branches_taken = list(executor.branches_taken)
         if result.success:
             goal_handle.succeed()
-        elif executor.error_code is ExecutionErrorCode.CANCELED and goal_handle.is_cancel_requested:
+        elif (executor.error_code is ExecutionErrorCode.CANCELED
+              and goal_handle.is_cancel_requested):
             goal_handle.canceled()
         else:
             goal_handle.abort()
@@ -715,11 +814,13 @@ class ExecutorNode(Node):
             with self._lock:
                 answer = self._replanner.is_answer(message.header.stamp)
             if answer:
-                self.get_logger().info('not executed as a new run: it is the planner\'s answer to a replan')
+                self.get_logger().info(
+                    "not executed as a new run: it is the planner's answer to a replan")
                 return
             self._execute_latest()
 
-    def _on_execute_latest(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+    def _on_execute_latest(self, request: Trigger.Request,
+                           response: Trigger.Response) -> Trigger.Response:
         response.success, response.message = self._execute_latest()
         return response
 
@@ -735,17 +836,24 @@ class ExecutorNode(Node):
                 self.get_logger().error(f'latest plan: rejected: {error}')
                 return False, f'INVALID_PLAN: {error}'
             self._begin(run)
-        return True, f'executing the latest plan ({len(message.nodes)} nodes); outcome on /executor/status'
+        return (True,
+                f'executing the latest plan ({len(message.nodes)} nodes); outcome on '
+                '/executor/status')
 
     def destroy_node(self) -> None:
-        """Stop a running plan (zero twist, while the context still allows it), then destroy the node."""
+        """
+        Stop a running plan (zero twist, while the context still allows it).
+
+        Then destroy the node.
+        """
         with self._lock:
             self._timer.cancel()
             self._watchdog.cancel()
             run = self._run
             if run is not None:
                 try:
-                    self._stop(run, ExecutionErrorCode.CANCELED, 'the executor node is shutting down')
+                    self._stop(run, ExecutionErrorCode.CANCELED,
+                               'the executor node is shutting down')
                 except Exception:
                     # After a SIGINT the context is gone and nothing can be published any more;
                     # gripper_sim's command timeout stops the gripper then.

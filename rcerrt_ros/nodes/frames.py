@@ -1,8 +1,10 @@
-"""The TF frames of the gripper as plain data, and their ``geometry_msgs/TransformStamped`` form.
+"""
+The TF frames of the gripper as plain data, and their ``geometry_msgs/TransformStamped`` form.
 
 Wrenches and contact events are stamped in the sensor frames (``left_fingertip``,
 ``right_fingertip``), poses and markers in ``world``. gripper_sim publishes the transforms that
-join them (where ``tf2_msgs`` is installed, see :class:`~rcerrt_ros.nodes.gripper_sim_node.GripperSimNode`):
+join them (where ``tf2_msgs`` is installed, see
+:class:`~rcerrt_ros.nodes.gripper_sim_node.GripperSimNode`):
 
 * ``world -> gripper`` on ``/tf``: the true gripper pose, at the ground-truth rate;
 * ``gripper -> <sensor>`` on ``/tf_static``: a translation to the pad's centroid, no rotation,
@@ -14,9 +16,9 @@ The transforms are built here without ROS, so they are tested without ``tf2_msgs
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+import math
 from typing import Any
 
 from rcerrt_ros.planning.scenario import Gripper
@@ -27,7 +29,8 @@ GRIPPER_FRAME = 'gripper'
 
 @dataclass(frozen=True)
 class PlanarTransform:
-    """A transform in the plane: the pose of ``child`` in ``parent``.
+    """
+    A transform in the plane: the pose of ``child`` in ``parent``.
 
     Attributes:
         parent: Parent frame id.
@@ -45,7 +48,7 @@ class PlanarTransform:
 
     @property
     def quaternion(self) -> tuple[float, float, float, float]:
-        """The rotation as ``(x, y, z, w)``."""
+        """Return the rotation as ``(x, y, z, w)``."""
         return 0.0, 0.0, math.sin(self.theta / 2.0), math.cos(self.theta / 2.0)
 
 
@@ -57,12 +60,17 @@ def gripper_transform(pose: Sequence[float], world_frame: str) -> PlanarTransfor
 
 def sensor_transforms(gripper: Gripper) -> list[PlanarTransform]:
     """``gripper -> <sensor>`` for every sensor of the gripper, in its order: the pad centroids."""
-    return [PlanarTransform(GRIPPER_FRAME, sensor.name, float(sensor.origin[0]), float(sensor.origin[1]), 0.0)
+    return [PlanarTransform(GRIPPER_FRAME, sensor.name, float(sensor.origin[0]),
+                            float(sensor.origin[1]), 0.0)
             for sensor in gripper.sensors]
 
 
 def transform_message(transform: PlanarTransform, stamp: Any) -> Any:
-    """The ``geometry_msgs/TransformStamped`` of ``transform`` at ``stamp`` (``builtin_interfaces/Time``)."""
+    """
+    Return the ``geometry_msgs/TransformStamped`` of ``transform`` at ``stamp``.
+
+    ``builtin_interfaces/Time``.
+    """
     from geometry_msgs.msg import TransformStamped
 
     message = TransformStamped()

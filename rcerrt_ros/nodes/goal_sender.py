@@ -1,4 +1,5 @@
-"""Sending an action goal so that a lost goal response is not taken for a refusal.
+"""
+Sending an action goal so that a lost goal response is not taken for a refusal.
 
 Why: with Fast DDS a server can take a request before its response writer has matched the
 client's response reader. Discovery runs on each side on its own, and ``wait_for_server`` /
@@ -22,12 +23,12 @@ to repeat, so it is asked again when the status topic shows the goal ended but n
 
 from __future__ import annotations
 
-import threading
-import time
-import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
+import threading
+import time
 from typing import Any
+import uuid
 
 from action_msgs.msg import GoalStatus, GoalStatusArray
 from rclpy.action import ActionClient
@@ -37,7 +38,6 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_action_status_default
 from unique_identifier_msgs.msg import UUID
 
-
 #: [s] wait for a goal response after the status topic has shown the goal.
 STATUS_GRACE = 0.5
 #: Goal states after which a goal changes no more.
@@ -46,7 +46,8 @@ _TERMINAL = (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_ABORTED, GoalStatus.
 
 @dataclass(frozen=True)
 class SendOutcome:
-    """What became of a goal.
+    """
+    What became of a goal.
 
     Attributes:
         accepted: The server took the goal.
@@ -65,7 +66,8 @@ class SendOutcome:
 
 
 class GoalSender:
-    """An action client that confirms a goal's acceptance through the status topic when needed.
+    """
+    An action client that confirms a goal's acceptance through the status topic when needed.
 
     Args:
         node: The node that owns the client.
@@ -79,7 +81,8 @@ class GoalSender:
             thread); default: waits for the callbacks of another thread.
     """
 
-    def __init__(self, node: Node, action_type: Any, name: str, callback_group: CallbackGroup | None = None,
+    def __init__(self, node: Node, action_type: Any, name: str,
+                 callback_group: CallbackGroup | None = None,
                  wait: Callable[[Callable[[], bool], float], bool] | None = None) -> None:
         self.name = name
         self.action_type = action_type
@@ -87,8 +90,10 @@ class GoalSender:
         self.statuses: dict[bytes, int] = {}
         self._changed = threading.Condition()
         self._spin_wait = wait
-        self._status = node.create_subscription(GoalStatusArray, f'{name}/_action/status', self._on_status,
-                                                qos_profile_action_status_default, callback_group=callback_group)
+        self._status = node.create_subscription(GoalStatusArray, f'{name}/_action/status',
+                                                self._on_status,
+                                                qos_profile_action_status_default,
+                                                callback_group=callback_group)
 
     def _on_status(self, message: GoalStatusArray) -> None:
         with self._changed:
@@ -107,13 +112,18 @@ class GoalSender:
             return self._changed.wait_for(condition, timeout)
 
     def _handle(self, goal_id: UUID) -> ClientGoalHandle:
-        """A handle of an accepted goal whose goal response went missing (for its result and cancel)."""
+        """
+        Return a handle of an accepted goal whose goal response went missing.
+
+        The handle serves for its result and cancel.
+        """
         response = self.action_type.Impl.SendGoalService.Response(accepted=True)
         return ClientGoalHandle(self.client, goal_id, response)
 
     def send(self, goal: Any, timeout: float, attempts: int = 3,
              feedback_callback: Callable[[Any], None] | None = None) -> SendOutcome:
-        """Send ``goal`` and wait until it is known to be accepted or refused (blocking).
+        """
+        Send ``goal`` and wait until it is known to be accepted or refused (blocking).
 
         Args:
             goal: The goal message.
@@ -131,7 +141,8 @@ class GoalSender:
         goal_id = UUID(uuid=list(uuid.uuid4().bytes))
         key = bytes(goal_id.uuid)
         for attempt in range(1, attempts + 1):
-            future = self.client.send_goal_async(goal, feedback_callback=feedback_callback, goal_uuid=goal_id)
+            future = self.client.send_goal_async(goal, feedback_callback=feedback_callback,
+                                                 goal_uuid=goal_id)
             future.add_done_callback(self._notify)
             self._wait(lambda: key in self.statuses or future.done(), timeout)
             if key in self.statuses and not future.done():
@@ -142,7 +153,8 @@ class GoalSender:
             if key in self.statuses:
                 if not future.done():
                     future.cancel()  # forget the request whose response went missing
-                return SendOutcome(True, 'accepted (seen on the status topic)', attempt, self._handle(goal_id))
+                return SendOutcome(True, 'accepted (seen on the status topic)', attempt,
+                                   self._handle(goal_id))
             if not future.done():
                 future.cancel()
                 continue
@@ -150,20 +162,25 @@ class GoalSender:
                 return SendOutcome(False, f'{self.name} refused the goal', attempt, refused=True)
             # A resent UUID that the server may hold already: its status decides.
             if self._wait(lambda: key in self.statuses, timeout):
-                return SendOutcome(True, 'accepted (seen on the status topic after a resend)', attempt,
+                return SendOutcome(True, 'accepted (seen on the status topic after a resend)',
+                                   attempt,
                                    self._handle(goal_id))
             return SendOutcome(False, f'{self.name} refused the goal', attempt, refused=True)
-        return SendOutcome(False, f'{self.name} did not answer {attempts} goal requests within {timeout:.1f} s each',
+        return SendOutcome(False,
+                           f'{self.name} did not answer {attempts} goal requests within '
+                           f'{timeout:.1f} s each',
                            attempts)
 
     def wait_result(self, handle: ClientGoalHandle, timeout: float, cancel: Callable[[], bool],
                     stop: Callable[[], bool]) -> tuple[Any | None, str]:
-        """Wait for the result of an accepted goal (blocking), canceling it once ``cancel()`` says so.
+        """
+        Wait for the result of an accepted goal (blocking), canceling it once ``cancel()`` says so.
 
         Args:
             handle: The goal (:attr:`SendOutcome.handle`).
             timeout: Seconds the server may be missing from the graph before the wait fails, and
-                seconds after the status topic shows the goal ended before its result is asked again.
+                seconds after the status topic shows the goal ended before its result is asked
+                again.
             cancel: Polled; once true, a cancel request is sent for the goal (once).
             stop: Polled; once true, the wait ends without a result.
 

@@ -1,4 +1,5 @@
-"""The simulated gripper node: a pymunk world of a scenario with fingertip force-torque sensors.
+"""
+The simulated gripper node: a pymunk world of a scenario with fingertip force-torque sensors.
 
 A thin translator around :class:`rcerrt_ros.sim.gripper_world.GripperWorld`: twists in, wrenches,
 ground truth and (optionally) the simulated clock out. All physics lives in the ROS-free core.
@@ -6,32 +7,32 @@ ground truth and (optionally) the simulated clock out. All physics lives in the 
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 import math
 import threading
 import time
-from collections.abc import Callable, Sequence
 
-import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import PoseStamped, Twist, WrenchStamped
+import numpy as np
+from rcerrt_ros.exceptions import ProblemError, RcerrtError
+from rcerrt_ros.nodes import spin_node, WORLD_FRAME
+from rcerrt_ros.nodes.frames import gripper_transform, sensor_transforms, transform_message
+from rcerrt_ros.nodes.markers import gripper_markers
+from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
+from rcerrt_ros.sim.gripper_world import GripperWorld, Wrench
+from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, parse_physics, PRESETS
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data, QoSProfile,
+                       ReliabilityPolicy)
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
-
-from rcerrt_ros.exceptions import ProblemError, RcerrtError
-from rcerrt_ros.nodes import WORLD_FRAME, spin_node
-from rcerrt_ros.nodes.frames import gripper_transform, sensor_transforms, transform_message
-from rcerrt_ros.nodes.markers import gripper_markers
-from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
-from rcerrt_ros.sim.gripper_world import GripperWorld, Wrench
-from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, PRESETS, parse_physics
 
 try:  # part of every ROS install; absent where only the PyPI wheels are installed
     from tf2_msgs.msg import TFMessage
@@ -42,7 +43,8 @@ except ImportError:
 TF_STATIC_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                            reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 #: QoS of ``/tf``: reliable, depth 100, as tf2_ros's broadcaster.
-TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                    history=HistoryPolicy.KEEP_LAST)
 
 #: The fixed physics step [s] (1 kHz).
 PHYSICS_DT = 1e-3
@@ -52,7 +54,11 @@ MAX_BACKLOG_WALL = 0.25
 
 
 def _steps_per_period(rate: float) -> int:
-    """Whole physics steps between two publications at ``rate`` [Hz] of simulated time; 0 Hz: never."""
+    """
+    Whole physics steps between two publications at ``rate`` [Hz] of simulated time.
+
+    0 Hz: never.
+    """
     if rate <= 0.0:
         return 0
     return max(1, int(round(1.0 / (rate * PHYSICS_DT))))
@@ -68,9 +74,11 @@ def _range(low: float, high: float) -> list[FloatingPointRange]:
     return [FloatingPointRange(from_value=low, to_value=high)]
 
 
-def start_pose_problem(pose: Sequence[float], bounds_min: Sequence[float], bounds_max: Sequence[float],
+def start_pose_problem(pose: Sequence[float], bounds_min: Sequence[float],
+                       bounds_max: Sequence[float],
                        collides: Callable[[Sequence[float]], bool]) -> str:
-    """Why ``pose`` cannot be a start pose of the gripper, or an empty string when it can.
+    """
+    Why ``pose`` cannot be a start pose of the gripper, or an empty string when it can.
 
     The rules of a ComputePlan start: three finite numbers, the gripper frame's position inside the
     world's bounds, and no penetration of the world.
@@ -94,7 +102,8 @@ def start_pose_problem(pose: Sequence[float], bounds_min: Sequence[float], bound
 
 
 class GripperSimNode(Node):
-    """Simulates the planar gripper of a scenario in pymunk and publishes its fingertip wrenches.
+    """
+    Simulates the planar gripper of a scenario in pymunk and publishes its fingertip wrenches.
 
     Physics runs at a fixed 1 kHz step, paced against the wall clock (a steady-clock timer) at
     ``real_time_factor`` times real time: each timer tick takes the physics steps owed since the
@@ -181,8 +190,8 @@ class GripperSimNode(Node):
             ``friction``, ``noise`` [N] and ``torque_noise`` [N m] (:mod:`rcerrt_ros.sim.physics`);
             default ``realistic``: friction 0.3, sensor noise, not the planner's model; read-only.
         bias (double[3]): sensor bias ``(fx, fy, tz)``, the same on every sensor; read-only.
-        damping (float): translational damping of the ``damper`` tracking [N s/m]; 0 (default) = the
-            scenario's ``gripper.damping`` (the planner's model uses it); read-only.
+        damping (float): translational damping of the ``damper`` tracking [N s/m]; 0 (default) =
+            the scenario's ``gripper.damping`` (the planner's model uses it); read-only.
     """
 
     def __init__(self) -> None:
@@ -196,7 +205,8 @@ class GripperSimNode(Node):
             description='explicit start [x, y, theta] in world [m, m, rad]; empty = draw from the '
                         'scenario belief; setting it teleports the gripper there'))
         self.declare_parameter('real_time_factor', 1.0, ParameterDescriptor(
-            description='simulated seconds per wall-clock second', floating_point_range=_range(0.01, 50.0)))
+            description='simulated seconds per wall-clock second',
+            floating_point_range=_range(0.01, 50.0)))
         self.declare_parameter('command_timeout', 0.5, ParameterDescriptor(
             description='zero the command after this long without a twist [s, simulated]',
             floating_point_range=_range(0.001, 60.0)))
@@ -210,32 +220,38 @@ class GripperSimNode(Node):
             description='/gripper/markers publication rate [Hz, simulated]; 0 = none',
             floating_point_range=_range(0.0, 100.0), **read_only))
         self.declare_parameter('pad_force_full_scale', 10.0, ParameterDescriptor(
-            description='pad force drawn red in /gripper/markers [N] (grey = unloaded, yellow = half of it)',
+            description='pad force drawn red in /gripper/markers [N] (grey = unloaded, yellow = '
+                        'half of it)',
             floating_point_range=_range(0.01, 1000.0), **read_only))
         self.declare_parameter('publish_clock', False, ParameterDescriptor(
-            description='publish /clock with the simulated time and stamp messages with it', **read_only))
+            description='publish /clock with the simulated time and stamp messages with it',
+            **read_only))
         self.declare_parameter('clock_rate', 200.0, ParameterDescriptor(
-            description='/clock publication rate [Hz, simulated]', floating_point_range=_range(10.0, 1000.0),
+            description='/clock publication rate [Hz, simulated]',
+            floating_point_range=_range(10.0, 1000.0),
             **read_only))
         self.declare_parameter('tick_period', 0.005, ParameterDescriptor(
             description='wall-clock period of the physics pacing timer [s]',
             floating_point_range=_range(0.0005, 0.05), **read_only))
         self.declare_parameter('lockstep', False, ParameterDescriptor(
-            description='with publish_clock: while twists keep coming (zero ones too), run at most '
-                        'lockstep_lead ahead of the latest twist', **read_only))
+            description='with publish_clock: while twists keep coming (zero ones too), run at '
+                        'most lockstep_lead ahead of the latest twist', **read_only))
         self.declare_parameter('lockstep_lead', 0.02, ParameterDescriptor(
-            description='[s, simulated] how far simulated time runs beyond the latest twist in lockstep',
+            description='[s, simulated] how far simulated time runs beyond the latest twist in '
+                        'lockstep',
             floating_point_range=_range(0.002, 1.0), **read_only))
         self.declare_parameter('lockstep_timeout', 1.0, ParameterDescriptor(
             description='[s, wall clock] lockstep waits this long for a twist, then runs on',
             floating_point_range=_range(0.01, 60.0), **read_only))
         self.declare_parameter('physics', DEFAULT_PHYSICS, ParameterDescriptor(
-            description=f'physics preset ({", ".join(PRESETS)}) with optional ,key=value overrides of '
-                        'tracking, friction, noise [N], torque_noise [N m]', **read_only))
+            description=f'physics preset ({", ".join(PRESETS)}) with optional ,key=value '
+                        'overrides of tracking, friction, noise [N], torque_noise [N '
+                        'm]', **read_only))
         self.declare_parameter('bias', [0.0, 0.0, 0.0], ParameterDescriptor(
             description='sensor bias (fx [N], fy [N], tz [N m]) on every sensor', **read_only))
         self.declare_parameter('damping', 0.0, ParameterDescriptor(
-            description="translational damping of the damper tracking [N s/m]; 0 = the scenario's gripper.damping",
+            description="translational damping of the damper tracking [N s/m]; 0 = the scenario's "
+                        'gripper.damping',
             floating_point_range=_range(0.0, 10000.0), **read_only))
 
         scenario = load_scenario(resolve_scenario_path(self.get_parameter('scenario').value))
@@ -244,10 +260,12 @@ class GripperSimNode(Node):
         physics = parse_physics(self.get_parameter('physics').value)
         self._world = GripperWorld(
             scenario, dt=PHYSICS_DT, tracking=physics.tracking, friction=physics.friction,
-            damping=self.get_parameter('damping').value or scenario.gripper.damping, noise_std=physics.noise_std,
+            damping=self.get_parameter('damping').value or scenario.gripper.damping,
+            noise_std=physics.noise_std,
             bias=self.get_parameter('bias').value, seed=int(seeds[1].generate_state(1)[0]))
         self._lock = threading.Lock()  # guards the world, the command and the pacing state
-        self._activity = threading.Lock()  # held by callbacks that publish; destroy_node waits for it
+        # held by callbacks that publish; destroy_node waits for it
+        self._activity = threading.Lock()
         self._closing = False
         self._publish_clock = bool(self.get_parameter('publish_clock').value)
         self._real_time_factor = float(self.get_parameter('real_time_factor').value)
@@ -266,29 +284,34 @@ class GripperSimNode(Node):
         self._steps = 0  # physics steps since start
         self._last_command_time = -math.inf  # simulated time of the last accepted twist
         self._command_active = False
-        self._pace_origin: float | None = None  # wall time the pacing counts from; set at the first tick
+        # wall time the pacing counts from; set at the first tick
+        self._pace_origin: float | None = None
         self._pace_steps = 0  # steps taken since the pacing origin
         self._sensor_names = self._world.sensor_names  # also the sensor frame ids
 
         pose = self._reset(self._start_pose())
 
         self._wrench_publishers = {
-            name: self.create_publisher(WrenchStamped, f'/gripper/{name}/wrench', qos_profile_sensor_data)
+            name: self.create_publisher(WrenchStamped, f'/gripper/{name}/wrench',
+                                        qos_profile_sensor_data)
             for name in self._sensor_names}
         self._truth_publisher = self.create_publisher(PoseStamped, '/gripper/ground_truth', 10)
         self._marker_publisher = self.create_publisher(MarkerArray, '/gripper/markers', 1)
-        self._clock_publisher = (self.create_publisher(ClockMsg, '/clock', 10) if self._publish_clock else None)
+        self._clock_publisher = (self.create_publisher(ClockMsg, '/clock', 10)
+                                 if self._publish_clock else None)
         self.create_subscription(Twist, '/gripper/cmd_vel', self._on_twist, 10)
         self.create_service(Trigger, '/gripper/reset', self._on_reset)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._timer = self.create_timer(self.get_parameter('tick_period').value, self._on_tick,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
         if self._publish_clock and self.get_parameter('use_sim_time').value:
-            self.get_logger().warning('publish_clock and use_sim_time are both true: this node would follow '
-                                      'its own /clock; run only the other nodes with use_sim_time')
+            self.get_logger().warning('publish_clock and use_sim_time are both true: this node '
+                                      'would follow its own /clock; run only the other nodes with '
+                                      'use_sim_time')
         if not self._publish_clock and self._real_time_factor != 1.0:
-            self.get_logger().warning(f'real_time_factor {self._real_time_factor} without publish_clock: '
-                                      'nodes timing in wall-clock time see scaled motion')
+            self.get_logger().warning(f'real_time_factor {self._real_time_factor} without '
+                                      'publish_clock: nodes timing in wall-clock time see scaled '
+                                      'motion')
         self._tf_publisher = self._start_tf()
         self._publish_ground_truth(self._stamp())
         self.get_logger().info(
@@ -298,15 +321,20 @@ class GripperSimNode(Node):
             f'{", publishing /clock" if self._publish_clock else ""}')
 
     def _start_tf(self):
-        """Publish the sensor frames on /tf_static and return the /tf publisher (None without tf2_msgs)."""
+        """
+        Publish the sensor frames on /tf_static and return the /tf publisher.
+
+        None without tf2_msgs.
+        """
         if TFMessage is None:
-            self.get_logger().info('tf2_msgs is not installed: /tf and /tf_static are not published (any ROS '
-                                   'install has it)')
+            self.get_logger().info('tf2_msgs is not installed: /tf and /tf_static are not '
+                                   'published (any ROS install has it)')
             return None
         self._tf_static_publisher = self.create_publisher(TFMessage, '/tf_static', TF_STATIC_QOS)
         stamp = self._stamp()
         self._tf_static_publisher.publish(TFMessage(transforms=[
-            transform_message(transform, stamp) for transform in sensor_transforms(self._scenario.gripper)]))
+            transform_message(transform, stamp)
+            for transform in sensor_transforms(self._scenario.gripper)]))
         return self.create_publisher(TFMessage, '/tf', TF_QOS)
 
     # ------------------------------------------------------------------ helpers
@@ -315,7 +343,7 @@ class GripperSimNode(Node):
         return f'[{pose[0]:.4f}, {pose[1]:.4f}, {pose[2]:.4f}]'
 
     def _start_pose(self) -> list[float] | None:
-        """The ``start_pose`` parameter, or None when it is empty or unset (draw from the belief)."""
+        """Return the ``start_pose`` parameter, or None when unset: draw from the belief."""
         try:
             value = self.get_parameter('start_pose').value
         except ParameterUninitializedException:
@@ -326,13 +354,20 @@ class GripperSimNode(Node):
         return self._steps * PHYSICS_DT
 
     def _stamp(self) -> TimeMsg:
-        """Stamp of a message published now: the simulated time with ``publish_clock``, else the node clock."""
+        """
+        Stamp of a message published now.
+
+        The simulated time with ``publish_clock``, else the node clock.
+        """
         if self._publish_clock:
             return _time_msg(self._sim_seconds())
         return self.get_clock().now().to_msg()
 
     def _reset(self, pose: Sequence[float] | None) -> np.ndarray:
-        """Start a trial at ``pose``, or at the next belief draw when None (call with the lock held or before spinning).
+        """
+        Start a trial at ``pose``, or at the next belief draw when None.
+
+        Call it with the lock held or before spinning.
 
         Raises:
             ProblemError: when the pose is malformed or in collision, or no start can be drawn.
@@ -351,12 +386,17 @@ class GripperSimNode(Node):
         return np.asarray(result, dtype=float)
 
     def _start_pose_problem(self, pose: Sequence[float]) -> str:
-        """Why ``pose`` cannot be a start in this scenario (see :func:`start_pose_problem`), or ''."""
+        """
+        Return why ``pose`` cannot be a start in this scenario, or ''.
+
+        See :func:`start_pose_problem`.
+        """
         world = self._scenario.world
         return start_pose_problem(pose, world.bounds_min, world.bounds_max, self._world.collides)
 
     def _commanded(self) -> str:
-        """Why the gripper must not be teleported now, or '' (call with the lock held).
+        """
+        Why the gripper must not be teleported now, or '' (call with the lock held).
 
         A twist (zero ones too: an executor sends them while it settles or waits for a replan)
         arrived within the last ``command_timeout`` of simulated time: an execution is running.
@@ -364,8 +404,9 @@ class GripperSimNode(Node):
         since = self._sim_seconds() - self._last_command_time
         if since > self._command_timeout:
             return ''
-        return (f'a twist came on /gripper/cmd_vel {since:.3f} s ago (command_timeout {self._command_timeout:g} s): '
-                'an execution is commanding the gripper; cancel it, or wait until it has ended')
+        return (f'a twist came on /gripper/cmd_vel {since:.3f} s ago (command_timeout '
+                f'{self._command_timeout:g} s): an execution is commanding the gripper; cancel '
+                'it, or wait until it has ended')
 
     # ------------------------------------------------------------------ callbacks
     def _on_twist(self, message: Twist) -> None:
@@ -421,7 +462,8 @@ class GripperSimNode(Node):
                 with self._lock:
                     problem = self._start_pose_problem(values) or self._commanded()
                     if problem:
-                        return SetParametersResult(successful=False, reason=f'start_pose: {problem}')
+                        return SetParametersResult(successful=False,
+                                                   reason=f'start_pose: {problem}')
                     self._reset(values)
                 self.get_logger().info(f'teleported to start_pose {self._format_pose(values)}')
             elif parameter.name == 'real_time_factor':
@@ -451,54 +493,68 @@ class GripperSimNode(Node):
             if self._pace_origin is None:
                 self._pace_origin = time.monotonic()
                 self._pace_steps = 0
-            owed = int((time.monotonic() - self._pace_origin) * self._real_time_factor / PHYSICS_DT) - self._pace_steps
+            owed = int((time.monotonic() - self._pace_origin) * self._real_time_factor
+                       / PHYSICS_DT) - self._pace_steps
             limit = max(1, int(MAX_BACKLOG_WALL * self._real_time_factor / PHYSICS_DT))
             if owed > limit:
                 self._pace_steps += owed - limit
                 owed = limit
-                self.get_logger().warning(f'falling behind real time x{self._real_time_factor}: dropped '
-                                          'backlog, simulation runs slower', throttle_duration_sec=5.0)
+                self.get_logger().warning(f'falling behind real time x{self._real_time_factor}: '
+                                          'dropped backlog, simulation runs '
+                                          'slower', throttle_duration_sec=5.0)
             owed = self._lockstep_steps(owed)
         for _ in range(max(owed, 0)):
             self._step()
 
     def _lockstep_steps(self, owed: int) -> int:
-        """The steps to take of ``owed`` under ``lockstep`` (call with the lock held); the rest are dropped."""
+        """
+        Return the steps to take of ``owed`` under ``lockstep`` (call with the lock held).
+
+        The rest are dropped.
+        """
         if not (self._lockstep and self._publish_clock) or owed <= 0:
             return owed
         if time.monotonic() - self._last_command_wall > self._lockstep_timeout:
-            # Nobody commands (an idle executor publishes nothing): run free. A stalled motion is worth a warning.
+            # Nobody commands (an idle executor publishes nothing): run free. A stalled motion is
+            # worth a warning.
             if self._command_active:
-                self.get_logger().warning(f'lockstep: no twist for {self._lockstep_timeout} s of wall time while '
-                                          'moving: running on', throttle_duration_sec=5.0)
+                self.get_logger().warning(f'lockstep: no twist for {self._lockstep_timeout} s of '
+                                          'wall time while moving: running '
+                                          'on', throttle_duration_sec=5.0)
             return owed
-        allowed = int(math.floor((self._last_command_time + self._lockstep_lead - self._sim_seconds())
+        allowed = int(math.floor((self._last_command_time + self._lockstep_lead
+                                  - self._sim_seconds())
                                  / PHYSICS_DT + 1e-9))
         if allowed >= owed:
             return owed
         steps = max(allowed, 0)
-        self._pace_steps += owed - steps  # waiting for the commanding node: simulated time runs slower
+        # waiting for the commanding node: simulated time runs slower
+        self._pace_steps += owed - steps
         return steps
 
     def _step(self) -> None:
         """One physics step, then the publications due after it."""
         wrenches: dict[str, Wrench] | None = None
         with self._lock:
-            if self._command_active and self._sim_seconds() - self._last_command_time > self._command_timeout:
+            if (self._command_active
+                    and self._sim_seconds() - self._last_command_time > self._command_timeout):
                 self._world.set_command(0.0, 0.0, 0.0)
                 self._command_active = False
-                self.get_logger().warning(f'no twist for {self._command_timeout} s: command zeroed',
-                                          throttle_duration_sec=5.0)
+                self.get_logger().warning(
+                    f'no twist for {self._command_timeout} s: command zeroed',
+                    throttle_duration_sec=5.0)
             self._world.step()
             self._steps += 1
             self._pace_steps += 1
             if self._steps % self._wrench_every == 0:
                 wrenches = self._world.average_wrenches()
-                self._pad_forces = {name: float(np.hypot(*w.force)) for name, w in wrenches.items()}
+                self._pad_forces = {name: float(np.hypot(*w.force)) for name,
+                                    w in wrenches.items()}
             steps = self._steps
             stamp = self._stamp()
             markers_due = self._marker_every > 0 and steps % self._marker_every == 0
-            pose, pad_forces = (self._world.pose(), self._pad_forces) if markers_due else (None, None)
+            pose, pad_forces = (self._world.pose(), self._pad_forces) if markers_due else (None,
+                                                                                           None)
         if self._clock_publisher is not None and steps % self._clock_every == 0:
             self._clock_publisher.publish(ClockMsg(clock=stamp))
         if wrenches is not None:
@@ -513,7 +569,8 @@ class GripperSimNode(Node):
         if steps % self._truth_every == 0:
             self._publish_ground_truth(stamp)
         if markers_due:
-            self._marker_publisher.publish(gripper_markers(self._scenario, pose, pad_forces, self._pad_force_full_scale,
+            self._marker_publisher.publish(gripper_markers(self._scenario, pose, pad_forces,
+                                                           self._pad_force_full_scale,
                                                            WORLD_FRAME, stamp))
 
     def destroy_node(self) -> None:

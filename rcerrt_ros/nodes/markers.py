@@ -1,4 +1,7 @@
-"""RViz markers (visualization_msgs/MarkerArray) of the world, plans, the simulated gripper and execution.
+"""
+RViz markers (visualization_msgs/MarkerArray) of the world, plans.
+
+The simulated gripper and execution.
 
 Plain functions from core objects to marker messages (no node, no clock: the caller passes the
 stamp); the nodes only publish what they return. All markers are in the one fixed frame ``world``
@@ -36,15 +39,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-import numpy as np
 from geometry_msgs.msg import Point
-from std_msgs.msg import ColorRGBA
-from visualization_msgs.msg import Marker, MarkerArray
-
+import numpy as np
 from rcerrt_ros.nodes import WORLD_FRAME
 from rcerrt_ros.planning.plan import Plan, PlanNode
 from rcerrt_ros.planning.scenario import Scenario
 from rcerrt_ros.planning.simulation import ActionType
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
 
 RGB = tuple[float, float, float]
 
@@ -80,9 +82,10 @@ def _marker(namespace: str, identifier: int, kind: int, frame_id: str, stamp) ->
     return marker
 
 
-def _outline(namespace: str, identifier: int, vertices: np.ndarray, rgb: RGB, width: float, frame_id: str, stamp,
+def _outline(namespace: str, identifier: int, vertices: np.ndarray, rgb: RGB, width: float,
+             frame_id: str, stamp,
              z: float = NODE_HEIGHT) -> Marker:
-    """A closed line strip around a polygon's ``(V, 2)`` vertices."""
+    """Return a closed line strip around a polygon's ``(V, 2)`` vertices."""
     marker = _marker(namespace, identifier, Marker.LINE_STRIP, frame_id, stamp)
     marker.scale.x = width
     marker.color = _colour(rgb)
@@ -95,7 +98,8 @@ def _ring(mean: np.ndarray, radius: float, segments: int = 24) -> list[Point]:
     return [_point(mean[0] + radius * np.cos(a), mean[1] + radius * np.sin(a)) for a in angles]
 
 
-def _ellipse(mean: np.ndarray, covariance: np.ndarray, sigmas: float = 2.0, segments: int = 24) -> list[Point]:
+def _ellipse(mean: np.ndarray, covariance: np.ndarray, sigmas: float = 2.0,
+             segments: int = 24) -> list[Point]:
     values, vectors = np.linalg.eigh(covariance[:2, :2])
     radii = sigmas * np.sqrt(np.maximum(values, 0.0))
     angles = np.linspace(0.0, 2.0 * np.pi, segments + 1)
@@ -103,8 +107,13 @@ def _ellipse(mean: np.ndarray, covariance: np.ndarray, sigmas: float = 2.0, segm
     return [_point(mean[0] + x, mean[1] + y) for x, y in circle]
 
 
-def _belief_markers(prefix: str, node: PlanNode, identifier: int, rgb: RGB, frame_id: str, stamp) -> list[Marker]:
-    """A node's particles (``<prefix>_particles``) and 2-sigma x/y ellipse (``<prefix>_covariance``)."""
+def _belief_markers(prefix: str, node: PlanNode, identifier: int, rgb: RGB, frame_id: str,
+                    stamp) -> list[Marker]:
+    """
+    Return a node's particles (``<prefix>_particles``) and 2-sigma x/y ellipse.
+
+    ``<prefix>_covariance``.
+    """
     particles = _marker(f'{prefix}_particles', identifier, Marker.POINTS, frame_id, stamp)
     particles.scale.x = particles.scale.y = 0.01
     particles.color = _colour(rgb, 0.6)
@@ -127,23 +136,25 @@ def _text(namespace: str, identifier: int, text: str, x: float, y: float, frame_
 
 
 def clear_markers(frame_id: str = WORLD_FRAME) -> MarkerArray:
-    """A DELETEALL alone: removes every marker the topic's display shows."""
+    """Return a DELETEALL alone: removes every marker the topic's display shows."""
     clear = Marker(action=Marker.DELETEALL)
     clear.header.frame_id = frame_id
     return MarkerArray(markers=[clear])
 
 
-# ---------------------------------------------------------------------------------------------- planner
+# ----------------------------------------------------------------------------------------- planner
 
 def world_markers(scenario: Scenario, frame_id: str = WORLD_FRAME, stamp=None) -> list[Marker]:
-    """The world bodies and the goal region."""
+    """Return the world bodies and the goal region."""
     markers = []
     for index, body in enumerate(scenario.world.bodies):
         is_object = not any(name in body.name for name in ('wall', 'floor', 'ceiling'))
-        markers.append(_outline('world', index, body.vertices, (0.85, 0.15, 0.1) if is_object else (0.5, 0.5, 0.5),
+        markers.append(_outline('world', index, body.vertices,
+                                (0.85, 0.15, 0.1) if is_object else (0.5, 0.5, 0.5),
                                 0.01, frame_id, stamp))
     (x0, y0), (x1, y1) = scenario.goal.lower[:2], scenario.goal.upper[:2]
-    markers.append(_outline('goal', 0, np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]), (0.1, 0.6, 0.2), 0.008,
+    markers.append(_outline('goal', 0, np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]),
+                            (0.1, 0.6, 0.2), 0.008,
                             frame_id, stamp))
     return markers
 
@@ -159,9 +170,14 @@ def _node_colour(node: PlanNode) -> RGB:
 
 
 def plan_markers(plan: Plan, frame_id: str = WORLD_FRAME, stamp=None) -> list[Marker]:
-    """The plan as a graph: edges by action type, merge joins, nodes, particles, ellipses and branch labels."""
+    """
+    Return the plan as a graph.
+
+    Edges by action type, merge joins, nodes, particles, ellipses and branch labels.
+    """
     markers = []
-    edges = {kind: _marker('plan_edges', int(kind), Marker.LINE_LIST, frame_id, stamp) for kind in ActionType}
+    edges = {kind: _marker('plan_edges', int(kind), Marker.LINE_LIST, frame_id, stamp)
+             for kind in ActionType}
     for kind, marker in edges.items():
         marker.scale.x = 0.012
         marker.color = _colour(ACTION_COLOURS[kind])
@@ -174,7 +190,8 @@ def plan_markers(plan: Plan, frame_id: str = WORLD_FRAME, stamp=None) -> list[Ma
     for node, mean in zip(plan.nodes, means):
         if node.parent >= 0 and node.action is not None:
             parent = means[node.parent]
-            edges[node.action.type].points += [_point(parent[0], parent[1]), _point(mean[0], mean[1])]
+            edges[node.action.type].points += [_point(parent[0], parent[1]),
+                                               _point(mean[0], mean[1])]
         if node.join >= 0:
             target = means[node.join]
             joins.points += [_point(mean[0], mean[1]), _point(target[0], target[1])]
@@ -188,7 +205,8 @@ def plan_markers(plan: Plan, frame_id: str = WORLD_FRAME, stamp=None) -> list[Ma
             markers.append(ring)
         markers += _belief_markers('plan', node, node.id, BELIEF_COLOUR, frame_id, stamp)
         if node.is_sibling:
-            markers.append(_text('branch_labels', node.id, node.expected_signature.describe(), mean[0], mean[1] + 0.06,
+            markers.append(_text('branch_labels', node.id, node.expected_signature.describe(),
+                                 mean[0], mean[1] + 0.06,
                                  frame_id, stamp))
     markers.extend(m for m in edges.values() if m.points)
     if joins.points:
@@ -198,7 +216,11 @@ def plan_markers(plan: Plan, frame_id: str = WORLD_FRAME, stamp=None) -> list[Ma
 
 
 def tree_markers(tree: dict, frame_id: str = WORLD_FRAME, stamp=None) -> list[Marker]:
-    """Every edge of the search tree (:func:`rcerrt_ros.planning.plan.planner_data`) as one line list."""
+    """
+    Return every edge of the search tree as one line list.
+
+    The tree is :func:`rcerrt_ros.planning.plan.planner_data`.
+    """
     marker = _marker('search_tree', 0, Marker.LINE_LIST, frame_id, stamp)
     marker.scale.x = 0.003
     marker.color = _colour((0.7, 0.7, 0.7), 0.5)
@@ -206,11 +228,13 @@ def tree_markers(tree: dict, frame_id: str = WORLD_FRAME, stamp=None) -> list[Ma
     for node in tree['nodes']:
         if node['parent'] >= 0:
             parent = means[node['parent']]
-            marker.points += [_point(parent[0], parent[1], -0.01), _point(node['mean'][0], node['mean'][1], -0.01)]
+            marker.points += [_point(parent[0], parent[1], -0.01),
+                              _point(node['mean'][0], node['mean'][1], -0.01)]
     return [marker] if marker.points else []
 
 
-def marker_array(scenario: Scenario, plan: Plan | None = None, tree: dict | None = None, frame_id: str = WORLD_FRAME,
+def marker_array(scenario: Scenario, plan: Plan | None = None, tree: dict | None = None,
+                 frame_id: str = WORLD_FRAME,
                  stamp=None) -> MarkerArray:
     """Everything in one array, after a DELETEALL that clears the previous plan's markers."""
     markers = clear_markers(frame_id).markers + world_markers(scenario, frame_id, stamp)
@@ -221,10 +245,11 @@ def marker_array(scenario: Scenario, plan: Plan | None = None, tree: dict | None
     return MarkerArray(markers=markers)
 
 
-# ---------------------------------------------------------------------------------------------- gripper_sim
+# ------------------------------------------------------------------------------------- gripper_sim
 
 def force_colour(force: float, full_scale: float) -> RGB:
-    """Colour of a pad loaded with ``force`` [N] on :data:`PAD_FORCE_RAMP`.
+    """
+    Colour of a pad loaded with ``force`` [N] on :data:`PAD_FORCE_RAMP`.
 
     Grey at 0 N (unloaded), yellow at half ``full_scale``, red at ``full_scale`` and above; linear
     in between. The sign is ignored; a non-finite force is drawn red (as out of range).
@@ -240,14 +265,17 @@ def force_colour(force: float, full_scale: float) -> RGB:
     return tuple(float(np.interp(fraction, stops, colours[:, channel])) for channel in range(3))
 
 
-def gripper_markers(scenario: Scenario, pose: Sequence[float], pad_forces: Mapping[str, float], full_scale: float,
+def gripper_markers(scenario: Scenario, pose: Sequence[float], pad_forces: Mapping[str, float],
+                    full_scale: float,
                     frame_id: str = WORLD_FRAME, stamp=None) -> MarkerArray:
-    """The gripper at ``pose``: outlines of palm, fingers and pads, and pads filled by force.
+    """
+    Return the gripper at ``pose``: outlines of palm, fingers and pads, and pads filled by force.
 
     Args:
         scenario: Provides the gripper polygons (gripper frame).
         pose: ``(x, y, theta)`` of the gripper in ``frame_id``.
-        pad_forces: Measured force magnitude per sensor name [N]; a missing sensor counts as unloaded.
+        pad_forces: Measured force magnitude per sensor name [N]; a missing sensor counts as
+            unloaded.
         full_scale: Force drawn red [N] (:func:`force_colour`).
         frame_id: Frame of ``pose``.
         stamp: Header stamp, or None.
@@ -258,7 +286,8 @@ def gripper_markers(scenario: Scenario, pose: Sequence[float], pad_forces: Mappi
     """
     gripper = scenario.gripper
     parts, pads = gripper.world_polygons(np.asarray(pose, dtype=float))
-    markers = [_outline('gripper', index, vertices, GRIPPER_COLOUR, 0.008, frame_id, stamp, z=0.002)
+    markers = [_outline('gripper', index, vertices, GRIPPER_COLOUR, 0.008, frame_id, stamp,
+                        z=0.002)
                for index, vertices in enumerate(parts + pads)]
     for index, (sensor, vertices) in enumerate(zip(gripper.sensors, pads)):
         fill = _marker('gripper_pads', index, Marker.TRIANGLE_LIST, frame_id, stamp)
@@ -271,10 +300,15 @@ def gripper_markers(scenario: Scenario, pose: Sequence[float], pad_forces: Mappi
     return MarkerArray(markers=markers)
 
 
-# ---------------------------------------------------------------------------------------------- executor
+# ---------------------------------------------------------------------------------------- executor
 
-def active_node_text(plan: Plan, node_id: int, targets: Sequence[int] = (), action: ActionType | None = None) -> str:
-    """The label of the active node, e.g. ``node 0 -> 1|2 (guarded)`` and one expected event per target."""
+def active_node_text(plan: Plan, node_id: int, targets: Sequence[int] = (),
+                     action: ActionType | None = None) -> str:
+    """
+    Return the label of the active node.
+
+    E.g. ``node 0 -> 1|2 (guarded)`` and one expected event per target.
+    """
     lines = [f'node {node_id}']
     if targets:
         lines[0] += ' -> ' + '|'.join(str(t) for t in targets)
@@ -286,9 +320,13 @@ def active_node_text(plan: Plan, node_id: int, targets: Sequence[int] = (), acti
     return '\n'.join(lines)
 
 
-def active_node_markers(plan: Plan, node_id: int, targets: Sequence[int] = (), action: ActionType | None = None,
+def active_node_markers(plan: Plan, node_id: int, targets: Sequence[int] = (),
+                        action: ActionType | None = None,
                         frame_id: str = WORLD_FRAME, stamp=None) -> MarkerArray:
-    """The node execution has reached: sphere at its mean, its belief and a label (after a DELETEALL).
+    """
+    Return the node execution has reached.
+
+    Sphere at its mean, its belief and a label (after a DELETEALL).
 
     Args:
         plan: The plan being executed.
@@ -303,7 +341,8 @@ def active_node_markers(plan: Plan, node_id: int, targets: Sequence[int] = (), a
     sphere.pose.position = _point(node.mean[0], node.mean[1], 0.01)
     sphere.scale.x = sphere.scale.y = sphere.scale.z = 0.07
     sphere.color = _colour(ACTIVE_COLOUR, 0.9)
-    label = _text('active_label', 0, active_node_text(plan, node_id, targets, action), node.mean[0],
+    label = _text('active_label', 0, active_node_text(plan, node_id, targets, action),
+                  node.mean[0],
                   node.mean[1] + 0.12, frame_id, stamp, ACTIVE_COLOUR, 0.045)
     markers = [sphere, *_belief_markers('active', node, 0, ACTIVE_COLOUR, frame_id, stamp), label]
     return MarkerArray(markers=clear_markers(frame_id).markers + markers)

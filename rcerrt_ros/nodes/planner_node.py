@@ -6,33 +6,33 @@ import threading
 import time
 import uuid
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcerrt_msgs.action import ComputePlan as ComputePlanAction, ExecutePlan
+from rcerrt_msgs.msg import ExecutionResult, ReactivePlan
+from rcerrt_msgs.srv import ComputePlan
+from rcerrt_ros.exceptions import ProblemError, RcerrtError
+from rcerrt_ros.nodes import spin_node, WORLD_FRAME
+from rcerrt_ros.nodes.conversions import (plan_to_message, request_from_message,
+                                          statistics_to_message)
+from rcerrt_ros.nodes.goal_sender import GoalSender
+from rcerrt_ros.nodes.markers import marker_array
+from rcerrt_ros.planning.parallel import make_parallel_planner, MAX_WORKERS
+from rcerrt_ros.planning.plan import planner_data
+from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
+from rcerrt_ros.planning.request import RequestDefaults, resolve_request, ScenarioCatalog
+from rcerrt_ros.planning.scenario import MAX_PARTICLES
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.client import ClientGoalHandle
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
 from visualization_msgs.msg import MarkerArray
 
-from rcerrt_msgs.action import ComputePlan as ComputePlanAction, ExecutePlan
-from rcerrt_msgs.msg import ExecutionResult, ReactivePlan
-from rcerrt_msgs.srv import ComputePlan
-
-from rcerrt_ros.nodes import WORLD_FRAME, spin_node
-from rcerrt_ros.exceptions import ProblemError, RcerrtError
-from rcerrt_ros.nodes.conversions import plan_to_message, request_from_message, statistics_to_message
-from rcerrt_ros.nodes.goal_sender import GoalSender
-from rcerrt_ros.nodes.markers import marker_array
-from rcerrt_ros.planning.plan import planner_data
-from rcerrt_ros.planning.parallel import MAX_WORKERS, make_parallel_planner
-from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
-from rcerrt_ros.planning.request import RequestDefaults, ScenarioCatalog, resolve_request
-from rcerrt_ros.planning.scenario import MAX_PARTICLES
-
 #: A latched topic: late subscribers get the last plan.
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE,
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     reliability=ReliabilityPolicy.RELIABLE,
                      history=HistoryPolicy.KEEP_LAST)
 
 #: Largest value of the ``max_particles`` parameter.
@@ -62,17 +62,19 @@ PLAN_SERVICE = '/rcerrt/make_plan'
 _EXECUTION_ERRORS = {getattr(ExecutePlan.Result, name): name for name in dir(ExecutePlan.Result)
                      if name.isupper() and isinstance(getattr(ExecutePlan.Result, name), int)}
 
-_BUSY_MESSAGE = 'another planning request is running; nothing was queued: retry when it has finished'
+_BUSY_MESSAGE = (
+    'another planning request is running; nothing was queued: retry when it has finished')
 
 
 class PlannerNode(Node):
-    """Plans reactive (or CERRT) plans on request.
+    """
+    Plans reactive (or CERRT) plans on request.
 
     Interfaces:
         * service ``/rcerrt/make_plan`` (rcerrt_msgs/srv/ComputePlan)
-        * action ``/rcerrt/compute_plan`` (rcerrt_msgs/action/ComputePlan): feedback while planning,
-          cancellable. With ``execute`` the goal goes on until the execution has ended: its
-          feedback then shows the execution's progress (phase ``executing``, current node, the
+        * action ``/rcerrt/compute_plan`` (rcerrt_msgs/action/ComputePlan): feedback while
+          planning, cancellable. With ``execute`` the goal goes on until the execution has ended:
+          its feedback then shows the execution's progress (phase ``executing``, current node, the
           executor's status), its result carries the executor's result in ``execution``, and it
           succeeds only when the execution did (else ``EXECUTION_FAILED``); a cancel cancels the
           execution. The planning lock is released once the executor has the plan, so other
@@ -85,15 +87,17 @@ class PlannerNode(Node):
 
     One request is planned at a time. A service request or action goal that arrives while another
     is planning is answered at once with ``BUSY`` (an action goal is accepted and aborted with that
-    result) and is not queued. Requests are checked (:func:`~rcerrt_ros.planning.request.resolve_request`)
-    before planning; a bad one gets its error code and a message naming the field. Every callback
-    runs on a reentrant group of a multi-threaded executor, so the node keeps answering while it plans.
+    result) and is not queued. Requests are checked
+    (:func:`~rcerrt_ros.planning.request.resolve_request`) before planning; a bad one gets its
+    error code and a message naming the field. Every callback runs on a reentrant group of a
+    multi-threaded executor, so the node keeps answering while it plans.
 
-    Parameters (all settable at run time; a value that fails the checks is refused with the reason):
+    Parameters (all settable at run time; a value that fails the checks is refused with the
+    reason):
         scenario (str): default scenario (shipped name or YAML path), default ``grasp``.
         planner (str): default planner, ``rcerrt`` or ``cerrt``.
-        time_budget (float): default planning time [s], in [0.01, 3600] and at most ``max_time_budget``.
-        seed (int): default random seed.
+        time_budget (float): default planning time [s], in [0.01, 3600] and at most
+        ``max_time_budget``. seed (int): default random seed.
         particle_count (int): default particle count; 0 = the scenario's.
         max_time_budget (float): largest time budget a request may ask for [s], in [0.01, 3600]
             (:data:`TIME_BUDGET_RANGE`, the range of ``time_budget`` too).
@@ -114,29 +118,34 @@ class PlannerNode(Node):
         super().__init__('planner')
         self.declare_parameter('scenario', 'grasp', ParameterDescriptor(
             description='default scenario: a shipped name (grasp, corner, slot) or a YAML path'))
-        self.declare_parameter('planner', 'rcerrt', ParameterDescriptor(description='default planner: rcerrt or cerrt'))
+        self.declare_parameter('planner', 'rcerrt',
+                               ParameterDescriptor(description='default planner: rcerrt or cerrt'))
         self.declare_parameter('time_budget', 60.0, ParameterDescriptor(
             description='default planning time [s], at most max_time_budget',
             floating_point_range=[TIME_BUDGET_RANGE]))
         self.declare_parameter('seed', 1, ParameterDescriptor(
-            description='default random seed', integer_range=[IntegerRange(from_value=0, to_value=2 ** 62)]))
+            description='default random seed',
+            integer_range=[IntegerRange(from_value=0, to_value=2 ** 62)]))
         self.declare_parameter('particle_count', 0, ParameterDescriptor(
-            description='default particle count; 0 = the scenario\'s',
+            description="default particle count; 0 = the scenario's",
             integer_range=[IntegerRange(from_value=0, to_value=PARTICLE_LIMIT)]))
         self.declare_parameter('max_time_budget', 600.0, ParameterDescriptor(
-            description='largest time budget a request may ask for [s]', floating_point_range=[TIME_BUDGET_RANGE]))
+            description='largest time budget a request may ask for [s]',
+            floating_point_range=[TIME_BUDGET_RANGE]))
         self.declare_parameter('max_particles', MAX_PARTICLES, ParameterDescriptor(
             description='largest particle count (sampled or explicit) a request may ask for',
             integer_range=[IntegerRange(from_value=1, to_value=PARTICLE_LIMIT)]))
         self.declare_parameter('execute_action', '/executor/execute_plan', ParameterDescriptor(
             description='ExecutePlan action of the executor', read_only=True))
         self.declare_parameter('execute_timeout', 5.0, ParameterDescriptor(
-            description='[s] wait for the executor action server, and for its answer to each goal request',
+            description='[s] wait for the executor action server, and for its answer to each goal '
+                        'request',
             floating_point_range=[FloatingPointRange(from_value=0.1, to_value=120.0)]))
         self.declare_parameter('frame_id', WORLD_FRAME, ParameterDescriptor(
             description='frame of published plans and markers (all nodes publish in world)'))
         self.declare_parameter('workers', 1, ParameterDescriptor(
-            description='racing planner instances in separate processes (the fewest iterations wins)',
+            description='racing planner instances in separate processes (the fewest iterations '
+                        'wins)',
             integer_range=[IntegerRange(from_value=1, to_value=MAX_WORKERS)]))
         self.declare_parameter('publish_tree', False, ParameterDescriptor(
             description='also draw the whole search tree in /rcerrt/markers'))
@@ -153,22 +162,26 @@ class PlannerNode(Node):
         self._marker_publisher = self.create_publisher(MarkerArray, '/rcerrt/markers', LATCHED)
         self._service = self.create_service(ComputePlan, PLAN_SERVICE, self._on_service,
                                             callback_group=callbacks)
-        self._action = ActionServer(self, ComputePlanAction, PLAN_ACTION, execute_callback=self._on_goal,
+        self._action = ActionServer(self, ComputePlanAction, PLAN_ACTION,
+                                    execute_callback=self._on_goal,
                                     goal_callback=lambda _goal: GoalResponse.ACCEPT,
                                     cancel_callback=self._on_cancel, callback_group=callbacks)
-        self._execute_goals = GoalSender(self, ExecutePlan, self.get_parameter('execute_action').value,
-                                    ReentrantCallbackGroup())
-        self.get_logger().info(f'planner ready (default scenario {self.get_parameter("scenario").value!r}, '
-                               f'planner {self._defaults.planner!r})')
+        self._execute_goals = GoalSender(self, ExecutePlan,
+                                         self.get_parameter('execute_action').value,
+                                         ReentrantCallbackGroup())
+        self.get_logger().info('planner ready (default scenario '
+                               f'{self.get_parameter("scenario").value!r}, planner '
+                               f'{self._defaults.planner!r})')
 
     # ------------------------------------------------------------------ parameters
     def _read_defaults(self, changes: dict) -> RequestDefaults:
-        """The request defaults from the parameters, with ``changes`` (name -> value) applied."""
+        """Return the request defaults from the parameters, ``changes`` (name -> value) applied."""
         def value(name: str):
             return changes[name] if name in changes else self.get_parameter(name).value
 
         return RequestDefaults(planner=value('planner'), time_budget=float(value('time_budget')),
-                               seed=int(value('seed')), particle_count=int(value('particle_count')),
+                               seed=int(value('seed')),
+                               particle_count=int(value('particle_count')),
                                max_time_budget=float(value('max_time_budget')),
                                max_particles=int(value('max_particles')))
 
@@ -177,7 +190,8 @@ class PlannerNode(Node):
         try:
             defaults = self._read_defaults(changes)
             defaults.check()
-            catalog = ScenarioCatalog(changes['scenario']) if 'scenario' in changes else self._catalog
+            catalog = ScenarioCatalog(
+                changes['scenario']) if 'scenario' in changes else self._catalog
         except RcerrtError as error:
             return SetParametersResult(successful=False, reason=str(error))
         self._defaults, self._catalog = defaults, catalog
@@ -188,16 +202,19 @@ class PlannerNode(Node):
         """Check, plan, publish; fill ``response`` (a service response or action result)."""
         started = time.monotonic()
         try:
-            resolved = resolve_request(request_from_message(request), self._defaults, self._catalog)
+            resolved = resolve_request(request_from_message(request), self._defaults,
+                                       self._catalog)
         except ProblemError as error:
-            response.error_code = getattr(ComputePlan.Response, error.code, ComputePlan.Response.INVALID_REQUEST)
+            response.error_code = getattr(ComputePlan.Response, error.code,
+                                          ComputePlan.Response.INVALID_REQUEST)
             response.error_msg = str(error)
             self.get_logger().warning(f'rejected request: {error}')
             return response
         termination.time_budget = resolved.time_budget
         problem = Problem(resolved.scenario, start=resolved.start, seed=resolved.seed)
         workers = int(self.get_parameter('workers').value)
-        planner = make_parallel_planner(resolved.planner, problem, seed=resolved.seed, workers=workers)
+        planner = make_parallel_planner(resolved.planner, problem, seed=resolved.seed,
+                                        workers=workers)
         self.get_logger().info(f'planning with {resolved.planner} in {resolved.scenario.name!r} '
                                f'(budget {resolved.time_budget:.1f} s, seed {resolved.seed}'
                                f'{f", {workers} racing instances" if workers > 1 else ""})')
@@ -208,7 +225,9 @@ class PlannerNode(Node):
         if planner.error is not None:
             response.error_msg = str(planner.error)
         elif status is PlannerStatus.TIMEOUT:
-            response.error_msg = f'no plan within {resolved.time_budget:.1f} s ({planner.statistics.iterations} iterations)'
+            response.error_msg = (
+                f'no plan within {resolved.time_budget:.1f} s ({planner.statistics.iterations} '
+                'iterations)')
         elif status is PlannerStatus.CANCELED:
             response.error_msg = 'planning was canceled'
         if status:
@@ -218,15 +237,18 @@ class PlannerNode(Node):
             response.plan = plan_to_message(plan, stamp, frame_id)
             self._plan_publisher.publish(response.plan)
             tree = planner_data(planner) if self.get_parameter('publish_tree').value else None
-            self._marker_publisher.publish(marker_array(resolved.scenario, plan, tree, frame_id, stamp))
-            self.get_logger().info(f'plan found in {response.planning_time:.2f} s: {len(response.plan.nodes)} nodes, '
+            self._marker_publisher.publish(marker_array(resolved.scenario, plan, tree, frame_id,
+                                                        stamp))
+            self.get_logger().info(f'plan found in {response.planning_time:.2f} s: '
+                                   f'{len(response.plan.nodes)} nodes, '
                                    f'{planner.statistics.branch_points} branch points')
         else:
             self.get_logger().warning(f'planning ended with {status.name}: {response.error_msg}')
         return response
 
     def _send_to_executor(self, response, feedback_callback=None) -> ClientGoalHandle | None:
-        """Send the plan to the executor's ExecutePlan action; record a failure in the response.
+        """
+        Send the plan to the executor's ExecutePlan action; record a failure in the response.
 
         Returns:
             The accepted execution goal, or None.
@@ -239,11 +261,15 @@ class PlannerNode(Node):
             response.error_msg = f'the plan was found but not executed: {outcome.detail}'
             self.get_logger().warning(response.error_msg)
             return None
-        self.get_logger().info(f'plan sent to the executor: {outcome.detail} after {outcome.attempts} goal request(s)')
+        self.get_logger().info(f'plan sent to the executor: {outcome.detail} after '
+                               f'{outcome.attempts} goal request(s)')
         return outcome.handle
 
     def _await_execution(self, goal_handle, execution: ClientGoalHandle, result) -> None:
-        """Wait for the execution of an action goal's plan (not holding the planning lock); fill ``result``.
+        """
+        Wait for the execution of an action goal's plan (not holding the planning lock).
+
+        Fill ``result``.
 
         A cancel of the goal cancels the execution. The execution's result goes to
         ``result.execution``; one that did not succeed makes ``EXECUTION_FAILED`` (``CANCELED``
@@ -254,12 +280,14 @@ class PlannerNode(Node):
             cancel=lambda: goal_handle.is_cancel_requested, stop=self._shutting_down.is_set)
         if response is None:
             result.error_code = ComputePlan.Response.EXECUTION_FAILED
-            result.error_msg = f'the plan was sent to the executor, but its outcome is unknown: {reason}'
+            result.error_msg = (
+                f'the plan was sent to the executor, but its outcome is unknown: {reason}')
             self.get_logger().warning(result.error_msg)
             return
         outcome = response.result
         result.execution = ExecutionResult(success=outcome.success, error_code=outcome.error_code,
-                                           error_msg=outcome.error_msg, visited_nodes=outcome.visited_nodes,
+                                           error_msg=outcome.error_msg,
+                                           visited_nodes=outcome.visited_nodes,
                                            branches_taken=outcome.branches_taken)
         if outcome.success:
             self.get_logger().info(f'execution succeeded (visited {list(outcome.visited_nodes)})')
@@ -270,10 +298,12 @@ class PlannerNode(Node):
             result.error_msg = 'the execution was canceled'
         else:
             result.error_code = ComputePlan.Response.EXECUTION_FAILED
-            result.error_msg = f'the plan was found, but its execution failed: {name}: {outcome.error_msg}'
+            result.error_msg = (
+                f'the plan was found, but its execution failed: {name}: {outcome.error_msg}')
         self.get_logger().warning(result.error_msg)
 
-    def _on_service(self, request: ComputePlan.Request, response: ComputePlan.Response) -> ComputePlan.Response:
+    def _on_service(self, request: ComputePlan.Request,
+                    response: ComputePlan.Response) -> ComputePlan.Response:
         if not self._busy.acquire(blocking=False):
             response.error_code = ComputePlan.Response.BUSY
             response.error_msg = _BUSY_MESSAGE
@@ -289,7 +319,11 @@ class PlannerNode(Node):
             self._busy.release()
 
     def _termination(self, key: bytes) -> Termination:
-        """The termination of a new request, canceled by ``_cancels[key]`` (and at once when shutting down)."""
+        """
+        Return the termination of a new request.
+
+        Canceled by ``_cancels[key]`` (and at once when shutting down).
+        """
         termination = Termination()
         self._cancels[key] = termination.cancel
         if self._shutting_down.is_set():
@@ -297,8 +331,12 @@ class PlannerNode(Node):
         return termination
 
     def _on_cancel(self, goal_handle) -> CancelResponse:
-        """Accept every cancel request: that goal's planning stops before its next simulation sub-step, and
-        its execution (with ``execute``) is canceled."""
+        """
+        Accept every cancel request.
+
+        The goal's planning stops before its next simulation sub-step, and its execution (with
+        ``execute``) is canceled.
+        """
         cancel = self._cancels.get(bytes(goal_handle.goal_id.uuid))
         if cancel is not None:
             cancel.set()
@@ -322,29 +360,34 @@ class PlannerNode(Node):
             def progress(iterations: int, tree_nodes: int, elapsed: float) -> None:
                 if not self._shutting_down.is_set():
                     goal_handle.publish_feedback(ComputePlanAction.Feedback(
-                        phase=ComputePlanAction.Feedback.PLANNING, iterations=iterations, tree_nodes=tree_nodes,
+                        phase=ComputePlanAction.Feedback.PLANNING, iterations=iterations,
+                        tree_nodes=tree_nodes,
                         elapsed=elapsed))
 
             termination.progress = progress
             self._plan(goal_handle.request, result, termination)
             if goal_handle.request.execute and result.error_code == ComputePlan.Response.NONE:
-                execution = self._send_to_executor(result, self._execution_feedback(goal_handle, result, started))
+                execution = self._send_to_executor(result,
+                                                   self._execution_feedback(goal_handle, result,
+                                                                            started))
         finally:
             self._cancels.pop(key, None)
-            self._busy.release()  # other requests (the executor's replans too) plan while this one executes
+            # other requests (the executor's replans too) plan while this one executes
+            self._busy.release()
         if execution is not None:
             self._await_execution(goal_handle, execution, result)
         self._end_goal(goal_handle, result)
         return result
 
     def _execution_feedback(self, goal_handle, result, started: float):
-        """The ExecutePlan feedback callback that forwards the execution's progress as this goal's feedback."""
+        """Return a feedback callback: the execution's progress as this goal's feedback."""
         def forward(message) -> None:
             if self._shutting_down.is_set() or not goal_handle.is_active:
                 return
             feedback = message.feedback
             goal_handle.publish_feedback(ComputePlanAction.Feedback(
-                phase=ComputePlanAction.Feedback.EXECUTING, iterations=result.statistics.iterations,
+                phase=ComputePlanAction.Feedback.EXECUTING,
+                iterations=result.statistics.iterations,
                 tree_nodes=result.statistics.tree_nodes, elapsed=time.monotonic() - started,
                 current_node=feedback.current_node, status=feedback.status))
         return forward
@@ -364,22 +407,35 @@ class PlannerNode(Node):
             goal_handle.abort()
 
     def _end_at_shutdown(self, goal_handle) -> None:
-        """Abort a goal whose planning the shutdown stopped; after a SIGINT nothing can be sent any more."""
+        """
+        Abort a goal whose planning the shutdown stopped.
+
+        After a SIGINT nothing can be sent any more.
+        """
         try:
             goal_handle.abort()
-        except Exception:  # noqa: BLE001 - the context is gone: the client learns from the server vanishing
+        # noqa: BLE001 - the context is gone: the client learns from the server vanishing
+        except Exception:
             if self.context.ok():
                 raise
 
     def cancel_work(self) -> None:
-        """Stop every planning request at its next simulation sub-step (the node is shutting down)."""
+        """
+        Stop every planning request at its next simulation sub-step.
+
+        The node is shutting down.
+        """
         for cancel in list(self._cancels.values()):
             cancel.set()
         self._shutting_down.set()
 
     @staticmethod
     def _wait_for_canceling(goal_handle, timeout: float = 1.0) -> None:
-        """Wait until the goal is in CANCELING: rclpy moves it there just after the cancel callback returns."""
+        """
+        Wait until the goal is in CANCELING.
+
+        Rclpy moves it there just after the cancel callback returns.
+        """
         deadline = time.monotonic() + timeout
         while not goal_handle.is_cancel_requested and time.monotonic() < deadline:
             time.sleep(0.001)

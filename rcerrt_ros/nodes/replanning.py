@@ -1,4 +1,7 @@
-"""Replanning for the executor node: a ReplanningExecutor's requests answered by the planner's service.
+"""
+Replanning for the executor node.
+
+A ReplanningExecutor's requests answered by the planner's service.
 
 :class:`ServiceReplanner` belongs to the executor node (it is not a node of its own). The node's
 control loop calls :meth:`ServiceReplanner.poll` while its run's
@@ -13,20 +16,18 @@ lock like every other change of the run.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import math
 import time
-from dataclasses import dataclass
-
-from rclpy.callback_groups import CallbackGroup
-from rclpy.node import Node
-from rclpy.task import Future
 
 from rcerrt_msgs.msg import Belief, PlannerOptions
 from rcerrt_msgs.srv import ComputePlan
-
 from rcerrt_ros.exceptions import RcerrtError
 from rcerrt_ros.execution.replan import ReplanningExecutor, ReplanRequest
 from rcerrt_ros.nodes.conversions import array_to_configuration, plan_from_message
+from rclpy.callback_groups import CallbackGroup
+from rclpy.node import Node
+from rclpy.task import Future
 
 #: ComputePlan error constants by value, for messages.
 _ERROR_NAMES = {getattr(ComputePlan.Response, name): name for name in dir(ComputePlan.Response)
@@ -35,7 +36,11 @@ _ERROR_NAMES = {getattr(ComputePlan.Response, name): name for name in dir(Comput
 
 @dataclass
 class _Call:
-    """A request in flight: what it answers, its future and its wall-clock deadline [s, steady clock]."""
+    """
+    A request in flight.
+
+    What it answers, its future and its wall-clock deadline [s, steady clock].
+    """
 
     request: ReplanRequest
     future: Future
@@ -44,7 +49,8 @@ class _Call:
 
 
 class ServiceReplanner:
-    """Answers replan requests with the planner node's ``ComputePlan`` service.
+    """
+    Answers replan requests with the planner node's ``ComputePlan`` service.
 
     Args:
         node: The executor node (owner of the client).
@@ -74,8 +80,12 @@ class ServiceReplanner:
         return self._call is not None
 
     def is_answer(self, stamp) -> bool:
-        """Whether a plan published on ``/rcerrt/plan`` with this stamp is (or may be) a replan's answer:
-        one is in flight, or it has the stamp of an answer (the planner publishes every plan it finds)."""
+        """
+        Whether a plan published on ``/rcerrt/plan`` with this stamp is (or may be) an answer.
+
+        It is when a replan is in flight, or when it has the stamp of an answer (the planner
+        publishes every plan it finds).
+        """
         return self._call is not None or (stamp.sec, stamp.nanosec) in self.answered_stamps
 
     def drop(self) -> None:
@@ -87,7 +97,8 @@ class ServiceReplanner:
         self._waiting_since = None
 
     def poll(self, executor: ReplanningExecutor, now: float) -> None:
-        """Advance the executor's request: send it, or apply the answer or a timeout.
+        """
+        Advance the executor's request: send it, or apply the answer or a timeout.
 
         Args:
             executor: The run's executor (with a request).
@@ -109,54 +120,66 @@ class ServiceReplanner:
             self._apply(executor, call, now, wall)
         elif wall > call.deadline:
             self.drop()
-            executor.fail_replan(now, 'timeout', f'{self._service} gave no answer within '
-                                 f'{call.deadline - call.sent:.1f} s (planning budget {self.time_budget:g} s '
-                                 f'+ replan_timeout {self.timeout:g} s)', wall - call.sent)
+            executor.fail_replan(now, 'timeout',
+                                 f'{self._service} gave no answer within '
+                                 f'{call.deadline - call.sent:.1f} s (planning budget '
+                                 f'{self.time_budget:g} s + replan_timeout {self.timeout:g} '
+                                 's)', wall - call.sent)
 
-    def _send_when_ready(self, executor: ReplanningExecutor, request: ReplanRequest, now: float, wall: float) -> None:
+    def _send_when_ready(self, executor: ReplanningExecutor, request: ReplanRequest, now: float,
+                         wall: float) -> None:
         if self._waiting_since is None or self._waiting_since[0] is not request:
             self._waiting_since = (request, wall)
         if not self._client.service_is_ready():
             waited = wall - self._waiting_since[1]
             if waited > self.timeout:
                 self._waiting_since = None
-                executor.fail_replan(now, 'unavailable', f'the planner service {self._service} is not available '
+                executor.fail_replan(now, 'unavailable',
+                                     f'the planner service {self._service} is not available '
                                      f'(waited {waited:.1f} s, replan_timeout {self.timeout:g} s)')
             return
         self._waiting_since = None
         message = self._request_message(executor, request)
-        self._call = _Call(request, self._client.call_async(message), wall + self.time_budget + self.timeout, wall)
+        self._call = _Call(request, self._client.call_async(message),
+                           wall + self.time_budget + self.timeout, wall)
         self._node.get_logger().info(f'replanning: asked {self._service} for a plan from '
-                                     f'{len(request.belief.particles)} particles (budget {self.time_budget:g} s, '
-                                     f'seed {request.seed})')
+                                     f'{len(request.belief.particles)} particles (budget '
+                                     f'{self.time_budget:g} s, seed {request.seed})')
 
-    def _request_message(self, executor: ReplanningExecutor, request: ReplanRequest) -> ComputePlan.Request:
+    def _request_message(self, executor: ReplanningExecutor,
+                         request: ReplanRequest) -> ComputePlan.Request:
         belief = Belief(particle_count=len(request.belief.particles),
                         particles=[array_to_configuration(p) for p in request.belief.particles])
         belief.header.frame_id = 'world'
         belief.header.stamp = self._node.get_clock().now().to_msg()
-        options = PlannerOptions(planner=executor.plan.planner, time_budget=self.time_budget, seed=request.seed)
+        options = PlannerOptions(planner=executor.plan.planner, time_budget=self.time_budget,
+                                 seed=request.seed)
         return ComputePlan.Request(scenario=self._scenario, start=belief, options=options)
 
     def _apply(self, executor: ReplanningExecutor, call: _Call, now: float, wall: float) -> None:
         elapsed = wall - call.sent
         try:
             response = call.future.result()
-        except Exception as error:  # noqa: BLE001 - a failed call is a failed replan, reported as such
-            executor.fail_replan(now, 'error', f'the call to {self._service} failed: {error!r}', elapsed)
+        # noqa: BLE001 - a failed call is a failed replan, reported as such
+        except Exception as error:
+            executor.fail_replan(now, 'error', f'the call to {self._service} failed: {error!r}',
+                                 elapsed)
             return
         if response is None:
             executor.fail_replan(now, 'error', f'{self._service} returned no response', elapsed)
             return
         if response.error_code != ComputePlan.Response.NONE:
             name = _ERROR_NAMES.get(response.error_code, str(response.error_code))
-            executor.fail_replan(now, name.lower(), f'{self._service} answered {name}: {response.error_msg}',
-                                 response.planning_time if math.isfinite(response.planning_time) else elapsed)
+            executor.fail_replan(now, name.lower(),
+                                 f'{self._service} answered {name}: {response.error_msg}',
+                                 response.planning_time if math.isfinite(response.planning_time)
+                                 else elapsed)
             return
         try:
             plan = plan_from_message(response.plan)
         except (RcerrtError, ValueError, TypeError, IndexError) as error:
-            executor.fail_replan(now, 'invalid_plan', f'{self._service} sent a plan that cannot be read: {error}',
+            executor.fail_replan(now, 'invalid_plan',
+                                 f'{self._service} sent a plan that cannot be read: {error}',
                                  elapsed)
             return
         stamp = response.plan.header.stamp

@@ -1,4 +1,5 @@
-"""A ROS-free pymunk simulation of the planar gripper with fingertip force-torque sensors.
+"""
+A ROS-free pymunk simulation of the planar gripper with fingertip force-torque sensors.
 
 The world of a :class:`~rcerrt_ros.planning.scenario.Scenario` becomes static pymunk polygons; the
 gripper is one dynamic body carrying a polygon per part and per sensor pad, its body frame being
@@ -32,16 +33,16 @@ its path differs (the damper splits the blocked motion between translation and r
 ``'joints'`` gives it all to one). ``'damper'`` stays linear while ``b |v_cmd - v|`` stays below
 ``max_force`` and ``b r**2 |omega_cmd - omega|`` below ``max_torque``: commands up to about 0.1 m/s
 with the defaults. Friction drags the compliant ``'damper'`` gripper sideways while a corner slides
-(0.1 gives about 3 cm over a 0.3 rad pivot), hence its default of 0; the stiff ``'joints'`` tracking
-hardly notices it.
+(0.1 gives about 3 cm over a 0.3 rad pivot), hence its default of 0; the stiff ``'joints'``
+tracking hardly notices it.
 
 In both modes the centre of gravity is the palm centre (the actuated point) and the moment of
 inertia is ``mass * rotation_radius**2``: impacts, which pymunk resolves in the kinetic-energy
 metric, then also project the velocity in the planner's C-space metric.
 
 Speed (one core of an AMD EPYC, pymunk 7.4, 1 kHz steps, ``benchmarks/bench_event_mapping.py``):
-real-time factor about 150 (``'joints'``) and 70 to 100 (``'damper'``) in free space, 17 to 29 while
-pushing with both pads on the floor (the Python contact callbacks dominate).
+real-time factor about 150 (``'joints'``) and 70 to 100 (``'damper'``) in free space, 17 to 29
+while pushing with both pads on the floor (the Python contact callbacks dominate).
 
 Wrenches: every step, a post-solve callback sums the contact impulses that world bodies apply to
 each sensor pad (palm and finger shapes never contribute) and their moments about the pad's centre;
@@ -55,15 +56,14 @@ centre of a flat edge contact otherwise. Levels on the grasp scenario at 0.1 m/s
 
 from __future__ import annotations
 
-import logging
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+import logging
+import math
 from typing import Any
 
 import numpy as np
 import pymunk
-
 from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.planning.scenario import Scenario
 
@@ -81,7 +81,8 @@ DEFAULT_FRICTION = {'joints': 0.1, 'damper': 0.0}
 
 @dataclass(frozen=True, eq=False)
 class Wrench:
-    """A planar wrench measured by a fingertip sensor, in the sensor frame.
+    """
+    A planar wrench measured by a fingertip sensor, in the sensor frame.
 
     Compared by identity (it holds an array); compare fields with ``np.allclose`` instead.
 
@@ -94,7 +95,8 @@ class Wrench:
     torque: float
 
 
-def _finite_vector(value: Any, length: int, field: str, code: str = 'INVALID_REQUEST') -> np.ndarray:
+def _finite_vector(value: Any, length: int, field: str,
+                   code: str = 'INVALID_REQUEST') -> np.ndarray:
     """``value`` as a float vector of ``length`` finite numbers, or a :class:`ProblemError`."""
     try:
         vector = np.asarray(value, dtype=float).reshape(-1)
@@ -116,7 +118,8 @@ def _positive(value: float, field: str) -> float:
 
 
 class GripperWorld:
-    """The gripper in its world, stepped at a fixed rate, with fingertip force-torque sensing.
+    """
+    The gripper in its world, stepped at a fixed rate, with fingertip force-torque sensing.
 
     Args:
         scenario: The scenario (world bodies, gripper, start belief).
@@ -128,12 +131,12 @@ class GripperWorld:
             with the full tracking force needs only 2 N of the 20 N bound to slide) and 0 with
             ``'damper'`` (whose compliance friction would drag sideways, see above).
         tracking: ``'joints'`` or ``'damper'`` (see the module docstring).
-        damping: Translational damping ``b`` [N s/m] of the ``'damper'`` mode; the rotational one is
-            ``b * rotation_radius**2``.
+        damping: Translational damping ``b`` [N s/m] of the ``'damper'`` mode; the rotational one
+            is ``b * rotation_radius**2``.
         mass: Gripper mass [kg]; the moment of inertia is ``mass * rotation_radius**2``.
         noise_std: Gaussian sensor noise std per component ``(fx [N], fy [N], tz [N m])``.
-        bias: Sensor bias ``(fx, fy, tz)``, the same for every sensor, or a mapping from sensor name
-            to its bias (sensors not named have none).
+        bias: Sensor bias ``(fx, fy, tz)``, the same for every sensor, or a mapping from sensor
+            name to its bias (sensors not named have none).
         seed: Seed of the sensor-noise generator.
         iterations: pymunk solver iterations.
         collision_slop: Penetration [m] pymunk allows before pushing bodies apart.
@@ -153,7 +156,8 @@ class GripperWorld:
             raise ProblemError('substeps', f'must be an integer >= 1, got {substeps!r}')
         self.substeps = int(substeps)
         if tracking not in TRACKING_MODES:
-            raise ProblemError('tracking', f'must be one of {", ".join(TRACKING_MODES)}, got {tracking!r}')
+            raise ProblemError('tracking',
+                               f'must be one of {", ".join(TRACKING_MODES)}, got {tracking!r}')
         self.tracking = tracking
         if friction is None:
             friction = DEFAULT_FRICTION[tracking]
@@ -172,7 +176,8 @@ class GripperWorld:
         self.sensor_names: tuple[str, ...] = tuple(sensor.name for sensor in gripper.sensors)
         self._bias = self._read_bias(bias)
         self._rng = np.random.default_rng(seed)
-        self._origins = {sensor.name: np.asarray(sensor.origin, dtype=float) for sensor in gripper.sensors}
+        self._origins = {sensor.name: np.asarray(sensor.origin, dtype=float)
+                         for sensor in gripper.sensors}
 
         self.space = pymunk.Space()
         self.space.gravity = (0.0, 0.0)
@@ -194,11 +199,14 @@ class GripperWorld:
         self.reset(scenario.start.mean, check_collision=False)
 
     # ------------------------------------------------------------------ construction
-    def _read_bias(self, bias: Sequence[float] | Mapping[str, Sequence[float]]) -> dict[str, np.ndarray]:
+    def _read_bias(self,
+                   bias: Sequence[float] | Mapping[str, Sequence[float]]) -> dict[str, np.ndarray]:
         if isinstance(bias, Mapping):
             unknown = sorted(set(bias) - set(self.sensor_names))
             if unknown:
-                raise ProblemError('bias', f'unknown sensors {unknown} (sensors: {list(self.sensor_names)})')
+                raise ProblemError('bias',
+                                   f'unknown sensors {unknown} (sensors: '
+                                   f'{list(self.sensor_names)})')
             return {name: _finite_vector(bias.get(name, (0.0, 0.0, 0.0)), 3, f'bias.{name}')
                     for name in self.sensor_names}
         vector = _finite_vector(bias, 3, 'bias')
@@ -214,8 +222,8 @@ class GripperWorld:
             shape.collision_type = _WORLD_TYPE
             self._world_shapes.append(shape)
             self.space.add(shape)
-        self._world_name = {shape: polygon.name for shape, polygon in zip(self._world_shapes,
-                                                                          self.scenario.world.bodies)}
+        self._world_name = {shape: polygon.name for shape, polygon
+                            in zip(self._world_shapes, self.scenario.world.bodies)}
 
     def _build_gripper(self) -> None:
         gripper = self.scenario.gripper
@@ -276,11 +284,12 @@ class GripperWorld:
     # ------------------------------------------------------------------ stepping
     @property
     def time(self) -> float:
-        """Simulated time [s] since construction."""
+        """Return the simulated time [s] since construction."""
         return self._time
 
     def set_command(self, vx: float, vy: float, omega: float) -> None:
-        """Set the commanded twist of the gripper frame, in the world frame.
+        """
+        Set the commanded twist of the gripper frame, in the world frame.
 
         Args:
             vx: Linear velocity of the palm centre along world x [m/s].
@@ -291,13 +300,14 @@ class GripperWorld:
             ProblemError: when a component is not finite.
         """
         self._command = _finite_vector((vx, vy, omega), 3, 'command')
-        self._command_tuple = (float(self._command[0]), float(self._command[1]), float(self._command[2]))
+        self._command_tuple = (float(self._command[0]), float(self._command[1]),
+                               float(self._command[2]))
         if self.control is not None:
             self.control.velocity = (self._command[0], self._command[1])
             self.control.angular_velocity = self._command[2]
 
     def command(self) -> np.ndarray:
-        """The commanded twist ``(vx, vy, omega)`` in the world frame."""
+        """Return the commanded twist ``(vx, vy, omega)`` in the world frame."""
         return self._command.copy()
 
     def step(self) -> None:
@@ -318,7 +328,8 @@ class GripperWorld:
         self._summed_steps += 1
 
     def advance(self, duration: float) -> int:
-        """Step for ``duration`` seconds (rounded to whole steps).
+        """
+        Step for ``duration`` seconds (rounded to whole steps).
 
         Returns:
             The number of steps taken.
@@ -350,7 +361,7 @@ class GripperWorld:
 
     # ------------------------------------------------------------------ state
     def pose(self) -> np.ndarray:
-        """The gripper frame ``(x, y, theta)`` in the world; theta is not wrapped."""
+        """Return the gripper frame ``(x, y, theta)`` in the world; theta is not wrapped."""
         position = self.body.position
         return np.array([position.x, position.y, self.body.angle])
 
@@ -360,7 +371,8 @@ class GripperWorld:
         return np.array([velocity.x, velocity.y, self.body.angular_velocity])
 
     def reset(self, pose: Sequence[float], check_collision: bool = True) -> None:
-        """Teleport the gripper to ``pose``, with zero velocity, zero command and no wrench.
+        """
+        Teleport the gripper to ``pose``, with zero velocity, zero command and no wrench.
 
         Args:
             pose: ``(x, y, theta)`` of the gripper frame.
@@ -371,7 +383,8 @@ class GripperWorld:
         """
         target = _finite_vector(pose, 3, 'pose', 'INVALID_START')
         if check_collision and self.collides(target):
-            raise ProblemError('pose', f'{target.tolist()} is in collision with the world', 'INVALID_START')
+            raise ProblemError('pose', f'{target.tolist()} is in collision with the world',
+                               'INVALID_START')
         self._place(target)
         self.set_command(0.0, 0.0, 0.0)
         for name in self.sensor_names:
@@ -391,12 +404,14 @@ class GripperWorld:
         self.space.reindex_shapes_for_body(self.body)
 
     def collides(self, pose: Sequence[float], margin: float = 0.0) -> bool:
-        """Whether the gripper at ``pose`` penetrates the world deeper than ``margin`` [m].
+        """
+        Whether the gripper at ``pose`` penetrates the world deeper than ``margin`` [m].
 
         The gripper is put back where it was afterwards.
         """
         target = _finite_vector(pose, 3, 'pose')
-        saved = (self.body.position, self.body.angle, self.body.velocity, self.body.angular_velocity)
+        saved = (self.body.position, self.body.angle, self.body.velocity,
+                 self.body.angular_velocity)
         self.body.position = (float(target[0]), float(target[1]))
         self.body.angle = float(target[2])
         self.space.reindex_shapes_for_body(self.body)
@@ -413,7 +428,8 @@ class GripperWorld:
             self.space.reindex_shapes_for_body(self.body)
 
     def sample_start(self, rng: np.random.Generator, max_attempts: int = 10000) -> np.ndarray:
-        """Draw a true start from the scenario's start belief and reset the gripper there.
+        """
+        Draw a true start from the scenario's start belief and reset the gripper there.
 
         The belief is a Gaussian truncated at ``start.truncation`` standard deviations per axis
         (samples beyond are redrawn); samples in collision are rejected, as for the planner's
@@ -439,7 +455,8 @@ class GripperWorld:
                 self.reset(pose, check_collision=False)
                 _LOG.debug('sampled start %s', pose.tolist())
                 return pose
-        raise ProblemError('start', f'no collision-free start in {max_attempts} draws', 'INVALID_START')
+        raise ProblemError('start', f'no collision-free start in {max_attempts} draws',
+                           'INVALID_START')
 
     # ------------------------------------------------------------------ sensing
     def _reading(self, name: str, true: np.ndarray) -> Wrench:
@@ -458,7 +475,8 @@ class GripperWorld:
                 for name in self.sensor_names}
 
     def average_wrenches(self) -> dict[str, Wrench]:
-        """Readings averaged over the steps since the last call (or reset), then cleared.
+        """
+        Return the readings averaged over the steps since the last call or reset; clear them.
 
         This is what a sensor sampled slower than the physics reports (e.g. a 100 Hz publisher
         over 1 kHz steps). Noise and bias are added once to the average. Without a step since the

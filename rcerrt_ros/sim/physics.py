@@ -1,4 +1,5 @@
-"""Named physics settings of the pymunk simulator that judges plans (no ROS).
+"""
+Named physics settings of the pymunk simulator that judges plans (no ROS).
 
 A plan is judged in a world that is not the planner's own model. The default, ``realistic``, has
 Coulomb friction 0.3 between the gripper and the world, the compliant ``damper`` tracking of a
@@ -23,8 +24,8 @@ default), with the keys ``tracking``, ``friction``, ``noise`` (force std [N]) an
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
+import math
 from typing import Any
 
 from rcerrt_ros.exceptions import ProblemError
@@ -36,7 +37,8 @@ TORQUE_NOISE_ARM = 0.05
 
 @dataclass(frozen=True)
 class PhysicsSettings:
-    """How the simulator that executes a plan behaves.
+    """
+    How the simulator that executes a plan behaves.
 
     Attributes:
         name: The preset it starts from.
@@ -54,16 +56,21 @@ class PhysicsSettings:
 
     @property
     def noise_std(self) -> tuple[float, float, float]:
-        """The sensor noise std ``(fx, fy, tz)`` of :class:`GripperWorld`."""
+        """Return the sensor noise std ``(fx, fy, tz)`` of :class:`GripperWorld`."""
         return (self.noise, self.noise, self.torque_noise)
 
     @property
     def spec(self) -> str:
-        """The setting as text that :func:`parse_physics` reads back (the preset's name where equal)."""
+        """
+        Return the setting as text that :func:`parse_physics` reads back.
+
+        The preset's name where equal.
+        """
         preset = PRESETS.get(self.name)
         if preset == self:
             return self.name
-        changed = [f'{key}={getattr(self, key)}' for key in ('tracking', 'friction', 'noise', 'torque_noise')
+        changed = [f'{key}={getattr(self, key)}'
+                   for key in ('tracking', 'friction', 'noise', 'torque_noise')
                    if preset is None or getattr(preset, key) != getattr(self, key)]
         return ','.join([self.name] + changed)
 
@@ -85,7 +92,8 @@ DEFAULT_PHYSICS = 'realistic'
 
 
 def parse_physics(spec: 'str | PhysicsSettings | None', field: str = 'physics') -> PhysicsSettings:
-    """Read a physics setting: a preset name, optionally followed by ``,key=value`` overrides.
+    """
+    Read a physics setting: a preset name, optionally followed by ``,key=value`` overrides.
 
     Args:
         spec: ``realistic``, ``rough,friction=0.4``, ``friction=0.2`` (on top of the default), a
@@ -102,7 +110,8 @@ def parse_physics(spec: 'str | PhysicsSettings | None', field: str = 'physics') 
     if parts and '=' not in parts[0]:
         name = parts.pop(0)
     if name not in PRESETS:
-        raise ProblemError(field, f'unknown physics preset {name!r} (presets: {", ".join(PRESETS)})')
+        raise ProblemError(field,
+                           f'unknown physics preset {name!r} (presets: {", ".join(PRESETS)})')
     settings = PRESETS[name]
     values: dict[str, Any] = {}
     for part in parts:
@@ -118,10 +127,12 @@ def _value(key: str, text: str, field: str) -> Any:
     """One override's value, checked."""
     if key == 'tracking':
         if text not in TRACKING_MODES:
-            raise ProblemError(f'{field}.tracking', f'must be one of {", ".join(TRACKING_MODES)}, got {text!r}')
+            raise ProblemError(f'{field}.tracking',
+                               f'must be one of {", ".join(TRACKING_MODES)}, got {text!r}')
         return text
     if key not in ('friction', 'noise', 'torque_noise'):
-        raise ProblemError(field, f'unknown key {key!r} (keys: tracking, friction, noise, torque_noise)')
+        raise ProblemError(field,
+                           f'unknown key {key!r} (keys: tracking, friction, noise, torque_noise)')
     try:
         number = float(text)
     except ValueError:
