@@ -1,4 +1,7 @@
-"""``python -m rcerrt_ros bench``: CERRT versus Reactive CERRT over deltas and seeds, with executions in pymunk.
+"""
+``python -m rcerrt_ros bench``.
+
+CERRT versus Reactive CERRT over deltas and seeds, with executions in pymunk.
 
 Usage::
 
@@ -15,10 +18,11 @@ to stderr, and a summary table per planner and delta to stdout at the end. ``--p
 figures from an existing CSV instead of running trials (into ``--plot-dir``, by default the CSV's
 folder). With ``--replan`` every execution replans (up to ``--max-replans`` times) on a contact
 event that matches no branch; its rows carry both the execution success with replanning and the
-success the same executions have without it. The harness itself lives in :mod:`rcerrt_ros.evaluation`.
-``--record FILE`` writes the grid's first execution (first planner, delta and seed, execution 0:
-the same plan and true start, planned and executed again in this process) as MCAP with the topics
-the nodes publish (:mod:`rcerrt_ros.recording.from_trace`, ``docs/recording.md``).
+success the same executions have without it. The harness itself lives in
+:mod:`rcerrt_ros.evaluation`. ``--record FILE`` writes the grid's first execution (first planner,
+delta and seed, execution 0: the same plan and true start, planned and executed again in this
+process) as MCAP with the topics the nodes publish (:mod:`rcerrt_ros.recording.from_trace`,
+``docs/recording.md``).
 
 Exit codes: 0 the harness ran (whether or not trials found plans), 2 bad input (an option, the
 scenario, an existing ``--out`` without ``--resume`` or ``--overwrite``, an unreadable CSV),
@@ -30,17 +34,17 @@ from __future__ import annotations
 import argparse
 import logging
 import math
-import sys
 from pathlib import Path
+import sys
 from typing import Callable
 
 from rcerrt_ros.cli import int_at_least, positive_float
-from rcerrt_ros.evaluation.harness import PAPER_DELTAS, BenchmarkConfig, run_benchmark
-from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, PRESETS
+from rcerrt_ros.evaluation.harness import BenchmarkConfig, PAPER_DELTAS, run_benchmark
 from rcerrt_ros.evaluation.results import latest_rows, read_results
 from rcerrt_ros.evaluation.statistics import format_summary, summarize
 from rcerrt_ros.exceptions import RcerrtError
 from rcerrt_ros.planning.planner import PLANNERS
+from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, PRESETS
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 2, 130
 #: Default results file (relative to the working directory).
@@ -48,20 +52,21 @@ DEFAULT_OUT = Path('benchmarks') / 'results' / 'results.csv'
 
 
 def planner_list(text: str) -> tuple[str, ...]:
-    """argparse type: comma-separated planner names, each known, none twice."""
+    """Parse comma-separated planner names, each known, none twice (an argparse type)."""
     names = tuple(name.strip() for name in text.split(',') if name.strip())
     if not names:
         raise argparse.ArgumentTypeError('no planner given')
     unknown = [name for name in names if name not in PLANNERS]
     if unknown:
-        raise argparse.ArgumentTypeError(f'unknown planner {unknown[0]!r} (known: {", ".join(PLANNERS)})')
+        raise argparse.ArgumentTypeError(
+            f'unknown planner {unknown[0]!r} (known: {", ".join(PLANNERS)})')
     if len(set(names)) != len(names):
         raise argparse.ArgumentTypeError(f'a planner is listed twice in {text!r}')
     return names
 
 
 def delta_list(text: str) -> tuple[float, ...]:
-    """argparse type: comma-separated orientation stds, finite and >= 0, none twice."""
+    """Parse comma-separated orientation stds, finite, >= 0, none twice (an argparse type)."""
     values = []
     for item in (part.strip() for part in text.split(',')):
         if not item:
@@ -88,56 +93,74 @@ def configure_bench_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--planners', type=planner_list, default=defaults.planners, metavar='LIST',
                         help='comma-separated planners (default: cerrt,rcerrt)')
     parser.add_argument('--deltas', type=delta_list, default=defaults.deltas, metavar='LIST',
-                        help='comma-separated orientation stds of the start belief [rad] (default: '
+                        help='comma-separated orientation stds of the start belief [rad] '
+                             '(default: '
                              + ','.join(f'{d:g}' for d in PAPER_DELTAS) + ')')
     parser.add_argument('--seeds', type=int_at_least(1), default=defaults.seeds, metavar='N',
                         help='seeds per planner and delta (default: %(default)s)')
-    parser.add_argument('--first-seed', type=int_at_least(0), default=defaults.first_seed, metavar='S',
+    parser.add_argument('--first-seed', type=int_at_least(0), default=defaults.first_seed,
+                        metavar='S',
                         help='first seed; seeds are S..S+N-1 (default: %(default)s)')
-    parser.add_argument('--time-budget', type=positive_float, default=defaults.time_budget, metavar='SECONDS',
-                        help='planning time budget per trial [s, wall clock] (default: %(default)s)')
-    parser.add_argument('--executions', type=int_at_least(0), default=defaults.executions, metavar='K',
+    parser.add_argument('--time-budget', type=positive_float, default=defaults.time_budget,
+                        metavar='SECONDS',
+                        help='planning time budget per trial [s, wall clock] (default: '
+                             '%(default)s)')
+    parser.add_argument('--executions', type=int_at_least(0), default=defaults.executions,
+                        metavar='K',
                         help='pymunk executions of every plan found (default: %(default)s)')
     parser.add_argument('--jobs', type=int_at_least(1), default=defaults.jobs, metavar='J',
                         help='trials run in parallel processes (default: %(default)s)')
     parser.add_argument('--particles', type=int_at_least(1), default=None,
-                        help='start belief particles (default: the scenario\'s)')
+                        help="start belief particles (default: the scenario's)")
     parser.add_argument('--proprioception', action='store_true',
-                        help='signatures also carry the travelled distance (beyond the paper; recorded per row)')
+                        help='signatures also carry the travelled distance (beyond the paper; '
+                             'recorded per row)')
     parser.add_argument('--contingent', action='store_true',
                         help='allow contingent branches (beyond the paper; recorded per row)')
     parser.add_argument('--replan', action='store_true',
-                        help='executions replan on a contact event that matches no branch (recorded per row, '
-                             'with the success the same executions have without replanning)')
+                        help='executions replan on a contact event that matches no branch '
+                             '(recorded per row, with the success the same executions have '
+                             'without replanning)')
     parser.add_argument('--max-replans', type=int_at_least(1), default=2, metavar='N',
                         help='with --replan: replans per execution (default: %(default)s)')
-    parser.add_argument('--replan-budget', type=positive_float, default=defaults.replan_time_budget,
-                        metavar='SECONDS', help='with --replan: planning time of one replan [s] (default: %(default)s)')
+    parser.add_argument('--replan-budget', type=positive_float,
+                        default=defaults.replan_time_budget,
+                        metavar='SECONDS',
+                        help='with --replan: planning time of one replan [s] (default: '
+                             '%(default)s)')
     parser.add_argument('--physics', action='append', default=None, metavar='NAME|key=value,...',
-                        help='physics the plans are executed in: a preset (' + ', '.join(PRESETS) + ') with '
-                             'optional overrides, e.g. rough,friction=0.4; repeat for several (default: '
-                             f'{DEFAULT_PHYSICS})')
-    parser.add_argument('--out', type=Path, default=DEFAULT_OUT, help='results CSV (default: %(default)s)')
+                        help='physics the plans are executed in: a preset (' + ', '.join(
+                            PRESETS) + ') with optional overrides, e.g. rough,friction=0.4; '
+                                       f'repeat for several (default: {DEFAULT_PHYSICS})')
+    parser.add_argument('--out', type=Path, default=DEFAULT_OUT,
+                        help='results CSV (default: %(default)s)')
     mode = parser.add_mutually_exclusive_group()
-    mode.add_argument('--resume', action='store_true', help='keep --out and skip the trials it already has')
+    mode.add_argument('--resume', action='store_true',
+                      help='keep --out and skip the trials it already has')
     mode.add_argument('--overwrite', action='store_true', help='start --out afresh when it exists')
-    mode.add_argument('--plot', action='store_true', help='only draw the figures (and the summary) from --out')
+    mode.add_argument('--plot', action='store_true',
+                      help='only draw the figures (and the summary) from --out')
     parser.add_argument('--plot-dir', type=Path, default=None,
                         help='folder of the figures (default: the folder of --out)')
     parser.add_argument('--record', type=Path, default=None, metavar='FILE',
                         help='write the first execution of the grid as MCAP (Foxglove, ros2 bag)')
     parser.add_argument('-v', '--verbose', action='count', default=0,
-                        help='log more inside the trials (-v warnings, e.g. failed executions; -vv info)')
+                        help='log more inside the trials (-v warnings, e.g. failed executions; '
+                             '-vv info)')
 
 
 def _config(args: argparse.Namespace) -> BenchmarkConfig:
     levels = {0: logging.ERROR, 1: logging.WARNING}
-    return BenchmarkConfig(scenario=args.scenario, planners=tuple(args.planners), deltas=tuple(args.deltas),
-                           seeds=args.seeds, first_seed=args.first_seed, time_budget=args.time_budget,
+    return BenchmarkConfig(scenario=args.scenario, planners=tuple(args.planners),
+                           deltas=tuple(args.deltas),
+                           seeds=args.seeds, first_seed=args.first_seed,
+                           time_budget=args.time_budget,
                            executions=args.executions, jobs=args.jobs, particles=args.particles,
                            proprioception=args.proprioception, contingent=args.contingent,
-                           max_replans=args.max_replans if args.replan else 0, replan_time_budget=args.replan_budget,
-                           physics=tuple(args.physics or (DEFAULT_PHYSICS,)), log_level=levels.get(args.verbose, logging.INFO))
+                           max_replans=args.max_replans if args.replan else 0,
+                           replan_time_budget=args.replan_budget,
+                           physics=tuple(args.physics or (DEFAULT_PHYSICS,)),
+                           log_level=levels.get(args.verbose, logging.INFO))
 
 
 def _plot(args: argparse.Namespace) -> int:
@@ -145,7 +168,8 @@ def _plot(args: argparse.Namespace) -> int:
 
     rows = latest_rows(read_results(args.out).rows)
     print(format_summary(summarize(rows)))
-    for path in plot_results(rows, args.plot_dir if args.plot_dir is not None else args.out.parent):
+    for path in plot_results(rows,
+                             args.plot_dir if args.plot_dir is not None else args.out.parent):
         print(f'figure written to {path}')
     return EXIT_OK
 
@@ -159,22 +183,29 @@ def run_bench(args: argparse.Namespace) -> int:
         try:
             import mcap_ros2  # noqa: F401  (checked before the grid runs, not after it)
         except ModuleNotFoundError as error:
-            raise RcerrtError(f'--record needs {error.name} (pip install -r requirements.txt)') from None
+            raise RcerrtError(
+                f'--record needs {error.name} (pip install -r requirements.txt)') from None
     seeds = f'{config.first_seed}..{config.first_seed + config.seeds - 1}'
-    print(f'bench: {",".join(config.planners)} x delta {",".join(f"{d:g}" for d in config.deltas)} x seeds {seeds} '
-          f'on {config.scenario}; budget {config.time_budget:g} s, {config.executions} executions per plan, '
-          f'{config.jobs} job(s), physics {"; ".join(config.physics)}' + ''.join((', proprioception' if config.proprioception else '',
-                                             ', contingent' if config.contingent else '',
-                                             f', up to {config.max_replans} replans of {config.replan_time_budget:g} s'
-                                             if config.max_replans else '')), flush=True)
+    print(
+        f'bench: {",".join(config.planners)} x delta {",".join(f"{d:g}" for d in config.deltas)} '
+        f'x seeds {seeds} '
+        f'on {config.scenario}; budget {config.time_budget:g} s, {config.executions} executions '
+        'per plan, '
+        f'{config.jobs} job(s), physics {"; ".join(config.physics)}'
+        + ''.join((', proprioception' if config.proprioception else '',
+                   ', contingent' if config.contingent else '',
+                   f', up to {config.max_replans} replans of {config.replan_time_budget:g} s'
+                   if config.max_replans else '')), flush=True)
     try:
         run = run_benchmark(config, args.out, resume=args.resume, overwrite=args.overwrite)
     except KeyboardInterrupt:
-        print(f'\ninterrupted: finished trials are in {args.out}; continue with --resume', file=sys.stderr)
+        print(f'\ninterrupted: finished trials are in {args.out}; continue with --resume',
+              file=sys.stderr)
         return EXIT_INTERRUPTED
     errors = sum(1 for row in run.new_rows if row['status'] == 'error')
-    print(f'{len(run.specs)} trials: {run.skipped} already in {args.out}, {len(run.new_rows)} run in '
-          f'{run.wall_time / 60:.1f} min' + (f', {errors} crashed (see the error column)' if errors else ''))
+    print(f'{len(run.specs)} trials: {run.skipped} already in {args.out}, {len(run.new_rows)} run '
+          f'in {run.wall_time / 60:.1f} '
+          'min' + (f', {errors} crashed (see the error column)' if errors else ''))
     if run.rows:
         print(format_summary(summarize(run.rows)))
     print(f'results: {args.out}')
@@ -195,7 +226,8 @@ def _record_first_execution(config: BenchmarkConfig, path: Path) -> None:
     from rcerrt_ros.recording.from_trace import record_trace
 
     spec = trial_specs(config)[0]
-    scenario = trial_scenario(load_scenario(spec.scenario_path), spec.delta, spec.particles, spec.seed,
+    scenario = trial_scenario(load_scenario(spec.scenario_path), spec.delta, spec.particles,
+                              spec.seed,
                               spec.time_budget, spec.proprioception, spec.contingent)
     planner = make_planner(spec.planner, Problem(scenario, seed=spec.seed), seed=spec.seed)
     if not planner.solve(Termination(time_budget=spec.time_budget)):
@@ -212,7 +244,9 @@ def _record_first_execution(config: BenchmarkConfig, path: Path) -> None:
 
 
 #: name -> (help, configure parser, run)
-SUBCOMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]] = {
-    'bench': ('CERRT vs R-CERRT over deltas and seeds: planning success, pymunk execution success, model '
-              'agreement (CSV, summary, --plot figures)', configure_bench_parser, run_bench),
+SUBCOMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None],
+                             Callable[[argparse.Namespace], int]]] = {
+    'bench': ('CERRT vs R-CERRT over deltas and seeds: planning success, pymunk execution '
+              'success, model agreement (CSV, summary, --plot figures)',
+              configure_bench_parser, run_bench),
 }

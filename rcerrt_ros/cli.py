@@ -1,4 +1,5 @@
-"""The ROS-free command line: ``python -m rcerrt_ros <subcommand>``.
+"""
+The ROS-free command line: ``python -m rcerrt_ros <subcommand>``.
 
 Subcommands register themselves in :data:`SUBCOMMANDS` (``plan`` here; others in their modules).
 Exit codes: 0 success, 1 the job ran but failed (no plan found, execution failed), 2 bad input.
@@ -13,13 +14,13 @@ import sys
 from typing import Callable
 
 import numpy as np
-
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
+from rcerrt_ros.planning.parallel import make_parallel_planner, MAX_WORKERS
 from rcerrt_ros.planning.plan import planner_data, planner_data_graphml
-from rcerrt_ros.planning.parallel import MAX_WORKERS, make_parallel_planner
 from rcerrt_ros.planning.planner import PLANNERS
 from rcerrt_ros.planning.problem import Problem, Termination
-from rcerrt_ros.planning.scenario import BeliefSpec, GoalRegion, Scenario, load_scenario, resolve_scenario_path
+from rcerrt_ros.planning.scenario import (BeliefSpec, GoalRegion, load_scenario,
+                                          resolve_scenario_path, Scenario)
 
 LOGGER = logging.getLogger('rcerrt_ros')
 
@@ -27,7 +28,7 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
 def positive_float(text: str) -> float:
-    """argparse type: a finite number > 0."""
+    """Parse a finite number > 0 (an argparse type)."""
     try:
         value = float(text)
     except ValueError:
@@ -38,7 +39,7 @@ def positive_float(text: str) -> float:
 
 
 def int_at_least(minimum: int) -> Callable[[str], int]:
-    """argparse type factory: an integer >= ``minimum``."""
+    """Make an argparse type: an integer >= ``minimum``."""
     def parse(text: str) -> int:
         try:
             value = int(text)
@@ -53,7 +54,7 @@ def int_at_least(minimum: int) -> Callable[[str], int]:
 
 
 def non_negative_float(text: str) -> float:
-    """argparse type: a finite number >= 0."""
+    """Parse a finite number >= 0 (an argparse type)."""
     try:
         value = float(text)
     except ValueError:
@@ -64,7 +65,7 @@ def non_negative_float(text: str) -> float:
 
 
 def worker_count(text: str) -> int:
-    """argparse type: a number of racing planner instances."""
+    """Parse a number of racing planner instances (an argparse type)."""
     try:
         value = int(text)
     except ValueError:
@@ -76,25 +77,34 @@ def worker_count(text: str) -> int:
 
 def add_problem_arguments(parser: argparse.ArgumentParser) -> None:
     """Options shared by every subcommand that builds a planning problem."""
-    parser.add_argument('--scenario', default='grasp', help='scenario YAML file or shipped name (default: grasp)')
-    parser.add_argument('--planner', default='rcerrt', choices=sorted(PLANNERS), help='planner (default: rcerrt)')
+    parser.add_argument('--scenario', default='grasp',
+                        help='scenario YAML file or shipped name (default: grasp)')
+    parser.add_argument('--planner', default='rcerrt', choices=sorted(PLANNERS),
+                        help='planner (default: rcerrt)')
     parser.add_argument('--delta', type=non_negative_float, default=None,
-                        help='orientation std of the start belief [rad] (default: the scenario\'s)')
+                        help="orientation std of the start belief [rad] (default: the scenario's)")
     parser.add_argument('--start', type=float, nargs=3, metavar=('X', 'Y', 'THETA'), default=None,
-                        help='mean of the start belief (default: the scenario\'s)')
-    parser.add_argument('--goal', type=float, nargs=6, metavar=('XMIN', 'YMIN', 'TMIN', 'XMAX', 'YMAX', 'TMAX'),
-                        default=None, help='goal region (default: the scenario\'s)')
-    parser.add_argument('--particles', type=int, default=None, help='particle count (default: the scenario\'s)')
-    parser.add_argument('--seed', type=int, default=None, help='random seed (default: the scenario\'s)')
-    parser.add_argument('--time-budget', type=positive_float, default=None, help='planning time [s]')
+                        help="mean of the start belief (default: the scenario's)")
+    parser.add_argument('--goal', type=float, nargs=6,
+                        metavar=('XMIN', 'YMIN', 'TMIN', 'XMAX', 'YMAX', 'TMAX'),
+                        default=None, help="goal region (default: the scenario's)")
+    parser.add_argument('--particles', type=int, default=None,
+                        help="particle count (default: the scenario's)")
+    parser.add_argument('--seed', type=int, default=None,
+                        help="random seed (default: the scenario's)")
+    parser.add_argument('--time-budget', type=positive_float, default=None,
+                        help='planning time [s]')
     parser.add_argument('--gamma', type=float, default=None, help='CERRT gamma in [0, 1]')
-    parser.add_argument('--proprioception', action='store_true', help='signatures also carry the travelled distance')
+    parser.add_argument('--proprioception', action='store_true',
+                        help='signatures also carry the travelled distance')
     parser.add_argument('--contingent', action='store_true',
-                        help='siblings that cannot merge may reach the goal on their own (contingent plan)')
+                        help='siblings that cannot merge may reach the goal on their own '
+                             '(contingent plan)')
 
 
 def scenario_from_arguments(args: argparse.Namespace) -> Scenario:
-    """Load the scenario and apply the command-line overrides.
+    """
+    Load the scenario and apply the command-line overrides.
 
     Raises:
         RcerrtError: on a bad scenario or override.
@@ -107,7 +117,8 @@ def scenario_from_arguments(args: argparse.Namespace) -> Scenario:
         std[2] = args.delta
     if args.particles is not None and not 1 <= args.particles <= 2000:
         raise ProblemError('--particles', f'must be between 1 and 2000, got {args.particles}')
-    scenario = scenario.with_start(BeliefSpec(mean, std, args.particles or start.particles, start.truncation))
+    scenario = scenario.with_start(BeliefSpec(mean, std, args.particles or start.particles,
+                                              start.truncation))
     if args.goal is not None:
         values = np.array(args.goal, dtype=float)
         scenario = scenario.with_goal(GoalRegion(values[:3], values[3:], scenario.goal.fraction))
@@ -163,14 +174,16 @@ def configure_plan_parser(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``plan``."""
     add_problem_arguments(parser)
     parser.add_argument('--out', default=None, help='write the plan as JSON to this file')
-    parser.add_argument('--tree', default=None, help='write the whole search tree (.json or .graphml)')
+    parser.add_argument('--tree', default=None,
+                        help='write the whole search tree (.json or .graphml)')
     parser.add_argument('--workers', type=worker_count, default=1,
-                        help='racing planner instances in separate processes; the fewest iterations wins '
-                             f'(1 to {MAX_WORKERS}, default 1)')
+                        help='racing planner instances in separate processes; the fewest '
+                             f'iterations wins (1 to {MAX_WORKERS}, default 1)')
 
 
 #: name -> (help, configure parser, run)
-SUBCOMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]] = {
+SUBCOMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None],
+                             Callable[[argparse.Namespace], int]]] = {
     'plan': ('plan once and print the branching plan', configure_plan_parser, run_plan),
 }
 
@@ -192,7 +205,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``python -m rcerrt_ros``."""
     logging.basicConfig(level=logging.WARNING, format='%(levelname)s %(name)s: %(message)s')
     register_optional_subcommands()
-    parser = argparse.ArgumentParser(prog='python -m rcerrt_ros', description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog='python -m rcerrt_ros',
+                                     description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest='command', required=True)
     for name, (help_text, configure, _) in SUBCOMMANDS.items():
         configure(commands.add_parser(name, help=help_text))

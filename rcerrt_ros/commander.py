@@ -1,4 +1,5 @@
-"""A Python client of the planner and executor nodes, in the manner of nav2's BasicNavigator.
+"""
+A Python client of the planner and executor nodes, in the manner of nav2's BasicNavigator.
 
 :class:`RcerrtCommander` is an rclpy node that plans with the planner's ComputePlan action
 (``/rcerrt/compute_plan``) and executes plans with the executor's ExecutePlan action
@@ -41,21 +42,19 @@ Each of them at most ``attempts`` times.
 
 from __future__ import annotations
 
-import enum
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+import enum
+import time
 from typing import Any
 
 from action_msgs.msg import GoalStatus
 from action_msgs.srv import CancelGoal
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
-
 from rcerrt_msgs.action import ComputePlan, ExecutePlan
-
 from rcerrt_ros.exceptions import CommanderError
 from rcerrt_ros.nodes.goal_sender import GoalSender
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 
 #: Default names of the two actions.
 PLANNER_ACTION = '/rcerrt/compute_plan'
@@ -65,7 +64,8 @@ _TERMINAL = (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_CANCELED, GoalStatus
 
 
 class TaskResult(enum.Enum):
-    """How a task ended.
+    """
+    How a task ended.
 
     Attributes:
         SUCCEEDED: The server finished the goal successfully.
@@ -80,24 +80,27 @@ class TaskResult(enum.Enum):
     CANCELED = 3
 
 
-_TASK_RESULTS = {GoalStatus.STATUS_SUCCEEDED: TaskResult.SUCCEEDED, GoalStatus.STATUS_ABORTED: TaskResult.FAILED,
+_TASK_RESULTS = {GoalStatus.STATUS_SUCCEEDED: TaskResult.SUCCEEDED,
+                 GoalStatus.STATUS_ABORTED: TaskResult.FAILED,
                  GoalStatus.STATUS_CANCELED: TaskResult.CANCELED}
 
 
 @dataclass
 class Task:
-    """One goal sent by the commander.
+    """
+    One goal sent by the commander.
 
     Attributes:
         action: Name of the action the goal went to.
         accepted: The server took the goal.
         handle: Its goal handle (None when refused).
         feedback: Every feedback message received for it, oldest first.
-        status: The latest ``action_msgs/GoalStatus`` code known (from the result or the status topic).
+        status: The latest ``action_msgs/GoalStatus`` code known (from the result or the status
+            topic).
         result: The action's result message once known, else None.
         result_requests: Result requests sent so far.
-        cancel_response: The server's answer to the latest cancel request (``action_msgs/CancelGoal``
-            response), or None.
+        cancel_response: The server's answer to the latest cancel request
+            (``action_msgs/CancelGoal`` response), or None.
         ended_at: Monotonic time when the status topic first showed the goal ended, else None.
     """
 
@@ -114,12 +117,13 @@ class Task:
 
     @property
     def goal_key(self) -> bytes:
-        """The goal's UUID as bytes (empty when refused)."""
+        """Return the goal's UUID as bytes (empty when refused)."""
         return bytes(self.handle.goal_id.uuid) if self.handle is not None else b''
 
 
 class RcerrtCommander(Node):
-    """Plans and executes through the rcerrt nodes from a script (see the module docstring).
+    """
+    Plans and executes through the rcerrt nodes from a script (see the module docstring).
 
     Args:
         node_name: Name of this node.
@@ -132,22 +136,28 @@ class RcerrtCommander(Node):
         **kwargs: Passed to :class:`rclpy.node.Node` (e.g. ``context``, ``namespace``).
     """
 
-    def __init__(self, node_name: str = 'rcerrt_commander', *, planner_action: str = PLANNER_ACTION,
-                 executor_action: str = EXECUTOR_ACTION, attempt_timeout: float = 5.0, attempts: int = 3,
+    def __init__(self, node_name: str = 'rcerrt_commander', *,
+                 planner_action: str = PLANNER_ACTION,
+                 executor_action: str = EXECUTOR_ACTION, attempt_timeout: float = 5.0,
+                 attempts: int = 3,
                  check: Callable[[], None] | None = None, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         self.attempt_timeout = attempt_timeout
         self.attempts = attempts
         self.check = check
         self._senders = {name: GoalSender(self, action_type, name, wait=self._spin_wait)
-                         for name, action_type in ((planner_action, ComputePlan), (executor_action, ExecutePlan))}
+                         for name,
+                         action_type in ((planner_action, ComputePlan),
+                                         (executor_action, ExecutePlan))}
         self._planner = self._senders[planner_action]
         self._execution = self._senders[executor_action]
         self._latest: Task | None = None
 
     # ------------------------------------------------------------------ spinning
-    def spin_until(self, condition: Callable[[], Any], timeout: float, what: str = 'condition') -> Any:
-        """Spin this node until ``condition()`` is truthy.
+    def spin_until(self, condition: Callable[[], Any], timeout: float,
+                   what: str = 'condition') -> Any:
+        """
+        Spin this node until ``condition()`` is truthy.
 
         Args:
             condition: Returns a truthy value when done.
@@ -166,7 +176,8 @@ class RcerrtCommander(Node):
         return value
 
     def _spin_wait(self, condition: Callable[[], Any], timeout: float) -> Any:
-        """Spin until ``condition()`` is truthy or ``timeout`` passes; return its last value.
+        """
+        Spin until ``condition()`` is truthy or ``timeout`` passes; return its last value.
 
         Each wait spins on an executor of its own, removed afterwards, so that the node can also be
         spun elsewhere between waits (e.g. by ``rclpy.spin_once`` or a test harness).
@@ -190,8 +201,10 @@ class RcerrtCommander(Node):
             executor.shutdown(timeout_sec=0.0)
 
     # ------------------------------------------------------------------ readiness
-    def wait_until_ready(self, timeout: float = 60.0, planner: bool = True, executor: bool = True) -> None:
-        """Wait until the planner's and the executor's action servers are discovered.
+    def wait_until_ready(self, timeout: float = 60.0, planner: bool = True,
+                         executor: bool = True) -> None:
+        """
+        Wait until the planner's and the executor's action servers are discovered.
 
         Args:
             timeout: [s] wait at most for both.
@@ -203,15 +216,19 @@ class RcerrtCommander(Node):
         """
         deadline = time.monotonic() + timeout
         for wanted, sender in ((planner, self._planner), (executor, self._execution)):
-            if wanted and not self._spin_wait(sender.client.server_is_ready, max(0.0, deadline - time.monotonic())):
-                raise CommanderError(f'action server {sender.name} is not available after {timeout:.0f} s')
+            if wanted and not self._spin_wait(sender.client.server_is_ready,
+                                              max(0.0, deadline - time.monotonic())):
+                raise CommanderError(
+                    f'action server {sender.name} is not available after {timeout:.0f} s')
         self.get_logger().debug('planner and executor are ready')
 
     # ------------------------------------------------------------------ tasks
-    def compute_plan(self, scenario: str = '', start: Any = None, goal: Any = None, options: Any = None,
+    def compute_plan(self, scenario: str = '', start: Any = None, goal: Any = None,
+                     options: Any = None,
                      execute: bool = False, feedback_callback: Callable[[Any], None] | None = None,
                      **option_fields: Any) -> Task:
-        """Ask the planner for a plan (the ComputePlan action).
+        """
+        Ask the planner for a plan (the ComputePlan action).
 
         Args:
             scenario: A shipped scenario name; empty: the planner's default.
@@ -219,11 +236,13 @@ class RcerrtCommander(Node):
             goal: ``rcerrt_msgs/GoalRegion``; None: the scenario's goal.
             options: ``rcerrt_msgs/PlannerOptions``; None: the planner's defaults.
             execute: The planner sends the plan to the executor once found.
-            feedback_callback: Called with each ComputePlan feedback (iterations, tree nodes, elapsed).
+            feedback_callback: Called with each ComputePlan feedback (iterations, tree nodes,
+                elapsed).
             **option_fields: Fields of ``options`` to set, e.g. ``seed=1, time_budget=60.0``.
 
         Returns:
-            The task; its ``result`` (ComputePlan result: ``error_code``, ``plan``, ...) once complete.
+            The task; its ``result`` (ComputePlan result: ``error_code``, ``plan``, ...) once
+            complete.
 
         Raises:
             CommanderError: when the planner does not answer.
@@ -241,12 +260,15 @@ class RcerrtCommander(Node):
 
     def execute_plan(self, plan: Any, replan_on_unexpected: bool = False,
                      feedback_callback: Callable[[Any], None] | None = None) -> Task:
-        """Execute a plan on the gripper (the executor's ExecutePlan action).
+        """
+        Execute a plan on the gripper (the executor's ExecutePlan action).
 
         Args:
             plan: ``rcerrt_msgs/ReactivePlan``, e.g. a ComputePlan result's ``plan``.
-            replan_on_unexpected: The executor asks the planner for a new plan when no branch matches.
-            feedback_callback: Called with each ExecutePlan feedback (current node, last event, status).
+            replan_on_unexpected: The executor asks the planner for a new plan when no branch
+                matches.
+            feedback_callback: Called with each ExecutePlan feedback (current node, last event,
+                status).
 
         Returns:
             The task; its ``result`` (ExecutePlan result) once complete.
@@ -254,10 +276,12 @@ class RcerrtCommander(Node):
         Raises:
             CommanderError: when the executor does not answer.
         """
-        return self._send(self._execution, ExecutePlan.Goal(plan=plan, replan_on_unexpected=replan_on_unexpected),
+        return self._send(self._execution,
+                          ExecutePlan.Goal(plan=plan, replan_on_unexpected=replan_on_unexpected),
                           feedback_callback)
 
-    def _send(self, sender: GoalSender, goal: Any, feedback_callback: Callable[[Any], None] | None) -> Task:
+    def _send(self, sender: GoalSender, goal: Any,
+              feedback_callback: Callable[[Any], None] | None) -> Task:
         """Send a goal of either action and start fetching its result: the one path of both."""
         task = Task(sender.name, accepted=False)
 
@@ -266,7 +290,8 @@ class RcerrtCommander(Node):
             if feedback_callback is not None:
                 feedback_callback(message.feedback)
 
-        outcome = sender.send(goal, self.attempt_timeout, self.attempts, feedback_callback=on_feedback)
+        outcome = sender.send(goal, self.attempt_timeout, self.attempts,
+                              feedback_callback=on_feedback)
         if not outcome.accepted and not outcome.refused:
             raise CommanderError(outcome.detail)
         self._latest = task
@@ -274,7 +299,8 @@ class RcerrtCommander(Node):
             task.accepted, task.handle = True, outcome.handle
             self._request_result(task)
         if outcome.attempts > 1:
-            self.get_logger().info(f'{sender.name}: {outcome.detail} after {outcome.attempts} goal requests')
+            self.get_logger().info(
+                f'{sender.name}: {outcome.detail} after {outcome.attempts} goal requests')
         return task
 
     def _task(self, task: Task | None) -> Task:
@@ -305,8 +331,9 @@ class RcerrtCommander(Node):
             task.ended_at = task.ended_at or now
             if now - task.ended_at >= self.attempt_timeout:
                 if task.result_requests >= self.attempts:
-                    self.get_logger().warning(f'{task.action}: no result response after {task.result_requests} '
-                                              f'requests; the goal ended with status {status}')
+                    self.get_logger().warning(f'{task.action}: no result response after '
+                                              f'{task.result_requests} requests; the goal ended '
+                                              f'with status {status}')
                     return True
                 task.ended_at = now
                 self._request_result(task)
@@ -315,7 +342,8 @@ class RcerrtCommander(Node):
         return False
 
     def is_task_complete(self, task: Task | None = None, spin_timeout: float = 0.1) -> bool:
-        """Spin a little and tell whether the task has ended.
+        """
+        Spin a little and tell whether the task has ended.
 
         Args:
             task: The task; default: the latest.
@@ -328,7 +356,8 @@ class RcerrtCommander(Node):
         return bool(self._spin_wait(lambda: self._update(task), spin_timeout))
 
     def wait_for_task(self, task: Task | None = None, timeout: float = 600.0) -> TaskResult:
-        """Spin until the task ends.
+        """
+        Spin until the task ends.
 
         Args:
             task: The task; default: the latest.
@@ -345,12 +374,16 @@ class RcerrtCommander(Node):
         return self.get_result(task)
 
     def get_feedback(self, task: Task | None = None) -> Any:
-        """The latest feedback message of the task, or None before the first."""
+        """Return the latest feedback message of the task, or None before the first."""
         task = self._task(task)
         return task.feedback[-1] if task.feedback else None
 
     def get_result(self, task: Task | None = None) -> TaskResult:
-        """How the task ended (:attr:`TaskResult.UNKNOWN` while it runs); the message is ``task.result``."""
+        """
+        How the task ended (:attr:`TaskResult.UNKNOWN` while it runs).
+
+        The message is ``task.result``.
+        """
         task = self._task(task)
         if not task.accepted:
             return TaskResult.FAILED
@@ -359,11 +392,12 @@ class RcerrtCommander(Node):
         return _TASK_RESULTS.get(task.status, TaskResult.UNKNOWN)
 
     def cancel_task(self, task: Task | None = None) -> bool:
-        """Ask the server to cancel the task, and wait until it answers.
+        """
+        Ask the server to cancel the task, and wait until it answers.
 
         Returns:
-            True when the cancel was accepted (the response, kept in ``task.cancel_response``, says so
-            or, when no response comes, the status topic shows the goal canceling or canceled);
+            True when the cancel was accepted (the response, kept in ``task.cancel_response``, says
+            so or, when no response comes, the status topic shows the goal canceling or canceled);
             False when the server refused it (e.g. the goal had ended).
 
         Raises:
@@ -375,7 +409,8 @@ class RcerrtCommander(Node):
         statuses = self._senders[task.action].statuses
 
         def canceling() -> bool:
-            return statuses.get(task.goal_key) in (GoalStatus.STATUS_CANCELING, GoalStatus.STATUS_CANCELED)
+            return statuses.get(task.goal_key) in (GoalStatus.STATUS_CANCELING,
+                                                   GoalStatus.STATUS_CANCELED)
 
         for _ in range(self.attempts):
             future = task.handle.cancel_goal_async()

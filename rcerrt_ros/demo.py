@@ -1,11 +1,15 @@
-"""``python -m rcerrt_ros demo``: the three nodes as processes, one plan, one execution, a readable log.
+"""
+``python -m rcerrt_ros demo``.
+
+The three nodes as processes, one plan, one execution, a readable log.
 
 It does what a ROS user does by hand (``ros2 run`` the three nodes, send a goal to the
-``/rcerrt/compute_plan`` action, echo ``/executor/contact_events``), from one command: start ``gripper_sim``, ``executor`` and
-``planner``, ask for a plan of the scenario, execute it with the ExecutePlan action from the true
-start the simulator drew from the start belief, and print the actions, contact events, branch
-choices and the outcome (object between the fingers or not, final pose error). Pictures of the
-plan and of the execution are written next to the plan JSON. Exit code 0 on success.
+``/rcerrt/compute_plan`` action, echo ``/executor/contact_events``), from one command: start
+``gripper_sim``, ``executor`` and ``planner``, ask for a plan of the scenario, execute it with the
+ExecutePlan action from the true start the simulator drew from the start belief, and print the
+actions, contact events, branch choices and the outcome (object between the fingers or not, final
+pose error). Pictures of the plan and of the execution are written next to the plan JSON. Exit code
+0 on success.
 
 Replanning is on (the goal's ``replan_on_unexpected``): a contact event that matches no branch
 stops the gripper, the executor asks the planner for a plan from a belief consistent with what it
@@ -21,6 +25,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+from pathlib import Path
 import re
 import shutil
 import signal
@@ -28,18 +33,17 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
-
 from rcerrt_ros.exceptions import CommanderError, RcerrtError
-from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, PRESETS, parse_physics
+from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, parse_physics, PRESETS
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
 class NodeProcesses:
-    """Starts node executables in their own process groups and always stops them.
+    """
+    Starts node executables in their own process groups and always stops them.
 
     Args:
         log_dir: Folder of the per-node log files.
@@ -53,7 +57,8 @@ class NodeProcesses:
 
     @staticmethod
     def executable(name: str) -> str:
-        """Path of an installed node executable (venv ``bin/`` or the ament ``lib/rcerrt_ros``).
+        """
+        Return the path of an installed node executable: venv ``bin/`` or ``lib/rcerrt_ros``.
 
         Raises:
             RcerrtError: when it is not installed.
@@ -68,7 +73,8 @@ class NodeProcesses:
         found = shutil.which(name)
         if found:
             return found
-        raise RcerrtError(f'node executable {name!r} is not installed (run make install or colcon build)')
+        raise RcerrtError(
+            f'node executable {name!r} is not installed (run make install or colcon build)')
 
     def start(self, name: str, parameters: dict[str, object], params_file: Path | None) -> None:
         """Start ``name`` with ``--ros-args`` parameters."""
@@ -83,14 +89,17 @@ class NodeProcesses:
         self.processes.append((name, process, log))
 
     def check_alive(self) -> None:
-        """Raise when a node died.
+        """
+        Raise when a node died.
 
         Raises:
             RcerrtError: naming the node and its log file.
         """
         for name, process, _ in self.processes:
             if process.poll() is not None:
-                raise RcerrtError(f'node {name} exited with code {process.returncode}; see {self.log_dir / name}.log')
+                raise RcerrtError(
+                    f'node {name} exited with code {process.returncode}; see '
+                    f'{self.log_dir / name}.log')
 
     def stop(self) -> None:
         """SIGINT, then SIGTERM, then SIGKILL to every process group."""
@@ -124,7 +133,8 @@ _SENSED_KEY = re.compile(r'[A-Za-z_]\w*\.[A-Za-z_]\w*')
 
 
 def trace_entry_from_status(text: str) -> tuple[str, dict] | None:
-    """An action start or a branch decision read from an ``/executor/status`` message, or None.
+    """
+    Return an action start or a branch decision read from an ``/executor/status`` message, or None.
 
     The executor publishes every entry of its log as a status message (the texts of
     :class:`~rcerrt_ros.execution.executor.PlanExecutor`); the demo records the actions and branch
@@ -132,17 +142,18 @@ def trace_entry_from_status(text: str) -> tuple[str, dict] | None:
     branch points marked). Other messages (arrivals, signatures, replans) give None.
 
     Args:
-        text: The status message, e.g. ``node 4 -> nodes 5|6: guarded (+0.000, -0.300, +0.000) over 0.300 m``
-            or ``node 4 -> 6 on left_fingertip.tip (0.58, 0.82)``.
+        text: The status message, e.g. ``node 4 -> nodes 5|6: guarded (+0.000, -0.300, +0.000) over
+            0.300 m`` or ``node 4 -> 6 on left_fingertip.tip (0.58, 0.82)``.
 
     Returns:
-        ``('action', {'node', 'targets', 'type', 'motion'})`` or ``('branch', {'node', 'child', 'keys',
-        'text'})`` in the trace's field names, or None.
+        ``('action', {'node', 'targets', 'type', 'motion'})`` or ``('branch', {'node', 'child',
+        'keys', 'text'})`` in the trace's field names, or None.
     """
     match = _ACTION_STATUS.match(text)
     if match:
         return 'action', {'node': int(match[1]), 'targets': [int(t) for t in match[2].split('|')],
-                          'type': match[3], 'motion': [float(match[4]), float(match[5]), float(match[6])]}
+                          'type': match[3],
+                          'motion': [float(match[4]), float(match[5]), float(match[6])]}
     match = _BRANCH_STATUS.fullmatch(text)
     if match:
         return 'branch', {'node': int(match[1]), 'child': int(match[2]),
@@ -152,16 +163,15 @@ def trace_entry_from_status(text: str) -> tuple[str, dict] | None:
 
 def run_demo(args: argparse.Namespace) -> int:
     """Run the demo; see the module docstring."""
+    from geometry_msgs.msg import PoseStamped
+    from rcerrt_msgs.msg import (Belief, Configuration2D, ContactEvent, ExecutorStatus,
+                                 PlannerOptions)
+    from rcerrt_msgs.srv import ComputePlan
+    from rcerrt_ros.commander import RcerrtCommander
+    from rcerrt_ros.nodes.conversions import plan_from_message, planar_yaw
+    from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
     import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-
-    from geometry_msgs.msg import PoseStamped
-    from rcerrt_msgs.msg import Belief, Configuration2D, ContactEvent, ExecutorStatus, PlannerOptions
-    from rcerrt_msgs.srv import ComputePlan
-
-    from rcerrt_ros.commander import RcerrtCommander
-    from rcerrt_ros.nodes.conversions import planar_yaw, plan_from_message
-    from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 
     scenario = load_scenario(resolve_scenario_path(args.scenario))
     out_dir = Path(args.out_dir)
@@ -177,16 +187,21 @@ def run_demo(args: argparse.Namespace) -> int:
     print(f'[demo] scenario {scenario.name!r}, physics {args.physics}; node logs in {log_dir}')
     started = time.monotonic()
     try:
-        nodes.start('gripper_sim', {'scenario': str(resolve_scenario_path(args.scenario)), 'seed': args.trial_seed,
-                                    'real_time_factor': args.real_time_factor, 'publish_clock': True,
-                                    'lockstep': True, 'physics': args.physics},
+        nodes.start('gripper_sim',
+                    {'scenario': str(resolve_scenario_path(args.scenario)),
+                     'seed': args.trial_seed,
+                     'real_time_factor': args.real_time_factor, 'publish_clock': True,
+                     'lockstep': True, 'physics': args.physics},
                     config / 'gripper_sim.yaml' if config else None)
-        # Sim time paces the executor; its wall-clock stale-sensor check is relaxed so that a moment
-        # of CPU starvation on a busy machine does not end the demo (the sim-time check stays).
-        nodes.start('executor', {'scenario': str(resolve_scenario_path(args.scenario)), 'use_sim_time': True,
-                                 'wall_sensor_timeout': 15.0, 'replan_time_budget': args.replan_budget},
+        # Sim time paces the executor; its wall-clock stale-sensor check is relaxed so that a
+        # moment of CPU starvation on a busy machine does not end the demo (the sim-time check
+        # stays).
+        nodes.start('executor',
+                    {'scenario': str(resolve_scenario_path(args.scenario)), 'use_sim_time': True,
+                     'wall_sensor_timeout': 15.0, 'replan_time_budget': args.replan_budget},
                     config / 'executor.yaml' if config else None)
-        nodes.start('planner', {'scenario': str(resolve_scenario_path(args.scenario)), 'seed': args.seed},
+        nodes.start('planner',
+                    {'scenario': str(resolve_scenario_path(args.scenario)), 'seed': args.seed},
                     config / 'planner.yaml' if config else None)
         rclpy.init()
         node = RcerrtCommander('rcerrt_demo', check=nodes.check_alive)
@@ -196,21 +211,24 @@ def run_demo(args: argparse.Namespace) -> int:
             try:
                 return node.spin_until(condition, timeout, what)
             except TimeoutError:
-                raise RcerrtError(f'{what} did not happen within {timeout:.0f} s; node logs in {log_dir}') from None
+                raise RcerrtError(f'{what} did not happen within {timeout:.0f} s; node logs in '
+                                  f'{log_dir}') from None
 
         poses: list[list[float]] = []
         events: list[dict] = []
 
         def on_pose(message: PoseStamped) -> None:
             stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
-            poses.append([stamp, message.pose.position.x, message.pose.position.y, planar_yaw(message.pose.orientation)])
+            poses.append([stamp, message.pose.position.x, message.pose.position.y,
+                          planar_yaw(message.pose.orientation)])
 
         def on_event(message: ContactEvent) -> None:
             stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
             pose = poses[-1][1:] if poses else [float('nan')] * 3
             verb = 'made' if message.in_contact else 'lost'
-            print(f'[event] {message.sensor}.{message.side} contact {verb}: force {message.force:.1f} N, '
-                  f'normal ({message.normal.x:+.2f}, {message.normal.y:+.2f})')
+            print(f'[event] {message.sensor}.{message.side} contact {verb}: force '
+                  f'{message.force:.1f} N, normal ({message.normal.x:+.2f}, '
+                  f'{message.normal.y:+.2f})')
             events.append({'t': stamp, 'sensor': message.sensor, 'side': message.side,
                            'normal': [message.normal.x, message.normal.y], 'force': message.force,
                            'in_contact': message.in_contact, 'pose': pose})
@@ -249,32 +267,38 @@ def run_demo(args: argparse.Namespace) -> int:
             raise RcerrtError(f'{error}; node logs in {log_dir}') from None
         spin_until(lambda: poses, 60.0, 'the first ground-truth pose')
         true_start = poses[-1][1:]
-        print(f'[demo] true start (drawn by the simulator from the belief, seed {args.trial_seed}): '
-              f'({true_start[0]:.3f}, {true_start[1]:.3f}, {true_start[2]:.3f})')
+        print('[demo] true start (drawn by the simulator from the belief, seed '
+              f'{args.trial_seed}): ({true_start[0]:.3f}, {true_start[1]:.3f}, '
+              f'{true_start[2]:.3f})')
 
-        options = PlannerOptions(seed=args.seed, time_budget=args.time_budget, planner=args.planner)
+        options = PlannerOptions(seed=args.seed, time_budget=args.time_budget,
+                                 planner=args.planner)
         start = None
         if args.delta is not None:
             mean, std = scenario.start.mean, scenario.start.std.copy()
             std[2] = args.delta
             start = Belief(mean=Configuration2D(x=mean[0], y=mean[1], theta=mean[2]),
-                                   std=Configuration2D(x=std[0], y=std[1], theta=std[2]),
-                                   particle_count=scenario.start.particles)
-        print(f'[demo] planning with {args.planner} (budget {args.time_budget:.0f} s, seed {args.seed}) ...')
+                           std=Configuration2D(x=std[0], y=std[1], theta=std[2]),
+                           particle_count=scenario.start.particles)
+        print(
+            f'[demo] planning with {args.planner} (budget {args.time_budget:.0f} s, seed '
+            f'{args.seed}) ...')
         planning = node.compute_plan(start=start, options=options)
-        spin_until(lambda: node.is_task_complete(planning, 0.0), args.time_budget + 60.0, 'the planning response')
+        spin_until(lambda: node.is_task_complete(planning, 0.0), args.time_budget + 60.0,
+                   'the planning response')
         response = planning.result
         if response is None:
-            raise RcerrtError(f'the planner ended the goal (status {planning.status}) but sent no result')
+            raise RcerrtError(
+                f'the planner ended the goal (status {planning.status}) but sent no result')
         if response.error_code != ComputePlan.Response.NONE:
             print(f'[demo] planning failed (error {response.error_code}): {response.error_msg}')
             return EXIT_FAILED
         plan = plan_from_message(response.plan)
         plan_path = out_dir / 'plan.json'
         plan.save(plan_path)
-        print(f'[demo] plan found in {response.planning_time:.2f} s, written to {plan_path}; predicted success '
-              f'{100.0 * response.statistics.predicted_success:.1f} % in the planner model '
-              f'({response.statistics.repairs} repairs)')
+        print(f'[demo] plan found in {response.planning_time:.2f} s, written to {plan_path}; '
+              f'predicted success {100.0 * response.statistics.predicted_success:.1f} % in the '
+              f'planner model ({response.statistics.repairs} repairs)')
         print(plan.summary())
 
         feedback_node = [-1]
@@ -285,15 +309,19 @@ def run_demo(args: argparse.Namespace) -> int:
                 print(f'[action] towards node {feedback.current_node}: {feedback.status}')
 
         replan = not args.no_replan
-        print(f'[demo] executing{" (replanning on events that match no branch)" if replan else " (no replanning)"} ...')
-        execution = node.execute_plan(response.plan, replan_on_unexpected=replan, feedback_callback=on_feedback)
+        mode = ' (replanning on events that match no branch)' if replan else ' (no replanning)'
+        print(f'[demo] executing{mode} ...')
+        execution = node.execute_plan(response.plan, replan_on_unexpected=replan,
+                                      feedback_callback=on_feedback)
         if not execution.accepted:
             print('[demo] the executor rejected the plan')
             return EXIT_FAILED
-        spin_until(lambda: node.is_task_complete(execution, 0.0), args.execution_timeout, 'the end of the execution')
+        spin_until(lambda: node.is_task_complete(execution, 0.0), args.execution_timeout,
+                   'the end of the execution')
         result = execution.result
         if result is None:
-            raise RcerrtError(f'the executor ended the goal (status {execution.status}) but sent no result')
+            raise RcerrtError(
+                f'the executor ended the goal (status {execution.status}) but sent no result')
         spin_until(lambda: poses, 5.0, 'a final pose')
         final = np.array(poses[-1][1:])
         in_goal = bool(scenario.goal.contains(final[None])[0])
@@ -307,12 +335,14 @@ def run_demo(args: argparse.Namespace) -> int:
         print(f'[demo] executor: {"succeeded" if result.success else "failed"} '
               f'({result.error_msg or "no error"}); visited nodes {list(result.visited_nodes)}'
               + (f' (through the plans of {len(replans)} replan(s))' if replans else ''))
-        print(f'[demo] final true pose ({final[0]:.3f}, {final[1]:.3f}, {final[2]:.3f}); error to the goal centre '
-              f'({error[0]:+.3f} m, {error[1]:+.3f} m, {error[2]:+.3f} rad)')
-        print(f'[demo] outcome: {"the object is between the fingers" if in_goal else "the object is NOT between the fingers"}'
-              f' -> {"SUCCESS" if success else "FAILURE"} (wall time {time.monotonic() - started:.1f} s)')
+        print(f'[demo] final true pose ({final[0]:.3f}, {final[1]:.3f}, {final[2]:.3f}); error to '
+              f'the goal centre ({error[0]:+.3f} m, {error[1]:+.3f} m, {error[2]:+.3f} rad)')
+        where = 'between the fingers' if in_goal else 'NOT between the fingers'
+        print(f'[demo] outcome: the object is {where} -> {"SUCCESS" if success else "FAILURE"} '
+              f'(wall time {time.monotonic() - started:.1f} s)')
         if not args.no_pictures:
-            _pictures(plan, scenario, out_dir, poses, events, actions, decisions, result, true_start, success,
+            _pictures(plan, scenario, out_dir, poses, events, actions, decisions, result,
+                      true_start, success,
                       in_goal, final, error, args)
         _stop_recording(recording)
         node.destroy_node()
@@ -335,12 +365,16 @@ def _start_recording(node, scenario, args: argparse.Namespace):
         from rcerrt_ros.recording.writer import McapRecorder
     except ModuleNotFoundError as error:
         if args.record:
-            raise RcerrtError(f'--record needs {error.name} (pip install -r requirements.txt)') from None
-        print(f'[demo] not recording the run: {error.name} is not installed (pip install -r requirements.txt)')
+            raise RcerrtError(
+                f'--record needs {error.name} (pip install -r requirements.txt)') from None
+        print(
+            f'[demo] not recording the run: {error.name} is not installed (pip install -r '
+            'requirements.txt)')
         return None
 
     path = Path(args.record) if args.record else Path(args.out_dir) / 'demo.mcap'
-    return LiveRecorder(node, McapRecorder(path), recorded_topics([sensor.name for sensor in scenario.gripper.sensors]))
+    return LiveRecorder(node, McapRecorder(path),
+                        recorded_topics([sensor.name for sensor in scenario.gripper.sensors]))
 
 
 def _stop_recording(recording) -> None:
@@ -349,13 +383,15 @@ def _stop_recording(recording) -> None:
         return
     recording.stop()
     counts = recording.recorder.counts
-    print(f'[demo] recorded {sum(counts.values())} messages on {sum(1 for n in counts.values() if n)} topics '
-          f'to {recording.recorder.path}')
+    print(f'[demo] recorded {sum(counts.values())} messages on '
+          f'{sum(1 for n in counts.values() if n)} topics to {recording.recorder.path}')
 
 
-def _pictures(plan, scenario, out_dir: Path, poses, events, actions, decisions, result, true_start, success,
+def _pictures(plan, scenario, out_dir: Path, poses, events, actions, decisions, result, true_start,
+              success,
               in_goal, final, error, args) -> None:
-    """Write plan.png, run.json and run.png (matplotlib) and print their paths.
+    """
+    Write plan.png, run.json and run.png (matplotlib) and print their paths.
 
     The trace's actions and branch decisions are those read from ``/executor/status``
     (:func:`trace_entry_from_status`), timed by the status stamps (the executor's simulated time).
@@ -365,15 +401,19 @@ def _pictures(plan, scenario, out_dir: Path, poses, events, actions, decisions, 
 
     start_time = poses[0][0] if poses else 0.0
     trace = ExecutionTrace(scenario.name, plan.planner, args.trial_seed, list(true_start),
-                           {'min': scenario.goal.lower.tolist(), 'max': scenario.goal.upper.tolist()}, 50.0)
+                           {'min': scenario.goal.lower.tolist(),
+                            'max': scenario.goal.upper.tolist()}, 50.0)
     trace.poses = [[p[0] - start_time, p[1], p[2], p[3]] for p in poses]
     trace.contact_events = [dict(e, t=e['t'] - start_time) for e in events]
     trace.actions = [dict(a, t=a['t'] - start_time) for a in actions]
     trace.branch_decisions = [dict(d, t=d['t'] - start_time) for d in decisions]
-    trace.outcome = {'success': success, 'in_goal': in_goal, 'state': 'SUCCEEDED' if result.success else 'FAILED',
-                     'error_code': int(result.error_code), 'error_name': '', 'error_msg': result.error_msg,
+    trace.outcome = {'success': success, 'in_goal': in_goal,
+                     'state': 'SUCCEEDED' if result.success else 'FAILED',
+                     'error_code': int(result.error_code), 'error_name': '',
+                     'error_msg': result.error_msg,
                      'final_pose': final.tolist(), 'pose_error': error.tolist(),
-                     'visited_nodes': list(result.visited_nodes), 'branches_taken': list(result.branches_taken),
+                     'visited_nodes': list(result.visited_nodes),
+                     'branches_taken': list(result.branches_taken),
                      'sim_time': trace.poses[-1][0] if trace.poses else 0.0, 'wall_time': 0.0,
                      'physics': args.physics}
     trace_path = out_dir / 'run.json'
@@ -384,7 +424,7 @@ def _pictures(plan, scenario, out_dir: Path, poses, events, actions, decisions, 
 
 
 def _physics_text(text: str) -> str:
-    """A ``--physics`` value, checked and in its canonical form."""
+    """Return a ``--physics`` value, checked and in its canonical form."""
     try:
         return parse_physics(text, '--physics').spec
     except RcerrtError as error:
@@ -395,19 +435,29 @@ def configure_demo_parser(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``demo``."""
     parser.add_argument('--scenario', default='grasp', help='scenario (default: grasp)')
     parser.add_argument('--planner', default='rcerrt', choices=('rcerrt', 'cerrt'))
-    parser.add_argument('--delta', type=float, default=None, help='orientation std of the start belief [rad]')
+    parser.add_argument('--delta', type=float, default=None,
+                        help='orientation std of the start belief [rad]')
     parser.add_argument('--seed', type=int, default=0, help='planner seed (default 0)')
-    parser.add_argument('--trial-seed', type=int, default=3, help='seed of the true start drawn by the simulator')
-    parser.add_argument('--physics', type=_physics_text, default=DEFAULT_PHYSICS, metavar='NAME|key=value,...',
-                        help='physics of the simulator: a preset (' + ', '.join(PRESETS) + ') with optional '
-                             'overrides, e.g. rough,friction=0.4 (default: %(default)s)')
-    parser.add_argument('--time-budget', type=float, default=180.0, help='planning time [s] (default 180)')
-    parser.add_argument('--real-time-factor', type=float, default=4.0, help='simulation speed-up (default 4)')
-    parser.add_argument('--execution-timeout', type=float, default=900.0, help='wall-clock limit of the execution [s]')
-    parser.add_argument('--out-dir', default='demo_output', help='folder for plan.json, run.json and pictures')
-    parser.add_argument('--no-pictures', action='store_true', help='do not render plan.png and run.png')
+    parser.add_argument('--trial-seed', type=int, default=3,
+                        help='seed of the true start drawn by the simulator')
+    parser.add_argument('--physics', type=_physics_text, default=DEFAULT_PHYSICS,
+                        metavar='NAME|key=value,...',
+                        help='physics of the simulator: a preset (' + ', '.join(PRESETS)
+                        + ') with optional overrides, e.g. rough,friction=0.4 '
+                        '(default: %(default)s)')
+    parser.add_argument('--time-budget', type=float, default=180.0,
+                        help='planning time [s] (default 180)')
+    parser.add_argument('--real-time-factor', type=float, default=4.0,
+                        help='simulation speed-up (default 4)')
+    parser.add_argument('--execution-timeout', type=float, default=900.0,
+                        help='wall-clock limit of the execution [s]')
+    parser.add_argument('--out-dir', default='demo_output',
+                        help='folder for plan.json, run.json and pictures')
+    parser.add_argument('--no-pictures', action='store_true',
+                        help='do not render plan.png and run.png')
     parser.add_argument('--no-replan', action='store_true',
-                        help='do not replan when a contact event matches no branch (the execution then fails)')
+                        help='do not replan when a contact event matches no branch (the execution '
+                             'then fails)')
     parser.add_argument('--replan-budget', type=float, default=30.0,
                         help='planning time of one replan [s] (default 30)')
     parser.add_argument('--record', metavar='FILE', default=None,
@@ -415,4 +465,5 @@ def configure_demo_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--no-record', action='store_true', help='do not record the run')
 
 
-SUBCOMMANDS = {'demo': ('run the three nodes, plan and execute the scenario once', configure_demo_parser, run_demo)}
+SUBCOMMANDS = {'demo': ('run the three nodes, plan and execute the scenario once',
+                        configure_demo_parser, run_demo)}

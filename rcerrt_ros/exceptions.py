@@ -1,4 +1,5 @@
-"""Typed exceptions of rcerrt_ros.
+"""
+Typed exceptions of rcerrt_ros.
 
 Every error the library raises on purpose derives from :class:`RcerrtError`, so callers (the CLI,
 the nodes) can turn them into exit codes or service error codes without catching unrelated bugs.
@@ -10,7 +11,8 @@ class RcerrtError(Exception):
 
 
 class ScenarioError(RcerrtError):
-    """A scenario file or mapping is invalid.
+    """
+    A scenario file or mapping is invalid.
 
     Attributes:
         source: The file (or ``<mapping>``) the scenario came from.
@@ -26,7 +28,8 @@ class ScenarioError(RcerrtError):
 
 
 class UnknownScenarioError(ScenarioError):
-    """A scenario given by a name that is neither a YAML file nor a shipped scenario.
+    """
+    A scenario given by a name that is neither a YAML file nor a shipped scenario.
 
     Its message is :func:`~rcerrt_ros.planning.scenario.unknown_scenario_message`, the same text
     a ComputePlan request with an unknown scenario gets.
@@ -48,7 +51,8 @@ class GeometryError(RcerrtError):
 
 
 class ProblemError(RcerrtError):
-    """A planning problem is invalid (bad start belief, goal or options).
+    """
+    A planning problem is invalid (bad start belief, goal or options).
 
     Attributes:
         field: Name of the offending field, e.g. ``start.std.theta``.
@@ -64,7 +68,11 @@ class ProblemError(RcerrtError):
         super().__init__(f'{field}: {message}')
 
     def __reduce__(self) -> tuple:
-        """Pickle by the constructor's arguments (a planner that failed in a worker process carries one)."""
+        """
+        Pickle by the constructor's arguments.
+
+        A planner that failed in a worker process carries one.
+        """
         return type(self), (self.field, self.reason, self.code)
 
 

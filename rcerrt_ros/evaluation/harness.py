@@ -1,4 +1,7 @@
-"""The benchmark grid (planners x deltas x seeds), run in parallel processes, one CSV row per finished trial.
+"""
+The benchmark grid (planners x deltas x seeds), run in parallel processes.
+
+One CSV row per finished trial.
 
 Every trial runs in a fresh process of the ``spawn`` start method (no state shared with the
 parent or other trials; numpy and pymunk are initialised in the child), at most ``jobs`` at a time.
@@ -12,20 +15,21 @@ partial run covers the whole grid with fewer seeds and the ETA sees every kind o
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 import logging
 import math
 import multiprocessing
-import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
+import time
 from typing import Any, TextIO
 
 from rcerrt_ros.evaluation import BenchmarkError
 from rcerrt_ros.evaluation.progress import ProgressBar
-from rcerrt_ros.evaluation.results import ResultsWriter, finished_keys, latest_rows, read_results, trial_key
-from rcerrt_ros.evaluation.trial import TrialSpec, error_row, trial_process, trial_scenario
+from rcerrt_ros.evaluation.results import (finished_keys, latest_rows, read_results, ResultsWriter,
+                                           trial_key)
+from rcerrt_ros.evaluation.trial import error_row, trial_process, trial_scenario, TrialSpec
 from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.planning.planner import PLANNERS
 from rcerrt_ros.planning.problem import Problem
@@ -42,7 +46,8 @@ EXIT_GRACE = 30.0
 
 @dataclass(frozen=True)
 class BenchmarkConfig:
-    """The trial grid and how to run it.
+    """
+    The trial grid and how to run it.
 
     Attributes:
         scenario: Scenario YAML path or shipped name.
@@ -58,8 +63,9 @@ class BenchmarkConfig:
         contingent: Contingent branches allowed (beyond the paper).
         max_replans: Replans per execution on an event that matches no branch (0: no replanning).
         replan_time_budget: Planning time of one replan [s, wall clock].
-        physics: The physics settings the plans are executed in (:func:`~rcerrt_ros.sim.physics.parse_physics`
-            texts); each is a trial of its own (the same seed plans the same way).
+        physics: The physics settings the plans are executed in
+            (:func:`~rcerrt_ros.sim.physics.parse_physics` texts); each is a trial of its own (the
+            same seed plans the same way).
         log_level: Logging level inside the trial processes.
     """
 
@@ -81,7 +87,8 @@ class BenchmarkConfig:
 
 
 def check_config(config: BenchmarkConfig) -> None:
-    """Validate the options that do not need the scenario.
+    """
+    Validate the options that do not need the scenario.
 
     Raises:
         ProblemError: naming the offending option.
@@ -90,7 +97,8 @@ def check_config(config: BenchmarkConfig) -> None:
         raise ProblemError('--planners', 'no planner given')
     for name in config.planners:
         if name not in PLANNERS:
-            raise ProblemError('--planners', f'unknown planner {name!r} (known: {", ".join(PLANNERS)})',
+            raise ProblemError('--planners',
+                               f'unknown planner {name!r} (known: {", ".join(PLANNERS)})',
                                'UNKNOWN_PLANNER')
     if len(set(config.planners)) != len(config.planners):
         raise ProblemError('--planners', f'a planner is listed twice: {",".join(config.planners)}')
@@ -101,12 +109,17 @@ def check_config(config: BenchmarkConfig) -> None:
             raise ProblemError('--deltas', f'must be finite numbers >= 0, got {delta}')
     if len(set(config.deltas)) != len(config.deltas):
         raise ProblemError('--deltas', 'a delta is listed twice')
-    checks = (('--seeds', config.seeds >= 1, 'must be >= 1'), ('--first-seed', config.first_seed >= 0, 'must be >= 0'),
-              ('--time-budget', math.isfinite(config.time_budget) and config.time_budget > 0.0, 'must be > 0'),
-              ('--executions', config.executions >= 0, 'must be >= 0'), ('--jobs', config.jobs >= 1, 'must be >= 1'),
-              ('--particles', config.particles is None or 1 <= config.particles <= 2000, 'must be in 1..2000'),
+    checks = (('--seeds', config.seeds >= 1, 'must be >= 1'),
+              ('--first-seed', config.first_seed >= 0, 'must be >= 0'),
+              ('--time-budget', math.isfinite(config.time_budget) and config.time_budget > 0.0,
+               'must be > 0'),
+              ('--executions', config.executions >= 0, 'must be >= 0'),
+              ('--jobs', config.jobs >= 1, 'must be >= 1'),
+              ('--particles', config.particles is None or 1 <= config.particles <= 2000,
+               'must be in 1..2000'),
               ('--max-replans', config.max_replans >= 0, 'must be >= 0'),
-              ('--replan-budget', math.isfinite(config.replan_time_budget) and config.replan_time_budget > 0.0,
+              ('--replan-budget',
+               math.isfinite(config.replan_time_budget) and config.replan_time_budget > 0.0,
                'must be > 0'))
     for option, valid, reason in checks:
         if not valid:
@@ -119,7 +132,10 @@ def check_config(config: BenchmarkConfig) -> None:
 
 
 def trial_specs(config: BenchmarkConfig) -> list[TrialSpec]:
-    """Every trial of the grid, seed by seed, after checking the options, the scenario and each start belief.
+    """
+    Every trial of the grid, seed by seed, after checking the options.
+
+    The scenario and each start belief.
 
     Raises:
         ProblemError: for a bad option or a start belief that cannot be sampled at some delta.
@@ -137,13 +153,18 @@ def trial_specs(config: BenchmarkConfig) -> list[TrialSpec]:
         except ProblemError as error:
             raise ProblemError(f'--deltas {delta:g}: {error.field}', str(error).split(': ', 1)[-1],
                                error.code) from None
-    return [TrialSpec(scenario_path=str(path), scenario_name=base.name, planner=planner, delta=float(delta),
-                      seed=seed, time_budget=float(config.time_budget), executions=config.executions,
-                      particles=particles, proprioception=config.proprioception, contingent=config.contingent,
-                      max_replans=config.max_replans, replan_time_budget=float(config.replan_time_budget),
+    return [TrialSpec(scenario_path=str(path), scenario_name=base.name, planner=planner,
+                      delta=float(delta),
+                      seed=seed, time_budget=float(config.time_budget),
+                      executions=config.executions,
+                      particles=particles, proprioception=config.proprioception,
+                      contingent=config.contingent,
+                      max_replans=config.max_replans,
+                      replan_time_budget=float(config.replan_time_budget),
                       physics=parse_physics(physics).spec, log_level=config.log_level)
             for seed in range(config.first_seed, config.first_seed + config.seeds)
-            for delta in config.deltas for planner in config.planners for physics in config.physics]
+            for delta in config.deltas for planner in config.planners
+            for physics in config.physics]
 
 
 @dataclass
@@ -154,10 +175,13 @@ class _Running:
     started: float
 
 
-def run_trials(specs: Sequence[TrialSpec], jobs: int, on_row: Callable[[TrialSpec, dict[str, Any]], None],
-               on_start: Callable[[TrialSpec], None] | None = None, tick: Callable[[], None] | None = None,
+def run_trials(specs: Sequence[TrialSpec], jobs: int,
+               on_row: Callable[[TrialSpec, dict[str, Any]], None],
+               on_start: Callable[[TrialSpec], None] | None = None,
+               tick: Callable[[], None] | None = None,
                tick_interval: float = 1.0) -> None:
-    """Run trials in fresh ``spawn`` processes, at most ``jobs`` at a time.
+    """
+    Run trials in fresh ``spawn`` processes, at most ``jobs`` at a time.
 
     Args:
         specs: The trials, in order of start.
@@ -178,13 +202,15 @@ def run_trials(specs: Sequence[TrialSpec], jobs: int, on_row: Callable[[TrialSpe
             while pending and len(running) < jobs:
                 spec = pending.pop()
                 reader, writer = context.Pipe(duplex=False)
-                process = context.Process(target=trial_process, args=(spec, writer), name=spec.label, daemon=True)
+                process = context.Process(target=trial_process, args=(spec, writer),
+                                          name=spec.label, daemon=True)
                 process.start()
                 writer.close()
                 running.append(_Running(spec, process, reader, time.monotonic()))
                 if on_start is not None:
                     on_start(spec)
-            handles = [item.reader for item in running] + [item.process.sentinel for item in running]
+            handles = [item.reader for item in running] + [item.process.sentinel
+                                                           for item in running]
             ready = set(wait(handles, timeout=tick_interval))
             for item in list(running):
                 if item.reader not in ready and item.process.sentinel not in ready:
@@ -201,7 +227,7 @@ def run_trials(specs: Sequence[TrialSpec], jobs: int, on_row: Callable[[TrialSpe
 
 
 def _receive(item: _Running) -> dict[str, Any]:
-    """The row a finished trial sent, or an ``error`` row when its process died without one."""
+    """Return the row a finished trial sent, or an ``error`` row when its process sent none."""
     row = None
     try:
         if item.reader.poll(EXIT_GRACE if item.process.is_alive() else 0.0):
@@ -232,19 +258,22 @@ def describe_row(spec: TrialSpec, row: dict[str, Any]) -> str:
     """One line on how a trial ended, for the progress output."""
     if row['status'] == 'error':
         return f'{spec.label}: ERROR {row.get("error", "")}'
-    text = f'{spec.label}: {row["status"]} in {row["planning_time_s"]:.1f} s ({row["iterations"]} iterations)'
+    text = (
+        f'{spec.label}: {row["status"]} in {row["planning_time_s"]:.1f} s ({row["iterations"]} '
+        'iterations)')
     if row['solved'] and row['executions']:
         text += f', {row["execution_successes"]}/{row["executions"]} executions succeeded'
         if row.get('max_replans'):
-            text += (f' ({row["execution_successes_without_replan"]} without replanning, {row["replans"]} '
-                     f'replans)')
+            text += (f' ({row["execution_successes_without_replan"]} without replanning, '
+                     f'{row["replans"]} replans)')
         text += f', agreement {row["primitives_agreeing"]}/{row["primitives_checked"]}'
     return text
 
 
 @dataclass
 class BenchmarkRun:
-    """What :func:`run_benchmark` did.
+    """
+    What :func:`run_benchmark` did.
 
     Attributes:
         specs: Every trial of the grid.
@@ -261,10 +290,13 @@ class BenchmarkRun:
     wall_time: float = 0.0
 
 
-def run_benchmark(config: BenchmarkConfig, out: str | Path, resume: bool = False, overwrite: bool = False,
+def run_benchmark(config: BenchmarkConfig, out: str | Path, resume: bool = False,
+                  overwrite: bool = False,
                   progress_stream: TextIO | None = None, interactive: bool | None = None,
-                  on_trial: Callable[[TrialSpec, dict[str, Any]], None] | None = None) -> BenchmarkRun:
-    """Run the grid, appending a row per finished trial to ``out``.
+                  on_trial: Callable[[TrialSpec, dict[str, Any]], None]
+                  | None = None) -> BenchmarkRun:
+    """
+    Run the grid, appending a row per finished trial to ``out``.
 
     Args:
         config: The grid.
@@ -280,8 +312,8 @@ def run_benchmark(config: BenchmarkConfig, out: str | Path, resume: bool = False
         The :class:`BenchmarkRun`.
 
     Raises:
-        BenchmarkError: when ``out`` exists and neither ``resume`` nor ``overwrite`` is set, or it cannot be
-            read or written.
+        BenchmarkError: when ``out`` exists and neither ``resume`` nor ``overwrite`` is set, or it
+            cannot be read or written.
         ProblemError: for a bad option (see :func:`trial_specs`).
         rcerrt_ros.exceptions.ScenarioError: for a bad scenario.
     """
@@ -298,7 +330,8 @@ def run_benchmark(config: BenchmarkConfig, out: str | Path, resume: bool = False
         elif overwrite:
             rewrite = True
         else:
-            raise BenchmarkError(f'{out} exists: pass --resume to continue it or --overwrite to start afresh')
+            raise BenchmarkError(
+                f'{out} exists: pass --resume to continue it or --overwrite to start afresh')
     done = finished_keys(existing)
     todo = [spec for spec in specs if trial_key(spec.key_fields()) not in done]
     run = BenchmarkRun(specs=specs, skipped=len(specs) - len(todo))
@@ -323,4 +356,3 @@ def run_benchmark(config: BenchmarkConfig, out: str | Path, resume: bool = False
     run.rows = [row for row in latest_rows(existing + run.new_rows) if trial_key(row) in keys]
     run.wall_time = time.monotonic() - started
     return run
-

@@ -1,9 +1,11 @@
-"""The benchmark figures, drawn from result rows (matplotlib, Agg canvas, no pyplot).
+"""
+The benchmark figures, drawn from result rows (matplotlib, Agg canvas, no pyplot).
 
 Three PNG files per (scenario, time budget) found in the rows:
 
 * ``planning_success.png``: planning success rate per delta, one bar per planner (and option
-  variant), with Wilson 95 % intervals and ``solved/trials`` on top: the form of the paper's Fig. 3;
+  variant), with Wilson 95 % intervals and ``solved/trials`` on top: the form of the paper's Fig.
+  3;
 * ``execution_success.png``: execution success of the found plans per delta: the mean over the
   trials with a plan as a bar, every trial's success fraction as a dot, the plan count on top;
 * ``planning_time.png``: planning time per delta and planner on a log axis: a box over the solved
@@ -18,17 +20,16 @@ With several (scenario, budget) combinations in one CSV the file names get a
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 import logging
 import math
-from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-
+import numpy as np
 from rcerrt_ros.evaluation import BenchmarkError
 from rcerrt_ros.evaluation.results import series_label
 from rcerrt_ros.evaluation.statistics import GroupSummary, summarize
@@ -52,7 +53,8 @@ def _colours(series: Sequence[str]) -> dict[str, str]:
 
 
 def _series_order(series: Iterable[str]) -> list[str]:
-    return sorted(set(series), key=lambda s: (s.partition('+')[0] != 'cerrt', s.partition('+')[0], s))
+    return sorted(set(series),
+                  key=lambda s: (s.partition('+')[0] != 'cerrt', s.partition('+')[0], s))
 
 
 class _Layout:
@@ -92,7 +94,7 @@ def _save(figure: Figure, path: Path) -> Path:
 
 
 def _legend(axes: Axes) -> None:
-    """The legend right of the axes, clear of the bars and dots."""
+    """Place the legend right of the axes, clear of the bars and dots."""
     axes.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
 
 
@@ -105,7 +107,8 @@ def _title(summaries: Sequence[GroupSummary], what: str) -> str:
 
 def plot_planning_success(summaries: Sequence[GroupSummary], path: Path) -> Path:
     """Planning success per delta and series, with Wilson intervals (the paper's Fig. 3)."""
-    layout = _Layout(sorted({s.delta for s in summaries}), _series_order(s.series for s in summaries))
+    layout = _Layout(sorted({s.delta for s in summaries}),
+                     _series_order(s.series for s in summaries))
     colours = _colours(layout.series)
     figure, axes = _figure()
     for series in layout.series:
@@ -115,9 +118,11 @@ def plot_planning_success(summaries: Sequence[GroupSummary], path: Path) -> Path
         low = [100 * (s.planning_success - s.planning_ci[0]) for s in members]
         high = [100 * (s.planning_ci[1] - s.planning_success) for s in members]
         axes.bar(xs, heights, layout.bar * 0.92, color=colours[series], label=series, zorder=2)
-        axes.errorbar(xs, heights, yerr=[low, high], fmt='none', ecolor='#333333', capsize=3, lw=1, zorder=3)
+        axes.errorbar(xs, heights, yerr=[low, high], fmt='none', ecolor='#333333', capsize=3, lw=1,
+                      zorder=3)
         for x, s in zip(xs, members):
-            axes.text(x, 100 * s.planning_ci[1] + 2, f'{s.solved}/{s.trials}', ha='center', va='bottom', fontsize=8)
+            axes.text(x, 100 * s.planning_ci[1] + 2, f'{s.solved}/{s.trials}', ha='center',
+                      va='bottom', fontsize=8)
     layout.decorate(axes)
     axes.set_ylim(0, 115)
     axes.set_ylabel('planning success [%]')
@@ -126,9 +131,11 @@ def plot_planning_success(summaries: Sequence[GroupSummary], path: Path) -> Path
     return _save(figure, path)
 
 
-def plot_execution_success(summaries: Sequence[GroupSummary], rows: Sequence[dict[str, Any]], path: Path) -> Path:
-    """Execution success of the found plans per delta and series: mean bar, per-trial dots."""
-    layout = _Layout(sorted({s.delta for s in summaries}), _series_order(s.series for s in summaries))
+def plot_execution_success(summaries: Sequence[GroupSummary], rows: Sequence[dict[str, Any]],
+                           path: Path) -> Path:
+    """Plot the execution success of the found plans per delta and series."""
+    layout = _Layout(sorted({s.delta for s in summaries}),
+                     _series_order(s.series for s in summaries))
     colours = _colours(layout.series)
     figure, axes = _figure()
     rng = np.random.default_rng(0)
@@ -137,22 +144,28 @@ def plot_execution_success(summaries: Sequence[GroupSummary], rows: Sequence[dic
         for s in members:
             x = layout.x(s.delta, series)
             if not s.executed_trials:
-                axes.text(x, 2, 'no plan', ha='center', va='bottom', fontsize=7, rotation=90, color='#555555')
+                axes.text(x, 2, 'no plan', ha='center', va='bottom', fontsize=7, rotation=90,
+                          color='#555555')
                 continue
-            axes.bar(x, 100 * s.execution_success, layout.bar * 0.92, color=colours[series], zorder=2,
+            axes.bar(x, 100 * s.execution_success, layout.bar * 0.92, color=colours[series],
+                     zorder=2,
                      label=series if s is next(m for m in members if m.executed_trials) else None)
             rates = [100 * r['execution_successes'] / r['executions'] for r in rows
-                     if series_label(r) == series and r['delta'] == s.delta and r['solved'] and r['executions']]
+                     if series_label(r) == series and r['delta'] == s.delta and r['solved']
+                     and r['executions']]
             jitter = rng.uniform(-0.25, 0.25, len(rates)) * layout.bar
-            axes.scatter(x + jitter, rates, s=10, color='#222222', alpha=0.6, zorder=3, linewidths=0)
-            axes.text(x, 105, f'{s.executed_trials} plan{"s" if s.executed_trials != 1 else ""}', ha='center',
+            axes.scatter(x + jitter, rates, s=10, color='#222222', alpha=0.6, zorder=3,
+                         linewidths=0)
+            axes.text(x, 105, f'{s.executed_trials} plan{"s" if s.executed_trials != 1 else ""}',
+                      ha='center',
                       va='bottom', fontsize=8)
     layout.decorate(axes)
     axes.axhline(95, color='#999999', lw=0.8, ls='--', zorder=1)
     axes.set_ylim(-3, 118)
     executions = sorted({r['executions'] for r in rows if r['solved'] and r['executions']})
     per_plan = '' if not executions else (f', {executions[0]}' if len(executions) == 1
-                                          else f', {executions[0]}–{executions[-1]}') + ' executions per plan'
+                                          else f', {executions[0]}–{executions[-1]}'
+                                          ) + ' executions per plan'
     axes.set_ylabel('execution success [%]')
     axes.set_title(_title(summaries, 'Execution success in pymunk') + per_plan, fontsize=9)
     if any(s.executed_trials for s in summaries):
@@ -160,9 +173,15 @@ def plot_execution_success(summaries: Sequence[GroupSummary], rows: Sequence[dic
     return _save(figure, path)
 
 
-def plot_planning_time(summaries: Sequence[GroupSummary], rows: Sequence[dict[str, Any]], path: Path) -> Path:
-    """Planning time distribution per delta and series (log axis); unsolved trials at the budget."""
-    layout = _Layout(sorted({s.delta for s in summaries}), _series_order(s.series for s in summaries))
+def plot_planning_time(summaries: Sequence[GroupSummary], rows: Sequence[dict[str, Any]],
+                       path: Path) -> Path:
+    """
+    Planning time distribution per delta and series (log axis).
+
+    Unsolved trials at the budget.
+    """
+    layout = _Layout(sorted({s.delta for s in summaries}),
+                     _series_order(s.series for s in summaries))
     colours = _colours(layout.series)
     budget = summaries[0].time_budget
     figure, axes = _figure()
@@ -172,18 +191,22 @@ def plot_planning_time(summaries: Sequence[GroupSummary], rows: Sequence[dict[st
         for s in (m for m in summaries if m.series == series):
             x = layout.x(s.delta, series)
             members = [r for r in rows if series_label(r) == series and r['delta'] == s.delta]
-            times = [r['planning_time_s'] for r in members if r['solved'] and not math.isnan(r['planning_time_s'])]
+            times = [r['planning_time_s'] for r in members if r['solved']
+                     and not math.isnan(r['planning_time_s'])]
             unsolved = len(members) - len(times)
             if times:
                 floor = min(floor, min(times))
-                axes.boxplot([times], positions=[x], widths=layout.bar * 0.7, showfliers=False, patch_artist=True,
+                axes.boxplot([times], positions=[x], widths=layout.bar * 0.7, showfliers=False,
+                             patch_artist=True,
                              boxprops={'facecolor': colours[series], 'alpha': 0.35},
                              medianprops={'color': colours[series], 'lw': 2}, manage_ticks=False)
                 jitter = rng.uniform(-0.25, 0.25, len(times)) * layout.bar
-                axes.scatter(x + jitter, times, s=12, color=colours[series], zorder=3, linewidths=0)
+                axes.scatter(x + jitter, times, s=12, color=colours[series], zorder=3,
+                             linewidths=0)
             if unsolved:
                 axes.scatter([x], [budget], marker='x', s=40, color='#c62828', zorder=4)
-                axes.text(x, budget * 1.25, f'{unsolved} unsolved', ha='center', va='bottom', fontsize=7,
+                axes.text(x, budget * 1.25, f'{unsolved} unsolved', ha='center', va='bottom',
+                          fontsize=7,
                           color='#c62828')
     for series in layout.series:
         axes.scatter([], [], s=12, color=colours[series], label=f'{series} (solved)')
@@ -199,9 +222,10 @@ def plot_planning_time(summaries: Sequence[GroupSummary], rows: Sequence[dict[st
 
 
 def plot_replanning_gain(summaries: Sequence[GroupSummary], path: Path) -> Path:
-    """Execution success without and with replanning, per delta and replanning series."""
+    """Plot execution success without and with replanning, per delta and replanning series."""
     replanning = [s for s in summaries if s.replan]
-    layout = _Layout(sorted({s.delta for s in replanning}), _series_order(s.series for s in replanning))
+    layout = _Layout(sorted({s.delta for s in replanning}),
+                     _series_order(s.series for s in replanning))
     colours = _colours(layout.series)
     figure, axes = _figure()
     for series in layout.series:
@@ -210,22 +234,30 @@ def plot_replanning_gain(summaries: Sequence[GroupSummary], path: Path) -> Path:
         for s in members:
             x = layout.x(s.delta, series)
             if not s.executed_trials:
-                axes.text(x, 2, 'no plan', ha='center', va='bottom', fontsize=7, rotation=90, color='#555555')
+                axes.text(x, 2, 'no plan', ha='center', va='bottom', fontsize=7, rotation=90,
+                          color='#555555')
                 continue
             half = layout.bar * 0.46
-            axes.bar(x - half / 2, 100 * s.execution_success_without_replan, half, color=colours[series], alpha=0.35,
-                     zorder=2, label=None if labelled else f'{series.removesuffix("+replan")} without replanning')
-            axes.bar(x + half / 2, 100 * s.execution_success, half, color=colours[series], zorder=2,
-                     label=None if labelled else f'{series.removesuffix("+replan")} with replanning')
+            axes.bar(x - half / 2, 100 * s.execution_success_without_replan, half,
+                     color=colours[series], alpha=0.35,
+                     zorder=2,
+                     label=(None if labelled
+                            else f'{series.removesuffix("+replan")} without replanning'))
+            axes.bar(x + half / 2, 100 * s.execution_success, half, color=colours[series],
+                     zorder=2,
+                     label=(None if labelled
+                            else f'{series.removesuffix("+replan")} with replanning'))
             labelled = True
-            axes.text(x, max(100 * s.execution_success, 100 * s.execution_success_without_replan) + 2,
+            axes.text(x,
+                      max(100 * s.execution_success, 100 * s.execution_success_without_replan) + 2,
                       f'+{s.rescued} of {s.executions}\n'
                       f'({s.executed_trials} plan{"s" if s.executed_trials != 1 else ""})',
                       ha='center', va='bottom', fontsize=7)
     layout.decorate(axes)
     axes.set_ylim(0, 125)
     axes.set_ylabel('execution success [%]')
-    axes.set_title(_title(replanning, 'Execution success gained by replanning') + '; on top: executions rescued',
+    axes.set_title(_title(replanning, 'Execution success gained by replanning')
+                   + '; on top: executions rescued',
                    fontsize=9)
     if any(s.executed_trials for s in replanning):
         _legend(axes)
@@ -233,10 +265,12 @@ def plot_replanning_gain(summaries: Sequence[GroupSummary], path: Path) -> Path:
 
 
 def plot_results(rows: Sequence[dict[str, Any]], out_dir: str | Path) -> list[Path]:
-    """Draw every figure for the rows (see the module docstring).
+    """
+    Draw every figure for the rows (see the module docstring).
 
     Args:
-        rows: Parsed result rows (one per trial; see :func:`~rcerrt_ros.evaluation.results.latest_rows`).
+        rows: Parsed result rows (one per trial; see
+            :func:`~rcerrt_ros.evaluation.results.latest_rows`).
         out_dir: Folder of the PNG files (created when missing).
 
     Returns:
@@ -260,7 +294,8 @@ def plot_results(rows: Sequence[dict[str, Any]], out_dir: str | Path) -> list[Pa
         members = [r for r in rows if (r['scenario'], r['time_budget_s']) == (scenario, budget)]
         suffix = '' if len(combinations) == 1 else f'_{scenario}_{budget:g}s'
         written.append(plot_planning_success(group, out / f'planning_success{suffix}.png'))
-        written.append(plot_execution_success(group, members, out / f'execution_success{suffix}.png'))
+        written.append(plot_execution_success(group, members,
+                                              out / f'execution_success{suffix}.png'))
         written.append(plot_planning_time(group, members, out / f'planning_time{suffix}.png'))
         if any(s.replan for s in group):
             written.append(plot_replanning_gain(group, out / f'replanning_gain{suffix}.png'))

@@ -1,4 +1,5 @@
-"""A plain-text progress bar with an ETA (no dependency).
+"""
+A plain-text progress bar with an ETA (no dependency).
 
 On a terminal the bar is redrawn in place (carriage return, padded to the previous width, cut to
 the terminal's width); on
@@ -9,10 +10,10 @@ run in parallel, so this already accounts for ``--jobs``).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import shutil
 import sys
 import time
-from collections.abc import Callable
 from typing import TextIO
 
 
@@ -25,7 +26,8 @@ def format_duration(seconds: float) -> str:
 
 
 class ProgressBar:
-    """Progress over a number of trials.
+    """
+    Progress over a number of trials.
 
     Args:
         total: Trials to run.
@@ -36,7 +38,8 @@ class ProgressBar:
         columns: Longest line on a terminal (None: the terminal's width).
     """
 
-    def __init__(self, total: int, stream: TextIO | None = None, interactive: bool | None = None, width: int = 24,
+    def __init__(self, total: int, stream: TextIO | None = None, interactive: bool | None = None,
+                 width: int = 24,
                  clock: Callable[[], float] = time.monotonic, columns: int | None = None) -> None:
         self.total = total
         self.stream = stream if stream is not None else sys.stderr
@@ -62,21 +65,22 @@ class ProgressBar:
         return self.elapsed / self.done * (self.total - self.done)
 
     def text(self) -> str:
-        """The progress line (without the last trial's message)."""
+        """Return the progress line (without the last trial's message)."""
         fraction = self.done / self.total if self.total else 1.0
         filled = int(round(fraction * self.width))
         eta = self.eta()
-        return (f'[{"#" * filled}{"." * (self.width - filled)}] {self.done:>{len(str(self.total))}}/{self.total} '
-                f'{100 * fraction:3.0f}%  elapsed {format_duration(self.elapsed)}  '
-                f'ETA {"?" if eta is None else format_duration(eta)}')
+        return (f'[{"#" * filled}{"." * (self.width - filled)}] '
+                f'{self.done:>{len(str(self.total))}}/{self.total} {100 * fraction:3.0f}%  '
+                f'elapsed {format_duration(self.elapsed)}  ETA '
+                f'{"?" if eta is None else format_duration(eta)}')
 
     def start_trial(self) -> None:
-        """A trial started."""
+        """Count a started trial."""
         self.running += 1
         self.refresh()
 
     def finish_trial(self, message: str) -> None:
-        """A trial finished; ``message`` says how."""
+        """Count a finished trial; ``message`` says how it ended."""
         self.running = max(0, self.running - 1)
         self.done += 1
         self.last = message
@@ -90,8 +94,10 @@ class ProgressBar:
         """Redraw in place (terminals only; elsewhere a no-op)."""
         if not self.interactive:
             return
-        line = f'{self.text()}  running {self.running}' + (f'  last: {self.last}' if self.last else '')
-        columns = self.columns if self.columns is not None else shutil.get_terminal_size().columns - 1
+        line = f'{self.text()}  running {self.running}' + (f'  last: {self.last}' if self.last
+                                                           else '')
+        columns = (self.columns if self.columns is not None
+                   else shutil.get_terminal_size().columns - 1)
         line = line[:max(20, columns)]
         self.stream.write('\r' + line.ljust(self._drawn))
         self.stream.flush()

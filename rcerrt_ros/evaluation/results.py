@@ -1,4 +1,5 @@
-"""The benchmark's CSV: one row per trial, its columns, and reading, appending and resuming it.
+"""
+The benchmark's CSV: one row per trial, its columns, and reading, appending and resuming it.
 
 A trial is identified by its *key*: scenario name, planner, delta, seed, time budget, particle
 count, the two beyond-paper options (proprioception, contingent branches) and whether executions
@@ -15,14 +16,14 @@ objects.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 import csv
+from dataclasses import dataclass
 import io
 import json
 import logging
 import math
 import os
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +34,8 @@ _LOG = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class Column:
-    """One CSV column.
+    """
+    One CSV column.
 
     Attributes:
         name: Header name.
@@ -54,12 +56,15 @@ COLUMNS: tuple[Column, ...] = (
     Column('seed', 'int', 'trial seed (planner, start particles, executions)'),
     Column('time_budget_s', 'float', 'planning time budget [s, wall clock]'),
     Column('particles', 'int', 'start belief particles'),
-    Column('proprioception', 'bool', 'signatures also carry the travelled distance (beyond the paper)'),
+    Column('proprioception', 'bool',
+           'signatures also carry the travelled distance (beyond the paper)'),
     Column('contingent', 'bool', 'contingent branches allowed (beyond the paper)'),
     Column('replan', 'bool', 'executions replan on an event that matches no branch (--replan)'),
-    Column('physics', 'str', 'physics the plan was executed in (a preset, with its overrides; --physics)'),
+    Column('physics', 'str',
+           'physics the plan was executed in (a preset, with its overrides; --physics)'),
     Column('solved', 'bool', 'a plan was found within the budget'),
-    Column('status', 'str', 'planner status (exact_solution, timeout, invalid_start, ...) or error'),
+    Column('status', 'str',
+           'planner status (exact_solution, timeout, invalid_start, ...) or error'),
     Column('planning_time_s', 'float', 'wall-clock planning time [s]'),
     Column('planning_cpu_s', 'float', 'CPU time of the planning process during planning [s]'),
     Column('iterations', 'int', 'extension attempts'),
@@ -69,67 +74,81 @@ COLUMNS: tuple[Column, ...] = (
     Column('failed_merges', 'int', 'splits whose siblings could not be merged'),
     Column('branch_points', 'int', 'branch points on the solution path'),
     Column('contingent_branches', 'int', 'contingent branches found'),
-    Column('rejected_inconsistent', 'int', 'extensions rejected for inconsistent contact states (CERRT)'),
-    Column('rejected_indistinguishable', 'int', 'splits rejected: siblings the sensors cannot tell apart'),
+    Column('rejected_inconsistent', 'int',
+           'extensions rejected for inconsistent contact states (CERRT)'),
+    Column('rejected_indistinguishable', 'int',
+           'splits rejected: siblings the sensors cannot tell apart'),
     Column('plan_nodes', 'int', 'nodes of the extracted plan'),
-    Column('predicted_success', 'float', 'fraction of fresh start particles the plan brings into the goal in the '
-           "planner's model (validation)"),
-    Column('repairs', 'int', 'times the planner planned again because the predicted success was below min_success'),
+    Column('predicted_success', 'float',
+           "fraction of fresh start particles the plan brings into the goal in the planner's "
+           'model (validation)'),
+    Column('repairs', 'int',
+           'times the planner planned again because the predicted success was below min_success'),
     Column('shortcuts', 'int', 'free-space connect chains merged in the found plan'),
     Column('plan_actions_before', 'int', 'actions of the found plan before the shortcuts'),
     Column('plan_actions', 'int', 'actions of the returned plan'),
-    Column('path_length_before_m', 'float', "C-space length of the found plan's motions before the shortcuts [m]"),
+    Column('path_length_before_m', 'float',
+           "C-space length of the found plan's motions before the shortcuts [m]"),
     Column('path_length_m', 'float', "C-space length of the returned plan's motions [m]"),
     Column('executions', 'int', 'executions of the plan in pymunk (0 without a plan)'),
     Column('execution_successes', 'int', 'executions ending with the object between the fingers'),
     Column('execution_success_rate', 'float', 'execution_successes / executions'),
     Column('model_agreement', 'float', 'primitives_agreeing / primitives_checked'),
     Column('primitives_checked', 'int', 'executed primitives compared with the planner model'),
-    Column('primitives_agreeing', 'int', 'executed primitives whose predicted signature equals the sensed one'),
+    Column('primitives_agreeing', 'int',
+           'executed primitives whose predicted signature equals the sensed one'),
     Column('branches_taken', 'json', 'branch point node -> {child node: executions that took it}'),
-    Column('execution_failures', 'json', 'failure reason (executor error code or NOT_IN_GOAL) -> count'),
+    Column('execution_failures', 'json',
+           'failure reason (executor error code or NOT_IN_GOAL) -> count'),
     Column('execution_wall_s', 'float', 'wall-clock time of all executions [s]'),
     Column('max_replans', 'int', 'replans allowed per execution (0 without --replan)'),
     Column('replan_time_budget_s', 'float', 'planning time budget of one replan [s, wall clock]'),
     Column('execution_successes_without_replan', 'int',
-           'executions that succeeded without replanning (= the execution_successes of the same executions '
-           'without --replan)'),
-    Column('execution_success_rate_without_replan', 'float', 'execution_successes_without_replan / executions'),
+           'executions that succeeded without replanning (= the execution_successes of the same '
+           'executions without --replan)'),
+    Column('execution_success_rate_without_replan', 'float',
+           'execution_successes_without_replan / executions'),
     Column('replanned_executions', 'int', 'executions that replanned at least once'),
     Column('replans', 'int', 'replans made over all executions'),
     Column('replans_succeeded', 'int', 'replans that found a plan'),
     Column('silent_failures', 'int',
-           'executions the executor reported as succeeded with the true end pose outside the goal'),
-    Column('replan_planning_s', 'float', 'wall-clock time spent replanning over all executions [s]'),
+           'executions the executor reported as succeeded with the true end pose outside the '
+           'goal'),
+    Column('replan_planning_s', 'float',
+           'wall-clock time spent replanning over all executions [s]'),
     Column('trial_wall_s', 'float', 'wall-clock time of the whole trial [s]'),
     Column('error', 'str', 'the exception of a crashed trial'),
 )
 COLUMN_NAMES: tuple[str, ...] = tuple(column.name for column in COLUMNS)
 _KINDS = {column.name: column.kind for column in COLUMNS}
 #: The columns that identify a trial.
-KEY_COLUMNS: tuple[str, ...] = ('scenario', 'planner', 'delta', 'seed', 'time_budget_s', 'particles',
+KEY_COLUMNS: tuple[str, ...] = ('scenario', 'planner', 'delta', 'seed', 'time_budget_s',
+                                'particles',
                                 'proprioception', 'contingent', 'replan', 'physics')
 #: Physics of the rows of files without the ``physics`` column: their executions ran in the
 #: frictionless damper, the ``model`` preset.
 LEGACY_PHYSICS = 'model'
 #: The columns the plots and the summary need (``replan`` and ``physics`` may be missing: files
 #: written before them).
-REQUIRED_COLUMNS: tuple[str, ...] = KEY_COLUMNS[:-2] + ('solved', 'status', 'planning_time_s', 'executions',
-                                                        'execution_successes', 'primitives_checked',
+REQUIRED_COLUMNS: tuple[str, ...] = KEY_COLUMNS[:-2] + ('solved', 'status', 'planning_time_s',
+                                                        'executions',
+                                                        'execution_successes',
+                                                        'primitives_checked',
                                                         'primitives_agreeing')
 
 TrialKey = tuple[str, str, float, int, float, int, bool, bool, bool, str]
 
 
 def trial_key(row: dict[str, Any]) -> TrialKey:
-    """The key of a parsed row (or of a trial's planned row)."""
+    """Return the key of a parsed row (or of a trial's planned row)."""
     return (str(row['scenario']), str(row['planner']), float(row['delta']), int(row['seed']),
             float(row['time_budget_s']), int(row['particles']), bool(row['proprioception']),
-            bool(row['contingent']), bool(row.get('replan', False)), str(row.get('physics') or LEGACY_PHYSICS))
+            bool(row['contingent']), bool(row.get('replan', False)),
+            str(row.get('physics') or LEGACY_PHYSICS))
 
 
 def series_label(row: dict[str, Any]) -> str:
-    """The planner with its options, e.g. ``rcerrt+proprioception+contingent+replan``."""
+    """Return the planner with its options, e.g. ``rcerrt+proprioception+contingent+replan``."""
     label = str(row['planner'])
     if row.get('proprioception'):
         label += '+proprioception'
@@ -141,7 +160,7 @@ def series_label(row: dict[str, Any]) -> str:
 
 
 def row_physics(row: dict[str, Any]) -> str:
-    """The physics a row's executions ran in."""
+    """Return the physics a row's executions ran in."""
     return str(row.get('physics') or LEGACY_PHYSICS)
 
 
@@ -162,7 +181,8 @@ def format_value(kind: str, value: Any) -> str:
 
 
 def parse_value(kind: str, text: str) -> Any:
-    """One cell's value.
+    """
+    One cell's value.
 
     Raises:
         ValueError: when the text does not fit the kind.
@@ -181,13 +201,14 @@ def parse_value(kind: str, text: str) -> Any:
 
 
 def format_row(row: dict[str, Any]) -> dict[str, str]:
-    """A result row as CSV cells (missing columns empty)."""
+    """Return a result row as CSV cells (missing columns empty)."""
     return {name: format_value(_KINDS[name], row.get(name)) for name in COLUMN_NAMES}
 
 
 @dataclass
 class ResultsFile:
-    """The parsed content of a results CSV.
+    """
+    The parsed content of a results CSV.
 
     Attributes:
         header: The header as found.
@@ -203,7 +224,8 @@ class ResultsFile:
 
 
 def read_results(path: str | os.PathLike, strict: bool = False) -> ResultsFile:
-    """Read a results CSV.
+    """
+    Read a results CSV.
 
     Args:
         path: The file.
@@ -225,12 +247,14 @@ def read_results(path: str | os.PathLike, strict: bool = False) -> ResultsFile:
     if header is None:
         raise BenchmarkError(f'{path}: empty results file (no header)')
     if strict and tuple(header) != COLUMN_NAMES:
-        raise BenchmarkError(f'{path}: its columns differ from this harness\'s ({len(header)} vs '
+        raise BenchmarkError(f"{path}: its columns differ from this harness's ({len(header)} vs "
                              f'{len(COLUMN_NAMES)}; first difference at '
-                             f'{_first_difference(header, COLUMN_NAMES)!r}); write to another --out')
+                             f'{_first_difference(header, COLUMN_NAMES)!r}); write to another '
+                             '--out')
     missing = [name for name in REQUIRED_COLUMNS if name not in header]
     if missing:
-        raise BenchmarkError(f'{path}: not a benchmark results file (missing columns: {", ".join(missing)})')
+        raise BenchmarkError(
+            f'{path}: not a benchmark results file (missing columns: {", ".join(missing)})')
     rows, malformed = [], []
     for cells in reader:
         line = reader.line_num
@@ -240,7 +264,8 @@ def read_results(path: str | os.PathLike, strict: bool = False) -> ResultsFile:
             malformed.append(line)
             continue
         try:
-            rows.append({name: parse_value(_KINDS.get(name, 'str'), cell) for name, cell in zip(header, cells)})
+            rows.append({name: parse_value(_KINDS.get(name, 'str'), cell) for name,
+                         cell in zip(header, cells)})
         except ValueError as error:
             _LOG.debug('%s:%d: %s', path, line, error)
             malformed.append(line)
@@ -271,7 +296,8 @@ def finished_keys(rows: Iterable[dict[str, Any]]) -> set[TrialKey]:
 
 
 class ResultsWriter:
-    """Appends result rows to a CSV, one flushed (and fsynced) line per row.
+    """
+    Appends result rows to a CSV, one flushed (and fsynced) line per row.
 
     Args:
         path: The CSV file; created with a header when it does not exist or is empty.
@@ -283,7 +309,8 @@ class ResultsWriter:
         BenchmarkError: when the file cannot be written.
     """
 
-    def __init__(self, path: str | os.PathLike, rows: Sequence[dict[str, Any]] = (), rewrite: bool = False) -> None:
+    def __init__(self, path: str | os.PathLike, rows: Sequence[dict[str, Any]] = (),
+                 rewrite: bool = False) -> None:
         self.path = Path(path)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,7 @@
-"""Statistics of benchmark trials: success rates with Wilson intervals, medians with failures, the summary table.
+"""
+Statistics of benchmark trials.
+
+Success rates with Wilson intervals, medians with failures, the summary table.
 
 The summary groups trials by scenario, time budget, series (the planner with its options, e.g.
 ``rcerrt+proprioception``) and delta. Per group:
@@ -7,7 +10,8 @@ The summary groups trials by scenario, time budget, series (the planner with its
 * median planning time with failures: an unsolved trial counts as an infinite time, so the median
   is infinite ("more than the budget") when at most half of the trials were solved;
 * execution success: the per-trial success fraction of the K executions, averaged over the trials
-  that found a plan and executed it (trials without a plan have nothing to execute and are left out);
+  that found a plan and executed it (trials without a plan have nothing to execute and are left
+  out);
 * model agreement: executed primitives whose planner-predicted signature equals pymunk's, pooled
   over every execution of the group;
 * with replanning (a ``+replan`` series): the execution success the same executions have without
@@ -17,10 +21,10 @@ The summary groups trials by scenario, time budget, series (the planner with its
 
 from __future__ import annotations
 
-import math
-import statistics as _statistics
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+import math
+import statistics as _statistics
 from typing import Any
 
 from rcerrt_ros.evaluation.results import LEGACY_PHYSICS, row_physics, series_label
@@ -33,7 +37,8 @@ def success_rate(flags: Iterable[bool]) -> float:
 
 
 def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion.
+    """
+    Wilson score interval of a binomial proportion.
 
     Args:
         successes: Number of successes, ``0 <= successes <= trials``.
@@ -56,14 +61,16 @@ def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tu
     proportion = successes / trials
     denominator = 1.0 + z * z / trials
     centre = (proportion + z * z / (2.0 * trials)) / denominator
-    half = z * math.sqrt(proportion * (1.0 - proportion) / trials + z * z / (4.0 * trials * trials)) / denominator
+    half = z * math.sqrt(proportion * (1.0 - proportion) / trials
+                         + z * z / (4.0 * trials * trials)) / denominator
     low = 0.0 if successes == 0 else max(0.0, centre - half)
     high = 1.0 if successes == trials else min(1.0, centre + half)
     return low, high
 
 
 def median_with_failures(times: Sequence[float], solved: Sequence[bool]) -> float:
-    """Median planning time counting every failure as an infinite time.
+    """
+    Median planning time counting every failure as an infinite time.
 
     Args:
         times: Planning time of each trial [s].
@@ -101,7 +108,8 @@ def pooled_fraction(numerators: Iterable[int], denominators: Iterable[int]) -> f
 
 @dataclass(frozen=True)
 class GroupSummary:
-    """The statistics of the trials of one (scenario, time budget, series, physics, delta).
+    """
+    The statistics of the trials of one (scenario, time budget, series, physics, delta).
 
     Attributes:
         scenario: Scenario name.
@@ -163,7 +171,7 @@ class GroupSummary:
 
     @property
     def rescued(self) -> int:
-        """Executions that succeeded only thanks to replanning."""
+        """Return the executions that succeeded only thanks to replanning."""
         return self.execution_successes - self.execution_successes_without_replan
 
     def to_dict(self) -> dict[str, Any]:
@@ -174,7 +182,8 @@ class GroupSummary:
 
 
 def summarize(rows: Iterable[dict[str, Any]]) -> list[GroupSummary]:
-    """Group parsed result rows and compute their statistics.
+    """
+    Group parsed result rows and compute their statistics.
 
     Args:
         rows: Rows as parsed by :func:`rcerrt_ros.evaluation.results.read_results`.
@@ -184,11 +193,12 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[GroupSummary]:
     """
     groups: dict[tuple[str, float, str, str, float], list[dict[str, Any]]] = {}
     for row in rows:
-        key = (row['scenario'], row['time_budget_s'], series_label(row), row_physics(row), row['delta'])
+        key = (row['scenario'], row['time_budget_s'], series_label(row), row_physics(row),
+               row['delta'])
         groups.setdefault(key, []).append(row)
     result = []
-    for (scenario, budget, series, physics, delta), members in sorted(groups.items(),
-                                                                       key=lambda item: _group_order(item[0])):
+    for (scenario, budget, series, physics, delta), members in sorted(
+            groups.items(), key=lambda item: _group_order(item[0])):
         solved = [bool(r['solved']) for r in members]
         executed = [r for r in members if r['solved'] and r['executions'] > 0]
         rates = [r['execution_successes'] / r['executions'] for r in executed]
@@ -209,18 +219,25 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[GroupSummary]:
                                             (r['primitives_checked'] for r in executed)),
             primitives_checked=sum(r['primitives_checked'] for r in executed),
             errors=sum(1 for r in members if r['status'] == 'error'), replan=replan,
-            execution_success_without_replan=mean_or_nan(n / r['executions'] for n, r in zip(plain, executed)),
+            execution_success_without_replan=mean_or_nan(n / r['executions'] for n,
+                                                         r in zip(plain, executed)),
             execution_successes_without_replan=sum(plain),
             replanned_executions=sum(int(r.get('replanned_executions', 0)) for r in executed),
             replans=sum(int(r.get('replans', 0)) for r in executed),
-            replans_succeeded=sum(int(r.get('replans_succeeded', 0)) for r in executed), physics=physics,
+            replans_succeeded=sum(int(r.get('replans_succeeded', 0)) for r in executed),
+            physics=physics,
             silent_failures=sum(int(r.get('silent_failures') or 0) for r in executed)))
     return result
 
 
 def _successes_without_replan(row: dict[str, Any]) -> int:
-    """A row's successful executions without replanning (all of them for a row that did not replan)."""
-    return int(row['execution_successes_without_replan']) if row.get('replan') else int(row['execution_successes'])
+    """
+    Return a row's successful executions without replanning.
+
+    All of them for a row that did not replan.
+    """
+    return (int(row['execution_successes_without_replan']) if row.get('replan')
+            else int(row['execution_successes']))
 
 
 def _group_order(key: tuple[str, float, str, str, float]) -> tuple:
@@ -242,7 +259,8 @@ def _seconds(value: float, budget: float) -> str:
 
 
 def format_summary(summaries: Sequence[GroupSummary]) -> str:
-    """The summary as a Markdown table (readable as plain text too).
+    """
+    Return the summary as a Markdown table (readable as plain text too).
 
     Columns: scenario (only when several), planner, physics (only when several), delta, planning
     success with its Wilson 95 % interval, median planning time with failures (and of the solved
@@ -256,23 +274,29 @@ def format_summary(summaries: Sequence[GroupSummary]) -> str:
     physics = len({s.physics for s in summaries}) > 1
     silent = any(s.silent_failures for s in summaries)
     header = (['scenario', 'budget'] if several else []) + [
-        'planner'] + (['physics'] if physics else []) + ['δ', 'planning success', '95 % CI', 'median planning time (solved only)',
+        'planner'] + (['physics'] if physics else []) + [
+        'δ', 'planning success', '95 % CI', 'median planning time (solved only)',
         'execution success (plans, worst)', 'model agreement (primitives)'] + (
-        ['without replanning', 'rescued by replanning (replans found/made)'] if replanning else []) + (
+        ['without replanning', 'rescued by replanning (replans found/made)']
+        if replanning else []) + (
         ['silent failures'] if silent else [])
     lines = []
     for s in summaries:
         low, high = s.planning_ci
         ci = '–' if math.isnan(low) else f'{100 * low:.0f}–{100 * high:.0f} %'
         execution = ('–' if not s.executed_trials else
-                     f'{100 * s.execution_success:.1f} % ({s.executed_trials}, {_percent(s.execution_min)})')
-        agreement = '–' if not s.primitives_checked else f'{100 * s.model_agreement:.1f} % ({s.primitives_checked})'
+                     f'{100 * s.execution_success:.1f} % ({s.executed_trials}, '
+                     f'{_percent(s.execution_min)})')
+        agreement = ('–' if not s.primitives_checked
+                     else f'{100 * s.model_agreement:.1f} % ({s.primitives_checked})')
         solved = f'{s.solved}/{s.trials} = {_percent(s.planning_success)}'
         if s.errors:
             solved += f' ({s.errors} crashed)'
         lines.append(([s.scenario, f'{s.time_budget:g} s'] if several else []) + [
-            s.series] + ([s.physics] if physics else []) + [f'{s.delta:g}', solved, ci,
-            f'{_seconds(s.median_time, s.time_budget)} ({_seconds(s.median_solved_time, s.time_budget)})',
+            s.series] + ([s.physics] if physics else []) + [
+            f'{s.delta:g}', solved, ci,
+            f'{_seconds(s.median_time, s.time_budget)} '
+            f'({_seconds(s.median_solved_time, s.time_budget)})',
             execution, agreement] + (_replan_cells(s) if replanning else []) + (
             [f'{s.silent_failures}/{s.executions}'] if silent else []))
     widths = [max(len(header[i]), *(len(line[i]) for line in lines)) if lines else len(header[i])
@@ -287,8 +311,9 @@ def format_summary(summaries: Sequence[GroupSummary]) -> str:
 
 
 def _replan_cells(summary: GroupSummary) -> list[str]:
-    """The two replanning cells of a summary line."""
+    """Return the two replanning cells of a summary line."""
     if not summary.replan or not summary.executed_trials:
         return ['–', '–']
     return [f'{100 * summary.execution_success_without_replan:.1f} %',
-            f'{summary.rescued}/{summary.executions} ({summary.replans_succeeded}/{summary.replans})']
+            f'{summary.rescued}/{summary.executions} '
+            f'({summary.replans_succeeded}/{summary.replans})']

@@ -1,4 +1,7 @@
-"""One benchmark trial: plan once with a planner, seed and delta, then execute the plan K times in pymunk.
+"""
+One benchmark trial.
+
+Plan once with a planner, seed and delta, then execute the plan K times in pymunk.
 
 Planning: the scenario's start belief with orientation std ``delta`` (and the trial's particle
 count), planner seed and start-particle seed both the trial seed, a wall-clock time budget.
@@ -20,34 +23,36 @@ without replanning are those that succeeded and never replanned; the others that
 
 from __future__ import annotations
 
-import logging
-import math
-import time
-import traceback
 from collections import Counter
 from dataclasses import dataclass, field
+import logging
+import math
 from multiprocessing.connection import Connection
+import time
+import traceback
 from typing import Any
 
 import numpy as np
-
 from rcerrt_ros.planning.plan import Plan
 from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import Problem, Termination
-from rcerrt_ros.planning.scenario import BeliefSpec, Scenario, load_scenario
+from rcerrt_ros.planning.scenario import BeliefSpec, load_scenario, Scenario
 from rcerrt_ros.sim.physics import DEFAULT_PHYSICS
 
 _LOG = logging.getLogger(__name__)
 
-#: Mixed into every execution seed so that execution streams differ from the planner's (seeded by the trial seed).
+#: Mixed into every execution seed so that execution streams differ from the planner's (seeded by
+#: the trial seed).
 EXECUTION_SALT = 0x5EC5
-#: Failure reason of an execution whose executor succeeded but whose true final pose is outside the goal.
+#: Failure reason of an execution whose executor succeeded but whose true final pose is outside the
+#: goal.
 NOT_IN_GOAL = 'NOT_IN_GOAL'
 
 
 @dataclass(frozen=True)
 class TrialSpec:
-    """What one trial runs.
+    """
+    What one trial runs.
 
     Attributes:
         scenario_path: The scenario YAML (absolute path; trials run in fresh processes).
@@ -62,7 +67,8 @@ class TrialSpec:
         contingent: Contingent branches allowed.
         max_replans: Replans per execution on an event that matches no branch (0: none).
         replan_time_budget: Planning time of one replan [s, wall clock].
-        physics: The physics the plan is executed in (a :func:`~rcerrt_ros.sim.physics.parse_physics` text).
+        physics: The physics the plan is executed in (a
+            :func:`~rcerrt_ros.sim.physics.parse_physics` text).
         log_level: Logging level inside the trial's process.
     """
 
@@ -89,21 +95,28 @@ class TrialSpec:
     @property
     def label(self) -> str:
         """Short readable name, e.g. ``rcerrt δ=0.7 seed=3``."""
-        options = ''.join(('+proprioception' if self.proprioception else '', '+contingent' if self.contingent else '',
+        options = ''.join(('+proprioception' if self.proprioception else '',
+                           '+contingent' if self.contingent else '',
                            '+replan' if self.replan else ''))
         return f'{self.planner}{options} δ={self.delta:g} seed={self.seed} physics={self.physics}'
 
     def key_fields(self) -> dict[str, Any]:
-        """The CSV key columns of this trial."""
-        return {'scenario': self.scenario_name, 'planner': self.planner, 'delta': self.delta, 'seed': self.seed,
+        """Return the CSV key columns of this trial."""
+        return {'scenario': self.scenario_name, 'planner': self.planner, 'delta': self.delta,
+                'seed': self.seed,
                 'time_budget_s': self.time_budget, 'particles': self.particles,
-                'proprioception': self.proprioception, 'contingent': self.contingent, 'replan': self.replan,
+                'proprioception': self.proprioception, 'contingent': self.contingent,
+                'replan': self.replan,
                 'physics': self.physics}
 
 
 def trial_scenario(base: Scenario, delta: float, particles: int, seed: int, time_budget: float,
                    proprioception: bool = False, contingent: bool = False) -> Scenario:
-    """The scenario of a trial: ``base`` with orientation std ``delta`` and the trial's planner settings."""
+    """
+    Return the scenario of a trial.
+
+    ``base`` with orientation std ``delta`` and the trial's planner settings.
+    """
     start = base.start
     std = start.std.copy()
     std[2] = delta
@@ -113,7 +126,8 @@ def trial_scenario(base: Scenario, delta: float, particles: int, seed: int, time
 
 
 def execution_streams(trial_seed: int, index: int) -> tuple[np.random.Generator, int]:
-    """The random streams of execution ``index`` of a trial.
+    """
+    Return the random streams of execution ``index`` of a trial.
 
     Args:
         trial_seed: The trial seed (>= 0).
@@ -123,13 +137,16 @@ def execution_streams(trial_seed: int, index: int) -> tuple[np.random.Generator,
         ``(rng, seed)``: the generator that draws the true start, and the seed of
         :func:`~rcerrt_ros.execution.run.execute_in_simulation` (motion and sensor noise).
     """
-    start_sequence, noise_sequence = np.random.SeedSequence([EXECUTION_SALT, trial_seed, index]).spawn(2)
-    return np.random.default_rng(start_sequence), int(noise_sequence.generate_state(1, np.uint32)[0])
+    start_sequence, noise_sequence = np.random.SeedSequence([EXECUTION_SALT, trial_seed,
+                                                             index]).spawn(2)
+    return np.random.default_rng(start_sequence), int(noise_sequence.generate_state(1,
+                                                                                    np.uint32)[0])
 
 
 @dataclass
 class ExecutionSummary:
-    """The K executions of one plan.
+    """
+    The K executions of one plan.
 
     Attributes:
         executions: Executions run.
@@ -180,8 +197,10 @@ class ExecutionSummary:
 
 
 def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int, max_replans: int = 0,
-                 replan_time_budget: float = 20.0, physics: str = DEFAULT_PHYSICS) -> ExecutionSummary:
-    """Execute ``plan`` ``count`` times in pymunk from true starts drawn from the scenario's start belief.
+                 replan_time_budget: float = 20.0,
+                 physics: str = DEFAULT_PHYSICS) -> ExecutionSummary:
+    """
+    Execute ``plan`` ``count`` times in pymunk from starts drawn from the start belief.
 
     Args:
         plan: The plan.
@@ -206,8 +225,10 @@ def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int, ma
     for index in range(count):
         rng, seed = execution_streams(trial_seed, index)
         true_start = sample_true_start(scenario, rng, model)
-        result = execute_in_simulation(plan, scenario, true_start, seed, check_agreement=True, physics=physics,
-                                       max_replans=max_replans, replan_time_budget=replan_time_budget)
+        result = execute_in_simulation(plan, scenario, true_start, seed, check_agreement=True,
+                                       physics=physics,
+                                       max_replans=max_replans,
+                                       replan_time_budget=replan_time_budget)
         summary.executions += 1
         summary.successes += int(result.success)
         summary.successes_without_replan += int(result.success and not result.replans)
@@ -231,14 +252,18 @@ def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int, ma
 
 
 def run_trial(spec: TrialSpec) -> dict[str, Any]:
-    """Plan once and execute the plan; the trial's CSV row (see :data:`~rcerrt_ros.evaluation.results.COLUMNS`).
+    """
+    Plan once and execute the plan.
+
+    The trial's CSV row (see :data:`~rcerrt_ros.evaluation.results.COLUMNS`).
 
     Raises:
-        rcerrt_ros.exceptions.RcerrtError: for a bad scenario or planner (the harness checks both before
-            starting trials).
+        rcerrt_ros.exceptions.RcerrtError: for a bad scenario or planner (the harness checks both
+            before starting trials).
     """
     started = time.perf_counter()
-    scenario = trial_scenario(load_scenario(spec.scenario_path), spec.delta, spec.particles, spec.seed,
+    scenario = trial_scenario(load_scenario(spec.scenario_path), spec.delta, spec.particles,
+                              spec.seed,
                               spec.time_budget, spec.proprioception, spec.contingent)
     planner = make_planner(spec.planner, Problem(scenario, seed=spec.seed), seed=spec.seed)
     cpu_started = time.process_time()
@@ -247,21 +272,27 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
     statistics = planner.statistics
     row: dict[str, Any] = spec.key_fields()
     row.update(solved=bool(status), status=status.value, planning_time_s=statistics.planning_time,
-               planning_cpu_s=cpu, iterations=statistics.iterations, tree_nodes=statistics.tree_nodes,
-               splits=statistics.splits, merges=statistics.merges, failed_merges=statistics.failed_merges,
-               branch_points=statistics.branch_points, contingent_branches=statistics.contingent_branches,
+               planning_cpu_s=cpu, iterations=statistics.iterations,
+               tree_nodes=statistics.tree_nodes,
+               splits=statistics.splits, merges=statistics.merges,
+               failed_merges=statistics.failed_merges,
+               branch_points=statistics.branch_points,
+               contingent_branches=statistics.contingent_branches,
                rejected_inconsistent=statistics.rejected_inconsistent,
                rejected_indistinguishable=statistics.rejected_indistinguishable,
                predicted_success=statistics.predicted_success, repairs=statistics.repairs,
                shortcuts=statistics.shortcuts, plan_actions_before=statistics.plan_actions_before,
-               plan_actions=statistics.plan_actions, path_length_before_m=statistics.path_length_before,
+               plan_actions=statistics.plan_actions,
+               path_length_before_m=statistics.path_length_before,
                path_length_m=statistics.path_length, executions=0, execution_successes=0,
-               primitives_checked=0, primitives_agreeing=0, branches_taken={}, execution_failures={},
+               primitives_checked=0, primitives_agreeing=0, branches_taken={},
+               execution_failures={},
                execution_wall_s=0.0, max_replans=spec.max_replans,
                replan_time_budget_s=spec.replan_time_budget if spec.replan else None)
     if planner.error is not None:
         row['error'] = str(planner.error)
-    _LOG.info('%s: %s in %.2f s (%d iterations, %d nodes)', spec.label, status.value, statistics.planning_time,
+    _LOG.info('%s: %s in %.2f s (%d iterations, %d nodes)', spec.label, status.value,
+              statistics.planning_time,
               statistics.iterations, statistics.tree_nodes)
     if status:
         plan = planner.plan()
@@ -270,7 +301,8 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
             summary = execute_plan(plan, scenario, spec.seed, spec.executions, spec.max_replans,
                                    spec.replan_time_budget, spec.physics)
             row.update(executions=summary.executions, execution_successes=summary.successes,
-                       execution_success_rate=summary.success_rate, model_agreement=summary.agreement,
+                       execution_success_rate=summary.success_rate,
+                       model_agreement=summary.agreement,
                        primitives_checked=summary.checked, primitives_agreeing=summary.agreeing,
                        branches_taken=summary.branches, execution_failures=summary.failures,
                        execution_wall_s=summary.wall_time,
@@ -280,28 +312,34 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
                        silent_failures=summary.silent_failures,
                        replanned_executions=summary.replanned_executions,
                        replan_planning_s=summary.replan_planning_time)
-            _LOG.info('%s: %d/%d executions succeeded (%d without replanning), agreement %d/%d', spec.label,
-                      summary.successes, summary.executions, summary.successes_without_replan, summary.agreeing,
+            _LOG.info('%s: %d/%d executions succeeded (%d without replanning), agreement %d/%d',
+                      spec.label,
+                      summary.successes, summary.executions, summary.successes_without_replan,
+                      summary.agreeing,
                       summary.checked)
     row['trial_wall_s'] = time.perf_counter() - started
     return row
 
 
 def error_row(spec: TrialSpec, message: str, wall_time: float = math.nan) -> dict[str, Any]:
-    """The row of a trial that crashed (status ``error``; resumed runs retry it)."""
+    """Return the row of a trial that crashed (status ``error``; resumed runs retry it)."""
     row = spec.key_fields()
-    row.update(solved=False, status='error', planning_time_s=math.nan, executions=0, execution_successes=0,
-               primitives_checked=0, primitives_agreeing=0, trial_wall_s=wall_time, max_replans=spec.max_replans,
+    row.update(solved=False, status='error', planning_time_s=math.nan, executions=0,
+               execution_successes=0,
+               primitives_checked=0, primitives_agreeing=0, trial_wall_s=wall_time,
+               max_replans=spec.max_replans,
                error=message)
     return row
 
 
 def trial_process(spec: TrialSpec, connection: Connection) -> None:
-    """Entry point of a trial's process: run the trial and send its row through ``connection``.
+    """
+    Entry point of a trial's process: run the trial and send its row through ``connection``.
 
     Any exception becomes an ``error`` row (with the exception's text); the traceback is logged.
     """
-    logging.basicConfig(level=spec.log_level, format=f'%(levelname)s %(name)s [{spec.label}]: %(message)s')
+    logging.basicConfig(level=spec.log_level,
+                        format=f'%(levelname)s %(name)s [{spec.label}]: %(message)s')
     started = time.perf_counter()
     try:
         row = run_trial(spec)

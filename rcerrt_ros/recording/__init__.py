@@ -1,4 +1,5 @@
-"""Recording runs as MCAP files that Foxglove and ``ros2 bag`` open without this package.
+"""
+Recording runs as MCAP files that Foxglove and ``ros2 bag`` open without this package.
 
 * :mod:`~rcerrt_ros.recording.schema`: the ROS 2 message definitions used as schemas.
 * :mod:`~rcerrt_ros.recording.writer`: :class:`McapRecorder`, an MCAP file of CDR messages.

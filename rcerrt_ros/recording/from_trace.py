@@ -1,4 +1,7 @@
-"""The topics of an in-process execution, rebuilt from its trace, as the nodes would have published them.
+"""
+The topics of an in-process execution, rebuilt from its trace.
+
+As the nodes would have published them.
 
 :func:`~rcerrt_ros.execution.run.execute_in_simulation` runs without ROS; its
 :class:`~rcerrt_ros.execution.trace.ExecutionTrace` holds what the nodes publish in a run over DDS.
@@ -7,7 +10,8 @@
 time (0 at the start), so that an in-process run opens in Foxglove like a recorded one:
 
 * ``/rcerrt/plan`` and ``/rcerrt/markers``: the plan, at the start;
-* ``/clock``, ``/gripper/ground_truth``: every pose sample; ``/gripper/markers`` at ``marker_rate``;
+* ``/clock``, ``/gripper/ground_truth``: every pose sample; ``/gripper/markers`` at
+  ``marker_rate``;
 * ``/gripper/<sensor>/wrench``: the trace's wrench samples (true wrenches, sensor frame);
 * ``/gripper/cmd_vel``: every change of the executor's command;
 * ``/executor/contact_events``: every detector event;
@@ -18,9 +22,9 @@ time (0 at the start), so that an in-process run opens in Foxglove like a record
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 import math
 import os
-from collections.abc import Iterator
 from typing import Any
 
 from rcerrt_ros.execution.trace import ExecutionTrace
@@ -45,9 +49,8 @@ def _stamp(seconds: float) -> Any:
 def _pose_messages(trace: ExecutionTrace, scenario: Scenario, marker_rate: float,
                    full_scale: float) -> Iterator[tuple[float, str, Any]]:
     from geometry_msgs.msg import PoseStamped
-    from rosgraph_msgs.msg import Clock
-
     from rcerrt_ros.nodes.markers import gripper_markers
+    from rosgraph_msgs.msg import Clock
 
     forces = {name: {round(row[0], 9): math.hypot(row[1], row[2]) for row in rows}
               for name, rows in trace.wrenches.items()}
@@ -58,12 +61,14 @@ def _pose_messages(trace: ExecutionTrace, scenario: Scenario, marker_rate: float
         pose = PoseStamped()
         pose.header.stamp, pose.header.frame_id = stamp, WORLD_FRAME
         pose.pose.position.x, pose.pose.position.y = float(x), float(y)
-        pose.pose.orientation.z, pose.pose.orientation.w = math.sin(theta / 2.0), math.cos(theta / 2.0)
+        pose.pose.orientation.z, pose.pose.orientation.w = math.sin(theta / 2.0), math.cos(theta
+                                                                                           / 2.0)
         yield t, '/gripper/ground_truth', pose
         if marker_rate > 0.0 and t >= next_marker - 1e-9:
             next_marker = t + 1.0 / marker_rate
             pad_forces = {name: values.get(round(t, 9), 0.0) for name, values in forces.items()}
-            yield t, '/gripper/markers', gripper_markers(scenario, (x, y, theta), pad_forces, full_scale,
+            yield t, '/gripper/markers', gripper_markers(scenario, (x, y, theta), pad_forces,
+                                                         full_scale,
                                                          WORLD_FRAME, stamp)
 
 
@@ -81,34 +86,39 @@ def _wrench_messages(trace: ExecutionTrace) -> Iterator[tuple[float, str, Any]]:
 def _executor_messages(trace: ExecutionTrace, plan: Plan) -> Iterator[tuple[float, str, Any]]:
     from geometry_msgs.msg import Twist, Vector3
     from rcerrt_msgs.msg import ContactEvent, ExecutorStatus
-
     from rcerrt_ros.nodes.markers import active_node_markers
 
     for t, vx, vy, omega in trace.twists:
         yield t, '/gripper/cmd_vel', Twist(linear=Vector3(x=vx, y=vy), angular=Vector3(z=omega))
     for event in trace.contact_events:
-        message = ContactEvent(sensor=event['sensor'], side=event['side'], force=float(event['force']),
+        message = ContactEvent(sensor=event['sensor'], side=event['side'],
+                               force=float(event['force']),
                                in_contact=bool(event['in_contact']),
-                               normal=Vector3(x=float(event['normal'][0]), y=float(event['normal'][1])))
+                               normal=Vector3(x=float(event['normal'][0]),
+                                              y=float(event['normal'][1])))
         message.header.stamp, message.header.frame_id = _stamp(event['t']), event['sensor']
         yield event['t'], '/executor/contact_events', message
     for entry in trace.executor_log:
         if entry['kind'] in _QUIET_KINDS:
             continue
-        message = ExecutorStatus(state=_STATES.get(entry['kind'], 'EXECUTING'), current_node=max(int(entry['node']), 0),
+        message = ExecutorStatus(state=_STATES.get(entry['kind'], 'EXECUTING'),
+                                 current_node=max(int(entry['node']), 0),
                                  message=str(entry['message']))
         message.header.stamp, message.header.frame_id = _stamp(entry['time']), WORLD_FRAME
         yield entry['time'], '/executor/status', message
     for action in trace.actions:
         if action.get('plan', 0) == 0:
             yield action['t'], '/executor/markers', active_node_markers(
-                plan, int(action['node']), [int(t) for t in action['targets']], ActionType[action['type'].upper()],
+                plan, int(action['node']), [int(t) for t in action['targets']],
+                ActionType[action['type'].upper()],
                 WORLD_FRAME, _stamp(action['t']))
 
 
-def trace_messages(trace: ExecutionTrace, plan: Plan, scenario: Scenario, marker_rate: float = 10.0,
+def trace_messages(trace: ExecutionTrace, plan: Plan, scenario: Scenario,
+                   marker_rate: float = 10.0,
                    full_scale: float = 10.0) -> list[tuple[float, str, Any]]:
-    """The messages of an in-process execution, in time order (see the module docstring).
+    """
+    Return the messages of an in-process execution, in time order (see the module docstring).
 
     Args:
         trace: The execution's trace.
@@ -132,15 +142,18 @@ def trace_messages(trace: ExecutionTrace, plan: Plan, scenario: Scenario, marker
     return sorted(messages, key=lambda item: item[0])
 
 
-def record_trace(trace: ExecutionTrace, plan: Plan, scenario: Scenario, path: str | os.PathLike) -> dict[str, int]:
-    """Write the messages of an in-process execution to an MCAP file (see :func:`trace_messages`).
+def record_trace(trace: ExecutionTrace, plan: Plan, scenario: Scenario,
+                 path: str | os.PathLike) -> dict[str, int]:
+    """
+    Write the messages of an in-process execution to an MCAP file (see :func:`trace_messages`).
 
     Returns:
         Messages written per topic.
     """
     from rclpy.serialization import serialize_message
 
-    topics = {topic.name: topic for topic in recorded_topics([s.name for s in scenario.gripper.sensors])}
+    topics = {topic.name: topic
+              for topic in recorded_topics([s.name for s in scenario.gripper.sensors])}
     with McapRecorder(path) as recorder:
         for t, topic, message in trace_messages(trace, plan, scenario):
             recorder.register(topic, topics[topic].type_name, topics[topic].metadata())

@@ -1,4 +1,5 @@
-"""ROS 2 message definitions as MCAP schemas (``ros2msg`` encoding), as rosbag2 writes them.
+"""
+ROS 2 message definitions as MCAP schemas (``ros2msg`` encoding), as rosbag2 writes them.
 
 A schema's data is the ``.msg`` text of the topic's type followed by the text of every type it
 uses, directly or through other types, each once and after a separator line of 80 ``=`` and a
@@ -13,14 +14,15 @@ no-ROS route, the install space on a colcon route) and, for rcerrt_msgs, from th
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import re
 import sys
-from pathlib import Path
 
 from rcerrt_ros.exceptions import RcerrtError
 
 #: Field types that are not messages.
-PRIMITIVE_TYPES = frozenset({'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
+PRIMITIVE_TYPES = frozenset({'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8',
+                             'int16', 'uint16',
                              'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'})
 
 SEPARATOR = '=' * 80
@@ -39,7 +41,8 @@ def _prefixes() -> list[Path]:
 
 
 def msg_file(type_name: str) -> Path:
-    """The ``.msg`` file of ``type_name`` (``pkg/msg/Type`` or ``pkg/Type``).
+    """
+    Return the ``.msg`` file of ``type_name`` (``pkg/msg/Type`` or ``pkg/Type``).
 
     Raises:
         SchemaError: when no prefix holds it.
@@ -51,7 +54,8 @@ def msg_file(type_name: str) -> Path:
     for candidate in candidates:
         if candidate.is_file():
             return candidate
-    raise SchemaError(f'no definition of {type_name} in {", ".join(str(c.parent) for c in candidates)}')
+    raise SchemaError(
+        f'no definition of {type_name} in {", ".join(str(c.parent) for c in candidates)}')
 
 
 def _split(type_name: str) -> tuple[str, str, str]:
@@ -64,7 +68,8 @@ def _split(type_name: str) -> tuple[str, str, str]:
 
 
 def field_types(text: str, package: str) -> list[str]:
-    """The message types (``pkg/Type``) of the fields of a ``.msg`` text, in order, each once.
+    """
+    Return the message types (``pkg/Type``) of the fields of a ``.msg`` text, in order, each once.
 
     Args:
         text: The ``.msg`` text.
@@ -86,7 +91,10 @@ def field_types(text: str, package: str) -> list[str]:
 
 
 def message_definition(type_name: str) -> str:
-    """The full definition text of ``type_name``: its ``.msg`` and every nested type's, as rosbag2 writes it.
+    """
+    Return the full definition text of ``type_name``.
+
+    Its ``.msg`` and every nested type's, as rosbag2 writes it.
 
     Args:
         type_name: E.g. ``geometry_msgs/msg/WrenchStamped``.
@@ -103,7 +111,8 @@ def message_definition(type_name: str) -> str:
         if current in texts:
             continue
         texts[current] = msg_file(current).read_text(encoding='utf-8')
-        pending += [t for t in field_types(texts[current], current.split('/')[0]) if t not in texts]
+        pending += [t for t in field_types(texts[current], current.split('/')[0])
+                    if t not in texts]
     parts = [texts.pop(root).rstrip('\n')]
     parts += [f'{SEPARATOR}\nMSG: {nested}\n{text.rstrip()}' for nested, text in texts.items()]
     return '\n'.join(parts) + '\n'

@@ -1,4 +1,8 @@
-"""An MCAP file of ROS 2 messages (CDR) with ``ros2msg`` schemas, readable by Foxglove and ``ros2 bag``."""
+"""
+An MCAP file of ROS 2 messages (CDR) with ``ros2msg`` schemas.
+
+Readable by Foxglove and ``ros2 bag``.
+"""
 
 from __future__ import annotations
 
@@ -7,14 +11,14 @@ from pathlib import Path
 
 from mcap.well_known import MessageEncoding, Profile, SchemaEncoding
 from mcap.writer import CompressionType, Writer
-
 from rcerrt_ros.recording.schema import message_definition
 
 LIBRARY = 'rcerrt_ros'
 
 
 class McapRecorder:
-    """Writes serialized ROS 2 messages to an MCAP file (profile ``ros2``, zstd chunks).
+    """
+    Writes serialized ROS 2 messages to an MCAP file (profile ``ros2``, zstd chunks).
 
     A topic is registered once with its type (the schema is built from the ``.msg`` files, see
     :mod:`rcerrt_ros.recording.schema`); messages are written as CDR bytes with their log and
@@ -37,19 +41,27 @@ class McapRecorder:
         self.closed = False
 
     def register(self, topic: str, type_name: str, metadata: dict[str, str] | None = None) -> None:
-        """Register ``topic`` of ``type_name`` (``pkg/msg/Type``); a topic registered already is kept."""
+        """
+        Register ``topic`` of ``type_name`` (``pkg/msg/Type``).
+
+        A topic registered already is kept.
+        """
         if topic in self._channels:
             return
         if type_name not in self._schemas:
             definition = message_definition(type_name).encode('utf-8')
-            self._schemas[type_name] = self._writer.register_schema(type_name, SchemaEncoding.ROS2, definition)
-        self._channels[topic] = self._writer.register_channel(topic, MessageEncoding.CDR, self._schemas[type_name],
+            self._schemas[type_name] = self._writer.register_schema(type_name, SchemaEncoding.ROS2,
+                                                                    definition)
+        self._channels[topic] = self._writer.register_channel(topic, MessageEncoding.CDR,
+                                                              self._schemas[type_name],
                                                               metadata or {})
         self._sequences[topic] = 0
         self.counts[topic] = 0
 
-    def write(self, topic: str, data: bytes, log_time: int, publish_time: int | None = None) -> None:
-        """Write one serialized message of a registered topic.
+    def write(self, topic: str, data: bytes, log_time: int,
+              publish_time: int | None = None) -> None:
+        """
+        Write one serialized message of a registered topic.
 
         Args:
             topic: The topic.
@@ -62,7 +74,8 @@ class McapRecorder:
         self._sequences[topic] += 1
         self.counts[topic] += 1
         self._writer.add_message(self._channels[topic], log_time=int(log_time), data=bytes(data),
-                                 publish_time=int(log_time if publish_time is None else publish_time),
+                                 publish_time=int(log_time if publish_time is None
+                                                  else publish_time),
                                  sequence=self._sequences[topic])
 
     def close(self) -> None:
@@ -74,7 +87,7 @@ class McapRecorder:
         self._stream.close()
 
     def __enter__(self) -> McapRecorder:
-        """The recorder."""
+        """Return the recorder."""
         return self
 
     def __exit__(self, *exc_info: object) -> None:

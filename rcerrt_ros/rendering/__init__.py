@@ -1,4 +1,5 @@
-"""Pictures of plans and executions with matplotlib (Agg canvas, no display needed).
+"""
+Pictures of plans and executions with matplotlib (Agg canvas, no display needed).
 
 Library API:
 
@@ -19,14 +20,15 @@ files, and :class:`~rcerrt_ros.exceptions.PlanFormatError` (or its subclass
 import importlib
 from typing import Any
 
-from rcerrt_ros.rendering.canvas import RenderError, new_figure, save_figure
-from rcerrt_ros.rendering.plan_view import (BranchLabel, PlanDrawing, SearchTree, draw_plan, plan_figure,
-                                            render_plan)
+from rcerrt_ros.rendering.canvas import new_figure, RenderError, save_figure
+from rcerrt_ros.rendering.plan_view import (BranchLabel, draw_plan, plan_figure, PlanDrawing,
+                                            render_plan, SearchTree)
 
 #: Names served from :mod:`rcerrt_ros.rendering.trace_view` on first use.
 _TRACE_NAMES = ('TraceDrawing', 'animate_trace', 'draw_trace', 'render_trace', 'trace_figure')
 
-__all__ = ['BranchLabel', 'PlanDrawing', 'RenderError', 'SearchTree', 'draw_plan', 'new_figure', 'plan_figure',
+__all__ = ['BranchLabel', 'PlanDrawing', 'RenderError', 'SearchTree', 'draw_plan', 'new_figure',
+           'plan_figure',
            'render_plan', 'save_figure', *_TRACE_NAMES]
 
 

@@ -1,4 +1,5 @@
-"""Figures of an exact pixel size, and the drawing shared by every picture: world, gripper, goal.
+"""
+Figures of an exact pixel size, and the drawing shared by every picture: world, gripper, goal.
 
 Figures are plain :class:`matplotlib.figure.Figure` objects on an Agg canvas: no pyplot, no
 display, no global backend switch. The picture is laid out for 1200 x 1000 pixels and scaled as a
@@ -8,12 +9,11 @@ shrunk large one.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+import os
 from pathlib import Path
 
-import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import PolyCollection
@@ -22,8 +22,8 @@ from matplotlib.patches import FancyArrowPatch, Polygon as PolygonPatch, Rectang
 from matplotlib.patheffects import Normal, Stroke
 from matplotlib.text import Text
 from matplotlib.transforms import Bbox
+import numpy as np
 from PIL import Image
-
 from rcerrt_ros.exceptions import RcerrtError
 from rcerrt_ros.planning.scenario import Scenario
 
@@ -47,7 +47,8 @@ class RenderError(RcerrtError):
 
 
 def check_size(size: tuple[int, int]) -> tuple[int, int]:
-    """Validate a picture size.
+    """
+    Validate a picture size.
 
     Args:
         size: ``(width, height)`` in pixels.
@@ -64,12 +65,14 @@ def check_size(size: tuple[int, int]) -> tuple[int, int]:
         raise RenderError(f'size must be (width, height) in pixels, got {size!r}') from None
     for name, value, raw in (('width', width, size[0]), ('height', height, size[1])):
         if value != raw or not MIN_SIDE <= value <= MAX_SIDE:
-            raise RenderError(f'{name} must be an integer between {MIN_SIDE} and {MAX_SIDE} pixels, got {raw}')
+            raise RenderError(
+                f'{name} must be an integer between {MIN_SIDE} and {MAX_SIDE} pixels, got {raw}')
     return width, height
 
 
 def new_figure(size: tuple[int, int]) -> Figure:
-    """A figure on an Agg canvas that renders to exactly ``size`` pixels (no layout engine).
+    """
+    Return a figure on an Agg canvas that renders to exactly ``size`` pixels (no layout engine).
 
     Args:
         size: ``(width, height)`` in pixels.
@@ -87,7 +90,8 @@ def new_figure(size: tuple[int, int]) -> Figure:
 
 
 def save_figure(figure: Figure, path: str | os.PathLike, compact: bool = False) -> Path:
-    """Write a figure as PNG at its own dpi (hence at its exact pixel size).
+    """
+    Write a figure as PNG at its own dpi (hence at its exact pixel size).
 
     Args:
         figure: The figure.
@@ -104,10 +108,11 @@ def save_figure(figure: Figure, path: str | os.PathLike, compact: bool = False) 
             figure.savefig(target, dpi=figure.dpi, format='png', facecolor='white')
             return target
         figure.canvas.draw()
-        image = Image.frombuffer('RGBA', figure.canvas.get_width_height(), figure.canvas.buffer_rgba(), 'raw',
+        image = Image.frombuffer('RGBA', figure.canvas.get_width_height(),
+                                 figure.canvas.buffer_rgba(), 'raw',
                                  'RGBA', 0, 1).convert('RGB')
-        image.quantize(colors=256, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE).save(
-            target, format='PNG', optimize=True)
+        image.quantize(colors=256, method=Image.Quantize.FASTOCTREE,
+                       dither=Image.Dither.NONE).save(target, format='PNG', optimize=True)
     except OSError as error:
         raise RenderError(f'{target}: cannot write picture: {error.strerror or error}') from error
     return target
@@ -122,7 +127,8 @@ def world_limits(scenario: Scenario, margin: float = 0.05) -> tuple[np.ndarray, 
 
 
 def setup_world_axes(axes: Axes, scenario: Scenario) -> None:
-    """Equal aspect, the world's extent, light grid, axis labels in metres.
+    """
+    Equal aspect, the world's extent, light grid, axis labels in metres.
 
     :func:`layout_world_axes` positions the axes and fixes the limits once the content is known.
     """
@@ -140,7 +146,8 @@ def setup_world_axes(axes: Axes, scenario: Scenario) -> None:
 
 
 def layout_world_axes(axes: Axes, scenario: Scenario, legend_handles: list, title: str) -> None:
-    """Title on top, legend below, and the equal-aspect world view filling the rest of the figure.
+    """
+    Title on top, legend below, and the equal-aspect world view filling the rest of the figure.
 
     The margins are fixed in points (so they scale with the picture); the legend's columns are
     reduced until it fits the width. The x or y limits are widened beyond the world's extent so
@@ -155,8 +162,10 @@ def layout_world_axes(axes: Axes, scenario: Scenario, legend_handles: list, titl
     for columns in (8, 6, 5, 4, 3, 2, 1):
         if legend is not None:
             legend.remove()
-        legend = figure.legend(handles=legend_handles, loc='lower center', bbox_to_anchor=(0.5, 0.0),
-                               ncol=columns, fontsize=8.5, frameon=False, handlelength=2.2, columnspacing=1.4,
+        legend = figure.legend(handles=legend_handles, loc='lower center',
+                               bbox_to_anchor=(0.5, 0.0),
+                               ncol=columns, fontsize=8.5, frameon=False, handlelength=2.2,
+                               columnspacing=1.4,
                                borderaxespad=0.3)
         if legend.get_window_extent(renderer).width <= width - 8 * points:
             break
@@ -190,13 +199,15 @@ def draw_bodies(axes: Axes, scenario: Scenario) -> None:
 def draw_grippers(axes: Axes, scenario: Scenario, configs: np.ndarray, colour: str, alpha: float,
                   linewidth: float = 0.6, zorder: float = 3.0, linestyle: str = 'solid',
                   pad_alpha: float | None = None) -> list[PolyCollection]:
-    """Gripper outlines (parts unfilled in ``colour``, sensor pads filled blue) at ``configs``.
+    """
+    Gripper outlines (parts unfilled in ``colour``, sensor pads filled blue) at ``configs``.
 
     Returns:
         The two collections added (parts, pads).
     """
     parts, pads = scenario.gripper.world_polygons(configs)
-    outline = PolyCollection(parts, closed=True, facecolors='none', edgecolors=colour, linewidths=linewidth,
+    outline = PolyCollection(parts, closed=True, facecolors='none', edgecolors=colour,
+                             linewidths=linewidth,
                              linestyles=linestyle, alpha=alpha, zorder=zorder)
     pad_fill = PolyCollection(pads, closed=True, facecolors=PAD_COLOUR, edgecolors='none',
                               alpha=min(1.0, pad_alpha if pad_alpha is not None else 0.6 * alpha),
@@ -207,13 +218,14 @@ def draw_grippers(axes: Axes, scenario: Scenario, configs: np.ndarray, colour: s
 
 
 def draw_goal(axes: Axes, scenario: Scenario) -> None:
-    """The goal region: dashed box of its x/y extent, and the gripper outline at its centre."""
+    """Draw the goal region: a dashed box of its x/y extent, the gripper outline at its centre."""
     goal = scenario.goal
     axes.add_patch(Rectangle((goal.lower[0], goal.lower[1]), goal.upper[0] - goal.lower[0],
                              goal.upper[1] - goal.lower[1], facecolor=GOAL_COLOUR, alpha=0.08,
                              edgecolor='none', zorder=1.5))
     axes.add_patch(Rectangle((goal.lower[0], goal.lower[1]), goal.upper[0] - goal.lower[0],
-                             goal.upper[1] - goal.lower[1], facecolor='none', edgecolor=GOAL_COLOUR,
+                             goal.upper[1] - goal.lower[1], facecolor='none',
+                             edgecolor=GOAL_COLOUR,
                              linestyle=(0, (5, 3)), linewidth=1.6, zorder=6))
     draw_grippers(axes, scenario, goal.center[None, :], GOAL_COLOUR, alpha=0.9, linewidth=1.0,
                   zorder=1.6, linestyle=(0, (3, 2)), pad_alpha=0.35)
@@ -241,7 +253,8 @@ def signature_label(keys: Iterable[str], travel_bin: int = -1) -> str:
 
 @dataclass(frozen=True)
 class LabelLine:
-    """One line of a label block.
+    """
+    One line of a label block.
 
     Attributes:
         text: The text.
@@ -267,7 +280,8 @@ def _overlap(box: Bbox, others: Sequence[Bbox]) -> float:
 
 
 class LabelPlacer:
-    """Places blocks of text lines near anchors where they overlap least, with leader lines.
+    """
+    Places blocks of text lines near anchors where they overlap least, with leader lines.
 
     Works in display coordinates, so create it after :func:`layout_world_axes` (the view and the
     axes position must be final). Candidate places lie on rings around the anchor; the score adds
@@ -278,8 +292,12 @@ class LabelPlacer:
     RADII = (45.0, 90.0, 150.0, 220.0)
     ANGLES = (0, 180, 30, 150, -30, -150, 60, 120, -60, -120, 90, -90)
 
-    def __init__(self, axes: Axes, obstacles: np.ndarray | None = None, obstacle_size: float = 9.0) -> None:
-        """Args:
+    def __init__(self, axes: Axes, obstacles: np.ndarray | None = None,
+                 obstacle_size: float = 9.0) -> None:
+        """
+        Start an empty layout.
+
+        Args:
             axes: The axes to draw into.
             obstacles: ``(K, 2)`` data points labels should not cover.
             obstacle_size: Side of the square kept free around each obstacle [pt].
@@ -295,8 +313,10 @@ class LabelPlacer:
             Bbox.from_bounds(p[0] - side / 2, p[1] - side / 2, side, side)
             for p in axes.transData.transform(np.asarray(obstacles, dtype=float).reshape(-1, 2))]
 
-    def place(self, anchor: Sequence[float], lines: Sequence[LabelLine], fontsize: float = 9.0) -> list[Text]:
-        """Draw ``lines`` as one block near ``anchor`` (data coordinates).
+    def place(self, anchor: Sequence[float], lines: Sequence[LabelLine],
+              fontsize: float = 9.0) -> list[Text]:
+        """
+        Draw ``lines`` as one block near ``anchor`` (data coordinates).
 
         Returns:
             The text artists, one per line.
@@ -304,14 +324,19 @@ class LabelPlacer:
         axes, gap = self.axes, 3 * self.points
         artists = []
         for line in lines:
-            artist = axes.text(0, 0, line.text, fontsize=fontsize - 0.5 if line.header else fontsize,
-                               color=line.colour, zorder=11, fontweight='bold' if line.header else 'normal',
+            artist = axes.text(0, 0, line.text,
+                               fontsize=fontsize - 0.5 if line.header else fontsize,
+                               color=line.colour, zorder=11,
+                               fontweight='bold' if line.header else 'normal',
                                ha='left', va='bottom',
-                               bbox=None if line.header else {'boxstyle': 'round,pad=0.25', 'facecolor': 'white',
-                                                              'edgecolor': line.colour, 'linewidth': 1.0,
+                               bbox=None if line.header else {'boxstyle': 'round,pad=0.25',
+                                                              'facecolor': 'white',
+                                                              'edgecolor': line.colour,
+                                                              'linewidth': 1.0,
                                                               'alpha': 0.92})
             if line.header:
-                artist.set_path_effects([Stroke(linewidth=2.5, foreground='white', alpha=0.85), Normal()])
+                artist.set_path_effects([Stroke(linewidth=2.5, foreground='white', alpha=0.85),
+                                         Normal()])
             artists.append(artist)
         sizes = [a.get_window_extent(self.renderer) for a in artists]
         width = max(s.width for s in sizes) + 2 * gap
@@ -322,11 +347,14 @@ class LabelPlacer:
             for angle in self.ANGLES:
                 dx = radius * self.points * np.cos(np.radians(angle))
                 dy = radius * self.points * np.sin(np.radians(angle))
-                x0 = centre[0] + dx - (width if dx < -1e-6 else width / 2 if abs(dx) <= 1e-6 else 0.0)
-                y0 = centre[1] + dy - (height if dy < -1e-6 else height / 2 if abs(dy) <= 1e-6 else 0.0)
+                x0 = centre[0] + dx - (width if dx < -1e-6 else width / 2 if abs(dx) <= 1e-6
+                                       else 0.0)
+                y0 = centre[1] + dy - (height if dy < -1e-6 else height / 2 if abs(dy) <= 1e-6
+                                       else 0.0)
                 box = Bbox.from_bounds(x0, y0, width, height)
                 outside = width * height - _overlap(box, [self.frame])
-                score = (4.0 * _overlap(box, self.placed) + 2.0 * outside + _overlap(box, self.obstacles)
+                score = (4.0 * _overlap(box, self.placed) + 2.0 * outside
+                         + _overlap(box, self.obstacles)
                          + 2.0 * radius * self.points)
                 candidates.append((score, len(candidates), box))
         box = min(candidates)[2]
@@ -345,7 +373,9 @@ class LabelPlacer:
                 x = box.x0 + gap + size.width
             else:
                 x = box.x0 + gap + size.width / 2
-            axes.add_patch(FancyArrowPatch(to_data((x, top + size.height / 2)), tuple(line.target), arrowstyle='-',
-                                           color=line.colour, linewidth=0.9, shrinkA=0, shrinkB=4, zorder=10.5,
+            axes.add_patch(FancyArrowPatch(to_data((x, top + size.height / 2)), tuple(line.target),
+                                           arrowstyle='-',
+                                           color=line.colour, linewidth=0.9, shrinkA=0, shrinkB=4,
+                                           zorder=10.5,
                                            alpha=0.9))
         return artists

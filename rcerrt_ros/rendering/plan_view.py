@@ -1,11 +1,12 @@
-"""Picture of a branching plan: world, belief particles as gripper outlines, branches and events.
+"""
+Picture of a branching plan: world, belief particles as gripper outlines, branches and events.
 
 What is drawn (bottom to top): the optional search tree in light grey; the world (walls grey, the
 object red); the goal region (dashed box of its x/y extent and the gripper at its centre); the
 gripper outline at the particles of every plan node, faded from the root to the deepest node and
 coloured by branch (sensor pads blue); the belief means joined by edges coloured by action type
-(connect, guarded, slide) with arrowheads; dotted arcs from the end of each merge branch to the node
-where execution continues; markers for the start, branch points, siblings, merge ends and goal
+(connect, guarded, slide) with arrowheads; dotted arcs from the end of each merge branch to the
+node where execution continues; markers for the start, branch points, siblings, merge ends and goal
 nodes; and, per branch point, a block of event labels (the sibling's expected signature, one per
 sibling, in the sibling's colour) with leader lines to the siblings.
 
@@ -16,33 +17,35 @@ sibling's colour runs on along the plan up to the next branch point.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import json
 import os
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import FancyArrowPatch, Patch
 from matplotlib.patheffects import Normal, Stroke
-
+import numpy as np
 from rcerrt_ros.exceptions import PlanFormatError
 from rcerrt_ros.planning.plan import Plan, PlanNode
 from rcerrt_ros.planning.scenario import Scenario
 from rcerrt_ros.planning.simulation import ActionType
-from rcerrt_ros.rendering.canvas import (GOAL_COLOUR, OBJECT_EDGE, OBJECT_FACE, PAD_COLOUR, WALL_EDGE, WALL_FACE,
-                                         LabelLine, LabelPlacer, draw_bodies, draw_goal, draw_grippers, fade,
-                                         layout_world_axes, new_figure, save_figure, setup_world_axes,
-                                         signature_label, subsample)
+from rcerrt_ros.rendering.canvas import (draw_bodies, draw_goal, draw_grippers, fade, GOAL_COLOUR,
+                                         LabelLine, LabelPlacer, layout_world_axes, new_figure,
+                                         OBJECT_EDGE, OBJECT_FACE, PAD_COLOUR, save_figure,
+                                         setup_world_axes, signature_label, subsample, WALL_EDGE,
+                                         WALL_FACE)
 
 #: Edge colour per action type.
-ACTION_COLOURS = {ActionType.CONNECT: '#1a1a1a', ActionType.GUARDED: '#e65100', ActionType.SLIDE: '#7b1fa2'}
+ACTION_COLOURS = {ActionType.CONNECT: '#1a1a1a', ActionType.GUARDED: '#e65100',
+                  ActionType.SLIDE: '#7b1fa2'}
 #: Colours of the branches opened by siblings, used in turn.
-BRANCH_COLOURS = ('#00897b', '#d81b60', '#3949ab', '#9e9d24', '#6d4c41', '#0097a7', '#546e7a', '#ad1457',
+BRANCH_COLOURS = ('#00897b', '#d81b60', '#3949ab', '#9e9d24', '#6d4c41', '#0097a7', '#546e7a',
+                  '#ad1457',
                   '#5c6bc0', '#827717')
 #: Colour of the nodes before the first branch point.
 TRUNK_COLOUR = '#455a64'
@@ -53,7 +56,8 @@ TREE_COLOUR = '#c9c9c9'
 
 @dataclass(frozen=True)
 class BranchLabel:
-    """One drawn event label.
+    """
+    One drawn event label.
 
     Attributes:
         branch_point: Id of the branch point.
@@ -70,7 +74,8 @@ class BranchLabel:
 
 @dataclass
 class PlanDrawing:
-    """What :func:`draw_plan` drew, for callers and tests.
+    """
+    What :func:`draw_plan` drew, for callers and tests.
 
     Attributes:
         branch_labels: One entry per sibling of every branch point, in plan order.
@@ -87,7 +92,8 @@ class PlanDrawing:
 
 @dataclass(frozen=True)
 class SearchTree:
-    """The search tree of a planner run, as written by ``plan --tree`` (JSON).
+    """
+    The search tree of a planner run, as written by ``plan --tree`` (JSON).
 
     Attributes:
         means: ``(N, 3)`` node means.
@@ -101,38 +107,46 @@ class SearchTree:
 
     @classmethod
     def from_dict(cls, data: Any, source: str = '<tree>') -> 'SearchTree':
-        """Read the output of :func:`rcerrt_ros.planning.plan.planner_data`.
+        """
+        Read the output of :func:`rcerrt_ros.planning.plan.planner_data`.
 
         Raises:
             PlanFormatError: when the data is not such a tree.
         """
         if not isinstance(data, dict) or not isinstance(data.get('nodes'), list):
-            raise PlanFormatError(f'{source}: not a search tree (expected an object with a "nodes" list)')
+            raise PlanFormatError(
+                f'{source}: not a search tree (expected an object with a "nodes" list)')
         try:
             ids = {int(node['id']): index for index, node in enumerate(data['nodes'])}
-            means = np.array([[float(v) for v in node['mean']] for node in data['nodes']]).reshape(-1, 3)
-            parents = np.array([ids.get(int(node['parent']), -1) for node in data['nodes']], dtype=int)
-            types = tuple('' if node.get('action') is None else str(node['action']['type']) for node in data['nodes'])
+            means = np.array([[float(v) for v in node['mean']]
+                              for node in data['nodes']]).reshape(-1, 3)
+            parents = np.array([ids.get(int(node['parent']), -1) for node in data['nodes']],
+                               dtype=int)
+            types = tuple('' if node.get('action') is None else str(node['action']['type'])
+                          for node in data['nodes'])
         except (KeyError, TypeError, ValueError) as error:
             raise PlanFormatError(f'{source}: malformed search tree: {error!r}') from error
         return cls(means, parents, types)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> 'SearchTree':
-        """Read a search tree JSON file.
+        """
+        Read a search tree JSON file.
 
         Raises:
-            PlanFormatError: when the file is missing, not JSON (GraphML is not read) or not a tree.
+            PlanFormatError: when the file is missing, not JSON (GraphML is not read) or not a
+                tree.
         """
         try:
             data = json.loads(Path(path).read_text(encoding='utf-8'))
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-            raise PlanFormatError(f'{path}: cannot read search tree (JSON expected): {error}') from error
+            raise PlanFormatError(
+                f'{path}: cannot read search tree (JSON expected): {error}') from error
         return cls.from_dict(data, str(path))
 
 
 def node_depths(plan: Plan) -> list[int]:
-    """Number of actions from the root to every node."""
+    """Return the number of actions from the root to every node."""
     depths = [0] * len(plan.nodes)
     for node in plan.nodes:
         depth, current = 0, node
@@ -182,8 +196,10 @@ def _draw_edges(axes: Axes, plan: Plan) -> None:
         start, end = plan.nodes[node.parent].mean[:2], node.mean[:2]
         if np.linalg.norm(end - start) < 1e-9:
             continue
-        axes.add_patch(FancyArrowPatch(start, end, arrowstyle='-|>', mutation_scale=11, shrinkA=2, shrinkB=4,
-                                       color=ACTION_COLOURS[node.action.type], linewidth=2.0, zorder=7,
+        axes.add_patch(FancyArrowPatch(start, end, arrowstyle='-|>', mutation_scale=11, shrinkA=2,
+                                       shrinkB=4,
+                                       color=ACTION_COLOURS[node.action.type], linewidth=2.0,
+                                       zorder=7,
                                        path_effects=_halo(4.0)))
 
 
@@ -194,8 +210,10 @@ def _draw_joins(axes: Axes, plan: Plan, colours: list[str]) -> None:
         start, end = node.mean[:2], plan.nodes[node.join].mean[:2]
         if np.linalg.norm(end - start) < 1e-9:
             continue
-        axes.add_patch(FancyArrowPatch(start, end, arrowstyle='->', mutation_scale=10, shrinkA=3, shrinkB=5,
-                                       connectionstyle='arc3,rad=0.35', color=colours[node.id], linewidth=1.4,
+        axes.add_patch(FancyArrowPatch(start, end, arrowstyle='->', mutation_scale=10, shrinkA=3,
+                                       shrinkB=5,
+                                       connectionstyle='arc3,rad=0.35', color=colours[node.id],
+                                       linewidth=1.4,
                                        linestyle=(0, (1.5, 1.5)), zorder=7.5))
 
 
@@ -221,31 +239,40 @@ def _draw_markers(axes: Axes, plan: Plan, colours: list[str], node_ids: bool) ->
             axes.plot(x, y, marker='*', markersize=17, color=GOAL_COLOUR, markeredgecolor='white',
                       markeredgewidth=1.0, zorder=9.5)
         if node_ids:
-            axes.annotate(f'{node.id}', (x, y), xytext=(-4, -10), textcoords='offset points', fontsize=7,
+            axes.annotate(f'{node.id}', (x, y), xytext=(-4, -10), textcoords='offset points',
+                          fontsize=7,
                           color='#333333', zorder=10, ha='right')
     for number, branch_point in enumerate(sorted(plan.branch_points, key=lambda n: n.id), start=1):
         x, y = branch_point.mean[:2]
-        axes.plot(x, y, marker='o', markersize=15, color='none', markeredgecolor=BRANCH_POINT_COLOUR,
+        axes.plot(x, y, marker='o', markersize=15, color='none',
+                  markeredgecolor=BRANCH_POINT_COLOUR,
                   markeredgewidth=2.8, zorder=9.2)
         axes.annotate(f'B{number}', (x, y), xytext=(7, 7), textcoords='offset points', fontsize=9,
-                      fontweight='bold', color=BRANCH_TAG_COLOUR, zorder=10, path_effects=_halo(2.5))
+                      fontweight='bold', color=BRANCH_TAG_COLOUR, zorder=10,
+                      path_effects=_halo(2.5))
 
 
 def _legend_handles(tree: SearchTree | None) -> list:
     handles: list = [Line2D([], [], color=ACTION_COLOURS[t], linewidth=2.0, label=t.name.lower())
                      for t in (ActionType.CONNECT, ActionType.GUARDED, ActionType.SLIDE)]
     handles += [
-        Line2D([], [], color=TRUNK_COLOUR, linewidth=1.4, linestyle=(0, (1.5, 1.5)), label='merge: continue at'),
-        Line2D([], [], color='white', marker='o', markersize=9, markeredgecolor='black', linestyle='none',
+        Line2D([], [], color=TRUNK_COLOUR, linewidth=1.4, linestyle=(0, (1.5, 1.5)),
+               label='merge: continue at'),
+        Line2D([], [], color='white', marker='o', markersize=9, markeredgecolor='black',
+               linestyle='none',
                label='start'),
-        Line2D([], [], color='none', marker='o', markersize=12, markeredgecolor=BRANCH_POINT_COLOUR,
+        Line2D([], [], color='none', marker='o', markersize=12,
+               markeredgecolor=BRANCH_POINT_COLOUR,
                markeredgewidth=2.5, linestyle='none', label='branch point'),
         Line2D([], [], color=BRANCH_COLOURS[0], marker='D', markersize=7, markeredgecolor='black',
                linestyle='none', label='sibling (branch)'),
-        Line2D([], [], color='white', marker='s', markersize=6.5, markeredgecolor=BRANCH_COLOURS[1],
+        Line2D([], [], color='white', marker='s', markersize=6.5,
+               markeredgecolor=BRANCH_COLOURS[1],
                markeredgewidth=1.6, linestyle='none', label='merge end'),
-        Line2D([], [], color=GOAL_COLOUR, marker='*', markersize=13, linestyle='none', label='goal node'),
-        Patch(facecolor=GOAL_COLOUR, alpha=0.3, edgecolor=GOAL_COLOUR, linestyle='--', label='goal region'),
+        Line2D([], [], color=GOAL_COLOUR, marker='*', markersize=13, linestyle='none',
+               label='goal node'),
+        Patch(facecolor=GOAL_COLOUR, alpha=0.3, edgecolor=GOAL_COLOUR, linestyle='--',
+              label='goal region'),
         Line2D([], [], color=TRUNK_COLOUR, linewidth=0.8, alpha=0.7, label='gripper at particles'),
         Patch(facecolor=PAD_COLOUR, edgecolor='none', label='sensor pad'),
         Patch(facecolor=WALL_FACE, edgecolor=WALL_EDGE, label='wall'),
@@ -257,15 +284,21 @@ def _legend_handles(tree: SearchTree | None) -> list:
 
 
 def _place_labels(axes: Axes, plan: Plan, colours: list[str]) -> list[BranchLabel]:
-    """Per branch point, a block of event labels (one per sibling) with leader lines to the siblings."""
+    """
+    Per branch point.
+
+    A block of event labels (one per sibling) with leader lines to the siblings.
+    """
     placer = LabelPlacer(axes, np.array([n.mean[:2] for n in plan.nodes]))
     labels: list[BranchLabel] = []
     for number, branch_point in enumerate(sorted(plan.branch_points, key=lambda n: n.id), start=1):
         lines = [LabelLine(f'B{number} senses', BRANCH_TAG_COLOUR, header=True)]
         for child_id in branch_point.children:
             child = plan.nodes[child_id]
-            text = signature_label(child.expected_signature.keys, child.expected_signature.travel_bin)
-            lines.append(LabelLine(text, colours[child_id], (float(child.mean[0]), float(child.mean[1]))))
+            text = signature_label(child.expected_signature.keys,
+                                   child.expected_signature.travel_bin)
+            lines.append(LabelLine(text, colours[child_id],
+                                   (float(child.mean[0]), float(child.mean[1]))))
             labels.append(BranchLabel(branch_point.id, child_id, text, colours[child_id]))
         placer.place(branch_point.mean[:2], lines)
     return labels
@@ -273,7 +306,8 @@ def _place_labels(axes: Axes, plan: Plan, colours: list[str]) -> list[BranchLabe
 
 def draw_plan(axes: Axes, plan: Plan, scenario: Scenario, tree: SearchTree | None = None,
               max_outlines: int = 8, node_ids: bool = False) -> PlanDrawing:
-    """Draw a plan into ``axes`` (see the module docstring for what is drawn).
+    """
+    Draw a plan into ``axes`` (see the module docstring for what is drawn).
 
     The axes is positioned to fill its figure (title on top, legend below) before the labels are
     placed in display coordinates, so add nothing that moves it afterwards.
@@ -302,7 +336,8 @@ def draw_plan(axes: Axes, plan: Plan, scenario: Scenario, tree: SearchTree | Non
     for node in sorted(plan.nodes, key=lambda n: depths[n.id]):
         configs = subsample(node.particles, max_outlines)
         alpha = fade(depths[node.id], deepest + 1, 0.08, 0.35)
-        draw_grippers(axes, scenario, configs, colours[node.id], alpha=alpha, zorder=3 + 0.01 * depths[node.id])
+        draw_grippers(axes, scenario, configs, colours[node.id], alpha=alpha,
+                      zorder=3 + 0.01 * depths[node.id])
         drawing.outlines += len(configs)
     _draw_edges(axes, plan)
     _draw_joins(axes, plan, colours)
@@ -320,7 +355,8 @@ def draw_plan(axes: Axes, plan: Plan, scenario: Scenario, tree: SearchTree | Non
 def plan_figure(plan: Plan, scenario: Scenario, size: tuple[int, int] = (1200, 1000),
                 tree: SearchTree | None = None, max_outlines: int = 8,
                 node_ids: bool = False) -> tuple[Figure, PlanDrawing]:
-    """A new figure of exactly ``size`` pixels with the plan drawn in it.
+    """
+    Return a new figure of exactly ``size`` pixels with the plan drawn in it.
 
     Args:
         plan: The plan.
@@ -338,10 +374,13 @@ def plan_figure(plan: Plan, scenario: Scenario, size: tuple[int, int] = (1200, 1
     return figure, drawing
 
 
-def render_plan(plan: Plan, scenario: Scenario, path: str | os.PathLike, size: tuple[int, int] = (1200, 1000),
-                tree: SearchTree | dict | None = None, max_outlines: int = 8, node_ids: bool = False,
+def render_plan(plan: Plan, scenario: Scenario, path: str | os.PathLike,
+                size: tuple[int, int] = (1200, 1000),
+                tree: SearchTree | dict | None = None, max_outlines: int = 8,
+                node_ids: bool = False,
                 compact: bool = False) -> Path:
-    """Write the picture of a plan as PNG.
+    """
+    Write the picture of a plan as PNG.
 
     Args:
         plan: The plan.
