@@ -1,4 +1,5 @@
-"""Shared pytest setup of rcerrt_ros: an isolated ROS 2 environment and node fixtures.
+"""
+Shared pytest setup of rcerrt_ros: an isolated ROS 2 environment and node fixtures.
 
 Fixtures:
     ros_domain_id: The DDS domain id of this test run.
@@ -18,13 +19,13 @@ is ``LOCALHOST``; ``AMENT_PREFIX_PATH`` defaults to this interpreter's prefix (t
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator, Sequence
 import itertools
 import os
+from pathlib import Path
 import signal
 import sys
-from collections.abc import Callable, Iterator, Sequence
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any, TYPE_CHECKING
 
 import pytest
 
@@ -49,7 +50,8 @@ def pytest_configure(config: pytest.Config) -> None:
     # Generated message classes check field types and sizes on assignment (off by default
     # in Jazzy); read when a message module is imported, and inherited by started nodes.
     os.environ.setdefault('ROS_PYTHON_CHECK_FIELDS', '1')
-    config.addinivalue_line('markers', 'slow: takes long (e.g. a colcon build); -m "not slow" skips it')
+    config.addinivalue_line('markers',
+                            'slow: takes long (e.g. a colcon build); -m "not slow" skips it')
     # A SIGTERM (e.g. a CI timeout) interrupts the run like Ctrl-C, so that fixtures tear
     # down and started nodes are reaped instead of being left behind.
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
@@ -81,7 +83,7 @@ def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) ->
 
 @pytest.fixture(scope='session')
 def ros_domain_id() -> int:
-    """The DDS domain id of this test run."""
+    """Return the DDS domain id of this test run."""
     return int(os.environ['ROS_DOMAIN_ID'])
 
 
@@ -89,7 +91,8 @@ def ros_domain_id() -> int:
 def start_node(
     request: pytest.FixtureRequest, tmp_path: Path
 ) -> Iterator[Callable[..., ros_harness.NodeProcess]]:
-    """Start processes under test; all of them are reaped at teardown, pass or fail.
+    """
+    Start processes under test; all of them are reaped at teardown, pass or fail.
 
     Yields a function ``start_node(executable=None, *args, ros_args=(), package='rcerrt_ros',
     name=None, command=None, env=None)``: with ``command`` it runs that command line,
@@ -113,7 +116,8 @@ def start_node(
             raise TypeError('start_node needs an executable name or a command')
         name = name or f'{executable or Path(command[0]).name}-{len(processes)}'
         if command is not None:
-            process = ros_harness.NodeProcess(command, tmp_path / f'{name}.log', name=name, env=env)
+            process = ros_harness.NodeProcess(command, tmp_path / f'{name}.log', name=name,
+                                              env=env)
         else:
             process = ros_harness.NodeProcess.for_executable(
                 executable, args, log_dir=tmp_path, package=package, ros_args=ros_args,
@@ -136,7 +140,7 @@ def start_node(
 
 @pytest.fixture
 def ros_context() -> Iterator[Context]:
-    """An initialised rclpy Context of the test's own, shut down afterwards."""
+    """Yield an initialised rclpy Context of the test's own, shut down afterwards."""
     import rclpy
     from rclpy.context import Context
     from rclpy.signals import SignalHandlerOptions
@@ -151,7 +155,7 @@ def ros_context() -> Iterator[Context]:
 
 @pytest.fixture
 def ros_node(ros_context: Context) -> Iterator[Node]:
-    """An rclpy node in :func:`ros_context`, destroyed afterwards."""
+    """Yield an rclpy node in :func:`ros_context`, destroyed afterwards."""
     import rclpy
 
     node = rclpy.create_node(f'rcerrt_test_{os.getpid()}_{next(_node_names)}', context=ros_context)
@@ -163,7 +167,7 @@ def ros_node(ros_context: Context) -> Iterator[Node]:
 
 @pytest.fixture
 def commander(ros_context: Context) -> Iterator[Any]:
-    """A RcerrtCommander in :func:`ros_context`, destroyed afterwards."""
+    """Yield a RcerrtCommander in :func:`ros_context`, destroyed afterwards."""
     from rcerrt_ros.commander import RcerrtCommander
 
     node = RcerrtCommander(f'rcerrt_test_{os.getpid()}_{next(_node_names)}', context=ros_context)
@@ -180,13 +184,13 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[Any]) -> No
 
 @pytest.fixture(scope='module')
 def scenario() -> Any:
-    """The default scenario, ``config/grasp.yaml`` (one per test module)."""
+    """Return the default scenario, ``config/grasp.yaml`` (one per test module)."""
     from rcerrt_ros.planning.scenario import load_scenario
     return load_scenario(str(Path(__file__).resolve().parents[1] / 'config' / 'grasp.yaml'))
 
 
 @pytest.fixture(scope='module')
 def model(scenario: Any) -> Any:
-    """The contact model of :func:`scenario` (one per test module)."""
+    """Return the contact model of :func:`scenario` (one per test module)."""
     from rcerrt_ros.planning.contact import ContactModel
     return ContactModel(scenario)

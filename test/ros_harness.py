@@ -1,4 +1,5 @@
-"""Run ROS 2 node executables as subprocesses in tests, and talk to them over DDS.
+"""
+Run ROS 2 node executables as subprocesses in tests, and talk to them over DDS.
 
 The pieces, used by ``test/conftest.py`` (fixtures ``start_node``, ``ros_context``,
 ``ros_node``) and usable on their own:
@@ -37,16 +38,16 @@ Run as a script, ``python test/ros_harness.py pick-domain-id`` prints a free dom
 from __future__ import annotations
 
 import atexit
+from collections.abc import Callable, Mapping, Sequence
 import os
+from pathlib import Path
 import re
 import signal
 import subprocess
 import sys
 import time
+from typing import Any, TYPE_CHECKING
 import weakref
-from collections.abc import Callable, Mapping, Sequence
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from rclpy.action import ActionClient
@@ -77,7 +78,8 @@ class NodeProcessError(RuntimeError):
 
 
 def _udp_ports_in_use() -> set[int]:
-    """Return the local UDP ports bound on this machine, read from /proc/net/udp{,6}.
+    """
+    Return the local UDP ports bound on this machine, read from /proc/net/udp{,6}.
 
     Returns:
         The set of bound local port numbers (empty where /proc is not available).
@@ -96,7 +98,8 @@ def _udp_ports_in_use() -> set[int]:
 
 
 def _live_group_members(pgid: int) -> list[int]:
-    """Return the live (non-zombie) processes of process group ``pgid``, read from /proc.
+    """
+    Return the live (non-zombie) processes of process group ``pgid``, read from /proc.
 
     Zombies are left out: they are dead, and a container's init may never reap them.
 
@@ -121,7 +124,8 @@ def _live_group_members(pgid: int) -> list[int]:
 
 
 def domain_in_use(domain_id: int, ports_in_use: set[int] | None = None) -> bool:
-    """Tell whether any local DDS participant has bound a port of ``domain_id``.
+    """
+    Tell whether any local DDS participant has bound a port of ``domain_id``.
 
     Args:
         domain_id: The DDS domain id.
@@ -136,7 +140,8 @@ def domain_in_use(domain_id: int, ports_in_use: set[int] | None = None) -> bool:
 
 
 def pick_free_domain_id(start: int | None = None) -> int:
-    """Pick a DDS domain id in 1..101 that no local participant uses.
+    """
+    Pick a DDS domain id in 1..101 that no local participant uses.
 
     The search starts at an offset derived from ``start`` (default: this process id), so
     that runs started at the same moment are unlikely to pick the same id.
@@ -160,7 +165,8 @@ def pick_free_domain_id(start: int | None = None) -> int:
 
 
 def ament_prefix_path() -> str:
-    """Return the ament prefix path for processes under test.
+    """
+    Return the ament prefix path for processes under test.
 
     Returns:
         ``AMENT_PREFIX_PATH`` if set, else the prefix of this interpreter (the venv).
@@ -171,7 +177,8 @@ def ament_prefix_path() -> str:
 def ros_env(
     domain_id: int | None = None, extra: Mapping[str, str] | None = None
 ) -> dict[str, str]:
-    """Build the environment of an isolated ROS 2 process.
+    """
+    Build the environment of an isolated ROS 2 process.
 
     Args:
         domain_id: DDS domain id; default: ``ROS_DOMAIN_ID`` of this process, or a free one.
@@ -199,7 +206,8 @@ def ros_env(
 
 
 def find_executable(name: str, package: str = DEFAULT_PACKAGE) -> Path:
-    """Find an installed console script of a package.
+    """
+    Find an installed console script of a package.
 
     Looks in this interpreter's ``bin`` (the venv route, ``pip install .``), then in
     ``<prefix>/lib/<package>/`` of every ``AMENT_PREFIX_PATH`` entry (the colcon route,
@@ -227,7 +235,8 @@ def find_executable(name: str, package: str = DEFAULT_PACKAGE) -> Path:
 
 
 class NodeProcess:
-    """A process under test, in its own process group, with its output captured to a file.
+    """
+    A process under test, in its own process group, with its output captured to a file.
 
     Use as a context manager, or call :meth:`start` and :meth:`stop`; :meth:`stop` is
     idempotent and always reaps the whole process group.
@@ -249,7 +258,8 @@ class NodeProcess:
         env: Mapping[str, str] | None = None,
         cwd: Path | str | None = None,
     ) -> None:
-        """Prepare (not start) a process.
+        """
+        Prepare (not start) a process.
 
         Args:
             command: Program and arguments.
@@ -281,7 +291,8 @@ class NodeProcess:
         name: str | None = None,
         env: Mapping[str, str] | None = None,
     ) -> NodeProcess:
-        """Prepare an installed console script, e.g. ``planner``.
+        """
+        Prepare an installed console script, e.g. ``planner``.
 
         Args:
             executable: Console script name.
@@ -309,7 +320,8 @@ class NodeProcess:
         return self._popen.pid
 
     def start(self) -> NodeProcess:
-        """Start the process in a new session (so a new process group).
+        """
+        Start the process in a new session (so a new process group).
 
         Returns:
             self.
@@ -336,7 +348,8 @@ class NodeProcess:
         return self._popen is not None and self._popen.poll() is None
 
     def group_members(self) -> list[int]:
-        """Return the ids of the live (non-zombie) processes of the process group.
+        """
+        Return the ids of the live (non-zombie) processes of the process group.
 
         Returns:
             Process ids, the main process included while it runs.
@@ -371,7 +384,8 @@ class NodeProcess:
         return f'{self.name}: {state}; log {self.log_path}:\n{self.tail()}'
 
     def check_running(self) -> None:
-        """Raise if the process is not running.
+        """
+        Raise if the process is not running.
 
         Raises:
             NodeProcessError: With the output, if it has exited or was never started.
@@ -379,8 +393,10 @@ class NodeProcess:
         if not self.is_running():
             raise NodeProcessError(f'process died: {self.describe()}')
 
-    def wait_for_output(self, pattern: str | re.Pattern[str], timeout: float = 10.0) -> re.Match[str]:
-        """Wait until the output matches a regular expression.
+    def wait_for_output(self, pattern: str | re.Pattern[str],
+                        timeout: float = 10.0) -> re.Match[str]:
+        """
+        Wait until the output matches a regular expression.
 
         Args:
             pattern: Regular expression searched in the whole output.
@@ -400,7 +416,8 @@ class NodeProcess:
             if match:
                 return match
             if not self.is_running():
-                raise NodeProcessError(f'exited before printing {regex.pattern!r}: {self.describe()}')
+                raise NodeProcessError(
+                    f'exited before printing {regex.pattern!r}: {self.describe()}')
             if time.monotonic() >= deadline:
                 raise TimeoutError(f'no {regex.pattern!r} within {timeout} s: {self.describe()}')
             time.sleep(_POLL_S)
@@ -428,7 +445,8 @@ class NodeProcess:
             pass
 
     def stop(self, sigint_timeout: float = 10.0, sigterm_timeout: float = 5.0) -> int | None:
-        """Stop and reap the process and every process left in its group.
+        """
+        Stop and reap the process and every process left in its group.
 
         Sends SIGINT to the group (a ROS node shuts down cleanly), then SIGTERM, then
         SIGKILL, each only if the group outlives the previous one's timeout. Idempotent.
@@ -491,7 +509,8 @@ def _reap_leftovers() -> None:
 
 
 def package_share(relative: str = '', package: str = DEFAULT_PACKAGE) -> Path:
-    """Return a path in the installed share folder of a package.
+    """
+    Return a path in the installed share folder of a package.
 
     Args:
         relative: Path inside the share folder, e.g. ``config/grasp.yaml``.
@@ -512,7 +531,8 @@ def _deadline_loop(
     process: NodeProcess | None,
     step: Callable[[float], None] | None = None,
 ) -> Any:
-    """Evaluate ``condition`` until it is truthy, the timeout passes, or ``process`` dies.
+    """
+    Evaluate ``condition`` until it is truthy, the timeout passes, or ``process`` dies.
 
     Args:
         condition: Returns a truthy value when done.
@@ -555,7 +575,8 @@ def wait_for_service(
     attempts: int = 5,
     attempt_timeout: float = 5.0,
 ) -> Any:
-    """Wait until a service server for ``client`` is discovered (and, optionally, answers).
+    """
+    Wait until a service server for ``client`` is discovered (and, optionally, answers).
 
     Args:
         node: The node that owns the client (spun for the warm-up).
@@ -591,7 +612,8 @@ def wait_for_action_server(
     timeout: float = 20.0,
     process: NodeProcess | None = None,
 ) -> None:
-    """Wait until an action server for ``client`` is discovered.
+    """
+    Wait until an action server for ``client`` is discovered.
 
     Tests that send goals do so through :class:`rcerrt_ros.commander.RcerrtCommander` (the
     ``commander`` fixture), which confirms a goal on the action's status topic and asks again
@@ -623,7 +645,8 @@ def wait_for_topic(
     process: NodeProcess | None = None,
     min_publishers: int = 1,
 ) -> list[str]:
-    """Wait until ``topic`` has at least ``min_publishers`` publishers in the ROS graph.
+    """
+    Wait until ``topic`` has at least ``min_publishers`` publishers in the ROS graph.
 
     Args:
         node: A node whose graph view is used.
@@ -655,7 +678,8 @@ def spin_until(
     process: NodeProcess | None = None,
     what: str = 'condition',
 ) -> Any:
-    """Spin ``node`` (in its own context) until ``condition`` is truthy.
+    """
+    Spin ``node`` (in its own context) until ``condition`` is truthy.
 
     Args:
         node: Node to spin; its callbacks run on this thread.
@@ -693,7 +717,8 @@ def spin_until_answered(
     what: str = 'answer',
     forget: Callable[[Any], None] | None = None,
 ) -> Any:
-    """Ask (``ask()`` returns a future) and spin ``node`` until answered, asking again on a timeout.
+    """
+    Ask (``ask()`` returns a future) and spin ``node`` until answered, asking again on a timeout.
 
     Only for requests that are safe to repeat: a request whose answer went missing may still
     have been carried out (see the module notes).
@@ -718,7 +743,8 @@ def spin_until_answered(
     for attempt in range(1, attempts + 1):
         future = ask()
         try:
-            spin_until(node, future.done, timeout, process, what=f'{what} (attempt {attempt} of {attempts})')
+            spin_until(node, future.done, timeout, process,
+                       what=f'{what} (attempt {attempt} of {attempts})')
         except TimeoutError:
             (forget or (lambda unanswered: unanswered.cancel()))(future)
             if attempt == attempts:
@@ -739,7 +765,8 @@ def call_service(
     process: NodeProcess | None = None,
     attempts: int = 1,
 ) -> Any:
-    """Call a service and wait for the response, spinning ``node``.
+    """
+    Call a service and wait for the response, spinning ``node``.
 
     Args:
         node: The node that owns the client.
@@ -757,8 +784,10 @@ def call_service(
         TimeoutError: If no response arrives in time.
         NodeProcessError: If ``process`` dies first.
     """
-    return spin_until_answered(node, lambda: client.call_async(request), timeout, process, attempts,
-                               f'response of {client.srv_name}', forget=client.remove_pending_request)
+    return spin_until_answered(node, lambda: client.call_async(request), timeout, process,
+                               attempts,
+                               f'response of {client.srv_name}',
+                               forget=client.remove_pending_request)
 
 
 def wait_for_message(
@@ -770,7 +799,8 @@ def wait_for_message(
     qos: QoSProfile | int = 10,
     predicate: Callable[[Any], bool] | None = None,
 ) -> Any:
-    """Subscribe to ``topic`` and wait for a message (that satisfies ``predicate``).
+    """
+    Subscribe to ``topic`` and wait for a message (that satisfies ``predicate``).
 
     Args:
         node: Node to subscribe with and spin.
@@ -804,7 +834,8 @@ def wait_for_message(
 
 
 def main(argv: Sequence[str]) -> int:
-    """Command line: ``pick-domain-id`` prints a free DDS domain id.
+    """
+    Command line: ``pick-domain-id`` prints a free DDS domain id.
 
     Args:
         argv: Arguments after the program name.

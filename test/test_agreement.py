@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from rcerrt_ros.execution.agreement import (AgreementCase, AgreementReport, AgreementSample, force_signature,
-                                            measure_agreement, plan_samples, quasi_static_forces, sample_actions)
+from rcerrt_ros.execution.agreement import (AgreementCase, AgreementReport, AgreementSample,
+                                            force_signature, measure_agreement, plan_samples,
+                                            quasi_static_forces, sample_actions)
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.plan import Plan
 from rcerrt_ros.planning.scenario import Scenario
@@ -23,28 +23,38 @@ DAMPING, RHO, THRESHOLD = 80.0, 0.5, 1.0
 
 
 def test_quasi_static_force_of_a_pressed_pad(model: ContactModel) -> None:
-    forces = quasi_static_forces(model, LEFT_PAD_ON_FLOOR, np.array([0.0, -0.1, 0.0]), DAMPING, RHO)
+    forces = quasi_static_forces(model, LEFT_PAD_ON_FLOOR, np.array([0.0, -0.1, 0.0]), DAMPING,
+                                 RHO)
     assert set(forces) == {'left_fingertip'}
     force = forces['left_fingertip']
     assert force[0] == pytest.approx(0.0, abs=1e-6) and 1.0 < force[1] <= DAMPING * 0.1 + 1e-9
-    assert force_signature(model, LEFT_PAD_ON_FLOOR, np.array([0.0, -0.1, 0.0]), DAMPING, RHO, THRESHOLD) \
+    assert force_signature(model, LEFT_PAD_ON_FLOOR, np.array([0.0, -0.1, 0.0]), DAMPING, RHO,
+                           THRESHOLD) \
         == frozenset({'left_fingertip.tip'})
 
 
-@pytest.mark.parametrize('twist', [(0.0, 0.1, 0.0), (0.1, 0.0, 0.0)], ids=['leaving', 'sliding along'])
-def test_a_touching_pad_the_command_does_not_press_is_not_sensed(model: ContactModel, twist: tuple) -> None:
+@pytest.mark.parametrize('twist', [(0.0, 0.1, 0.0), (0.1, 0.0, 0.0)],
+                         ids=['leaving', 'sliding along'])
+def test_a_touching_pad_the_command_does_not_press_is_not_sensed(model: ContactModel,
+                                                                 twist: tuple) -> None:
     summary = model.summarize(LEFT_PAD_ON_FLOOR[None, :])
-    assert model.sensed_sides(summary.bits, summary.normals).any()      # the geometric signature senses it
-    assert force_signature(model, LEFT_PAD_ON_FLOOR, np.array(twist), DAMPING, RHO, THRESHOLD) == frozenset()
+    # the geometric signature senses it
+    assert model.sensed_sides(summary.bits, summary.normals).any()
+    assert force_signature(model, LEFT_PAD_ON_FLOOR, np.array(twist), DAMPING, RHO,
+                           THRESHOLD) == frozenset()
 
 
 def _sample(predicted: set[str], observed: set[str], end_offset: float = 0.0,
-            reasons: tuple[StopReason, StopReason] = (StopReason.SENSED_CONTACT, StopReason.SENSED_CONTACT),
+            reasons: tuple[StopReason, StopReason] = (StopReason.SENSED_CONTACT,
+                                                      StopReason.SENSED_CONTACT),
             geometric: set[str] | None = None) -> AgreementSample:
-    case = AgreementCase('belief', np.zeros(3), Action(ActionType.GUARDED, np.array([0.0, -1.0, 0.0])), frozenset())
-    return AgreementSample(case, frozenset(predicted), frozenset(observed), reasons[0], reasons[1], np.zeros(3),
+    case = AgreementCase('belief', np.zeros(3),
+                         Action(ActionType.GUARDED, np.array([0.0, -1.0, 0.0])), frozenset())
+    return AgreementSample(case, frozenset(predicted), frozenset(observed), reasons[0], reasons[1],
+                           np.zeros(3),
                            np.array([end_offset, 0.0, 0.0]),
-                           frozenset(predicted if geometric is None else geometric), frozenset(), 1.0, 1.0)
+                           frozenset(predicted if geometric is None else geometric), frozenset(),
+                           1.0, 1.0)
 
 
 def test_disagreements_are_categorised() -> None:
@@ -57,10 +67,12 @@ def test_disagreements_are_categorised() -> None:
     assert _sample({left}, {right}).kind == 'mixed'
     assert _sample({left}, set(), end_offset=0.05).cause == 'path_diverged'
     assert _sample({left}, set(), end_offset=0.05,
-                   reasons=(StopReason.SENSED_CONTACT, StopReason.LENGTH_REACHED)).cause == 'stopped_differently'
+                   reasons=(StopReason.SENSED_CONTACT,
+                            StopReason.LENGTH_REACHED)).cause == 'stopped_differently'
     assert _sample({left}, set(), geometric=set()).cause == 'near_contact'
     assert _sample({left}, {left, right}).cause == 'force_without_touch'
-    report = AgreementReport([_sample({left}, {left}), _sample({left, right}, {right}), _sample({left}, {outer})])
+    report = AgreementReport([_sample({left}, {left}), _sample({left, right}, {right}),
+                              _sample({left}, {outer})])
     assert report.fraction == pytest.approx(1 / 3)
     assert report.by_action() == {'guarded': (1, 3)}
     assert report.by_cause() == {'missed/unloaded_contact': 1, 'wrong_side/force_without_touch': 1}
@@ -74,12 +86,14 @@ def test_sampled_cases_follow_the_generator(scenario: Scenario) -> None:
     settings = scenario.planner
     for case in cases:
         motion = case.action.motion
-        assert abs(motion[2]) <= settings.max_action_rotation + 1e-12 or case.action.type is ActionType.CONNECT
+        assert (abs(motion[2]) <= settings.max_action_rotation + 1e-12
+                or case.action.type is ActionType.CONNECT)
         if case.action.type is ActionType.SLIDE:
             assert case.approach is not None and case.start_keys
         else:
             assert case.approach is None and not case.start_keys
-    assert [c.start.tolist() for c in sample_actions(scenario, 12, seed=3)] == [c.start.tolist() for c in cases]
+    assert [c.start.tolist() for c in sample_actions(scenario, 12, seed=3)] == [c.start.tolist()
+                                                                                for c in cases]
 
 
 def test_plan_samples_take_every_action_from_its_parent_particles(scenario: Scenario) -> None:

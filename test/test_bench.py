@@ -1,4 +1,5 @@
-"""Tests of the benchmark harness (``python -m rcerrt_ros bench``, :mod:`rcerrt_ros.evaluation`).
+"""
+Tests of the benchmark harness (``python -m rcerrt_ros bench``, :mod:`rcerrt_ros.evaluation`).
 
 The harness runs on a tiny grid (both planners, delta 0.01 where planning takes well under a
 second, two seeds, a 2 s budget, two executions per plan) once per module; the tests share its
@@ -9,32 +10,36 @@ CSV. Resume is checked without timing: by counting the trials the harness starts
 from __future__ import annotations
 
 import csv
+from dataclasses import replace
 import io
 import math
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
-
 from rcerrt_ros.bench import run_bench
 from rcerrt_ros.cli import main
 from rcerrt_ros.evaluation import BenchmarkError
 from rcerrt_ros.evaluation.harness import BenchmarkConfig, run_benchmark, run_trials
-from rcerrt_ros.evaluation.progress import ProgressBar, format_duration
-from rcerrt_ros.evaluation.results import (COLUMN_NAMES, COLUMNS, ResultsWriter, finished_keys, format_row,
-                                           latest_rows, read_results, series_label, trial_key)
-from rcerrt_ros.evaluation.statistics import (format_summary, mean_or_nan, median_with_failures, pooled_fraction,
-                                              success_rate, summarize, wilson_interval)
-from rcerrt_ros.evaluation.trial import TrialSpec, execution_streams, trial_scenario
+from rcerrt_ros.evaluation.progress import format_duration, ProgressBar
+from rcerrt_ros.evaluation.results import (COLUMN_NAMES, COLUMNS, finished_keys, format_row,
+                                           latest_rows, read_results, ResultsWriter, series_label,
+                                           trial_key)
+from rcerrt_ros.evaluation.statistics import (format_summary, mean_or_nan, median_with_failures,
+                                              pooled_fraction, success_rate, summarize,
+                                              wilson_interval)
+from rcerrt_ros.evaluation.trial import execution_streams, trial_scenario, TrialSpec
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 
 #: The columns the issue asks for at least.
-ISSUE_COLUMNS = ('planner', 'delta', 'seed', 'solved', 'status', 'planning_time_s', 'iterations', 'tree_nodes',
-                 'splits', 'merges', 'branch_points', 'executions', 'execution_successes', 'model_agreement')
+ISSUE_COLUMNS = ('planner', 'delta', 'seed', 'solved', 'status', 'planning_time_s', 'iterations',
+                 'tree_nodes',
+                 'splits', 'merges', 'branch_points', 'executions', 'execution_successes',
+                 'model_agreement')
 TINY = ['--planners', 'cerrt,rcerrt', '--deltas', '0.01', '--seeds', '2', '--time-budget', '2',
         '--executions', '2', '--jobs', '2']
-TINY_CONFIG = BenchmarkConfig(planners=('cerrt', 'rcerrt'), deltas=(0.01,), seeds=2, time_budget=2.0, executions=2,
+TINY_CONFIG = BenchmarkConfig(planners=('cerrt', 'rcerrt'), deltas=(0.01,), seeds=2,
+                              time_budget=2.0, executions=2,
                               jobs=2)
 RESULTS_README = Path(__file__).resolve().parents[1] / 'benchmarks' / 'results' / 'README.md'
 
@@ -49,7 +54,7 @@ def run_cli(*args: str) -> int:
 
 @pytest.fixture(scope='module')
 def tiny_csv(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The CSV of one run of the tiny grid."""
+    """Return the CSV of one run of the tiny grid."""
     out = tmp_path_factory.mktemp('bench') / 'results.csv'
     assert run_cli(*TINY, '--out', str(out)) == 0
     return out
@@ -60,7 +65,7 @@ def rows_of(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(stream))
 
 
-# ---------------------------------------------------------------------------------------------- the harness end to end
+# -------------------------------------------------------------------------- the harness end to end
 
 def test_csv_has_the_documented_columns_and_one_row_per_trial(tiny_csv: Path) -> None:
     with tiny_csv.open(encoding='utf-8', newline='') as stream:
@@ -68,7 +73,8 @@ def test_csv_has_the_documented_columns_and_one_row_per_trial(tiny_csv: Path) ->
     assert tuple(header) == COLUMN_NAMES
     assert set(ISSUE_COLUMNS) <= set(header)
     rows = rows_of(tiny_csv)
-    assert sorted((r['planner'], r['seed']) for r in rows) == [('cerrt', '0'), ('cerrt', '1'), ('rcerrt', '0'),
+    assert sorted((r['planner'], r['seed']) for r in rows) == [('cerrt', '0'), ('cerrt', '1'),
+                                                               ('rcerrt', '0'),
                                                                ('rcerrt', '1')]
     for row in rows:
         assert row['status'] == 'exact_solution' and row['solved'] == 'true'
@@ -89,18 +95,25 @@ def test_rows_are_parsed_back_with_their_types(tiny_csv: Path) -> None:
     content = read_results(tiny_csv, strict=True)
     assert not content.malformed and content.ends_with_newline
     row = content.rows[0]
-    assert isinstance(row['solved'], bool) and isinstance(row['seed'], int) and isinstance(row['delta'], float)
+    assert isinstance(row['solved'], bool) and isinstance(row['seed'],
+                                                          int) and isinstance(row['delta'], float)
     assert isinstance(row['branches_taken'], dict) and isinstance(row['execution_failures'], dict)
 
 
 def test_the_same_seed_gives_the_same_plans_and_executions(tiny_csv: Path, tmp_path: Path) -> None:
-    """Planning at delta 0.01 ends by iterations, not by the clock, so a rerun reproduces every count."""
+    """
+    Planning at delta 0.01 ends by iterations, not by the clock.
+
+    A rerun reproduces every count.
+    """
     out = tmp_path / 'again.csv'
     run_benchmark(replace(TINY_CONFIG, planners=('rcerrt',), first_seed=1, seeds=1), out,
                   progress_stream=io.StringIO())
-    counts = ('iterations', 'tree_nodes', 'plan_nodes', 'execution_successes', 'primitives_checked',
+    counts = ('iterations', 'tree_nodes', 'plan_nodes', 'execution_successes',
+              'primitives_checked',
               'primitives_agreeing', 'branches_taken')
-    first = [[r[c] for c in counts] for r in rows_of(tiny_csv) if (r['planner'], r['seed']) == ('rcerrt', '1')]
+    first = [[r[c] for c in counts] for r in rows_of(tiny_csv)
+             if (r['planner'], r['seed']) == ('rcerrt', '1')]
     second = [[r[c] for c in counts] for r in rows_of(out)]
     assert first == second and len(second) == 1
 
@@ -120,12 +133,15 @@ def test_resume_skips_finished_trials(tiny_csv: Path, tmp_path: Path) -> None:
 def test_resume_runs_only_the_missing_and_crashed_trials(tiny_csv: Path, tmp_path: Path) -> None:
     lines = tiny_csv.read_text(encoding='utf-8').splitlines(keepends=True)
     header, first, second, third, fourth = lines
-    crashed = format_row({**read_results(tiny_csv).rows[1], 'status': 'error', 'solved': False, 'error': 'boom'})
+    crashed = format_row({**read_results(tiny_csv).rows[1], 'status': 'error', 'solved': False,
+                          'error': 'boom'})
     crashed_line = io.StringIO()
     csv.DictWriter(crashed_line, fieldnames=COLUMN_NAMES, lineterminator='\n').writerow(crashed)
     out = tmp_path / 'results.csv'
-    # The third trial is missing, the second crashed, and the file ends in a line cut by an interruption.
-    out.write_text(header + first + crashed_line.getvalue() + fourth + third[:20], encoding='utf-8')
+    # The third trial is missing, the second crashed, and the file ends in a line cut by an
+    # interruption.
+    out.write_text(header + first + crashed_line.getvalue() + fourth + third[:20],
+                   encoding='utf-8')
     started: list[tuple[str, int]] = []
     run = run_benchmark(TINY_CONFIG, out, resume=True, progress_stream=io.StringIO(),
                         on_trial=lambda spec, row: started.append((spec.planner, spec.seed)))
@@ -146,7 +162,8 @@ def test_an_existing_csv_needs_resume_or_overwrite(tiny_csv: Path, tmp_path: Pat
     assert out.read_bytes() == tiny_csv.read_bytes()
 
 
-def test_plot_writes_the_figures(tiny_csv: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_plot_writes_the_figures(tiny_csv: Path, tmp_path: Path,
+                                 capsys: pytest.CaptureFixture[str]) -> None:
     figures = tmp_path / 'figures'
     assert run_cli('--plot', '--out', str(tiny_csv), '--plot-dir', str(figures)) == 0
     for name in ('planning_success', 'execution_success', 'planning_time'):
@@ -163,17 +180,20 @@ def test_plot_defaults_to_the_folder_of_the_csv(tiny_csv: Path, tmp_path: Path) 
     assert (tmp_path / 'planning_success.png').stat().st_size > 0
 
 
-def test_the_summary_is_printed_at_the_end(tiny_csv: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_the_summary_is_printed_at_the_end(tiny_csv: Path, tmp_path: Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / 'results.csv'
     out.write_bytes(tiny_csv.read_bytes())
     assert run_cli(*TINY, '--out', str(out), '--resume') == 0
     output = capsys.readouterr().out
     assert '4 trials: 4 already in' in output
-    assert '| cerrt   | 0.01 | 2/2 = 100 %' in output and '| rcerrt  | 0.01 | 2/2 = 100 %' in output
+    assert ('| cerrt   | 0.01 | 2/2 = 100 %' in output
+            and '| rcerrt  | 0.01 | 2/2 = 100 %' in output)
 
 
 def test_a_crashing_trial_becomes_an_error_row(tmp_path: Path) -> None:
-    spec = TrialSpec(scenario_path=str(tmp_path / 'missing.yaml'), scenario_name='missing', planner='rcerrt',
+    spec = TrialSpec(scenario_path=str(tmp_path / 'missing.yaml'), scenario_name='missing',
+                     planner='rcerrt',
                      delta=0.01, seed=0, time_budget=1.0, executions=0, particles=5, log_level=50)
     rows = []
     run_trials([spec], 1, lambda s, row: rows.append(row))
@@ -189,7 +209,7 @@ def test_every_column_is_documented_in_the_results_readme() -> None:
     assert [c.name for c in COLUMNS if f'`{c.name}`' not in text] == []
 
 
-# ---------------------------------------------------------------------------------------------- bad input
+# --------------------------------------------------------------------------------------- bad input
 
 @pytest.mark.parametrize('args', [
     ['--planners', 'cerrt,rrt'],
@@ -230,7 +250,7 @@ def test_run_bench_is_the_registered_subcommand() -> None:
     assert run is run_bench and callable(configure) and help_text
 
 
-# ---------------------------------------------------------------------------------------------- statistics helpers
+# ------------------------------------------------------------------------------ statistics helpers
 
 def test_success_rate() -> None:
     assert success_rate([True, False, True, True]) == 0.75
@@ -270,18 +290,23 @@ def test_mean_and_pooled_fraction() -> None:
     assert math.isnan(pooled_fraction([0], [0]))
 
 
-def _row(planner: str, delta: float, seed: int, solved: bool, time: float, executions: int = 0, successes: int = 0,
+def _row(planner: str, delta: float, seed: int, solved: bool, time: float, executions: int = 0,
+         successes: int = 0,
          checked: int = 0, agreeing: int = 0, status: str | None = None, **options: bool) -> dict:
-    return {'scenario': 'grasp', 'planner': planner, 'delta': delta, 'seed': seed, 'time_budget_s': 60.0,
+    return {'scenario': 'grasp', 'planner': planner, 'delta': delta, 'seed': seed,
+            'time_budget_s': 60.0,
             'particles': 30, 'proprioception': options.get('proprioception', False),
             'contingent': options.get('contingent', False), 'solved': solved,
-            'status': status or ('exact_solution' if solved else 'timeout'), 'planning_time_s': time,
-            'executions': executions, 'execution_successes': successes, 'primitives_checked': checked,
+            'status': status or ('exact_solution' if solved else 'timeout'),
+            'planning_time_s': time,
+            'executions': executions, 'execution_successes': successes,
+            'primitives_checked': checked,
             'primitives_agreeing': agreeing}
 
 
 def test_summarize_groups_and_averages() -> None:
-    rows = [_row('rcerrt', 0.7, 0, True, 5.0, 10, 10, 20, 19), _row('rcerrt', 0.7, 1, True, 7.0, 10, 5, 30, 30),
+    rows = [_row('rcerrt', 0.7, 0, True, 5.0, 10, 10, 20, 19),
+            _row('rcerrt', 0.7, 1, True, 7.0, 10, 5, 30, 30),
             _row('rcerrt', 0.7, 2, False, 60.0), _row('cerrt', 0.7, 0, False, 60.0),
             _row('cerrt', 0.7, 1, False, float('nan'), status='error'),
             _row('rcerrt', 0.7, 0, True, 2.0, 4, 4, 8, 8, proprioception=True)]
@@ -292,7 +317,8 @@ def test_summarize_groups_and_averages() -> None:
     assert reactive.planning_success == pytest.approx(2 / 3)
     assert reactive.median_time == 7.0 and reactive.median_solved_time == 6.0
     assert reactive.executed_trials == 2 and reactive.execution_success == pytest.approx(0.75)
-    assert reactive.execution_min == 0.5 and (reactive.executions, reactive.execution_successes) == (20, 15)
+    assert reactive.execution_min == 0.5 and (reactive.executions,
+                                              reactive.execution_successes) == (20, 15)
     assert reactive.model_agreement == pytest.approx(49 / 50) and reactive.primitives_checked == 50
     baseline = summaries[('cerrt', 0.7)]
     assert (baseline.solved, baseline.errors) == (0, 1) and baseline.median_time == math.inf
@@ -307,15 +333,18 @@ def test_series_label_and_trial_key() -> None:
     assert series_label(row) == 'rcerrt+proprioception+contingent'
     assert trial_key(row) == ('grasp', 'rcerrt', 1.5, 3, 60.0, 30, True, True, False, 'model')
     assert trial_key(row) != trial_key({**row, 'contingent': False})
-    # A row written before the replan column keys as not replanning; a replanning row is another trial.
+    # A row written before the replan column keys as not replanning; a replanning row is another
+    # trial.
     assert trial_key({**row, 'replan': False}) == trial_key(row)
     assert trial_key({**row, 'replan': True}) != trial_key(row)
     assert series_label({**row, 'replan': True}) == 'rcerrt+proprioception+contingent+replan'
 
 
-def test_summary_of_replanning_rows_gives_the_success_without_and_the_rescued_executions(tmp_path: Path) -> None:
+def test_summary_of_replanning_rows_gives_the_success_without_and_the_rescued_executions(
+        tmp_path: Path) -> None:
     replanning = [{**_row('rcerrt', 0.7, 0, True, 5.0, 10, 8, 20, 19), 'replan': True,
-                   'execution_successes_without_replan': 5, 'replanned_executions': 4, 'replans': 5,
+                   'execution_successes_without_replan': 5, 'replanned_executions': 4,
+                   'replans': 5,
                    'replans_succeeded': 4},
                   {**_row('rcerrt', 0.7, 1, True, 5.0, 10, 10, 20, 20), 'replan': True,
                    'execution_successes_without_replan': 10}]
@@ -323,8 +352,11 @@ def test_summary_of_replanning_rows_gives_the_success_without_and_the_rescued_ex
     summaries = {s.series: s for s in summarize(rows)}
     gain = summaries['rcerrt+replan']
     assert gain.replan and not summaries['rcerrt'].replan
-    assert gain.execution_success == pytest.approx(0.9) and gain.execution_success_without_replan == pytest.approx(0.75)
-    assert (gain.rescued, gain.replanned_executions, gain.replans, gain.replans_succeeded) == (3, 4, 5, 4)
+    assert gain.execution_success == pytest.approx(
+        0.9) and gain.execution_success_without_replan == pytest.approx(0.75)
+    assert (
+        gain.rescued, gain.replanned_executions, gain.replans, gain.replans_succeeded) == (3, 4, 5,
+                                                                                           4)
     assert summaries['rcerrt'].execution_success_without_replan == pytest.approx(0.5)
     table = format_summary(list(summaries.values()))
     assert 'without replanning' in table and '75.0 %' in table and '3/20 (4/5)' in table
@@ -335,28 +367,37 @@ def test_summary_of_replanning_rows_gives_the_success_without_and_the_rescued_ex
 
 
 def test_replanning_executions_count_the_rescues(tmp_path: Path) -> None:
-    """The hand-made plan whose guarded move down expects the wrong pad (see test_replan.py), executed
-    from starts drawn around NEAR_FLOOR: every execution needs a replan."""
-    from test_replan import NEAR_FLOOR, _wrong_branch_plan
+    """
+    Check the rescue counts of a plan whose guarded move down expects the wrong pad.
+
+    The plan is the hand-made one of test_replan.py, executed from starts drawn around NEAR_FLOOR:
+    every execution needs a replan.
+    """
     from rcerrt_ros.evaluation.trial import execute_plan
     from rcerrt_ros.planning.scenario import BeliefSpec
+    from test_replan import _wrong_branch_plan, NEAR_FLOOR
     base = load_scenario(resolve_scenario_path('grasp'))
     scenario = base.with_start(BeliefSpec(NEAR_FLOOR, np.array([0.002, 0.002, 0.002]), 30, 2.0))
     plain = execute_plan(_wrong_branch_plan(), scenario, trial_seed=0, count=2)
-    assert plain.successes == 0 and plain.replans == 0 and plain.failures == {'NO_MATCHING_BRANCH': 2}
+    assert plain.successes == 0 and plain.replans == 0 and plain.failures == {
+        'NO_MATCHING_BRANCH': 2}
     summary = execute_plan(_wrong_branch_plan(), scenario, trial_seed=0, count=2, max_replans=1,
                            replan_time_budget=60.0)
     assert summary.successes_without_replan == 0 and summary.replanned_executions == 2
-    assert summary.replans == 2 and summary.replans_succeeded == 2 and summary.replan_planning_time > 0.0
+    assert (summary.replans == 2 and summary.replans_succeeded == 2
+            and summary.replan_planning_time > 0.0)
     assert summary.successes >= 1, summary.failures
-    assert summary.branches == {}  # the original plan has no branch point; the new plans' are not counted
+    # the original plan has no branch point; the new plans' are not counted
+    assert summary.branches == {}
 
 
 def test_the_replan_option_is_recorded_per_row(tiny_csv: Path, tmp_path: Path) -> None:
     out = tmp_path / 'replan.csv'
     out.write_bytes(tiny_csv.read_bytes())
-    assert run_cli('--planners', 'rcerrt', '--deltas', '0.01', '--seeds', '1', '--time-budget', '2',
-                   '--executions', '1', '--replan', '--replan-budget', '5', '--out', str(out), '--resume') == 0
+    assert run_cli('--planners', 'rcerrt', '--deltas', '0.01', '--seeds', '1', '--time-budget',
+                   '2',
+                   '--executions', '1', '--replan', '--replan-budget', '5', '--out', str(out),
+                   '--resume') == 0
     rows = read_results(out, strict=True).rows
     assert len(rows) == 5 and [r['replan'] for r in rows] == [False] * 4 + [True]
     row = rows[-1]
@@ -365,14 +406,17 @@ def test_the_replan_option_is_recorded_per_row(tiny_csv: Path, tmp_path: Path) -
     if row['replans'] == 0:
         assert row['execution_successes_without_replan'] == row['execution_successes']
     first = rows[0]
-    assert first['max_replans'] == 0 and first['execution_successes_without_replan'] == first['execution_successes']
+    assert (first['max_replans'] == 0
+            and first['execution_successes_without_replan'] == first['execution_successes'])
 
 
-# ---------------------------------------------------------------------------------------------- results file
+# ------------------------------------------------------------------------------------ results file
 
 def test_rows_round_trip_through_the_csv(tmp_path: Path) -> None:
-    row = {**_row('rcerrt', 0.7, 4, True, 12.25, 3, 2, 9, 8), 'model_agreement': 8 / 9, 'plan_nodes': 17,
-           'branches_taken': {'4': {'5': 2, '6': 1}}, 'execution_failures': {'NO_MATCHING_BRANCH': 1},
+    row = {**_row('rcerrt', 0.7, 4, True, 12.25, 3, 2, 9, 8), 'model_agreement': 8 / 9,
+           'plan_nodes': 17,
+           'branches_taken': {'4': {'5': 2, '6': 1}},
+           'execution_failures': {'NO_MATCHING_BRANCH': 1},
            'execution_success_rate': float('nan')}
     path = tmp_path / 'r.csv'
     with ResultsWriter(path) as writer:
@@ -384,7 +428,7 @@ def test_rows_round_trip_through_the_csv(tmp_path: Path) -> None:
     assert trial_key(parsed) == trial_key(row)
 
 
-# ---------------------------------------------------------------------------------------------- trial pieces
+# ------------------------------------------------------------------------------------ trial pieces
 
 def test_execution_streams_are_deterministic_and_independent() -> None:
     rng_a, seed_a = execution_streams(3, 0)
@@ -393,7 +437,8 @@ def test_execution_streams_are_deterministic_and_independent() -> None:
     seeds = {execution_streams(trial, index)[1] for trial in range(3) for index in range(5)}
     assert len(seeds) == 15
     rng, seed = execution_streams(3, 0)
-    assert not np.array_equal(rng.standard_normal(3), np.random.default_rng(seed).standard_normal(3))
+    assert not np.array_equal(rng.standard_normal(3),
+                              np.random.default_rng(seed).standard_normal(3))
 
 
 def test_trial_scenario_sets_delta_particles_and_options() -> None:
@@ -402,11 +447,12 @@ def test_trial_scenario_sets_delta_particles_and_options() -> None:
     assert scenario.start.std[2] == 1.5 and scenario.start.std[0] == base.start.std[0]
     assert scenario.start.particles == 12
     settings = scenario.planner
-    assert (settings.seed, settings.time_budget, settings.proprioception, settings.contingent_branches) == \
+    assert (settings.seed, settings.time_budget, settings.proprioception,
+            settings.contingent_branches) == \
         (7, 3.0, True, True)
 
 
-# ---------------------------------------------------------------------------------------------- progress
+# ---------------------------------------------------------------------------------------- progress
 
 class _Clock:
     def __init__(self) -> None:
@@ -429,8 +475,10 @@ def test_progress_prints_one_line_per_trial_when_not_a_terminal() -> None:
     bar.close()
     lines = stream.getvalue().splitlines()
     assert len(lines) == 2 and '\r' not in stream.getvalue()
-    assert '1/4' in lines[0] and 'ETA 1:30' in lines[0] and lines[0].endswith('rcerrt δ=0.7 seed=0: done')
-    assert '2/4' in lines[1] and ' 50%' in lines[1] and 'elapsed 1:00' in lines[1] and 'ETA 1:00' in lines[1]
+    assert '1/4' in lines[0] and 'ETA 1:30' in lines[0] and lines[0].endswith(
+        'rcerrt δ=0.7 seed=0: done')
+    assert ('2/4' in lines[1] and ' 50%' in lines[1] and 'elapsed 1:00' in lines[1]
+            and 'ETA 1:00' in lines[1])
 
 
 def test_progress_redraws_in_place_on_a_terminal() -> None:
@@ -447,4 +495,5 @@ def test_progress_redraws_in_place_on_a_terminal() -> None:
 
 
 def test_format_duration() -> None:
-    assert format_duration(5) == '0:05' and format_duration(125) == '2:05' and format_duration(3725) == '1:02:05'
+    assert format_duration(
+        5) == '0:05' and format_duration(125) == '2:05' and format_duration(3725) == '1:02:05'

@@ -1,17 +1,15 @@
-"""End to end over DDS: the three executables, ComputePlan, then ExecutePlan on the simulated gripper.
+"""
+End to end over DDS: the three executables, ComputePlan, then ExecutePlan on the simulated gripper.
 
-Sim time: gripper_sim publishes /clock and the executor runs on it, so the execution does not depend
-on how fast this machine steps the physics.
+Sim time: gripper_sim publishes /clock and the executor runs on it, so the execution does not
+depend on how fast this machine steps the physics.
 """
 
-import numpy as np
-
-import pytest
 from geometry_msgs.msg import PoseStamped
-
+import numpy as np
+import pytest
 from rcerrt_msgs.msg import Belief, Configuration2D
 from rcerrt_msgs.srv import ComputePlan
-
 from rcerrt_ros.commander import TaskResult
 from rcerrt_ros.nodes.conversions import planar_yaw
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
@@ -20,24 +18,33 @@ from ros_harness import wait_for_message
 GOAL = load_scenario(resolve_scenario_path('grasp')).goal
 
 
-def start_system(start_node, trial_seed: int, start_pose: list[float] | None = None, planner_seed: int = 1,
+def start_system(start_node, trial_seed: int, start_pose: list[float] | None = None,
+                 planner_seed: int = 1,
                  physics: str = 'realistic'):
-    # Lockstep: the executor's reaction times in simulated time do not depend on the machine's load.
-    sim_args = ['-p', f'seed:={trial_seed}', '-p', 'publish_clock:=true', '-p', 'real_time_factor:=3.0',
+    # Lockstep: the executor's reaction times in simulated time do not depend on the machine's
+    # load.
+    sim_args = ['-p', f'seed:={trial_seed}', '-p', 'publish_clock:=true', '-p',
+                'real_time_factor:=3.0',
                 '-p', 'lockstep:=true', '-p', f'physics:={physics}']
     if start_pose is not None:
         sim_args += ['-p', 'start_pose:=[' + ','.join(str(v) for v in start_pose) + ']']
     processes = [start_node('gripper_sim', ros_args=sim_args),
                  # The executor's wall-clock stale-sensor check is tested elsewhere; on a loaded CI
                  # machine the simulator may stall for a moment, which must not fail this test.
-                 start_node('executor', ros_args=['-p', 'use_sim_time:=true', '-p', 'wall_sensor_timeout:=15.0']),
+                 start_node('executor',
+                            ros_args=['-p', 'use_sim_time:=true', '-p',
+                                      'wall_sensor_timeout:=15.0']),
                  start_node('planner', ros_args=['-p', f'seed:={planner_seed}'])]
     return processes
 
 
 def plan_and_execute(commander, processes, request: ComputePlan.Request, timeout: float = 400.0,
                      replan: bool = False):
-    """Plan with the planner's ComputePlan action and execute the plan, both through the commander."""
+    """
+    Plan with the planner's ComputePlan action and execute the plan.
+
+    Both through the commander.
+    """
     def all_running() -> None:
         for process in processes:
             process.check_running()
@@ -45,7 +52,8 @@ def plan_and_execute(commander, processes, request: ComputePlan.Request, timeout
     commander.check = all_running
     commander.wait_until_ready(60.0)
     planning = commander.compute_plan(start=request.start, options=request.options)
-    assert commander.wait_for_task(planning, request.options.time_budget + 60.0) is TaskResult.SUCCEEDED, \
+    assert commander.wait_for_task(planning,
+                                   request.options.time_budget + 60.0) is TaskResult.SUCCEEDED, \
         planning.result.error_msg
     response = planning.result
     assert response.error_code == ComputePlan.Response.NONE, response.error_msg
@@ -54,9 +62,11 @@ def plan_and_execute(commander, processes, request: ComputePlan.Request, timeout
     commander.wait_for_task(execution, timeout)
     result = execution.result
     assert result is not None, f'no execution result (status {execution.status})'
-    pose = wait_for_message(commander, PoseStamped, '/gripper/ground_truth', timeout=10.0, process=processes[0])
+    pose = wait_for_message(commander, PoseStamped, '/gripper/ground_truth', timeout=10.0,
+                            process=processes[0])
     # The simulator's angle is continuous (it may have turned by a full turn): wrap it.
-    final = np.array([pose.pose.position.x, pose.pose.position.y, planar_yaw(pose.pose.orientation)])
+    final = np.array([pose.pose.position.x, pose.pose.position.y,
+                      planar_yaw(pose.pose.orientation)])
     return response, result, final
 
 
@@ -82,16 +92,18 @@ def test_branching_plan_at_delta_07_picks_a_branch_from_a_sensed_event(start_nod
     # branching plan, which needs an execution that reaches its branch points and the goal.
     processes = start_system(start_node, trial_seed=3, planner_seed=0, physics='model')
     request = ComputePlan.Request()
-    request.options.time_budget = 300.0  # planning stops when solved (about 10 s here); a slow CI must not time out
+    # planning stops when solved (about 10 s here); a slow CI must not time out
+    request.options.time_budget = 300.0
     # As in the demo, with replanning: over DDS the executor stops a little later than the model
     # predicts (event timing), and near the object a pad can brush it where the plan expects no
-    # contact (seen in one of three runs here, at the last connect into the goal). That is what replanning
-    # is for; the plan's own branch choices are checked below all the same.
+    # contact (seen in one of three runs here, at the last connect into the goal). That is what
+    # replanning is for; the plan's own branch choices are checked below all the same.
     response, result, final = plan_and_execute(commander, processes, request, replan=True)
     assert any(node.is_branch_point for node in response.plan.nodes)
     assert any('fingertip' in text for text in result.branches_taken), list(result.branches_taken)
     assert result.success, result.error_msg
     # Over DDS the end pose varies by a few hundredths between runs (event timing); the goal box is
-    # only +-0.1 rad wide in theta, so check it with that much slack: the gripper is around the object.
+    # only +-0.1 rad wide in theta, so check it with that much slack: the gripper is around the
+    # object.
     slack = np.array([0.03, 0.03, 0.05])
     assert np.all(final >= GOAL.lower - slack) and np.all(final <= GOAL.upper + slack), final

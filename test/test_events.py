@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
-
 from rcerrt_ros.exceptions import ExecutionError, ProblemError
 from rcerrt_ros.execution.events import ContactEvent, ContactEventDetector
 from rcerrt_ros.planning.observation import ObservationModel
@@ -17,7 +15,8 @@ LEFT, RIGHT = 'left_fingertip', 'right_fingertip'
 
 @pytest.fixture
 def detector(scenario: Scenario) -> ContactEventDetector:
-    return ContactEventDetector(scenario.gripper.sensors, on_threshold=1.0, off_threshold=0.5, debounce=3)
+    return ContactEventDetector(scenario.gripper.sensors, on_threshold=1.0, off_threshold=0.5,
+                                debounce=3)
 
 
 class _Feed:
@@ -74,7 +73,8 @@ def test_single_sample_spikes_are_debounced(detector: ContactEventDetector) -> N
     feed = _Feed(detector)
     assert feed((0.0, 80.0), (0.0, 0.0), (0.0, 0.0), (0.0, 80.0), (0.0, 80.0), (0.0, 0.0)) == []
     feed(*[(0.0, 3.0)] * 3)
-    assert feed((0.0, 0.0), (0.0, 3.0), (0.0, 0.0), (0.0, 0.0), (0.0, 3.0)) == []   # dips: still in contact
+    # dips: still in contact
+    assert feed((0.0, 0.0), (0.0, 3.0), (0.0, 0.0), (0.0, 0.0), (0.0, 3.0)) == []
     assert detector.current().contacts == frozenset({(LEFT, 'tip')})
 
 
@@ -88,7 +88,8 @@ def test_single_sample_spikes_are_debounced(detector: ContactEventDetector) -> N
     (LEFT, (1.0, 3.0), 'tip'),           # tilted tip contact (theta = 0.32 rad)
     (LEFT, (3.0, 1.0), 'outer'),
 ])
-def test_side_from_force_direction(detector: ContactEventDetector, sensor: str, force: tuple[float, float],
+def test_side_from_force_direction(detector: ContactEventDetector, sensor: str,
+                                   force: tuple[float, float],
                                    side: str) -> None:
     feed = _Feed(detector, sensor)
     (event,) = feed(*[force] * 3)
@@ -96,7 +97,8 @@ def test_side_from_force_direction(detector: ContactEventDetector, sensor: str, 
     assert np.allclose(event.normal, np.array(force) / np.linalg.norm(force))
 
 
-def test_normal_is_the_componentwise_median_over_the_window(detector: ContactEventDetector) -> None:
+def test_normal_is_the_componentwise_median_over_the_window(
+        detector: ContactEventDetector) -> None:
     feed = _Feed(detector)
     (event,) = feed((0.1, 2.0), (0.4, 2.2), (0.2, 1.8))
     median = np.array([0.2, 2.0])
@@ -105,7 +107,8 @@ def test_normal_is_the_componentwise_median_over_the_window(detector: ContactEve
     assert np.linalg.norm(event.normal) == pytest.approx(1.0)
 
 
-def test_one_spike_in_the_window_tilts_neither_the_side_nor_the_normal(detector: ContactEventDetector) -> None:
+def test_one_spike_in_the_window_tilts_neither_the_side_nor_the_normal(
+        detector: ContactEventDetector) -> None:
     feed = _Feed(detector)
     # A 20 N sideways spike among three samples of a 3 N press on the tip: its mean would read
     # as the outer side (6.7 N sideways against 3 N up), the median stays on the tip.
@@ -116,7 +119,8 @@ def test_one_spike_in_the_window_tilts_neither_the_side_nor_the_normal(detector:
     assert feed.events == [event]
 
 
-def test_classification_is_the_planner_rule(scenario: Scenario, detector: ContactEventDetector) -> None:
+def test_classification_is_the_planner_rule(scenario: Scenario,
+                                            detector: ContactEventDetector) -> None:
     rng = np.random.default_rng(0)
     angles = rng.uniform(-np.pi, np.pi, 500)
     forces = 3.0 * np.stack([np.cos(angles), np.sin(angles)], axis=1)
@@ -125,7 +129,8 @@ def test_classification_is_the_planner_rule(scenario: Scenario, detector: Contac
     for sensor in scenario.gripper.sensors:
         expected = rule.sides(sensor, forces, torques)
         names = list(sensor.sides)
-        assert [detector.classify(sensor.name, f, t) for f, t in zip(forces, torques)] == [names[i] for i in expected]
+        assert [detector.classify(sensor.name, f, t) for f,
+                t in zip(forces, torques)] == [names[i] for i in expected]
 
 
 def test_a_friction_tilted_touch_on_the_tip_face_reads_tip(detector: ContactEventDetector) -> None:
@@ -152,7 +157,8 @@ def test_side_change_while_in_contact(detector: ContactEventDetector) -> None:
     assert (lost.side, lost.in_contact) == ('outer', False)
 
 
-def test_sensors_are_independent_and_current_reports_normals(detector: ContactEventDetector) -> None:
+def test_sensors_are_independent_and_current_reports_normals(
+        detector: ContactEventDetector) -> None:
     left, right = _Feed(detector, LEFT), _Feed(detector, RIGHT)
     left(*[(0.5, 4.0)] * 3)
     assert right(*[(0.0, 0.0)] * 5) == []
@@ -176,7 +182,8 @@ def test_invalid_inputs(scenario: Scenario, detector: ContactEventDetector) -> N
         detector.update(LEFT, (float('nan'), 1.0), 0.0, 0.0)
     with pytest.raises(ExecutionError):
         detector.update(LEFT, (1.0, 1.0, 1.0), 0.0, 0.0)
-    for kwargs in ({'on_threshold': 0.4, 'off_threshold': 0.5}, {'off_threshold': 0.0}, {'debounce': 0},
+    for kwargs in ({'on_threshold': 0.4, 'off_threshold': 0.5}, {'off_threshold': 0.0},
+                   {'debounce': 0},
                    {'debounce': 1.5}):
         with pytest.raises(ProblemError):
             ContactEventDetector(scenario.gripper.sensors, **kwargs)
@@ -195,7 +202,8 @@ def test_default_thresholds_on_simulated_noisy_descent(scenario: Scenario) -> No
         world.step()
         for name, wrench in world.wrenches().items():
             events += detector.update(name, wrench.force, wrench.torque, world.time)
-    assert [(e.sensor, e.side, e.in_contact) for e in events] == [(LEFT, 'tip', True), (RIGHT, 'tip', True)]
+    assert [(e.sensor, e.side, e.in_contact) for e in events] == [(LEFT, 'tip', True),
+                                                                  (RIGHT, 'tip', True)]
     assert events[0].normal[1] > 0.95
     world.set_command(0.0, 0.1, 0.0)                            # lift off: both contacts are lost
     lost: list[ContactEvent] = []

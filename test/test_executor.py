@@ -1,19 +1,22 @@
-"""Tests of the ROS-free plan executor (synthetic sensed contacts) and in-process execution in pymunk."""
+"""
+Tests of the ROS-free plan executor and of in-process execution in pymunk.
+
+The executor gets synthetic sensed contacts.
+"""
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
+import math
 from pathlib import Path
 
 import numpy as np
 import pytest
-
 from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.execution.events import SensedContacts
-from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig, PlanExecutor,
-                                           PrimitiveController, Twist)
-from rcerrt_ros.execution.run import SimulatedGripper, execute_in_simulation, sample_true_start
+from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig,
+                                           PlanExecutor, PrimitiveController, Twist)
+from rcerrt_ros.execution.run import execute_in_simulation, sample_true_start, SimulatedGripper
 from rcerrt_ros.execution.trace import ExecutionTrace, TraceFormatError
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
@@ -23,11 +26,14 @@ from rcerrt_ros.planning.scenario import BeliefSpec, Scenario
 from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator, StopReason
 
 ROOT = Path(__file__).resolve().parents[1]
-#: A branching plan at delta 0.7 (3 branch points), made by ``python -m rcerrt_ros plan --delta 0.7 --seed 1
-#: --time-budget 60 --out test/data/plan_grasp_d07_s1.json`` with the planner of commit a689380 (22 s).
+#: A branching plan at delta 0.7 (3 branch points), made by ``python -m rcerrt_ros plan --delta 0.7
+#: --seed 1
+#: --time-budget 60 --out test/data/plan_grasp_d07_s1.json`` with the planner of commit a689380 (22
+#: s).
 BRANCHING_PLAN = ROOT / 'test' / 'data' / 'plan_grasp_d07_s1.json'
 DT = 0.005
-CONFIG_FAST = ExecutorConfig(speed=0.1, rotation_radius=0.5, settle_time=0.05, engage_time=0.05, hold_time=0.0)
+CONFIG_FAST = ExecutorConfig(speed=0.1, rotation_radius=0.5, settle_time=0.05, engage_time=0.05,
+                             hold_time=0.0)
 #: One update's worth of commanded motion at CONFIG_FAST's speed.
 STEP = 0.1 * DT
 LEFT_TIP = SensedContact('left_fingertip', 'tip', (0.0, 1.0))
@@ -41,10 +47,11 @@ def _sensed(*contacts: SensedContact, stamp: float) -> SensedContacts:
                           normals={c.sensor: np.array(c.normal) for c in contacts}, stamp=stamp)
 
 
-def _node(index: int, parent: int, action: Action | None, *contacts: SensedContact, goal: bool = False,
+def _node(index: int, parent: int, action: Action | None, *contacts: SensedContact,
+          goal: bool = False,
           join: int = -1, branch: bool = False, travel_bin: int = -1) -> PlanNode:
-    return PlanNode(index, parent, action, np.zeros((1, 3)), (), Signature(tuple(sorted(contacts, key=lambda c: c.key)),
-                                                                          travel_bin),
+    return PlanNode(index, parent, action, np.zeros((1, 3)), (),
+                    Signature(tuple(sorted(contacts, key=lambda c: c.key)), travel_bin),
                     is_goal=goal, join=join, is_branch_point=branch)
 
 
@@ -61,8 +68,12 @@ SLIDE_LEFT = Action(ActionType.SLIDE, np.array([-0.3, -0.1, 0.0]))
 
 
 def branching_plan() -> Plan:
-    """0 --guarded--> {1: left tip (0,1) | 2: right tip | 3: left tip tilted | 4: no contact};
-    1 --connect--> 5 goal; 2 --slide--> 6 {left tip} joins 1; 3 dead end; 4 --connect--> 7 goal."""
+    """
+    0 --guarded--> {1: left tip (0,1) | 2: right tip | 3: left tip tilted | 4.
+
+    No contact}; 1 --connect--> 5 goal; 2 --slide--> 6 {left tip} joins 1; 3 dead end; 4
+    --connect--> 7 goal.
+    """
     return _plan([
         _node(0, -1, None, branch=True),
         _node(1, 0, GUARDED_DOWN, LEFT_TIP),
@@ -102,7 +113,8 @@ def test_guarded_move_stops_on_new_contact_and_branch_is_chosen_by_signature() -
     executor = PlanExecutor(branching_plan(), CONFIG_FAST)
     driver = _Driver(executor)
     contact_at = 0.3
-    twists = driver.run(lambda d: (LEFT_TIP,) if executor.current_node == 0 and d.travel >= contact_at else ())
+    twists = driver.run(lambda d: (LEFT_TIP,) if executor.current_node == 0
+                        and d.travel >= contact_at else ())
     assert executor.state is ExecutionState.SUCCEEDED
     assert executor.error_code is ExecutionErrorCode.NONE
     assert np.allclose(twists[0].as_array(), (0.0, -0.1, 0.0))
@@ -141,7 +153,8 @@ def test_unmatched_signature_stops_with_zero_twist_and_names_the_event() -> None
     assert executor.state is ExecutionState.FAILED
     assert executor.error_code is ExecutionErrorCode.NO_MATCHING_BRANCH
     assert 'left_fingertip.outer (1.00, 0.00)' in executor.error_msg
-    assert 'left_fingertip.tip (0.00, 1.00)' in executor.error_msg and 'node 2' in executor.error_msg
+    assert ('left_fingertip.tip (0.00, 1.00)' in executor.error_msg
+            and 'node 2' in executor.error_msg)
     assert twists[-1].is_zero
     assert executor.update(driver.time, _sensed(stamp=driver.time)).is_zero
 
@@ -153,7 +166,8 @@ def test_mismatch_at_a_non_branch_node_fails() -> None:
     driver.run(lambda d: (LEFT_TIP,) if executor.current_node == 0 and d.time > 0.2
                else ((RIGHT_TIP,) if executor.current_node == 1 else ()))
     assert executor.error_code is ExecutionErrorCode.NO_MATCHING_BRANCH
-    assert 'right_fingertip.tip' in executor.error_msg and 'expected {no contact} at node 5' in executor.error_msg
+    assert ('right_fingertip.tip' in executor.error_msg
+            and 'expected {no contact} at node 5' in executor.error_msg)
     assert executor.current_node == 1
 
 
@@ -201,7 +215,11 @@ def test_hold_keeps_pressing_after_the_event_and_reads_the_signature_after_it() 
 
 
 def test_an_event_gone_by_the_end_of_the_hold_does_not_stop_the_motion() -> None:
-    """A pad chattering over a corner: the slide's contact is lost, back within the hold, then lost for good."""
+    """
+    Check that a pad chattering over a corner.
+
+    The slide's contact is lost, back within the hold, then lost for good.
+    """
     config = replace(CONFIG_FAST, hold_time=0.03)
     action = Action(ActionType.SLIDE, np.array([0.5, 0.0, 0.0]))
     controller = PrimitiveController(action, frozenset({'left_fingertip.tip'}), config, 0.0)
@@ -219,7 +237,7 @@ def test_an_event_gone_by_the_end_of_the_hold_does_not_stop_the_motion() -> None
 
 
 def test_a_guarded_move_goes_on_after_a_bounce() -> None:
-    """A new contact that is gone again when the hold ends (a bounce) does not end a guarded move."""
+    """Check that a new contact gone again when the hold ends (a bounce) ends no guarded move."""
     config = replace(CONFIG_FAST, hold_time=0.03)
     action = Action(ActionType.GUARDED, np.array([0.5, 0.0, 0.0]))
     controller = PrimitiveController(action, frozenset(), config, 0.0)
@@ -237,7 +255,8 @@ def test_a_guarded_move_goes_on_after_a_bounce() -> None:
 
 def test_a_motion_whose_length_runs_out_in_the_hold_of_a_transient_ends_at_its_length() -> None:
     config = replace(CONFIG_FAST, hold_time=0.03)
-    controller = PrimitiveController(Action(ActionType.GUARDED, np.array([0.1, 0.0, 0.0])), frozenset(), config, 0.0)
+    controller = PrimitiveController(Action(ActionType.GUARDED, np.array([0.1, 0.0, 0.0])),
+                                     frozenset(), config, 0.0)
     now = 0.0
     while not controller.done:
         # A bounce 1 mm before the end, gone within the hold, which outlasts the length.
@@ -261,7 +280,8 @@ def test_connect_commands_exactly_its_displacement(scenario: Scenario) -> None:
     assert np.allclose(displacement, CONNECT_RIGHT.motion, atol=1e-12)
     assert np.allclose(controller.result.displacement, CONNECT_RIGHT.motion, atol=1e-12)
     assert controller.result.stopped == pytest.approx(length / config.speed, abs=DT)
-    assert controller.result.finished - controller.result.stopped == pytest.approx(config.settle_time, abs=DT)
+    assert controller.result.finished - controller.result.stopped == pytest.approx(
+        config.settle_time, abs=DT)
 
 
 def test_guarded_without_contact_ends_at_its_maximum_length() -> None:
@@ -287,7 +307,8 @@ def test_guarded_ignores_contacts_it_started_with() -> None:
 
 
 def test_slide_ignores_unloading_during_engage_then_ends_on_loss() -> None:
-    controller = PrimitiveController(SLIDE_LEFT, frozenset({'left_fingertip.tip'}), CONFIG_FAST, 0.0)
+    controller = PrimitiveController(SLIDE_LEFT, frozenset({'left_fingertip.tip'}), CONFIG_FAST,
+                                     0.0)
     now = 0.0
     # No force for the first 30 ms (the settle unloaded the pad), contact for 0.5 s, then lost.
     while not controller.done:
@@ -300,12 +321,15 @@ def test_slide_ignores_unloading_during_engage_then_ends_on_loss() -> None:
 
 
 @pytest.mark.parametrize('reload_at, lost_at, engage_limit, stopped_at', [
-    (0.12, 0.5, 0.3, 0.5),     # reloaded after engage_time, before the limit: the later loss ends it
+    # reloaded after engage_time, before the limit: the later loss ends it
+    (0.12, 0.5, 0.3, 0.5),
     (None, None, 0.3, 0.3),    # never reloaded: the loss counts at the limit
     (None, None, 0.0, 0.05),   # no limit (the in-process default): the loss counts at engage_time
-    (0.02, 0.04, 0.3, 0.05),   # reloaded and lost within engage_time: counts at engage_time, as before
+    # reloaded and lost within engage_time: counts at engage_time, as before
+    (0.02, 0.04, 0.3, 0.05),
 ])
-def test_slide_waits_for_a_late_reload_up_to_the_engage_limit(reload_at, lost_at, engage_limit, stopped_at) -> None:
+def test_slide_waits_for_a_late_reload_up_to_the_engage_limit(reload_at, lost_at, engage_limit,
+                                                              stopped_at) -> None:
     config = replace(CONFIG_FAST, engage_limit=engage_limit)
     controller = PrimitiveController(SLIDE_LEFT, frozenset({'left_fingertip.tip'}), config, 0.0)
     now = 0.0
@@ -347,7 +371,8 @@ def test_cancel_stops_with_zero_twist() -> None:
     preempted = PlanExecutor(branching_plan(), CONFIG_FAST)
     preempted.start(0.0)
     preempted.cancel(0.1, ExecutionErrorCode.PREEMPTED, 'a newer goal')
-    assert preempted.error_code is ExecutionErrorCode.PREEMPTED and preempted.error_msg == 'a newer goal'
+    assert (preempted.error_code is ExecutionErrorCode.PREEMPTED
+            and preempted.error_msg == 'a newer goal')
 
 
 def test_stale_sensors_fail() -> None:
@@ -393,34 +418,45 @@ def test_proprioception_picks_the_nearest_travel_bin() -> None:
                   _node(4, 2, CONNECT_RIGHT, LEFT_TIP, goal=True)], proprioception=True)
     for contact_at, child in ((0.25, 1), (0.62, 2), (0.48, 1)):
         executor = PlanExecutor(plan, CONFIG_FAST)
-        _Driver(executor).run(lambda d: (LEFT_TIP,) if executor.current_node != 0 or d.travel >= contact_at else ())
+        _Driver(executor).run(lambda d: (LEFT_TIP,) if executor.current_node != 0
+                              or d.travel >= contact_at else ())
         assert executor.visited_nodes[1] == child, contact_at
         assert f'travel bin {int(contact_at / 0.1)}' in executor.branches_taken[0]
 
 
 def test_accept_unloaded_tolerates_missing_contacts_of_silent_pads() -> None:
     both = (LEFT_TIP, RIGHT_TIP)
-    plan = _plan([_node(0, -1, None), _node(1, 0, GUARDED_DOWN, *both), _node(2, 1, CONNECT_RIGHT, goal=True)])
+    plan = _plan([_node(0, -1, None), _node(1, 0, GUARDED_DOWN, *both),
+                  _node(2, 1, CONNECT_RIGHT, goal=True)])
     for accept, sensed, state in ((False, (RIGHT_TIP,), ExecutionState.FAILED),
                                   (True, (RIGHT_TIP,), ExecutionState.SUCCEEDED),
                                   (True, (RIGHT_TIP, LEFT_OUTER), ExecutionState.FAILED)):
         executor = PlanExecutor(plan, replace(CONFIG_FAST, accept_unloaded=accept))
-        _Driver(executor).run(lambda d: sensed if executor.current_node == 0 and d.time > 0.2 else ())
+        _Driver(executor).run(lambda d: sensed if executor.current_node == 0 and d.time > 0.2
+                              else ())
         assert executor.state is state, (accept, sensed, executor.error_msg)
         if state is ExecutionState.SUCCEEDED:
-            assert any(e.kind == 'unloaded' and e.data['missing'] == ['left_fingertip.tip'] for e in executor.events)
+            assert any(e.kind == 'unloaded' and e.data['missing'] == ['left_fingertip.tip']
+                       for e in executor.events)
 
 
 def test_trace_json_round_trip_is_lossless(tmp_path: Path) -> None:
-    trace = ExecutionTrace('grasp', 'rcerrt', 3, [0.1, -0.55, 1 / 3], {'min': [0.0, 0.0, 0.0], 'max': [1.0, 1.0, 1.0]},
-                           50.0, poses=[[0.0, 0.1, -0.55, 1 / 3], [0.02, 0.1 + 1e-17, -0.55, math.pi]],
+    trace = ExecutionTrace('grasp', 'rcerrt', 3, [0.1, -0.55, 1 / 3],
+                           {'min': [0.0, 0.0, 0.0], 'max': [1.0, 1.0, 1.0]},
+                           50.0,
+                           poses=[[0.0, 0.1, -0.55, 1 / 3], [0.02, 0.1 + 1e-17, -0.55, math.pi]],
                            twists=[[0.0, 0.1, 0.0, 0.0]], applied_twists=[[0.0, 0.1, 0.0, 0.0]],
-                           contact_events=[{'t': 0.5, 'sensor': 'left_fingertip', 'side': 'tip', 'normal': [0.0, 1.0],
-                                            'force': 8.123456789012345, 'in_contact': True, 'pose': [0.1, -1.0, 0.2]}],
-                           actions=[{'t': 0.0, 'node': 0, 'targets': [1, 2], 'type': 'guarded', 'motion': [0, -1, 0],
+                           contact_events=[{'t': 0.5, 'sensor': 'left_fingertip', 'side': 'tip',
+                                            'normal': [0.0, 1.0],
+                                            'force': 8.123456789012345, 'in_contact': True,
+                                            'pose': [0.1, -1.0, 0.2]}],
+                           actions=[{'t': 0.0, 'node': 0, 'targets': [1, 2], 'type': 'guarded',
+                                     'motion': [0, -1, 0],
                                      'pose': [0.1, -0.55, 0.0]}],
-                           branch_decisions=[{'t': 0.6, 'node': 0, 'child': 1, 'keys': ['left_fingertip.tip'],
-                                              'text': 'node 0 -> 1 on ...', 'pose': [0.1, -1.0, 0.2]}],
+                           branch_decisions=[{'t': 0.6, 'node': 0, 'child': 1,
+                                              'keys': ['left_fingertip.tip'],
+                                              'text': 'node 0 -> 1 on ...',
+                                              'pose': [0.1, -1.0, 0.2]}],
                            outcome={'success': True, 'error_code': 0})
     path = tmp_path / 'trace.json'
     trace.save(path)
@@ -429,11 +465,12 @@ def test_trace_json_round_trip_is_lossless(tmp_path: Path) -> None:
         ExecutionTrace.from_json('{"format": "other"}')
 
 
-# ---------------------------------------------------------------------------------------------- end to end
+# -------------------------------------------------------------------------------------- end to end
 
 def test_plan_at_small_delta_executes_to_the_goal(scenario: Scenario) -> None:
     spec = scenario.start
-    low_delta = scenario.with_start(BeliefSpec(spec.mean, np.array([0.01, 0.01, 0.01]), spec.particles,
+    low_delta = scenario.with_start(BeliefSpec(spec.mean, np.array([0.01, 0.01, 0.01]),
+                                               spec.particles,
                                                spec.truncation))
     planner = make_planner('rcerrt', Problem(low_delta, seed=0))
     assert planner.solve(Termination(time_budget=20.0))
@@ -458,19 +495,22 @@ def test_motion_noise_scales_the_applied_twists_per_primitive(scenario: Scenario
                                    motion_noise=(0.1, 0.1, 0.1))
     assert result.state is ExecutionState.SUCCEEDED
     commanded = {row[0]: np.array(row[1:]) for row in result.trace.twists if any(row[1:])}
-    factors = [(row[0], np.array(row[1:]) / commanded[row[0]]) for row in result.trace.applied_twists
+    factors = [(row[0], np.array(row[1:]) / commanded[row[0]])
+               for row in result.trace.applied_twists
                if row[0] in commanded]
     second = result.trace.actions[1]['t']
     first_factors = [f for t, f in factors if t < second]
     second_factors = [f for t, f in factors if t >= second]
     assert first_factors and second_factors
     assert all(np.allclose(f, first_factors[0]) for f in first_factors)
-    assert not np.allclose(first_factors[0], 1.0) and not np.allclose(first_factors[0], second_factors[0])
-    assert not np.allclose(result.final_pose - np.array([0.0, -0.55, 0.0]), 2 * move.motion, atol=1e-3)
+    assert not np.allclose(first_factors[0], 1.0) and not np.allclose(first_factors[0],
+                                                                      second_factors[0])
+    assert not np.allclose(result.final_pose - np.array([0.0, -0.55, 0.0]), 2 * move.motion,
+                           atol=1e-3)
 
 
-#: True starts (delta 0.7, ``sample_true_start`` with seeds 1003 and 1004) for the stored branching plan;
-#: the first takes the left-tip branch at node 4, both take branches at nodes 12 and 13.
+#: True starts (delta 0.7, ``sample_true_start`` with seeds 1003 and 1004) for the stored branching
+#: plan; the first takes the left-tip branch at node 4, both take branches at nodes 12 and 13.
 BRANCHING_STARTS = [(-0.010217323059579484, -0.5512056376369172, -0.9973379531948137),
                     (0.00013640195228050166, -0.5506271425885371, 0.17441023665843414)]
 
@@ -493,7 +533,8 @@ def test_branching_plan_executes_and_reports_the_branch_taken(scenario: Scenario
                          for text in result.branches_taken)
 
 
-def test_the_demo_reads_actions_and_branch_decisions_from_the_executor_messages(scenario: Scenario) -> None:
+def test_the_demo_reads_actions_and_branch_decisions_from_the_executor_messages(
+        scenario: Scenario) -> None:
     # The demo sees the executor's log only as /executor/status texts; from them it must recover
     # what the in-process trace records directly (the execution picture colours the path by them).
     from rcerrt_ros.demo import trace_entry_from_status
@@ -510,35 +551,44 @@ def test_the_demo_reads_actions_and_branch_decisions_from_the_executor_messages(
         assert read['motion'] == pytest.approx(recorded['motion'], abs=5e-4)
     assert decisions and len(decisions) == len(result.trace.branch_decisions)
     for read, recorded in zip(decisions, result.trace.branch_decisions):
-        assert (read['node'], read['child'], read['keys']) == (recorded['node'], recorded['child'], recorded['keys'])
+        assert (read['node'], read['child'], read['keys']) == (recorded['node'], recorded['child'],
+                                                               recorded['keys'])
     assert trace_entry_from_status('at node 4') is None
     assert trace_entry_from_status('sensed left_fingertip.tip (0.58, 0.82)') is None
     assert trace_entry_from_status('node 4 -> 6 on {no contact}') == (
         'branch', {'node': 4, 'child': 6, 'keys': [], 'text': 'node 4 -> 6 on {no contact}'})
 
 
-def test_a_slide_through_a_middleware_needs_an_engage_time_that_covers_the_latency(scenario: Scenario) -> None:
-    """The executor node's engage time (0.1 s) and limit (0.3 s) against the in-process ones (0.05 s, none).
+def test_a_slide_through_a_middleware_needs_an_engage_time_that_covers_the_latency(
+        scenario: Scenario) -> None:
+    """
+    Check the executor node's engage time (0.1 s) and limit (0.3 s).
+
+    They are compared with the in-process ones (0.05 s, none).
+    ones (0.05 s, none).
 
     The left pad rests on the floor, unloaded, and a slide along the floor presses it again. In
     process the detector sees every 1 ms step, so the reload is seen within the engage time. With
     the node's stream (200 Hz wrenches, each the average of its period) and 20 ms each way for
     wrenches and twists, the reload is seen after about 60 ms: 0.05 s reads the unloaded pad as a
-    loss, but the tip is sensed again before the 30 ms hold ends, so the slide goes on as in process
-    (without an engage time it stops after 3 mm, as ``make demo`` showed at node 19 in 2 of 5 runs
-    before the hold was checked). At 50 ms each way (a loaded machine) neither 0.1 s nor the hold
-    covers the round trip, and the engage limit, which waits for the tip to be sensed again, does.
+    loss, but the tip is sensed again before the 30 ms hold ends, so the slide goes on as in
+    process (without an engage time it stops after 3 mm, as ``make demo`` showed at node 19 in 2 of
+    5 runs before the hold was checked). At 50 ms each way (a loaded machine) neither 0.1 s nor the
+    hold covers the round trip, and the engage limit, which waits for the tip to be sensed again,
+    does.
     """
     model = ContactModel(scenario)
     landed = ForwardSimulator.for_scenario(model).simulate(
-        np.array([[0.9, -1.0, 0.0]]), Action(ActionType.GUARDED, np.array([0.0, -1.0, 0.0]))).configs[0]
+        np.array([[0.9, -1.0, 0.0]]),
+        Action(ActionType.GUARDED, np.array([0.0, -1.0, 0.0]))).configs[0]
     slide = Action(ActionType.SLIDE, np.array([-0.3, -0.15, 0.0]))
     start_keys = frozenset({'left_fingertip.tip'})
 
     def slide_once(engage_time: float, engage_limit: float = 0.0, **link: float):
         gripper = SimulatedGripper(scenario, **link)
         gripper.reset(landed)
-        config = replace(ExecutorConfig.from_scenario(scenario), engage_time=engage_time, engage_limit=engage_limit)
+        config = replace(ExecutorConfig.from_scenario(scenario), engage_time=engage_time,
+                         engage_limit=engage_limit)
         return gripper.execute_primitive(slide, start_keys, config, control_rate=100.0).result
 
     direct = slide_once(0.05)
@@ -550,13 +600,15 @@ def test_a_slide_through_a_middleware_needs_an_engage_time_that_covers_the_laten
     covered = slide_once(0.05, sensor_period=0.005, latency=0.02)
     assert covered.reason is StopReason.CONTACT_CHANGED and covered.keys == direct.keys
     assert abs(covered.travel - direct.travel) < 0.01
-    # A loaded machine more than doubles the delay: 0.1 s no longer covers it, the node's engage_limit does.
+    # A loaded machine more than doubles the delay: 0.1 s no longer covers it, the node's
+    # engage_limit does.
     slower = slide_once(0.1, sensor_period=0.005, latency=0.05)
     assert slower.reason is StopReason.CONTACT_CHANGED and slower.travel < 0.02
     assert 'right_fingertip.tip' not in slower.keys
     waited = slide_once(0.1, engage_limit=0.3, sensor_period=0.005, latency=0.05)
     assert waited.reason is StopReason.CONTACT_CHANGED and waited.keys == direct.keys
-    # The landing of the right pad, which ends the slide, is seen a round trip (0.1 s: 10 mm) later too.
+    # The landing of the right pad, which ends the slide, is seen a round trip (0.1 s: 10 mm) later
+    # too.
     assert abs(waited.travel - direct.travel) < 0.01 + 2 * 0.05 * 0.1
 
 

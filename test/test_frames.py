@@ -3,8 +3,8 @@
 import math
 
 import pytest
-
-from rcerrt_ros.nodes.frames import GRIPPER_FRAME, gripper_transform, sensor_transforms, transform_message
+from rcerrt_ros.nodes.frames import (GRIPPER_FRAME, gripper_transform, sensor_transforms,
+                                     transform_message)
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 
 
@@ -28,10 +28,12 @@ def test_the_gripper_transform_is_the_pose_in_world():
 def test_transform_message_carries_frames_translation_and_rotation():
     from builtin_interfaces.msg import Time
 
-    message = transform_message(gripper_transform((0.1, -0.55, -0.3), 'world'), Time(sec=3, nanosec=5))
+    message = transform_message(gripper_transform((0.1, -0.55, -0.3), 'world'),
+                                Time(sec=3, nanosec=5))
     assert (message.header.frame_id, message.child_frame_id) == ('world', GRIPPER_FRAME)
     assert (message.header.stamp.sec, message.header.stamp.nanosec) == (3, 5)
     translation, rotation = message.transform.translation, message.transform.rotation
     assert (translation.x, translation.y, translation.z) == pytest.approx((0.1, -0.55, 0.0))
-    assert (rotation.x, rotation.y, rotation.z, rotation.w) == pytest.approx((0.0, 0.0, math.sin(-0.15),
-                                                                              math.cos(-0.15)))
+    assert (rotation.x, rotation.y, rotation.z,
+            rotation.w) == pytest.approx((0.0, 0.0, math.sin(-0.15),
+                                          math.cos(-0.15)))

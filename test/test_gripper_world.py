@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
-
 from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.planning.contact import classify_side
 from rcerrt_ros.planning.scenario import Scenario
@@ -27,7 +25,8 @@ def _pad_world_corners(world: GripperWorld, name: str) -> np.ndarray:
     return np.array([x, y]) + vertices @ np.array([[c, s], [-s, c]])
 
 
-def _descend_until_touch(world: GripperWorld, speed: float = 0.1, limit: float = 5.0) -> dict[str, Wrench]:
+def _descend_until_touch(world: GripperWorld, speed: float = 0.1,
+                         limit: float = 5.0) -> dict[str, Wrench]:
     """Guarded-style descent: move down until a pad feels more than 1 N, then stop."""
     world.set_command(0.0, -speed, 0.0)
     for _ in range(int(limit / world.dt)):
@@ -40,7 +39,8 @@ def _descend_until_touch(world: GripperWorld, speed: float = 0.1, limit: float =
 
 
 @pytest.mark.parametrize('tracking', ['joints', 'damper'])
-def test_free_space_tracking_reproduces_commanded_displacement(scenario: Scenario, tracking: str) -> None:
+def test_free_space_tracking_reproduces_commanded_displacement(scenario: Scenario,
+                                                               tracking: str) -> None:
     world = GripperWorld(scenario, tracking=tracking)
     start = np.array([-0.45, -0.6, -0.2])
     displacement = np.array([0.9, -0.436, 0.5])   # 1.0 m of translation and 0.5 rad
@@ -75,7 +75,8 @@ def test_guarded_descent_touches_floor_with_left_pad_tip(scenario: Scenario) -> 
     world.reset((0.0, -1.5, 0.0))
     wrenches = _descend_until_touch(world)
     left, right = wrenches['left_fingertip'], wrenches['right_fingertip']
-    # Only the left pad reaches the floor first (its bottom is at -0.757, the right one's at -0.734).
+    # Only the left pad reaches the floor first (its bottom is at -0.757, the right one's at
+    # -0.734).
     assert np.allclose(right.force, 0.0) and right.torque == 0.0
     assert left.force[1] > 1.0 and abs(left.force[0]) < 0.2 * left.force[1]
     sensor = scenario.gripper.sensor('left_fingertip')
@@ -150,7 +151,7 @@ def test_tilted_gripper_pivots_about_the_touching_corner(scenario: Scenario, tra
 
 
 def test_damper_mode_matches_the_planner_projection_while_pivoting(scenario: Scenario) -> None:
-    """Frictionless damper tracking gives the velocity closest to the command in the planner metric."""
+    """Frictionless damper tracking gives the velocity closest to the command (planner metric)."""
     world = GripperWorld(scenario, tracking='damper', friction=0.0)
     radius = scenario.planner.rotation_radius
     world.reset(TILTED)
@@ -181,12 +182,15 @@ def test_damper_mode_matches_the_planner_projection_while_pivoting(scenario: Sce
     ((0.0, -1.55, 0.0), (0.15, -0.4, 0.0)),         # both pads down, then sliding along the floor
 ])
 def test_damper_mode_ends_connect_motions_where_the_planner_predicts(
-        scenario: Scenario, start: tuple[float, float, float], motion: tuple[float, float, float]) -> None:
+        scenario: Scenario, start: tuple[float, float, float],
+        motion: tuple[float, float, float]) -> None:
     from rcerrt_ros.planning.contact import ContactModel
     from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator
 
-    simulator = ForwardSimulator(ContactModel(scenario), rotation_radius=scenario.planner.rotation_radius)
-    predicted = simulator.simulate(np.array([start]), Action(ActionType.CONNECT, np.array(motion))).configs[0]
+    simulator = ForwardSimulator(ContactModel(scenario),
+                                 rotation_radius=scenario.planner.rotation_radius)
+    predicted = simulator.simulate(np.array([start]),
+                                   Action(ActionType.CONNECT, np.array(motion))).configs[0]
     world = GripperWorld(scenario, tracking='damper')
     world.reset(start)
     duration = float(np.linalg.norm(motion[:2])) / 0.1
@@ -250,7 +254,8 @@ def _run_noisy(scenario: Scenario, seed: int) -> tuple[np.ndarray, list[np.ndarr
     readings = []
     for _ in range(2500):
         world.step()
-        readings.append(np.concatenate([np.append(w.force, w.torque) for w in world.wrenches().values()]))
+        readings.append(np.concatenate([np.append(w.force, w.torque)
+                                        for w in world.wrenches().values()]))
     return world.pose(), readings
 
 
@@ -266,7 +271,8 @@ def test_deterministic_for_a_seed(scenario: Scenario) -> None:
 
 def test_noise_and_bias_are_applied(scenario: Scenario) -> None:
     std = np.array([0.05, 0.1, 0.01])
-    world = GripperWorld(scenario, noise_std=std, bias={'left_fingertip': (0.3, -0.2, 0.01)}, seed=1)
+    world = GripperWorld(scenario, noise_std=std, bias={'left_fingertip': (0.3, -0.2, 0.01)},
+                         seed=1)
     world.reset((0.0, -1.0, 0.0))
     samples: dict[str, list[np.ndarray]] = {'left_fingertip': [], 'right_fingertip': []}
     for _ in range(4000):

@@ -1,4 +1,5 @@
-"""The rcerrt_msgs interfaces: all present, constructible, and serialisable by rclpy.
+"""
+The rcerrt_msgs interfaces: all present, constructible, and serialisable by rclpy.
 
 Every message, service request/response and action goal/result/feedback (and the action's
 wire types) is filled with distinct non-default values in every field, serialised with
@@ -11,8 +12,8 @@ from __future__ import annotations
 import importlib
 import itertools
 import math
-import re
 from pathlib import Path
+import re
 from typing import Any
 
 import pytest
@@ -116,7 +117,8 @@ def test_every_interface_file_is_tested_and_generated() -> None:
         + [f'action/{n}.action' for n in ACTIONS]
     )
     assert files == expected
-    listed = re.findall(r'"((?:msg|srv|action)/[^"]+)"', (MSG_SCHEMAS / 'CMakeLists.txt').read_text())
+    listed = re.findall(r'"((?:msg|srv|action)/[^"]+)"',
+                        (MSG_SCHEMAS / 'CMakeLists.txt').read_text())
     assert sorted(listed) == files, 'rosidl_generate_interfaces must list every interface file'
 
 
@@ -133,7 +135,8 @@ def test_round_trip(name: str, cls: Any) -> None:
 
 
 def _constants(cls: Any) -> dict[str, Any]:
-    return {name: getattr(cls, name) for name in dir(cls) if name.isupper() and name != 'SLOT_TYPES'}
+    return {name: getattr(cls, name) for name in dir(cls) if name.isupper()
+            and name != 'SLOT_TYPES'}
 
 
 COMPUTE_PLAN_CODES = {
@@ -172,7 +175,8 @@ def test_other_constants() -> None:
     assert _constants(PlanAction) == {'CONNECT': 1, 'GUARDED': 2, 'SLIDE': 3}
     assert _constants(PlannerOptions) == {'SEED_DEFAULT': 0}
     assert _constants(ExecutorStatus) == {
-        name: name for name in ('IDLE', 'EXECUTING', 'REPLANNING', 'SUCCEEDED', 'FAILED', 'CANCELED')
+        name: name
+        for name in ('IDLE', 'EXECUTING', 'REPLANNING', 'SUCCEEDED', 'FAILED', 'CANCELED')
     }
 
 
@@ -184,22 +188,29 @@ def test_action_compute_plan_mirrors_the_service() -> None:
         ComputePlan.Request.get_fields_and_field_types())
     # The result: the response's fields, then the execution's result (with execute).
     assert ComputePlanAction.Result.get_fields_and_field_types() == {
-        **ComputePlan.Response.get_fields_and_field_types(), 'execution': 'rcerrt_msgs/ExecutionResult'}
+        **ComputePlan.Response.get_fields_and_field_types(),
+        'execution': 'rcerrt_msgs/ExecutionResult'}
     assert ComputePlanAction.Feedback.get_fields_and_field_types() == {
         'phase': 'string', 'iterations': 'uint32', 'tree_nodes': 'uint32', 'elapsed': 'double',
         'current_node': 'uint32', 'status': 'string'}
-    assert (ComputePlanAction.Feedback.PLANNING, ComputePlanAction.Feedback.EXECUTING) == ('planning', 'executing')
+    assert (ComputePlanAction.Feedback.PLANNING,
+            ComputePlanAction.Feedback.EXECUTING) == ('planning', 'executing')
 
 
 def test_the_execution_result_mirrors_the_execute_plan_result() -> None:
     from rcerrt_msgs.action import ExecutePlan
     from rcerrt_msgs.msg import ExecutionResult
 
-    assert ExecutionResult.get_fields_and_field_types() == ExecutePlan.Result.get_fields_and_field_types()
+    assert (ExecutionResult.get_fields_and_field_types()
+            == ExecutePlan.Result.get_fields_and_field_types())
 
 
 def test_empty_request_means_scenario_defaults() -> None:
-    """An empty request "{}" must read as: default scenario, its start and goal, defaults."""
+    """
+    Check that an empty request "{}" must read as.
+
+    Default scenario, its start and goal, defaults.
+    """
     from rcerrt_msgs.msg import PlannerOptions
     from rcerrt_msgs.srv import ComputePlan
 

@@ -1,4 +1,5 @@
-"""Over DDS: RcerrtCommander against the real planner, executor and gripper_sim nodes.
+"""
+Over DDS: RcerrtCommander against the real planner, executor and gripper_sim nodes.
 
 Every node runs as a subprocess under the harness (own domain, localhost discovery, reaped at
 teardown); the commander's waits are bounded spins of its own node, never fixed sleeps.
@@ -10,13 +11,16 @@ import time
 from typing import Any
 
 import pytest
-
-from test_nodes_sim_executor import LEFT_TIP_ON_FLOOR, _plan_message, _start_sim_and_executor
+from test_nodes_sim_executor import _plan_message, _start_sim_and_executor, LEFT_TIP_ON_FLOOR
 from test_planner_node import long_goal, quick_request
 
 
 def _ready_executor(start_node: Any, commander: Any) -> tuple[Any, Any]:
-    """gripper_sim and the executor, the executor receiving both pads' wrenches, the commander ready."""
+    """
+    gripper_sim and the executor, the executor receiving both pads' wrenches.
+
+    The commander ready.
+    """
     sim, executor = _start_sim_and_executor(start_node)
     for pad in ('left_fingertip', 'right_fingertip'):
         executor.wait_for_output(rf'receiving wrenches on /gripper/{pad}/wrench', timeout=30.0)
@@ -30,11 +34,11 @@ def _ready_executor(start_node: Any, commander: Any) -> tuple[Any, Any]:
     return sim, executor
 
 
-def test_commander_executes_a_plan_with_feedback_and_reports_a_failed_one(start_node, commander) -> None:
+def test_commander_executes_a_plan_with_feedback_and_reports_a_failed_one(start_node,
+                                                                          commander) -> None:
     from action_msgs.msg import GoalStatus
     from rcerrt_msgs.action import ExecutePlan
     from rcerrt_msgs.msg import PlanAction, ReactivePlan
-
     from rcerrt_ros.commander import TaskResult
 
     _ready_executor(start_node, commander)
@@ -42,10 +46,12 @@ def test_commander_executes_a_plan_with_feedback_and_reports_a_failed_one(start_
     assert empty.accepted
     assert commander.wait_for_task(empty, 30.0) is TaskResult.FAILED
     assert empty.status == GoalStatus.STATUS_ABORTED
-    assert empty.result.error_code == ExecutePlan.Result.INVALID_PLAN and 'no nodes' in empty.result.error_msg
+    assert (empty.result.error_code == ExecutePlan.Result.INVALID_PLAN
+            and 'no nodes' in empty.result.error_msg)
 
     seen: list[Any] = []
-    task = commander.execute_plan(_plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0), LEFT_TIP_ON_FLOOR),
+    task = commander.execute_plan(_plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0),
+                                                LEFT_TIP_ON_FLOOR),
                                   feedback_callback=seen.append)
     assert commander.get_result() is TaskResult.UNKNOWN  # the latest task, still running
     deadline = time.monotonic() + 30.0
@@ -59,14 +65,15 @@ def test_commander_executes_a_plan_with_feedback_and_reports_a_failed_one(start_
     assert task.result_requests == 1
 
 
-def test_commander_cancels_an_execution_and_a_second_cancel_is_refused(start_node, commander) -> None:
+def test_commander_cancels_an_execution_and_a_second_cancel_is_refused(start_node,
+                                                                       commander) -> None:
     from rcerrt_msgs.action import ExecutePlan
     from rcerrt_msgs.msg import PlanAction
-
     from rcerrt_ros.commander import TaskResult
 
     _ready_executor(start_node, commander)
-    task = commander.execute_plan(_plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None))  # 5 s up
+    # 5 s up
+    task = commander.execute_plan(_plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None))
     commander.spin_until(lambda: task.feedback, 20.0, 'feedback of the running goal')
     assert commander.cancel_task(task)
     assert commander.wait_for_task(task, 20.0) is TaskResult.CANCELED
@@ -75,14 +82,15 @@ def test_commander_cancels_an_execution_and_a_second_cancel_is_refused(start_nod
     assert not commander.cancel_task(task)  # the goal has ended: the executor refuses
 
 
-def test_commander_asks_again_for_a_result_whose_response_went_missing(start_node, commander) -> None:
+def test_commander_asks_again_for_a_result_whose_response_went_missing(start_node,
+                                                                       commander) -> None:
     from rcerrt_msgs.msg import PlanAction
-
     from rcerrt_ros.commander import TaskResult
 
     _ready_executor(start_node, commander)
     commander.attempt_timeout = 1.0
-    task = commander.execute_plan(_plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0), LEFT_TIP_ON_FLOOR))
+    task = commander.execute_plan(_plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0),
+                                                LEFT_TIP_ON_FLOOR))
     # The client forgets its pending result request, as it never hears of one whose response was
     # dropped: the status topic's terminal state must make the commander ask again.
     task._result_future.cancel()
@@ -93,7 +101,6 @@ def test_commander_asks_again_for_a_result_whose_response_went_missing(start_nod
 
 def test_commander_plans_refuses_a_bad_request_and_cancels_planning(start_node, commander) -> None:
     from rcerrt_msgs.srv import ComputePlan
-
     from rcerrt_ros.commander import TaskResult
 
     planner = start_node('planner')
@@ -106,7 +113,8 @@ def test_commander_plans_refuses_a_bad_request_and_cancels_planning(start_node, 
 
     quick = quick_request()
     planning = commander.compute_plan(start=quick.start, options=quick.options)
-    assert commander.wait_for_task(planning, 90.0) is TaskResult.SUCCEEDED, planning.result.error_msg
+    assert commander.wait_for_task(planning,
+                                   90.0) is TaskResult.SUCCEEDED, planning.result.error_msg
     assert planning.result.plan.nodes and planning.result.error_code == ComputePlan.Response.NONE
 
     goal = long_goal(time_budget=120.0)
@@ -121,7 +129,8 @@ def test_commander_plans_refuses_a_bad_request_and_cancels_planning(start_node, 
 def test_commander_names_the_missing_server_and_needs_a_task(commander) -> None:
     from rcerrt_ros.exceptions import CommanderError
 
-    with pytest.raises(CommanderError, match=r'action server /rcerrt/compute_plan is not available'):
+    with pytest.raises(CommanderError,
+                       match=r'action server /rcerrt/compute_plan is not available'):
         commander.wait_until_ready(0.5)
     with pytest.raises(CommanderError, match='no task was sent yet'):
         commander.get_result()

@@ -1,4 +1,5 @@
-"""Over DDS: the executor under sensor and process faults (issue 7).
+"""
+Over DDS: the executor under sensor and process faults (issue 7).
 
 Some tests run the real gripper_sim and stop, kill and restart it. The others replace gripper_sim
 by :class:`_ScriptedGripper` on the test node: it publishes ``/clock`` and both wrench streams
@@ -15,13 +16,11 @@ import signal
 from typing import Any
 
 import numpy as np
-
-import ros_harness
-from test_nodes_sim_executor import (LEFT_TIP_ON_FLOOR, NEAR_FLOOR, _GoalRunner, _Latest, _latched, _plan_message,
-                                     _pose_args, _start_sim_and_executor)
-from test_nodes_sim_executor import ros_node  # noqa: F401  (the fixture: the test's node is its commander)
-
+import pytest
 from rcerrt_ros.execution.fault_injection import DisturbedForces, SensorDisturbance
+import ros_harness
+from test_nodes_sim_executor import (_GoalRunner, _latched, _Latest, _plan_message, _pose_args,
+                                     _start_sim_and_executor, LEFT_TIP_ON_FLOOR, NEAR_FLOOR)
 
 SENSORS = ('left_fingertip', 'right_fingertip')
 RIGHT_TIP_ON_FLOOR = ('right_fingertip', 'tip', (0.0, 1.0))
@@ -33,8 +32,17 @@ PERIOD = 0.005
 SCRIPTED_EXECUTOR = ('-p', 'use_sim_time:=true', '-p', 'wall_sensor_timeout:=20.0')
 
 
+@pytest.fixture
+def ros_node(commander: Any) -> Any:
+    """Return the commander as the test's node: its subscriptions run while it waits for a goal."""
+    return commander
+
+
 class _ScriptedGripper:
-    """Stands in for gripper_sim on the test node: ``/clock`` and both wrenches at 200 Hz of its own time.
+    """
+    Stands in for gripper_sim on the test node.
+
+    ``/clock`` and both wrenches at 200 Hz of its own time.
 
     Every tick of a wall-clock timer advances the simulated time by one wrench period, so a slow
     test process slows the executor's clock too. The commanded twist (``/gripper/cmd_vel``) is
@@ -66,9 +74,11 @@ class _ScriptedGripper:
         self._wrench_type = WrenchStamped
         self._clock_type = Clock
         self._clock = node.create_publisher(Clock, '/clock', 10)
-        self._wrenches = {name: node.create_publisher(WrenchStamped, f'/gripper/{name}/wrench', qos_profile_sensor_data)
+        self._wrenches = {name: node.create_publisher(WrenchStamped, f'/gripper/{name}/wrench',
+                                                      qos_profile_sensor_data)
                           for name in SENSORS}
-        self.twists = _Latest(keep=lambda message: (message.linear.x, message.linear.y, message.angular.z))
+        self.twists = _Latest(keep=lambda message: (message.linear.x, message.linear.y,
+                                                    message.angular.z))
         node.create_subscription(Twist, '/gripper/cmd_vel', self.twists, 100)
         self._timer = node.create_timer(PERIOD, self._tick)
 
@@ -110,22 +120,25 @@ def _statuses(ros_node: Any) -> _Latest:
 
 def _wait_status(ros_node: Any, statuses: _Latest, pattern: str, process: Any, since: int = 0,
                  timeout: float = 20.0) -> Any:
-    """The first status after ``statuses.history[since]`` whose message matches ``pattern``."""
+    """Return the first status after ``statuses.history[since]`` that matches ``pattern``."""
     regex = re.compile(pattern)
 
     def found() -> Any:
         return next((m for m in statuses.history[since:] if regex.search(m.message)), None)
 
-    return ros_harness.spin_until(ros_node, found, timeout=timeout, process=process, what=f'status {pattern!r}')
+    return ros_harness.spin_until(ros_node, found, timeout=timeout, process=process,
+                                  what=f'status {pattern!r}')
 
 
 def _wait_moving_up(ros_node: Any, twists: _Latest, process: Any) -> None:
-    ros_harness.spin_until(ros_node, lambda: any(t[1] > 0.0 for t in twists.history), timeout=20, process=process,
+    ros_harness.spin_until(ros_node, lambda: any(t[1] > 0.0 for t in twists.history), timeout=20,
+                           process=process,
                            what='the goal moving the gripper up')
 
 
 def _wait_zero_twist(ros_node: Any, twists: _Latest, process: Any) -> None:
-    ros_harness.spin_until(ros_node, lambda: twists.history and twists.history[-1] == ZERO, timeout=10,
+    ros_harness.spin_until(ros_node, lambda: twists.history and twists.history[-1] == ZERO,
+                           timeout=10,
                            process=process, what='a zero twist on /gripper/cmd_vel')
 
 
@@ -138,12 +151,14 @@ def _up_plan() -> Any:
 def _touch_down_plan(descent: float = 0.3) -> Any:
     from rcerrt_msgs.msg import PlanAction
 
-    return _plan_message(PlanAction.GUARDED, (0.0, -descent, 0.0), LEFT_TIP_ON_FLOOR, RIGHT_TIP_ON_FLOOR)
+    return _plan_message(PlanAction.GUARDED, (0.0, -descent, 0.0), LEFT_TIP_ON_FLOOR,
+                         RIGHT_TIP_ON_FLOOR)
 
 
-# ---------------------------------------------------------------------------------------------- scripted sensors
+# -------------------------------------------------------------------------------- scripted sensors
 
-def test_a_silent_sensor_on_sim_time_fails_the_run_naming_the_sensor_and_its_age(start_node, ros_node) -> None:
+def test_a_silent_sensor_on_sim_time_fails_the_run_naming_the_sensor_and_its_age(start_node,
+                                                                                 ros_node) -> None:
     from action_msgs.msg import GoalStatus
     from rcerrt_msgs.action import ExecutePlan
 
@@ -159,8 +174,11 @@ def test_a_silent_sensor_on_sim_time_fails_the_run_naming_the_sensor_and_its_age
     assert outcome.status == GoalStatus.STATUS_ABORTED
     assert outcome.result.error_code == ExecutePlan.Result.STALE_SENSORS, outcome.result.error_msg
     message = outcome.result.error_msg
-    age = float(re.search(r'the last wrench on /gripper/right_fingertip/wrench is (\d+\.\d+) s old', message)[1])
-    assert 0.5 <= age < 0.7 and '(sensor_timeout 0.50 s)' in message, message  # simulated time, not wall
+    age = float(
+        re.search(r'the last wrench on /gripper/right_fingertip/wrench is (\d+\.\d+) s old',
+                  message)[1])
+    # simulated time, not wall
+    assert 0.5 <= age < 0.7 and '(sensor_timeout 0.50 s)' in message, message
     assert gripper.time - silenced < 5.0  # stopped long before the 5 s move would have ended
     _wait_zero_twist(ros_node, gripper.twists, executor)
     failed = _wait_status(ros_node, statuses, 'STALE_SENSORS', executor)
@@ -176,9 +194,11 @@ def test_the_true_branch_is_taken_under_injected_noise_and_spikes(start_node, ro
     # with 5 random spikes per second; README, Figures). Regular spikes, so that the test is
     # deterministic: random ones now and then come three in a row, which the debounce (rightly)
     # takes for a contact (about once in two minutes at this rate).
-    disturbance = SensorDisturbance(noise_std=0.2, spike_rate=5.0, spike_magnitude=20.0, spike_width=1,
+    disturbance = SensorDisturbance(noise_std=0.2, spike_rate=5.0, spike_magnitude=20.0,
+                                    spike_width=1,
                                     regular_spikes=True)
-    gripper = _ScriptedGripper(ros_node, disturbance, touch={'left_fingertip': 0.05, 'right_fingertip': 0.08}, seed=7)
+    gripper = _ScriptedGripper(ros_node, disturbance,
+                               touch={'left_fingertip': 0.05, 'right_fingertip': 0.08}, seed=7)
     events = _Latest(keep=lambda message: message)
     ros_node.create_subscription(ContactEvent, '/executor/contact_events', events, 50)
     executor = start_node('executor', ros_args=list(SCRIPTED_EXECUTOR))
@@ -191,12 +211,14 @@ def test_the_true_branch_is_taken_under_injected_noise_and_spikes(start_node, ro
     assert branch.startswith('node 0 -> 1 on left_fingertip.tip'), branch
     # One contact event in all that time: the left tip touching the floor; no spike made one.
     assert gripper.time - free_time > 0.5  # the pads were read free for at least the descent
-    assert [(e.sensor, e.side, e.in_contact) for e in events.history] == [('left_fingertip', 'tip', True)]
+    assert [(e.sensor, e.side, e.in_contact)
+            for e in events.history] == [('left_fingertip', 'tip', True)]
     normal = events.history[0].normal
     assert abs(normal.x) < 0.3 and normal.y > 0.95
 
 
-def test_a_new_wrench_publisher_or_a_clock_jump_back_stops_the_run_as_a_restart(start_node, ros_node) -> None:
+def test_a_new_wrench_publisher_or_a_clock_jump_back_stops_the_run_as_a_restart(start_node,
+                                                                                ros_node) -> None:
     from action_msgs.msg import GoalStatus
     from geometry_msgs.msg import WrenchStamped
     from rcerrt_msgs.action import ExecutePlan
@@ -210,11 +232,14 @@ def test_a_new_wrench_publisher_or_a_clock_jump_back_stops_the_run_as_a_restart(
 
     handle = runner.send(_up_plan())
     _wait_moving_up(ros_node, gripper.twists, executor)
-    second = ros_node.create_publisher(WrenchStamped, '/gripper/left_fingertip/wrench', qos_profile_sensor_data)
+    second = ros_node.create_publisher(WrenchStamped, '/gripper/left_fingertip/wrench',
+                                       qos_profile_sensor_data)
     outcome = runner.result(handle, timeout=20)
     assert outcome.status == GoalStatus.STATUS_ABORTED
-    assert outcome.result.error_code == ExecutePlan.Result.SENSORS_RESTARTED, outcome.result.error_msg
-    assert outcome.result.error_msg.startswith('new publisher on /gripper/left_fingertip/wrench (/rcerrt_test_')
+    assert (outcome.result.error_code
+            == ExecutePlan.Result.SENSORS_RESTARTED), outcome.result.error_msg
+    assert outcome.result.error_msg.startswith(
+        'new publisher on /gripper/left_fingertip/wrench (/rcerrt_test_')
     _wait_zero_twist(ros_node, gripper.twists, executor)
     ros_node.destroy_publisher(second)
 
@@ -224,14 +249,18 @@ def test_a_new_wrench_publisher_or_a_clock_jump_back_stops_the_run_as_a_restart(
     _wait_moving_up(ros_node, gripper.twists, executor)
     gripper.jump_clock_back()
     outcome = runner.result(handle, timeout=20)
-    assert outcome.result.error_code == ExecutePlan.Result.SENSORS_RESTARTED, outcome.result.error_msg
-    assert re.match(r'the clock jumped back by \d+\.\d+ s \(from \d+\.\d+ s to 0\.0\d s\)', outcome.result.error_msg)
+    assert (outcome.result.error_code
+            == ExecutePlan.Result.SENSORS_RESTARTED), outcome.result.error_msg
+    assert re.match(r'the clock jumped back by \d+\.\d+ s \(from \d+\.\d+ s to 0\.0\d s\)',
+                    outcome.result.error_msg)
     _wait_zero_twist(ros_node, gripper.twists, executor)
-    failed = _wait_status(ros_node, statuses, '^SENSORS_RESTARTED: the clock jumped back', executor, since=count)
+    failed = _wait_status(ros_node, statuses, '^SENSORS_RESTARTED: the clock jumped back',
+                          executor, since=count)
     assert failed.state == 'FAILED'
 
 
-def test_the_latest_plan_executed_on_request_pre_empts_a_running_goal(start_node, ros_node) -> None:
+def test_the_latest_plan_executed_on_request_pre_empts_a_running_goal(start_node,
+                                                                      ros_node) -> None:
     from action_msgs.msg import GoalStatus
     from rcerrt_msgs.action import ExecutePlan
     from rcerrt_msgs.msg import ReactivePlan
@@ -244,10 +273,12 @@ def test_the_latest_plan_executed_on_request_pre_empts_a_running_goal(start_node
     trigger = ros_node.create_client(Trigger, '/executor/execute_latest')
     # Warmed up while no plan is there (then the call is safe to repeat and answers 'no plan'):
     # the first response to a new client can be lost with Fast DDS.
-    ros_harness.wait_for_service(ros_node, trigger, timeout=30, process=executor, warm_up=Trigger.Request(),
+    ros_harness.wait_for_service(ros_node, trigger, timeout=30, process=executor,
+                                 warm_up=Trigger.Request(),
                                  attempts=4, attempt_timeout=5.0)
     publisher = ros_node.create_publisher(ReactivePlan, '/rcerrt/plan', _latched())
-    publisher.publish(_touch_down_plan(0.6))  # reaches the floor from wherever the goal (at most 0.5 m up) is
+    # reaches the floor from wherever the goal (at most 0.5 m up) is
+    publisher.publish(_touch_down_plan(0.6))
     executor.wait_for_output(r'received a plan of 3 nodes', timeout=20)
     handle = runner.send(_up_plan())
     _wait_moving_up(ros_node, gripper.twists, executor)
@@ -263,7 +294,7 @@ def test_the_latest_plan_executed_on_request_pre_empts_a_running_goal(start_node
     assert gripper.descent >= 0.05
 
 
-# ---------------------------------------------------------------------------------------------- gripper_sim faults
+# ------------------------------------------------------------------------------ gripper_sim faults
 
 def _ground_truth(ros_node: Any) -> _Latest:
     from geometry_msgs.msg import PoseStamped
@@ -283,25 +314,29 @@ def _wait_sim_time(ros_node: Any, process: Any) -> None:
 
     clock = _Latest()
     subscription = ros_node.create_subscription(Clock, '/clock', clock, 10)
-    ros_harness.spin_until(ros_node, lambda: clock.message and clock.message.clock.sec >= FIRST_SIM_TIME,
+    ros_harness.spin_until(ros_node,
+                           lambda: clock.message and clock.message.clock.sec >= FIRST_SIM_TIME,
                            timeout=30, process=process, what=f'/clock at {FIRST_SIM_TIME} s')
     ros_node.destroy_subscription(subscription)
 
 
 def _restart_sim(start_node: Any) -> Any:
-    """A new gripper_sim at a quarter of real time.
+    """
+    Return a new gripper_sim at a quarter of real time.
 
     Its /clock starts at 0 again and stays below :data:`FIRST_SIM_TIME` for 16 s of wall time, so
     the executor surely sees its clock jump back. The new graph entries can reach the executor
     before the new /clock does; a goal sent in between would fail with SENSORS_RESTARTED on the
     jump, so the tests wait for the jump's report first.
     """
-    return start_node('gripper_sim', ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'publish_clock:=true',
-                                               '-p', 'real_time_factor:=0.25'])
+    return start_node('gripper_sim',
+                      ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'publish_clock:=true',
+                                '-p', 'real_time_factor:=0.25'])
 
 
 def _run_moving_up(start_node: Any, ros_node: Any) -> tuple:
-    """gripper_sim and an executor running a goal that raises the gripper, seen moving up.
+    """
+    gripper_sim and an executor running a goal that raises the gripper, seen moving up.
 
     The executor's wall-clock limit is far beyond the tests: a lost or restarted simulator is
     noticed in the graph, not as silence.
@@ -312,7 +347,8 @@ def _run_moving_up(start_node: Any, ros_node: Any) -> tuple:
     """
     from geometry_msgs.msg import Twist
 
-    sim, executor = _start_sim_and_executor(start_node, executor_args=('-p', 'wall_sensor_timeout:=30.0'))
+    sim, executor = _start_sim_and_executor(start_node,
+                                            executor_args=('-p', 'wall_sensor_timeout:=30.0'))
     statuses = _statuses(ros_node)
     twists = _Latest(keep=lambda message: (message.linear.x, message.linear.y, message.angular.z))
     ros_node.create_subscription(Twist, '/gripper/cmd_vel', twists, 100)
@@ -331,7 +367,8 @@ def _touch_down_succeeds(runner: _GoalRunner) -> None:
     assert outcome.result.branches_taken[0].startswith('node 0 -> 1 on left_fingertip.tip')
 
 
-def test_gripper_sim_stopping_fails_the_run_with_sensors_lost_and_a_restart_works_again(start_node, ros_node) -> None:
+def test_gripper_sim_stopping_fails_the_run_with_sensors_lost_and_a_restart_works_again(
+        start_node, ros_node) -> None:
     from action_msgs.msg import GoalStatus
     from rcerrt_msgs.action import ExecutePlan
 
@@ -343,7 +380,8 @@ def test_gripper_sim_stopping_fails_the_run_with_sensors_lost_and_a_restart_work
     # On a loaded machine the graph may still list the publisher without its node's name (seen once
     # in a fresh-clone run beside other jobs): the message then says so.
     assert re.match(r'/gripper/(left|right)_fingertip/wrench lost its last publisher '
-                    r'\((/gripper_sim|a node not discovered yet) left the graph', outcome.result.error_msg), \
+                    r'\((/gripper_sim|a node not discovered yet) left the graph',
+                    outcome.result.error_msg), \
         outcome.result.error_msg
     _wait_zero_twist(ros_node, twists, executor)
     failed = _wait_status(ros_node, statuses, '^SENSORS_LOST: ', executor)
@@ -352,59 +390,73 @@ def test_gripper_sim_stopping_fails_the_run_with_sensors_lost_and_a_restart_work
 
     count = len(statuses.history)
     restarted = _restart_sim(start_node)
-    # The node's name follows the graph: '(/gripper_sim)', or '(a node not discovered yet)' that early.
-    back = _wait_status(ros_node, statuses, r'^sensors available: /gripper/left_fingertip/wrench \(', executor,
+    # The node's name follows the graph: '(/gripper_sim)', or '(a node not discovered yet)' that
+    # early.
+    back = _wait_status(ros_node, statuses,
+                        r'^sensors available: /gripper/left_fingertip/wrench \(', executor,
                         since=count, timeout=30)
     assert back.state == 'IDLE'
     _wait_status(ros_node, statuses, r'^the clock jumped back by', executor, since=count)
     runner.process = restarted
     truth = _ground_truth(ros_node)
     _touch_down_succeeds(runner)
-    assert truth.history and min(truth.history) < NEAR_FLOOR[1] - 0.02  # the new simulator moved down
+    # the new simulator moved down
+    assert truth.history and min(truth.history) < NEAR_FLOOR[1] - 0.02
 
 
-def test_gripper_sim_killed_and_restarted_mid_run_fails_the_run_and_a_new_run_works(start_node, ros_node) -> None:
+def test_gripper_sim_killed_and_restarted_mid_run_fails_the_run_and_a_new_run_works(
+        start_node, ros_node) -> None:
     from action_msgs.msg import GoalStatus
     from rcerrt_msgs.action import ExecutePlan
 
     sim, executor, statuses, twists, runner, handle = _run_moving_up(start_node, ros_node)
     count = len(statuses.history)
-    os.killpg(sim.pid, signal.SIGKILL)  # no shutdown: its publishers may stay listed until their lease ends
+    # no shutdown: its publishers may stay listed until their lease ends
+    os.killpg(sim.pid, signal.SIGKILL)
     sim.stop()
-    # /clock stopped with it, so the executor's simulated time stands still: no stale-sensor timeout.
+    # /clock stopped with it, so the executor's simulated time stands still: no stale-sensor
+    # timeout.
     restarted = _restart_sim(start_node)
     outcome = runner.result(handle, timeout=40)
     assert outcome.status == GoalStatus.STATUS_ABORTED
-    assert outcome.result.error_code in (ExecutePlan.Result.SENSORS_LOST, ExecutePlan.Result.SENSORS_RESTARTED), \
+    assert outcome.result.error_code in (ExecutePlan.Result.SENSORS_LOST,
+                                         ExecutePlan.Result.SENSORS_RESTARTED), \
         outcome.result.error_msg
-    assert re.search(r'lost its last publisher|new publisher on /gripper/|clock jumped back', outcome.result.error_msg)
+    assert re.search(r'lost its last publisher|new publisher on /gripper/|clock jumped back',
+                     outcome.result.error_msg)
     _wait_zero_twist(ros_node, twists, executor)
     _wait_status(ros_node, statuses, r'^the clock jumped back by', executor, since=count)
     # The killed simulator's publishers stay listed until their DDS lease runs out, and the new
     # one's can be discovered topic by topic: wait until each wrench topic has just the new one.
     topics = ('/gripper/left_fingertip/wrench', '/gripper/right_fingertip/wrench')
-    ros_harness.spin_until(ros_node, lambda: all(len(ros_node.get_publishers_info_by_topic(t)) == 1 for t in topics),
+    ros_harness.spin_until(ros_node,
+                           lambda: all(len(ros_node.get_publishers_info_by_topic(t)) == 1
+                                       for t in topics),
                            timeout=60, process=executor, what='one publisher per wrench topic')
     runner.process = restarted
     # The executor watches the graph on its own; should it see the last change only now, that run
     # fails as a restart, and the next one must work.
     for attempt in range(3):
         outcome = runner.result(runner.send(_touch_down_plan()), timeout=30)
-        if outcome.result.error_code not in (ExecutePlan.Result.SENSORS_LOST, ExecutePlan.Result.SENSORS_RESTARTED):
+        if outcome.result.error_code not in (ExecutePlan.Result.SENSORS_LOST,
+                                             ExecutePlan.Result.SENSORS_RESTARTED):
             break
     assert outcome.status == GoalStatus.STATUS_SUCCEEDED, outcome.result.error_msg
     assert outcome.result.branches_taken[0].startswith('node 0 -> 1 on left_fingertip.tip')
 
 
-# ---------------------------------------------------------------------------------------------- planner
+# ----------------------------------------------------------------------------------------- planner
 
 def test_planner_coming_and_going_is_reported_on_the_status(start_node, ros_node) -> None:
     executor = start_node('executor')
     statuses = _statuses(ros_node)
-    ros_harness.spin_until(ros_node, lambda: statuses.history, timeout=20, process=executor, what='a status')
+    ros_harness.spin_until(ros_node, lambda: statuses.history, timeout=20, process=executor,
+                           what='a status')
     planner = start_node('planner')
-    up = _wait_status(ros_node, statuses, r'^planner service /rcerrt/make_plan is available$', executor, timeout=30)
+    up = _wait_status(ros_node, statuses, r'^planner service /rcerrt/make_plan is available$',
+                      executor, timeout=30)
     assert up.state == 'IDLE'
     count = len(statuses.history)
     planner.stop()
-    _wait_status(ros_node, statuses, r'^planner service /rcerrt/make_plan went away$', executor, since=count)
+    _wait_status(ros_node, statuses, r'^planner service /rcerrt/make_plan went away$', executor,
+                 since=count)

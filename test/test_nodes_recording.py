@@ -1,33 +1,37 @@
-"""Over DDS: a run of the three nodes recorded as MCAP by LiveRecorder, read back with mcap-ros2-support."""
+"""
+Over DDS: a run of the three nodes recorded as MCAP by LiveRecorder.
+
+Read back with mcap-ros2-support.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from recording_checks import assert_same_fields, check_channels, read_recording
-from test_nodes_sim_executor import LEFT_TIP_ON_FLOOR, _latched, _plan_message, _start_sim_and_executor
-from test_planner_node import quick_request
-
 from rcerrt_ros.recording.topics import message_class, recorded_topics
+from recording_checks import assert_same_fields, check_channels, read_recording
+from test_nodes_sim_executor import (_latched, _plan_message, _start_sim_and_executor,
+                                     LEFT_TIP_ON_FLOOR)
+from test_planner_node import quick_request
 
 TYPES = {topic.name: topic.type_name for topic in recorded_topics()}
 
 
-def test_a_run_over_dds_is_recorded_with_every_topic_as_published(start_node, commander, tmp_path: Path) -> None:
-    from rclpy.serialization import deserialize_message
-
+def test_a_run_over_dds_is_recorded_with_every_topic_as_published(start_node, commander,
+                                                                  tmp_path: Path) -> None:
     from rcerrt_msgs.msg import ExecutorStatus, PlanAction
-
     from rcerrt_ros.commander import TaskResult
     from rcerrt_ros.recording.topics import LiveRecorder
     from rcerrt_ros.recording.writer import McapRecorder
+    from rclpy.serialization import deserialize_message
 
     sim, executor = _start_sim_and_executor(start_node)
     planner = start_node('planner')
     path = tmp_path / 'run.mcap'
     recorder = LiveRecorder(commander, McapRecorder(path))
     states: list[str] = []
-    commander.create_subscription(ExecutorStatus, '/executor/status', lambda m: states.append(m.state),
+    commander.create_subscription(ExecutorStatus, '/executor/status',
+                                  lambda m: states.append(m.state),
                                   _latched(depth=100))
 
     def alive() -> None:
@@ -40,11 +44,14 @@ def test_a_run_over_dds_is_recorded_with_every_topic_as_published(start_node, co
     commander.wait_until_ready(30.0)
     request = quick_request()
     planning = commander.compute_plan(start=request.start, options=request.options)
-    assert commander.wait_for_task(planning, 90.0) is TaskResult.SUCCEEDED, planning.result.error_msg
-    task = commander.execute_plan(_plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0), LEFT_TIP_ON_FLOOR))
+    assert commander.wait_for_task(planning,
+                                   90.0) is TaskResult.SUCCEEDED, planning.result.error_msg
+    task = commander.execute_plan(_plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0),
+                                                LEFT_TIP_ON_FLOOR))
     assert commander.wait_for_task(task, 60.0) is TaskResult.SUCCEEDED, task.result.error_msg
     commander.spin_until(lambda: states and states[-1] == 'SUCCEEDED', 10.0, 'the final status')
-    commander.spin_until(lambda: recorder.recorder.counts['/rcerrt/markers'], 10.0, 'the latched planner markers')
+    commander.spin_until(lambda: recorder.recorder.counts['/rcerrt/markers'], 10.0,
+                         'the latched planner markers')
     recorder.stop()
 
     recording = read_recording(path)
@@ -56,10 +63,14 @@ def test_a_run_over_dds_is_recorded_with_every_topic_as_published(start_node, co
     log_times = recording['log_times']
     assert all(a <= b for a, b in zip(log_times, log_times[1:]))
     seconds = (log_times[-1] - log_times[0]) * 1e-9
-    # gripper_sim in real time: wrenches and /clock at 200 Hz, ground truth at 50 Hz, markers at 10 Hz.
-    for topic, rate in (('/gripper/left_fingertip/wrench', 200.0), ('/gripper/right_fingertip/wrench', 200.0),
-                        ('/clock', 200.0), ('/gripper/ground_truth', 50.0), ('/gripper/markers', 10.0)):
-        assert 0.3 * rate * seconds <= counts[topic] <= 1.2 * rate * seconds + 20, (topic, counts[topic], seconds)
+    # gripper_sim in real time: wrenches and /clock at 200 Hz, ground truth at 50 Hz, markers at 10
+    # Hz.
+    for topic, rate in (('/gripper/left_fingertip/wrench', 200.0),
+                        ('/gripper/right_fingertip/wrench', 200.0),
+                        ('/clock', 200.0), ('/gripper/ground_truth', 50.0),
+                        ('/gripper/markers', 10.0)):
+        assert 0.3 * rate * seconds <= counts[topic] <= 1.2 * rate * seconds + 20, (
+            topic, counts[topic], seconds)
     assert counts['/gripper/cmd_vel'] >= 10
     assert counts['/executor/contact_events'] >= 1
     assert counts['/executor/status'] >= 5 and counts['/executor/markers'] >= 1

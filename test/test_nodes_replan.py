@@ -1,4 +1,5 @@
-"""Over DDS: the executor replans through the planner's service when a sensed event matches no branch.
+"""
+Over DDS: the executor replans through the planner's service when a sensed event matches no branch.
 
 Hand-made plans from ``NEAR_FLOOR``: a connect up and to the right that expects the left tip on
 the floor (it senses nothing), and a guarded move down that expects the right pad (the left pad,
@@ -15,12 +16,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-
-import ros_harness
-from test_nodes_sim_executor import NEAR_FLOOR, _GoalRunner, _Latest, _latched, _plan_message, _pose_args
-from test_nodes_sim_executor import ros_node  # noqa: F401  (the fixture: the test's node is its commander)
-
+import pytest
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
+import ros_harness
+from test_nodes_sim_executor import (_GoalRunner, _latched, _Latest, _plan_message, _pose_args,
+                                     NEAR_FLOOR)
 
 GOAL = load_scenario(resolve_scenario_path('grasp')).goal
 RIGHT_TIP_ON_FLOOR = ('right_fingertip', 'tip', (0.0, 1.0))
@@ -29,14 +29,20 @@ GUARDED_DOWN = (0.0, -0.3, 0.0)
 UP_RIGHT = (0.3, 0.5, 0.0)
 
 
+@pytest.fixture
+def ros_node(commander: Any) -> Any:
+    """Return the commander as the test's node: its subscriptions run while it waits for a goal."""
+    return commander
+
+
 def _wrong_branch_plan() -> Any:
-    """A guarded move down expecting the right pad (the left one lands first)."""
+    """Return a guarded move down expecting the right pad (the left one lands first)."""
     from rcerrt_msgs.msg import PlanAction
     return _plan_message(PlanAction.GUARDED, GUARDED_DOWN, RIGHT_TIP_ON_FLOOR)
 
 
 def _unexpected_free_plan() -> Any:
-    """A connect into free space expecting the left pad on the floor (nothing is sensed)."""
+    """Return a connect into free space expecting the left pad on the floor (nothing is sensed)."""
     from rcerrt_msgs.msg import PlanAction
     return _plan_message(PlanAction.CONNECT, UP_RIGHT, LEFT_TIP_ON_FLOOR)
 
@@ -47,11 +53,14 @@ def _send(runner: _GoalRunner, plan: Any, replan: bool) -> Any:
 
 
 def _start(start_node, executor_args: tuple[str, ...] = ()) -> tuple[Any, Any]:
-    sim = start_node('gripper_sim', ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'publish_clock:=true',
-                                              '-p', 'real_time_factor:=3.0', '-p', 'lockstep:=true'])
-    # The wall-clock stale-sensor check is tested elsewhere; the planner's CPU use may stall the simulator.
-    executor = start_node('executor', ros_args=['-p', 'use_sim_time:=true', '-p', 'wall_sensor_timeout:=15.0',
-                                                *executor_args])
+    sim = start_node('gripper_sim',
+                     ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'publish_clock:=true',
+                               '-p', 'real_time_factor:=3.0', '-p', 'lockstep:=true'])
+    # The wall-clock stale-sensor check is tested elsewhere; the planner's CPU use may stall the
+    # simulator.
+    executor = start_node('executor',
+                          ros_args=['-p', 'use_sim_time:=true', '-p', 'wall_sensor_timeout:=15.0',
+                                    *executor_args])
     return sim, executor
 
 
@@ -67,7 +76,9 @@ def test_executor_replans_through_the_planner_and_reaches_the_goal(start_node, r
     ros_node.create_subscription(ExecutorStatus, '/executor/status', statuses, _latched(depth=200))
     poses = _Latest()
     ros_node.create_subscription(PoseStamped, '/gripper/ground_truth', poses, 10)
-    ros_harness.wait_for_service(ros_node, ros_node.create_client(ComputePlan, '/rcerrt/make_plan'), timeout=60,
+    ros_harness.wait_for_service(ros_node,
+                                 ros_node.create_client(ComputePlan, '/rcerrt/make_plan'),
+                                 timeout=60,
                                  process=planner)
     runner = _GoalRunner(ros_node, (sim, executor))
 
@@ -75,23 +86,30 @@ def test_executor_replans_through_the_planner_and_reaches_the_goal(start_node, r
     assert outcome.status == GoalStatus.STATUS_SUCCEEDED, outcome.result.error_msg
     assert outcome.result.success and outcome.result.error_code == 0
     visited = list(outcome.result.visited_nodes)
-    assert visited[:2] == [0, 0] and len(visited) >= 3, visited  # the old root, then the new plan's nodes
+    # the old root, then the new plan's nodes
+    assert visited[:2] == [0, 0] and len(visited) >= 3, visited
     assert any(f.status.startswith('replanning after node 0 (connect') for f in runner.feedback)
-    # The status topic keeps only its latest message (depth 1), and the planner answers this request
-    # within a fraction of a second: a burst of entries may reach a subscriber as its last one only.
-    ros_harness.spin_until(ros_node, lambda: statuses.history and statuses.history[-1].state == 'SUCCEEDED',
+    # The status topic keeps only its latest message (depth 1), and the planner answers this
+    # request within a fraction of a second: a burst of entries may reach a subscriber as its last
+    # one only.
+    ros_harness.spin_until(ros_node,
+                           lambda: statuses.history and statuses.history[-1].state == 'SUCCEEDED',
                            timeout=10, process=executor, what='status SUCCEEDED')
-    # A terminal state is terminal: the unmatched event before the replan is REPLANNING, not FAILED.
+    # A terminal state is terminal: the unmatched event before the replan is REPLANNING, not
+    # FAILED.
     states = [status.state for status in statuses.history]
     assert [s for s in states if s in ('SUCCEEDED', 'FAILED', 'CANCELED')] == ['SUCCEEDED'], states
-    replanning = [status for status in statuses.history if status.state == ExecutorStatus.REPLANNING]
+    replanning = [status for status in statuses.history
+                  if status.state == ExecutorStatus.REPLANNING]
     assert any(s.message.startswith('NO_MATCHING_BRANCH') for s in replanning), states
     assert any(s.message.startswith('replanning after node 0') for s in replanning), states
     log = executor.output()
     assert 'replanning after node 0 (connect, ' in log
     assert 'm): sensed {no contact} from 30 particles in contact free' in log
-    assert 'replanning: asked /rcerrt/make_plan' in log and 'replanned after node 0 (connect' in log
-    ros_harness.spin_until(ros_node, lambda: poses.message is not None, timeout=10, process=sim, what='a pose')
+    assert ('replanning: asked /rcerrt/make_plan' in log
+            and 'replanned after node 0 (connect' in log)
+    ros_harness.spin_until(ros_node, lambda: poses.message is not None, timeout=10, process=sim,
+                           what='a pose')
     pose = poses.message.pose
     # The simulator's angle is continuous (6.268 rad, a turn off -0.015, was seen here): wrap it.
     from rcerrt_ros.nodes.conversions import planar_yaw
@@ -106,9 +124,10 @@ def test_entry_states_publish_one_terminal_state_at_the_end() -> None:
 
     replan = ['action', 'failed', 'replan']
     assert entry_states(replan, run_ended=False) == [S.EXECUTING, S.REPLANNING, S.REPLANNING]
-    assert entry_states(['replanned', 'action', 'succeeded'], run_ended=True) == [S.EXECUTING, S.EXECUTING,
-                                                                                   S.SUCCEEDED]
-    assert entry_states([*replan, 'failed'], run_ended=True) == [S.EXECUTING, S.REPLANNING, S.REPLANNING, S.FAILED]
+    assert entry_states(['replanned', 'action', 'succeeded'], run_ended=True) == [
+        S.EXECUTING, S.EXECUTING, S.SUCCEEDED]
+    assert entry_states([*replan, 'failed'], run_ended=True) == [S.EXECUTING, S.REPLANNING,
+                                                                 S.REPLANNING, S.FAILED]
     assert entry_states(['failed'], run_ended=True) == [S.FAILED]
     assert entry_states(['canceled'], run_ended=True) == [S.CANCELED]
 
@@ -127,14 +146,17 @@ def test_executor_reports_replan_failed_when_the_planner_is_absent(start_node, r
     assert failed.status == GoalStatus.STATUS_ABORTED
     assert failed.result.error_code == ExecutePlan.Result.REPLAN_FAILED, failed.result.error_msg
     assert 'the planner service /rcerrt/make_plan is not available' in failed.result.error_msg
-    assert 'replan_timeout 1' in failed.result.error_msg and 'left_fingertip.tip' in failed.result.error_msg
-    ros_harness.spin_until(ros_node, lambda: twists.message is not None, timeout=10, process=executor,
+    assert ('replan_timeout 1' in failed.result.error_msg
+            and 'left_fingertip.tip' in failed.result.error_msg)
+    ros_harness.spin_until(ros_node, lambda: twists.message is not None, timeout=10,
+                           process=executor,
                            what='a twist')
     last = twists.message
     assert (last.linear.x, last.linear.y, last.angular.z) == (0.0, 0.0, 0.0)
 
-    # Without replan_on_unexpected the same mismatch ends the goal (the gripper now rests on the floor,
-    # so the left pad may be sensed already at the start, which no action explains: no replan either way).
+    # Without replan_on_unexpected the same mismatch ends the goal (the gripper now rests on the
+    # floor, so the left pad may be sensed already at the start, which no action explains: no
+    # replan either way).
     plain = runner.result(runner.send(_wrong_branch_plan()))
     assert plain.status == GoalStatus.STATUS_ABORTED
     assert plain.result.error_code == ExecutePlan.Result.NO_MATCHING_BRANCH

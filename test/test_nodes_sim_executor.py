@@ -1,4 +1,5 @@
-"""Over DDS: the gripper_sim and executor nodes as installed executables, and the launch file.
+"""
+Over DDS: the gripper_sim and executor nodes as installed executables, and the launch file.
 
 Every node runs as a subprocess under the harness (own domain, localhost discovery, reaped at
 teardown); waits are bounded polls of a condition, never fixed sleeps.
@@ -6,13 +7,12 @@ teardown); waits are bounded polls of a condition, never fixed sleeps.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import math
 import time
-from collections.abc import Callable
 from typing import Any
 
 import pytest
-
 import ros_harness
 
 #: A start with the left pad 5 cm above the floor (pad bottoms at y - 0.757 and y - 0.734),
@@ -34,7 +34,8 @@ def _pose(message: Any) -> tuple[float, float, float]:
 
 
 class _Latest:
-    """A subscription callback keeping the latest message, a count and optionally a history.
+    """
+    A subscription callback keeping the latest message, a count and optionally a history.
 
     Args:
         keep: Extracts the value of a message to append to :attr:`history`; None keeps none.
@@ -56,28 +57,33 @@ class _Latest:
 def _spin_for(node: Any, seconds: float, process: Any) -> None:
     """Spin ``node`` for a measured interval of wall time (not a wait for discovery)."""
     end = time.monotonic() + seconds
-    ros_harness.spin_until(node, lambda: time.monotonic() >= end, timeout=seconds + 5.0, process=process,
+    ros_harness.spin_until(node, lambda: time.monotonic() >= end, timeout=seconds + 5.0,
+                           process=process,
                            what='the end of the interval')
 
 
-def _call(node: Any, client: Any, request: Any, process: Any, attempts: int = 4, timeout: float = 5.0) -> Any:
-    """Call a service, asking again when no response comes (for calls that are safe to repeat).
+def _call(node: Any, client: Any, request: Any, process: Any, attempts: int = 4,
+          timeout: float = 5.0) -> Any:
+    """
+    Call a service, asking again when no response comes (for calls that are safe to repeat).
 
     With Fast DDS the first response of a service can be lost when the server sees the request
     before its response writer has matched the client ("failed to send response (timeout)").
     """
     for attempt in range(attempts):
         try:
-            return ros_harness.call_service(node, client, request, timeout=timeout, process=process)
+            return ros_harness.call_service(node, client, request, timeout=timeout,
+                                            process=process)
         except TimeoutError:
             if attempt == attempts - 1:
                 raise
     raise AssertionError('unreachable')
 
 
-# ---------------------------------------------------------------------------------------------- gripper_sim
+# ------------------------------------------------------------------------------------- gripper_sim
 
-def test_gripper_sim_publishes_both_wrenches_at_least_at_100_hz(start_node, ros_node, record_property) -> None:
+def test_gripper_sim_publishes_both_wrenches_at_least_at_100_hz(start_node, ros_node,
+                                                                record_property) -> None:
     from geometry_msgs.msg import WrenchStamped
     from rclpy.qos import qos_profile_sensor_data
 
@@ -86,11 +92,13 @@ def test_gripper_sim_publishes_both_wrenches_at_least_at_100_hz(start_node, ros_
     for side, callback in latest.items():
         ros_node.create_subscription(WrenchStamped, f'/gripper/{side}_fingertip/wrench', callback,
                                      qos_profile_sensor_data)
-    ros_harness.spin_until(ros_node, lambda: all(c.count > 10 for c in latest.values()), timeout=20,
+    ros_harness.spin_until(ros_node, lambda: all(c.count > 10 for c in latest.values()),
+                           timeout=20,
                            process=sim, what='wrench messages on both sensors')
     counts = {side: c.count for side, c in latest.items()}
     started = time.monotonic()
-    ros_harness.spin_until(ros_node, lambda: time.monotonic() - started >= 1.0, timeout=5, process=sim,
+    ros_harness.spin_until(ros_node, lambda: time.monotonic() - started >= 1.0, timeout=5,
+                           process=sim,
                            what='a 1 s measuring window')
     elapsed = time.monotonic() - started
     rates = {side: (c.count - counts[side]) / elapsed for side, c in latest.items()}
@@ -100,30 +108,36 @@ def test_gripper_sim_publishes_both_wrenches_at_least_at_100_hz(start_node, ros_
         assert c.message.header.frame_id == f'{side}_fingertip'
         assert c.message.wrench.force.z == 0.0 and c.message.wrench.torque.x == 0.0
     # Free in the air: no force on the pads beyond the default physics' sensor noise (0.05 N std).
-    assert all(abs(c.message.wrench.force.x) + abs(c.message.wrench.force.y) < 0.5 for c in latest.values())
+    assert all(abs(c.message.wrench.force.x) + abs(c.message.wrench.force.y) < 0.5
+               for c in latest.values())
 
 
-def test_gripper_sim_moves_on_cmd_vel_and_stops_after_the_command_timeout(start_node, ros_node) -> None:
+def test_gripper_sim_moves_on_cmd_vel_and_stops_after_the_command_timeout(start_node,
+                                                                          ros_node) -> None:
     from geometry_msgs.msg import PoseStamped, Twist
     from rosgraph_msgs.msg import Clock
 
     # 4x faster than real time: the command timeout and the motion are in simulated time.
-    sim = start_node('gripper_sim', ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'command_timeout:=0.2',
-                                              '-p', 'real_time_factor:=4.0', '-p', 'publish_clock:=true'])
+    sim = start_node('gripper_sim',
+                     ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'command_timeout:=0.2',
+                               '-p', 'real_time_factor:=4.0', '-p', 'publish_clock:=true'])
     truth = _Latest(keep=lambda message: message.pose.position.x)
     clock = _Latest()
     ros_node.create_subscription(Clock, '/clock', clock, 10)
     ros_node.create_subscription(PoseStamped, '/gripper/ground_truth', truth, 10)
     publisher = ros_node.create_publisher(Twist, '/gripper/cmd_vel', 10)
-    start = ros_harness.spin_until(ros_node, lambda: truth.message, timeout=20, process=sim, what='ground truth')
+    start = ros_harness.spin_until(ros_node, lambda: truth.message, timeout=20, process=sim,
+                                   what='ground truth')
     assert start.header.frame_id == 'world'
     assert _pose(start) == pytest.approx(NEAR_FLOOR, abs=1e-9)
-    ros_harness.spin_until(ros_node, lambda: publisher.get_subscription_count() > 0, timeout=20, process=sim,
+    ros_harness.spin_until(ros_node, lambda: publisher.get_subscription_count() > 0, timeout=20,
+                           process=sim,
                            what='gripper_sim subscribed to /gripper/cmd_vel')
     twist = Twist()
     twist.linear.x = 0.1
     publisher.publish(twist)  # one command only: the 0.2 s timeout must stop it
-    ros_harness.spin_until(ros_node, lambda: truth.message.pose.position.x > NEAR_FLOOR[0] + 0.01, timeout=10,
+    ros_harness.spin_until(ros_node, lambda: truth.message.pose.position.x > NEAR_FLOOR[0] + 0.01,
+                           timeout=10,
                            process=sim, what='the gripper moving along +x')
 
     def stopped() -> bool:
@@ -138,7 +152,8 @@ def test_gripper_sim_moves_on_cmd_vel_and_stops_after_the_command_timeout(start_
         publisher.publish(nan)  # rejected with an error; the gripper stays stopped, the node runs
         return 'rejected non-finite twist' in sim.output()
 
-    ros_harness.spin_until(ros_node, rejected, timeout=10, process=sim, what='the NaN twist rejected')
+    ros_harness.spin_until(ros_node, rejected, timeout=10, process=sim,
+                           what='the NaN twist rejected')
     moved = truth.message.pose.position.x - NEAR_FLOOR[0]
     assert 0.01 < moved < 0.05  # 0.2 s at 0.1 m/s, plus the tracking lag: about 2 cm
     assert truth.message.pose.position.y == pytest.approx(NEAR_FLOOR[1], abs=1e-3)
@@ -147,20 +162,25 @@ def test_gripper_sim_moves_on_cmd_vel_and_stops_after_the_command_timeout(start_
     assert clock.count > 0 and 0.0 < stamp < 1000.0
 
 
-def test_gripper_sim_in_lockstep_waits_for_the_next_twist_while_twists_come(start_node, ros_node) -> None:
+def test_gripper_sim_in_lockstep_waits_for_the_next_twist_while_twists_come(start_node,
+                                                                            ros_node) -> None:
     from geometry_msgs.msg import Twist
     from rosgraph_msgs.msg import Clock
 
     # 3x real time, but twists only every 0.2 s of wall time: in lockstep simulated time may run
-    # at most lockstep_lead (0.02 s) past each twist, moving or not, until none comes for lockstep_timeout.
-    sim = start_node('gripper_sim', ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'real_time_factor:=3.0',
-                                              '-p', 'publish_clock:=true', '-p', 'lockstep:=true',
-                                              '-p', 'lockstep_timeout:=1.0'])
+    # at most lockstep_lead (0.02 s) past each twist, moving or not, until none comes for
+    # lockstep_timeout.
+    sim = start_node('gripper_sim',
+                     ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'real_time_factor:=3.0',
+                               '-p', 'publish_clock:=true', '-p', 'lockstep:=true',
+                               '-p', 'lockstep_timeout:=1.0'])
     clock = _Latest(keep=lambda message: message.clock.sec + message.clock.nanosec * 1e-9)
     ros_node.create_subscription(Clock, '/clock', clock, 100)
     publisher = ros_node.create_publisher(Twist, '/gripper/cmd_vel', 10)
-    ros_harness.spin_until(ros_node, lambda: publisher.get_subscription_count() > 0 and clock.history,
-                           timeout=20, process=sim, what='gripper_sim subscribed to /gripper/cmd_vel')
+    ros_harness.spin_until(ros_node,
+                           lambda: publisher.get_subscription_count() > 0 and clock.history,
+                           timeout=20, process=sim,
+                           what='gripper_sim subscribed to /gripper/cmd_vel')
     twist = Twist()
     twist.linear.y = 0.05
     publisher.publish(twist)
@@ -173,7 +193,8 @@ def test_gripper_sim_in_lockstep_waits_for_the_next_twist_while_twists_come(star
     # 2 s of wall time: 6 s of simulated time free running, about 10 x 0.02 s in lockstep.
     assert 0.05 < moving < 0.6, moving
     for _ in range(10):
-        publisher.publish(Twist())  # zero twists (an executor settling or replanning) hold it as well
+        # zero twists (an executor settling or replanning) hold it as well
+        publisher.publish(Twist())
         _spin_for(ros_node, 0.2, sim)
     still = clock.history[-1] - begin - moving
     assert 0.05 < still < 0.6, still
@@ -183,7 +204,8 @@ def test_gripper_sim_in_lockstep_waits_for_the_next_twist_while_twists_come(star
     assert free > 1.5, free
 
 
-def test_gripper_sim_reset_draws_successive_starts_and_start_pose_teleports(start_node, ros_node) -> None:
+def test_gripper_sim_reset_draws_successive_starts_and_start_pose_teleports(start_node,
+                                                                            ros_node) -> None:
     from geometry_msgs.msg import PoseStamped
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
@@ -194,14 +216,17 @@ def test_gripper_sim_reset_draws_successive_starts_and_start_pose_teleports(star
     ros_node.create_subscription(PoseStamped, '/gripper/ground_truth', truth, 10)
     reset = ros_node.create_client(Trigger, '/gripper/reset')
     ros_harness.wait_for_service(ros_node, reset, timeout=20, process=sim)
-    poses = [_pose(ros_harness.spin_until(ros_node, lambda: truth.message, timeout=20, process=sim))]
+    poses = [_pose(ros_harness.spin_until(ros_node, lambda: truth.message, timeout=20,
+                                          process=sim))]
     for _ in range(2):
         response = _call(ros_node, reset, Trigger.Request(), sim)  # a repeat is one more draw
         assert response.success, response.message
         assert 'drawn from the belief' in response.message
-        # Periodic ground truth keeps coming: wait for the teleported pose, not merely a new message.
+        # Periodic ground truth keeps coming: wait for the teleported pose, not merely a new
+        # message.
         previous = poses[-1]
-        ros_harness.spin_until(ros_node, lambda: _pose(truth.message) != pytest.approx(previous, abs=1e-9),
+        ros_harness.spin_until(ros_node,
+                               lambda: _pose(truth.message) != pytest.approx(previous, abs=1e-9),
                                timeout=10, process=sim, what='ground truth at the new draw')
         poses.append(_pose(truth.message))
     # Grasp belief: mean (0, -0.55, 0), std (0.01, 0.01, 0.7), truncated at 2 std.
@@ -213,7 +238,8 @@ def test_gripper_sim_reset_draws_successive_starts_and_start_pose_teleports(star
     ros_harness.wait_for_service(ros_node, set_parameters, timeout=20, process=sim)
 
     def set_start(pose: tuple[float, float, float]) -> Any:
-        value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=list(pose))
+        value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                               double_array_value=list(pose))
         request = SetParameters.Request(parameters=[Parameter(name='start_pose', value=value)])
         return _call(ros_node, set_parameters, request, sim).results[0]
 
@@ -222,13 +248,14 @@ def test_gripper_sim_reset_draws_successive_starts_and_start_pose_teleports(star
     assert not result.successful and 'collision' in result.reason
     result = set_start(NEAR_FLOOR)
     assert result.successful, result.reason
-    ros_harness.spin_until(ros_node, lambda: _pose(truth.message) == pytest.approx(NEAR_FLOOR, abs=1e-9),
+    ros_harness.spin_until(ros_node,
+                           lambda: _pose(truth.message) == pytest.approx(NEAR_FLOOR, abs=1e-9),
                            timeout=10, process=sim, what='ground truth at start_pose')
     response = _call(ros_node, reset, Trigger.Request(), sim)
     assert response.success and '(start_pose)' in response.message, response.message
 
 
-# ---------------------------------------------------------------------------------------------- executor
+# ---------------------------------------------------------------------------------------- executor
 
 #: The left pad's tip on the floor, as the executor should sense it (gripper frame normal).
 LEFT_TIP_ON_FLOOR = ('left_fingertip', 'tip', (0.0, 1.0))
@@ -240,7 +267,8 @@ Expected = tuple[str, str, tuple[float, float]]
 def _plan_message(action_type: int, motion: tuple[float, float, float], *expected: Expected | None,
                   start: tuple[float, float, float] = NEAR_FLOOR, scenario: str = 'grasp',
                   at_start: Expected | None = None) -> Any:
-    """A hand-made plan: the root at ``start`` and one action to goal nodes, one per outcome.
+    """
+    Return a hand-made plan: the root at ``start`` and one action to goal nodes, one per outcome.
 
     Args:
         action_type: ``PlanAction.CONNECT``, ``GUARDED`` or ``SLIDE``.
@@ -254,14 +282,17 @@ def _plan_message(action_type: int, motion: tuple[float, float, float], *expecte
     from geometry_msgs.msg import Vector3
     from rcerrt_msgs.msg import Configuration2D, PlanAction, PlanNode, ReactivePlan, SensedContact
 
-    def node(node_id: int, parent: int, pose: tuple[float, float, float], sensed: Expected | None) -> PlanNode:
+    def node(node_id: int, parent: int, pose: tuple[float, float, float],
+             sensed: Expected | None) -> PlanNode:
         config = Configuration2D(x=pose[0], y=pose[1], theta=pose[2])
-        item = PlanNode(id=node_id, parent=parent, mean=config, particle_count=1, particles=[config])
+        item = PlanNode(id=node_id, parent=parent, mean=config, particle_count=1,
+                        particles=[config])
         item.expected_signature.travel = math.nan
         if sensed is not None:
             sensor, side, normal = sensed
             item.expected_signature.contacts = [SensedContact(sensor=sensor, side=side,
-                                                              normal=Vector3(x=normal[0], y=normal[1], z=0.0))]
+                                                              normal=Vector3(x=normal[0],
+                                                                             y=normal[1], z=0.0))]
         return item
 
     root = node(0, -1, start, at_start)
@@ -272,26 +303,32 @@ def _plan_message(action_type: int, motion: tuple[float, float, float], *expecte
         goal = node(node_id, 0, tuple(s + m for s, m in zip(start, motion)), outcome)
         goal.is_goal = True
         goal.is_sibling = root.is_branch_point
-        goal.action = PlanAction(type=action_type, motion=Configuration2D(x=motion[0], y=motion[1], theta=motion[2]),
-                                 max_length=math.hypot(motion[0], motion[1]) + abs(motion[2]), speed=0.1)
+        goal.action = PlanAction(type=action_type,
+                                 motion=Configuration2D(x=motion[0], y=motion[1], theta=motion[2]),
+                                 max_length=math.hypot(motion[0], motion[1]) + abs(motion[2]),
+                                 speed=0.1)
         nodes.append(goal)
     return ReactivePlan(planner='rcerrt', scenario=scenario, nodes=nodes, root=0)
 
 
-def _start_sim_and_executor(start_node, *, sim_args: tuple[str, ...] = (), executor_args: tuple[str, ...] = ()):
-    """gripper_sim at NEAR_FLOOR publishing /clock, and the executor on it (use_sim_time).
+def _start_sim_and_executor(start_node, *, sim_args: tuple[str, ...] = (),
+                            executor_args: tuple[str, ...] = ()):
+    """
+    gripper_sim at NEAR_FLOOR publishing /clock, and the executor on it (use_sim_time).
 
     On simulated time a simulator starved of the CPU (half a second happens on a loaded machine)
     pauses the executor's clock too, so the default sensor timeouts hold.
     """
-    sim = start_node('gripper_sim', ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'publish_clock:=true',
-                                              '-p', 'lockstep:=true', *sim_args])
+    sim = start_node('gripper_sim',
+                     ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'publish_clock:=true',
+                               '-p', 'lockstep:=true', *sim_args])
     executor = start_node('executor', ros_args=['-p', 'use_sim_time:=true', *executor_args])
     return sim, executor
 
 
 class _GoalRunner:
-    """Sends ExecutePlan goals through the test's commander and waits for their outcome.
+    """
+    Sends ExecutePlan goals through the test's commander and waits for their outcome.
 
     The commander (:class:`rcerrt_ros.commander.RcerrtCommander`, the test's ``ros_node``) never
     takes a lost first response for a refusal: it confirms a goal on the action's status topic
@@ -307,19 +344,22 @@ class _GoalRunner:
     goal sent then failed the same way, 1.3 s of simulated time without a wrench).
     """
 
-    def __init__(self, node: Any, processes: tuple[Any, ...], wait_for_sensors: bool = True) -> None:
+    def __init__(self, node: Any, processes: tuple[Any, ...],
+                 wait_for_sensors: bool = True) -> None:
         self.node = node
         self.process = processes[-1]
         if wait_for_sensors:
             for pad in ('left_fingertip', 'right_fingertip'):
-                self.process.wait_for_output(rf'receiving wrenches on /gripper/{pad}/wrench', timeout=30.0)
+                self.process.wait_for_output(rf'receiving wrenches on /gripper/{pad}/wrench',
+                                             timeout=30.0)
         self.feedback: list[Any] = []
         node.check = lambda: self.process.check_running()
         node.wait_until_ready(30.0, planner=False)
 
     def send(self, plan: Any, replan: bool = False) -> Any:
         """Send a goal (``replan_on_unexpected`` = ``replan``) and return its accepted task."""
-        task = self.node.execute_plan(plan, replan_on_unexpected=replan, feedback_callback=self.feedback.append)
+        task = self.node.execute_plan(plan, replan_on_unexpected=replan,
+                                      feedback_callback=self.feedback.append)
         assert task.accepted
         return task
 
@@ -336,7 +376,8 @@ class _GoalRunner:
         return task.cancel_response
 
 
-def test_executor_refuses_bad_input_then_branches_on_the_contact_of_a_guarded_move(start_node, ros_node) -> None:
+def test_executor_refuses_bad_input_then_branches_on_the_contact_of_a_guarded_move(
+        start_node, ros_node) -> None:
     from action_msgs.msg import GoalStatus
     from geometry_msgs.msg import WrenchStamped
     from rcerrt_msgs.action import ExecutePlan
@@ -351,7 +392,8 @@ def test_executor_refuses_bad_input_then_branches_on_the_contact_of_a_guarded_mo
 
     # Malformed wrench readings are rejected with an error, the node goes on.
     wrench = ros_node.create_publisher(WrenchStamped, '/gripper/left_fingertip/wrench', 10)
-    ros_harness.spin_until(ros_node, lambda: wrench.get_subscription_count() > 0, timeout=20, process=executor,
+    ros_harness.spin_until(ros_node, lambda: wrench.get_subscription_count() > 0, timeout=20,
+                           process=executor,
                            what='the executor subscribed to the wrench')
     bad = WrenchStamped()
     bad.header.frame_id = 'left_fingertip'
@@ -359,20 +401,26 @@ def test_executor_refuses_bad_input_then_branches_on_the_contact_of_a_guarded_mo
 
     def rejected() -> bool:
         wrench.publish(bad)  # again until it is seen: the subscription is best effort
-        return 'left_fingertip/wrench' in executor.output() and 'reading rejected' in executor.output()
+        return ('left_fingertip/wrench' in executor.output()
+                and 'reading rejected' in executor.output())
 
-    ros_harness.spin_until(ros_node, rejected, timeout=10, process=executor, what='the NaN wrench rejected')
+    ros_harness.spin_until(ros_node, rejected, timeout=10, process=executor,
+                           what='the NaN wrench rejected')
 
     empty = runner.result(runner.send(ReactivePlan()))
     assert empty.status == GoalStatus.STATUS_ABORTED
-    assert empty.result.error_code == ExecutePlan.Result.INVALID_PLAN and 'no nodes' in empty.result.error_msg
+    assert (empty.result.error_code == ExecutePlan.Result.INVALID_PLAN
+            and 'no nodes' in empty.result.error_msg)
     broken = _plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0), LEFT_TIP_ON_FLOOR)
     broken.nodes[1].parent = 5
     outcome = runner.result(runner.send(broken))
-    assert outcome.result.error_code == ExecutePlan.Result.INVALID_PLAN and 'parent' in outcome.result.error_msg
-    other = runner.result(runner.send(_plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0), LEFT_TIP_ON_FLOOR,
+    assert (outcome.result.error_code == ExecutePlan.Result.INVALID_PLAN
+            and 'parent' in outcome.result.error_msg)
+    other = runner.result(runner.send(_plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0),
+                                                    LEFT_TIP_ON_FLOOR,
                                                     scenario='slot')))
-    assert other.result.error_code == ExecutePlan.Result.INVALID_PLAN and "'slot'" in other.result.error_msg
+    assert (other.result.error_code == ExecutePlan.Result.INVALID_PLAN
+            and "'slot'" in other.result.error_msg)
 
     # A branch point: the guarded move down ends on the left tip (node 1) or the right tip
     # (node 2). From NEAR_FLOOR the left pad is 2.3 cm lower, so the executor must take node 1.
@@ -388,25 +436,29 @@ def test_executor_refuses_bad_input_then_branches_on_the_contact_of_a_guarded_mo
     made = [e for e in events.history if e.in_contact]
     assert made, 'no contact event published'
     first = made[0]
-    assert (first.sensor, first.side, first.header.frame_id) == ('left_fingertip', 'tip', 'left_fingertip')
+    assert (first.sensor, first.side, first.header.frame_id) == ('left_fingertip', 'tip',
+                                                                 'left_fingertip')
     # Up from the floor, turned at most by the default physics' friction (0.3: 0.29 rad).
-    assert first.normal.y > 0.0 and math.atan2(abs(first.normal.x), first.normal.y) <= math.atan(0.3) + 0.05
+    assert first.normal.y > 0.0 and math.atan2(abs(first.normal.x),
+                                               first.normal.y) <= math.atan(0.3) + 0.05
     assert first.force > 1.0
     assert runner.feedback and runner.feedback[-1].current_node in (0, 1)
-    ros_harness.spin_until(ros_node, lambda: statuses.history and statuses.history[-1].state == 'SUCCEEDED',
+    ros_harness.spin_until(ros_node,
+                           lambda: statuses.history and statuses.history[-1].state == 'SUCCEEDED',
                            timeout=10, process=executor, what='status SUCCEEDED')
-    assert any(m.message == branch for m in statuses.history), [m.message for m in statuses.history]
+    assert any(m.message == branch for m in statuses.history), [m.message
+                                                                for m in statuses.history]
     assert statuses.history[-1].current_node == 1
 
 
 @pytest.fixture
 def ros_node(commander: Any) -> Any:
-    """The test's node is the commander: its subscriptions run while it waits for a goal."""
+    """Return the commander as the test's node: its subscriptions run while it waits for a goal."""
     return commander
 
 
 def _latched(depth: int = 1) -> Any:
-    """QoS of a subscription to (or publisher of) a latched topic."""
+    """Return the QoS of a subscription to (or publisher of) a latched topic."""
     from rclpy.qos import DurabilityPolicy, QoSProfile
 
     return QoSProfile(depth=depth, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -431,14 +483,18 @@ def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, 
     up = _plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None)  # 5 s at 0.1 m/s, free space
 
     first = runner.send(up)
-    ros_harness.spin_until(ros_node, lambda: truth.message and truth.message.pose.position.y > NEAR_FLOOR[1] + 0.03,
-                           timeout=20, process=executor, what='the first goal raising the gripper by 3 cm')
+    ros_harness.spin_until(ros_node,
+                           lambda: truth.message
+                           and truth.message.pose.position.y > NEAR_FLOOR[1] + 0.03,
+                           timeout=20, process=executor,
+                           what='the first goal raising the gripper by 3 cm')
     # Down until the floor, from wherever the first goal has taken the gripper (at most 0.5 m up).
     second = runner.send(_plan_message(PlanAction.GUARDED, (0.0, -0.6, 0.0), LEFT_TIP_ON_FLOOR))
     preempted = runner.result(first)
     assert preempted.status == GoalStatus.STATUS_ABORTED
     assert preempted.result.error_code == ExecutePlan.Result.PREEMPTED, preempted.result.error_msg
-    assert re.fullmatch(r'pre-empted by goal [0-9a-f]{8}', preempted.result.error_msg), preempted.result.error_msg
+    assert re.fullmatch(r'pre-empted by goal [0-9a-f]{8}',
+                        preempted.result.error_msg), preempted.result.error_msg
     assert not preempted.result.success
     done = runner.result(second)
     assert done.result.success, done.result.error_msg
@@ -455,15 +511,20 @@ def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, 
     # time; from the start pose it would have been about 5.5 cm. (0.164 m against raised + 0.095 m
     # was seen when gripper_sim ran on a MultiThreadedExecutor at a third of its real-time factor.)
     raised = max(truth.history) - NEAR_FLOOR[1]
-    travel = next(float(m[1]) for m in (re.search(r'guarded stopped \(sensed_contact\) after (\d+\.\d+) m', s.message)
-                                        for s in statuses.history) if m)
+    travel = next(float(m[1])
+                  for m in (re.search(r'guarded stopped \(sensed_contact\) after (\d+\.\d+) m',
+                                      s.message)
+                            for s in statuses.history) if m)
     assert raised > 0.03 and raised + 0.04 < travel < raised + 0.055 + 0.04, (raised, travel)
-    assert any(s.state == 'CANCELED' and 'PREEMPTED: pre-empted by goal' in s.message for s in statuses.history)
+    assert any(s.state == 'CANCELED' and 'PREEMPTED: pre-empted by goal' in s.message
+               for s in statuses.history)
 
     # Now the left pad rests on the floor: the plan starts there.
-    third = runner.send(_plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None, at_start=LEFT_TIP_ON_FLOOR))
+    third = runner.send(_plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None,
+                                      at_start=LEFT_TIP_ON_FLOOR))
     count = len(twists.history)
-    ros_harness.spin_until(ros_node, lambda: any(t[1] > 0.0 for t in twists.history[count:]), timeout=10,
+    ros_harness.spin_until(ros_node, lambda: any(t[1] > 0.0 for t in twists.history[count:]),
+                           timeout=10,
                            process=executor, what='the third goal moving the gripper up')
     asked = time.monotonic()
     assert runner.cancel(third).return_code == 0  # ERROR_NONE: accepted
@@ -483,9 +544,12 @@ def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, 
         recent = truth.history[count:][-10:]
         return len(recent) == 10 and max(recent) - min(recent) < 1e-4
 
-    ros_harness.spin_until(ros_node, stopped, timeout=10, process=sim, what='the gripper standing still')
-    assert truth.message.pose.position.y < NEAR_FLOOR[1] + 0.3  # the whole move would end 0.45 m higher
-    assert any(s.state == 'CANCELED' and s.message == 'CANCELED: canceled by the client' for s in statuses.history)
+    ros_harness.spin_until(ros_node, stopped, timeout=10, process=sim,
+                           what='the gripper standing still')
+    # the whole move would end 0.45 m higher
+    assert truth.message.pose.position.y < NEAR_FLOOR[1] + 0.3
+    assert any(s.state == 'CANCELED' and s.message == 'CANCELED: canceled by the client'
+               for s in statuses.history)
 
 
 def test_executor_fails_with_stale_sensors_when_the_simulator_hangs(start_node, ros_node) -> None:
@@ -497,10 +561,12 @@ def test_executor_fails_with_stale_sensors_when_the_simulator_hangs(start_node, 
     from rcerrt_msgs.action import ExecutePlan
     from rcerrt_msgs.msg import PlanAction
 
-    sim, executor = _start_sim_and_executor(start_node, executor_args=('-p', 'wall_sensor_timeout:=1.0'))
+    sim, executor = _start_sim_and_executor(start_node,
+                                            executor_args=('-p', 'wall_sensor_timeout:=1.0'))
     runner = _GoalRunner(ros_node, (sim, executor))
     handle = runner.send(_plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None))
-    ros_harness.spin_until(ros_node, lambda: runner.feedback, timeout=10, process=executor, what='feedback')
+    ros_harness.spin_until(ros_node, lambda: runner.feedback, timeout=10, process=executor,
+                           what='feedback')
     # Hung, not gone: its publishers stay in the graph, but no more wrenches, and /clock stops:
     # the wall-clock check has to notice.
     os.killpg(sim.pid, signal.SIGSTOP)
@@ -510,8 +576,10 @@ def test_executor_fails_with_stale_sensors_when_the_simulator_hangs(start_node, 
         os.killpg(sim.pid, signal.SIGCONT)
     assert outcome.status == GoalStatus.STATUS_ABORTED
     assert outcome.result.error_code == ExecutePlan.Result.STALE_SENSORS, outcome.result.error_msg
-    assert re.search(r'the last wrench on /gripper/(left|right)_fingertip/wrench is \d+\.\d+ s old '
-                     r'\(wall_sensor_timeout, wall clock 1\.00 s\)', outcome.result.error_msg), outcome.result.error_msg
+    assert re.search(
+        r'the last wrench on /gripper/(left|right)_fingertip/wrench is \d+\.\d+ s old '
+        r'\(wall_sensor_timeout, wall clock 1\.00 s\)',
+        outcome.result.error_msg), outcome.result.error_msg
 
 
 def test_executor_executes_the_latest_plan_on_request(start_node, ros_node) -> None:
@@ -521,7 +589,8 @@ def test_executor_executes_the_latest_plan_on_request(start_node, ros_node) -> N
     sim, executor = _start_sim_and_executor(start_node)
     trigger = ros_node.create_client(Trigger, '/executor/execute_latest')
     ros_harness.wait_for_service(ros_node, trigger, timeout=30, process=executor)
-    response = _call(ros_node, trigger, Trigger.Request(), executor)  # safe to repeat without a plan
+    # safe to repeat without a plan
+    response = _call(ros_node, trigger, Trigger.Request(), executor)
     assert not response.success and 'no plan' in response.message
     statuses = _Latest(keep=lambda message: message)
     ros_node.create_subscription(ExecutorStatus, '/executor/status', statuses, _latched(depth=50))
@@ -531,7 +600,9 @@ def test_executor_executes_the_latest_plan_on_request(start_node, ros_node) -> N
     executor.wait_for_output(r'received a plan of 2 nodes', timeout=20)
     response = ros_harness.call_service(ros_node, trigger, Trigger.Request(), process=executor)
     assert response.success, response.message
-    ros_harness.spin_until(ros_node, lambda: any(m.state == ExecutorStatus.SUCCEEDED for m in statuses.history),
+    ros_harness.spin_until(ros_node,
+                           lambda: any(m.state == ExecutorStatus.SUCCEEDED
+                                       for m in statuses.history),
                            timeout=60, process=executor, what='the latest plan succeeding')
     assert any('guarded' in m.message for m in statuses.history)
 
@@ -545,8 +616,10 @@ def test_launch_file_compiles_and_starts_the_three_nodes_with_their_parameter_fi
     functions = [n.name for n in tree.body if isinstance(n, ast.FunctionDef)]
     assert 'generate_launch_description' in functions
     # No statement at module level besides the docstring, imports, constants and functions.
-    assert all(isinstance(n, (ast.Expr, ast.Import, ast.ImportFrom, ast.Assign, ast.FunctionDef)) for n in tree.body)
-    strings = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)}
+    assert all(isinstance(n, (ast.Expr, ast.Import, ast.ImportFrom, ast.Assign, ast.FunctionDef))
+               for n in tree.body)
+    strings = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant)
+               and isinstance(n.value, str)}
     for name in ('planner', 'gripper_sim', 'executor'):
         assert name in strings and f'{name}.yaml' in strings
         assert ros_harness.package_share(f'config/{name}.yaml').is_file()

@@ -1,4 +1,5 @@
-"""What a ROS user meets at the edges of the three node executables, driven as subprocesses.
+"""
+What a ROS user meets at the edges of the three node executables, driven as subprocesses.
 
 A bad start-up override ends a node with one FATAL line and exit code 1 (no traceback), and
 SIGINT (Ctrl-C on a launch) ends it with exit code 0 and no traceback or "never retrieved"
@@ -14,9 +15,8 @@ import time
 from typing import Any
 
 import pytest
-
 import ros_harness
-from test_nodes_sim_executor import NEAR_FLOOR, _call
+from test_nodes_sim_executor import _call, NEAR_FLOOR
 
 #: What a Python traceback or an unretrieved asyncio error leaves in a node's output.
 _TRACEBACK_MARKS = ('Traceback (most recent call last)', 'never retrieved', 'Exception ignored')
@@ -37,7 +37,8 @@ def _wait_exit(process: ros_harness.NodeProcess, timeout: float = 30.0) -> None:
     ('gripper_sim', 'start_pose:=[5.0,5.0,0.0]', 'outside the world'),
     ('gripper_sim', 'start_pose:=[1.4,-1.0,0.0]', 'in collision'),
 ])
-def test_a_bad_start_up_override_ends_the_node_with_one_fatal_line(start_node, executable, override, reason):
+def test_a_bad_start_up_override_ends_the_node_with_one_fatal_line(start_node, executable,
+                                                                   override, reason):
     bad = start_node(executable, ros_args=['-p', override], name=f'bad_{executable}')
     bad.wait_for_output('cannot start', timeout=30.0)
     _wait_exit(bad)
@@ -58,10 +59,12 @@ def test_start_pose_problems_are_named() -> None:
     assert 'x = 5.0 is not in -1.45..1.45' in check([5.0, 5.0, 0.0])
     assert 'y = 0.5 is not in -2.5..0.34' in check([0.0, 0.5, 0.0])
     assert 'in collision' in check([1.2, -1.0, 0.0])
-    assert '3 finite numbers' in check([0.0, float('nan'), 0.0]) and '3 finite numbers' in check([0.0, 0.0])
+    assert '3 finite numbers' in check([0.0, float('nan'),
+                                        0.0]) and '3 finite numbers' in check([0.0, 0.0])
 
 
-def test_gripper_sim_refuses_bad_start_poses_and_teleports_while_commanded(start_node, ros_node) -> None:
+def test_gripper_sim_refuses_bad_start_poses_and_teleports_while_commanded(start_node,
+                                                                           ros_node) -> None:
     from geometry_msgs.msg import Twist
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
@@ -74,12 +77,14 @@ def test_gripper_sim_refuses_bad_start_poses_and_teleports_while_commanded(start
     ros_harness.wait_for_service(ros_node, set_parameters, timeout=20, process=sim)
 
     def set_start(pose: tuple[float, float, float]) -> Any:
-        value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=list(pose))
+        value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                               double_array_value=list(pose))
         request = SetParameters.Request(parameters=[Parameter(name='start_pose', value=value)])
         return _call(ros_node, set_parameters, request, sim).results[0]
 
     outside = set_start((5.0, 5.0, 0.0))  # ros2 param set /gripper_sim start_pose [5.0,5.0,0.0]
-    assert not outside.successful and 'outside the world' in outside.reason and 'x = 5.0' in outside.reason
+    assert (not outside.successful and 'outside the world' in outside.reason
+            and 'x = 5.0' in outside.reason)
     colliding = set_start((1.4, -1.0, 0.0))
     assert not colliding.successful and 'in collision' in colliding.reason
 
@@ -87,9 +92,12 @@ def test_gripper_sim_refuses_bad_start_poses_and_teleports_while_commanded(start
     publisher = ros_node.create_publisher(Twist, '/gripper/cmd_vel', 10)
     timer = ros_node.create_timer(0.01, lambda: publisher.publish(Twist()))
     refused = ros_harness.spin_until(
-        ros_node, lambda: (lambda r: r if not r.success else None)(_call(ros_node, reset, Trigger.Request(), sim)),
+        ros_node,
+        lambda: (lambda r: r if not r.success
+                 else None)(_call(ros_node, reset, Trigger.Request(), sim)),
         timeout=20, process=sim, what='a reset refused while twists come')
-    assert refused.message.startswith('reset refused: a twist came on /gripper/cmd_vel'), refused.message
+    assert refused.message.startswith(
+        'reset refused: a twist came on /gripper/cmd_vel'), refused.message
     assert 'cancel it' in refused.message
     teleport = set_start(NEAR_FLOOR)
     assert not teleport.successful and 'an execution is commanding the gripper' in teleport.reason
@@ -98,7 +106,9 @@ def test_gripper_sim_refuses_bad_start_poses_and_teleports_while_commanded(start
     timer.cancel()
     ros_node.destroy_timer(timer)
     accepted = ros_harness.spin_until(
-        ros_node, lambda: (lambda r: r if r.success else None)(_call(ros_node, reset, Trigger.Request(), sim)),
+        ros_node,
+        lambda: (lambda r: r if r.success
+                 else None)(_call(ros_node, reset, Trigger.Request(), sim)),
         timeout=20, process=sim, what='a reset accepted after the twists stopped')
     assert 'drawn from the belief' in accepted.message
     assert set_start(NEAR_FLOOR).successful
@@ -114,29 +124,31 @@ def _assert_clean_sigint(process: ros_harness.NodeProcess) -> None:
 def test_sigint_ends_an_idle_node_cleanly_on_sim_time(start_node, ros_node, executable) -> None:
     from rosgraph_msgs.msg import Clock
 
-    # The launch's setting: /clock from gripper_sim, the others on it, the planner beside the executor
-    # (whose action status it watches): their callbacks run until the end. The planner's message came
-    # in about one Ctrl-C of twenty, so it is stopped three times.
+    # The launch's setting: /clock from gripper_sim, the others on it, the planner beside the
+    # executor (whose action status it watches): their callbacks run until the end. The planner's
+    # message came in about one Ctrl-C of twenty, so it is stopped three times.
     sim = start_node('gripper_sim', ros_args=['-p', 'publish_clock:=true', '-p', 'lockstep:=true'])
-    assert ros_harness.wait_for_message(ros_node, Clock, '/clock', timeout=20, process=sim) is not None
+    assert ros_harness.wait_for_message(ros_node, Clock, '/clock', timeout=20,
+                                        process=sim) is not None
     if executable == 'gripper_sim':
         _assert_clean_sigint(sim)
         return
     if executable == 'planner':
         start_node('executor', ros_args=['-p', 'use_sim_time:=true'])
     for attempt in range(3 if executable == 'planner' else 1):
-        node = start_node(executable, ros_args=['-p', 'use_sim_time:=true'], name=f'{executable}-{attempt}')
+        node = start_node(executable, ros_args=['-p', 'use_sim_time:=true'],
+                          name=f'{executable}-{attempt}')
         node.wait_for_output(f'{executable} ready', timeout=30)
-        ros_harness.spin_until(ros_node, lambda: executable in ros_node.get_node_names(), timeout=20,
+        ros_harness.spin_until(ros_node, lambda: executable in ros_node.get_node_names(),
+                               timeout=20,
                                process=node, what=f'{executable} in the graph')
         _assert_clean_sigint(node)
 
 
 def test_finish_callbacks_waits_for_a_callback_running_on_a_thread() -> None:
+    from rcerrt_ros.nodes import finish_callbacks
     import rclpy
     from rclpy.executors import MultiThreadedExecutor
-
-    from rcerrt_ros.nodes import finish_callbacks
 
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -168,10 +180,12 @@ def test_sigint_ends_the_planner_cleanly_while_it_plans(start_node, ros_node) ->
     goal.options.planner, goal.options.time_budget = 'cerrt', 60.0  # plans until its budget ends
     feedback = []
     client.send_goal_async(goal, feedback_callback=feedback.append)
-    ros_harness.spin_until(ros_node, lambda: feedback, timeout=30, process=planner, what='planning feedback')
+    ros_harness.spin_until(ros_node, lambda: feedback, timeout=30, process=planner,
+                           what='planning feedback')
     started = time.monotonic()
     _assert_clean_sigint(planner)
-    assert time.monotonic() - started < 10.0  # planning stopped at once, not at the end of its budget
+    # planning stopped at once, not at the end of its budget
+    assert time.monotonic() - started < 10.0
 
 
 #: [s, simulated] the longest execution of a shipped plan at the launch defaults (2.5 to 3.5 min).
@@ -184,21 +198,26 @@ def test_launch_and_config_defaults_show_a_whole_execution_within_about_a_minute
     import yaml
 
     tree = ast.parse(ros_harness.package_share('launch/sim.launch.py').read_text())
-    defaults = {call.args[0].value: next(k.value.value for k in call.keywords if k.arg == 'default_value')
+    defaults = {call.args[0].value: next(k.value.value for k in call.keywords
+                                         if k.arg == 'default_value')
                 for call in ast.walk(tree) if isinstance(call, ast.Call)
                 and getattr(call.func, 'id', '') == 'DeclareLaunchArgument'}
 
     def parameters(name: str) -> dict:
-        return yaml.safe_load(ros_harness.package_share(f'config/{name}.yaml').read_text())[name]['ros__parameters']
+        return yaml.safe_load(
+            ros_harness.package_share(f'config/{name}.yaml').read_text())[name]['ros__parameters']
 
     sim, executor = parameters('gripper_sim'), parameters('executor')
     factor = float(defaults['real_time_factor'])
     assert factor == sim['real_time_factor'] and LONGEST_EXECUTION / factor <= 60.0, factor
-    # Faster than real time needs /clock with lockstep, and the executor on it; the launch does the same.
-    assert defaults['sim_time'] == 'true' and sim['publish_clock'] and sim['lockstep'] and executor['use_sim_time']
+    # Faster than real time needs /clock with lockstep, and the executor on it; the launch does the
+    # same.
+    assert (defaults['sim_time'] == 'true' and sim['publish_clock'] and sim['lockstep']
+            and executor['use_sim_time'])
 
 
-def test_gripper_sim_publishes_tf_where_tf2_msgs_is_installed_and_says_so_where_not(start_node, ros_node) -> None:
+def test_gripper_sim_publishes_tf_where_tf2_msgs_is_installed_and_says_so_where_not(
+        start_node, ros_node) -> None:
     sim = start_node('gripper_sim', ros_args=['-p', 'publish_clock:=true'])
     sim.wait_for_output('gripper_sim ready', timeout=30)
     try:
@@ -210,9 +229,12 @@ def test_gripper_sim_publishes_tf_where_tf2_msgs_is_installed_and_says_so_where_
         return
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
-    static = ros_harness.wait_for_message(ros_node, TFMessage, '/tf_static', timeout=20, process=sim, qos=latched)
+    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                         reliability=ReliabilityPolicy.RELIABLE)
+    static = ros_harness.wait_for_message(ros_node, TFMessage, '/tf_static', timeout=20,
+                                          process=sim, qos=latched)
     assert {(t.header.frame_id, t.child_frame_id) for t in static.transforms} == {
         ('gripper', 'left_fingertip'), ('gripper', 'right_fingertip')}
     moving = ros_harness.wait_for_message(ros_node, TFMessage, '/tf', timeout=20, process=sim)
-    assert [(t.header.frame_id, t.child_frame_id) for t in moving.transforms] == [('world', 'gripper')]
+    assert [(t.header.frame_id, t.child_frame_id)
+            for t in moving.transforms] == [('world', 'gripper')]

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from rcerrt_ros.planning.contact import ContactModel, classify_side
-from rcerrt_ros.planning.observation import ObservationModel, PadOutline, locate_contact, pad_torque
+from rcerrt_ros.planning.contact import classify_side, ContactModel
+from rcerrt_ros.planning.observation import (locate_contact, ObservationModel, pad_torque,
+                                             PadOutline)
 from rcerrt_ros.planning.scenario import Scenario
 from rcerrt_ros.planning.simulation import ForwardSimulator
 from rcerrt_ros.sim.gripper_world import GripperWorld
@@ -15,7 +15,8 @@ LEFT = 0
 TIP, OUTER, INNER = 0, 1, 2
 
 
-def _outline_points(outline: PadOutline, rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]:
+def _outline_points(outline: PadOutline, rng: np.random.Generator,
+                    count: int) -> tuple[np.ndarray, np.ndarray]:
     """Random points on the outline's edges and the edge each lies on."""
     edges = rng.integers(0, len(outline.vertices), count)
     start = outline.vertices[edges]
@@ -40,7 +41,8 @@ def test_the_line_of_action_locates_a_single_contact_under_friction(scenario: Sc
     assert np.allclose(location.point, points, atol=1e-9)
 
 
-def test_the_side_is_the_face_holding_the_contact_not_the_force_direction(scenario: Scenario) -> None:
+def test_the_side_is_the_face_holding_the_contact_not_the_force_direction(
+        scenario: Scenario) -> None:
     sensor = scenario.gripper.sensors[LEFT]
     rule = ObservationModel()
     # Mid tip face, force turned 50 degrees by friction: by its direction it reads 'inner'.
@@ -73,14 +75,17 @@ def test_a_line_that_misses_the_pad_is_read_by_its_direction(scenario: Scenario)
     force = np.array([[0.0, 3.0]])
     torque = np.array([3.0 * 0.5])                              # line x = 0.5, far beside the pad
     assert not locate_contact(outline, force, torque).on_pad[0]
-    assert int(ObservationModel().sides(sensor, force, torque)[0]) == int(classify_side(sensor, force / 3.0)[0])
+    assert int(
+        ObservationModel().sides(sensor, force, torque)[0]) == int(classify_side(sensor,
+                                                                                 force / 3.0)[0])
 
 
 def test_candidates_widen_only_near_a_class_boundary(scenario: Scenario) -> None:
     sensor = scenario.gripper.sensors[LEFT]
     rule = ObservationModel()
     corner = np.array([[-0.0665, -0.046], [0.0, -0.046]])
-    forces = np.array([[1.0, 1.0], [0.0, 2.0]])                  # 45 degrees at the corner; mid face
+    # 45 degrees at the corner; mid face
+    forces = np.array([[1.0, 1.0], [0.0, 2.0]])
     possible = rule.candidates(sensor, forces, pad_torque(corner, forces))
     assert possible[0, TIP] and possible[0, OUTER] and not possible[0, INNER]
     assert possible[1].tolist() == [True, False, False]
@@ -90,7 +95,8 @@ def test_candidates_widen_only_near_a_class_boundary(scenario: Scenario) -> None
 def test_the_model_predicts_the_wrench_of_its_contact_points(scenario: Scenario) -> None:
     model = ContactModel(scenario)
     simulator = ForwardSimulator.for_scenario(model)
-    # Tilted so that only the left pad's outer tip corner touches the floor (y = -2.5), pushed down.
+    # Tilted so that only the left pad's outer tip corner touches the floor (y = -2.5), pushed
+    # down.
     theta = -0.3
     corner = np.array([-0.4365, -0.757])
     c, s = np.cos(theta), np.sin(theta)
@@ -99,8 +105,10 @@ def test_the_model_predicts_the_wrench_of_its_contact_points(scenario: Scenario)
     wrench = simulator.pad_forces(config, model.pair_values(config), np.array([[0.0, -0.1, 0.0]]))
     force, torque = wrench[0, LEFT, :2], wrench[0, LEFT, 2]
     assert np.linalg.norm(force) > 1.0 and np.linalg.norm(wrench[0, 1, :2]) == 0.0
-    location = locate_contact(PadOutline.of(scenario.gripper.sensors[LEFT]), force[None], np.array([torque]))
-    assert np.allclose(location.point[0], corner - scenario.gripper.sensors[LEFT].origin, atol=1e-6)
+    location = locate_contact(PadOutline.of(scenario.gripper.sensors[LEFT]), force[None],
+                              np.array([torque]))
+    assert np.allclose(location.point[0], corner - scenario.gripper.sensors[LEFT].origin,
+                       atol=1e-6)
 
 
 def _pymunk_contact(world: GripperWorld, pad: str) -> np.ndarray:
@@ -111,7 +119,8 @@ def _pymunk_contact(world: GripperWorld, pad: str) -> np.ndarray:
         shape = arbiter.shapes[0] if arbiter.shapes[0].body is world.body else arbiter.shapes[1]
         if world._robot_name.get(shape) == pad:
             for point in arbiter.contact_point_set.points:
-                points.append(world.body.world_to_local(point.point_a if shape is arbiter.shapes[0] else point.point_b))
+                points.append(world.body.world_to_local(point.point_a if shape is arbiter.shapes[0]
+                                                        else point.point_b))
 
     world.body.each_arbiter(collect)
     assert points, f'{pad} touches nothing'
@@ -121,10 +130,13 @@ def _pymunk_contact(world: GripperWorld, pad: str) -> np.ndarray:
 
 @pytest.mark.parametrize('friction', [0.0, 0.3, 0.6])
 @pytest.mark.parametrize('pose, command, expected_side', [
-    ((-0.8, -1.55, 0.35), (0.05, -0.1, 0.0), 'tip'),           # pad corner pressed on the floor, dragged
-    ((0.2, -1.3, 0.1), (0.0, -0.1, 0.0), 'tip'),               # the object's top corner on the tip face
+    # pad corner pressed on the floor, dragged
+    ((-0.8, -1.55, 0.35), (0.05, -0.1, 0.0), 'tip'),
+    # the object's top corner on the tip face
+    ((0.2, -1.3, 0.1), (0.0, -0.1, 0.0), 'tip'),
 ])
-def test_gripper_sim_torque_locates_pymunk_contact(scenario: Scenario, friction: float, pose: tuple,
+def test_gripper_sim_torque_locates_pymunk_contact(scenario: Scenario, friction: float,
+                                                   pose: tuple,
                                                    command: tuple, expected_side: str) -> None:
     world = GripperWorld(scenario, tracking='damper', friction=friction)
     world.reset(pose)
@@ -143,7 +155,8 @@ def test_gripper_sim_torque_locates_pymunk_contact(scenario: Scenario, friction:
     located = locate_contact(rule.outline(sensor), reading.force[None], np.array([reading.torque]))
     assert located.on_pad[0]
     assert np.allclose(located.point[0], _pymunk_contact(world, sensor.name), atol=3e-3)
-    side = list(sensor.sides)[int(rule.sides(sensor, reading.force[None], np.array([reading.torque]))[0])]
+    side = list(
+        sensor.sides)[int(rule.sides(sensor, reading.force[None], np.array([reading.torque]))[0])]
     assert side == expected_side
 
 
@@ -158,4 +171,5 @@ def test_the_one_reading_form_is_the_batch_rule(scenario: Scenario) -> None:
         for k in range(len(forces)):
             fx, fy, tz = float(forces[k, 0]), float(forces[k, 1]), float(torques[k])
             assert rule.side_of(sensor, fx, fy, tz) == batch[k]
-            assert rule.candidates_of(sensor, fx, fy, tz) == set(np.nonzero(possible[k])[0].tolist())
+            assert rule.candidates_of(sensor, fx, fy,
+                                      tz) == set(np.nonzero(possible[k])[0].tolist())

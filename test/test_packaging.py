@@ -1,4 +1,5 @@
-"""Packaging: the colcon route (a ROS workspace) and the venv route (``make install``).
+"""
+Packaging: the colcon route (a ROS workspace) and the venv route (``make install``).
 
 The colcon test builds this repository with the venv's colcon-common-extensions into a
 temporary build and install base, as docs/install.md says:
@@ -17,9 +18,9 @@ import configparser
 import filecmp
 import json
 import os
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -142,14 +143,19 @@ def test_venv_install_is_in_the_ament_index() -> None:
 
 
 def test_venv_install_matches_the_sources(tmp_path: Path) -> None:
-    """The tests run the installed package: it must be the current sources (make install)."""
+    """
+    Check that the tests run the installed package.
+
+    It must be the current sources (make install).
+    """
     env = dict(os.environ)
     env.pop('PYTHONPATH', None)
     installed = Path(_run_python('import rcerrt_ros; print(rcerrt_ros.__file__)', env, tmp_path)
                      .strip()).parent
     assert installed != REPO / 'rcerrt_ros'
     assert installed.is_relative_to(sys.prefix)
-    sources = sorted(p.relative_to(REPO / 'rcerrt_ros') for p in (REPO / 'rcerrt_ros').rglob('*.py'))
+    sources = sorted(p.relative_to(REPO / 'rcerrt_ros')
+                     for p in (REPO / 'rcerrt_ros').rglob('*.py'))
     copies = sorted(p.relative_to(installed) for p in installed.rglob('*.py'))
     assert copies == sources, 'installed rcerrt_ros differs from the sources: run make install'
     stale = [str(p) for p in sources
@@ -173,6 +179,6 @@ def test_package_manifests() -> None:
         assert root.findtext('export/build_type') == build_type
     msgs = ElementTree.parse(REPO / 'msg_schemas' / 'package.xml').getroot()
     assert msgs.findtext('member_of_group') == 'rosidl_interface_packages'
-    exec_depends = {e.text for e in ElementTree.parse(REPO / 'package.xml').getroot().iter('exec_depend')}
+    exec_depends = {e.text
+                    for e in ElementTree.parse(REPO / 'package.xml').getroot().iter('exec_depend')}
     assert {'rclpy', 'rcerrt_msgs', 'python3-numpy'} <= exec_depends
-

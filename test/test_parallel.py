@@ -1,9 +1,12 @@
-"""The racing planner (rcerrt_ros.planning.parallel): deterministic winner, cancel, errors, tree export."""
+"""
+The racing planner (rcerrt_ros.planning.parallel).
+
+Deterministic winner, cancel, errors, tree export.
+"""
 
 from __future__ import annotations
 
 from dataclasses import replace
-
 import json
 import multiprocessing
 import threading
@@ -11,11 +14,10 @@ import time
 
 import numpy as np
 import pytest
-
 from rcerrt_ros.exceptions import ProblemError
-from rcerrt_ros.planning.parallel import ParallelPlanner, make_parallel_planner, worker_seed
+from rcerrt_ros.planning.parallel import make_parallel_planner, ParallelPlanner, worker_seed
 from rcerrt_ros.planning.plan import planner_data
-from rcerrt_ros.planning.planner import ReactiveCerrtPlanner, make_planner
+from rcerrt_ros.planning.planner import make_planner, ReactiveCerrtPlanner
 from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
 from rcerrt_ros.planning.scenario import BeliefSpec, load_scenario, resolve_scenario_path
 
@@ -23,14 +25,15 @@ GRASP = load_scenario(resolve_scenario_path('grasp'))
 
 
 def plan_content(plan) -> dict:
-    """A plan's JSON without its statistics (they hold the planning time)."""
+    """Return a plan's JSON without its statistics (they hold the planning time)."""
     data = json.loads(plan.to_json())
     data.pop('statistics', None)
     return data
 
 
 def with_delta(delta: float):
-    return GRASP.with_start(BeliefSpec(GRASP.start.mean, np.array([0.01, 0.01, delta]), GRASP.start.particles))
+    return GRASP.with_start(BeliefSpec(GRASP.start.mean, np.array([0.01, 0.01, delta]),
+                                       GRASP.start.particles))
 
 
 def test_one_worker_is_the_plain_planner_and_worker_zero_keeps_the_seed():
@@ -53,7 +56,8 @@ def test_the_winner_is_the_instance_solving_in_the_fewest_iterations(delta, seed
     # one with fewer iterations must win (the lower index on a tie), with the same plan.
     alone = []
     for instance_seed in racing.seeds:
-        planner = make_planner('rcerrt', Problem(scenario, seed=seed), replace(scenario.planner, max_repairs=0),
+        planner = make_planner('rcerrt', Problem(scenario, seed=seed),
+                               replace(scenario.planner, max_repairs=0),
                                seed=instance_seed)
         assert planner.solve(Termination(time_budget=120.0)) is PlannerStatus.EXACT_SOLUTION
         alone.append(planner)
@@ -64,7 +68,8 @@ def test_the_winner_is_the_instance_solving_in_the_fewest_iterations(delta, seed
     assert racing.cpu_time > 0.0 and all(result.cpu_time > 0.0 for result in racing.race)
     # The other instance stopped at the winner's iteration count at the latest, or solved later.
     loser = racing.race[1 - expected]
-    assert loser.iterations >= racing.statistics.iterations or loser.status is PlannerStatus.TIMEOUT
+    assert (loser.iterations >= racing.statistics.iterations
+            or loser.status is PlannerStatus.TIMEOUT)
     data = planner_data(racing)
     assert data['planner'] == 'rcerrt' and len(data['nodes']) == racing.statistics.tree_nodes
     assert any(node['on_solution'] for node in data['nodes'])
@@ -74,7 +79,8 @@ def test_the_winner_is_the_instance_solving_in_the_fewest_iterations(delta, seed
 def test_same_seed_same_plan():
     plans = []
     for _ in range(2):
-        racing = make_parallel_planner('rcerrt', Problem(with_delta(0.3), seed=2), seed=2, workers=2)
+        racing = make_parallel_planner('rcerrt', Problem(with_delta(0.3), seed=2), seed=2,
+                                       workers=2)
         assert racing.solve(Termination(time_budget=120.0))
         plans.append((racing.winner_index, plan_content(racing.plan())))
     assert plans[0] == plans[1]
@@ -99,7 +105,8 @@ def test_cancel_stops_every_instance():
 def test_progress_is_forwarded_and_an_invalid_start_is_reported():
     seen = []
     racing = ParallelPlanner('rcerrt', Problem(with_delta(0.3), seed=3), seed=3, workers=2)
-    assert racing.solve(Termination(time_budget=120.0, progress=lambda *values: seen.append(values)))
+    assert racing.solve(Termination(time_budget=120.0,
+                                    progress=lambda *values: seen.append(values)))
     assert seen and all(iterations % 10 == 0 for iterations, _, _ in seen)
     inside_wall = np.array([[1.5, -1.0, 0.0]])
     racing = ParallelPlanner('rcerrt', Problem(GRASP, start=inside_wall), workers=2)

@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import pytest
-
 from rcerrt_ros.exceptions import ProblemError
-from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, PRESETS, TORQUE_NOISE_ARM, PhysicsSettings, parse_physics
+from rcerrt_ros.sim.physics import (DEFAULT_PHYSICS, parse_physics, PhysicsSettings, PRESETS,
+                                    TORQUE_NOISE_ARM)
 
 
 def test_the_presets_are_the_documented_ones() -> None:
     assert DEFAULT_PHYSICS == 'realistic'
-    expected = {'realistic': ('damper', 0.3, 0.05), 'model': ('damper', 0.0, 0.0), 'friction': ('damper', 0.3, 0.0),
+    expected = {'realistic': ('damper', 0.3, 0.05), 'model': ('damper', 0.0, 0.0),
+                'friction': ('damper', 0.3, 0.0),
                 'stiff': ('joints', 0.1, 0.0), 'rough': ('joints', 0.5, 0.1)}
     assert {name: (p.tracking, p.friction, p.noise) for name, p in PRESETS.items()} == expected
     assert PRESETS['rough'].noise_std == (0.1, 0.1, pytest.approx(0.1 * TORQUE_NOISE_ARM))

@@ -6,12 +6,12 @@ import sys
 
 import numpy as np
 import pytest
-
 from rcerrt_ros.exceptions import PlanFormatError, ProblemError
 from rcerrt_ros.planning.plan import Plan, planner_data, planner_data_graphml
-from rcerrt_ros.planning.planner import CerrtPlanner, ReactiveCerrtPlanner, make_planner
+from rcerrt_ros.planning.planner import CerrtPlanner, make_planner, ReactiveCerrtPlanner
 from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
-from rcerrt_ros.planning.scenario import BeliefSpec, GoalRegion, load_scenario, resolve_scenario_path
+from rcerrt_ros.planning.scenario import (BeliefSpec, GoalRegion, load_scenario,
+                                          resolve_scenario_path)
 from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator
 
 GRASP = load_scenario(resolve_scenario_path('grasp'))
@@ -38,7 +38,11 @@ def test_low_uncertainty_is_solved_by_both_planners():
 
 
 def test_split_by_signature_and_merge_into_existing():
-    """A guarded move down splits left-first from right-first landings; each sibling is merged."""
+    """
+    Check that a guarded move down splits left-first from right-first landings.
+
+    Each sibling is merged.
+    """
     # Tilted beliefs over the open floor right of the object: tilted counter-clockwise they land on
     # the left pad, clockwise on the right pad.
     start = np.array([[0.8, -0.9, a] for a in (-0.15, -0.12, -0.1, 0.1, 0.12, 0.15)])
@@ -70,7 +74,8 @@ def test_merge_into_new_state():
     start = np.array([[0.8, -0.9, a] for a in (-0.15, -0.1, 0.1, 0.15)])
     planner = ReactiveCerrtPlanner(Problem(GRASP, start=start), seed=2)
     root = root_of(planner)
-    outcome = planner._simulate(root.state.particles, Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0])))
+    outcome = planner._simulate(root.state.particles,
+                                Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0])))
     groups = planner._groups(outcome)
     siblings = [planner._state(outcome, g) for g in groups]
     merged = None
@@ -160,7 +165,11 @@ def test_cancel_stops_promptly():
 
 
 def test_a_cancel_stops_an_iteration_before_its_next_simulation():
-    """A merging iteration simulates dozens of actions: a cancel must not wait for all of them."""
+    """
+    Check that a merging iteration simulates dozens of actions.
+
+    A cancel must not wait for all of them.
+    """
     termination = Termination(time_budget=60.0)
     planner = make_planner('rcerrt', Problem(with_delta(0.7), seed=3), seed=3)
     simulate = planner.simulator.simulate
@@ -169,7 +178,8 @@ def test_a_cancel_stops_an_iteration_before_its_next_simulation():
     def counting(*args, **kwargs):
         calls.append(planner.statistics.iterations)
         if planner.statistics.splits and not termination.cancel.is_set():
-            termination.cancel.set()  # in the middle of the first iteration that splits (and merges)
+            # in the middle of the first iteration that splits (and merges)
+            termination.cancel.set()
             calls.append(-1)
         return simulate(*args, **kwargs)
 
@@ -190,14 +200,16 @@ def test_bad_plan_json_is_rejected(tmp_path):
 
 
 @pytest.mark.parametrize('arguments, message', [
-    (['--scenario', 'nowhere'], "scenario: unknown scenario 'nowhere' (known: corner, grasp, slot)"),
+    (['--scenario', 'nowhere'],
+     "scenario: unknown scenario 'nowhere' (known: corner, grasp, slot)"),
     (['--start', '1.5', '-1.0', '0.0'], 'collision'),
     (['--goal', '5', '5', '0', '6', '6', '0.1'], 'outside the world'),
     (['--time-budget', '0'], 'must be a positive number'),
     (['--workers', '0'], 'argument --workers: must be in [1, 16]'),
 ])
 def test_cli_bad_input_exits_2_with_a_clear_message(arguments, message):
-    result = subprocess.run([sys.executable, '-m', 'rcerrt_ros', 'plan', *arguments], capture_output=True, text=True,
+    result = subprocess.run([sys.executable, '-m', 'rcerrt_ros', 'plan', *arguments],
+                            capture_output=True, text=True,
                             timeout=60)
     assert result.returncode == 2
     assert message in result.stderr
@@ -205,8 +217,10 @@ def test_cli_bad_input_exits_2_with_a_clear_message(arguments, message):
 
 def test_cli_plans_and_writes_json(tmp_path):
     out = tmp_path / 'plan.json'
-    result = subprocess.run([sys.executable, '-m', 'rcerrt_ros', 'plan', '--delta', '0.01', '--seed', '0',
-                             '--time-budget', '30', '--out', str(out)], capture_output=True, text=True, timeout=120)
+    result = subprocess.run([sys.executable, '-m', 'rcerrt_ros', 'plan', '--delta', '0.01',
+                             '--seed', '0',
+                             '--time-budget', '30', '--out', str(out)], capture_output=True,
+                            text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     assert 'status: EXACT_SOLUTION' in result.stdout
     assert Plan.load(out).goal_nodes
@@ -214,8 +228,10 @@ def test_cli_plans_and_writes_json(tmp_path):
 
 def test_cli_plans_with_racing_workers(tmp_path):
     out = tmp_path / 'plan.json'
-    arguments = ['--delta', '0.3', '--seed', '5', '--time-budget', '60', '--workers', '2', '--out', str(out)]
-    result = subprocess.run([sys.executable, '-m', 'rcerrt_ros', 'plan', *arguments], capture_output=True, text=True,
+    arguments = ['--delta', '0.3', '--seed', '5', '--time-budget', '60', '--workers', '2', '--out',
+                 str(out)]
+    result = subprocess.run([sys.executable, '-m', 'rcerrt_ros', 'plan', *arguments],
+                            capture_output=True, text=True,
                             timeout=180)
     assert result.returncode == 0, result.stderr
     assert 'status: EXACT_SOLUTION' in result.stdout
@@ -237,8 +253,12 @@ def test_contingent_branch_reaches_the_goal_without_merging():
 
 @pytest.mark.parametrize('name', ['rcerrt', 'cerrt'])
 def test_stopping_doomed_simulations_early_changes_no_result(name, monkeypatch):
-    """The planner stops simulating an extension once finished particles prove it will be
-    rejected; the tree must be exactly the one grown with every simulation run to its end."""
+    """
+    Check that stopping doomed simulations early leaves the tree as it is.
+
+    The planner stops simulating an extension once finished particles prove it will be rejected;
+    the tree must be exactly the one grown with every simulation run to its end.
+    """
     def grow():
         planner = make_planner(name, Problem(with_delta(0.7, 20), seed=2), seed=2)
         planner.solve(Termination(max_iterations=60))
@@ -247,6 +267,7 @@ def test_stopping_doomed_simulations_early_changes_no_result(name, monkeypatch):
     early = grow()
     simulate = ForwardSimulator.simulate
     monkeypatch.setattr(ForwardSimulator, 'simulate',
-                        lambda self, particles, action, noise=None, start_sensed=None, stop_early=None:
+                        lambda self, particles, action, noise=None, start_sensed=None,
+                        stop_early=None:
                         simulate(self, particles, action, noise, start_sensed))
     assert grow() == early and len(early) > 5

@@ -1,4 +1,5 @@
-"""Random ComputePlan requests to the running planner node over DDS (hypothesis).
+"""
+Random ComputePlan requests to the running planner node over DDS (hypothesis).
 
 Every request must get a response with one of the documented error codes, an error_msg when the
 code is not NONE (starting with the bad field's name for the input errors) and a plan exactly when
@@ -14,25 +15,27 @@ import collections
 import math
 import re
 
-from hypothesis import HealthCheck, Phase, example, given, settings, strategies as st
-
+from hypothesis import example, given, HealthCheck, Phase, settings, strategies as st
 from rcerrt_msgs.msg import Belief, Configuration2D, GoalRegion, PlannerOptions
 from rcerrt_msgs.srv import ComputePlan
-
 from ros_harness import call_service, wait_for_service
 
 Response = ComputePlan.Response
 #: Random requests sent by the test, besides the two explicit examples (the README quotes the sum).
 REQUESTS = 400
-CODES = {getattr(Response, name): name for name in dir(Response) if name.isupper() and name != 'SLOT_TYPES'}
-INPUT_ERRORS = (Response.INVALID_REQUEST, Response.INVALID_START, Response.INVALID_GOAL, Response.UNKNOWN_PLANNER,
+CODES = {getattr(Response, name): name for name in dir(Response) if name.isupper()
+         and name != 'SLOT_TYPES'}
+INPUT_ERRORS = (Response.INVALID_REQUEST, Response.INVALID_START, Response.INVALID_GOAL,
+                Response.UNKNOWN_PLANNER,
                 Response.UNKNOWN_SCENARIO)
 FIELD_PREFIX = re.compile(r'(scenario|start|goal|options)(\.[a-z_]+|\[\d+\])*: \S')
 
-special_floats = st.sampled_from([0.0, -0.0, 1e-300, -1e-9, 1.0, -1.0, 1e9, -1e9, math.nan, math.inf, -math.inf])
+special_floats = st.sampled_from([0.0, -0.0, 1e-300, -1e-9, 1.0, -1.0, 1e9, -1e9, math.nan,
+                                  math.inf, -math.inf])
 any_float = st.one_of(special_floats, st.floats(allow_nan=True, allow_infinity=True, width=64))
 small_float = st.one_of(special_floats, st.floats(min_value=-3.0, max_value=3.0))
-names = st.text(alphabet=st.characters(blacklist_characters='\x00', blacklist_categories=('Cs',)), max_size=12)
+names = st.text(alphabet=st.characters(blacklist_characters='\x00', blacklist_categories=('Cs',)),
+                max_size=12)
 
 
 @st.composite
@@ -42,7 +45,8 @@ def configurations(draw, values=small_float) -> Configuration2D:
 
 @st.composite
 def beliefs(draw) -> Belief:
-    kind = draw(st.sampled_from(['unset', 'gaussian', 'covariance', 'particles', 'too many particles']))
+    kind = draw(st.sampled_from(['unset', 'gaussian', 'covariance', 'particles',
+                                 'too many particles']))
     belief = Belief()
     if kind == 'unset':
         return belief
@@ -52,12 +56,15 @@ def beliefs(draw) -> Belief:
     if kind == 'particles':
         belief.particles = draw(st.lists(configurations(), min_size=1, max_size=4))
         return belief
-    belief.mean = draw(st.one_of(st.just(Configuration2D(x=0.0, y=-0.55, theta=0.0)), configurations()))
+    belief.mean = draw(st.one_of(st.just(Configuration2D(x=0.0, y=-0.55, theta=0.0)),
+                                 configurations()))
     belief.particle_count = draw(st.one_of(st.integers(0, 250), st.integers(0, 2 ** 32 - 1)))
     if kind == 'gaussian':
-        belief.std = draw(configurations(st.one_of(special_floats, st.floats(min_value=-0.1, max_value=1.0))))
+        belief.std = draw(configurations(st.one_of(special_floats,
+                                                   st.floats(min_value=-0.1, max_value=1.0))))
     else:
-        belief.covariance = draw(st.lists(st.one_of(st.just(0.0), small_float), min_size=9, max_size=9))
+        belief.covariance = draw(st.lists(st.one_of(st.just(0.0), small_float), min_size=9,
+                                          max_size=9))
     return belief
 
 
@@ -71,16 +78,21 @@ def goals(draw) -> GoalRegion:
     if kind == 'unset':
         return GoalRegion()
     if kind == 'corners':
-        return GoalRegion(min=draw(configurations()), max=draw(configurations()), fraction=draw(fractions))
-    lower = [draw(st.floats(min_value=-1.6, max_value=1.6)), draw(st.floats(min_value=-2.7, max_value=0.5)),
+        return GoalRegion(min=draw(configurations()), max=draw(configurations()),
+                          fraction=draw(fractions))
+    lower = [draw(st.floats(min_value=-1.6, max_value=1.6)),
+             draw(st.floats(min_value=-2.7, max_value=0.5)),
              draw(st.floats(min_value=-0.5, max_value=0.5))]
-    extent = [draw(st.one_of(st.just(0.0), st.floats(min_value=-0.1, max_value=0.6))) for _ in range(3)]
+    extent = [draw(st.one_of(st.just(0.0), st.floats(min_value=-0.1, max_value=0.6)))
+              for _ in range(3)]
     upper = [low + size for low, size in zip(lower, extent)]
     return GoalRegion(min=Configuration2D(x=lower[0], y=lower[1], theta=lower[2]),
-                      max=Configuration2D(x=upper[0], y=upper[1], theta=upper[2]), fraction=draw(fractions))
+                      max=Configuration2D(x=upper[0], y=upper[1], theta=upper[2]),
+                      fraction=draw(fractions))
 
 
-cheap_time_budgets = st.one_of(st.floats(min_value=1e-6, max_value=0.05), st.sampled_from([-1.0, -1e-9, 601.0, 1e300]),
+cheap_time_budgets = st.one_of(st.floats(min_value=1e-6, max_value=0.05),
+                               st.sampled_from([-1.0, -1e-9, 601.0, 1e300]),
                                st.just(math.nan), st.just(math.inf), st.floats(max_value=-1e-12))
 START = Configuration2D(x=0.0, y=-0.55, theta=0.0)
 #: A goal box around START: a belief at START is solved at once (a plan of one node).
@@ -91,7 +103,8 @@ AROUND_START = GoalRegion(min=Configuration2D(x=-0.1, y=-0.65, theta=-0.2),
 def random_request(draw) -> ComputePlan.Request:
     """Every field drawn at random: mostly caught by the first checks."""
     request = ComputePlan.Request()
-    request.scenario = draw(st.one_of(st.sampled_from(['', 'grasp', 'corner', 'slot', 'planner', '../config/grasp',
+    request.scenario = draw(st.one_of(st.sampled_from(['', 'grasp', 'corner', 'slot', 'planner',
+                                                       '../config/grasp',
                                                        '/etc/hostname']), names))
     request.start = draw(beliefs())
     request.goal = draw(goals())
@@ -121,11 +134,13 @@ MUTATIONS = {
     'options.gamma': st.one_of(st.floats(min_value=0.0, max_value=1.0), small_float),
     'options.particle_count': st.integers(0, 300),
     'start.mean': configurations(),
-    'start.std': configurations(st.one_of(st.floats(min_value=-0.1, max_value=1.0), special_floats)),
+    'start.std': configurations(st.one_of(st.floats(min_value=-0.1, max_value=1.0),
+                                          special_floats)),
     'start.particle_count': st.integers(0, 300),
     'start.covariance': st.one_of(st.just([1e-4, 0.0, 0.0, 0.0, 1e-4, 0.0, 0.0, 0.0, 0.01]),
                                   st.lists(small_float, min_size=9, max_size=9)),
-    'start.particles': st.lists(st.one_of(st.just(START), configurations()), min_size=1, max_size=4),
+    'start.particles': st.lists(st.one_of(st.just(START), configurations()), min_size=1,
+                                max_size=4),
     'goal': st.one_of(st.just(AROUND_START), goals()),
     'goal.fraction': fractions,
     'execute': st.booleans(),
@@ -133,11 +148,13 @@ MUTATIONS = {
 
 
 def mutated_request(draw) -> ComputePlan.Request:
-    """A good request (low uncertainty, a budget of at most 50 ms) with one to three fields changed."""
+    """Return a good request (low uncertainty, at most 50 ms) with one to three fields changed."""
     request = ComputePlan.Request()
-    request.start = Belief(mean=START, std=Configuration2D(x=0.01, y=0.01, theta=0.01), particle_count=20)
+    request.start = Belief(mean=START, std=Configuration2D(x=0.01, y=0.01, theta=0.01),
+                           particle_count=20)
     request.options.time_budget = draw(st.floats(min_value=1e-6, max_value=0.05))
-    for field in draw(st.lists(st.sampled_from(sorted(MUTATIONS)), min_size=1, max_size=3, unique=True)):
+    for field in draw(st.lists(st.sampled_from(sorted(MUTATIONS)), min_size=1, max_size=3,
+                               unique=True)):
         _set(request, field, draw(MUTATIONS[field]))
     return request
 
@@ -148,9 +165,14 @@ def requests(draw) -> ComputePlan.Request:
 
 
 def solved_at_once(execute: bool) -> ComputePlan.Request:
-    """A request whose start lies in its goal: a plan at once (and EXECUTION_FAILED with ``execute``)."""
+    """
+    Return a request whose start lies in its goal.
+
+    A plan at once (and EXECUTION_FAILED with ``execute``).
+    """
     request = ComputePlan.Request(goal=AROUND_START, execute=execute)
-    request.start = Belief(mean=START, std=Configuration2D(x=0.01, y=0.01, theta=0.01), particle_count=20)
+    request.start = Belief(mean=START, std=Configuration2D(x=0.01, y=0.01, theta=0.01),
+                           particle_count=20)
     request.options.time_budget = 0.05
     return request
 
@@ -158,7 +180,8 @@ def solved_at_once(execute: bool) -> ComputePlan.Request:
 def check_response(request: ComputePlan.Request, response: ComputePlan.Response) -> None:
     assert response.error_code in CODES, response.error_code
     code = CODES[response.error_code]
-    assert response.error_code not in (Response.BUSY, Response.CANCELED, Response.NO_SOLUTION), code
+    assert response.error_code not in (Response.BUSY, Response.CANCELED,
+                                       Response.NO_SOLUTION), code
     if response.error_code == Response.NONE:
         assert response.error_msg == '' and response.plan.nodes and not request.execute
         return
@@ -170,8 +193,10 @@ def check_response(request: ComputePlan.Request, response: ComputePlan.Response)
         assert request.execute and response.plan.nodes  # a plan, and no executor in this test
 
 
-def test_random_requests_all_get_a_valid_answer_and_the_node_still_plans(start_node, ros_node, record_property):
-    planner = start_node('planner', ros_args=['-p', 'max_particles:=200', '-p', 'execute_timeout:=0.1'])
+def test_random_requests_all_get_a_valid_answer_and_the_node_still_plans(start_node, ros_node,
+                                                                         record_property):
+    planner = start_node('planner',
+                         ros_args=['-p', 'max_particles:=200', '-p', 'execute_timeout:=0.1'])
     client = ros_node.create_client(ComputePlan, '/rcerrt/make_plan')
     warm_up = ComputePlan.Request()
     warm_up.options.planner = 'warm-up'

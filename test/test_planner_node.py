@@ -1,4 +1,5 @@
-"""The planner node over DDS: planning, bad requests, two clients at once, cancel, execute.
+"""
+The planner node over DDS: planning, bad requests, two clients at once, cancel, execute.
 
 One planner process serves the whole module (started once, reaped at the end of the module);
 each bullet of bad input has its own test, through the service (and the action for a sample).
@@ -8,25 +9,22 @@ Every client is warmed up with a request that is safe to repeat (see ``ros_harne
 from __future__ import annotations
 
 import math
+from pathlib import Path
 import re
 import time
-from pathlib import Path
 
 import pytest
+from rcerrt_msgs.action import ComputePlan as ComputePlanAction, ExecutePlan
+from rcerrt_msgs.msg import Belief, Configuration2D, GoalRegion, ReactivePlan
+from rcerrt_msgs.srv import ComputePlan
+from rcerrt_ros.commander import RcerrtCommander
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import DescribeParameters, SetParameters
 import rclpy
 from rclpy.action import ActionServer, GoalResponse
 from rclpy.context import Context
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import DescribeParameters, SetParameters
-from rcerrt_msgs.action import ComputePlan as ComputePlanAction, ExecutePlan
-from rcerrt_msgs.msg import Belief, Configuration2D, GoalRegion, ReactivePlan
-from rcerrt_msgs.srv import ComputePlan
-
-from rcerrt_ros.commander import RcerrtCommander
-
 import ros_harness
 from ros_harness import call_service, spin_until, wait_for_service
 
@@ -37,7 +35,7 @@ COLLIDING = Configuration2D(x=1.4, y=-1.0, theta=0.0)   # the palm overlaps the 
 
 
 def quick_request(**options) -> ComputePlan.Request:
-    """A request that plans fast: almost no orientation uncertainty."""
+    """Return a request that plans fast: almost no orientation uncertainty."""
     request = ComputePlan.Request()
     request.start = Belief(mean=Configuration2D(x=0.0, y=-0.55, theta=0.0),
                            std=Configuration2D(x=0.01, y=0.01, theta=0.01), particle_count=20)
@@ -48,7 +46,7 @@ def quick_request(**options) -> ComputePlan.Request:
 
 
 def long_goal(time_budget: float = 60.0) -> ComputePlanAction.Goal:
-    """A goal that keeps planning until its budget ends: CERRT at the default delta 0.7."""
+    """Return a goal that keeps planning until its budget ends: CERRT at the default delta 0.7."""
     goal = ComputePlanAction.Goal()
     goal.options.time_budget = time_budget
     goal.options.planner = 'cerrt'
@@ -56,7 +54,7 @@ def long_goal(time_budget: float = 60.0) -> ComputePlanAction.Goal:
 
 
 def long_request(time_budget: float) -> ComputePlan.Request:
-    """The service request of :func:`long_goal`."""
+    """Return the service request of :func:`long_goal`."""
     request = ComputePlan.Request()
     request.options = long_goal(time_budget).options
     return request
@@ -71,7 +69,8 @@ def invalid_request() -> ComputePlan.Request:
 def planner(tmp_path_factory):
     process = ros_harness.NodeProcess.for_executable(
         'planner', log_dir=tmp_path_factory.mktemp('planner'),
-        ros_args=['-p', f'max_particles:={MAX_PARTICLES}', '-p', f'execute_timeout:={EXECUTE_TIMEOUT}'])
+        ros_args=['-p', f'max_particles:={MAX_PARTICLES}', '-p',
+                  f'execute_timeout:={EXECUTE_TIMEOUT}'])
     with process:
         yield process
 
@@ -100,7 +99,11 @@ def make_service_client(node, planner):
 
 
 def make_action_client(node, planner):
-    """The module's node is a RcerrtCommander: it sends the ComputePlan goals (see docs/commander.md)."""
+    """
+    Return the module's node is a RcerrtCommander.
+
+    It sends the ComputePlan goals (see docs/commander.md).
+    """
     node.check = planner.check_running
     node.wait_until_ready(30.0, executor=False)
     return node
@@ -122,7 +125,8 @@ def ask(node, service, planner, request, timeout: float = 60.0):
 
 def send_goal(node, action, planner, goal, feedback=None):
     """Send a ComputePlan goal through the commander ``action`` and return its accepted task."""
-    task = action.compute_plan(scenario=goal.scenario, start=goal.start, goal=goal.goal, options=goal.options,
+    task = action.compute_plan(scenario=goal.scenario, start=goal.start, goal=goal.goal,
+                               options=goal.options,
                                execute=goal.execute, feedback_callback=feedback)
     assert task.accepted
     return task
@@ -135,7 +139,8 @@ def goal_result(node, task, planner, timeout: float = 60.0):
     return task
 
 
-def assert_rejected(node, service, planner, request, code: int, field: str, reason: str = '') -> None:
+def assert_rejected(node, service, planner, request, code: int, field: str,
+                    reason: str = '') -> None:
     response = ask(node, service, planner, request)
     assert response.error_code == code, (field, response.error_code, response.error_msg)
     assert response.error_msg.startswith(f'{field}: '), response.error_msg
@@ -144,7 +149,7 @@ def assert_rejected(node, service, planner, request, code: int, field: str, reas
 
 
 def changed(**fields) -> ComputePlan.Request:
-    """The quick request with dotted fields set, e.g. ``{'start.std.theta': 0.0}``."""
+    """Return the quick request with dotted fields set, e.g. ``{'start.std.theta': 0.0}``."""
     request = quick_request()
     for dotted, value in fields.items():
         *path, name = dotted.split('.')
@@ -160,41 +165,49 @@ def goal_region(lower, upper) -> GoalRegion:
                       max=Configuration2D(x=upper[0], y=upper[1], theta=upper[2]))
 
 
-# ---------------------------------------------------------------------------------------------- planning
+# ---------------------------------------------------------------------------------------- planning
 
 def test_plans_and_publishes_the_plan_latched(node, service, planner):
     good = ask(node, service, planner, quick_request())
     assert good.error_code == Response.NONE, good.error_msg
     assert good.plan.nodes and any(n.is_goal for n in good.plan.nodes)
     assert good.planning_time > 0.0 and good.statistics.iterations >= 1
-    qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
-    latched = ros_harness.wait_for_message(node, ReactivePlan, '/rcerrt/plan', timeout=15.0, process=planner, qos=qos)
+    qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     reliability=ReliabilityPolicy.RELIABLE)
+    latched = ros_harness.wait_for_message(node, ReactivePlan, '/rcerrt/plan', timeout=15.0,
+                                           process=planner, qos=qos)
     assert len(latched.nodes) == len(good.plan.nodes)
 
 
-# ---------------------------------------------------------------------------------------------- bad input
+# --------------------------------------------------------------------------------------- bad input
 
 @pytest.mark.parametrize('field, value', [
     ('start.mean.x', math.nan), ('start.std.theta', math.inf), ('goal.max.y', -math.inf),
     ('goal.fraction', math.nan), ('options.time_budget', math.inf), ('options.gamma', math.nan),
 ])
 def test_nan_or_infinite_numbers_are_invalid_requests(node, service, planner, field, value):
-    assert_rejected(node, service, planner, changed(**{field: value}), Response.INVALID_REQUEST, field, 'finite')
+    assert_rejected(node, service, planner, changed(**{field: value}), Response.INVALID_REQUEST,
+                    field, 'finite')
 
 
 def test_nan_in_a_covariance_or_a_particle_is_named_by_index(node, service, planner):
     covariance = changed()
     covariance.start.covariance[5] = math.nan
-    assert_rejected(node, service, planner, covariance, Response.INVALID_REQUEST, 'start.covariance[5]', 'finite')
+    assert_rejected(node, service, planner, covariance, Response.INVALID_REQUEST,
+                    'start.covariance[5]', 'finite')
     particles = changed()
-    particles.start.particles = [Configuration2D(x=0.0, y=-0.55, theta=0.0), Configuration2D(x=0.0, y=-0.55,
-                                                                                              theta=math.inf)]
-    assert_rejected(node, service, planner, particles, Response.INVALID_REQUEST, 'start.particles[1].theta', 'finite')
+    particles.start.particles = [Configuration2D(x=0.0, y=-0.55, theta=0.0),
+                                 Configuration2D(x=0.0, y=-0.55, theta=math.inf)]
+    assert_rejected(node, service, planner, particles, Response.INVALID_REQUEST,
+                    'start.particles[1].theta', 'finite')
 
 
-@pytest.mark.parametrize('field, value', [('start.std.theta', -0.1), ('start.std.theta', 0.0), ('start.std.x', 0.0)])
+@pytest.mark.parametrize('field, value',
+                         [('start.std.theta', -0.1), ('start.std.theta', 0.0),
+                          ('start.std.x', 0.0)])
 def test_negative_or_zero_std_is_an_invalid_request(node, service, planner, field, value):
-    assert_rejected(node, service, planner, changed(**{field: value}), Response.INVALID_REQUEST, field,
+    assert_rejected(node, service, planner, changed(**{field: value}), Response.INVALID_REQUEST,
+                    field,
                     f'must be > 0, got {value}')
 
 
@@ -203,8 +216,10 @@ def test_negative_or_zero_std_is_an_invalid_request(node, service, planner, fiel
     ('start.particle_count', MAX_PARTICLES + 1, f'at most {MAX_PARTICLES}'),
     ('options.particle_count', 4_000_000_000, f'at most {MAX_PARTICLES}'),
 ])
-def test_zero_or_absurd_particle_counts_are_invalid_requests(node, service, planner, field, value, reason):
-    assert_rejected(node, service, planner, changed(**{field: value}), Response.INVALID_REQUEST, field, reason)
+def test_zero_or_absurd_particle_counts_are_invalid_requests(node, service, planner, field, value,
+                                                             reason):
+    assert_rejected(node, service, planner, changed(**{field: value}), Response.INVALID_REQUEST,
+                    field, reason)
 
 
 def test_too_many_explicit_particles_are_an_invalid_request(node, service, planner):
@@ -220,7 +235,8 @@ def test_too_many_explicit_particles_are_an_invalid_request(node, service, plann
     ('particle in collision', 'start.particles[1]', 'in collision'),
     ('particle outside', 'start.particles[0]', 'outside the world'),
 ])
-def test_a_start_in_collision_or_outside_the_world_is_an_invalid_start(node, service, planner, start, field, reason):
+def test_a_start_in_collision_or_outside_the_world_is_an_invalid_start(node, service, planner,
+                                                                       start, field, reason):
     request = changed()
     free = Configuration2D(x=0.0, y=-0.55, theta=0.0)
     if start == 'mean in collision':
@@ -238,26 +254,31 @@ def test_a_start_in_collision_or_outside_the_world_is_an_invalid_start(node, ser
     ((0.07, -1.7, -0.1), (-0.06, -1.5, 0.1), 'goal.max.x', 'the region is empty'),
     ((-0.06, -1.7, 0.1), (0.07, -1.5, 0.1), 'goal.max.theta', 'zero volume'),
     ((2.0, -1.7, -0.1), (2.5, -1.5, 0.1), 'goal.min.x', 'outside the world'),
-    ((-0.05, -2.35, -0.1), (0.05, -2.30, 0.1), 'goal', 'in collision'),   # the palm inside the object
+    # the palm inside the object
+    ((-0.05, -2.35, -0.1), (0.05, -2.30, 0.1), 'goal', 'in collision'),
 ])
-def test_an_empty_or_unreachable_goal_is_an_invalid_goal(node, service, planner, lower, upper, field, reason):
+def test_an_empty_or_unreachable_goal_is_an_invalid_goal(node, service, planner, lower, upper,
+                                                         field, reason):
     request = changed()
     request.goal = goal_region(lower, upper)
     assert_rejected(node, service, planner, request, Response.INVALID_GOAL, field, reason)
 
 
 @pytest.mark.parametrize('field, value, code, reason', [
-    ('options.planner', 'rrt', Response.UNKNOWN_PLANNER, "unknown planner 'rrt' (known: cerrt, rcerrt)"),
+    ('options.planner', 'rrt', Response.UNKNOWN_PLANNER,
+     "unknown planner 'rrt' (known: cerrt, rcerrt)"),
     ('scenario', 'no_such_scenario', Response.UNKNOWN_SCENARIO, '(known: corner, grasp, slot)'),
     ('scenario', '/etc/hostname', Response.UNKNOWN_SCENARIO, 'unknown scenario'),
 ])
-def test_an_unknown_planner_or_scenario_is_named(node, service, planner, field, value, code, reason):
+def test_an_unknown_planner_or_scenario_is_named(node, service, planner, field, value, code,
+                                                 reason):
     assert_rejected(node, service, planner, changed(**{field: value}), code, field, reason)
 
 
 @pytest.mark.parametrize('value', [-1.0, -1e-9, 600.5, 1e9])
 def test_a_negative_or_huge_time_budget_is_an_invalid_request(node, service, planner, value):
-    assert_rejected(node, service, planner, changed(**{'options.time_budget': value}), Response.INVALID_REQUEST,
+    assert_rejected(node, service, planner, changed(**{'options.time_budget': value}),
+                    Response.INVALID_REQUEST,
                     'options.time_budget', 'must be in (0, 600.0] s')
 
 
@@ -269,7 +290,8 @@ def test_the_action_refuses_bad_goals_with_the_same_codes(node, action, planner)
         goal.start, goal.options = request.start, request.options
         response = goal_result(node, send_goal(node, action, planner, goal), planner)
         assert response.status == 6, field  # action_msgs/GoalStatus.STATUS_ABORTED
-        assert response.result.error_code == code and response.result.error_msg.startswith(f'{field}: ')
+        assert response.result.error_code == code and response.result.error_msg.startswith(
+            f'{field}: ')
 
 
 def test_the_node_still_plans_after_bad_requests(node, service, planner):
@@ -284,26 +306,36 @@ def test_parameters_are_checked_when_set(node, planner):
 
     def set_parameter(name: str, value: ParameterValue):
         request = SetParameters.Request(parameters=[Parameter(name=name, value=value)])
-        return call_service(node, client, request, timeout=10.0, process=planner, attempts=4).results[0]
+        return call_service(node, client, request, timeout=10.0, process=planner,
+                            attempts=4).results[0]
 
-    refused = set_parameter('scenario', ParameterValue(type=ParameterType.PARAMETER_STRING, string_value='nowhere'))
+    refused = set_parameter('scenario',
+                            ParameterValue(type=ParameterType.PARAMETER_STRING,
+                                           string_value='nowhere'))
     assert not refused.successful and 'nowhere' in refused.reason
     refused = set_parameter('particle_count', ParameterValue(type=ParameterType.PARAMETER_INTEGER,
                                                              integer_value=MAX_PARTICLES + 1))
     assert not refused.successful and 'particle_count' in refused.reason
-    accepted = set_parameter('time_budget', ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=60.0))
+    accepted = set_parameter('time_budget',
+                             ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                            double_value=60.0))
     assert accepted.successful, accepted.reason
     # Within the descriptor's range but above max_time_budget (600 s): refused, naming both.
-    refused = set_parameter('time_budget', ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=700.0))
-    assert not refused.successful and 'time_budget' in refused.reason and 'max_time_budget' in refused.reason
+    refused = set_parameter('time_budget',
+                            ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                           double_value=700.0))
+    assert (not refused.successful and 'time_budget' in refused.reason
+            and 'max_time_budget' in refused.reason)
 
 
 def test_both_time_budget_parameters_have_one_range(node, planner):
     client = node.create_client(DescribeParameters, '/planner/describe_parameters')
     wait_for_service(node, client, timeout=30.0, process=planner)
     request = DescribeParameters.Request(names=['time_budget', 'max_time_budget'])
-    default, maximum = call_service(node, client, request, timeout=10.0, process=planner, attempts=4).descriptors
-    ranges = [(d.floating_point_range[0].from_value, d.floating_point_range[0].to_value) for d in (default, maximum)]
+    default, maximum = call_service(node, client, request, timeout=10.0, process=planner,
+                                    attempts=4).descriptors
+    ranges = [(d.floating_point_range[0].from_value, d.floating_point_range[0].to_value)
+              for d in (default, maximum)]
     assert ranges[0] == ranges[1] and ranges[0][1] >= 600.0, ranges
 
 
@@ -316,13 +348,14 @@ def test_a_bad_parameter_at_start_up_ends_the_node_with_the_reason(start_node, p
     bad = start_node('planner', ros_args=['-p', parameter], name='bad_planner')
     bad.wait_for_output('cannot start', timeout=30.0)
     deadline = time.monotonic() + 30.0
-    while bad.is_running() and time.monotonic() < deadline:  # it exits on its own right after the message
+    # it exits on its own right after the message
+    while bad.is_running() and time.monotonic() < deadline:
         time.sleep(0.05)
     assert bad.stop() == 1 and bad.stopped_by == 'exited'
     assert reason in bad.output()
 
 
-# ---------------------------------------------------------------------------------------------- two clients
+# ------------------------------------------------------------------------------------- two clients
 
 def _planning_started(planner, before: int) -> bool:
     return len(re.findall(r'planning with', planner.output())) > before
@@ -344,23 +377,27 @@ def test_two_service_clients_at_once_one_plans_the_other_is_refused_busy(node, s
 def test_an_action_goal_and_a_service_request_at_once(node, service, action, planner):
     feedback = []
     running = send_goal(node, action, planner, long_goal(time_budget=4.0), feedback.append)
-    spin_until(node, lambda: feedback, timeout=20.0, process=planner, what='feedback of the running goal')
+    spin_until(node, lambda: feedback, timeout=20.0, process=planner,
+               what='feedback of the running goal')
     refused = ask(node, service, planner, quick_request(), timeout=10.0)
     assert refused.error_code == Response.BUSY
-    second_goal = goal_result(node, send_goal(node, action, planner, ComputePlanAction.Goal()), planner, timeout=10.0)
+    second_goal = goal_result(node, send_goal(node, action, planner, ComputePlanAction.Goal()),
+                              planner, timeout=10.0)
     assert second_goal.status == 6 and second_goal.result.error_code == Response.BUSY  # aborted
     first = goal_result(node, running, planner, timeout=30.0)
     assert first.result.error_code == Response.TIMEOUT, first.result.error_msg
     assert ask(node, service, planner, quick_request()).error_code == Response.NONE
 
 
-# ---------------------------------------------------------------------------------------------- cancel
+# ------------------------------------------------------------------------------------------ cancel
 
-def test_canceling_a_goal_stops_planning_promptly_and_the_next_request_is_served(node, service, action, planner,
+def test_canceling_a_goal_stops_planning_promptly_and_the_next_request_is_served(node, service,
+                                                                                 action, planner,
                                                                                  record_property):
     feedback = []
     handle = send_goal(node, action, planner, long_goal(time_budget=120.0), feedback.append)
-    spin_until(node, lambda: len(feedback) >= 2, timeout=30.0, process=planner, what='feedback while planning')
+    spin_until(node, lambda: len(feedback) >= 2, timeout=30.0, process=planner,
+               what='feedback while planning')
     asked = time.monotonic()
     action.cancel_task(handle)
     result = goal_result(node, handle, planner, timeout=20.0)
@@ -374,7 +411,8 @@ def test_canceling_a_goal_stops_planning_promptly_and_the_next_request_is_served
 
 
 def _racing_processes(planner) -> list[int]:
-    """Racing planner instances of the planner node: children of its multiprocessing fork server.
+    """
+    Racing planner instances of the planner node: children of its multiprocessing fork server.
 
     The fork server (``multiprocessing.forkserver``) stays up once started; the instances are
     forked from it and share its command line.
@@ -388,7 +426,8 @@ def _racing_processes(planner) -> list[int]:
             continue
         if b'forkserver' in command:
             servers.add(pid)
-            parents[pid] = int(next(line.split()[1] for line in status.splitlines() if line.startswith('PPid:')))
+            parents[pid] = int(next(line.split()[1] for line in status.splitlines()
+                                    if line.startswith('PPid:')))
     return [pid for pid, parent in parents.items() if parent in servers]
 
 
@@ -399,12 +438,14 @@ def test_racing_workers_plan_report_progress_and_stop_on_cancel(node, service, a
     def set_workers(count: int) -> None:
         value = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=count)
         request = SetParameters.Request(parameters=[Parameter(name='workers', value=value)])
-        result = call_service(node, client, request, timeout=10.0, process=planner, attempts=4).results[0]
+        result = call_service(node, client, request, timeout=10.0, process=planner,
+                              attempts=4).results[0]
         assert result.successful, result.reason
 
     refused = SetParameters.Request(parameters=[Parameter(name='workers', value=ParameterValue(
         type=ParameterType.PARAMETER_INTEGER, integer_value=17))])
-    assert not call_service(node, client, refused, timeout=10.0, process=planner, attempts=4).results[0].successful
+    assert not call_service(node, client, refused, timeout=10.0, process=planner,
+                            attempts=4).results[0].successful
     set_workers(2)
     try:
         good = ask(node, service, planner, quick_request())
@@ -413,7 +454,8 @@ def test_racing_workers_plan_report_progress_and_stop_on_cancel(node, service, a
         assert '2 racing instances' in planner.output()
         feedback = []
         handle = send_goal(node, action, planner, long_goal(time_budget=120.0), feedback.append)
-        spin_until(node, lambda: feedback and _racing_processes(planner), timeout=30.0, process=planner,
+        spin_until(node, lambda: feedback and _racing_processes(planner), timeout=30.0,
+                   process=planner,
                    what='feedback from the racing instances')
         action.cancel_task(handle)
         result = goal_result(node, handle, planner, timeout=30.0)
@@ -425,9 +467,10 @@ def test_racing_workers_plan_report_progress_and_stop_on_cancel(node, service, a
         set_workers(1)
 
 
-# ---------------------------------------------------------------------------------------------- execute
+# ----------------------------------------------------------------------------------------- execute
 
-def test_execute_without_an_executor_reports_execution_failed_with_the_plan(node, service, planner):
+def test_execute_without_an_executor_reports_execution_failed_with_the_plan(node, service,
+                                                                            planner):
     request = quick_request()
     request.execute = True
     response = ask(node, service, planner, request)
@@ -437,7 +480,8 @@ def test_execute_without_an_executor_reports_execution_failed_with_the_plan(node
 
 
 class _SlowExecutor:
-    """A stand-in ExecutePlan server whose first goal response comes after the planner stopped waiting.
+    """
+    A stand-in ExecutePlan server that answers its first goal after the planner stopped waiting.
 
     To the planner that is a lost response: it must not report a failure, nor run the goal twice.
     """
@@ -446,14 +490,16 @@ class _SlowExecutor:
         self.goals: list[bytes] = []
         self.executed: list[bytes] = []
         self._delay = delay
-        self.server = ActionServer(node, ExecutePlan, '/executor/execute_plan', execute_callback=self._execute,
+        self.server = ActionServer(node, ExecutePlan, '/executor/execute_plan',
+                                   execute_callback=self._execute,
                                    goal_callback=self._on_goal)
 
     def _on_goal(self, goal) -> GoalResponse:
         self.goals.append(goal)
         if len(self.goals) == 1:
             started = time.monotonic()
-            while time.monotonic() - started < self._delay:   # blocks this test's executor on purpose
+            # blocks this test's executor on purpose
+            while time.monotonic() - started < self._delay:
                 time.sleep(0.01)
         return GoalResponse.ACCEPT
 
@@ -463,7 +509,8 @@ class _SlowExecutor:
         return ExecutePlan.Result(success=True)
 
 
-def test_execute_confirms_a_goal_whose_response_is_late_without_sending_it_twice(node, service, planner):
+def test_execute_confirms_a_goal_whose_response_is_late_without_sending_it_twice(node, service,
+                                                                                 planner):
     fake = _SlowExecutor(node, delay=EXECUTE_TIMEOUT * 1.3)
     try:
         request = quick_request()
@@ -472,16 +519,23 @@ def test_execute_confirms_a_goal_whose_response_is_late_without_sending_it_twice
         spin_until(node, future.done, timeout=60.0, process=planner, what='the planning response')
         response = future.result()
         assert response.error_code == Response.NONE, response.error_msg
-        spin_until(node, lambda: fake.executed, timeout=10.0, process=planner, what='the execution')
-        assert len(fake.executed) == 1 and len(fake.goals) == 1  # the resent goal was recognised, not re-run
-        planner.wait_for_output(r'plan sent to the executor: accepted \(seen on the status topic[^)]*\) after [23] goal',
-                                timeout=10.0)
+        spin_until(node, lambda: fake.executed, timeout=10.0, process=planner,
+                   what='the execution')
+        # the resent goal was recognised, not re-run
+        assert len(fake.executed) == 1 and len(fake.goals) == 1
+        planner.wait_for_output(
+            r'plan sent to the executor: accepted \(seen on the status topic[^)]*\) after [23] '
+            r'goal',
+            timeout=10.0)
     finally:
         fake.server.destroy()
 
 
 class _FakeExecutor:
-    """A stand-in ExecutePlan server: sends one feedback, then ends as told once released (or canceled).
+    """
+    A stand-in ExecutePlan server.
+
+    Sends one feedback, then ends as told once released (or canceled).
 
     It spins its own node on a thread of its own (in the test node's context), so that its execute
     callback can block until :meth:`release` while the test spins the test node.
@@ -500,8 +554,10 @@ class _FakeExecutor:
         self.outcome = outcome
         self.released = threading.Event()
         self.node = rclpy.create_node('fake_executor', context=node.context)
-        self.server = ActionServer(self.node, ExecutePlan, '/executor/execute_plan', execute_callback=self._execute,
-                                   cancel_callback=self._on_cancel, callback_group=ReentrantCallbackGroup())
+        self.server = ActionServer(self.node, ExecutePlan, '/executor/execute_plan',
+                                   execute_callback=self._execute,
+                                   cancel_callback=self._on_cancel,
+                                   callback_group=ReentrantCallbackGroup())
         self.executor = MultiThreadedExecutor(num_threads=3, context=node.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
@@ -524,11 +580,13 @@ class _FakeExecutor:
         return CancelResponse.ACCEPT
 
     def _execute(self, goal_handle) -> ExecutePlan.Result:
-        goal_handle.publish_feedback(ExecutePlan.Feedback(current_node=3, status='guarded towards node 3'))
+        goal_handle.publish_feedback(ExecutePlan.Feedback(current_node=3,
+                                                          status='guarded towards node 3'))
         self.released.wait(timeout=60.0)
         if goal_handle.is_cancel_requested:
             goal_handle.canceled()
-            return ExecutePlan.Result(error_code=ExecutePlan.Result.CANCELED, error_msg='canceled by the client')
+            return ExecutePlan.Result(error_code=ExecutePlan.Result.CANCELED,
+                                      error_msg='canceled by the client')
         if self.outcome.success:
             goal_handle.succeed()
         else:
@@ -541,31 +599,40 @@ def _executing(feedback: list) -> bool:
 
 
 def _executing_goal(node, action, planner) -> tuple:
-    """A quick ComputePlan goal with ``execute`` set, once its feedback says it executes: its task
-    and the feedback received."""
+    """
+    Return a quick ComputePlan goal with ``execute`` set, once its feedback says it executes.
+
+    Its task and the feedback received.
+    """
     goal = ComputePlanAction.Goal()
     request = quick_request()
     goal.start, goal.options, goal.execute = request.start, request.options, True
     feedback = []
     task = send_goal(node, action, planner, goal, feedback=feedback.append)
-    spin_until(node, lambda: _executing(feedback), timeout=60.0, process=planner, what='execution feedback')
+    spin_until(node, lambda: _executing(feedback), timeout=60.0, process=planner,
+               what='execution feedback')
     return task, feedback
 
 
 @pytest.mark.parametrize('outcome', [
-    ExecutePlan.Result(success=True, visited_nodes=[0, 3], branches_taken=['node 0 -> 3 on left_fingertip.tip']),
-    ExecutePlan.Result(error_code=ExecutePlan.Result.NO_MATCHING_BRANCH, error_msg='sensed {no contact}',
+    ExecutePlan.Result(success=True, visited_nodes=[0, 3],
+                       branches_taken=['node 0 -> 3 on left_fingertip.tip']),
+    ExecutePlan.Result(error_code=ExecutePlan.Result.NO_MATCHING_BRANCH,
+                       error_msg='sensed {no contact}',
                        visited_nodes=[0]),
 ], ids=['succeeded', 'failed'])
-def test_an_executing_goal_ends_with_the_execution_and_carries_its_result(node, action, planner, outcome):
+def test_an_executing_goal_ends_with_the_execution_and_carries_its_result(node, action, planner,
+                                                                          outcome):
     fake = _FakeExecutor(node, outcome)
     try:
         task, feedback = _executing_goal(node, action, planner)
         executing = next(f for f in feedback if f.phase == 'executing')
         assert (executing.current_node, executing.status) == (3, 'guarded towards node 3')
         assert executing.iterations > 0 and executing.elapsed > 0.0
-        end = time.monotonic() + 1.0  # a measured interval: the goal must still wait for the execution
-        spin_until(node, lambda: action.is_task_complete(task) or time.monotonic() >= end, timeout=10.0,
+        # a measured interval: the goal must still wait for the execution
+        end = time.monotonic() + 1.0
+        spin_until(node, lambda: action.is_task_complete(task) or time.monotonic() >= end,
+                   timeout=10.0,
                    process=planner)
         assert not action.is_task_complete(task)
         fake.release()
@@ -575,10 +642,12 @@ def test_an_executing_goal_ends_with_the_execution_and_carries_its_result(node, 
             outcome.success, outcome.error_code, list(outcome.visited_nodes))
         assert response.result.plan.nodes
         if outcome.success:
-            assert response.status == 4 and response.result.error_code == Response.NONE  # STATUS_SUCCEEDED
+            # STATUS_SUCCEEDED
+            assert response.status == 4 and response.result.error_code == Response.NONE
             assert list(execution.branches_taken) == list(outcome.branches_taken)
         else:
-            assert response.status == 6 and response.result.error_code == Response.EXECUTION_FAILED  # ABORTED
+            # ABORTED
+            assert response.status == 6 and response.result.error_code == Response.EXECUTION_FAILED
             assert 'NO_MATCHING_BRANCH: sensed {no contact}' in response.result.error_msg
     finally:
         fake.close()
@@ -591,7 +660,8 @@ def test_canceling_an_executing_goal_cancels_the_execution(node, action, planner
         assert action.cancel_task(task)
         response = goal_result(node, task, planner, timeout=30.0)
         assert fake.released.is_set()  # the executor was asked to cancel
-        assert response.status == 5 and response.result.error_code == Response.CANCELED  # STATUS_CANCELED
+        # STATUS_CANCELED
+        assert response.status == 5 and response.result.error_code == Response.CANCELED
         assert response.result.execution.error_code == ExecutePlan.Result.CANCELED
     finally:
         fake.close()

@@ -1,4 +1,5 @@
-"""The documentation stays true: the README's commands and example, the links of every page.
+"""
+The documentation stays true: the README's commands and example, the links of every page.
 
 README.md is a user's document, so every command in it must work. Its ROS-free Python example and
 its ``python -m rcerrt_ros plan``/``render`` commands run for real; its commander example needs
@@ -18,14 +19,14 @@ from __future__ import annotations
 
 import argparse
 import ast
+from collections.abc import Iterator
 import importlib
 import inspect
+from pathlib import Path
 import re
 import shlex
 import subprocess
 import sys
-from collections.abc import Iterator
-from pathlib import Path
 from typing import Any
 
 import pytest
@@ -88,7 +89,7 @@ def code_blocks(path: Path) -> list[tuple[str, str]]:
 
 
 def shell_lines(block: str) -> Iterator[str]:
-    """The command lines of a shell block, continuation lines joined."""
+    """Yield the command lines of a shell block, continuation lines joined."""
     pending = ''
     for line in block.splitlines():
         if line.rstrip().endswith('\\'):
@@ -101,9 +102,10 @@ def shell_lines(block: str) -> Iterator[str]:
 
 
 def python_examples(with_nodes: bool) -> list[str]:
-    """The README's Python blocks that need running nodes (they import rclpy), or the others."""
+    """Return the README's Python blocks that need running nodes (import rclpy), or the others."""
     blocks = [block for language, block in code_blocks(README) if language == 'python']
-    return [block for block in blocks if bool(re.search(r'^import rclpy$', block, re.M)) is with_nodes]
+    return [block for block in blocks
+            if bool(re.search(r'^import rclpy$', block, re.M)) is with_nodes]
 
 
 def readme_commands() -> list[str]:
@@ -114,7 +116,7 @@ def readme_commands() -> list[str]:
 
 
 def anchors(path: Path) -> set[str]:
-    """GitHub's heading anchors of a Markdown file (code blocks skipped, duplicates numbered)."""
+    """Return GitHub's heading anchors of a Markdown file (no code blocks, duplicates numbered)."""
     text = without_code(path.read_text(encoding='utf-8'))
     seen: dict[str, int] = {}
     result = set()
@@ -127,8 +129,13 @@ def anchors(path: Path) -> set[str]:
 
 
 def _name_pattern(node: ast.expr, constants: dict[str, str]) -> str | None:
-    """A regex for a ROS name given as a string, a module constant or an f-string (a placeholder:
-    one token)."""
+    """
+    Return a regex for a ROS name given as a string.
+
+    A module constant or an f-string (a placeholder:.
+
+    one token).
+    """
     if isinstance(node, ast.Name) and node.id in constants:
         return re.escape(constants[node.id])
     if isinstance(node, ast.Constant) and isinstance(node.value, str):
@@ -140,7 +147,7 @@ def _name_pattern(node: ast.expr, constants: dict[str, str]) -> str | None:
 
 
 def _string_constants(tree: ast.Module) -> dict[str, str]:
-    """The module-level ``NAME = 'text'`` assignments of a module."""
+    """Return the module-level ``NAME = 'text'`` assignments of a module."""
     return {target.id: statement.value.value for statement in tree.body
             if isinstance(statement, ast.Assign) and isinstance(statement.value, ast.Constant)
             and isinstance(statement.value.value, str)
@@ -172,7 +179,8 @@ def node_interfaces() -> dict[str, dict[str, list]]:
                 parameters.append(call.args[0].value)
             elif name in ENTITY_CALLS:
                 kind, index = ENTITY_CALLS[name]
-                type_node, pattern = call.args[index], _name_pattern(call.args[index + 1], constants)
+                type_node, pattern = call.args[index], _name_pattern(call.args[index + 1],
+                                                                     constants)
                 if isinstance(type_node, ast.Name) and pattern is not None:
                     entities.append((kind, pattern, types.get(type_node.id, type_node.id)))
         result[node_name] = {'parameters': parameters, 'entities': entities}
@@ -186,7 +194,11 @@ def offered(kind: str, name: str, type_name: str | None = None) -> bool:
 
 
 def cli_parser() -> argparse.ArgumentParser:
-    """The parser of ``python -m rcerrt_ros``, built as :func:`rcerrt_ros.cli.main` builds it."""
+    """
+    Return the parser of ``python -m rcerrt_ros``.
+
+    Built as :func:`rcerrt_ros.cli.main` builds it.
+    """
     from rcerrt_ros import cli
     cli.register_optional_subcommands()
     parser = argparse.ArgumentParser(prog='python -m rcerrt_ros')
@@ -218,13 +230,13 @@ def check_fields(message: Any, values: dict, path: str = '') -> None:
 
 
 def interface(type_name: str) -> Any:
-    """The class of an interface named like ``rcerrt_msgs/srv/ComputePlan``."""
+    """Return the class of an interface named like ``rcerrt_msgs/srv/ComputePlan``."""
     package, kind, name = type_name.split('/')
     return getattr(importlib.import_module(f'{package}.{kind}'), name)
 
 
 def launch_arguments(path: Path) -> dict[str, list[str] | None]:
-    """The declared arguments of a launch file and their choices (None: any value)."""
+    """Return the declared arguments of a launch file and their choices (None: any value)."""
     arguments = {}
     for call in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
         if isinstance(call, ast.Call) and getattr(call.func, 'id', '') == 'DeclareLaunchArgument':
@@ -265,7 +277,7 @@ def check_ros2(line: str, words: list[str]) -> None:
 
 
 def check_make(line: str, words: list[str]) -> None:
-    """The targets exist in the Makefile; ARGS and PYTEST_ARGS name real options and files."""
+    """Check that the targets exist in the Makefile, and ARGS and PYTEST_ARGS name real ones."""
     makefile = (REPO / 'Makefile').read_text(encoding='utf-8')
     phony = re.search(r'^\.PHONY:(.*)$', makefile, re.M).group(1).split()
     targets = [w for w in words[1:] if '=' not in w]
@@ -293,7 +305,7 @@ def check_colcon(line: str, words: list[str]) -> None:
 
 
 def check_pip(line: str, words: list[str]) -> None:
-    """A ``pip install name==version`` pins what constraints.txt pins."""
+    """Check that a ``pip install name==version`` pins what constraints.txt pins."""
     assert words[1] == 'install', line
     pins = (REPO / 'constraints.txt').read_text(encoding='utf-8').split()
     for requirement in words[2:]:
@@ -363,7 +375,11 @@ def _imported_names(tree: ast.Module) -> dict[str, Any]:
 
 
 def _check_method_call(cls: type, call: ast.Call) -> None:
-    """The method exists on ``cls`` and takes the call's arguments (``**kwargs`` fields exist too)."""
+    """
+    Check that the method exists on ``cls`` and takes the call's arguments.
+
+    ``**kwargs`` fields exist too.
+    """
     name = call.func.attr
     assert hasattr(cls, name), f'{cls.__name__} has no method {name}'
     signature = inspect.signature(getattr(cls, name))
@@ -376,7 +392,8 @@ def _check_method_call(cls: type, call: ast.Call) -> None:
              if signature.parameters[parameter].kind is inspect.Parameter.VAR_KEYWORD]
     if extra and name in KEYWORD_FIELDS:
         fields = interface(KEYWORD_FIELDS[name])().get_fields_and_field_types()
-        assert set(extra[0]) <= set(fields), f'{name}: {sorted(extra[0])} not all in {KEYWORD_FIELDS[name]}'
+        assert set(extra[0]) <= set(fields), (
+            f'{name}: {sorted(extra[0])} not all in {KEYWORD_FIELDS[name]}')
 
 
 def test_the_readme_commander_example_uses_methods_and_names_that_exist() -> None:
@@ -386,7 +403,8 @@ def test_the_readme_commander_example_uses_methods_and_names_that_exist() -> Non
     names = _imported_names(tree)
     instances = {target.id: names[node.value.func.id] for node in ast.walk(tree)
                  if isinstance(node, ast.Assign) and isinstance(node.value, ast.Call)
-                 and isinstance(node.value.func, ast.Name) and isinstance(names.get(node.value.func.id), type)
+                 and isinstance(node.value.func, ast.Name)
+                 and isinstance(names.get(node.value.func.id), type)
                  for target in node.targets if isinstance(target, ast.Name)}
     called = set()
     for node in ast.walk(tree):
@@ -397,7 +415,8 @@ def test_the_readme_commander_example_uses_methods_and_names_that_exist() -> Non
             continue  # checked as calls below
         if owner in names:
             assert hasattr(names[owner], node.attr), f'{owner} has no {node.attr}'
-    for call in (n for n in ast.walk(tree) if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)):
+    for call in (n for n in ast.walk(tree) if isinstance(n, ast.Call)
+                 and isinstance(n.func, ast.Attribute)):
         if isinstance(call.func.value, ast.Name) and call.func.value.id in instances:
             _check_method_call(instances[call.func.value.id], call)
             called.add(call.func.attr)
@@ -463,4 +482,5 @@ def test_the_ros_interface_page_lists_every_result_code(definition: str) -> None
     codes = re.findall(r'^uint16 (\w+)=(\d+)', source, re.M)
     assert codes, definition
     text = INTERFACE_DOC.read_text(encoding='utf-8')
-    assert [f'{name}={value}' for name, value in codes if f'| `{name}` ({value}) |' not in text] == []
+    assert [f'{name}={value}' for name,
+            value in codes if f'| `{name}` ({value}) |' not in text] == []

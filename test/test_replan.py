@@ -1,4 +1,5 @@
-"""Tests of replanning after a contact event that matches no branch (ROS-free).
+"""
+Tests of replanning after a contact event that matches no branch (ROS-free).
 
 Hand-made cases near the floor of the grasp scenario: from ``NEAR_FLOOR`` (theta 0) the left pad
 is 5 cm above the floor and 2.3 cm lower than the right one, so a guarded move straight down senses
@@ -7,14 +8,13 @@ the left tip first, after about 0.05 m.
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
-
 from rcerrt_ros.execution.events import SensedContacts
 from rcerrt_ros.execution.executor import ExecutionErrorCode, ExecutionState, PlanExecutor
-from rcerrt_ros.execution.replan import (Observation, ReplanError, ReplanSettings, ReplanningExecutor, keys_mask,
-                                         observation_from_executor, observed_belief)
+from rcerrt_ros.execution.replan import (keys_mask, Observation, observation_from_executor,
+                                         observed_belief, ReplanError, ReplanningExecutor,
+                                         ReplanSettings)
 from rcerrt_ros.execution.run import execute_in_simulation
 from rcerrt_ros.execution.trace import ExecutionTrace
 from rcerrt_ros.planning.contact import ContactModel
@@ -26,7 +26,8 @@ from rcerrt_ros.planning.simulation import Action, ActionType
 from rcerrt_ros.rendering.trace_view import trace_figure
 
 NEAR_FLOOR = np.array([-0.9, -1.693, 0.0])
-#: The palm centre's height when the left pad's tip rests on the floor (top at -2.50, pad bottom at -0.757).
+#: The palm centre's height when the left pad's tip rests on the floor (top at -2.50, pad bottom at
+#: -0.757).
 LEFT_ON_FLOOR_Y = -2.50 + 0.757
 GUARDED_DOWN = Action(ActionType.GUARDED, np.array([0.0, -0.3, 0.0]))
 LEFT_TIP = frozenset({'left_fingertip.tip'})
@@ -34,19 +35,22 @@ RIGHT_TIP = frozenset({'right_fingertip.tip'})
 
 
 def _down(keys: frozenset[str], travel: float = 0.05) -> Observation:
-    return Observation(node=0, action=GUARDED_DOWN, start_keys=frozenset(), keys=keys, travel=travel, time=1.0)
+    return Observation(node=0, action=GUARDED_DOWN, start_keys=frozenset(), keys=keys,
+                       travel=travel, time=1.0)
 
 
 def _node_particles(count: int = 5) -> np.ndarray:
-    offsets = np.random.default_rng(0).normal(0.0, 1.0, (count, 3)) * np.array([0.003, 0.003, 0.005])
+    offsets = np.random.default_rng(0).normal(0.0, 1.0,
+                                              (count, 3)) * np.array([0.003, 0.003, 0.005])
     return NEAR_FLOOR + offsets
 
 
-# ---------------------------------------------------------------------------------------------- the belief
+# -------------------------------------------------------------------------------------- the belief
 
 def test_particles_explaining_the_event_are_resampled_in_contact_without_penetrating(
         scenario: Scenario, model: ContactModel) -> None:
-    belief = observed_belief(scenario, _node_particles(), _down(LEFT_TIP), np.random.default_rng(1))
+    belief = observed_belief(scenario, _node_particles(), _down(LEFT_TIP),
+                             np.random.default_rng(1))
     assert not belief.fallback and belief.explained == 5 and belief.node_particles == 5
     assert len(belief.particles) == scenario.start.particles
     assert belief.contact_state == (('left_fingertip.tip', 'floor'),)
@@ -62,10 +66,14 @@ def test_particles_explaining_the_event_are_resampled_in_contact_without_penetra
     assert 'explain it' in belief.describe() and 'left_fingertip.tip/floor' in belief.describe()
 
 
-def test_an_event_no_particle_predicts_falls_back_to_a_wider_spread_and_says_so(scenario: Scenario) -> None:
-    # The right tip can only land first when the gripper is turned clockwise by more than ~0.03 rad.
-    belief = observed_belief(scenario, _node_particles(), _down(RIGHT_TIP), np.random.default_rng(2))
-    assert belief.fallback and belief.explained == 0 and belief.inflation == ReplanSettings().fallback_inflations[0]
+def test_an_event_no_particle_predicts_falls_back_to_a_wider_spread_and_says_so(
+        scenario: Scenario) -> None:
+    # The right tip can only land first when the gripper is turned clockwise by more than ~0.03
+    # rad.
+    belief = observed_belief(scenario, _node_particles(), _down(RIGHT_TIP),
+                             np.random.default_rng(2))
+    assert (belief.fallback and belief.explained == 0
+            and belief.inflation == ReplanSettings().fallback_inflations[0])
     assert belief.contact_state == (('right_fingertip.tip', 'floor'),)
     assert np.all(belief.particles[:, 2] < -0.025)
     assert 'no node particle explains it' in belief.describe()
@@ -82,11 +90,13 @@ def test_an_event_nothing_explains_raises_naming_it(scenario: Scenario) -> None:
 
 
 def test_with_proprioception_the_travel_must_match_too(scenario: Scenario) -> None:
-    near = observed_belief(scenario, _node_particles(), _down(LEFT_TIP, travel=0.06), np.random.default_rng(4),
+    near = observed_belief(scenario, _node_particles(), _down(LEFT_TIP, travel=0.06),
+                           np.random.default_rng(4),
                            proprioception=True, travel_resolution=0.1)
     assert not near.fallback and near.explained == 5
     with pytest.raises(ReplanError):
-        observed_belief(scenario, _node_particles(), _down(LEFT_TIP, travel=0.3), np.random.default_rng(4),
+        observed_belief(scenario, _node_particles(), _down(LEFT_TIP, travel=0.3),
+                        np.random.default_rng(4),
                         proprioception=True, travel_resolution=0.1)
 
 
@@ -97,10 +107,12 @@ def test_settings_are_validated() -> None:
         ReplanSettings(min_std=(0.1, -1.0, 0.0))
 
 
-# ------------------------------------------------------------------------------------------- the planner from contact
+# ------------------------------------------------------------------------ the planner from contact
 
-def test_planner_accepts_a_start_in_contact_and_senses_it_at_the_root(scenario: Scenario, model: ContactModel) -> None:
-    belief = observed_belief(scenario, _node_particles(), _down(LEFT_TIP), np.random.default_rng(1))
+def test_planner_accepts_a_start_in_contact_and_senses_it_at_the_root(scenario: Scenario,
+                                                                      model: ContactModel) -> None:
+    belief = observed_belief(scenario, _node_particles(), _down(LEFT_TIP),
+                             np.random.default_rng(1))
     problem = Problem(scenario, start=belief.particles, seed=1)
     problem.check()  # touching is not penetrating
     planner = make_planner('rcerrt', problem, seed=1)
@@ -116,7 +128,7 @@ def test_planner_accepts_a_start_in_contact_and_senses_it_at_the_root(scenario: 
     assert not free.nodes[0].state.sensed.any()
 
 
-# ---------------------------------------------------------------------------------------------- in-process execution
+# ---------------------------------------------------------------------------- in-process execution
 
 def _wrong_branch_plan(expected: frozenset[str] = RIGHT_TIP) -> Plan:
     """From NEAR_FLOOR (one particle) a guarded move down to a goal node expecting ``expected``."""
@@ -136,9 +148,9 @@ def test_observation_is_taken_from_an_executor_that_matched_no_branch(scenario: 
     assert 'left_fingertip.tip' in result.error_msg
 
 
-#: Seed of the rescue below. The replanned plan depends on it; when this test was written seeds 0..7
-#: all reached the goal, but a slide on the floor that the model carries further than pymunk can
-#: leave a replanned plan beside the goal (seen with an earlier seeding).
+#: Seed of the rescue below. The replanned plan depends on it; when this test was written seeds
+#: 0..7 all reached the goal, but a slide on the floor that the model carries further than pymunk
+#: can leave a replanned plan beside the goal (seen with an earlier seeding).
 RESCUE_SEED = 5
 
 
@@ -151,11 +163,14 @@ def test_replanning_rescues_an_execution_whose_event_matches_no_branch(scenario:
     result = execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=RESCUE_SEED, max_replans=2,
                                    replan_time_budget=60.0, physics='model')
     assert result.success, result.events_text
-    assert result.state is ExecutionState.SUCCEEDED and result.error_code is ExecutionErrorCode.NONE
+    assert (result.state is ExecutionState.SUCCEEDED
+            and result.error_code is ExecutionErrorCode.NONE)
     assert len(result.replans) == 1 and len(result.plans) == 2
     record = result.replans[0]
-    assert record.succeeded and record.observation.keys == LEFT_TIP and record.observation.node == 0
-    assert record.belief is not None and record.belief.contact_state == (('left_fingertip.tip', 'floor'),)
+    assert (record.succeeded and record.observation.keys == LEFT_TIP
+            and record.observation.node == 0)
+    assert record.belief is not None and record.belief.contact_state == (('left_fingertip.tip',
+                                                                          'floor'),)
     new_plan = result.plans[1]
     assert new_plan.nodes[new_plan.root].expected_signature.keys == LEFT_TIP
     assert result.visited_nodes[:1] == [0] and new_plan.nodes[result.visited_nodes[-1]].is_goal
@@ -175,7 +190,8 @@ def test_replanning_rescues_an_execution_whose_event_matches_no_branch(scenario:
 
 
 def test_a_replan_that_finds_no_plan_fails_with_replan_failed(scenario: Scenario) -> None:
-    result = execute_in_simulation(_wrong_branch_plan(), scenario, NEAR_FLOOR, seed=0, max_replans=1,
+    result = execute_in_simulation(_wrong_branch_plan(), scenario, NEAR_FLOOR, seed=0,
+                                   max_replans=1,
                                    replan_time_budget=1e-6)
     assert not result.success and result.state is ExecutionState.FAILED
     assert result.error_code is ExecutionErrorCode.REPLAN_FAILED
@@ -194,27 +210,33 @@ def test_replanning_changes_nothing_when_every_event_matches(scenario: Scenario)
         execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=0, max_replans=-1)
 
 
-# ---------------------------------------------------------------------------------------------- the replanning executor
+# ------------------------------------------------------------------------- the replanning executor
 
 DT = 0.005
 
 
 def _drive(executor: ReplanningExecutor, sensed_keys: frozenset[str], until: float = 20.0,
            t0: float = 0.0) -> tuple[float, list]:
-    """Update ``executor`` every DT with ``sensed_keys`` (tip normals) once a guarded move has gone 5 cm,
-    until it wants a plan or ends; returns the time and the twists."""
+    """
+    Update ``executor`` every DT until it wants a plan or ends; return the time and the twists.
+
+    Once a guarded move has gone 5 cm, ``sensed_keys`` (tip normals) are sensed.
+    """
     now, twists = t0, []
     while executor.state is ExecutionState.EXECUTING and executor.request is None and now < until:
         primitive = executor.current.primitive
-        contacts = sensed_keys if primitive is not None and primitive.travel >= 0.05 else frozenset()
+        contacts = (sensed_keys if primitive is not None and primitive.travel >= 0.05
+                    else frozenset())
         sensed = SensedContacts(contacts=frozenset(tuple(k.split('.')) for k in contacts),
-                                normals={k.split('.')[0]: np.array([0.0, 1.0]) for k in contacts}, stamp=now)
+                                normals={k.split('.')[0]: np.array([0.0, 1.0]) for k in contacts},
+                                stamp=now)
         twists.append(executor.update(now, sensed))
         now += DT
     return now, twists
 
 
-def test_replanning_executor_waits_with_zero_twist_and_goes_on_with_the_plan_it_is_given(scenario: Scenario) -> None:
+def test_replanning_executor_waits_with_zero_twist_and_goes_on_with_the_plan_it_is_given(
+        scenario: Scenario) -> None:
     executor = ReplanningExecutor(_wrong_branch_plan(), None, scenario, max_replans=1, seed=3)
     executor.start(0.0)
     now, twists = _drive(executor, LEFT_TIP)
@@ -229,7 +251,8 @@ def test_replanning_executor_waits_with_zero_twist_and_goes_on_with_the_plan_it_
     events_before = len(executor.events)
     # The answer: a plan whose guarded move expects the left tip (it succeeds at once here).
     executor.provide_plan(_wrong_branch_plan(expected=LEFT_TIP), now, planning_time=0.5)
-    assert executor.request is None and len(executor.executors) == 2 and executor.records[0].succeeded
+    assert executor.request is None and len(
+        executor.executors) == 2 and executor.records[0].succeeded
     assert executor.events[events_before].kind == 'replanned'
     now, _ = _drive(executor, LEFT_TIP, t0=now)
     assert executor.state is ExecutionState.SUCCEEDED, executor.describe_events()
@@ -238,13 +261,16 @@ def test_replanning_executor_waits_with_zero_twist_and_goes_on_with_the_plan_it_
     assert kinds.count('start') == 2 and kinds[-1] == 'succeeded'
 
 
-def test_replanning_executor_fails_with_the_planners_reason_or_when_no_replan_is_left(scenario: Scenario) -> None:
+def test_replanning_executor_fails_with_the_planners_reason_or_when_no_replan_is_left(
+        scenario: Scenario) -> None:
     executor = ReplanningExecutor(_wrong_branch_plan(), None, scenario, max_replans=1, seed=3)
     executor.start(0.0)
     now, _ = _drive(executor, LEFT_TIP)
     executor.fail_replan(now, 'timeout', 'TIMEOUT: no plan within 1 s')
-    assert executor.state is ExecutionState.FAILED and executor.error_code is ExecutionErrorCode.REPLAN_FAILED
-    assert 'TIMEOUT: no plan within 1 s' in executor.error_msg and 'left_fingertip.tip' in executor.error_msg
+    assert (executor.state is ExecutionState.FAILED
+            and executor.error_code is ExecutionErrorCode.REPLAN_FAILED)
+    assert ('TIMEOUT: no plan within 1 s' in executor.error_msg
+            and 'left_fingertip.tip' in executor.error_msg)
     assert executor.events[-1].kind == 'failed'
     # One replan allowed: the new plan's own mismatch ends it with NO_MATCHING_BRANCH.
     executor = ReplanningExecutor(_wrong_branch_plan(), None, scenario, max_replans=1, seed=3)
@@ -256,7 +282,8 @@ def test_replanning_executor_fails_with_the_planners_reason_or_when_no_replan_is
     assert 'no replan left: 1 of max_replans 1' in executor.error_msg
 
 
-def test_replanning_executor_fails_at_once_on_an_event_nothing_explains(scenario: Scenario) -> None:
+def test_replanning_executor_fails_at_once_on_an_event_nothing_explains(
+        scenario: Scenario) -> None:
     executor = ReplanningExecutor(_wrong_branch_plan(), None, scenario, max_replans=2, seed=3)
     executor.start(0.0)
     _drive(executor, frozenset({'left_fingertip.outer'}))
@@ -270,7 +297,8 @@ def test_replanning_executor_can_be_canceled_while_it_waits(scenario: Scenario) 
     executor.start(0.0)
     now, _ = _drive(executor, LEFT_TIP)
     assert executor.cancel(now, ExecutionErrorCode.PREEMPTED, 'pre-empted').is_zero
-    assert executor.state is ExecutionState.CANCELED and executor.error_code is ExecutionErrorCode.PREEMPTED
+    assert (executor.state is ExecutionState.CANCELED
+            and executor.error_code is ExecutionErrorCode.PREEMPTED)
     assert executor.request is None and executor.events[-1].kind == 'canceled'
     with pytest.raises(ReplanError):
         executor.provide_plan(_wrong_branch_plan(), now)

@@ -1,15 +1,18 @@
-"""Checking planning requests in the core (no ROS): each kind of bad input, its code and its field."""
+"""
+Checking planning requests in the core (no ROS).
+
+Each kind of bad input, its code and its field.
+"""
 
 import math
 
 import numpy as np
 import pytest
-
 from rcerrt_ros.exceptions import ProblemError, ScenarioError
 from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
-from rcerrt_ros.planning.request import (BeliefFields, OptionFields, PlanningRequest, RequestDefaults,
-                                         ScenarioCatalog, resolve_request)
+from rcerrt_ros.planning.request import (BeliefFields, OptionFields, PlanningRequest,
+                                         RequestDefaults, resolve_request, ScenarioCatalog)
 
 DEFAULTS = RequestDefaults(max_particles=100, max_time_budget=600.0)
 CATALOG = ScenarioCatalog('grasp')
@@ -17,9 +20,14 @@ COLLIDING = [1.4, -1.0, 0.0]   # the palm overlaps the east wall
 
 
 def request(**changes) -> PlanningRequest:
-    """A good request (the grasp at low uncertainty), with dotted fields changed: ``{'start.std': [...]}``."""
+    """
+    Return a good request, the grasp at low uncertainty, with dotted fields changed.
+
+    For example ``{'start.std': [...]}``.
+    """
     planning = PlanningRequest(
-        start=BeliefFields(np.array([0.0, -0.55, 0.0]), np.array([0.01, 0.01, 0.01]), particle_count=20),
+        start=BeliefFields(np.array([0.0, -0.55, 0.0]), np.array([0.01, 0.01, 0.01]),
+                           particle_count=20),
         options=OptionFields(time_budget=1.0))
     for dotted, value in changes.items():
         part, name = dotted.split('.') if '.' in dotted else (None, dotted)
@@ -39,7 +47,8 @@ def rejected(planning: PlanningRequest, defaults: RequestDefaults = DEFAULTS) ->
 def solve_status(planning: PlanningRequest) -> tuple[PlannerStatus, ProblemError | None]:
     """Resolve and run the planner for zero iterations: the checks that need the contact model."""
     resolved = resolve_request(planning, DEFAULTS, CATALOG)
-    planner = make_planner(resolved.planner, Problem(resolved.scenario, start=resolved.start, seed=resolved.seed),
+    planner = make_planner(resolved.planner,
+                           Problem(resolved.scenario, start=resolved.start, seed=resolved.seed),
                            seed=resolved.seed)
     status = planner.solve(Termination(max_iterations=0))
     return status, planner.error
@@ -85,10 +94,12 @@ def test_negative_or_zero_std_is_an_invalid_request(std, field, value):
 
 
 def test_a_negative_std_is_named_before_the_missing_particle_count():
-    # ros2 service call ... "{start: {std: {theta: -0.5}}}": mean and the other stds zero, no count.
+    # ros2 service call ... "{start: {std: {theta: -0.5}}}": mean and the other stds zero, no
+    # count.
     only_theta = PlanningRequest(start=BeliefFields(std=np.array([0.0, 0.0, -0.5])))
     error = rejected(only_theta)
-    assert (error.code, error.field) == ('INVALID_REQUEST', 'start.std.theta') and 'got -0.5' in error.reason
+    assert (error.code, error.field) == ('INVALID_REQUEST',
+                                         'start.std.theta') and 'got -0.5' in error.reason
     only_theta.start.std = np.array([0.0, 0.0, 0.5])
     assert rejected(only_theta).field == 'start.std.x'
     only_theta.start.std = np.array([0.01, 0.01, 0.5])
@@ -96,7 +107,8 @@ def test_a_negative_std_is_named_before_the_missing_particle_count():
 
 
 def test_fields_are_checked_in_the_order_of_the_message():
-    both = request(**{'start.std': [0.01, 0.01, -0.5], 'options.planner': 'rrt', 'options.gamma': 2.0})
+    both = request(**{'start.std': [0.01, 0.01, -0.5], 'options.planner': 'rrt',
+                      'options.gamma': 2.0})
     assert rejected(both).field == 'start.std.theta'
     both.start.std = np.array([0.01, 0.01, 0.01])
     both.goal.lower, both.goal.upper = np.array([0.1, -1.7, -0.1]), np.array([-0.1, -1.5, 0.1])
@@ -111,11 +123,14 @@ def test_a_covariance_must_be_symmetric_positive_definite():
     assert rejected(request(**{'start.covariance': list(asymmetric)})).field == 'start.covariance'
     singular = np.diag([1e-4, 1e-4, 0.0]).ravel().tolist()
     error = rejected(request(**{'start.covariance': singular}))
-    assert (error.field, error.code) == ('start.covariance', 'INVALID_REQUEST') and 'positive definite' in error.reason
+    assert (error.field, error.code) == ('start.covariance',
+                                         'INVALID_REQUEST') and 'positive definite' in error.reason
     rotated = np.array([[1e-4, 5e-5, 0.0], [5e-5, 1e-4, 0.0], [0.0, 0.0, 1e-2]])
-    resolved = resolve_request(request(**{'start.covariance': rotated.ravel().tolist()}), DEFAULTS, CATALOG)
+    resolved = resolve_request(request(**{'start.covariance': rotated.ravel().tolist()}), DEFAULTS,
+                               CATALOG)
     spec = resolved.scenario.start
-    np.testing.assert_allclose(spec.axes @ np.diag(spec.std ** 2) @ spec.axes.T, rotated, atol=1e-15)
+    np.testing.assert_allclose(spec.axes @ np.diag(spec.std ** 2) @ spec.axes.T, rotated,
+                               atol=1e-15)
     particles = Problem(resolved.scenario, seed=3).start
     assert np.corrcoef(particles[:, 0], particles[:, 1])[0, 1] > 0.2  # the correlation is sampled
 
@@ -144,13 +159,15 @@ def test_the_particle_maximum_is_the_nodes_parameter():
 ])
 def test_a_start_outside_the_world_is_an_invalid_start(changes, field):
     error = rejected(request(**changes))
-    assert (error.code, error.field) == ('INVALID_START', field) and 'outside the world' in error.reason
+    assert (error.code, error.field) == ('INVALID_START',
+                                         field) and 'outside the world' in error.reason
 
 
 @pytest.mark.parametrize('changes, field, reason', [
     ({'start.mean': COLLIDING}, 'start', 'collision'),
     ({'start.particles': [[0.0, -0.55, 0.0], COLLIDING]}, 'start.particles[1]', 'in collision'),
-    ({'start.particles': [[0.0, -0.55, 0.0], [2.0, -0.55, 0.0]]}, 'start.particles[1]', 'outside the world'),
+    ({'start.particles': [[0.0, -0.55, 0.0], [2.0, -0.55, 0.0]]}, 'start.particles[1]',
+     'outside the world'),
 ])
 def test_a_start_in_collision_or_outside_fails_when_planning_starts(changes, field, reason):
     status, error = solve_status(request(**changes))
@@ -185,7 +202,8 @@ def test_a_goal_fraction_outside_0_1_is_an_invalid_request():
 
 def test_an_unknown_planner_or_scenario_is_named():
     error = rejected(request(**{'options.planner': 'rrt'}))
-    assert (error.code, error.field) == ('UNKNOWN_PLANNER', 'options.planner') and 'rcerrt' in error.reason
+    assert (error.code, error.field) == ('UNKNOWN_PLANNER',
+                                         'options.planner') and 'rcerrt' in error.reason
     for name in ('no_such_scenario', 'planner', '../config/grasp.yaml', '/etc/hostname'):
         error = rejected(request(scenario=name))
         assert (error.code, error.field) == ('UNKNOWN_SCENARIO', 'scenario'), name
@@ -196,23 +214,28 @@ def test_an_unknown_planner_or_scenario_is_named():
 def test_a_catalog_with_a_path_default_accepts_that_default(tmp_path):
     from rcerrt_ros.planning.scenario import resolve_scenario_path
     path = tmp_path / 'mine.yaml'
-    path.write_text(resolve_scenario_path('grasp').read_text().replace('name: grasp', 'name: mine'))
+    path.write_text(resolve_scenario_path('grasp').read_text().replace('name: grasp',
+                                                                       'name: mine'))
     catalog = ScenarioCatalog(str(path))
-    assert catalog.get('').name == catalog.get('mine').name == catalog.get(str(path)).name == 'mine'
+    assert catalog.get(
+        '').name == catalog.get('mine').name == catalog.get(str(path)).name == 'mine'
     assert 'mine' in catalog.names()
     with pytest.raises(ScenarioError):
         ScenarioCatalog(str(tmp_path / 'missing.yaml'))
 
 
-@pytest.mark.parametrize('budget, accepted', [(-1.0, False), (-1e-9, False), (600.0001, False), (1e300, False),
-                                              (0.0, True), (1e-6, True), (600.0, True)])
+@pytest.mark.parametrize('budget, accepted',
+                         [(-1.0, False), (-1e-9, False), (600.0001, False), (1e300, False),
+                          (0.0, True), (1e-6, True), (600.0, True)])
 def test_a_negative_or_huge_time_budget_is_an_invalid_request(budget, accepted):
     planning = request(**{'options.time_budget': budget})
     if accepted:
-        assert resolve_request(planning, DEFAULTS, CATALOG).time_budget == (budget or DEFAULTS.time_budget)
+        assert resolve_request(planning, DEFAULTS,
+                               CATALOG).time_budget == (budget or DEFAULTS.time_budget)
         return
     error = rejected(planning)
-    assert (error.code, error.field) == ('INVALID_REQUEST', 'options.time_budget') and '600.0' in error.reason
+    assert (error.code, error.field) == ('INVALID_REQUEST',
+                                         'options.time_budget') and '600.0' in error.reason
 
 
 @pytest.mark.parametrize('changes, field', [({'options.seed': -1}, 'options.seed'),
@@ -224,7 +247,8 @@ def test_a_negative_seed_or_gamma_above_one_is_an_invalid_request(changes, field
 @pytest.mark.parametrize('defaults, parameter', [
     (RequestDefaults(planner='rrt'), 'planner'), (RequestDefaults(time_budget=0.0), 'time_budget'),
     (RequestDefaults(time_budget=700.0), 'time_budget'), (RequestDefaults(seed=-1), 'seed'),
-    (RequestDefaults(max_particles=0), 'max_particles'), (RequestDefaults(max_time_budget=math.nan), 'max_time_budget'),
+    (RequestDefaults(max_particles=0), 'max_particles'),
+    (RequestDefaults(max_time_budget=math.nan), 'max_time_budget'),
 ])
 def test_bad_node_defaults_name_the_parameter(defaults, parameter):
     with pytest.raises(ProblemError) as info:
@@ -240,5 +264,6 @@ def test_an_unknown_scenario_has_one_message_in_requests_and_at_start_up():
     with pytest.raises(UnknownScenarioError) as at_start_up:
         resolve_scenario_path('nope')
     assert in_request.code == 'UNKNOWN_SCENARIO'
-    assert str(in_request) == str(at_start_up.value) == "scenario: unknown scenario 'nope' (known: corner, grasp, slot)"
+    assert (str(in_request) == str(at_start_up.value)
+            == "scenario: unknown scenario 'nope' (known: corner, grasp, slot)")
     assert isinstance(at_start_up.value, ScenarioError)

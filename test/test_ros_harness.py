@@ -1,4 +1,5 @@
-"""Self-tests of test/ros_harness.py with tiny rclpy programs instead of our nodes.
+"""
+Self-tests of test/ros_harness.py with tiny rclpy programs instead of our nodes.
 
 A subprocess offering std_srvs/Trigger is started under the harness, called over DDS in this
 run's domain, and must be gone (its whole process group) afterwards; the SIGINT -> SIGTERM
@@ -9,6 +10,7 @@ checked too.
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import re
 import signal
 import socket
@@ -16,12 +18,11 @@ import subprocess
 import sys
 import textwrap
 import time
-from pathlib import Path
 
 import pytest
 import ros_harness
 
-TRIGGER_SERVER = textwrap.dedent('''
+TRIGGER_SERVER = textwrap.dedent("""
     import sys
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -42,10 +43,10 @@ TRIGGER_SERVER = textwrap.dedent('''
         pass
     print('shut down cleanly', flush=True)
     rclpy.try_shutdown()
-''')
+""")
 
 # Ignores SIGINT and SIGTERM, and leaves a grandchild in its process group.
-STUBBORN = textwrap.dedent('''
+STUBBORN = textwrap.dedent("""
     import signal, subprocess, sys, time
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -53,7 +54,7 @@ STUBBORN = textwrap.dedent('''
     print('child', child.pid, flush=True)
     while True:
         time.sleep(0.1)
-''')
+""")
 
 
 def _pid_alive(pid: int) -> bool:
@@ -78,7 +79,8 @@ def test_trigger_service_over_dds(start_node, ros_node, ros_domain_id: int) -> N
     ros_harness.wait_for_service(ros_node, client, timeout=30.0, process=server)
     # The first response to a new client can be lost with Fast DDS (seen here once: "failed to
     # send response (timeout)"); the ping is safe to repeat.
-    response = ros_harness.call_service(ros_node, client, Trigger.Request(), timeout=10.0, process=server,
+    response = ros_harness.call_service(ros_node, client, Trigger.Request(), timeout=10.0,
+                                        process=server,
                                         attempts=3)
     assert response.success
     assert response.message == f'pong from domain {ros_domain_id}'
@@ -108,12 +110,14 @@ def test_escalates_to_sigkill_and_reaps_the_group(tmp_path: Path) -> None:
 
 
 def test_context_manager_reaps_on_failure(tmp_path: Path) -> None:
-    # The sleeper installs a SIGINT handler as rclpy does for a node: a shell that starts the tests in
-    # the background (no job control) makes them ignore SIGINT, and a plain Python child inherits
-    # that (twice here, SIGTERM stopped it instead). It says when it runs, and is signalled after that.
+    # The sleeper installs a SIGINT handler as rclpy does for a node: a shell that starts the tests
+    # in the background (no job control) makes them ignore SIGINT, and a plain Python child
+    # inherits that (twice here, SIGTERM stopped it instead). It says when it runs, and is
+    # signalled after that.
     sleeper = ('import signal, time; signal.signal(signal.SIGINT, signal.default_int_handler); '
                'print("sleeping"); time.sleep(120)')
-    process = ros_harness.NodeProcess([sys.executable, '-u', '-c', sleeper], tmp_path / 'sleeper.log')
+    process = ros_harness.NodeProcess([sys.executable, '-u', '-c', sleeper],
+                                      tmp_path / 'sleeper.log')
     with pytest.raises(RuntimeError, match='test body failed'):
         with process:
             pid = process.pid
@@ -185,17 +189,17 @@ def test_start_node_fixture_takes_a_bare_command(start_node) -> None:
 
 
 def test_interrupted_run_reaps_its_nodes(tmp_path: Path) -> None:
-    """A pytest run killed with SIGTERM still stops the nodes it started."""
+    """Check that a pytest run killed with SIGTERM still stops the nodes it started."""
     (tmp_path / 'conftest.py').write_text(
         f'import sys; sys.path.insert(0, {str(Path(__file__).parent)!r})\n'
         f'exec(open({str(Path(__file__).parent / "conftest.py")!r}).read())\n')
-    (tmp_path / 'test_sleepy.py').write_text(textwrap.dedent('''
+    (tmp_path / 'test_sleepy.py').write_text(textwrap.dedent("""
         import sys, time
         def test_sleepy(start_node):
             node = start_node(command=[sys.executable, '-c', 'import time; time.sleep(120)'])
             print('node pid', node.pid, flush=True)
             time.sleep(120)
-    '''))
+    """))
     log = tmp_path / 'pytest.log'
     with open(log, 'wb') as out:
         runner = subprocess.Popen(
@@ -217,8 +221,9 @@ def test_interrupted_run_reaps_its_nodes(tmp_path: Path) -> None:
             runner.wait()
 
 
-# Answers with the number of the request; the first answer comes 3 s late, as a lost one would never.
-LATE_FIRST_ANSWER = textwrap.dedent('''
+# Answers with the number of the request; the first answer comes 3 s late, as a lost one would
+# never.
+LATE_FIRST_ANSWER = textwrap.dedent("""
     import time
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -242,19 +247,22 @@ LATE_FIRST_ANSWER = textwrap.dedent('''
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     rclpy.try_shutdown()
-''')
+""")
 
 
-def test_a_request_safe_to_repeat_is_asked_again_when_its_answer_does_not_come(start_node, ros_node) -> None:
+def test_a_request_safe_to_repeat_is_asked_again_when_its_answer_does_not_come(start_node,
+                                                                               ros_node) -> None:
     from std_srvs.srv import Trigger
 
     server = start_node('late_server', command=[sys.executable, '-c', LATE_FIRST_ANSWER])
     client = ros_node.create_client(Trigger, '/harness/late')
     # The warm-up's first attempt times out after 2 s; the second is answered once the late one is.
     response = ros_harness.wait_for_service(ros_node, client, timeout=30.0, process=server,
-                                            warm_up=Trigger.Request(), attempts=2, attempt_timeout=2.0)
+                                            warm_up=Trigger.Request(), attempts=2,
+                                            attempt_timeout=2.0)
     assert response.success and response.message == '2'
-    answered = ros_harness.call_service(ros_node, client, Trigger.Request(), timeout=10.0, process=server)
+    answered = ros_harness.call_service(ros_node, client, Trigger.Request(), timeout=10.0,
+                                        process=server)
     assert answered.message == '3'
     with pytest.raises(ValueError, match='attempts'):
         ros_harness.call_service(ros_node, client, Trigger.Request(), attempts=0)

@@ -4,11 +4,11 @@ import copy
 
 import numpy as np
 import pytest
-import yaml
-
 from rcerrt_ros.exceptions import GeometryError, ScenarioError
 from rcerrt_ros.planning.geometry import Polygon
-from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path, scenario_from_mapping
+from rcerrt_ros.planning.scenario import (load_scenario, resolve_scenario_path,
+                                          scenario_from_mapping)
+import yaml
 
 GRASP = resolve_scenario_path('grasp')
 
@@ -56,34 +56,42 @@ def _palm_polygon(raw: dict, vertices: list) -> None:
 MISSING_KEYS = [
     (lambda r: r.pop('goal'), 'goal', 'missing required key'),
     (lambda r: r.pop('gripper'), 'gripper', 'missing required key'),
-    (lambda r: r['world']['bodies'][0].pop('name'), 'world.bodies[0].name', 'missing required key'),
-    (lambda r: r['gripper']['sensors'][0].pop('sides'), 'gripper.sensors[0].sides', 'missing required key'),
+    (lambda r: r['world']['bodies'][0].pop('name'), 'world.bodies[0].name',
+     'missing required key'),
+    (lambda r: r['gripper']['sensors'][0].pop('sides'), 'gripper.sensors[0].sides',
+     'missing required key'),
     (lambda r: r['gripper']['sensors'][1].pop('attached_to'), 'gripper.sensors[1].attached_to',
      'missing required key'),
     (lambda r: r['start'].pop('mean'), 'start.mean', 'missing required key'),
     (lambda r: r['goal'].pop('max'), 'goal.max', 'missing required key'),
-    (lambda r: r['world']['bodies'][4]['box'].pop('size'), 'world.bodies[4].box.size', 'missing required key'),
-    (lambda r: r['world']['bodies'][4].pop('box'), 'world.bodies[4]', 'give exactly one of box or polygon'),
+    (lambda r: r['world']['bodies'][4]['box'].pop('size'), 'world.bodies[4].box.size',
+     'missing required key'),
+    (lambda r: r['world']['bodies'][4].pop('box'), 'world.bodies[4]',
+     'give exactly one of box or polygon'),
 ]
 UNKNOWN_KEYS = [
     (lambda r: r.update(colour='red'), 'colour', 'unknown key'),
     (lambda r: r['start'].update(sigma=[0.1, 0.1, 0.1]), 'start.sigma', 'unknown key'),
-    (lambda r: r['gripper']['sensors'][0]['sides'].update(top=[0, 1]), 'gripper.sensors[0].sides.top', 'unknown key'),
+    (lambda r: r['gripper']['sensors'][0]['sides'].update(top=[0, 1]),
+     'gripper.sensors[0].sides.top', 'unknown key'),
 ]
 WRONG_TYPES = [
     (lambda r: r.update(name=5), 'name', 'expected a non-empty string'),
     (lambda r: r.update(description=['a', 'list']), 'description', 'expected a string'),
     (lambda r: r.update(world=[1, 2]), 'world', 'expected a mapping'),
     (lambda r: r['gripper'].update(parts={}), 'gripper.parts', 'expected a non-empty list'),
-    (lambda r: r['world']['bodies'][4]['box'].update(size=[0.3, 'tall']), 'world.bodies[4].box.size[1]',
+    (lambda r: r['world']['bodies'][4]['box'].update(size=[0.3, 'tall']),
+     'world.bodies[4].box.size[1]',
      'expected a number'),
     (lambda r: r['start'].update(mean='0 -0.55 0'), 'start.mean', 'expected a list of 3 numbers'),
     (lambda r: r['start'].update(mean=[0.0, -0.55]), 'start.mean', 'expected a list of 3 numbers'),
     (lambda r: r['start'].update(particles=30.0), 'start.particles', 'expected an integer'),
     (lambda r: r['goal'].update(fraction=True), 'goal.fraction', 'expected a number'),
     (lambda r: r['planner'].update(nearest=2.5), 'planner.nearest', 'expected an integer'),
-    (lambda r: r['planner'].update(proprioception='yes'), 'planner.proprioception', 'expected true or false'),
-    (lambda r: r['gripper']['sensors'][0]['sides'].update(tip=[0, 0]), 'gripper.sensors[0].sides.tip',
+    (lambda r: r['planner'].update(proprioception='yes'), 'planner.proprioception',
+     'expected true or false'),
+    (lambda r: r['gripper']['sensors'][0]['sides'].update(tip=[0, 0]),
+     'gripper.sensors[0].sides.tip',
      'normal must not be zero'),
 ]
 BAD_NUMBERS = [
@@ -100,35 +108,48 @@ POLYGONS = [
     (lambda r: _add_body(r, polygon=[[0, 0], [1, 0], [1, 1], [0, 0]]), 'world.bodies[5].polygon',
      'do not close the polygon by repeating the first vertex'),
     (lambda r: _add_body(r, polygon=BOW_TIE), 'world.bodies[5].polygon', 'self-intersecting'),
-    (lambda r: _add_body(r, polygon=[[0, 0], [0, 1], [1, 1], [1, 0]]), 'world.bodies[5].polygon', 'clockwise'),
-    (lambda r: _add_body(r, polygon=[[0, 0], [1, 0], [2, 0]]), 'world.bodies[5].polygon', 'degenerate'),
-    (lambda r: _add_body(r, polygon=[[0, 0], [2, 0], [1, 0.2], [2, 2], [0, 2]]), 'world.bodies[5].polygon',
+    (lambda r: _add_body(r, polygon=[[0, 0], [0, 1], [1, 1], [1, 0]]), 'world.bodies[5].polygon',
+     'clockwise'),
+    (lambda r: _add_body(r, polygon=[[0, 0], [1, 0], [2, 0]]), 'world.bodies[5].polygon',
+     'degenerate'),
+    (lambda r: _add_body(r, polygon=[[0, 0], [2, 0], [1, 0.2], [2, 2], [0, 2]]),
+     'world.bodies[5].polygon',
      'not convex'),
-    (lambda r: _add_body(r, polygon=[[0, 0], [1, 0], [1, 1]], surfaces=['a', 'b']), 'world.bodies[5].surfaces',
+    (lambda r: _add_body(r, polygon=[[0, 0], [1, 0], [1, 1]], surfaces=['a', 'b']),
+     'world.bodies[5].surfaces',
      'expected a list of 3 surface names'),
     (lambda r: _palm_polygon(r, BOW_TIE), 'gripper.parts[0].polygon', 'self-intersecting'),
-    (lambda r: r['world']['bodies'][4]['box'].update(size=[0.0, 0.39]), 'world.bodies[4].box.size[0]', 'must be > 0'),
+    (lambda r: r['world']['bodies'][4]['box'].update(size=[0.0, 0.39]),
+     'world.bodies[4].box.size[0]', 'must be > 0'),
 ]
 SENSORS = [
-    (lambda r: r['gripper']['sensors'][0].update(attached_to='palm'), 'gripper.sensors[0].attached_to',
+    (lambda r: r['gripper']['sensors'][0].update(attached_to='palm'),
+     'gripper.sensors[0].attached_to',
      "'palm' is not a finger (fingers: left_finger, right_finger)"),
-    (lambda r: r['gripper']['sensors'][0].update(attached_to='thumb'), 'gripper.sensors[0].attached_to',
+    (lambda r: r['gripper']['sensors'][0].update(attached_to='thumb'),
+     'gripper.sensors[0].attached_to',
      "'thumb' is not a finger"),
-    (lambda r: r['gripper']['sensors'][1]['box'].update(center=[0.9, 0.5]), 'gripper.sensors[1].attached_to',
+    (lambda r: r['gripper']['sensors'][1]['box'].update(center=[0.9, 0.5]),
+     'gripper.sensors[1].attached_to',
      'does not touch finger'),
-    (lambda r: r['gripper']['sensors'][1].update(attached_to='left_finger'), 'gripper.sensors[1].attached_to',
+    (lambda r: r['gripper']['sensors'][1].update(attached_to='left_finger'),
+     'gripper.sensors[1].attached_to',
      "pad 'right_fingertip' does not touch finger 'left_finger'"),
-    (lambda r: r['gripper']['parts'][1].update(role='thumb'), 'gripper.parts[1].role', 'must be one of palm, finger'),
-    (lambda r: r['gripper']['sensors'][0].update(sides={}), 'gripper.sensors[0].sides', 'at least one sensing side'),
+    (lambda r: r['gripper']['parts'][1].update(role='thumb'), 'gripper.parts[1].role',
+     'must be one of palm, finger'),
+    (lambda r: r['gripper']['sensors'][0].update(sides={}), 'gripper.sensors[0].sides',
+     'at least one sensing side'),
 ]
 GOALS = [
     (lambda r: r['goal'].update(max=[-1.0, -2.0, 0.0]), 'goal.max[0]', 'is below goal.min[0]'),
     (lambda r: r['goal'].update(max=[0.07, -1.484, -0.1]), 'goal.max[2]', 'zero volume'),
-    (lambda r: r['goal'].update(min=[2.0, -1.7, -0.1], max=[2.5, -1.5, 0.1]), 'goal.min[0]', 'outside the world'),
+    (lambda r: r['goal'].update(min=[2.0, -1.7, -0.1], max=[2.5, -1.5, 0.1]), 'goal.min[0]',
+     'outside the world'),
 ]
 
 
-@pytest.mark.parametrize('mutate, key, reason', MISSING_KEYS + UNKNOWN_KEYS + WRONG_TYPES + BAD_NUMBERS + POLYGONS
+@pytest.mark.parametrize('mutate, key, reason',
+                         MISSING_KEYS + UNKNOWN_KEYS + WRONG_TYPES + BAD_NUMBERS + POLYGONS
                          + SENSORS + GOALS)
 def test_bad_scenarios_name_the_key_and_reason(raw, mutate, key, reason):
     broken = copy.deepcopy(raw)
@@ -153,7 +174,8 @@ def test_a_bad_file_fails_with_the_file_key_and_reason(tmp_path, raw):
     empty.write_text('# nothing\n', encoding='utf-8')
     with pytest.raises(ScenarioError) as info:
         load_scenario(empty)
-    assert (info.value.key, info.value.reason) == ('<top level>', 'expected a mapping, got NoneType None')
+    assert (info.value.key, info.value.reason) == ('<top level>',
+                                                   'expected a mapping, got NoneType None')
 
 
 def test_unreadable_files_are_scenario_errors(tmp_path):

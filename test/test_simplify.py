@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
 from rcerrt_ros.planning.scenario import Scenario
@@ -18,7 +17,8 @@ def _connect(dx: float, dy: float, dtheta: float = 0.0) -> Action:
     return Action(ActionType.CONNECT, np.array([dx, dy, dtheta]))
 
 
-def _chain_plan(*motions: Action, middle_signature: Signature = Signature(), start: np.ndarray = START) -> Plan:
+def _chain_plan(*motions: Action, middle_signature: Signature = Signature(),
+                start: np.ndarray = START) -> Plan:
     """Root, then one node per connect motion, then a guarded move down to a goal node."""
     nodes = [PlanNode(0, -1, None, start.copy(), (), Signature())]
     for action in motions:
@@ -27,18 +27,21 @@ def _chain_plan(*motions: Action, middle_signature: Signature = Signature(), sta
         nodes.append(PlanNode(index, index - 1, action, START.copy(), (), middle_signature))
     index = len(nodes)
     nodes[-1].children.append(index)
-    nodes.append(PlanNode(index, index - 1, Action(ActionType.GUARDED, np.array([0.0, -1.0, 0.0])), START.copy(),
+    nodes.append(PlanNode(index, index - 1, Action(ActionType.GUARDED, np.array([0.0, -1.0, 0.0])),
+                          START.copy(),
                           (), LEFT_TIP, is_goal=True))
     return Plan('rcerrt', 'grasp', nodes)
 
 
 def _shorten(scenario: Scenario, plan: Plan) -> tuple[Plan, int]:
     model = ContactModel(scenario)
-    return shorten_free_chains(plan, ForwardSimulator.for_scenario(model), np.zeros(3), np.random.default_rng(0))
+    return shorten_free_chains(plan, ForwardSimulator.for_scenario(model), np.zeros(3),
+                               np.random.default_rng(0))
 
 
 def test_a_back_and_forth_chain_becomes_one_connect(scenario: Scenario) -> None:
-    plan = _chain_plan(_connect(0.2, 0.0, 0.5), _connect(-0.1, -0.05, -0.6), _connect(0.0, -0.05, 0.1))
+    plan = _chain_plan(_connect(0.2, 0.0, 0.5), _connect(-0.1, -0.05, -0.6),
+                       _connect(0.0, -0.05, 0.1))
     shortened, taken = _shorten(scenario, plan)
     assert taken == 2
     assert [n.action.type for n in shortened.nodes[1:]] == [ActionType.CONNECT, ActionType.GUARDED]
@@ -66,4 +69,5 @@ def test_a_shortcut_through_the_world_is_not_taken(scenario: Scenario) -> None:
     assert taken == 0 and len(shortened.nodes) == len(plan.nodes)
     # Without the object in the way (higher up) the same two motions merge.
     above = beside + [0.0, 0.5, 0.0]
-    assert _shorten(scenario, _chain_plan(_connect(0.0, 0.4), _connect(0.8, 0.0), start=above))[1] == 1
+    assert _shorten(scenario,
+                    _chain_plan(_connect(0.0, 0.4), _connect(0.8, 0.0), start=above))[1] == 1

@@ -1,17 +1,17 @@
 """Contact detection and the forward simulation of actions."""
 
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
-
-from rcerrt_ros.planning.contact import CORNER_REACH, FLAT_ANGLE, ContactModel, _common_count, _polygon_maximum, _ranges, classify_side
+from rcerrt_ros.planning.contact import (_common_count, _polygon_maximum, _ranges, classify_side,
+                                         ContactModel, CORNER_REACH, FLAT_ANGLE)
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
-from rcerrt_ros.planning.simulation import (Action, ActionType, ForwardSimulator, Outcome, StopReason, _active_sets,
-                                            _adjugates, _contacts_subset, _cramer, _merged_contacts,
-                                            _principal_entries)
+from rcerrt_ros.planning.simulation import (_active_sets, _adjugates, _contacts_subset, _cramer,
+                                            _merged_contacts, _principal_entries, Action,
+                                            ActionType, ForwardSimulator, Outcome, StopReason)
 
 DOWN = Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0]))
 
@@ -32,7 +32,8 @@ def pairs(model, bits):
 
 def test_contact_detection_at_known_configurations(model):
     # At theta 0 the left pad's bottom (-0.757) touches the floor (-2.50) when y = -1.743.
-    configs = np.array([[0.0, -0.55, 0.0], [0.0, -1.743, 0.0], [0.0, -1.7425, 0.0], [0.0, -1.73, 0.0]])
+    configs = np.array([[0.0, -0.55, 0.0], [0.0, -1.743, 0.0], [0.0, -1.7425, 0.0],
+                        [0.0, -1.73, 0.0]])
     summary = model.summarize(configs)
     assert pairs(model, summary.bits[0]) == set()
     assert pairs(model, summary.bits[1]) == {('left_fingertip.tip', 'floor')}
@@ -58,7 +59,8 @@ def test_guarded_stops_at_the_first_sensed_contact_within_a_millimetre(model, si
 
 
 def test_guarded_ends_at_its_length_without_contact(simulator):
-    outcome = simulator.simulate(np.array([[0.0, -0.55, 0.0]]), Action(ActionType.GUARDED, np.array([0.3, 0.0, 0.0])))
+    outcome = simulator.simulate(np.array([[0.0, -0.55, 0.0]]),
+                                 Action(ActionType.GUARDED, np.array([0.3, 0.0, 0.0])))
     assert outcome.reason[0] == StopReason.LENGTH_REACHED
     np.testing.assert_allclose(outcome.configs[0], [0.3, -0.55, 0.0], atol=1e-9)
 
@@ -76,7 +78,8 @@ def test_tilted_press_pivots_until_the_other_pad_lands(model, simulator):
     assert pairs(model, first.bits[0]) == {('right_fingertip.tip', 'floor')}
     press = simulator.simulate(first.configs, Action(ActionType.SLIDE, np.array([0.0, -0.5, 0.0])))
     assert press.reason[0] == StopReason.CONTACT_CHANGED
-    assert pairs(model, press.bits[0]) == {('left_fingertip.tip', 'floor'), ('right_fingertip.tip', 'floor')}
+    assert pairs(model, press.bits[0]) == {('left_fingertip.tip', 'floor'),
+                                           ('right_fingertip.tip', 'floor')}
     # both pads down: theta = atan(0.023 / 0.741)
     np.testing.assert_allclose(press.configs[0, 2], -np.arctan2(0.023, 0.741), atol=2e-3)
     assert press.penetration[0] < 2e-3
@@ -111,31 +114,44 @@ def test_no_penetration_over_random_actions(model, simulator):
 def test_motion_noise_scales_each_particle_command(simulator):
     particles = np.array([[0.0, -0.55, 0.0]] * 2)
     noise = np.array([[0.1, 0.0, 0.0], [-0.1, 0.0, 0.0]])
-    outcome = simulator.simulate(particles, Action(ActionType.CONNECT, np.array([0.5, 0.0, 0.0])), noise)
+    outcome = simulator.simulate(particles, Action(ActionType.CONNECT, np.array([0.5, 0.0, 0.0])),
+                                 noise)
     np.testing.assert_allclose(outcome.configs[:, 0], [0.55, 0.45], atol=1e-9)
 
 
 def test_pads_are_sensed_by_force_not_by_touch(model, simulator):
-    """A pad pressed into the floor is sensed; the same pad merely touching under a sideways push is not."""
+    """
+    Check that a pad pressed into the floor is sensed.
+
+    The same pad merely touching under a sideways push is not.
+    """
     down = simulator.simulate(np.array([[0.9, -1.2, 0.0]]), DOWN)
     assert down.reason[0] == StopReason.SENSED_CONTACT
     force = down.forces[0, 0]
-    assert np.linalg.norm(force) > simulator.force_threshold and force[1] > 0.0   # pushes up on the left pad
-    lift = simulator.simulate(down.configs, Action(ActionType.CONNECT, np.array([0.0, 0.0005, 0.0])))
+    # pushes up on the left pad
+    assert np.linalg.norm(force) > simulator.force_threshold and force[1] > 0.0
+    lift = simulator.simulate(down.configs,
+                              Action(ActionType.CONNECT, np.array([0.0, 0.0005, 0.0])))
     assert not lift.sensed.any()
     assert down.ambiguous(1.0, 1.0).tolist() == [False]
     assert down.ambiguous(np.linalg.norm(force), 1.5).tolist() == [True]
 
 
 def test_exact_projection_satisfies_the_kkt_conditions(simulator):
-    """Random projection problems of up to six rows: the step is feasible, its multipliers are
-    non-negative and complementary, and no feasible step is closer to the command."""
+    """
+    Random projection problems of up to six rows.
+
+    The step is feasible, its multipliers are non-negative and complementary, and no feasible step
+    is closer to the command.
+    """
     rng = np.random.default_rng(11)
     count, slots = 400, 6
     normals = rng.normal(size=(count, slots, 2))
     normals /= np.linalg.norm(normals, axis=2, keepdims=True)
     levers = rng.uniform(-0.8, 0.8, (count, slots, 2))
-    jac = np.concatenate([normals, (levers[..., 0] * normals[..., 1] - levers[..., 1] * normals[..., 0])[..., None]],
+    jac = np.concatenate([normals,
+                          (levers[..., 0] * normals[..., 1]
+                           - levers[..., 1] * normals[..., 0])[..., None]],
                          axis=2)
     # Feasible by construction (some step satisfies every row), like real contacts; some rows start
     # violated (a vertex slightly beneath its edge), as after a linearised rotation step.
@@ -149,9 +165,11 @@ def test_exact_projection_satisfies_the_kkt_conditions(simulator):
     assert np.all((rows >= -1e-8) | ~active)
     assert np.all(impulse >= -1e-9) and np.all(np.abs(impulse * rows) < 1e-8)
     # Stationarity: W (step - desired) = J^T impulse.
-    np.testing.assert_allclose(weight * (step - desired), np.einsum('pki,pk->pi', jac, impulse), atol=1e-8)
+    np.testing.assert_allclose(weight * (step - desired), np.einsum('pki,pk->pi', jac, impulse),
+                               atol=1e-8)
     # Projected Gauss-Seidel converges to the same steps where it converges at all.
-    simulator_pgs = ForwardSimulator(simulator.model, simulator.rotation_radius, solver_iterations=3000)
+    simulator_pgs = ForwardSimulator(simulator.model, simulator.rotation_radius,
+                                     solver_iterations=3000)
     reference = simulator_pgs._solve(desired, jac, gaps, active)
     converged = np.all((np.einsum('pki,pi->pk', jac, reference) + gaps >= -1e-9) | ~active, axis=1)
     assert converged.mean() > 0.5
@@ -159,8 +177,12 @@ def test_exact_projection_satisfies_the_kkt_conditions(simulator):
 
 
 def test_each_particle_moves_as_if_it_were_alone(model, simulator):
-    """Vectorising over particles must not couple them: a batch gives every particle the outcome
-    it has on its own (the planner's merges and early stops rely on it)."""
+    """
+    Vectorising over particles must not couple them.
+
+    A batch gives every particle the outcome it has on its own (the planner's merges and early
+    stops rely on it).
+    """
     rng = np.random.default_rng(5)
     particles = rng.normal([0.0, -0.9, 0.0], [0.3, 0.2, 0.7], (200, 3))
     particles = particles[~model.in_collision(particles)][:12]
@@ -194,7 +216,8 @@ def test_stop_early_ends_the_simulation_when_the_caller_says_so(model, simulator
 
 
 def test_outcomes_of_particle_subsets_combine_in_the_original_order(model, simulator):
-    particles = np.array([[0.9, -1.2, 0.0], [0.0, -0.55, 1.2], [-0.9, -1.0, 0.1], [0.5, -0.6, -0.3]])
+    particles = np.array([[0.9, -1.2, 0.0], [0.0, -0.55, 1.2], [-0.9, -1.0, 0.1],
+                          [0.5, -0.6, -0.3]])
     whole = simulator.simulate(particles, DOWN)
     odd, even = np.array([1, 3]), np.array([0, 2])
     parts = Outcome.combine([(odd, simulator.simulate(particles[odd], DOWN)),
@@ -222,58 +245,77 @@ def test_a_set_interrupt_stops_a_simulation_before_its_next_substep(simulator):
 
 
 def _configs_near_contact(model, count=60, seed=3):
-    """Collision-free configurations, many of them touching the floor or the object (after a guarded move)."""
+    """
+    Collision-free configurations.
+
+    Many of them touching the floor or the object (after a guarded move).
+    """
     rng = np.random.default_rng(seed)
     free = rng.normal([0.0, -1.2, 0.0], [0.8, 0.4, 0.6], (800, 3))
     free = free[~model.in_collision(free)][:count]
-    landed = ForwardSimulator(model).simulate(free[: count // 2], Action(ActionType.GUARDED, np.array([0.2, -2.0, 0.3])))
+    landed = ForwardSimulator(model).simulate(free[: count // 2],
+                                              Action(ActionType.GUARDED,
+                                                     np.array([0.2, -2.0, 0.3])))
     return np.concatenate([free[count // 2:], landed.configs])
 
 
-# Right fingertip near the object's top-left corner (x -0.1685, y -2.126), from a sampled slide: its
-# outer-bottom corner 2 mm onto the object's top and 0.4 mm into it; then corner on corner.
+# Right fingertip near the object's top-left corner (x -0.1685, y -2.126), from a sampled slide:
+# its outer-bottom corner 2 mm onto the object's top and 0.4 mm into it; then corner on corner.
 NEAR_CORNER = np.array([-0.3175, -1.2854, -0.3597])
 ON_CORNER = np.array([-0.3770, -1.2972, -0.2912])
-# Right fingertip over the object's top-right corner: each corner 1 to 1.5 mm inside the other polygon.
+# Right fingertip over the object's top-right corner: each corner 1 to 1.5 mm inside the other
+# polygon.
 CORNERS_OVERLAPPING = np.array([-0.0820, -1.3197, -0.2344])
 
 
 def _dense_contacts(model, dist, along, kind_a):
-    """The contact rule of :meth:`ContactModel.touching_pairs` on the full ``(P, Vertices, Edges)``
-    arrays of one kind (``kind_a``: gripper vertices on world edges): touching, then inside the
-    polygon its nearest edge, outside within the tolerance and, near the edge's ends, a separating one."""
+    """
+    Return the contact rule of :meth:`ContactModel.touching_pairs` on full arrays of one kind.
+
+    The arrays are ``(P, Vertices, Edges)`` (``kind_a``: gripper vertices on world edges):
+    touching, then inside the polygon its nearest edge, outside within the tolerance and, near the
+    edge's ends, a separating one.
+    """
     edge_ranges = model.world_body_ranges if kind_a else model.robot_shape_ranges
     vertex_ranges = model.robot_shape_ranges if kind_a else model.world_body_ranges
     lengths = model.world_edge_length if kind_a else model.robot_edge_length
     deepest = np.empty_like(dist)
     for start, count in edge_ranges:
-        deepest[:, :, start:start + count] = dist[:, :, start:start + count].max(axis=2, keepdims=True)
+        deepest[:, :, start:start + count] = dist[:, :, start:start + count].max(axis=2,
+                                                                                 keepdims=True)
     previous, following = np.empty_like(dist), np.empty_like(dist)
     for start, count in vertex_ranges:
         block = dist[:, start:start + count]
         previous[:, start:start + count] = np.roll(block, 1, axis=1)
         following[:, start:start + count] = np.roll(block, -1, axis=1)
     tol = model.tolerance
-    # The edges from each vertex to its previous and following neighbour (edge i starts at vertex i).
+    # The edges from each vertex to its previous and following neighbour (edge i starts at vertex
+    # i).
     vertex_lengths = model.robot_edge_length if kind_a else model.world_edge_length
-    before = np.concatenate([np.roll(vertex_lengths[start:start + count], 1) for start, count in vertex_ranges])
+    before = np.concatenate([np.roll(vertex_lengths[start:start + count], 1) for start,
+                             count in vertex_ranges])
     slack = tol + np.sin(FLAT_ANGLE) * np.stack([before, vertex_lengths])[:, :, None]
     interior = (along >= CORNER_REACH) & (along <= lengths - CORNER_REACH)
-    separating = ((previous >= dist - slack[0]) & (following >= dist - slack[1]) | interior) & (dist >= -tol)
-    return model.touching(dist, along, lengths) & np.where(deepest < 0.0, dist >= deepest, separating)
+    separating = ((previous >= dist - slack[0]) & (following >= dist - slack[1])
+                  | interior) & (dist >= -tol)
+    return model.touching(dist, along, lengths) & np.where(deepest < 0.0, dist >= deepest,
+                                                           separating)
 
 
 def test_sparse_pair_queries_equal_their_dense_forms(model):
-    configs = np.concatenate([_configs_near_contact(model), [NEAR_CORNER, ON_CORNER, CORNERS_OVERLAPPING]])
+    configs = np.concatenate([_configs_near_contact(model),
+                              [NEAR_CORNER, ON_CORNER, CORNERS_OVERLAPPING]])
     dist_a, along_a, dist_b, along_b = model.pair_distances(configs)
-    dense_a, dense_b = _dense_contacts(model, dist_a, along_a, True), _dense_contacts(model, dist_b, along_b, False)
+    dense_a, dense_b = (_dense_contacts(model, dist_a, along_a, True),
+                        _dense_contacts(model, dist_b, along_b, False))
     for dense, touching in ((dense_a, model.touching(dist_a, along_a, model.world_edge_length)),
                             (dense_b, model.touching(dist_b, along_b, model.robot_edge_length))):
         # Both kinds have contacts, and pairs the rule drops.
         assert dense.any() and (touching & ~dense).any()
     values = model.pair_values(configs)
     assert values.shape == (2, len(configs), model.pair_count)
-    dense = np.concatenate([dense_a.reshape(len(configs), -1), dense_b.reshape(len(configs), -1)], axis=1)
+    dense = np.concatenate([dense_a.reshape(len(configs), -1), dense_b.reshape(len(configs), -1)],
+                           axis=1)
     for got, expected in zip(model.touching_pairs(values), np.nonzero(dense)):
         np.testing.assert_array_equal(got, expected)
     for got, expected in zip(model.split_kinds(*model.touching_pairs(values)),
@@ -288,45 +330,58 @@ def test_a_corner_touches_only_along_the_edges_that_separate(model):
     """Near a corner, the lines of the edges that end there do not all bound the polygons."""
     # 2 mm from the corner the pad's corner is on the top only, though 2 mm beneath the line of the
     # object's left side (and the object's corner beneath the pad's outer side's line).
-    assert pairs(model, model.summarize(NEAR_CORNER[None]).bits[0]) == {('right_fingertip.tip', 'object.top')}
+    assert pairs(model,
+                 model.summarize(NEAR_CORNER[None]).bits[0]) == {('right_fingertip.tip',
+                                                                  'object.top')}
     # Corner on corner: the object's top and the pad's outer side bound both corners; the object's
     # left side and the pad's tip cut through the other polygon there.
     contacts = model.touching_pairs(model.pair_values(ON_CORNER[None]))[1]
-    (_, robot_vertex, world_edge), (_, world_vertex, robot_edge) = model.split_kinds(np.zeros_like(contacts), contacts)
-    assert [model.world_surfaces[model.world_edge_surface[e]] for e in world_edge] == ['object.top']
+    (_, robot_vertex, world_edge), (_, world_vertex,
+                                    robot_edge) = model.split_kinds(np.zeros_like(contacts),
+                                                                    contacts)
+    assert [model.world_surfaces[model.world_edge_surface[e]]
+            for e in world_edge] == ['object.top']
     outer = model.scenario.gripper.sensor('right_fingertip').sides['outer']
     assert len(robot_edge) == 1 and np.allclose(model.robot_edge_normal[robot_edge[0]], outer)
-    assert model.robot_edge_end[robot_edge[0]] == robot_vertex[0] or robot_edge[0] == robot_vertex[0]
+    assert (model.robot_edge_end[robot_edge[0]] == robot_vertex[0]
+            or robot_edge[0] == robot_vertex[0])
 
 
 def test_a_slide_off_a_corner_leaves_it_and_a_press_past_it_meets_the_side(model, simulator):
-    """At a corner the free motions are the union of the two half-planes: the command picks one.
+    """
+    At a corner the free motions are the union of the two half-planes: the command picks one.
 
-    Pressed down and to the left, the pad's corner slips off the object's top-left corner (and loses
-    contact) instead of being held there; pressed down and to the right past the corner, the left
-    pad's inner side meets the object's corner and is sensed (what pymunk does in both cases).
+    Pressed down and to the left, the pad's corner slips off the object's top-left corner (and
+    loses contact) instead of being held there; pressed down and to the right past the corner, the
+    left pad's inner side meets the object's corner and is sensed (what pymunk does in both cases).
     """
     slide_left = Action(ActionType.SLIDE, np.array([-0.111, -0.760, -0.451]))
     start = np.array([[-0.2871, -1.2853, -0.3610]])
-    outcome = simulator.simulate(start, slide_left, start_sensed=_keys(model, {'right_fingertip.tip'}))
+    outcome = simulator.simulate(start, slide_left,
+                                 start_sensed=_keys(model, {'right_fingertip.tip'}))
     assert outcome.reason[0] == StopReason.CONTACT_CHANGED and not outcome.sensed[0].any()
     assert outcome.travel[0] < 0.05 and abs(outcome.configs[0, 0] - start[0, 0]) < 0.04
     slide_right = Action(ActionType.SLIDE, np.array([0.540, -0.590, 0.018]))
     start = np.array([[-0.3059, -1.2979, 0.6132]])
-    outcome = simulator.simulate(start, slide_right, start_sensed=_keys(model, {'left_fingertip.tip'}))
+    outcome = simulator.simulate(start, slide_right,
+                                 start_sensed=_keys(model, {'left_fingertip.tip'}))
     assert outcome.reason[0] == StopReason.CONTACT_CHANGED
     assert _sensed_names(model, outcome.sensed[0]) == {'left_fingertip.inner'}
 
 
 def test_corner_contacts_in_a_world_with_more_edges_than_the_gripper():
-    """In ``slot`` the world has 24 edges and the gripper 20: each kind's edge ends come from its own table.
+    """
+    In ``slot`` the world has 24 edges and the gripper 20.
+
+    Each kind's edge ends come from its own table.
 
     The right fingertip's corner lands on the corner of the slot's right block (edges 20 to 23).
     """
     model = ContactModel(load_scenario(resolve_scenario_path('slot')))
     assert len(model.world_edge_start) > len(model.robot_edge_start)
     outcome = ForwardSimulator.for_scenario(model).simulate(np.array([[0.0825, -1.40, 0.0]]),
-                                                            Action(ActionType.GUARDED, np.array([0.0, -0.2, 0.0])))
+                                                            Action(ActionType.GUARDED,
+                                                                   np.array([0.0, -0.2, 0.0])))
     assert outcome.reason[0] == StopReason.SENSED_CONTACT
     assert outcome.sensed[0].any() and outcome.penetration[0] < 2e-3
 
@@ -345,31 +400,41 @@ def test_closed_form_three_by_three_solves_match_numpy():
     matrix = factors @ factors.transpose(0, 1, 3, 2) + 1e-3 * np.eye(3)
     matrix[:, 3] = [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]]          # singular
     rhs = rng.normal(size=(50, 4, 3))
-    adjugate, safe, regular = (part[:, :, 0] for part in _adjugates(matrix.reshape(50, 4, 9),
-                                                                     _principal_entries(3, np.array([[0, 1, 2]]))))
+    adjugate, safe, regular = (
+        part[:, :, 0] for part in _adjugates(matrix.reshape(50, 4, 9),
+                                             _principal_entries(3, np.array([[0, 1, 2]]))))
     solution = _cramer(adjugate, safe, rhs)
     assert regular[:, :3].all() and not regular[:, 3].any()
-    np.testing.assert_allclose(solution[:, :3], np.linalg.solve(matrix[:, :3], rhs[:, :3, :, None])[..., 0],
+    np.testing.assert_allclose(solution[:, :3],
+                               np.linalg.solve(matrix[:, :3], rhs[:, :3, :, None])[..., 0],
                                rtol=1e-7, atol=1e-9)
     assert np.isfinite(solution[:, 3]).all()
 
 
 def test_adjugates_of_principal_submatrices_equal_those_of_the_gathered_submatrices():
-    """The flat gathers of the candidate sets' Gram submatrices give the same adjugates, bit for bit,
-    as the adjugates of each gathered 3x3 submatrix (cofactors as cross products of its rows)."""
+    """
+    Check that the flat gathers of the candidate sets' Gram submatrices give the same adjugates.
+
+    Bit for bit, as the adjugates of each gathered 3x3 submatrix (cofactors as cross products of
+    its rows).
+    """
     rng = np.random.default_rng(5)
     for slots in (2, 3, 5, 8):
         rows = rng.normal(size=(7, slots + 2, 3))
         gram = rows @ rows.transpose(0, 2, 1)
-        gram[0, :, -1] = gram[0, -1, :] = 0.0                                        # singular sets
+        # singular sets
+        gram[0, :, -1] = gram[0, -1, :] = 0.0
         subsets = _active_sets(slots)
-        adjugate, safe, regular = _adjugates(gram.reshape(7, -1), _principal_entries(slots + 2, subsets))
+        adjugate, safe, regular = _adjugates(gram.reshape(7, -1),
+                                             _principal_entries(slots + 2, subsets))
         matrix = gram[:, subsets[:, :, None], subsets[:, None, :]]
-        expected = np.stack([np.cross(matrix[..., (j + 1) % 3, :], matrix[..., (j + 2) % 3, :]) for j in range(3)],
+        expected = np.stack([np.cross(matrix[..., (j + 1) % 3, :], matrix[..., (j + 2) % 3, :])
+                             for j in range(3)],
                             axis=-1)
         np.testing.assert_array_equal(adjugate, expected)
         assert adjugate.flags['C_CONTIGUOUS']
-        np.testing.assert_allclose(np.where(regular, safe, 0.0), np.where(regular, np.linalg.det(matrix), 0.0),
+        np.testing.assert_allclose(np.where(regular, safe, 0.0),
+                                   np.where(regular, np.linalg.det(matrix), 0.0),
                                    rtol=1e-9, atol=1e-12)
         assert regular.any() and not regular.all()
 
@@ -377,8 +442,10 @@ def test_adjugates_of_principal_submatrices_equal_those_of_the_gathered_submatri
 def test_packed_contacts_of_a_subset_equal_a_fresh_packing(model, simulator):
     # Also particles jammed against the east wall on the floor: four touching pairs each.
     above = np.random.default_rng(0).normal([0.9, -1.0, 0.0], [0.01, 0.01, 0.01], (5, 3))
-    on_floor = simulator.simulate(above, Action(ActionType.GUARDED, np.array([0.0, -1.0, 0.0]))).configs
-    jammed = simulator.simulate(on_floor, Action(ActionType.SLIDE, np.array([1.0, -0.05, 0.0]))).configs
+    on_floor = simulator.simulate(above,
+                                  Action(ActionType.GUARDED, np.array([0.0, -1.0, 0.0]))).configs
+    jammed = simulator.simulate(on_floor,
+                                Action(ActionType.SLIDE, np.array([1.0, -0.05, 0.0]))).configs
     configs = np.concatenate([_configs_near_contact(model), jammed])
     values = model.pair_values(configs)
     everyone = np.arange(len(configs))
@@ -394,21 +461,28 @@ def test_packed_contacts_of_a_subset_equal_a_fresh_packing(model, simulator):
             np.testing.assert_array_equal(a, b)
         assert (got is None) == (expected is None)
         if expected is not None:
-            for name in ('jac', 'gaps', 'active', 'particle', 'slot', 'kind_b', 'vertex', 'edge', 'shape'):
-                np.testing.assert_array_equal(getattr(got, name), getattr(expected, name), err_msg=name)
+            for name in ('jac', 'gaps', 'active', 'particle', 'slot', 'kind_b', 'vertex', 'edge',
+                         'shape'):
+                np.testing.assert_array_equal(getattr(got, name), getattr(expected, name),
+                                              err_msg=name)
             if expected.jac.shape[1] > 1:
                 # The subset's factor is gathered from the packing's, also when it has fewer slots.
                 fewer_slots += expected.jac.shape[1] < packed[1].jac.shape[1]
                 got_factor, expected_factor = got.factor, simulator._rows_factor(expected)
                 assert got_factor is not None and got_factor.slots == expected_factor.slots
                 for name in ('subsets', 'scaled', 'adjugate', 'safe', 'usable'):
-                    assert getattr(got_factor, name).tobytes() == getattr(expected_factor, name).tobytes(), name
+                    assert getattr(got_factor, name).tobytes() == getattr(expected_factor,
+                                                                          name).tobytes(), name
     assert fewer_slots
 
 
 def test_touching_pairs_of_subsets_and_merges_equal_fresh_ones(model, simulator):
-    """The simulator keeps every particle's touching pairs by replacing those of the particles that
-    moved: the same pairs, in the same order, as found again at the new configurations."""
+    """
+    Check that the touching pairs of moved particles, replaced, equal the ones found anew.
+
+    The simulator keeps every particle's touching pairs by replacing those of the particles that
+    moved: the same pairs, in the same order, as found again at the new configurations.
+    """
     configs = _configs_near_contact(model)
     moved = configs[::-1].copy()
     values, moved_values = model.pair_values(configs), model.pair_values(moved)
@@ -425,12 +499,19 @@ def test_touching_pairs_of_subsets_and_merges_equal_fresh_ones(model, simulator)
 
 
 def test_rotation_allowance_follows_the_clearance_of_the_closest_pair(model, simulator):
-    """The allowance gathers only close pairs; it must equal the rule over every pair in its extent."""
-    configs = np.concatenate([_configs_near_contact(model), [[0.0, -0.55, 0.0], [0.0, -1.70, 0.05]]])
+    """
+    Check that the allowance gathers only close pairs.
+
+    It must equal the rule over every pair in its extent.
+    """
+    configs = np.concatenate([_configs_near_contact(model),
+                              [[0.0, -0.55, 0.0], [0.0, -1.70, 0.05]]])
     pairs = model.pair_distances(configs)
     dist_a, along_a, dist_b, along_b = pairs
-    within_a = (dist_a > -model.depth_limit) & (along_a >= 0.0) & (along_a <= model.world_edge_length)
-    within_b = (dist_b > -model.depth_limit) & (along_b >= 0.0) & (along_b <= model.robot_edge_length)
+    within_a = (dist_a > -model.depth_limit) & (along_a >= 0.0) & (along_a
+                                                                   <= model.world_edge_length)
+    within_b = (dist_b > -model.depth_limit) & (along_b >= 0.0) & (along_b
+                                                                   <= model.robot_edge_length)
     clearance = np.minimum(np.where(within_a, dist_a, np.inf).min(axis=(1, 2)),
                            np.where(within_b, dist_b, np.inf).min(axis=(1, 2)))
     radius = np.max(np.linalg.norm(model.robot_vertices, axis=1))
@@ -439,8 +520,10 @@ def test_rotation_allowance_follows_the_clearance_of_the_closest_pair(model, sim
     expected = np.where(clearance <= 2.0 * model.tolerance, simulator.max_rotation_step, expected)
     allowance = simulator._rotation_allowance(model.pair_values(configs))
     np.testing.assert_array_equal(allowance, expected)
-    assert (allowance == simulator.max_rotation_step).any() and (allowance == simulator.max_free_rotation_step).any()
-    assert ((allowance > simulator.max_rotation_step) & (allowance < simulator.max_free_rotation_step)).any()
+    assert ((allowance == simulator.max_rotation_step).any()
+            and (allowance == simulator.max_free_rotation_step).any())
+    assert ((allowance > simulator.max_rotation_step)
+            & (allowance < simulator.max_free_rotation_step)).any()
 
 
 def test_polygon_maximum_equals_reduceat_for_equal_and_mixed_edge_counts():
@@ -463,19 +546,26 @@ def test_penetration_is_the_deepest_vertex_inside_a_polygon(model):
     dist_a, _, dist_b, _ = model.pair_distances(near)
     np.testing.assert_array_equal(model.distance_penetration(model.pair_values(near)[0]),
                                   model.penetration(dist_a, dist_b))
-    np.testing.assert_array_equal(model.distance_penetration(model.pair_values(near)[0], np.array([0, 4, 7])),
+    np.testing.assert_array_equal(model.distance_penetration(model.pair_values(near)[0],
+                                                             np.array([0, 4, 7])),
                                   model.penetration(dist_a, dist_b)[[0, 4, 7]])
 
 
 def test_replayed_simulations_of_a_planning_run_are_bitwise_the_same(tmp_path):
-    """The replay check of benchmarks/replay_simulation.py: the simulator is a pure function of its inputs."""
+    """
+    Check that the replay check of benchmarks/replay_simulation.py.
+
+    The simulator is a pure function of its inputs.
+    """
     script = Path(__file__).resolve().parents[1] / 'benchmarks' / 'replay_simulation.py'
     if not script.exists():
         pytest.skip('benchmarks/ is not next to this test (installed tests)')
     recorded = tmp_path / 'simulations.pkl'
-    run = subprocess.run([sys.executable, str(script), 'record', str(recorded), '--seeds', '0', '--iterations', '30'],
+    run = subprocess.run([sys.executable, str(script), 'record', str(recorded), '--seeds', '0',
+                          '--iterations', '30'],
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
     replayed = subprocess.run([sys.executable, str(script), 'replay', str(recorded)],
                               capture_output=True, text=True, timeout=300)
-    assert replayed.returncode == 0 and ': 0 differ' in replayed.stdout, replayed.stdout + replayed.stderr
+    assert (replayed.returncode == 0
+            and ': 0 differ' in replayed.stdout), replayed.stdout + replayed.stderr

@@ -1,17 +1,23 @@
-"""Tests of the source monitor: lost and restarted sensor publishers, clock jumps, the planner (no ROS)."""
+"""
+Tests of the source monitor.
+
+Lost and restarted sensor publishers, clock jumps, the planner (no ROS).
+"""
 
 from __future__ import annotations
 
 from rcerrt_ros.execution.executor import ExecutionErrorCode
-from rcerrt_ros.execution.sources import UNKNOWN_NODE, Publisher, SourceChange, SourceMonitor
+from rcerrt_ros.execution.sources import Publisher, SourceChange, SourceMonitor, UNKNOWN_NODE
 
-TOPICS = {'left_fingertip': '/gripper/left_fingertip/wrench', 'right_fingertip': '/gripper/right_fingertip/wrench'}
+TOPICS = {'left_fingertip': '/gripper/left_fingertip/wrench',
+          'right_fingertip': '/gripper/right_fingertip/wrench'}
 SIM = (Publisher(b'\x01' * 16, '/gripper_sim'), Publisher(b'\x02' * 16, '/gripper_sim'))
 RESTARTED = (Publisher(b'\x03' * 16, '/gripper_sim'), Publisher(b'\x04' * 16, '/gripper_sim'))
 TEST = Publisher(b'\x05' * 16, '/test_node')
 
 
-def _both(left: tuple[Publisher, ...], right: tuple[Publisher, ...]) -> dict[str, tuple[Publisher, ...]]:
+def _both(left: tuple[Publisher, ...],
+          right: tuple[Publisher, ...]) -> dict[str, tuple[Publisher, ...]]:
     return {'left_fingertip': left, 'right_fingertip': right}
 
 
@@ -43,7 +49,8 @@ def test_a_lost_publisher_fails_a_run_with_sensors_lost_naming_topic_and_node() 
     back = monitor.observe(_both((RESTARTED[0],), (RESTARTED[1],)))
     assert back.fault is None  # between runs a new source is only reported
     (report,) = back.reports
-    assert not report.problem and report.text.startswith('sensors available: /gripper/left_fingertip/wrench')
+    assert not report.problem and report.text.startswith(
+        'sensors available: /gripper/left_fingertip/wrench')
 
 
 def test_publishers_are_told_apart_by_gid_not_by_the_node_name_discovery_fills_in_later() -> None:
@@ -77,17 +84,21 @@ def test_a_second_publisher_leaving_or_a_first_one_appearing_is_no_fault() -> No
     assert [r.text for r in change.reports] == [
         'a publisher of /gripper/left_fingertip/wrench left (/test_node); /gripper_sim remains']
     change = monitor.observe(_both((SIM[0],), (SIM[1],)))  # the right sensor comes up
-    assert change.fault is None and change.reports[0].text == 'sensors available: /gripper/right_fingertip/wrench (/gripper_sim)'
+    assert (change.fault is None
+            and change.reports[0].text
+            == 'sensors available: /gripper/right_fingertip/wrench (/gripper_sim)')
 
 
 def test_clock_jumps_back_fail_only_an_active_run() -> None:
     monitor = _monitor()
     idle = monitor.clock_jumped(31.2, 0.05)
     assert idle.fault is None
-    assert idle.reports[0].text.startswith('the clock jumped back by 31.15 s (from 31.20 s to 0.05 s)')
+    assert idle.reports[0].text.startswith(
+        'the clock jumped back by 31.15 s (from 31.20 s to 0.05 s)')
     monitor.begin_run()
     fault = monitor.clock_jumped(12.0, 0.0).fault
-    assert fault.code is ExecutionErrorCode.SENSORS_RESTARTED and 'simulator) restarted' in fault.message
+    assert (fault.code is ExecutionErrorCode.SENSORS_RESTARTED
+            and 'simulator) restarted' in fault.message)
 
 
 def test_planner_availability_changes_are_reported_and_never_faults() -> None:
@@ -95,10 +106,12 @@ def test_planner_availability_changes_are_reported_and_never_faults() -> None:
     monitor.begin_run()
     same = _both((SIM[0],), (SIM[1],))
     up = monitor.observe(same, planner_available=True)
-    assert [(r.text, r.problem) for r in up.reports] == [('planner service /rcerrt/make_plan is available', False)]
+    assert [(r.text, r.problem)
+            for r in up.reports] == [('planner service /rcerrt/make_plan is available', False)]
     assert monitor.observe(same, planner_available=True).reports == ()
     down = monitor.observe(same, planner_available=False)
-    assert down.fault is None and down.reports[0].text == 'planner service /rcerrt/make_plan went away'
+    assert (down.fault is None
+            and down.reports[0].text == 'planner service /rcerrt/make_plan went away')
     assert monitor.planner_available is False
     unwatched = SourceMonitor(TOPICS)
     assert len(unwatched.observe(same, planner_available=True).reports) == 1  # only the sensors
@@ -117,7 +130,8 @@ def test_a_publisher_of_another_node_joining_during_a_run_is_no_fault() -> None:
     change = monitor.observe(_both((TEST, SIM[0]), (SIM[1],)))
     assert change.fault is None
     assert [(r.text, r.problem) for r in change.reports] == [
-        ('a publisher of /gripper/left_fingertip/wrench joined (/gripper_sim); /test_node still publishes', False)]
+        ('a publisher of /gripper/left_fingertip/wrench joined (/gripper_sim); /test_node still '
+         'publishes', False)]
 
 
 def test_a_second_instance_of_a_node_is_a_restart_once_discovery_names_it() -> None:

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
 from rcerrt_ros.planning.planner import BeliefState, make_planner
@@ -21,7 +20,11 @@ GUARDED_DOWN = Action(ActionType.GUARDED, np.array([0.0, -0.3, 0.0]))
 
 
 def _touch_down_plan(expected: str) -> Plan:
-    """A guarded move down from near the floor to a goal node expecting ``expected`` (``sensor.side``)."""
+    """
+    Return a guarded move down from near the floor to a goal node expecting ``expected``.
+
+    ``sensor.side``.
+    """
     sensor, side = expected.split('.')
     root = PlanNode(0, -1, None, NEAR_FLOOR[None, :].copy(), (), Signature(), children=[1])
     goal = PlanNode(1, 0, GUARDED_DOWN, NEAR_FLOOR[None, :].copy(), (),
@@ -61,30 +64,35 @@ def test_a_goal_node_inside_the_goal_region_succeeds(scenario: Scenario) -> None
 
 
 def test_the_planner_reports_the_predicted_success_of_its_plan(scenario: Scenario) -> None:
-    low = scenario.with_start(BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.01]), 20)).with_planner(
+    low = scenario.with_start(
+        BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.01]), 20)).with_planner(
         validation_particles=60, min_success=0.5)
     planner = make_planner('rcerrt', Problem(low, seed=2), seed=2)
     assert planner.solve(Termination(time_budget=60.0))
     validation = planner.validation
     assert validation is not None and len(validation.succeeded) == 60
     assert planner.statistics.predicted_success == validation.predicted_success >= 0.5
-    assert planner.plan().statistics['predicted_success'] == pytest.approx(validation.predicted_success)
+    assert planner.plan().statistics['predicted_success'] == pytest.approx(
+        validation.predicted_success)
     # The fresh particles are not the planner's own.
     assert not np.isin(validation.particles[:, 0], planner.problem.start[:, 0]).any()
 
 
 def test_without_validation_particles_nothing_is_predicted(scenario: Scenario) -> None:
-    low = scenario.with_start(BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.01]), 20)).with_planner(
+    low = scenario.with_start(
+        BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.01]), 20)).with_planner(
         validation_particles=0)
     planner = make_planner('rcerrt', Problem(low, seed=2), seed=2)
     assert planner.solve(Termination(time_budget=60.0))
     assert planner.validation is None and math.isnan(planner.statistics.predicted_success)
 
 
-def test_a_plan_below_min_success_is_repaired_with_its_failing_particles(scenario: Scenario) -> None:
+def test_a_plan_below_min_success_is_repaired_with_its_failing_particles(
+        scenario: Scenario) -> None:
     # Delta 0.7 from 12 particles: the plan's first validation falls short of 100 %, so the planner
     # plans again from a larger belief until the iteration budget ends, and keeps the best plan.
-    wide = scenario.with_start(BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.7]), 12)).with_planner(
+    wide = scenario.with_start(
+        BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.7]), 12)).with_planner(
         validation_particles=40, min_success=1.0)
     planner = make_planner('rcerrt', Problem(wide, seed=2), seed=2)
     status = planner.solve(Termination(max_iterations=3000))
@@ -99,12 +107,16 @@ def test_a_plan_below_min_success_is_repaired_with_its_failing_particles(scenari
 def test_the_planner_reaches_the_goal_with_a_margin(scenario: Scenario) -> None:
     goal = scenario.goal
     inner = goal.shrunk(np.array([0.01, 0.01, 0.02]))
-    assert np.allclose(inner.lower, goal.lower + [0.01, 0.01, 0.02]) and inner.fraction == goal.fraction
-    assert np.allclose(goal.shrunk(np.full(3, 10.0)).upper - goal.center, (goal.upper - goal.lower) / 8.0)
+    assert np.allclose(inner.lower,
+                       goal.lower + [0.01, 0.01, 0.02]) and inner.fraction == goal.fraction
+    assert np.allclose(goal.shrunk(np.full(3, 10.0)).upper - goal.center,
+                       (goal.upper - goal.lower) / 8.0)
     planner = make_planner('rcerrt', Problem(scenario, seed=0), seed=0)
     near_edge = goal.center.copy()
     near_edge[0] = goal.upper[0] - 0.005
-    state = BeliefState(near_edge[None, :], np.zeros((1, 1), dtype=bool), np.zeros(1, dtype=bool), np.zeros((1, 2)))
+    state = BeliefState(near_edge[None, :], np.zeros((1, 1), dtype=bool), np.zeros(1, dtype=bool),
+                        np.zeros((1, 2)))
     assert goal.contains(state.particles)[0] and not planner._in_goal(state)
-    state = BeliefState(goal.center[None, :], np.zeros((1, 1), dtype=bool), np.zeros(1, dtype=bool), np.zeros((1, 2)))
+    state = BeliefState(goal.center[None, :], np.zeros((1, 1), dtype=bool),
+                        np.zeros(1, dtype=bool), np.zeros((1, 2)))
     assert planner._in_goal(state)
