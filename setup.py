@@ -1,4 +1,5 @@
-"""Setuptools build of the rcerrt_ros ament_python package.
+"""
+Setuptools build of the rcerrt_ros ament_python package.
 
 Installs the ament layout: the package marker into the ament resource index, package.xml,
 and every file under config/ and launch/ into share/rcerrt_ros (subfolders kept), and the
@@ -6,8 +7,8 @@ node executables ``planner``, ``gripper_sim`` and ``executor``. With colcon, set
 the executables under lib/rcerrt_ros so that ``ros2 run rcerrt_ros planner`` finds them.
 """
 
-import os
 from glob import glob
+import os
 
 from setuptools import find_packages, setup
 
@@ -16,7 +17,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 
 def share_tree(folder: str) -> list[tuple[str, list[str]]]:
-    """Return data_files entries that install every file under ``folder`` into the share dir.
+    """
+    Return data_files entries that install every file under ``folder`` into the share dir.
 
     Args:
         folder: A folder relative to this file, e.g. ``config``.

@@ -1,4 +1,5 @@
-"""Latency from a wrench message to the published contact event, over DDS.
+"""
+Latency from a wrench message to the published contact event, over DDS.
 
 Starts the installed ``executor`` node, publishes fingertip wrenches at 200 Hz (a square wave: 2 s
 without force, 2 s pressing 5 N on the tip), and measures, for every contact event, the wall time
@@ -15,13 +16,13 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 import random
 import signal
 import statistics
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -32,18 +33,19 @@ def main() -> None:
     args = parser.parse_args()
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(110, 200)))
-    import rclpy
     from geometry_msgs.msg import WrenchStamped
+    from rcerrt_msgs.msg import ContactEvent
+    import rclpy
     from rclpy.qos import qos_profile_sensor_data
 
-    from rcerrt_msgs.msg import ContactEvent
-
     executable = Path(sys.prefix) / 'bin' / 'executor'
-    process = subprocess.Popen([str(executable)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    process = subprocess.Popen([str(executable)], stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL,
                                start_new_session=True)
     rclpy.init()
     node = rclpy.create_node('event_latency_bench')
-    publishers = {name: node.create_publisher(WrenchStamped, f'/gripper/{name}/wrench', qos_profile_sensor_data)
+    publishers = {name: node.create_publisher(WrenchStamped, f'/gripper/{name}/wrench',
+                                              qos_profile_sensor_data)
                   for name in ('left_fingertip', 'right_fingertip')}
     latencies: list[float] = []
 
@@ -82,9 +84,10 @@ def main() -> None:
         if not latencies:
             raise SystemExit('no contact events received')
         values = np.array(latencies) * 1e3
-        print(f'{len(values)} contact events; wrench-to-event latency median {statistics.median(values):.2f} ms, '
-              f'p99 {np.percentile(values, 99):.2f} ms, max {values.max():.2f} ms '
-              f'(debounce of 3 samples at 200 Hz adds 10 ms before the completing sample)')
+        print(f'{len(values)} contact events; wrench-to-event latency median '
+              f'{statistics.median(values):.2f} ms, p99 {np.percentile(values, 99):.2f} ms, max '
+              f'{values.max():.2f} ms (debounce of 3 samples at 200 Hz adds 10 ms before the '
+              'completing sample)')
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

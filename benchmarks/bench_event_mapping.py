@@ -1,4 +1,7 @@
-"""Benchmark: the wrench-to-event mapping: its cost, and its false events under injected noise and spikes.
+"""
+Benchmark: the wrench-to-event mapping.
+
+Its cost, and its false events under injected noise and spikes.
 
 Run from the repository root::
 
@@ -13,7 +16,8 @@ readings. This is the in-process part of the wrench-to-event latency; the ROS no
 transport.
 
 ``noise`` injects noise and spikes (:mod:`rcerrt_ros.execution.fault_injection`) into 200 Hz
-wrench streams (gripper_sim's rate) read by the executor's detector (on 1 N, off 0.5 N, debounce 3):
+wrench streams (gripper_sim's rate) read by the executor's detector (on 1 N, off 0.5 N, debounce
+3):
 
 * false events per minute of a pad held free, or pressed on its tip with 2.3 N (the least a pushing
   pad reads in the grasp scenario) or 5 N, per noise std (per force component);
@@ -29,16 +33,16 @@ from __future__ import annotations
 
 import argparse
 import logging
-import time
 from pathlib import Path
+import time
 
 import numpy as np
-
 from rcerrt_ros.execution.events import ContactEventDetector
 from rcerrt_ros.execution.executor import ExecutorConfig
-from rcerrt_ros.execution.fault_injection import SensorDisturbance, count_false_events, execute_touch_down
-from rcerrt_ros.planning.scenario import Scenario, load_scenario
-from rcerrt_ros.sim.gripper_world import TRACKING_MODES, GripperWorld
+from rcerrt_ros.execution.fault_injection import (count_false_events, execute_touch_down,
+                                                  SensorDisturbance)
+from rcerrt_ros.planning.scenario import load_scenario, Scenario
+from rcerrt_ros.sim.gripper_world import GripperWorld, TRACKING_MODES
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'grasp.yaml'
 #: The executor node's detector with the grasp scenario's threshold.
@@ -52,14 +56,14 @@ TRIAL_SPIKES = SensorDisturbance(spike_rate=5.0, spike_magnitude=20.0)
 
 
 def real_time_factor(world: GripperWorld, seconds: float) -> float:
-    """Simulated seconds per wall second over ``seconds`` of simulated time."""
+    """Measure simulated seconds per wall second over ``seconds`` of simulated time."""
     start = time.perf_counter()
     world.advance(seconds)
     return seconds / (time.perf_counter() - start)
 
 
 def speed(scenario: Scenario, seconds: float) -> None:
-    """The simulator's real-time factor and the detector's update cost."""
+    """Measure the simulator's real-time factor and the detector's update cost."""
     for tracking in TRACKING_MODES:
         world = GripperWorld(scenario, tracking=tracking, noise_std=(0.05, 0.05, 0.005))
         world.reset((-0.4, -1.0, 0.0))
@@ -91,21 +95,25 @@ def speed(scenario: Scenario, seconds: float) -> None:
 
 def _per_minute(scenario: Scenario, force: tuple[float, float], disturbance: SensorDisturbance,
                 seconds: float) -> float:
-    false, _ = count_false_events(scenario.gripper.sensors[0], force, disturbance, seconds, seed=11,
+    false, _ = count_false_events(scenario.gripper.sensors[0], force, disturbance, seconds,
+                                  seed=11,
                                   detector_options=DETECTOR)
     return false * 60.0 / seconds
 
 
 def noise(scenario: Scenario, stream_seconds: float, trials: int) -> None:
-    """False events under noise and spikes, and the branch chosen in touch-down trials."""
+    """Count false events under noise and spikes, and the branch chosen in touch-down trials."""
     loads = [(0.0, 0.0)] + [(0.0, load) for load in PRESS_LOADS]
     names = ['free'] + [f'pressed {load:g} N' for load in PRESS_LOADS]
-    print(f'\nfalse events per minute, 200 Hz stream of {stream_seconds:g} s per cell, detector on '
-          f'{DETECTOR["on_threshold"]:g} N / off {DETECTOR["off_threshold"]:g} N / debounce {DETECTOR["debounce"]}')
+    print(f'\nfalse events per minute, 200 Hz stream of {stream_seconds:g} s per cell, detector '
+          f'on {DETECTOR["on_threshold"]:g} N / off {DETECTOR["off_threshold"]:g} N / debounce '
+          f'{DETECTOR["debounce"]}')
     print('noise std [N] | ' + ' | '.join(names))
     for level in NOISE_LEVELS:
-        rates = [_per_minute(scenario, force, SensorDisturbance(noise_std=level), stream_seconds) for force in loads]
-        print(f'{level:13.2f} | ' + ' | '.join(f'{rate:{len(name)}.1f}' for rate, name in zip(rates, names)))
+        rates = [_per_minute(scenario, force, SensorDisturbance(noise_std=level), stream_seconds)
+                 for force in loads]
+        print(f'{level:13.2f} | '
+              + ' | '.join(f'{rate:{len(name)}.1f}' for rate, name in zip(rates, names)))
 
     print('\nspikes on 0.05 N of noise: false events per minute (free | pressed 2.3 N)')
     print('rate [1/s] | magnitude [N] | ' + ' | '.join(f'width {w}' for w in SPIKE_WIDTHS))
@@ -113,7 +121,8 @@ def noise(scenario: Scenario, stream_seconds: float, trials: int) -> None:
         for magnitude in SPIKE_MAGNITUDES:
             cells = []
             for width in SPIKE_WIDTHS:
-                disturbance = SensorDisturbance(noise_std=0.05, spike_rate=rate, spike_magnitude=magnitude,
+                disturbance = SensorDisturbance(noise_std=0.05, spike_rate=rate,
+                                                spike_magnitude=magnitude,
                                                 spike_width=width)
                 free = _per_minute(scenario, (0.0, 0.0), disturbance, stream_seconds)
                 pressed = _per_minute(scenario, (0.0, 2.3), disturbance, stream_seconds)
@@ -121,19 +130,21 @@ def noise(scenario: Scenario, stream_seconds: float, trials: int) -> None:
             print(f'{rate:10g} | {magnitude:13g} | ' + ' || '.join(cells))
 
     config = ExecutorConfig.from_scenario(scenario)
-    print(f'\ntouch-down trials ({trials} seeds per row): guarded move down, branches left tip | right tip, '
-          'left pad pressed first (3 N)')
-    print('disturbance | correct | wrong branch | early stop (false contact taken for the floor) | '
-          'stopped (no branch matched) | other | max normal error [deg] (correct trials)')
+    print(f'\ntouch-down trials ({trials} seeds per row): guarded move down, branches left tip | '
+          'right tip, left pad pressed first (3 N)')
+    print('disturbance | correct | wrong branch | early stop (false contact taken for the floor) '
+          '| stopped (no branch matched) | other | max normal error [deg] (correct trials)')
     for spikes in (SensorDisturbance(), TRIAL_SPIKES):
         survived, failed_below = None, False
         for level in NOISE_LEVELS:
             disturbance = SensorDisturbance(noise_std=level, spike_rate=spikes.spike_rate,
-                                            spike_magnitude=spikes.spike_magnitude, spike_width=spikes.spike_width)
+                                            spike_magnitude=spikes.spike_magnitude,
+                                            spike_width=spikes.spike_width)
             outcomes: dict[str, int] = {}
             worst = 0.0
             for seed in range(trials):
-                result = execute_touch_down(scenario.gripper.sensors, disturbance, config, seed=seed,
+                result = execute_touch_down(scenario.gripper.sensors, disturbance, config,
+                                            seed=seed,
                                             detector_options=DETECTOR)
                 outcomes[result.outcome] = outcomes.get(result.outcome, 0) + 1
                 if result.correct:
@@ -145,8 +156,8 @@ def noise(scenario: Scenario, stream_seconds: float, trials: int) -> None:
             stopped = outcomes.pop('NO_MATCHING_BRANCH', 0)
             other = ', '.join(f'{name} {count}' for name, count in sorted(outcomes.items())) or '0'
             normal = f'{worst:5.1f}' if correct else '-'
-            print(f'{disturbance.describe():44s} | {correct:3d} | {wrong:3d} | {early:3d} | {stopped:3d} | {other} | '
-                  f'{normal}')
+            print(f'{disturbance.describe():44s} | {correct:3d} | {wrong:3d} | {early:3d} | '
+                  f'{stopped:3d} | {other} | {normal}')
             failed_below = failed_below or correct < trials
             if not failed_below:
                 survived = level
@@ -157,12 +168,17 @@ def noise(scenario: Scenario, stream_seconds: float, trials: int) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--part', choices=('all', 'speed', 'noise'), default='all', help='what to measure')
-    parser.add_argument('--seconds', type=float, default=10.0, help='simulated seconds per speed measurement')
-    parser.add_argument('--stream-seconds', type=float, default=120.0, help='length of each false-event stream [s]')
-    parser.add_argument('--trials', type=int, default=100, help='touch-down trials per disturbance')
+    parser.add_argument('--part', choices=('all', 'speed', 'noise'), default='all',
+                        help='what to measure')
+    parser.add_argument('--seconds', type=float, default=10.0,
+                        help='simulated seconds per speed measurement')
+    parser.add_argument('--stream-seconds', type=float, default=120.0,
+                        help='length of each false-event stream [s]')
+    parser.add_argument('--trials', type=int, default=100,
+                        help='touch-down trials per disturbance')
     args = parser.parse_args()
-    logging.getLogger('rcerrt_ros').setLevel(logging.ERROR)  # the trials' failures are counted, not logged
+    # the trials' failures are counted, not logged
+    logging.getLogger('rcerrt_ros').setLevel(logging.ERROR)
     scenario = load_scenario(str(CONFIG))
     if args.part in ('all', 'speed'):
         speed(scenario, args.seconds)

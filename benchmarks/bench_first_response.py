@@ -1,10 +1,13 @@
-"""The first goal response of a just-discovered action server: how late, and how often lost (Fast DDS).
+"""
+The first goal response of a just-discovered action server.
 
-Each trial starts a trivial action server (a process, ``rcerrt_msgs/action/ComputePlan``, succeeds at
-once) while this process's client waits for ``server_is_ready()``; then it sends one goal at once and a
-second goal after the first answer. Measured: the time to each goal response, and the first goals
-with no response within ``--timeout``. A first response much later than the second one shows the
-server still matching this client's response reader when the request came (its
+How late, and how often lost (Fast DDS).
+
+Each trial starts a trivial action server (a process, ``rcerrt_msgs/action/ComputePlan``, succeeds
+at once) while this process's client waits for ``server_is_ready()``; then it sends one goal at
+once and a second goal after the first answer. Measured: the time to each goal response, and the
+first goals with no response within ``--timeout``. A first response much later than the second one
+shows the server still matching this client's response reader when the request came (its
 ``rmw_send_response`` waits up to the writer's ``max_blocking_time``, 100 ms, then drops the
 response); ``server_is_ready()`` only tells the client's side of the match.
 
@@ -17,18 +20,18 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 import statistics
 import sys
 import tempfile
 import textwrap
 import time
-from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
 
 import ros_harness  # noqa: E402  (test/ros_harness.py: node processes and bounded waits)
 
-SERVER = textwrap.dedent('''
+SERVER = textwrap.dedent("""
     import rclpy
     from rclpy.action import ActionServer
     from rclpy.executors import ExternalShutdownException
@@ -46,21 +49,21 @@ SERVER = textwrap.dedent('''
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     rclpy.try_shutdown()
-''')
+""")
 
 
 def trial(index: int, logs: str, timeout: float) -> tuple[float | None, float | None]:
     """Seconds to the first and the second goal response (None: none within ``timeout``)."""
+    from rcerrt_msgs.action import ComputePlan
     import rclpy
     from rclpy.action import ActionClient
     from rclpy.context import Context
 
-    from rcerrt_msgs.action import ComputePlan
-
     context = Context()
     rclpy.init(context=context)
     node = rclpy.create_node(f'first_response_client_{index}', context=context)
-    server = ros_harness.NodeProcess([sys.executable, '-c', SERVER], Path(logs) / f'server-{index}.log')
+    server = ros_harness.NodeProcess([sys.executable, '-c', SERVER],
+                                     Path(logs) / f'server-{index}.log')
     try:
         client = ActionClient(node, ComputePlan, '/first_response/plan')
         with server:
@@ -102,10 +105,10 @@ def main() -> None:
                   f'{"lost" if first is None else f"{first * 1e3:.0f} ms"}, second '
                   f'{"lost" if second is None else f"{second * 1e3:.0f} ms"}', flush=True)
     late = sum(1 for value in firsts if value > 0.05)
-    print(f'{args.trials} fresh action servers: first goal response lost {lost} times, answered in median '
-          f'{statistics.median(firsts) * 1e3:.0f} ms (max {max(firsts) * 1e3:.0f} ms, {late} over 50 ms); '
-          f'second goal response median {statistics.median(seconds) * 1e3:.0f} ms '
-          f'(max {max(seconds) * 1e3:.0f} ms)')
+    print(f'{args.trials} fresh action servers: first goal response lost {lost} times, answered '
+          f'in median {statistics.median(firsts) * 1e3:.0f} ms (max {max(firsts) * 1e3:.0f} ms, '
+          f'{late} over 50 ms); second goal response median '
+          f'{statistics.median(seconds) * 1e3:.0f} ms (max {max(seconds) * 1e3:.0f} ms)')
 
 
 if __name__ == '__main__':

@@ -1,25 +1,27 @@
-"""Achieved real-time factor of the gripper_sim node while twists arrive, over DDS.
+"""
+Achieved real-time factor of the gripper_sim node while twists arrive, over DDS.
 
 Starts the installed ``gripper_sim`` node with ``publish_clock`` at the asked real-time factor,
 publishes twists on ``/gripper/cmd_vel`` at the executor's command rate (100 Hz simulated, so
-``100 x factor`` per wall second; a slow back-and-forth motion in free space), and measures how fast
-``/clock`` advances against the wall clock, and the node's CPU use. The nodes are only exact when
-the executor's reaction time is small in simulated time; a simulator that falls behind stretches
-every command gap (and its command timeout zeroes the twist).
+``100 x factor`` per wall second; a slow back-and-forth motion in free space), and measures how
+fast ``/clock`` advances against the wall clock, and the node's CPU use. The nodes are only exact
+when the executor's reaction time is small in simulated time; a simulator that falls behind
+stretches every command gap (and its command timeout zeroes the twist).
 
 Run (from the repo root, after ``make install``)::
 
-    AMENT_PREFIX_PATH=$PWD/.venv .venv/bin/python benchmarks/bench_sim_rate.py [--factor 3] [--seconds 10]
+    AMENT_PREFIX_PATH=$PWD/.venv .venv/bin/python benchmarks/bench_sim_rate.py [--factor 3]
+    [--seconds 10]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 import random
 import tempfile
 import time
-from pathlib import Path
 
 from rcerrt_ros.demo import NodeProcesses
 
@@ -32,14 +34,15 @@ def _cpu_seconds(pid: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--factor', type=float, default=3.0, help='real_time_factor of the simulator')
+    parser.add_argument('--factor', type=float, default=3.0,
+                        help='real_time_factor of the simulator')
     parser.add_argument('--seconds', type=float, default=10.0, help='wall-clock seconds measured')
     parser.add_argument('--no-twists', action='store_true', help='measure without commands')
     args = parser.parse_args()
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(110, 200)))
-    import rclpy
     from geometry_msgs.msg import Twist
+    import rclpy
     from rosgraph_msgs.msg import Clock
 
     log_dir = Path(tempfile.mkdtemp(prefix='bench_sim_rate_'))
@@ -75,8 +78,9 @@ def main() -> None:
         wall = time.monotonic() - start
         cpu = _cpu_seconds(process.pid) - cpu_start
         (wall0, sim0), (wall1, sim1) = clocks[0], clocks[-1]
-        print(f'real_time_factor {args.factor:g}, {"no twists" if args.no_twists else f"{tick / wall:.0f} twists/s"}: '
-              f'achieved x{(sim1 - sim0) / (wall1 - wall0):.2f} over {wall1 - wall0:.1f} s wall, '
+        print(f'real_time_factor {args.factor:g}, '
+              f'{"no twists" if args.no_twists else f"{tick / wall:.0f} twists/s"}: achieved '
+              f'x{(sim1 - sim0) / (wall1 - wall0):.2f} over {wall1 - wall0:.1f} s wall, '
               f'{len(clocks)} /clock messages; gripper_sim CPU {100.0 * cpu / wall:.0f} %')
     finally:
         node.destroy_node()

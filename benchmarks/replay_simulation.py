@@ -1,9 +1,12 @@
-"""Record the forward simulations of a planning run, and replay them to check a change of the simulator.
+"""
+Record the forward simulations of a planning run.
+
+And replay them to check a change of the simulator.
 
 Run from the repository root::
 
-    .venv/bin/python benchmarks/replay_simulation.py record simulations.pkl [--iterations 150] [--seeds 0 1]
-    .venv/bin/python benchmarks/replay_simulation.py replay simulations.pkl
+    .venv/bin/python benchmarks/replay_simulation.py record simulations.pkl [--iterations 150]
+    [--seeds 0 1] .venv/bin/python benchmarks/replay_simulation.py replay simulations.pkl
 
 ``record`` plans the default scenario with R-CERRT for each seed (``--iterations`` extension
 attempts) and stores every :meth:`ForwardSimulator.simulate
@@ -17,12 +20,11 @@ planner's trees, replay after it: 0 mismatches means the same plans for every se
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 import pickle
 import time
-from pathlib import Path
 
 import numpy as np
-
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import Problem, Termination
@@ -44,7 +46,8 @@ def record(path: Path, seeds: list[int], iterations: int) -> None:
             answers.append(bool(stop_early(bits, sensed, travel)))
             return answers[-1]
 
-        outcome = simulate(self, particles, action, noise, start_sensed, answering if stop_early else None)
+        outcome = simulate(self, particles, action, noise, start_sensed,
+                           answering if stop_early else None)
         calls.append({'particles': np.array(particles), 'action': action.to_dict(),
                       'noise': None if noise is None else np.array(noise),
                       'start_sensed': None if start_sensed is None else np.array(start_sensed),
@@ -72,20 +75,26 @@ def replay(path: Path) -> int:
 
     with path.open('rb') as stream:
         calls = pickle.load(stream)
-    simulator = ForwardSimulator.for_scenario(ContactModel(load_scenario(resolve_scenario_path('grasp'))))
+    simulator = ForwardSimulator.for_scenario(
+        ContactModel(load_scenario(resolve_scenario_path('grasp'))))
     mismatches = 0
     start = time.perf_counter()
     for number, call in enumerate(calls):
         answers = iter(call['answers'] or [])
-        stop_early = (lambda bits, sensed, travel: next(answers)) if call['answers'] is not None else None
-        outcome = simulator.simulate(call['particles'], Action.from_dict(call['action']), call['noise'],
+        stop_early = (lambda bits, sensed,
+                      travel: next(answers)) if call['answers'] is not None else None
+        outcome = simulator.simulate(call['particles'], Action.from_dict(call['action']),
+                                     call['noise'],
                                      call['start_sensed'], stop_early)
-        differing = [name for name in FIELDS if not np.array_equal(getattr(outcome, name), call['outcome'][name])]
+        differing = [name for name in FIELDS
+                     if not np.array_equal(getattr(outcome, name), call['outcome'][name])]
         if differing:
             mismatches += 1
             if mismatches <= 10:
                 print(f'call {number} ({call["action"]["type"]}): {", ".join(differing)} differ')
-    print(f'replayed {len(calls)} simulations in {time.perf_counter() - start:.2f} s: {mismatches} differ')
+    print(
+        f'replayed {len(calls)} simulations in {time.perf_counter() - start:.2f} s: {mismatches} '
+        'differ')
     return mismatches
 
 

@@ -1,4 +1,5 @@
-"""Start the planner, the simulated gripper and the executor with their parameter files.
+"""
+Start the planner, the simulated gripper and the executor with their parameter files.
 
     ros2 launch rcerrt_ros sim.launch.py
     ros2 launch rcerrt_ros sim.launch.py scenario:=corner real_time_factor:=1.0
@@ -35,7 +36,11 @@ PACKAGE = 'rcerrt_ros'
 
 
 def generate_launch_description() -> LaunchDescription:
-    """The three nodes of rcerrt_ros, each with its parameter file and the launch arguments; rviz2 on request."""
+    """
+    Return the three nodes of rcerrt_ros, each with its parameter file and the launch arguments.
+
+    Rviz2 on request.
+    """
     config = PathJoinSubstitution([FindPackageShare(PACKAGE), 'config'])
     scenario = ParameterValue(LaunchConfiguration('scenario'), value_type=str)
     sim_time = ParameterValue(LaunchConfiguration('sim_time'), value_type=bool)
@@ -44,11 +49,13 @@ def generate_launch_description() -> LaunchDescription:
     arguments = [
         DeclareLaunchArgument('scenario', default_value='grasp',
                               description='scenario of all nodes: shipped name or YAML path'),
-        DeclareLaunchArgument('seed', default_value='0', description="gripper_sim's seed of the start draws"),
+        DeclareLaunchArgument('seed', default_value='0',
+                              description="gripper_sim's seed of the start draws"),
         DeclareLaunchArgument('real_time_factor', default_value='4.0',
                               description='simulated seconds per wall-clock second'),
         DeclareLaunchArgument('sim_time', default_value='true', choices=['true', 'false'],
-                              description='gripper_sim publishes /clock and the other nodes use it'),
+                              description='gripper_sim publishes /clock and the other nodes use '
+                                          'it'),
         DeclareLaunchArgument('rviz', default_value='false', choices=['true', 'false'],
                               description='also start rviz2 with config/rcerrt.rviz'),
     ]
@@ -65,6 +72,7 @@ def generate_launch_description() -> LaunchDescription:
                          {'scenario': scenario, 'use_sim_time': sim_time}]),
         Node(package='rviz2', executable='rviz2', name='rviz2', output='screen',
              arguments=['-d', PathJoinSubstitution([config, 'rcerrt.rviz'])],
-             parameters=[{'use_sim_time': sim_time}], condition=IfCondition(LaunchConfiguration('rviz'))),
+             parameters=[{'use_sim_time': sim_time}],
+             condition=IfCondition(LaunchConfiguration('rviz'))),
     ]
     return LaunchDescription(arguments + nodes)
