@@ -70,7 +70,7 @@ def _still_after(truth: list[tuple[float, float]], since: float) -> float:
     """
     Time [s] after ``since`` from which the ground-truth speed stays below STILL_SPEED.
 
-    Nan: never.
+    NaN when it never does.
 
     Args:
         truth: (stamp, y) of the ground truth, simulated time.

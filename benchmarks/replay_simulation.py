@@ -1,7 +1,7 @@
 """
-Record the forward simulations of a planning run.
+Record the forward simulations of a planning run, and replay them.
 
-And replay them to check a change of the simulator.
+The replay checks a change of the simulator.
 
 Run from the repository root::
 

@@ -39,7 +39,7 @@ def generate_launch_description() -> LaunchDescription:
     """
     Return the three nodes of rcerrt_ros, each with its parameter file and the launch arguments.
 
-    Rviz2 on request.
+    RViz 2 starts on request.
     """
     config = PathJoinSubstitution([FindPackageShare(PACKAGE), 'config'])
     scenario = ParameterValue(LaunchConfiguration('scenario'), value_type=str)

@@ -124,8 +124,7 @@ def configure_bench_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--max-replans', type=int_at_least(1), default=2, metavar='N',
                         help='with --replan: replans per execution (default: %(default)s)')
     parser.add_argument('--replan-budget', type=positive_float,
-                        default=defaults.replan_time_budget,
-                        metavar='SECONDS',
+                        default=defaults.replan_time_budget, metavar='SECONDS',
                         help='with --replan: planning time of one replan [s] (default: '
                              '%(default)s)')
     parser.add_argument('--physics', action='append', default=None, metavar='NAME|key=value,...',
@@ -152,8 +151,7 @@ def configure_bench_parser(parser: argparse.ArgumentParser) -> None:
 def _config(args: argparse.Namespace) -> BenchmarkConfig:
     levels = {0: logging.ERROR, 1: logging.WARNING}
     return BenchmarkConfig(scenario=args.scenario, planners=tuple(args.planners),
-                           deltas=tuple(args.deltas),
-                           seeds=args.seeds, first_seed=args.first_seed,
+                           deltas=tuple(args.deltas), seeds=args.seeds, first_seed=args.first_seed,
                            time_budget=args.time_budget,
                            executions=args.executions, jobs=args.jobs, particles=args.particles,
                            proprioception=args.proprioception, contingent=args.contingent,

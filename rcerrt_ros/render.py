@@ -128,8 +128,7 @@ def run_render(args: argparse.Namespace) -> int:
     except PlanFormatError as error:
         raise _named(args.trace, error) from error
     written = render_trace(trace, _scenario(args.scenario, trace.scenario), args.out, size,
-                           args.gif,
-                           outline_every=args.outline_every, compact=args.compact,
+                           args.gif, outline_every=args.outline_every, compact=args.compact,
                            gif_frames=args.gif_frames,
                            gif_fps=args.gif_fps)
     print(f'execution picture written to {written}'

@@ -785,8 +785,7 @@ def call_service(
         NodeProcessError: If ``process`` dies first.
     """
     return spin_until_answered(node, lambda: client.call_async(request), timeout, process,
-                               attempts,
-                               f'response of {client.srv_name}',
+                               attempts, f'response of {client.srv_name}',
                                forget=client.remove_pending_request)
 
 

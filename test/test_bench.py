@@ -298,8 +298,7 @@ def _row(planner: str, delta: float, seed: int, solved: bool, time: float, execu
             'particles': 30, 'proprioception': options.get('proprioception', False),
             'contingent': options.get('contingent', False), 'solved': solved,
             'status': status or ('exact_solution' if solved else 'timeout'),
-            'planning_time_s': time,
-            'executions': executions, 'execution_successes': successes,
+            'planning_time_s': time, 'executions': executions, 'execution_successes': successes,
             'primitives_checked': checked,
             'primitives_agreeing': agreeing}
 
@@ -395,8 +394,7 @@ def test_the_replan_option_is_recorded_per_row(tiny_csv: Path, tmp_path: Path) -
     out = tmp_path / 'replan.csv'
     out.write_bytes(tiny_csv.read_bytes())
     assert run_cli('--planners', 'rcerrt', '--deltas', '0.01', '--seeds', '1', '--time-budget',
-                   '2',
-                   '--executions', '1', '--replan', '--replan-budget', '5', '--out', str(out),
+                   '2', '--executions', '1', '--replan', '--replan-budget', '5', '--out', str(out),
                    '--resume') == 0
     rows = read_results(out, strict=True).rows
     assert len(rows) == 5 and [r['replan'] for r in rows] == [False] * 4 + [True]
@@ -414,8 +412,7 @@ def test_the_replan_option_is_recorded_per_row(tiny_csv: Path, tmp_path: Path) -
 
 def test_rows_round_trip_through_the_csv(tmp_path: Path) -> None:
     row = {**_row('rcerrt', 0.7, 4, True, 12.25, 3, 2, 9, 8), 'model_agreement': 8 / 9,
-           'plan_nodes': 17,
-           'branches_taken': {'4': {'5': 2, '6': 1}},
+           'plan_nodes': 17, 'branches_taken': {'4': {'5': 2, '6': 1}},
            'execution_failures': {'NO_MATCHING_BRANCH': 1},
            'execution_success_rate': float('nan')}
     path = tmp_path / 'r.csv'

@@ -442,8 +442,7 @@ def test_accept_unloaded_tolerates_missing_contacts_of_silent_pads() -> None:
 
 def test_trace_json_round_trip_is_lossless(tmp_path: Path) -> None:
     trace = ExecutionTrace('grasp', 'rcerrt', 3, [0.1, -0.55, 1 / 3],
-                           {'min': [0.0, 0.0, 0.0], 'max': [1.0, 1.0, 1.0]},
-                           50.0,
+                           {'min': [0.0, 0.0, 0.0], 'max': [1.0, 1.0, 1.0]}, 50.0,
                            poses=[[0.0, 0.1, -0.55, 1 / 3], [0.02, 0.1 + 1e-17, -0.55, math.pi]],
                            twists=[[0.0, 0.1, 0.0, 0.0]], applied_twists=[[0.0, 0.1, 0.0, 0.0]],
                            contact_events=[{'t': 0.5, 'sensor': 'left_fingertip', 'side': 'tip',

@@ -35,5 +35,4 @@ def test_transform_message_carries_frames_translation_and_rotation():
     translation, rotation = message.transform.translation, message.transform.rotation
     assert (translation.x, translation.y, translation.z) == pytest.approx((0.1, -0.55, 0.0))
     assert (rotation.x, rotation.y, rotation.z,
-            rotation.w) == pytest.approx((0.0, 0.0, math.sin(-0.15),
-                                          math.cos(-0.15)))
+            rotation.w) == pytest.approx((0.0, 0.0, math.sin(-0.15), math.cos(-0.15)))

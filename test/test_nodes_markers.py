@@ -99,10 +99,8 @@ def test_executor_draws_the_active_node_during_an_execution_and_clears_it_after(
     plan = _plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0), LEFT_TIP_ON_FLOOR, right_tip)
     outcome = runner.result(runner.send(plan))
     assert outcome.status == GoalStatus.STATUS_SUCCEEDED, outcome.result.error_msg
-    ros_harness.spin_until(ros_node,
-                           lambda: len(arrays.history) >= seen + 2
-                           and _is_clear(arrays.history[-1]),
-                           timeout=10, process=executor,
+    ros_harness.spin_until(ros_node, lambda: len(arrays.history) >= seen + 2
+                           and _is_clear(arrays.history[-1]), timeout=10, process=executor,
                            what='the active node drawn, then cleared')
     drawn = [a for a in arrays.history[seen:] if not _is_clear(a)]
     assert len(drawn) == 1  # node 0 until the goal node is reached, then nothing

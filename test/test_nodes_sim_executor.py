@@ -483,8 +483,7 @@ def test_executor_preemption_and_cancel_stop_the_gripper_in_between(start_node, 
     up = _plan_message(PlanAction.CONNECT, (0.0, 0.5, 0.0), None)  # 5 s at 0.1 m/s, free space
 
     first = runner.send(up)
-    ros_harness.spin_until(ros_node,
-                           lambda: truth.message
+    ros_harness.spin_until(ros_node, lambda: truth.message
                            and truth.message.pose.position.y > NEAR_FLOOR[1] + 0.03,
                            timeout=20, process=executor,
                            what='the first goal raising the gripper by 3 cm')

@@ -525,8 +525,7 @@ def test_execute_confirms_a_goal_whose_response_is_late_without_sending_it_twice
         assert len(fake.executed) == 1 and len(fake.goals) == 1
         planner.wait_for_output(
             r'plan sent to the executor: accepted \(seen on the status topic[^)]*\) after [23] '
-            r'goal',
-            timeout=10.0)
+            r'goal', timeout=10.0)
     finally:
         fake.server.destroy()
 
@@ -555,8 +554,7 @@ class _FakeExecutor:
         self.released = threading.Event()
         self.node = rclpy.create_node('fake_executor', context=node.context)
         self.server = ActionServer(self.node, ExecutePlan, '/executor/execute_plan',
-                                   execute_callback=self._execute,
-                                   cancel_callback=self._on_cancel,
+                                   execute_callback=self._execute, cancel_callback=self._on_cancel,
                                    callback_group=ReentrantCallbackGroup())
         self.executor = MultiThreadedExecutor(num_threads=3, context=node.context)
         self.executor.add_node(self.node)

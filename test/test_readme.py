@@ -130,11 +130,9 @@ def anchors(path: Path) -> set[str]:
 
 def _name_pattern(node: ast.expr, constants: dict[str, str]) -> str | None:
     """
-    Return a regex for a ROS name given as a string.
+    Return a regex for a ROS name given as a string, a module constant or an f-string.
 
-    A module constant or an f-string (a placeholder:.
-
-    one token).
+    A placeholder of an f-string matches one token.
     """
     if isinstance(node, ast.Name) and node.id in constants:
         return re.escape(constants[node.id])

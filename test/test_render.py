@@ -92,8 +92,7 @@ def _trace_document() -> dict:
     poses = [[float(t), float(x), float(y), 0.0] for t, x, y in zip(times, xs, ys)]
     return {
         'format': 'rcerrt_execution_trace', 'version': 1, 'scenario': 'grasp', 'planner': 'rcerrt',
-        'seed': 3,
-        'true_start': [0.0, -0.55, 0.0],
+        'seed': 3, 'true_start': [0.0, -0.55, 0.0],
         'goal': {'min': [-0.06, -1.743, -0.1], 'max': [0.07, -1.484, 0.1]},
         'sample_rate': 10.0, 'poses': poses,
         'twists': [[0.0, 0.3, -0.15, 0.0], [4.0, 0.0, 0.0, 0.0]],
@@ -120,10 +119,8 @@ def _trace_document() -> dict:
         ],
         'executor_log': [],
         'outcome': {'success': True, 'in_goal': True, 'state': 'SUCCEEDED', 'error_code': 0,
-                    'error_name': 'NONE',
-                    'error_msg': '', 'final_pose': poses[-1][1:],
-                    'pose_error': [-0.005, -0.0135, 0.0],
-                    'visited_nodes': [0, 1, 2, 5],
+                    'error_name': 'NONE', 'error_msg': '', 'final_pose': poses[-1][1:],
+                    'pose_error': [-0.005, -0.0135, 0.0], 'visited_nodes': [0, 1, 2, 5],
                     'branches_taken': ['node 1 -> 2 on left_fingertip.tip'],
                     'sim_time': 4.0, 'wall_time': 0.1},
     }

@@ -112,8 +112,7 @@ def check_config(config: BenchmarkConfig) -> None:
     checks = (('--seeds', config.seeds >= 1, 'must be >= 1'),
               ('--first-seed', config.first_seed >= 0, 'must be >= 0'),
               ('--time-budget', math.isfinite(config.time_budget) and config.time_budget > 0.0,
-               'must be > 0'),
-              ('--executions', config.executions >= 0, 'must be >= 0'),
+               'must be > 0'), ('--executions', config.executions >= 0, 'must be >= 0'),
               ('--jobs', config.jobs >= 1, 'must be >= 1'),
               ('--particles', config.particles is None or 1 <= config.particles <= 2000,
                'must be in 1..2000'),
@@ -133,9 +132,9 @@ def check_config(config: BenchmarkConfig) -> None:
 
 def trial_specs(config: BenchmarkConfig) -> list[TrialSpec]:
     """
-    Every trial of the grid, seed by seed, after checking the options.
+    Return every trial of the grid, seed by seed.
 
-    The scenario and each start belief.
+    The options, the scenario and each start belief are checked first.
 
     Raises:
         ProblemError: for a bad option or a start belief that cannot be sampled at some delta.
@@ -154,12 +153,10 @@ def trial_specs(config: BenchmarkConfig) -> list[TrialSpec]:
             raise ProblemError(f'--deltas {delta:g}: {error.field}', str(error).split(': ', 1)[-1],
                                error.code) from None
     return [TrialSpec(scenario_path=str(path), scenario_name=base.name, planner=planner,
-                      delta=float(delta),
-                      seed=seed, time_budget=float(config.time_budget),
+                      delta=float(delta), seed=seed, time_budget=float(config.time_budget),
                       executions=config.executions,
                       particles=particles, proprioception=config.proprioception,
-                      contingent=config.contingent,
-                      max_replans=config.max_replans,
+                      contingent=config.contingent, max_replans=config.max_replans,
                       replan_time_budget=float(config.replan_time_budget),
                       physics=parse_physics(physics).spec, log_level=config.log_level)
             for seed in range(config.first_seed, config.first_seed + config.seeds)

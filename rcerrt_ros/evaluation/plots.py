@@ -239,8 +239,7 @@ def plot_replanning_gain(summaries: Sequence[GroupSummary], path: Path) -> Path:
                 continue
             half = layout.bar * 0.46
             axes.bar(x - half / 2, 100 * s.execution_success_without_replan, half,
-                     color=colours[series], alpha=0.35,
-                     zorder=2,
+                     color=colours[series], alpha=0.35, zorder=2,
                      label=(None if labelled
                             else f'{series.removesuffix("+replan")} without replanning'))
             axes.bar(x + half / 2, 100 * s.execution_success, half, color=colours[series],

@@ -131,8 +131,7 @@ LEGACY_PHYSICS = 'model'
 #: The columns the plots and the summary need (``replan`` and ``physics`` may be missing: files
 #: written before them).
 REQUIRED_COLUMNS: tuple[str, ...] = KEY_COLUMNS[:-2] + ('solved', 'status', 'planning_time_s',
-                                                        'executions',
-                                                        'execution_successes',
+                                                        'executions', 'execution_successes',
                                                         'primitives_checked',
                                                         'primitives_agreeing')
 

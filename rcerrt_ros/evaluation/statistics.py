@@ -294,8 +294,7 @@ def format_summary(summaries: Sequence[GroupSummary]) -> str:
             solved += f' ({s.errors} crashed)'
         lines.append(([s.scenario, f'{s.time_budget:g} s'] if several else []) + [
             s.series] + ([s.physics] if physics else []) + [
-            f'{s.delta:g}', solved, ci,
-            f'{_seconds(s.median_time, s.time_budget)} '
+            f'{s.delta:g}', solved, ci, f'{_seconds(s.median_time, s.time_budget)} '
             f'({_seconds(s.median_solved_time, s.time_budget)})',
             execution, agreement] + (_replan_cells(s) if replanning else []) + (
             [f'{s.silent_failures}/{s.executions}'] if silent else []))

@@ -226,8 +226,7 @@ def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int, ma
         rng, seed = execution_streams(trial_seed, index)
         true_start = sample_true_start(scenario, rng, model)
         result = execute_in_simulation(plan, scenario, true_start, seed, check_agreement=True,
-                                       physics=physics,
-                                       max_replans=max_replans,
+                                       physics=physics, max_replans=max_replans,
                                        replan_time_budget=replan_time_budget)
         summary.executions += 1
         summary.successes += int(result.success)
@@ -275,8 +274,7 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
                planning_cpu_s=cpu, iterations=statistics.iterations,
                tree_nodes=statistics.tree_nodes,
                splits=statistics.splits, merges=statistics.merges,
-               failed_merges=statistics.failed_merges,
-               branch_points=statistics.branch_points,
+               failed_merges=statistics.failed_merges, branch_points=statistics.branch_points,
                contingent_branches=statistics.contingent_branches,
                rejected_inconsistent=statistics.rejected_inconsistent,
                rejected_indistinguishable=statistics.rejected_indistinguishable,

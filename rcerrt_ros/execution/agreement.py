@@ -241,7 +241,7 @@ class AgreementReport:
         """
         Fraction that would agree with force-based sensing in the model.
 
-        Nan without samples.
+        NaN without samples.
         """
         return sum(s.force_agrees for s in self.samples) / self.total if self.samples else math.nan
 

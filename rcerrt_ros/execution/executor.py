@@ -805,8 +805,7 @@ class PlanExecutor:
                 self._log(now, 'margin', chosen.id,
                           f'node {chosen.id}: sensed {sensed_text} taken as '
                           f'{chosen.expected_signature.describe()} (within the observation '
-                          'margins)',
-                          {'keys': sorted(result.keys), 'expected': sorted(expected)},
+                          'margins)', {'keys': sorted(result.keys), 'expected': sorted(expected)},
                           logging.INFO)
         missing = chosen.expected_signature.keys - result.keys
         if missing:
@@ -854,8 +853,7 @@ class PlanExecutor:
             if angle > self.config.normal_tolerance:
                 _LOG.warning(
                     'node %d: %s sensed normal (%.2f, %.2f) is %.2f rad from the expected (%.2f, '
-                    '%.2f)',
-                    child.id, contact.key, sensed[0], sensed[1], angle, contact.normal[0],
+                    '%.2f)', child.id, contact.key, sensed[0], sensed[1], angle, contact.normal[0],
                     contact.normal[1])
 
     def _log_contact_changes(self, now: float, sensed: SensedContacts) -> None:

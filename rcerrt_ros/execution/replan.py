@@ -382,8 +382,8 @@ def _resample(explainer: _Explainer, pool: _Pool, centre: np.ndarray,
     """
     Propose around ``centre`` with each spread in turn.
 
-    Until the pool's largest contact state has ``wanted`` members or the rounds run out; the next
-    spread only while nothing explained it.
+    The rounds stop when the pool's largest contact state has ``wanted`` members or none are left;
+    the next spread is tried only while nothing explained the observation.
 
     Returns:
         The last spread used.

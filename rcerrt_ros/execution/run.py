@@ -106,8 +106,7 @@ class SimulatedGripper:
 
     def __init__(self, scenario: Scenario, dt: float = 1e-3, tracking: str = 'damper',
                  friction: float | None = None, sensor_noise: Sequence[float] = (0.0, 0.0, 0.0),
-                 seed: int = 0,
-                 detector_options: dict[str, Any] | None = None,
+                 seed: int = 0, detector_options: dict[str, Any] | None = None,
                  world_options: dict[str, Any] | None = None,
                  sensor_period: float = 0.0, latency: float = 0.0) -> None:
         for name, value in (('sensor_period', sensor_period), ('latency', latency)):
@@ -347,7 +346,7 @@ class ExecutionResult:
         """
         Fraction of executed primitives whose sensed signature equals the model's.
 
-        Nan if none.
+        NaN if none.
         """
         checked = [p for p in self.primitives if not np.isnan(p.predicted_end[0])]
         if not checked:
@@ -367,8 +366,7 @@ def _default_sim_time(plan: Plan, config: ExecutorConfig) -> float:
 
 
 def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[float], seed: int,
-                          *,
-                          config: ExecutorConfig | None = None, control_rate: float = 200.0,
+                          *, config: ExecutorConfig | None = None, control_rate: float = 200.0,
                           dt: float = 1e-3,
                           trace_rate: float = 50.0, physics: PhysicsSettings | str | None = None,
                           motion_noise: Sequence[float] | None = None,
@@ -495,8 +493,7 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
             trace.contact_events.append({'t': event.stamp, 'sensor': event.sensor,
                                          'side': event.side,
                                          'normal': [float(v) for v in event.normal],
-                                         'force': event.force,
-                                         'in_contact': event.in_contact,
+                                         'force': event.force, 'in_contact': event.in_contact,
                                          'pose': [float(v) for v in pose]})
     world.set_command(0.0, 0.0, 0.0)
     if trace.twists and any(trace.twists[-1][1:]):
@@ -528,8 +525,7 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
         'execution from %s: %s (%s) in %.1f s simulated, %.2f s wall, %d replan(s); final pose '
         'error %s',
         np.round(start, 3).tolist(), 'success' if success else 'failure', executor.state.value,
-        world.time,
-        wall, len(executor.records), np.round(error, 3).tolist())
+        world.time, wall, len(executor.records), np.round(error, 3).tolist())
     return ExecutionResult(success=success, in_goal=in_goal, state=executor.state,
                            error_code=executor.error_code,
                            error_msg=executor.error_msg, true_start=start, final_pose=final,
@@ -571,8 +567,7 @@ def _tagged_log(executor: ReplanningExecutor) -> list[dict[str, Any]]:
 
 
 def _absorb_executor_events(executor: ReplanningExecutor, segments: list[_Segment],
-                            world: GripperWorld,
-                            trace: ExecutionTrace, rng: np.random.Generator,
+                            world: GripperWorld, trace: ExecutionTrace, rng: np.random.Generator,
                             noise_std: np.ndarray) -> None:
     """Copy the new actions and branch choices of every plan's executor, with the true pose."""
     pose = [float(v) for v in world.pose()]
@@ -591,8 +586,7 @@ def _absorb_executor_events(executor: ReplanningExecutor, segments: list[_Segmen
                                       'motion': list(event.data['motion']),
                                       'pose': pose, 'plan': plan_index})
                 primitives.append({'node': event.node, 'start_pose': np.array(pose),
-                                   'factor': 1.0 + noise,
-                                   'noise': noise,
+                                   'factor': 1.0 + noise, 'noise': noise,
                                    'start_keys': frozenset(event.data['start_keys'])})
             elif event.kind == 'signature' and primitives:
                 primitives[-1]['end_pose'] = np.array(pose)

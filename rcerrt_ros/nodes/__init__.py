@@ -101,9 +101,9 @@ def spin_node(make_node: Callable[[], Node], make_executor: Callable[[], Executo
 
 def _quiet_sigint():
     """
-    Make Python's SIGINT handler a no-op (before ``rclpy.init``, which chains to it).
+    Make Python's SIGINT handler a no-op and return the old one.
 
-    Return the old one.
+    This runs before ``rclpy.init``, which chains to the handler.
 
     Returns None (and changes nothing) off the main thread, where Python cannot set handlers.
     """

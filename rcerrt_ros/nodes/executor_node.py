@@ -382,8 +382,7 @@ class ExecutorNode(Node):
         requests = ReentrantCallbackGroup()
         self._replanner = ServiceReplanner(
             self, self.get_parameter('planner_service').value,
-            self.get_parameter('scenario').value,
-            self.get_parameter('replan_time_budget').value,
+            self.get_parameter('scenario').value, self.get_parameter('replan_time_budget').value,
             self.get_parameter('replan_timeout').value,
             MutuallyExclusiveCallbackGroup())
         self._twist_publisher = self.create_publisher(Twist, '/gripper/cmd_vel', 10)
@@ -641,9 +640,9 @@ class ExecutorNode(Node):
     def _watch_sources(self, sensors: tuple[str, ...],
                        group: MutuallyExclusiveCallbackGroup) -> None:
         """
-        Start watching the wrench publishers.
+        Start watching the wrench publishers, the planner service and the clock.
 
-        The planner service and the clock (see the class docstring).
+        See the class docstring.
         """
         self._planner_service = str(self.get_parameter('planner_service').value)
         self._wrench_topics = {name: f'/gripper/{name}/wrench' for name in sensors}
@@ -836,8 +835,7 @@ class ExecutorNode(Node):
                 self.get_logger().error(f'latest plan: rejected: {error}')
                 return False, f'INVALID_PLAN: {error}'
             self._begin(run)
-        return (True,
-                f'executing the latest plan ({len(message.nodes)} nodes); outcome on '
+        return (True, f'executing the latest plan ({len(message.nodes)} nodes); outcome on '
                 '/executor/status')
 
     def destroy_node(self) -> None:

@@ -91,8 +91,7 @@ class GoalSender:
         self._changed = threading.Condition()
         self._spin_wait = wait
         self._status = node.create_subscription(GoalStatusArray, f'{name}/_action/status',
-                                                self._on_status,
-                                                qos_profile_action_status_default,
+                                                self._on_status, qos_profile_action_status_default,
                                                 callback_group=callback_group)
 
     def _on_status(self, message: GoalStatusArray) -> None:
@@ -166,8 +165,7 @@ class GoalSender:
                                    attempt,
                                    self._handle(goal_id))
             return SendOutcome(False, f'{self.name} refused the goal', attempt, refused=True)
-        return SendOutcome(False,
-                           f'{self.name} did not answer {attempts} goal requests within '
+        return SendOutcome(False, f'{self.name} did not answer {attempts} goal requests within '
                            f'{timeout:.1f} s each',
                            attempts)
 

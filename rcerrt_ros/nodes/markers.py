@@ -1,7 +1,7 @@
 """
-RViz markers (visualization_msgs/MarkerArray) of the world, plans.
+RViz markers (visualization_msgs/MarkerArray).
 
-The simulated gripper and execution.
+They show the world, plans, the simulated gripper and execution.
 
 Plain functions from core objects to marker messages (no node, no clock: the caller passes the
 stamp); the nodes only publish what they return. All markers are in the one fixed frame ``world``

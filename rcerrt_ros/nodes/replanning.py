@@ -120,8 +120,7 @@ class ServiceReplanner:
             self._apply(executor, call, now, wall)
         elif wall > call.deadline:
             self.drop()
-            executor.fail_replan(now, 'timeout',
-                                 f'{self._service} gave no answer within '
+            executor.fail_replan(now, 'timeout', f'{self._service} gave no answer within '
                                  f'{call.deadline - call.sent:.1f} s (planning budget '
                                  f'{self.time_budget:g} s + replan_timeout {self.timeout:g} '
                                  's)', wall - call.sent)

@@ -207,9 +207,9 @@ class ContactModel:
     def _pair_feature_tables(self, vertex_a: np.ndarray, edge_a: np.ndarray, vertex_b: np.ndarray,
                              edge_b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """
-        For every flat pair.
+        Return, for every flat pair, the pairs that decide whether it is a contact.
 
-        The pairs that decide whether it is a contact (see :meth:`touching_pairs`).
+        See :meth:`touching_pairs`.
 
         Returns:
             ``(N, M)`` the pairs of its vertex with every edge of its edge's polygon (``M`` = the

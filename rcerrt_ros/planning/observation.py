@@ -218,9 +218,8 @@ class ObservationModel:
         Return the sides each reading may be read as at run time.
 
         ``(N, K)`` booleans over ``list(sensor.sides)``, for its contact point moved by up to
-        ``location_margin`` along the.
-
-        outline and its force turned by up to ``angle_margin`` (its own side included).
+        ``location_margin`` along the outline and its force turned by up to ``angle_margin`` (its
+        own side included).
         """
         outline = self.outline(sensor)
         forces = np.asarray(forces, dtype=float).reshape(-1, 2)

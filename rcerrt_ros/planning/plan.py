@@ -454,8 +454,7 @@ def planner_data_graphml(data: dict) -> str:
         for key, value in (('x', node['mean'][0]), ('y', node['mean'][1]),
                            ('theta', node['mean'][2]),
                            ('contact', ';'.join(node['contact_state'])),
-                           ('siblings', node['siblings']),
-                           ('goal', str(node['is_goal']).lower()),
+                           ('siblings', node['siblings']), ('goal', str(node['is_goal']).lower()),
                            ('solution', str(node['on_solution']).lower())):
             ET.SubElement(element, 'data', key=key).text = str(value)
         if node['parent'] >= 0:

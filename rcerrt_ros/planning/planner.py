@@ -186,10 +186,8 @@ class CerrtPlanner:
         Grow the tree until the goal is reached or ``termination`` says stop.
 
         Then validate the plan found, repair it while the termination allows
-        (:meth:`_validate_and_repair`) and shorten.
-
-        it. The validation and shortening of the last plan run even where the budget is spent
-        (about a second for 200 particles).
+        (:meth:`_validate_and_repair`) and shorten it. The validation and shortening of the last
+        plan run even where the budget is spent (about a second for 200 particles).
 
         Returns:
             ``EXACT_SOLUTION``, ``TIMEOUT``, ``CANCELED``, ``INVALID_START`` or ``INVALID_GOAL``
@@ -246,12 +244,10 @@ class CerrtPlanner:
 
     def _validate_and_repair(self, termination: Termination) -> None:
         """
-        Predict the found plan's success from fresh start particles.
+        Predict the found plan's success from fresh start particles, and repair it below the mark.
 
         Below ``min_success``, plan again with the failing particles added to the start belief
-        while the budget lasts (at most.
-
-        ``max_repairs`` times), and keep the plan predicted best.
+        while the budget lasts (at most ``max_repairs`` times), and keep the plan predicted best.
 
         Each round is judged on particles drawn afresh, so that the particles a repair adds do not
         flatter its own figure. A given (not sampled) start belief is validated on its own
@@ -549,12 +545,11 @@ class CerrtPlanner:
 
     def _valid_outcome(self, outcome: Outcome) -> bool:
         """
-        No failed simulation.
+        Tell whether an outcome is valid.
 
-        No pad force so close to the detector threshold that the executor may or may not report it,
-        and no sensed side that a located contact off by the margin, or.
-
-        a force turned by it, would read as another side.
+        It is with no failed simulation, no pad force so close to the detector threshold that the
+        executor may or may not report it, and no sensed side that a located contact off by the
+        margin, or a force turned by it, would read as another side.
         """
         return bool(np.all(outcome.penetration <= MAX_PENETRATION)
                     and not np.any(outcome.reason == StopReason.STEP_LIMIT)
@@ -580,9 +575,9 @@ class CerrtPlanner:
 
     def _confusable(self, outcome: Outcome, groups: list[np.ndarray], keys: np.ndarray) -> bool:
         """
-        Whether a reading of one group's particle, within the observation margins.
+        Whether a reading of one group's particle may be read as another group's signature.
 
-        May be read as another group's signature (``keys``: one row per particle, as
+        The reading is taken within the observation margins (``keys``: one row per particle, as
         :meth:`_signature_keys`).
         """
         sensed_columns = outcome.sensed.shape[1]

@@ -101,8 +101,7 @@ class Problem:
                                       hi in zip(goal.lower, goal.upper)]),
                         axis=-1).reshape(-1, 3)
         if np.all(self.model.in_collision(grid, margin=self.model.tolerance)):
-            raise ProblemError('goal',
-                               'every configuration of the goal region is in collision '
+            raise ProblemError('goal', 'every configuration of the goal region is in collision '
                                '(unreachable)',
                                'INVALID_GOAL')
 

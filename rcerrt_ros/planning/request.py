@@ -228,8 +228,7 @@ def _numbers(request: PlanningRequest) -> list[tuple[str, np.ndarray]]:
     return [('start.mean', start.mean), ('start.std', start.std),
             ('start.covariance', start.covariance),
             ('start.particles', start.particles), ('goal.min', goal.lower),
-            ('goal.max', goal.upper),
-            ('goal.fraction', np.asarray(goal.fraction)),
+            ('goal.max', goal.upper), ('goal.fraction', np.asarray(goal.fraction)),
             ('options.time_budget', np.asarray(options.time_budget)),
             ('options.gamma', np.asarray(options.gamma)),
             ('options.min_success', np.asarray(options.min_success))]

@@ -412,8 +412,7 @@ class _Reader:
         if surfaces is None:
             return tuple(f'{name}.edge{i}' for i in range(count))
         if not isinstance(surfaces, list) or len(surfaces) != count:
-            raise self.fail(key,
-                            f'expected a list of {count} surface names (one per edge), got '
+            raise self.fail(key, f'expected a list of {count} surface names (one per edge), got '
                             f'{surfaces!r}')
         return tuple(self.string(s, f'{key}[{i}]') for i, s in enumerate(surfaces))
 
@@ -616,10 +615,8 @@ def _read_planner(reader: _Reader, raw: Any) -> PlannerSettings:
         if isinstance(default, bool):
             values[name] = reader.boolean(value, key)
         elif isinstance(default, int):
-            values[name] = reader.integer(value, key,
-                                          0
-                                          if name in ('seed', 'validation_particles',
-                                                      'max_repairs') else 1)
+            values[name] = reader.integer(
+                value, key, 0 if name in ('seed', 'validation_particles', 'max_repairs') else 1)
         elif name in ('gamma', 'goal_bias', 'min_success'):
             values[name] = reader.number(value, key, 0.0, maximum=1.0)
         elif name in ('location_margin', 'angle_margin', 'clearance_margin', 'model_error',

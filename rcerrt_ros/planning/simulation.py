@@ -135,8 +135,7 @@ class Outcome:
                    np.zeros((count,) + like.normals.shape[1:]),
                    np.zeros((count,) + like.sensed.shape[1:], dtype=bool),
                    np.zeros(count), np.full(count, StopReason.STOPPED_EARLY, dtype=int),
-                   np.zeros(count),
-                   np.zeros((count,) + like.forces.shape[1:]),
+                   np.zeros(count), np.zeros((count,) + like.forces.shape[1:]),
                    np.zeros((count,) + like.torques.shape[1:]))
 
     @classmethod
@@ -268,10 +267,8 @@ class ForwardSimulator:
         """
         Return the planner's simulator for ``model``'s scenario.
 
-        Its rotation radius, the gripper's damping, the executor's speed and force threshold
-        (``planner.execution_speed``,.
-
-        ``planner.contact_force_threshold``).
+        It has the scenario's rotation radius, the gripper's damping, and the executor's speed and
+        force threshold (``planner.execution_speed``, ``planner.contact_force_threshold``).
         """
         scenario = model.scenario
         settings = scenario.planner
@@ -928,8 +925,7 @@ class ForwardSimulator:
                        padded_active[:, subsets].all(axis=2) & regular)
 
     def _solve_exact(self, desired: np.ndarray, jac: np.ndarray, gaps: np.ndarray,
-                     active: np.ndarray,
-                     with_impulse: bool = False, split: int | None = None,
+                     active: np.ndarray, with_impulse: bool = False, split: int | None = None,
                      fell_back: np.ndarray | None = None,
                      factor: '_Factor | None' = None) -> np.ndarray | tuple[np.ndarray,
                                                                             np.ndarray]:

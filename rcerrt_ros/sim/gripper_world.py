@@ -204,8 +204,7 @@ class GripperWorld:
         if isinstance(bias, Mapping):
             unknown = sorted(set(bias) - set(self.sensor_names))
             if unknown:
-                raise ProblemError('bias',
-                                   f'unknown sensors {unknown} (sensors: '
+                raise ProblemError('bias', f'unknown sensors {unknown} (sensors: '
                                    f'{list(self.sensor_names)})')
             return {name: _finite_vector(bias.get(name, (0.0, 0.0, 0.0)), 3, f'bias.{name}')
                     for name in self.sensor_names}
