@@ -1,4 +1,5 @@
-"""Free DDS domain ids on this machine, found from the UDP ports local participants have bound.
+"""
+Free DDS domain ids on this machine, found from the UDP ports local participants have bound.
 
 A DDS participant of domain ``d`` binds UDP ports in the domain's block of the RTPS well-known
 ports (DDSI-RTPS 2.x, section 9.6.1.1): ``[7400 + 250 d, 7400 + 250 (d + 1))``. A domain none of
@@ -20,7 +21,8 @@ _DOMAIN_GAIN = 250
 
 
 def udp_ports_in_use() -> set[int]:
-    """Return the local UDP ports bound on this machine, read from /proc/net/udp{,6}.
+    """
+    Return the local UDP ports bound on this machine, read from /proc/net/udp{,6}.
 
     Returns:
         The set of bound local port numbers (empty where /proc is not available).
@@ -39,7 +41,8 @@ def udp_ports_in_use() -> set[int]:
 
 
 def domain_in_use(domain_id: int, ports_in_use: set[int] | None = None) -> bool:
-    """Tell whether any local DDS participant has bound a port of ``domain_id``.
+    """
+    Tell whether any local DDS participant has bound a port of ``domain_id``.
 
     Args:
         domain_id: The DDS domain id.
@@ -54,7 +57,8 @@ def domain_in_use(domain_id: int, ports_in_use: set[int] | None = None) -> bool:
 
 
 def pick_free_domain_id(start: int | None = None) -> int:
-    """Pick a DDS domain id in 1..101 that no local participant uses.
+    """
+    Pick a DDS domain id in 1..101 that no local participant uses.
 
     The search starts at an offset derived from ``start`` (default: this process id), so
     that runs started at the same moment are unlikely to pick the same id.

@@ -1,33 +1,37 @@
-"""Over DDS: a run of the three nodes recorded as MCAP by LiveRecorder, read back with mcap-ros2-support."""
+"""
+Over DDS: a run of the three nodes recorded as MCAP by LiveRecorder.
+
+Read back with mcap-ros2-support.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from recording_checks import assert_same_fields, check_channels, read_recording
-from test_nodes_sim_executor import LEFT_TIP_ON_FLOOR, _latched, _plan_message, _start_sim_and_executor
-from test_planner_node import quick_request
-
 from rcerrt_ros.recording.topics import message_class, recorded_topics
+from recording_checks import assert_same_fields, check_channels, read_recording
+from test_nodes_sim_executor import (_latched, _plan_message, _start_sim_and_executor,
+                                     LEFT_TIP_ON_FLOOR)
+from test_planner_node import quick_request
 
 TYPES = {topic.name: topic.type_name for topic in recorded_topics()}
 
 
-def test_a_run_over_dds_is_recorded_with_every_topic_as_published(start_node, commander, tmp_path: Path) -> None:
-    from rclpy.serialization import deserialize_message
-
+def test_a_run_over_dds_is_recorded_with_every_topic_as_published(start_node, commander,
+                                                                  tmp_path: Path) -> None:
     from rcerrt_msgs.msg import ExecutorStatus, PlanAction
-
     from rcerrt_ros.commander import TaskResult
     from rcerrt_ros.recording.topics import LiveRecorder
     from rcerrt_ros.recording.writer import McapRecorder
+    from rclpy.serialization import deserialize_message
 
     sim, executor = _start_sim_and_executor(start_node)
     planner = start_node('planner')
     path = tmp_path / 'run.mcap'
     recorder = LiveRecorder(commander, McapRecorder(path))
     states: list[str] = []
-    commander.create_subscription(ExecutorStatus, '/executor/status', lambda m: states.append(m.state),
+    commander.create_subscription(ExecutorStatus, '/executor/status',
+                                  lambda m: states.append(m.state),
                                   _latched(depth=100))
 
     def alive() -> None:
@@ -40,11 +44,14 @@ def test_a_run_over_dds_is_recorded_with_every_topic_as_published(start_node, co
     commander.wait_until_ready(30.0)
     request = quick_request()
     planning = commander.compute_plan(start=request.start, options=request.options)
-    assert commander.wait_for_task(planning, 90.0) is TaskResult.SUCCEEDED, planning.result.error_msg
-    task = commander.execute_plan(_plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0), LEFT_TIP_ON_FLOOR))
+    assert commander.wait_for_task(planning,
+                                   90.0) is TaskResult.SUCCEEDED, planning.result.error_msg
+    task = commander.execute_plan(_plan_message(PlanAction.GUARDED, (0.0, -0.3, 0.0),
+                                                LEFT_TIP_ON_FLOOR))
     assert commander.wait_for_task(task, 60.0) is TaskResult.SUCCEEDED, task.result.error_msg
     commander.spin_until(lambda: states and states[-1] == 'SUCCEEDED', 10.0, 'the final status')
-    commander.spin_until(lambda: recorder.recorder.counts['/rcerrt/markers'], 10.0, 'the latched planner markers')
+    commander.spin_until(lambda: recorder.recorder.counts['/rcerrt/markers'], 10.0,
+                         'the latched planner markers')
     recorder.stop()
 
     recording = read_recording(path)
@@ -58,12 +65,15 @@ def test_a_run_over_dds_is_recorded_with_every_topic_as_published(start_node, co
     # gripper_sim stamps in simulated time: wrenches and /clock at 200 Hz, ground truth at 50 Hz,
     # markers at 10 Hz. Each topic's rate is judged over the span of its own stamps, so the time
     # discovery took to match a subscription, and a simulator slowed by load, do not count.
-    for topic, rate in (('/gripper/left_fingertip/wrench', 200.0), ('/gripper/right_fingertip/wrench', 200.0),
-                        ('/clock', 200.0), ('/gripper/ground_truth', 50.0), ('/gripper/markers', 10.0)):
+    for topic, rate in (('/gripper/left_fingertip/wrench', 200.0),
+                        ('/gripper/right_fingertip/wrench', 200.0),
+                        ('/clock', 200.0), ('/gripper/ground_truth', 50.0),
+                        ('/gripper/markers', 10.0)):
         stamps = [_stamp_seconds(decoded) for _, decoded, _ in messages[topic]]
         assert all(a < b for a, b in zip(stamps, stamps[1:])), f'{topic}: stamps not increasing'
         published = rate * (stamps[-1] - stamps[0]) + 1
-        assert len(stamps) >= 2 and 0.3 * published <= len(stamps) <= published + 1, (topic, len(stamps), published)
+        assert len(stamps) >= 2 and 0.3 * published <= len(stamps) <= published + 1, (
+            topic, len(stamps), published)
     assert counts['/gripper/cmd_vel'] >= 10
     assert counts['/executor/contact_events'] >= 1
     assert counts['/executor/status'] >= 5 and counts['/executor/markers'] >= 1
@@ -78,7 +88,7 @@ def test_a_run_over_dds_is_recorded_with_every_topic_as_published(start_node, co
 
 
 def _stamp_seconds(message) -> float:
-    """The simulated time a gripper_sim message carries [s]: its header's, a marker's, or the clock's."""
+    """Return the simulated time [s] a gripper_sim message carries (header, marker or clock)."""
     if hasattr(message, 'clock'):
         stamp = message.clock
     elif hasattr(message, 'markers'):
