@@ -84,7 +84,7 @@ class _RaceTermination(Termination):
 def _race_worker(index: int, name: str, problem: Problem, settings: PlannerSettings | None,
                  seed: int,
                  time_budget: float | None, max_iterations: int | None, cancel: Any, cap: Any,
-                 messages: Any) -> None:
+                 messages: Any, clock: str = 'wall') -> None:
     """Body of one racing process: solve, then send the status and the pickled planner."""
     try:
         planner = make_planner(name, problem, settings, seed)
@@ -93,8 +93,7 @@ def _race_worker(index: int, name: str, problem: Problem, settings: PlannerSetti
             messages.put(('progress', index, iterations, nodes, elapsed))
 
         termination = _RaceTermination(time_budget=time_budget, max_iterations=max_iterations,
-                                       cancel=cancel,
-                                       progress=progress, cap=cap)
+                                       cancel=cancel, progress=progress, clock=clock, cap=cap)
         started = time.process_time()
         status = planner.solve(termination)
         messages.put(('done', index, status.value, planner.statistics.iterations,
@@ -248,12 +247,11 @@ class ParallelPlanner:
             for index, seed in enumerate(self.seeds):
                 cancel = context.Event()
                 budget = None if termination.time_budget is None else max(
-                    termination.time_budget - termination.elapsed, 0.0)
+                    termination.time_budget - termination.budget_elapsed, 0.0)
                 process = context.Process(
                     target=_race_worker, name=f'rcerrt-race-{index}', daemon=True,
                     args=(index, self.name, self.problem, self.settings, seed, budget,
-                          termination.max_iterations,
-                          cancel, cap, messages))
+                          termination.max_iterations, cancel, cap, messages, termination.clock))
                 process.start()
                 race.processes.append(process)
                 race.cancels.append(cancel)

@@ -106,38 +106,63 @@ class Problem:
                                'INVALID_GOAL')
 
 
+#: The clocks a time budget can count: wall-clock time, or the CPU time of the planning process.
+BUDGET_CLOCKS = ('wall', 'cpu')
+
+
 @dataclass
 class Termination:
     """
     When ``solve`` must stop: a time budget, an iteration budget, a cancel flag — whichever first.
 
+    An iteration budget alone makes a seeded solve (repairs included) independent of the machine
+    and its load; a CPU-time budget (``clock='cpu'``) is independent of the load of other
+    processes, but not of the machine's speed.
+
     Attributes:
-        time_budget: Seconds of wall-clock time; None for no limit.
+        time_budget: Seconds of the ``clock``; None for no limit.
         max_iterations: Extension attempts; None for no limit.
         cancel: Set it (from any thread) to stop the planner promptly with status ``CANCELED``.
         progress: Called now and then with (iterations, tree nodes, elapsed seconds).
+        clock: What ``time_budget`` counts: ``wall`` (monotonic wall-clock time) or ``cpu``
+            (:func:`time.process_time`, the CPU time of this process's threads).
     """
 
     time_budget: float | None = None
     max_iterations: int | None = None
     cancel: threading.Event = field(default_factory=threading.Event)
     progress: Callable[[int, int, float], None] | None = None
+    clock: str = 'wall'
     _started: float = field(default=0.0, init=False, repr=False)
+    _cpu_started: float = field(default=0.0, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.clock not in BUDGET_CLOCKS:
+            raise ProblemError('clock', f'must be one of {", ".join(BUDGET_CLOCKS)}, got '
+                               f'{self.clock!r}', 'INVALID_REQUEST')
 
     def start(self) -> None:
-        """Start the clock."""
+        """Start the clocks."""
         self._started = time.monotonic()
+        self._cpu_started = time.process_time()
 
     @property
     def elapsed(self) -> float:
-        """Seconds since :meth:`start`."""
+        """Wall-clock seconds since :meth:`start`."""
         return time.monotonic() - self._started
+
+    @property
+    def budget_elapsed(self) -> float:
+        """Seconds of the budget's ``clock`` since :meth:`start`."""
+        if self.clock == 'cpu':
+            return time.process_time() - self._cpu_started
+        return self.elapsed
 
     def reached(self, iterations: int) -> PlannerStatus | None:
         """Return the status to stop with, or None to go on."""
         if self.cancel.is_set():
             return PlannerStatus.CANCELED
-        if self.time_budget is not None and self.elapsed >= self.time_budget:
+        if self.time_budget is not None and self.budget_elapsed >= self.time_budget:
             return PlannerStatus.TIMEOUT
         if self.max_iterations is not None and iterations >= self.max_iterations:
             return PlannerStatus.TIMEOUT
