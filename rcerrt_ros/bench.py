@@ -8,6 +8,7 @@ Usage::
     python -m rcerrt_ros bench [--scenario grasp] [--planners cerrt,rcerrt] [--deltas 0.01,0.7,1.5]
         [--seeds 10] [--time-budget 60] [--executions 50] [--jobs 2] [--out results.csv] [--resume]
         [--replan [--max-replans 2] [--replan-budget 20]]
+        [--budget-kind wall|cpu [--time-budget 60] | --budget-kind iterations --iterations 3000]
     python -m rcerrt_ros bench --plot [--out results.csv] [--plot-dir DIR]
     python -m rcerrt_ros bench ... --record run.mcap
 
@@ -19,7 +20,11 @@ figures from an existing CSV instead of running trials (into ``--plot-dir``, by 
 folder). With ``--replan`` every execution replans (up to ``--max-replans`` times) on a contact
 event that matches no branch; its rows carry both the execution success with replanning and the
 success the same executions have without it. The harness itself lives in
-:mod:`rcerrt_ros.evaluation`. ``--record FILE`` writes the grid's first execution (first planner,
+:mod:`rcerrt_ros.evaluation`. The planning budget is ``--time-budget`` seconds of wall-clock time
+by default (as in the paper); ``--budget-kind cpu`` counts the trial process's CPU time instead
+(independent of the load of other processes), and ``--budget-kind iterations --iterations N``
+stops after N iterations, repairs included, so that a seed gives the same plan on any machine and
+under any load. ``--record FILE`` writes the grid's first execution (first planner,
 delta and seed, execution 0: the same plan and true start, planned and executed again in this
 process) as MCAP with the topics the nodes publish (:mod:`rcerrt_ros.recording.from_trace`,
 ``docs/recording.md``).
@@ -40,9 +45,9 @@ from typing import Callable
 
 from rcerrt_ros.cli import int_at_least, positive_float
 from rcerrt_ros.evaluation.harness import BenchmarkConfig, PAPER_DELTAS, run_benchmark
-from rcerrt_ros.evaluation.results import latest_rows, read_results
+from rcerrt_ros.evaluation.results import budget_label, BUDGET_KINDS, latest_rows, read_results
 from rcerrt_ros.evaluation.statistics import format_summary, summarize
-from rcerrt_ros.exceptions import RcerrtError
+from rcerrt_ros.exceptions import ProblemError, RcerrtError
 from rcerrt_ros.planning.planner import PLANNERS
 from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, PRESETS
 
@@ -101,10 +106,16 @@ def configure_bench_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--first-seed', type=int_at_least(0), default=defaults.first_seed,
                         metavar='S',
                         help='first seed; seeds are S..S+N-1 (default: %(default)s)')
-    parser.add_argument('--time-budget', type=positive_float, default=defaults.time_budget,
-                        metavar='SECONDS',
-                        help='planning time budget per trial [s, wall clock] (default: '
-                             '%(default)s)')
+    parser.add_argument('--time-budget', type=positive_float, default=None, metavar='SECONDS',
+                        help='planning time budget per trial [s of wall-clock or CPU time, by '
+                             f'--budget-kind] (default: {defaults.time_budget:g})')
+    parser.add_argument('--budget-kind', choices=BUDGET_KINDS, default=defaults.budget_kind,
+                        help="what the planning budget counts: wall-clock time, the trial's CPU "
+                             'time, or iterations (--iterations; the same plan on any machine) '
+                             '(default: %(default)s)')
+    parser.add_argument('--iterations', type=int_at_least(1), default=None, metavar='N',
+                        help='with --budget-kind iterations: planning iterations per trial, '
+                             'repairs included')
     parser.add_argument('--executions', type=int_at_least(0), default=defaults.executions,
                         metavar='K',
                         help='pymunk executions of every plan found (default: %(default)s)')
@@ -149,16 +160,28 @@ def configure_bench_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def _config(args: argparse.Namespace) -> BenchmarkConfig:
+    """The grid of the options.
+
+    Raises:
+        ProblemError: for ``--time-budget`` with an iteration budget.
+    """
     levels = {0: logging.ERROR, 1: logging.WARNING}
+    time_budget = args.time_budget
+    if args.budget_kind == 'iterations' and time_budget is not None:
+        raise ProblemError('--time-budget',
+                           'not with --budget-kind iterations (give --iterations)')
+    if time_budget is None:
+        time_budget = BenchmarkConfig.time_budget
     return BenchmarkConfig(scenario=args.scenario, planners=tuple(args.planners),
                            deltas=tuple(args.deltas), seeds=args.seeds, first_seed=args.first_seed,
-                           time_budget=args.time_budget,
+                           time_budget=time_budget,
                            executions=args.executions, jobs=args.jobs, particles=args.particles,
                            proprioception=args.proprioception, contingent=args.contingent,
                            max_replans=args.max_replans if args.replan else 0,
                            replan_time_budget=args.replan_budget,
                            physics=tuple(args.physics or (DEFAULT_PHYSICS,)),
-                           log_level=levels.get(args.verbose, logging.INFO))
+                           log_level=levels.get(args.verbose, logging.INFO),
+                           budget_kind=args.budget_kind, iterations=args.iterations)
 
 
 def _plot(args: argparse.Namespace) -> int:
@@ -170,6 +193,13 @@ def _plot(args: argparse.Namespace) -> int:
                              args.plot_dir if args.plot_dir is not None else args.out.parent):
         print(f'figure written to {path}')
     return EXIT_OK
+
+
+def _budget_text(config: BenchmarkConfig) -> str:
+    """The planning budget of the grid, e.g. ``60 s`` or ``3000 iterations``."""
+    if config.budget_kind == 'iterations':
+        return budget_label('iterations', float(config.iterations or 0))
+    return budget_label(config.budget_kind, config.time_budget)
 
 
 def run_bench(args: argparse.Namespace) -> int:
@@ -187,7 +217,7 @@ def run_bench(args: argparse.Namespace) -> int:
     print(
         f'bench: {",".join(config.planners)} x delta {",".join(f"{d:g}" for d in config.deltas)} '
         f'x seeds {seeds} '
-        f'on {config.scenario}; budget {config.time_budget:g} s, {config.executions} executions '
+        f'on {config.scenario}; budget {_budget_text(config)}, {config.executions} executions '
         'per plan, '
         f'{config.jobs} job(s), physics {"; ".join(config.physics)}'
         + ''.join((', proprioception' if config.proprioception else '',
@@ -219,7 +249,7 @@ def _record_first_execution(config: BenchmarkConfig, path: Path) -> None:
     from rcerrt_ros.execution.run import execute_in_simulation, sample_true_start
     from rcerrt_ros.planning.contact import ContactModel
     from rcerrt_ros.planning.planner import make_planner
-    from rcerrt_ros.planning.problem import Problem, Termination
+    from rcerrt_ros.planning.problem import Problem
     from rcerrt_ros.planning.scenario import load_scenario
     from rcerrt_ros.recording.from_trace import record_trace
 
@@ -228,7 +258,7 @@ def _record_first_execution(config: BenchmarkConfig, path: Path) -> None:
                               spec.seed,
                               spec.time_budget, spec.proprioception, spec.contingent)
     planner = make_planner(spec.planner, Problem(scenario, seed=spec.seed), seed=spec.seed)
-    if not planner.solve(Termination(time_budget=spec.time_budget)):
+    if not planner.solve(spec.termination()):
         print(f'record: {spec.label} found no plan; nothing recorded')
         return
     plan = planner.plan()

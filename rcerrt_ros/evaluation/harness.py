@@ -27,8 +27,8 @@ from typing import Any, TextIO
 
 from rcerrt_ros.evaluation import BenchmarkError
 from rcerrt_ros.evaluation.progress import ProgressBar
-from rcerrt_ros.evaluation.results import (finished_keys, latest_rows, read_results, ResultsWriter,
-                                           trial_key)
+from rcerrt_ros.evaluation.results import (BUDGET_KINDS, finished_keys, latest_rows, read_results,
+                                           ResultsWriter, trial_key)
 from rcerrt_ros.evaluation.trial import error_row, trial_process, trial_scenario, TrialSpec
 from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.planning.planner import PLANNERS
@@ -55,7 +55,8 @@ class BenchmarkConfig:
         deltas: Orientation stds of the start belief [rad].
         seeds: Seeds per (planner, delta).
         first_seed: The first seed (seeds are ``first_seed .. first_seed + seeds - 1``).
-        time_budget: Planning time budget per trial [s].
+        time_budget: Planning time budget per trial [s]; wall-clock or CPU time by ``budget_kind``,
+            unused with an iteration budget.
         executions: Executions per found plan.
         jobs: Trials run at once.
         particles: Start belief particles (None: the scenario's).
@@ -67,6 +68,8 @@ class BenchmarkConfig:
             (:func:`~rcerrt_ros.sim.physics.parse_physics` texts); each is a trial of its own (the
             same seed plans the same way).
         log_level: Logging level inside the trial processes.
+        budget_kind: What the planning budget counts: ``wall``, ``cpu`` or ``iterations``.
+        iterations: The iteration budget per trial (with ``budget_kind`` iterations only).
     """
 
     scenario: str = 'grasp'
@@ -84,6 +87,30 @@ class BenchmarkConfig:
     replan_time_budget: float = 20.0
     physics: tuple[str, ...] = (DEFAULT_PHYSICS,)
     log_level: int = logging.ERROR
+    budget_kind: str = 'wall'
+    iterations: int | None = None
+
+
+def _check_budget_and_engine(config: BenchmarkConfig) -> None:
+    """Validate the budget kind with its value.
+
+    Raises:
+        ProblemError: naming the offending option.
+    """
+    if config.budget_kind not in BUDGET_KINDS:
+        raise ProblemError('--budget-kind', f'must be one of {", ".join(BUDGET_KINDS)}, got '
+                           f'{config.budget_kind!r}')
+    if config.budget_kind == 'iterations':
+        if config.iterations is None or config.iterations < 1:
+            raise ProblemError('--iterations', 'an iteration budget needs a count >= 1')
+        if config.max_replans:
+            raise ProblemError('--replan', 'replans plan within wall-clock time '
+                               '(--replan-budget); use --budget-kind wall with --replan')
+    elif config.iterations is not None:
+        raise ProblemError('--iterations', 'only with --budget-kind iterations')
+    elif config.budget_kind == 'cpu' and config.max_replans:
+        raise ProblemError('--replan', 'replans plan within wall-clock time (--replan-budget); '
+                           'use --budget-kind wall with --replan')
 
 
 def check_config(config: BenchmarkConfig) -> None:
@@ -123,6 +150,7 @@ def check_config(config: BenchmarkConfig) -> None:
     for option, valid, reason in checks:
         if not valid:
             raise ProblemError(option, reason)
+    _check_budget_and_engine(config)
     if not config.physics:
         raise ProblemError('--physics', 'no physics given')
     specs = [parse_physics(text, '--physics').spec for text in config.physics]
@@ -144,8 +172,10 @@ def trial_specs(config: BenchmarkConfig) -> list[TrialSpec]:
     path = resolve_scenario_path(config.scenario).resolve()
     base = load_scenario(path)
     particles = config.particles if config.particles is not None else base.start.particles
+    iterations = config.budget_kind == 'iterations'
+    time_budget = None if iterations else float(config.time_budget)
     for delta in config.deltas:
-        scenario = trial_scenario(base, delta, particles, config.first_seed, config.time_budget,
+        scenario = trial_scenario(base, delta, particles, config.first_seed, time_budget,
                                   config.proprioception, config.contingent)
         try:
             Problem(scenario, seed=config.first_seed).check()
@@ -153,12 +183,14 @@ def trial_specs(config: BenchmarkConfig) -> list[TrialSpec]:
             raise ProblemError(f'--deltas {delta:g}: {error.field}', str(error).split(': ', 1)[-1],
                                error.code) from None
     return [TrialSpec(scenario_path=str(path), scenario_name=base.name, planner=planner,
-                      delta=float(delta), seed=seed, time_budget=float(config.time_budget),
+                      delta=float(delta), seed=seed, time_budget=time_budget,
                       executions=config.executions,
                       particles=particles, proprioception=config.proprioception,
                       contingent=config.contingent, max_replans=config.max_replans,
                       replan_time_budget=float(config.replan_time_budget),
-                      physics=parse_physics(physics).spec, log_level=config.log_level)
+                      physics=parse_physics(physics).spec, log_level=config.log_level,
+                      budget_kind=config.budget_kind,
+                      iteration_budget=config.iterations if iterations else None)
             for seed in range(config.first_seed, config.first_seed + config.seeds)
             for delta in config.deltas for planner in config.planners
             for physics in config.physics]

@@ -31,7 +31,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 import numpy as np
 from rcerrt_ros.evaluation import BenchmarkError
-from rcerrt_ros.evaluation.results import series_label
+from rcerrt_ros.evaluation.results import row_budget, series_label
 from rcerrt_ros.evaluation.statistics import GroupSummary, summarize
 
 _LOG = logging.getLogger(__name__)
@@ -102,7 +102,7 @@ def _title(summaries: Sequence[GroupSummary], what: str) -> str:
     first = summaries[0]
     trials = sorted({s.trials for s in summaries})
     count = f'{trials[0]}' if len(trials) == 1 else f'{trials[0]}–{trials[-1]}'
-    return f'{what} — {first.scenario}, {first.time_budget:g} s budget, {count} seeds per bar'
+    return f'{what} — {first.scenario}, {first.budget} budget, {count} seeds per bar'
 
 
 def plot_planning_success(summaries: Sequence[GroupSummary], path: Path) -> Path:
@@ -173,6 +173,20 @@ def plot_execution_success(summaries: Sequence[GroupSummary], rows: Sequence[dic
     return _save(figure, path)
 
 
+def _time_limit(summary: GroupSummary, rows: Sequence[dict[str, Any]]) -> float:
+    """
+    Return where the planning-time axis puts unsolved trials [s].
+
+    That is the wall-clock budget; for a CPU or iteration budget, the longest planning time of
+    the rows (at least the CPU budget).
+    """
+    if summary.budget_kind == 'wall':
+        return summary.time_budget
+    times = [r['planning_time_s'] for r in rows if not math.isnan(r['planning_time_s'])]
+    floor = summary.time_budget if summary.budget_kind == 'cpu' else 1e-3
+    return max([floor, *times])
+
+
 def plot_planning_time(summaries: Sequence[GroupSummary], rows: Sequence[dict[str, Any]],
                        path: Path) -> Path:
     """
@@ -183,7 +197,7 @@ def plot_planning_time(summaries: Sequence[GroupSummary], rows: Sequence[dict[st
     layout = _Layout(sorted({s.delta for s in summaries}),
                      _series_order(s.series for s in summaries))
     colours = _colours(layout.series)
-    budget = summaries[0].time_budget
+    budget = _time_limit(summaries[0], rows)
     figure, axes = _figure()
     rng = np.random.default_rng(0)
     floor = budget
@@ -286,12 +300,14 @@ def plot_results(rows: Sequence[dict[str, Any]], out_dir: str | Path) -> list[Pa
     except OSError as error:
         raise BenchmarkError(f'cannot create {out}: {error}') from None
     summaries = summarize(rows)
-    combinations = sorted({(s.scenario, s.time_budget) for s in summaries})
+    combinations = sorted({(s.scenario, (s.budget_kind, s.time_budget)) for s in summaries})
     written = []
     for scenario, budget in combinations:
-        group = [s for s in summaries if (s.scenario, s.time_budget) == (scenario, budget)]
-        members = [r for r in rows if (r['scenario'], r['time_budget_s']) == (scenario, budget)]
-        suffix = '' if len(combinations) == 1 else f'_{scenario}_{budget:g}s'
+        group = [s for s in summaries
+                 if (s.scenario, (s.budget_kind, s.time_budget)) == (scenario, budget)]
+        members = [r for r in rows if (r['scenario'], row_budget(r)) == (scenario, budget)]
+        unit = {'wall': 's', 'cpu': 's_cpu', 'iterations': 'iterations'}.get(budget[0], budget[0])
+        suffix = '' if len(combinations) == 1 else f'_{scenario}_{budget[1]:g}{unit}'
         written.append(plot_planning_success(group, out / f'planning_success{suffix}.png'))
         written.append(plot_execution_success(group, members,
                                               out / f'execution_success{suffix}.png'))

@@ -1,9 +1,11 @@
 """
 The benchmark's CSV: one row per trial, its columns, and reading, appending and resuming it.
 
-A trial is identified by its *key*: scenario name, planner, delta, seed, time budget, particle
-count, the two beyond-paper options (proprioception, contingent branches) and whether executions
-replan (older files without the ``replan`` column read as ``false``). ``--resume`` skips
+A trial is identified by its *key*: scenario name, planner, delta, seed, budget (its kind and
+value: seconds of wall-clock or CPU time, or iterations), particle count, the two beyond-paper
+options (proprioception, contingent branches), whether executions replan and the physics (older
+files without the ``replan``, ``physics`` or ``budget_kind`` columns read as ``false``,
+:data:`LEGACY_PHYSICS` and :data:`LEGACY_BUDGET_KIND`). ``--resume`` skips
 every trial whose key already has a finished row; rows with status ``error`` (the trial's process
 crashed) are run again, and when a key has several rows the last one counts. The number of
 executions is not part of the key: resuming with another ``--executions`` keeps the finished
@@ -54,7 +56,13 @@ COLUMNS: tuple[Column, ...] = (
     Column('planner', 'str', 'cerrt or rcerrt'),
     Column('delta', 'float', 'orientation std of the start belief [rad]'),
     Column('seed', 'int', 'trial seed (planner, start particles, executions)'),
-    Column('time_budget_s', 'float', 'planning time budget [s, wall clock]'),
+    Column('time_budget_s', 'float',
+           'planning time budget [s; wall clock or CPU time by budget_kind; empty for '
+           'iterations]'),
+    Column('budget_kind', 'str',
+           'what the planning budget counts: wall, cpu or iterations (--budget-kind)'),
+    Column('iteration_budget', 'int',
+           'planning budget in iterations, repairs included (budget_kind iterations; else empty)'),
     Column('particles', 'int', 'start belief particles'),
     Column('proprioception', 'bool',
            'signatures also carry the travelled distance (beyond the paper)'),
@@ -123,27 +131,61 @@ COLUMN_NAMES: tuple[str, ...] = tuple(column.name for column in COLUMNS)
 _KINDS = {column.name: column.kind for column in COLUMNS}
 #: The columns that identify a trial.
 KEY_COLUMNS: tuple[str, ...] = ('scenario', 'planner', 'delta', 'seed', 'time_budget_s',
-                                'particles',
-                                'proprioception', 'contingent', 'replan', 'physics')
+                                'particles', 'proprioception', 'contingent', 'replan', 'physics',
+                                'budget_kind', 'iteration_budget')
 #: Physics of the rows of files without the ``physics`` column: their executions ran in the
 #: frictionless damper, the ``model`` preset.
 LEGACY_PHYSICS = 'model'
-#: The columns the plots and the summary need (``replan`` and ``physics`` may be missing: files
-#: written before them).
-REQUIRED_COLUMNS: tuple[str, ...] = KEY_COLUMNS[:-2] + ('solved', 'status', 'planning_time_s',
-                                                        'executions', 'execution_successes',
-                                                        'primitives_checked',
-                                                        'primitives_agreeing')
+#: What the planning budget counts (``--budget-kind``).
+BUDGET_KINDS: tuple[str, ...] = ('wall', 'cpu', 'iterations')
+#: Budget kind of the rows of files without the ``budget_kind`` column: they planned within
+#: wall-clock time.
+LEGACY_BUDGET_KIND = 'wall'
+#: Columns that measure time: with an iteration budget, the only ones in which two runs of the
+#: same trials differ.
+TIMING_COLUMNS: tuple[str, ...] = ('planning_time_s', 'planning_cpu_s', 'execution_wall_s',
+                                   'replan_planning_s', 'trial_wall_s')
+#: The columns the plots and the summary need (``replan``, ``physics``, ``budget_kind`` and
+#: ``iteration_budget`` may be missing: files written before them).
+REQUIRED_COLUMNS: tuple[str, ...] = (
+    'scenario', 'planner', 'delta', 'seed', 'time_budget_s', 'particles', 'proprioception',
+    'contingent', 'solved', 'status', 'planning_time_s', 'executions', 'execution_successes',
+    'primitives_checked', 'primitives_agreeing')
 
-TrialKey = tuple[str, str, float, int, float, int, bool, bool, bool, str]
+TrialKey = tuple[str, str, float, int, float, int, bool, bool, bool, str, str]
+
+
+def row_budget(row: dict[str, Any]) -> tuple[str, float]:
+    """A row's planning budget as (kind, value).
+
+    The value is in the kind's unit: seconds for ``wall`` and ``cpu``, iterations for
+    ``iterations``.
+    """
+    kind = str(row.get('budget_kind') or LEGACY_BUDGET_KIND)
+    if kind == 'iterations':
+        return kind, float(int(row.get('iteration_budget') or 0))
+    return kind, float(row['time_budget_s'])
+
+
+def budget_label(kind: str, value: float) -> str:
+    """A budget for people, e.g. ``60 s``, ``60 s CPU`` or ``2000 iterations``."""
+    if kind == 'iterations':
+        return f'{value:g} iterations'
+    return f'{value:g} s' + (' CPU' if kind == 'cpu' else '')
 
 
 def trial_key(row: dict[str, Any]) -> TrialKey:
-    """Return the key of a parsed row (or of a trial's planned row)."""
+    """
+    Return the key of a parsed row (or of a trial's planned row).
+
+    The budget is keyed by its value in its kind's unit (:func:`row_budget`) at the place of the
+    time budget, and by its kind last.
+    """
+    kind, budget = row_budget(row)
     return (str(row['scenario']), str(row['planner']), float(row['delta']), int(row['seed']),
-            float(row['time_budget_s']), int(row['particles']), bool(row['proprioception']),
+            budget, int(row['particles']), bool(row['proprioception']),
             bool(row['contingent']), bool(row.get('replan', False)),
-            str(row.get('physics') or LEGACY_PHYSICS))
+            str(row.get('physics') or LEGACY_PHYSICS), kind)
 
 
 def series_label(row: dict[str, Any]) -> str:

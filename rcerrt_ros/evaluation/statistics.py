@@ -27,7 +27,8 @@ import math
 import statistics as _statistics
 from typing import Any
 
-from rcerrt_ros.evaluation.results import LEGACY_PHYSICS, row_physics, series_label
+from rcerrt_ros.evaluation.results import (budget_label, LEGACY_BUDGET_KIND, LEGACY_PHYSICS,
+                                           row_budget, row_physics, series_label)
 
 
 def success_rate(flags: Iterable[bool]) -> float:
@@ -113,7 +114,7 @@ class GroupSummary:
 
     Attributes:
         scenario: Scenario name.
-        time_budget: Planning time budget [s].
+        time_budget: Planning budget in ``budget_kind``'s unit (seconds, or iterations).
         series: Planner with its options (``rcerrt``, ``rcerrt+contingent``, ...).
         delta: Orientation std of the start belief [rad].
         trials: Trials (crashed ones included, as failures).
@@ -140,6 +141,7 @@ class GroupSummary:
         physics: The physics the plans were executed in.
         silent_failures: Executions reported as succeeded by the executor with the true end pose
             outside the goal.
+        budget_kind: What the planning budget counts (``wall``, ``cpu`` or ``iterations``).
     """
 
     scenario: str
@@ -168,6 +170,12 @@ class GroupSummary:
     replans_succeeded: int = 0
     physics: str = LEGACY_PHYSICS
     silent_failures: int = 0
+    budget_kind: str = LEGACY_BUDGET_KIND
+
+    @property
+    def budget(self) -> str:
+        """The planning budget for people, e.g. ``60 s`` or ``3000 iterations``."""
+        return budget_label(self.budget_kind, self.time_budget)
 
     @property
     def rescued(self) -> int:
@@ -191,13 +199,13 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[GroupSummary]:
     Returns:
         One :class:`GroupSummary` per group, sorted by scenario, budget, series and delta.
     """
-    groups: dict[tuple[str, float, str, str, float], list[dict[str, Any]]] = {}
+    groups: dict[tuple[str, tuple[str, float], str, str, float], list[dict[str, Any]]] = {}
     for row in rows:
-        key = (row['scenario'], row['time_budget_s'], series_label(row), row_physics(row),
+        key = (row['scenario'], row_budget(row), series_label(row), row_physics(row),
                row['delta'])
         groups.setdefault(key, []).append(row)
     result = []
-    for (scenario, budget, series, physics, delta), members in sorted(
+    for (scenario, (kind, budget), series, physics, delta), members in sorted(
             groups.items(), key=lambda item: _group_order(item[0])):
         solved = [bool(r['solved']) for r in members]
         executed = [r for r in members if r['solved'] and r['executions'] > 0]
@@ -226,7 +234,8 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[GroupSummary]:
             replans=sum(int(r.get('replans', 0)) for r in executed),
             replans_succeeded=sum(int(r.get('replans_succeeded', 0)) for r in executed),
             physics=physics,
-            silent_failures=sum(int(r.get('silent_failures') or 0) for r in executed)))
+            silent_failures=sum(int(r.get('silent_failures') or 0) for r in executed),
+            budget_kind=kind))
     return result
 
 
@@ -240,7 +249,7 @@ def _successes_without_replan(row: dict[str, Any]) -> int:
             else int(row['execution_successes']))
 
 
-def _group_order(key: tuple[str, float, str, str, float]) -> tuple:
+def _group_order(key: tuple[str, tuple[str, float], str, str, float]) -> tuple:
     scenario, budget, series, physics, delta = key
     planner, _, options = series.partition('+')
     return scenario, budget, delta, planner != 'cerrt', planner, options, physics
@@ -250,11 +259,11 @@ def _percent(value: float) -> str:
     return '–' if math.isnan(value) else f'{100.0 * value:.0f} %'
 
 
-def _seconds(value: float, budget: float) -> str:
+def _seconds(value: float, budget: str) -> str:
     if math.isnan(value):
         return '–'
     if math.isinf(value):
-        return f'> {budget:g} s'
+        return f'> {budget}'
     return f'{value:.1f} s' if value >= 1.0 else f'{value:.2f} s'
 
 
@@ -269,7 +278,7 @@ def format_summary(summaries: Sequence[GroupSummary]) -> str:
     executions without replanning and the rescued executions (of the executions, with the replans
     made and found); when any, the silent failures (executor success, true pose outside the goal).
     """
-    several = len({(s.scenario, s.time_budget) for s in summaries}) > 1
+    several = len({(s.scenario, s.budget) for s in summaries}) > 1
     replanning = any(s.replan for s in summaries)
     physics = len({s.physics for s in summaries}) > 1
     silent = any(s.silent_failures for s in summaries)
@@ -292,10 +301,10 @@ def format_summary(summaries: Sequence[GroupSummary]) -> str:
         solved = f'{s.solved}/{s.trials} = {_percent(s.planning_success)}'
         if s.errors:
             solved += f' ({s.errors} crashed)'
-        lines.append(([s.scenario, f'{s.time_budget:g} s'] if several else []) + [
+        lines.append(([s.scenario, s.budget] if several else []) + [
             s.series] + ([s.physics] if physics else []) + [
-            f'{s.delta:g}', solved, ci, f'{_seconds(s.median_time, s.time_budget)} '
-            f'({_seconds(s.median_solved_time, s.time_budget)})',
+            f'{s.delta:g}', solved, ci, f'{_seconds(s.median_time, s.budget)} '
+            f'({_seconds(s.median_solved_time, s.budget)})',
             execution, agreement] + (_replan_cells(s) if replanning else []) + (
             [f'{s.silent_failures}/{s.executions}'] if silent else []))
     widths = [max(len(header[i]), *(len(line[i]) for line in lines)) if lines else len(header[i])

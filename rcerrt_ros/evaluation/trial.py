@@ -60,7 +60,8 @@ class TrialSpec:
         planner: ``cerrt`` or ``rcerrt``.
         delta: Orientation std of the start belief [rad].
         seed: Trial seed (>= 0).
-        time_budget: Planning time budget [s].
+        time_budget: Planning time budget [s of ``budget_kind``'s clock]; None with an
+            iteration budget.
         executions: Executions of a found plan.
         particles: Start belief particles.
         proprioception: Signatures also carry the travelled distance.
@@ -70,6 +71,8 @@ class TrialSpec:
         physics: The physics the plan is executed in (a
             :func:`~rcerrt_ros.sim.physics.parse_physics` text).
         log_level: Logging level inside the trial's process.
+        budget_kind: What the planning budget counts: ``wall``, ``cpu`` or ``iterations``.
+        iteration_budget: Planning iterations, repairs included (``budget_kind`` iterations).
     """
 
     scenario_path: str
@@ -77,7 +80,7 @@ class TrialSpec:
     planner: str
     delta: float
     seed: int
-    time_budget: float
+    time_budget: float | None
     executions: int
     particles: int
     proprioception: bool = False
@@ -86,6 +89,8 @@ class TrialSpec:
     replan_time_budget: float = 20.0
     physics: str = DEFAULT_PHYSICS
     log_level: int = logging.ERROR
+    budget_kind: str = 'wall'
+    iteration_budget: int | None = None
 
     @property
     def replan(self) -> bool:
@@ -107,21 +112,32 @@ class TrialSpec:
                 'time_budget_s': self.time_budget, 'particles': self.particles,
                 'proprioception': self.proprioception, 'contingent': self.contingent,
                 'replan': self.replan,
-                'physics': self.physics}
+                'physics': self.physics, 'budget_kind': self.budget_kind,
+                'iteration_budget': self.iteration_budget}
+
+    def termination(self) -> Termination:
+        """Return the planning termination of this trial's budget."""
+        if self.budget_kind == 'iterations':
+            return Termination(max_iterations=self.iteration_budget)
+        return Termination(time_budget=self.time_budget, clock=self.budget_kind)
 
 
-def trial_scenario(base: Scenario, delta: float, particles: int, seed: int, time_budget: float,
-                   proprioception: bool = False, contingent: bool = False) -> Scenario:
+def trial_scenario(base: Scenario, delta: float, particles: int, seed: int,
+                   time_budget: float | None, proprioception: bool = False,
+                   contingent: bool = False) -> Scenario:
     """
     Return the scenario of a trial.
 
-    ``base`` with orientation std ``delta`` and the trial's planner settings.
+    ``base`` with orientation std ``delta`` and the trial's planner settings. A ``time_budget``
+    of None (an iteration budget) keeps the scenario's own time budget setting.
     """
     start = base.start
     std = start.std.copy()
     std[2] = delta
     scenario = base.with_start(BeliefSpec(start.mean, std, particles, start.truncation))
-    return scenario.with_planner(seed=seed, time_budget=time_budget, proprioception=proprioception,
+    if time_budget is not None:
+        scenario = scenario.with_planner(time_budget=time_budget)
+    return scenario.with_planner(seed=seed, proprioception=proprioception,
                                  contingent_branches=contingent)
 
 
@@ -266,7 +282,7 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
                               spec.time_budget, spec.proprioception, spec.contingent)
     planner = make_planner(spec.planner, Problem(scenario, seed=spec.seed), seed=spec.seed)
     cpu_started = time.process_time()
-    status = planner.solve(Termination(time_budget=spec.time_budget))
+    status = planner.solve(spec.termination())
     cpu = time.process_time() - cpu_started
     statistics = planner.statistics
     row: dict[str, Any] = spec.key_fields()
@@ -330,6 +346,20 @@ def error_row(spec: TrialSpec, message: str, wall_time: float = math.nan) -> dic
     return row
 
 
+def guarded_trial(spec: TrialSpec) -> dict[str, Any]:
+    """Run the trial; any exception becomes an ``error`` row (the traceback is logged).
+
+    This is also the task a distributed engine runs for one trial
+    (:mod:`rcerrt_ros.evaluation.engine`).
+    """
+    started = time.perf_counter()
+    try:
+        return run_trial(spec)
+    except Exception as error:  # a crashed trial is data, not the end of the benchmark
+        _LOG.error('trial %s failed:\n%s', spec.label, traceback.format_exc())
+        return error_row(spec, f'{type(error).__name__}: {error}', time.perf_counter() - started)
+
+
 def trial_process(spec: TrialSpec, connection: Connection) -> None:
     """
     Entry point of a trial's process: run the trial and send its row through ``connection``.
@@ -338,12 +368,7 @@ def trial_process(spec: TrialSpec, connection: Connection) -> None:
     """
     logging.basicConfig(level=spec.log_level,
                         format=f'%(levelname)s %(name)s [{spec.label}]: %(message)s')
-    started = time.perf_counter()
-    try:
-        row = run_trial(spec)
-    except Exception as error:  # a crashed trial is data, not the end of the benchmark
-        _LOG.error('trial %s failed:\n%s', spec.label, traceback.format_exc())
-        row = error_row(spec, f'{type(error).__name__}: {error}', time.perf_counter() - started)
+    row = guarded_trial(spec)
     try:
         connection.send(row)
     finally:

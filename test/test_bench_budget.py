@@ -1,0 +1,133 @@
+"""Budgets that do not depend on the machine (``bench --budget-kind``).
+
+The grids are tiny: delta 0.01 (a plan in a few iterations) or 0.7 (the iteration budget ends
+the search), 20 particles, one execution per plan, an iteration budget of 40. Rows are compared
+without their timing columns (:data:`~rcerrt_ros.evaluation.results.TIMING_COLUMNS`). The busy
+loops a test starts are ended by it.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from rcerrt_ros.evaluation.harness import BenchmarkConfig, run_benchmark, trial_specs
+from rcerrt_ros.evaluation.results import read_results, TIMING_COLUMNS, trial_key
+from rcerrt_ros.exceptions import ProblemError
+from rcerrt_ros.planning.problem import PlannerStatus, Termination
+
+#: Six trials whose planning ends by iterations: three seeds of both planners at delta 0.01.
+GRID = BenchmarkConfig(planners=('cerrt', 'rcerrt'), deltas=(0.01,), seeds=3, executions=1,
+                       particles=20, jobs=2, budget_kind='iterations', iterations=40)
+
+
+def comparable(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The rows sorted by trial, without the columns that measure time."""
+    return sorted(({k: v for k, v in row.items() if k not in TIMING_COLUMNS} for row in rows),
+                  key=lambda row: repr(trial_key(row)))
+
+
+def quiet(config: BenchmarkConfig, out: Path, **options: Any) -> Any:
+    """run_benchmark with the progress bar into a string."""
+    return run_benchmark(config, out, progress_stream=io.StringIO(), **options)
+
+
+@pytest.fixture(scope='module')
+def local_csv(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The CSV of GRID run on the local engine."""
+    out = tmp_path_factory.mktemp('local') / 'results.csv'
+    quiet(GRID, out)
+    return out
+
+def test_a_cpu_budget_does_not_count_time_spent_waiting() -> None:
+    wall, cpu = Termination(time_budget=0.05), Termination(time_budget=0.05, clock='cpu')
+    wall.start()
+    cpu.start()
+    time.sleep(0.2)
+    assert wall.reached(0) is PlannerStatus.TIMEOUT
+    assert cpu.reached(0) is None and cpu.elapsed >= 0.2 > cpu.budget_elapsed
+
+
+def test_rows_record_the_budget_kind(local_csv: Path) -> None:
+    rows = read_results(local_csv, strict=True).rows
+    assert len(rows) == 6
+    for row in rows:
+        assert row['budget_kind'] == 'iterations' and row['iteration_budget'] == 40
+        assert math.isnan(row['time_budget_s'])  # an empty cell: no time budget
+        assert 1 <= row['iterations'] <= 40 and row['status'] != 'error'
+
+
+def test_rows_without_a_budget_kind_read_as_wall_clock_budgets() -> None:
+    row = {'scenario': 'grasp', 'planner': 'rcerrt', 'delta': 0.7, 'seed': 1,
+           'time_budget_s': 60.0, 'particles': 30, 'proprioception': False, 'contingent': False}
+    assert trial_key(row) == trial_key({**row, 'budget_kind': 'wall', 'iteration_budget': 0})
+    assert trial_key(row) != trial_key({**row, 'budget_kind': 'cpu'})
+    iterations = {**row, 'time_budget_s': float('nan'), 'budget_kind': 'iterations',
+                  'iteration_budget': 60}
+    assert trial_key(iterations) != trial_key(row)
+    assert trial_key(iterations) == trial_key(dict(iterations, time_budget_s=float('nan')))
+
+
+def test_an_iteration_budget_gives_the_same_rows_on_a_loaded_machine(tmp_path: Path) -> None:
+    """A trial that ends by its budget (delta 0.7), alone and then beside a busy loop on every
+    core: only the timing columns may differ."""
+    config = replace(GRID, planners=('rcerrt',), deltas=(0.7,), seeds=1, first_seed=1)
+    quiet(config, tmp_path / 'alone.csv')
+    busy = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+            for _ in range(os.cpu_count() or 1)]
+    try:
+        quiet(config, tmp_path / 'loaded.csv')
+    finally:
+        for process in busy:
+            process.kill()
+            process.wait()
+    alone = read_results(tmp_path / 'alone.csv').rows
+    loaded = read_results(tmp_path / 'loaded.csv').rows
+    assert [(row['status'], row['iterations']) for row in alone] == [('timeout', 40)]
+    assert comparable(loaded) == comparable(alone)
+
+
+@pytest.mark.parametrize('changes, option', [
+    ({'budget_kind': 'iterations', 'iterations': None}, '--iterations'),
+    ({'iterations': 10}, '--iterations'),
+    ({'budget_kind': 'minutes'}, '--budget-kind'),
+    ({'budget_kind': 'iterations', 'iterations': 10, 'max_replans': 2}, '--replan'),
+])
+def test_bad_budget_options_name_the_option(changes: dict[str, Any],
+                                                      option: str) -> None:
+    with pytest.raises(ProblemError, match=option):
+        trial_specs(replace(BenchmarkConfig(), **changes))
+
+
+def test_the_cli_refuses_a_time_budget_with_an_iteration_budget(tmp_path: Path) -> None:
+    from rcerrt_ros.cli import main
+    out = tmp_path / 'results.csv'
+    assert main(['bench', '--budget-kind', 'iterations', '--iterations', '5',
+                 '--time-budget', '3', '--out', str(out)]) == 2
+    assert not out.exists()
+
+
+def test_summary_and_figures_keep_iteration_and_time_budgets_apart(local_csv: Path,
+                                                                  tmp_path: Path) -> None:
+    from rcerrt_ros.evaluation.plots import plot_results
+    from rcerrt_ros.evaluation.statistics import format_summary, summarize
+    rows = read_results(local_csv).rows
+    wall = [{**row, 'budget_kind': 'wall', 'iteration_budget': 0, 'time_budget_s': 60.0}
+            for row in rows]
+    summaries = summarize(rows + wall)
+    assert sorted({s.budget for s in summaries}) == ['40 iterations', '60 s']
+    assert all(s.trials == 3 for s in summaries)
+    table = format_summary(summaries)
+    assert '| 40 iterations |' in table and '| 60 s ' in table
+    names = sorted(path.name for path in plot_results(rows + wall, tmp_path))
+    assert 'planning_time_grasp_40iterations.png' in names
+    assert 'planning_time_grasp_60s.png' in names
