@@ -9,6 +9,7 @@ Usage::
         [--seeds 10] [--time-budget 60] [--executions 50] [--jobs 2] [--out results.csv] [--resume]
         [--replan [--max-replans 2] [--replan-budget 20]]
         [--budget-kind wall|cpu [--time-budget 60] | --budget-kind iterations --iterations 3000]
+        [--engine local|dask [--address tcp://HOST:8786]]
     python -m rcerrt_ros bench --plot [--out results.csv] [--plot-dir DIR]
     python -m rcerrt_ros bench ... --record run.mcap
 
@@ -24,9 +25,11 @@ success the same executions have without it. The harness itself lives in
 by default (as in the paper); ``--budget-kind cpu`` counts the trial process's CPU time instead
 (independent of the load of other processes), and ``--budget-kind iterations --iterations N``
 stops after N iterations, repairs included, so that a seed gives the same plan on any machine and
-under any load. ``--record FILE`` writes the grid's first execution (first planner,
-delta and seed, execution 0: the same plan and true start, planned and executed again in this
-process) as MCAP with the topics the nodes publish (:mod:`rcerrt_ros.recording.from_trace`,
+under any load. ``--engine dask`` runs every trial as one task of a Dask cluster: a local one of
+``--jobs`` worker processes, or the scheduler at ``--address`` (see
+:mod:`rcerrt_ros.evaluation.engine`). ``--record FILE`` writes the grid's first execution (first
+planner, delta and seed, execution 0: the same plan and true start, planned and executed again in
+this process) as MCAP with the topics the nodes publish (:mod:`rcerrt_ros.recording.from_trace`,
 ``docs/recording.md``).
 
 Exit codes: 0 the harness ran (whether or not trials found plans), 2 bad input (an option, the
@@ -44,7 +47,7 @@ import sys
 from typing import Callable
 
 from rcerrt_ros.cli import int_at_least, positive_float
-from rcerrt_ros.evaluation.harness import BenchmarkConfig, PAPER_DELTAS, run_benchmark
+from rcerrt_ros.evaluation.harness import BenchmarkConfig, ENGINES, PAPER_DELTAS, run_benchmark
 from rcerrt_ros.evaluation.results import budget_label, BUDGET_KINDS, latest_rows, read_results
 from rcerrt_ros.evaluation.statistics import format_summary, summarize
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
@@ -120,7 +123,14 @@ def configure_bench_parser(parser: argparse.ArgumentParser) -> None:
                         metavar='K',
                         help='pymunk executions of every plan found (default: %(default)s)')
     parser.add_argument('--jobs', type=int_at_least(1), default=defaults.jobs, metavar='J',
-                        help='trials run in parallel processes (default: %(default)s)')
+                        help='trials run in parallel processes; with --engine dask the workers of '
+                             'the local cluster (default: %(default)s)')
+    parser.add_argument('--engine', choices=ENGINES, default=defaults.engine,
+                        help='where trials run: local processes, or one Dask task each '
+                             '(default: %(default)s)')
+    parser.add_argument('--address', default=None, metavar='tcp://HOST:PORT',
+                        help='with --engine dask: join this scheduler instead of starting a local '
+                             'cluster')
     parser.add_argument('--particles', type=int_at_least(1), default=None,
                         help="start belief particles (default: the scenario's)")
     parser.add_argument('--proprioception', action='store_true',
@@ -181,7 +191,8 @@ def _config(args: argparse.Namespace) -> BenchmarkConfig:
                            replan_time_budget=args.replan_budget,
                            physics=tuple(args.physics or (DEFAULT_PHYSICS,)),
                            log_level=levels.get(args.verbose, logging.INFO),
-                           budget_kind=args.budget_kind, iterations=args.iterations)
+                           budget_kind=args.budget_kind, iterations=args.iterations,
+                           engine=args.engine, address=args.address)
 
 
 def _plot(args: argparse.Namespace) -> int:
@@ -202,6 +213,15 @@ def _budget_text(config: BenchmarkConfig) -> str:
     return budget_label(config.budget_kind, config.time_budget)
 
 
+def _engine_text(config: BenchmarkConfig) -> str:
+    """Where the trials run, e.g. ``2 job(s)`` or ``dask at tcp://host:8786``."""
+    if config.engine == 'local':
+        return f'{config.jobs} job(s)'
+    if config.address is not None:
+        return f'dask at {config.address}'
+    return f'dask, local cluster of {config.jobs} worker(s)'
+
+
 def run_bench(args: argparse.Namespace) -> int:
     """``bench``: run the grid (or ``--plot`` it); print the summary table."""
     if args.plot:
@@ -219,7 +239,7 @@ def run_bench(args: argparse.Namespace) -> int:
         f'x seeds {seeds} '
         f'on {config.scenario}; budget {_budget_text(config)}, {config.executions} executions '
         'per plan, '
-        f'{config.jobs} job(s), physics {"; ".join(config.physics)}'
+        f'{_engine_text(config)}, physics {"; ".join(config.physics)}'
         + ''.join((', proprioception' if config.proprioception else '',
                    ', contingent' if config.contingent else '',
                    f', up to {config.max_replans} replans of {config.replan_time_budget:g} s'

@@ -3,6 +3,9 @@ The benchmark grid (planners x deltas x seeds), run in parallel processes.
 
 One CSV row per finished trial.
 
+Trials run on one of two engines: ``local`` (below) or ``dask``, a Dask cluster
+(:mod:`rcerrt_ros.evaluation.engine`); the CSV, its resume and the progress bar are the same.
+
 Every trial runs in a fresh process of the ``spawn`` start method (no state shared with the
 parent or other trials; numpy and pymunk are initialised in the child), at most ``jobs`` at a time.
 The parent alone writes the CSV: a row is appended and flushed as soon as its trial finishes, so an
@@ -42,6 +45,8 @@ _LOG = logging.getLogger(__name__)
 PAPER_DELTAS = (0.01, 0.7, 1.5)
 #: Seconds a finished trial's process may take to exit before it is terminated.
 EXIT_GRACE = 30.0
+#: Where trials run: ``local`` processes of this machine, or a Dask cluster.
+ENGINES = ('local', 'dask')
 
 
 @dataclass(frozen=True)
@@ -58,7 +63,8 @@ class BenchmarkConfig:
         time_budget: Planning time budget per trial [s]; wall-clock or CPU time by ``budget_kind``,
             unused with an iteration budget.
         executions: Executions per found plan.
-        jobs: Trials run at once.
+        jobs: Trials run at once (``local``), or the workers of the local Dask cluster (``dask``
+            without ``address``).
         particles: Start belief particles (None: the scenario's).
         proprioception: Signatures also carry the travelled distance (beyond the paper).
         contingent: Contingent branches allowed (beyond the paper).
@@ -70,6 +76,8 @@ class BenchmarkConfig:
         log_level: Logging level inside the trial processes.
         budget_kind: What the planning budget counts: ``wall``, ``cpu`` or ``iterations``.
         iterations: The iteration budget per trial (with ``budget_kind`` iterations only).
+        engine: Where trials run (:data:`ENGINES`).
+        address: With ``engine`` dask, the scheduler to join (None: start a local cluster).
     """
 
     scenario: str = 'grasp'
@@ -89,10 +97,12 @@ class BenchmarkConfig:
     log_level: int = logging.ERROR
     budget_kind: str = 'wall'
     iterations: int | None = None
+    engine: str = 'local'
+    address: str | None = None
 
 
 def _check_budget_and_engine(config: BenchmarkConfig) -> None:
-    """Validate the budget kind with its value.
+    """Validate the budget kind with its value, and the engine with its address.
 
     Raises:
         ProblemError: naming the offending option.
@@ -111,6 +121,11 @@ def _check_budget_and_engine(config: BenchmarkConfig) -> None:
     elif config.budget_kind == 'cpu' and config.max_replans:
         raise ProblemError('--replan', 'replans plan within wall-clock time (--replan-budget); '
                            'use --budget-kind wall with --replan')
+    if config.engine not in ENGINES:
+        raise ProblemError('--engine',
+                           f'must be one of {", ".join(ENGINES)}, got {config.engine!r}')
+    if config.address is not None and config.engine != 'dask':
+        raise ProblemError('--address', 'only with --engine dask')
 
 
 def check_config(config: BenchmarkConfig) -> None:
@@ -376,7 +391,12 @@ def run_benchmark(config: BenchmarkConfig, out: str | Path, resume: bool = False
                 on_trial(spec, row)
 
         try:
-            if todo:
+            if todo and config.engine == 'dask':
+                from rcerrt_ros.evaluation.engine import run_trials_dask
+
+                run_trials_dask(todo, config.jobs, finished, address=config.address,
+                                tick=progress.set_running)
+            elif todo:
                 run_trials(todo, config.jobs, finished, on_start=lambda _: progress.start_trial(),
                            tick=progress.refresh)
         finally:

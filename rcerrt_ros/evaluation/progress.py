@@ -79,6 +79,11 @@ class ProgressBar:
         self.running += 1
         self.refresh()
 
+    def set_running(self, count: int) -> None:
+        """Trials running now, as an engine that starts them itself reports it; redraws."""
+        self.running = max(0, int(count))
+        self.refresh()
+
     def finish_trial(self, message: str) -> None:
         """Count a finished trial; ``message`` says how it ended."""
         self.running = max(0, self.running - 1)
