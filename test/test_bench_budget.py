@@ -131,3 +131,14 @@ def test_summary_and_figures_keep_iteration_and_time_budgets_apart(local_csv: Pa
     names = sorted(path.name for path in plot_results(rows + wall, tmp_path))
     assert 'planning_time_grasp_40iterations.png' in names
     assert 'planning_time_grasp_60s.png' in names
+
+
+def test_a_cpu_budget_is_recorded_and_honoured(tmp_path: Path) -> None:
+    config = BenchmarkConfig(planners=('rcerrt',), deltas=(0.7,), seeds=1, executions=0,
+                             particles=20, budget_kind='cpu', time_budget=0.5)
+    quiet(config, tmp_path / 'results.csv')
+    [row] = read_results(tmp_path / 'results.csv', strict=True).rows
+    assert (row['budget_kind'], row['time_budget_s'], row['iteration_budget']) == ('cpu', 0.5, 0)
+    if row['status'] == 'timeout':
+        assert row['planning_cpu_s'] >= 0.5
+    assert row['planning_time_s'] >= row['planning_cpu_s'] * 0.9

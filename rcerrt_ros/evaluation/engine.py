@@ -5,7 +5,9 @@ Every trial is one task (:func:`~rcerrt_ros.evaluation.trial.guarded_trial`) sub
 default, or an existing scheduler (``address``) whose workers run the same package and scenario
 files. The scheduler places, queues and retries the tasks; this module only submits them and
 hands each finished row to the caller, in order of finishing, so the CSV, its resume and the
-progress bar are those of the local engine.
+progress bar are those of the local engine. A worker runs its trials one after another in its
+process (the local engine starts a fresh process per trial); a trial's row does not depend on
+that (the planner and the executions are seeded by the trial alone).
 
 Failures: a trial that raises becomes an ``error`` row on its worker (as with the local engine).
 A task whose worker died while running it is run once more on another worker (the scheduler's
