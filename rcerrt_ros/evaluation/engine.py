@@ -1,6 +1,6 @@
 """Trials as tasks of a Dask cluster (``bench --engine dask``).
 
-Every trial is one task (:func:`~rcerrt_ros.evaluation.trial.guarded_trial`) submitted to a
+Every trial is one task (:func:`trial_task`) submitted to a
 ``dask.distributed`` scheduler: a local cluster of ``workers`` processes with one thread each by
 default, or an existing scheduler (``address``) whose workers run the same package and scenario
 files. The scheduler places, queues and retries the tasks; this module only submits them and
@@ -84,6 +84,14 @@ def _connect(client_class: Any, cluster_class: Any, workers: int,
             yield client
 
 
+def trial_task(spec: TrialSpec) -> dict[str, Any]:
+    """The task of one trial on a worker: its row, with the package logging at the trial's level
+    (``-v``), as in a trial process of the local engine."""
+    logging.basicConfig(format='%(levelname)s %(name)s: %(message)s')
+    logging.getLogger('rcerrt_ros').setLevel(spec.log_level)
+    return guarded_trial(spec)
+
+
 def running_tasks(client: Any) -> int:
     """Tasks the cluster's workers run now (0 when the scheduler does not answer)."""
     try:
@@ -96,7 +104,7 @@ def run_trials_dask(specs: Sequence[TrialSpec], workers: int,
                     on_row: Callable[[TrialSpec, dict[str, Any]], None],
                     address: str | None = None, tick: Callable[[int], None] | None = None,
                     tick_interval: float = 1.0,
-                    task: Callable[[TrialSpec], dict[str, Any]] = guarded_trial) -> None:
+                    task: Callable[[TrialSpec], dict[str, Any]] = trial_task) -> None:
     """Run every trial as one task of a Dask cluster.
 
     Args:
