@@ -15,18 +15,18 @@ from __future__ import annotations
 import argparse
 import io
 import os
+from pathlib import Path
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 from rcerrt_ros.evaluation.harness import BenchmarkConfig, run_benchmark
 from rcerrt_ros.evaluation.results import read_results
 
 
 def run_once(kind: str, budget: float, loaded: bool) -> dict:
-    """The row of the trial, beside busy loops when ``loaded``."""
+    """Run the trial, beside busy loops when ``loaded``; return its row."""
     busy = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
             for _ in range(os.cpu_count() or 1)] if loaded else []
     try:
@@ -57,10 +57,10 @@ def main() -> None:
         for _ in range(args.repeat):
             for loaded in (False, True):
                 row = run_once(kind, args.budget, loaded)
-                lines.append(f'{kind:4s} {"beside busy loops" if loaded else "alone":17s} '
-                             f'{row["status"]:8s} iterations {row["iterations"]:4d}  planning '
-                             f'{row["planning_time_s"]:5.2f} s wall, {row["planning_cpu_s"]:5.2f} s '
-                             'CPU')
+                where = 'beside busy loops' if loaded else 'alone'
+                lines.append(f'{kind:4s} {where:17s} {row["status"]:8s} iterations '
+                             f'{row["iterations"]:4d}  planning {row["planning_time_s"]:5.2f} s '
+                             f'wall, {row["planning_cpu_s"]:5.2f} s CPU')
                 print(lines[-1], flush=True)
     if args.out is not None:
         with args.out.open('a', encoding='utf-8') as record:

@@ -20,15 +20,15 @@ all runs are checked to be equal (timing columns aside). Each repetition runs, b
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 import io
 import os
+from pathlib import Path
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import replace
-from pathlib import Path
 
 from rcerrt_ros.evaluation.engine import dask_client
 from rcerrt_ros.evaluation.harness import BenchmarkConfig, run_benchmark
@@ -41,15 +41,15 @@ SETTINGS = (('local pool, --jobs 2', 'local', 2), ('dask, 2 local workers', 'das
 
 
 def noop(value: int) -> int:
-    """A task that does nothing."""
+    """Return ``value``: a task that does nothing."""
     return value
 
 
 def comparable(path: Path) -> list[tuple]:
-    """The rows of a CSV without their timing columns, sorted by trial."""
+    """Return the rows of a CSV without their timing columns, sorted by trial."""
     rows = read_results(path, strict=True).rows
-    return sorted((repr(trial_key(row)), repr(sorted((k, repr(v)) for k, v in row.items()
-                                                      if k not in TIMING_COLUMNS)))
+    return sorted((repr(trial_key(row)),
+                   repr(sorted((k, repr(v)) for k, v in row.items() if k not in TIMING_COLUMNS)))
                   for row in rows)
 
 
@@ -80,7 +80,7 @@ def task_round_trips(count: int = 200) -> tuple[float, float, float]:
 
 
 def header(command: str) -> str:
-    """The first line of a record: when, where, under which load, at which commit."""
+    """Return the first line of a record: when, where, under which load, at which commit."""
     commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], capture_output=True,
                             text=True, check=False).stdout.strip() or 'unknown'
     load = ', '.join(f'{value:.1f}' for value in os.getloadavg())
@@ -107,15 +107,15 @@ def main() -> None:
                 rows = comparable(out)
                 reference = rows if reference is None else reference
                 walls[name].append(wall)
-                lines.append(f'run {repetition}  {name:22s} wall {wall:6.1f} s  per-trial overhead '
-                             f'{1000 * overhead:6.0f} ms  rows equal to the first run: '
+                lines.append(f'run {repetition}  {name:22s} wall {wall:6.1f} s  per-trial '
+                             f'overhead {1000 * overhead:6.0f} ms  rows equal to the first run: '
                              f'{rows == reference}')
                 print(lines[-1], flush=True)
     median = {name: statistics.median(values) for name, values in walls.items()}
     local, two, one = (median[name] for name, _, _ in SETTINGS)
     start, single, batch = task_round_trips()
-    lines += ['median wall time: ' + ', '.join(f'{name} {value:.1f} s'
-                                                for name, value in median.items()),
+    medians = ', '.join(f'{name} {value:.1f} s' for name, value in median.items())
+    lines += [f'median wall time: {medians}',
               f'engine / local pool (2 workers against --jobs 2): {two / local:.2f}',
               f'speed-up of the engine from 1 to 2 workers: {one / two:.2f}',
               f'local cluster of 2 workers: start {start:.1f} s; no-op task round trip '

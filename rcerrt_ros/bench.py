@@ -170,7 +170,7 @@ def configure_bench_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def _config(args: argparse.Namespace) -> BenchmarkConfig:
-    """The grid of the options.
+    """Build the grid of the options.
 
     Raises:
         ProblemError: for ``--time-budget`` with an iteration budget.
@@ -207,14 +207,14 @@ def _plot(args: argparse.Namespace) -> int:
 
 
 def _budget_text(config: BenchmarkConfig) -> str:
-    """The planning budget of the grid, e.g. ``60 s`` or ``3000 iterations``."""
+    """Describe the planning budget of the grid, e.g. ``60 s`` or ``3000 iterations``."""
     if config.budget_kind == 'iterations':
         return budget_label('iterations', float(config.iterations or 0))
     return budget_label(config.budget_kind, config.time_budget)
 
 
 def _engine_text(config: BenchmarkConfig) -> str:
-    """Where the trials run, e.g. ``2 job(s)`` or ``dask at tcp://host:8786``."""
+    """Describe where the trials run, e.g. ``2 job(s)`` or ``dask at tcp://host:8786``."""
     if config.engine == 'local':
         return f'{config.jobs} job(s)'
     if config.address is not None:

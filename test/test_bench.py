@@ -330,7 +330,8 @@ def test_summarize_groups_and_averages() -> None:
 def test_series_label_and_trial_key() -> None:
     row = _row('rcerrt', 1.5, 3, True, 1.0, proprioception=True, contingent=True)
     assert series_label(row) == 'rcerrt+proprioception+contingent'
-    assert trial_key(row) == ('grasp', 'rcerrt', 1.5, 3, 60.0, 30, True, True, False, 'model', 'wall')
+    assert trial_key(row) == ('grasp', 'rcerrt', 1.5, 3, 60.0, 30, True, True, False, 'model',
+                              'wall')
     assert trial_key(row) != trial_key({**row, 'contingent': False})
     # A row written before the replan column keys as not replanning; a replanning row is another
     # trial.

@@ -8,14 +8,14 @@ loops a test starts are ended by it.
 
 from __future__ import annotations
 
+from dataclasses import replace
 import io
 import math
 import os
+from pathlib import Path
 import subprocess
 import sys
 import time
-from dataclasses import replace
-from pathlib import Path
 from typing import Any
 
 import pytest
@@ -31,7 +31,7 @@ GRID = BenchmarkConfig(planners=('cerrt', 'rcerrt'), deltas=(0.01,), seeds=3, ex
 
 
 def comparable(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The rows sorted by trial, without the columns that measure time."""
+    """Return the rows sorted by trial, without the columns that measure time."""
     return sorted(({k: v for k, v in row.items() if k not in TIMING_COLUMNS} for row in rows),
                   key=lambda row: repr(trial_key(row)))
 
@@ -43,10 +43,11 @@ def quiet(config: BenchmarkConfig, out: Path, **options: Any) -> Any:
 
 @pytest.fixture(scope='module')
 def local_csv(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The CSV of GRID run on the local engine."""
+    """Run GRID on the local engine; its CSV."""
     out = tmp_path_factory.mktemp('local') / 'results.csv'
     quiet(GRID, out)
     return out
+
 
 def test_a_cpu_budget_does_not_count_time_spent_waiting() -> None:
     wall, cpu = Termination(time_budget=0.05), Termination(time_budget=0.05, clock='cpu')
@@ -78,8 +79,10 @@ def test_rows_without_a_budget_kind_read_as_wall_clock_budgets() -> None:
 
 
 def test_an_iteration_budget_gives_the_same_rows_on_a_loaded_machine(tmp_path: Path) -> None:
-    """A trial that ends by its budget (delta 0.7), alone and then beside a busy loop on every
-    core: only the timing columns may differ."""
+    """Run a trial that its budget ends, alone and beside a busy loop on every core.
+
+    Only the timing columns may differ.
+    """
     config = replace(GRID, planners=('rcerrt',), deltas=(0.7,), seeds=1, first_seed=1)
     quiet(config, tmp_path / 'alone.csv')
     busy = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
@@ -102,8 +105,7 @@ def test_an_iteration_budget_gives_the_same_rows_on_a_loaded_machine(tmp_path: P
     ({'budget_kind': 'minutes'}, '--budget-kind'),
     ({'budget_kind': 'iterations', 'iterations': 10, 'max_replans': 2}, '--replan'),
 ])
-def test_bad_budget_options_name_the_option(changes: dict[str, Any],
-                                                      option: str) -> None:
+def test_bad_budget_options_name_the_option(changes: dict[str, Any], option: str) -> None:
     with pytest.raises(ProblemError, match=option):
         trial_specs(replace(BenchmarkConfig(), **changes))
 
@@ -116,8 +118,8 @@ def test_the_cli_refuses_a_time_budget_with_an_iteration_budget(tmp_path: Path) 
     assert not out.exists()
 
 
-def test_summary_and_figures_keep_iteration_and_time_budgets_apart(local_csv: Path,
-                                                                  tmp_path: Path) -> None:
+def test_summary_and_figures_keep_iteration_and_time_budgets_apart(
+        local_csv: Path, tmp_path: Path) -> None:
     from rcerrt_ros.evaluation.plots import plot_results
     from rcerrt_ros.evaluation.statistics import format_summary, summarize
     rows = read_results(local_csv).rows

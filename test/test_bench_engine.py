@@ -7,21 +7,20 @@ cluster, a driver) is ended by the test; a killed driver's cluster must end by i
 
 from __future__ import annotations
 
+from dataclasses import replace
 import io
 import os
+from pathlib import Path
 import signal
 import socket
 import subprocess
 import sys
 import threading
 import time
-from dataclasses import replace
-from pathlib import Path
 from typing import Any
 
 import psutil
 import pytest
-from test_bench_budget import comparable, GRID, quiet
 
 from rcerrt_ros.evaluation import engine
 from rcerrt_ros.evaluation.engine import ENGINE_CONFIG, run_trials_dask
@@ -29,14 +28,18 @@ from rcerrt_ros.evaluation.harness import run_benchmark, trial_specs
 from rcerrt_ros.evaluation.results import read_results, trial_key
 from rcerrt_ros.evaluation.trial import TrialSpec
 from rcerrt_ros.exceptions import ProblemError
+from test_bench_budget import comparable, GRID, quiet
 
 #: Seconds a test waits for a run or a process at most.
 PATIENCE = 120.0
 
 
 def kill_driver(process: psutil.Process) -> list[psutil.Process]:
-    """Kill a process as a crash would (SIGKILL) and wait for the processes it started to end;
-    kill those still running after a while. The ones that had to be killed are returned."""
+    """Kill a process as a crash would (SIGKILL); return the processes it left behind.
+
+    The processes it started get a while to end by themselves; those still running then are
+    killed, and returned.
+    """
     try:
         children = process.children(recursive=True)
         process.kill()
@@ -126,7 +129,7 @@ def test_a_killed_worker_s_trial_is_run_again_and_recorded_once(tmp_path: Path) 
 
 
 def die(spec: TrialSpec) -> dict[str, Any]:
-    """A task that kills its worker, after noting the attempt beside the spec's scenario."""
+    """Kill the worker, after noting the attempt beside the spec's scenario."""
     with open(Path(spec.scenario_path).with_suffix('.attempts'), 'a', encoding='utf-8') as notes:
         notes.write('attempt\n')
     os._exit(1)
@@ -170,4 +173,3 @@ def test_resume_after_the_driver_was_killed_runs_no_trial_twice(tmp_path: Path) 
     assert not finished & {trial_key(spec.key_fields()) for spec in started}
     after = read_results(out, strict=True).rows
     assert len(after) == 8 and len({trial_key(row) for row in after}) == 8
-

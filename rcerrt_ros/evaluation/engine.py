@@ -19,12 +19,12 @@ missing one. A scheduler started elsewhere applies its own ``allowed-failures`` 
 
 from __future__ import annotations
 
-import logging
-import math
-import uuid
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+import logging
+import math
 from typing import Any
+import uuid
 
 from rcerrt_ros.evaluation import BenchmarkError
 from rcerrt_ros.evaluation.trial import error_row, guarded_trial, TrialSpec
@@ -44,7 +44,7 @@ CONNECT_TIMEOUT = 30.0
 
 @contextmanager
 def dask_client(workers: int, address: str | None = None) -> Iterator[Any]:
-    """A ``distributed.Client`` of a local cluster of ``workers`` processes, or of ``address``.
+    """Yield a ``distributed.Client`` of a local cluster of ``workers`` processes or ``address``.
 
     Raises:
         BenchmarkError: when ``dask.distributed`` is missing or the scheduler cannot be reached.
@@ -85,15 +85,17 @@ def _connect(client_class: Any, cluster_class: Any, workers: int,
 
 
 def trial_task(spec: TrialSpec) -> dict[str, Any]:
-    """The task of one trial on a worker: its row, with the package logging at the trial's level
-    (``-v``), as in a trial process of the local engine."""
+    """Run one trial on a worker and return its row.
+
+    The package logs at the trial's level (``-v``), as in a trial process of the local engine.
+    """
     logging.basicConfig(format='%(levelname)s %(name)s: %(message)s')
     logging.getLogger('rcerrt_ros').setLevel(spec.log_level)
     return guarded_trial(spec)
 
 
 def running_tasks(client: Any) -> int:
-    """Tasks the cluster's workers run now (0 when the scheduler does not answer)."""
+    """Count the tasks the cluster's workers run now (0 when the scheduler does not answer)."""
     try:
         return sum(len(keys) for keys in client.processing().values())
     except (OSError, TimeoutError):
@@ -149,7 +151,7 @@ def run_trials_dask(specs: Sequence[TrialSpec], workers: int,
 
 
 def _row_of(future: Any, spec: TrialSpec) -> dict[str, Any]:
-    """The row of a finished task, or an ``error`` row with the engine's reason it has none."""
+    """Return the row of a finished task, or an ``error`` row with the engine's reason."""
     if future.status == 'finished':
         return future.result()
     if future.status == 'error':

@@ -80,7 +80,7 @@ class ProgressBar:
         self.refresh()
 
     def set_running(self, count: int) -> None:
-        """Trials running now, as an engine that starts them itself reports it; redraws."""
+        """Set the trials running now (from an engine that starts them itself) and redraw."""
         self.running = max(0, int(count))
         self.refresh()
 

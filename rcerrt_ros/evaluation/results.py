@@ -156,7 +156,7 @@ TrialKey = tuple[str, str, float, int, float, int, bool, bool, bool, str, str]
 
 
 def row_budget(row: dict[str, Any]) -> tuple[str, float]:
-    """A row's planning budget as (kind, value).
+    """Return a row's planning budget as (kind, value).
 
     The value is in the kind's unit: seconds for ``wall`` and ``cpu``, iterations for
     ``iterations``.
@@ -168,7 +168,7 @@ def row_budget(row: dict[str, Any]) -> tuple[str, float]:
 
 
 def budget_label(kind: str, value: float) -> str:
-    """A budget for people, e.g. ``60 s``, ``60 s CPU`` or ``2000 iterations``."""
+    """Format a budget for people, e.g. ``60 s``, ``60 s CPU`` or ``2000 iterations``."""
     if kind == 'iterations':
         return f'{value:g} iterations'
     return f'{value:g} s' + (' CPU' if kind == 'cpu' else '')
