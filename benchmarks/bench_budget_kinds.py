@@ -1,4 +1,5 @@
-"""How much a planning trial's iterations depend on the machine's load, per budget kind.
+"""
+How much a planning trial's iterations depend on the machine's load, per budget kind.
 
 Run: ``AMENT_PREFIX_PATH=$PWD/.venv .venv/bin/python benchmarks/bench_budget_kinds.py
 [--repeat 2] [--budget 2] [--out benchmarks/results/core-budget-kinds.txt]``

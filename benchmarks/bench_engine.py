@@ -1,4 +1,5 @@
-"""The Dask engine of ``bench`` against its local process pool, on the same grid.
+"""
+The Dask engine of ``bench`` against its local process pool, on the same grid.
 
 Run: ``AMENT_PREFIX_PATH=$PWD/.venv .venv/bin/python benchmarks/bench_engine.py [--repeat 2]
 [--iterations 40] [--out benchmarks/results/core-engine.txt]``

@@ -48,7 +48,7 @@ from typing import Callable
 
 from rcerrt_ros.cli import int_at_least, positive_float
 from rcerrt_ros.evaluation.harness import BenchmarkConfig, ENGINES, PAPER_DELTAS, run_benchmark
-from rcerrt_ros.evaluation.results import budget_label, BUDGET_KINDS, latest_rows, read_results
+from rcerrt_ros.evaluation.results import BUDGET_KINDS, budget_label, latest_rows, read_results
 from rcerrt_ros.evaluation.statistics import format_summary, summarize
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
 from rcerrt_ros.planning.planner import PLANNERS
@@ -170,7 +170,8 @@ def configure_bench_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def _config(args: argparse.Namespace) -> BenchmarkConfig:
-    """Build the grid of the options.
+    """
+    Build the grid of the options.
 
     Raises:
         ProblemError: for ``--time-budget`` with an iteration budget.

@@ -1,4 +1,5 @@
-"""Budgets that do not depend on the machine (``bench --budget-kind``).
+"""
+Budgets that do not depend on the machine (``bench --budget-kind``).
 
 The grids are tiny: delta 0.01 (a plan in a few iterations) or 0.7 (the iteration budget ends
 the search), 20 particles, one execution per plan, an iteration budget of 40. Rows are compared
@@ -79,7 +80,8 @@ def test_rows_without_a_budget_kind_read_as_wall_clock_budgets() -> None:
 
 
 def test_an_iteration_budget_gives_the_same_rows_on_a_loaded_machine(tmp_path: Path) -> None:
-    """Run a trial that its budget ends, alone and beside a busy loop on every core.
+    """
+    Run a trial that its budget ends, alone and beside a busy loop on every core.
 
     Only the timing columns may differ.
     """

@@ -1,4 +1,5 @@
-"""The Dask engine of ``bench`` (``--engine dask``): every trial one task of a cluster.
+"""
+The Dask engine of ``bench`` (``--engine dask``): every trial one task of a cluster.
 
 The grids are those of ``test_bench_budget.py``: an iteration budget, so that the rows of two
 engines can be compared without their timing columns. Every process a test starts (a local
@@ -35,7 +36,8 @@ PATIENCE = 120.0
 
 
 def kill_driver(process: psutil.Process) -> list[psutil.Process]:
-    """Kill a process as a crash would (SIGKILL); return the processes it left behind.
+    """
+    Kill a process as a crash would (SIGKILL); return the processes it left behind.
 
     The processes it started get a while to end by themselves; those still running then are
     killed, and returned.

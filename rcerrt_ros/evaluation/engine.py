@@ -1,4 +1,5 @@
-"""Trials as tasks of a Dask cluster (``bench --engine dask``).
+"""
+Trials as tasks of a Dask cluster (``bench --engine dask``).
 
 Every trial is one task (:func:`trial_task`) submitted to a
 ``dask.distributed`` scheduler: a local cluster of ``workers`` processes with one thread each by
@@ -44,7 +45,8 @@ CONNECT_TIMEOUT = 30.0
 
 @contextmanager
 def dask_client(workers: int, address: str | None = None) -> Iterator[Any]:
-    """Yield a ``distributed.Client`` of a local cluster of ``workers`` processes or ``address``.
+    """
+    Yield a ``distributed.Client`` of a local cluster of ``workers`` processes or ``address``.
 
     Raises:
         BenchmarkError: when ``dask.distributed`` is missing or the scheduler cannot be reached.
@@ -85,7 +87,8 @@ def _connect(client_class: Any, cluster_class: Any, workers: int,
 
 
 def trial_task(spec: TrialSpec) -> dict[str, Any]:
-    """Run one trial on a worker and return its row.
+    """
+    Run one trial on a worker and return its row.
 
     The package logs at the trial's level (``-v``), as in a trial process of the local engine.
     """
@@ -107,7 +110,8 @@ def run_trials_dask(specs: Sequence[TrialSpec], workers: int,
                     address: str | None = None, tick: Callable[[int], None] | None = None,
                     tick_interval: float = 1.0,
                     task: Callable[[TrialSpec], dict[str, Any]] = trial_task) -> None:
-    """Run every trial as one task of a Dask cluster.
+    """
+    Run every trial as one task of a Dask cluster.
 
     Args:
         specs: The trials, in order of submission.

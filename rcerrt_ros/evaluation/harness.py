@@ -102,7 +102,8 @@ class BenchmarkConfig:
 
 
 def _check_budget_and_engine(config: BenchmarkConfig) -> None:
-    """Validate the budget kind with its value, and the engine with its address.
+    """
+    Validate the budget kind with its value, and the engine with its address.
 
     Raises:
         ProblemError: naming the offending option.

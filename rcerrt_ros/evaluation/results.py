@@ -156,7 +156,8 @@ TrialKey = tuple[str, str, float, int, float, int, bool, bool, bool, str, str]
 
 
 def row_budget(row: dict[str, Any]) -> tuple[str, float]:
-    """Return a row's planning budget as (kind, value).
+    """
+    Return a row's planning budget as (kind, value).
 
     The value is in the kind's unit: seconds for ``wall`` and ``cpu``, iterations for
     ``iterations``.

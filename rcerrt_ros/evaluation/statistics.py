@@ -174,7 +174,7 @@ class GroupSummary:
 
     @property
     def budget(self) -> str:
-        """The planning budget for people, e.g. ``60 s`` or ``3000 iterations``."""
+        """Describe the planning budget for people, e.g. ``60 s`` or ``3000 iterations``."""
         return budget_label(self.budget_kind, self.time_budget)
 
     @property

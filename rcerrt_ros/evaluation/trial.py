@@ -347,7 +347,8 @@ def error_row(spec: TrialSpec, message: str, wall_time: float = math.nan) -> dic
 
 
 def guarded_trial(spec: TrialSpec) -> dict[str, Any]:
-    """Run the trial; any exception becomes an ``error`` row (the traceback is logged).
+    """
+    Run the trial; any exception becomes an ``error`` row (the traceback is logged).
 
     This is also the task a distributed engine runs for one trial
     (:mod:`rcerrt_ros.evaluation.engine`).
