@@ -143,6 +143,8 @@ def test_a_cpu_budget_is_recorded_and_honoured(tmp_path: Path) -> None:
     quiet(config, tmp_path / 'results.csv')
     [row] = read_results(tmp_path / 'results.csv', strict=True).rows
     assert (row['budget_kind'], row['time_budget_s'], row['iteration_budget']) == ('cpu', 0.5, 0)
+    # A search that timed out stopped on the CPU clock. The CPU time is not compared with the
+    # wall-clock time: the process's threads (numpy's among them) can use more CPU than wall time.
+    assert row['planning_cpu_s'] > 0.0
     if row['status'] == 'timeout':
         assert row['planning_cpu_s'] >= 0.5
-    assert row['planning_time_s'] >= row['planning_cpu_s'] * 0.9
