@@ -42,6 +42,12 @@ def test_a_run_over_dds_is_recorded_with_every_topic_as_published(start_node, co
     for pad in ('left_fingertip', 'right_fingertip'):
         executor.wait_for_output(rf'receiving wrenches on /gripper/{pad}/wrench', timeout=30.0)
     commander.wait_until_ready(30.0)
+    # The recorder's subscriptions match gripper_sim's publishers through their own discovery:
+    # wait for a message of each before the run, so that the run is in the file.
+    streams = ('/clock', '/gripper/left_fingertip/wrench', '/gripper/right_fingertip/wrench',
+               '/gripper/ground_truth', '/gripper/markers')
+    commander.spin_until(lambda: all(recorder.recorder.counts[name] for name in streams), 30.0,
+                         'a message of every gripper_sim topic in the recording')
     request = quick_request()
     planning = commander.compute_plan(start=request.start, options=request.options)
     assert commander.wait_for_task(planning,
