@@ -20,8 +20,8 @@ from pathlib import Path
 import subprocess
 import sys
 import tempfile
-import time
 
+from bench_engine import header
 from rcerrt_ros.evaluation.harness import BenchmarkConfig, run_benchmark
 from rcerrt_ros.evaluation.results import read_results
 
@@ -51,9 +51,7 @@ def main() -> None:
     parser.add_argument('--budget', type=float, default=2.0, help='time budget [s]')
     parser.add_argument('--out', type=Path, default=None, help='append the record to this file')
     args = parser.parse_args()
-    load = ', '.join(f'{value:.1f}' for value in os.getloadavg())
-    lines = [f'# {time.strftime("%Y-%m-%d %H:%M", time.gmtime())} UTC, {os.cpu_count()} cores, '
-             f'load average {load} before; command: .venv/bin/python {" ".join(sys.argv)}']
+    lines = [header(' '.join(['.venv/bin/python', *sys.argv]))]
     for kind in ('wall', 'cpu'):
         for _ in range(args.repeat):
             for loaded in (False, True):
