@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rcerrt_ros.execution.agreement import (AgreementCase, AgreementReport, AgreementSample,
-                                            force_signature, measure_agreement, plan_samples,
-                                            quasi_static_forces, sample_actions)
+from rcerrt_ros.execution.agreement import (AgreementCase, AgreementChecker, AgreementReport,
+                                            AgreementSample, force_signature, measure_agreement,
+                                            plan_samples, quasi_static_forces, sample_actions)
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.plan import Plan
 from rcerrt_ros.planning.scenario import Scenario
@@ -113,3 +113,27 @@ def test_measured_agreement_on_a_small_sample(scenario: Scenario) -> None:
     report = measure_agreement(scenario, 8, seed=11, weights=(0.6, 0.0, 0.4))
     assert report.total == 8
     assert report.fraction >= 0.75, report.summary()
+
+
+def test_the_model_with_friction_follows_pymunk_on_a_pivoting_slide(scenario: Scenario) -> None:
+    # The left pad lands tilted on the object's corner, then slides down and right while turning
+    # back. Under friction 0.3 pymunk keeps the pad pressed on the corner for the whole slide; the
+    # frictionless model lets it slip off at once, the model with friction 0.3 follows pymunk.
+    # (Case 5 of sample_actions(grasp, 200, seed=7); a corner contact is sensitive to its start.)
+    start = np.array([0.015118295115637772, -0.5444431209819193, -0.0409220880312029])
+    slide = np.array([0.2021171885551234, -0.7693913090338987, -0.16953649369591794])
+    approach = np.array([-0.07906251789040486, -1.864084192091781, 0.8])
+    case = AgreementCase('belief', start, Action(ActionType.SLIDE, slide),
+                         frozenset({'left_fingertip.tip'}),
+                         approach=Action(ActionType.GUARDED, approach))
+    options = {'tracking': 'damper', 'friction': 0.3}
+    frictionless = AgreementChecker(scenario, sim_options=options).compare(case)
+    rubbing = AgreementChecker(scenario.with_planner(model_friction=0.3),
+                               sim_options=options).compare(case)
+    assert frictionless.observed == {'left_fingertip.tip'}
+    assert frictionless.observed_reason == StopReason.LENGTH_REACHED
+    assert frictionless.predicted == set()
+    assert rubbing.agrees, rubbing.describe()
+    assert rubbing.predicted_reason == StopReason.LENGTH_REACHED
+    distance, turn = rubbing.end_error
+    assert distance < 0.04 and turn < 0.05

@@ -101,6 +101,10 @@ BAD_NUMBERS = [
     (lambda r: r['start'].update(mean=[5.0, 0.0, 0.0]), 'start.mean', 'outside the world bounds'),
     (lambda r: r['planner'].update(gamma=1.5), 'planner.gamma', 'must be <= 1.0'),
     (lambda r: r['planner'].update(time_budget=0), 'planner.time_budget', 'must be > 0'),
+    (lambda r: r['planner'].update(model_friction=-0.1), 'planner.model_friction',
+     'must be >= 0'),
+    (lambda r: r['planner'].update(friction_spread=1.5), 'planner.friction_spread',
+     'must be <= 1.0'),
     (lambda r: r['gripper'].update(max_force=-20.0), 'gripper.max_force', 'must be > 0'),
 ]
 POLYGONS = [

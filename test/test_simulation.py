@@ -9,9 +9,10 @@ import pytest
 from rcerrt_ros.planning.contact import (_common_count, _polygon_maximum, _ranges, classify_side,
                                          ContactModel, CORNER_REACH, FLAT_ANGLE)
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
-from rcerrt_ros.planning.simulation import (_active_sets, _adjugates, _contacts_subset, _cramer,
-                                            _merged_contacts, _principal_entries, Action,
-                                            ActionType, ForwardSimulator, Outcome, StopReason)
+from rcerrt_ros.planning.simulation import (_active_sets, _adjugates, _Constraints,
+                                            _contacts_subset, _cramer, _merged_contacts,
+                                            _principal_entries, Action, ActionType,
+                                            ForwardSimulator, Outcome, StopReason)
 
 DOWN = Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0]))
 
@@ -582,3 +583,70 @@ def test_replayed_simulations_of_a_planning_run_are_bitwise_the_same(tmp_path):
                               capture_output=True, text=True, timeout=300)
     assert (replayed.returncode == 0
             and ': 0 differ' in replayed.stdout), replayed.stdout + replayed.stderr
+
+
+def _one_row(model: ContactModel, normal: tuple[float, float],
+             lever: tuple[float, float]) -> _Constraints:
+    """One contact row at ``lever`` from the gripper origin, pushing along ``normal``."""
+    nx, ny = normal
+    lx, ly = lever
+    return _Constraints(jac=np.array([[[nx, ny, lx * ny - ly * nx]]]), gaps=np.zeros((1, 1)),
+                        active=np.ones((1, 1), dtype=bool), particle=np.zeros(1, dtype=int),
+                        slot=np.zeros(1, dtype=int), kind_b=np.zeros(1, dtype=bool),
+                        vertex=np.zeros(1, dtype=int), edge=np.zeros(1, dtype=int),
+                        shape=np.zeros(1, dtype=int),
+                        tangent=np.array([[[-ny, nx, lx * nx + ly * ny]]]))
+
+
+@pytest.mark.parametrize(('mu', 'expected_x'), [(0.0, 0.1), (0.3, 0.04), (0.6, 0.0)])
+def test_friction_bounds_the_slip_by_the_coulomb_law(model, mu, expected_x):
+    # A floor contact at the origin: pushing 0.2 into it loads it with 0.2, so friction takes
+    # up to mu * 0.2 off the 0.1 along it, and holds the contact fast beyond that.
+    simulator = ForwardSimulator(model, friction=mu)
+    rows = _one_row(model, (0.0, 1.0), (0.0, 0.0))
+    step, normal, tangential = simulator._with_friction(np.array([[0.1, -0.2, 0.0]]), rows,
+                                                        rows.gaps, np.array([mu]), None)
+    np.testing.assert_allclose(step[0], [expected_x, 0.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(normal[0], [0.2], atol=1e-9)
+    np.testing.assert_allclose(np.abs(tangential[0]), [0.1 - expected_x], atol=1e-9)
+
+
+def test_friction_at_an_offset_contact_turns_the_gripper(model):
+    # Friction at a pad below the origin resists the slide there and so turns the gripper.
+    rows = _one_row(model, (0.0, 1.0), (-0.37, -0.757))
+    desired = np.array([[-0.2, -0.1, 0.0]])
+    frictionless = ForwardSimulator(model)._with_friction(desired, rows, rows.gaps,
+                                                          np.array([0.0]), None)[0]
+    rubbing = ForwardSimulator(model, friction=0.6)._with_friction(desired, rows, rows.gaps,
+                                                                   np.array([0.6]), None)[0]
+    assert abs(frictionless[0, 2]) > 1e-3
+    assert abs(rubbing[0, 2] - frictionless[0, 2]) > 1e-3
+    # The contact point never sinks in.
+    assert np.sum(rows.jac[0, 0] * rubbing[0]) >= -1e-9
+
+
+@pytest.mark.parametrize('mu', [0.1, 0.3, 0.6])
+def test_a_sliding_pad_force_leans_back_by_the_friction_angle(model, mu):
+    simulator = ForwardSimulator(model, friction=mu)
+    landed = simulator.simulate(np.array([[0.9, -1.0, 0.0]]), DOWN)
+    assert pairs(model, landed.bits[0]) == {('left_fingertip.tip', 'floor')}
+    slide = simulator.simulate(landed.configs,
+                               Action(ActionType.SLIDE, np.array([-0.2, -0.02, 0.0])),
+                               start_sensed=landed.sensed)
+    assert pairs(model, slide.bits[0]) == {('left_fingertip.tip', 'floor')}
+    force = slide.forces[0, 0]
+    # The floor pushes up on the pad and, against its slide to -x, along +x.
+    assert force[1] > 0.0 and force[0] > 0.0
+    assert force[0] / force[1] == pytest.approx(mu, abs=0.02)
+    frictionless = ForwardSimulator(model).simulate(
+        landed.configs, Action(ActionType.SLIDE, np.array([-0.2, -0.02, 0.0])),
+        start_sensed=landed.sensed)
+    assert abs(frictionless.forces[0, 0, 0]) < 0.02 * frictionless.forces[0, 0, 1]
+
+
+def test_friction_spreads_evenly_over_the_particles(model):
+    assert ForwardSimulator(model).particle_friction(5) is None
+    simulator = ForwardSimulator(model, friction=0.3, friction_spread=0.5)
+    np.testing.assert_allclose(simulator.particle_friction(4), [0.1875, 0.2625, 0.3375, 0.4125])
+    np.testing.assert_allclose(simulator.particle_friction(1), [0.3])
+    assert ForwardSimulator(model, friction=0.3).particle_friction(3).tolist() == [0.3] * 3

@@ -167,7 +167,9 @@ class CerrtPlanner:
                                           speed=self.settings.execution_speed,
                                           force_threshold=self.settings.contact_force_threshold,
                                           observation=ObservationModel.from_settings(
-                                              self.settings))
+                                              self.settings),
+                                          friction=self.settings.model_friction,
+                                          friction_spread=self.settings.friction_spread)
         self.metric = np.array([1.0, 1.0, self.settings.rotation_radius])
         # The model-error margin widens the true motion noise (root sum of squares per axis).
         self.motion_noise = np.hypot(problem.scenario.motion_noise, self.settings.model_error)

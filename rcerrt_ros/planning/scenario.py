@@ -238,6 +238,13 @@ class PlannerSettings:
             the scenario's motion noise (root sum of squares) in its simulations and validation: a
             margin for the model's own error (friction, tracking), kept apart from the true
             motion noise; it also keeps particles from collapsing to a point.
+        model_friction: Coulomb friction coefficient the planner's model assumes between the
+            gripper and the world (0: frictionless contacts). Friction slows slides, turns the
+            pad forces and pivots the gripper about a pressed pad, as a real gripper's contacts
+            do.
+        friction_spread: Relative spread of ``model_friction`` over the particles: they run
+            evenly from ``model_friction * (1 - spread)`` to ``model_friction * (1 + spread)``, so
+            that a plan holds for a range of frictions, not for one guess.
         min_sibling_particles: A split whose smallest sibling has fewer particles (after the
             refill) is rejected: a sibling of one or two particles says nothing about the starts
             that reach it.
@@ -283,6 +290,8 @@ class PlannerSettings:
     goal_margin: float = 0.01
     clearance_margin: float = 0.005
     model_error: float = 0.0
+    model_friction: float = 0.0
+    friction_spread: float = 0.0
     min_sibling_particles: int = 1
     sibling_refill: int = 0
     refill_std: float = 0.005
@@ -627,10 +636,10 @@ def _read_planner(reader: _Reader, raw: Any) -> PlannerSettings:
                 value, key,
                 0 if name in ('seed', 'validation_particles', 'max_repairs', 'sibling_refill')
                 else 1)
-        elif name in ('gamma', 'goal_bias', 'min_success'):
+        elif name in ('gamma', 'goal_bias', 'min_success', 'friction_spread'):
             values[name] = reader.number(value, key, 0.0, maximum=1.0)
         elif name in ('location_margin', 'angle_margin', 'clearance_margin', 'model_error',
-                      'goal_margin'):
+                      'goal_margin', 'model_friction'):
             values[name] = reader.number(value, key, 0.0)
         else:
             values[name] = reader.number(value, key, 0.0, exclusive=True)

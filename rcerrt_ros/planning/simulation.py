@@ -16,6 +16,11 @@ projected step is then swept against every vertex-edge pair that is not yet touc
 crossing ends the sub-step exactly at the new contact (within half the contact tolerance, well
 under 1 mm).
 
+With a friction coefficient ``mu`` (``model_friction``), every contact also carries a tangential
+impulse ``|f_i| <= mu l_i`` along ``[t, r x t]`` that opposes its slip (Coulomb friction of the
+damper's quasi-static motion), so that a slide is slowed, a pad's force leans back by up to
+``atan(mu)`` and a pressed pad holds the gripper as a pivot.
+
 Everything is vectorised over particles; the Python loop runs over sub-steps (one for a straight
 translation in free space, more while rotating) and over the few constraint slots of the solver.
 """
@@ -39,6 +44,9 @@ from rcerrt_ros.planning.observation import ObservationModel
 #: interpolated and the projection is not corrected to second order. The gripper's farthest point
 #: is 0.87 m from its origin, so the error is below r a^2 / 2 = 0.5 um.
 LINEAR_ROTATION = 1e-3
+#: Projected Gauss-Seidel sweeps of the projection with friction (after its exact frictionless
+#: start, which already holds the normal impulses of most contacts).
+FRICTION_SWEEPS = 8
 
 
 class ActionType(IntEnum):
@@ -169,6 +177,9 @@ class _Constraints:
     vertex: np.ndarray
     edge: np.ndarray
     shape: np.ndarray
+    #: ``(P, K, 3)`` each row's tangential row ``[t, r x t]`` (``t`` the normal turned by +90
+    #: degrees): the contact point's slip along the surface per unit of step, for friction.
+    tangent: np.ndarray
     #: The enumeration's parts that depend on the rows only, once computed
     #: (:meth:`ForwardSimulator._rows_factor`).
     factor: '_Factor | None' = None
@@ -242,14 +253,22 @@ class ForwardSimulator:
         damping: Damping of the executed twist tracking [N s/m] (the simulator's damper gain).
         speed: Commanded speed of the executor [m/s, C-space metric].
         force_threshold: Force [N] at which the executor's detector reports a contact.
+        friction: Coulomb friction coefficient the model assumes at every gripper contact (0 for
+            frictionless contacts).
+        friction_spread: Relative spread of the friction over the particles of one simulation:
+            their coefficients run evenly from ``friction * (1 - spread)`` to ``friction * (1 +
+            spread)`` in particle order, so that a belief covers a range of frictions.
     """
 
     def __init__(self, model: ContactModel, rotation_radius: float = 0.5,
                  max_rotation_step: float = 0.1,
                  solver_iterations: int = 12, max_constraints: int = 8, max_substeps: int = 150,
                  damping: float = 80.0, speed: float = 0.1, force_threshold: float = 1.0,
-                 observation: ObservationModel | None = None) -> None:
+                 observation: ObservationModel | None = None, friction: float = 0.0,
+                 friction_spread: float = 0.0) -> None:
         self.model = model
+        self.friction = friction
+        self.friction_spread = friction_spread
         self.observation = observation or ObservationModel()
         self.rotation_radius = rotation_radius
         self.max_rotation_step = max_rotation_step
@@ -281,7 +300,19 @@ class ForwardSimulator:
         return cls(model, settings.rotation_radius, damping=scenario.gripper.damping,
                    speed=settings.execution_speed,
                    force_threshold=settings.contact_force_threshold,
-                   observation=ObservationModel.from_settings(settings))
+                   observation=ObservationModel.from_settings(settings),
+                   friction=settings.model_friction, friction_spread=settings.friction_spread)
+
+    def particle_friction(self, count: int) -> np.ndarray | None:
+        """
+        Return the friction coefficient of each of ``count`` particles (None when frictionless).
+
+        See ``friction_spread``.
+        """
+        if self.friction <= 0.0 or count == 0:
+            return None
+        position = (np.arange(count) + 0.5) / count if count > 1 else np.full(1, 0.5)
+        return self.friction * (1.0 + self.friction_spread * (2.0 * position - 1.0))
 
     def simulate(self, particles: np.ndarray, action: Action, noise: np.ndarray | None = None,
                  start_sensed: np.ndarray | None = None,
@@ -329,6 +360,7 @@ class ForwardSimulator:
         reason = np.full(count, int(StopReason.LENGTH_REACHED))
         length = _norms(command * self._metric)
         running = length > 1e-12
+        friction = self.particle_friction(count)
 
         values = model.pair_values(configs)
         # The touching pairs at the end of one sub-step are those at the start of the next one:
@@ -341,7 +373,8 @@ class ForwardSimulator:
         speculative = None
         if start_sensed is None:
             end_forces, speculative = self._pad_forces(configs, packed[1], command,
-                                                       project=remaining, length=length)
+                                                       project=remaining, length=length,
+                                                       friction=friction)
             start_sensed = self.sensed_from_forces(end_forces)
         else:
             # Only particles that do not move keep their start forces: the others' are replaced
@@ -350,7 +383,7 @@ class ForwardSimulator:
             still = (~running).nonzero()[0]
             if still.size:
                 end_forces[still] = self.pad_forces(configs[still], values.take(still, axis=1),
-                                                    command[still])
+                                                    command[still], _subset(friction, still))
         start_sensed = np.asarray(start_sensed)
         if start_sensed.shape != (count, len(model.robot_surfaces)):
             start_sensed = np.broadcast_to(start_sensed, (count, len(model.robot_surfaces)))
@@ -379,14 +412,17 @@ class ForwardSimulator:
                            else self._packed_subset(packed_for, packed, index))
             first = self._speculative_step(speculative, packed_for, index, rows)
             packed_for = speculative = None
-            step = self._project(sub_configs, command[index] * fraction[:, None], rows, first)
+            sub_friction = _subset(friction, index)
+            step = self._project(sub_configs, command[index] * fraction[:, None], rows, first,
+                                 sub_friction)
             rotation = np.abs(step[:, 2])
             scale = np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12), 1.0)
             if (scale < 1.0).any():
                 # Project the shorter command again, so that the step still closes the contact
                 # gaps.
                 fraction *= scale
-                step = self._project(sub_configs, command[index] * fraction[:, None], rows)
+                step = self._project(sub_configs, command[index] * fraction[:, None], rows,
+                                     friction=sub_friction)
                 rotation = np.abs(step[:, 2])
                 step *= np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12),
                                  1.0)[:, None]
@@ -428,7 +464,8 @@ class ForwardSimulator:
                                                                              index, packed[0])
                 forces, speculative = self._pad_forces(new_configs, packed[1], command[index],
                                                        project=remaining[index],
-                                                       length=length[index])
+                                                       length=length[index],
+                                                       friction=sub_friction)
                 sensed = self.sensed_from_forces(forces)
                 end_forces[index] = forces
                 end_sensed[index] = sensed
@@ -451,7 +488,8 @@ class ForwardSimulator:
                                                        with_penetration=False,
                                                        contacts=ended_contacts).bits
                 if action.type == ActionType.CONNECT:
-                    forces = self.pad_forces(configs[ended], ended_values, command[ended])
+                    forces = self.pad_forces(configs[ended], ended_values, command[ended],
+                                             _subset(friction, ended))
                     end_forces[ended] = forces
                     end_sensed[ended] = self.sensed_from_forces(forces)
                 finished = ~running
@@ -467,13 +505,13 @@ class ForwardSimulator:
         penetration = depth
         final = model.summarize(configs, values, with_penetration=False, contacts=final_contacts)
         if action.type == ActionType.CONNECT:
-            end_forces = self.pad_forces(configs, values, command)
+            end_forces = self.pad_forces(configs, values, command, friction)
             end_sensed = self.sensed_from_forces(end_forces)
         return Outcome(configs, final.bits, final.normals, end_sensed, travel, reason, penetration,
                        end_forces[..., :2].copy(), end_forces[..., 2].copy())
 
     def pad_forces(self, configs: np.ndarray, values: np.ndarray,
-                   command: np.ndarray) -> np.ndarray:
+                   command: np.ndarray, friction: np.ndarray | None = None) -> np.ndarray:
         """
         Quasi-static force [N] on every sensor pad while pushing along ``command``.
 
@@ -485,16 +523,19 @@ class ForwardSimulator:
             configs: ``(P, 3)`` configurations.
             values: Their :meth:`ContactModel.pair_values`.
             command: ``(P, 3)`` commanded motions.
+            friction: ``(P,)`` Coulomb coefficients (None for frictionless contacts): a sliding
+                contact's force then turns against its slip.
 
         Returns:
             ``(P, S, 3)`` net wrench per sensor: force ``(fx, fy)`` in the gripper frame and torque
             ``tz`` about the sensor origin (the pad centroid), as the pad's sensor measures it.
         """
         return self._pad_forces(configs, self._constraints(configs, values, command)[1],
-                                command)[0]
+                                command, friction=friction)[0]
 
     def _pad_forces(self, configs: np.ndarray, rows: '_Constraints | None', command: np.ndarray,
-                    project: np.ndarray | None = None, length: np.ndarray | None = None
+                    project: np.ndarray | None = None, length: np.ndarray | None = None,
+                    friction: np.ndarray | None = None
                     ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, int] | None]:
         """
         :meth:`pad_forces` from the touching pairs already packed by :meth:`_constraints`.
@@ -503,6 +544,7 @@ class ForwardSimulator:
             project: ``(P,)`` fractions of ``command`` the next sub-step starts from: its first
                 projection (:meth:`_project`) is then solved in the same batch as the forces.
             length: ``(P,)`` the commands' lengths in the C-space metric, when already known.
+            friction: As :meth:`pad_forces`; with friction no projection is solved ahead.
 
         Returns:
             The forces, and with ``project`` (and any touching pair) the first projection's steps,
@@ -517,7 +559,11 @@ class ForwardSimulator:
         unit = command / np.maximum(length, 1e-12)[:, None]
         speculative = None
         factor = self._rows_factor(rows)
-        if project is None:
+        tangential = None
+        if friction is not None and (friction > 0.0).any():
+            _, impulse, tangential = self._with_friction(unit, rows, np.zeros_like(rows.gaps),
+                                                         friction, factor)
+        elif project is None:
             _, impulse = self._solve_exact(unit, rows.jac, np.zeros_like(rows.gaps), rows.active,
                                            with_impulse=True,
                                            factor=factor)
@@ -541,6 +587,9 @@ class ForwardSimulator:
         # with it; the pad's sensor measures it about the pad centroid.
         push = (impulse[particle, slot] * self.damping
                 * self.speed)[:, None] * rows.jac[particle, slot]
+        if tangential is not None:
+            push += ((tangential[particle, slot] * self.damping * self.speed)[:, None]
+                     * rows.tangent[particle, slot])
         np.add.at(forces, (particle, sensor[on_pad]), push)
         theta = configs[:, 2][:, None]
         force = forces[..., :2]
@@ -705,7 +754,8 @@ class ForwardSimulator:
         return touch, _Constraints(rows.jac[positions, :slots], rows.gaps[positions, :slots],
                                    rows.active[positions, :slots], particle[keep], slot,
                                    rows.kind_b[keep],
-                                   rows.vertex[keep], rows.edge[keep], rows.shape[keep], factor)
+                                   rows.vertex[keep], rows.edge[keep], rows.shape[keep],
+                                   rows.tangent[positions, :slots], factor)
 
     def _rotation_allowance(self, values: np.ndarray) -> np.ndarray:
         """
@@ -798,7 +848,7 @@ class ForwardSimulator:
                 particle, pair, kind_b, vertex, edge = (particle[kept_rows], pair[kept_rows],
                                                         kind_b[kept_rows],
                                                         vertex[kept_rows], edge[kept_rows])
-                jacobian, gap = jacobian[kept_rows], gap[kept_rows]
+                jacobian, gap, lever = jacobian[kept_rows], gap[kept_rows], lever[kept_rows]
 
         # Pack into (P, K) slots, deepest contacts first.
         order = np.lexsort((gap, particle))
@@ -810,12 +860,18 @@ class ForwardSimulator:
         jac = np.zeros((len(configs), slots, 3))
         gaps = np.zeros((len(configs), slots))
         active = np.zeros((len(configs), slots), dtype=bool)
+        tangent = np.zeros((len(configs), slots, 3))
         jac[particle[keep], slot] = jacobian[keep]
         gaps[particle[keep], slot] = gap[keep]
         active[particle[keep], slot] = True
+        # t = (-n_y, n_x), and r x t = r . n.
+        kept_lever, kept_row = lever[keep], jacobian[keep]
+        tangent[particle[keep], slot] = np.stack(
+            [-kept_row[:, 1], kept_row[:, 0],
+             kept_lever[:, 0] * kept_row[:, 0] + kept_lever[:, 1] * kept_row[:, 1]], axis=1)
         rows = _Constraints(jac, gaps, active, particle[keep], slot, kind_b[keep], vertex[keep],
                             edge[keep],
-                            model.pair_shape[pair[keep]])
+                            model.pair_shape[pair[keep]], tangent)
         return contacts, rows
 
     def _corner_rows(self, particle: np.ndarray, kind_b: np.ndarray, vertex: np.ndarray,
@@ -882,20 +938,27 @@ class ForwardSimulator:
         return kept
 
     def _project(self, configs: np.ndarray, desired: np.ndarray, rows: '_Constraints | None',
-                 first: np.ndarray | None = None) -> np.ndarray:
+                 first: np.ndarray | None = None,
+                 friction: np.ndarray | None = None) -> np.ndarray:
         """
         Project desired steps onto the contact constraints, to second order in the rotation.
 
         The first solve uses the linearised gaps (``first``: its result, when already known). Their
         exact values at the predicted step differ by the curvature of the rotating contacts; the
         second solve adds that difference, so that touching contacts stay touching (and do not sink
-        in) over rotation steps of 0.1 rad.
+        in) over rotation steps of 0.1 rad. With ``friction`` (``(P,)`` Coulomb coefficients) the
+        final solve adds the contacts' friction (:meth:`_with_friction`).
         """
         if rows is None:
             return desired.copy()
         factor = self._rows_factor(rows)
-        step = self._solve_exact(desired, rows.jac, rows.gaps, rows.active,
-                                 factor=factor) if first is None else first
+        if friction is not None and (friction > 0.0).any():
+            def solve(gaps: np.ndarray) -> np.ndarray:
+                return self._with_friction(desired, rows, gaps, friction, factor)[0]
+        else:
+            def solve(gaps: np.ndarray) -> np.ndarray:
+                return self._solve_exact(desired, rows.jac, gaps, rows.active, factor=factor)
+        step = solve(rows.gaps) if first is None or friction is not None else first
         if not (np.abs(step[:, 2]) > LINEAR_ROTATION).any():
             return step
         predicted = configs + step
@@ -904,7 +967,61 @@ class ForwardSimulator:
                                                               * step[rows.particle], axis=1)
         corrected = rows.gaps.copy()
         corrected[rows.particle, rows.slot] += exact - linear
-        return self._solve_exact(desired, rows.jac, corrected, rows.active, factor=factor)
+        return solve(corrected)
+
+    def _with_friction(self, desired: np.ndarray, rows: '_Constraints', gaps: np.ndarray,
+                       friction: np.ndarray, factor: '_Factor | None'
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """
+        Solve the projection with Coulomb friction at the contacts.
+
+        The damper's quasi-static motion under friction: every row's normal impulse ``l_k >= 0``
+        keeps its gap closed, and its tangential impulse ``f_k`` along :attr:`_Constraints.tangent`
+        opposes the contact point's slip with ``|f_k| <= mu l_k`` (sticking below the bound). The
+        frictionless solution starts projected Gauss-Seidel over both kinds of rows, run only for
+        the particles that press on a contact; a frictionless projection of its result ends it.
+
+        Args:
+            desired: ``(P, 3)`` commanded steps.
+            rows: The packed contacts; ``gaps`` ``(P, K)`` their gaps.
+            friction: ``(P,)`` Coulomb coefficients.
+            factor: :meth:`_rows_factor` of ``rows``.
+
+        Returns:
+            ``(P, 3)`` steps, and the ``(P, K)`` normal and tangential impulses.
+        """
+        step, normal = self._solve_exact(desired, rows.jac, gaps, rows.active, with_impulse=True,
+                                         factor=factor)
+        tangential = np.zeros_like(normal)
+        pressed = ((normal > 0.0).any(axis=1) & (friction > 0.0)).nonzero()[0]
+        if pressed.size == 0:
+            return step, normal, tangential
+        jac, tangent = rows.jac[pressed], rows.tangent[pressed]
+        gap, active, mu = gaps[pressed], rows.active[pressed], friction[pressed]
+        scaled_n, scaled_t = jac * self._weight_inverse, tangent * self._weight_inverse
+        inverse_n = np.where(active, 1.0 / np.maximum(np.sum(jac * scaled_n, axis=2), 1e-12), 0.0)
+        inverse_t = np.where(active, 1.0 / np.maximum(np.sum(tangent * scaled_t, axis=2), 1e-12),
+                             0.0)
+        sub_step, lam, rub = step[pressed], normal[pressed], tangential[pressed]
+        for _ in range(FRICTION_SWEEPS):
+            previous = sub_step.copy()
+            for k in range(jac.shape[1]):
+                residual = np.sum(jac[:, k] * sub_step, axis=1) + gap[:, k]
+                updated = np.maximum(lam[:, k] - residual * inverse_n[:, k], 0.0)
+                sub_step += (updated - lam[:, k])[:, None] * scaled_n[:, k]
+                lam[:, k] = updated
+                bound = mu * lam[:, k]
+                slip = np.sum(tangent[:, k] * sub_step, axis=1)
+                updated = np.clip(rub[:, k] - slip * inverse_t[:, k], -bound, bound)
+                sub_step += (updated - rub[:, k])[:, None] * scaled_t[:, k]
+                rub[:, k] = updated
+            if np.max(np.abs(sub_step - previous)) < 1e-9:
+                break
+        # The sweeps may stop short of convergence: a last frictionless projection keeps every
+        # contact from sinking in.
+        sub_step, closing = self._solve_exact(sub_step, jac, gap, active, with_impulse=True)
+        step[pressed], normal[pressed], tangential[pressed] = sub_step, lam + closing, rub
+        return step, normal, tangential
 
     def _exact_gaps(self, configs: np.ndarray, rows: '_Constraints') -> np.ndarray:
         """Exact gap of every constraint row at ``configs`` (one per particle)."""
@@ -1272,6 +1389,11 @@ def _merged_contacts(contacts: tuple[np.ndarray, np.ndarray], count: int, index:
     # order.
     order = np.argsort(particle, kind='stable')
     return particle[order], pair[order]
+
+
+def _subset(values: np.ndarray | None, index: np.ndarray) -> np.ndarray | None:
+    """Return ``values[index]``, or None for None."""
+    return None if values is None else values[index]
 
 
 def _norms(vectors: np.ndarray) -> np.ndarray:
