@@ -997,26 +997,10 @@ class ForwardSimulator:
         if pressed.size == 0:
             return step, normal, tangential
         jac, tangent = rows.jac[pressed], rows.tangent[pressed]
-        gap, active, mu = gaps[pressed], rows.active[pressed], friction[pressed]
-        scaled_n, scaled_t = jac * self._weight_inverse, tangent * self._weight_inverse
-        inverse_n = np.where(active, 1.0 / np.maximum(np.sum(jac * scaled_n, axis=2), 1e-12), 0.0)
-        inverse_t = np.where(active, 1.0 / np.maximum(np.sum(tangent * scaled_t, axis=2), 1e-12),
-                             0.0)
-        sub_step, lam, rub = step[pressed], normal[pressed], tangential[pressed]
-        for _ in range(FRICTION_SWEEPS):
-            previous = sub_step.copy()
-            for k in range(jac.shape[1]):
-                residual = np.sum(jac[:, k] * sub_step, axis=1) + gap[:, k]
-                updated = np.maximum(lam[:, k] - residual * inverse_n[:, k], 0.0)
-                sub_step += (updated - lam[:, k])[:, None] * scaled_n[:, k]
-                lam[:, k] = updated
-                bound = mu * lam[:, k]
-                slip = np.sum(tangent[:, k] * sub_step, axis=1)
-                updated = np.clip(rub[:, k] - slip * inverse_t[:, k], -bound, bound)
-                sub_step += (updated - rub[:, k])[:, None] * scaled_t[:, k]
-                rub[:, k] = updated
-            if np.max(np.abs(sub_step - previous)) < 1e-9:
-                break
+        gap, active = gaps[pressed], rows.active[pressed]
+        lam, rub = normal[pressed], tangential[pressed]
+        sub_step = _friction_sweeps(step[pressed], jac, tangent, gap, active, friction[pressed],
+                                    lam, rub, self._weight_inverse)
         # The sweeps may stop short of convergence: a last frictionless projection keeps every
         # contact from sinking in.
         sub_step, closing = self._solve_exact(sub_step, jac, gap, active, with_impulse=True)
@@ -1389,6 +1373,57 @@ def _merged_contacts(contacts: tuple[np.ndarray, np.ndarray], count: int, index:
     # order.
     order = np.argsort(particle, kind='stable')
     return particle[order], pair[order]
+
+
+def _friction_sweeps(step: np.ndarray, jac: np.ndarray, tangent: np.ndarray, gap: np.ndarray,
+                     active: np.ndarray, mu: np.ndarray, normal: np.ndarray,
+                     tangential: np.ndarray, weight_inverse: np.ndarray) -> np.ndarray:
+    """
+    Projected Gauss-Seidel over the normal and tangential rows of every contact slot.
+
+    See :meth:`ForwardSimulator._with_friction`; component-wise, as :meth:`ForwardSimulator._solve`.
+
+    Args:
+        step: ``(P, 3)`` the starting steps.
+        jac, tangent: ``(P, K, 3)`` normal and tangential rows; ``gap`` and ``active`` ``(P, K)``.
+        mu: ``(P,)`` friction coefficients.
+        normal, tangential: ``(P, K)`` starting impulses, updated in place.
+        weight_inverse: ``(3,)`` the inverse metric.
+
+    Returns:
+        ``(P, 3)`` the steps.
+    """
+    scaled_n, scaled_t = jac * weight_inverse, tangent * weight_inverse
+    inverse_n = np.where(active, 1.0 / np.maximum(np.sum(jac * scaled_n, axis=2), 1e-12), 0.0)
+    inverse_t = np.where(active, 1.0 / np.maximum(np.sum(tangent * scaled_t, axis=2), 1e-12), 0.0)
+    slots = [(jac[:, k, 0], jac[:, k, 1], jac[:, k, 2], gap[:, k], inverse_n[:, k],
+              scaled_n[:, k, 0], scaled_n[:, k, 1], scaled_n[:, k, 2],
+              tangent[:, k, 0], tangent[:, k, 1], tangent[:, k, 2], inverse_t[:, k],
+              scaled_t[:, k, 0], scaled_t[:, k, 1], scaled_t[:, k, 2], normal[:, k],
+              tangential[:, k]) for k in range(jac.shape[1]) if active[:, k].any()]
+    x, y, t = step[:, 0].copy(), step[:, 1].copy(), step[:, 2].copy()
+    for _ in range(FRICTION_SWEEPS):
+        before = x.copy(), y.copy(), t.copy()
+        for (nx, ny, nt, g, inv_n, snx, sny, snt, tx, ty, tt, inv_t, stx, sty, stt, lam,
+             rub) in slots:
+            updated = np.maximum(lam - (nx * x + ny * y + nt * t + g) * inv_n, 0.0)
+            change = updated - lam
+            x += snx * change
+            y += sny * change
+            t += snt * change
+            lam[:] = updated
+            bound = mu * updated
+            updated = np.minimum(np.maximum(rub - (tx * x + ty * y + tt * t) * inv_t, -bound),
+                                 bound)
+            change = updated - rub
+            x += stx * change
+            y += sty * change
+            t += stt * change
+            rub[:] = updated
+        if max(np.max(np.abs(x - before[0])), np.max(np.abs(y - before[1])),
+               np.max(np.abs(t - before[2]))) < 1e-7:
+            break
+    return np.stack([x, y, t], axis=1)
 
 
 def _subset(values: np.ndarray | None, index: np.ndarray) -> np.ndarray | None:
