@@ -127,8 +127,9 @@ def test_the_model_with_friction_follows_pymunk_on_a_pivoting_slide(scenario: Sc
                          frozenset({'left_fingertip.tip'}),
                          approach=Action(ActionType.GUARDED, approach))
     options = {'tracking': 'damper', 'friction': 0.3}
-    frictionless = AgreementChecker(scenario, sim_options=options).compare(case)
-    rubbing = AgreementChecker(scenario.with_planner(model_friction=0.3),
+    frictionless = AgreementChecker(scenario.with_planner(model_friction=0.0),
+                                    sim_options=options).compare(case)
+    rubbing = AgreementChecker(scenario.with_planner(model_friction=0.3, friction_spread=0.0),
                                sim_options=options).compare(case)
     assert frictionless.observed == {'left_fingertip.tip'}
     assert frictionless.observed_reason == StopReason.LENGTH_REACHED

@@ -1381,7 +1381,8 @@ def _friction_sweeps(step: np.ndarray, jac: np.ndarray, tangent: np.ndarray, gap
     """
     Projected Gauss-Seidel over the normal and tangential rows of every contact slot.
 
-    See :meth:`ForwardSimulator._with_friction`; component-wise, as :meth:`ForwardSimulator._solve`.
+    See :meth:`ForwardSimulator._with_friction`; written per component, as
+    :meth:`ForwardSimulator._solve`.
 
     Args:
         step: ``(P, 3)`` the starting steps.
