@@ -946,8 +946,8 @@ class ForwardSimulator:
         The first solve uses the linearised gaps (``first``: its result, when already known). Their
         exact values at the predicted step differ by the curvature of the rotating contacts; the
         second solve adds that difference, so that touching contacts stay touching (and do not sink
-        in) over rotation steps of 0.1 rad. With ``friction`` (``(P,)`` Coulomb coefficients) the
-        final solve adds the contacts' friction (:meth:`_with_friction`).
+        in) over rotation steps of 0.1 rad. With ``friction`` (``(P,)`` Coulomb coefficients) both
+        solves include the contacts' friction (:meth:`_with_friction`), and ``first`` is unused.
         """
         if rows is None:
             return desired.copy()
