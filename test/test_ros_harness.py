@@ -42,6 +42,11 @@ TRIGGER_SERVER = textwrap.dedent("""
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # SIGINT may shut the context down while the executor builds its wait set (an
+        # RCLError), as the nodes' spin_node knows: a shutdown, not a failure.
+        if rclpy.ok():
+            raise
     print('shut down cleanly', flush=True)
     rclpy.try_shutdown()
 """)
