@@ -9,6 +9,12 @@ to DDS timing. The rescue uses the connect: its belief (free space, where the co
 the planner's answer do not depend on DDS timing. After the guarded move the gripper has pressed
 on for the detection latency, which over DDS at 3x real time is 2 to 3 cm beyond where the
 planner's model stops (the belief's place), and the replanned plan may need further replans.
+
+The rescue runs on the frictionless ``model`` physics. Its replanned connect slides the right
+fingertip over the object's top, as the planner's frictionless model lets a connect do; under
+friction the pad may stick there or turn the gripper, depending on when the commands arrive, so
+whether that run reaches the goal would depend on DDS timing. How plans fare under friction is
+measured by the benchmarks, not here.
 """
 
 from __future__ import annotations
@@ -52,10 +58,12 @@ def _send(runner: _GoalRunner, plan: Any, replan: bool) -> Any:
     return runner.send(plan, replan=replan)
 
 
-def _start(start_node, executor_args: tuple[str, ...] = ()) -> tuple[Any, Any]:
+def _start(start_node, executor_args: tuple[str, ...] = (),
+           physics: str = 'realistic') -> tuple[Any, Any]:
     sim = start_node('gripper_sim',
                      ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'publish_clock:=true',
-                               '-p', 'real_time_factor:=3.0', '-p', 'lockstep:=true'])
+                               '-p', 'real_time_factor:=3.0', '-p', 'lockstep:=true',
+                               '-p', f'physics:={physics}'])
     # The wall-clock stale-sensor check is tested elsewhere; the planner's CPU use may stall the
     # simulator.
     executor = start_node('executor',
@@ -70,7 +78,7 @@ def test_executor_replans_through_the_planner_and_reaches_the_goal(start_node, r
     from rcerrt_msgs.msg import ExecutorStatus
     from rcerrt_msgs.srv import ComputePlan
 
-    sim, executor = _start(start_node)
+    sim, executor = _start(start_node, physics='model')
     planner = start_node('planner')
     statuses = _Latest(keep=lambda message: message)
     ros_node.create_subscription(ExecutorStatus, '/executor/status', statuses, _latched(depth=200))
