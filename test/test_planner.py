@@ -294,3 +294,22 @@ def test_thin_siblings_are_refilled_with_starts_that_reach_them():
     assert planner.statistics.refills == 2 and planner.statistics.refill_candidates > 0
     thin = min(node.siblings, key=lambda branch: np.ptp(branch.state.particles[:, 2]))
     assert np.ptp(thin.state.particles[:, 2]) > 0.0  # no longer one point
+
+
+def test_a_connect_that_contacts_turn_off_its_line_is_invalid_beyond_the_limit():
+    """Left and up into the west wall: the fingers slide up it, 0.23 to 0.25 m taken off."""
+    start = np.array([[x, -1.0, 0.0] for x in (-0.91, -0.9, -0.89)])
+    into_wall = Action(ActionType.CONNECT, np.array([-0.3, 0.3, 0.0]))
+    up = Action(ActionType.CONNECT, np.array([0.0, 0.3, 0.0]))
+    for limit, valid in ((None, True), (0.3, True), (0.02, False)):
+        settings = GRASP.planner if limit is None else GRASP.with_planner(
+            max_connect_deflection=limit).planner
+        planner = ReactiveCerrtPlanner(Problem(GRASP, start=start), settings, seed=0)
+        outcome = planner._simulate(start, into_wall)
+        assert outcome.deflection.min() > 0.2
+        assert planner._valid_outcome(outcome, into_wall) is valid, limit
+        assert planner.statistics.rejected_deflected_connect == (0 if valid else 1)
+        # The limit is the connect's: a slide or a guarded move is meant to follow contacts.
+        assert planner._valid_outcome(outcome, Action(ActionType.SLIDE, into_wall.motion))
+        free = planner._simulate(start, up)
+        assert planner._valid_outcome(free, up) and np.all(free.deflection < 1e-9)

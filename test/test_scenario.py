@@ -105,6 +105,10 @@ BAD_NUMBERS = [
      'must be >= 0'),
     (lambda r: r['planner'].update(friction_spread=1.5), 'planner.friction_spread',
      'must be <= 1.0'),
+    (lambda r: r['planner'].update(max_connect_deflection=-0.01),
+     'planner.max_connect_deflection', 'must be >= 0'),
+    (lambda r: r['planner'].update(max_connect_deflection=float('inf')),
+     'planner.max_connect_deflection', 'must be finite'),
     (lambda r: r['gripper'].update(max_force=-20.0), 'gripper.max_force', 'must be > 0'),
 ]
 POLYGONS = [

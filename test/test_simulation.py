@@ -100,6 +100,20 @@ def test_connect_is_open_loop_and_exact_in_free_space(simulator):
     outcome = simulator.simulate(np.array([[0.0, -0.55, 0.0]]), Action(ActionType.CONNECT, motion))
     np.testing.assert_allclose(outcome.configs[0], [0.4, -0.85, 0.6], atol=1e-9)
     assert outcome.reason[0] == StopReason.LENGTH_REACHED
+    assert outcome.deflection[0] < 1e-12
+
+
+def test_deflection_measures_what_contacts_take_off_a_connect(model, simulator):
+    # Left and up from 0.057 m beside the west wall: the left finger lands flat on it, and the
+    # frictionless model slides it up the wall for the rest, taking away 0.3 - 0.057 of the
+    # leftward motion. A connect away from that wall contact leaves it untouched.
+    landing = simulator.simulate(np.array([[-0.9, -1.0, 0.0]]),
+                                 Action(ActionType.CONNECT, np.array([-0.3, 0.3, 0.0])))
+    np.testing.assert_allclose(landing.configs[0], [-0.957, -0.7, 0.0], atol=1e-3)
+    np.testing.assert_allclose(landing.deflection[0], 0.3 - 0.057, atol=1e-3)
+    leaving = simulator.simulate(landing.configs,
+                                 Action(ActionType.CONNECT, np.array([0.1, 0.3, 0.0])))
+    assert leaving.deflection[0] < 1e-9
 
 
 def test_no_penetration_over_random_actions(model, simulator):

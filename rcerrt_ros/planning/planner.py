@@ -521,7 +521,8 @@ class CerrtPlanner:
             return (None if noise is None else noise[index]), sensed
 
         first = self.simulator.simulate(particles[probe], action, *subset(probe), stop_early)
-        if np.any(first.reason == StopReason.STOPPED_EARLY) or not self._valid_outcome(first):
+        if (np.any(first.reason == StopReason.STOPPED_EARLY)
+                or not self._valid_outcome(first, action)):
             self._early_stop_reason = self._early_stop_reason or 'invalid'
             return Outcome.combine([(probe, first),
                                     (rest, Outcome.not_simulated(particles[rest], first))])
@@ -548,14 +549,19 @@ class CerrtPlanner:
         nearest = int(np.argmin(self._distance(particles, mean)))
         return np.unique([int(np.argmin(theta)), int(np.argmax(theta)), nearest])
 
-    def _valid_outcome(self, outcome: Outcome) -> bool:
+    def _valid_outcome(self, outcome: Outcome, action: Action) -> bool:
         """
-        Tell whether an outcome is valid.
+        Tell whether the outcome of ``action`` is valid.
 
         It is with no failed simulation, no pad force so close to the detector threshold that the
-        executor may or may not report it, and no sensed side that a located contact off by the
-        margin, or a force turned by it, would read as another side.
+        executor may or may not report it, no sensed side that a located contact off by the
+        margin, or a force turned by it, would read as another side, and no connect that contacts
+        turned off its line by more than ``max_connect_deflection``.
         """
+        if (action.type == ActionType.CONNECT
+                and np.any(outcome.deflection > self.settings.max_connect_deflection)):
+            self.statistics.rejected_deflected_connect += 1
+            return False
         return bool(np.all(outcome.penetration <= MAX_PENETRATION)
                     and not np.any(outcome.reason == StopReason.STEP_LIMIT)
                     and not np.any(outcome.ambiguous(self.settings.contact_force_threshold,
@@ -625,7 +631,7 @@ class CerrtPlanner:
         sensed = self.model.sensed_sides(summary.bits, summary.normals)
         outcome = Outcome(particles.copy(), summary.bits, summary.normals, sensed,
                           np.zeros(len(particles)), np.zeros(len(particles), dtype=int),
-                          summary.penetration, forces, torques)
+                          summary.penetration, forces, torques, np.zeros(len(particles)))
         return self._state(outcome, np.arange(len(particles)))
 
     def _acceptable(self, state: BeliefState) -> bool:
@@ -698,7 +704,8 @@ class CerrtPlanner:
             else:
                 self.statistics.rejected_inconsistent += 1
             return None
-        if not self._valid_outcome(outcome) or outcome.travel.mean() < self.settings.min_motion:
+        if (not self._valid_outcome(outcome, action)
+                or outcome.travel.mean() < self.settings.min_motion):
             self.statistics.rejected_other += 1
             return None
         groups = self._groups(outcome)
@@ -802,7 +809,7 @@ class ReactiveCerrtPlanner(CerrtPlanner):
         missing = wanted - len(sibling.particles)
         members = np.nonzero(reaches)[0][:missing]
         self.statistics.refill_candidates += len(candidates)
-        if len(members) < missing or not self._valid_outcome(outcome.take(members)):
+        if len(members) < missing or not self._valid_outcome(outcome.take(members), action):
             self.statistics.failed_refills += 1
             return sibling
         self.statistics.refills += 1
@@ -845,7 +852,8 @@ class ReactiveCerrtPlanner(CerrtPlanner):
         """
         particles = source.particles
         outcome = self._simulate(particles, action, source.sensed, target_bits=target_bits)
-        if np.any(outcome.reason == StopReason.STOPPED_EARLY) or not self._valid_outcome(outcome):
+        if (np.any(outcome.reason == StopReason.STOPPED_EARLY)
+                or not self._valid_outcome(outcome, action)):
             return None
         keys = outcome.bits.reshape(len(particles), -1)
         if np.any(keys != keys[0]) or np.any(self._signature_keys(outcome)

@@ -234,6 +234,10 @@ class PlannerSettings:
             the world is rejected: the executor stops a motion only after its event has held, the
             tracking lags, and friction pivots the gripper about a touching pad, so such a pad may
             well touch at run time.
+        max_connect_deflection: A connect whose particles contacts turned off its line by more
+            than this [m, summed over the motion] is rejected (default: no limit). The model lets
+            a connect slide along what it touches, but the executor runs a connect open-loop, and
+            friction may stop or turn it there.
         model_error: Relative motion noise std [per unit of commanded motion] the planner adds to
             the scenario's motion noise (root sum of squares) in its simulations and validation: a
             margin for the model's own error (friction, tracking), kept apart from the true
@@ -289,6 +293,7 @@ class PlannerSettings:
     angle_margin: float = 0.35
     goal_margin: float = 0.01
     clearance_margin: float = 0.005
+    max_connect_deflection: float = math.inf
     model_error: float = 0.0
     model_friction: float = 0.0
     friction_spread: float = 0.0
@@ -639,7 +644,7 @@ def _read_planner(reader: _Reader, raw: Any) -> PlannerSettings:
         elif name in ('gamma', 'goal_bias', 'min_success', 'friction_spread'):
             values[name] = reader.number(value, key, 0.0, maximum=1.0)
         elif name in ('location_margin', 'angle_margin', 'clearance_margin', 'model_error',
-                      'goal_margin', 'model_friction'):
+                      'goal_margin', 'model_friction', 'max_connect_deflection'):
             values[name] = reader.number(value, key, 0.0)
         else:
             values[name] = reader.number(value, key, 0.0, exclusive=True)

@@ -109,6 +109,9 @@ class Outcome:
         penetration: ``(P,)`` deepest penetration at the end [m].
         forces: ``(P, S, 2)`` quasi-static force on each sensor pad at the end, gripper frame [N].
         torques: ``(P, S)`` quasi-static torque on each sensor pad about its sensor origin [N m].
+        deflection: ``(P,)`` how far contacts turned the motion off its command, summed over
+            sub-steps, translation plus ``rho`` times rotation [m]: 0 for a motion through free
+            space or away from its start contacts.
     """
 
     def ambiguous(self, threshold: float, margin: float) -> np.ndarray:
@@ -129,6 +132,7 @@ class Outcome:
     penetration: np.ndarray
     forces: np.ndarray
     torques: np.ndarray
+    deflection: np.ndarray
 
     @classmethod
     def not_simulated(cls, configs: np.ndarray, like: 'Outcome') -> 'Outcome':
@@ -144,7 +148,7 @@ class Outcome:
                    np.zeros((count,) + like.sensed.shape[1:], dtype=bool),
                    np.zeros(count), np.full(count, StopReason.STOPPED_EARLY, dtype=int),
                    np.zeros(count), np.zeros((count,) + like.forces.shape[1:]),
-                   np.zeros((count,) + like.torques.shape[1:]))
+                   np.zeros((count,) + like.torques.shape[1:]), np.zeros(count))
 
     def take(self, index: np.ndarray) -> 'Outcome':
         """Return the outcome of the particles ``index`` only."""
@@ -357,6 +361,7 @@ class ForwardSimulator:
         configs = np.array(particles, dtype=float)
         remaining = np.ones(count)
         travel = np.zeros(count)
+        deflection = np.zeros(count)
         reason = np.full(count, int(StopReason.LENGTH_REACHED))
         length = _norms(command * self._metric)
         running = length > 1e-12
@@ -455,6 +460,8 @@ class ForwardSimulator:
                 values[:, index] = end_values
             remaining[index] = np.maximum(remaining[index] - fraction * hit, 0.0)
             travel[index] += _norms(moved * self._metric)
+            deflection[index] += _norms((moved - command[index] * (fraction * hit)[:, None])
+                                        * self._metric)
 
             done = remaining[index] <= 1e-9
             if action.type != ActionType.CONNECT:
@@ -508,7 +515,7 @@ class ForwardSimulator:
             end_forces = self.pad_forces(configs, values, command, friction)
             end_sensed = self.sensed_from_forces(end_forces)
         return Outcome(configs, final.bits, final.normals, end_sensed, travel, reason, penetration,
-                       end_forces[..., :2].copy(), end_forces[..., 2].copy())
+                       end_forces[..., :2].copy(), end_forces[..., 2].copy(), deflection)
 
     def pad_forces(self, configs: np.ndarray, values: np.ndarray,
                    command: np.ndarray, friction: np.ndarray | None = None) -> np.ndarray:
