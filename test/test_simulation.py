@@ -6,11 +6,13 @@ import sys
 
 import numpy as np
 import pytest
+from rcerrt_ros.planning import simulation
 from rcerrt_ros.planning.contact import (_common_count, _polygon_maximum, _ranges, classify_side,
                                          ContactModel, CORNER_REACH, FLAT_ANGLE)
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 from rcerrt_ros.planning.simulation import (_active_sets, _adjugates, _Constraints,
-                                            _contacts_subset, _cramer, _merged_contacts,
+                                            _contacts_subset, _coulomb_one_contact, _cramer,
+                                            _friction_sweeps, _merged_contacts,
                                             _principal_entries, Action, ActionType,
                                             ForwardSimulator, Outcome, StopReason)
 
@@ -623,6 +625,41 @@ def test_friction_bounds_the_slip_by_the_coulomb_law(model, mu, expected_x):
     np.testing.assert_allclose(step[0], [expected_x, 0.0, 0.0], atol=1e-9)
     np.testing.assert_allclose(normal[0], [0.2], atol=1e-9)
     np.testing.assert_allclose(np.abs(tangential[0]), [0.1 - expected_x], atol=1e-9)
+
+
+def test_one_contact_with_friction_is_solved_as_converged_sweeps_solve_it(monkeypatch):
+    # Random pressed and separating contacts with levers up to 0.9 m and friction up to 0.8:
+    # the closed form is the fixed point of projected Gauss-Seidel run to convergence.
+    rng = np.random.default_rng(0)
+    count = 500
+    angle = rng.uniform(0.0, 2.0 * np.pi, count)
+    nx, ny = np.cos(angle), np.sin(angle)
+    lx, ly = rng.uniform(-0.9, 0.9, (2, count))
+    jac = np.stack([nx, ny, lx * ny - ly * nx], axis=1)
+    tangent = np.stack([-ny, nx, lx * nx + ly * ny], axis=1)
+    weight_inverse = np.array([1.0, 1.0, 1.0 / 0.5 ** 2])
+    desired = rng.normal(0.0, 0.1, (count, 3))
+    gap = rng.uniform(-0.01, 0.01, count)
+    mu = rng.uniform(0.0, 0.8, count)
+    step, normal, rub, solved = _coulomb_one_contact(desired, jac, tangent, gap, mu,
+                                                     weight_inverse)
+    assert solved.all()
+    start_normal = np.maximum(-(np.sum(jac * desired, axis=1) + gap)
+                              / np.sum(jac * jac * weight_inverse, axis=1), 0.0)
+    monkeypatch.setattr(simulation, 'FRICTION_SWEEPS', 3000)
+    swept_normal, swept_rub = start_normal[:, None].copy(), np.zeros((count, 1))
+    swept = _friction_sweeps(desired + jac * weight_inverse * start_normal[:, None],
+                             jac[:, None], tangent[:, None], gap[:, None],
+                             np.ones((count, 1), dtype=bool), mu, swept_normal, swept_rub,
+                             weight_inverse)
+    np.testing.assert_allclose(step, swept, atol=1e-6)
+    np.testing.assert_allclose(normal, swept_normal[:, 0], atol=1e-6)
+    np.testing.assert_allclose(rub, swept_rub[:, 0], atol=1e-6)
+    assert np.all(np.abs(rub) <= mu * normal + 1e-12) and np.all(normal >= 0.0)
+    assert np.all(np.sum(jac * step, axis=1) + gap >= -1e-12)
+    # Some stick, some slide either way, some separate.
+    sliding = np.isclose(np.abs(rub), mu * normal) & (normal > 0.0)
+    assert (normal == 0.0).any() and sliding.any() and (~sliding & (normal > 0.0)).any()
 
 
 def test_friction_at_an_offset_contact_turns_the_gripper(model):

@@ -19,7 +19,9 @@ under 1 mm).
 With a friction coefficient ``mu`` (``model_friction``), every contact also carries a tangential
 impulse ``|f_i| <= mu l_i`` along ``[t, r x t]`` that opposes its slip (Coulomb friction of the
 damper's quasi-static motion), so that a slide is slowed, a pad's force leans back by up to
-``atan(mu)`` and a pressed pad holds the gripper as a pivot.
+``atan(mu)`` and a pressed pad holds the gripper as a pivot. A particle pressing on one touching
+pair is solved exactly (stick, slide either way, or separate); with more, by projected
+Gauss-Seidel.
 
 Everything is vectorised over particles; the Python loop runs over sub-steps (one for a straight
 translation in free space, more while rotating) and over the few constraint slots of the solver.
@@ -44,8 +46,8 @@ from rcerrt_ros.planning.observation import ObservationModel
 #: interpolated and the projection is not corrected to second order. The gripper's farthest point
 #: is 0.87 m from its origin, so the error is below r a^2 / 2 = 0.5 um.
 LINEAR_ROTATION = 1e-3
-#: Projected Gauss-Seidel sweeps of the projection with friction (after its exact frictionless
-#: start, which already holds the normal impulses of most contacts).
+#: Projected Gauss-Seidel sweeps of the projection with friction where several pairs touch (after
+#: its exact frictionless start, which already holds the normal impulses of most contacts).
 FRICTION_SWEEPS = 8
 
 
@@ -984,9 +986,11 @@ class ForwardSimulator:
 
         The damper's quasi-static motion under friction: every row's normal impulse ``l_k >= 0``
         keeps its gap closed, and its tangential impulse ``f_k`` along :attr:`_Constraints.tangent`
-        opposes the contact point's slip with ``|f_k| <= mu l_k`` (sticking below the bound). The
-        frictionless solution starts projected Gauss-Seidel over both kinds of rows, run only for
-        the particles that press on a contact; a frictionless projection of its result ends it.
+        opposes the contact point's slip with ``|f_k| <= mu l_k`` (sticking below the bound). Only
+        the particles that press on a contact in the frictionless solution are solved again: with
+        one touching pair exactly (:func:`_coulomb_one_contact`), with more by projected
+        Gauss-Seidel over both kinds of rows started from the frictionless solution. A
+        frictionless projection of the result ends it.
 
         Args:
             desired: ``(P, 3)`` commanded steps.
@@ -1006,8 +1010,26 @@ class ForwardSimulator:
         jac, tangent = rows.jac[pressed], rows.tangent[pressed]
         gap, active = gaps[pressed], rows.active[pressed]
         lam, rub = normal[pressed], tangential[pressed]
-        sub_step = _friction_sweeps(step[pressed], jac, tangent, gap, active, friction[pressed],
-                                    lam, rub, self._weight_inverse)
+        sub_step = step[pressed]
+        # One touching pair: its two rows solved exactly (most pressed particles have one).
+        single = (active.sum(axis=1) == 1).nonzero()[0]
+        solved = np.zeros(pressed.size, dtype=bool)
+        if single.size:
+            slot = np.argmax(active[single], axis=1)
+            one_step, one_normal, one_rub, solved[single] = _coulomb_one_contact(
+                desired[pressed[single]], jac[single, slot], tangent[single, slot],
+                gap[single, slot], friction[pressed[single]], self._weight_inverse)
+            done = single[solved[single]]
+            sub_step[done] = one_step[solved[single]]
+            lam[done, slot[solved[single]]] = one_normal[solved[single]]
+            rub[done, slot[solved[single]]] = one_rub[solved[single]]
+        rest = (~solved).nonzero()[0]
+        if rest.size:
+            lam_rest, rub_rest = lam[rest], rub[rest]
+            sub_step[rest] = _friction_sweeps(sub_step[rest], jac[rest], tangent[rest], gap[rest],
+                                              active[rest], friction[pressed[rest]], lam_rest,
+                                              rub_rest, self._weight_inverse)
+            lam[rest], rub[rest] = lam_rest, rub_rest
         # The sweeps may stop short of convergence: a last frictionless projection keeps every
         # contact from sinking in.
         sub_step, closing = self._solve_exact(sub_step, jac, gap, active, with_impulse=True)
@@ -1380,6 +1402,62 @@ def _merged_contacts(contacts: tuple[np.ndarray, np.ndarray], count: int, index:
     # order.
     order = np.argsort(particle, kind='stable')
     return particle[order], pair[order]
+
+
+def _coulomb_one_contact(desired: np.ndarray, jac: np.ndarray, tangent: np.ndarray,
+                         gap: np.ndarray, mu: np.ndarray,
+                         weight_inverse: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Solve one pressed contact with Coulomb friction exactly, for every particle at once.
+
+    With one touching pair the projection has two rows: the normal impulse ``l >= 0`` closes the
+    gap and the tangential one ``f`` stops the slip (sticking) or bounds it, ``f = -mu l`` times
+    the slip's sign (sliding); a contact the command opens carries none. Each case is a 2x2 or
+    1x1 linear system; the one whose conditions hold is the solution. Where none does (a lever
+    so long that pressing raises the friction faster than the normal impulse), the caller falls
+    back to :func:`_friction_sweeps`.
+
+    Args:
+        desired: ``(P, 3)`` commanded steps.
+        jac, tangent: ``(P, 3)`` the normal and tangential rows; ``gap`` ``(P,)``.
+        mu: ``(P,)`` friction coefficients.
+        weight_inverse: ``(3,)`` the inverse metric.
+
+    Returns:
+        ``(P, 3)`` steps, ``(P,)`` normal and tangential impulses, and ``(P,)`` whether solved.
+    """
+    scaled_n, scaled_t = jac * weight_inverse, tangent * weight_inverse
+    a = _dot3(jac, scaled_n)
+    b = _dot3(tangent, scaled_n)
+    c = _dot3(tangent, scaled_t)
+    closing = _dot3(jac, desired) + gap
+    slip = _dot3(tangent, desired)
+    determinant = np.maximum(a * c - b * b, 1e-300)
+    lam = (b * slip - c * closing) / determinant
+    rub = (b * closing - a * slip) / determinant
+    solved = (lam >= 0.0) & (np.abs(rub) <= mu * lam)
+    # A contact the command leaves carries no impulse.
+    free = closing >= 0.0
+    lam, rub = np.where(free, 0.0, lam), np.where(free, 0.0, rub)
+    solved |= free
+    for sign in (1.0, -1.0):
+        if solved.all():
+            break
+        pivot = a + sign * mu * b
+        sliding = -closing / np.where(pivot > 1e-12, pivot, 1.0)
+        moving = slip + (b + sign * mu * c) * sliding
+        fits = ~solved & (pivot > 1e-12) & (sliding >= 0.0) & (sign * moving <= 0.0)
+        lam = np.where(fits, sliding, lam)
+        rub = np.where(fits, sign * mu * sliding, rub)
+        solved |= fits
+    result = desired + scaled_n * lam[:, None] + scaled_t * rub[:, None]
+    return result, lam, rub, solved
+
+
+def _dot3(left: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """Row-wise dot products of two ``(P, 3)`` arrays."""
+    return left[:, 0] * right[:, 0] + left[:, 1] * right[:, 1] + left[:, 2] * right[:, 2]
 
 
 def _friction_sweeps(step: np.ndarray, jac: np.ndarray, tangent: np.ndarray, gap: np.ndarray,
