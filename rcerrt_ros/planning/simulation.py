@@ -989,8 +989,8 @@ class ForwardSimulator:
         opposes the contact point's slip with ``|f_k| <= mu l_k`` (sticking below the bound). Only
         the particles that press on a contact in the frictionless solution are solved again: with
         one touching pair exactly (:func:`_coulomb_one_contact`), with more by projected
-        Gauss-Seidel over both kinds of rows started from the frictionless solution. A
-        frictionless projection of the result ends it.
+        Gauss-Seidel over both kinds of rows started from the frictionless solution, and a
+        frictionless projection of its result.
 
         Args:
             desired: ``(P, 3)`` commanded steps.
@@ -1026,14 +1026,15 @@ class ForwardSimulator:
         rest = (~solved).nonzero()[0]
         if rest.size:
             lam_rest, rub_rest = lam[rest], rub[rest]
-            sub_step[rest] = _friction_sweeps(sub_step[rest], jac[rest], tangent[rest], gap[rest],
-                                              active[rest], friction[pressed[rest]], lam_rest,
-                                              rub_rest, self._weight_inverse)
-            lam[rest], rub[rest] = lam_rest, rub_rest
-        # The sweeps may stop short of convergence: a last frictionless projection keeps every
-        # contact from sinking in.
-        sub_step, closing = self._solve_exact(sub_step, jac, gap, active, with_impulse=True)
-        step[pressed], normal[pressed], tangential[pressed] = sub_step, lam + closing, rub
+            swept = _friction_sweeps(sub_step[rest], jac[rest], tangent[rest], gap[rest],
+                                     active[rest], friction[pressed[rest]], lam_rest, rub_rest,
+                                     self._weight_inverse)
+            # The sweeps may stop short of convergence: a last frictionless projection keeps
+            # every contact from sinking in.
+            sub_step[rest], closing = self._solve_exact(swept, jac[rest], gap[rest],
+                                                        active[rest], with_impulse=True)
+            lam[rest], rub[rest] = lam_rest + closing, rub_rest
+        step[pressed], normal[pressed], tangential[pressed] = sub_step, lam, rub
         return step, normal, tangential
 
     def _exact_gaps(self, configs: np.ndarray, rows: '_Constraints') -> np.ndarray:
