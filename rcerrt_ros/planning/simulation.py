@@ -1013,16 +1013,15 @@ class ForwardSimulator:
         sub_step = step[pressed]
         # One touching pair: its two rows solved exactly (most pressed particles have one).
         single = (active.sum(axis=1) == 1).nonzero()[0]
+        slot = np.argmax(active[single], axis=1)
+        one_step, one_normal, one_rub, exact = _coulomb_one_contact(
+            desired[pressed[single]], jac[single, slot], tangent[single, slot], gap[single, slot],
+            friction[pressed[single]], self._weight_inverse)
+        done, slot = single[exact], slot[exact]
+        sub_step[done], lam[done, slot], rub[done, slot] = (one_step[exact], one_normal[exact],
+                                                            one_rub[exact])
         solved = np.zeros(pressed.size, dtype=bool)
-        if single.size:
-            slot = np.argmax(active[single], axis=1)
-            one_step, one_normal, one_rub, solved[single] = _coulomb_one_contact(
-                desired[pressed[single]], jac[single, slot], tangent[single, slot],
-                gap[single, slot], friction[pressed[single]], self._weight_inverse)
-            done = single[solved[single]]
-            sub_step[done] = one_step[solved[single]]
-            lam[done, slot[solved[single]]] = one_normal[solved[single]]
-            rub[done, slot[solved[single]]] = one_rub[solved[single]]
+        solved[done] = True
         rest = (~solved).nonzero()[0]
         if rest.size:
             lam_rest, rub_rest = lam[rest], rub[rest]
