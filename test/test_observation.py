@@ -69,6 +69,27 @@ def test_at_a_corner_the_force_direction_decides_between_its_two_faces(scenario:
     assert int(rule.sides(sensor, away, pad_torque(corner, away))[0]) in (TIP, OUTER, INNER)
 
 
+def test_a_force_outside_the_located_faces_cone_is_read_by_its_direction(
+        scenario: Scenario) -> None:
+    sensor = scenario.gripper.sensors[LEFT]
+    outline = PadOutline.of(sensor)
+    rule = ObservationModel(face_force_angle=np.pi / 3)
+    # The tip and inner corner of the left pad pressed on a wall along the tip's normal, its line
+    # of action 1 mm beside the corner (torque noise of 2 mN m at 2 N) and tilted by 0.04: the line
+    # grazes the inner face and enters it 25 mm from the corner.
+    force = np.array([[-0.08, 2.0]])
+    torque = pad_torque(np.array([[0.0675, -0.046]]), force)
+    location = locate_contact(outline, force, torque)
+    assert outline.edge_side[location.edge[0]] == INNER
+    assert location.along[0] > rule.corner_band
+    assert int(ObservationModel(face_force_angle=np.pi).sides(sensor, force, torque)[0]) == INNER
+    assert int(rule.sides(sensor, force, torque)[0]) == TIP
+    assert rule.side_of(sensor, -0.08, 2.0, float(torque[0])) == TIP
+    # A face contact within the cone is still read by its location: 50 degrees on the tip face.
+    force = np.array([[-np.sin(0.87), np.cos(0.87)]]) * 5.0
+    assert int(rule.sides(sensor, force, pad_torque(np.array([[0.0, -0.046]]), force))[0]) == TIP
+
+
 def test_a_line_that_misses_the_pad_is_read_by_its_direction(scenario: Scenario) -> None:
     sensor = scenario.gripper.sensors[LEFT]
     outline = PadOutline.of(sensor)
@@ -160,8 +181,10 @@ def test_gripper_sim_torque_locates_pymunk_contact(scenario: Scenario, friction:
     assert side == expected_side
 
 
-def test_the_one_reading_form_is_the_batch_rule(scenario: Scenario) -> None:
-    rule = ObservationModel()
+@pytest.mark.parametrize('face_force_angle', [np.pi, np.pi / 3])
+def test_the_one_reading_form_is_the_batch_rule(scenario: Scenario,
+                                                face_force_angle: float) -> None:
+    rule = ObservationModel(face_force_angle=face_force_angle)
     rng = np.random.default_rng(4)
     forces = rng.normal(0.0, 3.0, (600, 2))
     torques = rng.normal(0.0, 0.2, 600)

@@ -109,6 +109,10 @@ BAD_NUMBERS = [
      'planner.max_connect_deflection', 'must be >= 0'),
     (lambda r: r['planner'].update(max_connect_deflection=float('inf')),
      'planner.max_connect_deflection', 'must be finite'),
+    (lambda r: r['planner'].update(face_force_angle=0.0), 'planner.face_force_angle',
+     'must be > 0'),
+    (lambda r: r['planner'].update(face_force_angle=3.5), 'planner.face_force_angle',
+     'must be <= 3.14159'),
     (lambda r: r['gripper'].update(max_force=-20.0), 'gripper.max_force', 'must be > 0'),
 ]
 POLYGONS = [

@@ -16,9 +16,13 @@ crosses a 45 degree face boundary at a friction angle from it.
 
 At a pad corner the location cannot tell the two faces apart: within
 :attr:`ObservationModel.corner_band` of a corner between two sensing faces, the force direction
-decides between those two faces only (a tie-break). A reading whose line misses the pad (several
-contacts on different faces, whose resultant's line runs outside, or a noisy reading) is decided by
-the force direction alone.
+decides between those two faces only (a tie-break). A single contact on a face off its corners
+pushes within the friction cone of the face's normal, so a reading located there with its force
+farther than :attr:`ObservationModel.face_force_angle` from that normal is not one: its line grazes
+the face (a corner pressed along the neighbouring face's normal, where a little torque noise moves
+the entry point far along the face) or several contacts load the pad. Such a reading, and one whose
+line misses the pad (several contacts on different faces, whose resultant's line runs outside, or a
+noisy reading), is decided by the force direction alone.
 
 One function, :meth:`ObservationModel.sides`, serves both users: the executor's detector applies it
 to measured wrenches, the planner to the wrenches its model predicts, so that both read a contact
@@ -184,17 +188,23 @@ class ObservationModel:
             direction decides between those two faces.
         location_margin: How far [m] the located point may be off at run time (planner margin).
         angle_margin: How far [rad] the force may turn at run time (planner margin).
+        face_force_angle: The widest angle [rad] between the force of a single contact on a face
+            and the face's inward normal (``atan`` of the largest friction coefficient). A reading
+            located on a face off its corners, with its force farther from that face's normal,
+            is not a single contact there, and its force direction decides.
     """
 
     corner_band: float = _DEFAULTS.corner_band
     location_margin: float = _DEFAULTS.location_margin
     angle_margin: float = _DEFAULTS.angle_margin
+    face_force_angle: float = _DEFAULTS.face_force_angle
     _outlines: dict = field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def from_settings(cls, settings: PlannerSettings) -> 'ObservationModel':
         """Return the rule with a scenario's (or a request's) planner settings."""
-        return cls(settings.corner_band, settings.location_margin, settings.angle_margin)
+        return cls(settings.corner_band, settings.location_margin, settings.angle_margin,
+                   settings.face_force_angle)
 
     def outline(self, sensor: Sensor) -> PadOutline:
         """Return the (cached) outline of a sensor's pad."""
@@ -272,9 +282,11 @@ class ObservationModel:
                       fy: float) -> int:
         """:meth:`_classify` of one located reading."""
         inward = outline.side_inward
+        scores = [fx * inward[k, 0] + fy * inward[k, 1] for k in range(len(inward))]
+        by_direction = max(range(len(inward)), key=scores.__getitem__)
         side = int(outline.edge_side[edge])
         if not on_pad or side < 0:
-            return max(range(len(inward)), key=lambda k: fx * inward[k, 0] + fy * inward[k, 1])
+            return by_direction
         count = len(outline.vertices)
         neighbour = -1
         if along < self.corner_band:
@@ -282,10 +294,9 @@ class ObservationModel:
         elif along > outline.lengths[edge] - self.corner_band:
             neighbour = int(outline.edge_side[(edge + 1) % count])
         if neighbour < 0 or neighbour == side:
-            return side
-        own = fx * inward[side, 0] + fy * inward[side, 1]
-        other = fx * inward[neighbour, 0] + fy * inward[neighbour, 1]
-        return side if own >= other else neighbour
+            inside_cone = scores[side] >= math.cos(self.face_force_angle) * math.hypot(fx, fy)
+            return side if inside_cone else by_direction
+        return side if scores[side] >= scores[neighbour] else neighbour
 
     def _classify(self, outline: PadOutline, location: ContactLocation,
                   forces: np.ndarray) -> np.ndarray:
@@ -298,6 +309,12 @@ class ObservationModel:
         near_end = location.along > outline.lengths[location.edge] - self.corner_band
         neighbour = np.where(near_start, before, np.where(near_end, after, -1))
         at_corner = (neighbour >= 0) & (neighbour != side) & (side >= 0)
+        on_face = (side >= 0) & ~at_corner
+        if on_face.any():
+            along_normal = np.einsum('ij,ij->i', forces, outline.side_inward[np.maximum(side, 0)])
+            outside_cone = on_face & (along_normal < math.cos(self.face_force_angle)
+                                      * np.linalg.norm(forces, axis=1))
+            side = np.where(outside_cone, by_direction, side)
         if at_corner.any():
             scores = forces[at_corner] @ outline.side_inward.T
             pair = np.stack([side[at_corner], neighbour[at_corner]], axis=1)

@@ -222,6 +222,12 @@ class PlannerSettings:
             sensed side is decided by the force direction (the location cannot tell the faces
             apart there); elsewhere by the face the wrench locates the contact on (keep equal to
             the executor's).
+        face_force_angle: The widest angle [rad] between the force of a single contact on a
+            pad face and the face's inward normal: ``atan`` of the largest friction coefficient
+            expected. A reading located on a face off its corners with its force farther from
+            the face's normal is not one contact there (a line of action grazing the face, which
+            places the point far along it for a little sensor noise, or several contacts), and
+            its force direction decides (keep equal to the executor's); pi: no limit.
         location_margin: How far [m] a located contact may be off at run time: a predicted
             reading whose side changes within it is rejected (with ``angle_margin``).
         angle_margin: How far [rad] the measured force may turn from the model's (friction turns
@@ -291,6 +297,7 @@ class PlannerSettings:
     corner_band: float = 0.012
     location_margin: float = 0.006
     angle_margin: float = 0.35
+    face_force_angle: float = math.pi / 3.0
     goal_margin: float = 0.01
     clearance_margin: float = 0.005
     max_connect_deflection: float = math.inf
@@ -643,6 +650,8 @@ def _read_planner(reader: _Reader, raw: Any) -> PlannerSettings:
                 else 1)
         elif name in ('gamma', 'goal_bias', 'min_success', 'friction_spread'):
             values[name] = reader.number(value, key, 0.0, maximum=1.0)
+        elif name == 'face_force_angle':
+            values[name] = reader.number(value, key, 0.0, exclusive=True, maximum=math.pi)
         elif name in ('location_margin', 'angle_margin', 'clearance_margin', 'model_error',
                       'goal_margin', 'model_friction', 'max_connect_deflection'):
             values[name] = reader.number(value, key, 0.0)
