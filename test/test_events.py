@@ -145,6 +145,24 @@ def test_a_friction_tilted_touch_on_the_tip_face_reads_tip(detector: ContactEven
     assert event.side == 'tip'
 
 
+@pytest.mark.parametrize('face_force_angle, side', [(None, 'tip'), (np.pi, 'inner')])
+def test_the_detector_reads_a_grazing_corner_with_the_scenarios_cone(
+        scenario: Scenario, face_force_angle: float | None, side: str) -> None:
+    # The left pad's tip and inner corner pressed along the tip's normal, 1 mm beside the corner
+    # and 2 degrees off: the line grazes the inner face, entering it 25 mm from the corner. The
+    # scenario's cone (None: the shipped default) makes the force direction decide.
+    settings = scenario.planner if face_force_angle is None else scenario.with_planner(
+        face_force_angle=face_force_angle).planner
+    detector = ContactEventDetector(scenario.gripper.sensors, on_threshold=1.0,
+                                    off_threshold=0.5, debounce=3,
+                                    observation=ObservationModel.from_settings(settings))
+    force = np.array([-0.08, 2.0])
+    feed = _Feed(detector)
+    feed.torque = float(0.0675 * force[1] + 0.046 * force[0])
+    (event,) = feed(*[tuple(force)] * 3)
+    assert event.side == side
+
+
 def test_side_change_while_in_contact(detector: ContactEventDetector) -> None:
     feed = _Feed(detector)
     feed(*[(0.0, 3.0)] * 3)

@@ -1,6 +1,7 @@
 """Scenario loading and validation, and convex polygon checks."""
 
 import copy
+import math
 
 import numpy as np
 import pytest
@@ -171,6 +172,14 @@ def test_bad_scenarios_name_the_key_and_reason(raw, mutate, key, reason):
     assert info.value.key == key
     assert reason in info.value.reason
     assert str(info.value) == f'broken.yaml: {key}: {info.value.reason}'
+
+
+@pytest.mark.parametrize('value', [0.9, math.pi])
+def test_the_side_rules_face_cone_is_read_from_the_planner_settings(raw, value):
+    changed = copy.deepcopy(raw)
+    changed['planner']['face_force_angle'] = value
+    assert scenario_from_mapping(changed).planner.face_force_angle == value
+    assert scenario_from_mapping(raw).planner.face_force_angle == pytest.approx(math.pi / 3)
 
 
 def test_a_bad_file_fails_with_the_file_key_and_reason(tmp_path, raw):
