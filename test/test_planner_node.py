@@ -179,6 +179,23 @@ def test_plans_and_publishes_the_plan_latched(node, service, planner):
     assert len(latched.nodes) == len(good.plan.nodes)
 
 
+def test_an_iteration_budget_ends_planning_after_that_many_iterations(node, service, planner):
+    request = long_request(time_budget=60.0)
+    request.options.max_iterations = 40
+    stopped = ask(node, service, planner, request)
+    assert stopped.error_code == Response.TIMEOUT, stopped.error_msg
+    assert stopped.statistics.iterations == 40 and 'of at most 40' in stopped.error_msg
+
+
+def test_a_seeded_request_within_an_iteration_budget_gives_the_same_plan(node, service, planner):
+    first, second = (ask(node, service, planner, quick_request(seed=7, max_iterations=3000))
+                     for _ in range(2))
+    assert first.error_code == second.error_code == Response.NONE, first.error_msg
+    assert first.statistics.iterations == second.statistics.iterations <= 3000
+    assert ([(n.id, n.parent, n.mean.x, n.mean.y, n.mean.theta) for n in first.plan.nodes]
+            == [(n.id, n.parent, n.mean.x, n.mean.y, n.mean.theta) for n in second.plan.nodes])
+
+
 # --------------------------------------------------------------------------------------- bad input
 
 @pytest.mark.parametrize('field, value', [

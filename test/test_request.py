@@ -238,6 +238,14 @@ def test_a_negative_or_huge_time_budget_is_an_invalid_request(budget, accepted):
                                          'options.time_budget') and '600.0' in error.reason
 
 
+def test_an_iteration_budget_resolves_and_zero_means_no_limit():
+    assert resolve_request(request(), DEFAULTS, CATALOG).max_iterations is None
+    planning = request(**{'options.max_iterations': 3000})
+    assert resolve_request(planning, DEFAULTS, CATALOG).max_iterations == 3000
+    error = rejected(request(**{'options.max_iterations': -1}))
+    assert (error.code, error.field) == ('INVALID_REQUEST', 'options.max_iterations')
+
+
 @pytest.mark.parametrize('changes, field', [({'options.seed': -1}, 'options.seed'),
                                             ({'options.gamma': 1.5}, 'options.gamma')])
 def test_a_negative_seed_or_gamma_above_one_is_an_invalid_request(changes, field):

@@ -61,7 +61,8 @@ def request_from_message(request) -> PlanningRequest:
                         float(goal.fraction)),
         options=OptionFields(options.planner, float(options.time_budget), int(options.seed),
                              float(options.gamma),
-                             int(options.particle_count), float(options.min_success)))
+                             int(options.particle_count), float(options.min_success),
+                             int(options.max_iterations)))
 
 
 # ---------------------------------------------------------------------- plans

@@ -211,12 +211,15 @@ class PlannerNode(Node):
             self.get_logger().warning(f'rejected request: {error}')
             return response
         termination.time_budget = resolved.time_budget
+        termination.max_iterations = resolved.max_iterations
         problem = Problem(resolved.scenario, start=resolved.start, seed=resolved.seed)
         workers = int(self.get_parameter('workers').value)
         planner = make_parallel_planner(resolved.planner, problem, seed=resolved.seed,
                                         workers=workers)
+        budget = f'{resolved.time_budget:.1f} s' + (
+            f' or {resolved.max_iterations} iterations' if resolved.max_iterations else '')
         self.get_logger().info(f'planning with {resolved.planner} in {resolved.scenario.name!r} '
-                               f'(budget {resolved.time_budget:.1f} s, seed {resolved.seed}'
+                               f'(budget {budget}, seed {resolved.seed}'
                                f'{f", {workers} racing instances" if workers > 1 else ""})')
         status = planner.solve(termination)
         response.planning_time = time.monotonic() - started
@@ -227,7 +230,8 @@ class PlannerNode(Node):
         elif status is PlannerStatus.TIMEOUT:
             response.error_msg = (
                 f'no plan within {resolved.time_budget:.1f} s ({planner.statistics.iterations} '
-                'iterations)')
+                'iterations' + (f' of at most {resolved.max_iterations}'
+                                if resolved.max_iterations else '') + ')')
         elif status is PlannerStatus.CANCELED:
             response.error_msg = 'planning was canceled'
         if status:

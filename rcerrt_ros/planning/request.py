@@ -87,6 +87,7 @@ class OptionFields:
     gamma: float = 0.0
     particle_count: int = 0
     min_success: float = 0.0
+    max_iterations: int = 0
 
 
 @dataclass
@@ -160,6 +161,7 @@ class ResolvedRequest:
         start: ``(N, 3)`` explicit start particles, or None to sample ``scenario.start``.
         time_budget: Planning time [s].
         seed: Seed of the planner and of the start sampling.
+        max_iterations: Extension attempts, repairs included; None for no limit.
     """
 
     scenario: Scenario
@@ -167,6 +169,7 @@ class ResolvedRequest:
     start: np.ndarray | None
     time_budget: float
     seed: int
+    max_iterations: int | None = None
 
 
 class ScenarioCatalog:
@@ -391,6 +394,9 @@ def resolve_request(request: PlanningRequest, defaults: RequestDefaults,
         raise ProblemError('options.seed',
                            f'must be >= 0 (0 = the default {defaults.seed}), got {options.seed}')
     _check_count(options.particle_count, 'options.particle_count', defaults.max_particles)
+    if options.max_iterations < 0:
+        raise ProblemError('options.max_iterations',
+                           f'must be >= 0 (0 = no limit), got {options.max_iterations}')
     if not 0.0 <= options.min_success <= 1.0:
         raise ProblemError('options.min_success',
                            f"must be in (0, 1] (0 = the scenario's), got {options.min_success}")
@@ -404,4 +410,5 @@ def resolve_request(request: PlanningRequest, defaults: RequestDefaults,
         scenario = scenario.with_start(replace(scenario.start, particles=int(count)))
     return ResolvedRequest(scenario, planner, start,
                            float(options.time_budget or defaults.time_budget),
-                           int(options.seed or defaults.seed))
+                           int(options.seed or defaults.seed),
+                           int(options.max_iterations) or None)
