@@ -11,6 +11,11 @@ actions, contact events, branch choices and the outcome (object between the fing
 pose error). Pictures of the plan and of the execution are written next to the plan JSON. Exit code
 0 on success.
 
+The planner's budget is counted in iterations (``--max-iterations``, with ``--time-budget`` as a
+wall-clock limit), so that the planner seed gives the same plan on any machine, however busy it
+is. While the planner plans, the simulator runs at real time; the execution runs at
+``--real-time-factor``.
+
 Replanning is on (the goal's ``replan_on_unexpected``): a contact event that matches no branch
 stops the gripper, the executor asks the planner for a plan from a belief consistent with what it
 sensed, and goes on with it (``--no-replan`` turns it off: such an event ends the execution).
@@ -41,6 +46,16 @@ from rcerrt_ros.exceptions import CommanderError, RcerrtError
 from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, parse_physics, PRESETS
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+#: The demo's planning budget in extension attempts (about three minutes on a free core). An
+#: iteration budget, unlike a time budget, gives the planner seed the same plan however busy the
+#: machine is: the simulator, the executor and the recorder share the CPU with the planner here.
+DEMO_ITERATIONS = 15000
+
+#: gripper_sim's simulated seconds per wall-clock second while the planner plans: the gripper
+#: waits at its start, and each simulated second costs CPU (physics steps and the messages the
+#: executor and the recorder read), which a two-core machine would take from the planner.
+PLANNING_REAL_TIME_FACTOR = 1.0
 
 
 class NodeProcesses:
@@ -211,7 +226,9 @@ def run_demo(args: argparse.Namespace) -> int:
         nodes.start('gripper_sim',
                     {'scenario': str(resolve_scenario_path(args.scenario)),
                      'seed': args.trial_seed,
-                     'real_time_factor': args.real_time_factor, 'publish_clock': True,
+                     'real_time_factor': min(args.real_time_factor,
+                                             PLANNING_REAL_TIME_FACTOR),
+                     'publish_clock': True,
                      'lockstep': True, 'physics': args.physics},
                     config / 'gripper_sim.yaml' if config else None)
         # Sim time paces the executor; its wall-clock stale-sensor check is relaxed so that a
@@ -293,7 +310,7 @@ def run_demo(args: argparse.Namespace) -> int:
               f'{true_start[2]:.3f})')
 
         options = PlannerOptions(seed=args.seed, time_budget=args.time_budget,
-                                 planner=args.planner)
+                                 max_iterations=args.max_iterations, planner=args.planner)
         start = None
         if args.delta is not None:
             mean, std = scenario.start.mean, scenario.start.std.copy()
@@ -301,9 +318,10 @@ def run_demo(args: argparse.Namespace) -> int:
             start = Belief(mean=Configuration2D(x=mean[0], y=mean[1], theta=mean[2]),
                            std=Configuration2D(x=std[0], y=std[1], theta=std[2]),
                            particle_count=scenario.start.particles)
-        print(
-            f'[demo] planning with {args.planner} (budget {args.time_budget:.0f} s, seed '
-            f'{args.seed}) ...')
+        budget = f'{args.time_budget:.0f} s'
+        if args.max_iterations:
+            budget = f'{args.max_iterations} iterations or {budget}'
+        print(f'[demo] planning with {args.planner} (budget {budget}, seed {args.seed}) ...')
         planning = node.compute_plan(start=start, options=options)
         spin_until(lambda: node.is_task_complete(planning, 0.0), args.time_budget + 60.0,
                    'the planning response')
@@ -329,9 +347,11 @@ def run_demo(args: argparse.Namespace) -> int:
                 feedback_node[0] = feedback.current_node
                 print(f'[action] towards node {feedback.current_node}: {feedback.status}')
 
+        _set_real_time_factor(node, args.real_time_factor)
         replan = not args.no_replan
         mode = ' (replanning on events that match no branch)' if replan else ' (no replanning)'
-        print(f'[demo] executing{mode} ...')
+        print(f'[demo] executing{mode}, the simulator at {args.real_time_factor:g} x real time '
+              '...')
         execution = node.execute_plan(response.plan, replan_on_unexpected=replan,
                                       feedback_callback=on_feedback)
         if not execution.accepted:
@@ -375,6 +395,32 @@ def run_demo(args: argparse.Namespace) -> int:
         except Exception:  # noqa: BLE001 - shutting down after an error must not hide it
             pass
         nodes.stop()
+
+
+def _set_real_time_factor(node, value: float) -> None:
+    """
+    Set gripper_sim's ``real_time_factor`` through its set_parameters service.
+
+    Raises:
+        RcerrtError: when the service does not answer or refuses the value.
+    """
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    client = node.create_client(SetParameters, '/gripper_sim/set_parameters')
+    try:
+        node.spin_until(client.service_is_ready, 30.0, "gripper_sim's set_parameters service")
+        request = SetParameters.Request(
+            parameters=[Parameter('real_time_factor', value=float(value)).to_parameter_msg()])
+        future = client.call_async(request)
+        node.spin_until(future.done, 30.0, "gripper_sim's answer to set real_time_factor")
+    except TimeoutError as error:
+        raise RcerrtError(str(error)) from None
+    finally:
+        node.destroy_client(client)
+    result = future.result().results[0]
+    if not result.successful:
+        raise RcerrtError(f'gripper_sim refused real_time_factor {value}: {result.reason}')
 
 
 def _start_recording(node, scenario, args: argparse.Namespace):
@@ -452,6 +498,17 @@ def _physics_text(text: str) -> str:
         raise argparse.ArgumentTypeError(str(error)) from None
 
 
+def _iteration_count(text: str) -> int:
+    """Return an ``--max-iterations`` value, checked: in [0, 2**32) (a uint32 field)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'not a whole number: {text!r}') from None
+    if not 0 <= value < 2 ** 32:
+        raise argparse.ArgumentTypeError(f'must be in [0, 2**32), got {value}')
+    return value
+
+
 def configure_demo_parser(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``demo``."""
     parser.add_argument('--scenario', default='grasp', help='scenario (default: grasp)')
@@ -466,10 +523,15 @@ def configure_demo_parser(parser: argparse.ArgumentParser) -> None:
                         help='physics of the simulator: a preset (' + ', '.join(PRESETS)
                         + ') with optional overrides, e.g. rough,friction=0.4 '
                         '(default: %(default)s)')
-    parser.add_argument('--time-budget', type=float, default=180.0,
-                        help='planning time [s] (default 180)')
+    parser.add_argument('--time-budget', type=float, default=600.0,
+                        help='wall-clock limit of planning [s] (default 600)')
+    parser.add_argument('--max-iterations', type=_iteration_count, default=DEMO_ITERATIONS,
+                        help='planning stops after this many extension attempts, repairs '
+                             'included, or at the time budget, whichever comes first; 0 = no '
+                             'limit (default %(default)s)')
     parser.add_argument('--real-time-factor', type=float, default=4.0,
-                        help='simulation speed-up (default 4)')
+                        help='simulation speed-up of the execution (default 4; while the '
+                             'planner plans, the simulator runs at real time)')
     parser.add_argument('--execution-timeout', type=float, default=900.0,
                         help='wall-clock limit of the execution [s]')
     parser.add_argument('--out-dir', default='demo_output',
