@@ -38,8 +38,8 @@ def positive_float(text: str) -> float:
     return value
 
 
-def int_at_least(minimum: int) -> Callable[[str], int]:
-    """Make an argparse type: an integer >= ``minimum``."""
+def int_at_least(minimum: int, maximum: int | None = None) -> Callable[[str], int]:
+    """Make an argparse type: an integer >= ``minimum`` (and <= ``maximum`` if given)."""
     def parse(text: str) -> int:
         try:
             value = int(text)
@@ -47,10 +47,16 @@ def int_at_least(minimum: int) -> Callable[[str], int]:
             raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
         if value < minimum:
             raise argparse.ArgumentTypeError(f'must be >= {minimum}, got {value}')
+        if maximum is not None and value > maximum:
+            raise argparse.ArgumentTypeError(f'must be <= {maximum}, got {value}')
         return value
 
     parse.__name__ = f'integer >= {minimum}'
     return parse
+
+
+#: The largest iteration budget a request can carry (``PlannerOptions.max_iterations``, uint32).
+MAX_ITERATION_BUDGET = 2 ** 32 - 1
 
 
 def non_negative_float(text: str) -> float:
@@ -94,6 +100,10 @@ def add_problem_arguments(parser: argparse.ArgumentParser) -> None:
                         help="random seed (default: the scenario's)")
     parser.add_argument('--time-budget', type=positive_float, default=None,
                         help='planning time [s]')
+    parser.add_argument('--max-iterations', type=int_at_least(0, MAX_ITERATION_BUDGET),
+                        default=0, metavar='N',
+                        help='also stop after N extension attempts, repairs included (a seed '
+                             'then gives the same plan on any machine); 0 = no limit (default)')
     parser.add_argument('--gamma', type=float, default=None, help='CERRT gamma in [0, 1]')
     parser.add_argument('--min-success', type=float, default=None,
                         help='predicted success in [0, 1] below which the planner repairs its '
@@ -151,7 +161,8 @@ def run_plan(args: argparse.Namespace) -> int:
     settings = scenario.planner
     problem = Problem(scenario, seed=settings.seed)
     planner = make_parallel_planner(args.planner, problem, workers=args.workers)
-    status = planner.solve(Termination(time_budget=settings.time_budget))
+    status = planner.solve(Termination(time_budget=settings.time_budget,
+                                       max_iterations=args.max_iterations or None))
     print(f'status: {status.name}')
     if planner.error is not None:
         print(f'error: {planner.error}', file=sys.stderr)

@@ -41,6 +41,7 @@ import time
 
 import numpy as np
 
+from rcerrt_ros.cli import int_at_least, MAX_ITERATION_BUDGET
 from rcerrt_ros.dds_domain import pick_free_domain_id
 from rcerrt_ros.exceptions import CommanderError, RcerrtError
 from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, parse_physics, PRESETS
@@ -498,17 +499,6 @@ def _physics_text(text: str) -> str:
         raise argparse.ArgumentTypeError(str(error)) from None
 
 
-def _iteration_count(text: str) -> int:
-    """Return an ``--max-iterations`` value, checked: in [0, 2**32) (a uint32 field)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'not a whole number: {text!r}') from None
-    if not 0 <= value < 2 ** 32:
-        raise argparse.ArgumentTypeError(f'must be in [0, 2**32), got {value}')
-    return value
-
-
 def configure_demo_parser(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``demo``."""
     parser.add_argument('--scenario', default='grasp', help='scenario (default: grasp)')
@@ -525,7 +515,8 @@ def configure_demo_parser(parser: argparse.ArgumentParser) -> None:
                         '(default: %(default)s)')
     parser.add_argument('--time-budget', type=float, default=600.0,
                         help='wall-clock limit of planning [s] (default 600)')
-    parser.add_argument('--max-iterations', type=_iteration_count, default=DEMO_ITERATIONS,
+    parser.add_argument('--max-iterations', type=int_at_least(0, MAX_ITERATION_BUDGET),
+                        default=DEMO_ITERATIONS, metavar='N',
                         help='planning stops after this many extension attempts, repairs '
                              'included, or at the time budget, whichever comes first; 0 = no '
                              'limit (default %(default)s)')

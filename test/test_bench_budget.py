@@ -148,3 +148,10 @@ def test_a_cpu_budget_is_recorded_and_honoured(tmp_path: Path) -> None:
     assert row['planning_cpu_s'] > 0.0
     if row['status'] == 'timeout':
         assert row['planning_cpu_s'] >= 0.5
+
+
+def test_plan_stops_after_its_iteration_budget(capsys) -> None:
+    from rcerrt_ros.cli import main
+    assert main(['plan', '--delta', '0.7', '--seed', '1', '--max-iterations', '30']) == 1
+    printed = capsys.readouterr().out
+    assert 'status: TIMEOUT' in printed and 'iterations=30,' in printed
