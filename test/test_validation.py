@@ -120,3 +120,26 @@ def test_the_planner_reaches_the_goal_with_a_margin(scenario: Scenario) -> None:
     state = BeliefState(goal.center[None, :], np.zeros((1, 1), dtype=bool),
                         np.zeros(1, dtype=bool), np.zeros((1, 2)))
     assert planner._in_goal(state)
+
+
+def test_a_plan_is_judged_in_the_validation_friction_when_one_is_set(
+        scenario: Scenario, monkeypatch: pytest.MonkeyPatch) -> None:
+    low = scenario.with_start(
+        BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.01]), 20)).with_planner(
+        validation_particles=30, min_success=0.0)
+    assert make_planner('rcerrt', Problem(low, seed=2), seed=2).validation_simulator.friction == 0.0
+    sticky = low.with_planner(validation_friction=0.4, validation_friction_spread=0.5)
+    planner = make_planner('rcerrt', Problem(sticky, seed=2), seed=2)
+    judged = planner.validation_simulator
+    assert judged is not planner.simulator and planner.simulator.friction == 0.0
+    assert (judged.friction, judged.friction_spread) == (0.4, 0.5)
+    import rcerrt_ros.planning.planner as planner_module
+    used = []
+
+    def recording(plan, model, simulator, *args, **kwargs):
+        used.append(simulator)
+        return validate_plan(plan, model, simulator, *args, **kwargs)
+
+    monkeypatch.setattr(planner_module, 'validate_plan', recording)
+    assert planner.solve(Termination(time_budget=60.0))
+    assert used and all(simulator is judged for simulator in used)

@@ -170,6 +170,7 @@ class CerrtPlanner:
                                               self.settings),
                                           friction=self.settings.model_friction,
                                           friction_spread=self.settings.friction_spread)
+        self.validation_simulator = self._validation_simulator()
         self.metric = np.array([1.0, 1.0, self.settings.rotation_radius])
         # The model-error margin widens the true motion noise (root sum of squares per axis).
         self.motion_noise = np.hypot(problem.scenario.motion_noise, self.settings.model_error)
@@ -247,6 +248,18 @@ class CerrtPlanner:
             self.simulator.interrupt = None
         return status
 
+    def _validation_simulator(self) -> ForwardSimulator:
+        """Return the model found plans are judged in: the planning model but for its friction."""
+        if self.settings.validation_friction <= 0.0:
+            return self.simulator
+        return ForwardSimulator(self.model, self.settings.rotation_radius,
+                                damping=self.problem.scenario.gripper.damping,
+                                speed=self.settings.execution_speed,
+                                force_threshold=self.settings.contact_force_threshold,
+                                observation=self.simulator.observation,
+                                friction=self.settings.validation_friction,
+                                friction_spread=self.settings.validation_friction_spread)
+
     def _validate_and_repair(self, termination: Termination) -> None:
         """
         Predict the found plan's success from fresh start particles, and repair it below the mark.
@@ -297,9 +310,8 @@ class CerrtPlanner:
                                                self.settings.validation_particles)
         else:
             particles = self.problem.start
-        validation = validate_plan(self.plan(), self.model, self.simulator, self.problem.goal,
-                                   particles, rng,
-                                   self.motion_noise)
+        validation = validate_plan(self.plan(), self.model, self.validation_simulator,
+                                   self.problem.goal, particles, rng, self.motion_noise)
         self.statistics.validation_time += time.perf_counter() - started
         self.validation_rounds.append(validation.predicted_success)
         LOGGER.info('plan of %d tree nodes: %s', len(self.nodes), validation.describe())
@@ -351,8 +363,9 @@ class CerrtPlanner:
         if not shortcuts:
             return
         if self.validation is not None:
-            validation = validate_plan(shortened, self.model, self.simulator, self.problem.goal,
-                                       self.validation.particles, rng, self.motion_noise)
+            validation = validate_plan(shortened, self.model, self.validation_simulator,
+                                       self.problem.goal, self.validation.particles, rng,
+                                       self.motion_noise)
             if validation.predicted_success < self.validation.predicted_success:
                 LOGGER.info('shortened plan dropped: %s', validation.describe())
                 return

@@ -255,6 +255,12 @@ class PlannerSettings:
         friction_spread: Relative spread of ``model_friction`` over the particles: they run
             evenly from ``model_friction * (1 - spread)`` to ``model_friction * (1 + spread)``, so
             that a plan holds for a range of frictions, not for one guess.
+        validation_friction: Friction coefficient of the model a found plan is validated (and
+            repaired, and its shortcuts checked) in; 0: the planning model's ``model_friction``.
+            A plan searched in the fast frictionless model is then judged, and the best of its
+            repairs chosen, by how it fares in contacts that stick and turn the forces.
+        validation_friction_spread: Relative spread of ``validation_friction`` over the
+            validation particles (as ``friction_spread``).
         min_sibling_particles: A split whose smallest sibling has fewer particles (after the
             refill) is rejected: a sibling of one or two particles says nothing about the starts
             that reach it.
@@ -304,6 +310,8 @@ class PlannerSettings:
     model_error: float = 0.0
     model_friction: float = 0.0
     friction_spread: float = 0.0
+    validation_friction: float = 0.0
+    validation_friction_spread: float = 0.0
     min_sibling_particles: int = 1
     sibling_refill: int = 0
     refill_std: float = 0.005
@@ -648,12 +656,14 @@ def _read_planner(reader: _Reader, raw: Any) -> PlannerSettings:
                 value, key,
                 0 if name in ('seed', 'validation_particles', 'max_repairs', 'sibling_refill')
                 else 1)
-        elif name in ('gamma', 'goal_bias', 'min_success', 'friction_spread'):
+        elif name in ('gamma', 'goal_bias', 'min_success', 'friction_spread',
+                      'validation_friction_spread'):
             values[name] = reader.number(value, key, 0.0, maximum=1.0)
         elif name == 'face_force_angle':
             values[name] = reader.number(value, key, 0.0, exclusive=True, maximum=math.pi)
         elif name in ('location_margin', 'angle_margin', 'clearance_margin', 'model_error',
-                      'goal_margin', 'model_friction', 'max_connect_deflection'):
+                      'goal_margin', 'model_friction', 'validation_friction',
+                      'max_connect_deflection'):
             values[name] = reader.number(value, key, 0.0)
         else:
             values[name] = reader.number(value, key, 0.0, exclusive=True)
