@@ -16,6 +16,7 @@ from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 from ros_harness import wait_for_message
 
 GOAL = load_scenario(resolve_scenario_path('grasp')).goal
+PLAN_ITERATIONS = 4000  # the delta 0.7 test's planning budget (see the test)
 
 
 def start_system(start_node, trial_seed: int, start_pose: list[float] | None = None,
@@ -83,20 +84,20 @@ def test_low_uncertainty_plan_executes(start_node, commander):
 
 @pytest.mark.slow
 def test_branching_plan_at_delta_07_picks_a_branch_from_a_sensed_event(start_node, commander):
-    # The scenario's default belief (delta 0.7); planner seed 2 (a plan of 31 nodes and 5 branch
-    # points, validated without repair, so that planning and execution stay short); the
+    # The scenario's default belief (delta 0.7) on the default physics (realistic: friction 0.3,
+    # sensor noise). Planner seed 1 within 4000 iterations: the budget is counted in iterations,
+    # so that the plan is the same however loaded the machine is (a 56-node plan predicted 0.83;
+    # in-process it succeeded in 10 of 10 true starts, benchmarks/results/README.md); the
     # simulator's first draw with seed 3.
-    # In the planner's own physics (model): plans at delta 0.7 do not yet succeed reliably under
-    # friction (benchmarks/results/README.md, Robustness); this test checks the ROS pipeline of a
-    # branching plan, which needs an execution that reaches its branch points and the goal.
-    processes = start_system(start_node, trial_seed=3, planner_seed=2, physics='model')
+    processes = start_system(start_node, trial_seed=3, planner_seed=1)
     request = ComputePlan.Request()
-    # planning stops when solved (about 20 s here); a slow CI must not time out
-    request.options.time_budget = 300.0
+    request.options.max_iterations = PLAN_ITERATIONS
+    # the wall-clock limit only guards against a hang: a slow CI must not time out
+    request.options.time_budget = 600.0
     # As in the demo, with replanning: over DDS the executor stops a little later than the model
-    # predicts (event timing), and near the object a pad can brush it where the plan expects no
-    # contact (seen in one of three runs here, at the last connect into the goal). That is what
-    # replanning is for; the plan's own branch choices are checked below all the same.
+    # predicts (event timing), and a pad can brush the world where the plan expects no contact.
+    # That is what replanning is for; the plan's own branch choices are checked below all the
+    # same.
     response, result, final = plan_and_execute(commander, processes, request, replan=True)
     assert any(node.is_branch_point for node in response.plan.nodes)
     assert any('fingertip' in text for text in result.branches_taken), list(result.branches_taken)
