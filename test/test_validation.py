@@ -127,7 +127,8 @@ def test_a_plan_is_judged_in_the_validation_friction_when_one_is_set(
     low = scenario.with_start(
         BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.01]), 20)).with_planner(
         validation_particles=30, min_success=0.0)
-    assert make_planner('rcerrt', Problem(low, seed=2), seed=2).validation_simulator.friction == 0.0
+    plain = make_planner('rcerrt', Problem(low, seed=2), seed=2)
+    assert plain.validation_simulator is plain.simulator
     sticky = low.with_planner(validation_friction=0.4, validation_friction_spread=0.5)
     planner = make_planner('rcerrt', Problem(sticky, seed=2), seed=2)
     judged = planner.validation_simulator
