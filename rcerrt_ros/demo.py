@@ -48,7 +48,7 @@ from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, parse_physics, PRESETS
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
-#: The demo's planning budget in extension attempts (about three minutes on a free core). An
+#: The demo's planning budget in extension attempts (two to three minutes on a free core). An
 #: iteration budget, unlike a time budget, gives the planner seed the same plan however busy the
 #: machine is: the simulator, the executor and the recorder share the CPU with the planner here.
 DEMO_ITERATIONS = 15000

@@ -162,15 +162,13 @@ class CerrtPlanner:
         self.seed = self.settings.seed if seed is None else seed
         self.rng = np.random.default_rng(self.seed)
         self.model = problem.model
-        self.simulator = ForwardSimulator(self.model, self.settings.rotation_radius,
-                                          damping=problem.scenario.gripper.damping,
-                                          speed=self.settings.execution_speed,
-                                          force_threshold=self.settings.contact_force_threshold,
-                                          observation=ObservationModel.from_settings(
-                                              self.settings),
-                                          friction=self.settings.model_friction,
-                                          friction_spread=self.settings.friction_spread)
-        self.validation_simulator = self._validation_simulator()
+        self.simulator = self._simulator(self.settings.model_friction,
+                                         self.settings.friction_spread)
+        #: The model found plans are judged in: the planning model but for its friction.
+        self.validation_simulator = self.simulator
+        if self.settings.validation_friction > 0.0:
+            self.validation_simulator = self._simulator(self.settings.validation_friction,
+                                                        self.settings.validation_friction_spread)
         self.metric = np.array([1.0, 1.0, self.settings.rotation_radius])
         # The model-error margin widens the true motion noise (root sum of squares per axis).
         self.motion_noise = np.hypot(problem.scenario.motion_noise, self.settings.model_error)
@@ -248,17 +246,14 @@ class CerrtPlanner:
             self.simulator.interrupt = None
         return status
 
-    def _validation_simulator(self) -> ForwardSimulator:
-        """Return the model found plans are judged in: the planning model but for its friction."""
-        if self.settings.validation_friction <= 0.0:
-            return self.simulator
+    def _simulator(self, friction: float, friction_spread: float) -> ForwardSimulator:
+        """Return the planner's forward model with this friction and its spread."""
         return ForwardSimulator(self.model, self.settings.rotation_radius,
                                 damping=self.problem.scenario.gripper.damping,
                                 speed=self.settings.execution_speed,
                                 force_threshold=self.settings.contact_force_threshold,
-                                observation=self.simulator.observation,
-                                friction=self.settings.validation_friction,
-                                friction_spread=self.settings.validation_friction_spread)
+                                observation=ObservationModel.from_settings(self.settings),
+                                friction=friction, friction_spread=friction_spread)
 
     def _validate_and_repair(self, termination: Termination) -> None:
         """
