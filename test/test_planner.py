@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from rcerrt_ros.exceptions import PlanFormatError, ProblemError
 from rcerrt_ros.planning.plan import Plan, planner_data, planner_data_graphml
-from rcerrt_ros.planning.planner import CerrtPlanner, make_planner, ReactiveCerrtPlanner
+from rcerrt_ros.planning.planner import (CerrtPlanner, make_planner, ReactiveCerrtPlanner,
+                                         TreeNode)
 from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
 from rcerrt_ros.planning.scenario import (BeliefSpec, GoalRegion, load_scenario,
                                           resolve_scenario_path)
@@ -22,9 +23,8 @@ def with_delta(delta: float, particles: int = 30):
 
 
 def root_of(planner):
-    planner.nodes = []
-    status = planner.solve(Termination(max_iterations=0))
-    assert status is PlannerStatus.TIMEOUT
+    """Return the root of a tree of ``planner``'s start belief alone (no goal connect tried)."""
+    planner.nodes = [TreeNode(0, -1, None, planner._start_state())]
     return planner.nodes[0]
 
 
@@ -123,6 +123,30 @@ def test_same_seed_same_tree_and_plan():
     other = make_planner('rcerrt', Problem(with_delta(0.7, 20), seed=5), seed=5)
     other.solve(Termination(max_iterations=40))
     assert planner_data(planner)['nodes'] == planner_data(other)['nodes']
+
+
+def test_a_belief_near_the_goal_is_one_connect_from_it():
+    # Above the goal, outside it: the goal connect tried from the root reaches it before any
+    # sample is drawn (a replan's belief after a contact at the end of a plan is such a belief).
+    start = np.array([0.005, -1.46, 0.0]) + np.random.default_rng(0).normal(
+        0.0, [0.005, 0.005, 0.01], (30, 3))
+    for name in ('cerrt', 'rcerrt'):
+        planner = make_planner(name, Problem(GRASP, start=start, seed=2), seed=2)
+        assert planner.solve(Termination(max_iterations=1000)) is PlannerStatus.EXACT_SOLUTION
+        plan = planner.plan()
+        assert [node.action.type for node in plan.nodes[1:]] == [ActionType.CONNECT]
+        assert planner.statistics.iterations == 0 and plan.nodes[1].is_goal
+
+
+def test_a_root_goal_connect_that_fails_leaves_the_search_as_without_it(monkeypatch):
+    results = []
+    for attempt in (True, False):
+        planner = make_planner('rcerrt', Problem(with_delta(0.7, 20), seed=4), seed=4)
+        if not attempt:
+            monkeypatch.setattr(planner, '_connect_root_to_goal', lambda: None)
+        planner.solve(Termination(max_iterations=150))
+        results.append((planner_data(planner)['nodes'], planner.statistics.iterations))
+    assert len(results[0][0]) > 1 and results[0] == results[1]
 
 
 def test_reactive_plan_branches_at_delta_07_and_round_trips(tmp_path):

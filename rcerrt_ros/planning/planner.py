@@ -53,6 +53,8 @@ _REPAIR_BATCH = 10
 _VALIDATION_SALT = 0x7A11
 #: Mixed into the seed of the shortcut simulations' motion noise.
 _SIMPLIFY_SALT = 0x5C07
+#: Mixed into the seed of the motion noise of the goal connect tried from the root.
+_ROOT_GOAL_SALT = 0x6EA1
 #: Candidate start configurations drawn per particle a thin sibling lacks.
 _REFILL_CANDIDATES = 4
 
@@ -223,7 +225,7 @@ class CerrtPlanner:
     def _grow(self, termination: Termination, root_state: BeliefState) -> PlannerStatus:
         """Grow a tree from ``root_state`` until the goal is reached or ``termination`` stops."""
         self.nodes = [TreeNode(0, -1, None, root_state, is_goal=self._in_goal(root_state))]
-        self.solution = 0 if self.nodes[0].is_goal else None
+        self.solution = 0 if self.nodes[0].is_goal else self._connect_root_to_goal()
         status = PlannerStatus.EXACT_SOLUTION
         # One iteration can simulate dozens of actions (merging), one action hundreds of sub-steps:
         # a cancel also stops the iteration at the simulator's next sub-step. Nodes enter the tree
@@ -245,6 +247,31 @@ class CerrtPlanner:
         finally:
             self.simulator.interrupt = None
         return status
+
+    def _connect_root_to_goal(self) -> int | None:
+        """
+        Try the goal connect from the root, as from every node the tree gains.
+
+        A belief that is already near the goal (a replan's, after a contact at the end of a plan)
+        is then one connect from it, where the search would first grow wherever its samples lead.
+        The attempt is kept only when it reaches the goal, and its motion noise comes from a
+        generator of its own, so that a failed attempt leaves the search as it is without it.
+
+        Returns:
+            The goal node's id, or None.
+        """
+        root = self.nodes[0]
+        action = self._connect_action(root.state, self.problem.goal.center, limit=False)
+        search_rng = self.rng
+        self.rng = np.random.default_rng([self.seed, _ROOT_GOAL_SALT, self.statistics.repairs])
+        try:
+            reached = self._extend(root, action)
+        finally:
+            self.rng = search_rng
+        if reached is not None and reached.is_goal:
+            return reached.id
+        del self.nodes[1:]
+        return None
 
     def _simulator(self, friction: float, friction_spread: float) -> ForwardSimulator:
         """Return the planner's forward model with this friction and its spread."""
