@@ -47,7 +47,7 @@ def test_one_worker_is_the_plain_planner_and_worker_zero_keeps_the_seed():
         ParallelPlanner('rrt*', Problem(GRASP))
 
 
-@pytest.mark.parametrize('delta, seed', [(0.01, 1), (0.3, 5)])
+@pytest.mark.parametrize('delta, seed', [(0.01, 1), (0.3, 10)])
 def test_the_winner_is_the_instance_solving_in_the_fewest_iterations(delta, seed):
     scenario = with_delta(delta)
     racing = ParallelPlanner('rcerrt', Problem(scenario, seed=seed), seed=seed, workers=2)
