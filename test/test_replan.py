@@ -14,7 +14,7 @@ from rcerrt_ros.execution.events import SensedContacts
 from rcerrt_ros.execution.executor import ExecutionErrorCode, ExecutionState, PlanExecutor
 from rcerrt_ros.execution.replan import (keys_mask, Observation, observation_from_executor,
                                          observed_belief, ReplanError, ReplanningExecutor,
-                                         ReplanSettings)
+                                         ReplanSettings, thin_node_spread)
 from rcerrt_ros.execution.run import execute_in_simulation
 from rcerrt_ros.execution.trace import ExecutionTrace
 from rcerrt_ros.planning.contact import ContactModel
@@ -89,6 +89,36 @@ def test_an_event_nothing_explains_raises_naming_it(scenario: Scenario) -> None:
                         np.random.default_rng(3))
 
 
+#: A sibling that one particle of 40 reached (make demo, trial seed 3: after a slide with the left
+#: tip on the east wall), and the guarded move from it after which only the right tip was sensed.
+THIN_SIBLING = np.array([[0.57709046, -1.25118024, 2.04637193]])
+GUARDED_FROM_THIN = Action(ActionType.GUARDED, np.array([0.87890569, 0.41017721, -0.8]))
+
+
+def test_a_thin_node_falls_back_with_the_spread_of_the_belief_it_split_from(
+        scenario: Scenario) -> None:
+    observation = Observation(node=1, action=GUARDED_FROM_THIN, start_keys=LEFT_TIP,
+                              keys=RIGHT_TIP, travel=0.323, time=1.0)
+    with pytest.raises(ReplanError, match="none of the node's 1 particles"):
+        observed_belief(scenario, THIN_SIBLING, observation, np.random.default_rng(5))
+    spread = np.array([0.024, 0.022, 0.148])
+    parent = THIN_SIBLING + np.random.default_rng(6).normal(0.0, 1.0, (40, 3)) * spread
+    plan = Plan('rcerrt', 'grasp', [
+        PlanNode(0, -1, None, parent, (), Signature(), children=[1]),
+        PlanNode(1, 0, GUARDED_DOWN, THIN_SIBLING, (), Signature(), is_goal=True)])
+    settings = ReplanSettings()
+    floor = thin_node_spread(plan, 1, settings)
+    assert np.allclose(floor, parent.std(axis=0), rtol=0.05)
+    assert thin_node_spread(plan, 0, settings) is None
+    assert thin_node_spread(plan, 1, ReplanSettings(thin_particles=1)) is None
+    belief = observed_belief(scenario, THIN_SIBLING, observation, np.random.default_rng(5),
+                             spread_floor=floor)
+    assert belief.fallback
+    assert np.allclose(belief.spread_floor, np.maximum(floor, settings.min_std))
+    assert belief.contact_state == (('right_fingertip.tip', 'east_wall'),)
+    assert 'a thin node' in belief.describe()
+
+
 def test_with_proprioception_the_travel_must_match_too(scenario: Scenario) -> None:
     near = observed_belief(scenario, _node_particles(), _down(LEFT_TIP, travel=0.06),
                            np.random.default_rng(4),
@@ -105,6 +135,8 @@ def test_settings_are_validated() -> None:
         ReplanSettings(inflation=0.0)
     with pytest.raises(Exception, match='replan.min_std'):
         ReplanSettings(min_std=(0.1, -1.0, 0.0))
+    with pytest.raises(Exception, match='replan.thin_particles'):
+        ReplanSettings(thin_particles=0)
 
 
 # ------------------------------------------------------------------------ the planner from contact

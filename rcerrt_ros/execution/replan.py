@@ -20,8 +20,10 @@ with it:
 3. Fallback: when no node particle explains the event (the true pose lies outside the particles'
    support, or the model disagrees with the world there), the same re-sampling runs around the
    whole node belief with its spread inflated by each of :attr:`ReplanSettings.fallback_inflations`
-   in turn; the result says so (:attr:`ObservedBelief.fallback`). When nothing explains it either,
-   :class:`ReplanError` is raised.
+   in turn; the result says so (:attr:`ObservedBelief.fallback`). A thin node (a sibling that a
+   few particles reached, :attr:`ReplanSettings.thin_particles`) has no spread of its own: its
+   fallback draws with at least the spread of the belief its action split
+   (:func:`thin_node_spread`). When nothing explains it either, :class:`ReplanError` is raised.
 4. The kept end configurations are grouped by contact state and the largest group is the belief
    (the planner needs one contact state at its root), at most the scenario's particle count, with
    no particle overlapping the world by more than the contact tolerance.
@@ -130,6 +132,10 @@ class ReplanSettings:
         candidates: Proposals simulated per round.
         rounds: Rounds per spread before giving up on it (or stopping with fewer particles).
         particles: Particles of the belief (None: the scenario's ``start.particles``).
+        thin_particles: A plan node with fewer particles is thin (a sibling that few particles
+            reached): its spread says nothing about where the gripper is, so the fallback draws
+            with at least the spread of the belief the node's action left
+            (:func:`thin_node_spread`).
     """
 
     inflation: float = 1.5
@@ -139,6 +145,7 @@ class ReplanSettings:
     candidates: int = 120
     rounds: int = 5
     particles: int | None = None
+    thin_particles: int = 5
 
     def __post_init__(self) -> None:
         checks = (('inflation', self.inflation > 0.0), ('truncation', self.truncation > 0.0))
@@ -152,7 +159,7 @@ class ReplanSettings:
         if len(self.min_std) != 3 or any(not math.isfinite(v) or v < 0.0 for v in self.min_std):
             raise ProblemError('replan.min_std',
                                f'must be 3 finite numbers >= 0, got {self.min_std!r}')
-        for name in ('candidates', 'rounds'):
+        for name in ('candidates', 'rounds', 'thin_particles'):
             if getattr(self, name) < 1:
                 raise ProblemError(f'replan.{name}', f'must be >= 1, got {getattr(self, name)!r}')
         if self.particles is not None and self.particles < 1:
@@ -175,6 +182,7 @@ class ObservedBelief:
         consistent: Proposals (and node particles) that explained the observation.
         refined: With the fallback: how many proposals of the wide spread explained it, around
             which it re-sampled again with :attr:`ReplanSettings.inflation` (0: not needed).
+        spread_floor: With the fallback around a thin node: the least std per axis it drew with.
     """
 
     particles: np.ndarray
@@ -186,6 +194,7 @@ class ObservedBelief:
     simulated: int
     consistent: int
     refined: int = 0
+    spread_floor: tuple[float, float, float] | None = None
 
     @property
     def mean(self) -> np.ndarray:
@@ -204,6 +213,9 @@ class ObservedBelief:
         if self.fallback:
             source = ('no node particle explains it: re-sampled around the node belief with its '
                       f'spread x{self.inflation:g}')
+            if self.spread_floor is not None:
+                floor = ', '.join(f'{v:.3f}' for v in self.spread_floor)
+                source += f' (at least ({floor}): a thin node)'
             if self.refined:
                 source += f', then around the {self.refined} found'
         else:
@@ -212,6 +224,22 @@ class ObservedBelief:
         return (f'{len(self.particles)} particles in contact {contacts} at ({mean[0]:.3f}, '
                 f'{mean[1]:.3f}, {mean[2]:.3f}) std ({std[0]:.3f}, {std[1]:.3f}, {std[2]:.3f}); '
                 f'{source} ({self.consistent} of {self.simulated} proposals consistent)')
+
+
+def thin_node_spread(plan: Plan, node: int, settings: ReplanSettings) -> np.ndarray | None:
+    """
+    Return the std per axis a replan after ``node`` draws with at least, or None.
+
+    None unless the node is thin (fewer than ``settings.thin_particles`` particles) and has a
+    parent: then the std of the parent's belief, which the action into the node split. A sibling
+    that one particle reached carries no spread, and a fallback around it would search millimetres
+    where the gripper may be centimetres away.
+    """
+    current = plan.nodes[node]
+    if len(current.particles) >= settings.thin_particles or current.parent < 0:
+        return None
+    parent = plan.nodes[current.parent].particles
+    return np.sqrt(np.maximum(np.diag(belief_covariance(parent)), 0.0))
 
 
 def keys_mask(model: ContactModel, keys: frozenset[str], field_name: str = 'keys') -> np.ndarray:
@@ -262,11 +290,14 @@ class _Explainer:
             ok &= np.abs(outcome.travel - self.observation.travel) <= self.travel_tolerance
         return outcome.configs, outcome.bits, ok
 
-    def proposals(self, centre: np.ndarray, inflation: float,
-                  settings: ReplanSettings) -> np.ndarray:
-        """Collision-free configurations drawn around ``centre`` (before the action)."""
-        covariance = belief_covariance(
-            centre) * inflation ** 2 + np.diag(np.square(settings.min_std) * inflation ** 2)
+    def proposals(self, centre: np.ndarray, inflation: float, settings: ReplanSettings,
+                  floor: np.ndarray) -> np.ndarray:
+        """
+        Collision-free configurations drawn around ``centre`` (before the action).
+
+        The centre's covariance and a floor of ``floor`` std per axis, both times ``inflation``.
+        """
+        covariance = (belief_covariance(centre) + np.diag(np.square(floor))) * inflation ** 2
         samples = sample_gaussian(belief_mean(centre), covariance, settings.candidates,
                                   settings.truncation, self.rng)
         world = self.scenario.world
@@ -277,8 +308,8 @@ class _Explainer:
 
 def observed_belief(scenario: Scenario, node_particles: np.ndarray, observation: Observation,
                     rng: np.random.Generator, settings: ReplanSettings | None = None,
-                    proprioception: bool = False,
-                    travel_resolution: float = 0.1) -> ObservedBelief:
+                    proprioception: bool = False, travel_resolution: float = 0.1,
+                    spread_floor: np.ndarray | None = None) -> ObservedBelief:
     """
     Return a start belief consistent with ``observation`` (see the module docstring).
 
@@ -291,6 +322,8 @@ def observed_belief(scenario: Scenario, node_particles: np.ndarray, observation:
         proprioception: The plan's signatures carry the travel: keep only particles whose
             predicted travel is within ``travel_resolution`` of the dead-reckoned one.
         travel_resolution: The plan's travel bin width [m].
+        spread_floor: ``(3,)`` std per axis the fallback draws with at least (a thin node's:
+            :func:`thin_node_spread`); None: ``settings.min_std``.
 
     Returns:
         The :class:`ObservedBelief`.
@@ -308,11 +341,14 @@ def observed_belief(scenario: Scenario, node_particles: np.ndarray, observation:
     pool = _Pool()
     pool.add(particles, *explainer.explain(particles))
     explained = pool.consistent
+    floor = np.asarray(settings.min_std, dtype=float)
     if explained:
         stages, centre, fallback = (settings.inflation,), pool.starts(), False
     else:
         stages, centre, fallback = settings.fallback_inflations, particles, True
-    inflation = _resample(explainer, pool, centre, stages, settings, wanted)
+        if spread_floor is not None:
+            floor = np.maximum(floor, spread_floor)
+    inflation = _resample(explainer, pool, centre, stages, settings, wanted, floor)
     if pool.consistent == 0:
         spreads = ', '.join(f'x{v:g}' for v in stages)
         raise ReplanError(f'no configuration explains the observation {observation.describe()}: '
@@ -323,7 +359,8 @@ def observed_belief(scenario: Scenario, node_particles: np.ndarray, observation:
         # Few proposals of the wide spread explain it: re-sample around those, as around explaining
         # particles.
         refined = pool.consistent
-        _resample(explainer, pool, pool.starts(), (settings.inflation,), settings, wanted)
+        _resample(explainer, pool, pool.starts(), (settings.inflation,), settings, wanted,
+                  np.asarray(settings.min_std, dtype=float))
     members = pool.largest()
     if len(members) > wanted:
         members = np.sort(rng.choice(members, size=wanted, replace=False))
@@ -332,8 +369,9 @@ def observed_belief(scenario: Scenario, node_particles: np.ndarray, observation:
                                 explainer.model.describe_pairs(pool.bits()[members[0]])),
                             explained=explained, node_particles=len(particles), fallback=fallback,
                             inflation=inflation, simulated=pool.simulated,
-                            consistent=pool.consistent,
-                            refined=refined)
+                            consistent=pool.consistent, refined=refined,
+                            spread_floor=tuple(floor) if fallback and spread_floor is not None
+                            else None)
     _LOG.info('replanning belief %s: %s', observation.describe(), belief.describe())
     return belief
 
@@ -378,9 +416,9 @@ class _Pool:
 
 def _resample(explainer: _Explainer, pool: _Pool, centre: np.ndarray,
               inflations: tuple[float, ...],
-              settings: ReplanSettings, wanted: int) -> float:
+              settings: ReplanSettings, wanted: int, floor: np.ndarray) -> float:
     """
-    Propose around ``centre`` with each spread in turn.
+    Propose around ``centre`` with each spread in turn (``floor``: the proposals' least std).
 
     The rounds stop when the pool's largest contact state has ``wanted`` members or none are left;
     the next spread is tried only while nothing explained the observation.
@@ -391,7 +429,7 @@ def _resample(explainer: _Explainer, pool: _Pool, centre: np.ndarray,
     inflation = inflations[0]
     for inflation in inflations:
         for _ in range(settings.rounds):
-            candidates = explainer.proposals(centre, inflation, settings)
+            candidates = explainer.proposals(centre, inflation, settings, floor)
             if len(candidates) == 0:
                 continue
             pool.simulated += len(candidates)
@@ -745,8 +783,9 @@ class ReplanningExecutor:
         self._live = None
         try:
             belief = observed_belief(self.scenario, plan.nodes[observation.node].particles,
-                                     observation, rng,
-                                     self.settings, plan.proprioception, plan.travel_resolution)
+                                     observation, rng, self.settings, plan.proprioception,
+                                     plan.travel_resolution,
+                                     thin_node_spread(plan, observation.node, self.settings))
         except ReplanError as error:
             self.records.append(ReplanRecord(now, len(self.executors) - 1, observation, None,
                                              'no_belief', 0.0, 0,
