@@ -95,7 +95,7 @@ def test_a_plan_below_min_success_is_repaired_with_its_failing_particles(
         BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.7]), 12)).with_planner(
         validation_particles=40, min_success=1.0)
     planner = make_planner('rcerrt', Problem(wide, seed=2), seed=2)
-    status = planner.solve(Termination(max_iterations=3000))
+    status = planner.solve(Termination(max_iterations=1500))
     assert status, planner.statistics
     rounds = planner.validation_rounds
     assert rounds and planner.statistics.predicted_success == max(rounds)
