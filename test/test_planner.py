@@ -125,28 +125,33 @@ def test_same_seed_same_tree_and_plan():
     assert planner_data(planner)['nodes'] == planner_data(other)['nodes']
 
 
-def test_a_belief_near_the_goal_is_one_connect_from_it():
-    # Above the goal, outside it: the goal connect tried from the root reaches it before any
-    # sample is drawn (a replan's belief after a contact at the end of a plan is such a belief).
-    start = np.array([0.005, -1.46, 0.0]) + np.random.default_rng(0).normal(
-        0.0, [0.005, 0.005, 0.01], (30, 3))
+def test_a_belief_centred_in_the_goal_is_one_connect_from_it():
+    # In the goal region but within its margin of the upper y bound: the goal connect tried from the
+    # root reaches it before any sample is drawn (a replan's belief after a contact at the end of a
+    # plan is such a belief).
+    start = np.array([0.005, -1.489, 0.0]) + np.random.default_rng(0).normal(
+        0.0, [0.005, 0.002, 0.01], (30, 3))
+    assert GRASP.goal.contains(start.mean(axis=0)[None, :])[0]
     for name in ('cerrt', 'rcerrt'):
         planner = make_planner(name, Problem(GRASP, start=start, seed=2), seed=2)
+        assert not planner._in_goal(root_of(planner).state)
         assert planner.solve(Termination(max_iterations=1000)) is PlannerStatus.EXACT_SOLUTION
         plan = planner.plan()
         assert [node.action.type for node in plan.nodes[1:]] == [ActionType.CONNECT]
         assert planner.statistics.iterations == 0 and plan.nodes[1].is_goal
 
 
-def test_a_root_goal_connect_that_fails_leaves_the_search_as_without_it(monkeypatch):
-    results = []
-    for attempt in (True, False):
-        planner = make_planner('rcerrt', Problem(with_delta(0.7, 20), seed=4), seed=4)
-        if not attempt:
-            monkeypatch.setattr(planner, '_connect_root_to_goal', lambda: None)
-        planner.solve(Termination(max_iterations=150))
-        results.append((planner_data(planner)['nodes'], planner.statistics.iterations))
-    assert len(results[0][0]) > 1 and results[0] == results[1]
+def test_a_root_outside_the_goal_region_is_left_to_the_search(monkeypatch):
+    # Low uncertainty straight above the object: a connect down would reach the goal, but the
+    # search (and its contacts) decides.
+    planner = make_planner('rcerrt', Problem(with_delta(0.01, 20), seed=5), seed=5)
+
+    def attempt():
+        raise AssertionError('the goal connect was tried from a root outside the goal region')
+
+    monkeypatch.setattr(planner, '_connect_root_to_goal', attempt)
+    assert planner.solve(Termination(max_iterations=300)) is PlannerStatus.EXACT_SOLUTION
+    assert planner.statistics.iterations >= 1
 
 
 def test_reactive_plan_branches_at_delta_07_and_round_trips(tmp_path):

@@ -225,7 +225,9 @@ class CerrtPlanner:
     def _grow(self, termination: Termination, root_state: BeliefState) -> PlannerStatus:
         """Grow a tree from ``root_state`` until the goal is reached or ``termination`` stops."""
         self.nodes = [TreeNode(0, -1, None, root_state, is_goal=self._in_goal(root_state))]
-        self.solution = 0 if self.nodes[0].is_goal else self._connect_root_to_goal()
+        self.solution = 0 if self.nodes[0].is_goal else None
+        if self.solution is None and self.problem.goal.contains(root_state.mean[None, :])[0]:
+            self.solution = self._connect_root_to_goal()
         status = PlannerStatus.EXACT_SOLUTION
         # One iteration can simulate dozens of actions (merging), one action hundreds of sub-steps:
         # a cancel also stops the iteration at the simulator's next sub-step. Nodes enter the tree
@@ -250,12 +252,15 @@ class CerrtPlanner:
 
     def _connect_root_to_goal(self) -> int | None:
         """
-        Try the goal connect from the root, as from every node the tree gains.
+        Try the goal connect from a root whose mean lies in the goal region.
 
-        A belief that is already near the goal (a replan's, after a contact at the end of a plan)
-        is then one connect from it, where the search would first grow wherever its samples lead.
-        The attempt is kept only when it reaches the goal, and its motion noise comes from a
-        generator of its own, so that a failed attempt leaves the search as it is without it.
+        Such a belief (a replan's, after a contact at the end of a plan) misses the goal only by
+        its margin or its spread, so one connect to the goal's centre may reach it, where the
+        search would first grow wherever its samples lead. A root outside the region is left to
+        the search (from above the object a straight connect would skip every contact the plan
+        can use to localise). The attempt is kept only when it reaches the goal, and its motion
+        noise comes from a generator of its own, so that a failed attempt leaves the search as it
+        is without it.
 
         Returns:
             The goal node's id, or None.
