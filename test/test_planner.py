@@ -126,9 +126,9 @@ def test_same_seed_same_tree_and_plan():
 
 
 def test_a_belief_centred_in_the_goal_is_one_connect_from_it():
-    # In the goal region but within its margin of the upper y bound: the goal connect tried from the
-    # root reaches it before any sample is drawn (a replan's belief after a contact at the end of a
-    # plan is such a belief).
+    # In the goal region but within its margin of the upper y bound: the goal connect tried from
+    # the root reaches it before any sample is drawn (a replan's belief after a contact at the end
+    # of a plan is such a belief).
     start = np.array([0.005, -1.489, 0.0]) + np.random.default_rng(0).normal(
         0.0, [0.005, 0.002, 0.01], (30, 3))
     assert GRASP.goal.contains(start.mean(axis=0)[None, :])[0]
