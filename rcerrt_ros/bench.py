@@ -7,7 +7,7 @@ Usage::
 
     python -m rcerrt_ros bench [--scenario grasp] [--planners cerrt,rcerrt] [--deltas 0.01,0.7,1.5]
         [--seeds 10] [--time-budget 60] [--executions 50] [--jobs 2] [--out results.csv] [--resume]
-        [--replan [--max-replans 2] [--replan-budget 20]]
+        [--replan [--max-replans 2] [--replan-budget 20] [--replan-iterations N]]
         [--budget-kind wall|cpu [--time-budget 60] | --budget-kind iterations --iterations 3000]
         [--engine local|dask [--address tcp://HOST:8786]]
     python -m rcerrt_ros bench --plot [--out results.csv] [--plot-dir DIR]
@@ -25,8 +25,9 @@ success the same executions have without it. The harness itself lives in
 by default (as in the paper); ``--budget-kind cpu`` counts the trial process's CPU time instead
 (independent of the load of other processes), and ``--budget-kind iterations --iterations N``
 stops after N iterations, repairs included, so that a seed gives the same plan on any machine and
-under any load. ``--engine dask`` runs every trial as one task of a Dask cluster: a local one of
-``--jobs`` worker processes, or the scheduler at ``--address`` (see
+under any load; its replans then need ``--replan-iterations`` and have no time limit, so that
+the whole trial is the same under any load. ``--engine dask`` runs every trial as one task of a
+Dask cluster: a local one of ``--jobs`` worker processes, or the scheduler at ``--address`` (see
 :mod:`rcerrt_ros.evaluation.engine`). ``--record FILE`` writes the grid's first execution (first
 planner, delta and seed, execution 0: the same plan and true start, planned and executed again in
 this process) as MCAP with the topics the nodes publish (:mod:`rcerrt_ros.recording.from_trace`,
@@ -147,7 +148,11 @@ def configure_bench_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--replan-budget', type=positive_float,
                         default=defaults.replan_time_budget, metavar='SECONDS',
                         help='with --replan: planning time of one replan [s] (default: '
-                             '%(default)s)')
+                             '%(default)s; not with --budget-kind iterations)')
+    parser.add_argument('--replan-iterations', type=int_at_least(1), default=None, metavar='N',
+                        help='with --replan: planning iterations of one replan at most (needed '
+                             'with --budget-kind iterations: the replans are then the same under '
+                             'any load)')
     parser.add_argument('--physics', action='append', default=None, metavar='NAME|key=value,...',
                         help='physics the plans are executed in: a preset (' + ', '.join(
                             PRESETS) + ') with optional overrides, e.g. rough,friction=0.4; '
@@ -190,6 +195,7 @@ def _config(args: argparse.Namespace) -> BenchmarkConfig:
                            proprioception=args.proprioception, contingent=args.contingent,
                            max_replans=args.max_replans if args.replan else 0,
                            replan_time_budget=args.replan_budget,
+                           replan_iterations=args.replan_iterations if args.replan else None,
                            physics=tuple(args.physics or (DEFAULT_PHYSICS,)),
                            log_level=levels.get(args.verbose, logging.INFO),
                            budget_kind=args.budget_kind, iterations=args.iterations,
@@ -212,6 +218,15 @@ def _budget_text(config: BenchmarkConfig) -> str:
     if config.budget_kind == 'iterations':
         return budget_label('iterations', float(config.iterations or 0))
     return budget_label(config.budget_kind, config.time_budget)
+
+
+def _replan_budget_text(config: BenchmarkConfig) -> str:
+    """Describe one replan's budget: ``20 s``, ``300 iterations``, or both joined by ``or``."""
+    parts = ([] if config.budget_kind == 'iterations'
+             else [budget_label('wall', config.replan_time_budget)])
+    if config.replan_iterations is not None:
+        parts.append(budget_label('iterations', float(config.replan_iterations)))
+    return ' or '.join(parts)
 
 
 def _engine_text(config: BenchmarkConfig) -> str:
@@ -243,7 +258,7 @@ def run_bench(args: argparse.Namespace) -> int:
         f'{_engine_text(config)}, physics {"; ".join(config.physics)}'
         + ''.join((', proprioception' if config.proprioception else '',
                    ', contingent' if config.contingent else '',
-                   f', up to {config.max_replans} replans of {config.replan_time_budget:g} s'
+                   f', up to {config.max_replans} replans of {_replan_budget_text(config)}'
                    if config.max_replans else '')), flush=True)
     try:
         run = run_benchmark(config, args.out, resume=args.resume, overwrite=args.overwrite)
@@ -286,7 +301,8 @@ def _record_first_execution(config: BenchmarkConfig, path: Path) -> None:
     rng, seed = execution_streams(spec.seed, 0)
     true_start = sample_true_start(scenario, rng, ContactModel(scenario))
     result = execute_in_simulation(plan, scenario, true_start, seed, max_replans=spec.max_replans,
-                                   replan_time_budget=spec.replan_time_budget)
+                                   replan_time_budget=spec.replan_time_limit,
+                                   replan_iterations=spec.replan_iterations)
     counts = record_trace(result.trace, plan, scenario, path)
     print(f'record: {spec.label}, execution 0 ({"success" if result.success else "failure"}): '
           f'{sum(counts.values())} messages on {len(counts)} topics in {path}')

@@ -105,11 +105,30 @@ def test_an_iteration_budget_gives_the_same_rows_on_a_loaded_machine(tmp_path: P
     ({'budget_kind': 'iterations', 'iterations': None}, '--iterations'),
     ({'iterations': 10}, '--iterations'),
     ({'budget_kind': 'minutes'}, '--budget-kind'),
-    ({'budget_kind': 'iterations', 'iterations': 10, 'max_replans': 2}, '--replan'),
+    ({'budget_kind': 'iterations', 'iterations': 10, 'max_replans': 2}, '--replan-iterations'),
+    ({'budget_kind': 'cpu', 'max_replans': 2}, '--replan'),
+    ({'replan_iterations': 50}, '--replan-iterations'),
+    ({'max_replans': 2, 'replan_iterations': 0}, '--replan-iterations'),
 ])
 def test_bad_budget_options_name_the_option(changes: dict[str, Any], option: str) -> None:
     with pytest.raises(ProblemError, match=option):
         trial_specs(replace(BenchmarkConfig(), **changes))
+
+
+def test_replanning_rows_within_an_iteration_budget_record_the_replans_budget(
+        tmp_path: Path) -> None:
+    out = tmp_path / 'replan.csv'
+    quiet(replace(GRID, planners=('rcerrt',), seeds=1, jobs=1, max_replans=2,
+                  replan_iterations=50), out)
+    [row] = read_results(out, strict=True).rows
+    assert row['replan'] and row['max_replans'] == 2 and row['replan_iteration_budget'] == 50
+    assert math.isnan(row['replan_time_budget_s'])  # an empty cell: replans have no time limit
+    wall = tmp_path / 'wall.csv'
+    quiet(replace(GRID, planners=('rcerrt',), seeds=1, jobs=1, budget_kind='wall',
+                  iterations=None, time_budget=5.0, max_replans=2), wall)
+    [row] = read_results(wall, strict=True).rows
+    # an empty int cell reads as 0: no iteration limit
+    assert row['replan_time_budget_s'] == 20.0 and row['replan_iteration_budget'] == 0
 
 
 def test_the_cli_refuses_a_time_budget_with_an_iteration_budget(tmp_path: Path) -> None:

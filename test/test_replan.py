@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.execution.events import SensedContacts
 from rcerrt_ros.execution.executor import ExecutionErrorCode, ExecutionState, PlanExecutor
 from rcerrt_ros.execution.replan import (keys_mask, Observation, observation_from_executor,
@@ -230,6 +231,35 @@ def test_a_replan_that_finds_no_plan_fails_with_replan_failed(scenario: Scenario
     assert 'timeout' in result.error_msg and 'matches no branch' not in result.error_msg
     assert 'left_fingertip.tip' in result.error_msg
     assert len(result.replans) == 1 and not result.replans[0].succeeded and len(result.plans) == 1
+
+
+def test_a_replan_within_an_iteration_budget_alone_ends_there_and_repeats_itself(
+        scenario: Scenario) -> None:
+    # Without a time limit a replan stops on its iteration budget only: the same replanned plan,
+    # the same execution, whatever the machine's load.
+    options = {'seed': RESCUE_SEED, 'max_replans': 1, 'replan_time_budget': None,
+               'physics': 'model'}
+    starved = execute_in_simulation(_wrong_branch_plan(), scenario, NEAR_FLOOR,
+                                    replan_iterations=1, **options)
+    assert starved.error_code is ExecutionErrorCode.REPLAN_FAILED
+    assert 'no plan within 1 iterations' in starved.error_msg
+    runs = [execute_in_simulation(_wrong_branch_plan(), scenario, NEAR_FLOOR,
+                                  replan_iterations=3000, **options) for _ in range(2)]
+    assert all(run.success for run in runs), [run.error_msg for run in runs]
+    plans = [run.plans[1].to_dict() for run in runs]
+    assert plans[0]['nodes'] == plans[1]['nodes']
+    assert plans[0]['statistics']['iterations'] == plans[1]['statistics']['iterations']
+    assert runs[0].trace.poses == runs[1].trace.poses
+
+
+@pytest.mark.parametrize('budget, iterations, field', [
+    (None, None, 'replan_time_budget'), (None, 0, 'replan_iterations'),
+    (-1.0, 100, 'replan_time_budget')])
+def test_a_replan_without_a_usable_budget_is_refused_by_name(
+        scenario: Scenario, budget: float | None, iterations: int | None, field: str) -> None:
+    with pytest.raises(ProblemError, match=field):
+        execute_in_simulation(_wrong_branch_plan(), scenario, NEAR_FLOOR, seed=0, max_replans=1,
+                              replan_time_budget=budget, replan_iterations=iterations)
 
 
 def test_replanning_changes_nothing_when_every_event_matches(scenario: Scenario) -> None:

@@ -69,7 +69,10 @@ class BenchmarkConfig:
         proprioception: Signatures also carry the travelled distance (beyond the paper).
         contingent: Contingent branches allowed (beyond the paper).
         max_replans: Replans per execution on an event that matches no branch (0: no replanning).
-        replan_time_budget: Planning time of one replan [s, wall clock].
+        replan_time_budget: Planning time of one replan [s, wall clock]; not applied within an
+            iteration budget.
+        replan_iterations: Planning iterations of one replan at most (None: no limit); needed
+            with replanning within an iteration budget, so that replans too are load-independent.
         physics: The physics settings the plans are executed in
             (:func:`~rcerrt_ros.sim.physics.parse_physics` texts); each is a trial of its own (the
             same seed plans the same way).
@@ -93,6 +96,7 @@ class BenchmarkConfig:
     contingent: bool = False
     max_replans: int = 0
     replan_time_budget: float = 20.0
+    replan_iterations: int | None = None
     physics: tuple[str, ...] = (DEFAULT_PHYSICS,)
     log_level: int = logging.ERROR
     budget_kind: str = 'wall'
@@ -114,14 +118,19 @@ def _check_budget_and_engine(config: BenchmarkConfig) -> None:
     if config.budget_kind == 'iterations':
         if config.iterations is None or config.iterations < 1:
             raise ProblemError('--iterations', 'an iteration budget needs a count >= 1')
-        if config.max_replans:
-            raise ProblemError('--replan', 'replans plan within wall-clock time '
-                               '(--replan-budget); use --budget-kind wall with --replan')
+        if config.max_replans and config.replan_iterations is None:
+            raise ProblemError('--replan-iterations', 'replans within an iteration budget need '
+                               'one of their own (or use --budget-kind wall with --replan)')
     elif config.iterations is not None:
         raise ProblemError('--iterations', 'only with --budget-kind iterations')
     elif config.budget_kind == 'cpu' and config.max_replans:
         raise ProblemError('--replan', 'replans plan within wall-clock time (--replan-budget); '
-                           'use --budget-kind wall with --replan')
+                           'use --budget-kind wall or iterations with --replan')
+    if config.replan_iterations is not None:
+        if not config.max_replans:
+            raise ProblemError('--replan-iterations', 'only with --replan')
+        if config.replan_iterations < 1:
+            raise ProblemError('--replan-iterations', 'must be >= 1')
     if config.engine not in ENGINES:
         raise ProblemError('--engine',
                            f'must be one of {", ".join(ENGINES)}, got {config.engine!r}')
@@ -204,6 +213,7 @@ def trial_specs(config: BenchmarkConfig) -> list[TrialSpec]:
                       particles=particles, proprioception=config.proprioception,
                       contingent=config.contingent, max_replans=config.max_replans,
                       replan_time_budget=float(config.replan_time_budget),
+                      replan_iterations=config.replan_iterations,
                       physics=parse_physics(physics).spec, log_level=config.log_level,
                       budget_kind=config.budget_kind,
                       iteration_budget=config.iterations if iterations else None)

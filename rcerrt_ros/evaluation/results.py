@@ -110,7 +110,10 @@ COLUMNS: tuple[Column, ...] = (
            'failure reason (executor error code or NOT_IN_GOAL) -> count'),
     Column('execution_wall_s', 'float', 'wall-clock time of all executions [s]'),
     Column('max_replans', 'int', 'replans allowed per execution (0 without --replan)'),
-    Column('replan_time_budget_s', 'float', 'planning time budget of one replan [s, wall clock]'),
+    Column('replan_time_budget_s', 'float', 'planning time budget of one replan [s, wall clock]; '
+           'empty within an iteration budget'),
+    Column('replan_iteration_budget', 'int',
+           'planning iterations of one replan at most (--replan-iterations); empty: no limit'),
     Column('execution_successes_without_replan', 'int',
            'executions that succeeded without replanning (= the execution_successes of the same '
            'executions without --replan)'),

@@ -67,7 +67,9 @@ class TrialSpec:
         proprioception: Signatures also carry the travelled distance.
         contingent: Contingent branches allowed.
         max_replans: Replans per execution on an event that matches no branch (0: none).
-        replan_time_budget: Planning time of one replan [s, wall clock].
+        replan_time_budget: Planning time of one replan [s, wall clock]; not applied within an
+            iteration budget (:attr:`replan_time_limit`).
+        replan_iterations: Planning iterations of one replan at most (None: no limit).
         physics: The physics the plan is executed in (a
             :func:`~rcerrt_ros.sim.physics.parse_physics` text).
         log_level: Logging level inside the trial's process.
@@ -87,6 +89,7 @@ class TrialSpec:
     contingent: bool = False
     max_replans: int = 0
     replan_time_budget: float = 20.0
+    replan_iterations: int | None = None
     physics: str = DEFAULT_PHYSICS
     log_level: int = logging.ERROR
     budget_kind: str = 'wall'
@@ -96,6 +99,16 @@ class TrialSpec:
     def replan(self) -> bool:
         """Whether executions replan."""
         return self.max_replans > 0
+
+    @property
+    def replan_time_limit(self) -> float | None:
+        """
+        Return the wall-clock limit of one replan [s].
+
+        None within an iteration budget: the replans then stop on ``replan_iterations`` alone,
+        so that the whole trial, replans included, is the same under any load.
+        """
+        return None if self.budget_kind == 'iterations' else self.replan_time_budget
 
     @property
     def label(self) -> str:
@@ -213,8 +226,9 @@ class ExecutionSummary:
 
 
 def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int, max_replans: int = 0,
-                 replan_time_budget: float = 20.0,
-                 physics: str = DEFAULT_PHYSICS) -> ExecutionSummary:
+                 replan_time_budget: float | None = 20.0,
+                 physics: str = DEFAULT_PHYSICS,
+                 replan_iterations: int | None = None) -> ExecutionSummary:
     """
     Execute ``plan`` ``count`` times in pymunk from starts drawn from the start belief.
 
@@ -224,8 +238,9 @@ def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int, ma
         trial_seed: The trial seed (see :func:`execution_streams`).
         count: Executions.
         max_replans: Replans per execution (0: none).
-        replan_time_budget: Planning time of one replan [s].
+        replan_time_budget: Planning time of one replan [s]; None for no time limit.
         physics: The physics of the executions.
+        replan_iterations: Planning iterations of one replan at most (None: no limit).
 
     Returns:
         The :class:`ExecutionSummary`.
@@ -243,7 +258,8 @@ def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int, ma
         true_start = sample_true_start(scenario, rng, model)
         result = execute_in_simulation(plan, scenario, true_start, seed, check_agreement=True,
                                        physics=physics, max_replans=max_replans,
-                                       replan_time_budget=replan_time_budget)
+                                       replan_time_budget=replan_time_budget,
+                                       replan_iterations=replan_iterations)
         summary.executions += 1
         summary.successes += int(result.success)
         summary.successes_without_replan += int(result.success and not result.replans)
@@ -302,7 +318,8 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
                primitives_checked=0, primitives_agreeing=0, branches_taken={},
                execution_failures={},
                execution_wall_s=0.0, max_replans=spec.max_replans,
-               replan_time_budget_s=spec.replan_time_budget if spec.replan else None)
+               replan_time_budget_s=spec.replan_time_limit if spec.replan else None,
+               replan_iteration_budget=spec.replan_iterations if spec.replan else None)
     if planner.error is not None:
         row['error'] = str(planner.error)
     _LOG.info('%s: %s in %.2f s (%d iterations, %d nodes)', spec.label, status.value,
@@ -313,7 +330,7 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
         row['plan_nodes'] = len(plan.nodes)
         if spec.executions > 0:
             summary = execute_plan(plan, scenario, spec.seed, spec.executions, spec.max_replans,
-                                   spec.replan_time_budget, spec.physics)
+                                   spec.replan_time_limit, spec.physics, spec.replan_iterations)
             row.update(executions=summary.executions, execution_successes=summary.successes,
                        execution_success_rate=summary.success_rate,
                        model_agreement=summary.agreement,

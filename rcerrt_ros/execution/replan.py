@@ -831,17 +831,19 @@ class ReplanningExecutor:
         _LOG.warning('[%.3f s] %s: %s', now, code.name, message)
 
 
-def answer_in_process(executor: ReplanningExecutor, time_budget: float,
-                      now: float) -> ReplanRecord:
+def answer_in_process(executor: ReplanningExecutor, time_budget: float | None,
+                      now: float, max_iterations: int | None = None) -> ReplanRecord:
     """
     Plan for ``executor``'s request with the current plan's planner and hand the answer over.
 
-    The planning runs in this process.
+    The planning runs in this process, until the first of its two budgets ends.
 
     Args:
         executor: An executor with a :attr:`~ReplanningExecutor.request`.
-        time_budget: Planning time budget [s, wall clock].
+        time_budget: Planning time budget [s, wall clock]; None for no time limit.
         now: The executor's time [s] (the new plan starts then).
+        max_iterations: Planning iterations at most, repairs included; None for no limit. A
+            replan within an iteration budget alone finds the same plan under any load.
 
     Returns:
         The record of the replan (:attr:`ReplanRecord.succeeded` tells whether a plan came).
@@ -856,12 +858,20 @@ def answer_in_process(executor: ReplanningExecutor, time_budget: float,
                            Problem(executor.scenario, start=request.belief.particles,
                                    seed=request.seed), seed=request.seed)
     started = time.perf_counter()
-    status = planner.solve(Termination(time_budget=time_budget))
+    status = planner.solve(Termination(time_budget=time_budget, max_iterations=max_iterations))
     elapsed = time.perf_counter() - started
     if status:
         executor.provide_plan(planner.plan(), now, elapsed)
     else:
         reason = str(planner.error) if planner.error is not None else (
-            f'no plan within {time_budget:g} s ({planner.statistics.iterations} iterations)')
+            f'no plan within {_budget_text(time_budget, max_iterations)} '
+            f'({planner.statistics.iterations} iterations)')
         executor.fail_replan(now, status.value, f'{status.value}: {reason}', elapsed)
     return executor.records[-1]
+
+
+def _budget_text(time_budget: float | None, max_iterations: int | None) -> str:
+    """Describe a replan's budget: ``20 s``, ``300 iterations``, or both joined by ``or``."""
+    parts = ([f'{time_budget:g} s'] if time_budget is not None else []) + (
+        [f'{max_iterations} iterations'] if max_iterations is not None else [])
+    return ' or '.join(parts) or 'no limit'

@@ -354,6 +354,28 @@ class ExecutionResult:
         return sum(p.agrees for p in checked) / len(checked)
 
 
+def _check_replan_budget(max_replans: int, time_budget: float | None,
+                         iterations: int | None) -> None:
+    """
+    Validate the replanning options of :func:`execute_in_simulation`.
+
+    Raises:
+        ProblemError: naming the offending option; a replan needs at least one budget.
+    """
+    if max_replans < 0:
+        raise ProblemError('max_replans', f'must be >= 0, got {max_replans!r}')
+    if not max_replans:
+        return
+    if time_budget is not None and not (math.isfinite(time_budget) and time_budget > 0.0):
+        raise ProblemError('replan_time_budget',
+                           f'must be a finite number > 0 or None, got {time_budget!r}')
+    if iterations is not None and iterations < 1:
+        raise ProblemError('replan_iterations', f'must be >= 1 or None, got {iterations!r}')
+    if time_budget is None and iterations is None:
+        raise ProblemError('replan_time_budget',
+                           'a replan needs a time budget or replan_iterations')
+
+
 def _default_sim_time(plan: Plan, config: ExecutorConfig) -> float:
     """Return an upper bound on the simulated time of any path through the plan."""
     total = 0.0
@@ -374,7 +396,8 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
                           world_options: dict[str, Any] | None = None,
                           max_sim_time: float | None = None, check_agreement: bool = False,
                           sensor_period: float = 0.0, latency: float = 0.0,
-                          max_replans: int = 0, replan_time_budget: float = 20.0,
+                          max_replans: int = 0, replan_time_budget: float | None = 20.0,
+                          replan_iterations: int | None = None,
                           replan_settings: ReplanSettings | None = None) -> ExecutionResult:
     """
     Execute ``plan`` from ``true_start`` in the pymunk simulator with the ROS-free executor.
@@ -406,7 +429,9 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
             it and plans from there with the plan's planner (no simulated time passes), and the new
             plan is executed from where the gripper stands. A failed replan ends the execution with
             ``REPLAN_FAILED``. Until the first replan the execution is the same as without.
-        replan_time_budget: Planning time of one replan [s, wall clock].
+        replan_time_budget: Planning time of one replan [s, wall clock]; None for no time limit.
+        replan_iterations: Planning iterations of one replan at most; None for no limit. With
+            no time limit the replans, like the executions, are the same under any load.
         replan_settings: How the replanning belief is re-sampled (None: the defaults).
 
     Returns:
@@ -419,11 +444,7 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
     config = config if config is not None else ExecutorConfig.from_scenario(scenario)
     if not math.isfinite(control_rate) or control_rate <= 0.0:
         raise ProblemError('control_rate', f'must be a finite number > 0, got {control_rate!r}')
-    if max_replans < 0:
-        raise ProblemError('max_replans', f'must be >= 0, got {max_replans!r}')
-    if max_replans and not (math.isfinite(replan_time_budget) and replan_time_budget > 0.0):
-        raise ProblemError('replan_time_budget',
-                           f'must be a finite number > 0, got {replan_time_budget!r}')
+    _check_replan_budget(max_replans, replan_time_budget, replan_iterations)
     steps_per_update = max(1, int(round(1.0 / (control_rate * dt))))
     steps_per_sample = max(1, int(round(1.0 / (trace_rate * dt))))
     start = np.asarray(true_start, dtype=float).reshape(-1)
@@ -471,7 +492,8 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
             # The gripper stands still (zero twist) while the planner runs; it takes no simulated
             # time, and the new plan starts at once.
             world.set_command(0.0, 0.0, 0.0)
-            record = answer_in_process(executor, replan_time_budget, world.time)
+            record = answer_in_process(executor, replan_time_budget, world.time,
+                                       replan_iterations)
             trace.replans.append(dict(record.to_dict(), pose=[float(v) for v in world.pose()]))
             if max_sim_time is None:
                 limit = world.time + _default_sim_time(executor.plan, config)
