@@ -30,6 +30,7 @@ executor:
     replan_on_unexpected: false # true: every run replans on an event no branch matches (goals may ask too)
     max_replans: 3              # replans allowed in one run
     replan_time_budget: 20.0    # [s] planning time of one replan
+    replan_max_iterations: 0    # planning iterations of one replan at most (0: no limit)
     replan_timeout: 10.0        # [s, wall clock] wait for the planner service, and for its answer beyond the budget
     replan_seed: 1              # seed of the replanning beliefs and of the planner seeds asked for
     planner_service: /rcerrt/make_plan  # the planner's ComputePlan service (replans; availability on /executor/status)

@@ -19,6 +19,7 @@ from rcerrt_ros.planning.parallel import make_parallel_planner, MAX_WORKERS
 from rcerrt_ros.planning.plan import planner_data, planner_data_graphml
 from rcerrt_ros.planning.planner import PLANNERS
 from rcerrt_ros.planning.problem import Problem, Termination
+from rcerrt_ros.planning.request import MAX_ITERATION_BUDGET
 from rcerrt_ros.planning.scenario import (BeliefSpec, GoalRegion, load_scenario,
                                           resolve_scenario_path, Scenario)
 
@@ -53,10 +54,6 @@ def int_at_least(minimum: int, maximum: int | None = None) -> Callable[[str], in
 
     parse.__name__ = f'integer >= {minimum}'
     return parse
-
-
-#: The largest iteration budget a request can carry (``PlannerOptions.max_iterations``, uint32).
-MAX_ITERATION_BUDGET = 2 ** 32 - 1
 
 
 def non_negative_float(text: str) -> float:

@@ -38,12 +38,15 @@ import subprocess
 import sys
 import tempfile
 import time
+from typing import Any
 
 import numpy as np
 
-from rcerrt_ros.cli import int_at_least, MAX_ITERATION_BUDGET
+from rcerrt_ros.cli import int_at_least
 from rcerrt_ros.dds_domain import pick_free_domain_id
 from rcerrt_ros.exceptions import CommanderError, RcerrtError
+from rcerrt_ros.planning.request import MAX_ITERATION_BUDGET
+from rcerrt_ros.planning.scenario import resolve_scenario_path
 from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, parse_physics, PRESETS
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -198,6 +201,18 @@ def _isolate_dds() -> str:
     return f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]} (a free one; set ROS_DOMAIN_ID to choose)'
 
 
+def executor_parameters(args: argparse.Namespace) -> dict[str, Any]:
+    """
+    Return the executor node's parameters of a demo run (beside ``config/executor.yaml``).
+
+    Sim time paces the executor; its wall-clock stale-sensor check is relaxed so that a moment
+    of CPU starvation on a busy machine does not end the demo (the sim-time check stays).
+    """
+    return {'scenario': str(resolve_scenario_path(args.scenario)), 'use_sim_time': True,
+            'wall_sensor_timeout': 15.0, 'replan_time_budget': args.replan_budget,
+            'replan_max_iterations': args.replan_iterations}
+
+
 def run_demo(args: argparse.Namespace) -> int:
     """Run the demo; see the module docstring."""
     from geometry_msgs.msg import PoseStamped
@@ -206,7 +221,7 @@ def run_demo(args: argparse.Namespace) -> int:
     from rcerrt_msgs.srv import ComputePlan
     from rcerrt_ros.commander import RcerrtCommander
     from rcerrt_ros.nodes.conversions import plan_from_message, planar_yaw
-    from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
+    from rcerrt_ros.planning.scenario import load_scenario
     import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -232,12 +247,7 @@ def run_demo(args: argparse.Namespace) -> int:
                      'publish_clock': True,
                      'lockstep': True, 'physics': args.physics},
                     config / 'gripper_sim.yaml' if config else None)
-        # Sim time paces the executor; its wall-clock stale-sensor check is relaxed so that a
-        # moment of CPU starvation on a busy machine does not end the demo (the sim-time check
-        # stays).
-        nodes.start('executor',
-                    {'scenario': str(resolve_scenario_path(args.scenario)), 'use_sim_time': True,
-                     'wall_sensor_timeout': 15.0, 'replan_time_budget': args.replan_budget},
+        nodes.start('executor', executor_parameters(args),
                     config / 'executor.yaml' if config else None)
         nodes.start('planner',
                     {'scenario': str(resolve_scenario_path(args.scenario)), 'seed': args.seed},
@@ -534,6 +544,10 @@ def configure_demo_parser(parser: argparse.ArgumentParser) -> None:
                              'then fails)')
     parser.add_argument('--replan-budget', type=float, default=30.0,
                         help='planning time of one replan [s] (default 30)')
+    parser.add_argument('--replan-iterations', type=int_at_least(0, MAX_ITERATION_BUDGET),
+                        default=0, metavar='N',
+                        help='also end a replan after N iterations, whichever budget ends first '
+                             '(0: no limit, the default)')
     parser.add_argument('--record', metavar='FILE', default=None,
                         help='MCAP file of every message of the run (default: OUT_DIR/demo.mcap)')
     parser.add_argument('--no-record', action='store_true', help='do not record the run')

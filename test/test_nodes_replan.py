@@ -33,6 +33,8 @@ RIGHT_TIP_ON_FLOOR = ('right_fingertip', 'tip', (0.0, 1.0))
 LEFT_TIP_ON_FLOOR = ('left_fingertip', 'tip', (0.0, 1.0))
 GUARDED_DOWN = (0.0, -0.3, 0.0)
 UP_RIGHT = (0.3, 0.5, 0.0)
+#: The rescue's replan budget in iterations, sent with its 20 s (whichever ends first).
+REPLAN_ITERATIONS = 3000
 
 
 @pytest.fixture
@@ -78,7 +80,8 @@ def test_executor_replans_through_the_planner_and_reaches_the_goal(start_node, r
     from rcerrt_msgs.msg import ExecutorStatus
     from rcerrt_msgs.srv import ComputePlan
 
-    sim, executor = _start(start_node, physics='model')
+    sim, executor = _start(start_node, ('-p', f'replan_max_iterations:={REPLAN_ITERATIONS}'),
+                           physics='model')
     planner = start_node('planner')
     statuses = _Latest(keep=lambda message: message)
     ros_node.create_subscription(ExecutorStatus, '/executor/status', statuses, _latched(depth=200))
@@ -116,6 +119,10 @@ def test_executor_replans_through_the_planner_and_reaches_the_goal(start_node, r
     assert 'm): sensed {no contact} from 30 particles in contact free' in log
     assert ('replanning: asked /rcerrt/make_plan' in log
             and 'replanned after node 0 (connect' in log)
+    budget = f'20 s or {REPLAN_ITERATIONS} iterations'
+    assert f'(budget {budget}, seed ' in log
+    # The iteration budget reached the planner with the request.
+    assert f'(budget 20.0 s or {REPLAN_ITERATIONS} iterations, seed ' in planner.output()
     ros_harness.spin_until(ros_node, lambda: poses.message is not None, timeout=10, process=sim,
                            what='a pose')
     pose = poses.message.pose

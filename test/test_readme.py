@@ -473,6 +473,21 @@ def test_each_node_declares_exactly_the_parameters_of_its_config_file() -> None:
         assert own == sorted(node['parameters'])
 
 
+def test_the_demo_sets_only_parameters_the_executor_declares() -> None:
+    from rcerrt_ros.demo import configure_demo_parser, executor_parameters
+    parser = argparse.ArgumentParser()
+    configure_demo_parser(parser)
+    config = yaml.safe_load((REPO / 'config' / 'executor.yaml').read_text(encoding='utf-8'))
+    declared = set(config['executor']['ros__parameters']) | STANDARD_PARAMETERS
+    default = executor_parameters(parser.parse_args([]))
+    assert set(default) <= declared and default['replan_max_iterations'] == 0
+    asked = executor_parameters(parser.parse_args(['--replan-budget', '12',
+                                                   '--replan-iterations', '900']))
+    assert (asked['replan_time_budget'], asked['replan_max_iterations']) == (12.0, 900)
+    with pytest.raises(SystemExit):
+        parser.parse_args(['--replan-iterations', '-1'])
+
+
 @pytest.mark.parametrize('definition', ['srv/ComputePlan.srv', 'action/ComputePlan.action',
                                         'action/ExecutePlan.action'])
 def test_the_ros_interface_page_lists_every_result_code(definition: str) -> None:

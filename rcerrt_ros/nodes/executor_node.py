@@ -30,6 +30,7 @@ from rcerrt_ros.nodes.conversions import plan_from_message
 from rcerrt_ros.nodes.markers import active_node_markers, clear_markers
 from rcerrt_ros.nodes.replanning import ServiceReplanner
 from rcerrt_ros.planning.observation import ObservationModel
+from rcerrt_ros.planning.request import MAX_ITERATION_BUDGET
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path, Scenario
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -265,6 +266,9 @@ class ExecutorNode(Node):
             that ask for it; settable, read when a run starts.
         max_replans (int): replans allowed in one run; read-only.
         replan_time_budget (float): planning time of one replan [s]; read-only.
+        replan_max_iterations (int): planning iterations of one replan at most, whichever of the
+            two budgets ends first (0: no limit); read-only. Within it a replan's answer does not
+            depend on the planner's load.
         replan_timeout (float): [s, wall clock] how long to wait for the planner service to appear,
             and for its answer beyond ``replan_time_budget``; read-only.
         replan_seed (int): seed of the replanning beliefs and of the planner seeds asked for
@@ -384,7 +388,8 @@ class ExecutorNode(Node):
             self, self.get_parameter('planner_service').value,
             self.get_parameter('scenario').value, self.get_parameter('replan_time_budget').value,
             self.get_parameter('replan_timeout').value,
-            MutuallyExclusiveCallbackGroup())
+            MutuallyExclusiveCallbackGroup(),
+            self.get_parameter('replan_max_iterations').value)
         self._twist_publisher = self.create_publisher(Twist, '/gripper/cmd_vel', 10)
         self._event_publisher = self.create_publisher(ContactEventMsg, '/executor/contact_events',
                                                       10)
@@ -433,6 +438,10 @@ class ExecutorNode(Node):
         self.declare_parameter('replan_time_budget', 20.0, ParameterDescriptor(
             description='planning time of one replan [s]',
             floating_point_range=_range(0.01, 600.0), **read_only))
+        self.declare_parameter('replan_max_iterations', 0, ParameterDescriptor(
+            description='planning iterations of one replan at most (0: no limit)',
+            integer_range=[IntegerRange(from_value=0, to_value=MAX_ITERATION_BUDGET)],
+            **read_only))
         self.declare_parameter('replan_timeout', 10.0, ParameterDescriptor(
             description='[s, wall clock] wait for the planner service to appear, and for its '
                         'answer beyond '

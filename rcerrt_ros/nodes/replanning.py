@@ -60,15 +60,17 @@ class ServiceReplanner:
         timeout: Extra wall-clock seconds: how long to wait for the service to appear, and for an
             answer beyond ``time_budget``.
         callback_group: Callback group of the service client.
+        max_iterations: Planning iterations of a replan at most (0: no limit).
     """
 
     def __init__(self, node: Node, service: str, scenario: str, time_budget: float, timeout: float,
-                 callback_group: CallbackGroup) -> None:
+                 callback_group: CallbackGroup, max_iterations: int = 0) -> None:
         self._node = node
         self._service = service
         self._scenario = scenario
         self.time_budget = float(time_budget)
         self.timeout = float(timeout)
+        self.max_iterations = int(max_iterations)
         self._client = node.create_client(ComputePlan, service, callback_group=callback_group)
         self._call: _Call | None = None
         self._waiting_since: tuple[ReplanRequest, float] | None = None
@@ -122,7 +124,7 @@ class ServiceReplanner:
             self.drop()
             executor.fail_replan(now, 'timeout', f'{self._service} gave no answer within '
                                  f'{call.deadline - call.sent:.1f} s (planning budget '
-                                 f'{self.time_budget:g} s + replan_timeout {self.timeout:g} '
+                                 f'{self.budget_text} + replan_timeout {self.timeout:g} '
                                  's)', wall - call.sent)
 
     def _send_when_ready(self, executor: ReplanningExecutor, request: ReplanRequest, now: float,
@@ -143,7 +145,13 @@ class ServiceReplanner:
                            wall + self.time_budget + self.timeout, wall)
         self._node.get_logger().info(f'replanning: asked {self._service} for a plan from '
                                      f'{len(request.belief.particles)} particles (budget '
-                                     f'{self.time_budget:g} s, seed {request.seed})')
+                                     f'{self.budget_text}, seed {request.seed})')
+
+    @property
+    def budget_text(self) -> str:
+        """Describe a replan's budget, e.g. ``20 s`` or ``20 s or 3000 iterations``."""
+        return f'{self.time_budget:g} s' + (
+            f' or {self.max_iterations} iterations' if self.max_iterations else '')
 
     def _request_message(self, executor: ReplanningExecutor,
                          request: ReplanRequest) -> ComputePlan.Request:
@@ -152,7 +160,7 @@ class ServiceReplanner:
         belief.header.frame_id = 'world'
         belief.header.stamp = self._node.get_clock().now().to_msg()
         options = PlannerOptions(planner=executor.plan.planner, time_budget=self.time_budget,
-                                 seed=request.seed)
+                                 max_iterations=self.max_iterations, seed=request.seed)
         return ComputePlan.Request(scenario=self._scenario, start=belief, options=options)
 
     def _apply(self, executor: ReplanningExecutor, call: _Call, now: float, wall: float) -> None:

@@ -42,6 +42,8 @@ from rcerrt_ros.planning.scenario import (BeliefSpec, check_goal_region, GoalReg
 
 #: Names of the three configuration axes in request fields.
 AXES = ('x', 'y', 'theta')
+#: The largest iteration budget a request can carry (``PlannerOptions.max_iterations``, uint32).
+MAX_ITERATION_BUDGET = 2 ** 32 - 1
 
 
 @dataclass
