@@ -53,6 +53,7 @@ from rcerrt_ros.evaluation.results import BUDGET_KINDS, budget_label, latest_row
 from rcerrt_ros.evaluation.statistics import format_summary, summarize
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
 from rcerrt_ros.planning.planner import PLANNERS
+from rcerrt_ros.planning.problem import Termination
 from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, PRESETS
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 2, 130
@@ -220,13 +221,10 @@ def _budget_text(config: BenchmarkConfig) -> str:
     return budget_label(config.budget_kind, config.time_budget)
 
 
-def _replan_budget_text(config: BenchmarkConfig) -> str:
-    """Describe one replan's budget: ``20 s``, ``300 iterations``, or both joined by ``or``."""
-    parts = ([] if config.budget_kind == 'iterations'
-             else [budget_label('wall', config.replan_time_budget)])
-    if config.replan_iterations is not None:
-        parts.append(budget_label('iterations', float(config.replan_iterations)))
-    return ' or '.join(parts)
+def _replan_budget(config: BenchmarkConfig) -> Termination:
+    """Return one replan's budget (no time limit within an iteration budget)."""
+    return Termination(time_budget=None if config.budget_kind == 'iterations'
+                       else config.replan_time_budget, max_iterations=config.replan_iterations)
 
 
 def _engine_text(config: BenchmarkConfig) -> str:
@@ -258,7 +256,7 @@ def run_bench(args: argparse.Namespace) -> int:
         f'{_engine_text(config)}, physics {"; ".join(config.physics)}'
         + ''.join((', proprioception' if config.proprioception else '',
                    ', contingent' if config.contingent else '',
-                   f', up to {config.max_replans} replans of {_replan_budget_text(config)}'
+                   f', up to {config.max_replans} replans of {_replan_budget(config).describe()}'
                    if config.max_replans else '')), flush=True)
     try:
         run = run_benchmark(config, args.out, resume=args.resume, overwrite=args.overwrite)

@@ -59,6 +59,14 @@ def test_a_cpu_budget_does_not_count_time_spent_waiting() -> None:
     assert cpu.reached(0) is None and cpu.elapsed >= 0.2 > cpu.budget_elapsed
 
 
+def test_a_termination_describes_its_budgets() -> None:
+    assert Termination(time_budget=20.0).describe() == '20 s'
+    assert Termination(time_budget=0.5, clock='cpu').describe() == '0.5 s CPU'
+    assert Termination(max_iterations=300).describe() == '300 iterations'
+    assert Termination(time_budget=20.0, max_iterations=300).describe() == '20 s or 300 iterations'
+    assert Termination().describe() == 'no limit'
+
+
 def test_rows_record_the_budget_kind(local_csv: Path) -> None:
     rows = read_results(local_csv, strict=True).rows
     assert len(rows) == 6

@@ -858,20 +858,14 @@ def answer_in_process(executor: ReplanningExecutor, time_budget: float | None,
                            Problem(executor.scenario, start=request.belief.particles,
                                    seed=request.seed), seed=request.seed)
     started = time.perf_counter()
-    status = planner.solve(Termination(time_budget=time_budget, max_iterations=max_iterations))
+    termination = Termination(time_budget=time_budget, max_iterations=max_iterations)
+    status = planner.solve(termination)
     elapsed = time.perf_counter() - started
     if status:
         executor.provide_plan(planner.plan(), now, elapsed)
     else:
         reason = str(planner.error) if planner.error is not None else (
-            f'no plan within {_budget_text(time_budget, max_iterations)} '
-            f'({planner.statistics.iterations} iterations)')
+            f'no plan within {termination.describe()} ({planner.statistics.iterations} '
+            'iterations)')
         executor.fail_replan(now, status.value, f'{status.value}: {reason}', elapsed)
     return executor.records[-1]
-
-
-def _budget_text(time_budget: float | None, max_iterations: int | None) -> str:
-    """Describe a replan's budget: ``20 s``, ``300 iterations``, or both joined by ``or``."""
-    parts = ([f'{time_budget:g} s'] if time_budget is not None else []) + (
-        [f'{max_iterations} iterations'] if max_iterations is not None else [])
-    return ' or '.join(parts) or 'no limit'

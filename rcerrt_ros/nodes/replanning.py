@@ -25,6 +25,7 @@ from rcerrt_msgs.srv import ComputePlan
 from rcerrt_ros.exceptions import RcerrtError
 from rcerrt_ros.execution.replan import ReplanningExecutor, ReplanRequest
 from rcerrt_ros.nodes.conversions import array_to_configuration, plan_from_message
+from rcerrt_ros.planning.problem import Termination
 from rclpy.callback_groups import CallbackGroup
 from rclpy.node import Node
 from rclpy.task import Future
@@ -150,8 +151,8 @@ class ServiceReplanner:
     @property
     def budget_text(self) -> str:
         """Describe a replan's budget, e.g. ``20 s`` or ``20 s or 3000 iterations``."""
-        return f'{self.time_budget:g} s' + (
-            f' or {self.max_iterations} iterations' if self.max_iterations else '')
+        return Termination(time_budget=self.time_budget,
+                           max_iterations=self.max_iterations or None).describe()
 
     def _request_message(self, executor: ReplanningExecutor,
                          request: ReplanRequest) -> ComputePlan.Request:

@@ -158,6 +158,14 @@ class Termination:
             return time.process_time() - self._cpu_started
         return self.elapsed
 
+    def describe(self) -> str:
+        """Describe the budget, e.g. ``20 s``, ``60 s CPU``, ``20 s or 300 iterations``."""
+        parts = [] if self.time_budget is None else [
+            f'{self.time_budget:g} s' + (' CPU' if self.clock == 'cpu' else '')]
+        if self.max_iterations is not None:
+            parts.append(f'{self.max_iterations} iterations')
+        return ' or '.join(parts) or 'no limit'
+
     def reached(self, iterations: int) -> PlannerStatus | None:
         """Return the status to stop with, or None to go on."""
         if self.cancel.is_set():
