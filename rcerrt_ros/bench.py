@@ -279,28 +279,16 @@ def run_bench(args: argparse.Namespace) -> int:
 def _record_first_execution(config: BenchmarkConfig, path: Path) -> None:
     """Plan and execute the grid's first trial's execution 0 again, and record it as MCAP."""
     from rcerrt_ros.evaluation.harness import trial_specs
-    from rcerrt_ros.evaluation.trial import execution_streams, trial_scenario
-    from rcerrt_ros.execution.run import execute_in_simulation, sample_true_start
-    from rcerrt_ros.planning.contact import ContactModel
-    from rcerrt_ros.planning.planner import make_planner
-    from rcerrt_ros.planning.problem import Problem
-    from rcerrt_ros.planning.scenario import load_scenario
     from rcerrt_ros.recording.from_trace import record_trace
 
     spec = trial_specs(config)[0]
-    scenario = trial_scenario(load_scenario(spec.scenario_path), spec.delta, spec.particles,
-                              spec.seed,
-                              spec.time_budget, spec.proprioception, spec.contingent)
-    planner = make_planner(spec.planner, Problem(scenario, seed=spec.seed), seed=spec.seed)
+    scenario = spec.make_scenario()
+    planner = spec.make_planner(scenario)
     if not planner.solve(spec.termination()):
         print(f'record: {spec.label} found no plan; nothing recorded')
         return
     plan = planner.plan()
-    rng, seed = execution_streams(spec.seed, 0)
-    true_start = sample_true_start(scenario, rng, ContactModel(scenario))
-    result = execute_in_simulation(plan, scenario, true_start, seed, max_replans=spec.max_replans,
-                                   replan_time_budget=spec.replan_time_limit,
-                                   replan_iterations=spec.replan_iterations)
+    [result] = spec.run_executions(plan, scenario, count=1)
     counts = record_trace(result.trace, plan, scenario, path)
     print(f'record: {spec.label}, execution 0 ({"success" if result.success else "failure"}): '
           f'{sum(counts.values())} messages on {len(counts)} topics in {path}')

@@ -139,6 +139,27 @@ def test_replanning_rows_within_an_iteration_budget_record_the_replans_budget(
     assert row['replan_time_budget_s'] == 20.0 and row['replan_iteration_budget'] == 0
 
 
+def test_a_trial_run_again_gives_the_rows_executions_in_its_physics(local_csv: Path) -> None:
+    # What bench --record and benchmarks/replay_trial.py rely on: a trial's spec plans and
+    # executes again as the harness did, in the row's physics.
+    spec = replace(trial_specs(replace(GRID, planners=('rcerrt',), seeds=1))[0],
+                   physics='model')
+    scenario = spec.make_scenario()
+    planner = spec.make_planner(scenario)
+    assert planner.solve(spec.termination())
+    plan = planner.plan()
+    [first] = spec.run_executions(plan, scenario, count=1)
+    [again] = spec.run_executions(plan, scenario, count=1)
+    assert first.trace.poses == again.trace.poses
+    [row] = [row for row in read_results(local_csv).rows
+             if row['planner'] == 'rcerrt' and row['seed'] == spec.seed]
+    assert row['iterations'] == planner.statistics.iterations
+    [realistic] = replace(spec, physics='realistic').run_executions(plan, scenario, count=1)
+    assert realistic.trace.true_start == first.trace.true_start
+    assert (first.trace.outcome['physics'], realistic.trace.outcome['physics']) == (
+        'model', 'realistic')
+
+
 def test_the_cli_refuses_a_time_budget_with_an_iteration_budget(tmp_path: Path) -> None:
     from rcerrt_ros.cli import main
     out = tmp_path / 'results.csv'

@@ -30,7 +30,7 @@ import math
 from multiprocessing.connection import Connection
 import time
 import traceback
-from typing import Any
+from typing import Any, Iterator, TYPE_CHECKING
 
 import numpy as np
 from rcerrt_ros.planning.plan import Plan
@@ -38,6 +38,10 @@ from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import Problem, Termination
 from rcerrt_ros.planning.scenario import BeliefSpec, load_scenario, Scenario
 from rcerrt_ros.sim.physics import DEFAULT_PHYSICS
+
+if TYPE_CHECKING:
+    from rcerrt_ros.execution.executor import ExecutorConfig
+    from rcerrt_ros.execution.run import ExecutionResult
 
 _LOG = logging.getLogger(__name__)
 
@@ -127,6 +131,22 @@ class TrialSpec:
                 'replan': self.replan,
                 'physics': self.physics, 'budget_kind': self.budget_kind,
                 'iteration_budget': self.iteration_budget}
+
+    def make_scenario(self) -> Scenario:
+        """Return the trial's scenario: the YAML's with the trial's belief and options."""
+        return trial_scenario(load_scenario(self.scenario_path), self.delta, self.particles,
+                              self.seed, self.time_budget, self.proprioception, self.contingent)
+
+    def make_planner(self, scenario: Scenario) -> Any:
+        """Return the trial's planner for ``scenario`` (:meth:`make_scenario`), seeded."""
+        return make_planner(self.planner, Problem(scenario, seed=self.seed), seed=self.seed)
+
+    def run_executions(self, plan: Plan, scenario: Scenario,
+                       count: int | None = None) -> Iterator[ExecutionResult]:
+        """Yield the trial's executions of ``plan`` (its first ``count``; None: all)."""
+        return trial_executions(plan, scenario, self.seed,
+                                self.executions if count is None else count, self.max_replans,
+                                self.replan_time_limit, self.physics, self.replan_iterations)
 
     def termination(self) -> Termination:
         """Return the planning termination of this trial's budget."""
@@ -225,6 +245,32 @@ class ExecutionSummary:
         return self.successes_without_replan / self.executions if self.executions else math.nan
 
 
+def trial_executions(plan: Plan, scenario: Scenario, trial_seed: int, count: int,
+                     max_replans: int = 0, replan_time_budget: float | None = 20.0,
+                     physics: str = DEFAULT_PHYSICS,
+                     replan_iterations: int | None = None,
+                     config: ExecutorConfig | None = None) -> Iterator[ExecutionResult]:
+    """
+    Yield the executions of a trial's plan, one by one (arguments as :func:`execute_plan`).
+
+    Execution ``index`` starts from the true start drawn with :func:`execution_streams`, so
+    that a trial's executions are the same wherever they are run again. ``config``: the
+    executor's parameters (None: :meth:`ExecutorConfig.from_scenario`).
+    """
+    from rcerrt_ros.execution.run import execute_in_simulation, sample_true_start
+    from rcerrt_ros.planning.contact import ContactModel
+
+    model = ContactModel(scenario)
+    for index in range(count):
+        rng, seed = execution_streams(trial_seed, index)
+        true_start = sample_true_start(scenario, rng, model)
+        yield execute_in_simulation(plan, scenario, true_start, seed, config=config,
+                                    check_agreement=True,
+                                    physics=physics, max_replans=max_replans,
+                                    replan_time_budget=replan_time_budget,
+                                    replan_iterations=replan_iterations)
+
+
 def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int, max_replans: int = 0,
                  replan_time_budget: float | None = 20.0,
                  physics: str = DEFAULT_PHYSICS,
@@ -245,21 +291,12 @@ def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int, ma
     Returns:
         The :class:`ExecutionSummary`.
     """
-    from rcerrt_ros.execution.run import execute_in_simulation, sample_true_start
-    from rcerrt_ros.planning.contact import ContactModel
-
-    model = ContactModel(scenario)
     summary = ExecutionSummary()
     branches: dict[int, Counter] = {}
     failures: Counter = Counter()
     started = time.perf_counter()
-    for index in range(count):
-        rng, seed = execution_streams(trial_seed, index)
-        true_start = sample_true_start(scenario, rng, model)
-        result = execute_in_simulation(plan, scenario, true_start, seed, check_agreement=True,
-                                       physics=physics, max_replans=max_replans,
-                                       replan_time_budget=replan_time_budget,
-                                       replan_iterations=replan_iterations)
+    for result in trial_executions(plan, scenario, trial_seed, count, max_replans,
+                                   replan_time_budget, physics, replan_iterations):
         summary.executions += 1
         summary.successes += int(result.success)
         summary.successes_without_replan += int(result.success and not result.replans)
@@ -293,10 +330,8 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
             before starting trials).
     """
     started = time.perf_counter()
-    scenario = trial_scenario(load_scenario(spec.scenario_path), spec.delta, spec.particles,
-                              spec.seed,
-                              spec.time_budget, spec.proprioception, spec.contingent)
-    planner = make_planner(spec.planner, Problem(scenario, seed=spec.seed), seed=spec.seed)
+    scenario = spec.make_scenario()
+    planner = spec.make_planner(scenario)
     cpu_started = time.process_time()
     status = planner.solve(spec.termination())
     cpu = time.process_time() - cpu_started
