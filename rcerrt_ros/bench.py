@@ -51,6 +51,7 @@ from rcerrt_ros.cli import int_at_least, positive_float
 from rcerrt_ros.evaluation.harness import BenchmarkConfig, ENGINES, PAPER_DELTAS, run_benchmark
 from rcerrt_ros.evaluation.results import BUDGET_KINDS, budget_label, latest_rows, read_results
 from rcerrt_ros.evaluation.statistics import format_summary, summarize
+from rcerrt_ros.evaluation.trial import replan_time_limit
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
 from rcerrt_ros.planning.planner import PLANNERS
 from rcerrt_ros.planning.problem import Termination
@@ -223,8 +224,8 @@ def _budget_text(config: BenchmarkConfig) -> str:
 
 def _replan_budget(config: BenchmarkConfig) -> Termination:
     """Return one replan's budget (no time limit within an iteration budget)."""
-    return Termination(time_budget=None if config.budget_kind == 'iterations'
-                       else config.replan_time_budget, max_iterations=config.replan_iterations)
+    limit = replan_time_limit(config.budget_kind, config.replan_time_budget)
+    return Termination(time_budget=limit, max_iterations=config.replan_iterations)
 
 
 def _engine_text(config: BenchmarkConfig) -> str:

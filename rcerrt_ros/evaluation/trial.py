@@ -53,6 +53,16 @@ EXECUTION_SALT = 0x5EC5
 NOT_IN_GOAL = 'NOT_IN_GOAL'
 
 
+def replan_time_limit(budget_kind: str, replan_time_budget: float) -> float | None:
+    """
+    Return the wall-clock limit of one replan [s] in a grid of ``budget_kind``.
+
+    None within an iteration budget: the replans then stop on their iteration budget alone, so
+    that the whole trial, replans included, is the same under any load.
+    """
+    return None if budget_kind == 'iterations' else replan_time_budget
+
+
 @dataclass(frozen=True)
 class TrialSpec:
     """
@@ -106,13 +116,8 @@ class TrialSpec:
 
     @property
     def replan_time_limit(self) -> float | None:
-        """
-        Return the wall-clock limit of one replan [s].
-
-        None within an iteration budget: the replans then stop on ``replan_iterations`` alone,
-        so that the whole trial, replans included, is the same under any load.
-        """
-        return None if self.budget_kind == 'iterations' else self.replan_time_budget
+        """Return the wall-clock limit of one replan [s] (:func:`replan_time_limit`)."""
+        return replan_time_limit(self.budget_kind, self.replan_time_budget)
 
     @property
     def label(self) -> str:
