@@ -164,18 +164,24 @@ def _imported_types(tree: ast.Module) -> dict[str, str]:
 
 
 def node_interfaces() -> dict[str, dict[str, list]]:
-    """Per node: its parameters and its (kind, name pattern, type) entities, from its source."""
+    """
+    Per node: its parameters and its (kind, name pattern, type) entities.
+
+    The parameters are its table's (the node declares them with ``declare_table``, checked in
+    ``test_parameters.py``); the entities come from its source.
+    """
+    from rcerrt_ros.parameters import TABLES
+
     result = {}
     for node_name, filename in NODE_SOURCES.items():
         tree = ast.parse((REPO / 'rcerrt_ros' / 'nodes' / filename).read_text(encoding='utf-8'))
         types, constants = _imported_types(tree), _string_constants(tree)
-        parameters, entities = [], []
+        parameters = [spec.name for spec in TABLES[node_name].specs]
+        entities = []
         for call in (n for n in ast.walk(tree) if isinstance(n, ast.Call)):
             func = call.func
             name = func.attr if isinstance(func, ast.Attribute) else getattr(func, 'id', '')
-            if name == 'declare_parameter' and isinstance(call.args[0], ast.Constant):
-                parameters.append(call.args[0].value)
-            elif name in ENTITY_CALLS:
+            if name in ENTITY_CALLS:
                 kind, index = ENTITY_CALLS[name]
                 type_node, pattern = call.args[index], _name_pattern(call.args[index + 1],
                                                                      constants)

@@ -229,12 +229,16 @@ class ExecutorConfig:
     @classmethod
     def from_scenario(cls, scenario: Scenario, **overrides: Any) -> 'ExecutorConfig':
         """
-        Return the defaults with the scenario's rotation radius, then ``overrides``.
+        Return the defaults with the scenario's rotation radius and speed, then ``overrides``.
+
+        The speed is the scenario's ``planner.execution_speed``, with which the planner predicts
+        contact forces.
 
         Raises:
             ProblemError: for an out-of-range value.
         """
-        return replace(cls(rotation_radius=float(scenario.planner.rotation_radius)), **overrides)
+        return replace(cls(rotation_radius=float(scenario.planner.rotation_radius),
+                           speed=float(scenario.planner.execution_speed)), **overrides)
 
     @property
     def metric(self) -> np.ndarray:

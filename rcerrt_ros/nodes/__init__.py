@@ -12,9 +12,11 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-#: The one fixed frame of every pose, twist, plan and RViz marker the nodes publish.
-WORLD_FRAME = 'world'
+#: A latched topic (transient local, reliable, depth 1): late subscribers get the last message.
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 #: How long a shutdown waits for callbacks still running on an executor's threads [s].
 SHUTDOWN_GRACE = 5.0
 

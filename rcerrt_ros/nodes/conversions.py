@@ -15,9 +15,9 @@ import numpy as np
 from rcerrt_msgs.msg import (Configuration2D, ContactPair, ContactSignature, PlanAction,
                              PlanNode as PlanNodeMsg, PlanStatistics, ReactivePlan,
                              SensedContact as SensedContactMsg)
-from rcerrt_ros.nodes import WORLD_FRAME
 from rcerrt_ros.planning.plan import ContactPairInfo, Plan, PlanNode, SensedContact, Signature
 from rcerrt_ros.planning.request import BeliefFields, GoalFields, OptionFields, PlanningRequest
+from rcerrt_ros.planning.scenario import WORLD_FRAME
 from rcerrt_ros.planning.simulation import Action, ActionType
 
 

@@ -19,20 +19,21 @@ from geometry_msgs.msg import Twist, WrenchStamped
 from rcerrt_msgs.action import ExecutePlan
 from rcerrt_msgs.msg import ContactEvent as ContactEventMsg, ExecutorStatus, ReactivePlan
 from rcerrt_ros.exceptions import ExecutionError, RcerrtError
-from rcerrt_ros.execution.events import (ContactEvent, ContactEventDetector, DEFAULT_DEBOUNCE,
-                                         DEFAULT_OFF_THRESHOLD)
+from rcerrt_ros.execution.events import ContactEvent, ContactEventDetector
 from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig,
                                            Twist as CoreTwist, ZERO_TWIST)
 from rcerrt_ros.execution.replan import ReplanningExecutor
 from rcerrt_ros.execution.sources import Publisher, SourceChange, SourceMonitor
-from rcerrt_ros.nodes import spin_node, WORLD_FRAME
+from rcerrt_ros.nodes import LATCHED, spin_node
 from rcerrt_ros.nodes.conversions import plan_from_message
 from rcerrt_ros.nodes.markers import active_node_markers, clear_markers
+from rcerrt_ros.nodes.parameters import declare_table
 from rcerrt_ros.nodes.replanning import ServiceReplanner
+from rcerrt_ros.parameters.executor import EXECUTOR_TABLE, ExecutorParameters
+from rcerrt_ros.parameters.table import docstring_section
 from rcerrt_ros.planning.observation import ObservationModel
-from rcerrt_ros.planning.request import MAX_ITERATION_BUDGET
-from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path, Scenario
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcerrt_ros.planning.scenario import (load_scenario, resolve_scenario_path, Scenario,
+                                          WORLD_FRAME)
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
@@ -41,24 +42,11 @@ from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data, QoSProfile,
-                       ReliabilityPolicy)
+from rclpy.qos import qos_profile_sensor_data
 from rclpy.task import Future
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
-#: A latched topic: late subscribers get the last message.
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                     reliability=ReliabilityPolicy.RELIABLE,
-                     history=HistoryPolicy.KEEP_LAST)
-#: Default ``engage_time`` of the node [s]: twice the in-process executor's (ExecutorConfig), since
-#: the reload of a pad at a slide's start reaches the node only through DDS, the debounce and a
-#: control period.
-NODE_ENGAGE_TIME = 0.1
-#: Default ``engage_limit`` of the node [s]: a start contact not yet sensed again after
-#: ``engage_time`` (a loaded machine delays the link further) is waited for up to this long before
-#: its loss counts.
-NODE_ENGAGE_LIMIT = 0.3
 #: Period of the wall-clock stale-sensor check [s].
 _WATCH_PERIOD = 0.05
 #: Period of the look at the graph for lost or restarted sensor publishers and the planner [s, wall
@@ -101,10 +89,6 @@ def entry_states(kinds: list[str], run_ended: bool) -> list[ExecutionState]:
         else:
             states.append(ExecutionState.EXECUTING)
     return states
-
-
-def _range(low: float, high: float) -> list[FloatingPointRange]:
-    return [FloatingPointRange(from_value=low, to_value=high)]
 
 
 class _RosLogHandler(logging.Handler):
@@ -227,151 +211,34 @@ class ExecutorNode(Node):
     (two 200 Hz wrench streams: 40 % instead of 20 % of a core). The callback groups and the lock
     still separate sensing, control and requests.
 
-    Parameters:
-        scenario (str): scenario whose gripper (sensors, rotation radius) is executed: a shipped
-            name or a YAML path; a plan made for another scenario name is refused; read-only.
-        control_rate (float): executor update rate [Hz]; read-only.
-        on_threshold (float): force [N] above which a sample counts towards contact; 0 (default) =
-            the scenario's ``planner.contact_force_threshold``, which the planner predicts with;
-            read-only.
-        off_threshold (float): force [N] below which a sample counts towards losing it; read-only.
-        debounce (int): consecutive wrench samples for any contact change; read-only.
-        speed (float): commanded speed in the C-space metric [m/s]; 0 (default) = the scenario's
-            ``planner.execution_speed``, with which the planner predicts contact forces; read-only.
-        settle_time (float): wait after a motion before the signature is read [s]; read-only.
-        engage_time (float): a slide ignores contact losses this long after it starts [s]; default
-            0.1, twice the in-process executor's: the reload of the pad is seen here only after the
-            twist and the wrench stream have crossed DDS, the debounce and a control period;
-            read-only.
-        engage_limit (float): after ``engage_time``, the loss of a start contact that has not been
-            sensed again since the slide started still does not end it until this long after the
-            start [s]; default 0.3 (a loaded machine delays the reload beyond ``engage_time``);
-            read-only.
-        hold_time (float): a guarded or slide motion keeps its twist this long after its
-            terminating contact event, and stops only if the event still holds then [s]; read-only.
-        timeout_factor (float): a primitive times out after this times its nominal duration plus
-            ``timeout_margin``; read-only.
-        timeout_margin (float): see ``timeout_factor`` [s]; read-only.
-        sensor_timeout (float): a sensor silent this long on the node clock fails the run [s];
-            read-only.
-        wall_sensor_timeout (float): a sensor silent this long on the wall clock fails the run [s]
-            (at least ``sensor_timeout``); read-only.
-        normal_tolerance (float): a chosen branch whose normals differ more [rad] is logged as a
-            warning; read-only.
-        accept_unloaded (bool): also accept a signature lacking expected contacts of pads that
-            sense nothing at all (exact matches are preferred); read-only.
-        execute_latest_plan (bool): execute every plan received on ``/rcerrt/plan``; settable (a
-            plan the planner published as the answer to a replan is not executed as a new run).
-        replan_on_unexpected (bool): replan in every run (latest-plan runs too), not only in goals
-            that ask for it; settable, read when a run starts.
-        max_replans (int): replans allowed in one run; read-only.
-        replan_time_budget (float): planning time of one replan [s]; read-only.
-        replan_max_iterations (int): planning iterations of one replan at most, whichever of the
-            two budgets ends first (0: no limit); read-only. Within it a replan's answer does not
-            depend on the planner's load.
-        replan_timeout (float): [s, wall clock] how long to wait for the planner service to appear,
-            and for its answer beyond ``replan_time_budget``; read-only.
-        replan_seed (int): seed of the replanning beliefs and of the planner seeds asked for
-            (reproducible replans); read-only.
-        planner_service (str): the planner's ComputePlan service, asked for replans; its
-            availability is reported on ``/executor/status``; read-only.
+    Parameters: declared from :data:`~rcerrt_ros.parameters.executor.EXECUTOR_TABLE`, which
+    gives each one's type, default, unit, range and meaning (``config/executor.yaml`` and
+    ``docs/ros-interface.md`` are written from it); the list is appended to this docstring.
     """
 
     def __init__(self) -> None:
         super().__init__('executor')
-        read_only = {'read_only': True}
-        defaults = ExecutorConfig()
-        self.declare_parameter('scenario', 'grasp', ParameterDescriptor(
-            description='scenario whose gripper is executed: shipped name or YAML path',
-            **read_only))
-        self.declare_parameter('control_rate', 100.0, ParameterDescriptor(
-            description='executor update rate [Hz]', floating_point_range=_range(10.0, 1000.0),
-            **read_only))
-        self.declare_parameter('on_threshold', 0.0, ParameterDescriptor(
-            description='force [N] above which a sample counts towards making contact; 0 = the '
-                        "scenario's planner.contact_force_threshold (the planner predicts "
-                        'contacts with it)',
-            floating_point_range=_range(0.0, 1000.0), **read_only))
-        self.declare_parameter('off_threshold', DEFAULT_OFF_THRESHOLD, ParameterDescriptor(
-            description='force [N] below which a sample counts towards losing contact (<= '
-                        'on_threshold)',
-            floating_point_range=_range(0.001, 1000.0), **read_only))
-        self.declare_parameter('debounce', DEFAULT_DEBOUNCE, ParameterDescriptor(
-            description='consecutive wrench samples needed for any contact change',
-            integer_range=[IntegerRange(from_value=1, to_value=100)], **read_only))
-        self.declare_parameter('speed', 0.0, ParameterDescriptor(
-            description="commanded speed in the C-space metric [m/s]; 0 = the scenario's "
-                        'planner.execution_speed (the planner predicts contact forces with '
-                        'it)', floating_point_range=_range(0.0, 1.0),
-            **read_only))
-        self.declare_parameter('settle_time', defaults.settle_time, ParameterDescriptor(
-            description='wait after a motion stops before the signature is read [s]',
-            floating_point_range=_range(0.001, 5.0), **read_only))
-        self.declare_parameter('engage_time', NODE_ENGAGE_TIME, ParameterDescriptor(
-            description='a slide ignores contact losses this long after it starts [s]; more than '
-                        'in-process executions (0.05 s): the press reloads the pad only after the '
-                        'twist and the wrenches have crossed the middleware, the debounce and a '
-                        'control period',
-            floating_point_range=_range(0.0, 5.0), **read_only))
-        self.declare_parameter('engage_limit', NODE_ENGAGE_LIMIT, ParameterDescriptor(
-            description='after engage_time, the loss of a start contact not yet sensed again does '
-                        'not end a slide until this long after its start [s] (the reload may come '
-                        'later on a loaded machine)',
-            floating_point_range=_range(0.0, 5.0), **read_only))
-        self.declare_parameter('hold_time', defaults.hold_time, ParameterDescriptor(
-            description='a guarded or slide motion keeps its twist this long after its '
-                        'terminating event [s]',
-            floating_point_range=_range(0.0, 1.0), **read_only))
-        self.declare_parameter('timeout_factor', defaults.timeout_factor, ParameterDescriptor(
-            description='a primitive times out after this times its nominal duration (plus the '
-                        'margin)',
-            floating_point_range=_range(1.0, 100.0), **read_only))
-        self.declare_parameter('timeout_margin', defaults.timeout_margin, ParameterDescriptor(
-            description='added to the primitive timeout [s]',
-            floating_point_range=_range(0.0, 600.0), **read_only))
-        self.declare_parameter('sensor_timeout', defaults.sensor_timeout, ParameterDescriptor(
-            description='a sensor silent this long on the node clock fails the run with '
-                        'STALE_SENSORS [s]',
-            floating_point_range=_range(0.01, 60.0), **read_only))
-        self.declare_parameter('wall_sensor_timeout', 2.0, ParameterDescriptor(
-            description='a sensor silent this long on the wall clock fails the run with '
-                        'STALE_SENSORS [s] (at least sensor_timeout; catches a stopped /clock)',
-            floating_point_range=_range(0.01, 60.0), **read_only))
-        self.declare_parameter('normal_tolerance', defaults.normal_tolerance, ParameterDescriptor(
-            description='chosen branches whose normals differ more are logged as warnings [rad]',
-            floating_point_range=_range(0.01, math.pi), **read_only))
-        self.declare_parameter('accept_unloaded', defaults.accept_unloaded, ParameterDescriptor(
-            description='also accept a signature lacking expected contacts of pads that sense '
-                        'nothing (exact matches preferred)', **read_only))
-        self.declare_parameter('execute_latest_plan', False, ParameterDescriptor(
-            description='execute every plan received on /rcerrt/plan as it arrives'))
-        self._declare_replan_parameters(read_only)
-
+        parameters: ExecutorParameters = declare_table(self, EXECUTOR_TABLE)
         self._log_handler = _RosLogHandler(self.get_logger().get_child('core'))
         core_logger = logging.getLogger('rcerrt_ros')
         core_logger.setLevel(logging.INFO)
         core_logger.addHandler(self._log_handler)
-        self._scenario: Scenario = load_scenario(
-            resolve_scenario_path(self.get_parameter('scenario').value))
+        self._scenario: Scenario = load_scenario(resolve_scenario_path(parameters.scenario))
         settings = self._scenario.planner
         self._detector = ContactEventDetector(
             self._scenario.gripper.sensors,
-            on_threshold=(self.get_parameter('on_threshold').value
-                          or settings.contact_force_threshold),
-            off_threshold=self.get_parameter('off_threshold').value,
-            debounce=self.get_parameter('debounce').value,
+            on_threshold=parameters.on_threshold or settings.contact_force_threshold,
+            off_threshold=parameters.off_threshold, debounce=parameters.debounce,
             observation=ObservationModel.from_settings(settings))
         self._config = ExecutorConfig.from_scenario(
-            self._scenario,
-            speed=float(self.get_parameter('speed').value or settings.execution_speed),
-            accept_unloaded=bool(self.get_parameter('accept_unloaded').value), **{
-                name: float(self.get_parameter(name).value)
+            self._scenario, speed=parameters.speed or settings.execution_speed,
+            accept_unloaded=parameters.accept_unloaded, **{
+                name: getattr(parameters, name)
                 for name in ('settle_time', 'engage_time', 'engage_limit', 'hold_time',
-                             'timeout_factor',
-                             'timeout_margin', 'sensor_timeout', 'normal_tolerance')})
+                             'timeout_factor', 'timeout_margin', 'sensor_timeout',
+                             'normal_tolerance')})
         self._sensor_timeout = self._config.sensor_timeout
-        self._wall_sensor_timeout = max(float(self.get_parameter('wall_sensor_timeout').value),
-                                        self._sensor_timeout)
+        self._wall_sensor_timeout = max(parameters.wall_sensor_timeout, self._sensor_timeout)
         self._lock = threading.RLock()  # guards the detector, the run and the receipt times
         self._run: _Run | None = None
         self._last_event: ContactEventMsg = ContactEventMsg()
@@ -385,11 +252,9 @@ class ExecutorNode(Node):
         control = MutuallyExclusiveCallbackGroup()
         requests = ReentrantCallbackGroup()
         self._replanner = ServiceReplanner(
-            self, self.get_parameter('planner_service').value,
-            self.get_parameter('scenario').value, self.get_parameter('replan_time_budget').value,
-            self.get_parameter('replan_timeout').value,
-            MutuallyExclusiveCallbackGroup(),
-            self.get_parameter('replan_max_iterations').value)
+            self, parameters.planner_service, parameters.scenario, parameters.replan_time_budget,
+            parameters.replan_timeout, MutuallyExclusiveCallbackGroup(),
+            parameters.replan_max_iterations)
         self._twist_publisher = self.create_publisher(Twist, '/gripper/cmd_vel', 10)
         self._event_publisher = self.create_publisher(ContactEventMsg, '/executor/contact_events',
                                                       10)
@@ -411,7 +276,7 @@ class ExecutorNode(Node):
                                     goal_callback=lambda _goal: GoalResponse.ACCEPT,
                                     cancel_callback=self._on_cancel, callback_group=requests)
         # Both timers run only while a plan is executed.
-        self._timer = self.create_timer(1.0 / self.get_parameter('control_rate').value,
+        self._timer = self.create_timer(1.0 / parameters.control_rate,
                                         self._on_control,
                                         callback_group=control, autostart=False)
         self._watchdog = self.create_timer(_WATCH_PERIOD, self._on_watchdog,
@@ -422,38 +287,9 @@ class ExecutorNode(Node):
         self._publish_status(ExecutionState.IDLE, 0, 'ready')
         self.get_logger().info(f'executor ready: scenario {self._scenario.name!r}, sensors '
                                f'{", ".join(sensors)}, control at '
-                               f'{self.get_parameter("control_rate").value:g} Hz, speed '
+                               f'{parameters.control_rate:g} Hz, speed '
                                f'{self._config.speed:g} m/s, contact above '
                                f'{self._detector.on_threshold:g} N')
-
-    def _declare_replan_parameters(self, read_only: dict) -> None:
-        """Declare the replanning parameters (see the class docstring)."""
-        self.declare_parameter('replan_on_unexpected', False, ParameterDescriptor(
-            description='replan in every run on a contact event that matches no branch (goals may '
-                        'also ask)'))
-        self.declare_parameter('max_replans', 3, ParameterDescriptor(
-            description='replans allowed in one run',
-            integer_range=[IntegerRange(from_value=1, to_value=100)],
-            **read_only))
-        self.declare_parameter('replan_time_budget', 20.0, ParameterDescriptor(
-            description='planning time of one replan [s]',
-            floating_point_range=_range(0.01, 600.0), **read_only))
-        self.declare_parameter('replan_max_iterations', 0, ParameterDescriptor(
-            description='planning iterations of one replan at most (0: no limit)',
-            integer_range=[IntegerRange(from_value=0, to_value=MAX_ITERATION_BUDGET)],
-            **read_only))
-        self.declare_parameter('replan_timeout', 10.0, ParameterDescriptor(
-            description='[s, wall clock] wait for the planner service to appear, and for its '
-                        'answer beyond '
-                        'replan_time_budget', floating_point_range=_range(0.1, 600.0),
-            **read_only))
-        self.declare_parameter('replan_seed', 1, ParameterDescriptor(
-            description='seed of the replanning beliefs and of the planner seeds asked for',
-            **read_only))
-        self.declare_parameter('planner_service', '/rcerrt/make_plan', ParameterDescriptor(
-            description="the planner's ComputePlan service, asked for replans (availability on "
-                        '/executor/status)',
-            **read_only))
 
     # ------------------------------------------------------------------ time
     def _now(self) -> float:
@@ -870,6 +706,9 @@ class ExecutorNode(Node):
         self._action.destroy()
         logging.getLogger('rcerrt_ros').removeHandler(self._log_handler)
         super().destroy_node()
+
+
+ExecutorNode.__doc__ += docstring_section(EXECUTOR_TABLE)
 
 
 def main(args: list[str] | None = None) -> None:

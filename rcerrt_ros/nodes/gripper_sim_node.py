@@ -16,20 +16,22 @@ from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import PoseStamped, Twist, WrenchStamped
 import numpy as np
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
-from rcerrt_ros.nodes import spin_node, WORLD_FRAME
+from rcerrt_ros.nodes import LATCHED, spin_node
 from rcerrt_ros.nodes.frames import gripper_transform, sensor_transforms, transform_message
 from rcerrt_ros.nodes.markers import gripper_markers
-from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
+from rcerrt_ros.nodes.parameters import declare_table
+from rcerrt_ros.parameters.gripper_sim import GRIPPER_SIM_TABLE, GripperSimParameters
+from rcerrt_ros.parameters.table import docstring_section
+from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path, WORLD_FRAME
 from rcerrt_ros.sim.gripper_world import GripperWorld, Wrench
-from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, parse_physics, PRESETS
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcerrt_ros.sim.physics import parse_physics
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data, QoSProfile,
-                       ReliabilityPolicy)
+from rclpy.qos import HistoryPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
@@ -40,8 +42,7 @@ except ImportError:
     TFMessage = None
 
 #: QoS of ``/tf_static``: latched (transient local, depth 1), as tf2_ros's static broadcaster.
-TF_STATIC_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                           reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+TF_STATIC_QOS = LATCHED
 #: QoS of ``/tf``: reliable, depth 100, as tf2_ros's broadcaster.
 TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                     history=HistoryPolicy.KEEP_LAST)
@@ -68,10 +69,6 @@ def _time_msg(seconds: float) -> TimeMsg:
     """Seconds to ``builtin_interfaces/Time``."""
     nanoseconds = int(round(seconds * 1e9))
     return TimeMsg(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
-
-
-def _range(low: float, high: float) -> list[FloatingPointRange]:
-    return [FloatingPointRange(from_value=low, to_value=high)]
 
 
 def start_pose_problem(pose: Sequence[float], bounds_min: Sequence[float],
@@ -151,134 +148,43 @@ class GripperSimNode(Node):
     every message with it; run the other nodes with ``use_sim_time:=true`` then, and not this one.
     Without it, ``real_time_factor`` other than 1 makes wall-clock consumers see scaled motion.
 
-    Parameters:
-        scenario (str): shipped scenario name (``grasp``, ``corner``, ``slot``) or a YAML path;
-            read-only.
-        seed (int): seed of the start draws and (through a spawned stream) of the sensor noise;
-            read-only.
-        start_pose (double[]): explicit start ``[x, y, theta]`` [m, m, rad] in ``world``; empty =
-            draw from the belief. Checked at start-up and when set (:func:`start_pose_problem`:
-            finite, the position inside the world's bounds, collision-free; a bad value at
-            start-up ends the node with the reason). Setting it at run time teleports the
-            gripper there at once; refused, like ``/gripper/reset``, while an execution runs.
-        real_time_factor (float): simulated seconds per wall-clock second, in [0.01, 50];
-            settable at run time.
-        command_timeout (float): the command is zeroed when no twist arrived for longer than
-            this [s, simulated time]; settable at run time.
-        wrench_rate (float): wrench publication rate [Hz, simulated time], in [100, 1000],
-            rounded to whole physics steps; read-only.
-        ground_truth_rate (float): ground-truth publication rate [Hz, simulated time]; read-only.
-        marker_rate (float): ``/gripper/markers`` publication rate [Hz, simulated time]; 0 = none;
-            read-only.
-        pad_force_full_scale (float): pad force drawn red in the markers [N]; read-only.
-        publish_clock (bool): publish ``/clock`` and stamp with the simulated time; read-only.
-        clock_rate (float): ``/clock`` publication rate [Hz, simulated time]; read-only.
-        tick_period (float): wall-clock period of the pacing timer [s]; read-only.
-        lockstep (bool): with ``publish_clock``, while twists keep coming (zero ones too),
-            simulated time runs at most ``lockstep_lead`` beyond the arrival of the latest twist:
-            the commanding node's clock and reaction time in simulated time stay bounded however
-            loaded the machine is (the simulation then runs slower than ``real_time_factor``). The
-            executor publishes a twist every control period while it runs a goal, zero while it
-            settles or replans. After ``lockstep_timeout`` wall seconds without a twist the
-            simulation runs on (with a warning if the last twist was nonzero, and
-            ``command_timeout`` applies); read-only.
-        lockstep_lead (float): [s, simulated] see ``lockstep``; more than the commanding node's
-            control period (the executor's: 0.01 s); read-only.
-        lockstep_timeout (float): [s, wall clock] see ``lockstep``; read-only.
-        physics (str): how the simulator behaves: a preset (``realistic``, ``model``, ``friction``,
-            ``stiff``, ``rough``) with optional ``,key=value`` overrides of ``tracking``,
-            ``friction``, ``noise`` [N] and ``torque_noise`` [N m] (:mod:`rcerrt_ros.sim.physics`);
-            default ``realistic``: friction 0.3, sensor noise, not the planner's model; read-only.
-        bias (double[3]): sensor bias ``(fx, fy, tz)``, the same on every sensor; read-only.
-        damping (float): translational damping of the ``damper`` tracking [N s/m]; 0 (default) =
-            the scenario's ``gripper.damping`` (the planner's model uses it); read-only.
+    Parameters: declared from :data:`~rcerrt_ros.parameters.gripper_sim.GRIPPER_SIM_TABLE`,
+    which gives each one's type, default, unit, range and meaning (``config/gripper_sim.yaml`` and
+    ``docs/ros-interface.md`` are written from it); the list is appended to this docstring.
+    ``start_pose`` is checked at start-up and when set (:func:`start_pose_problem`: finite, the
+    position inside the world's bounds, collision-free; a bad value at start-up ends the node with
+    the reason); setting it at run time teleports the gripper there at once, refused like
+    ``/gripper/reset`` while an execution runs.
     """
 
     def __init__(self) -> None:
         super().__init__('gripper_sim')
-        read_only = {'read_only': True}
-        self.declare_parameter('scenario', 'grasp', ParameterDescriptor(
-            description='shipped scenario name (grasp, corner, slot) or a YAML path', **read_only))
-        self.declare_parameter('seed', 0, ParameterDescriptor(
-            description='seed of the start draws and of the sensor noise', **read_only))
-        self.declare_parameter('start_pose', Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
-            description='explicit start [x, y, theta] in world [m, m, rad]; empty = draw from the '
-                        'scenario belief; setting it teleports the gripper there'))
-        self.declare_parameter('real_time_factor', 1.0, ParameterDescriptor(
-            description='simulated seconds per wall-clock second',
-            floating_point_range=_range(0.01, 50.0)))
-        self.declare_parameter('command_timeout', 0.5, ParameterDescriptor(
-            description='zero the command after this long without a twist [s, simulated]',
-            floating_point_range=_range(0.001, 60.0)))
-        self.declare_parameter('wrench_rate', 200.0, ParameterDescriptor(
-            description='wrench publication rate [Hz, simulated], rounded to whole 1 ms steps',
-            floating_point_range=_range(100.0, 1000.0), **read_only))
-        self.declare_parameter('ground_truth_rate', 50.0, ParameterDescriptor(
-            description='ground-truth publication rate [Hz, simulated]',
-            floating_point_range=_range(1.0, 1000.0), **read_only))
-        self.declare_parameter('marker_rate', 10.0, ParameterDescriptor(
-            description='/gripper/markers publication rate [Hz, simulated]; 0 = none',
-            floating_point_range=_range(0.0, 100.0), **read_only))
-        self.declare_parameter('pad_force_full_scale', 10.0, ParameterDescriptor(
-            description='pad force drawn red in /gripper/markers [N] (grey = unloaded, yellow = '
-                        'half of it)',
-            floating_point_range=_range(0.01, 1000.0), **read_only))
-        self.declare_parameter('publish_clock', False, ParameterDescriptor(
-            description='publish /clock with the simulated time and stamp messages with it',
-            **read_only))
-        self.declare_parameter('clock_rate', 200.0, ParameterDescriptor(
-            description='/clock publication rate [Hz, simulated]',
-            floating_point_range=_range(10.0, 1000.0),
-            **read_only))
-        self.declare_parameter('tick_period', 0.005, ParameterDescriptor(
-            description='wall-clock period of the physics pacing timer [s]',
-            floating_point_range=_range(0.0005, 0.05), **read_only))
-        self.declare_parameter('lockstep', False, ParameterDescriptor(
-            description='with publish_clock: while twists keep coming (zero ones too), run at '
-                        'most lockstep_lead ahead of the latest twist', **read_only))
-        self.declare_parameter('lockstep_lead', 0.02, ParameterDescriptor(
-            description='[s, simulated] how far simulated time runs beyond the latest twist in '
-                        'lockstep',
-            floating_point_range=_range(0.002, 1.0), **read_only))
-        self.declare_parameter('lockstep_timeout', 1.0, ParameterDescriptor(
-            description='[s, wall clock] lockstep waits this long for a twist, then runs on',
-            floating_point_range=_range(0.01, 60.0), **read_only))
-        self.declare_parameter('physics', DEFAULT_PHYSICS, ParameterDescriptor(
-            description=f'physics preset ({", ".join(PRESETS)}) with optional ,key=value '
-                        'overrides of tracking, friction, noise [N], torque_noise [N '
-                        'm]', **read_only))
-        self.declare_parameter('bias', [0.0, 0.0, 0.0], ParameterDescriptor(
-            description='sensor bias (fx [N], fy [N], tz [N m]) on every sensor', **read_only))
-        self.declare_parameter('damping', 0.0, ParameterDescriptor(
-            description="translational damping of the damper tracking [N s/m]; 0 = the scenario's "
-                        'gripper.damping',
-            floating_point_range=_range(0.0, 10000.0), **read_only))
-
-        scenario = load_scenario(resolve_scenario_path(self.get_parameter('scenario').value))
-        seeds = np.random.SeedSequence(int(self.get_parameter('seed').value)).spawn(2)
+        parameters: GripperSimParameters = declare_table(self, GRIPPER_SIM_TABLE)
+        scenario = load_scenario(resolve_scenario_path(parameters.scenario))
+        seeds = np.random.SeedSequence(parameters.seed).spawn(2)
         self._rng = np.random.default_rng(seeds[0])
-        physics = parse_physics(self.get_parameter('physics').value)
+        physics = parse_physics(parameters.physics)
         self._world = GripperWorld(
             scenario, dt=PHYSICS_DT, tracking=physics.tracking, friction=physics.friction,
-            damping=self.get_parameter('damping').value or scenario.gripper.damping,
+            damping=parameters.damping or scenario.gripper.damping,
             noise_std=physics.noise_std,
-            bias=self.get_parameter('bias').value, seed=int(seeds[1].generate_state(1)[0]))
+            bias=parameters.bias, seed=int(seeds[1].generate_state(1)[0]))
         self._lock = threading.Lock()  # guards the world, the command and the pacing state
         # held by callbacks that publish; destroy_node waits for it
         self._activity = threading.Lock()
         self._closing = False
-        self._publish_clock = bool(self.get_parameter('publish_clock').value)
-        self._real_time_factor = float(self.get_parameter('real_time_factor').value)
-        self._command_timeout = float(self.get_parameter('command_timeout').value)
-        self._lockstep = bool(self.get_parameter('lockstep').value)
-        self._lockstep_lead = float(self.get_parameter('lockstep_lead').value)
-        self._lockstep_timeout = float(self.get_parameter('lockstep_timeout').value)
+        self._publish_clock = parameters.publish_clock
+        self._real_time_factor = parameters.real_time_factor
+        self._command_timeout = parameters.command_timeout
+        self._lockstep = parameters.lockstep
+        self._lockstep_lead = parameters.lockstep_lead
+        self._lockstep_timeout = parameters.lockstep_timeout
         self._last_command_wall = -math.inf  # monotonic wall time of the last accepted twist
-        self._wrench_every = _steps_per_period(self.get_parameter('wrench_rate').value)
-        self._truth_every = _steps_per_period(self.get_parameter('ground_truth_rate').value)
-        self._clock_every = _steps_per_period(self.get_parameter('clock_rate').value)
-        self._marker_every = _steps_per_period(self.get_parameter('marker_rate').value)
-        self._pad_force_full_scale = float(self.get_parameter('pad_force_full_scale').value)
+        self._wrench_every = _steps_per_period(parameters.wrench_rate)
+        self._truth_every = _steps_per_period(parameters.ground_truth_rate)
+        self._clock_every = _steps_per_period(parameters.clock_rate)
+        self._marker_every = _steps_per_period(parameters.marker_rate)
+        self._pad_force_full_scale = parameters.pad_force_full_scale
         self._pad_forces = {name: 0.0 for name in self._world.sensor_names}  # latest measured [N]
         self._scenario = scenario
         self._steps = 0  # physics steps since start
@@ -302,7 +208,7 @@ class GripperSimNode(Node):
         self.create_subscription(Twist, '/gripper/cmd_vel', self._on_twist, 10)
         self.create_service(Trigger, '/gripper/reset', self._on_reset)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self._timer = self.create_timer(self.get_parameter('tick_period').value, self._on_tick,
+        self._timer = self.create_timer(parameters.tick_period, self._on_tick,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
         if self._publish_clock and self.get_parameter('use_sim_time').value:
             self.get_logger().warning('publish_clock and use_sim_time are both true: this node '
@@ -594,6 +500,9 @@ class GripperSimNode(Node):
         if self._tf_publisher is not None:
             self._tf_publisher.publish(TFMessage(transforms=[
                 transform_message(gripper_transform((x, y, theta), WORLD_FRAME), stamp)]))
+
+
+GripperSimNode.__doc__ += docstring_section(GRIPPER_SIM_TABLE)
 
 
 def main(args: list[str] | None = None) -> None:

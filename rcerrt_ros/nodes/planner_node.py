@@ -10,37 +10,26 @@ from rcerrt_msgs.action import ComputePlan as ComputePlanAction, ExecutePlan
 from rcerrt_msgs.msg import ExecutionResult, ReactivePlan
 from rcerrt_msgs.srv import ComputePlan
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
-from rcerrt_ros.nodes import spin_node, WORLD_FRAME
+from rcerrt_ros.nodes import LATCHED, spin_node
 from rcerrt_ros.nodes.conversions import (plan_to_message, request_from_message,
                                           statistics_to_message)
 from rcerrt_ros.nodes.goal_sender import GoalSender
 from rcerrt_ros.nodes.markers import marker_array
-from rcerrt_ros.planning.parallel import make_parallel_planner, MAX_WORKERS
+from rcerrt_ros.nodes.parameters import declare_table
+from rcerrt_ros.parameters.planner import PLANNER_TABLE, PlannerParameters
+from rcerrt_ros.parameters.table import docstring_section
+from rcerrt_ros.planning.parallel import make_parallel_planner
 from rcerrt_ros.planning.plan import planner_data
 from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
 from rcerrt_ros.planning.request import RequestDefaults, resolve_request, ScenarioCatalog
-from rcerrt_ros.planning.scenario import MAX_PARTICLES
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.client import ClientGoalHandle
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from visualization_msgs.msg import MarkerArray
 
-#: A latched topic: late subscribers get the last plan.
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                     reliability=ReliabilityPolicy.RELIABLE,
-                     history=HistoryPolicy.KEEP_LAST)
-
-#: Largest value of the ``max_particles`` parameter.
-PARTICLE_LIMIT = 10 * MAX_PARTICLES
-#: The one range [s] of both time-budget parameters, ``time_budget`` (the default) and
-#: ``max_time_budget`` (the largest a request may ask for): a default the descriptor allows is then
-#: refused only by the check that it does not exceed ``max_time_budget``, which names both.
-TIME_BUDGET_RANGE = FloatingPointRange(from_value=0.01, to_value=3600.0)
 
 _STATUS_CODES = {
     PlannerStatus.EXACT_SOLUTION: ComputePlan.Response.NONE,
@@ -92,67 +81,19 @@ class PlannerNode(Node):
     error code and a message naming the field. Every callback runs on a reentrant group of a
     multi-threaded executor, so the node keeps answering while it plans.
 
-    Parameters (all settable at run time; a value that fails the checks is refused with the
-    reason):
-        scenario (str): default scenario (shipped name or YAML path), default ``grasp``.
-        planner (str): default planner, ``rcerrt`` or ``cerrt``.
-        time_budget (float): default planning time [s], in [0.01, 3600] and at most
-        ``max_time_budget``. seed (int): default random seed.
-        particle_count (int): default particle count; 0 = the scenario's.
-        max_time_budget (float): largest time budget a request may ask for [s], in [0.01, 3600]
-            (:data:`TIME_BUDGET_RANGE`, the range of ``time_budget`` too).
-        max_particles (int): largest particle count (sampled or explicit) a request may ask for.
-        execute_action (str): name of the executor's ExecutePlan action (read at start-up).
-        execute_timeout (float): [s] wait for the executor's action server, and for its answer to
-            each of up to three goal requests, when a request sets ``execute``; an executing action
-            goal also fails when the executor is gone from the graph this long.
-        frame_id (str): frame of published plans and markers, default ``world`` (the fixed frame of
-            gripper_sim and of the executor's markers, which draw a plan in its header's frame).
-        publish_tree (bool): also draw the whole search tree in the markers.
-        workers (int): racing planner instances in separate processes, 1 to 16 (default 1); the
-            one solving in the fewest iterations wins, so a seed still gives one plan
-            (:mod:`rcerrt_ros.planning.parallel`). 2 uses both cores of a 2-core machine.
+    Parameters: declared from :data:`~rcerrt_ros.parameters.planner.PLANNER_TABLE`, which gives
+    each one's type, default, unit, range and meaning (``config/planner.yaml`` and
+    ``docs/ros-interface.md`` are written from it); the list is appended to this docstring. All
+    but ``execute_action`` are settable at run time; a value that fails the checks is refused with
+    the reason.
     """
 
     def __init__(self) -> None:
         super().__init__('planner')
-        self.declare_parameter('scenario', 'grasp', ParameterDescriptor(
-            description='default scenario: a shipped name (grasp, corner, slot) or a YAML path'))
-        self.declare_parameter('planner', 'rcerrt',
-                               ParameterDescriptor(description='default planner: rcerrt or cerrt'))
-        self.declare_parameter('time_budget', 60.0, ParameterDescriptor(
-            description='default planning time [s], at most max_time_budget',
-            floating_point_range=[TIME_BUDGET_RANGE]))
-        self.declare_parameter('seed', 1, ParameterDescriptor(
-            description='default random seed',
-            integer_range=[IntegerRange(from_value=0, to_value=2 ** 62)]))
-        self.declare_parameter('particle_count', 0, ParameterDescriptor(
-            description="default particle count; 0 = the scenario's",
-            integer_range=[IntegerRange(from_value=0, to_value=PARTICLE_LIMIT)]))
-        self.declare_parameter('max_time_budget', 600.0, ParameterDescriptor(
-            description='largest time budget a request may ask for [s]',
-            floating_point_range=[TIME_BUDGET_RANGE]))
-        self.declare_parameter('max_particles', MAX_PARTICLES, ParameterDescriptor(
-            description='largest particle count (sampled or explicit) a request may ask for',
-            integer_range=[IntegerRange(from_value=1, to_value=PARTICLE_LIMIT)]))
-        self.declare_parameter('execute_action', '/executor/execute_plan', ParameterDescriptor(
-            description='ExecutePlan action of the executor', read_only=True))
-        self.declare_parameter('execute_timeout', 5.0, ParameterDescriptor(
-            description='[s] wait for the executor action server, and for its answer to each goal '
-                        'request',
-            floating_point_range=[FloatingPointRange(from_value=0.1, to_value=120.0)]))
-        self.declare_parameter('frame_id', WORLD_FRAME, ParameterDescriptor(
-            description='frame of published plans and markers (all nodes publish in world)'))
-        self.declare_parameter('workers', 1, ParameterDescriptor(
-            description='racing planner instances in separate processes (the fewest iterations '
-                        'wins)',
-            integer_range=[IntegerRange(from_value=1, to_value=MAX_WORKERS)]))
-        self.declare_parameter('publish_tree', False, ParameterDescriptor(
-            description='also draw the whole search tree in /rcerrt/markers'))
-
+        parameters: PlannerParameters = declare_table(self, PLANNER_TABLE)
         self._defaults = self._read_defaults({})
         self._defaults.check()
-        self._catalog = ScenarioCatalog(self.get_parameter('scenario').value)
+        self._catalog = ScenarioCatalog(parameters.scenario)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._busy = threading.Lock()
         self._cancels: dict[bytes, threading.Event] = {}
@@ -167,10 +108,10 @@ class PlannerNode(Node):
                                     goal_callback=lambda _goal: GoalResponse.ACCEPT,
                                     cancel_callback=self._on_cancel, callback_group=callbacks)
         self._execute_goals = GoalSender(self, ExecutePlan,
-                                         self.get_parameter('execute_action').value,
+                                         parameters.execute_action,
                                          ReentrantCallbackGroup())
         self.get_logger().info('planner ready (default scenario '
-                               f'{self.get_parameter("scenario").value!r}, planner '
+                               f'{parameters.scenario!r}, planner '
                                f'{self._defaults.planner!r})')
 
     # ------------------------------------------------------------------ parameters
@@ -443,6 +384,9 @@ class PlannerNode(Node):
         deadline = time.monotonic() + timeout
         while not goal_handle.is_cancel_requested and time.monotonic() < deadline:
             time.sleep(0.001)
+
+
+PlannerNode.__doc__ += docstring_section(PLANNER_TABLE)
 
 
 def main(args: list[str] | None = None) -> None:

@@ -26,6 +26,9 @@ import yaml
 SENSOR_SIDES = ('inner', 'outer', 'tip')
 #: Roles a gripper part may have.
 PART_ROLES = ('palm', 'finger')
+#: Name of the frame of a scenario's world: the one fixed frame of every pose, twist, plan and
+#: marker the nodes publish, and of recordings.
+WORLD_FRAME = 'world'
 
 
 @dataclass(frozen=True)

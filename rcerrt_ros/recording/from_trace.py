@@ -29,12 +29,11 @@ from typing import Any
 
 from rcerrt_ros.execution.trace import ExecutionTrace
 from rcerrt_ros.planning.plan import Plan
-from rcerrt_ros.planning.scenario import Scenario
+from rcerrt_ros.planning.scenario import Scenario, WORLD_FRAME
 from rcerrt_ros.planning.simulation import ActionType
 from rcerrt_ros.recording.topics import recorded_topics
 from rcerrt_ros.recording.writer import McapRecorder
 
-WORLD_FRAME = 'world'
 _STATES = {'succeeded': 'SUCCEEDED', 'failed': 'FAILED', 'canceled': 'CANCELED'}
 _QUIET_KINDS = ('contact',)
 
