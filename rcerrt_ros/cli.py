@@ -25,6 +25,7 @@ from rcerrt_ros.planning.scenario import (BeliefSpec, GoalRegion, load_scenario,
 
 LOGGER = logging.getLogger('rcerrt_ros')
 
+#: Exit statuses of every subcommand: done, failed (no plan, an execution failed), bad input.
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 

@@ -28,7 +28,6 @@ not at all) for Foxglove and ``ros2 bag`` (``docs/recording.md``).
 from __future__ import annotations
 
 import argparse
-import math
 import os
 from pathlib import Path
 import re
@@ -42,14 +41,14 @@ from typing import Any
 
 import numpy as np
 
-from rcerrt_ros.cli import int_at_least
+from rcerrt_ros.cli import EXIT_FAILED, EXIT_OK, int_at_least
 from rcerrt_ros.dds_domain import pick_free_domain_id
 from rcerrt_ros.exceptions import CommanderError, RcerrtError
+from rcerrt_ros.planning.geometry import wrap_angle
 from rcerrt_ros.planning.request import MAX_ITERATION_BUDGET
 from rcerrt_ros.planning.scenario import resolve_scenario_path
 from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, parse_physics, PRESETS
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 #: The demo's planning budget in extension attempts (two to three minutes on a free core). An
 #: iteration budget, unlike a time budget, gives the planner seed the same plan however busy the
@@ -378,7 +377,7 @@ def run_demo(args: argparse.Namespace) -> int:
         final = np.array(poses[-1][1:])
         in_goal = bool(scenario.goal.contains(final[None])[0])
         error = final - scenario.goal.center
-        error[2] = (error[2] + math.pi) % (2 * math.pi) - math.pi
+        error[2] = wrap_angle(error[2])
         for text in result.branches_taken:
             print(f'[branch] {text}')
         for text in replans:

@@ -19,7 +19,7 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 from rcerrt_ros.exceptions import GeometryError, ProblemError, ScenarioError, UnknownScenarioError
-from rcerrt_ros.planning.geometry import BOX_EDGE_NAMES, Polygon, transform_points
+from rcerrt_ros.planning.geometry import BOX_EDGE_NAMES, Polygon, transform_points, wrap_angle
 import yaml
 
 #: Sensing faces a fingertip pad may declare.
@@ -172,7 +172,7 @@ class GoalRegion:
         Theta compared after wrapping.
         """
         delta = configs - self.center
-        delta[:, 2] = (delta[:, 2] + np.pi) % (2.0 * np.pi) - np.pi
+        delta[:, 2] = wrap_angle(delta[:, 2])
         half = (self.upper - self.lower) / 2.0
         return np.all(np.abs(delta) <= half + 1e-12, axis=1)
 
