@@ -15,7 +15,8 @@ import pytest
 from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.execution.events import SensedContacts
 from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig,
-                                           PlanExecutor, PrimitiveController, Twist)
+                                           PlanExecutor, PrimitiveController, stale_reading,
+                                           Twist)
 from rcerrt_ros.execution.run import execute_in_simulation, sample_true_start, SimulatedGripper
 from rcerrt_ros.execution.trace import ExecutionTrace, TraceFormatError
 from rcerrt_ros.planning.contact import ContactModel
@@ -418,6 +419,17 @@ def test_stale_sensors_fail() -> None:
     assert never.state is ExecutionState.EXECUTING
     never.update(1.0, SensedContacts(frozenset(), {}, math.nan))
     assert never.error_code is ExecutionErrorCode.STALE_SENSORS
+
+
+def test_one_stale_rule_counts_a_source_without_a_reading_in_the_run_from_its_start() -> None:
+    topic = '/gripper/left_fingertip/wrench'
+    assert stale_reading({topic: 9.7}, 10.0, 9.0, 0.5, 'sensor_timeout') == ''
+    assert stale_reading({topic: 9.2}, 10.0, 9.0, 0.5, 'sensor_timeout') == (
+        f'the last wrench on {topic} is 0.80 s old (sensor_timeout 0.50 s)')
+    # a reading from before the run, or none: the age counts from the start
+    assert stale_reading({topic: 1.0}, 9.4, 9.0, 0.5, 'sensor_timeout') == ''
+    assert stale_reading({'a': 5.0, topic: math.nan}, 9.6, 9.0, 0.5, 'limit') == (
+        'no wrench on a in the 0.60 s since the start (limit 0.50 s)')
 
 
 def test_primitive_timeout() -> None:

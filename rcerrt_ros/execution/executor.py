@@ -72,6 +72,7 @@ Every step is logged with :mod:`logging` and recorded in :attr:`PlanExecutor.eve
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from enum import Enum, IntEnum
 import logging
@@ -490,6 +491,33 @@ class ExecutorEvent:
                 'data': dict(self.data)}
 
 
+def stale_reading(received: Mapping[str, float], now: float, since: float, timeout: float,
+                  limit: str) -> str:
+    """
+    Return why the sensor readings are stale on one clock, or an empty string.
+
+    The one stale-sensor rule of every executor: a reading older than ``timeout`` is stale, and a
+    source without a reading since the run started counts from the start (so that a run does not
+    fail on a reading that came before it, nor wait forever for a first one).
+
+    Args:
+        received: Time of the latest reading per source on that clock (NaN: none yet), by the
+            source's name in the message (e.g. ``/gripper/left_fingertip/wrench``).
+        now: The time now on that clock.
+        since: Start of the run on that clock.
+        timeout: Largest age allowed [s].
+        limit: Name of the limit, for the message (e.g. ``sensor_timeout``).
+    """
+    for source, stamp in received.items():
+        seen_since_start = not math.isnan(stamp) and stamp >= since
+        age = now - (stamp if seen_since_start else since)
+        if age > timeout:
+            what = (f'the last wrench on {source} is {age:.2f} s old' if seen_since_start
+                    else f'no wrench on {source} in the {age:.2f} s since the start')
+            return f'{what} ({limit} {timeout:.2f} s)'
+    return ''
+
+
 def describe_sensed(keys: frozenset[str], normals: dict[str, np.ndarray],
                     travel_bin: int = -1) -> str:
     """Readable sensed signature, e.g. ``left_fingertip.tip (0.00, 1.00)`` or ``{no contact}``."""
@@ -722,16 +750,8 @@ class PlanExecutor:
         return ''
 
     def _stale(self, now: float, sensed: SensedContacts) -> str:
-        stamp = sensed.stamp
-        limit = self.config.sensor_timeout
-        if math.isnan(stamp):
-            if now - self._started > limit:
-                return f'no force-torque reading within {limit:.2f} s of the start'
-            return ''
-        if now - stamp > limit:
-            return (f'the latest force-torque reading is {now - stamp:.2f} s old (limit '
-                    f'{limit:.2f} s)')
-        return ''
+        return stale_reading({'the force-torque sensors': sensed.stamp}, now, self._started,
+                             self.config.sensor_timeout, 'sensor_timeout')
 
     def _advance(self, now: float) -> None:
         """From the current node: succeed, follow a join, or start the next primitive."""

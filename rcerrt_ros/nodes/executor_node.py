@@ -21,7 +21,7 @@ from rcerrt_msgs.msg import ContactEvent as ContactEventMsg, ExecutorStatus, Rea
 from rcerrt_ros.exceptions import ExecutionError, RcerrtError
 from rcerrt_ros.execution.events import ContactEvent, ContactEventDetector
 from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig,
-                                           Twist as CoreTwist, ZERO_TWIST)
+                                           stale_reading, Twist as CoreTwist, ZERO_TWIST)
 from rcerrt_ros.execution.replan import ReplanningExecutor
 from rcerrt_ros.execution.sources import Publisher, SourceChange, SourceMonitor
 from rcerrt_ros.nodes import LATCHED, spin_node
@@ -334,30 +334,6 @@ class ExecutorNode(Node):
         message.normal.y = float(event.normal[1])
         return message
 
-    @staticmethod
-    def _stale_sensor(received: dict[str, float], now: float, since: float, timeout: float,
-                      limit: str) -> str:
-        """
-        Why the sensors are stale on one clock, or an empty string.
-
-        Args:
-            received: Time of the last valid wrench per sensor on that clock (NaN: none yet).
-            now: The time now on that clock.
-            since: Start of the run on that clock.
-            timeout: Largest age allowed [s].
-            limit: Name of the parameter, for the message.
-        """
-        for sensor, stamp in received.items():
-            seen_since_start = not math.isnan(stamp) and stamp >= since
-            age = now - (stamp if seen_since_start else since)
-            if age > timeout:
-                what = (f'the last wrench on /gripper/{sensor}/wrench is {age:.2f} s old'
-                        if seen_since_start
-                        else f'no wrench on /gripper/{sensor}/wrench in the {age:.2f} s since the '
-                             'start')
-                return f'{what} ({limit} {timeout:.2f} s)'
-        return ''
-
     # ------------------------------------------------------------------ runs
     def _make_run(self, message: ReactivePlan, label: str, goal_handle: ServerGoalHandle | None,
                   replan: bool = False) -> _Run:
@@ -447,8 +423,8 @@ class ExecutorNode(Node):
             if run is None:
                 return
             now = self._now()
-            stale = self._stale_sensor(self._received, now, run.started, self._sensor_timeout,
-                                       'sensor_timeout')
+            stale = stale_reading(self._topics(self._received), now, run.started,
+                                  self._sensor_timeout, 'sensor_timeout')
             if stale:
                 run.executor.abort(now, ExecutionErrorCode.STALE_SENSORS, stale)
                 twist = ZERO_TWIST
@@ -465,6 +441,11 @@ class ExecutorNode(Node):
             self._report(run)
             self._feedback(run, now)
 
+    @staticmethod
+    def _topics(received: dict[str, float]) -> dict[str, float]:
+        """Return the receipt times by wrench topic instead of by sensor."""
+        return {f'/gripper/{sensor}/wrench': stamp for sensor, stamp in received.items()}
+
     def _on_watchdog(self) -> None:
         """
         Check for stale sensors on the wall clock.
@@ -475,9 +456,9 @@ class ExecutorNode(Node):
             run = self._run
             if run is None:
                 return
-            stale = self._stale_sensor(self._received_wall, time.monotonic(), run.started_wall,
-                                       self._wall_sensor_timeout,
-                                       'wall_sensor_timeout, wall clock')
+            stale = stale_reading(self._topics(self._received_wall), time.monotonic(),
+                                  run.started_wall, self._wall_sensor_timeout,
+                                  'wall_sensor_timeout, wall clock')
             if stale:
                 self._stop(run, ExecutionErrorCode.STALE_SENSORS, stale)
 
