@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
-import re
 import shutil
 import signal
 import subprocess
@@ -146,41 +145,6 @@ def _share_config() -> Path | None:
     return folders[0] if folders else None
 
 
-_ACTION_STATUS = re.compile(r'node (\d+) -> nodes? ([\d|]+): (connect|guarded|slide) '
-                            r'\(([-+\d.]+), ([-+\d.]+), ([-+\d.]+)\) over')
-_BRANCH_STATUS = re.compile(r'node (\d+) -> (\d+) on (.+)')
-_SENSED_KEY = re.compile(r'[A-Za-z_]\w*\.[A-Za-z_]\w*')
-
-
-def trace_entry_from_status(text: str) -> tuple[str, dict] | None:
-    """
-    Return an action start or a branch decision read from an ``/executor/status`` message, or None.
-
-    The executor publishes every entry of its log as a status message (the texts of
-    :class:`~rcerrt_ros.execution.executor.PlanExecutor`); the demo records the actions and branch
-    decisions of the run from them, for the execution picture (the path coloured by action, the
-    branch points marked). Other messages (arrivals, signatures, replans) give None.
-
-    Args:
-        text: The status message, e.g. ``node 4 -> nodes 5|6: guarded (+0.000, -0.300, +0.000) over
-            0.300 m`` or ``node 4 -> 6 on left_fingertip.tip (0.58, 0.82)``.
-
-    Returns:
-        ``('action', {'node', 'targets', 'type', 'motion'})`` or ``('branch', {'node', 'child',
-        'keys', 'text'})`` in the trace's field names, or None.
-    """
-    match = _ACTION_STATUS.match(text)
-    if match:
-        return 'action', {'node': int(match[1]), 'targets': [int(t) for t in match[2].split('|')],
-                          'type': match[3],
-                          'motion': [float(match[4]), float(match[5]), float(match[6])]}
-    match = _BRANCH_STATUS.fullmatch(text)
-    if match:
-        return 'branch', {'node': int(match[1]), 'child': int(match[2]),
-                          'keys': sorted(_SENSED_KEY.findall(match[3])), 'text': text}
-    return None
-
-
 def _isolate_dds() -> str:
     """
     Put this process and the nodes it starts on a DDS domain of their own, localhost only.
@@ -219,7 +183,8 @@ def run_demo(args: argparse.Namespace) -> int:
                                  PlannerOptions)
     from rcerrt_msgs.srv import ComputePlan
     from rcerrt_ros.commander import RcerrtCommander
-    from rcerrt_ros.nodes.conversions import plan_from_message, planar_yaw
+    from rcerrt_ros.execution.log import EventKind, TraceRecorder
+    from rcerrt_ros.nodes.conversions import plan_from_message, planar_yaw, record_status
     from rcerrt_ros.planning.scenario import load_scenario
     import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -283,24 +248,16 @@ def run_demo(args: argparse.Namespace) -> int:
 
         last_status = ['']
         replans: list[str] = []
-        actions: list[dict] = []
-        decisions: list[dict] = []
-        plan_index = [0]
+        recorder = TraceRecorder()
 
         def on_status(message: ExecutorStatus) -> None:
             if message.message and message.message != last_status[0]:
                 last_status[0] = message.message
                 print(f'[executor] {message.state}: {message.message}')
-                if message.message.startswith('replanning '):
+                if message.event_kind == EventKind.REPLAN:
                     replans.append(message.message)
-                elif message.message.startswith('replanned after '):
-                    plan_index[0] += 1
-                entry = trace_entry_from_status(message.message)
-                if entry is not None and message.state == ExecutorStatus.EXECUTING:
-                    stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
-                    pose = poses[-1][1:] if poses else None
-                    (actions if entry[0] == 'action' else decisions).append(
-                        dict(entry[1], t=stamp, pose=pose, plan=plan_index[0]))
+                if message.state == ExecutorStatus.EXECUTING:
+                    record_status(recorder, message, poses[-1][1:] if poses else None)
 
         node.create_subscription(PoseStamped, '/gripper/ground_truth', on_pose, 10)
         node.create_subscription(ContactEvent, '/executor/contact_events', on_event, 50)
@@ -392,7 +349,8 @@ def run_demo(args: argparse.Namespace) -> int:
         print(f'[demo] outcome: the object is {where} -> {"SUCCESS" if success else "FAILURE"} '
               f'(wall time {time.monotonic() - started:.1f} s)')
         if not args.no_pictures:
-            _pictures(plan, scenario, out_dir, poses, events, actions, decisions, result,
+            _pictures(plan, scenario, out_dir, poses, events, recorder.actions,
+                      recorder.branch_decisions, result,
                       true_start, success,
                       in_goal, final, error, args)
         _stop_recording(recording)
@@ -470,8 +428,9 @@ def _pictures(plan, scenario, out_dir: Path, poses, events, actions, decisions, 
     """
     Write plan.png, run.json and run.png (matplotlib) and print their paths.
 
-    The trace's actions and branch decisions are those read from ``/executor/status``
-    (:func:`trace_entry_from_status`), timed by the status stamps (the executor's simulated time).
+    The trace's actions and branch decisions are those recorded from ``/executor/status``
+    (:func:`~rcerrt_ros.nodes.conversions.record_status`), timed by the status stamps (the
+    executor's simulated time).
     """
     from rcerrt_ros.execution.trace import ExecutionTrace
     from rcerrt_ros.rendering import render_plan, render_trace

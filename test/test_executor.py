@@ -190,7 +190,7 @@ def test_join_is_followed_after_the_merge_branch() -> None:
     slide = executor.primitive_results[1]
     assert slide.reason is StopReason.CONTACT_CHANGED
     assert 0.2 < slide.travel <= 0.2 + 2 * STEP + 1e-9
-    assert any(e.kind == 'join' and e.data['join'] == 1 for e in executor.events)
+    assert any(e.kind == 'join' and e.payload.join == 1 for e in executor.events)
 
 
 def test_hold_keeps_pressing_after_the_event_and_reads_the_signature_after_it() -> None:
@@ -479,7 +479,7 @@ def test_accept_unloaded_tolerates_missing_contacts_of_silent_pads() -> None:
                               else ())
         assert executor.state is state, (accept, sensed, executor.error_msg)
         if state is ExecutionState.SUCCEEDED:
-            assert any(e.kind == 'unloaded' and e.data['missing'] == ['left_fingertip.tip']
+            assert any(e.kind == 'unloaded' and e.payload.missing == ('left_fingertip.tip',)
                        for e in executor.events)
 
 
@@ -575,30 +575,32 @@ def test_branching_plan_executes_and_reports_the_branch_taken(scenario: Scenario
                          for text in result.branches_taken)
 
 
-def test_the_demo_reads_actions_and_branch_decisions_from_the_executor_messages(
+def test_the_demo_records_the_in_process_trace_from_the_executor_messages(
         scenario: Scenario) -> None:
-    # The demo sees the executor's log only as /executor/status texts; from them it must recover
-    # what the in-process trace records directly (the execution picture colours the path by them).
-    from rcerrt_ros.demo import trace_entry_from_status
+    # The demo sees the executor's log only as /executor/status messages; from their event fields
+    # (no text) the one trace recorder must recover what the in-process trace records directly.
+    from rcerrt_ros.execution.log import ExecutorEvent, TraceRecorder
+    from rcerrt_ros.nodes.conversions import record_status, status_to_message
 
     plan = Plan.load(BRANCHING_PLAN)
     result = execute_in_simulation(plan, scenario, np.array(BRANCHING_STARTS[0]), seed=0)
-    parsed = [trace_entry_from_status(entry['message']) for entry in result.trace.executor_log]
-    actions = [fields for kind, fields in filter(None, parsed) if kind == 'action']
-    decisions = [fields for kind, fields in filter(None, parsed) if kind == 'branch']
-    assert len(actions) == len(result.trace.actions) > 3
-    for read, recorded in zip(actions, result.trace.actions):
-        assert (read['node'], read['targets'], read['type']) == (
-            recorded['node'], recorded['targets'], recorded['type'])
-        assert read['motion'] == pytest.approx(recorded['motion'], abs=5e-4)
-    assert decisions and len(decisions) == len(result.trace.branch_decisions)
-    for read, recorded in zip(decisions, result.trace.branch_decisions):
-        assert (read['node'], read['child'], read['keys']) == (recorded['node'], recorded['child'],
-                                                               recorded['keys'])
-    assert trace_entry_from_status('at node 4') is None
-    assert trace_entry_from_status('sensed left_fingertip.tip (0.58, 0.82)') is None
-    assert trace_entry_from_status('node 4 -> 6 on {no contact}') == (
-        'branch', {'node': 4, 'child': 6, 'keys': [], 'text': 'node 4 -> 6 on {no contact}'})
+    recorder = TraceRecorder()
+    for entry in result.trace.executor_log:
+        event = ExecutorEvent.from_dict(entry)
+        assert ExecutorEvent.from_dict(event.to_dict()) == event
+        message = status_to_message('EXECUTING', event.node, event.message, event, entry['plan'])
+        message.header.stamp.sec = int(event.time)
+        message.header.stamp.nanosec = int(round((event.time - int(event.time)) * 1e9))
+        pose = next(a['pose'] for a in result.trace.actions + result.trace.branch_decisions
+                    if a['t'] == event.time) if event.kind in ('action', 'branch') else None
+        record_status(recorder, message, pose)
+    assert len(recorder.actions) == len(result.trace.actions) > 3
+    assert recorder.branch_decisions and len(recorder.branch_decisions) == len(
+        result.trace.branch_decisions)
+    for read, recorded in zip(recorder.actions + recorder.branch_decisions,
+                              result.trace.actions + result.trace.branch_decisions):
+        assert read['t'] == pytest.approx(recorded['t'], abs=1e-9)
+        assert dict(read, t=0.0) == dict(recorded, t=0.0)
 
 
 def test_a_slide_through_a_middleware_needs_an_engage_time_that_covers_the_latency(
@@ -658,3 +660,17 @@ def test_a_slide_through_a_middleware_needs_an_engage_time_that_covers_the_laten
 def test_a_negative_sensor_period_or_latency_is_refused(scenario: Scenario, link: dict) -> None:
     with pytest.raises(ProblemError, match=f'{next(iter(link))}: must be >= 0'):
         SimulatedGripper(scenario, **link)
+
+
+def test_a_reading_and_an_expected_signature_are_written_alike() -> None:
+    from rcerrt_ros.execution.executor import describe_sensed
+    from rcerrt_ros.planning.plan import SensedContact, Signature
+
+    expected = Signature((SensedContact('left_fingertip', 'tip', (0.0, 1.0)),
+                          SensedContact('right_fingertip', 'inner', (-1.0, 0.0))), travel_bin=2)
+    sensed = describe_sensed(expected.keys, {'left_fingertip': np.array([0.0, 1.0]),
+                                             'right_fingertip': np.array([-1.0, 0.0])}, 2)
+    assert expected.describe() == '{' + sensed.replace(' travel', '} travel', 1)
+    assert sensed == ('left_fingertip.tip (0.00, 1.00), right_fingertip.inner (-1.00, 0.00) '
+                      'travel bin 2')
+    assert describe_sensed(frozenset(), {}) == Signature().describe() == '{no contact}'

@@ -135,8 +135,9 @@ def test_round_trip(name: str, cls: Any) -> None:
 
 
 def _constants(cls: Any) -> dict[str, Any]:
+    # rosidl gives a field's default as <FIELD>__DEFAULT: a default, not a constant
     return {name: getattr(cls, name) for name in dir(cls) if name.isupper()
-            and name != 'SLOT_TYPES'}
+            and name != 'SLOT_TYPES' and not name.endswith('__DEFAULT')}
 
 
 COMPUTE_PLAN_CODES = {

@@ -114,6 +114,10 @@ def test_executor_replans_through_the_planner_and_reaches_the_goal(start_node, r
                   if status.state == ExecutorStatus.REPLANNING]
     assert any(s.message.startswith('NO_MATCHING_BRANCH') for s in replanning), states
     assert any(s.message.startswith('replanning after node 0') for s in replanning), states
+    # The entries say which plan they belong to: the first, then the replanned one (the entries
+    # in a burst right after the new plan came may be lost to the depth-1 history: not checked).
+    kinds = [(s.event_kind, s.plan_index) for s in statuses.history if s.event_kind]
+    assert ('replan', 0) in kinds and kinds[-1] == ('succeeded', 1), kinds
     log = executor.output()
     assert 'replanning after node 0 (connect, ' in log
     assert 'm): sensed {no contact} from 30 particles in contact free' in log
@@ -135,7 +139,7 @@ def test_executor_replans_through_the_planner_and_reaches_the_goal(start_node, r
 
 def test_entry_states_publish_one_terminal_state_at_the_end() -> None:
     from rcerrt_ros.execution.executor import ExecutionState as S
-    from rcerrt_ros.nodes.executor_node import entry_states
+    from rcerrt_ros.execution.log import entry_states
 
     replan = ['action', 'failed', 'replan']
     assert entry_states(replan, run_ended=False) == [S.EXECUTING, S.REPLANNING, S.REPLANNING]

@@ -449,6 +449,12 @@ def test_executor_refuses_bad_input_then_branches_on_the_contact_of_a_guarded_mo
     assert any(m.message == branch for m in statuses.history), [m.message
                                                                 for m in statuses.history]
     assert statuses.history[-1].current_node == 1
+    # The entry's fields, so that no client parses the text (all of them are checked in-process:
+    # test_executor.py; an entry of a burst may be lost to the depth-1 history, not this one).
+    chosen = next(m for m in statuses.history if m.message == branch)
+    assert (chosen.event_kind, chosen.event_node, chosen.chosen_child) == ('branch', 0, 1)
+    assert list(chosen.sensed) == ['left_fingertip.tip'] and chosen.plan_index == 0
+    assert statuses.history[-1].event_kind == 'succeeded'
 
 
 @pytest.fixture

@@ -7,12 +7,14 @@ The in-process simulation (:mod:`rcerrt_ros.execution.run`) and the model agreem
 
 from rcerrt_ros.execution.events import ContactEvent, ContactEventDetector, SensedContacts
 from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig,
-                                           ExecutorEvent, PlanExecutor, PrimitiveController,
-                                           PrimitiveResult, Twist, ZERO_TWIST)
+                                           PlanExecutor, PrimitiveController, PrimitiveResult,
+                                           Twist, ZERO_TWIST)
+from rcerrt_ros.execution.log import EventKind, ExecutorEvent, TraceRecorder
 from rcerrt_ros.execution.trace import ExecutionTrace, TraceFormatError
 
 __all__ = ['ContactEvent', 'ContactEventDetector', 'SensedContacts', 'ExecutionErrorCode',
            'ExecutionState',
-           'ExecutorConfig', 'ExecutorEvent', 'PlanExecutor', 'PrimitiveController',
+           'ExecutorConfig', 'EventKind', 'ExecutorEvent', 'TraceRecorder',
+           'PlanExecutor', 'PrimitiveController',
            'PrimitiveResult', 'Twist',
            'ZERO_TWIST', 'ExecutionTrace', 'TraceFormatError']

@@ -82,7 +82,11 @@ from typing import Any
 import numpy as np
 from rcerrt_ros.exceptions import PlanFormatError, ProblemError
 from rcerrt_ros.execution.events import SensedContacts
-from rcerrt_ros.planning.plan import Plan, PlanNode, Signature
+from rcerrt_ros.execution.log import (ActionStarted, Arrived, BranchChosen, ContactsChanged,
+                                      describe_events, EventKind, EventPayload, ExecutorEvent,
+                                      Joined, MarginAccepted, PrimitiveStopped, RunEnded,
+                                      SignatureRead, UnloadedAccepted)
+from rcerrt_ros.planning.plan import describe_contacts, Plan, PlanNode, Signature
 from rcerrt_ros.planning.scenario import Scenario
 from rcerrt_ros.planning.simulation import Action, ActionType, StopReason
 
@@ -463,34 +467,6 @@ class PrimitiveController:
 
 # ---------------------------------------------------------------------------------------- executor
 
-@dataclass(frozen=True)
-class ExecutorEvent:
-    """
-    One entry of the executor's structured log.
-
-    Attributes:
-        time: When it happened [s].
-        kind: ``start``, ``action``, ``contact``, ``stop``, ``signature``, ``branch``, ``unloaded``
-            (an expected contact accepted unsensed), ``margin`` (a reading taken as the expected
-            side within the observation margins), ``arrive``, ``join``, ``succeeded``,
-            ``failed`` or ``canceled``.
-        node: The plan node concerned (the current node; for ``action`` the node it leaves).
-        message: Readable text.
-        data: JSON-friendly details (e.g. ``{'child': 7, 'keys': [...]}``).
-    """
-
-    time: float
-    kind: str
-    node: int
-    message: str
-    data: dict = field(default_factory=dict)
-
-    def to_dict(self) -> dict:
-        """JSON-friendly form."""
-        return {'time': self.time, 'kind': self.kind, 'node': self.node, 'message': self.message,
-                'data': dict(self.data)}
-
-
 def stale_reading(received: Mapping[str, float], now: float, since: float, timeout: float,
                   limit: str) -> str:
     """
@@ -520,16 +496,9 @@ def stale_reading(received: Mapping[str, float], now: float, since: float, timeo
 
 def describe_sensed(keys: frozenset[str], normals: dict[str, np.ndarray],
                     travel_bin: int = -1) -> str:
-    """Readable sensed signature, e.g. ``left_fingertip.tip (0.00, 1.00)`` or ``{no contact}``."""
-    if not keys:
-        text = '{no contact}'
-    else:
-        parts = []
-        for key in sorted(keys):
-            normal = normals.get(key.split('.', 1)[0])
-            parts.append(key if normal is None else f'{key} ({normal[0]:.2f}, {normal[1]:.2f})')
-        text = ', '.join(parts)
-    return text if travel_bin < 0 else f'{text} travel bin {travel_bin}'
+    """Return a sensed signature as :func:`describe_contacts` writes it, sorted by key."""
+    return describe_contacts([(key, normals.get(key.split('.', 1)[0])) for key in sorted(keys)],
+                             travel_bin)
 
 
 class PlanExecutor:
@@ -636,7 +605,8 @@ class PlanExecutor:
         self._state = ExecutionState.EXECUTING
         root = self.plan.nodes[self.plan.root]
         self._believed_keys = root.expected_signature.keys
-        self._log(now, 'start', root.id, f'start at node {root.id} ({len(self.plan.nodes)} nodes, '
+        self._log(now, EventKind.START, root.id,
+                  f'start at node {root.id} ({len(self.plan.nodes)} nodes, '
                   f'{len(self.plan.branch_points)} branch points)')
         self.visited_nodes.append(root.id)
         self._last_now = float(now)
@@ -709,10 +679,10 @@ class PlanExecutor:
         was_moving = primitive.phase is PrimitivePhase.MOVING
         twist = primitive.update(now, sensed)
         if was_moving and primitive.phase is not PrimitivePhase.MOVING:
-            self._log(now, 'stop', self._current,
+            self._log(now, EventKind.STOP, self._current,
                       f'{primitive.action.type.name.lower()} stopped '
-                      f'({primitive.reason.name.lower()}) after {primitive.travel:.3f} '
-                      'm', {'reason': primitive.reason.name, 'travel': primitive.travel})
+                      f'({primitive.reason.name.lower()}) after {primitive.travel:.3f} m',
+                      PrimitiveStopped(primitive.reason.name, primitive.travel))
         if primitive.result is not None:
             self._arrive(now, primitive.result)
             twist = (ZERO_TWIST if self._state is not ExecutionState.EXECUTING
@@ -762,8 +732,8 @@ class PlanExecutor:
                 return
             if node.join >= 0:
                 target = self.plan.nodes[node.join]
-                self._log(now, 'join', node.id, f'node {node.id}: continue at node {target.id}',
-                          {'join': target.id})
+                self._log(now, EventKind.JOIN, node.id,
+                          f'node {node.id}: continue at node {target.id}', Joined(target.id))
                 self._current = target.id
                 self.visited_nodes.append(target.id)
                 continue
@@ -779,12 +749,12 @@ class PlanExecutor:
                                     + self.config.timeout_margin)
         self.primitive_count += 1
         motion = np.asarray(action.motion, dtype=float)
-        self._log(now, 'action', node.id,
+        self._log(now, EventKind.ACTION, node.id,
                   f'node {node.id} -> {self._describe_targets()}: {action.type.name.lower()} '
                   f'({motion[0]:+.3f}, {motion[1]:+.3f}, {motion[2]:+.3f}) over '
                   f'{self._primitive.length:.3f} m',
-                  {'type': action.type.name.lower(), 'motion': [float(v) for v in motion],
-                   'targets': list(self._target), 'start_keys': sorted(self._believed_keys)})
+                  ActionStarted(action.type.name.lower(), tuple(float(v) for v in motion),
+                                tuple(self._target), tuple(sorted(self._believed_keys))))
 
     def _kick(self, now: float, sensed: SensedContacts) -> Twist:
         """
@@ -809,11 +779,10 @@ class PlanExecutor:
         travel_bin = (int(math.floor(result.travel / self.plan.travel_resolution))
                       if self.plan.proprioception else -1)
         sensed_text = describe_sensed(result.keys, result.normals, travel_bin)
-        self._log(now, 'signature', node.id, f'sensed {sensed_text}',
-                  {'keys': sorted(result.keys),
-                   'normals': {k: [float(v) for v in n] for k, n in result.normals.items()},
-                   'travel': result.travel, 'travel_bin': travel_bin,
-                   'reason': result.reason.name})
+        self._log(now, EventKind.SIGNATURE, node.id, f'sensed {sensed_text}',
+                  SignatureRead(tuple(sorted(result.keys)),
+                                {k: (float(n[0]), float(n[1])) for k, n in result.normals.items()},
+                                result.travel, travel_bin, result.reason.name))
         children = [self.plan.nodes[c] for c in node.children]
         if node.is_branch_point:
             chosen = self._choose(children, result, travel_bin)
@@ -825,8 +794,8 @@ class PlanExecutor:
                            f'(expected one of {expected})')
                 return
             self.branches_taken.append(f'node {node.id} -> {chosen.id} on {sensed_text}')
-            self._log(now, 'branch', node.id, self.branches_taken[-1],
-                      {'child': chosen.id, 'keys': sorted(result.keys), 'travel_bin': travel_bin})
+            self._log(now, EventKind.BRANCH, node.id, self.branches_taken[-1],
+                      BranchChosen(chosen.id, tuple(sorted(result.keys)), travel_bin))
             self._check_normals(now, chosen, result)
         else:
             chosen = children[0]
@@ -838,21 +807,21 @@ class PlanExecutor:
                                f'after node {node.id}: sensed {sensed_text}, expected '
                                f'{chosen.expected_signature.describe()} at node {chosen.id}')
                     return
-                self._log(now, 'margin', chosen.id,
+                self._log(now, EventKind.MARGIN, chosen.id,
                           f'node {chosen.id}: sensed {sensed_text} taken as '
                           f'{chosen.expected_signature.describe()} (within the observation '
-                          'margins)', {'keys': sorted(result.keys), 'expected': sorted(expected)},
-                          logging.INFO)
+                          'margins)', MarginAccepted(tuple(sorted(result.keys)),
+                                                     tuple(sorted(expected))))
         missing = chosen.expected_signature.keys - result.keys
         if missing:
-            self._log(now, 'unloaded', chosen.id, f'node {chosen.id}: accepted without sensing '
-                      f'{", ".join(sorted(missing))} (taken as touching without load)',
-                      {'missing': sorted(missing)},
+            self._log(now, EventKind.UNLOADED, chosen.id,
+                      f'node {chosen.id}: accepted without sensing {", ".join(sorted(missing))} '
+                      '(taken as touching without load)', UnloadedAccepted(tuple(sorted(missing))),
                       logging.WARNING)
         self._current = chosen.id
         self._believed_keys = chosen.expected_signature.keys
         self.visited_nodes.append(chosen.id)
-        self._log(now, 'arrive', chosen.id, f'at node {chosen.id}', {'node': chosen.id})
+        self._log(now, EventKind.ARRIVE, chosen.id, f'at node {chosen.id}', Arrived(chosen.id))
         self._advance(now)
 
     def _choose(self, children: list[PlanNode], result: PrimitiveResult,
@@ -899,8 +868,8 @@ class PlanExecutor:
         made, lost = sorted(keys - self._last_sensed), sorted(self._last_sensed - keys)
         self._last_sensed = keys
         text = ', '.join([f'+{k}' for k in made] + [f'-{k}' for k in lost])
-        self._log(now, 'contact', self._current, f'sensed contacts {text}',
-                  {'made': made, 'lost': lost})
+        self._log(now, EventKind.CONTACT, self._current, f'sensed contacts {text}',
+                  ContactsChanged(tuple(made), tuple(lost)))
 
     def _fail(self, now: float, code: ExecutionErrorCode, message: str) -> Twist:
         self._finish(now, ExecutionState.FAILED, code, message)
@@ -916,23 +885,23 @@ class PlanExecutor:
         self._target = []
         self.last_twist = ZERO_TWIST
         if state is ExecutionState.SUCCEEDED:
-            self._log(now, 'succeeded', self._current, f'goal node {self._current} reached')
+            self._log(now, EventKind.SUCCEEDED, self._current,
+                      f'goal node {self._current} reached')
         elif state is ExecutionState.CANCELED:
-            self._log(now, 'canceled', self._current, f'{code.name}: {message}',
-                      {'code': int(code)})
+            self._log(now, EventKind.CANCELED, self._current, f'{code.name}: {message}',
+                      RunEnded(int(code)))
         else:
-            self._log(now, 'failed', self._current, f'{code.name}: {message}', {'code': int(code)},
-                      logging.WARNING)
+            self._log(now, EventKind.FAILED, self._current, f'{code.name}: {message}',
+                      RunEnded(int(code)), logging.WARNING)
 
-    def _log(self, now: float, kind: str, node: int, message: str, data: dict | None = None,
-             level: int = logging.INFO) -> None:
-        self.events.append(ExecutorEvent(float(now), kind, int(node), message, dict(data or {})))
-        _LOG.log(level if kind != 'contact' else logging.DEBUG, '[%.3f s] %s', now, message)
+    def _log(self, now: float, kind: EventKind, node: int, message: str,
+             payload: EventPayload | None = None, level: int = logging.INFO) -> None:
+        self.events.append(ExecutorEvent(float(now), kind, int(node), message, payload))
+        _LOG.log(logging.DEBUG if kind.quiet else level, '[%.3f s] %s', now, message)
 
     def describe_events(self, kinds: tuple[str, ...] | None = None) -> str:
         """Return the structured log as readable lines, e.g. for a demo (all kinds when None)."""
-        return '\n'.join(f'[{e.time:8.3f} s] {e.kind:9s} {e.message}' for e in self.events
-                         if kinds is None or e.kind in kinds)
+        return describe_events([e for e in self.events if kinds is None or e.kind in kinds])
 
 
 def _unloaded_match(expected: frozenset[str], sensed: frozenset[str]) -> bool:

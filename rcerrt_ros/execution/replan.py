@@ -48,8 +48,10 @@ import numpy as np
 from rcerrt_ros.exceptions import ExecutionError, ProblemError
 from rcerrt_ros.execution.events import SensedContacts
 from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig,
-                                           ExecutorEvent, PlanExecutor, PrimitiveController,
-                                           PrimitiveResult, Twist, ZERO_TWIST)
+                                           PlanExecutor, PrimitiveController, PrimitiveResult,
+                                           Twist, ZERO_TWIST)
+from rcerrt_ros.execution.log import (describe_events, EventKind, ExecutorEvent, ReplanAsked,
+                                      Replanned, RunEnded)
 from rcerrt_ros.planning.belief import belief_covariance, belief_mean, sample_gaussian
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.plan import Plan
@@ -700,7 +702,7 @@ class ReplanningExecutor:
 
     def describe_events(self) -> str:
         """Return the log as readable lines."""
-        return '\n'.join(f'[{e.time:8.3f} s] {e.kind:9s} {e.message}' for e in self.events)
+        return describe_events(self.events)
 
     # ------------------------------------------------------------------ replanning
     def provide_plan(self, plan: Plan, now: float,
@@ -723,10 +725,9 @@ class ReplanningExecutor:
                                  else f' in {planning_time:.2f} s'))
         self.records.append(record)
         self._request = None
-        self._done_events.append(ExecutorEvent(float(now), 'replanned', request.observation.node,
-                                               record.message,
-                                               {'plan': len(self.executors),
-                                                'nodes': len(plan.nodes)}))
+        self._done_events.append(ExecutorEvent(float(now), EventKind.REPLANNED,
+                                               request.observation.node, record.message,
+                                               Replanned(len(self.executors), len(plan.nodes))))
         _LOG.info('[%.3f s] %s', now, record.message)
         self.executors.append(executor)
         self._live = executor
@@ -798,12 +799,11 @@ class ReplanningExecutor:
                 [REPLAN_SALT, self.seed, index, 1]).generate_state(1, np.uint32)[0]) or 1
         self._request = ReplanRequest(observation, belief, len(self.executors) - 1, seed, now)
         message = f'replanning {observation.describe()} from {belief.describe()}'
-        self._done_events.append(ExecutorEvent(now, 'replan', observation.node, message,
-                                               {'plan': len(self.executors) - 1,
-                                                'sensed': sorted(observation.keys),
-                                                'travel': observation.travel,
-                                                'fallback': belief.fallback,
-                                                'explained': belief.explained}))
+        self._done_events.append(ExecutorEvent(now, EventKind.REPLAN, observation.node, message,
+                                               ReplanAsked(len(self.executors) - 1,
+                                                           tuple(sorted(observation.keys)),
+                                                           observation.travel, belief.fallback,
+                                                           belief.explained)))
         _LOG.info('[%.3f s] %s', now, message)
 
     def _end_waiting(self, now: float, state: ExecutionState, code: ExecutionErrorCode,
@@ -815,19 +815,17 @@ class ReplanningExecutor:
                                          'canceled', math.nan, 0, f'{code.name}: {message}'))
         self._request = None
         self._final = (state, code, message)
-        kind = 'canceled' if state is ExecutionState.CANCELED else 'failed'
+        kind = EventKind.CANCELED if state is ExecutionState.CANCELED else EventKind.FAILED
         self._done_events.append(ExecutorEvent(now, kind, self.current.current_node,
-                                               f'{code.name}: {message}',
-                                               {'code': int(code)}))
+                                               f'{code.name}: {message}', RunEnded(int(code))))
 
     def _finish(self, now: float, code: ExecutionErrorCode, message: str) -> None:
         self._final = (ExecutionState.FAILED, code, message)
         if self._live is not None:
             self._done_events.extend(self._live.events)
             self._live = None
-        self._done_events.append(ExecutorEvent(now, 'failed', self.current.current_node,
-                                               f'{code.name}: {message}',
-                                               {'code': int(code)}))
+        self._done_events.append(ExecutorEvent(now, EventKind.FAILED, self.current.current_node,
+                                               f'{code.name}: {message}', RunEnded(int(code))))
         _LOG.warning('[%.3f s] %s: %s', now, code.name, message)
 
 

@@ -40,6 +40,7 @@ from rcerrt_ros.execution.events import ContactEvent, ContactEventDetector, Sens
 from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig,
                                            PlanExecutor, PrimitiveController, PrimitivePhase,
                                            PrimitiveResult)
+from rcerrt_ros.execution.log import EventKind, TraceRecorder
 from rcerrt_ros.execution.replan import (answer_in_process, ReplanningExecutor, ReplanRecord,
                                          ReplanSettings)
 from rcerrt_ros.execution.trace import ExecutionTrace
@@ -582,7 +583,7 @@ def _tagged_log(executor: ReplanningExecutor) -> list[dict[str, Any]]:
     """
     log, plan = [], 0
     for event in executor.events:
-        if event.kind == 'replanned':
+        if event.kind is EventKind.REPLANNED:
             plan += 1
         log.append(dict(event.to_dict(), plan=plan))
     return log
@@ -593,32 +594,23 @@ def _absorb_executor_events(executor: ReplanningExecutor, segments: list[_Segmen
                             noise_std: np.ndarray) -> None:
     """Copy the new actions and branch choices of every plan's executor, with the true pose."""
     pose = [float(v) for v in world.pose()]
+    recorder = TraceRecorder(trace.actions, trace.branch_decisions)
     for plan_index, plan_executor in enumerate(executor.executors):
         if plan_index == len(segments):
             segments.append(_Segment(plan_executor))
         segment = segments[plan_index]
         primitives = segment.records
         for event in plan_executor.events[segment.seen:]:
-            if event.kind == 'action':
+            recorder.record(event, pose, plan_index)
+            if event.kind is EventKind.ACTION:
                 noise = rng.standard_normal(3) * noise_std if np.any(noise_std
                                                                      > 0.0) else np.zeros(3)
-                trace.actions.append({'t': event.time, 'node': event.node,
-                                      'targets': list(event.data['targets']),
-                                      'type': event.data['type'],
-                                      'motion': list(event.data['motion']),
-                                      'pose': pose, 'plan': plan_index})
                 primitives.append({'node': event.node, 'start_pose': np.array(pose),
                                    'factor': 1.0 + noise, 'noise': noise,
-                                   'start_keys': frozenset(event.data['start_keys'])})
-            elif event.kind == 'signature' and primitives:
+                                   'start_keys': frozenset(event.payload.start_keys)})
+            elif event.kind is EventKind.SIGNATURE and primitives:
                 primitives[-1]['end_pose'] = np.array(pose)
-                primitives[-1]['sensed'] = frozenset(event.data['keys'])
-            elif event.kind == 'branch':
-                trace.branch_decisions.append({'t': event.time, 'node': event.node,
-                                               'child': event.data['child'],
-                                               'keys': list(event.data['keys']),
-                                               'text': event.message,
-                                               'pose': pose, 'plan': plan_index})
+                primitives[-1]['sensed'] = frozenset(event.payload.keys)
         segment.seen = len(plan_executor.events)
 
 

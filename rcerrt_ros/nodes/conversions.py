@@ -12,9 +12,11 @@ import math
 
 from geometry_msgs.msg import Vector3
 import numpy as np
-from rcerrt_msgs.msg import (Configuration2D, ContactPair, ContactSignature, PlanAction,
-                             PlanNode as PlanNodeMsg, PlanStatistics, ReactivePlan,
+from rcerrt_msgs.msg import (Configuration2D, ContactPair, ContactSignature, ExecutorStatus,
+                             PlanAction, PlanNode as PlanNodeMsg, PlanStatistics, ReactivePlan,
                              SensedContact as SensedContactMsg)
+from rcerrt_ros.execution.log import (ActionStarted, BranchChosen, EventKind, ExecutorEvent,
+                                      MarginAccepted, SignatureRead, TraceRecorder)
 from rcerrt_ros.planning.plan import ContactPairInfo, Plan, PlanNode, SensedContact, Signature
 from rcerrt_ros.planning.request import BeliefFields, GoalFields, OptionFields, PlanningRequest
 from rcerrt_ros.planning.scenario import WORLD_FRAME
@@ -174,3 +176,49 @@ def statistics_to_message(statistics) -> PlanStatistics:
                           planning_time=float(statistics.planning_time),
                           predicted_success=float(statistics.predicted_success),
                           repairs=statistics.repairs)
+
+
+def status_to_message(state: str, current_node: int, text: str,
+                      event: ExecutorEvent | None = None, plan_index: int = 0) -> ExecutorStatus:
+    """
+    Return an ``/executor/status`` message, with the fields of the log entry it reports.
+
+    Args:
+        state: The ``ExecutionState`` name (``EXECUTING``...).
+        current_node: The node being executed towards (negative: none, sent as 0).
+        text: The message text (the entry's message, or an availability report).
+        event: The log entry reported, None for a status that is none.
+        plan_index: The plan of the run the entry belongs to.
+    """
+    message = ExecutorStatus(state=state, current_node=max(int(current_node), 0), message=text)
+    if event is None:
+        return message
+    message.event_kind, message.event_node = str(event.kind), int(event.node)
+    message.plan_index = int(plan_index)
+    payload = event.payload
+    if isinstance(payload, ActionStarted):
+        message.targets = [int(target) for target in payload.targets]
+        message.action_type = payload.type
+        message.motion = array_to_configuration(np.asarray(payload.motion, dtype=float))
+    elif isinstance(payload, BranchChosen):
+        message.chosen_child = int(payload.child)
+    if isinstance(payload, (BranchChosen, SignatureRead, MarginAccepted)):
+        message.sensed = list(payload.keys)
+    return message
+
+
+def record_status(recorder: TraceRecorder, message: ExecutorStatus,
+                  pose: list[float] | None) -> None:
+    """
+    Record an ``/executor/status`` message's action start or branch decision in a trace recorder.
+
+    The time is the message's stamp (the executor's clock); the other statuses add nothing.
+    """
+    stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+    if message.event_kind == EventKind.ACTION:
+        recorder.record_action(stamp, message.event_node, list(message.targets),
+                               message.action_type, configuration_values(message.motion), pose,
+                               message.plan_index)
+    elif message.event_kind == EventKind.BRANCH:
+        recorder.record_branch(stamp, message.event_node, message.chosen_child,
+                               list(message.sensed), message.message, pose, message.plan_index)

@@ -22,10 +22,11 @@ from rcerrt_ros.exceptions import ExecutionError, RcerrtError
 from rcerrt_ros.execution.events import ContactEvent, ContactEventDetector
 from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig,
                                            stale_reading, Twist as CoreTwist, ZERO_TWIST)
+from rcerrt_ros.execution.log import entry_states, EventKind, ExecutorEvent
 from rcerrt_ros.execution.replan import ReplanningExecutor
 from rcerrt_ros.execution.sources import Publisher, SourceChange, SourceMonitor
 from rcerrt_ros.nodes import LATCHED, spin_node
-from rcerrt_ros.nodes.conversions import plan_from_message
+from rcerrt_ros.nodes.conversions import plan_from_message, status_to_message
 from rcerrt_ros.nodes.markers import active_node_markers, clear_markers
 from rcerrt_ros.nodes.parameters import declare_table
 from rcerrt_ros.nodes.replanning import ServiceReplanner
@@ -54,41 +55,6 @@ _WATCH_PERIOD = 0.05
 _GRAPH_PERIOD = 0.1
 #: A clock jump back larger than this is a restarted /clock source [s].
 _CLOCK_JUMP_BACK = 1e-3
-#: Executor log kinds that are not published on /executor/status (they come at the sensor rate).
-_QUIET_KINDS = ('contact',)
-#: The terminal state of an executor log entry that ends a run.
-_EVENT_STATES = {'succeeded': ExecutionState.SUCCEEDED, 'failed': ExecutionState.FAILED,
-                 'canceled': ExecutionState.CANCELED}
-
-
-def entry_states(kinds: list[str], run_ended: bool) -> list[ExecutionState]:
-    """
-    Return the ``/executor/status`` state of each new log entry of a run, in order.
-
-    A terminal state is terminal: only the run's last ending entry (``succeeded``, ``failed``,
-    ``canceled``), and only once the run has ended, is published with it. An ending entry before it
-    is a plan of a replanning run that stopped on an event no branch matched, after which the run
-    asked for a new plan: it is ``REPLANNING``, as is the ``replan`` entry; the rest are
-    ``EXECUTING``.
-
-    Args:
-        kinds: Kinds of the new entries (``ExecutorEvent.kind``), oldest first.
-        run_ended: Whether the run is in a terminal state now.
-
-    Returns:
-        One state per entry.
-    """
-    ending = [index for index, kind in enumerate(kinds) if kind in _EVENT_STATES]
-    final = ending[-1] if ending and run_ended else None
-    states = []
-    for index, kind in enumerate(kinds):
-        if index == final:
-            states.append(_EVENT_STATES[kind])
-        elif kind in _EVENT_STATES or kind == 'replan':
-            states.append(ExecutionState.REPLANNING)
-        else:
-            states.append(ExecutionState.EXECUTING)
-    return states
 
 
 class _RosLogHandler(logging.Handler):
@@ -127,6 +93,7 @@ class _Run:
         finished: Done once the run has ended (the zero twist is out); the execute callback awaits
             it.
         events_seen: Executor log entries already reported.
+        plan_index: The plan of the run being executed (0, then k after the k-th replan).
         last_feedback: Node-clock time of the last feedback [s].
         feedback_key: (current node, events seen) at the last feedback.
         frame_id: Frame of the plan (its header's, ``world`` when empty), of its markers.
@@ -139,6 +106,7 @@ class _Run:
     goal_handle: ServerGoalHandle | None = None
     finished: Future = field(default_factory=Future)
     events_seen: int = 0
+    plan_index: int = 0
     last_feedback: float = -math.inf
     feedback_key: tuple[int, int] = (-1, -1)
     frame_id: str = WORLD_FRAME
@@ -534,11 +502,13 @@ class ExecutorNode(Node):
         The core logs them itself.
         """
         executor = run.executor
-        events = [event for event in executor.events[run.events_seen:]
-                  if event.kind not in _QUIET_KINDS]
+        events = [event for event in executor.events[run.events_seen:] if not event.kind.quiet]
         states = entry_states([event.kind for event in events], executor.state.terminal)
         for event, state in zip(events, states):
-            self._publish_status(state, event.node, event.message)
+            if event.kind is EventKind.REPLANNED:
+                run.plan_index = event.payload.plan
+            self._publish_status(ExecutionState[state], event.node, event.message, event,
+                                 run.plan_index)
         run.events_seen = len(executor.events)
         self._publish_active_node(run)
 
@@ -573,8 +543,9 @@ class ExecutorNode(Node):
             run.frame_id,
             self.get_clock().now().to_msg()))
 
-    def _publish_status(self, state: ExecutionState, node: int, text: str) -> None:
-        message = ExecutorStatus(state=state.value, current_node=max(int(node), 0), message=text)
+    def _publish_status(self, state: ExecutionState, node: int, text: str,
+                        event: ExecutorEvent | None = None, plan_index: int = 0) -> None:
+        message = status_to_message(state.value, node, text, event, plan_index)
         message.header.stamp = self.get_clock().now().to_msg()
         message.header.frame_id = WORLD_FRAME
         self._status_publisher.publish(message)

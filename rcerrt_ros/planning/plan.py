@@ -10,6 +10,7 @@ share one incoming action, and the sensed signature at its end picks the child. 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 import json
 import os
@@ -45,6 +46,29 @@ class SensedContact:
         return f'{self.sensor}.{self.side}'
 
 
+def describe_contacts(contacts: Sequence[tuple[str, Sequence[float] | None]],
+                      travel_bin: int = -1, braces: bool = False) -> str:
+    """
+    Return the one readable form of sensed contacts: expected (a plan's) or sensed (a reading's).
+
+    Args:
+        contacts: ``(sensor.side, normal or None)`` pairs, in the order to write them.
+        travel_bin: The travel bin, written after the contacts when >= 0.
+        braces: Enclose the contacts in braces (a plan's expected signature).
+
+    Returns:
+        E.g. ``left_fingertip.tip (0.00, 1.00)``, ``{left_fingertip.tip (0.00, 1.00)}`` or
+        ``{no contact}``.
+    """
+    parts = [key if normal is None else f'{key} ({normal[0]:.2f}, {normal[1]:.2f})'
+             for key, normal in contacts]
+    if not parts:
+        text = '{no contact}'
+    else:
+        text = '{' + ', '.join(parts) + '}' if braces else ', '.join(parts)
+    return text if travel_bin < 0 else f'{text} travel bin {travel_bin}'
+
+
 @dataclass(frozen=True)
 class Signature:
     """
@@ -64,13 +88,9 @@ class Signature:
         return frozenset(c.key for c in self.contacts)
 
     def describe(self) -> str:
-        """Readable form, e.g. ``{left_fingertip.tip (0.00, 1.00)}``."""
-        if not self.contacts:
-            text = '{no contact}'
-        else:
-            text = '{' + ', '.join(f'{c.key} ({c.normal[0]:.2f}, {c.normal[1]:.2f})'
-                                   for c in self.contacts) + '}'
-        return text if self.travel_bin < 0 else f'{text} travel bin {self.travel_bin}'
+        """Return the readable form, e.g. ``{left_fingertip.tip (0.00, 1.00)}``."""
+        return describe_contacts([(c.key, c.normal) for c in self.contacts], self.travel_bin,
+                                 braces=True)
 
     def to_dict(self) -> dict:
         """JSON-friendly form."""

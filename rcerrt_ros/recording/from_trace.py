@@ -27,15 +27,13 @@ import math
 import os
 from typing import Any
 
+from rcerrt_ros.execution.log import entry_states, ExecutorEvent
 from rcerrt_ros.execution.trace import ExecutionTrace
 from rcerrt_ros.planning.plan import Plan
 from rcerrt_ros.planning.scenario import Scenario, WORLD_FRAME
 from rcerrt_ros.planning.simulation import ActionType
 from rcerrt_ros.recording.topics import recorded_topics
 from rcerrt_ros.recording.writer import McapRecorder
-
-_STATES = {'succeeded': 'SUCCEEDED', 'failed': 'FAILED', 'canceled': 'CANCELED'}
-_QUIET_KINDS = ('contact',)
 
 
 def _stamp(seconds: float) -> Any:
@@ -84,7 +82,8 @@ def _wrench_messages(trace: ExecutionTrace) -> Iterator[tuple[float, str, Any]]:
 
 def _executor_messages(trace: ExecutionTrace, plan: Plan) -> Iterator[tuple[float, str, Any]]:
     from geometry_msgs.msg import Twist, Vector3
-    from rcerrt_msgs.msg import ContactEvent, ExecutorStatus
+    from rcerrt_msgs.msg import ContactEvent
+    from rcerrt_ros.nodes.conversions import status_to_message
     from rcerrt_ros.nodes.markers import active_node_markers
 
     for t, vx, vy, omega in trace.twists:
@@ -97,14 +96,14 @@ def _executor_messages(trace: ExecutionTrace, plan: Plan) -> Iterator[tuple[floa
                                               y=float(event['normal'][1])))
         message.header.stamp, message.header.frame_id = _stamp(event['t']), event['sensor']
         yield event['t'], '/executor/contact_events', message
-    for entry in trace.executor_log:
-        if entry['kind'] in _QUIET_KINDS:
-            continue
-        message = ExecutorStatus(state=_STATES.get(entry['kind'], 'EXECUTING'),
-                                 current_node=max(int(entry['node']), 0),
-                                 message=str(entry['message']))
-        message.header.stamp, message.header.frame_id = _stamp(entry['time']), WORLD_FRAME
-        yield entry['time'], '/executor/status', message
+    entries = [(ExecutorEvent.from_dict(entry), int(entry.get('plan', 0)))
+               for entry in trace.executor_log]
+    entries = [(event, plan_index) for event, plan_index in entries if not event.kind.quiet]
+    states = entry_states([event.kind for event, _plan in entries], run_ended=True)
+    for (event, plan_index), state in zip(entries, states):
+        message = status_to_message(state, event.node, event.message, event, plan_index)
+        message.header.stamp, message.header.frame_id = _stamp(event.time), WORLD_FRAME
+        yield event.time, '/executor/status', message
     for action in trace.actions:
         if action.get('plan', 0) == 0:
             yield action['t'], '/executor/markers', active_node_markers(
