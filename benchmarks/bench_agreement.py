@@ -35,7 +35,7 @@ import time
 import numpy as np
 from rcerrt_ros.execution.agreement import AgreementChecker, measure_agreement, plan_samples
 from rcerrt_ros.execution.executor import ExecutorConfig
-from rcerrt_ros.execution.run import execute_in_simulation, sample_true_start
+from rcerrt_ros.execution.run import execute_in_simulation, ExecutionOptions, sample_true_start
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.plan import Plan
 from rcerrt_ros.planning.scenario import BeliefSpec, load_scenario, resolve_scenario_path
@@ -110,8 +110,9 @@ def main() -> None:
         for trial in range(args.executions):
             start = sample_true_start(scenario, rng, model)
             result = execute_in_simulation(plan, scenario, start, seed=args.seed + trial,
-                                           config=config, check_agreement=True,
-                                           physics=physics)
+                                           options=ExecutionOptions(config=config,
+                                                                    check_agreement=True,
+                                                                    physics=physics))
             successes += result.success
             walls.append(result.wall_time)
             sims.append(result.sim_time)

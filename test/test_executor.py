@@ -17,7 +17,8 @@ from rcerrt_ros.execution.events import SensedContacts
 from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig,
                                            PlanExecutor, PrimitiveController, stale_reading,
                                            Twist)
-from rcerrt_ros.execution.run import execute_in_simulation, sample_true_start, SimulatedGripper
+from rcerrt_ros.execution.run import (execute_in_simulation, ExecutionOptions, sample_true_start,
+                                      SimulatedGripper)
 from rcerrt_ros.execution.trace import ExecutionTrace, TraceFormatError
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
@@ -518,7 +519,8 @@ def test_plan_at_small_delta_executes_to_the_goal(scenario: Scenario) -> None:
     assert planner.solve(Termination(time_budget=20.0))
     plan = planner.plan()
     start = sample_true_start(low_delta, np.random.default_rng(5))
-    result = execute_in_simulation(plan, low_delta, start, seed=5, check_agreement=True)
+    result = execute_in_simulation(plan, low_delta, start, seed=5,
+                                   options=ExecutionOptions(check_agreement=True))
     assert result.success, result.events_text
     assert result.state is ExecutionState.SUCCEEDED and result.in_goal
     assert result.position_error < 0.05
@@ -534,7 +536,7 @@ def test_motion_noise_scales_the_applied_twists_per_primitive(scenario: Scenario
     move = Action(ActionType.CONNECT, np.array([0.1, -0.05, 0.05]))
     plan = _plan([_node(0, -1, None), _node(1, 0, move), _node(2, 1, move, goal=True)])
     result = execute_in_simulation(plan, scenario, np.array([0.0, -0.55, 0.0]), seed=4,
-                                   motion_noise=(0.1, 0.1, 0.1))
+                                   options=ExecutionOptions(motion_noise=(0.1, 0.1, 0.1)))
     assert result.state is ExecutionState.SUCCEEDED
     commanded = {row[0]: np.array(row[1:]) for row in result.trace.twists if any(row[1:])}
     factors = [(row[0], np.array(row[1:]) / commanded[row[0]])

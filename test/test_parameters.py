@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import ast
 from dataclasses import dataclass, fields
-import inspect
 from pathlib import Path
 
 import pytest
 from rcerrt_ros.execution.events import DEFAULT_DEBOUNCE, DEFAULT_OFF_THRESHOLD
 from rcerrt_ros.execution.executor import ExecutorConfig
-from rcerrt_ros.execution.run import execute_in_simulation
+from rcerrt_ros.execution.run import ExecutionOptions
 from rcerrt_ros.parameters import (EXECUTOR_TABLE, NODE_DIFFERENCES, PLANNER_TABLE, TABLES)
 from rcerrt_ros.parameters.files import stale_files, with_docs_table
 from rcerrt_ros.parameters.table import (config_document, docs_table, NodeTable, parameter,
@@ -94,8 +93,7 @@ def test_the_executor_node_differs_from_the_in_process_executor_only_as_written(
             assert NODE_DIFFERENCES[item.name].in_process == expected
             expected = NODE_DIFFERENCES[item.name].node
         assert table[item.name] == expected, item.name
-    in_process_rate = inspect.signature(execute_in_simulation).parameters['control_rate'].default
-    assert NODE_DIFFERENCES['control_rate'].in_process == in_process_rate
+    assert NODE_DIFFERENCES['control_rate'].in_process == ExecutionOptions().control_rate
     assert table['control_rate'] == NODE_DIFFERENCES['control_rate'].node
     assert (table['off_threshold'], table['debounce']) == (DEFAULT_OFF_THRESHOLD, DEFAULT_DEBOUNCE)
     assert table['speed'] == 0.0

@@ -8,6 +8,8 @@ the left tip first, after about 0.05 m.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from rcerrt_ros.exceptions import ProblemError
@@ -16,7 +18,7 @@ from rcerrt_ros.execution.executor import ExecutionErrorCode, ExecutionState, Pl
 from rcerrt_ros.execution.replan import (keys_mask, Observation, observation_from_executor,
                                          observed_belief, ReplanError, ReplanningExecutor,
                                          ReplanSettings, thin_node_spread)
-from rcerrt_ros.execution.run import execute_in_simulation
+from rcerrt_ros.execution.run import execute_in_simulation, ExecutionOptions
 from rcerrt_ros.execution.trace import ExecutionTrace
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
@@ -191,10 +193,12 @@ def test_replanning_rescues_an_execution_whose_event_matches_no_branch(scenario:
     # The mechanism under test is the replan; the planner's own physics keeps the replanned plan's
     # outcome independent of how robust that plan is to friction.
     plan = _wrong_branch_plan()
-    without = execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=RESCUE_SEED, physics='model')
+    without = execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=RESCUE_SEED,
+                                    options=ExecutionOptions(physics='model'))
     assert without.error_code is ExecutionErrorCode.NO_MATCHING_BRANCH
-    result = execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=RESCUE_SEED, max_replans=2,
-                                   replan_time_budget=60.0, physics='model')
+    result = execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=RESCUE_SEED,
+                                   options=ExecutionOptions(max_replans=2, replan_time_budget=60.0,
+                                                            physics='model'))
     assert result.success, result.events_text
     assert (result.state is ExecutionState.SUCCEEDED
             and result.error_code is ExecutionErrorCode.NONE)
@@ -224,8 +228,8 @@ def test_replanning_rescues_an_execution_whose_event_matches_no_branch(scenario:
 
 def test_a_replan_that_finds_no_plan_fails_with_replan_failed(scenario: Scenario) -> None:
     result = execute_in_simulation(_wrong_branch_plan(), scenario, NEAR_FLOOR, seed=0,
-                                   max_replans=1,
-                                   replan_time_budget=1e-6)
+                                   options=ExecutionOptions(max_replans=1,
+                                                            replan_time_budget=1e-6))
     assert not result.success and result.state is ExecutionState.FAILED
     assert result.error_code is ExecutionErrorCode.REPLAN_FAILED
     assert 'timeout' in result.error_msg and 'matches no branch' not in result.error_msg
@@ -237,14 +241,14 @@ def test_a_replan_within_an_iteration_budget_alone_ends_there_and_repeats_itself
         scenario: Scenario) -> None:
     # Without a time limit a replan stops on its iteration budget only: the same replanned plan,
     # the same execution, whatever the machine's load.
-    options = {'seed': RESCUE_SEED, 'max_replans': 1, 'replan_time_budget': None,
-               'physics': 'model'}
-    starved = execute_in_simulation(_wrong_branch_plan(), scenario, NEAR_FLOOR,
-                                    replan_iterations=1, **options)
+    options = ExecutionOptions(max_replans=1, replan_time_budget=None, physics='model',
+                               replan_iterations=1)
+    starved = execute_in_simulation(_wrong_branch_plan(), scenario, NEAR_FLOOR, RESCUE_SEED,
+                                    options)
     assert starved.error_code is ExecutionErrorCode.REPLAN_FAILED
     assert 'no plan within 1 iterations' in starved.error_msg
-    runs = [execute_in_simulation(_wrong_branch_plan(), scenario, NEAR_FLOOR,
-                                  replan_iterations=3000, **options) for _ in range(2)]
+    runs = [execute_in_simulation(_wrong_branch_plan(), scenario, NEAR_FLOOR, RESCUE_SEED,
+                                  replace(options, replan_iterations=3000)) for _ in range(2)]
     assert all(run.success for run in runs), [run.error_msg for run in runs]
     plans = [run.plans[1].to_dict() for run in runs]
     assert plans[0]['nodes'] == plans[1]['nodes']
@@ -258,18 +262,18 @@ def test_a_replan_within_an_iteration_budget_alone_ends_there_and_repeats_itself
 def test_a_replan_without_a_usable_budget_is_refused_by_name(
         scenario: Scenario, budget: float | None, iterations: int | None, field: str) -> None:
     with pytest.raises(ProblemError, match=field):
-        execute_in_simulation(_wrong_branch_plan(), scenario, NEAR_FLOOR, seed=0, max_replans=1,
-                              replan_time_budget=budget, replan_iterations=iterations)
+        ExecutionOptions(max_replans=1, replan_time_budget=budget, replan_iterations=iterations)
 
 
 def test_replanning_changes_nothing_when_every_event_matches(scenario: Scenario) -> None:
     plan = _wrong_branch_plan(expected=LEFT_TIP)
     plain = execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=0)
-    replanning = execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=0, max_replans=2)
+    replanning = execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=0,
+                                       options=ExecutionOptions(max_replans=2))
     assert plain.state is ExecutionState.SUCCEEDED and replanning.state is ExecutionState.SUCCEEDED
     assert not replanning.replans and replanning.trace.poses == plain.trace.poses
     with pytest.raises(Exception, match='max_replans'):
-        execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=0, max_replans=-1)
+        ExecutionOptions(max_replans=-1)
 
 
 # ------------------------------------------------------------------------- the replanning executor

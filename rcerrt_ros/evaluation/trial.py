@@ -262,18 +262,16 @@ def trial_executions(plan: Plan, scenario: Scenario, trial_seed: int, count: int
     that a trial's executions are the same wherever they are run again. ``config``: the
     executor's parameters (None: :meth:`ExecutorConfig.from_scenario`).
     """
-    from rcerrt_ros.execution.run import execute_in_simulation, sample_true_start
+    from rcerrt_ros.execution.run import execute_in_simulation, ExecutionOptions, sample_true_start
     from rcerrt_ros.planning.contact import ContactModel
 
     model = ContactModel(scenario)
     for index in range(count):
         rng, seed = execution_streams(trial_seed, index)
         true_start = sample_true_start(scenario, rng, model)
-        yield execute_in_simulation(plan, scenario, true_start, seed, config=config,
-                                    check_agreement=True,
-                                    physics=physics, max_replans=max_replans,
-                                    replan_time_budget=replan_time_budget,
-                                    replan_iterations=replan_iterations)
+        yield execute_in_simulation(plan, scenario, true_start, seed, ExecutionOptions(
+            config=config, check_agreement=True, physics=physics, max_replans=max_replans,
+            replan_time_budget=replan_time_budget, replan_iterations=replan_iterations))
 
 
 def execute_plan(plan: Plan, scenario: Scenario, trial_seed: int, count: int, max_replans: int = 0,

@@ -13,10 +13,10 @@ primitive: every twist of primitive ``k`` is sent as ``twist * (1 + n_k)`` with
 ``n_k ~ N(0, diag(std^2))`` (seeded by the trial's seed). The executor's dead reckoning does not
 know ``n_k``. With the default scenario the noise is zero, as in the paper's experiment.
 
-Model agreement over the executed actions (``check_agreement=True``): for every primitive, the
-planner's :class:`~rcerrt_ros.planning.simulation.ForwardSimulator` is run afterwards from the true
-pose at the primitive's start with the same action and noise, and its predicted signature is
-compared with what the executor sensed (:attr:`ExecutionResult.agreement`).
+Model agreement over the executed actions (``ExecutionOptions(check_agreement=True)``): for
+every primitive, the planner's :class:`~rcerrt_ros.planning.simulation.ForwardSimulator` is run
+afterwards from the true pose at the primitive's start with the same action and noise, and its
+predicted signature is compared with what the executor sensed (:attr:`ExecutionResult.agreement`).
 
 Replanning (``max_replans > 0``): when a signature after a primitive matches no branch, the gripper
 stops and :mod:`rcerrt_ros.execution.replan` builds a belief consistent with the sensed event and
@@ -358,7 +358,7 @@ class ExecutionResult:
 def _check_replan_budget(max_replans: int, time_budget: float | None,
                          iterations: int | None) -> None:
     """
-    Validate the replanning options of :func:`execute_in_simulation`.
+    Validate the replanning options of :class:`ExecutionOptions`.
 
     Raises:
         ProblemError: naming the offending option; a replan needs at least one budget.
@@ -388,27 +388,13 @@ def _default_sim_time(plan: Plan, config: ExecutorConfig) -> float:
     return total + 10.0
 
 
-def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[float], seed: int,
-                          *, config: ExecutorConfig | None = None, control_rate: float = 200.0,
-                          dt: float = 1e-3,
-                          trace_rate: float = 50.0, physics: PhysicsSettings | str | None = None,
-                          motion_noise: Sequence[float] | None = None,
-                          detector_options: dict[str, Any] | None = None,
-                          world_options: dict[str, Any] | None = None,
-                          max_sim_time: float | None = None, check_agreement: bool = False,
-                          sensor_period: float = 0.0, latency: float = 0.0,
-                          max_replans: int = 0, replan_time_budget: float | None = 20.0,
-                          replan_iterations: int | None = None,
-                          replan_settings: ReplanSettings | None = None) -> ExecutionResult:
+@dataclass(frozen=True)
+class ExecutionOptions:
     """
-    Execute ``plan`` from ``true_start`` in the pymunk simulator with the ROS-free executor.
+    How :func:`execute_in_simulation` runs a plan: the executor, the simulator, replanning.
 
-    Args:
-        plan: The plan.
-        scenario: The scenario the plan was made for (world, gripper, goal, motion noise).
-        true_start: The true start pose (e.g. from :func:`sample_true_start`).
-        seed: Seed of the trial's motion noise and sensor noise.
-        config: Executor parameters (default: :meth:`ExecutorConfig.from_scenario`).
+    Attributes:
+        config: Executor parameters (None: :meth:`ExecutorConfig.from_scenario`).
         control_rate: Executor update rate [Hz]; a whole number of physics steps per update.
         dt: Physics step [s].
         trace_rate: Rate of the true poses in the trace [Hz].
@@ -418,12 +404,12 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
         motion_noise: Relative motion noise std per axis (None: the scenario's).
         detector_options: Keyword arguments of :class:`ContactEventDetector`.
         world_options: Further keyword arguments of :class:`GripperWorld`.
-        sensor_period: Wrench sample period [s] of the detector (0: every physics step); see
-            :class:`SimulatedGripper`.
-        latency: One-way delay [s] of wrenches and twists, as through a middleware (0: none).
         max_sim_time: Simulated-time limit [s] of the whole execution (None: a bound derived from
             each plan, counted from its start); reaching it fails the execution with ``TIMEOUT``.
         check_agreement: Also predict each executed primitive's signature with the planner's model.
+        sensor_period: Wrench sample period [s] of the detector (0: every physics step); see
+            :class:`SimulatedGripper`.
+        latency: One-way delay [s] of wrenches and twists, as through a middleware (0: none).
         max_replans: Replans allowed (0: none, the executor's ``NO_MATCHING_BRANCH`` ends the
             execution). On a signature after a primitive that matches no branch, the gripper stops,
             :func:`~rcerrt_ros.execution.replan.replan_in_process` builds a belief consistent with
@@ -435,131 +421,203 @@ def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[f
             no time limit the replans, like the executions, are the same under any load.
         replan_settings: How the replanning belief is re-sampled (None: the defaults).
 
+    Raises:
+        ProblemError: for a bad rate or replanning option, naming it.
+    """
+
+    config: ExecutorConfig | None = None
+    control_rate: float = 200.0
+    dt: float = 1e-3
+    trace_rate: float = 50.0
+    physics: PhysicsSettings | str | None = None
+    motion_noise: Sequence[float] | None = None
+    detector_options: dict[str, Any] | None = None
+    world_options: dict[str, Any] | None = None
+    max_sim_time: float | None = None
+    check_agreement: bool = False
+    sensor_period: float = 0.0
+    latency: float = 0.0
+    max_replans: int = 0
+    replan_time_budget: float | None = 20.0
+    replan_iterations: int | None = None
+    replan_settings: ReplanSettings | None = None
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.control_rate) or self.control_rate <= 0.0:
+            raise ProblemError('control_rate',
+                               f'must be a finite number > 0, got {self.control_rate!r}')
+        _check_replan_budget(self.max_replans, self.replan_time_budget, self.replan_iterations)
+
+
+def execute_in_simulation(plan: Plan, scenario: Scenario, true_start: Sequence[float], seed: int,
+                          options: ExecutionOptions | None = None) -> ExecutionResult:
+    """
+    Execute ``plan`` from ``true_start`` in the pymunk simulator with the ROS-free executor.
+
+    Args:
+        plan: The plan.
+        scenario: The scenario the plan was made for (world, gripper, goal, motion noise).
+        true_start: The true start pose (e.g. from :func:`sample_true_start`).
+        seed: Seed of the trial's motion noise and sensor noise.
+        options: How to run it (None: the defaults of :class:`ExecutionOptions`).
+
     Returns:
         The :class:`ExecutionResult`.
 
     Raises:
-        ProblemError: for a bad rate, start pose or replanning option.
+        ProblemError: for a bad start pose.
     """
-    wall_start = time.perf_counter()
-    config = config if config is not None else ExecutorConfig.from_scenario(scenario)
-    if not math.isfinite(control_rate) or control_rate <= 0.0:
-        raise ProblemError('control_rate', f'must be a finite number > 0, got {control_rate!r}')
-    _check_replan_budget(max_replans, replan_time_budget, replan_iterations)
-    steps_per_update = max(1, int(round(1.0 / (control_rate * dt))))
-    steps_per_sample = max(1, int(round(1.0 / (trace_rate * dt))))
-    start = np.asarray(true_start, dtype=float).reshape(-1)
-    if start.size != 3 or not np.all(np.isfinite(start)):
-        raise ProblemError('true_start', f'expected 3 finite numbers, got {true_start!r}',
-                           'INVALID_START')
-    if plan.scenario != scenario.name:
-        _LOG.warning('plan was made for scenario %r, executing in %r', plan.scenario,
-                     scenario.name)
-    noise_std = np.asarray(scenario.motion_noise if motion_noise is None else motion_noise,
-                           dtype=float)
-    rng = np.random.default_rng(seed)
-    limit = _default_sim_time(plan, config) if max_sim_time is None else float(max_sim_time)
+    run = _InProcessRun(plan, scenario, true_start, seed, options or ExecutionOptions())
+    while run.executor.state is ExecutionState.EXECUTING and run.step():
+        pass
+    return run.result()
 
-    physics = parse_physics(physics)
-    gripper = SimulatedGripper(scenario, dt=dt, tracking=physics.tracking,
-                               friction=physics.friction,
-                               sensor_noise=physics.noise_std, seed=seed,
-                               detector_options=detector_options, world_options=world_options,
-                               sensor_period=sensor_period, latency=latency)
-    gripper.reset(start)
-    world = gripper.world
-    trace = ExecutionTrace(scenario=scenario.name, planner=plan.planner, seed=int(seed),
-                           true_start=[float(v) for v in start],
-                           goal={'min': [float(v) for v in scenario.goal.lower],
-                                 'max': [float(v) for v in scenario.goal.upper]},
-                           sample_rate=1.0 / (steps_per_sample * dt))
-    executor = ReplanningExecutor(plan, config, scenario, max_replans, seed=seed,
-                                  settings=replan_settings)
-    executor.start(world.time)
-    segments: list[_Segment] = []
 
-    factor = np.ones(3)
-    last_twist: tuple[float, ...] | None = None
-    last_applied: tuple[float, ...] | None = None
-    trace.poses.append([world.time, *[float(v) for v in world.pose()]])
-    while executor.state is ExecutionState.EXECUTING:
-        if world.time >= limit:
+class _InProcessRun:
+    """
+    The state of one :func:`execute_in_simulation`: the simulated gripper, the executor, the trace.
+
+    Each :meth:`step` is one executor update and the physics steps up to the next.
+    """
+
+    def __init__(self, plan: Plan, scenario: Scenario, true_start: Sequence[float], seed: int,
+                 options: ExecutionOptions) -> None:
+        self.wall_start = time.perf_counter()
+        self.options, self.scenario = options, scenario
+        self.config = (options.config if options.config is not None
+                       else ExecutorConfig.from_scenario(scenario))
+        dt = options.dt
+        self.steps_per_update = max(1, int(round(1.0 / (options.control_rate * dt))))
+        self.steps_per_sample = max(1, int(round(1.0 / (options.trace_rate * dt))))
+        self.start = np.asarray(true_start, dtype=float).reshape(-1)
+        if self.start.size != 3 or not np.all(np.isfinite(self.start)):
+            raise ProblemError('true_start', f'expected 3 finite numbers, got {true_start!r}',
+                               'INVALID_START')
+        if plan.scenario != scenario.name:
+            _LOG.warning('plan was made for scenario %r, executing in %r', plan.scenario,
+                         scenario.name)
+        self.noise_std = np.asarray(scenario.motion_noise if options.motion_noise is None
+                                    else options.motion_noise, dtype=float)
+        self.rng = np.random.default_rng(seed)
+        self.limit = (_default_sim_time(plan, self.config) if options.max_sim_time is None
+                      else float(options.max_sim_time))
+        self.physics = parse_physics(options.physics)
+        self.gripper = SimulatedGripper(
+            scenario, dt=dt, tracking=self.physics.tracking, friction=self.physics.friction,
+            sensor_noise=self.physics.noise_std, seed=seed,
+            detector_options=options.detector_options, world_options=options.world_options,
+            sensor_period=options.sensor_period, latency=options.latency)
+        self.gripper.reset(self.start)
+        self.world = self.gripper.world
+        self.trace = ExecutionTrace(scenario=scenario.name, planner=plan.planner, seed=int(seed),
+                                    true_start=[float(v) for v in self.start],
+                                    goal={'min': [float(v) for v in scenario.goal.lower],
+                                          'max': [float(v) for v in scenario.goal.upper]},
+                                    sample_rate=1.0 / (self.steps_per_sample * dt))
+        self.executor = ReplanningExecutor(plan, self.config, scenario, options.max_replans,
+                                           seed=seed, settings=options.replan_settings)
+        self.executor.start(self.world.time)
+        self.segments: list[_Segment] = []
+        self.factor = np.ones(3)
+        self.last_twist: tuple[float, ...] | None = None
+        self.last_applied: tuple[float, ...] | None = None
+        self.trace.poses.append([self.world.time, *[float(v) for v in self.world.pose()]])
+
+    def step(self) -> bool:
+        """Run one executor update and the physics up to the next; False when the run ends."""
+        world, executor = self.world, self.executor
+        if world.time >= self.limit:
             executor.abort(world.time, ExecutionErrorCode.TIMEOUT,
-                           f'execution exceeded {limit:.1f} s of simulated time')
-            break
-        twist = executor.update(world.time, gripper.sensed())
-        _absorb_executor_events(executor, segments, world, trace, rng, noise_std)
+                           f'execution exceeded {self.limit:.1f} s of simulated time')
+            return False
+        twist = executor.update(world.time, self.gripper.sensed())
+        _absorb_executor_events(executor, self.segments, world, self.trace, self.rng,
+                                self.noise_std)
         if executor.request is not None:
-            # The gripper stands still (zero twist) while the planner runs; it takes no simulated
-            # time, and the new plan starts at once.
-            world.set_command(0.0, 0.0, 0.0)
-            record = answer_in_process(executor, replan_time_budget, world.time,
-                                       replan_iterations)
-            trace.replans.append(dict(record.to_dict(), pose=[float(v) for v in world.pose()]))
-            if max_sim_time is None:
-                limit = world.time + _default_sim_time(executor.plan, config)
-            continue
-        factor = segments[-1].records[-1]['factor'] if segments[-1].records else factor
-        command = twist.as_array()
-        applied = command * factor
-        key = tuple(command)
-        if key != last_twist:
-            trace.twists.append([world.time, *[float(v) for v in command]])
-            last_twist = key
-        if tuple(applied) != last_applied:
-            trace.applied_twists.append([world.time, *[float(v) for v in applied]])
-            last_applied = tuple(applied)
+            self._replan()
+            return True
+        records = self.segments[-1].records
+        self.factor = records[-1]['factor'] if records else self.factor
+        applied = self._record_twist(twist.as_array())
         if executor.state is not ExecutionState.EXECUTING:
-            break
-        for event, pose in gripper.advance(applied, steps_per_update, trace.poses,
-                                           steps_per_sample, trace.wrenches):
-            trace.contact_events.append({'t': event.stamp, 'sensor': event.sensor,
-                                         'side': event.side,
-                                         'normal': [float(v) for v in event.normal],
-                                         'force': event.force, 'in_contact': event.in_contact,
-                                         'pose': [float(v) for v in pose]})
-    world.set_command(0.0, 0.0, 0.0)
-    if trace.twists and any(trace.twists[-1][1:]):
-        trace.twists.append([world.time, 0.0, 0.0, 0.0])
-    if trace.applied_twists and any(trace.applied_twists[-1][1:]):
-        trace.applied_twists.append([world.time, 0.0, 0.0, 0.0])
-    final = world.pose()
-    if trace.poses[-1][0] != world.time:
-        trace.poses.append([world.time, *[float(v) for v in final]])
+            return False
+        for event, pose in self.gripper.advance(applied, self.steps_per_update, self.trace.poses,
+                                                self.steps_per_sample, self.trace.wrenches):
+            self.trace.contact_events.append({
+                't': event.stamp, 'sensor': event.sensor, 'side': event.side,
+                'normal': [float(v) for v in event.normal], 'force': event.force,
+                'in_contact': event.in_contact, 'pose': [float(v) for v in pose]})
+        return True
 
-    executed = [primitive for segment in segments
-                for primitive in _executed_primitives(segment, scenario, config, check_agreement)]
-    goal = scenario.goal
-    in_goal = bool(goal.contains(final[None, :])[0])
-    error = final - goal.center
-    error[2] = float(wrap_angle(error[2]))
-    success = in_goal and executor.state is ExecutionState.SUCCEEDED
-    wall = time.perf_counter() - wall_start
-    trace.executor_log = _tagged_log(executor)
-    trace.outcome = {'success': success, 'in_goal': in_goal, 'state': executor.state.value,
-                     'error_code': int(executor.error_code),
-                     'error_name': executor.error_code.name,
-                     'error_msg': executor.error_msg, 'final_pose': [float(v) for v in final],
-                     'pose_error': [float(v) for v in error],
-                     'visited_nodes': executor.visited_nodes,
-                     'branches_taken': executor.branches_taken, 'replans': len(executor.records),
-                     'sim_time': world.time, 'wall_time': wall, 'physics': physics.spec}
-    _LOG.info(
-        'execution from %s: %s (%s) in %.1f s simulated, %.2f s wall, %d replan(s); final pose '
-        'error %s',
-        np.round(start, 3).tolist(), 'success' if success else 'failure', executor.state.value,
-        world.time, wall, len(executor.records), np.round(error, 3).tolist())
-    return ExecutionResult(success=success, in_goal=in_goal, state=executor.state,
-                           error_code=executor.error_code,
-                           error_msg=executor.error_msg, true_start=start, final_pose=final,
-                           pose_error=error,
-                           position_error=float(np.linalg.norm(error[:2])),
-                           branches_taken=executor.branches_taken,
-                           visited_nodes=executor.visited_nodes,
-                           trace=trace, wall_time=wall, sim_time=world.time,
-                           events_text=executor.describe_events(),
-                           primitives=executed, replans=list(executor.records),
-                           plans=[e.plan for e in executor.executors])
+    def _replan(self) -> None:
+        """
+        Answer the executor's request for a plan in this process.
+
+        The gripper stands still (zero twist) while the planner runs; it takes no simulated time,
+        and the new plan starts at once.
+        """
+        world, options = self.world, self.options
+        world.set_command(0.0, 0.0, 0.0)
+        record = answer_in_process(self.executor, options.replan_time_budget, world.time,
+                                   options.replan_iterations)
+        self.trace.replans.append(dict(record.to_dict(), pose=[float(v) for v in world.pose()]))
+        if options.max_sim_time is None:
+            self.limit = world.time + _default_sim_time(self.executor.plan, self.config)
+
+    def _record_twist(self, command: np.ndarray) -> np.ndarray:
+        """Record the commanded twist and the one applied (scaled by the motion noise)."""
+        applied = command * self.factor
+        key = tuple(command)
+        if key != self.last_twist:
+            self.trace.twists.append([self.world.time, *[float(v) for v in command]])
+            self.last_twist = key
+        if tuple(applied) != self.last_applied:
+            self.trace.applied_twists.append([self.world.time, *[float(v) for v in applied]])
+            self.last_applied = tuple(applied)
+        return applied
+
+    def result(self) -> ExecutionResult:
+        """Stop the gripper, close the trace and return the outcome."""
+        world, executor, trace = self.world, self.executor, self.trace
+        world.set_command(0.0, 0.0, 0.0)
+        for twists in (trace.twists, trace.applied_twists):
+            if twists and any(twists[-1][1:]):
+                twists.append([world.time, 0.0, 0.0, 0.0])
+        final = world.pose()
+        if trace.poses[-1][0] != world.time:
+            trace.poses.append([world.time, *[float(v) for v in final]])
+        executed = [primitive for segment in self.segments
+                    for primitive in _executed_primitives(segment, self.scenario, self.config,
+                                                          self.options.check_agreement)]
+        goal = self.scenario.goal
+        in_goal = bool(goal.contains(final[None, :])[0])
+        error = final - goal.center
+        error[2] = float(wrap_angle(error[2]))
+        success = in_goal and executor.state is ExecutionState.SUCCEEDED
+        wall = time.perf_counter() - self.wall_start
+        trace.executor_log = _tagged_log(executor)
+        trace.outcome = {'success': success, 'in_goal': in_goal, 'state': executor.state.value,
+                         'error_code': int(executor.error_code),
+                         'error_name': executor.error_code.name,
+                         'error_msg': executor.error_msg,
+                         'final_pose': [float(v) for v in final],
+                         'pose_error': [float(v) for v in error],
+                         'visited_nodes': executor.visited_nodes,
+                         'branches_taken': executor.branches_taken,
+                         'replans': len(executor.records), 'sim_time': world.time,
+                         'wall_time': wall, 'physics': self.physics.spec}
+        _LOG.info('execution from %s: %s (%s) in %.1f s simulated, %.2f s wall, %d replan(s); '
+                  'final pose error %s', np.round(self.start, 3).tolist(),
+                  'success' if success else 'failure', executor.state.value, world.time, wall,
+                  len(executor.records), np.round(error, 3).tolist())
+        return ExecutionResult(
+            success=success, in_goal=in_goal, state=executor.state,
+            error_code=executor.error_code, error_msg=executor.error_msg, true_start=self.start,
+            final_pose=final, pose_error=error, position_error=float(np.linalg.norm(error[:2])),
+            branches_taken=executor.branches_taken, visited_nodes=executor.visited_nodes,
+            trace=trace, wall_time=wall, sim_time=world.time,
+            events_text=executor.describe_events(), primitives=executed,
+            replans=list(executor.records), plans=[e.plan for e in executor.executors])
 
 
 @dataclass

@@ -24,7 +24,7 @@ class NodeDifference:
 
     Attributes:
         node: The node's default.
-        in_process: The in-process executor's (``ExecutorConfig`` or ``execute_in_simulation``).
+        in_process: The in-process executor's (``ExecutorConfig`` or ``ExecutionOptions``).
         reason: Why the node needs another value.
     """
 
