@@ -192,19 +192,7 @@ class ExecutorNode(Node):
         core_logger.setLevel(logging.INFO)
         core_logger.addHandler(self._log_handler)
         self._scenario: Scenario = load_scenario(resolve_scenario_path(parameters.scenario))
-        settings = self._scenario.planner
-        self._detector = ContactEventDetector(
-            self._scenario.gripper.sensors,
-            on_threshold=parameters.on_threshold or settings.contact_force_threshold,
-            off_threshold=parameters.off_threshold, debounce=parameters.debounce,
-            observation=ObservationModel.from_settings(settings))
-        self._config = ExecutorConfig.from_scenario(
-            self._scenario, speed=parameters.speed or settings.execution_speed,
-            accept_unloaded=parameters.accept_unloaded, **{
-                name: getattr(parameters, name)
-                for name in ('settle_time', 'engage_time', 'engage_limit', 'hold_time',
-                             'timeout_factor', 'timeout_margin', 'sensor_timeout',
-                             'normal_tolerance')})
+        self._detector, self._config = self._make_core(parameters)
         self._sensor_timeout = self._config.sensor_timeout
         self._wall_sensor_timeout = max(parameters.wall_sensor_timeout, self._sensor_timeout)
         self._lock = threading.RLock()  # guards the detector, the run and the receipt times
@@ -223,6 +211,45 @@ class ExecutorNode(Node):
             self, parameters.planner_service, parameters.scenario, parameters.replan_time_budget,
             parameters.replan_timeout, MutuallyExclusiveCallbackGroup(),
             parameters.replan_max_iterations)
+        self._create_interfaces(sensors, sensing, requests)
+        # Both timers run only while a plan is executed.
+        self._timer = self.create_timer(1.0 / parameters.control_rate,
+                                        self._on_control,
+                                        callback_group=control, autostart=False)
+        self._watchdog = self.create_timer(_WATCH_PERIOD, self._on_watchdog,
+                                           callback_group=control,
+                                           clock=Clock(clock_type=ClockType.STEADY_TIME),
+                                           autostart=False)
+        self._watch_sources(sensors, control)
+        self._publish_status(ExecutionState.IDLE, 0, 'ready')
+        self.get_logger().info(f'executor ready: scenario {self._scenario.name!r}, sensors '
+                               f'{", ".join(sensors)}, control at '
+                               f'{parameters.control_rate:g} Hz, speed '
+                               f'{self._config.speed:g} m/s, contact above '
+                               f'{self._detector.on_threshold:g} N')
+
+    def _make_core(self, parameters: ExecutorParameters
+                   ) -> tuple[ContactEventDetector, ExecutorConfig]:
+        """Return the contact detector and the executor's configuration, from the parameters."""
+        settings = self._scenario.planner
+        detector = ContactEventDetector(
+            self._scenario.gripper.sensors,
+            on_threshold=parameters.on_threshold or settings.contact_force_threshold,
+            off_threshold=parameters.off_threshold, debounce=parameters.debounce,
+            observation=ObservationModel.from_settings(settings))
+        config = ExecutorConfig.from_scenario(
+            self._scenario, speed=parameters.speed or settings.execution_speed,
+            accept_unloaded=parameters.accept_unloaded, **{
+                name: getattr(parameters, name)
+                for name in ('settle_time', 'engage_time', 'engage_limit', 'hold_time',
+                             'timeout_factor', 'timeout_margin', 'sensor_timeout',
+                             'normal_tolerance')})
+        return detector, config
+
+    def _create_interfaces(self, sensors: tuple[str, ...],
+                           sensing: MutuallyExclusiveCallbackGroup,
+                           requests: ReentrantCallbackGroup) -> None:
+        """Create the publishers, subscriptions, service and action of the class docstring."""
         self._twist_publisher = self.create_publisher(Twist, '/gripper/cmd_vel', 10)
         self._event_publisher = self.create_publisher(ContactEventMsg, '/executor/contact_events',
                                                       10)
@@ -243,21 +270,6 @@ class ExecutorNode(Node):
                                     execute_callback=self._on_execute,
                                     goal_callback=lambda _goal: GoalResponse.ACCEPT,
                                     cancel_callback=self._on_cancel, callback_group=requests)
-        # Both timers run only while a plan is executed.
-        self._timer = self.create_timer(1.0 / parameters.control_rate,
-                                        self._on_control,
-                                        callback_group=control, autostart=False)
-        self._watchdog = self.create_timer(_WATCH_PERIOD, self._on_watchdog,
-                                           callback_group=control,
-                                           clock=Clock(clock_type=ClockType.STEADY_TIME),
-                                           autostart=False)
-        self._watch_sources(sensors, control)
-        self._publish_status(ExecutionState.IDLE, 0, 'ready')
-        self.get_logger().info(f'executor ready: scenario {self._scenario.name!r}, sensors '
-                               f'{", ".join(sensors)}, control at '
-                               f'{parameters.control_rate:g} Hz, speed '
-                               f'{self._config.speed:g} m/s, contact above '
-                               f'{self._detector.on_threshold:g} N')
 
     # ------------------------------------------------------------------ time
     def _now(self) -> float:

@@ -197,6 +197,18 @@ class GripperSimNode(Node):
 
         pose = self._reset(self._start_pose())
 
+        self._create_interfaces(parameters.tick_period)
+        self._warn_about_time()
+        self._tf_publisher = self._start_tf()
+        self._publish_ground_truth(self._stamp())
+        self.get_logger().info(
+            f'gripper_sim ready: scenario {scenario.name!r}, start {self._format_pose(pose)}, '
+            f'physics {physics.spec}, real_time_factor {self._real_time_factor}, '
+            f'wrenches every {self._wrench_every} ms'
+            f'{", publishing /clock" if self._publish_clock else ""}')
+
+    def _create_interfaces(self, tick_period: float) -> None:
+        """Create the publishers, subscription, service and pacing timer of the class docstring."""
         self._wrench_publishers = {
             name: self.create_publisher(WrenchStamped, f'/gripper/{name}/wrench',
                                         qos_profile_sensor_data)
@@ -208,8 +220,11 @@ class GripperSimNode(Node):
         self.create_subscription(Twist, '/gripper/cmd_vel', self._on_twist, 10)
         self.create_service(Trigger, '/gripper/reset', self._on_reset)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self._timer = self.create_timer(parameters.tick_period, self._on_tick,
+        self._timer = self.create_timer(tick_period, self._on_tick,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _warn_about_time(self) -> None:
+        """Warn about time settings that make other nodes misread the simulation."""
         if self._publish_clock and self.get_parameter('use_sim_time').value:
             self.get_logger().warning('publish_clock and use_sim_time are both true: this node '
                                       'would follow its own /clock; run only the other nodes with '
@@ -218,13 +233,6 @@ class GripperSimNode(Node):
             self.get_logger().warning(f'real_time_factor {self._real_time_factor} without '
                                       'publish_clock: nodes timing in wall-clock time see scaled '
                                       'motion')
-        self._tf_publisher = self._start_tf()
-        self._publish_ground_truth(self._stamp())
-        self.get_logger().info(
-            f'gripper_sim ready: scenario {scenario.name!r}, start {self._format_pose(pose)}, '
-            f'physics {physics.spec}, real_time_factor {self._real_time_factor}, '
-            f'wrenches every {self._wrench_every} ms'
-            f'{", publishing /clock" if self._publish_clock else ""}')
 
     def _start_tf(self):
         """
