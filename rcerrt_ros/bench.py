@@ -97,83 +97,116 @@ def delta_list(text: str) -> tuple[float, ...]:
 
 
 def configure_bench_parser(parser: argparse.ArgumentParser) -> None:
-    """Arguments of ``bench``."""
+    """Arguments of ``bench``, in groups: the grid, the budget, execution, where, output."""
     defaults = BenchmarkConfig()
-    parser.add_argument('--scenario', default=defaults.scenario,
-                        help='scenario YAML file or shipped name (default: %(default)s)')
-    parser.add_argument('--planners', type=planner_list, default=defaults.planners, metavar='LIST',
-                        help='comma-separated planners (default: cerrt,rcerrt)')
-    parser.add_argument('--deltas', type=delta_list, default=defaults.deltas, metavar='LIST',
-                        help='comma-separated orientation stds of the start belief [rad] '
-                             '(default: '
-                             + ','.join(f'{d:g}' for d in PAPER_DELTAS) + ')')
-    parser.add_argument('--seeds', type=int_at_least(1), default=defaults.seeds, metavar='N',
-                        help='seeds per planner and delta (default: %(default)s)')
-    parser.add_argument('--first-seed', type=int_at_least(0), default=defaults.first_seed,
-                        metavar='S',
-                        help='first seed; seeds are S..S+N-1 (default: %(default)s)')
-    parser.add_argument('--time-budget', type=positive_float, default=None, metavar='SECONDS',
-                        help='planning time budget per trial [s of wall-clock or CPU time, by '
-                             f'--budget-kind] (default: {defaults.time_budget:g})')
-    parser.add_argument('--budget-kind', choices=BUDGET_KINDS, default=defaults.budget_kind,
-                        help="what the planning budget counts: wall-clock time, the trial's CPU "
-                             'time, or iterations (--iterations; the same plan on any machine) '
-                             '(default: %(default)s)')
-    parser.add_argument('--iterations', type=int_at_least(1), default=None, metavar='N',
-                        help='with --budget-kind iterations: planning iterations per trial, '
-                             'repairs included')
-    parser.add_argument('--executions', type=int_at_least(0), default=defaults.executions,
-                        metavar='K',
-                        help='pymunk executions of every plan found (default: %(default)s)')
-    parser.add_argument('--jobs', type=int_at_least(1), default=defaults.jobs, metavar='J',
-                        help='trials run in parallel processes; with --engine dask the workers of '
-                             'the local cluster (default: %(default)s)')
-    parser.add_argument('--engine', choices=ENGINES, default=defaults.engine,
-                        help='where trials run: local processes, or one Dask task each '
-                             '(default: %(default)s)')
-    parser.add_argument('--address', default=None, metavar='tcp://HOST:PORT',
-                        help='with --engine dask: join this scheduler instead of starting a local '
-                             'cluster')
-    parser.add_argument('--particles', type=int_at_least(1), default=None,
-                        help="start belief particles (default: the scenario's)")
-    parser.add_argument('--proprioception', action='store_true',
-                        help='signatures also carry the travelled distance (beyond the paper; '
-                             'recorded per row)')
-    parser.add_argument('--contingent', action='store_true',
-                        help='allow contingent branches (beyond the paper; recorded per row)')
-    parser.add_argument('--replan', action='store_true',
-                        help='executions replan on a contact event that matches no branch '
-                             '(recorded per row, with the success the same executions have '
-                             'without replanning)')
-    parser.add_argument('--max-replans', type=int_at_least(1), default=2, metavar='N',
-                        help='with --replan: replans per execution (default: %(default)s)')
-    parser.add_argument('--replan-budget', type=positive_float,
-                        default=defaults.replan_time_budget, metavar='SECONDS',
-                        help='with --replan: planning time of one replan [s] (default: '
-                             '%(default)s; not with --budget-kind iterations)')
-    parser.add_argument('--replan-iterations', type=int_at_least(1), default=None, metavar='N',
-                        help='with --replan: planning iterations of one replan at most (needed '
-                             'with --budget-kind iterations: the replans are then the same under '
-                             'any load)')
-    parser.add_argument('--physics', action='append', default=None, metavar='NAME|key=value,...',
-                        help='physics the plans are executed in: a preset (' + ', '.join(
-                            PRESETS) + ') with optional overrides, e.g. rough,friction=0.4; '
-                                       f'repeat for several (default: {DEFAULT_PHYSICS})')
-    parser.add_argument('--out', type=Path, default=DEFAULT_OUT,
-                        help='results CSV (default: %(default)s)')
-    mode = parser.add_mutually_exclusive_group()
+    for add in (_add_grid_arguments, _add_budget_arguments, _add_execution_arguments,
+                _add_engine_arguments, _add_output_arguments):
+        add(parser, defaults)
+
+
+def _add_grid_arguments(parser: argparse.ArgumentParser,
+                        defaults: BenchmarkConfig) -> None:
+    """Add the arguments of the scenario, planners, deltas, seeds and what the planner may use."""
+    group = parser.add_argument_group('the grid')
+    group.add_argument('--scenario', default=defaults.scenario,
+                       help='scenario YAML file or shipped name (default: %(default)s)')
+    group.add_argument('--planners', type=planner_list, default=defaults.planners, metavar='LIST',
+                       help='comma-separated planners (default: cerrt,rcerrt)')
+    group.add_argument('--deltas', type=delta_list, default=defaults.deltas, metavar='LIST',
+                       help='comma-separated orientation stds of the start belief [rad] '
+                            '(default: '
+                            + ','.join(f'{d:g}' for d in PAPER_DELTAS) + ')')
+    group.add_argument('--seeds', type=int_at_least(1), default=defaults.seeds, metavar='N',
+                       help='seeds per planner and delta (default: %(default)s)')
+    group.add_argument('--first-seed', type=int_at_least(0), default=defaults.first_seed,
+                       metavar='S',
+                       help='first seed; seeds are S..S+N-1 (default: %(default)s)')
+    group.add_argument('--particles', type=int_at_least(1), default=None,
+                       help="start belief particles (default: the scenario's)")
+    group.add_argument('--proprioception', action='store_true',
+                       help='signatures also carry the travelled distance (beyond the paper; '
+                            'recorded per row)')
+    group.add_argument('--contingent', action='store_true',
+                       help='allow contingent branches (beyond the paper; recorded per row)')
+
+
+def _add_budget_arguments(parser: argparse.ArgumentParser,
+                          defaults: BenchmarkConfig) -> None:
+    """Add the arguments of what a trial may spend on planning."""
+    group = parser.add_argument_group('planning budget')
+    group.add_argument('--time-budget', type=positive_float, default=None, metavar='SECONDS',
+                       help='planning time budget per trial [s of wall-clock or CPU time, by '
+                            f'--budget-kind] (default: {defaults.time_budget:g})')
+    group.add_argument('--budget-kind', choices=BUDGET_KINDS, default=defaults.budget_kind,
+                       help="what the planning budget counts: wall-clock time, the trial's CPU "
+                            'time, or iterations (--iterations; the same plan on any machine) '
+                            '(default: %(default)s)')
+    group.add_argument('--iterations', type=int_at_least(1), default=None, metavar='N',
+                       help='with --budget-kind iterations: planning iterations per trial, '
+                            'repairs included')
+
+
+def _add_execution_arguments(parser: argparse.ArgumentParser,
+                             defaults: BenchmarkConfig) -> None:
+    """Add the arguments of executions of the plans found and their replans."""
+    group = parser.add_argument_group('execution')
+    group.add_argument('--executions', type=int_at_least(0), default=defaults.executions,
+                       metavar='K',
+                       help='pymunk executions of every plan found (default: %(default)s)')
+    group.add_argument('--replan', action='store_true',
+                       help='executions replan on a contact event that matches no branch '
+                            '(recorded per row, with the success the same executions have '
+                            'without replanning)')
+    group.add_argument('--max-replans', type=int_at_least(1), default=2, metavar='N',
+                       help='with --replan: replans per execution (default: %(default)s)')
+    group.add_argument('--replan-budget', type=positive_float,
+                       default=defaults.replan_time_budget, metavar='SECONDS',
+                       help='with --replan: planning time of one replan [s] (default: '
+                            '%(default)s; not with --budget-kind iterations)')
+    group.add_argument('--replan-iterations', type=int_at_least(1), default=None, metavar='N',
+                       help='with --replan: planning iterations of one replan at most (needed '
+                            'with --budget-kind iterations: the replans are then the same under '
+                            'any load)')
+    group.add_argument('--physics', action='append', default=None, metavar='NAME|key=value,...',
+                       help='physics the plans are executed in: a preset (' + ', '.join(
+                           PRESETS) + ') with optional overrides, e.g. rough,friction=0.4; '
+                                      f'repeat for several (default: {DEFAULT_PHYSICS})')
+
+
+def _add_engine_arguments(parser: argparse.ArgumentParser,
+                          defaults: BenchmarkConfig) -> None:
+    """Add the arguments of processes or a Dask cluster."""
+    group = parser.add_argument_group('where trials run')
+    group.add_argument('--jobs', type=int_at_least(1), default=defaults.jobs, metavar='J',
+                       help='trials run in parallel processes; with --engine dask the workers of '
+                            'the local cluster (default: %(default)s)')
+    group.add_argument('--engine', choices=ENGINES, default=defaults.engine,
+                       help='where trials run: local processes, or one Dask task each '
+                            '(default: %(default)s)')
+    group.add_argument('--address', default=None, metavar='tcp://HOST:PORT',
+                       help='with --engine dask: join this scheduler instead of starting a local '
+                            'cluster')
+
+
+def _add_output_arguments(parser: argparse.ArgumentParser,
+                          defaults: BenchmarkConfig) -> None:
+    """Add the arguments of the CSV, figures and a recording."""
+    group = parser.add_argument_group('output')
+    group.add_argument('--out', type=Path, default=DEFAULT_OUT,
+                       help='results CSV (default: %(default)s)')
+    mode = group.add_mutually_exclusive_group()
     mode.add_argument('--resume', action='store_true',
                       help='keep --out and skip the trials it already has')
     mode.add_argument('--overwrite', action='store_true', help='start --out afresh when it exists')
     mode.add_argument('--plot', action='store_true',
                       help='only draw the figures (and the summary) from --out')
-    parser.add_argument('--plot-dir', type=Path, default=None,
-                        help='folder of the figures (default: the folder of --out)')
-    parser.add_argument('--record', type=Path, default=None, metavar='FILE',
-                        help='write the first execution of the grid as MCAP (Foxglove, ros2 bag)')
-    parser.add_argument('-v', '--verbose', action='count', default=0,
-                        help='log more inside the trials (-v warnings, e.g. failed executions; '
-                             '-vv info)')
+    group.add_argument('--plot-dir', type=Path, default=None,
+                       help='folder of the figures (default: the folder of --out)')
+    group.add_argument('--record', type=Path, default=None, metavar='FILE',
+                       help='write the first execution of the grid as MCAP (Foxglove, ros2 bag)')
+    group.add_argument('-v', '--verbose', action='count', default=0,
+                       help='log more inside the trials (-v warnings, e.g. failed executions; '
+                            '-vv info)')
 
 
 def _config(args: argparse.Namespace) -> BenchmarkConfig:
