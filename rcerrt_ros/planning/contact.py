@@ -92,6 +92,14 @@ class ContactModel:
         self.scenario = scenario
         self.tolerance = tolerance
         self.depth_limit = depth_limit
+        self._init_surfaces()
+        self._init_robot_geometry()
+        self._init_world_geometry()
+        self._init_pairs()
+
+    def _init_surfaces(self) -> None:
+        """Give the robot surfaces (parts, then each sensor's sides) and the world's indices."""
+        scenario = self.scenario
         gripper = scenario.gripper
         robot_surfaces: list[str] = [part.name for part in gripper.parts]
         self.sensor_surface_ids: list[np.ndarray] = []
@@ -107,6 +115,9 @@ class ContactModel:
                                            for i in range(len(robot_surfaces))])
         self.world_surfaces = scenario.world.surfaces
 
+    def _init_robot_geometry(self) -> None:
+        """Flatten the gripper's vertices and edges (parts, then sensors) into arrays."""
+        gripper = self.scenario.gripper
         shapes = gripper.shapes
         n_parts = len(gripper.parts)
         # Robot vertices and edges, flattened; shape index -1..: parts then sensors.
@@ -129,7 +140,9 @@ class ContactModel:
         #: ``(S, 2)`` sensor frame origins (pad centroids) in the gripper frame.
         self.sensor_origins = np.array([sensor.origin for sensor in gripper.sensors])
 
-        bodies = scenario.world.bodies
+    def _init_world_geometry(self) -> None:
+        """Flatten the world bodies' vertices and edges, and the edge offsets of both kinds."""
+        bodies = self.scenario.world.bodies
         self.world_vertices = np.concatenate([b.vertices for b in bodies])
         self.world_edge_start = np.concatenate([b.edge_starts for b in bodies])
         vectors = np.concatenate([b.edge_vectors for b in bodies])
@@ -167,6 +180,9 @@ class ContactModel:
         self._robot_offset_normal = np.sum(self.robot_edge_start * self.robot_edge_normal, axis=1)
         self._robot_offset_tangent = np.sum(self.robot_edge_start * self.robot_edge_tangent,
                                             axis=1)
+
+    def _init_pairs(self) -> None:
+        """Give every vertex-edge pair of both kinds an index, and tabulate what each one needs."""
         #: Pairs of both kinds, in one flat numbering: pair ``j < Vr * Ew`` is gripper vertex
         #: ``j // Ew`` against world edge ``j % Ew``, the others world vertex ``(j - Vr * Ew) //
         #: Er`` against gripper edge ``(j - Vr * Ew) % Er`` (see :meth:`pair_values`).
@@ -200,7 +216,7 @@ class ContactModel:
         # How far beneath an edge's line a neighbour of a touching vertex may reach with the line
         # still separating: the tolerance, and an edge of the neighbour's length tilted by
         # ``FLAT_ANGLE`` (edges lying on each other within that angle touch all along).
-        self._neighbour_slack = tolerance + math.sin(FLAT_ANGLE) * neighbour_lengths
+        self._neighbour_slack = self.tolerance + math.sin(FLAT_ANGLE) * neighbour_lengths
         self._pair_basis = self._pair_distance_basis()
 
     # ------------------------------------------------------------------ pair geometry

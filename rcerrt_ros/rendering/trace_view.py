@@ -448,6 +448,38 @@ def _background(trace: ExecutionTrace, scenario: Scenario, poses: np.ndarray,
     return figure.canvas.copy_from_bbox(figure.bbox), figure, axes
 
 
+def _overlay_axes(figure: Any, static_axes: Any) -> Any:
+    """Return a transparent axes over ``static_axes``: the same position, limits and aspect."""
+    axes = figure.add_axes(static_axes.get_position())
+    axes.set_xlim(static_axes.get_xlim())
+    axes.set_ylim(static_axes.get_ylim())
+    axes.set_aspect('equal', adjustable='box')
+    axes.set_axis_off()
+    axes.patch.set_alpha(0.0)
+    return axes
+
+
+def _timed_marks(trace: ExecutionTrace, scenario: Scenario) -> tuple[list, list, list]:
+    """
+    Return the marks an animation shows once their time has come.
+
+    Returns:
+        The contact events ``(t, made, point)``, the branch decisions ``(t, label)`` in time order
+        and the branch points ``(t, (x, y))``.
+    """
+    located = [(float(e.get('t', 0.0)), bool(e.get('in_contact', True)), event_point(scenario, e))
+               for e in trace.contact_events]
+    events = [(t, made_contact, where[0]) for t, made_contact,
+              where in located if where is not None]
+    decisions = sorted(((float(d.get('t', 0.0)), decision_label(d))
+                        for d in trace.branch_decisions),
+                       key=lambda item: item[0])
+    decision_points = [(float(d.get('t', 0.0)), (float(d['pose'][0]), float(d['pose'][1])))
+                       for d in trace.branch_decisions if d.get('pose') is not None
+                       and len(d['pose']) >= 2]
+    return events, decisions, decision_points
+
+
 def animate_trace(trace: ExecutionTrace, scenario: Scenario, path: str | os.PathLike,
                   size: tuple[int, int] = (1200, 1000), frames: int = 60, fps: float = 12.0,
                   hold: float = 2.0) -> Path:
@@ -481,12 +513,7 @@ def animate_trace(trace: ExecutionTrace, scenario: Scenario, path: str | os.Path
     background, static_figure, static_axes = _background(trace, scenario, poses, size)
     figure = new_figure(size)
     figure.add_artist(_Backdrop(background))
-    axes = figure.add_axes(static_axes.get_position())
-    axes.set_xlim(static_axes.get_xlim())
-    axes.set_ylim(static_axes.get_ylim())
-    axes.set_aspect('equal', adjustable='box')
-    axes.set_axis_off()
-    axes.patch.set_alpha(0.0)
+    axes = _overlay_axes(figure, static_axes)
     colours = _action_colours(trace, poses[:, 0])
     path_so_far = axes.add_collection(_path_collection(poses[:1], colours[:1]))
     parts, pads = scenario.gripper.world_polygons(poses[0, 1:])
@@ -506,16 +533,7 @@ def animate_trace(trace: ExecutionTrace, scenario: Scenario, path: str | os.Path
                        zorder=12,
                        family='monospace', bbox={'boxstyle': 'round,pad=0.4', 'facecolor': 'white',
                                                  'edgecolor': '#999999', 'alpha': 0.9})
-    located = [(float(e.get('t', 0.0)), bool(e.get('in_contact', True)), event_point(scenario, e))
-               for e in trace.contact_events]
-    events = [(t, made_contact, where[0]) for t, made_contact,
-              where in located if where is not None]
-    decisions = sorted(((float(d.get('t', 0.0)), decision_label(d))
-                        for d in trace.branch_decisions),
-                       key=lambda item: item[0])
-    decision_points = [(float(d.get('t', 0.0)), (float(d['pose'][0]), float(d['pose'][1])))
-                       for d in trace.branch_decisions if d.get('pose') is not None
-                       and len(d['pose']) >= 2]
+    events, decisions, decision_points = _timed_marks(trace, scenario)
     samples = np.unique(np.linspace(0, len(poses) - 1, int(frames)).round().astype(int))
     last = len(poses) - 1
 
