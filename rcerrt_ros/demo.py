@@ -178,184 +178,30 @@ def executor_parameters(args: argparse.Namespace) -> dict[str, Any]:
 
 def run_demo(args: argparse.Namespace) -> int:
     """Run the demo; see the module docstring."""
-    from geometry_msgs.msg import PoseStamped
-    from rcerrt_msgs.msg import (Belief, Configuration2D, ContactEvent, ExecutorStatus,
-                                 PlannerOptions)
-    from rcerrt_msgs.srv import ComputePlan
     from rcerrt_ros.commander import RcerrtCommander
-    from rcerrt_ros.execution.log import EventKind, TraceRecorder
-    from rcerrt_ros.nodes.conversions import plan_from_message, planar_yaw, record_status
     from rcerrt_ros.planning.scenario import load_scenario
     import rclpy
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
     scenario = load_scenario(resolve_scenario_path(args.scenario))
-    out_dir = Path(args.out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    Path(args.out_dir).mkdir(parents=True, exist_ok=True)
     log_dir = Path(tempfile.mkdtemp(prefix='rcerrt_demo_logs_'))
     domain = _isolate_dds()
     env = dict(os.environ)
     env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
-    config = _share_config()
     nodes = NodeProcesses(log_dir, env)
     recording = None
     print(f'[demo] scenario {scenario.name!r}, physics {args.physics}, {domain}; '
           f'node logs in {log_dir}')
-    started = time.monotonic()
     try:
-        nodes.start('gripper_sim',
-                    {'scenario': str(resolve_scenario_path(args.scenario)),
-                     'seed': args.trial_seed,
-                     'real_time_factor': min(args.real_time_factor,
-                                             PLANNING_REAL_TIME_FACTOR),
-                     'publish_clock': True,
-                     'lockstep': True, 'physics': args.physics},
-                    config / 'gripper_sim.yaml' if config else None)
-        nodes.start('executor', executor_parameters(args),
-                    config / 'executor.yaml' if config else None)
-        nodes.start('planner',
-                    {'scenario': str(resolve_scenario_path(args.scenario)), 'seed': args.seed},
-                    config / 'planner.yaml' if config else None)
+        _start_nodes(nodes, args)
         rclpy.init()
         node = RcerrtCommander('rcerrt_demo', check=nodes.check_alive)
         recording = _start_recording(node, scenario, args)
-
-        def spin_until(condition, timeout: float, what: str):
-            try:
-                return node.spin_until(condition, timeout, what)
-            except TimeoutError:
-                raise RcerrtError(f'{what} did not happen within {timeout:.0f} s; node logs in '
-                                  f'{log_dir}') from None
-
-        poses: list[list[float]] = []
-        events: list[dict] = []
-
-        def on_pose(message: PoseStamped) -> None:
-            stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
-            poses.append([stamp, message.pose.position.x, message.pose.position.y,
-                          planar_yaw(message.pose.orientation)])
-
-        def on_event(message: ContactEvent) -> None:
-            stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
-            pose = poses[-1][1:] if poses else [float('nan')] * 3
-            verb = 'made' if message.in_contact else 'lost'
-            print(f'[event] {message.sensor}.{message.side} contact {verb}: force '
-                  f'{message.force:.1f} N, normal ({message.normal.x:+.2f}, '
-                  f'{message.normal.y:+.2f})')
-            events.append({'t': stamp, 'sensor': message.sensor, 'side': message.side,
-                           'normal': [message.normal.x, message.normal.y], 'force': message.force,
-                           'in_contact': message.in_contact, 'pose': pose})
-
-        last_status = ['']
-        replans: list[str] = []
-        recorder = TraceRecorder()
-
-        def on_status(message: ExecutorStatus) -> None:
-            if message.message and message.message != last_status[0]:
-                last_status[0] = message.message
-                print(f'[executor] {message.state}: {message.message}')
-                if message.event_kind == EventKind.REPLAN:
-                    replans.append(message.message)
-                if message.state == ExecutorStatus.EXECUTING:
-                    record_status(recorder, message, poses[-1][1:] if poses else None)
-
-        node.create_subscription(PoseStamped, '/gripper/ground_truth', on_pose, 10)
-        node.create_subscription(ContactEvent, '/executor/contact_events', on_event, 50)
-        # Every status message of the run (the executor publishes several in one control update):
-        # a deep reader history, transient local to be compatible with the latched publisher.
-        status_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        node.create_subscription(ExecutorStatus, '/executor/status', on_status, status_qos)
-        try:
-            node.wait_until_ready(60.0)
-        except CommanderError as error:
-            raise RcerrtError(f'{error}; node logs in {log_dir}') from None
-        spin_until(lambda: poses, 60.0, 'the first ground-truth pose')
-        true_start = poses[-1][1:]
-        print('[demo] true start (drawn by the simulator from the belief, seed '
-              f'{args.trial_seed}): ({true_start[0]:.3f}, {true_start[1]:.3f}, '
-              f'{true_start[2]:.3f})')
-
-        options = PlannerOptions(seed=args.seed, time_budget=args.time_budget,
-                                 max_iterations=args.max_iterations, planner=args.planner)
-        start = None
-        if args.delta is not None:
-            mean, std = scenario.start.mean, scenario.start.std.copy()
-            std[2] = args.delta
-            start = Belief(mean=Configuration2D(x=mean[0], y=mean[1], theta=mean[2]),
-                           std=Configuration2D(x=std[0], y=std[1], theta=std[2]),
-                           particle_count=scenario.start.particles)
-        budget = f'{args.time_budget:.0f} s'
-        if args.max_iterations:
-            budget = f'{args.max_iterations} iterations or {budget}'
-        print(f'[demo] planning with {args.planner} (budget {budget}, seed {args.seed}) ...')
-        planning = node.compute_plan(start=start, options=options)
-        spin_until(lambda: node.is_task_complete(planning, 0.0), args.time_budget + 60.0,
-                   'the planning response')
-        response = planning.result
-        if response is None:
-            raise RcerrtError(
-                f'the planner ended the goal (status {planning.status}) but sent no result')
-        if response.error_code != ComputePlan.Response.NONE:
-            print(f'[demo] planning failed (error {response.error_code}): {response.error_msg}')
-            return EXIT_FAILED
-        plan = plan_from_message(response.plan)
-        plan_path = out_dir / 'plan.json'
-        plan.save(plan_path)
-        print(f'[demo] plan found in {response.planning_time:.2f} s, written to {plan_path}; '
-              f'predicted success {100.0 * response.statistics.predicted_success:.1f} % in the '
-              f'planner model ({response.statistics.repairs} repairs)')
-        print(plan.summary())
-
-        feedback_node = [-1]
-
-        def on_feedback(feedback) -> None:
-            if feedback.current_node != feedback_node[0]:
-                feedback_node[0] = feedback.current_node
-                print(f'[action] towards node {feedback.current_node}: {feedback.status}')
-
-        _set_real_time_factor(node, args.real_time_factor)
-        replan = not args.no_replan
-        mode = ' (replanning on events that match no branch)' if replan else ' (no replanning)'
-        print(f'[demo] executing{mode}, the simulator at {args.real_time_factor:g} x real time '
-              '...')
-        execution = node.execute_plan(response.plan, replan_on_unexpected=replan,
-                                      feedback_callback=on_feedback)
-        if not execution.accepted:
-            print('[demo] the executor rejected the plan')
-            return EXIT_FAILED
-        spin_until(lambda: node.is_task_complete(execution, 0.0), args.execution_timeout,
-                   'the end of the execution')
-        result = execution.result
-        if result is None:
-            raise RcerrtError(
-                f'the executor ended the goal (status {execution.status}) but sent no result')
-        spin_until(lambda: poses, 5.0, 'a final pose')
-        final = np.array(poses[-1][1:])
-        in_goal = bool(scenario.goal.contains(final[None])[0])
-        error = final - scenario.goal.center
-        error[2] = wrap_angle(error[2])
-        for text in result.branches_taken:
-            print(f'[branch] {text}')
-        for text in replans:
-            print(f'[replan] {text}')
-        success = bool(result.success) and in_goal
-        print(f'[demo] executor: {"succeeded" if result.success else "failed"} '
-              f'({result.error_msg or "no error"}); visited nodes {list(result.visited_nodes)}'
-              + (f' (through the plans of {len(replans)} replan(s))' if replans else ''))
-        print(f'[demo] final true pose ({final[0]:.3f}, {final[1]:.3f}, {final[2]:.3f}); error to '
-              f'the goal centre ({error[0]:+.3f} m, {error[1]:+.3f} m, {error[2]:+.3f} rad)')
-        where = 'between the fingers' if in_goal else 'NOT between the fingers'
-        print(f'[demo] outcome: the object is {where} -> {"SUCCESS" if success else "FAILURE"} '
-              f'(wall time {time.monotonic() - started:.1f} s)')
-        if not args.no_pictures:
-            _pictures(plan, scenario, out_dir, poses, events, recorder.actions,
-                      recorder.branch_decisions, result,
-                      true_start, success,
-                      in_goal, final, error, args)
+        run = DemoRun(node, scenario, args, log_dir)
+        outcome = run.run()
         _stop_recording(recording)
         node.destroy_node()
-        return EXIT_OK if success else EXIT_FAILED
+        return outcome
     finally:
         _stop_recording(recording)
         try:
@@ -363,6 +209,226 @@ def run_demo(args: argparse.Namespace) -> int:
         except Exception:  # noqa: BLE001 - shutting down after an error must not hide it
             pass
         nodes.stop()
+
+
+def _start_nodes(nodes: NodeProcesses, args: argparse.Namespace) -> None:
+    """Start gripper_sim, the executor and the planner with the demo's parameters."""
+    config = _share_config()
+    scenario = str(resolve_scenario_path(args.scenario))
+    nodes.start('gripper_sim',
+                {'scenario': scenario, 'seed': args.trial_seed,
+                 'real_time_factor': min(args.real_time_factor, PLANNING_REAL_TIME_FACTOR),
+                 'publish_clock': True, 'lockstep': True, 'physics': args.physics},
+                config / 'gripper_sim.yaml' if config else None)
+    nodes.start('executor', executor_parameters(args),
+                config / 'executor.yaml' if config else None)
+    nodes.start('planner', {'scenario': scenario, 'seed': args.seed},
+                config / 'planner.yaml' if config else None)
+
+
+class DemoRun:
+    """
+    One demo run over DDS: what it hears (poses, contact events, executor statuses) and its steps.
+
+    It records the true poses, the contact events and, through the executor's status fields, the
+    actions and branch decisions (:class:`~rcerrt_ros.execution.log.TraceRecorder`); then it
+    plans, executes and reports the outcome.
+
+    Args:
+        node: The demo's commander node (rclpy initialised, the nodes started).
+        scenario: The scenario of the run.
+        args: The demo's arguments.
+        log_dir: Folder of the nodes' logs, named in errors.
+    """
+
+    def __init__(self, node: Any, scenario: Any, args: argparse.Namespace, log_dir: Path) -> None:
+        from geometry_msgs.msg import PoseStamped
+        from rcerrt_msgs.msg import ContactEvent, ExecutorStatus
+        from rcerrt_ros.execution.log import TraceRecorder
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+        self.node, self.scenario, self.args, self.log_dir = node, scenario, args, log_dir
+        self.started = time.monotonic()
+        self.poses: list[list[float]] = []
+        self.events: list[dict] = []
+        self.replans: list[str] = []
+        self.recorder = TraceRecorder()
+        self._last_status = ''
+        self._feedback_node = -1
+        node.create_subscription(PoseStamped, '/gripper/ground_truth', self._on_pose, 10)
+        node.create_subscription(ContactEvent, '/executor/contact_events', self._on_event, 50)
+        # Every status message of the run (the executor publishes several in one control update):
+        # a deep reader history, transient local to be compatible with the latched publisher.
+        status_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        node.create_subscription(ExecutorStatus, '/executor/status', self._on_status, status_qos)
+
+    # ------------------------------------------------------------------ what it hears
+    def _on_pose(self, message: Any) -> None:
+        from rcerrt_ros.nodes.conversions import planar_yaw
+
+        stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+        self.poses.append([stamp, message.pose.position.x, message.pose.position.y,
+                           planar_yaw(message.pose.orientation)])
+
+    def _on_event(self, message: Any) -> None:
+        stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+        pose = self.poses[-1][1:] if self.poses else [float('nan')] * 3
+        verb = 'made' if message.in_contact else 'lost'
+        print(f'[event] {message.sensor}.{message.side} contact {verb}: force '
+              f'{message.force:.1f} N, normal ({message.normal.x:+.2f}, '
+              f'{message.normal.y:+.2f})')
+        self.events.append({'t': stamp, 'sensor': message.sensor, 'side': message.side,
+                            'normal': [message.normal.x, message.normal.y],
+                            'force': message.force, 'in_contact': message.in_contact,
+                            'pose': pose})
+
+    def _on_status(self, message: Any) -> None:
+        from rcerrt_msgs.msg import ExecutorStatus
+        from rcerrt_ros.execution.log import EventKind
+        from rcerrt_ros.nodes.conversions import record_status
+
+        if not message.message or message.message == self._last_status:
+            return
+        self._last_status = message.message
+        print(f'[executor] {message.state}: {message.message}')
+        if message.event_kind == EventKind.REPLAN:
+            self.replans.append(message.message)
+        if message.state == ExecutorStatus.EXECUTING:
+            record_status(self.recorder, message, self.poses[-1][1:] if self.poses else None)
+
+    def _on_feedback(self, feedback: Any) -> None:
+        if feedback.current_node != self._feedback_node:
+            self._feedback_node = feedback.current_node
+            print(f'[action] towards node {feedback.current_node}: {feedback.status}')
+
+    def spin_until(self, condition: Any, timeout: float, what: str) -> Any:
+        """Spin until ``condition()``; a timeout is an error naming ``what`` and the logs."""
+        try:
+            return self.node.spin_until(condition, timeout, what)
+        except TimeoutError:
+            raise RcerrtError(f'{what} did not happen within {timeout:.0f} s; node logs in '
+                              f'{self.log_dir}') from None
+
+    # ------------------------------------------------------------------ its steps
+    def run(self) -> int:
+        """Wait for the nodes, plan, execute and report; return the exit status."""
+        try:
+            self.node.wait_until_ready(60.0)
+        except CommanderError as error:
+            raise RcerrtError(f'{error}; node logs in {self.log_dir}') from None
+        self.spin_until(lambda: self.poses, 60.0, 'the first ground-truth pose')
+        true_start = self.poses[-1][1:]
+        print('[demo] true start (drawn by the simulator from the belief, seed '
+              f'{self.args.trial_seed}): ({true_start[0]:.3f}, {true_start[1]:.3f}, '
+              f'{true_start[2]:.3f})')
+        response = self.compute_plan()
+        if response is None:
+            return EXIT_FAILED
+        result = self.execute(response)
+        if result is None:
+            return EXIT_FAILED
+        return EXIT_OK if self.report(response, result, true_start) else EXIT_FAILED
+
+    def compute_plan(self) -> Any:
+        """
+        Ask the planner for the plan; write it to ``plan.json`` and print its summary.
+
+        Returns:
+            The planner's response, None when planning failed.
+        """
+        from rcerrt_msgs.msg import PlannerOptions
+        from rcerrt_msgs.srv import ComputePlan
+        from rcerrt_ros.nodes.conversions import plan_from_message
+
+        args = self.args
+        options = PlannerOptions(seed=args.seed, time_budget=args.time_budget,
+                                 max_iterations=args.max_iterations, planner=args.planner)
+        budget = f'{args.time_budget:.0f} s'
+        if args.max_iterations:
+            budget = f'{args.max_iterations} iterations or {budget}'
+        print(f'[demo] planning with {args.planner} (budget {budget}, seed {args.seed}) ...')
+        planning = self.node.compute_plan(start=self._start_belief(), options=options)
+        self.spin_until(lambda: self.node.is_task_complete(planning, 0.0),
+                        args.time_budget + 60.0, 'the planning response')
+        response = planning.result
+        if response is None:
+            raise RcerrtError(
+                f'the planner ended the goal (status {planning.status}) but sent no result')
+        if response.error_code != ComputePlan.Response.NONE:
+            print(f'[demo] planning failed (error {response.error_code}): {response.error_msg}')
+            return None
+        plan = plan_from_message(response.plan)
+        plan_path = Path(args.out_dir) / 'plan.json'
+        plan.save(plan_path)
+        print(f'[demo] plan found in {response.planning_time:.2f} s, written to {plan_path}; '
+              f'predicted success {100.0 * response.statistics.predicted_success:.1f} % in the '
+              f'planner model ({response.statistics.repairs} repairs)')
+        print(plan.summary())
+        return response
+
+    def _start_belief(self) -> Any:
+        """Return the start belief of ``--delta`` (the scenario's with that theta std), or None."""
+        from rcerrt_msgs.msg import Belief, Configuration2D
+
+        if self.args.delta is None:
+            return None
+        start = self.scenario.start
+        mean, std = start.mean, start.std.copy()
+        std[2] = self.args.delta
+        return Belief(mean=Configuration2D(x=mean[0], y=mean[1], theta=mean[2]),
+                      std=Configuration2D(x=std[0], y=std[1], theta=std[2]),
+                      particle_count=start.particles)
+
+    def execute(self, response: Any) -> Any:
+        """Execute the plan at the demo's real-time factor; return the result, None if refused."""
+        args = self.args
+        _set_real_time_factor(self.node, args.real_time_factor)
+        replan = not args.no_replan
+        mode = ' (replanning on events that match no branch)' if replan else ' (no replanning)'
+        print(f'[demo] executing{mode}, the simulator at {args.real_time_factor:g} x real time '
+              '...')
+        execution = self.node.execute_plan(response.plan, replan_on_unexpected=replan,
+                                           feedback_callback=self._on_feedback)
+        if not execution.accepted:
+            print('[demo] the executor rejected the plan')
+            return None
+        self.spin_until(lambda: self.node.is_task_complete(execution, 0.0),
+                        args.execution_timeout, 'the end of the execution')
+        if execution.result is None:
+            raise RcerrtError(
+                f'the executor ended the goal (status {execution.status}) but sent no result')
+        return execution.result
+
+    def report(self, response: Any, result: Any, true_start: list[float]) -> bool:
+        """Print the outcome against the true final pose, draw the pictures; return success."""
+        from rcerrt_ros.nodes.conversions import plan_from_message
+
+        self.spin_until(lambda: self.poses, 5.0, 'a final pose')
+        final = np.array(self.poses[-1][1:])
+        in_goal = bool(self.scenario.goal.contains(final[None])[0])
+        error = final - self.scenario.goal.center
+        error[2] = wrap_angle(error[2])
+        for text in result.branches_taken:
+            print(f'[branch] {text}')
+        for text in self.replans:
+            print(f'[replan] {text}')
+        success = bool(result.success) and in_goal
+        print(f'[demo] executor: {"succeeded" if result.success else "failed"} '
+              f'({result.error_msg or "no error"}); visited nodes {list(result.visited_nodes)}'
+              + (f' (through the plans of {len(self.replans)} replan(s))' if self.replans
+                 else ''))
+        print(f'[demo] final true pose ({final[0]:.3f}, {final[1]:.3f}, {final[2]:.3f}); error to '
+              f'the goal centre ({error[0]:+.3f} m, {error[1]:+.3f} m, {error[2]:+.3f} rad)')
+        where = 'between the fingers' if in_goal else 'NOT between the fingers'
+        print(f'[demo] outcome: the object is {where} -> {"SUCCESS" if success else "FAILURE"} '
+              f'(wall time {time.monotonic() - self.started:.1f} s)')
+        if not self.args.no_pictures:
+            _pictures(plan_from_message(response.plan), self.scenario, Path(self.args.out_dir),
+                      self.poses, self.events, self.recorder.actions,
+                      self.recorder.branch_decisions, result, true_start, success, in_goal,
+                      final, error, self.args)
+        return success
 
 
 def _set_real_time_factor(node, value: float) -> None:
