@@ -54,12 +54,13 @@ def core_latencies(runs: int, rng: random.Random) -> dict[str, list[float]]:
     for run in range(runs):
         for name, values in latencies.items():
             planner = make_planner(name, Problem(scenario, seed=run + 1), seed=run + 1)
-            termination = Termination(time_budget=60.0)
+            flag = threading.Event()
+            termination = Termination(time_budget=60.0, cancel=flag)
             canceled_at: list[float] = []
 
             def cancel() -> None:
                 canceled_at.append(time.monotonic())
-                termination.cancel.set()
+                flag.set()
 
             timer = threading.Timer(rng.uniform(0.2, 2.0), cancel)
             timer.start()

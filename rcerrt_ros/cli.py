@@ -16,7 +16,7 @@ from typing import Callable
 import numpy as np
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
 from rcerrt_ros.planning.parallel import make_parallel_planner, MAX_WORKERS
-from rcerrt_ros.planning.plan import planner_data, planner_data_graphml
+from rcerrt_ros.planning.plan import planner_data_graphml
 from rcerrt_ros.planning.planner import PLANNERS
 from rcerrt_ros.planning.problem import Problem, Termination
 from rcerrt_ros.planning.request import MAX_ITERATION_BUDGET
@@ -171,7 +171,7 @@ def run_plan(args: argparse.Namespace) -> int:
         print(f'validation: {planner.validation.describe()} (planner model, min_success '
               f'{settings.min_success:g})')
     if args.tree:
-        data = planner_data(planner)
+        data = planner.planner_data()
         text = planner_data_graphml(data) if args.tree.endswith('.graphml') else json.dumps(data)
         with open(args.tree, 'w', encoding='utf-8') as stream:
             stream.write(text)

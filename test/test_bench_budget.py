@@ -9,13 +9,14 @@ loops a test starts are ended by it.
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import FrozenInstanceError, replace
 import io
 import math
 import os
 from pathlib import Path
 import subprocess
 import sys
+import threading
 import time
 from typing import Any
 
@@ -24,7 +25,7 @@ import pytest
 from rcerrt_ros.evaluation.harness import BenchmarkConfig, run_benchmark, trial_specs
 from rcerrt_ros.evaluation.results import read_results, TIMING_COLUMNS, trial_key
 from rcerrt_ros.exceptions import ProblemError
-from rcerrt_ros.planning.problem import PlannerStatus, Termination
+from rcerrt_ros.planning.problem import cancelled, iterations, PlannerStatus, Termination, timed
 
 #: Six trials whose planning ends by iterations: three seeds of both planners at delta 0.01.
 GRID = BenchmarkConfig(planners=('cerrt', 'rcerrt'), deltas=(0.01,), seeds=3, executions=1,
@@ -51,9 +52,7 @@ def local_csv(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_a_cpu_budget_does_not_count_time_spent_waiting() -> None:
-    wall, cpu = Termination(time_budget=0.05), Termination(time_budget=0.05, clock='cpu')
-    wall.start()
-    cpu.start()
+    wall, cpu = timed(0.05).start(), timed(0.05, clock='cpu').start()
     time.sleep(0.2)
     assert wall.reached(0) is PlannerStatus.TIMEOUT
     assert cpu.reached(0) is None and cpu.elapsed >= 0.2 > cpu.budget_elapsed
@@ -65,6 +64,23 @@ def test_a_termination_describes_its_budgets() -> None:
     assert Termination(max_iterations=300).describe() == '300 iterations'
     assert Termination(time_budget=20.0, max_iterations=300).describe() == '20 s or 300 iterations'
     assert Termination().describe() == 'no limit'
+
+
+def test_terminations_compose_to_stop_at_the_first_of_their_limits() -> None:
+    flag = threading.Event()
+    both = timed(20.0) | iterations(300) | timed(30.0) | cancelled(flag)
+    assert (both.time_budget, both.max_iterations, both.cancel) == (20.0, 300, flag)
+    assert both.describe() == '20 s or 300 iterations' and not both.cancelled
+    other = threading.Event()
+    either = both | cancelled(other)
+    other.set()
+    assert either.cancelled and not both.cancelled
+    assert either.start().reached(0) is PlannerStatus.CANCELED
+    assert (iterations(5) | timed(1.0, clock='cpu')).clock == 'cpu'
+    with pytest.raises(ProblemError, match='clock'):
+        timed(1.0) | timed(2.0, clock='cpu')
+    with pytest.raises(FrozenInstanceError):
+        both.time_budget = 1.0
 
 
 def test_rows_record_the_budget_kind(local_csv: Path) -> None:

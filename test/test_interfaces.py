@@ -142,7 +142,7 @@ def _constants(cls: Any) -> dict[str, Any]:
 
 COMPUTE_PLAN_CODES = {
     'NONE': 0, 'INVALID_REQUEST': 1, 'INVALID_START': 2, 'INVALID_GOAL': 3,
-    'UNKNOWN_PLANNER': 4, 'UNKNOWN_SCENARIO': 5, 'TIMEOUT': 6, 'NO_SOLUTION': 7, 'BUSY': 8,
+    'UNKNOWN_PLANNER': 4, 'UNKNOWN_SCENARIO': 5, 'TIMEOUT': 6, 'BUSY': 8,
     'CANCELED': 9, 'EXECUTION_FAILED': 10,
 }
 EXECUTE_PLAN_CODES = {
@@ -168,6 +168,16 @@ def test_error_codes(cls_path: str, codes: dict[str, int]) -> None:
     assert cls().error_code == cls.NONE
     assert cls.get_fields_and_field_types()['error_code'] == 'uint16'
     assert cls.get_fields_and_field_types()['error_msg'] == 'string'
+
+
+def test_every_solve_status_has_its_compute_plan_code() -> None:
+    from rcerrt_ros.nodes.planner_node import STATUS_CODES
+    from rcerrt_ros.planning.problem import PlannerStatus
+
+    assert set(STATUS_CODES) == set(PlannerStatus)
+    for status, code in STATUS_CODES.items():
+        name = 'NONE' if status is PlannerStatus.EXACT_SOLUTION else status.name
+        assert code == COMPUTE_PLAN_CODES[name], status
 
 
 def test_other_constants() -> None:

@@ -117,7 +117,7 @@ def test_colcon_built_interfaces_work(colcon_install: Path) -> None:
     code = (
         'import rcerrt_msgs, rclpy.serialization as s;'
         ' from rcerrt_msgs.srv import ComputePlan;'
-        ' r = ComputePlan.Response(error_code=ComputePlan.Response.NO_SOLUTION);'
+        ' r = ComputePlan.Response(error_code=ComputePlan.Response.TIMEOUT);'
         ' assert s.deserialize_message(s.serialize_message(r), ComputePlan.Response) == r;'
         ' print(rcerrt_msgs.__file__)'
     )

@@ -18,7 +18,7 @@ from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.planning.parallel import make_parallel_planner, ParallelPlanner, worker_seed
 from rcerrt_ros.planning.plan import planner_data
 from rcerrt_ros.planning.planner import make_planner, ReactiveCerrtPlanner
-from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
+from rcerrt_ros.planning.problem import cancelled, PlannerStatus, Problem, Termination, timed
 from rcerrt_ros.planning.scenario import BeliefSpec, load_scenario, resolve_scenario_path
 
 GRASP = load_scenario(resolve_scenario_path('grasp'))
@@ -87,9 +87,10 @@ def test_same_seed_same_plan():
 
 
 def test_cancel_stops_every_instance():
-    termination = Termination(time_budget=120.0)
+    flag = threading.Event()
+    termination = timed(120.0) | cancelled(flag)
     racing = ParallelPlanner('rcerrt', Problem(with_delta(1.5), seed=0), seed=0, workers=2)
-    timer = threading.Timer(1.5, termination.cancel.set)
+    timer = threading.Timer(1.5, flag.set)
     timer.start()
     started = time.monotonic()
     try:
@@ -105,8 +106,7 @@ def test_cancel_stops_every_instance():
 def test_progress_is_forwarded_and_an_invalid_start_is_reported():
     seen = []
     racing = ParallelPlanner('rcerrt', Problem(with_delta(0.3), seed=3), seed=3, workers=2)
-    assert racing.solve(Termination(time_budget=120.0,
-                                    progress=lambda *values: seen.append(values)))
+    assert racing.solve(timed(120.0), progress=lambda *values: seen.append(values))
     assert seen and all(iterations % 10 == 0 for iterations, _, _ in seen)
     inside_wall = np.array([[1.5, -1.0, 0.0]])
     racing = ParallelPlanner('rcerrt', Problem(GRASP, start=inside_wall), workers=2)

@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+import threading
 
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ from rcerrt_ros.exceptions import PlanFormatError, ProblemError
 from rcerrt_ros.planning.plan import Plan, planner_data, planner_data_graphml
 from rcerrt_ros.planning.planner import (CerrtPlanner, make_planner, ReactiveCerrtPlanner,
                                          TreeNode)
-from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
+from rcerrt_ros.planning.problem import cancelled, PlannerStatus, Problem, Termination, timed
 from rcerrt_ros.planning.scenario import (BeliefSpec, GoalRegion, load_scenario,
                                           resolve_scenario_path)
 from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator
@@ -188,8 +189,9 @@ def test_invalid_start_and_goal_are_reported():
 
 
 def test_cancel_stops_promptly():
-    termination = Termination(time_budget=60.0)
-    termination.cancel.set()
+    flag = threading.Event()
+    termination = timed(60.0) | cancelled(flag)
+    flag.set()
     planner = make_planner('rcerrt', Problem(with_delta(0.7)))
     assert planner.solve(termination) is PlannerStatus.CANCELED
 
@@ -200,16 +202,17 @@ def test_a_cancel_stops_an_iteration_before_its_next_simulation():
 
     A cancel must not wait for all of them.
     """
-    termination = Termination(time_budget=60.0)
+    flag = threading.Event()
+    termination = Termination(time_budget=60.0, cancel=flag)
     planner = make_planner('rcerrt', Problem(with_delta(0.7), seed=3), seed=3)
     simulate = planner.simulator.simulate
     calls: list[int] = []
 
     def counting(*args, **kwargs):
         calls.append(planner.statistics.iterations)
-        if planner.statistics.splits and not termination.cancel.is_set():
+        if planner.statistics.splits and not flag.is_set():
             # in the middle of the first iteration that splits (and merges)
-            termination.cancel.set()
+            flag.set()
             calls.append(-1)
         return simulate(*args, **kwargs)
 

@@ -180,8 +180,7 @@ def solved_at_once(execute: bool) -> ComputePlan.Request:
 def check_response(request: ComputePlan.Request, response: ComputePlan.Response) -> None:
     assert response.error_code in CODES, response.error_code
     code = CODES[response.error_code]
-    assert response.error_code not in (Response.BUSY, Response.CANCELED,
-                                       Response.NO_SOLUTION), code
+    assert response.error_code not in (Response.BUSY, Response.CANCELED), code
     if response.error_code == Response.NONE:
         assert response.error_msg == '' and response.plan.nodes and not request.execute
         return

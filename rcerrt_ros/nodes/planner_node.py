@@ -19,8 +19,8 @@ from rcerrt_ros.nodes.parameters import declare_table
 from rcerrt_ros.parameters.planner import PLANNER_TABLE, PlannerParameters
 from rcerrt_ros.parameters.table import docstring_section
 from rcerrt_ros.planning.parallel import make_parallel_planner
-from rcerrt_ros.planning.plan import planner_data
-from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
+from rcerrt_ros.planning.problem import (cancelled, iterations, PlannerStatus, Problem, Progress,
+                                         timed)
 from rcerrt_ros.planning.request import RequestDefaults, resolve_request, ScenarioCatalog
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -31,7 +31,9 @@ from rclpy.node import Node
 from visualization_msgs.msg import MarkerArray
 
 
-_STATUS_CODES = {
+#: The ComputePlan error code of every solve status (the other codes come from the request's
+#: checks, a busy node or the execution).
+STATUS_CODES = {
     PlannerStatus.EXACT_SOLUTION: ComputePlan.Response.NONE,
     PlannerStatus.TIMEOUT: ComputePlan.Response.TIMEOUT,
     PlannerStatus.INVALID_START: ComputePlan.Response.INVALID_START,
@@ -139,8 +141,14 @@ class PlannerNode(Node):
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ planning
-    def _plan(self, request, response, termination: Termination):
-        """Check, plan, publish; fill ``response`` (a service response or action result)."""
+    def _plan(self, request, response, cancel: threading.Event,
+              progress: Progress | None = None):
+        """
+        Check, plan, publish; fill ``response`` (a service response or action result).
+
+        Planning stops at the request's budget or when ``cancel`` is set; ``progress`` is called
+        every 10 iterations.
+        """
         started = time.monotonic()
         try:
             resolved = resolve_request(request_from_message(request), self._defaults,
@@ -151,8 +159,9 @@ class PlannerNode(Node):
             response.error_msg = str(error)
             self.get_logger().warning(f'rejected request: {error}')
             return response
-        termination.time_budget = resolved.time_budget
-        termination.max_iterations = resolved.max_iterations
+        termination = timed(resolved.time_budget) | cancelled(cancel)
+        if resolved.max_iterations:
+            termination = termination | iterations(resolved.max_iterations)
         problem = Problem(resolved.scenario, start=resolved.start, seed=resolved.seed)
         workers = int(self.get_parameter('workers').value)
         planner = make_parallel_planner(resolved.planner, problem, seed=resolved.seed,
@@ -162,10 +171,10 @@ class PlannerNode(Node):
         self.get_logger().info(f'planning with {resolved.planner} in {resolved.scenario.name!r} '
                                f'(budget {budget}, seed {resolved.seed}'
                                f'{f", {workers} racing instances" if workers > 1 else ""})')
-        status = planner.solve(termination)
+        status = planner.solve(termination, progress)
         response.planning_time = time.monotonic() - started
         response.statistics = statistics_to_message(planner.statistics)
-        response.error_code = _STATUS_CODES[status]
+        response.error_code = STATUS_CODES[status]
         if planner.error is not None:
             response.error_msg = str(planner.error)
         elif status is PlannerStatus.TIMEOUT:
@@ -181,7 +190,7 @@ class PlannerNode(Node):
             frame_id = self.get_parameter('frame_id').value
             response.plan = plan_to_message(plan, stamp, frame_id)
             self._plan_publisher.publish(response.plan)
-            tree = planner_data(planner) if self.get_parameter('publish_tree').value else None
+            tree = planner.planner_data() if self.get_parameter('publish_tree').value else None
             self._marker_publisher.publish(marker_array(resolved.scenario, plan, tree, frame_id,
                                                         stamp))
             self.get_logger().info(f'plan found in {response.planning_time:.2f} s: '
@@ -255,7 +264,7 @@ class PlannerNode(Node):
             return response
         key = uuid.uuid4().bytes
         try:
-            self._plan(request, response, self._termination(key))
+            self._plan(request, response, self._cancel_flag(key))
             if request.execute and response.error_code == ComputePlan.Response.NONE:
                 self._send_to_executor(response)
             return response
@@ -263,17 +272,17 @@ class PlannerNode(Node):
             self._cancels.pop(key, None)
             self._busy.release()
 
-    def _termination(self, key: bytes) -> Termination:
+    def _cancel_flag(self, key: bytes) -> threading.Event:
         """
-        Return the termination of a new request.
+        Return the cancel flag of a new request, kept as ``_cancels[key]``.
 
-        Canceled by ``_cancels[key]`` (and at once when shutting down).
+        It is set at once when the node is shutting down.
         """
-        termination = Termination()
-        self._cancels[key] = termination.cancel
+        cancel = threading.Event()
+        self._cancels[key] = cancel
         if self._shutting_down.is_set():
-            termination.cancel.set()
-        return termination
+            cancel.set()
+        return cancel
 
     def _on_cancel(self, goal_handle) -> CancelResponse:
         """
@@ -298,9 +307,9 @@ class PlannerNode(Node):
         started = time.monotonic()
         execution = None
         try:
-            termination = self._termination(key)
+            cancel = self._cancel_flag(key)
             if goal_handle.is_cancel_requested:  # canceled before it started
-                termination.cancel.set()
+                cancel.set()
 
             def progress(iterations: int, tree_nodes: int, elapsed: float) -> None:
                 if not self._shutting_down.is_set():
@@ -309,8 +318,7 @@ class PlannerNode(Node):
                         tree_nodes=tree_nodes,
                         elapsed=elapsed))
 
-            termination.progress = progress
-            self._plan(goal_handle.request, result, termination)
+            self._plan(goal_handle.request, result, cancel, progress)
             if goal_handle.request.execute and result.error_code == ComputePlan.Response.NONE:
                 execution = self._send_to_executor(result,
                                                    self._execution_feedback(goal_handle, result,

@@ -43,7 +43,8 @@ from typing import Any
 import numpy as np
 from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.planning.planner import CerrtPlanner, make_planner
-from rcerrt_ros.planning.problem import PlannerStatistics, PlannerStatus, Problem, Termination
+from rcerrt_ros.planning.problem import (PlannerStatistics, PlannerStatus, Problem, Progress,
+                                         Termination, TerminationClock)
 from rcerrt_ros.planning.scenario import PlannerSettings
 
 LOGGER = logging.getLogger(__name__)
@@ -68,15 +69,24 @@ def worker_seed(seed: int, index: int) -> int:
     return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0])
 
 
-@dataclass
+@dataclass(frozen=True)
 class _RaceTermination(Termination):
     """A worker's termination: the caller's limits, plus the shared iteration cap of the race."""
 
     cap: Any = None
 
-    def reached(self, iterations: int) -> PlannerStatus | None:
-        status = super().reached(iterations)
-        if status is None and self.cap is not None and iterations >= self.cap.value:
+    def start(self) -> TerminationClock:
+        """Start the clocks; the cap stops the worker once another has solved in fewer."""
+        return _RaceClock(self)
+
+
+class _RaceClock(TerminationClock):
+    """A worker's running termination: its limits, or the race's cap (``TIMEOUT``)."""
+
+    def reached(self, iterations_done: int) -> PlannerStatus | None:
+        status = super().reached(iterations_done)
+        cap = self.termination.cap
+        if status is None and cap is not None and iterations_done >= cap.value:
             return PlannerStatus.TIMEOUT
         return status
 
@@ -93,9 +103,9 @@ def _race_worker(index: int, name: str, problem: Problem, settings: PlannerSetti
             messages.put(('progress', index, iterations, nodes, elapsed))
 
         termination = _RaceTermination(time_budget=time_budget, max_iterations=max_iterations,
-                                       cancel=cancel, progress=progress, clock=clock, cap=cap)
+                                       cancel=cancel, clock=clock, cap=cap)
         started = time.process_time()
-        status = planner.solve(termination)
+        status = planner.solve(termination, progress)
         messages.put(('done', index, status.value, planner.statistics.iterations,
                       time.process_time() - started,
                       pickle.dumps(planner)))
@@ -215,15 +225,22 @@ class ParallelPlanner:
         """Return the winner's solution as a :class:`~rcerrt_ros.planning.plan.Plan`."""
         return self.winner.plan()
 
+    def planner_data(self) -> dict:
+        """Return the winner's search tree (:meth:`CerrtPlanner.planner_data`)."""
+        return self.winner.planner_data()
+
     @property
     def validation(self):
         """Return the winner's plan validation, None before a solution."""
         return self.winner.validation
 
     # ------------------------------------------------------------------ solve
-    def solve(self, termination: Termination) -> PlannerStatus:
+    def solve(self, termination: Termination, progress: Progress | None = None) -> PlannerStatus:
         """
         Race the instances until one solves (the rule picks the winner) or ``termination`` stops.
+
+        ``progress`` is called with the most advanced instance's (iterations, tree nodes) and the
+        race's elapsed seconds.
 
         Returns:
             ``EXACT_SOLUTION`` when an instance solved; else ``CANCELED`` when the cancel flag was
@@ -232,7 +249,7 @@ class ParallelPlanner:
         Raises:
             RuntimeError: when a worker process failed (its error is in the message).
         """
-        termination.start()
+        clock = termination.start()
         self.winner = self._local
         self._winner_index = 0
         self.race = []
@@ -247,7 +264,7 @@ class ParallelPlanner:
             for index, seed in enumerate(self.seeds):
                 cancel = context.Event()
                 budget = None if termination.time_budget is None else max(
-                    termination.time_budget - termination.budget_elapsed, 0.0)
+                    termination.time_budget - clock.budget_elapsed, 0.0)
                 process = context.Process(
                     target=_race_worker, name=f'rcerrt-race-{index}', daemon=True,
                     args=(index, self.name, self.problem, self.settings, seed, budget,
@@ -255,7 +272,7 @@ class ParallelPlanner:
                 process.start()
                 race.processes.append(process)
                 race.cancels.append(cancel)
-            self._wait(race, messages, cap, termination)
+            self._wait(race, messages, cap, clock, progress)
         finally:
             for cancel in race.cancels:
                 cancel.set()
@@ -275,21 +292,22 @@ class ParallelPlanner:
             status = PlannerStatus.EXACT_SOLUTION
         else:
             best = self.race[0]
-            status = PlannerStatus.CANCELED if termination.cancel.is_set() else best.status
+            status = PlannerStatus.CANCELED if termination.cancelled else best.status
         self.winner = pickle.loads(race.blobs[best.index])
         self._winner_index = best.index
         self.statistics = self.winner.statistics
-        self.statistics.planning_time = termination.elapsed
+        self.statistics.planning_time = clock.elapsed
         LOGGER.debug('race of %d instances: %s; winner %d', self.workers,
                      ', '.join(f'{r.index}: {r.status.name} after {r.iterations}'
                                for r in self.race), best.index)
         return status
 
-    def _wait(self, race: _Race, messages: Any, cap: Any, termination: Termination) -> None:
+    def _wait(self, race: _Race, messages: Any, cap: Any, clock: TerminationClock,
+              progress: Progress | None) -> None:
         """Collect every worker's end, lowering the cap when one solves and passing cancels on."""
         progress_seen = 0
         while len(race.results) + len(race.errors) < self.workers:
-            if termination.cancel.is_set():
+            if clock.termination.cancelled:
                 for cancel in race.cancels:
                     cancel.set()
             try:
@@ -304,9 +322,9 @@ class ParallelPlanner:
             kind, index = message[0], message[1]
             if kind == 'progress':
                 iterations, nodes, elapsed = message[2:]
-                if termination.progress is not None and iterations > progress_seen:
+                if progress is not None and iterations > progress_seen:
                     progress_seen = iterations
-                    termination.progress(iterations, nodes, termination.elapsed)
+                    progress(iterations, nodes, clock.elapsed)
             elif kind == 'done':
                 status, iterations, cpu_time, blob = (PlannerStatus(message[2]), message[3],
                                                       message[4], message[5])

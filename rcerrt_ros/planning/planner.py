@@ -36,7 +36,8 @@ from rcerrt_ros.planning.belief import (belief_covariance, belief_mean, Particle
                                         sample_start_particles)
 from rcerrt_ros.planning.geometry import rotate_vectors, wrap_angle
 from rcerrt_ros.planning.observation import ObservationModel
-from rcerrt_ros.planning.problem import PlannerStatistics, PlannerStatus, Problem, Termination
+from rcerrt_ros.planning.problem import (PlannerStatistics, PlannerStatus, Problem, Progress,
+                                         Termination, TerminationClock)
 from rcerrt_ros.planning.scenario import PlannerSettings
 from rcerrt_ros.planning.simplify import PlanLength, shorten_free_chains
 from rcerrt_ros.planning.simulation import (Action, ActionType, ForwardSimulator, Outcome,
@@ -187,9 +188,12 @@ class CerrtPlanner:
         self._early_stop_reason = ''
 
     # ------------------------------------------------------------------ public API
-    def solve(self, termination: Termination) -> PlannerStatus:
+    def solve(self, termination: Termination, progress: Progress | None = None) -> PlannerStatus:
         """
         Grow the tree until the goal is reached or ``termination`` says stop.
+
+        ``progress``, when given, is called every 10 iterations with (iterations, tree nodes,
+        elapsed seconds).
 
         Then validate the plan found, repair it while the termination allows
         (:meth:`_validate_and_repair`) and shorten it. The validation and shortening of the last
@@ -199,7 +203,7 @@ class CerrtPlanner:
             ``EXACT_SOLUTION``, ``TIMEOUT``, ``CANCELED``, ``INVALID_START`` or ``INVALID_GOAL``
             (the reason is kept in :attr:`error`).
         """
-        termination.start()
+        clock = termination.start()
         self.statistics = PlannerStatistics()
         self.validation = None
         self.validation_rounds = []
@@ -211,19 +215,20 @@ class CerrtPlanner:
             self.error = error
             return (PlannerStatus.INVALID_GOAL if error.code == 'INVALID_GOAL'
                     else PlannerStatus.INVALID_START)
-        status = self._grow(termination, root_state)
+        status = self._grow(clock, root_state, progress)
         if status and self.settings.validation_particles > 0:
-            self._validate_and_repair(termination)
+            self._validate_and_repair(clock, progress)
         if status:
             self._simplify()
         self.statistics.tree_nodes = len(self.nodes)
-        self.statistics.planning_time = termination.elapsed
+        self.statistics.planning_time = clock.elapsed
         if self.solution is not None:
             self.statistics.branch_points = sum(1 for n in self.solution_path() if n.siblings)
         return status
 
-    def _grow(self, termination: Termination, root_state: BeliefState) -> PlannerStatus:
-        """Grow a tree from ``root_state`` until the goal is reached or ``termination`` stops."""
+    def _grow(self, clock: TerminationClock, root_state: BeliefState,
+              progress: Progress | None = None) -> PlannerStatus:
+        """Grow a tree from ``root_state`` until the goal is reached or ``clock`` stops it."""
         self.nodes = [TreeNode(0, -1, None, root_state, is_goal=self._in_goal(root_state))]
         self.solution = 0 if self.nodes[0].is_goal else None
         if self.solution is None and self.problem.goal.contains(root_state.mean[None, :])[0]:
@@ -232,18 +237,17 @@ class CerrtPlanner:
         # One iteration can simulate dozens of actions (merging), one action hundreds of sub-steps:
         # a cancel also stops the iteration at the simulator's next sub-step. Nodes enter the tree
         # only after their simulations, so the tree stays as before the unfinished step.
-        self.simulator.interrupt = termination.cancel
+        self.simulator.interrupt = clock.termination.cancel
         try:
             while self.solution is None:
-                stop = termination.reached(self.statistics.iterations)
+                stop = clock.reached(self.statistics.iterations)
                 if stop is not None:
                     status = stop
                     break
                 self.statistics.iterations += 1
                 self._iterate()
-                if termination.progress is not None and self.statistics.iterations % 10 == 0:
-                    termination.progress(self.statistics.iterations, len(self.nodes),
-                                         termination.elapsed)
+                if progress is not None and self.statistics.iterations % 10 == 0:
+                    progress(self.statistics.iterations, len(self.nodes), clock.elapsed)
         except SimulationInterrupted:
             status = PlannerStatus.CANCELED
         finally:
@@ -287,7 +291,8 @@ class CerrtPlanner:
                                 observation=ObservationModel.from_settings(self.settings),
                                 friction=friction, friction_spread=friction_spread)
 
-    def _validate_and_repair(self, termination: Termination) -> None:
+    def _validate_and_repair(self, clock: TerminationClock,
+                             progress: Progress | None = None) -> None:
         """
         Predict the found plan's success from fresh start particles, and repair it below the mark.
 
@@ -302,7 +307,7 @@ class CerrtPlanner:
         sampled = self.problem.start_is_sampled
         best = self._validated(rng, sampled)
         while best[0].predicted_success < self.settings.min_success and sampled:
-            if (termination.reached(self.statistics.iterations) is not None
+            if (clock.reached(self.statistics.iterations) is not None
                     or self.statistics.repairs >= self.settings.max_repairs):
                 break
             failing = best[0].failing_particles
@@ -311,7 +316,7 @@ class CerrtPlanner:
             self.problem = self.problem.with_start(np.concatenate([best[2].start, added]))
             self.statistics.repairs += 1
             try:
-                status = self._grow(termination, self._start_state())
+                status = self._grow(clock, self._start_state(), progress)
             except (ProblemError, SimulationInterrupted):
                 break
             if not status:
@@ -371,6 +376,16 @@ class CerrtPlanner:
         if self._shortened is not None:
             return replace(self._shortened, statistics=self.statistics.to_dict())
         return Plan.from_planner(self)
+
+    def planner_data(self) -> dict:
+        """
+        Return the whole search tree of the last solve (JSON-friendly), as OMPL's planner data.
+
+        See :func:`~rcerrt_ros.planning.plan.planner_data` (its schema) and
+        :func:`~rcerrt_ros.planning.plan.planner_data_graphml`.
+        """
+        from rcerrt_ros.planning.plan import planner_data
+        return planner_data(self)
 
     def _simplify(self) -> None:
         """

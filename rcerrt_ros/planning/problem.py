@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import Enum
 import math
-import threading
 import time
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 from rcerrt_ros.exceptions import ProblemError
@@ -110,53 +109,73 @@ class Problem:
 BUDGET_CLOCKS = ('wall', 'cpu')
 
 
-@dataclass
+class AnySet:
+    """
+    A cancel flag that is set when any of its flags is (the cancel of composed terminations).
+
+    Args:
+        flags: Objects with ``is_set()``: :class:`threading.Event`, a multiprocessing event.
+    """
+
+    def __init__(self, flags: tuple) -> None:
+        self.flags = tuple(flags)
+
+    def is_set(self) -> bool:
+        """Tell whether any of the flags is set."""
+        return any(flag.is_set() for flag in self.flags)
+
+
+@dataclass(frozen=True)
 class Termination:
     """
-    When ``solve`` must stop: a time budget, an iteration budget, a cancel flag — whichever first.
+    When ``solve`` must stop: a time budget, an iteration budget, a cancel flag, whichever first.
 
-    An iteration budget alone makes a seeded solve (repairs included) independent of the machine
-    and its load; a CPU-time budget (``clock='cpu'``) is independent of the load of other
-    processes, but not of the machine's speed.
+    Immutable; compose with ``|`` (``timed(60) | iterations(3000) | cancelled(flag)``), which
+    stops at the first of both. ``solve`` starts its clocks with :meth:`start`. An iteration budget
+    alone makes a seeded solve (repairs included) independent of the machine and its load; a
+    CPU-time budget (``clock='cpu'``) is independent of the load of other processes, but not of
+    the machine's speed.
 
     Attributes:
         time_budget: Seconds of the ``clock``; None for no limit.
         max_iterations: Extension attempts; None for no limit.
-        cancel: Set it (from any thread) to stop the planner promptly with status ``CANCELED``.
-        progress: Called now and then with (iterations, tree nodes, elapsed seconds).
+        cancel: An object with ``is_set()`` (a :class:`threading.Event`); set it from any thread
+            to stop the planner promptly with status ``CANCELED``. None: not cancellable.
         clock: What ``time_budget`` counts: ``wall`` (monotonic wall-clock time) or ``cpu``
             (:func:`time.process_time`, the CPU time of this process's threads).
     """
 
     time_budget: float | None = None
     max_iterations: int | None = None
-    cancel: threading.Event = field(default_factory=threading.Event)
-    progress: Callable[[int, int, float], None] | None = None
+    cancel: Any = None
     clock: str = 'wall'
-    _started: float = field(default=0.0, init=False, repr=False)
-    _cpu_started: float = field(default=0.0, init=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.clock not in BUDGET_CLOCKS:
             raise ProblemError('clock', f'must be one of {", ".join(BUDGET_CLOCKS)}, got '
                                f'{self.clock!r}', 'INVALID_REQUEST')
 
-    def start(self) -> None:
-        """Start the clocks."""
-        self._started = time.monotonic()
-        self._cpu_started = time.process_time()
+    def __or__(self, other: 'Termination') -> 'Termination':
+        """Return the termination that stops at the first of both."""
+        if (self.time_budget is not None and other.time_budget is not None
+                and self.clock != other.clock):
+            raise ProblemError('clock', f'cannot compose a {self.clock} and a {other.clock} '
+                               'time budget', 'INVALID_REQUEST')
+        flags = tuple(flag for flag in (self.cancel, other.cancel) if flag is not None)
+        return Termination(time_budget=_first(self.time_budget, other.time_budget),
+                           max_iterations=_first(self.max_iterations, other.max_iterations),
+                           cancel=flags[0] if len(flags) == 1 else AnySet(flags) if flags
+                           else None,
+                           clock=self.clock if self.time_budget is not None else other.clock)
 
     @property
-    def elapsed(self) -> float:
-        """Wall-clock seconds since :meth:`start`."""
-        return time.monotonic() - self._started
+    def cancelled(self) -> bool:
+        """Tell whether the cancel flag is set."""
+        return self.cancel is not None and self.cancel.is_set()
 
-    @property
-    def budget_elapsed(self) -> float:
-        """Seconds of the budget's ``clock`` since :meth:`start`."""
-        if self.clock == 'cpu':
-            return time.process_time() - self._cpu_started
-        return self.elapsed
+    def start(self) -> 'TerminationClock':
+        """Start the clocks of one ``solve``."""
+        return TerminationClock(self)
 
     def describe(self) -> str:
         """Describe the budget, e.g. ``20 s``, ``60 s CPU``, ``20 s or 300 iterations``."""
@@ -166,15 +185,66 @@ class Termination:
             parts.append(f'{self.max_iterations} iterations')
         return ' or '.join(parts) or 'no limit'
 
-    def reached(self, iterations: int) -> PlannerStatus | None:
-        """Return the status to stop with, or None to go on."""
-        if self.cancel.is_set():
+
+def _first(a: float | None, b: float | None) -> float | None:
+    """Return the smaller of two limits, None meaning no limit."""
+    return b if a is None else a if b is None else min(a, b)
+
+
+def timed(seconds: float, clock: str = 'wall') -> Termination:
+    """Return a termination after ``seconds`` of the ``clock`` (``wall`` or ``cpu``)."""
+    return Termination(time_budget=float(seconds), clock=clock)
+
+
+def iterations(count: int) -> Termination:
+    """Return a termination after ``count`` extension attempts."""
+    return Termination(max_iterations=int(count))
+
+
+def cancelled(flag: Any) -> Termination:
+    """Return a termination when ``flag`` (an object with ``is_set()``) is set."""
+    return Termination(cancel=flag)
+
+
+class TerminationClock:
+    """
+    A :class:`Termination` running: its clocks started by ``solve``.
+
+    Args:
+        termination: The limits.
+    """
+
+    def __init__(self, termination: Termination) -> None:
+        self.termination = termination
+        self._started = time.monotonic()
+        self._cpu_started = time.process_time()
+
+    @property
+    def elapsed(self) -> float:
+        """Wall-clock seconds since the start."""
+        return time.monotonic() - self._started
+
+    @property
+    def budget_elapsed(self) -> float:
+        """Seconds of the budget's ``clock`` since the start."""
+        if self.termination.clock == 'cpu':
+            return time.process_time() - self._cpu_started
+        return self.elapsed
+
+    def reached(self, iterations_done: int) -> PlannerStatus | None:
+        """Return the status to stop with after ``iterations_done`` iterations, or None."""
+        limits = self.termination
+        if limits.cancelled:
             return PlannerStatus.CANCELED
-        if self.time_budget is not None and self.budget_elapsed >= self.time_budget:
+        if limits.time_budget is not None and self.budget_elapsed >= limits.time_budget:
             return PlannerStatus.TIMEOUT
-        if self.max_iterations is not None and iterations >= self.max_iterations:
+        if limits.max_iterations is not None and iterations_done >= limits.max_iterations:
             return PlannerStatus.TIMEOUT
         return None
+
+
+#: Called now and then while planning with (iterations, tree nodes, elapsed wall seconds).
+Progress = Callable[[int, int, float], None]
 
 
 @dataclass
