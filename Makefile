@@ -103,7 +103,7 @@ test: install
 test-fast: PYTEST_ARGS += -m 'not slow'
 test-fast: test
 
-# The demo subcommand; a package built without it (no rcerrt_ros.demo) plans the default scenario.
+# The demo subcommand; a package built without it (no rcerrt_ros.cli.demo) plans the default scenario.
 demo: install
 	@if $(VPY) -m rcerrt_ros --help | grep -qE '^\s+demo\b'; then \
 		echo '>>> $(VPY) -m rcerrt_ros demo $(ARGS)'; $(VPY) -m rcerrt_ros demo $(ARGS); \

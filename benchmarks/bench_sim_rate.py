@@ -23,7 +23,7 @@ import random
 import tempfile
 import time
 
-from rcerrt_ros.demo import NodeProcesses
+from rcerrt_ros.cli.demo import NodeProcesses
 
 
 def _cpu_seconds(pid: int) -> float:

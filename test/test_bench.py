@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rcerrt_ros.bench import run_bench
 from rcerrt_ros.cli import main
+from rcerrt_ros.cli.bench import run_bench
 from rcerrt_ros.evaluation import BenchmarkError
 from rcerrt_ros.evaluation.harness import BenchmarkConfig, run_benchmark, run_trials
 from rcerrt_ros.evaluation.progress import format_duration, ProgressBar
@@ -245,7 +245,7 @@ def test_resume_refuses_a_csv_with_other_columns(tmp_path: Path) -> None:
 
 
 def test_run_bench_is_the_registered_subcommand() -> None:
-    from rcerrt_ros.bench import SUBCOMMANDS
+    from rcerrt_ros.cli.bench import SUBCOMMANDS
     help_text, configure, run = SUBCOMMANDS['bench']
     assert run is run_bench and callable(configure) and help_text
 

@@ -7,7 +7,7 @@ import os
 import pytest
 
 from rcerrt_ros import dds_domain
-from rcerrt_ros.demo import _isolate_dds
+from rcerrt_ros.cli.demo import _isolate_dds
 
 
 def test_the_demo_picks_a_free_domain_and_localhost_discovery(

@@ -204,7 +204,7 @@ def cli_parser() -> argparse.ArgumentParser:
     Built as :func:`rcerrt_ros.cli.main` builds it.
     """
     from rcerrt_ros import cli
-    cli.register_optional_subcommands()
+    cli.register_subcommands()
     parser = argparse.ArgumentParser(prog='python -m rcerrt_ros')
     commands = parser.add_subparsers(dest='command', required=True)
     for name, (help_text, configure, _) in cli.SUBCOMMANDS.items():
@@ -480,7 +480,7 @@ def test_each_node_declares_exactly_the_parameters_of_its_config_file() -> None:
 
 
 def test_the_demo_sets_only_parameters_the_executor_declares() -> None:
-    from rcerrt_ros.demo import configure_demo_parser, executor_parameters
+    from rcerrt_ros.cli.demo import configure_demo_parser, executor_parameters
     parser = argparse.ArgumentParser()
     configure_demo_parser(parser)
     config = yaml.safe_load((REPO / 'config' / 'executor.yaml').read_text(encoding='utf-8'))

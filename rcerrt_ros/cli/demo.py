@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from rcerrt_ros.cli import EXIT_FAILED, EXIT_OK, int_at_least
+from rcerrt_ros.cli.arguments import EXIT_FAILED, EXIT_OK, int_at_least
 from rcerrt_ros.dds_domain import pick_free_domain_id
 from rcerrt_ros.exceptions import CommanderError, RcerrtError
 from rcerrt_ros.planning.geometry import wrap_angle

@@ -22,11 +22,9 @@ import argparse
 from pathlib import Path
 from typing import Callable
 
-from rcerrt_ros.cli import int_at_least, positive_float
+from rcerrt_ros.cli.arguments import EXIT_OK, int_at_least, positive_float
 from rcerrt_ros.exceptions import PlanFormatError, RcerrtError
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path, Scenario
-
-EXIT_OK = 0
 
 
 class RenderUsageError(RcerrtError):

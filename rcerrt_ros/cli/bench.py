@@ -47,7 +47,7 @@ from pathlib import Path
 import sys
 from typing import Callable
 
-from rcerrt_ros.cli import int_at_least, positive_float
+from rcerrt_ros.cli.arguments import int_at_least, positive_float
 from rcerrt_ros.evaluation.harness import BenchmarkConfig, ENGINES, PAPER_DELTAS, run_benchmark
 from rcerrt_ros.evaluation.results import BUDGET_KINDS, budget_label, latest_rows, read_results
 from rcerrt_ros.evaluation.statistics import format_summary, summarize

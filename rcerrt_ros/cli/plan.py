@@ -1,20 +1,20 @@
 """
-The ROS-free command line: ``python -m rcerrt_ros <subcommand>``.
+``python -m rcerrt_ros plan``: plan once and print the branching plan (ROS-free).
 
-Subcommands register themselves in :data:`SUBCOMMANDS` (``plan`` here; others in their modules).
-Exit codes: 0 success, 1 the job ran but failed (no plan found, execution failed), 2 bad input.
+    python -m rcerrt_ros plan --delta 0.7 --seed 4 --time-budget 60 --out plan.json
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import logging
 import sys
 from typing import Callable
 
 import numpy as np
-from rcerrt_ros.exceptions import ProblemError, RcerrtError
+from rcerrt_ros.cli.arguments import (EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, int_at_least,
+                                      non_negative_float, positive_float, worker_count)
+from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.planning.parallel import make_parallel_planner, MAX_WORKERS
 from rcerrt_ros.planning.plan import planner_data_graphml
 from rcerrt_ros.planning.planner import PLANNERS
@@ -22,61 +22,6 @@ from rcerrt_ros.planning.problem import Problem, Termination
 from rcerrt_ros.planning.request import MAX_ITERATION_BUDGET
 from rcerrt_ros.planning.scenario import (BeliefSpec, GoalRegion, load_scenario,
                                           resolve_scenario_path, Scenario)
-
-LOGGER = logging.getLogger('rcerrt_ros')
-
-#: Exit statuses of every subcommand: done, failed (no plan, an execution failed), bad input.
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
-
-
-def positive_float(text: str) -> float:
-    """Parse a finite number > 0 (an argparse type)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
-    if not np.isfinite(value) or value <= 0.0:
-        raise argparse.ArgumentTypeError(f'must be a positive number, got {text}')
-    return value
-
-
-def int_at_least(minimum: int, maximum: int | None = None) -> Callable[[str], int]:
-    """Make an argparse type: an integer >= ``minimum`` (and <= ``maximum`` if given)."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f'must be >= {minimum}, got {value}')
-        if maximum is not None and value > maximum:
-            raise argparse.ArgumentTypeError(f'must be <= {maximum}, got {value}')
-        return value
-
-    parse.__name__ = f'integer >= {minimum}'
-    return parse
-
-
-def non_negative_float(text: str) -> float:
-    """Parse a finite number >= 0 (an argparse type)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
-    if not np.isfinite(value) or value < 0.0:
-        raise argparse.ArgumentTypeError(f'must be a non-negative number, got {text}')
-    return value
-
-
-def worker_count(text: str) -> int:
-    """Parse a number of racing planner instances (an argparse type)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
-    if not 1 <= value <= MAX_WORKERS:
-        raise argparse.ArgumentTypeError(f'must be in [1, {MAX_WORKERS}], got {text}')
-    return value
 
 
 def add_problem_arguments(parser: argparse.ArgumentParser) -> None:
@@ -197,38 +142,8 @@ def configure_plan_parser(parser: argparse.ArgumentParser) -> None:
                              f'iterations wins (1 to {MAX_WORKERS}, default 1)')
 
 
-#: name -> (help, configure parser, run)
+#: name -> (help, configure parser, run); merged into the command line by rcerrt_ros.cli.
 SUBCOMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None],
                              Callable[[argparse.Namespace], int]]] = {
     'plan': ('plan once and print the branching plan', configure_plan_parser, run_plan),
 }
-
-
-def register_optional_subcommands() -> None:
-    """Add the subcommands whose modules exist (kept apart so ``plan`` needs nothing else)."""
-    import importlib
-    for module_name in ('rcerrt_ros.demo', 'rcerrt_ros.bench', 'rcerrt_ros.render'):
-        try:
-            module = importlib.import_module(module_name)
-        except ModuleNotFoundError as error:
-            if error.name != module_name:
-                raise
-            continue
-        SUBCOMMANDS.update(module.SUBCOMMANDS)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``python -m rcerrt_ros``."""
-    logging.basicConfig(level=logging.WARNING, format='%(levelname)s %(name)s: %(message)s')
-    register_optional_subcommands()
-    parser = argparse.ArgumentParser(prog='python -m rcerrt_ros',
-                                     description=__doc__.splitlines()[0])
-    commands = parser.add_subparsers(dest='command', required=True)
-    for name, (help_text, configure, _) in SUBCOMMANDS.items():
-        configure(commands.add_parser(name, help=help_text))
-    args = parser.parse_args(argv)
-    try:
-        return SUBCOMMANDS[args.command][2](args)
-    except RcerrtError as error:
-        print(f'error: {error}', file=sys.stderr)
-        return EXIT_BAD_INPUT
