@@ -34,7 +34,7 @@ MSG_HASH := $(shell { find msg_schemas -type f -print0 | sort -z | xargs -0 sha2
 VENV_STAMP := $(STAMPS)/venv-$(REQ_HASH)
 MSG_STAMP := $(STAMPS)/interfaces-$(MSG_HASH)
 
-# pytest options, e.g. make test PYTEST_ARGS='-k interfaces -x' or PYTEST_ARGS='test/test_plan.py'
+# pytest options, e.g. make test PYTEST_ARGS='-k interfaces -x' or PYTEST_ARGS='test/core/test_planner.py'
 # (without them pytest runs setup.cfg's testpaths, the whole test/ folder)
 PYTEST_ARGS ?=
 # arguments of the python -m rcerrt_ros subcommands, e.g. make demo ARGS='--seed 3'
@@ -89,13 +89,13 @@ install: $(MSG_STAMP)
 	$(FLOCK) bash -o pipefail -c "rm -rf $(BUILD)/lib $(BUILD)/bdist.* && \
 		$(PIP) install -q --no-deps --no-build-isolation . 2>&1 | { grep -v 'is ignored' || true; }"
 
-# A per-run DDS domain (a free one in 1..101, see test/ros_harness.py; TEST_DOMAIN_ID=N
+# A per-run DDS domain (a free one in 1..101, see rcerrt_ros/testing/ros_harness.py; TEST_DOMAIN_ID=N
 # forces one) and localhost-only discovery, so concurrent runs on one machine do not talk to
 # each other. python -P keeps the source tree off sys.path: the tests import the installed
 # package. pytest's exit code is passed on as is: exit 5 (no tests collected) fails.
 TEST_DOMAIN_ID ?=
 test: install
-	domain=$${TEST_DOMAIN_ID:-$$($(VPY) test/ros_harness.py pick-domain-id)}; \
+	domain=$${TEST_DOMAIN_ID:-$$($(VPY) -P -m rcerrt_ros.testing.ros_harness pick-domain-id)}; \
 	echo ">>> pytest in ROS_DOMAIN_ID=$$domain"; \
 	ROS_DOMAIN_ID=$$domain ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
 	$(VPY) -P -m pytest $(PYTEST_ARGS)

@@ -8,7 +8,7 @@ One trial (CERRT, delta 1.5, seed 0, 20 particles: it never solves, so its budge
 wall-clock and with a CPU-time budget of ``--budget`` seconds, alone and beside a busy loop on
 every core, ``--repeat`` times each. Printed per run: status, iterations, planning wall and CPU
 time. An iteration budget gives the same iterations whatever the load
-(``test/test_bench_budget.py``); this shows how far the two time budgets are from that.
+(``test/core/test_bench_budget.py``); this shows how far the two time budgets are from that.
 """
 
 from __future__ import annotations

@@ -27,17 +27,14 @@ import argparse
 import math
 import os
 from pathlib import Path
-import sys
 import tempfile
 import time
 from typing import Any
 
 import numpy as np
+from rcerrt_ros.testing import ros_harness
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / 'test'))
-
-import ros_harness  # noqa: E402  (the node harness of the tests)
 
 #: Start with the left pad 35 cm above the floor, clear of walls and object.
 START = (-0.9, -1.393, 0.0)

@@ -27,9 +27,7 @@ import tempfile
 import textwrap
 import time
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
-
-import ros_harness  # noqa: E402  (test/ros_harness.py: node processes and bounded waits)
+from rcerrt_ros.testing import ros_harness
 
 SERVER = textwrap.dedent("""
     import rclpy

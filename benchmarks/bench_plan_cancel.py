@@ -20,17 +20,13 @@ from __future__ import annotations
 
 import argparse
 import os
-from pathlib import Path
 import random
 import statistics
-import sys
 import tempfile
 import threading
 import time
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
-
-import ros_harness  # noqa: E402  (test/ros_harness.py: node processes and bounded waits)
+from rcerrt_ros.testing import ros_harness
 
 
 def _summary(label: str, values: list[float]) -> str:

@@ -28,10 +28,7 @@ import sys
 from typing import Any, TYPE_CHECKING
 
 import pytest
-
-sys.path.insert(0, os.path.dirname(__file__))
-
-import ros_harness  # noqa: E402  (needs the path above)
+from rcerrt_ros.testing import ros_harness
 
 if TYPE_CHECKING:
     from rclpy.context import Context

@@ -86,8 +86,8 @@ class ExecutorParameters:
         NODE_DIFFERENCES['engage_limit'].node, 'after engage_time, the loss of a start contact '
         'not yet sensed again since the slide started does not end it until this long after its '
         'start; a contact sensed again counts from then on', unit='s', low=0.0, high=5.0,
-        details=f'{NODE_DIFFERENCES["engage_limit"].reason} (`test/test_executor.py` checks a '
-                f'50 ms delay each way); the in-process executor uses '
+        details=f'{NODE_DIFFERENCES["engage_limit"].reason} (`test/core/test_executor.py` '
+                f'checks a 50 ms delay each way); the in-process executor uses '
                 f'{ExecutorConfig.engage_limit:g} (off)')
     hold_time: float = parameter(
         _CORE.hold_time, 'a guarded or slide motion keeps its twist this long after its '

@@ -13,7 +13,7 @@ import time
 from typing import Any
 
 import pytest
-import ros_harness
+from rcerrt_ros.testing import ros_harness
 
 #: A start with the left pad 5 cm above the floor (pad bottoms at y - 0.757 and y - 0.734),
 #: clear of the walls and of the object.

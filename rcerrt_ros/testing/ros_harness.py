@@ -32,7 +32,7 @@ goal response"). Once one response has reached a client, the server has matched 
 responses arrive, so a client is warmed up with one request that is safe to repeat (the
 ``warm_up`` argument), or each such request is retried (``attempts``).
 
-Run as a script, ``python test/ros_harness.py pick-domain-id`` prints a free domain id
+Run as ``python -m rcerrt_ros.testing.ros_harness pick-domain-id``, it prints a free domain id
 (the Makefile uses it for ``make test``).
 """
 
@@ -779,7 +779,7 @@ def main(argv: Sequence[str]) -> int:
     if list(argv) == ['pick-domain-id']:
         sys.stdout.write(f'{pick_free_domain_id()}\n')
         return 0
-    sys.stderr.write('usage: ros_harness.py pick-domain-id\n')
+    sys.stderr.write('usage: python -m rcerrt_ros.testing.ros_harness pick-domain-id\n')
     return 2
 
 

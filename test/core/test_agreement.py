@@ -15,7 +15,7 @@ from rcerrt_ros.planning.plan import Plan
 from rcerrt_ros.planning.scenario import Scenario
 from rcerrt_ros.planning.simulation import Action, ActionType, StopReason
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 BRANCHING_PLAN = ROOT / 'test' / 'data' / 'plan_grasp_d07_s1.json'
 #: Left pad's bottom on the floor: pad bottom at -0.757 in the gripper frame, floor top at -2.50.
 LEFT_PAD_ON_FLOOR = np.array([0.0, -2.50 + 0.757, 0.0])

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import pytest
 from rcerrt_ros.execution.fault_injection import DisturbedForces, SensorDisturbance
-import ros_harness
+from rcerrt_ros.testing import ros_harness
 from test_nodes_sim_executor import (_GoalRunner, _latched, _Latest, _plan_message, _pose_args,
                                      _start_sim_and_executor, LEFT_TIP_ON_FLOOR, NEAR_FLOOR)
 

@@ -17,7 +17,7 @@ from rcerrt_ros.parameters.table import (config_document, docs_table, NodeTable,
 from rcerrt_ros.planning.request import RequestDefaults
 import yaml
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 NODE_MODULES = {'planner': 'planner_node.py', 'gripper_sim': 'gripper_sim_node.py',
                 'executor': 'executor_node.py'}
 

@@ -13,7 +13,7 @@ from rcerrt_msgs.srv import ComputePlan
 from rcerrt_ros.commander import TaskResult
 from rcerrt_ros.nodes.conversions import planar_yaw
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
-from ros_harness import wait_for_message
+from rcerrt_ros.testing.ros_harness import wait_for_message
 
 GOAL = load_scenario(resolve_scenario_path('grasp')).goal
 PLAN_ITERATIONS = 4000  # the delta 0.7 test's planning budget (see the test)

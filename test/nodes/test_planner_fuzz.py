@@ -18,7 +18,7 @@ import re
 from hypothesis import example, given, HealthCheck, Phase, settings, strategies as st
 from rcerrt_msgs.msg import Belief, Configuration2D, GoalRegion, PlannerOptions
 from rcerrt_msgs.srv import ComputePlan
-from ros_harness import call_service, wait_for_service
+from rcerrt_ros.testing.ros_harness import call_service, wait_for_service
 
 Response = ComputePlan.Response
 #: Random requests sent by the test, besides the two explicit examples (the README quotes the sum).

@@ -21,7 +21,7 @@ import time
 
 import pytest
 from rcerrt_ros import dds_domain
-import ros_harness
+from rcerrt_ros.testing import ros_harness
 
 TRIGGER_SERVER = textwrap.dedent("""
     import sys
@@ -197,8 +197,7 @@ def test_start_node_fixture_takes_a_bare_command(start_node) -> None:
 def test_interrupted_run_reaps_its_nodes(tmp_path: Path) -> None:
     """Check that a pytest run killed with SIGTERM still stops the nodes it started."""
     (tmp_path / 'conftest.py').write_text(
-        f'import sys; sys.path.insert(0, {str(Path(__file__).parent)!r})\n'
-        f'exec(open({str(Path(__file__).parent / "conftest.py")!r}).read())\n')
+        f'exec(open({str(Path(__file__).parents[1] / "conftest.py")!r}).read())\n')
     (tmp_path / 'test_sleepy.py').write_text(textwrap.dedent("""
         import sys, time
         def test_sleepy(start_node):

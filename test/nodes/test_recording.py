@@ -163,7 +163,7 @@ def test_bench_records_its_first_execution(tmp_path: Path,
 def test_the_foxglove_layout_shows_the_markers_both_pads_forces_and_the_contact_events() -> None:
     import json
 
-    layout = json.loads((Path(__file__).resolve().parents[1] / 'config'
+    layout = json.loads((Path(__file__).resolve().parents[2] / 'config'
                          / 'foxglove_layout.json').read_text())
     panels = layout['configById']
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 from typing import Any
 
 import pytest
-import ros_harness
+from rcerrt_ros.testing import ros_harness
 from test_nodes_sim_executor import (_call, _GoalRunner, _latched, _Latest, _plan_message,
                                      _start_sim_and_executor, LEFT_TIP_ON_FLOOR, NEAR_FLOOR)
 from test_planner_node import quick_request

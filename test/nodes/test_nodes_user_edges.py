@@ -15,7 +15,7 @@ import time
 from typing import Any
 
 import pytest
-import ros_harness
+from rcerrt_ros.testing import ros_harness
 from test_nodes_sim_executor import _call, NEAR_FLOOR
 
 #: What a Python traceback or an unretrieved asyncio error leaves in a node's output.

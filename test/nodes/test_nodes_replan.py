@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import pytest
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
-import ros_harness
+from rcerrt_ros.testing import ros_harness
 from test_nodes_sim_executor import (_GoalRunner, _latched, _Latest, _plan_message, _pose_args,
                                      NEAR_FLOOR)
 

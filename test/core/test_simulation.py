@@ -587,7 +587,7 @@ def test_replayed_simulations_of_a_planning_run_are_bitwise_the_same(tmp_path):
 
     The simulator is a pure function of its inputs.
     """
-    script = Path(__file__).resolve().parents[1] / 'benchmarks' / 'replay_simulation.py'
+    script = Path(__file__).resolve().parents[2] / 'benchmarks' / 'replay_simulation.py'
     if not script.exists():
         pytest.skip('benchmarks/ is not next to this test (installed tests)')
     recorded = tmp_path / 'simulations.pkl'

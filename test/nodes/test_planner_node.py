@@ -18,6 +18,8 @@ from rcerrt_msgs.action import ComputePlan as ComputePlanAction, ExecutePlan
 from rcerrt_msgs.msg import Belief, Configuration2D, GoalRegion, ReactivePlan
 from rcerrt_msgs.srv import ComputePlan
 from rcerrt_ros.commander import RcerrtCommander
+from rcerrt_ros.testing import ros_harness
+from rcerrt_ros.testing.ros_harness import call_service, spin_until, wait_for_service
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters, SetParameters
 import rclpy
@@ -25,8 +27,6 @@ from rclpy.action import ActionServer, GoalResponse
 from rclpy.context import Context
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-import ros_harness
-from ros_harness import call_service, spin_until, wait_for_service
 
 Response = ComputePlan.Response
 MAX_PARTICLES = 500       # the planner's max_particles in this module

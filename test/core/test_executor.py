@@ -27,7 +27,7 @@ from rcerrt_ros.planning.problem import Problem, Termination
 from rcerrt_ros.planning.scenario import BeliefSpec, Scenario
 from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator, StopReason
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 #: A branching plan at delta 0.7 (3 branch points), made by ``python -m rcerrt_ros plan --delta 0.7
 #: --seed 1
 #: --time-budget 60 --out test/data/plan_grasp_d07_s1.json`` with the planner of commit a689380 (22
@@ -575,34 +575,6 @@ def test_branching_plan_executes_and_reports_the_branch_taken(scenario: Scenario
     taken = [n for n in result.visited_nodes if n in branch_children]
     assert taken and any(text.startswith(f'node {plan.nodes[taken[0]].parent} -> {taken[0]} on ')
                          for text in result.branches_taken)
-
-
-def test_the_demo_records_the_in_process_trace_from_the_executor_messages(
-        scenario: Scenario) -> None:
-    # The demo sees the executor's log only as /executor/status messages; from their event fields
-    # (no text) the one trace recorder must recover what the in-process trace records directly.
-    from rcerrt_ros.execution.log import ExecutorEvent, TraceRecorder
-    from rcerrt_ros.nodes.conversions import record_status, status_to_message
-
-    plan = Plan.load(BRANCHING_PLAN)
-    result = execute_in_simulation(plan, scenario, np.array(BRANCHING_STARTS[0]), seed=0)
-    recorder = TraceRecorder()
-    for entry in result.trace.executor_log:
-        event = ExecutorEvent.from_dict(entry)
-        assert ExecutorEvent.from_dict(event.to_dict()) == event
-        message = status_to_message('EXECUTING', event.node, event.message, event, entry['plan'])
-        message.header.stamp.sec = int(event.time)
-        message.header.stamp.nanosec = int(round((event.time - int(event.time)) * 1e9))
-        pose = next(a['pose'] for a in result.trace.actions + result.trace.branch_decisions
-                    if a['t'] == event.time) if event.kind in ('action', 'branch') else None
-        record_status(recorder, message, pose)
-    assert len(recorder.actions) == len(result.trace.actions) > 3
-    assert recorder.branch_decisions and len(recorder.branch_decisions) == len(
-        result.trace.branch_decisions)
-    for read, recorded in zip(recorder.actions + recorder.branch_decisions,
-                              result.trace.actions + result.trace.branch_decisions):
-        assert read['t'] == pytest.approx(recorded['t'], abs=1e-9)
-        assert dict(read, t=0.0) == dict(recorded, t=0.0)
 
 
 def test_a_slide_through_a_middleware_needs_an_engage_time_that_covers_the_latency(

@@ -20,7 +20,7 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from rosidl_parser import definition
 
-MSG_SCHEMAS = Path(__file__).resolve().parent.parent / 'msg_schemas'
+MSG_SCHEMAS = Path(__file__).resolve().parents[2] / 'msg_schemas'
 
 MESSAGES = [
     'Belief', 'Configuration2D', 'ContactEvent', 'ContactPair', 'ContactSignature',

@@ -41,7 +41,7 @@ TINY = ['--planners', 'cerrt,rcerrt', '--deltas', '0.01', '--seeds', '2', '--tim
 TINY_CONFIG = BenchmarkConfig(planners=('cerrt', 'rcerrt'), deltas=(0.01,), seeds=2,
                               time_budget=2.0, executions=2,
                               jobs=2)
-RESULTS_README = Path(__file__).resolve().parents[1] / 'benchmarks' / 'results' / 'README.md'
+RESULTS_README = Path(__file__).resolve().parents[2] / 'benchmarks' / 'results' / 'README.md'
 
 
 def run_cli(*args: str) -> int:
