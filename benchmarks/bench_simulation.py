@@ -14,8 +14,8 @@ import time
 
 import numpy as np
 from rcerrt_ros.planning.contact import ContactModel
+from rcerrt_ros.planning.forward_model import Action, ActionType, ForwardSimulator
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
-from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator
 
 
 def timed(function, repeat: int) -> list[float]:

@@ -10,7 +10,7 @@ Run from the repository root::
 
 ``record`` plans the default scenario with R-CERRT for each seed (``--iterations`` extension
 attempts) and stores every :meth:`ForwardSimulator.simulate
-<rcerrt_ros.planning.simulation.ForwardSimulator.simulate>` call: its inputs, the answers the
+<rcerrt_ros.planning.forward_model.ForwardSimulator.simulate>` call: its inputs, the answers the
 planner's ``stop_early`` callback gave, and the outcome. ``replay`` runs the same calls on the
 current simulator (answering ``stop_early`` as recorded) and prints how many outcomes differ from
 the recorded ones in any bit, and the replay time. Record before a change that should keep the
@@ -26,10 +26,10 @@ import time
 
 import numpy as np
 from rcerrt_ros.planning.contact import ContactModel
+from rcerrt_ros.planning.forward_model import ForwardSimulator
 from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import Problem, Termination
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
-from rcerrt_ros.planning.simulation import ForwardSimulator
 
 FIELDS = ('configs', 'bits', 'normals', 'sensed', 'travel', 'reason', 'penetration', 'forces')
 
@@ -71,7 +71,7 @@ def record(path: Path, seeds: list[int], iterations: int) -> None:
 
 def replay(path: Path) -> int:
     """Replay the recorded calls; returns the number of outcomes that differ."""
-    from rcerrt_ros.planning.simulation import Action
+    from rcerrt_ros.planning.forward_model import Action
 
     with path.open('rb') as stream:
         calls = pickle.load(stream)

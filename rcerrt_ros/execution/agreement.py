@@ -3,10 +3,10 @@ How often the planner's contact model predicts the signature that pymunk executi
 
 For one start configuration and one action, two answers are compared:
 
-* the **model**: :class:`~rcerrt_ros.planning.simulation.ForwardSimulator` (the planner's compliant
-  damper model) simulates the action; its predicted signature is the set of ``sensor.side`` keys of
-  :meth:`ContactModel.sensed_sides <rcerrt_ros.planning.contact.ContactModel.sensed_sides>` at the
-  end;
+* the **model**: :class:`~rcerrt_ros.planning.forward_model.ForwardSimulator` (the planner's
+  compliant damper model) simulates the action; its predicted signature is the set of
+  ``sensor.side`` keys of :meth:`ContactModel.sensed_sides
+  <rcerrt_ros.planning.contact.ContactModel.sensed_sides>` at the end;
 * **execution**: the pymunk :class:`~rcerrt_ros.sim.gripper_world.GripperWorld` (``'damper'``
   tracking, 1 kHz) starts from the same configuration and runs the same primitive with the
   executor's own :class:`~rcerrt_ros.execution.executor.PrimitiveController` (same termination
@@ -48,10 +48,10 @@ import numpy as np
 from rcerrt_ros.execution.executor import ExecutorConfig
 from rcerrt_ros.execution.run import sample_true_start, SimulatedGripper
 from rcerrt_ros.planning.contact import classify_side, ContactModel
+from rcerrt_ros.planning.forward_model import Action, ActionType, ForwardSimulator, StopReason
 from rcerrt_ros.planning.geometry import rotate_vectors, wrap_angle
 from rcerrt_ros.planning.plan import Plan
 from rcerrt_ros.planning.scenario import Scenario
-from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator, StopReason
 
 _LOG = logging.getLogger(__name__)
 

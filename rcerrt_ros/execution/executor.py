@@ -86,9 +86,9 @@ from rcerrt_ros.execution.log import (ActionStarted, Arrived, BranchChosen, Cont
                                       describe_events, EventKind, EventPayload, ExecutorEvent,
                                       Joined, MarginAccepted, PrimitiveStopped, RunEnded,
                                       SignatureRead, UnloadedAccepted)
+from rcerrt_ros.planning.forward_model import Action, ActionType, StopReason
 from rcerrt_ros.planning.plan import describe_contacts, Plan, PlanNode, Signature
 from rcerrt_ros.planning.scenario import Scenario
-from rcerrt_ros.planning.simulation import Action, ActionType, StopReason
 
 _LOG = logging.getLogger(__name__)
 

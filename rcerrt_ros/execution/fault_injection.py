@@ -32,9 +32,9 @@ import numpy as np
 from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.execution.events import ContactEvent, ContactEventDetector
 from rcerrt_ros.execution.executor import ExecutionState, ExecutorConfig, PlanExecutor
+from rcerrt_ros.planning.forward_model import Action, ActionType
 from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
 from rcerrt_ros.planning.scenario import Sensor
-from rcerrt_ros.planning.simulation import Action, ActionType
 
 #: The wrench rate of gripper_sim (its ``wrench_rate`` default) [Hz].
 DEFAULT_SAMPLE_RATE = 200.0

@@ -8,7 +8,7 @@ dead-reckoned commanded travel. :func:`observed_belief` turns that into a start 
 with it:
 
 1. The node's particles are forward-simulated through the action with the planner's model
-   (:class:`~rcerrt_ros.planning.simulation.ForwardSimulator`, the scenario's motion noise); the
+   (:class:`~rcerrt_ros.planning.forward_model.ForwardSimulator`, the scenario's motion noise); the
    particles whose predicted signature equals the sensed one *explain* the event (with
    proprioception also their travel, within one travel bin of the dead-reckoned one).
 2. Re-sampling: configurations are drawn *before the action* around the explaining particles
@@ -54,11 +54,11 @@ from rcerrt_ros.execution.log import (describe_events, EventKind, ExecutorEvent,
                                       Replanned, RunEnded)
 from rcerrt_ros.planning.belief import belief_covariance, belief_mean, sample_gaussian
 from rcerrt_ros.planning.contact import ContactModel
+from rcerrt_ros.planning.forward_model import Action, ForwardSimulator, StopReason
 from rcerrt_ros.planning.plan import Plan
 from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
 from rcerrt_ros.planning.scenario import Scenario
-from rcerrt_ros.planning.simulation import Action, ForwardSimulator, StopReason
 
 _LOG = logging.getLogger(__name__)
 

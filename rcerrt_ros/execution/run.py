@@ -14,7 +14,7 @@ primitive: every twist of primitive ``k`` is sent as ``twist * (1 + n_k)`` with
 know ``n_k``. With the default scenario the noise is zero, as in the paper's experiment.
 
 Model agreement over the executed actions (``ExecutionOptions(check_agreement=True)``): for
-every primitive, the planner's :class:`~rcerrt_ros.planning.simulation.ForwardSimulator` is run
+every primitive, the planner's :class:`~rcerrt_ros.planning.forward_model.ForwardSimulator` is run
 afterwards from the true pose at the primitive's start with the same action and noise, and its
 predicted signature is compared with what the executor sensed (:attr:`ExecutionResult.agreement`).
 
@@ -46,11 +46,11 @@ from rcerrt_ros.execution.replan import (answer_in_process, ReplanningExecutor, 
 from rcerrt_ros.execution.trace import ExecutionTrace
 from rcerrt_ros.planning.belief import sample_start_particles
 from rcerrt_ros.planning.contact import ContactModel
+from rcerrt_ros.planning.forward_model import Action, ForwardSimulator
 from rcerrt_ros.planning.geometry import wrap_angle
 from rcerrt_ros.planning.observation import ObservationModel
 from rcerrt_ros.planning.plan import Plan
 from rcerrt_ros.planning.scenario import Scenario
-from rcerrt_ros.planning.simulation import Action, ForwardSimulator
 from rcerrt_ros.sim.gripper_world import GripperWorld
 from rcerrt_ros.sim.physics import parse_physics, PhysicsSettings
 

@@ -17,10 +17,10 @@ from rcerrt_msgs.msg import (Configuration2D, ContactPair, ContactSignature, Exe
                              SensedContact as SensedContactMsg)
 from rcerrt_ros.execution.log import (ActionStarted, BranchChosen, EventKind, ExecutorEvent,
                                       MarginAccepted, SignatureRead, TraceRecorder)
+from rcerrt_ros.planning.forward_model import Action, ActionType
 from rcerrt_ros.planning.plan import ContactPairInfo, Plan, PlanNode, SensedContact, Signature
 from rcerrt_ros.planning.request import BeliefFields, GoalFields, OptionFields, PlanningRequest
 from rcerrt_ros.planning.scenario import WORLD_FRAME
-from rcerrt_ros.planning.simulation import Action, ActionType
 
 
 def planar_yaw(orientation) -> float:

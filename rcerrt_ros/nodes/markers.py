@@ -41,9 +41,9 @@ from collections.abc import Mapping, Sequence
 
 from geometry_msgs.msg import Point
 import numpy as np
+from rcerrt_ros.planning.forward_model import ActionType
 from rcerrt_ros.planning.plan import Plan, PlanNode
 from rcerrt_ros.planning.scenario import Scenario, WORLD_FRAME
-from rcerrt_ros.planning.simulation import ActionType
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 

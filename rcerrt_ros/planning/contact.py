@@ -173,13 +173,15 @@ class ContactModel:
         self._one_layout = (self._world_stride is not None
                             and self._world_stride == self._robot_stride
                             and len(self.world_edge_start) == len(self.robot_edge_start))
-        # Edge offsets along normal and tangent, so that distances are one matrix product.
-        self._world_offset_normal = np.sum(self.world_edge_start * self.world_edge_normal, axis=1)
-        self._world_offset_tangent = np.sum(self.world_edge_start * self.world_edge_tangent,
-                                            axis=1)
-        self._robot_offset_normal = np.sum(self.robot_edge_start * self.robot_edge_normal, axis=1)
-        self._robot_offset_tangent = np.sum(self.robot_edge_start * self.robot_edge_tangent,
-                                            axis=1)
+        #: ``(Ew,)`` and ``(Er,)`` each world and gripper edge's offset along its normal and
+        #: tangent (its start dotted with them), so that distances are one matrix product; the
+        #: forward model's exact gaps use them too.
+        self.world_offset_normal = np.sum(self.world_edge_start * self.world_edge_normal, axis=1)
+        self.world_offset_tangent = np.sum(self.world_edge_start * self.world_edge_tangent,
+                                           axis=1)
+        self.robot_offset_normal = np.sum(self.robot_edge_start * self.robot_edge_normal, axis=1)
+        self.robot_offset_tangent = np.sum(self.robot_edge_start * self.robot_edge_tangent,
+                                           axis=1)
 
     def _init_pairs(self) -> None:
         """Give every vertex-edge pair of both kinds an index, and tabulate what each one needs."""
@@ -274,8 +276,8 @@ class ContactModel:
         """
         r = self.robot_vertices[:, None, :]
         gripper_vertex = []
-        for direction, off in ((self.world_edge_normal, self._world_offset_normal),
-                               (self.world_edge_tangent, self._world_offset_tangent)):
+        for direction, off in ((self.world_edge_normal, self.world_offset_normal),
+                               (self.world_edge_tangent, self.world_offset_tangent)):
             d = np.broadcast_to(direction[None, :, :],
                                 (len(self.robot_vertices),) + direction.shape)
             zero = np.zeros(d.shape[:2])
@@ -286,8 +288,8 @@ class ContactModel:
                                             zero - off[None, :]]).reshape(9, -1))
         w = self.world_vertices[:, None, :]
         world_vertex = []
-        for direction, off in ((self.robot_edge_normal, self._robot_offset_normal),
-                               (self.robot_edge_tangent, self._robot_offset_tangent)):
+        for direction, off in ((self.robot_edge_normal, self.robot_offset_normal),
+                               (self.robot_edge_tangent, self.robot_offset_tangent)):
             d = np.broadcast_to(direction[None, :, :],
                                 (len(self.world_vertices),) + direction.shape)
             zero = np.zeros(d.shape[:2])
@@ -386,7 +388,7 @@ class ContactModel:
 
         Where two corners meet, this keeps the two edges that bound them (which one holds is the
         simulator's choice, see :meth:`ForwardSimulator._corner_rows
-        <rcerrt_ros.planning.simulation.ForwardSimulator._corner_rows>`) and drops the two whose
+        <rcerrt_ros.planning.forward_model.ForwardSimulator._corner_rows>`) and drops the two whose
         lines cut through the other polygon.
 
         Only pairs close to an edge's line are gathered and checked along the edge (a few of

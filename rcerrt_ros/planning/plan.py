@@ -21,8 +21,8 @@ import xml.etree.ElementTree as ET
 import numpy as np
 from rcerrt_ros.exceptions import PlanFormatError
 from rcerrt_ros.planning.belief import ParticleStatistics
+from rcerrt_ros.planning.forward_model import Action
 from rcerrt_ros.planning.geometry import rotate_vectors
-from rcerrt_ros.planning.simulation import Action
 
 if TYPE_CHECKING:
     from rcerrt_ros.planning.contact import ContactModel

@@ -34,14 +34,14 @@ from rcerrt_ros.exceptions import ProblemError, RcerrtError
 from rcerrt_ros.planning.belief import (belief_covariance, belief_mean, ParticleStatistics,
                                         sample_gaussian,
                                         sample_start_particles)
+from rcerrt_ros.planning.forward_model import (Action, ActionType, ForwardSimulator, Outcome,
+                                               SimulationInterrupted, StopReason)
 from rcerrt_ros.planning.geometry import rotate_vectors, wrap_angle
 from rcerrt_ros.planning.observation import ObservationModel
 from rcerrt_ros.planning.problem import (PlannerStatistics, PlannerStatus, Problem, Progress,
                                          Termination, TerminationClock)
 from rcerrt_ros.planning.scenario import PlannerSettings
 from rcerrt_ros.planning.simplify import PlanLength, shorten_free_chains
-from rcerrt_ros.planning.simulation import (Action, ActionType, ForwardSimulator, Outcome,
-                                            SimulationInterrupted, StopReason)
 from rcerrt_ros.planning.validation import PlanValidation, possible_sides, validate_plan
 
 LOGGER = logging.getLogger(__name__)

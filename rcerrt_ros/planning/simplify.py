@@ -18,8 +18,8 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
+from rcerrt_ros.planning.forward_model import Action, ActionType, ForwardSimulator, StopReason
 from rcerrt_ros.planning.plan import Plan, PlanNode
-from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator, StopReason
 
 #: Penetration [m] beyond which a simulated shortcut counts as failed (the planner's limit).
 _MAX_PENETRATION = 0.003

@@ -24,10 +24,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from rcerrt_ros.planning.contact import ContactModel
+from rcerrt_ros.planning.forward_model import ForwardSimulator, Outcome
 from rcerrt_ros.planning.observation import ObservationModel
 from rcerrt_ros.planning.plan import Plan, PlanNode
 from rcerrt_ros.planning.scenario import GoalRegion
-from rcerrt_ros.planning.simulation import ForwardSimulator, Outcome
 
 #: Fresh start particles of a validation unless told otherwise.
 DEFAULT_VALIDATION_PARTICLES = 200

@@ -29,9 +29,9 @@ from typing import Any
 
 from rcerrt_ros.execution.log import entry_states, ExecutorEvent
 from rcerrt_ros.execution.trace import ExecutionTrace
+from rcerrt_ros.planning.forward_model import ActionType
 from rcerrt_ros.planning.plan import Plan
 from rcerrt_ros.planning.scenario import Scenario, WORLD_FRAME
-from rcerrt_ros.planning.simulation import ActionType
 from rcerrt_ros.recording.topics import recorded_topics
 from rcerrt_ros.recording.writer import McapRecorder
 

@@ -31,9 +31,9 @@ from matplotlib.patches import FancyArrowPatch, Patch
 from matplotlib.patheffects import Normal, Stroke
 import numpy as np
 from rcerrt_ros.exceptions import PlanFormatError
+from rcerrt_ros.planning.forward_model import ActionType
 from rcerrt_ros.planning.plan import Plan, PlanNode
 from rcerrt_ros.planning.scenario import Scenario
-from rcerrt_ros.planning.simulation import ActionType
 from rcerrt_ros.rendering.canvas import (draw_bodies, draw_goal, draw_grippers, fade, GOAL_COLOUR,
                                          LabelLine, LabelPlacer, layout_world_axes, new_figure,
                                          OBJECT_EDGE, OBJECT_FACE, PAD_COLOUR, save_figure,

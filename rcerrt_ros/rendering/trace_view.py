@@ -35,9 +35,9 @@ from matplotlib.patches import FancyArrowPatch, Patch
 import numpy as np
 from PIL import Image
 from rcerrt_ros.execution.trace import ExecutionTrace, TraceFormatError
+from rcerrt_ros.planning.forward_model import ActionType
 from rcerrt_ros.planning.geometry import rotate_vectors
 from rcerrt_ros.planning.scenario import Scenario
-from rcerrt_ros.planning.simulation import ActionType
 from rcerrt_ros.rendering.canvas import (draw_bodies, draw_goal, draw_grippers, fade, GOAL_COLOUR,
                                          LabelLine, LabelPlacer, layout_world_axes, new_figure,
                                          OBJECT_EDGE, OBJECT_FACE, PAD_COLOUR, RenderError,

@@ -26,7 +26,7 @@ at 0.1 m/s onto the floor with one pad corner): both pivot about the corner unti
 touches, along the same path (the palm centre keeps its x, the corner slides), and end at the same
 pose (theta = -0.031, both pads down). ``'damper'`` follows the planner's projected velocity to
 within 2 mm/s, and the end poses of connect motions into contact of the planner's
-:class:`~rcerrt_ros.planning.simulation.ForwardSimulator` to within about 6 mm and 0.03 rad;
+:class:`~rcerrt_ros.planning.forward_model.ForwardSimulator` to within about 6 mm and 0.03 rad;
 ``'joints'`` rotates about twice as fast (the palm centre keeps the full commanded speed), so the
 same commanded displacement ends up to 0.2 rad further round, and with a lateral command component
 its path differs (the damper splits the blocked motion between translation and rotation,

@@ -11,9 +11,9 @@ from rcerrt_ros.execution.agreement import (AgreementCase, AgreementChecker, Agr
                                             AgreementSample, force_signature, measure_agreement,
                                             plan_samples, quasi_static_forces, sample_actions)
 from rcerrt_ros.planning.contact import ContactModel
+from rcerrt_ros.planning.forward_model import Action, ActionType, StopReason
 from rcerrt_ros.planning.plan import Plan
 from rcerrt_ros.planning.scenario import Scenario
-from rcerrt_ros.planning.simulation import Action, ActionType, StopReason
 
 ROOT = Path(__file__).resolve().parents[2]
 BRANCHING_PLAN = ROOT / 'test' / 'data' / 'plan_grasp_d07_s1.json'

@@ -21,11 +21,11 @@ from rcerrt_ros.execution.run import (execute_in_simulation, ExecutionOptions, s
                                       SimulatedGripper)
 from rcerrt_ros.execution.trace import ExecutionTrace, TraceFormatError
 from rcerrt_ros.planning.contact import ContactModel
+from rcerrt_ros.planning.forward_model import Action, ActionType, ForwardSimulator, StopReason
 from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
 from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import Problem, Termination
 from rcerrt_ros.planning.scenario import BeliefSpec, Scenario
-from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator, StopReason
 
 ROOT = Path(__file__).resolve().parents[2]
 #: A branching plan at delta 0.7 (3 branch points), made by ``python -m rcerrt_ros plan --delta 0.7

@@ -185,7 +185,7 @@ def test_damper_mode_ends_connect_motions_where_the_planner_predicts(
         scenario: Scenario, start: tuple[float, float, float],
         motion: tuple[float, float, float]) -> None:
     from rcerrt_ros.planning.contact import ContactModel
-    from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator
+    from rcerrt_ros.planning.forward_model import Action, ActionType, ForwardSimulator
 
     simulator = ForwardSimulator(ContactModel(scenario),
                                  rotation_radius=scenario.planner.rotation_radius)

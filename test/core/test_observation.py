@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from rcerrt_ros.planning.contact import classify_side, ContactModel
+from rcerrt_ros.planning.forward_model import ForwardSimulator
 from rcerrt_ros.planning.observation import (locate_contact, ObservationModel, pad_torque,
                                              PadOutline)
 from rcerrt_ros.planning.scenario import Scenario
-from rcerrt_ros.planning.simulation import ForwardSimulator
 from rcerrt_ros.sim.gripper_world import GripperWorld
 
 LEFT = 0

@@ -8,13 +8,13 @@ import threading
 import numpy as np
 import pytest
 from rcerrt_ros.exceptions import PlanFormatError, ProblemError
+from rcerrt_ros.planning.forward_model import Action, ActionType, ForwardSimulator
 from rcerrt_ros.planning.plan import Plan, planner_data, planner_data_graphml
 from rcerrt_ros.planning.planner import (CerrtPlanner, make_planner, ReactiveCerrtPlanner,
                                          TreeNode)
 from rcerrt_ros.planning.problem import cancelled, PlannerStatus, Problem, Termination, timed
 from rcerrt_ros.planning.scenario import (BeliefSpec, GoalRegion, load_scenario,
                                           resolve_scenario_path)
-from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator
 
 GRASP = load_scenario(resolve_scenario_path('grasp'))
 

@@ -21,9 +21,9 @@ from PIL import Image
 import pytest
 from rcerrt_ros.cli import main
 from rcerrt_ros.exceptions import PlanFormatError
+from rcerrt_ros.planning.forward_model import Action, ActionType
 from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path, Scenario
-from rcerrt_ros.planning.simulation import Action, ActionType
 from rcerrt_ros.rendering import plan_figure, render_plan, RenderError, SearchTree
 from rcerrt_ros.rendering.canvas import signature_label
 

@@ -21,11 +21,11 @@ from rcerrt_ros.execution.replan import (keys_mask, Observation, observation_fro
 from rcerrt_ros.execution.run import execute_in_simulation, ExecutionOptions
 from rcerrt_ros.execution.trace import ExecutionTrace
 from rcerrt_ros.planning.contact import ContactModel
+from rcerrt_ros.planning.forward_model import Action, ActionType
 from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
 from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import PlannerStatus, Problem, Termination
 from rcerrt_ros.planning.scenario import Scenario
-from rcerrt_ros.planning.simulation import Action, ActionType
 from rcerrt_ros.rendering.trace_view import trace_figure
 
 NEAR_FLOOR = np.array([-0.9, -1.693, 0.0])

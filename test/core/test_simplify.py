@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 from rcerrt_ros.planning.contact import ContactModel
+from rcerrt_ros.planning.forward_model import Action, ActionType, ForwardSimulator
 from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
 from rcerrt_ros.planning.scenario import Scenario
 from rcerrt_ros.planning.simplify import PlanLength, shorten_free_chains
-from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator
 
 START = np.array([[-0.9, -1.2, 0.0], [-0.88, -1.2, 0.05]])
 LEFT_TIP = Signature((SensedContact('left_fingertip', 'tip', (0.0, 1.0)),))

@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 from rcerrt_ros.planning.contact import ContactModel
+from rcerrt_ros.planning.forward_model import Action, ActionType, ForwardSimulator
 from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
 from rcerrt_ros.planning.planner import BeliefState, make_planner
 from rcerrt_ros.planning.problem import Problem, Termination
 from rcerrt_ros.planning.scenario import BeliefSpec, GoalRegion, Scenario
-from rcerrt_ros.planning.simulation import Action, ActionType, ForwardSimulator
 from rcerrt_ros.planning.validation import validate_plan
 
 #: Above the floor, beside the object: a guarded move down lands the left pad's tip first.

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from rcerrt_ros.nodes.markers import (active_node_markers, clear_markers, force_colour,
                                       gripper_markers, marker_array, PAD_FORCE_RAMP)
+from rcerrt_ros.planning.forward_model import Action, ActionType
 from rcerrt_ros.planning.plan import Plan, PlanNode, SensedContact, Signature
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
-from rcerrt_ros.planning.simulation import Action, ActionType
 from visualization_msgs.msg import Marker
 
 

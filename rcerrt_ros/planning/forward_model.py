@@ -1051,7 +1051,7 @@ class ForwardSimulator:
             py = position[:, 1] + sa * local[:, 0] + ca * local[:, 1]
             e = rows.edge[a]
             normal = model.world_edge_normal[e]
-            gaps[a] = px * normal[:, 0] + py * normal[:, 1] - model._world_offset_normal[e]
+            gaps[a] = px * normal[:, 0] + py * normal[:, 1] - model.world_offset_normal[e]
         b = rows.kind_b
         if b.any():
             world = model.world_vertices[rows.vertex[b]]
@@ -1062,7 +1062,7 @@ class ForwardSimulator:
             lx, ly = cb * dx + sb * dy, -sb * dx + cb * dy
             e = rows.edge[b]
             normal = model.robot_edge_normal[e]
-            gaps[b] = lx * normal[:, 0] + ly * normal[:, 1] - model._robot_offset_normal[e]
+            gaps[b] = lx * normal[:, 0] + ly * normal[:, 1] - model.robot_offset_normal[e]
         return gaps
 
     def _rows_factor(self, rows: '_Constraints') -> '_Factor | None':

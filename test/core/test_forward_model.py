@@ -6,15 +6,15 @@ import sys
 
 import numpy as np
 import pytest
-from rcerrt_ros.planning import simulation
+from rcerrt_ros.planning import forward_model
 from rcerrt_ros.planning.contact import (_common_count, _polygon_maximum, _ranges, classify_side,
                                          ContactModel, CORNER_REACH, FLAT_ANGLE)
+from rcerrt_ros.planning.forward_model import (_active_sets, _adjugates, _Constraints,
+                                               _contacts_subset, _coulomb_one_contact, _cramer,
+                                               _friction_sweeps, _merged_contacts,
+                                               _principal_entries, Action, ActionType,
+                                               ForwardSimulator, Outcome, StopReason)
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
-from rcerrt_ros.planning.simulation import (_active_sets, _adjugates, _Constraints,
-                                            _contacts_subset, _coulomb_one_contact, _cramer,
-                                            _friction_sweeps, _merged_contacts,
-                                            _principal_entries, Action, ActionType,
-                                            ForwardSimulator, Outcome, StopReason)
 
 DOWN = Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0]))
 
@@ -250,7 +250,7 @@ def test_outcomes_of_particle_subsets_combine_in_the_original_order(model, simul
 def test_a_set_interrupt_stops_a_simulation_before_its_next_substep(simulator):
     import threading
 
-    from rcerrt_ros.planning.simulation import SimulationInterrupted
+    from rcerrt_ros.planning.forward_model import SimulationInterrupted
 
     start = np.array([[0.0, -0.55, 0.0], [0.0, -0.55, 0.3]])
     simulator.interrupt = threading.Event()
@@ -646,7 +646,7 @@ def test_one_contact_with_friction_is_solved_as_converged_sweeps_solve_it(monkey
     assert solved.all()
     start_normal = np.maximum(-(np.sum(jac * desired, axis=1) + gap)
                               / np.sum(jac * jac * weight_inverse, axis=1), 0.0)
-    monkeypatch.setattr(simulation, 'FRICTION_SWEEPS', 3000)
+    monkeypatch.setattr(forward_model, 'FRICTION_SWEEPS', 3000)
     swept_normal, swept_rub = start_normal[:, None].copy(), np.zeros((count, 1))
     swept = _friction_sweeps(desired + jac * weight_inverse * start_normal[:, None],
                              jac[:, None], tangent[:, None], gap[:, None],
