@@ -47,7 +47,7 @@ from pathlib import Path
 import sys
 from typing import Callable
 
-from rcerrt_ros.cli.arguments import int_at_least, positive_float
+from rcerrt_ros.cli.arguments import int_at_least, parse_number, positive_float
 from rcerrt_ros.evaluation.harness import BenchmarkConfig, ENGINES, PAPER_DELTAS, run_benchmark
 from rcerrt_ros.evaluation.results import BUDGET_KINDS, budget_label, latest_rows, read_results
 from rcerrt_ros.evaluation.statistics import format_summary, summarize
@@ -82,10 +82,7 @@ def delta_list(text: str) -> tuple[float, ...]:
     for item in (part.strip() for part in text.split(',')):
         if not item:
             continue
-        try:
-            value = float(item)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f'{item!r} is not a number') from None
+        value = parse_number(item)
         if not math.isfinite(value) or value < 0.0:
             raise argparse.ArgumentTypeError(f'deltas must be finite and >= 0, got {item}')
         values.append(value)
