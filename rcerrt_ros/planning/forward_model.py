@@ -32,8 +32,6 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import IntEnum
-import functools
-import itertools
 import math
 import threading
 
@@ -41,6 +39,8 @@ import numpy as np
 from rcerrt_ros.planning.contact import ContactModel, FLAT_ANGLE
 from rcerrt_ros.planning.geometry import rotate_vectors
 from rcerrt_ros.planning.observation import ObservationModel
+from rcerrt_ros.planning.small_systems import (active_sets, adjugates, cramer, set_entries,
+                                               set_positions)
 
 #: Rotation [rad] of a sub-step below which it is treated as a translation: distances are then
 #: interpolated and the projection is not corrected to second order. The gripper's farthest point
@@ -227,9 +227,9 @@ class _Factor:
             return _Factor(self.slots, self.subsets, self.scaled[index], self.adjugate[index],
                            self.safe[index],
                            self.usable[index])
-        sets = _set_positions(self.slots, slots)
+        sets = set_positions(self.slots, slots)
         index = index[:, None]
-        return _Factor(slots, _active_sets(slots), self.scaled[index, sets],
+        return _Factor(slots, active_sets(slots), self.scaled[index, sets],
                        self.adjugate[index, sets],
                        self.safe[index, sets], self.usable[index, sets])
 
@@ -1086,7 +1086,7 @@ class ForwardSimulator:
         """
         count, slots = active.shape
         # (M, 3)
-        subsets = _active_sets(slots)
+        subsets = active_sets(slots)
         padded_scaled = np.zeros((count, slots + 2, 3))
         padded_scaled[:, :slots] = jac * self._weight_inverse
         gram = np.zeros((count, slots + 2, slots + 2))
@@ -1094,7 +1094,7 @@ class ForwardSimulator:
         gram[:, slots, slots] = gram[:, slots + 1, slots + 1] = 1.0
         padded_active = np.ones((count, slots + 2), dtype=bool)
         padded_active[:, :slots] = active
-        adjugate, safe, regular = _adjugates(gram.reshape(count, -1), _set_entries(slots))
+        adjugate, safe, regular = adjugates(gram.reshape(count, -1), set_entries(slots))
         return _Factor(slots, subsets, padded_scaled[:, subsets], adjugate, safe,
                        padded_active[:, subsets].all(axis=2) & regular)
 
@@ -1154,8 +1154,8 @@ class ForwardSimulator:
             rhs = np.zeros((count, slots + 2))
             np.negative(residual, out=rhs[:, :slots])
             # Sets that are not usable (singular ones among them) are never chosen.
-            multipliers = _cramer(factor.adjugate, factor.safe,
-                                  rhs[violated[:, None, None], subsets])  # (V, M, 3)
+            multipliers = cramer(factor.adjugate, factor.safe,
+                                 rhs[violated[:, None, None], subsets])  # (V, M, 3)
             candidate = (desired[violated][:, None, :]
                          + (multipliers[:, :, None, :] @ factor.scaled)[:, :, 0])
             # (V, M, K)
@@ -1273,99 +1273,6 @@ class ForwardSimulator:
             if mask.any():
                 np.minimum.at(hit, particle[mask], fraction(mask).clip(0.0, 1.0))
         return hit
-
-
-@functools.lru_cache(maxsize=None)
-def _active_sets(slots: int) -> np.ndarray:
-    """
-    Index array ``(M, 3)`` of every set of 1, 2 or 3 slots out of ``slots``, smallest sets first.
-
-    Each padded to three with the dummy slots ``slots`` and ``slots + 1``.
-    """
-    sets = [list(subset) + [slots, slots + 1][:3 - size]
-            for size in range(1, min(3, slots) + 1)
-            for subset in itertools.combinations(range(slots), size)]
-    return np.array(sets, dtype=int)
-
-
-def _principal_entries(size: int, subsets: np.ndarray) -> np.ndarray:
-    """
-    Return flat indices into a ``(size, size)`` matrix of what :func:`_adjugates` reads.
-
-    It reads the 3x3 principal submatrices ``matrix[s][:, s]`` of the sets ``s`` of ``subsets``
-    ``(M, 3)``.
-
-    Entry ``(k, j)`` of a submatrix's adjugate is the cofactor ``a_{j+1,k+1} a_{j+2,k+2} -
-    a_{j+1,k+2} a_{j+2,k+1}`` (indices mod 3). The result concatenates the four factors of every
-    adjugate entry (``4 x M x 3 x 3``, in the adjugate's layout), the first rows ``(M, 3)`` and the
-    diagonals ``(3, M)``.
-    """
-    j = np.arange(3)[None, :]
-    k = np.arange(3)[:, None]
-
-    def entry(row: np.ndarray, column: np.ndarray) -> np.ndarray:
-        return subsets[:, row % 3] * size + subsets[:, column % 3]                      # (M, 3, 3)
-
-    factors = [entry(j + 1, k + 1), entry(j + 2, k + 2), entry(j + 1, k + 2), entry(j + 2, k + 1)]
-    first_row = subsets[:, :1] * size + subsets                                          # (M, 3)
-    diagonal = (subsets * (size + 1)).T                                                  # (3, M)
-    return np.concatenate([f.ravel() for f in factors] + [first_row.ravel(), diagonal.ravel()])
-
-
-@functools.lru_cache(maxsize=None)
-def _set_positions(slots: int, fewer: int) -> np.ndarray:
-    """
-    Positions in :func:`_active_sets` of ``slots`` of the candidate sets of ``fewer`` slots.
-
-    Those of the slots below ``fewer``, with the dummy slots ``fewer`` and ``fewer + 1``
-    renumbered.
-    """
-    position = {tuple(subset): i for i, subset in enumerate(_active_sets(slots).tolist())}
-    return np.array([position[tuple(v if v < fewer else v - fewer + slots for v in subset)]
-                     for subset in _active_sets(fewer).tolist()])
-
-
-@functools.lru_cache(maxsize=None)
-def _set_entries(slots: int) -> np.ndarray:
-    """
-    Return :func:`_principal_entries` of the padded Gram matrix for the candidate sets.
-
-    The candidate sets are :func:`_active_sets`.
-    """
-    return _principal_entries(slots + 2, _active_sets(slots))
-
-
-def _adjugates(matrix: np.ndarray,
-               entries: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """
-    Adjugates and determinants of batches of 3x3 principal submatrices, for Cramer's rule.
-
-    Args:
-        matrix: ``(..., N * N)`` flattened square matrices.
-        entries: Their :func:`_principal_entries` for ``M`` sets.
-
-    Returns:
-        The adjugates ``(..., M, 3, 3)`` (contiguous), the determinants with 1 where singular, and
-        a mask of the regular submatrices (determinant above ``1e-9`` times the diagonal's
-        product).
-    """
-    # Per set: four factors of each of the nine adjugate entries, the first row (3) and the
-    # diagonal (3).
-    sets = len(entries) // (4 * 9 + 3 + 3)
-    gathered = matrix[..., entries]
-    lead = gathered.shape[:-1]
-    factors = 9 * sets
-    first, second, third, fourth = (gathered[..., i * factors:(i + 1) * factors] for i in range(4))
-    # Products written into C-ordered arrays: the matrix products and sums that follow depend on
-    # the layout.
-    adjugate = np.multiply(first, second, out=np.empty(lead + (factors,)))
-    adjugate = np.subtract(adjugate, third * fourth, out=adjugate).reshape(lead + (sets, 3, 3))
-    first_row = gathered[..., 4 * factors:4 * factors + 3 * sets].reshape(lead + (sets, 3))
-    diagonal = gathered[..., 4 * factors + 3 * sets:].reshape(lead + (3, sets))
-    det = np.multiply(first_row, adjugate[..., :, 0], out=np.empty(lead + (sets, 3))).sum(axis=-1)
-    regular = np.abs(det) > 1e-9 * np.maximum(diagonal[..., 0, :] * diagonal[..., 1, :]
-                                              * diagonal[..., 2, :], 1e-300)
-    return adjugate, np.where(regular, det, 1.0), regular
 
 
 def _contacts_subset(contacts: tuple[np.ndarray, np.ndarray], count: int, positions: np.ndarray,
@@ -1525,12 +1432,3 @@ def _norms(vectors: np.ndarray) -> np.ndarray:
     handling.
     """
     return np.sqrt(np.add.reduce(vectors * vectors, axis=-1))
-
-
-def _cramer(adjugate: np.ndarray, safe: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """
-    Solutions ``(..., 3)`` of 3x3 systems from their :func:`_adjugates`.
-
-    Finite but meaningless where singular: callers mask those with the regular mask.
-    """
-    return (adjugate @ rhs[..., None])[..., 0] / safe[..., None]

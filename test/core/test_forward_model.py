@@ -9,12 +9,12 @@ import pytest
 from rcerrt_ros.planning import forward_model
 from rcerrt_ros.planning.contact import (_common_count, _polygon_maximum, _ranges, classify_side,
                                          ContactModel, CORNER_REACH, FLAT_ANGLE)
-from rcerrt_ros.planning.forward_model import (_active_sets, _adjugates, _Constraints,
-                                               _contacts_subset, _coulomb_one_contact, _cramer,
-                                               _friction_sweeps, _merged_contacts,
-                                               _principal_entries, Action, ActionType,
+from rcerrt_ros.planning.forward_model import (_Constraints, _contacts_subset,
+                                               _coulomb_one_contact, _friction_sweeps,
+                                               _merged_contacts, Action, ActionType,
                                                ForwardSimulator, Outcome, StopReason)
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
+from rcerrt_ros.planning.small_systems import active_sets, adjugates, cramer, principal_entries
 
 DOWN = Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0]))
 
@@ -431,9 +431,9 @@ def test_closed_form_three_by_three_solves_match_numpy():
     matrix[:, 3] = [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]]          # singular
     rhs = rng.normal(size=(50, 4, 3))
     adjugate, safe, regular = (
-        part[:, :, 0] for part in _adjugates(matrix.reshape(50, 4, 9),
-                                             _principal_entries(3, np.array([[0, 1, 2]]))))
-    solution = _cramer(adjugate, safe, rhs)
+        part[:, :, 0] for part in adjugates(matrix.reshape(50, 4, 9),
+                                            principal_entries(3, np.array([[0, 1, 2]]))))
+    solution = cramer(adjugate, safe, rhs)
     assert regular[:, :3].all() and not regular[:, 3].any()
     np.testing.assert_allclose(solution[:, :3],
                                np.linalg.solve(matrix[:, :3], rhs[:, :3, :, None])[..., 0],
@@ -454,9 +454,9 @@ def test_adjugates_of_principal_submatrices_equal_those_of_the_gathered_submatri
         gram = rows @ rows.transpose(0, 2, 1)
         # singular sets
         gram[0, :, -1] = gram[0, -1, :] = 0.0
-        subsets = _active_sets(slots)
-        adjugate, safe, regular = _adjugates(gram.reshape(7, -1),
-                                             _principal_entries(slots + 2, subsets))
+        subsets = active_sets(slots)
+        adjugate, safe, regular = adjugates(gram.reshape(7, -1),
+                                            principal_entries(slots + 2, subsets))
         matrix = gram[:, subsets[:, :, None], subsets[:, None, :]]
         expected = np.stack([np.cross(matrix[..., (j + 1) % 3, :], matrix[..., (j + 2) % 3, :])
                              for j in range(3)],
