@@ -234,6 +234,42 @@ class _Factor:
                        self.safe[index, sets], self.usable[index, sets])
 
 
+@dataclass
+class _Sweep:
+    """
+    The state of one :meth:`ForwardSimulator.simulate` call, every particle's and the kernel's.
+
+    Per particle: configuration, pair values, the share of the command still to go, travel and
+    deflection [m], stop reason, command length, whether it still moves, friction, the pad forces
+    and sensed sides at the start and now, the contact state of finished particles and the depth
+    of penetration (NaN: not computed since it moved). The kernel's reuse state: the touching
+    pairs packed at the end of the last sub-step (``packed`` for the particles ``packed_for``),
+    the touching pairs at every particle's current configuration (``final_contacts``) and the
+    first projection of the next sub-step, solved with the pad forces (``speculative``).
+    """
+
+    action: 'Action'
+    command: np.ndarray
+    configs: np.ndarray
+    values: np.ndarray
+    remaining: np.ndarray
+    travel: np.ndarray
+    deflection: np.ndarray
+    reason: np.ndarray
+    length: np.ndarray
+    running: np.ndarray
+    friction: np.ndarray | None
+    packed_for: np.ndarray | None
+    packed: tuple | None
+    final_contacts: tuple | None
+    depth: np.ndarray
+    speculative: tuple | None = None
+    end_forces: np.ndarray | None = None
+    start_sensed: np.ndarray | None = None
+    end_sensed: np.ndarray | None = None
+    finished_bits: np.ndarray | None = None
+
+
 class SimulationInterrupted(Exception):
     """:attr:`ForwardSimulator.interrupt` was set during :meth:`ForwardSimulator.simulate`."""
 
@@ -353,6 +389,26 @@ class ForwardSimulator:
         Raises:
             SimulationInterrupted: when :attr:`interrupt` is set before a sub-step.
         """
+        sweep = self._start_sweep(particles, action, noise, start_sensed, stop_early is not None)
+        for _ in range(self.max_substeps):
+            index = sweep.running.nonzero()[0]
+            if index.size == 0:
+                break
+            if self.interrupt is not None and self.interrupt.is_set():
+                raise SimulationInterrupted
+            done, end_values = self._substep(sweep, index)
+            sweep.running[index[done]] = False
+            if (stop_early is not None and done.any()
+                    and self._stops_early(sweep, index, done, end_values, stop_early)):
+                sweep.reason[sweep.running] = StopReason.STOPPED_EARLY
+                break
+        else:
+            sweep.reason[sweep.running] = StopReason.STEP_LIMIT
+        return self._outcome(sweep)
+
+    def _start_sweep(self, particles: np.ndarray, action: Action, noise: np.ndarray | None,
+                     start_sensed: np.ndarray | None, early: bool) -> '_Sweep':
+        """Return the state before the first sub-step, with the start's sensed sides."""
         model = self.model
         count = len(particles)
         # (An F-ordered array: the solver's products sum differently on another layout, so keep
@@ -361,163 +417,196 @@ class ForwardSimulator:
         if noise is not None:
             command = command * (1.0 + noise)
         configs = np.array(particles, dtype=float)
-        remaining = np.ones(count)
-        travel = np.zeros(count)
-        deflection = np.zeros(count)
-        reason = np.full(count, int(StopReason.LENGTH_REACHED))
         length = _norms(command * self._metric)
-        running = length > 1e-12
         friction = self.particle_friction(count)
-
         values = model.pair_values(configs)
         # The touching pairs at the end of one sub-step are those at the start of the next one:
         # packed once, for the pad forces there and the projection here (while no particle stops).
-        packed_for, packed = np.arange(count), self._constraints(configs, values, command)
-        # Every particle's touching pairs at its current configuration: its latest packing's
-        # (connect actions do not pack after a sub-step).
-        final_contacts = packed[0] if action.type != ActionType.CONNECT else None
-        # The first projection of a sub-step is solved with the pad forces before it, in one batch.
-        speculative = None
+        packed = self._constraints(configs, values, command)
+        sweep = _Sweep(action=action, command=command, configs=configs, values=values,
+                       remaining=np.ones(count), travel=np.zeros(count),
+                       deflection=np.zeros(count),
+                       reason=np.full(count, int(StopReason.LENGTH_REACHED)), length=length,
+                       running=length > 1e-12, friction=friction, packed_for=np.arange(count),
+                       packed=packed,
+                       final_contacts=packed[0] if action.type != ActionType.CONNECT else None,
+                       # Deepest penetration at the current configuration where known (NaN: not
+                       # computed since it moved).
+                       depth=np.full(count, np.nan))
         if start_sensed is None:
-            end_forces, speculative = self._pad_forces(configs, packed[1], command,
-                                                       project=remaining, length=length,
-                                                       friction=friction)
-            start_sensed = self.sensed_from_forces(end_forces)
+            sweep.end_forces, sweep.speculative = self._pad_forces(
+                configs, packed[1], command, project=sweep.remaining, length=length,
+                friction=friction)
+            start_sensed = self.sensed_from_forces(sweep.end_forces)
         else:
             # Only particles that do not move keep their start forces: the others' are replaced
             # after their first sub-step (or at the end of a connect).
-            end_forces = np.zeros((count, len(model.sensor_surface_ids), 3))
-            still = (~running).nonzero()[0]
+            sweep.end_forces = np.zeros((count, len(model.sensor_surface_ids), 3))
+            still = (~sweep.running).nonzero()[0]
             if still.size:
-                end_forces[still] = self.pad_forces(configs[still], values.take(still, axis=1),
-                                                    command[still], _subset(friction, still))
+                sweep.end_forces[still] = self.pad_forces(configs[still],
+                                                          values.take(still, axis=1),
+                                                          command[still], _subset(friction, still))
         start_sensed = np.asarray(start_sensed)
         if start_sensed.shape != (count, len(model.robot_surfaces)):
             start_sensed = np.broadcast_to(start_sensed, (count, len(model.robot_surfaces)))
-        end_sensed = start_sensed.copy()
-        finished_bits = np.zeros((count,) + model.bits_shape,
-                                 dtype=bool) if stop_early is not None else None
-        # Deepest penetration at the current configuration where known (NaN: not computed since it
-        # moved).
-        depth = np.full(count, np.nan)
+        sweep.start_sensed, sweep.end_sensed = start_sensed, start_sensed.copy()
+        if early:
+            sweep.finished_bits = np.zeros((count,) + model.bits_shape, dtype=bool)
+        return sweep
 
-        for _ in range(self.max_substeps):
-            index = running.nonzero()[0]
-            if index.size == 0:
-                break
-            if self.interrupt is not None and self.interrupt.is_set():
-                raise SimulationInterrupted
-            everyone = index.size == count
-            # Gathered with take: a C-ordered copy, so that its distance and along-edge blocks are
-            # contiguous.
-            sub_values = values if everyone else values.take(index, axis=1)
-            sub_configs = configs if everyone else configs[index]
-            allowance = self._rotation_allowance(sub_values)
-            fraction = remaining[index].copy()
-            touch, rows = (self._constraints(sub_configs, sub_values, command[index])
-                           if packed_for is None
-                           else self._packed_subset(packed_for, packed, index))
-            first = self._speculative_step(speculative, packed_for, index, rows)
-            packed_for = speculative = None
-            sub_friction = _subset(friction, index)
-            step = self._project(sub_configs, command[index] * fraction[:, None], rows, first,
-                                 sub_friction)
-            rotation = np.abs(step[:, 2])
-            scale = np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12), 1.0)
-            if (scale < 1.0).any():
-                # Project the shorter command again, so that the step still closes the contact
-                # gaps.
-                fraction *= scale
-                step = self._project(sub_configs, command[index] * fraction[:, None], rows,
-                                     friction=sub_friction)
-                rotation = np.abs(step[:, 2])
-                step *= np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12),
-                                 1.0)[:, None]
-            rotating = (np.abs(step[:, 2]) > LINEAR_ROTATION).any()
-            end_values = model.pair_values(sub_configs + step)
-            hit = self._first_hit(sub_values, end_values, touch)
-            moved = step * hit[:, None]
-            new_configs = sub_configs + moved
-            if (hit < 1.0).any():
-                if rotating:
-                    end_values = model.pair_values(new_configs)
-                else:
-                    # Distances are linear in a translation: interpolate instead of recomputing.
-                    end_values = sub_values + hit[None, :, None] * (end_values - sub_values)
-            if rotating:
-                planned = _norms(moved * self._metric)
-                moved, new_configs, end_values, depth[index] = self._backtrack(sub_configs, moved,
-                                                                               sub_values,
-                                                                               end_values,
-                                                                               depth[index])
-                # A halved step consumed only its share of the command.
-                hit = hit * np.where(planned > 1e-12, _norms(moved * self._metric)
-                                     / np.maximum(planned, 1e-12), 1.0)
-            else:
-                depth[index] = np.nan
-            if everyone:
-                configs, values = new_configs, end_values
-            else:
-                configs[index] = new_configs
-                values[:, index] = end_values
-            remaining[index] = np.maximum(remaining[index] - fraction * hit, 0.0)
-            travel[index] += _norms(moved * self._metric)
-            deflection[index] += _norms((moved - command[index] * (fraction * hit)[:, None])
-                                        * self._metric)
+    def _substep(self, sweep: '_Sweep', index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Move the running particles ``index`` one sub-step, to their first contact event at most.
 
-            done = remaining[index] <= 1e-9
-            if action.type != ActionType.CONNECT:
-                packed_for, packed = index, self._constraints(new_configs, end_values,
-                                                              command[index])
-                final_contacts = packed[0] if everyone else _merged_contacts(final_contacts, count,
-                                                                             index, packed[0])
-                forces, speculative = self._pad_forces(new_configs, packed[1], command[index],
-                                                       project=remaining[index],
-                                                       length=length[index],
-                                                       friction=sub_friction)
-                sensed = self.sensed_from_forces(forces)
-                end_forces[index] = forces
-                end_sensed[index] = sensed
-                events = self.read_as_start(sensed, start_sensed[index], forces)
-                if action.type == ActionType.GUARDED:
-                    changed = (events & ~start_sensed[index]).any(axis=1)
-                    reason[index[changed]] = StopReason.SENSED_CONTACT
-                else:
-                    changed = (events != start_sensed[index]).any(axis=1)
-                    reason[index[changed]] = StopReason.CONTACT_CHANGED
-                done |= changed
-            running[index[done]] = False
-            if stop_early is not None and done.any():
-                done_positions = done.nonzero()[0]
-                ended = index[done_positions]
-                ended_values = end_values.take(done_positions, axis=1)
-                ended_contacts = (None if action.type == ActionType.CONNECT
-                                  else _contacts_subset(packed[0], index.size, done_positions))
-                finished_bits[ended] = model.summarize(configs[ended], ended_values,
-                                                       with_penetration=False,
-                                                       contacts=ended_contacts).bits
-                if action.type == ActionType.CONNECT:
-                    forces = self.pad_forces(configs[ended], ended_values, command[ended],
-                                             _subset(friction, ended))
-                    end_forces[ended] = forces
-                    end_sensed[ended] = self.sensed_from_forces(forces)
-                finished = ~running
-                if stop_early(finished_bits[finished], end_sensed[finished], travel[finished]):
-                    reason[running] = StopReason.STOPPED_EARLY
-                    break
+        Returns:
+            Which of them are done, and their pair values at the new configurations.
+        """
+        count = len(sweep.configs)
+        everyone = index.size == count
+        # Gathered with take: a C-ordered copy, so that its distance and along-edge blocks are
+        # contiguous.
+        sub_values = sweep.values if everyone else sweep.values.take(index, axis=1)
+        sub_configs = sweep.configs if everyone else sweep.configs[index]
+        command = sweep.command[index]
+        fraction = sweep.remaining[index].copy()
+        moved, hit, end_values = self._step(sweep, index, sub_configs, sub_values, fraction)
+        new_configs = sub_configs + moved
+        if everyone:
+            sweep.configs, sweep.values = new_configs, end_values
         else:
-            reason[running] = StopReason.STEP_LIMIT
+            sweep.configs[index] = new_configs
+            sweep.values[:, index] = end_values
+        sweep.remaining[index] = np.maximum(sweep.remaining[index] - fraction * hit, 0.0)
+        sweep.travel[index] += _norms(moved * self._metric)
+        sweep.deflection[index] += _norms((moved - command * (fraction * hit)[:, None])
+                                          * self._metric)
+        done = sweep.remaining[index] <= 1e-9
+        if sweep.action.type != ActionType.CONNECT:
+            done |= self._sense(sweep, index, new_configs, end_values, everyone)
+        return done, end_values
 
+    def _step(self, sweep: '_Sweep', index: np.ndarray, sub_configs: np.ndarray,
+              sub_values: np.ndarray,
+              fraction: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """
+        Return the motion of one sub-step, the share of it taken and the pair values after it.
+
+        The command (``fraction`` of what remains; shortened in place where the rotation would
+        exceed its allowance) is projected onto the touching pairs and swept to the first new
+        contact; a rotating step is backtracked out of any penetration.
+        """
+        allowance = self._rotation_allowance(sub_values)
+        command = sweep.command[index]
+        touch, rows = (self._constraints(sub_configs, sub_values, command)
+                       if sweep.packed_for is None
+                       else self._packed_subset(sweep.packed_for, sweep.packed, index))
+        first = self._speculative_step(sweep.speculative, sweep.packed_for, index, rows)
+        sweep.packed_for = sweep.speculative = None
+        sub_friction = _subset(sweep.friction, index)
+        step = self._project(sub_configs, command * fraction[:, None], rows, first, sub_friction)
+        rotation = np.abs(step[:, 2])
+        scale = np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12), 1.0)
+        if (scale < 1.0).any():
+            # Project the shorter command again, so that the step still closes the contact gaps.
+            fraction *= scale
+            step = self._project(sub_configs, command * fraction[:, None], rows,
+                                 friction=sub_friction)
+            rotation = np.abs(step[:, 2])
+            step *= np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12),
+                             1.0)[:, None]
+        rotating = (np.abs(step[:, 2]) > LINEAR_ROTATION).any()
+        model = self.model
+        end_values = model.pair_values(sub_configs + step)
+        hit = self._first_hit(sub_values, end_values, touch)
+        moved = step * hit[:, None]
+        if (hit < 1.0).any():
+            if rotating:
+                end_values = model.pair_values(sub_configs + moved)
+            else:
+                # Distances are linear in a translation: interpolate instead of recomputing.
+                end_values = sub_values + hit[None, :, None] * (end_values - sub_values)
+        if rotating:
+            planned = _norms(moved * self._metric)
+            moved, _, end_values, sweep.depth[index] = self._backtrack(
+                sub_configs, moved, sub_values, end_values, sweep.depth[index])
+            # A halved step consumed only its share of the command.
+            hit = hit * np.where(planned > 1e-12, _norms(moved * self._metric)
+                                 / np.maximum(planned, 1e-12), 1.0)
+        else:
+            sweep.depth[index] = np.nan
+        return moved, hit, end_values
+
+    def _sense(self, sweep: '_Sweep', index: np.ndarray, new_configs: np.ndarray,
+               end_values: np.ndarray, everyone: bool) -> np.ndarray:
+        """
+        Pack the touching pairs after a guarded or slide sub-step and read what is sensed there.
+
+        Returns:
+            Which particles' contact event ends their motion.
+        """
+        command = sweep.command[index]
+        sweep.packed_for, sweep.packed = index, self._constraints(new_configs, end_values,
+                                                                  command)
+        sweep.final_contacts = (sweep.packed[0] if everyone
+                                else _merged_contacts(sweep.final_contacts, len(sweep.configs),
+                                                      index, sweep.packed[0]))
+        forces, sweep.speculative = self._pad_forces(new_configs, sweep.packed[1], command,
+                                                     project=sweep.remaining[index],
+                                                     length=sweep.length[index],
+                                                     friction=_subset(sweep.friction, index))
+        sensed = self.sensed_from_forces(forces)
+        sweep.end_forces[index] = forces
+        sweep.end_sensed[index] = sensed
+        start = sweep.start_sensed[index]
+        events = self.read_as_start(sensed, start, forces)
+        if sweep.action.type == ActionType.GUARDED:
+            changed = (events & ~start).any(axis=1)
+            sweep.reason[index[changed]] = StopReason.SENSED_CONTACT
+        else:
+            changed = (events != start).any(axis=1)
+            sweep.reason[index[changed]] = StopReason.CONTACT_CHANGED
+        return changed
+
+    def _stops_early(self, sweep: '_Sweep', index: np.ndarray, done: np.ndarray,
+                     end_values: np.ndarray,
+                     stop_early: Callable[[np.ndarray, np.ndarray, np.ndarray], bool]) -> bool:
+        """Record the end states of the particles just done; ask ``stop_early`` about them all."""
+        connect = sweep.action.type == ActionType.CONNECT
+        done_positions = done.nonzero()[0]
+        ended = index[done_positions]
+        ended_values = end_values.take(done_positions, axis=1)
+        ended_contacts = (None if connect
+                          else _contacts_subset(sweep.packed[0], index.size, done_positions))
+        sweep.finished_bits[ended] = self.model.summarize(sweep.configs[ended], ended_values,
+                                                          with_penetration=False,
+                                                          contacts=ended_contacts).bits
+        if connect:
+            forces = self.pad_forces(sweep.configs[ended], ended_values, sweep.command[ended],
+                                     _subset(sweep.friction, ended))
+            sweep.end_forces[ended] = forces
+            sweep.end_sensed[ended] = self.sensed_from_forces(forces)
+        finished = ~sweep.running
+        return bool(stop_early(sweep.finished_bits[finished], sweep.end_sensed[finished],
+                               sweep.travel[finished]))
+
+    def _outcome(self, sweep: '_Sweep') -> 'Outcome':
+        """Return the outcome of the sweep: the final contacts, what is sensed, the depths."""
+        model = self.model
+        depth = sweep.depth
         unknown = np.isnan(depth).nonzero()[0]
         if unknown.size:
-            depth[unknown] = model.distance_penetration(values[0], unknown)
-        penetration = depth
-        final = model.summarize(configs, values, with_penetration=False, contacts=final_contacts)
-        if action.type == ActionType.CONNECT:
-            end_forces = self.pad_forces(configs, values, command, friction)
+            depth[unknown] = model.distance_penetration(sweep.values[0], unknown)
+        final = model.summarize(sweep.configs, sweep.values, with_penetration=False,
+                                contacts=sweep.final_contacts)
+        end_forces, end_sensed = sweep.end_forces, sweep.end_sensed
+        if sweep.action.type == ActionType.CONNECT:
+            end_forces = self.pad_forces(sweep.configs, sweep.values, sweep.command,
+                                         sweep.friction)
             end_sensed = self.sensed_from_forces(end_forces)
-        return Outcome(configs, final.bits, final.normals, end_sensed, travel, reason, penetration,
-                       end_forces[..., :2].copy(), end_forces[..., 2].copy(), deflection)
+        return Outcome(sweep.configs, final.bits, final.normals, end_sensed, sweep.travel,
+                       sweep.reason, depth, end_forces[..., :2].copy(),
+                       end_forces[..., 2].copy(), sweep.deflection)
 
     def pad_forces(self, configs: np.ndarray, values: np.ndarray,
                    command: np.ndarray, friction: np.ndarray | None = None) -> np.ndarray:
