@@ -916,6 +916,34 @@ class ForwardSimulator:
                                            kind_b[by_kind], at_ends[by_kind])
         count_a = particle.size - int(np.count_nonzero(kind_b))
         vertex, edge = model.pair_vertex[pair], model.pair_edge[pair]
+        lever, jacobian = self._contact_rows(configs, particle, vertex, edge, count_a)
+        gap = values[0][particle, pair]
+        # Corners meet only at the ends of edges.
+        corners = at_ends.nonzero()[0] if command is not None else ()
+        if len(corners) > 1:
+            kept = self._corner_rows(particle[corners], kind_b[corners], vertex[corners],
+                                     edge[corners],
+                                     jacobian[corners], command)
+            if kept is not None and not kept.all():
+                kept_rows = np.ones(particle.size, dtype=bool)
+                kept_rows[corners[~kept]] = False
+                particle, pair, kind_b, vertex, edge = (particle[kept_rows], pair[kept_rows],
+                                                        kind_b[kept_rows],
+                                                        vertex[kept_rows], edge[kept_rows])
+                jacobian, gap, lever = jacobian[kept_rows], gap[kept_rows], lever[kept_rows]
+
+        return contacts, self._packed_rows(len(configs), particle, pair, kind_b, vertex, edge,
+                                           jacobian, gap, lever)
+
+    def _contact_rows(self, configs: np.ndarray, particle: np.ndarray, vertex: np.ndarray,
+                      edge: np.ndarray, count_a: int) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Return the levers ``(C, 2)`` and rows ``(C, 3)`` of the touching pairs, A pairs first.
+
+        Contact A: gripper vertex on a world edge; contact B: world vertex on a gripper edge. A
+        row is ``[normal_x, normal_y, lever x normal]``, the first ``count_a`` of kind A.
+        """
+        model = self.model
         p_a, v_a, e_a = particle[:count_a], vertex[:count_a], edge[:count_a]
         p_b, w_b, e_b = particle[count_a:], vertex[count_a:], edge[count_a:]
         theta = configs[:, 2]
@@ -932,33 +960,22 @@ class ForwardSimulator:
         jacobian[count_a:, 1] = -(s * edge_normal[:, 0] + c * edge_normal[:, 1])
         lever[count_a:] = model.world_vertices[w_b] - configs[p_b, :2]
         jacobian[:, 2] = lever[:, 0] * jacobian[:, 1] - lever[:, 1] * jacobian[:, 0]
+        return lever, jacobian
 
-        gap = values[0][particle, pair]
-        # Corners meet only at the ends of edges.
-        corners = at_ends.nonzero()[0] if command is not None else ()
-        if len(corners) > 1:
-            kept = self._corner_rows(particle[corners], kind_b[corners], vertex[corners],
-                                     edge[corners],
-                                     jacobian[corners], command)
-            if kept is not None and not kept.all():
-                kept_rows = np.ones(particle.size, dtype=bool)
-                kept_rows[corners[~kept]] = False
-                particle, pair, kind_b, vertex, edge = (particle[kept_rows], pair[kept_rows],
-                                                        kind_b[kept_rows],
-                                                        vertex[kept_rows], edge[kept_rows])
-                jacobian, gap, lever = jacobian[kept_rows], gap[kept_rows], lever[kept_rows]
-
-        # Pack into (P, K) slots, deepest contacts first.
+    def _packed_rows(self, count: int, particle: np.ndarray, pair: np.ndarray,
+                     kind_b: np.ndarray, vertex: np.ndarray, edge: np.ndarray,
+                     jacobian: np.ndarray, gap: np.ndarray, lever: np.ndarray) -> '_Constraints':
+        """Pack the rows of ``count`` particles into ``(P, K)`` slots, deepest contacts first."""
         order = np.lexsort((gap, particle))
-        counts = np.bincount(particle, minlength=len(configs))
+        counts = np.bincount(particle, minlength=count)
         slot = np.arange(particle.size) - (np.cumsum(counts) - counts)[particle[order]]
         used = slot < self.max_constraints
         keep, slot = order[used], slot[used]
         slots = int(slot.max()) + 1
-        jac = np.zeros((len(configs), slots, 3))
-        gaps = np.zeros((len(configs), slots))
-        active = np.zeros((len(configs), slots), dtype=bool)
-        tangent = np.zeros((len(configs), slots, 3))
+        jac = np.zeros((count, slots, 3))
+        gaps = np.zeros((count, slots))
+        active = np.zeros((count, slots), dtype=bool)
+        tangent = np.zeros((count, slots, 3))
         jac[particle[keep], slot] = jacobian[keep]
         gaps[particle[keep], slot] = gap[keep]
         active[particle[keep], slot] = True
@@ -967,10 +984,8 @@ class ForwardSimulator:
         tangent[particle[keep], slot] = np.stack(
             [-kept_row[:, 1], kept_row[:, 0],
              kept_lever[:, 0] * kept_row[:, 0] + kept_lever[:, 1] * kept_row[:, 1]], axis=1)
-        rows = _Constraints(jac, gaps, active, particle[keep], slot, kind_b[keep], vertex[keep],
-                            edge[keep],
-                            model.pair_shape[pair[keep]], tangent)
-        return contacts, rows
+        return _Constraints(jac, gaps, active, particle[keep], slot, kind_b[keep], vertex[keep],
+                            edge[keep], self.model.pair_shape[pair[keep]], tangent)
 
     def _corner_rows(self, particle: np.ndarray, kind_b: np.ndarray, vertex: np.ndarray,
                      edge: np.ndarray,
@@ -1217,13 +1232,7 @@ class ForwardSimulator:
         slots = jac.shape[1]
         residual = np.einsum('pki,pi->pk', jac, desired) + gaps
         if slots == 1:
-            scaled = jac * self._weight_inverse
-            # One constraint: push out along it when violated, else leave the step alone.
-            multiplier = np.where(active[:, 0], np.maximum(-residual[:, 0], 0.0)
-                                  / np.maximum(np.sum(jac[:, 0] * scaled[:, 0], axis=1), 1e-12),
-                                  0.0)
-            step = desired + multiplier[:, None] * scaled[:, 0]
-            return (step, multiplier[:, None]) if with_impulse else step
+            return self._solve_one_row(desired, jac, active, residual, with_impulse)
         count = len(desired)
         step = desired.copy()
         impulse = np.zeros((count, slots + 2)) if with_impulse else None
@@ -1268,16 +1277,37 @@ class ForwardSimulator:
             rest = (~solved).nonzero()[0]
             if fell_back is not None:
                 fell_back[rest] = True
-            for part in ((rest,) if split is None else (rest[rest < split], rest[rest >= split])):
-                if part.size == 0:
-                    continue
-                if with_impulse:
-                    step[part], impulse[part] = self._solve(desired[part], jac[part], gaps[part],
-                                                            active[part],
-                                                            with_impulse=True)
-                else:
-                    step[part] = self._solve(desired[part], jac[part], gaps[part], active[part])
+            self._fall_back(rest, split, desired, jac, gaps, active, step, impulse)
         return (step, impulse) if with_impulse else step
+
+    def _solve_one_row(self, desired: np.ndarray, jac: np.ndarray, active: np.ndarray,
+                       residual: np.ndarray,
+                       with_impulse: bool) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+        """Solve the projection with one constraint: push out along it when violated."""
+        scaled = jac * self._weight_inverse
+        multiplier = np.where(active[:, 0], np.maximum(-residual[:, 0], 0.0)
+                              / np.maximum(np.sum(jac[:, 0] * scaled[:, 0], axis=1), 1e-12),
+                              0.0)
+        step = desired + multiplier[:, None] * scaled[:, 0]
+        return (step, multiplier[:, None]) if with_impulse else step
+
+    def _fall_back(self, rest: np.ndarray, split: int | None, desired: np.ndarray,
+                   jac: np.ndarray, gaps: np.ndarray, active: np.ndarray, step: np.ndarray,
+                   impulse: np.ndarray | None) -> None:
+        """
+        Solve the problems ``rest`` with :meth:`_solve`, into ``step`` (and ``impulse``).
+
+        The two batches ``[0, split)`` and ``[split, P)`` are solved apart when ``split`` is
+        given, as if they had been solved on their own.
+        """
+        for part in ((rest,) if split is None else (rest[rest < split], rest[rest >= split])):
+            if part.size == 0:
+                continue
+            if impulse is not None:
+                step[part], impulse[part] = self._solve(desired[part], jac[part], gaps[part],
+                                                        active[part], with_impulse=True)
+            else:
+                step[part] = self._solve(desired[part], jac[part], gaps[part], active[part])
 
     def _solve(self, desired: np.ndarray, jac: np.ndarray, gaps: np.ndarray, active: np.ndarray,
                with_impulse: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
