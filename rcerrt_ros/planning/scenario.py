@@ -495,59 +495,62 @@ def _read_gripper(reader: _Reader, raw: Any) -> Gripper:
         raise reader.fail('gripper.parts', 'expected a non-empty list of parts')
     if not isinstance(sensors_raw, list) or not sensors_raw:
         raise reader.fail('gripper.sensors', 'expected a non-empty list of sensor pads')
-    parts: list[GripperPart] = []
     names: set[str] = set()
-    for i, part_raw in enumerate(parts_raw):
-        key = f'gripper.parts[{i}]'
-        part = reader.mapping(part_raw, key, ('name', 'role', 'box', 'polygon'), ('name', 'role'))
-        name = reader.string(part['name'], f'{key}.name')
-        role = reader.string(part['role'], f'{key}.role')
-        if role not in PART_ROLES:
-            raise reader.fail(f'{key}.role',
-                              f'must be one of {", ".join(PART_ROLES)}, got {role!r}')
-        if name in names:
-            raise reader.fail(f'{key}.name', f'duplicate part name {name!r}')
-        names.add(name)
-        part_fields = {k: v for k, v in part.items() if k in ('box', 'polygon')}
-        parts.append(GripperPart(reader.polygon(part_fields, key, name), role))
+    parts = [_read_part(reader, part_raw, f'gripper.parts[{i}]', names)
+             for i, part_raw in enumerate(parts_raw)]
     fingers = {p.name: p for p in parts if p.role == 'finger'}
-    sensors: list[Sensor] = []
-    for i, sensor_raw in enumerate(sensors_raw):
-        key = f'gripper.sensors[{i}]'
-        sensor = reader.mapping(sensor_raw, key,
-                                ('name', 'attached_to', 'box', 'polygon', 'sides'),
-                                ('name', 'attached_to', 'sides'))
-        name = reader.string(sensor['name'], f'{key}.name')
-        if name in names:
-            raise reader.fail(f'{key}.name', f'duplicate name {name!r}')
-        names.add(name)
-        attached = reader.string(sensor['attached_to'], f'{key}.attached_to')
-        if attached not in fingers:
-            raise reader.fail(f'{key}.attached_to', f'{attached!r} is not a finger (fingers: '
-                              f'{", ".join(sorted(fingers)) or "none"})')
-        polygon = reader.polygon({k: v for k, v in sensor.items() if k in ('box', 'polygon')}, key,
-                                 name)
-        finger = fingers[attached].polygon
-        if not _polygons_overlap(polygon, finger):
-            raise reader.fail(f'{key}.attached_to',
-                              f'pad {name!r} does not touch finger {attached!r}')
-        sides_raw = reader.mapping(sensor['sides'], f'{key}.sides', SENSOR_SIDES)
-        if not sides_raw:
-            raise reader.fail(f'{key}.sides', 'a sensor needs at least one sensing side')
-        sides = {}
-        for side, normal in sides_raw.items():
-            vector = reader.vector(normal, f'{key}.sides.{side}', 2)
-            norm = float(np.linalg.norm(vector))
-            if norm < 1e-9:
-                raise reader.fail(f'{key}.sides.{side}', 'normal must not be zero')
-            sides[side] = vector / norm
-        sensors.append(Sensor(polygon, attached, sides))
+    sensors = [_read_sensor(reader, sensor_raw, f'gripper.sensors[{i}]', names, fingers)
+               for i, sensor_raw in enumerate(sensors_raw)]
     max_force = reader.number(gripper.get('max_force', 20.0), 'gripper.max_force', 0.0,
                               exclusive=True)
     max_torque = reader.number(gripper.get('max_torque', 2.0), 'gripper.max_torque', 0.0,
                                exclusive=True)
     damping = reader.number(gripper.get('damping', 80.0), 'gripper.damping', 0.0, exclusive=True)
     return Gripper(tuple(parts), tuple(sensors), max_force, max_torque, damping)
+
+
+def _read_part(reader: _Reader, raw: Any, key: str, names: set[str]) -> GripperPart:
+    """Read one gripper part at ``key``; its name joins ``names`` (which must not hold it)."""
+    part = reader.mapping(raw, key, ('name', 'role', 'box', 'polygon'), ('name', 'role'))
+    name = reader.string(part['name'], f'{key}.name')
+    role = reader.string(part['role'], f'{key}.role')
+    if role not in PART_ROLES:
+        raise reader.fail(f'{key}.role', f'must be one of {", ".join(PART_ROLES)}, got {role!r}')
+    if name in names:
+        raise reader.fail(f'{key}.name', f'duplicate part name {name!r}')
+    names.add(name)
+    part_fields = {k: v for k, v in part.items() if k in ('box', 'polygon')}
+    return GripperPart(reader.polygon(part_fields, key, name), role)
+
+
+def _read_sensor(reader: _Reader, raw: Any, key: str, names: set[str],
+                 fingers: dict[str, GripperPart]) -> Sensor:
+    """Read one sensor pad at ``key``: a polygon touching its finger, its sensing sides."""
+    sensor = reader.mapping(raw, key, ('name', 'attached_to', 'box', 'polygon', 'sides'),
+                            ('name', 'attached_to', 'sides'))
+    name = reader.string(sensor['name'], f'{key}.name')
+    if name in names:
+        raise reader.fail(f'{key}.name', f'duplicate name {name!r}')
+    names.add(name)
+    attached = reader.string(sensor['attached_to'], f'{key}.attached_to')
+    if attached not in fingers:
+        raise reader.fail(f'{key}.attached_to', f'{attached!r} is not a finger (fingers: '
+                          f'{", ".join(sorted(fingers)) or "none"})')
+    polygon = reader.polygon({k: v for k, v in sensor.items() if k in ('box', 'polygon')}, key,
+                             name)
+    if not _polygons_overlap(polygon, fingers[attached].polygon):
+        raise reader.fail(f'{key}.attached_to', f'pad {name!r} does not touch finger {attached!r}')
+    sides_raw = reader.mapping(sensor['sides'], f'{key}.sides', SENSOR_SIDES)
+    if not sides_raw:
+        raise reader.fail(f'{key}.sides', 'a sensor needs at least one sensing side')
+    sides = {}
+    for side, normal in sides_raw.items():
+        vector = reader.vector(normal, f'{key}.sides.{side}', 2)
+        norm = float(np.linalg.norm(vector))
+        if norm < 1e-9:
+            raise reader.fail(f'{key}.sides.{side}', 'normal must not be zero')
+        sides[side] = vector / norm
+    return Sensor(polygon, attached, sides)
 
 
 def _polygons_overlap(a: Polygon, b: Polygon) -> bool:
