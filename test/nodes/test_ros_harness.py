@@ -1,5 +1,5 @@
 """
-Self-tests of test/ros_harness.py with tiny rclpy programs instead of our nodes.
+Self-tests of rcerrt_ros.testing.ros_harness with tiny rclpy programs instead of our nodes.
 
 A subprocess offering std_srvs/Trigger is started under the harness, called over DDS in this
 run's domain, and must be gone (its whole process group) afterwards; the SIGINT -> SIGTERM
