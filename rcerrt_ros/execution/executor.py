@@ -467,6 +467,33 @@ class PrimitiveController:
 
 # ---------------------------------------------------------------------------------------- executor
 
+def plan_problem(plan: Plan) -> str:
+    """
+    Return why ``plan`` cannot be executed, or an empty string.
+
+    The checks :meth:`PlanExecutor.start` makes before it begins (``INVALID_PLAN``): a valid
+    plan, finite 3-vector motions, one action for all children of a branch point, and more than
+    one child only at branch points.
+    """
+    try:
+        plan.validate()
+    except PlanFormatError as error:
+        return str(error)
+    for node in plan.nodes:
+        if node.action is not None:
+            motion = np.asarray(node.action.motion, dtype=float)
+            if motion.shape != (3,) or not np.all(np.isfinite(motion)):
+                return f'nodes[{node.id}].action.motion is not 3 finite numbers'
+        if node.is_branch_point:
+            actions = {(plan.nodes[c].action.type, tuple(plan.nodes[c].action.motion))
+                       for c in node.children}
+            if len(actions) != 1:
+                return f'nodes[{node.id}] is a branch point whose children have different actions'
+        elif len(node.children) > 1:
+            return f'nodes[{node.id}] has {len(node.children)} children but is not a branch point'
+    return ''
+
+
 def stale_reading(received: Mapping[str, float], now: float, since: float, timeout: float,
                   limit: str) -> str:
     """
@@ -696,28 +723,8 @@ class PlanExecutor:
 
     # ------------------------------------------------------------------ internals
     def _plan_problem(self) -> str:
-        """Why the plan cannot be executed, or an empty string."""
-        plan = self.plan
-        try:
-            plan.validate()
-        except PlanFormatError as error:
-            return str(error)
-        for node in plan.nodes:
-            if node.action is not None:
-                motion = np.asarray(node.action.motion, dtype=float)
-                if motion.shape != (3,) or not np.all(np.isfinite(motion)):
-                    return f'nodes[{node.id}].action.motion is not 3 finite numbers'
-            if node.is_branch_point:
-                actions = {(self.plan.nodes[c].action.type,
-                            tuple(self.plan.nodes[c].action.motion))
-                           for c in node.children}
-                if len(actions) != 1:
-                    return (f'nodes[{node.id}] is a branch point whose children have different '
-                            'actions')
-            elif len(node.children) > 1:
-                return (f'nodes[{node.id}] has {len(node.children)} children but is not a branch '
-                        'point')
-        return ''
+        """Why the plan cannot be executed, or an empty string (:func:`plan_problem`)."""
+        return plan_problem(self.plan)
 
     def _stale(self, now: float, sensed: SensedContacts) -> str:
         return stale_reading({'the force-torque sensors': sensed.stamp}, now, self._started,

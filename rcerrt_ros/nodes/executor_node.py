@@ -21,7 +21,8 @@ from rcerrt_msgs.msg import ContactEvent as ContactEventMsg, ExecutorStatus, Rea
 from rcerrt_ros.exceptions import ExecutionError, RcerrtError
 from rcerrt_ros.execution.events import ContactEvent, ContactEventDetector
 from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig,
-                                           stale_reading, Twist as CoreTwist, ZERO_TWIST)
+                                           plan_problem, stale_reading, Twist as CoreTwist,
+                                           ZERO_TWIST)
 from rcerrt_ros.execution.log import entry_states, EventKind, ExecutorEvent
 from rcerrt_ros.execution.replan import ReplanningExecutor
 from rcerrt_ros.execution.sources import Publisher, SourceChange, SourceMonitor
@@ -94,6 +95,8 @@ class _Run:
             it.
         events_seen: Executor log entries already reported.
         plan_index: The plan of the run being executed (0, then k after the k-th replan).
+        begun: Whether the executor has started (at once, or at the first control update when the
+            run came before the node clock had started).
         last_feedback: Node-clock time of the last feedback [s].
         feedback_key: (current node, events seen) at the last feedback.
         frame_id: Frame of the plan (its header's, ``world`` when empty), of its markers.
@@ -107,6 +110,7 @@ class _Run:
     finished: Future = field(default_factory=Future)
     events_seen: int = 0
     plan_index: int = 0
+    begun: bool = False
     last_feedback: float = -math.inf
     feedback_key: tuple[int, int] = (-1, -1)
     frame_id: str = WORLD_FRAME
@@ -158,7 +162,9 @@ class ExecutorNode(Node):
     valid wrench for longer than ``sensor_timeout`` on the node clock (checked in the control loop;
     under ``use_sim_time`` simulated time, which pauses with the simulator), or for longer than
     ``wall_sensor_timeout`` on the wall clock (a steady timer that also runs when a stopped
-    ``/clock`` halts the control loop). At the start of a run the timeouts count from the start.
+    ``/clock`` halts the control loop). At the start of a run the timeouts count from the start;
+    a run that comes under ``use_sim_time`` before the first ``/clock`` starts with the clock (at
+    its first control update), so that the clock's first jump is not read as silent sensors.
 
     Lost and restarted sources: every ``0.1 s`` (wall clock) the node looks at the publishers of
     the wrench topics in the graph, and it watches its clock for jumps back (see
@@ -342,10 +348,23 @@ class ExecutorNode(Node):
         self.get_logger().info(
             f'{label}: a plan of {len(plan.nodes)} nodes ({len(plan.branch_points)} branch points)'
             + (f', replanning up to {max_replans} times' if replan else ''))
+        if not self._clock_running():
+            # Under use_sim_time before the first /clock: the run's times start with the clock
+            # (at the first control update), else the clock's first jump would read as sensors
+            # silent since the start.
+            problem = plan_problem(plan)
+            if problem:
+                raise InvalidPlan(f'invalid plan: {problem}')
+            return run
         run.executor.start(run.started)
+        run.begun = True
         if run.executor.state is ExecutionState.FAILED:
             raise InvalidPlan(run.executor.error_msg)
         return run
+
+    def _clock_running(self) -> bool:
+        """Tell whether the node clock has started (under ``use_sim_time``: /clock has come)."""
+        return self._now() > 0.0
 
     def _begin(self, run: _Run) -> None:
         """Make ``run`` the current run, pre-empting the one before (zero twist in between)."""
@@ -403,6 +422,9 @@ class ExecutorNode(Node):
             if run is None:
                 return
             now = self._now()
+            if not run.begun:
+                run.started, run.begun = now, True
+                run.executor.start(now)
             stale = stale_reading(self._topics(self._received), now, run.started,
                                   self._sensor_timeout, 'sensor_timeout')
             if stale:

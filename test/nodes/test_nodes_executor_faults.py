@@ -55,16 +55,20 @@ class _ScriptedGripper:
         touch: Descent [m] at which each pad touches (missing: never).
         load: Force on a touching pad [N].
         seed: Seed of the disturbances.
+        start: Simulated time [s] of the first tick.
+        running: Whether it ticks from the start; else from when :attr:`running` is set.
     """
 
     def __init__(self, node: Any, disturbance: SensorDisturbance = SensorDisturbance(),
-                 touch: dict[str, float] | None = None, load: float = 3.0, seed: int = 0) -> None:
+                 touch: dict[str, float] | None = None, load: float = 3.0, seed: int = 0,
+                 start: float = 0.0, running: bool = True) -> None:
         from geometry_msgs.msg import Twist, WrenchStamped
         from rclpy.qos import qos_profile_sensor_data
         from rosgraph_msgs.msg import Clock
 
         self.node = node
-        self.time = 0.0
+        self.time = start - PERIOD
+        self.running = running
         self.descent = 0.0
         self.silent: set[str] = set()
         self.touch = dict(touch or {})
@@ -93,6 +97,8 @@ class _ScriptedGripper:
         return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
     def _tick(self) -> None:
+        if not self.running:
+            return
         vy = self.twists.message.linear.y if self.twists.message is not None else 0.0
         self.time += PERIOD
         self.descent -= vy * PERIOD
@@ -183,6 +189,25 @@ def test_a_silent_sensor_on_sim_time_fails_the_run_naming_the_sensor_and_its_age
     _wait_zero_twist(ros_node, gripper.twists, executor)
     failed = _wait_status(ros_node, statuses, 'STALE_SENSORS', executor)
     assert failed.state == 'FAILED' and 'right_fingertip' in failed.message
+
+
+def test_a_goal_sent_before_the_first_clock_starts_when_the_clock_does(start_node,
+                                                                       ros_node) -> None:
+    # Under use_sim_time the executor's clock reads 0 until the first /clock, which may come at
+    # any time of the simulator's (here 5 s): the run's sensor timeouts count from that first
+    # control update, not from 0 (that read as sensors silent for 5 s: STALE_SENSORS).
+    from action_msgs.msg import GoalStatus
+
+    gripper = _ScriptedGripper(ros_node, start=5.0, running=False)
+    executor = start_node('executor', ros_args=list(SCRIPTED_EXECUTOR))
+    runner = _GoalRunner(ros_node, (executor,), wait_for_sensors=False)
+    handle = runner.send(_up_plan())
+    executor.wait_for_output('a plan of 2 nodes', timeout=30.0)  # the run exists, no clock yet
+    gripper.running = True
+    _wait_moving_up(ros_node, gripper.twists, executor)
+    outcome = runner.result(handle, timeout=60)
+    assert outcome.status == GoalStatus.STATUS_SUCCEEDED, outcome.result.error_msg
+    assert gripper.time > 10.0
 
 
 def test_the_true_branch_is_taken_under_injected_noise_and_spikes(start_node, ros_node) -> None:
