@@ -43,6 +43,7 @@ import numpy as np
 from rcerrt_ros.cli.arguments import EXIT_FAILED, EXIT_OK, int_at_least
 from rcerrt_ros.dds_domain import pick_free_domain_id
 from rcerrt_ros.exceptions import CommanderError, RcerrtError
+from rcerrt_ros.execution.log import EventKind, TraceRecorder
 from rcerrt_ros.planning.geometry import wrap_angle
 from rcerrt_ros.planning.request import MAX_ITERATION_BUDGET
 from rcerrt_ros.planning.scenario import resolve_scenario_path
@@ -244,10 +245,12 @@ class DemoRun:
     def __init__(self, node: Any, scenario: Any, args: argparse.Namespace, log_dir: Path) -> None:
         from geometry_msgs.msg import PoseStamped
         from rcerrt_msgs.msg import ContactEvent, ExecutorStatus
-        from rcerrt_ros.execution.log import TraceRecorder
+        from rcerrt_ros.nodes import conversions
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
         self.node, self.scenario, self.args, self.log_dir = node, scenario, args, log_dir
+        self._conversions = conversions  # the callbacks' message helpers, imported once
+        self._executing = ExecutorStatus.EXECUTING
         self.started = time.monotonic()
         self.poses: list[list[float]] = []
         self.events: list[dict] = []
@@ -265,14 +268,12 @@ class DemoRun:
 
     # ------------------------------------------------------------------ what it hears
     def _on_pose(self, message: Any) -> None:
-        from rcerrt_ros.nodes.conversions import planar_yaw
-
-        stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
-        self.poses.append([stamp, message.pose.position.x, message.pose.position.y,
-                           planar_yaw(message.pose.orientation)])
+        self.poses.append([self._conversions.stamp_seconds(message.header.stamp),
+                           message.pose.position.x, message.pose.position.y,
+                           self._conversions.planar_yaw(message.pose.orientation)])
 
     def _on_event(self, message: Any) -> None:
-        stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+        stamp = self._conversions.stamp_seconds(message.header.stamp)
         pose = self.poses[-1][1:] if self.poses else [float('nan')] * 3
         verb = 'made' if message.in_contact else 'lost'
         print(f'[event] {message.sensor}.{message.side} contact {verb}: force '
@@ -284,18 +285,15 @@ class DemoRun:
                             'pose': pose})
 
     def _on_status(self, message: Any) -> None:
-        from rcerrt_msgs.msg import ExecutorStatus
-        from rcerrt_ros.execution.log import EventKind
-        from rcerrt_ros.nodes.conversions import record_status
-
         if not message.message or message.message == self._last_status:
             return
         self._last_status = message.message
         print(f'[executor] {message.state}: {message.message}')
         if message.event_kind == EventKind.REPLAN:
             self.replans.append(message.message)
-        if message.state == ExecutorStatus.EXECUTING:
-            record_status(self.recorder, message, self.poses[-1][1:] if self.poses else None)
+        if message.state == self._executing:
+            self._conversions.record_status(self.recorder, message,
+                                            self.poses[-1][1:] if self.poses else None)
 
     def _on_feedback(self, feedback: Any) -> None:
         if feedback.current_node != self._feedback_node:

@@ -9,6 +9,7 @@ A ComputePlan request (service request or action goal) becomes a
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from geometry_msgs.msg import Vector3
 import numpy as np
@@ -207,6 +208,11 @@ def status_to_message(state: str, current_node: int, text: str,
     return message
 
 
+def stamp_seconds(stamp: Any) -> float:
+    """Return a ``builtin_interfaces/Time`` (a header's stamp) in seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
 def record_status(recorder: TraceRecorder, message: ExecutorStatus,
                   pose: list[float] | None) -> None:
     """
@@ -214,7 +220,7 @@ def record_status(recorder: TraceRecorder, message: ExecutorStatus,
 
     The time is the message's stamp (the executor's clock); the other statuses add nothing.
     """
-    stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+    stamp = stamp_seconds(message.header.stamp)
     if message.event_kind == EventKind.ACTION:
         recorder.record_action(stamp, message.event_node, list(message.targets),
                                message.action_type, configuration_values(message.motion), pose,
