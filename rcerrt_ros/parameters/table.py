@@ -18,6 +18,7 @@ other than the node's default where a launched system needs it (``config``, with
 from __future__ import annotations
 
 from dataclasses import dataclass, Field, field, fields, MISSING
+import functools
 import json
 import math
 import re
@@ -133,6 +134,7 @@ def parameter(default: Any, description: str, *, unit: str = '', low: float | No
     return field(default=default, metadata=metadata)
 
 
+@functools.cache
 def parameter_specs(table: type) -> tuple[ParameterSpec, ...]:
     """
     Return the parameters of a table class, in field order.

@@ -161,7 +161,9 @@ class Termination:
                 and self.clock != other.clock):
             raise ProblemError('clock', f'cannot compose a {self.clock} and a {other.clock} '
                                'time budget', 'INVALID_REQUEST')
-        flags = tuple(flag for flag in (self.cancel, other.cancel) if flag is not None)
+        flags = tuple(dict.fromkeys(
+            inner for flag in (self.cancel, other.cancel) if flag is not None
+            for inner in (flag.flags if isinstance(flag, AnySet) else (flag,))))
         return Termination(time_budget=_first(self.time_budget, other.time_budget),
                            max_iterations=_first(self.max_iterations, other.max_iterations),
                            cancel=flags[0] if len(flags) == 1 else AnySet(flags) if flags

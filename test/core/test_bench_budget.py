@@ -219,3 +219,11 @@ def test_plan_stops_after_its_iteration_budget(capsys) -> None:
     assert main(['plan', '--delta', '0.7', '--seed', '1', '--max-iterations', '30']) == 1
     printed = capsys.readouterr().out
     assert 'status: TIMEOUT' in printed and 'iterations=30,' in printed
+
+
+def test_a_cancel_composed_twice_is_one_flat_set_of_flags() -> None:
+    first, second = threading.Event(), threading.Event()
+    both = cancelled(first) | timed(1.0) | cancelled(second) | cancelled(first)
+    assert both.cancel.flags == (first, second) and not both.cancelled
+    second.set()
+    assert both.cancelled
