@@ -171,8 +171,20 @@ _OUTCOME_FIELDS = tuple(Outcome.__dataclass_fields__)
 
 
 @dataclass
-class _Constraints:
-    """Touching pairs packed as solver rows: ``(P, K)`` slots plus the flat list of used slots."""
+class ContactRows:
+    """
+    The touching pairs of particles packed as the projection's constraint rows.
+
+    Each particle has ``K`` slots (deepest contact first, at most ``max_constraints``); the flat
+    fields list the used slots, one per row.
+
+    Attributes:
+        jac: ``(P, K, 3)`` the rows ``[n, r x n]``; ``gaps`` ``(P, K)`` their gaps [m];
+            ``active`` ``(P, K)`` which slots hold a row.
+        particle, slot: ``(C,)`` the particle and slot of each used row.
+        kind_b, vertex, edge, shape: ``(C,)`` its pair: a world vertex on a gripper edge (else a
+            gripper vertex on a world edge), the vertex, the edge and the gripper shape.
+    """
 
     jac: np.ndarray
     gaps: np.ndarray
@@ -422,7 +434,7 @@ class ForwardSimulator:
         values = model.pair_values(configs)
         # The touching pairs at the end of one sub-step are those at the start of the next one:
         # packed once, for the pad forces there and the projection here (while no particle stops).
-        packed = self._constraints(configs, values, command)
+        packed = self.constraints(configs, values, command)
         sweep = _Sweep(action=action, command=command, configs=configs, values=values,
                        remaining=np.ones(count), travel=np.zeros(count),
                        deflection=np.zeros(count),
@@ -496,29 +508,29 @@ class ForwardSimulator:
         exceed its allowance) is projected onto the touching pairs and swept to the first new
         contact; a rotating step is backtracked out of any penetration.
         """
-        allowance = self._rotation_allowance(sub_values)
+        allowance = self.rotation_allowance(sub_values)
         command = sweep.command[index]
-        touch, rows = (self._constraints(sub_configs, sub_values, command)
+        touch, rows = (self.constraints(sub_configs, sub_values, command)
                        if sweep.packed_for is None
                        else self._packed_subset(sweep.packed_for, sweep.packed, index))
         first = self._speculative_step(sweep.speculative, sweep.packed_for, index, rows)
         sweep.packed_for = sweep.speculative = None
         sub_friction = _subset(sweep.friction, index)
-        step = self._project(sub_configs, command * fraction[:, None], rows, first, sub_friction)
+        step = self.project(sub_configs, command * fraction[:, None], rows, first, sub_friction)
         rotation = np.abs(step[:, 2])
         scale = np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12), 1.0)
         if (scale < 1.0).any():
             # Project the shorter command again, so that the step still closes the contact gaps.
             fraction *= scale
-            step = self._project(sub_configs, command * fraction[:, None], rows,
-                                 friction=sub_friction)
+            step = self.project(sub_configs, command * fraction[:, None], rows,
+                                friction=sub_friction)
             rotation = np.abs(step[:, 2])
             step *= np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12),
                              1.0)[:, None]
         rotating = (np.abs(step[:, 2]) > LINEAR_ROTATION).any()
         model = self.model
         end_values = model.pair_values(sub_configs + step)
-        hit = self._first_hit(sub_values, end_values, touch)
+        hit = self.first_hit(sub_values, end_values, touch)
         moved = step * hit[:, None]
         if (hit < 1.0).any():
             if rotating:
@@ -528,7 +540,7 @@ class ForwardSimulator:
                 end_values = sub_values + hit[None, :, None] * (end_values - sub_values)
         if rotating:
             planned = _norms(moved * self._metric)
-            moved, _, end_values, sweep.depth[index] = self._backtrack(
+            moved, _, end_values, sweep.depth[index] = self.backtrack(
                 sub_configs, moved, sub_values, end_values, sweep.depth[index])
             # A halved step consumed only its share of the command.
             hit = hit * np.where(planned > 1e-12, _norms(moved * self._metric)
@@ -546,8 +558,8 @@ class ForwardSimulator:
             Which particles' contact event ends their motion.
         """
         command = sweep.command[index]
-        sweep.packed_for, sweep.packed = index, self._constraints(new_configs, end_values,
-                                                                  command)
+        sweep.packed_for, sweep.packed = index, self.constraints(new_configs, end_values,
+                                                                 command)
         sweep.final_contacts = (sweep.packed[0] if everyone
                                 else _merged_contacts(sweep.final_contacts, len(sweep.configs),
                                                       index, sweep.packed[0]))
@@ -628,19 +640,19 @@ class ForwardSimulator:
             ``(P, S, 3)`` net wrench per sensor: force ``(fx, fy)`` in the gripper frame and torque
             ``tz`` about the sensor origin (the pad centroid), as the pad's sensor measures it.
         """
-        return self._pad_forces(configs, self._constraints(configs, values, command)[1],
+        return self._pad_forces(configs, self.constraints(configs, values, command)[1],
                                 command, friction=friction)[0]
 
-    def _pad_forces(self, configs: np.ndarray, rows: '_Constraints | None', command: np.ndarray,
+    def _pad_forces(self, configs: np.ndarray, rows: 'ContactRows | None', command: np.ndarray,
                     project: np.ndarray | None = None, length: np.ndarray | None = None,
                     friction: np.ndarray | None = None
                     ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, int] | None]:
         """
-        :meth:`pad_forces` from the touching pairs already packed by :meth:`_constraints`.
+        :meth:`pad_forces` from the touching pairs already packed by :meth:`constraints`.
 
         Args:
             project: ``(P,)`` fractions of ``command`` the next sub-step starts from: its first
-                projection (:meth:`_project`) is then solved in the same batch as the forces.
+                projection (:meth:`project`) is then solved in the same batch as the forces.
             length: ``(P,)`` the commands' lengths in the C-space metric, when already known.
             friction: As :meth:`pad_forces`; with friction no projection is solved ahead.
 
@@ -699,12 +711,12 @@ class ForwardSimulator:
     @staticmethod
     def _speculative_step(speculative: tuple[np.ndarray, np.ndarray, int] | None,
                           solved_for: np.ndarray | None,
-                          index: np.ndarray, rows: '_Constraints | None') -> np.ndarray | None:
+                          index: np.ndarray, rows: 'ContactRows | None') -> np.ndarray | None:
         """
         Return the first projection steps of the particles ``index``, solved ahead with pad forces.
 
         ``index`` is a subset of ``solved_for``. The steps are returned when they are exactly what
-        :meth:`_project` would compute: no particle on the fallback (whose result depends on its
+        :meth:`project` would compute: no particle on the fallback (whose result depends on its
         batch), and one slot in both or in neither (one slot has a solver of its own).
         """
         if speculative is None or rows is None or solved_for is None:
@@ -771,10 +783,10 @@ class ForwardSimulator:
                 events[same[:, None], ids[None, :]] = before[same]
         return events
 
-    def _backtrack(self, configs: np.ndarray, moved: np.ndarray, start_values: np.ndarray,
-                   values: np.ndarray,
-                   start_depth: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                     np.ndarray]:
+    def backtrack(self, configs: np.ndarray, moved: np.ndarray, start_values: np.ndarray,
+                  values: np.ndarray,
+                  start_depth: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                    np.ndarray]:
         """
         Halve large rotating steps that ended deeper than they started.
 
@@ -824,13 +836,13 @@ class ForwardSimulator:
 
     @staticmethod
     def _packed_subset(packed_for: np.ndarray,
-                       packed: tuple[tuple[np.ndarray, np.ndarray], '_Constraints | None'],
+                       packed: tuple[tuple[np.ndarray, np.ndarray], 'ContactRows | None'],
                        index: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray],
-                                                   '_Constraints | None']:
+                                                   'ContactRows | None']:
         """
         Return the packed touching pairs of the particles ``index`` (a subset of ``packed_for``).
 
-        The rows :meth:`_constraints` would pack for them, in the same order.
+        The rows :meth:`constraints` would pack for them, in the same order.
         """
         if len(index) == len(packed_for):
             return packed
@@ -849,13 +861,13 @@ class ForwardSimulator:
         slots = int(slot.max()) + 1
         factor = rows.factor.take(positions,
                                   slots) if rows.factor is not None and slots > 1 else None
-        return touch, _Constraints(rows.jac[positions, :slots], rows.gaps[positions, :slots],
-                                   rows.active[positions, :slots], particle[keep], slot,
-                                   rows.kind_b[keep],
-                                   rows.vertex[keep], rows.edge[keep], rows.shape[keep],
-                                   rows.tangent[positions, :slots], factor)
+        return touch, ContactRows(rows.jac[positions, :slots], rows.gaps[positions, :slots],
+                                  rows.active[positions, :slots], particle[keep], slot,
+                                  rows.kind_b[keep],
+                                  rows.vertex[keep], rows.edge[keep], rows.shape[keep],
+                                  rows.tangent[positions, :slots], factor)
 
-    def _rotation_allowance(self, values: np.ndarray) -> np.ndarray:
+    def rotation_allowance(self, values: np.ndarray) -> np.ndarray:
         """
         Largest rotation per sub-step [rad] for each particle, from its clearance.
 
@@ -886,9 +898,9 @@ class ForwardSimulator:
         # contacts on their edges over such steps.
         return np.where(clearance <= 2.0 * model.tolerance, self.max_rotation_step, allowed)
 
-    def _constraints(self, configs: np.ndarray, values: np.ndarray,
-                     command: np.ndarray | None = None
-                     ) -> tuple[tuple[np.ndarray, np.ndarray], '_Constraints | None']:
+    def constraints(self, configs: np.ndarray, values: np.ndarray,
+                    command: np.ndarray | None = None
+                    ) -> tuple[tuple[np.ndarray, np.ndarray], 'ContactRows | None']:
         """
         Return the touching pairs of each particle as solver rows (None when nothing touches).
 
@@ -964,7 +976,7 @@ class ForwardSimulator:
 
     def _packed_rows(self, count: int, particle: np.ndarray, pair: np.ndarray,
                      kind_b: np.ndarray, vertex: np.ndarray, edge: np.ndarray,
-                     jacobian: np.ndarray, gap: np.ndarray, lever: np.ndarray) -> '_Constraints':
+                     jacobian: np.ndarray, gap: np.ndarray, lever: np.ndarray) -> 'ContactRows':
         """Pack the rows of ``count`` particles into ``(P, K)`` slots, deepest contacts first."""
         order = np.lexsort((gap, particle))
         counts = np.bincount(particle, minlength=count)
@@ -984,8 +996,8 @@ class ForwardSimulator:
         tangent[particle[keep], slot] = np.stack(
             [-kept_row[:, 1], kept_row[:, 0],
              kept_lever[:, 0] * kept_row[:, 0] + kept_lever[:, 1] * kept_row[:, 1]], axis=1)
-        return _Constraints(jac, gaps, active, particle[keep], slot, kind_b[keep], vertex[keep],
-                            edge[keep], self.model.pair_shape[pair[keep]], tangent)
+        return ContactRows(jac, gaps, active, particle[keep], slot, kind_b[keep], vertex[keep],
+                           edge[keep], self.model.pair_shape[pair[keep]], tangent)
 
     def _corner_rows(self, particle: np.ndarray, kind_b: np.ndarray, vertex: np.ndarray,
                      edge: np.ndarray,
@@ -1003,7 +1015,7 @@ class ForwardSimulator:
 
         Args:
             particle, kind_b, vertex, edge: The touching pairs near an end of their edges, as
-                :meth:`_constraints` splits them.
+                :meth:`constraints` splits them.
             jacobian: ``(C, 3)`` their rows.
             command: ``(P, 3)`` the commanded motions.
 
@@ -1050,9 +1062,9 @@ class ForwardSimulator:
         kept[rows[violation > least[group]]] = False
         return kept
 
-    def _project(self, configs: np.ndarray, desired: np.ndarray, rows: '_Constraints | None',
-                 first: np.ndarray | None = None,
-                 friction: np.ndarray | None = None) -> np.ndarray:
+    def project(self, configs: np.ndarray, desired: np.ndarray, rows: 'ContactRows | None',
+                first: np.ndarray | None = None,
+                friction: np.ndarray | None = None) -> np.ndarray:
         """
         Project desired steps onto the contact constraints, to second order in the rotation.
 
@@ -1082,14 +1094,14 @@ class ForwardSimulator:
         corrected[rows.particle, rows.slot] += exact - linear
         return solve(corrected)
 
-    def _with_friction(self, desired: np.ndarray, rows: '_Constraints', gaps: np.ndarray,
+    def _with_friction(self, desired: np.ndarray, rows: 'ContactRows', gaps: np.ndarray,
                        friction: np.ndarray, factor: '_Factor | None'
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """
         Solve the projection with Coulomb friction at the contacts.
 
         The damper's quasi-static motion under friction: every row's normal impulse ``l_k >= 0``
-        keeps its gap closed, and its tangential impulse ``f_k`` along :attr:`_Constraints.tangent`
+        keeps its gap closed, and its tangential impulse ``f_k`` along :attr:`ContactRows.tangent`
         opposes the contact point's slip with ``|f_k| <= mu l_k`` (sticking below the bound). Only
         the particles that press on a contact in the frictionless solution are solved again: with
         one touching pair exactly (:func:`_coulomb_one_contact`), with more by projected
@@ -1140,7 +1152,7 @@ class ForwardSimulator:
         step[pressed], normal[pressed], tangential[pressed] = sub_step, lam, rub
         return step, normal, tangential
 
-    def _exact_gaps(self, configs: np.ndarray, rows: '_Constraints') -> np.ndarray:
+    def _exact_gaps(self, configs: np.ndarray, rows: 'ContactRows') -> np.ndarray:
         """Exact gap of every constraint row at ``configs`` (one per particle)."""
         model = self.model
         theta = configs[rows.particle, 2]
@@ -1169,7 +1181,7 @@ class ForwardSimulator:
             gaps[b] = lx * normal[:, 0] + ly * normal[:, 1] - model.robot_offset_normal[e]
         return gaps
 
-    def _rows_factor(self, rows: '_Constraints') -> '_Factor | None':
+    def _rows_factor(self, rows: 'ContactRows') -> '_Factor | None':
         """
         Return the :meth:`_factor` of packed rows.
 
@@ -1347,8 +1359,8 @@ class ForwardSimulator:
         step = np.stack([step_x, step_y, step_t], axis=1)
         return (step, impulse) if with_impulse else step
 
-    def _first_hit(self, start: np.ndarray, end: np.ndarray,
-                   contacts: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    def first_hit(self, start: np.ndarray, end: np.ndarray,
+                  contacts: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
         """
         Fraction of the step at which the contact set first changes.
 

@@ -9,10 +9,10 @@ import pytest
 from rcerrt_ros.planning import forward_model
 from rcerrt_ros.planning.contact import (_common_count, _polygon_maximum, _ranges, classify_side,
                                          ContactModel, CORNER_REACH, FLAT_ANGLE)
-from rcerrt_ros.planning.forward_model import (_Constraints, _contacts_subset,
-                                               _coulomb_one_contact, _friction_sweeps,
-                                               _merged_contacts, Action, ActionType,
-                                               ForwardSimulator, Outcome, StopReason)
+from rcerrt_ros.planning.forward_model import (_contacts_subset, _coulomb_one_contact,
+                                               _friction_sweeps, _merged_contacts, Action,
+                                               ActionType, ContactRows, ForwardSimulator,
+                                               Outcome, StopReason)
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 from rcerrt_ros.planning.small_systems import active_sets, adjugates, cramer, principal_entries
 
@@ -479,14 +479,14 @@ def test_packed_contacts_of_a_subset_equal_a_fresh_packing(model, simulator):
     configs = np.concatenate([_configs_near_contact(model), jammed])
     values = model.pair_values(configs)
     everyone = np.arange(len(configs))
-    packed = simulator._constraints(configs, values)
+    packed = simulator.constraints(configs, values)
     simulator._rows_factor(packed[1])
     fewer_slots = 0
     rows_per_particle = np.bincount(packed[1].particle, minlength=len(configs))
     few_rows = everyone[(rows_per_particle >= 2) & (rows_per_particle < rows_per_particle.max())]
     for subset in (everyone[::2], everyone[-5:], everyone[[3]], few_rows, everyone):
         got_contacts, got = simulator._packed_subset(everyone, packed, subset)
-        expected_contacts, expected = simulator._constraints(configs[subset], values[:, subset])
+        expected_contacts, expected = simulator.constraints(configs[subset], values[:, subset])
         for a, b in zip(got_contacts, expected_contacts):
             np.testing.assert_array_equal(a, b)
         assert (got is None) == (expected is None)
@@ -548,7 +548,7 @@ def test_rotation_allowance_follows_the_clearance_of_the_closest_pair(model, sim
     expected = np.clip(np.sqrt(4.0 * np.clip(clearance, 0.0, 1.0) / radius),
                        simulator.max_rotation_step, simulator.max_free_rotation_step)
     expected = np.where(clearance <= 2.0 * model.tolerance, simulator.max_rotation_step, expected)
-    allowance = simulator._rotation_allowance(model.pair_values(configs))
+    allowance = simulator.rotation_allowance(model.pair_values(configs))
     np.testing.assert_array_equal(allowance, expected)
     assert ((allowance == simulator.max_rotation_step).any()
             and (allowance == simulator.max_free_rotation_step).any())
@@ -602,16 +602,16 @@ def test_replayed_simulations_of_a_planning_run_are_bitwise_the_same(tmp_path):
 
 
 def _one_row(model: ContactModel, normal: tuple[float, float],
-             lever: tuple[float, float]) -> _Constraints:
+             lever: tuple[float, float]) -> ContactRows:
     """One contact row at ``lever`` from the gripper origin, pushing along ``normal``."""
     nx, ny = normal
     lx, ly = lever
-    return _Constraints(jac=np.array([[[nx, ny, lx * ny - ly * nx]]]), gaps=np.zeros((1, 1)),
-                        active=np.ones((1, 1), dtype=bool), particle=np.zeros(1, dtype=int),
-                        slot=np.zeros(1, dtype=int), kind_b=np.zeros(1, dtype=bool),
-                        vertex=np.zeros(1, dtype=int), edge=np.zeros(1, dtype=int),
-                        shape=np.zeros(1, dtype=int),
-                        tangent=np.array([[[-ny, nx, lx * nx + ly * ny]]]))
+    return ContactRows(jac=np.array([[[nx, ny, lx * ny - ly * nx]]]), gaps=np.zeros((1, 1)),
+                       active=np.ones((1, 1), dtype=bool), particle=np.zeros(1, dtype=int),
+                       slot=np.zeros(1, dtype=int), kind_b=np.zeros(1, dtype=bool),
+                       vertex=np.zeros(1, dtype=int), edge=np.zeros(1, dtype=int),
+                       shape=np.zeros(1, dtype=int),
+                       tangent=np.array([[[-ny, nx, lx * nx + ly * ny]]]))
 
 
 @pytest.mark.parametrize(('mu', 'expected_x'), [(0.0, 0.1), (0.3, 0.04), (0.6, 0.0)])
