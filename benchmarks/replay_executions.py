@@ -6,10 +6,11 @@ Within iteration budgets a trial's plan, replans and executions are the same whe
 refactoring) must reproduce a recording made before it. Run from the repository root::
 
     AMENT_PREFIX_PATH=$PWD/.venv .venv/bin/python benchmarks/replay_executions.py \
-        record cases.json [--seeds 10] [--iterations 800] [--executions 3]
+        record cases.json [--seeds 10] [--first-seed 0] [--iterations 800] [--executions 3]
     AMENT_PREFIX_PATH=$PWD/.venv .venv/bin/python benchmarks/replay_executions.py replay cases.json
 
-``record`` plans the default scenario with R-CERRT at delta 0.7 for each planner seed within
+``record`` plans the default scenario with R-CERRT at delta 0.7 for each planner seed (``--seeds``
+of them from ``--first-seed``) within
 ``--iterations`` (one case per seed: status, iterations, tree size and the plan's JSON), then runs
 ``--executions`` executions of every plan found in each of the physics ``realistic`` (with up to
 one replan within 300 iterations), ``model`` and ``rough`` (one case per execution: its whole
@@ -67,11 +68,12 @@ def _plan_without_times(case: dict[str, Any]) -> dict[str, Any]:
     return case
 
 
-def cases(seeds: int, iterations: int, executions: int) -> Iterator[tuple[str, dict[str, Any]]]:
+def cases(seeds: int, iterations: int, executions: int,
+          first_seed: int = 0) -> Iterator[tuple[str, dict[str, Any]]]:
     """Yield (case name, recorded outcome) for every planning run and execution, in order."""
     path = str(resolve_scenario_path('grasp').resolve())
     base = load_scenario(path)
-    for seed in range(seeds):
+    for seed in range(first_seed, first_seed + seeds):
         spec = TrialSpec(path, base.name, 'rcerrt', 0.7, seed, None, executions,
                          base.start.particles, budget_kind='iterations',
                          iteration_budget=iterations)
@@ -119,14 +121,16 @@ def main() -> int:
     parser.add_argument('mode', choices=('record', 'replay'))
     parser.add_argument('path', type=Path)
     parser.add_argument('--seeds', type=int, default=10)
+    parser.add_argument('--first-seed', type=int, default=0)
     parser.add_argument('--iterations', type=int, default=800)
     parser.add_argument('--executions', type=int, default=3)
     args = parser.parse_args()
     started = time.perf_counter()
     if args.mode == 'record':
-        recorded = {'seeds': args.seeds, 'iterations': args.iterations,
-                    'executions': args.executions, 'cases': {}}
-        for name, outcome in cases(args.seeds, args.iterations, args.executions):
+        recorded = {'seeds': args.seeds, 'first_seed': args.first_seed,
+                    'iterations': args.iterations, 'executions': args.executions, 'cases': {}}
+        for name, outcome in cases(args.seeds, args.iterations, args.executions,
+                                   args.first_seed):
             recorded['cases'][name] = outcome
             print(f'recorded {name}', flush=True)
         args.path.write_text(json.dumps(recorded), encoding='utf-8')
@@ -134,7 +138,8 @@ def main() -> int:
         return 0
     recorded = json.loads(args.path.read_text(encoding='utf-8'))
     differing, count = 0, 0
-    replayed = cases(recorded['seeds'], recorded['iterations'], recorded['executions'])
+    replayed = cases(recorded['seeds'], recorded['iterations'], recorded['executions'],
+                     recorded.get('first_seed', 0))
     for name, outcome in replayed:
         count += 1
         expected = recorded['cases'].get(name)
