@@ -862,8 +862,7 @@ def answer_in_process(executor: ReplanningExecutor, time_budget: float | None,
     if status:
         executor.provide_plan(planner.plan(), now, elapsed)
     else:
-        reason = str(planner.error) if planner.error is not None else (
-            f'no plan within {termination.describe()} ({planner.statistics.iterations} '
-            'iterations)')
+        reason = (str(planner.error) if planner.error is not None
+                  else termination.describe_timeout(planner.statistics.iterations))
         executor.fail_replan(now, status.value, f'{status.value}: {reason}', elapsed)
     return executor.records[-1]

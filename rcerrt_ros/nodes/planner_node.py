@@ -166,10 +166,8 @@ class PlannerNode(Node):
         workers = int(self.get_parameter('workers').value)
         planner = make_parallel_planner(resolved.planner, problem, seed=resolved.seed,
                                         workers=workers)
-        budget = f'{resolved.time_budget:.1f} s' + (
-            f' or {resolved.max_iterations} iterations' if resolved.max_iterations else '')
         self.get_logger().info(f'planning with {resolved.planner} in {resolved.scenario.name!r} '
-                               f'(budget {budget}, seed {resolved.seed}'
+                               f'(budget {termination.describe()}, seed {resolved.seed}'
                                f'{f", {workers} racing instances" if workers > 1 else ""})')
         status = planner.solve(termination, progress)
         response.planning_time = time.monotonic() - started
@@ -178,10 +176,7 @@ class PlannerNode(Node):
         if planner.error is not None:
             response.error_msg = str(planner.error)
         elif status is PlannerStatus.TIMEOUT:
-            response.error_msg = (
-                f'no plan within {resolved.time_budget:.1f} s ({planner.statistics.iterations} '
-                'iterations' + (f' of at most {resolved.max_iterations}'
-                                if resolved.max_iterations else '') + ')')
+            response.error_msg = termination.describe_timeout(planner.statistics.iterations)
         elif status is PlannerStatus.CANCELED:
             response.error_msg = 'planning was canceled'
         if status:

@@ -187,6 +187,10 @@ class Termination:
             parts.append(f'{self.max_iterations} iterations')
         return ' or '.join(parts) or 'no limit'
 
+    def describe_timeout(self, iterations: int) -> str:
+        """Describe a search that ran out of budget after ``iterations``, for error messages."""
+        return f'no plan within {self.describe()} ({iterations} iterations)'
+
 
 def _first(a: float | None, b: float | None) -> float | None:
     """Return the smaller of two limits, None meaning no limit."""

@@ -126,7 +126,7 @@ def test_executor_replans_through_the_planner_and_reaches_the_goal(start_node, r
     budget = f'20 s or {REPLAN_ITERATIONS} iterations'
     assert f'(budget {budget}, seed ' in log
     # The iteration budget reached the planner with the request.
-    assert f'(budget 20.0 s or {REPLAN_ITERATIONS} iterations, seed ' in planner.output()
+    assert f'(budget {budget}, seed ' in planner.output()
     ros_harness.spin_until(ros_node, lambda: poses.message is not None, timeout=10, process=sim,
                            what='a pose')
     pose = poses.message.pose

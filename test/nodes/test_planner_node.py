@@ -184,7 +184,8 @@ def test_an_iteration_budget_ends_planning_after_that_many_iterations(node, serv
     request.options.max_iterations = 40
     stopped = ask(node, service, planner, request)
     assert stopped.error_code == Response.TIMEOUT, stopped.error_msg
-    assert stopped.statistics.iterations == 40 and 'of at most 40' in stopped.error_msg
+    assert stopped.statistics.iterations == 40
+    assert stopped.error_msg == 'no plan within 60 s or 40 iterations (40 iterations)'
 
 
 def test_a_seeded_request_within_an_iteration_budget_gives_the_same_plan(node, service, planner):
