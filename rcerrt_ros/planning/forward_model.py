@@ -247,20 +247,24 @@ class _Factor:
 
 
 @dataclass
-class _Sweep:
+class MotionState:
     """
-    The state of one :meth:`ForwardSimulator.simulate` call, every particle's and the kernel's.
+    Every particle's state of motion during one simulation of an action.
 
-    Per particle: configuration, pair values, the share of the command still to go, travel and
-    deflection [m], stop reason, command length, whether it still moves, friction, the pad forces
-    and sensed sides at the start and now, the contact state of finished particles and the depth
-    of penetration (NaN: not computed since it moved). The kernel's reuse state: the touching
-    pairs packed at the end of the last sub-step (``packed`` for the particles ``packed_for``),
-    the touching pairs at every particle's current configuration (``final_contacts``) and the
-    first projection of the next sub-step, solved with the pad forces (``speculative``).
+    Attributes:
+        command: ``(P, 3)`` each particle's commanded motion (noise applied).
+        configs: ``(P, 3)`` configurations now.
+        values: ``(2, P, N)`` their :meth:`ContactModel.pair_values
+            <rcerrt_ros.planning.contact.ContactModel.pair_values>`, as the model keeps them:
+            interpolated along a sub-step in which no particle turns by more than
+            :data:`LINEAR_ROTATION` (an error below 0.5 um), computed otherwise.
+        remaining: ``(P,)`` the share of the command still to go.
+        travel, deflection: ``(P,)`` as in :class:`Outcome` [m], so far.
+        reason: ``(P,)`` :class:`StopReason` values.
+        running: ``(P,)`` whether the particle still moves.
+        friction: ``(P,)`` Coulomb coefficients, None when frictionless.
     """
 
-    action: 'Action'
     command: np.ndarray
     configs: np.ndarray
     values: np.ndarray
@@ -268,9 +272,29 @@ class _Sweep:
     travel: np.ndarray
     deflection: np.ndarray
     reason: np.ndarray
-    length: np.ndarray
     running: np.ndarray
     friction: np.ndarray | None
+
+    def friction_of(self, index: np.ndarray) -> np.ndarray | None:
+        """Return the friction coefficients of the particles ``index`` (None when frictionless)."""
+        return _subset(self.friction, index)
+
+
+@dataclass
+class _Sweep(MotionState):
+    """
+    The state of one :meth:`ForwardSimulator.simulate` call, every particle's and the kernel's.
+
+    Besides the :class:`MotionState`: the action, command lengths, the pad forces and sensed
+    sides at the start and now, the contact state of finished particles and the depth of
+    penetration (NaN: not computed since it moved). The kernel's reuse state: the touching pairs
+    packed at the end of the last sub-step (``packed`` for the particles ``packed_for``), the
+    touching pairs at every particle's current configuration (``final_contacts``) and the first
+    projection of the next sub-step, solved with the pad forces (``speculative``).
+    """
+
+    action: 'Action'
+    length: np.ndarray
     packed_for: np.ndarray | None
     packed: tuple | None
     final_contacts: tuple | None
@@ -515,7 +539,7 @@ class ForwardSimulator:
                        else self._packed_subset(sweep.packed_for, sweep.packed, index))
         first = self._speculative_step(sweep.speculative, sweep.packed_for, index, rows)
         sweep.packed_for = sweep.speculative = None
-        sub_friction = _subset(sweep.friction, index)
+        sub_friction = sweep.friction_of(index)
         step = self.project(sub_configs, command * fraction[:, None], rows, first, sub_friction)
         rotation = np.abs(step[:, 2])
         scale = np.where(rotation > allowance, allowance / np.maximum(rotation, 1e-12), 1.0)
@@ -566,7 +590,7 @@ class ForwardSimulator:
         forces, sweep.speculative = self._pad_forces(new_configs, sweep.packed[1], command,
                                                      project=sweep.remaining[index],
                                                      length=sweep.length[index],
-                                                     friction=_subset(sweep.friction, index))
+                                                     friction=sweep.friction_of(index))
         sensed = self.sensed_from_forces(forces)
         sweep.end_forces[index] = forces
         sweep.end_sensed[index] = sensed
@@ -595,7 +619,7 @@ class ForwardSimulator:
                                                           contacts=ended_contacts).bits
         if connect:
             forces = self.pad_forces(sweep.configs[ended], ended_values, sweep.command[ended],
-                                     _subset(sweep.friction, ended))
+                                     sweep.friction_of(ended))
             sweep.end_forces[ended] = forces
             sweep.end_sensed[ended] = self.sensed_from_forces(forces)
         finished = ~sweep.running

@@ -29,39 +29,20 @@ from dataclasses import dataclass
 
 import numpy as np
 from rcerrt_ros.planning.forward_model import (Action, ActionType, ForwardSimulator,
-                                               LINEAR_ROTATION, Outcome, SimulationInterrupted,
-                                               StopReason)
+                                               LINEAR_ROTATION, MotionState, Outcome,
+                                               SimulationInterrupted, StopReason)
 
 #: A ``stop_early`` callback of :meth:`ForwardSimulator.simulate`.
 StopEarly = Callable[[np.ndarray, np.ndarray, np.ndarray], bool]
 
 
 @dataclass
-class _Particles:
-    """
-    Every particle's state during one simulation (see :class:`Outcome` for most fields).
+class _Particles(MotionState):
+    """The particles' motion, and their pad wrenches and sensed sides at the start and now."""
 
-    ``values`` holds the :meth:`ContactModel.pair_values
-    <rcerrt_ros.planning.contact.ContactModel.pair_values>` of the configurations as the model
-    has them: interpolated along a sub-step that is a translation (see :func:`_substep`).
-    """
-
-    command: np.ndarray
-    configs: np.ndarray
-    values: np.ndarray
-    remaining: np.ndarray
-    travel: np.ndarray
-    deflection: np.ndarray
-    reason: np.ndarray
-    running: np.ndarray
-    friction: np.ndarray | None
     forces: np.ndarray
     start_sensed: np.ndarray
     sensed: np.ndarray
-
-    def friction_of(self, index: np.ndarray) -> np.ndarray | None:
-        """Return the friction coefficients of the particles ``index`` (None when frictionless)."""
-        return None if self.friction is None else self.friction[index]
 
 
 def simulate(simulator: ForwardSimulator, particles: np.ndarray, action: Action,
