@@ -6,13 +6,12 @@ import sys
 
 import numpy as np
 import pytest
-from rcerrt_ros.planning import forward_model
+from rcerrt_ros.planning import projection
 from rcerrt_ros.planning.contact import (_common_count, _polygon_maximum, _ranges, classify_side,
                                          ContactModel, CORNER_REACH, FLAT_ANGLE)
-from rcerrt_ros.planning.forward_model import (_contacts_subset, _coulomb_one_contact,
-                                               _friction_sweeps, _merged_contacts, Action,
-                                               ActionType, ContactRows, ForwardSimulator,
-                                               Outcome, StopReason)
+from rcerrt_ros.planning.forward_model import (_contacts_subset, _merged_contacts, Action,
+                                               ActionType, ForwardSimulator, Outcome, StopReason)
+from rcerrt_ros.planning.projection import ContactRows, coulomb_one_contact, friction_sweeps
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 from rcerrt_ros.planning.small_systems import active_sets, adjugates, cramer, principal_entries
 
@@ -176,7 +175,7 @@ def test_exact_projection_satisfies_the_kkt_conditions(simulator):
     gaps = -np.einsum('pki,pi->pk', jac, feasible) + rng.uniform(0.0, 0.01, (count, slots))
     active = rng.random((count, slots)) < 0.8
     desired = rng.normal(0.0, 0.05, (count, 3))
-    step, impulse = simulator._solve_exact(desired, jac, gaps, active, with_impulse=True)
+    step, impulse = simulator.projection.solve(desired, jac, gaps, active, with_impulse=True)
     rows = np.einsum('pki,pi->pk', jac, step) + gaps
     weight = np.array([1.0, 1.0, simulator.rotation_radius ** 2])
     assert np.all((rows >= -1e-8) | ~active)
@@ -187,7 +186,7 @@ def test_exact_projection_satisfies_the_kkt_conditions(simulator):
     # Projected Gauss-Seidel converges to the same steps where it converges at all.
     simulator_pgs = ForwardSimulator(simulator.model, simulator.rotation_radius,
                                      solver_iterations=3000)
-    reference = simulator_pgs._solve(desired, jac, gaps, active)
+    reference = simulator_pgs.projection.gauss_seidel(desired, jac, gaps, active)
     converged = np.all((np.einsum('pki,pi->pk', jac, reference) + gaps >= -1e-9) | ~active, axis=1)
     assert converged.mean() > 0.5
     np.testing.assert_allclose(step[converged], reference[converged], atol=1e-6)
@@ -480,7 +479,7 @@ def test_packed_contacts_of_a_subset_equal_a_fresh_packing(model, simulator):
     values = model.pair_values(configs)
     everyone = np.arange(len(configs))
     packed = simulator.constraints(configs, values)
-    simulator._rows_factor(packed[1])
+    simulator.projection.factor_of(packed[1])
     fewer_slots = 0
     rows_per_particle = np.bincount(packed[1].particle, minlength=len(configs))
     few_rows = everyone[(rows_per_particle >= 2) & (rows_per_particle < rows_per_particle.max())]
@@ -498,7 +497,7 @@ def test_packed_contacts_of_a_subset_equal_a_fresh_packing(model, simulator):
             if expected.jac.shape[1] > 1:
                 # The subset's factor is gathered from the packing's, also when it has fewer slots.
                 fewer_slots += expected.jac.shape[1] < packed[1].jac.shape[1]
-                got_factor, expected_factor = got.factor, simulator._rows_factor(expected)
+                got_factor, expected_factor = got.factor, simulator.projection.factor_of(expected)
                 assert got_factor is not None and got_factor.slots == expected_factor.slots
                 for name in ('subsets', 'scaled', 'adjugate', 'safe', 'usable'):
                     assert getattr(got_factor, name).tobytes() == getattr(expected_factor,
@@ -620,8 +619,8 @@ def test_friction_bounds_the_slip_by_the_coulomb_law(model, mu, expected_x):
     # up to mu * 0.2 off the 0.1 along it, and holds the contact fast beyond that.
     simulator = ForwardSimulator(model, friction=mu)
     rows = _one_row(model, (0.0, 1.0), (0.0, 0.0))
-    step, normal, tangential = simulator._with_friction(np.array([[0.1, -0.2, 0.0]]), rows,
-                                                        rows.gaps, np.array([mu]), None)
+    step, normal, tangential = simulator.projection.with_friction(
+        np.array([[0.1, -0.2, 0.0]]), rows, rows.gaps, np.array([mu]), None)
     np.testing.assert_allclose(step[0], [expected_x, 0.0, 0.0], atol=1e-9)
     np.testing.assert_allclose(normal[0], [0.2], atol=1e-9)
     np.testing.assert_allclose(np.abs(tangential[0]), [0.1 - expected_x], atol=1e-9)
@@ -641,17 +640,17 @@ def test_one_contact_with_friction_is_solved_as_converged_sweeps_solve_it(monkey
     desired = rng.normal(0.0, 0.1, (count, 3))
     gap = rng.uniform(-0.01, 0.01, count)
     mu = rng.uniform(0.0, 0.8, count)
-    step, normal, rub, solved = _coulomb_one_contact(desired, jac, tangent, gap, mu,
-                                                     weight_inverse)
+    step, normal, rub, solved = coulomb_one_contact(desired, jac, tangent, gap, mu,
+                                                    weight_inverse)
     assert solved.all()
     start_normal = np.maximum(-(np.sum(jac * desired, axis=1) + gap)
                               / np.sum(jac * jac * weight_inverse, axis=1), 0.0)
-    monkeypatch.setattr(forward_model, 'FRICTION_SWEEPS', 3000)
+    monkeypatch.setattr(projection, 'FRICTION_SWEEPS', 3000)
     swept_normal, swept_rub = start_normal[:, None].copy(), np.zeros((count, 1))
-    swept = _friction_sweeps(desired + jac * weight_inverse * start_normal[:, None],
-                             jac[:, None], tangent[:, None], gap[:, None],
-                             np.ones((count, 1), dtype=bool), mu, swept_normal, swept_rub,
-                             weight_inverse)
+    swept = friction_sweeps(desired + jac * weight_inverse * start_normal[:, None],
+                            jac[:, None], tangent[:, None], gap[:, None],
+                            np.ones((count, 1), dtype=bool), mu, swept_normal, swept_rub,
+                            weight_inverse)
     np.testing.assert_allclose(step, swept, atol=1e-6)
     np.testing.assert_allclose(normal, swept_normal[:, 0], atol=1e-6)
     np.testing.assert_allclose(rub, swept_rub[:, 0], atol=1e-6)
@@ -666,10 +665,10 @@ def test_friction_at_an_offset_contact_turns_the_gripper(model):
     # Friction at a pad below the origin resists the slide there and so turns the gripper.
     rows = _one_row(model, (0.0, 1.0), (-0.37, -0.757))
     desired = np.array([[-0.2, -0.1, 0.0]])
-    frictionless = ForwardSimulator(model)._with_friction(desired, rows, rows.gaps,
-                                                          np.array([0.0]), None)[0]
-    rubbing = ForwardSimulator(model, friction=0.6)._with_friction(desired, rows, rows.gaps,
-                                                                   np.array([0.6]), None)[0]
+    frictionless = ForwardSimulator(model).projection.with_friction(desired, rows, rows.gaps,
+                                                                    np.array([0.0]), None)[0]
+    rubbing = ForwardSimulator(model, friction=0.6).projection.with_friction(
+        desired, rows, rows.gaps, np.array([0.6]), None)[0]
     assert abs(frictionless[0, 2]) > 1e-3
     assert abs(rubbing[0, 2] - frictionless[0, 2]) > 1e-3
     # The contact point never sinks in.
