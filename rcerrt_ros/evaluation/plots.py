@@ -63,8 +63,15 @@ class _Layout:
     def __init__(self, deltas: Sequence[float], series: Sequence[str], width: float = 0.8) -> None:
         self.deltas = list(deltas)
         self.series = list(series)
+        self.colours = _colours(self.series)
         self.bar = width / max(1, len(series))
         self.width = width
+
+    @classmethod
+    def of(cls, summaries: Sequence[GroupSummary]) -> '_Layout':
+        """Return the layout of the summaries' deltas and series."""
+        return cls(sorted({s.delta for s in summaries}),
+                   _series_order(s.series for s in summaries))
 
     def x(self, delta: float, series: str) -> float:
         index = self.series.index(series)
@@ -107,9 +114,8 @@ def _title(summaries: Sequence[GroupSummary], what: str) -> str:
 
 def plot_planning_success(summaries: Sequence[GroupSummary], path: Path) -> Path:
     """Planning success per delta and series, with Wilson intervals (the paper's Fig. 3)."""
-    layout = _Layout(sorted({s.delta for s in summaries}),
-                     _series_order(s.series for s in summaries))
-    colours = _colours(layout.series)
+    layout = _Layout.of(summaries)
+    colours = layout.colours
     figure, axes = _figure()
     for series in layout.series:
         members = [s for s in summaries if s.series == series]
@@ -134,9 +140,8 @@ def plot_planning_success(summaries: Sequence[GroupSummary], path: Path) -> Path
 def plot_execution_success(summaries: Sequence[GroupSummary], rows: Sequence[dict[str, Any]],
                            path: Path) -> Path:
     """Plot the execution success of the found plans per delta and series."""
-    layout = _Layout(sorted({s.delta for s in summaries}),
-                     _series_order(s.series for s in summaries))
-    colours = _colours(layout.series)
+    layout = _Layout.of(summaries)
+    colours = layout.colours
     figure, axes = _figure()
     rng = np.random.default_rng(0)
     for series in layout.series:
@@ -194,9 +199,8 @@ def plot_planning_time(summaries: Sequence[GroupSummary], rows: Sequence[dict[st
 
     Unsolved trials at the budget.
     """
-    layout = _Layout(sorted({s.delta for s in summaries}),
-                     _series_order(s.series for s in summaries))
-    colours = _colours(layout.series)
+    layout = _Layout.of(summaries)
+    colours = layout.colours
     budget = _time_limit(summaries[0], rows)
     figure, axes = _figure()
     rng = np.random.default_rng(0)
@@ -238,9 +242,8 @@ def plot_planning_time(summaries: Sequence[GroupSummary], rows: Sequence[dict[st
 def plot_replanning_gain(summaries: Sequence[GroupSummary], path: Path) -> Path:
     """Plot execution success without and with replanning, per delta and replanning series."""
     replanning = [s for s in summaries if s.replan]
-    layout = _Layout(sorted({s.delta for s in replanning}),
-                     _series_order(s.series for s in replanning))
-    colours = _colours(layout.series)
+    layout = _Layout.of(replanning)
+    colours = layout.colours
     figure, axes = _figure()
     for series in layout.series:
         members = [s for s in replanning if s.series == series]
