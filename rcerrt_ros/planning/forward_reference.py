@@ -4,9 +4,8 @@ The forward model without its reuse state: a reference for :meth:`ForwardSimulat
 :meth:`ForwardSimulator.simulate <rcerrt_ros.planning.forward_model.ForwardSimulator.simulate>`
 carries what one sub-step computed into the next: the touching pairs packed at its end, the first
 projection of the next sub-step solved in one batch with the pad forces, the contact state of the
-particles already finished, penetration depths, and pair values interpolated along translations.
-:func:`simulate` computes all of it afresh at every sub-step, in the order of the forward model's
-description:
+particles already finished and penetration depths. :func:`simulate` computes all of it afresh at
+every sub-step, in the order of the forward model's description:
 
 1. pack the touching pairs of every moving particle as constraint rows;
 2. project the rest of its command onto them (with friction where the model has it), shortened
@@ -17,9 +16,12 @@ description:
    a guarded move ends on a newly sensed side, a slide on any change of the sensed sides, every
    action at the end of its command.
 
-It uses the kernel's primitives for each of those steps (they have tests of their own), so that a
-comparison of the two checks the bookkeeping between them. It is several times slower than the
-kernel and meant for tests and diagnosis only.
+What it keeps between sub-steps is the model's own state (:class:`MotionState
+<rcerrt_ros.planning.forward_model.MotionState>`): the configurations and their pair values,
+which the model interpolates along a sub-step that is a translation. It uses the kernel's stages
+for each step above (they have tests of their own), so that a comparison of the two checks the
+bookkeeping between them. It takes about 1.2 times the kernel's time on a planning run's
+simulations; it is meant for tests and diagnosis.
 """
 
 from __future__ import annotations
@@ -49,10 +51,9 @@ def simulate(simulator: ForwardSimulator, particles: np.ndarray, action: Action,
              noise: np.ndarray | None = None, start_sensed: np.ndarray | None = None,
              stop_early: StopEarly | None = None) -> Outcome:
     """
-    Simulate ``action`` from every particle, one sub-step at a time, with nothing reused.
+    Simulate ``action`` from every particle, one sub-step at a time, without the kernel's reuse.
 
-    Args and returns as :meth:`ForwardSimulator.simulate`, whose outcome this one equals within
-    rounding.
+    Args and returns as :meth:`ForwardSimulator.simulate`, whose outcome this one equals.
 
     Raises:
         SimulationInterrupted: when the simulator's ``interrupt`` is set before a sub-step.
