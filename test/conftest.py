@@ -10,6 +10,8 @@ Fixtures:
     ros_node: An rclpy node in that context.
     commander: A :class:`rcerrt_ros.commander.RcerrtCommander` in that context (a node too: test
         modules that drive goals use it as their ``ros_node``).
+    colcon_install: The install base of a colcon build of this repository, started in the
+        background once the tests are collected (``colcon_build.py``).
 
 The environment is made safe before any test imports rclpy: unless set already (``make
 test`` sets them), ``ROS_DOMAIN_ID`` is a free domain id and ``ROS_AUTOMATIC_DISCOVERY_RANGE``
@@ -27,6 +29,7 @@ import signal
 import sys
 from typing import Any, TYPE_CHECKING
 
+from colcon_build import ColconBuild
 import pytest
 from rcerrt_ros.testing import ros_harness
 
@@ -35,6 +38,7 @@ if TYPE_CHECKING:
     from rclpy.node import Node
 
 _node_names = itertools.count()
+_colcon_build = pytest.StashKey[ColconBuild]()
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -177,6 +181,30 @@ def commander(ros_context: Context) -> Iterator[Any]:
 def pytest_collection_modifyitems(config: pytest.Config, items: list[Any]) -> None:
     """Run the slow tests last, so quick failures show first."""
     items.sort(key=lambda item: item.get_closest_marker('slow') is not None)
+
+
+def pytest_collection_finish(session: pytest.Session) -> None:
+    """Start the colcon build in the background when a selected test needs it."""
+    if session.config.option.collectonly:
+        return
+    if any('colcon_install' in getattr(item, 'fixturenames', ()) for item in session.items):
+        session.config.stash[_colcon_build] = ColconBuild().start()
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    """Stop the colcon build, should the run end before it, and remove its directory."""
+    build = config.stash.get(_colcon_build, None)
+    if build is not None:
+        build.stop()
+
+
+@pytest.fixture(scope='session')
+def colcon_install(request: pytest.FixtureRequest) -> Path:
+    """Return the install base of the colcon build of this repository (see colcon_build.py)."""
+    build = request.config.stash.get(_colcon_build, None)
+    if build is None:
+        build = request.config.stash[_colcon_build] = ColconBuild().start()
+    return build.wait()
 
 
 @pytest.fixture(scope='module')

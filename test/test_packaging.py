@@ -1,15 +1,10 @@
 """
 Packaging: the colcon route (a ROS workspace) and the venv route (``make install``).
 
-The colcon test builds this repository with the venv's colcon-common-extensions into a
-temporary build and install base, as docs/install.md says:
-
-    colcon build --base-paths <repo> <repo>/msg_schemas --build-base <tmp>/build
-        --install-base <tmp>/install --cmake-args -DPython3_EXECUTABLE=<venv>/bin/python
-        -DBUILD_TESTING=OFF
-
-It takes about a minute (mostly the rosidl code generation of rcerrt_msgs), so it is marked
-slow and built once per session.
+The colcon tests check a build of this repository with the venv's colcon-common-extensions into
+a temporary build and install base, as docs/install.md says (the ``colcon_install`` fixture,
+``colcon_build.py``). The build takes about a minute (mostly the rosidl code generation of
+rcerrt_msgs), so these tests are marked slow; it runs once per session, beside the other tests.
 """
 
 from __future__ import annotations
@@ -45,30 +40,6 @@ def _run_python(code: str, env: dict[str, str], cwd: Path) -> str:
         timeout=120)
     assert result.returncode == 0, result.stdout + result.stderr
     return result.stdout
-
-
-@pytest.fixture(scope='session')
-def colcon_install(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Build the repository with colcon once per session; return the install base."""
-    colcon = Path(sys.prefix) / 'bin' / 'colcon'
-    if not colcon.exists():
-        pytest.fail(f'colcon is not installed in {sys.prefix} (make venv installs it)')
-    work = tmp_path_factory.mktemp('colcon')
-    env = dict(os.environ)
-    env['AMENT_PREFIX_PATH'] = sys.prefix
-    env['CMAKE_PREFIX_PATH'] = sys.prefix
-    env['PATH'] = os.pathsep.join([str(Path(sys.prefix) / 'bin'), env.get('PATH', '')])
-    command = [
-        str(colcon), '--log-base', str(work / 'log'), 'build',
-        '--base-paths', str(REPO), str(REPO / 'msg_schemas'),
-        '--build-base', str(work / 'build'), '--install-base', str(work / 'install'),
-        '--event-handlers', 'console_direct-',
-        '--cmake-args', f'-DPython3_EXECUTABLE={sys.executable}', '-DBUILD_TESTING=OFF',
-    ]
-    result = subprocess.run(
-        command, env=env, cwd=work, capture_output=True, text=True, timeout=1200)
-    assert result.returncode == 0, f'{" ".join(command)}\n{result.stdout}\n{result.stderr}'
-    return work / 'install'
 
 
 @pytest.mark.slow
