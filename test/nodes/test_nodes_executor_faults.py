@@ -11,6 +11,7 @@ bounded polls of a condition, never fixed sleeps.
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import re
 import signal
 from typing import Any
@@ -23,6 +24,8 @@ from test_nodes_sim_executor import (_GoalRunner, _latched, _Latest, _plan_messa
                                      _start_sim_and_executor, LEFT_TIP_ON_FLOOR, NEAR_FLOOR)
 
 SENSORS = ('left_fingertip', 'right_fingertip')
+#: [s] DDS lease of a gripper_sim the test kills (its announcements come every second).
+LEASE = 4
 RIGHT_TIP_ON_FLOOR = ('right_fingertip', 'tip', (0.0, 1.0))
 ZERO = (0.0, 0.0, 0.0)
 #: The scripted gripper's wrench period [s of its simulated time] (gripper_sim's 200 Hz).
@@ -359,12 +362,13 @@ def _restart_sim(start_node: Any) -> Any:
                                 '-p', 'real_time_factor:=0.25'])
 
 
-def _run_moving_up(start_node: Any, ros_node: Any) -> tuple:
+def _run_moving_up(start_node: Any, ros_node: Any, sim_env: dict[str, str] | None = None
+                   ) -> tuple:
     """
     gripper_sim and an executor running a goal that raises the gripper, seen moving up.
 
     The executor's wall-clock limit is far beyond the tests: a lost or restarted simulator is
-    noticed in the graph, not as silence.
+    noticed in the graph, not as silence. ``sim_env`` replaces the simulator's environment.
 
     Returns:
         The simulator and executor processes, the status and twist recorders, the goal runner and
@@ -373,7 +377,8 @@ def _run_moving_up(start_node: Any, ros_node: Any) -> tuple:
     from geometry_msgs.msg import Twist
 
     sim, executor = _start_sim_and_executor(start_node,
-                                            executor_args=('-p', 'wall_sensor_timeout:=30.0'))
+                                            executor_args=('-p', 'wall_sensor_timeout:=30.0'),
+                                            sim_env=sim_env)
     statuses = _statuses(ros_node)
     twists = _Latest(keep=lambda message: (message.linear.x, message.linear.y, message.angular.z))
     ros_node.create_subscription(Twist, '/gripper/cmd_vel', twists, 100)
@@ -429,14 +434,39 @@ def test_gripper_sim_stopping_fails_the_run_with_sensors_lost_and_a_restart_work
     assert truth.history and min(truth.history) < NEAR_FLOOR[1] - 0.02
 
 
+def _short_lease_env(folder: Path) -> dict[str, str]:
+    """
+    Return the environment of a node whose DDS participant announces a :data:`LEASE` s lease.
+
+    The other participants drop a killed node's publishers when its lease runs out (Fast DDS's
+    default: 20 s), so a node the test kills announces a short one.
+    """
+    profile = folder / 'short_lease.xml'
+    profile.write_text(f"""<?xml version="1.0" encoding="UTF-8" ?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="short_lease" is_default_profile="true">
+    <rtps>
+      <builtin>
+        <discovery_config>
+          <leaseDuration><sec>{LEASE}</sec></leaseDuration>
+          <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+        </discovery_config>
+      </builtin>
+    </rtps>
+  </participant>
+</profiles>
+""")
+    return ros_harness.ros_env(extra={'FASTRTPS_DEFAULT_PROFILES_FILE': str(profile)})
+
+
 def test_gripper_sim_killed_and_restarted_mid_run_fails_the_run_and_a_new_run_works(
-        start_node, ros_node) -> None:
+        start_node, ros_node, tmp_path: Path) -> None:
     from action_msgs.msg import GoalStatus
     from rcerrt_msgs.action import ExecutePlan
 
-    sim, executor, statuses, twists, runner, handle = _run_moving_up(start_node, ros_node)
-    count = len(statuses.history)
-    # no shutdown: its publishers may stay listed until their lease ends
+    sim, executor, _, twists, runner, handle = _run_moving_up(
+        start_node, ros_node, sim_env=_short_lease_env(tmp_path))
+    # no shutdown: its publishers stay listed until their lease ends
     os.killpg(sim.pid, signal.SIGKILL)
     sim.stop()
     # /clock stopped with it, so the executor's simulated time stands still: no stale-sensor
@@ -450,7 +480,9 @@ def test_gripper_sim_killed_and_restarted_mid_run_fails_the_run_and_a_new_run_wo
     assert re.search(r'lost its last publisher|new publisher on /gripper/|clock jumped back',
                      outcome.result.error_msg)
     _wait_zero_twist(ros_node, twists, executor)
-    _wait_status(ros_node, statuses, r'^the clock jumped back by', executor, since=count)
+    # The latched status keeps the latest state only: when the killed simulator's lease ends as
+    # the new clock arrives, the jump's report is replaced at once, so wait for its log line.
+    executor.wait_for_output(r'\[executor\]: the clock jumped back by', timeout=20)
     # The killed simulator's publishers stay listed until their DDS lease runs out, and the new
     # one's can be discovered topic by topic: wait until each wrench topic has just the new one.
     topics = ('/gripper/left_fingertip/wrench', '/gripper/right_fingertip/wrench')

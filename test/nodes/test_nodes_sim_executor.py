@@ -312,16 +312,18 @@ def _plan_message(action_type: int, motion: tuple[float, float, float], *expecte
 
 
 def _start_sim_and_executor(start_node, *, sim_args: tuple[str, ...] = (),
-                            executor_args: tuple[str, ...] = ()):
+                            executor_args: tuple[str, ...] = (),
+                            sim_env: dict[str, str] | None = None):
     """
     gripper_sim at NEAR_FLOOR publishing /clock, and the executor on it (use_sim_time).
 
     On simulated time a simulator starved of the CPU (half a second happens on a loaded machine)
-    pauses the executor's clock too, so the default sensor timeouts hold.
+    pauses the executor's clock too, so the default sensor timeouts hold. ``sim_env`` replaces
+    the simulator's environment.
     """
     sim = start_node('gripper_sim',
                      ros_args=['-p', _pose_args(NEAR_FLOOR), '-p', 'publish_clock:=true',
-                               '-p', 'lockstep:=true', *sim_args])
+                               '-p', 'lockstep:=true', *sim_args], env=sim_env)
     executor = start_node('executor', ros_args=['-p', 'use_sim_time:=true', *executor_args])
     return sim, executor
 
