@@ -1,8 +1,10 @@
 """
 End to end over DDS: the three executables, ComputePlan, then ExecutePlan on the simulated gripper.
 
-Sim time: gripper_sim publishes /clock and the executor runs on it, so the execution does not
-depend on how fast this machine steps the physics.
+Sim time: gripper_sim publishes /clock and the executor runs on it, in lockstep, so the execution
+does not depend on how fast this machine steps the physics. The simulator runs at real time while
+the planner works (so that it leaves the planner the CPU), and as fast as the machine allows
+during the execution.
 """
 
 from geometry_msgs.msg import PoseStamped
@@ -13,10 +15,12 @@ from rcerrt_msgs.srv import ComputePlan
 from rcerrt_ros.commander import TaskResult
 from rcerrt_ros.nodes.conversions import planar_yaw
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
-from rcerrt_ros.testing.ros_harness import wait_for_message
+from rcerrt_ros.testing import ros_harness
 
 GOAL = load_scenario(resolve_scenario_path('grasp')).goal
 PLAN_ITERATIONS = 4000  # the delta 0.7 test's planning budget (see the test)
+PLANNING_REAL_TIME_FACTOR = 1.0
+EXECUTION_REAL_TIME_FACTOR = 6.0  # more than 2 cores keep up with: lockstep sets the pace
 
 
 def start_system(start_node, trial_seed: int, start_pose: list[float] | None = None,
@@ -25,7 +29,7 @@ def start_system(start_node, trial_seed: int, start_pose: list[float] | None = N
     # Lockstep: the executor's reaction times in simulated time do not depend on the machine's
     # load.
     sim_args = ['-p', f'seed:={trial_seed}', '-p', 'publish_clock:=true', '-p',
-                'real_time_factor:=3.0',
+                f'real_time_factor:={PLANNING_REAL_TIME_FACTOR}',
                 '-p', 'lockstep:=true', '-p', f'physics:={physics}']
     if start_pose is not None:
         sim_args += ['-p', 'start_pose:=[' + ','.join(str(v) for v in start_pose) + ']']
@@ -37,6 +41,22 @@ def start_system(start_node, trial_seed: int, start_pose: list[float] | None = N
                                       'wall_sensor_timeout:=15.0']),
                  start_node('planner', ros_args=['-p', f'seed:={planner_seed}'])]
     return processes
+
+
+def set_real_time_factor(node, sim, factor: float) -> None:
+    """Set gripper_sim's ``real_time_factor`` through its parameter service."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    client = node.create_client(SetParameters, '/gripper_sim/set_parameters')
+    try:
+        ros_harness.wait_for_service(node, client, timeout=30.0, process=sim)
+        request = SetParameters.Request(
+            parameters=[Parameter('real_time_factor', value=factor).to_parameter_msg()])
+        response = ros_harness.call_service(node, client, request, process=sim, attempts=3)
+    finally:
+        node.destroy_client(client)
+    assert response.results[0].successful, response.results[0].reason
 
 
 def plan_and_execute(commander, processes, request: ComputePlan.Request, timeout: float = 400.0,
@@ -58,13 +78,14 @@ def plan_and_execute(commander, processes, request: ComputePlan.Request, timeout
         planning.result.error_msg
     response = planning.result
     assert response.error_code == ComputePlan.Response.NONE, response.error_msg
+    set_real_time_factor(commander, processes[0], EXECUTION_REAL_TIME_FACTOR)
     execution = commander.execute_plan(response.plan, replan_on_unexpected=replan)
     assert execution.accepted
     commander.wait_for_task(execution, timeout)
     result = execution.result
     assert result is not None, f'no execution result (status {execution.status})'
-    pose = wait_for_message(commander, PoseStamped, '/gripper/ground_truth', timeout=10.0,
-                            process=processes[0])
+    pose = ros_harness.wait_for_message(commander, PoseStamped, '/gripper/ground_truth',
+                                        timeout=10.0, process=processes[0])
     # The simulator's angle is continuous (it may have turned by a full turn): wrap it.
     final = np.array([pose.pose.position.x, pose.pose.position.y,
                       planar_yaw(pose.pose.orientation)])
