@@ -207,8 +207,10 @@ def test_interrupted_run_reaps_its_nodes(tmp_path: Path) -> None:
     """))
     log = tmp_path / 'pytest.log'
     with open(log, 'wb') as out:
+        # the shared conftest imports the helper modules of test/, as in the project's runs
         runner = subprocess.Popen(
-            [sys.executable, '-m', 'pytest', '-s', '-p', 'no:cacheprovider', str(tmp_path)],
+            [sys.executable, '-m', 'pytest', '-s', '-p', 'no:cacheprovider',
+             '-o', f'pythonpath={Path(__file__).parents[1]}', str(tmp_path)],
             cwd=tmp_path, stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
     try:
         deadline = time.monotonic() + 60.0
