@@ -35,7 +35,9 @@ to repeat:
 * the result is asked for again when the status topic shows the goal ended and the result
   response does not follow within ``attempt_timeout`` (asking for a result changes nothing);
 * a cancel request is sent again when neither its response nor a canceling status comes (a
-  second cancel of a goal that is canceling changes nothing).
+  second cancel of a goal that is canceling changes nothing);
+* setting gripper_sim's ``real_time_factor`` is asked again when its response does not come
+  (setting a parameter to the same value twice changes nothing).
 
 Each of them at most ``attempts`` times.
 """
@@ -59,6 +61,7 @@ from rclpy.node import Node
 #: Default names of the two actions.
 PLANNER_ACTION = '/rcerrt/compute_plan'
 EXECUTOR_ACTION = '/executor/execute_plan'
+SIMULATOR_PARAMETERS = '/gripper_sim/set_parameters'
 
 _TERMINAL = (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_CANCELED, GoalStatus.STATUS_ABORTED)
 
@@ -390,6 +393,42 @@ class RcerrtCommander(Node):
         if task.result is None and task.status not in _TERMINAL:
             return TaskResult.UNKNOWN
         return _TASK_RESULTS.get(task.status, TaskResult.UNKNOWN)
+
+    def set_real_time_factor(self, value: float, timeout: float = 30.0,
+                             service: str = SIMULATOR_PARAMETERS) -> None:
+        """
+        Set the simulated gripper's ``real_time_factor`` through its parameter service.
+
+        Args:
+            value: Simulated seconds per wall-clock second.
+            timeout: [s] wait at most this long for the service to appear.
+            service: gripper_sim's ``set_parameters`` service.
+
+        Raises:
+            CommanderError: when the service does not appear, answers none of the requests, or
+                refuses the value (with its reason).
+        """
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        client = self.create_client(SetParameters, service)
+        request = SetParameters.Request(
+            parameters=[Parameter('real_time_factor', value=float(value)).to_parameter_msg()])
+        try:
+            if not self._spin_wait(client.service_is_ready, timeout):
+                raise CommanderError(f'{service} did not appear within {timeout:.1f} s')
+            for _ in range(self.attempts):
+                future = client.call_async(request)
+                if self._spin_wait(future.done, self.attempt_timeout):
+                    break
+                client.remove_pending_request(future)
+            else:
+                raise CommanderError(f'{service} answered none of {self.attempts} requests')
+        finally:
+            self.destroy_client(client)
+        result = future.result().results[0]
+        if not result.successful:
+            raise CommanderError(f'gripper_sim refused real_time_factor {value}: {result.reason}')
 
     def cancel_task(self, task: Task | None = None) -> bool:
         """

@@ -381,7 +381,7 @@ class DemoRun:
     def execute(self, response: Any) -> Any:
         """Execute the plan at the demo's real-time factor; return the result, None if refused."""
         args = self.args
-        _set_real_time_factor(self.node, args.real_time_factor)
+        self.node.set_real_time_factor(args.real_time_factor)
         replan = not args.no_replan
         mode = ' (replanning on events that match no branch)' if replan else ' (no replanning)'
         print(f'[demo] executing{mode}, the simulator at {args.real_time_factor:g} x real time '
@@ -427,32 +427,6 @@ class DemoRun:
                       self.recorder.branch_decisions, result, true_start, success, in_goal,
                       final, error, self.args)
         return success
-
-
-def _set_real_time_factor(node, value: float) -> None:
-    """
-    Set gripper_sim's ``real_time_factor`` through its set_parameters service.
-
-    Raises:
-        RcerrtError: when the service does not answer or refuses the value.
-    """
-    from rcl_interfaces.srv import SetParameters
-    from rclpy.parameter import Parameter
-
-    client = node.create_client(SetParameters, '/gripper_sim/set_parameters')
-    try:
-        node.spin_until(client.service_is_ready, 30.0, "gripper_sim's set_parameters service")
-        request = SetParameters.Request(
-            parameters=[Parameter('real_time_factor', value=float(value)).to_parameter_msg()])
-        future = client.call_async(request)
-        node.spin_until(future.done, 30.0, "gripper_sim's answer to set real_time_factor")
-    except TimeoutError as error:
-        raise RcerrtError(str(error)) from None
-    finally:
-        node.destroy_client(client)
-    result = future.result().results[0]
-    if not result.successful:
-        raise RcerrtError(f'gripper_sim refused real_time_factor {value}: {result.reason}')
 
 
 def _start_recording(node, scenario, args: argparse.Namespace):

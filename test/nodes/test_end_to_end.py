@@ -43,22 +43,6 @@ def start_system(start_node, trial_seed: int, start_pose: list[float] | None = N
     return processes
 
 
-def set_real_time_factor(node, sim, factor: float) -> None:
-    """Set gripper_sim's ``real_time_factor`` through its parameter service."""
-    from rcl_interfaces.srv import SetParameters
-    from rclpy.parameter import Parameter
-
-    client = node.create_client(SetParameters, '/gripper_sim/set_parameters')
-    try:
-        ros_harness.wait_for_service(node, client, timeout=30.0, process=sim)
-        request = SetParameters.Request(
-            parameters=[Parameter('real_time_factor', value=factor).to_parameter_msg()])
-        response = ros_harness.call_service(node, client, request, process=sim, attempts=3)
-    finally:
-        node.destroy_client(client)
-    assert response.results[0].successful, response.results[0].reason
-
-
 def plan_and_execute(commander, processes, request: ComputePlan.Request, timeout: float = 400.0,
                      replan: bool = False):
     """
@@ -78,7 +62,7 @@ def plan_and_execute(commander, processes, request: ComputePlan.Request, timeout
         planning.result.error_msg
     response = planning.result
     assert response.error_code == ComputePlan.Response.NONE, response.error_msg
-    set_real_time_factor(commander, processes[0], EXECUTION_REAL_TIME_FACTOR)
+    commander.set_real_time_factor(EXECUTION_REAL_TIME_FACTOR)
     execution = commander.execute_plan(response.plan, replan_on_unexpected=replan)
     assert execution.accepted
     commander.wait_for_task(execution, timeout)

@@ -134,3 +134,26 @@ def test_commander_names_the_missing_server_and_needs_a_task(commander) -> None:
         commander.wait_until_ready(0.5)
     with pytest.raises(CommanderError, match='no task was sent yet'):
         commander.get_result()
+
+
+def test_commander_sets_the_simulator_s_real_time_factor_and_names_a_refusal(
+        start_node, commander) -> None:
+    from rcerrt_ros.exceptions import CommanderError
+    from rosgraph_msgs.msg import Clock
+
+    with pytest.raises(CommanderError, match=r'/gripper_sim/set_parameters did not appear'):
+        commander.set_real_time_factor(2.0, timeout=0.5)
+    sim = start_node('gripper_sim', ros_args=['-p', 'publish_clock:=true'])
+    commander.check = sim.check_running
+    commander.set_real_time_factor(8.0)
+    # At 8 x the simulated clock gains seconds over a wall-clock second.
+    clocks: list[float] = []
+
+    def on_clock(message: Clock) -> None:
+        clocks.append(time.monotonic() - message.clock.sec - message.clock.nanosec * 1e-9)
+
+    commander.create_subscription(Clock, '/clock', on_clock, 10)
+    commander.spin_until(lambda: len(clocks) > 1 and clocks[0] - clocks[-1] > 3.0, 10.0,
+                         'the simulated clock running ahead of the wall clock')
+    with pytest.raises(CommanderError, match=r'refused real_time_factor 100.*real_time_factor'):
+        commander.set_real_time_factor(100.0)
