@@ -200,11 +200,12 @@ def pytest_unconfigure(config: pytest.Config) -> None:
 
 @pytest.fixture(scope='session')
 def colcon_install(request: pytest.FixtureRequest) -> Path:
-    """Return the install base of the colcon build of this repository (see colcon_build.py)."""
-    build = request.config.stash.get(_colcon_build, None)
-    if build is None:
-        build = request.config.stash[_colcon_build] = ColconBuild().start()
-    return build.wait()
+    """
+    Return the install base of the colcon build of this repository (see colcon_build.py).
+
+    :func:`pytest_collection_finish` started the build, as this fixture was requested.
+    """
+    return request.config.stash[_colcon_build].wait()
 
 
 @pytest.fixture(scope='module')
