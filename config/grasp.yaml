@@ -70,3 +70,10 @@ planner:
   goal_bias: 0.1
   time_budget: 60.0
   seed: 0
+  # The model's contacts carry Coulomb friction, spread over the particles from 0.15 to 0.45, so
+  # that a plan holds for a real gripper's friction rather than for one guess (the simulator's
+  # default physics has 0.3); the goal is reached 2 cm inside its bounds, room for the execution's
+  # error. Figures: benchmarks/results/README.md#friction-in-the-planners-model.
+  model_friction: 0.3
+  friction_spread: 0.5
+  goal_margin: 0.02

@@ -352,12 +352,62 @@ def test_the_readme_ros2_commands_cover_launch_run_service_action_and_topic() ->
     assert {'launch', 'run', 'service', 'action', 'topic'} <= verbs
 
 
-def test_the_readme_python_example_plans_and_saves_a_plan(tmp_path: Path) -> None:
+class _Example:
+    """A README example run as a subprocess in a folder of its own."""
+
+    def __init__(self, command: list[str], folder: Path) -> None:
+        self.command, self.folder = command, folder
+        self.process = subprocess.Popen(command, cwd=folder, stdout=subprocess.PIPE,
+                                        stderr=subprocess.STDOUT, text=True)
+        self._output: str | None = None
+
+    def finish(self, timeout: float = 300.0) -> subprocess.CompletedProcess:
+        """Wait for the example to end (killed after ``timeout`` s) and return its result."""
+        if self._output is None:
+            try:
+                self._output, _ = self.process.communicate(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self._output = self.process.communicate()[0] + f'\n(killed after {timeout} s)'
+        return subprocess.CompletedProcess(self.command, self.process.returncode, self._output,
+                                           '')
+
+    def stop(self) -> None:
+        """Kill the example if it still runs."""
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.communicate()
+
+
+@pytest.fixture(scope='module')
+def planning_examples(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, _Example]]:
+    """
+    Start the README's Python planning example and its ``plan`` command side by side.
+
+    Each plans the default scenario for about a minute, on a core of its own where there are two.
+    """
     blocks = python_examples(with_nodes=False)
     assert len(blocks) == 1
-    result = subprocess.run([sys.executable, '-P', '-c', blocks[0]], cwd=tmp_path,
-                            capture_output=True, text=True, timeout=300)
-    assert result.returncode == 0, result.stdout + result.stderr
+    examples = {'python': _Example([sys.executable, '-P', '-c', blocks[0]],
+                                   tmp_path_factory.mktemp('python_example'))}
+    plan_command = ['.venv/bin/python', '-m', 'rcerrt_ros', 'plan']
+    commands = [line for line in readme_commands()
+                if shlex.split(line, comments=True)[:4] == plan_command]
+    assert len(commands) == 1, commands
+    words = shlex.split(commands[0], comments=True)
+    examples['plan'] = _Example([sys.executable, '-P', '-m', 'rcerrt_ros', *words[3:]],
+                                tmp_path_factory.mktemp('plan_command'))
+    yield examples
+    for example in examples.values():
+        example.stop()
+
+
+def test_the_readme_python_example_plans_and_saves_a_plan(
+        planning_examples: dict[str, _Example]) -> None:
+    example = planning_examples['python']
+    result = example.finish()
+    tmp_path = example.folder
+    assert result.returncode == 0, result.stdout
     assert result.stdout.splitlines()[0] == 'EXACT_SOLUTION', result.stdout
     assert 'branch points' in result.stdout
     assert (tmp_path / 'plan.json').is_file()
@@ -427,14 +477,19 @@ def test_the_readme_commander_example_uses_methods_and_names_that_exist() -> Non
     assert COMMANDER_CALLS <= called, f'the commander example calls {sorted(called)}'
 
 
-def test_the_readme_plan_and_render_commands_run(tmp_path: Path) -> None:
+def test_the_readme_plan_and_render_commands_run(planning_examples: dict[str, _Example]) -> None:
+    planning = planning_examples['plan']
+    tmp_path = planning.folder
     ran = []
     for line in readme_commands():
         words = shlex.split(line, comments=True)
         if words[:3] == ['.venv/bin/python', '-m', 'rcerrt_ros'] and words[3] in RUN_FOR_REAL:
-            command = [sys.executable, '-P', '-m', 'rcerrt_ros', *words[3:]]
-            result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True,
-                                    timeout=300)
+            if words[3] == 'plan':
+                result = planning.finish()
+            else:
+                result = subprocess.run([sys.executable, '-P', '-m', 'rcerrt_ros', *words[3:]],
+                                        cwd=tmp_path, capture_output=True, text=True,
+                                        timeout=300)
             assert result.returncode == 0, f'{line}\n{result.stdout}{result.stderr}'
             ran.append(words[3])
     assert ran == ['plan', 'render']

@@ -50,10 +50,11 @@ from rcerrt_ros.planning.scenario import resolve_scenario_path
 from rcerrt_ros.sim.physics import DEFAULT_PHYSICS, parse_physics, PRESETS
 
 
-#: The demo's planning budget in extension attempts (two to three minutes on a free core). An
-#: iteration budget, unlike a time budget, gives the planner seed the same plan however busy the
-#: machine is: the simulator, the executor and the recorder share the CPU with the planner here.
-DEMO_ITERATIONS = 15000
+#: The demo's planning budget in extension attempts (about a minute on a free core, in which the
+#: default seed plans and validates). An iteration budget, unlike a time budget, gives the planner
+#: seed the same plan however busy the machine is: the simulator, the executor and the recorder
+#: share the CPU with the planner here. Other seeds may need more (``--max-iterations``).
+DEMO_ITERATIONS = 2500
 
 #: gripper_sim's simulated seconds per wall-clock second while the planner plans: the gripper
 #: waits at its start, and each simulated second costs CPU (physics steps and the messages the

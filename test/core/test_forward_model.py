@@ -383,8 +383,8 @@ def test_a_slide_off_a_corner_leaves_it_and_a_press_past_it_meets_the_side(model
     slide_right = Action(ActionType.SLIDE, np.array([0.540, -0.590, 0.018]))
     start = np.array([[-0.3059, -1.2979, 0.6132]])
     tip = _keys(model, {'left_fingertip.tip'})
-    exact = ForwardSimulator.for_scenario(
-        ContactModel(model.scenario.with_planner(location_margin=0.0, angle_margin=0.0)))
+    exact = ForwardSimulator.for_scenario(ContactModel(model.scenario.with_planner(
+        location_margin=0.0, angle_margin=0.0, model_friction=0.0)))
     outcome = exact.simulate(start, slide_right, start_sensed=tip)
     assert outcome.reason[0] == StopReason.CONTACT_CHANGED
     assert _sensed_names(model, outcome.sensed[0]) == {'left_fingertip.inner'}

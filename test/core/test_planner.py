@@ -156,8 +156,11 @@ def test_a_root_outside_the_goal_region_is_left_to_the_search(monkeypatch):
 
 
 def test_reactive_plan_branches_at_delta_07_and_round_trips(tmp_path):
-    # Seed 2 solves in about 1,100 iterations and is validated above min_success: no repair.
-    planner = make_planner('rcerrt', Problem(with_delta(0.7), seed=2), seed=2)
+    # Seed 2 solves in about 1,100 iterations and is validated above min_success: no repair. The
+    # frictionless model: the plan's shape and its file do not depend on friction, which would
+    # take the search eight times as long here.
+    frictionless = with_delta(0.7).with_planner(model_friction=0.0)
+    planner = make_planner('rcerrt', Problem(frictionless, seed=2), seed=2)
     status = planner.solve(Termination(time_budget=90.0))
     assert status is PlannerStatus.EXACT_SOLUTION, planner.statistics
     plan = planner.plan()

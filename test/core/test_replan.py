@@ -92,14 +92,18 @@ def test_an_event_nothing_explains_raises_naming_it(scenario: Scenario) -> None:
                         np.random.default_rng(3))
 
 
-#: A sibling that one particle of 40 reached (make demo, trial seed 3: after a slide with the left
-#: tip on the east wall), and the guarded move from it after which only the right tip was sensed.
+#: A sibling that one particle of 40 reached (make demo, trial seed 3, the frictionless model:
+#: after a slide with the left tip on the east wall), and the guarded move from it after which only
+#: the right tip was sensed.
 THIN_SIBLING = np.array([[0.57709046, -1.25118024, 2.04637193]])
 GUARDED_FROM_THIN = Action(ActionType.GUARDED, np.array([0.87890569, 0.41017721, -0.8]))
 
 
 def test_a_thin_node_falls_back_with_the_spread_of_the_belief_it_split_from(
         scenario: Scenario) -> None:
+    # The case comes from a plan of the frictionless model: with friction its one particle slides
+    # elsewhere.
+    scenario = scenario.with_planner(model_friction=0.0)
     observation = Observation(node=1, action=GUARDED_FROM_THIN, start_keys=LEFT_TIP,
                               keys=RIGHT_TIP, travel=0.323, time=1.0)
     with pytest.raises(ReplanError, match="none of the node's 1 particles"):

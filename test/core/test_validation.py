@@ -90,15 +90,17 @@ def test_without_validation_particles_nothing_is_predicted(scenario: Scenario) -
 def test_a_plan_below_min_success_is_repaired_with_its_failing_particles(
         scenario: Scenario) -> None:
     # Delta 0.7 from 12 particles: the plan's first validation falls short of 100 %, so the planner
-    # plans again from a larger belief until the iteration budget ends, and keeps the best plan.
+    # plans again from a larger belief until the iteration budget ends, and keeps the best plan
+    # (the shortened plan replaces it only where it is predicted to succeed at least as often).
+    # The frictionless model repairs alike in half the time.
     wide = scenario.with_start(
         BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.7]), 12)).with_planner(
-        validation_particles=40, min_success=1.0)
+        validation_particles=40, min_success=1.0, model_friction=0.0)
     planner = make_planner('rcerrt', Problem(wide, seed=2), seed=2)
     status = planner.solve(Termination(max_iterations=1500))
     assert status, planner.statistics
     rounds = planner.validation_rounds
-    assert rounds and planner.statistics.predicted_success == max(rounds)
+    assert rounds and planner.statistics.predicted_success >= max(rounds)
     assert planner.statistics.repairs >= len(rounds) - 1
     if rounds[0] < 1.0:
         assert planner.statistics.repairs >= 1 and len(planner.problem.start) > 12
@@ -124,9 +126,10 @@ def test_the_planner_reaches_the_goal_with_a_margin(scenario: Scenario) -> None:
 
 def test_a_plan_is_judged_in_the_validation_friction_when_one_is_set(
         scenario: Scenario, monkeypatch: pytest.MonkeyPatch) -> None:
+    # The search in the frictionless model, the plan judged with friction.
     low = scenario.with_start(
         BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.01]), 20)).with_planner(
-        validation_particles=30, min_success=0.0)
+        validation_particles=30, min_success=0.0, model_friction=0.0)
     plain = make_planner('rcerrt', Problem(low, seed=2), seed=2)
     assert plain.validation_simulator is plain.simulator
     sticky = low.with_planner(validation_friction=0.4, validation_friction_spread=0.5)

@@ -18,7 +18,7 @@ from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 from rcerrt_ros.testing import ros_harness
 
 GOAL = load_scenario(resolve_scenario_path('grasp')).goal
-PLAN_ITERATIONS = 4000  # the delta 0.7 test's planning budget (see the test)
+PLAN_ITERATIONS = 2500  # the delta 0.7 test's planning budget (see the test)
 PLANNING_REAL_TIME_FACTOR = 1.0
 EXECUTION_REAL_TIME_FACTOR = 6.0  # more than 2 cores keep up with: lockstep sets the pace
 
@@ -90,11 +90,11 @@ def test_low_uncertainty_plan_executes(start_node, commander):
 @pytest.mark.slow
 def test_branching_plan_at_delta_07_picks_a_branch_from_a_sensed_event(start_node, commander):
     # The scenario's default belief (delta 0.7) on the default physics (realistic: friction 0.3,
-    # sensor noise). Planner seed 1 within 4000 iterations: the budget is counted in iterations,
-    # so that the plan is the same however loaded the machine is (a 56-node plan predicted 0.83;
-    # in-process it succeeded in 10 of 10 true starts, benchmarks/results/README.md); the
-    # simulator's first draw with seed 3.
-    processes = start_system(start_node, trial_seed=3, planner_seed=1)
+    # sensor noise). Planner seed 0 within 2500 iterations, the demo's plan: the budget is counted
+    # in iterations, so that the plan is the same however loaded the machine is (33 nodes,
+    # predicted 0.955; in-process it succeeded in 19 of 20 true starts,
+    # benchmarks/results/README.md); the simulator's first draw with seed 3.
+    processes = start_system(start_node, trial_seed=3, planner_seed=0)
     request = ComputePlan.Request()
     request.options.max_iterations = PLAN_ITERATIONS
     # the wall-clock limit only guards against a hang: a slow CI must not time out
@@ -107,8 +107,6 @@ def test_branching_plan_at_delta_07_picks_a_branch_from_a_sensed_event(start_nod
     assert any(node.is_branch_point for node in response.plan.nodes)
     assert any('fingertip' in text for text in result.branches_taken), list(result.branches_taken)
     assert result.success, result.error_msg
-    # Over DDS the end pose varies by a few hundredths between runs (event timing); the goal box is
-    # only +-0.1 rad wide in theta, so check it with that much slack: the gripper is around the
-    # object.
-    slack = np.array([0.03, 0.03, 0.05])
-    assert np.all(final >= GOAL.lower - slack) and np.all(final <= GOAL.upper + slack), final
+    # The plan reaches the goal 2 cm inside its bounds (the scenario's goal_margin), room for the
+    # end pose's variation over DDS (event timing): the true pose is in the goal itself.
+    assert GOAL.contains(final[None])[0], final
