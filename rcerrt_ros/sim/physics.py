@@ -4,14 +4,16 @@ Named physics settings of the pymunk simulator that judges plans (no ROS).
 A plan is judged in a world that is not the planner's own model. The default, ``realistic``, has
 Coulomb friction 0.3 between the gripper and the world, the compliant ``damper`` tracking of a
 gripper under impedance control (see :mod:`rcerrt_ros.sim.gripper_world`), and sensor noise of
-0.05 N per force component. The planner's model is frictionless and noise-free: ``model``, the
-frictionless damper, reproduces it and is meant for diagnosis only.
+0.05 N per force component. ``model``, the frictionless, noise-free damper, reproduces the
+planner's model of a scenario that plans without friction (``model_friction: 0``) and is meant
+for diagnosis only; ``friction`` is the damper with the friction that ``grasp``'s planner
+assumes on average.
 
 =============  =========  ========  ================  =============================================
 preset         tracking   friction  noise [N, N m]    what it checks
 =============  =========  ========  ================  =============================================
 ``realistic``  damper     0.3       0.05, 0.0025      the default of every execution
-``model``      damper     0.0       0, 0              the planner's own model (diagnosis only)
+``model``      damper     0.0       0, 0              the frictionless model (diagnosis only)
 ``friction``   damper     0.3       0, 0              friction alone
 ``stiff``      joints     0.1       0, 0              stiff velocity tracking, bounded force
 ``rough``      joints     0.5       0.1, 0.005        high friction, stiff tracking, noisy sensors
