@@ -8,7 +8,7 @@ planner:
     planner: rcerrt             # default planner, rcerrt or cerrt
     time_budget: 60.0           # [s] default planning time (a request's options.time_budget 0
                                 # selects it), at most max_time_budget
-    seed: 1                     # default seed (a request's options.seed 0 selects it)
+    seed: 0                     # default seed (a request's options.seed 0 selects it)
     particle_count: 0           # default particle count; 0 = the scenario's
     max_time_budget: 600.0      # [s] largest time budget a request may ask for (larger:
                                 # INVALID_REQUEST)

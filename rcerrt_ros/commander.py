@@ -12,7 +12,8 @@ needs no executor of its own; subscriptions made on the commander run while it s
     rclpy.init()
     commander = RcerrtCommander()
     commander.wait_until_ready()
-    planning = commander.compute_plan(scenario='grasp', seed=0, max_iterations=2500)
+    planning = commander.compute_plan(scenario='grasp', seed=0, max_iterations=2500,
+                                      time_budget=600.0)
     commander.wait_for_task(planning)
     if commander.get_result(planning) is TaskResult.SUCCEEDED:
         task = commander.execute_plan(planning.result.plan, replan_on_unexpected=True)

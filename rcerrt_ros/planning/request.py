@@ -118,7 +118,7 @@ class RequestDefaults:
 
     planner: str = 'rcerrt'
     time_budget: float = 60.0
-    seed: int = 1
+    seed: int = 0
     particle_count: int = 0
     max_time_budget: float = 600.0
     max_particles: int = MAX_PARTICLES

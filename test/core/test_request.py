@@ -4,6 +4,7 @@ Checking planning requests in the core (no ROS).
 Each kind of bad input, its code and its field.
 """
 
+from dataclasses import replace
 import math
 
 import numpy as np
@@ -56,7 +57,8 @@ def solve_status(planning: PlanningRequest) -> tuple[PlannerStatus, ProblemError
 
 def test_a_good_request_resolves_with_the_defaults_filled_in():
     resolved = resolve_request(request(), DEFAULTS, CATALOG)
-    assert (resolved.planner, resolved.seed, resolved.time_budget) == ('rcerrt', 1, 1.0)
+    assert (resolved.planner, resolved.seed, resolved.time_budget) == ('rcerrt', 0, 1.0)
+    assert resolve_request(request(), replace(DEFAULTS, seed=5), CATALOG).seed == 5
     assert resolved.start is None and resolved.scenario.start.particles == 20
     np.testing.assert_allclose(resolved.scenario.start.std, [0.01, 0.01, 0.01])
     unset = resolve_request(PlanningRequest(), DEFAULTS, CATALOG)
