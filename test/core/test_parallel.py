@@ -21,7 +21,9 @@ from rcerrt_ros.planning.planner import make_planner, ReactiveCerrtPlanner
 from rcerrt_ros.planning.problem import cancelled, PlannerStatus, Problem, Termination, timed
 from rcerrt_ros.planning.scenario import BeliefSpec, load_scenario, resolve_scenario_path
 
-GRASP = load_scenario(resolve_scenario_path('grasp'))
+#: The grasp with a frictionless model: racing instances and their seeds do not depend on friction,
+#: which would take these searches about twice as long.
+GRASP = load_scenario(resolve_scenario_path('grasp')).with_planner(model_friction=0.0)
 
 
 def plan_content(plan) -> dict:
