@@ -23,3 +23,9 @@ bool is_goal          # the belief at this node satisfies the goal region
 # After arriving at this node, execution continues at node `join`; 0 = none (the root is never a
 # join target). Ends the merge branch of a secondary sibling, which rejoins the primary there.
 uint32 join
+
+# The longest a pad pressed on the world during the incoming action in the planner's model, among
+# the validation's particles that succeed [m, C-space metric: translation plus rotation_radius
+# times rotation]. NaN: the plan was not validated. The executor stops a connect whose pads are
+# sensed in contact for longer than this plus its pressed_margin parameter.
+float64 pressed_travel

@@ -115,7 +115,7 @@ def plan_to_message(plan: Plan, stamp=None, frame_id: str = WORLD_FRAME) -> Reac
                            expected_signature=signature_to_message(node.expected_signature),
                            children=list(node.children), is_branch_point=node.is_branch_point,
                            is_sibling=node.is_sibling, is_goal=node.is_goal,
-                           join=max(node.join, 0))
+                           join=max(node.join, 0), pressed_travel=float(node.pressed_travel))
         if node.action is not None:
             motion = node.action.motion
             item.action = PlanAction(type=int(node.action.type),
@@ -155,7 +155,8 @@ def plan_from_message(message: ReactivePlan) -> Plan:
             children=[int(c) for c in item.children],
             is_branch_point=bool(item.is_branch_point), is_sibling=bool(item.is_sibling),
             is_goal=bool(item.is_goal),
-            join=int(item.join) if item.join > 0 else -1))
+            join=int(item.join) if item.join > 0 else -1,
+            pressed_travel=float(item.pressed_travel)))
     stats = message.statistics
     plan = Plan(message.planner, message.scenario, nodes, int(message.root),
                 {'iterations': stats.iterations, 'tree_nodes': stats.tree_nodes,

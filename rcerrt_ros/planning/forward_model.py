@@ -47,6 +47,12 @@ from rcerrt_ros.planning.projection import ContactRows, Projection
 #: is 0.87 m from its origin, so the error is below r a^2 / 2 = 0.5 um.
 LINEAR_ROTATION = 1e-3
 
+#: Share of a sub-step's command that contacts must turn away for the sub-step to count as
+#: pressed (:func:`pressed_share`). Far below any sensed load (the damper pushes with ``damping``
+#: times the blocked share of the speed: 8 mN per 0.1 % at 0.1 m/s), so that the model's pressed
+#: length bounds what a force sensor can report.
+PRESS_TOLERANCE = 1e-3
+
 
 class ActionType(IntEnum):
     """Action types, numbered as in ``rcerrt_msgs/PlanAction``."""
@@ -65,6 +71,8 @@ class StopReason(IntEnum):
     STEP_LIMIT = 3
     #: Still moving when the caller's ``stop_early`` check ended the simulation.
     STOPPED_EARLY = 4
+    #: Executor only: a connect sensed in contact for longer than its plan allows.
+    BLOCKED = 5
 
 
 @dataclass(frozen=True)
@@ -111,6 +119,9 @@ class Outcome:
         deflection: ``(P,)`` how far contacts turned the motion off its command, summed over
             sub-steps, translation plus ``rho`` times rotation [m]: 0 for a motion through free
             space or away from its start contacts.
+        pressed: ``(P,)`` the commanded length of the sub-steps in which contacts turned the
+            motion (:func:`pressed_share`) [m]: how long a pad pushed on the world during the
+            action. The executor compares it with the time a pad is sensed during a connect.
     """
 
     def ambiguous(self, threshold: float, margin: float) -> np.ndarray:
@@ -132,6 +143,7 @@ class Outcome:
     forces: np.ndarray
     torques: np.ndarray
     deflection: np.ndarray
+    pressed: np.ndarray
 
     @classmethod
     def not_simulated(cls, configs: np.ndarray, like: 'Outcome') -> 'Outcome':
@@ -147,7 +159,8 @@ class Outcome:
                    np.zeros((count,) + like.sensed.shape[1:], dtype=bool),
                    np.zeros(count), np.full(count, StopReason.STOPPED_EARLY, dtype=int),
                    np.zeros(count), np.zeros((count,) + like.forces.shape[1:]),
-                   np.zeros((count,) + like.torques.shape[1:]), np.zeros(count))
+                   np.zeros((count,) + like.torques.shape[1:]), np.zeros(count),
+                   np.zeros(count))
 
     def take(self, index: np.ndarray) -> 'Outcome':
         """Return the outcome of the particles ``index`` only."""
@@ -180,7 +193,7 @@ class MotionState:
             interpolated along a sub-step in which no particle turns by more than
             :data:`LINEAR_ROTATION` (an error below 0.5 um), computed otherwise.
         remaining: ``(P,)`` the share of the command still to go.
-        travel, deflection: ``(P,)`` as in :class:`Outcome` [m], so far.
+        travel, deflection, pressed: ``(P,)`` as in :class:`Outcome` [m], so far.
         reason: ``(P,)`` :class:`StopReason` values.
         running: ``(P,)`` whether the particle still moves.
         friction: ``(P,)`` Coulomb coefficients, None when frictionless.
@@ -192,6 +205,7 @@ class MotionState:
     remaining: np.ndarray
     travel: np.ndarray
     deflection: np.ndarray
+    pressed: np.ndarray
     reason: np.ndarray
     running: np.ndarray
     friction: np.ndarray | None
@@ -382,7 +396,7 @@ class ForwardSimulator:
         packed = self.constraints(configs, values, command)
         sweep = _Sweep(action=action, command=command, configs=configs, values=values,
                        remaining=np.ones(count), travel=np.zeros(count),
-                       deflection=np.zeros(count),
+                       deflection=np.zeros(count), pressed=np.zeros(count),
                        reason=np.full(count, int(StopReason.LENGTH_REACHED)), length=length,
                        running=length > 1e-12, friction=friction, packed_for=np.arange(count),
                        packed=packed,
@@ -436,8 +450,10 @@ class ForwardSimulator:
             sweep.values[:, index] = end_values
         sweep.remaining[index] = np.maximum(sweep.remaining[index] - fraction * hit, 0.0)
         sweep.travel[index] += _norms(moved * self._metric)
-        sweep.deflection[index] += _norms((moved - command * (fraction * hit)[:, None])
-                                          * self._metric)
+        consumed = command * (fraction * hit)[:, None]
+        turned = _norms((moved - consumed) * self._metric)
+        sweep.deflection[index] += turned
+        sweep.pressed[index] += pressed_share(_norms(consumed * self._metric), turned)
         done = sweep.remaining[index] <= 1e-9
         if sweep.action.type != ActionType.CONNECT:
             done |= self._sense(sweep, index, new_configs, end_values, everyone)
@@ -563,7 +579,7 @@ class ForwardSimulator:
             end_sensed = self.sensed_from_forces(end_forces)
         return Outcome(sweep.configs, final.bits, final.normals, end_sensed, sweep.travel,
                        sweep.reason, depth, end_forces[..., :2].copy(),
-                       end_forces[..., 2].copy(), sweep.deflection)
+                       end_forces[..., 2].copy(), sweep.deflection, sweep.pressed)
 
     def pad_forces(self, configs: np.ndarray, values: np.ndarray,
                    command: np.ndarray, friction: np.ndarray | None = None) -> np.ndarray:
@@ -1155,6 +1171,21 @@ def _merged_contacts(contacts: tuple[np.ndarray, np.ndarray], count: int, index:
 def _subset(values: np.ndarray | None, index: np.ndarray) -> np.ndarray | None:
     """Return ``values[index]``, or None for None."""
     return None if values is None else values[index]
+
+
+def pressed_share(consumed: np.ndarray, turned: np.ndarray) -> np.ndarray:
+    """
+    Return the commanded length of sub-steps that a contact pressed: ``consumed`` where it turned.
+
+    A sub-step in which contacts turned the motion off its command by more than
+    :data:`PRESS_TOLERANCE` (relative to the command consumed) pushed a pad on the world for its
+    whole length: sub-steps end at the first new contact, so a contact does not start within one.
+
+    Args:
+        consumed: ``(P,)`` the commanded length each sub-step consumed [m, C-space metric].
+        turned: ``(P,)`` how far contacts turned each one off its command [m].
+    """
+    return np.where(turned > PRESS_TOLERANCE * consumed + 1e-12, consumed, 0.0)
 
 
 def _norms(vectors: np.ndarray) -> np.ndarray:

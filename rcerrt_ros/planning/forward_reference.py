@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from rcerrt_ros.planning.forward_model import (Action, ActionType, ForwardSimulator,
                                                LINEAR_ROTATION, MotionState, Outcome,
-                                               SimulationInterrupted, StopReason)
+                                               pressed_share, SimulationInterrupted, StopReason)
 
 #: A ``stop_early`` callback of :meth:`ForwardSimulator.simulate`.
 StopEarly = Callable[[np.ndarray, np.ndarray, np.ndarray], bool]
@@ -98,6 +98,7 @@ def _start(simulator: ForwardSimulator, particles: np.ndarray, action: Action,
                                    (count, len(simulator.model.robot_surfaces)))
     return _Particles(command=command, configs=configs, values=values, remaining=np.ones(count),
                       travel=np.zeros(count), deflection=np.zeros(count),
+                      pressed=np.zeros(count),
                       reason=np.full(count, int(StopReason.LENGTH_REACHED)),
                       running=length > 1e-12, friction=friction, forces=forces,
                       start_sensed=start_sensed, sensed=start_sensed.copy())
@@ -148,8 +149,11 @@ def _substep(simulator: ForwardSimulator, state: _Particles, moving: np.ndarray)
     state.values[:, moving] = end_values
     state.remaining[moving] = np.maximum(state.remaining[moving] - fraction * hit, 0.0)
     state.travel[moving] += np.linalg.norm(moved * simulator.metric, axis=1)
-    state.deflection[moving] += np.linalg.norm((moved - command * (fraction * hit)[:, None])
-                                               * simulator.metric, axis=1)
+    consumed = command * (fraction * hit)[:, None]
+    turned = np.linalg.norm((moved - consumed) * simulator.metric, axis=1)
+    state.deflection[moving] += turned
+    state.pressed[moving] += pressed_share(np.linalg.norm(consumed * simulator.metric, axis=1),
+                                           turned)
     return state.remaining[moving] <= 1e-9
 
 
@@ -200,4 +204,4 @@ def _outcome(simulator: ForwardSimulator, state: _Particles, action: Action) -> 
         sensed = simulator.sensed_from_forces(forces)
     return Outcome(state.configs, final.bits, final.normals, sensed, state.travel, state.reason,
                    model.distance_penetration(values[0]), forces[..., :2].copy(),
-                   forces[..., 2].copy(), state.deflection)
+                   forces[..., 2].copy(), state.deflection, state.pressed)

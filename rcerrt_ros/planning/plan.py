@@ -11,8 +11,9 @@ share one incoming action, and the sensed signature at its end picks the child. 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import json
+import math
 import os
 from pathlib import Path
 from typing import Any, TYPE_CHECKING
@@ -137,6 +138,10 @@ class PlanNode(ParticleStatistics):
         is_sibling: This node is one sibling of a split.
         is_goal: The belief satisfies the goal.
         join: After arriving here, continue at this node (-1: none); ends a merge branch.
+        pressed_travel: The longest a pad pressed on the world during the incoming action, in the
+            planner's model, among the validation particles that succeed [m, C-space metric]
+            (:mod:`rcerrt_ros.planning.validation`); NaN where the plan was not validated. The
+            executor stops a connect pressed much longer (``ExecutorConfig.pressed_margin``).
     """
 
     id: int  # noqa: A003  (the node id of rcerrt_msgs/PlanNode and the plan file)
@@ -150,6 +155,7 @@ class PlanNode(ParticleStatistics):
     is_sibling: bool = False
     is_goal: bool = False
     join: int = -1
+    pressed_travel: float = math.nan
 
     def to_dict(self) -> dict:
         """JSON-friendly form."""
@@ -164,6 +170,8 @@ class PlanNode(ParticleStatistics):
             'expected_signature': self.expected_signature.to_dict(),
             'children': list(self.children), 'is_branch_point': self.is_branch_point,
             'is_sibling': self.is_sibling, 'is_goal': self.is_goal, 'join': self.join,
+            'pressed_travel': (float(self.pressed_travel) if math.isfinite(self.pressed_travel)
+                               else None),
         }
 
     @classmethod
@@ -181,7 +189,9 @@ class PlanNode(ParticleStatistics):
             is_branch_point=bool(data.get('is_branch_point', False)),
             is_sibling=bool(data.get('is_sibling', False)),
             is_goal=bool(data.get('is_goal', False)),
-            join=int(data.get('join', -1)))
+            join=int(data.get('join', -1)),
+            pressed_travel=(math.nan if data.get('pressed_travel') is None
+                            else float(data['pressed_travel'])))
 
 
 @dataclass
@@ -258,6 +268,18 @@ class Plan:
         statistics = planner.statistics.to_dict()
         return cls(planner.name, planner.problem.scenario.name, nodes, 0, statistics,
                    planner.settings.proprioception, planner.settings.travel_resolution)
+
+    def with_pressed_travel(self, pressed_travel: dict[int, float]) -> 'Plan':
+        """
+        Return a copy whose nodes carry these pressed lengths (node id -> [m]; NaN elsewhere).
+
+        See :attr:`PlanNode.pressed_travel` and
+        :attr:`~rcerrt_ros.planning.validation.PlanValidation.pressed_travel`.
+        """
+        nodes = [replace(node, children=list(node.children),
+                         pressed_travel=float(pressed_travel.get(node.id, math.nan)))
+                 for node in self.nodes]
+        return replace(self, nodes=nodes)
 
     # ------------------------------------------------------------------ queries
     @property

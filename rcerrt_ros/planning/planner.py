@@ -370,12 +370,17 @@ class CerrtPlanner:
         Return the solution as a :class:`~rcerrt_ros.planning.plan.Plan`.
 
         It is shortened where ``simplify`` found shortcuts, and holds the statistics of the last
-        solve.
+        solve. A validated plan's nodes carry the validation's pressed lengths
+        (:attr:`~rcerrt_ros.planning.plan.PlanNode.pressed_travel`).
         """
         from rcerrt_ros.planning.plan import Plan
         if self._shortened is not None:
-            return replace(self._shortened, statistics=self.statistics.to_dict())
-        return Plan.from_planner(self)
+            plan = replace(self._shortened, statistics=self.statistics.to_dict())
+        else:
+            plan = Plan.from_planner(self)
+        if self.validation is not None:
+            plan = plan.with_pressed_travel(self.validation.pressed_travel)
+        return plan
 
     def planner_data(self) -> dict:
         """
@@ -686,7 +691,8 @@ class CerrtPlanner:
         sensed = self.model.sensed_sides(summary.bits, summary.normals)
         outcome = Outcome(particles.copy(), summary.bits, summary.normals, sensed,
                           np.zeros(len(particles)), np.zeros(len(particles), dtype=int),
-                          summary.penetration, forces, torques, np.zeros(len(particles)))
+                          summary.penetration, forces, torques, np.zeros(len(particles)),
+                          np.zeros(len(particles)))
         return self._state(outcome, np.arange(len(particles)))
 
     def _acceptable(self, state: BeliefState) -> bool:

@@ -15,6 +15,11 @@ forward simulation per plan edge for all the particles that reach it):
 
 The predicted success is the fraction of the M particles that succeed; the failing start particles
 are what a repair adds to the planner's start belief.
+
+The run also gives each action the longest a pad pressed on the world during it
+(:attr:`Outcome.pressed <rcerrt_ros.planning.forward_model.Outcome.pressed>`) among the particles
+that go on to succeed: :attr:`PlanValidation.pressed_travel`, which the plan hands to the executor.
+A connect pressed much longer than that at run time is blocked where the model is free.
 """
 
 from __future__ import annotations
@@ -44,12 +49,16 @@ class PlanValidation:
         failures: Reason -> count over the failing particles: ``no matching branch after node N``,
             ``silent: outside the goal at node N`` or ``no successor at node N``.
         end_nodes: ``(M,)`` the node where each particle's run ended.
+        pressed_travel: Node id -> the longest pressed length [m] of the action into it among
+            the particles that succeed (among all that ran it where none succeeds); the children
+            of a branch point share their action's figure. Nodes no particle reached are absent.
     """
 
     particles: np.ndarray
     succeeded: np.ndarray
     failures: Counter = field(default_factory=Counter)
     end_nodes: np.ndarray | None = None
+    pressed_travel: dict[int, float] = field(default_factory=dict)
 
     @property
     def predicted_success(self) -> float:
@@ -101,6 +110,7 @@ def validate_plan(plan: Plan, model: ContactModel, simulator: ForwardSimulator, 
     succeeded = np.zeros(count, dtype=bool)
     end_nodes = np.full(count, plan.root)
     failures: Counter = Counter()
+    pressed: list[tuple[list[int], np.ndarray, np.ndarray]] = []
     stack = [(plan.root, np.arange(count), particles.copy())]
     while stack:
         node_id, members, configs = stack.pop()
@@ -122,6 +132,7 @@ def validate_plan(plan: Plan, model: ContactModel, simulator: ForwardSimulator, 
             noise = rng.normal(0.0, 1.0, configs.shape) * motion_noise
         start = _sensed_vector(model, node.expected_signature.keys)
         outcome = simulator.simulate(configs, action, noise, start)
+        pressed.append((node.children, members, outcome.pressed))
         chosen = _route(model, observation, outcome, children)
         unmatched = chosen < 0
         if unmatched.any():
@@ -131,7 +142,20 @@ def validate_plan(plan: Plan, model: ContactModel, simulator: ForwardSimulator, 
             picked = (chosen == index).nonzero()[0]
             if picked.size:
                 stack.append((child.id, members[picked], outcome.configs[picked]))
-    return PlanValidation(particles, succeeded, failures, end_nodes)
+    return PlanValidation(particles, succeeded, failures, end_nodes,
+                          _longest_pressed(pressed, succeeded))
+
+
+def _longest_pressed(edges: list[tuple[list[int], np.ndarray, np.ndarray]],
+                     succeeded: np.ndarray) -> dict[int, float]:
+    """Node id -> the longest pressed length into it (:attr:`PlanValidation.pressed_travel`)."""
+    longest: dict[int, float] = {}
+    for children, members, lengths in edges:
+        kept = succeeded[members]
+        value = float(np.max(lengths[kept] if kept.any() else lengths))
+        for child in children:
+            longest[child] = max(value, longest.get(child, 0.0))
+    return longest
 
 
 def _settle(plan: Plan, node_id: int) -> PlanNode:

@@ -117,6 +117,22 @@ def test_deflection_measures_what_contacts_take_off_a_connect(model, simulator):
     assert leaving.deflection[0] < 1e-9
 
 
+def test_pressed_is_the_commanded_length_a_contact_turns(model, simulator):
+    # The same landing: free for 0.057 of the 0.3 leftward (19 % of the command), then the pad
+    # pressed on the wall for the rest of the 0.424 m command. Free space and a connect away from
+    # the contact press nothing.
+    command = np.array([-0.3, 0.3, 0.0])
+    landing = simulator.simulate(np.array([[-0.9, -1.0, 0.0]]),
+                                 Action(ActionType.CONNECT, command))
+    np.testing.assert_allclose(landing.pressed[0], (1.0 - 0.057 / 0.3) * np.hypot(0.3, 0.3),
+                               atol=2e-3)
+    leaving = simulator.simulate(landing.configs,
+                                 Action(ActionType.CONNECT, np.array([0.1, 0.3, 0.0])))
+    free = simulator.simulate(np.array([[0.0, -0.55, 0.0]]),
+                              Action(ActionType.CONNECT, np.array([0.4, -0.3, 0.6])))
+    assert leaving.pressed[0] == 0.0 and free.pressed[0] == 0.0
+
+
 def test_no_penetration_over_random_actions(model, simulator):
     rng = np.random.default_rng(4)
     particles = rng.normal([0.0, -0.9, 0.0], [0.3, 0.2, 0.7], (200, 3))

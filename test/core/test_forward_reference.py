@@ -14,7 +14,8 @@ from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 #: Largest difference of a pose, distance, force or torque taken as the same.
 TOLERANCE = 1e-9
 EXACT_FIELDS = ('bits', 'sensed', 'reason')
-CLOSE_FIELDS = ('configs', 'normals', 'travel', 'penetration', 'forces', 'torques', 'deflection')
+CLOSE_FIELDS = ('configs', 'normals', 'travel', 'penetration', 'forces', 'torques', 'deflection',
+                'pressed')
 
 
 class _Finished:

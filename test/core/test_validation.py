@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -63,6 +64,23 @@ def test_a_goal_node_inside_the_goal_region_succeeds(scenario: Scenario) -> None
     assert 'predicted success 100.0 % of 12' == validation.describe()
 
 
+@pytest.mark.parametrize('lands_in_goal', [True, False])
+def test_the_validation_gives_each_action_the_longest_press_of_its_particles(
+        scenario: Scenario, lands_in_goal: bool) -> None:
+    # A connect 0.1 m down from 0.05 m above the floor presses the pads for its second half.
+    # The figure is taken over the particles that succeed, else over all that ran it.
+    down = Action(ActionType.CONNECT, np.array([0.0, -0.1, 0.0]))
+    root = PlanNode(0, -1, None, NEAR_FLOOR[None, :].copy(), (), Signature(), children=[1])
+    goal = PlanNode(1, 0, down, NEAR_FLOOR[None, :].copy(), (),
+                    Signature((SensedContact('left_fingertip', 'tip', (0.0, 1.0)),)), is_goal=True)
+    landed = GoalRegion(np.array([-1.0, -1.76, -0.1]), np.array([-0.8, -1.72, 0.1]))
+    validation = _validate(scenario, Plan('rcerrt', 'grasp', [root, goal]),
+                           landed if lands_in_goal else scenario.goal)
+    assert (validation.predicted_success > 0.5) is lands_in_goal
+    assert set(validation.pressed_travel) == {1}
+    assert validation.pressed_travel[1] == pytest.approx(0.05, abs=0.005)
+
+
 def test_the_planner_reports_the_predicted_success_of_its_plan(scenario: Scenario) -> None:
     low = scenario.with_start(
         BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.01]), 20)).with_planner(
@@ -76,6 +94,14 @@ def test_the_planner_reports_the_predicted_success_of_its_plan(scenario: Scenari
         validation.predicted_success)
     # The fresh particles are not the planner's own.
     assert not np.isin(validation.particles[:, 0], planner.problem.start[:, 0]).any()
+    # Every action of the plan carries its longest press in the validation, through JSON too.
+    plan = planner.plan()
+    figures = {n.id: n.pressed_travel for n in plan.nodes if n.action is not None}
+    assert figures == validation.pressed_travel and all(v >= 0.0 for v in figures.values())
+    assert math.isnan(plan.nodes[plan.root].pressed_travel)
+    again = Plan.from_dict(json.loads(plan.to_json()))
+    assert [n.pressed_travel for n in again.nodes[1:]] == [n.pressed_travel
+                                                           for n in plan.nodes[1:]]
 
 
 def test_without_validation_particles_nothing_is_predicted(scenario: Scenario) -> None:
@@ -85,6 +111,7 @@ def test_without_validation_particles_nothing_is_predicted(scenario: Scenario) -
     planner = make_planner('rcerrt', Problem(low, seed=2), seed=2)
     assert planner.solve(Termination(time_budget=60.0))
     assert planner.validation is None and math.isnan(planner.statistics.predicted_success)
+    assert all(math.isnan(n.pressed_travel) for n in planner.plan().nodes)
 
 
 def test_a_plan_below_min_success_is_repaired_with_its_failing_particles(

@@ -69,3 +69,13 @@ def test_the_demo_records_the_in_process_trace_from_the_executor_messages(
                               result.trace.actions + result.trace.branch_decisions):
         assert read['t'] == pytest.approx(recorded['t'], abs=1e-9)
         assert dict(read, t=0.0) == dict(recorded, t=0.0)
+
+
+def test_a_plan_message_keeps_every_node_and_its_pressed_travel() -> None:
+    from rcerrt_ros.nodes.conversions import plan_from_message, plan_to_message
+    stored = Plan.load(BRANCHING_PLAN)
+    plan = stored.with_pressed_travel({node.id: 0.01 * node.id for node in stored.nodes[2:]})
+    again = plan_from_message(plan_to_message(plan))
+    assert [n.to_dict() for n in again.nodes] == [n.to_dict() for n in plan.nodes]
+    assert math.isnan(again.nodes[1].pressed_travel)
+    assert again.nodes[5].pressed_travel == pytest.approx(0.05)
