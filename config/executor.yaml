@@ -40,6 +40,10 @@ executor:
                                 # as a warning
     accept_unloaded: false      # also accept a signature that lacks expected contacts of pads
                                 # sensing nothing at all (exact matches preferred)
+    pressed_margin: 0.3         # [m] a connect stops as blocked (NO_MATCHING_BRANCH, replanned
+                                # where replanning is on) once its pads are sensed in contact for
+                                # longer than the plan's pressed_travel plus this much commanded
+                                # travel
     execute_latest_plan: false  # execute every plan received on /rcerrt/plan as it arrives (not
                                 # the answers to replans)
     replan_on_unexpected: false # replan in every run on an event that matches no branch (a goal

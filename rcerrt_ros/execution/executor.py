@@ -11,7 +11,9 @@ commanded (dead-reckoned commanded displacement) and the sensed contacts.
 Primitives (one :class:`PrimitiveController` each; also used by
 :mod:`rcerrt_ros.execution.agreement`):
 
-* **connect**: move the commanded displacement at :attr:`ExecutorConfig.speed` and stop.
+* **connect**: move the commanded displacement at :attr:`ExecutorConfig.speed` and stop. A
+  connect during which the pads are sensed in contact for much longer than the planner's model
+  predicts is *blocked* (below) and stops there.
 * **guarded**: move along the direction until a *new* sensed contact (a ``sensor.side`` that is not
   in the signature at the primitive's start) or until the maximum length has been commanded.
 * **slide**: move along the direction (which already presses into the contact) until the sensed
@@ -64,6 +66,17 @@ not a branch point the sensed keys must equal the expected ones
 nothing matches, the executor commands zero twist and fails with
 :attr:`ExecutionErrorCode.NO_MATCHING_BRANCH` and a message naming the sensed event and the
 expected ones. ``join`` links are followed; reaching a goal node succeeds.
+
+A connect is judged by the signature at its end, so a contact that blocks the gripper on the way
+would go unseen: the motion would end on its dead-reckoned length, and the plan would go on, or
+report success, far from where it believes the gripper is. So the executor adds up the commanded
+travel while any pad is sensed in contact (the *pressed* travel) and stops the connect
+(:attr:`StopReason.BLOCKED <rcerrt_ros.planning.forward_model.StopReason.BLOCKED>`) once that
+exceeds what the model let the plan's successful particles press
+(:attr:`PlanNode.pressed_travel <rcerrt_ros.planning.plan.PlanNode.pressed_travel>`) by
+:attr:`ExecutorConfig.pressed_margin`. It then fails with ``NO_MATCHING_BRANCH``: the sensed
+contact matches nothing the plan expects, and a replanning executor replans from the truncated
+connect. A plan without the figure (not validated) is not checked.
 
 Every step is logged with :mod:`logging` and recorded in :attr:`PlanExecutor.events`
 (:class:`ExecutorEvent`), a structured log a demo can print with
@@ -201,6 +214,11 @@ class ExecutorConfig:
             pad that touches as sensed even when the command does not press it, while the force
             sensor reads nothing then (see :mod:`rcerrt_ros.execution.agreement`); off by default
             (strict).
+        pressed_margin: A connect stops as blocked once its pads have been sensed in contact for
+            more than the plan's ``pressed_travel`` plus this much commanded travel [m, C-space
+            metric]; ``inf`` turns the check off. It covers what the model does not have: a
+            gripper that tracks the command otherwise, and a true start centimetres away from
+            the particles. (``benchmarks/results/core-pressed-connects.txt`` measures it.)
     """
 
     speed: float = 0.1
@@ -214,6 +232,7 @@ class ExecutorConfig:
     sensor_timeout: float = 0.5
     normal_tolerance: float = 0.6
     accept_unloaded: bool = False
+    pressed_margin: float = 0.3
 
     def __post_init__(self) -> None:
         for name in ('speed', 'rotation_radius', 'settle_time', 'timeout_factor', 'sensor_timeout',
@@ -222,6 +241,9 @@ class ExecutorConfig:
             if not math.isfinite(value) or value <= 0.0:
                 raise ProblemError(f'executor.{name}',
                                    f'must be a finite number > 0, got {value!r}')
+        if math.isnan(self.pressed_margin) or self.pressed_margin < 0.0:
+            raise ProblemError('executor.pressed_margin',
+                               f'must be a number >= 0 (inf: off), got {self.pressed_margin!r}')
         for name in ('engage_time', 'engage_limit', 'hold_time', 'timeout_margin'):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
@@ -268,12 +290,13 @@ class PrimitiveResult:
         travel: Dead-reckoned commanded motion until the motion stopped [m, C-space metric].
         displacement: Dead-reckoned commanded displacement ``(dx, dy, dtheta)``.
         reason: Why the motion stopped (``LENGTH_REACHED``, ``SENSED_CONTACT``,
-            ``CONTACT_CHANGED``).
+            ``CONTACT_CHANGED``, ``BLOCKED``).
         started: Time the primitive started [s].
         stopped: Time the motion stopped [s].
         finished: Time the signature was read [s].
         alternatives: Per sensor in contact, the sides its reading may be read as within the
             observation margins (its own included; see :class:`SensedContacts`).
+        pressed: Dead-reckoned commanded travel while any pad was sensed in contact [m].
     """
 
     keys: frozenset[str]
@@ -285,6 +308,7 @@ class PrimitiveResult:
     stopped: float
     finished: float
     alternatives: dict[str, frozenset[str]] = field(default_factory=dict)
+    pressed: float = 0.0
 
     def matches_within_margin(self, expected: frozenset[str]) -> bool:
         """
@@ -320,10 +344,12 @@ class PrimitiveController:
             current plan node); a guarded move ends on a key not among them, a slide on any change.
         config: Speed, settle and engage times.
         now: Start time [s].
+        pressed_limit: A connect stops as ``BLOCKED`` once its pressed travel exceeds this [m]
+            (``inf``: never).
     """
 
     def __init__(self, action: Action, start_keys: frozenset[str], config: ExecutorConfig,
-                 now: float) -> None:
+                 now: float, pressed_limit: float = math.inf) -> None:
         self.action = action
         self.start_keys = frozenset(start_keys)
         self.config = config
@@ -334,6 +360,11 @@ class PrimitiveController:
         self.nominal_duration = self.length / config.speed + config.settle_time
         self.phase = PrimitivePhase.MOVING if self.length > 1e-12 else PrimitivePhase.SETTLING
         self.travel = 0.0
+        self.pressed_limit = (float(pressed_limit) if action.type == ActionType.CONNECT
+                              else math.inf)
+        #: Commanded travel while any pad was sensed in contact [m].
+        self.pressed = 0.0
+        self._touching = False
         self.displacement = np.zeros(3)
         self.reason = StopReason.LENGTH_REACHED
         self.stopped = self.started if self.phase is PrimitivePhase.SETTLING else math.nan
@@ -369,6 +400,9 @@ class PrimitiveController:
         self._last_time = now
         if self.phase is PrimitivePhase.MOVING:
             self.travel += self._speed_now * dt
+            if self._touching:
+                self.pressed += self._speed_now * dt
+            self._touching = bool(sensed.sides)
             self.displacement = self.displacement + self._twist * (self._speed_now
                                                                    / self.config.speed) * dt
             if dt > 0.0:
@@ -391,7 +425,8 @@ class PrimitiveController:
                                               self.travel,
                                               self.displacement.copy(), self.reason, self.started,
                                               self.stopped,
-                                              now, dict(self._latched_alternatives))
+                                              now, dict(self._latched_alternatives),
+                                              self.pressed)
         self._speed_now = 0.0
         return ZERO_TWIST
 
@@ -400,8 +435,10 @@ class PrimitiveController:
         Why the motion stops now, or None.
 
         A terminating event first starts the hold, and the motion stops at its end only if the
-        event still holds then (else the motion goes on).
+        event still holds then (else the motion goes on). A blocked connect stops at once.
         """
+        if self.pressed > self.pressed_limit:
+            return StopReason.BLOCKED
         length_out = self.travel >= self.length - 1e-9
         if self._hold_until is None:
             if length_out:
@@ -751,7 +788,8 @@ class PlanExecutor:
             return
         action = self.plan.nodes[node.children[0]].action
         self._target = list(node.children)
-        self._primitive = PrimitiveController(action, self._believed_keys, self.config, now)
+        self._primitive = PrimitiveController(action, self._believed_keys, self.config, now,
+                                              self._pressed_limit(node))
         self._primitive_deadline = (self._primitive.nominal_duration * self.config.timeout_factor
                                     + self.config.timeout_margin)
         self.primitive_count += 1
@@ -763,6 +801,17 @@ class PlanExecutor:
                   ActionStarted(action.type.name.lower(), tuple(float(v) for v in motion),
                                 tuple(self._target), tuple(sorted(self._believed_keys))))
 
+    def _pressed_limit(self, node: PlanNode) -> float:
+        """
+        Return the pressed travel beyond which the action leaving ``node`` is blocked [m].
+
+        The children's largest model figure plus the margin; ``inf`` where a child has none.
+        """
+        figures = [self.plan.nodes[c].pressed_travel for c in node.children]
+        if not all(math.isfinite(f) for f in figures):
+            return math.inf
+        return max(figures) + self.config.pressed_margin
+
     def _kick(self, now: float, sensed: SensedContacts) -> Twist:
         """
         Return the first twist of the primitive just started.
@@ -773,10 +822,11 @@ class PlanExecutor:
             return ZERO_TWIST
         return self._primitive.update(now, sensed)
 
-    def _describe_targets(self) -> str:
-        if len(self._target) == 1:
-            return f'node {self._target[0]}'
-        return 'nodes ' + '|'.join(str(t) for t in self._target)
+    def _describe_targets(self, nodes: list[PlanNode] | None = None) -> str:
+        targets = self._target if nodes is None else [n.id for n in nodes]
+        if len(targets) == 1:
+            return f'node {targets[0]}'
+        return 'nodes ' + '|'.join(str(t) for t in targets)
 
     def _arrive(self, now: float, result: PrimitiveResult) -> None:
         """Read the signature at the end of a primitive and move to the matching node."""
@@ -791,6 +841,15 @@ class PlanExecutor:
                                 {k: (float(n[0]), float(n[1])) for k, n in result.normals.items()},
                                 result.travel, travel_bin, result.reason.name))
         children = [self.plan.nodes[c] for c in node.children]
+        if result.reason is StopReason.BLOCKED:
+            limit = self._pressed_limit(node)
+            self._fail(now, ExecutionErrorCode.NO_MATCHING_BRANCH,
+                       f'after node {node.id}: the connect to {self._describe_targets(children)} '
+                       f'was blocked: pads sensed in contact for {result.pressed:.3f} m of '
+                       f'{result.travel:.3f} m, the plan allows {limit:.3f} m '
+                       f'({limit - self.config.pressed_margin:.3f} m in the model plus the '
+                       f'{self.config.pressed_margin:.3f} m pressed_margin); sensed {sensed_text}')
+            return
         if node.is_branch_point:
             chosen = self._choose(children, result, travel_bin)
             if chosen is None:

@@ -1,10 +1,11 @@
 """
 Replanning after a contact event that matches no branch (ROS-free).
 
-When the executor senses a signature that none of the plan's children expects, it stops
-(``NO_MATCHING_BRANCH``). What it knows then is an :class:`Observation`: the plan node the
-primitive left, the action, the contacts believed at its start, the sensed signature and the
-dead-reckoned commanded travel. :func:`observed_belief` turns that into a start belief consistent
+When the executor senses a signature that none of the plan's children expects, or a contact that
+blocks a connect, it stops (``NO_MATCHING_BRANCH``). What it knows then is an
+:class:`Observation`: the plan node the primitive left, the action (a blocked connect's as far as
+it was commanded), the contacts believed at its start, the sensed signature and the dead-reckoned
+commanded travel. :func:`observed_belief` turns that into a start belief consistent
 with it:
 
 1. The node's particles are forward-simulated through the action with the planner's model
@@ -100,6 +101,7 @@ def observation_from_executor(executor: PlanExecutor) -> Observation | None:
     """
     Return the observation of an executor that stopped on a signature after a primitive, else None.
 
+    A connect stopped as blocked is observed as the connect commanded until it stopped.
     None when the executor did not fail with ``NO_MATCHING_BRANCH``, or failed so before any
     primitive of the current plan ended (an unexpected contact at the start, where no action
     tells where the gripper is).
@@ -113,7 +115,11 @@ def observation_from_executor(executor: PlanExecutor) -> Observation | None:
     if not node.children:
         return None
     result = executor.primitive_results[-1]
-    return Observation(node=node.id, action=executor.plan.nodes[node.children[0]].action,
+    action = executor.plan.nodes[node.children[0]].action
+    if result.reason is StopReason.BLOCKED:
+        # The gripper stopped part-way: what it did is the connect commanded so far.
+        action = Action(action.type, np.asarray(result.displacement, dtype=float).copy())
+    return Observation(node=node.id, action=action,
                        start_keys=node.expected_signature.keys, keys=result.keys,
                        travel=result.travel,
                        time=result.finished)

@@ -249,7 +249,7 @@ class ExecutorNode(Node):
                 name: getattr(parameters, name)
                 for name in ('settle_time', 'engage_time', 'engage_limit', 'hold_time',
                              'timeout_factor', 'timeout_margin', 'sensor_timeout',
-                             'normal_tolerance')})
+                             'normal_tolerance', 'pressed_margin')})
         return detector, config
 
     def _create_interfaces(self, sensors: tuple[str, ...],

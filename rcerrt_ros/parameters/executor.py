@@ -113,6 +113,13 @@ class ExecutorParameters:
     accept_unloaded: bool = parameter(
         _CORE.accept_unloaded, 'also accept a signature that lacks expected contacts of pads '
         'sensing nothing at all (exact matches preferred)')
+    pressed_margin: float = parameter(
+        _CORE.pressed_margin, 'a connect stops as blocked (NO_MATCHING_BRANCH, replanned where '
+        "replanning is on) once its pads are sensed in contact for longer than the plan's "
+        'pressed_travel plus this much commanded travel', unit='m', low=0.0, high=1000.0,
+        details='A contact that blocks a connect is otherwise seen only at its end, if at all. '
+                'A large value turns the check off; plans without pressed_travel (not '
+                'validated) are not checked')
     execute_latest_plan: bool = parameter(
         False, 'execute every plan received on /rcerrt/plan as it arrives (not the answers to '
         'replans)', settable=True)

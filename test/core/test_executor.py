@@ -194,6 +194,58 @@ def test_join_is_followed_after_the_merge_branch() -> None:
     assert any(e.kind == 'join' and e.payload.join == 1 for e in executor.events)
 
 
+def _with_pressed(plan: Plan, pressed: dict[int, float]) -> Plan:
+    return plan.with_pressed_travel(pressed)
+
+
+#: The goal connect of :func:`branching_plan` (node 1 -> 5): 0.103 m in the metric.
+CONNECT_LENGTH = float(np.linalg.norm([0.1, 0.0, 0.025]))
+
+
+@pytest.mark.parametrize(('pressed_from', 'blocked'), [(0.05, True), (0.09, False)])
+def test_a_connect_pressed_beyond_its_model_figure_and_margin_stops_blocked(
+        pressed_from: float, blocked: bool) -> None:
+    # Node 5's connect may press 0.01 m in the model; with a 0.02 m margin the executor allows
+    # 0.03 m. A pad sensed from 0.05 m on presses 0.053 m, one from 0.09 m on only 0.013 m.
+    plan = _with_pressed(branching_plan(), {5: 0.01})
+    executor = PlanExecutor(plan, replace(CONFIG_FAST, pressed_margin=0.02))
+    driver = _Driver(executor)
+    driver.run(lambda d: (LEFT_TIP,) if executor.current_node == 0 and d.time > 0.2
+               or executor.current_node == 1 and d.travel >= pressed_from else ())
+    connect = executor.primitive_results[1]
+    if not blocked:
+        assert executor.state is ExecutionState.FAILED  # the connect ends in a contact
+        assert connect.reason is StopReason.LENGTH_REACHED
+        assert 'blocked' not in executor.error_msg
+        return
+    assert executor.error_code is ExecutionErrorCode.NO_MATCHING_BRANCH
+    assert connect.reason is StopReason.BLOCKED
+    assert 0.03 < connect.pressed <= 0.03 + 2 * STEP + 1e-9
+    assert connect.travel < CONNECT_LENGTH - 0.01
+    assert ('the connect to node 5 was blocked' in executor.error_msg
+            and 'the plan allows 0.030 m (0.010 m in the model' in executor.error_msg)
+    assert executor.current_node == 1 and driver.twists[-1].is_zero
+
+
+def test_a_connect_without_a_model_figure_or_with_an_infinite_margin_is_not_checked() -> None:
+    for plan, margin in ((branching_plan(), 0.02),
+                         (_with_pressed(branching_plan(), {5: 0.0}), math.inf)):
+        executor = PlanExecutor(plan, replace(CONFIG_FAST, pressed_margin=margin))
+        driver = _Driver(executor)
+        driver.run(lambda d: (LEFT_TIP,) if executor.current_node == 0 and d.time > 0.2
+                   or executor.current_node == 1 and d.travel >= 0.01 else ())
+        assert executor.primitive_results[1].reason is StopReason.LENGTH_REACHED
+        assert executor.primitive_results[1].pressed > 0.08
+
+
+def test_guarded_and_slide_moves_are_not_checked_for_pressing() -> None:
+    controller = PrimitiveController(SLIDE_LEFT, frozenset({'left_fingertip.tip'}), CONFIG_FAST,
+                                     0.0, pressed_limit=0.0)
+    assert controller.pressed_limit == math.inf
+    with pytest.raises(ProblemError, match='executor.pressed_margin'):
+        replace(CONFIG_FAST, pressed_margin=-0.1)
+
+
 def test_hold_keeps_pressing_after_the_event_and_reads_the_signature_after_it() -> None:
     config = replace(CONFIG_FAST, hold_time=0.03)
     action = Action(ActionType.GUARDED, np.array([0.5, 0.0, 0.0]))

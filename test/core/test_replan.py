@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 from rcerrt_ros.exceptions import ProblemError
 from rcerrt_ros.execution.events import SensedContacts
-from rcerrt_ros.execution.executor import ExecutionErrorCode, ExecutionState, PlanExecutor
+from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, ExecutorConfig,
+                                           PlanExecutor)
 from rcerrt_ros.execution.replan import (keys_mask, Observation, observation_from_executor,
                                          observed_belief, ReplanError, ReplanningExecutor,
                                          ReplanSettings, thin_node_spread)
@@ -185,6 +186,47 @@ def test_observation_is_taken_from_an_executor_that_matched_no_branch(scenario: 
     executor = PlanExecutor(_wrong_branch_plan())
     assert observation_from_executor(executor) is None  # not failed
     assert 'left_fingertip.tip' in result.error_msg
+
+
+def test_a_blocked_connect_is_observed_as_far_as_it_was_commanded(scenario: Scenario) -> None:
+    # A connect down from NEAR_FLOOR that the plan takes for free motion (its model pressed
+    # nothing): the left pad lands on the floor after 0.05 m and is pressed from then on. With a
+    # 0.1 m margin the executor stops it about 0.15 m down, in pymunk as in a scripted run, and
+    # the replan's observation is that truncated connect, which the model explains with the pad
+    # on the floor.
+    down = Action(ActionType.CONNECT, np.array([0.0, -0.3, 0.0]))
+    root = PlanNode(0, -1, None, NEAR_FLOOR[None, :].copy(), (), Signature(), children=[1])
+    goal = PlanNode(1, 0, down, (NEAR_FLOOR + down.motion)[None, :], (), Signature(),
+                    is_goal=True, pressed_travel=0.0)
+    plan = Plan('rcerrt', 'grasp', [root, goal])
+    config = ExecutorConfig.from_scenario(scenario, pressed_margin=0.1)
+    result = execute_in_simulation(plan, scenario, NEAR_FLOOR, seed=0,
+                                   options=ExecutionOptions(config=config))
+    assert result.error_code is ExecutionErrorCode.NO_MATCHING_BRANCH, result.events_text
+    assert 'was blocked' in result.error_msg and not result.in_goal
+    assert 'left_fingertip.tip' in result.primitives[0].sensed  # the gripper may pivot on it
+    # The same failure driven with both tips sensed from 0.05 m on (the press pivots the gripper
+    # onto the right one, in the model too), at 200 Hz.
+    executor = PlanExecutor(plan, config)
+    executor.start(0.0)
+    now = 0.0
+    while not executor.state.terminal and now < 10.0:
+        primitive = executor.primitive
+        touching = primitive is not None and primitive.travel >= 0.05
+        contacts = frozenset({(pad, 'tip') for pad in ('left_fingertip', 'right_fingertip')}
+                             if touching else ())
+        normals = {pad: np.array([0.0, 1.0]) for pad, _ in contacts}
+        executor.update(now, SensedContacts(contacts=contacts, normals=normals, stamp=now))
+        now += 0.005
+    observation = observation_from_executor(executor)
+    assert observation is not None and observation.keys == LEFT_TIP | RIGHT_TIP
+    assert observation.action.type is ActionType.CONNECT
+    np.testing.assert_allclose(observation.action.motion, [0.0, -0.15, 0.0], atol=2e-3)
+    np.testing.assert_allclose(observation.travel, 0.15, atol=2e-3)
+    belief = observed_belief(scenario, plan.nodes[0].particles, observation,
+                             np.random.default_rng(0))
+    assert belief.explained
+    np.testing.assert_allclose(belief.particles[:, 1].mean(), LEFT_ON_FLOOR_Y, atol=0.02)
 
 
 #: Seed of the rescue below. The replanned plan depends on it; when this test was written seeds
