@@ -25,6 +25,9 @@ with it:
    few particles reached, :attr:`ReplanSettings.thin_particles`) has no spread of its own: its
    fallback draws with at least the spread of the belief its action split
    (:func:`thin_node_spread`). When nothing explains it either, :class:`ReplanError` is raised.
+   Such a belief is a guess: :class:`ReplanningExecutor` plans from at most
+   :attr:`ReplanSettings.max_fallbacks` (1) of them in one execution, and fails the run when the
+   next event is not explained either.
 4. The kept end configurations are grouped by contact state and the largest group is the belief
    (the planner needs one contact state at its root), at most the scenario's particle count, with
    no particle overlapping the world by more than the contact tolerance.
@@ -144,6 +147,11 @@ class ReplanSettings:
             reached): its spread says nothing about where the gripper is, so the fallback draws
             with at least the spread of the belief the node's action left
             (:func:`thin_node_spread`).
+        max_fallbacks: Replans from a fallback belief in one execution. A fallback belief is a
+            guess (nothing the plan knew explained the event); a further event that nothing
+            explains shows the guess wrong, and a guess made from it has no ground. It fails the
+            run with ``REPLAN_FAILED`` instead: a plan from a wrong guess can reach its goal node
+            far from the goal, where the executor would report success.
     """
 
     inflation: float = 1.5
@@ -154,6 +162,7 @@ class ReplanSettings:
     rounds: int = 5
     particles: int | None = None
     thin_particles: int = 5
+    max_fallbacks: int = 1
 
     def __post_init__(self) -> None:
         checks = (('inflation', self.inflation > 0.0), ('truncation', self.truncation > 0.0))
@@ -172,6 +181,9 @@ class ReplanSettings:
                 raise ProblemError(f'replan.{name}', f'must be >= 1, got {getattr(self, name)!r}')
         if self.particles is not None and self.particles < 1:
             raise ProblemError('replan.particles', f'must be >= 1, got {self.particles!r}')
+        if self.max_fallbacks < 0:
+            raise ProblemError('replan.max_fallbacks',
+                               f'must be >= 0, got {self.max_fallbacks!r}')
 
 
 @dataclass(frozen=True)
@@ -474,7 +486,8 @@ class ReplanRecord:
         plan_index: Index of the plan that failed (0: the original plan).
         observation: What was sensed.
         belief: The belief planned from (None when it could not be built).
-        status: Planner status value (``exact_solution``, ``timeout``, ...) or ``no_belief``.
+        status: Planner status value (``exact_solution``, ``timeout``, ...), ``no_belief``, or
+            ``lost`` (a fallback belief beyond :attr:`ReplanSettings.max_fallbacks`: not planned).
         planning_time: Wall-clock planning time [s].
         plan_nodes: Nodes of the new plan (0 without one).
         message: Readable outcome.
@@ -800,6 +813,15 @@ class ReplanningExecutor:
             self._finish(now, ExecutionErrorCode.REPLAN_FAILED,
                          f'{error} (the plan had stopped: {executor.error_msg})')
             return
+        if belief.fallback and self._fallbacks() >= self.settings.max_fallbacks:
+            message = (f'{observation.describe()}: nothing explains it again after '
+                       f'{self._fallbacks()} replan(s) from a guessed belief (max_fallbacks '
+                       f'{self.settings.max_fallbacks}), so the gripper is lost')
+            self.records.append(ReplanRecord(now, len(self.executors) - 1, observation, belief,
+                                             'lost', 0.0, 0, message))
+            self._finish(now, ExecutionErrorCode.REPLAN_FAILED,
+                         f'{message} (the plan had stopped: {executor.error_msg})')
+            return
         seed = int(
             np.random.SeedSequence(
                 [REPLAN_SALT, self.seed, index, 1]).generate_state(1, np.uint32)[0]) or 1
@@ -811,6 +833,12 @@ class ReplanningExecutor:
                                                            observation.travel, belief.fallback,
                                                            belief.explained)))
         _LOG.info('[%.3f s] %s', now, message)
+
+    def _fallbacks(self) -> int:
+        """Return the replans of this execution that planned from a fallback belief."""
+        return sum(1 for record in self.records
+                   if record.belief is not None and record.belief.fallback
+                   and record.status != 'lost')
 
     def _end_waiting(self, now: float, state: ExecutionState, code: ExecutionErrorCode,
                      message: str) -> None:

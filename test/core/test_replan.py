@@ -404,6 +404,34 @@ def test_replanning_executor_fails_at_once_on_an_event_nothing_explains(
     assert executor.records[0].status == 'no_belief' and executor.records[0].belief is None
 
 
+@pytest.mark.parametrize('max_fallbacks', [1, 2])
+def test_a_second_event_nothing_explains_fails_the_run_instead_of_a_second_guess(
+        scenario: Scenario, monkeypatch: pytest.MonkeyPatch, max_fallbacks: int) -> None:
+    # Every belief is taken for a fallback (no node particle explained the event). The first is
+    # planned from; the next one is a guess from a guess, refused unless max_fallbacks allows it.
+    from rcerrt_ros.execution import replan
+
+    real = replan.observed_belief
+    monkeypatch.setattr(replan, 'observed_belief',
+                        lambda *args, **kwargs: replace(real(*args, **kwargs), fallback=True))
+    executor = ReplanningExecutor(_wrong_branch_plan(), None, scenario, max_replans=3, seed=3,
+                                  settings=ReplanSettings(max_fallbacks=max_fallbacks))
+    executor.start(0.0)
+    now, _ = _drive(executor, LEFT_TIP)
+    assert executor.request is not None
+    executor.provide_plan(_wrong_branch_plan(), now)
+    _drive(executor, LEFT_TIP, t0=now)
+    if max_fallbacks == 2:
+        assert executor.request is not None and len(executor.records) == 1
+        return
+    assert executor.request is None and executor.error_code is ExecutionErrorCode.REPLAN_FAILED
+    assert 'after 1 replan(s) from a guessed belief (max_fallbacks 1)' in executor.error_msg
+    assert [r.status for r in executor.records] == ['exact_solution', 'lost']
+    assert executor.records[1].belief.fallback and executor.events[-1].kind == 'failed'
+    with pytest.raises(ProblemError, match='replan.max_fallbacks'):
+        ReplanSettings(max_fallbacks=-1)
+
+
 def test_replanning_executor_can_be_canceled_while_it_waits(scenario: Scenario) -> None:
     executor = ReplanningExecutor(_wrong_branch_plan(), None, scenario, max_replans=1, seed=3)
     executor.start(0.0)
