@@ -194,10 +194,6 @@ def test_join_is_followed_after_the_merge_branch() -> None:
     assert any(e.kind == 'join' and e.payload.join == 1 for e in executor.events)
 
 
-def _with_pressed(plan: Plan, pressed: dict[int, float]) -> Plan:
-    return plan.with_pressed_travel(pressed)
-
-
 #: The goal connect of :func:`branching_plan` (node 1 -> 5): 0.103 m in the metric.
 CONNECT_LENGTH = float(np.linalg.norm([0.1, 0.0, 0.025]))
 
@@ -207,7 +203,7 @@ def test_a_connect_pressed_beyond_its_model_figure_and_margin_stops_blocked(
         pressed_from: float, blocked: bool) -> None:
     # Node 5's connect may press 0.01 m in the model; with a 0.02 m margin the executor allows
     # 0.03 m. A pad sensed from 0.05 m on presses 0.053 m, one from 0.09 m on only 0.013 m.
-    plan = _with_pressed(branching_plan(), {5: 0.01})
+    plan = branching_plan().with_pressed_travel({5: 0.01})
     executor = PlanExecutor(plan, replace(CONFIG_FAST, pressed_margin=0.02))
     driver = _Driver(executor)
     driver.run(lambda d: (LEFT_TIP,) if executor.current_node == 0 and d.time > 0.2
@@ -229,7 +225,7 @@ def test_a_connect_pressed_beyond_its_model_figure_and_margin_stops_blocked(
 
 def test_a_connect_without_a_model_figure_or_with_an_infinite_margin_is_not_checked() -> None:
     for plan, margin in ((branching_plan(), 0.02),
-                         (_with_pressed(branching_plan(), {5: 0.0}), math.inf)):
+                         (branching_plan().with_pressed_travel({5: 0.0}), math.inf)):
         executor = PlanExecutor(plan, replace(CONFIG_FAST, pressed_margin=margin))
         driver = _Driver(executor)
         driver.run(lambda d: (LEFT_TIP,) if executor.current_node == 0 and d.time > 0.2
