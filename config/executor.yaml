@@ -50,6 +50,9 @@ executor:
                                 # may also ask with its replan_on_unexpected); read when a run
                                 # starts
     max_replans: 3              # replans allowed in one run
+    max_fallbacks: 1            # replans allowed in one run from a guessed belief (no particle of
+                                # the plan explained the event); a further unexplained event then
+                                # fails the run with REPLAN_FAILED
     replan_time_budget: 20.0    # [s] planning time asked for per replan
     replan_max_iterations: 0    # planning iterations asked for per replan at most, whichever
                                 # budget ends first (0: no limit); within it the answer does not

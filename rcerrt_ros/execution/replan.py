@@ -814,9 +814,11 @@ class ReplanningExecutor:
                          f'{error} (the plan had stopped: {executor.error_msg})')
             return
         if belief.fallback and self._fallbacks() >= self.settings.max_fallbacks:
-            message = (f'{observation.describe()}: nothing explains it again after '
-                       f'{self._fallbacks()} replan(s) from a guessed belief (max_fallbacks '
-                       f'{self.settings.max_fallbacks}), so the gripper is lost')
+            guessed = self._fallbacks()
+            message = (f'{observation.describe()}: nothing explains it '
+                       + (f'again after {guessed} replan(s) from a guessed belief' if guessed
+                          else 'and no replan may start from a guessed belief')
+                       + f' (max_fallbacks {self.settings.max_fallbacks}), so the gripper is lost')
             self.records.append(ReplanRecord(now, len(self.executors) - 1, observation, belief,
                                              'lost', 0.0, 0, message))
             self._finish(now, ExecutionErrorCode.REPLAN_FAILED,

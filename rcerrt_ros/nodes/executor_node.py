@@ -24,7 +24,7 @@ from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, E
                                            plan_problem, stale_reading, Twist as CoreTwist,
                                            ZERO_TWIST)
 from rcerrt_ros.execution.log import entry_states, EventKind, ExecutorEvent
-from rcerrt_ros.execution.replan import ReplanningExecutor
+from rcerrt_ros.execution.replan import ReplanningExecutor, ReplanSettings
 from rcerrt_ros.execution.sources import Publisher, SourceChange, SourceMonitor
 from rcerrt_ros.nodes import LATCHED, spin_node
 from rcerrt_ros.nodes.conversions import plan_from_message, status_to_message
@@ -139,8 +139,9 @@ class ExecutorNode(Node):
           twist), a belief consistent with the sensed event is built, the planner's
           ``planner_service`` is asked for a plan from it (bounded by ``replan_time_budget`` +
           ``replan_timeout``), and the new plan is executed from where the gripper stands, up to
-          ``max_replans`` times; when no plan comes the goal fails with ``REPLAN_FAILED`` and the
-          planner's error in ``error_msg``. Feedback and status say that it replans.
+          ``max_replans`` times, of which ``max_fallbacks`` from a guessed belief; when no plan
+          comes, or a guess is shown wrong, the goal fails with ``REPLAN_FAILED`` and the cause
+          in ``error_msg``. Feedback and status say that it replans.
         * publishes ``/executor/status`` (rcerrt_msgs/ExecutorStatus, latched): state, current
           node and each step of the executor's log (action started, signature sensed, branch
           chosen ``node 4 -> 7 on left_fingertip.tip (0.00, 1.00)``, outcome). A run publishes
@@ -341,8 +342,10 @@ class ExecutorNode(Node):
             raise InvalidPlan(f'invalid plan: {error}') from error
         replan = replan or bool(self.get_parameter('replan_on_unexpected').value)
         max_replans = int(self.get_parameter('max_replans').value) if replan else 0
+        settings = ReplanSettings(max_fallbacks=int(self.get_parameter('max_fallbacks').value))
         executor = ReplanningExecutor(plan, self._config, self._scenario, max_replans,
-                                      seed=int(self.get_parameter('replan_seed').value))
+                                      seed=int(self.get_parameter('replan_seed').value),
+                                      settings=settings)
         run = _Run(executor, label, self._now(), time.monotonic(), goal_handle,
                    frame_id=message.header.frame_id or WORLD_FRAME)
         self.get_logger().info(

@@ -13,6 +13,7 @@ import math
 
 from rcerrt_ros.execution.events import DEFAULT_DEBOUNCE, DEFAULT_OFF_THRESHOLD
 from rcerrt_ros.execution.executor import ExecutorConfig
+from rcerrt_ros.execution.replan import ReplanSettings
 from rcerrt_ros.parameters.table import NodeTable, parameter
 from rcerrt_ros.planning.request import MAX_ITERATION_BUDGET
 
@@ -127,6 +128,13 @@ class ExecutorParameters:
         False, 'replan in every run on an event that matches no branch (a goal may also ask with '
         'its replan_on_unexpected); read when a run starts', settable=True)
     max_replans: int = parameter(3, 'replans allowed in one run', low=1, high=100)
+    max_fallbacks: int = parameter(
+        ReplanSettings.max_fallbacks, 'replans allowed in one run from a guessed belief (no '
+        'particle of the plan explained the event); a further unexplained event then fails the '
+        'run with REPLAN_FAILED', low=0, high=100,
+        details='A plan from a wrong guess can reach its goal node far from the goal, where the '
+                'run would report success; 0 fails a run at the first event that nothing '
+                'explains')
     replan_time_budget: float = parameter(
         20.0, 'planning time asked for per replan', unit='s', low=0.01, high=600.0)
     replan_max_iterations: int = parameter(

@@ -55,6 +55,18 @@ def _unexpected_free_plan() -> Any:
     return _plan_message(PlanAction.CONNECT, UP_RIGHT, LEFT_TIP_ON_FLOOR)
 
 
+def _tilted_root_plan() -> Any:
+    """
+    Return the guarded move down expecting the right pad, from a root turned by -0.06 rad.
+
+    At the root's orientation the right pad is the lower one, so the root's particle does not
+    explain the left pad landing first: the replanning belief is a guess around it.
+    """
+    from rcerrt_msgs.msg import PlanAction
+    root = (NEAR_FLOOR[0], NEAR_FLOOR[1], NEAR_FLOOR[2] - 0.06)
+    return _plan_message(PlanAction.GUARDED, GUARDED_DOWN, RIGHT_TIP_ON_FLOOR, start=root)
+
+
 def _send(runner: _GoalRunner, plan: Any, replan: bool) -> Any:
     """Send an ExecutePlan goal with ``replan_on_unexpected`` and return its accepted task."""
     return runner.send(plan, replan=replan)
@@ -180,3 +192,20 @@ def test_executor_reports_replan_failed_when_the_planner_is_absent(start_node, r
     assert plain.status == GoalStatus.STATUS_ABORTED
     assert plain.result.error_code == ExecutePlan.Result.NO_MATCHING_BRANCH
     assert 'left_fingertip.tip' in plain.result.error_msg
+
+
+def test_executor_refuses_a_guessed_belief_beyond_max_fallbacks(start_node, ros_node) -> None:
+    from action_msgs.msg import GoalStatus
+    from rcerrt_msgs.action import ExecutePlan
+
+    # No planner runs: a replan that were asked for would fail as "not available" instead.
+    sim, executor = _start(start_node, executor_args=('-p', 'max_fallbacks:=0',
+                                                      '-p', 'replan_timeout:=1.0'))
+    runner = _GoalRunner(ros_node, (sim, executor))
+
+    failed = runner.result(_send(runner, _tilted_root_plan(), replan=True), timeout=60.0)
+    assert failed.status == GoalStatus.STATUS_ABORTED
+    assert failed.result.error_code == ExecutePlan.Result.REPLAN_FAILED, failed.result.error_msg
+    assert ('no replan may start from a guessed belief (max_fallbacks 0), so the gripper is lost'
+            in failed.result.error_msg), failed.result.error_msg
+    assert 'left_fingertip.tip' in failed.result.error_msg
