@@ -100,6 +100,49 @@ class Action:
         return cls(ActionType[str(data['type']).upper()], np.asarray(data['motion'], dtype=float))
 
 
+@dataclass(frozen=True)
+class MotionNoise:
+    """
+    The relative motion noise of the planner's simulations, by where an action starts.
+
+    An action is commanded ``motion * (1 + noise)`` with ``noise`` drawn per particle and axis
+    (CERRT's model). The planner's model error (``planner.model_error``) is added only to actions
+    that start in contact: free motion follows its command in the model as in the simulator, and
+    the model's errors come from the contacts (friction that sticks or turns the gripper, a
+    tracking that lags against them).
+
+    Attributes:
+        free: ``(3,)`` std of an action that starts with nothing sensed.
+        contact: ``(3,)`` std of an action that starts in contact.
+    """
+
+    free: np.ndarray
+    contact: np.ndarray
+
+    @classmethod
+    def of(cls, motion_noise: np.ndarray, model_error: float = 0.0) -> 'MotionNoise':
+        """Return the scenario's ``motion_noise``, with ``model_error`` in contact (RSS)."""
+        free = np.asarray(motion_noise, dtype=float)
+        return cls(free, np.hypot(free, model_error))
+
+    @classmethod
+    def coerce(cls, noise: 'MotionNoise | np.ndarray') -> 'MotionNoise':
+        """Return ``noise``; a ``(3,)`` array as the same std everywhere."""
+        return noise if isinstance(noise, MotionNoise) else cls.of(noise)
+
+    def draw(self, rng: np.random.Generator, shape: tuple[int, ...],
+             in_contact: bool) -> np.ndarray | None:
+        """
+        Return the relative errors of ``shape[0]`` particles, or None where the std is 0.
+
+        Nothing is drawn from ``rng`` where the std is 0.
+        """
+        scale = self.contact if in_contact else self.free
+        if not np.any(scale > 0.0):
+            return None
+        return rng.normal(0.0, 1.0, shape) * scale
+
+
 @dataclass
 class Outcome:
     """

@@ -34,8 +34,8 @@ from rcerrt_ros.exceptions import ProblemError, RcerrtError
 from rcerrt_ros.planning.belief import (belief_covariance, belief_mean, ParticleStatistics,
                                         sample_gaussian,
                                         sample_start_particles)
-from rcerrt_ros.planning.forward_model import (Action, ActionType, ForwardSimulator, Outcome,
-                                               SimulationInterrupted, StopReason)
+from rcerrt_ros.planning.forward_model import (Action, ActionType, ForwardSimulator, MotionNoise,
+                                               Outcome, SimulationInterrupted, StopReason)
 from rcerrt_ros.planning.geometry import rotate_vectors, wrap_angle
 from rcerrt_ros.planning.observation import ObservationModel
 from rcerrt_ros.planning.problem import (PlannerStatistics, PlannerStatus, Problem, Progress,
@@ -173,8 +173,10 @@ class CerrtPlanner:
             self.validation_simulator = self._simulator(self.settings.validation_friction,
                                                         self.settings.validation_friction_spread)
         self.metric = np.array([1.0, 1.0, self.settings.rotation_radius])
-        # The model-error margin widens the true motion noise (root sum of squares per axis).
-        self.motion_noise = np.hypot(problem.scenario.motion_noise, self.settings.model_error)
+        # The model-error margin widens the true motion noise of actions from contact (root sum of
+        # squares per axis).
+        self.motion_noise = MotionNoise.of(problem.scenario.motion_noise,
+                                           self.settings.model_error)
         self.nodes: list[TreeNode] = []
         self.statistics = PlannerStatistics()
         self.solution: int | None = None
@@ -544,9 +546,8 @@ class CerrtPlanner:
                 signature (a CERRT extension, a merge).
             target_bits: The contact state every particle must end in (a merge into a sibling).
         """
-        noise = None
-        if np.any(self.motion_noise > 0.0):
-            noise = self.rng.normal(0.0, 1.0, particles.shape) * self.motion_noise
+        noise = self.motion_noise.draw(self.rng, particles.shape,
+                                       start_sensed is not None and bool(np.any(start_sensed)))
         self._early_stop_reason = ''
 
         def stop_early(bits: np.ndarray, sensed: np.ndarray, travel: np.ndarray) -> bool:

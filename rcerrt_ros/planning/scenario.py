@@ -248,9 +248,11 @@ class PlannerSettings:
             a connect slide along what it touches, but the executor runs a connect open-loop, and
             friction may stop or turn it there.
         model_error: Relative motion noise std [per unit of commanded motion] the planner adds to
-            the scenario's motion noise (root sum of squares) in its simulations and validation: a
-            margin for the model's own error (friction, tracking), kept apart from the true
-            motion noise; it also keeps particles from collapsing to a point.
+            the scenario's motion noise (root sum of squares) in its simulations and validation
+            of actions that start in contact: a margin for the model's own error, which comes
+            from the contacts (friction, tracking against them), kept apart from the true motion
+            noise; it also keeps particles from collapsing to a point. Free motion follows its
+            command in the model as in the simulator.
         model_friction: Coulomb friction coefficient the planner's model assumes between the
             gripper and the world (0: frictionless contacts). Friction slows slides, turns the
             pad forces and pivots the gripper about a pressed pad, as a real gripper's contacts

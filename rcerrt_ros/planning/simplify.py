@@ -18,7 +18,8 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-from rcerrt_ros.planning.forward_model import Action, ActionType, ForwardSimulator, StopReason
+from rcerrt_ros.planning.forward_model import (Action, ActionType, ForwardSimulator, MotionNoise,
+                                               StopReason)
 from rcerrt_ros.planning.plan import Plan, PlanNode
 
 #: Penetration [m] beyond which a simulated shortcut counts as failed (the planner's limit).
@@ -50,7 +51,8 @@ class PlanLength:
         return cls(len(motions), float(sum(np.linalg.norm(m * metric) for m in motions)))
 
 
-def shorten_free_chains(plan: Plan, simulator: ForwardSimulator, motion_noise: np.ndarray,
+def shorten_free_chains(plan: Plan, simulator: ForwardSimulator,
+                        motion_noise: MotionNoise | np.ndarray,
                         rng: np.random.Generator) -> tuple[Plan, int]:
     """
     Merge free-space connect chains of ``plan`` (see the module docstring).
@@ -58,12 +60,13 @@ def shorten_free_chains(plan: Plan, simulator: ForwardSimulator, motion_noise: n
     Args:
         plan: The plan (not changed).
         simulator: The planner's forward model.
-        motion_noise: ``(3,)`` relative motion noise std per axis of the simulations.
+        motion_noise: The relative motion noise (a ``(3,)`` std per axis: the same everywhere).
         rng: Generator of the motion noise.
 
     Returns:
         The shortened plan and the number of shortcuts taken.
     """
+    motion_noise = MotionNoise.coerce(motion_noise)
     nodes = {node.id: replace(node, children=list(node.children)) for node in plan.nodes}
     taken = 0
     changed = True
@@ -114,16 +117,15 @@ def _free_middle(nodes: dict[int, PlanNode], node: PlanNode) -> PlanNode | None:
 
 
 def _shortcut(simulator: ForwardSimulator, start: PlanNode, end: PlanNode, action: Action,
-              motion_noise: np.ndarray, rng: np.random.Generator) -> np.ndarray | None:
+              motion_noise: MotionNoise, rng: np.random.Generator) -> np.ndarray | None:
     """
     Return the end particles of ``action`` from ``start``'s belief, or None.
 
     None unless every particle ends as ``end`` expects and touches nothing on the way.
     """
     model = simulator.model
-    noise = rng.normal(0.0, 1.0,
-                       start.particles.shape) * motion_noise if np.any(motion_noise
-                                                                       > 0.0) else None
+    noise = motion_noise.draw(rng, start.particles.shape,
+                              bool(start.expected_signature.contacts))
     expected = np.zeros(len(model.robot_surfaces), dtype=bool)
     for key in end.expected_signature.keys:
         expected[model.robot_surfaces.index(key)] = True

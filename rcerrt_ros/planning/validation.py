@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from rcerrt_ros.planning.contact import ContactModel
-from rcerrt_ros.planning.forward_model import ForwardSimulator, Outcome
+from rcerrt_ros.planning.forward_model import ForwardSimulator, MotionNoise, Outcome
 from rcerrt_ros.planning.observation import ObservationModel
 from rcerrt_ros.planning.plan import Plan, PlanNode
 from rcerrt_ros.planning.scenario import GoalRegion
@@ -86,7 +86,8 @@ class PlanValidation:
 
 
 def validate_plan(plan: Plan, model: ContactModel, simulator: ForwardSimulator, goal: GoalRegion,
-                  particles: np.ndarray, rng: np.random.Generator, motion_noise: np.ndarray,
+                  particles: np.ndarray, rng: np.random.Generator,
+                  motion_noise: MotionNoise | np.ndarray,
                   observation: ObservationModel | None = None) -> PlanValidation:
     """
     Run ``plan`` in the model from ``particles`` (see the module docstring).
@@ -98,13 +99,14 @@ def validate_plan(plan: Plan, model: ContactModel, simulator: ForwardSimulator, 
         goal: The goal region.
         particles: ``(M, 3)`` start configurations.
         rng: Generator of the motion noise.
-        motion_noise: ``(3,)`` relative motion noise std per axis (CERRT's model).
+        motion_noise: The relative motion noise (a ``(3,)`` std per axis: the same everywhere).
         observation: The side rule with its margins (the simulator's when None).
 
     Returns:
         The :class:`PlanValidation`.
     """
     particles = np.asarray(particles, dtype=float).reshape(-1, 3)
+    motion_noise = MotionNoise.coerce(motion_noise)
     observation = observation or simulator.observation
     count = len(particles)
     succeeded = np.zeros(count, dtype=bool)
@@ -127,10 +129,8 @@ def validate_plan(plan: Plan, model: ContactModel, simulator: ForwardSimulator, 
             continue
         children = [plan.nodes[c] for c in node.children]
         action = children[0].action
-        noise = None
-        if np.any(motion_noise > 0.0):
-            noise = rng.normal(0.0, 1.0, configs.shape) * motion_noise
         start = _sensed_vector(model, node.expected_signature.keys)
+        noise = motion_noise.draw(rng, configs.shape, bool(start.any()))
         outcome = simulator.simulate(configs, action, noise, start)
         pressed.append((node.children, members, outcome.pressed))
         chosen = _route(model, observation, outcome, children)

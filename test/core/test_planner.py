@@ -8,7 +8,7 @@ import threading
 import numpy as np
 import pytest
 from rcerrt_ros.exceptions import PlanFormatError, ProblemError
-from rcerrt_ros.planning.forward_model import Action, ActionType, ForwardSimulator
+from rcerrt_ros.planning.forward_model import Action, ActionType, ForwardSimulator, MotionNoise
 from rcerrt_ros.planning.plan import Plan, planner_data, planner_data_graphml
 from rcerrt_ros.planning.planner import (CerrtPlanner, make_planner, ReactiveCerrtPlanner,
                                          TreeNode)
@@ -348,3 +348,36 @@ def test_a_connect_that_contacts_turn_off_its_line_is_invalid_beyond_the_limit()
         assert planner._valid_outcome(outcome, Action(ActionType.SLIDE, into_wall.motion))
         free = planner._simulate(start, up)
         assert planner._valid_outcome(free, up) and np.all(free.deflection < 1e-9)
+
+
+def test_the_model_error_perturbs_actions_from_contact_only():
+    """A connect in free space follows its command; a slide along the floor gets the error."""
+    start = np.array([[0.8, -0.9, a] for a in (-0.02, 0.0, 0.02)])
+    down = Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0]))
+    along = Action(ActionType.SLIDE, np.array([0.3, -0.1, 0.0]))
+    up = Action(ActionType.CONNECT, np.array([0.0, 0.3, 0.0]))
+    ends = {}
+    for error in (0.0, 0.05):
+        planner = ReactiveCerrtPlanner(Problem(GRASP, start=start),
+                                       GRASP.with_planner(model_error=error).planner, seed=0)
+        before = planner.rng.bit_generator.state
+        free = planner._simulate(start, up)
+        assert planner.rng.bit_generator.state == before  # nothing drawn in free space
+        np.testing.assert_allclose(free.configs, start + up.motion, atol=1e-12)
+        landed = planner._extend(root_of(planner), down)
+        assert landed is not None and landed.state.sensed.any()
+        ends[error] = planner._simulate(landed.state.particles, along, landed.state.sensed).configs
+    assert np.abs(ends[0.05] - ends[0.0]).max() > 1e-3
+
+
+def test_motion_noise_adds_the_model_error_in_contact_and_draws_nothing_at_zero():
+    noise = MotionNoise.of(np.array([0.03, 0.0, 0.0]), 0.04)
+    np.testing.assert_allclose(noise.contact, [0.05, 0.04, 0.04])
+    np.testing.assert_allclose(noise.free, [0.03, 0.0, 0.0])
+    rng = np.random.default_rng(1)
+    assert MotionNoise.of(np.zeros(3), 0.04).draw(rng, (4, 3), in_contact=False) is None
+    assert rng.bit_generator.state == np.random.default_rng(1).bit_generator.state
+    drawn = noise.draw(rng, (4000, 3), in_contact=False)
+    assert np.all(drawn[:, 1:] == 0.0) and abs(drawn[:, 0].std() - 0.03) < 0.002
+    same = MotionNoise.coerce(np.array([0.01, 0.02, 0.03]))
+    np.testing.assert_array_equal(same.free, same.contact)
