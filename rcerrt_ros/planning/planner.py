@@ -583,7 +583,7 @@ class CerrtPlanner:
 
         first = self.simulator.simulate(particles[probe], action, *subset(probe), stop_early)
         if (np.any(first.reason == StopReason.STOPPED_EARLY)
-                or not self._valid_outcome(first, action)):
+                or not self._valid_outcome(first, action, subset(probe)[1])):
             self._early_stop_reason = self._early_stop_reason or 'invalid'
             return Outcome.combine([(probe, first),
                                     (rest, Outcome.not_simulated(particles[rest], first))])
@@ -610,24 +610,54 @@ class CerrtPlanner:
         nearest = int(np.argmin(self._distance(particles, mean)))
         return np.unique([int(np.argmin(theta)), int(np.argmax(theta)), nearest])
 
-    def _valid_outcome(self, outcome: Outcome, action: Action) -> bool:
+    def _valid_outcome(self, outcome: Outcome, action: Action,
+                       start_sensed: np.ndarray | None = None) -> bool:
         """
-        Tell whether the outcome of ``action`` is valid.
+        Tell whether the outcome of ``action`` from ``start_sensed`` is valid.
 
         It is with no failed simulation, no pad force so close to the detector threshold that the
         executor may or may not report it, no sensed side that a located contact off by the
-        margin, or a force turned by it, would read as another side, and no connect that contacts
-        turned off its line by more than ``max_connect_deflection``.
+        margin, or a force turned by it, would read as another side, no connect that contacts
+        turned off its line by more than ``max_connect_deflection``, and no pad handing its load
+        over (:meth:`_hands_over`).
         """
         if (action.type == ActionType.CONNECT
                 and np.any(outcome.deflection > self.settings.max_connect_deflection)):
             self.statistics.rejected_deflected_connect += 1
+            return False
+        if self._hands_over(outcome, action, start_sensed):
+            self.statistics.rejected_handover += 1
             return False
         return bool(np.all(outcome.penetration <= MAX_PENETRATION)
                     and not np.any(outcome.reason == StopReason.STEP_LIMIT)
                     and not np.any(outcome.ambiguous(self.settings.contact_force_threshold,
                                                      self.settings.force_margin))
                     and self._clear_of_unsensed_contacts(outcome))
+
+    def _hands_over(self, outcome: Outcome, action: Action,
+                    start_sensed: np.ndarray | None) -> bool:
+        """
+        Whether a pad sensed throughout a contact change ends below ``handover_margin``.
+
+        Guarded and slide moves only: where the sensed set changes (a contact arrives or leaves)
+        while a pad stays sensed, that pad must keep a force of at least ``handover_margin``
+        times the threshold. The new contact takes the load from it, and the executor, which
+        stops a little after the model, may find it unloaded.
+        """
+        margin = self.settings.handover_margin
+        if margin <= 1.0 or action.type == ActionType.CONNECT or start_sensed is None:
+            return False
+        start = np.broadcast_to(start_sensed, outcome.sensed.shape)
+        changed = np.any(outcome.sensed != start, axis=1)
+        if not changed.any():
+            return False
+        weak = (np.linalg.norm(outcome.forces, axis=2)
+                < self.settings.contact_force_threshold * margin)
+        for pad, ids in enumerate(self.model.sensor_surface_ids):
+            kept = start[:, ids].any(axis=1) & outcome.sensed[:, ids].any(axis=1)
+            if np.any(changed & kept & weak[:, pad]):
+                return True
+        return False
 
     def _clear_of_unsensed_contacts(self, outcome: Outcome) -> bool:
         """Whether every pad that senses nothing keeps ``clearance_margin`` from the world."""
@@ -766,7 +796,7 @@ class CerrtPlanner:
             else:
                 self.statistics.rejected_inconsistent += 1
             return None
-        if (not self._valid_outcome(outcome, action)
+        if (not self._valid_outcome(outcome, action, node.state.sensed)
                 or outcome.travel.mean() < self.settings.min_motion):
             self.statistics.rejected_other += 1
             return None
@@ -871,7 +901,8 @@ class ReactiveCerrtPlanner(CerrtPlanner):
         missing = wanted - len(sibling.particles)
         members = np.nonzero(reaches)[0][:missing]
         self.statistics.refill_candidates += len(candidates)
-        if len(members) < missing or not self._valid_outcome(outcome.take(members), action):
+        if len(members) < missing or not self._valid_outcome(outcome.take(members), action,
+                                                             node.state.sensed):
             self.statistics.failed_refills += 1
             return sibling
         self.statistics.refills += 1
@@ -915,7 +946,7 @@ class ReactiveCerrtPlanner(CerrtPlanner):
         particles = source.particles
         outcome = self._simulate(particles, action, source.sensed, target_bits=target_bits)
         if (np.any(outcome.reason == StopReason.STOPPED_EARLY)
-                or not self._valid_outcome(outcome, action)):
+                or not self._valid_outcome(outcome, action, source.sensed)):
             return None
         keys = outcome.bits.reshape(len(particles), -1)
         if np.any(keys != keys[0]) or np.any(self._signature_keys(outcome)

@@ -269,6 +269,7 @@ class PlannerStatistics:
     rejected_fragile_side: int = 0
     rejected_thin_sibling: int = 0
     rejected_close_pad: int = 0
+    rejected_handover: int = 0
     rejected_deflected_connect: int = 0
     refills: int = 0
     failed_refills: int = 0

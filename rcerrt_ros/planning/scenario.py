@@ -221,6 +221,10 @@ class PlannerSettings:
             (keep equal to the executor's ``on_threshold``).
         force_margin: Outcomes with a pad force within this factor of the threshold (either
             side) are rejected: the executor may or may not report such a contact.
+        handover_margin: A guarded or slide outcome in which the sensed set changes while a pad
+            stays sensed is rejected where that pad's force is below this factor of the threshold
+            (1: no check). The new contact takes the load from it, and the executor, which stops
+            a little later than the model, may find it unloaded.
         corner_band: Within this distance [m] of a pad corner between two sensing faces, the
             sensed side is decided by the force direction (the location cannot tell the faces
             apart there); elsewhere by the face the wrench locates the contact on (keep equal to
@@ -305,6 +309,7 @@ class PlannerSettings:
     execution_speed: float = 0.1
     contact_force_threshold: float = 1.0
     force_margin: float = 1.0
+    handover_margin: float = 1.0
     corner_band: float = 0.012
     location_margin: float = 0.006
     angle_margin: float = 0.35

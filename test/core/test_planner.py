@@ -381,3 +381,33 @@ def test_motion_noise_adds_the_model_error_in_contact_and_draws_nothing_at_zero(
     assert np.all(drawn[:, 1:] == 0.0) and abs(drawn[:, 0].std() - 0.03) < 0.002
     same = MotionNoise.coerce(np.array([0.01, 0.02, 0.03]))
     np.testing.assert_array_equal(same.free, same.contact)
+
+
+def test_a_pad_that_hands_its_load_over_at_a_contact_change_is_rejected_below_the_margin():
+    """
+    The left tip presses on the west wall while the gripper turns until the right tip lands.
+
+    The model keeps the left tip at 1.03 to 1.08 N, just above the 1 N threshold: the right tip
+    takes the load, and in pymunk the left one lifts. A start 1.5 cm further right turns the
+    gripper less: the slide runs its length on the left tip alone, with no contact change (each
+    start simulated alone has the model's middle friction, 0.3).
+    """
+    starts = np.array([[-0.589, -0.608, -7.505], [-0.577, -0.59, -7.358]])
+    slide = Action(ActionType.SLIDE, np.array([-0.657, 0.005, -0.8]))
+    for margin, rejected in ((1.0, False), (1.2, True), (1.5, True)):
+        settings = GRASP.with_planner(handover_margin=margin).planner
+        planner = ReactiveCerrtPlanner(Problem(GRASP, start=starts), settings, seed=0)
+        left_tip = np.zeros(len(planner.model.robot_surfaces), dtype=bool)
+        left_tip[planner.model.robot_surfaces.index('left_fingertip.tip')] = True
+        both = planner._simulate(starts[:1], slide, left_tip)
+        assert both.sensed[0, planner.model.robot_surfaces.index('right_fingertip.tip')]
+        assert both.sensed[0, left_tip].all()
+        assert planner._hands_over(both, slide, left_tip) is rejected, margin
+        assert planner._valid_outcome(both, slide, left_tip) is not rejected
+        assert planner.statistics.rejected_handover == int(rejected)
+        # No contact change: nothing hands over, whatever the force.
+        alone = planner._simulate(starts[1:], slide, left_tip)
+        assert np.array_equal(alone.sensed[0], left_tip)
+        assert not planner._hands_over(alone, slide, left_tip)
+        # A connect is not checked (it does not end on a contact event).
+        assert not planner._hands_over(both, Action(ActionType.CONNECT, slide.motion), left_tip)
