@@ -10,7 +10,10 @@ Run from the repository root, with the options of the row::
 
     AMENT_PREFIX_PATH=$PWD/.venv .venv/bin/python benchmarks/replay_trial.py \
         --scenario grasp_friction.yaml --seed 3 --iterations 4000 --executions 4 \
-        --max-replans 2 --replan-iterations 1000 [--physics realistic] [--only 1]
+        --max-replans 2 --replan-iterations 1000 [--physics realistic] [--only 1] [--primitives]
+
+``--primitives`` adds, under each printed log, the executed primitives with the planner's model
+run from each one's true start pose: where they disagree, the model, not the belief, is wrong.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import sys
 
 import numpy as np
 from rcerrt_ros.evaluation.trial import TrialSpec
+from rcerrt_ros.execution.run import ExecutedPrimitive
 from rcerrt_ros.planning.geometry import wrap_angle
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 from rcerrt_ros.sim.physics import DEFAULT_PHYSICS
@@ -40,6 +44,9 @@ def main() -> int:
     parser.add_argument('--physics', default=DEFAULT_PHYSICS)
     parser.add_argument('--only', type=int, default=None, metavar='INDEX',
                         help='print the log of this execution only (all are run up to it)')
+    parser.add_argument('--primitives', action='store_true',
+                        help="print every executed primitive of a printed log with the model's "
+                             'prediction from its true start pose')
     args = parser.parse_args()
     path = str(resolve_scenario_path(args.scenario).resolve())
     base = load_scenario(path)
@@ -66,7 +73,19 @@ def main() -> int:
               f'final {np.round(final, 3)}')
         if args.only == index or (args.only is None and not result.success):
             print(result.events_text)
+            if args.primitives:
+                for primitive in result.primitives:
+                    print(_primitive_line(primitive))
     return 0
+
+
+def _primitive_line(primitive: ExecutedPrimitive) -> str:
+    """One executed primitive: true start and end, the model's end, sensed against predicted."""
+    mark = '' if primitive.agrees else '  <- the model predicts otherwise'
+    return (f'  node {primitive.node} {primitive.action.type.name.lower()} '
+            f'{np.round(primitive.action.motion, 3)}: true {np.round(primitive.start_pose, 3)} -> '
+            f'{np.round(primitive.end_pose, 3)}, model -> {np.round(primitive.predicted_end, 3)}; '
+            f'sensed {sorted(primitive.sensed)}, predicted {sorted(primitive.predicted)}{mark}')
 
 
 if __name__ == '__main__':
