@@ -77,7 +77,3 @@ planner:
   model_friction: 0.3
   friction_spread: 0.5
   goal_margin: 0.02
-  # A pad that stays sensed while another contact arrives or leaves must keep 1.5 times the force
-  # threshold: the new contact takes its load, and the executor, stopping a little later than the
-  # model, may find it lifted. Figures: benchmarks/results/README.md#margins-against-the-models-errors.
-  handover_margin: 1.5
