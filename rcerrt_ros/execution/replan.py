@@ -813,8 +813,8 @@ class ReplanningExecutor:
             self._finish(now, ExecutionErrorCode.REPLAN_FAILED,
                          f'{error} (the plan had stopped: {executor.error_msg})')
             return
-        if belief.fallback and self._fallbacks() >= self.settings.max_fallbacks:
-            guessed = self._fallbacks()
+        guessed = self._fallbacks()
+        if belief.fallback and guessed >= self.settings.max_fallbacks:
             message = (f'{observation.describe()}: nothing explains it '
                        + (f'again after {guessed} replan(s) from a guessed belief' if guessed
                           else 'and no replan may start from a guessed belief')

@@ -581,9 +581,11 @@ class CerrtPlanner:
                       else start_sensed[index])
             return (None if noise is None else noise[index]), sensed
 
-        first = self.simulator.simulate(particles[probe], action, *subset(probe), stop_early)
+        probe_noise, probe_sensed = subset(probe)
+        first = self.simulator.simulate(particles[probe], action, probe_noise, probe_sensed,
+                                        stop_early)
         if (np.any(first.reason == StopReason.STOPPED_EARLY)
-                or not self._valid_outcome(first, action, subset(probe)[1])):
+                or not self._valid_outcome(first, action, probe_sensed)):
             self._early_stop_reason = self._early_stop_reason or 'invalid'
             return Outcome.combine([(probe, first),
                                     (rest, Outcome.not_simulated(particles[rest], first))])
