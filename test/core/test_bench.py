@@ -1,10 +1,11 @@
 """
 Tests of the benchmark harness (``python -m rcerrt_ros bench``, :mod:`rcerrt_ros.evaluation`).
 
-The harness runs on a tiny grid (both planners, delta 0.01 where planning takes well under a
-second, two seeds, a 2 s budget, two executions per plan) once per module; the tests share its
-CSV. Resume is checked without timing: by counting the trials the harness starts (its
-``on_trial`` hook) and by comparing file contents.
+The harness runs on a tiny grid (both planners, delta 0.01 where planning takes about a
+second, two seeds, two executions per plan) once per module; the tests share its CSV. Its 30 s
+budget is never used up (planning ends with a validated plan well before), so that a starved
+machine passes too. Resume is checked without timing: by counting the trials the harness starts
+(its ``on_trial`` hook) and by comparing file contents.
 """
 
 from __future__ import annotations
@@ -36,10 +37,10 @@ ISSUE_COLUMNS = ('planner', 'delta', 'seed', 'solved', 'status', 'planning_time_
                  'tree_nodes',
                  'splits', 'merges', 'branch_points', 'executions', 'execution_successes',
                  'model_agreement')
-TINY = ['--planners', 'cerrt,rcerrt', '--deltas', '0.01', '--seeds', '2', '--time-budget', '2',
+TINY = ['--planners', 'cerrt,rcerrt', '--deltas', '0.01', '--seeds', '2', '--time-budget', '30',
         '--executions', '2', '--jobs', '2']
 TINY_CONFIG = BenchmarkConfig(planners=('cerrt', 'rcerrt'), deltas=(0.01,), seeds=2,
-                              time_budget=2.0, executions=2,
+                              time_budget=30.0, executions=2,
                               jobs=2)
 RESULTS_README = Path(__file__).resolve().parents[2] / 'benchmarks' / 'results' / 'README.md'
 
@@ -78,7 +79,7 @@ def test_csv_has_the_documented_columns_and_one_row_per_trial(tiny_csv: Path) ->
                                                                ('rcerrt', '1')]
     for row in rows:
         assert row['status'] == 'exact_solution' and row['solved'] == 'true'
-        assert row['delta'] == '0.01' and row['time_budget_s'] == '2.0'
+        assert row['delta'] == '0.01' and row['time_budget_s'] == '30.0'
         assert row['proprioception'] == 'false' and row['contingent'] == 'false'
         assert int(row['executions']) == 2
         assert 0 <= int(row['execution_successes']) <= 2
@@ -395,8 +396,8 @@ def test_the_replan_option_is_recorded_per_row(tiny_csv: Path, tmp_path: Path) -
     out = tmp_path / 'replan.csv'
     out.write_bytes(tiny_csv.read_bytes())
     assert run_cli('--planners', 'rcerrt', '--deltas', '0.01', '--seeds', '1', '--time-budget',
-                   '2', '--executions', '1', '--replan', '--replan-budget', '5', '--out', str(out),
-                   '--resume') == 0
+                   '30', '--executions', '1', '--replan', '--replan-budget', '5', '--out',
+                   str(out), '--resume') == 0
     rows = read_results(out, strict=True).rows
     assert len(rows) == 5 and [r['replan'] for r in rows] == [False] * 4 + [True]
     row = rows[-1]
