@@ -115,7 +115,7 @@ def test_without_validation_particles_nothing_is_predicted(scenario: Scenario) -
 
 
 def test_a_plan_below_min_success_is_repaired_with_its_failing_particles(
-        scenario: Scenario) -> None:
+        scenario: Scenario, monkeypatch: pytest.MonkeyPatch) -> None:
     # Delta 0.7 from 12 particles: the plan's first validation falls short of 100 %, so the planner
     # plans again from a larger belief until the iteration budget ends, and keeps the best plan
     # (the shortened plan replaces it only where it is predicted to succeed at least as often).
@@ -124,13 +124,24 @@ def test_a_plan_below_min_success_is_repaired_with_its_failing_particles(
         BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.7]), 12)).with_planner(
         validation_particles=40, min_success=1.0, model_friction=0.0)
     planner = make_planner('rcerrt', Problem(wide, seed=2), seed=2)
+    roots: list[int] = []
+    grow = type(planner)._grow
+
+    def counting(self, clock, root_state, progress=None):
+        roots.append(len(root_state.particles))
+        return grow(self, clock, root_state, progress)
+
+    monkeypatch.setattr(type(planner), '_grow', counting)
     status = planner.solve(Termination(max_iterations=1500))
     assert status, planner.statistics
     rounds = planner.validation_rounds
     assert rounds and planner.statistics.predicted_success >= max(rounds)
     assert planner.statistics.repairs >= len(rounds) - 1
+    assert len(roots) == planner.statistics.repairs + 1 and roots[0] == 12
+    # Each repair starts from the belief of the plan kept so far with failing particles added.
+    assert all(later > 12 for later in roots[1:])
     if rounds[0] < 1.0:
-        assert planner.statistics.repairs >= 1 and len(planner.problem.start) > 12
+        assert planner.statistics.repairs >= 1
 
 
 def test_the_planner_reaches_the_goal_with_a_margin(scenario: Scenario) -> None:
