@@ -10,10 +10,11 @@ Run from the repository root::
 
 ``record`` plans the default scenario with R-CERRT for each seed (``--iterations`` extension
 attempts) and stores every :meth:`ForwardSimulator.simulate
-<rcerrt_ros.planning.forward_model.ForwardSimulator.simulate>` call: its inputs, the answers the
-planner's ``stop_early`` callback gave, and the outcome. ``replay`` runs the same calls on the
-current simulator (answering ``stop_early`` as recorded) and prints how many outcomes differ from
-the recorded ones in any bit, and the replay time. Record before a change that should keep the
+<rcerrt_ros.planning.forward_model.ForwardSimulator.simulate>` call: its inputs (the
+``stop_on_silent_contact`` flag among them), the answers the planner's ``stop_early`` callback
+gave, and the outcome. ``replay`` runs the same calls on the current simulator (answering
+``stop_early`` as recorded) and prints how many outcomes differ from the recorded ones in any
+bit, and the replay time. Record before a change that should keep the
 planner's trees, replay after it: 0 mismatches means the same plans for every seed.
 """
 
@@ -39,7 +40,8 @@ def record(path: Path, seeds: list[int], iterations: int) -> None:
     calls = []
     simulate = ForwardSimulator.simulate
 
-    def recording(self, particles, action, noise=None, start_sensed=None, stop_early=None):
+    def recording(self, particles, action, noise=None, start_sensed=None, stop_early=None,
+                  stop_on_silent_contact=False):
         answers = []
 
         def answering(bits, sensed, travel):
@@ -47,11 +49,12 @@ def record(path: Path, seeds: list[int], iterations: int) -> None:
             return answers[-1]
 
         outcome = simulate(self, particles, action, noise, start_sensed,
-                           answering if stop_early else None)
+                           answering if stop_early else None, stop_on_silent_contact)
         calls.append({'particles': np.array(particles), 'action': action.to_dict(),
                       'noise': None if noise is None else np.array(noise),
                       'start_sensed': None if start_sensed is None else np.array(start_sensed),
                       'answers': answers if stop_early else None,
+                      'stop_on_silent_contact': stop_on_silent_contact,
                       'outcome': {name: getattr(outcome, name).copy() for name in FIELDS}})
         return outcome
 
@@ -85,7 +88,8 @@ def replay(path: Path) -> int:
                       travel: next(answers)) if call['answers'] is not None else None
         outcome = simulator.simulate(call['particles'], Action.from_dict(call['action']),
                                      call['noise'],
-                                     call['start_sensed'], stop_early)
+                                     call['start_sensed'], stop_early,
+                                     call.get('stop_on_silent_contact', False))
         differing = [name for name in FIELDS
                      if not np.array_equal(getattr(outcome, name), call['outcome'][name])]
         if differing:

@@ -205,6 +205,8 @@ class ContactModel:
         self.pair_edge = np.concatenate([edge_a, edge_b])
         self.pair_shape = np.concatenate([self.robot_vertex_shape[vertex_a],
                                           self.robot_edge_shape[edge_b]])
+        #: ``(pair_count,)`` whether the pair's gripper shape is a part, which senses nothing.
+        self.pair_silent = self.shape_surface[self.pair_shape] >= 0
         #: ``(Er,)`` and ``(Ew,)`` the vertex each gripper and world edge ends at (edge ``i``
         #: starts at vertex ``i``).
         self.robot_edge_end = np.array([start + (k + 1) % count for start,

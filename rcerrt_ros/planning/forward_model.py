@@ -73,6 +73,12 @@ class StopReason(IntEnum):
     STOPPED_EARLY = 4
     #: Executor only: a connect sensed in contact for longer than its plan allows.
     BLOCKED = 5
+    #: Touched the world with a surface that senses nothing (``stop_on_silent_contact``).
+    SILENT_CONTACT = 6
+
+
+#: The reasons of particles whose simulation was cut short before their motion ended.
+EARLY_STOPS = (StopReason.STOPPED_EARLY, StopReason.SILENT_CONTACT)
 
 
 @dataclass(frozen=True)
@@ -205,6 +211,10 @@ class Outcome:
                    np.zeros((count,) + like.torques.shape[1:]), np.zeros(count),
                    np.zeros(count))
 
+    def stopped(self) -> np.ndarray:
+        """``(P,)`` which particles' simulation was cut short (:data:`EARLY_STOPS`)."""
+        return np.isin(self.reason, EARLY_STOPS)
+
     def take(self, index: np.ndarray) -> 'Outcome':
         """Return the outcome of the particles ``index`` only."""
         return Outcome(**{name: getattr(self, name)[index] for name in _OUTCOME_FIELDS})
@@ -265,10 +275,13 @@ class _Sweep(MotionState):
 
     Besides the :class:`MotionState`: the action, command lengths, the pad forces and sensed
     sides at the start and now, the contact state of finished particles and the depth of
-    penetration (NaN: not computed since it moved). The kernel's reuse state: the touching pairs
-    packed at the end of the last sub-step (``packed`` for the particles ``packed_for``), the
-    touching pairs at every particle's current configuration (``final_contacts``) and the first
-    projection of the next sub-step, solved with the pad forces (``speculative``).
+    penetration (NaN: not computed since it moved), and with ``stop_on_silent_contact`` which
+    particles touched the world silently at the start (``silent_at_start``, exempt) and which of
+    the last sub-step's particles touched it at that sub-step's start (``silent_now``). The
+    kernel's reuse state: the touching pairs packed at the end of the last sub-step (``packed``
+    for the particles ``packed_for``), the touching pairs at every particle's current
+    configuration (``final_contacts``) and the first projection of the next sub-step, solved with
+    the pad forces (``speculative``).
     """
 
     action: 'Action'
@@ -282,6 +295,8 @@ class _Sweep(MotionState):
     start_sensed: np.ndarray | None = None
     end_sensed: np.ndarray | None = None
     finished_bits: np.ndarray | None = None
+    silent_at_start: np.ndarray | None = None
+    silent_now: np.ndarray | None = None
 
 
 class SimulationInterrupted(Exception):
@@ -373,7 +388,7 @@ class ForwardSimulator:
     def simulate(self, particles: np.ndarray, action: Action, noise: np.ndarray | None = None,
                  start_sensed: np.ndarray | None = None,
                  stop_early: Callable[[np.ndarray, np.ndarray, np.ndarray], bool]
-                 | None = None) -> Outcome:
+                 | None = None, stop_on_silent_contact: bool = False) -> Outcome:
         """
         Simulate ``action`` from every particle.
 
@@ -396,6 +411,12 @@ class ForwardSimulator:
                 particle so far (a finished particle's end state is final). Returning True ends
                 the simulation at once: the particles still moving get reason ``STOPPED_EARLY``.
                 The planner uses it to stop simulating an outcome it will reject anyway.
+            stop_on_silent_contact: End the simulation at once when a particle touches the world
+                with a surface that senses nothing (a palm or finger body), found at the start of
+                a sub-step: it gets reason ``SILENT_CONTACT``, the particles still moving
+                ``STOPPED_EARLY``. Particles touching so at their start are exempt. The planner
+                rejects such an outcome with ``reject_silent_touches``: the executor would push on
+                an unsensed contact.
 
         Returns:
             The :class:`Outcome` for every particle.
@@ -404,6 +425,8 @@ class ForwardSimulator:
             SimulationInterrupted: when :attr:`interrupt` is set before a sub-step.
         """
         sweep = self._start_sweep(particles, action, noise, start_sensed, stop_early is not None)
+        if stop_on_silent_contact:
+            sweep.silent_at_start = self.touching_silently(sweep.packed[0], len(particles))
         for _ in range(self.max_substeps):
             index = sweep.running.nonzero()[0]
             if index.size == 0:
@@ -412,6 +435,12 @@ class ForwardSimulator:
                 raise SimulationInterrupted
             done, end_values = self._substep(sweep, index)
             sweep.running[index[done]] = False
+            if sweep.silent_now is not None and sweep.silent_now.any():
+                silent = index[sweep.silent_now]
+                sweep.reason[silent] = StopReason.SILENT_CONTACT
+                sweep.running[silent] = False
+                sweep.reason[sweep.running] = StopReason.STOPPED_EARLY
+                break
             if (stop_early is not None and done.any()
                     and self._stops_early(sweep, index, done, end_values, stop_early)):
                 sweep.reason[sweep.running] = StopReason.STOPPED_EARLY
@@ -517,6 +546,9 @@ class ForwardSimulator:
         touch, rows = (self.constraints(sub_configs, sub_values, command)
                        if sweep.packed_for is None
                        else self._packed_subset(sweep.packed_for, sweep.packed, index))
+        if sweep.silent_at_start is not None:
+            sweep.silent_now = (self.touching_silently(touch, index.size)
+                                & ~sweep.silent_at_start[index])
         first = self._speculative_step(sweep.speculative, sweep.packed_for, index, rows)
         sweep.packed_for = sweep.speculative = None
         sub_friction = sweep.friction_of(index)
@@ -552,6 +584,14 @@ class ForwardSimulator:
         else:
             sweep.depth[index] = np.nan
         return moved, hit, end_values
+
+    def touching_silently(self, contacts: tuple[np.ndarray, np.ndarray],
+                          count: int) -> np.ndarray:
+        """``(count,)`` which particles touch the world with a silent surface in ``contacts``."""
+        silent = np.zeros(count, dtype=bool)
+        particle, pair = contacts
+        silent[particle[self.model.pair_silent[pair]]] = True
+        return silent
 
     def _sense(self, sweep: '_Sweep', index: np.ndarray, new_configs: np.ndarray,
                end_values: np.ndarray, everyone: bool) -> np.ndarray:

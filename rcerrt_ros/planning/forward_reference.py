@@ -49,7 +49,8 @@ class _Particles(MotionState):
 
 def simulate(simulator: ForwardSimulator, particles: np.ndarray, action: Action,
              noise: np.ndarray | None = None, start_sensed: np.ndarray | None = None,
-             stop_early: StopEarly | None = None) -> Outcome:
+             stop_early: StopEarly | None = None,
+             stop_on_silent_contact: bool = False) -> Outcome:
     """
     Simulate ``action`` from every particle, one sub-step at a time, without the kernel's reuse.
 
@@ -59,18 +60,30 @@ def simulate(simulator: ForwardSimulator, particles: np.ndarray, action: Action,
         SimulationInterrupted: when the simulator's ``interrupt`` is set before a sub-step.
     """
     state = _start(simulator, particles, action, noise, start_sensed)
+    model = simulator.model
+    silent_at_start = (simulator.touching_silently(model.touching_pairs(state.values),
+                                                   len(particles))
+                       if stop_on_silent_contact else None)
     for _ in range(simulator.max_substeps):
         moving = state.running.nonzero()[0]
         if moving.size == 0:
             break
         if simulator.interrupt is not None and simulator.interrupt.is_set():
             raise SimulationInterrupted
+        silent = None if silent_at_start is None else (
+            simulator.touching_silently(model.touching_pairs(state.values.take(moving, axis=1)),
+                                        moving.size) & ~silent_at_start[moving])
         done = _substep(simulator, state, moving)
         if action.type != ActionType.CONNECT:
             done |= _contact_event(simulator, state, action, moving)
         elif done.any():
             _read_pads(simulator, state, moving[done])
         state.running[moving[done]] = False
+        if silent is not None and silent.any():
+            state.reason[moving[silent]] = StopReason.SILENT_CONTACT
+            state.running[moving[silent]] = False
+            state.reason[state.running] = StopReason.STOPPED_EARLY
+            break
         if (stop_early is not None and done.any()
                 and _asks_to_stop(simulator, state, stop_early)):
             state.reason[state.running] = StopReason.STOPPED_EARLY

@@ -536,6 +536,11 @@ class CerrtPlanner:
         """
         Forward-simulate ``action``, stopping as soon as the outcome is certain to be rejected.
 
+        That is when a finished particle ends where the extension cannot take it, and with
+        ``reject_silent_touches`` when a particle touches the world on the way with a surface
+        that senses nothing: the executor would push on a contact it cannot sense, so the plan
+        does not rely on the model's account of it, even where the touch ends before the motion.
+
         Args:
             particles: ``(P, 3)`` start configurations.
             action: The action to simulate.
@@ -569,9 +574,12 @@ class CerrtPlanner:
                 return True
             return False
 
+        silent_stop = (self.settings.reject_silent_touches
+                       and not self.settings.allow_silent_contacts)
         probe = self._probe(particles)
         if probe is None:
-            return self.simulator.simulate(particles, action, noise, start_sensed, stop_early)
+            return self._silent_checked(self.simulator.simulate(
+                particles, action, noise, start_sensed, stop_early, silent_stop))
         # The particles at the ends of the belief decide most rejections: simulate them first
         # (each particle's outcome does not depend on the others simulated with it).
         rest = np.setdiff1d(np.arange(len(particles)), probe)
@@ -582,10 +590,9 @@ class CerrtPlanner:
             return (None if noise is None else noise[index]), sensed
 
         probe_noise, probe_sensed = subset(probe)
-        first = self.simulator.simulate(particles[probe], action, probe_noise, probe_sensed,
-                                        stop_early)
-        if (np.any(first.reason == StopReason.STOPPED_EARLY)
-                or not self._valid_outcome(first, action, probe_sensed)):
+        first = self._silent_checked(self.simulator.simulate(
+            particles[probe], action, probe_noise, probe_sensed, stop_early, silent_stop))
+        if first.stopped().any() or not self._valid_outcome(first, action, probe_sensed):
             self._early_stop_reason = self._early_stop_reason or 'invalid'
             return Outcome.combine([(probe, first),
                                     (rest, Outcome.not_simulated(particles[rest], first))])
@@ -595,8 +602,15 @@ class CerrtPlanner:
                               np.concatenate([first.sensed, sensed]),
                               np.concatenate([first.travel, travel]))
 
-        second = self.simulator.simulate(particles[rest], action, *subset(rest), stop_with_probe)
+        second = self._silent_checked(self.simulator.simulate(
+            particles[rest], action, *subset(rest), stop_with_probe, silent_stop))
         return Outcome.combine([(probe, first), (rest, second)])
+
+    def _silent_checked(self, outcome: Outcome) -> Outcome:
+        """Return ``outcome``, its early stop reason set where a particle touched silently."""
+        if np.any(outcome.reason == StopReason.SILENT_CONTACT):
+            self._early_stop_reason = 'unacceptable'
+        return outcome
 
     def _probe(self, particles: np.ndarray) -> np.ndarray | None:
         """
@@ -790,7 +804,7 @@ class CerrtPlanner:
         """
         outcome = self._simulate(node.state.particles, action, node.state.sensed,
                                  split=self.reactive)
-        if np.any(outcome.reason == StopReason.STOPPED_EARLY):
+        if outcome.stopped().any():
             if self._early_stop_reason == 'unacceptable':
                 self.statistics.rejected_other += 1
             elif self.reactive:
@@ -896,7 +910,7 @@ class ReactiveCerrtPlanner(CerrtPlanner):
         reaches = np.all(outcome.bits.reshape(len(candidates), -1)
                          == sibling.bits.reshape(1, -1), axis=1)
         reaches &= np.all(outcome.sensed == sibling.sensed, axis=1)
-        reaches &= outcome.reason != StopReason.STOPPED_EARLY
+        reaches &= ~outcome.stopped()
         if self.settings.proprioception:
             bins = np.floor(outcome.travel / self.settings.travel_resolution).astype(np.int64)
             reaches &= bins == sibling.travel_bin
@@ -947,8 +961,7 @@ class ReactiveCerrtPlanner(CerrtPlanner):
         """
         particles = source.particles
         outcome = self._simulate(particles, action, source.sensed, target_bits=target_bits)
-        if (np.any(outcome.reason == StopReason.STOPPED_EARLY)
-                or not self._valid_outcome(outcome, action, source.sensed)):
+        if outcome.stopped().any() or not self._valid_outcome(outcome, action, source.sensed):
             return None
         keys = outcome.bits.reshape(len(particles), -1)
         if np.any(keys != keys[0]) or np.any(self._signature_keys(outcome)

@@ -211,6 +211,10 @@ class PlannerSettings:
         seed: Default random seed.
         merge_attempts: Actions tried per secondary sibling when merging.
         allow_silent_contacts: Accept end states in which palm or finger bodies touch the world.
+        reject_silent_touches: Also reject an extension in which a palm or finger body touches the
+            world on the way, where the touch ends before the motion does; its simulation stops at
+            the touch. The executor would push on a contact it cannot sense (without
+            ``allow_silent_contacts`` only).
         contingent_branches: Let a secondary sibling that cannot be merged reach the goal on its
             own (a contingent plan, beyond the paper).
         proprioception: Add the travelled distance to the observable signature.
@@ -303,6 +307,7 @@ class PlannerSettings:
     seed: int = 0
     merge_attempts: int = 8
     allow_silent_contacts: bool = False
+    reject_silent_touches: bool = False
     contingent_branches: bool = False
     proprioception: bool = False
     travel_resolution: float = 0.1

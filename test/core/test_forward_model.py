@@ -247,6 +247,27 @@ def test_stop_early_ends_the_simulation_when_the_caller_says_so(model, simulator
     np.testing.assert_allclose(full.configs[0], outcome.configs[0])
 
 
+def test_a_silent_touch_ends_the_simulation_when_asked(model, simulator):
+    # The first lands with its pad on the floor in one sub-step; the tilted one lands on the left
+    # finger body, felt by no sensor, and pivots on it for several sub-steps.
+    particles = np.array([[0.9, -1.2, 0.0], [0.0, -0.55, 1.2]])
+    full = simulator.simulate(particles, DOWN)
+    assert StopReason.SILENT_CONTACT not in full.reason and not full.stopped().any()
+    cut = simulator.simulate(particles, DOWN, stop_on_silent_contact=True)
+    assert list(cut.reason) == [StopReason.SENSED_CONTACT, StopReason.SILENT_CONTACT]
+    assert list(cut.stopped()) == [False, True]
+    np.testing.assert_allclose(cut.configs[0], full.configs[0])
+    assert cut.travel[1] < full.travel[1] - 0.01
+    touched = model.summarize(cut.configs[1:]).bits
+    assert model.has_silent_contact(touched)[0]
+    # Touching silently at its start exempts a particle: it leaves the object, or stays on it.
+    for action in (Action(ActionType.CONNECT, np.array([0.0, 0.2, 0.0])), DOWN):
+        again = simulator.simulate(cut.configs[1:], action, stop_on_silent_contact=True)
+        assert again.reason[0] != StopReason.SILENT_CONTACT
+        plain = simulator.simulate(cut.configs[1:], action)
+        np.testing.assert_allclose(again.configs, plain.configs)
+
+
 def test_outcomes_of_particle_subsets_combine_in_the_original_order(model, simulator):
     particles = np.array([[0.9, -1.2, 0.0], [0.0, -0.55, 1.2], [-0.9, -1.0, 0.1],
                           [0.5, -0.6, -0.3]])

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from rcerrt_ros.planning import forward_reference
 from rcerrt_ros.planning.contact import ContactModel
-from rcerrt_ros.planning.forward_model import Action, ActionType, ForwardSimulator, Outcome
+from rcerrt_ros.planning.forward_model import (Action, ActionType, ForwardSimulator, Outcome,
+                                               StopReason)
 from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import iterations, Problem
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
@@ -41,16 +42,20 @@ def _differences(kernel: Outcome, reference: Outcome) -> list[str]:
 
 def _compare(simulator: ForwardSimulator, particles: np.ndarray, action: Action,
              noise: np.ndarray | None, start_sensed: np.ndarray | None,
-             share: float | None) -> list[str]:
-    """Simulate with the kernel and the reference; name what differs, stop callbacks included."""
+             share: float | None, silent_stop: bool = False) -> tuple[list[str], bool]:
+    """
+    Simulate with the kernel and the reference; name what differs, stop callbacks included.
+
+    Also tell whether the kernel stopped at a silent contact.
+    """
     stops = [None if share is None else _Finished(len(particles), share) for _ in range(2)]
-    kernel = simulator.simulate(particles, action, noise, start_sensed, stops[0])
+    kernel = simulator.simulate(particles, action, noise, start_sensed, stops[0], silent_stop)
     reference = forward_reference.simulate(simulator, particles, action, noise, start_sensed,
-                                           stops[1])
+                                           stops[1], silent_stop)
     found = _differences(kernel, reference)
     if share is not None and stops[0].calls != stops[1].calls:
         found.append('stop_early calls')
-    return found
+    return found, bool(np.any(kernel.reason == StopReason.SILENT_CONTACT))
 
 
 def _planning_calls(scenario, count: int) -> list[tuple]:
@@ -58,11 +63,14 @@ def _planning_calls(scenario, count: int) -> list[tuple]:
     calls = []
     simulate = ForwardSimulator.simulate
 
-    def recording(self, particles, action, noise=None, start_sensed=None, stop_early=None):
+    def recording(self, particles, action, noise=None, start_sensed=None, stop_early=None,
+                  stop_on_silent_contact=False):
         calls.append((self, np.array(particles), action, None if noise is None
                       else np.array(noise), None if start_sensed is None
-                      else np.array(start_sensed), stop_early is not None))
-        return simulate(self, particles, action, noise, start_sensed, stop_early)
+                      else np.array(start_sensed), stop_early is not None,
+                      stop_on_silent_contact))
+        return simulate(self, particles, action, noise, start_sensed, stop_early,
+                        stop_on_silent_contact)
 
     ForwardSimulator.simulate = recording
     try:
@@ -75,16 +83,22 @@ def _planning_calls(scenario, count: int) -> list[tuple]:
 @pytest.mark.parametrize(('name', 'friction'), [('grasp', 0.0), ('grasp', 0.3), ('corner', 0.0),
                                                 ('slot', 0.3)])
 def test_the_kernel_simulates_a_planning_run_as_the_reference_does(name, friction):
-    """Every simulation of a planning run, stopped early where the planner asked for it."""
+    """
+    Every simulation of a planning run, stopped early where the planner asked for it.
+
+    The planner asks to stop at silent contacts too (``reject_silent_touches``).
+    """
     scenario = load_scenario(resolve_scenario_path(name))
     scenario = replace(scenario, planner=replace(scenario.planner, model_friction=friction,
-                                                 friction_spread=0.5))
+                                                 friction_spread=0.5, reject_silent_touches=True))
     calls = _planning_calls(scenario, 60)
     assert len(calls) >= 30
     failures = []
-    for number, (simulator, particles, action, noise, start_sensed, early) in enumerate(calls):
-        found = _compare(simulator, particles, action, noise, start_sensed,
-                         0.5 if early else None)
+    for number, (simulator, particles, action, noise, start_sensed, early,
+                 silent_stop) in enumerate(calls):
+        assert silent_stop
+        found, _ = _compare(simulator, particles, action, noise, start_sensed,
+                            0.5 if early else None, silent_stop)
         if found:
             failures.append(f'call {number} ({action.type.name}): {", ".join(found)}')
     assert not failures, failures
@@ -121,18 +135,24 @@ def _random_case(rng: np.random.Generator, simulator: ForwardSimulator) -> tuple
 
 @pytest.mark.parametrize('friction', [0.0, 0.4])
 def test_the_kernel_simulates_random_actions_as_the_reference_does(friction):
-    """Random particles, actions, motion noise, start signatures and early stops."""
+    """
+    Random particles, actions, motion noise, start signatures and early stops.
+
+    Every other case also stops at silent contacts.
+    """
     model = ContactModel(load_scenario(resolve_scenario_path('grasp')))
     simulator = ForwardSimulator(model, friction=friction, friction_spread=0.5)
     rng = np.random.default_rng(int(friction * 10) + 11)
-    failures, simulated = [], 0
+    failures, simulated, silent_stops = [], 0, 0
     for number in range(120):
         particles, action, noise, start_sensed, share = _random_case(rng, simulator)
         if len(particles) == 0:
             continue
         simulated += 1
-        found = _compare(simulator, particles, action, noise, start_sensed, share)
+        found, stopped = _compare(simulator, particles, action, noise, start_sensed, share,
+                                  silent_stop=number % 2 == 1)
+        silent_stops += stopped
         if found:
             failures.append(f'case {number} ({action.type.name}): {", ".join(found)}')
-    assert simulated >= 100
+    assert simulated >= 100 and silent_stops >= 5
     assert not failures, failures

@@ -8,7 +8,8 @@ import threading
 import numpy as np
 import pytest
 from rcerrt_ros.exceptions import PlanFormatError, ProblemError
-from rcerrt_ros.planning.forward_model import Action, ActionType, ForwardSimulator, MotionNoise
+from rcerrt_ros.planning.forward_model import (Action, ActionType, ForwardSimulator, MotionNoise,
+                                               StopReason)
 from rcerrt_ros.planning.plan import Plan, planner_data, planner_data_graphml
 from rcerrt_ros.planning.planner import (CerrtPlanner, make_planner, ReactiveCerrtPlanner,
                                          TreeNode)
@@ -294,7 +295,8 @@ def test_stopping_doomed_simulations_early_changes_no_result(name, monkeypatch):
     Check that stopping doomed simulations early leaves the tree as it is.
 
     The planner stops simulating an extension once finished particles prove it will be rejected;
-    the tree must be exactly the one grown with every simulation run to its end.
+    the tree must be exactly the one grown with every simulation run to its end. (The stop at a
+    silent contact is a rule of its own, which rejects the extension: it stays.)
     """
     def grow():
         planner = make_planner(name, Problem(with_delta(0.7, 20), seed=2), seed=2)
@@ -305,8 +307,9 @@ def test_stopping_doomed_simulations_early_changes_no_result(name, monkeypatch):
     simulate = ForwardSimulator.simulate
     monkeypatch.setattr(ForwardSimulator, 'simulate',
                         lambda self, particles, action, noise=None, start_sensed=None,
-                        stop_early=None:
-                        simulate(self, particles, action, noise, start_sensed))
+                        stop_early=None, stop_on_silent_contact=False:
+                        simulate(self, particles, action, noise, start_sensed,
+                                 stop_on_silent_contact=stop_on_silent_contact))
     assert grow() == early and len(early) > 5
 
 
@@ -332,7 +335,13 @@ def test_thin_siblings_are_refilled_with_starts_that_reach_them():
 
 
 def test_a_connect_that_contacts_turn_off_its_line_is_invalid_beyond_the_limit():
-    """Left and up into the west wall: the fingers slide up it, 0.23 to 0.25 m taken off."""
+    """
+    Left and up into the west wall: the fingers slide up it, 0.23 to 0.25 m taken off.
+
+    A finger body touches the wall, where the planner stops the simulation with
+    ``reject_silent_touches``: the outcome is simulated to its end here, so that the deflection
+    rule is checked alone.
+    """
     start = np.array([[x, -1.0, 0.0] for x in (-0.91, -0.9, -0.89)])
     into_wall = Action(ActionType.CONNECT, np.array([-0.3, 0.3, 0.0]))
     up = Action(ActionType.CONNECT, np.array([0.0, 0.3, 0.0]))
@@ -340,7 +349,7 @@ def test_a_connect_that_contacts_turn_off_its_line_is_invalid_beyond_the_limit()
         settings = GRASP.planner if limit is None else GRASP.with_planner(
             max_connect_deflection=limit).planner
         planner = ReactiveCerrtPlanner(Problem(GRASP, start=start), settings, seed=0)
-        outcome = planner._simulate(start, into_wall)
+        outcome = planner.simulator.simulate(start, into_wall)
         assert outcome.deflection.min() > 0.2
         assert planner._valid_outcome(outcome, into_wall) is valid, limit
         assert planner.statistics.rejected_deflected_connect == (0 if valid else 1)
@@ -368,6 +377,24 @@ def test_the_model_error_perturbs_actions_from_contact_only():
         assert landed is not None and landed.state.sensed.any()
         ends[error] = planner._simulate(landed.state.particles, along, landed.state.sensed).configs
     assert np.abs(ends[0.05] - ends[0.0]).max() > 1e-3
+
+
+def test_an_extension_that_touches_silently_on_the_way_is_cut_short_and_rejected():
+    """Tilted, the gripper lands on a finger body before a pad: a touch no sensor reports."""
+    start = np.array([[0.0, -0.55, a] for a in (1.15, 1.2, 1.25)])
+    down = Action(ActionType.GUARDED, np.array([0.0, -2.0, 0.0]))
+    rejecting = GRASP.with_planner(reject_silent_touches=True)
+    planner = ReactiveCerrtPlanner(Problem(GRASP, start=start), rejecting.planner, seed=0)
+    outcome = planner._simulate(start, down, split=True)
+    assert outcome.stopped().all() and StopReason.SILENT_CONTACT in outcome.reason
+    assert planner._early_stop_reason == 'unacceptable'
+    assert planner._extend(root_of(planner), down) is None
+    assert planner.statistics.rejected_other == 1
+    for settings in (GRASP.planner, rejecting.with_planner(allow_silent_contacts=True).planner):
+        planner = ReactiveCerrtPlanner(Problem(GRASP, start=start), settings, seed=0)
+        further = planner._simulate(start, down, split=True)
+        assert StopReason.SILENT_CONTACT not in further.reason
+        assert further.travel.max() > outcome.travel.max() + 0.1
 
 
 def test_motion_noise_adds_the_model_error_in_contact_and_draws_nothing_at_zero():
