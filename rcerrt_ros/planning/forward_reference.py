@@ -14,7 +14,9 @@ every sub-step, in the order of the forward model's description:
    that ends deeper than it started;
 4. read the pads at the new configuration (guarded and slide actions) and apply the stop rule:
    a guarded move ends on a newly sensed side, a slide on any change of the sensed sides, every
-   action at the end of its command.
+   action at the end of its command;
+5. with ``stop_on_silent_contact``, end the simulation after a sub-step that started with a
+   particle touching the world silently where it did not at its start.
 
 What it keeps between sub-steps is the model's own state (:class:`MotionState
 <rcerrt_ros.planning.forward_model.MotionState>`): the configurations and their pair values,
