@@ -157,12 +157,13 @@ def test_a_root_outside_the_goal_region_is_left_to_the_search(monkeypatch):
 
 
 def test_reactive_plan_branches_at_delta_07_and_round_trips(tmp_path):
-    # Seed 2 solves in about 1,100 iterations and is validated above min_success: no repair. The
-    # frictionless model: the plan's shape and its file do not depend on friction, which would
-    # take the search eight times as long here.
+    # Seed 2 solves in 1132 iterations and is validated above min_success: no repair. The budget
+    # counts iterations, so that a loaded machine gets the same plan. The frictionless model: the
+    # plan's shape and its file do not depend on friction, which would take the search eight
+    # times as long here.
     frictionless = with_delta(0.7).with_planner(model_friction=0.0)
     planner = make_planner('rcerrt', Problem(frictionless, seed=2), seed=2)
-    status = planner.solve(Termination(time_budget=90.0))
+    status = planner.solve(Termination(max_iterations=2500))
     assert status is PlannerStatus.EXACT_SOLUTION, planner.statistics
     plan = planner.plan()
     assert plan.branch_points, 'expected at least one branch point at delta 0.7'
@@ -266,11 +267,13 @@ def test_cli_plans_and_writes_json(tmp_path):
 
 def test_cli_plans_with_racing_workers(tmp_path):
     out = tmp_path / 'plan.json'
-    arguments = ['--delta', '0.3', '--seed', '5', '--time-budget', '60', '--workers', '2', '--out',
-                 str(out)]
+    # The winner solves in 223 iterations; the budget counts iterations, so that a loaded machine
+    # gets the same plan (the wall-clock limit only guards against a hang).
+    arguments = ['--delta', '0.3', '--seed', '5', '--max-iterations', '3000', '--time-budget',
+                 '600', '--workers', '2', '--out', str(out)]
     result = subprocess.run([sys.executable, '-m', 'rcerrt_ros', 'plan', *arguments],
                             capture_output=True, text=True,
-                            timeout=180)
+                            timeout=660)
     assert result.returncode == 0, result.stderr
     assert 'status: EXACT_SOLUTION' in result.stdout
     assert Plan.load(out).goal_nodes
