@@ -24,6 +24,7 @@ Usage, as in OMPL::
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 import functools
 import logging
@@ -574,12 +575,9 @@ class CerrtPlanner:
                 return True
             return False
 
-        silent_stop = (self.settings.reject_silent_touches
-                       and not self.settings.allow_silent_contacts)
         probe = self._probe(particles)
         if probe is None:
-            return self._silent_checked(self.simulator.simulate(
-                particles, action, noise, start_sensed, stop_early, silent_stop))
+            return self._run(particles, action, noise, start_sensed, stop_early)
         # The particles at the ends of the belief decide most rejections: simulate them first
         # (each particle's outcome does not depend on the others simulated with it).
         rest = np.setdiff1d(np.arange(len(particles)), probe)
@@ -590,8 +588,7 @@ class CerrtPlanner:
             return (None if noise is None else noise[index]), sensed
 
         probe_noise, probe_sensed = subset(probe)
-        first = self._silent_checked(self.simulator.simulate(
-            particles[probe], action, probe_noise, probe_sensed, stop_early, silent_stop))
+        first = self._run(particles[probe], action, probe_noise, probe_sensed, stop_early)
         if first.stopped().any() or not self._valid_outcome(first, action, probe_sensed):
             self._early_stop_reason = self._early_stop_reason or 'invalid'
             return Outcome.combine([(probe, first),
@@ -602,12 +599,21 @@ class CerrtPlanner:
                               np.concatenate([first.sensed, sensed]),
                               np.concatenate([first.travel, travel]))
 
-        second = self._silent_checked(self.simulator.simulate(
-            particles[rest], action, *subset(rest), stop_with_probe, silent_stop))
+        second = self._run(particles[rest], action, *subset(rest), stop_with_probe)
         return Outcome.combine([(probe, first), (rest, second)])
 
-    def _silent_checked(self, outcome: Outcome) -> Outcome:
-        """Return ``outcome``, its early stop reason set where a particle touched silently."""
+    def _run(self, particles: np.ndarray, action: Action, noise: np.ndarray | None,
+             start_sensed: np.ndarray | None,
+             stop_early: Callable[[np.ndarray, np.ndarray, np.ndarray], bool]) -> Outcome:
+        """
+        Run one :meth:`ForwardSimulator.simulate` of :meth:`_simulate`.
+
+        It stops at a silent touch with ``reject_silent_touches`` (which then sets the early
+        stop reason).
+        """
+        outcome = self.simulator.simulate(
+            particles, action, noise, start_sensed, stop_early,
+            self.settings.reject_silent_touches and not self.settings.allow_silent_contacts)
         if np.any(outcome.reason == StopReason.SILENT_CONTACT):
             self._early_stop_reason = 'unacceptable'
         return outcome
