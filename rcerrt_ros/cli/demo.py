@@ -360,9 +360,11 @@ class DemoRun:
         plan = plan_from_message(response.plan)
         plan_path = Path(args.out_dir) / 'plan.json'
         plan.save(plan_path)
-        print(f'[demo] plan found in {response.planning_time:.2f} s, written to {plan_path}; '
-              f'predicted success {100.0 * response.statistics.predicted_success:.1f} % in the '
-              f'planner model ({response.statistics.repairs} repairs)')
+        statistics = response.statistics
+        print(f'[demo] plan found in {response.planning_time:.2f} s (the first after '
+              f'{statistics.first_solution_time:.2f} s), written to {plan_path}; predicted '
+              f'success {100.0 * statistics.predicted_success:.1f} % in the planner model '
+              f'({statistics.repairs} repairs)')
         print(plan.summary())
         return response
 

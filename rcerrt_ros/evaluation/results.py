@@ -92,6 +92,12 @@ COLUMNS: tuple[Column, ...] = (
            'model (validation)'),
     Column('repairs', 'int',
            'times the planner planned again because the predicted success was below min_success'),
+    Column('first_solution_time_s', 'float',
+           'wall-clock time to the first plan found, before its validation and repairs [s]'),
+    Column('first_solution_iterations', 'int', 'iterations to the first plan found'),
+    Column('first_predicted_success', 'float', 'predicted success of the first plan found'),
+    Column('kept_round', 'int',
+           "whose plan is returned: 0 for the first plan found, k for the k-th repair's"),
     Column('shortcuts', 'int', 'free-space connect chains merged in the found plan'),
     Column('plan_actions_before', 'int', 'actions of the found plan before the shortcuts'),
     Column('plan_actions', 'int', 'actions of the returned plan'),
@@ -146,8 +152,8 @@ BUDGET_KINDS: tuple[str, ...] = ('wall', 'cpu', 'iterations')
 LEGACY_BUDGET_KIND = 'wall'
 #: Columns that measure time: with an iteration budget, the only ones in which two runs of the
 #: same trials differ.
-TIMING_COLUMNS: tuple[str, ...] = ('planning_time_s', 'planning_cpu_s', 'execution_wall_s',
-                                   'replan_planning_s', 'trial_wall_s')
+TIMING_COLUMNS: tuple[str, ...] = ('planning_time_s', 'planning_cpu_s', 'first_solution_time_s',
+                                   'execution_wall_s', 'replan_planning_s', 'trial_wall_s')
 #: The columns the plots and the summary need (``replan``, ``physics``, ``budget_kind`` and
 #: ``iteration_budget`` may be missing: files written before them).
 REQUIRED_COLUMNS: tuple[str, ...] = (

@@ -142,6 +142,8 @@ class GroupSummary:
         silent_failures: Executions reported as succeeded by the executor with the true end pose
             outside the goal.
         budget_kind: What the planning budget counts (``wall``, ``cpu`` or ``iterations``).
+        median_first_solution_time: Median time of the solved trials to their first plan, before
+            its validation and repairs [s] (nan if none, or for files without the column).
     """
 
     scenario: str
@@ -171,6 +173,7 @@ class GroupSummary:
     physics: str = LEGACY_PHYSICS
     silent_failures: int = 0
     budget_kind: str = LEGACY_BUDGET_KIND
+    median_first_solution_time: float = math.nan
 
     @property
     def budget(self) -> str:
@@ -213,6 +216,8 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[GroupSummary]:
         replan = any(r.get('replan') for r in members)
         plain = [_successes_without_replan(r) for r in executed]
         solved_times = [r['planning_time_s'] for r in members if r['solved']]
+        first_times = [r.get('first_solution_time_s', math.nan) for r in members if r['solved']]
+        first_times = [t for t in first_times if not math.isnan(t)]
         result.append(GroupSummary(
             scenario=scenario, time_budget=budget, series=series, delta=delta, trials=len(members),
             solved=sum(solved), planning_success=success_rate(solved),
@@ -235,7 +240,9 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[GroupSummary]:
             replans_succeeded=sum(int(r.get('replans_succeeded', 0)) for r in executed),
             physics=physics,
             silent_failures=sum(int(r.get('silent_failures') or 0) for r in executed),
-            budget_kind=kind))
+            budget_kind=kind,
+            median_first_solution_time=(_statistics.median(first_times) if first_times
+                                        else math.nan)))
     return result
 
 
@@ -276,15 +283,18 @@ def format_summary(summaries: Sequence[GroupSummary]) -> str:
     trials), execution success averaged over the trials with a plan (their count and the worst
     trial), model agreement; when a series replanned also the execution success of the same
     executions without replanning and the rescued executions (of the executions, with the replans
-    made and found); when any, the silent failures (executor success, true pose outside the goal).
+    made and found); when any, the silent failures (executor success, true pose outside the goal);
+    when known, the median time of the solved trials to their first plan.
     """
     several = len({(s.scenario, s.budget) for s in summaries}) > 1
+    first = any(not math.isnan(s.median_first_solution_time) for s in summaries)
     replanning = any(s.replan for s in summaries)
     physics = len({s.physics for s in summaries}) > 1
     silent = any(s.silent_failures for s in summaries)
     header = (['scenario', 'budget'] if several else []) + [
         'planner'] + (['physics'] if physics else []) + [
-        'δ', 'planning success', '95 % CI', 'median planning time (solved only)',
+        'δ', 'planning success', '95 % CI', 'median planning time (solved only)'] + (
+        ['median time to the first plan'] if first else []) + [
         'execution success (plans, worst)', 'model agreement (primitives)'] + (
         ['without replanning', 'rescued by replanning (replans found/made)']
         if replanning else []) + (
@@ -304,7 +314,8 @@ def format_summary(summaries: Sequence[GroupSummary]) -> str:
         lines.append(([s.scenario, s.budget] if several else []) + [
             s.series] + ([s.physics] if physics else []) + [
             f'{s.delta:g}', solved, ci, f'{_seconds(s.median_time, s.budget)} '
-            f'({_seconds(s.median_solved_time, s.budget)})',
+            f'({_seconds(s.median_solved_time, s.budget)})'] + (
+            [_seconds(s.median_first_solution_time, s.budget)] if first else []) + [
             execution, agreement] + (_replan_cells(s) if replanning else []) + (
             [f'{s.silent_failures}/{s.executions}'] if silent else []))
     widths = [max(len(header[i]), *(len(line[i]) for line in lines)) if lines else len(header[i])

@@ -106,7 +106,11 @@ def plan_to_message(plan: Plan, stamp=None, frame_id: str = WORLD_FRAME) -> Reac
                                         branch_points=int(stats.get('branch_points', 0)),
                                         planning_time=float(stats.get('planning_time', 0.0)),
                                         predicted_success=_figure(stats.get('predicted_success')),
-                                        repairs=int(stats.get('repairs', 0)))
+                                        repairs=int(stats.get('repairs', 0)),
+                                        first_solution_time=_figure(
+                                            stats.get('first_solution_time')),
+                                        first_solution_iterations=int(
+                                            stats.get('first_solution_iterations') or 0))
     for node in plan.nodes:
         item = PlanNodeMsg(id=node.id, parent=node.parent, mean=array_to_configuration(node.mean),
                            covariance=[float(v) for v in node.covariance.ravel()],
@@ -164,7 +168,9 @@ def plan_from_message(message: ReactivePlan) -> Plan:
                  'merges': stats.merges, 'branch_points': stats.branch_points,
                  'planning_time': stats.planning_time,
                  'predicted_success': stats.predicted_success,
-                 'repairs': stats.repairs},
+                 'repairs': stats.repairs,
+                 'first_solution_time': stats.first_solution_time,
+                 'first_solution_iterations': stats.first_solution_iterations},
                 bool(message.proprioception), float(message.travel_resolution) or 0.1)
     plan.validate()
     return plan
@@ -177,7 +183,9 @@ def statistics_to_message(statistics) -> PlanStatistics:
                           merges=statistics.merges, branch_points=statistics.branch_points,
                           planning_time=float(statistics.planning_time),
                           predicted_success=float(statistics.predicted_success),
-                          repairs=statistics.repairs)
+                          repairs=statistics.repairs,
+                          first_solution_time=float(statistics.first_solution_time),
+                          first_solution_iterations=statistics.first_solution_iterations)
 
 
 def status_to_message(state: str, current_node: int, text: str,

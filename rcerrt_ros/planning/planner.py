@@ -219,6 +219,9 @@ class CerrtPlanner:
             return (PlannerStatus.INVALID_GOAL if error.code == 'INVALID_GOAL'
                     else PlannerStatus.INVALID_START)
         status = self._grow(clock, root_state, progress)
+        if status:
+            self.statistics.first_solution_time = clock.elapsed
+            self.statistics.first_solution_iterations = self.statistics.iterations
         if status and self.settings.validation_particles > 0:
             self._validate_and_repair(clock, progress)
         if status:
@@ -309,6 +312,8 @@ class CerrtPlanner:
         rng = np.random.default_rng([self.seed, _VALIDATION_SALT])
         sampled = self.problem.start_is_sampled
         best = self._validated(rng, sampled)
+        self.statistics.first_predicted_success = best[0].predicted_success
+        kept = 0
         while best[0].predicted_success < self.settings.min_success and sampled:
             if (clock.reached(self.statistics.iterations) is not None
                     or self.statistics.repairs >= self.settings.max_repairs):
@@ -326,8 +331,9 @@ class CerrtPlanner:
                 break
             candidate = self._validated(rng, sampled)
             if candidate[0].predicted_success > best[0].predicted_success:
-                best = candidate
+                best, kept = candidate, self.statistics.repairs
         validation, (self.nodes, self.solution), self.problem = best
+        self.statistics.kept_round = kept
         self.validation = validation
         self.statistics.predicted_success = validation.predicted_success
 

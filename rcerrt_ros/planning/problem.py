@@ -276,6 +276,14 @@ class PlannerStatistics:
     refill_candidates: int = 0
     repairs: int = 0
     predicted_success: float = float('nan')
+    #: Wall-clock time [s] and iterations to the first plan found, before its validation and
+    #: repairs (NaN and 0 without one).
+    first_solution_time: float = float('nan')
+    first_solution_iterations: int = 0
+    #: Predicted success of the first plan found (NaN when not validated).
+    first_predicted_success: float = float('nan')
+    #: Which round's plan is kept: 0 for the first plan found, ``k`` for the ``k``-th repair's.
+    kept_round: int = 0
     validation_time: float = 0.0
     shortcuts: int = 0
     plan_actions_before: int = 0

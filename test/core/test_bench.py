@@ -86,6 +86,10 @@ def test_csv_has_the_documented_columns_and_one_row_per_trial(tiny_csv: Path) ->
         # Seconds (the budget's unit), whatever the load: timing figures belong in benchmarks.
         assert 0.0 < float(row['planning_time_s']) < 60.0
         assert int(row['iterations']) >= 1 and int(row['tree_nodes']) >= 2
+        assert 0.0 < float(row['first_solution_time_s']) <= float(row['planning_time_s'])
+        assert 1 <= int(row['first_solution_iterations']) <= int(row['iterations'])
+        assert 0.0 <= float(row['first_predicted_success']) <= 1.0
+        assert int(row['kept_round']) <= int(row['repairs'])
         checked, agreeing = int(row['primitives_checked']), int(row['primitives_agreeing'])
         assert checked >= 2 and 0 <= agreeing <= checked
         assert float(row['model_agreement']) == pytest.approx(agreeing / checked)
@@ -326,6 +330,20 @@ def test_summarize_groups_and_averages() -> None:
     table = format_summary(list(summaries.values()))
     assert '> 60 s' in table and '0/2 = 0 % (1 crashed)' in table and '75.0 % (2, 50 %)' in table
     assert '98.0 % (50)' in table
+    # Rows without the time to the first plan (files written before it) leave it out.
+    assert math.isnan(reactive.median_first_solution_time)
+    assert 'first plan' not in table
+
+
+def test_summary_gives_the_median_time_to_the_first_plan_of_the_solved_trials() -> None:
+    rows = [{**_row('rcerrt', 0.7, 0, True, 50.0), 'first_solution_time_s': 4.0},
+            {**_row('rcerrt', 0.7, 1, True, 50.0), 'first_solution_time_s': 9.0},
+            {**_row('rcerrt', 0.7, 2, True, 50.0), 'first_solution_time_s': 30.0},
+            {**_row('rcerrt', 0.7, 3, False, 50.0), 'first_solution_time_s': math.nan}]
+    summary, = summarize(rows)
+    assert summary.median_first_solution_time == 9.0 and summary.median_solved_time == 50.0
+    table = format_summary([summary])
+    assert 'median time to the first plan' in table and '| 9.0 s' in table
 
 
 def test_series_label_and_trial_key() -> None:

@@ -112,6 +112,11 @@ def test_without_validation_particles_nothing_is_predicted(scenario: Scenario) -
     assert planner.solve(Termination(time_budget=60.0))
     assert planner.validation is None and math.isnan(planner.statistics.predicted_success)
     assert all(math.isnan(n.pressed_travel) for n in planner.plan().nodes)
+    # Without a validation the first plan found is the plan.
+    statistics = planner.statistics
+    assert statistics.first_solution_iterations == statistics.iterations > 0
+    assert 0.0 < statistics.first_solution_time <= statistics.planning_time
+    assert math.isnan(statistics.first_predicted_success) and statistics.kept_round == 0
 
 
 def test_a_plan_below_min_success_is_repaired_with_its_failing_particles(
@@ -142,6 +147,12 @@ def test_a_plan_below_min_success_is_repaired_with_its_failing_particles(
     assert all(later > 12 for later in roots[1:])
     if rounds[0] < 1.0:
         assert planner.statistics.repairs >= 1
+    # The first plan's figures stay those of the first round; the plan kept is the first best.
+    statistics = planner.statistics
+    assert statistics.first_predicted_success == rounds[0]
+    assert statistics.kept_round == rounds.index(max(rounds))
+    assert 0 < statistics.first_solution_iterations < statistics.iterations
+    assert 0.0 < statistics.first_solution_time < statistics.planning_time
 
 
 def test_the_planner_reaches_the_goal_with_a_margin(scenario: Scenario) -> None:

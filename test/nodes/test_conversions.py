@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 from pathlib import Path
 
@@ -79,3 +80,19 @@ def test_a_plan_message_keeps_every_node_and_its_pressed_travel() -> None:
     assert [n.to_dict() for n in again.nodes] == [n.to_dict() for n in plan.nodes]
     assert math.isnan(again.nodes[1].pressed_travel)
     assert again.nodes[5].pressed_travel == pytest.approx(0.05)
+
+
+def test_a_plan_message_keeps_when_the_first_plan_was_found() -> None:
+    from rcerrt_ros.nodes.conversions import plan_from_message, plan_to_message
+    stored = Plan.load(BRANCHING_PLAN)
+    # A plan saved without the figures: not known.
+    assert 'first_solution_time' not in stored.statistics
+    again = plan_from_message(plan_to_message(stored))
+    assert math.isnan(again.statistics['first_solution_time'])
+    assert again.statistics['first_solution_iterations'] == 0
+    plan = replace(stored, statistics={**stored.statistics, 'first_solution_time': 12.5,
+                                       'first_solution_iterations': 321})
+    again = plan_from_message(plan_to_message(plan))
+    assert again.statistics['first_solution_time'] == 12.5
+    assert again.statistics['first_solution_iterations'] == 321
+    assert again.statistics['planning_time'] == stored.statistics['planning_time']
