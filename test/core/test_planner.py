@@ -116,8 +116,9 @@ def test_same_seed_same_tree_and_plan():
         status = planner.solve(Termination(max_iterations=200))
         plan = planner.plan().to_dict() if status else None
         if plan is not None:
-            plan['statistics'].pop('planning_time')
-            plan['statistics'].pop('validation_time')
+            # The wall-clock figures (planning, validation, first solution) differ.
+            plan['statistics'] = {key: value for key, value in plan['statistics'].items()
+                                  if not key.endswith('_time')}
         results.append((status, planner_data(planner)['nodes'], plan))
     assert results[0] == results[1]
     planner = make_planner('rcerrt', Problem(with_delta(0.7, 20), seed=5), seed=5)
