@@ -85,9 +85,12 @@ $(MSG_STAMP): $(VENV_STAMP)
 # setuptools never deletes stale files from its build/lib, hence the rm first; the lock keeps
 # two runs in one work tree from building at once.
 FLOCK := $(if $(shell command -v flock),flock $(STAMPS)/install.lock,)
+# Then numba compiles the planner's friction solve once, into its on-disk cache, so that the first
+# plan of every later process does not wait for it.
 install: $(MSG_STAMP)
 	$(FLOCK) bash -o pipefail -c "rm -rf $(BUILD)/lib $(BUILD)/bdist.* && \
-		$(PIP) install -q --no-deps --no-build-isolation . 2>&1 | { grep -v 'is ignored' || true; }"
+		$(PIP) install -q --no-deps --no-build-isolation . 2>&1 | { grep -v 'is ignored' || true; } && \
+		$(VPY) -P -c 'from rcerrt_ros.planning import compiled_friction; compiled_friction.warm_up()'"
 
 # A per-run DDS domain (a free one in 1..101, see rcerrt_ros/testing/ros_harness.py; TEST_DOMAIN_ID=N
 # forces one) and localhost-only discovery, so concurrent runs on one machine do not talk to

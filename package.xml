@@ -29,6 +29,8 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- pymunk (2D physics of the simulated gripper) has no rosdep key: install it with pip,
        e.g. `pip install pymunk==7.4.0` (the version pinned in requirements.txt). -->
+  <!-- numba compiles the friction solve of the planner's model; it is optional (without it the
+       same numpy code runs, slower): `pip install numba==0.68.0`. -->
   <!-- mcap and mcap-ros2-support (recording runs as MCAP) have no rosdep keys either:
        `pip install mcap==1.6.0 mcap-ros2-support==0.6.0`. -->
 

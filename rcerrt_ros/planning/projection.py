@@ -11,16 +11,23 @@ exactly where one pair touches (:func:`coulomb_one_contact`) and by projected Ga
 both kinds of rows (:func:`friction_sweeps`) where more do.
 
 Everything is vectorised over particles; the loops run over the few constraint slots and sweeps.
+The friction solve of the pressed particles also runs compiled
+(:mod:`~rcerrt_ros.planning.compiled_friction`, where numba is installed) with the same results.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+import importlib.util
 
 import numpy as np
+from rcerrt_ros.exceptions import RcerrtError
 from rcerrt_ros.planning.small_systems import (active_sets, adjugates, cramer, set_entries,
                                                set_positions)
 
+#: Whether numba is installed: the friction solve then runs compiled
+#: (:mod:`~rcerrt_ros.planning.compiled_friction`, imported on first use).
+NUMBA_INSTALLED = importlib.util.find_spec('numba') is not None
 #: Projected Gauss-Seidel sweeps of the projection with friction where several pairs touch (after
 #: its exact frictionless start, which already holds the normal impulses of most contacts).
 FRICTION_SWEEPS = 8
@@ -109,15 +116,22 @@ class Projection:
     Args:
         rotation_radius: ``rho`` of the metric [m/rad].
         solver_iterations: Projected Gauss-Seidel sweeps of the fallback (:meth:`gauss_seidel`).
+        compiled: Solve the pressed contacts' friction with the compiled code of
+            :mod:`~rcerrt_ros.planning.compiled_friction` (the same results, faster); None for
+            wherever numba is installed.
 
     Attributes:
         weight_inverse: ``(3,)`` the inverse metric ``W^-1``.
-        solver_iterations: As the argument.
+        solver_iterations, compiled: As the arguments (``compiled`` resolved).
     """
 
-    def __init__(self, rotation_radius: float, solver_iterations: int = 12) -> None:
+    def __init__(self, rotation_radius: float, solver_iterations: int = 12,
+                 compiled: bool | None = None) -> None:
         self.weight_inverse = np.array([1.0, 1.0, 1.0 / rotation_radius ** 2])
         self.solver_iterations = solver_iterations
+        if compiled and not NUMBA_INSTALLED:
+            raise RcerrtError('the compiled friction solve needs numba, which is not installed')
+        self.compiled = NUMBA_INSTALLED if compiled is None else compiled
 
     def factor_of(self, rows: 'ContactRows') -> '_Factor | None':
         """
@@ -326,34 +340,59 @@ class Projection:
         pressed = ((normal > 0.0).any(axis=1) & (friction > 0.0)).nonzero()[0]
         if pressed.size == 0:
             return step, normal, tangential
-        jac, tangent = rows.jac[pressed], rows.tangent[pressed]
-        gap, active = gaps[pressed], rows.active[pressed]
-        lam, rub = normal[pressed], tangential[pressed]
-        sub_step = step[pressed]
-        # One touching pair: its two rows solved exactly (most pressed particles have one).
-        single = (active.sum(axis=1) == 1).nonzero()[0]
-        slot = np.argmax(active[single], axis=1)
-        one_step, one_normal, one_rub, exact = coulomb_one_contact(
-            desired[pressed[single]], jac[single, slot], tangent[single, slot], gap[single, slot],
-            friction[pressed[single]], self.weight_inverse)
-        done, slot = single[exact], slot[exact]
-        sub_step[done], lam[done, slot], rub[done, slot] = (one_step[exact], one_normal[exact],
-                                                            one_rub[exact])
-        solved = np.zeros(pressed.size, dtype=bool)
-        solved[done] = True
-        rest = (~solved).nonzero()[0]
+        if self.compiled:
+            # Imported here: numba's import takes about 0.3 s, which processes that never solve
+            # friction (the executor, the simulator) do not pay.
+            from rcerrt_ros.planning.compiled_friction import press as solve_pressed
+        else:
+            solve_pressed = _press
+        rest, swept = solve_pressed(desired, step, normal, tangential, rows.jac, rows.tangent,
+                                    gaps, rows.active, friction, pressed, self.weight_inverse,
+                                    FRICTION_SWEEPS)
         if rest.size:
-            lam_rest, rub_rest = lam[rest], rub[rest]
-            swept = friction_sweeps(sub_step[rest], jac[rest], tangent[rest], gap[rest],
-                                    active[rest], friction[pressed[rest]], lam_rest, rub_rest,
-                                    self.weight_inverse)
             # The sweeps may stop short of convergence: a last frictionless projection keeps
             # every contact from sinking in.
-            sub_step[rest], closing = self.solve(swept, jac[rest], gap[rest],
-                                                 active[rest], with_impulse=True)
-            lam[rest], rub[rest] = lam_rest + closing, rub_rest
-        step[pressed], normal[pressed], tangential[pressed] = sub_step, lam, rub
+            step[rest], closing = self.solve(swept, rows.jac[rest], gaps[rest], rows.active[rest],
+                                             with_impulse=True)
+            normal[rest] += closing
         return step, normal, tangential
+
+
+def _press(desired: np.ndarray, step: np.ndarray, normal: np.ndarray, tangential: np.ndarray,
+           jac: np.ndarray, tangent: np.ndarray, gaps: np.ndarray, active: np.ndarray,
+           friction: np.ndarray, pressed: np.ndarray, weight_inverse: np.ndarray,
+           sweeps: int) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Solve the pressed particles with friction in numpy: the reference of the compiled solve.
+
+    Arguments, returns and the in-place updates as
+    :func:`rcerrt_ros.planning.compiled_friction.press`.
+    """
+    jac, tangent = jac[pressed], tangent[pressed]
+    gap, active = gaps[pressed], active[pressed]
+    lam, rub = normal[pressed], tangential[pressed]
+    sub_step = step[pressed]
+    # One touching pair: its two rows solved exactly (most pressed particles have one).
+    single = (active.sum(axis=1) == 1).nonzero()[0]
+    slot = np.argmax(active[single], axis=1)
+    one_step, one_normal, one_rub, exact = coulomb_one_contact(
+        desired[pressed[single]], jac[single, slot], tangent[single, slot], gap[single, slot],
+        friction[pressed[single]], weight_inverse)
+    done, slot = single[exact], slot[exact]
+    sub_step[done], lam[done, slot], rub[done, slot] = (one_step[exact], one_normal[exact],
+                                                        one_rub[exact])
+    solved = np.zeros(pressed.size, dtype=bool)
+    solved[done] = True
+    rest = (~solved).nonzero()[0]
+    swept = np.empty((0, 3))
+    if rest.size:
+        lam_rest, rub_rest = lam[rest], rub[rest]
+        swept = friction_sweeps(sub_step[rest], jac[rest], tangent[rest], gap[rest],
+                                active[rest], friction[pressed[rest]], lam_rest, rub_rest,
+                                weight_inverse, sweeps)
+        lam[rest], rub[rest] = lam_rest, rub_rest
+    step[pressed], normal[pressed], tangential[pressed] = sub_step, lam, rub
+    return pressed[rest], swept
 
 
 def coulomb_one_contact(desired: np.ndarray, jac: np.ndarray, tangent: np.ndarray,
@@ -414,7 +453,8 @@ def _dot3(left: np.ndarray, right: np.ndarray) -> np.ndarray:
 
 def friction_sweeps(step: np.ndarray, jac: np.ndarray, tangent: np.ndarray, gap: np.ndarray,
                     active: np.ndarray, mu: np.ndarray, normal: np.ndarray,
-                    tangential: np.ndarray, weight_inverse: np.ndarray) -> np.ndarray:
+                    tangential: np.ndarray, weight_inverse: np.ndarray,
+                    sweeps: int | None = None) -> np.ndarray:
     """
     Projected Gauss-Seidel over the normal and tangential rows of every contact slot.
 
@@ -427,6 +467,7 @@ def friction_sweeps(step: np.ndarray, jac: np.ndarray, tangent: np.ndarray, gap:
         mu: ``(P,)`` friction coefficients.
         normal, tangential: ``(P, K)`` starting impulses, updated in place.
         weight_inverse: ``(3,)`` the inverse metric.
+        sweeps: Most sweeps (None: :data:`FRICTION_SWEEPS`).
 
     Returns:
         ``(P, 3)`` the steps.
@@ -440,7 +481,7 @@ def friction_sweeps(step: np.ndarray, jac: np.ndarray, tangent: np.ndarray, gap:
               scaled_t[:, k, 0], scaled_t[:, k, 1], scaled_t[:, k, 2], normal[:, k],
               tangential[:, k]) for k in range(jac.shape[1]) if active[:, k].any()]
     x, y, t = step[:, 0].copy(), step[:, 1].copy(), step[:, 2].copy()
-    for _ in range(FRICTION_SWEEPS):
+    for _ in range(FRICTION_SWEEPS if sweeps is None else sweeps):
         before = x.copy(), y.copy(), t.copy()
         for (nx, ny, nt, g, inv_n, snx, sny, snt, tx, ty, tt, inv_t, stx, sty, stt, lam,
              rub) in slots:
