@@ -29,8 +29,9 @@ import numpy as np
 from rcerrt_ros.planning import compiled_friction, projection
 from rcerrt_ros.planning.planner import make_planner
 from rcerrt_ros.planning.problem import iterations, Problem
-from rcerrt_ros.planning.projection import ContactRows, Projection
+from rcerrt_ros.planning.projection import Projection
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
+from rcerrt_ros.testing.contact_rows import random_contact_rows
 
 #: Statistics that measure time: the only ones two runs of one seed may differ in.
 TIMINGS = ('planning_time', 'validation_time', 'first_solution_time')
@@ -40,15 +41,7 @@ def time_one_solve(calls: int) -> tuple[float, float]:
     """Return the microseconds per ``with_friction`` call, numpy and compiled."""
     rng = np.random.default_rng(0)
     count, slots = 30, 4
-    angle = rng.uniform(0.0, 2.0 * np.pi, (count, slots))
-    nx, ny = np.cos(angle), np.sin(angle)
-    lx, ly = rng.uniform(-0.2, 0.2, (2, count, slots))
-    jac = np.stack([nx, ny, lx * ny - ly * nx], axis=2)
-    tangent = np.stack([-ny, nx, lx * nx + ly * ny], axis=2)
-    active = rng.random((count, slots)) < 0.6
-    gaps = np.where(active, rng.uniform(-0.002, 0.002, (count, slots)), 0.0)
-    unused = np.zeros(0, dtype=int)
-    rows = ContactRows(jac, gaps, active, unused, unused, unused, unused, unused, unused, tangent)
+    rows = random_contact_rows(rng, count, slots)
     desired = rng.normal(0.0, 0.01, (count, 3))
     mu = np.full(count, 0.3)
     figures = []

@@ -3,13 +3,12 @@
 from dataclasses import replace
 
 import numpy as np
+from planning_calls import record_planning_calls
 import pytest
 from rcerrt_ros.planning import forward_reference
 from rcerrt_ros.planning.contact import ContactModel
 from rcerrt_ros.planning.forward_model import (Action, ActionType, ForwardSimulator, Outcome,
                                                StopReason)
-from rcerrt_ros.planning.planner import make_planner
-from rcerrt_ros.planning.problem import iterations, Problem
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 
 #: Largest difference of a pose, distance, force or torque taken as the same.
@@ -58,28 +57,6 @@ def _compare(simulator: ForwardSimulator, particles: np.ndarray, action: Action,
     return found, bool(np.any(kernel.reason == StopReason.SILENT_CONTACT))
 
 
-def _planning_calls(scenario, count: int) -> list[tuple]:
-    """Return the first ``count`` simulate calls of an R-CERRT run on ``scenario``."""
-    calls = []
-    simulate = ForwardSimulator.simulate
-
-    def recording(self, particles, action, noise=None, start_sensed=None, stop_early=None,
-                  stop_on_silent_contact=False):
-        calls.append((self, np.array(particles), action, None if noise is None
-                      else np.array(noise), None if start_sensed is None
-                      else np.array(start_sensed), stop_early is not None,
-                      stop_on_silent_contact))
-        return simulate(self, particles, action, noise, start_sensed, stop_early,
-                        stop_on_silent_contact)
-
-    ForwardSimulator.simulate = recording
-    try:
-        make_planner('rcerrt', Problem(scenario, seed=0)).solve(iterations(25))
-    finally:
-        ForwardSimulator.simulate = simulate
-    return calls[:count]
-
-
 @pytest.mark.parametrize(('name', 'friction'), [('grasp', 0.0), ('grasp', 0.3), ('corner', 0.0),
                                                 ('slot', 0.3)])
 def test_the_kernel_simulates_a_planning_run_as_the_reference_does(name, friction):
@@ -91,7 +68,7 @@ def test_the_kernel_simulates_a_planning_run_as_the_reference_does(name, frictio
     scenario = load_scenario(resolve_scenario_path(name))
     scenario = replace(scenario, planner=replace(scenario.planner, model_friction=friction,
                                                  friction_spread=0.5, reject_silent_touches=True))
-    calls = _planning_calls(scenario, 60)
+    calls = record_planning_calls(scenario, 60)
     assert len(calls) >= 30
     failures = []
     for number, (simulator, particles, action, noise, start_sensed, early,
