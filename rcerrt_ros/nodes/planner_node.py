@@ -188,7 +188,8 @@ class PlannerNode(Node):
             tree = planner.planner_data() if self.get_parameter('publish_tree').value else None
             self._marker_publisher.publish(marker_array(resolved.scenario, plan, tree, frame_id,
                                                         stamp))
-            self.get_logger().info(f'plan found in {response.planning_time:.2f} s: '
+            self.get_logger().info(f'plan found in {response.planning_time:.2f} s (the first '
+                                   f'after {planner.statistics.first_solution_time:.2f} s): '
                                    f'{len(response.plan.nodes)} nodes, '
                                    f'{planner.statistics.branch_points} branch points')
         else:

@@ -1,5 +1,5 @@
 """
-The friction solve of the contact projection compiled with numba, where numba is installed.
+The friction solve of the contact projection, compiled with numba.
 
 :meth:`Projection.with_friction <rcerrt_ros.planning.projection.Projection.with_friction>` solves
 the pressed contacts of each particle again with Coulomb friction: one touching pair exactly
@@ -28,7 +28,7 @@ _jit = numba.njit(cache=True)
 @_jit
 def _one_contact(desired, jac, tangent, gap, mu, weight_inverse, out):
     """
-    Solve one pressed contact with friction: :func:`coulomb_one_contact` for one particle.
+    Solve one pressed contact with friction: ``coulomb_one_contact`` for one particle.
 
     Args:
         desired, jac, tangent, weight_inverse: ``(3,)`` the command, the normal and tangential
@@ -72,7 +72,7 @@ def _one_contact(desired, jac, tangent, gap, mu, weight_inverse, out):
 @_jit
 def _sweeps(step, jac, tangent, gap, active, mu, normal, tangential, weight_inverse, sweeps):
     """
-    :func:`friction_sweeps` on one batch: the same sweeps, stopping when all have converged.
+    ``friction_sweeps`` on one batch: the same sweeps, stopping when all have converged.
 
     ``normal`` and ``tangential`` are updated in place; returns the ``(P, 3)`` steps.
     """
