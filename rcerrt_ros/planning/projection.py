@@ -17,8 +17,10 @@ The friction solve of the pressed particles also runs compiled
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 import importlib.util
+import logging
 
 import numpy as np
 from rcerrt_ros.exceptions import RcerrtError
@@ -28,6 +30,9 @@ from rcerrt_ros.planning.small_systems import (active_sets, adjugates, cramer, s
 #: Whether numba is installed: the friction solve then runs compiled
 #: (:mod:`~rcerrt_ros.planning.compiled_friction`, imported on first use).
 NUMBA_INSTALLED = importlib.util.find_spec('numba') is not None
+#: Why the compiled solve could not be loaded in this process, once it failed (empty before).
+_COMPILED_FAILURE: list[str] = []
+_LOG = logging.getLogger(__name__)
 #: Projected Gauss-Seidel sweeps of the projection with friction where several pairs touch (after
 #: its exact frictionless start, which already holds the normal impulses of most contacts).
 FRICTION_SWEEPS = 8
@@ -340,12 +345,7 @@ class Projection:
         pressed = ((normal > 0.0).any(axis=1) & (friction > 0.0)).nonzero()[0]
         if pressed.size == 0:
             return step, normal, tangential
-        if self.compiled:
-            # Imported here: numba's import takes about 0.3 s, which processes that never solve
-            # friction (the executor, the simulator) do not pay.
-            from rcerrt_ros.planning.compiled_friction import press as solve_pressed
-        else:
-            solve_pressed = _press
+        solve_pressed = (_compiled_press() if self.compiled else None) or _press
         rest, swept = solve_pressed(desired, step, normal, tangential, rows.jac, rows.tangent,
                                     gaps, rows.active, friction, pressed, self.weight_inverse,
                                     FRICTION_SWEEPS)
@@ -356,6 +356,27 @@ class Projection:
                                              with_impulse=True)
             normal[rest] += closing
         return step, normal, tangential
+
+
+def _compiled_press() -> Callable | None:
+    """
+    Return :func:`rcerrt_ros.planning.compiled_friction.press`, or None where it cannot be loaded.
+
+    Imported on first use: numba's import takes about 0.3 s, which processes that never solve
+    friction (the executor, the simulator) do not pay. Where numba cannot load or set up its
+    cache (say the module's file is replaced while it starts), the process goes on with the
+    numpy solve, which gives the same results, and says so once.
+    """
+    if _COMPILED_FAILURE:
+        return None
+    try:
+        from rcerrt_ros.planning.compiled_friction import press
+    except (ImportError, RuntimeError, OSError) as error:
+        _COMPILED_FAILURE.append(f'{type(error).__name__}: {error}')
+        _LOG.warning('the compiled friction solve cannot be loaded (%s); solving in numpy',
+                     _COMPILED_FAILURE[0])
+        return None
+    return press
 
 
 def _press(desired: np.ndarray, step: np.ndarray, normal: np.ndarray, tangential: np.ndarray,

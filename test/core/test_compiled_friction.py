@@ -1,6 +1,8 @@
 """The compiled friction solve against the numpy one it must equal bit for bit."""
 
 from dataclasses import fields, replace
+import logging
+import sys
 
 import numpy as np
 from planning_calls import record_planning_calls
@@ -63,3 +65,29 @@ def test_the_compiled_solve_needs_numba(monkeypatch: pytest.MonkeyPatch) -> None
         Projection(0.5, compiled=True)
     # Without numba the numpy solve is the default.
     assert not Projection(0.5).compiled
+
+
+def test_a_compiled_solve_that_cannot_load_falls_back_to_numpy(
+        monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture) -> None:
+    # As when numba cannot set up its cache (the module's file replaced while a process loads
+    # it): importing the compiled module raises numba's RuntimeError.
+    import numba
+
+    def no_cache(*args, **kwargs):
+        raise RuntimeError('cannot cache function: no locator available')
+
+    monkeypatch.setattr(projection, '_COMPILED_FAILURE', [])
+    monkeypatch.delitem(sys.modules, 'rcerrt_ros.planning.compiled_friction', raising=False)
+    monkeypatch.setattr(numba, 'njit', no_cache)
+    rows = random_contact_rows(np.random.default_rng(5), 20, 3)
+    desired = np.random.default_rng(6).normal(0.0, 0.01, (20, 3))
+    mu = np.full(20, 0.3)
+    expected = Projection(0.5, compiled=False).with_friction(desired, rows, rows.gaps, mu, None)
+    compiled = Projection(0.5, compiled=True)
+    with caplog.at_level(logging.WARNING, logger='rcerrt_ros.planning.projection'):
+        for _ in range(2):
+            found = compiled.with_friction(desired, rows, rows.gaps, mu, None)
+            assert all(np.array_equal(a, b) for a, b in zip(expected, found))
+    # Said once, with the reason.
+    warnings = [r.getMessage() for r in caplog.records if 'cannot be loaded' in r.getMessage()]
+    assert len(warnings) == 1 and 'RuntimeError: cannot cache' in warnings[0]
