@@ -34,6 +34,7 @@ from rcerrt_ros.nodes.replanning import ServiceReplanner
 from rcerrt_ros.parameters.executor import EXECUTOR_TABLE, ExecutorParameters
 from rcerrt_ros.parameters.table import docstring_section
 from rcerrt_ros.planning.observation import ObservationModel
+from rcerrt_ros.planning.projection import load_compiled_solve
 from rcerrt_ros.planning.scenario import (load_scenario, resolve_scenario_path, Scenario,
                                           WORLD_FRAME)
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -200,6 +201,10 @@ class ExecutorNode(Node):
         core_logger.addHandler(self._log_handler)
         self._scenario: Scenario = load_scenario(resolve_scenario_path(parameters.scenario))
         self._detector, self._config = self._make_core(parameters)
+        # The replanning belief runs the planner's model: load its compiled solve now, not while
+        # a run waits on it.
+        if not load_compiled_solve():
+            self.get_logger().info('planner model: friction solved in numpy (numba not in use)')
         self._sensor_timeout = self._config.sensor_timeout
         self._wall_sensor_timeout = max(parameters.wall_sensor_timeout, self._sensor_timeout)
         self._lock = threading.RLock()  # guards the detector, the run and the receipt times

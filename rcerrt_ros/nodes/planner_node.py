@@ -21,6 +21,7 @@ from rcerrt_ros.parameters.table import docstring_section
 from rcerrt_ros.planning.parallel import make_parallel_planner
 from rcerrt_ros.planning.problem import (cancelled, iterations, PlannerStatus, Problem, Progress,
                                          timed)
+from rcerrt_ros.planning.projection import load_compiled_solve
 from rcerrt_ros.planning.request import RequestDefaults, resolve_request, ScenarioCatalog
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -96,6 +97,9 @@ class PlannerNode(Node):
         self._defaults = self._read_defaults({})
         self._defaults.check()
         self._catalog = ScenarioCatalog(parameters.scenario)
+        # Loaded (or compiled) before the first request, so that no plan waits for it.
+        if not load_compiled_solve():
+            self.get_logger().info('planner model: friction solved in numpy (numba not in use)')
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._busy = threading.Lock()
         self._cancels: dict[bytes, threading.Event] = {}

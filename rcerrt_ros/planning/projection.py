@@ -379,6 +379,24 @@ def _compiled_press() -> Callable | None:
     return press
 
 
+def load_compiled_solve() -> bool:
+    """
+    Load the compiled friction solve now (compiling it where numba's cache lacks it).
+
+    Nodes call it at start-up, so that numba's import and a compile do not land in time-critical
+    work: an executor building a replanning belief in the model holds the interpreter, and so
+    its sensor callbacks, for as long as that takes.
+
+    Returns:
+        Whether the compiled solve is in use (False without numba, or where it cannot load).
+    """
+    if not NUMBA_INSTALLED or _compiled_press() is None:
+        return False
+    from rcerrt_ros.planning.compiled_friction import warm_up
+    warm_up()
+    return True
+
+
 def _press(desired: np.ndarray, step: np.ndarray, normal: np.ndarray, tangential: np.ndarray,
            jac: np.ndarray, tangent: np.ndarray, gaps: np.ndarray, active: np.ndarray,
            friction: np.ndarray, pressed: np.ndarray, weight_inverse: np.ndarray,

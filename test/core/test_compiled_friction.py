@@ -91,3 +91,11 @@ def test_a_compiled_solve_that_cannot_load_falls_back_to_numpy(
     # Said once, with the reason.
     warnings = [r.getMessage() for r in caplog.records if 'cannot be loaded' in r.getMessage()]
     assert len(warnings) == 1 and 'RuntimeError: cannot cache' in warnings[0]
+
+
+def test_loading_the_compiled_solve_ahead_says_whether_it_is_in_use(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    assert projection.load_compiled_solve()
+    assert 'rcerrt_ros.planning.compiled_friction' in sys.modules
+    monkeypatch.setattr(projection, 'NUMBA_INSTALLED', False)
+    assert not projection.load_compiled_solve()
