@@ -33,9 +33,6 @@ from rcerrt_ros.planning.projection import Projection
 from rcerrt_ros.planning.scenario import load_scenario, resolve_scenario_path
 from rcerrt_ros.testing.contact_rows import random_contact_rows
 
-#: Statistics that measure time: the only ones two runs of one seed may differ in.
-TIMINGS = ('planning_time', 'validation_time', 'first_solution_time')
-
 
 def time_one_solve(calls: int) -> tuple[float, float]:
     """Return the microseconds per ``with_friction`` call, numpy and compiled."""
@@ -66,7 +63,8 @@ def plan_once(seed: int, budget: int, compiled: bool) -> tuple[float, dict, str]
     started = time.process_time()
     status = planner.solve(iterations(budget))
     cpu = time.process_time() - started
-    counts = {k: v for k, v in planner.statistics.to_dict().items() if k not in TIMINGS}
+    # The wall-clock statistics (``*_time``) are the only ones two runs of one seed differ in.
+    counts = {k: v for k, v in planner.statistics.to_dict().items() if not k.endswith('_time')}
     plan = ''
     if status:
         data = json.loads(planner.plan().to_json())

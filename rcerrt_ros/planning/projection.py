@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+import functools
 import importlib.util
 import logging
 
@@ -30,8 +31,6 @@ from rcerrt_ros.planning.small_systems import (active_sets, adjugates, cramer, s
 #: Whether numba is installed: the friction solve then runs compiled
 #: (:mod:`~rcerrt_ros.planning.compiled_friction`, imported on first use).
 NUMBA_INSTALLED = importlib.util.find_spec('numba') is not None
-#: Why the compiled solve could not be loaded in this process, once it failed (empty before).
-_COMPILED_FAILURE: list[str] = []
 _LOG = logging.getLogger(__name__)
 #: Projected Gauss-Seidel sweeps of the projection with friction where several pairs touch (after
 #: its exact frictionless start, which already holds the normal impulses of most contacts).
@@ -358,23 +357,21 @@ class Projection:
         return step, normal, tangential
 
 
+@functools.cache
 def _compiled_press() -> Callable | None:
     """
     Return :func:`rcerrt_ros.planning.compiled_friction.press`, or None where it cannot be loaded.
 
-    Imported on first use: numba's import takes about 0.3 s, which processes that never solve
-    friction (the executor, the simulator) do not pay. Where numba cannot load or set up its
+    Resolved once per process, on first use: numba's import takes about 0.3 s, which processes
+    that never solve friction (the simulator) do not pay. Where numba cannot load or set up its
     cache (say the module's file is replaced while it starts), the process goes on with the
     numpy solve, which gives the same results, and says so once.
     """
-    if _COMPILED_FAILURE:
-        return None
     try:
         from rcerrt_ros.planning.compiled_friction import press
     except (ImportError, RuntimeError, OSError) as error:
-        _COMPILED_FAILURE.append(f'{type(error).__name__}: {error}')
-        _LOG.warning('the compiled friction solve cannot be loaded (%s); solving in numpy',
-                     _COMPILED_FAILURE[0])
+        _LOG.warning('the compiled friction solve cannot be loaded (%s: %s); solving in numpy',
+                     type(error).__name__, error)
         return None
     return press
 

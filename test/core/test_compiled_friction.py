@@ -68,7 +68,8 @@ def test_the_compiled_solve_needs_numba(monkeypatch: pytest.MonkeyPatch) -> None
 
 
 def test_a_compiled_solve_that_cannot_load_falls_back_to_numpy(
-        monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture) -> None:
+        monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture,
+        request: pytest.FixtureRequest) -> None:
     # As when numba cannot set up its cache (the module's file replaced while a process loads
     # it): importing the compiled module raises numba's RuntimeError.
     import numba
@@ -76,9 +77,11 @@ def test_a_compiled_solve_that_cannot_load_falls_back_to_numpy(
     def no_cache(*args, **kwargs):
         raise RuntimeError('cannot cache function: no locator available')
 
-    monkeypatch.setattr(projection, '_COMPILED_FAILURE', [])
     monkeypatch.delitem(sys.modules, 'rcerrt_ros.planning.compiled_friction', raising=False)
     monkeypatch.setattr(numba, 'njit', no_cache)
+    # The solve is resolved once per process: forget it here, and the failure afterwards.
+    projection._compiled_press.cache_clear()
+    request.addfinalizer(projection._compiled_press.cache_clear)
     rows = random_contact_rows(np.random.default_rng(5), 20, 3)
     desired = np.random.default_rng(6).normal(0.0, 0.01, (20, 3))
     mu = np.full(20, 0.3)
