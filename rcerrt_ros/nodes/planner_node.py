@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
+import traceback
 import uuid
 
 from rcerrt_msgs.action import ComputePlan as ComputePlanAction, ExecutePlan
@@ -22,11 +23,13 @@ from rcerrt_ros.planning.parallel import make_parallel_planner
 from rcerrt_ros.planning.problem import (cancelled, iterations, PlannerStatus, Problem, Progress,
                                          timed)
 from rcerrt_ros.planning.projection import load_compiled_solve
-from rcerrt_ros.planning.request import RequestDefaults, resolve_request, ScenarioCatalog
+from rcerrt_ros.planning.request import (RequestDefaults, resolve_request, ResolvedRequest,
+                                         ScenarioCatalog)
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.client import ClientGoalHandle
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.context import Context
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from visualization_msgs.msg import MarkerArray
@@ -81,8 +84,10 @@ class PlannerNode(Node):
     is planning is answered at once with ``BUSY`` (an action goal is accepted and aborted with that
     result) and is not queued. Requests are checked
     (:func:`~rcerrt_ros.planning.request.resolve_request`) before planning; a bad one gets its
-    error code and a message naming the field. Every callback runs on a reentrant group of a
-    multi-threaded executor, so the node keeps answering while it plans.
+    error code and a message naming the field. An unexpected error while planning (a defect)
+    ends the request with ``INTERNAL_ERROR``, the error in its message and the traceback in the
+    log; the node serves on. Every callback runs on a reentrant group of a multi-threaded
+    executor, so the node keeps answering while it plans.
 
     Parameters: declared from :data:`~rcerrt_ros.parameters.planner.PLANNER_TABLE`, which gives
     each one's type, default, unit, range and meaning (``config/planner.yaml`` and
@@ -91,8 +96,14 @@ class PlannerNode(Node):
     the reason.
     """
 
-    def __init__(self) -> None:
-        super().__init__('planner')
+    def __init__(self, *, context: Context | None = None) -> None:
+        """
+        Declare the parameters and open the interfaces.
+
+        Args:
+            context: The rclpy context to run in; None for the default one (``rclpy.init()``).
+        """
+        super().__init__('planner', context=context)
         parameters: PlannerParameters = declare_table(self, PLANNER_TABLE)
         self._defaults = self._read_defaults({})
         self._defaults.check()
@@ -163,6 +174,20 @@ class PlannerNode(Node):
             response.error_msg = str(error)
             self.get_logger().warning(f'rejected request: {error}')
             return response
+        try:
+            self._solve(resolved, response, cancel, progress, started)
+        # noqa: BLE001 - a defect in planning: the client gets its code, the node serves on
+        except Exception as error:
+            response.error_code = ComputePlan.Response.INTERNAL_ERROR
+            response.error_msg = f'planning failed: {type(error).__name__}: {error}'
+            response.plan = ReactivePlan()
+            response.planning_time = time.monotonic() - started
+            self.get_logger().error(f'{response.error_msg}\n{traceback.format_exc()}')
+        return response
+
+    def _solve(self, resolved: ResolvedRequest, response, cancel: threading.Event,
+               progress: Progress | None, started: float) -> None:
+        """Plan the checked request ``resolved``; fill ``response``; publish a plan found."""
         termination = timed(resolved.time_budget) | cancelled(cancel)
         if resolved.max_iterations:
             termination = termination | iterations(resolved.max_iterations)
@@ -187,18 +212,18 @@ class PlannerNode(Node):
             plan = planner.plan()
             stamp = self.get_clock().now().to_msg()
             frame_id = self.get_parameter('frame_id').value
-            response.plan = plan_to_message(plan, stamp, frame_id)
-            self._plan_publisher.publish(response.plan)
+            plan_message = plan_to_message(plan, stamp, frame_id)
             tree = planner.planner_data() if self.get_parameter('publish_tree').value else None
-            self._marker_publisher.publish(marker_array(resolved.scenario, plan, tree, frame_id,
-                                                        stamp))
+            markers = marker_array(resolved.scenario, plan, tree, frame_id, stamp)
+            response.plan = plan_message
+            self._plan_publisher.publish(plan_message)
+            self._marker_publisher.publish(markers)
             self.get_logger().info(f'plan found in {response.planning_time:.2f} s (the first '
                                    f'after {planner.statistics.first_solution_time:.2f} s): '
                                    f'{len(response.plan.nodes)} nodes, '
                                    f'{planner.statistics.branch_points} branch points')
         else:
             self.get_logger().warning(f'planning ended with {status.name}: {response.error_msg}')
-        return response
 
     def _send_to_executor(self, response, feedback_callback=None) -> ClientGoalHandle | None:
         """
