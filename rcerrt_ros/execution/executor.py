@@ -120,6 +120,7 @@ class ExecutionErrorCode(IntEnum):
     REPLAN_FAILED = 8
     SENSORS_LOST = 9
     SENSORS_RESTARTED = 10
+    INTERNAL_ERROR = 11
 
 
 class ExecutionState(str, Enum):

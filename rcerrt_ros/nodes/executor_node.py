@@ -14,6 +14,7 @@ import logging
 import math
 import threading
 import time
+import traceback
 
 from geometry_msgs.msg import Twist, WrenchStamped
 from rcerrt_msgs.action import ExecutePlan
@@ -41,6 +42,7 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
+from rclpy.context import Context
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.rcutils_logger import RcutilsLogger
@@ -177,6 +179,10 @@ class ExecutorNode(Node):
     planner's ``planner_service``, is published on ``/executor/status`` and logged. A new run
     starts from the sources there are, so execution works again once the simulator is back.
 
+    Defects: an unexpected error while the control loop advances a run (or polls its replan)
+    fails the run with ``INTERNAL_ERROR`` after a zero twist, the traceback in the log; the node
+    serves on.
+
     Time: the control loop runs on the node clock; run it with ``use_sim_time:=true`` when
     gripper_sim publishes ``/clock`` (required with a real-time factor other than 1: the executor
     dead-reckons commanded motion in its own time).
@@ -192,8 +198,14 @@ class ExecutorNode(Node):
     ``docs/ros-interface.md`` are written from it); the list is appended to this docstring.
     """
 
-    def __init__(self) -> None:
-        super().__init__('executor')
+    def __init__(self, *, context: Context | None = None) -> None:
+        """
+        Declare the parameters and open the interfaces.
+
+        Args:
+            context: The rclpy context to run in; None for the default one (``rclpy.init()``).
+        """
+        super().__init__('executor', context=context)
         parameters: ExecutorParameters = declare_table(self, EXECUTOR_TABLE)
         self._log_handler = _RosLogHandler(self.get_logger().get_child('core'))
         core_logger = logging.getLogger('rcerrt_ros')
@@ -439,17 +451,33 @@ class ExecutorNode(Node):
                 run.executor.abort(now, ExecutionErrorCode.STALE_SENSORS, stale)
                 twist = ZERO_TWIST
             else:
-                received = list(self._received.values())
-                oldest = math.nan if any(math.isnan(v) for v in received) else min(received)
-                twist = run.executor.update(now, replace(self._detector.current(), stamp=oldest))
-                if run.executor.request is not None:
-                    self._replanner.poll(run.executor, now)
+                twist = self._advance(run, now)
             if run.executor.state.terminal:
                 self._end(run)
                 return
             self._publish_twist(twist)
             self._report(run)
             self._feedback(run, now)
+
+    def _advance(self, run: _Run, now: float) -> Twist:
+        """
+        Advance ``run`` on the sensed contacts and poll its replan; return the twist to command.
+
+        An unexpected error (a defect) fails the run with ``INTERNAL_ERROR`` and stops the
+        gripper, rather than ending the node with the last twist still commanded.
+        """
+        try:
+            received = list(self._received.values())
+            oldest = math.nan if any(math.isnan(v) for v in received) else min(received)
+            twist = run.executor.update(now, replace(self._detector.current(), stamp=oldest))
+            if run.executor.request is not None:
+                self._replanner.poll(run.executor, now)
+            return twist
+        # noqa: BLE001 - a defect in the execution: the client gets its code, the node serves on
+        except Exception as error:
+            message = f'execution failed: {type(error).__name__}: {error}'
+            self.get_logger().error(f'{run.label}: {message}\n{traceback.format_exc()}')
+            return run.executor.abort(now, ExecutionErrorCode.INTERNAL_ERROR, message)
 
     @staticmethod
     def _topics(received: dict[str, float]) -> dict[str, float]:
