@@ -223,7 +223,7 @@ class CerrtPlanner:
             self.statistics.first_solution_time = clock.elapsed
             self.statistics.first_solution_iterations = self.statistics.iterations
         if status and self.settings.validation_particles > 0:
-            self._validate_and_repair(clock, progress)
+            self._validate_and_repair(clock, clock.budget_elapsed, progress)
         if status:
             self._simplify()
         self.statistics.tree_nodes = len(self.nodes)
@@ -297,13 +297,17 @@ class CerrtPlanner:
                                 observation=ObservationModel.from_settings(self.settings),
                                 friction=friction, friction_spread=friction_spread)
 
-    def _validate_and_repair(self, clock: TerminationClock,
+    def _validate_and_repair(self, clock: TerminationClock, first_cost: float,
                              progress: Progress | None = None) -> None:
         """
         Predict the found plan's success from fresh start particles, and repair it below the mark.
 
         Below ``min_success``, plan again with the failing particles added to the start belief
         while the budget lasts (at most ``max_repairs`` times), and keep the plan predicted best.
+        A repair plans anew from a larger belief, so it takes about as long as the first solve:
+        one starts only while the budget leaves as many iterations, and as many seconds of its
+        clock (``first_cost``), as the first solve took. A repair started with less room would
+        almost never end before the budget, which the caller would only have waited for.
 
         Each round is judged on particles drawn afresh, so that the particles a repair adds do not
         flatter its own figure. A given (not sampled) start belief is validated on its own
@@ -317,6 +321,12 @@ class CerrtPlanner:
         while best[0].predicted_success < self.settings.min_success and sampled:
             if (clock.reached(self.statistics.iterations) is not None
                     or self.statistics.repairs >= self.settings.max_repairs):
+                break
+            if not clock.leaves_room(self.statistics.iterations,
+                                     self.statistics.first_solution_iterations, first_cost):
+                LOGGER.info('no repair: the budget leaves less than the first solve took '
+                            '(%d iterations, %.1f s)', self.statistics.first_solution_iterations,
+                            first_cost)
                 break
             failing = best[0].failing_particles
             added = failing[rng.choice(len(failing), min(len(failing), _REPAIR_BATCH),

@@ -248,6 +248,21 @@ class TerminationClock:
             return PlannerStatus.TIMEOUT
         return None
 
+    def leaves_room(self, iterations_done: int, iterations: int, seconds: float) -> bool:
+        """
+        Whether the budget leaves ``iterations`` more iterations and ``seconds`` more of its clock.
+
+        Args:
+            iterations_done: Iterations done so far.
+            iterations: Iterations wanted on top of them.
+            seconds: Seconds of the budget's ``clock`` wanted on top of those spent.
+        """
+        limits = self.termination
+        if limits.time_budget is not None and limits.time_budget - self.budget_elapsed < seconds:
+            return False
+        return (limits.max_iterations is None
+                or limits.max_iterations - iterations_done >= iterations)
+
 
 #: Called now and then while planning with (iterations, tree nodes, elapsed wall seconds).
 Progress = Callable[[int, int, float], None]

@@ -290,7 +290,8 @@ class PlannerSettings:
             motion ends every particle alike (:mod:`rcerrt_ros.planning.simplify`), keeping the
             shorter plan when its predicted success is not lower.
         min_success: Predicted success below which the planner repairs the plan while its budget
-            lasts (plans again with the failing start particles added to its belief).
+            lasts (plans again with the failing start particles added to its belief): a repair
+            starts only while the budget leaves what the first solve took.
     """
 
     gamma: float = 0.7

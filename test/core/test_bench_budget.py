@@ -66,6 +66,15 @@ def test_a_termination_describes_its_budgets() -> None:
     assert Termination().describe() == 'no limit'
 
 
+def test_a_running_termination_says_whether_its_budget_leaves_room() -> None:
+    counted = iterations(100).start()
+    assert counted.leaves_room(60, 40, 1e9) and not counted.leaves_room(61, 40, 0.0)
+    clocked = timed(3600.0).start()
+    assert clocked.leaves_room(10 ** 9, 10 ** 9, 3000.0)
+    assert not clocked.leaves_room(0, 0, 3600.0)
+    assert Termination().start().leaves_room(10 ** 9, 10 ** 9, 1e9)
+
+
 def test_terminations_compose_to_stop_at_the_first_of_their_limits() -> None:
     flag = threading.Event()
     both = timed(20.0) | iterations(300) | timed(30.0) | cancelled(flag)

@@ -155,6 +155,33 @@ def test_a_plan_below_min_success_is_repaired_with_its_failing_particles(
     assert 0.0 < statistics.first_solution_time < statistics.planning_time
 
 
+def test_a_repair_starts_only_where_the_budget_leaves_what_the_first_solve_took(
+        scenario: Scenario) -> None:
+    # A repair plans anew from a larger belief: one with less room than the first solve took would
+    # end at the budget, only later. The belief of the repair test above, its first round
+    # predicted below min_success 1.0.
+    wide = scenario.with_start(
+        BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.7]), 12)).with_planner(
+        validation_particles=40, min_success=1.0, model_friction=0.0)
+
+    def solved(budget: int, min_success: float = 1.0):
+        problem = Problem(wide.with_planner(min_success=min_success), seed=2)
+        planner = make_planner('rcerrt', problem, seed=2)
+        assert planner.solve(Termination(max_iterations=budget)), planner.statistics
+        return planner.statistics
+
+    first = solved(1500, min_success=0.0)   # validated, not repaired
+    assert first.first_predicted_success < 1.0
+    needed = first.first_solution_iterations
+    tight = solved(2 * needed - 1)
+    assert tight.first_predicted_success == first.first_predicted_success
+    assert tight.first_solution_iterations == tight.iterations == needed
+    assert tight.repairs == 0 and tight.kept_round == 0
+    roomy = solved(2 * needed)
+    assert roomy.first_solution_iterations == needed and roomy.repairs >= 1
+    assert roomy.iterations > needed
+
+
 def test_the_planner_reaches_the_goal_with_a_margin(scenario: Scenario) -> None:
     goal = scenario.goal
     inner = goal.shrunk(np.array([0.01, 0.01, 0.02]))
