@@ -364,7 +364,7 @@ class DemoRun:
         print(f'[demo] plan found in {response.planning_time:.2f} s (the first after '
               f'{statistics.first_solution_time:.2f} s), written to {plan_path}; predicted '
               f'success {100.0 * statistics.predicted_success:.1f} % in the planner model '
-              f'({statistics.repairs} repairs)')
+              f'({statistics.repairs} {"repair" if statistics.repairs == 1 else "repairs"})')
         print(plan.summary())
         return response
 
