@@ -51,7 +51,7 @@ from rcerrt_ros.cli.arguments import int_at_least, parse_number, positive_float
 from rcerrt_ros.evaluation.harness import BenchmarkConfig, ENGINES, PAPER_DELTAS, run_benchmark
 from rcerrt_ros.evaluation.results import BUDGET_KINDS, budget_label, latest_rows, read_results
 from rcerrt_ros.evaluation.statistics import format_summary, summarize
-from rcerrt_ros.evaluation.trial import replan_time_limit
+from rcerrt_ros.evaluation.trial import motion_noise_text, replan_time_limit
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
 from rcerrt_ros.planning.planner import PLANNERS
 from rcerrt_ros.planning.problem import Termination
@@ -93,6 +93,20 @@ def delta_list(text: str) -> tuple[float, ...]:
     return tuple(values)
 
 
+def motion_noise_stds(text: str) -> tuple[float, float, float]:
+    """
+    Parse a relative motion noise std for every axis, or three (x, y, theta) (an argparse type).
+
+    Their range is checked with the grid (:func:`~rcerrt_ros.evaluation.harness.check_config`).
+    """
+    values = tuple(parse_number(part.strip()) for part in text.split(','))
+    if len(values) == 1:
+        values = values * 3
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f'give one std or three (x,y,theta), got {text!r}')
+    return values
+
+
 def configure_bench_parser(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``bench``, in groups: the grid, the budget, execution, where, output."""
     defaults = BenchmarkConfig()
@@ -125,6 +139,11 @@ def _add_grid_arguments(parser: argparse.ArgumentParser,
                             'recorded per row)')
     group.add_argument('--contingent', action='store_true',
                        help='allow contingent branches (beyond the paper; recorded per row)')
+    group.add_argument('--motion-noise', type=motion_noise_stds, default=None,
+                       metavar='STD|SX,SY,STHETA',
+                       help="relative motion noise std per axis (CERRT's model), planned and "
+                            "executed with in place of the scenario's, e.g. 0.03 (recorded per "
+                            "row; default: the scenario's)")
 
 
 def _add_budget_arguments(parser: argparse.ArgumentParser,
@@ -231,7 +250,8 @@ def _config(args: argparse.Namespace) -> BenchmarkConfig:
                            physics=tuple(args.physics or (DEFAULT_PHYSICS,)),
                            log_level=levels.get(args.verbose, logging.INFO),
                            budget_kind=args.budget_kind, iterations=args.iterations,
-                           engine=args.engine, address=args.address)
+                           engine=args.engine, address=args.address,
+                           motion_noise=args.motion_noise)
 
 
 def _plot(args: argparse.Namespace) -> int:
@@ -287,6 +307,8 @@ def run_bench(args: argparse.Namespace) -> int:
         f'{_engine_text(config)}, physics {"; ".join(config.physics)}'
         + ''.join((', proprioception' if config.proprioception else '',
                    ', contingent' if config.contingent else '',
+                   f', motion noise {motion_noise_text(config.motion_noise)}'
+                   if config.motion_noise is not None else '',
                    f', up to {config.max_replans} replans of {_replan_budget(config).describe()}'
                    if config.max_replans else '')), flush=True)
     try:

@@ -81,6 +81,8 @@ class BenchmarkConfig:
         iterations: The iteration budget per trial (with ``budget_kind`` iterations only).
         engine: Where trials run (:data:`ENGINES`).
         address: With ``engine`` dask, the scheduler to join (None: start a local cluster).
+        motion_noise: Relative motion noise std per axis (x, y, theta), CERRT's model, planned
+            and executed with in place of the scenario's (None: the scenario's).
     """
 
     scenario: str = 'grasp'
@@ -103,6 +105,7 @@ class BenchmarkConfig:
     iterations: int | None = None
     engine: str = 'local'
     address: str | None = None
+    motion_noise: tuple[float, float, float] | None = None
 
 
 def _check_budget_and_engine(config: BenchmarkConfig) -> None:
@@ -175,12 +178,29 @@ def check_config(config: BenchmarkConfig) -> None:
     for option, valid, reason in checks:
         if not valid:
             raise ProblemError(option, reason)
+    _check_motion_noise(config.motion_noise)
     _check_budget_and_engine(config)
     if not config.physics:
         raise ProblemError('--physics', 'no physics given')
     specs = [parse_physics(text, '--physics').spec for text in config.physics]
     if len(set(specs)) != len(specs):
         raise ProblemError('--physics', f'a setting is listed twice: {"; ".join(specs)}')
+
+
+def _check_motion_noise(std: tuple[float, ...] | None) -> None:
+    """
+    Validate a motion noise override: three relative stds in [0, 1).
+
+    Raises:
+        ProblemError: naming ``--motion-noise``.
+    """
+    if std is None:
+        return
+    if len(std) != 3:
+        raise ProblemError('--motion-noise', f'needs 3 stds (x, y, theta), got {len(std)}')
+    for value in std:
+        if not (math.isfinite(value) and 0.0 <= value < 1.0):
+            raise ProblemError('--motion-noise', f'every std must be in [0, 1), got {value}')
 
 
 def trial_specs(config: BenchmarkConfig) -> list[TrialSpec]:
@@ -201,7 +221,7 @@ def trial_specs(config: BenchmarkConfig) -> list[TrialSpec]:
     time_budget = None if iterations else float(config.time_budget)
     for delta in config.deltas:
         scenario = trial_scenario(base, delta, particles, config.first_seed, time_budget,
-                                  config.proprioception, config.contingent)
+                                  config.proprioception, config.contingent, config.motion_noise)
         try:
             Problem(scenario, seed=config.first_seed).check()
         except ProblemError as error:
@@ -216,7 +236,8 @@ def trial_specs(config: BenchmarkConfig) -> list[TrialSpec]:
                       replan_iterations=config.replan_iterations,
                       physics=parse_physics(physics).spec, log_level=config.log_level,
                       budget_kind=config.budget_kind,
-                      iteration_budget=config.iterations if iterations else None)
+                      iteration_budget=config.iterations if iterations else None,
+                      motion_noise=config.motion_noise)
             for seed in range(config.first_seed, config.first_seed + config.seeds)
             for delta in config.deltas for planner in config.planners
             for physics in config.physics]

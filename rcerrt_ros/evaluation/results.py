@@ -3,9 +3,10 @@ The benchmark's CSV: one row per trial, its columns, and reading, appending and 
 
 A trial is identified by its *key*: scenario name, planner, delta, seed, budget (its kind and
 value: seconds of wall-clock or CPU time, or iterations), particle count, the two beyond-paper
-options (proprioception, contingent branches), whether executions replan and the physics (older
-files without the ``replan``, ``physics`` or ``budget_kind`` columns read as ``false``,
-:data:`LEGACY_PHYSICS` and :data:`LEGACY_BUDGET_KIND`). ``--resume`` skips
+options (proprioception, contingent branches), whether executions replan, the physics and a
+motion noise override (older files without the ``replan``, ``physics``, ``budget_kind`` or
+``motion_noise`` columns read as ``false``, :data:`LEGACY_PHYSICS`, :data:`LEGACY_BUDGET_KIND`
+and no override). ``--resume`` skips
 every trial whose key already has a finished row; rows with status ``error`` (the trial's process
 crashed) are run again, and when a key has several rows the last one counts. The number of
 executions is not part of the key: resuming with another ``--executions`` keeps the finished
@@ -70,6 +71,9 @@ COLUMNS: tuple[Column, ...] = (
     Column('replan', 'bool', 'executions replan on an event that matches no branch (--replan)'),
     Column('physics', 'str',
            'physics the plan was executed in (a preset, with its overrides; --physics)'),
+    Column('motion_noise', 'str',
+           'relative motion noise std per axis, x;y;theta, planned and executed with in place '
+           "of the scenario's (--motion-noise); empty: the scenario's own"),
     Column('solved', 'bool', 'a plan was found within the budget'),
     Column('status', 'str',
            'planner status (exact_solution, timeout, invalid_start, ...) or error'),
@@ -141,7 +145,7 @@ _KINDS = {column.name: column.kind for column in COLUMNS}
 #: The columns that identify a trial.
 KEY_COLUMNS: tuple[str, ...] = ('scenario', 'planner', 'delta', 'seed', 'time_budget_s',
                                 'particles', 'proprioception', 'contingent', 'replan', 'physics',
-                                'budget_kind', 'iteration_budget')
+                                'budget_kind', 'iteration_budget', 'motion_noise')
 #: Physics of the rows of files without the ``physics`` column: their executions ran in the
 #: frictionless damper, the ``model`` preset.
 LEGACY_PHYSICS = 'model'
@@ -161,7 +165,7 @@ REQUIRED_COLUMNS: tuple[str, ...] = (
     'contingent', 'solved', 'status', 'planning_time_s', 'executions', 'execution_successes',
     'primitives_checked', 'primitives_agreeing')
 
-TrialKey = tuple[str, str, float, int, float, int, bool, bool, bool, str, str]
+TrialKey = tuple[str, str, float, int, float, int, bool, bool, bool, str, str, str]
 
 
 def row_budget(row: dict[str, Any]) -> tuple[str, float]:
@@ -195,7 +199,7 @@ def trial_key(row: dict[str, Any]) -> TrialKey:
     return (str(row['scenario']), str(row['planner']), float(row['delta']), int(row['seed']),
             budget, int(row['particles']), bool(row['proprioception']),
             bool(row['contingent']), bool(row.get('replan', False)),
-            str(row.get('physics') or LEGACY_PHYSICS), kind)
+            str(row.get('physics') or LEGACY_PHYSICS), kind, str(row.get('motion_noise') or ''))
 
 
 def series_label(row: dict[str, Any]) -> str:
@@ -207,6 +211,8 @@ def series_label(row: dict[str, Any]) -> str:
         label += '+contingent'
     if row.get('replan'):
         label += '+replan'
+    if row.get('motion_noise'):
+        label += f'+noise={row["motion_noise"]}'
     return label
 
 

@@ -30,7 +30,7 @@ import math
 from multiprocessing.connection import Connection
 import time
 import traceback
-from typing import Any, Iterator, TYPE_CHECKING
+from typing import Any, Iterator, Sequence, TYPE_CHECKING
 
 import numpy as np
 from rcerrt_ros.planning.plan import Plan
@@ -89,6 +89,8 @@ class TrialSpec:
         log_level: Logging level inside the trial's process.
         budget_kind: What the planning budget counts: ``wall``, ``cpu`` or ``iterations``.
         iteration_budget: Planning iterations, repairs included (``budget_kind`` iterations).
+        motion_noise: Relative motion noise std per axis (x, y, theta) planned and executed
+            with, in place of the scenario's (None: the scenario's).
     """
 
     scenario_path: str
@@ -108,6 +110,7 @@ class TrialSpec:
     log_level: int = logging.ERROR
     budget_kind: str = 'wall'
     iteration_budget: int | None = None
+    motion_noise: tuple[float, float, float] | None = None
 
     @property
     def replan(self) -> bool:
@@ -124,7 +127,9 @@ class TrialSpec:
         """Short readable name, e.g. ``rcerrt δ=0.7 seed=3``."""
         options = ''.join(('+proprioception' if self.proprioception else '',
                            '+contingent' if self.contingent else '',
-                           '+replan' if self.replan else ''))
+                           '+replan' if self.replan else '',
+                           f'+noise={motion_noise_text(self.motion_noise)}'
+                           if self.motion_noise is not None else ''))
         return f'{self.planner}{options} δ={self.delta:g} seed={self.seed} physics={self.physics}'
 
     def key_fields(self) -> dict[str, Any]:
@@ -135,12 +140,14 @@ class TrialSpec:
                 'proprioception': self.proprioception, 'contingent': self.contingent,
                 'replan': self.replan,
                 'physics': self.physics, 'budget_kind': self.budget_kind,
-                'iteration_budget': self.iteration_budget}
+                'iteration_budget': self.iteration_budget,
+                'motion_noise': motion_noise_text(self.motion_noise)}
 
     def make_scenario(self) -> Scenario:
         """Return the trial's scenario: the YAML's with the trial's belief and options."""
         return trial_scenario(load_scenario(self.scenario_path), self.delta, self.particles,
-                              self.seed, self.time_budget, self.proprioception, self.contingent)
+                              self.seed, self.time_budget, self.proprioception, self.contingent,
+                              self.motion_noise)
 
     def make_planner(self, scenario: Scenario) -> Any:
         """Return the trial's planner for ``scenario`` (:meth:`make_scenario`), seeded."""
@@ -160,19 +167,32 @@ class TrialSpec:
         return Termination(time_budget=self.time_budget, clock=self.budget_kind)
 
 
+def motion_noise_text(std: Sequence[float] | None) -> str:
+    """
+    Return a motion noise override as its CSV cell, e.g. ``0.03;0.03;0.03``.
+
+    Empty for None (the scenario's own noise).
+    """
+    return '' if std is None else ';'.join(f'{value:g}' for value in std)
+
+
 def trial_scenario(base: Scenario, delta: float, particles: int, seed: int,
                    time_budget: float | None, proprioception: bool = False,
-                   contingent: bool = False) -> Scenario:
+                   contingent: bool = False,
+                   motion_noise: Sequence[float] | None = None) -> Scenario:
     """
     Return the scenario of a trial.
 
-    ``base`` with orientation std ``delta`` and the trial's planner settings. A ``time_budget``
-    of None (an iteration budget) keeps the scenario's own time budget setting.
+    ``base`` with orientation std ``delta``, the ``motion_noise`` given (None: its own) and the
+    trial's planner settings. A ``time_budget`` of None (an iteration budget) keeps the
+    scenario's own time budget setting.
     """
     start = base.start
     std = start.std.copy()
     std[2] = delta
     scenario = base.with_start(BeliefSpec(start.mean, std, particles, start.truncation))
+    if motion_noise is not None:
+        scenario = scenario.with_motion_noise(motion_noise)
     if time_budget is not None:
         scenario = scenario.with_planner(time_budget=time_budget)
     return scenario.with_planner(seed=seed, proprioception=proprioception,

@@ -15,7 +15,7 @@ import math
 import os
 from pathlib import Path
 import sys
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 from rcerrt_ros.exceptions import GeometryError, ProblemError, ScenarioError, UnknownScenarioError
@@ -358,6 +358,10 @@ class Scenario:
     def with_goal(self, goal: GoalRegion) -> 'Scenario':
         """Return a copy with another goal region."""
         return replace(self, goal=goal)
+
+    def with_motion_noise(self, std: Sequence[float]) -> 'Scenario':
+        """Return a copy with another relative motion noise std per axis (x, y, theta)."""
+        return replace(self, motion_noise=np.array(std, dtype=float))
 
     def with_planner(self, **settings: Any) -> 'Scenario':
         """Return a copy with some planner settings replaced."""

@@ -21,7 +21,7 @@ import pytest
 from rcerrt_ros.cli import main
 from rcerrt_ros.cli.bench import run_bench
 from rcerrt_ros.evaluation import BenchmarkError
-from rcerrt_ros.evaluation.harness import BenchmarkConfig, run_benchmark, run_trials
+from rcerrt_ros.evaluation.harness import BenchmarkConfig, run_benchmark, run_trials, trial_specs
 from rcerrt_ros.evaluation.progress import format_duration, ProgressBar
 from rcerrt_ros.evaluation.results import (COLUMN_NAMES, COLUMNS, finished_keys, format_row,
                                            latest_rows, read_results, ResultsWriter, series_label,
@@ -229,6 +229,10 @@ def test_every_column_is_documented_in_the_results_readme() -> None:
     ['--resume', '--overwrite'],
     ['--scenario', 'no_such_scenario'],
     ['--particles', '5000'],
+    ['--motion-noise', '0.03,0.03'],
+    ['--motion-noise', 'some'],
+    ['--motion-noise', '0.03,-0.01,0.0'],
+    ['--motion-noise', '1.5'],
 ])
 def test_bad_input_exits_2(args: list[str], tmp_path: Path) -> None:
     out = tmp_path / 'results.csv'
@@ -350,13 +354,17 @@ def test_series_label_and_trial_key() -> None:
     row = _row('rcerrt', 1.5, 3, True, 1.0, proprioception=True, contingent=True)
     assert series_label(row) == 'rcerrt+proprioception+contingent'
     assert trial_key(row) == ('grasp', 'rcerrt', 1.5, 3, 60.0, 30, True, True, False, 'model',
-                              'wall')
+                              'wall', '')
     assert trial_key(row) != trial_key({**row, 'contingent': False})
     # A row written before the replan column keys as not replanning; a replanning row is another
     # trial.
     assert trial_key({**row, 'replan': False}) == trial_key(row)
     assert trial_key({**row, 'replan': True}) != trial_key(row)
     assert series_label({**row, 'replan': True}) == 'rcerrt+proprioception+contingent+replan'
+    # A row written before the motion_noise column keys as the scenario's own noise.
+    noisy = {**row, 'motion_noise': '0.03;0.03;0.03'}
+    assert trial_key({**row, 'motion_noise': ''}) == trial_key(row) != trial_key(noisy)
+    assert series_label(noisy) == 'rcerrt+proprioception+contingent+noise=0.03;0.03;0.03'
 
 
 def test_summary_of_replanning_rows_gives_the_success_without_and_the_rescued_executions(
@@ -428,6 +436,27 @@ def test_the_replan_option_is_recorded_per_row(tiny_csv: Path, tmp_path: Path) -
             and first['execution_successes_without_replan'] == first['execution_successes'])
 
 
+def test_the_motion_noise_is_planned_and_executed_with_and_recorded_per_row(
+        tiny_csv: Path, tmp_path: Path) -> None:
+    out = tmp_path / 'noise.csv'
+    out.write_bytes(tiny_csv.read_bytes())
+    assert run_cli('--planners', 'rcerrt', '--deltas', '0.01', '--seeds', '1', '--time-budget',
+                   '30', '--executions', '2', '--motion-noise', '0.05', '--out', str(out),
+                   '--resume') == 0
+    rows = read_results(out, strict=True).rows
+    assert len(rows) == 5 and [r['motion_noise'] for r in rows] == [''] * 4 + ['0.05;0.05;0.05']
+    noisy, = (r for r in rows if r['motion_noise'])
+    quiet_row, = (r for r in rows[:4] if r['planner'] == 'rcerrt' and r['seed'] == 0)
+    assert noisy['solved'] and noisy['executions'] == 2
+    # The same seed without noise plans and executes otherwise: the noise reached both.
+    compared = ('iterations', 'path_length_m', 'predicted_success')
+    assert [noisy[k] for k in compared] != [quiet_row[k] for k in compared]
+    specs = trial_specs(replace(TINY_CONFIG, motion_noise=(0.05, 0.05, 0.02)))
+    assert all(np.array_equal(spec.make_scenario().motion_noise, [0.05, 0.05, 0.02])
+               for spec in specs)
+    assert 'noise=0.05;0.05;0.02' in specs[0].label
+
+
 # ------------------------------------------------------------------------------------ results file
 
 def test_rows_round_trip_through_the_csv(tmp_path: Path) -> None:
@@ -460,6 +489,9 @@ def test_execution_streams_are_deterministic_and_independent() -> None:
 
 def test_trial_scenario_sets_delta_particles_and_options() -> None:
     base = load_scenario(resolve_scenario_path('grasp'))
+    assert np.array_equal(trial_scenario(base, 1.5, 12, 7, 3.0).motion_noise, base.motion_noise)
+    noisy = trial_scenario(base, 1.5, 12, 7, 3.0, motion_noise=(0.03, 0.02, 0.01))
+    assert np.array_equal(noisy.motion_noise, [0.03, 0.02, 0.01])
     scenario = trial_scenario(base, 1.5, 12, 7, 3.0, proprioception=True, contingent=True)
     assert scenario.start.std[2] == 1.5 and scenario.start.std[0] == base.start.std[0]
     assert scenario.start.particles == 12
