@@ -169,19 +169,15 @@ def test_finish_callbacks_waits_for_a_callback_running_on_a_thread() -> None:
         rclpy.try_shutdown(context=context)
 
 
-def test_sigint_ends_the_planner_cleanly_while_it_plans(start_node, ros_node) -> None:
-    from rcerrt_msgs.action import ComputePlan as ComputePlanAction
-    from rclpy.action import ActionClient
-
+def test_sigint_ends_the_planner_cleanly_while_it_plans(start_node, commander) -> None:
     planner = start_node('planner')
-    client = ActionClient(ros_node, ComputePlanAction, '/rcerrt/compute_plan')
-    ros_harness.wait_for_action_server(ros_node, client, timeout=30, process=planner)
-    goal = ComputePlanAction.Goal()
-    goal.options.planner, goal.options.time_budget = 'cerrt', 60.0  # plans until its budget ends
-    feedback = []
-    client.send_goal_async(goal, feedback_callback=feedback.append)
-    ros_harness.spin_until(ros_node, lambda: feedback, timeout=30, process=planner,
-                           what='planning feedback')
+    commander.check = planner.check_running
+    commander.wait_until_ready(30.0, executor=False)
+    # The commander asks again for a goal whose request or response went missing.
+    task = commander.compute_plan(planner='cerrt', time_budget=60.0)  # plans until its budget ends
+    assert task.accepted
+    commander.spin_until(lambda: task.feedback, 30.0, 'planning feedback')
+    commander.check = None
     started = time.monotonic()
     _assert_clean_sigint(planner)
     # planning stopped at once, not at the end of its budget
