@@ -126,14 +126,26 @@ def test_commander_plans_refuses_a_bad_request_and_cancels_planning(start_node, 
     assert running.result.error_code == ComputePlan.Response.CANCELED
 
 
-def test_commander_names_the_missing_server_and_needs_a_task(commander) -> None:
+def test_commander_names_the_missing_server_and_needs_a_task(ros_context) -> None:
+    from rcerrt_ros.commander import RcerrtCommander
     from rcerrt_ros.exceptions import CommanderError
 
-    with pytest.raises(CommanderError,
-                       match=r'action server /rcerrt/compute_plan is not available'):
-        commander.wait_until_ready(0.5)
-    with pytest.raises(CommanderError, match='no task was sent yet'):
-        commander.get_result()
+    # Actions no node serves: a planner the previous test stopped can stay in this process's
+    # view of the graph for a moment after it exited.
+    commander = RcerrtCommander('rcerrt_test_missing_servers', context=ros_context,
+                                planner_action='/rcerrt_test_missing/compute_plan',
+                                executor_action='/rcerrt_test_missing/execute_plan')
+    try:
+        with pytest.raises(CommanderError, match=r'action server '
+                           r'/rcerrt_test_missing/compute_plan is not available'):
+            commander.wait_until_ready(0.5)
+        with pytest.raises(CommanderError, match=r'action server '
+                           r'/rcerrt_test_missing/execute_plan is not available'):
+            commander.wait_until_ready(0.5, planner=False)
+        with pytest.raises(CommanderError, match='no task was sent yet'):
+            commander.get_result()
+    finally:
+        commander.destroy_node()
 
 
 def test_commander_sets_the_simulator_s_real_time_factor_and_names_a_refusal(
