@@ -5,6 +5,7 @@ from __future__ import annotations
 import signal
 import threading
 import time
+import traceback
 from typing import Callable
 
 from rcerrt_ros.exceptions import RcerrtError
@@ -19,6 +20,39 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 #: How long a shutdown waits for callbacks still running on an executor's threads [s].
 SHUTDOWN_GRACE = 5.0
+
+
+def load_model_solve(node: Node) -> None:
+    """
+    Load the planner model's compiled friction solve at a node's start-up; log where it is not.
+
+    So that no plan or replanning belief waits for numba's import or a compile. Imported here:
+    gripper_sim, which never runs the model, does not load the planner's modules.
+    """
+    from rcerrt_ros.planning.projection import load_compiled_solve
+
+    if not load_compiled_solve():
+        node.get_logger().info('planner model: friction solved in numpy (numba not in use)')
+
+
+def report_defect(node: Node, what: str, error: BaseException, prefix: str = '') -> str:
+    """
+    Log an unexpected error (a defect) with its traceback; return its one-line message.
+
+    Call it in the ``except`` block, where the traceback is current.
+
+    Args:
+        node: The node whose logger reports it.
+        what: What failed, e.g. ``planning``.
+        error: The exception.
+        prefix: Put before the message in the log, e.g. the run's label.
+
+    Returns:
+        ``"<what> failed: <type>: <error>"``, for the result's ``error_msg``.
+    """
+    message = f'{what} failed: {type(error).__name__}: {error}'
+    node.get_logger().error(f'{prefix}{message}\n{traceback.format_exc()}')
+    return message
 
 
 def finish_callbacks(executor: Executor, timeout: float = SHUTDOWN_GRACE) -> None:

@@ -14,7 +14,6 @@ import logging
 import math
 import threading
 import time
-import traceback
 
 from geometry_msgs.msg import Twist, WrenchStamped
 from rcerrt_msgs.action import ExecutePlan
@@ -27,7 +26,7 @@ from rcerrt_ros.execution.executor import (ExecutionErrorCode, ExecutionState, E
 from rcerrt_ros.execution.log import entry_states, EventKind, ExecutorEvent
 from rcerrt_ros.execution.replan import ReplanningExecutor, ReplanSettings
 from rcerrt_ros.execution.sources import Publisher, SourceChange, SourceMonitor
-from rcerrt_ros.nodes import LATCHED, spin_node
+from rcerrt_ros.nodes import LATCHED, load_model_solve, report_defect, spin_node
 from rcerrt_ros.nodes.conversions import plan_from_message, status_to_message
 from rcerrt_ros.nodes.markers import active_node_markers, clear_markers
 from rcerrt_ros.nodes.parameters import declare_table
@@ -35,7 +34,6 @@ from rcerrt_ros.nodes.replanning import ServiceReplanner
 from rcerrt_ros.parameters.executor import EXECUTOR_TABLE, ExecutorParameters
 from rcerrt_ros.parameters.table import docstring_section
 from rcerrt_ros.planning.observation import ObservationModel
-from rcerrt_ros.planning.projection import load_compiled_solve
 from rcerrt_ros.planning.scenario import (load_scenario, resolve_scenario_path, Scenario,
                                           WORLD_FRAME)
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -213,10 +211,8 @@ class ExecutorNode(Node):
         core_logger.addHandler(self._log_handler)
         self._scenario: Scenario = load_scenario(resolve_scenario_path(parameters.scenario))
         self._detector, self._config = self._make_core(parameters)
-        # The replanning belief runs the planner's model: load its compiled solve now, not while
-        # a run waits on it.
-        if not load_compiled_solve():
-            self.get_logger().info('planner model: friction solved in numpy (numba not in use)')
+        # The replanning belief runs the planner's model.
+        load_model_solve(self)
         self._sensor_timeout = self._config.sensor_timeout
         self._wall_sensor_timeout = max(parameters.wall_sensor_timeout, self._sensor_timeout)
         self._lock = threading.RLock()  # guards the detector, the run and the receipt times
@@ -475,8 +471,7 @@ class ExecutorNode(Node):
             return twist
         # noqa: BLE001 - a defect in the execution: the client gets its code, the node serves on
         except Exception as error:
-            message = f'execution failed: {type(error).__name__}: {error}'
-            self.get_logger().error(f'{run.label}: {message}\n{traceback.format_exc()}')
+            message = report_defect(self, 'execution', error, prefix=f'{run.label}: ')
             return run.executor.abort(now, ExecutionErrorCode.INTERNAL_ERROR, message)
 
     @staticmethod

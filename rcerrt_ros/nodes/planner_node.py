@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import threading
 import time
-import traceback
 import uuid
 
 from rcerrt_msgs.action import ComputePlan as ComputePlanAction, ExecutePlan
 from rcerrt_msgs.msg import ExecutionResult, ReactivePlan
 from rcerrt_msgs.srv import ComputePlan
 from rcerrt_ros.exceptions import ProblemError, RcerrtError
-from rcerrt_ros.nodes import LATCHED, spin_node
+from rcerrt_ros.nodes import LATCHED, load_model_solve, report_defect, spin_node
 from rcerrt_ros.nodes.conversions import (plan_to_message, request_from_message,
                                           statistics_to_message)
 from rcerrt_ros.nodes.goal_sender import GoalSender
@@ -22,7 +21,6 @@ from rcerrt_ros.parameters.table import docstring_section
 from rcerrt_ros.planning.parallel import make_parallel_planner
 from rcerrt_ros.planning.problem import (cancelled, iterations, PlannerStatus, Problem, Progress,
                                          timed)
-from rcerrt_ros.planning.projection import load_compiled_solve
 from rcerrt_ros.planning.request import (RequestDefaults, resolve_request, ResolvedRequest,
                                          ScenarioCatalog)
 from rcl_interfaces.msg import SetParametersResult
@@ -108,9 +106,7 @@ class PlannerNode(Node):
         self._defaults = self._read_defaults({})
         self._defaults.check()
         self._catalog = ScenarioCatalog(parameters.scenario)
-        # Loaded (or compiled) before the first request, so that no plan waits for it.
-        if not load_compiled_solve():
-            self.get_logger().info('planner model: friction solved in numpy (numba not in use)')
+        load_model_solve(self)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._busy = threading.Lock()
         self._cancels: dict[bytes, threading.Event] = {}
@@ -179,10 +175,9 @@ class PlannerNode(Node):
         # noqa: BLE001 - a defect in planning: the client gets its code, the node serves on
         except Exception as error:
             response.error_code = ComputePlan.Response.INTERNAL_ERROR
-            response.error_msg = f'planning failed: {type(error).__name__}: {error}'
+            response.error_msg = report_defect(self, 'planning', error)
             response.plan = ReactivePlan()
             response.planning_time = time.monotonic() - started
-            self.get_logger().error(f'{response.error_msg}\n{traceback.format_exc()}')
         return response
 
     def _solve(self, resolved: ResolvedRequest, response, cancel: threading.Event,
