@@ -223,7 +223,7 @@ class CerrtPlanner:
             self.statistics.first_solution_time = clock.elapsed
             self.statistics.first_solution_iterations = self.statistics.iterations
         if status and self.settings.validation_particles > 0:
-            self._validate_and_repair(clock, clock.budget_elapsed, progress)
+            self._validate_and_repair(clock, progress)
         if status:
             self._simplify()
         self.statistics.tree_nodes = len(self.nodes)
@@ -297,7 +297,7 @@ class CerrtPlanner:
                                 observation=ObservationModel.from_settings(self.settings),
                                 friction=friction, friction_spread=friction_spread)
 
-    def _validate_and_repair(self, clock: TerminationClock, first_cost: float,
+    def _validate_and_repair(self, clock: TerminationClock,
                              progress: Progress | None = None) -> None:
         """
         Predict the found plan's success from fresh start particles, and repair it below the mark.
@@ -306,13 +306,15 @@ class CerrtPlanner:
         while the budget lasts (at most ``max_repairs`` times), and keep the plan predicted best.
         A repair plans anew from a larger belief, so it takes about as long as the first solve:
         one starts only while the budget leaves as many iterations, and as many seconds of its
-        clock (``first_cost``), as the first solve took. A repair started with less room would
-        almost never end before the budget, which the caller would only have waited for.
+        clock, as the first solve took (this is called as that solve ends). A repair started
+        with less room would almost never end before the budget, which the caller would only
+        have waited for.
 
         Each round is judged on particles drawn afresh, so that the particles a repair adds do not
         flatter its own figure. A given (not sampled) start belief is validated on its own
         particles and not repaired.
         """
+        first_cost = clock.budget_elapsed
         rng = np.random.default_rng([self.seed, _VALIDATION_SALT])
         sampled = self.problem.start_is_sampled
         best = self._validated(rng, sampled)
