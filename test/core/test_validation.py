@@ -119,15 +119,20 @@ def test_without_validation_particles_nothing_is_predicted(scenario: Scenario) -
     assert math.isnan(statistics.first_predicted_success) and statistics.kept_round == 0
 
 
+def _wide_belief(scenario: Scenario) -> Scenario:
+    """Delta 0.7 from 12 particles, 40 validation particles, ``min_success`` 1, no friction."""
+    return scenario.with_start(
+        BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.7]), 12)).with_planner(
+        validation_particles=40, min_success=1.0, model_friction=0.0)
+
+
 def test_a_plan_below_min_success_is_repaired_with_its_failing_particles(
         scenario: Scenario, monkeypatch: pytest.MonkeyPatch) -> None:
     # Delta 0.7 from 12 particles: the plan's first validation falls short of 100 %, so the planner
     # plans again from a larger belief until the iteration budget ends, and keeps the best plan
     # (the shortened plan replaces it only where it is predicted to succeed at least as often).
     # The frictionless model repairs alike in half the time.
-    wide = scenario.with_start(
-        BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.7]), 12)).with_planner(
-        validation_particles=40, min_success=1.0, model_friction=0.0)
+    wide = _wide_belief(scenario)
     planner = make_planner('rcerrt', Problem(wide, seed=2), seed=2)
     roots: list[int] = []
     grow = type(planner)._grow
@@ -160,9 +165,7 @@ def test_a_repair_starts_only_where_the_budget_leaves_what_the_first_solve_took(
     # A repair plans anew from a larger belief: one with less room than the first solve took would
     # end at the budget, only later. The belief of the repair test above, its first round
     # predicted below min_success 1.0.
-    wide = scenario.with_start(
-        BeliefSpec(scenario.start.mean, np.array([0.01, 0.01, 0.7]), 12)).with_planner(
-        validation_particles=40, min_success=1.0, model_friction=0.0)
+    wide = _wide_belief(scenario)
 
     def solved(budget: int, min_success: float = 1.0):
         problem = Problem(wide.with_planner(min_success=min_success), seed=2)

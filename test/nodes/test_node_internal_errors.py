@@ -8,25 +8,15 @@ ends the run.
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import pytest
-from rcerrt_msgs.msg import Belief, Configuration2D
 from rcerrt_msgs.srv import ComputePlan
 from rclpy.context import Context
+from test_conversions import BRANCHING_PLAN
+from test_planner_node import quick_request
 
 Response = ComputePlan.Response
-BRANCHING_PLAN = Path(__file__).resolve().parents[1] / 'data' / 'plan_grasp_d07_s1.json'
-
-
-def _small_request() -> ComputePlan.Request:
-    """Return a request that plans within seconds: almost no uncertainty, 20 particles."""
-    request = ComputePlan.Request()
-    request.start = Belief(mean=Configuration2D(x=0.0, y=-0.55, theta=0.0),
-                           std=Configuration2D(x=0.01, y=0.01, theta=0.01), particle_count=20)
-    request.options.time_budget = 60.0
-    return request
 
 
 def test_an_error_while_planning_is_an_internal_error_and_the_node_serves_on(
@@ -47,7 +37,7 @@ def test_an_error_while_planning_is_an_internal_error_and_the_node_serves_on(
     node = planner_node.PlannerNode(context=ros_context)
     try:
         monkeypatch.setattr(planner_node, 'make_parallel_planner', planner_whose_solve_fails)
-        response = node._on_service(_small_request(), Response())
+        response = node._on_service(quick_request(), Response())
         assert response.error_code == Response.INTERNAL_ERROR
         assert response.error_msg == ('planning failed: RuntimeError: cannot cache function: '
                                       'no locator available')
@@ -55,7 +45,7 @@ def test_an_error_while_planning_is_an_internal_error_and_the_node_serves_on(
         assert response.planning_time > 0.0
 
         monkeypatch.undo()
-        response = node._on_service(_small_request(), Response())
+        response = node._on_service(quick_request(), Response())
         assert response.error_code == Response.NONE, response.error_msg
         assert response.plan.nodes
     finally:
